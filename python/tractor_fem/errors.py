@@ -1,0 +1,56 @@
+"""The exceptions and warnings of tractor_fem.
+
+Bad arguments raise the built-in ``ValueError`` or ``TypeError`` with a message that names the
+argument. Numerical failures raise a :class:`TractorFemError`; the singular-system error is also
+a :class:`numpy.linalg.LinAlgError`, so existing ``except LinAlgError`` handlers keep working.
+Degraded but usable results come with a warning *and* a field on the result object.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import LinAlgWarning
+
+__all__ = [
+    "TractorFemError",
+    "SingularSystemError",
+    "SolutionOverflowError",
+    "ConfigError",
+    "TractorFemWarning",
+    "IllConditionedWarning",
+    "CoarseMeshWarning",
+    "DecouplingWarning",
+]
+
+
+class TractorFemError(Exception):
+    """Base class of the errors raised by tractor_fem."""
+
+
+class SingularSystemError(TractorFemError, np.linalg.LinAlgError):
+    """The discrete system is singular: for example an undamped two-point problem whose horizon
+    is a multiple of half the period."""
+
+
+class SolutionOverflowError(TractorFemError, FloatingPointError):
+    """The solution of the problem is too large to be represented in float64."""
+
+
+class ConfigError(TractorFemError, ValueError):
+    """A configuration file is malformed; the message reads ``FILE: key: what is wrong``."""
+
+
+class TractorFemWarning(UserWarning):
+    """Base class of the warnings issued by tractor_fem."""
+
+
+class IllConditionedWarning(TractorFemWarning, LinAlgWarning):
+    """The problem is nearly singular; the result carries fewer correct digits."""
+
+
+class CoarseMeshWarning(TractorFemWarning):
+    """The time elements are too long for the fastest time scale of a mode."""
+
+
+class DecouplingWarning(TractorFemWarning):
+    """The modal decoupling drops damping coupling that is not small."""

@@ -1,0 +1,460 @@
+"""Step 3 of the pipeline: Galerkin's method over linear time elements (paper section 5, Eq. 8-9)
+for modal equations ``mass eta'' + damping eta' + omega2 eta = F(t)``.
+
+The assembly and solve run in the Rust core (``backend="rust"``); ``backend="numpy"`` is the
+textbook reference (vectorised NumPy assembly + LAPACK banded LU). Velocity and acceleration:
+
+========================  ===========================================  ===========
+``derivatives=``          velocity / acceleration                      error order
+========================  ===========================================  ===========
+``"central"`` (default)   3-point differences (one-sided at the ends,  O(h^2)
+                          exact eta'(t1) for initial value problems) /
+                          from the equation, (F - c eta' - k eta) / m
+``"forward"``             the paper's forward differences of eta and   O(h)
+                          of eta'
+``"none"``                not computed (saves two arrays)              --
+========================  ===========================================  ===========
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from . import _core
+from ._reference import solve_reference
+from ._validation import as_count, as_float, as_pair, as_span, as_vector, check_memory, one_of
+from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError
+
+__all__ = ["ModalSolution", "BatchSolution", "solve_modal", "solve_modal_batch", "element_matrix"]
+
+#: Condition estimates above this raise an :class:`IllConditionedWarning`.
+ILL_CONDITIONED = 1e6
+#: ``omega * h`` above this raises a :class:`CoarseMeshWarning`.
+COARSE_MESH = 1.0
+
+_DERIVATIVES = ("central", "forward", "none")
+
+
+@dataclass(frozen=True)
+class ModalSolution:
+    """Nodal solution of one modal equation.
+
+    ``eta_dot`` and ``eta_ddot`` are ``None`` when ``derivatives="none"``. ``solver`` is
+    ``"thomas"``, ``"pivoted"`` (row interchanges were needed), ``"marching"`` (initial value
+    problem) or ``"lapack_gbsv"`` (NumPy backend). ``scaled_residual`` is
+    ``||b - A x|| / (||A|| ||x|| eps)``; ``condition_estimate`` estimates how much the
+    two-point problem amplifies relative errors (NaN for initial value problems).
+    """
+
+    t: np.ndarray
+    eta: np.ndarray
+    eta_dot: np.ndarray | None
+    eta_ddot: np.ndarray | None
+    problem: str
+    backend: str
+    solver: str
+    derivatives: str
+    scaled_residual: float
+    condition_estimate: float
+    interchanges: int = 0
+    min_pivot_ratio: float = math.inf
+    eliminated_from_end: bool = False
+    warnings: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def n_elements(self) -> int:
+        return self.t.size - 1
+
+
+@dataclass(frozen=True)
+class BatchSolution:
+    """Many modal equations on one mesh: arrays of shape ``(n_systems, n_nodes)``.
+
+    ``errors[i]`` is ``None`` where system ``i`` was solved and the exception otherwise (its
+    rows are then NaN); ``reports[i]`` holds the diagnostics of each solved system.
+    """
+
+    t: np.ndarray
+    eta: np.ndarray
+    eta_dot: np.ndarray | None
+    eta_ddot: np.ndarray | None
+    problem: str
+    reports: tuple[dict[str, Any] | None, ...]
+    errors: tuple[BaseException | None, ...]
+
+    @property
+    def ok(self) -> np.ndarray:
+        return np.array([e is None for e in self.errors], dtype=bool)
+
+    def raise_first_error(self) -> None:
+        for i, e in enumerate(self.errors):
+            if e is not None:
+                raise type(e)(f"system {i}: {e}") from e
+
+
+def element_matrix(mass: float, damping: float, omega2: float, h: float) -> np.ndarray:
+    """The 2x2 element matrix of paper Eq. 8 (with Eq. 8's damping sign, not Table 2's)."""
+    m = as_float("mass", mass, positive=True)
+    c = as_float("damping", damping)
+    k = as_float("omega2", omega2)
+    h = as_float("h", h, positive=True)
+    return np.array(_core.element_matrix(m, c, k, h))
+
+
+def _conditions(boundary: Any, initial: Any) -> tuple[str, float, float]:
+    if (boundary is None) == (initial is None):
+        raise ValueError("exactly one of boundary=(eta(t1), eta(t2)) and initial=(eta(t1), eta'(t1)) must be given")
+    if boundary is not None:
+        a, b = as_pair("boundary", boundary)
+        return "boundary", a, b
+    a, b = as_pair("initial", initial)
+    return "initial", a, b
+
+
+def _mesh(t_span: Any, n_elements: Any, nodes: Any) -> tuple[float, float, int, np.ndarray | None]:
+    if nodes is not None:
+        t = as_vector("nodes", nodes)
+        if t.size < 2:
+            raise ValueError(f"nodes: need at least 2 node times, got {t.size}")
+        dt = np.diff(t)
+        if not np.all(dt > 0):
+            i = int(np.flatnonzero(~(dt > 0))[0])
+            raise ValueError(f"nodes: must be strictly increasing (entries {i} and {i + 1})")
+        if t_span is not None:
+            t1, t2 = as_span("t_span", t_span)
+            if (t1, t2) != (t[0], t[-1]):
+                raise ValueError(f"t_span: {t_span!r} does not match nodes[0], nodes[-1] = ({t[0]}, {t[-1]})")
+        if n_elements is not None and as_count("n_elements", n_elements) != t.size - 1:
+            raise ValueError(f"n_elements: {n_elements} does not match len(nodes) - 1 = {t.size - 1}")
+        return float(t[0]), float(t[-1]), t.size - 1, t
+    if t_span is None:
+        raise ValueError("t_span: required (or give nodes=)")
+    if n_elements is None:
+        raise ValueError("n_elements: required (or give nodes=)")
+    t1, t2 = as_span("t_span", t_span)
+    n = as_count("n_elements", n_elements)
+    h = (t2 - t1) / n
+    if not h > 4.0 * np.finfo(float).eps * max(abs(t1), abs(t2)):
+        raise ValueError(f"n_elements: {n} elements cannot be resolved in float64 on ({t1}, {t2})")
+    return t1, t2, n, None
+
+
+def _fastest_rate(m: float, c: float, k: float) -> float:
+    """The fastest time scale (1/s) of the modal equation: oscillation or decay."""
+    disc = c * c - 4.0 * m * k
+    if disc <= 0.0:
+        return math.sqrt(max(k, 0.0) / m) if disc < 0 else abs(c) / (2.0 * m)
+    return (abs(c) + math.sqrt(disc)) / (2.0 * m)
+
+
+def _node_times(t1: float, t2: float, n: int, nodes: np.ndarray | None) -> np.ndarray:
+    if nodes is not None:
+        return nodes
+    t = t1 + (t2 - t1) * (np.arange(n + 1, dtype=np.float64) / n)
+    t[-1] = t2
+    return t
+
+
+def _mesh_warning(rate: float, h_max: float, label: str) -> str | None:
+    if rate * h_max > COARSE_MESH:
+        return (
+            f"{label}mesh too coarse for the mode: fastest rate * h = {rate * h_max:.3g} > {COARSE_MESH} "
+            f"(rate {rate:.4g} 1/s, h {h_max:.3g} s); use more elements"
+        )
+    return None
+
+
+def _condition_warning(cond: float, m: float, c: float, k: float, t1: float, t2: float, label: str) -> str | None:
+    if not cond > ILL_CONDITIONED:
+        return None
+    wd2 = k / m - (c / (2.0 * m)) ** 2
+    hint = ""
+    if wd2 > 0:
+        hint = f"; omega_d*(t2-t1)/pi = {math.sqrt(wd2) * (t2 - t1) / math.pi:.9g} is close to an integer"
+    return f"{label}two-point problem nearly singular: condition estimate {cond:.3g}{hint}"
+
+
+def _singular_message(err: Exception, m: float, c: float, k: float, t1: float, t2: float) -> str:
+    wd2 = k / m - (c / (2.0 * m)) ** 2
+    extra = ""
+    if wd2 > 0:
+        extra = (
+            f" (omega_d*(t2-t1)/pi = {math.sqrt(wd2) * (t2 - t1) / math.pi:.12g}: the horizon is a multiple of "
+            "half the damped period, so the boundary values do not determine the solution)"
+        )
+    return f"{err}{extra}"
+
+
+def solve_modal(
+    *,
+    omega2: float,
+    damping: float = 0.0,
+    t_span: Sequence[float] | None = None,
+    n_elements: int | None = None,
+    mass: float = 1.0,
+    boundary: Sequence[float] | None = None,
+    initial: Sequence[float] | None = None,
+    nodes: Any = None,
+    load: Any = None,
+    backend: str = "rust",
+    pivoting: str = "auto",
+    derivatives: str = "central",
+    check_residual: bool = True,
+) -> ModalSolution:
+    """Solve ``mass eta'' + damping eta' + omega2 eta = load(t)`` on linear time elements.
+
+    Parameters
+    ----------
+    omega2 : float
+        Modal stiffness per unit modal mass, ``omega^2`` in (rad/s)^2 for unit ``mass``.
+    damping : float
+        Modal damping ``B_i`` (1/s for unit mass). Negative values are accepted (unstable mode).
+    t_span : (t1, t2)
+        Time window in s. Not needed when ``nodes`` is given.
+    n_elements : int
+        Number of equal time elements (``nodes`` gives a non-uniform mesh instead).
+    mass : float
+        Modal mass (1 for mass-normalised modes, as in the paper).
+    boundary : (eta(t1), eta(t2)), optional
+        The paper's two-point boundary value problem.
+    initial : (eta(t1), eta'(t1)), optional
+        The initial value problem. Exactly one of ``boundary`` and ``initial``.
+    nodes : array_like, optional
+        Strictly increasing node times (non-uniform mesh).
+    load : array_like, optional
+        Modal force ``F(t)`` at the nodes (linear between them); zero by default (free vibration).
+    backend : {"rust", "numpy"}
+        The Rust core, or the NumPy/LAPACK reference (exact only at moderate element counts).
+    pivoting : {"auto", "never"}
+        Row interchanges in the two-point elimination where partial pivoting asks for them, or
+        plain Thomas. The result's ``solver`` says what ran.
+    derivatives : {"central", "forward", "none"}
+        How ``eta_dot`` and ``eta_ddot`` are recovered (see the module docs for their orders).
+    check_residual : bool
+        Compute ``scaled_residual`` (one extra pass over the solution).
+
+    Raises
+    ------
+    SingularSystemError
+        The two-point problem is singular (undamped, horizon a multiple of half the period).
+    SolutionOverflowError
+        The solution does not fit in float64.
+    MemoryError
+        The arrays cannot fit in the available memory (raised before allocating).
+    """
+    m = as_float("mass", mass, positive=True)
+    c = as_float("damping", damping)
+    k = as_float("omega2", omega2)
+    kind, a, b = _conditions(boundary, initial)
+    t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes)
+    backend = one_of("backend", backend, ("rust", "numpy"))
+    pivoting = one_of("pivoting", pivoting, ("auto", "never"))
+    derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
+    load_arr = None if load is None else as_vector("load", load, length=n + 1)
+    n_arrays = 1 + (2 if derivatives != "none" else 0) + (1 if node_arr is None else 0) + (2 if kind == "boundary" else 0)
+    if backend == "numpy":
+        n_arrays += 8
+    check_memory(f"n_elements={n}", n_arrays * (n + 1))
+
+    h_max = (t2 - t1) / n if node_arr is None else float(np.max(np.diff(node_arr)))
+    notes: list[str] = []
+    msg = _mesh_warning(_fastest_rate(m, c, k), h_max, "")
+    if msg:
+        notes.append(msg)
+        warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
+
+    t = _node_times(t1, t2, n, node_arr)
+    if backend == "numpy":
+        eta = solve_reference(m, c, k, t, kind, a, b, load_arr)
+        eta_dot, eta_ddot = _derivatives_numpy(t, eta, m, c, k, load_arr, derivatives, b if kind == "initial" else None)
+        residual = _reference_residual(m, c, k, t, kind, a, b, load_arr, eta) if check_residual else math.nan
+        report = {
+            "solver": "lapack_gbsv",
+            "from_end": False,
+            "interchanges": 0,
+            "min_pivot_ratio": math.inf,
+            "scaled_residual": residual,
+            "condition_estimate": math.nan,
+        }
+    else:
+        try:
+            (eta, eta_dot, eta_ddot), report = _core.solve_modal(
+                m, c, k, t1, t2, n, node_arr, kind, a, b, load_arr, pivoting, derivatives, bool(check_residual)
+            )
+        except SingularSystemError as err:
+            raise SingularSystemError(_singular_message(err, m, c, k, t1, t2)) from None
+    cond = float(report["condition_estimate"])
+    msg = _condition_warning(cond, m, c, k, t1, t2, "")
+    if msg:
+        notes.append(msg)
+        warnings.warn(msg, IllConditionedWarning, stacklevel=2)
+    return ModalSolution(
+        t=t,
+        eta=eta,
+        eta_dot=eta_dot,
+        eta_ddot=eta_ddot,
+        problem=kind,
+        backend=backend,
+        solver=str(report["solver"]),
+        derivatives=derivatives,
+        scaled_residual=float(report["scaled_residual"]),
+        condition_estimate=cond,
+        interchanges=int(report["interchanges"]),
+        min_pivot_ratio=float(report["min_pivot_ratio"]),
+        eliminated_from_end=bool(report["from_end"]),
+        warnings=tuple(notes),
+    )
+
+
+def _derivatives_numpy(t, eta, m, c, k, load, kind, rate):
+    if kind == "none":
+        return None, None
+    h = np.diff(t)
+    slope = np.diff(eta) / h
+    v = np.empty_like(eta)
+    if kind == "forward":
+        v[:-1] = slope
+        v[-1] = slope[-1]
+        acc = np.empty_like(eta)
+        acc[:-1] = np.diff(v) / h
+        if eta.size > 2:
+            acc[-2] = acc[-3]
+        acc[-1] = acc[-2]
+        return v, acc
+    if eta.size == 2:
+        v[:] = slope[0]
+    else:
+        hl, hr = h[:-1], h[1:]
+        v[1:-1] = (hr * slope[:-1] + hl * slope[1:]) / (hl + hr)
+        v[0] = slope[0] - h[0] * (slope[1] - slope[0]) / (h[0] + h[1])
+        v[-1] = slope[-1] + h[-1] * (slope[-1] - slope[-2]) / (h[-2] + h[-1])
+    if rate is not None:
+        v[0] = rate
+    f = 0.0 if load is None else load
+    return v, (f - c * v - k * eta) / m
+
+
+def _reference_residual(m, c, k, t, kind, a, b, load, eta) -> float:
+    """Scaled residual of the standard-form system the reference backend solved."""
+    from ._reference import _consistent_load, _element_terms
+
+    h = np.diff(t)
+    k11, k12, k21, k22 = _element_terms(m, c, k, h)
+    diag = np.zeros(eta.size)
+    diag[:-1] += k11
+    diag[1:] += k22
+    f = _consistent_load(t, load)
+    ax = diag * eta
+    ax[:-1] += k12 * eta[1:]
+    ax[1:] += k21 * eta[:-1]
+    row_norm = np.abs(diag)
+    row_norm[:-1] += np.abs(k12)
+    row_norm[1:] += np.abs(k21)
+    if kind == "boundary":
+        res = (f - ax)[1:-1]
+        rows = row_norm[1:-1]
+    else:
+        res = (f - ax)[:-1]
+        res[0] -= m * b
+        rows = row_norm[:-1]
+    xn = float(np.max(np.abs(eta)))
+    r = float(np.max(np.abs(res))) if res.size else 0.0
+    if r == 0.0:
+        return 0.0
+    return r / (max(1.0, float(np.max(rows))) * xn * np.finfo(float).eps)
+
+
+def solve_modal_batch(
+    *,
+    omega2: Any,
+    damping: Any,
+    t_span: Sequence[float] | None = None,
+    n_elements: int | None = None,
+    mass: Any = 1.0,
+    boundary: Any = None,
+    initial: Any = None,
+    nodes: Any = None,
+    loads: Any = None,
+    pivoting: str = "auto",
+    derivatives: str = "central",
+    check_residual: bool = True,
+    threads: int | None = None,
+) -> BatchSolution:
+    """Solve many modal equations on one mesh in one call (Rust, in parallel, GIL released).
+
+    ``omega2``, ``damping`` and ``mass`` are arrays of one value per system (``mass`` may be a
+    scalar). ``boundary`` (or ``initial``) is a pair of arrays ``(start_values, end_values)``
+    (``(values, rates)``), or an array of shape ``(n_systems, 2)``. ``loads``, if given, has
+    shape ``(n_systems, n_nodes)``. ``threads=None`` uses every core, ``threads=1`` the calling
+    thread only. A system that fails (singular, overflow) does not stop the others: its rows are
+    NaN and its exception is in ``errors``.
+    """
+    k = as_vector("omega2", np.atleast_1d(omega2))
+    count = k.size
+    c = as_vector("damping", np.broadcast_to(np.asarray(damping, dtype=float), (count,)).copy())
+    m = as_vector("mass", np.broadcast_to(np.asarray(mass, dtype=float), (count,)).copy())
+    if np.any(m <= 0):
+        raise ValueError(f"mass: must be > 0, got {m[m <= 0][0]}")
+    if (boundary is None) == (initial is None):
+        raise ValueError("exactly one of boundary= and initial= must be given")
+    kind, cond = ("boundary", boundary) if boundary is not None else ("initial", initial)
+    arr = np.asarray(cond, dtype=float)
+    if arr.shape == (2,) and count != 2:
+        arr = np.broadcast_to(arr[:, None], (2, count))
+    elif arr.shape == (count, 2) and count != 2:
+        arr = arr.T
+    if arr.shape != (2, count):
+        raise ValueError(f"{kind}: expected a pair of arrays of length {count}, got shape {np.shape(cond)}")
+    a = as_vector(f"{kind}[0]", arr[0].copy())
+    b = as_vector(f"{kind}[1]", arr[1].copy())
+    t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes)
+    pivoting = one_of("pivoting", pivoting, ("auto", "never"))
+    derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
+    if threads is not None:
+        threads = as_count("threads", threads)
+    load_flat = None
+    if loads is not None:
+        la = np.asarray(loads, dtype=float)
+        if la.shape != (count, n + 1):
+            raise ValueError(f"loads: expected shape ({count}, {n + 1}), got {la.shape}")
+        load_flat = as_vector("loads", la.reshape(-1))
+    n_out = 1 + (2 if derivatives != "none" else 0)
+    check_memory(f"{count} systems x {n + 1} nodes", (n_out + 2) * count * (n + 1))
+
+    h_max = (t2 - t1) / n if node_arr is None else float(np.max(np.diff(node_arr)))
+    for i in range(count):
+        msg = _mesh_warning(_fastest_rate(m[i], c[i], k[i]), h_max, f"system {i}: ")
+        if msg:
+            warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
+    (eta, v, acc), results = _core.solve_modal_batch(
+        m, c, k, kind, a, b, t1, t2, n, node_arr, load_flat, pivoting, derivatives, bool(check_residual), threads
+    )
+    shape = (count, n + 1)
+    reports: list[dict[str, Any] | None] = []
+    errors: list[BaseException | None] = []
+    for i, r in enumerate(results):
+        if isinstance(r, BaseException):
+            if isinstance(r, SingularSystemError):
+                r = SingularSystemError(_singular_message(r, m[i], c[i], k[i], t1, t2))
+            reports.append(None)
+            errors.append(r)
+        else:
+            msg = _condition_warning(float(r["condition_estimate"]), m[i], c[i], k[i], t1, t2, f"system {i}: ")
+            if msg:
+                warnings.warn(msg, IllConditionedWarning, stacklevel=2)
+            reports.append(r)
+            errors.append(None)
+    return BatchSolution(
+        t=_node_times(t1, t2, n, node_arr),
+        eta=eta.reshape(shape),
+        eta_dot=None if v is None else v.reshape(shape),
+        eta_ddot=None if acc is None else acc.reshape(shape),
+        problem=kind,
+        reports=tuple(reports),
+        errors=tuple(errors),
+    )

@@ -1,0 +1,198 @@
+//! Many independent modal systems on one mesh (all modes of a model, or many parameter sets)
+//! solved in one call, in parallel with rayon.
+
+use rayon::prelude::*;
+
+use crate::assembly::{Mesh, ModalCoefficients, ModalSystem};
+use crate::error::{value_error, CoreError, CoreResult};
+use crate::modal_solver::{solve_modal_into, Conditions, Derivatives, SolveOptions, SolveReport};
+
+/// One system of the batch: its coefficients and conditions.
+#[derive(Debug, Clone, Copy)]
+pub struct BatchItem {
+    pub coef: ModalCoefficients,
+    pub cond: Conditions,
+}
+
+/// Output buffers of a batch, each `n_systems * n_nodes` long, row-major by system.
+pub struct BatchOutput<'a> {
+    pub eta: &'a mut [f64],
+    pub eta_dot: Option<&'a mut [f64]>,
+    pub eta_ddot: Option<&'a mut [f64]>,
+}
+
+/// One system's slice of the outputs: index, eta, and the optional derivative rows.
+type Work<'a> = (
+    usize,
+    &'a mut [f64],
+    Option<&'a mut [f64]>,
+    Option<&'a mut [f64]>,
+);
+
+/// Below this many nodes in total the batch runs on the calling thread.
+const PARALLEL_THRESHOLD: usize = 20_000;
+
+/// Solve every item. Each system succeeds or fails on its own: the result vector holds one
+/// entry per item, in order; a failed system leaves NaN in its rows.
+pub fn solve_batch(
+    items: &[BatchItem],
+    mesh: Mesh,
+    loads: Option<&[f64]>,
+    opts: &SolveOptions,
+    out: BatchOutput,
+    threads: Option<usize>,
+) -> CoreResult<Vec<CoreResult<SolveReport>>> {
+    mesh.validate()?;
+    let n_nodes = mesh.n_nodes();
+    let total = items
+        .len()
+        .checked_mul(n_nodes)
+        .ok_or(CoreError::Memory { bytes: usize::MAX })?;
+    let want = |name: &'static str, len: usize| -> CoreResult<()> {
+        if len != total {
+            Err(CoreError::Shape {
+                argument: name,
+                expected: total,
+                got: len,
+            })
+        } else {
+            Ok(())
+        }
+    };
+    want("eta", out.eta.len())?;
+    if let Some(l) = loads {
+        want("load", l.len())?;
+    }
+    let derivs = opts.derivatives != Derivatives::None;
+    if derivs {
+        match (&out.eta_dot, &out.eta_ddot) {
+            (Some(v), Some(a)) => {
+                want("eta_dot", v.len())?;
+                want("eta_ddot", a.len())?;
+            }
+            _ => {
+                return Err(value_error(
+                    "derivatives",
+                    "output buffers for eta_dot and eta_ddot are missing",
+                ))
+            }
+        }
+    }
+    if items.is_empty() {
+        return Ok(Vec::new());
+    }
+
+    let solve_one = |idx: usize, eta: &mut [f64], v: Option<&mut [f64]>, a: Option<&mut [f64]>| {
+        let item = &items[idx];
+        let load = loads.map(|l| &l[idx * n_nodes..(idx + 1) * n_nodes]);
+        let result = ModalSystem::new(item.coef, mesh, load)
+            .and_then(|sys| solve_modal_into(&sys, item.cond, opts, eta, v, a));
+        result
+    };
+    let fail_fill = |eta: &mut [f64], v: Option<&mut [f64]>, a: Option<&mut [f64]>| {
+        eta.fill(f64::NAN);
+        if let Some(v) = v {
+            v.fill(f64::NAN);
+        }
+        if let Some(a) = a {
+            a.fill(f64::NAN);
+        }
+    };
+
+    let BatchOutput {
+        eta,
+        eta_dot,
+        eta_ddot,
+    } = out;
+    let mut vs: Vec<Option<&mut [f64]>> = match eta_dot {
+        Some(v) if derivs => v.chunks_mut(n_nodes).map(Some).collect(),
+        _ => (0..items.len()).map(|_| None).collect(),
+    };
+    let mut as_: Vec<Option<&mut [f64]>> = match eta_ddot {
+        Some(a) if derivs => a.chunks_mut(n_nodes).map(Some).collect(),
+        _ => (0..items.len()).map(|_| None).collect(),
+    };
+    let work: Vec<Work> = eta
+        .chunks_mut(n_nodes)
+        .zip(vs.iter_mut().zip(as_.iter_mut()))
+        .enumerate()
+        .map(|(i, (e, (v, a)))| (i, e, v.take(), a.take()))
+        .collect();
+
+    let run = |(idx, e, mut v, mut a): Work| {
+        let r = solve_one(idx, e, v.as_deref_mut(), a.as_deref_mut());
+        if r.is_err() {
+            fail_fill(e, v, a);
+        }
+        r
+    };
+
+    let sequential = threads == Some(1) || total < PARALLEL_THRESHOLD || items.len() == 1;
+    if sequential {
+        return Ok(work.into_iter().map(run).collect());
+    }
+    match threads {
+        None => Ok(work.into_par_iter().map(run).collect()),
+        Some(t) => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| value_error("threads", format!("cannot start a thread pool: {e}")))?;
+            Ok(pool.install(|| work.into_par_iter().map(run).collect()))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::modal_solver::solve_modal;
+
+    #[test]
+    fn batch_equals_single_solves_and_isolates_failures() {
+        let mesh = Mesh::Uniform {
+            t0: 0.0,
+            t1: 2.0,
+            n_elements: 30_000,
+        };
+        let items: Vec<BatchItem> = (0..4)
+            .map(|i| BatchItem {
+                coef: ModalCoefficients {
+                    mass: if i == 2 { -1.0 } else { 1.0 },
+                    damping: 0.2 * i as f64,
+                    stiffness: 3.0 + i as f64,
+                },
+                cond: Conditions::Boundary {
+                    start: 1.0,
+                    end: -0.5,
+                },
+            })
+            .collect();
+        let n = mesh.n_nodes();
+        let mut eta = vec![0.0; 4 * n];
+        let opts = SolveOptions {
+            derivatives: Derivatives::None,
+            ..SolveOptions::default()
+        };
+        let res = solve_batch(
+            &items,
+            mesh,
+            None,
+            &opts,
+            BatchOutput {
+                eta: &mut eta,
+                eta_dot: None,
+                eta_ddot: None,
+            },
+            Some(2),
+        )
+        .unwrap();
+        assert!(res[2].is_err());
+        assert!(eta[2 * n..3 * n].iter().all(|x| x.is_nan()));
+        for i in [0usize, 1, 3] {
+            let sys = ModalSystem::new(items[i].coef, mesh, None).unwrap();
+            let single = solve_modal(&sys, items[i].cond, &opts).unwrap();
+            assert_eq!(&eta[i * n..(i + 1) * n], &single.eta[..]);
+        }
+    }
+}

@@ -1,0 +1,786 @@
+//! Solving the assembled modal system: the two-point boundary value problem by elimination
+//! (Thomas, or with row interchanges as LAPACK's `gtsv`), the initial value problem by
+//! marching, both in the difference form of [`crate::assembly`].
+//!
+//! Accuracy at 10^8 elements rests on four choices:
+//! 1. the rows are combined in difference form, so `k` and `c` are never rounded away against
+//!    `m / h` (see `assembly`);
+//! 2. nodal values are accumulated from their increments with compensated (two-sum)
+//!    arithmetic, so the rounding of `eta_{j+1} = eta_j + Delta_j` does not pile up over `n`
+//!    steps;
+//! 3. damped two-point problems are eliminated from the far end and substituted forward in
+//!    time, the direction in which both homogeneous solutions decay: substitution then damps
+//!    errors instead of amplifying them by `exp(zeta omega T)`, and values that sink towards
+//!    underflow are never multiplied back up;
+//! 4. the eliminated relations are kept normalised (largest coefficient one), so they cannot
+//!    overflow or underflow on long horizons.
+
+use crate::assembly::{ModalSystem, Row};
+use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
+
+/// The conditions that close the modal problem.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Conditions {
+    /// `eta(t1) = start`, `eta(t2) = end` (the paper's two-point problem).
+    Boundary { start: f64, end: f64 },
+    /// `eta(t1) = value`, `eta'(t1) = rate` (the initial value problem).
+    Initial { value: f64, rate: f64 },
+}
+
+impl Conditions {
+    fn validate(&self) -> CoreResult<()> {
+        let (a, b, name) = match *self {
+            Conditions::Boundary { start, end } => (start, end, "boundary"),
+            Conditions::Initial { value, rate } => (value, rate, "initial"),
+        };
+        if !(a.is_finite() && b.is_finite()) {
+            return Err(value_error(name, "values must be finite"));
+        }
+        Ok(())
+    }
+}
+
+/// Row interchanges in the two-point elimination.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pivoting {
+    /// Interchange rows wherever partial pivoting (gtsv's criterion) asks for it; the report
+    /// says `Thomas` when no interchange was needed.
+    Auto,
+    /// Plain Thomas elimination, whatever the pivots.
+    Never,
+}
+
+/// How velocity and acceleration are recovered from the nodal values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Derivatives {
+    /// Only `eta`.
+    None,
+    /// The paper's forward differences: first order in `h` for both.
+    Forward,
+    /// Second-order three-point differences for the velocity (one-sided at the ends, exact
+    /// `eta'(t1)` for initial value problems); acceleration from the equation itself.
+    Central,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveOptions {
+    pub pivoting: Pivoting,
+    pub derivatives: Derivatives,
+    /// Compute the scaled residual (one more O(n) pass).
+    pub residual: bool,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions {
+            pivoting: Pivoting::Auto,
+            derivatives: Derivatives::Central,
+            residual: true,
+        }
+    }
+}
+
+/// Which algorithm produced the nodal values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SolverKind {
+    /// Forward substitution of the lower-banded initial value system.
+    Marching,
+    /// Tridiagonal elimination without interchanges.
+    Thomas,
+    /// Tridiagonal elimination with row interchanges (partial pivoting).
+    Pivoted,
+}
+
+impl SolverKind {
+    pub fn name(&self) -> &'static str {
+        match self {
+            SolverKind::Marching => "marching",
+            SolverKind::Thomas => "thomas",
+            SolverKind::Pivoted => "pivoted",
+        }
+    }
+}
+
+/// Diagnostics of one solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveReport {
+    pub solver: SolverKind,
+    /// The elimination ran from `t2` towards `t1` (damped two-point problems).
+    pub from_end: bool,
+    /// Number of row interchanges made.
+    pub interchanges: usize,
+    /// Smallest ratio |pivot| / |competing sub-diagonal| met in the elimination (below 1, gtsv
+    /// would interchange); `inf` when not applicable.
+    pub min_pivot_ratio: f64,
+    /// `||b - A x||_inf / (||A||_inf ||x||_inf eps)`; NaN when not computed.
+    pub scaled_residual: f64,
+    /// Estimate of the amplification of relative errors by the two-point problem, large near a
+    /// singular horizon (`omega_d (t2 - t1)` a multiple of pi); NaN for initial value problems.
+    pub condition_estimate: f64,
+}
+
+/// Nodal values and, if asked for, their derivatives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModalOutput {
+    pub eta: Vec<f64>,
+    pub eta_dot: Option<Vec<f64>>,
+    pub eta_ddot: Option<Vec<f64>>,
+    pub report: SolveReport,
+}
+
+/// Error-free sum: `a + b = s + e` exactly.
+#[inline(always)]
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// A value carried as an unevaluated sum `hi + lo` (compensated accumulation).
+#[derive(Clone, Copy, Debug)]
+struct Compensated {
+    hi: f64,
+    lo: f64,
+}
+
+impl Compensated {
+    #[inline(always)]
+    fn new(x: f64) -> Self {
+        Compensated { hi: x, lo: 0.0 }
+    }
+    #[inline(always)]
+    fn add(&mut self, x: f64) {
+        let (s, e) = two_sum(self.hi, x);
+        let t = self.lo + e;
+        let hi = s + t;
+        self.lo = t - (hi - s);
+        self.hi = hi;
+    }
+    /// Add another compensated value (its low part joins the running correction).
+    #[inline(always)]
+    fn add_compensated(&mut self, x: Compensated) {
+        self.add(x.hi);
+        self.lo += x.lo;
+    }
+    #[inline(always)]
+    fn value(&self) -> f64 {
+        self.hi + self.lo
+    }
+}
+
+/// Solve one modal system and allocate the outputs.
+pub fn solve_modal(
+    sys: &ModalSystem,
+    cond: Conditions,
+    opts: &SolveOptions,
+) -> CoreResult<ModalOutput> {
+    let n = sys.n_elements() + 1;
+    let mut eta = try_zeroed(n)?;
+    let (mut v, mut a) = match opts.derivatives {
+        Derivatives::None => (None, None),
+        _ => (Some(try_zeroed(n)?), Some(try_zeroed(n)?)),
+    };
+    let report = solve_modal_into(
+        sys,
+        cond,
+        opts,
+        &mut eta,
+        v.as_deref_mut(),
+        a.as_deref_mut(),
+    )?;
+    Ok(ModalOutput {
+        eta,
+        eta_dot: v,
+        eta_ddot: a,
+        report,
+    })
+}
+
+/// Solve one modal system into caller-provided buffers (each of length `n_elements + 1`).
+pub fn solve_modal_into(
+    sys: &ModalSystem,
+    cond: Conditions,
+    opts: &SolveOptions,
+    eta: &mut [f64],
+    eta_dot: Option<&mut [f64]>,
+    eta_ddot: Option<&mut [f64]>,
+) -> CoreResult<SolveReport> {
+    cond.validate()?;
+    let n_nodes = sys.n_elements() + 1;
+    check_len("eta", eta.len(), n_nodes)?;
+    if let Some(v) = eta_dot.as_deref() {
+        check_len("eta_dot", v.len(), n_nodes)?;
+    }
+    if let Some(a) = eta_ddot.as_deref() {
+        check_len("eta_ddot", a.len(), n_nodes)?;
+    }
+    let mut report = match cond {
+        Conditions::Initial { value, rate } => march_initial(sys, value, rate, eta)?,
+        Conditions::Boundary { start, end } => eliminate_boundary(sys, start, end, opts, eta)?,
+    };
+    if let Some(i) = eta.iter().position(|x| !x.is_finite()) {
+        return Err(CoreError::Overflow {
+            message: format!(
+                "the nodal solution is not representable in float64 (first at node {i}); the problem's solution exceeds 1.8e308"
+            ),
+        });
+    }
+    if opts.residual {
+        report.scaled_residual = scaled_residual(sys, cond, eta);
+    }
+    let rate = match cond {
+        Conditions::Initial { rate, .. } => Some(rate),
+        Conditions::Boundary { .. } => None,
+    };
+    if let (Some(v), Some(a)) = (eta_dot, eta_ddot) {
+        recover_derivatives(sys, opts.derivatives, rate, eta, v, a);
+    }
+    Ok(report)
+}
+
+fn check_len(argument: &'static str, got: usize, expected: usize) -> CoreResult<()> {
+    if got != expected {
+        Err(CoreError::Shape {
+            argument,
+            expected,
+            got,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+/// The initial value problem: Dirichlet `eta_0`, the first element row with the known
+/// `eta'(t1)` in its boundary term, then every interior row gives the next node.
+fn march_initial(
+    sys: &ModalSystem,
+    value: f64,
+    rate: f64,
+    eta: &mut [f64],
+) -> CoreResult<SolveReport> {
+    let n = sys.n_elements();
+    let m = sys.coef.mass;
+    let (s0, r0, f0) = sys.first_row();
+    let mut x = Compensated::new(value);
+    eta[0] = value;
+    let mut d = Compensated::new((f0 - m * rate - r0 * value) / s0);
+    x.add_compensated(d);
+    eta[1] = x.hi;
+    for j in 1..n {
+        let row = sys.interior_row(j);
+        // S Delta_j = A Delta_{j-1} - r eta_j + f  ==>  Delta_j = Delta_{j-1} + (g Delta_{j-1} - r eta_j + f) / S
+        d.add((row.gap * d.value() - row.sum * x.value() + row.load) / row.upper);
+        x.add_compensated(d);
+        eta[j + 1] = x.hi;
+    }
+    Ok(SolveReport {
+        solver: SolverKind::Marching,
+        from_end: false,
+        interchanges: 0,
+        min_pivot_ratio: f64::INFINITY,
+        scaled_residual: f64::NAN,
+        condition_estimate: f64::NAN,
+    })
+}
+
+/// Bit set over relation indices.
+struct Bits(Vec<u64>);
+
+impl Bits {
+    fn new(n: usize) -> CoreResult<Self> {
+        let words = n.div_ceil(64);
+        let mut v: Vec<u64> = Vec::new();
+        v.try_reserve_exact(words)
+            .map_err(|_| CoreError::Memory { bytes: words * 8 })?;
+        v.resize(words, 0);
+        Ok(Bits(v))
+    }
+    #[inline(always)]
+    fn set(&mut self, i: usize) {
+        self.0[i >> 6] |= 1u64 << (i & 63);
+    }
+    #[inline(always)]
+    fn get(&self, i: usize) -> bool {
+        (self.0[i >> 6] >> (i & 63)) & 1 == 1
+    }
+}
+
+/// The two-point problem. Relations `R_j: p Delta_j + q eta_{j+1} = gamma` are built from the
+/// near end, one row at a time, normalised so that `max(|p|, |q|) = 1`, and substituted back
+/// from the far end. All indices here are in the elimination's own orientation.
+fn eliminate_boundary(
+    sys: &ModalSystem,
+    start: f64,
+    end: f64,
+    opts: &SolveOptions,
+    eta: &mut [f64],
+) -> CoreResult<SolveReport> {
+    let n = sys.n_elements();
+    // Damped problems: both homogeneous solutions decay forward in time; eliminate from t2 so
+    // that the substitution runs forward, where errors decay.
+    let from_end = sys.coef.damping > 0.0;
+    let (near, far) = if from_end { (end, start) } else { (start, end) };
+    let row_at = |j: usize| -> Row {
+        if from_end {
+            let r = sys.interior_row(n - j);
+            Row {
+                lower: r.upper,
+                upper: r.lower,
+                gap: -r.gap,
+                sum: r.sum,
+                load: r.load,
+            }
+        } else {
+            sys.interior_row(j)
+        }
+    };
+    let out = |j: usize| if from_end { n - j } else { j };
+
+    if n == 1 {
+        eta[out(0)] = near;
+        eta[out(1)] = far;
+        return Ok(SolveReport {
+            solver: SolverKind::Thomas,
+            from_end,
+            interchanges: 0,
+            min_pivot_ratio: f64::INFINITY,
+            scaled_residual: f64::NAN,
+            condition_estimate: 1.0,
+        });
+    }
+
+    // coef[j]: the non-unit coefficient of R_j; unit_q: whether q (else p) is the unit one.
+    let mut coef = try_zeroed(n)?;
+    let mut gamma = try_zeroed(n)?;
+    let mut unit_q = Bits::new(n)?;
+    let mut swapped = Bits::new(n)?;
+    let pivot = opts.pivoting == Pivoting::Auto;
+
+    // R_0 from the Dirichlet row: Delta_0 - eta_1 = -eta_0.
+    let (mut p, mut q, mut gam) = (1.0f64, Compensated::new(-1.0), Compensated::new(-near));
+    coef[0] = q.hi;
+    gamma[0] = gam.hi;
+    // LU scale of the current relation: the reduced row of Gaussian elimination equals
+    // `scale * R_j`, so its coefficient of the eliminated unknown is `-scale * p`.
+    let mut scale = f64::NAN;
+    let mut interchanges = 0usize;
+    let mut min_ratio = f64::INFINITY;
+    for j in 1..n {
+        let row = row_at(j);
+        let (qv, gv) = (q.value(), gam.value());
+        let gr = row.gap + row.sum;
+        // p row_j + A R_{j-1}, then eta_j = eta_{j+1} - Delta_j:
+        let big_p = row.lower * (p - qv) - p * gr;
+        let big_q = p * row.sum + row.lower * qv;
+        // Partial pivoting between R_{j-1} (coefficient -scale p of eta_{j-1}) and row j (A),
+        // with a threshold: interchange only when the pivot is small against the sub-diagonal.
+        let interchange = if j == 1 {
+            false // eta_0 is known: row 1 has no competitor.
+        } else {
+            let ratio = (scale * p).abs() / row.lower.abs();
+            min_ratio = min_ratio.min(ratio);
+            ratio < PIVOT_THRESHOLD
+        };
+        let mu = big_p.abs().max(big_q.abs());
+        if !(mu > 0.0) || !mu.is_finite() {
+            return Err(CoreError::Singular {
+                row: out(j),
+                message: "the eliminated relation vanished (the two-point problem is singular)"
+                    .into(),
+            });
+        }
+        scale = if interchange && pivot {
+            swapped.set(j - 1);
+            interchanges += 1;
+            scale / row.lower * mu
+        } else {
+            mu / p
+        };
+        if big_p.abs() >= big_q.abs() {
+            if p == 1.0 {
+                // Increment form: q and gamma change by O(h^2) and O(h) per row; computing the
+                // increments directly (the A q terms cancel algebraically) and accumulating them
+                // with compensation keeps the recurrence exact to rounding over 10^8 rows.
+                let aq = row.lower * qv;
+                let dq = (row.sum * (1.0 + qv) + qv * (aq + row.gap)) / big_p;
+                let dg = (row.load + gv * (aq + gr)) / big_p;
+                q.add(dq);
+                gam.add(dg);
+            } else {
+                let big_g = p * row.load + row.lower * gv;
+                q = Compensated::new(big_q / big_p);
+                gam = Compensated::new(big_g / big_p);
+            }
+            p = 1.0;
+            coef[j] = q.hi;
+        } else {
+            let big_g = p * row.load + row.lower * gv;
+            p = big_p / big_q;
+            q = Compensated::new(1.0);
+            gam = Compensated::new(big_g / big_q);
+            coef[j] = p;
+            unit_q.set(j);
+        }
+        if !gam.hi.is_finite() {
+            return Err(CoreError::Overflow {
+                message: "the eliminated right-hand side overflows float64: the two-point problem's solution is too large to represent".into(),
+            });
+        }
+        gamma[j] = gam.hi;
+    }
+
+    // Singularity indicator from the final relation p Delta + q eta_N = gamma: for the
+    // near-pinned homogeneous solution u, p / q = -u_N / Delta(u), so h omega |p / q| is the
+    // relative size of u at the far end (|tan(omega_d T)| for light damping).
+    let h_last = sys.mesh.element_length(if from_end { 1 } else { n });
+    let m = sys.coef.mass;
+    let omega_ref = (sys.coef.stiffness.abs() / m).sqrt()
+        + sys.coef.damping.abs() / m
+        + 1.0 / sys.mesh.horizon();
+    let ratio_pq = if unit_q.get(n - 1) {
+        coef[n - 1].abs()
+    } else {
+        1.0 / coef[n - 1].abs()
+    };
+    let nu = ratio_pq * h_last * omega_ref;
+    let condition_estimate = if nu >= 1.0 { 1.0 } else { 1.0 / nu };
+    if coef[n - 1] == 0.0 && unit_q.get(n - 1) || !condition_estimate.is_finite() {
+        return Err(CoreError::Singular {
+            row: out(n - 1),
+            message: "zero final pivot: the horizon makes the two-point problem singular (omega_d (t2 - t1) a multiple of pi)".into(),
+        });
+    }
+
+    // Back substitution from the far end.
+    let delta_from_relation = |j: usize, eta_next: f64| -> f64 {
+        if unit_q.get(j) {
+            (gamma[j] - eta_next) / coef[j]
+        } else {
+            gamma[j] - coef[j] * eta_next
+        }
+    };
+    eta[out(n)] = far;
+    let mut x = Compensated::new(far);
+    let mut delta = Compensated::new(delta_from_relation(n - 1, far));
+    x.add(-delta.hi);
+    x.lo -= delta.lo;
+    eta[out(n - 1)] = x.hi;
+    for j in (1..n).rev() {
+        // Known: eta_j (x), Delta_j (delta). Wanted: Delta_{j-1}.
+        if pivot && swapped.get(j - 1) {
+            let row = row_at(j);
+            // -A Delta_{j-1} + S Delta_j + r eta_j = f, with S = A - g.
+            delta.add((-row.gap * delta.value() + row.sum * x.value() - row.load) / row.lower);
+        } else {
+            delta = Compensated::new(delta_from_relation(j - 1, x.value()));
+        }
+        x.add(-delta.hi);
+        x.lo -= delta.lo;
+        eta[out(j - 1)] = x.hi;
+    }
+    eta[out(0)] = near;
+
+    Ok(SolveReport {
+        solver: if interchanges > 0 && pivot {
+            SolverKind::Pivoted
+        } else {
+            SolverKind::Thomas
+        },
+        from_end,
+        interchanges: if pivot { interchanges } else { 0 },
+        min_pivot_ratio: min_ratio,
+        scaled_residual: f64::NAN,
+        condition_estimate,
+    })
+}
+
+/// `||b - A x||_inf / (||A||_inf ||x||_inf eps)` of the assembled system (difference form).
+pub fn scaled_residual(sys: &ModalSystem, cond: Conditions, eta: &[f64]) -> f64 {
+    let n = sys.n_elements();
+    let mut res_max = 0.0f64;
+    let mut a_norm = 1.0f64; // the Dirichlet row
+    if let Conditions::Initial { rate, .. } = cond {
+        let (s0, r0, f0) = sys.first_row();
+        let d0 = r0 - s0; // the diagonal m/h + c/2 - kh/3
+        let res = f0 - sys.coef.mass * rate - (s0 * (eta[1] - eta[0]) + r0 * eta[0]);
+        res_max = res_max.max(res.abs());
+        a_norm = a_norm.max(s0.abs() + d0.abs());
+    }
+    for i in 1..n {
+        let row = sys.interior_row(i);
+        let res = row.load
+            - (row.upper * (eta[i + 1] - eta[i]) - row.lower * (eta[i] - eta[i - 1])
+                + row.sum * eta[i]);
+        res_max = res_max.max(res.abs());
+        if i == 1 || matches!(sys.mesh, crate::assembly::Mesh::Nodes(_)) {
+            let diag = row.sum - row.lower - row.upper;
+            a_norm = a_norm.max(row.lower.abs() + diag.abs() + row.upper.abs());
+        }
+    }
+    let x_norm = eta.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
+    if res_max == 0.0 {
+        return 0.0;
+    }
+    res_max / (a_norm * x_norm * f64::EPSILON)
+}
+
+/// Velocity and acceleration from the nodal values.
+pub fn recover_derivatives(
+    sys: &ModalSystem,
+    kind: Derivatives,
+    initial_rate: Option<f64>,
+    eta: &[f64],
+    v: &mut [f64],
+    a: &mut [f64],
+) {
+    let n = sys.n_elements();
+    let h = |e: usize| sys.mesh.element_length(e);
+    match kind {
+        Derivatives::None => {}
+        Derivatives::Forward => {
+            for i in 0..n {
+                v[i] = (eta[i + 1] - eta[i]) / h(i + 1);
+            }
+            v[n] = v[n - 1];
+            for i in 0..n {
+                a[i] = (v[i + 1] - v[i]) / h(i + 1);
+            }
+            // The last two velocities coincide; repeat the last acceleration that has data.
+            a[n] = if n >= 2 { a[n - 2] } else { a[0] };
+            if n >= 2 {
+                a[n - 1] = a[n - 2];
+            }
+        }
+        Derivatives::Central => {
+            let slope = |e: usize| (eta[e] - eta[e - 1]) / h(e);
+            if n == 1 {
+                v[0] = slope(1);
+                v[1] = slope(1);
+            } else {
+                for i in 1..n {
+                    let (hl, hr) = (h(i), h(i + 1));
+                    v[i] = (hr * slope(i) + hl * slope(i + 1)) / (hl + hr);
+                }
+                let (h1, h2) = (h(1), h(2));
+                v[0] = slope(1) - h1 * (slope(2) - slope(1)) / (h1 + h2);
+                let (hm, hn) = (h(n - 1), h(n));
+                v[n] = slope(n) + hn * (slope(n) - slope(n - 1)) / (hm + hn);
+            }
+            if let Some(rate) = initial_rate {
+                v[0] = rate;
+            }
+            let (m, c, k) = (sys.coef.mass, sys.coef.damping, sys.coef.stiffness);
+            for i in 0..=n {
+                let f = sys.load.map_or(0.0, |f| f[i]);
+                a[i] = (f - c * v[i] - k * eta[i]) / m;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::{Mesh, ModalCoefficients};
+
+    fn system(m: f64, c: f64, k: f64, t1: f64, n: usize) -> ModalSystem<'static> {
+        ModalSystem::new(
+            ModalCoefficients {
+                mass: m,
+                damping: c,
+                stiffness: k,
+            },
+            Mesh::Uniform {
+                t0: 0.0,
+                t1,
+                n_elements: n,
+            },
+            None,
+        )
+        .unwrap()
+    }
+
+    /// Exact nodal values of the discrete homogeneous recurrence (uniform mesh), the oracle
+    /// that separates solver error from discretisation error. Real distinct roots only.
+    /// With `lambda = 1 + mu` the characteristic equation `S l^2 + D l + A = 0` becomes
+    /// `S mu^2 + (r - g) mu + r = 0`, whose coefficients carry no cancellation.
+    fn recurrence_oracle(sys: &ModalSystem, start: f64, end: f64) -> Vec<f64> {
+        let row = sys.interior_row(1);
+        let (s, b, c) = (row.upper, row.sum - row.gap, row.sum);
+        let disc = (b * b - 4.0 * s * c).sqrt();
+        // Stable quadratic roots.
+        let qq = -0.5 * (b + b.signum() * disc);
+        let (mu1, mu2) = (qq / s, c / qq);
+        let n = sys.n_elements() as f64;
+        let pow = |mu: f64, i: f64| (i * mu.ln_1p()).exp();
+        let (l1n, l2n) = (pow(mu1, n), pow(mu2, n));
+        let det = l2n - l1n;
+        let a = (start * l2n - end) / det;
+        let bb = (end - start * l1n) / det;
+        (0..=sys.n_elements())
+            .map(|i| a * pow(mu1, i as f64) + bb * pow(mu2, i as f64))
+            .collect()
+    }
+
+    #[test]
+    fn boundary_solve_matches_recurrence_oracle() {
+        let sys = system(1.0, 38.946, 56.0126, 1.0, 200);
+        let out = solve_modal(
+            &sys,
+            Conditions::Boundary {
+                start: 1.0,
+                end: 0.3,
+            },
+            &SolveOptions::default(),
+        )
+        .unwrap();
+        let oracle = recurrence_oracle(&sys, 1.0, 0.3);
+        for (x, y) in out.eta.iter().zip(&oracle) {
+            assert!((x - y).abs() < 1e-13, "{x} vs {y}");
+        }
+        assert!(out.report.from_end);
+        assert!(out.report.scaled_residual < 30.0);
+    }
+
+    #[test]
+    fn initial_value_march_matches_closed_form_to_second_order() {
+        // eta'' + eta = 0, eta(0) = 1, eta'(0) = 0 -> cos t.
+        let mut errs = vec![];
+        for n in [100usize, 200, 400] {
+            let sys = system(1.0, 0.0, 1.0, 3.0, n);
+            let out = solve_modal(
+                &sys,
+                Conditions::Initial {
+                    value: 1.0,
+                    rate: 0.0,
+                },
+                &SolveOptions::default(),
+            )
+            .unwrap();
+            let h = 3.0 / n as f64;
+            let e = out
+                .eta
+                .iter()
+                .enumerate()
+                .map(|(i, x)| (x - (i as f64 * h).cos()).abs())
+                .fold(0.0, f64::max);
+            errs.push(e);
+        }
+        for w in errs.windows(2) {
+            let order = (w[0] / w[1]).log2();
+            assert!((order - 2.0).abs() < 0.1, "order {order}");
+        }
+    }
+
+    #[test]
+    fn undamped_zero_pivot_forces_interchanges() {
+        // Choose k so that the discrete near-pinned solution sin(theta i) vanishes at node 10.
+        let n = 25usize;
+        let h = 1.0 / n as f64;
+        let theta = std::f64::consts::PI / 10.0;
+        let x = (1.0 - theta.cos()) / (theta.cos() / 6.0 + 1.0 / 3.0);
+        let k = x / (h * h);
+        let sys = system(1.0, 0.0, k, 1.0, n);
+        let cond = Conditions::Boundary {
+            start: 1.0,
+            end: 0.5,
+        };
+        let auto = solve_modal(&sys, cond, &SolveOptions::default()).unwrap();
+        assert_eq!(auto.report.solver, SolverKind::Pivoted);
+        assert!(auto.report.interchanges > 0);
+        assert!(
+            auto.report.scaled_residual < 30.0,
+            "{}",
+            auto.report.scaled_residual
+        );
+        // Thomas through the (numerically) zero pivot.
+        let plain = solve_modal(
+            &sys,
+            cond,
+            &SolveOptions {
+                pivoting: Pivoting::Never,
+                ..SolveOptions::default()
+            },
+        );
+        if let Ok(plain) = plain {
+            assert_eq!(plain.report.solver, SolverKind::Thomas);
+            assert!(plain.report.min_pivot_ratio < 1e-6);
+        }
+    }
+
+    #[test]
+    fn singular_horizon_is_an_error_or_flagged() {
+        // Undamped, discrete theta * n = pi exactly up to rounding.
+        let n = 50usize;
+        let h = 1.0 / n as f64;
+        let theta = std::f64::consts::PI / n as f64;
+        let x = (1.0 - theta.cos()) / (theta.cos() / 6.0 + 1.0 / 3.0);
+        let sys = system(1.0, 0.0, x / (h * h), 1.0, n);
+        let res = solve_modal(
+            &sys,
+            Conditions::Boundary {
+                start: 1.0,
+                end: 0.0,
+            },
+            &SolveOptions::default(),
+        );
+        match res {
+            Err(CoreError::Singular { .. }) => {}
+            Ok(out) => assert!(out.report.condition_estimate > 1e12),
+            Err(e) => panic!("unexpected {e}"),
+        }
+    }
+
+    #[test]
+    fn wrong_buffer_lengths_are_errors() {
+        let sys = system(1.0, 0.1, 1.0, 1.0, 10);
+        let mut eta = vec![0.0; 5];
+        let r = solve_modal_into(
+            &sys,
+            Conditions::Boundary {
+                start: 0.0,
+                end: 1.0,
+            },
+            &SolveOptions::default(),
+            &mut eta,
+            None,
+            None,
+        );
+        assert!(matches!(r, Err(CoreError::Shape { .. })));
+        let r = solve_modal(
+            &sys,
+            Conditions::Initial {
+                value: f64::NAN,
+                rate: 0.0,
+            },
+            &SolveOptions::default(),
+        );
+        assert!(matches!(r, Err(CoreError::Value { .. })));
+    }
+
+    #[test]
+    fn one_element_problems() {
+        let sys = system(1.0, 0.5, 2.0, 1.0, 1);
+        let b = solve_modal(
+            &sys,
+            Conditions::Boundary {
+                start: 1.0,
+                end: 2.0,
+            },
+            &SolveOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(b.eta, vec![1.0, 2.0]);
+        let i = solve_modal(
+            &sys,
+            Conditions::Initial {
+                value: 1.0,
+                rate: 0.0,
+            },
+            &SolveOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(i.eta.len(), 2);
+        assert!(i.eta[1].is_finite());
+    }
+}

@@ -1,0 +1,378 @@
+//! Python bindings: the only file that touches pyo3 and numpy. The Python package validates and
+//! normalises arguments first; everything is checked again here, and errors come back as the
+//! exception family of `tractor_fem.errors`.
+
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyUntypedArrayMethods};
+use pyo3::exceptions::{PyMemoryError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::assembly::{element_matrix, Mesh, ModalCoefficients, ModalSystem};
+use crate::batch::{solve_batch, BatchItem, BatchOutput};
+use crate::error::{try_zeroed, CoreError};
+use crate::modal_solver::{
+    solve_modal_into, Conditions, Derivatives, Pivoting, SolveOptions, SolveReport,
+};
+use crate::tridiagonal;
+
+fn errors_class(py: Python<'_>, name: &str) -> PyResult<Py<PyAny>> {
+    Ok(py.import("tractor_fem.errors")?.getattr(name)?.unbind())
+}
+
+impl From<CoreError> for PyErr {
+    fn from(e: CoreError) -> PyErr {
+        let message = e.to_string();
+        match e {
+            CoreError::Shape { .. } | CoreError::Value { .. } => PyValueError::new_err(message),
+            CoreError::Memory { .. } => PyMemoryError::new_err(message),
+            CoreError::Singular { .. } => {
+                Python::attach(|py| match errors_class(py, "SingularSystemError") {
+                    Ok(cls) => PyErr::from_value(
+                        cls.bind(py)
+                            .call1((message,))
+                            .unwrap_or_else(|err| err.into_value(py).into_bound(py).into_any()),
+                    ),
+                    Err(err) => err,
+                })
+            }
+            CoreError::Overflow { .. } => {
+                Python::attach(|py| match errors_class(py, "SolutionOverflowError") {
+                    Ok(cls) => PyErr::from_value(
+                        cls.bind(py)
+                            .call1((message,))
+                            .unwrap_or_else(|err| err.into_value(py).into_bound(py).into_any()),
+                    ),
+                    Err(err) => err,
+                })
+            }
+        }
+    }
+}
+
+fn parse_conditions(kind: &str, a: f64, b: f64) -> PyResult<Conditions> {
+    match kind {
+        "boundary" => Ok(Conditions::Boundary { start: a, end: b }),
+        "initial" => Ok(Conditions::Initial { value: a, rate: b }),
+        _ => Err(PyValueError::new_err(format!(
+            "kind: expected 'boundary' or 'initial', got {kind:?}"
+        ))),
+    }
+}
+
+fn parse_options(pivoting: &str, derivatives: &str, residual: bool) -> PyResult<SolveOptions> {
+    let pivoting = match pivoting {
+        "auto" => Pivoting::Auto,
+        "never" => Pivoting::Never,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "pivoting: expected 'auto' or 'never', got {pivoting:?}"
+            )))
+        }
+    };
+    let derivatives = match derivatives {
+        "none" => Derivatives::None,
+        "forward" => Derivatives::Forward,
+        "central" => Derivatives::Central,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "derivatives: expected 'none', 'forward' or 'central', got {derivatives:?}"
+            )))
+        }
+    };
+    Ok(SolveOptions {
+        pivoting,
+        derivatives,
+        residual,
+    })
+}
+
+fn mesh_from<'a>(
+    t0: f64,
+    t1: f64,
+    n_elements: usize,
+    nodes: Option<&'a [f64]>,
+) -> PyResult<Mesh<'a>> {
+    let mesh = match nodes {
+        Some(t) => Mesh::Nodes(t),
+        None => Mesh::Uniform { t0, t1, n_elements },
+    };
+    mesh.validate()?;
+    Ok(mesh)
+}
+
+fn report_dict<'py>(py: Python<'py>, r: &SolveReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("solver", r.solver.name())?;
+    d.set_item("from_end", r.from_end)?;
+    d.set_item("interchanges", r.interchanges)?;
+    d.set_item("min_pivot_ratio", r.min_pivot_ratio)?;
+    d.set_item("scaled_residual", r.scaled_residual)?;
+    d.set_item("condition_estimate", r.condition_estimate)?;
+    Ok(d)
+}
+
+fn slice<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64]> {
+    a.as_slice()
+        .map_err(|_| PyValueError::new_err(format!("{name}: must be a contiguous float64 array")))
+}
+
+type Triple<'py> = (
+    Bound<'py, PyArray1<f64>>,
+    Option<Bound<'py, PyArray1<f64>>>,
+    Option<Bound<'py, PyArray1<f64>>>,
+);
+
+/// One modal equation; see `tractor_fem.solve_modal` for the meaning of the arguments.
+#[pyfunction]
+#[pyo3(signature = (mass, damping, stiffness, t0, t1, n_elements, nodes, kind, a, b, load, pivoting, derivatives, residual))]
+#[allow(clippy::too_many_arguments)]
+fn solve_modal<'py>(
+    py: Python<'py>,
+    mass: f64,
+    damping: f64,
+    stiffness: f64,
+    t0: f64,
+    t1: f64,
+    n_elements: usize,
+    nodes: Option<PyReadonlyArray1<'py, f64>>,
+    kind: &str,
+    a: f64,
+    b: f64,
+    load: Option<PyReadonlyArray1<'py, f64>>,
+    pivoting: &str,
+    derivatives: &str,
+    residual: bool,
+) -> PyResult<(Triple<'py>, Bound<'py, PyDict>)> {
+    let cond = parse_conditions(kind, a, b)?;
+    let opts = parse_options(pivoting, derivatives, residual)?;
+    let nodes_slice = match &nodes {
+        Some(t) => Some(slice("nodes", t)?),
+        None => None,
+    };
+    let load_slice = match &load {
+        Some(f) => Some(slice("load", f)?),
+        None => None,
+    };
+    let mesh = mesh_from(t0, t1, n_elements, nodes_slice)?;
+    let coef = ModalCoefficients {
+        mass,
+        damping,
+        stiffness,
+    };
+    let sys = ModalSystem::new(coef, mesh, load_slice)?;
+    let n = mesh.n_nodes();
+    let want_derivs = opts.derivatives != Derivatives::None;
+    let (eta, v, acc, report) = py.detach(|| -> Result<_, CoreError> {
+        let mut eta = try_zeroed(n)?;
+        let (mut v, mut acc) = if want_derivs {
+            (Some(try_zeroed(n)?), Some(try_zeroed(n)?))
+        } else {
+            (None, None)
+        };
+        let report = solve_modal_into(
+            &sys,
+            cond,
+            &opts,
+            &mut eta,
+            v.as_deref_mut(),
+            acc.as_deref_mut(),
+        )?;
+        Ok((eta, v, acc, report))
+    })?;
+    let d = report_dict(py, &report)?;
+    Ok((
+        (
+            eta.into_pyarray(py),
+            v.map(|x| x.into_pyarray(py)),
+            acc.map(|x| x.into_pyarray(py)),
+        ),
+        d,
+    ))
+}
+
+/// Many modal equations on one mesh, in parallel. Returns flat arrays (n_systems * n_nodes)
+/// and one report dict or error message per system.
+#[pyfunction]
+#[pyo3(signature = (mass, damping, stiffness, kind, a, b, t0, t1, n_elements, nodes, loads, pivoting, derivatives, residual, threads))]
+#[allow(clippy::too_many_arguments)]
+fn solve_modal_batch<'py>(
+    py: Python<'py>,
+    mass: PyReadonlyArray1<'py, f64>,
+    damping: PyReadonlyArray1<'py, f64>,
+    stiffness: PyReadonlyArray1<'py, f64>,
+    kind: &str,
+    a: PyReadonlyArray1<'py, f64>,
+    b: PyReadonlyArray1<'py, f64>,
+    t0: f64,
+    t1: f64,
+    n_elements: usize,
+    nodes: Option<PyReadonlyArray1<'py, f64>>,
+    loads: Option<PyReadonlyArray1<'py, f64>>,
+    pivoting: &str,
+    derivatives: &str,
+    residual: bool,
+    threads: Option<usize>,
+) -> PyResult<(Triple<'py>, Vec<Py<PyAny>>)> {
+    let opts = parse_options(pivoting, derivatives, residual)?;
+    let (m, c, k, aa, bb) = (
+        slice("mass", &mass)?,
+        slice("damping", &damping)?,
+        slice("stiffness", &stiffness)?,
+        slice("a", &a)?,
+        slice("b", &b)?,
+    );
+    let count = m.len();
+    for (name, len) in [
+        ("damping", c.len()),
+        ("stiffness", k.len()),
+        ("a", aa.len()),
+        ("b", bb.len()),
+    ] {
+        if len != count {
+            return Err(CoreError::Shape {
+                argument: name,
+                expected: count,
+                got: len,
+            }
+            .into());
+        }
+    }
+    if threads == Some(0) {
+        return Err(PyValueError::new_err("threads: must be >= 1"));
+    }
+    let mut items = Vec::with_capacity(count);
+    for i in 0..count {
+        items.push(BatchItem {
+            coef: ModalCoefficients {
+                mass: m[i],
+                damping: c[i],
+                stiffness: k[i],
+            },
+            cond: parse_conditions(kind, aa[i], bb[i])?,
+        });
+    }
+    let nodes_slice = match &nodes {
+        Some(t) => Some(slice("nodes", t)?),
+        None => None,
+    };
+    let loads_slice = match &loads {
+        Some(f) => Some(slice("loads", f)?),
+        None => None,
+    };
+    let mesh = mesh_from(t0, t1, n_elements, nodes_slice)?;
+    let total = count
+        .checked_mul(mesh.n_nodes())
+        .ok_or(CoreError::Memory { bytes: usize::MAX })?;
+    let want_derivs = opts.derivatives != Derivatives::None;
+    let (eta, v, acc, results) = py.detach(|| -> Result<_, CoreError> {
+        let mut eta = try_zeroed(total)?;
+        let (mut v, mut acc) = if want_derivs {
+            (Some(try_zeroed(total)?), Some(try_zeroed(total)?))
+        } else {
+            (None, None)
+        };
+        let results = solve_batch(
+            &items,
+            mesh,
+            loads_slice,
+            &opts,
+            BatchOutput {
+                eta: &mut eta,
+                eta_dot: v.as_deref_mut(),
+                eta_ddot: acc.as_deref_mut(),
+            },
+            threads,
+        )?;
+        Ok((eta, v, acc, results))
+    })?;
+    let mut reports = Vec::with_capacity(results.len());
+    for r in results {
+        reports.push(match r {
+            Ok(rep) => report_dict(py, &rep)?.into_any().unbind(),
+            Err(e) => {
+                let err: PyErr = e.into();
+                err.into_value(py).into_any()
+            }
+        });
+    }
+    Ok((
+        (
+            eta.into_pyarray(py),
+            v.map(|x| x.into_pyarray(py)),
+            acc.map(|x| x.into_pyarray(py)),
+        ),
+        reports,
+    ))
+}
+
+/// A general tridiagonal system; `method` is 'thomas', 'pivoted' or 'auto'.
+#[pyfunction]
+fn solve_tridiagonal<'py>(
+    py: Python<'py>,
+    lower: PyReadonlyArray1<'py, f64>,
+    diag: PyReadonlyArray1<'py, f64>,
+    upper: PyReadonlyArray1<'py, f64>,
+    rhs: PyReadonlyArray1<'py, f64>,
+    method: &str,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, String, f64)> {
+    let (l, d, u, r) = (
+        slice("lower", &lower)?,
+        slice("diag", &diag)?,
+        slice("upper", &upper)?,
+        slice("rhs", &rhs)?,
+    );
+    if diag.len() == 0 {
+        return Err(PyValueError::new_err("diag: must not be empty"));
+    }
+    let method = match method {
+        "auto" => {
+            if l.len() == d.len() && u.len() == d.len() && tridiagonal::thomas_is_safe(l, d, u) {
+                "thomas"
+            } else {
+                "pivoted"
+            }
+        }
+        "thomas" | "pivoted" => method,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "method: expected 'auto', 'thomas' or 'pivoted', got {method:?}"
+            )))
+        }
+    };
+    let (x, res) = py.detach(|| -> Result<_, CoreError> {
+        let x = if method == "thomas" {
+            tridiagonal::solve_thomas(l, d, u, r)?
+        } else {
+            tridiagonal::solve_pivoted(l, d, u, r)?
+        };
+        let res = tridiagonal::scaled_residual(l, d, u, r, &x);
+        Ok((x, res))
+    })?;
+    Ok((x.into_pyarray(py), method.to_string(), res))
+}
+
+/// The element matrix of paper Eq. 8 as a nested list.
+#[pyfunction]
+fn element_matrix_py(mass: f64, damping: f64, stiffness: f64, h: f64) -> [[f64; 2]; 2] {
+    element_matrix(
+        &ModalCoefficients {
+            mass,
+            damping,
+            stiffness,
+        },
+        h,
+    )
+}
+
+/// The numerical core of tractor_fem (private; import from `tractor_fem`).
+#[pymodule]
+mod _core {
+    #[pymodule_export]
+    use super::element_matrix_py as element_matrix;
+    #[pymodule_export]
+    use super::solve_modal;
+    #[pymodule_export]
+    use super::solve_modal_batch;
+    #[pymodule_export]
+    use super::solve_tridiagonal;
+}
