@@ -45,8 +45,8 @@ class ModalSolution:
     """Nodal solution of one modal equation.
 
     ``eta_dot`` and ``eta_ddot`` are ``None`` when ``derivatives="none"``. ``solver`` is
-    ``"thomas"``, ``"pivoted"`` (row interchanges were needed), ``"marching"`` (initial value
-    problem) or ``"lapack_gbsv"`` (NumPy backend). ``scaled_residual`` is
+    ``"thomas"``, ``"pivoted"`` (row interchanges were needed), ``"shooting"`` (segmented
+    marching), ``"marching"`` (initial value problem) or ``"lapack_gbsv"`` (NumPy backend). ``scaled_residual`` is
     ``||b - A x|| / (||A|| ||x|| eps)``; ``condition_estimate`` estimates how much the
     two-point problem amplifies relative errors (NaN for initial value problems).
     """
@@ -202,6 +202,7 @@ def solve_modal(
     nodes: Any = None,
     load: Any = None,
     backend: str = "rust",
+    method: str = "auto",
     pivoting: str = "auto",
     derivatives: str = "central",
     check_residual: bool = True,
@@ -230,9 +231,14 @@ def solve_modal(
         Modal force ``F(t)`` at the nodes (linear between them); zero by default (free vibration).
     backend : {"rust", "numpy"}
         The Rust core, or the NumPy/LAPACK reference (exact only at moderate element counts).
+    method : {"auto", "elimination", "shooting"}
+        Two-point problems: ``"auto"`` marches segment by segment (multiple shooting) for
+        oscillatory modes (``damping^2 < 4 mass omega2``), whose near-pinned solution has zeros
+        that Thomas back substitution cannot pass without losing digits, and eliminates
+        (Thomas / pivoted) the other modes. The result's ``solver`` says what ran.
     pivoting : {"auto", "never"}
-        Row interchanges in the two-point elimination where partial pivoting asks for them, or
-        plain Thomas. The result's ``solver`` says what ran.
+        Row interchanges in the elimination where (threshold) partial pivoting asks for them,
+        or plain Thomas.
     derivatives : {"central", "forward", "none"}
         How ``eta_dot`` and ``eta_ddot`` are recovered (see the module docs for their orders).
     check_residual : bool
@@ -253,6 +259,7 @@ def solve_modal(
     kind, a, b = _conditions(boundary, initial)
     t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes)
     backend = one_of("backend", backend, ("rust", "numpy"))
+    method = one_of("method", method, ("auto", "elimination", "shooting"))
     pivoting = one_of("pivoting", pivoting, ("auto", "never"))
     derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
     load_arr = None if load is None else as_vector("load", load, length=n + 1)
@@ -284,7 +291,7 @@ def solve_modal(
     else:
         try:
             (eta, eta_dot, eta_ddot), report = _core.solve_modal(
-                m, c, k, t1, t2, n, node_arr, kind, a, b, load_arr, pivoting, derivatives, bool(check_residual)
+                m, c, k, t1, t2, n, node_arr, kind, a, b, load_arr, method, pivoting, derivatives, bool(check_residual)
             )
         except SingularSystemError as err:
             raise SingularSystemError(_singular_message(err, m, c, k, t1, t2)) from None
@@ -380,6 +387,7 @@ def solve_modal_batch(
     initial: Any = None,
     nodes: Any = None,
     loads: Any = None,
+    method: str = "auto",
     pivoting: str = "auto",
     derivatives: str = "central",
     check_residual: bool = True,
@@ -413,6 +421,7 @@ def solve_modal_batch(
     a = as_vector(f"{kind}[0]", arr[0].copy())
     b = as_vector(f"{kind}[1]", arr[1].copy())
     t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes)
+    method = one_of("method", method, ("auto", "elimination", "shooting"))
     pivoting = one_of("pivoting", pivoting, ("auto", "never"))
     derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
     if threads is not None:
@@ -432,7 +441,7 @@ def solve_modal_batch(
         if msg:
             warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
     (eta, v, acc), results = _core.solve_modal_batch(
-        m, c, k, kind, a, b, t1, t2, n, node_arr, load_flat, pivoting, derivatives, bool(check_residual), threads
+        m, c, k, kind, a, b, t1, t2, n, node_arr, load_flat, method, pivoting, derivatives, bool(check_residual), threads
     )
     shape = (count, n + 1)
     reports: list[dict[str, Any] | None] = []

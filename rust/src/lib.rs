@@ -9,9 +9,11 @@
 #![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod assembly;
+pub mod banded;
 pub mod batch;
 pub mod error;
 pub mod modal_solver;
+mod shooting;
 pub mod tridiagonal;
 
 #[cfg(feature = "python")]
@@ -20,5 +22,6 @@ mod py;
 pub use assembly::{element_matrix, Mesh, ModalCoefficients, ModalSystem};
 pub use error::{CoreError, CoreResult};
 pub use modal_solver::{
-    solve_modal, Conditions, Derivatives, Pivoting, SolveOptions, SolveReport, SolverKind,
+    solve_modal, BoundaryMethod, Conditions, Derivatives, Pivoting, SolveOptions, SolveReport,
+    SolverKind,
 };

@@ -62,8 +62,33 @@ pub enum Derivatives {
     Central,
 }
 
+/// Algorithm for two-point problems.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BoundaryMethod {
+    /// Segmented marching for oscillatory modes (complex characteristic roots), elimination
+    /// for the others.
+    Auto,
+    /// Tridiagonal elimination (Thomas / pivoted), whatever the mode.
+    Elimination,
+    /// Segmented marching (multiple shooting), whatever the mode.
+    Shooting,
+}
+
+/// Oscillatory modes: `c^2 < 4 m k`.
+fn use_shooting(sys: &ModalSystem, opts: &SolveOptions) -> bool {
+    match opts.method {
+        BoundaryMethod::Elimination => false,
+        BoundaryMethod::Shooting => true,
+        BoundaryMethod::Auto => {
+            let c = sys.coef;
+            c.damping * c.damping < 4.0 * c.mass * c.stiffness
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveOptions {
+    pub method: BoundaryMethod,
     pub pivoting: Pivoting,
     pub derivatives: Derivatives,
     /// Compute the scaled residual (one more O(n) pass).
@@ -73,6 +98,7 @@ pub struct SolveOptions {
 impl Default for SolveOptions {
     fn default() -> Self {
         SolveOptions {
+            method: BoundaryMethod::Auto,
             pivoting: Pivoting::Auto,
             derivatives: Derivatives::Central,
             residual: true,
@@ -89,6 +115,8 @@ pub enum SolverKind {
     Thomas,
     /// Tridiagonal elimination with row interchanges (partial pivoting).
     Pivoted,
+    /// Segmented marching joined by a small banded system (multiple shooting).
+    Shooting,
 }
 
 impl SolverKind {
@@ -97,6 +125,7 @@ impl SolverKind {
             SolverKind::Marching => "marching",
             SolverKind::Thomas => "thomas",
             SolverKind::Pivoted => "pivoted",
+            SolverKind::Shooting => "shooting",
         }
     }
 }
@@ -138,18 +167,18 @@ fn two_sum(a: f64, b: f64) -> (f64, f64) {
 
 /// A value carried as an unevaluated sum `hi + lo` (compensated accumulation).
 #[derive(Clone, Copy, Debug)]
-struct Compensated {
-    hi: f64,
-    lo: f64,
+pub(crate) struct Compensated {
+    pub(crate) hi: f64,
+    pub(crate) lo: f64,
 }
 
 impl Compensated {
     #[inline(always)]
-    fn new(x: f64) -> Self {
+    pub(crate) fn new(x: f64) -> Self {
         Compensated { hi: x, lo: 0.0 }
     }
     #[inline(always)]
-    fn add(&mut self, x: f64) {
+    pub(crate) fn add(&mut self, x: f64) {
         let (s, e) = two_sum(self.hi, x);
         let t = self.lo + e;
         let hi = s + t;
@@ -158,12 +187,12 @@ impl Compensated {
     }
     /// Add another compensated value (its low part joins the running correction).
     #[inline(always)]
-    fn add_compensated(&mut self, x: Compensated) {
+    pub(crate) fn add_compensated(&mut self, x: Compensated) {
         self.add(x.hi);
         self.lo += x.lo;
     }
     #[inline(always)]
-    fn value(&self) -> f64 {
+    pub(crate) fn value(&self) -> f64 {
         self.hi + self.lo
     }
 }
@@ -216,7 +245,13 @@ pub fn solve_modal_into(
     }
     let mut report = match cond {
         Conditions::Initial { value, rate } => march_initial(sys, value, rate, eta)?,
-        Conditions::Boundary { start, end } => eliminate_boundary(sys, start, end, opts, eta)?,
+        Conditions::Boundary { start, end } => {
+            if use_shooting(sys, opts) {
+                crate::shooting::solve_boundary_segmented(sys, start, end, eta)?
+            } else {
+                eliminate_boundary(sys, start, end, opts, eta)?
+            }
+        }
     };
     if let Some(i) = eta.iter().position(|x| !x.is_finite()) {
         return Err(CoreError::Overflow {
@@ -282,6 +317,10 @@ fn march_initial(
         condition_estimate: f64::NAN,
     })
 }
+
+/// Interchange rows only when the pivot is below this fraction of the sub-diagonal
+/// (threshold partial pivoting: growth stays below 1 + 1/threshold per row).
+pub const PIVOT_THRESHOLD: f64 = 0.1;
 
 /// Bit set over relation indices.
 struct Bits(Vec<u64>);
@@ -685,7 +724,11 @@ mod tests {
             start: 1.0,
             end: 0.5,
         };
-        let auto = solve_modal(&sys, cond, &SolveOptions::default()).unwrap();
+        let elim = SolveOptions {
+            method: BoundaryMethod::Elimination,
+            ..SolveOptions::default()
+        };
+        let auto = solve_modal(&sys, cond, &elim).unwrap();
         assert_eq!(auto.report.solver, SolverKind::Pivoted);
         assert!(auto.report.interchanges > 0);
         assert!(
@@ -699,9 +742,14 @@ mod tests {
             cond,
             &SolveOptions {
                 pivoting: Pivoting::Never,
-                ..SolveOptions::default()
+                ..elim
             },
         );
+        let shot = solve_modal(&sys, cond, &SolveOptions::default()).unwrap();
+        assert_eq!(shot.report.solver, SolverKind::Shooting);
+        for (x, y) in shot.eta.iter().zip(&auto.eta) {
+            assert!((x - y).abs() < 1e-12, "{x} vs {y}");
+        }
         if let Ok(plain) = plain {
             assert_eq!(plain.report.solver, SolverKind::Thomas);
             assert!(plain.report.min_pivot_ratio < 1e-6);

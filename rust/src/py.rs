@@ -11,7 +11,7 @@ use crate::assembly::{element_matrix, Mesh, ModalCoefficients, ModalSystem};
 use crate::batch::{solve_batch, BatchItem, BatchOutput};
 use crate::error::{try_zeroed, CoreError};
 use crate::modal_solver::{
-    solve_modal_into, Conditions, Derivatives, Pivoting, SolveOptions, SolveReport,
+    solve_modal_into, BoundaryMethod, Conditions, Derivatives, Pivoting, SolveOptions, SolveReport,
 };
 use crate::tridiagonal;
 
@@ -59,7 +59,22 @@ fn parse_conditions(kind: &str, a: f64, b: f64) -> PyResult<Conditions> {
     }
 }
 
-fn parse_options(pivoting: &str, derivatives: &str, residual: bool) -> PyResult<SolveOptions> {
+fn parse_options(
+    method: &str,
+    pivoting: &str,
+    derivatives: &str,
+    residual: bool,
+) -> PyResult<SolveOptions> {
+    let method = match method {
+        "auto" => BoundaryMethod::Auto,
+        "elimination" => BoundaryMethod::Elimination,
+        "shooting" => BoundaryMethod::Shooting,
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "method: expected 'auto', 'elimination' or 'shooting', got {method:?}"
+            )))
+        }
+    };
     let pivoting = match pivoting {
         "auto" => Pivoting::Auto,
         "never" => Pivoting::Never,
@@ -80,6 +95,7 @@ fn parse_options(pivoting: &str, derivatives: &str, residual: bool) -> PyResult<
         }
     };
     Ok(SolveOptions {
+        method,
         pivoting,
         derivatives,
         residual,
@@ -124,7 +140,7 @@ type Triple<'py> = (
 
 /// One modal equation; see `tractor_fem.solve_modal` for the meaning of the arguments.
 #[pyfunction]
-#[pyo3(signature = (mass, damping, stiffness, t0, t1, n_elements, nodes, kind, a, b, load, pivoting, derivatives, residual))]
+#[pyo3(signature = (mass, damping, stiffness, t0, t1, n_elements, nodes, kind, a, b, load, method, pivoting, derivatives, residual))]
 #[allow(clippy::too_many_arguments)]
 fn solve_modal<'py>(
     py: Python<'py>,
@@ -139,12 +155,13 @@ fn solve_modal<'py>(
     a: f64,
     b: f64,
     load: Option<PyReadonlyArray1<'py, f64>>,
+    method: &str,
     pivoting: &str,
     derivatives: &str,
     residual: bool,
 ) -> PyResult<(Triple<'py>, Bound<'py, PyDict>)> {
     let cond = parse_conditions(kind, a, b)?;
-    let opts = parse_options(pivoting, derivatives, residual)?;
+    let opts = parse_options(method, pivoting, derivatives, residual)?;
     let nodes_slice = match &nodes {
         Some(t) => Some(slice("nodes", t)?),
         None => None,
@@ -193,7 +210,7 @@ fn solve_modal<'py>(
 /// Many modal equations on one mesh, in parallel. Returns flat arrays (n_systems * n_nodes)
 /// and one report dict or error message per system.
 #[pyfunction]
-#[pyo3(signature = (mass, damping, stiffness, kind, a, b, t0, t1, n_elements, nodes, loads, pivoting, derivatives, residual, threads))]
+#[pyo3(signature = (mass, damping, stiffness, kind, a, b, t0, t1, n_elements, nodes, loads, method, pivoting, derivatives, residual, threads))]
 #[allow(clippy::too_many_arguments)]
 fn solve_modal_batch<'py>(
     py: Python<'py>,
@@ -208,12 +225,13 @@ fn solve_modal_batch<'py>(
     n_elements: usize,
     nodes: Option<PyReadonlyArray1<'py, f64>>,
     loads: Option<PyReadonlyArray1<'py, f64>>,
+    method: &str,
     pivoting: &str,
     derivatives: &str,
     residual: bool,
     threads: Option<usize>,
 ) -> PyResult<(Triple<'py>, Vec<Py<PyAny>>)> {
-    let opts = parse_options(pivoting, derivatives, residual)?;
+    let opts = parse_options(method, pivoting, derivatives, residual)?;
     let (m, c, k, aa, bb) = (
         slice("mass", &mass)?,
         slice("damping", &damping)?,
