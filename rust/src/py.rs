@@ -371,6 +371,7 @@ fn solve_tridiagonal<'py>(
 
 /// The element matrix of paper Eq. 8 as a nested list.
 #[pyfunction]
+#[pyo3(name = "element_matrix")]
 fn element_matrix_py(mass: f64, damping: f64, stiffness: f64, h: f64) -> [[f64; 2]; 2] {
     element_matrix(
         &ModalCoefficients {
@@ -386,7 +387,7 @@ fn element_matrix_py(mass: f64, damping: f64, stiffness: f64, h: f64) -> [[f64; 
 #[pymodule]
 mod _core {
     #[pymodule_export]
-    use super::element_matrix_py as element_matrix;
+    use super::element_matrix_py;
     #[pymodule_export]
     use super::solve_modal;
     #[pymodule_export]

@@ -1,0 +1,332 @@
+"""Galerkin time elements (paper section 5) against closed forms, the discrete-recurrence oracle,
+SciPy/LAPACK, and the method's known convergence order."""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import mpmath as mp
+import numpy as np
+import pytest
+import scipy.linalg
+
+import tractor_fem as tf
+
+EPS = np.finfo(float).eps
+
+# (mass, damping, stiffness): the paper's two modes and the other regimes.
+MODES = {
+    "underdamped": (1.0, 1.0061, 7.4789),  # paper mode 1, zeta = 0.18
+    "overdamped": (1.0, 38.946, 56.0126),  # paper mode 2, zeta = 2.6
+    "critical": (2.0, 2.0 * 2.0 * 1.5, 2.0 * 1.5**2),  # zeta = 1 exactly
+    "undamped": (1.0, 0.0, 7.4789),
+}
+
+
+def closed_form(m, c, k, t, *, boundary=None, initial=None):
+    """Exact solution of m eta'' + c eta' + k eta = 0 (two-point or initial value problem)."""
+    t = np.asarray(t, dtype=float)
+    t0 = t[0]
+    s = t - t0
+    a = c / (2 * m)
+    w2 = k / m - a * a
+    if abs(w2) < 1e-14 * (k / m):
+        f1, f2 = np.exp(-a * s), s * np.exp(-a * s)
+        d1 = lambda x: -a * np.exp(-a * x)  # noqa: E731
+        d2 = lambda x: np.exp(-a * x) * (1 - a * x)  # noqa: E731
+    elif w2 > 0:
+        w = math.sqrt(w2)
+        f1, f2 = np.exp(-a * s) * np.cos(w * s), np.exp(-a * s) * np.sin(w * s)
+        d1 = lambda x: np.exp(-a * x) * (-a * np.cos(w * x) - w * np.sin(w * x))  # noqa: E731
+        d2 = lambda x: np.exp(-a * x) * (-a * np.sin(w * x) + w * np.cos(w * x))  # noqa: E731
+    else:
+        r = math.sqrt(-w2)
+        l1, l2 = -a + r, -a - r
+        f1, f2 = np.exp(l1 * s), np.exp(l2 * s)
+        d1 = lambda x: l1 * np.exp(l1 * x)  # noqa: E731
+        d2 = lambda x: l2 * np.exp(l2 * x)  # noqa: E731
+    if initial is not None:
+        x0, v0 = initial
+        # f1(0) = 1, f2(0) = 0 except for the overdamped basis.
+        mat = np.array([[f1[0], f2[0]], [d1(0.0), d2(0.0)]])
+        ca, cb = np.linalg.solve(mat, [x0, v0])
+    else:
+        xa, xb = boundary
+        mat = np.array([[f1[0], f2[0]], [f1[-1], f2[-1]]])
+        ca, cb = np.linalg.solve(mat, [xa, xb])
+    return ca * f1 + cb * f2
+
+
+def observed_order(ns, errors):
+    slope = np.polyfit(np.log(1.0 / np.asarray(ns, float)), np.log(errors), 1)[0]
+    return slope
+
+
+@pytest.mark.parametrize("regime", list(MODES))
+@pytest.mark.parametrize("problem", ["boundary", "initial"])
+@pytest.mark.parametrize("horizon", [5.0, 60.0])
+def test_second_order_convergence_against_closed_form(regime, problem, horizon):
+    m, c, k = MODES[regime]
+    cond = {"boundary": (1.0, 0.25)} if problem == "boundary" else {"initial": (1.0, -0.5)}
+    if problem == "boundary" and regime == "overdamped" and horizon > 10:
+        cond = {"boundary": (1.0, 0.0)}  # eta(t2) != 0 would need exp(1.5 * 60) in the interior
+    ns = [4000, 8000, 16000, 32000]
+    errs = []
+    for n in ns:
+        sol = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, horizon), n_elements=n, derivatives="none", **cond)
+        key = "boundary" if problem == "boundary" else "initial"
+        exact = closed_form(m, c, k, sol.t, **{key: cond[key]})
+        scale = max(1.0, float(np.max(np.abs(exact))))
+        errs.append(float(np.max(np.abs(sol.eta - exact))) / scale)
+        assert sol.scaled_residual < 30
+    order = observed_order(ns, errs)
+    assert abs(order - 2.0) < 0.1, (errs, order)
+
+
+def mp_recurrence(m, c, k, t_end, n, kind, a, b, idx):
+    """The exact nodal values of the discrete equations on a uniform mesh, in 40-digit
+    arithmetic from the same float64 row coefficients (the oracle of the solver alone)."""
+    mp.mp.dps = 40
+    h = t_end / n
+    base = -(m / h + k * h / 6.0)
+    S = mp.mpf(base - 0.5 * c)
+    r = mp.mpf(-k * h)
+    g = mp.mpf(c)
+    disc = mp.sqrt((r - g) ** 2 - 4 * S * r)
+    l1 = 1 + (-(r - g) + disc) / (2 * S)
+    l2 = 1 + (-(r - g) - disc) / (2 * S)
+    if kind == "boundary":
+        det = l2**n - l1**n
+        ca, cb = (a * l2**n - b) / det, (b - a * l1**n) / det
+    else:
+        s0 = mp.mpf(base - 0.5 * c)
+        eta1 = a + (-m * b - mp.mpf(-0.5 * k * h) * a) / s0
+        cb = (eta1 - a * l1) / (l2 - l1)
+        ca = a - cb
+    return np.array([float(mp.re(ca * l1**i + cb * l2**i)) for i in idx])
+
+
+@pytest.mark.parametrize("regime", ["underdamped", "undamped", "overdamped"])
+@pytest.mark.parametrize("kind", ["boundary", "initial"])
+def test_solver_error_is_rounding_level(regime, kind):
+    """Against the exact solution of the *discrete* equations the solver error must be a few
+    hundred ulps even at a million elements: no cancellation floor, no n*eps growth."""
+    m, c, k = MODES[regime]
+    n = 1_000_000
+    a, b = (1.0, 0.7) if kind == "boundary" else (1.0, -0.5)
+    if regime == "overdamped" and kind == "boundary":
+        b = 0.7 * math.exp(-1.5 * 5.0)
+    sol = tf.solve_modal(
+        omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=n, derivatives="none", **{kind: (a, b)}
+    )
+    idx = np.linspace(0, n, 201).astype(int)
+    exact = mp_recurrence(m, c, k, 5.0, n, kind, a, b, idx)
+    err = np.max(np.abs(sol.eta[idx] - exact)) / np.max(np.abs(exact))
+    # A sum of n rounding errors of eps/2 with random signs is ~ sqrt(n) eps; demand 10x below
+    # that (compensated accumulation gives a few eps).
+    assert err < 0.1 * math.sqrt(n) * EPS, err
+
+
+def test_rust_and_numpy_backends_agree():
+    """The NumPy reference forms the diagonal 2m/h - 2kh/3 explicitly; its rounding is
+    ~ eps m / (k h^2) relative, 5e-12 at n = 2000 on 5 s: compare to 1e-10."""
+    for regime in MODES:
+        m, c, k = MODES[regime]
+        for cond in ({"boundary": (1.0, -0.3)}, {"initial": (0.5, 1.0)}):
+            r = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=2000, **cond)
+            p = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=2000, backend="numpy", **cond)
+            scale = np.max(np.abs(p.eta))
+            assert np.max(np.abs(r.eta - p.eta)) <= 1e-10 * scale
+            assert np.max(np.abs(r.eta_dot - p.eta_dot)) <= 1e-8 * np.max(np.abs(p.eta_dot))
+            assert p.solver == "lapack_gbsv" and p.scaled_residual < 30
+
+
+def test_scaled_residual_of_standard_form_below_30():
+    m, c, k = MODES["underdamped"]
+    n = 5000
+    sol = tf.solve_modal(omega2=k, damping=c, t_span=(0.0, 5.0), n_elements=n, boundary=(1.0, 0.2))
+    h = 5.0 / n
+    em = tf.element_matrix(m, c, k, h)
+    diag = np.full(n + 1, em[0, 0] + em[1, 1])
+    lower = np.full(n + 1, em[1, 0])
+    upper = np.full(n + 1, em[0, 1])
+    x = sol.eta
+    ax = diag[1:-1] * x[1:-1] + lower[1:-1] * x[:-2] + upper[1:-1] * x[2:]
+    a_norm = np.abs(diag[1]) + np.abs(lower[1]) + np.abs(upper[1])
+    ratio = np.max(np.abs(ax)) / (a_norm * np.max(np.abs(x)) * EPS)
+    # The discrete equations hold to rounding; ax includes the cancellation of forming diag.
+    assert ratio < 30
+    assert sol.scaled_residual < 30
+
+
+def test_derivative_orders():
+    m, c, k = MODES["underdamped"]
+    ns = [500, 1000, 2000, 4000]
+    errs = {"central": ([], []), "forward": ([], [])}
+    a = c / 2
+    wd = math.sqrt(k - a * a)
+    for n in ns:
+        for kind in errs:
+            s = tf.solve_modal(omega2=k, damping=c, t_span=(0.0, 5.0), n_elements=n, initial=(1.0, 0.0), derivatives=kind)
+            t = s.t
+            x = np.exp(-a * t) * (np.cos(wd * t) + a / wd * np.sin(wd * t))
+            v = -np.exp(-a * t) * (k / wd) * np.sin(wd * t)
+            acc = -(c * v + k * x)
+            errs[kind][0].append(np.max(np.abs(s.eta_dot - v)))
+            errs[kind][1].append(np.max(np.abs(s.eta_ddot - acc)))
+    assert abs(observed_order(ns, errs["central"][0]) - 2) < 0.1
+    assert abs(observed_order(ns, errs["central"][1]) - 2) < 0.1
+    assert abs(observed_order(ns, errs["forward"][0]) - 1) < 0.1
+    assert abs(observed_order(ns, errs["forward"][1]) - 1) < 0.1
+    none = tf.solve_modal(omega2=k, damping=c, t_span=(0.0, 5.0), n_elements=100, initial=(1.0, 0.0), derivatives="none")
+    assert none.eta_dot is None and none.eta_ddot is None
+
+
+def test_forced_response_and_nonuniform_mesh_converge():
+    # eta'' + eta = 1, eta(0) = eta'(0) = 0  ->  1 - cos t, on a graded mesh.
+    errs, ns = [], [400, 800, 1600, 3200]
+    for n in ns:
+        s = np.linspace(0.0, 1.0, n + 1)
+        t = 6.0 * (s + 0.3 * s * (1 - s))
+        sol = tf.solve_modal(omega2=1.0, nodes=t, initial=(0.0, 0.0), load=np.ones(n + 1))
+        errs.append(np.max(np.abs(sol.eta - (1 - np.cos(t)))))
+    assert abs(observed_order(ns, errs) - 2) < 0.1
+    # Two-point with load: eta'' = -2 (omega2 = 0), eta(0) = eta(1) = 0 -> t (1 - t).
+    t = np.sort(np.r_[0.0, np.random.default_rng(1).uniform(0, 1, 50), 1.0])
+    sol = tf.solve_modal(omega2=0.0, nodes=t, boundary=(0.0, 0.0), load=-2.0 * np.ones(t.size))
+    assert np.max(np.abs(sol.eta - t * (1 - t))) < 1e-13  # linear elements are nodally exact here
+
+
+def _zero_pivot_stiffness(n, j):
+    """k such that the discrete near-pinned solution sin(theta i) vanishes at node j."""
+    h = 1.0 / n
+    theta = math.pi / j
+    x = 2 * math.sin(theta / 2) ** 2 / (math.cos(theta) / 6 + 1 / 3)
+    return x / h**2
+
+
+def test_pivoted_path_is_taken_and_accurate():
+    n = 25
+    k = _zero_pivot_stiffness(n, 10)
+    ref = scipy.linalg.solve_banded
+    piv = tf.solve_modal(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.5), method="elimination")
+    assert piv.solver == "pivoted" and piv.interchanges >= 1
+    shot = tf.solve_modal(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.5))
+    assert shot.solver == "shooting"
+    lapack = tf.solve_modal(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.5), backend="numpy")
+    assert ref is not None
+    np.testing.assert_allclose(piv.eta, lapack.eta, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(shot.eta, lapack.eta, rtol=0, atol=1e-12)
+
+
+def test_singular_and_nearly_singular_horizons():
+    n = 50
+    k = _zero_pivot_stiffness(n, n)  # discrete theta * n = pi
+    with pytest.raises(tf.SingularSystemError, match="singular"):
+        tf.solve_modal(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.0))
+    with pytest.raises(np.linalg.LinAlgError):
+        tf.solve_modal(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.0))
+    # Continuous omega T = pi (1 + 1e-9): the discrete problem is a little off, but close.
+    w = math.pi * (1 + 1e-8)
+    with pytest.warns(tf.IllConditionedWarning, match="nearly singular"):
+        s = tf.solve_modal(omega2=w * w, t_span=(0.0, 1.0), n_elements=200_000, boundary=(1.0, 0.0))
+    assert s.condition_estimate > 1e6 and s.warnings
+
+
+def test_coarse_mesh_warns():
+    with pytest.warns(tf.CoarseMeshWarning, match="too coarse"):
+        tf.solve_modal(omega2=56.0126, damping=38.946, t_span=(0.0, 5.0), n_elements=20, initial=(1.0, 0.0))
+
+
+def test_batch_matches_single_and_isolates_failures():
+    n = 40_000
+    k = np.array([7.4789, 56.0126, _zero_pivot_stiffness(n, n) * 1.0, 3.0])
+    # system 2 is made singular on [0, 1]
+    c = np.array([1.0061, 38.946, 0.0, 0.2])
+    bvals = (np.array([1.0, 1.0, 1.0, 0.0]), np.array([0.0, 0.0, 0.0, 1.0]))
+    batch = tf.solve_modal_batch(omega2=k, damping=c, t_span=(0.0, 1.0), n_elements=n, boundary=bvals, threads=2)
+    assert list(batch.ok) == [True, True, False, True]
+    assert isinstance(batch.errors[2], tf.SingularSystemError)
+    assert np.all(np.isnan(batch.eta[2]))
+    for i in (0, 1, 3):
+        single = tf.solve_modal(omega2=k[i], damping=c[i], t_span=(0.0, 1.0), n_elements=n, boundary=(bvals[0][i], bvals[1][i]))
+        np.testing.assert_array_equal(batch.eta[i], single.eta)
+        np.testing.assert_array_equal(batch.eta_dot[i], single.eta_dot)
+    with pytest.raises(tf.SingularSystemError, match="system 2"):
+        batch.raise_first_error()
+
+
+def test_threads_give_identical_results():
+    kw = dict(omega2=7.4789, damping=1.0061, t_span=(0.0, 5.0), n_elements=300_000, boundary=(1.0, 0.0))
+    ref = tf.solve_modal(**kw).eta
+    out = [None] * 4
+
+    def work(i):
+        out[i] = tf.solve_modal(**kw).eta
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    for o in out:
+        np.testing.assert_array_equal(o, ref)
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc, match",
+    [
+        (dict(n_elements=0), ValueError, "n_elements"),
+        (dict(n_elements=-3), ValueError, "n_elements"),
+        (dict(n_elements=10.0), TypeError, "n_elements"),
+        (dict(n_elements=True), TypeError, "n_elements"),
+        (dict(t_span=(1.0, 0.0)), ValueError, "t_span"),
+        (dict(t_span=(0.0, 0.0)), ValueError, "t_span"),
+        (dict(t_span=(0.0, math.inf)), ValueError, "t_span"),
+        (dict(omega2=math.nan), ValueError, "omega2"),
+        (dict(mass=0.0), ValueError, "mass"),
+        (dict(boundary=(1.0, math.nan)), ValueError, "boundary"),
+        (dict(initial=(1.0, 0.0)), ValueError, "exactly one"),
+        (dict(boundary=None), ValueError, "exactly one"),
+        (dict(backend="fortran"), ValueError, "backend"),
+        (dict(derivatives="spline"), ValueError, "derivatives"),
+        (dict(load=[1.0, 2.0]), ValueError, "load"),
+        (dict(load=np.full(11, np.inf)), ValueError, "load"),
+        (dict(n_elements=10**15), MemoryError, "GiB"),
+    ],
+)
+def test_bad_arguments_are_refused(kwargs, exc, match):
+    base = dict(omega2=7.4789, damping=1.0061, t_span=(0.0, 5.0), n_elements=10, boundary=(1.0, 0.0))
+    base.update(kwargs)
+    with pytest.raises(exc, match=match):
+        tf.solve_modal(**base)
+
+
+def test_inputs_are_not_mutated_and_odd_arrays_accepted():
+    t = np.linspace(0.0, 2.0, 41)[::-1][::-1]  # a view
+    t_ro = t.copy()
+    t_ro.setflags(write=False)
+    load = np.asfortranarray(np.ones(41, dtype=np.float32))
+    before = load.copy()
+    s1 = tf.solve_modal(omega2=3.0, nodes=t_ro, initial=(0.0, 1.0), load=load)
+    s2 = tf.solve_modal(omega2=3.0, nodes=list(t), initial=(0.0, 1.0), load=[1] * 41)
+    np.testing.assert_array_equal(s1.eta, s2.eta)
+    np.testing.assert_array_equal(load, before)
+
+
+def test_general_tridiagonal_against_lapack():
+    rng = np.random.default_rng(7)
+    n = 300
+    lo, up = rng.normal(size=n), rng.normal(size=n)
+    d = rng.normal(size=n)  # not diagonally dominant: the pivoted path
+    b = rng.normal(size=n)
+    sol = tf.solve_tridiagonal(lo, d, up, b)
+    ab = np.zeros((3, n))
+    ab[0, 1:], ab[1], ab[2, :-1] = up[:-1], d, lo[1:]
+    ref = scipy.linalg.solve_banded((1, 1), ab, b)
+    assert sol.method == "pivoted"
+    np.testing.assert_allclose(sol.x, ref, rtol=1e-10, atol=1e-12)
+    assert sol.scaled_residual < 30
+    dom = tf.solve_tridiagonal(lo, 4 + np.abs(lo) + np.abs(up), up, b)
+    assert dom.method == "thomas" and dom.scaled_residual < 30
