@@ -8,13 +8,10 @@ The pipeline, one module per step:
 3. ``galerkin``   -- :func:`solve_modal`, :func:`solve_modal_batch` (Rust core),
    ``whole_domain`` -- the paper's polynomial Galerkin (Table 1)
 4. ``response``   -- :func:`free_response` (back to physical coordinates)
-5. outputs: ``stability``, ``plots``, ``cli``
+5. outputs: ``lyapunov`` (:func:`stability`), ``plots``, ``config``, ``cli``
 """
 
 from __future__ import annotations
-
-from importlib import import_module
-from typing import Any
 
 from .errors import (
     CoarseMeshWarning,
@@ -29,50 +26,37 @@ from .errors import (
 from .galerkin import BatchSolution, ModalSolution, element_matrix, solve_modal, solve_modal_batch
 from .linalg import TridiagonalSolution, solve_tridiagonal
 
-__version__ = "0.1.0"
+from .lyapunov import StabilityResult, stability
+from .modal import ModalAnalysis, modal_analysis
+from .model import SuspensionModel
+from .response import FreeResponse, free_response
+from .whole_domain import WholeDomainSolution, solve_whole_domain
 
-# Names provided by later pipeline modules, imported on first use so that `import tractor_fem`
-# stays cheap (matplotlib is only loaded for plots).
-_LAZY = {
-    "SuspensionModel": "model",
-    "ModalAnalysis": "modal",
-    "modal_analysis": "modal",
-    "WholeDomainSolution": "whole_domain",
-    "solve_whole_domain": "whole_domain",
-    "FreeResponse": "response",
-    "free_response": "response",
-    "StabilityResult": "stability",
-    "stability": "stability",
-}
+__version__ = "0.1.0"
 
 __all__ = [
     "BatchSolution",
     "CoarseMeshWarning",
     "ConfigError",
     "DecouplingWarning",
+    "FreeResponse",
     "IllConditionedWarning",
+    "ModalAnalysis",
     "ModalSolution",
     "SingularSystemError",
     "SolutionOverflowError",
+    "StabilityResult",
+    "SuspensionModel",
     "TractorFemError",
     "TractorFemWarning",
     "TridiagonalSolution",
+    "WholeDomainSolution",
     "element_matrix",
+    "free_response",
+    "modal_analysis",
     "solve_modal",
     "solve_modal_batch",
     "solve_tridiagonal",
-    *_LAZY,
+    "solve_whole_domain",
+    "stability",
 ]
-
-
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        module = import_module(f".{_LAZY[name]}", __name__)
-        value = getattr(module, name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'tractor_fem' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))

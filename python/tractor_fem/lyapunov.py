@@ -1,0 +1,246 @@
+"""Output step: stability of ``M x'' + B x' + K x = 0`` (paper section 7).
+
+Two checks, independent of each other:
+
+1. The spectrum of the state matrix ``A = [[0, I], [-M^-1 K, -M^-1 B]]`` (state ``X = (x, x')``)
+   and, when it is exponentially stable, the Lyapunov matrix ``P`` of ``A^T P + P A = -I``.
+2. The paper's energy function with a cross term,
+
+       V = 1/2 x'^T M x' + 1/2 x^T K x + eps x^T M x' = 1/2 X^T P_eps X,
+       P_eps = [[K, eps M], [eps M, M]].
+
+   Along solutions ``M x'' = -B x' - K x``, so
+
+       V' = x'^T M x'' + x^T K x' + eps x'^T M x' + eps x^T M x''
+          = -x'^T B x' + eps x'^T M x' - eps x^T B x' - eps x^T K x
+          = -X^T W(eps) X,     W(eps) = [[eps K, eps B / 2], [eps B / 2, B - eps M]].
+
+   ``V`` is positive definite iff (Schur complement on the M block) ``K - eps^2 M > 0``, i.e.
+   ``eps < w_1`` (the lowest undamped frequency, rad/s). For eps > 0, ``W`` is positive
+   definite iff ``K > 0`` and (Schur complement on the eps K block)
+   ``B - eps (M + B K^-1 B / 4) > 0``, i.e. ``eps < lambda_min(B, M + B K^-1 B / 4)``. Both
+   sets are intervals ``(0, .)``, so the admissible set is the open interval
+   ``(0, eps_max)``, ``eps_max = min(w_1, lambda_min(B, M + B K^-1 B / 4))``; it is empty
+   (``None``) unless K and B are positive definite (undamped, rigid-body and negatively damped
+   models). ``eps_max`` is computed from these closed forms and confirmed by bisection on
+   ``eigvalsh`` of ``P_eps`` and ``W(eps)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from ._validation import as_float
+from .model import SuspensionModel
+
+__all__ = ["StabilityResult", "stability", "energy_matrices"]
+
+#: Real parts within ``RTOL * spectral radius`` of zero count as on the imaginary axis.
+RTOL = 1e-9
+_VERDICTS = ("exponentially stable", "marginally stable", "unstable")
+
+
+@dataclass(frozen=True)
+class StabilityResult:
+    """Stability of a :class:`SuspensionModel`.
+
+    Attributes
+    ----------
+    state_matrix : (2n, 2n) 1/s and 1/s^2 blocks
+        ``A = [[0, I], [-M^-1 K, -M^-1 B]]``.
+    eigenvalues : (2n,) complex, 1/s
+        Eigenvalues of A, sorted by decreasing real part.
+    max_real_part : float, 1/s
+        Largest real part (the slowest decay rate if negative).
+    tolerance : float, 1/s
+        Real parts with ``|Re| <= tolerance`` (``RTOL * spectral radius``) count as zero.
+    verdict : str
+        ``"exponentially stable"`` (all ``Re < -tolerance``), ``"marginally stable"`` (none
+        above, some on the axis, all of those semisimple) or ``"unstable"`` (a real part above
+        the tolerance, or a defective eigenvalue on the axis such as the rigid-body mode of an
+        undamped free-free model, whose position drifts linearly).
+    defective_on_axis : bool
+        An eigenvalue on the imaginary axis has fewer eigenvectors than its multiplicity.
+    lyapunov : (2n, 2n) or None
+        ``P`` with ``A^T P + P A = -I`` (only when exponentially stable).
+    lyapunov_positive_definite : bool or None
+        Whether ``P`` is positive definite (``None`` without P).
+    eps_range : (float, float) or None
+        Open interval ``(0, eps_max)`` (1/s) of cross-term weights for which V and -V' are
+        positive definite; ``None`` when empty.
+    eps : float or None
+        The weight evaluated (the one given, else ``eps_max / 2``; ``None`` when the range is
+        empty and none was given).
+    energy_positive_definite, energy_decay_ok : bool
+        ``P_eps > 0`` (V positive definite) and ``W(eps) > 0`` (V' negative definite) at ``eps``.
+    energy_min_eigenvalue, decay_min_eigenvalue : float
+        Smallest eigenvalues of ``P_eps`` and ``W(eps)`` at ``eps`` (nan without eps).
+    """
+
+    state_matrix: np.ndarray
+    eigenvalues: np.ndarray
+    max_real_part: float
+    tolerance: float
+    verdict: str
+    defective_on_axis: bool
+    lyapunov: np.ndarray | None
+    lyapunov_positive_definite: bool | None
+    eps_range: tuple[float, float] | None
+    eps: float | None
+    energy_positive_definite: bool
+    energy_decay_ok: bool
+    energy_min_eigenvalue: float
+    decay_min_eigenvalue: float
+
+    @property
+    def is_exponentially_stable(self) -> bool:
+        return self.verdict == "exponentially stable"
+
+
+def energy_matrices(model: SuspensionModel, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(P_eps, W(eps))`` with ``V = 1/2 X^T P_eps X`` and ``V' = -X^T W(eps) X`` (module
+    docstring); ``eps`` in 1/s."""
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    e = as_float("eps", eps)
+    m, b, k = model.mass, model.damping, model.stiffness
+    p = np.block([[k, e * m], [e * m, m]])
+    w = np.block([[e * k, 0.5 * e * b], [0.5 * e * b, b - e * m]])
+    return p, w
+
+
+def _state_matrix(model: SuspensionModel) -> np.ndarray:
+    n = model.n_dof
+    minv_k = np.linalg.solve(model.mass, model.stiffness)
+    minv_b = np.linalg.solve(model.mass, model.damping)
+    return np.block([[np.zeros((n, n)), np.eye(n)], [-minv_k, -minv_b]])
+
+
+def _defective_on_axis(a: np.ndarray, lam: np.ndarray, tol: float) -> bool:
+    """Whether some cluster of eigenvalues on the imaginary axis lacks eigenvectors."""
+    on_axis = lam[np.abs(lam.real) <= tol]
+    if on_axis.size < 2:
+        return False
+    scale = max(float(np.linalg.norm(a, 2)), np.finfo(float).tiny)
+    cluster_tol = 1e-6 * scale  # a Jordan pair splits by ~ sqrt(eps) ||A||
+    rank_tol = 1e-9 * scale
+    remaining = list(on_axis)
+    n2 = a.shape[0]
+    while remaining:
+        z = remaining.pop(0)
+        group = [z] + [w for w in remaining if abs(w - z) <= cluster_tol]
+        remaining = [w for w in remaining if abs(w - z) > cluster_tol]
+        if len(group) < 2:
+            continue
+        centre = complex(np.mean(group))
+        sv = np.linalg.svd(a - centre * np.eye(n2), compute_uv=False)
+        geometric = int(np.sum(sv <= rank_tol))
+        if geometric < len(group):
+            return True
+    return False
+
+
+def _eps_max(model: SuspensionModel) -> float | None:
+    m, b, k = model.mass, model.damping, model.stiffness
+    lam_k = scipy.linalg.eigh(k, m, eigvals_only=True)
+    w1 = float(np.sqrt(lam_k[0])) if lam_k[0] > 0 else 0.0
+    try:
+        np.linalg.cholesky(k)
+    except np.linalg.LinAlgError:
+        return None
+    c = m + 0.25 * b @ np.linalg.solve(k, b)
+    c = 0.5 * (c + c.T)
+    lam_w = float(scipy.linalg.eigh(b, c, eigvals_only=True)[0])
+    eps_max = min(w1, lam_w)
+    if not eps_max > 0.0:
+        return None
+    return _bisect_eps_max(model, eps_max)
+
+
+def _both_pd(model: SuspensionModel, eps: float) -> bool:
+    p, w = energy_matrices(model, eps)
+    return bool(np.linalg.eigvalsh(p)[0] > 0.0 and np.linalg.eigvalsh(w)[0] > 0.0)
+
+
+def _bisect_eps_max(model: SuspensionModel, guess: float) -> float | None:
+    """Refine the closed-form ``eps_max`` against ``eigvalsh`` (a bracket around the guess)."""
+    lo, hi = 0.5 * guess, 2.0 * guess
+    while not _both_pd(model, lo):
+        lo *= 0.5
+        if lo < 1e-12 * guess:
+            return None
+    while _both_pd(model, hi):  # not expected: the closed form is an upper bound
+        hi *= 2.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if _both_pd(model, mid):
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-13 * hi:
+            break
+    return lo
+
+
+def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityResult:
+    """Stability of ``model`` from the spectrum of the state matrix, the Lyapunov equation and
+    the paper's energy function with cross term weight ``eps`` (1/s; default ``eps_max / 2``).
+    See the module docstring for ``W(eps)``.
+    """
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    if eps is not None:
+        eps = as_float("eps", eps, positive=True)
+    a = _state_matrix(model)
+    lam = np.linalg.eigvals(a)
+    lam = lam[np.argsort(-lam.real, kind="stable")]
+    rho = float(np.max(np.abs(lam)))
+    tol = RTOL * max(rho, np.finfo(float).tiny)
+    max_re = float(lam.real[0])
+    defective = _defective_on_axis(a, lam, tol)
+    if max_re > tol or defective:
+        verdict = "unstable"
+    elif max_re < -tol:
+        verdict = "exponentially stable"
+    else:
+        verdict = "marginally stable"
+
+    p_lyap = None
+    p_pd = None
+    if verdict == "exponentially stable":
+        p_lyap = scipy.linalg.solve_continuous_lyapunov(a.T, -np.eye(a.shape[0]))
+        p_lyap = 0.5 * (p_lyap + p_lyap.T)
+        p_pd = bool(np.linalg.eigvalsh(p_lyap)[0] > 0.0)
+        p_lyap.setflags(write=False)
+
+    eps_max = _eps_max(model)
+    eps_range = None if eps_max is None else (0.0, eps_max)
+    if eps is None and eps_max is not None:
+        eps = 0.5 * eps_max
+    if eps is not None:
+        p_e, w_e = energy_matrices(model, eps)
+        e_min = float(np.linalg.eigvalsh(p_e)[0])
+        d_min = float(np.linalg.eigvalsh(w_e)[0])
+    else:
+        e_min = d_min = float("nan")
+    a.setflags(write=False)
+    lam.setflags(write=False)
+    return StabilityResult(
+        state_matrix=a,
+        eigenvalues=lam,
+        max_real_part=max_re,
+        tolerance=tol,
+        verdict=verdict,
+        defective_on_axis=defective,
+        lyapunov=p_lyap,
+        lyapunov_positive_definite=p_pd,
+        eps_range=eps_range,
+        eps=eps,
+        energy_positive_definite=bool(e_min > 0.0),
+        energy_decay_ok=bool(d_min > 0.0),
+        energy_min_eigenvalue=e_min,
+        decay_min_eigenvalue=d_min,
+    )

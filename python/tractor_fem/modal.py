@@ -1,0 +1,313 @@
+"""Step 2 of the pipeline: modal analysis (paper section 2, Table 3).
+
+The undamped generalized eigenproblem ``K X = w^2 M X`` is solved with
+:func:`scipy.linalg.eigh`; the damping is then projected on the mass-normalized modes and
+decoupled (``"rayleigh"``, the paper's quotient, or ``"diagonal"``, the diagonal of
+``B_n = Phi^T B Phi``). Neither decoupling is exact for non-proportional damping; the dropped
+coupling is measured by :attr:`ModalAnalysis.coupling_ratio` and
+:attr:`ModalAnalysis.commutation_residual` (zero exactly when B M^-1 K = K M^-1 B, the
+Caughey-O'Kelly condition for classical damping).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from ._validation import one_of
+from .model import SuspensionModel
+
+__all__ = ["ModalAnalysis", "modal_analysis", "table3", "PAPER_TABLE3"]
+
+_DECOUPLINGS = ("rayleigh", "diagonal")
+
+#: A first entry below this fraction of the largest entry counts as zero when scaling X.
+_ZERO_ENTRY_RTOL = 1e-8
+
+#: Table 3 of the paper (section 3 of the spec), used only as the reference column.
+PAPER_TABLE3: dict[str, float] = {
+    "w1": 2.7340,
+    "w2": 7.4840,
+    "X1[0]": 1.0,
+    "X1[1]": 1.2890,
+    "X2[0]": 1.0,
+    "X2[1]": -1.4645,
+    "phi1[0]": 0.7753,
+    "phi1[1]": 1.0,
+    "phi2[0]": 1.0,
+    "phi2[1]": -1.4645,
+    "M1": 480.46,
+    "M2": 907.54,
+    "K1": 3593.4,
+    "K2": 50834.0,
+    "phihat1[0]": 0.0354,
+    "phihat1[1]": 0.0456,
+    "phihat2[0]": 0.0332,
+    "phihat2[1]": -0.0486,
+    "Bn[0,0]": 0.0034,
+    "Bn[0,1]": -0.0156,
+    "Bn[1,0]": -0.0156,
+    "Bn[1,1]": 0.1349,
+    "w1^2": 7.4789,
+    "w2^2": 56.0126,
+    "B1": 1.0061,
+    "B2": 38.9460,
+    "zeta1": 0.1839,
+    "zeta2": 2.6019,
+}
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class ModalAnalysis:
+    """Modes of a :class:`SuspensionModel`, in ascending frequency (index i = mode i+1).
+
+    Attributes
+    ----------
+    omega : (n,) rad/s
+        Undamped natural frequencies ``w_i`` (the paper's Table 3 column "Hz" holds these).
+        Rigid-body modes give exactly 0.0. A genuinely negative ``omega2`` (indefinite K,
+        ``allow_indefinite=True``) gives ``omega = nan``.
+    omega2 : (n,) rad^2/s^2
+        ``w_i^2`` (eigenvalues of ``K X = w^2 M X``; round-off-sized values set to 0.0).
+    X : (n, n)
+        Amplitude vectors (columns are modes), first entry 1 (or, where the first entry is zero,
+        the largest-magnitude entry 1).
+    phi : (n, n)
+        Normal modes ``X_i / max(X_i)`` with the algebraic maximum, as in the paper (mode 2
+        stays ``[1, -1.4645]``); the maximum is >= 1, so the scaling is deterministic.
+    modal_mass, modal_stiffness : (n,) kg, N/m
+        ``M_i = phi_i^T M phi_i`` and ``K_i = phi_i^T K phi_i``.
+    phi_hat : (n, n) kg^-1/2
+        Mass-normalized modes ``phi_i / sqrt(M_i)`` (columns), ``phi_hat^T M phi_hat = I``.
+    generalized_damping : (n, n) 1/s
+        ``B_n = phi_hat^T B phi_hat`` (full: not diagonal for non-proportional damping).
+    modal_damping : (n,) 1/s
+        Decoupled ``B_i`` of ``eta_i'' + B_i eta_i' + w_i^2 eta_i = 0``: ``"rayleigh"`` is
+        ``phi_hat_i^T B phi_hat_i / (phi_hat_i^T phi_hat_i)`` (the paper), ``"diagonal"`` is
+        ``(B_n)_ii``.
+    zeta : (n,) dimensionless
+        ``B_i / (2 w_i)`` with IEEE division: for a rigid mode (w_i = 0) it is ``inf`` when
+        ``B_i > 0`` and ``nan`` when ``B_i = 0`` (no critical damping exists).
+    coupling_ratio : float
+        ``max |offdiag(B_n)| / max |diag(B_n)|``; 0 for B = 0 (and for one degree of freedom).
+    commutation_residual : float
+        ``||B M^-1 K - K M^-1 B||_F / (||B M^-1 K||_F + tiny)``; 0 for proportional damping.
+    """
+
+    model: SuspensionModel
+    decoupling: str
+    omega: np.ndarray
+    omega2: np.ndarray
+    X: np.ndarray
+    phi: np.ndarray
+    modal_mass: np.ndarray
+    modal_stiffness: np.ndarray
+    phi_hat: np.ndarray
+    generalized_damping: np.ndarray
+    modal_damping: np.ndarray
+    zeta: np.ndarray
+    coupling_ratio: float
+    commutation_residual: float
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.omega.size)
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        """Natural frequencies ``w_i / (2 pi)`` in Hz."""
+        return self.omega / (2.0 * np.pi)
+
+    @property
+    def rayleigh_damping(self) -> np.ndarray:
+        """The paper's ``B_i = phi_hat_i^T B phi_hat_i / (phi_hat_i^T phi_hat_i)`` (1/s)."""
+        return _rayleigh(self.phi_hat, self.model.damping)
+
+    @property
+    def diagonal_damping(self) -> np.ndarray:
+        """``diag(B_n)`` (1/s)."""
+        return np.diag(self.generalized_damping).copy()
+
+    def to_modal(self, x: Any) -> np.ndarray:
+        """Modal coordinates ``eta = Phi^T M x`` of a displacement (m): a vector of length n_dof or
+        an array of shape ``(n_t, n_dof)`` (one state a row); the result has the same layout."""
+        arr = self._coords("x", x)
+        if arr.ndim == 1:
+            return self.phi_hat.T @ (self.model.mass @ arr)
+        return arr @ self.model.mass @ self.phi_hat
+
+    def to_physical(self, eta: Any) -> np.ndarray:
+        """Physical coordinates ``x = Phi eta`` (superposition of the modes): a vector of length
+        n_modes or an array of shape ``(n_t, n_modes)``."""
+        arr = self._coords("eta", eta)
+        if arr.ndim == 1:
+            return self.phi_hat @ arr
+        return arr @ self.phi_hat.T
+
+    def table3(self) -> list[tuple[str, float, float, str]]:
+        """See :func:`table3`."""
+        return table3(self)
+
+    def _coords(self, name: str, value: Any) -> np.ndarray:
+        if isinstance(value, (str, bytes)):
+            raise TypeError(f"{name}: expected an array of numbers, got {type(value).__name__}")
+        arr = np.asarray(value)
+        if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+            raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
+        arr = np.asarray(arr, dtype=np.float64)
+        n = self.n_modes
+        if arr.ndim not in (1, 2) or arr.shape[-1] != n:
+            raise ValueError(f"{name}: expected shape ({n},) or (n_t, {n}), got {arr.shape}")
+        return arr
+
+
+def _rayleigh(phi_hat: np.ndarray, b: np.ndarray) -> np.ndarray:
+    num = np.einsum("ji,jk,ki->i", phi_hat, b, phi_hat)
+    den = np.einsum("ji,ji->i", phi_hat, phi_hat)
+    return num / den
+
+
+def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> ModalAnalysis:
+    """Modal analysis of ``model`` (paper section 2).
+
+    Parameters
+    ----------
+    model : SuspensionModel
+    decoupling : {"rayleigh", "diagonal"}
+        How the modal damping ``B_i`` is taken from the (non-diagonal) ``B_n``.
+
+    Returns
+    -------
+    ModalAnalysis
+    """
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    decoupling = one_of("decoupling", decoupling, _DECOUPLINGS)
+    m, b, k = model.mass, model.damping, model.stiffness
+    n = model.n_dof
+
+    lam, vec = scipy.linalg.eigh(k, m)  # ascending; vec^T M vec = I
+    # Round-off-sized eigenvalues are rigid-body modes: exactly zero, never NaN.
+    scale_k = np.linalg.norm(k, 2)
+    m_min = float(np.linalg.eigvalsh(m)[0])
+    tol = 64.0 * n * np.finfo(float).eps * scale_k / m_min
+    lam = np.where(np.abs(lam) <= tol, 0.0, lam)
+    omega2 = lam
+    omega = np.full(n, np.nan)
+    nonneg = omega2 >= 0.0
+    omega[nonneg] = np.sqrt(omega2[nonneg])
+
+    # Amplitude vectors: first entry 1 (largest-magnitude entry where the first is ~0).
+    X = np.empty_like(vec)
+    for i in range(n):
+        v = vec[:, i]
+        big = float(np.max(np.abs(v)))
+        pivot = v[0] if abs(v[0]) > _ZERO_ENTRY_RTOL * big else v[int(np.argmax(np.abs(v)))]
+        X[:, i] = v / pivot
+    # Normal modes: divide by the algebraic maximum (>= 1 because some entry equals 1).
+    phi = X / np.max(X, axis=0)
+
+    modal_mass = np.einsum("ji,jk,ki->i", phi, m, phi)
+    modal_stiffness = np.einsum("ji,jk,ki->i", phi, k, phi)
+    phi_hat = phi / np.sqrt(modal_mass)
+    b_n = phi_hat.T @ b @ phi_hat
+    b_n = 0.5 * (b_n + b_n.T)
+
+    if decoupling == "rayleigh":
+        modal_damping = _rayleigh(phi_hat, b)
+    else:
+        modal_damping = np.diag(b_n).copy()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = modal_damping / (2.0 * omega)
+
+    diag_max = float(np.max(np.abs(np.diag(b_n))))
+    off = b_n - np.diag(np.diag(b_n))
+    off_max = float(np.max(np.abs(off))) if n > 1 else 0.0
+    if off_max == 0.0:
+        coupling = 0.0
+    elif diag_max == 0.0:
+        coupling = float("inf")
+    else:
+        coupling = off_max / diag_max
+
+    minv_k = np.linalg.solve(m, k)
+    minv_b = np.linalg.solve(m, b)
+    bmk = b @ minv_k
+    commutation = float(
+        np.linalg.norm(bmk - k @ minv_b, "fro") / (np.linalg.norm(bmk, "fro") + np.finfo(float).tiny)
+    )
+
+    return ModalAnalysis(
+        model=model,
+        decoupling=decoupling,
+        omega=_readonly(omega),
+        omega2=_readonly(omega2),
+        X=_readonly(X),
+        phi=_readonly(phi),
+        modal_mass=_readonly(modal_mass),
+        modal_stiffness=_readonly(modal_stiffness),
+        phi_hat=_readonly(phi_hat),
+        generalized_damping=_readonly(b_n),
+        modal_damping=_readonly(modal_damping),
+        zeta=_readonly(zeta),
+        coupling_ratio=coupling,
+        commutation_residual=commutation,
+    )
+
+
+def table3(analysis: ModalAnalysis) -> list[tuple[str, float, float, str]]:
+    """The quantities of the paper's Table 3 for a two-degree-of-freedom analysis, as rows
+    ``(name, our_value, paper_value, unit)``.
+
+    Our values are computed from ``analysis``; only the third column is the paper's (hard-coded
+    in :data:`PAPER_TABLE3`). ``w1, w2`` are in rad/s (the paper labels them Hz). ``B1, B2`` and
+    ``zeta1, zeta2`` are always the paper's Rayleigh quotients, whatever ``analysis.decoupling``.
+    """
+    if not isinstance(analysis, ModalAnalysis):
+        raise TypeError(f"analysis: expected a ModalAnalysis, got {type(analysis).__name__}")
+    if analysis.n_modes != 2:
+        raise ValueError(f"analysis: Table 3 is for a 2-DOF model, got {analysis.n_modes} modes")
+    a = analysis
+    b_r = a.rayleigh_damping
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta_r = b_r / (2.0 * a.omega)
+    ours: list[tuple[str, float, str]] = [
+        ("w1", a.omega[0], "rad/s"),
+        ("w2", a.omega[1], "rad/s"),
+        ("X1[0]", a.X[0, 0], "-"),
+        ("X1[1]", a.X[1, 0], "-"),
+        ("X2[0]", a.X[0, 1], "-"),
+        ("X2[1]", a.X[1, 1], "-"),
+        ("phi1[0]", a.phi[0, 0], "-"),
+        ("phi1[1]", a.phi[1, 0], "-"),
+        ("phi2[0]", a.phi[0, 1], "-"),
+        ("phi2[1]", a.phi[1, 1], "-"),
+        ("M1", a.modal_mass[0], "kg"),
+        ("M2", a.modal_mass[1], "kg"),
+        ("K1", a.modal_stiffness[0], "N/m"),
+        ("K2", a.modal_stiffness[1], "N/m"),
+        ("phihat1[0]", a.phi_hat[0, 0], "kg^-1/2"),
+        ("phihat1[1]", a.phi_hat[1, 0], "kg^-1/2"),
+        ("phihat2[0]", a.phi_hat[0, 1], "kg^-1/2"),
+        ("phihat2[1]", a.phi_hat[1, 1], "kg^-1/2"),
+        ("Bn[0,0]", a.generalized_damping[0, 0], "1/s"),
+        ("Bn[0,1]", a.generalized_damping[0, 1], "1/s"),
+        ("Bn[1,0]", a.generalized_damping[1, 0], "1/s"),
+        ("Bn[1,1]", a.generalized_damping[1, 1], "1/s"),
+        ("w1^2", a.omega2[0], "rad^2/s^2"),
+        ("w2^2", a.omega2[1], "rad^2/s^2"),
+        ("B1", b_r[0], "1/s"),
+        ("B2", b_r[1], "1/s"),
+        ("zeta1", zeta_r[0], "-"),
+        ("zeta2", zeta_r[1], "-"),
+    ]
+    return [(name, float(value), PAPER_TABLE3[name], unit) for name, value, unit in ours]

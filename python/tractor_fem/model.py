@@ -1,0 +1,156 @@
+"""Step 1 of the pipeline: the linear suspension model ``M x'' + B x' + K x = 0`` (paper
+section 1, Eq. 1-3).
+
+Units: masses in kg, damping in N s/m, stiffness in N/m, displacements in m, time in s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._validation import as_float
+
+__all__ = ["SuspensionModel"]
+
+#: Relative tolerance (of the matrix norm) for symmetry and semi-definiteness checks.
+SYMMETRY_RTOL = 1e-12
+DEFINITENESS_RTOL = 1e-12
+
+
+def _as_square(name: str, value: Any) -> np.ndarray:
+    """A read-only float64 C-contiguous copy of a square, finite, real matrix."""
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"{name}: expected a square matrix of numbers, got {type(value).__name__}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nested lists
+        raise ValueError(f"{name}: expected a square matrix, got {value!r} ({exc})") from None
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
+        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
+    if np.iscomplexobj(arr):
+        raise TypeError(f"{name}: expected real numbers, got complex")
+    if arr.ndim == 0:
+        arr = arr.reshape(1, 1)  # a scalar is the 1x1 matrix of a one-degree-of-freedom model
+    if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] == 0:
+        raise ValueError(f"{name}: expected a non-empty square matrix, got shape {arr.shape}")
+    arr = np.array(arr, dtype=np.float64, order="C", copy=True)
+    if not np.all(np.isfinite(arr)):
+        i, j = (int(k) for k in np.argwhere(~np.isfinite(arr))[0])
+        raise ValueError(f"{name}: entry ({i}, {j}) is not finite ({arr[i, j]})")
+    scale = np.linalg.norm(arr, ord="fro")
+    asym = np.linalg.norm(arr - arr.T, ord="fro")
+    if asym > SYMMETRY_RTOL * scale:
+        raise ValueError(f"{name}: must be symmetric (||A - A^T||_F / ||A||_F = {asym / scale:.3g})")
+    arr = 0.5 * (arr + arr.T)  # exactly symmetric from here on
+    arr.setflags(write=False)
+    return arr
+
+
+def _check_psd(name: str, a: np.ndarray) -> None:
+    scale = np.linalg.norm(a, ord="fro")
+    if scale == 0.0:
+        return
+    lam_min = float(np.linalg.eigvalsh(a)[0])
+    if lam_min < -DEFINITENESS_RTOL * scale:
+        raise ValueError(
+            f"{name}: must be positive semi-definite (smallest eigenvalue {lam_min:.6g}); "
+            "pass allow_indefinite=True for unstable or negative-damping studies"
+        )
+
+
+@dataclass(frozen=True)
+class SuspensionModel:
+    """The matrices of ``M x'' + B x' + K x = 0``.
+
+    Parameters
+    ----------
+    mass : (n, n) array_like
+        Mass matrix M in kg; symmetric positive definite.
+    damping : (n, n) array_like
+        Damping matrix B in N s/m; symmetric positive semi-definite.
+    stiffness : (n, n) array_like
+        Stiffness matrix K in N/m; symmetric positive semi-definite (singular for free-free
+        models with rigid-body modes).
+    allow_indefinite : bool, keyword-only
+        Skip the semi-definiteness checks of ``damping`` and ``stiffness`` (negative damping,
+        unstable studies). M must always be positive definite.
+
+    The arrays are stored as read-only float64 copies (exactly symmetrized); the inputs are never
+    modified. Symmetry is checked to ``1e-12`` of the Frobenius norm, semi-definiteness as
+    ``eigvalsh >= -1e-12 ||A||_F``.
+    """
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    allow_indefinite: bool = field(default=False, kw_only=True)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.allow_indefinite, (bool, np.bool_)):
+            raise TypeError(f"allow_indefinite: expected a bool, got {type(self.allow_indefinite).__name__}")
+        m = _as_square("mass", self.mass)
+        b = _as_square("damping", self.damping)
+        k = _as_square("stiffness", self.stiffness)
+        n = m.shape[0]
+        for name, a in (("damping", b), ("stiffness", k)):
+            if a.shape != (n, n):
+                raise ValueError(f"{name}: expected shape {(n, n)} like mass, got {a.shape}")
+        try:
+            np.linalg.cholesky(m)
+        except np.linalg.LinAlgError:
+            lam = float(np.linalg.eigvalsh(m)[0])
+            raise ValueError(f"mass: must be positive definite (smallest eigenvalue {lam:.6g})") from None
+        if not self.allow_indefinite:
+            _check_psd("damping", b)
+            _check_psd("stiffness", k)
+        object.__setattr__(self, "mass", m)
+        object.__setattr__(self, "damping", b)
+        object.__setattr__(self, "stiffness", k)
+        object.__setattr__(self, "allow_indefinite", bool(self.allow_indefinite))
+
+    @property
+    def n_dof(self) -> int:
+        """Number of degrees of freedom n."""
+        return int(self.mass.shape[0])
+
+    @classmethod
+    def two_dof(cls, *, m1: float, m2: float, k1: float, k2: float, b1: float, b2: float) -> "SuspensionModel":
+        """The two-degree-of-freedom tractor model of paper section 1.
+
+        ``m1`` (kg) and ``m2`` (kg) are the two masses; ``k1`` (N/m) and ``b1`` (N s/m) join them;
+        ``k2`` and ``b2`` tie coordinate 1 to the ground (the layout that reproduces Table 3)::
+
+            M = diag(m1, m2)   B = [[b1+b2, -b1], [-b1, b1]]   K = [[k1+k2, -k1], [-k1, k1]]
+        """
+        m1 = as_float("m1", m1, positive=True)
+        m2 = as_float("m2", m2, positive=True)
+        k1 = as_float("k1", k1, nonnegative=True)
+        k2 = as_float("k2", k2, nonnegative=True)
+        b1 = as_float("b1", b1, nonnegative=True)
+        b2 = as_float("b2", b2, nonnegative=True)
+        return cls(
+            np.diag([m1, m2]),
+            np.array([[b1 + b2, -b1], [-b1, b1]]),
+            np.array([[k1 + k2, -k1], [-k1, k1]]),
+        )
+
+    @classmethod
+    def paper(cls) -> "SuspensionModel":
+        """The paper's tractor: m1 = 425 kg, m2 = 225 kg, k1 = 7500 N/m, k2 = 5350 N/m,
+        b1 = 20 N s/m, b2 = 1 N s/m.
+
+        The paper prints no parameters; these (a rounded least-squares fit of Table 3) reproduce
+        every entry of Table 3 within 1.6 %.
+        """
+        return cls.two_dof(m1=425.0, m2=225.0, k1=7500.0, k2=5350.0, b1=20.0, b2=1.0)
+
+    def with_damping(self, damping: Any) -> "SuspensionModel":
+        """A copy with the damping matrix (N s/m) replaced; M and K are shared (read-only)."""
+        return type(self)(self.mass, damping, self.stiffness, allow_indefinite=self.allow_indefinite)
+
+    def undamped(self) -> "SuspensionModel":
+        """A copy with B = 0."""
+        return self.with_damping(np.zeros_like(self.mass))

@@ -1,0 +1,85 @@
+"""Figures of responses (the paper's Fig. 2-5) with matplotlib, written as PNG files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .response import FreeResponse
+
+__all__ = ["plot_modal", "plot_physical", "plot_response"]
+
+
+def _figure():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _three_panels(t, series, names, ylabels, title, path):
+    plt = _figure()
+    sl = _downsample(t)
+    t = t[sl]
+    fig, axes = plt.subplots(3, 1, figsize=(7.5, 8.0), sharex=True, constrained_layout=True)
+    for ax, data, ylabel in zip(axes, series, ylabels):
+        if data is None:
+            ax.text(0.5, 0.5, "not computed", transform=ax.transAxes, ha="center")
+            continue
+        for j in range(data.shape[1]):
+            ax.plot(t, data[sl, j], lw=1.2, label=f"{names}{j + 1}")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time t (s)")
+    fig.suptitle(title)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def plot_modal(response: "FreeResponse", path, title: str | None = None) -> Path:
+    """Modal displacement, velocity and acceleration (paper Fig. 2 and 4). With mass-normalised
+    modes, eta has units of m kg^(1/2)."""
+    kind = "damped" if response.damped else "undamped"
+    return _three_panels(
+        response.t,
+        [response.eta, response.eta_dot, response.eta_ddot],
+        "eta_",
+        ["eta (m kg^0.5)", "d eta/dt (m kg^0.5 / s)", "d2 eta/dt2 (m kg^0.5 / s^2)"],
+        title or f"Modal responses, {kind}",
+        path,
+    )
+
+
+def plot_physical(response: "FreeResponse", path, title: str | None = None) -> Path:
+    """Physical displacement, velocity and acceleration (paper Fig. 3 and 5)."""
+    kind = "damped" if response.damped else "undamped"
+    return _three_panels(
+        response.t,
+        [response.x, response.v, response.a],
+        "x_",
+        ["x (m)", "dx/dt (m/s)", "d2x/dt2 (m/s^2)"],
+        title or f"Physical responses, {kind}",
+        path,
+    )
+
+
+def plot_response(response: "FreeResponse", out_dir, stem: str = "response") -> list[Path]:
+    out = Path(out_dir)
+    return [plot_modal(response, out / f"{stem}_modal.png"), plot_physical(response, out / f"{stem}_physical.png")]
+
+
+def _downsample(t: np.ndarray, max_points: int = 20000) -> slice:
+    """Plot at most about ``max_points`` points (a line plot cannot show more)."""
+    step = max(1, t.size // max_points)
+    return slice(None, None, step)

@@ -1,0 +1,151 @@
+"""Step 4 of the pipeline: the physical response (paper sections 2.6-2.7 and 6).
+
+The physical conditions are projected onto the modes (``eta = Phi^T M x``), every decoupled
+modal equation ``eta_i'' + B_i eta_i' + w_i^2 eta_i = 0`` is solved on the same time elements in
+one batch call to the Rust core, and the modes are superposed back (``x = Phi eta``, likewise
+velocity and acceleration).
+
+The decoupling drops the off-diagonal part of the generalized damping ``B_n``; the result keeps
+the modal analysis, whose ``coupling_ratio`` says how much was dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from ._validation import one_of
+from .galerkin import solve_modal_batch
+from .modal import ModalAnalysis, modal_analysis
+from .model import SuspensionModel
+
+__all__ = ["FreeResponse", "free_response"]
+
+
+@dataclass(frozen=True)
+class FreeResponse:
+    """Response of every coordinate at the nodes ``t`` (s).
+
+    ``x`` (m), ``v`` (m/s), ``a`` (m/s^2) have shape ``(n_t, n_dof)``; ``eta``, ``eta_dot``,
+    ``eta_ddot`` the modal coordinates, shape ``(n_t, n_modes)``. ``solvers[i]`` names the
+    algorithm the core used for mode ``i``; ``modal_damping`` the B_i actually used (zero when
+    ``damped=False``).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    v: np.ndarray | None
+    a: np.ndarray | None
+    eta: np.ndarray
+    eta_dot: np.ndarray | None
+    eta_ddot: np.ndarray | None
+    modal: ModalAnalysis
+    modal_damping: np.ndarray
+    decoupling: str
+    damped: bool
+    problem: str
+    solvers: tuple[str, ...]
+    scaled_residuals: tuple[float, ...]
+    condition_estimates: tuple[float, ...]
+
+
+def _vector(name: str, value: Any, n: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (n,):
+        raise ValueError(f"{name}: expected {n} values (one per coordinate), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: values must be finite")
+    return arr
+
+
+def free_response(
+    model: SuspensionModel,
+    t_span: Sequence[float] | None = None,
+    n_elements: int | None = None,
+    *,
+    boundary: Sequence[Any] | None = None,
+    initial: Sequence[Any] | None = None,
+    decoupling: str = "rayleigh",
+    damped: bool = True,
+    nodes: Any = None,
+    derivatives: str = "central",
+    threads: int | None = None,
+) -> FreeResponse:
+    """Free vibration of ``model`` by modal decoupling and Galerkin time elements.
+
+    Parameters
+    ----------
+    model : SuspensionModel
+    t_span : (t1, t2)
+        Time window (s).
+    n_elements : int
+        Equal linear time elements (or give ``nodes``).
+    boundary : (x_a, x_b), optional
+        Displacements (m) of every coordinate at t1 and at t2: the paper's two-point problem.
+    initial : (x0, v0), optional
+        Displacements (m) and velocities (m/s) at t1. Exactly one of the two.
+    decoupling : {"rayleigh", "diagonal"}
+        The paper's Rayleigh quotient, or the diagonal of ``B_n``.
+    damped : bool
+        ``False`` drops the damping (the paper's undamped case, Fig. 2-3).
+    derivatives : {"central", "forward", "none"}
+        As in :func:`tractor_fem.solve_modal`.
+    threads : int, optional
+        Threads for the batch solve (all cores by default).
+    """
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal"))
+    if not isinstance(damped, (bool, np.bool_)):
+        raise TypeError(f"damped: expected a bool, got {type(damped).__name__}")
+    if (boundary is None) == (initial is None):
+        raise ValueError("exactly one of boundary=(x_a, x_b) and initial=(x0, v0) must be given")
+    modal = modal_analysis(model, decoupling=decoupling)
+    n = model.n_dof
+    name, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
+    try:
+        first, second = pair
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected a pair of vectors") from None
+    first = _vector(f"{name}[0]", first, n)
+    second = _vector(f"{name}[1]", second, n)
+    eta_a = modal.to_modal(first)
+    eta_b = modal.to_modal(second)
+    damping = modal.modal_damping if damped else np.zeros(modal.n_modes)
+    batch = solve_modal_batch(
+        omega2=modal.omega2,
+        damping=damping,
+        t_span=t_span,
+        n_elements=n_elements,
+        nodes=nodes,
+        derivatives=derivatives,
+        threads=threads,
+        **{name: (eta_a, eta_b)},
+    )
+    batch.raise_first_error()
+    eta = batch.eta.T
+    eta_dot = None if batch.eta_dot is None else batch.eta_dot.T
+    eta_ddot = None if batch.eta_ddot is None else batch.eta_ddot.T
+    x = modal.to_physical(eta)
+    v = None if eta_dot is None else modal.to_physical(eta_dot)
+    a = None if eta_ddot is None else modal.to_physical(eta_ddot)
+    reports = [r or {} for r in batch.reports]
+    return FreeResponse(
+        t=batch.t,
+        x=x,
+        v=v,
+        a=a,
+        eta=eta,
+        eta_dot=eta_dot,
+        eta_ddot=eta_ddot,
+        modal=modal,
+        modal_damping=np.asarray(damping, dtype=float),
+        decoupling=decoupling,
+        damped=bool(damped),
+        problem=name,
+        solvers=tuple(str(r.get("solver", "")) for r in reports),
+        scaled_residuals=tuple(float(r.get("scaled_residual", np.nan)) for r in reports),
+        condition_estimates=tuple(float(r.get("condition_estimate", np.nan)) for r in reports),
+    )

@@ -1,0 +1,132 @@
+"""Stability verdicts, the Lyapunov matrix and the paper's energy function."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from tractor_fem import SuspensionModel
+
+# Imported from the submodule: `tractor_fem.lyapunov` is the module, not the function, once
+# the submodule has been imported by another route (see test_public_name_is_the_function).
+from tractor_fem.lyapunov import energy_matrices, stability
+
+
+@pytest.fixture(scope="module")
+def paper_model():
+    return SuspensionModel.paper()
+
+
+def test_paper_model_exponentially_stable(paper_model):
+    r = stability(paper_model)
+    assert r.verdict == "exponentially stable" and r.is_exponentially_stable
+    # state-matrix eigenvalues from SciPy's general eigensolver
+    lam = scipy.linalg.eigvals(r.state_matrix)
+    np.testing.assert_allclose(np.sort_complex(r.eigenvalues), np.sort_complex(lam), rtol=1e-12)
+    assert r.max_real_part == pytest.approx(np.max(lam.real), rel=1e-10)
+    assert r.max_real_part < 0
+    # Lyapunov: A^T P + P A = -I with P > 0
+    a, p = r.state_matrix, r.lyapunov
+    assert p is not None and r.lyapunov_positive_definite
+    assert np.linalg.norm(a.T @ p + p @ a + np.eye(4)) / (np.linalg.norm(a) * np.linalg.norm(p)) < 1e-12
+    assert np.linalg.eigvalsh(p)[0] > 0
+    # the energy function with cross term works for some eps
+    assert r.eps_range is not None
+    lo, hi = r.eps_range
+    assert lo == 0.0 and hi > 0.0
+    assert r.eps == pytest.approx(hi / 2)
+    assert r.energy_positive_definite and r.energy_decay_ok
+    assert r.energy_min_eigenvalue > 0 and r.decay_min_eigenvalue > 0
+
+
+def test_state_matrix_layout(paper_model):
+    a = stability(paper_model).state_matrix
+    m, b, k = paper_model.mass, paper_model.damping, paper_model.stiffness
+    np.testing.assert_array_equal(a[:2, :2], 0)
+    np.testing.assert_array_equal(a[:2, 2:], np.eye(2))
+    np.testing.assert_allclose(a[2:, :2], -np.linalg.solve(m, k), rtol=1e-15)
+    np.testing.assert_allclose(a[2:, 2:], -np.linalg.solve(m, b), rtol=1e-15)
+
+
+def test_energy_derivative_matches_W(paper_model):
+    # V' = grad V . X' must equal -X^T W X for random states (checks the derivation).
+    eps = 0.01
+    p, w = energy_matrices(paper_model, eps)
+    a = stability(paper_model).state_matrix
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x = rng.standard_normal(4)
+        vdot = x @ p @ (a @ x)  # V = 1/2 X^T P X
+        assert vdot == pytest.approx(-x @ w @ x, rel=1e-10, abs=1e-10)
+    # V itself: 1/2 x'Mx' + 1/2 x'Kx + eps x'Mv
+    m, k = paper_model.mass, paper_model.stiffness
+    x, v = rng.standard_normal(2), rng.standard_normal(2)
+    X = np.concatenate([x, v])
+    assert 0.5 * X @ p @ X == pytest.approx(0.5 * v @ m @ v + 0.5 * x @ k @ x + eps * x @ m @ v, rel=1e-13)
+
+
+def test_eps_range_against_scan(paper_model):
+    r = stability(paper_model)
+    hi = r.eps_range[1]
+    for eps in np.geomspace(hi * 1e-4, hi * 10, 60):
+        p, w = energy_matrices(paper_model, eps)
+        both = np.linalg.eigvalsh(p)[0] > 0 and np.linalg.eigvalsh(w)[0] > 0
+        if abs(eps / hi - 1) > 1e-6:
+            assert both == (eps < hi), eps
+    # closed form: eps_max = min(w1, lambda_min(B, M + B K^-1 B / 4))
+    m, b, k = paper_model.mass, paper_model.damping, paper_model.stiffness
+    w1 = np.sqrt(scipy.linalg.eigh(k, m, eigvals_only=True)[0])
+    lam = scipy.linalg.eigh(b, m + 0.25 * b @ np.linalg.solve(k, b), eigvals_only=True)[0]
+    assert hi == pytest.approx(min(w1, lam), rel=1e-10)
+    # an explicit eps outside the range is reported as failing
+    bad = stability(paper_model, eps=2 * hi)
+    assert bad.verdict == "exponentially stable" and not bad.energy_decay_ok
+
+
+def test_undamped_marginally_stable(paper_model):
+    r = stability(paper_model.undamped())
+    assert r.verdict == "marginally stable"
+    assert abs(r.max_real_part) <= r.tolerance
+    assert r.lyapunov is None and r.lyapunov_positive_definite is None
+    assert r.eps_range is None and r.eps is None
+    assert not r.energy_decay_ok
+
+
+def test_negative_damping_unstable(paper_model):
+    model = SuspensionModel(paper_model.mass, -paper_model.damping, paper_model.stiffness, allow_indefinite=True)
+    r = stability(model)
+    assert r.verdict == "unstable"
+    assert r.max_real_part > 0.06  # mirror image of the damped spectrum
+    assert r.lyapunov is None and r.eps_range is None
+
+
+def test_rigid_body_mode_not_exponentially_stable():
+    k = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    undamped = stability(SuspensionModel(np.diag([1.0, 2.0]), np.zeros((2, 2)), k))
+    assert undamped.verdict != "exponentially stable"
+    # zero stiffness and zero damping on the rigid mode: a Jordan block, position drifts linearly
+    assert undamped.verdict == "unstable" and undamped.defective_on_axis
+    damped = stability(SuspensionModel(np.diag([1.0, 2.0]), k, k))
+    assert damped.verdict != "exponentially stable"
+    assert damped.eps_range is None
+
+
+def test_grounded_damper_on_rigid_mode_marginal():
+    # K singular but B > 0: eigenvalue 0 is simple (the rest decays) -> marginally stable.
+    k = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    r = stability(SuspensionModel(np.eye(2), np.eye(2), k))
+    assert r.verdict == "marginally stable" and not r.defective_on_axis
+
+
+def test_eps_validation(paper_model):
+    with pytest.raises(ValueError, match="eps"):
+        stability(paper_model, eps=-1.0)
+    with pytest.raises(TypeError, match="model"):
+        stability("tractor")
+
+
+def test_public_name_is_the_function():
+    code = "from tractor_fem import StabilityResult, stability; assert callable(stability), stability"
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
