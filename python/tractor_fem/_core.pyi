@@ -22,6 +22,7 @@ def solve_modal(
     pivoting: str,
     derivatives: str,
     residual: bool,
+    threads: int | None = None,
 ) -> tuple[tuple[_F, _F | None, _F | None], dict[str, Any]]: ...
 def solve_modal_batch(
     mass: _F,

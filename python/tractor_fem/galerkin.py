@@ -48,10 +48,10 @@ class ModalSolution:
     ``"thomas"``, ``"pivoted"`` (row interchanges were needed), ``"shooting"`` (segmented
     marching), ``"marching"`` (initial value problem) or ``"lapack_gbsv"`` (NumPy backend). ``scaled_residual`` is
     ``||b - A x|| / (||A|| ||x|| eps)``; ``condition_estimate`` estimates how much the
-    two-point problem amplifies relative errors (NaN for initial value problems).
+    two-point problem amplifies relative errors (NaN for initial value problems). The node
+    times ``t`` are formed on first access (a solve that only needs ``eta`` never pays for them).
     """
 
-    t: np.ndarray
     eta: np.ndarray
     eta_dot: np.ndarray | None
     eta_ddot: np.ndarray | None
@@ -65,10 +65,20 @@ class ModalSolution:
     min_pivot_ratio: float = math.inf
     eliminated_from_end: bool = False
     warnings: tuple[str, ...] = field(default_factory=tuple)
+    t_span: tuple[float, float] = (0.0, 1.0)
+    nodes: np.ndarray | None = field(default=None, repr=False)
+    _t: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Node times (s), shape ``(n_elements + 1,)``."""
+        if self._t is None:
+            object.__setattr__(self, "_t", _node_times(*self.t_span, self.eta.size - 1, self.nodes))
+        return self._t
 
     @property
     def n_elements(self) -> int:
-        return self.t.size - 1
+        return self.eta.size - 1
 
 
 @dataclass(frozen=True)
@@ -206,6 +216,7 @@ def solve_modal(
     pivoting: str = "auto",
     derivatives: str = "central",
     check_residual: bool = True,
+    threads: int | None = None,
 ) -> ModalSolution:
     """Solve ``mass eta'' + damping eta' + omega2 eta = load(t)`` on linear time elements.
 
@@ -232,10 +243,11 @@ def solve_modal(
     backend : {"rust", "numpy"}
         The Rust core, or the NumPy/LAPACK reference (exact only at moderate element counts).
     method : {"auto", "elimination", "shooting"}
-        Two-point problems: ``"auto"`` marches segment by segment (multiple shooting) for
-        oscillatory modes (``damping^2 < 4 mass omega2``), whose near-pinned solution has zeros
-        that Thomas back substitution cannot pass without losing digits, and eliminates
-        (Thomas / pivoted) the other modes. The result's ``solver`` says what ran.
+        Two-point problems: ``"auto"`` marches segment by segment (multiple shooting, the
+        segments in parallel) in the time direction in which the modes decay, for
+        ``omega2 >= 0``; Thomas back substitution loses digits near the zeros of an oscillatory
+        mode's pinned solution. Negative ``omega2`` (a growing and a decaying solution) is
+        eliminated (Thomas / pivoted). The result's ``solver`` says what ran.
     pivoting : {"auto", "never"}
         Row interchanges in the elimination where (threshold) partial pivoting asks for them,
         or plain Thomas.
@@ -243,6 +255,9 @@ def solve_modal(
         How ``eta_dot`` and ``eta_ddot`` are recovered (see the module docs for their orders).
     check_residual : bool
         Compute ``scaled_residual`` (one extra pass over the solution).
+    threads : int, optional
+        Threads for the independent segments of the solve (all cores by default; 1 = the
+        calling thread). The result does not depend on it.
 
     Raises
     ------
@@ -262,6 +277,8 @@ def solve_modal(
     method = one_of("method", method, ("auto", "elimination", "shooting"))
     pivoting = one_of("pivoting", pivoting, ("auto", "never"))
     derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
+    if threads is not None:
+        threads = as_count("threads", threads)
     load_arr = None if load is None else as_vector("load", load, length=n + 1)
     n_arrays = 1 + (2 if derivatives != "none" else 0) + (1 if node_arr is None else 0) + (2 if kind == "boundary" else 0)
     if backend == "numpy":
@@ -275,8 +292,8 @@ def solve_modal(
         notes.append(msg)
         warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
 
-    t = _node_times(t1, t2, n, node_arr)
     if backend == "numpy":
+        t = _node_times(t1, t2, n, node_arr)
         eta = solve_reference(m, c, k, t, kind, a, b, load_arr)
         eta_dot, eta_ddot = _derivatives_numpy(t, eta, m, c, k, load_arr, derivatives, b if kind == "initial" else None)
         residual = _reference_residual(m, c, k, t, kind, a, b, load_arr, eta) if check_residual else math.nan
@@ -291,7 +308,7 @@ def solve_modal(
     else:
         try:
             (eta, eta_dot, eta_ddot), report = _core.solve_modal(
-                m, c, k, t1, t2, n, node_arr, kind, a, b, load_arr, method, pivoting, derivatives, bool(check_residual)
+                m, c, k, t1, t2, n, node_arr, kind, a, b, load_arr, method, pivoting, derivatives, bool(check_residual), threads
             )
         except SingularSystemError as err:
             raise SingularSystemError(_singular_message(err, m, c, k, t1, t2)) from None
@@ -301,7 +318,6 @@ def solve_modal(
         notes.append(msg)
         warnings.warn(msg, IllConditionedWarning, stacklevel=2)
     return ModalSolution(
-        t=t,
         eta=eta,
         eta_dot=eta_dot,
         eta_ddot=eta_ddot,
@@ -315,6 +331,8 @@ def solve_modal(
         min_pivot_ratio=float(report["min_pivot_ratio"]),
         eliminated_from_end=bool(report["from_end"]),
         warnings=tuple(notes),
+        t_span=(t1, t2),
+        nodes=node_arr,
     )
 
 

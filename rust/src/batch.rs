@@ -82,6 +82,12 @@ pub fn solve_batch(
         return Ok(Vec::new());
     }
 
+    let sequential = threads == Some(1) || total < PARALLEL_THRESHOLD || items.len() == 1;
+    // Systems run in parallel; inside one system, segments may too (same results either way).
+    let opts = &SolveOptions {
+        parallel: opts.parallel && !sequential,
+        ..*opts
+    };
     let solve_one = |idx: usize, eta: &mut [f64], v: Option<&mut [f64]>, a: Option<&mut [f64]>| {
         let item = &items[idx];
         let load = loads.map(|l| &l[idx * n_nodes..(idx + 1) * n_nodes]);
@@ -127,7 +133,6 @@ pub fn solve_batch(
         r
     };
 
-    let sequential = threads == Some(1) || total < PARALLEL_THRESHOLD || items.len() == 1;
     if sequential {
         return Ok(work.into_iter().map(run).collect());
     }

@@ -65,8 +65,7 @@ pub enum Derivatives {
 /// Algorithm for two-point problems.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BoundaryMethod {
-    /// Segmented marching for oscillatory modes (complex characteristic roots), elimination
-    /// for the others.
+    /// Segmented marching for `k >= 0`, elimination for negative stiffness.
     Auto,
     /// Tridiagonal elimination (Thomas / pivoted), whatever the mode.
     Elimination,
@@ -74,15 +73,14 @@ pub enum BoundaryMethod {
     Shooting,
 }
 
-/// Oscillatory modes: `c^2 < 4 m k`.
+/// Segmented marching wherever every homogeneous solution decays (or oscillates) in one time
+/// direction, i.e. `k >= 0`; a negative stiffness has a growing and a decaying solution in
+/// both directions, and elimination handles that dichotomy.
 fn use_shooting(sys: &ModalSystem, opts: &SolveOptions) -> bool {
     match opts.method {
         BoundaryMethod::Elimination => false,
         BoundaryMethod::Shooting => true,
-        BoundaryMethod::Auto => {
-            let c = sys.coef;
-            c.damping * c.damping < 4.0 * c.mass * c.stiffness
-        }
+        BoundaryMethod::Auto => sys.coef.stiffness >= 0.0,
     }
 }
 
@@ -93,6 +91,9 @@ pub struct SolveOptions {
     pub derivatives: Derivatives,
     /// Compute the scaled residual (one more O(n) pass).
     pub residual: bool,
+    /// Let independent segments of one solve run on several threads (rayon's current pool).
+    /// Results do not depend on it.
+    pub parallel: bool,
 }
 
 impl Default for SolveOptions {
@@ -102,6 +103,7 @@ impl Default for SolveOptions {
             pivoting: Pivoting::Auto,
             derivatives: Derivatives::Central,
             residual: true,
+            parallel: true,
         }
     }
 }
@@ -159,7 +161,7 @@ pub struct ModalOutput {
 
 /// Error-free sum: `a + b = s + e` exactly.
 #[inline(always)]
-fn two_sum(a: f64, b: f64) -> (f64, f64) {
+pub(crate) fn two_sum(a: f64, b: f64) -> (f64, f64) {
     let s = a + b;
     let bb = s - a;
     (s, (a - (s - bb)) + (b - bb))
@@ -184,12 +186,6 @@ impl Compensated {
         let hi = s + t;
         self.lo = t - (hi - s);
         self.hi = hi;
-    }
-    /// Add another compensated value (its low part joins the running correction).
-    #[inline(always)]
-    pub(crate) fn add_compensated(&mut self, x: Compensated) {
-        self.add(x.hi);
-        self.lo += x.lo;
     }
     #[inline(always)]
     pub(crate) fn value(&self) -> f64 {
@@ -244,10 +240,12 @@ pub fn solve_modal_into(
         check_len("eta_ddot", a.len(), n_nodes)?;
     }
     let mut report = match cond {
-        Conditions::Initial { value, rate } => march_initial(sys, value, rate, eta)?,
+        Conditions::Initial { value, rate } => {
+            crate::shooting::solve_initial_segmented(sys, value, rate, eta, opts.parallel)?
+        }
         Conditions::Boundary { start, end } => {
             if use_shooting(sys, opts) {
-                crate::shooting::solve_boundary_segmented(sys, start, end, eta)?
+                crate::shooting::solve_boundary_segmented(sys, start, end, eta, opts.parallel)?
             } else {
                 eliminate_boundary(sys, start, end, opts, eta)?
             }
@@ -283,39 +281,6 @@ fn check_len(argument: &'static str, got: usize, expected: usize) -> CoreResult<
     } else {
         Ok(())
     }
-}
-
-/// The initial value problem: Dirichlet `eta_0`, the first element row with the known
-/// `eta'(t1)` in its boundary term, then every interior row gives the next node.
-fn march_initial(
-    sys: &ModalSystem,
-    value: f64,
-    rate: f64,
-    eta: &mut [f64],
-) -> CoreResult<SolveReport> {
-    let n = sys.n_elements();
-    let m = sys.coef.mass;
-    let (s0, r0, f0) = sys.first_row();
-    let mut x = Compensated::new(value);
-    eta[0] = value;
-    let mut d = Compensated::new((f0 - m * rate - r0 * value) / s0);
-    x.add_compensated(d);
-    eta[1] = x.hi;
-    for j in 1..n {
-        let row = sys.interior_row(j);
-        // S Delta_j = A Delta_{j-1} - r eta_j + f  ==>  Delta_j = Delta_{j-1} + (g Delta_{j-1} - r eta_j + f) / S
-        d.add((row.gap * d.value() - row.sum * x.value() + row.load) / row.upper);
-        x.add_compensated(d);
-        eta[j + 1] = x.hi;
-    }
-    Ok(SolveReport {
-        solver: SolverKind::Marching,
-        from_end: false,
-        interchanges: 0,
-        min_pivot_ratio: f64::INFINITY,
-        scaled_residual: f64::NAN,
-        condition_estimate: f64::NAN,
-    })
 }
 
 /// Interchange rows only when the pivot is below this fraction of the sub-diagonal
@@ -664,21 +629,26 @@ mod tests {
     #[test]
     fn boundary_solve_matches_recurrence_oracle() {
         let sys = system(1.0, 38.946, 56.0126, 1.0, 200);
-        let out = solve_modal(
-            &sys,
-            Conditions::Boundary {
-                start: 1.0,
-                end: 0.3,
-            },
-            &SolveOptions::default(),
-        )
-        .unwrap();
         let oracle = recurrence_oracle(&sys, 1.0, 0.3);
-        for (x, y) in out.eta.iter().zip(&oracle) {
-            assert!((x - y).abs() < 1e-13, "{x} vs {y}");
+        for method in [BoundaryMethod::Elimination, BoundaryMethod::Shooting] {
+            let out = solve_modal(
+                &sys,
+                Conditions::Boundary {
+                    start: 1.0,
+                    end: 0.3,
+                },
+                &SolveOptions {
+                    method,
+                    ..SolveOptions::default()
+                },
+            )
+            .unwrap();
+            for (x, y) in out.eta.iter().zip(&oracle) {
+                assert!((x - y).abs() < 1e-13, "{method:?}: {x} vs {y}");
+            }
+            assert_eq!(out.report.from_end, method == BoundaryMethod::Elimination);
+            assert!(out.report.scaled_residual < 30.0);
         }
-        assert!(out.report.from_end);
-        assert!(out.report.scaled_residual < 30.0);
     }
 
     #[test]

@@ -2,14 +2,14 @@
 //! normalises arguments first; everything is checked again here, and errors come back as the
 //! exception family of `tractor_fem.errors`.
 
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyMemoryError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::assembly::{element_matrix, Mesh, ModalCoefficients, ModalSystem};
 use crate::batch::{solve_batch, BatchItem, BatchOutput};
-use crate::error::{try_zeroed, CoreError};
+use crate::error::CoreError;
 use crate::modal_solver::{
     solve_modal_into, BoundaryMethod, Conditions, Derivatives, Pivoting, SolveOptions, SolveReport,
 };
@@ -99,6 +99,7 @@ fn parse_options(
         pivoting,
         derivatives,
         residual,
+        parallel: true,
     })
 }
 
@@ -127,6 +128,17 @@ fn report_dict<'py>(py: Python<'py>, r: &SolveReport) -> PyResult<Bound<'py, PyD
     Ok(d)
 }
 
+/// Output arrays allocated by NumPy (whose allocator asks the kernel for huge pages on large
+/// arrays: first-touch page faults would otherwise cost more than the solve).
+fn outputs<'py>(py: Python<'py>, n: usize, derivatives: bool) -> PyResult<Triple<'py>> {
+    let make = || PyArray1::<f64>::zeros(py, n, false);
+    Ok(if derivatives {
+        (make(), Some(make()), Some(make()))
+    } else {
+        (make(), None, None)
+    })
+}
+
 fn slice<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [f64]> {
     a.as_slice()
         .map_err(|_| PyValueError::new_err(format!("{name}: must be a contiguous float64 array")))
@@ -140,7 +152,7 @@ type Triple<'py> = (
 
 /// One modal equation; see `tractor_fem.solve_modal` for the meaning of the arguments.
 #[pyfunction]
-#[pyo3(signature = (mass, damping, stiffness, t0, t1, n_elements, nodes, kind, a, b, load, method, pivoting, derivatives, residual))]
+#[pyo3(signature = (mass, damping, stiffness, t0, t1, n_elements, nodes, kind, a, b, load, method, pivoting, derivatives, residual, threads=None))]
 #[allow(clippy::too_many_arguments)]
 fn solve_modal<'py>(
     py: Python<'py>,
@@ -159,9 +171,25 @@ fn solve_modal<'py>(
     pivoting: &str,
     derivatives: &str,
     residual: bool,
+    threads: Option<usize>,
 ) -> PyResult<(Triple<'py>, Bound<'py, PyDict>)> {
     let cond = parse_conditions(kind, a, b)?;
-    let opts = parse_options(method, pivoting, derivatives, residual)?;
+    let mut opts = parse_options(method, pivoting, derivatives, residual)?;
+    if threads == Some(0) {
+        return Err(PyValueError::new_err("threads: must be >= 1"));
+    }
+    opts.parallel = threads != Some(1);
+    let pool = match threads {
+        Some(t) if t > 1 => Some(
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .map_err(|e| {
+                    PyValueError::new_err(format!("threads: cannot start a thread pool: {e}"))
+                })?,
+        ),
+        _ => None,
+    };
     let nodes_slice = match &nodes {
         Some(t) => Some(slice("nodes", t)?),
         None => None,
@@ -179,32 +207,34 @@ fn solve_modal<'py>(
     let sys = ModalSystem::new(coef, mesh, load_slice)?;
     let n = mesh.n_nodes();
     let want_derivs = opts.derivatives != Derivatives::None;
-    let (eta, v, acc, report) = py.detach(|| -> Result<_, CoreError> {
-        let mut eta = try_zeroed(n)?;
-        let (mut v, mut acc) = if want_derivs {
-            (Some(try_zeroed(n)?), Some(try_zeroed(n)?))
-        } else {
-            (None, None)
+    let (eta, v, acc) = outputs(py, n, want_derivs)?;
+    // SAFETY: the arrays were just created here and are not visible to Python yet, so no one
+    // else reads or writes them while the GIL is released.
+    let (eta_s, mut v_s, mut acc_s) = unsafe {
+        (
+            eta.as_slice_mut()?,
+            v.as_ref().map(|x| x.as_slice_mut()).transpose()?,
+            acc.as_ref().map(|x| x.as_slice_mut()).transpose()?,
+        )
+    };
+    let report = py.detach(|| -> Result<_, CoreError> {
+        let mut run = || {
+            solve_modal_into(
+                &sys,
+                cond,
+                &opts,
+                eta_s,
+                v_s.as_deref_mut(),
+                acc_s.as_deref_mut(),
+            )
         };
-        let report = solve_modal_into(
-            &sys,
-            cond,
-            &opts,
-            &mut eta,
-            v.as_deref_mut(),
-            acc.as_deref_mut(),
-        )?;
-        Ok((eta, v, acc, report))
+        match &pool {
+            Some(p) => p.install(run),
+            None => run(),
+        }
     })?;
     let d = report_dict(py, &report)?;
-    Ok((
-        (
-            eta.into_pyarray(py),
-            v.map(|x| x.into_pyarray(py)),
-            acc.map(|x| x.into_pyarray(py)),
-        ),
-        d,
-    ))
+    Ok(((eta, v, acc), d))
 }
 
 /// Many modal equations on one mesh, in parallel. Returns flat arrays (n_systems * n_nodes)
@@ -282,26 +312,28 @@ fn solve_modal_batch<'py>(
         .checked_mul(mesh.n_nodes())
         .ok_or(CoreError::Memory { bytes: usize::MAX })?;
     let want_derivs = opts.derivatives != Derivatives::None;
-    let (eta, v, acc, results) = py.detach(|| -> Result<_, CoreError> {
-        let mut eta = try_zeroed(total)?;
-        let (mut v, mut acc) = if want_derivs {
-            (Some(try_zeroed(total)?), Some(try_zeroed(total)?))
-        } else {
-            (None, None)
-        };
-        let results = solve_batch(
+    let (eta, v, acc) = outputs(py, total, want_derivs)?;
+    // SAFETY: as in `solve_modal`: fresh arrays, invisible to Python until returned.
+    let (eta_s, v_s, acc_s) = unsafe {
+        (
+            eta.as_slice_mut()?,
+            v.as_ref().map(|x| x.as_slice_mut()).transpose()?,
+            acc.as_ref().map(|x| x.as_slice_mut()).transpose()?,
+        )
+    };
+    let results = py.detach(|| {
+        solve_batch(
             &items,
             mesh,
             loads_slice,
             &opts,
             BatchOutput {
-                eta: &mut eta,
-                eta_dot: v.as_deref_mut(),
-                eta_ddot: acc.as_deref_mut(),
+                eta: eta_s,
+                eta_dot: v_s,
+                eta_ddot: acc_s,
             },
             threads,
-        )?;
-        Ok((eta, v, acc, results))
+        )
     })?;
     let mut reports = Vec::with_capacity(results.len());
     for r in results {
@@ -313,14 +345,7 @@ fn solve_modal_batch<'py>(
             }
         });
     }
-    Ok((
-        (
-            eta.into_pyarray(py),
-            v.map(|x| x.into_pyarray(py)),
-            acc.map(|x| x.into_pyarray(py)),
-        ),
-        reports,
-    ))
+    Ok(((eta, v, acc), reports))
 }
 
 /// A general tridiagonal system; `method` is 'thomas', 'pivoted' or 'auto'.

@@ -1,209 +1,575 @@
-//! Two-point problems of oscillatory modes (complex characteristic roots) by segmented marching
-//! (multiple shooting): the time rows are cut into segments; in each, the interior recurrence is
-//! marched from two unit states (and from rest under the load) to get the segment's affine
-//! transfer map; a small banded system joins the segments and imposes both boundary values;
-//! a last march from each segment's solved start state writes the nodal values.
+//! Segmented marching (multiple shooting) for the modal system: the rows of the time mesh are
+//! cut into segments; each segment's affine transfer map of the state `(eta_j, Delta_{j-1})`
+//! comes from marching unit states through it; a small system joins the segments (the two
+//! boundary values, or the initial state); a last march from each segment's start state writes
+//! the nodal values.
 //!
-//! Why not elimination: the near-pinned homogeneous solution of an oscillatory mode has zeros
-//! inside the window, and Thomas-style back substitution amplifies the rounding made near each
-//! zero by `1 / (omega h)`. Marching in the direction in which the modes decay never amplifies
-//! rounding; the segments keep the transfer maps well conditioned on long horizons.
+//! Why: the marches of different segments are independent, so they run interleaved on one core
+//! (several chains in flight hide the latency of each step) and in parallel across cores; a
+//! sequential Thomas sweep waits on one division per row. On uniform meshes without load every
+//! full segment has the same transfer map, computed once. And for two-point problems of
+//! oscillatory modes, Thomas back substitution amplifies the rounding made near each zero of
+//! the near-pinned solution by `1 / (omega h)`; marching in the direction in which the modes
+//! decay never amplifies rounding, and short segments keep the maps well conditioned.
 
-use crate::assembly::{ModalSystem, Row};
+use rayon::prelude::*;
+
+use crate::assembly::{Mesh, ModalSystem, Row};
 use crate::banded::Banded;
-use crate::error::{value_error, CoreError, CoreResult};
-use crate::modal_solver::{Compensated, SolveReport, SolverKind};
+use crate::error::{CoreError, CoreResult};
+use crate::modal_solver::{two_sum, SolveReport, SolverKind};
 
-/// Longest segment, in rows.
-const SEGMENT_ROWS: usize = 1 << 20;
-/// Largest envelope decay exp(-alpha L h) allowed across one segment, as its logarithm.
-const SEGMENT_DECAY: f64 = 40.0;
+/// Shortest segment worth a task, in rows.
+const MIN_SEGMENT_ROWS: usize = 4096;
+/// Most segments in one solve: enough for two cores x LANES chains; few enough that the
+/// reduced system's rounding (it grows with the number of segments) stays near eps.
+const MAX_SEGMENTS: usize = 64;
+/// Largest decay exp(-rate L h) of a homogeneous solution across one segment, as a logarithm.
+const SEGMENT_DECAY: f64 = 30.0;
+/// Independent chains marched in lockstep on one core.
+const LANES: usize = 8;
 
-/// The interior rows seen in marching orientation (time reversed for negative damping).
-struct Oriented<'a> {
-    sys: &'a ModalSystem<'a>,
-    reversed: bool,
-    n: usize,
-}
-
-impl Oriented<'_> {
-    #[inline(always)]
-    fn row(&self, j: usize) -> Row {
-        if self.reversed {
-            let r = self.sys.interior_row(self.n - j);
-            Row {
-                lower: r.upper,
-                upper: r.lower,
-                gap: -r.gap,
-                sum: r.sum,
-                load: r.load,
-            }
-        } else {
-            self.sys.interior_row(j)
-        }
-    }
-    #[inline(always)]
-    fn node(&self, j: usize) -> usize {
-        if self.reversed {
-            self.n - j
-        } else {
-            j
-        }
-    }
-}
-
-/// State at node j: (eta_j, Delta_{j-1}), each carried with compensation.
+/// A row in marching orientation and `1 / upper`.
 #[derive(Clone, Copy)]
-struct State {
-    eta: Compensated,
-    delta: Compensated,
+struct StepRow {
+    gap: f64,
+    sum: f64,
+    load: f64,
+    inv_upper: f64,
 }
 
-impl State {
-    fn new(eta: f64, delta: f64) -> Self {
-        State {
-            eta: Compensated::new(eta),
-            delta: Compensated::new(delta),
+trait RowSource: Sync {
+    /// Every row is the same (uniform mesh, no load).
+    const CONSTANT: bool;
+    fn step_row(&self, j: usize) -> StepRow;
+}
+
+fn orient(r: Row, reversed: bool) -> Row {
+    if reversed {
+        Row {
+            lower: r.upper,
+            upper: r.lower,
+            gap: -r.gap,
+            sum: r.sum,
+            load: r.load,
+        }
+    } else {
+        r
+    }
+}
+
+/// Uniform mesh, no load: one row for all.
+struct UniformRows(StepRow);
+
+impl RowSource for UniformRows {
+    const CONSTANT: bool = true;
+    #[inline(always)]
+    fn step_row(&self, _j: usize) -> StepRow {
+        self.0
+    }
+}
+
+/// Any mesh and load: rows assembled on the fly.
+struct GeneralRows<'a> {
+    sys: &'a ModalSystem<'a>,
+    n: usize,
+    reversed: bool,
+}
+
+impl RowSource for GeneralRows<'_> {
+    const CONSTANT: bool = false;
+    #[inline(always)]
+    fn step_row(&self, j: usize) -> StepRow {
+        let i = if self.reversed { self.n - j } else { j };
+        let r = orient(self.sys.interior_row(i), self.reversed);
+        StepRow {
+            gap: r.gap,
+            sum: r.sum,
+            load: r.load,
+            inv_upper: 1.0 / r.upper,
         }
     }
-    /// Apply row j: Delta_j = Delta_{j-1} + (g Delta_{j-1} - r eta_j + f) / S; eta_{j+1} = eta_j + Delta_j.
+}
+
+/// March state as unevaluated sums `eta + eta_lo`, `delta + delta_lo`: every step uses the
+/// full values and adds its increments error-free (two-sum), so the march obeys the discrete
+/// equations to rounding however many rows it crosses.
+#[derive(Clone, Copy, Default)]
+struct Chain {
+    eta: f64,
+    eta_lo: f64,
+    delta: f64,
+    delta_lo: f64,
+}
+
+impl Chain {
+    fn new(eta: f64, delta: f64) -> Self {
+        Chain {
+            eta,
+            eta_lo: 0.0,
+            delta,
+            delta_lo: 0.0,
+        }
+    }
+    /// Row j: Delta_j = Delta_{j-1} + (g Delta_{j-1} - r eta_j + f) / S; eta_{j+1} = eta_j + Delta_j.
     #[inline(always)]
-    fn step(&mut self, row: &Row, load: bool) {
+    fn step(&mut self, row: &StepRow, load: bool) {
         let f = if load { row.load } else { 0.0 };
-        self.delta
-            .add((row.gap * self.delta.value() - row.sum * self.eta.value() + f) / row.upper);
-        self.eta.add_compensated(self.delta);
+        let inc = (row.gap * (self.delta + self.delta_lo) - row.sum * (self.eta + self.eta_lo) + f)
+            * row.inv_upper;
+        let (d, e) = two_sum(self.delta, inc);
+        self.delta = d;
+        self.delta_lo += e;
+        let (x, e2) = two_sum(self.eta, d);
+        self.eta = x;
+        self.eta_lo += e2 + self.delta_lo;
+    }
+    #[inline(always)]
+    fn value(&self) -> (f64, f64) {
+        (self.eta + self.eta_lo, self.delta + self.delta_lo)
     }
 }
 
-/// Solve the two-point problem `eta(t1) = start`, `eta(t2) = end` for a mode with complex roots.
+/// Affine map of one segment: X_end = T X_start + p.
+#[derive(Clone, Copy, Debug)]
+struct Map {
+    t: [[f64; 2]; 2],
+    p: [f64; 2],
+}
+
+fn segment_map<R: RowSource>(rows: &R, from: usize, to: usize, load: bool) -> Map {
+    let (mut u, mut v, mut w) = (
+        Chain::new(1.0, 0.0),
+        Chain::new(0.0, 1.0),
+        Chain::new(0.0, 0.0),
+    );
+    for j in from..to {
+        let row = rows.step_row(j);
+        u.step(&row, false);
+        v.step(&row, false);
+        if load {
+            w.step(&row, true);
+        }
+    }
+    let (ue, ud) = u.value();
+    let (ve, vd) = v.value();
+    let (we, wd) = w.value();
+    Map {
+        t: [[ue, ve], [ud, vd]],
+        p: [we, wd],
+    }
+}
+
+/// One segment of the final march: start state and where its nodes go.
+struct Task<'a> {
+    from: usize,
+    to: usize,
+    x0: (f64, f64),
+    /// Physical output slots of nodes from+1 ..= to, in marching order (reversed when the
+    /// orientation is).
+    out: &'a mut [f64],
+    reversed: bool,
+}
+
+#[inline(always)]
+fn write(out: &mut [f64], reversed: bool, k: usize, value: f64) {
+    if reversed {
+        let len = out.len();
+        out[len - 1 - k] = value;
+    } else {
+        out[k] = value;
+    }
+}
+
+/// March up to LANES tasks in lockstep, then finish the longer ones alone.
+#[inline(always)]
+fn march_group<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool) {
+    let lanes = tasks.len();
+    let common = tasks.iter().map(|t| t.to - t.from).min().unwrap_or(0);
+    let mut done = [0usize; LANES];
+    if R::CONSTANT && lanes == LANES {
+        // Structure of arrays over the lanes, one shared row: the step vectorises.
+        let row = rows.step_row(0);
+        let (mut e, mut el, mut d, mut dl) =
+            ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for l in 0..LANES {
+            e[l] = tasks[l].x0.0;
+            d[l] = tasks[l].x0.1;
+        }
+        let mut buf = [0.0f64; LANES];
+        for k in 0..common {
+            for l in 0..LANES {
+                let inc = (row.gap * (d[l] + dl[l]) - row.sum * (e[l] + el[l])) * row.inv_upper;
+                let (dn, err) = two_sum(d[l], inc);
+                d[l] = dn;
+                dl[l] += err;
+                let (xn, err2) = two_sum(e[l], dn);
+                e[l] = xn;
+                el[l] += err2 + dl[l];
+                buf[l] = xn + el[l];
+            }
+            for l in 0..LANES {
+                write(tasks[l].out, tasks[l].reversed, k, buf[l]);
+            }
+        }
+        for l in 0..LANES {
+            let t = &mut tasks[l];
+            let mut c = Chain {
+                eta: e[l],
+                eta_lo: el[l],
+                delta: d[l],
+                delta_lo: dl[l],
+            };
+            for k in common..(t.to - t.from) {
+                c.step(&row, false);
+                write(t.out, t.reversed, k, c.eta + c.eta_lo);
+            }
+            done[l] = t.to - t.from;
+        }
+        return;
+    }
+    let mut chains = [Chain::default(); LANES];
+    for (c, t) in chains.iter_mut().zip(tasks.iter()) {
+        *c = Chain::new(t.x0.0, t.x0.1);
+    }
+    for k in 0..common {
+        for l in 0..lanes {
+            let r = rows.step_row(tasks[l].from + k);
+            chains[l].step(&r, load);
+            let x = chains[l].eta + chains[l].eta_lo;
+            write(tasks[l].out, tasks[l].reversed, k, x);
+        }
+    }
+    for l in 0..lanes {
+        let t = &mut tasks[l];
+        for k in common.max(done[l])..(t.to - t.from) {
+            let r = rows.step_row(t.from + k);
+            chains[l].step(&r, load);
+            let x = chains[l].eta + chains[l].eta_lo;
+            write(t.out, t.reversed, k, x);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn march_group_avx2<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool) {
+    march_group(rows, tasks, load)
+}
+
+fn march_group_dispatch<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { march_group_avx2(rows, tasks, load) };
+            return;
+        }
+    }
+    march_group(rows, tasks, load)
+}
+
+fn run_tasks<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool, parallel: bool) {
+    // Tasks of equal length sit together so that a group shares its rows' trip count.
+    if parallel && tasks.len() > LANES {
+        tasks
+            .par_chunks_mut(LANES)
+            .for_each(|g| march_group_dispatch(rows, g, load));
+    } else {
+        for g in tasks.chunks_mut(LANES) {
+            march_group_dispatch(rows, g, load);
+        }
+    }
+}
+
+/// Segment boundaries b_0 = first < ... < b_K = n for the rows first..n-1.
+/// The segmentation depends only on the problem, never on the threads, so that results are
+/// identical however many threads run them.
+fn segment_bounds(sys: &ModalSystem, first: usize) -> Vec<usize> {
+    let n = sys.n_elements();
+    let rows = n.saturating_sub(first);
+    let c = sys.coef;
+    let h = sys.mesh.horizon() / n as f64;
+    // Fastest decay rate of the homogeneous solutions (marching runs the decaying way).
+    let a = c.damping.abs() / (2.0 * c.mass);
+    let disc = a * a - c.stiffness / c.mass;
+    let rate = if disc > 0.0 { a + disc.sqrt() } else { a };
+    let by_decay = if rate > 0.0 {
+        ((SEGMENT_DECAY / (rate * h)) as usize).max(64)
+    } else {
+        usize::MAX
+    };
+    let want = (rows / MIN_SEGMENT_ROWS).clamp(1, MAX_SEGMENTS);
+    let mut len = rows.div_ceil(want).max(1).min(by_decay);
+    if rows.div_ceil(len) > MAX_SEGMENTS * 16 {
+        len = rows.div_ceil(MAX_SEGMENTS * 16);
+    }
+    let k = rows.div_ceil(len).max(1);
+    (0..=k).map(|i| (first + i * len).min(n)).collect()
+}
+
+/// Transfer maps of every segment.
+fn maps_of<R: RowSource>(
+    rows: &R,
+    bounds: &[usize],
+    load: bool,
+    shared: bool,
+    parallel: bool,
+) -> Vec<Map> {
+    let k = bounds.len() - 1;
+    if shared {
+        // Uniform mesh without load: all full segments share one map; the last may be shorter.
+        let full = segment_map(rows, bounds[0], bounds[1], false);
+        let last_len = bounds[k] - bounds[k - 1];
+        let last = if last_len == bounds[1] - bounds[0] {
+            full
+        } else {
+            segment_map(rows, bounds[k - 1], bounds[k], false)
+        };
+        let mut v = vec![full; k];
+        v[k - 1] = last;
+        return v;
+    }
+    if parallel {
+        (0..k)
+            .into_par_iter()
+            .map(|s| segment_map(rows, bounds[s], bounds[s + 1], load))
+            .collect()
+    } else {
+        (0..k)
+            .map(|s| segment_map(rows, bounds[s], bounds[s + 1], load))
+            .collect()
+    }
+}
+
+fn check_maps(maps: &[Map]) -> CoreResult<()> {
+    if maps.iter().any(|m| {
+        m.t.iter()
+            .flatten()
+            .chain(m.p.iter())
+            .any(|x| !x.is_finite())
+    }) {
+        return Err(CoreError::Overflow {
+            message: "a segment transfer map overflowed float64".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Final march of every segment from its start state, writing nodes b_k+1 ..= b_{k+1}.
+fn final_march<R: RowSource>(
+    rows: &R,
+    bounds: &[usize],
+    starts: &[(f64, f64)],
+    eta: &mut [f64],
+    reversed: bool,
+    load: bool,
+    parallel: bool,
+) {
+    let n = eta.len() - 1;
+    let k = bounds.len() - 1;
+    // Split eta into the disjoint physical ranges of the segments.
+    let mut tasks: Vec<Task> = Vec::with_capacity(k);
+    if reversed {
+        // Oriented node j is physical n - j: segment s owns physical [n - b_{s+1}, n - b_s - 1].
+        let (_, mut rest) = eta.split_at_mut(n - bounds[k]);
+        let mut pieces: Vec<&mut [f64]> = Vec::with_capacity(k);
+        for s in (0..k).rev() {
+            let len = bounds[s + 1] - bounds[s];
+            let (piece, tail) = rest.split_at_mut(len);
+            pieces.push(piece);
+            rest = tail;
+        }
+        pieces.reverse();
+        for (s, out) in pieces.into_iter().enumerate() {
+            tasks.push(Task {
+                from: bounds[s],
+                to: bounds[s + 1],
+                x0: starts[s],
+                out,
+                reversed: true,
+            });
+        }
+    } else {
+        let (_, mut rest) = eta.split_at_mut(bounds[0] + 1);
+        for s in 0..k {
+            let len = bounds[s + 1] - bounds[s];
+            let (piece, tail) = rest.split_at_mut(len);
+            rest = tail;
+            tasks.push(Task {
+                from: bounds[s],
+                to: bounds[s + 1],
+                x0: starts[s],
+                out: piece,
+                reversed: false,
+            });
+        }
+    }
+    run_tasks(rows, &mut tasks, load, parallel);
+}
+
+/// Row sources for a system, by kind, handed to `body`.
+macro_rules! dispatch_rows {
+    ($sys:expr, $reversed:expr, |$rows:ident, $shared:ident| $body:expr) => {{
+        let n = $sys.n_elements();
+        if matches!($sys.mesh, Mesh::Uniform { .. }) && $sys.load.is_none() && n >= 2 {
+            let r = orient($sys.interior_row(1), $reversed);
+            let $rows = UniformRows(StepRow {
+                gap: r.gap,
+                sum: r.sum,
+                load: 0.0,
+                inv_upper: 1.0 / r.upper,
+            });
+            let $shared = true;
+            $body
+        } else {
+            let $rows = GeneralRows {
+                sys: $sys,
+                n,
+                reversed: $reversed,
+            };
+            let $shared = false;
+            $body
+        }
+    }};
+}
+
+/// The two-point problem `eta(t1) = start`, `eta(t2) = end` by segmented marching.
 pub(crate) fn solve_boundary_segmented(
     sys: &ModalSystem,
     start: f64,
     end: f64,
     eta: &mut [f64],
+    parallel: bool,
 ) -> CoreResult<SolveReport> {
     let n = sys.n_elements();
     let reversed = sys.coef.damping < 0.0;
-    let o = Oriented { sys, reversed, n };
+    let node = |j: usize| if reversed { n - j } else { j };
     let (near, far) = if reversed { (end, start) } else { (start, end) };
-    let has_load = sys.load.is_some();
+    let load = sys.load.is_some();
     if n == 1 {
-        eta[o.node(0)] = near;
-        eta[o.node(1)] = far;
+        eta[node(0)] = near;
+        eta[node(1)] = far;
         return Ok(report(1.0));
     }
-
-    // Segment boundaries b_0 = 1 < ... < b_K = n (states live at these nodes).
-    let m = sys.coef.mass;
-    let alpha = sys.coef.damping.abs() / (2.0 * m);
-    let h_max = (1..=n)
-        .step_by((n / 64).max(1))
-        .map(|e| sys.mesh.element_length(e))
-        .fold(0.0f64, f64::max)
-        .max(sys.mesh.horizon() / n as f64);
-    let by_decay = if alpha > 0.0 {
-        ((SEGMENT_DECAY / (alpha * h_max)) as usize).max(16)
-    } else {
-        usize::MAX
-    };
-    let rows = n - 1;
-    let seg_len = SEGMENT_ROWS.min(by_decay).min(rows).max(1);
-    let k_segments = rows.div_ceil(seg_len);
-    let bounds: Vec<usize> = (0..=k_segments).map(|k| (1 + k * seg_len).min(n)).collect();
-
-    // Transfer maps X_{k+1} = T_k X_k + p_k, X = (eta, Delta).
-    let mut maps: Vec<([[f64; 2]; 2], [f64; 2])> = Vec::with_capacity(k_segments);
-    for k in 0..k_segments {
-        let (mut u, mut v) = (State::new(1.0, 0.0), State::new(0.0, 1.0));
-        let mut p = State::new(0.0, 0.0);
-        for j in bounds[k]..bounds[k + 1] {
-            let row = o.row(j);
-            u.step(&row, false);
-            v.step(&row, false);
-            if has_load {
-                p.step(&row, true);
-            }
-        }
-        let t = [
-            [u.eta.value(), v.eta.value()],
-            [u.delta.value(), v.delta.value()],
-        ];
-        let pk = [p.eta.value(), p.delta.value()];
-        if t.iter().flatten().chain(pk.iter()).any(|x| !x.is_finite()) {
-            return Err(CoreError::Overflow {
-                message: "a segment transfer map overflowed".into(),
-            });
-        }
-        maps.push((t, pk));
-    }
+    let bounds = segment_bounds(sys, 1);
+    let k = bounds.len() - 1;
+    let maps = dispatch_rows!(sys, reversed, |rows, shared| maps_of(
+        &rows, &bounds, load, shared, parallel
+    ));
+    check_maps(&maps)?;
 
     // Reduced system: unknowns X_0..X_K (2 each); rows BC0, segments, BCN.
-    let size = 2 * (k_segments + 1);
+    let size = 2 * (k + 1);
     let mut a = Banded::zeros(size, 2, 2)?;
     let mut rhs = vec![0.0; size];
-    // BC0: eta_0 = eta_1 - Delta_0 = near.
-    a.set(0, 0, 1.0);
+    a.set(0, 0, 1.0); // eta_0 = eta_1 - Delta_0 = near
     a.set(0, 1, -1.0);
     rhs[0] = near;
-    for (k, (t, pk)) in maps.iter().enumerate() {
+    for (s, m) in maps.iter().enumerate() {
         for i in 0..2 {
-            let r = 1 + 2 * k + i;
-            a.set(r, 2 * k, -t[i][0]);
-            a.set(r, 2 * k + 1, -t[i][1]);
-            a.set(r, 2 * k + 2 + i, 1.0);
-            rhs[r] = pk[i];
+            let r = 1 + 2 * s + i;
+            a.set(r, 2 * s, -m.t[i][0]);
+            a.set(r, 2 * s + 1, -m.t[i][1]);
+            a.set(r, 2 * s + 2 + i, 1.0);
+            rhs[r] = m.p[i];
         }
     }
-    a.set(size - 1, 2 * k_segments, 1.0);
+    a.set(size - 1, 2 * k, 1.0);
     rhs[size - 1] = far;
     a.solve_in_place(&mut rhs)?;
 
-    // Condition indicator: the near-pinned homogeneous solution u (eta_0 = 0, Delta_0 = 1),
-    // with its decay envelope removed; nu = |u(t2)| h omega_d is |sin(omega_d T)| for a
-    // uniform mesh, zero at a singular horizon.
+    let c = sys.coef;
+    let oscillatory = c.damping * c.damping < 4.0 * c.mass * c.stiffness;
+    // Real characteristic roots: the near-pinned solution has no zero, the problem is never
+    // singular; the indicator below is for oscillatory modes.
+    let condition = if oscillatory {
+        condition_indicator(sys, &bounds, &maps)?
+    } else {
+        1.0
+    };
+    let starts: Vec<(f64, f64)> = (0..k).map(|s| (rhs[2 * s], rhs[2 * s + 1])).collect();
+    eta[node(0)] = near;
+    eta[node(1)] = starts[0].0;
+    dispatch_rows!(sys, reversed, |rows, _shared| final_march(
+        &rows, &bounds, &starts, eta, reversed, load, parallel
+    ));
+    eta[node(n)] = far;
+    Ok(report(condition))
+}
+
+/// The initial value problem by segmented marching: the start states of the segments follow
+/// from the initial state through the transfer maps.
+pub(crate) fn solve_initial_segmented(
+    sys: &ModalSystem,
+    value: f64,
+    rate: f64,
+    eta: &mut [f64],
+    parallel: bool,
+) -> CoreResult<SolveReport> {
+    let n = sys.n_elements();
+    let load = sys.load.is_some();
+    let (s0, r0, f0) = sys.first_row();
+    let d0 = (f0 - sys.coef.mass * rate - r0 * value) / s0;
+    let (e1, e1_lo) = two_sum(value, d0);
+    eta[0] = value;
+    eta[1] = e1 + e1_lo;
+    if n == 1 {
+        return Ok(marching_report());
+    }
+    let bounds = segment_bounds(sys, 1);
+    let k = bounds.len() - 1;
+    let maps = dispatch_rows!(sys, false, |rows, shared| maps_of(
+        &rows, &bounds, load, shared, parallel
+    ));
+    check_maps(&maps)?;
+    let mut starts = Vec::with_capacity(k);
+    let mut x = (e1 + e1_lo, d0);
+    for m in &maps {
+        starts.push(x);
+        x = (
+            m.t[0][0] * x.0 + m.t[0][1] * x.1 + m.p[0],
+            m.t[1][0] * x.0 + m.t[1][1] * x.1 + m.p[1],
+        );
+        if !(x.0.is_finite() && x.1.is_finite()) {
+            return Err(CoreError::Overflow {
+                message: "the initial value solution overflows float64".into(),
+            });
+        }
+    }
+    dispatch_rows!(sys, false, |rows, _shared| final_march(
+        &rows, &bounds, &starts, eta, false, load, parallel
+    ));
+    Ok(marching_report())
+}
+
+/// Near-singularity of the two-point problem: the near-pinned homogeneous solution u
+/// (eta_0 = 0, Delta_0 = 1) with its decay envelope removed; nu = |u(t2)| h omega_d is
+/// |sin(omega_d T)| on a uniform mesh and vanishes at a singular horizon.
+fn condition_indicator(sys: &ModalSystem, bounds: &[usize], maps: &[Map]) -> CoreResult<f64> {
+    let n = sys.n_elements();
+    let m = sys.coef.mass;
+    let alpha = sys.coef.damping.abs() / (2.0 * m);
     let omega_d = (sys.coef.stiffness / m - alpha * alpha).max(0.0).sqrt();
+    let h_mean = sys.mesh.horizon() / n as f64;
     let mut x = [1.0f64, 1.0];
-    for (k, (t, _)) in maps.iter().enumerate() {
-        let span = (sys.mesh.node(bounds[k + 1]) - sys.mesh.node(bounds[k])).abs();
+    for (s, mp) in maps.iter().enumerate() {
+        let span = h_mean * (bounds[s + 1] - bounds[s]) as f64;
         let grow = (alpha * span).exp();
         x = [
-            grow * (t[0][0] * x[0] + t[0][1] * x[1]),
-            grow * (t[1][0] * x[0] + t[1][1] * x[1]),
+            grow * (mp.t[0][0] * x[0] + mp.t[0][1] * x[1]),
+            grow * (mp.t[1][0] * x[0] + mp.t[1][1] * x[1]),
         ];
     }
-    let span0 = (sys.mesh.node(o.node(1)) - sys.mesh.node(o.node(0))).abs();
-    let nu = (x[0] * (alpha * span0).exp()).abs()
-        * sys.mesh.element_length(1).min(sys.mesh.element_length(n))
-        * omega_d;
-    let h_ratio = sys.mesh.horizon() / n as f64 / h_max.max(f64::MIN_POSITIVE);
-    let nu = nu / h_ratio.max(f64::MIN_POSITIVE);
+    let nu = (x[0] * (alpha * h_mean).exp()).abs() * h_mean * omega_d.max(1.0 / sys.mesh.horizon());
     let condition = if nu >= 1.0 { 1.0 } else { 1.0 / nu };
     if !condition.is_finite() || nu < 16.0 * f64::EPSILON {
         return Err(CoreError::Singular {
-            row: o.node(n - 1),
+            row: n - 1,
             message: "the horizon makes the two-point problem singular (omega_d (t2 - t1) a multiple of pi)".into(),
         });
     }
-
-    // Final march from each solved state, writing the nodal values.
-    eta[o.node(0)] = near;
-    for k in 0..k_segments {
-        let mut s = State::new(rhs[2 * k], rhs[2 * k + 1]);
-        eta[o.node(bounds[k])] = s.eta.hi;
-        for j in bounds[k]..bounds[k + 1] {
-            s.step(&o.row(j), has_load);
-            eta[o.node(j + 1)] = s.eta.hi;
-        }
-    }
-    eta[o.node(n)] = far;
-    if let Some(i) = eta.iter().position(|v| !v.is_finite()) {
-        return Err(value_error(
-            "boundary",
-            format!("the two-point solution is not finite at node {i}"),
-        ));
-    }
-    Ok(report(condition))
+    Ok(condition)
 }
 
 fn report(condition: f64) -> SolveReport {
@@ -214,5 +580,65 @@ fn report(condition: f64) -> SolveReport {
         min_pivot_ratio: f64::INFINITY,
         scaled_residual: f64::NAN,
         condition_estimate: condition,
+    }
+}
+
+fn marching_report() -> SolveReport {
+    SolveReport {
+        solver: SolverKind::Marching,
+        from_end: false,
+        interchanges: 0,
+        min_pivot_ratio: f64::INFINITY,
+        scaled_residual: f64::NAN,
+        condition_estimate: f64::NAN,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::assembly::ModalCoefficients;
+
+    fn sys(n: usize) -> ModalSystem<'static> {
+        ModalSystem::new(
+            ModalCoefficients {
+                mass: 1.0,
+                damping: 1.0061,
+                stiffness: 7.4789,
+            },
+            Mesh::Uniform {
+                t0: 0.0,
+                t1: 5.0,
+                n_elements: n,
+            },
+            None,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn parallel_and_sequential_agree_bitwise() {
+        let s = sys(300_000);
+        let mut a = vec![0.0; 300_001];
+        let mut b = vec![0.0; 300_001];
+        solve_boundary_segmented(&s, 1.0, 0.2, &mut a, true).unwrap();
+        solve_boundary_segmented(&s, 1.0, 0.2, &mut b, false).unwrap();
+        assert_eq!(a, b);
+        solve_initial_segmented(&s, 1.0, 0.2, &mut a, true).unwrap();
+        solve_initial_segmented(&s, 1.0, 0.2, &mut b, false).unwrap();
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    #[ignore = "timing probe: cargo test --release -- --ignored --nocapture"]
+    fn timing_probe() {
+        let n = 10_000_000;
+        let s = sys(n);
+        let mut a = vec![0.0; n + 1];
+        for parallel in [false, true, false, true] {
+            let t = std::time::Instant::now();
+            solve_initial_segmented(&s, 1.0, 0.0, &mut a, parallel).unwrap();
+            eprintln!("parallel {parallel}: {:?}", t.elapsed());
+        }
     }
 }
