@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 
-def closed_form(m, c, k, t, *, boundary=None, initial=None):
+def closed_form(m, c, k, t, *, boundary=None, initial=None, velocity=False):
     """Exact solution of m eta'' + c eta' + k eta = 0 (two-point or initial value problem)."""
     t = np.asarray(t, dtype=float)
     t0 = t[0]
@@ -38,4 +38,6 @@ def closed_form(m, c, k, t, *, boundary=None, initial=None):
         xa, xb = boundary
         mat = np.array([[f1[0], f2[0]], [f1[-1], f2[-1]]])
         ca, cb = np.linalg.solve(mat, [xa, xb])
+    if velocity:
+        return ca * f1 + cb * f2, ca * d1(s) + cb * d2(s)
     return ca * f1 + cb * f2

@@ -297,3 +297,41 @@ def test_general_tridiagonal_against_lapack():
     assert sol.scaled_residual < 30
     dom = tf.solve_tridiagonal(lo, 4 + np.abs(lo) + np.abs(up), up, b)
     assert dom.method == "thomas" and dom.scaled_residual < 30
+
+
+@pytest.mark.parametrize("regime", ["underdamped", "undamped", "overdamped"])
+@pytest.mark.parametrize("problem", ["boundary", "initial"])
+@pytest.mark.parametrize("order", [2, 3])
+def test_higher_order_elements_converge_at_2p(regime, problem, order):
+    """Condensed elements of degree p: nodal values (and flux-recovered velocities) converge as
+    O(h^(2p)) -- superconvergence of continuous Galerkin at the element ends."""
+    m, c, k = MODES[regime]
+    cond = {problem: (1.0, 0.25) if problem == "initial" else (1.0, 0.25 * math.exp(-1.5 * 5.0))}
+    ns = [100, 200, 400] if order == 2 else [60, 120, 240]
+    if regime == "overdamped":  # fastest rate 37 1/s: keep rate * h / p below 1
+        ns = [2 * n for n in ns]
+    errs, verrs = [], []
+    for n in ns:
+        s = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=n, order=order, **cond)
+        exact, exact_v = closed_form(m, c, k, s.t, velocity=True, **cond)
+        scale = max(1.0, float(np.max(np.abs(exact))))
+        errs.append(float(np.max(np.abs(s.eta - exact))) / scale)
+        verrs.append(float(np.max(np.abs(s.eta_dot - exact_v))) / float(np.max(np.abs(exact_v))))
+        assert s.derivatives == "flux"
+    order_eta = observed_order(ns, errs)
+    assert abs(order_eta - 2 * order) < 0.25, (errs, order_eta)
+    order_v = observed_order(ns, verrs)
+    assert order_v > 2 * order - 0.3, (verrs, order_v)
+    linear = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=ns[-1], **cond)
+    lin_err = float(np.max(np.abs(linear.eta - closed_form(m, c, k, linear.t, **cond)))) / scale
+    assert errs[-1] < lin_err / 100
+
+
+def test_order_argument_checked():
+    base = dict(omega2=1.0, t_span=(0.0, 1.0), n_elements=10, initial=(1.0, 0.0))
+    with pytest.raises(ValueError, match="order"):
+        tf.solve_modal(order=4, **base)
+    with pytest.raises(ValueError, match="order"):
+        tf.solve_modal(order=2, backend="numpy", **base)
+    with pytest.raises(TypeError, match="order"):
+        tf.solve_modal(order=2.0, **base)

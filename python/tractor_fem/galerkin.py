@@ -12,8 +12,15 @@ textbook reference (vectorised NumPy assembly + LAPACK banded LU). Velocity and 
                           from the equation, (F - c eta' - k eta) / m
 ``"forward"``             the paper's forward differences of eta and   O(h)
                           of eta'
+``"flux"``                the element equations' boundary terms solved O(h^(2p))
+                          for eta' / from the equation
 ``"none"``                not computed (saves two arrays)              --
 ========================  ===========================================  ===========
+
+``derivatives="auto"`` (the default) is ``"central"`` for linear elements and ``"flux"`` for
+``order=2`` and ``3``, whose nodal values converge as O(h^4) and O(h^6): elements of degree p
+with their interior nodes condensed statically, so the global system stays tridiagonal on the
+element end nodes and the same solvers apply.
 """
 
 from __future__ import annotations
@@ -37,7 +44,7 @@ ILL_CONDITIONED = 1e6
 #: ``omega * h`` above this raises a :class:`CoarseMeshWarning`.
 COARSE_MESH = 1.0
 
-_DERIVATIVES = ("central", "forward", "none")
+_DERIVATIVES = ("auto", "central", "forward", "flux", "none")
 
 
 @dataclass(frozen=True)
@@ -154,6 +161,15 @@ def _mesh(t_span: Any, n_elements: Any, nodes: Any) -> tuple[float, float, int, 
     return t1, t2, n, None
 
 
+def _order(order: Any, backend: str) -> int:
+    order = as_count("order", order)
+    if order not in (1, 2, 3):
+        raise ValueError(f"order: must be 1, 2 or 3, got {order}")
+    if order > 1 and backend != "rust":
+        raise ValueError(f"order: the {backend} backend has linear elements only (order=1)")
+    return order
+
+
 def _fastest_rate(m: float, c: float, k: float) -> float:
     """The fastest time scale (1/s) of the modal equation: oscillation or decay."""
     disc = c * c - 4.0 * m * k
@@ -214,9 +230,10 @@ def solve_modal(
     backend: str = "rust",
     method: str = "auto",
     pivoting: str = "auto",
-    derivatives: str = "central",
+    derivatives: str = "auto",
     check_residual: bool = True,
     threads: int | None = None,
+    order: int = 1,
 ) -> ModalSolution:
     """Solve ``mass eta'' + damping eta' + omega2 eta = load(t)`` on linear time elements.
 
@@ -251,13 +268,16 @@ def solve_modal(
     pivoting : {"auto", "never"}
         Row interchanges in the elimination where (threshold) partial pivoting asks for them,
         or plain Thomas.
-    derivatives : {"central", "forward", "none"}
+    derivatives : {"auto", "central", "forward", "flux", "none"}
         How ``eta_dot`` and ``eta_ddot`` are recovered (see the module docs for their orders).
     check_residual : bool
         Compute ``scaled_residual`` (one extra pass over the solution).
     threads : int, optional
         Threads for the independent segments of the solve (all cores by default; 1 = the
         calling thread). The result does not depend on it.
+    order : {1, 2, 3}
+        Polynomial degree of the time elements: 1 is the paper's; 2 and 3 converge at the nodes
+        as O(h^4) and O(h^6) (Rust backend only).
 
     Raises
     ------
@@ -277,6 +297,9 @@ def solve_modal(
     method = one_of("method", method, ("auto", "elimination", "shooting"))
     pivoting = one_of("pivoting", pivoting, ("auto", "never"))
     derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
+    order = _order(order, backend)
+    if derivatives == "auto":
+        derivatives = "central" if order == 1 else "flux"
     if threads is not None:
         threads = as_count("threads", threads)
     load_arr = None if load is None else as_vector("load", load, length=n + 1)
@@ -287,7 +310,7 @@ def solve_modal(
 
     h_max = (t2 - t1) / n if node_arr is None else float(np.max(np.diff(node_arr)))
     notes: list[str] = []
-    msg = _mesh_warning(_fastest_rate(m, c, k), h_max, "")
+    msg = _mesh_warning(_fastest_rate(m, c, k), h_max / order, "")
     if msg:
         notes.append(msg)
         warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
@@ -308,7 +331,7 @@ def solve_modal(
     else:
         try:
             (eta, eta_dot, eta_ddot), report = _core.solve_modal(
-                m, c, k, t1, t2, n, node_arr, kind, a, b, load_arr, method, pivoting, derivatives, bool(check_residual), threads
+                m, c, k, t1, t2, n, node_arr, kind, a, b, load_arr, method, pivoting, derivatives, bool(check_residual), threads, order
             )
         except SingularSystemError as err:
             raise SingularSystemError(_singular_message(err, m, c, k, t1, t2)) from None
@@ -407,9 +430,10 @@ def solve_modal_batch(
     loads: Any = None,
     method: str = "auto",
     pivoting: str = "auto",
-    derivatives: str = "central",
+    derivatives: str = "auto",
     check_residual: bool = True,
     threads: int | None = None,
+    order: int = 1,
 ) -> BatchSolution:
     """Solve many modal equations on one mesh in one call (Rust, in parallel, GIL released).
 
@@ -442,6 +466,9 @@ def solve_modal_batch(
     method = one_of("method", method, ("auto", "elimination", "shooting"))
     pivoting = one_of("pivoting", pivoting, ("auto", "never"))
     derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
+    order = _order(order, "rust")
+    if derivatives == "auto":
+        derivatives = "central" if order == 1 else "flux"
     if threads is not None:
         threads = as_count("threads", threads)
     load_flat = None
@@ -455,11 +482,11 @@ def solve_modal_batch(
 
     h_max = (t2 - t1) / n if node_arr is None else float(np.max(np.diff(node_arr)))
     for i in range(count):
-        msg = _mesh_warning(_fastest_rate(m[i], c[i], k[i]), h_max, f"system {i}: ")
+        msg = _mesh_warning(_fastest_rate(m[i], c[i], k[i]), h_max / order, f"system {i}: ")
         if msg:
             warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
     (eta, v, acc), results = _core.solve_modal_batch(
-        m, c, k, kind, a, b, t1, t2, n, node_arr, load_flat, method, pivoting, derivatives, bool(check_residual), threads
+        m, c, k, kind, a, b, t1, t2, n, node_arr, load_flat, method, pivoting, derivatives, bool(check_residual), threads, order
     )
     shape = (count, n + 1)
     reports: list[dict[str, Any] | None] = []

@@ -187,12 +187,108 @@ pub struct Row {
     pub load: f64,
 }
 
+/// What static condensation of the interior nodes adds to the linear element (module docs of
+/// [`condensed_element`]): `correction` to the element matrix, and the weights `w` of the
+/// condensed load, `f_l = -h sum_m w[l][m] F_m`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Condensed {
+    pub correction: [[f64; 2]; 2],
+    pub load_weights: [[f64; 2]; 2],
+}
+
+const LINEAR: Condensed = Condensed {
+    correction: [[0.0; 2]; 2],
+    load_weights: [[1.0 / 3.0, 1.0 / 6.0], [1.0 / 6.0, 1.0 / 3.0]],
+};
+
+/// Element of degree `order` (1, 2 or 3) on a length `h`, its interior nodes condensed.
+///
+/// In the hierarchical basis (the two linear functions plus bubbles `s(1-s)` and
+/// `s(1-s)(1-2s)`, which vanish at the element ends) the mass term `m/h int N_l' phi_q'` between
+/// the linear functions and the bubbles is zero, so condensation adds to the linear element only
+/// `C = -K_lq K_qq^-1 K_ql`, built from the damping and stiffness terms: a small matrix
+/// (O(h (c + k h)^2 / m)) computed to full relative accuracy, never a difference of large
+/// numbers. Integrals by 4-point Gauss-Legendre quadrature (exact for these degrees).
+pub fn condensed_element(coef: &ModalCoefficients, h: f64, order: usize) -> Condensed {
+    if order <= 1 {
+        return LINEAR;
+    }
+    let (m, c, k) = (coef.mass, coef.damping, coef.stiffness);
+    // Gauss-Legendre on [0, 1].
+    let a = (3.0 / 7.0 - 2.0 / 7.0 * (6.0f64 / 5.0).sqrt()).sqrt();
+    let b = (3.0 / 7.0 + 2.0 / 7.0 * (6.0f64 / 5.0).sqrt()).sqrt();
+    let wa = (18.0 + 30.0f64.sqrt()) / 36.0;
+    let wb = (18.0 - 30.0f64.sqrt()) / 36.0;
+    let pts = [(-b, wb), (-a, wa), (a, wa), (b, wb)].map(|(x, w)| (0.5 * (x + 1.0), 0.5 * w));
+    let nq = order - 1;
+    // Linear functions, bubbles and their s-derivatives.
+    let lin = |s: f64| [1.0 - s, s];
+    let dlin = [-1.0, 1.0];
+    let bub = |s: f64| [s * (1.0 - s), s * (1.0 - s) * (1.0 - 2.0 * s)];
+    let dbub = |s: f64| [1.0 - 2.0 * s, 1.0 - 6.0 * s + 6.0 * s * s];
+    let mut klq = [[0.0f64; 2]; 2]; // [l][q]
+    let mut kql = [[0.0f64; 2]; 2]; // [q][l]
+    let mut kqq = [[0.0f64; 2]; 2];
+    let mut mql = [[0.0f64; 2]; 2]; // int phi_q N_l
+    for &(s, w) in &pts {
+        let (nl, phi, dphi) = (lin(s), bub(s), dbub(s));
+        for q in 0..nq {
+            for l in 0..2 {
+                // K_ij = m/h int N_i' N_j' - c int N_i N_j' - k h int N_i N_j
+                klq[l][q] += w * (-c * nl[l] * dphi[q] - k * h * nl[l] * phi[q]);
+                kql[q][l] += w * (-c * phi[q] * dlin[l] - k * h * phi[q] * nl[l]);
+                mql[q][l] += w * phi[q] * nl[l];
+            }
+            for p in 0..nq {
+                kqq[q][p] += w
+                    * (m / h * dphi[q] * dphi[p] - c * phi[q] * dphi[p] - k * h * phi[q] * phi[p]);
+            }
+        }
+    }
+    // G = K_lq K_qq^-1 (2 x nq).
+    let mut g = [[0.0f64; 2]; 2];
+    if nq == 1 {
+        for l in 0..2 {
+            g[l][0] = klq[l][0] / kqq[0][0];
+        }
+    } else {
+        let det = kqq[0][0] * kqq[1][1] - kqq[0][1] * kqq[1][0];
+        let inv = [
+            [kqq[1][1] / det, -kqq[0][1] / det],
+            [-kqq[1][0] / det, kqq[0][0] / det],
+        ];
+        for l in 0..2 {
+            for q in 0..2 {
+                g[l][q] = klq[l][0] * inv[0][q] + klq[l][1] * inv[1][q];
+            }
+        }
+    }
+    let mut out = LINEAR;
+    for l in 0..2 {
+        for j in 0..2 {
+            let mut cc = 0.0;
+            let mut ww = 0.0;
+            for q in 0..nq {
+                cc -= g[l][q] * kql[q][j];
+                ww -= g[l][q] * mql[q][j];
+            }
+            out.correction[l][j] = cc;
+            out.load_weights[l][j] += ww;
+        }
+    }
+    out
+}
+
 /// One modal equation on a mesh, with an optional nodal load `F(t_i)`.
 #[derive(Debug, Clone, Copy)]
 pub struct ModalSystem<'a> {
     pub coef: ModalCoefficients,
     pub mesh: Mesh<'a>,
     pub load: Option<&'a [f64]>,
+    /// Polynomial degree of the time elements (1 = the paper's linear elements).
+    pub order: usize,
+    /// Condensation data of the (uniform) element; per element on non-uniform meshes.
+    uniform: Condensed,
 }
 
 impl<'a> ModalSystem<'a> {
@@ -215,9 +311,53 @@ impl<'a> ModalSystem<'a> {
                 return Err(value_error("load", format!("entry {i} is not finite")));
             }
         }
-        let sys = ModalSystem { coef, mesh, load };
+        let sys = ModalSystem {
+            coef,
+            mesh,
+            load,
+            order: 1,
+            uniform: LINEAR,
+        };
         sys.check_off_diagonals()?;
         Ok(sys)
+    }
+
+    /// The same system on elements of degree `order` (1, 2 or 3), interior nodes condensed.
+    pub fn with_order(mut self, order: usize) -> CoreResult<Self> {
+        if !(1..=3).contains(&order) {
+            return Err(value_error(
+                "order",
+                format!("must be 1, 2 or 3, got {order}"),
+            ));
+        }
+        self.order = order;
+        self.uniform = condensed_element(&self.coef, self.mesh.element_length(1), order);
+        self.check_off_diagonals()?;
+        Ok(self)
+    }
+
+    #[inline]
+    fn condensed(&self, h: f64) -> Condensed {
+        match (self.order, self.mesh) {
+            (1, _) => LINEAR,
+            (_, Mesh::Uniform { .. }) => self.uniform,
+            (o, Mesh::Nodes(_)) => condensed_element(&self.coef, h, o),
+        }
+    }
+
+    /// Condensed load of element `e` (1-based) at its (first, second) node.
+    #[inline]
+    fn element_load(&self, e: usize, h: f64, w: &[[f64; 2]; 2]) -> (f64, f64) {
+        match self.load {
+            None => (0.0, 0.0),
+            Some(f) => {
+                let (fa, fb) = (f[e - 1], f[e]);
+                (
+                    -h * (w[0][0] * fa + w[0][1] * fb),
+                    -h * (w[1][0] * fa + w[1][1] * fb),
+                )
+            }
+        }
     }
 
     pub fn n_elements(&self) -> usize {
@@ -230,11 +370,6 @@ impl<'a> ModalSystem<'a> {
         -(self.coef.mass / h + self.coef.stiffness * h / 6.0)
     }
 
-    #[inline]
-    fn nodal_load(&self, i: usize) -> f64 {
-        self.load.map_or(0.0, |f| f[i])
-    }
-
     /// Interior row `i` (1 <= i <= n_elements - 1).
     #[inline]
     pub fn interior_row(&self, i: usize) -> Row {
@@ -242,18 +377,26 @@ impl<'a> ModalSystem<'a> {
         let hl = self.mesh.element_length(i);
         let hr = self.mesh.element_length(i + 1);
         let jump = self.mesh.length_jump(i);
-        let lower = self.base(hl) + 0.5 * c;
-        let upper = self.base(hr) - 0.5 * c;
-        // b(hl) - b(hr) = (hl - hr) (m / (hl hr) - k / 6), then + c.
-        let gap = if jump == 0.0 {
+        let (cl, cr) = (self.condensed(hl), self.condensed(hr));
+        let (xl, xr) = (cl.correction, cr.correction);
+        let lower = self.base(hl) + 0.5 * c + xl[1][0];
+        let upper = self.base(hr) - 0.5 * c + xr[0][1];
+        // b(hl) - b(hr) = (hl - hr) (m / (hl hr) - k / 6), then + c, then the corrections.
+        let mut gap = if jump == 0.0 {
             c
         } else {
             c + jump * (m / (hl * hr) - k / 6.0)
         };
-        let sum = -0.5 * k * (hl + hr);
-        let load = match self.load {
-            None => 0.0,
-            Some(f) => -(hl * (f[i - 1] + 2.0 * f[i]) + hr * (2.0 * f[i] + f[i + 1])) / 6.0,
+        let mut sum = -0.5 * k * (hl + hr);
+        if self.order > 1 {
+            gap += xl[1][0] - xr[0][1];
+            sum += (xl[1][0] + xl[1][1]) + (xr[0][0] + xr[0][1]);
+        }
+        let load = if self.load.is_some() {
+            self.element_load(i, hl, &cl.load_weights).1
+                + self.element_load(i + 1, hr, &cr.load_weights).0
+        } else {
+            0.0
         };
         Row {
             lower,
@@ -268,13 +411,26 @@ impl<'a> ModalSystem<'a> {
     /// Returns `(S_0, r_0, f_0)` with `S_0 Delta_0 + r_0 eta_0 = f_0 - m eta'(t1)`.
     pub fn first_row(&self) -> (f64, f64, f64) {
         let h = self.mesh.element_length(1);
-        let upper = self.base(h) - 0.5 * self.coef.damping;
-        let sum = -0.5 * self.coef.stiffness * h;
-        let load = match self.load {
-            None => 0.0,
-            Some(_) => -h * (2.0 * self.nodal_load(0) + self.nodal_load(1)) / 6.0,
-        };
+        let cd = self.condensed(h);
+        let x = cd.correction;
+        let upper = self.base(h) - 0.5 * self.coef.damping + x[0][1];
+        let sum = -0.5 * self.coef.stiffness * h + (x[0][0] + x[0][1]);
+        let load = self.element_load(1, h, &cd.load_weights).0;
         (upper, sum, load)
+    }
+
+    /// Second row of element `e` (its right node, time t_e), whose right side is `+m eta'(t_e)`:
+    /// `(A, r, f)` with `-A Delta_{e-1} + r eta_e = f + m eta'(t_e)`. Solved for eta'(t_e) it is
+    /// the flux recovery of the nodal velocity.
+    pub fn element_end_row(&self, e: usize) -> (f64, f64, f64) {
+        let n = e;
+        let h = self.mesh.element_length(n);
+        let cd = self.condensed(h);
+        let x = cd.correction;
+        let lower = self.base(h) + 0.5 * self.coef.damping + x[1][0];
+        let sum = -0.5 * self.coef.stiffness * h + (x[1][0] + x[1][1]);
+        let load = self.element_load(n, h, &cd.load_weights).1;
+        (lower, sum, load)
     }
 
     /// The system in standard tridiagonal form `(lower, diag, upper, rhs)` for the equations

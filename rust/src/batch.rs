@@ -34,9 +34,11 @@ const PARALLEL_THRESHOLD: usize = 20_000;
 
 /// Solve every item. Each system succeeds or fails on its own: the result vector holds one
 /// entry per item, in order; a failed system leaves NaN in its rows.
+#[allow(clippy::too_many_arguments)]
 pub fn solve_batch(
     items: &[BatchItem],
     mesh: Mesh,
+    order: usize,
     loads: Option<&[f64]>,
     opts: &SolveOptions,
     out: BatchOutput,
@@ -92,6 +94,7 @@ pub fn solve_batch(
         let item = &items[idx];
         let load = loads.map(|l| &l[idx * n_nodes..(idx + 1) * n_nodes]);
         let result = ModalSystem::new(item.coef, mesh, load)
+            .and_then(|sys| sys.with_order(order))
             .and_then(|sys| solve_modal_into(&sys, item.cond, opts, eta, v, a));
         result
     };
@@ -182,6 +185,7 @@ mod tests {
         let res = solve_batch(
             &items,
             mesh,
+            1,
             None,
             &opts,
             BatchOutput {

@@ -60,6 +60,10 @@ pub enum Derivatives {
     /// Second-order three-point differences for the velocity (one-sided at the ends, exact
     /// `eta'(t1)` for initial value problems); acceleration from the equation itself.
     Central,
+    /// Velocity from the element equations (the boundary term of each element, solved for
+    /// eta'), which converges at the order of the nodal values, O(h^(2p)) for degree p;
+    /// acceleration from the equation.
+    Flux,
 }
 
 /// Algorithm for two-point problems.
@@ -573,12 +577,29 @@ pub fn recover_derivatives(
             if let Some(rate) = initial_rate {
                 v[0] = rate;
             }
-            let (m, c, k) = (sys.coef.mass, sys.coef.damping, sys.coef.stiffness);
-            for i in 0..=n {
-                let f = sys.load.map_or(0.0, |f| f[i]);
-                a[i] = (f - c * v[i] - k * eta[i]) / m;
-            }
+            acceleration_from_equation(sys, eta, v, a);
         }
+        Derivatives::Flux => {
+            let m = sys.coef.mass;
+            let (s0, r0, f0) = sys.first_row();
+            v[0] = match initial_rate {
+                Some(rate) => rate,
+                None => -(s0 * (eta[1] - eta[0]) + r0 * eta[0] - f0) / m,
+            };
+            for i in 1..=n {
+                let (lower, sum, load) = sys.element_end_row(i);
+                v[i] = (-lower * (eta[i] - eta[i - 1]) + sum * eta[i] - load) / m;
+            }
+            acceleration_from_equation(sys, eta, v, a);
+        }
+    }
+}
+
+fn acceleration_from_equation(sys: &ModalSystem, eta: &[f64], v: &[f64], a: &mut [f64]) {
+    let (m, c, k) = (sys.coef.mass, sys.coef.damping, sys.coef.stiffness);
+    for i in 0..eta.len() {
+        let f = sys.load.map_or(0.0, |f| f[i]);
+        a[i] = (f - c * v[i] - k * eta[i]) / m;
     }
 }
 

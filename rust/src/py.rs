@@ -88,9 +88,10 @@ fn parse_options(
         "none" => Derivatives::None,
         "forward" => Derivatives::Forward,
         "central" => Derivatives::Central,
+        "flux" => Derivatives::Flux,
         _ => {
             return Err(PyValueError::new_err(format!(
-                "derivatives: expected 'none', 'forward' or 'central', got {derivatives:?}"
+                "derivatives: expected 'none', 'forward', 'central' or 'flux', got {derivatives:?}"
             )))
         }
     };
@@ -152,7 +153,7 @@ type Triple<'py> = (
 
 /// One modal equation; see `tractor_fem.solve_modal` for the meaning of the arguments.
 #[pyfunction]
-#[pyo3(signature = (mass, damping, stiffness, t0, t1, n_elements, nodes, kind, a, b, load, method, pivoting, derivatives, residual, threads=None))]
+#[pyo3(signature = (mass, damping, stiffness, t0, t1, n_elements, nodes, kind, a, b, load, method, pivoting, derivatives, residual, threads=None, order=1))]
 #[allow(clippy::too_many_arguments)]
 fn solve_modal<'py>(
     py: Python<'py>,
@@ -172,6 +173,7 @@ fn solve_modal<'py>(
     derivatives: &str,
     residual: bool,
     threads: Option<usize>,
+    order: usize,
 ) -> PyResult<(Triple<'py>, Bound<'py, PyDict>)> {
     let cond = parse_conditions(kind, a, b)?;
     let mut opts = parse_options(method, pivoting, derivatives, residual)?;
@@ -204,7 +206,7 @@ fn solve_modal<'py>(
         damping,
         stiffness,
     };
-    let sys = ModalSystem::new(coef, mesh, load_slice)?;
+    let sys = ModalSystem::new(coef, mesh, load_slice)?.with_order(order)?;
     let n = mesh.n_nodes();
     let want_derivs = opts.derivatives != Derivatives::None;
     let (eta, v, acc) = outputs(py, n, want_derivs)?;
@@ -240,7 +242,7 @@ fn solve_modal<'py>(
 /// Many modal equations on one mesh, in parallel. Returns flat arrays (n_systems * n_nodes)
 /// and one report dict or error message per system.
 #[pyfunction]
-#[pyo3(signature = (mass, damping, stiffness, kind, a, b, t0, t1, n_elements, nodes, loads, method, pivoting, derivatives, residual, threads))]
+#[pyo3(signature = (mass, damping, stiffness, kind, a, b, t0, t1, n_elements, nodes, loads, method, pivoting, derivatives, residual, threads, order=1))]
 #[allow(clippy::too_many_arguments)]
 fn solve_modal_batch<'py>(
     py: Python<'py>,
@@ -260,6 +262,7 @@ fn solve_modal_batch<'py>(
     derivatives: &str,
     residual: bool,
     threads: Option<usize>,
+    order: usize,
 ) -> PyResult<(Triple<'py>, Vec<Py<PyAny>>)> {
     let opts = parse_options(method, pivoting, derivatives, residual)?;
     let (m, c, k, aa, bb) = (
@@ -325,6 +328,7 @@ fn solve_modal_batch<'py>(
         solve_batch(
             &items,
             mesh,
+            order,
             loads_slice,
             &opts,
             BatchOutput {

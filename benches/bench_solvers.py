@@ -1,0 +1,183 @@
+"""Speed of the Galerkin time-element solve, each group with its baselines side by side.
+
+    python -m pytest benches/bench_solvers.py --benchmark-enable --benchmark-json=bench.json
+    python benches/report.py bench.json > docs/performance.md
+
+``--bench-large`` adds n = 1e8. Without ``--benchmark-enable`` (the default) every benchmark
+runs once as a smoke test.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_bvp, solve_ivp
+
+import tractor_fem as tf
+
+# The paper's first mode: omega2 = 7.4789 (rad/s)^2, B = 1.0061 1/s, on a 5 s horizon.
+K, C, T = 7.4789, 1.0061, 5.0
+
+
+def sizes(config) -> list[int]:
+    return [10**5, 10**6, 10**7] + ([10**8] if config.getoption("--bench-large") else [])
+
+
+def pytest_generate_tests(metafunc):
+    if "n" in metafunc.fixturenames:
+        metafunc.parametrize("n", sizes(metafunc.config), ids=lambda n: f"1e{int(math.log10(n))}")
+
+
+@pytest.fixture(scope="module")
+def arrays():
+    cache = {}
+
+    def get(n):
+        if n not in cache:
+            cache.clear()
+            cache[n] = np.ones(n + 1)
+        return cache[n]
+
+    return get
+
+
+def _rounds(benchmark, n):
+    benchmark.extra_info["n"] = n
+    return {"rounds": 3 if n >= 10**7 else 7, "iterations": 1, "warmup_rounds": 1}
+
+
+# -- group: one modal system, eta only, end to end from Python ---------------------------------
+
+
+def test_single_copy(benchmark, n, arrays):
+    """The memory-bandwidth floor: numpy.copy of n float64 (allocating its output)."""
+    benchmark.group = f"single n={n:.0e}"
+    a = arrays(n)
+    benchmark.pedantic(np.copy, args=(a,), **_rounds(benchmark, n))
+
+
+@pytest.mark.parametrize("problem", ["boundary", "initial"])
+def test_single_rust(benchmark, n, problem):
+    benchmark.group = f"single n={n:.0e}"
+    kw = dict(omega2=K, damping=C, t_span=(0.0, T), n_elements=n, derivatives="none", check_residual=False)
+    kw[problem] = (1.0, 0.0)
+    benchmark.pedantic(lambda: tf.solve_modal(**kw).eta, **_rounds(benchmark, n))
+
+
+def test_single_rust_overdamped(benchmark, n):
+    """The paper's second mode (overdamped) through the same path."""
+    benchmark.group = f"single n={n:.0e}"
+    kw = dict(omega2=56.0126, damping=38.946, t_span=(0.0, T), n_elements=n, derivatives="none", check_residual=False)
+    benchmark.pedantic(lambda: tf.solve_modal(boundary=(1.0, 0.0), **kw).eta, **_rounds(benchmark, n))
+
+
+def test_single_numpy_reference(benchmark, n):
+    if n > 10**7:
+        pytest.skip("the reference backend needs ~10 arrays of n floats")
+    benchmark.group = f"single n={n:.0e}"
+    kw = dict(omega2=K, damping=C, t_span=(0.0, T), n_elements=n, derivatives="none", check_residual=False)
+    benchmark.pedantic(lambda: tf.solve_modal(boundary=(1.0, 0.0), backend="numpy", **kw).eta, **_rounds(benchmark, n))
+
+
+# -- group: a batch of 8 systems of n = 1e6, 2 threads ------------------------------------------
+
+BATCH = 8
+NB = 10**6
+
+
+def test_batch_copy(benchmark):
+    benchmark.group = "batch 8 x 1e6"
+    a = np.ones(BATCH * (NB + 1))
+    benchmark.extra_info["n"] = BATCH * (NB + 1)
+    benchmark.pedantic(np.copy, args=(a,), rounds=7, iterations=1, warmup_rounds=1)
+
+
+def test_batch_rust(benchmark):
+    benchmark.group = "batch 8 x 1e6"
+    rng = np.random.default_rng(0)
+    k = rng.uniform(2.0, 60.0, BATCH)
+    c = rng.uniform(0.0, 40.0, BATCH)
+    benchmark.extra_info["n"] = BATCH * (NB + 1)
+    benchmark.pedantic(
+        lambda: tf.solve_modal_batch(
+            omega2=k, damping=c, t_span=(0.0, T), n_elements=NB, boundary=(np.ones(BATCH), np.zeros(BATCH)),
+            derivatives="none", check_residual=False, threads=2,
+        ).eta,
+        rounds=7, iterations=1, warmup_rounds=1,
+    )
+
+
+# -- group: time to accuracy, 1e-9 max nodal error on 200 s ------------------------------------
+
+TA_T = 200.0
+
+
+def _exact_ivp(t):
+    a = C / 2
+    w = math.sqrt(K - a * a)
+    return np.exp(-a * t) * (np.cos(w * t) + a / w * np.sin(w * t))
+
+
+def _error(t, y):
+    return float(np.max(np.abs(y - _exact_ivp(t))))
+
+
+def _elements_for(order: int, target: float) -> int:
+    """Element count for `target` max error, from the measured error constant of the order."""
+    n = 2000
+    while True:
+        s = tf.solve_modal(omega2=K, damping=C, t_span=(0.0, TA_T), n_elements=n, initial=(1.0, 0.0),
+                           derivatives="none", check_residual=False, **({} if order == 1 else {"order": order}))
+        e = _error(s.t, s.eta)
+        if e <= target:
+            return n
+        n = int(n * min(8.0, max(1.2, 1.05 * (e / target) ** (1.0 / (2 * order)))))
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_accuracy_galerkin(benchmark, order):
+    benchmark.group = "time to 1e-9 on 200 s (damped mode, IVP)"
+    try:
+        n = _elements_for(order, 1e-9)
+    except TypeError:
+        pytest.skip(f"order {order} not available")
+    kw = dict(omega2=K, damping=C, t_span=(0.0, TA_T), n_elements=n, initial=(1.0, 0.0), derivatives="none",
+              check_residual=False)
+    if order > 1:
+        kw["order"] = order
+    sol = benchmark.pedantic(lambda: tf.solve_modal(**kw), rounds=3, iterations=1, warmup_rounds=1)
+    benchmark.extra_info.update(n=n, error=_error(sol.t, sol.eta))
+
+
+def _rhs(t, y):
+    return [y[1], -C * y[1] - K * y[0]]
+
+
+@pytest.mark.parametrize("method", ["DOP853", "RK45"])
+def test_accuracy_solve_ivp(benchmark, method):
+    benchmark.group = "time to 1e-9 on 200 s (damped mode, IVP)"
+    t_eval = np.linspace(0.0, TA_T, 20001)
+    rtol = 1e-12 if method == "DOP853" else 1e-11
+    run = lambda: solve_ivp(_rhs, (0.0, TA_T), [1.0, 0.0], method=method, rtol=rtol, atol=1e-14, t_eval=t_eval)  # noqa: E731
+    sol = benchmark.pedantic(run, rounds=1 if method == "RK45" else 3, iterations=1)
+    benchmark.extra_info.update(error=_error(sol.t, sol.y[0]), rtol=rtol)
+
+
+def test_accuracy_solve_bvp(benchmark):
+    benchmark.group = "time to 1e-9 on 200 s (damped mode, IVP)"
+    # solve_bvp on the two-point problem with the exact end value: a BVP solver's own accuracy.
+    y_end = _exact_ivp(np.array([TA_T]))[0]
+    x = np.linspace(0.0, TA_T, 20001)
+
+    def bc(ya, yb):
+        return np.array([ya[0] - 1.0, yb[0] - y_end])
+
+    def fun(t, y):
+        return np.vstack([y[1], -C * y[1] - K * y[0]])
+
+    y0 = np.vstack([_exact_ivp(x), np.zeros_like(x)])
+    run = lambda: solve_bvp(fun, bc, x, y0, tol=1e-10, max_nodes=2_000_000)  # noqa: E731
+    sol = benchmark.pedantic(run, rounds=1, iterations=1)
+    benchmark.extra_info.update(error=_error(x, sol.sol(x)[0]), status=int(sol.status))
