@@ -112,72 +112,86 @@ def test_batch_rust(benchmark):
 # -- group: time to accuracy, 1e-9 max nodal error on 200 s ------------------------------------
 
 TA_T = 200.0
+TA_MODES = {"damped": (K, C), "overdamped": (56.0126, 38.946), "undamped": (K, 0.0)}
 
 
-def _exact_ivp(t):
-    a = C / 2
-    w = math.sqrt(K - a * a)
-    return np.exp(-a * t) * (np.cos(w * t) + a / w * np.sin(w * t))
+def _exact_ivp(t, k, c):
+    """eta'' + c eta' + k eta = 0, eta(0) = 1, eta'(0) = 0."""
+    a = c / 2
+    w2 = k - a * a
+    if w2 > 0:
+        w = math.sqrt(w2)
+        return np.exp(-a * t) * (np.cos(w * t) + a / w * np.sin(w * t))
+    r = math.sqrt(-w2)
+    l1, l2 = -a + r, -a - r
+    return (l2 * np.exp(l1 * t) - l1 * np.exp(l2 * t)) / (l2 - l1)
 
 
-def _error(t, y):
-    return float(np.max(np.abs(y - _exact_ivp(t))))
+def _error(t, y, k, c):
+    return float(np.max(np.abs(y - _exact_ivp(t, k, c))))
 
 
-def _elements_for(order: int, target: float) -> int:
-    """Element count for `target` max error, from the measured error constant of the order."""
-    n = 2000
+def _galerkin(k, c, n, order):
+    return tf.solve_modal(omega2=k, damping=c, t_span=(0.0, TA_T), n_elements=n, initial=(1.0, 0.0),
+                          derivatives="none", check_residual=False, order=order)
+
+
+def _elements_for(k, c, order: int, target: float) -> int:
+    """Smallest element count (to ~10 %) whose max nodal error is below `target`."""
+    n = 1000
     while True:
-        s = tf.solve_modal(omega2=K, damping=C, t_span=(0.0, TA_T), n_elements=n, initial=(1.0, 0.0),
-                           derivatives="none", check_residual=False, **({} if order == 1 else {"order": order}))
-        e = _error(s.t, s.eta)
+        e = _error(np.linspace(0.0, TA_T, n + 1), _galerkin(k, c, n, order).eta, k, c)
         if e <= target:
             return n
-        n = int(n * min(8.0, max(1.2, 1.05 * (e / target) ** (1.0 / (2 * order)))))
+        n = int(n * min(8.0, max(1.1, 1.05 * (e / target) ** (1.0 / (2 * order)))))
 
 
+@pytest.mark.parametrize("mode", list(TA_MODES))
 @pytest.mark.parametrize("order", [1, 2, 3])
-def test_accuracy_galerkin(benchmark, order):
-    benchmark.group = "time to 1e-9 on 200 s (damped mode, IVP)"
-    try:
-        n = _elements_for(order, 1e-9)
-    except TypeError:
-        pytest.skip(f"order {order} not available")
-    kw = dict(omega2=K, damping=C, t_span=(0.0, TA_T), n_elements=n, initial=(1.0, 0.0), derivatives="none",
-              check_residual=False)
-    if order > 1:
-        kw["order"] = order
-    sol = benchmark.pedantic(lambda: tf.solve_modal(**kw), rounds=3, iterations=1, warmup_rounds=1)
-    benchmark.extra_info.update(n=n, error=_error(sol.t, sol.eta))
+def test_accuracy_galerkin(benchmark, order, mode):
+    benchmark.group = f"time to 1e-9 on {TA_T:g} s ({mode} mode, IVP)"
+    k, c = TA_MODES[mode]
+    # A smoke run (benchmarks disabled) only checks that the path works.
+    n = 20_000 if benchmark.disabled else _elements_for(k, c, order, 1e-9)
+    sol = benchmark.pedantic(lambda: _galerkin(k, c, n, order), rounds=3, iterations=1, warmup_rounds=1)
+    benchmark.extra_info.update(n=n, error=_error(np.linspace(0.0, TA_T, n + 1), sol.eta, k, c))
 
 
-def _rhs(t, y):
-    return [y[1], -C * y[1] - K * y[0]]
-
-
+@pytest.mark.parametrize("mode", list(TA_MODES))
 @pytest.mark.parametrize("method", ["DOP853", "RK45"])
-def test_accuracy_solve_ivp(benchmark, method):
-    benchmark.group = "time to 1e-9 on 200 s (damped mode, IVP)"
+def test_accuracy_solve_ivp(benchmark, method, mode):
+    benchmark.group = f"time to 1e-9 on {TA_T:g} s ({mode} mode, IVP)"
+    k, c = TA_MODES[mode]
     t_eval = np.linspace(0.0, TA_T, 20001)
-    rtol = 1e-12 if method == "DOP853" else 1e-11
-    run = lambda: solve_ivp(_rhs, (0.0, TA_T), [1.0, 0.0], method=method, rtol=rtol, atol=1e-14, t_eval=t_eval)  # noqa: E731
-    sol = benchmark.pedantic(run, rounds=1 if method == "RK45" else 3, iterations=1)
-    benchmark.extra_info.update(error=_error(sol.t, sol.y[0]), rtol=rtol)
+    # Tolerances at which each method reaches about 1e-9 here (its error is then reported).
+    rtol = {"DOP853": 1e-12, "RK45": 1e-11}[method]
+    if benchmark.disabled:
+        rtol = 1e-6
+
+    def rhs(t, y):
+        return [y[1], -c * y[1] - k * y[0]]
+
+    run = lambda: solve_ivp(rhs, (0.0, TA_T), [1.0, 0.0], method=method, rtol=rtol, atol=1e-15, t_eval=t_eval)  # noqa: E731
+    sol = benchmark.pedantic(run, rounds=1, iterations=1)
+    benchmark.extra_info.update(error=_error(sol.t, sol.y[0], k, c), rtol=rtol, nfev=int(sol.nfev))
 
 
-def test_accuracy_solve_bvp(benchmark):
-    benchmark.group = "time to 1e-9 on 200 s (damped mode, IVP)"
-    # solve_bvp on the two-point problem with the exact end value: a BVP solver's own accuracy.
-    y_end = _exact_ivp(np.array([TA_T]))[0]
-    x = np.linspace(0.0, TA_T, 20001)
+@pytest.mark.parametrize("mode", ["damped"])
+def test_accuracy_solve_bvp(benchmark, mode):
+    benchmark.group = f"time to 1e-9 on {TA_T:g} s ({mode} mode, IVP)"
+    k, c = TA_MODES[mode]
+    # solve_bvp on the equivalent two-point problem (exact end value): a collocation BVP solver.
+    y_end = float(_exact_ivp(np.array([TA_T]), k, c)[0])
+    x = np.linspace(0.0, TA_T, 2001 if benchmark.disabled else 20001)
 
     def bc(ya, yb):
         return np.array([ya[0] - 1.0, yb[0] - y_end])
 
     def fun(t, y):
-        return np.vstack([y[1], -C * y[1] - K * y[0]])
+        return np.vstack([y[1], -c * y[1] - k * y[0]])
 
-    y0 = np.vstack([_exact_ivp(x), np.zeros_like(x)])
-    run = lambda: solve_bvp(fun, bc, x, y0, tol=1e-10, max_nodes=2_000_000)  # noqa: E731
+    y0 = np.vstack([_exact_ivp(x, k, c), np.zeros_like(x)])
+    tol = 1e-3 if benchmark.disabled else 1e-10
+    run = lambda: solve_bvp(fun, bc, x, y0, tol=tol, max_nodes=1_000_000)  # noqa: E731
     sol = benchmark.pedantic(run, rounds=1, iterations=1)
-    benchmark.extra_info.update(error=_error(x, sol.sol(x)[0]), status=int(sol.status))
+    benchmark.extra_info.update(error=_error(x, sol.sol(x)[0], k, c), status=int(sol.status))

@@ -264,7 +264,8 @@ def solve_modal(
         segments in parallel) in the time direction in which the modes decay, for
         ``omega2 >= 0``; Thomas back substitution loses digits near the zeros of an oscillatory
         mode's pinned solution. Negative ``omega2`` (a growing and a decaying solution) is
-        eliminated (Thomas / pivoted). The result's ``solver`` says what ran.
+        eliminated (Thomas / pivoted), also when ``"shooting"`` is asked for, since marching a
+        growing mode is unstable. The result's ``solver`` says what ran.
     pivoting : {"auto", "never"}
         Row interchanges in the elimination where (threshold) partial pivoting asks for them,
         or plain Thomas.

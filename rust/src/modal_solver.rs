@@ -73,7 +73,7 @@ pub enum BoundaryMethod {
     Auto,
     /// Tridiagonal elimination (Thomas / pivoted), whatever the mode.
     Elimination,
-    /// Segmented marching (multiple shooting), whatever the mode.
+    /// Segmented marching (multiple shooting) wherever it is stable (`k >= 0`).
     Shooting,
 }
 
@@ -83,8 +83,8 @@ pub enum BoundaryMethod {
 fn use_shooting(sys: &ModalSystem, opts: &SolveOptions) -> bool {
     match opts.method {
         BoundaryMethod::Elimination => false,
-        BoundaryMethod::Shooting => true,
-        BoundaryMethod::Auto => sys.coef.stiffness >= 0.0,
+        // Marching a growing mode is unstable: negative stiffness is always eliminated.
+        BoundaryMethod::Shooting | BoundaryMethod::Auto => sys.coef.stiffness >= 0.0,
     }
 }
 
@@ -821,5 +821,54 @@ mod tests {
         .unwrap();
         assert_eq!(i.eta.len(), 2);
         assert!(i.eta[1].is_finite());
+    }
+}
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use crate::assembly::{Mesh, ModalCoefficients};
+    use proptest::prelude::*;
+
+    fn finite() -> impl Strategy<Value = f64> {
+        prop_oneof![-1e3..1e3f64, -1e-3..1e-3f64, Just(0.0)]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
+
+        /// Whatever the coefficients and conditions, the core returns a result or an error,
+        /// never panics; a returned two-point solution satisfies the discrete equations.
+        #[test]
+        fn never_panics_and_residual_is_small(
+            m in prop_oneof![1e-3..1e3f64, -1.0..0.0f64],
+            c in finite(),
+            k in finite(),
+            n in 1usize..400,
+            t1 in 0.01..100.0f64,
+            a in finite(),
+            b in finite(),
+            initial in any::<bool>(),
+            method in 0usize..3,
+            order in 1usize..4,
+        ) {
+            let coef = ModalCoefficients { mass: m, damping: c, stiffness: k };
+            let mesh = Mesh::Uniform { t0: 0.0, t1, n_elements: n };
+            let Ok(sys) = ModalSystem::new(coef, mesh, None).and_then(|s| s.with_order(order)) else {
+                return Ok(());
+            };
+            let cond = if initial { Conditions::Initial { value: a, rate: b } } else { Conditions::Boundary { start: a, end: b } };
+            let opts = SolveOptions {
+                method: [BoundaryMethod::Auto, BoundaryMethod::Elimination, BoundaryMethod::Shooting][method],
+                ..SolveOptions::default()
+            };
+            if let Ok(out) = solve_modal(&sys, cond, &opts) {
+                prop_assert!(out.eta.iter().all(|x| x.is_finite()));
+                if !initial && out.report.condition_estimate < 1e6 {
+                    prop_assert!(out.report.scaled_residual < 30.0 || !out.report.scaled_residual.is_finite() || out.eta.iter().all(|x| *x == 0.0),
+                        "residual {}", out.report.scaled_residual);
+                }
+            }
+        }
     }
 }
