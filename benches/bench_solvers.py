@@ -45,7 +45,7 @@ def arrays():
 
 def _rounds(benchmark, n):
     benchmark.extra_info["n"] = n
-    return {"rounds": 3 if n >= 10**7 else 7, "iterations": 1, "warmup_rounds": 1}
+    return {"rounds": 5 if n >= 10**7 else 7, "iterations": 1, "warmup_rounds": 1}
 
 
 # -- group: one modal system, eta only, end to end from Python ---------------------------------
@@ -138,7 +138,8 @@ def _galerkin(k, c, n, order):
 
 def _elements_for(k, c, order: int, target: float) -> int:
     """Smallest element count (to ~10 %) whose max nodal error is below `target`."""
-    n = 1000
+    rate = max(math.sqrt(k), c / 2 + math.sqrt(max(c * c / 4 - k, 0.0)))
+    n = max(1000, int(1.5 * rate * TA_T / order) + 1)  # no coarser than rate * h / p < 1
     while True:
         e = _error(np.linspace(0.0, TA_T, n + 1), _galerkin(k, c, n, order).eta, k, c)
         if e <= target:

@@ -187,14 +187,16 @@ fn march_group<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool) {
     let lanes = tasks.len();
     let common = tasks.iter().map(|t| t.to - t.from).min().unwrap_or(0);
     let mut done = [0usize; LANES];
-    if R::CONSTANT && lanes == LANES {
-        // Structure of arrays over the lanes, one shared row: the step vectorises.
+    if R::CONSTANT {
+        // Structure of arrays over the lanes, one shared row: the step vectorises. Missing
+        // lanes of a short group repeat lane 0 and write nothing.
         let row = rows.step_row(0);
         let (mut e, mut el, mut d, mut dl) =
             ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
         for l in 0..LANES {
-            e[l] = tasks[l].x0.0;
-            d[l] = tasks[l].x0.1;
+            let t = &tasks[l.min(lanes - 1)];
+            e[l] = t.x0.0;
+            d[l] = t.x0.1;
         }
         let mut buf = [0.0f64; LANES];
         for k in 0..common {
@@ -208,11 +210,11 @@ fn march_group<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool) {
                 el[l] += err2 + dl[l];
                 buf[l] = xn + el[l];
             }
-            for l in 0..LANES {
+            for l in 0..lanes {
                 write(tasks[l].out, tasks[l].reversed, k, buf[l]);
             }
         }
-        for l in 0..LANES {
+        for l in 0..lanes {
             let t = &mut tasks[l];
             let mut c = Chain {
                 eta: e[l],
@@ -303,6 +305,11 @@ fn segment_bounds(sys: &ModalSystem, first: usize) -> Vec<usize> {
     let mut len = rows.div_ceil(want).max(1).min(by_decay);
     if rows.div_ceil(len) > MAX_SEGMENTS * 16 {
         len = rows.div_ceil(MAX_SEGMENTS * 16);
+    }
+    // Whole groups of LANES segments keep every lane busy.
+    let count = rows.div_ceil(len);
+    if count > LANES {
+        len = rows.div_ceil(count.div_ceil(LANES) * LANES).max(1);
     }
     let k = rows.div_ceil(len).max(1);
     (0..=k).map(|i| (first + i * len).min(n)).collect()
