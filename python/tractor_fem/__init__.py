@@ -8,7 +8,8 @@ The pipeline, one module per step:
 3. ``galerkin``   -- :func:`solve_modal`, :func:`solve_modal_batch` (Rust core),
    ``whole_domain`` -- the paper's polynomial Galerkin (Table 1)
 4. ``response``   -- :func:`free_response` (back to physical coordinates)
-5. outputs: ``lyapunov`` (:func:`stability`), ``plots``, ``config``, ``cli``
+5. outputs: ``lyapunov`` (:func:`stability`), ``plots``, ``config``, ``cli``;
+   ``sweep`` -- :func:`sweep` (parameter studies, locally or on a Dask cluster)
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from .modal import ModalAnalysis, modal_analysis
 from .model import SuspensionModel
 from .response import FreeResponse, free_response
 from .whole_domain import WholeDomainSolution, solve_whole_domain
+from .sweep import SweepInterrupted, SweepResult, SweepWarning, sweep
 
 __version__ = "0.1.0"
 
@@ -46,6 +48,9 @@ __all__ = [
     "SingularSystemError",
     "SolutionOverflowError",
     "StabilityResult",
+    "SweepInterrupted",
+    "SweepResult",
+    "SweepWarning",
     "SuspensionModel",
     "TractorFemError",
     "TractorFemWarning",
@@ -59,4 +64,5 @@ __all__ = [
     "solve_tridiagonal",
     "solve_whole_domain",
     "stability",
+    "sweep",
 ]

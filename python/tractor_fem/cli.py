@@ -5,6 +5,10 @@
     verdict, and Figures 2-5 as PNG files in DIR (default ``tractor_fem_paper``).
 ``tractor-fem run CONFIG.toml [--out DIR]``
     A model and scenario from a TOML file; writes the response (CSV or NPZ) and plots.
+``tractor-fem sweep CONFIG.toml [--out DIR] [--scheduler ADDRESS] [--no-progress]``
+    A parameter sweep from a TOML file (:func:`tractor_fem.config.load_sweep`); writes the
+    table as ``STEM.csv`` and ``STEM.parquet`` in DIR, locally or on the Dask scheduler at
+    ADDRESS. Ctrl-C writes the finished rows and exits with status 130.
 
 Exit status 0 on success, 2 for bad arguments or configuration (one line on stderr:
 ``error: FILE: key: what is wrong``), 1 for a numerical failure.
@@ -132,6 +136,65 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from .config import load_sweep
+    from .sweep import SweepInterrupted, sweep
+
+    cfg = load_sweep(args.config)
+    sc = cfg.scenario
+    client = None
+    if args.scheduler:
+        try:
+            from distributed import Client
+        except ImportError:  # pragma: no cover (dask is in the sweep extra)
+            raise ValueError("--scheduler: needs dask.distributed (pip install 'tractor_fem[sweep]')") from None
+        try:
+            client = Client(args.scheduler, timeout="20s")
+        except Exception as exc:  # refused, timed out, or not an address at all
+            raise ValueError(f"--scheduler: cannot connect to {args.scheduler} ({type(exc).__name__}: {exc})") from None
+    status = 0
+    try:
+        try:
+            result = sweep(
+                cfg.grid,
+                model=sc.model,
+                t_span=sc.t_span,
+                n_elements=sc.n_elements,
+                boundary=sc.boundary,
+                initial=sc.initial,
+                metrics=cfg.metrics,
+                executor=client,
+                progress=not args.no_progress,
+                chunk_size=cfg.chunk_size,
+                decoupling=sc.decoupling,
+                damped=sc.damped,
+                derivatives="forward" if sc.derivatives == "forward" else "central",
+                settling_band=cfg.settling_band,
+            )
+        except SweepInterrupted as exc:
+            result, status = exc.result, 130
+    finally:
+        if client is not None:
+            client.close()
+    out = Path(args.out)
+    written = [result.to_csv(out / f"{cfg.stem}.csv"), result.to_parquet(out / f"{cfg.stem}.parquet")]
+    params = result.parameters
+    for metric in cfg.plots if status == 0 else ():
+        target = out / f"{cfg.stem}_{metric}.png"
+        if len(params) == 1:
+            written.append(result.plot_line(metric, params[0], target))
+        else:
+            written.append(result.plot_heatmap(metric, params[0], params[1], target))
+    state = "interrupted: " if status else ""
+    print(
+        f"{state}{len(result.table)} of {result.n_cases} cases in {result.wall_time:.1f} s "
+        f"({result.n_failed} failed; {result.runner}, chunks of {result.chunk_size})"
+    )
+    for p in written:
+        print(f"wrote {p}")
+    return status
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit status 2, no usage dump
         print(f"error: {message}", file=sys.stderr)
@@ -146,9 +209,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     r = sub.add_parser("run", help="run a scenario from a TOML file")
     r.add_argument("config", help="scenario file (TOML)")
     r.add_argument("--out", default=".", help="folder for the outputs")
+    w = sub.add_parser("sweep", help="run a parameter sweep from a TOML file")
+    w.add_argument("config", help="sweep file (TOML)")
+    w.add_argument("--out", default=".", help="folder for the table (CSV and Parquet) and plots")
+    w.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS")
+    w.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
     try:
-        return _paper(args) if args.command == "paper" else _run(args)
+        return {"paper": _paper, "run": _run, "sweep": _sweep}[args.command](args)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -17,7 +17,7 @@ import numpy as np
 from .errors import ConfigError
 from .model import SuspensionModel
 
-__all__ = ["Scenario", "load_scenario"]
+__all__ = ["Scenario", "load_scenario", "SweepConfig", "load_sweep"]
 
 _TOP = {"model", "scenario", "output"}
 _MODEL_TWO_DOF = ("m1", "m2", "k1", "k2", "b1", "b2")
@@ -133,9 +133,7 @@ def _model(r: _Reader, table: dict[str, Any]) -> SuspensionModel:
     raise r.fail("model", "empty: give preset = \"paper\", m1..b2, or mass/damping/stiffness")
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file."""
-    path = Path(path)
+def _read_toml(path: Path) -> tuple[_Reader, dict[str, Any]]:
     r = _Reader(path)
     try:
         text = path.read_bytes()
@@ -149,9 +147,20 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ConfigError(f"{path}: file: not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: toml: {exc}") from None
+    return r, data
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario file."""
+    path = Path(path)
+    r, data = _read_toml(path)
+    return _scenario(r, data, _TOP)
+
+
+def _scenario(r: _Reader, data: dict[str, Any], top: set[str]) -> Scenario:
     for k in data:
-        if k not in _TOP:
-            raise r.fail(k, f"unknown table (allowed: {', '.join(sorted(_TOP))})")
+        if k not in top:
+            raise r.fail(k, f"unknown table (allowed: {', '.join(sorted(top))})")
     model = _model(r, r.table(data, "model", _MODEL_KEYS))
     sc = r.table(data, "scenario", _SCENARIO_KEYS)
     out = r.table(data, "output", _OUTPUT_KEYS, required=False)
@@ -202,3 +211,121 @@ def _stem(r: _Reader, value: Any) -> str:
     if not isinstance(value, str) or not value or "/" in value or "\\" in value or value.startswith("."):
         raise r.fail("output.stem", f"expected a plain file name stem, got {value!r}")
     return value
+
+
+# ----------------------------------------------------------------------------- sweeps
+
+_SWEEP_TOP = {"model", "scenario", "sweep", "output"}
+_SWEEP_OPTIONS = {"cases", "metrics", "chunk_size", "settling_band"}
+_SWEEP_OUTPUT_KEYS = {"stem", "plots"}
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """A sweep file: the base :class:`Scenario`, the grid (a dict of name -> values or a list of
+    case dicts) and the options of :func:`tractor_fem.sweep`."""
+
+    scenario: Scenario
+    grid: dict[str, list[Any]] | list[dict[str, Any]]
+    metrics: tuple[str, ...] | None
+    chunk_size: int | None
+    settling_band: float
+    stem: str
+    plots: tuple[str, ...]
+
+
+def _sweep_value(r: _Reader, value: Any, key: str) -> Any:
+    if isinstance(value, list):
+        return tuple(r.number(v, f"{key}[{i}]") for i, v in enumerate(value))
+    if isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, int):
+        return value
+    return r.number(value, key)
+
+
+def load_sweep(path: str | Path) -> SweepConfig:
+    """Read and validate a sweep file for ``tractor-fem sweep``: the ``[model]`` and
+    ``[scenario]`` tables of a scenario file (the base case), a ``[sweep]`` table and an optional
+    ``[output]`` table; see ``examples/sweep_small.toml``.
+
+    ``[sweep]`` holds either one array of values per parameter (the Cartesian product, in the
+    file's order; the last key varies fastest) or ``cases = [{...}, ...]``, and optionally
+    ``metrics = [...]`` (names of built-in metrics), ``chunk_size`` and ``settling_band``.
+    ``[output]`` may give ``stem`` (default ``"sweep"``) and ``plots``: metric columns to plot
+    against the grid (a line for one grid key, a heatmap for two).
+    """
+    from .sweep import BUILTIN_METRICS, check_parameter
+
+    path = Path(path)
+    r, data = _read_toml(path)
+    for k in data:
+        if k not in _SWEEP_TOP:
+            raise r.fail(k, f"unknown table (allowed: {', '.join(sorted(_SWEEP_TOP))})")
+    if "sweep" not in data:
+        raise r.fail("sweep", "missing table")
+    sw = data["sweep"]
+    if not isinstance(sw, dict):
+        raise r.fail("sweep", f"expected a table, got {type(sw).__name__}")
+    out = r.table(data, "output", _SWEEP_OUTPUT_KEYS, required=False)
+    sc = _scenario(r, {k: v for k, v in data.items() if k in ("model", "scenario")}, _TOP)
+    problem = "boundary" if sc.boundary is not None else "initial"
+
+    def param(name: str, key: str) -> None:
+        try:
+            check_parameter(name, sc.model, problem)
+        except (ValueError, TypeError) as exc:
+            raise r.fail(key, str(exc).removeprefix(f"grid: {name}: ").removeprefix(f"grid: {name!r}: ")) from None
+
+    grid: Any
+    keys = [k for k in sw if k not in _SWEEP_OPTIONS]
+    if "cases" in sw:
+        if keys:
+            raise r.fail(f"sweep.{keys[0]}", "give either cases = [...] or one array per parameter, not both")
+        cases = sw["cases"]
+        if not isinstance(cases, list) or not cases:
+            raise r.fail("sweep.cases", "expected a non-empty array of tables")
+        grid = []
+        for i, case in enumerate(cases):
+            if not isinstance(case, dict) or not case:
+                raise r.fail(f"sweep.cases[{i}]", "expected a non-empty table of parameter = value")
+            for k, v in case.items():
+                param(k, f"sweep.cases[{i}].{k}")
+            grid.append({k: _sweep_value(r, v, f"sweep.cases[{i}].{k}") for k, v in case.items()})
+    else:
+        if not keys:
+            raise r.fail("sweep", "no parameters: give one array of values per parameter, or cases = [...]")
+        grid = {}
+        for k in keys:
+            param(k, f"sweep.{k}")
+            values = sw[k]
+            if not isinstance(values, list) or not values:
+                raise r.fail(f"sweep.{k}", f"expected a non-empty array of values, got {values!r}")
+            grid[k] = [_sweep_value(r, v, f"sweep.{k}[{i}]") for i, v in enumerate(values)]
+    metrics = None
+    if "metrics" in sw:
+        m = sw["metrics"]
+        if not isinstance(m, list) or not m:
+            raise r.fail("sweep.metrics", "expected a non-empty array of metric names")
+        metrics = tuple(r.choice(v, f"sweep.metrics[{i}]", BUILTIN_METRICS) for i, v in enumerate(m))
+    chunk = sw.get("chunk_size")
+    if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1):
+        raise r.fail("sweep.chunk_size", f"expected an integer >= 1, got {chunk!r}")
+    band = r.number(sw.get("settling_band", 0.02), "sweep.settling_band", positive=True)
+    if not band < 1.0:
+        raise r.fail("sweep.settling_band", f"must be < 1, got {band}")
+    plots = out.get("plots", [])
+    if not isinstance(plots, list) or not all(isinstance(p, str) and p for p in plots):
+        raise r.fail("output.plots", "expected an array of metric column names")
+    n_keys = len(grid) if isinstance(grid, dict) else len({k for c in grid for k in c})
+    if plots and n_keys not in (1, 2):
+        raise r.fail("output.plots", f"plots need a sweep over 1 or 2 parameters, this one has {n_keys}")
+    return SweepConfig(
+        scenario=sc,
+        grid=grid,
+        metrics=metrics,
+        chunk_size=chunk,
+        settling_band=band,
+        stem=_stem(r, out.get("stem", "sweep")),
+        plots=tuple(plots),
+    )

@@ -17,11 +17,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from ._validation import one_of
-from .galerkin import solve_modal_batch
+from .galerkin import BatchSolution, solve_modal_batch
 from .modal import ModalAnalysis, modal_analysis
 from .model import SuspensionModel
 
-__all__ = ["FreeResponse", "free_response"]
+__all__ = ["FreeResponse", "free_response", "response_from_batch"]
 
 
 @dataclass(frozen=True)
@@ -145,6 +145,44 @@ def free_response(
         decoupling=decoupling,
         damped=bool(damped),
         problem=name,
+        solvers=tuple(str(r.get("solver", "")) for r in reports),
+        scaled_residuals=tuple(float(r.get("scaled_residual", np.nan)) for r in reports),
+        condition_estimates=tuple(float(r.get("condition_estimate", np.nan)) for r in reports),
+    )
+
+
+def response_from_batch(
+    modal: ModalAnalysis,
+    batch: BatchSolution,
+    rows: slice,
+    *,
+    modal_damping: Any,
+    decoupling: str,
+    damped: bool,
+) -> FreeResponse:
+    """Superpose the rows ``rows`` of a batch solve (the modes of one model, in order) into the
+    :class:`FreeResponse` of that model; as :func:`free_response` does after its own batch call.
+
+    Used by :func:`tractor_fem.sweep.sweep`, which solves the modes of many models in one batch.
+    The caller checks ``batch.errors[rows]`` first.
+    """
+    eta = batch.eta[rows].T
+    eta_dot = None if batch.eta_dot is None else batch.eta_dot[rows].T
+    eta_ddot = None if batch.eta_ddot is None else batch.eta_ddot[rows].T
+    reports = [r or {} for r in batch.reports[rows]]
+    return FreeResponse(
+        t=batch.t,
+        x=modal.to_physical(eta),
+        v=None if eta_dot is None else modal.to_physical(eta_dot),
+        a=None if eta_ddot is None else modal.to_physical(eta_ddot),
+        eta=eta,
+        eta_dot=eta_dot,
+        eta_ddot=eta_ddot,
+        modal=modal,
+        modal_damping=np.asarray(modal_damping, dtype=float),
+        decoupling=decoupling,
+        damped=bool(damped),
+        problem=batch.problem,
         solvers=tuple(str(r.get("solver", "")) for r in reports),
         scaled_residuals=tuple(float(r.get("scaled_residual", np.nan)) for r in reports),
         condition_estimates=tuple(float(r.get("condition_estimate", np.nan)) for r in reports),

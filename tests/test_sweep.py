@@ -1,0 +1,285 @@
+"""Parameter sweeps: against a plain loop over free_response, on a real Dask LocalCluster, with
+failing cases, a lost worker, Ctrl-C, custom metrics, files and the command line."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tractor_fem as tf
+
+pd = pytest.importorskip("pandas")  # the sweep extra (in the test extra too)
+distributed = pytest.importorskip("distributed")
+
+ROOT = Path(__file__).resolve().parent.parent
+SMALL = ROOT / "examples" / "sweep_small.toml"
+
+X0 = ([0.05, 0.02], [0.0, 0.0])
+GRID = {"k1": [5000.0, 7500.0, 10000.0], "b1": [10.0, 40.0]}
+KW = dict(t_span=(0.0, 6.0), n_elements=6000, initial=X0, progress=False)
+
+def loop_reference(cases, t_span=KW["t_span"], n=KW["n_elements"], model=None, boundary=None, initial=X0):
+    """The metrics by hand: one free_response per case."""
+    rows = []
+    for params in cases:
+        p = {"m1": 425.0, "m2": 225.0, "k1": 7500.0, "k2": 5350.0, "b1": 20.0, "b2": 1.0}
+        p.update({k: v for k, v in params.items() if k in p})
+        mdl = model or tf.SuspensionModel.two_dof(**p)
+        r = tf.free_response(mdl, t_span, n, boundary=boundary, initial=initial)
+        row = {}
+        for j in range(2):
+            row[f"frequency_hz_{j + 1}"] = r.modal.frequency_hz[j]
+            row[f"damping_ratio_{j + 1}"] = r.modal_damping[j] / (2 * r.modal.omega[j])
+            row[f"peak_x_{j + 1}"] = np.abs(r.x[:, j]).max()
+            row[f"peak_a_{j + 1}"] = np.abs(r.a[:, j]).max()
+            row[f"rms_a_{j + 1}"] = math.sqrt(np.trapezoid(r.a[:, j] ** 2, r.t) / (r.t[-1] - r.t[0]))
+            ax = np.abs(r.x[:, j])
+            last = np.flatnonzero(ax > 0.02 * ax.max())[-1]
+            row[f"settling_time_{j + 1}"] = r.t[last + 1] - r.t[0] if last < r.t.size - 1 else math.nan
+        b, w2 = r.modal_damping, r.modal.omega2
+        rates = [bi / 2 if bi * bi < 4 * wi else (bi - math.sqrt(bi * bi - 4 * wi)) / 2 for bi, wi in zip(b, w2)]
+        row["decay_rate"] = min(rates)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def test_local_sweep_matches_a_loop_over_free_response():
+    res = tf.sweep(GRID, **KW)
+    cases = [{"k1": k, "b1": b} for k in GRID["k1"] for b in GRID["b1"]]  # product order
+    tab = res.table
+    assert list(tab.index) == list(range(6)) and tab.index.name == "case"
+    assert tab[["k1", "b1"]].to_dict("records") == cases
+    assert (tab["error"] == "").all() and (tab["warning"] == "").all()
+    ref = loop_reference(cases)
+    for col in ref.columns:
+        # Same batch solve and superposition as free_response: the same numbers; the trapezoid
+        # of rms_a is summed in another order.
+        rtol = 1e-13 if col.startswith("rms_a") else 0.0
+        np.testing.assert_allclose(tab[col].to_numpy(), ref[col].to_numpy(), rtol=rtol, atol=0, err_msg=col)
+    assert res.status == "complete" and res.n_cases == 6 and res.n_failed == 0 and res.wall_time > 0
+    # the physics moves the right way: a stiffer body spring raises both frequencies
+    assert np.all(np.diff(tab[tab.b1 == 10.0]["frequency_hz_1"]) > 0)
+
+
+def test_chunking_and_threads_do_not_change_the_numbers():
+    a = tf.sweep(GRID, **KW)
+    b = tf.sweep(GRID, chunk_size=1, threads=1, **KW)
+    pd.testing.assert_frame_equal(a.table, b.table, check_exact=True)
+
+
+def test_histories_kept_on_request_and_equal_free_response():
+    res = tf.sweep({"k1": [6000.0]}, keep_histories=True, **KW)
+    ref = tf.free_response(tf.SuspensionModel.two_dof(m1=425, m2=225, k1=6000, k2=5350, b1=20, b2=1), (0, 6), 6000, initial=X0)
+    (h,) = res.histories
+    np.testing.assert_array_equal(h.x, ref.x)
+    np.testing.assert_array_equal(h.a, ref.a)
+    assert tf.sweep({"k1": [6000.0]}, **KW).histories is None
+
+
+def test_matrix_entries_boundary_values_and_explicit_cases():
+    base = tf.SuspensionModel(mass=np.diag([425.0, 225.0]), damping=[[21.0, -20.0], [-20.0, 20.0]], stiffness=[[12850.0, -7500.0], [-7500.0, 7500.0]])
+    cases = [{"stiffness[0,1]": -7000.0, "xa[1]": 0.0}, {"stiffness[1,0]": -8000.0, "t_end": 4.0}]
+    res = tf.sweep(cases, model=base, t_span=(0, 5), n_elements=4000, boundary=([0.05, 0.02], [0.0, 0.0]), progress=False)
+    assert res.parameters == ("stiffness[0,1]", "xa[1]", "stiffness[1,0]", "t_end")
+    k = np.array(base.stiffness)
+    k[0, 1] = k[1, 0] = -7000.0
+    r0 = tf.free_response(tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 5), 4000, boundary=([0.05, 0.0], [0, 0]))
+    assert res.table.loc[0, "peak_a_2"] == np.abs(r0.a[:, 1]).max()
+    k[0, 1] = k[1, 0] = -8000.0
+    r1 = tf.free_response(tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 4), 4000, boundary=([0.05, 0.02], [0, 0]))
+    assert res.table.loc[1, "peak_x_2"] == np.abs(r1.x[:, 1]).max()
+    assert math.isnan(res.table.loc[1, "xa[1]"])
+    with pytest.raises(ValueError, match="two_dof layout"):
+        tf.sweep({"k1": [1.0]}, model=tf.SuspensionModel(mass=[[2.0]], damping=[[0.1]], stiffness=[[3.0]]), t_span=(0, 1), n_elements=10, initial=([0.1], [0.0]))
+    with pytest.raises(ValueError, match="unknown parameter"):
+        tf.sweep({"k9": [1.0]}, **KW)
+    with pytest.raises(ValueError, match="boundary problem"):
+        tf.sweep({"xa[0]": [1.0]}, **KW)
+
+
+def test_failing_cases_are_recorded_and_the_others_finish():
+    grid = [{"m1": 425.0}, {"m1": -1.0}, {"n_elements": 0}, {"b2": -3.0}, {"m1": 500.0}]
+    res = tf.sweep(grid, chunk_size=5, **KW)
+    err = res.table["error"]
+    assert err[0] == "" and err[4] == ""
+    assert err[1] == "ValueError: m1: must be > 0, got -1.0"
+    assert err[2].startswith("ValueError: n_elements: must be >= 1")
+    assert err[3].startswith("ValueError: b2: must be >= 0")
+    assert res.n_failed == 3
+    assert res.table.loc[[1, 2, 3], "peak_x_1"].isna().all()
+    ref = loop_reference([{"m1": 425.0}, {"m1": 500.0}])
+    np.testing.assert_array_equal(res.table.loc[[0, 4], "peak_a_1"].to_numpy(), ref["peak_a_1"].to_numpy())
+
+
+def test_custom_callable_metrics_float_dict_and_failure():
+    def energy_ratio(r):
+        return float(np.abs(r.x[-1]).sum() / np.abs(r.x[0]).sum())
+
+    def picky(r):
+        if r.modal.model.stiffness[1, 1] > 9000:
+            raise RuntimeError("too stiff")
+        return {"x1_end": r.x[-1, 0], "solver_1": r.solvers[0]}
+
+    res = tf.sweep({"k1": [5000.0, 10000.0]}, metrics=["peak_x", energy_ratio, picky], **KW)
+    tab = res.table
+    assert list(tab.columns) == ["k1", "peak_x_1", "peak_x_2", "energy_ratio", "x1_end", "solver_1", "error", "warning"]
+    r = tf.free_response(tf.SuspensionModel.two_dof(m1=425, m2=225, k1=5000, k2=5350, b1=20, b2=1), (0, 6), 6000, initial=X0)
+    assert tab.loc[0, "energy_ratio"] == energy_ratio(r)
+    assert tab.loc[0, "x1_end"] == r.x[-1, 0] and tab.loc[0, "solver_1"] == "marching"
+    assert tab.loc[1, "error"] == "RuntimeError: metric picky: too stiff"
+    named = tf.sweep({"k1": [5000.0]}, metrics={"ratio": energy_ratio}, **KW)
+    assert named.metrics == ("ratio",)
+    with pytest.raises(ValueError, match="unknown metric"):
+        tf.sweep(GRID, metrics=["peak_q"], **KW)
+
+
+def test_ctrl_c_keeps_the_finished_rows():
+    def stop_at_third(r):
+        if r.modal.model.stiffness[1, 1] == 10000.0:
+            raise KeyboardInterrupt
+        return 0.0
+
+    with pytest.raises(KeyboardInterrupt) as info:
+        tf.sweep({"k1": [5000.0, 7500.0, 10000.0, 12500.0]}, metrics=["peak_x", stop_at_third], chunk_size=1, **KW)
+    assert isinstance(info.value, tf.SweepInterrupted)
+    part = info.value.result
+    assert part.status == "interrupted" and part.n_cases == 4
+    # cases 0 and 1 finished (before, or while the pool wound down); case 2 never does
+    assert {0, 1} <= set(part.table.index) <= {0, 1, 3}
+    assert part.table.loc[[0, 1], "k1"].tolist() == [5000.0, 7500.0]
+    assert (part.table["error"] == "").all() and not part.table["peak_x_1"].isna().any()
+
+
+def test_warnings_go_to_the_warning_column_and_one_summary():
+    modes = tf.modal_analysis(tf.SuspensionModel.paper())
+    near = math.pi / modes.omega[0]  # undamped two-point problem at half the period: nearly singular
+    with pytest.warns(tf.SweepWarning, match="1 of 2 cases raised warnings"):
+        res = tf.sweep({"t_end": [1.0, near]}, t_span=(0, 5), n_elements=2000, boundary=X0, damped=False, progress=False)
+    assert res.table.loc[0, "warning"] == ""
+    assert res.table.loc[1, "warning"].startswith("mode 1: two-point problem nearly singular")
+
+
+def test_csv_and_parquet_round_trip_and_plots(tmp_path):
+    res = tf.sweep([{"k1": 5000.0}, {"k1": 7500.0}, {"m1": -1.0}], **KW)
+    csv = res.to_csv(tmp_path / "out" / "t.csv")
+    assert csv.read_text().splitlines()[3].endswith(',NaN,NaN,"ValueError: m1: must be > 0, got -1.0",')
+    back = pd.read_csv(csv, index_col="case", keep_default_na=False, na_values=["NaN"])
+    pd.testing.assert_frame_equal(back, res.table, check_exact=True)
+    pq = res.to_parquet(tmp_path / "out" / "t.parquet")
+    pd.testing.assert_frame_equal(pd.read_parquet(pq), res.table, check_exact=True)
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["t.csv", "t.parquet"]  # no temporary files left
+    two = tf.sweep(GRID, metrics=["rms_a"], **KW)
+    for p in (two.plot_line("rms_a_1", "k1", tmp_path / "line.png"), two.plot_heatmap("rms_a_1", "k1", "b1", tmp_path / "heat.png")):
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 5000
+    with pytest.raises(ValueError, match="not a grid key"):
+        two.plot_line("rms_a_1", "m1", tmp_path / "x.png")
+
+
+def test_concurrent_futures_executor_same_table():
+    with ThreadPoolExecutor(max_workers=2) as ex:
+        res = tf.sweep(GRID, executor=ex, **KW)
+    assert res.runner == "executor:ThreadPoolExecutor"
+    pd.testing.assert_frame_equal(res.table, tf.sweep(GRID, **KW).table, check_exact=True)
+
+
+def test_dask_local_cluster_identical_to_local():
+    from distributed import Client, LocalCluster
+
+    grid = {"k1": [5000.0, 7500.0, 10000.0, 12500.0], "b1": [10.0, 40.0], "m1": [425.0, -1.0]}
+    local = tf.sweep(grid, **KW)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
+        remote = tf.sweep(grid, executor=client, chunk_size=3, **KW)
+        assert set(client.run(os.getpid).values()).isdisjoint({os.getpid()})  # really other processes
+    assert remote.runner == "dask:Client"
+    pd.testing.assert_frame_equal(remote.table, local.table, check_exact=True)  # same order, same bits
+    assert remote.n_failed == 8
+
+
+def _kill_worker_at_k1_10000(r):
+    if r.modal.model.stiffness[1, 1] == 10000.0:
+        os._exit(3)  # the worker process dies mid-task
+    return 1.0
+
+
+def test_dask_lost_worker_loses_only_its_case():
+    import dask
+    from distributed import Client, LocalCluster
+
+    grid = {"k1": [5000.0, 7500.0, 10000.0, 12500.0, 15000.0, 17500.0]}
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
+            res = tf.sweep(grid, executor=client, chunk_size=2, metrics=["peak_x", _kill_worker_at_k1_10000], **KW)
+    tab = res.table
+    assert list(tab.index) == list(range(6))
+    failed = tab.index[tab["error"] != ""].tolist()
+    assert failed == [2], tab["error"].tolist()
+    assert "KilledWorker" in tab.loc[2, "error"] and "retry" in tab.loc[2, "error"]
+    # case 3 shared the lost chunk: retried on its own, and equal to the local run
+    local = tf.sweep(grid, metrics=["peak_x"], **KW)
+    np.testing.assert_array_equal(tab.loc[[0, 1, 3, 4, 5], "peak_x_2"], local.table.loc[[0, 1, 3, 4, 5], "peak_x_2"])
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "tractor_fem.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def test_cli_sweep_small_example(tmp_path):
+    res = run_cli("sweep", str(SMALL), "--out", str(tmp_path), "--no-progress")
+    assert res.returncode == 0, res.stderr
+    assert "12 of 12 cases" in res.stdout and "0 failed" in res.stdout
+    tab = pd.read_parquet(tmp_path / "sweep_small.parquet")
+    assert len(tab) == 12 and list(tab.columns[:2]) == ["k1", "b1"] and (tab["error"] == "").all()
+    assert tab[["k1", "b1"]].iloc[1].tolist() == [5000.0, 20.0]
+    csv = pd.read_csv(tmp_path / "sweep_small.csv", index_col="case")
+    np.testing.assert_array_equal(csv["rms_a_1"].to_numpy(), tab["rms_a_1"].to_numpy())
+    direct = tf.sweep({"k1": [5000.0], "b1": [20.0]}, t_span=(0, 10), n_elements=20000, initial=X0, progress=False)
+    assert tab.loc[1, "settling_time_1"] == direct.table.loc[0, "settling_time_1"]
+    for m in ("rms_a_1", "settling_time_1"):
+        assert (tmp_path / f"sweep_small_{m}.png").stat().st_size > 5000
+
+
+def test_cli_sweep_on_a_dask_scheduler(tmp_path):
+    from distributed import LocalCluster
+
+    local = run_cli("sweep", str(SMALL), "--out", str(tmp_path / "local"), "--no-progress")
+    assert local.returncode == 0, local.stderr
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        res = run_cli("sweep", str(SMALL), "--out", str(tmp_path / "dask"), "--no-progress", "--scheduler", cluster.scheduler_address)
+    assert res.returncode == 0, res.stderr
+    assert "dask:Client" in res.stdout
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(tmp_path / "dask" / "sweep_small.parquet"), pd.read_parquet(tmp_path / "local" / "sweep_small.parquet"), check_exact=True
+    )
+    bad = run_cli("sweep", str(SMALL), "--out", str(tmp_path / "x"), "--scheduler", "nonsense://scheduler")
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "--scheduler: cannot connect" in bad.stderr, bad.stderr
+
+
+BAD_SWEEPS = {
+    "no_sweep.toml": ("", "sweep: missing table"),
+    "unknown_param.toml": ("[sweep]\nk9 = [1.0, 2.0]\n", "sweep.k9: unknown parameter"),
+    "not_array.toml": ("[sweep]\nk1 = 5000.0\n", "sweep.k1: expected a non-empty array"),
+    "bad_metric.toml": ('[sweep]\nk1 = [5000.0]\nmetrics = ["peak_q"]\n', "sweep.metrics[0]: expected one of"),
+    "both.toml": ("[sweep]\nk1 = [5000.0]\ncases = [{ b1 = 1.0 }]\n", "sweep.k1: give either cases"),
+    "wrong_problem.toml": ("[sweep]\nxa = [[0.0, 0.0]]\n", "sweep.xa: applies to the boundary problem"),
+}
+BASE = '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n'
+
+
+@pytest.mark.parametrize("name", sorted(BAD_SWEEPS))
+def test_cli_bad_sweep_config_exit_2_one_line(tmp_path, name):
+    text, key = BAD_SWEEPS[name]
+    cfg = tmp_path / name
+    cfg.write_text(BASE + text)
+    res = run_cli("sweep", str(cfg), "--out", str(tmp_path / "out"), "--no-progress")
+    assert res.returncode == 2, (res.stdout, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert lines[0].startswith(f"error: {cfg}: ") and key in lines[0], lines[0]
+    assert not (tmp_path / "out").exists()
