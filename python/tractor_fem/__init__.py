@@ -23,6 +23,7 @@ from .errors import (
     TractorFemError,
     TractorFemWarning,
 )
+from .coupled import CoupledSolution, DecouplingComparison, compare_decoupling, solve_coupled
 from .galerkin import BatchSolution, ModalSolution, element_matrix, solve_modal, solve_modal_batch
 from .linalg import TridiagonalSolution, solve_tridiagonal
 
@@ -38,6 +39,10 @@ __all__ = [
     "BatchSolution",
     "CoarseMeshWarning",
     "ConfigError",
+    "CoupledSolution",
+    "DecouplingComparison",
+    "compare_decoupling",
+    "solve_coupled",
     "DecouplingWarning",
     "FreeResponse",
     "IllConditionedWarning",

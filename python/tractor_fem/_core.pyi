@@ -43,3 +43,32 @@ def solve_modal_batch(
 ) -> tuple[tuple[_F, _F | None, _F | None], list[dict[str, Any] | BaseException]]: ...
 def solve_tridiagonal(lower: _F, diag: _F, upper: _F, rhs: _F, method: str) -> tuple[_F, str, float]: ...
 def element_matrix(mass: float, damping: float, stiffness: float, h: float) -> list[list[float]]: ...
+def solve_coupled(
+    mass: _F,
+    damping: _F,
+    stiffness: _F,
+    dof: int,
+    t0: float,
+    t1: float,
+    n_elements: int,
+    kind: str,
+    first: _F,
+    second: _F,
+    method: str,
+    residual: bool,
+) -> tuple[_F, dict[str, Any]]: ...
+def solve_coupled_batch(
+    mass: _F,
+    damping: _F,
+    stiffness: _F,
+    dof: int,
+    t0: float,
+    t1: float,
+    n_elements: int,
+    kind: str,
+    firsts: _F,
+    seconds: _F,
+    method: str,
+    residual: bool,
+    threads: int | None,
+) -> tuple[_F, list[dict[str, Any] | BaseException]]: ...

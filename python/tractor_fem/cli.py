@@ -75,6 +75,23 @@ def _paper(args: argparse.Namespace) -> int:
     eps_range = getattr(st, "eps_range", None)
     if eps_range is not None:
         print(f"energy function V + eps x^T M x': V' negative definite for eps in ({eps_range[0]:.3g}, {eps_range[1]:.3g})")
+    from .coupled import compare_decoupling
+
+    print(
+        "exact (state-space) modes: damped frequency "
+        + ", ".join(f"{w:.4f}" for w in analysis.damped_frequency)
+        + " rad/s; exact zeta "
+        + ", ".join(f"{z:.4g}" for z in analysis.exact_zeta)
+        + " (paper's Rayleigh zeta "
+        + ", ".join(f"{z:.4g}" for z in analysis.zeta)
+        + ")"
+    )
+    cmp = compare_decoupling(model, PAPER_T_SPAN, PAPER_ELEMENTS, boundary=PAPER_BOUNDARY)
+    print(
+        f"decoupling error on the figures' scenario, max over t and coordinates "
+        f"(relative to max|x_coupled| = {cmp.scale:.4g} m):"
+    )
+    print(cmp.text())
     out = Path(args.out)
     written = []
     for damped, (fig_modal, fig_phys) in ((False, (2, 3)), (True, (4, 5))):

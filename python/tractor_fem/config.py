@@ -189,7 +189,7 @@ def load_scenario(path: str | Path) -> Scenario:
         n_elements=n,
         boundary=boundary,
         initial=initial,
-        decoupling=r.choice(sc.get("decoupling", "rayleigh"), "scenario.decoupling", ("rayleigh", "diagonal")),
+        decoupling=r.choice(sc.get("decoupling", "rayleigh"), "scenario.decoupling", ("rayleigh", "diagonal", "coupled")),
         damped=r.boolean(sc.get("damped", True), "scenario.damped"),
         derivatives=r.choice(sc.get("derivatives", "central"), "scenario.derivatives", ("central", "forward", "none")),
         output_format=r.choice(out.get("format", "csv"), "output.format", ("csv", "npz")),

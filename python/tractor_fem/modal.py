@@ -20,7 +20,7 @@ import scipy.linalg
 from ._validation import one_of
 from .model import SuspensionModel
 
-__all__ = ["ModalAnalysis", "modal_analysis", "table3", "PAPER_TABLE3"]
+__all__ = ["ModalAnalysis", "modal_analysis", "table3", "PAPER_TABLE3", "complex_modes", "state_matrix"]
 
 _DECOUPLINGS = ("rayleigh", "diagonal")
 
@@ -101,6 +101,20 @@ class ModalAnalysis:
         ``max |offdiag(B_n)| / max |diag(B_n)|``; 0 for B = 0 (and for one degree of freedom).
     commutation_residual : float
         ``||B M^-1 K - K M^-1 B||_F / (||B M^-1 K||_F + tiny)``; 0 for proportional damping.
+    complex_eigenvalues : (2n,) complex, 1/s
+        Eigenvalues of the state matrix ``[[0, I], [-M^-1 K, -M^-1 B]]`` (exact for any damping,
+        no decoupling), sorted by modulus then imaginary part.
+    exact_frequency, damped_frequency : (n,) rad/s
+        Per complex mode: ``|lambda|`` (the undamped natural frequency of that mode) and
+        ``|Im lambda|`` (the damped one, 0 for an overdamped mode), in ascending
+        ``exact_frequency``.
+    exact_zeta : (n,)
+        ``-Re lambda / |lambda|`` for a conjugate pair. Overdamped modes give two real
+        eigenvalues; they are paired (the i-th smallest-modulus real eigenvalue with the i-th
+        largest, the Duffin split of an overdamped system) and the pair ``l1, l2`` gives
+        ``omega_n = sqrt(l1 l2)``, ``zeta = -(l1 + l2) / (2 omega_n) >= 1``. For proportional
+        damping these equal ``omega`` and ``B_i / (2 omega_i)`` of the decoupled analysis; for
+        non-proportional damping they are the exact values that ``zeta`` approximates.
     """
 
     model: SuspensionModel
@@ -117,6 +131,15 @@ class ModalAnalysis:
     zeta: np.ndarray
     coupling_ratio: float
     commutation_residual: float
+    complex_eigenvalues: np.ndarray | None = None
+    exact_frequency: np.ndarray | None = None
+    damped_frequency: np.ndarray | None = None
+    exact_zeta: np.ndarray | None = None
+
+    @property
+    def damped_frequency_hz(self) -> np.ndarray | None:
+        """``damped_frequency / (2 pi)`` in Hz."""
+        return None if self.damped_frequency is None else self.damped_frequency / (2.0 * np.pi)
 
     @property
     def n_modes(self) -> int:
@@ -246,6 +269,7 @@ def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> Moda
         np.linalg.norm(bmk - k @ minv_b, "fro") / (np.linalg.norm(bmk, "fro") + np.finfo(float).tiny)
     )
 
+    eig, w_exact, w_damped, z_exact = complex_modes(model)
     return ModalAnalysis(
         model=model,
         decoupling=decoupling,
@@ -261,7 +285,62 @@ def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> Moda
         zeta=_readonly(zeta),
         coupling_ratio=coupling,
         commutation_residual=commutation,
+        complex_eigenvalues=_readonly_complex(eig),
+        exact_frequency=_readonly(w_exact),
+        damped_frequency=_readonly(w_damped),
+        exact_zeta=_readonly(z_exact),
     )
+
+
+def _readonly_complex(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=np.complex128)
+    a.setflags(write=False)
+    return a
+
+
+def state_matrix(model: SuspensionModel) -> np.ndarray:
+    """The first-order form ``[[0, I], [-M^-1 K, -M^-1 B]]`` of ``M x'' + B x' + K x = 0``
+    (state ``(x, x')``)."""
+    n = model.n_dof
+    m = model.mass
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = -np.linalg.solve(m, model.stiffness)
+    a[n:, n:] = -np.linalg.solve(m, model.damping)
+    return a
+
+
+def complex_modes(model: SuspensionModel) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Exact (state-space) modes: ``(eigenvalues, omega_n, omega_d, zeta)``; see
+    :class:`ModalAnalysis` (``complex_eigenvalues``, ``exact_frequency``, ``damped_frequency``,
+    ``exact_zeta``)."""
+    lam = scipy.linalg.eigvals(state_matrix(model))
+    scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
+    tol = 1e3 * np.finfo(float).eps * scale
+    lam = np.where(np.abs(lam.imag) <= tol, lam.real + 0j, lam)
+    order = np.lexsort((lam.imag, np.abs(lam)))
+    lam = lam[order]
+    pairs = lam[lam.imag > 0]
+    reals = np.sort_complex(lam[lam.imag == 0]).real
+    reals = reals[np.argsort(np.abs(reals), kind="stable")]
+    w_n = list(np.abs(pairs))
+    w_d = list(np.abs(pairs.imag))
+    zeta = list(-pairs.real / np.abs(pairs))
+    half = reals.size // 2
+    for i in range(half):
+        l1, l2 = reals[i], reals[reals.size - half + i]
+        wn = float(np.sqrt(abs(l1 * l2)))
+        w_n.append(wn)
+        w_d.append(0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            zeta.append(float(-(l1 + l2) / (2.0 * wn)) if wn > 0 else float("inf"))
+    if reals.size % 2:  # cannot happen for real M, B, K with the eigenvalues paired; keep it total
+        w_n.append(float(abs(reals[half])))
+        w_d.append(0.0)
+        zeta.append(float("nan"))
+    w_n_arr, w_d_arr, z_arr = (np.asarray(v, dtype=float) for v in (w_n, w_d, zeta))
+    idx = np.argsort(w_n_arr, kind="stable")
+    return lam, w_n_arr[idx], w_d_arr[idx], z_arr[idx]
 
 
 def table3(analysis: ModalAnalysis) -> list[tuple[str, float, float, str]]:

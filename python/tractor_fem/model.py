@@ -61,6 +61,22 @@ def _check_psd(name: str, a: np.ndarray) -> None:
         )
 
 
+def _nonnegative_vector(name: str, value: Any, n: int | None, *, positive: bool = False) -> np.ndarray:
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"{name}: expected a sequence of numbers, got {type(value).__name__}")
+    arr = np.atleast_1d(np.asarray(value, dtype=np.float64))
+    if arr.ndim != 1 or (n is not None and arr.size != n) or arr.size == 0:
+        want = "a non-empty vector" if n is None else f"{n} values"
+        raise ValueError(f"{name}: expected {want}, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: values must be finite")
+    if positive and not np.all(arr > 0):
+        raise ValueError(f"{name}: values must be > 0")
+    if not np.all(arr >= 0):
+        raise ValueError(f"{name}: values must be >= 0")
+    return arr
+
+
 @dataclass(frozen=True)
 class SuspensionModel:
     """The matrices of ``M x'' + B x' + K x = 0``.
@@ -146,6 +162,91 @@ class SuspensionModel:
         every entry of Table 3 within 1.6 %.
         """
         return cls.two_dof(m1=425.0, m2=225.0, k1=7500.0, k2=5350.0, b1=20.0, b2=1.0)
+
+    @classmethod
+    def chain(
+        cls,
+        masses: Any,
+        springs: Any,
+        dampers: Any,
+        ground_springs: Any = None,
+        ground_dampers: Any = None,
+    ) -> "SuspensionModel":
+        """A chain of lumped masses, coordinate i = vertical displacement of mass i (m).
+
+        ``masses`` (n,) kg; ``springs`` (n-1,) N/m and ``dampers`` (n-1,) N s/m join mass i to
+        mass i+1; ``ground_springs`` and ``ground_dampers`` (n,) tie mass i to the ground (zero
+        where absent; both default to all zeros, which gives a free-free chain with a rigid-body
+        mode). Every value must be finite and >= 0 (masses > 0)::
+
+            K[i, i] += k_i, K[i+1, i+1] += k_i, K[i, i+1] = K[i+1, i] -= k_i;  K[i, i] += kg_i
+            (B likewise from the dampers).
+
+        ``chain([m1, m2], [k1], [b1], [k2, 0], [b2, 0])`` is :meth:`two_dof`.
+        """
+        m = _nonnegative_vector("masses", masses, None, positive=True)
+        n = m.size
+        k = _nonnegative_vector("springs", springs, n - 1)
+        b = _nonnegative_vector("dampers", dampers, n - 1)
+        kg = np.zeros(n) if ground_springs is None else _nonnegative_vector("ground_springs", ground_springs, n)
+        bg = np.zeros(n) if ground_dampers is None else _nonnegative_vector("ground_dampers", ground_dampers, n)
+
+        def assemble(link: np.ndarray, ground: np.ndarray) -> np.ndarray:
+            a = np.diag(ground.astype(float))
+            for i, v in enumerate(link):
+                a[i, i] += v
+                a[i + 1, i + 1] += v
+                a[i, i + 1] -= v
+                a[i + 1, i] -= v
+            return a
+
+        return cls(np.diag(m), assemble(b, bg), assemble(k, kg))
+
+    @classmethod
+    def quarter_car(cls) -> "SuspensionModel":
+        """A passenger-car quarter model: coordinate 0 the sprung (body) mass, 1 the unsprung
+        (wheel, axle) mass.
+
+        ``m_s = 300 kg``, ``m_u = 40 kg``, suspension ``k_s = 20 kN/m``, ``b_s = 1500 N s/m``,
+        tyre ``k_t = 200 kN/m`` (tyre damping neglected).
+
+        Reasoning: the two-mass quarter car of Wong, *Theory of Ground Vehicles* (ch. 7), and
+        Gillespie, *Fundamentals of Vehicle Dynamics* (ch. 5), with values in their typical
+        ranges: unsprung/sprung mass ratio ~0.13, tyre about ten times stiffer than the
+        suspension, body bounce near 1.2 Hz (Gillespie's 1-1.5 Hz for good ride), wheel hop near
+        12 Hz (his 10-12 Hz) and suspension damping ratio ~0.3 (0.2-0.4). A representative
+        vehicle, not a particular one.
+        """
+        return cls.chain([300.0, 40.0], [20_000.0], [1_500.0], [0.0, 200_000.0], [0.0, 0.0])
+
+    @classmethod
+    def tractor_chain(cls) -> "SuspensionModel":
+        """A four-mass vertical model of a farm tractor: coordinates 0 seat + operator,
+        1 cab, 2 chassis (body, engine, transmission), 3 rear axle with wheels.
+
+        ================  ===========  ================  ================
+        mass (kg)         link to next  k (N/m)           b (N s/m)
+        ================  ===========  ================  ================
+        seat 100          seat - cab    6 000             400
+        cab 500           cab - chassis 2.0e5 (mounts)    3 000
+        chassis 2 500     chassis-axle  1.0e6 (stiff)     4 000
+        axle 800          axle-ground   6.0e5 (tyres)     3 000
+        ================  ===========  ================  ================
+
+        Reasoning, not a fitted vehicle: farm tractors have no axle suspension, so the tyres
+        are the primary spring (rear-tyre vertical stiffness a few 100 kN/m each; ride
+        resonances of unsuspended tractors at 2-4 Hz, Crolla 1981, and Scarlett, Price &
+        Stayner 2007, J. Terramechanics 44); the chassis-axle link is nearly rigid; cab mounts
+        tuned to a few Hz; a suspended seat near 1.2 Hz with damping ratio ~0.25 (the range of
+        ISO 7096-tested seats). The masses are those of a ~4 t mid-size tractor.
+        """
+        return cls.chain(
+            [100.0, 500.0, 2_500.0, 800.0],
+            [6_000.0, 2.0e5, 1.0e6],
+            [400.0, 3_000.0, 4_000.0],
+            [0.0, 0.0, 0.0, 6.0e5],
+            [0.0, 0.0, 0.0, 3_000.0],
+        )
 
     def with_damping(self, damping: Any) -> "SuspensionModel":
         """A copy with the damping matrix (N s/m) replaced; M and K are shared (read-only)."""

@@ -86,8 +86,12 @@ def free_response(
         Displacements (m) of every coordinate at t1 and at t2: the paper's two-point problem.
     initial : (x0, v0), optional
         Displacements (m) and velocities (m/s) at t1. Exactly one of the two.
-    decoupling : {"rayleigh", "diagonal"}
-        The paper's Rayleigh quotient, or the diagonal of ``B_n``.
+    decoupling : {"rayleigh", "diagonal", "coupled"}
+        The paper's Rayleigh quotient, or the diagonal of ``B_n``; ``"coupled"`` solves the
+        physical equations without decoupling (:func:`tractor_fem.solve_coupled`, uniform mesh
+        only): ``eta`` is then the projection ``Phi^T M x`` of the exact coupled response,
+        ``modal`` the Rayleigh analysis, ``modal_damping`` NaN and ``solvers`` the one coupled
+        solver.
     damped : bool
         ``False`` drops the damping (the paper's undamped case, Fig. 2-3).
     derivatives : {"central", "forward", "none"}
@@ -97,11 +101,13 @@ def free_response(
     """
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
-    decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal"))
+    decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal", "coupled"))
     if not isinstance(damped, (bool, np.bool_)):
         raise TypeError(f"damped: expected a bool, got {type(damped).__name__}")
     if (boundary is None) == (initial is None):
         raise ValueError("exactly one of boundary=(x_a, x_b) and initial=(x0, v0) must be given")
+    if decoupling == "coupled":
+        return _coupled_response(model, t_span, n_elements, boundary, initial, damped, nodes, derivatives)
     modal = modal_analysis(model, decoupling=decoupling)
     n = model.n_dof
     name, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
@@ -148,4 +154,31 @@ def free_response(
         solvers=tuple(str(r.get("solver", "")) for r in reports),
         scaled_residuals=tuple(float(r.get("scaled_residual", np.nan)) for r in reports),
         condition_estimates=tuple(float(r.get("condition_estimate", np.nan)) for r in reports),
+    )
+
+
+def _coupled_response(model, t_span, n_elements, boundary, initial, damped, nodes, derivatives) -> FreeResponse:
+    from .coupled import solve_coupled
+
+    if nodes is not None:
+        raise ValueError("nodes: decoupling='coupled' supports uniform meshes only (give t_span and n_elements)")
+    physical = model if damped else model.undamped()
+    sol = solve_coupled(physical, t_span, n_elements, boundary=boundary, initial=initial, derivatives=derivatives)
+    modal = modal_analysis(model, decoupling="rayleigh")
+    return FreeResponse(
+        t=sol.t,
+        x=sol.x,
+        v=sol.v,
+        a=sol.a,
+        eta=modal.to_modal(sol.x),
+        eta_dot=None if sol.v is None else modal.to_modal(sol.v),
+        eta_ddot=None if sol.a is None else modal.to_modal(sol.a),
+        modal=modal,
+        modal_damping=np.full(modal.n_modes, np.nan),
+        decoupling="coupled",
+        damped=bool(damped),
+        problem=sol.problem,
+        solvers=(sol.solver,),
+        scaled_residuals=(sol.scaled_residual,),
+        condition_estimates=(float("nan"),),
     )

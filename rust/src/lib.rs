@@ -11,6 +11,7 @@
 pub mod assembly;
 pub mod banded;
 pub mod batch;
+pub mod coupled;
 pub mod error;
 pub mod modal_solver;
 mod shooting;

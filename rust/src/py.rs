@@ -389,9 +389,180 @@ mod _core {
     #[pymodule_export]
     use super::element_matrix_py;
     #[pymodule_export]
+    use super::solve_coupled;
+    #[pymodule_export]
+    use super::solve_coupled_batch;
+    #[pymodule_export]
     use super::solve_modal;
     #[pymodule_export]
     use super::solve_modal_batch;
     #[pymodule_export]
     use super::solve_tridiagonal;
+}
+
+// ---- coupled (non-decoupled) n-DOF solves -------------------------------------------------
+
+fn parse_coupled_method(method: &str) -> PyResult<crate::coupled::CoupledMethod> {
+    use crate::coupled::CoupledMethod;
+    match method {
+        "auto" => Ok(CoupledMethod::Auto),
+        "shooting" => Ok(CoupledMethod::Shooting),
+        "block_thomas" => Ok(CoupledMethod::BlockThomas),
+        "sparse_lu" => Ok(CoupledMethod::SparseLu),
+        _ => Err(PyValueError::new_err(format!(
+            "method: expected 'auto', 'shooting', 'block_thomas' or 'sparse_lu', got {method:?}"
+        ))),
+    }
+}
+
+fn coupled_report_dict<'py>(
+    py: Python<'py>,
+    r: &crate::coupled::CoupledReport,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("solver", r.solver.name())?;
+    d.set_item("fell_back", r.fell_back)?;
+    d.set_item("segments", r.segments)?;
+    d.set_item("min_pivot_ratio", r.min_pivot_ratio)?;
+    d.set_item("scaled_residual", r.scaled_residual)?;
+    Ok(d)
+}
+
+fn coupled_conditions<'a>(
+    kind: &str,
+    first: &'a [f64],
+    second: &'a [f64],
+) -> PyResult<crate::coupled::CoupledConditions<'a>> {
+    use crate::coupled::CoupledConditions;
+    match kind {
+        "boundary" => Ok(CoupledConditions::Boundary {
+            start: first,
+            end: second,
+        }),
+        "initial" => Ok(CoupledConditions::Initial {
+            value: first,
+            rate: second,
+        }),
+        _ => Err(PyValueError::new_err(format!(
+            "kind: expected 'boundary' or 'initial', got {kind:?}"
+        ))),
+    }
+}
+
+/// The coupled equations `M x'' + B x' + K x = 0` (row-major flat `dof x dof` matrices) on a
+/// uniform mesh; returns the flat `(n_elements + 1) * dof` nodal values and a report dict.
+#[pyfunction]
+#[pyo3(signature = (mass, damping, stiffness, dof, t0, t1, n_elements, kind, first, second, method, residual))]
+#[allow(clippy::too_many_arguments)]
+fn solve_coupled<'py>(
+    py: Python<'py>,
+    mass: PyReadonlyArray1<'py, f64>,
+    damping: PyReadonlyArray1<'py, f64>,
+    stiffness: PyReadonlyArray1<'py, f64>,
+    dof: usize,
+    t0: f64,
+    t1: f64,
+    n_elements: usize,
+    kind: &str,
+    first: PyReadonlyArray1<'py, f64>,
+    second: PyReadonlyArray1<'py, f64>,
+    method: &str,
+    residual: bool,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
+    let method = parse_coupled_method(method)?;
+    let sys = crate::coupled::CoupledSystem {
+        dof,
+        mass: slice("mass", &mass)?,
+        damping: slice("damping", &damping)?,
+        stiffness: slice("stiffness", &stiffness)?,
+        t0,
+        t1,
+        n_elements,
+    };
+    sys.validate()?;
+    let cond = coupled_conditions(kind, slice("first", &first)?, slice("second", &second)?)?;
+    let (x, report) = py.detach(|| crate::coupled::solve_coupled(&sys, cond, method, residual))?;
+    let d = coupled_report_dict(py, &report)?;
+    Ok((x.into_pyarray(py), d))
+}
+
+type CoupledBatchOut<'py> = (Bound<'py, PyArray1<f64>>, Vec<Py<PyAny>>);
+
+/// Many condition sets (`firsts`, `seconds`: flat `count * dof`) for one coupled model, in
+/// parallel; returns the flat `count * (n_elements + 1) * dof` values and one report dict or
+/// exception per set.
+#[pyfunction]
+#[pyo3(signature = (mass, damping, stiffness, dof, t0, t1, n_elements, kind, firsts, seconds, method, residual, threads))]
+#[allow(clippy::too_many_arguments)]
+fn solve_coupled_batch<'py>(
+    py: Python<'py>,
+    mass: PyReadonlyArray1<'py, f64>,
+    damping: PyReadonlyArray1<'py, f64>,
+    stiffness: PyReadonlyArray1<'py, f64>,
+    dof: usize,
+    t0: f64,
+    t1: f64,
+    n_elements: usize,
+    kind: &str,
+    firsts: PyReadonlyArray1<'py, f64>,
+    seconds: PyReadonlyArray1<'py, f64>,
+    method: &str,
+    residual: bool,
+    threads: Option<usize>,
+) -> PyResult<CoupledBatchOut<'py>> {
+    use crate::coupled::CoupledItem;
+    let method = parse_coupled_method(method)?;
+    if threads == Some(0) {
+        return Err(PyValueError::new_err("threads: must be >= 1"));
+    }
+    let sys = crate::coupled::CoupledSystem {
+        dof,
+        mass: slice("mass", &mass)?,
+        damping: slice("damping", &damping)?,
+        stiffness: slice("stiffness", &stiffness)?,
+        t0,
+        t1,
+        n_elements,
+    };
+    sys.validate()?;
+    let (fa, fb) = (slice("firsts", &firsts)?, slice("seconds", &seconds)?);
+    if fa.len() % dof != 0 || fb.len() != fa.len() {
+        return Err(CoreError::Shape {
+            argument: "seconds",
+            expected: fa.len(),
+            got: fb.len(),
+        }
+        .into());
+    }
+    let count = fa.len() / dof;
+    let mut items = Vec::with_capacity(count);
+    for i in 0..count {
+        items.push(CoupledItem {
+            cond: coupled_conditions(
+                kind,
+                &fa[i * dof..(i + 1) * dof],
+                &fb[i * dof..(i + 1) * dof],
+            )?,
+        });
+    }
+    let total = count
+        .checked_mul((n_elements + 1).saturating_mul(dof))
+        .ok_or(CoreError::Memory { bytes: usize::MAX })?;
+    let (x, results) = py.detach(|| -> Result<_, CoreError> {
+        let mut x = try_zeroed(total)?;
+        let r =
+            crate::coupled::solve_coupled_batch(&sys, &items, method, residual, &mut x, threads)?;
+        Ok((x, r))
+    })?;
+    let mut reports = Vec::with_capacity(results.len());
+    for r in results {
+        reports.push(match r {
+            Ok(rep) => coupled_report_dict(py, &rep)?.into_any().unbind(),
+            Err(e) => {
+                let err: PyErr = e.into();
+                err.into_value(py).into_any()
+            }
+        });
+    }
+    Ok((x.into_pyarray(py), reports))
 }

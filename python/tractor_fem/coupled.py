@@ -1,0 +1,218 @@
+"""The coupled physical equations without modal decoupling, and the decoupling error.
+
+:func:`solve_coupled` discretises ``M x'' + B x' + K x = 0`` by the same linear Galerkin time
+elements as the modal equations: each scalar coefficient of the element matrix becomes a
+``d x d`` block, and the block-tridiagonal system is solved in the Rust core
+(``rust/src/coupled.rs``): marching for initial value problems, segmented marching (multiple
+shooting) for two-point problems by default, block Thomas or faer's sparse LU on request. Its
+nodal error is ``O((omega h)^2)`` like the scalar core's, with no decoupling error at all.
+
+:func:`compare_decoupling` solves one scenario under the paper's ``"rayleigh"`` decoupling,
+the ``"diagonal"`` one and ``"coupled"``, and reports how far each is from the coupled answer.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from . import _core
+from ._validation import as_count, as_span, check_memory, one_of
+from .model import SuspensionModel
+
+__all__ = ["CoupledSolution", "DecouplingComparison", "solve_coupled", "compare_decoupling"]
+
+_METHODS = ("auto", "shooting", "block_thomas", "sparse_lu")
+_DERIVATIVES = ("central", "forward", "none")
+
+
+@dataclass(frozen=True)
+class CoupledSolution:
+    """Nodal response of the coupled model: ``x``, ``v``, ``a`` of shape ``(n_t, n_dof)`` (m,
+    m/s, m/s^2; ``v``/``a`` are ``None`` for ``derivatives="none"``). ``solver`` is
+    ``"marching"``, ``"shooting"``, ``"block_thomas"`` or ``"sparse_lu"``; ``fell_back`` says
+    block Thomas was asked for but unsafe; ``scaled_residual`` is the standard-form residual
+    ``||b - A x|| / (||A|| ||x|| eps)`` of a two-point problem (NaN for initial values)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    v: np.ndarray | None
+    a: np.ndarray | None
+    problem: str
+    solver: str
+    fell_back: bool
+    segments: int
+    min_pivot_ratio: float
+    scaled_residual: float
+
+
+def _pair(name: str, value: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        first, second = value
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected a pair of vectors") from None
+    out = []
+    for i, v in enumerate((first, second)):
+        arr = np.ascontiguousarray(v, dtype=np.float64)
+        if arr.shape != (n,):
+            raise ValueError(f"{name}[{i}]: expected {n} values (one per coordinate), got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name}[{i}]: values must be finite")
+        out.append(arr)
+    return out[0], out[1]
+
+
+def _derivatives(model: SuspensionModel, t: np.ndarray, x: np.ndarray, kind: str, rate: np.ndarray | None):
+    if kind == "none":
+        return None, None
+    if kind == "forward":
+        v = np.empty_like(x)
+        v[:-1] = np.diff(x, axis=0) / np.diff(t)[:, None]
+        v[-1] = v[-2]
+        a = np.empty_like(x)
+        a[:-1] = np.diff(v, axis=0) / np.diff(t)[:, None]
+        a[-1] = a[-2]
+        return v, a
+    edge = 2 if t.size >= 3 else 1
+    v = np.gradient(x, t, axis=0, edge_order=edge)
+    if rate is not None:
+        v[0] = rate
+    # Acceleration from the equation itself: a = -M^-1 (B v + K x).
+    a = -np.linalg.solve(model.mass, (v @ model.damping + x @ model.stiffness).T).T
+    return v, a
+
+
+def solve_coupled(
+    model: SuspensionModel,
+    t_span: Sequence[float],
+    n_elements: int,
+    *,
+    boundary: Sequence[Any] | None = None,
+    initial: Sequence[Any] | None = None,
+    method: str = "auto",
+    derivatives: str = "central",
+    residual: bool = True,
+) -> CoupledSolution:
+    """Solve ``M x'' + B x' + K x = 0`` on ``n_elements`` equal linear time elements.
+
+    Parameters
+    ----------
+    model : SuspensionModel
+    t_span : (t1, t2) s
+    n_elements : int
+    boundary : (x_a, x_b), optional
+        Displacements (m) at t1 and t2. Or
+    initial : (x0, v0), optional
+        Displacements (m) and velocities (m/s) at t1.
+    method : {"auto", "shooting", "block_thomas", "sparse_lu"}
+        Two-point solver; "auto" is segmented marching (accurate at any ``n``). The two
+        standard-form solvers round ``D = 2M/h - 2Kh/3`` and carry a relative floor of about
+        ``eps / (omega h)^2``: for moderate ``n`` and cross-checks.
+    derivatives : {"central", "forward", "none"}
+        Velocity by second-order differences (exact ``v0`` for initial values), acceleration
+        from the equation; or the paper's forward differences.
+    """
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    method = one_of("method", method, _METHODS)
+    derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
+    t1, t2 = as_span("t_span", t_span)
+    n = as_count("n_elements", n_elements)
+    if (boundary is None) == (initial is None):
+        raise ValueError("exactly one of boundary=(x_a, x_b) and initial=(x0, v0) must be given")
+    kind, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
+    d = model.n_dof
+    first, second = _pair(kind, pair, d)
+    check_memory("the coupled solve", (n + 1) * d * (4 if derivatives != "none" else 1))
+    flat = lambda a: np.ascontiguousarray(a, dtype=np.float64).ravel()  # noqa: E731
+    x, rep = _core.solve_coupled(
+        flat(model.mass),
+        flat(model.damping),
+        flat(model.stiffness),
+        d,
+        t1,
+        t2,
+        n,
+        kind,
+        first,
+        second,
+        method,
+        bool(residual),
+    )
+    x = x.reshape(n + 1, d)
+    t = t1 + (t2 - t1) * (np.arange(n + 1, dtype=np.float64) / n)
+    t[-1] = t2
+    v, a = _derivatives(model, t, x, derivatives, second if kind == "initial" else None)
+    return CoupledSolution(
+        t=t,
+        x=x,
+        v=v,
+        a=a,
+        problem=kind,
+        solver=str(rep["solver"]),
+        fell_back=bool(rep["fell_back"]),
+        segments=int(rep["segments"]),
+        min_pivot_ratio=float(rep["min_pivot_ratio"]),
+        scaled_residual=float(rep["scaled_residual"]),
+    )
+
+
+@dataclass(frozen=True)
+class DecouplingComparison:
+    """Responses of one scenario under each decoupling and their distance from the coupled one.
+
+    ``responses[name]`` is the :class:`~tractor_fem.FreeResponse`; ``max_difference[name]`` is
+    ``max_{t, i} |x_name - x_coupled| / max_{t, i} |x_coupled|`` (0 for "coupled");
+    ``max_abs_difference[name]`` the same without the division (m).
+    """
+
+    responses: dict[str, Any]
+    max_difference: dict[str, float]
+    max_abs_difference: dict[str, float]
+    scale: float
+
+    def text(self) -> str:
+        lines = [f"{'decoupling':<10}  {'max|x - x_coupled| (m)':>22}  {'relative':>9}"]
+        for name in ("rayleigh", "diagonal", "coupled"):
+            lines.append(
+                f"{name:<10}  {self.max_abs_difference[name]:22.4e}  {self.max_difference[name]:9.3e}"
+            )
+        return "\n".join(lines)
+
+
+def compare_decoupling(
+    model: SuspensionModel,
+    t_span: Sequence[float],
+    n_elements: int,
+    *,
+    boundary: Sequence[Any] | None = None,
+    initial: Sequence[Any] | None = None,
+    damped: bool = True,
+    derivatives: str = "central",
+) -> DecouplingComparison:
+    """Solve the scenario with ``decoupling="rayleigh"``, ``"diagonal"`` and ``"coupled"``
+    (:func:`tractor_fem.free_response`) and measure the first two against the third."""
+    from .response import free_response
+
+    responses = {
+        name: free_response(
+            model,
+            t_span,
+            n_elements,
+            boundary=boundary,
+            initial=initial,
+            decoupling=name,
+            damped=damped,
+            derivatives=derivatives,
+        )
+        for name in ("rayleigh", "diagonal", "coupled")
+    }
+    ref = responses["coupled"].x
+    scale = float(np.max(np.abs(ref)))
+    if not scale > 0:
+        raise ValueError("boundary/initial: the coupled response is identically zero; nothing to compare against")
+    absd = {name: float(np.max(np.abs(r.x - ref))) for name, r in responses.items()}
+    rel = {name: v / scale for name, v in absd.items()}
+    return DecouplingComparison(responses=responses, max_difference=rel, max_abs_difference=absd, scale=scale)
