@@ -745,15 +745,17 @@ fn sparse_lu(
             bytes: 3 * d * d * (n + 1) * 24,
         })?;
     let mut rhs = try_zeroed(size)?;
-    for i in 0..d {
-        trip.push(Triplet::new(i, i, 1.0));
-        trip.push(Triplet::new(n * d + i, n * d + i, 1.0));
-        rhs[i] = xa[i];
-        rhs[n * d + i] = xb[i];
-    }
-    let mut scale = 1.0f64;
+    let mut scale = 0.0f64;
     for blk in [&a, &dg, &s] {
         scale = scale.max(inf_norm(blk));
+    }
+    let scale = if scale > 0.0 { scale } else { 1.0 };
+    // Dirichlet rows scaled like the blocks, so that pivot sizes compare fairly.
+    for i in 0..d {
+        trip.push(Triplet::new(i, i, scale));
+        trip.push(Triplet::new(n * d + i, n * d + i, scale));
+        rhs[i] = scale * xa[i];
+        rhs[n * d + i] = scale * xb[i];
     }
     for node in 1..n {
         for p in 0..d {
@@ -833,6 +835,9 @@ fn sparse_lu(
         MemStack::new(&mut buf),
     );
     x.copy_from_slice(&rhs);
+    // The Dirichlet rows hold exactly; keep the given values bit for bit.
+    x[..d].copy_from_slice(xa);
+    x[n * d..].copy_from_slice(xb);
     Ok(CoupledReport {
         solver: CoupledSolver::SparseLu,
         fell_back: false,
