@@ -191,6 +191,12 @@ impl Compensated {
         self.lo = t - (hi - s);
         self.hi = hi;
     }
+    /// Add another compensated value (its low part joins the running correction).
+    #[inline(always)]
+    pub(crate) fn add_compensated(&mut self, x: Compensated) {
+        self.add(x.hi);
+        self.lo += x.lo;
+    }
     #[inline(always)]
     pub(crate) fn value(&self) -> f64 {
         self.hi + self.lo

@@ -9,7 +9,7 @@ use pyo3::types::PyDict;
 
 use crate::assembly::{element_matrix, Mesh, ModalCoefficients, ModalSystem};
 use crate::batch::{solve_batch, BatchItem, BatchOutput};
-use crate::error::CoreError;
+use crate::error::{try_zeroed, CoreError};
 use crate::modal_solver::{
     solve_modal_into, BoundaryMethod, Conditions, Derivatives, Pivoting, SolveOptions, SolveReport,
 };
