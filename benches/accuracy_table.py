@@ -1,6 +1,6 @@
 """Max nodal error of `solve_modal` against the closed form, n = 1e3 ... 1e8, for the paper's
-damped mode, its overdamped mode and the undamped mode, on 5 s and 500 s horizons; and the time
-of the Rust and NumPy backends at n = 1e6 and 1e7.
+damped mode, its overdamped mode and the undamped mode, on 5 s and 500 s horizons. (Speed:
+benches/bench_solvers.py and docs/performance.md.)
 
     python benches/accuracy_table.py [--max-exp 8] [--out docs/accuracy.md]
 
@@ -12,7 +12,6 @@ import argparse
 import math
 import platform
 import sys
-import time
 import warnings
 
 import numpy as np
@@ -84,24 +83,6 @@ def main() -> None:
                 lines.append(f"| {label} | " + " | ".join(cells) + f" | {solver} |")
                 print(lines[-1], flush=True)
             lines.append("")
-    lines += ["## Time of the backends (paper mode 1, boundary (1, 0), t in [0, 5] s, eta and both derivatives)", "",
-              "Median of 3 wall-clock runs each, measured side by side in this run.", "",
-              "| n | rust (s) | numpy (s) | numpy / rust | numpy max error | rust max error |", "|---|---|---|---|---|---|"]
-    for n in (10**6, 10**7):
-        times = {}
-        errs = {}
-        for backend in ("rust", "numpy"):
-            ts = []
-            for _ in range(3):
-                t0 = time.perf_counter()
-                sol = tf.solve_modal(omega2=7.4789, damping=1.0061, t_span=(0.0, 5.0), n_elements=n,
-                                     boundary=(1.0, 0.0), backend=backend)
-                ts.append(time.perf_counter() - t0)
-            times[backend] = sorted(ts)[1]
-            errs[backend] = float(np.max(np.abs(sol.eta - exact(7.4789, 1.0061, sol.t, "boundary"))))
-            del sol
-        lines.append(f"| 1e{int(math.log10(n))} | {times['rust']:.3f} | {times['numpy']:.3f} | {times['numpy'] / times['rust']:.1f} | {errs['numpy']:.2e} | {errs['rust']:.2e} |")
-        print(lines[-1], flush=True)
     with open(args.out, "w", encoding="utf-8") as fh:
         fh.write("\n".join(lines) + "\n")
 

@@ -70,8 +70,9 @@ def free_response(
     decoupling: str = "rayleigh",
     damped: bool = True,
     nodes: Any = None,
-    derivatives: str = "central",
+    derivatives: str = "auto",
     threads: int | None = None,
+    order: int = 1,
 ) -> FreeResponse:
     """Free vibration of ``model`` by modal decoupling and Galerkin time elements.
 
@@ -86,22 +87,33 @@ def free_response(
         Displacements (m) of every coordinate at t1 and at t2: the paper's two-point problem.
     initial : (x0, v0), optional
         Displacements (m) and velocities (m/s) at t1. Exactly one of the two.
-    decoupling : {"rayleigh", "diagonal"}
-        The paper's Rayleigh quotient, or the diagonal of ``B_n``.
+    decoupling : {"rayleigh", "diagonal", "coupled"}
+        The paper's Rayleigh quotient, or the diagonal of ``B_n``; ``"coupled"`` solves the
+        physical equations without decoupling (:func:`tractor_fem.solve_coupled`, uniform mesh
+        only): ``eta`` is then the projection ``Phi^T M x`` of the exact coupled response,
+        ``modal`` the Rayleigh analysis, ``modal_damping`` NaN and ``solvers`` the one coupled
+        solver.
     damped : bool
         ``False`` drops the damping (the paper's undamped case, Fig. 2-3).
     derivatives : {"central", "forward", "none"}
         As in :func:`tractor_fem.solve_modal`.
     threads : int, optional
         Threads for the batch solve (all cores by default).
+    order : {1, 2, 3}
+        Degree of the time elements (see :func:`tractor_fem.solve_modal`); modal decouplings only.
     """
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
-    decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal"))
+    decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal", "coupled"))
     if not isinstance(damped, (bool, np.bool_)):
         raise TypeError(f"damped: expected a bool, got {type(damped).__name__}")
     if (boundary is None) == (initial is None):
         raise ValueError("exactly one of boundary=(x_a, x_b) and initial=(x0, v0) must be given")
+    if decoupling == "coupled":
+        if order != 1:
+            raise ValueError("order: decoupling='coupled' has linear elements only (order=1)")
+        kind = "central" if derivatives == "auto" else derivatives
+        return _coupled_response(model, t_span, n_elements, boundary, initial, damped, nodes, kind)
     modal = modal_analysis(model, decoupling=decoupling)
     n = model.n_dof
     name, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
@@ -122,32 +134,12 @@ def free_response(
         nodes=nodes,
         derivatives=derivatives,
         threads=threads,
+        order=order,
         **{name: (eta_a, eta_b)},
     )
     batch.raise_first_error()
-    eta = batch.eta.T
-    eta_dot = None if batch.eta_dot is None else batch.eta_dot.T
-    eta_ddot = None if batch.eta_ddot is None else batch.eta_ddot.T
-    x = modal.to_physical(eta)
-    v = None if eta_dot is None else modal.to_physical(eta_dot)
-    a = None if eta_ddot is None else modal.to_physical(eta_ddot)
-    reports = [r or {} for r in batch.reports]
-    return FreeResponse(
-        t=batch.t,
-        x=x,
-        v=v,
-        a=a,
-        eta=eta,
-        eta_dot=eta_dot,
-        eta_ddot=eta_ddot,
-        modal=modal,
-        modal_damping=np.asarray(damping, dtype=float),
-        decoupling=decoupling,
-        damped=bool(damped),
-        problem=name,
-        solvers=tuple(str(r.get("solver", "")) for r in reports),
-        scaled_residuals=tuple(float(r.get("scaled_residual", np.nan)) for r in reports),
-        condition_estimates=tuple(float(r.get("condition_estimate", np.nan)) for r in reports),
+    return response_from_batch(
+        modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped
     )
 
 
@@ -186,4 +178,31 @@ def response_from_batch(
         solvers=tuple(str(r.get("solver", "")) for r in reports),
         scaled_residuals=tuple(float(r.get("scaled_residual", np.nan)) for r in reports),
         condition_estimates=tuple(float(r.get("condition_estimate", np.nan)) for r in reports),
+    )
+
+
+def _coupled_response(model, t_span, n_elements, boundary, initial, damped, nodes, derivatives) -> FreeResponse:
+    from .coupled import solve_coupled
+
+    if nodes is not None:
+        raise ValueError("nodes: decoupling='coupled' supports uniform meshes only (give t_span and n_elements)")
+    physical = model if damped else model.undamped()
+    sol = solve_coupled(physical, t_span, n_elements, boundary=boundary, initial=initial, derivatives=derivatives)
+    modal = modal_analysis(model, decoupling="rayleigh")
+    return FreeResponse(
+        t=sol.t,
+        x=sol.x,
+        v=sol.v,
+        a=sol.a,
+        eta=modal.to_modal(sol.x),
+        eta_dot=None if sol.v is None else modal.to_modal(sol.v),
+        eta_ddot=None if sol.a is None else modal.to_modal(sol.a),
+        modal=modal,
+        modal_damping=np.full(modal.n_modes, np.nan),
+        decoupling="coupled",
+        damped=bool(damped),
+        problem=sol.problem,
+        solvers=(sol.solver,),
+        scaled_residuals=(sol.scaled_residual,),
+        condition_estimates=(float("nan"),),
     )
