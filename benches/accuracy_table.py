@@ -44,11 +44,36 @@ def exact(k: float, c: float, t: np.ndarray, problem: str) -> np.ndarray:
     return (l2 * np.exp(l1 * s) - l1 * np.exp(l2 * s)) / (l2 - l1)
 
 
+def reference_section(argv) -> list[str]:
+    """The textbook assembly (NumPy backend) on the paper's mode 1, boundary (1, 0), 5 s."""
+    k, c = MODES["damped (paper mode 1: omega2 7.4789, B 1.0061)"]
+    lines = ["## The NumPy reference backend (textbook assembly + LAPACK banded LU)", "",
+             f"Appended by `python {' '.join(argv)}`. Same problem as the first row of the first table.", "",
+             "| n | numpy backend max error | rust backend max error |", "|---|---|---|"]
+    for e in (3, 4, 5, 6, 7):
+        n = 10**e
+        errs = []
+        for backend in ("numpy", "rust"):
+            sol = tf.solve_modal(omega2=k, damping=c, t_span=(0.0, 5.0), n_elements=n, boundary=(1.0, 0.0),
+                                 derivatives="none", check_residual=False, backend=backend)
+            errs.append(float(np.max(np.abs(sol.eta - exact(k, c, sol.t, "boundary")))))
+            del sol
+        lines.append(f"| 1e{e} | {errs[0]:.2e} | {errs[1]:.2e} |")
+    lines.append("")
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--max-exp", type=int, default=8)
     ap.add_argument("--out", default="docs/accuracy.md")
+    ap.add_argument("--reference-only", action="store_true",
+                    help="only append the NumPy reference backend's section to --out")
     args = ap.parse_args()
+    if args.reference_only:
+        with open(args.out, "a", encoding="utf-8") as fh:
+            fh.write("\n".join(reference_section(sys.argv)) + "\n")
+        return
     ns = [10**e for e in range(3, args.max_exp + 1)]
     lines = [
         "# Accuracy of the linear time elements against the closed form",
