@@ -279,6 +279,21 @@ pub fn condensed_element(coef: &ModalCoefficients, h: f64, order: usize) -> Cond
     out
 }
 
+impl Row {
+    /// The row seen with time reversed (node order flipped): lower and upper trade places, the
+    /// damping changes sign.
+    #[inline(always)]
+    pub fn reversed(self) -> Row {
+        Row {
+            lower: self.upper,
+            upper: self.lower,
+            gap: -self.gap,
+            sum: self.sum,
+            load: self.load,
+        }
+    }
+}
+
 /// One modal equation on a mesh, with an optional nodal load `F(t_i)`.
 #[derive(Debug, Clone, Copy)]
 pub struct ModalSystem<'a> {

@@ -336,14 +336,7 @@ fn eliminate_boundary(
     let (near, far) = if from_end { (end, start) } else { (start, end) };
     let row_at = |j: usize| -> Row {
         if from_end {
-            let r = sys.interior_row(n - j);
-            Row {
-                lower: r.upper,
-                upper: r.lower,
-                gap: -r.gap,
-                sum: r.sum,
-                load: r.load,
-            }
+            sys.interior_row(n - j).reversed()
         } else {
             sys.interior_row(j)
         }

@@ -46,13 +46,7 @@ trait RowSource: Sync {
 
 fn orient(r: Row, reversed: bool) -> Row {
     if reversed {
-        Row {
-            lower: r.upper,
-            upper: r.lower,
-            gap: -r.gap,
-            sum: r.sum,
-            load: r.load,
-        }
+        r.reversed()
     } else {
         r
     }
