@@ -64,6 +64,11 @@ pub fn solve_thomas(
     for i in (0..n - 1).rev() {
         x[i] -= c[i] * x[i + 1];
     }
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(CoreError::Overflow {
+            message: format!("solution component {i} is not finite"),
+        });
+    }
     Ok(x)
 }
 
@@ -245,6 +250,18 @@ mod tests {
             (t[0] - xs[0]).abs() > 1e-3,
             "Thomas should fail here: {t:?}"
         );
+    }
+
+    #[test]
+    fn overflow_is_reported_by_both() {
+        // A subnormal pivot: 1 / 2.2e-309 overflows.
+        let d = [2.225073858507203e-309];
+        for solve in [solve_thomas, solve_pivoted] {
+            assert!(matches!(
+                solve(&[0.0], &d, &[0.0], &[1.0]),
+                Err(CoreError::Overflow { .. })
+            ));
+        }
     }
 
     #[test]
