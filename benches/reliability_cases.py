@@ -1,0 +1,381 @@
+"""Drive the public entry points through adversarial inputs and record what the user sees.
+
+    python benches/reliability_cases.py [--out docs/reliability.md]
+
+Every case is run in this process (the CLI ones in a subprocess); the outcome column is the
+exception type and its message, or a short summary of the result. ``tests/test_reliability.py``
+asserts the behaviour; this script only writes the table of ``docs/reliability.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+import tractor_fem as tf
+from tractor_fem import _core
+
+PAPER = tf.SuspensionModel.paper()
+B0 = ([0.05, 0.02], [0.0, 0.0])
+HUGE = 10**15
+
+
+def ro(a):
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def _summary(value) -> str:
+    if isinstance(value, tf.FreeResponse):
+        return f"ok: x shape {value.x.shape}, finite={bool(np.all(np.isfinite(value.x)))}, solvers {value.solvers}"
+    if isinstance(value, tf.CoupledSolution):
+        return f"ok: x shape {value.x.shape}, solver {value.solver}, finite={bool(np.all(np.isfinite(value.x)))}"
+    if isinstance(value, tf.BatchSolution):
+        errs = [type(e).__name__ for e in value.errors if e is not None]
+        return f"ok: eta shape {value.eta.shape}, errors {errs or 'none'}"
+    if isinstance(value, tf.TridiagonalSolution):
+        return f"ok: x = {np.array2string(value.x, precision=4)}, method {value.method}"
+    if isinstance(value, tf.ModalAnalysis):
+        return f"ok: omega = {np.array2string(value.omega, precision=6)} rad/s"
+    if isinstance(value, tf.StabilityResult):
+        return f"ok: verdict '{value.verdict}'"
+    if isinstance(value, tf.WholeDomainSolution):
+        return f"ok: cond {value.condition_number:.3g}"
+    if isinstance(value, tf.DecouplingComparison):
+        return f"ok: max_difference {({k: f'{v:.3g}' for k, v in value.max_difference.items()})}"
+    if isinstance(value, tf.SweepResult):
+        return f"ok: {len(value.table)} rows, {value.n_failed} failed"
+    if isinstance(value, tf.SuspensionModel):
+        return "ok: model accepted"
+    if isinstance(value, np.ndarray):
+        return f"ok: {np.array2string(value, precision=4)}"
+    return f"ok: {value!r}"[:200]
+
+
+def run_case(fn) -> str:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            out = _summary(fn())
+        except BaseException as exc:  # noqa: BLE001 -- we report whatever the user would see
+            if isinstance(exc, (KeyboardInterrupt, SystemExit)):
+                raise
+            out = f"{type(exc).__name__}: {exc}"
+    for w in caught:
+        out += f" [warning {w.category.__name__}: {str(w.message)[:160]}]"
+    return out
+
+
+def model_cases():
+    yield "SuspensionModel(mass=0)", lambda: tf.SuspensionModel([[0.0]], [[0.0]], [[1.0]])
+    yield "two_dof(m1=-1)", lambda: tf.SuspensionModel.two_dof(m1=-1, m2=1, k1=1, k2=1, b1=0, b2=0)
+    yield "mass [[1,2],[2,1]] (not PD)", lambda: tf.SuspensionModel([[1, 2], [2, 1]], np.zeros((2, 2)), np.eye(2))
+    yield "stiffness non-symmetric", lambda: tf.SuspensionModel(np.eye(2), np.zeros((2, 2)), [[2, -1], [0, 1]])
+    yield "stiffness negative spring", lambda: tf.SuspensionModel(np.eye(1), [[0.0]], [[-1.0]])
+    yield "chain springs [-1]", lambda: tf.SuspensionModel.chain([1, 1], [-1.0], [0.0])
+    neg = tf.SuspensionModel(np.eye(1), [[0.0]], [[-1.0]], allow_indefinite=True)
+    yield "stability(negative spring, allow_indefinite)", lambda: tf.stability(neg)
+    negb = tf.SuspensionModel(np.eye(1), [[-0.1]], [[1.0]], allow_indefinite=True)
+    yield "stability(negative damper, allow_indefinite)", lambda: tf.stability(negb)
+    yield "modal_analysis(negative spring)", lambda: tf.modal_analysis(neg)
+    yield "free_response(negative spring, initial)", lambda: tf.free_response(neg, (0, 1), 10, initial=([1.0], [0.0]))
+    ff = tf.SuspensionModel.chain([1.0, 2.0], [100.0], [1.0])
+    yield "modal_analysis(free-free chain)", lambda: tf.modal_analysis(ff)
+    yield "stability(free-free chain)", lambda: tf.stability(ff)
+    yield "free_response(free-free, initial)", lambda: tf.free_response(ff, (0, 1), 100, initial=([0.1, 0.0], [0.0, 0.0]))
+    yield "free_response(free-free, boundary)", lambda: tf.free_response(ff, (0, 1), 100, boundary=([0.1, 0.0], [0.0, 0.0]))
+    yield "free_response(free-free, coupled)", lambda: tf.free_response(
+        ff, (0, 1), 100, initial=([0.1, 0.0], [0.0, 0.0]), decoupling="coupled"
+    )
+    rep = tf.SuspensionModel(np.eye(2), 0.1 * np.eye(2), 4.0 * np.eye(2))
+    yield "modal_analysis(repeated frequencies)", lambda: tf.modal_analysis(rep)
+    yield "free_response(repeated frequencies)", lambda: tf.free_response(rep, (0, 1), 100, initial=([1.0, 2.0], [0.0, 0.0]))
+    big = tf.SuspensionModel.two_dof(m1=1.0, m2=1e12, k1=1.0, k2=1e12, b1=0.0, b2=0.0)
+    yield "modal_analysis(ratios 1e12)", lambda: tf.modal_analysis(big)
+    yield "free_response(ratios 1e12)", lambda: tf.free_response(big, (0, 1), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
+    yield "solve_coupled(ratios 1e12)", lambda: tf.solve_coupled(big, (0, 1), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
+    tiny = tf.SuspensionModel([[1e-200]], [[0.0]], [[1e-200]])
+    yield "free_response(mass 1e-200, k 1e-200)", lambda: tf.free_response(tiny, (0, 1), 100, initial=([1.0], [0.0]))
+
+
+def size_cases():
+    for n in (0, 1, 2):
+        yield f"free_response(n_elements={n}, boundary)", lambda n=n: tf.free_response(PAPER, (0, 5), n, boundary=B0)
+        yield f"free_response(n_elements={n}, initial)", lambda n=n: tf.free_response(PAPER, (0, 5), n, initial=B0)
+        yield f"solve_coupled(n_elements={n}, boundary)", lambda n=n: tf.solve_coupled(PAPER, (0, 5), n, boundary=B0)
+        yield f"solve_coupled(n_elements={n}, initial)", lambda n=n: tf.solve_coupled(PAPER, (0, 5), n, initial=B0)
+        yield f"solve_modal_batch(n_elements={n})", lambda n=n: tf.solve_modal_batch(
+            omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])
+        )
+        yield f"solve_tridiagonal(size {n})", lambda n=n: tf.solve_tridiagonal(np.ones(n), 4 * np.ones(n), np.ones(n), np.ones(n))
+        yield f"solve_whole_domain(n_terms={n})", lambda n=n: tf.solve_whole_domain(
+            omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=n, boundary=(1, 0)
+        )
+    yield "solve_modal_batch(omega2=[]) (zero systems)", lambda: tf.solve_modal_batch(
+        omega2=[], damping=[], t_span=(0, 1), n_elements=10, initial=([], [])
+    )
+    yield "compare_decoupling(n_elements=1)", lambda: tf.compare_decoupling(PAPER, (0, 5), 1, boundary=B0)
+    yield "sweep({'k1': []})", lambda: tf.sweep({"k1": []}, t_span=(0, 1), n_elements=10, initial=B0, progress=False)
+    yield "sweep(n_elements=0)", lambda: tf.sweep({"k1": [1.0]}, t_span=(0, 1), n_elements=0, initial=B0, progress=False)
+    yield "sweep({'n_elements': [0]})", lambda: tf.sweep({"n_elements": [0, 10]}, t_span=(0, 1), n_elements=10, initial=B0, progress=False)
+    for bad in (2.0, -3, True, "10", None):
+        yield f"free_response(n_elements={bad!r})", lambda bad=bad: tf.free_response(PAPER, (0, 5), bad, initial=B0)
+        yield f"solve_coupled(n_elements={bad!r})", lambda bad=bad: tf.solve_coupled(PAPER, (0, 5), bad, initial=B0)
+    yield "solve_whole_domain(n_terms=5.0)", lambda: tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=5.0, boundary=(1, 0))
+
+
+def memory_cases():
+    yield f"free_response(n_elements={HUGE})", lambda: tf.free_response(PAPER, (0, 5), HUGE, initial=B0)
+    yield f"free_response(n_elements={HUGE}, coupled)", lambda: tf.free_response(PAPER, (0, 5), HUGE, initial=B0, decoupling="coupled")
+    yield f"solve_coupled(n_elements={HUGE})", lambda: tf.solve_coupled(PAPER, (0, 5), HUGE, boundary=B0)
+    yield "solve_coupled(n_elements=2**64)", lambda: tf.solve_coupled(PAPER, (0, 5), 2**64, boundary=B0)
+    yield f"compare_decoupling(n_elements={HUGE})", lambda: tf.compare_decoupling(PAPER, (0, 5), HUGE, boundary=B0)
+    yield f"solve_modal_batch(n_elements={HUGE})", lambda: tf.solve_modal_batch(
+        omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=HUGE, initial=([1, 1], [0, 0])
+    )
+    yield f"sweep(n_elements={HUGE})", lambda: tf.sweep({"k1": [1.0]}, t_span=(0, 5), n_elements=HUGE, initial=B0, progress=False)
+    yield "solve_whole_domain(n_terms=10**6)", lambda: tf.solve_whole_domain(
+        omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=10**6, boundary=(1, 0)
+    )
+    yield "solve_whole_domain(t_eval of 10**12 points)", lambda: tf.solve_whole_domain(
+        omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=5, boundary=(1, 0), t_eval=np.broadcast_to(0.5, (10**12,))
+    )
+
+
+def array_cases():
+    for label, val in (
+        ("NaN", [np.nan, 0.0]),
+        ("inf", [np.inf, 0.0]),
+        ("wrong length", [0.1, 0.2, 0.3]),
+        ("int dtype", np.array([1, 0])),
+        ("float32", np.array([0.05, 0.02], dtype=np.float32)),
+        ("strided", np.array([0.05, 9, 0.02, 9])[::2]),
+        ("read-only", ro([0.05, 0.02])),
+        ("list", [0.05, 0.02]),
+        ("string", "ab"),
+        ("complex", np.array([1j, 0])),
+    ):
+        yield f"free_response(initial[0]={label})", lambda v=val: tf.free_response(PAPER, (0, 5), 100, initial=(v, [0, 0]))
+        yield f"solve_coupled(boundary[1]={label})", lambda v=val: tf.solve_coupled(PAPER, (0, 5), 100, boundary=([0, 0], v))
+    for span in ((1.0, 0.0), (1.0, 1.0), (0, np.nan), (0,), None):
+        yield f"free_response(t_span={span!r})", lambda s=span: tf.free_response(PAPER, s, 10, initial=B0)
+        yield f"solve_coupled(t_span={span!r})", lambda s=span: tf.solve_coupled(PAPER, s, 10, initial=B0)
+    yield "free_response(boundary and initial)", lambda: tf.free_response(PAPER, (0, 5), 10, boundary=B0, initial=B0)
+    yield "solve_coupled(neither)", lambda: tf.solve_coupled(PAPER, (0, 5), 10)
+    F = np.asfortranarray(np.array([[425.0, 1.0], [1.0, 225.0]]))
+    yield "SuspensionModel(Fortran-order mass)", lambda: tf.SuspensionModel(F, PAPER.damping, PAPER.stiffness)
+    yield "solve_tridiagonal(NaN in diag)", lambda: tf.solve_tridiagonal([0, 1], [np.nan, 2], [1, 0], [1, 1])
+    yield "solve_tridiagonal(int lists)", lambda: tf.solve_tridiagonal([0, 1], [4, 4], [1, 0], [1, 2])
+    yield "solve_tridiagonal(rhs wrong length)", lambda: tf.solve_tridiagonal([0, 1], [4, 4], [1, 0], [1, 2, 3])
+    yield "solve_tridiagonal(singular [[0,0],[0,0]])", lambda: tf.solve_tridiagonal([0, 0], [0, 0], [0, 0], [1, 1])
+    yield "solve_tridiagonal(2-D diag)", lambda: tf.solve_tridiagonal([0, 1], [[4, 4]], [1, 0], [1, 2])
+    yield "element_matrix(h=0)", lambda: tf.element_matrix(1.0, 0.1, 1.0, 0.0)
+    yield "element_matrix(mass=nan)", lambda: tf.element_matrix(np.nan, 0.1, 1.0, 0.1)
+    yield "element_matrix(h=1e-320)", lambda: tf.element_matrix(1.0, 0.1, 1.0, 1e-320)
+    yield "element_matrix(mass=1e300, h=1e-300)", lambda: tf.element_matrix(1e300, 0.1, 1.0, 1e-300)
+    yield "element_matrix(True, ...)", lambda: tf.element_matrix(True, 0.1, 1.0, 0.1)
+    yield "solve_modal_batch(omega2 with NaN)", lambda: tf.solve_modal_batch(
+        omega2=[1.0, np.nan], damping=0.0, t_span=(0, 1), n_elements=10, initial=([1, 1], [0, 0])
+    )
+    yield "solve_modal_batch(mass=0)", lambda: tf.solve_modal_batch(
+        omega2=[1.0], damping=0.0, mass=0.0, t_span=(0, 1), n_elements=10, initial=([1], [0])
+    )
+    yield "solve_modal_batch(damping wrong length)", lambda: tf.solve_modal_batch(
+        omega2=[1.0, 2.0, 3.0], damping=[0.1, 0.2], t_span=(0, 1), n_elements=10, initial=([1, 1, 1], [0, 0, 0])
+    )
+    yield "solve_modal_batch(loads wrong shape)", lambda: tf.solve_modal_batch(
+        omega2=[1.0], damping=[0.1], t_span=(0, 1), n_elements=10, initial=([1], [0]), loads=np.zeros((1, 5))
+    )
+
+
+def scale_cases():
+    for v in (1e-300, 1e300, 1e308):
+        yield f"free_response(initial x0={v:g})", lambda v=v: tf.free_response(PAPER, (0, 5), 1000, initial=([v, v], [0, 0]))
+        yield f"solve_coupled(initial x0={v:g})", lambda v=v: tf.solve_coupled(PAPER, (0, 5), 1000, initial=([v, v], [0, 0]))
+        yield f"solve_coupled(boundary xa={v:g})", lambda v=v: tf.solve_coupled(PAPER, (0, 5), 1000, boundary=([v, v], [0, 0]))
+        yield f"solve_modal(initial={v:g})", lambda v=v: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 5), n_elements=1000, initial=(v, 0.0))
+    yield "solve_tridiagonal(entries 1e-300)", lambda: tf.solve_tridiagonal(*(1e-300 * np.array(a) for a in ([0, 1, 1], [4, 4, 4], [1, 1, 0], [1, 2, 3])))
+    yield "solve_tridiagonal(entries 1e300, rhs 1e300)", lambda: tf.solve_tridiagonal(
+        [0, 1e300, 1e300], [4e300, 4e300, 4e300], [1e300, 1e300, 0], [1e300, 2e300, 3e300]
+    )
+    yield "solve_tridiagonal(diag 1e-300, rhs 1e300)", lambda: tf.solve_tridiagonal([0, 0], [1e-300, 1e-300], [0, 0], [1e300, 1e300])
+
+
+def core_cases():
+    z = np.zeros(2)
+    yield "_core.solve_coupled(dof=0)", lambda: _core.solve_coupled(z, z, z, 0, 0.0, 1.0, 10, "initial", z, z, "auto", True)
+    yield "_core.solve_coupled(mass of wrong length)", lambda: _core.solve_coupled(
+        np.ones(3), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", z, z, "auto", True
+    )
+    yield "_core.solve_coupled(n=0)", lambda: _core.solve_coupled(
+        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 0, "boundary", z, z, "auto", True
+    )
+    yield "_core.solve_coupled(initial of wrong length)", lambda: _core.solve_coupled(
+        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", np.zeros(1), z, "auto", True
+    )
+    yield "_core.solve_coupled(kind='sideways')", lambda: _core.solve_coupled(
+        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "sideways", z, z, "auto", True
+    )
+    yield "_core.solve_coupled(huge n)", lambda: _core.solve_coupled(
+        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 2**62, "initial", z, z, "auto", True
+    )
+    yield "_core.solve_coupled(t2 < t1)", lambda: _core.solve_coupled(
+        np.ones(4), np.zeros(4), np.ones(4), 2, 1.0, 0.0, 10, "initial", z, z, "auto", True
+    )
+    yield "_core.solve_coupled(singular mass)", lambda: _core.solve_coupled(
+        np.zeros(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "boundary", z, z, "block_thomas", True
+    )
+    if hasattr(_core, "solve_coupled_batch"):
+        yield "_core.solve_coupled_batch(ragged)", lambda: _core.solve_coupled_batch(
+            np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", np.zeros(3), np.zeros(4), "auto", True, None
+        )
+    o = np.ones(2)
+    yield "_core.solve_modal_batch(lengths 2/1)", lambda: _core.solve_modal_batch(
+        o, np.ones(1), o, "initial", o, o, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, None, 1
+    )
+    yield "_core.solve_modal_batch(loads too short)", lambda: _core.solve_modal_batch(
+        o, o, o, "initial", o, o, 0.0, 1.0, 10, None, np.zeros(3), "auto", "auto", "central", True, None, 1
+    )
+    yield "_core.solve_modal_batch(nodes too short)", lambda: _core.solve_modal_batch(
+        o, o, o, "initial", o, o, 0.0, 1.0, 10, np.array([0.0, 1.0]), None, "auto", "auto", "central", True, None, 1
+    )
+    yield "_core.solve_modal_batch(order=7)", lambda: _core.solve_modal_batch(
+        o, o, o, "initial", o, o, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, None, 7
+    )
+    yield "_core.solve_modal_batch(threads=0)", lambda: _core.solve_modal_batch(
+        o, o, o, "initial", o, o, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, 0, 1
+    )
+    yield "_core.solve_modal(n=0)", lambda: _core.solve_modal(
+        1.0, 0.0, 1.0, 0.0, 1.0, 0, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1
+    )
+    yield "_core.solve_modal(nodes decreasing)", lambda: _core.solve_modal(
+        1.0, 0.0, 1.0, 0.0, 1.0, 2, np.array([0.0, 2.0, 1.0]), "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1
+    )
+    yield "_core.solve_modal(load too short)", lambda: _core.solve_modal(
+        1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, np.zeros(2), "auto", "auto", "central", True, None, 1
+    )
+    yield "_core.solve_modal(mass=-1)", lambda: _core.solve_modal(
+        -1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1
+    )
+    yield "_core.solve_tridiagonal(lengths 3/2/2/2)", lambda: _core.solve_tridiagonal(np.ones(3), o, o, o, "auto")
+    yield "_core.solve_tridiagonal(empty)", lambda: _core.solve_tridiagonal(np.ones(0), np.ones(0), np.ones(0), np.ones(0), "pivoted")
+    yield "_core.solve_tridiagonal(lengths 2/2/2/1, thomas)", lambda: _core.solve_tridiagonal(o, o, o, np.ones(1), "thomas")
+    yield "_core.element_matrix(h=0)", lambda: _core.element_matrix(1.0, 0.0, 1.0, 0.0)
+    yield "_core.element_matrix(nan)", lambda: _core.element_matrix(np.nan, 0.0, 1.0, 1.0)
+
+
+CONFIG_BASE = '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = {{ displacement = [0.05, 0.02], velocity = [0, 0] }}\n{extra}'
+SWEEP_BASE = '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = {{ displacement = [0.05, 0.02], velocity = [0, 0] }}\n[sweep]\n{sweep}\n[output]\nstem = "s"\n'
+
+CLI_RUN = {
+    "n_elements = 0": CONFIG_BASE.replace("n_elements = 10", "n_elements = 0").format(extra=""),
+    "n_elements = -5": CONFIG_BASE.replace("n_elements = 10", "n_elements = -5").format(extra=""),
+    "n_elements = 10.0": CONFIG_BASE.replace("n_elements = 10", "n_elements = 10.0").format(extra=""),
+    "n_elements = true": CONFIG_BASE.replace("n_elements = 10", "n_elements = true").format(extra=""),
+    "n_elements = 10**15": CONFIG_BASE.replace("n_elements = 10", "n_elements = 1000000000000000").format(extra=""),
+    "t_span = [0, nan]": CONFIG_BASE.replace("t_span = [0, 1]", "t_span = [0, nan]").format(extra=""),
+    "t_span = [1, 0]": CONFIG_BASE.replace("t_span = [0, 1]", "t_span = [1, 0]").format(extra=""),
+    "velocity = [inf, 0]": CONFIG_BASE.replace("velocity = [0, 0]", "velocity = [inf, 0]").format(extra=""),
+    "damped = 1": CONFIG_BASE.format(extra="damped = 1\n"),
+    "decoupling = 3": CONFIG_BASE.format(extra="decoupling = 3\n"),
+    "[output] format = 'xls'": CONFIG_BASE.format(extra='[output]\nformat = "xls"\n'),
+    "[output] stem = '../x'": CONFIG_BASE.format(extra='[output]\nstem = "../x"\n'),
+    "[output] colour = 1": CONFIG_BASE.format(extra="[output]\ncolour = 1\n"),
+    "[extra] section": CONFIG_BASE.format(extra="[extra]\na = 1\n"),
+    "[model] m1 = -1 (no preset)": '[model]\nm1 = -1.0\nm2 = 1.0\nk1 = 1.0\nk2 = 1.0\nb1 = 0.0\nb2 = 0.0\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
+    "[model] mass = [[1, 2], [2, 1]]": '[model]\nmass = [[1.0, 2.0], [2.0, 1.0]]\ndamping = [[0.0, 0.0], [0.0, 0.0]]\nstiffness = [[1.0, 0.0], [0.0, 1.0]]\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
+    "[model] stiffness = [[1, nan], [nan, 1]]": '[model]\nmass = [[1.0, 0.0], [0.0, 1.0]]\ndamping = [[0.0, 0.0], [0.0, 0.0]]\nstiffness = [[1.0, nan], [nan, 1.0]]\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
+    "[model] missing": '[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
+    "empty file": "",
+    "binary garbage": "\x00\x01\x02",
+}
+CLI_SWEEP = {
+    "k1 = [nan]": "k1 = [nan]",
+    "k1 = []": "k1 = []",
+    "k1 = 5": "k1 = 5",
+    "colour = [1]": "colour = [1.0]",
+    "n_elements = [0]": "n_elements = [0]",
+    "n_elements = [1000000000000000]": "n_elements = [1000000000000000]",
+    "k1 = [-1.0, 7500.0] (one failing case)": "k1 = [-1.0, 7500.0]",
+    "chunk_size = 0": "k1 = [1.0]\nchunk_size = 0",
+    "settling_band = inf": "k1 = [1.0]\nsettling_band = inf",
+}
+
+
+def cli(*args, cwd=None):
+    res = subprocess.run([sys.executable, "-m", "tractor_fem.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=600)
+    err = res.stderr.strip().splitlines()
+    tail = err[-1] if err else ""
+    return f"exit {res.returncode}; stderr ({len(err)} line{'s' if len(err) != 1 else ''}): {tail}"
+
+
+def cli_cases(tmp: Path):
+    for label, text in CLI_RUN.items():
+        p = tmp / "run.toml"
+        yield f"run: {label}", lambda text=text, p=p: (p.write_text(text), cli("run", str(p), "--out", str(tmp / "o")))[1]
+    for label, text in CLI_SWEEP.items():
+        p = tmp / "sweep.toml"
+        yield f"sweep: {label}", lambda text=text, p=p: (
+            p.write_text(SWEEP_BASE.format(sweep=text)),
+            cli("sweep", str(p), "--out", str(tmp / "o"), "--no-progress"),
+        )[1]
+    blocker = tmp / "blocker"
+    blocker.write_text("x")
+    good = tmp / "good.toml"
+    good.write_text(CONFIG_BASE.format(extra=""))
+    gsweep = tmp / "gsweep.toml"
+    gsweep.write_text(SWEEP_BASE.format(sweep="k1 = [1.0]"))
+    yield "run --out under a regular file", lambda: cli("run", str(good), "--out", str(blocker / "sub"))
+    yield "sweep --out under a regular file", lambda: cli("sweep", str(gsweep), "--out", str(blocker / "sub"), "--no-progress")
+    yield "paper --out under a regular file", lambda: cli("paper", "--out", str(blocker / "sub"))
+    ro_dir = tmp / "readonly"
+    ro_dir.mkdir()
+    ro_dir.chmod(0o555)
+    yield "run --out read-only folder", lambda: cli("run", str(good), "--out", str(ro_dir))
+    yield "paper --out read-only folder", lambda: cli("paper", "--out", str(ro_dir))
+    yield "run missing.toml", lambda: cli("run", str(tmp / "missing.toml"))
+    yield "run CONFIG is a folder", lambda: cli("run", str(tmp))
+
+
+SECTIONS = [
+    ("Models", model_cases),
+    ("Sizes and element counts", size_cases),
+    ("Memory: counts whose arrays cannot fit", memory_cases),
+    ("Arrays, spans and conditions", array_cases),
+    ("Scaling near under/overflow", scale_cases),
+    ("The Rust bindings called directly with inconsistent arguments (no PanicException)", core_cases),
+]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--no-cli", action="store_true")
+    args = ap.parse_args(argv)
+    lines = []
+    with tempfile.TemporaryDirectory() as tmpd:
+        sections = list(SECTIONS)
+        if not args.no_cli:
+            sections.append(("Command line (exit status and the last stderr line)", lambda: cli_cases(Path(tmpd))))
+        for title, gen in sections:
+            lines += [f"### {title}", "", "| case | what the user sees |", "|---|---|"]
+            for label, fn in gen():
+                out = run_case(fn).replace("|", "\\|").replace("\n", " ")
+                lines.append(f"| `{label}` | {out} |")
+                print(f"{label}: {out}", flush=True)
+            lines.append("")
+        Path(tmpd, "readonly").chmod(0o755) if Path(tmpd, "readonly").exists() else None
+    if args.out:
+        Path(args.out).write_text("\n".join(lines) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
