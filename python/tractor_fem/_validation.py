@@ -15,6 +15,8 @@ __all__ = [
     "as_span",
     "as_pair",
     "as_vector",
+    "as_coordinates",
+    "check_finite_result",
     "check_memory",
     "one_of",
 ]
@@ -83,6 +85,39 @@ def as_vector(name: str, value: Any, *, length: int | None = None, check_finite:
         bad = int(np.flatnonzero(~np.isfinite(arr))[0])
         raise ValueError(f"{name}: entry {bad} is not finite ({arr[bad]})")
     return arr
+
+
+def as_coordinates(name: str, value: Any, n: int) -> np.ndarray:
+    """A float64 vector of ``n`` finite values, one per coordinate (a copy: never the caller's
+    array). Strings, bools and complex numbers are refused rather than cast."""
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"{name}: expected {n} numbers (one per coordinate), got {type(value).__name__}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nested sequences
+        raise ValueError(f"{name}: expected {n} values (one per coordinate), got {value!r} ({exc})") from None
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
+        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
+    if np.iscomplexobj(arr):
+        raise TypeError(f"{name}: expected real numbers, got complex")
+    arr = np.array(arr, dtype=np.float64, order="C", copy=True)
+    if arr.shape != (n,):
+        raise ValueError(f"{name}: expected {n} values (one per coordinate), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: values must be finite")
+    return arr
+
+
+def check_finite_result(what: str, **arrays: Any) -> None:
+    """Raise :class:`~tractor_fem.SolutionOverflowError` when a computed array (``None`` is
+    skipped) holds inf or NaN: a result that float64 cannot represent is never returned."""
+    from .errors import SolutionOverflowError
+
+    for name, arr in arrays.items():
+        if arr is not None and not np.all(np.isfinite(arr)):
+            raise SolutionOverflowError(
+                f"{what}: {name} is not representable in float64 (it exceeds 1.8e308); scale the problem down"
+            )
 
 
 def one_of(name: str, value: Any, choices: tuple[str, ...]) -> str:

@@ -169,7 +169,7 @@ def _scenario(r: _Reader, data: dict[str, Any], top: set[str]) -> Scenario:
         raise r.fail("scenario.t_span", "missing")
     span = r.vector(sc["t_span"], "scenario.t_span", 2)
     if not span[1] > span[0]:
-        raise r.fail("scenario.t_span", f"must satisfy t1 < t2, got {list(span)}")
+        raise r.fail("scenario.t_span", f"must satisfy t1 < t2, got [{float(span[0])}, {float(span[1])}]")
     if "n_elements" not in sc:
         raise r.fail("scenario.n_elements", "missing")
     n = sc["n_elements"]

@@ -19,7 +19,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _core
-from ._validation import as_count, as_span, check_memory, one_of
+from ._validation import as_coordinates, as_count, as_span, check_finite_result, check_memory, one_of
 from .model import SuspensionModel
 
 __all__ = ["CoupledSolution", "DecouplingComparison", "solve_coupled", "compare_decoupling"]
@@ -53,15 +53,7 @@ def _pair(name: str, value: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
         first, second = value
     except (TypeError, ValueError):
         raise TypeError(f"{name}: expected a pair of vectors") from None
-    out = []
-    for i, v in enumerate((first, second)):
-        arr = np.ascontiguousarray(v, dtype=np.float64)
-        if arr.shape != (n,):
-            raise ValueError(f"{name}[{i}]: expected {n} values (one per coordinate), got shape {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name}[{i}]: values must be finite")
-        out.append(arr)
-    return out[0], out[1]
+    return as_coordinates(f"{name}[0]", first, n), as_coordinates(f"{name}[1]", second, n)
 
 
 def _derivatives(model: SuspensionModel, t: np.ndarray, x: np.ndarray, kind: str, rate: np.ndarray | None):
@@ -144,7 +136,9 @@ def solve_coupled(
     x = x.reshape(n + 1, d)
     t = t1 + (t2 - t1) * (np.arange(n + 1, dtype=np.float64) / n)
     t[-1] = t2
-    v, a = _derivatives(model, t, x, derivatives, second if kind == "initial" else None)
+    with np.errstate(over="ignore", invalid="ignore"):
+        v, a = _derivatives(model, t, x, derivatives, second if kind == "initial" else None)
+    check_finite_result("the coupled solve", v=v, a=a)
     return CoupledSolution(
         t=t,
         x=x,

@@ -418,6 +418,16 @@ def _reference_residual(m, c, k, t, kind, a, b, load, eta) -> float:
     return r / (max(1.0, float(np.max(rows))) * xn * np.finfo(float).eps)
 
 
+def _per_system(name: str, value: Any, count: int) -> np.ndarray:
+    """One value per system: a scalar is repeated, an array must have ``count`` entries."""
+    arr = as_vector(name, np.atleast_1d(value), check_finite=False)
+    if arr.size == 1:
+        return np.full(count, arr[0])
+    if arr.size != count:
+        raise ValueError(f"{name}: expected one value or {count} (one per system, like omega2), got {arr.size}")
+    return arr.copy()
+
+
 def solve_modal_batch(
     *,
     omega2: Any,
@@ -447,8 +457,8 @@ def solve_modal_batch(
     """
     k = as_vector("omega2", np.atleast_1d(omega2))
     count = k.size
-    c = as_vector("damping", np.broadcast_to(np.asarray(damping, dtype=float), (count,)).copy())
-    m = as_vector("mass", np.broadcast_to(np.asarray(mass, dtype=float), (count,)).copy())
+    c = as_vector("damping", _per_system("damping", damping, count))
+    m = as_vector("mass", _per_system("mass", mass, count))
     if np.any(m <= 0):
         raise ValueError(f"mass: must be > 0, got {m[m <= 0][0]}")
     if (boundary is None) == (initial is None):

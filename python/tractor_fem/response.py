@@ -16,7 +16,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ._validation import one_of
+from ._validation import as_coordinates, check_finite_result, one_of
 from .galerkin import BatchSolution, solve_modal_batch
 from .modal import ModalAnalysis, modal_analysis
 from .model import SuspensionModel
@@ -51,13 +51,7 @@ class FreeResponse:
     condition_estimates: tuple[float, ...]
 
 
-def _vector(name: str, value: Any, n: int) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (n,):
-        raise ValueError(f"{name}: expected {n} values (one per coordinate), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: values must be finite")
-    return arr
+_vector = as_coordinates
 
 
 def free_response(
@@ -123,8 +117,10 @@ def free_response(
         raise TypeError(f"{name}: expected a pair of vectors") from None
     first = _vector(f"{name}[0]", first, n)
     second = _vector(f"{name}[1]", second, n)
-    eta_a = modal.to_modal(first)
-    eta_b = modal.to_modal(second)
+    with np.errstate(over="ignore", invalid="ignore"):
+        eta_a = modal.to_modal(first)
+        eta_b = modal.to_modal(second)
+    check_finite_result(f"{name}: the modal projection Phi^T M x", **{f"{name}[0]": eta_a, f"{name}[1]": eta_b})
     damping = modal.modal_damping if damped else np.zeros(modal.n_modes)
     batch = solve_modal_batch(
         omega2=modal.omega2,
@@ -162,11 +158,16 @@ def response_from_batch(
     eta_dot = None if batch.eta_dot is None else batch.eta_dot[rows].T
     eta_ddot = None if batch.eta_ddot is None else batch.eta_ddot[rows].T
     reports = [r or {} for r in batch.reports[rows]]
+    with np.errstate(over="ignore", invalid="ignore"):
+        x = modal.to_physical(eta)
+        v = None if eta_dot is None else modal.to_physical(eta_dot)
+        a = None if eta_ddot is None else modal.to_physical(eta_ddot)
+    check_finite_result("the physical response Phi eta", x=x, v=v, a=a)
     return FreeResponse(
         t=batch.t,
-        x=modal.to_physical(eta),
-        v=None if eta_dot is None else modal.to_physical(eta_dot),
-        a=None if eta_ddot is None else modal.to_physical(eta_ddot),
+        x=x,
+        v=v,
+        a=a,
         eta=eta,
         eta_dot=eta_dot,
         eta_ddot=eta_ddot,

@@ -74,7 +74,7 @@ from typing import TYPE_CHECKING, Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from ._validation import as_count, as_float, as_span, one_of
+from ._validation import as_count, as_float, as_span, check_memory, one_of
 from .galerkin import solve_modal_batch
 from .errors import TractorFemWarning
 from .modal import ModalAnalysis, modal_analysis
@@ -848,6 +848,9 @@ def sweep(
         raise TypeError(f"{problem}: expected a pair of vectors") from None
     first = _vector(f"{problem}[0]", first, model.n_dof)
     second = _vector(f"{problem}[1]", second, model.n_dof)
+    # One case of the base scenario must fit (batch rows and the physical response): otherwise
+    # every case would fail the same way; refuse before starting.
+    check_memory(f"n_elements={n} (one case)", 8 * model.n_dof * (n + 1))
     decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal"))
     derivatives = one_of("derivatives", derivatives, ("central", "forward"))
     band = as_float("settling_band", settling_band)

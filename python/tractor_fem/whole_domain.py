@@ -50,7 +50,7 @@ import numpy as np
 from numpy.polynomial import legendre as npleg
 from numpy.polynomial import polynomial as nppoly
 
-from ._validation import as_count, as_float, as_pair, as_span, as_vector, one_of
+from ._validation import as_count, as_float, as_pair, as_span, as_vector, check_memory, one_of
 from .errors import SingularSystemError
 
 __all__ = ["WholeDomainSolution", "solve_whole_domain", "whole_domain_matrix"]
@@ -153,6 +153,7 @@ def whole_domain_matrix(
     k = as_float("omega2", omega2)
     t1, t2 = as_span("t_span", t_span)
     n = as_count("n_terms", n_terms, minimum=3)
+    check_memory(f"n_terms={n}", 6 * n * n)
     basis = one_of("basis", basis, _BASES)
     parts = _monomial_parts if basis == "monomial" else _legendre_parts
     k1, k2, k3, bterm, u1, u2 = parts(n, t1, t2)

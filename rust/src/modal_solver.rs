@@ -277,6 +277,15 @@ pub fn solve_modal_into(
     };
     if let (Some(v), Some(a)) = (eta_dot, eta_ddot) {
         recover_derivatives(sys, opts.derivatives, rate, eta, v, a);
+        for (what, d) in [("velocity", &*v), ("acceleration", &*a)] {
+            if let Some(i) = d.iter().position(|x| !x.is_finite()) {
+                return Err(CoreError::Overflow {
+                    message: format!(
+                        "the {what} is not representable in float64 (first at node {i}); the nodal values are, but their derivatives exceed 1.8e308"
+                    ),
+                });
+            }
+        }
     }
     Ok(report)
 }
@@ -774,6 +783,31 @@ mod tests {
             Ok(out) => assert!(out.report.condition_estimate > 1e12),
             Err(e) => panic!("unexpected {e}"),
         }
+    }
+
+    #[test]
+    fn derivatives_that_overflow_are_errors_not_infinities() {
+        // eta(0) = 1e308 is representable, eta'' = -4 eta is not.
+        let sys = system(1.0, 0.1, 4.0, 5.0, 1000);
+        let r = solve_modal(
+            &sys,
+            Conditions::Initial {
+                value: 1e308,
+                rate: 0.0,
+            },
+            &SolveOptions::default(),
+        );
+        assert!(matches!(r, Err(CoreError::Overflow { .. })), "{r:?}");
+        let ok = solve_modal(
+            &sys,
+            Conditions::Initial {
+                value: 1e300,
+                rate: 0.0,
+            },
+            &SolveOptions::default(),
+        )
+        .unwrap();
+        assert!(ok.eta_ddot.unwrap().iter().all(|v| v.is_finite()));
     }
 
     #[test]

@@ -111,6 +111,14 @@ fn mesh_from<'a>(
     nodes: Option<&'a [f64]>,
 ) -> PyResult<Mesh<'a>> {
     let mesh = match nodes {
+        Some(t) if t.len() != n_elements.saturating_add(1) => {
+            return Err(CoreError::Shape {
+                argument: "nodes",
+                expected: n_elements.saturating_add(1),
+                got: t.len(),
+            }
+            .into())
+        }
         Some(t) => Mesh::Nodes(t),
         None => Mesh::Uniform { t0, t1, n_elements },
     };
@@ -401,15 +409,47 @@ fn solve_tridiagonal<'py>(
 /// The element matrix of paper Eq. 8 as a nested list.
 #[pyfunction]
 #[pyo3(name = "element_matrix")]
-fn element_matrix_py(mass: f64, damping: f64, stiffness: f64, h: f64) -> [[f64; 2]; 2] {
-    element_matrix(
+fn element_matrix_py(mass: f64, damping: f64, stiffness: f64, h: f64) -> PyResult<[[f64; 2]; 2]> {
+    for (name, v) in [
+        ("mass", mass),
+        ("damping", damping),
+        ("omega2", stiffness),
+        ("h", h),
+    ] {
+        if !v.is_finite() {
+            return Err(CoreError::Value {
+                argument: name,
+                message: format!("must be finite, got {v}"),
+            }
+            .into());
+        }
+    }
+    for (name, v) in [("mass", mass), ("h", h)] {
+        if v <= 0.0 {
+            return Err(CoreError::Value {
+                argument: name,
+                message: format!("must be > 0, got {v}"),
+            }
+            .into());
+        }
+    }
+    let e = element_matrix(
         &ModalCoefficients {
             mass,
             damping,
             stiffness,
         },
         h,
-    )
+    );
+    if e.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(CoreError::Overflow {
+            message: format!(
+                "the element matrix is not representable in float64 (mass / h = {mass:e} / {h:e}, omega2 * h = {stiffness:e} * {h:e})"
+            ),
+        }
+        .into());
+    }
+    Ok(e)
 }
 
 /// The numerical core of tractor_fem (private; import from `tractor_fem`).

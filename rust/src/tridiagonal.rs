@@ -64,6 +64,11 @@ pub fn solve_thomas(
     for i in (0..n - 1).rev() {
         x[i] -= c[i] * x[i + 1];
     }
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(CoreError::Overflow {
+            message: format!("solution component {i} is not finite"),
+        });
+    }
     Ok(x)
 }
 
@@ -181,6 +186,19 @@ pub fn scaled_residual(lower: &[f64], diag: &[f64], upper: &[f64], rhs: &[f64], 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn overflowing_solutions_are_errors_in_both_solvers() {
+        let (l, d, u, b) = ([0.0, 0.0], [1e-300, 1e-300], [0.0, 0.0], [1e300, 1e300]);
+        assert!(matches!(
+            solve_thomas(&l, &d, &u, &b),
+            Err(CoreError::Overflow { .. })
+        ));
+        assert!(matches!(
+            solve_pivoted(&l, &d, &u, &b),
+            Err(CoreError::Overflow { .. })
+        ));
+    }
 
     #[test]
     fn thomas_on_dominant_system() {

@@ -1,0 +1,666 @@
+"""Issue 7: every public entry point under adversarial input -- a clear error, an accurate result
+with evidence, or a flagged one; never a PanicException, a silent NaN/inf or a mutated input.
+
+Complements (does not repeat) test_galerkin.py (bad solve_modal arguments, singular horizons,
+coarse meshes, threads, memory-layout of solve_modal inputs), test_properties.py, test_cli.py,
+test_sweep.py, test_model.py and test_modal.py. ``benches/reliability_cases.py`` writes the table
+of messages in docs/reliability.md from the same kinds of calls.
+
+LAPACK-style acceptance ratios (threshold 30, as in LAPACK's test suite, e.g. dget01/dget02/dget04):
+
+    scaled residual   ||b - A x^|| / (||A|| ||x^|| eps)
+    backward error    ||b - A x^|| / ((||A|| ||x^|| + ||b||) eps)
+    forward error     ||x - x^|| / (||x|| cond(A) eps)        (x manufactured, b = A x)
+    eigen-residual    ||K Phi - M Phi W|| / ((||K|| + ||M|| ||W||) ||Phi|| n eps)
+    orthonormality    ||Phi^T M Phi - I|| / (||M|| ||Phi||^2 n eps)
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import mpmath
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import tractor_fem as tf
+from tractor_fem import _core
+from tractor_fem.cli import _atomic_write
+
+EPS = np.finfo(float).eps
+THRESH = 30.0
+HUGE = 10**15
+PAPER = tf.SuspensionModel.paper()
+B0 = ([0.05, 0.02], [0.0, 0.0])
+FREE_FREE = tf.SuspensionModel.chain([1.0, 2.0], [100.0], [1.0])
+REPEATED = tf.SuspensionModel(np.eye(2), 0.1 * np.eye(2), 4.0 * np.eye(2))
+RATIO_1E12 = tf.SuspensionModel.two_dof(m1=1.0, m2=1e12, k1=1.0, k2=1e12, b1=0.0, b2=0.0)
+
+#: Hypothesis examples per property test below (deterministic profile of test_properties.py).
+N_EXAMPLES = 60
+DETERMINISTIC = settings(
+    derandomize=True, max_examples=N_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+
+# Everything a documented failure may raise; anything else (PanicException first) fails a test.
+DOCUMENTED = (ValueError, TypeError, MemoryError, OverflowError, tf.TractorFemError)
+
+
+def quiet(fn, *args, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tf.TractorFemWarning)
+        return fn(*args, **kwargs)
+
+
+def readonly(a):
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+# ---- models --------------------------------------------------------------------------------
+
+
+def test_free_free_model_rigid_mode_is_exactly_zero_and_free_response_translates():
+    modes = tf.modal_analysis(FREE_FREE)
+    assert modes.omega[0] == 0.0 and np.isfinite(modes.omega).all()
+    # A uniform velocity is pure rigid-body motion: x(t) = v t exactly for both coordinates.
+    for decoupling in ("rayleigh", "diagonal", "coupled"):
+        r = tf.free_response(FREE_FREE, (0.0, 1.0), 200, initial=([0.0, 0.0], [1.0, 1.0]), decoupling=decoupling)
+        np.testing.assert_allclose(r.x, np.column_stack([r.t, r.t]), rtol=0, atol=1e-12)
+    r = tf.free_response(FREE_FREE, (0.0, 1.0), 200, boundary=([0.0, 0.0], [1.0, 1.0]))
+    np.testing.assert_allclose(r.x, np.column_stack([r.t, r.t]), rtol=0, atol=1e-12)
+    assert tf.stability(FREE_FREE).verdict != "exponentially stable"
+
+
+def test_negative_spring_refused_unless_allowed_then_unstable():
+    with pytest.raises(ValueError, match="stiffness: must be positive semi-definite.*allow_indefinite=True"):
+        tf.SuspensionModel(np.eye(1), [[0.0]], [[-1.0]])
+    with pytest.raises(ValueError, match="damping: must be positive semi-definite"):
+        tf.SuspensionModel(np.eye(1), [[-0.1]], [[1.0]])
+    for b, k in (([[0.0]], [[-1.0]]), ([[-0.1]], [[1.0]])):
+        m = tf.SuspensionModel(np.eye(1), b, k, allow_indefinite=True)
+        assert tf.stability(m).verdict == "unstable"
+    neg = tf.SuspensionModel(np.eye(1), [[0.0]], [[-1.0]], allow_indefinite=True)
+    r = tf.free_response(neg, (0.0, 1.0), 400, initial=([1.0], [0.0]))
+    np.testing.assert_allclose(r.x[:, 0], np.cosh(r.t), rtol=1e-5)  # x'' = x
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(mass=[[0.0]], damping=[[0.0]], stiffness=[[1.0]]), "mass: must be positive definite"),
+        (dict(mass=[[-2.0]], damping=[[0.0]], stiffness=[[1.0]]), "mass: must be positive definite"),
+        (dict(mass=[[1, 2], [2, 1]], damping=np.zeros((2, 2)), stiffness=np.eye(2)), "mass: must be positive definite"),
+        (dict(mass=np.eye(2), damping=np.zeros((2, 2)), stiffness=[[2, -1], [0, 1]]), "stiffness: must be symmetric"),
+        (dict(mass=[[1, 1e-3], [0, 1]], damping=np.zeros((2, 2)), stiffness=np.eye(2)), "mass: must be symmetric"),
+    ],
+)
+def test_bad_mass_and_non_symmetric_models_refused_even_with_allow_indefinite(kwargs, match):
+    for allow in (False, True):
+        with pytest.raises(ValueError, match=match):
+            tf.SuspensionModel(**kwargs, allow_indefinite=allow)
+
+
+def _modal_ratios(model):
+    ma = tf.modal_analysis(model)
+    m, k, phi, w2 = model.mass, model.stiffness, ma.phi_hat, ma.omega2
+    n = m.shape[0]
+    norm = lambda a: np.linalg.norm(a, 1)  # noqa: E731
+    eig = norm(k @ phi - m @ phi * w2) / ((norm(k) + norm(m) * np.max(np.abs(w2))) * norm(phi) * n * EPS)
+    orth = norm(phi.T @ m @ phi - np.eye(n)) / (norm(m) * norm(phi) ** 2 * n * EPS)
+    return eig, orth
+
+
+@pytest.mark.parametrize(
+    "model",
+    [PAPER, FREE_FREE, REPEATED, RATIO_1E12, tf.SuspensionModel.tractor_chain(), tf.SuspensionModel.quarter_car(),
+     tf.SuspensionModel([[1e-200]], [[0.0]], [[1e-200]])],
+    ids=["paper", "free-free", "repeated", "ratio-1e12", "tractor-chain", "quarter-car", "mass-1e-200"],
+)
+def test_modal_eigen_residual_and_mass_orthonormality_ratios_below_30(model):
+    eig, orth = _modal_ratios(model)
+    assert eig < THRESH and orth < THRESH, (eig, orth)
+
+
+def test_repeated_frequencies_give_orthonormal_modes_and_the_uncoupled_response():
+    ma = tf.modal_analysis(REPEATED)
+    np.testing.assert_allclose(ma.omega, [2.0, 2.0], rtol=1e-15)
+    r = tf.free_response(REPEATED, (0.0, 2.0), 4000, initial=([1.0, 2.0], [0.0, 0.0]))
+    # Each coordinate is the same damped oscillator: x_i(t) = x_i(0) y(t).
+    np.testing.assert_allclose(r.x[:, 1], 2.0 * r.x[:, 0], rtol=1e-12, atol=1e-15)
+    wd = np.sqrt(4.0 - 0.05**2)
+    y = np.exp(-0.05 * r.t) * (np.cos(wd * r.t) + 0.05 / wd * np.sin(wd * r.t))
+    np.testing.assert_allclose(r.x[:, 0], y, atol=2e-6)
+
+
+def test_parameter_ratio_1e12_resolved_mesh_is_accurate_and_coarse_mesh_refuses_clearly():
+    ma = tf.modal_analysis(RATIO_1E12)
+    assert ma.omega[1] == pytest.approx(1e6, rel=1e-9)
+    # 1 ms, omega h = 0.05: the fast mode is resolved.
+    r = tf.free_response(RATIO_1E12, (0.0, 1e-3), 20_000, initial=([0.0, 1.0], [0.0, 0.0]))
+    assert np.isfinite(r.x).all()
+    np.testing.assert_allclose(r.x[:, 1], 1.0, atol=1e-9)  # the heavy mass barely moves
+    c = tf.solve_coupled(RATIO_1E12, (0.0, 1e-3), 20_000, initial=([0.0, 1.0], [0.0, 0.0]))
+    np.testing.assert_allclose(c.x, r.x, atol=1e-6)
+    # omega h = 1000: a warning and then a clear overflow error, never NaN.
+    with pytest.warns(tf.CoarseMeshWarning), pytest.raises(tf.SolutionOverflowError, match="system 1: overflow"):
+        tf.free_response(RATIO_1E12, (0.0, 1.0), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
+    with pytest.raises(tf.SolutionOverflowError, match="not representable in float64"):
+        tf.solve_coupled(RATIO_1E12, (0.0, 1.0), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
+
+
+# ---- sizes and counts ----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_one_and_two_elements_keep_the_conditions(n):
+    xa, xb = np.array(B0[0]), np.array([0.01, -0.01])
+    r = quiet(tf.free_response, PAPER, (0.0, 0.5), n, boundary=(xa, xb))
+    assert r.x.shape == (n + 1, 2)
+    np.testing.assert_allclose(r.x[0], xa, rtol=1e-14)
+    np.testing.assert_allclose(r.x[-1], xb, rtol=1e-14, atol=1e-17)
+    r = quiet(tf.free_response, PAPER, (0.0, 0.5), n, initial=(xa, xb))
+    np.testing.assert_allclose(r.x[0], xa, rtol=1e-14)
+    for kind in ("boundary", "initial"):
+        for method in ("auto", "block_thomas", "sparse_lu") if kind == "boundary" else ("auto",):
+            c = tf.solve_coupled(PAPER, (0.0, 0.5), n, method=method, **{kind: (xa, xb)})
+            assert c.x.shape == (n + 1, 2) and np.isfinite(c.x).all()
+            np.testing.assert_allclose(c.x[0], xa, rtol=1e-14)
+    b = quiet(tf.solve_modal_batch, omega2=[1.0, 4.0], damping=[0.1, 0.0], t_span=(0, 1), n_elements=n, boundary=([1, 2], [3, 4]))
+    np.testing.assert_array_equal(b.eta[:, 0], [1, 2])
+    np.testing.assert_array_equal(b.eta[:, -1], [3, 4])
+    cmp = quiet(tf.compare_decoupling, PAPER, (0.0, 0.5), n, boundary=(xa, xb))
+    assert np.isfinite(list(cmp.max_difference.values())).all()
+
+
+def test_empty_inputs():
+    with pytest.raises(ValueError, match="diag: must not be empty"):
+        tf.solve_tridiagonal([], [], [], [])
+    one = tf.solve_tridiagonal([9.0], [4.0], [9.0], [2.0])
+    assert one.x.tolist() == [0.5]
+    b = tf.solve_modal_batch(omega2=[], damping=[], t_span=(0, 1), n_elements=10, initial=([], []))
+    assert b.eta.shape == (0, 11) and b.errors == ()
+    with pytest.raises(ValueError, match=r"grid\['k1'\]: no values"):
+        tf.sweep({"k1": []}, t_span=(0, 1), n_elements=10, initial=B0, progress=False)
+    for n_terms in (0, 1, 2):
+        with pytest.raises(ValueError, match="n_terms: must be >= 3"):
+            tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=n_terms, boundary=(1, 0))
+
+
+ENTRY_POINTS = {
+    "free_response": lambda n: tf.free_response(PAPER, (0, 5), n, initial=B0),
+    "free_response-coupled": lambda n: tf.free_response(PAPER, (0, 5), n, initial=B0, decoupling="coupled"),
+    "solve_coupled": lambda n: tf.solve_coupled(PAPER, (0, 5), n, boundary=B0),
+    "compare_decoupling": lambda n: tf.compare_decoupling(PAPER, (0, 5), n, boundary=B0),
+    "solve_modal_batch": lambda n: tf.solve_modal_batch(omega2=[1.0, 4.0], damping=0.1, t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])),
+    "sweep": lambda n: tf.sweep({"k1": [1.0]}, t_span=(0, 5), n_elements=n, initial=B0, progress=False),
+    "solve_whole_domain": lambda n: tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=n, boundary=(1, 0)),
+}
+
+
+@pytest.mark.parametrize("entry", sorted(ENTRY_POINTS))
+@pytest.mark.parametrize(
+    "bad, exc, match",
+    [(2.0, TypeError, "expected an integer, got float"), (True, TypeError, "expected an integer, got bool"),
+     (np.bool_(True), TypeError, "expected an integer"), ("10", TypeError, "got str"), (-3, ValueError, "must be >= ")],
+)
+def test_non_integer_negative_bool_counts(entry, bad, exc, match):
+    with pytest.raises(exc, match=match):
+        ENTRY_POINTS[entry](bad)
+
+
+@pytest.mark.parametrize("entry", sorted(ENTRY_POINTS))
+def test_counts_that_cannot_fit_raise_memory_error_before_allocating(entry):
+    n = 10**6 if entry == "solve_whole_domain" else HUGE  # n_terms^2 floats: 7 TiB
+    with pytest.raises(MemoryError, match="GiB but only"):
+        ENTRY_POINTS[entry](n)
+
+
+def test_sweep_cases_whose_arrays_cannot_fit_are_isolated_failures():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tf.SweepWarning)
+        res = tf.sweep({"n_elements": [20, HUGE]}, t_span=(0, 1), n_elements=10, initial=B0, progress=False)
+    assert res.n_failed == 1
+    assert res.table["error"].iloc[0] in ("", None) or res.table["error"].isna().iloc[0]
+    assert "MemoryError" in res.table["error"].iloc[1] and "GiB" in res.table["error"].iloc[1]
+
+
+def test_coupled_count_that_overflows_usize_is_an_error_not_a_panic():
+    with pytest.raises(MemoryError):
+        tf.solve_coupled(PAPER, (0, 5), 2**64, boundary=B0)
+    with pytest.raises(ValueError, match="too many to resolve"):
+        _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 2**62, "initial", np.zeros(2), np.zeros(2), "auto", True)
+
+
+# ---- arrays --------------------------------------------------------------------------------
+
+
+COORDINATE_ENTRY_POINTS = {
+    "free_response": lambda v: tf.free_response(PAPER, (0, 1), 200, initial=(v, [0.0, 0.0])),
+    "free_response-coupled": lambda v: tf.free_response(PAPER, (0, 1), 200, boundary=([0.0, 0.0], v), decoupling="coupled"),
+    "solve_coupled": lambda v: tf.solve_coupled(PAPER, (0, 1), 200, boundary=([0.0, 0.0], v)),
+    "compare_decoupling": lambda v: tf.compare_decoupling(PAPER, (0, 1), 200, boundary=(v, [0.0, 0.0])),
+    "sweep": lambda v: tf.sweep({"k1": [7500.0]}, t_span=(0, 1), n_elements=200, initial=(v, [0.0, 0.0]), progress=False),
+}
+
+
+@pytest.mark.parametrize("entry", sorted(COORDINATE_ENTRY_POINTS))
+@pytest.mark.parametrize(
+    "value, exc, match",
+    [
+        ([np.nan, 0.0], ValueError, "must be finite"),
+        ([0.0, np.inf], ValueError, "must be finite"),
+        ([0.1, 0.2, 0.3], ValueError, "expected 2 values"),
+        ([[0.1, 0.2]], ValueError, "expected 2 values"),
+        ([], ValueError, "expected 2 values"),
+        ("ab", TypeError, "expected 2 numbers"),
+        (np.array([1j, 0]), TypeError, "got complex"),
+        (np.array([True, False]), TypeError, "got dtype bool"),
+        ([[0.1], [0.2, 0.3]], ValueError, "expected 2 values"),
+    ],
+    ids=["nan", "inf", "long", "2d", "empty", "str", "complex", "bool", "ragged"],
+)
+def test_bad_coordinate_vectors_name_the_argument(entry, value, exc, match):
+    with pytest.raises(exc, match=r"(initial|boundary)\[[01]\]: " + match):
+        COORDINATE_ENTRY_POINTS[entry](value)
+
+
+@pytest.mark.parametrize("entry", ["free_response", "solve_coupled", "free_response-coupled"])
+def test_dtypes_layouts_and_read_only_inputs_give_the_float64_answer_and_are_not_mutated(entry):
+    fn = COORDINATE_ENTRY_POINTS[entry]
+    want = fn(np.array([0.05, 0.02])).x
+    variants = {
+        "int": np.array([1, 0]),
+        "float32": np.array([0.05, 0.02], dtype=np.float32),
+        "strided": np.array([0.05, 9.0, 0.02, 9.0])[::2],
+        "read-only": readonly([0.05, 0.02]),
+        "list": [0.05, 0.02],
+        "tuple": (0.05, 0.02),
+    }
+    for name, v in variants.items():
+        before = np.array(v, copy=True)
+        got = fn(v).x
+        scale = np.asarray(v, dtype=float)[0] / 0.05
+        np.testing.assert_allclose(got, want * scale, rtol=1e-6 if name == "float32" else 1e-13, atol=1e-18, err_msg=name)
+        np.testing.assert_array_equal(np.asarray(v), before, err_msg=f"{name} was mutated")
+
+
+def test_fortran_order_non_contiguous_read_only_model_matrices():
+    m = np.asfortranarray(np.array([[425.0, 1.0], [1.0, 225.0]]))
+    big = np.zeros((4, 4))
+    big[::2, ::2] = PAPER.stiffness
+    k = big[::2, ::2]
+    b = readonly(PAPER.damping)
+    copies = [a.copy() for a in (m, b, k)]
+    model = tf.SuspensionModel(m, b, k)
+    ref = tf.SuspensionModel(np.ascontiguousarray(m), PAPER.damping.copy(), PAPER.stiffness.copy())
+    np.testing.assert_array_equal(tf.modal_analysis(model).omega, tf.modal_analysis(ref).omega)
+    np.testing.assert_array_equal(
+        tf.solve_coupled(model, (0, 1), 100, initial=B0).x, tf.solve_coupled(ref, (0, 1), 100, initial=B0).x
+    )
+    for a, c in zip((m, b, k), copies):
+        np.testing.assert_array_equal(a, c)
+
+
+def test_batch_per_system_arrays_of_the_wrong_length_name_the_argument():
+    with pytest.raises(ValueError, match=r"damping: expected one value or 3 \(one per system"):
+        tf.solve_modal_batch(omega2=[1.0, 2.0, 3.0], damping=[0.1, 0.2], t_span=(0, 1), n_elements=10, initial=([1, 1, 1], [0, 0, 0]))
+    with pytest.raises(ValueError, match="mass: expected one value or 2"):
+        tf.solve_modal_batch(omega2=[1.0, 2.0], damping=0.1, mass=[1.0, 1.0, 1.0], t_span=(0, 1), n_elements=10, initial=([1, 1], [0, 0]))
+    with pytest.raises(ValueError, match="damping: entry 0 is not finite"):
+        tf.solve_modal_batch(omega2=[1.0, 2.0], damping=np.nan, t_span=(0, 1), n_elements=10, initial=([1, 1], [0, 0]))
+    k, c = readonly([1.0, 4.0]), np.array([0.1, 0.2])[::1]
+    tf.solve_modal_batch(omega2=k, damping=c, t_span=(0, 1), n_elements=10, initial=([1, 1], [0, 0]))
+    assert c.tolist() == [0.1, 0.2]
+
+
+# ---- under/overflow ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e300])
+def test_extreme_but_representable_initial_values_scale_exactly(scale):
+    base = tf.free_response(PAPER, (0, 5), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
+    r = tf.free_response(PAPER, (0, 5), 1000, initial=([scale, scale], [0.0, 0.0]))
+    for name in ("x", "v", "a"):
+        np.testing.assert_allclose(getattr(r, name) / scale, getattr(base, name), rtol=1e-12, atol=1e-12 * np.abs(getattr(base, name)).max())
+    c0 = tf.solve_coupled(PAPER, (0, 5), 1000, boundary=([1.0, 1.0], [0.0, 0.0]))
+    c = tf.solve_coupled(PAPER, (0, 5), 1000, boundary=([scale, scale], [0.0, 0.0]))
+    np.testing.assert_allclose(c.x / scale, c0.x, rtol=1e-12, atol=1e-14)
+
+
+def test_tiny_masses_give_the_same_motion_as_unit_masses():
+    tiny = tf.SuspensionModel(PAPER.mass * 1e-200, PAPER.damping * 1e-200, PAPER.stiffness * 1e-200)
+    a = tf.free_response(tiny, (0, 5), 2000, initial=B0)
+    b = tf.free_response(PAPER, (0, 5), 2000, initial=B0)
+    np.testing.assert_allclose(a.x, b.x, rtol=1e-10, atol=1e-15)
+    np.testing.assert_allclose(tf.modal_analysis(tiny).omega, tf.modal_analysis(PAPER).omega, rtol=1e-13)
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: tf.free_response(PAPER, (0, 5), 1000, initial=([1e308, 1e308], [0, 0])),  # Phi^T M x overflows
+        lambda: tf.free_response(PAPER, (0, 5), 1000, initial=([1e306, 1e306], [0, 0])),  # acceleration overflows
+        lambda: tf.free_response(PAPER, (0, 5), 1000, initial=([1e306, 1e306], [0, 0]), decoupling="coupled"),
+        lambda: tf.solve_coupled(PAPER, (0, 5), 1000, initial=([1e308, 1e308], [0, 0])),
+        lambda: tf.solve_coupled(PAPER, (0, 5), 1000, boundary=([1e308, 1e308], [0, 0])),
+        lambda: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 5), n_elements=1000, initial=(1e308, 0.0)),
+        lambda: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 5), n_elements=1000, boundary=(1e308, 0.0)),
+        lambda: tf.solve_tridiagonal([0, 0], [1e-300, 1e-300], [0, 0], [1e300, 1e300]),
+        lambda: tf.solve_tridiagonal([0, 0], [1e-300, 1e-300], [0, 0], [1e300, 1e300], method="pivoted"),
+        lambda: tf.element_matrix(1.0, 0.1, 1.0, 1e-320),
+        lambda: tf.element_matrix(1e300, 0.0, 1.0, 1e-300),
+        lambda: tf.element_matrix(1.0, 0.0, 1e300, 1e300),
+    ],
+    ids=["proj", "accel", "accel-coupled", "coupled-ivp", "coupled-bvp", "modal-ivp", "modal-bvp",
+         "tridiag-thomas", "tridiag-pivoted", "elem-h", "elem-m", "elem-k"],
+)
+def test_results_that_float64_cannot_hold_raise_solution_overflow_error(call):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # and no RuntimeWarning from NumPy on the way
+        with pytest.raises(tf.SolutionOverflowError, match="representable|overflow|not finite"):
+            call()
+
+
+def test_batch_system_whose_derivatives_overflow_is_isolated():
+    b = tf.solve_modal_batch(omega2=[4.0, 4.0], damping=0.0, t_span=(0, 1), n_elements=100, initial=([1e308, 1.0], [0, 0]))
+    assert isinstance(b.errors[0], tf.SolutionOverflowError) and "acceleration" in str(b.errors[0])
+    assert b.errors[1] is None and np.isfinite(b.eta_ddot[1]).all()
+
+
+# ---- the bindings never panic --------------------------------------------------------------
+
+Z2, O2 = np.zeros(2), np.ones(2)
+CORE_CALLS = {
+    "coupled dof=0": lambda: _core.solve_coupled(Z2, Z2, Z2, 0, 0.0, 1.0, 10, "initial", Z2, Z2, "auto", True),
+    "coupled mass length": lambda: _core.solve_coupled(np.ones(3), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", Z2, Z2, "auto", True),
+    "coupled n=0": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 0, "boundary", Z2, Z2, "auto", True),
+    "coupled initial length": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", np.zeros(1), Z2, "auto", True),
+    "coupled kind": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "sideways", Z2, Z2, "auto", True),
+    "coupled method": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "boundary", Z2, Z2, "magic", True),
+    "coupled reversed": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 1.0, 0.0, 10, "initial", Z2, Z2, "auto", True),
+    "coupled nan span": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, np.nan, 10, "initial", Z2, Z2, "auto", True),
+    "coupled nan mass": lambda: _core.solve_coupled(np.full(4, np.nan), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", Z2, Z2, "auto", True),
+    "coupled singular mass": lambda: _core.solve_coupled(np.zeros(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "boundary", Z2, Z2, "block_thomas", True),
+    "coupled singular mass ivp": lambda: _core.solve_coupled(np.zeros(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", Z2, O2, "auto", True),
+    "coupled batch ragged": lambda: _core.solve_coupled_batch(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", np.zeros(3), np.zeros(4), "auto", True, None),
+    "coupled batch dof=0": lambda: _core.solve_coupled_batch(Z2, Z2, Z2, 0, 0.0, 1.0, 10, "initial", Z2, Z2, "auto", True, None),
+    "coupled batch threads=0": lambda: _core.solve_coupled_batch(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", Z2, Z2, "auto", True, 0),
+    "batch lengths": lambda: _core.solve_modal_batch(O2, np.ones(1), O2, "initial", O2, O2, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, None, 1),
+    "batch loads": lambda: _core.solve_modal_batch(O2, O2, O2, "initial", O2, O2, 0.0, 1.0, 10, None, np.zeros(3), "auto", "auto", "central", True, None, 1),
+    "batch nodes": lambda: _core.solve_modal_batch(O2, O2, O2, "initial", O2, O2, 0.0, 1.0, 10, np.array([0.0, 1.0]), None, "auto", "auto", "central", True, None, 1),
+    "batch threads=0": lambda: _core.solve_modal_batch(O2, O2, O2, "initial", O2, O2, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, 0, 1),
+    "batch derivatives": lambda: _core.solve_modal_batch(O2, O2, O2, "initial", O2, O2, 0.0, 1.0, 10, None, None, "auto", "auto", "sideways", True, None, 1),
+    "modal n=0": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 0, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
+    "modal nodes": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 2, np.array([0.0, 2.0, 1.0]), "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
+    "modal nodes length": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 7, np.array([0.0, 0.5, 1.0]), "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
+    "modal load": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, np.zeros(2), "auto", "auto", "central", True, None, 1),
+    "modal mass": lambda: _core.solve_modal(-1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
+    "modal order": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 9),
+    "modal nan": lambda: _core.solve_modal(1.0, np.nan, 1.0, 0.0, 1.0, 4, None, "boundary", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
+    "modal huge": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 2**62, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
+    "tridiag lengths": lambda: _core.solve_tridiagonal(np.ones(3), O2, O2, O2, "auto"),
+    "tridiag empty": lambda: _core.solve_tridiagonal(np.ones(0), np.ones(0), np.ones(0), np.ones(0), "pivoted"),
+    "tridiag thomas rhs": lambda: _core.solve_tridiagonal(O2, O2, O2, np.ones(1), "thomas"),
+    "tridiag method": lambda: _core.solve_tridiagonal(O2, O2, O2, O2, "magic"),
+    "tridiag nan": lambda: _core.solve_tridiagonal(O2, np.array([np.nan, 1.0]), O2, O2, "thomas"),
+    "element h=0": lambda: _core.element_matrix(1.0, 0.0, 1.0, 0.0),
+    "element nan": lambda: _core.element_matrix(np.nan, 0.0, 1.0, 1.0),
+    "element inf": lambda: _core.element_matrix(1.0, 0.0, np.inf, 1.0),
+}
+
+
+@pytest.mark.parametrize("name", sorted(CORE_CALLS))
+def test_bindings_refuse_inconsistent_arguments_with_documented_errors(name):
+    try:
+        out = CORE_CALLS[name]()
+    except DOCUMENTED:
+        return
+    # Per-system failures of a batch come back as exception objects in the results list.
+    assert name.startswith("batch"), f"{name} returned {out!r}"
+    (eta, _, _), results = out
+    assert all(isinstance(r, DOCUMENTED) for r in results), results
+    assert np.isnan(eta).all()
+
+
+@DETERMINISTIC
+@given(
+    d=st.integers(1, 3),
+    n=st.integers(1, 40),
+    vals=st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64), min_size=27, max_size=27),
+    kind=st.sampled_from(["boundary", "initial"]),
+    method=st.sampled_from(["auto", "shooting", "block_thomas", "sparse_lu"]),
+    t2=st.floats(1e-6, 1e3),
+)
+def test_coupled_core_never_panics(d, n, vals, kind, method, t2):
+    """Arbitrary (even non-finite, non-symmetric, singular) blocks straight into the binding."""
+    v = np.array(vals)
+    m, b, k = v[: d * d], v[9 : 9 + d * d], v[18 : 18 + d * d]
+    first, second = v[:d] / 7.0, v[d : 2 * d] / 3.0
+    with np.errstate(all="ignore"):
+        try:
+            x, rep = _core.solve_coupled(m, b, k, d, 0.0, t2, n, kind, first, second, method, True)
+        except DOCUMENTED:
+            return
+    assert x.shape == ((n + 1) * d,) and np.isfinite(x).all()
+
+
+@DETERMINISTIC
+@given(
+    masses=st.lists(st.floats(1e-3, 1e3), min_size=1, max_size=3),
+    springs=st.lists(st.floats(0.0, 1e4), min_size=3, max_size=3),
+    dampers=st.lists(st.floats(0.0, 1e2), min_size=3, max_size=3),
+    n=st.integers(1, 300),
+    x0=st.floats(-1e3, 1e3),
+    kind=st.sampled_from(["boundary", "initial"]),
+    decoupling=st.sampled_from(["rayleigh", "diagonal", "coupled"]),
+)
+def test_free_response_on_random_chains_is_finite_or_a_documented_error(masses, springs, dampers, n, x0, kind, decoupling):
+    d = len(masses)
+    model = tf.SuspensionModel.chain(masses, springs[: d - 1], dampers[: d - 1], springs[:d], dampers[:d])
+    cond = (np.full(d, x0), np.zeros(d))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tf.TractorFemWarning)
+        try:
+            r = tf.free_response(model, (0.0, 2.0), n, decoupling=decoupling, **{kind: cond})
+        except (tf.SingularSystemError, tf.SolutionOverflowError):
+            return
+    assert np.isfinite(r.x).all() and np.isfinite(r.v).all() and np.isfinite(r.a).all()
+    np.testing.assert_allclose(r.x[0], cond[0], rtol=1e-9, atol=1e-9)
+
+
+# ---- acceptance ratios: tridiagonal solves -------------------------------------------------
+
+
+def _dense(lower, diag, upper):
+    n = diag.size
+    return np.diag(diag) + np.diag(lower[1:], -1) + np.diag(upper[:-1], 1) if n > 1 else np.diag(diag)
+
+
+def _ratios(a, x, xhat, b):
+    r = np.linalg.norm(b - a @ xhat, np.inf)
+    na = np.linalg.norm(a, np.inf)
+    nx, nxh = np.linalg.norm(x, np.inf), np.linalg.norm(xhat, np.inf)
+    scaled = r / (na * nxh * EPS)
+    backward = r / ((na * nxh + np.linalg.norm(b, np.inf)) * EPS)
+    forward = np.linalg.norm(x - xhat, np.inf) / (nx * np.linalg.cond(a, np.inf) * EPS)
+    return scaled, backward, forward
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 10, 200])
+@pytest.mark.parametrize("kind", ["dominant", "general", "graded", "tiny-pivot"])
+@pytest.mark.parametrize("method", ["auto", "pivoted", "thomas"])
+def test_tridiagonal_acceptance_ratios_on_manufactured_solutions(n, kind, method):
+    rng = np.random.default_rng(1000 * n + len(kind))
+    lo, up = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+    if kind == "dominant":
+        d = 2.5 + rng.uniform(0, 1, n)
+    elif kind == "general":
+        d = rng.uniform(-1, 1, n)
+    elif kind == "graded":  # rows scaled over 40 orders of magnitude
+        s = 10.0 ** np.linspace(-20, 20, n)
+        lo, d, up = lo * s, (2.5 + rng.uniform(0, 1, n)) * s, up * s
+    else:  # forces interchanges
+        d = np.full(n, 1e-14)
+    if method == "thomas" and kind in ("general", "tiny-pivot"):
+        pytest.skip("Thomas without pivoting is only promised for dominant matrices")
+    x = rng.uniform(-1, 1, n) * 10.0 ** rng.integers(-3, 4, n)
+    a = _dense(lo, d, up)
+    b = a @ x
+    if np.linalg.cond(a) > 1e12:
+        pytest.skip("ill-conditioned draw")
+    sol = tf.solve_tridiagonal(lo, d, up, b, method=method)
+    scaled, backward, forward = _ratios(a, x, sol.x, b)
+    assert scaled < THRESH and backward < THRESH and forward < THRESH, (scaled, backward, forward, sol.method)
+    assert sol.scaled_residual < THRESH
+
+
+# ---- acceptance ratios: the modal solve against the exact discrete solution -----------------
+
+
+def _modal_matrix(m, c, k, h, n):
+    e = tf.element_matrix(m, c, k, h)
+    a = np.zeros((n + 1, n + 1))
+    for j in range(n):
+        a[j : j + 2, j : j + 2] += e
+    a[0, :], a[n, :] = 0.0, 0.0
+    a[0, 0] = a[n, n] = 1.0
+    return a
+
+
+def _exact_discrete(m, c, k, h, n, start, end):
+    """Nodal values solving the assembled recurrence exactly (mpmath, 50 digits):
+    x_j = c1 r1^j + c2 r2^j with r the roots of K12 r^2 + (K11 + K22) r + K21 = 0."""
+    with mpmath.workdps(50):
+        m_, c_, k_, h_ = (mpmath.mpf(v) for v in (m, c, k, h))
+        k11 = m_ / h_ + c_ / 2 - k_ * h_ / 3
+        k12 = -m_ / h_ - c_ / 2 - k_ * h_ / 6
+        k21 = -m_ / h_ + c_ / 2 - k_ * h_ / 6
+        k22 = m_ / h_ - c_ / 2 - k_ * h_ / 3
+        r1, r2 = mpmath.polyroots([k12, k11 + k22, k21], extraprec=100)
+        a_, b_ = mpmath.mpf(start), mpmath.mpf(end)
+        det = r2**n - r1**n
+        c1 = (a_ * r2**n - b_) / det
+        c2 = (b_ - a_ * r1**n) / det
+        return np.array([float(mpmath.re(c1 * r1**j + c2 * r2**j)) for j in range(n + 1)])
+
+
+@pytest.mark.parametrize(
+    "m, c, k, method",
+    [
+        (1.0, 0.0, 4.0, "auto"),  # undamped, oscillatory
+        (1.0, 0.5, 4.0, "auto"),
+        (1.0, 0.5, 4.0, "elimination"),
+        (1.0, 10.0, 1.0, "auto"),  # overdamped (Thomas from the far end)
+        (1.0, -0.3, 4.0, "auto"),  # negative damping: growing
+        (2.0, 0.1, 56.0, "shooting"),
+        (1e-200, 1e-200, 4e-200, "auto"),
+        (1.0, 0.0, 0.0, "auto"),  # rigid mode: a straight line
+    ],
+)
+def test_modal_solve_acceptance_ratios_against_the_exact_discrete_solution(m, c, k, method):
+    n, t2, start, end = 200, 5.0, 1.0, -0.5
+    h = t2 / n
+    sol = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, t2), n_elements=n, boundary=(start, end), method=method)
+    x = _exact_discrete(m, c, k, h, n, start, end)
+    a = _modal_matrix(m, c, k, h, n)
+    b = np.zeros(n + 1)
+    b[0], b[n] = start, end
+    scaled, backward, forward = _ratios(a, x, sol.eta, b)
+    assert scaled < THRESH and backward < THRESH and forward < THRESH, (scaled, backward, forward, sol.solver)
+
+
+# ---- files are never truncated -------------------------------------------------------------
+
+
+def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path):
+    target = tmp_path / "result.csv"
+    target.write_text("old result\n")
+
+    def failing(tmp: Path) -> None:
+        tmp.write_text("half a ")
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(OSError):
+        _atomic_write(target, failing)
+    assert target.read_text() == "old result\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["result.csv"]  # no temporary left behind
+
+
+def test_sweep_tables_survive_a_failing_rewrite(tmp_path, monkeypatch):
+    res = tf.sweep({"k1": [7000.0, 8000.0]}, t_span=(0, 1), n_elements=100, initial=B0, progress=False)
+    path = res.to_csv(tmp_path / "s.csv")
+    before = path.read_bytes()
+    import pandas as pd
+
+    def boom(self, *a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(pd.DataFrame, "to_csv", boom)
+    with pytest.raises(OSError):
+        res.to_csv(path)
+    assert path.read_bytes() == before
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "tractor_fem.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+SCENARIO = '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = {n}\ninitial = {{ displacement = [0.05, 0.02], velocity = [0, 0] }}\n[output]\nstem = "r"\nplots = false\n'
+
+
+def test_cli_run_failure_after_a_good_run_leaves_the_result_intact_and_warnings_are_one_line(tmp_path):
+    cfg = tmp_path / "a.toml"
+    cfg.write_text(SCENARIO.format(n=20))  # coarse: the fast mode warns
+    res = cli("run", str(cfg), "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert lines and all(line.startswith("warning: CoarseMeshWarning: ") for line in lines), res.stderr
+    before = (tmp_path / "r.csv").read_bytes()
+    cfg.write_text(SCENARIO.format(n=HUGE))
+    res = cli("run", str(cfg), "--out", str(tmp_path))
+    assert res.returncode == 1 and res.stderr.strip().splitlines() == [res.stderr.strip()]
+    assert "MemoryError" not in res.stderr and "GiB but only" in res.stderr
+    assert (tmp_path / "r.csv").read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        (SCENARIO.format(n=10).replace("t_span = [0, 1]", "t_span = [1, 0]"), "scenario.t_span: must satisfy t1 < t2, got [1.0, 0.0]"),
+        (SCENARIO.format(n=10).replace("velocity = [0, 0]", "velocity = [0, -inf]"), "scenario.initial.velocity[1]: must be finite"),
+        (SCENARIO.format(n="true"), "scenario.n_elements"),
+        (SCENARIO.format(n=10) + "extra = 1\n", "output.extra: unknown key"),
+        (SCENARIO.format(n=10).replace('preset = "paper"', "mass = [[1.0, 0.0], [0.0, nan]]"), "model.mass[1][1]: must be finite"),
+    ],
+)
+def test_cli_run_bad_configs_name_file_and_key(tmp_path, text, key):
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text)
+    res = cli("run", str(cfg), "--out", str(tmp_path))
+    assert res.returncode == 2 and res.stderr.strip() == f"error: {cfg}: {key}" or (
+        res.returncode == 2 and res.stderr.strip().startswith(f"error: {cfg}: {key}")
+    ), res.stderr
+
+
+def test_cli_paper_and_sweep_unwritable_out_exit_2_one_line(tmp_path):
+    blocker = tmp_path / "blocker"
+    blocker.write_text("x")
+    res = cli("paper", "--out", str(blocker / "sub"))
+    assert res.returncode == 2 and res.stderr.strip() == f"error: {blocker / 'sub'}: Not a directory", res.stderr
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(
+        SCENARIO.format(n=200).replace('[output]\nstem = "r"\nplots = false\n', "[sweep]\nk1 = [7000.0]\n[output]\nstem = \"s\"\n")
+    )
+    res = cli("sweep", str(cfg), "--out", str(blocker / "sub"), "--no-progress")
+    assert res.returncode == 2, res.stderr
+    assert [line for line in res.stderr.splitlines() if not line.startswith("warning: ")] == [
+        f"error: {blocker / 'sub'}: Not a directory"
+    ], res.stderr
+    assert blocker.read_text() == "x"
