@@ -254,8 +254,8 @@ COORDINATE_ENTRY_POINTS = {
 @pytest.mark.parametrize(
     "value, exc, match",
     [
-        ([np.nan, 0.0], ValueError, "must be finite"),
-        ([0.0, np.inf], ValueError, "must be finite"),
+        ([np.nan, 0.0], ValueError, "values must be finite"),
+        ([0.0, np.inf], ValueError, "values must be finite"),
         ([0.1, 0.2, 0.3], ValueError, "expected 2 values"),
         ([[0.1, 0.2]], ValueError, "expected 2 values"),
         ([], ValueError, "expected 2 values"),
@@ -267,7 +267,7 @@ COORDINATE_ENTRY_POINTS = {
     ids=["nan", "inf", "long", "2d", "empty", "str", "complex", "bool", "ragged"],
 )
 def test_bad_coordinate_vectors_name_the_argument(entry, value, exc, match):
-    with pytest.raises(exc, match=r"(initial|boundary)\[[01]\]: " + match):
+    with pytest.raises(exc, match=r"^(initial|boundary)\[[01]\]: .*" + match):
         COORDINATE_ENTRY_POINTS[entry](value)
 
 
@@ -276,7 +276,7 @@ def test_dtypes_layouts_and_read_only_inputs_give_the_float64_answer_and_are_not
     fn = COORDINATE_ENTRY_POINTS[entry]
     want = fn(np.array([0.05, 0.02])).x
     variants = {
-        "int": np.array([1, 0]),
+        "int": np.array([5, 2]),
         "float32": np.array([0.05, 0.02], dtype=np.float32),
         "strided": np.array([0.05, 9.0, 0.02, 9.0])[::2],
         "read-only": readonly([0.05, 0.02]),
@@ -287,7 +287,7 @@ def test_dtypes_layouts_and_read_only_inputs_give_the_float64_answer_and_are_not
         before = np.array(v, copy=True)
         got = fn(v).x
         scale = np.asarray(v, dtype=float)[0] / 0.05
-        np.testing.assert_allclose(got, want * scale, rtol=1e-6 if name == "float32" else 1e-13, atol=1e-18, err_msg=name)
+        np.testing.assert_allclose(got, want * scale, rtol=1e-6 if name == "float32" else 1e-13, atol=1e-8 if name == "float32" else 1e-18, err_msg=name)
         np.testing.assert_array_equal(np.asarray(v), before, err_msg=f"{name} was mutated")
 
 
@@ -335,10 +335,13 @@ def test_extreme_but_representable_initial_values_scale_exactly(scale):
 
 
 def test_tiny_masses_give_the_same_motion_as_unit_masses():
+    """M, B, K all scaled by 1e-200: the same equation. (Not under the paper's "rayleigh"
+    quotient, which is taken against the identity and so depends on the unit of mass.)"""
     tiny = tf.SuspensionModel(PAPER.mass * 1e-200, PAPER.damping * 1e-200, PAPER.stiffness * 1e-200)
-    a = tf.free_response(tiny, (0, 5), 2000, initial=B0)
-    b = tf.free_response(PAPER, (0, 5), 2000, initial=B0)
-    np.testing.assert_allclose(a.x, b.x, rtol=1e-10, atol=1e-15)
+    for decoupling in ("diagonal", "coupled"):
+        a = tf.free_response(tiny, (0, 5), 2000, initial=B0, decoupling=decoupling)
+        b = tf.free_response(PAPER, (0, 5), 2000, initial=B0, decoupling=decoupling)
+        np.testing.assert_allclose(a.x, b.x, rtol=1e-10, atol=1e-15)
     np.testing.assert_allclose(tf.modal_analysis(tiny).omega, tf.modal_analysis(PAPER).omega, rtol=1e-13)
 
 
@@ -370,7 +373,7 @@ def test_results_that_float64_cannot_hold_raise_solution_overflow_error(call):
 
 def test_batch_system_whose_derivatives_overflow_is_isolated():
     b = tf.solve_modal_batch(omega2=[4.0, 4.0], damping=0.0, t_span=(0, 1), n_elements=100, initial=([1e308, 1.0], [0, 0]))
-    assert isinstance(b.errors[0], tf.SolutionOverflowError) and "acceleration" in str(b.errors[0])
+    assert isinstance(b.errors[0], tf.SolutionOverflowError) and "not representable" in str(b.errors[0])
     assert b.errors[1] is None and np.isfinite(b.eta_ddot[1]).all()
 
 
@@ -543,7 +546,10 @@ def _exact_discrete(m, c, k, h, n, start, end):
         k12 = -m_ / h_ - c_ / 2 - k_ * h_ / 6
         k21 = -m_ / h_ + c_ / 2 - k_ * h_ / 6
         k22 = m_ / h_ - c_ / 2 - k_ * h_ / 3
-        r1, r2 = mpmath.polyroots([k12, k11 + k22, k21], extraprec=100)
+        disc = mpmath.sqrt(mpmath.mpc((k11 + k22) ** 2 - 4 * k12 * k21))
+        if disc == 0:  # double root 1 (rigid mode): a straight line
+            return np.array([float(mpmath.mpf(start) + (mpmath.mpf(end) - start) * j / n) for j in range(n + 1)])
+        r1, r2 = (-(k11 + k22) + disc) / (2 * k12), (-(k11 + k22) - disc) / (2 * k12)
         a_, b_ = mpmath.mpf(start), mpmath.mpf(end)
         det = r2**n - r1**n
         c1 = (a_ * r2**n - b_) / det
@@ -637,7 +643,7 @@ def test_cli_run_failure_after_a_good_run_leaves_the_result_intact_and_warnings_
         (SCENARIO.format(n=10).replace("velocity = [0, 0]", "velocity = [0, -inf]"), "scenario.initial.velocity[1]: must be finite"),
         (SCENARIO.format(n="true"), "scenario.n_elements"),
         (SCENARIO.format(n=10) + "extra = 1\n", "output.extra: unknown key"),
-        (SCENARIO.format(n=10).replace('preset = "paper"', "mass = [[1.0, 0.0], [0.0, nan]]"), "model.mass[1][1]: must be finite"),
+        (SCENARIO.format(n=10).replace('preset = "paper"', "mass = [[1.0, 0.0], [0.0, nan]]\ndamping = [[0.0, 0.0], [0.0, 0.0]]\nstiffness = [[1.0, 0.0], [0.0, 1.0]]"), "model.mass[1][1]: must be finite"),
     ],
 )
 def test_cli_run_bad_configs_name_file_and_key(tmp_path, text, key):

@@ -65,7 +65,7 @@ def _nonnegative_vector(name: str, value: Any, n: int | None, *, positive: bool 
     if isinstance(value, (str, bytes)):
         raise TypeError(f"{name}: expected a sequence of numbers, got {type(value).__name__}")
     arr = np.atleast_1d(np.asarray(value, dtype=np.float64))
-    if arr.ndim != 1 or (n is not None and arr.size != n) or arr.size == 0:
+    if arr.ndim != 1 or (arr.size != n if n is not None else arr.size == 0):
         want = "a non-empty vector" if n is None else f"{n} values"
         raise ValueError(f"{name}: expected {want}, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
