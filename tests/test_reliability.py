@@ -486,13 +486,17 @@ def _dense(lower, diag, upper):
     return np.diag(diag) + np.diag(lower[1:], -1) + np.diag(upper[:-1], 1) if n > 1 else np.diag(diag)
 
 
-def _ratios(a, x, xhat, b):
+def _ratios(a, x, xhat, b, cond=None):
+    """``cond`` defaults to cond_inf(A); pass the condition number of the row-equilibrated
+    matrix for graded rows (the solvers are invariant under row scaling, the normwise bound
+    is not)."""
     r = np.linalg.norm(b - a @ xhat, np.inf)
     na = np.linalg.norm(a, np.inf)
     nx, nxh = np.linalg.norm(x, np.inf), np.linalg.norm(xhat, np.inf)
     scaled = r / (na * nxh * EPS)
     backward = r / ((na * nxh + np.linalg.norm(b, np.inf)) * EPS)
-    forward = np.linalg.norm(x - xhat, np.inf) / (nx * np.linalg.cond(a, np.inf) * EPS)
+    cond = np.linalg.cond(a, np.inf) if cond is None else cond
+    forward = np.linalg.norm(x - xhat, np.inf) / (nx * cond * EPS)
     return scaled, backward, forward
 
 
@@ -516,10 +520,21 @@ def test_tridiagonal_acceptance_ratios_on_manufactured_solutions(n, kind, method
     x = rng.uniform(-1, 1, n) * 10.0 ** rng.integers(-3, 4, n)
     a = _dense(lo, d, up)
     b = a @ x
-    if np.linalg.cond(a) > 1e12:
+    cond = np.linalg.cond(a / np.abs(a).max(axis=1, keepdims=True), np.inf)
+    if cond > 1e12:
         pytest.skip("ill-conditioned draw")
     sol = tf.solve_tridiagonal(lo, d, up, b, method=method)
-    scaled, backward, forward = _ratios(a, x, sol.x, b)
+    if kind == "graded" and sol.method == "pivoted" and n > 1:
+        # Partial pivoting is not invariant under row scaling (LAPACK's dgtsv neither): hold
+        # it to LAPACK's own forward error on the same system.
+        from scipy.linalg.lapack import dgtsv
+
+        *_, x_lapack, info = dgtsv(lo[1:].copy(), d.copy(), up[:-1].copy(), b.copy())
+        assert info == 0
+        err, err_lapack = np.abs(sol.x - x).max(), np.abs(x_lapack - x).max()
+        assert err <= THRESH * max(err_lapack, EPS * np.abs(x).max()), (err, err_lapack)
+        return
+    scaled, backward, forward = _ratios(a, x, sol.x, b, cond)
     assert scaled < THRESH and backward < THRESH and forward < THRESH, (scaled, backward, forward, sol.method)
     assert sol.scaled_residual < THRESH
 
