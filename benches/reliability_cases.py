@@ -10,6 +10,7 @@ asserts the behaviour; this script only writes the table of ``docs/reliability.m
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -33,6 +34,8 @@ def ro(a):
 
 
 def _summary(value) -> str:
+    if isinstance(value, str):  # a CLI row, already described
+        return value
     if isinstance(value, tf.FreeResponse):
         return f"ok: x shape {value.x.shape}, finite={bool(np.all(np.isfinite(value.x)))}, solvers {value.solvers}"
     if isinstance(value, tf.CoupledSolution):
@@ -335,11 +338,12 @@ def cli_cases(tmp: Path):
     yield "run --out under a regular file", lambda: cli("run", str(good), "--out", str(blocker / "sub"))
     yield "sweep --out under a regular file", lambda: cli("sweep", str(gsweep), "--out", str(blocker / "sub"), "--no-progress")
     yield "paper --out under a regular file", lambda: cli("paper", "--out", str(blocker / "sub"))
-    ro_dir = tmp / "readonly"
-    ro_dir.mkdir()
-    ro_dir.chmod(0o555)
-    yield "run --out read-only folder", lambda: cli("run", str(good), "--out", str(ro_dir))
-    yield "paper --out read-only folder", lambda: cli("paper", "--out", str(ro_dir))
+    if os.geteuid() != 0:  # root writes into a mode-555 folder anyway
+        ro_dir = tmp / "readonly"
+        ro_dir.mkdir()
+        ro_dir.chmod(0o555)
+        yield "run --out read-only folder", lambda: cli("run", str(good), "--out", str(ro_dir))
+        yield "paper --out read-only folder", lambda: cli("paper", "--out", str(ro_dir))
     yield "run missing.toml", lambda: cli("run", str(tmp / "missing.toml"))
     yield "run CONFIG is a folder", lambda: cli("run", str(tmp))
 
@@ -352,6 +356,43 @@ SECTIONS = [
     ("Scaling near under/overflow", scale_cases),
     ("The Rust bindings called directly with inconsistent arguments (no PanicException)", core_cases),
 ]
+
+
+HEADER = """# Reliability: what the user sees for each bad input
+
+Written by `python benches/reliability_cases.py --out docs/reliability.md` (run as root in the
+development container, so a read-only folder is still writable and that case is not shown);
+every row is an actual call of the public API (CLI rows: a subprocess, the exit status and the
+last line of stderr). `tests/test_reliability.py` asserts the behaviour; this file records the
+messages. `ok:` rows are accepted inputs with a summary of the result; `[warning ...]` lists the
+warnings issued on the way.
+
+Property-based examples per `python -m pytest` run (deterministic profiles, counted with
+`--hypothesis-show-statistics`): `tests/test_properties.py` 3 x 300 = 900,
+`tests/test_reliability.py` 2 x 200 = 400, so 1300 Hypothesis examples; plus the Rust proptest
+`never_panics_and_residual_is_small` (rust/src/modal_solver.rs) with 256 cases per `cargo test`:
+1556 in all. What is not fixed is listed at the end.
+
+"""
+
+
+NOT_FIXED = """### Not fixed (behaviour as documented, or out of scope)
+
+- `modal_analysis` sets an `omega2` below the round-off level of `eigh` to exactly 0: in the
+  1e12-ratio model the soft mode (true omega2 about 1e-12, far below `eps ||M^-1 K||` = 1e-4)
+  is reported as a rigid mode. The eigen-residual ratio still passes (the value is below the
+  accuracy `eigh` can promise).
+- The paper's `"rayleigh"` quotient is taken against the identity, so it depends on the unit of
+  mass: scaling M, B, K all by 1e-200 changes the modal damping (`"diagonal"` and `"coupled"`
+  are invariant; tested).
+- A base `n_elements` too large for memory in `tractor-fem run` exits with status 1 (a resource
+  error, `error: 2 systems x ... GiB ...`), not 2, and names no key.
+- `solve_coupled` on a mesh far too coarse for a mode (omega h = 1000) raises
+  `SolutionOverflowError` without the `CoarseMeshWarning` that the modal path issues first.
+- Partial pivoting on rows graded over 40 orders of magnitude is only as accurate as LAPACK's
+  `dgtsv` (the normwise bound does not apply); Thomas, chosen by `method="auto"` for those
+  row-dominant matrices, meets the equilibrated bound.
+"""
 
 
 def main(argv=None) -> int:
@@ -373,7 +414,7 @@ def main(argv=None) -> int:
             lines.append("")
         Path(tmpd, "readonly").chmod(0o755) if Path(tmpd, "readonly").exists() else None
     if args.out:
-        Path(args.out).write_text("\n".join(lines) + "\n")
+        Path(args.out).write_text(HEADER + "\n".join(lines) + "\n" + NOT_FIXED)
     return 0
 
 

@@ -42,7 +42,7 @@ REPEATED = tf.SuspensionModel(np.eye(2), 0.1 * np.eye(2), 4.0 * np.eye(2))
 RATIO_1E12 = tf.SuspensionModel.two_dof(m1=1.0, m2=1e12, k1=1.0, k2=1e12, b1=0.0, b2=0.0)
 
 #: Hypothesis examples per property test below (deterministic profile of test_properties.py).
-N_EXAMPLES = 60
+N_EXAMPLES = 200
 DETERMINISTIC = settings(
     derandomize=True, max_examples=N_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow]
 )

@@ -120,7 +120,7 @@ def free_response(
     with np.errstate(over="ignore", invalid="ignore"):
         eta_a = modal.to_modal(first)
         eta_b = modal.to_modal(second)
-    check_finite_result(f"{name}: the modal projection Phi^T M x", **{f"{name}[0]": eta_a, f"{name}[1]": eta_b})
+    check_finite_result(f"the modal projection Phi^T M x of {name}", **{f"{name}[0]": eta_a, f"{name}[1]": eta_b})
     damping = modal.modal_damping if damped else np.zeros(modal.n_modes)
     batch = solve_modal_batch(
         omega2=modal.omega2,
