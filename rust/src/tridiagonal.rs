@@ -188,6 +188,19 @@ mod tests {
     use super::*;
 
     #[test]
+    fn overflowing_solutions_are_errors_in_both_solvers() {
+        let (l, d, u, b) = ([0.0, 0.0], [1e-300, 1e-300], [0.0, 0.0], [1e300, 1e300]);
+        assert!(matches!(
+            solve_thomas(&l, &d, &u, &b),
+            Err(CoreError::Overflow { .. })
+        ));
+        assert!(matches!(
+            solve_pivoted(&l, &d, &u, &b),
+            Err(CoreError::Overflow { .. })
+        ));
+    }
+
+    #[test]
     fn thomas_on_dominant_system() {
         let n = 50;
         let lower = vec![-1.0; n];
