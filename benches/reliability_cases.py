@@ -385,8 +385,6 @@ NOT_FIXED = """### Not fixed (behaviour as documented, or out of scope)
 - The paper's `"rayleigh"` quotient is taken against the identity, so it depends on the unit of
   mass: scaling M, B, K all by 1e-200 changes the modal damping (`"diagonal"` and `"coupled"`
   are invariant; tested).
-- A base `n_elements` too large for memory in `tractor-fem run` exits with status 1 (a resource
-  error, `error: 2 systems x ... GiB ...`), not 2, and names no key.
 - `solve_coupled` on a mesh far too coarse for a mode (omega h = 1000) raises
   `SolutionOverflowError` without the `CoarseMeshWarning` that the modal path issues first.
 - Partial pivoting on rows graded over 40 orders of magnitude is only as accurate as LAPACK's

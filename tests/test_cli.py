@@ -76,3 +76,13 @@ def test_missing_config_and_unwritable_output(tmp_path):
     blocker.write_text("x")
     res = run("run", str(EXAMPLE), "--out", str(blocker / "sub"))
     assert res.returncode == 2 and res.stderr.startswith("error:") and "Traceback" not in res.stderr
+
+
+def test_huge_element_count_in_config_is_a_config_error(tmp_path):
+    cfg = tmp_path / "huge.toml"
+    cfg.write_text('[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 1000000000000\n'
+                   'initial = { displacement = [0, 0], velocity = [0, 0] }\n')
+    res = run("run", str(cfg), "--out", str(tmp_path))
+    assert res.returncode == 2, res.stderr
+    assert res.stderr.strip().splitlines()[-1].startswith(f"error: {cfg}: scenario.n_elements:")
+    assert "Traceback" not in res.stderr

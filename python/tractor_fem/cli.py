@@ -120,16 +120,20 @@ def _run(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.config)
     out = Path(args.out)
-    resp = free_response(
-        sc.model,
-        sc.t_span,
-        sc.n_elements,
-        boundary=sc.boundary,
-        initial=sc.initial,
-        decoupling=sc.decoupling,
-        damped=sc.damped,
-        derivatives=sc.derivatives,
-    )
+    try:
+        resp = free_response(
+            sc.model,
+            sc.t_span,
+            sc.n_elements,
+            boundary=sc.boundary,
+            initial=sc.initial,
+            decoupling=sc.decoupling,
+            damped=sc.damped,
+            derivatives=sc.derivatives,
+        )
+    except MemoryError as exc:
+        # The response's arrays are sized by the scenario's element count.
+        raise ConfigError(f"{args.config}: scenario.n_elements: {exc}") from None
     nd, nm = resp.x.shape[1], resp.eta.shape[1]
     columns = {"t": resp.t}
     for name, arr, count in (("x", resp.x, nd), ("v", resp.v, nd), ("a", resp.a, nd), ("eta", resp.eta, nm)):
