@@ -646,8 +646,9 @@ def test_cli_run_failure_after_a_good_run_leaves_the_result_intact_and_warnings_
     before = (tmp_path / "r.csv").read_bytes()
     cfg.write_text(SCENARIO.format(n=HUGE))
     res = cli("run", str(cfg), "--out", str(tmp_path))
-    assert res.returncode == 1 and res.stderr.strip().splitlines() == [res.stderr.strip()]
+    assert res.returncode == 2 and res.stderr.strip().splitlines() == [res.stderr.strip()]
     assert "MemoryError" not in res.stderr and "GiB but only" in res.stderr
+    assert ": scenario.n_elements: " in res.stderr
     assert (tmp_path / "r.csv").read_bytes() == before
 
 
