@@ -233,3 +233,20 @@ def test_singular_horizon_raises_singular_system_error():
 # n = 320,000 (docs/coupled.md; n = 20,000 and 80,000 agree to 1.4e-6).
 PINNED_DIAGONAL = 0.0041986
 PINNED_RAYLEIGH = 0.8061279
+
+
+def test_coupled_batch_equals_single_solves():
+    model = tf.SuspensionModel.paper()
+    xa = np.array([[0.05, 0.02], [0.0, 0.01], [-0.03, 0.0]])
+    xb = np.zeros_like(xa)
+    n = 30_000
+    batch = tf.solve_coupled_batch(model, (0.0, 5.0), n, boundary=(xa, xb), threads=2)
+    assert batch.x.shape == (3, n + 1, 2) and all(e is None for e in batch.errors)
+    for i in range(3):
+        single = tf.solve_coupled(model, (0.0, 5.0), n, boundary=(xa[i], xb[i]), derivatives="none")
+        np.testing.assert_array_equal(batch.x[i], single.x)
+    ivp = tf.solve_coupled_batch(model, (0.0, 5.0), n, initial=(xa, xb), threads=1)
+    single = tf.solve_coupled(model, (0.0, 5.0), n, initial=(xa[1], xb[1]), derivatives="none")
+    np.testing.assert_array_equal(ivp.x[1], single.x)
+    with pytest.raises(ValueError, match=r"boundary\[0\]"):
+        tf.solve_coupled_batch(model, (0.0, 5.0), n, boundary=(xa[:, :1], xb))

@@ -24,7 +24,14 @@ from .errors import (
     TractorFemError,
     TractorFemWarning,
 )
-from .coupled import CoupledSolution, DecouplingComparison, compare_decoupling, solve_coupled
+from .coupled import (
+    CoupledBatchSolution,
+    CoupledSolution,
+    DecouplingComparison,
+    compare_decoupling,
+    solve_coupled,
+    solve_coupled_batch,
+)
 from .galerkin import BatchSolution, ModalSolution, element_matrix, solve_modal, solve_modal_batch
 from .linalg import TridiagonalSolution, solve_tridiagonal
 
@@ -45,6 +52,8 @@ __all__ = [
     "DecouplingComparison",
     "compare_decoupling",
     "solve_coupled",
+    "solve_coupled_batch",
+    "CoupledBatchSolution",
     "DecouplingWarning",
     "FreeResponse",
     "IllConditionedWarning",

@@ -22,7 +22,14 @@ from . import _core
 from ._validation import as_coordinates, as_count, as_span, check_finite_result, check_memory, one_of
 from .model import SuspensionModel
 
-__all__ = ["CoupledSolution", "DecouplingComparison", "solve_coupled", "compare_decoupling"]
+__all__ = [
+    "CoupledBatchSolution",
+    "CoupledSolution",
+    "DecouplingComparison",
+    "compare_decoupling",
+    "solve_coupled",
+    "solve_coupled_batch",
+]
 
 _METHODS = ("auto", "shooting", "block_thomas", "sparse_lu")
 _DERIVATIVES = ("central", "forward", "none")
@@ -151,6 +158,71 @@ def solve_coupled(
         min_pivot_ratio=float(rep["min_pivot_ratio"]),
         scaled_residual=float(rep["scaled_residual"]),
     )
+
+
+@dataclass(frozen=True)
+class CoupledBatchSolution:
+    """Many condition sets for one coupled model: ``x`` of shape ``(count, n_t, n_dof)`` (m).
+    ``errors[i]`` is ``None`` where set ``i`` was solved (else the exception; its block is NaN),
+    ``reports[i]`` its diagnostics."""
+
+    t: np.ndarray
+    x: np.ndarray
+    problem: str
+    reports: tuple[dict[str, Any] | None, ...]
+    errors: tuple[BaseException | None, ...]
+
+
+def solve_coupled_batch(
+    model: SuspensionModel,
+    t_span: Sequence[float],
+    n_elements: int,
+    *,
+    boundary: Sequence[Any] | None = None,
+    initial: Sequence[Any] | None = None,
+    method: str = "auto",
+    residual: bool = True,
+    threads: int | None = None,
+) -> CoupledBatchSolution:
+    """:func:`solve_coupled` for many condition sets of one model at once (Rust, in parallel,
+    GIL released): ``boundary=(X_a, X_b)`` or ``initial=(X0, V0)`` with arrays of shape
+    ``(count, n_dof)``. Displacements only (no velocities). A set that fails does not stop the
+    others."""
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    method = one_of("method", method, _METHODS)
+    t1, t2 = as_span("t_span", t_span)
+    n = as_count("n_elements", n_elements)
+    if threads is not None:
+        threads = as_count("threads", threads)
+    if (boundary is None) == (initial is None):
+        raise ValueError("exactly one of boundary=(X_a, X_b) and initial=(X0, V0) must be given")
+    kind, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
+    d = model.n_dof
+    try:
+        first, second = pair
+    except (TypeError, ValueError):
+        raise TypeError(f"{kind}: expected a pair of arrays of shape (count, {d})") from None
+    rows = []
+    for name, value in ((f"{kind}[0]", first), (f"{kind}[1]", second)):
+        arr = np.asarray(value)
+        if arr.ndim != 2 or arr.shape[1] != d:
+            raise ValueError(f"{name}: expected shape (count, {d}), got {arr.shape}")
+        rows.append(np.concatenate([as_coordinates(f"{name}[{i}]", r, d) for i, r in enumerate(arr)]) if len(arr) else np.zeros(0))
+    count = rows[0].size // d
+    if rows[1].size != rows[0].size:
+        raise ValueError(f"{kind}: both arrays need the same number of rows, got {count} and {rows[1].size // d}")
+    check_memory("the coupled batch", count * (n + 1) * d)
+    flat = lambda a: np.ascontiguousarray(a, dtype=np.float64).ravel()  # noqa: E731
+    x, results = _core.solve_coupled_batch(
+        flat(model.mass), flat(model.damping), flat(model.stiffness), d, t1, t2, n, kind,
+        rows[0], rows[1], method, bool(residual), threads,
+    )
+    reports = tuple(None if isinstance(r, BaseException) else r for r in results)
+    errors = tuple(r if isinstance(r, BaseException) else None for r in results)
+    t = t1 + (t2 - t1) * (np.arange(n + 1, dtype=np.float64) / n)
+    t[-1] = t2
+    return CoupledBatchSolution(t=t, x=x.reshape(count, n + 1, d), problem=kind, reports=reports, errors=errors)
 
 
 @dataclass(frozen=True)

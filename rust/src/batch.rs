@@ -136,6 +136,17 @@ pub fn solve_batch(
         r
     };
 
+    run_work(work, sequential, threads, run)
+}
+
+/// Map `run` over independent pieces of work, in order: on the calling thread when
+/// `sequential`, else on rayon's pool, or on a pool of `threads` threads when given.
+pub(crate) fn run_work<W: Send, R: Send>(
+    work: Vec<W>,
+    sequential: bool,
+    threads: Option<usize>,
+    run: impl Fn(W) -> R + Sync + Send,
+) -> CoreResult<Vec<R>> {
     if sequential {
         return Ok(work.into_iter().map(run).collect());
     }

@@ -36,7 +36,6 @@
 //!   `eps M / (K h^2)` relative: they are for moderate element counts and cross-checks.
 
 use nalgebra::DMatrix;
-use rayon::prelude::*;
 
 use crate::assembly::Mesh;
 use crate::banded::Banded;
@@ -917,19 +916,8 @@ pub fn solve_coupled_batch(
         r
     };
     let work: Vec<(&CoupledItem, &mut [f64])> = items.iter().zip(x.chunks_mut(block)).collect();
-    if threads == Some(1) || total < 20_000 || items.len() == 1 {
-        return Ok(work.into_iter().map(run).collect());
-    }
-    match threads {
-        None => Ok(work.into_par_iter().map(run).collect()),
-        Some(t) => {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .map_err(|e| value_error("threads", format!("cannot start a thread pool: {e}")))?;
-            Ok(pool.install(|| work.into_par_iter().map(run).collect()))
-        }
-    }
+    let sequential = threads == Some(1) || total < 20_000 || items.len() == 1;
+    crate::batch::run_work(work, sequential, threads, run)
 }
 
 #[cfg(test)]

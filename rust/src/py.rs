@@ -518,6 +518,28 @@ fn coupled_conditions<'a>(
     }
 }
 
+/// The validated coupled model on a uniform mesh, borrowing the matrices' data.
+fn coupled_system<'a>(
+    mass: &'a PyReadonlyArray1<'_, f64>,
+    damping: &'a PyReadonlyArray1<'_, f64>,
+    stiffness: &'a PyReadonlyArray1<'_, f64>,
+    dof: usize,
+    (t0, t1): (f64, f64),
+    n_elements: usize,
+) -> PyResult<crate::coupled::CoupledSystem<'a>> {
+    let sys = crate::coupled::CoupledSystem {
+        dof,
+        mass: slice("mass", mass)?,
+        damping: slice("damping", damping)?,
+        stiffness: slice("stiffness", stiffness)?,
+        t0,
+        t1,
+        n_elements,
+    };
+    sys.validate()?;
+    Ok(sys)
+}
+
 /// The coupled equations `M x'' + B x' + K x = 0` (row-major flat `dof x dof` matrices) on a
 /// uniform mesh; returns the flat `(n_elements + 1) * dof` nodal values and a report dict.
 #[pyfunction]
@@ -539,16 +561,7 @@ fn solve_coupled<'py>(
     residual: bool,
 ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyDict>)> {
     let method = parse_coupled_method(method)?;
-    let sys = crate::coupled::CoupledSystem {
-        dof,
-        mass: slice("mass", &mass)?,
-        damping: slice("damping", &damping)?,
-        stiffness: slice("stiffness", &stiffness)?,
-        t0,
-        t1,
-        n_elements,
-    };
-    sys.validate()?;
+    let sys = coupled_system(&mass, &damping, &stiffness, dof, (t0, t1), n_elements)?;
     let cond = coupled_conditions(kind, slice("first", &first)?, slice("second", &second)?)?;
     let (x, report) = py.detach(|| crate::coupled::solve_coupled(&sys, cond, method, residual))?;
     let d = coupled_report_dict(py, &report)?;
@@ -584,16 +597,7 @@ fn solve_coupled_batch<'py>(
     if threads == Some(0) {
         return Err(PyValueError::new_err("threads: must be >= 1"));
     }
-    let sys = crate::coupled::CoupledSystem {
-        dof,
-        mass: slice("mass", &mass)?,
-        damping: slice("damping", &damping)?,
-        stiffness: slice("stiffness", &stiffness)?,
-        t0,
-        t1,
-        n_elements,
-    };
-    sys.validate()?;
+    let sys = coupled_system(&mass, &damping, &stiffness, dof, (t0, t1), n_elements)?;
     let (fa, fb) = (slice("firsts", &firsts)?, slice("seconds", &seconds)?);
     if fa.len() % dof != 0 || fb.len() != fa.len() {
         return Err(CoreError::Shape {
