@@ -500,11 +500,20 @@ def _ratios(a, x, xhat, b, cond=None):
     return scaled, backward, forward
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 10, 200])
-@pytest.mark.parametrize("kind", ["dominant", "general", "graded", "tiny-pivot"])
-@pytest.mark.parametrize("method", ["auto", "pivoted", "thomas"])
-def test_tridiagonal_acceptance_ratios_on_manufactured_solutions(n, kind, method):
-    rng = np.random.default_rng(1000 * n + len(kind))
+_TRIDIAGONAL_CASES = [
+    (n, kind, method)
+    for n in (1, 2, 3, 10, 200)
+    for kind in ("dominant", "general", "graded", "tiny-pivot")
+    for method in ("auto", "pivoted", "thomas")
+    # Thomas without pivoting is only promised for dominant (and graded dominant) matrices;
+    # a tridiagonal matrix with a (near) zero diagonal of odd order > 1 is (near) singular.
+    if not (method == "thomas" and kind in ("general", "tiny-pivot"))
+    and not (kind == "tiny-pivot" and n > 1 and n % 2 == 1)
+]
+
+
+def _tridiagonal_draw(n, kind, seed):
+    rng = np.random.default_rng(seed)
     lo, up = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
     if kind == "dominant":
         d = 2.5 + rng.uniform(0, 1, n)
@@ -515,14 +524,23 @@ def test_tridiagonal_acceptance_ratios_on_manufactured_solutions(n, kind, method
         lo, d, up = lo * s, (2.5 + rng.uniform(0, 1, n)) * s, up * s
     else:  # forces interchanges
         d = np.full(n, 1e-14)
-    if method == "thomas" and kind in ("general", "tiny-pivot"):
-        pytest.skip("Thomas without pivoting is only promised for dominant matrices")
     x = rng.uniform(-1, 1, n) * 10.0 ** rng.integers(-3, 4, n)
-    a = _dense(lo, d, up)
+    return lo, d, up, x
+
+
+@pytest.mark.parametrize("n, kind, method", _TRIDIAGONAL_CASES)
+def test_tridiagonal_acceptance_ratios_on_manufactured_solutions(n, kind, method):
+    # The ratios are meaningful for systems whose (row-equilibrated) condition number leaves
+    # digits to check: draw again, deterministically, past the rare near-singular draw.
+    for seed in range(1000 * n + len(kind), 1000 * n + len(kind) + 50):
+        lo, d, up, x = _tridiagonal_draw(n, kind, seed)
+        a = _dense(lo, d, up)
+        cond = np.linalg.cond(a / np.abs(a).max(axis=1, keepdims=True), np.inf)
+        if cond <= 1e12:
+            break
+    else:
+        raise AssertionError("no well-conditioned draw in 50 seeds")
     b = a @ x
-    cond = np.linalg.cond(a / np.abs(a).max(axis=1, keepdims=True), np.inf)
-    if cond > 1e12:
-        pytest.skip("ill-conditioned draw")
     sol = tf.solve_tridiagonal(lo, d, up, b, method=method)
     if kind == "graded" and sol.method == "pivoted" and n > 1:
         # Partial pivoting is not invariant under row scaling (LAPACK's dgtsv neither): hold
