@@ -20,6 +20,7 @@ import numpy as np
 
 from . import _core
 from ._validation import as_coordinates, as_count, as_span, check_finite_result, check_memory, one_of
+from .galerkin import node_times
 from .model import SuspensionModel
 
 __all__ = [
@@ -141,8 +142,7 @@ def solve_coupled(
         bool(residual),
     )
     x = x.reshape(n + 1, d)
-    t = t1 + (t2 - t1) * (np.arange(n + 1, dtype=np.float64) / n)
-    t[-1] = t2
+    t = node_times(t1, t2, n)
     with np.errstate(over="ignore", invalid="ignore"):
         v, a = _derivatives(model, t, x, derivatives, second if kind == "initial" else None)
     check_finite_result("the coupled solve", v=v, a=a)
@@ -220,8 +220,7 @@ def solve_coupled_batch(
     )
     reports = tuple(None if isinstance(r, BaseException) else r for r in results)
     errors = tuple(r if isinstance(r, BaseException) else None for r in results)
-    t = t1 + (t2 - t1) * (np.arange(n + 1, dtype=np.float64) / n)
-    t[-1] = t2
+    t = node_times(t1, t2, n)
     return CoupledBatchSolution(t=t, x=x.reshape(count, n + 1, d), problem=kind, reports=reports, errors=errors)
 
 

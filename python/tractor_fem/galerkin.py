@@ -80,7 +80,7 @@ class ModalSolution:
     def t(self) -> np.ndarray:
         """Node times (s), shape ``(n_elements + 1,)``."""
         if self._t is None:
-            object.__setattr__(self, "_t", _node_times(*self.t_span, self.eta.size - 1, self.nodes))
+            object.__setattr__(self, "_t", node_times(*self.t_span, self.eta.size - 1, self.nodes))
         return self._t
 
     @property
@@ -178,7 +178,9 @@ def _fastest_rate(m: float, c: float, k: float) -> float:
     return (abs(c) + math.sqrt(disc)) / (2.0 * m)
 
 
-def _node_times(t1: float, t2: float, n: int, nodes: np.ndarray | None) -> np.ndarray:
+def node_times(t1: float, t2: float, n: int, nodes: np.ndarray | None = None) -> np.ndarray:
+    """Node times of the mesh: ``nodes`` if given, else ``n`` equal elements on ``[t1, t2]``
+    (the same formula as the Rust core's uniform mesh)."""
     if nodes is not None:
         return nodes
     t = t1 + (t2 - t1) * (np.arange(n + 1, dtype=np.float64) / n)
@@ -317,7 +319,7 @@ def solve_modal(
         warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
 
     if backend == "numpy":
-        t = _node_times(t1, t2, n, node_arr)
+        t = node_times(t1, t2, n, node_arr)
         eta = solve_reference(m, c, k, t, kind, a, b, load_arr)
         eta_dot, eta_ddot = _derivatives_numpy(t, eta, m, c, k, load_arr, derivatives, b if kind == "initial" else None)
         residual = _reference_residual(m, c, k, t, kind, a, b, load_arr, eta) if check_residual else math.nan
@@ -515,7 +517,7 @@ def solve_modal_batch(
             reports.append(r)
             errors.append(None)
     return BatchSolution(
-        t=_node_times(t1, t2, n, node_arr),
+        t=node_times(t1, t2, n, node_arr),
         eta=eta.reshape(shape),
         eta_dot=None if v is None else v.reshape(shape),
         eta_ddot=None if acc is None else acc.reshape(shape),
