@@ -29,29 +29,30 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
+from scipy import signal  # type: ignore[import-untyped, unused-ignore]
 
 from .errors import TractorFemWarning
 
 __all__ = [
-    "Weighting",
-    "DigitalWeighting",
-    "WeightingFilter",
+    "DEFAULT_DIGITAL_RTOL",
     "CoarseSamplingWarning",
-    "RideMetrics",
-    "MetricAccumulator",
-    "ExposureLimits",
     "DailyExposure",
+    "DigitalWeighting",
+    "ExposureLimits",
+    "MetricAccumulator",
+    "RideMetrics",
+    "Weighting",
+    "WeightingFilter",
+    "comfort_reactions",
+    "daily_exposure",
+    "digital_error",
+    "ride_metrics",
+    "rms_from_psd",
+    "running_rms",
+    "vector_sum",
+    "weight_psd",
     "weighting",
     "weighting_names",
-    "weight_psd",
-    "rms_from_psd",
-    "ride_metrics",
-    "running_rms",
-    "comfort_reactions",
-    "vector_sum",
-    "daily_exposure",
-    "DEFAULT_DIGITAL_RTOL",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -137,11 +138,11 @@ class Weighting:
         out: list[tuple[ComplexArray, ComplexArray, float, float]] = []
         w1 = 2.0 * math.pi * self.f1
         w2 = 2.0 * math.pi * self.f2
-        butter = np.array([-1.0 + 1.0j, -1.0 - 1.0j]) / _SQRT2
+        butter: ComplexArray = np.array([-1.0 + 1.0j, -1.0 - 1.0j], dtype=np.complex128) / _SQRT2
         # high-pass s^2 / (s^2 + sqrt2 w1 s + w1^2)
-        out.append((np.zeros(2, dtype=complex), w1 * butter, 1.0, self.f1))
+        out.append((np.zeros(2, dtype=np.complex128), (w1 * butter).astype(np.complex128), 1.0, self.f1))
         # low-pass w2^2 / (s^2 + sqrt2 w2 s + w2^2)
-        out.append((np.zeros(0, dtype=complex), w2 * butter, w2 * w2, self.f2))
+        out.append((np.zeros(0, dtype=np.complex128), (w2 * butter).astype(np.complex128), w2 * w2, self.f2))
         if self.f4 is not None:
             assert self.q4 is not None
             w4 = 2.0 * math.pi * self.f4
@@ -204,8 +205,22 @@ class Weighting:
         return DigitalWeighting.design(self, fs, rtol=rtol)
 
 
-def _w(name: str, *args: Any, gain: float = 1.0, description: str) -> Weighting:
-    return Weighting(name, *args, gain=gain, description=description)
+def _w(
+    name: str,
+    f1: float,
+    f2: float,
+    f3: float | None,
+    f4: float | None,
+    q4: float | None,
+    f5: float | None,
+    q5: float | None,
+    f6: float | None,
+    q6: float | None,
+    *,
+    gain: float = 1.0,
+    description: str,
+) -> Weighting:
+    return Weighting(name, f1, f2, f3, f4, q4, f5, q5, f6, q6, gain=gain, description=description)
 
 
 _WEIGHTINGS: dict[str, Weighting] = {
@@ -492,7 +507,7 @@ _BLOCK = 1 << 17
 class _Kahan:
     """Compensated sum of floats (the chunking changes only the last bits)."""
 
-    __slots__ = ("s", "c")
+    __slots__ = ("c", "s")
 
     def __init__(self) -> None:
         self.s = 0.0
@@ -513,7 +528,8 @@ class MetricAccumulator:
     borders (``rtol`` as in :meth:`Weighting.digital`). The running r.m.s. keeps the last
     ``n_tau - 1`` squared samples (``n_tau = round(tau / dt)``, the window of the linear form)
     or one number (exponential form). Memory is O(n_tau), independent of the horizon; each
-    chunk is processed with vectorised NumPy in blocks of 131072 samples.
+    chunk is processed with vectorised NumPy in blocks of 131072 samples. The weighting filter
+    starts from rest (zero state) at the first sample.
 
     Discrete forms (rectangle rule, samples a_k, k = 0 .. N-1):
     ``a_w^2 = (1/N) sum a_k^2``, ``VDV^4 = dt sum a_k^4``, linear running mean square at
@@ -535,7 +551,7 @@ class MetricAccumulator:
         if running_rms_method not in ("linear", "exponential"):
             raise ValueError(f"running_rms_method: expected 'linear' or 'exponential', got {running_rms_method!r}")
         self.method = running_rms_method
-        self.n_tau = max(1, int(round(self.tau / self.dt)))
+        self.n_tau = max(1, round(self.tau / self.dt))
         self._weighting: Weighting | None = None if weighting is None else _as_weighting("weighting", weighting)
         self._filter = None if self._weighting is None else self._weighting.digital(1.0 / self.dt, rtol=rtol).stream()
         self._n = 0
@@ -645,27 +661,26 @@ def ride_metrics(
     return acc.result()
 
 
-def running_rms(
-    a_w: Any, dt: float, *, tau: float = 1.0, method: str = "linear"
-) -> tuple[FloatArray, FloatArray]:
-    """The running r.m.s. of the weighted samples ``a_w`` (m/s^2): times t_k (s) and values
-    (m/s^2), from the first full window on (t >= tau); forms as in :class:`MetricAccumulator`."""
+def running_rms(a_w: Any, dt: float, *, tau: float = 1.0, method: str = "linear") -> tuple[FloatArray, FloatArray]:
+    """The running r.m.s. of the weighted samples ``a_w`` (m/s^2): sample times t_k = k dt (s, the
+    end of each window) and values (m/s^2), from the first full window on (linear: k >= n_tau - 1;
+    exponential: (k + 1) dt >= tau); forms as in :class:`MetricAccumulator`."""
     x = _check_signal("a_w", a_w)
     dt = _check_real("dt", dt, positive=True)
     tau = _check_real("tau", tau, positive=True)
-    n_tau = max(1, int(round(tau / dt)))
+    n_tau = max(1, round(tau / dt))
     if x.size * dt < tau * (1.0 - 1e-12) or x.size < n_tau:
         raise ValueError(f"tau: the horizon {x.size * dt:g} s is shorter than the integration time {tau:g} s")
     a2 = x * x
-    t = (np.arange(x.size) + 1) * dt
+    t: FloatArray = np.arange(x.size, dtype=np.float64) * dt
     if method == "linear":
         cs = np.concatenate(([0.0], np.cumsum(a2)))
         ms = (cs[n_tau:] - cs[:-n_tau]) / n_tau
-        return t[n_tau - 1 :], np.sqrt(np.maximum(ms, 0.0))
+        return t[n_tau - 1 :], np.sqrt(np.maximum(ms, 0.0)).astype(np.float64)
     if method == "exponential":
-        y = signal.lfilter([dt / tau], [1.0, -math.exp(-dt / tau)], a2)
-        keep = t >= tau * (1.0 - 1e-12)
-        return t[keep], np.sqrt(np.maximum(np.asarray(y)[keep], 0.0))
+        y = np.asarray(signal.lfilter([dt / tau], [1.0, -math.exp(-dt / tau)], a2), dtype=np.float64)
+        keep = (t + dt) >= tau * (1.0 - 1e-12)
+        return t[keep], np.sqrt(np.maximum(y[keep], 0.0)).astype(np.float64)
     raise ValueError(f"method: expected 'linear' or 'exponential', got {method!r}")
 
 
