@@ -592,9 +592,8 @@ class MetricAccumulator:
             self._tail = ext[-(self.n_tau - 1) :].copy() if self.n_tau > 1 else np.zeros(0)
         else:
             g = self.dt / self.tau
-            y, zf = signal.lfilter([g], [1.0, -self._decay], a2, zi=[self._decay * self._ms_exp])
+            y, _ = signal.lfilter([g], [1.0, -self._decay], a2, zi=[self._decay * self._ms_exp])
             self._ms_exp = float(y[-1]) if y.size else self._ms_exp
-            del zf
             k = np.arange(n0, self._n)
             valid = (k + 1) * self.dt >= self.tau * (1.0 - 1e-12)
             if np.any(valid):
