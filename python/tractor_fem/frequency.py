@@ -1,0 +1,494 @@
+"""Frequency response of ``M x'' + B x' + K x = F(t)``: transfer functions, harmonic steady
+states and the response PSD to a random ISO 8608 road.
+
+With ``F = F(w) U e^{i w t}`` the steady state is ``x = X e^{i w t}``,
+``X = (K - w^2 M + i w B)^{-1} F(w) U`` (exact, coupled: one batched LU solve per frequency).
+Inputs ``U`` are
+
+- ground displacements ``z`` (m) under the contacts: ``F(w) = K_g + i w B_g`` with the ground
+  attachment of each contact (``inputs="ground"``: one contact under all ground springs and
+  dampers, ``K_g = K r``, ``B_g = B r`` with ``r = 1``; an influence matrix ``R``: ``K R``,
+  ``B R``; or the pair ``(K_g, B_g)`` given directly, one column per contact);
+- forces (N) on coordinates (an index or indices): ``F = e_j``.
+
+The modal approximations (``decoupling="rayleigh"`` or ``"diagonal"``) replace the inverse by
+``Phi diag(1 / (w_i^2 - w^2 + i w B_i)) Phi^T`` with the mass-normalized modes ``Phi`` and the
+decoupled modal damping ``B_i`` of :func:`~tractor_fem.modal_analysis`; the physical forcing
+``F(w)`` is projected unchanged. They equal the exact result when the damping is classical
+(e.g. ``B = a M + b K``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._validation import as_float, as_vector, one_of
+from .errors import SingularSystemError
+from .modal import modal_analysis
+from .model import SuspensionModel
+from .road import ISO8608_BAND, ConstantSpeed, Road, _band, _g0_of, iso8608_psd
+
+__all__ = [
+    "FrequencyResponse",
+    "ResponsePSD",
+    "frequency_response",
+    "magnitude_db",
+    "phase_deg",
+    "response_psd",
+    "rms_from_psd",
+    "steady_state",
+]
+
+FloatArray = NDArray[np.float64]
+ComplexArray = NDArray[np.complex128]
+
+_QUANTITIES = {"x": 0, "v": 1, "a": 2}
+
+
+def _readonly(a: Any, dtype: Any = np.float64) -> Any:
+    arr = np.array(a, dtype=dtype, order="C", copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+def magnitude_db(h: Any) -> FloatArray:
+    """``20 log10 |H|`` (dB re 1 in the units of H); ``-inf`` where ``H = 0``."""
+    with np.errstate(divide="ignore"):
+        out: FloatArray = 20.0 * np.log10(np.abs(np.asarray(h)))
+    return out
+
+
+def phase_deg(h: Any, *, unwrap: bool = True, axis: int = 0) -> FloatArray:
+    """Phase of ``H`` in degrees, unwrapped along ``axis`` (the frequency axis) by default."""
+    ph = np.angle(np.asarray(h))
+    if unwrap:
+        ph = np.unwrap(ph, axis=axis)
+    out: FloatArray = np.degrees(ph)
+    return out
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    """Transfer functions ``H[f, output, input]`` (complex).
+
+    ``frequency`` (n_f,) Hz; ``H`` (n_f, n_out, n_in): output per unit input: m/m, (m/s)/m,
+    (m/s^2)/m for ground inputs, m/N etc. for forces; ``outputs`` and ``inputs`` are labels
+    (``"x0"``, ``"a1"``, ``"x1-x0"`` suspension deflection, ``"x0-z0"`` tyre deflection;
+    ``"z0"`` ground input, ``"F1"`` force on coordinate 1); ``decoupling`` None for the exact
+    coupled result, else the modal approximation used.
+    """
+
+    frequency: FloatArray
+    H: ComplexArray
+    outputs: tuple[str, ...]
+    inputs: tuple[str, ...]
+    decoupling: str | None
+    ground: bool
+
+    @property
+    def omega(self) -> FloatArray:
+        """``2 pi f`` (rad/s)."""
+        out: FloatArray = 2.0 * np.pi * self.frequency
+        return out
+
+    def magnitude_db(self) -> FloatArray:
+        """``20 log10 |H|`` (dB), shape of ``H``."""
+        return magnitude_db(self.H)
+
+    def phase_deg(self, *, unwrap: bool = True) -> FloatArray:
+        """Phase of ``H`` (degrees), unwrapped along frequency."""
+        return phase_deg(self.H, unwrap=unwrap, axis=0)
+
+    def output_index(self, label: str) -> int:
+        """The row of ``H`` for an output label."""
+        try:
+            return self.outputs.index(label)
+        except ValueError:
+            raise ValueError(f"label: no output {label!r}; outputs are {', '.join(self.outputs)}") from None
+
+
+# --------------------------------------------------------------------------------------------
+# inputs and outputs
+
+
+def _inputs(model: SuspensionModel, inputs: Any) -> tuple[FloatArray, FloatArray, tuple[str, ...], bool]:
+    """``(F_k, F_b, labels, ground)``: ``F(w) = F_k + i w F_b``, shape (n, n_in)."""
+    n = model.n_dof
+    k, b = model.stiffness, model.damping
+    if isinstance(inputs, str):
+        if inputs != "ground":
+            raise ValueError(f"inputs: expected 'ground', coordinate indices, an influence matrix or (K_g, B_g), got {inputs!r}")
+        r = np.ones((n, 1))
+        return k @ r, b @ r, ("z0",), True
+    if isinstance(inputs, tuple) and len(inputs) == 2 and all(np.ndim(x) == 2 for x in inputs):
+        kg = np.asarray(inputs[0], dtype=np.float64)
+        bg = np.asarray(inputs[1], dtype=np.float64)
+        if kg.shape != bg.shape or kg.shape[0] != n or kg.shape[1] == 0:
+            raise ValueError(f"inputs: (K_g, B_g) must both have shape ({n}, n_contacts), got {kg.shape} and {bg.shape}")
+        if not (np.all(np.isfinite(kg)) and np.all(np.isfinite(bg))):
+            raise ValueError("inputs: K_g and B_g must be finite")
+        return kg, bg, tuple(f"z{j}" for j in range(kg.shape[1])), True
+    if isinstance(inputs, np.ndarray) and inputs.ndim == 2:
+        if inputs.dtype == bool or not np.issubdtype(inputs.dtype, np.number) or np.iscomplexobj(inputs):
+            raise TypeError(f"inputs: an influence matrix must hold real numbers, got dtype {inputs.dtype}")
+        r = np.asarray(inputs, dtype=np.float64)
+        if r.shape[0] != n or r.shape[1] == 0:
+            raise ValueError(f"inputs: an influence matrix must have shape ({n}, n_contacts), got {r.shape}")
+        if not np.all(np.isfinite(r)):
+            raise ValueError("inputs: the influence matrix must be finite")
+        return k @ r, b @ r, tuple(f"z{j}" for j in range(r.shape[1])), True
+    idx = _indices("inputs", inputs, n)
+    eye = np.eye(n)[:, idx]
+    return eye, np.zeros_like(eye), tuple(f"F{i}" for i in idx), False
+
+
+def _indices(name: str, value: Any, n: int) -> list[int]:
+    seq = [value] if isinstance(value, (int, np.integer)) and not isinstance(value, bool) else value
+    if isinstance(seq, (str, bytes)) or not isinstance(seq, (Sequence, np.ndarray)) or len(seq) == 0:
+        raise TypeError(f"{name}: expected a coordinate index or a non-empty sequence of them, got {value!r}")
+    out = []
+    for i in seq:
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
+            raise TypeError(f"{name}: coordinate indices must be integers, got {i!r}")
+        if not 0 <= int(i) < n:
+            raise ValueError(f"{name}: coordinate index {int(i)} is out of range for {n} coordinates")
+        out.append(int(i))
+    return out
+
+
+@dataclass(frozen=True)
+class _OutputRows:
+    power: NDArray[np.int64]  # (n_out,) 0 x, 1 v, 2 a
+    cx: FloatArray  # (n_out, n)
+    cz: FloatArray  # (n_out, n_in)
+    labels: tuple[str, ...]
+
+
+def _outputs(model: SuspensionModel, outputs: Any, fk: FloatArray, fb: FloatArray, ground: bool) -> _OutputRows:
+    """Outputs ``y = (i w)^p (C_x X + C_z U)``.
+
+    ``outputs`` is one item or a list of items: ``"x"``, ``"v"``, ``"a"`` (every coordinate),
+    ``("x"|"v"|"a", i)``, ``"deflection"`` (every link ``i < j`` of K or B: ``x_j - x_i``),
+    ``("deflection", i, j)`` (``x_i - x_j``), ``"tyre"`` (every ground attachment:
+    ``x_i - z_c``), ``("tyre", i[, c])`` (``x_i - z_c``, contact c = 0 by default).
+    """
+    n = model.n_dof
+    n_in = fk.shape[1]
+    items = [outputs] if isinstance(outputs, (str, tuple)) else outputs
+    if not isinstance(items, (list, Sequence)) or isinstance(items, str) or len(items) == 0:
+        raise TypeError(f"outputs: expected an output or a non-empty list of outputs, got {outputs!r}")
+    power: list[int] = []
+    cx: list[FloatArray] = []
+    cz: list[FloatArray] = []
+    labels: list[str] = []
+
+    def add(p: int, row_x: FloatArray, row_z: FloatArray, label: str) -> None:
+        power.append(p)
+        cx.append(row_x)
+        cz.append(row_z)
+        labels.append(label)
+
+    eye = np.eye(n)
+    zero_z = np.zeros(n_in)
+
+    def tyre(i: int, c: int) -> None:
+        if not ground:
+            raise ValueError("outputs: a tyre deflection x_i - z needs a ground input (inputs='ground' or contacts)")
+        if not 0 <= c < n_in:
+            raise ValueError(f"outputs: contact {c} is out of range for {n_in} ground inputs")
+        rz = np.zeros(n_in)
+        rz[c] = -1.0
+        add(0, eye[i], rz, f"x{i}-z{c}")
+
+    for item in items:
+        if isinstance(item, str):
+            if item in _QUANTITIES:
+                for i in range(n):
+                    add(_QUANTITIES[item], eye[i], zero_z, f"{item}{i}")
+            elif item == "deflection":
+                links = [
+                    (i, j) for i in range(n) for j in range(i + 1, n) if model.stiffness[i, j] != 0 or model.damping[i, j] != 0
+                ]
+                if not links:
+                    raise ValueError("outputs: 'deflection': the model has no links between coordinates")
+                for i, j in links:
+                    add(0, eye[j] - eye[i], zero_z, f"x{j}-x{i}")
+            elif item == "tyre":
+                if not ground:
+                    raise ValueError("outputs: a tyre deflection x_i - z needs a ground input (inputs='ground' or contacts)")
+                for c in range(n_in):
+                    for attached in np.flatnonzero((fk[:, c] != 0) | (fb[:, c] != 0)):
+                        tyre(int(attached), c)
+            else:
+                raise ValueError(f"outputs: expected 'x', 'v', 'a', 'deflection', 'tyre' or a tuple, got {item!r}")
+        elif isinstance(item, tuple) and item and isinstance(item[0], str):
+            kind, *args = item
+            if kind in _QUANTITIES and len(args) == 1:
+                (i,) = _indices("outputs", args, n)
+                add(_QUANTITIES[kind], eye[i], zero_z, f"{kind}{i}")
+            elif kind == "deflection" and len(args) == 2:
+                i, j = _indices("outputs", args, n)
+                add(0, eye[i] - eye[j], zero_z, f"x{i}-x{j}")
+            elif kind == "tyre" and len(args) in (1, 2):
+                (i,) = _indices("outputs", args[:1], n)
+                c = args[1] if len(args) == 2 else 0
+                if isinstance(c, bool) or not isinstance(c, (int, np.integer)):
+                    raise TypeError(f"outputs: a contact index must be an integer, got {c!r}")
+                tyre(i, int(c))
+            else:
+                raise ValueError(f"outputs: cannot read {item!r} (('x'|'v'|'a', i), ('deflection', i, j), ('tyre', i[, c]))")
+        else:
+            raise TypeError(f"outputs: expected a string or a tuple, got {item!r}")
+    return _OutputRows(np.asarray(power, dtype=np.int64), np.asarray(cx), np.asarray(cz), tuple(labels))
+
+
+def _frequencies(value: Any) -> FloatArray:
+    f = as_vector("frequencies", np.atleast_1d(np.asarray(value)) if not isinstance(value, (str, bytes)) else value)
+    if f.size == 0:
+        raise ValueError("frequencies: expected at least one frequency")
+    if np.any(f < 0.0):
+        raise ValueError(f"frequencies: must be >= 0 Hz, got {float(np.min(f))}")
+    return f
+
+
+def _solve(model: SuspensionModel, omega: FloatArray, force: ComplexArray, decoupling: str | None, f: FloatArray) -> ComplexArray:
+    """``X`` (n_f, n, n_in) for ``force`` (n_f, n, n_in)."""
+    m, b, k = model.mass, model.damping, model.stiffness
+    eps = np.finfo(float).eps
+    if decoupling is None:
+        dyn = k[None, :, :] - (omega**2)[:, None, None] * m[None, :, :] + 1j * omega[:, None, None] * b[None, :, :]
+        # Reciprocal condition numbers (2-norm) decide singularity before LAPACK is trusted.
+        cond = np.linalg.cond(dyn)
+        bad = ~(cond * eps < 1e-2) | ~np.isfinite(cond)
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise SingularSystemError(
+                f"frequencies: K - w^2 M + i w B is singular at f = {f[i]:.6g} Hz (condition number {cond[i]:.3g}): "
+                "an undamped resonance, or 0 Hz for a model with a rigid-body mode"
+            )
+        x: ComplexArray = np.asarray(np.linalg.solve(dyn, force), dtype=np.complex128)
+        return x
+    ma = modal_analysis(model, decoupling=decoupling)
+    phi = ma.phi_hat
+    den = ma.omega2[None, :] - (omega**2)[:, None] + 1j * omega[:, None] * ma.modal_damping[None, :]
+    scale = np.maximum(ma.omega2[None, :], (omega**2)[:, None]) + np.abs(omega[:, None] * ma.modal_damping[None, :])
+    bad_modes = np.abs(den) <= 1e2 * eps * np.maximum(scale, np.finfo(float).tiny)
+    if np.any(bad_modes):
+        i, j = (int(v) for v in np.argwhere(bad_modes)[0])
+        raise SingularSystemError(
+            f"frequencies: mode {j + 1} of the {decoupling} decoupling is undamped and resonant at f = {f[i]:.6g} Hz"
+        )
+    q = np.einsum("ni,fnc->fic", phi, force) / den[:, :, None]
+    out: ComplexArray = np.einsum("ni,fic->fnc", phi, q)
+    return out
+
+
+def frequency_response(
+    model: SuspensionModel,
+    frequencies: Any,
+    *,
+    inputs: Any = "ground",
+    outputs: Any = "x",
+    decoupling: str | None = None,
+) -> FrequencyResponse:
+    """Transfer functions ``H(f)`` (see the module docstring).
+
+    Parameters
+    ----------
+    model : SuspensionModel
+    frequencies : array_like
+        Frequencies f (Hz, >= 0).
+    inputs : "ground", int or sequence of int, (n, m) influence matrix, or (K_g, B_g)
+        Ground displacement under all ground attachments (``r = 1``), forces on these
+        coordinates, ground inputs through an influence matrix ``R`` (``K R``, ``B R``), or
+        the ground-attachment stiffness and damping (n, m) of m contacts.
+    outputs : str, tuple or list of them
+        ``"x"``, ``"v"``, ``"a"`` (absolute displacement, velocity, acceleration of every
+        coordinate), ``("x"|"v"|"a", i)``, ``"deflection"`` (``x_j - x_i`` over every link
+        ``i < j`` of K or B), ``("deflection", i, j)`` (``x_i - x_j``), ``"tyre"`` (``x_i - z_c``
+        at every ground attachment), ``("tyre", i[, c])``.
+    decoupling : None, "rayleigh" or "diagonal"
+        None: exact (coupled). Otherwise the modal approximation.
+
+    Raises
+    ------
+    SingularSystemError
+        At a frequency where the dynamic stiffness is singular to working precision.
+    """
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    if decoupling is not None:
+        decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal"))
+    f = _frequencies(frequencies)
+    fk, fb, in_labels, ground = _inputs(model, inputs)
+    rows = _outputs(model, outputs, fk, fb, ground)
+    omega = 2.0 * np.pi * f
+    force = fk[None, :, :] + 1j * omega[:, None, None] * fb[None, :, :]
+    x = _solve(model, omega, force, decoupling, f)
+    y = np.einsum("on,fnc->foc", rows.cx, x) + rows.cz[None, :, :]
+    y *= ((1j * omega[:, None]) ** rows.power[None, :])[:, :, None]
+    return FrequencyResponse(
+        frequency=_readonly(f),
+        H=_readonly(y, np.complex128),
+        outputs=rows.labels,
+        inputs=in_labels,
+        decoupling=decoupling,
+        ground=ground,
+    )
+
+
+def steady_state(
+    model: SuspensionModel,
+    frequency: float,
+    amplitude: Any,
+    t: Any,
+    *,
+    inputs: Any = "ground",
+    outputs: Any = "x",
+    decoupling: str | None = None,
+) -> FloatArray:
+    """The harmonic steady state ``y(t) = Re(H(f) U e^{i w t})``, shape (len(t), n_out), for the
+    inputs ``u(t) = Re(U e^{i w t})``: ``amplitude`` U is a (complex) number or one per input
+    (m for ground inputs, N for forces; a real U is the cosine ``U cos(w t)``), ``t`` in s."""
+    fr = frequency_response(
+        model, [as_float("frequency", frequency, nonnegative=True)], inputs=inputs, outputs=outputs, decoupling=decoupling
+    )
+    n_in = len(fr.inputs)
+    u = np.atleast_1d(np.asarray(amplitude))
+    if u.dtype == bool or not np.issubdtype(u.dtype, np.number):
+        raise TypeError(f"amplitude: expected numbers, got dtype {u.dtype}")
+    u = u.astype(np.complex128)
+    if u.size == 1:
+        u = np.full(n_in, u[0])
+    if u.shape != (n_in,) or not np.all(np.isfinite(u)):
+        raise ValueError(f"amplitude: expected 1 or {n_in} finite values (one per input), got shape {u.shape}")
+    tt = as_vector("t", np.atleast_1d(np.asarray(t)) if not isinstance(t, (str, bytes)) else t)
+    y = fr.H[0] @ u
+    out: FloatArray = np.real(y[None, :] * np.exp(1j * fr.omega[0] * tt)[:, None])
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Random road response
+
+
+@dataclass(frozen=True)
+class ResponsePSD:
+    """One-sided output PSDs for a random road at constant speed.
+
+    ``frequency`` (n_f,) Hz; ``S`` (n_f, n_out) in (output unit)^2/Hz; ``S_z`` (n_f,) the road's
+    temporal PSD ``G_d(f/V)/V`` (m^2/Hz, 0 outside the band); ``H`` (n_f, n_out) the combined
+    transfer function ``sum_c H_c e^{-i w offset_c / V}``; ``outputs`` labels; ``speed`` m/s.
+    """
+
+    frequency: FloatArray
+    S: FloatArray
+    S_z: FloatArray
+    H: ComplexArray
+    outputs: tuple[str, ...]
+    speed: float
+
+    def rms(self, weight: Any = None) -> FloatArray:
+        """r.m.s. of every output (see :func:`rms_from_psd`)."""
+        out: FloatArray = np.atleast_1d(rms_from_psd(self.frequency, self.S, weight))
+        return out
+
+
+def response_psd(
+    model: SuspensionModel,
+    road: str | float | Road,
+    speed: float | None,
+    frequencies: Any,
+    *,
+    outputs: Any = "x",
+    inputs: Any = "ground",
+    offsets: Any = None,
+    waviness: float = 2.0,
+    band: tuple[float, float] | None = None,
+    decoupling: str | None = None,
+) -> ResponsePSD:
+    """``S_y(f) = |H(f)|^2 S_z(f)`` with ``S_z(f) = G_d(f / V) / V`` (one-sided, m^2/Hz).
+
+    ``road`` is an ISO 8608 class letter, ``G_d(n0)`` (m^3), or an ISO 8608 :class:`Road`
+    (its ``G_d(n0)``, waviness, band and, if ``speed`` is None, constant speed are used).
+    ``speed`` V in m/s. ``band`` ``(n_min, n_max)`` cycles/m: ``S_z = 0`` outside (default ISO
+    8608's 0.011-2.83, the band of generated roads). Several contacts on one track (``inputs``
+    with m columns) need ``offsets``: the distance (m) of each contact behind the first
+    (``(0, wheelbase)``); the rear sees the front's input delayed by ``offset / V``, so
+    ``H = sum_c H_c e^{-i w offset_c / V}`` (fully coherent inputs).
+    """
+    if isinstance(road, Road):
+        rnd = road._random()
+        g0, w, lo_hi = rnd.g0, rnd.waviness, rnd.band if band is None else _band("band", band)
+        if speed is None:
+            if not isinstance(road.speed, ConstantSpeed):
+                raise TypeError("speed: the road has a speed history; give a constant speed")
+            speed = road.speed.value
+    else:
+        g0, _ = _g0_of("road", road)
+        w = as_float("waviness", waviness, positive=True)
+        lo_hi = _band("band", ISO8608_BAND if band is None else band)
+    if speed is None:
+        raise TypeError("speed: expected a speed in m/s")
+    v = as_float("speed", speed, positive=True)
+    fr = frequency_response(model, frequencies, inputs=inputs, outputs=outputs, decoupling=decoupling)
+    n_in = len(fr.inputs)
+    if not fr.ground:
+        raise ValueError("inputs: a road PSD needs ground inputs, not forces")
+    if offsets is None:
+        if n_in != 1:
+            raise ValueError(f"offsets: {n_in} contacts need {n_in} offsets (m behind the first contact)")
+        off = np.zeros(1)
+    else:
+        off = as_vector("offsets", np.atleast_1d(np.asarray(offsets)), length=n_in)
+    omega = fr.omega
+    delay = np.exp(-1j * omega[:, None] * off[None, :] / v)  # (n_f, n_in)
+    h_total = np.einsum("foc,fc->fo", fr.H, delay)
+    n = fr.frequency / v
+    inside = (n >= lo_hi[0]) & (n <= lo_hi[1])
+    s_z = np.zeros_like(n)
+    if np.any(inside):
+        s_z[inside] = iso8608_psd(n[inside], g0, w) / v
+    s = np.abs(h_total) ** 2 * s_z[:, None]
+    return ResponsePSD(
+        frequency=fr.frequency,
+        S=_readonly(s),
+        S_z=_readonly(s_z),
+        H=_readonly(h_total, np.complex128),
+        outputs=fr.outputs,
+        speed=v,
+    )
+
+
+def rms_from_psd(frequency: Any, psd: Any, weight: Any = None) -> float | FloatArray:
+    """``sqrt(int W(f) S(f) df)`` by the composite trapezoidal rule on the given grid.
+
+    ``frequency`` (n_f,) Hz, strictly increasing; ``psd`` (n_f,) or (n_f, n_out) one-sided;
+    ``weight`` (n_f,) an optional power weighting (``|W(f)|^2`` of a frequency weighting). The
+    rule's error is ``-(1/12) sum h^3 (W S)''``: second order in the spacing, the caller's grid
+    must resolve the resonance peaks (a few points per half-power bandwidth ``2 zeta f_n``).
+    Returns a float for 1-D ``psd``, else one value per column.
+    """
+    f = as_vector("frequency", frequency)
+    if f.size < 2 or not np.all(np.diff(f) > 0.0):
+        raise ValueError("frequency: expected at least 2 strictly increasing frequencies")
+    s = np.asarray(psd, dtype=np.float64)
+    if s.shape[:1] != (f.size,) or s.ndim > 2:
+        raise ValueError(f"psd: expected shape ({f.size},) or ({f.size}, n_out), got {s.shape}")
+    if not np.all(np.isfinite(s)) or np.any(s < 0.0):
+        raise ValueError("psd: values must be finite and >= 0")
+    if weight is not None:
+        wt = as_vector("weight", weight, length=f.size)
+        if np.any(wt < 0.0):
+            raise ValueError("weight: a power weighting must be >= 0")
+        s = s * (wt[:, None] if s.ndim == 2 else wt)
+    area = np.trapezoid(s, f, axis=0)
+    if s.ndim == 1:
+        return float(np.sqrt(area))
+    out: FloatArray = np.sqrt(area)
+    return out

@@ -1,0 +1,1008 @@
+"""Ground input under the contacts (tyres): road and terrain profiles driven at a forward speed.
+
+A profile is a height ``h(s)`` (m) along the track distance ``s`` (m). A :class:`Road` drives it
+at a forward speed and gives the ground input of one contact as a function of time::
+
+    z(t) = h(p(t)),   z'(t) = h'(p(t)) v(t),   p(t) = start - offset + d(t)
+
+with ``d(t) = V t`` for a constant speed ``V`` (m/s) or ``d(t) = int_{t_0}^{t} v`` for a speed
+history (piecewise-linear ``v``, so ``d`` is piecewise quadratic and integrated exactly). ``z'``
+is the exact derivative, never a finite difference: a sampled (piecewise-linear) profile gives
+the piecewise-constant slope times the speed (at a sample the slope of the segment ahead).
+
+Every input object (:class:`Road`) offers the protocol :class:`GroundInput` that the forced
+response uses: ``displacement(t)``, ``velocity(t)``, ``distance`` (the profile's extent, m),
+``time_covered`` and ``duration_covered`` (s).
+
+Profiles: ISO 8608 random roads (:meth:`Road.iso8608`), measured profiles
+(:meth:`Road.from_file`, :meth:`Road.from_arrays`), deterministic events (:meth:`Road.bump`,
+:meth:`Road.step`, :meth:`Road.ramp`, :meth:`Road.pothole`, :meth:`Road.harmonic`), sums of these
+(``road_a + road_b``) and further contacts behind the first (:meth:`Road.at_offset`,
+:func:`delayed`).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._validation import as_float, as_vector
+from .errors import TractorFemWarning
+
+__all__ = [
+    "ISO8608_BAND",
+    "ISO8608_CLASSES",
+    "N0",
+    "CoarseProfileWarning",
+    "ConstantSpeed",
+    "GroundInput",
+    "HalfSine",
+    "Harmonic",
+    "Profile",
+    "Ramp",
+    "RandomProfile",
+    "Road",
+    "RoadSample",
+    "SampledProfile",
+    "SpeedHistory",
+    "Step",
+    "SumProfile",
+    "delayed",
+    "iso8608_class",
+    "iso8608_psd",
+    "iso8608_variance",
+    "profile_psd",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Reference spatial frequency of ISO 8608 (cycles/m).
+N0 = 0.1
+
+#: The spatial-frequency range of ISO 8608 (cycles/m): wavelengths 0.35 m to 90.9 m. The default
+#: band of generated profiles and of the frequency-domain estimate.
+ISO8608_BAND = (0.011, 2.83)
+
+#: ISO 8608 classes: (lower limit, geometric mean, upper limit) of ``G_d(n0)`` in m^3; the
+#: geometric mean of class k (A = 1) is ``16e-6 * 4^(k-1)``, the limits a factor 2 either side
+#: (class A has no lower, class H no upper limit).
+ISO8608_CLASSES: dict[str, tuple[float, float, float]] = {
+    letter: (
+        0.0 if k == 0 else 8e-6 * 4.0**k,
+        16e-6 * 4.0**k,
+        math.inf if letter == "H" else 32e-6 * 4.0**k,
+    )
+    for k, letter in enumerate("ABCDEFGH")
+}
+
+#: Default sample spacing of a generated profile, as a fraction of the shortest wavelength
+#: ``1 / n_max`` of its band: 16 samples per shortest wavelength, where linear interpolation
+#: between samples is off by at most ``(pi / 16)^2 / 2 = 1.9 %`` of that harmonic's amplitude.
+_SAMPLES_PER_WAVELENGTH = 16
+
+
+class CoarseProfileWarning(TractorFemWarning):
+    """The samples of a measured profile are further apart than the time mesh resolves."""
+
+
+@runtime_checkable
+class GroundInput(Protocol):
+    """What the forced response needs of a ground input (all arrays float64, t in s)."""
+
+    def displacement(self, t: FloatArray) -> FloatArray:
+        """Ground displacement ``z(t)`` (m)."""
+        ...
+
+    def velocity(self, t: FloatArray) -> FloatArray:
+        """Ground velocity ``z'(t)`` (m/s), exact."""
+        ...
+
+    @property
+    def distance(self) -> tuple[float, float]:
+        """Extent ``(s_start, s_end)`` of the profile (m); ``(-inf, inf)`` for events."""
+        ...
+
+    @property
+    def time_covered(self) -> tuple[float, float]:
+        """Times ``(t_enter, t_leave)`` (s) between which the contact is on the profile."""
+        ...
+
+    @property
+    def duration_covered(self) -> float:
+        """``t_leave`` (s): the input is defined up to this time."""
+        ...
+
+
+# --------------------------------------------------------------------------------------------
+# ISO 8608
+
+
+def iso8608_class(road_class: str) -> tuple[float, float, float]:
+    """``(lower, geometric mean, upper)`` of ``G_d(n0)`` (m^3) for an ISO 8608 class ``"A"``-``"H"``."""
+    if not isinstance(road_class, str) or road_class.upper() not in ISO8608_CLASSES:
+        raise ValueError(f"road_class: expected one of the ISO 8608 classes A-H, got {road_class!r}")
+    return ISO8608_CLASSES[road_class.upper()]
+
+
+def _g0_of(name: str, road: str | float) -> tuple[float, str | None]:
+    """``(G_d(n0) in m^3, class letter or None)`` of a class letter or a number."""
+    if isinstance(road, str):
+        letter = road.upper()
+        if letter not in ISO8608_CLASSES:
+            raise ValueError(f"{name}: expected one of the ISO 8608 classes A-H or G_d(n0) in m^3, got {road!r}")
+        return ISO8608_CLASSES[letter][1], letter
+    return as_float(name, road, positive=True), None
+
+
+def iso8608_psd(n: Any, road: str | float = "D", waviness: float = 2.0) -> FloatArray:
+    """Displacement PSD ``G_d(n) = G_d(n0) (n / n0)^(-w)`` (m^3, one-sided) at spatial frequencies
+    ``n`` (cycles/m, > 0); ``road`` is a class letter (its geometric mean) or ``G_d(n0)`` (m^3)."""
+    g0, _ = _g0_of("road", road)
+    w = as_float("waviness", waviness, positive=True)
+    arr = as_vector("n", np.atleast_1d(np.asarray(n, dtype=np.float64)))
+    if np.any(arr <= 0.0):
+        raise ValueError("n: spatial frequencies must be > 0 cycles/m")
+    out: FloatArray = g0 * (arr / N0) ** (-w)
+    return out
+
+
+def _psd_integral(g0: float, w: float, a: FloatArray, b: FloatArray) -> FloatArray:
+    """``int_a^b G_d(n) dn`` in closed form (m^2), elementwise, ``0 < a <= b``."""
+    if w == 1.0:
+        out: FloatArray = g0 * N0 * np.log(b / a)
+        return out
+    res: FloatArray = g0 * N0**w * (b ** (1.0 - w) - a ** (1.0 - w)) / (1.0 - w)
+    return res
+
+
+def iso8608_variance(road: str | float = "D", waviness: float = 2.0, band: tuple[float, float] = ISO8608_BAND) -> float:
+    """Height variance ``int_{n_min}^{n_max} G_d(n) dn`` (m^2) of a profile limited to ``band``."""
+    g0, _ = _g0_of("road", road)
+    w = as_float("waviness", waviness, positive=True)
+    lo, hi = _band("band", band)
+    return float(_psd_integral(g0, w, np.array([lo]), np.array([hi]))[0])
+
+
+def _band(name: str, band: Any) -> tuple[float, float]:
+    try:
+        lo, hi = band
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected a pair (n_min, n_max) in cycles/m, got {band!r}") from None
+    lo = as_float(f"{name}[0]", lo, positive=True)
+    hi = as_float(f"{name}[1]", hi, positive=True)
+    if not hi > lo:
+        raise ValueError(f"{name}: must satisfy n_min < n_max, got ({lo}, {hi})")
+    return lo, hi
+
+
+# --------------------------------------------------------------------------------------------
+# Profiles h(s)
+
+
+def _readonly(a: Any) -> FloatArray:
+    arr = np.array(a, dtype=np.float64, order="C", copy=True)
+    arr.setflags(write=False)
+    return arr
+
+
+class Profile(ABC):
+    """A height profile ``h(s)`` (m) along the track distance ``s`` (m)."""
+
+    @property
+    @abstractmethod
+    def extent(self) -> tuple[float, float]:
+        """``(s_start, s_end)`` (m) where the profile is defined."""
+
+    @abstractmethod
+    def height(self, s: FloatArray) -> FloatArray:
+        """``h(s)`` (m)."""
+
+    @abstractmethod
+    def slope(self, s: FloatArray) -> FloatArray:
+        """``dh/ds`` (m/m), exact (right derivative at a kink)."""
+
+    @property
+    def spacing(self) -> float | None:
+        """Largest distance (m) between the samples of a measured profile; None otherwise."""
+        return None
+
+    def __add__(self, other: Profile) -> SumProfile:
+        if not isinstance(other, Profile):
+            return NotImplemented
+        return SumProfile(_flatten(self) + _flatten(other))
+
+
+def _flatten(p: Profile) -> tuple[Profile, ...]:
+    return p.parts if isinstance(p, SumProfile) else (p,)
+
+
+@dataclass(frozen=True)
+class SumProfile(Profile):
+    """The sum of several profiles, defined where all of them are."""
+
+    parts: tuple[Profile, ...]
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        return max(p.extent[0] for p in self.parts), min(p.extent[1] for p in self.parts)
+
+    def height(self, s: FloatArray) -> FloatArray:
+        out = np.zeros_like(s)
+        for p in self.parts:
+            out += p.height(s)
+        return out
+
+    def slope(self, s: FloatArray) -> FloatArray:
+        out = np.zeros_like(s)
+        for p in self.parts:
+            out += p.slope(s)
+        return out
+
+    @property
+    def spacing(self) -> float | None:
+        gaps = [g for g in (p.spacing for p in self.parts) if g is not None]
+        return max(gaps) if gaps else None
+
+
+@dataclass(frozen=True)
+class SampledProfile(Profile):
+    """A profile given at samples ``(distance, height)`` (m), linear between them.
+
+    ``distance`` is strictly increasing with at least two samples; a uniform spacing (to 1e-9
+    relative) is detected and looked up without a search.
+    """
+
+    distance: FloatArray
+    heights: FloatArray
+    checks_spacing: bool = field(default=True, kw_only=True)
+    _uniform: bool = field(default=False, init=False, repr=False, compare=False)
+    _dx: float = field(default=0.0, init=False, repr=False, compare=False)
+    _slopes: FloatArray = field(default_factory=lambda: np.zeros(0), init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        d = as_vector("distance", self.distance)
+        h = as_vector("height", self.heights)
+        if d.size < 2:
+            raise ValueError(f"distance: a profile needs at least 2 samples, got {d.size}")
+        if h.size != d.size:
+            raise ValueError(f"height: expected {d.size} values like distance, got {h.size}")
+        gaps = np.diff(d)
+        if not np.all(gaps > 0.0):
+            i = int(np.flatnonzero(~(gaps > 0.0))[0]) + 1
+            raise ValueError(f"distance: must be strictly increasing (entry {i} = {d[i]} after {d[i - 1]})")
+        dx = (d[-1] - d[0]) / (d.size - 1)
+        uniform = bool(np.all(np.abs(gaps - dx) <= 1e-9 * max(dx, abs(d[-1]) * 1e-7)))
+        object.__setattr__(self, "distance", _readonly(d))
+        object.__setattr__(self, "heights", _readonly(h))
+        object.__setattr__(self, "_uniform", uniform)
+        object.__setattr__(self, "_dx", float(dx))
+        object.__setattr__(self, "_slopes", _readonly(np.diff(h) / gaps))
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        return float(self.distance[0]), float(self.distance[-1])
+
+    @property
+    def spacing(self) -> float | None:
+        return float(np.max(np.diff(self.distance))) if self.checks_spacing else None
+
+    def _segment(self, s: FloatArray) -> NDArray[np.intp]:
+        n = self.distance.size
+        idx: NDArray[np.intp]
+        if self._uniform:
+            idx = np.floor((s - self.distance[0]) / self._dx).astype(np.intp)
+        else:
+            idx = np.searchsorted(self.distance, s, side="right") - 1
+        np.clip(idx, 0, n - 2, out=idx)
+        return idx
+
+    def height(self, s: FloatArray) -> FloatArray:
+        i = self._segment(s)
+        s0 = self.distance[0] + i * self._dx if self._uniform else self.distance[i]
+        out: FloatArray = self.heights[i] + (s - s0) * self._slopes[i]
+        return out
+
+    def slope(self, s: FloatArray) -> FloatArray:
+        out: FloatArray = self._slopes[self._segment(s)]
+        return out
+
+
+@dataclass(frozen=True)
+class RandomProfile(SampledProfile):
+    """An ISO 8608 random profile: a :class:`SampledProfile` plus its target PSD.
+
+    ``g0`` is ``G_d(n0)`` (m^3), ``waviness`` w, ``band`` ``(n_min, n_max)`` (cycles/m) the
+    spatial frequencies it contains, ``road_class`` the class letter or None, ``seed`` the seed.
+    """
+
+    g0: float = field(default=0.0, kw_only=True)
+    waviness: float = field(default=2.0, kw_only=True)
+    band: tuple[float, float] = field(default=ISO8608_BAND, kw_only=True)
+    road_class: str | None = field(default=None, kw_only=True)
+    seed: int | None = field(default=None, kw_only=True)
+
+    def psd(self, n: Any) -> FloatArray:
+        """The target ``G_d(n)`` (m^3) inside the band, 0 outside."""
+        g = iso8608_psd(np.maximum(np.atleast_1d(np.asarray(n, dtype=np.float64)), 1e-300), self.g0, self.waviness)
+        arr = np.atleast_1d(np.asarray(n, dtype=np.float64))
+        out: FloatArray = np.where((arr >= self.band[0]) & (arr <= self.band[1]), g, 0.0)
+        return out
+
+    @property
+    def variance(self) -> float:
+        """``int_band G_d dn`` (m^2): the exact mean square of the samples over the full length."""
+        return iso8608_variance(self.g0, self.waviness, self.band)
+
+
+def generate_iso8608(
+    g0: float,
+    waviness: float,
+    length: float,
+    *,
+    band: tuple[float, float],
+    spacing: float | None,
+    seed: int | None,
+    start: float = 0.0,
+    road_class: str | None = None,
+) -> RandomProfile:
+    """Harmonic superposition on a uniform spatial-frequency grid, evaluated by one inverse FFT.
+
+    ``N = ceil(length / spacing)`` samples, ``dx = length / N``, harmonics ``n_k = k / length``
+    (k = 1 .. N/2 - 1) with random phases (``numpy.random.default_rng(seed)``) and deterministic
+    amplitudes ``A_k = sqrt(2 P_k)``, ``P_k = int G_d dn`` over ``[n_k - dn/2, n_k + dn/2]`` cut
+    to the band (closed form). So the mean square of the ``N`` samples is exactly
+    ``int_band G_d dn`` (discrete orthogonality), and every harmonic carries exactly its share
+    of the target PSD. The profile is periodic with period ``length``; sample ``N`` repeats
+    sample 0 so that it covers ``[start, start + length]``.
+    """
+    lo, hi = band
+    if spacing is None:
+        spacing = 1.0 / (_SAMPLES_PER_WAVELENGTH * hi)
+    spacing = as_float("spacing", spacing, positive=True)
+    if spacing > 0.5 / hi:
+        raise ValueError(
+            f"spacing: {spacing} m is too coarse for n_max = {hi} cycles/m (needs <= 1/(2 n_max) = {0.5 / hi:.6g} m)"
+        )
+    if length < 1.0 / lo:
+        raise ValueError(
+            f"length: {length} m is shorter than the band's longest wavelength 1/n_min = {1.0 / lo:.6g} m; "
+            "lengthen the profile or raise n_min"
+        )
+    import scipy.fft  # type: ignore[import-untyped, unused-ignore]
+
+    n = int(scipy.fft.next_fast_len(math.ceil(length / spacing - 1e-9), real=True))
+    n += n % 2
+    dx = length / n
+    dn = 1.0 / length
+    k = np.arange(n // 2 + 1, dtype=np.float64)
+    a = np.clip((k - 0.5) * dn, lo, hi)
+    b = np.clip((k + 0.5) * dn, lo, hi)
+    power = np.zeros_like(k)
+    inside = b > a
+    power[inside] = _psd_integral(g0, waviness, a[inside], b[inside])
+    power[0] = 0.0
+    power[-1] = 0.0  # the Nyquist line is a pure (-1)^j: not a cosine of random phase
+    rng = np.random.default_rng(seed)
+    phase = rng.uniform(0.0, 2.0 * np.pi, size=k.size)
+    amp = np.sqrt(2.0 * power)
+    amp *= 0.5 * n
+    coeff = np.empty(k.size, dtype=np.complex128)
+    coeff.real = amp * np.cos(phase)
+    coeff.imag = amp * np.sin(phase)
+    z = scipy.fft.irfft(coeff, n=n, workers=1)
+    heights = np.empty(n + 1)
+    heights[:n] = z
+    heights[n] = z[0]
+    distance = start + dx * np.arange(n + 1, dtype=np.float64)
+    # Built field by field: the grid is uniform and finite by construction, so the checks of
+    # SampledProfile (a third of the cost at 1e7 samples) are skipped.
+    prof = object.__new__(RandomProfile)
+    slopes = np.diff(heights)
+    slopes /= dx
+    for name, value in (
+        ("distance", distance),
+        ("heights", heights),
+        ("checks_spacing", False),
+        ("_uniform", True),
+        ("_dx", dx),
+        ("_slopes", slopes),
+        ("g0", g0),
+        ("waviness", waviness),
+        ("band", (lo, hi)),
+        ("road_class", road_class),
+        ("seed", seed),
+    ):
+        if isinstance(value, np.ndarray):
+            value.setflags(write=False)
+        object.__setattr__(prof, name, value)
+    return prof
+
+
+def profile_psd(profile: SampledProfile | Road, *, segment_length: float | None = None) -> tuple[FloatArray, FloatArray]:
+    """Welch estimate of the one-sided displacement PSD of a uniformly sampled profile:
+    ``(n in cycles/m, G_d in m^3)``; Hann segments of ``segment_length`` m (default: 1/8 of the
+    profile, rounded to a power of two of samples), 50 % overlap, mean removed per segment."""
+    import scipy.signal  # type: ignore[import-untyped, unused-ignore]
+
+    prof = profile.profile if isinstance(profile, Road) else profile
+    if isinstance(prof, SumProfile):
+        sampled = [p for p in prof.parts if isinstance(p, SampledProfile)]
+        prof = sampled[0] if len(sampled) == 1 else prof
+    if not isinstance(prof, SampledProfile) or not prof._uniform:
+        raise ValueError("profile: a Welch PSD needs a uniformly sampled profile")
+    dx = prof._dx
+    n_samples = prof.distance.size - 1
+    if segment_length is None:
+        nperseg = 1 << max(4, int(math.log2(max(n_samples // 8, 16))))
+    else:
+        seg = as_float("segment_length", segment_length, positive=True)
+        nperseg = round(seg / dx)
+        if not 16 <= nperseg <= n_samples:
+            raise ValueError(f"segment_length: {seg} m gives {nperseg} samples; needs 16 to {n_samples}")
+    n, g = scipy.signal.welch(prof.heights[:n_samples], fs=1.0 / dx, window="hann", nperseg=nperseg, detrend="constant")
+    return np.asarray(n, dtype=np.float64), np.asarray(g, dtype=np.float64)
+
+
+# --------------------------------------------------------------------------------------------
+# Deterministic events
+
+
+def _event_args(at: Any, length: Any, height: Any, length_name: str = "length") -> tuple[float, float, float]:
+    return as_float("at", at), as_float(length_name, length, positive=True), as_float("height", height)
+
+
+@dataclass(frozen=True)
+class HalfSine(Profile):
+    """``h = height sin(pi (s - at) / length)`` on ``[at, at + length]``, 0 elsewhere: a bump
+    (height > 0) or a rounded pothole (height < 0)."""
+
+    at: float
+    length: float
+    height_m: float
+
+    def __post_init__(self) -> None:
+        at, length, height = _event_args(self.at, self.length, self.height_m)
+        object.__setattr__(self, "at", at)
+        object.__setattr__(self, "length", length)
+        object.__setattr__(self, "height_m", height)
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        return -math.inf, math.inf
+
+    def _phase(self, s: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        u = (s - self.at) / self.length
+        return np.pi * u, (u >= 0.0) & (u < 1.0)
+
+    def height(self, s: FloatArray) -> FloatArray:
+        x, inside = self._phase(s)
+        out: FloatArray = np.where(inside, self.height_m * np.sin(x), 0.0)
+        return out
+
+    def slope(self, s: FloatArray) -> FloatArray:
+        x, inside = self._phase(s)
+        out: FloatArray = np.where(inside, self.height_m * np.pi / self.length * np.cos(x), 0.0)
+        return out
+
+
+@dataclass(frozen=True)
+class Ramp(Profile):
+    """0 before ``at``, rising linearly by ``height`` over ``length``, ``height`` after."""
+
+    at: float
+    length: float
+    height_m: float
+
+    def __post_init__(self) -> None:
+        at, length, height = _event_args(self.at, self.length, self.height_m)
+        object.__setattr__(self, "at", at)
+        object.__setattr__(self, "length", length)
+        object.__setattr__(self, "height_m", height)
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        return -math.inf, math.inf
+
+    def height(self, s: FloatArray) -> FloatArray:
+        out: FloatArray = self.height_m * np.clip((s - self.at) / self.length, 0.0, 1.0)
+        return out
+
+    def slope(self, s: FloatArray) -> FloatArray:
+        u = (s - self.at) / self.length
+        out: FloatArray = np.where((u >= 0.0) & (u < 1.0), self.height_m / self.length, 0.0)
+        return out
+
+
+@dataclass(frozen=True)
+class Step(Profile):
+    """A step of ``height`` whose rise is a half cosine over ``rise`` (m):
+    ``h = height (1 - cos(pi (s - at) / rise)) / 2`` on ``[at, at + rise]``, ``height`` after.
+
+    A true step (``rise = 0``) has ``z' = height V delta(t)``, a Dirac impulse that the damper
+    term ``B r z'`` cannot take as a function; it is refused. The half cosine keeps ``z'``
+    continuous; the rise length is the tyre's envelope (a few cm to the contact length).
+    """
+
+    at: float
+    rise: float
+    height_m: float
+
+    def __post_init__(self) -> None:
+        at, rise, height = _event_args(self.at, self.rise, self.height_m, "rise")
+        object.__setattr__(self, "at", at)
+        object.__setattr__(self, "rise", rise)
+        object.__setattr__(self, "height_m", height)
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        return -math.inf, math.inf
+
+    def height(self, s: FloatArray) -> FloatArray:
+        u = np.clip((s - self.at) / self.rise, 0.0, 1.0)
+        out: FloatArray = 0.5 * self.height_m * (1.0 - np.cos(np.pi * u))
+        return out
+
+    def slope(self, s: FloatArray) -> FloatArray:
+        u = (s - self.at) / self.rise
+        inside = (u >= 0.0) & (u < 1.0)
+        out: FloatArray = np.where(inside, 0.5 * self.height_m * np.pi / self.rise * np.sin(np.pi * u), 0.0)
+        return out
+
+
+@dataclass(frozen=True)
+class Harmonic(Profile):
+    """``h = amplitude cos(2 pi s / wavelength + phase)`` everywhere (phase in rad): at speed V
+    a harmonic input of frequency ``V / wavelength`` Hz."""
+
+    amplitude: float
+    wavelength: float
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "amplitude", as_float("amplitude", self.amplitude))
+        object.__setattr__(self, "wavelength", as_float("wavelength", self.wavelength, positive=True))
+        object.__setattr__(self, "phase", as_float("phase", self.phase))
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        return -math.inf, math.inf
+
+    def height(self, s: FloatArray) -> FloatArray:
+        out: FloatArray = self.amplitude * np.cos(2.0 * np.pi * s / self.wavelength + self.phase)
+        return out
+
+    def slope(self, s: FloatArray) -> FloatArray:
+        k = 2.0 * np.pi / self.wavelength
+        out: FloatArray = -self.amplitude * k * np.sin(k * s + self.phase)
+        return out
+
+
+# --------------------------------------------------------------------------------------------
+# Speed: time -> distance
+
+
+@dataclass(frozen=True)
+class ConstantSpeed:
+    """``d(t) = V t`` (m), ``V`` in m/s, for every t."""
+
+    value: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "value", as_float("speed", self.value, positive=True))
+
+    @property
+    def time_range(self) -> tuple[float, float]:
+        return -math.inf, math.inf
+
+    def travelled(self, t: FloatArray) -> FloatArray:
+        out: FloatArray = self.value * t
+        return out
+
+    def speed(self, t: FloatArray) -> FloatArray:
+        return np.full_like(t, self.value)
+
+    def time_at(self, d: float) -> float:
+        return d / self.value
+
+
+@dataclass(frozen=True)
+class SpeedHistory:
+    """Speeds ``v_i`` (m/s, all > 0) at strictly increasing times ``t_i`` (s), linear between;
+    ``d(t) = int_{t_0}^{t} v`` (piecewise quadratic, exact). Defined on ``[t_0, t_end]`` only."""
+
+    times: FloatArray
+    speeds: FloatArray
+    _cum: FloatArray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        t = as_vector("speed", self.times)
+        v = as_vector("speed", self.speeds)
+        if t.size < 2 or v.size != t.size:
+            raise ValueError(f"speed: a speed history needs >= 2 (time, speed) pairs of equal length, got {t.size} and {v.size}")
+        if not np.all(np.diff(t) > 0.0):
+            raise ValueError("speed: the times of a speed history must be strictly increasing")
+        if not np.all(v > 0.0):
+            i = int(np.flatnonzero(~(v > 0.0))[0])
+            raise ValueError(f"speed: must be > 0 m/s, got {v[i]} at t = {t[i]} s")
+        cum = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
+        object.__setattr__(self, "times", _readonly(t))
+        object.__setattr__(self, "speeds", _readonly(v))
+        object.__setattr__(self, "_cum", _readonly(cum))
+
+    @property
+    def time_range(self) -> tuple[float, float]:
+        return float(self.times[0]), float(self.times[-1])
+
+    def _check(self, t: FloatArray) -> NDArray[np.intp]:
+        t0, t1 = self.time_range
+        if t.size and (float(np.min(t)) < t0 or float(np.max(t)) > t1):
+            bad = float(np.min(t)) if float(np.min(t)) < t0 else float(np.max(t))
+            raise ValueError(f"t: {bad} s is outside the speed history ({t0} s to {t1} s)")
+        i = np.searchsorted(self.times, t, side="right") - 1
+        np.clip(i, 0, self.times.size - 2, out=i)
+        return i
+
+    def travelled(self, t: FloatArray) -> FloatArray:
+        i = self._check(t)
+        tau = t - self.times[i]
+        dt = self.times[i + 1] - self.times[i]
+        acc = (self.speeds[i + 1] - self.speeds[i]) / dt
+        out: FloatArray = self._cum[i] + self.speeds[i] * tau + 0.5 * acc * tau * tau
+        return out
+
+    def speed(self, t: FloatArray) -> FloatArray:
+        i = self._check(t)
+        tau = t - self.times[i]
+        dt = self.times[i + 1] - self.times[i]
+        out: FloatArray = self.speeds[i] + (self.speeds[i + 1] - self.speeds[i]) * (tau / dt)
+        return out
+
+    def time_at(self, d: float) -> float:
+        """The time at which ``d`` m are travelled (inf past the end, -inf before the start)."""
+        if d > self._cum[-1]:
+            return math.inf
+        if d < 0.0:
+            return -math.inf
+        i = min(int(np.searchsorted(self._cum, d, side="right")) - 1, self.times.size - 2)
+        rem = d - float(self._cum[i])
+        v0 = float(self.speeds[i])
+        half_acc = 0.5 * float(self.speeds[i + 1] - self.speeds[i]) / float(self.times[i + 1] - self.times[i])
+        tau = 2.0 * rem / (v0 + math.sqrt(v0 * v0 + 4.0 * half_acc * rem))  # the root of the quadratic, stably
+        return float(self.times[i]) + tau
+
+
+def _as_speed(speed: Any) -> ConstantSpeed | SpeedHistory:
+    if isinstance(speed, (ConstantSpeed, SpeedHistory)):
+        return speed
+    if isinstance(speed, tuple) and len(speed) == 2:
+        return SpeedHistory(*speed)
+    if isinstance(speed, (list, np.ndarray)):
+        raise TypeError("speed: expected a number (m/s) or a pair (times s, speeds m/s)")
+    return ConstantSpeed(speed)
+
+
+# --------------------------------------------------------------------------------------------
+# Road: a profile driven at a speed
+
+
+@dataclass(frozen=True)
+class RoadSample:
+    """A ground input sampled at time nodes: ``t`` (s), contact position ``s`` (m), ``z`` (m),
+    ``z_dot`` (m/s)."""
+
+    t: FloatArray
+    s: FloatArray
+    z: FloatArray
+    z_dot: FloatArray
+
+
+@dataclass(frozen=True)
+class Road:
+    """The ground input of one contact: ``profile`` driven at ``speed`` (m/s, or a
+    :class:`SpeedHistory`); the contact is at ``start - offset`` (m) along the profile when the
+    travelled distance is zero (t = 0 at constant speed, ``t_0`` of a history).
+
+    ``offset`` (m) puts the contact that far behind the reference point (a rear axle one
+    wheelbase behind the front: at constant speed its input is the front's delayed by
+    ``offset / V``).
+    """
+
+    profile: Profile
+    speed: ConstantSpeed | SpeedHistory
+    start: float = 0.0
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.profile, Profile):
+            raise TypeError(f"profile: expected a Profile, got {type(self.profile).__name__}")
+        object.__setattr__(self, "speed", _as_speed(self.speed))
+        object.__setattr__(self, "start", as_float("start", self.start))
+        object.__setattr__(self, "offset", as_float("offset", self.offset))
+
+    # ---- constructors --------------------------------------------------------------------
+    @classmethod
+    def iso8608(
+        cls,
+        road_class: str | None = "D",
+        *,
+        speed: Any,
+        length: float,
+        seed: int | None = None,
+        g0: float | None = None,
+        waviness: float = 2.0,
+        band: tuple[float, float] = ISO8608_BAND,
+        spacing: float | None = None,
+        start: float = 0.0,
+    ) -> Road:
+        """A random ISO 8608 profile of ``length`` m from ``start`` (see :func:`generate_iso8608`).
+
+        ``road_class`` ``"A"``-``"H"`` takes ``G_d(n0)`` as the class's geometric mean; or pass
+        ``road_class=None, g0=`` (m^3). ``waviness`` w (2 in ISO 8608), ``band`` ``(n_min, n_max)``
+        cycles/m (default ISO 8608's 0.011-2.83), ``spacing`` m (default ``1 / (16 n_max)``,
+        0.0221 m for the default band), ``seed`` for :func:`numpy.random.default_rng`.
+        """
+        if g0 is not None:
+            if road_class is not None:
+                raise ValueError("road_class: give either a class or g0, not both")
+            g0_value, letter = as_float("g0", g0, positive=True), None
+        elif road_class is None:
+            raise ValueError("road_class: give a class A-H or g0 (m^3)")
+        else:
+            g0_value, letter = _g0_of("road_class", road_class)
+        w = as_float("waviness", waviness, positive=True)
+        lo_hi = _band("band", band)
+        length = as_float("length", length, positive=True)
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+            raise TypeError(f"seed: expected an integer or None, got {type(seed).__name__}")
+        speed_obj = _as_speed(speed)
+        start = as_float("start", start)
+        prof = generate_iso8608(g0_value, w, length, band=lo_hi, spacing=spacing, seed=seed, start=start, road_class=letter)
+        return cls(prof, speed_obj, start=start)
+
+    @classmethod
+    def from_arrays(cls, distance: Any, height: Any, *, speed: Any, start: float | None = None) -> Road:
+        """A measured profile: ``distance`` (m, strictly increasing) and ``height`` (m), linear
+        between samples; the contact starts at ``start`` (default the first sample)."""
+        prof = SampledProfile(distance, height)
+        return cls(prof, _as_speed(speed), start=prof.extent[0] if start is None else start)
+
+    @classmethod
+    def from_file(cls, path: str | Path, *, speed: Any, start: float | None = None) -> Road:
+        """A measured profile from ``.npy`` (an (n, 2) array) or CSV (two columns ``distance m,
+        height m``; ``#`` comments and one header line allowed)."""
+        p = Path(path)
+        if not p.is_file():
+            raise ValueError(f"path: no such file {str(p)!r}")
+        try:
+            if p.suffix.lower() == ".npy":
+                data = np.load(p, allow_pickle=False)
+            else:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # numpy warns about an empty file; we refuse it below
+                    try:
+                        data = np.loadtxt(p, delimiter=",", comments="#", ndmin=2)
+                    except ValueError:
+                        data = np.loadtxt(p, delimiter=",", comments="#", ndmin=2, skiprows=1)
+        except (ValueError, OSError) as exc:
+            raise ValueError(f"path: {p}: not a table of numbers ({str(exc).splitlines()[0]})") from None
+        data = np.asarray(data)
+        if data.size == 0:
+            raise ValueError(f"path: {p}: holds no profile samples")
+        if data.ndim != 2 or data.shape[1] != 2:
+            raise ValueError(f"path: {p}: expected two columns (distance m, height m), got shape {data.shape}")
+        try:
+            return cls.from_arrays(data[:, 0], data[:, 1], speed=speed, start=start)
+        except (ValueError, TypeError) as exc:
+            msg = str(exc)
+            if msg.startswith(("distance", "height")):
+                raise ValueError(f"path: {p}: {msg}") from None
+            raise
+
+    @classmethod
+    def bump(cls, at: float, length: float, height: float, *, speed: Any, start: float = 0.0) -> Road:
+        """A half-sine bump of ``height`` m and ``length`` m beginning at distance ``at`` m."""
+        return cls(HalfSine(at, length, height), _as_speed(speed), start=start)
+
+    @classmethod
+    def pothole(
+        cls,
+        at: float,
+        length: float,
+        depth: float,
+        *,
+        speed: Any,
+        shape: str = "sine",
+        edge: float | None = None,
+        start: float = 0.0,
+    ) -> Road:
+        """A pothole of ``depth`` m (> 0, the road goes down) and ``length`` m from ``at``:
+        ``shape="sine"`` a negative half sine; ``"rectangular"`` a flat bottom with linear edges
+        of ``edge`` m each (default ``length / 10``; ``2 edge <= length``)."""
+        d = as_float("depth", depth, positive=True)
+        ln = as_float("length", length, positive=True)
+        a = as_float("at", at)
+        if shape == "sine":
+            prof: Profile = HalfSine(a, ln, -d)
+        elif shape == "rectangular":
+            e = ln / 10.0 if edge is None else as_float("edge", edge, positive=True)
+            if 2.0 * e > ln:
+                raise ValueError(f"edge: two edges of {e} m do not fit in a pothole of length {ln} m")
+            prof = Ramp(a, e, -d) + Ramp(a + ln - e, e, d)
+        else:
+            raise ValueError(f"shape: expected 'sine' or 'rectangular', got {shape!r}")
+        return cls(prof, _as_speed(speed), start=start)
+
+    @classmethod
+    def ramp(cls, at: float, length: float, height: float, *, speed: Any, start: float = 0.0) -> Road:
+        """A linear ramp rising by ``height`` m over ``length`` m from ``at``, level after."""
+        return cls(Ramp(at, length, height), _as_speed(speed), start=start)
+
+    @classmethod
+    def step(cls, at: float, height: float, *, rise: float, speed: Any, start: float = 0.0) -> Road:
+        """A step of ``height`` m at ``at`` m with a half-cosine rise over ``rise`` m (> 0; see
+        :class:`Step` for why a zero rise is refused)."""
+        return cls(Step(at, rise, height), _as_speed(speed), start=start)
+
+    @classmethod
+    def harmonic(cls, amplitude: float, wavelength: float, *, speed: Any, phase: float = 0.0, start: float = 0.0) -> Road:
+        """``amplitude cos(2 pi s / wavelength + phase)``; at speed V the frequency is V / wavelength."""
+        return cls(Harmonic(amplitude, wavelength, phase), _as_speed(speed), start=start)
+
+    # ---- combinations --------------------------------------------------------------------
+    def __add__(self, other: Road) -> Road:
+        if not isinstance(other, Road):
+            return NotImplemented
+        if (other.speed, other.start, other.offset) != (self.speed, self.start, self.offset):
+            raise ValueError("other: roads are summed only with the same speed, start and offset")
+        return Road(self.profile + other.profile, self.speed, start=self.start, offset=self.offset)
+
+    def at_offset(self, distance: float) -> Road:
+        """The same road under a contact ``distance`` m further behind (a rear axle one wheelbase
+        behind the front: ``z_rear(t) = z_front(t - distance / V)`` at constant speed V)."""
+        d = as_float("distance", distance)
+        return Road(self.profile, self.speed, start=self.start, offset=self.offset + d)
+
+    # ---- the protocol --------------------------------------------------------------------
+    def position(self, t: Any) -> FloatArray:
+        """Contact position ``p(t)`` (m) along the profile."""
+        tt = as_vector("t", np.atleast_1d(np.asarray(t, dtype=np.float64)))
+        out: FloatArray = (self.start - self.offset) + self.speed.travelled(tt)
+        return out
+
+    def _covered_position(self, t: Any) -> FloatArray:
+        p = self.position(t)
+        lo, hi = self.profile.extent
+        if p.size:
+            tol = 1e-9 * max(1.0, abs(lo), abs(hi))
+            p_min, p_max = float(np.min(p)), float(np.max(p))
+            t_enter, t_leave = self.time_covered
+            if p_max > hi + tol:
+                raise ValueError(
+                    f"t: the road profile reaches s = {hi:.6g} m (t = {t_leave:.6g} s at this speed) but the contact "
+                    f"is driven to s = {p_max:.6g} m; lengthen the profile or shorten the horizon"
+                )
+            if p_min < lo - tol:
+                raise ValueError(
+                    f"t: the road profile starts at s = {lo:.6g} m (t = {t_enter:.6g} s at this speed) but the "
+                    f"contact is at s = {p_min:.6g} m; start further along (start=) or extend the profile"
+                )
+            np.clip(p, lo, hi, out=p)
+        return p
+
+    def displacement(self, t: FloatArray) -> FloatArray:
+        """Ground displacement ``z(t)`` (m) under this contact."""
+        return self.profile.height(self._covered_position(t))
+
+    def velocity(self, t: FloatArray) -> FloatArray:
+        """Ground velocity ``z'(t) = h'(p(t)) v(t)`` (m/s), exact."""
+        p = self._covered_position(t)
+        tt = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        out: FloatArray = self.profile.slope(p) * self.speed.speed(tt)
+        return out
+
+    @property
+    def distance(self) -> tuple[float, float]:
+        """``(s_start, s_end)`` (m) of the profile (``(-inf, inf)`` for events)."""
+        return self.profile.extent
+
+    @property
+    def time_covered(self) -> tuple[float, float]:
+        """``(t_enter, t_leave)`` (s): when the contact is on the profile (and the speed defined)."""
+        lo, hi = self.profile.extent
+        base = self.start - self.offset
+        t0, t1 = self.speed.time_range
+        enter = -math.inf if lo == -math.inf else self.speed.time_at(lo - base)
+        leave = math.inf if hi == math.inf else self.speed.time_at(hi - base)
+        if isinstance(self.speed, SpeedHistory):
+            enter = max(enter, t0)
+            leave = min(leave, t1)
+        return enter, leave
+
+    @property
+    def duration_covered(self) -> float:
+        """``t_leave`` (s): the time up to which the input is defined."""
+        return self.time_covered[1]
+
+    def check_covers(self, t_span: tuple[float, float]) -> None:
+        """Raise the one-line ``ValueError`` if the contact leaves the profile within ``t_span``."""
+        self._covered_position(np.asarray(t_span, dtype=np.float64))
+
+    def sample(self, t: Any) -> RoadSample:
+        """``z`` and ``z'`` at time nodes ``t`` (s, increasing). Warns
+        (:class:`CoarseProfileWarning`) when a measured profile's sample spacing is longer than
+        the road every element of the mesh covers, naming both."""
+        tt = as_vector("t", t)
+        if tt.size >= 2 and not np.all(np.diff(tt) > 0.0):
+            raise ValueError("t: time nodes must be strictly increasing")
+        s = self._covered_position(tt)
+        spacing = self.profile.spacing
+        if spacing is not None and tt.size >= 2:
+            covered = float(np.max(np.diff(s)))
+            if spacing > covered:
+                h = float(np.max(np.diff(tt)))
+                warnings.warn(
+                    f"road: profile sample spacing {spacing:.4g} m is coarser than the mesh (an element of up to "
+                    f"{h:.4g} s covers at most {covered:.4g} m at this speed): the input is piecewise linear "
+                    "between samples",
+                    CoarseProfileWarning,
+                    stacklevel=2,
+                )
+        z = self.profile.height(s)
+        zd = self.profile.slope(s) * self.speed.speed(tt)
+        return RoadSample(tt, s, z, zd)
+
+    # ---- ISO 8608 information --------------------------------------------------------------
+    def _random(self) -> RandomProfile:
+        prof = self.profile
+        if isinstance(prof, SumProfile):
+            rnd = [p for p in prof.parts if isinstance(p, RandomProfile)]
+            if len(rnd) == 1:
+                return rnd[0]
+        if isinstance(prof, RandomProfile):
+            return prof
+        raise ValueError("road: not an ISO 8608 random profile (it has no target PSD)")
+
+    def psd(self, n: Any) -> FloatArray:
+        """The target ``G_d(n)`` (m^3) of an ISO 8608 road at ``n`` cycles/m (0 outside its band)."""
+        return self._random().psd(n)
+
+    def temporal_psd(self, f: Any) -> FloatArray:
+        """``S_z(f) = G_d(f / V) / V`` (m^2/Hz, one-sided) at ``f`` Hz; constant speed only."""
+        if not isinstance(self.speed, ConstantSpeed):
+            raise TypeError("speed: a temporal PSD needs a constant speed")
+        v = self.speed.value
+        ff = as_vector("f", np.atleast_1d(np.asarray(f, dtype=np.float64)))
+        out: FloatArray = self._random().psd(ff / v) / v
+        return out
+
+    @property
+    def band(self) -> tuple[float, float]:
+        """``(n_min, n_max)`` (cycles/m) of an ISO 8608 road."""
+        return self._random().band
+
+    @property
+    def road_class(self) -> str | None:
+        """The ISO 8608 class letter (None for a user-given ``G_d(n0)``)."""
+        return self._random().road_class
+
+    @property
+    def class_limits(self) -> tuple[float, float, float]:
+        """``(lower, mean, upper)`` of ``G_d(n0)`` (m^3) of the road's class."""
+        letter = self.road_class
+        if letter is None:
+            raise ValueError("road: a user-given G_d(n0) has no class limits")
+        return ISO8608_CLASSES[letter]
+
+
+def delayed(road: Road, distance: float) -> Road:
+    """``road`` under a contact ``distance`` m behind (``road.at_offset(distance)``)."""
+    if not isinstance(road, Road):
+        raise TypeError(f"road: expected a Road, got {type(road).__name__}")
+    return road.at_offset(distance)
