@@ -1,0 +1,345 @@
+"""Frequency response against closed forms, independently built state-space models (SciPy and
+python-control), the modal solution for classical damping, and time simulation (scipy lsim)."""
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.signal
+from tractor_fem import SingularSystemError, SuspensionModel
+from tractor_fem.frequency import (
+    frequency_response,
+    magnitude_db,
+    phase_deg,
+    response_psd,
+    rms_from_psd,
+    steady_state,
+)
+from tractor_fem.road import ISO8608_BAND, Road, iso8608_psd, iso8608_variance
+
+EPS = np.finfo(float).eps
+M1, C1, K1 = 120.0, 900.0, 4.0e4  # 1-DOF: f_n = 2.91 Hz, zeta = 0.205
+
+
+def chain10(damping=None):
+    masses = np.linspace(100.0, 300.0, 10)
+    model = SuspensionModel.chain(
+        masses, np.full(9, 2.0e4), np.full(9, 300.0), np.r_[np.zeros(9), 1.0e5], np.r_[np.zeros(9), 500.0]
+    )
+    return model if damping is None else model.with_damping(damping(model))
+
+
+def state_space_ground(model):
+    """First-order form without input derivative, built here: with y = x' - M^-1 B_g z,
+    x' = y + M^-1 B_g z, y' = M^-1 (K_g z - B (y + M^-1 B_g z) - K x); outputs x."""
+    m, b, k = model.mass, model.damping, model.stiffness
+    n = model.n_dof
+    kg, bg = k @ np.ones(n), b @ np.ones(n)
+    mi = np.linalg.inv(m)
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-mi @ k, -mi @ b]])
+    bs = np.concatenate([mi @ bg, mi @ (kg - b @ mi @ bg)])[:, None]
+    c = np.hstack([np.eye(n), np.zeros((n, n))])
+    return a, bs, c, np.zeros((n, 1))
+
+
+# ---- closed forms -----------------------------------------------------------------------------
+
+
+def test_one_dof_base_excitation_closed_form():
+    model = SuspensionModel(M1, C1, K1)
+    f = np.geomspace(0.01, 100.0, 301)
+    w = 2 * np.pi * f
+    fr = frequency_response(model, f, outputs=["x", "v", "a", "tyre"])
+    assert fr.outputs == ("x0", "v0", "a0", "x0-z0") and fr.inputs == ("z0",)
+    t = (K1 + 1j * C1 * w) / (K1 - M1 * w**2 + 1j * C1 * w)
+    # a 1x1 solve: a few rounding errors of the dynamic stiffness, relative to its largest term
+    tol = 16 * EPS * (K1 + M1 * w**2 + C1 * w) / np.abs(K1 - M1 * w**2 + 1j * C1 * w)
+    np.testing.assert_array_less(np.abs(fr.H[:, 0, 0] / t - 1), tol)
+    np.testing.assert_allclose(fr.H[:, 1, 0], 1j * w * fr.H[:, 0, 0], rtol=4 * EPS)
+    np.testing.assert_allclose(fr.H[:, 2, 0], -(w**2) * fr.H[:, 0, 0], rtol=4 * EPS)
+    np.testing.assert_allclose(fr.H[:, 3, 0], fr.H[:, 0, 0] - 1, atol=4 * EPS * np.max(np.abs(t)))
+    # the textbook transmissibility in r = f/f_n and zeta
+    r = w / math.sqrt(K1 / M1)
+    zeta = C1 / (2 * math.sqrt(K1 * M1))
+    mag = np.sqrt((1 + (2 * zeta * r) ** 2) / ((1 - r**2) ** 2 + (2 * zeta * r) ** 2))
+    phase = np.degrees(np.arctan(2 * zeta * r) - np.arctan2(2 * zeta * r, 1 - r**2))
+    np.testing.assert_allclose(fr.magnitude_db()[:, 0, 0], 20 * np.log10(mag), atol=1e-10)
+    np.testing.assert_allclose(fr.phase_deg()[:, 0, 0], phase, atol=1e-9)
+    # force input: the receptance 1 / (k - m w^2 + i c w)
+    fr_force = frequency_response(model, f, inputs=0)
+    assert fr_force.inputs == ("F0",) and not fr_force.ground
+    np.testing.assert_allclose(fr_force.H[:, 0, 0], 1 / (K1 - M1 * w**2 + 1j * C1 * w), rtol=1e-13)
+
+
+def test_magnitude_and_phase_helpers():
+    h = np.array([1.0, 10.0j, -0.1, 0.0])
+    np.testing.assert_allclose(magnitude_db(h)[:3], [0.0, 20.0, -20.0], atol=1e-12)
+    assert magnitude_db(h)[3] == -np.inf
+    np.testing.assert_allclose(phase_deg(np.exp(1j * np.linspace(0, 3 * np.pi, 50))), np.degrees(np.linspace(0, 3 * np.pi, 50)))
+
+
+# ---- state-space oracles ------------------------------------------------------------------------
+
+
+def test_paper_model_against_scipy_freqresp():
+    model = SuspensionModel.paper()
+    a, bs, c, d = state_space_ground(model)
+    f = np.geomspace(0.02, 50.0, 400)
+    s = 2j * np.pi * f
+    h = frequency_response(model, f).H[:, :, 0]
+
+    def scale(x):  # coefficients of prod (s + |lambda_j|): the size of the characteristic polynomial's terms
+        return np.poly(-np.abs(np.linalg.eigvals(x))).real
+
+    for i in range(model.n_dof):
+        sys = scipy.signal.StateSpace(a, bs, c[i : i + 1], d[i : i + 1])
+        with warnings.catch_warnings():
+            # D = 0: the numerator's leading coefficient is zero up to rounding, and SciPy warns
+            # as it trims it (relative degree >= 1, not an ill-conditioned numerator)
+            warnings.simplefilter("ignore", scipy.signal.BadCoefficients)
+            _, ref = scipy.signal.freqresp(sys, 2 * np.pi * f)
+        # freqresp goes through the transfer function's polynomials (ss2tf: char. polynomials of A
+        # and A - B C, subtracted for the numerator). First-order bound of its rounding: eps times
+        # the size of the coefficients' terms over the polynomial's value, numerator and
+        # denominator, times (number of states) x 16 for the accumulation in poly().
+        ab = a - bs @ c[i : i + 1]
+        num = np.poly(ab) - np.poly(a)
+        bound = EPS * (
+            np.polyval(scale(ab) + scale(a), np.abs(s)) / np.abs(np.polyval(num, s))
+            + np.polyval(scale(a), np.abs(s)) / np.abs(np.polyval(np.poly(a), s))
+        )
+        np.testing.assert_array_less(np.abs(h[:, i] - ref) / np.abs(ref), 16 * a.shape[0] * bound)
+
+
+def test_ten_dof_chain_against_python_control_state_space():
+    control = pytest.importorskip("control")
+    model = chain10()
+    a, bs, c, d = state_space_ground(model)
+    f = np.geomspace(0.02, 50.0, 80)
+    s = 2j * np.pi * f
+    h = frequency_response(model, f).H[:, :, 0]
+    # python-control evaluates C (sI - A)^-1 B + D by a linear solve. (scipy.signal.freqresp goes
+    # through transfer-function polynomials, which at 20 states are ill-conditioned: it warns
+    # BadCoefficients and is off by O(1).) Both solves are backward stable: the normwise
+    # difference is bounded by a small multiple of n eps cond(sI - A) |H|.
+    sys = control.ss(a, bs, c, d)
+    for sk, hk in zip(s, h):
+        ref = np.asarray(sys(sk))[:, 0]
+        cond = np.linalg.cond(sk * np.eye(a.shape[0]) - a)
+        assert np.max(np.abs(hk - ref)) <= 8 * a.shape[0] * EPS * cond * np.max(np.abs(ref))
+
+
+def test_outputs_deflections_and_labels():
+    model = SuspensionModel.paper()
+    f = np.linspace(0.1, 5.0, 30)
+    fr = frequency_response(model, f, outputs=["x", "deflection", ("deflection", 0, 1), "tyre", ("a", 1), ("tyre", 0)])
+    assert fr.outputs == ("x0", "x1", "x1-x0", "x0-x1", "x0-z0", "a1", "x0-z0")
+    x = fr.H[:, :2, 0]
+    np.testing.assert_allclose(fr.H[:, 2, 0], x[:, 1] - x[:, 0], rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(fr.H[:, 3, 0], x[:, 0] - x[:, 1], rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(fr.H[:, 4, 0], x[:, 0] - 1, rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(fr.H[:, 5, 0], -((2 * np.pi * f) ** 2) * x[:, 1], rtol=1e-14)
+    assert fr.output_index("x1-x0") == 2
+
+
+def test_two_contacts_and_influence_matrix_forms():
+    model = SuspensionModel.paper()
+    n = model.n_dof
+    f = np.linspace(0.0, 4.0, 21)
+    one = frequency_response(model, f)
+    # the influence-matrix form with r = 1 is "ground"
+    np.testing.assert_array_equal(frequency_response(model, f, inputs=np.ones((n, 1))).H, one.H)
+    # two columns that split r = 1 sum to the single input (superposition)
+    kr, br = model.stiffness @ np.ones(n), model.damping @ np.ones(n)
+    kg = np.column_stack([0.3 * kr, 0.7 * kr])
+    bg = np.column_stack([0.3 * br, 0.7 * br])
+    two = frequency_response(model, f, inputs=(kg, bg))
+    np.testing.assert_allclose(two.H.sum(axis=2), one.H[:, :, 0], rtol=1e-13, atol=1e-16)
+
+
+# ---- modal approximations -----------------------------------------------------------------------
+
+
+def _check_modal_equals_exact(model, decoupling):
+    f = np.geomspace(0.02, 50.0, 200)
+    exact = frequency_response(model, f, outputs=["x", "a"])
+    modal = frequency_response(model, f, outputs=["x", "a"], decoupling=decoupling)
+    assert modal.decoupling == decoupling and exact.decoupling is None
+    dyn = model.stiffness[None] - (2 * np.pi * f)[:, None, None] ** 2 * model.mass + 2j * np.pi * f[:, None, None] * model.damping
+    cond = np.linalg.cond(dyn)
+    # both backward stable (LU vs eigh): normwise within a small multiple of n eps cond |H|
+    err = np.max(np.abs(modal.H - exact.H), axis=(1, 2))
+    assert np.all(err <= 64 * model.n_dof * EPS * cond * np.max(np.abs(exact.H), axis=(1, 2)))
+
+
+def test_diagonal_decoupling_equals_exact_for_rayleigh_damping():
+    _check_modal_equals_exact(chain10(lambda m: 0.8 * m.mass + 2e-3 * m.stiffness), "diagonal")
+
+
+def test_rayleigh_quotient_equals_exact_for_rayleigh_damping_and_unit_masses():
+    # the paper's quotient phi^T B phi / phi^T phi is the modal damping only where M = I
+    model = SuspensionModel.chain(np.ones(10), np.full(9, 200.0), np.zeros(9), np.r_[np.zeros(9), 1e3], np.zeros(10))
+    _check_modal_equals_exact(model.with_damping(0.3 * model.mass + 4e-3 * model.stiffness), "rayleigh")
+    with pytest.raises(AssertionError):  # and not with the masses of chain10
+        _check_modal_equals_exact(chain10(lambda m: 0.8 * m.mass + 2e-3 * m.stiffness), "rayleigh")
+
+
+def test_modal_differs_from_exact_for_the_paper_damping():
+    # non-proportional damping: the decoupling drops coupling, visibly near the resonances
+    model = SuspensionModel.paper()
+    f = np.linspace(0.2, 1.5, 200)
+    exact = frequency_response(model, f).H
+    modal = frequency_response(model, f, decoupling="rayleigh").H
+    assert np.max(np.abs(modal - exact)) > 0.1 * np.max(np.abs(exact))
+
+
+# ---- steady state -------------------------------------------------------------------------------
+
+
+def test_steady_state_satisfies_the_equation_of_motion():
+    model = chain10()
+    f, u = 1.7, 0.02 * np.exp(0.4j)
+    t = np.linspace(0.0, 2.0, 57)
+    x, v, a = (steady_state(model, f, u, t, outputs=q) for q in ("x", "v", "a"))
+    w = 2 * np.pi * f
+    z = np.real(u * np.exp(1j * w * t))
+    zd = np.real(1j * w * u * np.exp(1j * w * t))
+    n = model.n_dof
+    rhs = np.outer(z, model.stiffness @ np.ones(n)) + np.outer(zd, model.damping @ np.ones(n))
+    res = a @ model.mass + v @ model.damping + x @ model.stiffness - rhs
+    scale = np.abs(a) @ model.mass + np.abs(v) @ np.abs(model.damping) + np.abs(x) @ np.abs(model.stiffness) + np.abs(rhs)
+    cond = np.linalg.cond(model.stiffness - w**2 * model.mass + 1j * w * model.damping)
+    assert np.max(np.abs(res) / scale) <= 16 * n * EPS * cond
+
+
+def test_steady_state_matches_lsim_after_the_transient_for_a_delayed_rear_contact():
+    # two contacts on one track (front under mass 0, rear under mass 1, wheelbase L): a
+    # harmonic road through Road and Road.at_offset, simulated by lsim from rest.
+    m = np.diag([300.0, 400.0])
+    kf, kr, bf, br, k12, b12 = 8e4, 9e4, 800.0, 900.0, 3e4, 600.0
+    k = np.array([[kf + k12, -k12], [-k12, kr + k12]])
+    b = np.array([[bf + b12, -b12], [-b12, br + b12]])
+    model = SuspensionModel(m, b, k)
+    kg, bg = np.diag([kf, kr]), np.diag([bf, br])
+    speed, wavelength, wheelbase = 3.0, 1.9, 2.3
+    front = Road.harmonic(0.01, wavelength, speed=speed)
+    rear = front.at_offset(wheelbase)
+    f = speed / wavelength
+    period = 1 / f
+    dt = period / 400
+    t = np.arange(0.0, 40 * period, dt)  # slowest decay rate here >= 2 1/s: e^-2T_end < 1e-20
+    u = np.column_stack([front.displacement(t), rear.displacement(t), front.velocity(t), rear.velocity(t)])
+    mi = np.linalg.inv(m)
+    a_ss = np.block([[np.zeros((2, 2)), np.eye(2)], [-mi @ k, -mi @ b]])
+    b_ss = np.vstack([np.zeros((2, 4)), mi @ np.hstack([kg, bg])])
+    _, y, _ = scipy.signal.lsim((a_ss, b_ss, np.hstack([np.eye(2), np.zeros((2, 2))]), np.zeros((2, 4))), u, t)
+    # the complex amplitude of the last 5 periods, by least squares on cos and sin
+    last = t >= t[-1] - 5 * period
+    basis = np.column_stack([np.cos(2 * np.pi * f * t[last]), -np.sin(2 * np.pi * f * t[last])])
+    coef = np.linalg.lstsq(basis, y[last], rcond=None)[0]
+    amp_lsim = coef[0] + 1j * coef[1]
+    psd = response_psd(model, "D", speed, [f], inputs=(kg, bg), offsets=(0.0, wheelbase))
+    amp = 0.01 * psd.H[0]
+    # lsim holds the input linear between samples: relative error <= (w dt)^2 / 8 = 3.1e-5 of the
+    # input, carried through the (bounded, |H| <= 2 here) response
+    np.testing.assert_allclose(amp_lsim, amp, rtol=2 * (2 * np.pi / 400) ** 2 / 8 * 4, atol=1e-12)
+    # and the direct oracle: steady_state with the delayed phase on the rear input
+    ss = steady_state(model, f, [0.01, 0.01 * np.exp(-2j * np.pi * f * wheelbase / speed)], t[last], inputs=(kg, bg))
+    np.testing.assert_allclose(ss, y[last], atol=1e-4 * 0.01)
+
+
+# ---- random-road response ---------------------------------------------------------------------
+
+
+def test_response_psd_is_h_squared_times_the_temporal_road_psd():
+    model = SuspensionModel.paper()
+    speed = 10 / 3.6
+    f = np.geomspace(0.01, 20.0, 500)
+    out = response_psd(model, "D", speed, f, outputs=["x", "a"])
+    h = frequency_response(model, f, outputs=["x", "a"]).H[:, :, 0]
+    n = f / speed
+    inside = (n >= ISO8608_BAND[0]) & (n <= ISO8608_BAND[1])
+    s_z = np.where(inside, iso8608_psd(n, "D") / speed, 0.0)
+    np.testing.assert_allclose(out.S_z, s_z, rtol=1e-15)
+    np.testing.assert_allclose(out.S, np.abs(h) ** 2 * s_z[:, None], rtol=1e-14)
+    # S_z(f) df = G_d(n) dn: the temporal PSD integrates to the road's height variance. The
+    # integrand is smooth (n^-2) on the band: trapezoid on a fine geometric grid, error
+    # ~ (h^2/12) max |S''|/S relative ~ 1e-7.
+    fb = np.geomspace(speed * ISO8608_BAND[0], speed * ISO8608_BAND[1], 20001)
+    sz = response_psd(model, 1024e-6, speed, fb).S_z
+    assert rms_from_psd(fb, sz) ** 2 == pytest.approx(iso8608_variance("D"), rel=1e-6)
+
+
+def test_response_psd_from_a_generated_road_uses_its_band_and_speed():
+    model = SuspensionModel.paper()
+    road = Road.iso8608(g0=300e-6, road_class=None, waviness=2.5, band=(0.05, 2.0), speed=2.0, length=500.0, seed=3)
+    f = np.linspace(0.05, 5.0, 100)
+    a = response_psd(model, road, None, f)
+    b = response_psd(model, 300e-6, 2.0, f, waviness=2.5, band=(0.05, 2.0))
+    np.testing.assert_array_equal(a.S, b.S)
+    np.testing.assert_allclose(a.S_z, road.temporal_psd(f), rtol=1e-15)
+
+
+def test_rms_from_psd_against_the_white_noise_closed_form():
+    # force input of one-sided PSD S0 (N^2/Hz) on a 1-DOF: var x = S0 / (4 k c)
+    model = SuspensionModel(M1, C1, K1)
+    s0 = 2.0e4
+    f_n = math.sqrt(K1 / M1) / (2 * math.pi)
+    f = np.linspace(0.0, 40 * f_n, 40001)  # 1000 points per half-power bandwidth
+    h = frequency_response(model, f, inputs=0).H[:, 0, 0]
+    rms = rms_from_psd(f, np.abs(h) ** 2 * s0)
+    tail = scipy.integrate.quad(lambda x: s0 / abs(K1 - M1 * (2 * math.pi * x) ** 2 + 2j * math.pi * x * C1) ** 2, f[-1], np.inf)[
+        0
+    ]
+    # trapezoid: g'(0) = 0 and g'(f_max) ~ 1e-13, so Euler-Maclaurin leaves O(h^4): < 1e-9 here
+    assert rms**2 + tail == pytest.approx(s0 / (4 * K1 * C1), rel=1e-8)
+    # a power weighting multiplies the integrand; 2-D PSDs give one value per column
+    assert rms_from_psd(f, np.abs(h) ** 2 * s0, np.full(f.size, 4.0)) == pytest.approx(2 * rms, rel=1e-14)
+    both = rms_from_psd(f, np.column_stack([np.abs(h) ** 2 * s0, np.abs(h) ** 2 * 4 * s0]))
+    np.testing.assert_allclose(both, [rms, 2 * rms], rtol=1e-14)
+
+
+# ---- bad input ----------------------------------------------------------------------------------
+
+
+def test_bad_input_messages():
+    model = SuspensionModel.paper()
+    with pytest.raises(ValueError, match="^frequencies: must be >= 0"):
+        frequency_response(model, [-1.0, 1.0])
+    with pytest.raises(ValueError, match="^frequencies: entry 1 is not finite"):
+        frequency_response(model, [1.0, np.nan])
+    with pytest.raises(ValueError, match="^inputs: coordinate index 5 is out of range"):
+        frequency_response(model, [1.0], inputs=5)
+    with pytest.raises(ValueError, match="^inputs: expected 'ground'"):
+        frequency_response(model, [1.0], inputs="road")
+    with pytest.raises(ValueError, match="^outputs: expected 'x'"):
+        frequency_response(model, [1.0], outputs="y")
+    with pytest.raises(ValueError, match="^outputs: a tyre deflection"):
+        frequency_response(model, [1.0], inputs=0, outputs="tyre")
+    with pytest.raises(ValueError, match="^decoupling: expected one of"):
+        frequency_response(model, [1.0], decoupling="coupled")
+    with pytest.raises(TypeError, match="^model: expected a SuspensionModel"):
+        frequency_response(model.mass, [1.0])
+    with pytest.raises(ValueError, match="^offsets: 2 contacts need 2 offsets"):
+        response_psd(model, "D", 3.0, [1.0], inputs=np.eye(2))
+    with pytest.raises(ValueError, match="^road: expected one of the ISO 8608 classes"):
+        response_psd(model, "J", 3.0, [1.0])
+    with pytest.raises(ValueError, match="^speed: must be > 0"):
+        response_psd(model, "D", 0.0, [1.0])
+    with pytest.raises(ValueError, match="^frequency: expected at least 2 strictly increasing"):
+        rms_from_psd([1.0, 1.0], [1.0, 2.0])
+    with pytest.raises(ValueError, match="^amplitude: expected 1 or 1 finite values"):
+        steady_state(model, 1.0, [1.0, 2.0], [0.0])
+
+
+def test_singular_dynamic_stiffness_is_refused():
+    free = SuspensionModel.chain([1.0, 2.0], [100.0], [1.0])  # rigid-body mode: singular at 0 Hz
+    with pytest.raises(SingularSystemError, match="^frequencies: .* singular at f = 0 Hz"):
+        frequency_response(free, [0.0, 1.0], inputs=0)
+    undamped = SuspensionModel(1.0, 0.0, (2 * np.pi) ** 2)  # resonance at exactly 1 Hz
+    with pytest.raises(SingularSystemError, match="at f = 1 Hz"):
+        frequency_response(undamped, [0.5, 1.0], inputs=0)
+    with pytest.raises(SingularSystemError, match="mode 1 of the rayleigh decoupling"):
+        frequency_response(undamped, [1.0], inputs=0, decoupling="rayleigh")
