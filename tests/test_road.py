@@ -1,0 +1,286 @@
+"""Road inputs: ISO 8608 profiles against the standard's classes and their own target PSD
+(Welch, with the estimator's statistical error), exact velocities, speed histories, offsets,
+measured profiles from files and the bad-input messages."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.integrate
+from tractor_fem.road import (
+    ISO8608_BAND,
+    ISO8608_CLASSES,
+    CoarseProfileWarning,
+    GroundInput,
+    Road,
+    SpeedHistory,
+    delayed,
+    iso8608_class,
+    iso8608_psd,
+    iso8608_variance,
+    profile_psd,
+)
+
+# ISO 8608 Table: lower limit, geometric mean, upper limit of G_d(n0) in 1e-6 m^3
+ISO_TABLE = {
+    "A": (None, 16, 32),
+    "B": (32, 64, 128),
+    "C": (128, 256, 512),
+    "D": (512, 1024, 2048),
+    "E": (2048, 4096, 8192),
+    "F": (8192, 16384, 32768),
+    "G": (32768, 65536, 131072),
+    "H": (131072, 262144, None),
+}
+
+
+def test_class_table_matches_the_standard():
+    for letter, (lo, mean, hi) in ISO_TABLE.items():
+        got = iso8608_class(letter)
+        assert got[1] == pytest.approx(mean * 1e-6, rel=1e-15)
+        assert got[0] == (0.0 if lo is None else pytest.approx(lo * 1e-6, rel=1e-15))
+        assert got[2] == (math.inf if hi is None else pytest.approx(hi * 1e-6, rel=1e-15))
+    assert list(ISO8608_CLASSES) == list("ABCDEFGH")
+    assert iso8608_class("d") == iso8608_class("D")
+    np.testing.assert_allclose(iso8608_psd([0.1, 0.2, 1.0], "D"), 1024e-6 * np.array([1.0, 0.25, 0.01]), rtol=1e-15)
+
+
+@pytest.fixture(scope="module")
+def long_d_road():
+    # 2^21 samples at the default spacing 1/(16 n_max): ~46 km
+    spacing = 1 / (16 * ISO8608_BAND[1])
+    return Road.iso8608("D", speed=10 / 3.6, length=2**21 * spacing, seed=20260101)
+
+
+def test_variance_equals_the_band_integral_exactly(long_d_road):
+    prof = long_d_road.profile
+    z = prof.heights[:-1]
+    # closed form for w = 2: G_d(n0) n0^2 (1/n_min - 1/n_max)
+    exact = 1024e-6 * 0.1**2 * (1 / ISO8608_BAND[0] - 1 / ISO8608_BAND[1])
+    assert iso8608_variance("D") == pytest.approx(exact, rel=1e-14)
+    # each harmonic carries the exact integral of G_d over its bin; the N samples of a full
+    # period are orthogonal, so their mean square equals the sum to rounding (N eps)
+    assert np.mean(z**2) == pytest.approx(exact, rel=z.size * 1e-16 * 10)
+    assert abs(np.mean(z)) <= 1e-12 * math.sqrt(exact)
+    assert prof.heights[-1] == prof.heights[0]  # periodic, sample N repeats sample 0
+
+
+def test_welch_psd_within_the_class_band_and_the_statistical_error(long_d_road):
+    prof = long_d_road.profile
+    n_samples = prof.distance.size - 1
+    nperseg = 2**14
+    seg_len = nperseg * prof._dx
+    n, g = profile_psd(long_d_road, segment_length=seg_len)
+    # Welch, Hann, 50 % overlap: K segments, var(G_hat)/G^2 = (1 + 2 rho^2)/K with the overlap
+    # correlation rho = 0.167 of the Hann window (Welch 1967)
+    k_seg = (n_samples - nperseg) // (nperseg // 2) + 1
+    sigma = math.sqrt((1 + 2 * 0.167**2) / k_seg)
+    # away from the band edges (8 bins: the Hann leakage of the edge there is < 1e-4) and with
+    # the smoothing bias of the window, ~ (1/3) G''/G / L_seg^2 = 1/(n L_seg)^2 for w = 2
+    lo, hi = ISO8608_BAND
+    sel = (n >= lo + 8 / seg_len) & (n <= hi - 8 / seg_len)
+    ratio = g[sel] / iso8608_psd(n[sel], "D")
+    bias = 1 / (n[sel] * seg_len) ** 2
+    m = int(sel.sum())
+    # every bin: 4.5 sigma (two-sided normal tail 7e-6 per bin, < 1 % for all m bins)
+    assert np.all(np.abs(ratio - 1) <= 4.5 * sigma + bias), np.max(np.abs(ratio - 1)) / sigma
+    # their mean: adjacent Hann bins are correlated, count three bins as one independent
+    assert abs(np.mean(ratio) - 1) <= 4 * sigma * math.sqrt(3 / m) + np.max(bias)
+    # the class: G_d(n0) fitted with w = 2 (geometric mean of G_hat (n/n0)^2) lies in class D
+    g0_fit = math.exp(np.mean(np.log(g[sel] * (n[sel] / 0.1) ** 2)))
+    lower, _, upper = long_d_road.class_limits
+    assert lower < g0_fit < upper
+    # a log-mean is biased by E[log(chi2_nu / nu)] ~ -1/nu, nu = 2 K / (1 + 2 rho^2) degrees of freedom
+    nu = 2 * k_seg / (1 + 2 * 0.167**2)
+    assert g0_fit == pytest.approx(1024e-6, rel=4 * sigma * math.sqrt(3 / m) + 2 / nu)
+
+
+def test_seed_reproduces_and_band_is_honoured():
+    a = Road.iso8608("C", speed=3.0, length=400.0, seed=7)
+    b = Road.iso8608("C", speed=3.0, length=400.0, seed=7)
+    c = Road.iso8608("C", speed=3.0, length=400.0, seed=8)
+    np.testing.assert_array_equal(a.profile.heights, b.profile.heights)
+    assert not np.allclose(a.profile.heights, c.profile.heights)
+    assert a.road_class == "C" and a.band == ISO8608_BAND
+    # a periodogram of the full period shows no line outside the band
+    z = a.profile.heights[:-1]
+    spec = np.abs(np.fft.rfft(z)) ** 2
+    nk = np.fft.rfftfreq(z.size, a.profile._dx)
+    outside = (nk < ISO8608_BAND[0] - 0.5 / 400.0) | (nk > ISO8608_BAND[1] + 0.5 / 400.0)
+    assert np.max(spec[outside]) <= 1e-20 * np.max(spec)
+    np.testing.assert_allclose(a.psd([0.05, 1.0, 5.0]), [iso8608_psd(0.05, "C")[0], iso8608_psd(1.0, "C")[0], 0.0])
+    user = Road.iso8608(None, g0=5e-4, waviness=2.5, band=(0.05, 1.0), speed=2.0, length=100.0, seed=1)
+    assert user.road_class is None
+    assert np.mean(user.profile.heights[:-1] ** 2) == pytest.approx(iso8608_variance(5e-4, 2.5, (0.05, 1.0)), rel=1e-12)
+
+
+# ---- time -> distance, exact velocities ---------------------------------------------------------
+
+
+def test_velocity_is_the_exact_derivative_for_a_sampled_profile():
+    rng = np.random.default_rng(0)
+    d = np.cumsum(rng.uniform(0.05, 0.2, 200))
+    h = rng.normal(0, 0.01, 200)
+    road = Road.from_arrays(d, h, speed=2.5)
+    assert isinstance(road, GroundInput)
+    # inside each segment the profile is linear: a central difference there is exact to rounding
+    mid = 0.5 * (d[1:] + d[:-1]) - d[0]
+    t = mid / 2.5
+    dt = 1e-4 * np.diff(d) / 2.5
+    fd = (road.displacement(t + dt) - road.displacement(t - dt)) / (2 * dt)
+    np.testing.assert_allclose(road.velocity(t), fd, rtol=1e-6)
+    np.testing.assert_allclose(road.velocity(t), 2.5 * np.diff(h) / np.diff(d), rtol=1e-13)
+    np.testing.assert_allclose(road.displacement((d - d[0]) / 2.5), h, rtol=1e-12, atol=1e-15)
+
+
+def test_events_closed_forms():
+    v = 4.0
+    t = np.linspace(0.0, 3.0, 3001)
+    s = v * t
+    bump = Road.bump(2.0, 0.8, 0.05, speed=v)
+    inside = (s >= 2.0) & (s < 2.8)
+    np.testing.assert_allclose(bump.displacement(t), np.where(inside, 0.05 * np.sin(np.pi * (s - 2.0) / 0.8), 0.0), atol=1e-16)
+    np.testing.assert_allclose(
+        bump.velocity(t), np.where(inside, 0.05 * np.pi / 0.8 * v * np.cos(np.pi * (s - 2.0) / 0.8), 0.0), atol=1e-15
+    )
+    ramp = Road.ramp(1.0, 2.0, 0.1, speed=v)
+    np.testing.assert_allclose(ramp.displacement(t), 0.1 * np.clip((s - 1.0) / 2.0, 0, 1), atol=1e-16)
+    np.testing.assert_allclose(ramp.velocity(t), np.where((s >= 1) & (s < 3), 0.05 * v, 0.0), atol=1e-16)
+    step = Road.step(5.0, 0.04, rise=0.1, speed=v)
+    z = step.displacement(t)
+    assert z[s < 5.0].max() == 0.0 and np.all(z[s >= 5.1] == 0.04)
+    # the half-cosine rise: z' continuous, peak height pi V / (2 rise)
+    assert np.max(step.velocity(np.linspace(1.2, 1.3, 100001))) == pytest.approx(0.04 * np.pi * v / 0.2, rel=1e-8)
+    hole = Road.pothole(3.0, 1.0, 0.06, speed=v, shape="rectangular", edge=0.1)
+    np.testing.assert_allclose(
+        hole.displacement(np.array([2.9, 3.05, 3.5, 3.95, 4.1]) / v), [0, -0.03, -0.06, -0.03, 0], atol=1e-15
+    )
+    sine_hole = Road.pothole(3.0, 1.0, 0.06, speed=v)
+    assert sine_hole.displacement(np.array([3.5 / v]))[0] == pytest.approx(-0.06, rel=1e-15)
+    total = bump + ramp
+    np.testing.assert_allclose(total.displacement(t), bump.displacement(t) + ramp.displacement(t), rtol=1e-15)
+    np.testing.assert_allclose(total.velocity(t), bump.velocity(t) + ramp.velocity(t), rtol=1e-15)
+    assert total.distance == (-math.inf, math.inf) and total.duration_covered == math.inf
+
+
+def test_speed_history_distance_and_inverse():
+    times, speeds = np.array([0.0, 4.0, 10.0, 12.0]), np.array([1.0, 3.0, 2.0, 2.5])
+    hist = SpeedHistory(times, speeds)
+    t = np.linspace(0.0, 12.0, 97)
+    ref = [
+        scipy.integrate.quad(lambda x: np.interp(x, times, speeds), 0.0, ti, points=times[1:-1], epsabs=0, epsrel=1e-13)[0]
+        for ti in t
+    ]
+    np.testing.assert_allclose(hist.travelled(t), ref, rtol=1e-12, atol=1e-13)
+    for d in (0.0, 3.3, 8.0, 20.0, float(hist.travelled(np.array([12.0]))[0])):
+        assert hist.travelled(np.array([hist.time_at(d)]))[0] == pytest.approx(d, rel=1e-13, abs=1e-13)
+    prof = Road.harmonic(0.01, 1.5, speed=(times, speeds))
+    z_dot = prof.velocity(t)
+    p = hist.travelled(t)
+    np.testing.assert_allclose(
+        z_dot, -0.01 * 2 * np.pi / 1.5 * np.sin(2 * np.pi * p / 1.5) * np.interp(t, times, speeds), atol=1e-15
+    )
+    with pytest.raises(ValueError, match="^t: 13.0 s is outside the speed history"):
+        prof.displacement(np.array([13.0]))
+
+
+def test_rear_contact_sees_the_front_delayed():
+    front = Road.iso8608("E", speed=3.0, length=300.0, seed=5, start=0.0)
+    rear = front.at_offset(2.4)
+    assert delayed(front, 2.4) == rear
+    t = np.linspace(1.0, 90.0, 1001)
+    np.testing.assert_allclose(rear.displacement(t), front.displacement(t - 2.4 / 3.0), rtol=1e-12, atol=1e-14)
+    # the slope is piecewise constant: away from the samples (where rounding picks a side) equal
+    pos = (rear.position(t) - front.profile.distance[0]) / front.profile._dx
+    away = np.abs(pos - np.round(pos)) > 1e-6
+    np.testing.assert_allclose(rear.velocity(t)[away], front.velocity(t - 2.4 / 3.0)[away], rtol=1e-9, atol=1e-12)
+    assert rear.time_covered == pytest.approx((0.8, 100.8))
+    with pytest.raises(ValueError, match=r"^t: the road profile starts at s = 0 m .* contact is at s = -2.4 m"):
+        rear.displacement(np.array([0.0]))
+
+
+def test_profile_shorter_than_the_drive_says_how_far_it_reaches():
+    road = Road.from_arrays([0.0, 50.0, 100.0], [0.0, 0.01, 0.0], speed=2.0)
+    assert road.distance == (0.0, 100.0) and road.duration_covered == 50.0
+    with pytest.raises(ValueError, match=r"^t: the road profile reaches s = 100 m \(t = 50 s at this speed\) .* s = 120 m"):
+        road.displacement(np.linspace(0.0, 60.0, 7))
+    with pytest.raises(ValueError, match="reaches s = 100 m"):
+        road.check_covers((0.0, 51.0))
+    road.check_covers((0.0, 50.0))
+
+
+def test_sample_warns_when_the_profile_is_coarser_than_the_mesh():
+    road = Road.from_arrays(np.arange(0.0, 100.0, 0.1), np.zeros(1000), speed=2.0)
+    with pytest.warns(CoarseProfileWarning, match=r"spacing 0.1 m is coarser than the mesh .* 0.001 s covers at most 0.002 m"):
+        road.sample(np.linspace(0.0, 1.0, 1001))
+    out = road.sample(np.linspace(0.0, 1.0, 11))  # 0.2 m per element: fine, no warning
+    assert out.z.shape == (11,) and out.s[-1] == pytest.approx(2.0)
+    # a generated ISO profile is band limited: its sample grid is not data, no warning
+    Road.iso8608("D", speed=2.0, length=200.0, seed=1).sample(np.linspace(0.0, 1.0, 10001))
+
+
+# ---- files ---------------------------------------------------------------------------------------
+
+
+def test_from_file_csv_and_npy(tmp_path):
+    d = np.linspace(0.0, 20.0, 41)
+    h = 0.01 * np.sin(d)
+    csv = tmp_path / "track.csv"
+    csv.write_text("distance_m,height_m\n" + "".join(f"{a:.17g},{b:.17g}\n" for a, b in zip(d, h)))
+    npy = tmp_path / "track.npy"
+    np.save(npy, np.column_stack([d, h]))
+    t = np.linspace(0.0, 10.0, 33)
+    ref = Road.from_arrays(d, h, speed=2.0)
+    for path in (csv, npy):
+        road = Road.from_file(path, speed=2.0)
+        np.testing.assert_array_equal(road.displacement(t), ref.displacement(t))
+
+
+def test_from_file_bad_files(tmp_path):
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    with pytest.raises(ValueError, match="^path: .*empty.csv: holds no profile samples"):
+        Road.from_file(empty, speed=1.0)
+    back = tmp_path / "back.csv"
+    back.write_text("0,0\n1,0.01\n0.5,0\n")
+    with pytest.raises(ValueError, match=r"^path: .*back.csv: distance: must be strictly increasing \(entry 2 = 0.5 after 1.0\)"):
+        Road.from_file(back, speed=1.0)
+    three = tmp_path / "three.npy"
+    np.save(three, np.zeros((4, 3)))
+    with pytest.raises(ValueError, match=r"^path: .*three.npy: expected two columns"):
+        Road.from_file(three, speed=1.0)
+    text = tmp_path / "text.csv"
+    text.write_text("a,b\nc,d\n")
+    with pytest.raises(ValueError, match="^path: .*text.csv: not a table of numbers"):
+        Road.from_file(text, speed=1.0)
+    with pytest.raises(ValueError, match="^path: no such file"):
+        Road.from_file(tmp_path / "missing.csv", speed=1.0)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="^speed: must be > 0, got 0.0"):
+        Road.bump(0.0, 1.0, 0.1, speed=0.0)
+    with pytest.raises(ValueError, match="^speed: must be > 0, got -2.0"):
+        Road.from_arrays([0.0, 1.0], [0.0, 0.0], speed=-2.0)
+    with pytest.raises(ValueError, match=r"^speed: must be > 0 m/s, got 0.0 at t = 1.0 s"):
+        Road.ramp(0.0, 1.0, 0.1, speed=(np.array([0.0, 1.0]), np.array([1.0, 0.0])))
+    with pytest.raises(ValueError, match="^road_class: expected one of the ISO 8608 classes A-H"):
+        Road.iso8608("I", speed=1.0, length=100.0)
+    with pytest.raises(ValueError, match="^road_class: expected one of the ISO 8608 classes A-H"):
+        iso8608_class("Z")
+    with pytest.raises(ValueError, match=r"^length: 50.0 m is shorter than the band's longest wavelength"):
+        Road.iso8608("D", speed=1.0, length=50.0)
+    with pytest.raises(ValueError, match=r"^spacing: 0.5 m is too coarse for n_max = 2.83"):
+        Road.iso8608("D", speed=1.0, length=500.0, spacing=0.5)
+    with pytest.raises(ValueError, match="^rise: must be > 0, got 0.0"):
+        Road.step(1.0, 0.1, rise=0.0, speed=1.0)
+    with pytest.raises(ValueError, match="^distance: a profile needs at least 2 samples, got 0"):
+        Road.from_arrays([], [], speed=1.0)
+    with pytest.raises(ValueError, match="^height: expected 3 values like distance, got 2"):
+        Road.from_arrays([0.0, 1.0, 2.0], [0.0, 1.0], speed=1.0)
+    with pytest.raises(ValueError, match="^edge: two edges of 0.6 m do not fit"):
+        Road.pothole(0.0, 1.0, 0.1, speed=1.0, shape="rectangular", edge=0.6)
+    with pytest.raises(ValueError, match="^road: not an ISO 8608 random profile"):
+        Road.bump(0.0, 1.0, 0.1, speed=1.0).psd([0.1])
+    with pytest.raises(ValueError, match="^other: roads are summed only with the same speed"):
+        Road.bump(0.0, 1.0, 0.1, speed=1.0) + Road.bump(0.0, 1.0, 0.1, speed=2.0)
