@@ -343,3 +343,16 @@ def test_singular_dynamic_stiffness_is_refused():
         frequency_response(undamped, [0.5, 1.0], inputs=0)
     with pytest.raises(SingularSystemError, match="mode 1 of the rayleigh decoupling"):
         frequency_response(undamped, [1.0], inputs=0, decoupling="rayleigh")
+
+
+def test_plot_transmissibility_writes_a_png(tmp_path):
+    from tractor_fem.plots_frequency import plot_transmissibility
+
+    fr = frequency_response(SuspensionModel.paper(), np.geomspace(0.05, 20.0, 300), outputs=["x", "deflection", "tyre"])
+    out = plot_transmissibility(fr, tmp_path / "fig" / "t.png", outputs=["x0", "x1-x0"])
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == ["t.png"]
+    with pytest.raises(ValueError, match="^label: no output 'x7'"):
+        plot_transmissibility(fr, tmp_path / "u.png", outputs=["x7"])
+    with pytest.raises(ValueError, match="^input: expected an input index 0..0"):
+        plot_transmissibility(fr, tmp_path / "u.png", input=1)

@@ -284,3 +284,17 @@ def test_bad_arguments():
         Road.bump(0.0, 1.0, 0.1, speed=1.0).psd([0.1])
     with pytest.raises(ValueError, match="^other: roads are summed only with the same speed"):
         Road.bump(0.0, 1.0, 0.1, speed=1.0) + Road.bump(0.0, 1.0, 0.1, speed=2.0)
+
+
+def test_plot_road_psd_writes_a_png(tmp_path):
+    from tractor_fem.plots_frequency import plot_road_psd
+
+    road = Road.iso8608("E", speed=3.0, length=2000.0, seed=2)
+    out = plot_road_psd(road, tmp_path / "psd.png")
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    measured = Road.from_arrays(
+        np.arange(0.0, 500.0, 0.05), np.asarray(road.profile.height(np.arange(0.0, 500.0, 0.05))), speed=3.0
+    )
+    assert plot_road_psd(measured, tmp_path / "m.png", road_class="E").is_file()
+    with pytest.raises(TypeError, match="^road: expected a Road"):
+        plot_road_psd(road.profile, tmp_path / "x.png")
