@@ -356,3 +356,46 @@ def test_plot_transmissibility_writes_a_png(tmp_path):
         plot_transmissibility(fr, tmp_path / "u.png", outputs=["x7"])
     with pytest.raises(ValueError, match="^input: expected an input index 0..0"):
         plot_transmissibility(fr, tmp_path / "u.png", input=1)
+
+
+def test_time_domain_mean_square_on_a_generated_road_equals_the_frequency_domain_estimate():
+    # A generated ISO road is a sum of harmonics of deterministic amplitude with period L: over a
+    # full period in the steady state the mean square of a response is sum_k |H(V n_k)|^2 A_k^2/2,
+    # without statistical error. The time domain (lsim, exact for the piecewise-linear profile on
+    # its own sample times) must give that sum; response_psd's integral differs from it only by
+    # the binning of the harmonics (dn = 1/L).
+    model = SuspensionModel.quarter_car()
+    speed, length = 3.0, 600.0
+    road = Road.iso8608("D", speed=speed, length=length, seed=11, band=(0.02, 2.0))
+    prof = road.profile
+    n_per = prof.distance.size - 1
+    dt = prof._dx / speed
+    t = dt * np.arange(2 * n_per + 1)  # two periods; the first carries the transient
+    z = np.concatenate([prof.heights[:-1], prof.heights[:-1], prof.heights[:1]])
+    # state space without input derivative (see state_space_ground), input z only
+    a, bs, c, _ = state_space_ground(model)
+    c_defl = np.array([[-1.0, 1.0, 0.0, 0.0]])  # x1 - x0
+    _, y, _ = scipy.signal.lsim((a, bs, np.vstack([c, c_defl]), np.zeros((3, 1))), z, t)
+    y_last = y[n_per : 2 * n_per]
+    ms_time = np.mean(y_last**2, axis=0)
+    # the realised harmonics of the profile, from its samples
+    spec = np.fft.rfft(prof.heights[:-1]) / n_per
+    nk = np.fft.rfftfreq(n_per, prof._dx)
+    amp2 = 2 * np.abs(spec[1:-1]) ** 2  # A_k^2 / 2 = 2 |c_k|^2
+    fk = speed * nk[1:-1]
+    use = amp2 > 0
+    h = frequency_response(model, fk[use], outputs=["x", "deflection"]).H[:, :, 0]
+    ms_sum = np.sum(np.abs(h) ** 2 * amp2[use][:, None], axis=0)
+    # slowest decay e^(-zeta w t): the body mode (zeta ~ 0.3 at 1.2 Hz) is gone after one period
+    # (200 s). Sampling a sum of harmonics below Nyquist over a full period is exact; what is
+    # left is the profile's linear interpolation between samples, which scales the power of the
+    # harmonic at n by sinc^4(n dx) (the hat kernel's transfer function squared) and adds images
+    # near 1/dx +- n (two orders of magnitude smaller: bounded by a tenth of the deficit).
+    deficit = np.sum(np.abs(h) ** 2 * (amp2[use] * (1 - np.sinc(nk[1:-1][use] * prof._dx) ** 4))[:, None], axis=0) / ms_sum
+    assert np.all(deficit > 1e-4)  # visible: the comparison below is not vacuous
+    np.testing.assert_array_less(np.abs(ms_time / ms_sum - (1 - deficit)), 0.1 * deficit)
+    # frequency domain: the trapezoid over a grid fine against the body resonance and the
+    # harmonic spacing (df = V / L = 2 mHz) differs by O(df^2 |H|^2'' / 24): < 1e-3 relative
+    f = np.linspace(speed * 0.02, speed * 2.0, 60001)
+    est = response_psd(model, "D", speed, f, outputs=["x", "deflection"], band=(0.02, 2.0)).rms() ** 2
+    np.testing.assert_allclose(est, ms_sum, rtol=1e-3)
