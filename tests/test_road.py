@@ -197,6 +197,11 @@ def test_rear_contact_sees_the_front_delayed():
     assert rear.time_covered == pytest.approx((0.8, 100.8))
     with pytest.raises(ValueError, match=r"^t: the road profile starts at s = 0 m .* contact is at s = -2.4 m"):
         rear.displacement(np.array([0.0]))
+    # a front axle that starts one wheelbase along keeps the rear on the profile from t = 0
+    ahead = Road.iso8608("E", speed=3.0, length=300.0, seed=5, start=2.4)
+    assert ahead.at_offset(2.4).time_covered == pytest.approx((0.0, 100.0))
+    assert ahead.duration_covered == pytest.approx((300.0 - 2.4) / 3.0)
+    np.testing.assert_array_equal(ahead.at_offset(2.4).displacement(t), front.displacement(t))
 
 
 def test_profile_shorter_than_the_drive_says_how_far_it_reaches():

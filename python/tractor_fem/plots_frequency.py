@@ -97,6 +97,9 @@ def plot_road_psd(
     n, g = n[keep], g[keep]
     target = None
     try:
+        lo_band, hi_band = road.band
+        shown = (n >= lo_band / 2.0) & (n <= 2.0 * hi_band)  # the band and an octave either side
+        n, g = n[shown], g[shown]
         target = road.psd(n)
         letter = road.road_class if road_class is None else road_class
         waviness = road._random().waviness
@@ -109,7 +112,7 @@ def plot_road_psd(
     for name, (lo, _, hi) in ISO8608_CLASSES.items():
         if lo > 0:
             ax.plot(grid, lo * shape, color="0.75", lw=0.6)
-        ax.text(float(grid[0]), float(ISO8608_CLASSES[name][1] * shape[0]), f" {name}", color="0.5", fontsize=8, va="center")
+        ax.text(float(grid[-1]), float(ISO8608_CLASSES[name][1] * shape[-1]), f" {name}", color="0.4", fontsize=8, va="center")
     if letter is not None:
         lo, mean, hi = ISO8608_CLASSES[letter.upper()]
         upper = hi if np.isfinite(hi) else 2.0 * mean
@@ -121,7 +124,8 @@ def plot_road_psd(
     if target is not None:
         inside = target > 0
         ax.loglog(n[inside], target[inside], lw=1.2, color="k", ls=":", label="target G_d(n)")
-    ax.set_ylim(float(np.min(g[g > 0])) / 10.0, float(np.max(g)) * 10.0)
+    positive = g[g > 0]
+    ax.set_ylim(max(float(np.min(positive)), ISO8608_CLASSES["A"][1] * float(shape[-1])) / 10.0, float(np.max(positive)) * 10.0)
     ax.set_xlabel("spatial frequency n (cycles/m)")
     ax.set_ylabel("displacement PSD G_d (m^3)")
     ax.grid(True, which="both", alpha=0.3)

@@ -730,7 +730,7 @@ class Road:
     @classmethod
     def iso8608(
         cls,
-        road_class: str | None = "D",
+        road_class: str | None = None,
         *,
         speed: Any,
         length: float,
@@ -741,10 +741,12 @@ class Road:
         spacing: float | None = None,
         start: float = 0.0,
     ) -> Road:
-        """A random ISO 8608 profile of ``length`` m from ``start`` (see :func:`generate_iso8608`).
+        """A random ISO 8608 profile covering ``[0, length]`` m (see :func:`generate_iso8608`),
+        the contact at ``start`` m when the travelled distance is zero (give a front axle
+        ``start >= wheelbase`` so that its :meth:`at_offset` rear axle starts on the profile).
 
         ``road_class`` ``"A"``-``"H"`` takes ``G_d(n0)`` as the class's geometric mean; or pass
-        ``road_class=None, g0=`` (m^3). ``waviness`` w (2 in ISO 8608), ``band`` ``(n_min, n_max)``
+        ``g0=`` (m^3) instead. ``waviness`` w (2 in ISO 8608), ``band`` ``(n_min, n_max)``
         cycles/m (default ISO 8608's 0.011-2.83), ``spacing`` m (default ``1 / (16 n_max)``,
         0.0221 m for the default band), ``seed`` for :func:`numpy.random.default_rng`.
         """
@@ -763,7 +765,7 @@ class Road:
             raise TypeError(f"seed: expected an integer or None, got {type(seed).__name__}")
         speed_obj = _as_speed(speed)
         start = as_float("start", start)
-        prof = generate_iso8608(g0_value, w, length, band=lo_hi, spacing=spacing, seed=seed, start=start, road_class=letter)
+        prof = generate_iso8608(g0_value, w, length, band=lo_hi, spacing=spacing, seed=seed, road_class=letter)
         return cls(prof, speed_obj, start=start)
 
     @classmethod
