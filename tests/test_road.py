@@ -303,3 +303,11 @@ def test_plot_road_psd_writes_a_png(tmp_path):
     assert plot_road_psd(measured, tmp_path / "m.png", road_class="E").is_file()
     with pytest.raises(TypeError, match="^road: expected a Road"):
         plot_road_psd(road.profile, tmp_path / "x.png")
+
+
+def test_sum_with_equal_speed_histories_built_apart():
+    hist = (np.array([0.0, 10.0]), np.array([1.0, 2.0]))
+    a = Road.bump(1.0, 1.0, 0.1, speed=hist)
+    b = Road.ramp(1.0, 1.0, 0.1, speed=(hist[0].copy(), hist[1].copy()))
+    # d(1 s) = 1 + 0.05 m: the bump at 0.05 of its length, the ramp at 0.05
+    assert (a + b).displacement(np.array([1.0]))[0] == pytest.approx(0.1 * np.sin(0.05 * np.pi) + 0.005, rel=1e-13)

@@ -72,7 +72,7 @@ def phase_deg(h: Any, *, unwrap: bool = True, axis: int = 0) -> FloatArray:
     return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
 class FrequencyResponse:
     """Transfer functions ``H[f, output, input]`` (complex).
 
@@ -377,7 +377,7 @@ def steady_state(
 # Random road response
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
 class ResponsePSD:
     """One-sided output PSDs for a random road at constant speed.
 

@@ -251,7 +251,7 @@ class SumProfile(Profile):
         return max(gaps) if gaps else None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
 class SampledProfile(Profile):
     """A profile given at samples ``(distance, height)`` (m), linear between them.
 
@@ -314,7 +314,7 @@ class SampledProfile(Profile):
         return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
 class RandomProfile(SampledProfile):
     """An ISO 8608 random profile: a :class:`SampledProfile` plus its target PSD.
 
@@ -612,7 +612,7 @@ class ConstantSpeed:
         return d / self.value
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
 class SpeedHistory:
     """Speeds ``v_i`` (m/s, all > 0) at strictly increasing times ``t_i`` (s), linear between;
     ``d(t) = int_{t_0}^{t} v`` (piecewise quadratic, exact). Defined on ``[t_0, t_end]`` only."""
@@ -678,6 +678,14 @@ class SpeedHistory:
         return float(self.times[i]) + tau
 
 
+def _same_speed(a: ConstantSpeed | SpeedHistory, b: ConstantSpeed | SpeedHistory) -> bool:
+    if isinstance(a, ConstantSpeed) and isinstance(b, ConstantSpeed):
+        return a.value == b.value
+    if isinstance(a, SpeedHistory) and isinstance(b, SpeedHistory):
+        return bool(np.array_equal(a.times, b.times) and np.array_equal(a.speeds, b.speeds))
+    return False
+
+
 def _as_speed(speed: Any) -> ConstantSpeed | SpeedHistory:
     if isinstance(speed, (ConstantSpeed, SpeedHistory)):
         return speed
@@ -692,7 +700,7 @@ def _as_speed(speed: Any) -> ConstantSpeed | SpeedHistory:
 # Road: a profile driven at a speed
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
 class RoadSample:
     """A ground input sampled at time nodes: ``t`` (s), contact position ``s`` (m), ``z`` (m),
     ``z_dot`` (m/s)."""
@@ -861,7 +869,7 @@ class Road:
     def __add__(self, other: Road) -> Road:
         if not isinstance(other, Road):
             return NotImplemented
-        if (other.speed, other.start, other.offset) != (self.speed, self.start, self.offset):
+        if not _same_speed(self.speed, other.speed) or (other.start, other.offset) != (self.start, self.offset):
             raise ValueError("other: roads are summed only with the same speed, start and offset")
         return Road(self.profile + other.profile, self.speed, start=self.start, offset=self.offset)
 
