@@ -354,8 +354,8 @@ def generate_iso8608(
 ) -> RandomProfile:
     """Harmonic superposition on a uniform spatial-frequency grid, evaluated by one inverse FFT.
 
-    ``N = ceil(length / spacing)`` samples, ``dx = length / N``, harmonics ``n_k = k / length``
-    (k = 1 .. N/2 - 1) with random phases (``numpy.random.default_rng(seed)``) and deterministic
+    ``N >= length / spacing`` samples (the next FFT-friendly even count), ``dx = length / N``,
+    harmonics ``n_k = k / length`` (k = 1 up to the line past ``n_max``, below N/2) with random phases (``numpy.random.default_rng(seed)``) and deterministic
     amplitudes ``A_k = sqrt(2 P_k)``, ``P_k = int G_d dn`` over ``[n_k - dn/2, n_k + dn/2]`` cut
     to the band (closed form). So the mean square of the ``N`` samples is exactly
     ``int_band G_d dn`` (discrete orthogonality), and every harmonic carries exactly its share
@@ -377,25 +377,27 @@ def generate_iso8608(
         )
     import scipy.fft  # type: ignore[import-untyped, unused-ignore]
 
-    n = int(scipy.fft.next_fast_len(math.ceil(length / spacing - 1e-9), real=True))
+    dn = 1.0 / length
+    # Only the lines k = 1 .. k_top can carry power; k_top < N/2 (the Nyquist line, a pure
+    # (-1)^j, is never a cosine of random phase). One phase is drawn per line k = 1 .. k_top.
+    k_top = math.floor(hi / dn + 0.5) + 1
+    n = max(math.ceil(length / spacing - 1e-9), 2 * k_top + 2)
+    n = int(scipy.fft.next_fast_len(n, real=True))
     n += n % 2
     dx = length / n
-    dn = 1.0 / length
-    k = np.arange(n // 2 + 1, dtype=np.float64)
+    k = np.arange(1, k_top + 1, dtype=np.float64)
     a = np.clip((k - 0.5) * dn, lo, hi)
     b = np.clip((k + 0.5) * dn, lo, hi)
     power = np.zeros_like(k)
     inside = b > a
     power[inside] = _psd_integral(g0, waviness, a[inside], b[inside])
-    power[0] = 0.0
-    power[-1] = 0.0  # the Nyquist line is a pure (-1)^j: not a cosine of random phase
     rng = np.random.default_rng(seed)
     phase = rng.uniform(0.0, 2.0 * np.pi, size=k.size)
     amp = np.sqrt(2.0 * power)
     amp *= 0.5 * n
-    coeff = np.empty(k.size, dtype=np.complex128)
-    coeff.real = amp * np.cos(phase)
-    coeff.imag = amp * np.sin(phase)
+    coeff = np.zeros(n // 2 + 1, dtype=np.complex128)
+    coeff.real[1 : k_top + 1] = amp * np.cos(phase)
+    coeff.imag[1 : k_top + 1] = amp * np.sin(phase)
     z = scipy.fft.irfft(coeff, n=n, workers=1)
     heights = np.empty(n + 1)
     heights[:n] = z
