@@ -55,6 +55,7 @@ __all__ = [
     "Step",
     "SumProfile",
     "delayed",
+    "generate_iso8608",
     "iso8608_class",
     "iso8608_psd",
     "iso8608_variance",
