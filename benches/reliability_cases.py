@@ -125,9 +125,9 @@ def size_cases():
         omega2=[], damping=[], t_span=(0, 1), n_elements=10, initial=([], [])
     )
     yield "compare_decoupling(n_elements=1)", lambda: tf.compare_decoupling(PAPER, (0, 5), 1, boundary=B0)
-    yield "sweep({'k1': []})", lambda: tf.sweep({"k1": []}, t_span=(0, 1), n_elements=10, initial=B0, progress=False)
-    yield "sweep(n_elements=0)", lambda: tf.sweep({"k1": [1.0]}, t_span=(0, 1), n_elements=0, initial=B0, progress=False)
-    yield "sweep({'n_elements': [0]})", lambda: tf.sweep({"n_elements": [0, 10]}, t_span=(0, 1), n_elements=10, initial=B0, progress=False)
+    yield "sweep({'k1': []})", lambda: tf.sweep({"k1": []}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False))
+    yield "sweep(n_elements=0)", lambda: tf.sweep({"k1": [1.0]}, t_span=(0, 1), n_elements=0, initial=B0, execution=tf.SweepExecution(progress=False))
+    yield "sweep({'n_elements': [0]})", lambda: tf.sweep({"n_elements": [0, 10]}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False))
     for bad in (2.0, -3, True, "10", None):
         yield f"free_response(n_elements={bad!r})", lambda bad=bad: tf.free_response(PAPER, (0, 5), bad, initial=B0)
         yield f"solve_coupled(n_elements={bad!r})", lambda bad=bad: tf.solve_coupled(PAPER, (0, 5), bad, initial=B0)
@@ -143,7 +143,7 @@ def memory_cases():
     yield f"solve_modal_batch(n_elements={HUGE})", lambda: tf.solve_modal_batch(
         omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=HUGE, initial=([1, 1], [0, 0])
     )
-    yield f"sweep(n_elements={HUGE})", lambda: tf.sweep({"k1": [1.0]}, t_span=(0, 5), n_elements=HUGE, initial=B0, progress=False)
+    yield f"sweep(n_elements={HUGE})", lambda: tf.sweep({"k1": [1.0]}, t_span=(0, 5), n_elements=HUGE, initial=B0, execution=tf.SweepExecution(progress=False))
     yield "solve_whole_domain(n_terms=10**6)", lambda: tf.solve_whole_domain(
         omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=10**6, boundary=(1, 0)
     )

@@ -187,7 +187,7 @@ def test_empty_inputs():
     b = tf.solve_modal_batch(omega2=[], damping=[], t_span=(0, 1), n_elements=10, initial=([], []))
     assert b.eta.shape == (0, 11) and b.errors == ()
     with pytest.raises(ValueError, match=r"grid\['k1'\]: no values"):
-        tf.sweep({"k1": []}, t_span=(0, 1), n_elements=10, initial=B0, progress=False)
+        tf.sweep({"k1": []}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False))
     for n_terms in (0, 1, 2):
         with pytest.raises(ValueError, match="n_terms: must be >= 3"):
             tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=n_terms, boundary=(1, 0))
@@ -199,7 +199,7 @@ ENTRY_POINTS = {
     "solve_coupled": lambda n: tf.solve_coupled(PAPER, (0, 5), n, boundary=B0),
     "compare_decoupling": lambda n: tf.compare_decoupling(PAPER, (0, 5), n, boundary=B0),
     "solve_modal_batch": lambda n: tf.solve_modal_batch(omega2=[1.0, 4.0], damping=0.1, t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])),
-    "sweep": lambda n: tf.sweep({"k1": [1.0]}, t_span=(0, 5), n_elements=n, initial=B0, progress=False),
+    "sweep": lambda n: tf.sweep({"k1": [1.0]}, t_span=(0, 5), n_elements=n, initial=B0, execution=tf.SweepExecution(progress=False)),
     "solve_whole_domain": lambda n: tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=n, boundary=(1, 0)),
 }
 
@@ -225,7 +225,7 @@ def test_counts_that_cannot_fit_raise_memory_error_before_allocating(entry):
 def test_sweep_cases_whose_arrays_cannot_fit_are_isolated_failures():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", tf.SweepWarning)
-        res = tf.sweep({"n_elements": [20, HUGE]}, t_span=(0, 1), n_elements=10, initial=B0, progress=False)
+        res = tf.sweep({"n_elements": [20, HUGE]}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False))
     assert res.n_failed == 1
     assert res.table["error"].iloc[0] in ("", None) or res.table["error"].isna().iloc[0]
     assert "MemoryError" in res.table["error"].iloc[1] and "GiB" in res.table["error"].iloc[1]
@@ -246,7 +246,7 @@ COORDINATE_ENTRY_POINTS = {
     "free_response-coupled": lambda v: tf.free_response(PAPER, (0, 1), 200, boundary=([0.0, 0.0], v), decoupling="coupled"),
     "solve_coupled": lambda v: tf.solve_coupled(PAPER, (0, 1), 200, boundary=([0.0, 0.0], v)),
     "compare_decoupling": lambda v: tf.compare_decoupling(PAPER, (0, 1), 200, boundary=(v, [0.0, 0.0])),
-    "sweep": lambda v: tf.sweep({"k1": [7500.0]}, t_span=(0, 1), n_elements=200, initial=(v, [0.0, 0.0]), progress=False),
+    "sweep": lambda v: tf.sweep({"k1": [7500.0]}, t_span=(0, 1), n_elements=200, initial=(v, [0.0, 0.0]), execution=tf.SweepExecution(progress=False)),
 }
 
 
@@ -633,7 +633,7 @@ def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path):
 
 
 def test_sweep_tables_survive_a_failing_rewrite(tmp_path, monkeypatch):
-    res = tf.sweep({"k1": [7000.0, 8000.0]}, t_span=(0, 1), n_elements=100, initial=B0, progress=False)
+    res = tf.sweep({"k1": [7000.0, 8000.0]}, t_span=(0, 1), n_elements=100, initial=B0, execution=tf.SweepExecution(progress=False))
     path = res.to_csv(tmp_path / "s.csv")
     before = path.read_bytes()
     import pandas as pd

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import tractor_fem as tf
+from tractor_fem.sweep import SolverOptions
 
 pd = pytest.importorskip("pandas")  # the sweep extra (in the test extra too)
 distributed = pytest.importorskip("distributed")
@@ -23,7 +24,13 @@ SMALL = ROOT / "examples" / "sweep_small.toml"
 
 X0 = ([0.05, 0.02], [0.0, 0.0])
 GRID = {"k1": [5000.0, 7500.0, 10000.0], "b1": [10.0, 40.0]}
-KW = dict(t_span=(0.0, 6.0), n_elements=6000, initial=X0, progress=False)
+KW = dict(t_span=(0.0, 6.0), n_elements=6000, initial=X0, execution=tf.SweepExecution(progress=False))
+
+
+def run(**execution):
+    """The execution options with no progress bar."""
+    return tf.SweepExecution(progress=False, **execution)
+
 
 def loop_reference(cases, t_span=KW["t_span"], n=KW["n_elements"], model=None, boundary=None, initial=X0):
     """The metrics by hand: one free_response per case."""
@@ -70,12 +77,12 @@ def test_local_sweep_matches_a_loop_over_free_response():
 
 def test_chunking_and_threads_do_not_change_the_numbers():
     a = tf.sweep(GRID, **KW)
-    b = tf.sweep(GRID, chunk_size=1, threads=1, **KW)
+    b = tf.sweep(GRID, **{**KW, "execution": run(chunk_size=1)}, options=tf.SweepOptions(solver=SolverOptions(threads=1)))
     pd.testing.assert_frame_equal(a.table, b.table, check_exact=True)
 
 
 def test_histories_kept_on_request_and_equal_free_response():
-    res = tf.sweep({"k1": [6000.0]}, keep_histories=True, **KW)
+    res = tf.sweep({"k1": [6000.0]}, **{**KW, "execution": run(keep_histories=True)})
     ref = tf.free_response(tf.SuspensionModel.two_dof(m1=425, m2=225, k1=6000, k2=5350, b1=20, b2=1), (0, 6), 6000, initial=X0)
     (h,) = res.histories
     np.testing.assert_array_equal(h.x, ref.x)
@@ -85,9 +92,9 @@ def test_histories_kept_on_request_and_equal_free_response():
 
 def test_matrix_entries_boundary_values_and_explicit_cases():
     base = tf.SuspensionModel(mass=np.diag([425.0, 225.0]), damping=[[21.0, -20.0], [-20.0, 20.0]], stiffness=[[12850.0, -7500.0], [-7500.0, 7500.0]])
-    cases = [{"stiffness[0,1]": -7000.0, "xa[1]": 0.0}, {"stiffness[1,0]": -8000.0, "t_end": 4.0}]
-    res = tf.sweep(cases, model=base, t_span=(0, 5), n_elements=4000, boundary=([0.05, 0.02], [0.0, 0.0]), progress=False)
-    assert res.parameters == ("stiffness[0,1]", "xa[1]", "stiffness[1,0]", "t_end")
+    cases = [{"stiffness[0,1]": -7000.0, "xa[1]": 0.0}, {"stiffness[0,1]": -8000.0, "t_end": 4.0}]
+    res = tf.sweep(cases, model=base, t_span=(0, 5), n_elements=4000, boundary=([0.05, 0.02], [0.0, 0.0]), execution=run())
+    assert res.parameters == ("stiffness[0,1]", "xa[1]", "t_end")
     k = np.array(base.stiffness)
     k[0, 1] = k[1, 0] = -7000.0
     r0 = tf.free_response(tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 5), 4000, boundary=([0.05, 0.0], [0, 0]))
@@ -97,7 +104,7 @@ def test_matrix_entries_boundary_values_and_explicit_cases():
     assert res.table.loc[1, "peak_x_2"] == np.abs(r1.x[:, 1]).max()
     assert math.isnan(res.table.loc[1, "xa[1]"])
     with pytest.raises(ValueError, match="two_dof layout"):
-        tf.sweep({"k1": [1.0]}, model=tf.SuspensionModel(mass=[[2.0]], damping=[[0.1]], stiffness=[[3.0]]), t_span=(0, 1), n_elements=10, initial=([0.1], [0.0]))
+        tf.sweep({"k1": [1.0]}, model=tf.SuspensionModel(mass=[[2.0]], damping=[[0.1]], stiffness=[[3.0]]), t_span=(0, 1), n_elements=10, initial=([0.1], [0.0]), execution=run())
     with pytest.raises(ValueError, match="unknown parameter"):
         tf.sweep({"k9": [1.0]}, **KW)
     with pytest.raises(ValueError, match="boundary problem"):
@@ -106,7 +113,7 @@ def test_matrix_entries_boundary_values_and_explicit_cases():
 
 def test_failing_cases_are_recorded_and_the_others_finish():
     grid = [{"m1": 425.0}, {"m1": -1.0}, {"n_elements": 0}, {"b2": -3.0}, {"m1": 500.0}]
-    res = tf.sweep(grid, chunk_size=5, **KW)
+    res = tf.sweep(grid, **{**KW, "execution": run(chunk_size=5)})
     err = res.table["error"]
     assert err[0] == "" and err[4] == ""
     assert err[1] == "ValueError: m1: must be > 0, got -1.0"
@@ -147,7 +154,7 @@ def test_ctrl_c_keeps_the_finished_rows():
         return 0.0
 
     with pytest.raises(KeyboardInterrupt) as info:
-        tf.sweep({"k1": [5000.0, 7500.0, 10000.0, 12500.0]}, metrics=["peak_x", stop_at_third], chunk_size=1, **KW)
+        tf.sweep({"k1": [5000.0, 7500.0, 10000.0, 12500.0]}, metrics=["peak_x", stop_at_third], **{**KW, "execution": run(chunk_size=1)})
     assert isinstance(info.value, tf.SweepInterrupted)
     part = info.value.result
     assert part.status == "interrupted" and part.n_cases == 4
@@ -161,7 +168,7 @@ def test_warnings_go_to_the_warning_column_and_one_summary():
     modes = tf.modal_analysis(tf.SuspensionModel.paper())
     near = math.pi / modes.omega[0]  # undamped two-point problem at half the period: nearly singular
     with pytest.warns(tf.SweepWarning, match="1 of 2 cases raised warnings"):
-        res = tf.sweep({"t_end": [1.0, near]}, t_span=(0, 5), n_elements=2000, boundary=X0, damped=False, progress=False)
+        res = tf.sweep({"t_end": [1.0, near]}, t_span=(0, 5), n_elements=2000, boundary=X0, options=tf.SweepOptions(damped=False), execution=run())
     assert res.table.loc[0, "warning"] == ""
     assert res.table.loc[1, "warning"].startswith("mode 1: two-point problem nearly singular")
 
@@ -184,7 +191,7 @@ def test_csv_and_parquet_round_trip_and_plots(tmp_path):
 
 def test_concurrent_futures_executor_same_table():
     with ThreadPoolExecutor(max_workers=2) as ex:
-        res = tf.sweep(GRID, executor=ex, **KW)
+        res = tf.sweep(GRID, **{**KW, "execution": run(executor=ex)})
     assert res.runner == "executor:ThreadPoolExecutor"
     pd.testing.assert_frame_equal(res.table, tf.sweep(GRID, **KW).table, check_exact=True)
 
@@ -195,7 +202,7 @@ def test_dask_local_cluster_identical_to_local():
     grid = {"k1": [5000.0, 7500.0, 10000.0, 12500.0], "b1": [10.0, 40.0], "m1": [425.0, -1.0]}
     local = tf.sweep(grid, **KW)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
-        remote = tf.sweep(grid, executor=client, chunk_size=3, **KW)
+        remote = tf.sweep(grid, **{**KW, "execution": run(executor=client, chunk_size=3)})
         assert set(client.run(os.getpid).values()).isdisjoint({os.getpid()})  # really other processes
     assert remote.runner == "dask:Client"
     pd.testing.assert_frame_equal(remote.table, local.table, check_exact=True)  # same order, same bits
@@ -215,7 +222,7 @@ def test_dask_lost_worker_loses_only_its_case():
     grid = {"k1": [5000.0, 7500.0, 10000.0, 12500.0, 15000.0, 17500.0]}
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
-            res = tf.sweep(grid, executor=client, chunk_size=2, metrics=["peak_x", _kill_worker_at_k1_10000], **KW)
+            res = tf.sweep(grid, metrics=["peak_x", _kill_worker_at_k1_10000], **{**KW, "execution": run(executor=client, chunk_size=2)})
     tab = res.table
     assert list(tab.index) == list(range(6))
     failed = tab.index[tab["error"] != ""].tolist()
@@ -239,7 +246,7 @@ def test_cli_sweep_small_example(tmp_path):
     assert tab[["k1", "b1"]].iloc[1].tolist() == [5000.0, 20.0]
     csv = pd.read_csv(tmp_path / "sweep_small.csv", index_col="case")
     np.testing.assert_array_equal(csv["rms_a_1"].to_numpy(), tab["rms_a_1"].to_numpy())
-    direct = tf.sweep({"k1": [5000.0], "b1": [20.0]}, t_span=(0, 10), n_elements=20000, initial=X0, progress=False)
+    direct = tf.sweep({"k1": [5000.0], "b1": [20.0]}, t_span=(0, 10), n_elements=20000, initial=X0, execution=run())
     assert tab.loc[1, "settling_time_1"] == direct.table.loc[0, "settling_time_1"]
     for m in ("rms_a_1", "settling_time_1"):
         assert (tmp_path / f"sweep_small_{m}.png").stat().st_size > 5000

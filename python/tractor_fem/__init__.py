@@ -14,6 +14,23 @@ The pipeline, one module per step:
 
 from __future__ import annotations
 
+# Import order follows the pipeline (each module imports only earlier steps and leaf modules).
+from .model import SuspensionModel
+from .modal import ModalAnalysis, modal_analysis
+from .linalg import TridiagonalSolution, solve_tridiagonal
+from .galerkin import BatchSolution, ModalSolution, element_matrix, solve_modal, solve_modal_batch
+from .whole_domain import WholeDomainSolution, solve_whole_domain
+from .response import FreeResponse, free_response
+from .coupled import (
+    CoupledBatchSolution,
+    CoupledSolution,
+    DecouplingComparison,
+    compare_decoupling,
+    solve_coupled,
+    solve_coupled_batch,
+)
+from .lyapunov import StabilityResult, stability
+from .sweep import SweepExecution, SweepInterrupted, SweepOptions, SweepResult, SweepWarning, sweep
 from .errors import (
     CoarseMeshWarning,
     ConfigError,
@@ -24,59 +41,51 @@ from .errors import (
     TractorFemError,
     TractorFemWarning,
 )
-from .coupled import (
-    CoupledBatchSolution,
-    CoupledSolution,
-    DecouplingComparison,
-    compare_decoupling,
-    solve_coupled,
-    solve_coupled_batch,
-)
-from .galerkin import BatchSolution, ModalSolution, element_matrix, solve_modal, solve_modal_batch
-from .linalg import TridiagonalSolution, solve_tridiagonal
-
-from .lyapunov import StabilityResult, stability
-from .modal import ModalAnalysis, modal_analysis
-from .model import SuspensionModel
-from .response import FreeResponse, free_response
-from .whole_domain import WholeDomainSolution, solve_whole_domain
-from .sweep import SweepInterrupted, SweepResult, SweepWarning, sweep
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "BatchSolution",
-    "CoarseMeshWarning",
-    "ConfigError",
-    "CoupledSolution",
-    "DecouplingComparison",
-    "compare_decoupling",
-    "solve_coupled",
-    "solve_coupled_batch",
-    "CoupledBatchSolution",
-    "DecouplingWarning",
-    "FreeResponse",
-    "IllConditionedWarning",
-    "ModalAnalysis",
-    "ModalSolution",
-    "SingularSystemError",
-    "SolutionOverflowError",
-    "StabilityResult",
-    "SweepInterrupted",
-    "SweepResult",
-    "SweepWarning",
+    # 1. model
     "SuspensionModel",
-    "TractorFemError",
-    "TractorFemWarning",
+    # 2. modal analysis
+    "ModalAnalysis",
+    "modal_analysis",
+    # 3. time integration of the modal (and coupled) equations
+    "BatchSolution",
+    "CoupledBatchSolution",
+    "CoupledSolution",
+    "ModalSolution",
     "TridiagonalSolution",
     "WholeDomainSolution",
     "element_matrix",
-    "free_response",
-    "modal_analysis",
+    "solve_coupled",
+    "solve_coupled_batch",
     "solve_modal",
     "solve_modal_batch",
     "solve_tridiagonal",
     "solve_whole_domain",
+    # 4. response in physical coordinates
+    "DecouplingComparison",
+    "FreeResponse",
+    "compare_decoupling",
+    "free_response",
+    # 5. outputs: stability
+    "StabilityResult",
     "stability",
+    # 6. sweeps
+    "SweepExecution",
+    "SweepInterrupted",
+    "SweepOptions",
+    "SweepResult",
+    "SweepWarning",
     "sweep",
+    # errors and warnings
+    "CoarseMeshWarning",
+    "ConfigError",
+    "DecouplingWarning",
+    "IllConditionedWarning",
+    "SingularSystemError",
+    "SolutionOverflowError",
+    "TractorFemError",
+    "TractorFemWarning",
 ]

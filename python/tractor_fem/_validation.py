@@ -5,9 +5,10 @@ from __future__ import annotations
 
 import numbers
 import os
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
+import numpy.typing as npt
 
 __all__ = [
     "as_float",
@@ -18,15 +19,23 @@ __all__ = [
     "as_coordinates",
     "check_finite_result",
     "check_memory",
+    "as_symmetric_matrix",
+    "one_condition",
     "one_of",
 ]
+
+#: Relative tolerance (of the Frobenius norm) of the symmetry check of :func:`as_symmetric_matrix`.
+SYMMETRY_RTOL = 1e-12
 
 
 def as_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
     """A finite Python float; bools are refused."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
         raise TypeError(f"{name}: expected a real number, got {type(value).__name__}")
-    x = float(value)
+    try:
+        x = float(value)
+    except OverflowError:  # an integer beyond the float64 range (e.g. 400 digits)
+        raise ValueError(f"{name}: must be finite, got an integer of {len(str(abs(int(value))))} digits") from None
     if not np.isfinite(x):
         raise ValueError(f"{name}: must be finite, got {x}")
     if positive and not x > 0.0:
@@ -121,9 +130,54 @@ def check_finite_result(what: str, **arrays: Any) -> None:
 
 
 def one_of(name: str, value: Any, choices: tuple[str, ...]) -> str:
+    """``value`` if it is one of the strings ``choices``; ValueError naming ``name`` otherwise."""
     if not isinstance(value, str) or value not in choices:
         raise ValueError(f"{name}: expected one of {', '.join(map(repr, choices))}, got {value!r}")
     return value
+
+
+def one_condition(
+    boundary: Any, initial: Any, forms: tuple[str, str] = ("(x_a, x_b)", "(x0, v0)")
+) -> tuple[Literal["boundary", "initial"], Any]:
+    """``("boundary", boundary)`` or ``("initial", initial)``: exactly one of the two must be
+    given (not ``None``). ``forms`` only words the error: ``"exactly one of boundary=FORM0 and
+    initial=FORM1 must be given"``."""
+    if (boundary is None) == (initial is None):
+        raise ValueError(f"exactly one of boundary={forms[0]} and initial={forms[1]} must be given")
+    if boundary is not None:
+        return "boundary", boundary
+    return "initial", initial
+
+
+def as_symmetric_matrix(name: str, value: Any) -> npt.NDArray[np.float64]:
+    """A read-only float64 C-contiguous copy of a square, finite, real, symmetric matrix
+    (symmetric to ``SYMMETRY_RTOL`` of its Frobenius norm, then symmetrized exactly). A scalar
+    is the 1x1 matrix."""
+    if isinstance(value, (str, bytes)):
+        raise TypeError(f"{name}: expected a square matrix of numbers, got {type(value).__name__}")
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nested lists
+        raise ValueError(f"{name}: expected a square matrix, got {value!r} ({exc})") from None
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
+        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
+    if np.iscomplexobj(arr):
+        raise TypeError(f"{name}: expected real numbers, got complex")
+    if arr.ndim == 0:
+        arr = arr.reshape(1, 1)
+    if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] == 0:
+        raise ValueError(f"{name}: expected a non-empty square matrix, got shape {arr.shape}")
+    out: npt.NDArray[np.float64] = np.array(arr, dtype=np.float64, order="C", copy=True)
+    if not np.all(np.isfinite(out)):
+        i, j = (int(k) for k in np.argwhere(~np.isfinite(out))[0])
+        raise ValueError(f"{name}: entry ({i}, {j}) is not finite ({out[i, j]})")
+    scale = np.linalg.norm(out, ord="fro")
+    asym = np.linalg.norm(out - out.T, ord="fro")
+    if asym > SYMMETRY_RTOL * scale:
+        raise ValueError(f"{name}: must be symmetric (||A - A^T||_F / ||A||_F = {asym / scale:.3g})")
+    out = 0.5 * (out + out.T)  # exactly symmetric from here on
+    out.setflags(write=False)
+    return out
 
 
 def _available_bytes() -> int | None:

@@ -1,14 +1,22 @@
 """The ``tractor-fem`` command line.
 
-``tractor-fem paper [--out DIR]``
+``tractor-fem paper [--out DIR] [--force]``
     Table 3 of the paper recomputed (ours, paper, relative deviation), the Lyapunov stability
     verdict, and Figures 2-5 as PNG files in DIR (default ``tractor_fem_paper``).
-``tractor-fem run CONFIG.toml [--out DIR]``
+``tractor-fem run CONFIG.toml [--out DIR] [--force]``
     A model and scenario from a TOML file; writes the response (CSV or NPZ) and plots.
-``tractor-fem sweep CONFIG.toml [--out DIR] [--scheduler ADDRESS] [--no-progress]``
+``tractor-fem sweep CONFIG.toml [--out DIR] [--force] [--scheduler ADDRESS] [--no-progress]``
     A parameter sweep from a TOML file (:func:`tractor_fem.config.load_sweep`); writes the
     table as ``STEM.csv`` and ``STEM.parquet`` in DIR, locally or on the Dask scheduler at
-    ADDRESS. Ctrl-C writes the finished rows and exits with status 130.
+    ADDRESS. Ctrl-C writes the finished rows as ``STEM.partial.csv`` and
+    ``STEM.partial.parquet`` (replacing an older partial table, never the complete one) and
+    exits with status 130.
+
+Outputs, the same for every command: nothing is computed when an output file already exists,
+unless ``--force`` is given (then the old files are replaced). The outputs of one run are
+written into a hidden folder in DIR and renamed into place together once all of them are
+written, so a failure leaves the previous outputs as they were; files get the umask's mode.
+SIGTERM stops the run like Ctrl-C and removes the temporary files (exit status 143).
 
 Exit status 0 on success, 2 for bad arguments or configuration (one line on stderr:
 ``error: FILE: key: what is wrong``), 1 for a numerical failure.
@@ -17,15 +25,18 @@ Exit status 0 on success, 2 for bad arguments or configuration (one line on stde
 from __future__ import annotations
 
 import argparse
-import os
+import signal
 import sys
-import tempfile
 import warnings
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Sequence
+from types import FrameType
+from typing import Any, TextIO
 
 import numpy as np
+import numpy.typing as npt
 
+from ._atomic import StagedOutputs
 from .errors import ConfigError, TractorFemError
 
 #: Boundary values of the paper figures: body 5 cm and axle 2 cm above rest at t1, at rest at t2.
@@ -33,8 +44,10 @@ PAPER_BOUNDARY = (np.array([0.05, 0.02]), np.array([0.0, 0.0]))
 PAPER_T_SPAN = (0.0, 5.0)
 PAPER_ELEMENTS = 20_000
 
+FORCE_HELP = "replace outputs that exist (without it nothing is computed when one does)"
 
-def _table3_text(analysis) -> str:
+
+def _table3_text(analysis: Any) -> str:
     rows = analysis.table3()
     width = max(len(r[0]) for r in rows)
     lines = [f"{'quantity':<{width}}  {'ours':>12}  {'paper':>12}  {'deviation':>9}  unit", "-" * (width + 48)]
@@ -44,18 +57,14 @@ def _table3_text(analysis) -> str:
     return "\n".join(lines)
 
 
-def _atomic_write(path: Path, write) -> None:
-    """Write through a temporary file in the same folder and rename: an interrupted or failed
-    run never leaves a truncated file behind."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def _refuse_existing(folder: Path, names: Sequence[str], force: bool) -> None:
+    """ValueError naming the first output that exists, unless ``force``."""
+    if force:
+        return
+    for name in names:
+        path = folder / name
+        if path.exists():
+            raise ValueError(f"{path}: exists; pass --force to replace it")
 
 
 def _paper(args: argparse.Namespace) -> int:
@@ -65,6 +74,13 @@ def _paper(args: argparse.Namespace) -> int:
     from .response import free_response
     from .lyapunov import stability
 
+    out = Path(args.out)
+    figures = [
+        (damped, fig, f"fig{fig}_{part}_{'damped' if damped else 'undamped'}.png")
+        for damped, figs in ((False, (2, 3)), (True, (4, 5)))
+        for fig, part in zip(figs, ("modal", "physical"), strict=True)
+    ]
+    _refuse_existing(out, [name for _, _, name in figures], args.force)
     model = SuspensionModel.paper()
     analysis = modal_analysis(model, decoupling="rayleigh")
     print("Table 3 (Shamshiri & Wan Ismail 2014), recomputed; m1=425 kg, m2=225 kg, k1=7500 N/m,")
@@ -97,13 +113,16 @@ def _paper(args: argparse.Namespace) -> int:
         f"(relative to max|x_coupled| = {cmp.scale:.4g} m):"
     )
     print(cmp.text())
-    out = Path(args.out)
-    written = []
-    for damped, (fig_modal, fig_phys) in ((False, (2, 3)), (True, (4, 5))):
-        resp = free_response(model, PAPER_T_SPAN, PAPER_ELEMENTS, boundary=PAPER_BOUNDARY, damped=damped)
-        kind = "damped" if damped else "undamped"
-        written.append(plot_modal(resp, out / f"fig{fig_modal}_modal_{kind}.png", f"Fig. {fig_modal}: modal responses, {kind}"))
-        written.append(plot_physical(resp, out / f"fig{fig_phys}_physical_{kind}.png", f"Fig. {fig_phys}: physical responses, {kind}"))
+    with StagedOutputs(out, "paper") as staged:
+        for damped in (False, True):
+            resp = free_response(model, PAPER_T_SPAN, PAPER_ELEMENTS, boundary=PAPER_BOUNDARY, damped=damped)
+            kind = "damped" if damped else "undamped"
+            for d, fig, name in figures:
+                if d == damped:
+                    plot = plot_modal if "modal" in name else plot_physical
+                    part = "modal" if "modal" in name else "physical"
+                    plot(resp, staged.path(name), f"Fig. {fig}: {part} responses, {kind}")
+        written = staged.commit()
     print(
         f"figures ({PAPER_ELEMENTS} elements on {PAPER_T_SPAN} s; x(t1) = {PAPER_BOUNDARY[0].tolist()} m, "
         f"x(t2) = {PAPER_BOUNDARY[1].tolist()} m):"
@@ -120,6 +139,8 @@ def _run(args: argparse.Namespace) -> int:
 
     sc = load_scenario(args.config)
     out = Path(args.out)
+    names = [f"{sc.stem}.{sc.output_format}"] + ([f"{sc.stem}_modal.png", f"{sc.stem}_physical.png"] if sc.plots else [])
+    _refuse_existing(out, names, args.force)
     try:
         resp = free_response(
             sc.model,
@@ -135,35 +156,44 @@ def _run(args: argparse.Namespace) -> int:
         # The response's arrays are sized by the scenario's element count.
         raise ConfigError(f"{args.config}: scenario.n_elements: {exc}") from None
     nd, nm = resp.x.shape[1], resp.eta.shape[1]
-    columns = {"t": resp.t}
+    columns: dict[str, npt.NDArray[np.float64]] = {"t": resp.t}
     for name, arr, count in (("x", resp.x, nd), ("v", resp.v, nd), ("a", resp.a, nd), ("eta", resp.eta, nm)):
         if arr is not None:
             for j in range(count):
                 columns[f"{name}{j + 1}"] = arr[:, j]
-    target = out / f"{sc.stem}.{sc.output_format}"
-    if sc.output_format == "npz":
-        def write(tmp: Path) -> None:
+    with StagedOutputs(out, sc.stem) as staged:
+        tmp = staged.path(names[0])
+        if sc.output_format == "npz":
             with open(tmp, "wb") as fh:
-                np.savez(fh, **columns)
-    else:
-        def write(tmp: Path) -> None:
+                np.savez(fh, **columns)  # type: ignore[arg-type]
+        else:
             data = np.column_stack(list(columns.values()))
             np.savetxt(tmp, data, delimiter=",", header=",".join(columns), comments="", fmt="%.17g")
-
-    _atomic_write(target, write)
-    print(f"wrote {target} ({resp.t.size} rows; solvers: {', '.join(resp.solvers)})")
-    if sc.plots:
-        for p in (plot_modal(resp, out / f"{sc.stem}_modal.png"), plot_physical(resp, out / f"{sc.stem}_physical.png")):
-            print(f"wrote {p}")
+        if sc.plots:
+            plot_modal(resp, staged.path(names[1]))
+            plot_physical(resp, staged.path(names[2]))
+        written = staged.commit()
+    print(f"wrote {written[0]} ({resp.t.size} rows; solvers: {', '.join(resp.solvers)})")
+    for p in written[1:]:
+        print(f"wrote {p}")
     return 0
 
 
 def _sweep(args: argparse.Namespace) -> int:
     from .config import load_sweep
-    from .sweep import SweepInterrupted, sweep
+    from .sweep import SolverOptions, SweepExecution, SweepInterrupted, SweepOptions, sweep
 
     cfg = load_sweep(args.config)
     sc = cfg.scenario
+    out = Path(args.out)
+    names = [f"{cfg.stem}.csv", f"{cfg.stem}.parquet"] + [f"{cfg.stem}_{metric}.png" for metric in cfg.plots]
+    _refuse_existing(out, names, args.force)
+    options = SweepOptions(
+        decoupling=sc.decoupling,
+        damped=sc.damped,
+        settling_band=cfg.settling_band,
+        solver=SolverOptions(derivatives="forward" if sc.derivatives == "forward" else "central"),
+    )
     client = None
     if args.scheduler:
         try:
@@ -175,38 +205,36 @@ def _sweep(args: argparse.Namespace) -> int:
         except Exception as exc:  # refused, timed out, or not an address at all
             raise ValueError(f"--scheduler: cannot connect to {args.scheduler} ({type(exc).__name__}: {exc})") from None
     status = 0
-    try:
+    with StagedOutputs(out, cfg.stem) as staged:
         try:
-            result = sweep(
-                cfg.grid,
-                model=sc.model,
-                t_span=sc.t_span,
-                n_elements=sc.n_elements,
-                boundary=sc.boundary,
-                initial=sc.initial,
-                metrics=cfg.metrics,
-                executor=client,
-                progress=not args.no_progress,
-                chunk_size=cfg.chunk_size,
-                decoupling=sc.decoupling,
-                damped=sc.damped,
-                derivatives="forward" if sc.derivatives == "forward" else "central",
-                settling_band=cfg.settling_band,
-            )
-        except SweepInterrupted as exc:
-            result, status = exc.result, 130
-    finally:
-        if client is not None:
-            client.close()
-    out = Path(args.out)
-    written = [result.to_csv(out / f"{cfg.stem}.csv"), result.to_parquet(out / f"{cfg.stem}.parquet")]
-    params = result.parameters
-    for metric in cfg.plots if status == 0 else ():
-        target = out / f"{cfg.stem}_{metric}.png"
-        if len(params) == 1:
-            written.append(result.plot_line(metric, params[0], target))
-        else:
-            written.append(result.plot_heatmap(metric, params[0], params[1], target))
+            try:
+                result = sweep(
+                    cfg.grid,
+                    model=sc.model,
+                    t_span=sc.t_span,
+                    n_elements=sc.n_elements,
+                    boundary=sc.boundary,
+                    initial=sc.initial,
+                    metrics=cfg.metrics,
+                    options=options,
+                    execution=SweepExecution(executor=client, progress=not args.no_progress, chunk_size=cfg.chunk_size),
+                )
+            except SweepInterrupted as exc:
+                result, status = exc.result, 130
+        finally:
+            if client is not None:
+                client.close()
+        stem = cfg.stem if status == 0 else f"{cfg.stem}.partial"
+        result.to_csv(staged.path(f"{stem}.csv"))
+        result.to_parquet(staged.path(f"{stem}.parquet"))
+        params = result.parameters
+        for metric in cfg.plots if status == 0 else ():
+            target = staged.path(f"{cfg.stem}_{metric}.png")
+            if len(params) == 1:
+                result.plot_line(metric, params[0], target)
+            else:
+                result.plot_heatmap(metric, params[0], params[1], target)
+        written = staged.commit()
     state = "interrupted: " if status else ""
     print(
         f"{state}{len(result.table)} of {result.n_cases} cases in {result.wall_time:.1f} s "
@@ -218,7 +246,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, exit status 2, no usage dump
+    def error(self, message: str) -> Any:  # one line, exit status 2, no usage dump
         print(f"error: {message}", file=sys.stderr)
         raise SystemExit(2)
 
@@ -228,19 +256,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("paper", help="reproduce the paper: Table 3, stability, Figures 2-5")
     p.add_argument("--out", default="tractor_fem_paper", help="folder for the figures")
+    p.add_argument("--force", action="store_true", help=FORCE_HELP)
     r = sub.add_parser("run", help="run a scenario from a TOML file")
     r.add_argument("config", help="scenario file (TOML)")
     r.add_argument("--out", default=".", help="folder for the outputs")
+    r.add_argument("--force", action="store_true", help=FORCE_HELP)
     w = sub.add_parser("sweep", help="run a parameter sweep from a TOML file")
     w.add_argument("config", help="sweep file (TOML)")
     w.add_argument("--out", default=".", help="folder for the table (CSV and Parquet) and plots")
+    w.add_argument("--force", action="store_true", help=FORCE_HELP)
     w.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS")
     w.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    commands: dict[str, Callable[[argparse.Namespace], int]] = {"paper": _paper, "run": _run, "sweep": _sweep}
     shown = warnings.showwarning
     warnings.showwarning = _one_line_warning
+    terminate = _on_sigterm()
     try:
-        return {"paper": _paper, "run": _run, "sweep": _sweep}[args.command](args)
+        return commands[args.command](args)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -258,9 +291,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     finally:
         warnings.showwarning = shown
+        if terminate is not None:
+            signal.signal(signal.SIGTERM, terminate)
 
 
-def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+def _on_sigterm() -> Any:
+    """SIGTERM raises ``SystemExit(143)`` so that the ``finally`` blocks remove the temporary
+    files; returns the previous handler (``None`` outside the main thread)."""
+
+    def stop(signum: int, frame: FrameType | None) -> None:
+        raise SystemExit(128 + signum)
+
+    try:
+        return signal.signal(signal.SIGTERM, stop)
+    except ValueError:  # not the main thread
+        return None
+
+
+def _one_line_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
     """Warnings on the command line: one line each, no source excerpt."""
     text = " ".join(str(message).split())
     print(f"warning: {category.__name__}: {text}", file=sys.stderr if file is None else file)

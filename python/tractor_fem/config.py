@@ -6,21 +6,32 @@ Every problem is reported as :class:`~tractor_fem.errors.ConfigError` with the m
 
 from __future__ import annotations
 
-import math
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
+import numpy.typing as npt
 
+from ._sweep_names import BUILTIN_METRICS, check_aliases, check_parameter, metric_columns
+from ._validation import as_count, as_float, one_condition, one_of
 from .errors import ConfigError
-from .model import SuspensionModel
+from .model import TWO_DOF_PARAMETERS, SuspensionModel
+
+_T = TypeVar("_T")
+
+#: Largest configuration file read (bytes): a bigger one (or an endless one such as /dev/zero)
+#: is refused before it is parsed.
+MAX_CONFIG_BYTES = 8 * 2**20
+#: Deepest nesting of arrays and tables accepted in a configuration file.
+MAX_NESTING = 16
 
 __all__ = ["Scenario", "load_scenario", "SweepConfig", "load_sweep"]
 
 _TOP = {"model", "scenario", "output"}
-_MODEL_TWO_DOF = ("m1", "m2", "k1", "k2", "b1", "b2")
+_MODEL_TWO_DOF = TWO_DOF_PARAMETERS
 _MODEL_KEYS = {"preset", "mass", "damping", "stiffness", *_MODEL_TWO_DOF}
 _SCENARIO_KEYS = {"t_span", "n_elements", "boundary", "initial", "decoupling", "damped", "derivatives"}
 _OUTPUT_KEYS = {"format", "plots", "stem"}
@@ -28,6 +39,10 @@ _OUTPUT_KEYS = {"format", "plots", "stem"}
 
 @dataclass(frozen=True)
 class Scenario:
+    """A scenario file: the model, the problem (exactly one of ``boundary`` and ``initial``, each
+    a pair of vectors: displacements in m / velocities in m/s), the options of
+    :func:`~tractor_fem.free_response` and the outputs."""
+
     model: SuspensionModel
     t_span: tuple[float, float]
     n_elements: int
@@ -42,11 +57,19 @@ class Scenario:
 
 
 class _Reader:
-    def __init__(self, path: Path):
+    def __init__(self, path: Path) -> None:
         self.path = path
 
     def fail(self, key: str, message: str) -> ConfigError:
         return ConfigError(f"{self.path}: {key}: {message}")
+
+    def checked(self, check: Callable[..., _T], key: str, value: Any, *args: Any, **kwargs: Any) -> _T:
+        """``check(key, value, ...)`` of ``_validation``, its error as a :class:`ConfigError`
+        (the message already starts with ``key:``)."""
+        try:
+            return check(key, value, *args, **kwargs)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"{self.path}: {exc}") from exc
 
     def table(self, data: Any, key: str, allowed: set[str], required: bool = True) -> dict[str, Any]:
         if key not in data:
@@ -62,18 +85,12 @@ class _Reader:
         return table
 
     def number(self, value: Any, key: str, *, positive: bool = False, nonnegative: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.fail(key, f"expected a number, got {type(value).__name__} {value!r}")
-        x = float(value)
-        if not math.isfinite(x):
-            raise self.fail(key, f"must be finite, got {x}")
-        if positive and not x > 0:
-            raise self.fail(key, f"must be > 0, got {x}")
-        if nonnegative and x < 0:
-            raise self.fail(key, f"must be >= 0, got {x}")
-        return x
+        return self.checked(as_float, key, value, positive=positive, nonnegative=nonnegative)
 
-    def vector(self, value: Any, key: str, length: int | None = None) -> np.ndarray:
+    def count(self, value: Any, key: str) -> int:
+        return self.checked(as_count, key, value)
+
+    def vector(self, value: Any, key: str, length: int | None = None) -> npt.NDArray[np.float64]:
         if not isinstance(value, list):
             raise self.fail(key, f"expected an array of numbers, got {type(value).__name__}")
         out = np.array([self.number(v, f"{key}[{i}]") for i, v in enumerate(value)], dtype=float)
@@ -81,7 +98,7 @@ class _Reader:
             raise self.fail(key, f"expected {length} values, got {out.size}")
         return out
 
-    def matrix(self, value: Any, key: str) -> np.ndarray:
+    def matrix(self, value: Any, key: str) -> npt.NDArray[np.float64]:
         if not isinstance(value, list) or not value:
             raise self.fail(key, "expected a non-empty array of rows")
         rows = [self.vector(r, f"{key}[{i}]") for i, r in enumerate(value)]
@@ -90,9 +107,7 @@ class _Reader:
         return np.array(rows)
 
     def choice(self, value: Any, key: str, choices: tuple[str, ...]) -> str:
-        if not isinstance(value, str) or value not in choices:
-            raise self.fail(key, f"expected one of {', '.join(choices)}, got {value!r}")
-        return value
+        return self.checked(one_of, key, value, choices)
 
     def boolean(self, value: Any, key: str) -> bool:
         if not isinstance(value, bool):
@@ -136,18 +151,37 @@ def _model(r: _Reader, table: dict[str, Any]) -> SuspensionModel:
 def _read_toml(path: Path) -> tuple[_Reader, dict[str, Any]]:
     r = _Reader(path)
     try:
-        text = path.read_bytes()
+        with open(path, "rb") as fh:
+            text = fh.read(MAX_CONFIG_BYTES + 1)
     except FileNotFoundError:
         raise ConfigError(f"{path}: file: does not exist") from None
     except OSError as exc:
-        raise ConfigError(f"{path}: file: cannot be read ({exc.strerror})") from None
+        raise ConfigError(f"{path}: file: cannot be read ({exc.strerror or exc})") from None
+    if len(text) > MAX_CONFIG_BYTES:
+        raise r.fail("file", f"larger than {MAX_CONFIG_BYTES // 2**20} MiB; not a configuration file")
     try:
         data = tomllib.loads(text.decode("utf-8"))
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: file: not UTF-8 text") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: toml: {exc}") from None
+    except RecursionError:
+        raise r.fail("toml", f"arrays or tables nested too deeply (at most {MAX_NESTING} levels)") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise r.fail("toml", " ".join(str(exc).split(":")[0].split())) from None
+    _check_nesting(r, data, "", 0)
     return r, data
+
+
+def _check_nesting(r: _Reader, value: Any, key: str, depth: int) -> None:
+    if depth > MAX_NESTING:
+        raise r.fail(key or "toml", f"nested more than {MAX_NESTING} levels deep")
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _check_nesting(r, v, f"{key}.{k}" if key else str(k), depth + 1)
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _check_nesting(r, v, f"{key}[{i}]", depth + 1)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -172,14 +206,14 @@ def _scenario(r: _Reader, data: dict[str, Any], top: set[str]) -> Scenario:
         raise r.fail("scenario.t_span", f"must satisfy t1 < t2, got [{float(span[0])}, {float(span[1])}]")
     if "n_elements" not in sc:
         raise r.fail("scenario.n_elements", "missing")
-    n = sc["n_elements"]
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise r.fail("scenario.n_elements", f"expected an integer >= 1, got {n!r}")
+    n = r.count(sc["n_elements"], "scenario.n_elements")
     nd = model.n_dof
     boundary = initial = None
-    if ("boundary" in sc) == ("initial" in sc):
-        raise r.fail("scenario", "give exactly one of boundary and initial")
-    if "boundary" in sc:
+    try:
+        kind, _ = one_condition(sc.get("boundary"), sc.get("initial"))
+    except ValueError:
+        raise r.fail("scenario", "give exactly one of boundary and initial") from None
+    if kind == "boundary":
         b = sc["boundary"]
         if not isinstance(b, dict) or set(b) != {"start", "end"}:
             raise r.fail("scenario.boundary", "expected a table with keys start and end (displacements, m)")
@@ -239,7 +273,7 @@ def _sweep_value(r: _Reader, value: Any, key: str) -> Any:
         return tuple(r.number(v, f"{key}[{i}]") for i, v in enumerate(value))
     if isinstance(value, (bool, str)):
         return value
-    if isinstance(value, int):
+    if isinstance(value, int) and abs(value) < 2**63:
         return value
     return r.number(value, key)
 
@@ -255,8 +289,6 @@ def load_sweep(path: str | Path) -> SweepConfig:
     ``[output]`` may give ``stem`` (default ``"sweep"``) and ``plots``: metric columns to plot
     against the grid (a line for one grid key, a heatmap for two).
     """
-    from .sweep import BUILTIN_METRICS, check_parameter
-
     path = Path(path)
     r, data = _read_toml(path)
     for k in data:
@@ -302,24 +334,32 @@ def load_sweep(path: str | Path) -> SweepConfig:
             if not isinstance(values, list) or not values:
                 raise r.fail(f"sweep.{k}", f"expected a non-empty array of values, got {values!r}")
             grid[k] = [_sweep_value(r, v, f"sweep.{k}[{i}]") for i, v in enumerate(values)]
+    all_keys = list(grid) if isinstance(grid, dict) else list(dict.fromkeys(k for c in grid for k in c))
+    try:
+        check_aliases(all_keys)
+    except ValueError as exc:
+        raise r.fail("sweep", str(exc).removeprefix("grid: ")) from None
     metrics = None
     if "metrics" in sw:
         m = sw["metrics"]
         if not isinstance(m, list) or not m:
             raise r.fail("sweep.metrics", "expected a non-empty array of metric names")
         metrics = tuple(r.choice(v, f"sweep.metrics[{i}]", BUILTIN_METRICS) for i, v in enumerate(m))
-    chunk = sw.get("chunk_size")
-    if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1):
-        raise r.fail("sweep.chunk_size", f"expected an integer >= 1, got {chunk!r}")
+    chunk = None if sw.get("chunk_size") is None else r.count(sw["chunk_size"], "sweep.chunk_size")
     band = r.number(sw.get("settling_band", 0.02), "sweep.settling_band", positive=True)
     if not band < 1.0:
         raise r.fail("sweep.settling_band", f"must be < 1, got {band}")
     plots = out.get("plots", [])
     if not isinstance(plots, list) or not all(isinstance(p, str) and p for p in plots):
         raise r.fail("output.plots", "expected an array of metric column names")
-    n_keys = len(grid) if isinstance(grid, dict) else len({k for c in grid for k in c})
+    n_keys = len(all_keys)
     if plots and n_keys not in (1, 2):
         raise r.fail("output.plots", f"plots need a sweep over 1 or 2 parameters, this one has {n_keys}")
+    # Every plotted column must be one the metrics compute: refused now, not after the sweep.
+    columns = [c for name in (metrics or BUILTIN_METRICS) for c in metric_columns(name, sc.model.n_dof)]
+    for i, p in enumerate(plots):
+        if p not in columns:
+            raise r.fail(f"output.plots[{i}]", f"{p!r} is not a metric column of this sweep (columns: {', '.join(columns)})")
     return SweepConfig(
         scenario=sc,
         grid=grid,

@@ -11,42 +11,17 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import as_float
+from ._validation import SYMMETRY_RTOL, as_float, as_symmetric_matrix
 
-__all__ = ["SuspensionModel"]
+__all__ = ["DEFINITENESS_RTOL", "SYMMETRY_RTOL", "TWO_DOF_PARAMETERS", "SuspensionModel"]
 
-#: Relative tolerance (of the matrix norm) for symmetry and semi-definiteness checks.
-SYMMETRY_RTOL = 1e-12
+#: The parameters of :meth:`SuspensionModel.two_dof`, in its keyword order (also the names a sweep
+#: and a config file use for them).
+TWO_DOF_PARAMETERS = ("m1", "m2", "k1", "k2", "b1", "b2")
+
+#: Relative tolerance (of the matrix norm) for the semi-definiteness checks; the symmetry
+#: tolerance is ``_validation.SYMMETRY_RTOL``.
 DEFINITENESS_RTOL = 1e-12
-
-
-def _as_square(name: str, value: Any) -> np.ndarray:
-    """A read-only float64 C-contiguous copy of a square, finite, real matrix."""
-    if isinstance(value, (str, bytes)):
-        raise TypeError(f"{name}: expected a square matrix of numbers, got {type(value).__name__}")
-    try:
-        arr = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged nested lists
-        raise ValueError(f"{name}: expected a square matrix, got {value!r} ({exc})") from None
-    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
-        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
-    if np.iscomplexobj(arr):
-        raise TypeError(f"{name}: expected real numbers, got complex")
-    if arr.ndim == 0:
-        arr = arr.reshape(1, 1)  # a scalar is the 1x1 matrix of a one-degree-of-freedom model
-    if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] == 0:
-        raise ValueError(f"{name}: expected a non-empty square matrix, got shape {arr.shape}")
-    arr = np.array(arr, dtype=np.float64, order="C", copy=True)
-    if not np.all(np.isfinite(arr)):
-        i, j = (int(k) for k in np.argwhere(~np.isfinite(arr))[0])
-        raise ValueError(f"{name}: entry ({i}, {j}) is not finite ({arr[i, j]})")
-    scale = np.linalg.norm(arr, ord="fro")
-    asym = np.linalg.norm(arr - arr.T, ord="fro")
-    if asym > SYMMETRY_RTOL * scale:
-        raise ValueError(f"{name}: must be symmetric (||A - A^T||_F / ||A||_F = {asym / scale:.3g})")
-    arr = 0.5 * (arr + arr.T)  # exactly symmetric from here on
-    arr.setflags(write=False)
-    return arr
 
 
 def _check_psd(name: str, a: np.ndarray) -> None:
@@ -107,9 +82,9 @@ class SuspensionModel:
     def __post_init__(self) -> None:
         if not isinstance(self.allow_indefinite, (bool, np.bool_)):
             raise TypeError(f"allow_indefinite: expected a bool, got {type(self.allow_indefinite).__name__}")
-        m = _as_square("mass", self.mass)
-        b = _as_square("damping", self.damping)
-        k = _as_square("stiffness", self.stiffness)
+        m = as_symmetric_matrix("mass", self.mass)
+        b = as_symmetric_matrix("damping", self.damping)
+        k = as_symmetric_matrix("stiffness", self.stiffness)
         n = m.shape[0]
         for name, a in (("damping", b), ("stiffness", k)):
             if a.shape != (n, n):

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
+
+from ._figures import pyplot, save_png
 
 if TYPE_CHECKING:  # pragma: no cover
     from .response import FreeResponse
@@ -13,21 +18,19 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["plot_modal", "plot_physical", "plot_response"]
 
 
-def _figure():
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _three_panels(t, series, names, ylabels, title, path):
-    plt = _figure()
+def _three_panels(
+    t: npt.NDArray[np.float64],
+    series: Sequence[npt.NDArray[np.float64] | None],
+    names: str,
+    ylabels: Sequence[str],
+    title: str,
+    path: str | os.PathLike[str],
+) -> Path:
+    plt = pyplot()
     sl = _downsample(t)
     t = t[sl]
     fig, axes = plt.subplots(3, 1, figsize=(7.5, 8.0), sharex=True, constrained_layout=True)
-    for ax, data, ylabel in zip(axes, series, ylabels):
+    for ax, data, ylabel in zip(axes, series, ylabels, strict=True):
         if data is None:
             ax.text(0.5, 0.5, "not computed", transform=ax.transAxes, ha="center")
             continue
@@ -38,16 +41,10 @@ def _three_panels(t, series, names, ylabels, title, path):
         ax.legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time t (s)")
     fig.suptitle(title)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return save_png(fig, path)
 
 
-def plot_modal(response: "FreeResponse", path, title: str | None = None) -> Path:
+def plot_modal(response: FreeResponse, path: str | os.PathLike[str], title: str | None = None) -> Path:
     """Modal displacement, velocity and acceleration (paper Fig. 2 and 4). With mass-normalised
     modes, eta has units of m kg^(1/2)."""
     kind = "damped" if response.damped else "undamped"
@@ -61,7 +58,7 @@ def plot_modal(response: "FreeResponse", path, title: str | None = None) -> Path
     )
 
 
-def plot_physical(response: "FreeResponse", path, title: str | None = None) -> Path:
+def plot_physical(response: FreeResponse, path: str | os.PathLike[str], title: str | None = None) -> Path:
     """Physical displacement, velocity and acceleration (paper Fig. 3 and 5)."""
     kind = "damped" if response.damped else "undamped"
     return _three_panels(
@@ -74,12 +71,13 @@ def plot_physical(response: "FreeResponse", path, title: str | None = None) -> P
     )
 
 
-def plot_response(response: "FreeResponse", out_dir, stem: str = "response") -> list[Path]:
+def plot_response(response: FreeResponse, out_dir: str | os.PathLike[str], stem: str = "response") -> list[Path]:
+    """Both figures, as ``STEM_modal.png`` and ``STEM_physical.png`` in ``out_dir``."""
     out = Path(out_dir)
     return [plot_modal(response, out / f"{stem}_modal.png"), plot_physical(response, out / f"{stem}_physical.png")]
 
 
-def _downsample(t: np.ndarray, max_points: int = 20000) -> slice:
+def _downsample(t: npt.NDArray[np.float64], max_points: int = 20000) -> slice:
     """Plot at most about ``max_points`` points (a line plot cannot show more)."""
     step = max(1, t.size // max_points)
     return slice(None, None, step)

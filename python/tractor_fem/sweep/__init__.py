@@ -1,0 +1,94 @@
+"""Parameter sweeps: many variants of a model, solved in batches, reduced to a table of metrics.
+
+:func:`sweep` expands a grid of parameter values into cases, solves the modal equations of a
+chunk of cases with *one* :func:`~tractor_fem.solve_modal_batch` call (one call per mesh and
+problem kind within the chunk), superposes each case with
+:func:`~tractor_fem.response.response_from_batch`, computes the metrics and drops the arrays, so
+memory is bounded by the chunk, not by the sweep (unless ``keep_histories=True``).
+
+The package, one concern a module: ``core`` (:func:`sweep`), ``options`` (:class:`SweepOptions`,
+:class:`SolverOptions`, :class:`SweepExecution`), ``cases`` (the grid and each case's problem),
+``metrics``, ``chunk`` (the task an executor runs), ``runners`` (local pool, executor, Dask),
+``capture`` (per-thread warnings), ``results`` (:class:`SweepResult`, its files and plots). The
+parameter names and built-in metric names are in ``tractor_fem._sweep_names``.
+
+Parameters a case may vary
+--------------------------
+============================  ===============================================================
+``m1 m2 k1 k2 b1 b2``         the two-degree-of-freedom model is rebuilt with
+                              :meth:`SuspensionModel.two_dof` from the base model's parameters
+                              (the base must have that layout)
+``mass[i,j]`` ...             an entry of ``mass``, ``damping`` or ``stiffness``, set at (i, j)
+                              and (j, i): any base model
+``t_end`` / ``t_span``        the horizon ``(t1, t_end)`` or the whole pair (s)
+``n_elements``                the number of time elements
+``x0[i]`` ``v0[i]``           initial displacement (m) / velocity (m/s) of coordinate i
+                              (``x0``, ``v0``: the whole vector); initial value problems
+``xa[i]`` ``xb[i]``           displacement at t1 / t2 (m); two-point problems
+``decoupling``, ``damped``    as in :func:`~tractor_fem.free_response`
+============================  ===============================================================
+
+Two keys that set the same quantity are refused (naming both): ``stiffness[0,1]`` and
+``stiffness[1,0]``, ``mass[0,0]`` and ``mass[ 0 , 0 ]``, ``x0`` and ``x0[0]``, ``t_span`` and
+``t_end``, a two-DOF name and an entry of the matrix it builds (``k1`` and ``stiffness[0,1]``).
+
+Built-in metrics (``metrics=`` names; columns are numbered from 1, modes ascending)
+-----------------------------------------------------------------------------------
+``frequency_hz``    ``frequency_hz_i``: undamped natural frequency of mode i (Hz)
+``damping_ratio``   ``damping_ratio_i``: ``B_i / (2 w_i)`` with the modal damping actually used
+                    (0 when ``damped=False``)
+``decay_rate``      ``decay_rate``: the slowest decay rate of the decoupled modal equations,
+                    ``min_i -Re(lambda_i)`` with ``lambda^2 + B_i lambda + w_i^2 = 0`` (1/s).
+                    Taken from the modal damping, not fitted to the response: it is exact for the
+                    equations that are solved, and does not depend on the horizon or the mesh.
+``peak_x``          ``peak_x_j``: ``max_t |x_j(t)|`` (m)
+``peak_a``          ``peak_a_j``: ``max_t |a_j(t)|`` (m/s^2)
+``rms_a``           ``rms_a_j``: ``sqrt(1/(t2-t1) int a_j^2 dt)`` by the trapezoidal rule (m/s^2)
+``settling_time``   ``settling_time_j``: time from t1 after which ``|x_j|`` stays inside the band
+                    ``settling_band * max_t |x_j|`` (default 2 % of the peak, which for a free
+                    decay is the initial peak) until t2 (s); NaN when the last node is still
+                    outside the band (not settled within the horizon), 0 when ``x_j`` is 0
+                    throughout. (A two-point problem pins ``x(t2)``, so it always settles.)
+==================  ==========================================================================
+
+A user metric is a callable ``f(response) -> float | dict`` (``response`` a
+:class:`~tractor_fem.FreeResponse`): a float becomes the column ``f.__name__`` (or the key, when
+metrics are given as a dict ``{name: f}``), a dict one column per key. A metric named like a grid
+key or ``case``/``error``/``warning`` is refused up front; a dict key that takes such a column
+(or another metric's) fails that case.
+
+Failures and interruptions
+--------------------------
+A case that fails (a bad value such as a negative mass, a singular two-point problem, a metric
+that raises) gets its message in the ``error`` column (``"ExceptionType: message"``, the type of
+the original exception); the others finish. A chunk whose task fails on an executor (a lost
+worker, a crash) is retried once, case by case; a case that fails again gets the task's error.
+Warnings of a case (a coarse mesh, a nearly singular problem) go in its ``warning`` column, and
+one summary warning is issued at the end; two sweeps in two threads keep their own warnings.
+Ctrl-C raises :class:`SweepInterrupted`, a ``KeyboardInterrupt`` whose ``result`` holds the
+finished rows (``status="interrupted"``). A grid whose rows cannot fit in memory is refused
+before the first case (``MemoryError`` with the figures).
+"""
+
+from __future__ import annotations
+
+from .._sweep_names import BUILTIN_METRICS
+from .cases import check_parameter, expand_grid
+from .core import CHUNK_BYTES, MAX_CHUNK, sweep
+from .options import SweepExecution, SolverOptions, SweepOptions
+from .results import SweepInterrupted, SweepResult, SweepWarning
+
+__all__ = [
+    "BUILTIN_METRICS",
+    "CHUNK_BYTES",
+    "MAX_CHUNK",
+    "SweepExecution",
+    "SolverOptions",
+    "SweepInterrupted",
+    "SweepOptions",
+    "SweepResult",
+    "SweepWarning",
+    "check_parameter",
+    "expand_grid",
+    "sweep",
+]

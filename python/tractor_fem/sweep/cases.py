@@ -1,0 +1,159 @@
+"""Cases of a sweep: the grid expanded into parameter dicts, the keys checked against the base
+model, and each case built into the modal problem it poses."""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from .._sweep_names import check_aliases, check_parameter, parse_parameter, two_dof_parameters, vector_slot
+from .._validation import as_coordinates, as_count, as_float, as_span, one_of
+from ..modal import ModalAnalysis, modal_analysis
+from ..model import SuspensionModel
+from .metrics import MetricSpec, plain_value
+
+__all__ = ["Base", "Case", "build_case", "check_keys", "check_parameter", "count_cases", "expand_grid", "two_dof_parameters"]
+
+Grid = Mapping[str, Any] | Sequence[Mapping[str, Any]]
+FloatArray = npt.NDArray[np.float64]
+
+
+def check_keys(keys: Sequence[str], model: SuspensionModel, problem: str) -> None:
+    """Every key a parameter of this sweep, and no two keys setting the same quantity."""
+    for k in keys:
+        check_parameter(k, model, problem)
+    check_aliases(list(keys))
+
+
+def _values(grid: Mapping[str, Any], key: str) -> Sequence[Any]:
+    v = grid[key]
+    if isinstance(v, (str, bytes, Mapping)) or not isinstance(v, Iterable):
+        raise TypeError(f"grid[{key!r}]: expected a sequence of values, got {type(v).__name__}")
+    if not isinstance(v, Sequence):
+        v = list(v)
+    if not len(v):
+        raise ValueError(f"grid[{key!r}]: no values")
+    return v
+
+
+def count_cases(grid: Grid) -> int:
+    """The number of cases of ``grid`` without expanding it."""
+    if isinstance(grid, Mapping):
+        return math.prod(len(_values(grid, k)) for k in grid)
+    if isinstance(grid, (str, bytes)) or not isinstance(grid, Sequence):
+        raise TypeError(f"grid: expected a dict of name -> values or a list of dicts, got {type(grid).__name__}")
+    return len(grid)
+
+
+def expand_grid(grid: Grid) -> tuple[tuple[str, ...], list[dict[str, Any]]]:
+    """The grid keys and the cases: a dict's Cartesian product in ``itertools.product`` order
+    of its keys (the last key varies fastest), or a list of dicts taken as it is."""
+    if isinstance(grid, Mapping):
+        keys = tuple(grid)
+        values = [[plain_value(x) for x in _values(grid, k)] for k in keys]
+        return keys, [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values)]
+    if isinstance(grid, (str, bytes)) or not isinstance(grid, Sequence):
+        raise TypeError(f"grid: expected a dict of name -> values or a list of dicts, got {type(grid).__name__}")
+    seen: dict[str, None] = {}
+    cases = []
+    for i, case in enumerate(grid):
+        if not isinstance(case, Mapping):
+            raise TypeError(f"grid[{i}]: expected a dict of name -> value, got {type(case).__name__}")
+        seen.update(dict.fromkeys(case))
+        cases.append({k: plain_value(v) for k, v in case.items()})
+    return tuple(seen), cases
+
+
+@dataclass(frozen=True)
+class Base:
+    """Everything a worker needs besides the cases (pickled once per chunk)."""
+
+    model: SuspensionModel
+    parameters: tuple[str, ...]
+    t_span: tuple[float, float]
+    n_elements: int
+    problem: Literal["boundary", "initial"]
+    first: FloatArray
+    second: FloatArray
+    decoupling: str
+    damped: bool
+    metrics: tuple[MetricSpec, ...]
+    settling_band: float
+    keep_histories: bool
+    derivatives: str
+    check_residual: bool
+    threads: int
+
+
+@dataclass(frozen=True)
+class Case:
+    """One case as modal equations: the model, its modes and the modal conditions."""
+
+    model: SuspensionModel
+    modal: ModalAnalysis
+    t_span: tuple[float, float]
+    n_elements: int
+    problem: str
+    eta_a: FloatArray
+    eta_b: FloatArray
+    modal_damping: FloatArray
+    decoupling: str
+    damped: bool
+
+
+def build_case(base: Base, params: Mapping[str, Any]) -> Case:
+    """The base scenario with ``params`` applied (keys checked by :func:`check_keys`)."""
+    model = base.model
+    parsed = {k: parse_parameter(k) for k in params}
+    two = {k: v for k, v in params.items() if parsed[k].kind == "two_dof"}
+    if two:
+        p = two_dof_parameters(model, next(iter(two)))
+        p.update({k: as_float(k, v) for k, v in two.items()})
+        model = SuspensionModel.two_dof(**p)
+    entries = [(parsed[k], v) for k, v in params.items() if parsed[k].kind == "matrix"]
+    if entries:
+        mats = {"mass": model.mass.copy(), "damping": model.damping.copy(), "stiffness": model.stiffness.copy()}
+        for par, v in entries:
+            i, j = par.index
+            mats[par.target][i, j] = mats[par.target][j, i] = as_float(par.name, v)
+        model = SuspensionModel(**mats, allow_indefinite=model.allow_indefinite)
+    t_span = base.t_span
+    if "t_span" in params:
+        t_span = as_span("t_span", params["t_span"])
+    if "t_end" in params:
+        t_span = as_span("t_end", (t_span[0], as_float("t_end", params["t_end"])))
+    n = as_count("n_elements", params.get("n_elements", base.n_elements))
+    decoupling = one_of("decoupling", params.get("decoupling", base.decoupling), ("rayleigh", "diagonal"))
+    damped = params.get("damped", base.damped)
+    if not isinstance(damped, (bool, np.bool_)):
+        raise TypeError(f"damped: expected a bool, got {type(damped).__name__}")
+    vecs = [base.first.copy(), base.second.copy()]
+    for k, v in params.items():
+        par = parsed[k]
+        if par.kind == "vector":
+            slot = vector_slot(par.target)
+            if par.index:
+                vecs[slot][par.index[0]] = as_float(k, v)
+            else:
+                vecs[slot] = as_coordinates(k, v, model.n_dof)
+    modal = modal_analysis(model, decoupling=decoupling)
+    damping = modal.modal_damping if damped else np.zeros(modal.n_modes)
+    return Case(
+        model=model,
+        modal=modal,
+        t_span=t_span,
+        n_elements=n,
+        problem=base.problem,
+        eta_a=modal.to_modal(vecs[0]),
+        eta_b=modal.to_modal(vecs[1]),
+        modal_damping=np.asarray(damping, dtype=float),
+        decoupling=decoupling,
+        damped=bool(damped),
+    )
+
