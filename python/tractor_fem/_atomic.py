@@ -101,6 +101,9 @@ class StagedOutputs:
 
     def commit(self) -> list[Path]:
         mode = file_mode()
+        for name in self._names:  # refuse before the first rename what would stop a later one
+            if (self.folder / name).is_dir():
+                raise IsADirectoryError(21, "is a folder, not an output file", str(self.folder / name))
         out = []
         for name in self._names:
             src = self.staging / name

@@ -34,6 +34,7 @@ import numpy as np
 import scipy.linalg
 
 from ._validation import as_float
+from .modal import state_matrix
 from .model import SuspensionModel
 
 __all__ = ["StabilityResult", "stability", "energy_matrices"]
@@ -112,13 +113,6 @@ def energy_matrices(model: SuspensionModel, eps: float) -> tuple[np.ndarray, np.
     return p, w
 
 
-def _state_matrix(model: SuspensionModel) -> np.ndarray:
-    n = model.n_dof
-    minv_k = np.linalg.solve(model.mass, model.stiffness)
-    minv_b = np.linalg.solve(model.mass, model.damping)
-    return np.block([[np.zeros((n, n)), np.eye(n)], [-minv_k, -minv_b]])
-
-
 def _defective_on_axis(a: np.ndarray, lam: np.ndarray, tol: float) -> bool:
     """Whether some cluster of eigenvalues on the imaginary axis lacks eigenvectors."""
     on_axis = lam[np.abs(lam.real) <= tol]
@@ -194,7 +188,7 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
     if eps is not None:
         eps = as_float("eps", eps, positive=True)
-    a = _state_matrix(model)
+    a = state_matrix(model)
     lam = np.linalg.eigvals(a)
     lam = lam[np.argsort(-lam.real, kind="stable")]
     rho = float(np.max(np.abs(lam)))

@@ -1,0 +1,153 @@
+"""The import graph of tractor_fem, read from the source: no cycles, and no module importing
+another module's private name (shared pieces live in leaf modules that say what they are)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent.parent / "python" / "tractor_fem"
+
+#: Known defects in modules being reworked elsewhere, listed so that this test still fails on any
+#: new one; an entry that no longer occurs fails the test too (remove it then).
+KNOWN_CYCLES: set[tuple[str, ...]] = {("coupled", "response")}
+KNOWN_PRIVATE: set[tuple[str, str, str]] = {
+    ("galerkin", "_reference", "_consistent_load"),
+    ("galerkin", "_reference", "_element_terms"),
+}
+
+
+def _modules() -> dict[str, Path]:
+    """Dotted names relative to the package (``sweep.core``; ``sweep`` for sweep/__init__.py;
+    ``""`` for the package itself)."""
+    out = {}
+    for path in sorted(PACKAGE.rglob("*.py*")):
+        if path.suffix not in (".py", ".pyi") or (path.suffix == ".pyi" and path.with_suffix(".py").exists()):
+            continue
+        parts = list(path.relative_to(PACKAGE).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = path
+    return out
+
+
+def _type_checking_only(tree: ast.Module) -> set[int]:
+    """ids of import nodes inside ``if TYPE_CHECKING:`` (not executed, so no runtime edge)."""
+    skip: set[int] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.If) and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING":
+            for sub in node.body:
+                skip.update(id(n) for n in ast.walk(sub))
+    return skip
+
+
+def _graph() -> tuple[dict[str, set[str]], list[tuple[str, str, str]]]:
+    modules = _modules()
+    edges: dict[str, set[str]] = {m: set() for m in modules}
+    private: list[tuple[str, str, str]] = []
+    for name, path in modules.items():
+        if path.suffix == ".pyi":  # the compiled extension: its stub imports nothing of ours
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        skip = _type_checking_only(tree)
+        is_pkg = path.name == "__init__.py"
+        here = name.split(".") if name else []
+        pkg = here if is_pkg else here[:-1]
+        for node in ast.walk(tree):
+            if id(node) in skip or not isinstance(node, ast.ImportFrom):
+                continue
+            if node.level == 0:
+                if node.module and (node.module == "tractor_fem" or node.module.startswith("tractor_fem.")):
+                    base = node.module.split(".")[1:]
+                else:
+                    continue
+            else:
+                base = pkg[: len(pkg) - (node.level - 1)] + (node.module.split(".") if node.module else [])
+            target = ".".join(base)
+            for alias in node.names:
+                sub = ".".join([*base, alias.name])
+                if sub in modules:
+                    edges[name].add(sub)  # a submodule imported by name
+                    continue
+                if target in modules:
+                    edges[name].add(target)
+                if alias.name.startswith("_") and not alias.name.startswith("__"):
+                    private.append((name, target, alias.name))
+    return edges, private
+
+
+def _cycles(edges: dict[str, set[str]]) -> set[tuple[str, ...]]:
+    """The strongly connected components with more than one module (or a self-import), sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: set[tuple[str, ...]] = set()
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in edges.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1 or v in edges.get(v, ()):
+                out.add(tuple(sorted(comp)))
+
+    for v in edges:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_graph_sees_the_package():
+    edges, _ = _graph()
+    # a few edges known to exist: the reader really resolves relative imports
+    assert "model" in edges["modal"] and "galerkin" in edges["response"]
+    assert "sweep.core" in edges["sweep"] and "_atomic" in edges["cli"]
+    assert "model" in edges[""]
+
+
+def test_no_import_cycles():
+    edges, _ = _graph()
+    found = _cycles({k: {v for v in vs if v != ""} for k, vs in edges.items()})
+    assert found == KNOWN_CYCLES, f"import cycles: {sorted(found - KNOWN_CYCLES)}; gone from KNOWN_CYCLES: {sorted(KNOWN_CYCLES - found)}"
+
+
+def test_no_private_names_across_modules():
+    _, private = _graph()
+    found = set(private)
+    assert found == KNOWN_PRIVATE, f"private imports: {sorted(found - KNOWN_PRIVATE)}; gone: {sorted(KNOWN_PRIVATE - found)}"
+
+
+def test_cycle_finder_finds_a_cycle():
+    # the detector itself, on a small graph with one 3-cycle and one self-loop
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"d"}, "e": set()}) == {("a", "b", "c"), ("d",)}
+
+
+def test_config_and_sweep_do_not_reach_the_cli():
+    edges, _ = _graph()
+    seen = _reach(edges, "config") | _reach(edges, "sweep")
+    assert "cli" not in seen and "plots" not in seen
+    assert not any(m == "sweep" or m.startswith("sweep.") for m in _reach(edges, "config"))
+
+
+def _reach(edges: dict[str, set[str]], start: str) -> set[str]:
+    seen, todo = set(), list(edges.get(start, ()))
+    while todo:
+        m = todo.pop()
+        if m not in seen:
+            seen.add(m)
+            todo.extend(edges.get(m, ()))
+    return seen
