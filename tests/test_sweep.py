@@ -4,6 +4,7 @@ failing cases, a lost worker, Ctrl-C, custom metrics, files and the command line
 from __future__ import annotations
 
 import math
+import re
 import os
 import subprocess
 import sys
@@ -290,3 +291,186 @@ def test_cli_bad_sweep_config_exit_2_one_line(tmp_path, name):
     assert len(lines) == 1, res.stderr
     assert lines[0].startswith(f"error: {cfg}: ") and key in lines[0], lines[0]
     assert not (tmp_path / "out").exists()
+
+
+# ----------------------------------------------------------------------------- columns that would lie
+
+
+def _one(r):
+    return 1.0
+
+
+@pytest.mark.parametrize("name", ["k1", "error", "warning", "case"])
+def test_metric_named_like_a_parameter_or_a_reserved_column_is_refused(name):
+    with pytest.raises(ValueError, match=f"metrics: .*'{name}'"):
+        tf.sweep({"k1": [5000.0]}, metrics={name: _one}, **KW)
+
+
+def test_metric_dict_taking_a_taken_column_fails_the_case():
+    def sneaky(r):
+        return {"k1": 0.0, "fine": 1.0}
+
+    def clash(r):
+        return {"peak_x_1": 0.0}
+
+    res = tf.sweep({"k1": [5000.0]}, metrics=[sneaky], **KW)
+    assert res.table.loc[0, "error"] == "ValueError: metric sneaky: column 'k1' is a grid parameter; rename it"
+    assert res.table.loc[0, "k1"] == 5000.0  # the parameter column is the parameter
+    res = tf.sweep({"k1": [5000.0]}, metrics=["peak_x", clash], **KW)
+    assert res.table.loc[0, "error"] == "ValueError: metric clash: column 'peak_x_1' is another metric's column; rename it"
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "va", "vb"),
+    [
+        ("stiffness[0,1]", "stiffness[1,0]", -7000.0, -8000.0),
+        ("mass[0,0]", "mass[ 0 , 0 ]", 400.0, 450.0),
+        ("x0", "x0[0]", (0.05, 0.02), 0.01),
+        ("t_span", "t_end", (0.0, 5.0), 4.0),
+        ("k1", "stiffness[0,1]", 7000.0, -8000.0),
+        ("m2", "mass[1,1]", 200.0, 250.0),
+    ],
+)
+def test_two_names_for_one_quantity_are_refused_naming_both(a, b, va, vb):
+    for grid in ({a: [va], b: [vb]}, [{a: va, b: vb}], [{a: va}, {b: vb}]):
+        with pytest.raises(ValueError, match=rf"'{re.escape(a)}' and '{re.escape(b)}' set the same quantity"):
+            tf.sweep(grid, **KW)
+
+
+def test_distinct_entries_are_not_aliases():
+    res = tf.sweep([{"stiffness[0,1]": -7000.0, "stiffness[1,1]": 7000.0, "x0[0]": 0.04, "v0[0]": 0.1}], **KW)
+    assert res.n_failed == 0
+
+
+# ----------------------------------------------------------------------------- errors keep their type
+
+
+def test_error_column_shows_the_original_exception():
+    originals = {
+        "calledprocess": subprocess.CalledProcessError(2, ["make", "all"]),
+        "unicode": UnicodeDecodeError("utf-8", b"\xff", 0, 1, "invalid start byte"),
+        "keyerror": KeyError("rms"),
+    }
+
+    def raiser(kind):
+        def metric(r):
+            raise originals[kind]
+
+        metric.__name__ = kind
+        return metric
+
+    for kind, exc in originals.items():
+        res = tf.sweep({"k1": [5000.0]}, metrics=[raiser(kind)], **KW)
+        assert res.table.loc[0, "error"] == f"{type(exc).__name__}: metric {kind}: {exc}"
+
+
+def test_metric_error_chains_the_original():
+    from tractor_fem.sweep.metrics import MetricError, evaluate
+
+    boom = subprocess.CalledProcessError(1, "x")
+
+    def f(r):
+        raise boom
+
+    r = tf.free_response(tf.SuspensionModel.paper(), (0, 1), 100, initial=X0)
+    with pytest.raises(MetricError) as info:
+        evaluate((("f", f),), 0.02, r, ())
+    assert info.value.__cause__ is boom and info.value.metric == "f"
+
+
+# ----------------------------------------------------------------------------- sweeps that cannot fit
+
+
+def test_a_grid_too_large_for_memory_is_refused_before_any_case():
+    calls = []
+
+    def count(r):
+        calls.append(1)
+        return 0.0
+
+    grid = {"k1": list(np.linspace(5000.0, 9000.0, 10_000)), "b1": list(np.linspace(1.0, 50.0, 10_000))}  # 1e8 cases
+    with pytest.raises(MemoryError, match=r"sweep of 100000000 cases \(.* kB a case for the table\) needs .* GiB"):
+        tf.sweep(grid, metrics=["peak_x", count], **KW)
+    assert not calls
+
+
+def test_memory_estimate_scales_with_rows_and_histories():
+    from tractor_fem.sweep.core import ROW_BYTES, ROW_BYTES_PER_COLUMN, estimate_bytes
+
+    assert estimate_bytes(10, 5) == 10 * (ROW_BYTES + 5 * ROW_BYTES_PER_COLUMN)
+    assert estimate_bytes(10, 5, 1000) - estimate_bytes(10, 5) == 10 * 8000
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.SweepWarning")  # a coarse mesh on purpose: rows dominate
+def test_row_memory_estimate_is_an_upper_bound():
+    # tracemalloc peak of a 400-case sweep on a tiny mesh (the rows dominate) stays under the
+    # estimate the up-front check uses.
+    import tracemalloc
+
+    from tractor_fem.sweep.core import estimate_bytes
+
+    grid = {"k1": list(np.linspace(5000.0, 9000.0, 20)), "b1": list(np.linspace(1.0, 50.0, 20))}
+    kw = {**KW, "t_span": (0.0, 0.1), "n_elements": 8, "execution": run(chunk_size=50)}
+    tf.sweep({"k1": [5000.0]}, **kw)  # warm-up (imports, caches)
+    tracemalloc.start()
+    res = tf.sweep(grid, **kw)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < estimate_bytes(400, res.table.shape[1] + 1)
+
+
+# ----------------------------------------------------------------------------- warnings per thread
+
+
+def test_two_sweeps_in_two_threads_keep_their_own_warnings():
+    import threading
+    import warnings
+
+    modes = tf.modal_analysis(tf.SuspensionModel.paper())
+    near = math.pi / modes.omega[0]  # nearly singular two-point problem
+    barrier = threading.Barrier(2, timeout=60)
+
+    def meet(r):
+        barrier.wait()  # both sweeps are inside their capture at the same time
+        return 0.0
+
+    out = {}
+
+    def singular():
+        out["a"] = tf.sweep(
+            {"t_end": [near, 1.0]}, t_span=(0, 5), n_elements=2000, boundary=X0, metrics=["peak_x", meet],
+            options=tf.SweepOptions(damped=False), execution=run(chunk_size=1),
+        )
+
+    def coarse():
+        out["b"] = tf.sweep({"n_elements": [5, 6000]}, metrics=["peak_x", meet], **{**KW, "execution": run(chunk_size=1)})
+
+    shown_before = warnings.showwarning
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        filters_before = list(warnings.filters)
+        threads = [threading.Thread(target=singular), threading.Thread(target=coarse)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert warnings.filters == filters_before
+        inner_show = warnings.showwarning
+    assert warnings.showwarning is shown_before and inner_show is not None
+    a, b = out["a"].table["warning"], out["b"].table["warning"]
+    assert a[0].startswith("mode 1: two-point problem nearly singular") and a[1] == ""
+    assert "mesh too coarse" in b[0] and "singular" not in b[0] and b[1] == ""
+    assert "coarse" not in a[0]
+    assert sorted(str(w.message)[:14] for w in caught if w.category is tf.SweepWarning) == ["1 of 2 cases r"] * 2
+
+
+def test_capture_restores_the_warning_state():
+    import warnings
+
+    from tractor_fem.sweep.capture import capture_warnings
+
+    before_show, before_filters = warnings.showwarning, list(warnings.filters)
+    with capture_warnings() as notes:
+        warnings.warn("inside", UserWarning)
+    assert notes == ["inside"]
+    assert warnings.showwarning is before_show and warnings.filters == before_filters
