@@ -86,3 +86,173 @@ def test_huge_element_count_in_config_is_a_config_error(tmp_path):
     assert res.returncode == 2, res.stderr
     assert res.stderr.strip().splitlines()[-1].startswith(f"error: {cfg}: scenario.n_elements:")
     assert "Traceback" not in res.stderr
+
+
+# ----------------------------------------------------------------------------- outputs
+
+SMALL_RUN = (
+    '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 200\n'
+    "initial = { displacement = [0.05, 0.02], velocity = [0, 0] }\n[output]\nstem = \"small\"\n"
+)
+SMALL_SWEEP = (
+    '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 2]\nn_elements = 400\n'
+    "initial = { displacement = [0.05, 0.02], velocity = [0, 0] }\n"
+    '[sweep]\nk1 = [6000.0, 7500.0]\nmetrics = ["peak_x", "rms_a"]\n[output]\nstem = "sw"\nplots = ["rms_a_1"]\n'
+)
+
+
+def _hidden(folder: Path) -> list[str]:
+    return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
+
+
+def test_existing_outputs_are_refused_without_force_for_every_command(tmp_path):
+    run_cfg, sweep_cfg = tmp_path / "run.toml", tmp_path / "sweep.toml"
+    run_cfg.write_text(SMALL_RUN)
+    sweep_cfg.write_text(SMALL_SWEEP)
+    for command, cfg, first in (("run", run_cfg, "small.csv"), ("sweep", sweep_cfg, "sw.csv")):
+        out = tmp_path / command
+        res = run(command, str(cfg), "--out", str(out), "--no-progress") if command == "sweep" else run(command, str(cfg), "--out", str(out))
+        assert res.returncode == 0, res.stderr
+        before = (out / first).read_bytes()
+        (out / first).write_text("keep me")
+        again = run(command, str(cfg), "--out", str(out))
+        assert again.returncode == 2 and again.stderr == f"error: {out / first}: exists; pass --force to replace it\n", again.stderr
+        assert (out / first).read_text() == "keep me" and again.stdout == ""
+        forced = run(command, str(cfg), "--out", str(out), "--force")
+        assert forced.returncode == 0, forced.stderr
+        assert (out / first).read_bytes() == before  # deterministic output, replaced
+        assert _hidden(out) == []
+    out = tmp_path / "paper"
+    out.mkdir()
+    (out / "fig4_modal_damped.png").write_text("keep me")
+    res = run("paper", "--out", str(out))
+    assert res.returncode == 2 and "fig4_modal_damped.png: exists; pass --force" in res.stderr and res.stdout == ""
+    assert "--force" in run("run", "--help").stdout and "--force" in run("paper", "--help").stdout
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o027])
+def test_output_files_follow_the_umask(tmp_path, mask):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(SMALL_RUN)
+    res = subprocess.run(
+        [sys.executable, "-m", "tractor_fem.cli", "run", str(cfg), "--out", str(tmp_path / "o")],
+        capture_output=True, text=True, timeout=300, umask=mask,
+    )
+    assert res.returncode == 0, res.stderr
+    for name in ("small.csv", "small_modal.png", "small_physical.png"):
+        assert (tmp_path / "o" / name).stat().st_mode & 0o777 == 0o666 & ~mask, name
+
+
+def test_sweep_plot_of_a_column_not_computed_is_refused_before_running(tmp_path):
+    for plots, col in (('["peak_q_1"]', "peak_q_1"), ('["settling_time_1"]', "settling_time_1"), ('["rms_a_3"]', "rms_a_3")):
+        cfg = tmp_path / "p.toml"
+        cfg.write_text(SMALL_SWEEP.replace('plots = ["rms_a_1"]', f"plots = {plots}"))
+        res = run("sweep", str(cfg), "--out", str(tmp_path / "o"), "--no-progress")
+        assert res.returncode == 2, res.stderr
+        assert res.stderr.startswith(f"error: {cfg}: output.plots[0]: '{col}' is not a metric column of this sweep")
+        assert not (tmp_path / "o").exists()
+
+
+def test_a_failed_write_leaves_the_previous_outputs(tmp_path, monkeypatch, capsys):
+    from tractor_fem import cli
+    from tractor_fem.sweep import SweepResult
+
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(SMALL_SWEEP)
+    out = tmp_path / "o"
+    assert cli.main(["sweep", str(cfg), "--out", str(out), "--no-progress"]) == 0
+    old = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert sorted(old) == ["sw.csv", "sw.parquet", "sw_rms_a_1.png"]
+
+    def broken(self, path):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(SweepResult, "to_parquet", broken)
+    cfg.write_text(SMALL_SWEEP.replace("k1 = [6000.0, 7500.0]", "k1 = [6500.0, 8000.0]"))
+    assert cli.main(["sweep", str(cfg), "--out", str(out), "--no-progress", "--force"]) == 2
+    assert "No space left on device" in capsys.readouterr().err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == old  # the CSV written first did not replace the old one
+
+
+def test_ctrl_c_writes_a_partial_table_under_its_own_name(tmp_path, monkeypatch, capsys):
+    import dataclasses
+    import sys as _sys
+
+    import pandas as pd
+
+    from tractor_fem import cli
+
+    package = _sys.modules["tractor_fem.sweep"]
+    real = package.sweep
+
+    def interrupted(*args, **kwargs):
+        res = real(*args, **kwargs)
+        part = dataclasses.replace(res, table=res.table.iloc[:1], status="interrupted")
+        raise package.SweepInterrupted(part)
+
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(SMALL_SWEEP)
+    out = tmp_path / "o"
+    assert cli.main(["sweep", str(cfg), "--out", str(out), "--no-progress"]) == 0
+    complete = (out / "sw.csv").read_bytes()
+    monkeypatch.setattr(package, "sweep", interrupted)
+    assert cli.main(["sweep", str(cfg), "--out", str(out), "--no-progress", "--force"]) == 130
+    printed = capsys.readouterr().out
+    assert "interrupted: 1 of 2 cases" in printed and "sw.partial.csv" in printed
+    assert (out / "sw.csv").read_bytes() == complete  # the complete table is not replaced
+    part = pd.read_parquet(out / "sw.partial.parquet")
+    assert len(part) == 1 and list(part.index) == [0]
+    assert sorted(p.name for p in out.iterdir()) == ["sw.csv", "sw.parquet", "sw.partial.csv", "sw.partial.parquet", "sw_rms_a_1.png"]
+
+
+def test_sigterm_removes_the_temporary_files(tmp_path):
+    import os
+    import signal
+    import time
+
+    cfg = tmp_path / "long.toml"
+    cfg.write_text(SMALL_SWEEP.replace("k1 = [6000.0, 7500.0]", "k1 = [" + ", ".join(str(5000.0 + i) for i in range(4000)) + "]"))
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "tractor_fem.cli", "sweep", str(cfg), "--out", str(out), "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (out.exists() and _hidden(out)):
+        time.sleep(0.05)
+    assert _hidden(out), "the run never staged its outputs"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert list(out.iterdir()) == []
+    assert os.path.isdir(out)
+
+
+# ----------------------------------------------------------------------------- configs that crash a parser
+
+BASE_RUN = '[model]\npreset = "paper"\n[scenario]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n'
+HOSTILE = {
+    "digits400": (BASE_RUN + "t_span = [0, 1" + "0" * 400 + "]\n", "scenario.t_span[1]: must be finite"),
+    "digits5000": (BASE_RUN + "t_span = [0, 1" + "0" * 5000 + "]\n", "toml: "),
+    "nested5000": (BASE_RUN + "t_span = " + "[" * 5000 + "]" * 5000 + "\n", "toml: arrays or tables nested too deeply"),
+    "nested20": (BASE_RUN + "t_span = " + "[" * 20 + "]" * 20 + "\n", "scenario.t_span"),
+    "model400": ('[model]\nm1 = 1' + "0" * 400 + "\nm2 = 1.0\nk1 = 1.0\nk2 = 1.0\nb1 = 0.0\nb2 = 0.0\n" + BASE_RUN.split("\n", 2)[2] + "t_span = [0, 1]\n", "model.m1: must be finite"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(HOSTILE))
+def test_hostile_configs_exit_2_with_one_keyed_line(tmp_path, name):
+    text, key = HOSTILE[name]
+    cfg = tmp_path / f"{name}.toml"
+    cfg.write_text(text)
+    res = run("run", str(cfg), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {cfg}: {key}"), res.stderr
+    assert re.match(rf"error: {re.escape(str(cfg))}: [\w.\[\]]+: \S", lines[0]), lines[0]
+
+
+def test_endless_and_huge_files_are_refused_unread(tmp_path):
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"# " + b"x" * (9 * 2**20) + b"\n")
+    for path in ("/dev/zero", str(big)):
+        res = run("run", path, "--out", str(tmp_path / "o"))
+        assert res.returncode == 2 and res.stderr == f"error: {path}: file: larger than 8 MiB; not a configuration file\n", res.stderr
