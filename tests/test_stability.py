@@ -128,5 +128,24 @@ def test_eps_validation(paper_model):
 
 
 def test_public_name_is_the_function():
-    code = "from tractor_fem import StabilityResult, stability; assert callable(stability), stability"
-    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+    # In a fresh interpreter, with the submodule imported first by another route, the package's
+    # `stability` is still the function and gives the verdict and spectrum computed here.
+    code = (
+        "import tractor_fem.lyapunov as ly, tractor_fem as tf; "
+        "assert tf.stability is ly.stability, tf.stability; "
+        "r = tf.stability(tf.SuspensionModel.paper()); "
+        "print(r.verdict); print(repr(float(r.max_real_part)))"
+    )
+    res = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True)
+    verdict, max_re = res.stdout.splitlines()
+    here = stability(SuspensionModel.paper())
+    assert verdict == here.verdict == "exponentially stable"
+    assert float(max_re) == here.max_real_part
+    lam = scipy.linalg.eigvals(here.state_matrix)
+    assert float(max_re) == pytest.approx(np.max(lam.real), rel=1e-12)
+
+
+def test_state_matrix_is_the_modal_one(paper_model):
+    from tractor_fem.modal import state_matrix
+
+    np.testing.assert_array_equal(stability(paper_model).state_matrix, state_matrix(paper_model))
