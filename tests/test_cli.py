@@ -14,9 +14,7 @@ EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "paper_scenario.
 
 
 def run(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "tractor_fem.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300
-    )
+    return subprocess.run([sys.executable, "-m", "tractor_fem.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300)
 
 
 def test_paper_prints_table3_within_2_percent_and_writes_figures(tmp_path):
@@ -47,12 +45,30 @@ def test_run_example_config_writes_csv(tmp_path):
 
 BAD = {
     "malformed.toml": ("[model\nm1 = 1", "toml"),
-    "unknown.toml": ('[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\ncolour = 3\n', "scenario.colour"),
-    "missing.toml": ('[model]\npreset = "paper"\n[scenario]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n', "scenario.t_span"),
-    "type.toml": ('[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = "many"\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n', "scenario.n_elements"),
-    "nan.toml": ('[model]\nm1 = nan\nm2 = 1.0\nk1 = 1.0\nk2 = 1.0\nb1 = 0.0\nb2 = 0.0\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n', "model.m1"),
-    "inf.toml": ('[model]\npreset = "paper"\n[scenario]\nt_span = [0, inf]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n', "scenario.t_span"),
-    "shape.toml": ('[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0, 0], velocity = [0, 0] }\n', "scenario.initial.displacement"),
+    "unknown.toml": (
+        '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\ncolour = 3\n',
+        "scenario.colour",
+    ),
+    "missing.toml": (
+        '[model]\npreset = "paper"\n[scenario]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
+        "scenario.t_span",
+    ),
+    "type.toml": (
+        '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = "many"\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
+        "scenario.n_elements",
+    ),
+    "nan.toml": (
+        "[model]\nm1 = nan\nm2 = 1.0\nk1 = 1.0\nk2 = 1.0\nb1 = 0.0\nb2 = 0.0\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n",
+        "model.m1",
+    ),
+    "inf.toml": (
+        '[model]\npreset = "paper"\n[scenario]\nt_span = [0, inf]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
+        "scenario.t_span",
+    ),
+    "shape.toml": (
+        '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0, 0], velocity = [0, 0] }\n',
+        "scenario.initial.displacement",
+    ),
 }
 
 
@@ -80,8 +96,10 @@ def test_missing_config_and_unwritable_output(tmp_path):
 
 def test_huge_element_count_in_config_is_a_config_error(tmp_path):
     cfg = tmp_path / "huge.toml"
-    cfg.write_text('[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 1000000000000\n'
-                   'initial = { displacement = [0, 0], velocity = [0, 0] }\n')
+    cfg.write_text(
+        '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 1000000000000\n'
+        "initial = { displacement = [0, 0], velocity = [0, 0] }\n"
+    )
     res = run("run", str(cfg), "--out", str(tmp_path))
     assert res.returncode == 2, res.stderr
     assert res.stderr.strip().splitlines()[-1].startswith(f"error: {cfg}: scenario.n_elements:")
@@ -92,7 +110,7 @@ def test_huge_element_count_in_config_is_a_config_error(tmp_path):
 
 SMALL_RUN = (
     '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 200\n'
-    "initial = { displacement = [0.05, 0.02], velocity = [0, 0] }\n[output]\nstem = \"small\"\n"
+    'initial = { displacement = [0.05, 0.02], velocity = [0, 0] }\n[output]\nstem = "small"\n'
 )
 SMALL_SWEEP = (
     '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 2]\nn_elements = 400\n'
@@ -111,12 +129,18 @@ def test_existing_outputs_are_refused_without_force_for_every_command(tmp_path):
     sweep_cfg.write_text(SMALL_SWEEP)
     for command, cfg, first in (("run", run_cfg, "small.csv"), ("sweep", sweep_cfg, "sw.csv")):
         out = tmp_path / command
-        res = run(command, str(cfg), "--out", str(out), "--no-progress") if command == "sweep" else run(command, str(cfg), "--out", str(out))
+        res = (
+            run(command, str(cfg), "--out", str(out), "--no-progress")
+            if command == "sweep"
+            else run(command, str(cfg), "--out", str(out))
+        )
         assert res.returncode == 0, res.stderr
         before = (out / first).read_bytes()
         (out / first).write_text("keep me")
         again = run(command, str(cfg), "--out", str(out))
-        assert again.returncode == 2 and again.stderr == f"error: {out / first}: exists; pass --force to replace it\n", again.stderr
+        assert again.returncode == 2 and again.stderr == f"error: {out / first}: exists; pass --force to replace it\n", (
+            again.stderr
+        )
         assert (out / first).read_text() == "keep me" and again.stdout == ""
         forced = run(command, str(cfg), "--out", str(out), "--force")
         assert forced.returncode == 0, forced.stderr
@@ -136,7 +160,10 @@ def test_output_files_follow_the_umask(tmp_path, mask):
     cfg.write_text(SMALL_RUN)
     res = subprocess.run(
         [sys.executable, "-m", "tractor_fem.cli", "run", str(cfg), "--out", str(tmp_path / "o")],
-        capture_output=True, text=True, timeout=300, umask=mask,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        umask=mask,
     )
     assert res.returncode == 0, res.stderr
     for name in ("small.csv", "small_modal.png", "small_physical.png"):
@@ -179,7 +206,6 @@ def test_ctrl_c_writes_a_partial_table_under_its_own_name(tmp_path, monkeypatch,
     import sys as _sys
 
     import pandas as pd
-
     from tractor_fem import cli
 
     package = _sys.modules["tractor_fem.sweep"]
@@ -202,7 +228,13 @@ def test_ctrl_c_writes_a_partial_table_under_its_own_name(tmp_path, monkeypatch,
     assert (out / "sw.csv").read_bytes() == complete  # the complete table is not replaced
     part = pd.read_parquet(out / "sw.partial.parquet")
     assert len(part) == 1 and list(part.index) == [0]
-    assert sorted(p.name for p in out.iterdir()) == ["sw.csv", "sw.parquet", "sw.partial.csv", "sw.partial.parquet", "sw_rms_a_1.png"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "sw.csv",
+        "sw.parquet",
+        "sw.partial.csv",
+        "sw.partial.parquet",
+        "sw_rms_a_1.png",
+    ]
 
 
 def test_sigterm_removes_the_temporary_files(tmp_path):
@@ -213,8 +245,12 @@ def test_sigterm_removes_the_temporary_files(tmp_path):
     cfg = tmp_path / "long.toml"
     cfg.write_text(SMALL_SWEEP.replace("k1 = [6000.0, 7500.0]", "k1 = [" + ", ".join(str(5000.0 + i) for i in range(4000)) + "]"))
     out = tmp_path / "o"
-    proc = subprocess.Popen([sys.executable, "-m", "tractor_fem.cli", "sweep", str(cfg), "--out", str(out), "--no-progress"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tractor_fem.cli", "sweep", str(cfg), "--out", str(out), "--no-progress"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and not (out.exists() and _hidden(out)):
         time.sleep(0.05)
@@ -234,7 +270,14 @@ HOSTILE = {
     "digits5000": (BASE_RUN + "t_span = [0, 1" + "0" * 5000 + "]\n", "toml: "),
     "nested5000": (BASE_RUN + "t_span = " + "[" * 5000 + "]" * 5000 + "\n", "toml: arrays or tables nested too deeply"),
     "nested20": (BASE_RUN + "t_span = " + "[" * 20 + "]" * 20 + "\n", "scenario.t_span"),
-    "model400": ('[model]\nm1 = 1' + "0" * 400 + "\nm2 = 1.0\nk1 = 1.0\nk2 = 1.0\nb1 = 0.0\nb2 = 0.0\n" + BASE_RUN.split("\n", 2)[2] + "t_span = [0, 1]\n", "model.m1: must be finite"),
+    "model400": (
+        "[model]\nm1 = 1"
+        + "0" * 400
+        + "\nm2 = 1.0\nk1 = 1.0\nk2 = 1.0\nb1 = 0.0\nb2 = 0.0\n"
+        + BASE_RUN.split("\n", 2)[2]
+        + "t_span = [0, 1]\n",
+        "model.m1: must be finite",
+    ),
 }
 
 
@@ -255,4 +298,6 @@ def test_endless_and_huge_files_are_refused_unread(tmp_path):
     big.write_bytes(b"# " + b"x" * (9 * 2**20) + b"\n")
     for path in ("/dev/zero", str(big)):
         res = run("run", path, "--out", str(tmp_path / "o"))
-        assert res.returncode == 2 and res.stderr == f"error: {path}: file: larger than 8 MiB; not a configuration file\n", res.stderr
+        assert res.returncode == 2 and res.stderr == f"error: {path}: file: larger than 8 MiB; not a configuration file\n", (
+            res.stderr
+        )

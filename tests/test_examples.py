@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 import tractor_fem as tf
 from tractor_fem.config import load_scenario, load_sweep
 
@@ -69,7 +68,9 @@ def test_sweep_small_gives_the_table_it_describes(tmp_path):
     raw = tomllib.loads(path.read_text())
     res = subprocess.run(
         [sys.executable, "-m", "tractor_fem.cli", "sweep", str(path), "--out", str(tmp_path), "--no-progress"],
-        capture_output=True, text=True, timeout=300,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert res.returncode == 0, res.stderr
     tab = pd.read_parquet(tmp_path / "sweep_small.parquet")

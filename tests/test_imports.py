@@ -122,7 +122,9 @@ def test_the_graph_sees_the_package():
 def test_no_import_cycles():
     edges, _ = _graph()
     found = _cycles({k: {v for v in vs if v != ""} for k, vs in edges.items()})
-    assert found == KNOWN_CYCLES, f"import cycles: {sorted(found - KNOWN_CYCLES)}; gone from KNOWN_CYCLES: {sorted(KNOWN_CYCLES - found)}"
+    assert found == KNOWN_CYCLES, (
+        f"import cycles: {sorted(found - KNOWN_CYCLES)}; gone from KNOWN_CYCLES: {sorted(KNOWN_CYCLES - found)}"
+    )
 
 
 def test_no_private_names_across_modules():

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 import scipy.linalg
-
 from tractor_fem import SuspensionModel, modal_analysis
 from tractor_fem.modal import PAPER_TABLE3, table3
 

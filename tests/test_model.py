@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from tractor_fem import SuspensionModel
 
 M = np.diag([425.0, 225.0])

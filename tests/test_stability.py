@@ -6,7 +6,6 @@ import sys
 import numpy as np
 import pytest
 import scipy.linalg
-
 from tractor_fem import SuspensionModel
 
 # Imported from the submodule: `tractor_fem.lyapunov` is the module, not the function, once

@@ -4,8 +4,8 @@ failing cases, a lost worker, Ctrl-C, custom metrics, files and the command line
 from __future__ import annotations
 
 import math
-import re
 import os
+import re
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 import tractor_fem as tf
 from tractor_fem.sweep import SolverOptions
 
@@ -92,20 +91,33 @@ def test_histories_kept_on_request_and_equal_free_response():
 
 
 def test_matrix_entries_boundary_values_and_explicit_cases():
-    base = tf.SuspensionModel(mass=np.diag([425.0, 225.0]), damping=[[21.0, -20.0], [-20.0, 20.0]], stiffness=[[12850.0, -7500.0], [-7500.0, 7500.0]])
+    base = tf.SuspensionModel(
+        mass=np.diag([425.0, 225.0]), damping=[[21.0, -20.0], [-20.0, 20.0]], stiffness=[[12850.0, -7500.0], [-7500.0, 7500.0]]
+    )
     cases = [{"stiffness[0,1]": -7000.0, "xa[1]": 0.0}, {"stiffness[0,1]": -8000.0, "t_end": 4.0}]
     res = tf.sweep(cases, model=base, t_span=(0, 5), n_elements=4000, boundary=([0.05, 0.02], [0.0, 0.0]), execution=run())
     assert res.parameters == ("stiffness[0,1]", "xa[1]", "t_end")
     k = np.array(base.stiffness)
     k[0, 1] = k[1, 0] = -7000.0
-    r0 = tf.free_response(tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 5), 4000, boundary=([0.05, 0.0], [0, 0]))
+    r0 = tf.free_response(
+        tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 5), 4000, boundary=([0.05, 0.0], [0, 0])
+    )
     assert res.table.loc[0, "peak_a_2"] == np.abs(r0.a[:, 1]).max()
     k[0, 1] = k[1, 0] = -8000.0
-    r1 = tf.free_response(tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 4), 4000, boundary=([0.05, 0.02], [0, 0]))
+    r1 = tf.free_response(
+        tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 4), 4000, boundary=([0.05, 0.02], [0, 0])
+    )
     assert res.table.loc[1, "peak_x_2"] == np.abs(r1.x[:, 1]).max()
     assert math.isnan(res.table.loc[1, "xa[1]"])
     with pytest.raises(ValueError, match="two_dof layout"):
-        tf.sweep({"k1": [1.0]}, model=tf.SuspensionModel(mass=[[2.0]], damping=[[0.1]], stiffness=[[3.0]]), t_span=(0, 1), n_elements=10, initial=([0.1], [0.0]), execution=run())
+        tf.sweep(
+            {"k1": [1.0]},
+            model=tf.SuspensionModel(mass=[[2.0]], damping=[[0.1]], stiffness=[[3.0]]),
+            t_span=(0, 1),
+            n_elements=10,
+            initial=([0.1], [0.0]),
+            execution=run(),
+        )
     with pytest.raises(ValueError, match="unknown parameter"):
         tf.sweep({"k9": [1.0]}, **KW)
     with pytest.raises(ValueError, match="boundary problem"):
@@ -155,7 +167,11 @@ def test_ctrl_c_keeps_the_finished_rows():
         return 0.0
 
     with pytest.raises(KeyboardInterrupt) as info:
-        tf.sweep({"k1": [5000.0, 7500.0, 10000.0, 12500.0]}, metrics=["peak_x", stop_at_third], **{**KW, "execution": run(chunk_size=1)})
+        tf.sweep(
+            {"k1": [5000.0, 7500.0, 10000.0, 12500.0]},
+            metrics=["peak_x", stop_at_third],
+            **{**KW, "execution": run(chunk_size=1)},
+        )
     assert isinstance(info.value, tf.SweepInterrupted)
     part = info.value.result
     assert part.status == "interrupted" and part.n_cases == 4
@@ -169,7 +185,14 @@ def test_warnings_go_to_the_warning_column_and_one_summary():
     modes = tf.modal_analysis(tf.SuspensionModel.paper())
     near = math.pi / modes.omega[0]  # undamped two-point problem at half the period: nearly singular
     with pytest.warns(tf.SweepWarning, match="1 of 2 cases raised warnings"):
-        res = tf.sweep({"t_end": [1.0, near]}, t_span=(0, 5), n_elements=2000, boundary=X0, options=tf.SweepOptions(damped=False), execution=run())
+        res = tf.sweep(
+            {"t_end": [1.0, near]},
+            t_span=(0, 5),
+            n_elements=2000,
+            boundary=X0,
+            options=tf.SweepOptions(damped=False),
+            execution=run(),
+        )
     assert res.table.loc[0, "warning"] == ""
     assert res.table.loc[1, "warning"].startswith("mode 1: two-point problem nearly singular")
 
@@ -184,7 +207,10 @@ def test_csv_and_parquet_round_trip_and_plots(tmp_path):
     pd.testing.assert_frame_equal(pd.read_parquet(pq), res.table, check_exact=True)
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["t.csv", "t.parquet"]  # no temporary files left
     two = tf.sweep(GRID, metrics=["rms_a"], **KW)
-    for p in (two.plot_line("rms_a_1", "k1", tmp_path / "line.png"), two.plot_heatmap("rms_a_1", "k1", "b1", tmp_path / "heat.png")):
+    for p in (
+        two.plot_line("rms_a_1", "k1", tmp_path / "line.png"),
+        two.plot_heatmap("rms_a_1", "k1", "b1", tmp_path / "heat.png"),
+    ):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 5000
     with pytest.raises(ValueError, match="not a grid key"):
         two.plot_line("rms_a_1", "m1", tmp_path / "x.png")
@@ -202,7 +228,10 @@ def test_dask_local_cluster_identical_to_local():
 
     grid = {"k1": [5000.0, 7500.0, 10000.0, 12500.0], "b1": [10.0, 40.0], "m1": [425.0, -1.0]}
     local = tf.sweep(grid, **KW)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
         remote = tf.sweep(grid, **{**KW, "execution": run(executor=client, chunk_size=3)})
         assert set(client.run(os.getpid).values()).isdisjoint({os.getpid()})  # really other processes
     assert remote.runner == "dask:Client"
@@ -221,9 +250,14 @@ def test_dask_lost_worker_loses_only_its_case():
     from distributed import Client, LocalCluster
 
     grid = {"k1": [5000.0, 7500.0, 10000.0, 12500.0, 15000.0, 17500.0]}
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
-            res = tf.sweep(grid, metrics=["peak_x", _kill_worker_at_k1_10000], **{**KW, "execution": run(executor=client, chunk_size=2)})
+    with (
+        dask.config.set({"distributed.scheduler.allowed-failures": 0}),
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
+        res = tf.sweep(
+            grid, metrics=["peak_x", _kill_worker_at_k1_10000], **{**KW, "execution": run(executor=client, chunk_size=2)}
+        )
     tab = res.table
     assert list(tab.index) == list(range(6))
     failed = tab.index[tab["error"] != ""].tolist()
@@ -259,11 +293,15 @@ def test_cli_sweep_on_a_dask_scheduler(tmp_path):
     local = run_cli("sweep", str(SMALL), "--out", str(tmp_path / "local"), "--no-progress")
     assert local.returncode == 0, local.stderr
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        res = run_cli("sweep", str(SMALL), "--out", str(tmp_path / "dask"), "--no-progress", "--scheduler", cluster.scheduler_address)
+        res = run_cli(
+            "sweep", str(SMALL), "--out", str(tmp_path / "dask"), "--no-progress", "--scheduler", cluster.scheduler_address
+        )
     assert res.returncode == 0, res.stderr
     assert "dask:Client" in res.stdout
     pd.testing.assert_frame_equal(
-        pd.read_parquet(tmp_path / "dask" / "sweep_small.parquet"), pd.read_parquet(tmp_path / "local" / "sweep_small.parquet"), check_exact=True
+        pd.read_parquet(tmp_path / "dask" / "sweep_small.parquet"),
+        pd.read_parquet(tmp_path / "local" / "sweep_small.parquet"),
+        check_exact=True,
     )
     bad = run_cli("sweep", str(SMALL), "--out", str(tmp_path / "x"), "--scheduler", "nonsense://scheduler")
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "--scheduler: cannot connect" in bad.stderr, bad.stderr
@@ -438,8 +476,13 @@ def test_two_sweeps_in_two_threads_keep_their_own_warnings():
 
     def singular():
         out["a"] = tf.sweep(
-            {"t_end": [near, 1.0]}, t_span=(0, 5), n_elements=2000, boundary=X0, metrics=["peak_x", meet],
-            options=tf.SweepOptions(damped=False), execution=run(chunk_size=1),
+            {"t_end": [near, 1.0]},
+            t_span=(0, 5),
+            n_elements=2000,
+            boundary=X0,
+            metrics=["peak_x", meet],
+            options=tf.SweepOptions(damped=False),
+            execution=run(chunk_size=1),
         )
 
     def coarse():
@@ -471,6 +514,6 @@ def test_capture_restores_the_warning_state():
 
     before_show, before_filters = warnings.showwarning, list(warnings.filters)
     with capture_warnings() as notes:
-        warnings.warn("inside", UserWarning)
+        warnings.warn("inside", UserWarning, stacklevel=1)
     assert notes == ["inside"]
     assert warnings.showwarning is before_show and warnings.filters == before_filters

@@ -14,13 +14,6 @@ The pipeline, one module per step:
 
 from __future__ import annotations
 
-# Import order follows the pipeline (each module imports only earlier steps and leaf modules).
-from .model import SuspensionModel
-from .modal import ModalAnalysis, modal_analysis
-from .linalg import TridiagonalSolution, solve_tridiagonal
-from .galerkin import BatchSolution, ModalSolution, element_matrix, solve_modal, solve_modal_batch
-from .whole_domain import WholeDomainSolution, solve_whole_domain
-from .response import FreeResponse, free_response
 from .coupled import (
     CoupledBatchSolution,
     CoupledSolution,
@@ -29,8 +22,6 @@ from .coupled import (
     solve_coupled,
     solve_coupled_batch,
 )
-from .lyapunov import StabilityResult, stability
-from .sweep import SweepExecution, SweepInterrupted, SweepOptions, SweepResult, SweepWarning, sweep
 from .errors import (
     CoarseMeshWarning,
     ConfigError,
@@ -41,6 +32,16 @@ from .errors import (
     TractorFemError,
     TractorFemWarning,
 )
+from .galerkin import BatchSolution, ModalSolution, element_matrix, solve_modal, solve_modal_batch
+from .linalg import TridiagonalSolution, solve_tridiagonal
+from .lyapunov import StabilityResult, stability
+from .modal import ModalAnalysis, modal_analysis
+
+# Import order follows the pipeline (each module imports only earlier steps and leaf modules).
+from .model import SuspensionModel
+from .response import FreeResponse, free_response
+from .sweep import SweepExecution, SweepInterrupted, SweepOptions, SweepResult, SweepWarning, sweep
+from .whole_domain import WholeDomainSolution, solve_whole_domain
 
 __version__ = "0.1.0"
 

@@ -21,9 +21,9 @@ __all__ = [
     "Parameter",
     "check_aliases",
     "check_parameter",
-    "two_dof_parameters",
     "metric_columns",
     "parse_parameter",
+    "two_dof_parameters",
 ]
 
 #: Names of the built-in metrics, in their default order.

@@ -11,15 +11,15 @@ import numpy as np
 import numpy.typing as npt
 
 __all__ = [
-    "as_float",
-    "as_count",
-    "as_span",
-    "as_pair",
-    "as_vector",
     "as_coordinates",
+    "as_count",
+    "as_float",
+    "as_pair",
+    "as_span",
+    "as_symmetric_matrix",
+    "as_vector",
     "check_finite_result",
     "check_memory",
-    "as_symmetric_matrix",
     "one_condition",
     "one_of",
 ]
@@ -35,7 +35,7 @@ def as_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool
     try:
         x = float(value)
     except OverflowError:  # an integer beyond the float64 range (e.g. 400 digits)
-        raise ValueError(f"{name}: must be finite, got an integer of {len(str(abs(int(value))))} digits") from None
+        raise ValueError(f"{name}: must be finite, got an integer of {len(str(value).lstrip('-'))} digits") from None
     if not np.isfinite(x):
         raise ValueError(f"{name}: must be finite, got {x}")
     if positive and not x > 0.0:

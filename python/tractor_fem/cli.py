@@ -57,6 +57,10 @@ def _table3_text(analysis: Any) -> str:
     return "\n".join(lines)
 
 
+def _listed(values: npt.NDArray[np.float64] | None) -> list[float]:
+    return [] if values is None else [float(v) for v in values]
+
+
 def _refuse_existing(folder: Path, names: Sequence[str], force: bool) -> None:
     """ValueError naming the first output that exists, unless ``force``."""
     if force:
@@ -68,11 +72,11 @@ def _refuse_existing(folder: Path, names: Sequence[str], force: bool) -> None:
 
 
 def _paper(args: argparse.Namespace) -> int:
+    from .lyapunov import stability
     from .modal import modal_analysis
     from .model import SuspensionModel
     from .plots import plot_modal, plot_physical
     from .response import free_response
-    from .lyapunov import stability
 
     out = Path(args.out)
     figures = [
@@ -100,17 +104,16 @@ def _paper(args: argparse.Namespace) -> int:
 
     print(
         "exact (state-space) modes: damped frequency "
-        + ", ".join(f"{w:.4f}" for w in analysis.damped_frequency)
+        + ", ".join(f"{w:.4f}" for w in _listed(analysis.damped_frequency))
         + " rad/s; exact zeta "
-        + ", ".join(f"{z:.4g}" for z in analysis.exact_zeta)
+        + ", ".join(f"{z:.4g}" for z in _listed(analysis.exact_zeta))
         + " (paper's Rayleigh zeta "
         + ", ".join(f"{z:.4g}" for z in analysis.zeta)
         + ")"
     )
     cmp = compare_decoupling(model, PAPER_T_SPAN, PAPER_ELEMENTS, boundary=PAPER_BOUNDARY)
     print(
-        f"decoupling error on the figures' scenario, max over t and coordinates "
-        f"(relative to max|x_coupled| = {cmp.scale:.4g} m):"
+        f"decoupling error on the figures' scenario, max over t and coordinates (relative to max|x_coupled| = {cmp.scale:.4g} m):"
     )
     print(cmp.text())
     with StagedOutputs(out, "paper") as staged:
@@ -201,7 +204,7 @@ def _sweep(args: argparse.Namespace) -> int:
         except ImportError:  # pragma: no cover (dask is in the sweep extra)
             raise ValueError("--scheduler: needs dask.distributed (pip install 'tractor_fem[sweep]')") from None
         try:
-            client = Client(args.scheduler, timeout="20s")
+            client = Client(args.scheduler, timeout="20s")  # type: ignore[no-untyped-call]
         except Exception as exc:  # refused, timed out, or not an address at all
             raise ValueError(f"--scheduler: cannot connect to {args.scheduler} ({type(exc).__name__}: {exc})") from None
     status = 0
@@ -223,7 +226,7 @@ def _sweep(args: argparse.Namespace) -> int:
                 result, status = exc.result, 130
         finally:
             if client is not None:
-                client.close()
+                client.close()  # type: ignore[no-untyped-call]
         stem = cfg.stem if status == 0 else f"{cfg.stem}.partial"
         result.to_csv(staged.path(f"{stem}.csv"))
         result.to_parquet(staged.path(f"{stem}.parquet"))
@@ -283,7 +286,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except PermissionError as exc:
         print(f"error: {exc.filename}: cannot write ({exc.strerror})", file=sys.stderr)
         return 2
-    except (OSError,) as exc:
+    except OSError as exc:
         print(f"error: {getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     except (TractorFemError, MemoryError, np.linalg.LinAlgError) as exc:

@@ -28,7 +28,7 @@ MAX_CONFIG_BYTES = 8 * 2**20
 #: Deepest nesting of arrays and tables accepted in a configuration file.
 MAX_NESTING = 16
 
-__all__ = ["Scenario", "load_scenario", "SweepConfig", "load_sweep"]
+__all__ = ["Scenario", "SweepConfig", "load_scenario", "load_sweep"]
 
 _TOP = {"model", "scenario", "output"}
 _MODEL_TWO_DOF = TWO_DOF_PARAMETERS
@@ -139,13 +139,15 @@ def _model(r: _Reader, table: dict[str, Any]) -> SuspensionModel:
                     raise r.fail(f"model.{k}", "missing")
             m = r.matrix(table["mass"], "model.mass")
             return SuspensionModel(
-                mass=m, damping=r.matrix(table["damping"], "model.damping"), stiffness=r.matrix(table["stiffness"], "model.stiffness")
+                mass=m,
+                damping=r.matrix(table["damping"], "model.damping"),
+                stiffness=r.matrix(table["stiffness"], "model.stiffness"),
             )
     except (ValueError, TypeError) as exc:
         if isinstance(exc, ConfigError):
             raise
         raise r.fail("model", str(exc)) from None
-    raise r.fail("model", "empty: give preset = \"paper\", m1..b2, or mass/damping/stiffness")
+    raise r.fail("model", 'empty: give preset = "paper", m1..b2, or mass/damping/stiffness')
 
 
 def _read_toml(path: Path) -> tuple[_Reader, dict[str, Any]]:
@@ -321,7 +323,7 @@ def load_sweep(path: str | Path) -> SweepConfig:
         for i, case in enumerate(cases):
             if not isinstance(case, dict) or not case:
                 raise r.fail(f"sweep.cases[{i}]", "expected a non-empty table of parameter = value")
-            for k, v in case.items():
+            for k, _v in case.items():
                 param(k, f"sweep.cases[{i}].{k}")
             grid.append({k: _sweep_value(r, v, f"sweep.cases[{i}].{k}") for k, v in case.items()})
     else:

@@ -12,14 +12,14 @@ import numpy as np
 from scipy.linalg import LinAlgWarning
 
 __all__ = [
-    "TractorFemError",
+    "CoarseMeshWarning",
+    "ConfigError",
+    "DecouplingWarning",
+    "IllConditionedWarning",
     "SingularSystemError",
     "SolutionOverflowError",
-    "ConfigError",
+    "TractorFemError",
     "TractorFemWarning",
-    "IllConditionedWarning",
-    "CoarseMeshWarning",
-    "DecouplingWarning",
 ]
 
 
@@ -44,7 +44,7 @@ class TractorFemWarning(UserWarning):
     """Base class of the warnings issued by tractor_fem."""
 
 
-class IllConditionedWarning(TractorFemWarning, LinAlgWarning):
+class IllConditionedWarning(TractorFemWarning, LinAlgWarning):  # type: ignore[misc]  # scipy has no stubs
     """The problem is nearly singular; the result carries fewer correct digits."""
 
 

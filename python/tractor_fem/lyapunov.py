@@ -37,7 +37,7 @@ from ._validation import as_float
 from .modal import state_matrix
 from .model import SuspensionModel
 
-__all__ = ["StabilityResult", "stability", "energy_matrices"]
+__all__ = ["StabilityResult", "energy_matrices", "stability"]
 
 #: Real parts within ``RTOL * spectral radius`` of zero count as on the imaginary axis.
 RTOL = 1e-9

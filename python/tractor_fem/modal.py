@@ -20,7 +20,7 @@ import scipy.linalg
 from ._validation import one_of
 from .model import SuspensionModel
 
-__all__ = ["ModalAnalysis", "modal_analysis", "table3", "PAPER_TABLE3", "complex_modes", "state_matrix"]
+__all__ = ["PAPER_TABLE3", "ModalAnalysis", "complex_modes", "modal_analysis", "state_matrix", "table3"]
 
 _DECOUPLINGS = ("rayleigh", "diagonal")
 
@@ -164,17 +164,15 @@ class ModalAnalysis:
         """Modal coordinates ``eta = Phi^T M x`` of a displacement (m): a vector of length n_dof or
         an array of shape ``(n_t, n_dof)`` (one state a row); the result has the same layout."""
         arr = self._coords("x", x)
-        if arr.ndim == 1:
-            return self.phi_hat.T @ (self.model.mass @ arr)
-        return arr @ self.model.mass @ self.phi_hat
+        out: np.ndarray = self.phi_hat.T @ (self.model.mass @ arr) if arr.ndim == 1 else arr @ self.model.mass @ self.phi_hat
+        return out
 
     def to_physical(self, eta: Any) -> np.ndarray:
         """Physical coordinates ``x = Phi eta`` (superposition of the modes): a vector of length
         n_modes or an array of shape ``(n_t, n_modes)``."""
         arr = self._coords("eta", eta)
-        if arr.ndim == 1:
-            return self.phi_hat @ arr
-        return arr @ self.phi_hat.T
+        out: np.ndarray = self.phi_hat @ arr if arr.ndim == 1 else arr @ self.phi_hat.T
+        return out
 
     def table3(self) -> list[tuple[str, float, float, str]]:
         """See :func:`table3`."""
@@ -196,7 +194,8 @@ class ModalAnalysis:
 def _rayleigh(phi_hat: np.ndarray, b: np.ndarray) -> np.ndarray:
     num = np.einsum("ji,jk,ki->i", phi_hat, b, phi_hat)
     den = np.einsum("ji,ji->i", phi_hat, phi_hat)
-    return num / den
+    out: np.ndarray = num / den
+    return out
 
 
 def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> ModalAnalysis:
@@ -245,10 +244,7 @@ def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> Moda
     b_n = phi_hat.T @ b @ phi_hat
     b_n = 0.5 * (b_n + b_n.T)
 
-    if decoupling == "rayleigh":
-        modal_damping = _rayleigh(phi_hat, b)
-    else:
-        modal_damping = np.diag(b_n).copy()
+    modal_damping = _rayleigh(phi_hat, b) if decoupling == "rayleigh" else np.diag(b_n).copy()
     with np.errstate(divide="ignore", invalid="ignore"):
         zeta = modal_damping / (2.0 * omega)
 
@@ -265,9 +261,7 @@ def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> Moda
     minv_k = np.linalg.solve(m, k)
     minv_b = np.linalg.solve(m, b)
     bmk = b @ minv_k
-    commutation = float(
-        np.linalg.norm(bmk - k @ minv_b, "fro") / (np.linalg.norm(bmk, "fro") + np.finfo(float).tiny)
-    )
+    commutation = float(np.linalg.norm(bmk - k @ minv_b, "fro") / (np.linalg.norm(bmk, "fro") + np.finfo(float).tiny))
 
     eig, w_exact, w_damped, z_exact = complex_modes(model)
     return ModalAnalysis(

@@ -108,7 +108,7 @@ class SuspensionModel:
         return int(self.mass.shape[0])
 
     @classmethod
-    def two_dof(cls, *, m1: float, m2: float, k1: float, k2: float, b1: float, b2: float) -> "SuspensionModel":
+    def two_dof(cls, *, m1: float, m2: float, k1: float, k2: float, b1: float, b2: float) -> SuspensionModel:
         """The two-degree-of-freedom tractor model of paper section 1.
 
         ``m1`` (kg) and ``m2`` (kg) are the two masses; ``k1`` (N/m) and ``b1`` (N s/m) join them;
@@ -129,7 +129,7 @@ class SuspensionModel:
         )
 
     @classmethod
-    def paper(cls) -> "SuspensionModel":
+    def paper(cls) -> SuspensionModel:
         """The paper's tractor: m1 = 425 kg, m2 = 225 kg, k1 = 7500 N/m, k2 = 5350 N/m,
         b1 = 20 N s/m, b2 = 1 N s/m.
 
@@ -146,7 +146,7 @@ class SuspensionModel:
         dampers: Any,
         ground_springs: Any = None,
         ground_dampers: Any = None,
-    ) -> "SuspensionModel":
+    ) -> SuspensionModel:
         """A chain of lumped masses, coordinate i = vertical displacement of mass i (m).
 
         ``masses`` (n,) kg; ``springs`` (n-1,) N/m and ``dampers`` (n-1,) N s/m join mass i to
@@ -178,7 +178,7 @@ class SuspensionModel:
         return cls(np.diag(m), assemble(b, bg), assemble(k, kg))
 
     @classmethod
-    def quarter_car(cls) -> "SuspensionModel":
+    def quarter_car(cls) -> SuspensionModel:
         """A passenger-car quarter model: coordinate 0 the sprung (body) mass, 1 the unsprung
         (wheel, axle) mass.
 
@@ -195,7 +195,7 @@ class SuspensionModel:
         return cls.chain([300.0, 40.0], [20_000.0], [1_500.0], [0.0, 200_000.0], [0.0, 0.0])
 
     @classmethod
-    def tractor_chain(cls) -> "SuspensionModel":
+    def tractor_chain(cls) -> SuspensionModel:
         """A four-mass vertical model of a farm tractor: coordinates 0 seat + operator,
         1 cab, 2 chassis (body, engine, transmission), 3 rear axle with wheels.
 
@@ -223,10 +223,10 @@ class SuspensionModel:
             [0.0, 0.0, 0.0, 3_000.0],
         )
 
-    def with_damping(self, damping: Any) -> "SuspensionModel":
+    def with_damping(self, damping: Any) -> SuspensionModel:
         """A copy with the damping matrix (N s/m) replaced; M and K are shared (read-only)."""
         return type(self)(self.mass, damping, self.stiffness, allow_indefinite=self.allow_indefinite)
 
-    def undamped(self) -> "SuspensionModel":
+    def undamped(self) -> SuspensionModel:
         """A copy with B = 0."""
         return self.with_damping(np.zeros_like(self.mass))

@@ -43,8 +43,9 @@ k (``omega2``) in rad^2/s^2 times m; eta in the unit of the boundary values.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre as npleg
@@ -93,7 +94,8 @@ class WholeDomainSolution:
 def _evaluate(basis: str, a: np.ndarray, span: tuple[float, float], t: np.ndarray, d: int) -> np.ndarray:
     t1, t2 = span
     if basis == "monomial":
-        return nppoly.polyval(t, nppoly.polyder(a, d) if d else a)
+        out: np.ndarray = nppoly.polyval(t, nppoly.polyder(a, d) if d else a)
+        return out
     s = (2.0 * t - (t1 + t2)) / (t2 - t1)
     scale = (2.0 / (t2 - t1)) ** d
     return scale * npleg.legval(s, npleg.legder(a, d) if d else a)
@@ -218,10 +220,7 @@ def solve_whole_domain(
         raise SingularSystemError(f"whole-domain system with n_terms={n}, basis={basis!r} is singular: {exc}") from exc
     if not np.all(np.isfinite(coef)):
         raise SingularSystemError(f"whole-domain system with n_terms={n}, basis={basis!r} gave non-finite coefficients")
-    if t_eval is None:
-        t = np.linspace(t1, t2, _DEFAULT_N_EVAL)
-    else:
-        t = as_vector("t_eval", t_eval)
+    t = np.linspace(t1, t2, _DEFAULT_N_EVAL) if t_eval is None else as_vector("t_eval", t_eval)
     span = (t1, t2)
     coef.setflags(write=False)
     out = [_evaluate(basis, coef, span, t, d) for d in (0, 1, 2)]

@@ -75,15 +75,15 @@ from __future__ import annotations
 from .._sweep_names import BUILTIN_METRICS
 from .cases import check_parameter, expand_grid
 from .core import CHUNK_BYTES, MAX_CHUNK, sweep
-from .options import SweepExecution, SolverOptions, SweepOptions
+from .options import SolverOptions, SweepExecution, SweepOptions
 from .results import SweepInterrupted, SweepResult, SweepWarning
 
 __all__ = [
     "BUILTIN_METRICS",
     "CHUNK_BYTES",
     "MAX_CHUNK",
-    "SweepExecution",
     "SolverOptions",
+    "SweepExecution",
     "SweepInterrupted",
     "SweepOptions",
     "SweepResult",

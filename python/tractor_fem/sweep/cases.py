@@ -32,14 +32,13 @@ def check_keys(keys: Sequence[str], model: SuspensionModel, problem: str) -> Non
 
 
 def _values(grid: Mapping[str, Any], key: str) -> Sequence[Any]:
-    v = grid[key]
+    v: Any = grid[key]
     if isinstance(v, (str, bytes, Mapping)) or not isinstance(v, Iterable):
         raise TypeError(f"grid[{key!r}]: expected a sequence of values, got {type(v).__name__}")
-    if not isinstance(v, Sequence):
-        v = list(v)
-    if not len(v):
+    out: Sequence[Any] = v if isinstance(v, Sequence) else list(v)
+    if not len(out):
         raise ValueError(f"grid[{key!r}]: no values")
-    return v
+    return out
 
 
 def count_cases(grid: Grid) -> int:
@@ -156,4 +155,3 @@ def build_case(base: Base, params: Mapping[str, Any]) -> Case:
         decoupling=decoupling,
         damped=bool(damped),
     )
-

@@ -83,7 +83,8 @@ def run_chunk(base: Base, chunk: Sequence[tuple[int, dict[str, Any]]]) -> ChunkR
                     derivatives=base.derivatives,
                     check_residual=base.check_residual,
                     threads=base.threads,
-                    **{problem: cond},
+                    boundary=cond if problem == "boundary" else None,
+                    initial=cond if problem == "initial" else None,
                 )
             except Exception as exc:  # the whole call failed (e.g. MemoryError): every case of the group
                 for index, _ in members:

@@ -20,9 +20,9 @@ from .capture import routing
 from .cases import Base, Grid, check_keys, count_cases, expand_grid
 from .chunk import ChunkResult
 from .metrics import MetricSpec, metric_specs
-from .options import SweepExecution, SolverOptions, SweepOptions, as_execution, as_sweep_options
+from .options import SolverOptions, SweepExecution, SweepOptions, as_execution, as_sweep_options
 from .results import Row, SweepInterrupted, SweepResult, SweepWarning, assemble
-from .runners import LocalRunner, Runner, make_runner
+from .runners import Chunk, LocalRunner, Runner, make_runner
 
 __all__ = ["CHUNK_BYTES", "MAX_CHUNK", "estimate_bytes", "sweep"]
 
@@ -181,7 +181,7 @@ def sweep(
     else:
         chunk_size = as_count("chunk_size", run.chunk_size)
     indexed = list(enumerate(cases))
-    chunks = [indexed[i : i + chunk_size] for i in range(0, len(indexed), chunk_size)]
+    chunks: list[Chunk] = [indexed[i : i + chunk_size] for i in range(0, len(indexed), chunk_size)]
 
     done: dict[int, Row] = {}
     bar = _progress_bar(len(cases), bool(run.progress))

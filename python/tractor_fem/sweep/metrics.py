@@ -132,9 +132,9 @@ def metric_specs(metrics: Any, parameters: Iterable[str] = ()) -> tuple[MetricSp
         if isinstance(m, str):
             if m not in BUILTIN_METRICS:
                 raise ValueError(f"metrics: unknown metric {m!r} (built-in: {', '.join(BUILTIN_METRICS)}; or pass a callable)")
-            specs.append((name or m, m))
+            specs.append((m if name is None else str(name), m))
         elif callable(m):
-            specs.append((name or getattr(m, "__name__", "metric"), m))
+            specs.append((str(getattr(m, "__name__", "metric")) if name is None else str(name), m))
         else:
             raise TypeError(f"metrics: expected names of built-in metrics or callables, got {type(m).__name__}")
     names = [n for n, _ in specs]
@@ -144,7 +144,9 @@ def metric_specs(metrics: Any, parameters: Iterable[str] = ()) -> tuple[MetricSp
     params = set(parameters)
     for n in names:
         if n in RESERVED_COLUMNS:
-            raise ValueError(f"metrics: {n!r} is a reserved column of the sweep table ({', '.join(RESERVED_COLUMNS)}); rename the metric")
+            raise ValueError(
+                f"metrics: {n!r} is a reserved column of the sweep table ({', '.join(RESERVED_COLUMNS)}); rename the metric"
+            )
         if n in params:
             raise ValueError(f"metrics: metric {n!r} has the name of the grid parameter {n!r}; rename the metric")
     return tuple(specs)
@@ -166,10 +168,18 @@ def evaluate(metrics: tuple[MetricSpec, ...], band: float, r: FreeResponse, para
                 value = m(r)
             except Exception as exc:
                 raise MetricError(name, exc) from exc
-            values = {str(k): plain_value(v) for k, v in value.items()} if isinstance(value, Mapping) else {name: plain_value(value)}
+            values = (
+                {str(k): plain_value(v) for k, v in value.items()} if isinstance(value, Mapping) else {name: plain_value(value)}
+            )
         for col in values:
             if col in taken or col in row:
-                what = "a grid parameter" if col in params else "a reserved column" if col in RESERVED_COLUMNS else "another metric's column"
+                what = (
+                    "a grid parameter"
+                    if col in params
+                    else "a reserved column"
+                    if col in RESERVED_COLUMNS
+                    else "another metric's column"
+                )
                 raise ValueError(f"metric {name}: column {col!r} is {what}; rename it")
         row.update(values)
     return row

@@ -11,7 +11,7 @@ import numpy as np
 
 from .._validation import as_count, as_float, one_of
 
-__all__ = ["SweepExecution", "SolverOptions", "SweepOptions"]
+__all__ = ["SolverOptions", "SweepExecution", "SweepOptions"]
 
 
 @dataclass(frozen=True)

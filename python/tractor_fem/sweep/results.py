@@ -3,6 +3,7 @@ interruption and the summary warning, and the assembly of the table from finishe
 
 from __future__ import annotations
 
+import contextlib
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -147,10 +148,8 @@ def assemble(
     table = pd.DataFrame.from_records(records, columns=columns, index=pd.Index(order, name="case", dtype="int64"))
     for c in metric_cols:
         if c in table and table[c].dtype == object:
-            try:
+            with contextlib.suppress(TypeError, ValueError):
                 table[c] = pd.to_numeric(table[c])
-            except (TypeError, ValueError):
-                pass
     table["error"] = table["error"].fillna("").astype(str)
     table["warning"] = table["warning"].fillna("").astype(str)
     return SweepResult(

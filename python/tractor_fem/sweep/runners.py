@@ -148,7 +148,7 @@ class DaskRunner(ExecutorRunner):
     def as_completed(self, futures: list[Any]) -> Iterable[Any]:
         from distributed import as_completed
 
-        return as_completed(futures)  # type: ignore[no-any-return]
+        return as_completed(futures)  # type: ignore[no-untyped-call]
 
     def finished(self, future: Any) -> bool:
         return bool(future.status == "finished")
@@ -174,4 +174,6 @@ def make_runner(executor: Any, workers: int) -> Runner:
         return DaskRunner(executor)
     if isinstance(executor, concurrent.futures.Executor) or callable(getattr(executor, "submit", None)):
         return ExecutorRunner(executor)
-    raise TypeError(f"executor: expected a concurrent.futures.Executor or a dask.distributed.Client, got {type(executor).__name__}")
+    raise TypeError(
+        f"executor: expected a concurrent.futures.Executor or a dask.distributed.Client, got {type(executor).__name__}"
+    )
