@@ -107,3 +107,28 @@ def test_frozen():
     model = SuspensionModel.paper()
     with pytest.raises(AttributeError):
         model.mass = M  # type: ignore[misc]
+
+
+def test_integers_beyond_float64_are_refused_by_name():
+    # 10**400 has no float64: a ValueError naming the argument, not an OverflowError from float()
+    with pytest.raises(ValueError, match=r"^m1: must be finite, got an integer of 401 digits$"):
+        SuspensionModel.two_dof(m1=10**400, m2=225.0, k1=7500.0, k2=5350.0, b1=20.0, b2=1.0)
+    with pytest.raises(ValueError, match=r"^k2: must be finite"):
+        SuspensionModel.two_dof(m1=425.0, m2=225.0, k1=7500.0, k2=-(10**400), b1=20.0, b2=1.0)
+
+
+def test_one_condition_and_the_shared_matrix_check():
+    from tractor_fem._validation import SYMMETRY_RTOL, as_symmetric_matrix, one_condition
+
+    assert one_condition((1, 0), None) == ("boundary", (1, 0))
+    assert one_condition(None, (1, 0)) == ("initial", (1, 0))
+    for both in (((1, 0), (1, 0)), (None, None)):
+        with pytest.raises(ValueError, match=r"^exactly one of boundary=\(x_a, x_b\) and initial=\(x0, v0\) must be given$"):
+            one_condition(*both)
+    with pytest.raises(ValueError, match=r"^exactly one of boundary=A and initial=B must be given$"):
+        one_condition(None, None, ("A", "B"))
+    # the model's matrices go through the one shared check: same array, same read-only flag
+    a = as_symmetric_matrix("stiffness", K)
+    np.testing.assert_array_equal(a, SuspensionModel(M, B, K).stiffness)
+    assert not a.flags.writeable and SYMMETRY_RTOL == 1e-12
+    assert as_symmetric_matrix("mass", 3.0).shape == (1, 1)

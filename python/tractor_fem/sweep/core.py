@@ -31,8 +31,9 @@ CHUNK_BYTES = 256 * 2**20
 #: Upper bound of the cases in one chunk (default chunking, small meshes).
 MAX_CHUNK = 256
 #: Bytes a finished row costs while the sweep runs (its dict of Python floats, the grid's case
-#: dict, the table's share), per column and per row; measured with tracemalloc on a 2-DOF sweep
-#: (docs/sweeps.md).
+#: dict, the table's share), per column and per row: an upper bound of tracemalloc's peak per case
+#: of a 2-DOF sweep with 17 columns (3.7 kB a case at 400 cases, 2.8 kB at 1,600, against 4.1 kB
+#: estimated; tests/test_sweep.py::test_row_memory_estimate_is_an_upper_bound checks it).
 ROW_BYTES_PER_COLUMN = 160
 ROW_BYTES = 1200
 
