@@ -30,7 +30,7 @@ from hypothesis import strategies as st
 
 import tractor_fem as tf
 from tractor_fem import _core
-from tractor_fem.cli import _atomic_write
+from tractor_fem._atomic import atomic_write as _atomic_write
 
 EPS = np.finfo(float).eps
 THRESH = 30.0
@@ -663,7 +663,7 @@ def test_cli_run_failure_after_a_good_run_leaves_the_result_intact_and_warnings_
     assert lines and all(line.startswith("warning: CoarseMeshWarning: ") for line in lines), res.stderr
     before = (tmp_path / "r.csv").read_bytes()
     cfg.write_text(SCENARIO.format(n=HUGE))
-    res = cli("run", str(cfg), "--out", str(tmp_path))
+    res = cli("run", str(cfg), "--out", str(tmp_path), "--force")
     assert res.returncode == 2 and res.stderr.strip().splitlines() == [res.stderr.strip()]
     assert "MemoryError" not in res.stderr and "GiB but only" in res.stderr
     assert ": scenario.n_elements: " in res.stderr
