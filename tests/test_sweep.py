@@ -491,15 +491,16 @@ def test_two_sweeps_in_two_threads_keep_their_own_warnings():
     shown_before = warnings.showwarning
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        filters_before = list(warnings.filters)
+        filters_before, inner_before = list(warnings.filters), warnings.showwarning
         threads = [threading.Thread(target=singular), threading.Thread(target=coarse)]
         for t in threads:
             t.start()
         for t in threads:
             t.join()
+        # the state both sweeps found is the state they leave (no router left installed)
         assert warnings.filters == filters_before
-        inner_show = warnings.showwarning
-    assert warnings.showwarning is shown_before and inner_show is not None
+        assert warnings.showwarning is inner_before
+    assert warnings.showwarning is shown_before
     a, b = out["a"].table["warning"], out["b"].table["warning"]
     assert a[0].startswith("mode 1: two-point problem nearly singular") and a[1] == ""
     assert "mesh too coarse" in b[0] and "singular" not in b[0] and b[1] == ""
