@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -12,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 import tractor_fem as tf
+from tractor_fem.sweep import SolverOptions
 
 pd = pytest.importorskip("pandas")  # the sweep extra (in the test extra too)
 distributed = pytest.importorskip("distributed")
@@ -23,7 +24,13 @@ SMALL = ROOT / "examples" / "sweep_small.toml"
 
 X0 = ([0.05, 0.02], [0.0, 0.0])
 GRID = {"k1": [5000.0, 7500.0, 10000.0], "b1": [10.0, 40.0]}
-KW = dict(t_span=(0.0, 6.0), n_elements=6000, initial=X0, progress=False)
+KW = dict(t_span=(0.0, 6.0), n_elements=6000, initial=X0, execution=tf.SweepExecution(progress=False))
+
+
+def run(**execution):
+    """The execution options with no progress bar."""
+    return tf.SweepExecution(progress=False, **execution)
+
 
 def loop_reference(cases, t_span=KW["t_span"], n=KW["n_elements"], model=None, boundary=None, initial=X0):
     """The metrics by hand: one free_response per case."""
@@ -70,12 +77,12 @@ def test_local_sweep_matches_a_loop_over_free_response():
 
 def test_chunking_and_threads_do_not_change_the_numbers():
     a = tf.sweep(GRID, **KW)
-    b = tf.sweep(GRID, chunk_size=1, threads=1, **KW)
+    b = tf.sweep(GRID, **{**KW, "execution": run(chunk_size=1)}, options=tf.SweepOptions(solver=SolverOptions(threads=1)))
     pd.testing.assert_frame_equal(a.table, b.table, check_exact=True)
 
 
 def test_histories_kept_on_request_and_equal_free_response():
-    res = tf.sweep({"k1": [6000.0]}, keep_histories=True, **KW)
+    res = tf.sweep({"k1": [6000.0]}, **{**KW, "execution": run(keep_histories=True)})
     ref = tf.free_response(tf.SuspensionModel.two_dof(m1=425, m2=225, k1=6000, k2=5350, b1=20, b2=1), (0, 6), 6000, initial=X0)
     (h,) = res.histories
     np.testing.assert_array_equal(h.x, ref.x)
@@ -84,20 +91,33 @@ def test_histories_kept_on_request_and_equal_free_response():
 
 
 def test_matrix_entries_boundary_values_and_explicit_cases():
-    base = tf.SuspensionModel(mass=np.diag([425.0, 225.0]), damping=[[21.0, -20.0], [-20.0, 20.0]], stiffness=[[12850.0, -7500.0], [-7500.0, 7500.0]])
-    cases = [{"stiffness[0,1]": -7000.0, "xa[1]": 0.0}, {"stiffness[1,0]": -8000.0, "t_end": 4.0}]
-    res = tf.sweep(cases, model=base, t_span=(0, 5), n_elements=4000, boundary=([0.05, 0.02], [0.0, 0.0]), progress=False)
-    assert res.parameters == ("stiffness[0,1]", "xa[1]", "stiffness[1,0]", "t_end")
+    base = tf.SuspensionModel(
+        mass=np.diag([425.0, 225.0]), damping=[[21.0, -20.0], [-20.0, 20.0]], stiffness=[[12850.0, -7500.0], [-7500.0, 7500.0]]
+    )
+    cases = [{"stiffness[0,1]": -7000.0, "xa[1]": 0.0}, {"stiffness[0,1]": -8000.0, "t_end": 4.0}]
+    res = tf.sweep(cases, model=base, t_span=(0, 5), n_elements=4000, boundary=([0.05, 0.02], [0.0, 0.0]), execution=run())
+    assert res.parameters == ("stiffness[0,1]", "xa[1]", "t_end")
     k = np.array(base.stiffness)
     k[0, 1] = k[1, 0] = -7000.0
-    r0 = tf.free_response(tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 5), 4000, boundary=([0.05, 0.0], [0, 0]))
+    r0 = tf.free_response(
+        tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 5), 4000, boundary=([0.05, 0.0], [0, 0])
+    )
     assert res.table.loc[0, "peak_a_2"] == np.abs(r0.a[:, 1]).max()
     k[0, 1] = k[1, 0] = -8000.0
-    r1 = tf.free_response(tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 4), 4000, boundary=([0.05, 0.02], [0, 0]))
+    r1 = tf.free_response(
+        tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 4), 4000, boundary=([0.05, 0.02], [0, 0])
+    )
     assert res.table.loc[1, "peak_x_2"] == np.abs(r1.x[:, 1]).max()
     assert math.isnan(res.table.loc[1, "xa[1]"])
     with pytest.raises(ValueError, match="two_dof layout"):
-        tf.sweep({"k1": [1.0]}, model=tf.SuspensionModel(mass=[[2.0]], damping=[[0.1]], stiffness=[[3.0]]), t_span=(0, 1), n_elements=10, initial=([0.1], [0.0]))
+        tf.sweep(
+            {"k1": [1.0]},
+            model=tf.SuspensionModel(mass=[[2.0]], damping=[[0.1]], stiffness=[[3.0]]),
+            t_span=(0, 1),
+            n_elements=10,
+            initial=([0.1], [0.0]),
+            execution=run(),
+        )
     with pytest.raises(ValueError, match="unknown parameter"):
         tf.sweep({"k9": [1.0]}, **KW)
     with pytest.raises(ValueError, match="boundary problem"):
@@ -106,7 +126,7 @@ def test_matrix_entries_boundary_values_and_explicit_cases():
 
 def test_failing_cases_are_recorded_and_the_others_finish():
     grid = [{"m1": 425.0}, {"m1": -1.0}, {"n_elements": 0}, {"b2": -3.0}, {"m1": 500.0}]
-    res = tf.sweep(grid, chunk_size=5, **KW)
+    res = tf.sweep(grid, **{**KW, "execution": run(chunk_size=5)})
     err = res.table["error"]
     assert err[0] == "" and err[4] == ""
     assert err[1] == "ValueError: m1: must be > 0, got -1.0"
@@ -147,7 +167,11 @@ def test_ctrl_c_keeps_the_finished_rows():
         return 0.0
 
     with pytest.raises(KeyboardInterrupt) as info:
-        tf.sweep({"k1": [5000.0, 7500.0, 10000.0, 12500.0]}, metrics=["peak_x", stop_at_third], chunk_size=1, **KW)
+        tf.sweep(
+            {"k1": [5000.0, 7500.0, 10000.0, 12500.0]},
+            metrics=["peak_x", stop_at_third],
+            **{**KW, "execution": run(chunk_size=1)},
+        )
     assert isinstance(info.value, tf.SweepInterrupted)
     part = info.value.result
     assert part.status == "interrupted" and part.n_cases == 4
@@ -161,7 +185,14 @@ def test_warnings_go_to_the_warning_column_and_one_summary():
     modes = tf.modal_analysis(tf.SuspensionModel.paper())
     near = math.pi / modes.omega[0]  # undamped two-point problem at half the period: nearly singular
     with pytest.warns(tf.SweepWarning, match="1 of 2 cases raised warnings"):
-        res = tf.sweep({"t_end": [1.0, near]}, t_span=(0, 5), n_elements=2000, boundary=X0, damped=False, progress=False)
+        res = tf.sweep(
+            {"t_end": [1.0, near]},
+            t_span=(0, 5),
+            n_elements=2000,
+            boundary=X0,
+            options=tf.SweepOptions(damped=False),
+            execution=run(),
+        )
     assert res.table.loc[0, "warning"] == ""
     assert res.table.loc[1, "warning"].startswith("mode 1: two-point problem nearly singular")
 
@@ -176,7 +207,10 @@ def test_csv_and_parquet_round_trip_and_plots(tmp_path):
     pd.testing.assert_frame_equal(pd.read_parquet(pq), res.table, check_exact=True)
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["t.csv", "t.parquet"]  # no temporary files left
     two = tf.sweep(GRID, metrics=["rms_a"], **KW)
-    for p in (two.plot_line("rms_a_1", "k1", tmp_path / "line.png"), two.plot_heatmap("rms_a_1", "k1", "b1", tmp_path / "heat.png")):
+    for p in (
+        two.plot_line("rms_a_1", "k1", tmp_path / "line.png"),
+        two.plot_heatmap("rms_a_1", "k1", "b1", tmp_path / "heat.png"),
+    ):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 5000
     with pytest.raises(ValueError, match="not a grid key"):
         two.plot_line("rms_a_1", "m1", tmp_path / "x.png")
@@ -184,7 +218,7 @@ def test_csv_and_parquet_round_trip_and_plots(tmp_path):
 
 def test_concurrent_futures_executor_same_table():
     with ThreadPoolExecutor(max_workers=2) as ex:
-        res = tf.sweep(GRID, executor=ex, **KW)
+        res = tf.sweep(GRID, **{**KW, "execution": run(executor=ex)})
     assert res.runner == "executor:ThreadPoolExecutor"
     pd.testing.assert_frame_equal(res.table, tf.sweep(GRID, **KW).table, check_exact=True)
 
@@ -194,8 +228,11 @@ def test_dask_local_cluster_identical_to_local():
 
     grid = {"k1": [5000.0, 7500.0, 10000.0, 12500.0], "b1": [10.0, 40.0], "m1": [425.0, -1.0]}
     local = tf.sweep(grid, **KW)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
-        remote = tf.sweep(grid, executor=client, chunk_size=3, **KW)
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
+        remote = tf.sweep(grid, **{**KW, "execution": run(executor=client, chunk_size=3)})
         assert set(client.run(os.getpid).values()).isdisjoint({os.getpid()})  # really other processes
     assert remote.runner == "dask:Client"
     pd.testing.assert_frame_equal(remote.table, local.table, check_exact=True)  # same order, same bits
@@ -213,9 +250,14 @@ def test_dask_lost_worker_loses_only_its_case():
     from distributed import Client, LocalCluster
 
     grid = {"k1": [5000.0, 7500.0, 10000.0, 12500.0, 15000.0, 17500.0]}
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
-            res = tf.sweep(grid, executor=client, chunk_size=2, metrics=["peak_x", _kill_worker_at_k1_10000], **KW)
+    with (
+        dask.config.set({"distributed.scheduler.allowed-failures": 0}),
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
+        res = tf.sweep(
+            grid, metrics=["peak_x", _kill_worker_at_k1_10000], **{**KW, "execution": run(executor=client, chunk_size=2)}
+        )
     tab = res.table
     assert list(tab.index) == list(range(6))
     failed = tab.index[tab["error"] != ""].tolist()
@@ -239,7 +281,7 @@ def test_cli_sweep_small_example(tmp_path):
     assert tab[["k1", "b1"]].iloc[1].tolist() == [5000.0, 20.0]
     csv = pd.read_csv(tmp_path / "sweep_small.csv", index_col="case")
     np.testing.assert_array_equal(csv["rms_a_1"].to_numpy(), tab["rms_a_1"].to_numpy())
-    direct = tf.sweep({"k1": [5000.0], "b1": [20.0]}, t_span=(0, 10), n_elements=20000, initial=X0, progress=False)
+    direct = tf.sweep({"k1": [5000.0], "b1": [20.0]}, t_span=(0, 10), n_elements=20000, initial=X0, execution=run())
     assert tab.loc[1, "settling_time_1"] == direct.table.loc[0, "settling_time_1"]
     for m in ("rms_a_1", "settling_time_1"):
         assert (tmp_path / f"sweep_small_{m}.png").stat().st_size > 5000
@@ -251,11 +293,15 @@ def test_cli_sweep_on_a_dask_scheduler(tmp_path):
     local = run_cli("sweep", str(SMALL), "--out", str(tmp_path / "local"), "--no-progress")
     assert local.returncode == 0, local.stderr
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        res = run_cli("sweep", str(SMALL), "--out", str(tmp_path / "dask"), "--no-progress", "--scheduler", cluster.scheduler_address)
+        res = run_cli(
+            "sweep", str(SMALL), "--out", str(tmp_path / "dask"), "--no-progress", "--scheduler", cluster.scheduler_address
+        )
     assert res.returncode == 0, res.stderr
     assert "dask:Client" in res.stdout
     pd.testing.assert_frame_equal(
-        pd.read_parquet(tmp_path / "dask" / "sweep_small.parquet"), pd.read_parquet(tmp_path / "local" / "sweep_small.parquet"), check_exact=True
+        pd.read_parquet(tmp_path / "dask" / "sweep_small.parquet"),
+        pd.read_parquet(tmp_path / "local" / "sweep_small.parquet"),
+        check_exact=True,
     )
     bad = run_cli("sweep", str(SMALL), "--out", str(tmp_path / "x"), "--scheduler", "nonsense://scheduler")
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "--scheduler: cannot connect" in bad.stderr, bad.stderr
@@ -283,3 +329,192 @@ def test_cli_bad_sweep_config_exit_2_one_line(tmp_path, name):
     assert len(lines) == 1, res.stderr
     assert lines[0].startswith(f"error: {cfg}: ") and key in lines[0], lines[0]
     assert not (tmp_path / "out").exists()
+
+
+# ----------------------------------------------------------------------------- columns that would lie
+
+
+def _one(r):
+    return 1.0
+
+
+@pytest.mark.parametrize("name", ["k1", "error", "warning", "case"])
+def test_metric_named_like_a_parameter_or_a_reserved_column_is_refused(name):
+    with pytest.raises(ValueError, match=f"metrics: .*'{name}'"):
+        tf.sweep({"k1": [5000.0]}, metrics={name: _one}, **KW)
+
+
+def test_metric_dict_taking_a_taken_column_fails_the_case():
+    def sneaky(r):
+        return {"k1": 0.0, "fine": 1.0}
+
+    def clash(r):
+        return {"peak_x_1": 0.0}
+
+    res = tf.sweep({"k1": [5000.0]}, metrics=[sneaky], **KW)
+    assert res.table.loc[0, "error"] == "ValueError: metric sneaky: column 'k1' is a grid parameter; rename it"
+    assert res.table.loc[0, "k1"] == 5000.0  # the parameter column is the parameter
+    res = tf.sweep({"k1": [5000.0]}, metrics=["peak_x", clash], **KW)
+    assert res.table.loc[0, "error"] == "ValueError: metric clash: column 'peak_x_1' is another metric's column; rename it"
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "va", "vb"),
+    [
+        ("stiffness[0,1]", "stiffness[1,0]", -7000.0, -8000.0),
+        ("mass[0,0]", "mass[ 0 , 0 ]", 400.0, 450.0),
+        ("x0", "x0[0]", (0.05, 0.02), 0.01),
+        ("t_span", "t_end", (0.0, 5.0), 4.0),
+        ("k1", "stiffness[0,1]", 7000.0, -8000.0),
+        ("m2", "mass[1,1]", 200.0, 250.0),
+    ],
+)
+def test_two_names_for_one_quantity_are_refused_naming_both(a, b, va, vb):
+    for grid in ({a: [va], b: [vb]}, [{a: va, b: vb}], [{a: va}, {b: vb}]):
+        with pytest.raises(ValueError, match=rf"'{re.escape(a)}' and '{re.escape(b)}' set the same quantity"):
+            tf.sweep(grid, **KW)
+
+
+def test_distinct_entries_are_not_aliases():
+    res = tf.sweep([{"stiffness[0,1]": -7000.0, "stiffness[1,1]": 7000.0, "x0[0]": 0.04, "v0[0]": 0.1}], **KW)
+    assert res.n_failed == 0
+
+
+# ----------------------------------------------------------------------------- errors keep their type
+
+
+def test_error_column_shows_the_original_exception():
+    originals = {
+        "calledprocess": subprocess.CalledProcessError(2, ["make", "all"]),
+        "unicode": UnicodeDecodeError("utf-8", b"\xff", 0, 1, "invalid start byte"),
+        "keyerror": KeyError("rms"),
+    }
+
+    def raiser(kind):
+        def metric(r):
+            raise originals[kind]
+
+        metric.__name__ = kind
+        return metric
+
+    for kind, exc in originals.items():
+        res = tf.sweep({"k1": [5000.0]}, metrics=[raiser(kind)], **KW)
+        assert res.table.loc[0, "error"] == f"{type(exc).__name__}: metric {kind}: {exc}"
+
+
+def test_metric_error_chains_the_original():
+    from tractor_fem.sweep.metrics import MetricError, evaluate
+
+    boom = subprocess.CalledProcessError(1, "x")
+
+    def f(r):
+        raise boom
+
+    r = tf.free_response(tf.SuspensionModel.paper(), (0, 1), 100, initial=X0)
+    with pytest.raises(MetricError) as info:
+        evaluate((("f", f),), 0.02, r, ())
+    assert info.value.__cause__ is boom and info.value.metric == "f"
+
+
+# ----------------------------------------------------------------------------- sweeps that cannot fit
+
+
+def test_a_grid_too_large_for_memory_is_refused_before_any_case():
+    calls = []
+
+    def count(r):
+        calls.append(1)
+        return 0.0
+
+    grid = {"k1": list(np.linspace(5000.0, 9000.0, 10_000)), "b1": list(np.linspace(1.0, 50.0, 10_000))}  # 1e8 cases
+    with pytest.raises(MemoryError, match=r"sweep of 100000000 cases \(.* kB a case for the table\) needs .* GiB"):
+        tf.sweep(grid, metrics=["peak_x", count], **KW)
+    assert not calls
+
+
+def test_memory_estimate_scales_with_rows_and_histories():
+    from tractor_fem.sweep.core import ROW_BYTES, ROW_BYTES_PER_COLUMN, estimate_bytes
+
+    assert estimate_bytes(10, 5) == 10 * (ROW_BYTES + 5 * ROW_BYTES_PER_COLUMN)
+    assert estimate_bytes(10, 5, 1000) - estimate_bytes(10, 5) == 10 * 8000
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.SweepWarning")  # a coarse mesh on purpose: rows dominate
+def test_row_memory_estimate_is_an_upper_bound():
+    # tracemalloc peak of a 400-case sweep on a tiny mesh (the rows dominate) stays under the
+    # estimate the up-front check uses.
+    import tracemalloc
+
+    from tractor_fem.sweep.core import estimate_bytes
+
+    grid = {"k1": list(np.linspace(5000.0, 9000.0, 20)), "b1": list(np.linspace(1.0, 50.0, 20))}
+    kw = {**KW, "t_span": (0.0, 0.1), "n_elements": 8, "execution": run(chunk_size=50)}
+    tf.sweep({"k1": [5000.0]}, **kw)  # warm-up (imports, caches)
+    tracemalloc.start()
+    res = tf.sweep(grid, **kw)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < estimate_bytes(400, res.table.shape[1] + 1)
+
+
+# ----------------------------------------------------------------------------- warnings per thread
+
+
+def test_two_sweeps_in_two_threads_keep_their_own_warnings():
+    import threading
+    import warnings
+
+    modes = tf.modal_analysis(tf.SuspensionModel.paper())
+    near = math.pi / modes.omega[0]  # nearly singular two-point problem
+    barrier = threading.Barrier(2, timeout=60)
+
+    def meet(r):
+        barrier.wait()  # both sweeps are inside their capture at the same time
+        return 0.0
+
+    out = {}
+
+    def singular():
+        out["a"] = tf.sweep(
+            {"t_end": [near, 1.0]},
+            t_span=(0, 5),
+            n_elements=2000,
+            boundary=X0,
+            metrics=["peak_x", meet],
+            options=tf.SweepOptions(damped=False),
+            execution=run(chunk_size=1),
+        )
+
+    def coarse():
+        out["b"] = tf.sweep({"n_elements": [5, 6000]}, metrics=["peak_x", meet], **{**KW, "execution": run(chunk_size=1)})
+
+    shown_before = warnings.showwarning
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        filters_before, inner_before = list(warnings.filters), warnings.showwarning
+        threads = [threading.Thread(target=singular), threading.Thread(target=coarse)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        # the state both sweeps found is the state they leave (no router left installed)
+        assert warnings.filters == filters_before
+        assert warnings.showwarning is inner_before
+    assert warnings.showwarning is shown_before
+    a, b = out["a"].table["warning"], out["b"].table["warning"]
+    assert a[0].startswith("mode 1: two-point problem nearly singular") and a[1] == ""
+    assert "mesh too coarse" in b[0] and "singular" not in b[0] and b[1] == ""
+    assert "coarse" not in a[0]
+    assert sorted(str(w.message)[:14] for w in caught if w.category is tf.SweepWarning) == ["1 of 2 cases r"] * 2
+
+
+def test_capture_restores_the_warning_state():
+    import warnings
+
+    from tractor_fem.sweep.capture import capture_warnings
+
+    before_show, before_filters = warnings.showwarning, list(warnings.filters)
+    with capture_warnings() as notes:
+        warnings.warn("inside", UserWarning, stacklevel=1)
+    assert notes == ["inside"]
+    assert warnings.showwarning is before_show and warnings.filters == before_filters

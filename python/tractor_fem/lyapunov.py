@@ -34,9 +34,10 @@ import numpy as np
 import scipy.linalg
 
 from ._validation import as_float
+from .modal import state_matrix
 from .model import SuspensionModel
 
-__all__ = ["StabilityResult", "stability", "energy_matrices"]
+__all__ = ["StabilityResult", "energy_matrices", "stability"]
 
 #: Real parts within ``RTOL * spectral radius`` of zero count as on the imaginary axis.
 RTOL = 1e-9
@@ -110,13 +111,6 @@ def energy_matrices(model: SuspensionModel, eps: float) -> tuple[np.ndarray, np.
     p = np.block([[k, e * m], [e * m, m]])
     w = np.block([[e * k, 0.5 * e * b], [0.5 * e * b, b - e * m]])
     return p, w
-
-
-def _state_matrix(model: SuspensionModel) -> np.ndarray:
-    n = model.n_dof
-    minv_k = np.linalg.solve(model.mass, model.stiffness)
-    minv_b = np.linalg.solve(model.mass, model.damping)
-    return np.block([[np.zeros((n, n)), np.eye(n)], [-minv_k, -minv_b]])
 
 
 def _defective_on_axis(a: np.ndarray, lam: np.ndarray, tol: float) -> bool:
@@ -194,7 +188,7 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
     if eps is not None:
         eps = as_float("eps", eps, positive=True)
-    a = _state_matrix(model)
+    a = state_matrix(model)
     lam = np.linalg.eigvals(a)
     lam = lam[np.argsort(-lam.real, kind="stable")]
     rho = float(np.max(np.abs(lam)))

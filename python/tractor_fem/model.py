@@ -11,42 +11,17 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import as_float
+from ._validation import SYMMETRY_RTOL, as_float, as_symmetric_matrix
 
-__all__ = ["SuspensionModel"]
+__all__ = ["DEFINITENESS_RTOL", "SYMMETRY_RTOL", "TWO_DOF_PARAMETERS", "SuspensionModel"]
 
-#: Relative tolerance (of the matrix norm) for symmetry and semi-definiteness checks.
-SYMMETRY_RTOL = 1e-12
+#: The parameters of :meth:`SuspensionModel.two_dof`, in its keyword order (also the names a sweep
+#: and a config file use for them).
+TWO_DOF_PARAMETERS = ("m1", "m2", "k1", "k2", "b1", "b2")
+
+#: Relative tolerance (of the matrix norm) for the semi-definiteness checks; the symmetry
+#: tolerance is ``_validation.SYMMETRY_RTOL``.
 DEFINITENESS_RTOL = 1e-12
-
-
-def _as_square(name: str, value: Any) -> np.ndarray:
-    """A read-only float64 C-contiguous copy of a square, finite, real matrix."""
-    if isinstance(value, (str, bytes)):
-        raise TypeError(f"{name}: expected a square matrix of numbers, got {type(value).__name__}")
-    try:
-        arr = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged nested lists
-        raise ValueError(f"{name}: expected a square matrix, got {value!r} ({exc})") from None
-    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
-        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
-    if np.iscomplexobj(arr):
-        raise TypeError(f"{name}: expected real numbers, got complex")
-    if arr.ndim == 0:
-        arr = arr.reshape(1, 1)  # a scalar is the 1x1 matrix of a one-degree-of-freedom model
-    if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] == 0:
-        raise ValueError(f"{name}: expected a non-empty square matrix, got shape {arr.shape}")
-    arr = np.array(arr, dtype=np.float64, order="C", copy=True)
-    if not np.all(np.isfinite(arr)):
-        i, j = (int(k) for k in np.argwhere(~np.isfinite(arr))[0])
-        raise ValueError(f"{name}: entry ({i}, {j}) is not finite ({arr[i, j]})")
-    scale = np.linalg.norm(arr, ord="fro")
-    asym = np.linalg.norm(arr - arr.T, ord="fro")
-    if asym > SYMMETRY_RTOL * scale:
-        raise ValueError(f"{name}: must be symmetric (||A - A^T||_F / ||A||_F = {asym / scale:.3g})")
-    arr = 0.5 * (arr + arr.T)  # exactly symmetric from here on
-    arr.setflags(write=False)
-    return arr
 
 
 def _check_psd(name: str, a: np.ndarray) -> None:
@@ -107,9 +82,9 @@ class SuspensionModel:
     def __post_init__(self) -> None:
         if not isinstance(self.allow_indefinite, (bool, np.bool_)):
             raise TypeError(f"allow_indefinite: expected a bool, got {type(self.allow_indefinite).__name__}")
-        m = _as_square("mass", self.mass)
-        b = _as_square("damping", self.damping)
-        k = _as_square("stiffness", self.stiffness)
+        m = as_symmetric_matrix("mass", self.mass)
+        b = as_symmetric_matrix("damping", self.damping)
+        k = as_symmetric_matrix("stiffness", self.stiffness)
         n = m.shape[0]
         for name, a in (("damping", b), ("stiffness", k)):
             if a.shape != (n, n):
@@ -133,7 +108,7 @@ class SuspensionModel:
         return int(self.mass.shape[0])
 
     @classmethod
-    def two_dof(cls, *, m1: float, m2: float, k1: float, k2: float, b1: float, b2: float) -> "SuspensionModel":
+    def two_dof(cls, *, m1: float, m2: float, k1: float, k2: float, b1: float, b2: float) -> SuspensionModel:
         """The two-degree-of-freedom tractor model of paper section 1.
 
         ``m1`` (kg) and ``m2`` (kg) are the two masses; ``k1`` (N/m) and ``b1`` (N s/m) join them;
@@ -154,7 +129,7 @@ class SuspensionModel:
         )
 
     @classmethod
-    def paper(cls) -> "SuspensionModel":
+    def paper(cls) -> SuspensionModel:
         """The paper's tractor: m1 = 425 kg, m2 = 225 kg, k1 = 7500 N/m, k2 = 5350 N/m,
         b1 = 20 N s/m, b2 = 1 N s/m.
 
@@ -171,7 +146,7 @@ class SuspensionModel:
         dampers: Any,
         ground_springs: Any = None,
         ground_dampers: Any = None,
-    ) -> "SuspensionModel":
+    ) -> SuspensionModel:
         """A chain of lumped masses, coordinate i = vertical displacement of mass i (m).
 
         ``masses`` (n,) kg; ``springs`` (n-1,) N/m and ``dampers`` (n-1,) N s/m join mass i to
@@ -203,7 +178,7 @@ class SuspensionModel:
         return cls(np.diag(m), assemble(b, bg), assemble(k, kg))
 
     @classmethod
-    def quarter_car(cls) -> "SuspensionModel":
+    def quarter_car(cls) -> SuspensionModel:
         """A passenger-car quarter model: coordinate 0 the sprung (body) mass, 1 the unsprung
         (wheel, axle) mass.
 
@@ -220,7 +195,7 @@ class SuspensionModel:
         return cls.chain([300.0, 40.0], [20_000.0], [1_500.0], [0.0, 200_000.0], [0.0, 0.0])
 
     @classmethod
-    def tractor_chain(cls) -> "SuspensionModel":
+    def tractor_chain(cls) -> SuspensionModel:
         """A four-mass vertical model of a farm tractor: coordinates 0 seat + operator,
         1 cab, 2 chassis (body, engine, transmission), 3 rear axle with wheels.
 
@@ -248,10 +223,10 @@ class SuspensionModel:
             [0.0, 0.0, 0.0, 3_000.0],
         )
 
-    def with_damping(self, damping: Any) -> "SuspensionModel":
+    def with_damping(self, damping: Any) -> SuspensionModel:
         """A copy with the damping matrix (N s/m) replaced; M and K are shared (read-only)."""
         return type(self)(self.mass, damping, self.stiffness, allow_indefinite=self.allow_indefinite)
 
-    def undamped(self) -> "SuspensionModel":
+    def undamped(self) -> SuspensionModel:
         """A copy with B = 0."""
         return self.with_damping(np.zeros_like(self.mass))
