@@ -42,7 +42,7 @@ from .response import FreeResponse, free_response
 from .whole_domain import WholeDomainSolution, solve_whole_domain
 from .sweep import SweepInterrupted, SweepResult, SweepWarning, sweep
 
-__version__ = "0.1.0"
+from ._version import __version__ as __version__
 
 __all__ = [
     "BatchSolution",

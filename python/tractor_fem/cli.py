@@ -26,6 +26,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ._version import __version__
 from .errors import ConfigError, TractorFemError
 
 #: Boundary values of the paper figures: body 5 cm and axle 2 cm above rest at t1, at rest at t2.
@@ -225,6 +226,7 @@ class _Parser(argparse.ArgumentParser):
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = _Parser(prog="tractor-fem", description="Galerkin-in-time vibration analysis of suspension models.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("paper", help="reproduce the paper: Table 3, stability, Figures 2-5")
     p.add_argument("--out", default="tractor_fem_paper", help="folder for the figures")
