@@ -43,7 +43,7 @@ from .response import FreeResponse, free_response
 from .sweep import SweepExecution, SweepInterrupted, SweepOptions, SweepResult, SweepWarning, sweep
 from .whole_domain import WholeDomainSolution, solve_whole_domain
 
-__version__ = "0.1.0"
+from ._version import __version__ as __version__
 
 __all__ = [
     # 1. model
