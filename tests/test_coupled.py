@@ -225,7 +225,7 @@ def test_singular_horizon_raises_singular_system_error():
     h = 0.5
     model = tf.SuspensionModel(1.0, 0.0, 3.0 / h**2)
     for method in ("sparse_lu", "block_thomas"):
-        with pytest.raises(tf.SingularSystemError):
+        with pytest.warns(tf.CoarseMeshWarning, match="rate \\* h = 1.73|predicted relative error"), pytest.raises(tf.SingularSystemError):
             tf.solve_coupled(model, (0.0, 1.0), 2, boundary=([0.0], [1.0]), method=method)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import threading
+import warnings
 
 import mpmath as mp
 import numpy as np
@@ -38,7 +39,8 @@ def test_second_order_convergence_against_closed_form(regime, problem, horizon):
     cond = {"boundary": (1.0, 0.25)} if problem == "boundary" else {"initial": (1.0, -0.5)}
     if problem == "boundary" and regime == "overdamped" and horizon > 10:
         cond = {"boundary": (1.0, 0.0)}  # eta(t2) != 0 would need exp(1.5 * 60) in the interior
-    ns = [4000, 8000, 16000, 32000]
+    # Long horizons need finer meshes: the phase error accumulates (a CoarseMeshWarning below these).
+    ns = [4000, 8000, 16000, 32000] if horizon < 10 else [32000, 64000, 128000, 256000]
     errs = []
     for n in ns:
         sol = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, horizon), n_elements=n, derivatives="none", **cond)
@@ -173,6 +175,7 @@ def _zero_pivot_stiffness(n, j):
     return x / h**2
 
 
+@pytest.mark.filterwarnings("ignore::tractor_fem.CoarseMeshWarning")  # solvers cross-checked on a coarse mesh
 def test_pivoted_path_is_taken_and_accurate():
     n = 25
     k = _zero_pivot_stiffness(n, 10)
@@ -190,9 +193,15 @@ def test_pivoted_path_is_taken_and_accurate():
 def test_singular_and_nearly_singular_horizons():
     n = 50
     k = _zero_pivot_stiffness(n, n)  # discrete theta * n = pi
-    with pytest.raises(tf.SingularSystemError, match="singular"):
+    # The continuous problem is nearly singular too (omega T / pi = 1.00016) and the mesh phase
+    # error equals its distance from pi: both are said before the discrete solve refuses.
+    with (
+        pytest.warns(tf.IllConditionedWarning, match="nearly singular"),
+        pytest.warns(tf.CoarseMeshWarning, match="comparable to the distance"),
+        pytest.raises(tf.SingularSystemError, match="singular"),
+    ):
         tf.solve_modal(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.0))
-    with pytest.raises(np.linalg.LinAlgError):
+    with pytest.warns(tf.TractorFemWarning), pytest.raises(np.linalg.LinAlgError):
         tf.solve_modal(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.0))
     # Continuous omega T = pi (1 + 1e-9): the discrete problem is a little off, but close.
     w = math.pi * (1 + 1e-8)
@@ -212,7 +221,11 @@ def test_batch_matches_single_and_isolates_failures():
     # system 2 is made singular on [0, 1]
     c = np.array([1.0061, 38.946, 0.0, 0.2])
     bvals = (np.array([1.0, 1.0, 1.0, 0.0]), np.array([0.0, 0.0, 0.0, 1.0]))
-    batch = tf.solve_modal_batch(omega2=k, damping=c, t_span=(0.0, 1.0), n_elements=n, boundary=bvals, threads=2)
+    with (
+        pytest.warns(tf.IllConditionedWarning, match="system 2: two-point problem nearly singular"),
+        pytest.warns(tf.CoarseMeshWarning, match="system 2: .*comparable to the distance"),
+    ):
+        batch = tf.solve_modal_batch(omega2=k, damping=c, t_span=(0.0, 1.0), n_elements=n, boundary=bvals, threads=2)
     assert list(batch.ok) == [True, True, False, True]
     assert isinstance(batch.errors[2], tf.SingularSystemError)
     assert np.all(np.isnan(batch.eta[2]))
@@ -308,8 +321,8 @@ def test_higher_order_elements_converge_at_2p(regime, problem, order):
     m, c, k = MODES[regime]
     cond = {problem: (1.0, 0.25) if problem == "initial" else (1.0, 0.25 * math.exp(-1.5 * 5.0))}
     ns = [100, 200, 400] if order == 2 else [60, 120, 240]
-    if regime == "overdamped":  # fastest rate 37 1/s: keep rate * h / p below 1
-        ns = [2 * n for n in ns]
+    if regime == "overdamped":  # fastest rate 37 1/s: keep the predicted error below the warning level
+        ns = [4 * n for n in ns]
     errs, verrs = [], []
     for n in ns:
         s = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=n, order=order, **cond)
@@ -322,7 +335,9 @@ def test_higher_order_elements_converge_at_2p(regime, problem, order):
     assert abs(order_eta - 2 * order) < 0.25, (errs, order_eta)
     order_v = observed_order(ns, verrs)
     assert order_v > 2 * order - 0.3, (verrs, order_v)
-    linear = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=ns[-1], **cond)
+    with warnings.catch_warnings():  # linear elements on this mesh are coarse: that is the comparison
+        warnings.simplefilter("ignore", tf.CoarseMeshWarning)
+        linear = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=ns[-1], **cond)
     lin_err = float(np.max(np.abs(linear.eta - closed_form(m, c, k, linear.t, **cond)))) / scale
     assert errs[-1] < lin_err / 100
 

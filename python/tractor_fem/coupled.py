@@ -19,6 +19,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _core
+from . import diagnostics
 from ._validation import as_coordinates, as_count, as_span, check_finite_result, check_memory, one_of
 from .galerkin import node_times
 from .model import SuspensionModel
@@ -126,6 +127,7 @@ def solve_coupled(
     d = model.n_dof
     first, second = _pair(kind, pair, d)
     check_memory("the coupled solve", (n + 1) * d * (4 if derivatives != "none" else 1))
+    diagnostics.check_coupled(model.mass, model.damping, model.stiffness, t1, t2, n, kind)  # continuous problem, phase drift
     flat = lambda a: np.ascontiguousarray(a, dtype=np.float64).ravel()  # noqa: E731
     x, rep = _core.solve_coupled(
         flat(model.mass),
@@ -213,6 +215,7 @@ def solve_coupled_batch(
     if rows[1].size != rows[0].size:
         raise ValueError(f"{kind}: both arrays need the same number of rows, got {count} and {rows[1].size // d}")
     check_memory("the coupled batch", count * (n + 1) * d)
+    diagnostics.check_coupled(model.mass, model.damping, model.stiffness, t1, t2, n, kind)  # continuous problem, phase drift
     flat = lambda a: np.ascontiguousarray(a, dtype=np.float64).ravel()  # noqa: E731
     x, results = _core.solve_coupled_batch(
         flat(model.mass), flat(model.damping), flat(model.stiffness), d, t1, t2, n, kind,

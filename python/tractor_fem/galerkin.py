@@ -33,6 +33,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _core
+from . import diagnostics
 from ._reference import solve_reference
 from ._validation import as_count, as_float, as_pair, as_span, as_vector, check_memory, one_of
 from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError
@@ -317,6 +318,7 @@ def solve_modal(
     if msg:
         notes.append(msg)
         warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
+    notes += diagnostics.check_modal(m, c, k, t1, t2, n, h_max, order, kind)  # continuous problem, phase drift
 
     if backend == "numpy":
         t = node_times(t1, t2, n, node_arr)
@@ -498,6 +500,7 @@ def solve_modal_batch(
         msg = _mesh_warning(_fastest_rate(m[i], c[i], k[i]), h_max / order, f"system {i}: ")
         if msg:
             warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
+    singular = diagnostics.check_modal_batch(m, c, k, t1, t2, n, h_max, order, kind)  # continuous problem, phase drift
     (eta, v, acc), results = _core.solve_modal_batch(
         m, c, k, kind, a, b, t1, t2, n, node_arr, load_flat, method, pivoting, derivatives, bool(check_residual), threads, order
     )
@@ -505,9 +508,10 @@ def solve_modal_batch(
     reports: list[dict[str, Any] | None] = []
     errors: list[BaseException | None] = []
     for i, r in enumerate(results):
-        if isinstance(r, BaseException):
+        if isinstance(r, BaseException) or singular[i] is not None:
             if isinstance(r, SingularSystemError):
                 r = SingularSystemError(_singular_message(r, m[i], c[i], k[i], t1, t2))
+            r = singular[i] or r  # diagnostics: a singular continuous problem is refused
             reports.append(None)
             errors.append(r)
         else:
@@ -516,6 +520,8 @@ def solve_modal_batch(
                 warnings.warn(msg, IllConditionedWarning, stacklevel=2)
             reports.append(r)
             errors.append(None)
+    for arr in (x for x in (eta, v, acc) if x is not None):  # diagnostics: rows of refused systems are NaN
+        arr.reshape(shape)[np.array([e is not None for e in errors], dtype=bool)] = np.nan
     return BatchSolution(
         t=node_times(t1, t2, n, node_arr),
         eta=eta.reshape(shape),

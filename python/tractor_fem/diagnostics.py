@@ -1,0 +1,363 @@
+"""Judging the continuous problem before it is solved: resonant two-point problems and the
+accumulated phase error of the time elements.
+
+Pure functions of the problem's figures (mass, damping, stiffness, horizon, mesh); nothing here
+solves anything. The solvers call :func:`check_modal`, :func:`check_modal_batch` and
+:func:`check_coupled` once before they solve.
+
+Two-point problems
+------------------
+``m eta'' + c eta' + k eta = 0`` with ``eta(t1), eta(t2)`` given, ``T = t2 - t1``, damped
+frequency ``omega_d = sqrt(k/m - (c/2m)^2)``. The homogeneous solution through ``eta(t1) = 0``
+is ``e^{-c s / 2m} sin(omega_d s)``, ``s = t - t1``; it vanishes at ``t2`` iff
+``omega_d T / pi`` is an integer, whatever the damping: the continuous problem is then singular.
+Relative to the damping envelope the two-point solution is
+
+    eta(s) = [eta(t1) e^{-sigma s} sin(omega_d (T - s)) + eta(t2) e^{sigma (T - s)} sin(omega_d s)] / sin(omega_d T),
+
+so the boundary data are amplified by ``1 / |sin(omega_d T)|`` (:func:`amplification`).
+Non-oscillatory modes (``omega_d^2 <= 0``) are never singular.
+
+Phase error of the time elements
+--------------------------------
+The nodal values of degree-p elements obey a two-term recurrence whose roots are
+``exp(lambda_h h)``; ``lambda_h`` differs from each root ``lambda`` of ``m lambda^2 + c lambda + k``
+by ``c_p lambda (lambda h)^(2p)``, ``c_p = (p!)^2 / (2 (2p)! (2p+1)!)``: 1/24, 1/1440, 1/201600
+(measured by fitting the recurrence to ``solve_modal`` nodal values; ``docs/reliability.md``).
+For undamped modes that is the frequency shift ``omega_h = omega (1 - c_p (omega h)^(2p))``.
+Damping changes the constant a little; :data:`SAFETY` covers it. Over the horizon the shift
+accumulates into the error predicted by :func:`predicted_error`.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError
+
+__all__ = [
+    "ORDER_CONSTANTS",
+    "SAFETY",
+    "NEAR_CRITICAL",
+    "WARN_ERROR",
+    "TARGET_ERROR",
+    "ILL_AMPLIFICATION",
+    "SINGULAR_DATA_ERROR",
+    "ModeCheck",
+    "amplification",
+    "predicted_error",
+    "check_mode",
+    "check_modal",
+    "check_modal_batch",
+    "check_coupled",
+    "condition_message",
+]
+
+#: ``c_p`` of the eigenvalue error ``c_p lambda (lambda h)^(2p)`` for element degree p.
+ORDER_CONSTANTS: dict[int, float] = {p: math.factorial(p) ** 2 / (2 * math.factorial(2 * p) * math.factorial(2 * p + 1)) for p in (1, 2, 3)}
+#: Factor on the prediction covering damping and the higher-order terms up to ``omega h = 1``:
+#: without it, the largest ratio of measured error (closed form) to prediction over 3000 random
+#: problems (degrees 1-3, zeta in [-0.1, 5], omega h in [0.003, 1], omega T up to 2000, random
+#: data) with a predicted error below WARN_ERROR was 2.6.
+SAFETY = 3.0
+#: Weight of the term ``c_p (r h)^(2p)`` for the errors of the roots' coefficients.
+BASE = 0.2
+#: At critical damping the mean of the two discrete roots is off by 4, 6 and 6.4 times
+#: ``c_p |lambda|^(2p+1) h^(2p)`` (degrees 1, 2, 3; fitted recurrence, as for c_p); applied for
+#: ``|zeta - 1| < 0.3``, the degree-3 value raised to 16 to cover the same 3000 problems.
+NEAR_CRITICAL: dict[int, float] = {1: 4.0, 2: 6.0, 3: 16.0}
+#: A predicted relative error above this gives a :class:`CoarseMeshWarning`.
+WARN_ERROR = 1e-2
+#: The warning names the element count that brings the predicted error under this.
+TARGET_ERROR = 1e-3
+#: Amplification ``1/|sin(omega_d T)|`` above this gives an :class:`IllConditionedWarning`.
+ILL_AMPLIFICATION = 1e3
+#: A two-point problem whose float64 data (relative error eps in omega and T) leave the solution
+#: with a relative error above this is singular: ``eps * max(1, omega_d T) * amplification``.
+SINGULAR_DATA_ERROR = 1e-3
+
+_EPS = float(np.finfo(float).eps)
+
+
+@dataclass(frozen=True)
+class ModeCheck:
+    """What :func:`check_mode` found for one mode on one mesh.
+
+    ``predicted_error``: relative error (of max|eta|) expected from the mesh;
+    ``elements_needed``: uniform elements for ``predicted_error <= TARGET_ERROR``;
+    ``half_periods``: ``omega_d T / pi`` (NaN if not oscillatory); ``nearest``: the nearest
+    integer; ``distance``: ``|omega_d T - nearest pi|`` (rad); ``amplification``:
+    ``1/|sin(omega_d T)|`` for two-point problems (1 otherwise); ``phase_error``: the mesh's
+    phase error accumulated over T (rad); ``data_error``: relative error left by rounding the
+    data to float64.
+    """
+
+    predicted_error: float
+    elements_needed: int
+    half_periods: float
+    nearest: int
+    distance: float
+    amplification: float
+    phase_error: float
+    data_error: float
+    kind: str
+
+    @property
+    def singular(self) -> bool:
+        return self.kind == "boundary" and self.data_error > SINGULAR_DATA_ERROR
+
+    @property
+    def ill_conditioned(self) -> bool:
+        return self.kind == "boundary" and self.amplification > ILL_AMPLIFICATION
+
+    @property
+    def coarse(self) -> bool:
+        return self.predicted_error > WARN_ERROR
+
+
+def _roots(m: float, c: float, k: float) -> tuple[complex, complex]:
+    """Roots of ``m lambda^2 + c lambda + k`` (1/s)."""
+    a = c / (2.0 * m)
+    disc = a * a - k / m
+    if disc < 0.0:
+        w = math.sqrt(-disc)
+        return complex(-a, w), complex(-a, -w)
+    r = math.sqrt(disc)
+    # Stable form for the small root.
+    big = -a - math.copysign(r, a) if a != 0.0 else r
+    small = (k / m) / big if big != 0.0 else 0.0
+    return complex(big), complex(small)
+
+
+def _damped_frequency(m: float, c: float, k: float) -> float:
+    """``omega_d`` (rad/s), 0 for non-oscillatory modes."""
+    wd2 = k / m - (c / (2.0 * m)) ** 2
+    return math.sqrt(wd2) if wd2 > 0.0 else 0.0
+
+
+def _reach(decay: float, span: float) -> float:
+    """``max_{0 <= t <= T} t e^{-decay t}`` bounded by T: how long an error in a root that
+    decays at ``decay`` (1/s) accumulates before the root's own decay hides it (s)."""
+    if decay * span <= 1.0:
+        return span
+    return 1.0 / (math.e * decay)
+
+
+def amplification(omega_d: float, span: float) -> float:
+    """``1/|sin(omega_d T)|``: how much a two-point problem amplifies its boundary data
+    (relative to the damping envelope); inf at ``omega_d T = k pi``."""
+    if omega_d <= 0.0:
+        return 1.0
+    d = abs(math.remainder(omega_d * span, math.pi))
+    s = math.sin(d)
+    return math.inf if s == 0.0 else 1.0 / s
+
+
+def predicted_error(m: float, c: float, k: float, span: float, h: float, order: int, kind: str) -> float:
+    """Predicted relative error (of max|eta|) of degree-``order`` elements of length ``h`` (s)
+    over a horizon ``span`` (s).
+
+    Each root ``lambda`` is off by ``|dlambda| = S c_p |lambda|^(2p+1) h^(2p)``; that error grows
+    in time until the root's own decay hides it (:func:`_reach`). In a two-point problem the
+    slowest root is pinned at ``t2``, so its error acts over the whole horizon, and an
+    oscillatory pair's over the whole horizon times ``1 + |cot(omega_d T)|`` (the sensitivity of
+    ``sin(omega_d s) / sin(omega_d T)`` to ``omega_d``). Nearly equal roots (near critical
+    damping) are split by the mesh: the discriminant of the discrete roots moves by
+    ``delta = 2 c_p w^2 (w h)^(2p)``, ``w = sqrt(k/m)`` (measured at zeta = 1 for p = 1, 2, 3),
+    which changes ``t e^{lambda t}``-like solutions by ``min(delta t^2 / 6, delta t / (2 gap))``
+    (gap: half the distance of the roots); the larger of this and the slow root's error counts. The coefficients of
+    the roots carry ``BASE S c_p (r h)^(2p)`` (r the fastest rate). ``S`` is :data:`SAFETY`; the root errors are
+    multiplied by :data:`NEAR_CRITICAL` near critical damping."""
+    cp = SAFETY * ORDER_CONSTANTS[order]
+    p2 = 2 * order
+    slow, fast = sorted(_roots(m, c, k), key=lambda z: -z.real)
+    rate = max(abs(slow), abs(fast))
+    total = BASE * cp * (rate * h) ** p2
+    w = math.sqrt(abs(k / m))
+    near = NEAR_CRITICAL[order] if k > 0.0 and abs(c / (2.0 * m * w) - 1.0) < 0.3 else 1.0
+    d_slow = near * cp * abs(slow) ** (p2 + 1) * h**p2
+    d_fast = near * cp * abs(fast) ** (p2 + 1) * h**p2
+    delta = 2.0 * cp * w * w * (w * h) ** p2
+    gap = 0.5 * abs(slow - fast)
+    decay = -slow.real
+    wd = _damped_frequency(m, c, k)
+    if wd > 0.0:
+        d_fast = 0.0  # one error for the conjugate pair
+    def split(reach: float) -> float:
+        return min(delta * reach * reach / 6.0, delta * reach / (2.0 * gap)) if gap > 0.0 else delta * reach * reach / 6.0
+
+    if kind == "initial":
+        r_slow = _reach(decay, span)
+        return total + max(d_slow * r_slow, split(r_slow)) + d_fast * _reach(-fast.real, span)
+    if wd > 0.0:
+        amp = amplification(wd, span)
+        cot = math.sqrt(max(amp * amp - 1.0, 0.0)) if math.isfinite(amp) else math.inf
+        return total + max(d_slow * span, split(span)) * (1.0 + cot)
+    return total + max(d_slow * span, split(span)) + d_fast * _reach(-fast.real, span)
+
+
+def check_mode(m: float, c: float, k: float, t1: float, t2: float, h: float, order: int, kind: str, n: int) -> ModeCheck:
+    """Diagnose one modal equation on ``n`` elements of length at most ``h`` (s)."""
+    span = t2 - t1
+    err = predicted_error(m, c, k, span, h, order, kind)
+    if err > TARGET_ERROR and math.isfinite(err):
+        need = math.ceil(n * (err / TARGET_ERROR) ** (1.0 / (2 * order)))
+    else:
+        need = n if math.isfinite(err) else -1
+    wd = _damped_frequency(m, c, k)
+    if wd > 0.0:
+        half = wd * span / math.pi
+        nearest = int(round(half))
+        dist = abs(math.remainder(wd * span, math.pi))
+        phase = ORDER_CONSTANTS[order] * wd * (math.sqrt(abs(k / m)) * h) ** (2 * order) * span
+    else:
+        half, nearest, dist, phase = math.nan, 0, math.nan, 0.0
+    amp = amplification(wd, span) if kind == "boundary" else 1.0
+    data_err = _EPS * max(1.0, wd * span) * amp
+    return ModeCheck(err, need, half, nearest, dist, amp, phase, data_err, kind)
+
+
+def _resonance_figures(chk: ModeCheck) -> str:
+    return (
+        f"omega_d*(t2-t1)/pi = {chk.half_periods:.12g} (nearest integer {chk.nearest}, distance of omega_d*(t2-t1) "
+        f"from {chk.nearest}*pi {chk.distance:.3g} rad), amplification 1/|sin(omega_d*(t2-t1))| = {chk.amplification:.3g}, "
+        f"mesh phase error {chk.phase_error:.3g} rad over the horizon"
+    )
+
+
+def _messages(chk: ModeCheck, label: str, error_label: str | None = None) -> tuple[SingularSystemError | None, list[tuple[type[Warning], str]]]:
+    out: list[tuple[type[Warning], str]] = []
+    if chk.singular:
+        return (
+            SingularSystemError(
+                f"{label if error_label is None else error_label}two-point problem singular: {_resonance_figures(chk)}; the horizon is a multiple of half the damped "
+                "period, so the boundary values do not determine the solution"
+            ),
+            out,
+        )
+    if chk.ill_conditioned:
+        out.append((IllConditionedWarning, f"{label}two-point problem nearly singular (continuous problem): {_resonance_figures(chk)}"))
+    if chk.coarse:
+        why = ""
+        if chk.kind == "boundary" and chk.phase_error > 0.1 * chk.distance:
+            why = (
+                f"; the mesh phase error over the horizon ({chk.phase_error:.3g} rad) is comparable to the distance of "
+                f"omega_d*(t2-t1) from {chk.nearest}*pi ({chk.distance:.3g} rad)"
+            )
+        need = f"about {chk.elements_needed} elements bring it under {TARGET_ERROR:g}" if chk.elements_needed > 0 else "refine"
+        out.append(
+            (
+                CoarseMeshWarning,
+                f"{label}mesh too coarse for the horizon: predicted relative error {min(chk.predicted_error, 2.0) if chk.kind == 'initial' else chk.predicted_error:.3g} "
+                f"from the accumulated phase error{why}; {need}",
+            )
+        )
+    return None, out
+
+
+def check_modal(
+    m: float, c: float, k: float, t1: float, t2: float, n: int, h: float, order: int, kind: str, *, label: str = "", stacklevel: int = 3
+) -> tuple[str, ...]:
+    """Warn about (or raise :class:`SingularSystemError` for) one modal problem before it is
+    solved; returns the warning texts for the result's ``warnings``."""
+    err, out = _messages(check_mode(m, c, k, t1, t2, h, order, kind, n), label)
+    if err is not None:
+        raise err
+    for cat, msg in out:
+        warnings.warn(msg, cat, stacklevel=stacklevel)
+    return tuple(msg for _, msg in out)
+
+
+def check_modal_batch(
+    m: NDArray[np.float64],
+    c: NDArray[np.float64],
+    k: NDArray[np.float64],
+    t1: float,
+    t2: float,
+    n: int,
+    h: float,
+    order: int,
+    kind: str,
+    *,
+    stacklevel: int = 3,
+) -> list[SingularSystemError | None]:
+    """:func:`check_modal` per system (label ``system i: ``): warnings are issued, a singular
+    system's error is returned in its slot instead of raised."""
+    found: list[SingularSystemError | None] = []
+    for i in range(k.size):
+        err, out = _messages(check_mode(float(m[i]), float(c[i]), float(k[i]), t1, t2, h, order, kind, n), f"system {i}: ", "")
+        for cat, msg in out:
+            warnings.warn(msg, cat, stacklevel=stacklevel)
+        found.append(err)
+    return found
+
+
+def _coupled_modes(mass: NDArray[np.float64], damping: NDArray[np.float64], stiffness: NDArray[np.float64]) -> list[tuple[float, float]]:
+    """``(c, k)`` of a unit-mass scalar equation per eigenvalue pair of the state matrix: a
+    complex pair ``lambda, conj(lambda)`` gives ``c = -2 Re lambda``, ``k = |lambda|^2``; real
+    eigenvalues are paired in order of size (each pair has those two roots)."""
+    d = mass.shape[0]
+    minv_k = np.linalg.solve(mass, stiffness)
+    minv_b = np.linalg.solve(mass, damping)
+    a = np.block([[np.zeros((d, d)), np.eye(d)], [-minv_k, -minv_b]])
+    lam = np.linalg.eigvals(a)
+    scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny) if lam.size else 1.0
+    cplx = sorted((z for z in lam if z.imag > 1e-12 * max(abs(z), 1e-300 * scale)), key=lambda z: abs(z))
+    real = sorted((float(z.real) for z in lam if abs(z.imag) <= 1e-12 * max(abs(z), 1e-300 * scale)), key=abs)
+    modes = [(-2.0 * float(z.real) if abs(z.real) > 1e-12 * abs(z) else 0.0, float(abs(z) ** 2)) for z in cplx]
+    for i in range(0, len(real) - 1, 2):
+        r1, r2 = real[i], real[i + 1]
+        modes.append((-(r1 + r2), r1 * r2))
+    if len(real) % 2:
+        r = real[-1]
+        modes.append((-r, 0.0))
+    return modes
+
+
+def check_coupled(
+    mass: NDArray[np.float64],
+    damping: NDArray[np.float64],
+    stiffness: NDArray[np.float64],
+    t1: float,
+    t2: float,
+    n: int,
+    kind: str,
+    *,
+    coarse_mesh: float = 1.0,
+    stacklevel: int = 3,
+) -> tuple[str, ...]:
+    """:func:`check_modal` for the coupled equations on ``n`` equal linear elements, one check
+    per eigenvalue pair of the state matrix (labelled by its frequency); also the ``rate * h``
+    check of the modal path."""
+    h = (t2 - t1) / n
+    texts: list[str] = []
+    for c, k in _coupled_modes(mass, damping, stiffness):
+        rate = max(abs(z) for z in _roots(1.0, c, k))
+        wd = _damped_frequency(1.0, c, k)
+        label = f"eigenvalues {-c / 2:.4g} +/- {wd:.4g}i 1/s: " if wd > 0.0 else f"eigenvalues {_roots(1.0, c, k)[0].real:.4g}, {_roots(1.0, c, k)[1].real:.4g} 1/s: "
+        if rate * h > coarse_mesh:
+            msg = (
+                f"{label}mesh too coarse for the mode: fastest rate * h = {rate * h:.3g} > {coarse_mesh} "
+                f"(rate {rate:.4g} 1/s, h {h:.3g} s); use more elements"
+            )
+            warnings.warn(msg, CoarseMeshWarning, stacklevel=stacklevel)
+            texts.append(msg)
+        err, out = _messages(check_mode(1.0, c, k, t1, t2, h, 1, kind, n), label)
+        if err is not None:
+            raise err
+        for cat, msg in out:
+            warnings.warn(msg, cat, stacklevel=stacklevel)
+            texts.append(msg)
+    return tuple(texts)
+
+
+def condition_message(cond: float, threshold: float, what: str) -> str | None:
+    """The text of an :class:`IllConditionedWarning` for a condition number above ``threshold``."""
+    if cond > threshold or not math.isfinite(cond):
+        return f"{what} ill conditioned: condition number {cond:.3g} > {threshold:g}; the result carries about {max(0.0, 16 - math.log10(max(cond, 1.0))):.0f} correct digits at best"
+    return None
