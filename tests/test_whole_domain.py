@@ -7,6 +7,10 @@ import pytest
 from tractor_fem import SingularSystemError, solve_whole_domain
 from tractor_fem.whole_domain import whole_domain_matrix
 
+# The monomial basis is ill conditioned by design (the paper's point, measured here); its
+# IllConditionedWarning is asserted in test_error_bounds.py.
+pytestmark = pytest.mark.filterwarnings("ignore:whole-domain system .*basis='monomial'.* ill conditioned:tractor_fem.IllConditionedWarning")
+
 K, C = 7.4789, 1.0061  # mode 1 of the paper: w1^2 and B1 (Table 3)
 T = 2.0
 BC = (1.0, 0.3)
@@ -106,6 +110,7 @@ def test_monomial_matrix_uses_readme_formulas():
     n, t1, t2 = 5, 0.5, 1.5
     m, c, k = 2.0, 0.7, 3.0
     s = whole_domain_matrix(omega2=k, damping=c, t_span=(t1, t2), n_terms=n, mass=m)
+    t1, t2 = 0.0, t2 - t1  # monomials in t - t1: the README formulas on the translated window
     for i in range(n - 2):
         for j in range(n):
             k1 = i * j * (t2 ** (i + j - 1) - t1 ** (i + j - 1)) / (i + j - 1) if i * j else 0.0

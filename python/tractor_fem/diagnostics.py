@@ -359,5 +359,5 @@ def check_coupled(
 def condition_message(cond: float, threshold: float, what: str) -> str | None:
     """The text of an :class:`IllConditionedWarning` for a condition number above ``threshold``."""
     if cond > threshold or not math.isfinite(cond):
-        return f"{what} ill conditioned: condition number {cond:.3g} > {threshold:g}; the result carries about {max(0.0, 16 - math.log10(max(cond, 1.0))):.0f} correct digits at best"
+        return f"{what} ill conditioned: condition number {cond:.3g} > {threshold:g}; rounding errors may be amplified that much"
     return None

@@ -30,16 +30,22 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import warnings
+
 import numpy as np
 import scipy.linalg
 
 from ._validation import as_float
+from .errors import IllConditionedWarning
 from .model import SuspensionModel
 
 __all__ = ["StabilityResult", "stability", "energy_matrices"]
 
-#: Real parts within ``RTOL * spectral radius`` of zero count as on the imaginary axis.
+#: Real parts within ``RTOL * |lambda|`` of zero (or within ``CLUSTER * eps`` times the norm of
+#: the balanced state matrix, whichever is larger) count as on the imaginary axis.
 RTOL = 1e-9
+#: Rounding uncertainty of an eigenvalue: ``CLUSTER * eps * ||A|| * condition``.
+CLUSTER = 10.0
 _VERDICTS = ("exponentially stable", "marginally stable", "unstable")
 
 
@@ -56,7 +62,9 @@ class StabilityResult:
     max_real_part : float, 1/s
         Largest real part (the slowest decay rate if negative).
     tolerance : float, 1/s
-        Real parts with ``|Re| <= tolerance`` (``RTOL * spectral radius``) count as zero.
+        The on-axis tolerance of the eigenvalue with the largest real part: real parts with
+        ``|Re| <= max(RTOL |lambda|, CLUSTER eps ||D^-1 A D||)`` count as zero (each eigenvalue
+        its own, so the stiff modes do not swamp the soft ones; D balances A).
     verdict : str
         ``"exponentially stable"`` (all ``Re < -tolerance``), ``"marginally stable"`` (none
         above, some on the axis, all of those semisimple) or ``"unstable"`` (a real part above
@@ -119,25 +127,46 @@ def _state_matrix(model: SuspensionModel) -> np.ndarray:
     return np.block([[np.zeros((n, n)), np.eye(n)], [-minv_k, -minv_b]])
 
 
-def _defective_on_axis(a: np.ndarray, lam: np.ndarray, tol: float) -> bool:
-    """Whether some cluster of eigenvalues on the imaginary axis lacks eigenvectors."""
-    on_axis = lam[np.abs(lam.real) <= tol]
-    if on_axis.size < 2:
-        return False
+def _uncertainties(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Eigenvalues of ``a`` and how far rounding can move each: ``CLUSTER * eps * ||A|| * s_i``
+    with ``s_i = ||y_i|| ||x_i|| / |y_i^H x_i|`` the eigenvalue's condition number (left and
+    right eigenvectors), both of the balanced matrix ``D^-1 A D`` (same eigenvalues). A Jordan pair split by rounding has ``s ~ 1/separation``, so its two
+    computed eigenvalues lie within their uncertainties of each other; well separated
+    eigenvalues of a stiff model have small ones however large ``||A||`` is. The first-order
+    figure is capped at ``sqrt(CLUSTER eps) ||A||``, the reach of a Jordan pair. Third: the
+    absolute floor ``CLUSTER * eps * ||D^-1 A D||``."""
+    a, _ = scipy.linalg.matrix_balance(a, permute=False)  # a diagonal similarity: the norm that rounding sees
+    lam, left, right = scipy.linalg.eig(a, left=True, right=True)
+    dots = np.abs(np.einsum("ij,ij->j", left.conj(), right))
+    norms = np.linalg.norm(left, axis=0) * np.linalg.norm(right, axis=0)
+    with np.errstate(divide="ignore"):
+        cond = np.where(dots > 0, norms / np.maximum(dots, np.finfo(float).tiny), np.inf)
     scale = max(float(np.linalg.norm(a, 2)), np.finfo(float).tiny)
-    cluster_tol = 1e-6 * scale  # a Jordan pair splits by ~ sqrt(eps) ||A||
-    rank_tol = 1e-9 * scale
-    remaining = list(on_axis)
+    eps = np.finfo(float).eps
+    # First order in eps for simple eigenvalues; a Jordan pair moves by ~ sqrt(eps) ||A|| at most.
+    unc = np.minimum(CLUSTER * eps * scale * cond, np.sqrt(CLUSTER * eps) * scale)
+    return lam, unc, CLUSTER * eps * scale
+
+
+def _defective_on_axis(a: np.ndarray, lam: np.ndarray, unc: np.ndarray, on_axis: np.ndarray) -> bool:
+    """Whether some cluster of eigenvalues on the imaginary axis lacks eigenvectors. Two
+    eigenvalues belong to one cluster when they are closer than the sum of their rounding
+    uncertainties (scale-aware: each eigenvalue's own condition, not ``||A||``)."""
+    idx = list(np.flatnonzero(on_axis))
+    if len(idx) < 2:
+        return False
     n2 = a.shape[0]
-    while remaining:
-        z = remaining.pop(0)
-        group = [z] + [w for w in remaining if abs(w - z) <= cluster_tol]
-        remaining = [w for w in remaining if abs(w - z) > cluster_tol]
+    eps_a = 100.0 * np.finfo(float).eps * max(float(np.linalg.norm(a, 2)), np.finfo(float).tiny)
+    while idx:
+        i = idx.pop(0)
+        group = [i] + [j for j in idx if abs(lam[j] - lam[i]) <= unc[i] + unc[j]]
+        idx = [j for j in idx if j not in group]
         if len(group) < 2:
             continue
-        centre = complex(np.mean(group))
+        centre = complex(np.mean(lam[group]))
+        spread = max(abs(lam[j] - centre) for j in group)
         sv = np.linalg.svd(a - centre * np.eye(n2), compute_uv=False)
-        geometric = int(np.sum(sv <= rank_tol))
+        geometric = int(np.sum(sv <= 10.0 * max(spread, eps_a)))
         if geometric < len(group):
             return True
     return False
@@ -195,15 +224,17 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
     if eps is not None:
         eps = as_float("eps", eps, positive=True)
     a = _state_matrix(model)
-    lam = np.linalg.eigvals(a)
-    lam = lam[np.argsort(-lam.real, kind="stable")]
-    rho = float(np.max(np.abs(lam)))
-    tol = RTOL * max(rho, np.finfo(float).tiny)
+    lam, unc, floor = _uncertainties(a)
+    order = np.argsort(-lam.real, kind="stable")
+    lam, unc = lam[order], unc[order]
+    tols = np.maximum(RTOL * np.abs(lam), max(floor, np.finfo(float).tiny))
+    tol = float(tols[0])
     max_re = float(lam.real[0])
-    defective = _defective_on_axis(a, lam, tol)
-    if max_re > tol or defective:
+    on_axis = np.abs(lam.real) <= tols
+    defective = _defective_on_axis(a, lam, unc, on_axis)
+    if bool(np.any(lam.real > tols)) or defective:
         verdict = "unstable"
-    elif max_re < -tol:
+    elif bool(np.all(lam.real < -tols)):
         verdict = "exponentially stable"
     else:
         verdict = "marginally stable"
@@ -211,7 +242,11 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
     p_lyap = None
     p_pd = None
     if verdict == "exponentially stable":
-        p_lyap = scipy.linalg.solve_continuous_lyapunov(a.T, -np.eye(a.shape[0]))
+        with warnings.catch_warnings(record=True) as caught:  # LAPACK trsyl on a stiff model's ||A||
+            warnings.simplefilter("always")
+            p_lyap = scipy.linalg.solve_continuous_lyapunov(a.T, -np.eye(a.shape[0]))
+        for w in caught:
+            warnings.warn(f"Lyapunov matrix P may be inaccurate: {w.message}", IllConditionedWarning, stacklevel=2)
         p_lyap = 0.5 * (p_lyap + p_lyap.T)
         p_pd = bool(np.linalg.eigvalsh(p_lyap)[0] > 0.0)
         p_lyap.setflags(write=False)

@@ -32,7 +32,8 @@ The residual is thus orthogonal to all polynomials of degree <= n-3 and the boun
 exact: this is Lanczos' tau method, which converges to the exact two-point solution as n grows
 (spectrally, for this analytic solution). Both bases span the same spaces, so in exact
 arithmetic ``basis="monomial"`` and ``basis="legendre"`` give the same polynomial; in float64
-the monomial matrix (the paper's choice, ``u_j = t^j``) becomes hopelessly ill conditioned as n
+the monomial matrix (the paper's choice, ``u_j = t^j``, here with t measured from t1, so that
+a window far from 0 is not worse than one at 0) becomes hopelessly ill conditioned as n
 grows (the paper's point) while the Legendre basis (``u_j = P_j(s)``, ``s`` the affine map of
 ``[t1, t2]`` onto ``[-1, 1]``, integrals by Gauss-Legendre quadrature exact for these degrees)
 stays well conditioned.
@@ -43,6 +44,7 @@ k (``omega2``) in rad^2/s^2 times m; eta in the unit of the boundary values.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any, Sequence
 
@@ -50,21 +52,24 @@ import numpy as np
 from numpy.polynomial import legendre as npleg
 from numpy.polynomial import polynomial as nppoly
 
+from .diagnostics import condition_message
 from ._validation import as_count, as_float, as_pair, as_span, as_vector, check_memory, one_of
-from .errors import SingularSystemError
+from .errors import IllConditionedWarning, SingularSystemError
 
 __all__ = ["WholeDomainSolution", "solve_whole_domain", "whole_domain_matrix"]
 
 _BASES = ("monomial", "legendre")
 _DEFAULT_N_EVAL = 201
+#: Condition numbers above this give an :class:`IllConditionedWarning` (as in galerkin.py).
+ILL_CONDITIONED = 1e6
 
 
 @dataclass(frozen=True)
 class WholeDomainSolution:
     """Polynomial solution of one modal equation over the whole window.
 
-    ``coefficients`` are the ``a_j`` in the chosen ``basis`` (monomials ``t^j`` in s^-j, or
-    Legendre polynomials of the mapped time); ``condition_number`` is
+    ``coefficients`` are the ``a_j`` in the chosen ``basis`` (monomials ``(t - t1)^j`` in s^-j,
+    or Legendre polynomials of the mapped time); ``condition_number`` is
     ``numpy.linalg.cond`` (2-norm) of the final system matrix (boundary rows included);
     ``eta``, ``eta_dot`` (per s), ``eta_ddot`` (per s^2) are the polynomial and its exact
     derivatives evaluated at ``t`` (s).
@@ -92,15 +97,16 @@ class WholeDomainSolution:
 
 def _evaluate(basis: str, a: np.ndarray, span: tuple[float, float], t: np.ndarray, d: int) -> np.ndarray:
     t1, t2 = span
-    if basis == "monomial":
-        return nppoly.polyval(t, nppoly.polyder(a, d) if d else a)
+    if basis == "monomial":  # powers of t - t1: the window translated to start at 0
+        return nppoly.polyval(t - t1, nppoly.polyder(a, d) if d else a)
     s = (2.0 * t - (t1 + t2)) / (t2 - t1)
     scale = (2.0 / (t2 - t1)) ** d
     return scale * npleg.legval(s, npleg.legder(a, d) if d else a)
 
 
 def _monomial_parts(n: int, t1: float, t2: float) -> tuple[np.ndarray, ...]:
-    """k1, k2, k3 of README section 4 and the boundary term, for u_j = t^j."""
+    """k1, k2, k3 of README section 4 and the boundary term, for u_j = t^j on [t1, t2]
+    (called with the window translated to [0, t2 - t1])."""
     i = np.arange(n, dtype=np.float64)[:, None]
     j = np.arange(n, dtype=np.float64)[None, :]
 
@@ -156,7 +162,7 @@ def whole_domain_matrix(
     check_memory(f"n_terms={n}", 6 * n * n)
     basis = one_of("basis", basis, _BASES)
     parts = _monomial_parts if basis == "monomial" else _legendre_parts
-    k1, k2, k3, bterm, u1, u2 = parts(n, t1, t2)
+    k1, k2, k3, bterm, u1, u2 = parts(n, 0.0, t2 - t1) if basis == "monomial" else parts(n, t1, t2)
     s = -m * k1 + c * k2 + k * k3 + m * bterm
     s[-2] = u1
     s[-1] = u2
@@ -192,7 +198,7 @@ def solve_whole_domain(
     mass : float
         Modal mass (> 0), 1 for mass-normalized modes.
     basis : {"monomial", "legendre"}
-        The paper's ``t^j`` or Legendre polynomials on the mapped window.
+        The paper's ``t^j`` (t measured from t1) or Legendre polynomials on the mapped window.
     t_eval : array_like, optional
         Times (s) at which to evaluate; default 201 equally spaced points on ``t_span``.
 
@@ -200,8 +206,8 @@ def solve_whole_domain(
     ------
     SingularSystemError
         If the system matrix is singular (LAPACK reports an exact zero pivot) or the solution
-        is not finite. An ill-conditioned but solvable system is returned with its
-        ``condition_number``; check it.
+        is not finite. An ill-conditioned but solvable system (``condition_number`` above
+        ``ILL_CONDITIONED``) is returned with an :class:`IllConditionedWarning`.
     """
     a_val, b_val = as_pair("boundary", boundary)
     t1, t2 = as_span("t_span", t_span)
@@ -212,6 +218,9 @@ def solve_whole_domain(
     rhs[-2] = a_val
     rhs[-1] = b_val
     cond = float(np.linalg.cond(s))
+    msg = condition_message(cond, ILL_CONDITIONED, f"whole-domain system (n_terms={n}, basis={basis!r})")
+    if msg:
+        warnings.warn(msg, IllConditionedWarning, stacklevel=2)
     try:
         coef = np.linalg.solve(s, rhs)
     except np.linalg.LinAlgError as exc:
