@@ -41,8 +41,8 @@ from .model import SuspensionModel
 
 __all__ = ["StabilityResult", "stability", "energy_matrices"]
 
-#: Real parts within ``RTOL * |lambda|`` of zero (or within ``CLUSTER * eps`` times the norm of
-#: the balanced state matrix, whichever is larger) count as on the imaginary axis.
+#: Real parts within ``RTOL * |lambda|`` of zero (or within the eigenvalue's rounding
+#: uncertainty, see ``_uncertainties``, whichever is larger) count as on the imaginary axis.
 RTOL = 1e-9
 #: Rounding uncertainty of an eigenvalue: ``CLUSTER * eps * ||A|| * condition``.
 CLUSTER = 10.0
@@ -63,8 +63,9 @@ class StabilityResult:
         Largest real part (the slowest decay rate if negative).
     tolerance : float, 1/s
         The on-axis tolerance of the eigenvalue with the largest real part: real parts with
-        ``|Re| <= max(RTOL |lambda|, CLUSTER eps ||D^-1 A D||)`` count as zero (each eigenvalue
-        its own, so the stiff modes do not swamp the soft ones; D balances A).
+        ``|Re| <= max(RTOL |lambda|, rounding uncertainty of lambda)`` count as zero (each
+        eigenvalue its own, from its condition number in the balanced state matrix, so the
+        stiff modes do not swamp the soft ones).
     verdict : str
         ``"exponentially stable"`` (all ``Re < -tolerance``), ``"marginally stable"`` (none
         above, some on the axis, all of those semisimple) or ``"unstable"`` (a real part above
@@ -227,7 +228,7 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
     lam, unc, floor = _uncertainties(a)
     order = np.argsort(-lam.real, kind="stable")
     lam, unc = lam[order], unc[order]
-    tols = np.maximum(RTOL * np.abs(lam), max(floor, np.finfo(float).tiny))
+    tols = np.maximum(np.maximum(RTOL * np.abs(lam), unc), max(floor, np.finfo(float).tiny))
     tol = float(tols[0])
     max_re = float(lam.real[0])
     on_axis = np.abs(lam.real) <= tols

@@ -1,0 +1,235 @@
+"""The continuous problem judged before it is solved (tractor_fem.diagnostics): resonant
+two-point problems, the accumulated phase error of the time elements, stiff stability and the
+whole-domain conditioning; and the property that every answer is within its own predicted
+error bound or comes with a warning."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import tractor_fem as tf
+from closed_form import closed_form
+from tractor_fem import diagnostics as dg
+
+PAPER = tf.SuspensionModel.paper()
+W1 = float(tf.modal_analysis(PAPER).omega[0])
+EPS = float(np.finfo(float).eps)
+
+
+def fitted_roots(eta, h):
+    """Roots lambda_h of the two-term recurrence eta[i+1] = p eta[i] + q eta[i-1] that the nodal
+    values of the time elements obey (least squares), as exp(lambda_h h) = mu."""
+    a = np.c_[eta[1:-1], eta[:-2]]
+    (p, q), *_ = np.linalg.lstsq(a, eta[2:], rcond=None)
+    return np.log(np.roots([1.0, -p, -q]).astype(complex)) / h
+
+
+# ---- item 2: the discrete dispersion constants ------------------------------------------------
+
+
+@pytest.mark.parametrize(("order", "wh"), [(1, 0.05), (2, 0.1), (3, 0.25)])
+def test_phase_error_constants_match_the_element_recurrence(order, wh):
+    """Undamped: omega_h = omega (1 - c_p (omega h)^(2p)), c_p = (p!)^2 / (2 (2p)! (2p+1)!)."""
+    w = 1.7
+    h = wh / w
+    s = tf.solve_modal(omega2=w * w, t_span=(0.0, 40 * h), n_elements=40, initial=(1.0, 0.2), order=order, derivatives="none")
+    lam = fitted_roots(s.eta / np.max(np.abs(s.eta)), h)
+    w_h = float(np.max(lam.imag))
+    measured = (w - w_h) / w / wh ** (2 * order)
+    # next term of the series is O((omega h)^2) relative: 1 % at these omega h
+    assert measured == pytest.approx(dg.ORDER_CONSTANTS[order], rel=0.02)
+    assert dg.ORDER_CONSTANTS == pytest.approx({1: 1 / 24, 2: 1 / 1440, 3: 1 / 201600})
+
+
+def test_accumulated_phase_error_warns_with_the_figures():
+    # The issue's case: 200 % off, silently, before.
+    with pytest.warns(tf.CoarseMeshWarning, match=r"predicted relative error 2 .*about \d+ elements bring it under 0.001"):
+        s = tf.solve_modal(omega2=56.0126, t_span=(0.0, 1000.0), n_elements=20000, initial=(1.0, 0.0))
+    assert any("predicted relative error" in w for w in s.warnings)
+
+
+def test_the_suggested_element_count_meets_the_target():
+    kw = dict(omega2=56.0126, t_span=(0.0, 100.0), initial=(1.0, 0.0), derivatives="none")
+    with pytest.warns(tf.CoarseMeshWarning) as rec:
+        coarse = tf.solve_modal(n_elements=2000, **kw)
+    exact = closed_form(1.0, 0.0, 56.0126, coarse.t, initial=(1.0, 0.0))
+    assert np.max(np.abs(coarse.eta - exact)) > 0.1  # the warning was right
+    n = int(str(rec[-1].message).split("about ")[1].split()[0])
+    fine = tf.solve_modal(n_elements=n, **kw)  # and no warning at the suggested count
+    exact = closed_form(1.0, 0.0, 56.0126, fine.t, initial=(1.0, 0.0))
+    assert np.max(np.abs(fine.eta - exact)) < 1e-3
+
+
+def test_coupled_path_warns_on_long_horizons():
+    with pytest.warns(tf.CoarseMeshWarning, match=r"eigenvalues .*predicted relative error"):
+        tf.solve_coupled(PAPER.undamped(), (0.0, 500.0), 20000, initial=([0.05, 0.02], [0.0, 0.0]))
+    with pytest.warns(tf.CoarseMeshWarning, match=r"eigenvalues .*predicted relative error"):
+        tf.solve_coupled_batch(PAPER.undamped(), (0.0, 500.0), 20000, initial=(np.array([[0.05, 0.02]]), np.zeros((1, 2))))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tf.solve_coupled(PAPER, (0.0, 5.0), 20000, initial=([0.05, 0.02], [0.0, 0.0]))  # the paper's case stays quiet
+
+
+# ---- item 1: two-point problems at resonance --------------------------------------------------
+
+
+def test_undamped_resonant_two_point_problem_raises():
+    with pytest.raises(tf.SingularSystemError, match=r"omega_d\*\(t2-t1\)/pi = 1 \(nearest integer 1.*amplification"):
+        tf.solve_modal(omega2=1.0, damping=0.0, t_span=(0.0, math.pi), n_elements=1000, boundary=(1.0, 0.0))
+
+
+def test_damped_resonance_is_omega_d_not_omega():
+    # m eta'' + c eta' + k eta: e^{-sigma t} sin(omega_d t) vanishes at omega_d T = 2 pi.
+    c, wd = 0.6, 3.0
+    k = wd * wd + (c / 2) ** 2
+    with pytest.raises(tf.SingularSystemError, match="nearest integer 2"):
+        tf.solve_modal(omega2=k, damping=c, t_span=(0.0, 2 * math.pi / wd), n_elements=4000, boundary=(1.0, 0.5))
+    # omega (undamped) T = 2 pi is not singular for the damped equation
+    w = math.sqrt(k)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tf.solve_modal(omega2=k, damping=c, t_span=(0.0, 2 * math.pi / w), n_elements=4000, boundary=(1.0, 0.5))
+
+
+def test_near_resonance_warns_with_amplification():
+    w = 1.0 + 1e-5  # omega T / pi = 1 + 1e-5: amplification 1 / sin(pi 1e-5) = 3.2e4
+    with pytest.warns(tf.IllConditionedWarning, match=r"amplification 1/\|sin\(omega_d\*\(t2-t1\)\)\| = 3.18e\+04"):
+        s = tf.solve_modal(omega2=w * w, t_span=(0.0, math.pi), n_elements=200000, boundary=(1.0, 0.0))
+    exact = closed_form(1.0, 0.0, w * w, s.t, boundary=(1.0, 0.0))
+    assert np.max(np.abs(s.eta)) > 1e4  # the answer is large, and right
+    assert np.max(np.abs(s.eta - exact)) / np.max(np.abs(exact)) < 1e-3
+
+
+def test_mesh_phase_error_comparable_to_the_distance_from_resonance_warns():
+    # omega T / pi = 1 + 1e-4: the mesh (omega h = 0.03) moves the phase by 7e-4 rad > 3e-4 rad.
+    w = 1.0 + 1e-4
+    with (
+        pytest.warns(tf.IllConditionedWarning, match="nearly singular"),
+        pytest.warns(tf.CoarseMeshWarning, match="comparable to the distance"),
+    ):
+        tf.solve_modal(omega2=w * w, t_span=(0.0, math.pi), n_elements=100, boundary=(1.0, 0.0))
+
+
+def test_batch_refuses_only_the_resonant_system():
+    k = np.array([1.0, 4.3])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # refused, not warned; the second system is fine
+        b = tf.solve_modal_batch(omega2=k, damping=0.0, t_span=(0.0, math.pi), n_elements=1000, boundary=([1.0, 1.0], [0.0, 0.0]))
+    assert isinstance(b.errors[0], tf.SingularSystemError) and b.errors[1] is None
+    assert np.all(np.isnan(b.eta[0])) and np.all(np.isfinite(b.eta[1]))
+    with pytest.raises(tf.SingularSystemError, match="system 0: two-point problem singular"):
+        b.raise_first_error()
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_free_response_of_the_undamped_paper_model_on_half_a_period_raises(decoupling):
+    with pytest.raises(tf.SingularSystemError, match="nearest integer 1"):
+        tf.free_response(PAPER, (0.0, math.pi / W1), 1000, boundary=([0.05, 0.02], [0.0, 0.0]), damped=False, decoupling=decoupling)
+
+
+def test_cli_refuses_the_resonant_scenario(tmp_path):
+    cfg = tmp_path / "res.toml"
+    cfg.write_text(
+        '[model]\npreset = "paper"\n[scenario]\n'
+        f"t_span = [0.0, {math.pi / W1!r}]\nn_elements = 1000\n"
+        "boundary = { start = [0.05, 0.02], end = [0.0, 0.0] }\ndamped = false\n"
+        '[output]\nstem = "r"\nplots = false\n'
+    )
+    res = subprocess.run([sys.executable, "-m", "tractor_fem.cli", "run", str(cfg), "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    assert res.returncode != 0
+    assert res.stderr.startswith("error: system 0: two-point problem singular: omega_d*(t2-t1)/pi = 1 (nearest integer 1")
+    assert not (tmp_path / "r.csv").exists()
+
+
+# ---- item 4: stability of stiff models --------------------------------------------------------
+
+
+def test_stiff_stability_verdicts():
+    chain = tf.SuspensionModel.chain
+    # The issue's model: frequencies 0.707 and 1414 rad/s, undamped -> marginally stable.
+    assert tf.stability(chain([1.0, 1.0], [1e6], [0.0], [1.0, 0.0], [0.0, 0.0])).verdict == "marginally stable"
+    # Frequencies spanning 1e6 (0.47 ... 1.4e6 rad/s).
+    undamped = chain([1.0, 1.0, 1.0], [1e12, 1.0], [0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0])
+    r = tf.stability(undamped)
+    w = np.sort(np.abs(r.eigenvalues))
+    assert w[-1] / w[0] > 1e6 and r.verdict == "marginally stable" and not r.defective_on_axis
+    light = chain([1.0, 1.0, 1.0], [1e12, 1.0], [2e4, 0.1], [0.0, 0.0, 1.0], [0.0, 0.0, 0.1])
+    with pytest.warns(tf.IllConditionedWarning, match="Lyapunov"):  # LAPACK's trsyl on ||A|| = 2e12
+        assert tf.stability(light).verdict == "exponentially stable"
+    # Free-free stiff chain, undamped: the rigid-body mode drifts (a Jordan block at 0).
+    rigid = tf.stability(chain([1.0, 1.0], [1e12], [0.0]))
+    assert rigid.verdict == "unstable" and rigid.defective_on_axis
+    # Free-free with link dampers: still the drifting rigid mode; grounded damper: marginal.
+    assert tf.stability(chain([1.0, 1.0, 1.0], [1e12, 1.0], [2e3, 1e-2])).verdict == "unstable"
+    # (a grounded damper of 1e-2 would put the second root at -3e-3, closer to 0 than rounding
+    # on ||A|| = 2e12 can tell apart from a Jordan block)
+    grounded = tf.stability(chain([1.0, 1.0, 1.0], [1e12, 1.0], [2e3, 1e-2], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]))
+    assert grounded.verdict == "marginally stable" and not grounded.defective_on_axis
+
+
+# ---- item 6: whole-domain Galerkin ------------------------------------------------------------
+
+
+def test_whole_domain_window_far_from_zero():
+    kw = dict(omega2=4.0, damping=0.3, n_terms=25, boundary=(1.0, 0.3), basis="monomial")
+    with pytest.warns(tf.IllConditionedWarning, match=r"condition number 8.06e\+36"):
+        far = tf.solve_whole_domain(t_span=(100.0, 105.0), **kw)
+    exact = closed_form(1.0, 0.3, 4.0, far.t, boundary=(1.0, 0.3))
+    assert np.max(np.abs(far.eta - exact)) < 1e-4  # was 44 % at condition 3e99
+    with pytest.warns(tf.IllConditionedWarning):
+        near = tf.solve_whole_domain(t_span=(0.0, 5.0), **kw)
+    np.testing.assert_allclose(far.eta, near.eta, rtol=0, atol=1e-10)  # t - t1 rounds at 100 s
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        leg = tf.solve_whole_domain(t_span=(100.0, 105.0), **{**kw, "basis": "legendre"})
+    assert leg.condition_number < 1e6
+
+
+# ---- the closing property ---------------------------------------------------------------------
+
+#: Factor on the prediction in the property below: the prediction carries SAFETY = 3 over a
+#: measured worst case of 2.6 (diagnostics.SAFETY); 2 more covers draws beyond that calibration.
+FACTOR = 2.0
+
+
+@settings(max_examples=100, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    log_w=st.floats(-1.0, 1.5),
+    zeta=st.one_of(st.just(0.0), st.just(1.0), st.floats(-0.05, 3.0)),
+    periods=st.floats(0.2, 150.0),
+    log_wh=st.floats(-2.3, 0.0),
+    order=st.sampled_from([1, 2, 3]),
+    kind=st.sampled_from(["initial", "boundary"]),
+    a=st.floats(-1.0, 1.0).filter(lambda x: abs(x) > 0.05),
+    b=st.floats(-2.0, 2.0),
+)
+def test_every_answer_is_within_its_predicted_bound_or_warned(log_w, zeta, periods, log_wh, order, kind, a, b):
+    w = 10.0**log_w
+    c, k = 2.0 * zeta * w, w * w
+    t2 = 2.0 * math.pi * periods / w
+    rate = max(abs(z) for z in np.roots([1.0, c, k]))
+    n = max(1, int(t2 * rate / 10.0**log_wh))
+    if n > 100_000:
+        n = 100_000
+    cond = (a, b * w) if kind == "initial" else (a, b)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            s = tf.solve_modal(omega2=k, damping=c, t_span=(0.0, t2), n_elements=n, order=order, derivatives="none", **{kind: cond})
+        except tf.SingularSystemError:
+            return
+    warned = any(issubclass(x.category, tf.TractorFemWarning) for x in caught)
+    exact = closed_form(1.0, c, k, s.t, **{kind: cond})
+    err = float(np.max(np.abs(s.eta - exact)) / np.max(np.abs(exact)))
+    chk = dg.check_mode(1.0, c, k, 0.0, t2, t2 / n, order, kind, n)
+    # rounding: eps per step, amplified like the data (the solver's own floor)
+    floor = 10.0 * EPS * n * chk.amplification
+    assert warned or err <= FACTOR * chk.predicted_error + floor, (err, chk)
