@@ -12,11 +12,10 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
-
 import tractor_fem as tf
 from closed_form import closed_form
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from tractor_fem import diagnostics as dg
 
 PAPER = tf.SuspensionModel.paper()
@@ -57,7 +56,7 @@ def test_accumulated_phase_error_warns_with_the_figures():
 
 
 def test_the_suggested_element_count_meets_the_target():
-    kw = dict(omega2=56.0126, t_span=(0.0, 100.0), initial=(1.0, 0.0), derivatives="none")
+    kw = {"omega2": 56.0126, "t_span": (0.0, 100.0), "initial": (1.0, 0.0), "derivatives": "none"}
     with pytest.warns(tf.CoarseMeshWarning) as rec:
         coarse = tf.solve_modal(n_elements=2000, **kw)
     exact = closed_form(1.0, 0.0, 56.0126, coarse.t, initial=(1.0, 0.0))
@@ -132,7 +131,9 @@ def test_batch_refuses_only_the_resonant_system():
 @pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
 def test_free_response_of_the_undamped_paper_model_on_half_a_period_raises(decoupling):
     with pytest.raises(tf.SingularSystemError, match="nearest integer 1"):
-        tf.free_response(PAPER, (0.0, math.pi / W1), 1000, boundary=([0.05, 0.02], [0.0, 0.0]), damped=False, decoupling=decoupling)
+        tf.free_response(
+            PAPER, (0.0, math.pi / W1), 1000, boundary=([0.05, 0.02], [0.0, 0.0]), damped=False, decoupling=decoupling
+        )
 
 
 def test_cli_refuses_the_resonant_scenario(tmp_path):
@@ -143,7 +144,13 @@ def test_cli_refuses_the_resonant_scenario(tmp_path):
         "boundary = { start = [0.05, 0.02], end = [0.0, 0.0] }\ndamped = false\n"
         '[output]\nstem = "r"\nplots = false\n'
     )
-    res = subprocess.run([sys.executable, "-m", "tractor_fem.cli", "run", str(cfg), "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-m", "tractor_fem.cli", "run", str(cfg), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert res.returncode != 0
     assert res.stderr.startswith("error: system 0: two-point problem singular: omega_d*(t2-t1)/pi = 1 (nearest integer 1")
     assert not (tmp_path / "r.csv").exists()
@@ -179,7 +186,7 @@ def test_stiff_stability_verdicts():
 
 
 def test_whole_domain_window_far_from_zero():
-    kw = dict(omega2=4.0, damping=0.3, n_terms=25, boundary=(1.0, 0.3), basis="monomial")
+    kw = {"omega2": 4.0, "damping": 0.3, "n_terms": 25, "boundary": (1.0, 0.3), "basis": "monomial"}
     with pytest.warns(tf.IllConditionedWarning, match=r"condition number 8.06e\+36"):
         far = tf.solve_whole_domain(t_span=(100.0, 105.0), **kw)
     exact = closed_form(1.0, 0.3, 4.0, far.t, boundary=(1.0, 0.3))
@@ -217,13 +224,14 @@ def test_every_answer_is_within_its_predicted_bound_or_warned(log_w, zeta, perio
     t2 = 2.0 * math.pi * periods / w
     rate = max(abs(z) for z in np.roots([1.0, c, k]))
     n = max(1, int(t2 * rate / 10.0**log_wh))
-    if n > 100_000:
-        n = 100_000
+    n = min(n, 100_000)
     cond = (a, b * w) if kind == "initial" else (a, b)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            s = tf.solve_modal(omega2=k, damping=c, t_span=(0.0, t2), n_elements=n, order=order, derivatives="none", **{kind: cond})
+            s = tf.solve_modal(
+                omega2=k, damping=c, t_span=(0.0, t2), n_elements=n, order=order, derivatives="none", **{kind: cond}
+            )
         except tf.SingularSystemError:
             return
     warned = any(issubclass(x.category, tf.TractorFemWarning) for x in caught)

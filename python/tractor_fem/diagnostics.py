@@ -41,25 +41,27 @@ from numpy.typing import NDArray
 from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError
 
 __all__ = [
+    "ILL_AMPLIFICATION",
+    "NEAR_CRITICAL",
     "ORDER_CONSTANTS",
     "SAFETY",
-    "NEAR_CRITICAL",
-    "WARN_ERROR",
-    "TARGET_ERROR",
-    "ILL_AMPLIFICATION",
     "SINGULAR_DATA_ERROR",
+    "TARGET_ERROR",
+    "WARN_ERROR",
     "ModeCheck",
     "amplification",
-    "predicted_error",
-    "check_mode",
+    "check_coupled",
     "check_modal",
     "check_modal_batch",
-    "check_coupled",
+    "check_mode",
     "condition_message",
+    "predicted_error",
 ]
 
 #: ``c_p`` of the eigenvalue error ``c_p lambda (lambda h)^(2p)`` for element degree p.
-ORDER_CONSTANTS: dict[int, float] = {p: math.factorial(p) ** 2 / (2 * math.factorial(2 * p) * math.factorial(2 * p + 1)) for p in (1, 2, 3)}
+ORDER_CONSTANTS: dict[int, float] = {
+    p: math.factorial(p) ** 2 / (2 * math.factorial(2 * p) * math.factorial(2 * p + 1)) for p in (1, 2, 3)
+}
 #: Factor on the prediction covering damping and the higher-order terms up to ``omega h = 1``:
 #: without it, the largest ratio of measured error (closed form) to prediction over 3000 random
 #: problems (degrees 1-3, zeta in [-0.1, 5], omega h in [0.003, 1], omega T up to 2000, random
@@ -188,6 +190,7 @@ def predicted_error(m: float, c: float, k: float, span: float, h: float, order: 
     wd = _damped_frequency(m, c, k)
     if wd > 0.0:
         d_fast = 0.0  # one error for the conjugate pair
+
     def split(reach: float) -> float:
         return min(delta * reach * reach / 6.0, delta * reach / (2.0 * gap)) if gap > 0.0 else delta * reach * reach / 6.0
 
@@ -212,7 +215,7 @@ def check_mode(m: float, c: float, k: float, t1: float, t2: float, h: float, ord
     wd = _damped_frequency(m, c, k)
     if wd > 0.0:
         half = wd * span / math.pi
-        nearest = int(round(half))
+        nearest = round(half)
         dist = abs(math.remainder(wd * span, math.pi))
         phase = ORDER_CONSTANTS[order] * wd * (math.sqrt(abs(k / m)) * h) ** (2 * order) * span
     else:
@@ -230,7 +233,9 @@ def _resonance_figures(chk: ModeCheck) -> str:
     )
 
 
-def _messages(chk: ModeCheck, label: str, error_label: str | None = None) -> tuple[SingularSystemError | None, list[tuple[type[Warning], str]]]:
+def _messages(
+    chk: ModeCheck, label: str, error_label: str | None = None
+) -> tuple[SingularSystemError | None, list[tuple[type[Warning], str]]]:
     out: list[tuple[type[Warning], str]] = []
     if chk.singular:
         return (
@@ -241,7 +246,9 @@ def _messages(chk: ModeCheck, label: str, error_label: str | None = None) -> tup
             out,
         )
     if chk.ill_conditioned:
-        out.append((IllConditionedWarning, f"{label}two-point problem nearly singular (continuous problem): {_resonance_figures(chk)}"))
+        out.append(
+            (IllConditionedWarning, f"{label}two-point problem nearly singular (continuous problem): {_resonance_figures(chk)}")
+        )
     if chk.coarse:
         why = ""
         if chk.kind == "boundary" and chk.phase_error > 0.1 * chk.distance:
@@ -250,18 +257,25 @@ def _messages(chk: ModeCheck, label: str, error_label: str | None = None) -> tup
                 f"omega_d*(t2-t1) from {chk.nearest}*pi ({chk.distance:.3g} rad)"
             )
         need = f"about {chk.elements_needed} elements bring it under {TARGET_ERROR:g}" if chk.elements_needed > 0 else "refine"
-        out.append(
-            (
-                CoarseMeshWarning,
-                f"{label}mesh too coarse for the horizon: predicted relative error {min(chk.predicted_error, 2.0) if chk.kind == 'initial' else chk.predicted_error:.3g} "
-                f"from the accumulated phase error{why}; {need}",
-            )
-        )
+        shown = min(chk.predicted_error, 2.0) if chk.kind == "initial" else chk.predicted_error
+        text = f"{label}mesh too coarse for the horizon: predicted relative error {shown:.3g} from the accumulated phase error{why}; {need}"
+        out.append((CoarseMeshWarning, text))
     return None, out
 
 
 def check_modal(
-    m: float, c: float, k: float, t1: float, t2: float, n: int, h: float, order: int, kind: str, *, label: str = "", stacklevel: int = 3
+    m: float,
+    c: float,
+    k: float,
+    t1: float,
+    t2: float,
+    n: int,
+    h: float,
+    order: int,
+    kind: str,
+    *,
+    label: str = "",
+    stacklevel: int = 3,
 ) -> tuple[str, ...]:
     """Warn about (or raise :class:`SingularSystemError` for) one modal problem before it is
     solved; returns the warning texts for the result's ``warnings``."""
@@ -297,7 +311,9 @@ def check_modal_batch(
     return found
 
 
-def _coupled_modes(mass: NDArray[np.float64], damping: NDArray[np.float64], stiffness: NDArray[np.float64]) -> list[tuple[float, float]]:
+def _coupled_modes(
+    mass: NDArray[np.float64], damping: NDArray[np.float64], stiffness: NDArray[np.float64]
+) -> list[tuple[float, float]]:
     """``(c, k)`` of a unit-mass scalar equation per eigenvalue pair of the state matrix: a
     complex pair ``lambda, conj(lambda)`` gives ``c = -2 Re lambda``, ``k = |lambda|^2``; real
     eigenvalues are paired in order of size (each pair has those two roots)."""
@@ -339,7 +355,11 @@ def check_coupled(
     for c, k in _coupled_modes(mass, damping, stiffness):
         rate = max(abs(z) for z in _roots(1.0, c, k))
         wd = _damped_frequency(1.0, c, k)
-        label = f"eigenvalues {-c / 2:.4g} +/- {wd:.4g}i 1/s: " if wd > 0.0 else f"eigenvalues {_roots(1.0, c, k)[0].real:.4g}, {_roots(1.0, c, k)[1].real:.4g} 1/s: "
+        label = (
+            f"eigenvalues {-c / 2:.4g} +/- {wd:.4g}i 1/s: "
+            if wd > 0.0
+            else f"eigenvalues {_roots(1.0, c, k)[0].real:.4g}, {_roots(1.0, c, k)[1].real:.4g} 1/s: "
+        )
         if rate * h > coarse_mesh:
             msg = (
                 f"{label}mesh too coarse for the mode: fastest rate * h = {rate * h:.3g} > {coarse_mesh} "

@@ -28,9 +28,8 @@ Two checks, independent of each other:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
@@ -39,7 +38,7 @@ from ._validation import as_float
 from .errors import IllConditionedWarning
 from .model import SuspensionModel
 
-__all__ = ["StabilityResult", "stability", "energy_matrices"]
+__all__ = ["StabilityResult", "energy_matrices", "stability"]
 
 #: Real parts within ``RTOL * |lambda|`` of zero (or within the eigenvalue's rounding
 #: uncertainty, see ``_uncertainties``, whichever is larger) count as on the imaginary axis.

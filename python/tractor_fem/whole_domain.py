@@ -45,15 +45,16 @@ k (``omega2``) in rad^2/s^2 times m; eta in the unit of the boundary values.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre as npleg
 from numpy.polynomial import polynomial as nppoly
 
-from .diagnostics import condition_message
 from ._validation import as_count, as_float, as_pair, as_span, as_vector, check_memory, one_of
+from .diagnostics import condition_message
 from .errors import IllConditionedWarning, SingularSystemError
 
 __all__ = ["WholeDomainSolution", "solve_whole_domain", "whole_domain_matrix"]
