@@ -348,6 +348,49 @@ def cli_cases(tmp: Path):
     yield "run CONFIG is a folder", lambda: cli("run", str(tmp))
 
 
+def resonance_cases():
+    import math
+
+    w1 = float(tf.modal_analysis(PAPER).omega[0])
+    yield "solve_modal(omega2=1, t_span=(0, pi), boundary=(1, 0))", lambda: tf.solve_modal(
+        omega2=1.0, damping=0.0, t_span=(0, math.pi), n_elements=1000, boundary=(1, 0)
+    )
+    yield "free_response(paper undamped, (0, pi/omega_1), boundary)", lambda: tf.free_response(
+        PAPER, (0, math.pi / w1), 1000, boundary=B0, damped=False
+    )
+    yield "free_response(paper undamped, (0, pi/omega_1), boundary, coupled)", lambda: tf.free_response(
+        PAPER, (0, math.pi / w1), 1000, boundary=B0, damped=False, decoupling="coupled"
+    )
+    yield "solve_modal(damped, omega_d T = 2 pi)", lambda: tf.solve_modal(
+        omega2=9.09, damping=0.6, t_span=(0, 2 * math.pi / 3.0), n_elements=4000, boundary=(1, 0.5)
+    )
+    yield "solve_modal(omega T / pi = 1 + 1e-5, boundary)", lambda: tf.solve_modal(
+        omega2=(1 + 1e-5) ** 2, t_span=(0, math.pi), n_elements=200000, boundary=(1, 0)
+    )
+    yield "solve_modal(omega T / pi = 1 + 1e-4, 100 elements)", lambda: tf.solve_modal(
+        omega2=(1 + 1e-4) ** 2, t_span=(0, math.pi), n_elements=100, boundary=(1, 0)
+    )
+    yield "solve_modal_batch(omega2=[1, 4.3], (0, pi), boundary)", lambda: tf.solve_modal_batch(
+        omega2=[1.0, 4.3], damping=0.0, t_span=(0, math.pi), n_elements=1000, boundary=([1.0, 1.0], [0.0, 0.0])
+    )
+    yield "solve_modal(omega2=56.0126, (0, 1000), 20000, initial)", lambda: tf.solve_modal(
+        omega2=56.0126, t_span=(0, 1000), n_elements=20000, initial=(1, 0)
+    )
+    yield "solve_coupled(paper undamped, (0, 500), 20000, initial)", lambda: tf.solve_coupled(
+        PAPER.undamped(), (0, 500), 20000, initial=B0
+    )
+    yield "stability(chain([1,1],[1e6],[0],[1,0],[0,0]))", lambda: tf.stability(
+        tf.SuspensionModel.chain([1.0, 1.0], [1e6], [0.0], [1.0, 0.0], [0.0, 0.0])
+    )
+    yield "stability(free-free chain, springs [1e12], undamped)", lambda: tf.stability(tf.SuspensionModel.chain([1.0, 1.0], [1e12], [0.0]))
+    yield "solve_whole_domain(t_span=(100, 105), n_terms=25, monomial)", lambda: tf.solve_whole_domain(
+        omega2=4.0, damping=0.3, t_span=(100, 105), n_terms=25, boundary=(1, 0.3)
+    )
+    yield "solve_whole_domain(t_span=(100, 105), n_terms=25, legendre)", lambda: tf.solve_whole_domain(
+        omega2=4.0, damping=0.3, t_span=(100, 105), n_terms=25, boundary=(1, 0.3), basis="legendre"
+    )
+
+
 SECTIONS = [
     ("Models", model_cases),
     ("Sizes and element counts", size_cases),
@@ -355,6 +398,7 @@ SECTIONS = [
     ("Arrays, spans and conditions", array_cases),
     ("Scaling near under/overflow", scale_cases),
     ("The Rust bindings called directly with inconsistent arguments (no PanicException)", core_cases),
+    ("Resonance, accumulated phase error, stiff stability, whole-domain window (the continuous problem judged)", resonance_cases),
 ]
 
 
@@ -369,9 +413,10 @@ warnings issued on the way.
 
 Property-based examples per `python -m pytest` run (deterministic profiles, counted with
 `--hypothesis-show-statistics`): `tests/test_properties.py` 3 x 300 = 900,
-`tests/test_reliability.py` 2 x 200 = 400, so 1300 Hypothesis examples; plus the Rust proptest
+`tests/test_reliability.py` 2 x 200 = 400, `tests/test_error_bounds.py` 100 (every answer within
+its predicted error bound or warned), so 1400 Hypothesis examples; plus the Rust proptest
 `never_panics_and_residual_is_small` (rust/src/modal_solver.rs) with 256 cases per `cargo test`:
-1556 in all. What is not fixed is listed at the end.
+1656 in all. What is not fixed is listed at the end.
 
 """
 
@@ -385,8 +430,12 @@ NOT_FIXED = """### Not fixed (behaviour as documented, or out of scope)
 - The paper's `"rayleigh"` quotient is taken against the identity, so it depends on the unit of
   mass: scaling M, B, K all by 1e-200 changes the modal damping (`"diagonal"` and `"coupled"`
   are invariant; tested).
-- `solve_coupled` on a mesh far too coarse for a mode (omega h = 1000) raises
-  `SolutionOverflowError` without the `CoarseMeshWarning` that the modal path issues first.
+- The predicted error behind `CoarseMeshWarning` (`tractor_fem.diagnostics.predicted_error`)
+  does not look at the boundary or initial data: it is the worst case over them, so a mode
+  that the data hardly excite can warn while its actual error is far smaller.
+- `stability` on models with stiffness ratios of 1e12: eigenvalues closer to the imaginary axis
+  (or to each other) than rounding on `||A||` can resolve are judged conservatively (on the
+  axis; a near pair at 0 as a Jordan block), and the Lyapunov step may warn.
 - Partial pivoting on rows graded over 40 orders of magnitude is only as accurate as LAPACK's
   `dgtsv` (the normwise bound does not apply); Thomas, chosen by `method="auto"` for those
   row-dominant matrices, meets the equilibrated bound.

@@ -159,7 +159,9 @@ def test_ctrl_c_keeps_the_finished_rows():
 
 def test_warnings_go_to_the_warning_column_and_one_summary():
     modes = tf.modal_analysis(tf.SuspensionModel.paper())
-    near = math.pi / modes.omega[0]  # undamped two-point problem at half the period: nearly singular
+    # undamped two-point problem just past half the period: nearly singular (exactly at it the
+    # continuous problem is singular and the case fails)
+    near = math.pi / modes.omega[0] * (1 + 1e-5)
     with pytest.warns(tf.SweepWarning, match="1 of 2 cases raised warnings"):
         res = tf.sweep({"t_end": [1.0, near]}, t_span=(0, 5), n_elements=2000, boundary=X0, damped=False, progress=False)
     assert res.table.loc[0, "warning"] == ""
