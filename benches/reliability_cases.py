@@ -39,7 +39,7 @@ def _summary(value) -> str:
     if isinstance(value, tf.FreeResponse):
         return f"ok: x shape {value.x.shape}, finite={bool(np.all(np.isfinite(value.x)))}, solvers {value.solvers}"
     if isinstance(value, tf.ModalSolution):
-        return f"ok: eta shape {value.eta.shape}, solver {value.solver}, max\\|eta\\| {float(np.max(np.abs(value.eta))):.3g}"
+        return f"ok: eta shape {value.eta.shape}, solver {value.solver}, max|eta| {float(np.max(np.abs(value.eta))):.3g}"
     if isinstance(value, tf.CoupledSolution):
         return f"ok: x shape {value.x.shape}, solver {value.solver}, finite={bool(np.all(np.isfinite(value.x)))}"
     if isinstance(value, tf.BatchSolution):

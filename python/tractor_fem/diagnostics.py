@@ -23,7 +23,8 @@ Phase error of the time elements
 The nodal values of degree-p elements obey a two-term recurrence whose roots are
 ``exp(lambda_h h)``; ``lambda_h`` differs from each root ``lambda`` of ``m lambda^2 + c lambda + k``
 by ``c_p lambda (lambda h)^(2p)``, ``c_p = (p!)^2 / (2 (2p)! (2p+1)!)``: 1/24, 1/1440, 1/201600
-(measured by fitting the recurrence to ``solve_modal`` nodal values; ``docs/reliability.md``).
+(measured by fitting the recurrence to ``solve_modal`` nodal values:
+``tests/test_error_bounds.py::test_phase_error_constants_match_the_element_recurrence``).
 For undamped modes that is the frequency shift ``omega_h = omega (1 - c_p (omega h)^(2p))``.
 Damping changes the constant a little; :data:`SAFETY` covers it. Over the horizon the shift
 accumulates into the error predicted by :func:`predicted_error`.
