@@ -5,6 +5,12 @@
 
 ``--bench-large`` adds n = 1e8. Without ``--benchmark-enable`` (the default) every benchmark
 runs once as a smoke test.
+
+The ``defaults`` groups time the calls as a user makes them (every argument at its default),
+``numpy.copy`` of as many float64 beside them; the ``peers`` groups time python-control's and
+SciPy's exact propagation of the paper's model next to ``free_response``, each with its error
+against the eigen-decomposition solution. Groups named ``non-default`` time faster
+configurations that nobody gets without asking (``check_residual=False``).
 """
 
 from __future__ import annotations
@@ -13,6 +19,8 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
+import scipy.signal
 from scipy.integrate import solve_bvp, solve_ivp
 
 import tractor_fem as tf
@@ -48,19 +56,145 @@ def _rounds(benchmark, n):
     return {"rounds": 5 if n >= 10**7 else 7, "iterations": 1, "warmup_rounds": 1}
 
 
+# -- groups: the default calls, end to end from Python ------------------------------------------
+
+
+def _defaults(benchmark, n, arrays_returned):
+    benchmark.group = f"defaults n={n:.0e}"
+    benchmark.extra_info["arrays"] = arrays_returned
+    return _rounds(benchmark, n)
+
+
+def test_defaults_copy(benchmark, n, arrays):
+    """The yardstick: numpy.copy of n + 1 float64 (allocating its output)."""
+    a = arrays(n)
+    benchmark.pedantic(np.copy, args=(a,), **_defaults(benchmark, n, 1))
+
+
+@pytest.mark.parametrize("problem", ["boundary", "initial"])
+def test_defaults_solve_modal(benchmark, n, problem):
+    """``solve_modal`` with every default: eta, eta_dot, eta_ddot and the scaled residual."""
+    kw = dict(omega2=K, damping=C, t_span=(0.0, T), n_elements=n, **{problem: (1.0, 0.0)})
+    benchmark.pedantic(lambda: tf.solve_modal(**kw), **_defaults(benchmark, n, 3))
+
+
+@pytest.mark.parametrize("problem", ["boundary", "initial"])
+def test_defaults_eta_only(benchmark, n, problem):
+    """``derivatives="none"``, every other argument at its default (the residual is checked)."""
+    kw = dict(omega2=K, damping=C, t_span=(0.0, T), n_elements=n, derivatives="none", **{problem: (1.0, 0.0)})
+    benchmark.pedantic(lambda: tf.solve_modal(**kw), **_defaults(benchmark, n, 1))
+
+
+def test_defaults_numpy_reference(benchmark, n):
+    """The NumPy/LAPACK reference backend, every other argument at its default."""
+    if n > 10**7:
+        pytest.skip("the reference backend needs ~10 arrays of n floats")
+    kw = dict(omega2=K, damping=C, t_span=(0.0, T), n_elements=n, boundary=(1.0, 0.0), backend="numpy")
+    benchmark.pedantic(lambda: tf.solve_modal(**kw), **_defaults(benchmark, n, 3))
+
+
+PAPER = tf.SuspensionModel.paper()
+X0 = (np.array([0.1, 0.0]), np.zeros(2))
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_defaults_free_response(benchmark, n, decoupling):
+    """``free_response`` of the paper's model (t, x, v, a, eta, eta_dot, eta_ddot: 7 arrays)."""
+    if n > 10**7:
+        pytest.skip("seven arrays of 2 n floats at 1e8")
+    kw = {} if decoupling == "rayleigh" else {"decoupling": "coupled"}
+    benchmark.pedantic(lambda: tf.free_response(PAPER, (0.0, T), n, initial=X0, **kw), **_defaults(benchmark, n, 7))
+
+
+# -- groups: exact propagation (python-control, SciPy) beside free_response -------------------
+
+
+def _state_matrix(model):
+    m_inv = np.linalg.inv(model.mass)
+    d = model.n_dof
+    return np.block([[np.zeros((d, d)), np.eye(d)], [-m_inv @ model.stiffness, -m_inv @ model.damping]])
+
+
+def _exact_positions(model, t, x0, v0):
+    """x(t) = Re(V exp(Lambda t) V^-1 z0), evaluated at each time directly (no stepping), checked
+    against scipy.linalg.expm at a few times."""
+    a = _state_matrix(model)
+    lam, vec = np.linalg.eig(a)
+    z0 = np.concatenate([x0, v0])
+    coef = np.linalg.solve(vec, z0)
+    d = model.n_dof
+    x = (np.exp(np.outer(t, lam)) * coef) @ vec[:d].T
+    for i in np.linspace(0, t.size - 1, 5).astype(int):
+        check = scipy.linalg.expm(a * t[i]) @ z0
+        assert np.max(np.abs(check[:d] - x[i].real)) < 1e-13
+    return x.real
+
+
+@pytest.fixture(scope="module")
+def exact_cache():
+    return {}
+
+
+def _peer_setup(benchmark, points, exact_cache):
+    benchmark.group = f"peers: paper model free response, {points:.0e} output points"
+    t = np.linspace(0.0, T, points)
+    if points not in exact_cache:
+        exact_cache.clear()
+        exact_cache[points] = _exact_positions(PAPER, t, *X0)
+    benchmark.extra_info["points"] = points
+    return t, exact_cache[points]
+
+
+PEER_POINTS = pytest.mark.parametrize("points", [10**5, 10**6], ids=["1e5", "1e6"])
+
+
+@PEER_POINTS
+def test_peer_control_initial_response(benchmark, points, exact_cache):
+    """python-control: exact discretisation (matrix exponential) of the state space model."""
+    import control
+
+    t, exact = _peer_setup(benchmark, points, exact_cache)
+    sys = control.ss(_state_matrix(PAPER), np.zeros((4, 1)), np.eye(4), np.zeros((4, 1)))
+    x0 = np.concatenate(X0)
+    res = benchmark.pedantic(lambda: control.initial_response(sys, t, x0), rounds=3, iterations=1, warmup_rounds=1)
+    benchmark.extra_info["error"] = float(np.max(np.abs(res.outputs[:2].T - exact)))
+
+
+@PEER_POINTS
+def test_peer_scipy_lsim(benchmark, points, exact_cache):
+    """scipy.signal.lsim: exact propagation by the matrix exponential of the step."""
+    t, exact = _peer_setup(benchmark, points, exact_cache)
+    sys = scipy.signal.StateSpace(_state_matrix(PAPER), np.zeros((4, 1)), np.eye(4), np.zeros((4, 1)))
+    x0 = np.concatenate(X0)
+    res = benchmark.pedantic(lambda: scipy.signal.lsim(sys, np.zeros(points), t, X0=x0), rounds=3, iterations=1, warmup_rounds=1)
+    benchmark.extra_info["error"] = float(np.max(np.abs(res[1][:, :2] - exact)))
+
+
+@PEER_POINTS
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_peer_free_response(benchmark, points, decoupling, exact_cache):
+    """``free_response`` with every default on as many nodes as the peers' output points."""
+    t, exact = _peer_setup(benchmark, points, exact_cache)
+    kw = {} if decoupling == "rayleigh" else {"decoupling": "coupled"}
+    res = benchmark.pedantic(
+        lambda: tf.free_response(PAPER, (0.0, T), points - 1, initial=X0, **kw), rounds=3, iterations=1, warmup_rounds=1
+    )
+    benchmark.extra_info["error"] = float(np.max(np.abs(res.x - exact)))
+
+
 # -- group: one modal system, eta only, end to end from Python ---------------------------------
 
 
 def test_single_copy(benchmark, n, arrays):
     """The memory-bandwidth floor: numpy.copy of n float64 (allocating its output)."""
-    benchmark.group = f"single n={n:.0e}"
+    benchmark.group = f"non-default: eta only, check_residual=False, n={n:.0e}"
     a = arrays(n)
     benchmark.pedantic(np.copy, args=(a,), **_rounds(benchmark, n))
 
 
 @pytest.mark.parametrize("problem", ["boundary", "initial"])
 def test_single_rust(benchmark, n, problem):
-    benchmark.group = f"single n={n:.0e}"
+    benchmark.group = f"non-default: eta only, check_residual=False, n={n:.0e}"
     kw = dict(omega2=K, damping=C, t_span=(0.0, T), n_elements=n, derivatives="none", check_residual=False)
     kw[problem] = (1.0, 0.0)
     benchmark.pedantic(lambda: tf.solve_modal(**kw).eta, **_rounds(benchmark, n))
@@ -68,7 +202,7 @@ def test_single_rust(benchmark, n, problem):
 
 def test_single_rust_overdamped(benchmark, n):
     """The paper's second mode (overdamped) through the same path."""
-    benchmark.group = f"single n={n:.0e}"
+    benchmark.group = f"non-default: eta only, check_residual=False, n={n:.0e}"
     kw = dict(omega2=56.0126, damping=38.946, t_span=(0.0, T), n_elements=n, derivatives="none", check_residual=False)
     benchmark.pedantic(lambda: tf.solve_modal(boundary=(1.0, 0.0), **kw).eta, **_rounds(benchmark, n))
 
@@ -76,7 +210,7 @@ def test_single_rust_overdamped(benchmark, n):
 def test_single_numpy_reference(benchmark, n):
     if n > 10**7:
         pytest.skip("the reference backend needs ~10 arrays of n floats")
-    benchmark.group = f"single n={n:.0e}"
+    benchmark.group = f"non-default: eta only, check_residual=False, n={n:.0e}"
     kw = dict(omega2=K, damping=C, t_span=(0.0, T), n_elements=n, derivatives="none", check_residual=False)
     benchmark.pedantic(lambda: tf.solve_modal(boundary=(1.0, 0.0), backend="numpy", **kw).eta, **_rounds(benchmark, n))
 
@@ -88,14 +222,14 @@ NB = 10**6
 
 
 def test_batch_copy(benchmark):
-    benchmark.group = "batch 8 x 1e6"
+    benchmark.group = "non-default: batch 8 x 1e6, check_residual=False"
     a = np.ones(BATCH * (NB + 1))
     benchmark.extra_info["n"] = BATCH * (NB + 1)
     benchmark.pedantic(np.copy, args=(a,), rounds=7, iterations=1, warmup_rounds=1)
 
 
 def test_batch_rust(benchmark):
-    benchmark.group = "batch 8 x 1e6"
+    benchmark.group = "non-default: batch 8 x 1e6, check_residual=False"
     rng = np.random.default_rng(0)
     k = rng.uniform(2.0, 60.0, BATCH)
     c = rng.uniform(0.0, 40.0, BATCH)
