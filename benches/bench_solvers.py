@@ -21,9 +21,8 @@ import numpy as np
 import pytest
 import scipy.linalg
 import scipy.signal
-from scipy.integrate import solve_bvp, solve_ivp
-
 import tractor_fem as tf
+from scipy.integrate import solve_bvp, solve_ivp
 
 # The paper's first mode: omega2 = 7.4789 (rad/s)^2, B = 1.0061 1/s, on a 5 s horizon.
 K, C, T = 7.4789, 1.0061, 5.0
@@ -89,7 +88,7 @@ def test_defaults_numpy_reference(benchmark, n):
     """The NumPy/LAPACK reference backend, every other argument at its default."""
     if n > 10**7:
         pytest.skip("the reference backend needs ~10 arrays of n floats")
-    kw = dict(omega2=K, damping=C, t_span=(0.0, T), n_elements=n, boundary=(1.0, 0.0), backend="numpy")
+    kw = {"omega2": K, "damping": C, "t_span": (0.0, T), "n_elements": n, "boundary": (1.0, 0.0), "backend": "numpy"}
     benchmark.pedantic(lambda: tf.solve_modal(**kw), **_defaults(benchmark, n, 3))
 
 
@@ -174,7 +173,7 @@ def test_peer_scipy_lsim(benchmark, points, exact_cache):
 @pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
 def test_peer_free_response(benchmark, points, decoupling, exact_cache):
     """``free_response`` with every default on as many nodes as the peers' output points."""
-    t, exact = _peer_setup(benchmark, points, exact_cache)
+    _t, exact = _peer_setup(benchmark, points, exact_cache)
     kw = {} if decoupling == "rayleigh" else {"decoupling": "coupled"}
     res = benchmark.pedantic(
         lambda: tf.free_response(PAPER, (0.0, T), points - 1, initial=X0, **kw), rounds=3, iterations=1, warmup_rounds=1
@@ -195,7 +194,7 @@ def test_single_copy(benchmark, n, arrays):
 @pytest.mark.parametrize("problem", ["boundary", "initial"])
 def test_single_rust(benchmark, n, problem):
     benchmark.group = f"non-default: eta only, check_residual=False, n={n:.0e}"
-    kw = dict(omega2=K, damping=C, t_span=(0.0, T), n_elements=n, derivatives="none", check_residual=False)
+    kw = {"omega2": K, "damping": C, "t_span": (0.0, T), "n_elements": n, "derivatives": "none", "check_residual": False}
     kw[problem] = (1.0, 0.0)
     benchmark.pedantic(lambda: tf.solve_modal(**kw).eta, **_rounds(benchmark, n))
 
@@ -203,7 +202,14 @@ def test_single_rust(benchmark, n, problem):
 def test_single_rust_overdamped(benchmark, n):
     """The paper's second mode (overdamped) through the same path."""
     benchmark.group = f"non-default: eta only, check_residual=False, n={n:.0e}"
-    kw = dict(omega2=56.0126, damping=38.946, t_span=(0.0, T), n_elements=n, derivatives="none", check_residual=False)
+    kw = {
+        "omega2": 56.0126,
+        "damping": 38.946,
+        "t_span": (0.0, T),
+        "n_elements": n,
+        "derivatives": "none",
+        "check_residual": False,
+    }
     benchmark.pedantic(lambda: tf.solve_modal(boundary=(1.0, 0.0), **kw).eta, **_rounds(benchmark, n))
 
 
@@ -211,7 +217,7 @@ def test_single_numpy_reference(benchmark, n):
     if n > 10**7:
         pytest.skip("the reference backend needs ~10 arrays of n floats")
     benchmark.group = f"non-default: eta only, check_residual=False, n={n:.0e}"
-    kw = dict(omega2=K, damping=C, t_span=(0.0, T), n_elements=n, derivatives="none", check_residual=False)
+    kw = {"omega2": K, "damping": C, "t_span": (0.0, T), "n_elements": n, "derivatives": "none", "check_residual": False}
     benchmark.pedantic(lambda: tf.solve_modal(boundary=(1.0, 0.0), backend="numpy", **kw).eta, **_rounds(benchmark, n))
 
 
@@ -235,11 +241,21 @@ def test_batch_rust(benchmark):
     c = rng.uniform(0.0, 40.0, BATCH)
     benchmark.extra_info["n"] = BATCH * (NB + 1)
     benchmark.pedantic(
-        lambda: tf.solve_modal_batch(
-            omega2=k, damping=c, t_span=(0.0, T), n_elements=NB, boundary=(np.ones(BATCH), np.zeros(BATCH)),
-            derivatives="none", check_residual=False, threads=2,
-        ).eta,
-        rounds=7, iterations=1, warmup_rounds=1,
+        lambda: (
+            tf.solve_modal_batch(
+                omega2=k,
+                damping=c,
+                t_span=(0.0, T),
+                n_elements=NB,
+                boundary=(np.ones(BATCH), np.zeros(BATCH)),
+                derivatives="none",
+                check_residual=False,
+                threads=2,
+            ).eta
+        ),
+        rounds=7,
+        iterations=1,
+        warmup_rounds=1,
     )
 
 
@@ -266,8 +282,16 @@ def _error(t, y, k, c):
 
 
 def _galerkin(k, c, n, order):
-    return tf.solve_modal(omega2=k, damping=c, t_span=(0.0, TA_T), n_elements=n, initial=(1.0, 0.0),
-                          derivatives="none", check_residual=False, order=order)
+    return tf.solve_modal(
+        omega2=k,
+        damping=c,
+        t_span=(0.0, TA_T),
+        n_elements=n,
+        initial=(1.0, 0.0),
+        derivatives="none",
+        check_residual=False,
+        order=order,
+    )
 
 
 def _elements_for(k, c, order: int, target: float) -> int:
@@ -306,7 +330,7 @@ def test_accuracy_solve_ivp(benchmark, method, mode):
     def rhs(t, y):
         return [y[1], -c * y[1] - k * y[0]]
 
-    run = lambda: solve_ivp(rhs, (0.0, TA_T), [1.0, 0.0], method=method, rtol=rtol, atol=1e-15, t_eval=t_eval)  # noqa: E731
+    run = lambda: solve_ivp(rhs, (0.0, TA_T), [1.0, 0.0], method=method, rtol=rtol, atol=1e-15, t_eval=t_eval)
     sol = benchmark.pedantic(run, rounds=1, iterations=1)
     benchmark.extra_info.update(error=_error(sol.t, sol.y[0], k, c), rtol=rtol, nfev=int(sol.nfev))
 
@@ -327,6 +351,6 @@ def test_accuracy_solve_bvp(benchmark, mode):
 
     y0 = np.vstack([_exact_ivp(x, k, c), np.zeros_like(x)])
     tol = 1e-3 if benchmark.disabled else 1e-10
-    run = lambda: solve_bvp(fun, bc, x, y0, tol=tol, max_nodes=1_000_000)  # noqa: E731
+    run = lambda: solve_bvp(fun, bc, x, y0, tol=tol, max_nodes=1_000_000)
     sol = benchmark.pedantic(run, rounds=1, iterations=1)
     benchmark.extra_info.update(error=_error(x, sol.sol(x)[0], k, c), status=int(sol.status))

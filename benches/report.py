@@ -18,8 +18,16 @@ def load(path):
         data = json.load(fh)
     rows = []
     for b in data["benchmarks"]:
-        rows.append({"group": b["group"], "name": b["name"], "median": b["stats"]["median"],
-                     "min": b["stats"]["min"], "rounds": b["stats"]["rounds"], "extra": b.get("extra_info", {})})
+        rows.append(
+            {
+                "group": b["group"],
+                "name": b["name"],
+                "median": b["stats"]["median"],
+                "min": b["stats"]["min"],
+                "rounds": b["stats"]["rounds"],
+                "extra": b.get("extra_info", {}),
+            }
+        )
     return data, rows
 
 
@@ -49,7 +57,9 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("json")
     ap.add_argument("--memory", help="JSON line printed by benches/memory_probe.py")
-    ap.add_argument("--command", default="python -m pytest benches/bench_solvers.py --benchmark-enable --benchmark-json=bench.json")
+    ap.add_argument(
+        "--command", default="python -m pytest benches/bench_solvers.py --benchmark-enable --benchmark-json=bench.json"
+    )
     args = ap.parse_args()
     data, rows = load(args.json)
     mi = data.get("machine_info", {})
@@ -58,14 +68,21 @@ def main():
         groups[r["group"]].append(r)
     by = {(r["group"], r["name"]): r for r in rows}
     model, cores, mem = machine()
-    out = ["# Performance", "",
-           f"Measured with `{args.command}`, then `python benches/report.py bench.json --memory ...`.",
-           f"Machine: {model}, {cores} logical cores, {mem} memory (shared with other work while measured), "
-           f"Python {mi.get('python_version', platform.python_version())}, {data.get('datetime', '')}.",
-           "All times are medians of the rounds shown, measured side by side in one run; ratios are what the goals are stated in.",
-           "`numpy.copy` of n + 1 float64 (allocating its output) is the memory-bandwidth yardstick; "
-           "\"per array\" divides a call's time by the arrays of n + 1 float64 it returns.",
-           ""]
+    out = [
+        "# Performance",
+        "",
+        f"Measured with `{args.command}`, then `python benches/report.py bench.json --memory ...`.",
+        (
+            f"Machine: {model}, {cores} logical cores, {mem} memory (shared with other work while measured), "
+            f"Python {mi.get('python_version', platform.python_version())}, {data.get('datetime', '')}."
+        ),
+        "All times are medians of the rounds shown, measured side by side in one run; ratios are what the goals are stated in.",
+        (
+            "`numpy.copy` of n + 1 float64 (allocating its output) is the memory-bandwidth yardstick; "
+            '"per array" divides a call\'s time by the arrays of n + 1 float64 it returns.'
+        ),
+        "",
+    ]
 
     def med(group, name):
         r = by.get((group, name))
@@ -80,21 +97,38 @@ def main():
         for prob in ("boundary", "initial"):
             t = med(g, f"test_defaults_eta_only[1e{exp}-{prob}]")
             if t:
-                goals.append((f"n = 1e{exp}, `solve_modal(derivatives=\"none\")`, other defaults ({prob}): time / copy", t / copy, "<= 1.5", t / copy <= 1.5))
+                goals.append(
+                    (
+                        f'n = 1e{exp}, `solve_modal(derivatives="none")`, other defaults ({prob}): time / copy',
+                        t / copy,
+                        "<= 1.5",
+                        t / copy <= 1.5,
+                    )
+                )
             t = med(g, f"test_defaults_solve_modal[1e{exp}-{prob}]")
             if t:
                 r = t / (3 * copy)
-                goals.append((f"n = 1e{exp}, `solve_modal` every default ({prob}, 3 arrays): time / copy per array", r, "<= 1.5", r <= 1.5))
+                goals.append(
+                    (f"n = 1e{exp}, `solve_modal` every default ({prob}, 3 arrays): time / copy per array", r, "<= 1.5", r <= 1.5)
+                )
         rust = med(g, f"test_defaults_solve_modal[1e{exp}-boundary]")
         ref = med(g, f"test_defaults_numpy_reference[1e{exp}]")
         if rust and ref:
-            goals.append((f"n = 1e{exp}, every default (boundary): NumPy reference / Rust", ref / rust, ">= 20", ref / rust >= 20))
+            goals.append(
+                (f"n = 1e{exp}, every default (boundary): NumPy reference / Rust", ref / rust, ">= 20", ref / rust >= 20)
+            )
         for dec, target in (("rayleigh", 1.5), ("coupled", 2.0)):
             t = med(g, f"test_defaults_free_response[1e{exp}-{dec}]")
             if t:
                 r = t / (7 * copy)
-                goals.append((f"n = 1e{exp}, `free_response` {dec}, every default (7 arrays): time / copy per array (issue 12 item 2)", r,
-                              f"<= {target:g}", r <= target))
+                goals.append(
+                    (
+                        f"n = 1e{exp}, `free_response` {dec}, every default (7 arrays): time / copy per array (issue 12 item 2)",
+                        r,
+                        f"<= {target:g}",
+                        r <= target,
+                    )
+                )
     for points in ("1e5", "1e6"):
         g = f"peers: paper model free response, 1e+0{points[-1]} output points"
         ctl = by.get((g, f"test_peer_control_initial_response[{points}]"))
@@ -103,9 +137,18 @@ def main():
             if ctl and fr:
                 r = ctl["median"] / fr["median"]
                 ok = r >= 10 and fr["extra"].get("error", 1.0) <= ctl["extra"].get("error", 0.0)
-                goals.append((f"{points} output points, `free_response` {dec} (error {fr['extra'].get('error', float('nan')):.1e}) vs "
-                              f"`control.initial_response` (error {ctl['extra'].get('error', float('nan')):.1e}): control time / ours, "
-                              "at no worse error (issue 12 item 3)", r, ">= 10", ok))
+                goals.append(
+                    (
+                        (
+                            f"{points} output points, `free_response` {dec} (error {fr['extra'].get('error', float('nan')):.1e}) vs "
+                            f"`control.initial_response` (error {ctl['extra'].get('error', float('nan')):.1e}): control time / ours, "
+                            "at no worse error (issue 12 item 3)"
+                        ),
+                        r,
+                        ">= 10",
+                        ok,
+                    )
+                )
 
     nondefault = []
     g = "non-default: eta only, check_residual=False, n=1e+07"
@@ -113,26 +156,53 @@ def main():
     for prob in ("boundary", "initial"):
         rust = med(g, f"test_single_rust[1e7-{prob}]")
         if copy and rust:
-            nondefault.append((f"n = 1e7, eta only, check_residual=False ({prob}): time / copy", rust / copy, "<= 4", rust / copy <= 4))
+            nondefault.append(
+                (f"n = 1e7, eta only, check_residual=False ({prob}): time / copy", rust / copy, "<= 4", rust / copy <= 4)
+            )
     over = med(g, "test_single_rust_overdamped[1e7]")
     if copy and over:
-        nondefault.append(("n = 1e7, overdamped mode, check_residual=False (boundary): time / copy", over / copy, "<= 4", over / copy <= 4))
+        nondefault.append(
+            ("n = 1e7, overdamped mode, check_residual=False (boundary): time / copy", over / copy, "<= 4", over / copy <= 4)
+        )
     bg = "non-default: batch 8 x 1e6, check_residual=False"
     bcopy, brust = med(bg, "test_batch_copy"), med(bg, "test_batch_rust")
     if bcopy and brust:
-        nondefault.append(("batch of 8 x 1e6, 2 threads: time / copy of as many float64", brust / bcopy, "<= 2", brust / bcopy <= 2))
+        nondefault.append(
+            ("batch of 8 x 1e6, 2 threads: time / copy of as many float64", brust / bcopy, "<= 2", brust / bcopy <= 2)
+        )
     if args.memory:
         mem_probe = json.loads(args.memory)
         ratio = mem_probe["extra_bytes"] / (8 * mem_probe["n"])
-        nondefault.append((f"memory at n = {mem_probe['n']:.0e}: peak RSS beyond the returned array, in units of 8n bytes", ratio, "<= 2", ratio <= 2))
+        nondefault.append(
+            (
+                f"memory at n = {mem_probe['n']:.0e}: peak RSS beyond the returned array, in units of 8n bytes",
+                ratio,
+                "<= 2",
+                ratio <= 2,
+            )
+        )
     for gname in sorted(groups):
         if not gname.startswith("time to"):
             continue
-        dop = med(gname, next((r["name"] for r in groups[gname] if r["name"].startswith("test_accuracy_solve_ivp[") and "DOP853" in r["name"]), ""))
-        best = min((r for r in groups[gname] if r["name"].startswith("test_accuracy_galerkin")), key=lambda r: r["median"], default=None)
+        dop = med(
+            gname,
+            next(
+                (r["name"] for r in groups[gname] if r["name"].startswith("test_accuracy_solve_ivp[") and "DOP853" in r["name"]),
+                "",
+            ),
+        )
+        best = min(
+            (r for r in groups[gname] if r["name"].startswith("test_accuracy_galerkin")), key=lambda r: r["median"], default=None
+        )
         if dop and best and best["extra"].get("error", 1) <= 1e-9:
-            nondefault.append((f"{gname}: DOP853 / fastest Galerkin ({best['name'].split('[')[1][:-1]})", dop / best["median"], ">= 10",
-                               dop / best["median"] >= 10))
+            nondefault.append(
+                (
+                    f"{gname}: DOP853 / fastest Galerkin ({best['name'].split('[')[1][:-1]})",
+                    dop / best["median"],
+                    ">= 10",
+                    dop / best["median"] >= 10,
+                )
+            )
 
     def table(items):
         rows_ = ["| goal | measured | target | met |", "|---|---|---|---|"]
