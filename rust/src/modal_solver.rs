@@ -249,19 +249,33 @@ pub fn solve_modal_into(
     if let Some(a) = eta_ddot.as_deref() {
         check_len("eta_ddot", a.len(), n_nodes)?;
     }
-    let mut report = match cond {
-        Conditions::Initial { value, rate } => {
-            crate::shooting::solve_initial_segmented(sys, value, rate, eta, opts.parallel)?
-        }
+    let (mut report, stats) = match cond {
+        Conditions::Initial { value, rate } => crate::shooting::solve_initial_segmented(
+            sys,
+            value,
+            rate,
+            eta,
+            opts.parallel,
+            opts.residual,
+        )?,
         Conditions::Boundary { start, end } => {
             if use_shooting(sys, opts) {
-                crate::shooting::solve_boundary_segmented(sys, start, end, eta, opts.parallel)?
+                crate::shooting::solve_boundary_segmented(
+                    sys,
+                    start,
+                    end,
+                    eta,
+                    opts.parallel,
+                    opts.residual,
+                )?
             } else {
-                eliminate_boundary(sys, start, end, opts, eta)?
+                let report = eliminate_boundary(sys, start, end, opts, eta)?;
+                (report, nodal_stats(sys, eta, opts.residual, opts.parallel))
             }
         }
     };
-    if let Some(i) = eta.iter().position(|x| !x.is_finite()) {
+    if !stats.finite {
+        let i = eta.iter().position(|x| !x.is_finite()).unwrap_or(0);
         return Err(CoreError::Overflow {
             message: format!(
                 "the nodal solution is not representable in float64 (first at node {i}); the problem's solution exceeds 1.8e308"
@@ -269,25 +283,135 @@ pub fn solve_modal_into(
         });
     }
     if opts.residual {
-        report.scaled_residual = scaled_residual(sys, cond, eta);
+        report.scaled_residual = finish_residual(sys, cond, eta, stats.res_max, stats.x_max);
     }
     let rate = match cond {
         Conditions::Initial { rate, .. } => Some(rate),
         Conditions::Boundary { .. } => None,
     };
     if let (Some(v), Some(a)) = (eta_dot, eta_ddot) {
-        recover_derivatives(sys, opts.derivatives, rate, eta, v, a);
-        for (what, d) in [("velocity", &*v), ("acceleration", &*a)] {
-            if let Some(i) = d.iter().position(|x| !x.is_finite()) {
-                return Err(CoreError::Overflow {
-                    message: format!(
-                        "the {what} is not representable in float64 (first at node {i}); the nodal values are, but their derivatives exceed 1.8e308"
-                    ),
-                });
+        let finite =
+            recover_derivatives_parallel(sys, opts.derivatives, rate, eta, v, a, opts.parallel);
+        if !finite {
+            for (what, d) in [("velocity", &*v), ("acceleration", &*a)] {
+                if let Some(i) = d.iter().position(|x| !x.is_finite()) {
+                    return Err(CoreError::Overflow {
+                        message: format!(
+                            "the {what} is not representable in float64 (first at node {i}); the nodal values are, but their derivatives exceed 1.8e308"
+                        ),
+                    });
+                }
             }
         }
     }
     Ok(report)
+}
+
+/// Nodes per parallel task of the passes over the solution.
+const CHUNK: usize = 1 << 16;
+
+/// Residual of interior row `i` (1 <= i <= n - 1) at the values `eta`, in the difference form
+/// of the assembly: `|f_i - (S (eta_{i+1} - eta_i) - A (eta_i - eta_{i-1}) + r eta_i)|`.
+#[inline]
+pub(crate) fn interior_residual(sys: &ModalSystem, i: usize, eta: &[f64]) -> f64 {
+    let row = sys.interior_row(i);
+    (row.load
+        - (row.upper * (eta[i + 1] - eta[i]) - row.lower * (eta[i] - eta[i - 1])
+            + row.sum * eta[i]))
+        .abs()
+}
+
+/// Largest interior residual and magnitude of `eta` and its finiteness, by chunks in parallel
+/// (the elimination path's counterpart of what the march gathers as it writes).
+fn nodal_stats(
+    sys: &ModalSystem,
+    eta: &[f64],
+    residual: bool,
+    parallel: bool,
+) -> crate::shooting::MarchStats {
+    let n = sys.n_elements();
+    let chunk = |lo: usize, hi: usize| -> (f64, f64, bool) {
+        let mut r = 0.0f64;
+        let mut x = 0.0f64;
+        let mut nf = 0.0f64;
+        for (i, v) in eta[lo..hi].iter().enumerate() {
+            x = x.max(v.abs());
+            nf += v - v;
+            let i = lo + i;
+            if residual && i >= 1 && i < n {
+                r = r.max(interior_residual(sys, i, eta));
+            }
+        }
+        (r, x, nf == 0.0)
+    };
+    let merge = |a: (f64, f64, bool), b: (f64, f64, bool)| (a.0.max(b.0), a.1.max(b.1), a.2 && b.2);
+    let len = eta.len();
+    let (r, x, finite) = if parallel && len > CHUNK {
+        use rayon::prelude::*;
+        (0..len.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| chunk(c * CHUNK, ((c + 1) * CHUNK).min(len)))
+            .reduce(|| (0.0, 0.0, true), merge)
+    } else {
+        chunk(0, len)
+    };
+    crate::shooting::MarchStats {
+        res_max: if residual { r } else { f64::NAN },
+        x_max: x,
+        finite,
+    }
+}
+
+/// The scaled residual from the largest interior residual and `||x||_inf`: adds the first row
+/// of an initial value problem and divides by `||A||_inf ||x||_inf eps` as
+/// [`scaled_residual`] does.
+fn finish_residual(
+    sys: &ModalSystem,
+    cond: Conditions,
+    eta: &[f64],
+    interior_max: f64,
+    x_norm: f64,
+) -> f64 {
+    let mut res_max = interior_max;
+    let a_norm = residual_head(sys, cond, eta, &mut res_max);
+    if res_max == 0.0 {
+        return 0.0;
+    }
+    res_max / (a_norm * x_norm * f64::EPSILON)
+}
+
+/// `||A||_inf` of the system, and the initial value problem's first row folded into
+/// `res_max`.
+fn residual_head(sys: &ModalSystem, cond: Conditions, eta: &[f64], res_max: &mut f64) -> f64 {
+    let n = sys.n_elements();
+    let mut a_norm = 1.0f64; // the Dirichlet row
+    if let Conditions::Initial { rate, .. } = cond {
+        let (s0, r0, f0) = sys.first_row();
+        let d0 = r0 - s0; // the diagonal m/h + c/2 - kh/3
+        let res = f0 - sys.coef.mass * rate - (s0 * (eta[1] - eta[0]) + r0 * eta[0]);
+        *res_max = res_max.max(res.abs());
+        a_norm = a_norm.max(s0.abs() + d0.abs());
+    }
+    let rows = match sys.mesh {
+        crate::assembly::Mesh::Nodes(_) => n.saturating_sub(1),
+        crate::assembly::Mesh::Uniform { .. } => n.saturating_sub(1).min(1),
+    };
+    let row_norm = |i: usize| {
+        let row = sys.interior_row(i);
+        let diag = row.sum - row.lower - row.upper;
+        row.lower.abs() + diag.abs() + row.upper.abs()
+    };
+    let rows_max = if rows > CHUNK {
+        use rayon::prelude::*;
+        (1..rows + 1)
+            .into_par_iter()
+            .with_min_len(CHUNK)
+            .map(row_norm)
+            .reduce(|| 0.0, f64::max)
+    } else {
+        (1..=rows).map(row_norm).fold(0.0, f64::max)
+    };
+    a_norm.max(rows_max)
 }
 
 fn check_len(argument: &'static str, got: usize, expected: usize) -> CoreResult<()> {
@@ -603,6 +727,127 @@ pub fn recover_derivatives(
     }
 }
 
+/// [`recover_derivatives`] by chunks of nodes in parallel (the same formulas, so the same
+/// values), with the finiteness of every value gathered in the same pass. Returns whether all
+/// are finite.
+pub fn recover_derivatives_parallel(
+    sys: &ModalSystem,
+    kind: Derivatives,
+    initial_rate: Option<f64>,
+    eta: &[f64],
+    v: &mut [f64],
+    a: &mut [f64],
+    parallel: bool,
+) -> bool {
+    let n = sys.n_elements();
+    if n < 2 || matches!(kind, Derivatives::None | Derivatives::Forward) {
+        recover_derivatives(sys, kind, initial_rate, eta, v, a);
+        return v.iter().chain(a.iter()).all(|x| x.is_finite());
+    }
+    // The end values, as the sequential recovery computes them.
+    let (v0, vn) = {
+        let mut ends_v = [0.0; 2];
+        let h = |e: usize| sys.mesh.element_length(e);
+        match kind {
+            Derivatives::Central => {
+                let slope = |e: usize| (eta[e] - eta[e - 1]) / h(e);
+                let (h1, h2) = (h(1), h(2));
+                ends_v[0] = slope(1) - h1 * (slope(2) - slope(1)) / (h1 + h2);
+                let (hm, hn) = (h(n - 1), h(n));
+                ends_v[1] = slope(n) + hn * (slope(n) - slope(n - 1)) / (hm + hn);
+            }
+            _ => {
+                let m = sys.coef.mass;
+                let (s0, r0, f0) = sys.first_row();
+                ends_v[0] = -(s0 * (eta[1] - eta[0]) + r0 * eta[0] - f0) / m;
+                let (lower, sum, load) = sys.element_end_row(n);
+                ends_v[1] = (-lower * (eta[n] - eta[n - 1]) + sum * eta[n] - load) / m;
+            }
+        }
+        (initial_rate.unwrap_or(ends_v[0]), ends_v[1])
+    };
+    let uniform = matches!(sys.mesh, crate::assembly::Mesh::Uniform { .. });
+    let (m, c, k) = (sys.coef.mass, sys.coef.damping, sys.coef.stiffness);
+    // Flux rows are the same for every element on a uniform mesh without load.
+    let flux_row = (uniform && sys.load.is_none()).then(|| sys.element_end_row(1));
+    let chunk = |lo: usize, v: &mut [f64], a: &mut [f64]| -> bool {
+        let hi = lo + v.len();
+        let (ilo, ihi) = (lo.max(1), hi.min(n));
+        match (kind, uniform) {
+            (Derivatives::Central, true) => {
+                let h = sys.mesh.element_length(1);
+                for i in ilo..ihi {
+                    let sl = (eta[i] - eta[i - 1]) / h;
+                    let sr = (eta[i + 1] - eta[i]) / h;
+                    v[i - lo] = (h * sl + h * sr) / (h + h);
+                }
+            }
+            (Derivatives::Central, false) => {
+                let h = |e: usize| sys.mesh.element_length(e);
+                for i in ilo..ihi {
+                    let (hl, hr) = (h(i), h(i + 1));
+                    let sl = (eta[i] - eta[i - 1]) / hl;
+                    let sr = (eta[i + 1] - eta[i]) / hr;
+                    v[i - lo] = (hr * sl + hl * sr) / (hl + hr);
+                }
+            }
+            _ => match flux_row {
+                Some((lower, sum, load)) => {
+                    for i in ilo..ihi {
+                        v[i - lo] = (-lower * (eta[i] - eta[i - 1]) + sum * eta[i] - load) / m;
+                    }
+                }
+                None => {
+                    for i in ilo..ihi {
+                        let (lower, sum, load) = sys.element_end_row(i);
+                        v[i - lo] = (-lower * (eta[i] - eta[i - 1]) + sum * eta[i] - load) / m;
+                    }
+                }
+            },
+        }
+        if lo == 0 {
+            v[0] = v0;
+        }
+        if hi == n + 1 {
+            v[n - lo] = vn;
+        }
+        let e = &eta[lo..hi];
+        let mut nf = 0.0f64;
+        match sys.load {
+            None if m == 1.0 => {
+                // x / 1 is x: the division is skipped, the values are the same.
+                for ((ai, vi), ei) in a.iter_mut().zip(v.iter()).zip(e) {
+                    *ai = 0.0 - c * vi - k * ei;
+                    nf += (*ai - *ai) + (vi - vi);
+                }
+            }
+            None => {
+                for ((ai, vi), ei) in a.iter_mut().zip(v.iter()).zip(e) {
+                    *ai = (0.0 - c * vi - k * ei) / m;
+                    nf += (*ai - *ai) + (vi - vi);
+                }
+            }
+            Some(f) => {
+                for (((ai, vi), ei), fi) in a.iter_mut().zip(v.iter()).zip(e).zip(&f[lo..hi]) {
+                    *ai = (fi - c * vi - k * ei) / m;
+                    nf += (*ai - *ai) + (vi - vi);
+                }
+            }
+        }
+        nf == 0.0
+    };
+    if parallel && n + 1 > CHUNK {
+        use rayon::prelude::*;
+        v.par_chunks_mut(CHUNK)
+            .zip(a.par_chunks_mut(CHUNK))
+            .enumerate()
+            .map(|(ci, (vc, ac))| chunk(ci * CHUNK, vc, ac))
+            .reduce(|| true, |x, y| x && y)
+    } else {
+        chunk(0, v, a)
+    }
+}
+
 fn acceleration_from_equation(sys: &ModalSystem, eta: &[f64], v: &[f64], a: &mut [f64]) {
     let (m, c, k) = (sys.coef.mass, sys.coef.damping, sys.coef.stiffness);
     for i in 0..eta.len() {
@@ -828,6 +1073,92 @@ mod tests {
             &SolveOptions::default(),
         );
         assert!(matches!(r, Err(CoreError::Value { .. })));
+    }
+
+    /// The residual gathered while the solution is written equals the two-pass
+    /// `scaled_residual` over the returned values, and the parallel derivative recovery the
+    /// sequential one, bit for bit: uniform and non-uniform meshes, with and without load,
+    /// both time orientations, orders 1-3, few and many segments.
+    #[test]
+    fn fused_residual_and_parallel_derivatives_equal_the_two_pass_oracles() {
+        let nodes: Vec<f64> = (0..=70_001)
+            .map(|i| {
+                let x = i as f64 / 70_001.0;
+                3.0 * (x + 0.1 * x * x)
+            })
+            .collect();
+        let load: Vec<f64> = nodes.iter().map(|t| (2.0 * t).sin()).collect();
+        let cases: [(f64, f64, usize, bool, bool); 7] = [
+            (1.0061, 7.4789, 300_000, false, false),
+            (38.946, 56.0126, 70_001, false, false),
+            (-0.3, 4.0, 70_001, false, false),
+            (0.5, 9.0, 70_001, true, false),
+            (0.5, 9.0, 70_001, true, true),
+            (0.2, 3.0, 9, false, false),
+            (0.0, 2.0, 70_001, false, true),
+        ];
+        for (c, k, n, on_nodes, loaded) in cases {
+            for order in 1..=3 {
+                let coef = ModalCoefficients {
+                    mass: if c == 0.5 { 2.0 } else { 1.0 },
+                    damping: c,
+                    stiffness: k,
+                };
+                let mesh = if on_nodes {
+                    Mesh::Nodes(&nodes)
+                } else {
+                    Mesh::Uniform {
+                        t0: 0.0,
+                        t1: 3.0,
+                        n_elements: n,
+                    }
+                };
+                let f = loaded.then_some(&load[..]);
+                let sys = ModalSystem::new(coef, mesh, f)
+                    .unwrap()
+                    .with_order(order)
+                    .unwrap();
+                for cond in [
+                    Conditions::Initial {
+                        value: 1.0,
+                        rate: -0.5,
+                    },
+                    Conditions::Boundary {
+                        start: 1.0,
+                        end: 0.25,
+                    },
+                ] {
+                    for (derivatives, method) in [
+                        (Derivatives::Central, BoundaryMethod::Auto),
+                        (Derivatives::Flux, BoundaryMethod::Auto),
+                        (Derivatives::Central, BoundaryMethod::Elimination),
+                    ] {
+                        let opts = SolveOptions {
+                            derivatives,
+                            method,
+                            ..SolveOptions::default()
+                        };
+                        let out = solve_modal(&sys, cond, &opts).unwrap();
+                        let oracle = scaled_residual(&sys, cond, &out.eta);
+                        assert_eq!(
+                            out.report.scaled_residual.to_bits(),
+                            oracle.to_bits(),
+                            "c={c} k={k} n={n} order={order} {cond:?}: {} vs {oracle}",
+                            out.report.scaled_residual
+                        );
+                        let nn = out.eta.len();
+                        let (mut v, mut a) = (vec![0.0; nn], vec![0.0; nn]);
+                        let rate = match cond {
+                            Conditions::Initial { rate, .. } => Some(rate),
+                            _ => None,
+                        };
+                        recover_derivatives(&sys, derivatives, rate, &out.eta, &mut v, &mut a);
+                        assert_eq!(out.eta_dot.as_ref().unwrap(), &v);
+                        assert_eq!(out.eta_ddot.as_ref().unwrap(), &a);
+                    }
+                }
+            }
+        }
     }
 
     #[test]

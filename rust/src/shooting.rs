@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use crate::assembly::{Mesh, ModalSystem, Row};
 use crate::banded::Banded;
 use crate::error::{CoreError, CoreResult};
-use crate::modal_solver::{two_sum, SolveReport, SolverKind};
+use crate::modal_solver::{interior_residual, two_sum, SolveReport, SolverKind};
 
 /// Shortest segment worth a task, in rows.
 const MIN_SEGMENT_ROWS: usize = 4096;
@@ -29,13 +29,56 @@ const SEGMENT_DECAY: f64 = 30.0;
 /// Independent chains marched in lockstep on one core.
 const LANES: usize = 8;
 
-/// A row in marching orientation and `1 / upper`.
+/// A row in marching orientation and `1 / upper` (`lower` and `upper` serve the residual).
 #[derive(Clone, Copy)]
 struct StepRow {
     gap: f64,
     sum: f64,
     load: f64,
     inv_upper: f64,
+    lower: f64,
+    upper: f64,
+}
+
+impl StepRow {
+    fn of(r: Row, load: f64) -> Self {
+        StepRow {
+            gap: r.gap,
+            sum: r.sum,
+            load,
+            inv_upper: 1.0 / r.upper,
+            lower: r.lower,
+            upper: r.upper,
+        }
+    }
+    /// `|f - (S (x_next - x) - A (x - x_prev) + r x)|`, the residual of this row at stored
+    /// values, written as [`interior_residual`] writes it (the same rounding).
+    #[inline(always)]
+    fn residual(&self, prev: f64, x: f64, next: f64) -> f64 {
+        (self.load - (self.upper * (next - x) - self.lower * (x - prev) + self.sum * x)).abs()
+    }
+}
+
+/// What the final march saw of the values it wrote, gathered in the same pass: the largest
+/// row residual, the largest magnitude, and whether every value is finite.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct MarchStats {
+    /// `max |f_i - (A x)_i|` over the interior rows 1..n-1 (NaN when not asked for).
+    pub(crate) res_max: f64,
+    /// `max |x_i|` over all nodes.
+    pub(crate) x_max: f64,
+    pub(crate) finite: bool,
+}
+
+/// `if a > b { a } else { b }`: compiles to one max instruction (the values are finite, or
+/// the separate finiteness flag catches them).
+#[inline(always)]
+fn fmax(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
 }
 
 trait RowSource: Sync {
@@ -76,12 +119,7 @@ impl RowSource for GeneralRows<'_> {
     fn step_row(&self, j: usize) -> StepRow {
         let i = if self.reversed { self.n - j } else { j };
         let r = orient(self.sys.interior_row(i), self.reversed);
-        StepRow {
-            gap: r.gap,
-            sum: r.sum,
-            load: r.load,
-            inv_upper: 1.0 / r.upper,
-        }
+        StepRow::of(r, r.load)
     }
 }
 
@@ -163,6 +201,12 @@ struct Task<'a> {
     /// orientation is).
     out: &'a mut [f64],
     reversed: bool,
+    /// Filled by the march: residual of rows from+2 ..= to-2 and magnitude of nodes
+    /// from+1 ..= to-1 (the rest need nodes other tasks write, or that are overwritten).
+    res_max: f64,
+    x_max: f64,
+    /// `sum (x - x)` over the nodes written: zero exactly when all are finite.
+    nonfinite: f64,
 }
 
 #[inline(always)]
@@ -175,12 +219,19 @@ fn write(out: &mut [f64], reversed: bool, k: usize, value: f64) {
     }
 }
 
-/// March up to LANES tasks in lockstep, then finish the longer ones alone.
+/// March up to LANES tasks in lockstep, then finish the longer ones alone. With `RES` the
+/// residual of each row is taken at the stored values as they are written.
 #[inline(always)]
-fn march_group<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool) {
+fn march_group<R: RowSource, const RES: bool>(rows: &R, tasks: &mut [Task], load: bool) {
     let lanes = tasks.len();
     let common = tasks.iter().map(|t| t.to - t.from).min().unwrap_or(0);
-    let mut done = [0usize; LANES];
+    // Lockstep steps stop one short of the shortest task: the last node of a task and the row
+    // that needs it are done in the per-lane tails, where their bounds are checked.
+    let stop = common.saturating_sub(1);
+    let (mut rmax, mut xmax, mut nf) = ([0.0f64; LANES], [0.0f64; LANES], [0.0f64; LANES]);
+    // Stored values of the two previous nodes of each lane.
+    let (mut p1, mut p2) = ([0.0f64; LANES], [0.0f64; LANES]);
+    let mut chains = [Chain::default(); LANES];
     if R::CONSTANT {
         // Structure of arrays over the lanes, one shared row: the step vectorises. Missing
         // lanes of a short group repeat lane 0 and write nothing.
@@ -193,87 +244,124 @@ fn march_group<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool) {
             d[l] = t.x0.1;
         }
         let mut buf = [0.0f64; LANES];
-        for k in 0..common {
-            for l in 0..LANES {
-                let inc = (row.gap * (d[l] + dl[l]) - row.sum * (e[l] + el[l])) * row.inv_upper;
-                let (dn, err) = two_sum(d[l], inc);
-                d[l] = dn;
-                dl[l] += err;
-                let (xn, err2) = two_sum(e[l], dn);
-                e[l] = xn;
-                el[l] += err2 + dl[l];
-                buf[l] = xn + el[l];
-            }
-            for l in 0..lanes {
-                write(tasks[l].out, tasks[l].reversed, k, buf[l]);
-            }
+        macro_rules! lockstep {
+            ($range:expr, $stats:expr) => {
+                for k in $range {
+                    for l in 0..LANES {
+                        let inc =
+                            (row.gap * (d[l] + dl[l]) - row.sum * (e[l] + el[l])) * row.inv_upper;
+                        let (dn, err) = two_sum(d[l], inc);
+                        d[l] = dn;
+                        dl[l] += err;
+                        let (xn, err2) = two_sum(e[l], dn);
+                        e[l] = xn;
+                        el[l] += err2 + dl[l];
+                        let x = xn + el[l];
+                        buf[l] = x;
+                        if RES && $stats {
+                            rmax[l] = fmax(rmax[l], row.residual(p2[l], p1[l], x));
+                        }
+                        xmax[l] = fmax(xmax[l], x.abs());
+                        nf[l] += x - x;
+                        p2[l] = p1[l];
+                        p1[l] = x;
+                    }
+                    for l in 0..lanes {
+                        write(tasks[l].out, tasks[l].reversed, k, buf[l]);
+                    }
+                }
+            };
         }
+        lockstep!(0..stop.min(2), false);
+        lockstep!(2.min(stop)..stop, true);
         for l in 0..lanes {
-            let t = &mut tasks[l];
-            let mut c = Chain {
+            chains[l] = Chain {
                 eta: e[l],
                 eta_lo: el[l],
                 delta: d[l],
                 delta_lo: dl[l],
             };
-            for k in common..(t.to - t.from) {
-                c.step(&row, false);
-                write(t.out, t.reversed, k, c.eta + c.eta_lo);
-            }
-            done[l] = t.to - t.from;
         }
-        return;
-    }
-    let mut chains = [Chain::default(); LANES];
-    for (c, t) in chains.iter_mut().zip(tasks.iter()) {
-        *c = Chain::new(t.x0.0, t.x0.1);
-    }
-    for k in 0..common {
-        for l in 0..lanes {
-            let r = rows.step_row(tasks[l].from + k);
-            chains[l].step(&r, load);
-            let x = chains[l].eta + chains[l].eta_lo;
-            write(tasks[l].out, tasks[l].reversed, k, x);
+    } else {
+        for (c, t) in chains.iter_mut().zip(tasks.iter()) {
+            *c = Chain::new(t.x0.0, t.x0.1);
+        }
+        for k in 0..stop {
+            for l in 0..lanes {
+                let r = rows.step_row(tasks[l].from + k);
+                chains[l].step(&r, load);
+                let x = chains[l].eta + chains[l].eta_lo;
+                if RES && k >= 2 {
+                    rmax[l] = fmax(rmax[l], r.residual(p2[l], p1[l], x));
+                }
+                xmax[l] = fmax(xmax[l], x.abs());
+                nf[l] += x - x;
+                p2[l] = p1[l];
+                p1[l] = x;
+                write(tasks[l].out, tasks[l].reversed, k, x);
+            }
         }
     }
     for l in 0..lanes {
         let t = &mut tasks[l];
-        for k in common.max(done[l])..(t.to - t.from) {
+        let len = t.to - t.from;
+        for k in stop..len {
             let r = rows.step_row(t.from + k);
-            chains[l].step(&r, load);
+            chains[l].step(&r, load && !R::CONSTANT);
             let x = chains[l].eta + chains[l].eta_lo;
+            if k + 2 <= len {
+                if RES && k >= 2 {
+                    rmax[l] = fmax(rmax[l], r.residual(p2[l], p1[l], x));
+                }
+                xmax[l] = fmax(xmax[l], x.abs());
+            }
+            nf[l] += x - x;
+            p2[l] = p1[l];
+            p1[l] = x;
             write(t.out, t.reversed, k, x);
         }
+        t.res_max = rmax[l];
+        t.x_max = xmax[l];
+        t.nonfinite = nf[l];
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn march_group_avx2<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool) {
-    march_group(rows, tasks, load)
+unsafe fn march_group_avx2<R: RowSource, const RES: bool>(
+    rows: &R,
+    tasks: &mut [Task],
+    load: bool,
+) {
+    march_group::<R, RES>(rows, tasks, load)
 }
 
-fn march_group_dispatch<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool) {
+fn march_group_dispatch<R: RowSource, const RES: bool>(rows: &R, tasks: &mut [Task], load: bool) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { march_group_avx2(rows, tasks, load) };
+            unsafe { march_group_avx2::<R, RES>(rows, tasks, load) };
             return;
         }
     }
-    march_group(rows, tasks, load)
+    march_group::<R, RES>(rows, tasks, load)
 }
 
-fn run_tasks<R: RowSource>(rows: &R, tasks: &mut [Task], load: bool, parallel: bool) {
+fn run_tasks<R: RowSource, const RES: bool>(
+    rows: &R,
+    tasks: &mut [Task],
+    load: bool,
+    parallel: bool,
+) {
     // Tasks of equal length sit together so that a group shares its rows' trip count.
     if parallel && tasks.len() > LANES {
         tasks
             .par_chunks_mut(LANES)
-            .for_each(|g| march_group_dispatch(rows, g, load));
+            .for_each(|g| march_group_dispatch::<R, RES>(rows, g, load));
     } else {
         for g in tasks.chunks_mut(LANES) {
-            march_group_dispatch(rows, g, load);
+            march_group_dispatch::<R, RES>(rows, g, load);
         }
     }
 }
@@ -358,6 +446,8 @@ fn check_maps(maps: &[Map]) -> CoreResult<()> {
 }
 
 /// Final march of every segment from its start state, writing nodes b_k+1 ..= b_{k+1}.
+/// Returns the per-task statistics combined (partial: see [`Task`]).
+#[allow(clippy::too_many_arguments)]
 fn final_march<R: RowSource>(
     rows: &R,
     bounds: &[usize],
@@ -366,7 +456,8 @@ fn final_march<R: RowSource>(
     reversed: bool,
     load: bool,
     parallel: bool,
-) {
+    residual: bool,
+) -> MarchStats {
     let n = eta.len() - 1;
     let k = bounds.len() - 1;
     // Split eta into the disjoint physical ranges of the segments.
@@ -389,6 +480,9 @@ fn final_march<R: RowSource>(
                 x0: starts[s],
                 out,
                 reversed: true,
+                res_max: 0.0,
+                x_max: 0.0,
+                nonfinite: 0.0,
             });
         }
     } else {
@@ -403,10 +497,65 @@ fn final_march<R: RowSource>(
                 x0: starts[s],
                 out: piece,
                 reversed: false,
+                res_max: 0.0,
+                x_max: 0.0,
+                nonfinite: 0.0,
             });
         }
     }
-    run_tasks(rows, &mut tasks, load, parallel);
+    if residual {
+        run_tasks::<R, true>(rows, &mut tasks, load, parallel);
+    } else {
+        run_tasks::<R, false>(rows, &mut tasks, load, parallel);
+    }
+    tasks.iter().fold(
+        MarchStats {
+            res_max: if residual { 0.0 } else { f64::NAN },
+            x_max: 0.0,
+            finite: true,
+        },
+        |acc, t| MarchStats {
+            res_max: fmax(acc.res_max, t.res_max),
+            x_max: fmax(acc.x_max, t.x_max),
+            finite: acc.finite && t.nonfinite == 0.0,
+        },
+    )
+}
+
+/// Complete the march's statistics with what it left out: rows b_s, b_s + 1 and b_{s+1} - 1
+/// of every segment (they need nodes written by the neighbouring segment, or set after the
+/// march) and the nodes b_s (and 0, 1), all read back from `eta`. `node` maps marching to
+/// physical indices. O(segments) work.
+fn complete_stats(
+    sys: &ModalSystem,
+    bounds: &[usize],
+    eta: &[f64],
+    node: impl Fn(usize) -> usize,
+    mut stats: MarchStats,
+    residual: bool,
+) -> MarchStats {
+    let n = sys.n_elements();
+    let k = bounds.len() - 1;
+    let mut look = |j: usize| {
+        let x = eta[node(j)];
+        stats.x_max = fmax(stats.x_max, x.abs());
+        stats.finite &= x.is_finite();
+    };
+    look(0);
+    look(1);
+    for &b in &bounds[1..] {
+        look(b);
+    }
+    if residual {
+        for s in 0..k {
+            for j in [bounds[s], bounds[s] + 1, bounds[s + 1].saturating_sub(1)] {
+                if (1..n).contains(&j) {
+                    stats.res_max = fmax(stats.res_max, interior_residual(sys, node(j), eta));
+                }
+            }
+        }
+    }
+    stats
 }
 
 /// Row sources for a system, by kind, handed to `body`.
@@ -415,12 +564,7 @@ macro_rules! dispatch_rows {
         let n = $sys.n_elements();
         if matches!($sys.mesh, Mesh::Uniform { .. }) && $sys.load.is_none() && n >= 2 {
             let r = orient($sys.interior_row(1), $reversed);
-            let $rows = UniformRows(StepRow {
-                gap: r.gap,
-                sum: r.sum,
-                load: 0.0,
-                inv_upper: 1.0 / r.upper,
-            });
+            let $rows = UniformRows(StepRow::of(r, 0.0));
             let $shared = true;
             $body
         } else {
@@ -435,14 +579,17 @@ macro_rules! dispatch_rows {
     }};
 }
 
-/// The two-point problem `eta(t1) = start`, `eta(t2) = end` by segmented marching.
+/// The two-point problem `eta(t1) = start`, `eta(t2) = end` by segmented marching. With
+/// `residual` the statistics carry the interior rows' largest residual, computed as the
+/// nodes are written.
 pub(crate) fn solve_boundary_segmented(
     sys: &ModalSystem,
     start: f64,
     end: f64,
     eta: &mut [f64],
     parallel: bool,
-) -> CoreResult<SolveReport> {
+    residual: bool,
+) -> CoreResult<(SolveReport, MarchStats)> {
     let n = sys.n_elements();
     let reversed = sys.coef.damping < 0.0;
     let node = |j: usize| if reversed { n - j } else { j };
@@ -451,7 +598,8 @@ pub(crate) fn solve_boundary_segmented(
     if n == 1 {
         eta[node(0)] = near;
         eta[node(1)] = far;
-        return Ok(report(1.0));
+        let stats = complete_stats(sys, &[1], eta, node, empty_stats(residual), residual);
+        return Ok((report(1.0), stats));
     }
     let bounds = segment_bounds(sys, 1);
     let k = bounds.len() - 1;
@@ -492,11 +640,20 @@ pub(crate) fn solve_boundary_segmented(
     let starts: Vec<(f64, f64)> = (0..k).map(|s| (rhs[2 * s], rhs[2 * s + 1])).collect();
     eta[node(0)] = near;
     eta[node(1)] = starts[0].0;
-    dispatch_rows!(sys, reversed, |rows, _shared| final_march(
-        &rows, &bounds, &starts, eta, reversed, load, parallel
+    let stats = dispatch_rows!(sys, reversed, |rows, _shared| final_march(
+        &rows, &bounds, &starts, eta, reversed, load, parallel, residual
     ));
     eta[node(n)] = far;
-    Ok(report(condition))
+    let stats = complete_stats(sys, &bounds, eta, node, stats, residual);
+    Ok((report(condition), stats))
+}
+
+fn empty_stats(residual: bool) -> MarchStats {
+    MarchStats {
+        res_max: if residual { 0.0 } else { f64::NAN },
+        x_max: 0.0,
+        finite: true,
+    }
 }
 
 /// The initial value problem by segmented marching: the start states of the segments follow
@@ -507,7 +664,8 @@ pub(crate) fn solve_initial_segmented(
     rate: f64,
     eta: &mut [f64],
     parallel: bool,
-) -> CoreResult<SolveReport> {
+    residual: bool,
+) -> CoreResult<(SolveReport, MarchStats)> {
     let n = sys.n_elements();
     let load = sys.load.is_some();
     let (s0, r0, f0) = sys.first_row();
@@ -516,7 +674,8 @@ pub(crate) fn solve_initial_segmented(
     eta[0] = value;
     eta[1] = e1 + e1_lo;
     if n == 1 {
-        return Ok(marching_report());
+        let stats = complete_stats(sys, &[1], eta, |j| j, empty_stats(residual), residual);
+        return Ok((marching_report(), stats));
     }
     let bounds = segment_bounds(sys, 1);
     let k = bounds.len() - 1;
@@ -538,10 +697,11 @@ pub(crate) fn solve_initial_segmented(
             });
         }
     }
-    dispatch_rows!(sys, false, |rows, _shared| final_march(
-        &rows, &bounds, &starts, eta, false, load, parallel
+    let stats = dispatch_rows!(sys, false, |rows, _shared| final_march(
+        &rows, &bounds, &starts, eta, false, load, parallel, residual
     ));
-    Ok(marching_report())
+    let stats = complete_stats(sys, &bounds, eta, |j| j, stats, residual);
+    Ok((marching_report(), stats))
 }
 
 /// Near-singularity of the two-point problem: the near-pinned homogeneous solution u
@@ -622,12 +782,14 @@ mod tests {
         let s = sys(300_000);
         let mut a = vec![0.0; 300_001];
         let mut b = vec![0.0; 300_001];
-        solve_boundary_segmented(&s, 1.0, 0.2, &mut a, true).unwrap();
-        solve_boundary_segmented(&s, 1.0, 0.2, &mut b, false).unwrap();
+        let sa = solve_boundary_segmented(&s, 1.0, 0.2, &mut a, true, true).unwrap();
+        let sb = solve_boundary_segmented(&s, 1.0, 0.2, &mut b, false, true).unwrap();
         assert_eq!(a, b);
-        solve_initial_segmented(&s, 1.0, 0.2, &mut a, true).unwrap();
-        solve_initial_segmented(&s, 1.0, 0.2, &mut b, false).unwrap();
+        assert_eq!(sa, sb);
+        let sa = solve_initial_segmented(&s, 1.0, 0.2, &mut a, true, true).unwrap();
+        let sb = solve_initial_segmented(&s, 1.0, 0.2, &mut b, false, true).unwrap();
         assert_eq!(a, b);
+        assert_eq!(sa, sb);
     }
 
     #[test]
@@ -638,7 +800,7 @@ mod tests {
         let mut a = vec![0.0; n + 1];
         for parallel in [false, true, false, true] {
             let t = std::time::Instant::now();
-            solve_initial_segmented(&s, 1.0, 0.0, &mut a, parallel).unwrap();
+            solve_initial_segmented(&s, 1.0, 0.0, &mut a, parallel, true).unwrap();
             eprintln!("parallel {parallel}: {:?}", t.elapsed());
         }
     }
