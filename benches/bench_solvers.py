@@ -52,7 +52,7 @@ def arrays():
 
 def _rounds(benchmark, n):
     benchmark.extra_info["n"] = n
-    return {"rounds": 5 if n >= 10**7 else 7, "iterations": 1, "warmup_rounds": 1}
+    return {"rounds": 3 if n >= 10**7 else 7, "iterations": 1, "warmup_rounds": 1}
 
 
 # -- groups: the default calls, end to end from Python ------------------------------------------
