@@ -74,7 +74,7 @@ def main() -> None:
         "Reference: DOP853 (rtol 1e-12, atol 1e-14) on the first-order form from x(t1) and the exact",
         "x'(t1) = P12^-1 (x(t2) - P11 x(t1)) of Phi = expm(A T); also expm(A t) z0 directly. Errors at",
         "1,001 evenly spaced nodes, relative to max|x|. Time: median of 3 calls of",
-        "`tf.solve_coupled(model, (0, 5), n, boundary=..., derivatives='none', residual=False)`.",
+        "`tf.solve_coupled(model, t_span=(0, 5), n_elements=n, boundary=..., derivatives='none', check_residual=False)`.",
         "",
         "| n_elements | solver | segments | error vs DOP853 | error vs expm | wall time (s) |",
         "|---:|---|---:|---:|---:|---:|",
@@ -83,7 +83,7 @@ def main() -> None:
         times = []
         for _ in range(3):
             t0 = time.perf_counter()
-            sol = tf.solve_coupled(model, T_SPAN, n, boundary=BOUNDARY, derivatives="none", residual=False)
+            sol = tf.solve_coupled(model, t_span=T_SPAN, n_elements=n, boundary=BOUNDARY, derivatives="none", check_residual=False)
             times.append(time.perf_counter() - t0)
         idx = np.linspace(0, n, 1001).round().astype(int)
         ts = sol.t[idx]

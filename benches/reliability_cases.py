@@ -103,7 +103,7 @@ def model_cases():
     big = tf.SuspensionModel.two_dof(m1=1.0, m2=1e12, k1=1.0, k2=1e12, b1=0.0, b2=0.0)
     yield "modal_analysis(ratios 1e12)", lambda: tf.modal_analysis(big)
     yield "free_response(ratios 1e12)", lambda: tf.free_response(big, (0, 1), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
-    yield "solve_coupled(ratios 1e12)", lambda: tf.solve_coupled(big, (0, 1), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
+    yield "solve_coupled(ratios 1e12)", lambda: tf.solve_coupled(big, t_span=(0, 1), n_elements=1000, initial=([1.0, 1.0], [0.0, 0.0]))
     tiny = tf.SuspensionModel([[1e-200]], [[0.0]], [[1e-200]])
     yield "free_response(mass 1e-200, k 1e-200)", lambda: tf.free_response(tiny, (0, 1), 100, initial=([1.0], [0.0]))
 
@@ -112,8 +112,8 @@ def size_cases():
     for n in (0, 1, 2):
         yield f"free_response(n_elements={n}, boundary)", lambda n=n: tf.free_response(PAPER, (0, 5), n, boundary=B0)
         yield f"free_response(n_elements={n}, initial)", lambda n=n: tf.free_response(PAPER, (0, 5), n, initial=B0)
-        yield f"solve_coupled(n_elements={n}, boundary)", lambda n=n: tf.solve_coupled(PAPER, (0, 5), n, boundary=B0)
-        yield f"solve_coupled(n_elements={n}, initial)", lambda n=n: tf.solve_coupled(PAPER, (0, 5), n, initial=B0)
+        yield f"solve_coupled(n_elements={n}, boundary)", lambda n=n: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=n, boundary=B0)
+        yield f"solve_coupled(n_elements={n}, initial)", lambda n=n: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=n, initial=B0)
         yield f"solve_modal_batch(n_elements={n})", lambda n=n: tf.solve_modal_batch(
             omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])
         )
@@ -130,15 +130,15 @@ def size_cases():
     yield "sweep({'n_elements': [0]})", lambda: tf.sweep({"n_elements": [0, 10]}, t_span=(0, 1), n_elements=10, initial=B0, progress=False)
     for bad in (2.0, -3, True, "10", None):
         yield f"free_response(n_elements={bad!r})", lambda bad=bad: tf.free_response(PAPER, (0, 5), bad, initial=B0)
-        yield f"solve_coupled(n_elements={bad!r})", lambda bad=bad: tf.solve_coupled(PAPER, (0, 5), bad, initial=B0)
+        yield f"solve_coupled(n_elements={bad!r})", lambda bad=bad: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=bad, initial=B0)
     yield "solve_whole_domain(n_terms=5.0)", lambda: tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=5.0, boundary=(1, 0))
 
 
 def memory_cases():
     yield f"free_response(n_elements={HUGE})", lambda: tf.free_response(PAPER, (0, 5), HUGE, initial=B0)
     yield f"free_response(n_elements={HUGE}, coupled)", lambda: tf.free_response(PAPER, (0, 5), HUGE, initial=B0, decoupling="coupled")
-    yield f"solve_coupled(n_elements={HUGE})", lambda: tf.solve_coupled(PAPER, (0, 5), HUGE, boundary=B0)
-    yield "solve_coupled(n_elements=2**64)", lambda: tf.solve_coupled(PAPER, (0, 5), 2**64, boundary=B0)
+    yield f"solve_coupled(n_elements={HUGE})", lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=HUGE, boundary=B0)
+    yield "solve_coupled(n_elements=2**64)", lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=2**64, boundary=B0)
     yield f"compare_decoupling(n_elements={HUGE})", lambda: tf.compare_decoupling(PAPER, (0, 5), HUGE, boundary=B0)
     yield f"solve_modal_batch(n_elements={HUGE})", lambda: tf.solve_modal_batch(
         omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=HUGE, initial=([1, 1], [0, 0])
@@ -166,12 +166,12 @@ def array_cases():
         ("complex", np.array([1j, 0])),
     ):
         yield f"free_response(initial[0]={label})", lambda v=val: tf.free_response(PAPER, (0, 5), 100, initial=(v, [0, 0]))
-        yield f"solve_coupled(boundary[1]={label})", lambda v=val: tf.solve_coupled(PAPER, (0, 5), 100, boundary=([0, 0], v))
+        yield f"solve_coupled(boundary[1]={label})", lambda v=val: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=100, boundary=([0, 0], v))
     for span in ((1.0, 0.0), (1.0, 1.0), (0, np.nan), (0,), None):
         yield f"free_response(t_span={span!r})", lambda s=span: tf.free_response(PAPER, s, 10, initial=B0)
-        yield f"solve_coupled(t_span={span!r})", lambda s=span: tf.solve_coupled(PAPER, s, 10, initial=B0)
+        yield f"solve_coupled(t_span={span!r})", lambda s=span: tf.solve_coupled(PAPER, t_span=s, n_elements=10, initial=B0)
     yield "free_response(boundary and initial)", lambda: tf.free_response(PAPER, (0, 5), 10, boundary=B0, initial=B0)
-    yield "solve_coupled(neither)", lambda: tf.solve_coupled(PAPER, (0, 5), 10)
+    yield "solve_coupled(neither)", lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=10)
     F = np.asfortranarray(np.array([[425.0, 1.0], [1.0, 225.0]]))
     yield "SuspensionModel(Fortran-order mass)", lambda: tf.SuspensionModel(F, PAPER.damping, PAPER.stiffness)
     yield "solve_tridiagonal(NaN in diag)", lambda: tf.solve_tridiagonal([0, 1], [np.nan, 2], [1, 0], [1, 1])
@@ -201,8 +201,8 @@ def array_cases():
 def scale_cases():
     for v in (1e-300, 1e300, 1e308):
         yield f"free_response(initial x0={v:g})", lambda v=v: tf.free_response(PAPER, (0, 5), 1000, initial=([v, v], [0, 0]))
-        yield f"solve_coupled(initial x0={v:g})", lambda v=v: tf.solve_coupled(PAPER, (0, 5), 1000, initial=([v, v], [0, 0]))
-        yield f"solve_coupled(boundary xa={v:g})", lambda v=v: tf.solve_coupled(PAPER, (0, 5), 1000, boundary=([v, v], [0, 0]))
+        yield f"solve_coupled(initial x0={v:g})", lambda v=v: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, initial=([v, v], [0, 0]))
+        yield f"solve_coupled(boundary xa={v:g})", lambda v=v: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, boundary=([v, v], [0, 0]))
         yield f"solve_modal(initial={v:g})", lambda v=v: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 5), n_elements=1000, initial=(v, 0.0))
     yield "solve_tridiagonal(entries 1e-300)", lambda: tf.solve_tridiagonal(*(1e-300 * np.array(a) for a in ([0, 1, 1], [4, 4, 4], [1, 1, 0], [1, 2, 3])))
     yield "solve_tridiagonal(entries 1e300, rhs 1e300)", lambda: tf.solve_tridiagonal(

@@ -70,7 +70,7 @@ def test_ivp_against_dop853_and_expm(name):
     v0 = 0.05 * np.sin(np.arange(d) + 1.0)
     t_span = (0.0, 2.0)
     n = 40_000
-    sol = tf.solve_coupled(model, t_span, n, initial=(x0, v0))
+    sol = tf.solve_coupled(model, t_span=t_span, n_elements=n, initial=(x0, v0))
     assert sol.solver == "marching"
     a = state_matrix(model)
     ref = scipy.integrate.solve_ivp(
@@ -100,7 +100,7 @@ def test_bvp_against_exact_transition_matrix(name, method):
     xb = -0.01 * np.sin(np.arange(d) + 2.0)
     phi = scipy.linalg.expm(state_matrix(model) * (t_span[1] - t_span[0]))
     v0 = np.linalg.solve(phi[:d, d:], xb - phi[:d, :d] @ xa)
-    sol = tf.solve_coupled(model, t_span, n, boundary=(xa, xb), method=method)
+    sol = tf.solve_coupled(model, t_span=t_span, n_elements=n, boundary=(xa, xb), method=method)
     assert sol.solver in {"auto": ("shooting",), "block_thomas": ("block_thomas", "sparse_lu"), "sparse_lu": ("sparse_lu",)}[method]
     exact = expm_ivp(model, sol.t, xa, v0)
     scale = np.max(np.abs(exact))
@@ -126,7 +126,7 @@ def test_convergence_order_two():
     v0 = np.zeros(d)
     errs, hs = [], []
     for n in (1000, 2000, 4000, 8000, 16000):
-        sol = tf.solve_coupled(model, (0.0, 1.0), n, initial=(x0, v0), derivatives="none")
+        sol = tf.solve_coupled(model, t_span=(0.0, 1.0), n_elements=n, initial=(x0, v0), derivatives="none")
         errs.append(np.max(np.abs(sol.x - expm_ivp(model, sol.t, x0, v0))))
         hs.append(1.0 / n)
     slope = np.polyfit(np.log(hs), np.log(errs), 1)[0]
@@ -135,7 +135,7 @@ def test_convergence_order_two():
 
 def test_one_dof_equals_scalar_core():
     model = tf.SuspensionModel(2.0, 0.3, 5.0)
-    c = tf.solve_coupled(model, (0.0, 3.0), 500, boundary=([1.0], [-0.5]))
+    c = tf.solve_coupled(model, t_span=(0.0, 3.0), n_elements=500, boundary=([1.0], [-0.5]))
     s = tf.solve_modal(omega2=2.5, damping=0.15, t_span=(0.0, 3.0), n_elements=500, boundary=(1.0, -0.5))
     np.testing.assert_allclose(c.x[:, 0], s.eta, rtol=0, atol=1e-12)
 
@@ -214,9 +214,9 @@ def test_free_response_coupled_and_errors():
     with pytest.raises(ValueError, match="nodes"):
         tf.free_response(model, nodes=np.linspace(0, 1, 5), boundary=([0, 0], [0, 0]), decoupling="coupled")
     with pytest.raises(ValueError, match="method"):
-        tf.solve_coupled(model, (0, 1), 10, initial=([0, 0], [0, 0]), method="magic")
+        tf.solve_coupled(model, t_span=(0, 1), n_elements=10, initial=([0, 0], [0, 0]), method="magic")
     with pytest.raises(ValueError, match=r"initial\[1\]"):
-        tf.solve_coupled(model, (0, 1), 10, initial=([0, 0], [0, np.nan]))
+        tf.solve_coupled(model, t_span=(0, 1), n_elements=10, initial=([0, 0], [0, np.nan]))
 
 
 def test_singular_horizon_raises_singular_system_error():
@@ -226,7 +226,7 @@ def test_singular_horizon_raises_singular_system_error():
     model = tf.SuspensionModel(1.0, 0.0, 3.0 / h**2)
     for method in ("sparse_lu", "block_thomas"):
         with pytest.raises(tf.SingularSystemError):
-            tf.solve_coupled(model, (0.0, 1.0), 2, boundary=([0.0], [1.0]), method=method)
+            tf.solve_coupled(model, t_span=(0.0, 1.0), n_elements=2, boundary=([0.0], [1.0]), method=method)
 
 
 # max|x_decoupled - x_coupled| / max|x_coupled| for the paper's 5 s scenario, measured at
@@ -240,13 +240,44 @@ def test_coupled_batch_equals_single_solves():
     xa = np.array([[0.05, 0.02], [0.0, 0.01], [-0.03, 0.0]])
     xb = np.zeros_like(xa)
     n = 30_000
-    batch = tf.solve_coupled_batch(model, (0.0, 5.0), n, boundary=(xa, xb), threads=2)
+    batch = tf.solve_coupled_batch(model, t_span=(0.0, 5.0), n_elements=n, boundary=(xa, xb), threads=2)
     assert batch.x.shape == (3, n + 1, 2) and all(e is None for e in batch.errors)
     for i in range(3):
-        single = tf.solve_coupled(model, (0.0, 5.0), n, boundary=(xa[i], xb[i]), derivatives="none")
+        single = tf.solve_coupled(model, t_span=(0.0, 5.0), n_elements=n, boundary=(xa[i], xb[i]), derivatives="none")
         np.testing.assert_array_equal(batch.x[i], single.x)
-    ivp = tf.solve_coupled_batch(model, (0.0, 5.0), n, initial=(xa, xb), threads=1)
-    single = tf.solve_coupled(model, (0.0, 5.0), n, initial=(xa[1], xb[1]), derivatives="none")
+    ivp = tf.solve_coupled_batch(model, t_span=(0.0, 5.0), n_elements=n, initial=(xa, xb), threads=1)
+    single = tf.solve_coupled(model, t_span=(0.0, 5.0), n_elements=n, initial=(xa[1], xb[1]), derivatives="none")
     np.testing.assert_array_equal(ivp.x[1], single.x)
     with pytest.raises(ValueError, match=r"boundary\[0\]"):
-        tf.solve_coupled_batch(model, (0.0, 5.0), n, boundary=(xa[:, :1], xb))
+        tf.solve_coupled_batch(model, t_span=(0.0, 5.0), n_elements=n, boundary=(xa[:, :1], xb))
+
+
+def test_coupled_entry_points_are_keyword_only_and_share_the_solver_options():
+    model = tf.SuspensionModel.paper()
+    cond = dict(boundary=([0.05, 0.02], [0.0, 0.0]))
+    with pytest.raises(TypeError):
+        tf.solve_coupled(model, (0.0, 1.0), 100, **cond)
+    by_kw = tf.solve_coupled(model, t_span=(0.0, 1.0), n_elements=100, method="sparse_lu", check_residual=False, **cond)
+    by_obj = tf.solve_coupled(
+        model, t_span=(0.0, 1.0), n_elements=100, options=tf.SolverOptions(method="sparse_lu", check_residual=False), **cond
+    )
+    np.testing.assert_array_equal(by_kw.x, by_obj.x)
+    assert by_kw.solver == "sparse_lu" and np.isnan(by_kw.scaled_residual)
+    with pytest.raises(ValueError, match="method: expected one of"):
+        tf.solve_coupled(model, t_span=(0.0, 1.0), n_elements=100, method="elimination", **cond)
+    with pytest.raises(TypeError, match="'residual'"):
+        tf.solve_coupled(model, t_span=(0.0, 1.0), n_elements=100, residual=True, **cond)
+
+
+def test_coupled_batch_reports_are_typed():
+    model = tf.SuspensionModel.paper()
+    xa = np.array([[0.05, 0.02], [0.0, 0.01]])
+    xb = np.zeros((2, 2))
+    batch = tf.solve_coupled_batch(model, t_span=(0.0, 1.0), n_elements=200, boundary=(xa, xb), threads=1)
+    assert all(isinstance(r, tf.CoupledReport) for r in batch.reports) and batch.errors == (None, None)
+    for i in range(2):
+        single = tf.solve_coupled(model, t_span=(0.0, 1.0), n_elements=200, boundary=(xa[i], xb[i]), derivatives="none")
+        r = batch.reports[i]
+        assert (r.solver, r.segments, r.fell_back) == (single.solver, single.segments, single.fell_back)
+        assert r.scaled_residual == single.scaled_residual
+        np.testing.assert_array_equal(batch.x[i], single.x)

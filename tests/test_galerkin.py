@@ -4,7 +4,9 @@ SciPy/LAPACK, and the method's known convergence order."""
 from __future__ import annotations
 
 import math
+import os
 import threading
+import warnings
 
 import mpmath as mp
 import numpy as np
@@ -176,15 +178,26 @@ def _zero_pivot_stiffness(n, j):
 def test_pivoted_path_is_taken_and_accurate():
     n = 25
     k = _zero_pivot_stiffness(n, 10)
-    ref = scipy.linalg.solve_banded
     piv = tf.solve_modal(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.5), method="elimination")
     assert piv.solver == "pivoted" and piv.interchanges >= 1
     shot = tf.solve_modal(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.5))
     assert shot.solver == "shooting"
     lapack = tf.solve_modal(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.5), backend="numpy")
-    assert ref is not None
-    np.testing.assert_allclose(piv.eta, lapack.eta, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(shot.eta, lapack.eta, rtol=0, atol=1e-12)
+    # Independent oracle: Eq. 8 assembled here, Dirichlet rows in place, LAPACK gbsv.
+    h = 1.0 / n
+    diag_el, off = 2.0 / h - 2.0 * k * h / 3.0, -1.0 / h - k * h / 6.0
+    ab = np.zeros((3, n + 1))
+    ab[0, 2:], ab[1, 1:-1], ab[2, :-2] = off, diag_el, off
+    ab[1, 0] = ab[1, -1] = 1.0
+    rhs = np.zeros(n + 1)
+    rhs[0], rhs[-1] = 1.0, 0.5
+    ref = scipy.linalg.solve_banded((1, 1), ab, rhs)
+    # The pivot that Thomas would meet is zero: the matrix is far from singular, so a backward
+    # stable solver agrees with LAPACK to a few ulps of max|eta| times its condition (< 1e3 here).
+    scale = np.max(np.abs(ref))
+    for sol in (piv, shot, lapack):
+        np.testing.assert_allclose(sol.eta, ref, rtol=0, atol=1e-12 * scale)
+    assert np.ptp(ref) > 0.5  # a genuine, non-trivial solution (from 1.0 to 0.5 at least)
 
 
 def test_singular_and_nearly_singular_horizons():
@@ -335,3 +348,94 @@ def test_order_argument_checked():
         tf.solve_modal(order=2, backend="numpy", **base)
     with pytest.raises(TypeError, match="order"):
         tf.solve_modal(order=2.0, **base)
+
+
+# ---- the typed solver options and batch results ---------------------------------------------
+
+
+def test_options_object_and_keywords_give_identical_results():
+    kw = dict(omega2=7.4789, damping=1.0061, t_span=(0.0, 5.0), n_elements=5000, boundary=(1.0, 0.0))
+    by_kw = tf.solve_modal(method="elimination", pivoting="never", threads=1, **kw)
+    by_obj = tf.solve_modal(options=tf.SolverOptions(method="elimination", pivoting="never", threads=1), **kw)
+    np.testing.assert_array_equal(by_kw.eta, by_obj.eta)
+    assert by_kw.solver == by_obj.solver == "thomas"
+    # a keyword wins over the options object
+    shot = tf.solve_modal(options=tf.SolverOptions(method="elimination"), method="shooting", **kw)
+    assert shot.solver == "shooting"
+    with pytest.raises(TypeError, match="'metod'"):
+        tf.solve_modal(metod="shooting", **kw)
+    with pytest.raises(TypeError, match="options"):
+        tf.solve_modal(options={"method": "shooting"}, **kw)
+    with pytest.raises(ValueError, match="method: expected one of"):
+        tf.solve_modal(method="block_thomas", **kw)  # a coupled method, not a modal one
+    with pytest.raises(TypeError, match="check_residual"):
+        tf.solve_modal(check_residual="yes", **kw)
+
+
+def test_warn_false_keeps_the_messages_in_the_result():
+    kw = dict(omega2=56.0126, damping=38.946, t_span=(0.0, 5.0), n_elements=20, initial=(1.0, 0.0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sol = tf.solve_modal(warn=False, **kw)
+        batch = tf.solve_modal_batch(omega2=[1.0, 56.0126], damping=[0.1, 38.946], warn=False, **{**kw, "initial": (1.0, 0.0)})
+    assert any("too coarse" in w for w in sol.warnings)
+    assert batch.reports[0].warnings == ()
+    assert any("too coarse" in w for w in batch.reports[1].warnings)
+    assert not any(w.startswith("system") for w in batch.reports[1].warnings)
+    assert any(w.startswith("system 1: ") and "too coarse" in w for w in batch.warnings)
+
+
+def test_batch_reports_are_typed_and_none_where_a_system_failed():
+    n = 50
+    k = np.array([4.0, _zero_pivot_stiffness(n, n), 9.0])  # system 1 is singular on [0, 1]
+    batch = tf.solve_modal_batch(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.0))
+    assert isinstance(batch.errors[1], tf.SingularSystemError) and batch.reports[1] is None
+    for i in (0, 2):
+        r = batch.reports[i]
+        assert isinstance(r, tf.ModalReport)
+        single = tf.solve_modal(omega2=k[i], t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.0))
+        assert (r.solver, r.condition_estimate, r.interchanges) == (single.solver, single.condition_estimate, single.interchanges)
+        assert r.scaled_residual == single.scaled_residual and r.eliminated_from_end == single.eliminated_from_end
+
+
+def test_batch_conditions_with_two_systems_are_unambiguous():
+    """Two systems (two modes): a (2, 2) array could be (values, rates) or one row per system."""
+    kw = dict(omega2=[4.0, 9.0], damping=0.0, t_span=(0.0, 1.0), n_elements=200)
+    rows = np.array([[1.0, 0.0], [2.0, 0.5]])
+    with pytest.raises(TypeError, match="initial: .*initial_rows="):
+        tf.solve_modal_batch(initial=rows, **kw)
+    with pytest.raises(TypeError, match="initial: .*two systems"):
+        tf.solve_modal_batch(initial=[[1.0, 2.0], [0.0, 0.5]], **kw)
+    by_rows = tf.solve_modal_batch(initial_rows=rows, **kw)
+    by_pair = tf.solve_modal_batch(initial=((1.0, 2.0), (0.0, 0.5)), **kw)
+    np.testing.assert_array_equal(by_rows.eta, by_pair.eta)
+    for i, (w2, (x0, v0)) in enumerate(zip((4.0, 9.0), rows)):
+        single = tf.solve_modal(omega2=w2, t_span=(0.0, 1.0), n_elements=200, initial=(x0, v0))
+        np.testing.assert_array_equal(by_rows.eta[i], single.eta)
+        assert by_rows.eta[i, 0] == x0
+    with pytest.raises(ValueError, match=r"boundary_rows: expected shape \(2, 2\)"):
+        tf.solve_modal_batch(boundary_rows=rows.T[:1], **kw)
+    with pytest.raises(ValueError, match="exactly one of"):
+        tf.solve_modal_batch(initial=((1.0, 2.0), (0.0, 0.0)), initial_rows=rows, **kw)
+    # scalars in the pair are the same for every system
+    same = tf.solve_modal_batch(boundary=(1.0, 0.0), **kw)
+    np.testing.assert_array_equal(same.eta[:, 0], [1.0, 1.0])
+    np.testing.assert_array_equal(same.eta[:, -1], [0.0, 0.0])
+
+
+def test_threads_are_capped_at_the_available_cores_and_absurd_values_refused():
+    cores = len(os.sched_getaffinity(0))
+    kw = dict(omega2=7.4789, damping=1.0061, t_span=(0.0, 5.0), n_elements=30_000, boundary=(1.0, 0.0))
+    ref = tf.solve_modal(threads=cores, **kw)
+    with pytest.warns(tf.TractorFemWarning, match=rf"threads: {cores + 5} requested but only {cores} cores .* using {cores}"):
+        capped = tf.solve_modal(threads=cores + 5, **kw)
+    np.testing.assert_array_equal(capped.eta, ref.eta)
+    assert any("threads" in w for w in capped.warnings)
+    for bad in (0, -3, 10**5, 2**64):
+        with pytest.raises(ValueError, match="threads"):
+            tf.solve_modal(threads=bad, **kw)
+        with pytest.raises(ValueError, match="threads"):
+            tf.solve_modal_batch(omega2=[1.0], threads=bad, t_span=(0, 1), n_elements=10, initial=(1.0, 0.0))
+    for bad in (True, 2.0, "2", np.float64(2.0)):
+        with pytest.raises(TypeError, match="threads"):
+            tf.solve_modal(threads=bad, **kw)

@@ -146,13 +146,13 @@ def test_parameter_ratio_1e12_resolved_mesh_is_accurate_and_coarse_mesh_refuses_
     r = tf.free_response(RATIO_1E12, (0.0, 1e-3), 20_000, initial=([0.0, 1.0], [0.0, 0.0]))
     assert np.isfinite(r.x).all()
     np.testing.assert_allclose(r.x[:, 1], 1.0, atol=1e-9)  # the heavy mass barely moves
-    c = tf.solve_coupled(RATIO_1E12, (0.0, 1e-3), 20_000, initial=([0.0, 1.0], [0.0, 0.0]))
+    c = tf.solve_coupled(RATIO_1E12, t_span=(0.0, 1e-3), n_elements=20_000, initial=([0.0, 1.0], [0.0, 0.0]))
     np.testing.assert_allclose(c.x, r.x, atol=1e-6)
     # omega h = 1000: a warning and then a clear overflow error, never NaN.
     with pytest.warns(tf.CoarseMeshWarning), pytest.raises(tf.SolutionOverflowError, match="system 1: overflow"):
         tf.free_response(RATIO_1E12, (0.0, 1.0), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
     with pytest.raises(tf.SolutionOverflowError, match="not representable in float64"):
-        tf.solve_coupled(RATIO_1E12, (0.0, 1.0), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
+        tf.solve_coupled(RATIO_1E12, t_span=(0.0, 1.0), n_elements=1000, initial=([1.0, 1.0], [0.0, 0.0]))
 
 
 # ---- sizes and counts ----------------------------------------------------------------------
@@ -169,7 +169,7 @@ def test_one_and_two_elements_keep_the_conditions(n):
     np.testing.assert_allclose(r.x[0], xa, rtol=1e-14)
     for kind in ("boundary", "initial"):
         for method in ("auto", "block_thomas", "sparse_lu") if kind == "boundary" else ("auto",):
-            c = tf.solve_coupled(PAPER, (0.0, 0.5), n, method=method, **{kind: (xa, xb)})
+            c = tf.solve_coupled(PAPER, t_span=(0.0, 0.5), n_elements=n, method=method, **{kind: (xa, xb)})
             assert c.x.shape == (n + 1, 2) and np.isfinite(c.x).all()
             np.testing.assert_allclose(c.x[0], xa, rtol=1e-14)
     b = quiet(tf.solve_modal_batch, omega2=[1.0, 4.0], damping=[0.1, 0.0], t_span=(0, 1), n_elements=n, boundary=([1, 2], [3, 4]))
@@ -196,7 +196,7 @@ def test_empty_inputs():
 ENTRY_POINTS = {
     "free_response": lambda n: tf.free_response(PAPER, (0, 5), n, initial=B0),
     "free_response-coupled": lambda n: tf.free_response(PAPER, (0, 5), n, initial=B0, decoupling="coupled"),
-    "solve_coupled": lambda n: tf.solve_coupled(PAPER, (0, 5), n, boundary=B0),
+    "solve_coupled": lambda n: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=n, boundary=B0),
     "compare_decoupling": lambda n: tf.compare_decoupling(PAPER, (0, 5), n, boundary=B0),
     "solve_modal_batch": lambda n: tf.solve_modal_batch(omega2=[1.0, 4.0], damping=0.1, t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])),
     "sweep": lambda n: tf.sweep({"k1": [1.0]}, t_span=(0, 5), n_elements=n, initial=B0, progress=False),
@@ -233,9 +233,9 @@ def test_sweep_cases_whose_arrays_cannot_fit_are_isolated_failures():
 
 def test_coupled_count_that_overflows_usize_is_an_error_not_a_panic():
     with pytest.raises(MemoryError):
-        tf.solve_coupled(PAPER, (0, 5), 2**64, boundary=B0)
+        tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=2**64, boundary=B0)
     with pytest.raises(ValueError, match="too many to resolve"):
-        _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 2**62, "initial", np.zeros(2), np.zeros(2), "auto", True)
+        coupled(k=np.ones((2, 2)), n=2**62)
 
 
 # ---- arrays --------------------------------------------------------------------------------
@@ -244,7 +244,7 @@ def test_coupled_count_that_overflows_usize_is_an_error_not_a_panic():
 COORDINATE_ENTRY_POINTS = {
     "free_response": lambda v: tf.free_response(PAPER, (0, 1), 200, initial=(v, [0.0, 0.0])),
     "free_response-coupled": lambda v: tf.free_response(PAPER, (0, 1), 200, boundary=([0.0, 0.0], v), decoupling="coupled"),
-    "solve_coupled": lambda v: tf.solve_coupled(PAPER, (0, 1), 200, boundary=([0.0, 0.0], v)),
+    "solve_coupled": lambda v: tf.solve_coupled(PAPER, t_span=(0, 1), n_elements=200, boundary=([0.0, 0.0], v)),
     "compare_decoupling": lambda v: tf.compare_decoupling(PAPER, (0, 1), 200, boundary=(v, [0.0, 0.0])),
     "sweep": lambda v: tf.sweep({"k1": [7500.0]}, t_span=(0, 1), n_elements=200, initial=(v, [0.0, 0.0]), progress=False),
 }
@@ -302,7 +302,7 @@ def test_fortran_order_non_contiguous_read_only_model_matrices():
     ref = tf.SuspensionModel(np.ascontiguousarray(m), PAPER.damping.copy(), PAPER.stiffness.copy())
     np.testing.assert_array_equal(tf.modal_analysis(model).omega, tf.modal_analysis(ref).omega)
     np.testing.assert_array_equal(
-        tf.solve_coupled(model, (0, 1), 100, initial=B0).x, tf.solve_coupled(ref, (0, 1), 100, initial=B0).x
+        tf.solve_coupled(model, t_span=(0, 1), n_elements=100, initial=B0).x, tf.solve_coupled(ref, t_span=(0, 1), n_elements=100, initial=B0).x
     )
     for a, c in zip((m, b, k), copies):
         np.testing.assert_array_equal(a, c)
@@ -329,8 +329,8 @@ def test_extreme_but_representable_initial_values_scale_exactly(scale):
     r = tf.free_response(PAPER, (0, 5), 1000, initial=([scale, scale], [0.0, 0.0]))
     for name in ("x", "v", "a"):
         np.testing.assert_allclose(getattr(r, name) / scale, getattr(base, name), rtol=1e-12, atol=1e-12 * np.abs(getattr(base, name)).max())
-    c0 = tf.solve_coupled(PAPER, (0, 5), 1000, boundary=([1.0, 1.0], [0.0, 0.0]))
-    c = tf.solve_coupled(PAPER, (0, 5), 1000, boundary=([scale, scale], [0.0, 0.0]))
+    c0 = tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, boundary=([1.0, 1.0], [0.0, 0.0]))
+    c = tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, boundary=([scale, scale], [0.0, 0.0]))
     np.testing.assert_allclose(c.x / scale, c0.x, rtol=1e-12, atol=1e-14)
 
 
@@ -351,8 +351,8 @@ def test_tiny_masses_give_the_same_motion_as_unit_masses():
         lambda: tf.free_response(PAPER, (0, 5), 1000, initial=([1e308, 1e308], [0, 0])),  # Phi^T M x overflows
         lambda: tf.free_response(PAPER, (0, 5), 1000, initial=([1e306, 1e306], [0, 0])),  # acceleration overflows
         lambda: tf.free_response(PAPER, (0, 5), 1000, initial=([1e306, 1e306], [0, 0]), decoupling="coupled"),
-        lambda: tf.solve_coupled(PAPER, (0, 5), 1000, initial=([1e308, 1e308], [0, 0])),
-        lambda: tf.solve_coupled(PAPER, (0, 5), 1000, boundary=([1e308, 1e308], [0, 0])),
+        lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, initial=([1e308, 1e308], [0, 0])),
+        lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, boundary=([1e308, 1e308], [0, 0])),
         lambda: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 5), n_elements=1000, initial=(1e308, 0.0)),
         lambda: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 5), n_elements=1000, boundary=(1e308, 0.0)),
         lambda: tf.solve_tridiagonal([0, 0], [1e-300, 1e-300], [0, 0], [1e300, 1e300]),
@@ -380,42 +380,99 @@ def test_batch_system_whose_derivatives_overflow_is_isolated():
 # ---- the bindings never panic --------------------------------------------------------------
 
 Z2, O2 = np.zeros(2), np.ones(2)
+B, I = _core.ConditionKind.BOUNDARY, _core.ConditionKind.INITIAL
+E4 = np.eye(2)
+
+
+def mesh(t1=0.0, t2=1.0, n=10, nodes=None):
+    return _core.Mesh(t1=t1, t2=t2, n_elements=n, nodes=nodes)
+
+
+def opts(method=_core.Method.AUTO, derivatives=_core.Derivatives.CENTRAL, threads=None):
+    return _core.Options(method=method, pivoting=_core.Pivoting.AUTO, derivatives=derivatives, check_residual=True, threads=threads)
+
+
+def copts(method=_core.CoupledMethod.AUTO, threads=None):
+    return _core.CoupledOptions(method=method, check_residual=True, threads=threads)
+
+
+def coupled(m=E4, b=0 * E4, k=E4, kind=I, first=Z2, second=Z2, method=_core.CoupledMethod.AUTO, **mkw):
+    conds = _core.ArrayConditions(kind=kind, first=first, second=second)
+    return _core.solve_coupled(mass=m, damping=b, stiffness=k, mesh=mesh(**mkw), conditions=conds, options=copts(method))
+
+
+def coupled_batch(first=Z2, second=Z2, threads=None, m=E4):
+    conds = _core.ArrayConditions(kind=I, first=first, second=second)
+    return _core.solve_coupled_batch(mass=m, damping=0 * m, stiffness=m, mesh=mesh(), conditions=conds, options=copts(threads=threads))
+
+
+def batch(m=O2, c=O2, k=O2, load=None, nodes=None, options=None):
+    conds = _core.ArrayConditions(kind=I, first=O2, second=O2)
+    msh = mesh(nodes=nodes) if nodes is None else _core.Mesh(t1=0.0, t2=1.0, n_elements=nodes.size - 1, nodes=nodes)
+    return _core.solve_modal_batch(
+        mass=m, damping=c, omega2=k, mesh=msh, conditions=conds, load=load, order=1, options=options or opts()
+    )
+
+
+def modal(m=1.0, c=0.0, kind=I, n=4, nodes=None, load=None, order=1, **mkw):
+    conds = _core.Conditions(kind=kind, first=1.0, second=0.0)
+    return _core.solve_modal(
+        mass=m, damping=c, omega2=1.0, mesh=mesh(n=n, nodes=nodes, **mkw), conditions=conds, load=load, order=order, options=opts()
+    )
+
+
+def tridiag(lo, d, up, rhs, method=_core.TridiagonalMethod.AUTO):
+    return _core.solve_tridiagonal(lower=lo, diag=d, upper=up, rhs=rhs, method=method)
+
+
 CORE_CALLS = {
-    "coupled dof=0": lambda: _core.solve_coupled(Z2, Z2, Z2, 0, 0.0, 1.0, 10, "initial", Z2, Z2, "auto", True),
-    "coupled mass length": lambda: _core.solve_coupled(np.ones(3), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", Z2, Z2, "auto", True),
-    "coupled n=0": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 0, "boundary", Z2, Z2, "auto", True),
-    "coupled initial length": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", np.zeros(1), Z2, "auto", True),
-    "coupled kind": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "sideways", Z2, Z2, "auto", True),
-    "coupled method": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "boundary", Z2, Z2, "magic", True),
-    "coupled reversed": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 1.0, 0.0, 10, "initial", Z2, Z2, "auto", True),
-    "coupled nan span": lambda: _core.solve_coupled(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, np.nan, 10, "initial", Z2, Z2, "auto", True),
-    "coupled nan mass": lambda: _core.solve_coupled(np.full(4, np.nan), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", Z2, Z2, "auto", True),
-    "coupled singular mass": lambda: _core.solve_coupled(np.zeros(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "boundary", Z2, Z2, "block_thomas", True),
-    "coupled singular mass ivp": lambda: _core.solve_coupled(np.zeros(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", Z2, O2, "auto", True),
-    "coupled batch ragged": lambda: _core.solve_coupled_batch(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", np.zeros(3), np.zeros(4), "auto", True, None),
-    "coupled batch dof=0": lambda: _core.solve_coupled_batch(Z2, Z2, Z2, 0, 0.0, 1.0, 10, "initial", Z2, Z2, "auto", True, None),
-    "coupled batch threads=0": lambda: _core.solve_coupled_batch(np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", Z2, Z2, "auto", True, 0),
-    "batch lengths": lambda: _core.solve_modal_batch(O2, np.ones(1), O2, "initial", O2, O2, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, None, 1),
-    "batch loads": lambda: _core.solve_modal_batch(O2, O2, O2, "initial", O2, O2, 0.0, 1.0, 10, None, np.zeros(3), "auto", "auto", "central", True, None, 1),
-    "batch nodes": lambda: _core.solve_modal_batch(O2, O2, O2, "initial", O2, O2, 0.0, 1.0, 10, np.array([0.0, 1.0]), None, "auto", "auto", "central", True, None, 1),
-    "batch threads=0": lambda: _core.solve_modal_batch(O2, O2, O2, "initial", O2, O2, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, 0, 1),
-    "batch derivatives": lambda: _core.solve_modal_batch(O2, O2, O2, "initial", O2, O2, 0.0, 1.0, 10, None, None, "auto", "auto", "sideways", True, None, 1),
-    "modal n=0": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 0, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
-    "modal nodes": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 2, np.array([0.0, 2.0, 1.0]), "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
-    "modal nodes length": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 7, np.array([0.0, 0.5, 1.0]), "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
-    "modal load": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, np.zeros(2), "auto", "auto", "central", True, None, 1),
-    "modal mass": lambda: _core.solve_modal(-1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
-    "modal order": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 9),
-    "modal nan": lambda: _core.solve_modal(1.0, np.nan, 1.0, 0.0, 1.0, 4, None, "boundary", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
-    "modal huge": lambda: _core.solve_modal(1.0, 0.0, 1.0, 0.0, 1.0, 2**62, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1),
-    "tridiag lengths": lambda: _core.solve_tridiagonal(np.ones(3), O2, O2, O2, "auto"),
-    "tridiag empty": lambda: _core.solve_tridiagonal(np.ones(0), np.ones(0), np.ones(0), np.ones(0), "pivoted"),
-    "tridiag thomas rhs": lambda: _core.solve_tridiagonal(O2, O2, O2, np.ones(1), "thomas"),
-    "tridiag method": lambda: _core.solve_tridiagonal(O2, O2, O2, O2, "magic"),
-    "tridiag nan": lambda: _core.solve_tridiagonal(O2, np.array([np.nan, 1.0]), O2, O2, "thomas"),
-    "element h=0": lambda: _core.element_matrix(1.0, 0.0, 1.0, 0.0),
-    "element nan": lambda: _core.element_matrix(np.nan, 0.0, 1.0, 1.0),
-    "element inf": lambda: _core.element_matrix(1.0, 0.0, np.inf, 1.0),
+    "coupled dof=0": lambda: coupled(m=np.zeros((0, 0)), b=np.zeros((0, 0)), k=np.zeros((0, 0))),
+    "coupled mass shape": lambda: coupled(m=np.ones((2, 3))),
+    "coupled mass 1-D": lambda: coupled(m=np.ones(4)),
+    "coupled n=0": lambda: coupled(kind=B, n=0),
+    "coupled initial length": lambda: coupled(first=np.zeros(1)),
+    "coupled kind": lambda: _core.ArrayConditions(kind="sideways", first=Z2, second=Z2),
+    "coupled method": lambda: copts(method="magic"),
+    "coupled reversed": lambda: coupled(t1=1.0, t2=0.0),
+    "coupled nan span": lambda: coupled(t2=np.nan),
+    "coupled nan mass": lambda: coupled(m=np.full((2, 2), np.nan)),
+    "coupled singular mass": lambda: coupled(m=np.zeros((2, 2)), kind=B, method=_core.CoupledMethod.BLOCK_THOMAS),
+    "coupled singular mass ivp": lambda: coupled(m=np.zeros((2, 2)), second=O2),
+    "coupled non-uniform mesh": lambda: _core.solve_coupled(
+        mass=E4, damping=E4, stiffness=E4, mesh=_core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0.0, 0.3, 1.0])),
+        conditions=_core.ArrayConditions(kind=I, first=Z2, second=Z2), options=copts(),
+    ),
+    "coupled batch ragged": lambda: _core.ArrayConditions(kind=I, first=np.zeros(3), second=np.zeros(4)),
+    "coupled batch not whole sets": lambda: coupled_batch(first=np.zeros(3), second=np.zeros(3)),
+    "coupled batch dof=0": lambda: coupled_batch(m=np.zeros((0, 0))),
+    "coupled batch threads=0": lambda: copts(threads=0),
+    "options threads=2**64": lambda: opts(threads=2**64),
+    "options threads huge": lambda: opts(threads=10**6),
+    "batch lengths": lambda: batch(c=np.ones(1)),
+    "batch loads": lambda: batch(load=np.zeros(3)),
+    "batch nodes": lambda: batch(nodes=np.array([0.0, 1.0, 0.5])),
+    "batch threads=0": lambda: opts(threads=0),
+    "batch derivatives": lambda: opts(derivatives="sideways"),
+    "batch mass": lambda: batch(m=np.array([1.0, -1.0])),
+    "modal n=0": lambda: modal(n=0),
+    "modal nodes": lambda: _core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0.0, 2.0, 1.0])),
+    "modal nodes length": lambda: _core.Mesh(t1=0.0, t2=1.0, n_elements=7, nodes=np.array([0.0, 0.5, 1.0])),
+    "modal nodes int": lambda: _core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0, 1, 2])),
+    "modal load": lambda: modal(load=np.zeros(2)),
+    "modal mass": lambda: modal(m=-1.0),
+    "modal order": lambda: modal(order=9),
+    "modal nan": lambda: modal(c=np.nan, kind=B),
+    "modal nan conditions": lambda: _core.Conditions(kind=B, first=np.nan, second=0.0),
+    "modal huge": lambda: modal(n=2**62),
+    "modal positional": lambda: _core.solve_modal(1.0, 0.0, 1.0),
+    "tridiag lengths": lambda: tridiag(np.ones(3), O2, O2, O2),
+    "tridiag empty": lambda: tridiag(np.ones(0), np.ones(0), np.ones(0), np.ones(0), _core.TridiagonalMethod.PIVOTED),
+    "tridiag thomas rhs": lambda: tridiag(O2, O2, O2, np.ones(1), _core.TridiagonalMethod.THOMAS),
+    "tridiag method": lambda: tridiag(O2, O2, O2, O2, "magic"),
+    "tridiag nan": lambda: tridiag(O2, np.array([np.nan, 1.0]), O2, O2, _core.TridiagonalMethod.THOMAS),
+    "element h=0": lambda: _core.element_matrix(mass=1.0, damping=0.0, omega2=1.0, h=0.0),
+    "element nan": lambda: _core.element_matrix(mass=np.nan, damping=0.0, omega2=1.0, h=1.0),
+    "element inf": lambda: _core.element_matrix(mass=1.0, damping=0.0, omega2=np.inf, h=1.0),
 }
 
 
@@ -427,7 +484,7 @@ def test_bindings_refuse_inconsistent_arguments_with_documented_errors(name):
         return
     # Per-system failures of a batch come back as exception objects in the results list.
     assert name.startswith("batch"), f"{name} returned {out!r}"
-    (eta, _, _), results = out
+    eta, _, _, results = out
     assert all(isinstance(r, DOCUMENTED) for r in results), results
     assert np.isnan(eta).all()
 
@@ -448,7 +505,13 @@ def test_coupled_core_never_panics(d, n, vals, kind, method, t2):
     first, second = v[:d] / 7.0, v[d : 2 * d] / 3.0
     with np.errstate(all="ignore"):
         try:
-            x, rep = _core.solve_coupled(m, b, k, d, 0.0, t2, n, kind, first, second, method, True)
+            conds = _core.ArrayConditions(kind=B if kind == "boundary" else I, first=first, second=second)
+            method_enum = {"auto": _core.CoupledMethod.AUTO, "shooting": _core.CoupledMethod.SHOOTING,
+                           "block_thomas": _core.CoupledMethod.BLOCK_THOMAS, "sparse_lu": _core.CoupledMethod.SPARSE_LU}[method]
+            x, rep = _core.solve_coupled(
+                mass=m.reshape(d, d), damping=b.reshape(d, d), stiffness=k.reshape(d, d), mesh=mesh(0.0, t2, n),
+                conditions=conds, options=copts(method_enum),
+            )
         except DOCUMENTED:
             return
     assert x.shape == ((n + 1) * d,) and np.isfinite(x).all()
@@ -704,3 +767,76 @@ def test_cli_paper_and_sweep_unwritable_out_exit_2_one_line(tmp_path):
         f"error: {blocker / 'sub'}: Not a directory"
     ], res.stderr
     assert blocker.read_text() == "x"
+
+
+# ---- memory limits: MemoryError, never a PanicException or an abort --------------------------
+
+_UNDER_LIMIT = r"""
+import resource, sys
+limit = 3 * 2**30
+resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+import numpy as np
+import tractor_fem as tf
+from tractor_fem import _core
+
+def outcome(fn):
+    try:
+        fn()
+    except MemoryError as exc:
+        return "MemoryError: " + str(exc)
+    except BaseException as exc:
+        return f"{type(exc).__module__}.{type(exc).__name__}: {exc}"
+    return "returned"
+
+n = 2 * 10**8
+I = _core.ConditionKind.INITIAL
+opts = _core.Options(method=_core.Method.AUTO, pivoting=_core.Pivoting.AUTO, derivatives=_core.Derivatives.CENTRAL,
+                     check_residual=True, threads=None)
+mesh = _core.Mesh(t1=0.0, t2=1.0, n_elements=n)
+one = np.ones(2)
+cases = {
+    "solve_modal": lambda: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 1), n_elements=n, initial=(1.0, 0.0)),
+    "solve_modal_batch": lambda: tf.solve_modal_batch(omega2=[4.0], t_span=(0, 1), n_elements=n, initial=(1.0, 0.0)),
+    "solve_coupled": lambda: tf.solve_coupled(tf.SuspensionModel.paper(), t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])),
+    # straight into the bindings, past the Python memory check: the allocations themselves fail
+    "_core.solve_modal": lambda: _core.solve_modal(mass=1.0, damping=0.1, omega2=4.0, mesh=mesh,
+        conditions=_core.Conditions(kind=I, first=1.0, second=0.0), load=None, order=1, options=opts),
+    "_core.solve_modal_batch": lambda: _core.solve_modal_batch(mass=one, damping=one, omega2=one, mesh=mesh,
+        conditions=_core.ArrayConditions(kind=I, first=one, second=one), load=None, order=1, options=opts),
+    "_core.solve_coupled_batch": lambda: _core.solve_coupled_batch(mass=np.eye(2), damping=np.eye(2), stiffness=np.eye(2),
+        mesh=mesh, conditions=_core.ArrayConditions(kind=I, first=np.ones(4), second=np.ones(4)),
+        options=_core.CoupledOptions(method=_core.CoupledMethod.AUTO, check_residual=True, threads=None)),
+}
+for name, fn in cases.items():
+    print(name, "->", outcome(fn), flush=True)
+"""
+
+
+def test_solves_under_an_address_space_limit_raise_memory_error():
+    """``RLIMIT_AS`` of 3 GiB, 2e8 elements (1.6 GB per array): every entry point, and every
+    binding called past the Python-side check, ends in MemoryError in a process that survives."""
+    proc = subprocess.run([sys.executable, "-c", _UNDER_LIMIT], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = dict(line.split(" -> ", 1) for line in proc.stdout.splitlines() if " -> " in line)
+    assert len(lines) == 6, proc.stdout
+    for name, result in lines.items():
+        assert result.startswith("MemoryError"), f"{name}: {result}"
+    from tractor_fem import _validation
+
+    if (_validation._mem_available() or 0) > 4 * 2**30 and (_validation._cgroup_left() or 2**62) > 4 * 2**30:
+        for name in ("solve_modal", "solve_modal_batch", "solve_coupled"):
+            assert "RLIMIT_AS" in lines[name], lines[name]  # the Python check names the limit it met
+
+
+def test_check_memory_reads_the_process_limits(monkeypatch):
+    from tractor_fem import _validation
+
+    monkeypatch.setattr(_validation, "_mem_available", lambda: 64 * 2**30)
+    monkeypatch.setattr(_validation, "_address_space_left", lambda: 2 * 2**30)
+    monkeypatch.setattr(_validation, "_cgroup_left", lambda: 1 * 2**30)
+    with pytest.raises(MemoryError, match=r"needs 1\.5 GiB but only 1\.0 GiB .*cgroup memory\.max"):
+        _validation.check_memory("x", 3 * 2**27)
+    _validation.check_memory("x", 2**27 - 1)  # 1 GiB - 8 B fits
+    monkeypatch.setattr(_validation, "_cgroup_left", lambda: None)
+    with pytest.raises(MemoryError, match="RLIMIT_AS"):
+        _validation.check_memory("x", 3 * 2**28)

@@ -26,13 +26,15 @@ from .errors import (
 )
 from .coupled import (
     CoupledBatchSolution,
+    CoupledReport,
     CoupledSolution,
     DecouplingComparison,
     compare_decoupling,
     solve_coupled,
     solve_coupled_batch,
 )
-from .galerkin import BatchSolution, ModalSolution, element_matrix, solve_modal, solve_modal_batch
+from .galerkin import BatchSolution, ModalReport, ModalSolution, element_matrix, solve_modal, solve_modal_batch
+from .problem import SolverOptions
 from .linalg import TridiagonalSolution, solve_tridiagonal
 
 from .lyapunov import StabilityResult, stability
@@ -54,13 +56,16 @@ __all__ = [
     "solve_coupled",
     "solve_coupled_batch",
     "CoupledBatchSolution",
+    "CoupledReport",
     "DecouplingWarning",
     "FreeResponse",
     "IllConditionedWarning",
     "ModalAnalysis",
+    "ModalReport",
     "ModalSolution",
     "SingularSystemError",
     "SolutionOverflowError",
+    "SolverOptions",
     "StabilityResult",
     "SweepInterrupted",
     "SweepResult",

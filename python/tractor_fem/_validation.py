@@ -10,12 +10,12 @@ from typing import Any
 import numpy as np
 
 __all__ = [
-    "as_float",
-    "as_count",
-    "as_span",
-    "as_pair",
-    "as_vector",
     "as_coordinates",
+    "as_count",
+    "as_float",
+    "as_pair",
+    "as_span",
+    "as_vector",
     "check_finite_result",
     "check_memory",
     "one_of",
@@ -126,13 +126,14 @@ def one_of(name: str, value: Any, choices: tuple[str, ...]) -> str:
     return value
 
 
-def _available_bytes() -> int | None:
+def _mem_available() -> int | None:
+    """``MemAvailable`` of ``/proc/meminfo`` (bytes), else the free physical pages."""
     try:
         with open("/proc/meminfo", encoding="ascii") as fh:
             for line in fh:
                 if line.startswith("MemAvailable:"):
                     return int(line.split()[1]) * 1024
-    except OSError:
+    except (OSError, ValueError, IndexError):
         pass
     try:
         return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
@@ -140,12 +141,85 @@ def _available_bytes() -> int | None:
         return None
 
 
+def _address_space_left() -> int | None:
+    """``RLIMIT_AS`` minus the address space already mapped (``VmSize``), bytes; None if unlimited."""
+    try:
+        import resource
+    except ImportError:  # not on POSIX
+        return None
+    try:
+        soft, _hard = resource.getrlimit(resource.RLIMIT_AS)
+    except (OSError, ValueError):
+        return None
+    if soft == resource.RLIM_INFINITY or soft < 0:
+        return None
+    used = 0
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("VmSize:"):
+                    used = int(line.split()[1]) * 1024
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    return max(0, int(soft) - used)
+
+
+def _cgroup_left() -> int | None:
+    """The cgroup's memory limit minus its usage (v2 ``memory.max``/``memory.current``, v1
+    ``memory.limit_in_bytes``/``memory.usage_in_bytes``), bytes; None if unlimited or unknown."""
+    for limit_file, usage_file in (
+        ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory.current"),
+        (
+            "/sys/fs/cgroup/memory/memory.limit_in_bytes",
+            "/sys/fs/cgroup/memory/memory.usage_in_bytes",
+        ),
+    ):
+        try:
+            with open(limit_file, encoding="ascii") as fh:
+                text = fh.read().strip()
+        except OSError:
+            continue
+        if text == "max":
+            return None
+        try:
+            limit = int(text)
+        except ValueError:
+            return None
+        if limit >= 1 << 60:  # v1 reports "unlimited" as a huge number
+            return None
+        usage = 0
+        try:
+            with open(usage_file, encoding="ascii") as fh:
+                usage = int(fh.read().strip())
+        except (OSError, ValueError):
+            pass
+        return max(0, limit - usage)
+    return None
+
+
+def _available_bytes() -> tuple[int, str] | None:
+    """The smallest of the memory this process can still get: ``MemAvailable``, what is left of
+    its ``RLIMIT_AS`` and of its cgroup's ``memory.max``; with the name of that limit."""
+    found = [
+        (v, name)
+        for v, name in (
+            (_mem_available(), "MemAvailable"),
+            (_address_space_left(), "RLIMIT_AS"),
+            (_cgroup_left(), "cgroup memory.max"),
+        )
+        if v is not None
+    ]
+    return min(found) if found else None
+
+
 def check_memory(what: str, n_floats: int) -> None:
-    """Raise MemoryError *before* allocating ``n_floats`` float64 that cannot fit. (Linux
+    """Raise MemoryError *before* allocating ``n_floats`` float64 that cannot fit in the smallest
+    of ``MemAvailable``, the process's ``RLIMIT_AS`` and its cgroup's ``memory.max``. (Linux
     over-commits: a too large request would otherwise end in the OOM killer, not an error.)"""
     need = 8 * int(n_floats)
     avail = _available_bytes()
-    if avail is not None and need > avail:
+    if avail is not None and need > avail[0]:
         raise MemoryError(
-            f"{what} needs {need / 2**30:.1f} GiB but only {avail / 2**30:.1f} GiB of memory is available"
+            f"{what} needs {need / 2**30:.1f} GiB but only {avail[0] / 2**30:.1f} GiB of memory is available ({avail[1]})"
         )

@@ -13,18 +13,22 @@ the ``"diagonal"`` one and ``"coupled"``, and reports how far each is from the c
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Literal, Unpack
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
-from ._validation import as_coordinates, as_count, as_span, check_finite_result, check_memory, one_of
+from ._validation import check_finite_result, check_memory
 from .galerkin import node_times
 from .model import SuspensionModel
+from .problem import SolverKnobs, SolverOptions, build_problem
 
 __all__ = [
     "CoupledBatchSolution",
+    "CoupledReport",
     "CoupledSolution",
     "DecouplingComparison",
     "compare_decoupling",
@@ -32,8 +36,33 @@ __all__ = [
     "solve_coupled_batch",
 ]
 
-_METHODS = ("auto", "shooting", "block_thomas", "sparse_lu")
-_DERIVATIVES = ("central", "forward", "none")
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class CoupledReport:
+    """Diagnostics of one coupled solve: the ``solver`` that ran (``"marching"``,
+    ``"shooting"``, ``"block_thomas"`` or ``"sparse_lu"``), ``fell_back`` (block Thomas was
+    asked for but unsafe), shooting ``segments``, ``min_pivot_ratio``, the standard-form
+    ``scaled_residual`` (NaN for initial values or when not computed) and the ``warnings``."""
+
+    solver: str
+    fell_back: bool
+    segments: int
+    min_pivot_ratio: float
+    scaled_residual: float
+    warnings: tuple[str, ...] = ()
+
+    @classmethod
+    def from_core(cls, r: _core.CoupledReport, notes: Sequence[str] = ()) -> CoupledReport:
+        return cls(
+            solver=r.solver,
+            fell_back=r.fell_back,
+            segments=r.segments,
+            min_pivot_ratio=r.min_pivot_ratio,
+            scaled_residual=r.scaled_residual,
+            warnings=tuple(notes),
+        )
 
 
 @dataclass(frozen=True)
@@ -44,27 +73,26 @@ class CoupledSolution:
     block Thomas was asked for but unsafe; ``scaled_residual`` is the standard-form residual
     ``||b - A x|| / (||A|| ||x|| eps)`` of a two-point problem (NaN for initial values)."""
 
-    t: np.ndarray
-    x: np.ndarray
-    v: np.ndarray | None
-    a: np.ndarray | None
+    t: FloatArray
+    x: FloatArray
+    v: FloatArray | None
+    a: FloatArray | None
     problem: str
     solver: str
     fell_back: bool
     segments: int
     min_pivot_ratio: float
     scaled_residual: float
+    warnings: tuple[str, ...] = ()
 
 
-def _pair(name: str, value: Any, n: int) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        first, second = value
-    except (TypeError, ValueError):
-        raise TypeError(f"{name}: expected a pair of vectors") from None
-    return as_coordinates(f"{name}[0]", first, n), as_coordinates(f"{name}[1]", second, n)
-
-
-def _derivatives(model: SuspensionModel, t: np.ndarray, x: np.ndarray, kind: str, rate: np.ndarray | None):
+def _derivatives(
+    model: SuspensionModel,
+    t: FloatArray,
+    x: FloatArray,
+    kind: str,
+    rate: FloatArray | None,
+) -> tuple[FloatArray | None, FloatArray | None]:
     if kind == "none":
         return None, None
     if kind == "forward":
@@ -75,8 +103,8 @@ def _derivatives(model: SuspensionModel, t: np.ndarray, x: np.ndarray, kind: str
         a[:-1] = np.diff(v, axis=0) / np.diff(t)[:, None]
         a[-1] = a[-2]
         return v, a
-    edge = 2 if t.size >= 3 else 1
-    v = np.gradient(x, t, axis=0, edge_order=edge)
+    edge: Literal[1, 2] = 2 if t.size >= 3 else 1
+    v = np.asarray(np.gradient(x, t, axis=0, edge_order=edge), dtype=np.float64)
     if rate is not None:
         v[0] = rate
     # Acceleration from the equation itself: a = -M^-1 (B v + K x).
@@ -84,16 +112,25 @@ def _derivatives(model: SuspensionModel, t: np.ndarray, x: np.ndarray, kind: str
     return v, a
 
 
+def _matrices(model: SuspensionModel) -> tuple[FloatArray, FloatArray, FloatArray]:
+    return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (model.mass, model.damping, model.stiffness))  # type: ignore[return-value]
+
+
+def _check_model(model: object) -> SuspensionModel:
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    return model
+
+
 def solve_coupled(
     model: SuspensionModel,
+    *,
     t_span: Sequence[float],
     n_elements: int,
-    *,
     boundary: Sequence[Any] | None = None,
     initial: Sequence[Any] | None = None,
-    method: str = "auto",
-    derivatives: str = "central",
-    residual: bool = True,
+    options: SolverOptions | None = None,
+    **overrides: Unpack[SolverKnobs],
 ) -> CoupledSolution:
     """Solve ``M x'' + B x' + K x = 0`` on ``n_elements`` equal linear time elements.
 
@@ -106,57 +143,52 @@ def solve_coupled(
         Displacements (m) at t1 and t2. Or
     initial : (x0, v0), optional
         Displacements (m) and velocities (m/s) at t1.
-    method : {"auto", "shooting", "block_thomas", "sparse_lu"}
-        Two-point solver; "auto" is segmented marching (accurate at any ``n``). The two
-        standard-form solvers round ``D = 2M/h - 2Kh/3`` and carry a relative floor of about
-        ``eps / (omega h)^2``: for moderate ``n`` and cross-checks.
-    derivatives : {"central", "forward", "none"}
-        Velocity by second-order differences (exact ``v0`` for initial values), acceleration
-        from the equation; or the paper's forward differences.
+    options : SolverOptions, optional
+        The solver knobs, also accepted as keywords. ``method`` {"auto", "shooting",
+        "block_thomas", "sparse_lu"}: two-point solver; "auto" is segmented marching (accurate
+        at any ``n``). The two standard-form solvers round ``D = 2M/h - 2Kh/3`` and carry a
+        relative floor of about ``eps / (omega h)^2``: for moderate ``n`` and cross-checks.
+        ``derivatives`` {"auto" (= "central"), "central", "forward", "none"}: velocity by
+        second-order differences (exact ``v0`` for initial values), acceleration from the
+        equation; or the paper's forward differences. ``check_residual``: compute
+        ``scaled_residual``.
     """
-    if not isinstance(model, SuspensionModel):
-        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
-    method = one_of("method", method, _METHODS)
-    derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
-    t1, t2 = as_span("t_span", t_span)
-    n = as_count("n_elements", n_elements)
-    if (boundary is None) == (initial is None):
-        raise ValueError("exactly one of boundary=(x_a, x_b) and initial=(x0, v0) must be given")
-    kind, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
+    model = _check_model(model)
     d = model.n_dof
-    first, second = _pair(kind, pair, d)
-    check_memory("the coupled solve", (n + 1) * d * (4 if derivatives != "none" else 1))
-    flat = lambda a: np.ascontiguousarray(a, dtype=np.float64).ravel()  # noqa: E731
-    x, rep = _core.solve_coupled(
-        flat(model.mass),
-        flat(model.damping),
-        flat(model.stiffness),
-        d,
-        t1,
-        t2,
-        n,
-        kind,
-        first,
-        second,
-        method,
-        bool(residual),
+    p = build_problem(
+        "coupled", t_span=t_span, n_elements=n_elements, boundary=boundary, initial=initial, options=options,
+        overrides=overrides, dof=d,
+    )  # fmt: skip
+    n = p.n_elements
+    check_memory("the coupled solve", (n + 1) * d * (4 if p.derivatives != "none" else 1))
+    p.report_notes(stacklevel=2)
+    mass, damping, stiffness = _matrices(model)
+    assert isinstance(p.conditions, _core.ArrayConditions) and isinstance(p.core_options, _core.CoupledOptions)
+    flat, rep = _core.solve_coupled(
+        mass=mass,
+        damping=damping,
+        stiffness=stiffness,
+        mesh=p.mesh,
+        conditions=p.conditions,
+        options=p.core_options,
     )
-    x = x.reshape(n + 1, d)
-    t = node_times(t1, t2, n)
+    x = flat.reshape(n + 1, d)
+    t = node_times(p.t1, p.t2, n)
     with np.errstate(over="ignore", invalid="ignore"):
-        v, a = _derivatives(model, t, x, derivatives, second if kind == "initial" else None)
+        v, a = _derivatives(model, t, x, p.derivatives, p.second if p.kind == "initial" else None)
     check_finite_result("the coupled solve", v=v, a=a)
     return CoupledSolution(
         t=t,
         x=x,
         v=v,
         a=a,
-        problem=kind,
-        solver=str(rep["solver"]),
-        fell_back=bool(rep["fell_back"]),
-        segments=int(rep["segments"]),
-        min_pivot_ratio=float(rep["min_pivot_ratio"]),
-        scaled_residual=float(rep["scaled_residual"]),
+        problem=p.kind,
+        solver=rep.solver,
+        fell_back=rep.fell_back,
+        segments=rep.segments,
+        min_pivot_ratio=rep.min_pivot_ratio,
+        scaled_residual=rep.scaled_residual,
+        warnings=tuple(p.notes),
     )
 
 
@@ -164,64 +196,62 @@ def solve_coupled(
 class CoupledBatchSolution:
     """Many condition sets for one coupled model: ``x`` of shape ``(count, n_t, n_dof)`` (m).
     ``errors[i]`` is ``None`` where set ``i`` was solved (else the exception; its block is NaN),
-    ``reports[i]`` its diagnostics."""
+    ``reports[i]`` its :class:`CoupledReport` (``None`` where ``errors[i]`` is set);
+    ``warnings`` the messages of the whole call."""
 
-    t: np.ndarray
-    x: np.ndarray
+    t: FloatArray
+    x: FloatArray
     problem: str
-    reports: tuple[dict[str, Any] | None, ...]
+    reports: tuple[CoupledReport | None, ...]
     errors: tuple[BaseException | None, ...]
+    warnings: tuple[str, ...] = ()
 
 
 def solve_coupled_batch(
     model: SuspensionModel,
+    *,
     t_span: Sequence[float],
     n_elements: int,
-    *,
     boundary: Sequence[Any] | None = None,
     initial: Sequence[Any] | None = None,
-    method: str = "auto",
-    residual: bool = True,
-    threads: int | None = None,
+    options: SolverOptions | None = None,
+    **overrides: Unpack[SolverKnobs],
 ) -> CoupledBatchSolution:
     """:func:`solve_coupled` for many condition sets of one model at once (Rust, in parallel,
     GIL released): ``boundary=(X_a, X_b)`` or ``initial=(X0, V0)`` with arrays of shape
-    ``(count, n_dof)``. Displacements only (no velocities). A set that fails does not stop the
-    others."""
-    if not isinstance(model, SuspensionModel):
-        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
-    method = one_of("method", method, _METHODS)
-    t1, t2 = as_span("t_span", t_span)
-    n = as_count("n_elements", n_elements)
-    if threads is not None:
-        threads = as_count("threads", threads)
-    if (boundary is None) == (initial is None):
-        raise ValueError("exactly one of boundary=(X_a, X_b) and initial=(X0, V0) must be given")
-    kind, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
+    ``(count, n_dof)``. Displacements only (no velocities: ``derivatives`` is not used). A set
+    that fails does not stop the others."""
+    model = _check_model(model)
     d = model.n_dof
-    try:
-        first, second = pair
-    except (TypeError, ValueError):
-        raise TypeError(f"{kind}: expected a pair of arrays of shape (count, {d})") from None
-    rows = []
-    for name, value in ((f"{kind}[0]", first), (f"{kind}[1]", second)):
-        arr = np.asarray(value)
-        if arr.ndim != 2 or arr.shape[1] != d:
-            raise ValueError(f"{name}: expected shape (count, {d}), got {arr.shape}")
-        rows.append(np.concatenate([as_coordinates(f"{name}[{i}]", r, d) for i, r in enumerate(arr)]) if len(arr) else np.zeros(0))
-    count = rows[0].size // d
-    if rows[1].size != rows[0].size:
-        raise ValueError(f"{kind}: both arrays need the same number of rows, got {count} and {rows[1].size // d}")
+    p = build_problem(
+        "coupled_batch", t_span=t_span, n_elements=n_elements, boundary=boundary, initial=initial, options=options,
+        overrides=overrides, dof=d,
+    )  # fmt: skip
+    n = p.n_elements
+    count = int(p.first.shape[0])
     check_memory("the coupled batch", count * (n + 1) * d)
-    flat = lambda a: np.ascontiguousarray(a, dtype=np.float64).ravel()  # noqa: E731
+    p.report_notes(stacklevel=2)
+    mass, damping, stiffness = _matrices(model)
+    assert isinstance(p.conditions, _core.ArrayConditions) and isinstance(p.core_options, _core.CoupledOptions)
     x, results = _core.solve_coupled_batch(
-        flat(model.mass), flat(model.damping), flat(model.stiffness), d, t1, t2, n, kind,
-        rows[0], rows[1], method, bool(residual), threads,
+        mass=mass,
+        damping=damping,
+        stiffness=stiffness,
+        mesh=p.mesh,
+        conditions=p.conditions,
+        options=p.core_options,
     )
-    reports = tuple(None if isinstance(r, BaseException) else r for r in results)
+    reports = tuple(None if isinstance(r, BaseException) else CoupledReport.from_core(r) for r in results)
     errors = tuple(r if isinstance(r, BaseException) else None for r in results)
-    t = node_times(t1, t2, n)
-    return CoupledBatchSolution(t=t, x=x.reshape(count, n + 1, d), problem=kind, reports=reports, errors=errors)
+    t = node_times(p.t1, p.t2, n)
+    return CoupledBatchSolution(
+        t=t,
+        x=x.reshape(count, n + 1, d),
+        problem=p.kind,
+        reports=reports,
+        errors=errors,
+        warnings=tuple(p.notes),
+    )
 
 
 @dataclass(frozen=True)
@@ -241,9 +271,7 @@ class DecouplingComparison:
     def text(self) -> str:
         lines = [f"{'decoupling':<10}  {'max|x - x_coupled| (m)':>22}  {'relative':>9}"]
         for name in ("rayleigh", "diagonal", "coupled"):
-            lines.append(
-                f"{name:<10}  {self.max_abs_difference[name]:22.4e}  {self.max_difference[name]:9.3e}"
-            )
+            lines.append(f"{name:<10}  {self.max_abs_difference[name]:22.4e}  {self.max_difference[name]:9.3e}")
         return "\n".join(lines)
 
 

@@ -27,24 +27,64 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Unpack
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from ._reference import solve_reference
-from ._validation import as_count, as_float, as_pair, as_span, as_vector, check_memory, one_of
+from ._validation import as_float, as_vector, check_memory
 from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError
+from .problem import SolverKnobs, SolverOptions, build_problem
 
-__all__ = ["ModalSolution", "BatchSolution", "solve_modal", "solve_modal_batch", "element_matrix"]
+__all__ = [
+    "BatchSolution",
+    "ModalReport",
+    "ModalSolution",
+    "element_matrix",
+    "solve_modal",
+    "solve_modal_batch",
+]
+
+FloatArray = npt.NDArray[np.float64]
 
 #: Condition estimates above this raise an :class:`IllConditionedWarning`.
 ILL_CONDITIONED = 1e6
 #: ``omega * h`` above this raises a :class:`CoarseMeshWarning`.
 COARSE_MESH = 1.0
 
-_DERIVATIVES = ("auto", "central", "forward", "flux", "none")
+
+@dataclass(frozen=True)
+class ModalReport:
+    """Diagnostics of one modal solve: the ``solver`` that ran (``"thomas"``, ``"pivoted"``,
+    ``"shooting"``, ``"marching"`` or ``"lapack_gbsv"``), ``scaled_residual`` ``||b - A x|| /
+    (||A|| ||x|| eps)`` (NaN if not computed), ``condition_estimate`` of the two-point problem
+    (NaN for initial values), the row ``interchanges`` and smallest ``min_pivot_ratio`` of the
+    elimination, whether it ran from ``t2`` (``eliminated_from_end``), and the ``warnings``
+    about this system (without any ``"system i: "`` prefix)."""
+
+    solver: str
+    scaled_residual: float
+    condition_estimate: float
+    interchanges: int = 0
+    min_pivot_ratio: float = math.inf
+    eliminated_from_end: bool = False
+    warnings: tuple[str, ...] = ()
+
+    @classmethod
+    def from_core(cls, r: _core.ModalReport, notes: Sequence[str] = ()) -> ModalReport:
+        return cls(
+            solver=r.solver,
+            scaled_residual=r.scaled_residual,
+            condition_estimate=r.condition_estimate,
+            interchanges=r.interchanges,
+            min_pivot_ratio=r.min_pivot_ratio,
+            eliminated_from_end=r.eliminated_from_end,
+            warnings=tuple(notes),
+        )
 
 
 @dataclass(frozen=True)
@@ -59,9 +99,9 @@ class ModalSolution:
     times ``t`` are formed on first access (a solve that only needs ``eta`` never pays for them).
     """
 
-    eta: np.ndarray
-    eta_dot: np.ndarray | None
-    eta_ddot: np.ndarray | None
+    eta: FloatArray
+    eta_dot: FloatArray | None
+    eta_ddot: FloatArray | None
     problem: str
     backend: str
     solver: str
@@ -73,19 +113,20 @@ class ModalSolution:
     eliminated_from_end: bool = False
     warnings: tuple[str, ...] = field(default_factory=tuple)
     t_span: tuple[float, float] = (0.0, 1.0)
-    nodes: np.ndarray | None = field(default=None, repr=False)
-    _t: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+    nodes: FloatArray | None = field(default=None, repr=False)
+    _t: FloatArray | None = field(default=None, init=False, repr=False, compare=False)
 
     @property
-    def t(self) -> np.ndarray:
+    def t(self) -> FloatArray:
         """Node times (s), shape ``(n_elements + 1,)``."""
         if self._t is None:
             object.__setattr__(self, "_t", node_times(*self.t_span, self.eta.size - 1, self.nodes))
+        assert self._t is not None
         return self._t
 
     @property
     def n_elements(self) -> int:
-        return self.eta.size - 1
+        return int(self.eta.size - 1)
 
 
 @dataclass(frozen=True)
@@ -93,19 +134,23 @@ class BatchSolution:
     """Many modal equations on one mesh: arrays of shape ``(n_systems, n_nodes)``.
 
     ``errors[i]`` is ``None`` where system ``i`` was solved and the exception otherwise (its
-    rows are then NaN); ``reports[i]`` holds the diagnostics of each solved system.
+    rows are then NaN); ``reports[i]`` is the :class:`ModalReport` of each solved system
+    (``None`` where ``errors[i]`` is set), its ``warnings`` those about system ``i``.
+    ``warnings`` holds every message of the call, those about one system prefixed
+    ``"system i: "``.
     """
 
-    t: np.ndarray
-    eta: np.ndarray
-    eta_dot: np.ndarray | None
-    eta_ddot: np.ndarray | None
+    t: FloatArray
+    eta: FloatArray
+    eta_dot: FloatArray | None
+    eta_ddot: FloatArray | None
     problem: str
-    reports: tuple[dict[str, Any] | None, ...]
+    reports: tuple[ModalReport | None, ...]
     errors: tuple[BaseException | None, ...]
+    warnings: tuple[str, ...] = ()
 
     @property
-    def ok(self) -> np.ndarray:
+    def ok(self) -> npt.NDArray[np.bool_]:
         return np.array([e is None for e in self.errors], dtype=bool)
 
     def raise_first_error(self) -> None:
@@ -114,60 +159,13 @@ class BatchSolution:
                 raise type(e)(f"system {i}: {e}") from e
 
 
-def element_matrix(mass: float, damping: float, omega2: float, h: float) -> np.ndarray:
+def element_matrix(mass: float, damping: float, omega2: float, h: float) -> FloatArray:
     """The 2x2 element matrix of paper Eq. 8 (with Eq. 8's damping sign, not Table 2's)."""
     m = as_float("mass", mass, positive=True)
     c = as_float("damping", damping)
     k = as_float("omega2", omega2)
     h = as_float("h", h, positive=True)
-    return np.array(_core.element_matrix(m, c, k, h))
-
-
-def _conditions(boundary: Any, initial: Any) -> tuple[str, float, float]:
-    if (boundary is None) == (initial is None):
-        raise ValueError("exactly one of boundary=(eta(t1), eta(t2)) and initial=(eta(t1), eta'(t1)) must be given")
-    if boundary is not None:
-        a, b = as_pair("boundary", boundary)
-        return "boundary", a, b
-    a, b = as_pair("initial", initial)
-    return "initial", a, b
-
-
-def _mesh(t_span: Any, n_elements: Any, nodes: Any) -> tuple[float, float, int, np.ndarray | None]:
-    if nodes is not None:
-        t = as_vector("nodes", nodes)
-        if t.size < 2:
-            raise ValueError(f"nodes: need at least 2 node times, got {t.size}")
-        dt = np.diff(t)
-        if not np.all(dt > 0):
-            i = int(np.flatnonzero(~(dt > 0))[0])
-            raise ValueError(f"nodes: must be strictly increasing (entries {i} and {i + 1})")
-        if t_span is not None:
-            t1, t2 = as_span("t_span", t_span)
-            if (t1, t2) != (t[0], t[-1]):
-                raise ValueError(f"t_span: {t_span!r} does not match nodes[0], nodes[-1] = ({t[0]}, {t[-1]})")
-        if n_elements is not None and as_count("n_elements", n_elements) != t.size - 1:
-            raise ValueError(f"n_elements: {n_elements} does not match len(nodes) - 1 = {t.size - 1}")
-        return float(t[0]), float(t[-1]), t.size - 1, t
-    if t_span is None:
-        raise ValueError("t_span: required (or give nodes=)")
-    if n_elements is None:
-        raise ValueError("n_elements: required (or give nodes=)")
-    t1, t2 = as_span("t_span", t_span)
-    n = as_count("n_elements", n_elements)
-    h = (t2 - t1) / n
-    if not h > 4.0 * np.finfo(float).eps * max(abs(t1), abs(t2)):
-        raise ValueError(f"n_elements: {n} elements cannot be resolved in float64 on ({t1}, {t2})")
-    return t1, t2, n, None
-
-
-def _order(order: Any, backend: str) -> int:
-    order = as_count("order", order)
-    if order not in (1, 2, 3):
-        raise ValueError(f"order: must be 1, 2 or 3, got {order}")
-    if order > 1 and backend != "rust":
-        raise ValueError(f"order: the {backend} backend has linear elements only (order=1)")
-    return order
+    return np.array(_core.element_matrix(mass=m, damping=c, omega2=k, h=h))
 
 
 def _fastest_rate(m: float, c: float, k: float) -> float:
@@ -178,7 +176,7 @@ def _fastest_rate(m: float, c: float, k: float) -> float:
     return (abs(c) + math.sqrt(disc)) / (2.0 * m)
 
 
-def node_times(t1: float, t2: float, n: int, nodes: np.ndarray | None = None) -> np.ndarray:
+def node_times(t1: float, t2: float, n: int, nodes: FloatArray | None = None) -> FloatArray:
     """Node times of the mesh: ``nodes`` if given, else ``n`` equal elements on ``[t1, t2]``
     (the same formula as the Rust core's uniform mesh)."""
     if nodes is not None:
@@ -207,7 +205,7 @@ def _condition_warning(cond: float, m: float, c: float, k: float, t1: float, t2:
     return f"{label}two-point problem nearly singular: condition estimate {cond:.3g}{hint}"
 
 
-def _singular_message(err: Exception, m: float, c: float, k: float, t1: float, t2: float) -> str:
+def _singular_message(err: BaseException, m: float, c: float, k: float, t1: float, t2: float) -> str:
     wd2 = k / m - (c / (2.0 * m)) ** 2
     extra = ""
     if wd2 > 0:
@@ -222,20 +220,16 @@ def solve_modal(
     *,
     omega2: float,
     damping: float = 0.0,
+    mass: float = 1.0,
     t_span: Sequence[float] | None = None,
     n_elements: int | None = None,
-    mass: float = 1.0,
+    nodes: Any = None,
     boundary: Sequence[float] | None = None,
     initial: Sequence[float] | None = None,
-    nodes: Any = None,
     load: Any = None,
-    backend: str = "rust",
-    method: str = "auto",
-    pivoting: str = "auto",
-    derivatives: str = "auto",
-    check_residual: bool = True,
-    threads: int | None = None,
     order: int = 1,
+    options: SolverOptions | None = None,
+    **overrides: Unpack[SolverKnobs],
 ) -> ModalSolution:
     """Solve ``mass eta'' + damping eta' + omega2 eta = load(t)`` on linear time elements.
 
@@ -245,42 +239,40 @@ def solve_modal(
         Modal stiffness per unit modal mass, ``omega^2`` in (rad/s)^2 for unit ``mass``.
     damping : float
         Modal damping ``B_i`` (1/s for unit mass). Negative values are accepted (unstable mode).
+    mass : float
+        Modal mass (1 for mass-normalised modes, as in the paper).
     t_span : (t1, t2)
         Time window in s. Not needed when ``nodes`` is given.
     n_elements : int
         Number of equal time elements (``nodes`` gives a non-uniform mesh instead).
-    mass : float
-        Modal mass (1 for mass-normalised modes, as in the paper).
+    nodes : array_like, optional
+        Strictly increasing node times (non-uniform mesh).
     boundary : (eta(t1), eta(t2)), optional
         The paper's two-point boundary value problem.
     initial : (eta(t1), eta'(t1)), optional
         The initial value problem. Exactly one of ``boundary`` and ``initial``.
-    nodes : array_like, optional
-        Strictly increasing node times (non-uniform mesh).
     load : array_like, optional
         Modal force ``F(t)`` at the nodes (linear between them); zero by default (free vibration).
-    backend : {"rust", "numpy"}
-        The Rust core, or the NumPy/LAPACK reference (exact only at moderate element counts).
-    method : {"auto", "elimination", "shooting"}
-        Two-point problems: ``"auto"`` marches segment by segment (multiple shooting, the
+    order : {1, 2, 3}
+        Polynomial degree of the time elements: 1 is the paper's; 2 and 3 converge at the nodes
+        as O(h^4) and O(h^6) (Rust backend only).
+    options : SolverOptions, optional
+        The solver knobs; any of its fields may also be given as a keyword (it wins):
+
+        ``backend`` {"rust", "numpy"}: the Rust core, or the NumPy/LAPACK reference (exact
+        only at moderate element counts). ``method`` {"auto", "elimination", "shooting"}:
+        two-point problems; ``"auto"`` marches segment by segment (multiple shooting, the
         segments in parallel) in the time direction in which the modes decay, for
         ``omega2 >= 0``; Thomas back substitution loses digits near the zeros of an oscillatory
         mode's pinned solution. Negative ``omega2`` (a growing and a decaying solution) is
         eliminated (Thomas / pivoted), also when ``"shooting"`` is asked for, since marching a
-        growing mode is unstable. The result's ``solver`` says what ran.
-    pivoting : {"auto", "never"}
-        Row interchanges in the elimination where (threshold) partial pivoting asks for them,
-        or plain Thomas.
-    derivatives : {"auto", "central", "forward", "flux", "none"}
-        How ``eta_dot`` and ``eta_ddot`` are recovered (see the module docs for their orders).
-    check_residual : bool
-        Compute ``scaled_residual`` (one extra pass over the solution).
-    threads : int, optional
-        Threads for the independent segments of the solve (all cores by default; 1 = the
-        calling thread). The result does not depend on it.
-    order : {1, 2, 3}
-        Polynomial degree of the time elements: 1 is the paper's; 2 and 3 converge at the nodes
-        as O(h^4) and O(h^6) (Rust backend only).
+        growing mode is unstable. The result's ``solver`` says what ran. ``pivoting`` {"auto",
+        "never"}: row interchanges where (threshold) partial pivoting asks for them, or plain
+        Thomas. ``derivatives`` {"auto", "central", "forward", "flux", "none"}: how ``eta_dot``
+        and ``eta_ddot`` are recovered (see the module docs). ``check_residual``: compute
+        ``scaled_residual`` (one extra pass). ``threads``: threads for the independent segments
+        (all available cores by default, capped at them; 1 = the calling thread); the result
+        does not depend on it. ``warn``: issue the warnings (they are in ``warnings`` either way).
 
     Raises
     ------
@@ -294,75 +286,75 @@ def solve_modal(
     m = as_float("mass", mass, positive=True)
     c = as_float("damping", damping)
     k = as_float("omega2", omega2)
-    kind, a, b = _conditions(boundary, initial)
-    t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes)
-    backend = one_of("backend", backend, ("rust", "numpy"))
-    method = one_of("method", method, ("auto", "elimination", "shooting"))
-    pivoting = one_of("pivoting", pivoting, ("auto", "never"))
-    derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
-    order = _order(order, backend)
-    if derivatives == "auto":
-        derivatives = "central" if order == 1 else "flux"
-    if threads is not None:
-        threads = as_count("threads", threads)
+    p = build_problem(
+        "modal", t_span=t_span, n_elements=n_elements, nodes=nodes, boundary=boundary, initial=initial,
+        options=options, overrides=overrides, order=order,
+    )  # fmt: skip
+    n, kind, a, b = p.n_elements, p.kind, float(p.first), float(p.second)
     load_arr = None if load is None else as_vector("load", load, length=n + 1)
-    n_arrays = 1 + (2 if derivatives != "none" else 0) + (1 if node_arr is None else 0) + (2 if kind == "boundary" else 0)
-    if backend == "numpy":
+    n_arrays = 1 + (2 if p.derivatives != "none" else 0) + (1 if p.nodes is None else 0) + (2 if kind == "boundary" else 0)
+    if p.backend == "numpy":
         n_arrays += 8
     check_memory(f"n_elements={n}", n_arrays * (n + 1))
+    p.report_notes(stacklevel=2)
 
-    h_max = (t2 - t1) / n if node_arr is None else float(np.max(np.diff(node_arr)))
-    notes: list[str] = []
-    msg = _mesh_warning(_fastest_rate(m, c, k), h_max / order, "")
+    notes: list[str] = list(p.notes)
+    msg = _mesh_warning(_fastest_rate(m, c, k), p.h_max / p.order, "")
     if msg:
         notes.append(msg)
-        warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
+        if p.warn:
+            warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
 
-    if backend == "numpy":
-        t = node_times(t1, t2, n, node_arr)
+    if p.backend == "numpy":
+        t = node_times(p.t1, p.t2, n, p.nodes)
         eta = solve_reference(m, c, k, t, kind, a, b, load_arr)
-        eta_dot, eta_ddot = _derivatives_numpy(t, eta, m, c, k, load_arr, derivatives, b if kind == "initial" else None)
-        residual = _reference_residual(m, c, k, t, kind, a, b, load_arr, eta) if check_residual else math.nan
-        report = {
-            "solver": "lapack_gbsv",
-            "from_end": False,
-            "interchanges": 0,
-            "min_pivot_ratio": math.inf,
-            "scaled_residual": residual,
-            "condition_estimate": math.nan,
-        }
+        eta_dot, eta_ddot = _derivatives_numpy(t, eta, m, c, k, load_arr, p.derivatives, b if kind == "initial" else None)
+        residual = _reference_residual(m, c, k, t, kind, a, b, load_arr, eta) if p.check_residual else math.nan
+        report = ModalReport(solver="lapack_gbsv", scaled_residual=residual, condition_estimate=math.nan)
     else:
+        assert isinstance(p.conditions, _core.Conditions) and isinstance(p.core_options, _core.Options)
         try:
-            (eta, eta_dot, eta_ddot), report = _core.solve_modal(
-                m, c, k, t1, t2, n, node_arr, kind, a, b, load_arr, method, pivoting, derivatives, bool(check_residual), threads, order
-            )
+            eta, eta_dot, eta_ddot, core_report = _core.solve_modal(
+                mass=m, damping=c, omega2=k, mesh=p.mesh, conditions=p.conditions, load=load_arr, order=p.order,
+                options=p.core_options,
+            )  # fmt: skip
         except SingularSystemError as err:
-            raise SingularSystemError(_singular_message(err, m, c, k, t1, t2)) from None
-    cond = float(report["condition_estimate"])
-    msg = _condition_warning(cond, m, c, k, t1, t2, "")
+            raise SingularSystemError(_singular_message(err, m, c, k, p.t1, p.t2)) from None
+        report = ModalReport.from_core(core_report)
+    msg = _condition_warning(report.condition_estimate, m, c, k, p.t1, p.t2, "")
     if msg:
         notes.append(msg)
-        warnings.warn(msg, IllConditionedWarning, stacklevel=2)
+        if p.warn:
+            warnings.warn(msg, IllConditionedWarning, stacklevel=2)
     return ModalSolution(
         eta=eta,
         eta_dot=eta_dot,
         eta_ddot=eta_ddot,
         problem=kind,
-        backend=backend,
-        solver=str(report["solver"]),
-        derivatives=derivatives,
-        scaled_residual=float(report["scaled_residual"]),
-        condition_estimate=cond,
-        interchanges=int(report["interchanges"]),
-        min_pivot_ratio=float(report["min_pivot_ratio"]),
-        eliminated_from_end=bool(report["from_end"]),
+        backend=p.backend,
+        solver=report.solver,
+        derivatives=p.derivatives,
+        scaled_residual=report.scaled_residual,
+        condition_estimate=report.condition_estimate,
+        interchanges=report.interchanges,
+        min_pivot_ratio=report.min_pivot_ratio,
+        eliminated_from_end=report.eliminated_from_end,
         warnings=tuple(notes),
-        t_span=(t1, t2),
-        nodes=node_arr,
+        t_span=(p.t1, p.t2),
+        nodes=p.nodes,
     )
 
 
-def _derivatives_numpy(t, eta, m, c, k, load, kind, rate):
+def _derivatives_numpy(
+    t: FloatArray,
+    eta: FloatArray,
+    m: float,
+    c: float,
+    k: float,
+    load: FloatArray | None,
+    kind: str,
+    rate: float | None,
+) -> tuple[FloatArray | None, FloatArray | None]:
     if kind == "none":
         return None, None
     h = np.diff(t)
@@ -386,11 +378,21 @@ def _derivatives_numpy(t, eta, m, c, k, load, kind, rate):
         v[-1] = slope[-1] + h[-1] * (slope[-1] - slope[-2]) / (h[-2] + h[-1])
     if rate is not None:
         v[0] = rate
-    f = 0.0 if load is None else load
+    f: float | FloatArray = 0.0 if load is None else load
     return v, (f - c * v - k * eta) / m
 
 
-def _reference_residual(m, c, k, t, kind, a, b, load, eta) -> float:
+def _reference_residual(
+    m: float,
+    c: float,
+    k: float,
+    t: FloatArray,
+    kind: str,
+    a: float,
+    b: float,
+    load: FloatArray | None,
+    eta: FloatArray,
+) -> float:
     """Scaled residual of the standard-form system the reference backend solved."""
     from ._reference import _consistent_load, _element_terms
 
@@ -420,7 +422,7 @@ def _reference_residual(m, c, k, t, kind, a, b, load, eta) -> float:
     return r / (max(1.0, float(np.max(rows))) * xn * np.finfo(float).eps)
 
 
-def _per_system(name: str, value: Any, count: int) -> np.ndarray:
+def _per_system(name: str, value: Any, count: int) -> FloatArray:
     """One value per system: a scalar is repeated, an array must have ``count`` entries."""
     arr = as_vector(name, np.atleast_1d(value), check_finite=False)
     if arr.size == 1:
@@ -433,29 +435,36 @@ def _per_system(name: str, value: Any, count: int) -> np.ndarray:
 def solve_modal_batch(
     *,
     omega2: Any,
-    damping: Any,
+    damping: Any = 0.0,
+    mass: Any = 1.0,
     t_span: Sequence[float] | None = None,
     n_elements: int | None = None,
-    mass: Any = 1.0,
+    nodes: Any = None,
     boundary: Any = None,
     initial: Any = None,
-    nodes: Any = None,
-    loads: Any = None,
-    method: str = "auto",
-    pivoting: str = "auto",
-    derivatives: str = "auto",
-    check_residual: bool = True,
-    threads: int | None = None,
+    boundary_rows: Any = None,
+    initial_rows: Any = None,
+    load: Any = None,
     order: int = 1,
+    options: SolverOptions | None = None,
+    **overrides: Unpack[SolverKnobs],
 ) -> BatchSolution:
     """Solve many modal equations on one mesh in one call (Rust, in parallel, GIL released).
 
-    ``omega2``, ``damping`` and ``mass`` are arrays of one value per system (``mass`` may be a
-    scalar). ``boundary`` (or ``initial``) is a pair of arrays ``(start_values, end_values)``
-    (``(values, rates)``), or an array of shape ``(n_systems, 2)``. ``loads``, if given, has
-    shape ``(n_systems, n_nodes)``. ``threads=None`` uses every core, ``threads=1`` the calling
-    thread only. A system that fails (singular, overflow) does not stop the others: its rows are
-    NaN and its exception is in ``errors``.
+    ``omega2`` is an array of one value per system; ``damping`` and ``mass`` one value per
+    system or a scalar for all. The conditions, exactly one of:
+
+    - ``boundary=(start_values, end_values)`` or ``initial=(values, rates)``: a *tuple* of two
+      entries, each a scalar (the same for every system) or one value per system;
+    - ``boundary_rows=`` or ``initial_rows=``: an array of shape ``(n_systems, 2)``, one row
+      ``(first, second)`` per system.
+
+    A NumPy array, or (with two systems) a list, passed as ``boundary=``/``initial=`` could be
+    either form and is refused. ``load``, if given, has shape ``(n_systems, n_nodes)``. The
+    solver knobs are those of :func:`solve_modal` (``backend="rust"`` only); ``threads=None``
+    uses every available core, ``threads=1`` the calling thread only. A system that fails
+    (singular, overflow) does not stop the others: its rows are NaN and its exception is in
+    ``errors``.
     """
     k = as_vector("omega2", np.atleast_1d(omega2))
     count = k.size
@@ -463,65 +472,62 @@ def solve_modal_batch(
     m = as_vector("mass", _per_system("mass", mass, count))
     if np.any(m <= 0):
         raise ValueError(f"mass: must be > 0, got {m[m <= 0][0]}")
-    if (boundary is None) == (initial is None):
-        raise ValueError("exactly one of boundary= and initial= must be given")
-    kind, cond = ("boundary", boundary) if boundary is not None else ("initial", initial)
-    arr = np.asarray(cond, dtype=float)
-    if arr.shape == (2,) and count != 2:
-        arr = np.broadcast_to(arr[:, None], (2, count))
-    elif arr.shape == (count, 2) and count != 2:
-        arr = arr.T
-    if arr.shape != (2, count):
-        raise ValueError(f"{kind}: expected a pair of arrays of length {count}, got shape {np.shape(cond)}")
-    a = as_vector(f"{kind}[0]", arr[0].copy())
-    b = as_vector(f"{kind}[1]", arr[1].copy())
-    t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes)
-    method = one_of("method", method, ("auto", "elimination", "shooting"))
-    pivoting = one_of("pivoting", pivoting, ("auto", "never"))
-    derivatives = one_of("derivatives", derivatives, _DERIVATIVES)
-    order = _order(order, "rust")
-    if derivatives == "auto":
-        derivatives = "central" if order == 1 else "flux"
-    if threads is not None:
-        threads = as_count("threads", threads)
+    p = build_problem(
+        "modal_batch", t_span=t_span, n_elements=n_elements, nodes=nodes, boundary=boundary, initial=initial,
+        boundary_rows=boundary_rows, initial_rows=initial_rows, options=options, overrides=overrides, count=count,
+        order=order,
+    )  # fmt: skip
+    n = p.n_elements
     load_flat = None
-    if loads is not None:
-        la = np.asarray(loads, dtype=float)
+    if load is not None:
+        la = np.asarray(load, dtype=float)
         if la.shape != (count, n + 1):
-            raise ValueError(f"loads: expected shape ({count}, {n + 1}), got {la.shape}")
-        load_flat = as_vector("loads", la.reshape(-1))
-    n_out = 1 + (2 if derivatives != "none" else 0)
+            raise ValueError(f"load: expected shape ({count}, {n + 1}), got {la.shape}")
+        load_flat = as_vector("load", la.reshape(-1))
+    n_out = 1 + (2 if p.derivatives != "none" else 0)
     check_memory(f"{count} systems x {n + 1} nodes", (n_out + 2) * count * (n + 1))
+    p.report_notes(stacklevel=2)
 
-    h_max = (t2 - t1) / n if node_arr is None else float(np.max(np.diff(node_arr)))
+    all_notes: list[str] = list(p.notes)
+    per_system: list[list[str]] = [[] for _ in range(count)]
+
+    def note(i: int, msg: str, category: type[Warning]) -> None:
+        per_system[i].append(msg)
+        all_notes.append(f"system {i}: {msg}")
+        if p.warn:
+            warnings.warn(f"system {i}: {msg}", category, stacklevel=3)
+
     for i in range(count):
-        msg = _mesh_warning(_fastest_rate(m[i], c[i], k[i]), h_max / order, f"system {i}: ")
+        msg = _mesh_warning(_fastest_rate(m[i], c[i], k[i]), p.h_max / p.order, "")
         if msg:
-            warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
-    (eta, v, acc), results = _core.solve_modal_batch(
-        m, c, k, kind, a, b, t1, t2, n, node_arr, load_flat, method, pivoting, derivatives, bool(check_residual), threads, order
-    )
+            note(i, msg, CoarseMeshWarning)
+    assert isinstance(p.conditions, _core.ArrayConditions) and isinstance(p.core_options, _core.Options)
+    eta, v, acc, results = _core.solve_modal_batch(
+        mass=m, damping=c, omega2=k, mesh=p.mesh, conditions=p.conditions, load=load_flat, order=p.order,
+        options=p.core_options,
+    )  # fmt: skip
     shape = (count, n + 1)
-    reports: list[dict[str, Any] | None] = []
+    reports: list[ModalReport | None] = []
     errors: list[BaseException | None] = []
     for i, r in enumerate(results):
         if isinstance(r, BaseException):
             if isinstance(r, SingularSystemError):
-                r = SingularSystemError(_singular_message(r, m[i], c[i], k[i], t1, t2))
+                r = SingularSystemError(_singular_message(r, m[i], c[i], k[i], p.t1, p.t2))
             reports.append(None)
             errors.append(r)
         else:
-            msg = _condition_warning(float(r["condition_estimate"]), m[i], c[i], k[i], t1, t2, f"system {i}: ")
+            msg = _condition_warning(r.condition_estimate, m[i], c[i], k[i], p.t1, p.t2, "")
             if msg:
-                warnings.warn(msg, IllConditionedWarning, stacklevel=2)
-            reports.append(r)
+                note(i, msg, IllConditionedWarning)
+            reports.append(ModalReport.from_core(r, per_system[i]))
             errors.append(None)
     return BatchSolution(
-        t=node_times(t1, t2, n, node_arr),
+        t=node_times(p.t1, p.t2, n, p.nodes),
         eta=eta.reshape(shape),
         eta_dot=None if v is None else v.reshape(shape),
         eta_ddot=None if acc is None else acc.reshape(shape),
-        problem=kind,
+        problem=p.kind,
         reports=tuple(reports),
         errors=tuple(errors),
+        warnings=tuple(all_notes),
     )

@@ -157,7 +157,7 @@ def response_from_batch(
     eta = batch.eta[rows].T
     eta_dot = None if batch.eta_dot is None else batch.eta_dot[rows].T
     eta_ddot = None if batch.eta_ddot is None else batch.eta_ddot[rows].T
-    reports = [r or {} for r in batch.reports[rows]]
+    reports = batch.reports[rows]
     with np.errstate(over="ignore", invalid="ignore"):
         x = modal.to_physical(eta)
         v = None if eta_dot is None else modal.to_physical(eta_dot)
@@ -176,9 +176,9 @@ def response_from_batch(
         decoupling=decoupling,
         damped=bool(damped),
         problem=batch.problem,
-        solvers=tuple(str(r.get("solver", "")) for r in reports),
-        scaled_residuals=tuple(float(r.get("scaled_residual", np.nan)) for r in reports),
-        condition_estimates=tuple(float(r.get("condition_estimate", np.nan)) for r in reports),
+        solvers=tuple("" if r is None else r.solver for r in reports),
+        scaled_residuals=tuple(np.nan if r is None else r.scaled_residual for r in reports),
+        condition_estimates=tuple(np.nan if r is None else r.condition_estimate for r in reports),
     )
 
 
@@ -188,7 +188,7 @@ def _coupled_response(model, t_span, n_elements, boundary, initial, damped, node
     if nodes is not None:
         raise ValueError("nodes: decoupling='coupled' supports uniform meshes only (give t_span and n_elements)")
     physical = model if damped else model.undamped()
-    sol = solve_coupled(physical, t_span, n_elements, boundary=boundary, initial=initial, derivatives=derivatives)
+    sol = solve_coupled(physical, t_span=t_span, n_elements=n_elements, boundary=boundary, initial=initial, derivatives=derivatives)
     modal = modal_analysis(model, decoupling="rayleigh")
     return FreeResponse(
         t=sol.t,

@@ -113,20 +113,24 @@ pub fn solve_batch(
         eta_dot,
         eta_ddot,
     } = out;
-    let mut vs: Vec<Option<&mut [f64]>> = match eta_dot {
-        Some(v) if derivs => v.chunks_mut(n_nodes).map(Some).collect(),
-        _ => (0..items.len()).map(|_| None).collect(),
-    };
-    let mut as_: Vec<Option<&mut [f64]>> = match eta_ddot {
-        Some(a) if derivs => a.chunks_mut(n_nodes).map(Some).collect(),
-        _ => (0..items.len()).map(|_| None).collect(),
-    };
-    let work: Vec<Work> = eta
-        .chunks_mut(n_nodes)
-        .zip(vs.iter_mut().zip(as_.iter_mut()))
-        .enumerate()
-        .map(|(i, (e, (v, a)))| (i, e, v.take(), a.take()))
-        .collect();
+    let count = items.len();
+    let mut vs: Vec<Option<&mut [f64]>> = try_vec(count)?;
+    match eta_dot {
+        Some(v) if derivs => vs.extend(v.chunks_mut(n_nodes).map(Some)),
+        _ => vs.extend((0..count).map(|_| None)),
+    }
+    let mut as_: Vec<Option<&mut [f64]>> = try_vec(count)?;
+    match eta_ddot {
+        Some(a) if derivs => as_.extend(a.chunks_mut(n_nodes).map(Some)),
+        _ => as_.extend((0..count).map(|_| None)),
+    }
+    let mut work: Vec<Work> = try_vec(count)?;
+    work.extend(
+        eta.chunks_mut(n_nodes)
+            .zip(vs.iter_mut().zip(as_.iter_mut()))
+            .enumerate()
+            .map(|(i, (e, (v, a)))| (i, e, v.take(), a.take())),
+    );
 
     let run = |(idx, e, mut v, mut a): Work| {
         let r = solve_one(idx, e, v.as_deref_mut(), a.as_deref_mut());
@@ -137,6 +141,15 @@ pub fn solve_batch(
     };
 
     run_work(work, sequential, threads, run)
+}
+
+/// An empty vector with room for `len` items, or `CoreError::Memory` instead of an abort.
+pub(crate) fn try_vec<T>(len: usize) -> CoreResult<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(len).map_err(|_| CoreError::Memory {
+        bytes: len.saturating_mul(std::mem::size_of::<T>()),
+    })?;
+    Ok(v)
 }
 
 /// Map `run` over independent pieces of work, in order: on the calling thread when

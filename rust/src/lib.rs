@@ -11,9 +11,11 @@
 pub mod assembly;
 pub mod banded;
 pub mod batch;
+mod compensated;
 pub mod coupled;
 pub mod error;
 pub mod modal_solver;
+pub mod report;
 mod shooting;
 pub mod tridiagonal;
 

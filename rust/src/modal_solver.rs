@@ -16,7 +16,9 @@
 //!    overflow or underflow on long horizons.
 
 use crate::assembly::{ModalSystem, Row};
+use crate::compensated::Compensated;
 use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
+pub use crate::report::{SolveReport, SolverKind};
 
 /// The conditions that close the modal problem.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,48 +114,6 @@ impl Default for SolveOptions {
     }
 }
 
-/// Which algorithm produced the nodal values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SolverKind {
-    /// Forward substitution of the lower-banded initial value system.
-    Marching,
-    /// Tridiagonal elimination without interchanges.
-    Thomas,
-    /// Tridiagonal elimination with row interchanges (partial pivoting).
-    Pivoted,
-    /// Segmented marching joined by a small banded system (multiple shooting).
-    Shooting,
-}
-
-impl SolverKind {
-    pub fn name(&self) -> &'static str {
-        match self {
-            SolverKind::Marching => "marching",
-            SolverKind::Thomas => "thomas",
-            SolverKind::Pivoted => "pivoted",
-            SolverKind::Shooting => "shooting",
-        }
-    }
-}
-
-/// Diagnostics of one solve.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SolveReport {
-    pub solver: SolverKind,
-    /// The elimination ran from `t2` towards `t1` (damped two-point problems).
-    pub from_end: bool,
-    /// Number of row interchanges made.
-    pub interchanges: usize,
-    /// Smallest ratio |pivot| / |competing sub-diagonal| met in the elimination (below 1, gtsv
-    /// would interchange); `inf` when not applicable.
-    pub min_pivot_ratio: f64,
-    /// `||b - A x||_inf / (||A||_inf ||x||_inf eps)`; NaN when not computed.
-    pub scaled_residual: f64,
-    /// Estimate of the amplification of relative errors by the two-point problem, large near a
-    /// singular horizon (`omega_d (t2 - t1)` a multiple of pi); NaN for initial value problems.
-    pub condition_estimate: f64,
-}
-
 /// Nodal values and, if asked for, their derivatives.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModalOutput {
@@ -161,46 +121,6 @@ pub struct ModalOutput {
     pub eta_dot: Option<Vec<f64>>,
     pub eta_ddot: Option<Vec<f64>>,
     pub report: SolveReport,
-}
-
-/// Error-free sum: `a + b = s + e` exactly.
-#[inline(always)]
-pub(crate) fn two_sum(a: f64, b: f64) -> (f64, f64) {
-    let s = a + b;
-    let bb = s - a;
-    (s, (a - (s - bb)) + (b - bb))
-}
-
-/// A value carried as an unevaluated sum `hi + lo` (compensated accumulation).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Compensated {
-    pub(crate) hi: f64,
-    pub(crate) lo: f64,
-}
-
-impl Compensated {
-    #[inline(always)]
-    pub(crate) fn new(x: f64) -> Self {
-        Compensated { hi: x, lo: 0.0 }
-    }
-    #[inline(always)]
-    pub(crate) fn add(&mut self, x: f64) {
-        let (s, e) = two_sum(self.hi, x);
-        let t = self.lo + e;
-        let hi = s + t;
-        self.lo = t - (hi - s);
-        self.hi = hi;
-    }
-    /// Add another compensated value (its low part joins the running correction).
-    #[inline(always)]
-    pub(crate) fn add_compensated(&mut self, x: Compensated) {
-        self.add(x.hi);
-        self.lo += x.lo;
-    }
-    #[inline(always)]
-    pub(crate) fn value(&self) -> f64 {
-        self.hi + self.lo
-    }
 }
 
 /// Solve one modal system and allocate the outputs.

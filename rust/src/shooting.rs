@@ -17,7 +17,8 @@ use rayon::prelude::*;
 use crate::assembly::{Mesh, ModalSystem, Row};
 use crate::banded::Banded;
 use crate::error::{CoreError, CoreResult};
-use crate::modal_solver::{two_sum, SolveReport, SolverKind};
+use crate::compensated::two_sum;
+use crate::report::{SolveReport, SolverKind};
 
 /// Shortest segment worth a task, in rows.
 const MIN_SEGMENT_ROWS: usize = 4096;

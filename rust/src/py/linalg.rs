@@ -1,0 +1,94 @@
+//! `solve_tridiagonal` and `element_matrix`.
+
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+use super::errors::{guarded, slice};
+use super::types::TridiagonalMethod;
+use crate::assembly::{element_matrix as core_element_matrix, ModalCoefficients};
+use crate::error::CoreError;
+use crate::tridiagonal;
+
+/// A general tridiagonal system; returns the solution, the method used ("thomas" or "pivoted")
+/// and the scaled residual.
+#[pyfunction]
+#[pyo3(signature = (*, lower, diag, upper, rhs, method))]
+pub fn solve_tridiagonal<'py>(
+    py: Python<'py>,
+    lower: PyReadonlyArray1<'py, f64>,
+    diag: PyReadonlyArray1<'py, f64>,
+    upper: PyReadonlyArray1<'py, f64>,
+    rhs: PyReadonlyArray1<'py, f64>,
+    method: TridiagonalMethod,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, &'static str, f64)> {
+    guarded("solve_tridiagonal", || {
+        let (l, d, u, r) = (
+            slice("lower", &lower)?,
+            slice("diag", &diag)?,
+            slice("upper", &upper)?,
+            slice("rhs", &rhs)?,
+        );
+        if d.is_empty() {
+            return Err(PyValueError::new_err("diag: must not be empty"));
+        }
+        let thomas = match method {
+            TridiagonalMethod::Auto => {
+                l.len() == d.len() && u.len() == d.len() && tridiagonal::thomas_is_safe(l, d, u)
+            }
+            TridiagonalMethod::Thomas => true,
+            TridiagonalMethod::Pivoted => false,
+        };
+        let (x, res) = py.detach(|| -> Result<_, CoreError> {
+            let x = if thomas {
+                tridiagonal::solve_thomas(l, d, u, r)?
+            } else {
+                tridiagonal::solve_pivoted(l, d, u, r)?
+            };
+            let res = tridiagonal::scaled_residual(l, d, u, r, &x);
+            Ok((x, res))
+        })?;
+        Ok((x.into_pyarray(py), if thomas { "thomas" } else { "pivoted" }, res))
+    })
+}
+
+/// The element matrix of paper Eq. 8 as nested lists.
+#[pyfunction]
+#[pyo3(signature = (*, mass, damping, omega2, h))]
+pub fn element_matrix(mass: f64, damping: f64, omega2: f64, h: f64) -> PyResult<[[f64; 2]; 2]> {
+    guarded("element_matrix", || {
+        for (name, v) in [("mass", mass), ("damping", damping), ("omega2", omega2), ("h", h)] {
+            if !v.is_finite() {
+                return Err(CoreError::Value {
+                    argument: name,
+                    message: format!("must be finite, got {v}"),
+                }
+                .into());
+            }
+        }
+        for (name, v) in [("mass", mass), ("h", h)] {
+            if v <= 0.0 {
+                return Err(CoreError::Value {
+                    argument: name,
+                    message: format!("must be > 0, got {v}"),
+                }
+                .into());
+            }
+        }
+        let coef = ModalCoefficients {
+            mass,
+            damping,
+            stiffness: omega2,
+        };
+        let e = core_element_matrix(&coef, h);
+        if e.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(CoreError::Overflow {
+                message: format!(
+                    "the element matrix is not representable in float64 (mass / h = {mass:e} / {h:e}, omega2 * h = {omega2:e} * {h:e})"
+                ),
+            }
+            .into());
+        }
+        Ok(e)
+    })
+}
