@@ -193,8 +193,8 @@ def array_cases():
     yield "solve_modal_batch(damping wrong length)", lambda: tf.solve_modal_batch(
         omega2=[1.0, 2.0, 3.0], damping=[0.1, 0.2], t_span=(0, 1), n_elements=10, initial=([1, 1, 1], [0, 0, 0])
     )
-    yield "solve_modal_batch(loads wrong shape)", lambda: tf.solve_modal_batch(
-        omega2=[1.0], damping=[0.1], t_span=(0, 1), n_elements=10, initial=([1], [0]), loads=np.zeros((1, 5))
+    yield "solve_modal_batch(load wrong shape)", lambda: tf.solve_modal_batch(
+        omega2=[1.0], damping=[0.1], t_span=(0, 1), n_elements=10, initial=([1], [0]), load=np.zeros((1, 5))
     )
 
 
@@ -212,66 +212,63 @@ def scale_cases():
 
 
 def core_cases():
-    z = np.zeros(2)
-    yield "_core.solve_coupled(dof=0)", lambda: _core.solve_coupled(z, z, z, 0, 0.0, 1.0, 10, "initial", z, z, "auto", True)
-    yield "_core.solve_coupled(mass of wrong length)", lambda: _core.solve_coupled(
-        np.ones(3), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", z, z, "auto", True
+    """The bindings called directly with the typed problem objects (``_core.Mesh`` etc.)."""
+    z, o, e = np.zeros(2), np.ones(2), np.eye(2)
+    B, I = _core.ConditionKind.BOUNDARY, _core.ConditionKind.INITIAL
+    copts = _core.CoupledOptions(method=_core.CoupledMethod.AUTO, check_residual=True, threads=None)
+    opts = _core.Options(
+        method=_core.Method.AUTO, pivoting=_core.Pivoting.AUTO, derivatives=_core.Derivatives.CENTRAL, check_residual=True, threads=None
     )
-    yield "_core.solve_coupled(n=0)", lambda: _core.solve_coupled(
-        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 0, "boundary", z, z, "auto", True
-    )
-    yield "_core.solve_coupled(initial of wrong length)", lambda: _core.solve_coupled(
-        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", np.zeros(1), z, "auto", True
-    )
-    yield "_core.solve_coupled(kind='sideways')", lambda: _core.solve_coupled(
-        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "sideways", z, z, "auto", True
-    )
-    yield "_core.solve_coupled(huge n)", lambda: _core.solve_coupled(
-        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 2**62, "initial", z, z, "auto", True
-    )
-    yield "_core.solve_coupled(t2 < t1)", lambda: _core.solve_coupled(
-        np.ones(4), np.zeros(4), np.ones(4), 2, 1.0, 0.0, 10, "initial", z, z, "auto", True
-    )
-    yield "_core.solve_coupled(singular mass)", lambda: _core.solve_coupled(
-        np.zeros(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "boundary", z, z, "block_thomas", True
-    )
-    if hasattr(_core, "solve_coupled_batch"):
-        yield "_core.solve_coupled_batch(ragged)", lambda: _core.solve_coupled_batch(
-            np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", np.zeros(3), np.zeros(4), "auto", True, None
+
+    def mesh(n=10, t1=0.0, t2=1.0, nodes=None):
+        return _core.Mesh(t1=t1, t2=t2, n_elements=n, nodes=nodes)
+
+    def coupled(m=e, kind=I, first=z, n=10, t1=0.0, t2=1.0, options=copts, batch=False):
+        conds = _core.ArrayConditions(kind=kind, first=first, second=np.zeros(first.size))
+        fn = _core.solve_coupled_batch if batch else _core.solve_coupled
+        return fn(mass=m, damping=0 * e, stiffness=e, mesh=mesh(n, t1, t2), conditions=conds, options=options)
+
+    def batch(c=o, load=None, nodes=None, order=1, threads=None):
+        msh = mesh() if nodes is None else _core.Mesh(t1=0.0, t2=1.0, n_elements=nodes.size - 1, nodes=nodes)
+        options = opts if threads is None else _core.Options(
+            method=_core.Method.AUTO, pivoting=_core.Pivoting.AUTO, derivatives=_core.Derivatives.CENTRAL, check_residual=True,
+            threads=threads,
         )
-    o = np.ones(2)
-    yield "_core.solve_modal_batch(lengths 2/1)", lambda: _core.solve_modal_batch(
-        o, np.ones(1), o, "initial", o, o, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, None, 1
+        return _core.solve_modal_batch(mass=o, damping=c, omega2=o, mesh=msh, conditions=_core.ArrayConditions(kind=I, first=o, second=o),
+                                       load=load, order=order, options=options)
+
+    def modal(m=1.0, n=4, load=None):
+        return _core.solve_modal(mass=m, damping=0.0, omega2=1.0, mesh=mesh(n), conditions=_core.Conditions(kind=I, first=1.0, second=0.0),
+                                 load=load, order=1, options=opts)
+
+    def tri(lo, d, up, rhs, method=_core.TridiagonalMethod.AUTO):
+        return _core.solve_tridiagonal(lower=lo, diag=d, upper=up, rhs=rhs, method=method)
+
+    yield "_core.solve_coupled(dof=0)", lambda: coupled(m=np.zeros((0, 0)))
+    yield "_core.solve_coupled(mass of wrong shape)", lambda: coupled(m=np.ones((2, 3)))
+    yield "_core.solve_coupled(n=0)", lambda: coupled(kind=B, n=0)
+    yield "_core.solve_coupled(initial of wrong length)", lambda: coupled(first=np.zeros(1))
+    yield "_core.ConditionKind('sideways')", lambda: _core.ArrayConditions(kind="sideways", first=z, second=z)
+    yield "_core.solve_coupled(huge n)", lambda: coupled(n=2**62)
+    yield "_core.solve_coupled(t2 < t1)", lambda: coupled(t1=1.0, t2=0.0)
+    yield "_core.solve_coupled(singular mass)", lambda: coupled(
+        m=np.zeros((2, 2)), kind=B, options=_core.CoupledOptions(method=_core.CoupledMethod.BLOCK_THOMAS, check_residual=True, threads=None)
     )
-    yield "_core.solve_modal_batch(loads too short)", lambda: _core.solve_modal_batch(
-        o, o, o, "initial", o, o, 0.0, 1.0, 10, None, np.zeros(3), "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_modal_batch(nodes too short)", lambda: _core.solve_modal_batch(
-        o, o, o, "initial", o, o, 0.0, 1.0, 10, np.array([0.0, 1.0]), None, "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_modal_batch(order=7)", lambda: _core.solve_modal_batch(
-        o, o, o, "initial", o, o, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, None, 7
-    )
-    yield "_core.solve_modal_batch(threads=0)", lambda: _core.solve_modal_batch(
-        o, o, o, "initial", o, o, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, 0, 1
-    )
-    yield "_core.solve_modal(n=0)", lambda: _core.solve_modal(
-        1.0, 0.0, 1.0, 0.0, 1.0, 0, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_modal(nodes decreasing)", lambda: _core.solve_modal(
-        1.0, 0.0, 1.0, 0.0, 1.0, 2, np.array([0.0, 2.0, 1.0]), "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_modal(load too short)", lambda: _core.solve_modal(
-        1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, np.zeros(2), "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_modal(mass=-1)", lambda: _core.solve_modal(
-        -1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_tridiagonal(lengths 3/2/2/2)", lambda: _core.solve_tridiagonal(np.ones(3), o, o, o, "auto")
-    yield "_core.solve_tridiagonal(empty)", lambda: _core.solve_tridiagonal(np.ones(0), np.ones(0), np.ones(0), np.ones(0), "pivoted")
-    yield "_core.solve_tridiagonal(lengths 2/2/2/1, thomas)", lambda: _core.solve_tridiagonal(o, o, o, np.ones(1), "thomas")
-    yield "_core.element_matrix(h=0)", lambda: _core.element_matrix(1.0, 0.0, 1.0, 0.0)
-    yield "_core.element_matrix(nan)", lambda: _core.element_matrix(np.nan, 0.0, 1.0, 1.0)
+    yield "_core.solve_coupled_batch(ragged)", lambda: coupled(first=np.zeros(3), batch=True)
+    yield "_core.solve_modal_batch(lengths 2/1)", lambda: batch(c=np.ones(1))
+    yield "_core.solve_modal_batch(load too short)", lambda: batch(load=np.zeros(3))
+    yield "_core.Mesh(nodes too short)", lambda: _core.Mesh(t1=0.0, t2=1.0, n_elements=10, nodes=np.array([0.0, 1.0]))
+    yield "_core.solve_modal_batch(order=7)", lambda: batch(order=7)
+    yield "_core.Options(threads=0)", lambda: batch(threads=0)
+    yield "_core.solve_modal(n=0)", lambda: modal(n=0)
+    yield "_core.Mesh(nodes decreasing)", lambda: _core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0.0, 2.0, 1.0]))
+    yield "_core.solve_modal(load too short)", lambda: modal(load=np.zeros(2))
+    yield "_core.solve_modal(mass=-1)", lambda: modal(m=-1.0)
+    yield "_core.solve_tridiagonal(lengths 3/2/2/2)", lambda: tri(np.ones(3), o, o, o)
+    yield "_core.solve_tridiagonal(empty)", lambda: tri(np.ones(0), np.ones(0), np.ones(0), np.ones(0), _core.TridiagonalMethod.PIVOTED)
+    yield "_core.solve_tridiagonal(lengths 2/2/2/1, thomas)", lambda: tri(o, o, o, np.ones(1), _core.TridiagonalMethod.THOMAS)
+    yield "_core.element_matrix(h=0)", lambda: _core.element_matrix(mass=1.0, damping=0.0, omega2=1.0, h=0.0)
+    yield "_core.element_matrix(nan)", lambda: _core.element_matrix(mass=np.nan, damping=0.0, omega2=1.0, h=1.0)
 
 
 CONFIG_BASE = '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = {{ displacement = [0.05, 0.02], velocity = [0, 0] }}\n{extra}'

@@ -183,10 +183,15 @@ class Problem:
     check_residual: bool
     threads: int | None
     warn: bool
-    mesh: _core.Mesh
     conditions: _core.Conditions | _core.ArrayConditions
     core_options: _core.Options | _core.CoupledOptions
     notes: list[str] = field(default_factory=list)
+
+    @property
+    def mesh(self) -> _core.Mesh:
+        """The core's mesh (built on use, after the caller's memory check: the core refuses
+        element counts it cannot index, which would otherwise pre-empt that check's MemoryError)."""
+        return _core.Mesh(t1=self.t1, t2=self.t2, n_elements=self.n_elements, nodes=self.nodes)
 
     def report_notes(self, stacklevel: int = 3) -> None:
         """Warn (``warn=True``) about the adjustments made while building the problem."""
@@ -313,7 +318,6 @@ def build_problem(
     if shape.startswith("coupled") and node_arr is not None:
         raise ValueError("nodes: the coupled solvers need a uniform mesh (give t_span and n_elements)")
     h_max = (t2 - t1) / n if node_arr is None else float(np.max(np.diff(node_arr)))
-    mesh = _core.Mesh(t1=t1, t2=t2, n_elements=n, nodes=node_arr)
 
     rows = {"boundary_rows": boundary_rows, "initial_rows": initial_rows} if shape == "modal_batch" else {}
     coupled = shape.startswith("coupled")
@@ -394,7 +398,6 @@ def build_problem(
         check_residual=check_residual,
         threads=threads,
         warn=warn,
-        mesh=mesh,
         conditions=conditions,
         core_options=core_options,
         notes=notes,

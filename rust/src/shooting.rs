@@ -16,8 +16,8 @@ use rayon::prelude::*;
 
 use crate::assembly::{Mesh, ModalSystem, Row};
 use crate::banded::Banded;
-use crate::error::{CoreError, CoreResult};
 use crate::compensated::two_sum;
+use crate::error::{CoreError, CoreResult};
 use crate::report::{SolveReport, SolverKind};
 
 /// Shortest segment worth a task, in rows.

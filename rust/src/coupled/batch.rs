@@ -1,7 +1,7 @@
 //! Many condition sets for one coupled model on one mesh, in parallel.
 
-use super::system::*;
 use super::solve_coupled_into;
+use super::system::*;
 use crate::error::{CoreError, CoreResult};
 
 /// One problem of a coupled batch: its conditions (the model and mesh are shared).
@@ -48,4 +48,3 @@ pub fn solve_coupled_batch(
     let sequential = threads == Some(1) || total < 20_000 || items.len() == 1;
     crate::batch::run_work(work, sequential, threads, run)
 }
-

@@ -101,4 +101,3 @@ pub(super) fn block_thomas(
         scaled_residual: f64::NAN,
     }))
 }
-

@@ -130,7 +130,7 @@ impl BlockState {
 /// when given.
 #[inline(never)]
 pub(super) fn march<W: Width>(
-    pub(super) w: W,
+    w: W,
     stp: &Stepper,
     st: &mut BlockState,
     steps: usize,
@@ -172,7 +172,6 @@ pub(super) fn march_any(stp: &Stepper, st: &mut BlockState, steps: usize, out: O
     }
 }
 
-
 pub(super) fn march_initial(
     sys: &CoupledSystem,
     x0: &[f64],
@@ -201,4 +200,3 @@ pub(super) fn march_initial(
         scaled_residual: f64::NAN,
     })
 }
-

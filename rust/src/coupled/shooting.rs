@@ -128,4 +128,3 @@ pub(super) fn shooting(
         scaled_residual: f64::NAN,
     })
 }
-

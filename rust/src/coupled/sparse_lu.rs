@@ -142,4 +142,3 @@ pub(super) fn sparse_lu(
         scaled_residual: f64::NAN,
     })
 }
-

@@ -13,7 +13,10 @@ pub struct CoupledSystem<'a> {
     pub mass: &'a [f64],
     pub damping: &'a [f64],
     pub stiffness: &'a [f64],
+    /// Start of the time window: `t1` of the documentation (the core's meshes count from 0,
+    /// `Mesh::Uniform { t0, t1, .. }`; the Python layer and the docs say `t1`, `t2`).
     pub t0: f64,
+    /// End of the time window: `t2` of the documentation.
     pub t1: f64,
     pub n_elements: usize,
 }
@@ -166,7 +169,6 @@ impl<'a> CoupledSystem<'a> {
     }
 }
 
-
 pub(super) fn mat_vec(a: &DMatrix<f64>, v: &[f64]) -> Vec<f64> {
     let d = a.nrows();
     (0..d)
@@ -179,7 +181,6 @@ pub(super) fn inf_norm(a: &DMatrix<f64>) -> f64 {
         .map(|i| (0..a.ncols()).map(|j| a[(i, j)].abs()).sum::<f64>())
         .fold(0.0, f64::max)
 }
-
 
 /// `||b - A x||_inf / (||A||_inf ||x||_inf eps)` of the standard-form two-point system.
 pub fn scaled_residual(sys: &CoupledSystem, xa: &[f64], xb: &[f64], x: &[f64]) -> f64 {
@@ -210,4 +211,3 @@ pub fn scaled_residual(sys: &CoupledSystem, xa: &[f64], xb: &[f64], x: &[f64]) -
     }
     res / (norm_a * norm_x * f64::EPSILON)
 }
-

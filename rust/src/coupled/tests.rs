@@ -259,8 +259,7 @@ fn batch_matches_single_solves() {
         .collect();
     let block = 20_001 * 2;
     let mut x = vec![0.0; 3 * block];
-    let res =
-        solve_coupled_batch(&s, &items, CoupledMethod::Auto, false, &mut x, Some(2)).unwrap();
+    let res = solve_coupled_batch(&s, &items, CoupledMethod::Auto, false, &mut x, Some(2)).unwrap();
     for (i, r) in res.iter().enumerate() {
         assert!(r.is_ok());
         let (xi, _) = solve_coupled(&s, items[i].cond, CoupledMethod::Auto, false).unwrap();

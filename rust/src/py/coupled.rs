@@ -10,7 +10,11 @@ use super::types::{ArrayConditions, ConditionKind, CoupledOptions, CoupledReport
 use crate::coupled::{CoupledConditions, CoupledItem, CoupledSystem};
 use crate::error::{try_zeroed, CoreError};
 
-fn conditions<'a>(kind: ConditionKind, first: &'a [f64], second: &'a [f64]) -> CoupledConditions<'a> {
+fn conditions<'a>(
+    kind: ConditionKind,
+    first: &'a [f64],
+    second: &'a [f64],
+) -> CoupledConditions<'a> {
     match kind {
         ConditionKind::Boundary => CoupledConditions::Boundary {
             start: first,
@@ -76,7 +80,8 @@ pub fn solve_coupled<'py>(
             slice("conditions.second", &second)?,
         );
         let (method, residual) = (options.core_method(), options.check_residual());
-        let (x, report) = py.detach(|| crate::coupled::solve_coupled(&sys, cond, method, residual))?;
+        let (x, report) =
+            py.detach(|| crate::coupled::solve_coupled(&sys, cond, method, residual))?;
         Ok((x.into_pyarray(py), CoupledReport::from(&report)))
     })
 }
@@ -114,9 +119,11 @@ pub fn solve_coupled_batch<'py>(
         }
         let count = fa.len() / dof;
         let mut items = Vec::new();
-        items.try_reserve_exact(count).map_err(|_| CoreError::Memory {
-            bytes: count.saturating_mul(std::mem::size_of::<CoupledItem>()),
-        })?;
+        items
+            .try_reserve_exact(count)
+            .map_err(|_| CoreError::Memory {
+                bytes: count.saturating_mul(std::mem::size_of::<CoupledItem>()),
+            })?;
         for i in 0..count {
             items.push(CoupledItem {
                 cond: conditions(
@@ -132,7 +139,14 @@ pub fn solve_coupled_batch<'py>(
         let (method, residual) = (options.core_method(), options.check_residual());
         let (x, results) = py.detach(|| -> Result<_, CoreError> {
             let mut x = try_zeroed(total)?;
-            let r = crate::coupled::solve_coupled_batch(&sys, &items, method, residual, &mut x, options.threads())?;
+            let r = crate::coupled::solve_coupled_batch(
+                &sys,
+                &items,
+                method,
+                residual,
+                &mut x,
+                options.threads(),
+            )?;
             Ok((x, r))
         })?;
         let reports = PyList::empty(py);

@@ -48,7 +48,11 @@ pub fn solve_tridiagonal<'py>(
             let res = tridiagonal::scaled_residual(l, d, u, r, &x);
             Ok((x, res))
         })?;
-        Ok((x.into_pyarray(py), if thomas { "thomas" } else { "pivoted" }, res))
+        Ok((
+            x.into_pyarray(py),
+            if thomas { "thomas" } else { "pivoted" },
+            res,
+        ))
     })
 }
 
@@ -57,7 +61,12 @@ pub fn solve_tridiagonal<'py>(
 #[pyo3(signature = (*, mass, damping, omega2, h))]
 pub fn element_matrix(mass: f64, damping: f64, omega2: f64, h: f64) -> PyResult<[[f64; 2]; 2]> {
     guarded("element_matrix", || {
-        for (name, v) in [("mass", mass), ("damping", damping), ("omega2", omega2), ("h", h)] {
+        for (name, v) in [
+            ("mass", mass),
+            ("damping", damping),
+            ("omega2", omega2),
+            ("h", h),
+        ] {
             if !v.is_finite() {
                 return Err(CoreError::Value {
                     argument: name,

@@ -6,7 +6,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyList;
 
 use super::errors::{guarded, slice, zeros};
-use super::types::{modal_conditions, node_slice, ArrayConditions, Conditions, Mesh, ModalReport, Options};
+use super::types::{
+    modal_conditions, node_slice, ArrayConditions, Conditions, Mesh, ModalReport, Options,
+};
 use crate::assembly::{ModalCoefficients, ModalSystem};
 use crate::batch::{solve_batch, BatchItem, BatchOutput};
 use crate::error::CoreError;
@@ -16,7 +18,12 @@ type Arr<'py> = Bound<'py, PyArray1<f64>>;
 /// `(eta, eta_dot, eta_ddot, report)`; the derivatives are `None` for `Derivatives.NONE`.
 type ModalOut<'py> = (Arr<'py>, Option<Arr<'py>>, Option<Arr<'py>>, ModalReport);
 /// As [`ModalOut`], flat `n_systems * n_nodes`, with one report or exception per system.
-type BatchOut<'py> = (Arr<'py>, Option<Arr<'py>>, Option<Arr<'py>>, Bound<'py, PyList>);
+type BatchOut<'py> = (
+    Arr<'py>,
+    Option<Arr<'py>>,
+    Option<Arr<'py>>,
+    Bound<'py, PyList>,
+);
 
 fn outputs<'py>(
     py: Python<'py>,
@@ -36,7 +43,9 @@ fn pool(threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
             .num_threads(t)
             .build()
             .map(Some)
-            .map_err(|e| PyValueError::new_err(format!("threads: cannot start a thread pool: {e}"))),
+            .map_err(|e| {
+                PyValueError::new_err(format!("threads: cannot start a thread pool: {e}"))
+            }),
         _ => Ok(None),
     }
 }
@@ -76,7 +85,8 @@ pub fn solve_modal<'py>(
             damping,
             stiffness: omega2,
         };
-        let sys = ModalSystem::new(coef, core_mesh, optional_slice("load", &load)?)?.with_order(order)?;
+        let sys =
+            ModalSystem::new(coef, core_mesh, optional_slice("load", &load)?)?.with_order(order)?;
         let n = core_mesh.n_nodes();
         let (eta, v, acc) = outputs(py, n, opts.derivatives != Derivatives::None)?;
         // SAFETY: the arrays were just created here and are not visible to Python yet, so no one
@@ -89,7 +99,16 @@ pub fn solve_modal<'py>(
             )
         };
         let report = py.detach(|| -> Result<_, CoreError> {
-            let mut run = || solve_modal_into(&sys, cond, &opts, eta_s, v_s.as_deref_mut(), acc_s.as_deref_mut());
+            let mut run = || {
+                solve_modal_into(
+                    &sys,
+                    cond,
+                    &opts,
+                    eta_s,
+                    v_s.as_deref_mut(),
+                    acc_s.as_deref_mut(),
+                )
+            };
             match &pool {
                 Some(p) => p.install(run),
                 None => run(),

@@ -18,7 +18,12 @@ use crate::modal_solver::{
 pub(super) const MAX_THREADS: usize = 10_000;
 
 /// Which conditions close the problem.
-#[pyclass(eq, frozen, rename_all = "SCREAMING_SNAKE_CASE", module = "tractor_fem._core")]
+#[pyclass(
+    eq,
+    frozen,
+    rename_all = "SCREAMING_SNAKE_CASE",
+    module = "tractor_fem._core"
+)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ConditionKind {
     /// Values at t1 and t2 (the paper's two-point problem).
@@ -28,7 +33,12 @@ pub enum ConditionKind {
 }
 
 /// Two-point algorithm of a modal solve.
-#[pyclass(eq, frozen, rename_all = "SCREAMING_SNAKE_CASE", module = "tractor_fem._core")]
+#[pyclass(
+    eq,
+    frozen,
+    rename_all = "SCREAMING_SNAKE_CASE",
+    module = "tractor_fem._core"
+)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Method {
     Auto,
@@ -37,7 +47,12 @@ pub enum Method {
 }
 
 /// Row interchanges in the modal elimination.
-#[pyclass(eq, frozen, rename_all = "SCREAMING_SNAKE_CASE", module = "tractor_fem._core")]
+#[pyclass(
+    eq,
+    frozen,
+    rename_all = "SCREAMING_SNAKE_CASE",
+    module = "tractor_fem._core"
+)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Pivoting {
     Auto,
@@ -45,7 +60,12 @@ pub enum Pivoting {
 }
 
 /// Recovery of velocity and acceleration in a modal solve.
-#[pyclass(eq, frozen, rename_all = "SCREAMING_SNAKE_CASE", module = "tractor_fem._core")]
+#[pyclass(
+    eq,
+    frozen,
+    rename_all = "SCREAMING_SNAKE_CASE",
+    module = "tractor_fem._core"
+)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Derivatives {
     None,
@@ -55,7 +75,12 @@ pub enum Derivatives {
 }
 
 /// Two-point algorithm of a coupled solve.
-#[pyclass(eq, frozen, rename_all = "SCREAMING_SNAKE_CASE", module = "tractor_fem._core")]
+#[pyclass(
+    eq,
+    frozen,
+    rename_all = "SCREAMING_SNAKE_CASE",
+    module = "tractor_fem._core"
+)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CoupledMethod {
     Auto,
@@ -65,7 +90,12 @@ pub enum CoupledMethod {
 }
 
 /// Algorithm of a general tridiagonal solve.
-#[pyclass(eq, frozen, rename_all = "SCREAMING_SNAKE_CASE", module = "tractor_fem._core")]
+#[pyclass(
+    eq,
+    frozen,
+    rename_all = "SCREAMING_SNAKE_CASE",
+    module = "tractor_fem._core"
+)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TridiagonalMethod {
     Auto,
@@ -130,7 +160,11 @@ impl Mesh {
     ) -> PyResult<Option<PyReadonlyArray1<'py, f64>>> {
         self.nodes
             .as_ref()
-            .map(|a| a.bind(py).try_readonly().map_err(|e| PyValueError::new_err(format!("nodes: {e}"))))
+            .map(|a| {
+                a.bind(py)
+                    .try_readonly()
+                    .map_err(|e| PyValueError::new_err(format!("nodes: {e}")))
+            })
             .transpose()
     }
 
@@ -171,7 +205,9 @@ impl Mesh {
     }
 }
 
-pub(super) fn node_slice<'a>(ro: &'a Option<PyReadonlyArray1<'_, f64>>) -> PyResult<Option<&'a [f64]>> {
+pub(super) fn node_slice<'a>(
+    ro: &'a Option<PyReadonlyArray1<'_, f64>>,
+) -> PyResult<Option<&'a [f64]>> {
     match ro {
         Some(a) => Ok(Some(super::errors::slice("nodes", a)?)),
         None => Ok(None),
