@@ -5,7 +5,7 @@ use nalgebra::DMatrix;
 
 use super::marching::*;
 use super::system::*;
-use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
+use crate::error::{try_zeroed, CoreResult};
 
 /// Block Thomas is refused (and the sparse LU used) when a reduced pivot block has
 /// `min |U_jj| / max |U_jj|` below this, or a multiplier block `C_i` grows beyond `1 / this`.

@@ -5,7 +5,7 @@ use nalgebra::DMatrix;
 
 use super::system::*;
 use crate::compensated::Compensated;
-use crate::error::{value_error, CoreError, CoreResult};
+use crate::error::{value_error, CoreResult};
 
 /// Row-major `d x d` products used in the O(n) loops.
 pub(super) struct Stepper {
@@ -90,7 +90,7 @@ impl Stepper {
 
 /// The block width, constant for the fixed-size instances.
 pub(super) trait Width: Copy + Send + Sync {
-    pub(super) fn get(self) -> usize;
+    fn get(self) -> usize;
 }
 #[derive(Clone, Copy)]
 pub(super) struct Fixed<const D: usize>;

@@ -1,12 +1,10 @@
 //! Segmented marching (multiple shooting) for two-point problems: transfer maps of the unit
 //! states joined by a banded GEPP system.
 
-use nalgebra::DMatrix;
-
 use super::marching::*;
 use super::system::*;
 use crate::banded::Banded;
-use crate::error::{value_error, CoreError, CoreResult};
+use crate::error::{CoreError, CoreResult};
 
 /// Longest shooting segment, in rows.
 pub(super) const SEGMENT_ROWS: usize = 1 << 20;

@@ -1,8 +1,6 @@
 //! faer's sparse LU of the assembled standard-form two-point system; `U`'s diagonal is
 //! checked here, since faer does not report singularity.
 
-use nalgebra::DMatrix;
-
 use super::system::*;
 use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
 

@@ -10,7 +10,7 @@ use super::types::{ArrayConditions, ConditionKind, CoupledOptions, CoupledReport
 use crate::coupled::{CoupledConditions, CoupledItem, CoupledSystem};
 use crate::error::{try_zeroed, CoreError};
 
-fn conditions<'a>(
+fn coupled_conditions<'a>(
     kind: ConditionKind,
     first: &'a [f64],
     second: &'a [f64],
@@ -74,7 +74,7 @@ pub fn solve_coupled<'py>(
         let (options, conds) = (options.get(), conditions.get());
         let sys = system(&mass, &damping, &stiffness, mesh.get())?;
         let (first, second) = conds.readonly(py)?;
-        let cond = conditions(
+        let cond = coupled_conditions(
             conds.kind(),
             slice("conditions.first", &first)?,
             slice("conditions.second", &second)?,
@@ -126,7 +126,7 @@ pub fn solve_coupled_batch<'py>(
             })?;
         for i in 0..count {
             items.push(CoupledItem {
-                cond: conditions(
+                cond: coupled_conditions(
                     conds.kind(),
                     &fa[i * dof..(i + 1) * dof],
                     &fb[i * dof..(i + 1) * dof],

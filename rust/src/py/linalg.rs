@@ -20,7 +20,7 @@ pub fn solve_tridiagonal<'py>(
     diag: PyReadonlyArray1<'py, f64>,
     upper: PyReadonlyArray1<'py, f64>,
     rhs: PyReadonlyArray1<'py, f64>,
-    method: TridiagonalMethod,
+    method: &Bound<'py, TridiagonalMethod>,
 ) -> PyResult<(Bound<'py, PyArray1<f64>>, &'static str, f64)> {
     guarded("solve_tridiagonal", || {
         let (l, d, u, r) = (
@@ -32,7 +32,7 @@ pub fn solve_tridiagonal<'py>(
         if d.is_empty() {
             return Err(PyValueError::new_err("diag: must not be empty"));
         }
-        let thomas = match method {
+        let thomas = match *method.get() {
             TridiagonalMethod::Auto => {
                 l.len() == d.len() && u.len() == d.len() && tridiagonal::thomas_is_safe(l, d, u)
             }

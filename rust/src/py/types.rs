@@ -229,7 +229,8 @@ pub struct Conditions {
 impl Conditions {
     #[new]
     #[pyo3(signature = (*, kind, first, second))]
-    fn new(kind: ConditionKind, first: f64, second: f64) -> PyResult<Self> {
+    fn new(kind: &Bound<'_, ConditionKind>, first: f64, second: f64) -> PyResult<Self> {
+        let kind = *kind.get();
         let c = Conditions {
             kind,
             first,
@@ -302,7 +303,7 @@ impl ArrayConditions {
     #[new]
     #[pyo3(signature = (*, kind, first, second))]
     fn new(
-        kind: ConditionKind,
+        kind: &Bound<'_, ConditionKind>,
         first: Bound<'_, PyArray1<f64>>,
         second: Bound<'_, PyArray1<f64>>,
     ) -> PyResult<Self> {
@@ -315,7 +316,7 @@ impl ArrayConditions {
             .into());
         }
         Ok(ArrayConditions {
-            kind,
+            kind: *kind.get(),
             first: first.unbind(),
             second: second.unbind(),
         })
@@ -373,17 +374,17 @@ impl Options {
     #[new]
     #[pyo3(signature = (*, method, pivoting, derivatives, check_residual, threads))]
     fn new(
-        method: Method,
-        pivoting: Pivoting,
-        derivatives: Derivatives,
+        method: &Bound<'_, Method>,
+        pivoting: &Bound<'_, Pivoting>,
+        derivatives: &Bound<'_, Derivatives>,
         check_residual: bool,
         threads: Option<usize>,
     ) -> PyResult<Self> {
         check_threads(threads)?;
         Ok(Options {
-            method,
-            pivoting,
-            derivatives,
+            method: *method.get(),
+            pivoting: *pivoting.get(),
+            derivatives: *derivatives.get(),
             check_residual,
             threads,
         })
@@ -433,10 +434,14 @@ pub struct CoupledOptions {
 impl CoupledOptions {
     #[new]
     #[pyo3(signature = (*, method, check_residual, threads))]
-    fn new(method: CoupledMethod, check_residual: bool, threads: Option<usize>) -> PyResult<Self> {
+    fn new(
+        method: &Bound<'_, CoupledMethod>,
+        check_residual: bool,
+        threads: Option<usize>,
+    ) -> PyResult<Self> {
         check_threads(threads)?;
         Ok(CoupledOptions {
-            method,
+            method: *method.get(),
             check_residual,
             threads,
         })
