@@ -377,7 +377,9 @@ def test_warn_false_keeps_the_messages_in_the_result():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         sol = tf.solve_modal(warn=False, **kw)
-        batch = tf.solve_modal_batch(omega2=[1.0, 56.0126], damping=[0.1, 38.946], warn=False, **{**kw, "initial": (1.0, 0.0)})
+        batch = tf.solve_modal_batch(
+            omega2=[1.0, 56.0126], damping=[0.1, 38.946], t_span=(0.0, 5.0), n_elements=20, initial=(1.0, 0.0), warn=False
+        )
     assert any("too coarse" in w for w in sol.warnings)
     assert batch.reports[0].warnings == ()
     assert any("too coarse" in w for w in batch.reports[1].warnings)
