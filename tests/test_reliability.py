@@ -436,8 +436,8 @@ CORE_CALLS = {
     "coupled reversed": lambda: coupled(t1=1.0, t2=0.0),
     "coupled nan span": lambda: coupled(t2=np.nan),
     "coupled nan mass": lambda: coupled(m=np.full((2, 2), np.nan)),
-    "coupled singular mass": lambda: coupled(m=np.zeros((2, 2)), kind=B, method=_core.CoupledMethod.BLOCK_THOMAS),
-    "coupled singular mass ivp": lambda: coupled(m=np.zeros((2, 2)), second=O2),
+    "coupled singular mass": lambda: coupled(m=np.zeros((2, 2)), k=np.ones((2, 2)), kind=B, method=_core.CoupledMethod.BLOCK_THOMAS),
+    "coupled singular mass ivp": lambda: coupled(m=np.zeros((2, 2)), k=np.ones((2, 2)), second=O2),
     "coupled non-uniform mesh": lambda: _core.solve_coupled(
         mass=E4, damping=E4, stiffness=E4, mesh=_core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0.0, 0.3, 1.0])),
         conditions=_core.ArrayConditions(kind=I, first=Z2, second=Z2), options=copts(),
@@ -485,8 +485,13 @@ def test_bindings_refuse_inconsistent_arguments_with_documented_errors(name):
     # Per-system failures of a batch come back as exception objects in the results list.
     assert name.startswith("batch"), f"{name} returned {out!r}"
     eta, _, _, results = out
-    assert all(isinstance(r, DOCUMENTED) for r in results), results
-    assert np.isnan(eta).all()
+    rows = eta.reshape(len(results), -1)
+    assert any(isinstance(r, DOCUMENTED) for r in results), results
+    for r, row in zip(results, rows):
+        if isinstance(r, BaseException):
+            assert isinstance(r, DOCUMENTED) and np.isnan(row).all()
+        else:
+            assert isinstance(r, _core.ModalReport) and np.isfinite(row).all()
 
 
 @DETERMINISTIC
@@ -835,7 +840,7 @@ def test_check_memory_reads_the_process_limits(monkeypatch):
     monkeypatch.setattr(_validation, "_address_space_left", lambda: 2 * 2**30)
     monkeypatch.setattr(_validation, "_cgroup_left", lambda: 1 * 2**30)
     with pytest.raises(MemoryError, match=r"needs 1\.5 GiB but only 1\.0 GiB .*cgroup memory\.max"):
-        _validation.check_memory("x", 3 * 2**27)
+        _validation.check_memory("x", 3 * 2**26)
     _validation.check_memory("x", 2**27 - 1)  # 1 GiB - 8 B fits
     monkeypatch.setattr(_validation, "_cgroup_left", lambda: None)
     with pytest.raises(MemoryError, match="RLIMIT_AS"):

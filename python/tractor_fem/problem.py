@@ -200,7 +200,7 @@ class Problem:
                 warnings.warn(note, TractorFemWarning, stacklevel=stacklevel + 1)
 
 
-def _mesh(t_span: Any, n_elements: Any, nodes: Any) -> tuple[float, float, int, FloatArray | None]:
+def _mesh(t_span: Any, n_elements: Any, nodes: Any, resolve: bool) -> tuple[float, float, int, FloatArray | None]:
     if nodes is not None:
         t = as_vector("nodes", nodes)
         if t.size < 2:
@@ -223,7 +223,8 @@ def _mesh(t_span: Any, n_elements: Any, nodes: Any) -> tuple[float, float, int, 
     t1, t2 = as_span("t_span", t_span)
     n = as_count("n_elements", n_elements)
     h = (t2 - t1) / n
-    if not h > 4.0 * np.finfo(float).eps * max(abs(t1), abs(t2)):
+    # (the coupled solves leave this to the core's mesh check, after their memory check)
+    if resolve and not h > 4.0 * np.finfo(float).eps * max(abs(t1), abs(t2)):
         raise ValueError(f"n_elements: {n} elements cannot be resolved in float64 on ({t1}, {t2})")
     return t1, t2, n, None
 
@@ -314,7 +315,7 @@ def build_problem(
     if order_n > 1 and backend != "rust":
         raise ValueError(f"order: the {backend} backend has linear elements only (order=1)")
 
-    t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes)
+    t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes, resolve=not shape.startswith("coupled"))
     if shape.startswith("coupled") and node_arr is not None:
         raise ValueError("nodes: the coupled solvers need a uniform mesh (give t_span and n_elements)")
     h_max = (t2 - t1) / n if node_arr is None else float(np.max(np.diff(node_arr)))
