@@ -5,29 +5,51 @@ from typing import ClassVar, final
 import numpy as np
 import numpy.typing as npt
 
+__all__ = [
+    "ArrayConditions",
+    "ConditionKind",
+    "Conditions",
+    "CoupledMethod",
+    "CoupledOptions",
+    "CoupledReport",
+    "Derivatives",
+    "Mesh",
+    "Method",
+    "ModalReport",
+    "Options",
+    "Pivoting",
+    "TridiagonalMethod",
+    "element_matrix",
+    "solve_coupled",
+    "solve_coupled_batch",
+    "solve_modal",
+    "solve_modal_batch",
+    "solve_tridiagonal",
+]
+
 _F = npt.NDArray[np.float64]
 
 @final
 class ConditionKind:
     BOUNDARY: ClassVar[ConditionKind]
     INITIAL: ClassVar[ConditionKind]
-    def __eq__(self, other: object) -> bool: ...
-    def __ne__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
 
 @final
 class Method:
     AUTO: ClassVar[Method]
     ELIMINATION: ClassVar[Method]
     SHOOTING: ClassVar[Method]
-    def __eq__(self, other: object) -> bool: ...
-    def __ne__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
 
 @final
 class Pivoting:
     AUTO: ClassVar[Pivoting]
     NEVER: ClassVar[Pivoting]
-    def __eq__(self, other: object) -> bool: ...
-    def __ne__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
 
 @final
 class Derivatives:
@@ -35,8 +57,8 @@ class Derivatives:
     FORWARD: ClassVar[Derivatives]
     CENTRAL: ClassVar[Derivatives]
     FLUX: ClassVar[Derivatives]
-    def __eq__(self, other: object) -> bool: ...
-    def __ne__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
 
 @final
 class CoupledMethod:
@@ -44,16 +66,16 @@ class CoupledMethod:
     SHOOTING: ClassVar[CoupledMethod]
     BLOCK_THOMAS: ClassVar[CoupledMethod]
     SPARSE_LU: ClassVar[CoupledMethod]
-    def __eq__(self, other: object) -> bool: ...
-    def __ne__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
 
 @final
 class TridiagonalMethod:
     AUTO: ClassVar[TridiagonalMethod]
     THOMAS: ClassVar[TridiagonalMethod]
     PIVOTED: ClassVar[TridiagonalMethod]
-    def __eq__(self, other: object) -> bool: ...
-    def __ne__(self, other: object) -> bool: ...
+    def __eq__(self, value: object, /) -> bool: ...
+    def __ne__(self, value: object, /) -> bool: ...
 
 @final
 class Mesh:
