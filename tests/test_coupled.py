@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
-
 import tractor_fem as tf
 from tractor_fem.modal import state_matrix
 

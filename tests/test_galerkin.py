@@ -12,7 +12,6 @@ import mpmath as mp
 import numpy as np
 import pytest
 import scipy.linalg
-
 import tractor_fem as tf
 from closed_form import closed_form
 

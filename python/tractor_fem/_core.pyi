@@ -1,6 +1,6 @@
 # Type stubs of the private Rust extension (rust/src/py/); checked against the built module by
 # `python -m mypy.stubtest tractor_fem._core`. The public API is in tractor_fem/__init__.py.
-from typing import ClassVar, final
+from typing import ClassVar, TypeAlias, final
 
 import numpy as np
 import numpy.typing as npt
@@ -27,7 +27,7 @@ __all__ = [
     "solve_tridiagonal",
 ]
 
-_F = npt.NDArray[np.float64]
+_F: TypeAlias = npt.NDArray[np.float64]
 
 @final
 class ConditionKind:
