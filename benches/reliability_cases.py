@@ -105,7 +105,7 @@ def model_cases():
     big = tf.SuspensionModel.two_dof(m1=1.0, m2=1e12, k1=1.0, k2=1e12, b1=0.0, b2=0.0)
     yield "modal_analysis(ratios 1e12)", lambda: tf.modal_analysis(big)
     yield "free_response(ratios 1e12)", lambda: tf.free_response(big, (0, 1), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
-    yield "solve_coupled(ratios 1e12)", lambda: tf.solve_coupled(big, (0, 1), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
+    yield "solve_coupled(ratios 1e12)", lambda: tf.solve_coupled(big, t_span=(0, 1), n_elements=1000, initial=([1.0, 1.0], [0.0, 0.0]))
     tiny = tf.SuspensionModel([[1e-200]], [[0.0]], [[1e-200]])
     yield "free_response(mass 1e-200, k 1e-200)", lambda: tf.free_response(tiny, (0, 1), 100, initial=([1.0], [0.0]))
 
@@ -114,8 +114,8 @@ def size_cases():
     for n in (0, 1, 2):
         yield f"free_response(n_elements={n}, boundary)", lambda n=n: tf.free_response(PAPER, (0, 5), n, boundary=B0)
         yield f"free_response(n_elements={n}, initial)", lambda n=n: tf.free_response(PAPER, (0, 5), n, initial=B0)
-        yield f"solve_coupled(n_elements={n}, boundary)", lambda n=n: tf.solve_coupled(PAPER, (0, 5), n, boundary=B0)
-        yield f"solve_coupled(n_elements={n}, initial)", lambda n=n: tf.solve_coupled(PAPER, (0, 5), n, initial=B0)
+        yield f"solve_coupled(n_elements={n}, boundary)", lambda n=n: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=n, boundary=B0)
+        yield f"solve_coupled(n_elements={n}, initial)", lambda n=n: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=n, initial=B0)
         yield f"solve_modal_batch(n_elements={n})", lambda n=n: tf.solve_modal_batch(
             omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])
         )
@@ -132,15 +132,15 @@ def size_cases():
     yield "sweep({'n_elements': [0]})", lambda: tf.sweep({"n_elements": [0, 10]}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False))
     for bad in (2.0, -3, True, "10", None):
         yield f"free_response(n_elements={bad!r})", lambda bad=bad: tf.free_response(PAPER, (0, 5), bad, initial=B0)
-        yield f"solve_coupled(n_elements={bad!r})", lambda bad=bad: tf.solve_coupled(PAPER, (0, 5), bad, initial=B0)
+        yield f"solve_coupled(n_elements={bad!r})", lambda bad=bad: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=bad, initial=B0)
     yield "solve_whole_domain(n_terms=5.0)", lambda: tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=5.0, boundary=(1, 0))
 
 
 def memory_cases():
     yield f"free_response(n_elements={HUGE})", lambda: tf.free_response(PAPER, (0, 5), HUGE, initial=B0)
     yield f"free_response(n_elements={HUGE}, coupled)", lambda: tf.free_response(PAPER, (0, 5), HUGE, initial=B0, decoupling="coupled")
-    yield f"solve_coupled(n_elements={HUGE})", lambda: tf.solve_coupled(PAPER, (0, 5), HUGE, boundary=B0)
-    yield "solve_coupled(n_elements=2**64)", lambda: tf.solve_coupled(PAPER, (0, 5), 2**64, boundary=B0)
+    yield f"solve_coupled(n_elements={HUGE})", lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=HUGE, boundary=B0)
+    yield "solve_coupled(n_elements=2**64)", lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=2**64, boundary=B0)
     yield f"compare_decoupling(n_elements={HUGE})", lambda: tf.compare_decoupling(PAPER, (0, 5), HUGE, boundary=B0)
     yield f"solve_modal_batch(n_elements={HUGE})", lambda: tf.solve_modal_batch(
         omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=HUGE, initial=([1, 1], [0, 0])
@@ -168,12 +168,12 @@ def array_cases():
         ("complex", np.array([1j, 0])),
     ):
         yield f"free_response(initial[0]={label})", lambda v=val: tf.free_response(PAPER, (0, 5), 100, initial=(v, [0, 0]))
-        yield f"solve_coupled(boundary[1]={label})", lambda v=val: tf.solve_coupled(PAPER, (0, 5), 100, boundary=([0, 0], v))
+        yield f"solve_coupled(boundary[1]={label})", lambda v=val: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=100, boundary=([0, 0], v))
     for span in ((1.0, 0.0), (1.0, 1.0), (0, np.nan), (0,), None):
         yield f"free_response(t_span={span!r})", lambda s=span: tf.free_response(PAPER, s, 10, initial=B0)
-        yield f"solve_coupled(t_span={span!r})", lambda s=span: tf.solve_coupled(PAPER, s, 10, initial=B0)
+        yield f"solve_coupled(t_span={span!r})", lambda s=span: tf.solve_coupled(PAPER, t_span=s, n_elements=10, initial=B0)
     yield "free_response(boundary and initial)", lambda: tf.free_response(PAPER, (0, 5), 10, boundary=B0, initial=B0)
-    yield "solve_coupled(neither)", lambda: tf.solve_coupled(PAPER, (0, 5), 10)
+    yield "solve_coupled(neither)", lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=10)
     F = np.asfortranarray(np.array([[425.0, 1.0], [1.0, 225.0]]))
     yield "SuspensionModel(Fortran-order mass)", lambda: tf.SuspensionModel(F, PAPER.damping, PAPER.stiffness)
     yield "solve_tridiagonal(NaN in diag)", lambda: tf.solve_tridiagonal([0, 1], [np.nan, 2], [1, 0], [1, 1])
@@ -195,16 +195,16 @@ def array_cases():
     yield "solve_modal_batch(damping wrong length)", lambda: tf.solve_modal_batch(
         omega2=[1.0, 2.0, 3.0], damping=[0.1, 0.2], t_span=(0, 1), n_elements=10, initial=([1, 1, 1], [0, 0, 0])
     )
-    yield "solve_modal_batch(loads wrong shape)", lambda: tf.solve_modal_batch(
-        omega2=[1.0], damping=[0.1], t_span=(0, 1), n_elements=10, initial=([1], [0]), loads=np.zeros((1, 5))
+    yield "solve_modal_batch(load wrong shape)", lambda: tf.solve_modal_batch(
+        omega2=[1.0], damping=[0.1], t_span=(0, 1), n_elements=10, initial=([1], [0]), load=np.zeros((1, 5))
     )
 
 
 def scale_cases():
     for v in (1e-300, 1e300, 1e308):
         yield f"free_response(initial x0={v:g})", lambda v=v: tf.free_response(PAPER, (0, 5), 1000, initial=([v, v], [0, 0]))
-        yield f"solve_coupled(initial x0={v:g})", lambda v=v: tf.solve_coupled(PAPER, (0, 5), 1000, initial=([v, v], [0, 0]))
-        yield f"solve_coupled(boundary xa={v:g})", lambda v=v: tf.solve_coupled(PAPER, (0, 5), 1000, boundary=([v, v], [0, 0]))
+        yield f"solve_coupled(initial x0={v:g})", lambda v=v: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, initial=([v, v], [0, 0]))
+        yield f"solve_coupled(boundary xa={v:g})", lambda v=v: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, boundary=([v, v], [0, 0]))
         yield f"solve_modal(initial={v:g})", lambda v=v: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 5), n_elements=1000, initial=(v, 0.0))
     yield "solve_tridiagonal(entries 1e-300)", lambda: tf.solve_tridiagonal(*(1e-300 * np.array(a) for a in ([0, 1, 1], [4, 4, 4], [1, 1, 0], [1, 2, 3])))
     yield "solve_tridiagonal(entries 1e300, rhs 1e300)", lambda: tf.solve_tridiagonal(
@@ -214,66 +214,63 @@ def scale_cases():
 
 
 def core_cases():
-    z = np.zeros(2)
-    yield "_core.solve_coupled(dof=0)", lambda: _core.solve_coupled(z, z, z, 0, 0.0, 1.0, 10, "initial", z, z, "auto", True)
-    yield "_core.solve_coupled(mass of wrong length)", lambda: _core.solve_coupled(
-        np.ones(3), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", z, z, "auto", True
+    """The bindings called directly with the typed problem objects (``_core.Mesh`` etc.)."""
+    z, o, e = np.zeros(2), np.ones(2), np.eye(2)
+    B, I = _core.ConditionKind.BOUNDARY, _core.ConditionKind.INITIAL
+    copts = _core.CoupledOptions(method=_core.CoupledMethod.AUTO, check_residual=True, threads=None)
+    opts = _core.Options(
+        method=_core.Method.AUTO, pivoting=_core.Pivoting.AUTO, derivatives=_core.Derivatives.CENTRAL, check_residual=True, threads=None
     )
-    yield "_core.solve_coupled(n=0)", lambda: _core.solve_coupled(
-        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 0, "boundary", z, z, "auto", True
-    )
-    yield "_core.solve_coupled(initial of wrong length)", lambda: _core.solve_coupled(
-        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", np.zeros(1), z, "auto", True
-    )
-    yield "_core.solve_coupled(kind='sideways')", lambda: _core.solve_coupled(
-        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "sideways", z, z, "auto", True
-    )
-    yield "_core.solve_coupled(huge n)", lambda: _core.solve_coupled(
-        np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 2**62, "initial", z, z, "auto", True
-    )
-    yield "_core.solve_coupled(t2 < t1)", lambda: _core.solve_coupled(
-        np.ones(4), np.zeros(4), np.ones(4), 2, 1.0, 0.0, 10, "initial", z, z, "auto", True
-    )
-    yield "_core.solve_coupled(singular mass)", lambda: _core.solve_coupled(
-        np.zeros(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "boundary", z, z, "block_thomas", True
-    )
-    if hasattr(_core, "solve_coupled_batch"):
-        yield "_core.solve_coupled_batch(ragged)", lambda: _core.solve_coupled_batch(
-            np.ones(4), np.zeros(4), np.ones(4), 2, 0.0, 1.0, 10, "initial", np.zeros(3), np.zeros(4), "auto", True, None
+
+    def mesh(n=10, t1=0.0, t2=1.0, nodes=None):
+        return _core.Mesh(t1=t1, t2=t2, n_elements=n, nodes=nodes)
+
+    def coupled(m=e, kind=I, first=z, n=10, t1=0.0, t2=1.0, options=copts, batch=False):
+        conds = _core.ArrayConditions(kind=kind, first=first, second=np.zeros(first.size))
+        fn = _core.solve_coupled_batch if batch else _core.solve_coupled
+        return fn(mass=m, damping=0 * e, stiffness=e, mesh=mesh(n, t1, t2), conditions=conds, options=options)
+
+    def batch(c=o, load=None, nodes=None, order=1, threads=None):
+        msh = mesh() if nodes is None else _core.Mesh(t1=0.0, t2=1.0, n_elements=nodes.size - 1, nodes=nodes)
+        options = opts if threads is None else _core.Options(
+            method=_core.Method.AUTO, pivoting=_core.Pivoting.AUTO, derivatives=_core.Derivatives.CENTRAL, check_residual=True,
+            threads=threads,
         )
-    o = np.ones(2)
-    yield "_core.solve_modal_batch(lengths 2/1)", lambda: _core.solve_modal_batch(
-        o, np.ones(1), o, "initial", o, o, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, None, 1
+        return _core.solve_modal_batch(mass=o, damping=c, omega2=o, mesh=msh, conditions=_core.ArrayConditions(kind=I, first=o, second=o),
+                                       load=load, order=order, options=options)
+
+    def modal(m=1.0, n=4, load=None):
+        return _core.solve_modal(mass=m, damping=0.0, omega2=1.0, mesh=mesh(n), conditions=_core.Conditions(kind=I, first=1.0, second=0.0),
+                                 load=load, order=1, options=opts)
+
+    def tri(lo, d, up, rhs, method=_core.TridiagonalMethod.AUTO):
+        return _core.solve_tridiagonal(lower=lo, diag=d, upper=up, rhs=rhs, method=method)
+
+    yield "_core.solve_coupled(dof=0)", lambda: coupled(m=np.zeros((0, 0)))
+    yield "_core.solve_coupled(mass of wrong shape)", lambda: coupled(m=np.ones((2, 3)))
+    yield "_core.solve_coupled(n=0)", lambda: coupled(kind=B, n=0)
+    yield "_core.solve_coupled(initial of wrong length)", lambda: coupled(first=np.zeros(1))
+    yield "_core.ConditionKind('sideways')", lambda: _core.ArrayConditions(kind="sideways", first=z, second=z)
+    yield "_core.solve_coupled(huge n)", lambda: coupled(n=2**62)
+    yield "_core.solve_coupled(t2 < t1)", lambda: coupled(t1=1.0, t2=0.0)
+    yield "_core.solve_coupled(singular mass)", lambda: coupled(
+        m=np.zeros((2, 2)), kind=B, options=_core.CoupledOptions(method=_core.CoupledMethod.BLOCK_THOMAS, check_residual=True, threads=None)
     )
-    yield "_core.solve_modal_batch(loads too short)", lambda: _core.solve_modal_batch(
-        o, o, o, "initial", o, o, 0.0, 1.0, 10, None, np.zeros(3), "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_modal_batch(nodes too short)", lambda: _core.solve_modal_batch(
-        o, o, o, "initial", o, o, 0.0, 1.0, 10, np.array([0.0, 1.0]), None, "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_modal_batch(order=7)", lambda: _core.solve_modal_batch(
-        o, o, o, "initial", o, o, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, None, 7
-    )
-    yield "_core.solve_modal_batch(threads=0)", lambda: _core.solve_modal_batch(
-        o, o, o, "initial", o, o, 0.0, 1.0, 10, None, None, "auto", "auto", "central", True, 0, 1
-    )
-    yield "_core.solve_modal(n=0)", lambda: _core.solve_modal(
-        1.0, 0.0, 1.0, 0.0, 1.0, 0, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_modal(nodes decreasing)", lambda: _core.solve_modal(
-        1.0, 0.0, 1.0, 0.0, 1.0, 2, np.array([0.0, 2.0, 1.0]), "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_modal(load too short)", lambda: _core.solve_modal(
-        1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, np.zeros(2), "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_modal(mass=-1)", lambda: _core.solve_modal(
-        -1.0, 0.0, 1.0, 0.0, 1.0, 4, None, "initial", 1.0, 0.0, None, "auto", "auto", "central", True, None, 1
-    )
-    yield "_core.solve_tridiagonal(lengths 3/2/2/2)", lambda: _core.solve_tridiagonal(np.ones(3), o, o, o, "auto")
-    yield "_core.solve_tridiagonal(empty)", lambda: _core.solve_tridiagonal(np.ones(0), np.ones(0), np.ones(0), np.ones(0), "pivoted")
-    yield "_core.solve_tridiagonal(lengths 2/2/2/1, thomas)", lambda: _core.solve_tridiagonal(o, o, o, np.ones(1), "thomas")
-    yield "_core.element_matrix(h=0)", lambda: _core.element_matrix(1.0, 0.0, 1.0, 0.0)
-    yield "_core.element_matrix(nan)", lambda: _core.element_matrix(np.nan, 0.0, 1.0, 1.0)
+    yield "_core.solve_coupled_batch(ragged)", lambda: coupled(first=np.zeros(3), batch=True)
+    yield "_core.solve_modal_batch(lengths 2/1)", lambda: batch(c=np.ones(1))
+    yield "_core.solve_modal_batch(load too short)", lambda: batch(load=np.zeros(3))
+    yield "_core.Mesh(nodes too short)", lambda: _core.Mesh(t1=0.0, t2=1.0, n_elements=10, nodes=np.array([0.0, 1.0]))
+    yield "_core.solve_modal_batch(order=7)", lambda: batch(order=7)
+    yield "_core.Options(threads=0)", lambda: batch(threads=0)
+    yield "_core.solve_modal(n=0)", lambda: modal(n=0)
+    yield "_core.Mesh(nodes decreasing)", lambda: _core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0.0, 2.0, 1.0]))
+    yield "_core.solve_modal(load too short)", lambda: modal(load=np.zeros(2))
+    yield "_core.solve_modal(mass=-1)", lambda: modal(m=-1.0)
+    yield "_core.solve_tridiagonal(lengths 3/2/2/2)", lambda: tri(np.ones(3), o, o, o)
+    yield "_core.solve_tridiagonal(empty)", lambda: tri(np.ones(0), np.ones(0), np.ones(0), np.ones(0), _core.TridiagonalMethod.PIVOTED)
+    yield "_core.solve_tridiagonal(lengths 2/2/2/1, thomas)", lambda: tri(o, o, o, np.ones(1), _core.TridiagonalMethod.THOMAS)
+    yield "_core.element_matrix(h=0)", lambda: _core.element_matrix(mass=1.0, damping=0.0, omega2=1.0, h=0.0)
+    yield "_core.element_matrix(nan)", lambda: _core.element_matrix(mass=np.nan, damping=0.0, omega2=1.0, h=1.0)
 
 
 CONFIG_BASE = '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = {{ displacement = [0.05, 0.02], velocity = [0, 0] }}\n{extra}'

@@ -276,15 +276,18 @@ def check_modal(
     kind: str,
     *,
     label: str = "",
+    warn: bool = True,
     stacklevel: int = 3,
 ) -> tuple[str, ...]:
     """Warn about (or raise :class:`SingularSystemError` for) one modal problem before it is
-    solved; returns the warning texts for the result's ``warnings``."""
+    solved; returns the warning texts for the result's ``warnings`` (``warn=False``: returned
+    only)."""
     err, out = _messages(check_mode(m, c, k, t1, t2, h, order, kind, n), label)
     if err is not None:
         raise err
-    for cat, msg in out:
-        warnings.warn(msg, cat, stacklevel=stacklevel)
+    if warn:
+        for cat, msg in out:
+            warnings.warn(msg, cat, stacklevel=stacklevel)
     return tuple(msg for _, msg in out)
 
 
@@ -298,18 +301,11 @@ def check_modal_batch(
     h: float,
     order: int,
     kind: str,
-    *,
-    stacklevel: int = 3,
-) -> list[SingularSystemError | None]:
-    """:func:`check_modal` per system (label ``system i: ``): warnings are issued, a singular
-    system's error is returned in its slot instead of raised."""
-    found: list[SingularSystemError | None] = []
-    for i in range(k.size):
-        err, out = _messages(check_mode(float(m[i]), float(c[i]), float(k[i]), t1, t2, h, order, kind, n), f"system {i}: ", "")
-        for cat, msg in out:
-            warnings.warn(msg, cat, stacklevel=stacklevel)
-        found.append(err)
-    return found
+) -> list[tuple[SingularSystemError | None, list[tuple[type[Warning], str]]]]:
+    """:func:`check_modal` per system, nothing issued: for each system the error that refuses
+    it (``None`` if it is well posed) and its ``(category, message)`` warnings, for the caller
+    to route to that system."""
+    return [_messages(check_mode(float(m[i]), float(c[i]), float(k[i]), t1, t2, h, order, kind, n), "") for i in range(k.size)]
 
 
 def _coupled_modes(
@@ -346,6 +342,7 @@ def check_coupled(
     kind: str,
     *,
     coarse_mesh: float = 1.0,
+    warn: bool = True,
     stacklevel: int = 3,
 ) -> tuple[str, ...]:
     """:func:`check_modal` for the coupled equations on ``n`` equal linear elements, one check
@@ -366,13 +363,15 @@ def check_coupled(
                 f"{label}mesh too coarse for the mode: fastest rate * h = {rate * h:.3g} > {coarse_mesh} "
                 f"(rate {rate:.4g} 1/s, h {h:.3g} s); use more elements"
             )
-            warnings.warn(msg, CoarseMeshWarning, stacklevel=stacklevel)
+            if warn:
+                warnings.warn(msg, CoarseMeshWarning, stacklevel=stacklevel)
             texts.append(msg)
         err, out = _messages(check_mode(1.0, c, k, t1, t2, h, 1, kind, n), label)
         if err is not None:
             raise err
         for cat, msg in out:
-            warnings.warn(msg, cat, stacklevel=stacklevel)
+            if warn:
+                warnings.warn(msg, cat, stacklevel=stacklevel)
             texts.append(msg)
     return tuple(texts)
 
