@@ -24,21 +24,15 @@ from .errors import (
     TractorFemError,
     TractorFemWarning,
 )
-from .coupled import (
-    CoupledBatchSolution,
-    CoupledSolution,
-    DecouplingComparison,
-    compare_decoupling,
-    solve_coupled,
-    solve_coupled_batch,
-)
+from .coupled import CoupledBatchSolution, CoupledSolution, solve_coupled, solve_coupled_batch
+from .decoupling import DecouplingComparison, compare_decoupling
 from .galerkin import BatchSolution, ModalSolution, element_matrix, solve_modal, solve_modal_batch
 from .linalg import TridiagonalSolution, solve_tridiagonal
 
 from .lyapunov import StabilityResult, stability
 from .modal import ModalAnalysis, modal_analysis
 from .model import SuspensionModel
-from .response import FreeResponse, free_response
+from .response import FreeResponse, GroundInput, Response, forced_response, free_response
 from .whole_domain import WholeDomainSolution, solve_whole_domain
 from .sweep import SweepInterrupted, SweepResult, SweepWarning, sweep
 
@@ -56,6 +50,9 @@ __all__ = [
     "CoupledBatchSolution",
     "DecouplingWarning",
     "FreeResponse",
+    "GroundInput",
+    "Response",
+    "forced_response",
     "IllConditionedWarning",
     "ModalAnalysis",
     "ModalSolution",

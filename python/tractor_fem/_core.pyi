@@ -24,6 +24,7 @@ def solve_modal(
     residual: bool,
     threads: int | None = None,
     order: int = 1,
+    load_gauss: _F | None = None,
 ) -> tuple[tuple[_F, _F | None, _F | None], dict[str, Any]]: ...
 def solve_modal_batch(
     mass: _F,
@@ -43,6 +44,7 @@ def solve_modal_batch(
     residual: bool,
     threads: int | None,
     order: int = 1,
+    load_gauss: _F | None = None,
 ) -> tuple[tuple[_F, _F | None, _F | None], list[dict[str, Any] | BaseException]]: ...
 def solve_tridiagonal(lower: _F, diag: _F, upper: _F, rhs: _F, method: str) -> tuple[_F, str, float]: ...
 def element_matrix(mass: float, damping: float, stiffness: float, h: float) -> list[list[float]]: ...

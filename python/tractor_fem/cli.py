@@ -80,7 +80,7 @@ def _paper(args: argparse.Namespace) -> int:
     eps_range = getattr(st, "eps_range", None)
     if eps_range is not None:
         print(f"energy function V + eps x^T M x': V' negative definite for eps in ({eps_range[0]:.3g}, {eps_range[1]:.3g})")
-    from .coupled import compare_decoupling
+    from .decoupling import compare_decoupling
 
     print(
         "exact (state-space) modes: damped frequency "

@@ -7,8 +7,8 @@ elements as the modal equations: each scalar coefficient of the element matrix b
 shooting) for two-point problems by default, block Thomas or faer's sparse LU on request. Its
 nodal error is ``O((omega h)^2)`` like the scalar core's, with no decoupling error at all.
 
-:func:`compare_decoupling` solves one scenario under the paper's ``"rayleigh"`` decoupling,
-the ``"diagonal"`` one and ``"coupled"``, and reports how far each is from the coupled answer.
+The decoupling error (:func:`tractor_fem.compare_decoupling`) is measured in
+:mod:`tractor_fem.decoupling`.
 """
 
 from __future__ import annotations
@@ -26,8 +26,6 @@ from .model import SuspensionModel
 __all__ = [
     "CoupledBatchSolution",
     "CoupledSolution",
-    "DecouplingComparison",
-    "compare_decoupling",
     "solve_coupled",
     "solve_coupled_batch",
 ]
@@ -222,62 +220,3 @@ def solve_coupled_batch(
     errors = tuple(r if isinstance(r, BaseException) else None for r in results)
     t = node_times(t1, t2, n)
     return CoupledBatchSolution(t=t, x=x.reshape(count, n + 1, d), problem=kind, reports=reports, errors=errors)
-
-
-@dataclass(frozen=True)
-class DecouplingComparison:
-    """Responses of one scenario under each decoupling and their distance from the coupled one.
-
-    ``responses[name]`` is the :class:`~tractor_fem.FreeResponse`; ``max_difference[name]`` is
-    ``max_{t, i} |x_name - x_coupled| / max_{t, i} |x_coupled|`` (0 for "coupled");
-    ``max_abs_difference[name]`` the same without the division (m).
-    """
-
-    responses: dict[str, Any]
-    max_difference: dict[str, float]
-    max_abs_difference: dict[str, float]
-    scale: float
-
-    def text(self) -> str:
-        lines = [f"{'decoupling':<10}  {'max|x - x_coupled| (m)':>22}  {'relative':>9}"]
-        for name in ("rayleigh", "diagonal", "coupled"):
-            lines.append(
-                f"{name:<10}  {self.max_abs_difference[name]:22.4e}  {self.max_difference[name]:9.3e}"
-            )
-        return "\n".join(lines)
-
-
-def compare_decoupling(
-    model: SuspensionModel,
-    t_span: Sequence[float],
-    n_elements: int,
-    *,
-    boundary: Sequence[Any] | None = None,
-    initial: Sequence[Any] | None = None,
-    damped: bool = True,
-    derivatives: str = "central",
-) -> DecouplingComparison:
-    """Solve the scenario with ``decoupling="rayleigh"``, ``"diagonal"`` and ``"coupled"``
-    (:func:`tractor_fem.free_response`) and measure the first two against the third."""
-    from .response import free_response
-
-    responses = {
-        name: free_response(
-            model,
-            t_span,
-            n_elements,
-            boundary=boundary,
-            initial=initial,
-            decoupling=name,
-            damped=damped,
-            derivatives=derivatives,
-        )
-        for name in ("rayleigh", "diagonal", "coupled")
-    }
-    ref = responses["coupled"].x
-    scale = float(np.max(np.abs(ref)))
-    if not scale > 0:
-        raise ValueError("boundary/initial: the coupled response is identically zero; nothing to compare against")
-    absd = {name: float(np.max(np.abs(r.x - ref))) for name, r in responses.items()}
-    rel = {name: v / scale for name, v in absd.items()}
-    return DecouplingComparison(responses=responses, max_difference=rel, max_abs_difference=absd, scale=scale)

@@ -27,8 +27,9 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -37,7 +38,15 @@ from ._reference import solve_reference
 from ._validation import as_count, as_float, as_pair, as_span, as_vector, check_memory, one_of
 from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError
 
-__all__ = ["ModalSolution", "BatchSolution", "solve_modal", "solve_modal_batch", "element_matrix"]
+__all__ = [
+    "BatchSolution",
+    "GaussPointLoad",
+    "ModalSolution",
+    "element_matrix",
+    "gauss_times",
+    "solve_modal",
+    "solve_modal_batch",
+]
 
 #: Condition estimates above this raise an :class:`IllConditionedWarning`.
 ILL_CONDITIONED = 1e6
@@ -218,6 +227,100 @@ def _singular_message(err: Exception, m: float, c: float, k: float, t1: float, t
     return f"{err}{extra}"
 
 
+# --- load forms: nodal values, or values at the Gauss points of every element -------------
+
+
+@dataclass(frozen=True)
+class GaussPointLoad:
+    """A load given at the ``order + 1`` Gauss-Legendre points of every element
+    (:func:`gauss_times`), integrated exactly by that rule against the element's basis
+    (interior-node moments of ``order`` 2 and 3 included), exact for polynomial loads of degree
+    ``<= order + 1``. ``gauss`` has shape ``(n_elements, order + 1)`` (one system) or
+    ``(n_systems, n_elements, order + 1)`` (a batch); ``nodal`` holds the load at the nodes,
+    used only in the acceleration recovered from the equation (required unless
+    ``derivatives="none"``)."""
+
+    gauss: np.ndarray
+    nodal: np.ndarray | None = None
+
+
+def gauss_times(t: np.ndarray, order: int) -> np.ndarray:
+    """Times (s) of the ``order + 1`` Gauss-Legendre points in every element of the node times
+    ``t``, shape ``(len(t) - 1, order + 1)`` (element-major, increasing): the points at which
+    the Gauss-point load form is given."""
+    s, _ = np.polynomial.legendre.leggauss(order + 1)
+    h = np.diff(t)
+    return np.asarray(t[:-1, None] + h[:, None] * (0.5 * (s[None, :] + 1.0)), dtype=np.float64)
+
+
+def evaluate_load(name: str, f: Callable[[np.ndarray], Any], t: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``f(t)`` as a finite float64 array of ``shape``, or a one-line error naming ``name``
+    (the callable's own exception chained)."""
+    try:
+        out = f(t)
+    except Exception as exc:
+        raise ValueError(f"{name}: the callable raised {type(exc).__name__}: {exc}") from exc
+    try:
+        arr = np.asarray(out, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name}: the callable must return real numbers, got {type(out).__name__}") from exc
+    if arr.shape != shape:
+        raise ValueError(f"{name}: the callable returned shape {arr.shape} for {t.size} times, expected {shape}")
+    if not np.all(np.isfinite(arr)):
+        i = int(np.flatnonzero(~np.isfinite(arr.reshape(-1)))[0])
+        raise ValueError(f"{name}: the callable returned a non-finite value (flat entry {i})")
+    return arr
+
+
+def _check_finite(name: str, arr: np.ndarray) -> np.ndarray:
+    if not np.all(np.isfinite(arr)):
+        i = int(np.flatnonzero(~np.isfinite(arr.reshape(-1)))[0])
+        raise ValueError(f"{name}: entry {i} (flat) is not finite")
+    return arr
+
+
+def _gauss_form(name: str, load: GaussPointLoad, count: int | None, n: int, order: int) -> tuple[np.ndarray | None, np.ndarray]:
+    """Flat nodal and Gauss arrays of a :class:`GaussPointLoad` for ``count`` systems (None: one)."""
+    q = order + 1
+    lead = () if count is None else (count,)
+    g = np.asarray(load.gauss, dtype=np.float64)
+    if g.shape != lead + (n, q):
+        raise ValueError(f"{name}: Gauss-point values of shape {lead + (n, q)} expected (order={order}), got {g.shape}")
+    nodal = None
+    if load.nodal is not None:
+        nodal = np.asarray(load.nodal, dtype=np.float64)
+        if nodal.shape != lead + (n + 1,):
+            raise ValueError(f"{name}: nodal values of shape {lead + (n + 1,)} expected, got {nodal.shape}")
+        nodal = _check_finite(name, np.ascontiguousarray(nodal).reshape(-1))
+    return nodal, _check_finite(name, np.ascontiguousarray(g).reshape(-1))
+
+
+def _load_forms(
+    name: str, load: Any, t1: float, t2: float, n: int, nodes: np.ndarray | None, order: int, count: int | None
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The (nodal, Gauss) flat arrays handed to the core for ``load`` (array, callable or
+    :class:`GaussPointLoad`); ``count`` systems, or one when ``None``."""
+    if load is None:
+        return None, None
+    if isinstance(load, GaussPointLoad):
+        return _gauss_form(name, load, count, n, order)
+    if callable(load):
+        t = node_times(t1, t2, n, nodes)
+        tg = gauss_times(t, order).reshape(-1)
+        width = () if count is None else (count,)
+        nodal = evaluate_load(name, load, t, (t.size,) + width)
+        gauss = evaluate_load(name, load, tg, (tg.size,) + width)
+        if count is not None:
+            nodal, gauss = nodal.T, gauss.T
+        return np.ascontiguousarray(nodal).reshape(-1), np.ascontiguousarray(gauss).reshape(-1)
+    if count is None:
+        return as_vector(name, load, length=n + 1), None
+    la = np.asarray(load, dtype=float)
+    if la.shape != (count, n + 1):
+        raise ValueError(f"{name}: expected shape ({count}, {n + 1}), got {la.shape}")
+    return as_vector(name, la.reshape(-1)), None
+
+
 def solve_modal(
     *,
     omega2: float,
@@ -257,8 +360,13 @@ def solve_modal(
         The initial value problem. Exactly one of ``boundary`` and ``initial``.
     nodes : array_like, optional
         Strictly increasing node times (non-uniform mesh).
-    load : array_like, optional
-        Modal force ``F(t)`` at the nodes (linear between them); zero by default (free vibration).
+    load : array_like, callable or GaussPointLoad, optional
+        Modal force ``F(t)``: its values at the nodes (linear between them: the consistent load
+        vector of the piecewise-linear interpolant), or a callable ``f(t) -> array`` evaluated
+        at the ``order + 1`` Gauss points of every element (:func:`gauss_times`; exact for
+        polynomial loads of degree ``<= order + 1``) and at the nodes (for the acceleration), or
+        a :class:`GaussPointLoad`. Zero by default (free vibration). Rust backend for the last
+        two.
     backend : {"rust", "numpy"}
         The Rust core, or the NumPy/LAPACK reference (exact only at moderate element counts).
     method : {"auto", "elimination", "shooting"}
@@ -305,7 +413,9 @@ def solve_modal(
         derivatives = "central" if order == 1 else "flux"
     if threads is not None:
         threads = as_count("threads", threads)
-    load_arr = None if load is None else as_vector("load", load, length=n + 1)
+    load_arr, load_gauss = _load_forms("load", load, t1, t2, n, node_arr, order, None)
+    if load_gauss is not None and backend != "rust":
+        raise ValueError("load: a callable or Gauss-point load needs backend='rust'")
     n_arrays = 1 + (2 if derivatives != "none" else 0) + (1 if node_arr is None else 0) + (2 if kind == "boundary" else 0)
     if backend == "numpy":
         n_arrays += 8
@@ -334,7 +444,24 @@ def solve_modal(
     else:
         try:
             (eta, eta_dot, eta_ddot), report = _core.solve_modal(
-                m, c, k, t1, t2, n, node_arr, kind, a, b, load_arr, method, pivoting, derivatives, bool(check_residual), threads, order
+                m,
+                c,
+                k,
+                t1,
+                t2,
+                n,
+                node_arr,
+                kind,
+                a,
+                b,
+                load_arr,
+                method,
+                pivoting,
+                derivatives,
+                bool(check_residual),
+                threads,
+                order,
+                load_gauss,
             )
         except SingularSystemError as err:
             raise SingularSystemError(_singular_message(err, m, c, k, t1, t2)) from None
@@ -455,7 +582,10 @@ def solve_modal_batch(
     (``(values, rates)``), or an array of shape ``(n_systems, 2)``. ``loads``, if given, has
     shape ``(n_systems, n_nodes)``. ``threads=None`` uses every core, ``threads=1`` the calling
     thread only. A system that fails (singular, overflow) does not stop the others: its rows are
-    NaN and its exception is in ``errors``.
+    NaN and its exception is in ``errors``. ``loads`` may also be a callable ``f(t) -> (len(t),
+    n_systems)``, evaluated at the Gauss points of every element and at the nodes (as in
+    :func:`solve_modal`), or a :class:`GaussPointLoad` with ``gauss`` of shape ``(n_systems,
+    n_elements, order + 1)``.
     """
     k = as_vector("omega2", np.atleast_1d(omega2))
     count = k.size
@@ -484,12 +614,7 @@ def solve_modal_batch(
         derivatives = "central" if order == 1 else "flux"
     if threads is not None:
         threads = as_count("threads", threads)
-    load_flat = None
-    if loads is not None:
-        la = np.asarray(loads, dtype=float)
-        if la.shape != (count, n + 1):
-            raise ValueError(f"loads: expected shape ({count}, {n + 1}), got {la.shape}")
-        load_flat = as_vector("loads", la.reshape(-1))
+    load_flat, load_gauss = _load_forms("loads", loads, t1, t2, n, node_arr, order, count)
     n_out = 1 + (2 if derivatives != "none" else 0)
     check_memory(f"{count} systems x {n + 1} nodes", (n_out + 2) * count * (n + 1))
 
@@ -499,7 +624,24 @@ def solve_modal_batch(
         if msg:
             warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
     (eta, v, acc), results = _core.solve_modal_batch(
-        m, c, k, kind, a, b, t1, t2, n, node_arr, load_flat, method, pivoting, derivatives, bool(check_residual), threads, order
+        m,
+        c,
+        k,
+        kind,
+        a,
+        b,
+        t1,
+        t2,
+        n,
+        node_arr,
+        load_flat,
+        method,
+        pivoting,
+        derivatives,
+        bool(check_residual),
+        threads,
+        order,
+        load_gauss,
     )
     shape = (count, n + 1)
     reports: list[dict[str, Any] | None] = []

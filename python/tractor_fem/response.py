@@ -1,37 +1,71 @@
-"""Step 4 of the pipeline: the physical response (paper sections 2.6-2.7 and 6).
+"""Step 4 of the pipeline: the physical response (paper sections 2.6-2.7 and 6), free or forced.
 
 The physical conditions are projected onto the modes (``eta = Phi^T M x``), every decoupled
-modal equation ``eta_i'' + B_i eta_i' + w_i^2 eta_i = 0`` is solved on the same time elements in
-one batch call to the Rust core, and the modes are superposed back (``x = Phi eta``, likewise
-velocity and acceleration).
+modal equation ``eta_i'' + B_i eta_i' + w_i^2 eta_i = phi_hat_i^T F(t)`` is solved on the same
+time elements in one batch call to the Rust core, and the modes are superposed back
+(``x = Phi eta``, likewise velocity and acceleration).
 
 The decoupling drops the off-diagonal part of the generalized damping ``B_n``; the result keeps
 the modal analysis, whose ``coupling_ratio`` says how much was dropped.
+
+Forced response (:func:`forced_response`): ``M x'' + B x' + K x = F(t) + K R z(t) + B R z'(t)``
+with physical forces ``F`` (``load=``) and ground displacements ``z`` under the contacts
+(``ground=``) acting through the model's ground springs and dampers. ``R`` (``n_dof x
+n_inputs``) is the influence matrix: column ``j`` is the displacement of every coordinate when
+input ``j`` is moved by 1 m statically (``R = 1`` for one input under a chain model, for which
+``K 1`` and ``B 1`` are exactly the ground-attachment stiffness and damping). Displacements are
+absolute (from the static equilibrium on level ground), so a constant ground offset ``z`` has
+the static equilibrium ``x = R z``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import NDArray
 
+from . import coupled
 from ._validation import as_coordinates, check_finite_result, one_of
-from .galerkin import BatchSolution, solve_modal_batch
+from .galerkin import BatchSolution, GaussPointLoad, _mesh, evaluate_load, gauss_times, node_times, solve_modal_batch
 from .modal import ModalAnalysis, modal_analysis
 from .model import SuspensionModel
 
-__all__ = ["FreeResponse", "free_response", "response_from_batch"]
+__all__ = ["FreeResponse", "GroundInput", "Response", "forced_response", "free_response", "response_from_batch"]
+
+_Array = NDArray[np.float64]
+
+
+@runtime_checkable
+class GroundInput(Protocol):
+    """A ground input: vertical displacement (m) and velocity (m/s) of the ground under one
+    contact at the times ``t`` (s), each an array of ``len(t)`` values."""
+
+    def displacement(self, t: _Array) -> _Array: ...
+
+    def velocity(self, t: _Array) -> _Array: ...
 
 
 @dataclass(frozen=True)
-class FreeResponse:
+class Response:
     """Response of every coordinate at the nodes ``t`` (s).
 
     ``x`` (m), ``v`` (m/s), ``a`` (m/s^2) have shape ``(n_t, n_dof)``; ``eta``, ``eta_dot``,
     ``eta_ddot`` the modal coordinates, shape ``(n_t, n_modes)``. ``solvers[i]`` names the
     algorithm the core used for mode ``i``; ``modal_damping`` the B_i actually used (zero when
     ``damped=False``).
+
+    Forced runs (:func:`forced_response`) also carry their inputs at the nodes: ``load`` (N,
+    ``(n_t, n_dof)``), ``ground`` (m) and ``ground_velocity`` (m/s), ``(n_t, n_inputs)``, the
+    ``influence`` matrix ``R`` (``(n_dof, n_inputs)``), and the deflections users check
+    against travel limits: ``suspension_deflection[:, k] = x[:, i] - x[:, j]`` for the pairs
+    ``suspension_pairs[k] = (i, j)``, and ``tyre_deflection[:, k] = x[:, c] - z_j`` for the
+    contacts ``contacts[k] = (c, j)`` (coordinate ``c`` tied to the ground of input ``j``:
+    a nonzero entry of ``K R`` or ``B R``); both are 0 at the static equilibrium, a negative
+    tyre deflection is a compression. All ``None`` for free vibration.
     """
 
     t: np.ndarray
@@ -49,7 +83,22 @@ class FreeResponse:
     solvers: tuple[str, ...]
     scaled_residuals: tuple[float, ...]
     condition_estimates: tuple[float, ...]
+    load: np.ndarray | None = None
+    ground: np.ndarray | None = None
+    ground_velocity: np.ndarray | None = None
+    influence: np.ndarray | None = None
+    suspension_deflection: np.ndarray | None = None
+    suspension_pairs: tuple[tuple[int, int], ...] = ()
+    tyre_deflection: np.ndarray | None = None
+    contacts: tuple[tuple[int, int], ...] = ()
 
+    def deflection(self, i: int, j: int) -> np.ndarray:
+        """``x[:, i] - x[:, j]`` (m): the relative displacement of two coordinates."""
+        return np.asarray(self.x[:, i] - self.x[:, j])
+
+
+#: The name of the result before forced responses existed.
+FreeResponse = Response
 
 _vector = as_coordinates
 
@@ -67,8 +116,9 @@ def free_response(
     derivatives: str = "auto",
     threads: int | None = None,
     order: int = 1,
-) -> FreeResponse:
-    """Free vibration of ``model`` by modal decoupling and Galerkin time elements.
+) -> Response:
+    """Free vibration of ``model`` by modal decoupling and Galerkin time elements:
+    :func:`forced_response` without load or ground input.
 
     Parameters
     ----------
@@ -96,6 +146,72 @@ def free_response(
     order : {1, 2, 3}
         Degree of the time elements (see :func:`tractor_fem.solve_modal`); modal decouplings only.
     """
+    return forced_response(
+        model,
+        t_span,
+        n_elements,
+        boundary=boundary,
+        initial=initial,
+        decoupling=decoupling,
+        damped=damped,
+        nodes=nodes,
+        derivatives=derivatives,
+        threads=threads,
+        order=order,
+    )
+
+
+def forced_response(
+    model: SuspensionModel,
+    t_span: Sequence[float] | None = None,
+    n_elements: int | None = None,
+    *,
+    initial: Sequence[Any] | None = None,
+    boundary: Sequence[Any] | None = None,
+    load: Any = None,
+    ground: Any = None,
+    decoupling: str = "rayleigh",
+    order: int = 1,
+    nodes: Any = None,
+    derivatives: str = "auto",
+    threads: int | None = None,
+    damped: bool = True,
+    suspension: Sequence[tuple[int, int]] | None = None,
+) -> Response:
+    """Response of ``model`` to forces and ground input, by modal decoupling and Galerkin time
+    elements: ``M x'' + B x' + K x = F(t) + K R z(t) + B R z'(t)`` (module docs).
+
+    Parameters
+    ----------
+    model, t_span, n_elements, boundary, initial, decoupling, damped, nodes, derivatives, threads, order
+        As in :func:`free_response`. The conditions are physical (m, m/s), in the absolute
+        coordinates: with a ground offset ``z`` the static equilibrium is ``x = R z``, so a run
+        that starts at rest on a raised ground needs ``initial=(R z(t1), R z'(t1))``.
+    load : array_like or callable, optional
+        Forces on the coordinates (N): nodal values of shape ``(n_nodes, n_dof)`` (linear in
+        time between the nodes: the consistent load vector of each element), or a callable
+        ``f(t) -> (len(t), n_dof)``, evaluated at the ``order + 1`` Gauss points of every
+        element (exact for loads of polynomial degree ``<= order + 1`` per element) and at the
+        nodes (for the acceleration).
+    ground : GroundInput, array_like, callable or (influence_matrix, inputs), optional
+        Ground displacement ``z(t)`` (m) under the contacts. One input acts on every coordinate
+        with ``R = 1`` (the ground of a chain model). An input is a :class:`GroundInput`
+        (``displacement(t)``, ``velocity(t)``: both evaluated at the Gauss points, exact
+        velocity), an array of nodal values (``z`` linear between nodes, ``z'`` the exact
+        derivative of that interpolant, constant in each element: the load is exact for the
+        interpolant, whose error is O(h^2 max|z''|); at the nodes, for the acceleration and the
+        reported ``ground_velocity``, ``z'`` is the second-order three-point derivative), or a
+        callable ``z(t)``, sampled at the nodes and treated as nodal values (give a
+        :class:`GroundInput` for an exact velocity). Several inputs: the tuple ``(R, inputs)``
+        with ``R`` of shape ``(n_dof, n_inputs)`` and one input per column (e.g. front and
+        rear axle, the rear delayed by wheelbase / speed).
+    suspension : sequence of (i, j), optional
+        Coordinate pairs of ``suspension_deflection`` (``x_i - x_j``); consecutive coordinates
+        ``(0, 1), (1, 2), ...`` by default (the links of a chain model).
+
+    With ``decoupling="coupled"`` only free vibration is available for now (ValueError for
+    ``load``/``ground``).
+    """
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
     decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal", "coupled"))
@@ -103,7 +219,14 @@ def free_response(
         raise TypeError(f"damped: expected a bool, got {type(damped).__name__}")
     if (boundary is None) == (initial is None):
         raise ValueError("exactly one of boundary=(x_a, x_b) and initial=(x0, v0) must be given")
+    forced = load is not None or ground is not None
     if decoupling == "coupled":
+        if forced:
+            # The coupled block solve has no load vector yet.
+            raise ValueError(
+                "load/ground: the coupled forced solve is not available yet; use decoupling='rayleigh' or "
+                "'diagonal' (modal, with their decoupling error), or the frequency response for a steady state"
+            )
         if order != 1:
             raise ValueError("order: decoupling='coupled' has linear elements only (order=1)")
         kind = "central" if derivatives == "auto" else derivatives
@@ -112,7 +235,7 @@ def free_response(
     n = model.n_dof
     name, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
     try:
-        first, second = pair
+        first, second = pair  # type: ignore[misc]
     except (TypeError, ValueError):
         raise TypeError(f"{name}: expected a pair of vectors") from None
     first = _vector(f"{name}[0]", first, n)
@@ -122,6 +245,7 @@ def free_response(
         eta_b = modal.to_modal(second)
     check_finite_result(f"the modal projection Phi^T M x of {name}", **{f"{name}[0]": eta_a, f"{name}[1]": eta_b})
     damping = modal.modal_damping if damped else np.zeros(modal.n_modes)
+    forcing = _forcing(model, modal, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
     batch = solve_modal_batch(
         omega2=modal.omega2,
         damping=damping,
@@ -131,12 +255,222 @@ def free_response(
         derivatives=derivatives,
         threads=threads,
         order=order,
-        **{name: (eta_a, eta_b)},
+        loads=None if forcing is None else forcing.modal_load,
+        boundary=(eta_a, eta_b) if name == "boundary" else None,
+        initial=(eta_a, eta_b) if name == "initial" else None,
     )
     batch.raise_first_error()
-    return response_from_batch(
-        modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped
+    resp = response_from_batch(modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped)
+    if forcing is None:
+        return resp
+    return forcing.attach(resp)
+
+
+@dataclass(frozen=True)
+class _Forcing:
+    """The right-hand side of a forced run at the nodes and in the form handed to the core."""
+
+    modal_load: Any
+    load: _Array | None
+    ground: _Array | None
+    ground_velocity: _Array | None
+    influence: _Array | None
+    pairs: tuple[tuple[int, int], ...]
+    contacts: tuple[tuple[int, int], ...]
+
+    def attach(self, resp: Response) -> Response:
+        x = resp.x
+        susp = np.stack([x[:, i] - x[:, j] for i, j in self.pairs], axis=1) if self.pairs else None
+        tyre = None
+        if self.ground is not None and self.contacts:
+            tyre = np.stack([x[:, c] - self.ground[:, j] for c, j in self.contacts], axis=1)
+        return dataclasses.replace(
+            resp,
+            load=self.load,
+            ground=self.ground,
+            ground_velocity=self.ground_velocity,
+            influence=self.influence,
+            suspension_deflection=susp,
+            suspension_pairs=self.pairs,
+            tyre_deflection=tyre,
+            contacts=self.contacts,
+        )
+
+
+def _at_gauss(values: _Array, s: _Array) -> _Array:
+    """The piecewise-linear interpolant of nodal ``values`` ``(n + 1, k)`` at the points ``s``
+    (fractions of each element), element-major: ``(n * len(s), k)``."""
+    a, b = values[:-1, None, :], values[1:, None, :]
+    return np.asarray((a + s[None, :, None] * (b - a)).reshape(-1, values.shape[1]))
+
+
+def _nodal_slope(z: _Array, t: _Array) -> tuple[_Array, _Array]:
+    """Element slopes of the interpolant of nodal ``z`` and the three-point (second-order)
+    derivative at the nodes, one-sided at the ends."""
+    h = np.diff(t)
+    slope = np.diff(z) / h
+    v = np.empty_like(z)
+    if slope.size == 1:
+        v[:] = slope[0]
+    else:
+        hl, hr = h[:-1], h[1:]
+        v[1:-1] = (hr * slope[:-1] + hl * slope[1:]) / (hl + hr)
+        v[0] = slope[0] - h[0] * (slope[1] - slope[0]) / (h[0] + h[1])
+        v[-1] = slope[-1] + h[-1] * (slope[-1] - slope[-2]) / (h[-2] + h[-1])
+    return slope, v
+
+
+def _ground_input(name: str, value: Any, t: _Array, tg: _Array, q: int) -> tuple[_Array, _Array, _Array, _Array]:
+    """``(z, z')`` of one ground input at the nodes and at the Gauss points."""
+    if isinstance(value, GroundInput):
+        z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,))
+        zd = evaluate_load(f"{name}.velocity", value.velocity, t, (t.size,))
+        zg = evaluate_load(f"{name}.displacement", value.displacement, tg, (tg.size,))
+        zdg = evaluate_load(f"{name}.velocity", value.velocity, tg, (tg.size,))
+        return z, zd, zg, zdg
+    if callable(value):
+        z = evaluate_load(name, value, t, (t.size,))
+    else:
+        if isinstance(value, (str, bytes)):
+            raise TypeError(f"{name}: expected a GroundInput, an array of nodal values or a callable, got {type(value).__name__}")
+        try:
+            z = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise TypeError(f"{name}: expected a GroundInput, an array of nodal values or a callable") from None
+        if z.shape != t.shape:
+            raise ValueError(f"{name}: expected {t.size} nodal values (one per node), got shape {z.shape}")
+        if not np.all(np.isfinite(z)):
+            raise ValueError(f"{name}: entry {int(np.flatnonzero(~np.isfinite(z))[0])} is not finite")
+    s = (tg.reshape(-1, q)[0] - t[0]) / (t[1] - t[0])
+    slope, zd = _nodal_slope(z, t)
+    zg = _at_gauss(z[:, None], s)[:, 0]
+    return z, zd, zg, np.repeat(slope, q)
+
+
+def _forcing(
+    model: SuspensionModel,
+    modal: ModalAnalysis,
+    t_span: Any,
+    n_elements: Any,
+    nodes: Any,
+    order: Any,
+    load: Any,
+    ground: Any,
+    suspension: Any,
+) -> _Forcing:
+    d = model.n_dof
+    t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes)
+    if order not in (1, 2, 3) or isinstance(order, bool):
+        raise ValueError(f"order: must be 1, 2 or 3, got {order!r}")
+    q = int(order) + 1
+    t = node_times(t1, t2, n, node_arr)
+    tg = gauss_times(t, int(order)).reshape(-1)
+    s = np.asarray(0.5 * (np.polynomial.legendre.leggauss(q)[0] + 1.0), dtype=np.float64)
+
+    f_nodes: _Array | None = None
+    f_gauss: _Array | None = None
+    load_nodes: _Array | None = None
+    if load is not None:
+        if callable(load):
+            load_nodes = evaluate_load("load", load, t, (t.size, d))
+            f_gauss = evaluate_load("load", load, tg, (tg.size, d)).copy()
+        else:
+            if isinstance(load, (str, bytes)):
+                raise TypeError(f"load: expected an array of shape ({n + 1}, {d}) or a callable, got {type(load).__name__}")
+            try:
+                arr = np.asarray(load, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise TypeError(f"load: expected an array of shape ({n + 1}, {d}) or a callable") from None
+            if arr.shape != (n + 1, d):
+                raise ValueError(f"load: expected shape ({n + 1}, {d}) (nodes, coordinates), got {arr.shape}")
+            if not np.all(np.isfinite(arr)):
+                i, j = (int(k) for k in np.argwhere(~np.isfinite(arr))[0])
+                raise ValueError(f"load: entry ({i}, {j}) is not finite")
+            load_nodes = np.ascontiguousarray(arr)
+        f_nodes = load_nodes.copy()
+
+    influence: _Array | None = None
+    z_nodes: _Array | None = None
+    zd_nodes: _Array | None = None
+    contacts: tuple[tuple[int, int], ...] = ()
+    if ground is not None:
+        if isinstance(ground, tuple) and len(ground) == 2 and not isinstance(ground, GroundInput):
+            r_in, inputs = ground
+            try:
+                influence = np.array(r_in, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise TypeError("ground: (influence_matrix, inputs): influence_matrix must be numbers") from None
+            if influence.ndim != 2 or influence.shape[0] != d:
+                raise ValueError(f"ground: influence_matrix must have shape ({d}, n_inputs), got {influence.shape}")
+            if not np.all(np.isfinite(influence)):
+                raise ValueError("ground: influence_matrix must be finite")
+            try:
+                inputs = list(inputs)
+            except TypeError:
+                raise TypeError("ground: (influence_matrix, inputs): inputs must be a sequence, one per column") from None
+            if len(inputs) != influence.shape[1]:
+                raise ValueError(f"ground: {influence.shape[1]} influence columns but {len(inputs)} inputs")
+            names = [f"ground[1][{j}]" for j in range(len(inputs))]
+        else:
+            influence = np.ones((d, 1))
+            inputs = [ground]
+            names = ["ground"]
+        m_in = influence.shape[1]
+        z_nodes = np.empty((n + 1, m_in))
+        zd_nodes = np.empty((n + 1, m_in))
+        zg = np.empty((n * q, m_in))
+        zdg = np.empty((n * q, m_in))
+        for j, (nm, inp) in enumerate(zip(names, inputs)):
+            z_nodes[:, j], zd_nodes[:, j], zg[:, j], zdg[:, j] = _ground_input(nm, inp, t, tg, q)
+        kr = model.stiffness @ influence
+        br = model.damping @ influence
+        g_nodes = z_nodes @ kr.T + zd_nodes @ br.T
+        g_gauss = zg @ kr.T + zdg @ br.T
+        f_nodes = g_nodes if f_nodes is None else f_nodes + g_nodes
+        if f_gauss is None:
+            f_gauss = g_gauss if load_nodes is None else _at_gauss(load_nodes, s) + g_gauss
+        else:
+            f_gauss += g_gauss
+        tol_k = 1e-12 * float(np.max(np.abs(model.stiffness).sum(axis=1))) * max(1.0, float(np.max(np.abs(influence))))
+        tol_b = 1e-12 * float(np.max(np.abs(model.damping).sum(axis=1))) * max(1.0, float(np.max(np.abs(influence))))
+        contacts = tuple((c, j) for j in range(m_in) for c in range(d) if abs(kr[c, j]) > tol_k or abs(br[c, j]) > tol_b)
+    assert f_nodes is not None
+    phi_hat = modal.phi_hat
+    modal_nodes = np.ascontiguousarray((f_nodes @ phi_hat).T)
+    modal_load: Any
+    if f_gauss is None:
+        modal_load = modal_nodes
+    else:
+        modal_gauss = np.ascontiguousarray((f_gauss @ phi_hat).T).reshape(modal.n_modes, n, q)
+        modal_load = GaussPointLoad(gauss=modal_gauss, nodal=modal_nodes)
+    return _Forcing(
+        modal_load=modal_load,
+        load=load_nodes,
+        ground=z_nodes,
+        ground_velocity=zd_nodes,
+        influence=influence,
+        pairs=_pairs(suspension, d),
+        contacts=contacts,
     )
+
+
+def _pairs(suspension: Any, d: int) -> tuple[tuple[int, int], ...]:
+    if suspension is None:
+        return tuple((i, i + 1) for i in range(d - 1))
+    out = []
+    try:
+        items = list(suspension)
+    except TypeError:
+        raise TypeError("suspension: expected a sequence of coordinate pairs (i, j)") from None
+    for k, p in enumerate(items):
+        try:
+            i, j = (int(v) for v in p)
+        except (TypeError, ValueError):
+            raise TypeError(f"suspension[{k}]: expected a pair of coordinate indices, got {p!r}") from None
+        if not (0 <= i < d and 0 <= j < d) or i == j:
+            raise ValueError(f"suspension[{k}]: ({i}, {j}) must be two different coordinates in 0..{d - 1}")
+        out.append((i, j))
+    return tuple(out)
 
 
 def response_from_batch(
@@ -147,9 +481,9 @@ def response_from_batch(
     modal_damping: Any,
     decoupling: str,
     damped: bool,
-) -> FreeResponse:
+) -> Response:
     """Superpose the rows ``rows`` of a batch solve (the modes of one model, in order) into the
-    :class:`FreeResponse` of that model; as :func:`free_response` does after its own batch call.
+    :class:`Response` of that model; as :func:`free_response` does after its own batch call.
 
     Used by :func:`tractor_fem.sweep.sweep`, which solves the modes of many models in one batch.
     The caller checks ``batch.errors[rows]`` first.
@@ -163,7 +497,7 @@ def response_from_batch(
         v = None if eta_dot is None else modal.to_physical(eta_dot)
         a = None if eta_ddot is None else modal.to_physical(eta_ddot)
     check_finite_result("the physical response Phi eta", x=x, v=v, a=a)
-    return FreeResponse(
+    return Response(
         t=batch.t,
         x=x,
         v=v,
@@ -182,15 +516,15 @@ def response_from_batch(
     )
 
 
-def _coupled_response(model, t_span, n_elements, boundary, initial, damped, nodes, derivatives) -> FreeResponse:
-    from .coupled import solve_coupled
-
+def _coupled_response(
+    model: SuspensionModel, t_span: Any, n_elements: Any, boundary: Any, initial: Any, damped: bool, nodes: Any, derivatives: str
+) -> Response:
     if nodes is not None:
         raise ValueError("nodes: decoupling='coupled' supports uniform meshes only (give t_span and n_elements)")
     physical = model if damped else model.undamped()
-    sol = solve_coupled(physical, t_span, n_elements, boundary=boundary, initial=initial, derivatives=derivatives)
+    sol = coupled.solve_coupled(physical, t_span, n_elements, boundary=boundary, initial=initial, derivatives=derivatives)
     modal = modal_analysis(model, decoupling="rayleigh")
-    return FreeResponse(
+    return Response(
         t=sol.t,
         x=sol.x,
         v=sol.v,

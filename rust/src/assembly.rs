@@ -188,18 +188,60 @@ pub struct Row {
 }
 
 /// What static condensation of the interior nodes adds to the linear element (module docs of
-/// [`condensed_element`]): `correction` to the element matrix, and the weights `w` of the
-/// condensed load, `f_l = -h sum_m w[l][m] F_m`.
+/// [`condensed_element`]): `correction` to the element matrix, the weights `w` of the
+/// condensed load from nodal values, `f_l = -h sum_m w[l][m] F_m`, and the weights `W` of the
+/// condensed load from values at the element's Gauss points, `f_l = -h sum_g W[l][g] F(s_g)`
+/// (`order + 1` points, [`gauss_points`]; unused entries zero).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Condensed {
     pub correction: [[f64; 2]; 2],
     pub load_weights: [[f64; 2]; 2],
+    pub gauss_weights: [[f64; 4]; 2],
 }
+
+/// Two-point Gauss-Legendre nodes on [0, 1]: `1/2 -+ 1/(2 sqrt 3)`.
+const G2_LO: f64 = 0.211_324_865_405_187_1;
+const G2_HI: f64 = 0.788_675_134_594_812_9;
 
 const LINEAR: Condensed = Condensed {
     correction: [[0.0; 2]; 2],
     load_weights: [[1.0 / 3.0, 1.0 / 6.0], [1.0 / 6.0, 1.0 / 3.0]],
+    // w_g N_l(s_g) with w_g = 1/2, N_0 = 1 - s, N_1 = s.
+    gauss_weights: [
+        [0.5 * G2_HI, 0.5 * G2_LO, 0.0, 0.0],
+        [0.5 * G2_LO, 0.5 * G2_HI, 0.0, 0.0],
+    ],
 };
+
+/// Number of Gauss-Legendre points per element of the Gauss-point load form: `order + 1`,
+/// exact for loads of polynomial degree up to `order + 1` against the element's basis.
+pub fn gauss_points_per_element(order: usize) -> usize {
+    order + 1
+}
+
+/// The `q`-point Gauss-Legendre rule on [0, 1] (q = 2, 3, 4): nodes in increasing order and
+/// weights (summing to 1). Element `e` of length `h` starting at `t_e` has its points at
+/// `t_e + h s_g`.
+pub fn gauss_points(q: usize) -> ([f64; 4], [f64; 4]) {
+    let map = |x: [f64; 4], w: [f64; 4]| (x.map(|x| 0.5 * (x + 1.0)), w.map(|w| 0.5 * w));
+    match q {
+        2 => {
+            let a = 1.0 / 3.0f64.sqrt();
+            map([-a, a, 0.0, 0.0], [1.0, 1.0, 0.0, 0.0])
+        }
+        3 => {
+            let a = (3.0f64 / 5.0).sqrt();
+            map([-a, 0.0, a, 0.0], [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0, 0.0])
+        }
+        _ => {
+            let a = (3.0 / 7.0 - 2.0 / 7.0 * (6.0f64 / 5.0).sqrt()).sqrt();
+            let b = (3.0 / 7.0 + 2.0 / 7.0 * (6.0f64 / 5.0).sqrt()).sqrt();
+            let wa = (18.0 + 30.0f64.sqrt()) / 36.0;
+            let wb = (18.0 - 30.0f64.sqrt()) / 36.0;
+            map([-b, -a, a, b], [wb, wa, wa, wb])
+        }
+    }
+}
 
 /// Element of degree `order` (1, 2 or 3) on a length `h`, its interior nodes condensed.
 ///
@@ -276,6 +318,20 @@ pub fn condensed_element(coef: &ModalCoefficients, h: f64, order: usize) -> Cond
             out.load_weights[l][j] += ww;
         }
     }
+    // Gauss-point load: the end-node moments int N_l F minus the interior moments int phi_q F
+    // that condensation folds into the end rows, each by the (order + 1)-point rule.
+    let (gs, gw) = gauss_points(gauss_points_per_element(order));
+    out.gauss_weights = [[0.0; 4]; 2];
+    for i in 0..gauss_points_per_element(order) {
+        let (nl, phi) = (lin(gs[i]), bub(gs[i]));
+        for l in 0..2 {
+            let mut v = nl[l];
+            for q in 0..nq {
+                v -= g[l][q] * phi[q];
+            }
+            out.gauss_weights[l][i] = gw[i] * v;
+        }
+    }
     out
 }
 
@@ -294,12 +350,18 @@ impl Row {
     }
 }
 
-/// One modal equation on a mesh, with an optional nodal load `F(t_i)`.
+/// One modal equation on a mesh, with an optional load: nodal values `F(t_i)` (linear
+/// between nodes), or values at the Gauss points of every element ([`Self::with_gauss_load`]).
 #[derive(Debug, Clone, Copy)]
 pub struct ModalSystem<'a> {
     pub coef: ModalCoefficients,
     pub mesh: Mesh<'a>,
+    /// Nodal values of the load: the consistent load vector when `load_gauss` is absent, and
+    /// the load in the acceleration recovered from the equation.
     pub load: Option<&'a [f64]>,
+    /// Values at the `order + 1` Gauss-Legendre points of every element, element-major
+    /// (`n_elements * (order + 1)`): integrated exactly by that rule against the basis.
+    pub load_gauss: Option<&'a [f64]>,
     /// Polynomial degree of the time elements (1 = the paper's linear elements).
     pub order: usize,
     /// Condensation data of the (uniform) element; per element on non-uniform meshes.
@@ -330,6 +392,7 @@ impl<'a> ModalSystem<'a> {
             coef,
             mesh,
             load,
+            load_gauss: None,
             order: 1,
             uniform: LINEAR,
         };
@@ -351,6 +414,40 @@ impl<'a> ModalSystem<'a> {
         Ok(self)
     }
 
+    /// The load given at the Gauss points of every element (element-major, `order + 1` values
+    /// per element, see [`gauss_points`]); call after [`Self::with_order`]. Replaces the nodal
+    /// values in the load vector; nodal values given to [`Self::new`] as well serve only the
+    /// acceleration recovered from the equation.
+    pub fn with_gauss_load(mut self, values: Option<&'a [f64]>) -> CoreResult<Self> {
+        if let Some(g) = values {
+            let want = self
+                .n_elements()
+                .checked_mul(gauss_points_per_element(self.order))
+                .ok_or(CoreError::Memory { bytes: usize::MAX })?;
+            if g.len() != want {
+                return Err(CoreError::Shape {
+                    argument: "load_gauss",
+                    expected: want,
+                    got: g.len(),
+                });
+            }
+            if let Some(i) = g.iter().position(|x| !x.is_finite()) {
+                return Err(value_error(
+                    "load_gauss",
+                    format!("entry {i} is not finite"),
+                ));
+            }
+        }
+        self.load_gauss = values;
+        Ok(self)
+    }
+
+    /// Whether any load is present.
+    #[inline]
+    pub fn has_load(&self) -> bool {
+        self.load.is_some() || self.load_gauss.is_some()
+    }
+
     #[inline]
     fn condensed(&self, h: f64) -> Condensed {
         match (self.order, self.mesh) {
@@ -362,7 +459,18 @@ impl<'a> ModalSystem<'a> {
 
     /// Condensed load of element `e` (1-based) at its (first, second) node.
     #[inline]
-    fn element_load(&self, e: usize, h: f64, w: &[[f64; 2]; 2]) -> (f64, f64) {
+    fn element_load(&self, e: usize, h: f64, cd: &Condensed) -> (f64, f64) {
+        if let Some(g) = self.load_gauss {
+            let q = gauss_points_per_element(self.order);
+            let vals = &g[(e - 1) * q..e * q];
+            let (mut a, mut b) = (0.0, 0.0);
+            for (i, v) in vals.iter().enumerate() {
+                a += cd.gauss_weights[0][i] * v;
+                b += cd.gauss_weights[1][i] * v;
+            }
+            return (-h * a, -h * b);
+        }
+        let w = &cd.load_weights;
         match self.load {
             None => (0.0, 0.0),
             Some(f) => {
@@ -407,9 +515,8 @@ impl<'a> ModalSystem<'a> {
             gap += xl[1][0] - xr[0][1];
             sum += (xl[1][0] + xl[1][1]) + (xr[0][0] + xr[0][1]);
         }
-        let load = if self.load.is_some() {
-            self.element_load(i, hl, &cl.load_weights).1
-                + self.element_load(i + 1, hr, &cr.load_weights).0
+        let load = if self.has_load() {
+            self.element_load(i, hl, &cl).1 + self.element_load(i + 1, hr, &cr).0
         } else {
             0.0
         };
@@ -430,7 +537,7 @@ impl<'a> ModalSystem<'a> {
         let x = cd.correction;
         let upper = self.base(h) - 0.5 * self.coef.damping + x[0][1];
         let sum = -0.5 * self.coef.stiffness * h + (x[0][0] + x[0][1]);
-        let load = self.element_load(1, h, &cd.load_weights).0;
+        let load = self.element_load(1, h, &cd).0;
         (upper, sum, load)
     }
 
@@ -444,7 +551,7 @@ impl<'a> ModalSystem<'a> {
         let x = cd.correction;
         let lower = self.base(h) + 0.5 * self.coef.damping + x[1][0];
         let sum = -0.5 * self.coef.stiffness * h + (x[1][0] + x[1][1]);
-        let load = self.element_load(n, h, &cd.load_weights).1;
+        let load = self.element_load(n, h, &cd).1;
         (lower, sum, load)
     }
 
@@ -583,6 +690,170 @@ mod tests {
         // -integral(F N_i) = -F h for interior hat functions.
         assert!((sys.interior_row(2).load + 2.0 * 0.25).abs() < 1e-15);
         assert!((sys.first_row().2 + 2.0 * 0.25 / 2.0).abs() < 1e-15);
+    }
+
+    /// Values of `f` at the Gauss points of every element of `t` for elements of `order`.
+    fn gauss_values(t: &[f64], order: usize, f: impl Fn(f64) -> f64) -> Vec<f64> {
+        let q = gauss_points_per_element(order);
+        let (s, _) = gauss_points(q);
+        t.windows(2)
+            .flat_map(|w| (0..q).map(move |g| (w[0], w[1] - w[0], s[g])))
+            .map(|(t0, h, s)| f(t0 + h * s))
+            .collect()
+    }
+
+    #[test]
+    fn gauss_rules_integrate_their_degree() {
+        for q in 2..=4 {
+            let (s, w) = gauss_points(q);
+            for d in 0..2 * q {
+                let sum: f64 = (0..q).map(|g| w[g] * s[g].powi(d as i32)).sum();
+                assert!((sum - 1.0 / (d as f64 + 1.0)).abs() < 1e-15, "q={q} d={d}");
+            }
+        }
+    }
+
+    #[test]
+    fn gauss_load_of_quadratic_matches_exact_integral_on_linear_elements() {
+        // Non-uniform mesh; -integral(F N_i) by Simpson's rule per element (exact: F N_i is cubic).
+        let t = [0.0, 0.3, 0.7, 1.2, 1.25];
+        let f = |x: f64| 2.0 - 3.0 * x + 4.5 * x * x;
+        let g = gauss_values(&t, 1, f);
+        let sys = ModalSystem::new(coef(), Mesh::Nodes(&t), None)
+            .unwrap()
+            .with_gauss_load(Some(&g))
+            .unwrap();
+        let simpson = |a: f64, b: f64, phi: &dyn Fn(f64) -> f64| {
+            let m = 0.5 * (a + b);
+            (b - a) / 6.0 * (f(a) * phi(a) + 4.0 * f(m) * phi(m) + f(b) * phi(b))
+        };
+        for i in 1..t.len() - 1 {
+            let (a, b, c) = (t[i - 1], t[i], t[i + 1]);
+            let up = |x: f64| (x - a) / (b - a);
+            let down = |x: f64| (c - x) / (c - b);
+            let exact = -(simpson(a, b, &up) + simpson(b, c, &down));
+            let got = sys.interior_row(i).load;
+            assert!(
+                (got - exact).abs() < 4.0 * f64::EPSILON * exact.abs(),
+                "{got} vs {exact}"
+            );
+        }
+        let first = -simpson(t[0], t[1], &|x| (t[1] - x) / (t[1] - t[0]));
+        assert!((sys.first_row().2 - first).abs() < 4.0 * f64::EPSILON * first.abs());
+    }
+
+    #[test]
+    fn linear_load_gives_the_same_vector_both_ways() {
+        let t = [0.0, 0.3, 0.7, 1.2, 1.25, 2.0];
+        let f = |x: f64| 1.5 - 2.0 * x;
+        let nodal: Vec<f64> = t.iter().map(|&x| f(x)).collect();
+        for order in 1..=3 {
+            let g = gauss_values(&t, order, f);
+            let a = ModalSystem::new(coef(), Mesh::Nodes(&t), Some(&nodal))
+                .unwrap()
+                .with_order(order)
+                .unwrap();
+            let b = ModalSystem::new(coef(), Mesh::Nodes(&t), None)
+                .unwrap()
+                .with_order(order)
+                .unwrap()
+                .with_gauss_load(Some(&g))
+                .unwrap();
+            // |load| <= max|f| (h_l + h_r) / 2 <= 2.5 * 0.75: rounding of that size.
+            let tol = 8.0 * f64::EPSILON * 2.5;
+            for i in 1..t.len() - 1 {
+                let (x, y) = (a.interior_row(i).load, b.interior_row(i).load);
+                assert!((x - y).abs() < tol, "order {order}: {x} vs {y}");
+            }
+            for e in 1..t.len() {
+                let (x, y) = (a.element_end_row(e).2, b.element_end_row(e).2);
+                assert!((x - y).abs() < tol, "order {order}: {x} vs {y}");
+            }
+        }
+    }
+
+    #[test]
+    fn gauss_load_reproduces_polynomial_solutions_of_higher_order_elements() {
+        // eta(t) a polynomial of degree `order` lies in the trial space: with the load
+        // F = m eta'' + c eta' + k eta (degree <= order + 1) integrated exactly, interior
+        // moments included, the Galerkin nodal values are eta itself up to rounding.
+        use crate::modal_solver::{solve_modal, Conditions, Derivatives, SolveOptions};
+        let cf = coef();
+        let (m, c, k) = (cf.mass, cf.damping, cf.stiffness);
+        let t: Vec<f64> = (0..=40)
+            .map(|i| 2.0 * (i as f64 / 40.0).powf(1.3))
+            .collect();
+        for order in 2..=3 {
+            let p = [0.4, -1.1, 0.7, if order == 3 { -0.35 } else { 0.0 }];
+            let eta = |x: f64| p[0] + x * (p[1] + x * (p[2] + x * p[3]));
+            let d1 = |x: f64| p[1] + x * (2.0 * p[2] + 3.0 * x * p[3]);
+            let d2 = |x: f64| 2.0 * p[2] + 6.0 * x * p[3];
+            let force = |x: f64| m * d2(x) + c * d1(x) + k * eta(x);
+            let g = gauss_values(&t, order, force);
+            let nodal: Vec<f64> = t.iter().map(|&x| force(x)).collect();
+            let sys = ModalSystem::new(cf, Mesh::Nodes(&t), Some(&nodal))
+                .unwrap()
+                .with_order(order)
+                .unwrap()
+                .with_gauss_load(Some(&g))
+                .unwrap();
+            let opts = SolveOptions {
+                derivatives: Derivatives::Flux,
+                ..SolveOptions::default()
+            };
+            let out = solve_modal(
+                &sys,
+                Conditions::Initial {
+                    value: eta(0.0),
+                    rate: d1(0.0),
+                },
+                &opts,
+            )
+            .unwrap();
+            let v = out.eta_dot.unwrap();
+            for (i, &x) in t.iter().enumerate() {
+                assert!(
+                    (out.eta[i] - eta(x)).abs() < 1e-12,
+                    "order {order} node {i}"
+                );
+                assert!(
+                    (v[i] - d1(x)).abs() < 1e-11,
+                    "order {order} node {i} velocity"
+                );
+            }
+            // The nodal form integrates only the linear interpolant: not exact here.
+            let lin = ModalSystem::new(cf, Mesh::Nodes(&t), Some(&nodal))
+                .unwrap()
+                .with_order(order)
+                .unwrap();
+            let out_lin = solve_modal(
+                &lin,
+                Conditions::Initial {
+                    value: eta(0.0),
+                    rate: d1(0.0),
+                },
+                &opts,
+            )
+            .unwrap();
+            let err = (0..t.len())
+                .map(|i| (out_lin.eta[i] - eta(t[i])).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                err > 1e-8,
+                "order {order}: nodal form unexpectedly exact ({err})"
+            );
+        }
+    }
+
+    #[test]
+    fn gauss_load_of_wrong_length_or_not_finite_is_an_error() {
+        let t = [0.0, 0.5, 1.0];
+        let sys = ModalSystem::new(coef(), Mesh::Nodes(&t), None).unwrap();
+        assert!(sys.with_gauss_load(Some(&[1.0; 3])).is_err());
+        assert!(sys
+            .with_gauss_load(Some(&[1.0, f64::INFINITY, 0.0, 0.0]))
+            .is_err());
+        assert!(sys.with_gauss_load(Some(&[1.0; 4])).is_ok());
     }
 
     #[test]

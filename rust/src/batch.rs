@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use crate::assembly::{Mesh, ModalCoefficients, ModalSystem};
+use crate::assembly::{gauss_points_per_element, Mesh, ModalCoefficients, ModalSystem};
 use crate::error::{value_error, CoreError, CoreResult};
 use crate::modal_solver::{solve_modal_into, Conditions, Derivatives, SolveOptions, SolveReport};
 
@@ -33,13 +33,17 @@ type Work<'a> = (
 const PARALLEL_THRESHOLD: usize = 20_000;
 
 /// Solve every item. Each system succeeds or fails on its own: the result vector holds one
-/// entry per item, in order; a failed system leaves NaN in its rows.
+/// entry per item, in order; a failed system leaves NaN in its rows. `loads` holds the nodal
+/// values of every system's load (`n_systems * n_nodes`, row-major by system), `loads_gauss`
+/// the values at the Gauss points ([`ModalSystem::with_gauss_load`]; `n_systems * n_elements
+/// * (order + 1)`).
 #[allow(clippy::too_many_arguments)]
 pub fn solve_batch(
     items: &[BatchItem],
     mesh: Mesh,
     order: usize,
     loads: Option<&[f64]>,
+    loads_gauss: Option<&[f64]>,
     opts: &SolveOptions,
     out: BatchOutput,
     threads: Option<usize>,
@@ -64,6 +68,20 @@ pub fn solve_batch(
     want("eta", out.eta.len())?;
     if let Some(l) = loads {
         want("load", l.len())?;
+    }
+    let per_gauss = mesh.n_elements() * gauss_points_per_element(order.clamp(1, 3));
+    if let Some(g) = loads_gauss {
+        let expected = items
+            .len()
+            .checked_mul(per_gauss)
+            .ok_or(CoreError::Memory { bytes: usize::MAX })?;
+        if g.len() != expected {
+            return Err(CoreError::Shape {
+                argument: "load_gauss",
+                expected,
+                got: g.len(),
+            });
+        }
     }
     let derivs = opts.derivatives != Derivatives::None;
     if derivs {
@@ -93,8 +111,10 @@ pub fn solve_batch(
     let solve_one = |idx: usize, eta: &mut [f64], v: Option<&mut [f64]>, a: Option<&mut [f64]>| {
         let item = &items[idx];
         let load = loads.map(|l| &l[idx * n_nodes..(idx + 1) * n_nodes]);
+        let gauss = loads_gauss.map(|g| &g[idx * per_gauss..(idx + 1) * per_gauss]);
         let result = ModalSystem::new(item.coef, mesh, load)
             .and_then(|sys| sys.with_order(order))
+            .and_then(|sys| sys.with_gauss_load(gauss))
             .and_then(|sys| solve_modal_into(&sys, item.cond, opts, eta, v, a));
         result
     };
@@ -197,6 +217,7 @@ mod tests {
             &items,
             mesh,
             1,
+            None,
             None,
             &opts,
             BatchOutput {

@@ -241,6 +241,12 @@ pub fn solve_modal_into(
     eta_ddot: Option<&mut [f64]>,
 ) -> CoreResult<SolveReport> {
     cond.validate()?;
+    if sys.load_gauss.is_some() && sys.load.is_none() && opts.derivatives != Derivatives::None {
+        return Err(value_error(
+            "load",
+            "the acceleration from the equation needs the load at the nodes: give the nodal values with the Gauss-point values, or derivatives=\"none\"",
+        ));
+    }
     let n_nodes = sys.n_elements() + 1;
     check_len("eta", eta.len(), n_nodes)?;
     if let Some(v) = eta_dot.as_deref() {

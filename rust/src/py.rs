@@ -161,7 +161,7 @@ type Triple<'py> = (
 
 /// One modal equation; see `tractor_fem.solve_modal` for the meaning of the arguments.
 #[pyfunction]
-#[pyo3(signature = (mass, damping, stiffness, t0, t1, n_elements, nodes, kind, a, b, load, method, pivoting, derivatives, residual, threads=None, order=1))]
+#[pyo3(signature = (mass, damping, stiffness, t0, t1, n_elements, nodes, kind, a, b, load, method, pivoting, derivatives, residual, threads=None, order=1, load_gauss=None))]
 #[allow(clippy::too_many_arguments)]
 fn solve_modal<'py>(
     py: Python<'py>,
@@ -182,6 +182,7 @@ fn solve_modal<'py>(
     residual: bool,
     threads: Option<usize>,
     order: usize,
+    load_gauss: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<(Triple<'py>, Bound<'py, PyDict>)> {
     let cond = parse_conditions(kind, a, b)?;
     let mut opts = parse_options(method, pivoting, derivatives, residual)?;
@@ -214,7 +215,13 @@ fn solve_modal<'py>(
         damping,
         stiffness,
     };
-    let sys = ModalSystem::new(coef, mesh, load_slice)?.with_order(order)?;
+    let gauss_slice = match &load_gauss {
+        Some(f) => Some(slice("load_gauss", f)?),
+        None => None,
+    };
+    let sys = ModalSystem::new(coef, mesh, load_slice)?
+        .with_order(order)?
+        .with_gauss_load(gauss_slice)?;
     let n = mesh.n_nodes();
     let want_derivs = opts.derivatives != Derivatives::None;
     let (eta, v, acc) = outputs(py, n, want_derivs)?;
@@ -250,7 +257,7 @@ fn solve_modal<'py>(
 /// Many modal equations on one mesh, in parallel. Returns flat arrays (n_systems * n_nodes)
 /// and one report dict or error message per system.
 #[pyfunction]
-#[pyo3(signature = (mass, damping, stiffness, kind, a, b, t0, t1, n_elements, nodes, loads, method, pivoting, derivatives, residual, threads, order=1))]
+#[pyo3(signature = (mass, damping, stiffness, kind, a, b, t0, t1, n_elements, nodes, loads, method, pivoting, derivatives, residual, threads, order=1, load_gauss=None))]
 #[allow(clippy::too_many_arguments)]
 fn solve_modal_batch<'py>(
     py: Python<'py>,
@@ -271,6 +278,7 @@ fn solve_modal_batch<'py>(
     residual: bool,
     threads: Option<usize>,
     order: usize,
+    load_gauss: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<(Triple<'py>, Vec<Py<PyAny>>)> {
     let opts = parse_options(method, pivoting, derivatives, residual)?;
     let (m, c, k, aa, bb) = (
@@ -318,6 +326,10 @@ fn solve_modal_batch<'py>(
         Some(f) => Some(slice("loads", f)?),
         None => None,
     };
+    let gauss_slice = match &load_gauss {
+        Some(f) => Some(slice("load_gauss", f)?),
+        None => None,
+    };
     let mesh = mesh_from(t0, t1, n_elements, nodes_slice)?;
     let total = count
         .checked_mul(mesh.n_nodes())
@@ -338,6 +350,7 @@ fn solve_modal_batch<'py>(
             mesh,
             order,
             loads_slice,
+            gauss_slice,
             &opts,
             BatchOutput {
                 eta: eta_s,

@@ -413,7 +413,7 @@ fn final_march<R: RowSource>(
 macro_rules! dispatch_rows {
     ($sys:expr, $reversed:expr, |$rows:ident, $shared:ident| $body:expr) => {{
         let n = $sys.n_elements();
-        if matches!($sys.mesh, Mesh::Uniform { .. }) && $sys.load.is_none() && n >= 2 {
+        if matches!($sys.mesh, Mesh::Uniform { .. }) && !$sys.has_load() && n >= 2 {
             let r = orient($sys.interior_row(1), $reversed);
             let $rows = UniformRows(StepRow {
                 gap: r.gap,
@@ -447,7 +447,7 @@ pub(crate) fn solve_boundary_segmented(
     let reversed = sys.coef.damping < 0.0;
     let node = |j: usize| if reversed { n - j } else { j };
     let (near, far) = if reversed { (end, start) } else { (start, end) };
-    let load = sys.load.is_some();
+    let load = sys.has_load();
     if n == 1 {
         eta[node(0)] = near;
         eta[node(1)] = far;
@@ -509,7 +509,7 @@ pub(crate) fn solve_initial_segmented(
     parallel: bool,
 ) -> CoreResult<SolveReport> {
     let n = sys.n_elements();
-    let load = sys.load.is_some();
+    let load = sys.has_load();
     let (s0, r0, f0) = sys.first_row();
     let d0 = (f0 - sys.coef.mass * rate - r0 * value) / s0;
     let (e1, e1_lo) = two_sum(value, d0);

@@ -1,0 +1,343 @@
+"""Forced response (ground input and loads) against independent references: the steady state of
+harmonic input from the frequency-response matrices, SciPy's DOP853, the unchanged free path."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+import tractor_fem as tf
+from scipy.integrate import solve_ivp
+from tractor_fem.galerkin import solve_modal_batch
+
+
+class Harmonic:
+    """Ground input z = Z cos(w t) (a GroundInput: displacement and exact velocity)."""
+
+    def __init__(self, amplitude: float, omega: float) -> None:
+        self.amplitude, self.omega = amplitude, omega
+
+    def displacement(self, t: np.ndarray) -> np.ndarray:
+        return self.amplitude * np.cos(self.omega * t)
+
+    def velocity(self, t: np.ndarray) -> np.ndarray:
+        return -self.amplitude * self.omega * np.sin(self.omega * t)
+
+
+def chain10() -> tf.SuspensionModel:
+    rng = np.random.default_rng(7)
+    masses = rng.uniform(80.0, 200.0, 10)
+    springs = rng.uniform(1.0e4, 3.0e4, 9)
+    dampers = rng.uniform(50.0, 300.0, 9)
+    ground_k = np.zeros(10)
+    ground_b = np.zeros(10)
+    ground_k[-1], ground_b[-1] = 1.5e5, 800.0
+    return tf.SuspensionModel.chain(masses, springs, dampers, ground_k, ground_b)
+
+
+def coupled_amplitude(model: tf.SuspensionModel, w: float, zamp: float) -> np.ndarray:
+    """Steady state X of M x'' + B x' + K x = (K 1 + i w B 1) Z e^{iwt}: (K - w^2 M + i w B)^-1."""
+    r = np.ones(model.n_dof)
+    dyn = model.stiffness - w * w * model.mass + 1j * w * model.damping
+    return np.linalg.solve(dyn, (model.stiffness @ r + 1j * w * (model.damping @ r)) * zamp)
+
+
+def decoupled_amplitude(modal: tf.ModalAnalysis, w: float, zamp: float) -> np.ndarray:
+    """The same steady state of the decoupled modal equations (their own modal damping B_i):
+    eta_i = phi_hat_i^T F / (w_i^2 - w^2 + i w B_i), x = phi_hat eta."""
+    model = modal.model
+    r = np.ones(model.n_dof)
+    force = (model.stiffness @ r + 1j * w * (model.damping @ r)) * zamp
+    eta = (modal.phi_hat.T @ force) / (modal.omega2 - w * w + 1j * w * modal.modal_damping)
+    return np.asarray(modal.phi_hat @ eta)
+
+
+def steady_errors(model: tf.SuspensionModel, decoupling: str, order: int, ns: list[int], w: float, t_end: float) -> list[float]:
+    zamp = 0.02
+    modal = tf.modal_analysis(model, decoupling=decoupling)
+    amp = decoupled_amplitude(modal, w, zamp)
+    x0, v0 = amp.real, (1j * w * amp).real  # the exact steady state at t = 0: no transient
+    errs = []
+    for n in ns:
+        resp = tf.forced_response(
+            model, (0.0, t_end), n, initial=(x0, v0), ground=Harmonic(zamp, w), decoupling=decoupling, order=order
+        )
+        exact = (amp[None, :] * np.exp(1j * w * resp.t)[:, None]).real
+        errs.append(float(np.max(np.abs(resp.x - exact)) / np.max(np.abs(amp))))
+    return errs
+
+
+def slope(ns: list[int], errs: list[float]) -> float:
+    return float(-np.polyfit(np.log(ns), np.log(errs), 1)[0])
+
+
+# Element counts per order: errors well above rounding (1e-12) and in the asymptotic range.
+CASES = {
+    "paper": (tf.SuspensionModel.paper, 2 * np.pi * 0.8, 6.0, {1: [400, 800, 1600], 2: [100, 200, 400], 3: [50, 100, 200]}),
+    "chain10": (chain10, 2 * np.pi * 2.0, 2.0, {1: [2000, 4000, 8000], 2: [400, 800, 1600], 3: [200, 400, 800]}),
+}
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "diagonal"])
+@pytest.mark.parametrize("order", [1, 2, 3])
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_harmonic_ground_input_converges_to_decoupled_steady_state(case: str, order: int, decoupling: str) -> None:
+    build, w, t_end, ns = CASES[case]
+    errs = steady_errors(build(), decoupling, order, ns[order], w, t_end)
+    p = slope(ns[order], errs)
+    # Nodal superconvergence of degree-p time elements: O(h^(2p)).
+    assert abs(p - 2 * order) < 0.35, (errs, p)
+    assert errs[-1] < 1e-3, errs
+
+
+def test_proportional_damping_matches_coupled_frequency_response() -> None:
+    # With B = a M + b K the decoupling is exact: the modal steady state is the coupled one.
+    base = chain10()
+    model = base.with_damping(0.4 * base.mass + 2e-3 * base.stiffness)
+    w, zamp = 2 * np.pi * 1.3, 0.01
+    amp = coupled_amplitude(model, w, zamp)
+    np.testing.assert_allclose(decoupled_amplitude(tf.modal_analysis(model, "diagonal"), w, zamp), amp, rtol=1e-9)
+    resp = tf.forced_response(
+        model, (0.0, 2.0), 400, initial=(amp.real, (1j * w * amp).real), ground=Harmonic(zamp, w), decoupling="diagonal", order=3
+    )
+    exact = (amp[None, :] * np.exp(1j * w * resp.t)[:, None]).real
+    assert np.max(np.abs(resp.x - exact)) < 1e-7 * np.max(np.abs(amp))
+    # Velocity by flux recovery, acceleration from the equation with the load: same order.
+    v_exact = (1j * w * amp[None, :] * np.exp(1j * w * resp.t)[:, None]).real
+    a_exact = (-w * w * amp[None, :] * np.exp(1j * w * resp.t)[:, None]).real
+    assert np.max(np.abs(resp.v - v_exact)) < 1e-6 * np.max(np.abs(v_exact))
+    assert np.max(np.abs(resp.a - a_exact)) < 1e-6 * np.max(np.abs(a_exact))
+
+
+def test_constant_ground_offset_keeps_the_static_equilibrium_exactly() -> None:
+    # Absolute coordinates: z = const has the equilibrium x = R z = z 1; started there it stays.
+    model = tf.SuspensionModel.tractor_chain()
+    z = 0.03
+    x0 = np.full(model.n_dof, z)
+    for order in (1, 3):
+        resp = tf.forced_response(
+            model, (0.0, 1.0), 500, initial=(x0, np.zeros(model.n_dof)), ground=np.full(501, z), order=order
+        )
+        np.testing.assert_allclose(resp.x, z, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(resp.tyre_deflection, 0.0, atol=1e-13)
+        np.testing.assert_allclose(resp.suspension_deflection, 0.0, atol=1e-13)
+        assert resp.contacts == ((3, 0),)
+        assert resp.suspension_pairs == ((0, 1), (1, 2), (2, 3))
+
+
+def test_deflections_and_input_histories() -> None:
+    model = tf.SuspensionModel.paper()
+    g = Harmonic(0.01, 3.0)
+    resp = tf.forced_response(model, (0.0, 2.0), 200, initial=([0.0, 0.0], [0.0, 0.0]), ground=g, suspension=[(1, 0)])
+    assert resp.contacts == ((0, 0),)  # the paper's ground spring k2 and damper b2 act on coordinate 0
+    np.testing.assert_array_equal(resp.ground[:, 0], g.displacement(resp.t))
+    np.testing.assert_array_equal(resp.ground_velocity[:, 0], g.velocity(resp.t))
+    np.testing.assert_array_equal(resp.tyre_deflection[:, 0], resp.x[:, 0] - resp.ground[:, 0])
+    np.testing.assert_array_equal(resp.suspension_deflection[:, 0], resp.x[:, 1] - resp.x[:, 0])
+    np.testing.assert_array_equal(resp.influence, np.ones((2, 1)))
+    assert resp.load is None
+
+
+def test_two_inputs_superpose() -> None:
+    # (R, [z, z]) with R = 1/2 per column is the single input z under R = 1.
+    model = tf.SuspensionModel.quarter_car()
+    g = Harmonic(0.01, 9.0)
+    init = ([0.0, 0.0], [0.0, 0.0])
+    one = tf.forced_response(model, (0.0, 1.0), 2000, initial=init, ground=g)
+    two = tf.forced_response(model, (0.0, 1.0), 2000, initial=init, ground=(np.full((2, 2), 0.5), [g, g]))
+    np.testing.assert_allclose(two.x, one.x, rtol=0, atol=1e-12 * np.max(np.abs(one.x)))
+    assert two.contacts == ((1, 0), (1, 1))
+
+
+def test_ground_as_nodal_values_agrees_with_exact_input_to_interpolation_error() -> None:
+    # z linear between nodes: the input differs from z by at most h^2/8 max|z''| (and z' by
+    # O(h) pointwise, O(h^2) in the element integrals): the responses agree to O(h^2).
+    model = tf.SuspensionModel.quarter_car()
+    w = 2 * np.pi * 3.0
+    g = Harmonic(0.01, w)
+    init = ([0.0, 0.0], [0.0, 0.0])
+    diffs = []
+    for n in (1000, 2000):
+        exact = tf.forced_response(model, (0.0, 1.0), n, initial=init, ground=g, order=3)
+        nodal = tf.forced_response(model, (0.0, 1.0), n, initial=init, ground=g.displacement(exact.t), order=3)
+        plain = tf.forced_response(model, (0.0, 1.0), n, initial=init, ground=g.displacement, order=3)
+        np.testing.assert_array_equal(plain.x, nodal.x)  # a plain callable is sampled at the nodes
+        diffs.append(np.max(np.abs(nodal.x - exact.x)) / np.max(np.abs(exact.x)))
+    assert 3.5 < diffs[0] / diffs[1] < 4.5, diffs
+    assert diffs[1] < 1e-4, diffs
+
+
+ONE_DOF = tf.SuspensionModel(mass=[[2.0]], damping=[[0.3]], stiffness=[[18.0]])
+
+
+def smooth_load(t: np.ndarray) -> np.ndarray:
+    """A random-ish smooth force (N): a few incommensurate harmonics, shape (len(t), 1)."""
+    return np.asarray((1.3 * np.sin(2.1 * t + 0.4) + 0.7 * np.cos(5.3 * t) - 0.4 * np.sin(0.9 * t) ** 2)[:, None])
+
+
+def test_callable_and_nodal_load_agree_to_interpolation_error() -> None:
+    # Nodal values integrate the piecewise-linear interpolant, off by at most h^2/8 max|f''|
+    # (max|f''| <= 1.3*2.1^2 + 0.7*5.3^2 + 0.4*2*0.9^2 < 26). The linear map from load to
+    # nodal eta of m eta'' + c eta' + k eta = f is bounded by T / (m omega_d): so the two
+    # responses differ by at most T h^2 26 / (8 m omega_d) (plus higher order terms).
+    t_end = 5.0
+    m, c, k = 2.0, 0.3, 18.0
+    omega_d = np.sqrt(k / m - (c / (2 * m)) ** 2)
+    diffs, bounds = [], []
+    for n in (500, 1000):
+        h = t_end / n
+        t = np.linspace(0.0, t_end, n + 1)
+        a = tf.forced_response(ONE_DOF, (0.0, t_end), n, initial=([0.1], [0.0]), load=smooth_load)
+        b = tf.forced_response(ONE_DOF, (0.0, t_end), n, initial=([0.1], [0.0]), load=smooth_load(t))
+        np.testing.assert_array_equal(a.load, b.load)
+        diffs.append(float(np.max(np.abs(a.x - b.x))))
+        bounds.append(t_end * h * h * 26.0 / (8 * m * omega_d))
+    assert all(d < b for d, b in zip(diffs, bounds)), (diffs, bounds)
+    assert 3.5 < diffs[0] / diffs[1] < 4.5, diffs  # and it is the h^2 interpolation error
+
+
+def test_smooth_load_on_one_dof_matches_dop853() -> None:
+    m, c, k = 2.0, 0.3, 18.0
+    t_end = 5.0
+
+    def rhs(t: float, y: np.ndarray) -> list[float]:
+        return [y[1], (smooth_load(np.array([t]))[0, 0] - c * y[1] - k * y[0]) / m]
+
+    for order, ns, tol in ((1, (1000, 2000), 2e-5), (3, (100, 200), 2e-9)):
+        errs = []
+        for n in ns:
+            resp = tf.forced_response(ONE_DOF, (0.0, t_end), n, initial=([0.1], [-0.2]), load=smooth_load, order=order)
+            ref = solve_ivp(rhs, (0.0, t_end), [0.1, -0.2], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=resp.t)
+            errs.append(float(np.max(np.abs(resp.x[:, 0] - ref.y[0]))))
+            acc = (smooth_load(resp.t)[:, 0] - c * ref.y[1] - k * ref.y[0]) / m
+            assert np.max(np.abs(resp.a[:, 0] - acc)) < 50 * errs[-1] * k / m
+        # O(h^2) for linear elements, O(h^6) for cubic ones (down to the reference's 1e-12).
+        assert errs[1] < tol, errs
+        ratio = errs[0] / errs[1]
+        assert ratio > (3.5 if order == 1 else 40.0), errs
+
+
+def old_free_response(
+    model: tf.SuspensionModel, t_span: Any, n: int, *, decoupling: str, order: int, **cond: Any
+) -> dict[str, np.ndarray]:
+    """The free response as it was computed before forced responses existed: project, one batch
+    solve without loads, superpose (the path through solve_modal_batch, which is unchanged)."""
+    modal = tf.modal_analysis(model, decoupling=decoupling)
+    ((name, (first, second)),) = cond.items()
+    a, b = modal.to_modal(np.asarray(first, float)), modal.to_modal(np.asarray(second, float))
+    batch = solve_modal_batch(
+        omega2=modal.omega2, damping=modal.modal_damping, t_span=t_span, n_elements=n, order=order, **{name: (a, b)}
+    )
+    return {
+        "x": modal.to_physical(batch.eta.T),
+        "v": modal.to_physical(batch.eta_dot.T),
+        "a": modal.to_physical(batch.eta_ddot.T),
+        "eta": batch.eta.T,
+    }
+
+
+@pytest.mark.parametrize("order", [1, 2])
+@pytest.mark.parametrize("decoupling", ["rayleigh", "diagonal"])
+def test_free_response_is_bitwise_unchanged(decoupling: str, order: int) -> None:
+    for model, cond in (
+        (tf.SuspensionModel.paper(), {"boundary": ([0.05, 0.02], [0.0, 0.0])}),
+        (chain10(), {"initial": (np.linspace(0.01, 0.02, 10), np.zeros(10))}),
+    ):
+        old = old_free_response(model, (0.0, 3.0), 30_000, decoupling=decoupling, order=order, **cond)
+        new = tf.free_response(model, (0.0, 3.0), 30_000, decoupling=decoupling, order=order, **cond)
+        forced = tf.forced_response(model, (0.0, 3.0), 30_000, decoupling=decoupling, order=order, **cond)
+        for key in ("x", "v", "a", "eta"):
+            assert np.array_equal(getattr(new, key), old[key]), key
+            assert np.array_equal(getattr(forced, key), old[key]), key
+        assert new.load is None and new.ground is None and new.tyre_deflection is None
+        # A zero load goes through the loaded rows: same numbers to rounding, not bit for bit,
+        # which is what makes the comparison above able to fail.
+        zero = tf.forced_response(
+            model, (0.0, 3.0), 30_000, decoupling=decoupling, order=order, load=np.zeros((30_001, model.n_dof)), **cond
+        )
+        np.testing.assert_allclose(zero.x, old["x"], rtol=0, atol=1e-12 * np.max(np.abs(old["x"])))
+
+
+def test_coupled_free_is_unchanged_and_forced_is_refused() -> None:
+    model = tf.SuspensionModel.paper()
+    cond = {"boundary": ([0.05, 0.02], [0.0, 0.0])}
+    ref = tf.solve_coupled(model, (0.0, 5.0), 2000, **cond)
+    resp = tf.forced_response(model, (0.0, 5.0), 2000, decoupling="coupled", **cond)
+    assert np.array_equal(resp.x, ref.x)
+    with pytest.raises(ValueError, match="coupled forced solve is not available yet.*'rayleigh'"):
+        tf.forced_response(model, (0.0, 5.0), 2000, decoupling="coupled", ground=Harmonic(0.01, 2.0), **cond)
+
+
+def test_compare_decoupling_still_public() -> None:
+    from tractor_fem import coupled, decoupling
+
+    assert tf.compare_decoupling is decoupling.compare_decoupling
+    assert not hasattr(coupled, "compare_decoupling")
+    assert tf.FreeResponse is tf.Response
+
+
+def test_solve_modal_callable_load_is_the_gauss_form() -> None:
+    # A quadratic load in an order-2 element is integrated exactly: the polynomial solution of
+    # eta'' + c eta' + k eta = F is reproduced at every node to rounding.
+    c, k = 0.4, 6.0
+    p = (0.2, -0.5, 0.8)  # eta = p0 + p1 t + p2 t^2
+    eta = lambda t: p[0] + t * (p[1] + t * p[2])
+    force = lambda t: 2 * p[2] + c * (p[1] + 2 * p[2] * t) + k * eta(t)
+    sol = tf.solve_modal(omega2=k, damping=c, t_span=(0.0, 2.0), n_elements=37, initial=(eta(0.0), p[1]), load=force, order=2)
+    np.testing.assert_allclose(sol.eta, eta(sol.t), rtol=0, atol=1e-13)
+    nodal = tf.solve_modal(
+        omega2=k, damping=c, t_span=(0.0, 2.0), n_elements=37, initial=(eta(0.0), p[1]), load=force(sol.t), order=2
+    )
+    assert np.max(np.abs(nodal.eta - eta(sol.t))) > 1e-8  # the nodal form only sees the interpolant
+    batch = tf.solve_modal_batch(
+        omega2=[k, k],
+        damping=[c, c],
+        t_span=(0.0, 2.0),
+        n_elements=37,
+        initial=([eta(0.0)] * 2, [p[1]] * 2),
+        loads=lambda t: np.stack([force(t), 2 * force(t)], axis=1),
+        order=2,
+    )
+    np.testing.assert_allclose(batch.eta[0], eta(sol.t), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(batch.eta[1], 2 * eta(sol.t), rtol=0, atol=2e-13)
+
+
+def raising(t: np.ndarray) -> np.ndarray:
+    raise RuntimeError("table lookup failed")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "match"),
+    [
+        ({"load": np.zeros((100, 2))}, ValueError, r"load: expected shape \(101, 2\)"),
+        ({"load": np.zeros(101)}, ValueError, r"load: expected shape \(101, 2\)"),
+        ({"load": np.full((101, 2), np.nan)}, ValueError, r"load: entry \(0, 0\) is not finite"),
+        ({"load": np.full((101, 2), np.inf)}, ValueError, r"load: entry \(0, 0\) is not finite"),
+        ({"load": "abc"}, TypeError, r"load: expected an array"),
+        ({"load": lambda t: np.zeros(len(t))}, ValueError, r"load: the callable returned shape"),
+        ({"load": lambda t: np.full((len(t), 2), np.nan)}, ValueError, r"load: the callable returned a non-finite"),
+        ({"ground": np.zeros(100)}, ValueError, r"ground: expected 101 nodal values"),
+        ({"ground": np.full(101, np.inf)}, ValueError, r"ground: entry 0 is not finite"),
+        ({"ground": (np.ones((3, 1)), [np.zeros(101)])}, ValueError, r"ground: influence_matrix must have shape \(2, n_inputs\)"),
+        ({"ground": (np.ones((2, 2)), [np.zeros(101)])}, ValueError, r"ground: 2 influence columns but 1 inputs"),
+        ({"ground": lambda t: t[:-1]}, ValueError, r"ground: the callable returned shape"),
+        ({"suspension": [(0, 5)], "ground": np.zeros(101)}, ValueError, r"suspension\[0\]"),
+    ],
+)
+def test_bad_forcing_input_is_a_one_line_error(kwargs: dict[str, Any], error: type, match: str) -> None:
+    model = tf.SuspensionModel.paper()
+    with pytest.raises(error, match=match) as info:
+        tf.forced_response(model, (0.0, 1.0), 100, initial=([0.0, 0.0], [0.0, 0.0]), **kwargs)
+    assert "\n" not in str(info.value)
+
+
+def test_raising_callable_is_chained() -> None:
+    model = tf.SuspensionModel.paper()
+    for kwargs in ({"load": raising}, {"ground": raising}):
+        with pytest.raises(ValueError, match="the callable raised RuntimeError: table lookup failed") as info:
+            tf.forced_response(model, (0.0, 1.0), 100, initial=([0.0, 0.0], [0.0, 0.0]), **kwargs)
+        assert isinstance(info.value.__cause__, RuntimeError)
+    with pytest.raises(ValueError, match=r"load: the callable raised") as info:
+        tf.solve_modal(omega2=1.0, t_span=(0.0, 1.0), n_elements=10, initial=(0.0, 0.0), load=raising)
+    assert isinstance(info.value.__cause__, RuntimeError)
