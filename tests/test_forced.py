@@ -117,7 +117,13 @@ def test_constant_ground_offset_keeps_the_static_equilibrium_exactly() -> None:
     x0 = np.full(model.n_dof, z)
     for order in (1, 3):
         resp = tf.forced_response(
-            model, (0.0, 1.0), 500, initial=(x0, np.zeros(model.n_dof)), ground=np.full(501, z), order=order
+            model,
+            (0.0, 1.0),
+            5000,
+            initial=(x0, np.zeros(model.n_dof)),
+            ground=np.full(5001, z),
+            order=order,
+            decoupling="diagonal",
         )
         np.testing.assert_allclose(resp.x, z, rtol=0, atol=1e-13)
         np.testing.assert_allclose(resp.tyre_deflection, 0.0, atol=1e-13)
