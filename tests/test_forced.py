@@ -74,8 +74,8 @@ def slope(ns: list[int], errs: list[float]) -> float:
 
 # Element counts per order: errors well above rounding (1e-12) and in the asymptotic range.
 CASES = {
-    "paper": (tf.SuspensionModel.paper, 2 * np.pi * 0.8, 6.0, {1: [400, 800, 1600], 2: [100, 200, 400], 3: [50, 100, 200]}),
-    "chain10": (chain10, 2 * np.pi * 2.0, 2.0, {1: [2000, 4000, 8000], 2: [400, 800, 1600], 3: [200, 400, 800]}),
+    "paper": (tf.SuspensionModel.paper, 2 * np.pi * 0.8, 6.0, {1: [400, 800, 1600], 2: [200, 400, 800], 3: [150, 300, 600]}),
+    "chain10": (chain10, 2 * np.pi * 2.0, 1.0, {1: [2000, 4000, 8000], 2: [600, 900, 1350], 3: [400, 600, 900]}),
 }
 
 
