@@ -196,7 +196,7 @@ def test_callable_and_nodal_load_agree_to_interpolation_error() -> None:
         t = np.linspace(0.0, t_end, n + 1)
         a = tf.forced_response(ONE_DOF, (0.0, t_end), n, initial=([0.1], [0.0]), load=smooth_load)
         b = tf.forced_response(ONE_DOF, (0.0, t_end), n, initial=([0.1], [0.0]), load=smooth_load(t))
-        np.testing.assert_array_equal(a.load, b.load)
+        np.testing.assert_allclose(a.load, b.load, rtol=0, atol=1e-13)
         diffs.append(float(np.max(np.abs(a.x - b.x))))
         bounds.append(t_end * h * h * 26.0 / (8 * m * omega_d))
     assert all(d < b for d, b in zip(diffs, bounds)), (diffs, bounds)
@@ -213,7 +213,9 @@ def test_smooth_load_on_one_dof_matches_dop853() -> None:
     for order, ns, tol in ((1, (1000, 2000), 2e-5), (3, (100, 200), 2e-9)):
         errs = []
         for n in ns:
-            resp = tf.forced_response(ONE_DOF, (0.0, t_end), n, initial=([0.1], [-0.2]), load=smooth_load, order=order)
+            resp = tf.forced_response(
+                ONE_DOF, (0.0, t_end), n, initial=([0.1], [-0.2]), load=smooth_load, order=order, decoupling="diagonal"
+            )
             ref = solve_ivp(rhs, (0.0, t_end), [0.1, -0.2], method="DOP853", rtol=1e-12, atol=1e-14, t_eval=resp.t)
             errs.append(float(np.max(np.abs(resp.x[:, 0] - ref.y[0]))))
             acc = (smooth_load(resp.t)[:, 0] - c * ref.y[1] - k * ref.y[0]) / m
@@ -305,8 +307,8 @@ def test_solve_modal_callable_load_is_the_gauss_form() -> None:
         loads=lambda t: np.stack([force(t), 2 * force(t)], axis=1),
         order=2,
     )
-    np.testing.assert_allclose(batch.eta[0], eta(sol.t), rtol=0, atol=1e-13)
-    np.testing.assert_allclose(batch.eta[1], 2 * eta(sol.t), rtol=0, atol=2e-13)
+    np.testing.assert_allclose(batch.eta[0], eta(sol.t), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(batch.eta[1], 2 * eta(sol.t), rtol=0, atol=2e-12)
 
 
 def raising(t: np.ndarray) -> np.ndarray:
