@@ -303,7 +303,7 @@ def test_solve_modal_callable_load_is_the_gauss_form() -> None:
         damping=[c, c],
         t_span=(0.0, 2.0),
         n_elements=37,
-        initial=([eta(0.0)] * 2, [p[1]] * 2),
+        initial=([eta(0.0), 2 * eta(0.0)], [p[1], 2 * p[1]]),
         loads=lambda t: np.stack([force(t), 2 * force(t)], axis=1),
         order=2,
     )
