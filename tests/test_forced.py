@@ -84,8 +84,11 @@ CASES = {
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_harmonic_ground_input_converges_to_decoupled_steady_state(case: str, order: int, decoupling: str) -> None:
     build, w, t_end, ns = CASES[case]
-    errs = steady_errors(build(), decoupling, order, ns[order], w, t_end)
-    p = slope(ns[order], errs)
+    counts = ns[order]
+    if (case, order, decoupling) == ("chain10", 3, "diagonal"):
+        counts = [60, 90, 135]  # 400 elements already reach the rounding floor (1e-13)
+    errs = steady_errors(build(), decoupling, order, counts, w, t_end)
+    p = slope(counts, errs)
     # Nodal superconvergence of degree-p time elements: O(h^(2p)).
     assert abs(p - 2 * order) < 0.35, (errs, p)
     assert errs[-1] < 1e-3, errs
