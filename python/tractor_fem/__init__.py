@@ -20,15 +20,8 @@ from __future__ import annotations
 from . import comfort, road, seat
 from ._version import __version__ as __version__
 from .comfort import DailyExposure, ExposureLimits, MetricAccumulator, RideMetrics, daily_exposure, ride_metrics, weighting
-from .coupled import (
-    CoupledBatchSolution,
-    CoupledReport,
-    CoupledSolution,
-    DecouplingComparison,
-    compare_decoupling,
-    solve_coupled,
-    solve_coupled_batch,
-)
+from .coupled import CoupledBatchSolution, CoupledReport, CoupledSolution, solve_coupled, solve_coupled_batch
+from .decoupling import DecouplingComparison, compare_decoupling
 from .errors import (
     CoarseMeshWarning,
     ConfigError,
@@ -40,13 +33,13 @@ from .errors import (
     TractorFemWarning,
 )
 from .frequency import FrequencyResponse, frequency_response, response_psd, steady_state
-from .galerkin import BatchSolution, ModalReport, ModalSolution, element_matrix, solve_modal, solve_modal_batch
+from .galerkin import BatchSolution, GaussPointLoad, ModalReport, ModalSolution, element_matrix, solve_modal, solve_modal_batch
 from .linalg import TridiagonalSolution, solve_tridiagonal
 from .lyapunov import StabilityResult, stability
 from .modal import ModalAnalysis, modal_analysis
 from .model import SuspensionModel
 from .problem import SolverOptions
-from .response import FreeResponse, free_response
+from .response import FreeResponse, Response, forced_response, free_response
 from .road import GroundInput, Road
 from .seat import SeatParameters, add_seat
 from .sweep import SweepExecution, SweepInterrupted, SweepOptions, SweepResult, SweepWarning, sweep
@@ -66,6 +59,7 @@ __all__ = [
     "CoupledBatchSolution",
     "CoupledReport",
     "CoupledSolution",
+    "GaussPointLoad",
     "ModalReport",
     "ModalSolution",
     "SolverOptions",
@@ -84,7 +78,9 @@ __all__ = [
     "FrequencyResponse",
     "GroundInput",
     "Road",
+    "Response",
     "compare_decoupling",
+    "forced_response",
     "free_response",
     "frequency_response",
     "response_psd",

@@ -174,6 +174,7 @@ def solve_modal(
     load: _F | None,
     order: int,
     options: Options,
+    load_gauss: _F | None = None,
 ) -> tuple[_F, _F | None, _F | None, ModalReport]: ...
 def solve_modal_batch(
     *,
@@ -185,6 +186,7 @@ def solve_modal_batch(
     load: _F | None,
     order: int,
     options: Options,
+    load_gauss: _F | None = None,
 ) -> tuple[_F, _F | None, _F | None, list[ModalReport | BaseException]]: ...
 def solve_coupled(
     *,

@@ -60,7 +60,7 @@ fn optional_slice<'a>(
 /// One modal equation `mass eta'' + damping eta' + omega2 eta = load(t)`; see
 /// `tractor_fem.solve_modal`.
 #[pyfunction]
-#[pyo3(signature = (*, mass, damping, omega2, mesh, conditions, load, order, options))]
+#[pyo3(signature = (*, mass, damping, omega2, mesh, conditions, load, order, options, load_gauss=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve_modal<'py>(
     py: Python<'py>,
@@ -72,6 +72,7 @@ pub fn solve_modal<'py>(
     load: Option<PyReadonlyArray1<'py, f64>>,
     order: usize,
     options: &Bound<'py, Options>,
+    load_gauss: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<ModalOut<'py>> {
     guarded("solve_modal", || {
         let (mesh, options) = (mesh.get(), options.get());
@@ -85,8 +86,9 @@ pub fn solve_modal<'py>(
             damping,
             stiffness: omega2,
         };
-        let sys =
-            ModalSystem::new(coef, core_mesh, optional_slice("load", &load)?)?.with_order(order)?;
+        let sys = ModalSystem::new(coef, core_mesh, optional_slice("load", &load)?)?
+            .with_order(order)?
+            .with_gauss_load(optional_slice("load_gauss", &load_gauss)?)?;
         let n = core_mesh.n_nodes();
         let (eta, v, acc) = outputs(py, n, opts.derivatives != Derivatives::None)?;
         // SAFETY: the arrays were just created here and are not visible to Python yet, so no one
@@ -122,7 +124,7 @@ pub fn solve_modal<'py>(
 /// flat (`n_systems * n_nodes`, row-major by system) and one `ModalReport` or exception per
 /// system. See `tractor_fem.solve_modal_batch`.
 #[pyfunction]
-#[pyo3(signature = (*, mass, damping, omega2, mesh, conditions, load, order, options))]
+#[pyo3(signature = (*, mass, damping, omega2, mesh, conditions, load, order, options, load_gauss=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve_modal_batch<'py>(
     py: Python<'py>,
@@ -134,6 +136,7 @@ pub fn solve_modal_batch<'py>(
     load: Option<PyReadonlyArray1<'py, f64>>,
     order: usize,
     options: &Bound<'py, Options>,
+    load_gauss: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<BatchOut<'py>> {
     guarded("solve_modal_batch", || {
         let (mesh, options, conditions) = (mesh.get(), options.get(), conditions.get());
@@ -194,12 +197,14 @@ pub fn solve_modal_batch<'py>(
             )
         };
         let load_slice = optional_slice("load", &load)?;
+        let gauss_slice = optional_slice("load_gauss", &load_gauss)?;
         let results = py.detach(|| {
             solve_batch(
                 &items,
                 core_mesh,
                 order,
                 load_slice,
+                gauss_slice,
                 &opts,
                 BatchOutput {
                     eta: eta_s,
