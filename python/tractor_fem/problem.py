@@ -200,7 +200,7 @@ class Problem:
                 warnings.warn(note, TractorFemWarning, stacklevel=stacklevel + 1)
 
 
-def _mesh(t_span: Any, n_elements: Any, nodes: Any, resolve: bool) -> tuple[float, float, int, FloatArray | None]:
+def resolve_mesh(t_span: Any, n_elements: Any, nodes: Any, resolve: bool) -> tuple[float, float, int, FloatArray | None]:
     if nodes is not None:
         t = as_vector("nodes", nodes)
         if t.size < 2:
@@ -315,7 +315,7 @@ def build_problem(
     if order_n > 1 and backend != "rust":
         raise ValueError(f"order: the {backend} backend has linear elements only (order=1)")
 
-    t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes, resolve=not shape.startswith("coupled"))
+    t1, t2, n, node_arr = resolve_mesh(t_span, n_elements, nodes, resolve=not shape.startswith("coupled"))
     if shape.startswith("coupled") and node_arr is not None:
         raise ValueError("nodes: the coupled solvers need a uniform mesh (give t_span and n_elements)")
     h_max = (t2 - t1) / n if node_arr is None else float(np.max(np.diff(node_arr)))

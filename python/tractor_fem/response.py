@@ -30,9 +30,10 @@ from numpy.typing import NDArray
 
 from . import coupled
 from ._validation import as_coordinates, check_finite_result, one_of
-from .galerkin import BatchSolution, GaussPointLoad, _mesh, evaluate_load, gauss_times, node_times, solve_modal_batch
+from .galerkin import BatchSolution, GaussPointLoad, evaluate_load, gauss_times, node_times, solve_modal_batch
 from .modal import ModalAnalysis, modal_analysis
 from .model import SuspensionModel
+from .problem import resolve_mesh
 
 __all__ = ["FreeResponse", "GroundInput", "Response", "forced_response", "free_response", "response_from_batch"]
 
@@ -359,7 +360,7 @@ def _forcing(
     suspension: Any,
 ) -> _Forcing:
     d = model.n_dof
-    t1, t2, n, node_arr = _mesh(t_span, n_elements, nodes)
+    t1, t2, n, node_arr = resolve_mesh(t_span, n_elements, nodes, True)
     if order not in (1, 2, 3) or isinstance(order, bool):
         raise ValueError(f"order: must be 1, 2 or 3, got {order!r}")
     q = int(order) + 1
