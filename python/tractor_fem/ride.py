@@ -1,0 +1,1081 @@
+"""Ride comfort of a suspension model driven over a random road: the frequency-domain screening
+estimate (:func:`ride_estimate`), a working day at full resolution in the time domain
+(:func:`ride_day`) and ride sweeps over model, road, speed and seat (:func:`ride_sweep`).
+
+Units: acceleration m/s^2, time s, frequency Hz, speed m/s, VDV m/s^1.75, displacements m.
+
+Frequency domain (ISO 2631-1 with an ISO 8608 road at constant speed V)::
+
+    a_w^2 = int |W(f)|^2 |H_a(f)|^2 S_z(f) df,     S_z(f) = G_d(f / V) / V
+
+with the exact coupled transfer function ``H_a`` of the output acceleration per unit ground
+displacement (:func:`~tractor_fem.frequency.response_psd`; a modal approximation on request).
+The integral runs over the road band ``[n_min V, n_max V]`` (S_z = 0 outside) on a grid that
+is refined until two successive grids agree (see :func:`ride_estimate`).
+
+Time domain: :func:`ride_day` solves the forced response in chunks of time, each chunk starting
+from the state at the end of the previous one, weights the output acceleration with the digital
+weighting (its state carried across chunks too) and accumulates the metrics as it goes, so that
+only ``O(chunk)`` memory is used whatever the horizon.
+
+Statistical error of a finite record (Bendat & Piersol, *Random Data*, 4th ed., 8.2.2): for a
+stationary Gaussian signal with one-sided PSD ``G`` the mean square over a record of T s has the
+relative standard deviation ``1 / sqrt(B_s T)``, ``B_s = (int G df)^2 / int G^2 df`` the
+statistical bandwidth; a_w (a square root) has half of it. The generated ISO 8608 roads of
+:func:`~tractor_fem.road.generate_iso8608` have fixed amplitudes on the lines ``k / L`` and
+random phases, so their response is periodic with ``T_p = L / V``: the cross terms of the mean
+square vanish over a full period and the variance becomes ``(1 / T - 1 / T_p) int G^2 df``
+(zero at ``T = T_p``; :meth:`RideEstimate.statistical_error`).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import signal, stats  # type: ignore[import-untyped, unused-ignore]
+
+from ._validation import as_float
+from .comfort import (
+    DEFAULT_DIGITAL_RTOL,
+    DailyExposure,
+    ExposureLimits,
+    MetricAccumulator,
+    RideMetrics,
+    Weighting,
+    WeightingFilter,
+    daily_exposure,
+    digital_error,
+)
+from .comfort import weighting as get_weighting
+from .frequency import response_psd
+from .model import SuspensionModel
+from .road import ISO8608_BAND, ConstantSpeed, Road, _g0_of
+from .seat import SeatParameters, add_seat
+
+__all__ = [
+    "PeriodicGround",
+    "RideDay",
+    "RideEstimate",
+    "RideSweep",
+    "ride_day",
+    "ride_estimate",
+    "ride_sweep",
+]
+
+FloatArray = NDArray[np.float64]
+
+_8H = 8.0 * 3600.0
+_EULER_GAMMA = 0.5772156649015329
+
+
+def _weighting_of(value: Weighting | str) -> Weighting:
+    if isinstance(value, Weighting):
+        return value
+    if not isinstance(value, str):
+        raise TypeError(f"weighting: expected a weighting name or a Weighting, got {type(value).__name__}")
+    return get_weighting(value)
+
+
+def _coordinate(name: str, value: Any, n: int) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"{name}: expected an integer coordinate, got {type(value).__name__}")
+    c = int(value)
+    if not -n <= c < n:
+        raise ValueError(f"{name}: must be in [{-n}, {n - 1}] for a model of {n} coordinates, got {c}")
+    return c % n
+
+
+def _links(model: SuspensionModel) -> tuple[tuple[int, int], ...]:
+    """Every pair ``(i, j)``, ``i < j``, joined by a spring or a damper."""
+    k, b = model.stiffness, model.damping
+    n = model.n_dof
+    return tuple((i, j) for i in range(n) for j in range(i + 1, n) if k[i, j] != 0.0 or b[i, j] != 0.0)
+
+
+def _pairs(value: Any, model: SuspensionModel) -> tuple[tuple[int, int], ...]:
+    if value is None:
+        return _links(model)
+    try:
+        pairs = tuple((int(i), int(j)) for i, j in value)
+    except (TypeError, ValueError):
+        raise TypeError("suspension: expected a sequence of coordinate pairs (i, j)") from None
+    n = model.n_dof
+    for i, j in pairs:
+        if not (0 <= i < n and 0 <= j < n) or i == j:
+            raise ValueError(f"suspension: pair ({i}, {j}) is not two distinct coordinates in [0, {n - 1}]")
+    return pairs
+
+
+def _influence(model: SuspensionModel, influence: Any, offsets: Any, wheelbase: Any) -> tuple[Any, FloatArray]:
+    """``(inputs for frequency_response, offsets (m) of the contacts)``."""
+    if wheelbase is not None:
+        if offsets is not None:
+            raise ValueError("wheelbase: give either wheelbase or offsets, not both")
+        offsets = (0.0, as_float("wheelbase", wheelbase, positive=True))
+    if influence is None:
+        if offsets is not None and np.asarray(offsets, dtype=np.float64).size != 1:
+            raise ValueError("offsets: several contacts need an influence matrix (influence=, one column per contact)")
+        return "ground", np.zeros(1)
+    r = np.asarray(influence, dtype=np.float64)
+    if r.ndim == 1:
+        r = r[:, None]
+    if r.ndim != 2 or r.shape[0] != model.n_dof or not np.all(np.isfinite(r)):
+        raise ValueError(f"influence: expected a finite ({model.n_dof}, n_contacts) matrix, got shape {np.shape(influence)}")
+    m = r.shape[1]
+    if offsets is None:
+        if m != 1:
+            raise ValueError(f"offsets: {m} contacts need {m} offsets (m behind the first contact)")
+        off = np.zeros(1)
+    else:
+        off = np.atleast_1d(np.asarray(offsets, dtype=np.float64))
+        if off.shape != (m,) or not np.all(np.isfinite(off)):
+            raise ValueError(f"offsets: expected {m} finite distances (m), got {off.tolist()}")
+    return r, off
+
+
+def _road_parameters(road: Any, speed: Any, band: Any) -> tuple[float, float, float, tuple[float, float], str | None]:
+    """``(G_d(n0) m^3, waviness, speed m/s, band cycles/m, class letter)`` of a road argument."""
+    if isinstance(road, Road):
+        rnd = road._random()
+        if speed is None:
+            if not isinstance(road.speed, ConstantSpeed):
+                raise TypeError("speed: the road has a speed history; give a constant speed")
+            speed = road.speed.value
+        lo_hi = rnd.band if band is None else band
+        return rnd.g0, rnd.waviness, as_float("speed", speed, positive=True), lo_hi, rnd.road_class
+    g0, letter = _g0_of("road", road)
+    if speed is None:
+        raise TypeError("speed: expected a forward speed in m/s")
+    lo_hi = ISO8608_BAND if band is None else band
+    return g0, 2.0, as_float("speed", speed, positive=True), lo_hi, letter
+
+
+def _poles(model: SuspensionModel) -> NDArray[np.complex128]:
+    """Eigenvalues (rad/s) of the first-order form of ``M x'' + B x' + K x = 0``."""
+    n = model.n_dof
+    minv = np.linalg.inv(model.mass)
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = -minv @ model.stiffness
+    a[n:, n:] = -minv @ model.damping
+    out: NDArray[np.complex128] = np.linalg.eigvals(a).astype(np.complex128)
+    return out
+
+
+class _Grid:
+    """Nested frequency grid on ``[f_lo, f_hi]`` (Hz): logarithmic points, points ``f_d + g
+    tan(theta)`` (theta uniform) about each lightly damped resonance (a peak of half-width g maps
+    to a nearly constant integrand in theta), and a uniform grid when several contacts make the
+    integrand ripple with period ``period`` (Hz). :meth:`refine` adds the midpoints of every part
+    in its own parameter, so the old points stay bit-identical."""
+
+    def __init__(self, f_lo: float, f_hi: float, poles: Sequence[complex], period: float | None) -> None:
+        self.f_lo, self.f_hi = f_lo, f_hi
+        decades = math.log10(f_hi / f_lo)
+        self.maps: list[tuple[Callable[[FloatArray], FloatArray], FloatArray]] = []
+        n_log = max(2, math.ceil(16 * decades)) + 1
+        self.maps.append((np.exp, np.linspace(math.log(f_lo), math.log(f_hi), n_log)))
+        for p in poles:
+            if p.imag <= 0.0:
+                continue
+            f_d = p.imag / (2.0 * math.pi)
+            g = max(-p.real / (2.0 * math.pi), 1e-12 * f_d)
+            if g > 0.5 * f_d:  # heavily damped: the logarithmic points resolve it
+                continue
+            th0, th1 = math.atan((f_lo - f_d) / g), math.atan((f_hi - f_d) / g)
+            if th1 - th0 < 1e-9:
+                continue
+
+            def tan_map(th: FloatArray, f_d: float = f_d, g: float = g) -> FloatArray:
+                out: FloatArray = f_d + g * np.tan(th)
+                return out
+
+            self.maps.append((tan_map, np.linspace(th0, th1, 17)))
+        if period is not None:
+            self.maps.append((lambda x: x, np.linspace(f_lo, f_hi, math.ceil(16 * (f_hi - f_lo) / period) + 1)))
+
+    def points(self) -> FloatArray:
+        f = np.concatenate([fn(p) for fn, p in self.maps])
+        out: FloatArray = np.unique(np.clip(f, self.f_lo, self.f_hi))
+        return out
+
+    def refine(self) -> None:
+        self.maps = [(fn, np.sort(np.concatenate((p, 0.5 * (p[:-1] + p[1:]))))) for fn, p in self.maps]
+
+
+@dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
+class RideEstimate:
+    """Frequency-domain ride estimate for a random road at constant speed.
+
+    ``a_w`` (m/s^2) weighted r.m.s. of the output coordinate; ``a_w_floor`` and ``seat`` (SEAT, %)
+    when a floor coordinate was given; ``vdv`` (m/s^1.75) the Gaussian value ``(3 T)^(1/4) a_w``
+    over ``exposure_time`` T; ``mtvv`` (m/s^2) an estimate of the largest 1 s running r.m.s. over T
+    for a Gaussian signal: the 1 s mean square as ``a_w^2 chi^2_nu / nu`` with ``nu = max(2, 2 B_s
+    tau)`` (2: the narrow-band limit, the squared envelope) at the quantile ``1 - 1 / N`` of ``N =
+    T / max(tau, 1 / B_s)`` independent windows; ``exposure`` the :class:`~tractor_fem.comfort.DailyExposure`.
+    ``travel_pairs`` the suspension links ``(i, j)``, ``travel_rms`` (m) the r.m.s. of ``x_i -
+    x_j`` and ``travel_peak`` (m) its expected largest value over T (Davenport:
+    ``sigma (sqrt(2 ln nu0 T) + gamma / sqrt(2 ln nu0 T))``, ``nu0`` the zero-upcrossing rate).
+    ``frequency`` (Hz) the final grid, ``weighted_psd`` ((m/s^2)^2/Hz) ``|W|^2 S_a`` on it,
+    ``quadrature_error`` the relative change of the mean squares between the last two grids
+    (trapezoidal rule with one Richardson step, ``I + (I - I_coarse) / 3``; the largest over the
+    outputs), ``statistical_bandwidth`` B_s (Hz) of ``|W|^2 S_a``.
+    """
+
+    a_w: float
+    a_w_floor: float | None
+    seat: float | None
+    vdv: float
+    mtvv: float
+    exposure: DailyExposure
+    exposure_time: float
+    speed: float
+    g0: float
+    road_class: str | None
+    weighting: str
+    coordinate: int
+    floor: int | None
+    travel_pairs: tuple[tuple[int, int], ...]
+    travel_rms: tuple[float, ...]
+    travel_peak: tuple[float, ...]
+    frequency: FloatArray
+    weighted_psd: FloatArray
+    quadrature_error: float
+    statistical_bandwidth: float
+    decoupling: str | None
+
+    @property
+    def a8(self) -> float:
+        """A(8) (m/s^2) for the exposure time."""
+        return self.exposure.a8
+
+    def statistical_error(self, horizon: float, *, period: float | None = None) -> float:
+        """Relative standard deviation of a_w measured over a record of ``horizon`` s: ``sqrt((1/T -
+        1/T_p) / B_s) / 2`` with the period ``T_p`` of a periodic road (None: a non-periodic
+        Gaussian signal, ``1 / (2 sqrt(B_s T))``); 0 for ``T >= T_p``."""
+        t = as_float("horizon", horizon, positive=True)
+        inv = 1.0 / t - (0.0 if period is None else 1.0 / as_float("period", period, positive=True))
+        return 0.5 * math.sqrt(max(inv, 0.0) / self.statistical_bandwidth)
+
+
+def ride_estimate(
+    model: SuspensionModel,
+    road: str | float | Road,
+    speed: float | None = None,
+    *,
+    coordinate: int = -1,
+    floor: int | None = None,
+    weighting: Weighting | str = "Wk",
+    exposure_time: float = _8H,
+    influence: Any = None,
+    offsets: Any = None,
+    wheelbase: float | None = None,
+    suspension: Any = None,
+    decoupling: str | None = None,
+    band: tuple[float, float] | None = None,
+    limits: ExposureLimits | None = None,
+    tau: float = 1.0,
+    rtol: float = 1e-4,
+    max_level: int = 12,
+) -> RideEstimate:
+    """Frequency-domain screening estimate of the ride of ``model`` on an ISO 8608 road.
+
+    Parameters
+    ----------
+    model : SuspensionModel
+    road : class letter "A"-"H", G_d(n0) (m^3) or an ISO 8608 :class:`~tractor_fem.road.Road`
+    speed : float
+        Forward speed V (m/s); a Road's own constant speed when None.
+    coordinate : int
+        The output coordinate (the seat; default the last one, where :func:`~tractor_fem.seat.add_seat`
+        puts it).
+    floor : int, optional
+        The coordinate the seat stands on: gives ``a_w_floor`` and SEAT.
+    weighting : name or Weighting
+        ISO 2631-1 weighting ("Wk" vertical).
+    exposure_time : float
+        Daily exposure T (s, > 0), default 8 h.
+    influence, offsets, wheelbase
+        Several contacts on one track: the influence matrix R (n, m) and the distance (m) of each
+        contact behind the first (``wheelbase=w`` is ``offsets=(0, w)``); default one input
+        under all ground attachments (R = 1).
+    suspension : sequence of (i, j), optional
+        Links whose travel ``x_i - x_j`` is reported; default every spring or damper link.
+    decoupling : None, "rayleigh" or "diagonal"
+        None: exact coupled transfer functions; else the modal approximation (as the time
+        domain uses).
+    band : (n_min, n_max), optional
+        The road's spatial-frequency band (cycles/m); a Road's own, else ISO 8608's.
+    rtol : float
+        The grid is refined (each part doubled) until ``a_w`` of two successive grids differs
+        by at most ``rtol`` relative (and every travel r.m.s. likewise).
+    """
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    n = model.n_dof
+    c = _coordinate("coordinate", coordinate, n)
+    fl = None if floor is None else _coordinate("floor", floor, n)
+    w = _weighting_of(weighting)
+    t_exp = as_float("exposure_time", exposure_time)
+    if not t_exp > 0.0:
+        raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
+    tau = as_float("tau", tau, positive=True)
+    rtol = as_float("rtol", rtol, positive=True)
+    g0, waviness, v, lo_hi, letter = _road_parameters(road, speed, band)
+    inputs, off = _influence(model, influence, offsets, wheelbase)
+    pairs = _pairs(suspension, model)
+    outputs: list[Any] = [("a", c)] + ([("a", fl)] if fl is not None else []) + [("deflection", i, j) for i, j in pairs]
+    f_lo, f_hi = lo_hi[0] * v, lo_hi[1] * v
+    poles = list(_poles(model))
+    if decoupling is not None:
+        from .modal import modal_analysis
+
+        ma = modal_analysis(model, decoupling=decoupling)
+        for w2, b in zip(ma.omega2, ma.modal_damping, strict=True):
+            poles.extend(np.roots([1.0, float(b), float(w2)]).astype(np.complex128))
+    spread = float(np.max(off) - np.min(off))
+    period = v / spread if spread > 0.0 else None
+    grid = _Grid(f_lo, f_hi, poles, period)
+    f = np.zeros(0)
+    s = np.zeros((0, len(outputs)))
+    prev_ms: FloatArray | None = None
+    prev_rich: FloatArray | None = None
+    quad = math.inf
+    for _ in range(max_level + 1):
+        f_all = grid.points()
+        new = ~np.isin(f_all, f)
+        psd = response_psd(
+            model,
+            g0,
+            v,
+            f_all[new],
+            outputs=outputs,
+            inputs=inputs,
+            offsets=None if isinstance(inputs, str) else off,
+            waviness=waviness,
+            band=lo_hi,
+            decoupling=decoupling,
+        )
+        s_new = np.array(psd.S, dtype=np.float64)
+        w_new = w.magnitude(f_all[new]) ** 2
+        s_new[:, 0] *= w_new
+        if fl is not None:
+            s_new[:, 1] *= w_new
+        s_all = np.empty((f_all.size, len(outputs)))
+        s_all[new] = s_new
+        s_all[~new] = s
+        f, s = f_all, s_all
+        ms: FloatArray = np.asarray(np.trapezoid(s, f, axis=0), dtype=np.float64)
+        if prev_ms is not None:
+            rich: FloatArray = ms + (ms - prev_ms) / 3.0  # trapezoidal error ~ h^2
+            if prev_rich is not None:
+                quad = float(np.max(np.abs(rich - prev_rich) / np.maximum(np.abs(rich), 1e-300)))
+                if quad <= 2.0 * rtol:  # a mean square within 2 rtol: the r.m.s. within rtol
+                    ms = rich
+                    break
+            prev_rich = rich
+        prev_ms = ms
+        grid.refine()
+    else:
+        raise ValueError(
+            f"rtol: the frequency grid did not converge to {rtol:g} within max_level = {max_level} refinements "
+            f"(last relative change {quad:.3g})"
+        )
+    a_w = math.sqrt(float(ms[0]))
+    sw = s[:, 0]
+    int2 = float(np.trapezoid(sw * sw, f))
+    b_s = float(ms[0]) ** 2 / int2 if int2 > 0.0 else math.inf
+    a_floor = math.sqrt(float(ms[1])) if fl is not None else None
+    seat = 100.0 * a_w / a_floor if a_floor else None
+    vdv = (3.0 * t_exp) ** 0.25 * a_w
+    mtvv = _mtvv_gaussian(a_w, b_s, tau, t_exp)
+    first_travel = 1 + (fl is not None)
+    travel_rms: list[float] = []
+    travel_peak: list[float] = []
+    for k in range(len(pairs)):
+        sd = s[:, first_travel + k]
+        m0 = float(ms[first_travel + k])
+        m2 = float(np.trapezoid(f * f * sd, f))
+        sigma = math.sqrt(m0)
+        travel_rms.append(sigma)
+        travel_peak.append(_davenport_peak(sigma, math.sqrt(m2 / m0) if m0 > 0 else 0.0, t_exp))
+    exposure = daily_exposure(a_w, t_exp, vdv=vdv, measurement_time=t_exp, limits=limits)
+    return RideEstimate(
+        a_w=a_w,
+        a_w_floor=a_floor,
+        seat=seat,
+        vdv=vdv,
+        mtvv=mtvv,
+        exposure=exposure,
+        exposure_time=t_exp,
+        speed=v,
+        g0=g0,
+        road_class=letter,
+        weighting=w.name,
+        coordinate=c,
+        floor=fl,
+        travel_pairs=pairs,
+        travel_rms=tuple(travel_rms),
+        travel_peak=tuple(travel_peak),
+        frequency=f,
+        weighted_psd=sw.copy(),
+        quadrature_error=quad,
+        statistical_bandwidth=b_s,
+        decoupling=decoupling,
+    )
+
+
+def _mtvv_gaussian(a_w: float, b_s: float, tau: float, t: float) -> float:
+    if a_w == 0.0 or t <= tau:
+        return a_w
+    nu = max(2.0, 2.0 * b_s * tau)
+    n_win = t / max(tau, 1.0 / b_s)
+    if n_win <= 1.0:
+        return a_w
+    q = float(stats.chi2.ppf(1.0 - 1.0 / n_win, nu)) / nu
+    return a_w * math.sqrt(q)
+
+
+def _davenport_peak(sigma: float, nu0: float, t: float) -> float:
+    x = nu0 * t
+    if sigma == 0.0 or x <= 1.0:
+        return sigma
+    r = math.sqrt(2.0 * math.log(x))
+    return sigma * (r + _EULER_GAMMA / r)
+
+
+# --------------------------------------------------------------------------------------------
+# Time domain: a working day in chunks
+
+
+@dataclass(frozen=True, eq=False)
+class PeriodicGround:
+    """A ground input repeated with period ``period`` (s): ``z(t) = base(t0 + (t - t0) mod T)``.
+
+    A generated ISO 8608 road of length L is periodic with ``T = L / V`` at constant speed, so a
+    profile of a few km drives a whole day exactly as the unbounded periodic profile would, with
+    memory independent of the horizon. ``t0`` is when the contact enters the profile.
+    """
+
+    base: Any
+    period: float
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (callable(getattr(self.base, "displacement", None)) and callable(getattr(self.base, "velocity", None))):
+            raise TypeError("base: expected a ground input with displacement(t) and velocity(t)")
+        object.__setattr__(self, "period", as_float("period", self.period, positive=True))
+        object.__setattr__(self, "t0", as_float("t0", self.t0))
+
+    @classmethod
+    def of(cls, road: Road) -> PeriodicGround:
+        """The periodic continuation of a generated ISO 8608 ``road`` at constant speed."""
+        if not isinstance(road, Road) or not isinstance(road.speed, ConstantSpeed):
+            raise TypeError("road: expected a Road at constant speed")
+        rnd = road._random()
+        lo, hi = rnd.extent
+        t_enter, _ = road.time_covered
+        return cls(road, (hi - lo) / road.speed.value, t_enter)
+
+    def _wrap(self, t: FloatArray) -> FloatArray:
+        tt = np.asarray(t, dtype=np.float64)
+        out: FloatArray = self.t0 + np.mod(tt - self.t0, self.period)
+        return out
+
+    def displacement(self, t: FloatArray) -> FloatArray:
+        """``z(t)`` (m)."""
+        out: FloatArray = np.asarray(self.base.displacement(self._wrap(t)), dtype=np.float64)
+        return out
+
+    def velocity(self, t: FloatArray) -> FloatArray:
+        """``z'(t)`` (m/s)."""
+        out: FloatArray = np.asarray(self.base.velocity(self._wrap(t)), dtype=np.float64)
+        return out
+
+    def at_offset(self, distance: float) -> PeriodicGround:
+        """The same input under a contact ``distance`` m behind (needs a Road base)."""
+        base = self.base.at_offset(distance)
+        return PeriodicGround(base, self.period, self.t0 + as_float("distance", distance) / base.speed.value)
+
+
+@dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
+class RideDay:
+    """Time-domain ride over a horizon solved in chunks.
+
+    ``metrics`` (:class:`~tractor_fem.comfort.RideMetrics`) of the weighted output acceleration
+    after the warm-up; ``exposure`` for ``exposure_time`` (s) from those metrics (VDV scaled from
+    the measured duration); ``floor_metrics`` and ``seat`` (SEAT %) when a floor coordinate was
+    given; ``travel_pairs`` and ``travel_peak`` (m) the largest ``|x_i - x_j|`` seen;
+    ``running_rms_t`` (s) and ``running_rms`` (m/s^2) the 1 s running r.m.s. (linear form) sampled
+    at every ``trace_step`` s; ``spectrum_f`` (Hz), ``spectrum`` ((m/s^2)^2/Hz) the Welch PSD of the
+    weighted acceleration (Hann segments of ``2^14`` samples, half overlapping, averaged over
+    the measured horizon); ``n_elements`` time elements in ``n_chunks`` chunks, ``elapsed`` wall time (s);
+    ``t``, ``x``, ``v``, ``a`` the histories when ``keep_histories=True`` (else None).
+    """
+
+    metrics: RideMetrics
+    exposure: DailyExposure
+    floor_metrics: RideMetrics | None
+    seat: float | None
+    travel_pairs: tuple[tuple[int, int], ...]
+    travel_peak: tuple[float, ...]
+    running_rms_t: FloatArray
+    running_rms: FloatArray
+    spectrum_f: FloatArray
+    spectrum: FloatArray
+    coordinate: int
+    floor: int | None
+    duration: float
+    warmup: float
+    dt: float
+    n_elements: int
+    n_chunks: int
+    elapsed: float
+    t: FloatArray | None = None
+    x: FloatArray | None = None
+    v: FloatArray | None = None
+    a: FloatArray | None = None
+
+
+class _Trace:
+    """The linear running r.m.s. (window ``n_tau`` samples) at every ``every``-th sample, streamed."""
+
+    def __init__(self, n_tau: int, every: int, dt: float, t_first: float) -> None:
+        self.n_tau, self.every, self.dt, self.t_first = n_tau, every, dt, t_first
+        self.tail = np.zeros(0)
+        self.n = 0  # samples seen
+        self.t: list[FloatArray] = []
+        self.v: list[FloatArray] = []
+
+    def update(self, aw: FloatArray) -> None:
+        a2 = aw * aw
+        ext = np.concatenate((self.tail, a2))
+        cs = np.concatenate(([0.0], np.cumsum(ext)))
+        base = self.n - self.tail.size  # global index of ext[0]
+        # windows end at global k = base + j, j >= n_tau - 1; keep those with (k + 1) % every == 0
+        k_lo = max(base + self.n_tau - 1, self.n)
+        k_hi = self.n + a2.size - 1
+        first = k_lo + ((-(k_lo + 1)) % self.every)
+        if first <= k_hi:
+            ks = np.arange(first, k_hi + 1, self.every)
+            j = ks - base
+            ms = (cs[j + 1] - cs[j + 1 - self.n_tau]) / self.n_tau
+            self.t.append(np.asarray(self.t_first + (ks + 1) * self.dt, dtype=np.float64))
+            self.v.append(np.sqrt(np.maximum(ms, 0.0)))
+        self.n += a2.size
+        self.tail = ext[-(self.n_tau - 1) :].copy() if self.n_tau > 1 else np.zeros(0)
+
+    def result(self) -> tuple[FloatArray, FloatArray]:
+        if not self.t:
+            return np.zeros(0), np.zeros(0)
+        return np.concatenate(self.t), np.concatenate(self.v)
+
+
+class _Welch:
+    """Welch PSD accumulated over chunks (the samples of an unfinished segment carry over)."""
+
+    def __init__(self, fs: float, nperseg: int) -> None:
+        self.fs, self.nperseg = fs, nperseg
+        self.sum: FloatArray | None = None
+        self.f = np.zeros(0)
+        self.count = 0
+        self.carry = np.zeros(0)
+
+    def update(self, x: FloatArray) -> None:
+        data = np.concatenate((self.carry, x))
+        step = self.nperseg // 2
+        n_seg = (data.size - self.nperseg) // step + 1 if data.size >= self.nperseg else 0
+        if n_seg <= 0:
+            self.carry = data
+            return
+        used = (n_seg - 1) * step + self.nperseg
+        f, p = signal.welch(data[:used], fs=self.fs, window="hann", nperseg=self.nperseg, noverlap=step, detrend=False)
+        self.f = np.asarray(f, dtype=np.float64)
+        contrib = np.asarray(p, dtype=np.float64) * n_seg
+        self.sum = contrib if self.sum is None else self.sum + contrib
+        self.count += n_seg
+        self.carry = data[used - (self.nperseg - step) :].copy()
+
+    def result(self) -> tuple[FloatArray, FloatArray]:
+        if self.sum is None:
+            return np.zeros(0), np.zeros(0)
+        return self.f, self.sum / self.count
+
+
+def _forced_response() -> Callable[..., Any]:
+    from . import response
+
+    fn = getattr(response, "forced_response", None)
+    if fn is None:  # pragma: no cover - depends on the installed version
+        raise RuntimeError("ride_day needs tractor_fem.forced_response (the forced response of the time elements)")
+    return fn  # type: ignore[no-any-return]
+
+
+def ride_day(
+    model: SuspensionModel,
+    road: Any,
+    duration: float,
+    *,
+    coordinate: int = -1,
+    floor: int | None = None,
+    weighting: Weighting | str = "Wk",
+    exposure_time: float | None = None,
+    elements_per_second: float = 1000.0,
+    chunk_seconds: float = 60.0,
+    warmup: float = 0.0,
+    keep_histories: bool = False,
+    order: int = 1,
+    decoupling: str = "rayleigh",
+    influence: Any = None,
+    offsets: Any = None,
+    wheelbase: float | None = None,
+    suspension: Any = None,
+    limits: ExposureLimits | None = None,
+    tau: float = 1.0,
+    trace_step: float = 1.0,
+    rtol: float = DEFAULT_DIGITAL_RTOL,
+    threads: int | None = None,
+) -> RideDay:
+    """Solve the forced response of ``model`` to ``road`` over ``warmup + duration`` s in chunks
+    of ``chunk_seconds`` and accumulate the ride metrics of the output ``coordinate``.
+
+    Parameters
+    ----------
+    road : GroundInput
+        A :class:`~tractor_fem.road.Road` or any object with ``displacement(t)`` and
+        ``velocity(t)`` (e.g. :class:`PeriodicGround`); it must cover ``[0, warmup + duration]``.
+        With several contacts (``influence``) the contact ``c`` sees ``road.at_offset(offsets[c])``.
+    duration : float
+        Measured horizon (s) after the warm-up; at least the running r.m.s. time ``tau``.
+    elements_per_second : float
+        Linear time elements per second: the sampling rate (Hz) of the acceleration at the
+        nodes. Too coarse for the weighting's digital filter within ``rtol`` -> ValueError.
+    chunk_seconds : float
+        Length of a chunk (s); each chunk starts from the displacement and (flux-recovered)
+        velocity at the end of the previous one, so the chunks reproduce one solve on the same
+        mesh to rounding.
+    warmup : float
+        Seconds solved first and not measured (the start-up transient from rest on the road).
+    exposure_time : float, optional
+        Daily exposure (s, > 0) for A(8) and the daily VDV; default the measured duration.
+    keep_histories : bool
+        Keep ``t``, ``x``, ``v``, ``a`` of the whole horizon (memory grows with it).
+    order, decoupling, threads
+        As in :func:`~tractor_fem.forced_response` (modal decoupling "rayleigh" or "diagonal").
+
+    The run starts moving with the ground, ``x(0) = R z(0)``, ``v(0) = R z'(0)``.
+    """
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    n = model.n_dof
+    c = _coordinate("coordinate", coordinate, n)
+    fl = None if floor is None else _coordinate("floor", floor, n)
+    w = _weighting_of(weighting)
+    t_meas = as_float("duration", duration, positive=True)
+    tau = as_float("tau", tau, positive=True)
+    fs = as_float("elements_per_second", elements_per_second, positive=True)
+    dt = 1.0 / fs
+    if t_meas < tau:
+        raise ValueError(f"duration: the horizon {t_meas:g} s is shorter than the running r.m.s. integration time {tau:g} s")
+    t_exp = t_meas if exposure_time is None else as_float("exposure_time", exposure_time)
+    if not t_exp > 0.0:
+        raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
+    rtol = as_float("rtol", rtol, positive=True)
+    if fs <= 2.0 * w.f2:
+        raise ValueError(f"elements_per_second: {fs:g} Hz is at or below twice the upper band limit f2 = {w.f2:g} Hz of {w.name}")
+    err = digital_error(w, fs)
+    if err > rtol:
+        need = fs * math.sqrt(err / rtol)
+        raise ValueError(
+            f"elements_per_second: {fs:g} elements/s ({fs / w.f2:.3g} samples per cycle at f2 = {w.f2:g} Hz) makes the digital "
+            f"{w.name} deviate by {100 * err:.3g} % from the analog weighting (rtol {100 * rtol:g} %); use about {need:.4g} or more"
+        )
+    chunk = as_float("chunk_seconds", chunk_seconds, positive=True)
+    t_warm = as_float("warmup", warmup, nonnegative=True)
+    if not isinstance(keep_histories, (bool, np.bool_)):
+        raise TypeError(f"keep_histories: expected a bool, got {type(keep_histories).__name__}")
+    step = as_float("trace_step", trace_step, positive=True)
+    if not (callable(getattr(road, "displacement", None)) and callable(getattr(road, "velocity", None))):
+        raise TypeError(f"road: expected a ground input with displacement(t) and velocity(t), got {type(road).__name__}")
+    r, off = _influence(model, influence, offsets, wheelbase)
+    pairs = _pairs(suspension, model)
+    if isinstance(r, str):
+        ground: Any = road
+        rmat = np.ones((n, 1))
+    else:
+        rmat = r
+        ground = (r, [road if o == 0.0 else road.at_offset(float(o)) for o in off])
+    inputs = [road] if isinstance(r, str) else ground[1]
+    n_warm = round(t_warm * fs)
+    n_meas = round(t_meas * fs)
+    if abs(n_warm - t_warm * fs) > 1e-6 * max(1.0, t_warm * fs) or abs(n_meas - t_meas * fs) > 1e-6 * t_meas * fs:
+        raise ValueError("elements_per_second: warmup and duration must each be a whole number of elements")
+    n_total = n_warm + n_meas
+    n_chunk = max(1, round(chunk * fs))
+    forced = _forced_response()
+
+    def state_input(t0: float) -> tuple[FloatArray, FloatArray]:
+        tt = np.array([t0])
+        z = np.array([float(g.displacement(tt)[0]) for g in inputs])
+        zd = np.array([float(g.velocity(tt)[0]) for g in inputs])
+        return rmat @ z, rmat @ zd
+
+    x0, v0 = state_input(0.0)
+    filt = WeightingFilter(w.digital(fs, rtol=1.0))
+    filt_floor = WeightingFilter(w.digital(fs, rtol=1.0)) if fl is not None else None
+    acc = MetricAccumulator(dt, weighting=None, tau=tau)
+    acc_floor = MetricAccumulator(dt, weighting=None, tau=tau) if fl is not None else None
+    n_tau = max(1, round(tau / dt))
+    trace = _Trace(n_tau, max(1, round(step * fs)), dt, t_warm)
+    welch = _Welch(fs, 1 << 14)
+    travel = np.zeros(len(pairs))
+    kept: dict[str, list[FloatArray]] = {"t": [], "x": [], "v": [], "a": []}
+    started = time.perf_counter()
+    e0 = 0
+    n_chunks = 0
+    while e0 < n_total:
+        e1 = min(n_total, e0 + n_chunk)
+        t0, t1 = e0 * dt, e1 * dt
+        resp = forced(
+            model,
+            (t0, t1),
+            e1 - e0,
+            initial=(x0, v0),
+            ground=ground,
+            decoupling=decoupling,
+            order=order,
+            derivatives="flux",
+            threads=threads,
+        )
+        n_chunks += 1
+        # the first node of a chunk repeats the last of the previous one
+        first = 0 if e0 == 0 else 1
+        a_out = np.ascontiguousarray(resp.a[first:, c])
+        aw = filt.process(a_out)
+        # node index of a_out[k] is e0 + first + k; measured samples are nodes n_warm + 1 .. n_total
+        # (n_meas samples ending at t = warmup + duration; the node at t = warmup starts the window)
+        m_from = max(0, n_warm + 1 - (e0 + first))
+        if m_from < aw.size:
+            acc.update(aw[m_from:])
+            trace.update(aw[m_from:])
+            welch.update(aw[m_from:])
+            if filt_floor is not None and acc_floor is not None:
+                awf = filt_floor.process(np.ascontiguousarray(resp.a[first:, fl]))
+                acc_floor.update(awf[m_from:])
+            for k, (i, j) in enumerate(pairs):
+                d = resp.x[first + m_from :, i] - resp.x[first + m_from :, j]
+                travel[k] = max(travel[k], float(np.max(np.abs(d))))
+        elif filt_floor is not None:
+            filt_floor.process(np.ascontiguousarray(resp.a[first:, fl]))
+        if keep_histories:
+            kept["t"].append(np.asarray(resp.t[first:], dtype=np.float64))
+            kept["x"].append(np.asarray(resp.x[first:], dtype=np.float64))
+            kept["v"].append(np.asarray(resp.v[first:], dtype=np.float64))
+            kept["a"].append(np.asarray(resp.a[first:], dtype=np.float64))
+        x0 = np.array(resp.x[-1], dtype=np.float64)
+        v0 = np.array(resp.v[-1], dtype=np.float64)
+        del resp
+        e0 = e1
+    elapsed = time.perf_counter() - started
+    metrics = acc.result()
+    floor_metrics = acc_floor.result() if acc_floor is not None else None
+    seat = 100.0 * metrics.a_w / floor_metrics.a_w if floor_metrics is not None and floor_metrics.a_w > 0 else None
+    exposure = daily_exposure(metrics, t_exp, limits=limits)
+    rt, rv = trace.result()
+    sf, sp = welch.result()
+    hist: dict[str, FloatArray | None] = {k: (np.concatenate(v) if keep_histories else None) for k, v in kept.items()}
+    return RideDay(
+        metrics=metrics,
+        exposure=exposure,
+        floor_metrics=floor_metrics,
+        seat=seat,
+        travel_pairs=pairs,
+        travel_peak=tuple(float(x) for x in travel),
+        running_rms_t=rt,
+        running_rms=rv,
+        spectrum_f=sf,
+        spectrum=sp,
+        coordinate=c,
+        floor=fl,
+        duration=t_meas,
+        warmup=t_warm,
+        dt=dt,
+        n_elements=n_total,
+        n_chunks=n_chunks,
+        elapsed=elapsed,
+        t=hist["t"],
+        x=hist["x"],
+        v=hist["v"],
+        a=hist["a"],
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Sweeps
+
+#: Parameters of :meth:`SuspensionModel.two_dof` (the paper's model), sweepable by name.
+_TWO_DOF = ("m1", "m2", "k1", "k2", "b1", "b2")
+_PAPER = {"m1": 425.0, "m2": 225.0, "k1": 7500.0, "k2": 5350.0, "b1": 20.0, "b2": 1.0}
+#: Seat parameters sweepable by name: the arguments of :meth:`SeatParameters.typical`.
+_SEAT_KEYS = {
+    "seat_frequency": "natural_frequency",
+    "seat_damping": "damping_ratio",
+    "seat_mass": "seat_mass",
+    "seat_body_mass": "body_mass",
+}
+_METRICS = ("a_w", "vdv", "a8", "mtvv", "seat", "travel_peak", "time_to_action_h", "verdict")
+
+
+@dataclass(frozen=True, eq=False)
+class RideSweep:
+    """The ride metrics of every case of a sweep.
+
+    ``table`` a :class:`pandas.DataFrame`, one row per case: the swept parameters, ``road_class``,
+    ``speed`` (m/s), then ``a_w`` (m/s^2), ``vdv`` (m/s^1.75, for the exposure time), ``a8``
+    (m/s^2), ``mtvv`` (m/s^2), ``seat`` (SEAT %, NaN without a seat), ``travel_peak`` (m, the
+    largest expected travel of the suspension links), ``time_to_action_h`` (h of exposure to
+    reach the A(8) action value) and ``verdict``. ``method`` "frequency" or "time"; ``runner``
+    names the executor used; ``elapsed`` (s).
+    """
+
+    table: Any
+    parameters: tuple[str, ...]
+    method: str
+    runner: str
+    elapsed: float
+
+    def best(self, metric: str = "a8") -> dict[str, Any]:
+        """The row (as a dict) with the lowest ``metric``."""
+        if metric not in self.table.columns:
+            raise ValueError(f"metric: no column {metric!r}; columns are {', '.join(map(str, self.table.columns))}")
+        row = self.table.loc[self.table[metric].astype(float).idxmin()]
+        return {str(k): v for k, v in row.items()}
+
+
+def _case_model(base: Any, params: Mapping[str, float]) -> SuspensionModel:
+    model_params = {k: v for k, v in params.items() if k not in _SEAT_KEYS}
+    if callable(base) and not isinstance(base, SuspensionModel):
+        m = base(**model_params)
+        if not isinstance(m, SuspensionModel):
+            raise TypeError(f"model: the callable returned {type(m).__name__}, not a SuspensionModel")
+        return m
+    if isinstance(base, SuspensionModel):
+        if model_params:
+            raise ValueError(
+                f"grid: {', '.join(model_params)}: a fixed model takes no model parameters (pass model=None or a callable)"
+            )
+        return base
+    values = dict(_PAPER if base is None else base)
+    values.update(model_params)
+    return SuspensionModel.two_dof(**values)
+
+
+def _ride_case(spec: dict[str, Any]) -> dict[str, Any]:
+    """One case of :func:`ride_sweep` (module level, so that it pickles for process pools and Dask)."""
+    params: dict[str, float] = spec["params"]
+    model = _case_model(spec["model"], params)
+    n0 = model.n_dof
+    pairs = _links(model)
+    seat_kw = {_SEAT_KEYS[k]: v for k, v in params.items() if k in _SEAT_KEYS}
+    seat = spec["seat"]
+    if seat_kw:
+        base_seat = {} if not isinstance(seat, Mapping) else dict(seat)
+        base_seat.update(seat_kw)
+        seat = SeatParameters.typical(**base_seat)
+    elif isinstance(seat, Mapping):
+        seat = SeatParameters.typical(**seat)
+    floor = None
+    coordinate = spec["coordinate"]
+    if seat is not None:
+        on = n0 - 1 if spec["seat_on"] is None else int(spec["seat_on"])
+        model = add_seat(model, on, seat if isinstance(seat, SeatParameters) else None)
+        coordinate, floor = model.n_dof - 1, on
+    elif coordinate is None:
+        coordinate = n0 - 1
+    row: dict[str, Any] = dict(params)
+    row["road_class"] = spec["road_class"]
+    row["speed"] = spec["speed"]
+    t_exp = spec["exposure_time"]
+    if spec["method"] == "frequency":
+        e = ride_estimate(
+            model,
+            spec["road_class"],
+            spec["speed"],
+            coordinate=coordinate,
+            floor=floor,
+            weighting=spec["weighting"],
+            exposure_time=t_exp,
+            suspension=pairs,
+            decoupling=spec["decoupling"],
+            limits=spec["limits"],
+        )
+        row.update(
+            a_w=e.a_w,
+            vdv=e.exposure.vdv_day,
+            a8=e.a8,
+            mtvv=e.mtvv,
+            seat=math.nan if e.seat is None else e.seat,
+            travel_peak=max(e.travel_peak) if e.travel_peak else math.nan,
+            time_to_action_h=e.exposure.time_to_a8_action / 3600.0,
+            verdict=e.exposure.verdict,
+        )
+        return row
+    duration = spec["duration"]
+    v = float(spec["speed"])
+    length = max(200.0, min(v * (duration + spec["warmup"]), spec["road_length"]))
+    road = Road.iso8608(spec["road_class"], speed=v, length=length, seed=spec["seed"])
+    day = ride_day(
+        model,
+        PeriodicGround.of(road),
+        duration,
+        coordinate=coordinate,
+        floor=floor,
+        weighting=spec["weighting"],
+        exposure_time=t_exp,
+        elements_per_second=spec["elements_per_second"],
+        warmup=spec["warmup"],
+        suspension=pairs,
+        decoupling=spec["decoupling_time"],
+        limits=spec["limits"],
+    )
+    row.update(
+        a_w=day.metrics.a_w,
+        vdv=day.exposure.vdv_day,
+        a8=day.exposure.a8,
+        mtvv=day.metrics.mtvv,
+        seat=math.nan if day.seat is None else day.seat,
+        travel_peak=max(day.travel_peak) if day.travel_peak else math.nan,
+        time_to_action_h=day.exposure.time_to_a8_action / 3600.0,
+        verdict=day.exposure.verdict,
+    )
+    return row
+
+
+def _ride_cases(specs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [_ride_case(s) for s in specs]
+
+
+def _as_list(name: str, value: Any) -> list[Any]:
+    if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+        return [value]
+    out = list(value)
+    if not out:
+        raise ValueError(f"{name}: expected at least one value")
+    return out
+
+
+def ride_sweep(
+    grid: Mapping[str, Sequence[float]],
+    *,
+    model: Any = None,
+    road_class: str | Sequence[str] = "D",
+    speeds: float | Sequence[float] = (2.0,),
+    seat: SeatParameters | Mapping[str, float] | bool | None = None,
+    seat_on: int | None = None,
+    coordinate: int | None = None,
+    weighting: str = "Wk",
+    exposure_time: float = _8H,
+    method: str = "frequency",
+    decoupling: str | None = None,
+    limits: ExposureLimits | None = None,
+    duration: float = 600.0,
+    warmup: float = 10.0,
+    elements_per_second: float = 1000.0,
+    road_length: float = 2000.0,
+    seed: int = 0,
+    executor: Any = None,
+    cases_per_task: int | None = None,
+) -> RideSweep:
+    """Ride metrics over the Cartesian product of ``grid`` (parameter name -> values), the road
+    classes and the speeds (m/s).
+
+    ``grid`` names parameters of the paper's two-mass model (``m1, m2, k1, k2, b1, b2``; the
+    others keep the paper's values, or those of a dict ``model``), of the seat (``seat_frequency``
+    Hz, ``seat_damping``, ``seat_mass`` kg, ``seat_body_mass`` kg: :meth:`SeatParameters.typical`)
+    or, when ``model`` is a callable ``model(**params) -> SuspensionModel``, its keyword
+    arguments. ``seat`` (True, :class:`SeatParameters` or a dict of ``typical`` arguments) puts a
+    seat on coordinate ``seat_on`` (default the last one of the model) and measures on it; else
+    the output is ``coordinate`` (default the last one).
+
+    ``method="frequency"`` (default) is the screening estimate :func:`ride_estimate`
+    (``decoupling`` None: exact); ``"time"`` runs :func:`ride_day` for ``duration`` s after
+    ``warmup`` s on a generated road (``seed``, a periodic profile of at most ``road_length`` m)
+    with the modal decoupling "rayleigh" (or ``decoupling``). ``executor``: None (in this
+    process), a :class:`concurrent.futures.Executor` or a ``dask.distributed.Client``; tasks of
+    ``cases_per_task`` cases each.
+    """
+    import pandas as pd  # type: ignore[import-untyped, unused-ignore]
+
+    if not isinstance(grid, Mapping):
+        raise TypeError(f"grid: expected a mapping of parameter name -> values, got {type(grid).__name__}")
+    if method not in ("frequency", "time"):
+        raise ValueError(f"method: expected 'frequency' or 'time', got {method!r}")
+    names = tuple(str(k) for k in grid)
+    values: list[list[float]] = []
+    for k in names:
+        vals = _as_list(f"grid: {k}", grid[k])
+        values.append([as_float(f"grid: {k}", x) for x in vals])
+        if (not callable(model) or isinstance(model, SuspensionModel)) and k not in _TWO_DOF and k not in _SEAT_KEYS:
+            allowed = ", ".join(_TWO_DOF + tuple(_SEAT_KEYS))
+            raise ValueError(f"grid: {k}: unknown parameter (allowed: {allowed}; or pass a callable model)")
+    classes = [str(c) for c in _as_list("road_class", road_class)]
+    for c in classes:
+        _g0_of("road_class", c)
+    v_list = [as_float("speeds", v, positive=True) for v in _as_list("speeds", speeds)]
+    t_exp = as_float("exposure_time", exposure_time)
+    if not t_exp > 0.0:
+        raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
+    _weighting_of(weighting)
+    seat_value: Any = SeatParameters.typical() if seat is True else (None if seat is False else seat)
+    if seat_value is None and any(k in _SEAT_KEYS for k in names):
+        seat_value = {}
+    specs: list[dict[str, Any]] = []
+    for combo in itertools.product(*values):
+        params = dict(zip(names, combo, strict=True))
+        for c in classes:
+            for v in v_list:
+                specs.append(
+                    {
+                        "params": params,
+                        "model": model,
+                        "road_class": c,
+                        "speed": v,
+                        "seat": seat_value,
+                        "seat_on": seat_on,
+                        "coordinate": coordinate,
+                        "weighting": weighting,
+                        "exposure_time": t_exp,
+                        "method": method,
+                        "decoupling": decoupling,
+                        "decoupling_time": "rayleigh" if decoupling is None else decoupling,
+                        "limits": limits,
+                        "duration": duration,
+                        "warmup": warmup,
+                        "elements_per_second": elements_per_second,
+                        "road_length": road_length,
+                        "seed": seed,
+                    }
+                )
+    started = time.perf_counter()
+    if executor is None:
+        rows = _ride_cases(specs)
+        runner = "local"
+    else:
+        if not callable(getattr(executor, "submit", None)):
+            raise TypeError(
+                f"executor: expected a concurrent.futures.Executor or a dask.distributed.Client, got {type(executor).__name__}"
+            )
+        per = cases_per_task or max(1, math.ceil(len(specs) / 16))
+        futures = [executor.submit(_ride_cases, specs[i : i + per]) for i in range(0, len(specs), per)]
+        rows = [row for fut in futures for row in fut.result()]
+        runner = f"{type(executor).__module__.split('.')[0]}:{type(executor).__name__}"
+    elapsed = time.perf_counter() - started
+    table = pd.DataFrame(rows, columns=[*names, "road_class", "speed", *_METRICS])
+    return RideSweep(table=table, parameters=names, method=method, runner=runner, elapsed=elapsed)
