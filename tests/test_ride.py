@@ -8,9 +8,12 @@ statistical error of a finite record (Bendat & Piersol) for the time-domain a_w.
 
 from __future__ import annotations
 
+import csv
 import itertools
 import math
+import re
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,8 +21,8 @@ from scipy import integrate  # type: ignore[import-untyped, unused-ignore]
 
 import tractor_fem as tf
 import tractor_fem.comfort as cf
-from tractor_fem.ride import ride_estimate, ride_sweep
-from tractor_fem.road import ISO8608_BAND, ISO8608_CLASSES, N0
+from tractor_fem.ride import PeriodicGround, ride_day, ride_estimate, ride_sweep
+from tractor_fem.road import ISO8608_BAND, ISO8608_CLASSES, N0, Road
 from tractor_fem.seat import SeatParameters, add_seat
 
 HAS_FORCED = hasattr(tf, "forced_response")
@@ -161,3 +164,232 @@ def test_sweep_bad_input() -> None:
         ride_sweep({"k1": [1.0e4]}, exposure_time=0.0)
     with pytest.raises(TypeError, match="^executor"):
         ride_sweep({"k1": [1.0e4]}, executor=object())
+
+
+# ---- a working day in chunks ---------------------------------------------------------------
+
+SEATED = add_seat(tf.SuspensionModel.paper(), 1)
+
+
+def _periodic(road_class: str, speed: float, period: float, seed: int) -> PeriodicGround:
+    return PeriodicGround.of(Road.iso8608(road_class, speed=speed, length=speed * period, seed=seed))
+
+
+def test_periodic_ground_repeats_the_profile() -> None:
+    road = Road.iso8608("D", speed=2.0, length=200.0, seed=3)
+    g = PeriodicGround.of(road)
+    assert g.period == pytest.approx(100.0, rel=1e-14)
+    t = np.array([0.0, 12.3, 57.0, 99.9])
+    np.testing.assert_allclose(g.displacement(t + 300.0), road.displacement(t), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(g.velocity(t + 100.0), road.velocity(t), rtol=0, atol=1e-9)
+
+
+@needs_forced
+def test_chunked_day_reproduces_one_solve() -> None:
+    ground = _periodic("D", 3.0, 100.0, 5)
+    day = ride_day(SEATED, ground, 60.0, floor=1, chunk_seconds=7.0, keep_histories=True)
+    assert day.n_chunks == 9 and day.n_elements == 60_000
+    z0 = ground.displacement(np.zeros(1))[0]
+    zd0 = ground.velocity(np.zeros(1))[0]
+    one = tf.forced_response(
+        SEATED, (0.0, 60.0), 60_000, initial=(np.full(3, z0), np.full(3, zd0)), ground=ground, derivatives="flux"
+    )
+    assert day.t is not None and day.x is not None and day.v is not None and day.a is not None
+    np.testing.assert_allclose(day.t, one.t, rtol=1e-13, atol=1e-12)
+    for mine, ref in ((day.x, one.x), (day.v, one.v), (day.a, one.a)):
+        err = float(np.max(np.abs(mine - ref))) / float(np.max(np.abs(ref)))
+        assert err < 1e-10, err
+    # the metrics: the one-shot history through the same digital weighting, fed in one go
+    ref_m = cf.ride_metrics(one.a[1:, 2], 1e-3, weighting="Wk")
+    for name in ("a_w", "vdv", "mtvv", "peak"):
+        assert getattr(day.metrics, name) == pytest.approx(getattr(ref_m, name), rel=1e-9)
+    ref_floor = cf.ride_metrics(one.a[1:, 1], 1e-3, weighting="Wk")
+    assert day.seat == pytest.approx(100 * ref_m.a_w / ref_floor.a_w, rel=1e-9)
+    assert day.travel_peak[0] == pytest.approx(float(np.max(np.abs(one.x[1:, 0] - one.x[1:, 1]))), rel=1e-9)
+    # running r.m.s. trace: the linear 1 s form at every full second
+    t_ref, r_ref = cf.running_rms(cf.weighting("Wk").digital(1000.0).apply(one.a[1:, 2]), 1e-3)
+    every = np.isclose(np.mod(t_ref + 1e-3, 1.0), 0.0, atol=1e-9) | np.isclose(np.mod(t_ref + 1e-3, 1.0), 1.0, atol=1e-9)
+    np.testing.assert_allclose(day.running_rms, r_ref[every], rtol=1e-9)
+
+
+def _line_sum(model: tf.SuspensionModel, coordinate: int, ground: PeriodicGround, weighting: str, decoupling: str) -> float:
+    """The mean square over one full period of the weighted steady-state response of the
+    generated profile's lines ``n_k = k / L`` (the exact value for that realization)."""
+    from tractor_fem.frequency import frequency_response
+
+    prof = ground.base._random()
+    speed = ground.base.speed.value
+    length = prof.extent[1] - prof.extent[0]
+    h = np.fft.rfft(prof.heights[:-1]) / (prof.heights.size - 1)
+    k = np.nonzero(np.abs(h) > 0)[0]
+    k = k[k > 0]
+    f = k * speed / length
+    fr = frequency_response(model, f, outputs=[("a", coordinate)], decoupling=decoupling)
+    amp2 = 2.0 * np.abs(h[k]) ** 2  # one-sided: a line of amplitude A has mean square A^2 / 2 = 2 |c_k|^2
+    w2 = cf.weighting(weighting).magnitude(f) ** 2
+    return float(np.sum(np.abs(fr.H[:, 0, 0]) ** 2 * w2 * amp2))
+
+
+@needs_forced
+@pytest.mark.parametrize(("road_class", "speed", "seed"), [("C", 2.0, 11), ("C", 5.0, 12), ("E", 2.0, 13), ("E", 5.0, 14)])
+def test_time_domain_matches_frequency_domain(road_class: str, speed: float, seed: int) -> None:
+    model, c, dec = tf.SuspensionModel.paper(), 1, "rayleigh"
+    period = 200.0
+    ground = _periodic(road_class, speed, period, seed)
+    est = ride_estimate(model, road_class, speed, coordinate=c, decoupling=dec)
+    # 1. A full period: no statistical error; what is left is the line spectrum against the
+    # integral (computed here), the digital weighting against the analog one and the time mesh.
+    full = ride_day(model, ground, period, coordinate=c, warmup=20.0, decoupling=dec)
+    lines = math.sqrt(_line_sum(model, c, ground, "Wk", dec))
+    w = cf.weighting("Wk")
+    dig = w.digital(1000.0)
+    f = est.frequency
+    ratio = np.abs(dig.frequency_response(f)) ** 2 / w.magnitude(f) ** 2
+    digital_bias = abs(float(np.trapezoid(est.weighted_psd * (ratio - 1.0), f) / np.trapezoid(est.weighted_psd, f))) / 2
+    f_top = speed * ISO8608_BAND[1]
+    mesh = (2 * math.pi * min(f_top, 10.0) * 1e-3) ** 2 / 12  # linear elements: O((w h)^2) at the top of the response
+    transient = math.exp(-0.5 * 1.0 * 20.0)  # slowest decoupled mode decays as exp(-B_1 t / 2), B_1 ~ 1 /s
+    budget = digital_bias + mesh + transient + 1e-6
+    assert full.metrics.a_w == pytest.approx(lines, rel=3 * budget)
+    line_vs_integral = abs(lines / est.a_w - 1.0)
+    assert full.metrics.a_w == pytest.approx(est.a_w, rel=line_vs_integral + 3 * budget)
+    # 2. Shorter windows: the statistical error of a record of T s of a period-T_p signal
+    for horizon in (period / 8, period / 2):
+        part = ride_day(model, ground, horizon, coordinate=c, warmup=20.0, decoupling=dec)
+        sigma = est.statistical_error(horizon, period=period)
+        assert abs(part.metrics.a_w / est.a_w - 1.0) <= 3.5 * sigma + line_vs_integral + 3 * budget
+        assert sigma > 20 * (line_vs_integral + budget)  # the statistical error dominates the short windows
+
+
+@needs_forced
+def test_day_bad_input() -> None:
+    ground = _periodic("D", 3.0, 100.0, 5)
+    with pytest.raises(ValueError, match="^elements_per_second: 150 Hz is at or below twice"):
+        ride_day(SEATED, ground, 10.0, elements_per_second=150.0)
+    with pytest.raises(ValueError, match=r"^elements_per_second: 400 elements/s .* deviate by"):
+        ride_day(SEATED, ground, 10.0, elements_per_second=400.0)
+    with pytest.raises(ValueError, match="^duration: the horizon 0.5 s is shorter than the running r.m.s. integration time 1 s"):
+        ride_day(SEATED, ground, 0.5)
+    with pytest.raises(ValueError, match="^exposure_time: must be > 0"):
+        ride_day(SEATED, ground, 10.0, exposure_time=0.0)
+    with pytest.raises(ValueError, match="^exposure_time: must be > 0"):
+        ride_day(SEATED, ground, 10.0, exposure_time=-3600.0)
+    with pytest.raises(ValueError, match="Wk"):
+        ride_day(SEATED, ground, 10.0, weighting="W?")
+    with pytest.raises(TypeError, match="^road"):
+        ride_day(SEATED, "D", 10.0)
+
+
+# ---- the report ----------------------------------------------------------------------------
+
+CONFIG = """
+[model]
+preset = "paper"
+
+[seat]
+on = 1
+natural_frequency = 1.2
+damping_ratio = 0.3
+
+[road]
+class = "D"
+seed = 2
+speed = 3.0
+length = 300.0
+
+[ride]
+duration = 20.0
+exposure_time = 14400.0
+warmup = 2.0
+chunk_seconds = 6.0
+"""
+
+
+def _write(tmp_path: Path, text: str, name: str = "day.toml") -> Path:
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+@needs_forced
+def test_run_ride_writes_the_report(tmp_path: Path) -> None:
+    from tractor_fem.ride_report import ride_main, run_ride
+
+    cfg = _write(tmp_path, CONFIG)
+    out = tmp_path / "report"
+    rep = run_ride(cfg, out)
+    expected = {"report.md", "metrics.csv", "running_rms.csv", "weighted_spectrum.csv"}
+    expected |= {"road_psd.png", "transmissibility.png", "weighted_spectrum.png", "running_rms.png"}
+    assert {p.name for p in out.iterdir()} == expected
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
+    # the numbers are those of the same day run directly
+    model = add_seat(tf.SuspensionModel.paper(), 1, SeatParameters.typical(natural_frequency=1.2, damping_ratio=0.3))
+    road = PeriodicGround.of(Road.iso8608("D", speed=3.0, length=300.0, seed=2))
+    day = ride_day(model, road, 20.0, floor=1, warmup=2.0, chunk_seconds=6.0, exposure_time=14400.0)
+    rows = {r[0]: r[1] for r in csv.reader((out / "metrics.csv").open()) if r}
+    assert float(rows["a_w"]) == pytest.approx(day.metrics.a_w, rel=1e-12)
+    assert float(rows["a8"]) == pytest.approx(day.metrics.a_w * math.sqrt(0.5), rel=1e-12)
+    assert float(rows["seat"]) == pytest.approx(day.seat, rel=1e-12)
+    assert rep.estimate is not None
+    assert "A(8) for 4 h" in (out / "report.md").read_text()
+    # an existing folder is kept unless forced
+    with pytest.raises(FileExistsError, match="^out_dir: "):
+        run_ride(cfg, out)
+    assert ride_main([str(cfg), "--out", str(out)]) == 2
+    assert ride_main([str(cfg), "--out", str(out), "--force"]) == 0
+    assert (out / "report.md").is_file()
+
+
+@pytest.mark.parametrize(
+    ("change", "key", "message"),
+    [
+        (("weighting", '"Wz"'), "ride.weighting", "expected one of Wk, Wd"),
+        (("exposure_time", "0.0"), "ride.exposure_time", "must be > 0"),
+        (("exposure_time", "-1.0"), "ride.exposure_time", "must be > 0"),
+        (("duration", "0.5"), "ride.duration", "shorter than the running r.m.s. integration time"),
+        (("elements_per_second", "400.0"), "ride.elements_per_second", "deviate by"),
+        (("elements_per_second", "150.0"), "ride.elements_per_second", "at or below twice"),
+        (("decoupling", '"coupled"'), "ride.decoupling", "expected one of rayleigh, diagonal"),
+        (("colour", "1"), "ride.colour", "unknown key"),
+    ],
+)
+def test_run_ride_bad_config(tmp_path: Path, change: tuple[str, str], key: str, message: str) -> None:
+    from tractor_fem.errors import ConfigError
+    from tractor_fem.ride_report import run_ride
+
+    name, value = change
+    lines = [ln for ln in CONFIG.splitlines() if not ln.startswith(f"{name} =")]
+    i = lines.index("[ride]")
+    lines.insert(i + 1, f"{name} = {value}")
+    cfg = _write(tmp_path, "\n".join(lines))
+    out = tmp_path / "never"
+    with pytest.raises(ConfigError, match=f"^{re.escape(str(cfg))}: {re.escape(key)}: .*{re.escape(message)}"):
+        run_ride(cfg, out)
+    assert not out.exists()
+    assert not list(tmp_path.glob(".never*"))
+
+
+def test_run_ride_bad_road_and_seat(tmp_path: Path) -> None:
+    from tractor_fem.errors import ConfigError
+    from tractor_fem.ride_report import load_ride_config
+
+    cfg = _write(tmp_path, CONFIG.replace('class = "D"', 'class = "Z"'))
+    with pytest.raises(ConfigError, match=r": road\.class: expected one of A, B"):
+        load_ride_config(cfg)
+    cfg = _write(tmp_path, CONFIG.replace("on = 1", "on = 7"))
+    with pytest.raises(ConfigError, match=r": seat\.on: must be in \[0, 1\]"):
+        load_ride_config(cfg)
+    cfg = _write(tmp_path, CONFIG.replace("damping_ratio = 0.3", "damping_ratio = -0.3"))
+    with pytest.raises(ConfigError, match=r": seat\.damping_ratio: must be >= 0"):
+        load_ride_config(cfg)
+    cfg = _write(tmp_path, CONFIG.replace("speed = 3.0", "speed = 0.0"))
+    with pytest.raises(ConfigError, match=r": road\.speed: must be > 0"):
+        load_ride_config(cfg)
+
+
+def test_example_config_loads() -> None:
+    from tractor_fem.ride_report import load_ride_config
+
+    cfg = load_ride_config(Path(__file__).resolve().parent.parent / "examples" / "ride_day.toml")
+    assert cfg.seat is not None and cfg.floor == 1 and cfg.coordinate == 2
+    assert cfg.road_class == "D" and cfg.speed == 3.0

@@ -1,0 +1,62 @@
+"""Speed of the ride computations: the frequency-domain screening estimate per case, and the
+chunked working day (elements per second) beside one solve of the same horizon.
+
+    python -m pytest benches/bench_ride.py --benchmark-enable
+
+The paper's model with the typical seat on a class-D road at 3 m/s. ``extra_info`` holds the
+throughput (``elements_per_s``) of the time-domain runs. Without ``--benchmark-enable`` (the
+default) each runs once as a smoke test. Peak memory of a whole day: ``benches/ride_memory_probe.py``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import tractor_fem as tf
+from tractor_fem.ride import PeriodicGround, ride_day, ride_estimate
+from tractor_fem.road import Road
+from tractor_fem.seat import add_seat
+
+MODEL = add_seat(tf.SuspensionModel.paper(), 1)
+SPEED = 3.0
+HORIZON = 60.0  # s, 6e4 elements at 1 kHz
+ROUNDS = {"rounds": 3, "iterations": 1, "warmup_rounds": 0}
+
+
+def _road() -> PeriodicGround:
+    return PeriodicGround.of(Road.iso8608("D", speed=SPEED, length=600.0, seed=1))
+
+
+def _record(benchmark: pytest.FixtureRequest, n: int) -> None:
+    stats = getattr(benchmark, "stats", None)
+    if stats is not None and getattr(stats, "stats", None) is not None:
+        benchmark.extra_info["elements_per_s"] = n / stats.stats.mean  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("decoupling", [None, "rayleigh"])
+def test_estimate(benchmark: pytest.FixtureRequest, decoupling: str | None) -> None:
+    benchmark.group = "ride estimate (one case)"  # type: ignore[attr-defined]
+    benchmark.pedantic(ride_estimate, args=(MODEL, "D", SPEED), kwargs={"floor": 1, "decoupling": decoupling}, **ROUNDS)  # type: ignore[operator]
+
+
+@pytest.mark.parametrize("chunk_seconds", [10.0, 60.0])
+def test_day_chunked(benchmark: pytest.FixtureRequest, chunk_seconds: float) -> None:
+    benchmark.group = "ride day 60 s at 1 kHz"  # type: ignore[attr-defined]
+    road = _road()
+    benchmark.pedantic(ride_day, args=(MODEL, road, HORIZON), kwargs={"floor": 1, "chunk_seconds": chunk_seconds}, **ROUNDS)  # type: ignore[operator]
+    _record(benchmark, int(HORIZON * 1000))
+
+
+def test_day_one_solve(benchmark: pytest.FixtureRequest) -> None:
+    benchmark.group = "ride day 60 s at 1 kHz"  # type: ignore[attr-defined]
+    road = _road()
+    n = int(HORIZON * 1000)
+
+    def run() -> np.ndarray:
+        x0 = np.full(MODEL.n_dof, road.displacement(np.zeros(1))[0])
+        v0 = np.full(MODEL.n_dof, road.velocity(np.zeros(1))[0])
+        return tf.forced_response(MODEL, (0.0, HORIZON), n, initial=(x0, v0), ground=road, derivatives="flux").a  # type: ignore[no-any-return]
+
+    benchmark.pedantic(run, **ROUNDS)  # type: ignore[operator]
+    _record(benchmark, n)

@@ -1,0 +1,598 @@
+"""A ride report from a TOML file: a working day of a model on a road, as Markdown with figures
+and the numbers as CSV (:func:`run_ride`; on the command line ``tractor-fem ride CONFIG.toml
+[--out DIR] [--force]`` through :func:`ride_main`), and heat maps of ride sweeps
+(:func:`plot_ride_heatmap`).
+
+The configuration (every key in ``examples/ride_day.toml``)::
+
+    [model]   preset = "paper" | "quarter_car" | "tractor_chain", or m1..b2, or
+              mass/damping/stiffness; coordinate = output coordinate (default the last)
+    [seat]    optional: on = coordinate under the seat; natural_frequency (Hz), damping_ratio,
+              body_mass (kg), seated_fraction, seat_mass (kg) -- or mass, stiffness, damping
+    [road]    class = "A".."H" or g0 (m^3), seed, length (m, a periodic profile), or
+              profile = "file.csv" (distance m, height m); speed (m/s)
+    [ride]    duration (s), exposure_time (s), weighting, elements_per_second, chunk_seconds,
+              warmup (s), decoupling = "rayleigh" | "diagonal"
+    [limits]  a8_action, a8_limit (m/s^2), vdv_action, vdv_limit (m/s^1.75)
+
+Every problem of the file is a :class:`~tractor_fem.errors.ConfigError` ``FILE: key: message``
+raised before anything is computed or written. The outputs are written into a temporary folder
+beside ``out_dir`` and renamed into place at the end: all of them or none.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import os
+import shutil
+import sys
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .comfort import ExposureLimits, digital_error, weighting, weighting_names
+from .config import _read_toml, _Reader
+from .errors import ConfigError
+from .frequency import frequency_response
+from .model import SuspensionModel
+from .ride import PeriodicGround, RideDay, RideEstimate, RideSweep, ride_day, ride_estimate
+from .road import ISO8608_CLASSES, Road
+from .seat import SeatParameters, add_seat
+
+__all__ = ["RideConfig", "RideReport", "load_ride_config", "plot_ride_heatmap", "ride_main", "run_ride"]
+
+_PRESETS = {
+    "paper": SuspensionModel.paper,
+    "quarter_car": SuspensionModel.quarter_car,
+    "tractor_chain": SuspensionModel.tractor_chain,
+}
+_TWO_DOF = ("m1", "m2", "k1", "k2", "b1", "b2")
+_TOP = {"model", "seat", "road", "ride", "limits"}
+_MODEL_KEYS = {"preset", "coordinate", "mass", "damping", "stiffness", *_TWO_DOF}
+_SEAT_TYPICAL = ("natural_frequency", "damping_ratio", "body_mass", "seated_fraction", "seat_mass")
+_SEAT_KEYS = {"on", "mass", "stiffness", "damping", *_SEAT_TYPICAL}
+_ROAD_KEYS = {"class", "g0", "seed", "length", "profile", "speed"}
+_RIDE_KEYS = {"duration", "exposure_time", "weighting", "elements_per_second", "chunk_seconds", "warmup", "decoupling"}
+_LIMIT_KEYS = {"a8_action", "a8_limit", "vdv_action", "vdv_limit"}
+_8H = 8.0 * 3600.0
+
+
+@dataclass(frozen=True)
+class RideConfig:
+    """A ride configuration read by :func:`load_ride_config` (units as in the module docstring)."""
+
+    path: Path
+    model: SuspensionModel
+    coordinate: int
+    floor: int | None
+    seat: SeatParameters | None
+    road_class: str | None
+    g0: float | None
+    seed: int
+    length: float | None
+    profile: Path | None
+    speed: float
+    duration: float
+    exposure_time: float
+    weighting: str
+    elements_per_second: float
+    chunk_seconds: float
+    warmup: float
+    decoupling: str
+    limits: ExposureLimits
+
+
+@dataclass(frozen=True)
+class RideReport:
+    """What :func:`run_ride` wrote: ``out_dir`` and the file names in it; the day and estimate."""
+
+    out_dir: Path
+    files: tuple[str, ...]
+    day: RideDay
+    estimate: RideEstimate | None
+
+
+def _integer(r: _Reader, value: Any, key: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise r.fail(key, f"expected an integer, got {type(value).__name__} {value!r}")
+    return value
+
+
+def _read_model(r: _Reader, t: dict[str, Any]) -> tuple[SuspensionModel, int | None]:
+    keys = set(t) - {"coordinate"}
+    coordinate = None if "coordinate" not in t else _integer(r, t["coordinate"], "model.coordinate")
+    if "preset" in keys:
+        if keys != {"preset"}:
+            raise r.fail("model", "give either preset or parameters, not both")
+        name = r.choice(t["preset"], "model.preset", tuple(_PRESETS))
+        return _PRESETS[name](), coordinate
+    two = keys & set(_TWO_DOF)
+    mats = keys & {"mass", "damping", "stiffness"}
+    if two and mats:
+        raise r.fail("model", "give either m1..b2 or the mass/damping/stiffness matrices, not both")
+    try:
+        if two:
+            for k in _TWO_DOF:
+                if k not in t:
+                    raise r.fail(f"model.{k}", "missing")
+            vals = {k: r.number(t[k], f"model.{k}", nonnegative=True) for k in _TWO_DOF}
+            return SuspensionModel.two_dof(**vals), coordinate
+        if mats:
+            for k in ("mass", "damping", "stiffness"):
+                if k not in t:
+                    raise r.fail(f"model.{k}", "missing")
+            m = SuspensionModel(
+                r.matrix(t["mass"], "model.mass"),
+                r.matrix(t["damping"], "model.damping"),
+                r.matrix(t["stiffness"], "model.stiffness"),
+            )
+            return m, coordinate
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise r.fail("model", str(exc)) from None
+    raise r.fail("model", "empty: give preset, m1..b2, or mass/damping/stiffness")
+
+
+def _read_seat(r: _Reader, t: dict[str, Any], n: int) -> tuple[SeatParameters, int]:
+    if "on" not in t:
+        raise r.fail("seat.on", "missing (the coordinate the seat stands on)")
+    on = _integer(r, t["on"], "seat.on")
+    if not 0 <= on < n:
+        raise r.fail("seat.on", f"must be in [0, {n - 1}], got {on}")
+    direct = {"mass", "stiffness", "damping"} & set(t)
+    typical = set(_SEAT_TYPICAL) & set(t)
+    if direct and typical:
+        raise r.fail("seat", "give either mass/stiffness/damping or the typical-seat parameters, not both")
+    try:
+        if direct:
+            for k in ("mass", "stiffness", "damping"):
+                if k not in t:
+                    raise r.fail(f"seat.{k}", "missing")
+            vals = {k: r.number(t[k], f"seat.{k}", nonnegative=True) for k in ("mass", "stiffness", "damping")}
+            return SeatParameters(vals["mass"], vals["stiffness"], vals["damping"]), on
+        kw = {k: r.number(t[k], f"seat.{k}") for k in _SEAT_TYPICAL if k in t}
+        return SeatParameters.typical(**kw), on
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        msg = str(exc)
+        key, _, rest = msg.partition(": ")
+        raise r.fail(f"seat.{key}" if key in _SEAT_KEYS | set(_SEAT_TYPICAL) else "seat", rest or msg) from None
+
+
+def load_ride_config(path: str | Path) -> RideConfig:
+    """Read and check a ride configuration (raises :class:`ConfigError`)."""
+    p = Path(path)
+    r, data = _read_toml(p)
+    for k in data:
+        if k not in _TOP:
+            raise r.fail(k, f"unknown table (allowed: {', '.join(sorted(_TOP))})")
+    mt = r.table(data, "model", _MODEL_KEYS)
+    model, coordinate = _read_model(r, mt)
+    n = model.n_dof
+    if coordinate is not None and not 0 <= coordinate < n:
+        raise r.fail("model.coordinate", f"must be in [0, {n - 1}], got {coordinate}")
+    st = r.table(data, "seat", _SEAT_KEYS, required=False)
+    seat, floor = (None, None)
+    if st:
+        seat, on = _read_seat(r, st, n)
+        model = add_seat(model, on, seat)
+        floor = on
+        if coordinate is not None:
+            raise r.fail("model.coordinate", "with a seat the output is the seat; leave coordinate out")
+        coordinate = model.n_dof - 1
+    elif coordinate is None:
+        coordinate = n - 1
+    rt = r.table(data, "road", _ROAD_KEYS)
+    if "speed" not in rt:
+        raise r.fail("road.speed", "missing (m/s)")
+    speed = r.number(rt["speed"], "road.speed", positive=True)
+    given = [k for k in ("class", "g0", "profile") if k in rt]
+    if "profile" in rt and len(given) > 1:
+        raise r.fail("road.profile", "a measured profile takes no class or g0")
+    if "class" in rt and "g0" in rt:
+        raise r.fail("road.class", "give either class or g0, not both")
+    if not given:
+        raise r.fail("road", "give class, g0 or profile")
+    road_class = None
+    if "class" in rt:
+        road_class = r.choice(rt["class"], "road.class", tuple(ISO8608_CLASSES))
+    g0 = r.number(rt["g0"], "road.g0", positive=True) if "g0" in rt else None
+    profile = None
+    if "profile" in rt:
+        if not isinstance(rt["profile"], str) or not rt["profile"]:
+            raise r.fail("road.profile", f"expected a file name, got {rt['profile']!r}")
+        profile = (p.parent / rt["profile"]).resolve()
+        if not profile.is_file():
+            raise r.fail("road.profile", f"no such file {str(profile)!r}")
+        for k in ("seed", "length"):
+            if k in rt:
+                raise r.fail(f"road.{k}", "only for a generated road (class or g0)")
+    seed = _integer(r, rt.get("seed", 0), "road.seed")
+    length = r.number(rt["length"], "road.length", positive=True) if "length" in rt else None
+    if length is not None and length < 1.0 / 0.011:
+        raise r.fail("road.length", f"must be at least the longest ISO 8608 wavelength 1/0.011 = {1 / 0.011:.4g} m, got {length}")
+    dt = r.table(data, "ride", _RIDE_KEYS)
+    if "duration" not in dt:
+        raise r.fail("ride.duration", "missing (s)")
+    duration = r.number(dt["duration"], "ride.duration", positive=True)
+    if duration < 1.0:
+        raise r.fail("ride.duration", f"{duration:g} s is shorter than the running r.m.s. integration time 1 s")
+    exposure = r.number(dt.get("exposure_time", _8H), "ride.exposure_time", positive=True)
+    wname = dt.get("weighting", "Wk")
+    if not isinstance(wname, str) or wname not in weighting_names():
+        raise r.fail("ride.weighting", f"expected one of {', '.join(weighting_names())}, got {wname!r}")
+    fs = r.number(dt.get("elements_per_second", 1000.0), "ride.elements_per_second", positive=True)
+    w = weighting(wname)
+    if fs <= 2 * w.f2:
+        raise r.fail(
+            "ride.elements_per_second", f"{fs:g} Hz is at or below twice the upper band limit f2 = {w.f2:g} Hz of {wname}"
+        )
+    err = digital_error(w, fs)
+    if err > 0.05:
+        raise r.fail(
+            "ride.elements_per_second",
+            f"{fs:g} elements/s makes the digital {wname} deviate by {100 * err:.3g} % from the analog weighting (limit 5 %)",
+        )
+    chunk = r.number(dt.get("chunk_seconds", 60.0), "ride.chunk_seconds", positive=True)
+    warmup = r.number(dt.get("warmup", 10.0), "ride.warmup", nonnegative=True)
+    for name, value in (("duration", duration), ("warmup", warmup)):
+        if abs(value * fs - round(value * fs)) > 1e-6 * max(1.0, value * fs):
+            raise r.fail(f"ride.{name}", f"must be a whole number of elements at {fs:g} elements/s, got {value}")
+    decoupling = r.choice(dt.get("decoupling", "rayleigh"), "ride.decoupling", ("rayleigh", "diagonal"))
+    lt = r.table(data, "limits", _LIMIT_KEYS, required=False)
+    lim_kw = {k: r.number(v, f"limits.{k}", positive=True) for k, v in lt.items()}
+    try:
+        limits = ExposureLimits(**lim_kw)
+    except ValueError as exc:
+        key, _, rest = str(exc).partition(": ")
+        raise r.fail(f"limits.{key}", rest) from None
+    return RideConfig(
+        path=p,
+        model=model,
+        coordinate=coordinate,
+        floor=floor,
+        seat=seat,
+        road_class=road_class,
+        g0=g0,
+        seed=seed,
+        length=length,
+        profile=profile,
+        speed=speed,
+        duration=duration,
+        exposure_time=exposure,
+        weighting=wname,
+        elements_per_second=fs,
+        chunk_seconds=chunk,
+        warmup=warmup,
+        decoupling=decoupling,
+        limits=limits,
+    )
+
+
+def _road(cfg: RideConfig) -> tuple[Road, Any]:
+    """The road and the ground input driven over the day (a generated road repeats periodically)."""
+    if cfg.profile is not None:
+        try:
+            road = Road.from_file(cfg.profile, speed=cfg.speed)
+        except ValueError as exc:
+            raise ConfigError(f"{cfg.path}: road.profile: {exc}") from None
+        t_end = road.duration_covered
+        if t_end < cfg.warmup + cfg.duration:
+            raise ConfigError(
+                f"{cfg.path}: ride.duration: the profile is driven over in {t_end:.6g} s at {cfg.speed:g} m/s, "
+                f"shorter than warmup + duration = {cfg.warmup + cfg.duration:g} s"
+            )
+        return road, road
+    length = cfg.length if cfg.length is not None else min(5000.0, max(200.0, cfg.speed * (cfg.warmup + cfg.duration)))
+    if cfg.g0 is not None:
+        road = Road.iso8608(g0=cfg.g0, speed=cfg.speed, length=length, seed=cfg.seed)
+    else:
+        road = Road.iso8608(cfg.road_class, speed=cfg.speed, length=length, seed=cfg.seed)
+    return road, PeriodicGround.of(road)
+
+
+# ---- figures -----------------------------------------------------------------------------
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_running_rms(day: RideDay, path: str | Path, *, exposure_time: float, limits: ExposureLimits | None = None) -> Path:
+    """The 1 s running r.m.s. (m/s^2) against time (s) with the a_w levels that reach the A(8)
+    action and limit values over ``exposure_time`` s (``value sqrt(8 h / T)``), and the day's a_w."""
+    lim = ExposureLimits() if limits is None else limits
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(day.running_rms_t, day.running_rms, lw=0.8, label="running r.m.s. (1 s)")
+    scale = math.sqrt(_8H / exposure_time)
+    ax.axhline(day.metrics.a_w, color="k", lw=1.0, label=f"a_w = {day.metrics.a_w:.3g} m/s²")
+    ax.axhline(
+        lim.a8_action * scale,
+        color="tab:orange",
+        ls="--",
+        label=f"action: A(8) = {lim.a8_action:g} over {exposure_time / 3600:.3g} h",
+    )
+    ax.axhline(
+        lim.a8_limit * scale, color="tab:red", ls="--", label=f"limit: A(8) = {lim.a8_limit:g} over {exposure_time / 3600:.3g} h"
+    )
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("weighted acceleration (m/s²)")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(alpha=0.3)
+    return _save(fig, plt, path)
+
+
+def plot_weighted_spectrum(day: RideDay, estimate: RideEstimate | None, path: str | Path) -> Path:
+    """The PSD of the weighted acceleration ((m/s^2)^2/Hz) against frequency (Hz): the Welch
+    estimate of the day and, for a random road, the frequency-domain ``|W|^2 |H_a|^2 S_z``."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    keep = day.spectrum_f > 0
+    if np.any(keep):
+        ax.loglog(day.spectrum_f[keep], day.spectrum[keep], lw=0.8, label="time domain (Welch)")
+    if estimate is not None:
+        ax.loglog(estimate.frequency, estimate.weighted_psd, lw=1.2, label="frequency domain")
+    ax.set_xlabel("f (Hz)")
+    ax.set_ylabel("weighted PSD ((m/s²)²/Hz)")
+    ax.set_xlim(0.05, 100.0)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    return _save(fig, plt, path)
+
+
+def plot_ride_heatmap(sweep: RideSweep, x: str, y: str, path: str | Path, *, metric: str = "a8", **fixed: Any) -> Path:
+    """A heat map of ``metric`` over the swept parameters ``x`` and ``y``; the other columns are
+    fixed by ``fixed`` (e.g. ``speed=3.0``), which must leave one value per cell."""
+    table = sweep.table
+    for name in (x, y, metric, *fixed):
+        if name not in table.columns:
+            raise ValueError(f"{name}: no column of that name; columns are {', '.join(map(str, table.columns))}")
+    sel = table
+    for k, v in fixed.items():
+        sel = sel[sel[k] == v]
+    pivot = sel.pivot_table(index=y, columns=x, values=metric, aggfunc="count")
+    if sel.empty or (pivot.to_numpy() > 1).any():
+        raise ValueError(f"fixed: {sorted(fixed)} do not leave one case per ({x}, {y}) cell")
+    grid = sel.pivot(index=y, columns=x, values=metric)
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    im = ax.imshow(grid.to_numpy(dtype=float), origin="lower", aspect="auto", cmap="viridis")
+    ax.set_xticks(range(len(grid.columns)), [f"{v:g}" for v in grid.columns])
+    ax.set_yticks(range(len(grid.index)), [f"{v:g}" for v in grid.index])
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    fig.colorbar(im, ax=ax, label=metric)
+    title = ", ".join(f"{k} = {v}" for k, v in fixed.items())
+    if title:
+        ax.set_title(title, fontsize=9)
+    return _save(fig, plt, path)
+
+
+def _save(fig: Any, plt: Any, path: str | Path) -> Path:
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    tmp = out.with_name(out.name + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(out)
+    return out
+
+
+# ---- the report ----------------------------------------------------------------------------
+
+
+def _write_csv(path: Path, header: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+
+
+def _hours(seconds: float) -> str:
+    return "inf" if math.isinf(seconds) else f"{seconds / 3600:.3g} h"
+
+
+def run_ride(config_path: str | Path, out_dir: str | Path, force: bool = False) -> RideReport:
+    """Read ``config_path``, drive the day and write the report into ``out_dir``: ``report.md``,
+    ``metrics.csv`` (quantity, value, unit), ``running_rms.csv``, ``weighted_spectrum.csv`` and
+    the figures ``road_psd.png``, ``transmissibility.png``, ``weighted_spectrum.png``,
+    ``running_rms.png``. An existing ``out_dir`` is replaced only with ``force=True``."""
+    cfg = load_ride_config(config_path)
+    out = Path(out_dir)
+    if out.exists() and not force:
+        raise FileExistsError(f"out_dir: {str(out)!r} exists; pass force=True (--force) to replace it")
+    road, ground = _road(cfg)
+    estimate = None
+    if cfg.profile is None:
+        estimate = ride_estimate(
+            cfg.model,
+            road,
+            coordinate=cfg.coordinate,
+            floor=cfg.floor,
+            weighting=cfg.weighting,
+            exposure_time=cfg.exposure_time,
+            limits=cfg.limits,
+            decoupling=cfg.decoupling,
+        )
+    day = ride_day(
+        cfg.model,
+        ground,
+        cfg.duration,
+        coordinate=cfg.coordinate,
+        floor=cfg.floor,
+        weighting=cfg.weighting,
+        exposure_time=cfg.exposure_time,
+        elements_per_second=cfg.elements_per_second,
+        chunk_seconds=cfg.chunk_seconds,
+        warmup=cfg.warmup,
+        decoupling=cfg.decoupling,
+        limits=cfg.limits,
+    )
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
+    try:
+        files = _write_report(tmp, cfg, road, day, estimate)
+        if out.exists():
+            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".old"))
+            os.replace(out, old / out.name)
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return RideReport(out_dir=out, files=files, day=day, estimate=estimate)
+
+
+def _write_report(d: Path, cfg: RideConfig, road: Road, day: RideDay, est: RideEstimate | None) -> tuple[str, ...]:
+    from .plots_frequency import plot_road_psd, plot_transmissibility
+
+    m, e = day.metrics, day.exposure
+    files: list[str] = []
+    plot_road_psd(road, d / "road_psd.png", road_class=cfg.road_class)
+    files.append("road_psd.png")
+    f = np.geomspace(0.1, 50.0, 600)
+    outputs: list[Any] = [("a", cfg.coordinate)] + ([("a", cfg.floor)] if cfg.floor is not None else [])
+    plot_transmissibility(frequency_response(cfg.model, f, outputs=outputs), d / "transmissibility.png")
+    files.append("transmissibility.png")
+    plot_weighted_spectrum(day, est, d / "weighted_spectrum.png")
+    files.append("weighted_spectrum.png")
+    plot_running_rms(day, d / "running_rms.png", exposure_time=cfg.exposure_time, limits=cfg.limits)
+    files.append("running_rms.png")
+    rows: list[tuple[str, Any, str]] = [
+        ("a_w", m.a_w, "m/s^2"),
+        ("vdv", m.vdv, "m/s^1.75"),
+        ("mtvv", m.mtvv, "m/s^2"),
+        ("peak", m.peak, "m/s^2"),
+        ("crest_factor", m.crest_factor, "1"),
+        ("mtvv_ratio", m.mtvv_ratio, "1"),
+        ("vdv_ratio", m.vdv_ratio, "1"),
+        ("basic_method_sufficient", m.basic_method_sufficient, ""),
+        ("measured_duration", m.duration, "s"),
+        ("exposure_time", cfg.exposure_time, "s"),
+        ("a8", e.a8, "m/s^2"),
+        ("vdv_day", e.vdv_day, "m/s^1.75"),
+        ("time_to_a8_action", e.time_to_a8_action, "s"),
+        ("time_to_a8_limit", e.time_to_a8_limit, "s"),
+        ("verdict", e.verdict, ""),
+        ("seat", "" if day.seat is None else day.seat, "%"),
+        *((f"travel_peak_{i}_{j}", p, "m") for (i, j), p in zip(day.travel_pairs, day.travel_peak, strict=True)),
+        ("n_elements", day.n_elements, "1"),
+        ("elapsed", day.elapsed, "s"),
+    ]
+    if est is not None:
+        rows += [
+            ("a_w_frequency_domain", est.a_w, "m/s^2"),
+            ("a8_frequency_domain", est.a8, "m/s^2"),
+            ("statistical_error_a_w", est.statistical_error(cfg.duration), "1"),
+            ("quadrature_error", est.quadrature_error, "1"),
+        ]
+    _write_csv(d / "metrics.csv", ("quantity", "value", "unit"), rows)
+    files.append("metrics.csv")
+    _write_csv(
+        d / "running_rms.csv",
+        ("t_s", "running_rms_m_s2"),
+        list(zip(day.running_rms_t.tolist(), day.running_rms.tolist(), strict=True)),
+    )
+    files.append("running_rms.csv")
+    _write_csv(
+        d / "weighted_spectrum.csv",
+        ("f_Hz", "psd_m2_s4_Hz"),
+        list(zip(day.spectrum_f.tolist(), day.spectrum.tolist(), strict=True)),
+    )
+    files.append("weighted_spectrum.csv")
+    road_text = (
+        f"measured profile `{cfg.profile.name}`"
+        if cfg.profile is not None
+        else f"ISO 8608 {'class ' + cfg.road_class if cfg.road_class else f'G_d(n0) = {cfg.g0:g} m^3'} (seed {cfg.seed})"
+    )
+    lines = [
+        f"# Ride report: {cfg.path.name}",
+        "",
+        f"Model of {cfg.model.n_dof} coordinates, output coordinate {cfg.coordinate}"
+        + (
+            f" (a seat of {cfg.seat.mass:g} kg, {cfg.seat.natural_frequency:.3g} Hz, damping ratio {cfg.seat.damping_ratio:.3g}"
+            f" on coordinate {cfg.floor})"
+            if cfg.seat is not None and cfg.floor is not None
+            else ""
+        )
+        + f"; {road_text} at {cfg.speed:g} m/s; {cfg.duration:g} s measured after {cfg.warmup:g} s warm-up, "
+        f"{cfg.elements_per_second:g} elements/s ({day.n_elements} elements in {day.n_chunks} chunks, {day.elapsed:.3g} s), "
+        f"weighting {cfg.weighting}, modal decoupling {cfg.decoupling}.",
+        "",
+        "| quantity | value |",
+        "|---|---|",
+        f"| a_w | {m.a_w:.4g} m/s² |",
+        f"| VDV (measured) | {m.vdv:.4g} m/s^1.75 |",
+        f"| MTVV | {m.mtvv:.4g} m/s² |",
+        f"| crest factor | {m.crest_factor:.3g} |",
+        f"| basic method sufficient | {'yes' if m.basic_method_sufficient else 'no'} |",
+        f"| A(8) for {cfg.exposure_time / 3600:.3g} h | {e.a8:.4g} m/s² |",
+        f"| daily VDV | {e.vdv_day:.4g} m/s^1.75 |",
+        f"| exposure to the A(8) action value {cfg.limits.a8_action:g} | {_hours(e.time_to_a8_action)} |",
+        f"| exposure to the A(8) limit value {cfg.limits.a8_limit:g} | {_hours(e.time_to_a8_limit)} |",
+        f"| verdict | {e.verdict} |",
+    ]
+    if day.seat is not None:
+        lines.append(f"| SEAT | {day.seat:.4g} % |")
+    for (i, j), p in zip(day.travel_pairs, day.travel_peak, strict=True):
+        lines.append(f"| peak travel x{i} - x{j} | {1000 * p:.4g} mm |")
+    if est is not None:
+        lines.append(
+            f"| a_w, frequency domain | {est.a_w:.4g} m/s² (statistical error of the record {100 * est.statistical_error(cfg.duration):.2g} %) |"
+        )
+    lines += [
+        "",
+        "![road PSD](road_psd.png)",
+        "",
+        "![transmissibility](transmissibility.png)",
+        "",
+        "![weighted acceleration spectrum](weighted_spectrum.png)",
+        "",
+        "![running r.m.s.](running_rms.png)",
+        "",
+        "Numbers: `metrics.csv`, `running_rms.csv`, `weighted_spectrum.csv`.",
+        "",
+    ]
+    (d / "report.md").write_text("\n".join(lines), encoding="utf-8")
+    files.append("report.md")
+    return tuple(files)
+
+
+def ride_main(args: Sequence[str] | None = None) -> int:
+    """``tractor-fem ride CONFIG.toml [--out DIR] [--force]``: exit status 0, 2 for a bad
+    configuration or an existing output folder (one line on stderr), 1 for a numerical failure."""
+    from .errors import TractorFemError
+
+    parser = argparse.ArgumentParser(prog="tractor-fem ride", description="Ride comfort report of a working day")
+    parser.add_argument("config", help="ride configuration (TOML)")
+    parser.add_argument("--out", default=None, help="output folder (default: the config's stem + '_ride')")
+    parser.add_argument("--force", action="store_true", help="replace an existing output folder")
+    ns = parser.parse_args(args)
+    out = ns.out if ns.out is not None else Path(ns.config).stem + "_ride"
+    try:
+        rep = run_ride(ns.config, out, force=ns.force)
+    except (ConfigError, FileExistsError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except TractorFemError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    print(f"{rep.out_dir}: A(8) = {rep.day.exposure.a8:.4g} m/s^2, {rep.day.exposure.verdict}")
+    return 0
