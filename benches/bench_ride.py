@@ -10,6 +10,8 @@ default) each runs once as a smoke test. Peak memory of a whole day: ``benches/r
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 
@@ -28,35 +30,35 @@ def _road() -> PeriodicGround:
     return PeriodicGround.of(Road.iso8608("D", speed=SPEED, length=600.0, seed=1))
 
 
-def _record(benchmark: pytest.FixtureRequest, n: int) -> None:
+def _record(benchmark: Any, n: int) -> None:
     stats = getattr(benchmark, "stats", None)
     if stats is not None and getattr(stats, "stats", None) is not None:
-        benchmark.extra_info["elements_per_s"] = n / stats.stats.mean  # type: ignore[attr-defined]
+        benchmark.extra_info["elements_per_s"] = n / stats.stats.mean
 
 
 @pytest.mark.parametrize("decoupling", [None, "rayleigh"])
-def test_estimate(benchmark: pytest.FixtureRequest, decoupling: str | None) -> None:
-    benchmark.group = "ride estimate (one case)"  # type: ignore[attr-defined]
-    benchmark.pedantic(ride_estimate, args=(MODEL, "D", SPEED), kwargs={"floor": 1, "decoupling": decoupling}, **ROUNDS)  # type: ignore[operator]
+def test_estimate(benchmark: Any, decoupling: str | None) -> None:
+    benchmark.group = "ride estimate (one case)"
+    benchmark.pedantic(ride_estimate, args=(MODEL, "D", SPEED), kwargs={"floor": 1, "decoupling": decoupling}, **ROUNDS)
 
 
 @pytest.mark.parametrize("chunk_seconds", [10.0, 60.0])
-def test_day_chunked(benchmark: pytest.FixtureRequest, chunk_seconds: float) -> None:
-    benchmark.group = "ride day 60 s at 1 kHz"  # type: ignore[attr-defined]
+def test_day_chunked(benchmark: Any, chunk_seconds: float) -> None:
+    benchmark.group = "ride day 60 s at 1 kHz"
     road = _road()
-    benchmark.pedantic(ride_day, args=(MODEL, road, HORIZON), kwargs={"floor": 1, "chunk_seconds": chunk_seconds}, **ROUNDS)  # type: ignore[operator]
+    benchmark.pedantic(ride_day, args=(MODEL, road, HORIZON), kwargs={"floor": 1, "chunk_seconds": chunk_seconds}, **ROUNDS)
     _record(benchmark, int(HORIZON * 1000))
 
 
-def test_day_one_solve(benchmark: pytest.FixtureRequest) -> None:
-    benchmark.group = "ride day 60 s at 1 kHz"  # type: ignore[attr-defined]
+def test_day_one_solve(benchmark: Any) -> None:
+    benchmark.group = "ride day 60 s at 1 kHz"
     road = _road()
     n = int(HORIZON * 1000)
 
-    def run() -> np.ndarray:
+    def run() -> Any:
         x0 = np.full(MODEL.n_dof, road.displacement(np.zeros(1))[0])
         v0 = np.full(MODEL.n_dof, road.velocity(np.zeros(1))[0])
-        return tf.forced_response(MODEL, (0.0, HORIZON), n, initial=(x0, v0), ground=road, derivatives="flux").a  # type: ignore[no-any-return]
+        return tf.forced_response(MODEL, (0.0, HORIZON), n, initial=(x0, v0), ground=road, derivatives="flux").a
 
-    benchmark.pedantic(run, **ROUNDS)  # type: ignore[operator]
+    benchmark.pedantic(run, **ROUNDS)
     _record(benchmark, n)

@@ -90,6 +90,7 @@ def test_estimate_seat_and_two_contacts() -> None:
     seat = SeatParameters.typical()
     model = add_seat(base, 1, seat)
     est = ride_estimate(model, "D", 3.0, floor=1)
+    assert est.a_w_floor is not None
     assert est.seat == pytest.approx(100 * est.a_w / est.a_w_floor, rel=1e-14)
     g0 = ISO8608_CLASSES["D"][1]
     assert est.a_w_floor == pytest.approx(math.sqrt(quad_oracle(model, 1, g0, 3.0)), rel=2e-4)
@@ -195,6 +196,7 @@ def test_chunked_day_reproduces_one_solve() -> None:
         SEATED, (0.0, 60.0), 60_000, initial=(np.full(3, z0), np.full(3, zd0)), ground=ground, derivatives="flux"
     )
     assert day.t is not None and day.x is not None and day.v is not None and day.a is not None
+    assert one.v is not None and one.a is not None
     np.testing.assert_allclose(day.t, one.t, rtol=1e-13, atol=1e-12)
     for mine, ref in ((day.x, one.x), (day.v, one.v), (day.a, one.a)):
         err = float(np.max(np.abs(mine - ref))) / float(np.max(np.abs(ref)))
@@ -393,3 +395,19 @@ def test_example_config_loads() -> None:
     cfg = load_ride_config(Path(__file__).resolve().parent.parent / "examples" / "ride_day.toml")
     assert cfg.seat is not None and cfg.floor == 1 and cfg.coordinate == 2
     assert cfg.road_class == "D" and cfg.speed == 3.0
+
+
+def test_sweep_on_a_dask_local_cluster() -> None:
+    from distributed import Client, LocalCluster  # type: ignore[import-untyped, unused-ignore]
+
+    grid = {"k1": [6000.0, 9000.0], "b1": [300.0, 1200.0]}
+    local = ride_sweep(grid, road_class=["C", "E"], speeds=[3.0])
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,  # type: ignore[no-untyped-call]
+        Client(cluster) as client,  # type: ignore[no-untyped-call]
+    ):
+        remote = ride_sweep(grid, road_class=["C", "E"], speeds=[3.0], executor=client, cases_per_task=3)
+    assert remote.runner == "distributed:Client"
+    for col in ("a_w", "a8", "vdv", "mtvv", "travel_peak"):
+        np.testing.assert_array_equal(remote.table[col].to_numpy(), local.table[col].to_numpy())
+    assert list(remote.table.road_class) == list(local.table.road_class)
