@@ -500,9 +500,10 @@ class PeriodicGround:
         return out
 
     def at_offset(self, distance: float) -> PeriodicGround:
-        """The same input under a contact ``distance`` m behind (needs a Road base)."""
-        base = self.base.at_offset(distance)
-        return PeriodicGround(base, self.period, self.t0 + as_float("distance", distance) / base.speed.value)
+        """The same input under a contact ``distance`` m behind (a Road base at constant speed)."""
+        if not isinstance(self.base, Road):
+            raise TypeError("distance: only a periodic Road can be put under a further contact")
+        return PeriodicGround.of(self.base.at_offset(as_float("distance", distance)))
 
 
 @dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
