@@ -25,8 +25,22 @@ from tractor_fem.ride import PeriodicGround, ride_day, ride_estimate, ride_sweep
 from tractor_fem.road import ISO8608_BAND, ISO8608_CLASSES, N0, Road
 from tractor_fem.seat import SeatParameters, add_seat
 
-HAS_FORCED = hasattr(tf, "forced_response")
-needs_forced = pytest.mark.skipif(not HAS_FORCED, reason="needs tractor_fem.forced_response")
+
+def _forced_available() -> bool:
+    """forced_response exists and the compiled core takes its load argument (a core built from
+    an older tree raises TypeError)."""
+    fn = getattr(tf, "forced_response", None)
+    if fn is None:
+        return False
+    try:
+        fn(tf.SuspensionModel.paper(), (0.0, 0.1), 4, initial=([0.0, 0.0], [0.0, 0.0]), load=np.zeros((5, 2)))
+    except TypeError:
+        return False
+    return True
+
+
+HAS_FORCED = _forced_available()
+needs_forced = pytest.mark.skipif(not HAS_FORCED, reason="needs tractor_fem.forced_response and a core built with it")
 
 
 def quad_oracle(model: tf.SuspensionModel, coordinate: int, g0: float, v: float, weighting: str = "Wk") -> float:
