@@ -215,35 +215,46 @@ def test_chunked_day_reproduces_one_solve() -> None:
     for mine, ref in ((day.x, one.x), (day.v, one.v), (day.a, one.a)):
         err = float(np.max(np.abs(mine - ref))) / float(np.max(np.abs(ref)))
         assert err < 1e-10, err
-    # the metrics: the one-shot history through the same digital weighting, fed in one go
-    ref_m = cf.ride_metrics(one.a[1:, 2], 1e-3, weighting="Wk")
+    # the metrics: the one-shot history through the same digital weighting (from the node at
+    # t = 0, as the day's filter), measured from the next node on, fed in one go
+    dig = cf.weighting("Wk").digital(1000.0)
+    ref_m = cf.ride_metrics(dig.apply(one.a[:, 2])[1:], 1e-3, weighting=None)
     for name in ("a_w", "vdv", "mtvv", "peak"):
         assert getattr(day.metrics, name) == pytest.approx(getattr(ref_m, name), rel=1e-9)
-    ref_floor = cf.ride_metrics(one.a[1:, 1], 1e-3, weighting="Wk")
+    ref_floor = cf.ride_metrics(dig.apply(one.a[:, 1])[1:], 1e-3, weighting=None)
     assert day.seat == pytest.approx(100 * ref_m.a_w / ref_floor.a_w, rel=1e-9)
     assert day.travel_peak[0] == pytest.approx(float(np.max(np.abs(one.x[1:, 0] - one.x[1:, 1]))), rel=1e-9)
     # running r.m.s. trace: the linear 1 s form at every full second
-    t_ref, r_ref = cf.running_rms(cf.weighting("Wk").digital(1000.0).apply(one.a[1:, 2]), 1e-3)
+    t_ref, r_ref = cf.running_rms(dig.apply(one.a[:, 2])[1:], 1e-3)
     every = np.isclose(np.mod(t_ref + 1e-3, 1.0), 0.0, atol=1e-9) | np.isclose(np.mod(t_ref + 1e-3, 1.0), 1.0, atol=1e-9)
     np.testing.assert_allclose(day.running_rms, r_ref[every], rtol=1e-9)
 
 
 def _line_sum(model: tf.SuspensionModel, coordinate: int, ground: PeriodicGround, weighting: str, decoupling: str) -> float:
-    """The mean square over one full period of the weighted steady-state response of the
-    generated profile's lines ``n_k = k / L`` (the exact value for that realization)."""
+    """The mean square over one full period of the weighted steady-state response to the driven
+    profile: the generated lines ``n_k = k / L`` of the samples, seen through the linear
+    interpolation between samples (spacing dx), which passes a line at n with the factor
+    ``sinc^2(n dx)`` and adds images at ``m / dx +- n`` with ``sinc^2(m +- n dx)`` (m = 1, 2 kept)."""
     from tractor_fem.frequency import frequency_response
 
     prof = ground.base._random()
     speed = ground.base.speed.value
     length = prof.extent[1] - prof.extent[0]
-    h = np.fft.rfft(prof.heights[:-1]) / (prof.heights.size - 1)
-    k = np.nonzero(np.abs(h) > 0)[0]
-    k = k[k > 0]
-    f = k * speed / length
-    fr = frequency_response(model, f, outputs=[("a", coordinate)], decoupling=decoupling)
-    amp2 = 2.0 * np.abs(h[k]) ** 2  # one-sided: a line of amplitude A has mean square A^2 / 2 = 2 |c_k|^2
-    w2 = cf.weighting(weighting).magnitude(f) ** 2
-    return float(np.sum(np.abs(fr.H[:, 0, 0]) ** 2 * w2 * amp2))
+    n_samples = prof.heights.size - 1
+    dx = length / n_samples
+    c = np.fft.rfft(prof.heights[:-1])[1:] / n_samples
+    n = np.arange(1, c.size + 1) / length
+    keep = np.abs(c) > 0
+    n, c = n[keep], c[keep]
+    w = cf.weighting(weighting)
+    total = 0.0
+    for m in (0, 1, -1, 2, -2):
+        f = np.abs(n + m / dx) * speed
+        gain = np.sinc(n * dx + m) ** 2
+        fr = frequency_response(model, f, outputs=[("a", coordinate)], decoupling=decoupling)
+        # a line of amplitude A has mean square A^2 / 2 = 2 |c_k|^2
+        total += float(np.sum(np.abs(fr.H[:, 0, 0]) ** 2 * w.magnitude(f) ** 2 * 2.0 * np.abs(c) ** 2 * gain**2))
+    return total
 
 
 @needs_forced
@@ -253,8 +264,9 @@ def test_time_domain_matches_frequency_domain(road_class: str, speed: float, see
     period = 200.0
     ground = _periodic(road_class, speed, period, seed)
     est = ride_estimate(model, road_class, speed, coordinate=c, decoupling=dec)
-    # 1. A full period: no statistical error; what is left is the line spectrum against the
-    # integral (computed here), the digital weighting against the analog one and the time mesh.
+    # 1. A full period: no statistical error; what is left is the line spectrum of the driven
+    # (linearly interpolated) profile against the integral, computed here, and the digital
+    # weighting against the analog one, the time mesh and the start-up transient, bounded here.
     full = ride_day(model, ground, period, coordinate=c, warmup=20.0, decoupling=dec)
     lines = math.sqrt(_line_sum(model, c, ground, "Wk", dec))
     w = cf.weighting("Wk")
@@ -342,7 +354,8 @@ def test_run_ride_writes_the_report(tmp_path: Path) -> None:
     model = add_seat(tf.SuspensionModel.paper(), 1, SeatParameters.typical(natural_frequency=1.2, damping_ratio=0.3))
     road = PeriodicGround.of(Road.iso8608("D", speed=3.0, length=300.0, seed=2))
     day = ride_day(model, road, 20.0, floor=1, warmup=2.0, chunk_seconds=6.0, exposure_time=14400.0)
-    rows = {r[0]: r[1] for r in csv.reader((out / "metrics.csv").open()) if r}
+    with (out / "metrics.csv").open(newline="") as fh:
+        rows = {r[0]: r[1] for r in csv.reader(fh) if r}
     assert float(rows["a_w"]) == pytest.approx(day.metrics.a_w, rel=1e-12)
     assert float(rows["a8"]) == pytest.approx(day.metrics.a_w * math.sqrt(0.5), rel=1e-12)
     assert float(rows["seat"]) == pytest.approx(day.seat, rel=1e-12)
