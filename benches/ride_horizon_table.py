@@ -15,9 +15,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-import tractor_fem as tf  # noqa: E402
-from test_ride import _periodic  # type: ignore[import-not-found]  # noqa: E402
-from tractor_fem.ride import ride_day, ride_estimate  # noqa: E402
+from test_ride import _periodic  # type: ignore[import-not-found]
+
+import tractor_fem as tf
+from tractor_fem.ride import ride_day, ride_estimate
 
 
 def main() -> None:
