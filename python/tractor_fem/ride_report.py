@@ -346,6 +346,11 @@ def plot_weighted_spectrum(day: RideDay, estimate: RideEstimate | None, path: st
         ax.loglog(day.spectrum_f[keep], day.spectrum[keep], lw=0.8, label="time domain (Welch)")
     if estimate is not None:
         ax.loglog(estimate.frequency, estimate.weighted_psd, lw=1.2, label="frequency domain")
+    tops = [float(np.max(day.spectrum))] if day.spectrum.size else []
+    if estimate is not None and estimate.weighted_psd.size:
+        tops.append(float(np.max(estimate.weighted_psd)))
+    if tops and max(tops) > 0:
+        ax.set_ylim(bottom=1e-8 * max(tops))  # eight decades below the peak
     ax.set_xlabel("f (Hz)")
     ax.set_ylabel("weighted PSD ((m/s²)²/Hz)")
     ax.set_xlim(0.05, 100.0)
