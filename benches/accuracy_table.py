@@ -15,7 +15,6 @@ import sys
 import warnings
 
 import numpy as np
-
 import tractor_fem as tf
 
 MODES = {
@@ -47,15 +46,28 @@ def exact(k: float, c: float, t: np.ndarray, problem: str) -> np.ndarray:
 def reference_section(argv) -> list[str]:
     """The textbook assembly (NumPy backend) on the paper's mode 1, boundary (1, 0), 5 s."""
     k, c = MODES["damped (paper mode 1: omega2 7.4789, B 1.0061)"]
-    lines = ["## The NumPy reference backend (textbook assembly + LAPACK banded LU)", "",
-             f"Appended by `python {' '.join(argv)}`. Same problem as the first row of the first table.", "",
-             "| n | numpy backend max error | rust backend max error |", "|---|---|---|"]
+    lines = [
+        "## The NumPy reference backend (textbook assembly + LAPACK banded LU)",
+        "",
+        f"Appended by `python {' '.join(argv)}`. Same problem as the first row of the first table.",
+        "",
+        "| n | numpy backend max error | rust backend max error |",
+        "|---|---|---|",
+    ]
     for e in (3, 4, 5, 6, 7):
         n = 10**e
         errs = []
         for backend in ("numpy", "rust"):
-            sol = tf.solve_modal(omega2=k, damping=c, t_span=(0.0, 5.0), n_elements=n, boundary=(1.0, 0.0),
-                                 derivatives="none", check_residual=False, backend=backend)
+            sol = tf.solve_modal(
+                omega2=k,
+                damping=c,
+                t_span=(0.0, 5.0),
+                n_elements=n,
+                boundary=(1.0, 0.0),
+                derivatives="none",
+                check_residual=False,
+                backend=backend,
+            )
             errs.append(float(np.max(np.abs(sol.eta - exact(k, c, sol.t, "boundary")))))
             del sol
         lines.append(f"| 1e{e} | {errs[0]:.2e} | {errs[1]:.2e} |")
@@ -67,8 +79,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--max-exp", type=int, default=8)
     ap.add_argument("--out", default="docs/accuracy.md")
-    ap.add_argument("--reference-only", action="store_true",
-                    help="only append the NumPy reference backend's section to --out")
+    ap.add_argument("--reference-only", action="store_true", help="only append the NumPy reference backend's section to --out")
     args = ap.parse_args()
     if args.reference_only:
         with open(args.out, "a", encoding="utf-8") as fh:
@@ -89,14 +100,26 @@ def main() -> None:
     ]
     for horizon in (5.0, 500.0):
         for problem in ("boundary", "initial"):
-            lines += [f"## {problem}, t in [0, {horizon:g}] s", "", "| mode | " + " | ".join(f"n = 1e{int(math.log10(n))}" for n in ns) + " | solver |", "|---|" + "---|" * (len(ns) + 1)]
+            lines += [
+                f"## {problem}, t in [0, {horizon:g}] s",
+                "",
+                "| mode | " + " | ".join(f"n = 1e{int(math.log10(n))}" for n in ns) + " | solver |",
+                "|---|" + "---|" * (len(ns) + 1),
+            ]
             for label, (k, c) in MODES.items():
                 cells, prev, solver = [], None, ""
                 for n in ns:
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore")
-                        sol = tf.solve_modal(omega2=k, damping=c, t_span=(0.0, horizon), n_elements=n,
-                                             derivatives="none", check_residual=False, **{problem: (1.0, 0.0)})
+                        sol = tf.solve_modal(
+                            omega2=k,
+                            damping=c,
+                            t_span=(0.0, horizon),
+                            n_elements=n,
+                            derivatives="none",
+                            check_residual=False,
+                            **{problem: (1.0, 0.0)},
+                        )
                     ex = exact(k, c, sol.t, problem)
                     err = float(np.max(np.abs(sol.eta - ex)) / np.max(np.abs(ex)))
                     del ex

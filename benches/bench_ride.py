@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-
 import tractor_fem as tf
 from tractor_fem.ride import PeriodicGround, ride_day, ride_estimate
 from tractor_fem.road import Road

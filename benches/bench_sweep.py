@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 import tractor_fem as tf
 
 pytest.importorskip("pandas")
@@ -52,7 +51,10 @@ def loop(n: int, backend: str) -> list[tuple[float, ...]]:
 def dask_client():
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
         yield client
 
 
@@ -65,7 +67,9 @@ def _record(benchmark, n: int) -> None:
 @pytest.mark.parametrize("n", SIZES)
 def test_sweep_local(benchmark, n):
     benchmark.group = f"sweep of {N_CASES} cases x {n} elements"
-    res = benchmark(tf.sweep, GRID, t_span=T_SPAN, n_elements=n, initial=X0, metrics=METRICS, execution=tf.SweepExecution(progress=False))
+    res = benchmark(
+        tf.sweep, GRID, t_span=T_SPAN, n_elements=n, initial=X0, metrics=METRICS, execution=tf.SweepExecution(progress=False)
+    )
     assert res.n_failed == 0 and len(res.table) == N_CASES
     _record(benchmark, n)
 
@@ -85,7 +89,9 @@ def test_sweep_dask_local_cluster(benchmark, n, dask_client):
 def test_loop_over_solve_modal(benchmark, n, backend):
     benchmark.group = f"sweep of {N_CASES} cases x {n} elements"
     rows = benchmark(loop, n, backend)
-    ref = tf.sweep(GRID, t_span=T_SPAN, n_elements=n, initial=X0, metrics=METRICS, execution=tf.SweepExecution(progress=False)).table
+    ref = tf.sweep(
+        GRID, t_span=T_SPAN, n_elements=n, initial=X0, metrics=METRICS, execution=tf.SweepExecution(progress=False)
+    ).table
     cols = ["peak_x_1", "peak_x_2", "peak_a_1", "peak_a_2"]
     np.testing.assert_allclose(np.array(rows), ref[cols].to_numpy(), rtol=1e-12 if backend == "rust" else 1e-3)
     _record(benchmark, n)

@@ -18,7 +18,6 @@ from pathlib import Path
 import numpy as np
 import scipy.integrate
 import scipy.linalg
-
 import tractor_fem as tf
 from tractor_fem.modal import state_matrix
 
@@ -83,7 +82,9 @@ def main() -> None:
         times = []
         for _ in range(3):
             t0 = time.perf_counter()
-            sol = tf.solve_coupled(model, t_span=T_SPAN, n_elements=n, boundary=BOUNDARY, derivatives="none", check_residual=False)
+            sol = tf.solve_coupled(
+                model, t_span=T_SPAN, n_elements=n, boundary=BOUNDARY, derivatives="none", check_residual=False
+            )
             times.append(time.perf_counter() - t0)
         idx = np.linspace(0, n, 1001).round().astype(int)
         ts = sol.t[idx]

@@ -18,7 +18,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-
 import tractor_fem as tf
 from tractor_fem import _core
 
@@ -54,7 +53,7 @@ def _summary(value) -> str:
     if isinstance(value, tf.WholeDomainSolution):
         return f"ok: cond {value.condition_number:.3g}"
     if isinstance(value, tf.DecouplingComparison):
-        return f"ok: max_difference {({k: f'{v:.3g}' for k, v in value.max_difference.items()})}"
+        return f"ok: max_difference { ({k: f'{v:.3g}' for k, v in value.max_difference.items()}) }"
     if isinstance(value, tf.SweepResult):
         return f"ok: {len(value.table)} rows, {value.n_failed} failed"
     if isinstance(value, tf.SuspensionModel):
@@ -69,7 +68,7 @@ def run_case(fn) -> str:
         warnings.simplefilter("always")
         try:
             out = _summary(fn())
-        except BaseException as exc:  # noqa: BLE001 -- we report whatever the user would see
+        except BaseException as exc:
             if isinstance(exc, (KeyboardInterrupt, SystemExit)):
                 raise
             out = f"{type(exc).__name__}: {exc}"
@@ -96,8 +95,9 @@ def model_cases():
     yield "stability(free-free chain)", lambda: tf.stability(ff)
     yield "free_response(free-free, initial)", lambda: tf.free_response(ff, (0, 1), 100, initial=([0.1, 0.0], [0.0, 0.0]))
     yield "free_response(free-free, boundary)", lambda: tf.free_response(ff, (0, 1), 100, boundary=([0.1, 0.0], [0.0, 0.0]))
-    yield "free_response(free-free, coupled)", lambda: tf.free_response(
-        ff, (0, 1), 100, initial=([0.1, 0.0], [0.0, 0.0]), decoupling="coupled"
+    yield (
+        "free_response(free-free, coupled)",
+        lambda: tf.free_response(ff, (0, 1), 100, initial=([0.1, 0.0], [0.0, 0.0]), decoupling="coupled"),
     )
     rep = tf.SuspensionModel(np.eye(2), 0.1 * np.eye(2), 4.0 * np.eye(2))
     yield "modal_analysis(repeated frequencies)", lambda: tf.modal_analysis(rep)
@@ -105,7 +105,10 @@ def model_cases():
     big = tf.SuspensionModel.two_dof(m1=1.0, m2=1e12, k1=1.0, k2=1e12, b1=0.0, b2=0.0)
     yield "modal_analysis(ratios 1e12)", lambda: tf.modal_analysis(big)
     yield "free_response(ratios 1e12)", lambda: tf.free_response(big, (0, 1), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
-    yield "solve_coupled(ratios 1e12)", lambda: tf.solve_coupled(big, t_span=(0, 1), n_elements=1000, initial=([1.0, 1.0], [0.0, 0.0]))
+    yield (
+        "solve_coupled(ratios 1e12)",
+        lambda: tf.solve_coupled(big, t_span=(0, 1), n_elements=1000, initial=([1.0, 1.0], [0.0, 0.0])),
+    )
     tiny = tf.SuspensionModel([[1e-200]], [[0.0]], [[1e-200]])
     yield "free_response(mass 1e-200, k 1e-200)", lambda: tf.free_response(tiny, (0, 1), 100, initial=([1.0], [0.0]))
 
@@ -114,43 +117,84 @@ def size_cases():
     for n in (0, 1, 2):
         yield f"free_response(n_elements={n}, boundary)", lambda n=n: tf.free_response(PAPER, (0, 5), n, boundary=B0)
         yield f"free_response(n_elements={n}, initial)", lambda n=n: tf.free_response(PAPER, (0, 5), n, initial=B0)
-        yield f"solve_coupled(n_elements={n}, boundary)", lambda n=n: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=n, boundary=B0)
-        yield f"solve_coupled(n_elements={n}, initial)", lambda n=n: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=n, initial=B0)
-        yield f"solve_modal_batch(n_elements={n})", lambda n=n: tf.solve_modal_batch(
-            omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])
+        yield (
+            f"solve_coupled(n_elements={n}, boundary)",
+            lambda n=n: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=n, boundary=B0),
+        )
+        yield (
+            f"solve_coupled(n_elements={n}, initial)",
+            lambda n=n: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=n, initial=B0),
+        )
+        yield (
+            f"solve_modal_batch(n_elements={n})",
+            lambda n=n: tf.solve_modal_batch(
+                omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])
+            ),
         )
         yield f"solve_tridiagonal(size {n})", lambda n=n: tf.solve_tridiagonal(np.ones(n), 4 * np.ones(n), np.ones(n), np.ones(n))
-        yield f"solve_whole_domain(n_terms={n})", lambda n=n: tf.solve_whole_domain(
-            omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=n, boundary=(1, 0)
+        yield (
+            f"solve_whole_domain(n_terms={n})",
+            lambda n=n: tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=n, boundary=(1, 0)),
         )
-    yield "solve_modal_batch(omega2=[]) (zero systems)", lambda: tf.solve_modal_batch(
-        omega2=[], damping=[], t_span=(0, 1), n_elements=10, initial=([], [])
+    yield (
+        "solve_modal_batch(omega2=[]) (zero systems)",
+        lambda: tf.solve_modal_batch(omega2=[], damping=[], t_span=(0, 1), n_elements=10, initial=([], [])),
     )
     yield "compare_decoupling(n_elements=1)", lambda: tf.compare_decoupling(PAPER, (0, 5), 1, boundary=B0)
-    yield "sweep({'k1': []})", lambda: tf.sweep({"k1": []}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False))
-    yield "sweep(n_elements=0)", lambda: tf.sweep({"k1": [1.0]}, t_span=(0, 1), n_elements=0, initial=B0, execution=tf.SweepExecution(progress=False))
-    yield "sweep({'n_elements': [0]})", lambda: tf.sweep({"n_elements": [0, 10]}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False))
+    yield (
+        "sweep({'k1': []})",
+        lambda: tf.sweep({"k1": []}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False)),
+    )
+    yield (
+        "sweep(n_elements=0)",
+        lambda: tf.sweep({"k1": [1.0]}, t_span=(0, 1), n_elements=0, initial=B0, execution=tf.SweepExecution(progress=False)),
+    )
+    yield (
+        "sweep({'n_elements': [0]})",
+        lambda: tf.sweep(
+            {"n_elements": [0, 10]}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False)
+        ),
+    )
     for bad in (2.0, -3, True, "10", None):
         yield f"free_response(n_elements={bad!r})", lambda bad=bad: tf.free_response(PAPER, (0, 5), bad, initial=B0)
-        yield f"solve_coupled(n_elements={bad!r})", lambda bad=bad: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=bad, initial=B0)
-    yield "solve_whole_domain(n_terms=5.0)", lambda: tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=5.0, boundary=(1, 0))
+        yield (
+            f"solve_coupled(n_elements={bad!r})",
+            lambda bad=bad: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=bad, initial=B0),
+        )
+    yield (
+        "solve_whole_domain(n_terms=5.0)",
+        lambda: tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=5.0, boundary=(1, 0)),
+    )
 
 
 def memory_cases():
     yield f"free_response(n_elements={HUGE})", lambda: tf.free_response(PAPER, (0, 5), HUGE, initial=B0)
-    yield f"free_response(n_elements={HUGE}, coupled)", lambda: tf.free_response(PAPER, (0, 5), HUGE, initial=B0, decoupling="coupled")
+    yield (
+        f"free_response(n_elements={HUGE}, coupled)",
+        lambda: tf.free_response(PAPER, (0, 5), HUGE, initial=B0, decoupling="coupled"),
+    )
     yield f"solve_coupled(n_elements={HUGE})", lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=HUGE, boundary=B0)
     yield "solve_coupled(n_elements=2**64)", lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=2**64, boundary=B0)
     yield f"compare_decoupling(n_elements={HUGE})", lambda: tf.compare_decoupling(PAPER, (0, 5), HUGE, boundary=B0)
-    yield f"solve_modal_batch(n_elements={HUGE})", lambda: tf.solve_modal_batch(
-        omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=HUGE, initial=([1, 1], [0, 0])
+    yield (
+        f"solve_modal_batch(n_elements={HUGE})",
+        lambda: tf.solve_modal_batch(
+            omega2=[1.0, 4.0], damping=[0.1, 0.1], t_span=(0, 1), n_elements=HUGE, initial=([1, 1], [0, 0])
+        ),
     )
-    yield f"sweep(n_elements={HUGE})", lambda: tf.sweep({"k1": [1.0]}, t_span=(0, 5), n_elements=HUGE, initial=B0, execution=tf.SweepExecution(progress=False))
-    yield "solve_whole_domain(n_terms=10**6)", lambda: tf.solve_whole_domain(
-        omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=10**6, boundary=(1, 0)
+    yield (
+        f"sweep(n_elements={HUGE})",
+        lambda: tf.sweep({"k1": [1.0]}, t_span=(0, 5), n_elements=HUGE, initial=B0, execution=tf.SweepExecution(progress=False)),
     )
-    yield "solve_whole_domain(t_eval of 10**12 points)", lambda: tf.solve_whole_domain(
-        omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=5, boundary=(1, 0), t_eval=np.broadcast_to(0.5, (10**12,))
+    yield (
+        "solve_whole_domain(n_terms=10**6)",
+        lambda: tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=10**6, boundary=(1, 0)),
+    )
+    yield (
+        "solve_whole_domain(t_eval of 10**12 points)",
+        lambda: tf.solve_whole_domain(
+            omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=5, boundary=(1, 0), t_eval=np.broadcast_to(0.5, (10**12,))
+        ),
     )
 
 
@@ -168,7 +212,10 @@ def array_cases():
         ("complex", np.array([1j, 0])),
     ):
         yield f"free_response(initial[0]={label})", lambda v=val: tf.free_response(PAPER, (0, 5), 100, initial=(v, [0, 0]))
-        yield f"solve_coupled(boundary[1]={label})", lambda v=val: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=100, boundary=([0, 0], v))
+        yield (
+            f"solve_coupled(boundary[1]={label})",
+            lambda v=val: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=100, boundary=([0, 0], v)),
+        )
     for span in ((1.0, 0.0), (1.0, 1.0), (0, np.nan), (0,), None):
         yield f"free_response(t_span={span!r})", lambda s=span: tf.free_response(PAPER, s, 10, initial=B0)
         yield f"solve_coupled(t_span={span!r})", lambda s=span: tf.solve_coupled(PAPER, t_span=s, n_elements=10, initial=B0)
@@ -186,31 +233,55 @@ def array_cases():
     yield "element_matrix(h=1e-320)", lambda: tf.element_matrix(1.0, 0.1, 1.0, 1e-320)
     yield "element_matrix(mass=1e300, h=1e-300)", lambda: tf.element_matrix(1e300, 0.1, 1.0, 1e-300)
     yield "element_matrix(True, ...)", lambda: tf.element_matrix(True, 0.1, 1.0, 0.1)
-    yield "solve_modal_batch(omega2 with NaN)", lambda: tf.solve_modal_batch(
-        omega2=[1.0, np.nan], damping=0.0, t_span=(0, 1), n_elements=10, initial=([1, 1], [0, 0])
+    yield (
+        "solve_modal_batch(omega2 with NaN)",
+        lambda: tf.solve_modal_batch(omega2=[1.0, np.nan], damping=0.0, t_span=(0, 1), n_elements=10, initial=([1, 1], [0, 0])),
     )
-    yield "solve_modal_batch(mass=0)", lambda: tf.solve_modal_batch(
-        omega2=[1.0], damping=0.0, mass=0.0, t_span=(0, 1), n_elements=10, initial=([1], [0])
+    yield (
+        "solve_modal_batch(mass=0)",
+        lambda: tf.solve_modal_batch(omega2=[1.0], damping=0.0, mass=0.0, t_span=(0, 1), n_elements=10, initial=([1], [0])),
     )
-    yield "solve_modal_batch(damping wrong length)", lambda: tf.solve_modal_batch(
-        omega2=[1.0, 2.0, 3.0], damping=[0.1, 0.2], t_span=(0, 1), n_elements=10, initial=([1, 1, 1], [0, 0, 0])
+    yield (
+        "solve_modal_batch(damping wrong length)",
+        lambda: tf.solve_modal_batch(
+            omega2=[1.0, 2.0, 3.0], damping=[0.1, 0.2], t_span=(0, 1), n_elements=10, initial=([1, 1, 1], [0, 0, 0])
+        ),
     )
-    yield "solve_modal_batch(load wrong shape)", lambda: tf.solve_modal_batch(
-        omega2=[1.0], damping=[0.1], t_span=(0, 1), n_elements=10, initial=([1], [0]), load=np.zeros((1, 5))
+    yield (
+        "solve_modal_batch(load wrong shape)",
+        lambda: tf.solve_modal_batch(
+            omega2=[1.0], damping=[0.1], t_span=(0, 1), n_elements=10, initial=([1], [0]), load=np.zeros((1, 5))
+        ),
     )
 
 
 def scale_cases():
     for v in (1e-300, 1e300, 1e308):
         yield f"free_response(initial x0={v:g})", lambda v=v: tf.free_response(PAPER, (0, 5), 1000, initial=([v, v], [0, 0]))
-        yield f"solve_coupled(initial x0={v:g})", lambda v=v: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, initial=([v, v], [0, 0]))
-        yield f"solve_coupled(boundary xa={v:g})", lambda v=v: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, boundary=([v, v], [0, 0]))
-        yield f"solve_modal(initial={v:g})", lambda v=v: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 5), n_elements=1000, initial=(v, 0.0))
-    yield "solve_tridiagonal(entries 1e-300)", lambda: tf.solve_tridiagonal(*(1e-300 * np.array(a) for a in ([0, 1, 1], [4, 4, 4], [1, 1, 0], [1, 2, 3])))
-    yield "solve_tridiagonal(entries 1e300, rhs 1e300)", lambda: tf.solve_tridiagonal(
-        [0, 1e300, 1e300], [4e300, 4e300, 4e300], [1e300, 1e300, 0], [1e300, 2e300, 3e300]
+        yield (
+            f"solve_coupled(initial x0={v:g})",
+            lambda v=v: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, initial=([v, v], [0, 0])),
+        )
+        yield (
+            f"solve_coupled(boundary xa={v:g})",
+            lambda v=v: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, boundary=([v, v], [0, 0])),
+        )
+        yield (
+            f"solve_modal(initial={v:g})",
+            lambda v=v: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 5), n_elements=1000, initial=(v, 0.0)),
+        )
+    yield (
+        "solve_tridiagonal(entries 1e-300)",
+        lambda: tf.solve_tridiagonal(*(1e-300 * np.array(a) for a in ([0, 1, 1], [4, 4, 4], [1, 1, 0], [1, 2, 3]))),
     )
-    yield "solve_tridiagonal(diag 1e-300, rhs 1e300)", lambda: tf.solve_tridiagonal([0, 0], [1e-300, 1e-300], [0, 0], [1e300, 1e300])
+    yield (
+        "solve_tridiagonal(entries 1e300, rhs 1e300)",
+        lambda: tf.solve_tridiagonal([0, 1e300, 1e300], [4e300, 4e300, 4e300], [1e300, 1e300, 0], [1e300, 2e300, 3e300]),
+    )
+    yield (
+        "solve_tridiagonal(diag 1e-300, rhs 1e300)",
+        lambda: tf.solve_tridiagonal([0, 0], [1e-300, 1e-300], [0, 0], [1e300, 1e300]),
+    )
 
 
 def core_cases():
@@ -219,7 +290,11 @@ def core_cases():
     B, I = _core.ConditionKind.BOUNDARY, _core.ConditionKind.INITIAL
     copts = _core.CoupledOptions(method=_core.CoupledMethod.AUTO, check_residual=True, threads=None)
     opts = _core.Options(
-        method=_core.Method.AUTO, pivoting=_core.Pivoting.AUTO, derivatives=_core.Derivatives.CENTRAL, check_residual=True, threads=None
+        method=_core.Method.AUTO,
+        pivoting=_core.Pivoting.AUTO,
+        derivatives=_core.Derivatives.CENTRAL,
+        check_residual=True,
+        threads=None,
     )
 
     def mesh(n=10, t1=0.0, t2=1.0, nodes=None):
@@ -232,16 +307,39 @@ def core_cases():
 
     def batch(c=o, load=None, nodes=None, order=1, threads=None):
         msh = mesh() if nodes is None else _core.Mesh(t1=0.0, t2=1.0, n_elements=nodes.size - 1, nodes=nodes)
-        options = opts if threads is None else _core.Options(
-            method=_core.Method.AUTO, pivoting=_core.Pivoting.AUTO, derivatives=_core.Derivatives.CENTRAL, check_residual=True,
-            threads=threads,
+        options = (
+            opts
+            if threads is None
+            else _core.Options(
+                method=_core.Method.AUTO,
+                pivoting=_core.Pivoting.AUTO,
+                derivatives=_core.Derivatives.CENTRAL,
+                check_residual=True,
+                threads=threads,
+            )
         )
-        return _core.solve_modal_batch(mass=o, damping=c, omega2=o, mesh=msh, conditions=_core.ArrayConditions(kind=I, first=o, second=o),
-                                       load=load, order=order, options=options)
+        return _core.solve_modal_batch(
+            mass=o,
+            damping=c,
+            omega2=o,
+            mesh=msh,
+            conditions=_core.ArrayConditions(kind=I, first=o, second=o),
+            load=load,
+            order=order,
+            options=options,
+        )
 
     def modal(m=1.0, n=4, load=None):
-        return _core.solve_modal(mass=m, damping=0.0, omega2=1.0, mesh=mesh(n), conditions=_core.Conditions(kind=I, first=1.0, second=0.0),
-                                 load=load, order=1, options=opts)
+        return _core.solve_modal(
+            mass=m,
+            damping=0.0,
+            omega2=1.0,
+            mesh=mesh(n),
+            conditions=_core.Conditions(kind=I, first=1.0, second=0.0),
+            load=load,
+            order=1,
+            options=opts,
+        )
 
     def tri(lo, d, up, rhs, method=_core.TridiagonalMethod.AUTO):
         return _core.solve_tridiagonal(lower=lo, diag=d, upper=up, rhs=rhs, method=method)
@@ -253,8 +351,13 @@ def core_cases():
     yield "_core.ConditionKind('sideways')", lambda: _core.ArrayConditions(kind="sideways", first=z, second=z)
     yield "_core.solve_coupled(huge n)", lambda: coupled(n=2**62)
     yield "_core.solve_coupled(t2 < t1)", lambda: coupled(t1=1.0, t2=0.0)
-    yield "_core.solve_coupled(singular mass)", lambda: coupled(
-        m=np.zeros((2, 2)), kind=B, options=_core.CoupledOptions(method=_core.CoupledMethod.BLOCK_THOMAS, check_residual=True, threads=None)
+    yield (
+        "_core.solve_coupled(singular mass)",
+        lambda: coupled(
+            m=np.zeros((2, 2)),
+            kind=B,
+            options=_core.CoupledOptions(method=_core.CoupledMethod.BLOCK_THOMAS, check_residual=True, threads=None),
+        ),
     )
     yield "_core.solve_coupled_batch(ragged)", lambda: coupled(first=np.zeros(3), batch=True)
     yield "_core.solve_modal_batch(lengths 2/1)", lambda: batch(c=np.ones(1))
@@ -267,7 +370,10 @@ def core_cases():
     yield "_core.solve_modal(load too short)", lambda: modal(load=np.zeros(2))
     yield "_core.solve_modal(mass=-1)", lambda: modal(m=-1.0)
     yield "_core.solve_tridiagonal(lengths 3/2/2/2)", lambda: tri(np.ones(3), o, o, o)
-    yield "_core.solve_tridiagonal(empty)", lambda: tri(np.ones(0), np.ones(0), np.ones(0), np.ones(0), _core.TridiagonalMethod.PIVOTED)
+    yield (
+        "_core.solve_tridiagonal(empty)",
+        lambda: tri(np.ones(0), np.ones(0), np.ones(0), np.ones(0), _core.TridiagonalMethod.PIVOTED),
+    )
     yield "_core.solve_tridiagonal(lengths 2/2/2/1, thomas)", lambda: tri(o, o, o, np.ones(1), _core.TridiagonalMethod.THOMAS)
     yield "_core.element_matrix(h=0)", lambda: _core.element_matrix(mass=1.0, damping=0.0, omega2=1.0, h=0.0)
     yield "_core.element_matrix(nan)", lambda: _core.element_matrix(mass=np.nan, damping=0.0, omega2=1.0, h=1.0)
@@ -291,10 +397,10 @@ CLI_RUN = {
     "[output] stem = '../x'": CONFIG_BASE.format(extra='[output]\nstem = "../x"\n'),
     "[output] colour = 1": CONFIG_BASE.format(extra="[output]\ncolour = 1\n"),
     "[extra] section": CONFIG_BASE.format(extra="[extra]\na = 1\n"),
-    "[model] m1 = -1 (no preset)": '[model]\nm1 = -1.0\nm2 = 1.0\nk1 = 1.0\nk2 = 1.0\nb1 = 0.0\nb2 = 0.0\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
-    "[model] mass = [[1, 2], [2, 1]]": '[model]\nmass = [[1.0, 2.0], [2.0, 1.0]]\ndamping = [[0.0, 0.0], [0.0, 0.0]]\nstiffness = [[1.0, 0.0], [0.0, 1.0]]\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
-    "[model] stiffness = [[1, nan], [nan, 1]]": '[model]\nmass = [[1.0, 0.0], [0.0, 1.0]]\ndamping = [[0.0, 0.0], [0.0, 0.0]]\nstiffness = [[1.0, nan], [nan, 1.0]]\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
-    "[model] missing": '[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
+    "[model] m1 = -1 (no preset)": "[model]\nm1 = -1.0\nm2 = 1.0\nk1 = 1.0\nk2 = 1.0\nb1 = 0.0\nb2 = 0.0\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n",
+    "[model] mass = [[1, 2], [2, 1]]": "[model]\nmass = [[1.0, 2.0], [2.0, 1.0]]\ndamping = [[0.0, 0.0], [0.0, 0.0]]\nstiffness = [[1.0, 0.0], [0.0, 1.0]]\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n",
+    "[model] stiffness = [[1, nan], [nan, 1]]": "[model]\nmass = [[1.0, 0.0], [0.0, 1.0]]\ndamping = [[0.0, 0.0], [0.0, 0.0]]\nstiffness = [[1.0, nan], [nan, 1.0]]\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n",
+    "[model] missing": "[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n",
     "empty file": "",
     "binary garbage": "\x00\x01\x02",
 }
@@ -324,10 +430,13 @@ def cli_cases(tmp: Path):
         yield f"run: {label}", lambda text=text, p=p: (p.write_text(text), cli("run", str(p), "--out", str(tmp / "o")))[1]
     for label, text in CLI_SWEEP.items():
         p = tmp / "sweep.toml"
-        yield f"sweep: {label}", lambda text=text, p=p: (
-            p.write_text(SWEEP_BASE.format(sweep=text)),
-            cli("sweep", str(p), "--out", str(tmp / "o"), "--no-progress"),
-        )[1]
+        yield (
+            f"sweep: {label}",
+            lambda text=text, p=p: (
+                p.write_text(SWEEP_BASE.format(sweep=text)),
+                cli("sweep", str(p), "--out", str(tmp / "o"), "--no-progress"),
+            )[1],
+        )
     blocker = tmp / "blocker"
     blocker.write_text("x")
     good = tmp / "good.toml"
@@ -351,42 +460,61 @@ def resonance_cases():
     import math
 
     w1 = float(tf.modal_analysis(PAPER).omega[0])
-    yield "solve_modal(omega2=1, t_span=(0, pi), boundary=(1, 0))", lambda: tf.solve_modal(
-        omega2=1.0, damping=0.0, t_span=(0, math.pi), n_elements=1000, boundary=(1, 0)
+    yield (
+        "solve_modal(omega2=1, t_span=(0, pi), boundary=(1, 0))",
+        lambda: tf.solve_modal(omega2=1.0, damping=0.0, t_span=(0, math.pi), n_elements=1000, boundary=(1, 0)),
     )
-    yield "free_response(paper undamped, (0, pi/omega_1), boundary)", lambda: tf.free_response(
-        PAPER, (0, math.pi / w1), 1000, boundary=B0, damped=False
+    yield (
+        "free_response(paper undamped, (0, pi/omega_1), boundary)",
+        lambda: tf.free_response(PAPER, (0, math.pi / w1), 1000, boundary=B0, damped=False),
     )
-    yield "free_response(paper undamped, (0, pi/omega_1), boundary, coupled)", lambda: tf.free_response(
-        PAPER, (0, math.pi / w1), 1000, boundary=B0, damped=False, decoupling="coupled"
+    yield (
+        "free_response(paper undamped, (0, pi/omega_1), boundary, coupled)",
+        lambda: tf.free_response(PAPER, (0, math.pi / w1), 1000, boundary=B0, damped=False, decoupling="coupled"),
     )
-    yield "solve_modal(damped, omega_d T = 2 pi)", lambda: tf.solve_modal(
-        omega2=9.09, damping=0.6, t_span=(0, 2 * math.pi / 3.0), n_elements=4000, boundary=(1, 0.5)
+    yield (
+        "solve_modal(damped, omega_d T = 2 pi)",
+        lambda: tf.solve_modal(omega2=9.09, damping=0.6, t_span=(0, 2 * math.pi / 3.0), n_elements=4000, boundary=(1, 0.5)),
     )
-    yield "solve_modal(omega T / pi = 1 + 1e-5, boundary)", lambda: tf.solve_modal(
-        omega2=(1 + 1e-5) ** 2, t_span=(0, math.pi), n_elements=200000, boundary=(1, 0)
+    yield (
+        "solve_modal(omega T / pi = 1 + 1e-5, boundary)",
+        lambda: tf.solve_modal(omega2=(1 + 1e-5) ** 2, t_span=(0, math.pi), n_elements=200000, boundary=(1, 0)),
     )
-    yield "solve_modal(omega T / pi = 1 + 1e-4, 100 elements)", lambda: tf.solve_modal(
-        omega2=(1 + 1e-4) ** 2, t_span=(0, math.pi), n_elements=100, boundary=(1, 0)
+    yield (
+        "solve_modal(omega T / pi = 1 + 1e-4, 100 elements)",
+        lambda: tf.solve_modal(omega2=(1 + 1e-4) ** 2, t_span=(0, math.pi), n_elements=100, boundary=(1, 0)),
     )
-    yield "solve_modal_batch(omega2=[1, 4.3], (0, pi), boundary)", lambda: tf.solve_modal_batch(
-        omega2=[1.0, 4.3], damping=0.0, t_span=(0, math.pi), n_elements=1000, boundary=([1.0, 1.0], [0.0, 0.0])
+    yield (
+        "solve_modal_batch(omega2=[1, 4.3], (0, pi), boundary)",
+        lambda: tf.solve_modal_batch(
+            omega2=[1.0, 4.3], damping=0.0, t_span=(0, math.pi), n_elements=1000, boundary=([1.0, 1.0], [0.0, 0.0])
+        ),
     )
-    yield "solve_modal(omega2=56.0126, (0, 1000), 20000, initial)", lambda: tf.solve_modal(
-        omega2=56.0126, t_span=(0, 1000), n_elements=20000, initial=(1, 0)
+    yield (
+        "solve_modal(omega2=56.0126, (0, 1000), 20000, initial)",
+        lambda: tf.solve_modal(omega2=56.0126, t_span=(0, 1000), n_elements=20000, initial=(1, 0)),
     )
-    yield "solve_coupled(paper undamped, (0, 500), 20000, initial)", lambda: tf.solve_coupled(
-        PAPER.undamped(), (0, 500), 20000, initial=B0
+    yield (
+        "solve_coupled(paper undamped, (0, 500), 20000, initial)",
+        lambda: tf.solve_coupled(PAPER.undamped(), (0, 500), 20000, initial=B0),
     )
-    yield "stability(chain([1,1],[1e6],[0],[1,0],[0,0]))", lambda: tf.stability(
-        tf.SuspensionModel.chain([1.0, 1.0], [1e6], [0.0], [1.0, 0.0], [0.0, 0.0])
+    yield (
+        "stability(chain([1,1],[1e6],[0],[1,0],[0,0]))",
+        lambda: tf.stability(tf.SuspensionModel.chain([1.0, 1.0], [1e6], [0.0], [1.0, 0.0], [0.0, 0.0])),
     )
-    yield "stability(free-free chain, springs [1e12], undamped)", lambda: tf.stability(tf.SuspensionModel.chain([1.0, 1.0], [1e12], [0.0]))
-    yield "solve_whole_domain(t_span=(100, 105), n_terms=25, monomial)", lambda: tf.solve_whole_domain(
-        omega2=4.0, damping=0.3, t_span=(100, 105), n_terms=25, boundary=(1, 0.3)
+    yield (
+        "stability(free-free chain, springs [1e12], undamped)",
+        lambda: tf.stability(tf.SuspensionModel.chain([1.0, 1.0], [1e12], [0.0])),
     )
-    yield "solve_whole_domain(t_span=(100, 105), n_terms=25, legendre)", lambda: tf.solve_whole_domain(
-        omega2=4.0, damping=0.3, t_span=(100, 105), n_terms=25, boundary=(1, 0.3), basis="legendre"
+    yield (
+        "solve_whole_domain(t_span=(100, 105), n_terms=25, monomial)",
+        lambda: tf.solve_whole_domain(omega2=4.0, damping=0.3, t_span=(100, 105), n_terms=25, boundary=(1, 0.3)),
+    )
+    yield (
+        "solve_whole_domain(t_span=(100, 105), n_terms=25, legendre)",
+        lambda: tf.solve_whole_domain(
+            omega2=4.0, damping=0.3, t_span=(100, 105), n_terms=25, boundary=(1, 0.3), basis="legendre"
+        ),
     )
 
 

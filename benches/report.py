@@ -209,8 +209,8 @@ def main():
         rows_ += [f"| {name} | {val:.2f} | {target} | {'yes' if ok else '**no**'} |" for name, val, target, ok in items]
         return rows_
 
-    out += ["## Goals of issue 12: the default calls", ""] + table(goals) + [""]
-    out += ["## Earlier goals (non-default configurations, older issues)", ""] + table(nondefault) + [""]
+    out += ["## Goals of issue 12: the default calls", "", *table(goals), ""]
+    out += ["## Earlier goals (non-default configurations, older issues)", "", *table(nondefault), ""]
 
     def order(gname):
         return (0 if gname.startswith("defaults") else 1 if gname.startswith("peers") else 2, gname)

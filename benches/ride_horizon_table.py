@@ -15,9 +15,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
-from test_ride import _periodic  # type: ignore[import-not-found]
-
 import tractor_fem as tf
+from test_ride import _periodic  # type: ignore[import-not-found]
 from tractor_fem.ride import ride_day, ride_estimate
 
 

@@ -23,9 +23,8 @@ def main() -> int:
     args = p.parse_args()
 
     import pandas as pd
-    from distributed import Client, LocalCluster
-
     import tractor_fem as tf
+    from distributed import Client, LocalCluster
 
     grid = {"k1": list(np.linspace(4000.0, 28000.0, args.cases // 4)), "b1": [10.0, 20.0, 40.0, 80.0]}
     kw = dict(t_span=(0.0, 20.0), n_elements=args.elements, initial=([0.05, 0.02], [0.0, 0.0]))
@@ -34,10 +33,20 @@ def main() -> int:
     local = tf.sweep(grid, execution=tf.SweepExecution(progress=False), **kw)
     rows.append(("local (executor=None: thread pool, one chunk per thread)", local.wall_time, local.chunk_size, ""))
     t0 = time.perf_counter()
-    with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
         startup = time.perf_counter() - t0
         remote = tf.sweep(grid, execution=tf.SweepExecution(executor=client, progress=False), **kw)
-    rows.append((f"Dask LocalCluster ({args.workers} workers x 1 thread)", remote.wall_time, remote.chunk_size, f"cluster start {startup:.1f} s"))
+    rows.append(
+        (
+            f"Dask LocalCluster ({args.workers} workers x 1 thread)",
+            remote.wall_time,
+            remote.chunk_size,
+            f"cluster start {startup:.1f} s",
+        )
+    )
     same = remote.table.equals(local.table)
     pd.testing.assert_frame_equal(remote.table, local.table, check_exact=True)
 

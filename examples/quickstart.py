@@ -1,7 +1,6 @@
 """The README's short example: the paper's model from modes to response."""
 
 import numpy as np
-
 import tractor_fem as tf
 
 model = tf.SuspensionModel.paper()

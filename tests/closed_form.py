@@ -16,19 +16,19 @@ def closed_form(m, c, k, t, *, boundary=None, initial=None, velocity=False):
     w2 = k / m - a * a
     if abs(w2) < 1e-14 * (k / m):
         f1, f2 = np.exp(-a * s), s * np.exp(-a * s)
-        d1 = lambda x: -a * np.exp(-a * x)  # noqa: E731
-        d2 = lambda x: np.exp(-a * x) * (1 - a * x)  # noqa: E731
+        d1 = lambda x: -a * np.exp(-a * x)
+        d2 = lambda x: np.exp(-a * x) * (1 - a * x)
     elif w2 > 0:
         w = math.sqrt(w2)
         f1, f2 = np.exp(-a * s) * np.cos(w * s), np.exp(-a * s) * np.sin(w * s)
-        d1 = lambda x: np.exp(-a * x) * (-a * np.cos(w * x) - w * np.sin(w * x))  # noqa: E731
-        d2 = lambda x: np.exp(-a * x) * (-a * np.sin(w * x) + w * np.cos(w * x))  # noqa: E731
+        d1 = lambda x: np.exp(-a * x) * (-a * np.cos(w * x) - w * np.sin(w * x))
+        d2 = lambda x: np.exp(-a * x) * (-a * np.sin(w * x) + w * np.cos(w * x))
     else:
         r = math.sqrt(-w2)
         l1, l2 = -a + r, -a - r
         f1, f2 = np.exp(l1 * s), np.exp(l2 * s)
-        d1 = lambda x: l1 * np.exp(l1 * x)  # noqa: E731
-        d2 = lambda x: l2 * np.exp(l2 * x)  # noqa: E731
+        d1 = lambda x: l1 * np.exp(l1 * x)
+        d2 = lambda x: l2 * np.exp(l2 * x)
     if initial is not None:
         x0, v0 = initial
         # f1(0) = 1, f2(0) = 0 except for the overdamped basis.

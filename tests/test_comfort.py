@@ -11,9 +11,8 @@ import math
 
 import numpy as np
 import pytest
-from scipy import signal  # type: ignore[import-untyped, unused-ignore]
-
 import tractor_fem.comfort as cf
+from scipy import signal  # type: ignore[import-untyped, unused-ignore]
 
 # Weighting factors x 1000 at the nominal one-third-octave centres (Hz), as printed. Wk: the check
 # values of the project's ride README (16 Hz: 769) plus ISO 2631-1 Table 3; Wd, Wf: ISO 2631-1 Table 3; Wc,

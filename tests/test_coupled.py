@@ -73,8 +73,13 @@ def test_ivp_against_dop853_and_expm(name):
     assert sol.solver == "marching"
     a = state_matrix(model)
     ref = scipy.integrate.solve_ivp(
-        lambda _t, z: a @ z, t_span, np.concatenate([x0, v0]), method="DOP853",
-        t_eval=sol.t[::400], rtol=1e-12, atol=1e-14,
+        lambda _t, z: a @ z,
+        t_span,
+        np.concatenate([x0, v0]),
+        method="DOP853",
+        t_eval=sol.t[::400],
+        rtol=1e-12,
+        atol=1e-14,
     )
     assert ref.success
     scale = np.max(np.abs(sol.x))
@@ -100,7 +105,9 @@ def test_bvp_against_exact_transition_matrix(name, method):
     phi = scipy.linalg.expm(state_matrix(model) * (t_span[1] - t_span[0]))
     v0 = np.linalg.solve(phi[:d, d:], xb - phi[:d, :d] @ xa)
     sol = tf.solve_coupled(model, t_span=t_span, n_elements=n, boundary=(xa, xb), method=method)
-    assert sol.solver in {"auto": ("shooting",), "block_thomas": ("block_thomas", "sparse_lu"), "sparse_lu": ("sparse_lu",)}[method]
+    assert (
+        sol.solver in {"auto": ("shooting",), "block_thomas": ("block_thomas", "sparse_lu"), "sparse_lu": ("sparse_lu",)}[method]
+    )
     exact = expm_ivp(model, sol.t, xa, v0)
     scale = np.max(np.abs(exact))
     # Two-point problems: the same local bound, times 10 for the amplification by the boundary
@@ -224,7 +231,10 @@ def test_singular_horizon_raises_singular_system_error():
     h = 0.5
     model = tf.SuspensionModel(1.0, 0.0, 3.0 / h**2)
     for method in ("sparse_lu", "block_thomas"):
-        with pytest.warns(tf.CoarseMeshWarning, match="rate \\* h = 1.73|predicted relative error"), pytest.raises(tf.SingularSystemError):
+        with (
+            pytest.warns(tf.CoarseMeshWarning, match="rate \\* h = 1.73|predicted relative error"),
+            pytest.raises(tf.SingularSystemError),
+        ):
             tf.solve_coupled(model, t_span=(0.0, 1.0), n_elements=2, boundary=([0.0], [1.0]), method=method)
 
 

@@ -45,7 +45,7 @@ def test_phase_error_constants_match_the_element_recurrence(order, wh):
     measured = (w - w_h) / w / wh ** (2 * order)
     # next term of the series is O((omega h)^2) relative: 1 % at these omega h
     assert measured == pytest.approx(dg.ORDER_CONSTANTS[order], rel=0.02)
-    assert dg.ORDER_CONSTANTS == pytest.approx({1: 1 / 24, 2: 1 / 1440, 3: 1 / 201600})
+    assert pytest.approx({1: 1 / 24, 2: 1 / 1440, 3: 1 / 201600}) == dg.ORDER_CONSTANTS
 
 
 def test_accumulated_phase_error_warns_with_the_figures():

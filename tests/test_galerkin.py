@@ -86,9 +86,7 @@ def test_solver_error_is_rounding_level(regime, kind):
     a, b = (1.0, 0.7) if kind == "boundary" else (1.0, -0.5)
     if regime == "overdamped" and kind == "boundary":
         b = 0.7 * math.exp(-1.5 * 5.0)
-    sol = tf.solve_modal(
-        omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=n, derivatives="none", **{kind: (a, b)}
-    )
+    sol = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=n, derivatives="none", **{kind: (a, b)})
     idx = np.linspace(0, n, 201).astype(int)
     exact = mp_recurrence(m, c, k, 5.0, n, kind, a, b, idx)
     err = np.max(np.abs(sol.eta[idx] - exact)) / np.max(np.abs(exact))
@@ -130,7 +128,7 @@ def test_scaled_residual_of_standard_form_below_30():
 
 
 def test_derivative_orders():
-    m, c, k = MODES["underdamped"]
+    _m, c, k = MODES["underdamped"]
     ns = [500, 1000, 2000, 4000]
     errs = {"central": ([], []), "forward": ([], [])}
     a = c / 2

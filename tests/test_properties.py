@@ -8,10 +8,9 @@ import math
 import warnings
 
 import numpy as np
+import tractor_fem as tf
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-import tractor_fem as tf
 
 settings.register_profile(
     "deterministic", derandomize=True, max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow]
@@ -45,8 +44,14 @@ def test_solve_modal_never_panics(omega2, damping, mass, t2, n, a, b, kind, orde
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             sol = tf.solve_modal(
-                omega2=omega2, damping=damping, mass=mass, t_span=(0.0, t2), n_elements=n, order=order,
-                method=method, **{kind: (a, b)},
+                omega2=omega2,
+                damping=damping,
+                mass=mass,
+                t_span=(0.0, t2),
+                n_elements=n,
+                order=order,
+                method=method,
+                **{kind: (a, b)},
             )
     except ALLOWED:
         return
@@ -68,8 +73,12 @@ def test_batch_never_panics(k, c, n, threads):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             res = tf.solve_modal_batch(
-                omega2=np.array(k, dtype=float), damping=c, t_span=(0.0, 3.0), n_elements=n,
-                boundary=(np.ones(len(k)), np.zeros(len(k))), threads=threads,
+                omega2=np.array(k, dtype=float),
+                damping=c,
+                t_span=(0.0, 3.0),
+                n_elements=n,
+                boundary=(np.ones(len(k)), np.zeros(len(k))),
+                threads=threads,
             )
     except ALLOWED:
         return

@@ -25,10 +25,9 @@ from pathlib import Path
 import mpmath
 import numpy as np
 import pytest
+import tractor_fem as tf
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-import tractor_fem as tf
 from tractor_fem import _core
 from tractor_fem._atomic import atomic_write as _atomic_write
 
@@ -43,9 +42,7 @@ RATIO_1E12 = tf.SuspensionModel.two_dof(m1=1.0, m2=1e12, k1=1.0, k2=1e12, b1=0.0
 
 #: Hypothesis examples per property test below (deterministic profile of test_properties.py).
 N_EXAMPLES = 200
-DETERMINISTIC = settings(
-    derandomize=True, max_examples=N_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow]
-)
+DETERMINISTIC = settings(derandomize=True, max_examples=N_EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 # Everything a documented failure may raise; anything else (PanicException first) fails a test.
 DOCUMENTED = (ValueError, TypeError, MemoryError, OverflowError, tf.TractorFemError)
@@ -125,7 +122,7 @@ def _modal_ratios(model):
     ma = tf.modal_analysis(model)
     m, k, phi, w2 = model.mass, model.stiffness, ma.phi_hat, ma.omega2
     n = m.shape[0]
-    norm = lambda a: np.linalg.norm(a, 1)  # noqa: E731
+    norm = lambda a: np.linalg.norm(a, 1)
     eig = norm(k @ phi - m @ phi * w2) / ((norm(k) + norm(m) * np.max(np.abs(w2))) * norm(phi) * n * EPS)
     orth = norm(phi.T @ m @ phi - np.eye(n)) / (norm(m) * norm(phi) ** 2 * n * EPS)
     return eig, orth
@@ -133,8 +130,15 @@ def _modal_ratios(model):
 
 @pytest.mark.parametrize(
     "model",
-    [PAPER, FREE_FREE, REPEATED, RATIO_1E12, tf.SuspensionModel.tractor_chain(), tf.SuspensionModel.quarter_car(),
-     tf.SuspensionModel([[1e-200]], [[0.0]], [[1e-200]])],
+    [
+        PAPER,
+        FREE_FREE,
+        REPEATED,
+        RATIO_1E12,
+        tf.SuspensionModel.tractor_chain(),
+        tf.SuspensionModel.quarter_car(),
+        tf.SuspensionModel([[1e-200]], [[0.0]], [[1e-200]]),
+    ],
     ids=["paper", "free-free", "repeated", "ratio-1e12", "tractor-chain", "quarter-car", "mass-1e-200"],
 )
 def test_modal_eigen_residual_and_mass_orthonormality_ratios_below_30(model):
@@ -214,8 +218,12 @@ ENTRY_POINTS = {
     "free_response-coupled": lambda n: tf.free_response(PAPER, (0, 5), n, initial=B0, decoupling="coupled"),
     "solve_coupled": lambda n: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=n, boundary=B0),
     "compare_decoupling": lambda n: tf.compare_decoupling(PAPER, (0, 5), n, boundary=B0),
-    "solve_modal_batch": lambda n: tf.solve_modal_batch(omega2=[1.0, 4.0], damping=0.1, t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])),
-    "sweep": lambda n: tf.sweep({"k1": [1.0]}, t_span=(0, 5), n_elements=n, initial=B0, execution=tf.SweepExecution(progress=False)),
+    "solve_modal_batch": lambda n: tf.solve_modal_batch(
+        omega2=[1.0, 4.0], damping=0.1, t_span=(0, 1), n_elements=n, initial=([1, 1], [0, 0])
+    ),
+    "sweep": lambda n: tf.sweep(
+        {"k1": [1.0]}, t_span=(0, 5), n_elements=n, initial=B0, execution=tf.SweepExecution(progress=False)
+    ),
     "solve_whole_domain": lambda n: tf.solve_whole_domain(omega2=1.0, damping=0.1, t_span=(0, 1), n_terms=n, boundary=(1, 0)),
 }
 
@@ -223,8 +231,13 @@ ENTRY_POINTS = {
 @pytest.mark.parametrize("entry", sorted(ENTRY_POINTS))
 @pytest.mark.parametrize(
     "bad, exc, match",
-    [(2.0, TypeError, "expected an integer, got float"), (True, TypeError, "expected an integer, got bool"),
-     (np.bool_(True), TypeError, "expected an integer"), ("10", TypeError, "got str"), (-3, ValueError, "must be >= ")],
+    [
+        (2.0, TypeError, "expected an integer, got float"),
+        (True, TypeError, "expected an integer, got bool"),
+        (np.bool_(True), TypeError, "expected an integer"),
+        ("10", TypeError, "got str"),
+        (-3, ValueError, "must be >= "),
+    ],
 )
 def test_non_integer_negative_bool_counts(entry, bad, exc, match):
     with pytest.raises(exc, match=match):
@@ -241,7 +254,9 @@ def test_counts_that_cannot_fit_raise_memory_error_before_allocating(entry):
 def test_sweep_cases_whose_arrays_cannot_fit_are_isolated_failures():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", tf.SweepWarning)
-        res = tf.sweep({"n_elements": [20, HUGE]}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False))
+        res = tf.sweep(
+            {"n_elements": [20, HUGE]}, t_span=(0, 1), n_elements=10, initial=B0, execution=tf.SweepExecution(progress=False)
+        )
     assert res.n_failed == 1
     assert res.table["error"].iloc[0] in ("", None) or res.table["error"].isna().iloc[0]
     assert "MemoryError" in res.table["error"].iloc[1] and "GiB" in res.table["error"].iloc[1]
@@ -262,7 +277,9 @@ COORDINATE_ENTRY_POINTS = {
     "free_response-coupled": lambda v: tf.free_response(PAPER, (0, 1), 200, boundary=([0.0, 0.0], v), decoupling="coupled"),
     "solve_coupled": lambda v: tf.solve_coupled(PAPER, t_span=(0, 1), n_elements=200, boundary=([0.0, 0.0], v)),
     "compare_decoupling": lambda v: tf.compare_decoupling(PAPER, (0, 1), 200, boundary=(v, [0.0, 0.0])),
-    "sweep": lambda v: tf.sweep({"k1": [7500.0]}, t_span=(0, 1), n_elements=200, initial=(v, [0.0, 0.0]), execution=tf.SweepExecution(progress=False)),
+    "sweep": lambda v: tf.sweep(
+        {"k1": [7500.0]}, t_span=(0, 1), n_elements=200, initial=(v, [0.0, 0.0]), execution=tf.SweepExecution(progress=False)
+    ),
 }
 
 
@@ -303,7 +320,9 @@ def test_dtypes_layouts_and_read_only_inputs_give_the_float64_answer_and_are_not
         before = np.array(v, copy=True)
         got = fn(v).x
         scale = np.asarray(v, dtype=float)[0] / 0.05
-        np.testing.assert_allclose(got, want * scale, rtol=1e-6 if name == "float32" else 1e-13, atol=1e-8 if name == "float32" else 1e-18, err_msg=name)
+        np.testing.assert_allclose(
+            got, want * scale, rtol=1e-6 if name == "float32" else 1e-13, atol=1e-8 if name == "float32" else 1e-18, err_msg=name
+        )
         np.testing.assert_array_equal(np.asarray(v), before, err_msg=f"{name} was mutated")
 
 
@@ -318,7 +337,8 @@ def test_fortran_order_non_contiguous_read_only_model_matrices():
     ref = tf.SuspensionModel(np.ascontiguousarray(m), PAPER.damping.copy(), PAPER.stiffness.copy())
     np.testing.assert_array_equal(tf.modal_analysis(model).omega, tf.modal_analysis(ref).omega)
     np.testing.assert_array_equal(
-        tf.solve_coupled(model, t_span=(0, 1), n_elements=100, initial=B0).x, tf.solve_coupled(ref, t_span=(0, 1), n_elements=100, initial=B0).x
+        tf.solve_coupled(model, t_span=(0, 1), n_elements=100, initial=B0).x,
+        tf.solve_coupled(ref, t_span=(0, 1), n_elements=100, initial=B0).x,
     )
     for a, c in zip((m, b, k), copies):
         np.testing.assert_array_equal(a, c)
@@ -327,9 +347,13 @@ def test_fortran_order_non_contiguous_read_only_model_matrices():
 @coarse_by_design
 def test_batch_per_system_arrays_of_the_wrong_length_name_the_argument():
     with pytest.raises(ValueError, match=r"damping: expected one value or 3 \(one per system"):
-        tf.solve_modal_batch(omega2=[1.0, 2.0, 3.0], damping=[0.1, 0.2], t_span=(0, 1), n_elements=10, initial=([1, 1, 1], [0, 0, 0]))
+        tf.solve_modal_batch(
+            omega2=[1.0, 2.0, 3.0], damping=[0.1, 0.2], t_span=(0, 1), n_elements=10, initial=([1, 1, 1], [0, 0, 0])
+        )
     with pytest.raises(ValueError, match="mass: expected one value or 2"):
-        tf.solve_modal_batch(omega2=[1.0, 2.0], damping=0.1, mass=[1.0, 1.0, 1.0], t_span=(0, 1), n_elements=10, initial=([1, 1], [0, 0]))
+        tf.solve_modal_batch(
+            omega2=[1.0, 2.0], damping=0.1, mass=[1.0, 1.0, 1.0], t_span=(0, 1), n_elements=10, initial=([1, 1], [0, 0])
+        )
     with pytest.raises(ValueError, match="damping: entry 0 is not finite"):
         tf.solve_modal_batch(omega2=[1.0, 2.0], damping=np.nan, t_span=(0, 1), n_elements=10, initial=([1, 1], [0, 0]))
     k, c = readonly([1.0, 4.0]), np.array([0.1, 0.2])[::1]
@@ -346,7 +370,9 @@ def test_extreme_but_representable_initial_values_scale_exactly(scale):
     base = tf.free_response(PAPER, (0, 5), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
     r = tf.free_response(PAPER, (0, 5), 1000, initial=([scale, scale], [0.0, 0.0]))
     for name in ("x", "v", "a"):
-        np.testing.assert_allclose(getattr(r, name) / scale, getattr(base, name), rtol=1e-12, atol=1e-12 * np.abs(getattr(base, name)).max())
+        np.testing.assert_allclose(
+            getattr(r, name) / scale, getattr(base, name), rtol=1e-12, atol=1e-12 * np.abs(getattr(base, name)).max()
+        )
     c0 = tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, boundary=([1.0, 1.0], [0.0, 0.0]))
     c = tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, boundary=([scale, scale], [0.0, 0.0]))
     np.testing.assert_allclose(c.x / scale, c0.x, rtol=1e-12, atol=1e-14)
@@ -379,8 +405,20 @@ def test_tiny_masses_give_the_same_motion_as_unit_masses():
         lambda: tf.element_matrix(1e300, 0.0, 1.0, 1e-300),
         lambda: tf.element_matrix(1.0, 0.0, 1e300, 1e300),
     ],
-    ids=["proj", "accel", "accel-coupled", "coupled-ivp", "coupled-bvp", "modal-ivp", "modal-bvp",
-         "tridiag-thomas", "tridiag-pivoted", "elem-h", "elem-m", "elem-k"],
+    ids=[
+        "proj",
+        "accel",
+        "accel-coupled",
+        "coupled-ivp",
+        "coupled-bvp",
+        "modal-ivp",
+        "modal-bvp",
+        "tridiag-thomas",
+        "tridiag-pivoted",
+        "elem-h",
+        "elem-m",
+        "elem-k",
+    ],
 )
 @coarse_by_design
 def test_results_that_float64_cannot_hold_raise_solution_overflow_error(call):
@@ -410,7 +448,9 @@ def mesh(t1=0.0, t2=1.0, n=10, nodes=None):
 
 
 def opts(method=_core.Method.AUTO, derivatives=_core.Derivatives.CENTRAL, threads=None):
-    return _core.Options(method=method, pivoting=_core.Pivoting.AUTO, derivatives=derivatives, check_residual=True, threads=threads)
+    return _core.Options(
+        method=method, pivoting=_core.Pivoting.AUTO, derivatives=derivatives, check_residual=True, threads=threads
+    )
 
 
 def copts(method=_core.CoupledMethod.AUTO, threads=None):
@@ -424,7 +464,9 @@ def coupled(m=E4, b=0 * E4, k=E4, kind=I, first=Z2, second=Z2, method=_core.Coup
 
 def coupled_batch(first=Z2, second=Z2, threads=None, m=E4):
     conds = _core.ArrayConditions(kind=I, first=first, second=second)
-    return _core.solve_coupled_batch(mass=m, damping=0 * m, stiffness=m, mesh=mesh(), conditions=conds, options=copts(threads=threads))
+    return _core.solve_coupled_batch(
+        mass=m, damping=0 * m, stiffness=m, mesh=mesh(), conditions=conds, options=copts(threads=threads)
+    )
 
 
 def batch(m=O2, c=O2, k=O2, load=None, nodes=None, options=None):
@@ -438,7 +480,14 @@ def batch(m=O2, c=O2, k=O2, load=None, nodes=None, options=None):
 def modal(m=1.0, c=0.0, kind=I, n=4, nodes=None, load=None, order=1, **mkw):
     conds = _core.Conditions(kind=kind, first=1.0, second=0.0)
     return _core.solve_modal(
-        mass=m, damping=c, omega2=1.0, mesh=mesh(n=n, nodes=nodes, **mkw), conditions=conds, load=load, order=order, options=opts()
+        mass=m,
+        damping=c,
+        omega2=1.0,
+        mesh=mesh(n=n, nodes=nodes, **mkw),
+        conditions=conds,
+        load=load,
+        order=order,
+        options=opts(),
     )
 
 
@@ -457,11 +506,17 @@ CORE_CALLS = {
     "coupled reversed": lambda: coupled(t1=1.0, t2=0.0),
     "coupled nan span": lambda: coupled(t2=np.nan),
     "coupled nan mass": lambda: coupled(m=np.full((2, 2), np.nan)),
-    "coupled singular mass": lambda: coupled(m=np.zeros((2, 2)), k=np.ones((2, 2)), kind=B, method=_core.CoupledMethod.BLOCK_THOMAS),
+    "coupled singular mass": lambda: coupled(
+        m=np.zeros((2, 2)), k=np.ones((2, 2)), kind=B, method=_core.CoupledMethod.BLOCK_THOMAS
+    ),
     "coupled singular mass ivp": lambda: coupled(m=np.zeros((2, 2)), k=np.ones((2, 2)), second=O2),
     "coupled non-uniform mesh": lambda: _core.solve_coupled(
-        mass=E4, damping=E4, stiffness=E4, mesh=_core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0.0, 0.3, 1.0])),
-        conditions=_core.ArrayConditions(kind=I, first=Z2, second=Z2), options=copts(),
+        mass=E4,
+        damping=E4,
+        stiffness=E4,
+        mesh=_core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0.0, 0.3, 1.0])),
+        conditions=_core.ArrayConditions(kind=I, first=Z2, second=Z2),
+        options=copts(),
     ),
     "coupled batch ragged": lambda: _core.ArrayConditions(kind=I, first=np.zeros(3), second=np.zeros(4)),
     "coupled batch not whole sets": lambda: coupled_batch(first=np.zeros(3), second=np.zeros(3)),
@@ -532,11 +587,19 @@ def test_coupled_core_never_panics(d, n, vals, kind, method, t2):
     with np.errstate(all="ignore"):
         try:
             conds = _core.ArrayConditions(kind=B if kind == "boundary" else I, first=first, second=second)
-            method_enum = {"auto": _core.CoupledMethod.AUTO, "shooting": _core.CoupledMethod.SHOOTING,
-                           "block_thomas": _core.CoupledMethod.BLOCK_THOMAS, "sparse_lu": _core.CoupledMethod.SPARSE_LU}[method]
-            x, rep = _core.solve_coupled(
-                mass=m.reshape(d, d), damping=b.reshape(d, d), stiffness=k.reshape(d, d), mesh=mesh(0.0, t2, n),
-                conditions=conds, options=copts(method_enum),
+            method_enum = {
+                "auto": _core.CoupledMethod.AUTO,
+                "shooting": _core.CoupledMethod.SHOOTING,
+                "block_thomas": _core.CoupledMethod.BLOCK_THOMAS,
+                "sparse_lu": _core.CoupledMethod.SPARSE_LU,
+            }[method]
+            x, _rep = _core.solve_coupled(
+                mass=m.reshape(d, d),
+                damping=b.reshape(d, d),
+                stiffness=k.reshape(d, d),
+                mesh=mesh(0.0, t2, n),
+                conditions=conds,
+                options=copts(method_enum),
             )
         except DOCUMENTED:
             return
@@ -596,8 +659,7 @@ _TRIDIAGONAL_CASES = [
     for method in ("auto", "pivoted", "thomas")
     # Thomas without pivoting is only promised for dominant (and graded dominant) matrices;
     # a tridiagonal matrix with a (near) zero diagonal of odd order > 1 is (near) singular.
-    if not (method == "thomas" and kind in ("general", "tiny-pivot"))
-    and not (kind == "tiny-pivot" and n > 1 and n % 2 == 1)
+    if not (method == "thomas" and kind in ("general", "tiny-pivot")) and not (kind == "tiny-pivot" and n > 1 and n % 2 == 1)
 ]
 
 
@@ -724,7 +786,9 @@ def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path):
 
 @coarse_by_design
 def test_sweep_tables_survive_a_failing_rewrite(tmp_path, monkeypatch):
-    res = tf.sweep({"k1": [7000.0, 8000.0]}, t_span=(0, 1), n_elements=100, initial=B0, execution=tf.SweepExecution(progress=False))
+    res = tf.sweep(
+        {"k1": [7000.0, 8000.0]}, t_span=(0, 1), n_elements=100, initial=B0, execution=tf.SweepExecution(progress=False)
+    )
     path = res.to_csv(tmp_path / "s.csv")
     before = path.read_bytes()
     import pandas as pd
@@ -764,18 +828,30 @@ def test_cli_run_failure_after_a_good_run_leaves_the_result_intact_and_warnings_
 @pytest.mark.parametrize(
     "text, key",
     [
-        (SCENARIO.format(n=10).replace("t_span = [0, 1]", "t_span = [1, 0]"), "scenario.t_span: must satisfy t1 < t2, got [1.0, 0.0]"),
-        (SCENARIO.format(n=10).replace("velocity = [0, 0]", "velocity = [0, -inf]"), "scenario.initial.velocity[1]: must be finite"),
+        (
+            SCENARIO.format(n=10).replace("t_span = [0, 1]", "t_span = [1, 0]"),
+            "scenario.t_span: must satisfy t1 < t2, got [1.0, 0.0]",
+        ),
+        (
+            SCENARIO.format(n=10).replace("velocity = [0, 0]", "velocity = [0, -inf]"),
+            "scenario.initial.velocity[1]: must be finite",
+        ),
         (SCENARIO.format(n="true"), "scenario.n_elements"),
         (SCENARIO.format(n=10) + "extra = 1\n", "output.extra: unknown key"),
-        (SCENARIO.format(n=10).replace('preset = "paper"', "mass = [[1.0, 0.0], [0.0, nan]]\ndamping = [[0.0, 0.0], [0.0, 0.0]]\nstiffness = [[1.0, 0.0], [0.0, 1.0]]"), "model.mass[1][1]: must be finite"),
+        (
+            SCENARIO.format(n=10).replace(
+                'preset = "paper"',
+                "mass = [[1.0, 0.0], [0.0, nan]]\ndamping = [[0.0, 0.0], [0.0, 0.0]]\nstiffness = [[1.0, 0.0], [0.0, 1.0]]",
+            ),
+            "model.mass[1][1]: must be finite",
+        ),
     ],
 )
 def test_cli_run_bad_configs_name_file_and_key(tmp_path, text, key):
     cfg = tmp_path / "bad.toml"
     cfg.write_text(text)
     res = cli("run", str(cfg), "--out", str(tmp_path))
-    assert res.returncode == 2 and res.stderr.strip() == f"error: {cfg}: {key}" or (
+    assert (res.returncode == 2 and res.stderr.strip() == f"error: {cfg}: {key}") or (
         res.returncode == 2 and res.stderr.strip().startswith(f"error: {cfg}: {key}")
     ), res.stderr
 
@@ -787,7 +863,7 @@ def test_cli_paper_and_sweep_unwritable_out_exit_2_one_line(tmp_path):
     assert res.returncode == 2 and res.stderr.strip() == f"error: {blocker / 'sub'}: Not a directory", res.stderr
     cfg = tmp_path / "s.toml"
     cfg.write_text(
-        SCENARIO.format(n=200).replace('[output]\nstem = "r"\nplots = false\n', "[sweep]\nk1 = [7000.0]\n[output]\nstem = \"s\"\n")
+        SCENARIO.format(n=200).replace('[output]\nstem = "r"\nplots = false\n', '[sweep]\nk1 = [7000.0]\n[output]\nstem = "s"\n')
     )
     res = cli("sweep", str(cfg), "--out", str(blocker / "sub"), "--no-progress")
     assert res.returncode == 2, res.stderr

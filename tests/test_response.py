@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-
 import tractor_fem as tf
 from closed_form import closed_form
+from scipy.integrate import solve_ivp
 
 
 def test_free_response_equals_superposed_closed_form_modes():
@@ -20,9 +19,7 @@ def test_free_response_equals_superposed_closed_form_modes():
             ma = resp.modal
             eta_a, eta_b = ma.to_modal(xa), ma.to_modal(xb)
             c = ma.modal_damping if damped else np.zeros(2)
-            eta = np.column_stack(
-                [closed_form(1.0, c[i], ma.omega2[i], resp.t, boundary=(eta_a[i], eta_b[i])) for i in range(2)]
-            )
+            eta = np.column_stack([closed_form(1.0, c[i], ma.omega2[i], resp.t, boundary=(eta_a[i], eta_b[i])) for i in range(2)])
             x = eta @ ma.phi_hat.T
             errs.append(np.max(np.abs(resp.x - x)) / np.max(np.abs(x)))
             np.testing.assert_allclose(resp.x[0], xa, atol=1e-15)

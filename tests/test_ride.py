@@ -17,30 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import integrate  # type: ignore[import-untyped, unused-ignore]
-
 import tractor_fem as tf
 import tractor_fem.comfort as cf
+from scipy import integrate  # type: ignore[import-untyped, unused-ignore]
 from tractor_fem.ride import PeriodicGround, ride_day, ride_estimate, ride_sweep
 from tractor_fem.road import ISO8608_BAND, ISO8608_CLASSES, N0, Road
 from tractor_fem.seat import SeatParameters, add_seat
-
-
-def _forced_available() -> bool:
-    """forced_response exists and the compiled core takes its load argument (a core built from
-    an older tree raises TypeError)."""
-    fn = getattr(tf, "forced_response", None)
-    if fn is None:
-        return False
-    try:
-        fn(tf.SuspensionModel.paper(), (0.0, 0.1), 4, initial=([0.0, 0.0], [0.0, 0.0]), load=np.zeros((5, 2)))
-    except TypeError:
-        return False
-    return True
-
-
-HAS_FORCED = _forced_available()
-needs_forced = pytest.mark.skipif(not HAS_FORCED, reason="needs tractor_fem.forced_response and a core built with it")
 
 
 def quad_oracle(model: tf.SuspensionModel, coordinate: int, g0: float, v: float, weighting: str = "Wk") -> float:
@@ -199,7 +181,6 @@ def test_periodic_ground_repeats_the_profile() -> None:
     np.testing.assert_allclose(g.velocity(t + 100.0), road.velocity(t), rtol=0, atol=1e-9)
 
 
-@needs_forced
 def test_chunked_day_reproduces_one_solve() -> None:
     ground = _periodic("D", 3.0, 100.0, 5)
     day = ride_day(SEATED, ground, 60.0, floor=1, chunk_seconds=7.0, keep_histories=True)
@@ -257,7 +238,6 @@ def _line_sum(model: tf.SuspensionModel, coordinate: int, ground: PeriodicGround
     return total
 
 
-@needs_forced
 @pytest.mark.parametrize(("road_class", "speed", "seed"), [("C", 2.0, 11), ("C", 5.0, 12), ("E", 2.0, 13), ("E", 5.0, 14)])
 def test_time_domain_matches_frequency_domain(road_class: str, speed: float, seed: int) -> None:
     model, c, dec = tf.SuspensionModel.paper(), 1, "rayleigh"
@@ -289,7 +269,6 @@ def test_time_domain_matches_frequency_domain(road_class: str, speed: float, see
         assert sigma > 20 * (line_vs_integral + budget)  # the statistical error dominates the short windows
 
 
-@needs_forced
 def test_day_bad_input() -> None:
     ground = _periodic("D", 3.0, 100.0, 5)
     with pytest.raises(ValueError, match="^elements_per_second: 150 Hz is at or below twice"):
@@ -339,7 +318,6 @@ def _write(tmp_path: Path, text: str, name: str = "day.toml") -> Path:
     return p
 
 
-@needs_forced
 def test_run_ride_writes_the_report(tmp_path: Path) -> None:
     from tractor_fem.ride_report import ride_main, run_ride
 

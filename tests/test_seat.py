@@ -12,10 +12,9 @@ import math
 import numpy as np
 import pytest
 import scipy.linalg  # type: ignore[import-untyped, unused-ignore]
-from scipy import signal  # type: ignore[import-untyped, unused-ignore]
-
 import tractor_fem as tf
 import tractor_fem.comfort as cf
+from scipy import signal  # type: ignore[import-untyped, unused-ignore]
 from tractor_fem.seat import SeatParameters, add_seat, seat_from_histories, seat_from_spectra, seat_transmissibility
 
 

@@ -1,15 +1,18 @@
 """Whole-domain polynomial Galerkin (paper Algorithm 1) against the closed-form two-point
 solution; conditioning of the monomial vs the Legendre basis."""
 
+import itertools
+
 import numpy as np
 import pytest
-
 from tractor_fem import SingularSystemError, solve_whole_domain
 from tractor_fem.whole_domain import whole_domain_matrix
 
 # The monomial basis is ill conditioned by design (the paper's point, measured here); its
 # IllConditionedWarning is asserted in test_error_bounds.py.
-pytestmark = pytest.mark.filterwarnings("ignore:whole-domain system .*basis='monomial'.* ill conditioned:tractor_fem.IllConditionedWarning")
+pytestmark = pytest.mark.filterwarnings(
+    "ignore:whole-domain system .*basis='monomial'.* ill conditioned:tractor_fem.IllConditionedWarning"
+)
 
 K, C = 7.4789, 1.0061  # mode 1 of the paper: w1^2 and B1 (Table 3)
 T = 2.0
@@ -40,7 +43,7 @@ def err(n, basis, **kw):
 def test_monomial_condition_number_explodes():
     conds = [err(n, "monomial")[0].condition_number for n in (4, 8, 12, 16)]
     # measured: 1.2e3, 8.2e7, 2.4e14, 9.3e19
-    assert all(b > a for a, b in zip(conds, conds[1:]))
+    assert all(b > a for a, b in itertools.pairwise(conds))
     assert conds[-1] / conds[0] > 1e6
     assert conds[-1] > 1e15
 

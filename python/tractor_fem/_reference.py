@@ -15,7 +15,7 @@ from scipy.linalg import solve_banded
 __all__ = ["solve_reference"]
 
 
-def _element_terms(m: float, c: float, k: float, h: np.ndarray):
+def _element_terms(m: float, c: float, k: float, h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Entries of the element matrix (Eq. 8) for every element length in ``h``."""
     k11 = m / h + c / 2.0 - k * h / 3.0
     k12 = -m / h - c / 2.0 - k * h / 6.0
@@ -63,7 +63,8 @@ def solve_reference(
         ab[1, n] = 1.0
         ab[2, n - 1] = 0.0
         rhs[n] = b
-        return solve_banded((1, 1), ab, rhs, check_finite=False)
+        out: np.ndarray = solve_banded((1, 1), ab, rhs, check_finite=False)
+        return out
     # Initial value problem: equation 0 is eta_0 = a, equation i + 1 is element row i (row 0
     # carries -m eta'(t1) in its boundary term); unknowns eta_0..eta_n: lower banded (2, 0).
     ab = np.zeros((3, n + 1))
@@ -76,4 +77,5 @@ def solve_reference(
     ab[2, :-2] = lower[:-1]  # coefficient of eta_{j-2} in equation j (rows >= 1 only)
     rhs[1:] = f[:-1]
     rhs[1] -= m * b
-    return solve_banded((2, 0), ab, rhs, check_finite=False)
+    res: np.ndarray = solve_banded((2, 0), ab, rhs, check_finite=False)
+    return res

@@ -249,6 +249,12 @@ def _sweep(args: argparse.Namespace) -> int:
     return status
 
 
+def _ride(args: argparse.Namespace) -> int:
+    from .ride_report import ride_main
+
+    return ride_main([args.config, *(["--out", args.out] if args.out is not None else []), *(["--force"] if args.force else [])])
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> Any:  # one line, exit status 2, no usage dump
         print(f"error: {message}", file=sys.stderr)
@@ -272,8 +278,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     w.add_argument("--force", action="store_true", help=FORCE_HELP)
     w.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS")
     w.add_argument("--no-progress", action="store_true", help="no progress bar")
+    d = sub.add_parser("ride", help="ride comfort and daily vibration exposure (ISO 2631-1, 2002/44/EC) of a working day")
+    d.add_argument("config", help="ride configuration (TOML), e.g. examples/ride_day.toml")
+    d.add_argument("--out", default=None, help="folder for the report (default: the config's stem + '_ride')")
+    d.add_argument("--force", action="store_true", help=FORCE_HELP)
     args = parser.parse_args(argv)
-    commands: dict[str, Callable[[argparse.Namespace], int]] = {"paper": _paper, "run": _run, "sweep": _sweep}
+    commands: dict[str, Callable[[argparse.Namespace], int]] = {"paper": _paper, "run": _run, "sweep": _sweep, "ride": _ride}
     shown = warnings.showwarning
     warnings.showwarning = _one_line_warning
     terminate = _on_sigterm()

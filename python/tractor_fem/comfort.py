@@ -460,7 +460,7 @@ def vector_sum(a_x: float, a_y: float, a_z: float, *, k: tuple[float, float, flo
     except (TypeError, ValueError):
         raise TypeError(f"k: expected three factors, got {k!r}") from None
     ks = [_check_real(f"k[{i}]", v) for i, v in enumerate((kx, ky, kz))]
-    return float(math.sqrt(sum((kk * v) ** 2 for kk, v in zip(ks, vals))))
+    return float(math.sqrt(sum((kk * v) ** 2 for kk, v in zip(ks, vals, strict=False))))
 
 
 @dataclass(frozen=True)

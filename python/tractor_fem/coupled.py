@@ -20,8 +20,7 @@ from typing import Any, Literal, Unpack
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
-from . import diagnostics
+from . import _core, diagnostics
 from ._validation import check_finite_result, check_memory
 from .galerkin import node_times
 from .model import SuspensionModel
@@ -161,7 +160,9 @@ def solve_coupled(
     n = p.n_elements
     check_memory("the coupled solve", (n + 1) * d * (4 if p.derivatives != "none" else 1))
     p.report_notes(stacklevel=2)
-    diagnostics.check_coupled(model.mass, model.damping, model.stiffness, p.t1, p.t2, n, p.kind)  # continuous problem, phase drift
+    diagnostics.check_coupled(
+        model.mass, model.damping, model.stiffness, p.t1, p.t2, n, p.kind
+    )  # continuous problem, phase drift
     mass, damping, stiffness = _matrices(model)
     assert isinstance(p.conditions, _core.ArrayConditions) and isinstance(p.core_options, _core.CoupledOptions)
     flat, rep = _core.solve_coupled(
@@ -231,7 +232,9 @@ def solve_coupled_batch(
     count = int(p.first.shape[0])
     check_memory("the coupled batch", count * (n + 1) * d)
     p.report_notes(stacklevel=2)
-    diagnostics.check_coupled(model.mass, model.damping, model.stiffness, p.t1, p.t2, n, p.kind)  # continuous problem, phase drift
+    diagnostics.check_coupled(
+        model.mass, model.damping, model.stiffness, p.t1, p.t2, n, p.kind
+    )  # continuous problem, phase drift
     mass, damping, stiffness = _matrices(model)
     assert isinstance(p.conditions, _core.ArrayConditions) and isinstance(p.core_options, _core.CoupledOptions)
     x, results = _core.solve_coupled_batch(

@@ -241,7 +241,7 @@ def _messages(
     if chk.singular:
         return (
             SingularSystemError(
-                f"{label if error_label is None else error_label}two-point problem singular: {_resonance_figures(chk)}; the horizon is a multiple of half the damped "
+                f"{label if error_label is None else error_label}two-point problem singular: {_resonance_figures(chk)}; the horizon is a multiple of half the damped "  # noqa: E501
                 "period, so the boundary values do not determine the solution"
             ),
             out,
@@ -259,7 +259,7 @@ def _messages(
             )
         need = f"about {chk.elements_needed} elements bring it under {TARGET_ERROR:g}" if chk.elements_needed > 0 else "refine"
         shown = min(chk.predicted_error, 2.0) if chk.kind == "initial" else chk.predicted_error
-        text = f"{label}mesh too coarse for the horizon: predicted relative error {shown:.3g} from the accumulated phase error{why}; {need}"
+        text = f"{label}mesh too coarse for the horizon: predicted relative error {shown:.3g} from the accumulated phase error{why}; {need}"  # noqa: E501
         out.append((CoarseMeshWarning, text))
     return None, out
 

@@ -34,8 +34,7 @@ from typing import Any, Unpack
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
-from . import diagnostics
+from . import _core, diagnostics
 from ._reference import solve_reference
 from ._validation import as_float, as_vector, check_memory
 from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError
@@ -276,13 +275,13 @@ def _gauss_form(name: str, load: GaussPointLoad, count: int | None, n: int, orde
     q = order + 1
     lead = () if count is None else (count,)
     g = np.asarray(load.gauss, dtype=np.float64)
-    if g.shape != lead + (n, q):
-        raise ValueError(f"{name}: Gauss-point values of shape {lead + (n, q)} expected (order={order}), got {g.shape}")
+    if g.shape != (*lead, n, q):
+        raise ValueError(f"{name}: Gauss-point values of shape {(*lead, n, q)} expected (order={order}), got {g.shape}")
     nodal = None
     if load.nodal is not None:
         nodal = np.asarray(load.nodal, dtype=np.float64)
-        if nodal.shape != lead + (n + 1,):
-            raise ValueError(f"{name}: nodal values of shape {lead + (n + 1,)} expected, got {nodal.shape}")
+        if nodal.shape != (*lead, n + 1):
+            raise ValueError(f"{name}: nodal values of shape {(*lead, n + 1)} expected, got {nodal.shape}")
         nodal = _check_finite(name, np.ascontiguousarray(nodal).reshape(-1))
     return nodal, _check_finite(name, np.ascontiguousarray(g).reshape(-1))
 
@@ -300,8 +299,8 @@ def _load_forms(
         t = node_times(t1, t2, n, nodes)
         tg = gauss_times(t, order).reshape(-1)
         width = () if count is None else (count,)
-        nodal = evaluate_load(name, load, t, (t.size,) + width)
-        gauss = evaluate_load(name, load, tg, (tg.size,) + width)
+        nodal = evaluate_load(name, load, t, (t.size, *width))
+        gauss = evaluate_load(name, load, tg, (tg.size, *width))
         if count is not None:
             nodal, gauss = nodal.T, gauss.T
         return np.ascontiguousarray(nodal).reshape(-1), np.ascontiguousarray(gauss).reshape(-1)
@@ -408,7 +407,9 @@ def solve_modal(
         notes.append(msg)
         if p.warn:
             warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
-    notes += diagnostics.check_modal(m, c, k, p.t1, p.t2, n, p.h_max, p.order, kind, warn=p.warn)  # continuous problem, phase drift
+    notes += diagnostics.check_modal(
+        m, c, k, p.t1, p.t2, n, p.h_max, p.order, kind, warn=p.warn
+    )  # continuous problem, phase drift
 
     if p.backend == "numpy":
         t = node_times(p.t1, p.t2, n, p.nodes)
@@ -620,9 +621,9 @@ def solve_modal_batch(
         if isinstance(r, BaseException) or singular[i] is not None:
             if isinstance(r, SingularSystemError):
                 r = SingularSystemError(_singular_message(r, m[i], c[i], k[i], p.t1, p.t2))
-            r = singular[i] or r  # diagnostics: a singular continuous problem is refused
+            refused = singular[i]  # diagnostics: a singular continuous problem is refused
             reports.append(None)
-            errors.append(r)
+            errors.append(refused if refused is not None else r if isinstance(r, BaseException) else None)
         else:
             msg = _condition_warning(r.condition_estimate, m[i], c[i], k[i], p.t1, p.t2, "")
             if msg:

@@ -124,7 +124,8 @@ def energy_matrices(model: SuspensionModel, eps: float) -> tuple[np.ndarray, np.
 def _uncertainties(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     """Eigenvalues of ``a`` and how far rounding can move each: ``CLUSTER * eps * ||A|| * s_i``
     with ``s_i = ||y_i|| ||x_i|| / |y_i^H x_i|`` the eigenvalue's condition number (left and
-    right eigenvectors), both of the balanced matrix ``D^-1 A D`` (same eigenvalues). A Jordan pair split by rounding has ``s ~ 1/separation``, so its two
+    right eigenvectors), both of the balanced matrix ``D^-1 A D`` (same eigenvalues). A Jordan pair
+    split by rounding has ``s ~ 1/separation``, so its two
     computed eigenvalues lie within their uncertainties of each other; well separated
     eigenvalues of a stiff model have small ones however large ``||A||`` is. The first-order
     figure is capped at ``sqrt(CLUSTER eps) ||A||``, the reach of a Jordan pair. Third: the

@@ -109,7 +109,7 @@ def plot_road_psd(
     fig, ax = plt.subplots(figsize=(7.5, 5.0), constrained_layout=True)
     grid = np.geomspace(float(n[0]), float(n[-1]), 200)
     shape = (grid / N0) ** (-waviness)
-    for name, (lo, _, hi) in ISO8608_CLASSES.items():
+    for name, (lo, _, _hi) in ISO8608_CLASSES.items():
         if lo > 0:
             ax.plot(grid, lo * shape, color="0.75", lw=0.6)
         ax.text(float(grid[-1]), float(ISO8608_CLASSES[name][1] * shape[-1]), f" {name}", color="0.4", fontsize=8, va="center")

@@ -421,7 +421,7 @@ def _forcing(
         zd_nodes = np.empty((n + 1, m_in))
         zg = np.empty((n * q, m_in))
         zdg = np.empty((n * q, m_in))
-        for j, (nm, inp) in enumerate(zip(names, inputs)):
+        for j, (nm, inp) in enumerate(zip(names, inputs, strict=False)):
             z_nodes[:, j], zd_nodes[:, j], zg[:, j], zdg[:, j] = _ground_input(nm, inp, t, tg, q)
         kr = model.stiffness @ influence
         br = model.damping @ influence

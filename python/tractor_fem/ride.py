@@ -696,7 +696,7 @@ def ride_day(
         need = fs * math.sqrt(err / rtol)
         raise ValueError(
             f"elements_per_second: {fs:g} elements/s ({fs / w.f2:.3g} samples per cycle at f2 = {w.f2:g} Hz) makes the digital "
-            f"{w.name} deviate by {100 * err:.3g} % from the analog weighting (rtol {100 * rtol:g} %); use about {need:.4g} or more"
+            f"{w.name} deviate by {100 * err:.3g} % from the analog weighting (rtol {100 * rtol:g} %); use about {need:.4g} or more"  # noqa: E501
         )
     chunk = as_float("chunk_seconds", chunk_seconds, positive=True)
     t_warm = as_float("warmup", warmup, nonnegative=True)

@@ -560,7 +560,7 @@ def _write_report(d: Path, cfg: RideConfig, road: Road, day: RideDay, est: RideE
         lines.append(f"| peak travel x{i} - x{j} | {1000 * p:.4g} mm |")
     if est is not None:
         lines.append(
-            f"| a_w, frequency domain | {est.a_w:.4g} m/s² (statistical error of the record {100 * est.statistical_error(cfg.duration):.2g} %) |"
+            f"| a_w, frequency domain | {est.a_w:.4g} m/s² (statistical error of the record {100 * est.statistical_error(cfg.duration):.2g} %) |"  # noqa: E501
         )
     lines += [
         "",

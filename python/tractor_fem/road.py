@@ -356,7 +356,8 @@ def generate_iso8608(
     """Harmonic superposition on a uniform spatial-frequency grid, evaluated by one inverse FFT.
 
     ``N >= length / spacing`` samples (the next FFT-friendly even count), ``dx = length / N``,
-    harmonics ``n_k = k / length`` (k = 1 up to the line past ``n_max``, below N/2) with random phases (``numpy.random.default_rng(seed)``) and deterministic
+    harmonics ``n_k = k / length`` (k = 1 up to the line past ``n_max``, below N/2) with random
+    phases (``numpy.random.default_rng(seed)``) and deterministic
     amplitudes ``A_k = sqrt(2 P_k)``, ``P_k = int G_d dn`` over ``[n_k - dn/2, n_k + dn/2]`` cut
     to the band (closed form). So the mean square of the ``N`` samples is exactly
     ``int_band G_d dn`` (discrete orthogonality), and every harmonic carries exactly its share
