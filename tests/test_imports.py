@@ -8,13 +8,9 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent.parent / "python" / "tractor_fem"
 
-#: Known defects in modules being reworked elsewhere, listed so that this test still fails on any
-#: new one; an entry that no longer occurs fails the test too (remove it then).
-KNOWN_CYCLES: set[tuple[str, ...]] = {("coupled", "response")}
-KNOWN_PRIVATE: set[tuple[str, str, str]] = {
-    ("galerkin", "_reference", "_consistent_load"),
-    ("galerkin", "_reference", "_element_terms"),
-}
+#: No known cycles or private imports: the test fails on any.
+KNOWN_CYCLES: set[tuple[str, ...]] = set()
+KNOWN_PRIVATE: set[tuple[str, str, str]] = set()
 
 
 def _modules() -> dict[str, Path]:

@@ -15,7 +15,7 @@ from scipy.linalg import solve_banded
 __all__ = ["solve_reference"]
 
 
-def _element_terms(m: float, c: float, k: float, h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def element_terms(m: float, c: float, k: float, h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Entries of the element matrix (Eq. 8) for every element length in ``h``."""
     k11 = m / h + c / 2.0 - k * h / 3.0
     k12 = -m / h - c / 2.0 - k * h / 6.0
@@ -24,7 +24,7 @@ def _element_terms(m: float, c: float, k: float, h: np.ndarray) -> tuple[np.ndar
     return k11, k12, k21, k22
 
 
-def _consistent_load(t: np.ndarray, load: np.ndarray | None) -> np.ndarray:
+def consistent_load(t: np.ndarray, load: np.ndarray | None) -> np.ndarray:
     n = t.size
     f = np.zeros(n)
     if load is None:
@@ -43,13 +43,13 @@ def solve_reference(
     'initial' (a = eta(t1), b = eta'(t1))."""
     n = t.size - 1
     h = np.diff(t)
-    k11, k12, k21, k22 = _element_terms(m, c, k, h)
+    k11, k12, k21, k22 = element_terms(m, c, k, h)
     diag = np.zeros(n + 1)
     diag[:-1] += k11
     diag[1:] += k22
     upper = k12  # entry (i, i+1) for i = 0..n-1
     lower = k21  # entry (i+1, i)
-    f = _consistent_load(t, load)
+    f = consistent_load(t, load)
     if kind == "boundary":
         ab = np.zeros((3, n + 1))
         ab[0, 1:] = upper

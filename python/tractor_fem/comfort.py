@@ -71,7 +71,7 @@ class CoarseSamplingWarning(TractorFemWarning):
     weighting within the requested accuracy over the weighting's band."""
 
 
-def _check_real(name: str, value: Any, *, positive: bool = False) -> float:
+def check_real(name: str, value: Any, *, positive: bool = False) -> float:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
         raise TypeError(f"{name}: expected a real number, got {type(value).__name__}")
     x = float(value)
@@ -82,7 +82,7 @@ def _check_real(name: str, value: Any, *, positive: bool = False) -> float:
     return x
 
 
-def _check_signal(name: str, value: Any) -> FloatArray:
+def check_signal(name: str, value: Any) -> FloatArray:
     if isinstance(value, (str, bytes)):
         raise TypeError(f"{name}: expected an array of numbers, got {type(value).__name__}")
     arr = np.asarray(value)
@@ -274,7 +274,7 @@ def weighting(name: str) -> Weighting:
         raise ValueError(f"name: unknown weighting {name!r}; known: {', '.join(_WEIGHTINGS)}") from None
 
 
-def _as_weighting(name: str, value: Any) -> Weighting:
+def as_weighting(name: str, value: Any) -> Weighting:
     if isinstance(value, Weighting):
         return value
     if isinstance(value, str):
@@ -314,8 +314,8 @@ class DigitalWeighting:
 
     @classmethod
     def design(cls, w: Weighting, fs: float, *, rtol: float = DEFAULT_DIGITAL_RTOL) -> DigitalWeighting:
-        fs = _check_real("fs", fs, positive=True)
-        rtol = _check_real("rtol", rtol, positive=True)
+        fs = check_real("fs", fs, positive=True)
+        rtol = check_real("rtol", rtol, positive=True)
         if fs <= 2.0 * w.f2:
             raise ValueError(f"fs: {fs:g} Hz is at or below twice the upper band limit f2 = {w.f2:g} Hz of {w.name}")
         sos = _design_sos(w, fs)
@@ -341,7 +341,7 @@ class DigitalWeighting:
 
     def apply(self, x: Any) -> FloatArray:
         """The weighted history of the samples ``x`` (starting from rest)."""
-        arr = _check_signal("x", x)
+        arr = check_signal("x", x)
         return np.asarray(signal.sosfilt(np.array(self.sos), arr), dtype=np.float64)  # sosfilt needs a writable sos
 
     def stream(self) -> WeightingFilter:
@@ -364,8 +364,8 @@ def _design_sos(w: Weighting, fs: float) -> FloatArray:
 def digital_error(w: Weighting | str, fs: float, *, sos: FloatArray | None = None, n: int = 2000) -> float:
     """The largest relative magnitude deviation ``max | |H_d| / |H_a| - 1 |`` of the digital
     weighting at ``fs`` (Hz) from the analog one over [f1/2, f2], on ``n`` log-spaced frequencies."""
-    ww = _as_weighting("w", w)
-    fs = _check_real("fs", fs, positive=True)
+    ww = as_weighting("w", w)
+    fs = check_real("fs", fs, positive=True)
     if sos is None:
         if fs <= 2.0 * ww.f2:
             raise ValueError(f"fs: {fs:g} Hz is at or below twice f2 = {ww.f2:g} Hz of {ww.name}")
@@ -387,7 +387,7 @@ class WeightingFilter:
 
     def process(self, chunk: Any) -> FloatArray:
         """The weighted samples of the next ``chunk``."""
-        x = _check_signal("chunk", chunk)
+        x = check_signal("chunk", chunk)
         y, self._zi = signal.sosfilt(self._sos, x, zi=self._zi)
         return np.asarray(y, dtype=np.float64)
 
@@ -403,9 +403,9 @@ class WeightingFilter:
 
 def weight_psd(f: Any, psd: Any, w: Weighting | str) -> FloatArray:
     """The weighted spectrum ``|W(f)|^2 psd(f)`` (one-sided PSD in (m/s^2)^2/Hz at ``f`` in Hz)."""
-    ww = _as_weighting("w", w)
-    fa = _check_signal("f", f)
-    p = _check_signal("psd", psd)
+    ww = as_weighting("w", w)
+    fa = check_signal("f", f)
+    p = check_signal("psd", psd)
     if p.shape != fa.shape:
         raise ValueError(f"psd: expected shape {fa.shape} like f, got {p.shape}")
     if np.any(fa < 0):
@@ -417,10 +417,10 @@ def weight_psd(f: Any, psd: Any, w: Weighting | str) -> FloatArray:
 
 def rms_from_psd(f: Any, psd: Any, w: Weighting | str | None = None) -> float:
     """r.m.s. ``sqrt(int |W|^2 psd df)`` by the trapezoidal rule (unweighted when ``w`` is None)."""
-    fa = _check_signal("f", f)
+    fa = check_signal("f", f)
     if fa.size < 2 or np.any(np.diff(fa) <= 0):
         raise ValueError("f: expected at least 2 increasing frequencies")
-    p = weight_psd(fa, psd, w) if w is not None else _check_signal("psd", psd)
+    p = weight_psd(fa, psd, w) if w is not None else check_signal("psd", psd)
     if p.shape != fa.shape:
         raise ValueError(f"psd: expected shape {fa.shape} like f, got {p.shape}")
     return float(math.sqrt(float(np.trapezoid(p, fa))))
@@ -445,7 +445,7 @@ def comfort_reactions(a_w: float) -> tuple[str, ...]:
     """The ISO 2631-1 Annex C reactions whose band holds ``a_w`` (m/s^2); the bands overlap, so
     0.7 m/s^2 is "fairly uncomfortable" only and 0.55 both "a little" and "fairly". A band
     holds ``lower <= a_w < upper`` (the first band ``a_w < 0.315``)."""
-    a = _check_real("a_w", a_w)
+    a = check_real("a_w", a_w)
     if a < 0:
         raise ValueError(f"a_w: must be >= 0, got {a}")
     return tuple(name for lo, hi, name in COMFORT_BANDS if lo <= a < hi)
@@ -454,12 +454,12 @@ def comfort_reactions(a_w: float) -> tuple[str, ...]:
 def vector_sum(a_x: float, a_y: float, a_z: float, *, k: tuple[float, float, float] = (1.4, 1.4, 1.0)) -> float:
     """The vibration total value ``sqrt((k_x a_x)^2 + (k_y a_y)^2 + (k_z a_z)^2)`` of ISO 2631-1
     Eq. (10) (m/s^2); the default k are those for health on a seat (7.2.2)."""
-    vals = [_check_real(n, v) for n, v in (("a_x", a_x), ("a_y", a_y), ("a_z", a_z))]
+    vals = [check_real(n, v) for n, v in (("a_x", a_x), ("a_y", a_y), ("a_z", a_z))]
     try:
         kx, ky, kz = k
     except (TypeError, ValueError):
         raise TypeError(f"k: expected three factors, got {k!r}") from None
-    ks = [_check_real(f"k[{i}]", v) for i, v in enumerate((kx, ky, kz))]
+    ks = [check_real(f"k[{i}]", v) for i, v in enumerate((kx, ky, kz))]
     return float(math.sqrt(sum((kk * v) ** 2 for kk, v in zip(ks, vals, strict=False))))
 
 
@@ -546,13 +546,13 @@ class MetricAccumulator:
         running_rms_method: str = "linear",
         rtol: float = DEFAULT_DIGITAL_RTOL,
     ) -> None:
-        self.dt = _check_real("dt", dt, positive=True)
-        self.tau = _check_real("tau", tau, positive=True)
+        self.dt = check_real("dt", dt, positive=True)
+        self.tau = check_real("tau", tau, positive=True)
         if running_rms_method not in ("linear", "exponential"):
             raise ValueError(f"running_rms_method: expected 'linear' or 'exponential', got {running_rms_method!r}")
         self.method = running_rms_method
         self.n_tau = max(1, round(self.tau / self.dt))
-        self._weighting: Weighting | None = None if weighting is None else _as_weighting("weighting", weighting)
+        self._weighting: Weighting | None = None if weighting is None else as_weighting("weighting", weighting)
         self._filter = None if self._weighting is None else self._weighting.digital(1.0 / self.dt, rtol=rtol).stream()
         self._n = 0
         self._sum2 = _Kahan()
@@ -567,10 +567,10 @@ class MetricAccumulator:
         """Add the next ``chunk`` of samples (acceleration, m/s^2). ``dt`` if given must equal the
         accumulator's time step."""
         if dt is not None:
-            d = _check_real("dt", dt, positive=True)
+            d = check_real("dt", dt, positive=True)
             if abs(d - self.dt) > 1e-9 * self.dt:
                 raise ValueError(f"dt: chunks must share the time step {self.dt:g} s, got {d:g}")
-        x = _check_signal("chunk", chunk)
+        x = check_signal("chunk", chunk)
         for start in range(0, x.size, _BLOCK):
             self._block(x[start : start + _BLOCK])
 
@@ -664,9 +664,9 @@ def running_rms(a_w: Any, dt: float, *, tau: float = 1.0, method: str = "linear"
     """The running r.m.s. of the weighted samples ``a_w`` (m/s^2): sample times t_k = k dt (s, the
     end of each window) and values (m/s^2), from the first full window on (linear: k >= n_tau - 1;
     exponential: (k + 1) dt >= tau); forms as in :class:`MetricAccumulator`."""
-    x = _check_signal("a_w", a_w)
-    dt = _check_real("dt", dt, positive=True)
-    tau = _check_real("tau", tau, positive=True)
+    x = check_signal("a_w", a_w)
+    dt = check_real("dt", dt, positive=True)
+    tau = check_real("tau", tau, positive=True)
     n_tau = max(1, round(tau / dt))
     if x.size * dt < tau * (1.0 - 1e-12) or x.size < n_tau:
         raise ValueError(f"tau: the horizon {x.size * dt:g} s is shorter than the integration time {tau:g} s")
@@ -702,7 +702,7 @@ class ExposureLimits:
 
     def __post_init__(self) -> None:
         for name in ("a8_action", "a8_limit", "vdv_action", "vdv_limit"):
-            _check_real(name, getattr(self, name), positive=True)
+            check_real(name, getattr(self, name), positive=True)
         if self.a8_limit < self.a8_action:
             raise ValueError(f"a8_limit: {self.a8_limit} is below a8_action {self.a8_action}")
         if self.vdv_limit < self.vdv_action:
@@ -756,24 +756,24 @@ def daily_exposure(
     lim = ExposureLimits() if limits is None else limits
     if not isinstance(lim, ExposureLimits):
         raise TypeError(f"limits: expected ExposureLimits, got {type(lim).__name__}")
-    t_exp = _check_real("exposure_time", exposure_time)
+    t_exp = check_real("exposure_time", exposure_time)
     if not t_exp > 0:
         raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
     if isinstance(a_w, RideMetrics):
         m = a_w
         aw = m.a_w
-        vdv_m = m.vdv if vdv is None else _check_real("vdv", vdv)
-        t_meas = m.duration if measurement_time is None else _check_real("measurement_time", measurement_time)
+        vdv_m = m.vdv if vdv is None else check_real("vdv", vdv)
+        t_meas = m.duration if measurement_time is None else check_real("measurement_time", measurement_time)
     else:
-        aw = _check_real("a_w", a_w)
+        aw = check_real("a_w", a_w)
         if vdv is None:
-            t_meas = t_exp if measurement_time is None else _check_real("measurement_time", measurement_time)
+            t_meas = t_exp if measurement_time is None else check_real("measurement_time", measurement_time)
             vdv_m = 1.4 * aw * t_meas**0.25
         else:
-            vdv_m = _check_real("vdv", vdv)
+            vdv_m = check_real("vdv", vdv)
             if measurement_time is None:
                 raise ValueError("measurement_time: required with vdv (the duration over which VDV was measured)")
-            t_meas = _check_real("measurement_time", measurement_time)
+            t_meas = check_real("measurement_time", measurement_time)
     if aw < 0:
         raise ValueError(f"a_w: must be >= 0, got {aw}")
     if vdv_m < 0:

@@ -56,7 +56,7 @@ class Scenario:
     stem: str
 
 
-class _Reader:
+class ConfigReader:
     def __init__(self, path: Path) -> None:
         self.path = path
 
@@ -115,7 +115,7 @@ class _Reader:
         return value
 
 
-def _model(r: _Reader, table: dict[str, Any]) -> SuspensionModel:
+def _model(r: ConfigReader, table: dict[str, Any]) -> SuspensionModel:
     keys = set(table)
     if "preset" in keys:
         if keys != {"preset"}:
@@ -150,8 +150,8 @@ def _model(r: _Reader, table: dict[str, Any]) -> SuspensionModel:
     raise r.fail("model", 'empty: give preset = "paper", m1..b2, or mass/damping/stiffness')
 
 
-def _read_toml(path: Path) -> tuple[_Reader, dict[str, Any]]:
-    r = _Reader(path)
+def read_toml(path: Path) -> tuple[ConfigReader, dict[str, Any]]:
+    r = ConfigReader(path)
     try:
         with open(path, "rb") as fh:
             text = fh.read(MAX_CONFIG_BYTES + 1)
@@ -175,7 +175,7 @@ def _read_toml(path: Path) -> tuple[_Reader, dict[str, Any]]:
     return r, data
 
 
-def _check_nesting(r: _Reader, value: Any, key: str, depth: int) -> None:
+def _check_nesting(r: ConfigReader, value: Any, key: str, depth: int) -> None:
     if depth > MAX_NESTING:
         raise r.fail(key or "toml", f"nested more than {MAX_NESTING} levels deep")
     if isinstance(value, dict):
@@ -189,11 +189,11 @@ def _check_nesting(r: _Reader, value: Any, key: str, depth: int) -> None:
 def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file."""
     path = Path(path)
-    r, data = _read_toml(path)
+    r, data = read_toml(path)
     return _scenario(r, data, _TOP)
 
 
-def _scenario(r: _Reader, data: dict[str, Any], top: set[str]) -> Scenario:
+def _scenario(r: ConfigReader, data: dict[str, Any], top: set[str]) -> Scenario:
     for k in data:
         if k not in top:
             raise r.fail(k, f"unknown table (allowed: {', '.join(sorted(top))})")
@@ -243,7 +243,7 @@ def _scenario(r: _Reader, data: dict[str, Any], top: set[str]) -> Scenario:
     )
 
 
-def _stem(r: _Reader, value: Any) -> str:
+def _stem(r: ConfigReader, value: Any) -> str:
     if not isinstance(value, str) or not value or "/" in value or "\\" in value or value.startswith("."):
         raise r.fail("output.stem", f"expected a plain file name stem, got {value!r}")
     return value
@@ -270,7 +270,7 @@ class SweepConfig:
     plots: tuple[str, ...]
 
 
-def _sweep_value(r: _Reader, value: Any, key: str) -> Any:
+def _sweep_value(r: ConfigReader, value: Any, key: str) -> Any:
     if isinstance(value, list):
         return tuple(r.number(v, f"{key}[{i}]") for i, v in enumerate(value))
     if isinstance(value, (bool, str)):
@@ -292,7 +292,7 @@ def load_sweep(path: str | Path) -> SweepConfig:
     against the grid (a line for one grid key, a heatmap for two).
     """
     path = Path(path)
-    r, data = _read_toml(path)
+    r, data = read_toml(path)
     for k in data:
         if k not in _SWEEP_TOP:
             raise r.fail(k, f"unknown table (allowed: {', '.join(sorted(_SWEEP_TOP))})")

@@ -31,7 +31,7 @@ from ._validation import as_float, as_vector, one_of
 from .errors import SingularSystemError
 from .modal import modal_analysis
 from .model import SuspensionModel
-from .road import ISO8608_BAND, ConstantSpeed, Road, _band, _g0_of, iso8608_psd
+from .road import ISO8608_BAND, ConstantSpeed, Road, as_band, g0_of, iso8608_psd
 
 __all__ = [
     "FrequencyResponse",
@@ -424,15 +424,15 @@ def response_psd(
     """
     if isinstance(road, Road):
         rnd = road._random()
-        g0, w, lo_hi = rnd.g0, rnd.waviness, rnd.band if band is None else _band("band", band)
+        g0, w, lo_hi = rnd.g0, rnd.waviness, rnd.band if band is None else as_band("band", band)
         if speed is None:
             if not isinstance(road.speed, ConstantSpeed):
                 raise TypeError("speed: the road has a speed history; give a constant speed")
             speed = road.speed.value
     else:
-        g0, _ = _g0_of("road", road)
+        g0, _ = g0_of("road", road)
         w = as_float("waviness", waviness, positive=True)
-        lo_hi = _band("band", ISO8608_BAND if band is None else band)
+        lo_hi = as_band("band", ISO8608_BAND if band is None else band)
     if speed is None:
         raise TypeError("speed: expected a speed in m/s")
     v = as_float("speed", speed, positive=True)

@@ -500,14 +500,14 @@ def _reference_residual(
     eta: FloatArray,
 ) -> float:
     """Scaled residual of the standard-form system the reference backend solved."""
-    from ._reference import _consistent_load, _element_terms
+    from ._reference import consistent_load, element_terms
 
     h = np.diff(t)
-    k11, k12, k21, k22 = _element_terms(m, c, k, h)
+    k11, k12, k21, k22 = element_terms(m, c, k, h)
     diag = np.zeros(eta.size)
     diag[:-1] += k11
     diag[1:] += k22
-    f = _consistent_load(t, load)
+    f = consistent_load(t, load)
     ax = diag * eta
     ax[:-1] += k12 * eta[1:]
     ax[1:] += k21 * eta[:-1]

@@ -56,7 +56,7 @@ from .comfort import (
 from .comfort import weighting as get_weighting
 from .frequency import response_psd
 from .model import SuspensionModel
-from .road import ISO8608_BAND, ConstantSpeed, Road, _g0_of
+from .road import ISO8608_BAND, ConstantSpeed, Road, g0_of
 from .seat import SeatParameters, add_seat
 
 __all__ = [
@@ -150,7 +150,7 @@ def _road_parameters(road: Any, speed: Any, band: Any) -> tuple[float, float, fl
             speed = road.speed.value
         lo_hi = rnd.band if band is None else band
         return rnd.g0, rnd.waviness, as_float("speed", speed, positive=True), lo_hi, rnd.road_class
-    g0, letter = _g0_of("road", road)
+    g0, letter = g0_of("road", road)
     if speed is None:
         raise TypeError("speed: expected a forward speed in m/s")
     lo_hi = ISO8608_BAND if band is None else band
@@ -1028,7 +1028,7 @@ def ride_sweep(
             raise ValueError(f"grid: {k}: unknown parameter (allowed: {allowed}; or pass a callable model)")
     classes = [str(c) for c in _as_list("road_class", road_class)]
     for c in classes:
-        _g0_of("road_class", c)
+        g0_of("road_class", c)
     v_list = [as_float("speeds", v, positive=True) for v in _as_list("speeds", speeds)]
     t_exp = as_float("exposure_time", exposure_time)
     if not t_exp > 0.0:

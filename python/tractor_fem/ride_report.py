@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 
 from .comfort import ExposureLimits, digital_error, weighting, weighting_names
-from .config import _read_toml, _Reader
+from .config import ConfigReader, read_toml
 from .errors import ConfigError
 from .frequency import frequency_response
 from .model import SuspensionModel
@@ -98,13 +98,13 @@ class RideReport:
     estimate: RideEstimate | None
 
 
-def _integer(r: _Reader, value: Any, key: str) -> int:
+def _integer(r: ConfigReader, value: Any, key: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
         raise r.fail(key, f"expected an integer, got {type(value).__name__} {value!r}")
     return value
 
 
-def _read_model(r: _Reader, t: dict[str, Any]) -> tuple[SuspensionModel, int | None]:
+def _read_model(r: ConfigReader, t: dict[str, Any]) -> tuple[SuspensionModel, int | None]:
     keys = set(t) - {"coordinate"}
     coordinate = None if "coordinate" not in t else _integer(r, t["coordinate"], "model.coordinate")
     if "preset" in keys:
@@ -140,7 +140,7 @@ def _read_model(r: _Reader, t: dict[str, Any]) -> tuple[SuspensionModel, int | N
     raise r.fail("model", "empty: give preset, m1..b2, or mass/damping/stiffness")
 
 
-def _read_seat(r: _Reader, t: dict[str, Any], n: int) -> tuple[SeatParameters, int]:
+def _read_seat(r: ConfigReader, t: dict[str, Any], n: int) -> tuple[SeatParameters, int]:
     if "on" not in t:
         raise r.fail("seat.on", "missing (the coordinate the seat stands on)")
     on = _integer(r, t["on"], "seat.on")
@@ -170,7 +170,7 @@ def _read_seat(r: _Reader, t: dict[str, Any], n: int) -> tuple[SeatParameters, i
 def load_ride_config(path: str | Path) -> RideConfig:
     """Read and check a ride configuration (raises :class:`ConfigError`)."""
     p = Path(path)
-    r, data = _read_toml(p)
+    r, data = read_toml(p)
     for k in data:
         if k not in _TOP:
             raise r.fail(k, f"unknown table (allowed: {', '.join(sorted(_TOP))})")

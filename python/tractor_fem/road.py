@@ -132,7 +132,7 @@ def iso8608_class(road_class: str) -> tuple[float, float, float]:
     return ISO8608_CLASSES[road_class.upper()]
 
 
-def _g0_of(name: str, road: str | float) -> tuple[float, str | None]:
+def g0_of(name: str, road: str | float) -> tuple[float, str | None]:
     """``(G_d(n0) in m^3, class letter or None)`` of a class letter or a number."""
     if isinstance(road, str):
         letter = road.upper()
@@ -145,7 +145,7 @@ def _g0_of(name: str, road: str | float) -> tuple[float, str | None]:
 def iso8608_psd(n: Any, road: str | float = "D", waviness: float = 2.0) -> FloatArray:
     """Displacement PSD ``G_d(n) = G_d(n0) (n / n0)^(-w)`` (m^3, one-sided) at spatial frequencies
     ``n`` (cycles/m, > 0); ``road`` is a class letter (its geometric mean) or ``G_d(n0)`` (m^3)."""
-    g0, _ = _g0_of("road", road)
+    g0, _ = g0_of("road", road)
     w = as_float("waviness", waviness, positive=True)
     arr = as_vector("n", np.atleast_1d(np.asarray(n, dtype=np.float64)))
     if np.any(arr <= 0.0):
@@ -165,13 +165,13 @@ def _psd_integral(g0: float, w: float, a: FloatArray, b: FloatArray) -> FloatArr
 
 def iso8608_variance(road: str | float = "D", waviness: float = 2.0, band: tuple[float, float] = ISO8608_BAND) -> float:
     """Height variance ``int_{n_min}^{n_max} G_d(n) dn`` (m^2) of a profile limited to ``band``."""
-    g0, _ = _g0_of("road", road)
+    g0, _ = g0_of("road", road)
     w = as_float("waviness", waviness, positive=True)
-    lo, hi = _band("band", band)
+    lo, hi = as_band("band", band)
     return float(_psd_integral(g0, w, np.array([lo]), np.array([hi]))[0])
 
 
-def _band(name: str, band: Any) -> tuple[float, float]:
+def as_band(name: str, band: Any) -> tuple[float, float]:
     try:
         lo, hi = band
     except (TypeError, ValueError):
@@ -769,9 +769,9 @@ class Road:
         elif road_class is None:
             raise ValueError("road_class: give a class A-H or g0 (m^3)")
         else:
-            g0_value, letter = _g0_of("road_class", road_class)
+            g0_value, letter = g0_of("road_class", road_class)
         w = as_float("waviness", waviness, positive=True)
-        lo_hi = _band("band", band)
+        lo_hi = as_band("band", band)
         length = as_float("length", length, positive=True)
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
             raise TypeError(f"seed: expected an integer or None, got {type(seed).__name__}")
