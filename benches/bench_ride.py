@@ -19,6 +19,11 @@ from tractor_fem.ride import PeriodicGround, ride_day, ride_estimate
 from tractor_fem.road import Road
 from tractor_fem.seat import add_seat
 
+# These tests measure their own error against exact references, also on the deliberately coarse
+# meshes of convergence fits; the predicted-error warning itself is tested in test_error_bounds.py.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")
+
+
 MODEL = add_seat(tf.SuspensionModel.paper(), 1)
 SPEED = 3.0
 HORIZON = 60.0  # s, 6e4 elements at 1 kHz

@@ -307,6 +307,7 @@ def _elements_for(k, c, order: int, target: float) -> int:
 
 @pytest.mark.parametrize("mode", list(TA_MODES))
 @pytest.mark.parametrize("order", [1, 2, 3])
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")  # time to accuracy starts on coarse meshes
 def test_accuracy_galerkin(benchmark, order, mode):
     benchmark.group = f"time to 1e-9 on {TA_T:g} s ({mode} mode, IVP)"
     k, c = TA_MODES[mode]

@@ -78,7 +78,13 @@ def test_sweep_local(benchmark, n):
 def test_sweep_dask_local_cluster(benchmark, n, dask_client):
     benchmark.group = f"sweep of {N_CASES} cases x {n} elements"
     res = benchmark(
-        tf.sweep, GRID, t_span=T_SPAN, n_elements=n, initial=X0, metrics=METRICS, progress=False, executor=dask_client
+        tf.sweep,
+        GRID,
+        t_span=T_SPAN,
+        n_elements=n,
+        initial=X0,
+        metrics=METRICS,
+        execution=tf.SweepExecution(progress=False, executor=dask_client),
     )
     assert res.n_failed == 0 and len(res.table) == N_CASES
     _record(benchmark, n)

@@ -69,12 +69,16 @@ def test_the_suggested_element_count_meets_the_target():
 
 def test_coupled_path_warns_on_long_horizons():
     with pytest.warns(tf.CoarseMeshWarning, match=r"eigenvalues .*predicted relative error"):
-        tf.solve_coupled(PAPER.undamped(), (0.0, 500.0), 20000, initial=([0.05, 0.02], [0.0, 0.0]))
+        tf.solve_coupled(PAPER.undamped(), t_span=(0.0, 500.0), n_elements=20000, initial=([0.05, 0.02], [0.0, 0.0]))
     with pytest.warns(tf.CoarseMeshWarning, match=r"eigenvalues .*predicted relative error"):
-        tf.solve_coupled_batch(PAPER.undamped(), (0.0, 500.0), 20000, initial=(np.array([[0.05, 0.02]]), np.zeros((1, 2))))
+        tf.solve_coupled_batch(
+            PAPER.undamped(), t_span=(0.0, 500.0), n_elements=20000, initial=(np.array([[0.05, 0.02]]), np.zeros((1, 2)))
+        )
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        tf.solve_coupled(PAPER, (0.0, 5.0), 20000, initial=([0.05, 0.02], [0.0, 0.0]))  # the paper's case stays quiet
+        tf.solve_coupled(
+            PAPER, t_span=(0.0, 5.0), n_elements=20000, initial=([0.05, 0.02], [0.0, 0.0])
+        )  # the paper's case stays quiet
 
 
 # ---- item 1: two-point problems at resonance --------------------------------------------------

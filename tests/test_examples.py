@@ -31,7 +31,7 @@ def _numbers(line: str) -> list[float]:
 
 
 def test_there_are_examples():
-    assert [p.name for p in EXAMPLES] == ["quickstart.py"]
+    assert [p.name for p in EXAMPLES] == ["quickstart.py", "ride_sweep.py"]
 
 
 def test_quickstart_prints_what_the_library_computes(tmp_path):

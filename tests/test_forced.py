@@ -11,6 +11,10 @@ import tractor_fem as tf
 from scipy.integrate import solve_ivp
 from tractor_fem.galerkin import solve_modal_batch
 
+# These tests measure their own error against exact references, also on the deliberately coarse
+# meshes of convergence fits; the predicted-error warning itself is tested in test_error_bounds.py.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")
+
 
 class Harmonic:
     """Ground input z = Z cos(w t) (a GroundInput: displacement and exact velocity)."""
@@ -273,7 +277,7 @@ def test_free_response_is_bitwise_unchanged(decoupling: str, order: int) -> None
 def test_coupled_free_is_unchanged_and_forced_is_refused() -> None:
     model = tf.SuspensionModel.paper()
     cond = {"boundary": ([0.05, 0.02], [0.0, 0.0])}
-    ref = tf.solve_coupled(model, (0.0, 5.0), 2000, **cond)
+    ref = tf.solve_coupled(model, t_span=(0.0, 5.0), n_elements=2000, **cond)
     resp = tf.forced_response(model, (0.0, 5.0), 2000, decoupling="coupled", **cond)
     assert np.array_equal(resp.x, ref.x)
     with pytest.raises(ValueError, match="coupled forced solve is not available yet.*'rayleigh'"):

@@ -389,7 +389,7 @@ def test_warn_false_keeps_the_messages_in_the_result():
         warnings.simplefilter("error")
         sol = tf.solve_modal(warn=False, **kw)
         batch = tf.solve_modal_batch(
-            omega2=[1.0, 56.0126], damping=[0.1, 38.946], t_span=(0.0, 5.0), n_elements=20, initial=(1.0, 0.0), warn=False
+            omega2=[0.01, 56.0126], damping=[0.1, 38.946], t_span=(0.0, 5.0), n_elements=20, initial=(1.0, 0.0), warn=False
         )
     assert any("too coarse" in w for w in sol.warnings)
     assert batch.reports[0].warnings == ()
@@ -398,10 +398,12 @@ def test_warn_false_keeps_the_messages_in_the_result():
     assert any(w.startswith("system 1: ") and "too coarse" in w for w in batch.warnings)
 
 
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")  # system 1 is also refused for its phase error
 def test_batch_reports_are_typed_and_none_where_a_system_failed():
     n = 50
     k = np.array([4.0, _zero_pivot_stiffness(n, n), 9.0])  # system 1 is singular on [0, 1]
-    batch = tf.solve_modal_batch(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.0))
+    with pytest.warns(tf.IllConditionedWarning, match="system 1: two-point problem nearly singular"):
+        batch = tf.solve_modal_batch(omega2=k, t_span=(0.0, 1.0), n_elements=n, boundary=(1.0, 0.0))
     assert isinstance(batch.errors[1], tf.SingularSystemError) and batch.reports[1] is None
     for i in (0, 2):
         r = batch.reports[i]

@@ -24,6 +24,10 @@ from tractor_fem.ride import PeriodicGround, ride_day, ride_estimate, ride_sweep
 from tractor_fem.road import ISO8608_BAND, ISO8608_CLASSES, N0, Road
 from tractor_fem.seat import SeatParameters, add_seat
 
+# These tests measure their own error against exact references, also on the deliberately coarse
+# meshes of convergence fits; the predicted-error warning itself is tested in test_error_bounds.py.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")
+
 
 def quad_oracle(model: tf.SuspensionModel, coordinate: int, g0: float, v: float, weighting: str = "Wk") -> float:
     """a_w^2 by adaptive quadrature, the transfer function solved directly from M, B, K (r = 1)."""
@@ -356,7 +360,7 @@ def test_run_ride_writes_the_report(tmp_path: Path) -> None:
         (("duration", "0.5"), "ride.duration", "shorter than the running r.m.s. integration time"),
         (("elements_per_second", "400.0"), "ride.elements_per_second", "deviate by"),
         (("elements_per_second", "150.0"), "ride.elements_per_second", "at or below twice"),
-        (("decoupling", '"coupled"'), "ride.decoupling", "expected one of rayleigh, diagonal"),
+        (("decoupling", '"coupled"'), "ride.decoupling", "expected one of 'rayleigh', 'diagonal'"),
         (("colour", "1"), "ride.colour", "unknown key"),
     ],
 )
@@ -381,7 +385,7 @@ def test_run_ride_bad_road_and_seat(tmp_path: Path) -> None:
     from tractor_fem.ride_report import load_ride_config
 
     cfg = _write(tmp_path, CONFIG.replace('class = "D"', 'class = "Z"'))
-    with pytest.raises(ConfigError, match=r": road\.class: expected one of A, B"):
+    with pytest.raises(ConfigError, match=r": road\.class: expected one of 'A', 'B'"):
         load_ride_config(cfg)
     cfg = _write(tmp_path, CONFIG.replace("on = 1", "on = 7"))
     with pytest.raises(ConfigError, match=r": seat\.on: must be in \[0, 1\]"):

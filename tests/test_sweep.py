@@ -412,7 +412,7 @@ def test_metric_error_chains_the_original():
     def f(r):
         raise boom
 
-    r = tf.free_response(tf.SuspensionModel.paper(), (0, 1), 100, initial=X0)
+    r = tf.free_response(tf.SuspensionModel.paper(), (0, 1), 1000, initial=X0)
     with pytest.raises(MetricError) as info:
         evaluate((("f", f),), 0.02, r, ())
     assert info.value.__cause__ is boom and info.value.metric == "f"
@@ -467,7 +467,7 @@ def test_two_sweeps_in_two_threads_keep_their_own_warnings():
     import warnings
 
     modes = tf.modal_analysis(tf.SuspensionModel.paper())
-    near = math.pi / modes.omega[0]  # nearly singular two-point problem
+    near = math.pi / modes.omega[0] * (1 + 1e-5)  # nearly singular two-point problem (exactly at it: singular)
     barrier = threading.Barrier(2, timeout=60)
 
     def meet(r):
@@ -506,7 +506,7 @@ def test_two_sweeps_in_two_threads_keep_their_own_warnings():
     a, b = out["a"].table["warning"], out["b"].table["warning"]
     assert a[0].startswith("mode 1: two-point problem nearly singular") and a[1] == ""
     assert "mesh too coarse" in b[0] and "singular" not in b[0] and b[1] == ""
-    assert "coarse" not in a[0]
+    assert "rate * h" not in a[0]  # the other sweep's coarse-mesh warning stays there
     assert sorted(str(w.message)[:14] for w in caught if w.category is tf.SweepWarning) == ["1 of 2 cases r"] * 2
 
 
