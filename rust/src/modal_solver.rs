@@ -15,6 +15,10 @@
 //! 4. the eliminated relations are kept normalised (largest coefficient one), so they cannot
 //!    overflow or underflow on long horizons.
 
+// `v - v` is 0 for a finite v and NaN for inf or NaN: the finiteness checks fused into the
+// passes accumulate it on purpose.
+#![allow(clippy::eq_op)]
+
 use crate::assembly::{ModalSystem, Row};
 use crate::compensated::Compensated;
 use crate::error::{try_zeroed, value_error, CoreError, CoreResult};

@@ -12,6 +12,10 @@
 //! the near-pinned solution by `1 / (omega h)`; marching in the direction in which the modes
 //! decay never amplifies rounding, and short segments keep the maps well conditioned.
 
+// `v - v` is 0 for a finite v and NaN for inf or NaN: the finiteness checks fused into the
+// passes accumulate it on purpose.
+#![allow(clippy::eq_op)]
+
 use rayon::prelude::*;
 
 use crate::assembly::{Mesh, ModalSystem, Row};
