@@ -791,11 +791,13 @@ mod tests {
         let sa = solve_boundary_segmented(&s, 1.0, 0.2, &mut a, true, true).unwrap();
         let sb = solve_boundary_segmented(&s, 1.0, 0.2, &mut b, false, true).unwrap();
         assert_eq!(a, b);
-        assert_eq!(sa, sb);
+        // Debug output is exact for f64 and, unlike ==, equal for two NaN residuals.
+        assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
         let sa = solve_initial_segmented(&s, 1.0, 0.2, &mut a, true, true).unwrap();
         let sb = solve_initial_segmented(&s, 1.0, 0.2, &mut b, false, true).unwrap();
         assert_eq!(a, b);
-        assert_eq!(sa, sb);
+        // Debug output is exact for f64 and, unlike ==, equal for two NaN residuals.
+        assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
     }
 
     #[test]
