@@ -198,14 +198,15 @@ def _sweep(args: argparse.Namespace) -> int:
         settling_band=cfg.settling_band,
         solver=SolverOptions(derivatives="forward" if sc.derivatives == "forward" else "central"),
     )
-    client = None
+    client: Any = None
     if args.scheduler:
         try:
             from distributed import Client
         except ImportError:  # pragma: no cover (dask is in the sweep extra)
             raise ValueError("--scheduler: needs dask.distributed (pip install 'tractor_fem[sweep]')") from None
         try:
-            client = Client(args.scheduler, timeout="20s")  # type: ignore[no-untyped-call]
+            connect: Callable[..., Any] = Client
+            client = connect(args.scheduler, timeout="20s")
         except Exception as exc:  # refused, timed out, or not an address at all
             raise ValueError(f"--scheduler: cannot connect to {args.scheduler} ({type(exc).__name__}: {exc})") from None
     status = 0
@@ -227,7 +228,7 @@ def _sweep(args: argparse.Namespace) -> int:
                 result, status = exc.result, 130
         finally:
             if client is not None:
-                client.close()  # type: ignore[no-untyped-call]
+                client.close()
         stem = cfg.stem if status == 0 else f"{cfg.stem}.partial"
         result.to_csv(staged.path(f"{stem}.csv"))
         result.to_parquet(staged.path(f"{stem}.parquet"))

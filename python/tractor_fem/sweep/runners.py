@@ -5,7 +5,7 @@ finish; a chunk whose task fails is retried once, case by case."""
 from __future__ import annotations
 
 import concurrent.futures
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
 from .cases import Base
@@ -148,7 +148,8 @@ class DaskRunner(ExecutorRunner):
     def as_completed(self, futures: list[Any]) -> Iterable[Any]:
         from distributed import as_completed
 
-        return as_completed(futures)  # type: ignore[no-untyped-call]
+        completed: Callable[[list[Any]], Iterable[Any]] = as_completed
+        return completed(futures)
 
     def finished(self, future: Any) -> bool:
         return bool(future.status == "finished")
