@@ -168,3 +168,34 @@ def test_deterministic_sign():
     np.testing.assert_allclose(np.max(a2.phi, axis=0), 1.0)
     np.testing.assert_allclose(a1.omega, a2.omega, rtol=1e-13)
     assert not a1.phi.flags.writeable
+
+
+@pytest.mark.parametrize("n", [0, 1, 5, 2**14 + 3, 50_001])
+@pytest.mark.parametrize("q,p", [(2, 2), (3, 2), (1, 4)])
+def test_superpose_equals_the_sum_of_products(n, q, p):
+    """``superpose`` against the product written out as the same ordered sum of products (so the
+    comparison is exact), for a C-order history, the transpose of a C-order array (read in place)
+    and a strided view (copied first)."""
+    from tractor_fem.modal import superpose
+
+    rng = np.random.default_rng(n + 10 * q + p)
+    w = rng.standard_normal((q, p))
+    rows = rng.standard_normal((n, q))
+    expect = np.zeros((n, p))
+    for k in range(q):
+        expect = expect + rows[:, k : k + 1] * w[k]
+    wide = rng.standard_normal((n, 2 * q))
+    wide[:, ::2] = rows
+    for history in (rows, np.ascontiguousarray(rows.T).T, wide[:, ::2]):
+        out, finite = superpose(history, w)
+        assert finite and out.flags.c_contiguous and out.shape == (n, p)
+        np.testing.assert_array_equal(out, expect)
+
+
+def test_superpose_flags_overflow_and_refuses_shapes():
+    from tractor_fem.modal import superpose
+
+    out, finite = superpose(np.full((3, 2), 1e308), np.full((2, 2), 10.0))
+    assert not finite and np.isinf(out).all()
+    with pytest.raises(ValueError, match="do not chain"):
+        superpose(np.ones((3, 2)), np.ones((3, 2)))

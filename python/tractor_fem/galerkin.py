@@ -183,7 +183,11 @@ def node_times(t1: float, t2: float, n: int, nodes: FloatArray | None = None) ->
     (the same formula as the Rust core's uniform mesh)."""
     if nodes is not None:
         return nodes
-    t = t1 + (t2 - t1) * (np.arange(n + 1, dtype=np.float64) / n)
+    # t1 + (t2 - t1) * (i / n), in place (no temporaries of n + 1 floats).
+    t = np.arange(n + 1, dtype=np.float64)
+    t /= n
+    t *= t2 - t1
+    t += t1
     t[-1] = t2
     return t
 

@@ -17,10 +17,11 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
+from . import _core
 from ._validation import one_of
 from .model import SuspensionModel
 
-__all__ = ["PAPER_TABLE3", "ModalAnalysis", "complex_modes", "modal_analysis", "state_matrix", "table3"]
+__all__ = ["PAPER_TABLE3", "ModalAnalysis", "complex_modes", "modal_analysis", "state_matrix", "superpose", "table3"]
 
 _DECOUPLINGS = ("rayleigh", "diagonal")
 
@@ -164,15 +165,19 @@ class ModalAnalysis:
         """Modal coordinates ``eta = Phi^T M x`` of a displacement (m): a vector of length n_dof or
         an array of shape ``(n_t, n_dof)`` (one state a row); the result has the same layout."""
         arr = self._coords("x", x)
-        out: np.ndarray = self.phi_hat.T @ (self.model.mass @ arr) if arr.ndim == 1 else arr @ self.model.mass @ self.phi_hat
-        return out
+        if arr.ndim == 1:
+            out: np.ndarray = self.phi_hat.T @ (self.model.mass @ arr)
+            return out
+        return superpose(arr, self.model.mass @ self.phi_hat)[0]
 
     def to_physical(self, eta: Any) -> np.ndarray:
         """Physical coordinates ``x = Phi eta`` (superposition of the modes): a vector of length
         n_modes or an array of shape ``(n_t, n_modes)``."""
         arr = self._coords("eta", eta)
-        out: np.ndarray = self.phi_hat @ arr if arr.ndim == 1 else arr @ self.phi_hat.T
-        return out
+        if arr.ndim == 1:
+            out: np.ndarray = self.phi_hat @ arr
+            return out
+        return superpose(arr, self.phi_hat.T)[0]
 
     def table3(self) -> list[tuple[str, float, float, str]]:
         """See :func:`table3`."""
@@ -189,6 +194,26 @@ class ModalAnalysis:
         if arr.ndim not in (1, 2) or arr.shape[-1] != n:
             raise ValueError(f"{name}: expected shape ({n},) or (n_t, {n}), got {arr.shape}")
         return arr
+
+
+def superpose(history: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``history @ weights`` for a long history of shape ``(n_t, q)`` (one state a row) and a small
+    ``(q, p)`` matrix, as a C-contiguous ``(n_t, p)`` array, and whether all of it is finite.
+
+    One pass over memory in the core, parallel over blocks of rows; a general matrix product is
+    the wrong tool for an inner dimension of two or three (its threads cost more than the
+    arithmetic). A history that is the transpose of a C-contiguous array (the rows of a batch
+    solve, ``eta[rows].T``) is read in place; any other layout is copied to C order first.
+    """
+    a = np.asarray(history, dtype=np.float64)
+    w = np.ascontiguousarray(weights, dtype=np.float64)
+    if a.ndim != 2 or w.ndim != 2 or a.shape[1] != w.shape[0]:
+        raise ValueError(f"superpose: shapes {a.shape} and {w.shape} do not chain")
+    if a.T.flags.c_contiguous:
+        out, finite = _core.superpose(a=a.T, w=w, a_transposed=True)
+    else:
+        out, finite = _core.superpose(a=np.ascontiguousarray(a), w=w, a_transposed=False)
+    return out, bool(finite)
 
 
 def _rayleigh(phi_hat: np.ndarray, b: np.ndarray) -> np.ndarray:

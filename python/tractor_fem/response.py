@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from . import coupled
 from ._validation import as_coordinates, check_finite_result, one_of
 from .galerkin import BatchSolution, GaussPointLoad, evaluate_load, gauss_times, node_times, solve_modal_batch
-from .modal import ModalAnalysis, modal_analysis
+from .modal import ModalAnalysis, modal_analysis, superpose
 from .model import SuspensionModel
 from .problem import resolve_mesh
 
@@ -493,11 +493,13 @@ def response_from_batch(
     eta_dot = None if batch.eta_dot is None else batch.eta_dot[rows].T
     eta_ddot = None if batch.eta_ddot is None else batch.eta_ddot[rows].T
     reports = batch.reports[rows]
-    with np.errstate(over="ignore", invalid="ignore"):
-        x = modal.to_physical(eta)
-        v = None if eta_dot is None else modal.to_physical(eta_dot)
-        a = None if eta_ddot is None else modal.to_physical(eta_ddot)
-    check_finite_result("the physical response Phi eta", x=x, v=v, a=a)
+    # One pass per array in the core, which also says whether the array is finite; only an array
+    # that is not is scanned again, for the error message.
+    x, x_ok = superpose(eta, modal.phi_hat.T)
+    v, v_ok = (None, True) if eta_dot is None else superpose(eta_dot, modal.phi_hat.T)
+    a, a_ok = (None, True) if eta_ddot is None else superpose(eta_ddot, modal.phi_hat.T)
+    overflowed = {name: arr for name, arr, ok in (("x", x, x_ok), ("v", v, v_ok), ("a", a, a_ok)) if not ok}
+    check_finite_result("the physical response Phi eta", **overflowed)
     return Response(
         t=batch.t,
         x=x,

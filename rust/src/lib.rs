@@ -17,6 +17,7 @@ pub mod error;
 pub mod modal_solver;
 pub mod report;
 mod shooting;
+pub mod superpose;
 pub mod tridiagonal;
 
 #[cfg(feature = "python")]

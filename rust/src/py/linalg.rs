@@ -1,6 +1,9 @@
-//! `solve_tridiagonal` and `element_matrix`.
+//! `solve_tridiagonal`, `element_matrix` and `superpose`.
 
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
@@ -8,6 +11,7 @@ use super::errors::{guarded, slice};
 use super::types::TridiagonalMethod;
 use crate::assembly::{element_matrix as core_element_matrix, ModalCoefficients};
 use crate::error::CoreError;
+use crate::superpose::{superpose as core_superpose, Layout};
 use crate::tridiagonal;
 
 /// A general tridiagonal system; returns the solution, the method used ("thomas" or "pivoted")
@@ -99,5 +103,43 @@ pub fn element_matrix(mass: f64, damping: f64, omega2: f64, h: f64) -> PyResult<
             .into());
         }
         Ok(e)
+    })
+}
+
+/// `a @ w` for a long history `a` of shape `(n, q)` (given as its C-contiguous transpose, shape
+/// `(q, n)`, when `a_transposed`) and a small `w` of shape `(q, p)`: the C-contiguous `(n, p)`
+/// product and whether every value of it is finite. One pass, parallel over blocks of rows.
+#[pyfunction]
+#[pyo3(signature = (*, a, w, a_transposed))]
+pub fn superpose<'py>(
+    py: Python<'py>,
+    a: PyReadonlyArray2<'py, f64>,
+    w: PyReadonlyArray2<'py, f64>,
+    a_transposed: bool,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, bool)> {
+    guarded("superpose", || {
+        let [r, c] = [a.shape()[0], a.shape()[1]];
+        let (n, layout) = if a_transposed {
+            (c, Layout::Columns)
+        } else {
+            (r, Layout::Rows)
+        };
+        let [q, p] = [w.shape()[0], w.shape()[1]];
+        let a_s = a
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("a: must be a C-contiguous float64 array"))?;
+        let w_s = w
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("w: must be a C-contiguous float64 array"))?;
+        let out = py
+            .import("numpy")?
+            .getattr("zeros")?
+            .call1(((n, p), "float64"))?
+            .cast_into::<PyArray2<f64>>()?;
+        // SAFETY: the array was just created here and is not visible to Python yet, so no one
+        // else reads or writes it while the GIL is released.
+        let out_s = unsafe { out.as_slice_mut()? };
+        let finite = py.detach(|| core_superpose(a_s, layout, n, w_s, q, p, out_s))?;
+        Ok((out, finite))
     })
 }

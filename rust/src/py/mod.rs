@@ -25,6 +25,8 @@ mod _core {
     #[pymodule_export]
     use super::linalg::solve_tridiagonal;
     #[pymodule_export]
+    use super::linalg::superpose;
+    #[pymodule_export]
     use super::modal::solve_modal;
     #[pymodule_export]
     use super::modal::solve_modal_batch;
