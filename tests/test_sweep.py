@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tractor_fem as tf
-from tractor_fem.sweep import SolverOptions
+from tractor_fem import SolverOptions
 
 pd = pytest.importorskip("pandas")  # the sweep extra (in the test extra too)
 distributed = pytest.importorskip("distributed")

@@ -42,7 +42,18 @@ from .problem import SolverOptions
 from .response import FreeResponse, Response, forced_response, free_response
 from .road import GroundInput, Road
 from .seat import SeatParameters, add_seat
-from .sweep import SweepExecution, SweepInterrupted, SweepOptions, SweepResult, SweepWarning, sweep
+from .sweep import (
+    StreamedSweep,
+    SweepEstimate,
+    SweepExecution,
+    SweepInterrupted,
+    SweepOptions,
+    SweepResult,
+    SweepWarning,
+    estimate_sweep,
+    stream_sweep,
+    sweep,
+)
 from .whole_domain import WholeDomainSolution, solve_whole_domain
 
 __all__ = [
@@ -98,11 +109,15 @@ __all__ = [
     "stability",
     "weighting",
     # 6. sweeps
+    "StreamedSweep",
+    "SweepEstimate",
     "SweepExecution",
     "SweepInterrupted",
     "SweepOptions",
     "SweepResult",
     "SweepWarning",
+    "estimate_sweep",
+    "stream_sweep",
     "sweep",
     # errors and warnings
     "CoarseMeshWarning",

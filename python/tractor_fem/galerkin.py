@@ -37,11 +37,12 @@ import numpy.typing as npt
 from . import _core, diagnostics
 from ._reference import solve_reference
 from ._validation import as_float, as_vector, check_memory
-from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError
+from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError, TractorFemWarning
 from .problem import SolverKnobs, SolverOptions, build_problem
 
 __all__ = [
     "BatchSolution",
+    "BatchWarning",
     "GaussPointLoad",
     "ModalReport",
     "ModalSolution",
@@ -132,6 +133,17 @@ class ModalSolution:
 
 
 @dataclass(frozen=True)
+class BatchWarning:
+    """One warning of a batch call: ``system`` (the index of the system it is about, ``None``
+    for the whole call), the warning ``category`` and the ``message`` (no ``"system i: "``
+    prefix)."""
+
+    system: int | None
+    category: type[Warning]
+    message: str
+
+
+@dataclass(frozen=True)
 class BatchSolution:
     """Many modal equations on one mesh: arrays of shape ``(n_systems, n_nodes)``.
 
@@ -139,7 +151,8 @@ class BatchSolution:
     rows are then NaN); ``reports[i]`` is the :class:`ModalReport` of each solved system
     (``None`` where ``errors[i]`` is set), its ``warnings`` those about system ``i``.
     ``warnings`` holds every message of the call, those about one system prefixed
-    ``"system i: "``.
+    ``"system i: "``; ``records`` the same warnings typed (:class:`BatchWarning`, in the order
+    issued, failed systems included), for callers that route them without reading the text.
     """
 
     t: FloatArray
@@ -150,6 +163,7 @@ class BatchSolution:
     reports: tuple[ModalReport | None, ...]
     errors: tuple[BaseException | None, ...]
     warnings: tuple[str, ...] = ()
+    records: tuple[BatchWarning, ...] = ()
 
     @property
     def ok(self) -> npt.NDArray[np.bool_]:
@@ -592,11 +606,13 @@ def solve_modal_batch(
     p.report_notes(stacklevel=2)
 
     all_notes: list[str] = list(p.notes)
+    records: list[BatchWarning] = [BatchWarning(None, TractorFemWarning, text) for text in p.notes]
     per_system: list[list[str]] = [[] for _ in range(count)]
 
     def note(i: int, msg: str, category: type[Warning]) -> None:
         per_system[i].append(msg)
         all_notes.append(f"system {i}: {msg}")
+        records.append(BatchWarning(i, category, msg))
         if p.warn:
             warnings.warn(f"system {i}: {msg}", category, stacklevel=3)
 
@@ -641,4 +657,5 @@ def solve_modal_batch(
         reports=tuple(reports),
         errors=tuple(errors),
         warnings=tuple(all_notes),
+        records=tuple(records),
     )

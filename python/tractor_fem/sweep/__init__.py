@@ -6,11 +6,15 @@ problem kind within the chunk), superposes each case with
 :func:`~tractor_fem.response.response_from_batch`, computes the metrics and drops the arrays, so
 memory is bounded by the chunk, not by the sweep (unless ``keep_histories=True``).
 
-The package, one concern a module: ``core`` (:func:`sweep`), ``options`` (:class:`SweepOptions`,
-:class:`SolverOptions`, :class:`SweepExecution`), ``cases`` (the grid and each case's problem),
-``metrics``, ``chunk`` (the task an executor runs), ``runners`` (local pool, executor, Dask),
-``capture`` (per-thread warnings), ``results`` (:class:`SweepResult`, its files and plots). The
-parameter names and built-in metric names are in ``tractor_fem._sweep_names``.
+The package, one concern a module: ``core`` (:func:`sweep`, :func:`stream_sweep`,
+:func:`estimate_sweep`), ``options`` (:class:`SweepOptions`, :class:`SweepExecution`; the
+solver knobs are the package's :class:`~tractor_fem.SolverOptions`), ``cases`` (the grid and
+each case's problem), ``metrics``, ``chunk`` (the task an executor runs), ``runners`` (local
+pool, executor, Dask), ``capture`` (per-thread capture of the warnings that build_case and user
+metrics raise), ``results`` (:class:`SweepResult`, :class:`StreamedSweep`, files and plots),
+``stream`` (rows to Parquet row groups / CSV as they finish), ``estimate``
+(:class:`SweepEstimate`). The parameter names and built-in metric names are in
+``tractor_fem._sweep_names``.
 
 Parameters a case may vary
 --------------------------
@@ -65,30 +69,45 @@ the original exception); the others finish. A chunk whose task fails on an execu
 worker, a crash) is retried once, case by case; a case that fails again gets the task's error.
 Warnings of a case (a coarse mesh, a nearly singular problem) go in its ``warning`` column, and
 one summary warning is issued at the end; two sweeps in two threads keep their own warnings.
+The solver's warnings come from the batch result's typed records (each names its system, so it
+goes to the case owning that mode as ``"mode k: ..."``); the solves run with ``warn=False``.
 Ctrl-C raises :class:`SweepInterrupted`, a ``KeyboardInterrupt`` whose ``result`` holds the
-finished rows (``status="interrupted"``). A grid whose rows cannot fit in memory is refused
-before the first case (``MemoryError`` with the figures).
+finished rows (``status="interrupted"``).
+
+Grids too large for memory
+--------------------------
+:func:`sweep` holds every row; a grid whose rows cannot fit in memory is refused before the
+first case (``MemoryError`` with the figures). :func:`stream_sweep` writes the rows to Parquet
+(row groups) and/or CSV as they finish, in grid order, and returns a :class:`StreamedSweep`
+(paths and counts, no rows): its memory is the chunks in flight and one block of rows, not the
+grid. :func:`estimate_sweep` gives both memory figures and a time extrapolated from a timed
+first chunk, before anything runs (``tractor-fem sweep`` prints it, and streams by itself when
+the table would take more than its memory budget).
 """
 
 from __future__ import annotations
 
 from .._sweep_names import BUILTIN_METRICS
 from .cases import check_parameter, expand_grid
-from .core import CHUNK_BYTES, MAX_CHUNK, sweep
-from .options import SolverOptions, SweepExecution, SweepOptions
-from .results import SweepInterrupted, SweepResult, SweepWarning
+from .core import CHUNK_BYTES, MAX_CHUNK, estimate_sweep, stream_sweep, sweep
+from .estimate import SweepEstimate
+from .options import SweepExecution, SweepOptions
+from .results import StreamedSweep, SweepInterrupted, SweepResult, SweepWarning
 
 __all__ = [
     "BUILTIN_METRICS",
     "CHUNK_BYTES",
     "MAX_CHUNK",
-    "SolverOptions",
+    "StreamedSweep",
+    "SweepEstimate",
     "SweepExecution",
     "SweepInterrupted",
     "SweepOptions",
     "SweepResult",
     "SweepWarning",
     "check_parameter",
+    "estimate_sweep",
     "expand_grid",
+    "stream_sweep",
     "sweep",
 ]

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -16,9 +16,22 @@ from .._sweep_names import check_aliases, check_parameter, parse_parameter, two_
 from .._validation import as_coordinates, as_count, as_float, as_span, one_of
 from ..modal import ModalAnalysis, modal_analysis
 from ..model import SuspensionModel
+from ..problem import SolverOptions
 from .metrics import MetricSpec, plain_value
 
-__all__ = ["Base", "Case", "build_case", "check_keys", "check_parameter", "count_cases", "expand_grid", "two_dof_parameters"]
+__all__ = [
+    "Base",
+    "Case",
+    "build_case",
+    "check_keys",
+    "check_parameter",
+    "count_cases",
+    "expand_grid",
+    "grid_keys",
+    "iter_cases",
+    "max_elements",
+    "two_dof_parameters",
+]
 
 Grid = Mapping[str, Any] | Sequence[Mapping[str, Any]]
 FloatArray = npt.NDArray[np.float64]
@@ -50,23 +63,53 @@ def count_cases(grid: Grid) -> int:
     return len(grid)
 
 
-def expand_grid(grid: Grid) -> tuple[tuple[str, ...], list[dict[str, Any]]]:
-    """The grid keys and the cases: a dict's Cartesian product in ``itertools.product`` order
-    of its keys (the last key varies fastest), or a list of dicts taken as it is."""
-    if isinstance(grid, Mapping):
-        keys = tuple(grid)
-        values = [[plain_value(x) for x in _values(grid, k)] for k in keys]
-        return keys, [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values)]
+def _check_list(grid: Grid) -> Sequence[Mapping[str, Any]]:
     if isinstance(grid, (str, bytes)) or not isinstance(grid, Sequence):
         raise TypeError(f"grid: expected a dict of name -> values or a list of dicts, got {type(grid).__name__}")
+    return grid
+
+
+def grid_keys(grid: Grid) -> tuple[str, ...]:
+    """The grid keys: a dict's keys, or every key of a list of dicts in order of first appearance
+    (each entry checked to be a dict)."""
+    if isinstance(grid, Mapping):
+        for k in grid:
+            _values(grid, k)
+        return tuple(grid)
     seen: dict[str, None] = {}
-    cases = []
-    for i, case in enumerate(grid):
+    for i, case in enumerate(_check_list(grid)):
         if not isinstance(case, Mapping):
             raise TypeError(f"grid[{i}]: expected a dict of name -> value, got {type(case).__name__}")
         seen.update(dict.fromkeys(case))
-        cases.append({k: plain_value(v) for k, v in case.items()})
-    return tuple(seen), cases
+    return tuple(seen)
+
+
+def iter_cases(grid: Grid) -> Iterator[dict[str, Any]]:
+    """The cases one at a time (nothing is held but the grid's own values): a dict's Cartesian
+    product in ``itertools.product`` order of its keys (the last key varies fastest), or a list
+    of dicts taken as it is."""
+    if isinstance(grid, Mapping):
+        keys = tuple(grid)
+        values = [[plain_value(x) for x in _values(grid, k)] for k in keys]
+        return (dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values))
+    return ({k: plain_value(v) for k, v in case.items()} for case in _check_list(grid))
+
+
+def expand_grid(grid: Grid) -> tuple[tuple[str, ...], list[dict[str, Any]]]:
+    """The grid keys and the list of cases (see :func:`grid_keys` and :func:`iter_cases`)."""
+    keys = grid_keys(grid)
+    return keys, list(iter_cases(grid))
+
+
+def max_elements(grid: Grid, n_elements: int) -> int:
+    """The largest integer ``n_elements`` of any case (the base value where the grid sets none)."""
+    found = [n_elements]
+    if isinstance(grid, Mapping):
+        values: Iterable[Any] = _values(grid, "n_elements") if "n_elements" in grid else ()
+    else:
+        values = (case.get("n_elements") for case in _check_list(grid))
+    found += [int(v) for v in values if isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))]
+    return max(found)
 
 
 @dataclass(frozen=True)
@@ -85,9 +128,7 @@ class Base:
     metrics: tuple[MetricSpec, ...]
     settling_band: float
     keep_histories: bool
-    derivatives: str
-    check_residual: bool
-    threads: int
+    solver: SolverOptions
 
 
 @dataclass(frozen=True)

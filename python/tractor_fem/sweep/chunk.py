@@ -3,14 +3,13 @@ kind, superpose and reduce each case to its row. This is the task an executor ru
 
 from __future__ import annotations
 
-import re
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from ..galerkin import solve_modal_batch
+from ..galerkin import BatchWarning, solve_modal_batch
 from ..response import FreeResponse, response_from_batch
 from .capture import capture_warnings
 from .cases import Base, Case, build_case
@@ -21,8 +20,6 @@ __all__ = ["ChunkResult", "describe", "run_chunk", "warnings_by_case"]
 #: ``(case index, row, history or None)`` per case of a chunk.
 ChunkResult = list[tuple[int, dict[str, Any], FreeResponse | None]]
 
-_SYSTEM = re.compile(r"system (\d+): ")
-
 
 def describe(exc: BaseException) -> str:
     """The ``error`` column of a failed case: ``"TypeName: message"`` of the original exception
@@ -32,25 +29,24 @@ def describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
-def warnings_by_case(texts: Sequence[str], offsets: npt.NDArray[np.int64], cases: Sequence[int]) -> dict[int, list[str]]:
+def warnings_by_case(
+    records: Sequence[BatchWarning], offsets: npt.NDArray[np.int64], cases: Sequence[int]
+) -> dict[int, list[str]]:
     """Route the warnings of one batch call to the cases that own the systems.
 
     The batch solves the modes of ``cases[p]`` as systems ``offsets[p] .. offsets[p+1]-1``; a
-    warning about one system reads ``"system i: ..."`` and goes to its case as ``"mode k: ..."``
-    (k counted from 1 within the case); a warning about no particular system goes to every case.
-    (The one place that reads the batch's warning text: once the batch result carries per-system
-    warnings as fields, this becomes a loop over them.)
+    warning about system ``i`` goes to its case as ``"mode k: ..."`` (k counted from 1 within the
+    case); a warning about no particular system goes to every case. Read from the typed
+    ``BatchSolution.records``, in the order the batch issued them.
     """
     out: dict[int, list[str]] = {c: [] for c in cases}
-    for text in texts:
-        m = _SYSTEM.match(text)
-        if m:
-            system = int(m.group(1))
-            pos = int(np.searchsorted(offsets, system, side="right")) - 1
-            out[cases[pos]].append(f"mode {system - int(offsets[pos]) + 1}: {text[m.end() :]}")
-        else:
+    for rec in records:
+        if rec.system is None:
             for c in cases:
-                out[c].append(text)
+                out[c].append(rec.message)
+        else:
+            pos = int(np.searchsorted(offsets, rec.system, side="right")) - 1
+            out[cases[pos]].append(f"mode {rec.system - int(offsets[pos]) + 1}: {rec.message}")
     return out
 
 
@@ -73,6 +69,8 @@ def run_chunk(base: Base, chunk: Sequence[tuple[int, dict[str, Any]]]) -> ChunkR
     for (t_span, n, problem), members in groups.items():
         offsets = np.cumsum([0] + [c.modal.n_modes for _, c in members])
         cond = (np.concatenate([c.eta_a for _, c in members]), np.concatenate([c.eta_b for _, c in members]))
+        # warn=False: the batch's warnings come back typed (``records``); anything else raised
+        # while it runs (nothing the solver itself issues) still reaches every case of the group.
         with capture_warnings() as caught:
             try:
                 batch = solve_modal_batch(
@@ -80,18 +78,17 @@ def run_chunk(base: Base, chunk: Sequence[tuple[int, dict[str, Any]]]) -> ChunkR
                     damping=np.concatenate([c.modal_damping for _, c in members]),
                     t_span=t_span,
                     n_elements=n,
-                    derivatives=base.derivatives,
-                    check_residual=base.check_residual,
-                    threads=base.threads,
                     boundary=cond if problem == "boundary" else None,
                     initial=cond if problem == "initial" else None,
+                    options=base.solver,
                 )
             except Exception as exc:  # the whole call failed (e.g. MemoryError): every case of the group
                 for index, _ in members:
                     results[index] = ({"error": describe(exc)}, None)
                 continue
-        for index, texts in warnings_by_case(caught, offsets, [i for i, _ in members]).items():
-            notes[index].extend(texts)
+        routed = warnings_by_case(batch.records, offsets, [i for i, _ in members])
+        for index, texts in routed.items():
+            notes[index].extend([*caught, *texts])
         for pos, (index, case) in enumerate(members):
             rows = slice(int(offsets[pos]), int(offsets[pos + 1]))
             errs = [(i, e) for i, e in enumerate(batch.errors[rows]) if e is not None]

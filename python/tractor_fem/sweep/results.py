@@ -1,5 +1,7 @@
-"""The outcome of a sweep: :class:`SweepResult` (the table, its files and plots), the
-interruption and the summary warning, and the assembly of the table from finished rows."""
+"""The outcome of a sweep: :class:`SweepResult` (the table, its files and plots),
+:class:`StreamedSweep` (a sweep whose rows went to files), the interruption and the summary
+warning, and the assembly of a table from finished rows (the whole table, or one chunk of a
+streamed one: the same code, so the same columns and values)."""
 
 from __future__ import annotations
 
@@ -18,10 +20,11 @@ from ..response import FreeResponse
 if TYPE_CHECKING:  # pragma: no cover
     import pandas as pd
 
-__all__ = ["SweepInterrupted", "SweepResult", "SweepWarning", "assemble"]
+__all__ = ["Finished", "StreamedSweep", "SweepInterrupted", "SweepResult", "SweepWarning", "assemble", "summary", "table_frame"]
 
-#: One finished case: its row (metric columns, ``error``, ``warning``) and its history or None.
-Row = tuple[dict[str, Any], FreeResponse | None]
+#: One finished case: its parameters, its row (metric columns, ``error``, ``warning``) and its
+#: history or None.
+Finished = tuple[Mapping[str, Any], dict[str, Any], FreeResponse | None]
 
 
 class SweepWarning(TractorFemWarning):
@@ -29,11 +32,18 @@ class SweepWarning(TractorFemWarning):
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C during :func:`sweep`; ``result`` is the :class:`SweepResult` of the finished cases."""
+    """Ctrl-C during :func:`sweep` or :func:`stream_sweep`; ``result`` is the
+    :class:`SweepResult` of the finished cases (or the :class:`StreamedSweep` whose partial
+    files hold them)."""
 
-    def __init__(self, result: SweepResult) -> None:
-        super().__init__(f"sweep interrupted: {len(result.table)} of {result.n_cases} cases finished")
+    def __init__(self, result: SweepResult | StreamedSweep) -> None:
+        super().__init__(f"sweep interrupted: {result.n_rows} of {result.n_cases} cases finished")
         self.result = result
+
+
+def summary(n_warned: int, n_rows: int, case: int, text: str) -> str:
+    """The text of the one :class:`SweepWarning` a sweep issues."""
+    return f"{n_warned} of {n_rows} cases raised warnings (case {case}: {text}); see the table's 'warning' column"
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,6 +72,11 @@ class SweepResult:
     def n_failed(self) -> int:
         """Number of rows with an error."""
         return int((self.table["error"] != "").sum())
+
+    @property
+    def n_rows(self) -> int:
+        """Number of rows (finished cases)."""
+        return len(self.table)
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
         """Write the table as CSV (index ``case`` first; a missing number is ``NaN``, no error the
@@ -121,10 +136,78 @@ class SweepResult:
         return self.table[self.table["error"] == ""]
 
 
+@dataclass(frozen=True)
+class StreamedSweep:
+    """The outcome of :func:`stream_sweep`: the rows are in the files ``paths`` (Parquet, one
+    row group per ``rows_per_group`` rows, and/or CSV), not in memory.
+
+    ``columns`` are the table's metric columns (fixed by the first rows written), ``n_rows``
+    the rows written (grid order; ``n_failed`` of them with an error, ``n_warned`` with a
+    warning), ``row_groups`` the row groups (appends) per file. ``status`` is ``"complete"``
+    or ``"interrupted"`` (then ``paths`` are the ``STEM.partial.EXT`` files holding the rows
+    finished so far). ``wall_time`` in s. :meth:`read_table` loads the whole table (memory
+    grows with the grid again).
+    """
+
+    paths: tuple[Path, ...]
+    parameters: tuple[str, ...]
+    columns: tuple[str, ...]
+    n_cases: int
+    n_rows: int
+    n_failed: int
+    n_warned: int
+    row_groups: int
+    wall_time: float
+    status: str = "complete"
+    chunk_size: int = 1
+    runner: str = "local"
+
+    def read_table(self) -> pd.DataFrame:
+        """The table of the first file, as :attr:`SweepResult.table` would hold it."""
+        import pandas as pd
+
+        path = self.paths[0]
+        if path.suffix == ".parquet":
+            return pd.read_parquet(path)
+        return pd.read_csv(path, index_col="case", keep_default_na=False, na_values=["NaN"])
+
+
+def table_frame(
+    keys: Sequence[str],
+    entries: Sequence[tuple[int, Mapping[str, Any], Mapping[str, Any]]],
+    metric_cols: Sequence[str] | None = None,
+) -> pd.DataFrame:
+    """The table of the finished cases ``entries`` (``(index, params, row)`` in grid order): a
+    column per grid key, per metric (``metric_cols``; ``None``: every metric column of the rows,
+    in order of first appearance), ``error`` and ``warning``; index ``case``."""
+    import pandas as pd
+
+    if metric_cols is None:
+        seen: dict[str, None] = {}
+        for _, _, row in entries:
+            seen.update(dict.fromkeys(k for k in row if k not in ("error", "warning")))
+        metric_cols = list(seen)
+    records = []
+    for _, params, row in entries:
+        rec = {k: params.get(k) for k in keys}
+        rec.update(row)
+        records.append(rec)
+    columns = [*keys, *(c for c in metric_cols if c not in keys), "error", "warning"]
+    index = pd.Index([i for i, _, _ in entries], name="case", dtype="int64")
+    table = pd.DataFrame.from_records(records, columns=columns, index=index)
+    for c in metric_cols:
+        if c in table and table[c].dtype == object:
+            with contextlib.suppress(TypeError, ValueError):
+                table[c] = pd.to_numeric(table[c])
+    table["error"] = table["error"].fillna("").astype(str)
+    table["warning"] = table["warning"].fillna("").astype(str)
+    return table
+
+
 def assemble(
     keys: tuple[str, ...],
-    cases: Sequence[Mapping[str, Any]],
-    done: Mapping[int, Row],
+    n_cases: int,
+    done: Mapping[int, Finished],
     *,
     wall: float,
     status: str,
@@ -132,34 +215,17 @@ def assemble(
     runner: str,
     keep_histories: bool,
 ) -> SweepResult:
-    """The :class:`SweepResult` of the finished rows ``done`` (case index -> row), in grid order."""
-    import pandas as pd
-
+    """The :class:`SweepResult` of the finished cases ``done`` (case index -> finished), in grid order."""
     order = sorted(done)
-    metric_cols: dict[str, None] = {}
-    for i in order:
-        metric_cols.update(dict.fromkeys(k for k in done[i][0] if k not in ("error", "warning")))
-    records = []
-    for i in order:
-        row = {k: cases[i].get(k) for k in keys}
-        row.update(done[i][0])
-        records.append(row)
-    columns = [*keys, *(c for c in metric_cols if c not in keys), "error", "warning"]
-    table = pd.DataFrame.from_records(records, columns=columns, index=pd.Index(order, name="case", dtype="int64"))
-    for c in metric_cols:
-        if c in table and table[c].dtype == object:
-            with contextlib.suppress(TypeError, ValueError):
-                table[c] = pd.to_numeric(table[c])
-    table["error"] = table["error"].fillna("").astype(str)
-    table["warning"] = table["warning"].fillna("").astype(str)
+    table = table_frame(keys, [(i, done[i][0], done[i][1]) for i in order])
     return SweepResult(
         table=table,
         parameters=tuple(keys),
-        metrics=tuple(metric_cols),
-        n_cases=len(cases),
+        metrics=tuple(c for c in table.columns if c not in keys and c not in ("error", "warning")),
+        n_cases=n_cases,
         wall_time=wall,
         status=status,
         chunk_size=chunk_size,
         runner=runner,
-        histories=tuple(done[i][1] for i in order) if keep_histories else None,
+        histories=tuple(done[i][2] for i in order) if keep_histories else None,
     )

@@ -1,6 +1,8 @@
 """Where the chunks of a sweep run: this process's thread pool, a ``concurrent.futures``
 executor, or a Dask cluster. Each runner submits chunks and yields ``(chunk, results)`` as they
-finish; a chunk whose task fails is retried once, case by case."""
+finish; a chunk whose task fails is retried once, case by case. With a ``window``, at most that
+many chunks are in flight and the next ones are taken from the (lazy) iterable only as earlier
+ones finish, so neither the chunks nor their results pile up (a streamed sweep)."""
 
 from __future__ import annotations
 
@@ -23,8 +25,7 @@ class Runner:
     workers = 1
 
     def __init__(self) -> None:
-        self.futures: dict[Any, Chunk] = {}
-        self.collected: set[Any] = set()
+        self.futures: dict[Any, Chunk] = {}  # submitted and not yet collected
 
     @property
     def name(self) -> str:
@@ -39,6 +40,10 @@ class Runner:
     def as_completed(self, futures: list[Any]) -> Iterable[Any]:
         return concurrent.futures.as_completed(futures)
 
+    def first_completed(self, futures: list[Any]) -> Iterable[Any]:
+        """Wait until at least one of ``futures`` is done; the done ones."""
+        return concurrent.futures.wait(futures, return_when=concurrent.futures.FIRST_COMPLETED).done
+
     def finished(self, future: Any) -> bool:
         return bool(future.done() and not future.cancelled())
 
@@ -49,19 +54,39 @@ class Runner:
     def close(self) -> None:
         """Release what :meth:`start` took (idempotent)."""
 
-    def run(self, base: Base, chunks: list[Chunk]) -> Iterator[tuple[Chunk, ChunkResult]]:
+    def run(self, base: Base, chunks: Iterable[Chunk], window: int | None = None) -> Iterator[tuple[Chunk, ChunkResult]]:
+        """Yield ``(chunk, results)`` as the chunks finish: every chunk submitted at once
+        (``window=None``), or at most ``window`` in flight."""
         self.start()
-        for chunk in chunks:
-            self.futures[self.submit(base, chunk)] = chunk
-        for fut in self.as_completed(list(self.futures)):
-            chunk = self.futures[fut]
-            try:
-                result = fut.result()
-            except Exception as exc:
-                result = self._retry(base, chunk, exc)
-            self.collected.add(fut)
-            yield chunk, result
+        source = iter(chunks)
+        if window is None:
+            for chunk in source:
+                self.futures[self.submit(base, chunk)] = chunk
+            for fut in self.as_completed(list(self.futures)):
+                yield self._collect(base, fut)
+        else:
+            self._fill(base, source, window)
+            while self.futures:
+                for fut in list(self.first_completed(list(self.futures))):
+                    yield self._collect(base, fut)
+                self._fill(base, source, window)
         self.close()
+
+    def _fill(self, base: Base, source: Iterator[Chunk], window: int) -> None:
+        while len(self.futures) < window:
+            chunk = next(source, None)
+            if chunk is None:
+                return
+            self.futures[self.submit(base, chunk)] = chunk
+
+    def _collect(self, base: Base, fut: Any) -> tuple[Chunk, ChunkResult]:
+        chunk = self.futures[fut]
+        try:
+            result = fut.result()
+        except Exception as exc:
+            result = self._retry(base, chunk, exc)
+        del self.futures[fut]  # (a finished future holds its result)
+        return chunk, result
 
     def _retry(self, base: Base, chunk: Chunk, exc: BaseException) -> ChunkResult:
         """A failed chunk task: once more, one task per case, one after the other (a case that
@@ -78,7 +103,7 @@ class Runner:
     def interrupt(self) -> Iterator[tuple[Chunk, ChunkResult]]:
         """After Ctrl-C: cancel what has not started, let what runs finish (locally), and yield
         the results of every finished chunk not yet collected."""
-        pending = [f for f in self.futures if f not in self.collected]
+        pending = list(self.futures)
         self.cancel(pending)
         for f in pending:
             if self.finished(f):
@@ -86,8 +111,7 @@ class Runner:
                     result = f.result()
                 except BaseException:
                     continue
-                self.collected.add(f)
-                yield self.futures[f], result
+                yield self.futures.pop(f), result
 
 
 class LocalRunner(Runner):
@@ -150,6 +174,13 @@ class DaskRunner(ExecutorRunner):
 
         completed: Callable[[list[Any]], Iterable[Any]] = as_completed
         return completed(futures)
+
+    def first_completed(self, futures: list[Any]) -> Iterable[Any]:
+        from distributed import wait
+
+        wait_for: Callable[..., Any] = wait
+        finished: Iterable[Any] = wait_for(futures, return_when="FIRST_COMPLETED").done
+        return finished
 
     def finished(self, future: Any) -> bool:
         return bool(future.status == "finished")
