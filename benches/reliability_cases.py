@@ -56,6 +56,11 @@ def _summary(value) -> str:
         return f"ok: max_difference { ({k: f'{v:.3g}' for k, v in value.max_difference.items()}) }"
     if isinstance(value, tf.SweepResult):
         return f"ok: {len(value.table)} rows, {value.n_failed} failed"
+    if isinstance(value, tf.StreamedSweep):
+        names = ", ".join(p.name for p in value.paths)
+        return f"ok: {value.n_rows} rows streamed to {names} in {value.row_groups} row groups, {value.n_failed} failed"
+    if isinstance(value, tf.SweepEstimate):
+        return f"ok: {value.text()}"
     if isinstance(value, tf.SuspensionModel):
         return "ok: model accepted"
     if isinstance(value, np.ndarray):
@@ -424,6 +429,13 @@ def cli(*args, cwd=None):
     return f"exit {res.returncode}; stderr ({len(err)} line{'s' if len(err) != 1 else ''}): {tail}"
 
 
+def cli_out(*args):
+    """A CLI run that succeeds: the exit status and its first two stdout lines (the estimate, the summary)."""
+    res = subprocess.run([sys.executable, "-m", "tractor_fem.cli", *args], capture_output=True, text=True, timeout=600)
+    lines = res.stdout.strip().splitlines()
+    return f"exit {res.returncode}; stdout: " + " / ".join(lines[:2])
+
+
 def cli_cases(tmp: Path):
     for label, text in CLI_RUN.items():
         p = tmp / "run.toml"
@@ -452,6 +464,13 @@ def cli_cases(tmp: Path):
         ro_dir.chmod(0o555)
         yield "run --out read-only folder", lambda: cli("run", str(good), "--out", str(ro_dir))
         yield "paper --out read-only folder", lambda: cli("paper", "--out", str(ro_dir))
+    ssweep = tmp / "ssweep.toml"
+    ssweep.write_text(SWEEP_BASE.format(sweep="k1 = [5000.0, 7500.0]\nb1 = [10.0, 40.0]"))
+    yield (
+        "sweep --memory-budget 0.001 (streams)",
+        lambda: cli_out("sweep", str(ssweep), "--out", str(tmp / "so"), "--no-progress", "--memory-budget", "0.001"),
+    )
+    yield "sweep --memory-budget -1", lambda: cli("sweep", str(ssweep), "--out", str(tmp / "so2"), "--memory-budget", "-1")
     yield "run missing.toml", lambda: cli("run", str(tmp / "missing.toml"))
     yield "run CONFIG is a folder", lambda: cli("run", str(tmp))
 
@@ -496,7 +515,7 @@ def resonance_cases():
     )
     yield (
         "solve_coupled(paper undamped, (0, 500), 20000, initial)",
-        lambda: tf.solve_coupled(PAPER.undamped(), (0, 500), 20000, initial=B0),
+        lambda: tf.solve_coupled(PAPER.undamped(), t_span=(0, 500), n_elements=20000, initial=B0),
     )
     yield (
         "stability(chain([1,1],[1e6],[0],[1,0],[0,0]))",
@@ -569,6 +588,86 @@ NOT_FIXED = """### Not fixed (behaviour as documented, or out of scope)
 """
 
 
+MODAL = dict(omega2=4.0, t_span=(0.0, 1.0), n_elements=10)
+BATCH = dict(omega2=[4.0, 9.0], t_span=(0.0, 1.0), n_elements=10)
+
+
+def typed_boundary_cases():
+    """Wrong types and shapes stopped by ``problem.build_problem`` (one line, naming the argument)."""
+    yield "solve_modal(boundary=1.0)", lambda: tf.solve_modal(**MODAL, boundary=1.0)
+    yield "solve_modal(boundary=(1, 0), initial=(0, 0))", lambda: tf.solve_modal(**MODAL, boundary=(1, 0), initial=(0, 0))
+    yield "solve_modal(boundary=('a', 0))", lambda: tf.solve_modal(**MODAL, boundary=("a", 0))
+    yield "solve_modal(method='fast')", lambda: tf.solve_modal(**MODAL, boundary=(1, 0), method="fast")
+    yield "solve_modal(derivatives=3)", lambda: tf.solve_modal(**MODAL, boundary=(1, 0), derivatives=3)
+    yield "solve_modal(check_residual='yes')", lambda: tf.solve_modal(**MODAL, boundary=(1, 0), check_residual="yes")
+    yield "solve_modal(threads=2.5)", lambda: tf.solve_modal(**MODAL, boundary=(1, 0), threads=2.5)
+    yield "solve_modal(threads=10**6)", lambda: tf.solve_modal(**MODAL, boundary=(1, 0), threads=10**6)
+    yield "solve_modal(order=4)", lambda: tf.solve_modal(**MODAL, boundary=(1, 0), order=4)
+    yield "solve_modal(options='fast')", lambda: tf.solve_modal(**MODAL, boundary=(1, 0), options="fast")
+    yield "solve_modal(bogus=1)", lambda: tf.solve_modal(**MODAL, boundary=(1, 0), bogus=1)
+    yield (
+        "solve_modal(nodes=[0, 1, 0.5])",
+        lambda: tf.solve_modal(omega2=4.0, nodes=[0.0, 1.0, 0.5], boundary=(1, 0)),
+    )
+    yield (
+        "solve_modal_batch(boundary=np.array([[1, 0], [2, 0]]))",
+        lambda: tf.solve_modal_batch(**BATCH, boundary=np.array([[1.0, 0.0], [2.0, 0.0]])),
+    )
+    yield "solve_modal_batch(boundary=[[1, 2], [0, 0]])", lambda: tf.solve_modal_batch(**BATCH, boundary=[[1.0, 2.0], [0.0, 0.0]])
+    yield "solve_modal_batch(boundary=([1, 2, 3], 0))", lambda: tf.solve_modal_batch(**BATCH, boundary=([1.0, 2.0, 3.0], 0.0))
+    yield (
+        "solve_modal_batch(boundary_rows=np.zeros((3, 2)))",
+        lambda: tf.solve_modal_batch(**BATCH, boundary_rows=np.zeros((3, 2))),
+    )
+    yield "solve_modal_batch(backend='numpy')", lambda: tf.solve_modal_batch(**BATCH, boundary=(1.0, 0.0), backend="numpy")
+    yield (
+        "solve_modal_batch(options=SolverOptions(pivoting='always'))",
+        lambda: tf.solve_modal_batch(**BATCH, boundary=(1.0, 0.0), options=tf.SolverOptions(pivoting="always")),
+    )
+    yield (
+        "solve_modal_batch(options=SolverOptions(threads=0))",
+        lambda: tf.solve_modal_batch(**BATCH, boundary=(1.0, 0.0), options=tf.SolverOptions(threads=0)),
+    )
+    yield (
+        "SweepOptions(solver=SolverOptions(derivatives='none'))",
+        lambda: tf.SweepOptions(solver=tf.SolverOptions(derivatives="none")),
+    )
+    yield "SweepOptions(solver=SolverOptions(method='fast'))", lambda: tf.SweepOptions(solver=tf.SolverOptions(method="fast"))
+    yield "SweepOptions(solver={'threads': 1})", lambda: tf.SweepOptions(solver={"threads": 1})
+
+
+def stream_cases(tmp: Path):
+    """Sweeps too large for memory: the estimate, the in-memory refusal, streaming and its refusals."""
+    quiet = tf.SweepExecution(progress=False)
+    big = {"k1": list(np.linspace(5000.0, 9000.0, 10_000)), "b1": list(np.linspace(1.0, 50.0, 10_000))}
+    grid7 = {"k1": list(np.linspace(5000.0, 9000.0, 10_000)), "b1": list(np.linspace(1.0, 50.0, 1_000))}
+    small = {"k1": [5000.0, 7500.0, 10000.0], "b1": [10.0, 40.0]}
+    base = dict(t_span=(0.0, 2.0), n_elements=400, initial=B0)
+    yield "sweep(10^8 cases)", lambda: tf.sweep(big, **base, execution=quiet)
+    yield "estimate_sweep(10^7 cases, 400 elements)", lambda: tf.estimate_sweep(grid7, **base, execution=quiet)
+    yield (
+        "stream_sweep(6 cases, to=[.parquet, .csv])",
+        lambda: tf.stream_sweep(
+            small, [tmp / "s.parquet", tmp / "s.csv"], **base, execution=tf.SweepExecution(progress=False, rows_per_group=4)
+        ),
+    )
+    yield "stream_sweep(to='t.txt')", lambda: tf.stream_sweep(small, "t.txt", **base, execution=quiet)
+    yield (
+        "stream_sweep(to=[t.csv, t.csv])",
+        lambda: tf.stream_sweep(small, [tmp / "t.csv", tmp / "t.csv"], **base, execution=quiet),
+    )
+    yield "stream_sweep(to=42)", lambda: tf.stream_sweep(small, 42, **base, execution=quiet)
+    yield (
+        "stream_sweep(keep_histories=True)",
+        lambda: tf.stream_sweep(small, tmp / "t.csv", **base, execution=tf.SweepExecution(progress=False, keep_histories=True)),
+    )
+    yield (
+        "stream_sweep(10^8 cases, chunk_size=10^7)",
+        lambda: tf.stream_sweep(big, tmp / "t.csv", **base, execution=tf.SweepExecution(progress=False, chunk_size=10**7)),
+    )
+    yield "SweepExecution(rows_per_group=0)", lambda: tf.SweepExecution(rows_per_group=0)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=None)
@@ -577,6 +676,8 @@ def main(argv=None) -> int:
     lines = []
     with tempfile.TemporaryDirectory() as tmpd:
         sections = list(SECTIONS)
+        sections.append(("The typed boundary: wrong types and shapes refused by `problem.build_problem`", typed_boundary_cases))
+        sections.append(("Sweeps that cannot fit: estimate, refusal, streaming", lambda: stream_cases(Path(tmpd))))
         if not args.no_cli:
             sections.append(("Command line (exit status and the last stderr line)", lambda: cli_cases(Path(tmpd))))
         for title, gen in sections:

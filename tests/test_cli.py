@@ -237,6 +237,65 @@ def test_ctrl_c_writes_a_partial_table_under_its_own_name(tmp_path, monkeypatch,
     ]
 
 
+STREAM_SWEEP = SMALL_SWEEP.replace("k1 = [6000.0, 7500.0]", "k1 = [6000.0, 7500.0, 9000.0]\nb1 = [10.0, 30.0]")
+
+
+def test_sweep_streams_past_the_memory_budget_with_the_same_files(tmp_path, capsys):
+    import pandas as pd
+    from tractor_fem import cli
+
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(STREAM_SWEEP)
+    outputs = {}
+    for name, flags in (("held", []), ("budget", ["--memory-budget", "0.001"]), ("flag", ["--stream"])):
+        assert cli.main(["sweep", str(cfg), "--out", str(tmp_path / name), "--no-progress", *flags]) == 0
+        printed = capsys.readouterr().out
+        estimate = printed.splitlines()[0]
+        assert estimate.startswith("estimate: 6 cases, 8 columns: table ") and "cases timed" in estimate, printed
+        assert estimate.endswith("streaming the rows to the files" if flags else "table held in memory"), estimate
+        assert ("streamed in 1 row groups" in printed) == bool(flags), printed
+        outputs[name] = {p.name: p for p in (tmp_path / name).iterdir()}
+    for name in ("budget", "flag"):
+        assert sorted(outputs[name]) == ["sw.csv", "sw.parquet", "sw_rms_a_1.png"]
+        assert outputs[name]["sw.csv"].read_bytes() == outputs["held"]["sw.csv"].read_bytes()
+        pd.testing.assert_frame_equal(
+            pd.read_parquet(outputs[name]["sw.parquet"]), pd.read_parquet(outputs["held"]["sw.parquet"]), check_exact=True
+        )
+    res = run("sweep", str(cfg), "--out", str(tmp_path / "x"), "--memory-budget", "-1")
+    assert res.returncode == 2 and res.stderr.count("\n") == 1 and "--memory-budget" in res.stderr, res.stderr
+
+
+def test_ctrl_c_while_streaming_writes_the_partial_files(tmp_path, monkeypatch, capsys):
+    import sys as _sys
+
+    import pandas as pd
+    from tractor_fem import cli
+
+    package = _sys.modules["tractor_fem.sweep"]
+    real = package.stream_sweep
+
+    def stop_at_9000(r):
+        if r.modal.model.stiffness[1, 1] == 9000.0:
+            raise KeyboardInterrupt
+        return 0.0
+
+    def interrupted(grid, to, **kwargs):
+        return real(grid, to, **{**kwargs, "metrics": [*kwargs["metrics"], stop_at_9000]})
+
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(STREAM_SWEEP)
+    out = tmp_path / "o"
+    monkeypatch.setattr(package, "stream_sweep", interrupted)
+    assert cli.main(["sweep", str(cfg), "--out", str(out), "--no-progress", "--stream"]) == 130
+    printed = capsys.readouterr().out
+    assert "interrupted: " in printed and "sw.partial.parquet" in printed, printed
+    assert sorted(p.name for p in out.iterdir()) == ["sw.partial.csv", "sw.partial.parquet"]  # no plot, no temporary files
+    part = pd.read_parquet(out / "sw.partial.parquet")
+    assert {0, 1, 2, 3} <= set(part.index) and 4 not in part.index  # cases 4, 5 have k1 = 9000
+    back = pd.read_csv(out / "sw.partial.csv", index_col="case", keep_default_na=False, na_values=["NaN"])
+    pd.testing.assert_frame_equal(back, part, check_exact=True)
+
+
 def test_sigterm_removes_the_temporary_files(tmp_path):
     import os
     import signal

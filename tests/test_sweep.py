@@ -520,3 +520,207 @@ def test_capture_restores_the_warning_state():
         warnings.warn("inside", UserWarning, stacklevel=1)
     assert notes == ["inside"]
     assert warnings.showwarning is before_show and warnings.filters == before_filters
+
+
+# ----------------------------------------------------------------------------- streamed sweeps
+
+STREAM_GRID = {"k1": [5000.0, 6500.0, 8000.0, 9500.0], "b1": [10.0, 40.0], "m1": [425.0, -1.0], "n_elements": [40, 400]}
+STREAM_KW = dict(t_span=(0.0, 2.0), n_elements=400, initial=X0)
+
+
+@pytest.mark.parametrize(("chunk_size", "rows"), [(3, 5), (1, 1), (64, 4096)])
+def test_streamed_table_is_the_in_memory_table_bit_for_bit(tmp_path, chunk_size, rows):
+    import pyarrow.parquet as pq
+
+    with pytest.warns(tf.SweepWarning) as mem_warned:
+        mem = tf.sweep(STREAM_GRID, **STREAM_KW, execution=run(chunk_size=chunk_size))
+    ref_csv, ref_pq = mem.to_csv(tmp_path / "mem.csv"), mem.to_parquet(tmp_path / "mem.parquet")
+    with pytest.warns(tf.SweepWarning) as st_warned:
+        res = tf.stream_sweep(
+            STREAM_GRID,
+            [tmp_path / "s.parquet", tmp_path / "s.csv"],
+            **STREAM_KW,
+            execution=run(chunk_size=chunk_size, rows_per_group=rows),
+        )
+    assert res.paths == (tmp_path / "s.parquet", tmp_path / "s.csv") and res.status == "complete"
+    back = pd.read_parquet(res.paths[0])
+    pd.testing.assert_frame_equal(back, mem.table, check_exact=True)
+    pd.testing.assert_frame_equal(back, pd.read_parquet(ref_pq), check_exact=True)
+    assert res.paths[1].read_bytes() == ref_csv.read_bytes()
+    n = len(mem.table)
+    assert pq.ParquetFile(res.paths[0]).metadata.num_row_groups == res.row_groups == math.ceil(n / rows)
+    assert (res.n_rows, res.n_failed, res.n_warned) == (n, mem.n_failed, int((mem.table["warning"] != "").sum()))
+    assert res.n_failed == n // 2 and res.n_warned > 0  # the m1 = -1 half fails; the 40-element cases warn
+    assert res.columns == mem.metrics and res.parameters == mem.parameters
+    assert [str(w.message) for w in st_warned] == [str(w.message) for w in mem_warned]  # the same summary
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mem.csv", "mem.parquet", "s.csv", "s.parquet"]
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.SweepWarning")  # coarse cases on purpose
+def test_streamed_explicit_cases_keep_the_whole_grid_column_types(tmp_path):
+    # n_elements is missing from some cases: the whole table's column is float64 with NaN, while
+    # a one-row block alone would be int64; every block is written with the grid's types.
+    cases = [{"k1": 5000.0, "n_elements": 300}, {"k1": 6000.0}, {"n_elements": 200, "damped": False}, {"decoupling": "diagonal"}]
+    mem = tf.sweep(cases, **STREAM_KW, execution=run(chunk_size=1))
+    res = tf.stream_sweep(cases, tmp_path / "c.parquet", **STREAM_KW, execution=run(chunk_size=1, rows_per_group=1))
+    pd.testing.assert_frame_equal(pd.read_parquet(res.paths[0]), mem.table, check_exact=True)
+    assert mem.table["n_elements"].dtype == np.float64 and res.row_groups == 4
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.SweepWarning")  # coarse cases on purpose
+def test_streamed_sweep_whose_first_cases_fail_still_gets_its_metric_columns(tmp_path):
+    grid = {"m1": [-1.0, -2.0, -3.0, 425.0, 500.0]}
+    mem = tf.sweep(grid, **STREAM_KW, metrics=["peak_x"], execution=run(chunk_size=1))
+    res = tf.stream_sweep(
+        grid, tmp_path / "f.parquet", **STREAM_KW, metrics=["peak_x"], execution=run(chunk_size=1, rows_per_group=1)
+    )
+    assert res.columns == ("peak_x_1", "peak_x_2")
+    pd.testing.assert_frame_equal(res.read_table(), mem.table, check_exact=True)
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.SweepWarning")  # coarse cases on purpose
+def test_streamed_row_with_a_new_or_mistyped_column_fails_its_case(tmp_path):
+    def late(r):
+        k = r.modal.model.stiffness[1, 1]
+        return {"a": 1.0} if k < 7000 else {"a": 1.0, "b": 2.0} if k < 9000 else {"a": "text"}
+
+    grid = {"k1": [5000.0, 8000.0, 10000.0]}
+    res = tf.stream_sweep(
+        grid, tmp_path / "l.parquet", **STREAM_KW, metrics=[late], execution=run(chunk_size=1, rows_per_group=1)
+    )
+    tab = res.read_table()
+    assert list(tab.columns) == ["k1", "a", "error", "warning"]
+    assert tab.loc[0, "error"] == "" and tab.loc[0, "a"] == 1.0
+    assert tab.loc[1, "error"].startswith("ValueError: metric column(s) ['b'] not in the table")
+    assert tab.loc[2, "error"].startswith("ValueError: metric column 'a': got str, the column holds float64")
+    assert np.isnan(tab.loc[[1, 2], "a"]).all() and res.n_failed == 2
+
+
+def _peak_bytes(fn):
+    import gc
+    import tracemalloc
+
+    gc.collect()
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.SweepWarning")  # a coarse mesh on purpose: rows dominate
+def test_streamed_sweep_memory_does_not_grow_with_the_grid(tmp_path, monkeypatch):
+    import gc
+
+    from tractor_fem.sweep.core import estimate_bytes
+    from tractor_fem.sweep.stream import TableStream
+
+    # The interpreter frees cyclic garbage (the solves leave some) only at full collections, which
+    # it spaces by the size of the heap, not of the grid; collect it at every chunk so that the
+    # peak measures what the sweep holds.
+    add = TableStream.add
+
+    def collecting(self, chunk, results):
+        gc.collect()
+        add(self, chunk, results)
+
+    monkeypatch.setattr(TableStream, "add", collecting)
+
+    chunk, rows, window = 5, 8, 2 * (os.cpu_count() or 1)
+    kw = {"t_span": (0.0, 0.1), "n_elements": 8, "initial": X0, "metrics": ["peak_x", "rms_a"]}
+
+    def grid(n):  # three keys: the grid's own value lists stay small
+        return {
+            "k1": list(np.linspace(5000.0, 9000.0, n // 100)),
+            "b1": list(np.linspace(1, 50, 10)),
+            "b2": list(np.linspace(0.5, 5, 10)),
+        }
+
+    def streamed(n):
+        return lambda: tf.stream_sweep(
+            grid(n), tmp_path / f"g{n}.parquet", **kw, execution=run(chunk_size=chunk, rows_per_group=rows)
+        )
+
+    streamed(100)()  # warm-up (imports, caches)
+    small, large = 200, 800
+    growth = _peak_bytes(streamed(large)) - _peak_bytes(streamed(small))
+    # What a stream holds at once, whatever the grid: the chunks in flight and finished out of
+    # turn (window * chunk rows) and one block (rows), each row costing at most the in-memory
+    # estimate (row_size). The peak may reach that at any size, so it bounds the growth too;
+    # holding the 600 extra rows would cost rows * row_size, more than 20 times that.
+    n_columns = 3 + 4 + 2
+    held = estimate_bytes(window * chunk + rows, n_columns)
+    assert held * 20 < estimate_bytes(large - small, n_columns)
+    assert growth < held, (growth, held)
+    assert pd.read_parquet(tmp_path / f"g{large}.parquet").shape == (large, n_columns)
+
+
+def test_interrupted_stream_leaves_a_partial_file_of_whole_row_groups(tmp_path):
+    import pyarrow.parquet as pq
+
+    def stop_at_k1_9000(r):
+        if r.modal.model.stiffness[1, 1] == 9000.0:
+            raise KeyboardInterrupt
+        return 0.0
+
+    grid = {"k1": [5000.0 + 500.0 * i for i in range(12)]}  # case 8 raises
+    target = tmp_path / "out" / "s.parquet"
+    with pytest.raises(tf.SweepInterrupted) as info:
+        tf.stream_sweep(
+            grid,
+            [target, target.with_suffix(".csv")],
+            **KW,
+            metrics=["peak_x", stop_at_k1_9000],
+            execution=run(chunk_size=1, rows_per_group=2),
+        )
+    part = info.value.result
+    assert isinstance(part, tf.StreamedSweep) and part.status == "interrupted" and part.n_cases == 12
+    partial = tmp_path / "out" / "s.partial.parquet"
+    assert part.paths == (partial, tmp_path / "out" / "s.partial.csv")
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["s.partial.csv", "s.partial.parquet"]  # no temporary files
+    meta = pq.ParquetFile(partial).metadata
+    sizes = [meta.row_group(i).num_rows for i in range(meta.num_row_groups)]
+    assert sum(sizes) == part.n_rows and all(s == 2 for s in sizes[:-1]) and sizes[-1] in (1, 2)
+    tab = pd.read_parquet(partial)
+    # every case before the interrupting one finished; it never does
+    assert set(range(8)) <= set(tab.index) and 8 not in tab.index and list(tab.index) == sorted(tab.index)
+    ref = tf.sweep({"k1": list(tab["k1"])}, **KW, metrics=["peak_x"]).table
+    np.testing.assert_array_equal(tab["peak_x_2"].to_numpy(), ref["peak_x_2"].to_numpy())
+    back = pd.read_csv(part.paths[1], index_col="case", keep_default_na=False, na_values=["NaN"])
+    pd.testing.assert_frame_equal(back, tab, check_exact=True)
+
+
+def test_stream_refusals(tmp_path):
+    with pytest.raises(ValueError, match=r"to\[0\]: .*\.txt'.*\.parquet or \.csv"):
+        tf.stream_sweep(GRID, tmp_path / "t.txt", **KW)
+    with pytest.raises(ValueError, match="to: the same file named twice"):
+        tf.stream_sweep(GRID, [tmp_path / "t.csv", tmp_path / "t.csv"], **KW)
+    with pytest.raises(ValueError, match="execution.keep_histories: a streamed sweep keeps no histories"):
+        tf.stream_sweep(GRID, tmp_path / "t.csv", **{**KW, "execution": run(keep_histories=True)})
+    with pytest.raises(ValueError, match="rows_per_group: must be >= 1"):
+        run(rows_per_group=0)
+    with pytest.raises(MemoryError, match=r"streamed sweep \(4 chunks of 10000000 cases in flight\) needs"):
+        tf.stream_sweep(
+            {"k1": list(np.linspace(5000.0, 9000.0, 10**4)), "b1": list(np.linspace(1, 50, 10**3))},
+            tmp_path / "t.csv",
+            **{**KW, "execution": run(chunk_size=10**7)},
+        )
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_estimate_before_running():
+    from tractor_fem.sweep.core import PROBE_CASES, estimate_bytes
+
+    grid = {"k1": list(np.linspace(5000.0, 9000.0, 10_000)), "b1": list(np.linspace(1.0, 50.0, 1000))}  # 1e7 cases
+    est = tf.estimate_sweep(grid, **{**KW, "n_elements": 200, "metrics": ["peak_x"]})
+    assert est.n_cases == 10**7 and est.n_columns == 2 + 2 + 2
+    assert est.table_bytes == estimate_bytes(10**7, 6) and est.stream_bytes < est.table_bytes / 1000
+    assert est.seconds > 0 and f"the first {PROBE_CASES} cases timed" in est.basis
+    assert est.seconds == pytest.approx(
+        float(est.basis.split(" ms a case")[0].split(": ")[-1]) * 1e-3 * 10**7 / est.workers, rel=1e-2
+    )
+    text = est.text()
+    assert text.startswith("10000000 cases, 6 columns: table ") and "GiB in memory" in text
+    with pytest.raises(MemoryError, match=r"; stream the rows to a file instead \(tractor_fem.stream_sweep"):
+        tf.sweep({**grid, "b2": list(np.linspace(0.5, 5.0, 1000))}, **KW)

@@ -5,12 +5,16 @@
     verdict, and Figures 2-5 as PNG files in DIR (default ``tractor_fem_paper``).
 ``tractor-fem run CONFIG.toml [--out DIR] [--force]``
     A model and scenario from a TOML file; writes the response (CSV or NPZ) and plots.
-``tractor-fem sweep CONFIG.toml [--out DIR] [--force] [--scheduler ADDRESS] [--no-progress]``
+``tractor-fem sweep CONFIG.toml [--out DIR] [--force] [--scheduler ADDRESS] [--no-progress] [--stream] [--memory-budget MB]``
     A parameter sweep from a TOML file (:func:`tractor_fem.config.load_sweep`); writes the
     table as ``STEM.csv`` and ``STEM.parquet`` in DIR, locally or on the Dask scheduler at
-    ADDRESS. Ctrl-C writes the finished rows as ``STEM.partial.csv`` and
-    ``STEM.partial.parquet`` (replacing an older partial table, never the complete one) and
-    exits with status 130.
+    ADDRESS. It first prints an estimate (:func:`tractor_fem.estimate_sweep`: the table's
+    memory, the streamed run's memory, and the time extrapolated from a timed first chunk).
+    When the table would take more than the memory budget (``--memory-budget`` MB; default half
+    the memory available), or with ``--stream``, the rows are streamed to the two files as they
+    finish (:func:`tractor_fem.stream_sweep`: Parquet row groups, CSV appends) instead of held.
+    Ctrl-C writes the finished rows as ``STEM.partial.csv`` and ``STEM.partial.parquet``
+    (replacing an older partial table, never the complete one) and exits with status 130.
 
 Outputs, the same for every command: nothing is computed when an output file already exists,
 unless ``--force`` is given (then the old files are replaced). The outputs of one run are
@@ -31,7 +35,7 @@ import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import FrameType
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 import numpy.typing as npt
@@ -39,6 +43,9 @@ import numpy.typing as npt
 from ._atomic import StagedOutputs
 from ._version import __version__
 from .errors import ConfigError, TractorFemError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .sweep import SweepResult
 
 #: Boundary values of the paper figures: body 5 cm and axle 2 cm above rest at t1, at rest at t2.
 PAPER_BOUNDARY = (np.array([0.05, 0.02]), np.array([0.0, 0.0]))
@@ -183,9 +190,45 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _streams(args: argparse.Namespace, table_bytes: int) -> bool:
+    """Whether ``tractor-fem sweep`` streams: ``--stream``, or a table larger than the budget
+    (``--memory-budget`` MB, default half the memory available)."""
+    from ._validation import check_memory
+
+    if args.stream:
+        return True
+    if args.memory_budget is not None:
+        return bool(table_bytes > args.memory_budget * 2**20)
+    try:
+        check_memory("the sweep's table, twice", 2 * table_bytes // 8)
+    except MemoryError:
+        return True
+    return False
+
+
+def _memory_budget(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of MB, got {text!r}") from None
+    if not (value > 0 and np.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a positive number of MB, got {text!r}")
+    return value
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from .config import load_sweep
-    from .sweep import SolverOptions, SweepExecution, SweepInterrupted, SweepOptions, sweep
+    from .problem import SolverOptions
+    from .sweep import (
+        StreamedSweep,
+        SweepExecution,
+        SweepInterrupted,
+        SweepOptions,
+        SweepResult,
+        estimate_sweep,
+        stream_sweep,
+        sweep,
+    )
 
     cfg = load_sweep(args.config)
     sc = cfg.scenario
@@ -210,44 +253,67 @@ def _sweep(args: argparse.Namespace) -> int:
         except Exception as exc:  # refused, timed out, or not an address at all
             raise ValueError(f"--scheduler: cannot connect to {args.scheduler} ({type(exc).__name__}: {exc})") from None
     status = 0
-    with StagedOutputs(out, cfg.stem) as staged:
-        try:
+    result: SweepResult | StreamedSweep
+    try:
+        kwargs: dict[str, Any] = dict(
+            model=sc.model,
+            t_span=sc.t_span,
+            n_elements=sc.n_elements,
+            boundary=sc.boundary,
+            initial=sc.initial,
+            metrics=cfg.metrics,
+            options=options,
+            execution=SweepExecution(executor=client, progress=not args.no_progress, chunk_size=cfg.chunk_size),
+        )
+        estimate = estimate_sweep(cfg.grid, **kwargs)
+        streaming = _streams(args, estimate.table_bytes)
+        print(f"estimate: {estimate.text()}; {'streaming the rows to the files' if streaming else 'table held in memory'}")
+        with StagedOutputs(out, cfg.stem) as staged:
+            targets = [staged.path(f"{cfg.stem}.csv"), staged.path(f"{cfg.stem}.parquet")]
             try:
-                result = sweep(
-                    cfg.grid,
-                    model=sc.model,
-                    t_span=sc.t_span,
-                    n_elements=sc.n_elements,
-                    boundary=sc.boundary,
-                    initial=sc.initial,
-                    metrics=cfg.metrics,
-                    options=options,
-                    execution=SweepExecution(executor=client, progress=not args.no_progress, chunk_size=cfg.chunk_size),
-                )
+                result = stream_sweep(cfg.grid, targets, **kwargs) if streaming else sweep(cfg.grid, **kwargs)
             except SweepInterrupted as exc:
                 result, status = exc.result, 130
-        finally:
-            if client is not None:
-                client.close()
-        stem = cfg.stem if status == 0 else f"{cfg.stem}.partial"
-        result.to_csv(staged.path(f"{stem}.csv"))
-        result.to_parquet(staged.path(f"{stem}.parquet"))
-        params = result.parameters
-        for metric in cfg.plots if status == 0 else ():
-            target = staged.path(f"{cfg.stem}_{metric}.png")
-            if len(params) == 1:
-                result.plot_line(metric, params[0], target)
+            if isinstance(result, SweepResult):
+                stem = cfg.stem if status == 0 else f"{cfg.stem}.partial"
+                result.to_csv(staged.path(f"{stem}.csv") if status else targets[0])
+                result.to_parquet(staged.path(f"{stem}.parquet") if status else targets[1])
+                table: SweepResult | None = result
             else:
-                result.plot_heatmap(metric, params[0], params[1], target)
-        written = staged.commit()
+                for p in result.paths if status else ():
+                    staged.path(p.name)  # the partial files the stream left in the staging folder
+                table = None
+            params = result.parameters
+            for metric in cfg.plots if status == 0 else ():
+                shown = table or _streamed_columns(targets[1], params, metric, result.n_cases)
+                target = staged.path(f"{cfg.stem}_{metric}.png")
+                if len(params) == 1:
+                    shown.plot_line(metric, params[0], target)
+                else:
+                    shown.plot_heatmap(metric, params[0], params[1], target)
+            written = staged.commit()
+    finally:
+        if client is not None:
+            client.close()
     state = "interrupted: " if status else ""
+    streamed = f"; streamed in {result.row_groups} row groups" if isinstance(result, StreamedSweep) else ""
     print(
-        f"{state}{len(result.table)} of {result.n_cases} cases in {result.wall_time:.1f} s "
-        f"({result.n_failed} failed; {result.runner}, chunks of {result.chunk_size})"
+        f"{state}{result.n_rows} of {result.n_cases} cases in {result.wall_time:.1f} s "
+        f"({result.n_failed} failed; {result.runner}, chunks of {result.chunk_size}{streamed})"
     )
     for p in written:
         print(f"wrote {p}")
     return status
+
+
+def _streamed_columns(parquet: Path, params: tuple[str, ...], metric: str, n_cases: int) -> SweepResult:
+    """The columns a plot needs, read back from a streamed table (only those columns)."""
+    import pandas as pd
+
+    from .sweep import SweepResult
+
+    table = pd.read_parquet(parquet, columns=[*params, metric, "error"])
+    return SweepResult(table=table, parameters=params, metrics=(metric,), n_cases=n_cases, wall_time=0.0)
 
 
 def _ride(args: argparse.Namespace) -> int:
@@ -279,6 +345,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     w.add_argument("--force", action="store_true", help=FORCE_HELP)
     w.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS")
     w.add_argument("--no-progress", action="store_true", help="no progress bar")
+    w.add_argument("--stream", action="store_true", help="stream the rows to the files as they finish, whatever the grid's size")
+    w.add_argument(
+        "--memory-budget",
+        type=_memory_budget,
+        default=None,
+        metavar="MB",
+        help="stream when the table would take more than MB megabytes (default: half the available memory)",
+    )
     d = sub.add_parser("ride", help="ride comfort and daily vibration exposure (ISO 2631-1, 2002/44/EC) of a working day")
     d.add_argument("config", help="ride configuration (TOML), e.g. examples/ride_day.toml")
     d.add_argument("--out", default=None, help="folder for the report (default: the config's stem + '_ride')")

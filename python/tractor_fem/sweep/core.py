@@ -48,6 +48,8 @@ CHUNK_BYTES = 256 * 2**20
 MAX_CHUNK = 256
 #: A streamed sweep's first block waits for a successful row for at most this many row groups.
 HOLD_GROUPS = 4
+#: Cases :func:`estimate_sweep` times (the first ones of the grid).
+PROBE_CASES = 16
 #: The hint of the in-memory refusal.
 STREAM_HINT = "stream the rows to a file instead (tractor_fem.stream_sweep, or tractor-fem sweep --stream)"
 
@@ -434,12 +436,13 @@ def estimate_sweep(
 ) -> SweepEstimate:
     """The memory and time a sweep of these arguments would take (:class:`SweepEstimate`),
     with every check :func:`sweep` makes up front. The time is measured: the first chunk (in
-    grid order, at most ``chunk_size`` cases) is solved and reduced once in this thread, and its
+    grid order, at most ``chunk_size`` and ``PROBE_CASES`` cases) is solved and reduced once in
+    this thread (in one batch call, as a sweep does), and its
     time per case is scaled by ``n_cases / workers`` (local threads, or the threads of a Dask
     cluster; 1 for another executor). Later chunks with larger meshes take longer than that."""
     plan = _prepare(grid, model, t_span, n_elements, boundary, initial, metrics, options, execution)
     table = estimate_bytes(plan.n_cases, plan.n_columns, plan.history_floats)
-    first = next(plan.chunks(), [])
+    first = list(itertools.islice(next(plan.chunks(), []), PROBE_CASES))
     seconds: float | None = None
     basis = "no case to time"
     if first:

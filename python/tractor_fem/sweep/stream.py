@@ -6,11 +6,12 @@ The files are written under hidden temporary names next to their targets and ren
 by :meth:`TableStream.finish`; after Ctrl-C they are renamed to ``STEM.partial.EXT`` instead
 (whole row groups: the rows finished so far); on any other failure they are removed.
 
-The columns and their types are fixed when the first block is written: the grid keys (types
-inferred from all the grid's values, as the in-memory table infers them), the metric columns of
-those rows (integer columns as float64, so that a failed row can hold NaN), ``error``,
-``warning``. The first block waits for a successful row (up to ``hold_rows`` rows), so that a
-sweep whose first cases fail still gets its metric columns. A later row with a metric column
+The columns and their types are fixed before the first block is written, by the rows up to the
+first successful case in grid order (or the first ``hold_rows`` rows, when none of them
+succeeds): the grid keys (types inferred from all the grid's values, as the in-memory table
+infers them), the metric columns of that successful row (integer columns as float64, so that a
+failed row can hold NaN), ``error``, ``warning``. So a sweep whose first cases fail still gets
+its metric columns, and the columns do not depend on the order the chunks finish in. A later row with a metric column
 that is not in the table, or a value that does not fit its column's type, becomes an error of
 that case.
 """
@@ -64,18 +65,20 @@ def partial_path(path: Path) -> Path:
     return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
-def parameter_dtypes(keys: Sequence[str], grid: Grid) -> dict[str, Any]:
-    """The dtype of each grid key's column as the whole table would infer it (a missing value,
-    in a list of cases, is ``None`` as in the table)."""
+def parameter_dtypes(keys: Sequence[str], grid: Grid) -> dict[str, tuple[Any, Any]]:
+    """The dtype and the Arrow field of each grid key's column as the whole table would have
+    them (a missing value, in a list of cases, is ``None`` as in the table)."""
     import pandas as pd
+    import pyarrow as pa
 
-    out: dict[str, Any] = {}
+    out: dict[str, tuple[Any, Any]] = {}
     for k in keys:
         if isinstance(grid, Mapping):
             values: list[Any] = [case[k] for case in _distinct(grid, k)]
         else:
             values = [case.get(k) for case in iter_cases(grid)]
-        out[k] = pd.DataFrame.from_records([{k: v} for v in values], columns=[k])[k].dtype
+        column = pd.DataFrame.from_records([{k: v} for v in values], columns=[k])
+        out[k] = (column[k].dtype, pa.Schema.from_pandas(column, preserve_index=False).field(k))
     return out
 
 
@@ -132,7 +135,7 @@ class TableStream:
             for first in sorted(self._held):
                 self._buffer.extend(self._held.pop(first))
         self._flush(final=True)
-        if self.schema is None:  # no row at all: still a table with its columns
+        if self.n_rows == 0:  # no row at all: still a table with its columns
             self._write([])
         self._close_writers()
         out = []
@@ -172,21 +175,33 @@ class TableStream:
         if self.columns is None:
             if not self._succeeded and not final and len(self._buffer) < self.hold_rows:
                 return  # wait for a successful row to fix the metric columns
-            seen: dict[str, None] = {}  # as the in-memory table: in order of first appearance
-            for _, _, row in self._buffer:
-                seen.update(dict.fromkeys(k for k in row if k not in ("error", "warning")))
-            self.columns = tuple(seen)
+            self._fix_schema()
         while len(self._buffer) >= self.rows_per_group or (final and self._buffer):
             block, self._buffer = self._buffer[: self.rows_per_group], self._buffer[self.rows_per_group :]
             self._write(block)
+
+    def _fix_schema(self) -> None:
+        """Columns and types from the rows up to the first successful one in grid order (the
+        grid keys' from the whole grid): the same whatever order the chunks finished in."""
+        import pyarrow as pa
+
+        from .results import table_frame
+
+        ok = [i for i, (_, _, row) in enumerate(self._buffer) if row.get("error") == ""]
+        frame = table_frame(self.keys, self._buffer[: ok[0] + 1] if ok else self._buffer[: self.hold_rows])
+        self.columns = tuple(c for c in frame.columns if c not in self.keys and c not in ("error", "warning"))
+        frame = self._conform(frame)
+        schema = pa.Schema.from_pandas(frame, preserve_index=True)
+        for k, (_, fld) in self.dtypes.items():
+            schema = schema.set(schema.get_field_index(k), fld)
+        self.schema = schema
 
     def _write(self, block: list[Entry]) -> None:
         from .results import table_frame
 
         assert self.columns is not None
-        first = self.schema is None
         block = [self._fit_columns(e) for e in block]
-        frame = self._conform(table_frame(self.keys, block, self.columns), first=first)
+        frame = self._conform(table_frame(self.keys, block, self.columns))
         self._append(frame)
         self.n_rows += len(frame)
         errors = frame["error"].to_numpy()
@@ -213,41 +228,39 @@ class TableStream:
     def _column_error(what: str) -> str:
         return f"ValueError: {what} (a streamed table's columns and types are fixed by its first rows)"
 
-    def _conform(self, frame: pd.DataFrame, first: bool) -> pd.DataFrame:
-        """Grid-key columns to the whole grid's dtypes; integer metric columns as float64; in
-        later blocks, metric values that do not fit their float64 column fail their case."""
+    def _conform(self, frame: pd.DataFrame) -> pd.DataFrame:
+        """Grid-key columns to the whole grid's dtypes; integer metric columns as float64; once
+        the types are fixed, metric values that do not fit a float64 column fail their case."""
         import pandas as pd
 
-        for k, dtype in self.dtypes.items():
+        for k, (dtype, _) in self.dtypes.items():
             if frame[k].dtype != dtype:
                 frame[k] = frame[k].astype(dtype)
         assert self.columns is not None
         for c in self.columns:
             col = frame[c]
-            if first:
+            if self.schema is None:
                 if pd.api.types.is_integer_dtype(col.dtype):
                     frame[c] = col.astype(np.float64)
                 continue
-            if self.schema.field(c).type != _float64():
+            if self.schema.field(c).type != _float64() or col.dtype == np.float64:
                 continue
             if pd.api.types.is_numeric_dtype(col.dtype) and not pd.api.types.is_bool_dtype(col.dtype):
                 frame[c] = col.astype(np.float64)
                 continue
             numbers = pd.to_numeric(col, errors="coerce")
-            bad = numbers.isna() & col.notna()
-            for i in frame.index[bad.to_numpy()]:
+            bad = (numbers.isna() & col.notna()).to_numpy()
+            for i in frame.index[bad]:
                 got = type(col.loc[i]).__name__
                 frame.loc[i, "error"] = self._column_error(f"metric column {c!r}: got {got}, the column holds float64")
-            frame[c] = numbers.where(~bad, np.nan).astype(np.float64)
-            frame.loc[bad.to_numpy(), list(self.columns)] = np.nan
+            frame[c] = numbers.astype(np.float64)
+            frame.loc[bad, list(self.columns)] = np.nan
         return frame
 
     def _append(self, frame: pd.DataFrame) -> None:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        if self.schema is None:
-            self.schema = pa.Schema.from_pandas(frame, preserve_index=True)
         for path, tmp in self._tmp.items():
             if path.suffix == ".parquet":
                 table = pa.Table.from_pandas(frame, schema=self.schema, preserve_index=True)
