@@ -225,20 +225,27 @@ def test_concurrent_futures_executor_same_table():
     pd.testing.assert_frame_equal(res.table, tf.sweep(GRID, **KW).table, check_exact=True)
 
 
-def test_dask_local_cluster_identical_to_local():
+def test_dask_local_cluster_identical_to_local(tmp_path):
     from distributed import Client, LocalCluster
 
     grid = {"k1": [5000.0, 7500.0, 10000.0, 12500.0], "b1": [10.0, 40.0], "m1": [425.0, -1.0]}
     local = tf.sweep(grid, **KW)
+    grid2 = {**grid, "b2": [1.0, 2.0]}  # 32 one-case chunks: more than the 16 tasks a stream keeps in flight
+    local2 = tf.sweep(grid2, **KW)
     with (
         LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
         Client(cluster) as client,
     ):
         remote = tf.sweep(grid, **{**KW, "execution": run(executor=client, chunk_size=3)})
         assert set(client.run(os.getpid).values()).isdisjoint({os.getpid()})  # really other processes
+        streamed = tf.stream_sweep(
+            grid2, tmp_path / "d.parquet", **{**KW, "execution": run(executor=client, chunk_size=1, rows_per_group=3)}
+        )
     assert remote.runner == "dask:Client"
     pd.testing.assert_frame_equal(remote.table, local.table, check_exact=True)  # same order, same bits
     assert remote.n_failed == 8
+    assert streamed.runner == "dask:Client" and streamed.row_groups == math.ceil(32 / 3)
+    pd.testing.assert_frame_equal(streamed.read_table(), local2.table, check_exact=True)
 
 
 def _kill_worker_at_k1_10000(r):
@@ -670,9 +677,8 @@ def test_interrupted_stream_leaves_a_partial_file_of_whole_row_groups(tmp_path):
         tf.stream_sweep(
             grid,
             [target, target.with_suffix(".csv")],
-            **KW,
+            **{**KW, "execution": run(chunk_size=1, rows_per_group=2)},
             metrics=["peak_x", stop_at_k1_9000],
-            execution=run(chunk_size=1, rows_per_group=2),
         )
     part = info.value.result
     assert isinstance(part, tf.StreamedSweep) and part.status == "interrupted" and part.n_cases == 12
@@ -710,12 +716,17 @@ def test_stream_refusals(tmp_path):
 
 
 def test_estimate_before_running():
-    from tractor_fem.sweep.core import PROBE_CASES, estimate_bytes
+    from tractor_fem.sweep.core import HOLD_GROUPS, PROBE_CASES, estimate_bytes
+    from tractor_fem.sweep.estimate import case_bytes
 
     grid = {"k1": list(np.linspace(5000.0, 9000.0, 10_000)), "b1": list(np.linspace(1.0, 50.0, 1000))}  # 1e7 cases
     est = tf.estimate_sweep(grid, **{**KW, "n_elements": 200, "metrics": ["peak_x"]})
     assert est.n_cases == 10**7 and est.n_columns == 2 + 2 + 2
-    assert est.table_bytes == estimate_bytes(10**7, 6) and est.stream_bytes < est.table_bytes / 1000
+    assert est.table_bytes == estimate_bytes(10**7, 6)
+    # streamed: the chunks in flight (their arrays and rows) and the rows waiting for a block
+    flight = est.window * est.chunk_size
+    assert est.stream_bytes == flight * case_bytes(201, 2, 2) + estimate_bytes(flight + (HOLD_GROUPS + 1) * 4096, 6)
+    assert est.stream_bytes < est.table_bytes / 100
     assert est.seconds > 0 and f"the first {PROBE_CASES} cases timed" in est.basis
     assert est.seconds == pytest.approx(
         float(est.basis.split(" ms a case")[0].split(": ")[-1]) * 1e-3 * 10**7 / est.workers, rel=1e-2

@@ -389,8 +389,8 @@ def stream_sweep(
     check_memory(f"streamed sweep ({plan.window} chunks of {plan.chunk_size} cases in flight)", need // 8)
     rows = plan.run.rows_per_group
     stream = TableStream(paths, plan.keys, parameter_dtypes(plan.keys, grid), rows, HOLD_GROUPS * rows)
-    stream.open()
     try:
+        stream.open()
 
         def write(chunk: Chunk, results: ChunkResult) -> None:
             with _deferred_interrupt():
