@@ -196,7 +196,12 @@ def solve_coupled(
     mesh: Mesh,
     conditions: ArrayConditions,
     options: CoupledOptions,
-) -> tuple[_F, CoupledReport]: ...
+    order: int = 1,
+    load: _F | None = None,
+    load_kind: str = "nodal",
+    rates: str = "none",
+    force: _F | None = None,
+) -> tuple[_F, CoupledReport, _F | None, _F | None]: ...
 def solve_coupled_batch(
     *,
     mass: npt.NDArray[np.float64],

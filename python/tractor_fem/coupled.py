@@ -22,7 +22,7 @@ import numpy.typing as npt
 
 from . import _core, diagnostics
 from ._validation import check_finite_result, check_memory
-from .galerkin import node_times
+from .galerkin import evaluate_load, gauss_times, node_times
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, build_problem
 
@@ -82,6 +82,7 @@ class CoupledSolution:
     min_pivot_ratio: float
     scaled_residual: float
     warnings: tuple[str, ...] = ()
+    order: int = 1
 
 
 def _derivatives(
@@ -114,6 +115,30 @@ def _matrices(model: SuspensionModel) -> tuple[FloatArray, FloatArray, FloatArra
     return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (model.mass, model.damping, model.stiffness))  # type: ignore[return-value]
 
 
+def _coupled_load(load: Any, t: FloatArray, order: int, d: int) -> tuple[FloatArray | None, FloatArray | None, str]:
+    """The flat load handed to the core, the nodal force for the accelerations, and the load
+    kind ("nodal" or "gauss") of ``load`` (None, ``(n_nodes, d)`` nodal values or a callable)."""
+    if load is None:
+        return None, None, "nodal"
+    if callable(load):
+        tg = gauss_times(t, order).reshape(-1)
+        gauss = evaluate_load("load", load, tg, (tg.size, d))
+        nodal = evaluate_load("load", load, t, (t.size, d))
+        return np.ascontiguousarray(gauss).reshape(-1), np.ascontiguousarray(nodal).reshape(-1), "gauss"
+    if isinstance(load, (str, bytes)):
+        raise TypeError(f"load: expected an array of shape ({t.size}, {d}) or a callable, got {type(load).__name__}")
+    arr = np.asarray(load)
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+        raise TypeError(f"load: expected real numbers or a callable f(t) -> (len(t), {d}), got dtype {arr.dtype}")
+    if arr.shape != (t.size, d):
+        raise ValueError(f"load: expected shape ({t.size}, {d}) (nodes x coordinates), got {arr.shape}")
+    out = np.ascontiguousarray(arr, dtype=np.float64)
+    if not np.all(np.isfinite(out)):
+        i, j = np.argwhere(~np.isfinite(out))[0]
+        raise ValueError(f"load: value at t = {t[i]:.6g} s, coordinate {j} is not finite ({out[i, j]})")
+    return out.reshape(-1), None, "nodal"
+
+
 def _check_model(model: object) -> SuspensionModel:
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
@@ -123,14 +148,17 @@ def _check_model(model: object) -> SuspensionModel:
 def solve_coupled(
     model: SuspensionModel,
     *,
-    t_span: Sequence[float],
-    n_elements: int,
+    t_span: Sequence[float] | None = None,
+    n_elements: int | None = None,
     boundary: Sequence[Any] | None = None,
     initial: Sequence[Any] | None = None,
+    load: Any = None,
+    order: int = 1,
+    nodes: Any = None,
     options: SolverOptions | None = None,
     **overrides: Unpack[SolverKnobs],
 ) -> CoupledSolution:
-    """Solve ``M x'' + B x' + K x = 0`` on ``n_elements`` equal linear time elements.
+    """Solve ``M x'' + B x' + K x = f(t)`` on Galerkin time elements of degree ``order``.
 
     Parameters
     ----------
@@ -141,42 +169,74 @@ def solve_coupled(
         Displacements (m) at t1 and t2. Or
     initial : (x0, v0), optional
         Displacements (m) and velocities (m/s) at t1.
+    load : array of shape (n_nodes, n_dof) or callable, optional
+        Forces on the coordinates (N): nodal values (piecewise linear in time), or
+        ``f(t) -> (len(t), n_dof)``, evaluated at the ``order + 1`` Gauss-Legendre points of
+        every element (:func:`tractor_fem.galerkin.gauss_times`) and at the nodes (for the
+        accelerations). Zero by default (free vibration).
+    order : {1, 2, 3}
+        Degree of the time elements; the nodal error is O(h^2), O(h^4), O(h^6).
+    nodes : array_like, optional
+        Strictly increasing node times (s) of a non-uniform mesh (instead of t_span, n_elements).
     options : SolverOptions, optional
         The solver knobs, also accepted as keywords. ``method`` {"auto", "shooting",
         "block_thomas", "sparse_lu"}: two-point solver; "auto" is segmented marching (accurate
         at any ``n``). The two standard-form solvers round ``D = 2M/h - 2Kh/3`` and carry a
         relative floor of about ``eps / (omega h)^2``: for moderate ``n`` and cross-checks.
-        ``derivatives`` {"auto" (= "central"), "central", "forward", "none"}: velocity by
-        second-order differences (exact ``v0`` for initial values), acceleration from the
-        equation; or the paper's forward differences. ``check_residual``: compute
+        ``derivatives`` {"auto", "central", "flux", "forward", "none"}: velocity by
+        second-order differences (exact ``v0`` for initial values, "central") or from the
+        element equations ("flux", superconvergent for order 2 and 3); "auto" is "central" for
+        order 1, else "flux"; acceleration ``M^-1 (f - B v - K x)``; or the paper's forward
+        differences. ``check_residual``: compute
         ``scaled_residual``.
     """
     model = _check_model(model)
     d = model.n_dof
     p = build_problem(
-        "coupled", t_span=t_span, n_elements=n_elements, boundary=boundary, initial=initial, options=options,
-        overrides=overrides, dof=d,
+        "coupled", t_span=t_span, n_elements=n_elements, nodes=nodes, boundary=boundary, initial=initial,
+        options=options, overrides=overrides, dof=d, order=order,
     )  # fmt: skip
     n = p.n_elements
+    t = node_times(p.t1, p.t2, n, p.nodes)
+    load_values, force, load_kind = _coupled_load(load, t, p.order, d)
+    rates = p.derivatives if p.derivatives in ("central", "flux") else "none"
     check_memory("the coupled solve", (n + 1) * d * (4 if p.derivatives != "none" else 1))
     p.report_notes(stacklevel=2)
     diagnostics.check_coupled(
-        model.mass, model.damping, model.stiffness, p.t1, p.t2, n, p.kind
+        model.mass,
+        model.damping,
+        model.stiffness,
+        p.t1,
+        p.t2,
+        n,
+        p.kind,
+        order=p.order,
+        warn=p.warn,
+        h_max=None if p.nodes is None else float(np.max(np.diff(p.nodes))),
     )  # continuous problem, phase drift
     mass, damping, stiffness = _matrices(model)
     assert isinstance(p.conditions, _core.ArrayConditions) and isinstance(p.core_options, _core.CoupledOptions)
-    flat, rep = _core.solve_coupled(
+    flat, rep, v_flat, a_flat = _core.solve_coupled(
         mass=mass,
         damping=damping,
         stiffness=stiffness,
         mesh=p.mesh,
         conditions=p.conditions,
         options=p.core_options,
+        order=p.order,
+        load=load_values,
+        load_kind=load_kind,
+        rates=rates,
+        force=force,
     )
     x = flat.reshape(n + 1, d)
-    t = node_times(p.t1, p.t2, n)
-    with np.errstate(over="ignore", invalid="ignore"):
-        v, a = _derivatives(model, t, x, p.derivatives, p.second if p.kind == "initial" else None)
+    v: FloatArray | None = None
+    a: FloatArray | None = None
+    if v_flat is not None and a_flat is not None:
+        v, a = v_flat.reshape(n + 1, d), a_flat.reshape(n + 1, d)
+    elif p.derivatives == "forward":
+        with np.errstate(over="ignore", invalid="ignore"):
+            v, a = _derivatives(model, t, x, p.derivatives, None)
     check_finite_result("the coupled solve", v=v, a=a)
     return CoupledSolution(
         t=t,
@@ -190,6 +250,7 @@ def solve_coupled(
         min_pivot_ratio=rep.min_pivot_ratio,
         scaled_residual=rep.scaled_residual,
         warnings=tuple(p.notes),
+        order=p.order,
     )
 
 

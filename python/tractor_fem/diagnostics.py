@@ -344,11 +344,13 @@ def check_coupled(
     coarse_mesh: float = 1.0,
     warn: bool = True,
     stacklevel: int = 3,
+    order: int = 1,
+    h_max: float | None = None,
 ) -> tuple[str, ...]:
-    """:func:`check_modal` for the coupled equations on ``n`` equal linear elements, one check
-    per eigenvalue pair of the state matrix (labelled by its frequency); also the ``rate * h``
-    check of the modal path."""
-    h = (t2 - t1) / n
+    """:func:`check_modal` for the coupled equations on ``n`` elements of degree ``order``
+    (longest ``h_max`` s, equal elements by default), one check per eigenvalue pair of the
+    state matrix (labelled by its frequency); also the ``rate * h`` check of the modal path."""
+    h = (t2 - t1) / n if h_max is None else h_max
     texts: list[str] = []
     for c, k in _coupled_modes(mass, damping, stiffness):
         rate = max(abs(z) for z in _roots(1.0, c, k))
@@ -366,7 +368,7 @@ def check_coupled(
             if warn:
                 warnings.warn(msg, CoarseMeshWarning, stacklevel=stacklevel)
             texts.append(msg)
-        err, out = _messages(check_mode(1.0, c, k, t1, t2, h, 1, kind, n), label)
+        err, out = _messages(check_mode(1.0, c, k, t1, t2, h, order, kind, n), label)
         if err is not None:
             raise err
         for cat, msg in out:

@@ -57,7 +57,7 @@ _DERIVATIVES = {
     "central": _core.Derivatives.CENTRAL,
     "flux": _core.Derivatives.FLUX,
 }
-_COUPLED_DERIVATIVES = ("central", "forward", "none")
+_COUPLED_DERIVATIVES = ("central", "flux", "forward", "none")
 _BACKENDS = ("rust", "numpy")
 _KINDS = {
     "boundary": _core.ConditionKind.BOUNDARY,
@@ -316,8 +316,10 @@ def build_problem(
         raise ValueError(f"order: the {backend} backend has linear elements only (order=1)")
 
     t1, t2, n, node_arr = resolve_mesh(t_span, n_elements, nodes, resolve=not shape.startswith("coupled"))
-    if shape.startswith("coupled") and node_arr is not None:
-        raise ValueError("nodes: the coupled solvers need a uniform mesh (give t_span and n_elements)")
+    if shape == "coupled_batch" and node_arr is not None:
+        raise ValueError("nodes: the coupled batch solver needs a uniform mesh (give t_span and n_elements)")
+    if shape == "coupled_batch" and order_n != 1:
+        raise ValueError(f"order: the coupled batch solver has linear elements only (order=1), got {order_n}")
     h_max = (t2 - t1) / n if node_arr is None else float(np.max(np.diff(node_arr)))
 
     rows = {"boundary_rows": boundary_rows, "initial_rows": initial_rows} if shape == "modal_batch" else {}
@@ -366,7 +368,7 @@ def build_problem(
     core_options: _core.Options | _core.CoupledOptions
     if coupled:
         method = choice("method", opts.method, _COUPLED_METHODS)
-        derivatives = opts.derivatives if opts.derivatives != "auto" else "central"
+        derivatives = opts.derivatives if opts.derivatives != "auto" else ("central" if order_n == 1 else "flux")
         choice("derivatives", derivatives, dict.fromkeys(_COUPLED_DERIVATIVES))
         choice("pivoting", opts.pivoting, _PIVOTING)
         core_options = _core.CoupledOptions(method=method, check_residual=check_residual, threads=threads)

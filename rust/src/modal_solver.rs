@@ -14,6 +14,8 @@
 //!    underflow are never multiplied back up;
 //! 4. the eliminated relations are kept normalised (largest coefficient one), so they cannot
 //!    overflow or underflow on long horizons.
+// `v - v` is 0 for a finite v and NaN otherwise: the non-finite checks rely on it.
+#![allow(clippy::eq_op)]
 
 use crate::assembly::{ModalSystem, Row};
 use crate::compensated::Compensated;

@@ -11,6 +11,8 @@
 //! oscillatory modes, Thomas back substitution amplifies the rounding made near each zero of
 //! the near-pinned solution by `1 / (omega h)`; marching in the direction in which the modes
 //! decay never amplifies rounding, and short segments keep the maps well conditioned.
+// `v - v` is 0 for a finite v and NaN otherwise: the non-finite checks rely on it.
+#![allow(clippy::eq_op)]
 
 use rayon::prelude::*;
 

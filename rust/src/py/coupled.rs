@@ -1,13 +1,15 @@
 //! `solve_coupled` and `solve_coupled_batch`: the same keyword-only arguments in the same order.
 
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 
 use super::errors::{guarded, slice};
-use super::types::{ArrayConditions, ConditionKind, CoupledOptions, CoupledReport, Mesh};
-use crate::coupled::{CoupledConditions, CoupledItem, CoupledSystem};
+use super::types::{
+    node_slice, ArrayConditions, ConditionKind, CoupledOptions, CoupledReport, Mesh,
+};
+use crate::coupled::{CoupledConditions, CoupledItem, CoupledLoad, CoupledRates, CoupledSystem};
 use crate::error::{try_zeroed, CoreError};
 
 fn coupled_conditions<'a>(
@@ -32,35 +34,78 @@ fn matrix<'a>(name: &str, a: &'a PyReadonlyArray2<'_, f64>) -> PyResult<&'a [f64
         .map_err(|_| PyValueError::new_err(format!("{name}: must be a C-contiguous float64 array")))
 }
 
-/// The validated coupled model on the (uniform) mesh, borrowing the matrices' data.
+/// The validated coupled model on the mesh (uniform, or the `nodes` borrowed from it), of
+/// degree-1 elements without load, borrowing the matrices' data.
 fn system<'a>(
     mass: &'a PyReadonlyArray2<'_, f64>,
     damping: &'a PyReadonlyArray2<'_, f64>,
     stiffness: &'a PyReadonlyArray2<'_, f64>,
     mesh: &Mesh,
+    nodes: Option<&'a [f64]>,
 ) -> PyResult<CoupledSystem<'a>> {
-    if !mesh.is_uniform() {
-        return Err(PyValueError::new_err(
-            "nodes: the coupled solvers need a uniform mesh (give t_span and n_elements)",
-        ));
+    if let Some(t) = nodes {
+        if t.len() != mesh.n_elements().saturating_add(1) {
+            return Err(CoreError::Shape {
+                argument: "nodes",
+                expected: mesh.n_elements().saturating_add(1),
+                got: t.len(),
+            }
+            .into());
+        }
     }
-    let sys = CoupledSystem {
-        dof: mass.shape()[0],
-        mass: matrix("mass", mass)?,
-        damping: matrix("damping", damping)?,
-        stiffness: matrix("stiffness", stiffness)?,
-        t0: mesh.t1(),
-        t1: mesh.t2(),
-        n_elements: mesh.n_elements(),
-    };
+    let mut sys = CoupledSystem::uniform(
+        mass.shape()[0],
+        (
+            matrix("mass", mass)?,
+            matrix("damping", damping)?,
+            matrix("stiffness", stiffness)?,
+        ),
+        (mesh.t1(), mesh.t2()),
+        mesh.n_elements(),
+    );
+    sys.nodes = nodes;
     sys.validate()?;
     Ok(sys)
 }
 
-/// `M x'' + B x' + K x = 0` (`dof x dof` matrices) on a uniform mesh; returns the flat
-/// `(n_elements + 1) * dof` nodal values (row-major by node) and the report.
+fn coupled_load<'a>(load: Option<&'a [f64]>, load_kind: &str) -> PyResult<Option<CoupledLoad<'a>>> {
+    match (load, load_kind) {
+        (_, k) if k != "nodal" && k != "gauss" => Err(PyValueError::new_err(format!(
+            "load_kind: expected 'nodal' or 'gauss', got {k:?}"
+        ))),
+        (None, _) => Ok(None),
+        (Some(v), "nodal") => Ok(Some(CoupledLoad::Nodal(v))),
+        (Some(v), _) => Ok(Some(CoupledLoad::Gauss(v))),
+    }
+}
+
+fn coupled_rates(rates: &str) -> PyResult<Option<CoupledRates>> {
+    match rates {
+        "none" => Ok(None),
+        "central" => Ok(Some(CoupledRates::Central)),
+        "flux" => Ok(Some(CoupledRates::Flux)),
+        other => Err(PyValueError::new_err(format!(
+            "rates: expected 'none', 'central' or 'flux', got {other:?}"
+        ))),
+    }
+}
+
+fn optional<'a>(
+    name: &str,
+    a: &'a Option<PyReadonlyArray1<'_, f64>>,
+) -> PyResult<Option<&'a [f64]>> {
+    a.as_ref().map(|a| slice(name, a)).transpose()
+}
+
+/// `M x'' + B x' + K x = f(t)` (`dof x dof` matrices) on the mesh, elements of degree `order`
+/// (1, 2 or 3), with an optional flat load (`load_kind` "nodal": `(n_elements + 1) * dof`
+/// values; "gauss": `n_elements * (order + 1) * dof` values at the Gauss-Legendre points of
+/// every element). Returns the flat `(n_elements + 1) * dof` nodal values (row-major by node),
+/// the report, and with `rates` "central" or "flux" the flat velocities and accelerations (the
+/// latter `M^-1 (f - B v - K x)` with the nodal force `force`, else the nodal load or zero).
 #[pyfunction]
-#[pyo3(signature = (*, mass, damping, stiffness, mesh, conditions, options))]
+#[pyo3(signature = (*, mass, damping, stiffness, mesh, conditions, options, order=1, load=None, load_kind="nodal", rates="none", force=None))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn solve_coupled<'py>(
     py: Python<'py>,
     mass: PyReadonlyArray2<'py, f64>,
@@ -69,10 +114,32 @@ pub fn solve_coupled<'py>(
     mesh: &Bound<'py, Mesh>,
     conditions: &Bound<'py, ArrayConditions>,
     options: &Bound<'py, CoupledOptions>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, CoupledReport)> {
+    order: usize,
+    load: Option<PyReadonlyArray1<'py, f64>>,
+    load_kind: &str,
+    rates: &str,
+    force: Option<PyReadonlyArray1<'py, f64>>,
+) -> PyResult<(
+    Bound<'py, PyArray1<f64>>,
+    CoupledReport,
+    Option<Bound<'py, PyArray1<f64>>>,
+    Option<Bound<'py, PyArray1<f64>>>,
+)> {
     guarded("solve_coupled", || {
         let (options, conds) = (options.get(), conditions.get());
-        let sys = system(&mass, &damping, &stiffness, mesh.get())?;
+        let rates = coupled_rates(rates)?;
+        let nodes_ro = mesh.get().readonly_nodes(py)?;
+        let mut sys = system(
+            &mass,
+            &damping,
+            &stiffness,
+            mesh.get(),
+            node_slice(&nodes_ro)?,
+        )?;
+        sys.order = order;
+        sys.load = coupled_load(optional("load", &load)?, load_kind)?;
+        sys.validate()?;
+        let force = optional("force", &force)?;
         let (first, second) = conds.readonly(py)?;
         let cond = coupled_conditions(
             conds.kind(),
@@ -80,9 +147,24 @@ pub fn solve_coupled<'py>(
             slice("conditions.second", &second)?,
         );
         let (method, residual) = (options.core_method(), options.check_residual());
-        let (x, report) =
-            py.detach(|| crate::coupled::solve_coupled(&sys, cond, method, residual))?;
-        Ok((x.into_pyarray(py), CoupledReport::from(&report)))
+        let (x, va, report) = py.detach(|| -> Result<_, CoreError> {
+            let (x, report) = crate::coupled::solve_coupled(&sys, cond, method, residual)?;
+            let va = match rates {
+                None => None,
+                Some(r) => {
+                    let mut v = try_zeroed(x.len())?;
+                    let mut a = try_zeroed(x.len())?;
+                    crate::coupled::recover_rates(&sys, cond, r, &x, force, &mut v, Some(&mut a))?;
+                    Some((v, a))
+                }
+            };
+            Ok((x, va, report))
+        })?;
+        let (v, a) = match va {
+            Some((v, a)) => (Some(v.into_pyarray(py)), Some(a.into_pyarray(py))),
+            None => (None, None),
+        };
+        Ok((x.into_pyarray(py), CoupledReport::from(&report), v, a))
     })
 }
 
@@ -102,7 +184,14 @@ pub fn solve_coupled_batch<'py>(
 ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyList>)> {
     guarded("solve_coupled_batch", || {
         let (options, conds) = (options.get(), conditions.get());
-        let sys = system(&mass, &damping, &stiffness, mesh.get())?;
+        let nodes_ro = mesh.get().readonly_nodes(py)?;
+        let sys = system(
+            &mass,
+            &damping,
+            &stiffness,
+            mesh.get(),
+            node_slice(&nodes_ro)?,
+        )?;
         let dof = sys.dof;
         let (first, second) = conds.readonly(py)?;
         let (fa, fb) = (

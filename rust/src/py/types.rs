@@ -168,10 +168,6 @@ impl Mesh {
             .transpose()
     }
 
-    pub(super) fn is_uniform(&self) -> bool {
-        self.nodes.is_none()
-    }
-
     pub(super) fn t1(&self) -> f64 {
         self.t1
     }

@@ -1,0 +1,173 @@
+"""Forced coupled response of the paper's model to a road input, against python-control and SciPy.
+
+    python -m pytest benches/bench_coupled_forced.py --benchmark-enable --benchmark-json=forced.json
+
+The input is a smooth class-D ISO 8608-like profile at 10 km/h for 60 s (harmonic superposition,
+so that the exact response is known: steady state from ``(K - w^2 M + i w B)^-1`` per harmonic
+plus the transient from the eigen-decomposition of the state matrix). It acts on the model as
+the ground load ``K r z + B r z'`` (r = ones). ``tf.solve_coupled`` (order 3) gets it as a
+callable, evaluated at the Gauss points (the evaluation is done once, outside the timing: the
+callable returns the precomputed values); ``control.forced_response`` and ``scipy.signal.lsim``
+get its samples at the same output points (their first-order hold is their model of the input).
+Each benchmark stores ``max_rel_error`` (max |x - x_exact| / max |x_exact|) in ``extra_info``.
+Without ``--benchmark-enable`` every benchmark runs once as a smoke test (at 1e4 points).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+import scipy.signal
+import tractor_fem as tf
+from tractor_fem.galerkin import gauss_times
+
+PAPER = tf.SuspensionModel.paper()
+SPEED = 10.0 / 3.6  # m/s
+T_END = 60.0
+N_HARMONICS = 60
+Array = npt.NDArray[np.float64]
+
+
+def harmonics(seed: int = 3) -> tuple[Array, Array, Array]:
+    """Amplitudes (m), angular frequencies (rad/s) and phases of a class-D profile
+    (G_d(n0) = 1024e-6 m^3 at n0 = 0.1 cycles/m, waviness 2) seen at SPEED."""
+    rng = np.random.default_rng(seed)
+    n = np.linspace(0.02, 2.0, N_HARMONICS)  # cycles/m
+    amp = np.sqrt(2.0 * 1024e-6 * (n / 0.1) ** -2.0 * (n[1] - n[0]))
+    return amp, 2 * np.pi * SPEED * n, rng.uniform(0, 2 * np.pi, n.size)
+
+
+def ground(t: Array) -> tuple[Array, Array]:
+    amp, w, ph = harmonics()
+    z = np.zeros_like(t)
+    dz = np.zeros_like(t)
+    for a, wk, p in zip(amp, w, ph):
+        z += a * np.cos(wk * t + p)
+        dz -= a * wk * np.sin(wk * t + p)
+    return z, dz
+
+
+def exact(t: Array) -> Array:
+    """x(t) from rest: sum of the harmonic steady states plus the transient that cancels them at 0."""
+    m, b, k = PAPER.mass, PAPER.damping, PAPER.stiffness
+    r = np.ones(PAPER.n_dof)
+    amp, w, ph = harmonics()
+    xs = np.zeros((t.size, PAPER.n_dof))
+    x0 = np.zeros(PAPER.n_dof, dtype=complex)
+    v0 = np.zeros(PAPER.n_dof, dtype=complex)
+    for a, wk, p in zip(amp, w, ph):
+        xk = np.linalg.solve(k - wk**2 * m + 1j * wk * b, (k @ r + 1j * wk * (b @ r)) * a * np.exp(1j * p))
+        xs += np.real(np.exp(1j * wk * t)[:, None] * xk[None, :])
+        x0 += xk
+        v0 += 1j * wk * xk
+    d = PAPER.n_dof
+    mi = np.linalg.inv(m)
+    a_state = np.block([[np.zeros((d, d)), np.eye(d)], [-mi @ k, -mi @ b]])
+    lam, vec = np.linalg.eig(a_state)
+    c = np.linalg.solve(vec, -np.concatenate([x0.real, v0.real]))
+    tr = np.real((np.exp(np.outer(t, lam)) * c[None, :]) @ vec[:d].T)
+    out: Array = xs + tr
+    return out
+
+
+def state_space() -> scipy.signal.StateSpace:
+    """Input z; states (x, x' - M^-1 B r z), which absorbs z'."""
+    d = PAPER.n_dof
+    mi = np.linalg.inv(PAPER.mass)
+    r = np.ones(d)
+    a = np.block([[np.zeros((d, d)), np.eye(d)], [-mi @ PAPER.stiffness, -mi @ PAPER.damping]])
+    g = mi @ PAPER.damping @ r
+    bb = np.concatenate([g, mi @ (PAPER.stiffness @ r) - mi @ PAPER.damping @ g])[:, None]
+    c = np.hstack([np.eye(d), np.zeros((d, d))])
+    return scipy.signal.StateSpace(a, bb, c, np.zeros((d, 1)))
+
+
+def initial_state(case: dict[str, object]) -> Array:
+    """At rest: x(0) = 0, x'(0) = 0, so the second state starts at -M^-1 B r z(0)."""
+    ss = state_space()
+    z0 = float(case["z"][0])  # type: ignore[index]
+    out: Array = np.concatenate([np.zeros(PAPER.n_dof), -ss.B[: PAPER.n_dof, 0] * z0])
+    return out
+
+
+@pytest.fixture(scope="module", params=[10**6], ids=["1e6"])
+def case(request: pytest.FixtureRequest) -> dict[str, object]:
+    n = request.param if request.config.getoption("--benchmark-enable") else 10**4
+    t = np.linspace(0.0, T_END, n + 1)
+    z, _ = ground(t)
+    kr = PAPER.stiffness @ np.ones(PAPER.n_dof)
+    br = PAPER.damping @ np.ones(PAPER.n_dof)
+    tg = gauss_times(t, 3).reshape(-1)
+    zg, dzg = ground(tg)
+    fg = np.outer(zg, kr) + np.outer(dzg, br)
+    zn, dzn = ground(t)
+    fn = np.outer(zn, kr) + np.outer(dzn, br)
+    return {"n": n, "t": t, "z": z, "fg": fg, "fn": fn, "exact": exact(t)}
+
+
+def lookup(case: dict[str, object]):  # type: ignore[no-untyped-def]
+    """The load as a callable that returns the precomputed values at the Gauss points and nodes."""
+    fg, fn = case["fg"], case["fn"]
+
+    def f(t: Array) -> Array:
+        return fg if t.size == fg.shape[0] else fn  # type: ignore[return-value,attr-defined]
+
+    return f
+
+
+def rel_error(x: Array, case: dict[str, object]) -> float:
+    ref: Array = case["exact"]  # type: ignore[assignment]
+    return float(np.max(np.abs(x - ref)) / np.max(np.abs(ref)))
+
+
+def _rounds(benchmark, case) -> dict[str, int]:  # type: ignore[no-untyped-def]
+    benchmark.group = f"forced coupled, paper model, road 60 s, n={case['n']:.0e}"
+    benchmark.extra_info["n"] = case["n"]
+    return {"rounds": 3, "iterations": 1, "warmup_rounds": 1}
+
+
+def test_copy_three_arrays(benchmark, case) -> None:  # type: ignore[no-untyped-def]
+    """The memory-bandwidth floor: numpy.copy of x, v, a ((n + 1) x 2 float64 each)."""
+    a = np.ones((case["n"] + 1, 2))
+    benchmark.pedantic(lambda: [np.copy(a) for _ in range(3)], **_rounds(benchmark, case))
+
+
+def test_galerkin_order3(benchmark, case) -> None:  # type: ignore[no-untyped-def]
+    """tf.solve_coupled, order 3, load as a callable at the Gauss points, x, v, a returned."""
+    f = lookup(case)
+    n = case["n"]
+    sol = benchmark.pedantic(
+        lambda: tf.solve_coupled(PAPER, t_span=(0.0, T_END), n_elements=n, initial=([0, 0], [0, 0]), load=f, order=3),
+        **_rounds(benchmark, case),
+    )
+    benchmark.extra_info["max_rel_error"] = rel_error(sol.x, case)
+
+
+def test_galerkin_order3_x_only(benchmark, case) -> None:  # type: ignore[no-untyped-def]
+    """The same, derivatives="none" (x only: the quantity the peers return)."""
+    f = lookup(case)
+    n = case["n"]
+    sol = benchmark.pedantic(
+        lambda: tf.solve_coupled(
+            PAPER, t_span=(0.0, T_END), n_elements=n, initial=([0, 0], [0, 0]), load=f, order=3, derivatives="none"
+        ),
+        **_rounds(benchmark, case),
+    )
+    benchmark.extra_info["max_rel_error"] = rel_error(sol.x, case)
+
+
+def test_control_forced_response(benchmark, case) -> None:  # type: ignore[no-untyped-def]
+    control = pytest.importorskip("control")
+    ss = state_space()
+    sys = control.ss(ss.A, ss.B, ss.C, ss.D)
+    x0 = initial_state(case)
+    out = benchmark.pedantic(lambda: control.forced_response(sys, T=case["t"], U=case["z"], X0=x0), **_rounds(benchmark, case))
+    benchmark.extra_info["max_rel_error"] = rel_error(out.outputs.T, case)
+
+
+def test_scipy_lsim(benchmark, case) -> None:  # type: ignore[no-untyped-def]
+    ss = state_space()
+    x0 = initial_state(case)
+    _, y, _ = benchmark.pedantic(lambda: scipy.signal.lsim(ss, case["z"], case["t"], X0=x0), **_rounds(benchmark, case))
+    benchmark.extra_info["max_rel_error"] = rel_error(y, case)

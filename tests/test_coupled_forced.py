@@ -1,0 +1,365 @@
+"""Loads, elements of order 2 and 3, and non-uniform meshes on the coupled path, against exact
+references: the matrix exponential of the state matrix augmented by the harmonic input (exact at
+any time), python-control and SciPy's first-order-hold propagation of a random road input, and the
+results of the free coupled solve before these features existed (tests/data, written by
+tests/data/make_coupled_free_reference.py at commit 0b759ce).
+
+Error model for the tolerances: Galerkin elements of degree p have nodal error
+``C (omega h)^(2p)`` relative; convergence is checked by fitted slopes of log(error) against
+log(h), within 0.4 of 2p.
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+import scipy.linalg
+import scipy.signal
+import tractor_fem as tf
+from tractor_fem.galerkin import gauss_times, node_times
+
+DATA = pathlib.Path(__file__).parent / "data" / "coupled_free_reference.npz"
+PAPER = tf.SuspensionModel.paper()
+EPS = np.finfo(float).eps
+
+
+def chain5() -> tf.SuspensionModel:
+    return tf.SuspensionModel.chain(
+        [300.0, 120.0, 40.0, 80.0, 500.0],
+        [8e3, 2e4, 5e3, 9e3],
+        [60.0, 30.0, 10.0, 40.0],
+        [2e5, 0, 0, 0, 1e5],
+        [300.0, 0, 0, 0, 100.0],
+    )
+
+
+# ---- defaults unchanged ---------------------------------------------------------------------
+
+
+def reference_cases() -> list[tuple[str, tf.SuspensionModel, dict[str, object]]]:
+    cases: list[tuple[str, tf.SuspensionModel, dict[str, object]]] = []
+    for name, model in (("paper", PAPER), ("chain", chain5())):
+        d = model.n_dof
+        x0 = 0.01 * np.arange(1, d + 1)
+        v0 = -0.02 * np.ones(d)
+        cases.append((name, model, {"initial": (x0, v0)}))
+        for meth in ("auto", "block_thomas", "sparse_lu"):
+            cases.append((f"{name}_{meth}", model, {"boundary": (x0, -0.5 * x0), "method": meth}))
+    return cases
+
+
+@pytest.mark.parametrize("deriv", ["central", "forward", "none"])
+def test_defaults_reproduce_the_free_solve_before_loads(deriv: str) -> None:
+    ref = np.load(DATA)
+    for key, model, kw in reference_cases():
+        s = tf.solve_coupled(model, t_span=(0.0, 3.0), n_elements=250, derivatives=deriv, warn=False, **kw)  # type: ignore[arg-type]
+        # Displacements and residuals: bit for bit.
+        np.testing.assert_array_equal(s.x, ref[f"{key}_{deriv}_x"], err_msg=key)
+        np.testing.assert_array_equal(np.array([s.scaled_residual]), ref[f"{key}_{deriv}_res"], err_msg=key)
+        if deriv == "none":
+            assert s.v is None and s.a is None
+            continue
+        assert s.v is not None and s.a is not None
+        # Velocities and accelerations are now recovered in Rust, with the same formulas: equal
+        # to a few rounding units of their size.
+        for name, got in (("v", s.v), ("a", s.a)):
+            want = ref[f"{key}_{deriv}_{name}"]
+            tol = 64 * EPS * float(np.max(np.abs(want)))
+            assert float(np.max(np.abs(got - want))) <= tol, (key, name)
+    b = tf.solve_coupled_batch(
+        PAPER, t_span=(0.0, 2.0), n_elements=500, initial=(np.array([[0.01, 0.0], [0.0, 0.02]]), np.zeros((2, 2)))
+    )
+    np.testing.assert_array_equal(b.x, ref["batch_x"])
+
+
+# ---- exact references -----------------------------------------------------------------------
+
+
+def harmonic_reference(
+    model: tf.SuspensionModel, t: npt.NDArray[np.float64], amp: float, w: float, *, rates: bool = False
+) -> npt.NDArray[np.float64]:
+    """Exact x(t) from rest under the ground input z = amp sin(w t) acting as the load
+    K r z + B r z' (r = ones): the state (x, x', z, z'/w) is linear and time-invariant, so
+    x(t) = [expm(A t) s0]_x exactly."""
+    d = model.n_dof
+    mi = np.linalg.inv(model.mass)
+    r = np.ones(d)
+    a = np.zeros((2 * d + 2, 2 * d + 2))
+    a[:d, d : 2 * d] = np.eye(d)
+    a[d : 2 * d, :d] = -mi @ model.stiffness
+    a[d : 2 * d, d : 2 * d] = -mi @ model.damping
+    a[d : 2 * d, 2 * d] = mi @ model.stiffness @ r
+    a[d : 2 * d, 2 * d + 1] = w * (mi @ model.damping @ r)
+    a[2 * d, 2 * d + 1] = w
+    a[2 * d + 1, 2 * d] = -w
+    s0 = np.zeros(2 * d + 2)
+    s0[2 * d + 1] = amp  # z'(0) / w = amp
+    part = slice(d, 2 * d) if rates else slice(0, d)
+    return np.array([(scipy.linalg.expm(a * ti) @ s0)[part] for ti in t])
+
+
+def harmonic_load(model: tf.SuspensionModel, amp: float, w: float):  # type: ignore[no-untyped-def]
+    kr = model.stiffness @ np.ones(model.n_dof)
+    br = model.damping @ np.ones(model.n_dof)
+
+    def f(t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        out: npt.NDArray[np.float64] = np.outer(amp * np.sin(w * t), kr) + np.outer(amp * w * np.cos(w * t), br)
+        return out
+
+    return f
+
+
+def slope(hs: list[float], errs: list[float]) -> float:
+    return float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
+
+
+T_END = 3.0
+AMP, W = 0.02, 9.0
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")  # coarse meshes on purpose
+@pytest.mark.parametrize(
+    ("order", "counts"),
+    [(1, [200, 400, 800]), (2, [40, 80, 160]), (3, [20, 40, 80])],
+)
+def test_forced_harmonic_convergence_orders(order: int, counts: list[int]) -> None:
+    f = harmonic_load(PAPER, AMP, W)
+    errs, hs = [], []
+    for n in counts:
+        s = tf.solve_coupled(PAPER, t_span=(0.0, T_END), n_elements=n, initial=([0, 0], [0, 0]), load=f, order=order)
+        ref = harmonic_reference(PAPER, s.t, AMP, W)
+        errs.append(float(np.max(np.abs(s.x - ref)) / np.max(np.abs(ref))))
+        hs.append(T_END / n)
+    p = slope(hs, errs)
+    assert abs(p - 2 * order) < 0.4, (errs, p)
+    # The finest mesh: the phase error accumulates, C (omega h)^(2p) per radian with C < 1.
+    assert errs[-1] < W * T_END * (W * hs[-1]) ** (2 * order), errs
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_boundary_solvers_with_load_give_the_initial_value_solution(order: int) -> None:
+    f = harmonic_load(PAPER, AMP, W)
+    n = 300
+    ivp = tf.solve_coupled(PAPER, t_span=(0.0, T_END), n_elements=n, initial=([0.01, 0], [0, 0.1]), load=f, order=order)
+    scale = float(np.max(np.abs(ivp.x)))
+    for method in ("shooting", "block_thomas", "sparse_lu"):
+        bvp = tf.solve_coupled(
+            PAPER, t_span=(0.0, T_END), n_elements=n, boundary=([0.01, 0], ivp.x[-1]), load=f, order=order, method=method
+        )
+        # Two solves of one discrete system: rounding, amplified by the conditioning of the
+        # standard form (eps / (omega h)^2 ~ 1e-12) for the two standard-form solvers.
+        assert float(np.max(np.abs(bvp.x - ivp.x))) < 1e-10 * scale, method
+        assert bvp.scaled_residual < 100.0, (method, bvp.scaled_residual)
+        # Flux velocities of the two-point problem recover x'(t1) of the initial value problem.
+        assert bvp.v is not None and ivp.v is not None
+        assert float(np.max(np.abs(bvp.v - ivp.v))) < 1e-8 * float(np.max(np.abs(ivp.v)))
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_flux_velocity_and_equation_acceleration_converge(order: int) -> None:
+    f = harmonic_load(PAPER, AMP, W)
+    errs, hs = [], []
+    for n in (40, 80, 160):
+        s = tf.solve_coupled(PAPER, t_span=(0.0, T_END), n_elements=n, initial=([0, 0], [0, 0]), load=f, order=order)
+        ref_v = harmonic_reference(PAPER, s.t, AMP, W, rates=True)
+        assert s.v is not None and s.a is not None
+        errs.append(float(np.max(np.abs(s.v - ref_v)) / np.max(np.abs(ref_v))))
+        hs.append(T_END / n)
+        res = PAPER.mass @ s.a.T + PAPER.damping @ s.v.T + PAPER.stiffness @ s.x.T - f(s.t).T
+        # The equation of motion holds at the nodes to rounding.
+        assert float(np.max(np.abs(res))) < 1e-9 * float(np.max(np.abs(f(s.t))))
+    assert errs[-1] < W * T_END * (W * hs[-1]) ** (2 * order), errs
+    assert abs(slope(hs, errs) - 2 * order) < 0.5, errs
+
+
+def test_callable_and_nodal_load_agree_to_interpolation_error() -> None:
+    f = harmonic_load(PAPER, AMP, W)
+    diffs, hs = [], []
+    for n in (200, 400, 800):
+        t = np.linspace(0.0, T_END, n + 1)
+        a = tf.solve_coupled(PAPER, t_span=(0.0, T_END), n_elements=n, initial=([0, 0], [0, 0]), load=f, order=3)
+        b = tf.solve_coupled(PAPER, t_span=(0.0, T_END), n_elements=n, initial=([0, 0], [0, 0]), load=f(a.t), order=3)
+        diffs.append(float(np.max(np.abs(a.x - b.x)) / np.max(np.abs(a.x))))
+        hs.append(T_END / n)
+        assert t.size == a.t.size
+    # Linear interpolation of the load: error h^2/8 max|f''| / max|f| = (W h)^2 / 8 in the
+    # load, at most that (times the dynamic gain, < 10 here) in the response; order 2 in h.
+    assert abs(slope(hs, diffs) - 2.0) < 0.3, diffs
+    assert diffs[-1] < 10 * (W * hs[-1]) ** 2 / 8, diffs
+
+
+def test_linear_load_callable_and_nodal_agree_to_rounding() -> None:
+    def f(t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        return np.stack([100.0 + 50.0 * t, -30.0 * t], axis=1)
+
+    for order in (1, 2, 3):
+        a = tf.solve_coupled(PAPER, t_span=(0.0, 2.0), n_elements=500, initial=([0.01, 0], [0, 0]), load=f, order=order)
+        b = tf.solve_coupled(PAPER, t_span=(0.0, 2.0), n_elements=500, initial=([0.01, 0], [0, 0]), load=f(a.t), order=order)
+        assert float(np.max(np.abs(a.x - b.x))) < 1e-12 * float(np.max(np.abs(a.x))), order
+
+
+def test_gauss_times() -> None:
+    t = np.array([0.0, 1.0, 3.0])
+    g = gauss_times(t, 1).reshape(-1)
+    np.testing.assert_allclose(g, [0.5 - 0.5 / np.sqrt(3), 0.5 + 0.5 / np.sqrt(3), 2 - 1 / np.sqrt(3), 2 + 1 / np.sqrt(3)])
+
+
+# ---- non-uniform meshes ---------------------------------------------------------------------
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")  # coarse meshes on purpose
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_nodes_uniform_equal_the_uniform_mesh(order: int) -> None:
+    f = harmonic_load(PAPER, AMP, W)
+    a = tf.solve_coupled(PAPER, t_span=(0.0, T_END), n_elements=120, initial=([0.01, 0], [0, 0]), load=f, order=order)
+    b = tf.solve_coupled(PAPER, nodes=a.t, initial=([0.01, 0], [0, 0]), load=f, order=order)
+    # The same discrete system, assembled per row instead of once: rounding only.
+    assert float(np.max(np.abs(a.x - b.x))) < 1e-12 * float(np.max(np.abs(a.x)))
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")  # coarse meshes on purpose
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_non_uniform_nodes_as_accurate_as_uniform_of_same_h_max(order: int) -> None:
+    f = harmonic_load(PAPER, AMP, W)
+    rng = np.random.default_rng(7)
+    n = {1: 400, 2: 60, 3: 30}[order]
+    h_max = T_END / n
+    # Elements between h_max / 2 and h_max, in random order.
+    lengths = rng.uniform(0.5, 1.0, size=4 * n) * h_max
+    lengths = lengths[: int(np.searchsorted(np.cumsum(lengths), T_END)) + 1]
+    lengths[-1] = T_END - lengths[:-1].sum()
+    assert 0 < lengths[-1] <= h_max
+    nodes = np.concatenate([[0.0], np.cumsum(lengths)])
+    nodes[-1] = T_END
+    for kind in ("initial", "boundary"):
+        cond = {"initial": ([0.0, 0.0], [0.0, 0.0])} if kind == "initial" else {"boundary": ([0.0, 0.0], [0.0, 0.0])}
+        nu = tf.solve_coupled(PAPER, nodes=nodes, load=f, order=order, **cond)  # type: ignore[arg-type]
+        un = tf.solve_coupled(PAPER, t_span=(0.0, T_END), n_elements=n, load=f, order=order, **cond)  # type: ignore[arg-type]
+        if kind == "initial":
+            ref_nu = harmonic_reference(PAPER, nu.t, AMP, W)
+            ref_un = harmonic_reference(PAPER, un.t, AMP, W)
+            e_nu = float(np.max(np.abs(nu.x - ref_nu)))
+            e_un = float(np.max(np.abs(un.x - ref_un)))
+            assert e_nu <= 1.2 * e_un, (e_nu, e_un)
+        else:
+            bt = tf.solve_coupled(PAPER, nodes=nodes, load=f, order=order, method="sparse_lu", **cond)  # type: ignore[arg-type]
+            assert float(np.max(np.abs(nu.x - bt.x))) < 1e-10 * float(np.max(np.abs(nu.x)))
+
+
+# ---- random road input against python-control and SciPy ------------------------------------
+
+
+def iso8608_like(t: npt.NDArray[np.float64], speed: float, seed: int) -> npt.NDArray[np.float64]:
+    """A class-D ISO 8608 profile (G_d(n0) = 1024e-6 m^3 at n0 = 0.1 cycles/m, waviness 2) by
+    harmonic superposition with random phases, seen at ``speed`` (m/s): z(t) in m."""
+    rng = np.random.default_rng(seed)
+    n = np.linspace(0.02, 2.0, 200)  # cycles/m
+    dn = n[1] - n[0]
+    amp = np.sqrt(2.0 * 1024e-6 * (n / 0.1) ** -2.0 * dn)
+    phase = rng.uniform(0, 2 * np.pi, n.size)
+    out: npt.NDArray[np.float64] = np.cos(2 * np.pi * np.outer(speed * t, n) + phase) @ amp
+    return out
+
+
+def ground_state_space(model: tf.SuspensionModel) -> scipy.signal.StateSpace:
+    """x'' = M^-1 (-K x - B x' + K r z + B r z') as a state space with input z: states
+    (x, x' - M^-1 B r z), which absorbs z'."""
+    d = model.n_dof
+    mi = np.linalg.inv(model.mass)
+    r = np.ones(d)
+    a = np.block([[np.zeros((d, d)), np.eye(d)], [-mi @ model.stiffness, -mi @ model.damping]])
+    g = mi @ model.damping @ r
+    b = np.concatenate([g, mi @ (model.stiffness @ r) - mi @ model.damping @ g])[:, None]
+    c = np.hstack([np.eye(d), np.zeros((d, d))])
+    return scipy.signal.StateSpace(a, b, c, np.zeros((d, 1)))
+
+
+def road_load(model: tf.SuspensionModel, t: npt.NDArray[np.float64], z: npt.NDArray[np.float64]):  # type: ignore[no-untyped-def]
+    """K r z + B r z' of the piecewise-linear interpolant of z on t (z' is constant on each
+    element, so the callable is evaluated only inside the elements, at the Gauss points)."""
+    kr = model.stiffness @ np.ones(model.n_dof)
+    br = model.damping @ np.ones(model.n_dof)
+    slope_z = np.diff(z) / np.diff(t)
+
+    def f(tt: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        e = np.clip(np.searchsorted(t, tt, side="right") - 1, 0, t.size - 2)
+        out: npt.NDArray[np.float64] = np.outer(np.interp(tt, t, z), kr) + np.outer(slope_z[e], br)
+        return out
+
+    return f
+
+
+ROAD_SPEED = 10.0 / 3.6  # m/s
+ROAD_T = 60.0
+ROAD_N = 12_000  # elements of order 3: h = 5 ms, (omega h)^6 ~ 1e-10 for the body and wheel modes
+
+
+def test_random_road_matches_control_and_lsim() -> None:
+    control = pytest.importorskip("control")
+    t = node_times(0.0, ROAD_T, ROAD_N)  # the solver's node times, given to the peers too
+    z = iso8608_like(t, ROAD_SPEED, seed=3)
+    sol = tf.solve_coupled(
+        PAPER, t_span=(0.0, ROAD_T), n_elements=ROAD_N, initial=([0, 0], [0, 0]), load=road_load(PAPER, t, z), order=3
+    )
+    np.testing.assert_array_equal(sol.t, t)
+    ss = ground_state_space(PAPER)
+    # At rest: x(0) = 0, x'(0) = 0, so the second state starts at -M^-1 B r z(0).
+    x0 = np.concatenate([np.zeros(2), -ss.B[:2, 0] * z[0]])
+    ctrl = control.forced_response(control.ss(ss.A, ss.B, ss.C, ss.D), T=t, U=z, X0=x0).outputs.T
+    _, y_lsim, _ = scipy.signal.lsim(ss, z, t, X0=x0)
+    scale = float(np.max(np.abs(ctrl)))
+    assert float(np.max(np.abs(sol.x - ctrl))) < 1e-8 * scale
+    assert float(np.max(np.abs(sol.x - y_lsim))) < 1e-8 * scale
+
+
+# ---- bad input ------------------------------------------------------------------------------
+
+
+def one_line(exc: pytest.ExceptionInfo[BaseException]) -> str:
+    msg = str(exc.value)
+    assert "\n" not in msg
+    return msg
+
+
+def test_bad_loads_are_one_line_errors_naming_load() -> None:
+    kw = {"initial": ([0, 0], [0, 0])}
+    with pytest.raises(ValueError, match="^load: expected shape \\(11, 2\\)") as e:
+        tf.solve_coupled(PAPER, t_span=(0, 1), n_elements=10, load=np.zeros((10, 2)), **kw)  # type: ignore[arg-type]
+    one_line(e)
+    bad = np.zeros((11, 2))
+    for v in (np.nan, np.inf):
+        bad[4, 1] = v
+        with pytest.raises(ValueError, match="^load: value at t = 0.4 s, coordinate 1 is not finite") as e:
+            tf.solve_coupled(PAPER, t_span=(0, 1), n_elements=10, load=bad, **kw)  # type: ignore[arg-type]
+        one_line(e)
+    with pytest.raises(TypeError, match="^load:"):
+        tf.solve_coupled(PAPER, t_span=(0, 1), n_elements=10, load="road", **kw)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="^load:"):
+        tf.solve_coupled(PAPER, t_span=(0, 1), n_elements=10, load=np.zeros((11, 2), dtype=complex), **kw)  # type: ignore[arg-type]
+
+    def raises(t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        raise RuntimeError("sensor file missing")
+
+    with pytest.raises(ValueError, match="^load: the callable raised RuntimeError: sensor file missing") as e:
+        tf.solve_coupled(PAPER, t_span=(0, 1), n_elements=10, load=raises, **kw)  # type: ignore[arg-type]
+    assert isinstance(e.value.__cause__, RuntimeError)
+    one_line(e)
+    with pytest.raises(ValueError, match="^load: the callable returned shape \\(20,\\) for 20 times, expected \\(20, 2\\)"):
+        tf.solve_coupled(PAPER, t_span=(0, 1), n_elements=10, load=lambda t: np.sin(t), **kw)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="^load: the callable returned a non-finite value"):
+        tf.solve_coupled(
+            PAPER, t_span=(0, 1), n_elements=10, load=lambda t: np.stack([np.where(t > 0.5, np.inf, t), t], axis=1), **kw
+        )  # type: ignore[arg-type]
+
+
+def test_bad_order_and_nodes() -> None:
+    kw = {"initial": ([0, 0], [0, 0])}
+    with pytest.raises(ValueError, match="^order: must be 1, 2 or 3"):
+        tf.solve_coupled(PAPER, t_span=(0, 1), n_elements=10, order=4, **kw)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="^nodes: must be strictly increasing"):
+        tf.solve_coupled(PAPER, nodes=[0.0, 0.5, 0.5, 1.0], **kw)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="^n_elements: 5 does not match"):
+        tf.solve_coupled(PAPER, n_elements=5, nodes=[0.0, 0.5, 1.0], **kw)  # type: ignore[arg-type]
