@@ -17,6 +17,10 @@
 // `v - v` is 0 for a finite v and NaN otherwise: the non-finite checks rely on it.
 #![allow(clippy::eq_op)]
 
+// `v - v` is 0 for a finite v and NaN for inf or NaN: the finiteness checks fused into the
+// passes accumulate it on purpose.
+#![allow(clippy::eq_op)]
+
 use crate::assembly::{ModalSystem, Row};
 use crate::compensated::Compensated;
 use crate::error::{try_zeroed, value_error, CoreError, CoreResult};

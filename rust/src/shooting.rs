@@ -14,6 +14,10 @@
 // `v - v` is 0 for a finite v and NaN otherwise: the non-finite checks rely on it.
 #![allow(clippy::eq_op)]
 
+// `v - v` is 0 for a finite v and NaN for inf or NaN: the finiteness checks fused into the
+// passes accumulate it on purpose.
+#![allow(clippy::eq_op)]
+
 use rayon::prelude::*;
 
 use crate::assembly::{Mesh, ModalSystem, Row};
@@ -789,11 +793,13 @@ mod tests {
         let sa = solve_boundary_segmented(&s, 1.0, 0.2, &mut a, true, true).unwrap();
         let sb = solve_boundary_segmented(&s, 1.0, 0.2, &mut b, false, true).unwrap();
         assert_eq!(a, b);
-        assert_eq!(sa, sb);
+        // Debug output is exact for f64 and, unlike ==, equal for two NaN residuals.
+        assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
         let sa = solve_initial_segmented(&s, 1.0, 0.2, &mut a, true, true).unwrap();
         let sb = solve_initial_segmented(&s, 1.0, 0.2, &mut b, false, true).unwrap();
         assert_eq!(a, b);
-        assert_eq!(sa, sb);
+        // Debug output is exact for f64 and, unlike ==, equal for two NaN residuals.
+        assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
     }
 
     #[test]
