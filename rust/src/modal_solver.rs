@@ -14,8 +14,6 @@
 //!    underflow are never multiplied back up;
 //! 4. the eliminated relations are kept normalised (largest coefficient one), so they cannot
 //!    overflow or underflow on long horizons.
-// `v - v` is 0 for a finite v and NaN otherwise: the non-finite checks rely on it.
-#![allow(clippy::eq_op)]
 
 // `v - v` is 0 for a finite v and NaN for inf or NaN: the finiteness checks fused into the
 // passes accumulate it on purpose.

@@ -11,8 +11,6 @@
 //! oscillatory modes, Thomas back substitution amplifies the rounding made near each zero of
 //! the near-pinned solution by `1 / (omega h)`; marching in the direction in which the modes
 //! decay never amplifies rounding, and short segments keep the maps well conditioned.
-// `v - v` is 0 for a finite v and NaN otherwise: the non-finite checks rely on it.
-#![allow(clippy::eq_op)]
 
 // `v - v` is 0 for a finite v and NaN for inf or NaN: the finiteness checks fused into the
 // passes accumulate it on purpose.
