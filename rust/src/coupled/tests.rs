@@ -1,0 +1,411 @@
+use super::*;
+
+/// 2-DOF paper model.
+const M2: [f64; 4] = [425.0, 0.0, 0.0, 225.0];
+const B2: [f64; 4] = [21.0, -20.0, -20.0, 20.0];
+const K2: [f64; 4] = [12850.0, -7500.0, -7500.0, 7500.0];
+
+fn sys<'a>(
+    m: &'a [f64],
+    b: &'a [f64],
+    k: &'a [f64],
+    d: usize,
+    t1: f64,
+    n: usize,
+) -> CoupledSystem<'a> {
+    CoupledSystem::uniform(d, (m, b, k), (0.0, t1), n)
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn one_dof_matches_scalar_core() {
+    use crate::modal_solver::{solve_modal, Conditions, SolveOptions};
+    use crate::{Mesh, ModalCoefficients, ModalSystem};
+    let (m, c, k) = ([2.0], [0.3], [5.0]);
+    let s = sys(&m, &c, &k, 1, 3.0, 400);
+    let (x, _) = solve_coupled(
+        &s,
+        CoupledConditions::Initial {
+            value: &[1.0],
+            rate: &[0.5],
+        },
+        CoupledMethod::Auto,
+        false,
+    )
+    .unwrap();
+    let ms = ModalSystem::new(
+        ModalCoefficients {
+            mass: 2.0,
+            damping: 0.3,
+            stiffness: 5.0,
+        },
+        Mesh::Uniform {
+            t0: 0.0,
+            t1: 3.0,
+            n_elements: 400,
+        },
+        None,
+    )
+    .unwrap();
+    let r = solve_modal(
+        &ms,
+        Conditions::Initial {
+            value: 1.0,
+            rate: 0.5,
+        },
+        &SolveOptions::default(),
+    )
+    .unwrap();
+    assert!(max_diff(&x, &r.eta) < 1e-13, "{}", max_diff(&x, &r.eta));
+    let bnd = CoupledConditions::Boundary {
+        start: &[1.0],
+        end: &[-0.5],
+    };
+    let (xs, _) = solve_coupled(&s, bnd, CoupledMethod::Shooting, false).unwrap();
+    let rb = solve_modal(
+        &ms,
+        Conditions::Boundary {
+            start: 1.0,
+            end: -0.5,
+        },
+        &SolveOptions::default(),
+    )
+    .unwrap();
+    assert!(max_diff(&xs, &rb.eta) < 1e-12);
+}
+
+/// The 1-DOF coupled solve with a load, order 2/3 and explicit nodes against the scalar
+/// core (an independent implementation of the same elements).
+#[test]
+fn one_dof_loaded_orders_and_nodes_match_scalar_core() {
+    use crate::modal_solver::{solve_modal, Conditions, SolveOptions};
+    use crate::{Mesh, ModalCoefficients, ModalSystem};
+    let (m, c, k) = ([2.0], [0.3], [5.0]);
+    let n = 300;
+    let nodes: Vec<f64> = (0..=n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            3.0 * (s + 0.05 * (6.0 * s).sin() * (1.0 - s) * s)
+        })
+        .collect();
+    let f: Vec<f64> = nodes.iter().map(|t| (2.0 * t).cos() + 0.5 * t).collect();
+    for order in 1..=3 {
+        for explicit in [false, true] {
+            let mut s = sys(&m, &c, &k, 1, 3.0, n);
+            s.order = order;
+            s.load = Some(CoupledLoad::Nodal(&f));
+            let mesh = if explicit {
+                s.nodes = Some(&nodes);
+                Mesh::Nodes(&nodes)
+            } else {
+                Mesh::Uniform {
+                    t0: 0.0,
+                    t1: 3.0,
+                    n_elements: n,
+                }
+            };
+            let coef = ModalCoefficients {
+                mass: 2.0,
+                damping: 0.3,
+                stiffness: 5.0,
+            };
+            let ms = ModalSystem::new(coef, mesh, Some(&f))
+                .unwrap()
+                .with_order(order)
+                .unwrap();
+            let (x, _) = solve_coupled(
+                &s,
+                CoupledConditions::Initial {
+                    value: &[1.0],
+                    rate: &[0.5],
+                },
+                CoupledMethod::Auto,
+                false,
+            )
+            .unwrap();
+            let r = solve_modal(
+                &ms,
+                Conditions::Initial {
+                    value: 1.0,
+                    rate: 0.5,
+                },
+                &SolveOptions::default(),
+            )
+            .unwrap();
+            let tag = format!("order {order} nodes {explicit}");
+            assert!(
+                max_diff(&x, &r.eta) < 1e-12,
+                "{tag} {}",
+                max_diff(&x, &r.eta)
+            );
+            let bnd = CoupledConditions::Boundary {
+                start: &[1.0],
+                end: &[-0.5],
+            };
+            let rb = solve_modal(
+                &ms,
+                Conditions::Boundary {
+                    start: 1.0,
+                    end: -0.5,
+                },
+                &SolveOptions::default(),
+            )
+            .unwrap();
+            for method in [
+                CoupledMethod::Shooting,
+                CoupledMethod::BlockThomas,
+                CoupledMethod::SparseLu,
+            ] {
+                let (xs, rep) = solve_coupled(&s, bnd, method, true).unwrap();
+                assert!(
+                    max_diff(&xs, &rb.eta) < 1e-11,
+                    "{tag} {method:?} {}",
+                    max_diff(&xs, &rb.eta)
+                );
+                assert!(rep.scaled_residual < 50.0, "{tag} {method:?}");
+            }
+            // Flux velocities against the scalar core's.
+            let mut v = vec![0.0; n + 1];
+            recover_rates(&s, bnd, CoupledRates::Flux, &rb.eta, None, &mut v, None).unwrap();
+            let opts = SolveOptions {
+                derivatives: crate::modal_solver::Derivatives::Flux,
+                ..SolveOptions::default()
+            };
+            let rv = solve_modal(
+                &ms,
+                Conditions::Boundary {
+                    start: 1.0,
+                    end: -0.5,
+                },
+                &opts,
+            )
+            .unwrap();
+            let vs = rv.eta_dot.unwrap();
+            assert!(max_diff(&v, &vs) < 1e-10, "{tag} {}", max_diff(&v, &vs));
+        }
+    }
+}
+
+#[test]
+fn gauss_load_of_a_linear_force_equals_the_nodal_load() {
+    let n = 50;
+    let t: Vec<f64> = (0..=n).map(|i| 2.0 * i as f64 / n as f64).collect();
+    let force = |t: f64| [3.0 + t, -2.0 * t];
+    let nodal: Vec<f64> = t.iter().flat_map(|&ti| force(ti)).collect();
+    for order in 1..=3 {
+        let pts = gauss_legendre(order + 1);
+        let mut gauss = Vec::new();
+        for e in 0..n {
+            for &(s, _) in &pts {
+                gauss.extend(force(t[e] + (t[e + 1] - t[e]) * s));
+            }
+        }
+        let mut a = sys(&M2, &B2, &K2, 2, 2.0, n);
+        a.order = order;
+        let mut b = a;
+        a.load = Some(CoupledLoad::Nodal(&nodal));
+        b.load = Some(CoupledLoad::Gauss(&gauss));
+        let cond = CoupledConditions::Initial {
+            value: &[0.0, 0.0],
+            rate: &[0.0, 0.0],
+        };
+        let (xa, _) = solve_coupled(&a, cond, CoupledMethod::Auto, false).unwrap();
+        let (xb, _) = solve_coupled(&b, cond, CoupledMethod::Auto, false).unwrap();
+        let scale = xa.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(max_diff(&xa, &xb) < 1e-13 * scale, "{order}");
+        let short = vec![0.0; 3];
+        b.load = Some(CoupledLoad::Gauss(&short));
+        assert!(matches!(
+            solve_coupled(&b, cond, CoupledMethod::Auto, false),
+            Err(CoreError::Shape {
+                argument: "load",
+                ..
+            })
+        ));
+    }
+}
+
+#[test]
+fn boundary_solvers_agree_and_match_ivp() {
+    let s = sys(&M2, &B2, &K2, 2, 5.0, 2000);
+    // IVP, then its end value as the far boundary: the BVP must give the IVP back.
+    let (xi, _) = solve_coupled(
+        &s,
+        CoupledConditions::Initial {
+            value: &[0.05, 0.02],
+            rate: &[0.1, -0.3],
+        },
+        CoupledMethod::Auto,
+        false,
+    )
+    .unwrap();
+    let end = [xi[2000 * 2], xi[2000 * 2 + 1]];
+    let bnd = CoupledConditions::Boundary {
+        start: &[0.05, 0.02],
+        end: &end,
+    };
+    let mut outs = Vec::new();
+    for (method, solver) in [
+        (CoupledMethod::Shooting, CoupledSolver::Shooting),
+        (CoupledMethod::BlockThomas, CoupledSolver::BlockThomas),
+        (CoupledMethod::SparseLu, CoupledSolver::SparseLu),
+    ] {
+        let (x, r) = solve_coupled(&s, bnd, method, true).unwrap();
+        assert_eq!(r.solver, solver);
+        assert!(r.scaled_residual < 50.0, "{method:?} {}", r.scaled_residual);
+        // Conditioning of the BVP amplifies rounding modestly here; 1e-10 of 0.05 m.
+        assert!(
+            max_diff(&x, &xi) < 1e-10,
+            "{method:?} {}",
+            max_diff(&x, &xi)
+        );
+        outs.push(x);
+    }
+}
+
+#[test]
+fn long_horizon_uses_several_segments() {
+    // Damping x 100: decay rates of several 1/s, so 40 s needs segments (e^-40 each).
+    let b: Vec<f64> = B2.iter().map(|v| 100.0 * v).collect();
+    let s = sys(&M2, &b, &K2, 2, 40.0, 200_000);
+    let bnd = CoupledConditions::Boundary {
+        start: &[0.05, 0.02],
+        end: &[0.0, 0.0],
+    };
+    let (x, r) = solve_coupled(&s, bnd, CoupledMethod::Auto, true).unwrap();
+    assert!(r.segments > 1);
+    assert!(x.iter().all(|v| v.is_finite()));
+    assert_eq!(&x[x.len() - 2..], &[0.0, 0.0]);
+}
+
+#[test]
+fn singular_pivot_block_forces_sparse_lu() {
+    // Negative stiffness of size 3 M / h^2 makes D = 2M/h - 2Kh/3 = 0: the first pivot
+    // block of block Thomas is singular, while the system itself is not.
+    // With an odd element count the even and odd nodes decouple and the system is regular.
+    let h = 0.1;
+    let kk = [3.0 / (h * h), 0.0, 0.0, 2.0];
+    let m = [1.0, 0.0, 0.0, 1.0];
+    let b = [0.0, 0.0, 0.0, 0.0];
+    let s = sys(&m, &b, &kk, 2, 1.1, 11);
+    let bnd = CoupledConditions::Boundary {
+        start: &[1.0, 1.0],
+        end: &[0.5, 0.0],
+    };
+    let (x, r) = solve_coupled(&s, bnd, CoupledMethod::BlockThomas, true).unwrap();
+    assert_eq!(r.solver, CoupledSolver::SparseLu);
+    assert!(r.fell_back);
+    assert!(r.scaled_residual < 50.0, "{}", r.scaled_residual);
+    assert!(x.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn singular_system_is_an_error_not_a_panic() {
+    // Two elements with D = 2M/h - 2Kh/3 = 0: the only interior row, A x0 + 0 x1 + S x2 = 0,
+    // does not involve x1 (the discrete horizon is a half period): singular.
+    let h = 0.5;
+    let k = [3.0 / (h * h)];
+    let (m, b) = ([1.0], [0.0]);
+    let s = sys(&m, &b, &k, 1, 1.0, 2);
+    let bnd = CoupledConditions::Boundary {
+        start: &[0.0],
+        end: &[1.0],
+    };
+    for method in [CoupledMethod::SparseLu, CoupledMethod::BlockThomas] {
+        let r = solve_coupled(&s, bnd, method, false);
+        assert!(
+            matches!(r, Err(CoreError::Singular { .. })),
+            "{method:?} {r:?}"
+        );
+    }
+}
+
+#[test]
+fn fixed_and_dynamic_kernels_agree() {
+    // d = 7 runs the dynamic kernel: its IVP, fed back as a BVP, must come back from the
+    // shooting (same kernel) and from the sparse LU (no kernel at all).
+    let d = 7;
+    let mut m = vec![0.0; d * d];
+    let mut k = vec![0.0; d * d];
+    let mut b = vec![0.0; d * d];
+    for i in 0..d {
+        m[i * d + i] = 1.0 + i as f64;
+        k[i * d + i] = 200.0;
+        b[i * d + i] = 0.4;
+        if i + 1 < d {
+            k[i * d + i + 1] = -100.0;
+            k[(i + 1) * d + i] = -100.0;
+            b[i * d + i + 1] = -0.2;
+            b[(i + 1) * d + i] = -0.2;
+        }
+    }
+    let s = sys(&m, &b, &k, d, 2.0, 500);
+    let z = vec![0.0; d];
+    let e0: Vec<f64> = (0..d).map(|i| (i as f64 * 0.3).sin()).collect();
+    let (xa, _) = solve_coupled(
+        &s,
+        CoupledConditions::Initial {
+            value: &e0,
+            rate: &z,
+        },
+        CoupledMethod::Auto,
+        false,
+    )
+    .unwrap();
+    let bnd = CoupledConditions::Boundary {
+        start: &e0,
+        end: &xa[500 * d..],
+    };
+    let (xb, r) = solve_coupled(&s, bnd, CoupledMethod::Shooting, false).unwrap();
+    assert_eq!(r.solver, CoupledSolver::Shooting);
+    assert!(max_diff(&xa, &xb) < 1e-10, "{}", max_diff(&xa, &xb));
+    let (xc, _) = solve_coupled(&s, bnd, CoupledMethod::SparseLu, false).unwrap();
+    assert!(max_diff(&xa, &xc) < 1e-9, "{}", max_diff(&xa, &xc));
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    let s = sys(&M2, &B2, &K2, 2, 1.0, 10);
+    let r = solve_coupled(
+        &s,
+        CoupledConditions::Initial {
+            value: &[1.0],
+            rate: &[0.0, 0.0],
+        },
+        CoupledMethod::Auto,
+        false,
+    );
+    assert!(matches!(r, Err(CoreError::Shape { .. })));
+    let bad = [1.0, f64::NAN, 0.0, 1.0];
+    let s = sys(&bad, &B2, &K2, 2, 1.0, 10);
+    assert!(s.validate().is_err());
+    let s = sys(&M2, &B2, &K2, 2, 1.0, 0);
+    assert!(s.validate().is_err());
+}
+
+#[test]
+fn batch_matches_single_solves() {
+    let s = sys(&M2, &B2, &K2, 2, 2.0, 20_000);
+    let starts = [[0.05, 0.02], [0.0, 0.01], [1.0, -1.0]];
+    let z = [0.0, 0.0];
+    let items: Vec<CoupledItem> = starts
+        .iter()
+        .map(|st| CoupledItem {
+            cond: CoupledConditions::Boundary { start: st, end: &z },
+        })
+        .collect();
+    let block = 20_001 * 2;
+    let mut x = vec![0.0; 3 * block];
+    let res = solve_coupled_batch(&s, &items, CoupledMethod::Auto, false, &mut x, Some(2)).unwrap();
+    for (i, r) in res.iter().enumerate() {
+        assert!(r.is_ok());
+        let (xi, _) = solve_coupled(&s, items[i].cond, CoupledMethod::Auto, false).unwrap();
+        assert_eq!(&x[i * block..(i + 1) * block], &xi[..]);
+    }
+}
