@@ -17,6 +17,7 @@ LAPACK-style acceptance ratios (threshold 30, as in LAPACK's test suite, e.g. dg
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 import warnings
@@ -510,11 +511,19 @@ CORE_CALLS = {
         m=np.zeros((2, 2)), k=np.ones((2, 2)), kind=B, method=_core.CoupledMethod.BLOCK_THOMAS
     ),
     "coupled singular mass ivp": lambda: coupled(m=np.zeros((2, 2)), k=np.ones((2, 2)), second=O2),
-    "coupled non-uniform mesh": lambda: _core.solve_coupled(
+    "coupled nodes inconsistent with n_elements": lambda: _core.solve_coupled(
         mass=E4,
         damping=E4,
         stiffness=E4,
-        mesh=_core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0.0, 0.3, 1.0])),
+        mesh=_core.Mesh(t1=0.0, t2=1.0, n_elements=5, nodes=np.array([0.0, 0.3, 1.0])),
+        conditions=_core.ArrayConditions(kind=I, first=Z2, second=Z2),
+        options=copts(),
+    ),
+    "coupled nodes not increasing": lambda: _core.solve_coupled(
+        mass=E4,
+        damping=E4,
+        stiffness=E4,
+        mesh=_core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0.0, 1.3, 1.0])),
         conditions=_core.ArrayConditions(kind=I, first=Z2, second=Z2),
         options=copts(),
     ),
@@ -550,6 +559,35 @@ CORE_CALLS = {
     "element nan": lambda: _core.element_matrix(mass=np.nan, damping=0.0, omega2=1.0, h=1.0),
     "element inf": lambda: _core.element_matrix(mass=1.0, damping=0.0, omega2=np.inf, h=1.0),
 }
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_coupled_binding_solves_non_uniform_nodes_like_the_scalar_core(order):
+    # Two uncoupled copies of x'' + c x' + x = 0 (M = I, B = c I, K = I) on explicit nodes: each
+    # coordinate is the scalar core's solution on the same nodes (a separate code path), to
+    # rounding, and close to the closed form to the discretisation error.
+    c = 0.3
+    nodes = np.sort(np.concatenate([[0.0, 4.0], np.random.default_rng(5).uniform(0.0, 4.0, 79)]))
+    msh = _core.Mesh(t1=0.0, t2=4.0, n_elements=nodes.size - 1, nodes=nodes)
+    x, rep, _, _ = _core.solve_coupled(
+        mass=E4, damping=c * E4, stiffness=E4, mesh=msh, order=order,
+        conditions=_core.ArrayConditions(kind=I, first=np.array([1.0, -2.0]), second=Z2), options=copts(),
+    )  # fmt: skip
+    eta, _, _, _ = _core.solve_modal(
+        mass=1.0, damping=c, omega2=1.0, mesh=msh, conditions=_core.Conditions(kind=I, first=1.0, second=0.0),
+        load=None, order=order, options=opts(),
+    )  # fmt: skip
+    x = x.reshape(-1, 2)
+    assert rep.solver == "marching"
+    np.testing.assert_allclose(x[:, 0], eta, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(x[:, 1], -2.0 * eta, rtol=0, atol=2e-13)
+    wd = np.sqrt(1.0 - c**2 / 4)
+    exact = np.exp(-c * nodes / 2) * (np.cos(wd * nodes) + c / (2 * wd) * np.sin(wd * nodes))
+    # Nodal error of degree-p elements: the local errors (omega h_e)^(2p+1) times the error
+    # constant of the diagonal Pade approximant of exp, (p!)^4 / ((2p)!^2 (2p + 1)), add up.
+    p = order
+    bound = math.factorial(p) ** 4 / (math.factorial(2 * p) ** 2 * (2 * p + 1)) * float(np.sum(np.diff(nodes) ** (2 * p + 1)))
+    assert float(np.max(np.abs(x[:, 0] - exact))) < bound
 
 
 @pytest.mark.parametrize("name", sorted(CORE_CALLS))

@@ -22,7 +22,7 @@ import numpy.typing as npt
 
 from . import _core, diagnostics
 from ._validation import check_finite_result, check_memory
-from .galerkin import evaluate_load, gauss_times, node_times
+from .galerkin import GaussPointLoad, evaluate_load, gauss_times, node_times
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, build_problem
 
@@ -117,9 +117,26 @@ def _matrices(model: SuspensionModel) -> tuple[FloatArray, FloatArray, FloatArra
 
 def _coupled_load(load: Any, t: FloatArray, order: int, d: int) -> tuple[FloatArray | None, FloatArray | None, str]:
     """The flat load handed to the core, the nodal force for the accelerations, and the load
-    kind ("nodal" or "gauss") of ``load`` (None, ``(n_nodes, d)`` nodal values or a callable)."""
+    kind ("nodal" or "gauss") of ``load`` (None, ``(n_nodes, d)`` nodal values, a callable or
+    a :class:`~tractor_fem.galerkin.GaussPointLoad` of shape ``(n_elements, order + 1, d)``)."""
     if load is None:
         return None, None, "nodal"
+    if isinstance(load, GaussPointLoad):
+        n, q = t.size - 1, order + 1
+        g = np.asarray(load.gauss, dtype=np.float64)
+        if g.shape != (n, q, d):
+            raise ValueError(f"load: Gauss-point values of shape {(n, q, d)} expected (order={order}), got {g.shape}")
+        if not np.all(np.isfinite(g)):
+            raise ValueError(f"load: Gauss-point value (flat entry {int(np.flatnonzero(~np.isfinite(g.reshape(-1)))[0])}) is not finite")
+        nodal_force = None
+        if load.nodal is not None:
+            nodal_force = np.asarray(load.nodal, dtype=np.float64)
+            if nodal_force.shape != (n + 1, d):
+                raise ValueError(f"load: nodal values of shape {(n + 1, d)} expected, got {nodal_force.shape}")
+            if not np.all(np.isfinite(nodal_force)):
+                raise ValueError("load: the nodal values are not all finite")
+            nodal_force = np.ascontiguousarray(nodal_force).reshape(-1)
+        return np.ascontiguousarray(g).reshape(-1), nodal_force, "gauss"
     if callable(load):
         tg = gauss_times(t, order).reshape(-1)
         gauss = evaluate_load("load", load, tg, (tg.size, d))
@@ -169,10 +186,13 @@ def solve_coupled(
         Displacements (m) at t1 and t2. Or
     initial : (x0, v0), optional
         Displacements (m) and velocities (m/s) at t1.
-    load : array of shape (n_nodes, n_dof) or callable, optional
+    load : array of shape (n_nodes, n_dof), callable or GaussPointLoad, optional
         Forces on the coordinates (N): nodal values (piecewise linear in time), or
         ``f(t) -> (len(t), n_dof)``, evaluated at the ``order + 1`` Gauss-Legendre points of
         every element (:func:`tractor_fem.galerkin.gauss_times`) and at the nodes (for the
+        accelerations), or those values given directly as a
+        :class:`~tractor_fem.galerkin.GaussPointLoad` (``gauss`` of shape
+        ``(n_elements, order + 1, n_dof)``, ``nodal`` ``(n_nodes, n_dof)``, needed for the
         accelerations). Zero by default (free vibration).
     order : {1, 2, 3}
         Degree of the time elements; the nodal error is O(h^2), O(h^4), O(h^6).
@@ -197,10 +217,15 @@ def solve_coupled(
         options=options, overrides=overrides, dof=d, order=order,
     )  # fmt: skip
     n = p.n_elements
+    # Refused before anything of size n is allocated: x, v, a and the recovery's copy, and
+    # the load at the nodes and the Gauss points.
+    load_floats = 0 if load is None else (n + 1) * d + (n * (p.order + 1) * d if callable(load) else 0)
+    if isinstance(load, GaussPointLoad):
+        load_floats = 0  # given: the core reads it in place
+    check_memory("the coupled solve", (n + 1) * d * (4 if p.derivatives != "none" else 1) + load_floats)
     t = node_times(p.t1, p.t2, n, p.nodes)
     load_values, force, load_kind = _coupled_load(load, t, p.order, d)
     rates = p.derivatives if p.derivatives in ("central", "flux") else "none"
-    check_memory("the coupled solve", (n + 1) * d * (4 if p.derivatives != "none" else 1))
     p.report_notes(stacklevel=2)
     diagnostics.check_coupled(
         model.mass,
