@@ -10,7 +10,8 @@ callable, evaluated at the Gauss points (the evaluation is done once, outside th
 callable returns the precomputed values); ``control.forced_response`` and ``scipy.signal.lsim``
 get its samples at the same output points (their first-order hold is their model of the input).
 Each benchmark stores ``max_rel_error`` (max |x - x_exact| / max |x_exact|) in ``extra_info``.
-Without ``--benchmark-enable`` every benchmark runs once as a smoke test (at 1e4 points).
+Without ``--benchmark-enable`` every benchmark runs once as a smoke test (at 1e4 points); ``-k 1e6``
+or ``-k 1e7`` picks a size.
 """
 
 from __future__ import annotations
@@ -91,9 +92,12 @@ def initial_state(case: dict[str, object]) -> Array:
     return out
 
 
-@pytest.fixture(scope="module", params=[10**6], ids=["1e6"])
+@pytest.fixture(scope="module", params=[10**6, 10**7], ids=["1e6", "1e7"])
 def case(request: pytest.FixtureRequest) -> dict[str, object]:
-    n = request.param if request.config.getoption("--benchmark-enable") else 10**4
+    enabled = request.config.getoption("--benchmark-enable")
+    if not enabled and request.param != 10**6:
+        pytest.skip("the smoke run (benchmarks disabled) runs once, at 1e4")
+    n = request.param if enabled else 10**4
     t = np.linspace(0.0, T_END, n + 1)
     z, _ = ground(t)
     kr = PAPER.stiffness @ np.ones(PAPER.n_dof)
@@ -155,6 +159,33 @@ def test_galerkin_order3_x_only(benchmark, case) -> None:  # type: ignore[no-unt
         **_rounds(benchmark, case),
     )
     benchmark.extra_info["max_rel_error"] = rel_error(sol.x, case)
+
+
+class _Lookup:
+    """The ground input as a GroundInput returning precomputed z, z' at the nodes and Gauss points."""
+
+    def __init__(self, case: dict[str, object]) -> None:
+        t: Array = case["t"]  # type: ignore[assignment]
+        tg = gauss_times(t, 3).reshape(-1)
+        self.nodes, self.gauss = ground(t), ground(tg)
+
+    def displacement(self, t: Array) -> Array:
+        return self.nodes[0] if t.size == self.nodes[0].size else self.gauss[0]
+
+    def velocity(self, t: Array) -> Array:
+        return self.nodes[1] if t.size == self.nodes[1].size else self.gauss[1]
+
+
+def test_forced_response_coupled_ground(benchmark, case) -> None:  # type: ignore[no-untyped-def]
+    """tf.forced_response(decoupling="coupled", ground=..., order=3): the public path, with the
+    modal projections, deflections and reported inputs (x, v, a and 9 more arrays)."""
+    g = _Lookup(case)
+    n = case["n"]
+    resp = benchmark.pedantic(
+        lambda: tf.forced_response(PAPER, (0.0, T_END), n, initial=([0, 0], [0, 0]), ground=g, decoupling="coupled", order=3),
+        **_rounds(benchmark, case),
+    )
+    benchmark.extra_info["max_rel_error"] = rel_error(resp.x, case)
 
 
 def test_control_forced_response(benchmark, case) -> None:  # type: ignore[no-untyped-def]

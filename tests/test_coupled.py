@@ -217,8 +217,12 @@ def test_free_response_coupled_and_errors():
     r = tf.free_response(model, (0.0, 5.0), 2000, boundary=([0.05, 0.02], [0.0, 0.0]), decoupling="coupled")
     assert r.decoupling == "coupled" and r.solvers == ("shooting",)
     np.testing.assert_allclose(r.modal.to_physical(r.eta), r.x, atol=1e-15)
-    with pytest.raises(ValueError, match="nodes"):
-        tf.free_response(model, nodes=np.linspace(0, 1, 5), boundary=([0, 0], [0, 0]), decoupling="coupled")
+    # Explicit nodes on the coupled path: the uniform nodes give the same discrete system,
+    # assembled per row instead of once (rounding only).
+    rn = tf.free_response(model, nodes=r.t, boundary=([0.05, 0.02], [0.0, 0.0]), decoupling="coupled")
+    assert float(np.max(np.abs(rn.x - r.x))) < 1e-12 * float(np.max(np.abs(r.x)))
+    with pytest.raises(ValueError, match="^nodes: must be strictly increasing"):
+        tf.free_response(model, nodes=[0.0, 0.5, 0.5, 1.0], boundary=([0, 0], [0, 0]), decoupling="coupled")
     with pytest.raises(ValueError, match="method"):
         tf.solve_coupled(model, t_span=(0, 1), n_elements=10, initial=([0, 0], [0, 0]), method="magic")
     with pytest.raises(ValueError, match=r"initial\[1\]"):

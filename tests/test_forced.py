@@ -274,14 +274,25 @@ def test_free_response_is_bitwise_unchanged(decoupling: str, order: int) -> None
         np.testing.assert_allclose(zero.x, old["x"], rtol=0, atol=1e-12 * np.max(np.abs(old["x"])))
 
 
-def test_coupled_free_is_unchanged_and_forced_is_refused() -> None:
+def test_coupled_free_is_unchanged_and_forced_matches_the_coupled_steady_state() -> None:
     model = tf.SuspensionModel.paper()
     cond = {"boundary": ([0.05, 0.02], [0.0, 0.0])}
     ref = tf.solve_coupled(model, t_span=(0.0, 5.0), n_elements=2000, **cond)
     resp = tf.forced_response(model, (0.0, 5.0), 2000, decoupling="coupled", **cond)
     assert np.array_equal(resp.x, ref.x)
-    with pytest.raises(ValueError, match="coupled forced solve is not available yet.*'rayleigh'"):
-        tf.forced_response(model, (0.0, 5.0), 2000, decoupling="coupled", ground=Harmonic(0.01, 2.0), **cond)
+    # Ground input on the coupled path: no decoupling error, so the exact coupled steady state
+    # (started on it: no transient) to the discretisation error of order-3 elements, the local
+    # errors C_3 (Omega h)^7 (C_3 = 1/25200, Omega the highest natural frequency) over the window.
+    w, zamp, n, t_end = 2 * np.pi * 0.8, 0.02, 200, 5.0
+    amp = coupled_amplitude(model, w, zamp)
+    forced = tf.forced_response(
+        model, (0.0, t_end), n, initial=(amp.real, (1j * w * amp).real), ground=Harmonic(zamp, w), decoupling="coupled", order=3
+    )
+    exact = (amp[None, :] * np.exp(1j * w * forced.t)[:, None]).real
+    omega = float(np.sqrt(np.max(np.linalg.eigvals(np.linalg.solve(model.mass, model.stiffness)).real)))
+    bound = (omega * t_end / n) ** 6 / 25200 * omega * t_end
+    assert np.max(np.abs(forced.x - exact)) < bound * np.max(np.abs(amp))
+    assert forced.decoupling == "coupled" and forced.tyre_deflection is not None
 
 
 def test_compare_decoupling_still_public() -> None:

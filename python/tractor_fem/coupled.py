@@ -1,11 +1,12 @@
 """The coupled physical equations without modal decoupling, and the decoupling error.
 
-:func:`solve_coupled` discretises ``M x'' + B x' + K x = 0`` by the same linear Galerkin time
-elements as the modal equations: each scalar coefficient of the element matrix becomes a
-``d x d`` block, and the block-tridiagonal system is solved in the Rust core
-(``rust/src/coupled.rs``): marching for initial value problems, segmented marching (multiple
+:func:`solve_coupled` discretises ``M x'' + B x' + K x = f(t)`` by the same Galerkin time
+elements (degree 1, 2 or 3, uniform or explicit ``nodes``) as the modal equations: each scalar
+coefficient of the element matrix becomes a ``d x d`` block, the bubbles of degree 2 and 3 are
+condensed statically, and the block-tridiagonal system is solved in the Rust core
+(``rust/src/coupled/``): marching for initial value problems, segmented marching (multiple
 shooting) for two-point problems by default, block Thomas or faer's sparse LU on request. Its
-nodal error is ``O((omega h)^2)`` like the scalar core's, with no decoupling error at all.
+nodal error is ``O((omega h)^(2p))`` like the scalar core's, with no decoupling error at all.
 
 The decoupling error (:func:`tractor_fem.compare_decoupling`) is measured in
 :mod:`tractor_fem.decoupling`.
@@ -127,7 +128,8 @@ def _coupled_load(load: Any, t: FloatArray, order: int, d: int) -> tuple[FloatAr
         if g.shape != (n, q, d):
             raise ValueError(f"load: Gauss-point values of shape {(n, q, d)} expected (order={order}), got {g.shape}")
         if not np.all(np.isfinite(g)):
-            raise ValueError(f"load: Gauss-point value (flat entry {int(np.flatnonzero(~np.isfinite(g.reshape(-1)))[0])}) is not finite")
+            e, k, j = (int(i) for i in np.argwhere(~np.isfinite(g))[0])
+            raise ValueError(f"load: Gauss-point value {k} of element {e}, coordinate {j} is not finite")
         nodal_force = None
         if load.nodal is not None:
             nodal_force = np.asarray(load.nodal, dtype=np.float64)
@@ -226,6 +228,8 @@ def solve_coupled(
     t = node_times(p.t1, p.t2, n, p.nodes)
     load_values, force, load_kind = _coupled_load(load, t, p.order, d)
     rates = p.derivatives if p.derivatives in ("central", "flux") else "none"
+    if load_kind == "gauss" and force is None and p.derivatives != "none":
+        raise ValueError("load: the accelerations need the load at the nodes (GaussPointLoad.nodal), or derivatives='none'")
     p.report_notes(stacklevel=2)
     diagnostics.check_coupled(
         model.mass,

@@ -134,18 +134,21 @@ def free_response(
         Displacements (m) and velocities (m/s) at t1. Exactly one of the two.
     decoupling : {"rayleigh", "diagonal", "coupled"}
         The paper's Rayleigh quotient, or the diagonal of ``B_n``; ``"coupled"`` solves the
-        physical equations without decoupling (:func:`tractor_fem.solve_coupled`, uniform mesh
-        only): ``eta`` is then the projection ``Phi^T M x`` of the exact coupled response,
+        physical equations without decoupling (:func:`tractor_fem.solve_coupled`, every order
+        and mesh): ``eta`` is then the projection ``Phi^T M x`` of the coupled response,
         ``modal`` the Rayleigh analysis, ``modal_damping`` NaN and ``solvers`` the one coupled
         solver.
     damped : bool
         ``False`` drops the damping (the paper's undamped case, Fig. 2-3).
-    derivatives : {"central", "forward", "none"}
-        As in :func:`tractor_fem.solve_modal`.
+    derivatives : {"auto", "central", "flux", "forward", "none"}
+        As in :func:`tractor_fem.solve_modal` (``"flux"``: coupled only, see
+        :func:`tractor_fem.solve_coupled`; ``"auto"`` there is ``"central"`` for order 1,
+        else ``"flux"``).
     threads : int, optional
         Threads for the batch solve (all cores by default).
     order : {1, 2, 3}
-        Degree of the time elements (see :func:`tractor_fem.solve_modal`); modal decouplings only.
+        Degree of the time elements (see :func:`tractor_fem.solve_modal`): nodal error
+        O(h^2), O(h^4), O(h^6).
     """
     return forced_response(
         model,
@@ -210,8 +213,9 @@ def forced_response(
         Coordinate pairs of ``suspension_deflection`` (``x_i - x_j``); consecutive coordinates
         ``(0, 1), (1, 2), ...`` by default (the links of a chain model).
 
-    With ``decoupling="coupled"`` only free vibration is available for now (ValueError for
-    ``load``/``ground``).
+    With ``decoupling="coupled"`` the same right-hand side (at the nodes and at the Gauss
+    points) is the block load vector of the coupled solve (:func:`tractor_fem.solve_coupled`):
+    no decoupling error, any ``order`` and ``nodes``.
     """
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
@@ -222,16 +226,8 @@ def forced_response(
         raise ValueError("exactly one of boundary=(x_a, x_b) and initial=(x0, v0) must be given")
     forced = load is not None or ground is not None
     if decoupling == "coupled":
-        if forced:
-            # The coupled block solve has no load vector yet.
-            raise ValueError(
-                "load/ground: the coupled forced solve is not available yet; use decoupling='rayleigh' or "
-                "'diagonal' (modal, with their decoupling error), or the frequency response for a steady state"
-            )
-        if order != 1:
-            raise ValueError("order: decoupling='coupled' has linear elements only (order=1)")
-        kind = "central" if derivatives == "auto" else derivatives
-        return _coupled_response(model, t_span, n_elements, boundary, initial, damped, nodes, kind)
+        forcing = _forcing(model, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
+        return _coupled_response(model, t_span, n_elements, boundary, initial, damped, nodes, order, derivatives, forcing)
     modal = modal_analysis(model, decoupling=decoupling)
     n = model.n_dof
     name, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
@@ -246,7 +242,7 @@ def forced_response(
         eta_b = modal.to_modal(second)
     check_finite_result(f"the modal projection Phi^T M x of {name}", **{f"{name}[0]": eta_a, f"{name}[1]": eta_b})
     damping = modal.modal_damping if damped else np.zeros(modal.n_modes)
-    forcing = _forcing(model, modal, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
+    forcing = _forcing(model, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
     batch = solve_modal_batch(
         omega2=modal.omega2,
         damping=damping,
@@ -256,7 +252,7 @@ def forced_response(
         derivatives=derivatives,
         threads=threads,
         order=order,
-        load=None if forcing is None else forcing.modal_load,
+        load=None if forcing is None else forcing.modal_load(modal),
         boundary=(eta_a, eta_b) if name == "boundary" else None,
         initial=(eta_a, eta_b) if name == "initial" else None,
     )
@@ -269,15 +265,37 @@ def forced_response(
 
 @dataclass(frozen=True)
 class _Forcing:
-    """The right-hand side of a forced run at the nodes and in the form handed to the core."""
+    """The physical right-hand side ``F + K R z + B R z'`` of a forced run at the nodes
+    (``nodal``, ``(n + 1, n_dof)``) and at the ``q`` Gauss points of every element (``gauss``,
+    ``(n q, n_dof)``, element-major; ``None`` for nodal values of the load alone), with the
+    inputs as reported."""
 
-    modal_load: Any
+    nodal: _Array
+    gauss: _Array | None
+    q: int
     load: _Array | None
     ground: _Array | None
     ground_velocity: _Array | None
     influence: _Array | None
     pairs: tuple[tuple[int, int], ...]
     contacts: tuple[tuple[int, int], ...]
+
+    def modal_load(self, modal: ModalAnalysis) -> Any:
+        """``phi_hat^T F`` per mode, in the form :func:`solve_modal_batch` takes."""
+        phi_hat = modal.phi_hat
+        modal_nodes = np.ascontiguousarray((self.nodal @ phi_hat).T)
+        if self.gauss is None:
+            return modal_nodes
+        n = self.nodal.shape[0] - 1
+        modal_gauss = np.ascontiguousarray((self.gauss @ phi_hat).T).reshape(modal.n_modes, n, self.q)
+        return GaussPointLoad(gauss=modal_gauss, nodal=modal_nodes)
+
+    def coupled_load(self) -> Any:
+        """The block load, in the form :func:`tractor_fem.solve_coupled` takes."""
+        if self.gauss is None:
+            return self.nodal
+        n, d = self.nodal.shape[0] - 1, self.nodal.shape[1]
+        return GaussPointLoad(gauss=self.gauss.reshape(n, self.q, d), nodal=self.nodal)
 
     def attach(self, resp: Response) -> Response:
         x = resp.x
@@ -350,7 +368,6 @@ def _ground_input(name: str, value: Any, t: _Array, tg: _Array, q: int) -> tuple
 
 def _forcing(
     model: SuspensionModel,
-    modal: ModalAnalysis,
     t_span: Any,
     n_elements: Any,
     nodes: Any,
@@ -436,16 +453,10 @@ def _forcing(
         tol_b = 1e-12 * float(np.max(np.abs(model.damping).sum(axis=1))) * max(1.0, float(np.max(np.abs(influence))))
         contacts = tuple((c, j) for j in range(m_in) for c in range(d) if abs(kr[c, j]) > tol_k or abs(br[c, j]) > tol_b)
     assert f_nodes is not None
-    phi_hat = modal.phi_hat
-    modal_nodes = np.ascontiguousarray((f_nodes @ phi_hat).T)
-    modal_load: Any
-    if f_gauss is None:
-        modal_load = modal_nodes
-    else:
-        modal_gauss = np.ascontiguousarray((f_gauss @ phi_hat).T).reshape(modal.n_modes, n, q)
-        modal_load = GaussPointLoad(gauss=modal_gauss, nodal=modal_nodes)
     return _Forcing(
-        modal_load=modal_load,
+        nodal=f_nodes,
+        gauss=f_gauss,
+        q=q,
         load=load_nodes,
         ground=z_nodes,
         ground_velocity=zd_nodes,
@@ -518,16 +529,31 @@ def response_from_batch(
 
 
 def _coupled_response(
-    model: SuspensionModel, t_span: Any, n_elements: Any, boundary: Any, initial: Any, damped: bool, nodes: Any, derivatives: str
+    model: SuspensionModel,
+    t_span: Any,
+    n_elements: Any,
+    boundary: Any,
+    initial: Any,
+    damped: bool,
+    nodes: Any,
+    order: int,
+    derivatives: str,
+    forcing: _Forcing | None,
 ) -> Response:
-    if nodes is not None:
-        raise ValueError("nodes: decoupling='coupled' supports uniform meshes only (give t_span and n_elements)")
     physical = model if damped else model.undamped()
     sol = coupled.solve_coupled(
-        physical, t_span=t_span, n_elements=n_elements, boundary=boundary, initial=initial, derivatives=derivatives
+        physical,
+        t_span=t_span,
+        n_elements=n_elements,
+        nodes=nodes,
+        boundary=boundary,
+        initial=initial,
+        load=None if forcing is None else forcing.coupled_load(),
+        order=order,
+        derivatives=derivatives,
     )
     modal = modal_analysis(model, decoupling="rayleigh")
-    return Response(
+    resp = Response(
         t=sol.t,
         x=sol.x,
         v=sol.v,
@@ -544,3 +570,4 @@ def _coupled_response(
         scaled_residuals=(sol.scaled_residual,),
         condition_estimates=(float("nan"),),
     )
+    return resp if forcing is None else forcing.attach(resp)
