@@ -1,0 +1,59 @@
+"""Print the "Forced response, coupled" section of docs/performance.md from the JSON of
+benches/bench_coupled_forced.py:
+
+    python -m pytest benches/bench_coupled_forced.py --benchmark-enable --benchmark-json=forced.json
+    python benches/report_coupled_forced.py forced.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from collections import defaultdict
+
+# Arrays of (n + 1) x 2 float64 each call returns (the copy baseline copies three).
+ARRAYS = {
+    "test_copy_three_arrays": 3,
+    "test_galerkin_order3": 3,
+    "test_galerkin_order3_x_only": 1,
+    "test_forced_response_coupled_ground": 8,  # x, v, a, eta, eta_dot, eta_ddot + 4 single columns
+    "test_control_forced_response": 1,
+    "test_scipy_lsim": 1,
+}
+
+
+def fmt_t(s: float) -> str:
+    return f"{s * 1e3:.1f} ms" if s < 1 else f"{s:.3f} s"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("json")
+    path = ap.parse_args().json
+    with open(path, encoding="utf-8") as fh:
+        data = json.load(fh)
+    groups: dict[str, list[dict[str, object]]] = defaultdict(list)
+    for b in data["benchmarks"]:
+        groups[b["group"]].append(b)
+    for gname in sorted(groups, key=lambda g: int(float(re.sub(r".*n=", "", g)))):
+        rows = groups[gname]
+        by = {re.sub(r"\[.*", "", str(r["name"])): r for r in rows}
+        copy = by["test_copy_three_arrays"]["stats"]["median"] / 3  # type: ignore[index]
+        peers = [by[k]["stats"]["median"] for k in ("test_control_forced_response", "test_scipy_lsim") if k in by]  # type: ignore[index]
+        print(f"### {gname}\n")
+        print("| benchmark | median | rounds | max rel. error | control / this | lsim / this | per array / copy |")
+        print("|---|---|---|---|---|---|---|")
+        for r in sorted(rows, key=lambda r: r["stats"]["median"]):  # type: ignore[index]
+            name = re.sub(r"\[.*", "", str(r["name"]))
+            med = r["stats"]["median"]  # type: ignore[index]
+            err = r["extra_info"].get("max_rel_error")  # type: ignore[attr-defined]
+            ratios = [f"{p / med:.2f}" for p in peers] if len(peers) == 2 else ["", ""]
+            per = med / ARRAYS[name] / copy
+            err_s = "" if err is None else f"{err:.2e}"
+            print(f"| `{name}` | {fmt_t(med)} | {r['stats']['rounds']} | {err_s} | {ratios[0]} | {ratios[1]} | {per:.2f} |")  # type: ignore[index]
+        print()
+
+
+if __name__ == "__main__":
+    main()
