@@ -128,7 +128,8 @@ def rel_error(x: Array, case: dict[str, object]) -> float:
 def _rounds(benchmark, case) -> dict[str, int]:  # type: ignore[no-untyped-def]
     benchmark.group = f"forced coupled, paper model, road 60 s, n={case['n']:.0e}"
     benchmark.extra_info["n"] = case["n"]
-    return {"rounds": 3, "iterations": 1, "warmup_rounds": 1}
+    big = case["n"] >= 10**7  # one round: each peer takes minutes there
+    return {"rounds": 1 if big else 3, "iterations": 1, "warmup_rounds": 0 if big else 1}
 
 
 def test_copy_three_arrays(benchmark, case) -> None:  # type: ignore[no-untyped-def]
