@@ -1,7 +1,6 @@
 //! Many condition sets for one coupled model on one mesh, in parallel.
 
-use super::solve_coupled_into;
-use super::system::*;
+use super::{solve_coupled_into, CoupledConditions, CoupledMethod, CoupledReport, CoupledSystem};
 use crate::error::{CoreError, CoreResult};
 
 /// One problem of a coupled batch: its conditions (the model and mesh are shared).
@@ -43,8 +42,7 @@ pub fn solve_coupled_batch(
         }
         r
     };
-    let mut work: Vec<(&CoupledItem, &mut [f64])> = crate::batch::try_vec(items.len())?;
-    work.extend(items.iter().zip(x.chunks_mut(block)));
+    let work: Vec<(&CoupledItem, &mut [f64])> = items.iter().zip(x.chunks_mut(block)).collect();
     let sequential = threads == Some(1) || total < 20_000 || items.len() == 1;
     crate::batch::run_work(work, sequential, threads, run)
 }

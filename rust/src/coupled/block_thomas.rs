@@ -3,13 +3,14 @@
 
 use nalgebra::DMatrix;
 
-use super::marching::*;
+use super::standard::*;
 use super::system::*;
+use super::{CoupledReport, CoupledSolver, CoupledSystem};
 use crate::error::{try_zeroed, CoreResult};
 
 /// Block Thomas is refused (and the sparse LU used) when a reduced pivot block has
 /// `min |U_jj| / max |U_jj|` below this, or a multiplier block `C_i` grows beyond `1 / this`.
-pub(super) const BLOCK_PIVOT_RTOL: f64 = 1e-10;
+const BLOCK_PIVOT_RTOL: f64 = 1e-10;
 
 /// Block Thomas on the standard form. `Ok(None)` when block elimination is unsafe (a pivot block
 /// nearly singular, or the multipliers grow); nothing is written then.
@@ -32,7 +33,8 @@ pub(super) fn block_thomas(
             scaled_residual: f64::NAN,
         }));
     }
-    let (a, dg, s) = (sys.lower_block(), sys.diagonal_block(), sys.upper_block());
+    let rows = StandardRows::new(sys)?;
+    let load = sys.assembled_load()?;
     let m = n - 1; // interior unknowns x_1..x_{n-1}
     let mut cs = try_zeroed(m.saturating_mul(d * d))?;
     let mut gs = try_zeroed(m.saturating_mul(d))?;
@@ -40,14 +42,16 @@ pub(super) fn block_thomas(
     let mut g_prev = xa.to_vec(); // "x_0"
     let mut min_ratio = f64::INFINITY;
     for i in 1..=m {
-        let dhat = if i == 1 {
-            dg.clone()
-        } else {
-            &dg - &a * &c_prev
-        };
-        let mut r: Vec<f64> = mat_vec(&a, &g_prev).iter().map(|v| -v).collect();
+        let [a, dg, s] = rows.get(i);
+        let dhat = if i == 1 { dg.clone() } else { dg - a * &c_prev };
+        let mut r: Vec<f64> = mat_vec(a, &g_prev).iter().map(|v| -v).collect();
+        if let Some(f) = &load {
+            for j in 0..d {
+                r[j] += f[i * d + j];
+            }
+        }
         if i == m {
-            let sx = mat_vec(&s, xb);
+            let sx = mat_vec(s, xb);
             for j in 0..d {
                 r[j] -= sx[j];
             }
@@ -58,7 +62,7 @@ pub(super) fn block_thomas(
         if !(ratio > BLOCK_PIVOT_RTOL) {
             return Ok(None);
         }
-        let c = match lu.solve(&s) {
+        let c = match lu.solve(s) {
             Some(c) => c,
             None => return Ok(None),
         };

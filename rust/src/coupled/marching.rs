@@ -4,83 +4,156 @@
 use nalgebra::DMatrix;
 
 use super::system::*;
+use super::{CoupledReport, CoupledSolver, CoupledSystem};
 use crate::compensated::Compensated;
-use crate::error::{value_error, CoreResult};
+use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
 
-/// Row-major `d x d` products used in the O(n) loops.
+/// The difference-form rows prepared for marching: `P`, `Q` shared (uniform mesh) or per row,
+/// the load terms `g_i = S_i^-1 f_i`, and the first row of the initial value problem,
+/// `Delta_0 = -W_0 v_0 + Q_0 x_0 + g_0`.
 pub(super) struct Stepper {
-    pub(super) d: usize,
-    /// `P = S^-1 B`
-    pub(super) p: Vec<f64>,
-    /// `Q = S^-1 K h`
-    pub(super) q: Vec<f64>,
-    /// `W = S^-1 M` (first row: `Delta_0 = -W v0 + Q x0 / 2`)
-    pub(super) w: Vec<f64>,
+    d: usize,
+    shared: bool,
+    /// Shared: `d * d`; per row: `(n + 1) d^2`, row `i` at `i d^2` (rows `1..n`).
+    p: Vec<f64>,
+    q: Vec<f64>,
+    /// `(n + 1) d` when loaded.
+    pub(super) g: Option<Vec<f64>>,
+    w0: Vec<f64>,
+    q0: Vec<f64>,
 }
 
-pub(super) fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
-    let (r, c) = m.shape();
-    let mut v = Vec::with_capacity(r * c);
-    for i in 0..r {
-        for j in 0..c {
-            v.push(m[(i, j)]);
+fn singular_s() -> CoreError {
+    value_error(
+        "n_elements",
+        "the block S = -(M/h + K h/6) - B/2 of the element system is singular: refine the mesh (damping or stiffness too large for the element length)",
+    )
+}
+
+/// LU of `S` with the pivot check, and `S^-1 X` as row-major.
+struct SFactor {
+    lu: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    inv: Vec<f64>,
+}
+
+impl SFactor {
+    fn new(s: DMatrix<f64>) -> CoreResult<Self> {
+        let lu = s.lu();
+        let ratio = pivot_ratio(&lu.u());
+        if !(ratio > 1e3 * f64::EPSILON) {
+            return Err(singular_s());
         }
+        let inv = lu.try_inverse().ok_or_else(singular_s)?;
+        Ok(SFactor {
+            lu,
+            inv: row_major(&inv),
+        })
     }
-    v
-}
-
-/// `min |U_jj| / max |U_jj|` of an LU factor (0 for a singular block).
-pub(super) fn pivot_ratio(u: &DMatrix<f64>) -> f64 {
-    let d = u.nrows().min(u.ncols());
-    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
-    for j in 0..d {
-        let v = u[(j, j)].abs();
-        lo = lo.min(v);
-        hi = hi.max(v);
-    }
-    if hi > 0.0 && lo.is_finite() {
-        lo / hi
-    } else {
-        0.0
+    fn solve(&self, m: &DMatrix<f64>) -> CoreResult<Vec<f64>> {
+        self.lu
+            .solve(m)
+            .map(|x| row_major(&x))
+            .ok_or_else(singular_s)
     }
 }
 
 impl Stepper {
     pub(super) fn new(sys: &CoupledSystem) -> CoreResult<Self> {
-        let h = sys.h();
-        let s = sys.upper_block();
-        let lu = s.lu();
-        let ratio = pivot_ratio(&lu.u());
-        if !(ratio > 1e3 * f64::EPSILON) {
-            return Err(value_error(
-                "n_elements",
-                "the block S = -(M/h + K h/6) - B/2 of the element system is singular: refine the mesh (damping or stiffness too large for the element length)",
-            ));
+        let d = sys.dof;
+        let n = sys.n_elements;
+        let dd = d * d;
+        let mut load = sys.assembled_load()?;
+        let e1 = sys.element_blocks(sys.element_length(1))?;
+        let (s0, r0) = sys.first_row(&e1);
+        let f0 = SFactor::new(s0)?;
+        let w0 = f0.solve(&sys.mat(sys.mass))?;
+        if let Some(f) = load.as_mut() {
+            let mut g = vec![0.0; d];
+            add_mat_vec(&mut g, &f0.inv, &f[..d], 1.0);
+            f[..d].copy_from_slice(&g);
         }
-        let solve = |m: DMatrix<f64>| -> CoreResult<Vec<f64>> {
-            lu.solve(&m)
-                .map(|x| row_major(&x))
-                .ok_or_else(|| value_error("n_elements", "the block S is singular"))
-        };
-        let p = solve(sys.mat(sys.damping))?;
-        let q = solve(sys.mat(sys.stiffness) * h)?;
-        let w = solve(sys.mat(sys.mass))?;
+        let shared = sys.is_uniform();
+        let (p, q, q0);
+        if shared {
+            let row = sys.diff_row(&e1, &e1);
+            let fs = SFactor::new(row.upper)?;
+            if sys.order == 1 {
+                // The linear uniform rows: P = S^-1 B, Q = S^-1 K h, Q_0 = Q / 2.
+                let h = sys.h();
+                p = fs.solve(&sys.mat(sys.damping))?;
+                q = fs.solve(&(sys.mat(sys.stiffness) * h))?;
+                q0 = q.iter().map(|v| 0.5 * v).collect();
+            } else {
+                p = fs.solve(&row.gap)?;
+                q = fs.solve(&(-row.sum))?;
+                q0 = f0.solve(&(-r0))?;
+            }
+            if let Some(f) = load.as_mut() {
+                let mut g = vec![0.0; d];
+                for i in 1..n {
+                    g.fill(0.0);
+                    add_mat_vec(&mut g, &fs.inv, &f[i * d..(i + 1) * d], 1.0);
+                    f[i * d..(i + 1) * d].copy_from_slice(&g);
+                }
+            }
+        } else {
+            q0 = f0.solve(&(-r0))?;
+            let mut pp = try_zeroed((n + 1).saturating_mul(dd))?;
+            let mut qq = try_zeroed((n + 1).saturating_mul(dd))?;
+            let mut prev: Option<ElementBlocks> = None;
+            let mut g = vec![0.0; d];
+            // The factor of the previous row and its element lengths: equal lengths reuse it.
+            let mut last: Option<(u64, u64, SFactor)> = None;
+            sys.for_each_element(|e, er| {
+                if let Some(el) = prev.as_ref() {
+                    let i = e - 1;
+                    let same = matches!(&last, Some((a, b, _)) if *a == el.h.to_bits() && *b == er.h.to_bits());
+                    if same {
+                        pp.copy_within((i - 1) * dd..i * dd, i * dd);
+                        qq.copy_within((i - 1) * dd..i * dd, i * dd);
+                    } else {
+                        let row = sys.diff_row(el, er);
+                        let fs = SFactor::new(row.upper)?;
+                        pp[i * dd..(i + 1) * dd].copy_from_slice(&fs.solve(&row.gap)?);
+                        qq[i * dd..(i + 1) * dd].copy_from_slice(&fs.solve(&(-row.sum))?);
+                        last = Some((el.h.to_bits(), er.h.to_bits(), fs));
+                    }
+                    if let (Some(f), Some((_, _, fs))) = (load.as_mut(), last.as_ref()) {
+                        g.fill(0.0);
+                        add_mat_vec(&mut g, &fs.inv, &f[i * d..(i + 1) * d], 1.0);
+                        f[i * d..(i + 1) * d].copy_from_slice(&g);
+                    }
+                }
+                if prev.as_ref().is_none_or(|p| p.h.to_bits() != er.h.to_bits()) {
+                    prev = Some(er.clone());
+                }
+                Ok(())
+            })?;
+            p = pp;
+            q = qq;
+        }
         Ok(Stepper {
-            d: sys.dof,
+            d,
+            shared,
             p,
             q,
-            w,
+            g: load,
+            w0,
+            q0,
         })
     }
 
     /// `Delta_0` of the initial value problem.
-    pub(super) fn first_increment(&self, x0: &[f64], v0: &[f64]) -> Vec<f64> {
+    fn first_increment(&self, x0: &[f64], v0: &[f64]) -> Vec<f64> {
         let d = self.d;
         (0..d)
             .map(|i| {
                 let mut s = 0.0;
                 for j in 0..d {
-                    s += -self.w[i * d + j] * v0[j] + 0.5 * self.q[i * d + j] * x0[j];
+                    s += -self.w0[i * d + j] * v0[j] + self.q0[i * d + j] * x0[j];
+                }
+                if let Some(g) = &self.g {
+                    s += g[i];
                 }
                 s
             })
@@ -89,11 +162,11 @@ impl Stepper {
 }
 
 /// The block width, constant for the fixed-size instances.
-pub(super) trait Width: Copy + Send + Sync {
+trait Width: Copy + Send + Sync {
     fn get(self) -> usize;
 }
 #[derive(Clone, Copy)]
-pub(super) struct Fixed<const D: usize>;
+struct Fixed<const D: usize>;
 impl<const D: usize> Width for Fixed<D> {
     #[inline(always)]
     fn get(self) -> usize {
@@ -101,7 +174,7 @@ impl<const D: usize> Width for Fixed<D> {
     }
 }
 #[derive(Clone, Copy)]
-pub(super) struct Dynamic(usize);
+struct Dynamic(usize);
 impl Width for Dynamic {
     #[inline(always)]
     fn get(self) -> usize {
@@ -113,7 +186,7 @@ impl Width for Dynamic {
 pub(super) struct BlockState {
     pub(super) x: Vec<Compensated>,
     pub(super) delta: Vec<Compensated>,
-    pub(super) inc: Vec<f64>,
+    inc: Vec<f64>,
 }
 
 impl BlockState {
@@ -126,24 +199,41 @@ impl BlockState {
     }
 }
 
-/// March `steps` rows from `st`; node values after each row go to `out` (row-major, `d` each)
-/// when given.
+/// March `steps` rows from `st` (the state at node `row0`, so rows `row0..row0 + steps`); node
+/// values after each row go to `out` (row-major, `d` each) when given. `LOAD`: add the load
+/// terms `g`; `SHARED`: one `P`, `Q` for every row.
 #[inline(never)]
-pub(super) fn march<W: Width>(
+#[allow(clippy::too_many_arguments)]
+fn march<W: Width, const SHARED: bool, const LOAD: bool>(
     w: W,
     stp: &Stepper,
     st: &mut BlockState,
+    row0: usize,
     steps: usize,
     mut out: Option<&mut [f64]>,
 ) {
     let d = w.get();
-    let (p, q) = (&stp.p[..d * d], &stp.q[..d * d]);
+    let dd = d * d;
     let (x, delta, inc) = (&mut st.x[..d], &mut st.delta[..d], &mut st.inc[..d]);
+    let g: &[f64] = if LOAD {
+        stp.g.as_deref().unwrap_or(&[])
+    } else {
+        &[]
+    };
     for s in 0..steps {
+        let r = row0 + s;
+        let (p, q) = if SHARED {
+            (&stp.p[..dd], &stp.q[..dd])
+        } else {
+            (&stp.p[r * dd..(r + 1) * dd], &stp.q[r * dd..(r + 1) * dd])
+        };
         for i in 0..d {
             let mut acc = 0.0;
             for j in 0..d {
                 acc += p[i * d + j] * delta[j].value() + q[i * d + j] * x[j].value();
+            }
+            if LOAD {
+                acc += g[r * d + i];
             }
             inc[i] = acc;
         }
@@ -160,15 +250,40 @@ pub(super) fn march<W: Width>(
     }
 }
 
-pub(super) fn march_any(stp: &Stepper, st: &mut BlockState, steps: usize, out: Option<&mut [f64]>) {
+fn march_width<W: Width>(
+    w: W,
+    stp: &Stepper,
+    st: &mut BlockState,
+    row0: usize,
+    steps: usize,
+    out: Option<&mut [f64]>,
+    load: bool,
+) {
+    match (stp.shared, load && stp.g.is_some()) {
+        (true, false) => march::<W, true, false>(w, stp, st, row0, steps, out),
+        (true, true) => march::<W, true, true>(w, stp, st, row0, steps, out),
+        (false, false) => march::<W, false, false>(w, stp, st, row0, steps, out),
+        (false, true) => march::<W, false, true>(w, stp, st, row0, steps, out),
+    }
+}
+
+/// March with (`load = true`) or without the load terms.
+pub(super) fn march_any(
+    stp: &Stepper,
+    st: &mut BlockState,
+    row0: usize,
+    steps: usize,
+    out: Option<&mut [f64]>,
+    load: bool,
+) {
     match stp.d {
-        1 => march(Fixed::<1>, stp, st, steps, out),
-        2 => march(Fixed::<2>, stp, st, steps, out),
-        3 => march(Fixed::<3>, stp, st, steps, out),
-        4 => march(Fixed::<4>, stp, st, steps, out),
-        5 => march(Fixed::<5>, stp, st, steps, out),
-        6 => march(Fixed::<6>, stp, st, steps, out),
-        d => march(Dynamic(d), stp, st, steps, out),
+        1 => march_width(Fixed::<1>, stp, st, row0, steps, out, load),
+        2 => march_width(Fixed::<2>, stp, st, row0, steps, out, load),
+        3 => march_width(Fixed::<3>, stp, st, row0, steps, out, load),
+        4 => march_width(Fixed::<4>, stp, st, row0, steps, out, load),
+        5 => march_width(Fixed::<5>, stp, st, row0, steps, out, load),
+        6 => march_width(Fixed::<6>, stp, st, row0, steps, out, load),
+        d => march_width(Dynamic(d), stp, st, row0, steps, out, load),
     }
 }
 
@@ -181,16 +296,22 @@ pub(super) fn march_initial(
     let d = sys.dof;
     let stp = Stepper::new(sys)?;
     let d0 = stp.first_increment(x0, v0);
-    let x1: Vec<f64> = (0..d).map(|i| x0[i]).collect();
     // State at node 0 with the first increment applied below: x_1 = x_0 + Delta_0.
-    let mut st = BlockState::new(&x1, &d0);
+    let mut st = BlockState::new(x0, &d0);
     x[..d].copy_from_slice(x0);
     for i in 0..d {
         st.x[i].add_compensated(st.delta[i]);
         x[d + i] = st.x[i].hi;
     }
     if sys.n_elements > 1 {
-        march_any(&stp, &mut st, sys.n_elements - 1, Some(&mut x[2 * d..]));
+        march_any(
+            &stp,
+            &mut st,
+            1,
+            sys.n_elements - 1,
+            Some(&mut x[2 * d..]),
+            true,
+        );
     }
     Ok(CoupledReport {
         solver: CoupledSolver::Marching,

@@ -1,20 +1,56 @@
-//! Segmented marching (multiple shooting) for two-point problems: transfer maps of the unit
-//! states joined by a banded GEPP system.
+//! Segmented marching (multiple shooting) for two-point problems: affine transfer maps of the
+//! segments joined by a banded GEPP system, with segment lengths from the model's rates.
+
+use nalgebra::DMatrix;
 
 use super::marching::*;
-use super::system::*;
+use super::{CoupledReport, CoupledSolver, CoupledSystem};
 use crate::banded::Banded;
-use crate::error::{CoreError, CoreResult};
+use crate::error::{value_error, CoreError, CoreResult};
 
 /// Longest shooting segment, in rows.
-pub(super) const SEGMENT_ROWS: usize = 1 << 20;
+const SEGMENT_ROWS: usize = 1 << 20;
 /// Largest decay `exp(-alpha L h)` across one segment, as its logarithm.
-pub(super) const SEGMENT_DECAY: f64 = 40.0;
+const SEGMENT_DECAY: f64 = 40.0;
 /// Largest growth across one segment (models with growing modes), as its logarithm.
-pub(super) const SEGMENT_GROWTH: f64 = 4.0;
+const SEGMENT_GROWTH: f64 = 4.0;
 
-/// Segmented marching: states `X = (x_j, Delta_{j-1})` at the segment starts, `2d x 2d` transfer
-/// maps from marching the unit states, a banded GEPP system for the two-point conditions.
+impl<'a> CoupledSystem<'a> {
+    /// Exponential rates of the model: (fastest decay, fastest growth), from the eigenvalues of
+    /// the state matrix `[[0, I], [-M^-1 K, -M^-1 B]]`.
+    fn rates(&self) -> CoreResult<(f64, f64)> {
+        let d = self.dof;
+        let lu = self.mat(self.mass).lu();
+        let mk = lu
+            .solve(&self.mat(self.stiffness))
+            .ok_or_else(|| value_error("mass", "is singular"))?;
+        let mb = lu
+            .solve(&self.mat(self.damping))
+            .ok_or_else(|| value_error("mass", "is singular"))?;
+        let mut a = DMatrix::<f64>::zeros(2 * d, 2 * d);
+        for i in 0..d {
+            a[(i, d + i)] = 1.0;
+            for j in 0..d {
+                a[(d + i, j)] = -mk[(i, j)];
+                a[(d + i, d + j)] = -mb[(i, j)];
+            }
+        }
+        let ev = a.complex_eigenvalues();
+        let decay = ev.iter().map(|z| (-z.re).max(0.0)).fold(0.0, f64::max);
+        let grow = ev.iter().map(|z| z.re.max(0.0)).fold(0.0, f64::max);
+        if !(decay.is_finite() && grow.is_finite()) {
+            return Err(value_error(
+                "damping",
+                "the state matrix has non-finite eigenvalues",
+            ));
+        }
+        Ok((decay, grow))
+    }
+}
+
+/// Segmented marching: states `X = (x_j, Delta_{j-1})` at the segment starts, affine maps
+/// `X_{k+1} = T_k X_k + c_k` (`T_k` from marching the unit states without load, `c_k` from
+/// marching the zero state with it), a banded GEPP system for the two-point conditions.
 pub(super) fn shooting(
     sys: &CoupledSystem,
     xa: &[f64],
@@ -52,6 +88,7 @@ pub(super) fn shooting(
 
     // Transfer maps (column c = image of unit state e_c), row-major 2d x 2d.
     let mut maps: Vec<Vec<f64>> = Vec::with_capacity(k_segments);
+    let mut particular: Vec<Vec<f64>> = Vec::new();
     let mut e = vec![0.0; m2];
     for k in 0..k_segments {
         let mut t = vec![0.0; m2 * m2];
@@ -59,11 +96,41 @@ pub(super) fn shooting(
             e.fill(0.0);
             e[c] = 1.0;
             let mut st = BlockState::new(&e[..d], &e[d..]);
-            march_any(&stp, &mut st, bounds[k + 1] - bounds[k], None);
+            march_any(
+                &stp,
+                &mut st,
+                bounds[k],
+                bounds[k + 1] - bounds[k],
+                None,
+                false,
+            );
             for i in 0..d {
                 t[i * m2 + c] = st.x[i].value();
                 t[(d + i) * m2 + c] = st.delta[i].value();
             }
+        }
+        if stp.g.is_some() {
+            let z = vec![0.0; d];
+            let mut st = BlockState::new(&z, &z);
+            march_any(
+                &stp,
+                &mut st,
+                bounds[k],
+                bounds[k + 1] - bounds[k],
+                None,
+                true,
+            );
+            let mut c = vec![0.0; m2];
+            for i in 0..d {
+                c[i] = st.x[i].value();
+                c[d + i] = st.delta[i].value();
+            }
+            if c.iter().any(|v| !v.is_finite()) {
+                return Err(CoreError::Overflow {
+                    message: "a segment load response overflowed".into(),
+                });
+            }
+            particular.push(c);
         }
         if t.iter().any(|v| !v.is_finite()) {
             return Err(CoreError::Overflow {
@@ -89,6 +156,9 @@ pub(super) fn shooting(
                 a.set(r, m2 * k + c, -t[i * m2 + c]);
             }
             a.set(r, m2 * (k + 1) + i, 1.0);
+            if let Some(c) = particular.get(k) {
+                rhs[r] = c[i];
+            }
         }
     }
     for i in 0..d {
@@ -113,8 +183,10 @@ pub(super) fn shooting(
         march_any(
             &stp,
             &mut st,
+            b,
             steps,
             Some(&mut x[(b + 1) * d..(b + 1 + steps) * d]),
+            true,
         );
     }
     x[n * d..].copy_from_slice(xb);

@@ -1,7 +1,8 @@
 //! faer's sparse LU of the assembled standard-form two-point system; `U`'s diagonal is
 //! checked here, since faer does not report singularity.
 
-use super::system::*;
+use super::standard::*;
+use super::{CoupledReport, CoupledSolver, CoupledSystem};
 use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
 
 /// Largest number of unknowns `(n + 1) d` handed to the sparse LU.
@@ -32,18 +33,15 @@ pub(super) fn sparse_lu(
             ),
         ));
     }
-    let (a, dg, s) = (sys.lower_block(), sys.diagonal_block(), sys.upper_block());
+    let rows = StandardRows::new(sys)?;
+    let load = sys.assembled_load()?;
     let mut trip: Vec<Triplet<usize, usize, f64>> = Vec::new();
     trip.try_reserve(3 * d * d * (n + 1))
         .map_err(|_| CoreError::Memory {
             bytes: 3 * d * d * (n + 1) * 24,
         })?;
     let mut rhs = try_zeroed(size)?;
-    let mut scale = 0.0f64;
-    for blk in [&a, &dg, &s] {
-        scale = scale.max(inf_norm(blk));
-    }
-    let scale = if scale > 0.0 { scale } else { 1.0 };
+    let scale = rows.max_norm();
     // Dirichlet rows scaled like the blocks, so that pivot sizes compare fairly.
     for i in 0..d {
         trip.push(Triplet::new(i, i, scale));
@@ -52,10 +50,14 @@ pub(super) fn sparse_lu(
         rhs[n * d + i] = scale * xb[i];
     }
     for node in 1..n {
+        let [a, dg, s] = rows.get(node);
         for p in 0..d {
             let r = node * d + p;
+            if let Some(f) = &load {
+                rhs[r] = f[r];
+            }
             for q in 0..d {
-                for (col_node, blk) in [(node - 1, &a), (node, &dg), (node + 1, &s)] {
+                for (col_node, blk) in [(node - 1, a), (node, dg), (node + 1, s)] {
                     let v = blk[(p, q)];
                     if v != 0.0 {
                         trip.push(Triplet::new(r, col_node * d + q, v));

@@ -13,15 +13,7 @@ fn sys<'a>(
     t1: f64,
     n: usize,
 ) -> CoupledSystem<'a> {
-    CoupledSystem {
-        dof: d,
-        mass: m,
-        damping: b,
-        stiffness: k,
-        t0: 0.0,
-        t1,
-        n_elements: n,
-    }
+    CoupledSystem::uniform(d, (m, b, k), (0.0, t1), n)
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
@@ -86,6 +78,157 @@ fn one_dof_matches_scalar_core() {
     )
     .unwrap();
     assert!(max_diff(&xs, &rb.eta) < 1e-12);
+}
+
+/// The 1-DOF coupled solve with a load, order 2/3 and explicit nodes against the scalar
+/// core (an independent implementation of the same elements).
+#[test]
+fn one_dof_loaded_orders_and_nodes_match_scalar_core() {
+    use crate::modal_solver::{solve_modal, Conditions, SolveOptions};
+    use crate::{Mesh, ModalCoefficients, ModalSystem};
+    let (m, c, k) = ([2.0], [0.3], [5.0]);
+    let n = 300;
+    let nodes: Vec<f64> = (0..=n)
+        .map(|i| {
+            let s = i as f64 / n as f64;
+            3.0 * (s + 0.05 * (6.0 * s).sin() * (1.0 - s) * s)
+        })
+        .collect();
+    let f: Vec<f64> = nodes.iter().map(|t| (2.0 * t).cos() + 0.5 * t).collect();
+    for order in 1..=3 {
+        for explicit in [false, true] {
+            let mut s = sys(&m, &c, &k, 1, 3.0, n);
+            s.order = order;
+            s.load = Some(CoupledLoad::Nodal(&f));
+            let mesh = if explicit {
+                s.nodes = Some(&nodes);
+                Mesh::Nodes(&nodes)
+            } else {
+                Mesh::Uniform {
+                    t0: 0.0,
+                    t1: 3.0,
+                    n_elements: n,
+                }
+            };
+            let coef = ModalCoefficients {
+                mass: 2.0,
+                damping: 0.3,
+                stiffness: 5.0,
+            };
+            let ms = ModalSystem::new(coef, mesh, Some(&f))
+                .unwrap()
+                .with_order(order)
+                .unwrap();
+            let (x, _) = solve_coupled(
+                &s,
+                CoupledConditions::Initial {
+                    value: &[1.0],
+                    rate: &[0.5],
+                },
+                CoupledMethod::Auto,
+                false,
+            )
+            .unwrap();
+            let r = solve_modal(
+                &ms,
+                Conditions::Initial {
+                    value: 1.0,
+                    rate: 0.5,
+                },
+                &SolveOptions::default(),
+            )
+            .unwrap();
+            let tag = format!("order {order} nodes {explicit}");
+            assert!(
+                max_diff(&x, &r.eta) < 1e-12,
+                "{tag} {}",
+                max_diff(&x, &r.eta)
+            );
+            let bnd = CoupledConditions::Boundary {
+                start: &[1.0],
+                end: &[-0.5],
+            };
+            let rb = solve_modal(
+                &ms,
+                Conditions::Boundary {
+                    start: 1.0,
+                    end: -0.5,
+                },
+                &SolveOptions::default(),
+            )
+            .unwrap();
+            for method in [
+                CoupledMethod::Shooting,
+                CoupledMethod::BlockThomas,
+                CoupledMethod::SparseLu,
+            ] {
+                let (xs, rep) = solve_coupled(&s, bnd, method, true).unwrap();
+                assert!(
+                    max_diff(&xs, &rb.eta) < 1e-11,
+                    "{tag} {method:?} {}",
+                    max_diff(&xs, &rb.eta)
+                );
+                assert!(rep.scaled_residual < 50.0, "{tag} {method:?}");
+            }
+            // Flux velocities against the scalar core's.
+            let mut v = vec![0.0; n + 1];
+            recover_rates(&s, bnd, CoupledRates::Flux, &rb.eta, None, &mut v, None).unwrap();
+            let opts = SolveOptions {
+                derivatives: crate::modal_solver::Derivatives::Flux,
+                ..SolveOptions::default()
+            };
+            let rv = solve_modal(
+                &ms,
+                Conditions::Boundary {
+                    start: 1.0,
+                    end: -0.5,
+                },
+                &opts,
+            )
+            .unwrap();
+            let vs = rv.eta_dot.unwrap();
+            assert!(max_diff(&v, &vs) < 1e-10, "{tag} {}", max_diff(&v, &vs));
+        }
+    }
+}
+
+#[test]
+fn gauss_load_of_a_linear_force_equals_the_nodal_load() {
+    let n = 50;
+    let t: Vec<f64> = (0..=n).map(|i| 2.0 * i as f64 / n as f64).collect();
+    let force = |t: f64| [3.0 + t, -2.0 * t];
+    let nodal: Vec<f64> = t.iter().flat_map(|&ti| force(ti)).collect();
+    for order in 1..=3 {
+        let pts = gauss_legendre(order + 1);
+        let mut gauss = Vec::new();
+        for e in 0..n {
+            for &(s, _) in &pts {
+                gauss.extend(force(t[e] + (t[e + 1] - t[e]) * s));
+            }
+        }
+        let mut a = sys(&M2, &B2, &K2, 2, 2.0, n);
+        a.order = order;
+        let mut b = a;
+        a.load = Some(CoupledLoad::Nodal(&nodal));
+        b.load = Some(CoupledLoad::Gauss(&gauss));
+        let cond = CoupledConditions::Initial {
+            value: &[0.0, 0.0],
+            rate: &[0.0, 0.0],
+        };
+        let (xa, _) = solve_coupled(&a, cond, CoupledMethod::Auto, false).unwrap();
+        let (xb, _) = solve_coupled(&b, cond, CoupledMethod::Auto, false).unwrap();
+        let scale = xa.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(max_diff(&xa, &xb) < 1e-13 * scale, "{order}");
+        let short = vec![0.0; 3];
+        b.load = Some(CoupledLoad::Gauss(&short));
+        assert!(matches!(
+            solve_coupled(&b, cond, CoupledMethod::Auto, false),
+            Err(CoreError::Shape {
+                argument: "load",
+                ..
+            })
+        ));
+    }
 }
 
 #[test]
