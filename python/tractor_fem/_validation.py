@@ -76,16 +76,30 @@ def as_pair(name: str, value: Any) -> tuple[float, float]:
     return as_float(f"{name}[0]", a), as_float(f"{name}[1]", b)
 
 
-def as_vector(name: str, value: Any, *, length: int | None = None, check_finite: bool = True) -> np.ndarray:
-    """A C-contiguous float64 1-D array (a copy only where the input is not one already)."""
+def _real_array(name: str, value: Any, expected: str, ragged: str | None) -> np.ndarray:
+    """``np.asarray(value)`` of real numbers: strings, bools and complex numbers are refused
+    rather than cast. ``expected`` words the refusal of a string (``"{name}: expected
+    {expected}, got str"``), ``ragged`` that of a ragged nested sequence (``None``: NumPy's own
+    error)."""
     if isinstance(value, (str, bytes)):
-        raise TypeError(f"{name}: expected an array of numbers, got {type(value).__name__}")
-    arr = np.asarray(value)
-    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.number)):
+        raise TypeError(f"{name}: expected {expected}, got {type(value).__name__}")
+    if ragged is None:
+        arr = np.asarray(value)
+    else:
+        try:
+            arr = np.asarray(value)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{name}: expected {ragged}, got {value!r} ({exc})") from None
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
         raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
     if np.iscomplexobj(arr):
         raise TypeError(f"{name}: expected real numbers, got complex")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    return arr
+
+
+def as_vector(name: str, value: Any, *, length: int | None = None, check_finite: bool = True) -> npt.NDArray[np.float64]:
+    """A C-contiguous float64 1-D array (a copy only where the input is not one already)."""
+    arr = np.ascontiguousarray(_real_array(name, value, "an array of numbers", None), dtype=np.float64)
     if arr.ndim != 1:
         raise ValueError(f"{name}: expected a 1-D array, got shape {arr.shape}")
     if length is not None and arr.shape[0] != length:
@@ -96,19 +110,10 @@ def as_vector(name: str, value: Any, *, length: int | None = None, check_finite:
     return arr
 
 
-def as_coordinates(name: str, value: Any, n: int) -> np.ndarray:
+def as_coordinates(name: str, value: Any, n: int) -> npt.NDArray[np.float64]:
     """A float64 vector of ``n`` finite values, one per coordinate (a copy: never the caller's
     array). Strings, bools and complex numbers are refused rather than cast."""
-    if isinstance(value, (str, bytes)):
-        raise TypeError(f"{name}: expected {n} numbers (one per coordinate), got {type(value).__name__}")
-    try:
-        arr = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged nested sequences
-        raise ValueError(f"{name}: expected {n} values (one per coordinate), got {value!r} ({exc})") from None
-    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
-        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
-    if np.iscomplexobj(arr):
-        raise TypeError(f"{name}: expected real numbers, got complex")
+    arr = _real_array(name, value, f"{n} numbers (one per coordinate)", f"{n} values (one per coordinate)")
     arr = np.array(arr, dtype=np.float64, order="C", copy=True)
     if arr.shape != (n,):
         raise ValueError(f"{name}: expected {n} values (one per coordinate), got shape {arr.shape}")
@@ -153,16 +158,7 @@ def as_symmetric_matrix(name: str, value: Any) -> npt.NDArray[np.float64]:
     """A read-only float64 C-contiguous copy of a square, finite, real, symmetric matrix
     (symmetric to ``SYMMETRY_RTOL`` of its Frobenius norm, then symmetrized exactly). A scalar
     is the 1x1 matrix."""
-    if isinstance(value, (str, bytes)):
-        raise TypeError(f"{name}: expected a square matrix of numbers, got {type(value).__name__}")
-    try:
-        arr = np.asarray(value)
-    except (TypeError, ValueError) as exc:  # ragged nested lists
-        raise ValueError(f"{name}: expected a square matrix, got {value!r} ({exc})") from None
-    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
-        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
-    if np.iscomplexobj(arr):
-        raise TypeError(f"{name}: expected real numbers, got complex")
+    arr = _real_array(name, value, "a square matrix of numbers", "a square matrix")
     if arr.ndim == 0:
         arr = arr.reshape(1, 1)
     if arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] == 0:

@@ -22,7 +22,6 @@ Sources
 from __future__ import annotations
 
 import math
-import numbers
 import warnings
 from dataclasses import dataclass, field
 from typing import Any
@@ -31,6 +30,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import signal  # type: ignore[import-untyped, unused-ignore]
 
+from ._validation import as_float, as_vector
 from .errors import TractorFemWarning
 
 __all__ = [
@@ -69,34 +69,6 @@ _SQRT2 = math.sqrt(2.0)
 class CoarseSamplingWarning(TractorFemWarning):
     """The sampling rate is too low for the digital weighting filter to follow the analog
     weighting within the requested accuracy over the weighting's band."""
-
-
-def check_real(name: str, value: Any, *, positive: bool = False) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
-        raise TypeError(f"{name}: expected a real number, got {type(value).__name__}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ValueError(f"{name}: must be finite, got {x}")
-    if positive and not x > 0.0:
-        raise ValueError(f"{name}: must be > 0, got {x}")
-    return x
-
-
-def check_signal(name: str, value: Any) -> FloatArray:
-    if isinstance(value, (str, bytes)):
-        raise TypeError(f"{name}: expected an array of numbers, got {type(value).__name__}")
-    arr = np.asarray(value)
-    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
-        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
-    if np.iscomplexobj(arr):
-        raise TypeError(f"{name}: expected real numbers, got complex")
-    out = np.ascontiguousarray(arr, dtype=np.float64)
-    if out.ndim != 1:
-        raise ValueError(f"{name}: expected a 1-D array, got shape {out.shape}")
-    if not np.all(np.isfinite(out)):
-        i = int(np.flatnonzero(~np.isfinite(out))[0])
-        raise ValueError(f"{name}: entry {i} is not finite ({out[i]})")
-    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -314,8 +286,8 @@ class DigitalWeighting:
 
     @classmethod
     def design(cls, w: Weighting, fs: float, *, rtol: float = DEFAULT_DIGITAL_RTOL) -> DigitalWeighting:
-        fs = check_real("fs", fs, positive=True)
-        rtol = check_real("rtol", rtol, positive=True)
+        fs = as_float("fs", fs, positive=True)
+        rtol = as_float("rtol", rtol, positive=True)
         if fs <= 2.0 * w.f2:
             raise ValueError(f"fs: {fs:g} Hz is at or below twice the upper band limit f2 = {w.f2:g} Hz of {w.name}")
         sos = _design_sos(w, fs)
@@ -341,7 +313,7 @@ class DigitalWeighting:
 
     def apply(self, x: Any) -> FloatArray:
         """The weighted history of the samples ``x`` (starting from rest)."""
-        arr = check_signal("x", x)
+        arr = as_vector("x", x)
         return np.asarray(signal.sosfilt(np.array(self.sos), arr), dtype=np.float64)  # sosfilt needs a writable sos
 
     def stream(self) -> WeightingFilter:
@@ -365,7 +337,7 @@ def digital_error(w: Weighting | str, fs: float, *, sos: FloatArray | None = Non
     """The largest relative magnitude deviation ``max | |H_d| / |H_a| - 1 |`` of the digital
     weighting at ``fs`` (Hz) from the analog one over [f1/2, f2], on ``n`` log-spaced frequencies."""
     ww = as_weighting("w", w)
-    fs = check_real("fs", fs, positive=True)
+    fs = as_float("fs", fs, positive=True)
     if sos is None:
         if fs <= 2.0 * ww.f2:
             raise ValueError(f"fs: {fs:g} Hz is at or below twice f2 = {ww.f2:g} Hz of {ww.name}")
@@ -387,7 +359,7 @@ class WeightingFilter:
 
     def process(self, chunk: Any) -> FloatArray:
         """The weighted samples of the next ``chunk``."""
-        x = check_signal("chunk", chunk)
+        x = as_vector("chunk", chunk)
         y, self._zi = signal.sosfilt(self._sos, x, zi=self._zi)
         return np.asarray(y, dtype=np.float64)
 
@@ -404,8 +376,8 @@ class WeightingFilter:
 def weight_psd(f: Any, psd: Any, w: Weighting | str) -> FloatArray:
     """The weighted spectrum ``|W(f)|^2 psd(f)`` (one-sided PSD in (m/s^2)^2/Hz at ``f`` in Hz)."""
     ww = as_weighting("w", w)
-    fa = check_signal("f", f)
-    p = check_signal("psd", psd)
+    fa = as_vector("f", f)
+    p = as_vector("psd", psd)
     if p.shape != fa.shape:
         raise ValueError(f"psd: expected shape {fa.shape} like f, got {p.shape}")
     if np.any(fa < 0):
@@ -417,10 +389,10 @@ def weight_psd(f: Any, psd: Any, w: Weighting | str) -> FloatArray:
 
 def rms_from_psd(f: Any, psd: Any, w: Weighting | str | None = None) -> float:
     """r.m.s. ``sqrt(int |W|^2 psd df)`` by the trapezoidal rule (unweighted when ``w`` is None)."""
-    fa = check_signal("f", f)
+    fa = as_vector("f", f)
     if fa.size < 2 or np.any(np.diff(fa) <= 0):
         raise ValueError("f: expected at least 2 increasing frequencies")
-    p = weight_psd(fa, psd, w) if w is not None else check_signal("psd", psd)
+    p = weight_psd(fa, psd, w) if w is not None else as_vector("psd", psd)
     if p.shape != fa.shape:
         raise ValueError(f"psd: expected shape {fa.shape} like f, got {p.shape}")
     return float(math.sqrt(float(np.trapezoid(p, fa))))
@@ -445,7 +417,7 @@ def comfort_reactions(a_w: float) -> tuple[str, ...]:
     """The ISO 2631-1 Annex C reactions whose band holds ``a_w`` (m/s^2); the bands overlap, so
     0.7 m/s^2 is "fairly uncomfortable" only and 0.55 both "a little" and "fairly". A band
     holds ``lower <= a_w < upper`` (the first band ``a_w < 0.315``)."""
-    a = check_real("a_w", a_w)
+    a = as_float("a_w", a_w)
     if a < 0:
         raise ValueError(f"a_w: must be >= 0, got {a}")
     return tuple(name for lo, hi, name in COMFORT_BANDS if lo <= a < hi)
@@ -454,12 +426,12 @@ def comfort_reactions(a_w: float) -> tuple[str, ...]:
 def vector_sum(a_x: float, a_y: float, a_z: float, *, k: tuple[float, float, float] = (1.4, 1.4, 1.0)) -> float:
     """The vibration total value ``sqrt((k_x a_x)^2 + (k_y a_y)^2 + (k_z a_z)^2)`` of ISO 2631-1
     Eq. (10) (m/s^2); the default k are those for health on a seat (7.2.2)."""
-    vals = [check_real(n, v) for n, v in (("a_x", a_x), ("a_y", a_y), ("a_z", a_z))]
+    vals = [as_float(n, v) for n, v in (("a_x", a_x), ("a_y", a_y), ("a_z", a_z))]
     try:
         kx, ky, kz = k
     except (TypeError, ValueError):
         raise TypeError(f"k: expected three factors, got {k!r}") from None
-    ks = [check_real(f"k[{i}]", v) for i, v in enumerate((kx, ky, kz))]
+    ks = [as_float(f"k[{i}]", v) for i, v in enumerate((kx, ky, kz))]
     return float(math.sqrt(sum((kk * v) ** 2 for kk, v in zip(ks, vals, strict=False))))
 
 
@@ -546,8 +518,8 @@ class MetricAccumulator:
         running_rms_method: str = "linear",
         rtol: float = DEFAULT_DIGITAL_RTOL,
     ) -> None:
-        self.dt = check_real("dt", dt, positive=True)
-        self.tau = check_real("tau", tau, positive=True)
+        self.dt = as_float("dt", dt, positive=True)
+        self.tau = as_float("tau", tau, positive=True)
         if running_rms_method not in ("linear", "exponential"):
             raise ValueError(f"running_rms_method: expected 'linear' or 'exponential', got {running_rms_method!r}")
         self.method = running_rms_method
@@ -567,10 +539,10 @@ class MetricAccumulator:
         """Add the next ``chunk`` of samples (acceleration, m/s^2). ``dt`` if given must equal the
         accumulator's time step."""
         if dt is not None:
-            d = check_real("dt", dt, positive=True)
+            d = as_float("dt", dt, positive=True)
             if abs(d - self.dt) > 1e-9 * self.dt:
                 raise ValueError(f"dt: chunks must share the time step {self.dt:g} s, got {d:g}")
-        x = check_signal("chunk", chunk)
+        x = as_vector("chunk", chunk)
         for start in range(0, x.size, _BLOCK):
             self._block(x[start : start + _BLOCK])
 
@@ -664,9 +636,9 @@ def running_rms(a_w: Any, dt: float, *, tau: float = 1.0, method: str = "linear"
     """The running r.m.s. of the weighted samples ``a_w`` (m/s^2): sample times t_k = k dt (s, the
     end of each window) and values (m/s^2), from the first full window on (linear: k >= n_tau - 1;
     exponential: (k + 1) dt >= tau); forms as in :class:`MetricAccumulator`."""
-    x = check_signal("a_w", a_w)
-    dt = check_real("dt", dt, positive=True)
-    tau = check_real("tau", tau, positive=True)
+    x = as_vector("a_w", a_w)
+    dt = as_float("dt", dt, positive=True)
+    tau = as_float("tau", tau, positive=True)
     n_tau = max(1, round(tau / dt))
     if x.size * dt < tau * (1.0 - 1e-12) or x.size < n_tau:
         raise ValueError(f"tau: the horizon {x.size * dt:g} s is shorter than the integration time {tau:g} s")
@@ -702,7 +674,7 @@ class ExposureLimits:
 
     def __post_init__(self) -> None:
         for name in ("a8_action", "a8_limit", "vdv_action", "vdv_limit"):
-            check_real(name, getattr(self, name), positive=True)
+            as_float(name, getattr(self, name), positive=True)
         if self.a8_limit < self.a8_action:
             raise ValueError(f"a8_limit: {self.a8_limit} is below a8_action {self.a8_action}")
         if self.vdv_limit < self.vdv_action:
@@ -756,24 +728,24 @@ def daily_exposure(
     lim = ExposureLimits() if limits is None else limits
     if not isinstance(lim, ExposureLimits):
         raise TypeError(f"limits: expected ExposureLimits, got {type(lim).__name__}")
-    t_exp = check_real("exposure_time", exposure_time)
+    t_exp = as_float("exposure_time", exposure_time)
     if not t_exp > 0:
         raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
     if isinstance(a_w, RideMetrics):
         m = a_w
         aw = m.a_w
-        vdv_m = m.vdv if vdv is None else check_real("vdv", vdv)
-        t_meas = m.duration if measurement_time is None else check_real("measurement_time", measurement_time)
+        vdv_m = m.vdv if vdv is None else as_float("vdv", vdv)
+        t_meas = m.duration if measurement_time is None else as_float("measurement_time", measurement_time)
     else:
-        aw = check_real("a_w", a_w)
+        aw = as_float("a_w", a_w)
         if vdv is None:
-            t_meas = t_exp if measurement_time is None else check_real("measurement_time", measurement_time)
+            t_meas = t_exp if measurement_time is None else as_float("measurement_time", measurement_time)
             vdv_m = 1.4 * aw * t_meas**0.25
         else:
-            vdv_m = check_real("vdv", vdv)
+            vdv_m = as_float("vdv", vdv)
             if measurement_time is None:
                 raise ValueError("measurement_time: required with vdv (the duration over which VDV was measured)")
-            t_meas = check_real("measurement_time", measurement_time)
+            t_meas = as_float("measurement_time", measurement_time)
     if aw < 0:
         raise ValueError(f"a_w: must be >= 0, got {aw}")
     if vdv_m < 0:

@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError
+from .modal import state_matrix_of
 
 __all__ = [
     "ILL_AMPLIFICATION",
@@ -314,11 +315,7 @@ def _coupled_modes(
     """``(c, k)`` of a unit-mass scalar equation per eigenvalue pair of the state matrix: a
     complex pair ``lambda, conj(lambda)`` gives ``c = -2 Re lambda``, ``k = |lambda|^2``; real
     eigenvalues are paired in order of size (each pair has those two roots)."""
-    d = mass.shape[0]
-    minv_k = np.linalg.solve(mass, stiffness)
-    minv_b = np.linalg.solve(mass, damping)
-    a = np.block([[np.zeros((d, d)), np.eye(d)], [-minv_k, -minv_b]])
-    lam = np.linalg.eigvals(a)
+    lam = np.linalg.eigvals(state_matrix_of(mass, damping, stiffness))
     scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny) if lam.size else 1.0
     cplx = sorted((z for z in lam if z.imag > 1e-12 * max(abs(z), 1e-300 * scale)), key=lambda z: abs(z))
     real = sorted((float(z.real) for z in lam if abs(z.imag) <= 1e-12 * max(abs(z), 1e-300 * scale)), key=abs)

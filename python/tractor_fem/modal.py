@@ -16,11 +16,12 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
+from numpy.typing import NDArray
 
 from ._validation import one_of
 from .model import SuspensionModel
 
-__all__ = ["PAPER_TABLE3", "ModalAnalysis", "complex_modes", "modal_analysis", "state_matrix", "table3"]
+__all__ = ["PAPER_TABLE3", "ModalAnalysis", "complex_modes", "modal_analysis", "state_matrix", "state_matrix_of", "table3"]
 
 _DECOUPLINGS = ("rayleigh", "diagonal")
 
@@ -295,12 +296,18 @@ def _readonly_complex(a: np.ndarray) -> np.ndarray:
 def state_matrix(model: SuspensionModel) -> np.ndarray:
     """The first-order form ``[[0, I], [-M^-1 K, -M^-1 B]]`` of ``M x'' + B x' + K x = 0``
     (state ``(x, x')``)."""
-    n = model.n_dof
-    m = model.mass
+    return state_matrix_of(model.mass, model.damping, model.stiffness)
+
+
+def state_matrix_of(
+    mass: NDArray[np.float64], damping: NDArray[np.float64], stiffness: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """:func:`state_matrix` of the matrices ``M``, ``B``, ``K`` (each ``n x n``) themselves."""
+    n = mass.shape[0]
     a = np.zeros((2 * n, 2 * n))
     a[:n, n:] = np.eye(n)
-    a[n:, :n] = -np.linalg.solve(m, model.stiffness)
-    a[n:, n:] = -np.linalg.solve(m, model.damping)
+    a[n:, :n] = -np.linalg.solve(mass, stiffness)
+    a[n:, n:] = -np.linalg.solve(mass, damping)
     return a
 
 

@@ -23,31 +23,22 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import coupled
-from ._validation import as_coordinates, check_finite_result, one_of
+from ._validation import as_coordinates, check_finite_result, one_condition, one_of
 from .galerkin import BatchSolution, GaussPointLoad, evaluate_load, gauss_times, node_times, solve_modal_batch
 from .modal import ModalAnalysis, modal_analysis
 from .model import SuspensionModel
 from .problem import resolve_mesh
+from .road import GroundInput
 
-__all__ = ["FreeResponse", "GroundInput", "Response", "forced_response", "free_response", "response_from_batch"]
+__all__ = ["FreeResponse", "Response", "forced_response", "free_response", "response_from_batch"]
 
 _Array = NDArray[np.float64]
-
-
-@runtime_checkable
-class GroundInput(Protocol):
-    """A ground input: vertical displacement (m) and velocity (m/s) of the ground under one
-    contact at the times ``t`` (s), each an array of ``len(t)`` values."""
-
-    def displacement(self, t: _Array) -> _Array: ...
-
-    def velocity(self, t: _Array) -> _Array: ...
 
 
 @dataclass(frozen=True)
@@ -218,8 +209,7 @@ def forced_response(
     decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal", "coupled"))
     if not isinstance(damped, (bool, np.bool_)):
         raise TypeError(f"damped: expected a bool, got {type(damped).__name__}")
-    if (boundary is None) == (initial is None):
-        raise ValueError("exactly one of boundary=(x_a, x_b) and initial=(x0, v0) must be given")
+    name, pair = one_condition(boundary, initial)
     forced = load is not None or ground is not None
     if decoupling == "coupled":
         if forced:
@@ -234,9 +224,8 @@ def forced_response(
         return _coupled_response(model, t_span, n_elements, boundary, initial, damped, nodes, kind)
     modal = modal_analysis(model, decoupling=decoupling)
     n = model.n_dof
-    name, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
     try:
-        first, second = pair  # type: ignore[misc]
+        first, second = pair
     except (TypeError, ValueError):
         raise TypeError(f"{name}: expected a pair of vectors") from None
     first = _vector(f"{name}[0]", first, n)

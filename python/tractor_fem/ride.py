@@ -55,6 +55,7 @@ from .comfort import (
 )
 from .comfort import weighting as get_weighting
 from .frequency import response_psd
+from .modal import modal_analysis, state_matrix
 from .model import SuspensionModel
 from .road import ISO8608_BAND, ConstantSpeed, Road, g0_of
 from .seat import SeatParameters, add_seat
@@ -159,13 +160,7 @@ def _road_parameters(road: Any, speed: Any, band: Any) -> tuple[float, float, fl
 
 def _poles(model: SuspensionModel) -> NDArray[np.complex128]:
     """Eigenvalues (rad/s) of the first-order form of ``M x'' + B x' + K x = 0``."""
-    n = model.n_dof
-    minv = np.linalg.inv(model.mass)
-    a = np.zeros((2 * n, 2 * n))
-    a[:n, n:] = np.eye(n)
-    a[n:, :n] = -minv @ model.stiffness
-    a[n:, n:] = -minv @ model.damping
-    out: NDArray[np.complex128] = np.linalg.eigvals(a).astype(np.complex128)
+    out: NDArray[np.complex128] = np.linalg.eigvals(state_matrix(model)).astype(np.complex128)
     return out
 
 
@@ -335,8 +330,6 @@ def ride_estimate(
     f_lo, f_hi = lo_hi[0] * v, lo_hi[1] * v
     poles = list(_poles(model))
     if decoupling is not None:
-        from .modal import modal_analysis
-
         ma = modal_analysis(model, decoupling=decoupling)
         for w2, b in zip(ma.omega2, ma.modal_damping, strict=True):
             poles.extend(np.roots([1.0, float(b), float(w2)]).astype(np.complex128))

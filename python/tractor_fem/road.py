@@ -10,9 +10,9 @@ history (piecewise-linear ``v``, so ``d`` is piecewise quadratic and integrated 
 is the exact derivative, never a finite difference: a sampled (piecewise-linear) profile gives
 the piecewise-constant slope times the speed (at a sample the slope of the segment ahead).
 
-Every input object (:class:`Road`) offers the protocol :class:`GroundInput` that the forced
-response uses: ``displacement(t)``, ``velocity(t)``, ``distance`` (the profile's extent, m),
-``time_covered`` and ``duration_covered`` (s).
+Every input object offers the protocol :class:`GroundInput` that the forced response uses:
+``displacement(t)`` and ``velocity(t)``. A :class:`Road` also has ``distance`` (the profile's
+extent, m), ``time_covered`` and ``duration_covered`` (s).
 
 Profiles: ISO 8608 random roads (:meth:`Road.iso8608`), measured profiles
 (:meth:`Road.from_file`, :meth:`Road.from_arrays`), deterministic events (:meth:`Road.bump`,
@@ -28,7 +28,7 @@ import warnings
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -95,7 +95,10 @@ class CoarseProfileWarning(TractorFemWarning):
 
 @runtime_checkable
 class GroundInput(Protocol):
-    """What the forced response needs of a ground input (all arrays float64, t in s)."""
+    """What the forced response and the ride day need of a ground input: the vertical
+    displacement (m) and exact velocity (m/s) of the ground under one contact at the times
+    ``t`` (s), each an array of ``len(t)`` float64 values. :class:`Road` also tells where its
+    profile is (``distance``, ``time_covered``, ``duration_covered``)."""
 
     def displacement(self, t: FloatArray) -> FloatArray:
         """Ground displacement ``z(t)`` (m)."""
@@ -103,21 +106,6 @@ class GroundInput(Protocol):
 
     def velocity(self, t: FloatArray) -> FloatArray:
         """Ground velocity ``z'(t)`` (m/s), exact."""
-        ...
-
-    @property
-    def distance(self) -> tuple[float, float]:
-        """Extent ``(s_start, s_end)`` of the profile (m); ``(-inf, inf)`` for events."""
-        ...
-
-    @property
-    def time_covered(self) -> tuple[float, float]:
-        """Times ``(t_enter, t_leave)`` (s) between which the contact is on the profile."""
-        ...
-
-    @property
-    def duration_covered(self) -> float:
-        """``t_leave`` (s): the input is defined up to this time."""
         ...
 
 
@@ -458,12 +446,42 @@ def profile_psd(profile: SampledProfile | Road, *, segment_length: float | None 
 # Deterministic events
 
 
-def _event_args(at: Any, length: Any, height: Any, length_name: str = "length") -> tuple[float, float, float]:
-    return as_float("at", at), as_float(length_name, length, positive=True), as_float("height", height)
+def _inside(u: FloatArray) -> NDArray[np.bool_]:
+    """Where the local coordinate ``u`` of an event is on ``[0, 1)``."""
+    return (u >= 0.0) & (u < 1.0)
+
+
+class _Event(Profile):
+    """The part the events share: ``at`` (m), a span (m, > 0; the field named by ``_SPAN``)
+    and ``height_m`` (m) checked on construction, no end (extent ``(-inf, inf)``), and the
+    local coordinate ``u = (s - at) / span``. A subclass is a frozen dataclass with the fields
+    ``(at, <span>, height_m)`` and gives its shape as :meth:`height` and :meth:`slope` in ``u``."""
+
+    _SPAN: ClassVar[str] = "length"
+    at: float
+    height_m: float
+
+    @property
+    def _span(self) -> float:
+        span: float = getattr(self, self._SPAN)
+        return span
+
+    def __post_init__(self) -> None:
+        values = (as_float("at", self.at), as_float(self._SPAN, self._span, positive=True), as_float("height", self.height_m))
+        for name, value in zip(("at", self._SPAN, "height_m"), values, strict=True):
+            object.__setattr__(self, name, value)
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        return -math.inf, math.inf
+
+    def _local(self, s: FloatArray) -> FloatArray:
+        u: FloatArray = (s - self.at) / self._span
+        return u
 
 
 @dataclass(frozen=True)
-class HalfSine(Profile):
+class HalfSine(_Event):
     """``h = height sin(pi (s - at) / length)`` on ``[at, at + length]``, 0 elsewhere: a bump
     (height > 0) or a rounded pothole (height < 0)."""
 
@@ -471,61 +489,36 @@ class HalfSine(Profile):
     length: float
     height_m: float
 
-    def __post_init__(self) -> None:
-        at, length, height = _event_args(self.at, self.length, self.height_m)
-        object.__setattr__(self, "at", at)
-        object.__setattr__(self, "length", length)
-        object.__setattr__(self, "height_m", height)
-
-    @property
-    def extent(self) -> tuple[float, float]:
-        return -math.inf, math.inf
-
-    def _phase(self, s: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
-        u = (s - self.at) / self.length
-        return np.pi * u, (u >= 0.0) & (u < 1.0)
-
     def height(self, s: FloatArray) -> FloatArray:
-        x, inside = self._phase(s)
-        out: FloatArray = np.where(inside, self.height_m * np.sin(x), 0.0)
+        u = self._local(s)
+        out: FloatArray = np.where(_inside(u), self.height_m * np.sin(np.pi * u), 0.0)
         return out
 
     def slope(self, s: FloatArray) -> FloatArray:
-        x, inside = self._phase(s)
-        out: FloatArray = np.where(inside, self.height_m * np.pi / self.length * np.cos(x), 0.0)
+        u = self._local(s)
+        out: FloatArray = np.where(_inside(u), self.height_m * np.pi / self.length * np.cos(np.pi * u), 0.0)
         return out
 
 
 @dataclass(frozen=True)
-class Ramp(Profile):
+class Ramp(_Event):
     """0 before ``at``, rising linearly by ``height`` over ``length``, ``height`` after."""
 
     at: float
     length: float
     height_m: float
 
-    def __post_init__(self) -> None:
-        at, length, height = _event_args(self.at, self.length, self.height_m)
-        object.__setattr__(self, "at", at)
-        object.__setattr__(self, "length", length)
-        object.__setattr__(self, "height_m", height)
-
-    @property
-    def extent(self) -> tuple[float, float]:
-        return -math.inf, math.inf
-
     def height(self, s: FloatArray) -> FloatArray:
-        out: FloatArray = self.height_m * np.clip((s - self.at) / self.length, 0.0, 1.0)
+        out: FloatArray = self.height_m * np.clip(self._local(s), 0.0, 1.0)
         return out
 
     def slope(self, s: FloatArray) -> FloatArray:
-        u = (s - self.at) / self.length
-        out: FloatArray = np.where((u >= 0.0) & (u < 1.0), self.height_m / self.length, 0.0)
+        out: FloatArray = np.where(_inside(self._local(s)), self.height_m / self.length, 0.0)
         return out
 
 
 @dataclass(frozen=True)
-class Step(Profile):
+class Step(_Event):
     """A step of ``height`` whose rise is a half cosine over ``rise`` (m):
     ``h = height (1 - cos(pi (s - at) / rise)) / 2`` on ``[at, at + rise]``, ``height`` after.
 
@@ -534,29 +527,19 @@ class Step(Profile):
     continuous; the rise length is the tyre's envelope (a few cm to the contact length).
     """
 
+    _SPAN: ClassVar[str] = "rise"
     at: float
     rise: float
     height_m: float
 
-    def __post_init__(self) -> None:
-        at, rise, height = _event_args(self.at, self.rise, self.height_m, "rise")
-        object.__setattr__(self, "at", at)
-        object.__setattr__(self, "rise", rise)
-        object.__setattr__(self, "height_m", height)
-
-    @property
-    def extent(self) -> tuple[float, float]:
-        return -math.inf, math.inf
-
     def height(self, s: FloatArray) -> FloatArray:
-        u = np.clip((s - self.at) / self.rise, 0.0, 1.0)
+        u = np.clip(self._local(s), 0.0, 1.0)
         out: FloatArray = 0.5 * self.height_m * (1.0 - np.cos(np.pi * u))
         return out
 
     def slope(self, s: FloatArray) -> FloatArray:
-        u = (s - self.at) / self.rise
-        inside = (u >= 0.0) & (u < 1.0)
-        out: FloatArray = np.where(inside, 0.5 * self.height_m * np.pi / self.rise * np.sin(np.pi * u), 0.0)
+        u = self._local(s)
+        out: FloatArray = np.where(_inside(u), 0.5 * self.height_m * np.pi / self.rise * np.sin(np.pi * u), 0.0)
         return out
 
 

@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from .comfort import DEFAULT_DIGITAL_RTOL, Weighting, as_weighting, check_real, check_signal
+from ._validation import as_float, as_vector
+from .comfort import DEFAULT_DIGITAL_RTOL, Weighting, as_weighting
 from .model import SuspensionModel
 
 __all__ = [
@@ -54,9 +55,9 @@ class SeatParameters:
     damping: float
 
     def __post_init__(self) -> None:
-        check_real("mass", self.mass, positive=True)
-        check_real("stiffness", self.stiffness, positive=True)
-        if check_real("damping", self.damping) < 0:
+        as_float("mass", self.mass, positive=True)
+        as_float("stiffness", self.stiffness, positive=True)
+        if as_float("damping", self.damping) < 0:
             raise ValueError(f"damping: must be >= 0, got {self.damping}")
 
     @classmethod
@@ -72,15 +73,15 @@ class SeatParameters:
         """A suspended seat of ``natural_frequency`` (Hz) and ``damping_ratio`` on a rigid floor,
         carrying ``seated_fraction`` of ``body_mass`` (kg) plus ``seat_mass`` (kg) (the module
         docstring gives the sources of the defaults)."""
-        mb = check_real("body_mass", body_mass, positive=True)
-        fr = check_real("seated_fraction", seated_fraction, positive=True)
+        mb = as_float("body_mass", body_mass, positive=True)
+        fr = as_float("seated_fraction", seated_fraction, positive=True)
         if fr > 1.0:
             raise ValueError(f"seated_fraction: must be <= 1, got {fr}")
-        ms = check_real("seat_mass", seat_mass)
+        ms = as_float("seat_mass", seat_mass)
         if ms < 0:
             raise ValueError(f"seat_mass: must be >= 0, got {ms}")
-        fn = check_real("natural_frequency", natural_frequency, positive=True)
-        zeta = check_real("damping_ratio", damping_ratio)
+        fn = as_float("natural_frequency", natural_frequency, positive=True)
+        zeta = as_float("damping_ratio", damping_ratio)
         if zeta < 0:
             raise ValueError(f"damping_ratio: must be >= 0, got {zeta}")
         m = fr * mb + ms
@@ -150,12 +151,12 @@ def seat_from_histories(
     """SEAT (%) of ISO 10326-1 from simultaneous seat and floor acceleration histories (m/s^2)
     at time step ``dt`` (s): ``100 a_w(seat) / a_w(floor)`` with the same ``weighting``, applied
     by its digital filter (``rtol`` as in :meth:`~tractor_fem.comfort.Weighting.digital`)."""
-    s = check_signal("a_seat", a_seat)
-    fl = check_signal("a_floor", a_floor)
+    s = as_vector("a_seat", a_seat)
+    fl = as_vector("a_floor", a_floor)
     if s.shape != fl.shape:
         raise ValueError(f"a_floor: expected shape {s.shape} like a_seat, got {fl.shape}")
     w = as_weighting("weighting", weighting)
-    dt = check_real("dt", dt, positive=True)
+    dt = as_float("dt", dt, positive=True)
     digital = w.digital(1.0 / dt, rtol=rtol)
     rms_floor = float(np.sqrt(np.mean(digital.apply(fl) ** 2)))
     if rms_floor == 0.0:
@@ -174,16 +175,16 @@ def seat_from_spectra(
     """SEAT (%) from spectra: ``100 sqrt(int G_ss W^2 df / int G_ff W^2 df)`` (trapezoidal rule
     on the frequencies ``f``, Hz). Give the seat PSD ``seat_psd`` or the seat/floor
     ``transmissibility`` (|H| or complex, then ``G_ss = |H|^2 G_ff``); PSDs one-sided, same units."""
-    fa = check_signal("f", f)
+    fa = as_vector("f", f)
     if fa.size < 2 or np.any(np.diff(fa) <= 0) or fa[0] < 0:
         raise ValueError("f: expected at least 2 increasing frequencies >= 0")
-    gff = check_signal("floor_psd", floor_psd)
+    gff = as_vector("floor_psd", floor_psd)
     if gff.shape != fa.shape:
         raise ValueError(f"floor_psd: expected shape {fa.shape} like f, got {gff.shape}")
     if (transmissibility is None) == (seat_psd is None):
         raise ValueError("transmissibility: give exactly one of transmissibility and seat_psd")
     if seat_psd is not None:
-        gss = check_signal("seat_psd", seat_psd)
+        gss = as_vector("seat_psd", seat_psd)
         if gss.shape != fa.shape:
             raise ValueError(f"seat_psd: expected shape {fa.shape} like f, got {gss.shape}")
     else:
