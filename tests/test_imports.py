@@ -149,3 +149,34 @@ def _reach(edges: dict[str, set[str]], start: str) -> set[str]:
             seen.add(m)
             todo.extend(edges.get(m, ()))
     return seen
+
+
+def _all_groups(source: str) -> list[tuple[str, list[str]]]:
+    """``(comment, names)`` of each comment-headed group of the package's ``__all__``."""
+    body = source[source.index("__all__ = [") : source.index("]", source.index("__all__ = ["))]
+    groups: list[tuple[str, list[str]]] = []
+    for line in body.splitlines()[1:]:
+        text = line.strip()
+        if text.startswith("#"):
+            groups.append((text.lstrip("# "), []))
+        elif text:
+            groups[-1][1].append(text.strip('",'))
+    return groups
+
+
+def test_public_namespace_is_grouped_by_pipeline_step_and_sorted():
+    import tractor_fem
+
+    groups = _all_groups((PACKAGE / "__init__.py").read_text(encoding="utf-8"))
+    steps = [c.split(".")[0] for c, _ in groups if c[:1].isdigit()]
+    assert steps == [str(i) for i in range(1, len(steps) + 1)] and len(steps) >= 5
+    for comment, names in groups:
+        assert names == sorted(names), f"__all__ group {comment!r} is not sorted"
+    flat = [n for _, names in groups for n in names]
+    assert flat == list(tractor_fem.__all__) and len(set(flat)) == len(flat)
+
+
+def test_group_reader_sees_an_unsorted_group():
+    src = '__all__ = [\n    # 1. a\n    "b",\n    "a",\n    # 2. c\n    "c",\n]\n'
+    groups = _all_groups(src)
+    assert groups == [("1. a", ["b", "a"]), ("2. c", ["c"])] and groups[0][1] != sorted(groups[0][1])
