@@ -363,13 +363,7 @@ def check_coupled(
             if warn:
                 warnings.warn(msg, CoarseMeshWarning, stacklevel=stacklevel)
             texts.append(msg)
-        err, out = _messages(check_mode(1.0, c, k, t1, t2, h, 1, kind, n), label)
-        if err is not None:
-            raise err
-        for cat, msg in out:
-            if warn:
-                warnings.warn(msg, cat, stacklevel=stacklevel)
-            texts.append(msg)
+        texts.extend(check_modal(1.0, c, k, t1, t2, n, h, 1, kind, label=label, warn=warn, stacklevel=stacklevel + 1))
     return tuple(texts)
 
 

@@ -49,6 +49,7 @@ __all__ = [
     "gauss_times",
     "solve_modal",
     "solve_modal_batch",
+    "three_point_derivative",
 ]
 
 FloatArray = npt.NDArray[np.float64]
@@ -451,6 +452,23 @@ def solve_modal(
     )
 
 
+def three_point_derivative(values: FloatArray, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``(slopes, derivative)`` of nodal ``values`` at the node times ``t`` (s): the slope of
+    each element of the piecewise-linear interpolant, and the three-point (second-order)
+    derivative at the nodes, one-sided at the ends (the slope itself on a single element)."""
+    h = np.diff(t)
+    slope = np.diff(values) / h
+    v = np.empty_like(values)
+    if slope.size == 1:
+        v[:] = slope[0]
+    else:
+        hl, hr = h[:-1], h[1:]
+        v[1:-1] = (hr * slope[:-1] + hl * slope[1:]) / (hl + hr)
+        v[0] = slope[0] - h[0] * (slope[1] - slope[0]) / (h[0] + h[1])
+        v[-1] = slope[-1] + h[-1] * (slope[-1] - slope[-2]) / (h[-2] + h[-1])
+    return slope, v
+
+
 def _derivatives_numpy(
     t: FloatArray,
     eta: FloatArray,
@@ -463,10 +481,10 @@ def _derivatives_numpy(
 ) -> tuple[FloatArray | None, FloatArray | None]:
     if kind == "none":
         return None, None
-    h = np.diff(t)
-    slope = np.diff(eta) / h
-    v = np.empty_like(eta)
     if kind == "forward":
+        h = np.diff(t)
+        v = np.empty_like(eta)
+        slope = np.diff(eta) / h
         v[:-1] = slope
         v[-1] = slope[-1]
         acc = np.empty_like(eta)
@@ -475,13 +493,7 @@ def _derivatives_numpy(
             acc[-2] = acc[-3]
         acc[-1] = acc[-2]
         return v, acc
-    if eta.size == 2:
-        v[:] = slope[0]
-    else:
-        hl, hr = h[:-1], h[1:]
-        v[1:-1] = (hr * slope[:-1] + hl * slope[1:]) / (hl + hr)
-        v[0] = slope[0] - h[0] * (slope[1] - slope[0]) / (h[0] + h[1])
-        v[-1] = slope[-1] + h[-1] * (slope[-1] - slope[-2]) / (h[-2] + h[-1])
+    _, v = three_point_derivative(eta, t)
     if rate is not None:
         v[0] = rate
     f: float | FloatArray = 0.0 if load is None else load

@@ -30,7 +30,15 @@ from numpy.typing import NDArray
 
 from . import coupled
 from ._validation import as_coordinates, check_finite_result, one_condition, one_of
-from .galerkin import BatchSolution, GaussPointLoad, evaluate_load, gauss_times, node_times, solve_modal_batch
+from .galerkin import (
+    BatchSolution,
+    GaussPointLoad,
+    evaluate_load,
+    gauss_times,
+    node_times,
+    solve_modal_batch,
+    three_point_derivative,
+)
 from .modal import ModalAnalysis, modal_analysis
 from .model import SuspensionModel
 from .problem import resolve_mesh
@@ -294,22 +302,6 @@ def _at_gauss(values: _Array, s: _Array) -> _Array:
     return np.asarray((a + s[None, :, None] * (b - a)).reshape(-1, values.shape[1]))
 
 
-def _nodal_slope(z: _Array, t: _Array) -> tuple[_Array, _Array]:
-    """Element slopes of the interpolant of nodal ``z`` and the three-point (second-order)
-    derivative at the nodes, one-sided at the ends."""
-    h = np.diff(t)
-    slope = np.diff(z) / h
-    v = np.empty_like(z)
-    if slope.size == 1:
-        v[:] = slope[0]
-    else:
-        hl, hr = h[:-1], h[1:]
-        v[1:-1] = (hr * slope[:-1] + hl * slope[1:]) / (hl + hr)
-        v[0] = slope[0] - h[0] * (slope[1] - slope[0]) / (h[0] + h[1])
-        v[-1] = slope[-1] + h[-1] * (slope[-1] - slope[-2]) / (h[-2] + h[-1])
-    return slope, v
-
-
 def _ground_input(name: str, value: Any, t: _Array, tg: _Array, q: int) -> tuple[_Array, _Array, _Array, _Array]:
     """``(z, z')`` of one ground input at the nodes and at the Gauss points."""
     if isinstance(value, GroundInput):
@@ -332,7 +324,7 @@ def _ground_input(name: str, value: Any, t: _Array, tg: _Array, q: int) -> tuple
         if not np.all(np.isfinite(z)):
             raise ValueError(f"{name}: entry {int(np.flatnonzero(~np.isfinite(z))[0])} is not finite")
     s = (tg.reshape(-1, q)[0] - t[0]) / (t[1] - t[0])
-    slope, zd = _nodal_slope(z, t)
+    slope, zd = three_point_derivative(z, t)
     zg = _at_gauss(z[:, None], s)[:, 0]
     return z, zd, zg, np.repeat(slope, q)
 
