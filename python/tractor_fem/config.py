@@ -7,7 +7,7 @@ Every problem is reported as :class:`~tractor_fem.errors.ConfigError` with the m
 from __future__ import annotations
 
 import tomllib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
@@ -31,8 +31,7 @@ MAX_NESTING = 16
 __all__ = ["Scenario", "SweepConfig", "load_scenario", "load_sweep"]
 
 _TOP = {"model", "scenario", "output"}
-_MODEL_TWO_DOF = TWO_DOF_PARAMETERS
-_MODEL_KEYS = {"preset", "mass", "damping", "stiffness", *_MODEL_TWO_DOF}
+_MODEL_KEYS = {"preset", "mass", "damping", "stiffness", *TWO_DOF_PARAMETERS}
 _SCENARIO_KEYS = {"t_span", "n_elements", "boundary", "initial", "decoupling", "damped", "derivatives"}
 _OUTPUT_KEYS = {"format", "plots", "stem"}
 
@@ -114,40 +113,40 @@ class ConfigReader:
             raise self.fail(key, f"expected true or false, got {value!r}")
         return value
 
-
-def _model(r: ConfigReader, table: dict[str, Any]) -> SuspensionModel:
-    keys = set(table)
-    if "preset" in keys:
-        if keys != {"preset"}:
-            raise r.fail("model", "give either preset or parameters, not both")
-        r.choice(table["preset"], "model.preset", ("paper",))
-        return SuspensionModel.paper()
-    two = keys & set(_MODEL_TWO_DOF)
-    mats = keys & {"mass", "damping", "stiffness"}
-    if two and mats:
-        raise r.fail("model", "give either m1..b2 or the mass/damping/stiffness matrices, not both")
-    try:
-        if two:
-            missing = [k for k in _MODEL_TWO_DOF if k not in table]
-            if missing:
-                raise r.fail(f"model.{missing[0]}", "missing")
-            vals = {k: r.number(table[k], f"model.{k}", nonnegative=True) for k in _MODEL_TWO_DOF}
-            return SuspensionModel.two_dof(**vals)
-        if mats:
-            for k in ("mass", "damping", "stiffness"):
-                if k not in table:
-                    raise r.fail(f"model.{k}", "missing")
-            m = r.matrix(table["mass"], "model.mass")
-            return SuspensionModel(
-                mass=m,
-                damping=r.matrix(table["damping"], "model.damping"),
-                stiffness=r.matrix(table["stiffness"], "model.stiffness"),
-            )
-    except (ValueError, TypeError) as exc:
-        if isinstance(exc, ConfigError):
+    def model(self, table: dict[str, Any], presets: Mapping[str, Callable[[], SuspensionModel]]) -> SuspensionModel:
+        """The ``[model]`` table: ``preset`` (a name of ``presets``), the two-DOF parameters
+        ``m1..b2``, or the ``mass``/``damping``/``stiffness`` matrices; other keys are the caller's."""
+        keys = set(table)
+        if "preset" in keys:
+            if keys != {"preset"}:
+                raise self.fail("model", "give either preset or parameters, not both")
+            return presets[self.choice(table["preset"], "model.preset", tuple(presets))]()
+        two = keys & set(TWO_DOF_PARAMETERS)
+        mats = keys & {"mass", "damping", "stiffness"}
+        if two and mats:
+            raise self.fail("model", "give either m1..b2 or the mass/damping/stiffness matrices, not both")
+        try:
+            if two:
+                missing = [k for k in TWO_DOF_PARAMETERS if k not in table]
+                if missing:
+                    raise self.fail(f"model.{missing[0]}", "missing")
+                vals = {k: self.number(table[k], f"model.{k}", nonnegative=True) for k in TWO_DOF_PARAMETERS}
+                return SuspensionModel.two_dof(**vals)
+            if mats:
+                for k in ("mass", "damping", "stiffness"):
+                    if k not in table:
+                        raise self.fail(f"model.{k}", "missing")
+                return SuspensionModel(
+                    mass=self.matrix(table["mass"], "model.mass"),
+                    damping=self.matrix(table["damping"], "model.damping"),
+                    stiffness=self.matrix(table["stiffness"], "model.stiffness"),
+                )
+        except ConfigError:
             raise
-        raise r.fail("model", str(exc)) from None
-    raise r.fail("model", 'empty: give preset = "paper", m1..b2, or mass/damping/stiffness')
+        except (ValueError, TypeError) as exc:
+            raise self.fail("model", str(exc)) from None
+        names = " or ".join(f'"{name}"' for name in presets)
+        raise self.fail("model", f"empty: give preset = {names}, m1..b2, or mass/damping/stiffness")
 
 
 def read_toml(path: Path) -> tuple[ConfigReader, dict[str, Any]]:
@@ -197,7 +196,7 @@ def _scenario(r: ConfigReader, data: dict[str, Any], top: set[str]) -> Scenario:
     for k in data:
         if k not in top:
             raise r.fail(k, f"unknown table (allowed: {', '.join(sorted(top))})")
-    model = _model(r, r.table(data, "model", _MODEL_KEYS))
+    model = r.model(r.table(data, "model", _MODEL_KEYS), {"paper": SuspensionModel.paper})
     sc = r.table(data, "scenario", _SCENARIO_KEYS)
     out = r.table(data, "output", _OUTPUT_KEYS, required=False)
 

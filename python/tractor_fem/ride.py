@@ -84,6 +84,17 @@ def _weighting_of(value: Weighting | str) -> Weighting:
     return get_weighting(value)
 
 
+def _outputs(model: Any, coordinate: Any, floor: Any, weighting: Weighting | str) -> tuple[int, int | None, Weighting]:
+    """The checked ``(coordinate, floor, weighting)`` of a ride on ``model`` (coordinates in
+    ``[0, n_dof)``)."""
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    n = model.n_dof
+    c = _coordinate("coordinate", coordinate, n)
+    fl = None if floor is None else _coordinate("floor", floor, n)
+    return c, fl, _weighting_of(weighting)
+
+
 def _coordinate(name: str, value: Any, n: int) -> int:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name}: expected an integer coordinate, got {type(value).__name__}")
@@ -312,12 +323,7 @@ def ride_estimate(
         The grid is refined (each part doubled) until ``a_w`` of two successive grids differs
         by at most ``rtol`` relative (and every travel r.m.s. likewise).
     """
-    if not isinstance(model, SuspensionModel):
-        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
-    n = model.n_dof
-    c = _coordinate("coordinate", coordinate, n)
-    fl = None if floor is None else _coordinate("floor", floor, n)
-    w = _weighting_of(weighting)
+    c, fl, w = _outputs(model, coordinate, floor, weighting)
     t_exp = as_float("exposure_time", exposure_time)
     if not t_exp > 0.0:
         raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
@@ -666,12 +672,7 @@ def ride_day(
 
     The run starts moving with the ground, ``x(0) = R z(0)``, ``v(0) = R z'(0)``.
     """
-    if not isinstance(model, SuspensionModel):
-        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
-    n = model.n_dof
-    c = _coordinate("coordinate", coordinate, n)
-    fl = None if floor is None else _coordinate("floor", floor, n)
-    w = _weighting_of(weighting)
+    c, fl, w = _outputs(model, coordinate, floor, weighting)
     t_meas = as_float("duration", duration, positive=True)
     tau = as_float("tau", tau, positive=True)
     fs = as_float("elements_per_second", elements_per_second, positive=True)
@@ -702,7 +703,7 @@ def ride_day(
     pairs = _pairs(suspension, model)
     if isinstance(r, str):
         ground: Any = road
-        rmat = np.ones((n, 1))
+        rmat = np.ones((model.n_dof, 1))
     else:
         rmat = r
         ground = (r, [road if o == 0.0 else road.at_offset(float(o)) for o in off])

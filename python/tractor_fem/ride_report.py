@@ -40,7 +40,7 @@ from .comfort import ExposureLimits, digital_error, weighting, weighting_names
 from .config import ConfigReader, read_toml
 from .errors import ConfigError
 from .frequency import frequency_response
-from .model import SuspensionModel
+from .model import TWO_DOF_PARAMETERS, SuspensionModel
 from .ride import PeriodicGround, RideDay, RideEstimate, RideSweep, ride_day, ride_estimate
 from .road import ISO8608_CLASSES, Road
 from .seat import SeatParameters, add_seat
@@ -52,9 +52,8 @@ _PRESETS = {
     "quarter_car": SuspensionModel.quarter_car,
     "tractor_chain": SuspensionModel.tractor_chain,
 }
-_TWO_DOF = ("m1", "m2", "k1", "k2", "b1", "b2")
 _TOP = {"model", "seat", "road", "ride", "limits"}
-_MODEL_KEYS = {"preset", "coordinate", "mass", "damping", "stiffness", *_TWO_DOF}
+_MODEL_KEYS = {"preset", "coordinate", "mass", "damping", "stiffness", *TWO_DOF_PARAMETERS}
 _SEAT_TYPICAL = ("natural_frequency", "damping_ratio", "body_mass", "seated_fraction", "seat_mass")
 _SEAT_KEYS = {"on", "mass", "stiffness", "damping", *_SEAT_TYPICAL}
 _ROAD_KEYS = {"class", "g0", "seed", "length", "profile", "speed"}
@@ -105,39 +104,8 @@ def _integer(r: ConfigReader, value: Any, key: str) -> int:
 
 
 def _read_model(r: ConfigReader, t: dict[str, Any]) -> tuple[SuspensionModel, int | None]:
-    keys = set(t) - {"coordinate"}
     coordinate = None if "coordinate" not in t else _integer(r, t["coordinate"], "model.coordinate")
-    if "preset" in keys:
-        if keys != {"preset"}:
-            raise r.fail("model", "give either preset or parameters, not both")
-        name = r.choice(t["preset"], "model.preset", tuple(_PRESETS))
-        return _PRESETS[name](), coordinate
-    two = keys & set(_TWO_DOF)
-    mats = keys & {"mass", "damping", "stiffness"}
-    if two and mats:
-        raise r.fail("model", "give either m1..b2 or the mass/damping/stiffness matrices, not both")
-    try:
-        if two:
-            for k in _TWO_DOF:
-                if k not in t:
-                    raise r.fail(f"model.{k}", "missing")
-            vals = {k: r.number(t[k], f"model.{k}", nonnegative=True) for k in _TWO_DOF}
-            return SuspensionModel.two_dof(**vals), coordinate
-        if mats:
-            for k in ("mass", "damping", "stiffness"):
-                if k not in t:
-                    raise r.fail(f"model.{k}", "missing")
-            m = SuspensionModel(
-                r.matrix(t["mass"], "model.mass"),
-                r.matrix(t["damping"], "model.damping"),
-                r.matrix(t["stiffness"], "model.stiffness"),
-            )
-            return m, coordinate
-    except ConfigError:
-        raise
-    except (ValueError, TypeError) as exc:
-        raise r.fail("model", str(exc)) from None
-    raise r.fail("model", "empty: give preset, m1..b2, or mass/damping/stiffness")
+    return r.model({k: v for k, v in t.items() if k != "coordinate"}, _PRESETS), coordinate
 
 
 def _read_seat(r: ConfigReader, t: dict[str, Any], n: int) -> tuple[SeatParameters, int]:
