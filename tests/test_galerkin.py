@@ -454,3 +454,16 @@ def test_threads_are_capped_at_the_available_cores_and_absurd_values_refused():
     for bad in (True, 2.0, "2", np.float64(2.0)):
         with pytest.raises(TypeError, match="threads"):
             tf.solve_modal(threads=bad, **kw)
+
+
+def test_three_point_derivative_is_exact_for_quadratics_on_any_mesh():
+    from tractor_fem.galerkin import three_point_derivative
+
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.1, 1.0, 12))
+    z = 2.0 - 3.0 * t + 0.7 * t**2
+    slopes, v = three_point_derivative(z, t)
+    np.testing.assert_allclose(slopes, (z[1:] - z[:-1]) / np.diff(t), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(v, -3.0 + 1.4 * t, rtol=0, atol=1e-11)
+    one_slope, one_v = three_point_derivative(np.array([1.0, 3.0]), np.array([0.0, 0.5]))
+    assert one_slope.tolist() == [4.0] and one_v.tolist() == [4.0, 4.0]

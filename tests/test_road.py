@@ -14,6 +14,7 @@ from tractor_fem.road import (
     GroundInput,
     Road,
     SpeedHistory,
+    as_ground_input,
     delayed,
     iso8608_class,
     iso8608_psd,
@@ -311,3 +312,25 @@ def test_sum_with_equal_speed_histories_built_apart():
     b = Road.ramp(1.0, 1.0, 0.1, speed=(hist[0].copy(), hist[1].copy()))
     # d(1 s) = 1 + 0.05 m: the bump at 0.05 of its length, the ramp at 0.05
     assert (a + b).displacement(np.array([1.0]))[0] == pytest.approx(0.1 * np.sin(0.05 * np.pi) + 0.005, rel=1e-13)
+
+
+def test_ground_input_protocol_and_its_check():
+    class Minimal:
+        def displacement(self, t):
+            return 0.0 * t
+
+        def velocity(self, t):
+            return 0.0 * t
+
+    class NotCallable:
+        displacement = 1.0
+        velocity = 2.0
+
+    road = Road.bump(1.0, 0.5, 0.05, speed=2.0)
+    assert isinstance(Minimal(), GroundInput) and isinstance(road, GroundInput)
+    assert as_ground_input("road", road) is road
+    m = Minimal()
+    assert as_ground_input("road", m) is m
+    for bad in (NotCallable(), object(), lambda t: t):
+        with pytest.raises(TypeError, match=r"^road: expected a ground input with displacement\(t\) and velocity\(t\), got "):
+            as_ground_input("road", bad)

@@ -57,7 +57,7 @@ from .comfort import weighting as get_weighting
 from .frequency import response_psd
 from .modal import modal_analysis, state_matrix
 from .model import SuspensionModel
-from .road import ISO8608_BAND, ConstantSpeed, Road, g0_of
+from .road import ISO8608_BAND, ConstantSpeed, Road, as_ground_input, g0_of
 from .seat import SeatParameters, add_seat
 
 __all__ = [
@@ -468,8 +468,7 @@ class PeriodicGround:
     t0: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (callable(getattr(self.base, "displacement", None)) and callable(getattr(self.base, "velocity", None))):
-            raise TypeError("base: expected a ground input with displacement(t) and velocity(t)")
+        as_ground_input("base", self.base)
         object.__setattr__(self, "period", as_float("period", self.period, positive=True))
         object.__setattr__(self, "t0", as_float("t0", self.t0))
 
@@ -697,8 +696,7 @@ def ride_day(
     if not isinstance(keep_histories, (bool, np.bool_)):
         raise TypeError(f"keep_histories: expected a bool, got {type(keep_histories).__name__}")
     step = as_float("trace_step", trace_step, positive=True)
-    if not (callable(getattr(road, "displacement", None)) and callable(getattr(road, "velocity", None))):
-        raise TypeError(f"road: expected a ground input with displacement(t) and velocity(t), got {type(road).__name__}")
+    as_ground_input("road", road)
     r, off = _influence(model, influence, offsets, wheelbase)
     pairs = _pairs(suspension, model)
     if isinstance(r, str):

@@ -54,6 +54,7 @@ __all__ = [
     "SpeedHistory",
     "Step",
     "SumProfile",
+    "as_ground_input",
     "delayed",
     "generate_iso8608",
     "iso8608_class",
@@ -107,6 +108,15 @@ class GroundInput(Protocol):
     def velocity(self, t: FloatArray) -> FloatArray:
         """Ground velocity ``z'(t)`` (m/s), exact."""
         ...
+
+
+def as_ground_input(name: str, value: Any) -> GroundInput:
+    """``value`` if its ``displacement`` and ``velocity`` can be called; TypeError naming ``name``
+    otherwise."""
+    if not (callable(getattr(value, "displacement", None)) and callable(getattr(value, "velocity", None))):
+        raise TypeError(f"{name}: expected a ground input with displacement(t) and velocity(t), got {type(value).__name__}")
+    ground: GroundInput = value
+    return ground
 
 
 # --------------------------------------------------------------------------------------------
