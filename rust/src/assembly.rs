@@ -47,10 +47,10 @@ impl ModalCoefficients {
     }
 }
 
-/// The time mesh: `n` equal elements on `[t0, t1]`, or explicit node times.
+/// The time mesh: `n` equal elements on `[t1, t2]`, or explicit node times.
 #[derive(Debug, Clone, Copy)]
 pub enum Mesh<'a> {
-    Uniform { t0: f64, t1: f64, n_elements: usize },
+    Uniform { t1: f64, t2: f64, n_elements: usize },
     Nodes(&'a [f64]),
 }
 
@@ -71,12 +71,12 @@ impl<'a> Mesh<'a> {
     pub fn node(&self, i: usize) -> f64 {
         match self {
             Mesh::Uniform {
-                t0, t1, n_elements, ..
+                t1, t2, n_elements, ..
             } => {
                 if i == *n_elements {
-                    *t1
+                    *t2
                 } else {
-                    t0 + (t1 - t0) * (i as f64 / *n_elements as f64)
+                    t1 + (t2 - t1) * (i as f64 / *n_elements as f64)
                 }
             }
             Mesh::Nodes(t) => t[i],
@@ -88,8 +88,8 @@ impl<'a> Mesh<'a> {
     pub fn element_length(&self, e: usize) -> f64 {
         match self {
             Mesh::Uniform {
-                t0, t1, n_elements, ..
-            } => (t1 - t0) / *n_elements as f64,
+                t1, t2, n_elements, ..
+            } => (t2 - t1) / *n_elements as f64,
             Mesh::Nodes(t) => t[e] - t[e - 1],
         }
     }
@@ -109,25 +109,25 @@ impl<'a> Mesh<'a> {
 
     pub fn validate(&self) -> CoreResult<()> {
         match self {
-            Mesh::Uniform { t0, t1, n_elements } => {
-                if !(t0.is_finite() && t1.is_finite()) {
+            Mesh::Uniform { t1, t2, n_elements } => {
+                if !(t1.is_finite() && t2.is_finite()) {
                     return Err(value_error("t_span", "must be finite"));
                 }
-                if !(t1 > t0) {
+                if !(t2 > t1) {
                     return Err(value_error(
                         "t_span",
-                        format!("must satisfy t1 < t2, got ({t0}, {t1})"),
+                        format!("must satisfy t1 < t2, got ({t1}, {t2})"),
                     ));
                 }
                 if *n_elements == 0 {
                     return Err(value_error("n_elements", "must be >= 1"));
                 }
-                let h = (t1 - t0) / *n_elements as f64;
+                let h = (t2 - t1) / *n_elements as f64;
                 // Nodes closer than a few ulps of the end times cannot be told apart.
-                if !(h > 4.0 * f64::EPSILON * t0.abs().max(t1.abs())) || !(h > 0.0) {
+                if !(h > 4.0 * f64::EPSILON * t1.abs().max(t2.abs())) || !(h > 0.0) {
                     return Err(value_error(
                         "n_elements",
-                        format!("{n_elements} elements are too many to resolve in float64 on ({t0}, {t1})"),
+                        format!("{n_elements} elements are too many to resolve in float64 on ({t1}, {t2})"),
                     ));
                 }
                 Ok(())
@@ -658,8 +658,8 @@ mod tests {
         let b = ModalSystem::new(
             coef(),
             Mesh::Uniform {
-                t0: 0.0,
-                t1: 2.0,
+                t1: 0.0,
+                t2: 2.0,
                 n_elements: n,
             },
             None,
@@ -680,8 +680,8 @@ mod tests {
         let sys = ModalSystem::new(
             coef(),
             Mesh::Uniform {
-                t0: 0.0,
-                t1: 1.0,
+                t1: 0.0,
+                t2: 1.0,
                 n_elements: n,
             },
             Some(&f),
@@ -866,8 +866,8 @@ mod tests {
         let t = [0.0, 1.0, 1.0];
         assert!(Mesh::Nodes(&t).validate().is_err());
         assert!(Mesh::Uniform {
-            t0: 1.0,
-            t1: 0.0,
+            t1: 1.0,
+            t2: 0.0,
             n_elements: 3
         }
         .validate()
@@ -876,8 +876,8 @@ mod tests {
         assert!(ModalSystem::new(
             coef(),
             Mesh::Uniform {
-                t0: 0.0,
-                t1: 1.0,
+                t1: 0.0,
+                t2: 1.0,
                 n_elements: 2
             },
             Some(&f)

@@ -203,8 +203,8 @@ mod tests {
     #[test]
     fn batch_equals_single_solves_and_isolates_failures() {
         let mesh = Mesh::Uniform {
-            t0: 0.0,
-            t1: 2.0,
+            t1: 0.0,
+            t2: 2.0,
             n_elements: 30_000,
         };
         let items: Vec<BatchItem> = (0..4)

@@ -791,7 +791,7 @@ mod tests {
     use super::*;
     use crate::assembly::{Mesh, ModalCoefficients};
 
-    fn system(m: f64, c: f64, k: f64, t1: f64, n: usize) -> ModalSystem<'static> {
+    fn system(m: f64, c: f64, k: f64, t2: f64, n: usize) -> ModalSystem<'static> {
         ModalSystem::new(
             ModalCoefficients {
                 mass: m,
@@ -799,8 +799,8 @@ mod tests {
                 stiffness: k,
             },
             Mesh::Uniform {
-                t0: 0.0,
-                t1,
+                t1: 0.0,
+                t2,
                 n_elements: n,
             },
             None,
@@ -1038,8 +1038,8 @@ mod tests {
                     Mesh::Nodes(&nodes)
                 } else {
                     Mesh::Uniform {
-                        t0: 0.0,
-                        t1: 3.0,
+                        t1: 0.0,
+                        t2: 3.0,
                         n_elements: n,
                     }
                 };
@@ -1139,7 +1139,7 @@ mod properties {
             c in finite(),
             k in finite(),
             n in 1usize..400,
-            t1 in 0.01..100.0f64,
+            t2 in 0.01..100.0f64,
             a in finite(),
             b in finite(),
             initial in any::<bool>(),
@@ -1147,7 +1147,7 @@ mod properties {
             order in 1usize..4,
         ) {
             let coef = ModalCoefficients { mass: m, damping: c, stiffness: k };
-            let mesh = Mesh::Uniform { t0: 0.0, t1, n_elements: n };
+            let mesh = Mesh::Uniform { t1: 0.0, t2, n_elements: n };
             let Ok(sys) = ModalSystem::new(coef, mesh, None).and_then(|s| s.with_order(order)) else {
                 return Ok(());
             };

@@ -774,8 +774,8 @@ mod tests {
                 stiffness: 7.4789,
             },
             Mesh::Uniform {
-                t0: 0.0,
-                t1: 5.0,
+                t1: 0.0,
+                t2: 5.0,
                 n_elements: n,
             },
             None,

@@ -13,8 +13,7 @@ pub struct CoupledSystem<'a> {
     pub mass: &'a [f64],
     pub damping: &'a [f64],
     pub stiffness: &'a [f64],
-    /// Start of the time window: `t1` of the documentation (the core's meshes count from 0,
-    /// `Mesh::Uniform { t0, t1, .. }`; the Python layer and the docs say `t1`, `t2`).
+    /// Start of the time window: `t1` of the documentation and of `Mesh::Uniform`.
     pub t0: f64,
     /// End of the time window: `t2` of the documentation.
     pub t1: f64,
@@ -101,8 +100,8 @@ impl<'a> CoupledSystem<'a> {
             }
         }
         Mesh::Uniform {
-            t0: self.t0,
-            t1: self.t1,
+            t1: self.t0,
+            t2: self.t1,
             n_elements: self.n_elements,
         }
         .validate()

@@ -54,8 +54,8 @@ fn one_dof_matches_scalar_core() {
             stiffness: 5.0,
         },
         Mesh::Uniform {
-            t0: 0.0,
-            t1: 3.0,
+            t1: 0.0,
+            t2: 3.0,
             n_elements: 400,
         },
         None,

@@ -17,95 +17,73 @@ use crate::modal_solver::{
 /// Largest `threads=` the bindings accept (the Python layer caps it at the available cores).
 pub(super) const MAX_THREADS: usize = 10_000;
 
-/// Which conditions close the problem.
-#[pyclass(
-    eq,
-    frozen,
-    rename_all = "SCREAMING_SNAKE_CASE",
-    module = "tractor_fem._core"
-)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ConditionKind {
-    /// Values at t1 and t2 (the paper's two-point problem).
-    Boundary,
-    /// Value and rate at t1.
-    Initial,
+/// Declares an option enum of `tractor_fem._core` (frozen, compared by value, its members in
+/// SCREAMING_SNAKE_CASE) and, with `=> CoreType`, the `From` into the core's enum, member by
+/// member of the same name.
+macro_rules! option_enum {
+    ($(#[$doc:meta])* $name:ident { $($(#[$vdoc:meta])* $variant:ident),+ $(,)? }) => {
+        $(#[$doc])*
+        #[pyclass(
+            eq,
+            frozen,
+            rename_all = "SCREAMING_SNAKE_CASE",
+            module = "tractor_fem._core"
+        )]
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum $name {
+            $($(#[$vdoc])* $variant),+
+        }
+    };
+    ($(#[$doc:meta])* $name:ident => $core:ident { $($variant:ident),+ $(,)? }) => {
+        option_enum! { $(#[$doc])* $name { $($variant),+ } }
+
+        impl From<$name> for $core {
+            fn from(v: $name) -> Self {
+                match v {
+                    $($name::$variant => $core::$variant),+
+                }
+            }
+        }
+    };
 }
 
-/// Two-point algorithm of a modal solve.
-#[pyclass(
-    eq,
-    frozen,
-    rename_all = "SCREAMING_SNAKE_CASE",
-    module = "tractor_fem._core"
-)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Method {
-    Auto,
-    Elimination,
-    Shooting,
+option_enum! {
+    /// Which conditions close the problem.
+    ConditionKind {
+        /// Values at t1 and t2 (the paper's two-point problem).
+        Boundary,
+        /// Value and rate at t1.
+        Initial,
+    }
 }
 
-/// Row interchanges in the modal elimination.
-#[pyclass(
-    eq,
-    frozen,
-    rename_all = "SCREAMING_SNAKE_CASE",
-    module = "tractor_fem._core"
-)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Pivoting {
-    Auto,
-    Never,
+option_enum! {
+    /// Two-point algorithm of a modal solve.
+    Method => BoundaryMethod { Auto, Elimination, Shooting }
 }
 
-/// Recovery of velocity and acceleration in a modal solve.
-#[pyclass(
-    eq,
-    frozen,
-    rename_all = "SCREAMING_SNAKE_CASE",
-    module = "tractor_fem._core"
-)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Derivatives {
-    None,
-    Forward,
-    Central,
-    Flux,
+option_enum! {
+    /// Row interchanges in the modal elimination.
+    Pivoting => CorePivoting { Auto, Never }
 }
 
-/// Two-point algorithm of a coupled solve.
-#[pyclass(
-    eq,
-    frozen,
-    rename_all = "SCREAMING_SNAKE_CASE",
-    module = "tractor_fem._core"
-)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum CoupledMethod {
-    Auto,
-    Shooting,
-    BlockThomas,
-    SparseLu,
+option_enum! {
+    /// Recovery of velocity and acceleration in a modal solve.
+    Derivatives => CoreDerivatives { None, Forward, Central, Flux }
 }
 
-/// Algorithm of a general tridiagonal solve.
-#[pyclass(
-    eq,
-    frozen,
-    rename_all = "SCREAMING_SNAKE_CASE",
-    module = "tractor_fem._core"
-)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TridiagonalMethod {
-    Auto,
-    Thomas,
-    Pivoted,
+option_enum! {
+    /// Two-point algorithm of a coupled solve.
+    CoupledMethod => CoreCoupledMethod { Auto, Shooting, BlockThomas, SparseLu }
+}
+
+option_enum! {
+    /// Algorithm of a general tridiagonal solve.
+    TridiagonalMethod { Auto, Thomas, Pivoted }
 }
 
 /// The time mesh: `n_elements` equal elements on `[t1, t2]` (s), or the node times `nodes`
-/// (then `t1 = nodes[0]`, `t2 = nodes[-1]`). The core's `Mesh::Uniform { t0, t1, .. }` names the
-/// same two end times `t0`, `t1`; they are mapped in [`Mesh::core`] only.
+/// (then `t1 = nodes[0]`, `t2 = nodes[-1]`), the same names as the core's `Mesh::Uniform`.
 #[pyclass(frozen, module = "tractor_fem._core")]
 pub struct Mesh {
     #[pyo3(get)]
@@ -197,8 +175,8 @@ impl Mesh {
             }
             Some(t) => CoreMesh::Nodes(t),
             None => CoreMesh::Uniform {
-                t0: self.t1,
-                t1: self.t2,
+                t1: self.t1,
+                t2: self.t2,
                 n_elements: self.n_elements,
             },
         })
@@ -398,21 +376,9 @@ impl Options {
 
     pub(super) fn core(&self) -> SolveOptions {
         SolveOptions {
-            method: match self.method {
-                Method::Auto => BoundaryMethod::Auto,
-                Method::Elimination => BoundaryMethod::Elimination,
-                Method::Shooting => BoundaryMethod::Shooting,
-            },
-            pivoting: match self.pivoting {
-                Pivoting::Auto => CorePivoting::Auto,
-                Pivoting::Never => CorePivoting::Never,
-            },
-            derivatives: match self.derivatives {
-                Derivatives::None => CoreDerivatives::None,
-                Derivatives::Forward => CoreDerivatives::Forward,
-                Derivatives::Central => CoreDerivatives::Central,
-                Derivatives::Flux => CoreDerivatives::Flux,
-            },
+            method: self.method.into(),
+            pivoting: self.pivoting.into(),
+            derivatives: self.derivatives.into(),
             residual: self.check_residual,
             parallel: self.threads != Some(1),
         }
@@ -458,12 +424,7 @@ impl CoupledOptions {
     }
 
     pub(super) fn core_method(&self) -> CoreCoupledMethod {
-        match self.method {
-            CoupledMethod::Auto => CoreCoupledMethod::Auto,
-            CoupledMethod::Shooting => CoreCoupledMethod::Shooting,
-            CoupledMethod::BlockThomas => CoreCoupledMethod::BlockThomas,
-            CoupledMethod::SparseLu => CoreCoupledMethod::SparseLu,
-        }
+        self.method.into()
     }
 }
 
