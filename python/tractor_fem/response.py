@@ -23,31 +23,30 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import coupled
-from ._validation import as_coordinates, check_finite_result, one_of
-from .galerkin import BatchSolution, GaussPointLoad, evaluate_load, gauss_times, node_times, solve_modal_batch
+from ._validation import as_coordinates, check_finite_result, one_condition, one_of
+from .galerkin import (
+    BatchSolution,
+    GaussPointLoad,
+    evaluate_load,
+    gauss_times,
+    node_times,
+    solve_modal_batch,
+    three_point_derivative,
+)
 from .modal import ModalAnalysis, modal_analysis, superpose
 from .model import SuspensionModel
 from .problem import resolve_mesh
+from .road import GroundInput
 
-__all__ = ["FreeResponse", "GroundInput", "Response", "forced_response", "free_response", "response_from_batch"]
+__all__ = ["FreeResponse", "Response", "forced_response", "free_response", "response_from_batch"]
 
 _Array = NDArray[np.float64]
-
-
-@runtime_checkable
-class GroundInput(Protocol):
-    """A ground input: vertical displacement (m) and velocity (m/s) of the ground under one
-    contact at the times ``t`` (s), each an array of ``len(t)`` values."""
-
-    def displacement(self, t: _Array) -> _Array: ...
-
-    def velocity(self, t: _Array) -> _Array: ...
 
 
 @dataclass(frozen=True)
@@ -222,17 +221,15 @@ def forced_response(
     decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal", "coupled"))
     if not isinstance(damped, (bool, np.bool_)):
         raise TypeError(f"damped: expected a bool, got {type(damped).__name__}")
-    if (boundary is None) == (initial is None):
-        raise ValueError("exactly one of boundary=(x_a, x_b) and initial=(x0, v0) must be given")
+    name, pair = one_condition(boundary, initial)
     forced = load is not None or ground is not None
     if decoupling == "coupled":
         forcing = _forcing(model, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
         return _coupled_response(model, t_span, n_elements, boundary, initial, damped, nodes, order, derivatives, forcing)
     modal = modal_analysis(model, decoupling=decoupling)
     n = model.n_dof
-    name, pair = ("boundary", boundary) if boundary is not None else ("initial", initial)
     try:
-        first, second = pair  # type: ignore[misc]
+        first, second = pair
     except (TypeError, ValueError):
         raise TypeError(f"{name}: expected a pair of vectors") from None
     first = _vector(f"{name}[0]", first, n)
@@ -323,22 +320,6 @@ def _at_gauss(values: _Array, s: _Array) -> _Array:
     return np.asarray((a + s[None, :, None] * (b - a)).reshape(-1, values.shape[1]))
 
 
-def _nodal_slope(z: _Array, t: _Array) -> tuple[_Array, _Array]:
-    """Element slopes of the interpolant of nodal ``z`` and the three-point (second-order)
-    derivative at the nodes, one-sided at the ends."""
-    h = np.diff(t)
-    slope = np.diff(z) / h
-    v = np.empty_like(z)
-    if slope.size == 1:
-        v[:] = slope[0]
-    else:
-        hl, hr = h[:-1], h[1:]
-        v[1:-1] = (hr * slope[:-1] + hl * slope[1:]) / (hl + hr)
-        v[0] = slope[0] - h[0] * (slope[1] - slope[0]) / (h[0] + h[1])
-        v[-1] = slope[-1] + h[-1] * (slope[-1] - slope[-2]) / (h[-2] + h[-1])
-    return slope, v
-
-
 def _ground_input(name: str, value: Any, t: _Array, tg: _Array, q: int) -> tuple[_Array, _Array, _Array, _Array]:
     """``(z, z')`` of one ground input at the nodes and at the Gauss points."""
     if isinstance(value, GroundInput):
@@ -361,7 +342,7 @@ def _ground_input(name: str, value: Any, t: _Array, tg: _Array, q: int) -> tuple
         if not np.all(np.isfinite(z)):
             raise ValueError(f"{name}: entry {int(np.flatnonzero(~np.isfinite(z))[0])} is not finite")
     s = (tg.reshape(-1, q)[0] - t[0]) / (t[1] - t[0])
-    slope, zd = _nodal_slope(z, t)
+    slope, zd = three_point_derivative(z, t)
     zg = _at_gauss(z[:, None], s)[:, 0]
     return z, zd, zg, np.repeat(slope, q)
 

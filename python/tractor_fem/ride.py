@@ -55,8 +55,9 @@ from .comfort import (
 )
 from .comfort import weighting as get_weighting
 from .frequency import response_psd
+from .modal import modal_analysis, state_matrix
 from .model import SuspensionModel
-from .road import ISO8608_BAND, ConstantSpeed, Road, g0_of
+from .road import ISO8608_BAND, ConstantSpeed, Road, as_ground_input, g0_of
 from .seat import SeatParameters, add_seat
 
 __all__ = [
@@ -81,6 +82,17 @@ def _weighting_of(value: Weighting | str) -> Weighting:
     if not isinstance(value, str):
         raise TypeError(f"weighting: expected a weighting name or a Weighting, got {type(value).__name__}")
     return get_weighting(value)
+
+
+def _outputs(model: Any, coordinate: Any, floor: Any, weighting: Weighting | str) -> tuple[int, int | None, Weighting]:
+    """The checked ``(coordinate, floor, weighting)`` of a ride on ``model`` (coordinates in
+    ``[0, n_dof)``)."""
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    n = model.n_dof
+    c = _coordinate("coordinate", coordinate, n)
+    fl = None if floor is None else _coordinate("floor", floor, n)
+    return c, fl, _weighting_of(weighting)
 
 
 def _coordinate(name: str, value: Any, n: int) -> int:
@@ -159,13 +171,7 @@ def _road_parameters(road: Any, speed: Any, band: Any) -> tuple[float, float, fl
 
 def _poles(model: SuspensionModel) -> NDArray[np.complex128]:
     """Eigenvalues (rad/s) of the first-order form of ``M x'' + B x' + K x = 0``."""
-    n = model.n_dof
-    minv = np.linalg.inv(model.mass)
-    a = np.zeros((2 * n, 2 * n))
-    a[:n, n:] = np.eye(n)
-    a[n:, :n] = -minv @ model.stiffness
-    a[n:, n:] = -minv @ model.damping
-    out: NDArray[np.complex128] = np.linalg.eigvals(a).astype(np.complex128)
+    out: NDArray[np.complex128] = np.linalg.eigvals(state_matrix(model)).astype(np.complex128)
     return out
 
 
@@ -317,12 +323,7 @@ def ride_estimate(
         The grid is refined (each part doubled) until ``a_w`` of two successive grids differs
         by at most ``rtol`` relative (and every travel r.m.s. likewise).
     """
-    if not isinstance(model, SuspensionModel):
-        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
-    n = model.n_dof
-    c = _coordinate("coordinate", coordinate, n)
-    fl = None if floor is None else _coordinate("floor", floor, n)
-    w = _weighting_of(weighting)
+    c, fl, w = _outputs(model, coordinate, floor, weighting)
     t_exp = as_float("exposure_time", exposure_time)
     if not t_exp > 0.0:
         raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
@@ -335,8 +336,6 @@ def ride_estimate(
     f_lo, f_hi = lo_hi[0] * v, lo_hi[1] * v
     poles = list(_poles(model))
     if decoupling is not None:
-        from .modal import modal_analysis
-
         ma = modal_analysis(model, decoupling=decoupling)
         for w2, b in zip(ma.omega2, ma.modal_damping, strict=True):
             poles.extend(np.roots([1.0, float(b), float(w2)]).astype(np.complex128))
@@ -469,8 +468,7 @@ class PeriodicGround:
     t0: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (callable(getattr(self.base, "displacement", None)) and callable(getattr(self.base, "velocity", None))):
-            raise TypeError("base: expected a ground input with displacement(t) and velocity(t)")
+        as_ground_input("base", self.base)
         object.__setattr__(self, "period", as_float("period", self.period, positive=True))
         object.__setattr__(self, "t0", as_float("t0", self.t0))
 
@@ -673,12 +671,7 @@ def ride_day(
 
     The run starts moving with the ground, ``x(0) = R z(0)``, ``v(0) = R z'(0)``.
     """
-    if not isinstance(model, SuspensionModel):
-        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
-    n = model.n_dof
-    c = _coordinate("coordinate", coordinate, n)
-    fl = None if floor is None else _coordinate("floor", floor, n)
-    w = _weighting_of(weighting)
+    c, fl, w = _outputs(model, coordinate, floor, weighting)
     t_meas = as_float("duration", duration, positive=True)
     tau = as_float("tau", tau, positive=True)
     fs = as_float("elements_per_second", elements_per_second, positive=True)
@@ -703,13 +696,12 @@ def ride_day(
     if not isinstance(keep_histories, (bool, np.bool_)):
         raise TypeError(f"keep_histories: expected a bool, got {type(keep_histories).__name__}")
     step = as_float("trace_step", trace_step, positive=True)
-    if not (callable(getattr(road, "displacement", None)) and callable(getattr(road, "velocity", None))):
-        raise TypeError(f"road: expected a ground input with displacement(t) and velocity(t), got {type(road).__name__}")
+    as_ground_input("road", road)
     r, off = _influence(model, influence, offsets, wheelbase)
     pairs = _pairs(suspension, model)
     if isinstance(r, str):
         ground: Any = road
-        rmat = np.ones((n, 1))
+        rmat = np.ones((model.n_dof, 1))
     else:
         rmat = r
         ground = (r, [road if o == 0.0 else road.at_offset(float(o)) for o in off])

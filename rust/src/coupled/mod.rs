@@ -81,16 +81,16 @@ pub enum CoupledLoad<'a> {
 
 /// The model matrices (row-major, `d x d` each) on a mesh, with an optional load.
 ///
-/// The mesh is `n_elements` equal elements on `[t0, t1]`, or the explicit `nodes` (then
-/// `t0`, `t1` and `n_elements` must be the first node, the last node and `nodes.len() - 1`).
+/// The mesh is `n_elements` equal elements on `[t1, t2]`, or the explicit `nodes` (then
+/// `t1`, `t2` and `n_elements` must be the first node, the last node and `nodes.len() - 1`).
 #[derive(Debug, Clone, Copy)]
 pub struct CoupledSystem<'a> {
     pub dof: usize,
     pub mass: &'a [f64],
     pub damping: &'a [f64],
     pub stiffness: &'a [f64],
-    pub t0: f64,
     pub t1: f64,
+    pub t2: f64,
     pub n_elements: usize,
     /// Explicit node times (strictly increasing), or `None` for the uniform mesh.
     pub nodes: Option<&'a [f64]>,
@@ -161,7 +161,7 @@ impl<'a> CoupledSystem<'a> {
     pub fn uniform(
         dof: usize,
         (mass, damping, stiffness): (&'a [f64], &'a [f64], &'a [f64]),
-        (t0, t1): (f64, f64),
+        (t1, t2): (f64, f64),
         n_elements: usize,
     ) -> Self {
         CoupledSystem {
@@ -169,8 +169,8 @@ impl<'a> CoupledSystem<'a> {
             mass,
             damping,
             stiffness,
-            t0,
             t1,
+            t2,
             n_elements,
             nodes: None,
             order: 1,
@@ -208,7 +208,7 @@ impl<'a> CoupledSystem<'a> {
         let mesh = self.mesh();
         mesh.validate()?;
         if let Some(t) = self.nodes {
-            if self.n_elements != t.len() - 1 || self.t0 != t[0] || self.t1 != t[t.len() - 1] {
+            if self.n_elements != t.len() - 1 || self.t1 != t[0] || self.t2 != t[t.len() - 1] {
                 return Err(value_error(
                     "nodes",
                     "t_span and n_elements must be the first node, the last node and len(nodes) - 1",

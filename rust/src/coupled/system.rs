@@ -114,8 +114,8 @@ impl<'a> CoupledSystem<'a> {
         match self.nodes {
             Some(t) => Mesh::Nodes(t),
             None => Mesh::Uniform {
-                t0: self.t0,
                 t1: self.t1,
+                t2: self.t2,
                 n_elements: self.n_elements,
             },
         }
@@ -128,7 +128,7 @@ impl<'a> CoupledSystem<'a> {
     /// The uniform step (the longest element on explicit nodes).
     pub(super) fn h(&self) -> f64 {
         match self.nodes {
-            None => (self.t1 - self.t0) / self.n_elements as f64,
+            None => (self.t2 - self.t1) / self.n_elements as f64,
             Some(t) => t.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max),
         }
     }
