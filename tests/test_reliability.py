@@ -982,3 +982,8 @@ def test_check_memory_reads_the_process_limits(monkeypatch):
     monkeypatch.setattr(_validation, "_cgroup_left", lambda: None)
     with pytest.raises(MemoryError, match="RLIMIT_AS"):
         _validation.check_memory("x", 3 * 2**28)
+
+
+def test_coupled_batch_conditions_not_whole_sets_name_first():
+    with pytest.raises(ValueError, match=r"conditions\.first: length 3 is not a whole number of condition sets of 2"):
+        CORE_CALLS["coupled batch not whole sets"]()

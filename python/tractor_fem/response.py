@@ -280,11 +280,11 @@ class _Forcing:
     def modal_load(self, modal: ModalAnalysis) -> Any:
         """``phi_hat^T F`` per mode, in the form :func:`solve_modal_batch` takes."""
         phi_hat = modal.phi_hat
-        modal_nodes = np.ascontiguousarray((self.nodal @ phi_hat).T)
+        modal_nodes = np.ascontiguousarray(superpose(self.nodal, phi_hat)[0].T)
         if self.gauss is None:
             return modal_nodes
         n = self.nodal.shape[0] - 1
-        modal_gauss = np.ascontiguousarray((self.gauss @ phi_hat).T).reshape(modal.n_modes, n, self.q)
+        modal_gauss = np.ascontiguousarray(superpose(self.gauss, phi_hat)[0].T).reshape(modal.n_modes, n, self.q)
         return GaussPointLoad(gauss=modal_gauss, nodal=modal_nodes)
 
     def coupled_load(self) -> Any:
@@ -415,16 +415,17 @@ def _forcing(
             inputs = [ground]
             names = ["ground"]
         m_in = influence.shape[1]
-        z_nodes = np.empty((n + 1, m_in))
-        zd_nodes = np.empty((n + 1, m_in))
-        zg = np.empty((n * q, m_in))
-        zdg = np.empty((n * q, m_in))
+        # [z, z'] side by side, so that K R z + B R z' is one superposition with [K R, B R]^T.
+        zz_nodes = np.empty((n + 1, 2 * m_in))
+        zz_gauss = np.empty((n * q, 2 * m_in))
         for j, (nm, inp) in enumerate(zip(names, inputs, strict=False)):
-            z_nodes[:, j], zd_nodes[:, j], zg[:, j], zdg[:, j] = _ground_input(nm, inp, t, tg, q)
+            zz_nodes[:, j], zz_nodes[:, m_in + j], zz_gauss[:, j], zz_gauss[:, m_in + j] = _ground_input(nm, inp, t, tg, q)
+        z_nodes, zd_nodes = np.ascontiguousarray(zz_nodes[:, :m_in]), np.ascontiguousarray(zz_nodes[:, m_in:])
         kr = model.stiffness @ influence
         br = model.damping @ influence
-        g_nodes = z_nodes @ kr.T + zd_nodes @ br.T
-        g_gauss = zg @ kr.T + zdg @ br.T
+        weights = np.vstack([kr.T, br.T])
+        g_nodes = superpose(zz_nodes, weights)[0]
+        g_gauss = superpose(zz_gauss, weights)[0]
         f_nodes = g_nodes if f_nodes is None else f_nodes + g_nodes
         if f_gauss is None:
             f_gauss = g_gauss if load_nodes is None else _at_gauss(load_nodes, s) + g_gauss

@@ -198,7 +198,17 @@ pub fn solve_coupled_batch<'py>(
             slice("conditions.first", &first)?,
             slice("conditions.second", &second)?,
         );
-        if fa.len() % dof != 0 || fb.len() != fa.len() {
+        if fa.len() % dof != 0 {
+            return Err(CoreError::Value {
+                argument: "conditions.first",
+                message: format!(
+                    "length {} is not a whole number of condition sets of {dof} coordinates",
+                    fa.len()
+                ),
+            }
+            .into());
+        }
+        if fb.len() != fa.len() {
             return Err(CoreError::Shape {
                 argument: "conditions.second",
                 expected: fa.len(),
