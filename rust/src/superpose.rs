@@ -61,37 +61,119 @@ pub fn superpose(
         .par_chunks_mut(BLOCK * p)
         .enumerate()
         .map(|(b, block)| {
-            let (first, len) = (b * BLOCK, block.len() / p);
-            match layout {
-                Layout::Columns => {
-                    // Accumulate column by column, in k order: out = 0 + a_i0 w_0 + a_i1 w_1 + ...
-                    for k in 0..q {
-                        let col = &a[k * n + first..k * n + first + len];
-                        let wk = &w[k * p..(k + 1) * p];
-                        for (&x, o) in col.iter().zip(block.chunks_exact_mut(p)) {
-                            for (oj, &wkj) in o.iter_mut().zip(wk) {
-                                *oj = if k == 0 { 0.0 + x * wkj } else { *oj + x * wkj };
-                            }
-                        }
-                    }
-                }
-                Layout::Rows => {
-                    let rows = &a[first * q..(first + len) * q];
-                    for (row, o) in rows.chunks_exact(q).zip(block.chunks_exact_mut(p)) {
-                        for (j, oj) in o.iter_mut().enumerate() {
-                            let mut acc = 0.0;
-                            for (k, &x) in row.iter().enumerate() {
-                                acc += x * w[k * p + j];
-                            }
-                            *oj = acc;
-                        }
-                    }
-                }
-            }
+            let first = b * BLOCK;
+            fixed_or_dynamic(a, layout, n, w, q, p, first, block);
             block.iter().all(|v| v.is_finite())
         })
         .reduce(|| true, |x, y| x && y);
     Ok(finite)
+}
+
+/// The rows `first..` of the product into `block`, with the loops unrolled for `q, p <= 4`
+/// (every model width of the presets and the usual chains) and a general loop otherwise.
+#[allow(clippy::too_many_arguments)]
+fn fixed_or_dynamic(
+    a: &[f64],
+    layout: Layout,
+    n: usize,
+    w: &[f64],
+    q: usize,
+    p: usize,
+    first: usize,
+    block: &mut [f64],
+) {
+    macro_rules! dispatch {
+        ($(($qq:literal, $pp:literal)),*) => {
+            match (q, p) {
+                $(($qq, $pp) => block_fixed::<$qq, $pp>(a, layout, n, w, first, block),)*
+                _ => block_dynamic(a, layout, n, w, q, p, first, block),
+            }
+        };
+    }
+    dispatch!(
+        (1, 1),
+        (1, 2),
+        (1, 3),
+        (1, 4),
+        (2, 1),
+        (2, 2),
+        (2, 3),
+        (2, 4),
+        (3, 1),
+        (3, 2),
+        (3, 3),
+        (3, 4),
+        (4, 1),
+        (4, 2),
+        (4, 3),
+        (4, 4)
+    )
+}
+
+/// Each output `0 + a_i0 w_0j + a_i1 w_1j + ...`, summed in `k` order (both kernels).
+fn block_fixed<const Q: usize, const P: usize>(
+    a: &[f64],
+    layout: Layout,
+    n: usize,
+    w: &[f64],
+    first: usize,
+    block: &mut [f64],
+) {
+    let wf: [[f64; P]; Q] = std::array::from_fn(|k| std::array::from_fn(|j| w[k * P + j]));
+    let len = block.len() / P;
+    match layout {
+        Layout::Rows => {
+            let rows = &a[first * Q..(first + len) * Q];
+            for (row, o) in rows.chunks_exact(Q).zip(block.chunks_exact_mut(P)) {
+                for j in 0..P {
+                    let mut acc = 0.0;
+                    for k in 0..Q {
+                        acc += row[k] * wf[k][j];
+                    }
+                    o[j] = acc;
+                }
+            }
+        }
+        Layout::Columns => {
+            let cols: [&[f64]; Q] = std::array::from_fn(|k| &a[k * n + first..k * n + first + len]);
+            for (r, o) in block.chunks_exact_mut(P).enumerate() {
+                for j in 0..P {
+                    let mut acc = 0.0;
+                    for k in 0..Q {
+                        acc += cols[k][r] * wf[k][j];
+                    }
+                    o[j] = acc;
+                }
+            }
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn block_dynamic(
+    a: &[f64],
+    layout: Layout,
+    n: usize,
+    w: &[f64],
+    q: usize,
+    p: usize,
+    first: usize,
+    block: &mut [f64],
+) {
+    for (r, o) in block.chunks_exact_mut(p).enumerate() {
+        let i = first + r;
+        for (j, oj) in o.iter_mut().enumerate() {
+            let mut acc = 0.0;
+            for k in 0..q {
+                let x = match layout {
+                    Layout::Columns => a[k * n + i],
+                    Layout::Rows => a[i * q + k],
+                };
+                acc += x * w[k * p + j];
+            }
+            *oj = acc;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -101,30 +183,31 @@ mod tests {
     /// Against the product written out entry by entry, both layouts, sizes across a block edge.
     #[test]
     fn equals_the_product_entry_by_entry() {
-        let (q, p) = (3, 2);
-        let w = [0.5, -1.0, 2.0, 0.25, -3.0, 1.5];
-        for n in [1, 7, BLOCK - 1, BLOCK + 3, 2 * BLOCK + 1] {
-            let rows: Vec<f64> = (0..n * q).map(|x| (x as f64 * 0.37).sin()).collect();
-            let mut cols = vec![0.0; n * q];
-            for i in 0..n {
-                for k in 0..q {
-                    cols[k * n + i] = rows[i * q + k];
-                }
-            }
-            let mut expect = vec![0.0; n * p];
-            for i in 0..n {
-                for j in 0..p {
-                    let mut acc = 0.0;
+        for (q, p) in [(3, 2), (2, 2), (5, 3), (2, 6)] {
+            let w: Vec<f64> = (0..q * p).map(|x| 0.5 - 0.75 * x as f64).collect();
+            for n in [1, 7, BLOCK - 1, BLOCK + 3, 2 * BLOCK + 1] {
+                let rows: Vec<f64> = (0..n * q).map(|x| (x as f64 * 0.37).sin()).collect();
+                let mut cols = vec![0.0; n * q];
+                for i in 0..n {
                     for k in 0..q {
-                        acc += rows[i * q + k] * w[k * p + j];
+                        cols[k * n + i] = rows[i * q + k];
                     }
-                    expect[i * p + j] = acc;
                 }
-            }
-            for (a, layout) in [(&rows, Layout::Rows), (&cols, Layout::Columns)] {
-                let mut out = vec![f64::NAN; n * p];
-                assert!(superpose(a, layout, n, &w, q, p, &mut out).unwrap());
-                assert_eq!(out, expect, "n = {n}, {layout:?}");
+                let mut expect = vec![0.0; n * p];
+                for i in 0..n {
+                    for j in 0..p {
+                        let mut acc = 0.0;
+                        for k in 0..q {
+                            acc += rows[i * q + k] * w[k * p + j];
+                        }
+                        expect[i * p + j] = acc;
+                    }
+                }
+                for (a, layout) in [(&rows, Layout::Rows), (&cols, Layout::Columns)] {
+                    let mut out = vec![f64::NAN; n * p];
+                    assert!(superpose(a, layout, n, &w, q, p, &mut out).unwrap());
+                    assert_eq!(out, expect, "n = {n}, q = {q}, p = {p}, {layout:?}");
+                }
             }
         }
     }
