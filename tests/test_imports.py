@@ -4,9 +4,14 @@ another module's private name (shared pieces live in leaf modules that say what 
 from __future__ import annotations
 
 import ast
+import importlib.util
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parent.parent / "python" / "tractor_fem"
+# The package being tested (the source tree's through an editable install, the wheel's in CI:
+# the wheel carries the same .py files).
+_SPEC = importlib.util.find_spec("tractor_fem")
+assert _SPEC is not None and _SPEC.origin is not None
+PACKAGE = Path(_SPEC.origin).resolve().parent
 
 #: No known cycles or private imports: the test fails on any.
 KNOWN_CYCLES: set[tuple[str, ...]] = set()
