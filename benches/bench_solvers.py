@@ -170,11 +170,16 @@ def test_peer_scipy_lsim(benchmark, points, exact_cache):
 
 
 @PEER_POINTS
-@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled", "coupled_order3"])
 def test_peer_free_response(benchmark, points, decoupling, exact_cache):
-    """``free_response`` with every default on as many nodes as the peers' output points."""
+    """``free_response`` on as many nodes as the peers' output points: every default, or
+    (``coupled_order3``, a non-default setting) the coupled solve on elements of order 3."""
     _t, exact = _peer_setup(benchmark, points, exact_cache)
-    kw = {} if decoupling == "rayleigh" else {"decoupling": "coupled"}
+    kw = {
+        "rayleigh": {},
+        "coupled": {"decoupling": "coupled"},
+        "coupled_order3": {"decoupling": "coupled", "order": 3},
+    }[decoupling]
     res = benchmark.pedantic(
         lambda: tf.free_response(PAPER, (0.0, T), points - 1, initial=X0, **kw), rounds=3, iterations=1, warmup_rounds=1
     )

@@ -57,6 +57,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("json")
     ap.add_argument("--memory", help="JSON line printed by benches/memory_probe.py")
+    ap.add_argument("--extra", help="a Markdown file of hand-measured sections, appended after the report")
+    ap.add_argument("--note", default="", help="a sentence on the conditions of this run, printed under the machine line")
     ap.add_argument(
         "--command", default="python -m pytest benches/bench_solvers.py --benchmark-enable --benchmark-json=bench.json"
     )
@@ -76,6 +78,7 @@ def main():
             f"Machine: {model}, {cores} logical cores, {mem} memory (shared with other work while measured), "
             f"Python {mi.get('python_version', platform.python_version())}, {data.get('datetime', '')}."
         ),
+        *([args.note] if args.note else []),
         "All times are medians of the rounds shown, measured side by side in one run; ratios are what the goals are stated in.",
         (
             "`numpy.copy` of n + 1 float64 (allocating its output) is the memory-bandwidth yardstick; "
@@ -132,15 +135,16 @@ def main():
     for points in ("1e5", "1e6"):
         g = f"peers: paper model free response, 1e+0{points[-1]} output points"
         ctl = by.get((g, f"test_peer_control_initial_response[{points}]"))
-        for dec in ("rayleigh", "coupled"):
+        for dec in ("rayleigh", "coupled", "coupled_order3"):
             fr = by.get((g, f"test_peer_free_response[{dec}-{points}]"))
             if ctl and fr:
                 r = ctl["median"] / fr["median"]
                 ok = r >= 10 and fr["extra"].get("error", 1.0) <= ctl["extra"].get("error", 0.0)
+                label = "coupled, order=3 (non-default)" if dec == "coupled_order3" else f"{dec}, every default"
                 goals.append(
                     (
                         (
-                            f"{points} output points, `free_response` {dec} (error {fr['extra'].get('error', float('nan')):.1e}) vs "
+                            f"{points} output points, `free_response` {label} (error {fr['extra'].get('error', float('nan')):.1e}) vs "
                             f"`control.initial_response` (error {ctl['extra'].get('error', float('nan')):.1e}): control time / ours, "
                             "at no worse error (issue 12 item 3)"
                         ),
@@ -228,6 +232,10 @@ def main():
         out.append("")
     if args.memory:
         out += ["## Memory", "", f"`python benches/memory_probe.py {json.loads(args.memory)['n']:.0e}`: `{args.memory}`", ""]
+    if args.extra:
+        with open(args.extra, encoding="utf-8") as fh:
+            body = fh.read().split("\n", 1)[1]  # without its own title
+        out += [f"## From `{args.extra}`", "", body.strip(), ""]
     print("\n".join(out))
 
 
