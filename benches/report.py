@@ -73,7 +73,10 @@ def main():
     out = [
         "# Performance",
         "",
-        f"Measured with `{args.command}`, then `python benches/report.py bench.json --memory ...`.",
+        (
+            f"Measured with `{args.command}`, then `python benches/report.py bench.json"
+            f"{' --memory ...' if args.memory else ''}{' --extra ' + args.extra if args.extra else ''}`."
+        ),
         (
             f"Machine: {model}, {cores} logical cores, {mem} memory (shared with other work while measured), "
             f"Python {mi.get('python_version', platform.python_version())}, {data.get('datetime', '')}."
