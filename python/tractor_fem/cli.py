@@ -4,7 +4,10 @@
     Table 3 of the paper recomputed (ours, paper, relative deviation), the Lyapunov stability
     verdict, and Figures 2-5 as PNG files in DIR (default ``tractor_fem_paper``).
 ``tractor-fem run CONFIG.toml [--out DIR] [--force]``
-    A model and scenario from a TOML file; writes the response (CSV or NPZ) and plots.
+    A model and scenario from a TOML file; writes the response (CSV or NPZ) and plots. With
+    an ``[excitation]`` table (``examples/field_run.toml``) the run is a forced response: the
+    input (``z1`` or ``f1..``) and the deflections (``suspension1..``, ``tyre1..``) are further
+    columns, and ``STEM_forced.png`` shows the input above the response.
 ``tractor-fem sweep CONFIG.toml [--out DIR] [--force] [--scheduler ADDRESS] [--no-progress] [--stream] [--memory-budget MB]``
     A parameter sweep from a TOML file (:func:`tractor_fem.config.load_sweep`); writes the
     table as ``STEM.csv`` and ``STEM.parquet`` in DIR, locally or on the Dask scheduler at
@@ -145,32 +148,60 @@ def _paper(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     from .config import load_scenario
-    from .plots import plot_modal, plot_physical
-    from .response import free_response
+    from .plots import plot_forced, plot_modal, plot_physical
+    from .response import forced_response, free_response
 
     sc = load_scenario(args.config)
     out = Path(args.out)
+    ex = sc.excitation
     names = [f"{sc.stem}.{sc.output_format}"] + ([f"{sc.stem}_modal.png", f"{sc.stem}_physical.png"] if sc.plots else [])
+    if ex is not None and sc.plots:
+        names.append(f"{sc.stem}_forced.png")
     _refuse_existing(out, names, args.force)
     try:
-        resp = free_response(
-            sc.model,
-            sc.t_span,
-            sc.n_elements,
-            boundary=sc.boundary,
-            initial=sc.initial,
-            decoupling=sc.decoupling,
-            damped=sc.damped,
-            derivatives=sc.derivatives,
-        )
+        if ex is None:
+            resp = free_response(
+                sc.model,
+                sc.t_span,
+                sc.n_elements,
+                boundary=sc.boundary,
+                initial=sc.initial,
+                decoupling=sc.decoupling,
+                damped=sc.damped,
+                derivatives=sc.derivatives,
+            )
+        else:
+            from .galerkin import node_times
+
+            load = ex.nodal_load(node_times(sc.t_span[0], sc.t_span[1], sc.n_elements))
+            resp = forced_response(
+                sc.model,
+                sc.t_span,
+                sc.n_elements,
+                boundary=sc.boundary,
+                initial=sc.initial,
+                load=load,
+                ground=ex.ground,
+                decoupling=sc.decoupling,
+                damped=sc.damped,
+                derivatives=sc.derivatives,
+            )
     except MemoryError as exc:
         # The response's arrays are sized by the scenario's element count.
         raise ConfigError(f"{args.config}: scenario.n_elements: {exc}") from None
-    nd, nm = resp.x.shape[1], resp.eta.shape[1]
     columns: dict[str, npt.NDArray[np.float64]] = {"t": resp.t}
-    for name, arr, count in (("x", resp.x, nd), ("v", resp.v, nd), ("a", resp.a, nd), ("eta", resp.eta, nm)):
+    for name, arr in (
+        ("x", resp.x),
+        ("v", resp.v),
+        ("a", resp.a),
+        ("eta", resp.eta),
+        ("f", resp.load),
+        ("z", resp.ground),
+        ("suspension", resp.suspension_deflection),
+        ("tyre", resp.tyre_deflection),
+    ):
         if arr is not None:
-            for j in range(count):
+            for j in range(arr.shape[1]):
                 columns[f"{name}{j + 1}"] = arr[:, j]
     with StagedOutputs(out, sc.stem) as staged:
         tmp = staged.path(names[0])
@@ -183,6 +214,8 @@ def _run(args: argparse.Namespace) -> int:
         if sc.plots:
             plot_modal(resp, staged.path(names[1]))
             plot_physical(resp, staged.path(names[2]))
+            if ex is not None:
+                plot_forced(resp, staged.path(names[3]), f"Forced response: {ex.source}")
         written = staged.commit()
     print(f"wrote {written[0]} ({resp.t.size} rows; solvers: {', '.join(resp.solvers)})")
     for p in written[1:]:

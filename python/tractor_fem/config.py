@@ -1,12 +1,15 @@
 """Scenario files for ``tractor-fem run``: a TOML file with a model, a scenario and outputs.
 
 Every problem is reported as :class:`~tractor_fem.errors.ConfigError` with the message
-``FILE: key: what is wrong``. See ``examples/paper_scenario.toml`` for a complete file.
+``FILE: key: what is wrong``. See ``examples/paper_scenario.toml`` for a complete file, and
+``examples/field_run.toml`` for the optional ``[excitation]`` table of a run (a road, a measured
+profile, a bump or a load table; :func:`tractor_fem.forced_response`).
 """
 
 from __future__ import annotations
 
 import tomllib
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +22,7 @@ from ._sweep_names import BUILTIN_METRICS, check_aliases, check_parameter, metri
 from ._validation import as_count, as_float, one_condition, one_of
 from .errors import ConfigError
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
+from .road import ISO8608_BAND, ISO8608_CLASSES, Road
 
 _T = TypeVar("_T")
 
@@ -28,12 +32,40 @@ MAX_CONFIG_BYTES = 8 * 2**20
 #: Deepest nesting of arrays and tables accepted in a configuration file.
 MAX_NESTING = 16
 
-__all__ = ["Scenario", "SweepConfig", "load_scenario", "load_sweep"]
+__all__ = ["Excitation", "Scenario", "SweepConfig", "load_scenario", "load_sweep"]
 
 _TOP = {"model", "scenario", "output"}
+_RUN_TOP = _TOP | {"excitation"}
 _MODEL_KEYS = {"preset", "mass", "damping", "stiffness", *TWO_DOF_PARAMETERS}
 _SCENARIO_KEYS = {"t_span", "n_elements", "boundary", "initial", "decoupling", "damped", "derivatives"}
 _OUTPUT_KEYS = {"format", "plots", "stem"}
+#: The forms of ``[excitation]`` (exactly one) and the keys each takes beside it.
+_EXCITATION_FORMS = {"road": {"speed", "seed", "length"}, "profile": {"speed"}, "bump": {"speed"}, "load": set()}
+_EXCITATION_KEYS = set(_EXCITATION_FORMS).union(*_EXCITATION_FORMS.values())
+_BUMP_KEYS = {"height", "length", "at"}
+
+
+@dataclass(frozen=True, eq=False)  # arrays inside
+class Excitation:
+    """The ``[excitation]`` table of a run: ``kind`` is the form given (``"road"``,
+    ``"profile"``, ``"bump"`` or ``"load"``); ``ground`` the :class:`~tractor_fem.road.Road`
+    under the model's contact for the first three (the single input of
+    :func:`~tractor_fem.forced_response`, ``R = 1``); for ``"load"`` the table's ``load_times``
+    (s, strictly increasing) and ``load_values`` (N, one column per coordinate)."""
+
+    kind: str
+    source: str
+    ground: Road | None = None
+    load_times: np.ndarray | None = None
+    load_values: np.ndarray | None = None
+
+    def nodal_load(self, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64] | None:
+        """The load table at the node times ``t`` (linear between its rows), ``(len(t), n_dof)``;
+        None for a ground input."""
+        if self.load_times is None or self.load_values is None:
+            return None
+        times, values = self.load_times, self.load_values
+        return np.column_stack([np.interp(t, times, values[:, j]) for j in range(values.shape[1])])
 
 
 @dataclass(frozen=True)
@@ -53,6 +85,7 @@ class Scenario:
     output_format: str
     plots: bool
     stem: str
+    excitation: Excitation | None = None
 
 
 class ConfigReader:
@@ -189,7 +222,7 @@ def load_scenario(path: str | Path) -> Scenario:
     """Read and validate a scenario file."""
     path = Path(path)
     r, data = read_toml(path)
-    return _scenario(r, data, _TOP)
+    return _scenario(r, data, _RUN_TOP)
 
 
 def _scenario(r: ConfigReader, data: dict[str, Any], top: set[str]) -> Scenario:
@@ -239,7 +272,130 @@ def _scenario(r: ConfigReader, data: dict[str, Any], top: set[str]) -> Scenario:
         output_format=r.choice(out.get("format", "csv"), "output.format", ("csv", "npz")),
         plots=r.boolean(out.get("plots", True), "output.plots"),
         stem=_stem(r, out.get("stem", "response")),
+        excitation=_excitation(r, data, nd, (float(span[0]), float(span[1]))) if "excitation" in data else None,
     )
+
+
+def _excitation(r: ConfigReader, data: dict[str, Any], n_dof: int, t_span: tuple[float, float]) -> Excitation:
+    """The ``[excitation]`` table: exactly one of ``road`` (ISO 8608 class, with ``speed``,
+    ``seed``, ``length``), ``profile`` (a CSV/NPY file of distance m, height m, with
+    ``speed``), ``bump`` (``{height, length, at}`` m, with ``speed``) and ``load`` (a CSV file:
+    time s, then one force column per coordinate, N)."""
+    ex = r.table(data, "excitation", _EXCITATION_KEYS)
+    forms = [k for k in _EXCITATION_FORMS if k in ex]
+    if len(forms) != 1:
+        given = f"got {' and '.join(forms)}" if forms else "got none"
+        raise r.fail("excitation", f"give exactly one of road, profile, bump and load ({given})")
+    kind = forms[0]
+    for k in ex:
+        if k != kind and k not in _EXCITATION_FORMS[kind]:
+            others = ", ".join(sorted(_EXCITATION_FORMS[kind]))
+            raise r.fail(
+                f"excitation.{k}", f"not used with {kind} ({'it takes ' + others if others else 'it takes no other key'})"
+            )
+    base = r.path.parent
+    if kind == "load":
+        path = _data_file(r, ex["load"], "excitation.load", base)
+        times, values = _load_table(r, path, n_dof, t_span)
+        return Excitation(kind, str(path), load_times=times, load_values=values)
+    if "speed" not in ex:
+        raise r.fail("excitation.speed", "missing (forward speed, m/s)")
+    speed = r.number(ex["speed"], "excitation.speed", positive=True)
+    key = f"excitation.{kind}"
+    try:
+        if kind == "road":
+            letter = ex["road"]
+            if not isinstance(letter, str) or letter not in ISO8608_CLASSES:
+                raise r.fail(key, f"expected an ISO 8608 class A-H, got {letter!r}")
+            seed = r.checked(as_count, "excitation.seed", ex.get("seed", 0), minimum=0)
+            shortest = 1.0 / ISO8608_BAND[0]
+            length = max(_DEFAULT_MIN_LENGTH, speed * t_span[1])
+            if "length" in ex:
+                key = "excitation.length"
+                length = r.number(ex["length"], key, positive=True)
+                if length < shortest:
+                    raise r.fail(
+                        key,
+                        f"must be at least the longest ISO 8608 wavelength {shortest:.4g} m, got {length:g}",
+                    )
+            road = Road.iso8608(letter, speed=speed, length=length, seed=seed)
+            source = f"ISO 8608 class {letter}, seed {seed}, {length:g} m at {speed:g} m/s"
+        elif kind == "profile":
+            path = _data_file(r, ex["profile"], key, base)
+            road = Road.from_file(path, speed=speed)
+            source = f"profile {path.name} at {speed:g} m/s"
+        else:
+            bump = ex["bump"]
+            if not isinstance(bump, dict) or set(bump) != _BUMP_KEYS:
+                raise r.fail(key, "expected a table {height = m, length = m, at = m}")
+            vals = {k: r.number(bump[k], f"{key}.{k}") for k in sorted(_BUMP_KEYS)}
+            road = Road.bump(vals["at"], vals["length"], vals["height"], speed=speed)
+            source = f"half-sine bump {vals['height']:g} m high, {vals['length']:g} m long at {vals['at']:g} m, {speed:g} m/s"
+        road.check_covers(t_span)
+    except ConfigError:
+        raise
+    except (ValueError, TypeError) as exc:
+        msg = str(exc)
+        for prefix in ("path: ", "t: ", f"{key.rpartition('.')[2]}: "):
+            msg = msg.removeprefix(prefix)
+        raise r.fail(key, msg) from None
+    return Excitation(kind, source, ground=road)
+
+
+#: Shortest ISO 8608 road generated by default (m): the distance driven, but at least this.
+_DEFAULT_MIN_LENGTH = 100.0
+
+
+def _data_file(r: ConfigReader, value: Any, key: str, base: Path) -> Path:
+    """A data file named in the configuration, relative to the configuration's folder."""
+    if not isinstance(value, str) or not value:
+        raise r.fail(key, f"expected a file name, got {value!r}")
+    path = (base / value).resolve()
+    if not path.is_file():
+        raise r.fail(key, f"no such file {str(path)!r}")
+    return path
+
+
+def _load_table(
+    r: ConfigReader, path: Path, n_dof: int, t_span: tuple[float, float]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """A load table: CSV (``#`` comments and one header line allowed) or NPY, columns time (s)
+    and one force (N) per coordinate, rows strictly increasing in time and covering ``t_span``."""
+    key = "excitation.load"
+    try:
+        if path.suffix.lower() == ".npy":
+            data = np.load(path, allow_pickle=False)
+        else:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # numpy warns about an empty file; refused below
+                try:
+                    data = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
+                except ValueError:
+                    data = np.loadtxt(path, delimiter=",", comments="#", ndmin=2, skiprows=1)
+    except (ValueError, OSError) as exc:
+        raise r.fail(key, f"{path}: not a table of numbers ({str(exc).splitlines()[0]})") from None
+    data = np.asarray(data)
+    if data.dtype.kind not in "fiu":
+        raise r.fail(key, f"{path}: expected real numbers, got an array of {data.dtype}")
+    data = data.astype(np.float64)
+    if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != n_dof + 1:
+        raise r.fail(
+            key, f"{path}: expected at least 2 rows of {n_dof + 1} columns (time s, {n_dof} forces N), got shape {data.shape}"
+        )
+    if not np.all(np.isfinite(data)):
+        i, j = (int(k) for k in np.argwhere(~np.isfinite(data))[0])
+        raise r.fail(key, f"{path}: row {i}, column {j} is not finite")
+    times = np.ascontiguousarray(data[:, 0])
+    gaps = np.diff(times)
+    if not np.all(gaps > 0.0):
+        i = int(np.flatnonzero(~(gaps > 0.0))[0]) + 1
+        raise r.fail(key, f"{path}: times must be strictly increasing (row {i}: {times[i]} s after {times[i - 1]} s)")
+    if times[0] > t_span[0] or times[-1] < t_span[1]:
+        raise r.fail(
+            key,
+            f"{path}: the table covers t = {times[0]:g} to {times[-1]:g} s, the scenario needs {t_span[0]:g} to {t_span[1]:g} s",
+        )
+    return times, np.ascontiguousarray(data[:, 1:])
 
 
 def _stem(r: ConfigReader, value: Any) -> str:

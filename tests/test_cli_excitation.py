@@ -1,0 +1,230 @@
+"""``[excitation]`` in ``tractor-fem run``: the columns written equal a direct
+:func:`tractor_fem.forced_response` call on the same input, bit for bit; bad values are one
+keyed line with exit status 2; without the table the run is the free response it always was."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tractor_fem as tf
+from tractor_fem.cli import main
+from tractor_fem.road import Road
+
+ROOT = Path(__file__).resolve().parent.parent
+MODEL = tf.SuspensionModel.paper()
+T_SPAN = (0.0, 4.0)
+N = 800
+INITIAL = ([0.01, 0.0], [0.0, 0.0])
+
+HEAD = (
+    '[model]\npreset = "paper"\n[scenario]\nt_span = [0.0, 4.0]\nn_elements = 800\n'
+    "initial = { displacement = [0.01, 0.0], velocity = [0.0, 0.0] }\n"
+)
+
+
+def _write(tmp_path: Path, excitation: str, *, scenario: str = "", output: str = "plots = false\n") -> Path:
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(HEAD + scenario + ("[excitation]\n" + excitation if excitation else "") + "[output]\nstem = 'r'\n" + output)
+    return cfg
+
+
+def _run(cfg: Path, out: Path, capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    code = main(["run", str(cfg), "--out", str(out)])
+    return code, capsys.readouterr().err
+
+
+def _columns(path: Path) -> dict[str, np.ndarray]:
+    header = path.read_text().splitlines()[0].split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1)
+    return {name: data[:, j] for j, name in enumerate(header)}
+
+
+def _expected(resp: tf.Response) -> dict[str, np.ndarray]:
+    """The columns of a response, named as the command line names them."""
+    out = {"t": resp.t}
+    for name, arr in (
+        ("x", resp.x),
+        ("v", resp.v),
+        ("a", resp.a),
+        ("eta", resp.eta),
+        ("f", resp.load),
+        ("z", resp.ground),
+        ("suspension", resp.suspension_deflection),
+        ("tyre", resp.tyre_deflection),
+    ):
+        if arr is not None:
+            for j in range(arr.shape[1]):
+                out[f"{name}{j + 1}"] = arr[:, j]
+    return out
+
+
+def _assert_same(got: dict[str, np.ndarray], resp: tf.Response) -> None:
+    want = _expected(resp)
+    assert list(got) == list(want)
+    for name in want:
+        np.testing.assert_array_equal(got[name], want[name], err_msg=name)
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_road_class_run_equals_forced_response_on_the_same_road(tmp_path, capsys, decoupling):
+    cfg = _write(tmp_path, 'road = "D"\nseed = 7\nspeed = 2.5\nlength = 120.0\n', scenario=f'decoupling = "{decoupling}"\n')
+    code, err = _run(cfg, tmp_path, capsys)
+    assert code == 0, err
+    road = Road.iso8608("D", speed=2.5, length=120.0, seed=7)
+    resp = tf.forced_response(
+        MODEL, T_SPAN, N, initial=INITIAL, ground=road, decoupling=decoupling, damped=True, derivatives="central"
+    )
+    got = _columns(tmp_path / "r.csv")
+    _assert_same(got, resp)
+    # The input written is the road under the contact, and the deflections are what they say.
+    np.testing.assert_array_equal(got["z1"], road.displacement(resp.t))
+    np.testing.assert_array_equal(got["tyre1"], got["x1"] - got["z1"])  # the paper's ground spring is on x1
+    np.testing.assert_array_equal(got["suspension1"], got["x1"] - got["x2"])
+
+
+def test_road_default_length_is_the_distance_driven(tmp_path, capsys):
+    # 30 m/s for 4 s: 120 m driven, more than the 100 m minimum.
+    cfg = _write(tmp_path, 'road = "C"\nspeed = 30.0\n')
+    code, err = _run(cfg, tmp_path, capsys)
+    assert code == 0, err
+    road = Road.iso8608("C", speed=30.0, length=120.0, seed=0)
+    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=road, derivatives="central")
+    _assert_same(_columns(tmp_path / "r.csv"), resp)
+
+
+def test_profile_file_run_equals_forced_response_npz(tmp_path, capsys):
+    s = np.linspace(0.0, 12.0, 241)
+    track = tmp_path / "data" / "track.csv"
+    track.parent.mkdir()
+    np.savetxt(track, np.column_stack([s, 0.03 * np.sin(2 * np.pi * s / 3.0) + 0.01 * s / 12.0]), delimiter=",", header="s,h")
+    cfg = _write(tmp_path, 'profile = "data/track.csv"\nspeed = 3.0\n', output='plots = false\nformat = "npz"\n')
+    code, err = _run(cfg, tmp_path, capsys)
+    assert code == 0, err
+    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=Road.from_file(track, speed=3.0), derivatives="central")
+    with np.load(tmp_path / "r.npz") as npz:
+        got = {k: npz[k] for k in npz.files}
+    _assert_same(got, resp)
+
+
+def test_load_table_run_equals_forced_response_with_nodal_values(tmp_path, capsys):
+    t = tf.free_response(MODEL, T_SPAN, N, initial=INITIAL).t  # the run's node times
+    rng = np.random.default_rng(5)
+    forces = rng.normal(scale=200.0, size=(t.size, 2))
+    table = tmp_path / "forces.csv"
+    np.savetxt(table, np.column_stack([t, forces]), delimiter=",", header="t,f1,f2", comments="", fmt="%.17g")
+    cfg = _write(tmp_path, 'load = "forces.csv"\n')
+    code, err = _run(cfg, tmp_path, capsys)
+    assert code == 0, err
+    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, load=forces, derivatives="central")
+    got = _columns(tmp_path / "r.csv")
+    _assert_same(got, resp)
+    np.testing.assert_array_equal(np.column_stack([got["f1"], got["f2"]]), forces)
+    assert "z1" not in got and "tyre1" not in got
+
+
+def test_coarse_load_table_is_linear_between_its_rows(tmp_path, capsys):
+    # Rows every 0.5 s, a force linear in time between them: at the nodes it is that line.
+    times = np.arange(0.0, 4.01, 0.5)
+    table = tmp_path / "forces.csv"
+    np.savetxt(table, np.column_stack([times, 100.0 * times, -50.0 * times]), delimiter=",")
+    cfg = _write(tmp_path, 'load = "forces.csv"\n')
+    code, err = _run(cfg, tmp_path, capsys)
+    assert code == 0, err
+    got = _columns(tmp_path / "r.csv")
+    np.testing.assert_allclose(got["f1"], 100.0 * got["t"], rtol=1e-14, atol=1e-12)
+    np.testing.assert_allclose(got["f2"], -50.0 * got["t"], rtol=1e-14, atol=1e-12)
+
+
+def test_bump_run_equals_forced_response(tmp_path, capsys):
+    cfg = _write(tmp_path, "bump = { height = 0.05, length = 0.6, at = 2.0 }\nspeed = 2.0\n")
+    code, err = _run(cfg, tmp_path, capsys)
+    assert code == 0, err
+    road = Road.bump(2.0, 0.6, 0.05, speed=2.0)
+    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=road, derivatives="central")
+    _assert_same(_columns(tmp_path / "r.csv"), resp)
+
+
+def test_without_excitation_the_run_is_the_free_response(tmp_path, capsys):
+    cfg = _write(tmp_path, "")
+    code, err = _run(cfg, tmp_path, capsys)
+    assert code == 0, err
+    resp = tf.free_response(MODEL, T_SPAN, N, initial=INITIAL, derivatives="central")
+    got = _columns(tmp_path / "r.csv")
+    assert list(got) == ["t", "x1", "x2", "v1", "v2", "a1", "a2", "eta1", "eta2"]
+    _assert_same(got, resp)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv", "run.toml"]
+
+
+def _track(tmp_path: Path, s: np.ndarray) -> None:
+    np.savetxt(tmp_path / "track.csv", np.column_stack([s, np.zeros_like(s)]), delimiter=",")
+
+
+BAD = {
+    "class": ('road = "Z"\nspeed = 3.0\n', "excitation.road", "ISO 8608 class A-H, got 'Z'"),
+    "speed zero": ('road = "D"\nspeed = 0\n', "excitation.speed", "must be > 0"),
+    "speed negative": ('profile = "track.csv"\nspeed = -2.0\n', "excitation.speed", "must be > 0"),
+    "speed missing": ('road = "D"\n', "excitation.speed", "missing"),
+    "speed text": ('road = "D"\nspeed = "fast"\n', "excitation.speed", "expected a real number"),
+    "seed": ('road = "D"\nspeed = 3.0\nseed = 1.5\n', "excitation.seed", "expected an integer"),
+    "length": ('road = "D"\nspeed = 3.0\nlength = 50.0\n', "excitation.length", "longest ISO 8608 wavelength"),
+    "length too short": ('road = "D"\nspeed = 30.0\nlength = 100.0\n', "excitation.length", "reaches s = 100 m"),
+    "profile missing": ('profile = "nowhere.csv"\nspeed = 3.0\n', "excitation.profile", "no such file"),
+    "profile not monotone": ('profile = "bad.csv"\nspeed = 3.0\n', "excitation.profile", "strictly increasing"),
+    "profile too short": ('profile = "track.csv"\nspeed = 3.0\n', "excitation.profile", "reaches s = 10 m (t = 3.33333 s"),
+    "two forms": ('road = "D"\nprofile = "track.csv"\nspeed = 3.0\n', "excitation", "got road and profile"),
+    "no form": ("speed = 3.0\n", "excitation", "got none"),
+    "unknown key": ('road = "D"\nspeed = 3.0\ncolour = 1\n', "excitation.colour", "unknown key"),
+    "key of another form": ('profile = "track.csv"\nspeed = 3.0\nseed = 1\n', "excitation.seed", "not used with profile"),
+    "bump keys": ("bump = { height = 0.05 }\nspeed = 3.0\n", "excitation.bump", "expected a table"),
+    "bump length": ("bump = { height = 0.05, length = -1.0, at = 0.0 }\nspeed = 3.0\n", "excitation.bump", "length: must be > 0"),
+    "load missing": ('load = "nowhere.csv"\n', "excitation.load", "no such file"),
+    "load columns": ('load = "track.csv"\n', "excitation.load", "3 columns"),
+    "load short": ('load = "short.csv"\n', "excitation.load", "covers t = 0 to 2 s, the scenario needs 0 to 4 s"),
+    "load speed": ('load = "short.csv"\nspeed = 3.0\n', "excitation.speed", "not used with load"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_bad_excitation_exit_2_one_keyed_line(tmp_path, capsys, name):
+    text, key, words = BAD[name]
+    _track(tmp_path, np.linspace(0.0, 10.0, 11))
+    np.savetxt(tmp_path / "bad.csv", [[0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [20.0, 0.0]], delimiter=",")
+    np.savetxt(tmp_path / "short.csv", [[0.0, 1.0, 1.0], [2.0, 1.0, 1.0]], delimiter=",")
+    cfg = _write(tmp_path, text)
+    code, err = _run(cfg, tmp_path / "out", capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"error: {cfg}: {key}: "), lines[0]
+    assert words in lines[0], lines[0]
+    assert not (tmp_path / "out").exists()  # refused before anything is written
+
+
+def test_excitation_is_not_a_sweep_table(tmp_path):
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(HEAD + '[excitation]\nroad = "D"\nspeed = 3.0\n[sweep]\nk1 = [7000.0, 7500.0]\n')
+    with pytest.raises(tf.errors.ConfigError, match=r"excitation: unknown table"):
+        tf.config.load_sweep(cfg)
+
+
+def test_field_example_writes_the_input_the_response_and_the_figure(tmp_path):
+    res = subprocess.run(
+        [sys.executable, "-m", "tractor_fem.cli", "run", str(ROOT / "examples" / "field_run.toml"), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode == 0, res.stderr
+    got = _columns(tmp_path / "field_response.csv")
+    assert list(got)[-3:] == ["z1", "suspension1", "tyre1"]
+    road = Road.iso8608("D", speed=3.0, length=100.0, seed=1)
+    np.testing.assert_array_equal(got["z1"], road.displacement(got["t"]))
+    np.testing.assert_array_equal(got["tyre1"], got["x1"] - got["z1"])
+    for name in ("modal", "physical", "forced"):
+        png = tmp_path / f"field_response_{name}.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert "field_response_forced.png" in res.stdout
