@@ -110,13 +110,17 @@ def test_profile_file_run_equals_forced_response_npz(tmp_path, capsys):
     _assert_same(got, resp)
 
 
-def test_load_table_run_equals_forced_response_with_nodal_values(tmp_path, capsys):
+@pytest.mark.parametrize("suffix", ["csv", "npy"])
+def test_load_table_run_equals_forced_response_with_nodal_values(tmp_path, capsys, suffix):
     t = tf.free_response(MODEL, T_SPAN, N, initial=INITIAL).t  # the run's node times
     rng = np.random.default_rng(5)
     forces = rng.normal(scale=200.0, size=(t.size, 2))
-    table = tmp_path / "forces.csv"
-    np.savetxt(table, np.column_stack([t, forces]), delimiter=",", header="t,f1,f2", comments="", fmt="%.17g")
-    cfg = _write(tmp_path, 'load = "forces.csv"\n')
+    table = tmp_path / f"forces.{suffix}"
+    if suffix == "npy":
+        np.save(table, np.column_stack([t, forces]))
+    else:
+        np.savetxt(table, np.column_stack([t, forces]), delimiter=",", header="t,f1,f2", comments="", fmt="%.17g")
+    cfg = _write(tmp_path, f'load = "forces.{suffix}"\n')
     code, err = _run(cfg, tmp_path, capsys)
     assert code == 0, err
     resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, load=forces, derivatives="central")
@@ -183,6 +187,7 @@ BAD = {
     "bump length": ("bump = { height = 0.05, length = -1.0, at = 0.0 }\nspeed = 3.0\n", "excitation.bump", "length: must be > 0"),
     "load missing": ('load = "nowhere.csv"\n', "excitation.load", "no such file"),
     "load columns": ('load = "track.csv"\n', "excitation.load", "3 columns"),
+    "load not monotone": ('load = "backwards.csv"\n', "excitation.load", "strictly increasing (row 1: 0 s after 4 s)"),
     "load short": ('load = "short.csv"\n', "excitation.load", "covers t = 0 to 2 s, the scenario needs 0 to 4 s"),
     "load speed": ('load = "short.csv"\nspeed = 3.0\n', "excitation.speed", "not used with load"),
 }
@@ -194,6 +199,7 @@ def test_bad_excitation_exit_2_one_keyed_line(tmp_path, capsys, name):
     _track(tmp_path, np.linspace(0.0, 10.0, 11))
     np.savetxt(tmp_path / "bad.csv", [[0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [20.0, 0.0]], delimiter=",")
     np.savetxt(tmp_path / "short.csv", [[0.0, 1.0, 1.0], [2.0, 1.0, 1.0]], delimiter=",")
+    np.savetxt(tmp_path / "backwards.csv", [[4.0, 1.0, 1.0], [0.0, 1.0, 1.0]], delimiter=",")
     cfg = _write(tmp_path, text)
     code, err = _run(cfg, tmp_path / "out", capsys)
     assert code == 2

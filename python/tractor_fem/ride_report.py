@@ -175,11 +175,7 @@ def load_ride_config(path: str | Path) -> RideConfig:
     g0 = r.number(rt["g0"], "road.g0", positive=True) if "g0" in rt else None
     profile = None
     if "profile" in rt:
-        if not isinstance(rt["profile"], str) or not rt["profile"]:
-            raise r.fail("road.profile", f"expected a file name, got {rt['profile']!r}")
-        profile = (p.parent / rt["profile"]).resolve()
-        if not profile.is_file():
-            raise r.fail("road.profile", f"no such file {str(profile)!r}")
+        profile = r.data_file(rt["profile"], "road.profile")
         for k in ("seed", "length"):
             if k in rt:
                 raise r.fail(f"road.{k}", "only for a generated road (class or g0)")
