@@ -367,3 +367,33 @@ def test_raising_callable_is_chained() -> None:
     with pytest.raises(ValueError, match=r"load: the callable raised") as info:
         tf.solve_modal(omega2=1.0, t_span=(0.0, 1.0), n_elements=10, initial=(0.0, 0.0), load=raising)
     assert isinstance(info.value.__cause__, RuntimeError)
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_undamped_drops_the_ground_damping_term_too(decoupling: str) -> None:
+    # damped=False solves the model with B = 0, so the base excitation is K R z alone: the same
+    # run as the undamped model itself, and (B R z' != 0 here) not the run with B R z' kept.
+    model = tf.SuspensionModel.paper()
+    ground = Harmonic(0.02, 2 * np.pi * 1.3)
+    kw: dict[str, Any] = {"initial": ([0.0, 0.0], [0.0, 0.0]), "ground": ground, "decoupling": decoupling}
+    off = tf.forced_response(model, (0.0, 4.0), 4000, damped=False, **kw)
+    ref = tf.forced_response(model.undamped(), (0.0, 4.0), 4000, **kw)
+    assert np.array_equal(off.x, ref.x) and np.array_equal(off.a, ref.a)
+    assert off.damped is False
+    on = tf.forced_response(model, (0.0, 4.0), 4000, **kw)
+    assert on.damped is True and not np.allclose(on.x, off.x, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_solver_options_object_and_keywords_agree(decoupling: str) -> None:
+    model = tf.SuspensionModel.paper()
+    kw: dict[str, Any] = {"boundary": ([0.05, 0.02], [0.0, 0.0]), "decoupling": decoupling}
+    by_object = tf.free_response(model, (0.0, 3.0), 3000, options=tf.SolverOptions(derivatives="forward"), **kw)
+    by_keyword = tf.free_response(model, (0.0, 3.0), 3000, derivatives="forward", **kw)
+    default = tf.free_response(model, (0.0, 3.0), 3000, **kw)
+    assert np.array_equal(by_object.v, by_keyword.v) and np.array_equal(by_object.x, default.x)
+    assert not np.array_equal(by_object.v, default.v)  # forward differences, not central
+    none = tf.forced_response(model, (0.0, 3.0), 3000, options=tf.SolverOptions(derivatives="forward"), derivatives="none", **kw)
+    assert none.v is None and none.a is None  # the keyword wins over the object
+    with pytest.raises(TypeError, match="unexpected keyword argument 'derivative'"):
+        tf.forced_response(model, (0.0, 3.0), 3000, derivative="none", **kw)  # type: ignore[call-arg]

@@ -23,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,7 +41,7 @@ from .galerkin import (
 )
 from .modal import ModalAnalysis, modal_analysis, superpose
 from .model import SuspensionModel
-from .problem import resolve_mesh
+from .problem import SolverKnobs, SolverOptions, resolve_mesh
 from .road import GroundInput
 
 __all__ = ["FreeResponse", "Response", "forced_response", "free_response", "response_from_batch"]
@@ -113,9 +113,9 @@ def free_response(
     decoupling: str = "rayleigh",
     damped: bool = True,
     nodes: Any = None,
-    derivatives: str = "auto",
-    threads: int | None = None,
     order: int = 1,
+    options: SolverOptions | None = None,
+    **overrides: Unpack[SolverKnobs],
 ) -> Response:
     """Free vibration of ``model`` by modal decoupling and Galerkin time elements:
     :func:`forced_response` without load or ground input.
@@ -139,15 +139,16 @@ def free_response(
         solver.
     damped : bool
         ``False`` drops the damping (the paper's undamped case, Fig. 2-3).
-    derivatives : {"auto", "central", "flux", "forward", "none"}
-        As in :func:`tractor_fem.solve_modal` (``"flux"``: coupled only, see
-        :func:`tractor_fem.solve_coupled`; ``"auto"`` there is ``"central"`` for order 1,
-        else ``"flux"``).
-    threads : int, optional
-        Threads for the batch solve (all cores by default).
     order : {1, 2, 3}
         Degree of the time elements (see :func:`tractor_fem.solve_modal`): nodal error
         O(h^2), O(h^4), O(h^6).
+    options : SolverOptions, optional
+        The solver knobs, also accepted as keywords (they win), e.g. ``derivatives=`` (as in
+        :func:`tractor_fem.solve_modal`; ``"flux"``: coupled only, and ``"auto"`` there is
+        ``"central"`` for order 1, else ``"flux"``) and ``threads=`` (the batch solve of the
+        modes; every core by default). The modal decouplings hand them to
+        :func:`tractor_fem.solve_modal_batch`, ``"coupled"`` to :func:`tractor_fem.solve_coupled`,
+        which check them (``backend="numpy"``, for one, is a single modal solve's only).
     """
     return forced_response(
         model,
@@ -158,9 +159,9 @@ def free_response(
         decoupling=decoupling,
         damped=damped,
         nodes=nodes,
-        derivatives=derivatives,
-        threads=threads,
         order=order,
+        options=options,
+        **overrides,
     )
 
 
@@ -176,18 +177,19 @@ def forced_response(
     decoupling: str = "rayleigh",
     order: int = 1,
     nodes: Any = None,
-    derivatives: str = "auto",
-    threads: int | None = None,
     damped: bool = True,
     suspension: Sequence[tuple[int, int]] | None = None,
+    options: SolverOptions | None = None,
+    **overrides: Unpack[SolverKnobs],
 ) -> Response:
     """Response of ``model`` to forces and ground input, by modal decoupling and Galerkin time
     elements: ``M x'' + B x' + K x = F(t) + K R z(t) + B R z'(t)`` (module docs).
 
     Parameters
     ----------
-    model, t_span, n_elements, boundary, initial, decoupling, damped, nodes, derivatives, threads, order
-        As in :func:`free_response`. The conditions are physical (m, m/s), in the absolute
+    model, t_span, n_elements, boundary, initial, decoupling, damped, nodes, order, options
+        As in :func:`free_response` (``damped=False`` drops ``B``, so also the ground damping
+        term ``B R z'``). The conditions are physical (m, m/s), in the absolute
         coordinates: with a ground offset ``z`` the static equilibrium is ``x = R z``, so a run
         that starts at rest on a raised ground needs ``initial=(R z(t1), R z'(t1))``.
     load : array_like or callable, optional
@@ -223,9 +225,12 @@ def forced_response(
         raise TypeError(f"damped: expected a bool, got {type(damped).__name__}")
     name, pair = one_condition(boundary, initial)
     forced = load is not None or ground is not None
+    physical = model if damped else model.undamped()
     if decoupling == "coupled":
-        forcing = _forcing(model, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
-        return _coupled_response(model, t_span, n_elements, boundary, initial, damped, nodes, order, derivatives, forcing)
+        forcing = _forcing(physical, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
+        return _coupled_response(
+            model, physical, bool(damped), t_span, n_elements, boundary, initial, nodes, order, forcing, options, overrides
+        )
     modal = modal_analysis(model, decoupling=decoupling)
     n = model.n_dof
     try:
@@ -239,19 +244,19 @@ def forced_response(
         eta_b = modal.to_modal(second)
     check_finite_result(f"the modal projection Phi^T M x of {name}", **{f"{name}[0]": eta_a, f"{name}[1]": eta_b})
     damping = modal.modal_damping if damped else np.zeros(modal.n_modes)
-    forcing = _forcing(model, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
+    forcing = _forcing(physical, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
     batch = solve_modal_batch(
         omega2=modal.omega2,
         damping=damping,
         t_span=t_span,
         n_elements=n_elements,
         nodes=nodes,
-        derivatives=derivatives,
-        threads=threads,
         order=order,
         load=None if forcing is None else forcing.modal_load(modal),
         boundary=(eta_a, eta_b) if name == "boundary" else None,
         initial=(eta_a, eta_b) if name == "initial" else None,
+        options=options,
+        **overrides,
     )
     batch.raise_first_error()
     resp = response_from_batch(modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped)
@@ -514,17 +519,19 @@ def response_from_batch(
 
 def _coupled_response(
     model: SuspensionModel,
+    physical: SuspensionModel,
+    damped: bool,
     t_span: Any,
     n_elements: Any,
     boundary: Any,
     initial: Any,
-    damped: bool,
     nodes: Any,
     order: int,
-    derivatives: str,
     forcing: _Forcing | None,
+    options: SolverOptions | None,
+    overrides: SolverKnobs,
 ) -> Response:
-    physical = model if damped else model.undamped()
+    """``model`` solved as ``physical`` (itself, or undamped: ``damped``) on the coupled path."""
     sol = coupled.solve_coupled(
         physical,
         t_span=t_span,
@@ -534,7 +541,8 @@ def _coupled_response(
         initial=initial,
         load=None if forcing is None else forcing.coupled_load(),
         order=order,
-        derivatives=derivatives,
+        options=options,
+        **overrides,
     )
     modal = modal_analysis(model, decoupling="rayleigh")
     resp = Response(
@@ -548,7 +556,7 @@ def _coupled_response(
         modal=modal,
         modal_damping=np.full(modal.n_modes, np.nan),
         decoupling="coupled",
-        damped=bool(damped),
+        damped=damped,
         problem=sol.problem,
         solvers=(sol.solver,),
         scaled_residuals=(sol.scaled_residual,),
