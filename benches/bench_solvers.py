@@ -129,59 +129,89 @@ def _exact_positions(model, t, x0, v0):
     return x.real
 
 
+def _chain10():
+    """A 10-mass chain on one ground spring and damper (as in tests/test_forced.py's chain)."""
+    rng = np.random.default_rng(7)
+    masses = rng.uniform(80.0, 200.0, 10)
+    springs = rng.uniform(1.0e4, 3.0e4, 9)
+    dampers = rng.uniform(50.0, 300.0, 9)
+    ground_k, ground_b = np.zeros(10), np.zeros(10)
+    ground_k[-1], ground_b[-1] = 1.5e5, 800.0
+    return tf.SuspensionModel.chain(masses, springs, dampers, ground_k, ground_b)
+
+
+#: The peers' models, each released from rest at a displacement.
+PEER_MODELS = {
+    "paper": (PAPER, X0),
+    "chain10": (_chain10(), (np.linspace(0.01, 0.02, 10), np.zeros(10))),
+}
+
+
 @pytest.fixture(scope="module")
 def exact_cache():
     return {}
 
 
-def _peer_setup(benchmark, points, exact_cache):
-    benchmark.group = f"peers: paper model free response, {points:.0e} output points"
+def _peer_setup(benchmark, points, model_name, exact_cache):
+    model, x0 = PEER_MODELS[model_name]
+    benchmark.group = f"peers: {model_name} model free response, {points:.0e} output points"
     t = np.linspace(0.0, T, points)
-    if points not in exact_cache:
+    key = (model_name, points)
+    if key not in exact_cache:
         exact_cache.clear()
-        exact_cache[points] = _exact_positions(PAPER, t, *X0)
+        exact_cache[key] = _exact_positions(model, t, *x0)
     benchmark.extra_info["points"] = points
-    return t, exact_cache[points]
+    benchmark.extra_info["model"] = model_name
+    return model, x0, t, exact_cache[key]
 
 
 PEER_POINTS = pytest.mark.parametrize("points", [10**5, 10**6], ids=["1e5", "1e6"])
+PEER_MODEL = pytest.mark.parametrize("model_name", list(PEER_MODELS))
 
 
+def _state_space(model):
+    d2 = 2 * model.n_dof
+    return _state_matrix(model), np.zeros((d2, 1)), np.eye(d2), np.zeros((d2, 1))
+
+
+@PEER_MODEL
 @PEER_POINTS
-def test_peer_control_initial_response(benchmark, points, exact_cache):
+def test_peer_control_initial_response(benchmark, points, model_name, exact_cache):
     """python-control: exact discretisation (matrix exponential) of the state space model."""
     import control
 
-    t, exact = _peer_setup(benchmark, points, exact_cache)
-    sys = control.ss(_state_matrix(PAPER), np.zeros((4, 1)), np.eye(4), np.zeros((4, 1)))
-    x0 = np.concatenate(X0)
-    res = benchmark.pedantic(lambda: control.initial_response(sys, t, x0), rounds=3, iterations=1, warmup_rounds=1)
-    benchmark.extra_info["error"] = float(np.max(np.abs(res.outputs[:2].T - exact)))
+    model, x0, t, exact = _peer_setup(benchmark, points, model_name, exact_cache)
+    sys = control.ss(*_state_space(model))
+    z0 = np.concatenate(x0)
+    res = benchmark.pedantic(lambda: control.initial_response(sys, t, z0), rounds=3, iterations=1, warmup_rounds=1)
+    benchmark.extra_info["error"] = float(np.max(np.abs(res.outputs[: model.n_dof].T - exact)))
 
 
+@PEER_MODEL
 @PEER_POINTS
-def test_peer_scipy_lsim(benchmark, points, exact_cache):
+def test_peer_scipy_lsim(benchmark, points, model_name, exact_cache):
     """scipy.signal.lsim: exact propagation by the matrix exponential of the step."""
-    t, exact = _peer_setup(benchmark, points, exact_cache)
-    sys = scipy.signal.StateSpace(_state_matrix(PAPER), np.zeros((4, 1)), np.eye(4), np.zeros((4, 1)))
-    x0 = np.concatenate(X0)
-    res = benchmark.pedantic(lambda: scipy.signal.lsim(sys, np.zeros(points), t, X0=x0), rounds=3, iterations=1, warmup_rounds=1)
-    benchmark.extra_info["error"] = float(np.max(np.abs(res[1][:, :2] - exact)))
+    model, x0, t, exact = _peer_setup(benchmark, points, model_name, exact_cache)
+    sys = scipy.signal.StateSpace(*_state_space(model))
+    z0 = np.concatenate(x0)
+    res = benchmark.pedantic(lambda: scipy.signal.lsim(sys, np.zeros(points), t, X0=z0), rounds=3, iterations=1, warmup_rounds=1)
+    benchmark.extra_info["error"] = float(np.max(np.abs(res[1][:, : model.n_dof] - exact)))
 
 
+@PEER_MODEL
 @PEER_POINTS
 @pytest.mark.parametrize("decoupling", ["rayleigh", "coupled", "coupled_order3"])
-def test_peer_free_response(benchmark, points, decoupling, exact_cache):
+def test_peer_free_response(benchmark, points, model_name, decoupling, exact_cache):
     """``free_response`` on as many nodes as the peers' output points: every default, or
     (``coupled_order3``, a non-default setting) the coupled solve on elements of order 3."""
-    _t, exact = _peer_setup(benchmark, points, exact_cache)
+    model, x0, _t, exact = _peer_setup(benchmark, points, model_name, exact_cache)
     kw = {
         "rayleigh": {},
         "coupled": {"decoupling": "coupled"},
         "coupled_order3": {"decoupling": "coupled", "order": 3},
     }[decoupling]
     res = benchmark.pedantic(
-        lambda: tf.free_response(PAPER, (0.0, T), points - 1, initial=X0, **kw), rounds=3, iterations=1, warmup_rounds=1
+        lambda: tf.free_response(model, (0.0, T), points - 1, initial=x0, **kw), rounds=3, iterations=1, warmup_rounds=1
     )
     benchmark.extra_info["error"] = float(np.max(np.abs(res.x - exact)))
 

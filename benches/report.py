@@ -135,11 +135,11 @@ def main():
                         r <= target,
                     )
                 )
-    for points in ("1e5", "1e6"):
-        g = f"peers: paper model free response, 1e+0{points[-1]} output points"
-        ctl = by.get((g, f"test_peer_control_initial_response[{points}]"))
+    for model_name, points in ((m, p) for m in ("paper", "chain10") for p in ("1e5", "1e6")):
+        g = f"peers: {model_name} model free response, 1e+0{points[-1]} output points"
+        ctl = by.get((g, f"test_peer_control_initial_response[{points}-{model_name}]"))
         for dec in ("rayleigh", "coupled", "coupled_order3"):
-            fr = by.get((g, f"test_peer_free_response[{dec}-{points}]"))
+            fr = by.get((g, f"test_peer_free_response[{dec}-{points}-{model_name}]"))
             if ctl and fr:
                 r = ctl["median"] / fr["median"]
                 ok = r >= 10 and fr["extra"].get("error", 1.0) <= ctl["extra"].get("error", 0.0)
@@ -147,7 +147,7 @@ def main():
                 goals.append(
                     (
                         (
-                            f"{points} output points, `free_response` {label} (error {fr['extra'].get('error', float('nan')):.1e}) vs "
+                            f"{model_name} model, {points} output points, `free_response` {label} (error {fr['extra'].get('error', float('nan')):.1e}) vs "
                             f"`control.initial_response` (error {ctl['extra'].get('error', float('nan')):.1e}): control time / ours, "
                             "at no worse error (issue 12 item 3)"
                         ),

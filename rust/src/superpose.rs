@@ -149,6 +149,9 @@ fn block_fixed<const Q: usize, const P: usize>(
     }
 }
 
+/// Any `q x p`: per row, the `k` loop outside and the `j` loop inside, so the `p` sums advance
+/// together (vectorised across `j`) instead of one long chain each; every sum still runs over
+/// `k` in order from 0, as in `block_fixed`.
 #[allow(clippy::too_many_arguments)]
 fn block_dynamic(
     a: &[f64],
@@ -160,18 +163,29 @@ fn block_dynamic(
     first: usize,
     block: &mut [f64],
 ) {
-    for (r, o) in block.chunks_exact_mut(p).enumerate() {
-        let i = first + r;
-        for (j, oj) in o.iter_mut().enumerate() {
-            let mut acc = 0.0;
-            for k in 0..q {
-                let x = match layout {
-                    Layout::Columns => a[k * n + i],
-                    Layout::Rows => a[i * q + k],
-                };
-                acc += x * w[k * p + j];
+    #[inline(always)]
+    fn add_row(o: &mut [f64], w: &[f64], p: usize, x: impl Fn(usize) -> f64) {
+        o.fill(0.0);
+        for (k, wk) in w.chunks_exact(p).enumerate() {
+            let xk = x(k);
+            for (oj, &wkj) in o.iter_mut().zip(wk) {
+                *oj += xk * wkj;
             }
-            *oj = acc;
+        }
+    }
+    match layout {
+        Layout::Rows => {
+            let len = block.len() / p;
+            let rows = &a[first * q..(first + len) * q];
+            for (row, o) in rows.chunks_exact(q).zip(block.chunks_exact_mut(p)) {
+                add_row(o, w, p, |k| row[k]);
+            }
+        }
+        Layout::Columns => {
+            for (r, o) in block.chunks_exact_mut(p).enumerate() {
+                let i = first + r;
+                add_row(o, w, p, |k| a[k * n + i]);
+            }
         }
     }
 }
@@ -183,7 +197,7 @@ mod tests {
     /// Against the product written out entry by entry, both layouts, sizes across a block edge.
     #[test]
     fn equals_the_product_entry_by_entry() {
-        for (q, p) in [(3, 2), (2, 2), (5, 3), (2, 6)] {
+        for (q, p) in [(3, 2), (2, 2), (5, 3), (2, 6), (10, 10), (7, 12)] {
             let w: Vec<f64> = (0..q * p).map(|x| 0.5 - 0.75 * x as f64).collect();
             for n in [1, 7, BLOCK - 1, BLOCK + 3, 2 * BLOCK + 1] {
                 let rows: Vec<f64> = (0..n * q).map(|x| (x as f64 * 0.37).sin()).collect();
