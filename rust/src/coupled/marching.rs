@@ -283,6 +283,10 @@ pub(super) fn march_any(
         4 => march_width(Fixed::<4>, stp, st, row0, steps, out, load),
         5 => march_width(Fixed::<5>, stp, st, row0, steps, out, load),
         6 => march_width(Fixed::<6>, stp, st, row0, steps, out, load),
+        7 => march_width(Fixed::<7>, stp, st, row0, steps, out, load),
+        8 => march_width(Fixed::<8>, stp, st, row0, steps, out, load),
+        9 => march_width(Fixed::<9>, stp, st, row0, steps, out, load),
+        10 => march_width(Fixed::<10>, stp, st, row0, steps, out, load),
         d => march_width(Dynamic(d), stp, st, row0, steps, out, load),
     }
 }
