@@ -397,3 +397,22 @@ def test_solver_options_object_and_keywords_agree(decoupling: str) -> None:
     assert none.v is None and none.a is None  # the keyword wins over the object
     with pytest.raises(TypeError, match="unexpected keyword argument 'derivative'"):
         tf.forced_response(model, (0.0, 3.0), 3000, derivative="none", **kw)  # type: ignore[call-arg]
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_a_profile_coarser_than_the_mesh_warns_naming_both(decoupling: str) -> None:
+    # Samples 0.1 m apart at 2 m/s: an element of 1 ms covers 2 mm of road, so the mesh resolves
+    # the kinks of the interpolated profile, not a road; 10 elements (0.2 m each) do not warn.
+    from tractor_fem.road import CoarseProfileWarning
+
+    road = tf.Road.from_arrays(np.arange(0.0, 100.0, 0.1), 0.01 * np.sin(np.arange(1000) * 0.3), speed=2.0)
+    kw: dict[str, Any] = {"initial": ([0.0, 0.0], [0.0, 0.0]), "ground": road, "decoupling": decoupling}
+    with pytest.warns(
+        CoarseProfileWarning, match=r"spacing 0.1 m is coarser than the mesh .* 0.001 s covers at most 0.002 m"
+    ) as rec:
+        tf.forced_response(tf.SuspensionModel.paper(), (0.0, 1.0), 1000, **kw)
+    assert rec[0].filename == __file__  # points at the caller's line
+    with pytest.warns(CoarseProfileWarning) as rec:
+        road.sample(np.linspace(0.0, 1.0, 1001))
+    assert rec[0].filename == __file__
+    tf.forced_response(tf.SuspensionModel.paper(), (0.0, 1.0), 10, **kw)

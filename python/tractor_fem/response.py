@@ -42,7 +42,7 @@ from .galerkin import (
 from .modal import ModalAnalysis, modal_analysis, superpose
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, resolve_mesh
-from .road import GroundInput
+from .road import GroundInput, Road
 
 __all__ = ["FreeResponse", "Response", "forced_response", "free_response", "response_from_batch"]
 
@@ -327,6 +327,9 @@ def _at_gauss(values: _Array, s: _Array) -> _Array:
 
 def _ground_input(name: str, value: Any, t: _Array, tg: _Array, q: int) -> tuple[_Array, _Array, _Array, _Array]:
     """``(z, z')`` of one ground input at the nodes and at the Gauss points."""
+    if isinstance(value, Road):
+        # user -> forced_response -> _forcing -> here -> check_spacing
+        value.check_spacing(t, stacklevel=5)
     if isinstance(value, GroundInput):
         z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,))
         zd = evaluate_load(f"{name}.velocity", value.velocity, t, (t.size,))

@@ -949,21 +949,34 @@ class Road:
         if tt.size >= 2 and not np.all(np.diff(tt) > 0.0):
             raise ValueError("t: time nodes must be strictly increasing")
         s = self._covered_position(tt)
-        spacing = self.profile.spacing
-        if spacing is not None and tt.size >= 2:
-            covered = float(np.max(np.diff(s)))
-            if spacing > covered:
-                h = float(np.max(np.diff(tt)))
-                warnings.warn(
-                    f"road: profile sample spacing {spacing:.4g} m is coarser than the mesh (an element of up to "
-                    f"{h:.4g} s covers at most {covered:.4g} m at this speed): the input is piecewise linear "
-                    "between samples",
-                    CoarseProfileWarning,
-                    stacklevel=2,
-                )
+        self._warn_coarse(tt, s, stacklevel=2)
         z = self.profile.height(s)
         zd = self.profile.slope(s) * self.speed.speed(tt)
         return RoadSample(tt, s, z, zd)
+
+    def check_spacing(self, t: Any, *, stacklevel: int = 2) -> None:
+        """Warn (:class:`CoarseProfileWarning`) when a measured profile's sample spacing is longer
+        than the road any element of the time nodes ``t`` (s, increasing) covers, naming both;
+        as :meth:`sample` does. ``stacklevel`` as ``warnings.warn`` would take it here."""
+        tt = as_vector("t", t)
+        self._warn_coarse(tt, self._covered_position(tt), stacklevel=stacklevel)
+
+    def _warn_coarse(self, tt: FloatArray, s: FloatArray, *, stacklevel: int) -> None:
+        """The warning of :meth:`check_spacing`; ``stacklevel`` as ``warnings.warn`` would take it
+        in the caller's frame."""
+        spacing = self.profile.spacing
+        if spacing is None or tt.size < 2:
+            return
+        covered = float(np.max(np.diff(s)))
+        if spacing > covered:
+            h = float(np.max(np.diff(tt)))
+            warnings.warn(
+                f"road: profile sample spacing {spacing:.4g} m is coarser than the mesh (an element of up to "
+                f"{h:.4g} s covers at most {covered:.4g} m at this speed): the input is piecewise linear "
+                "between samples",
+                CoarseProfileWarning,
+                stacklevel=stacklevel + 1,
+            )
 
     # ---- ISO 8608 information --------------------------------------------------------------
     def _random(self) -> RandomProfile:
