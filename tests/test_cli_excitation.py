@@ -6,13 +6,14 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 import tractor_fem as tf
 from tractor_fem.cli import main
-from tractor_fem.road import Road
+from tractor_fem.road import CoarseProfileWarning, Road
 
 ROOT = Path(__file__).resolve().parent.parent
 MODEL = tf.SuspensionModel.paper()
@@ -102,9 +103,14 @@ def test_profile_file_run_equals_forced_response_npz(tmp_path, capsys):
     track.parent.mkdir()
     np.savetxt(track, np.column_stack([s, 0.03 * np.sin(2 * np.pi * s / 3.0) + 0.01 * s / 12.0]), delimiter=",", header="s,h")
     cfg = _write(tmp_path, 'profile = "data/track.csv"\nspeed = 3.0\n', output='plots = false\nformat = "npz"\n')
-    code, err = _run(cfg, tmp_path, capsys)
+    # 0.05 m between samples, 15 mm of road per element: the run says so, once, and goes on.
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", CoarseProfileWarning)  # shown (as the command line does), not raised
+        code, err = _run(cfg, tmp_path, capsys)
     assert code == 0, err
-    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=Road.from_file(track, speed=3.0), derivatives="central")
+    assert err.count("warning: CoarseProfileWarning: road: profile sample spacing 0.05 m is coarser than the mesh") == 1, err
+    with pytest.warns(CoarseProfileWarning, match="sample spacing 0.05 m"):
+        resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=Road.from_file(track, speed=3.0), derivatives="central")
     with np.load(tmp_path / "r.npz") as npz:
         got = {k: npz[k] for k in npz.files}
     _assert_same(got, resp)
