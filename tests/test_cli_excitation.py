@@ -110,7 +110,9 @@ def test_profile_file_run_equals_forced_response_npz(tmp_path, capsys):
     assert code == 0, err
     assert err.count("warning: CoarseProfileWarning: road: profile sample spacing 0.05 m is coarser than the mesh") == 1, err
     with pytest.warns(CoarseProfileWarning, match="sample spacing 0.05 m"):
-        resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=Road.from_file(track, speed=3.0), derivatives="central")
+        resp = tf.forced_response(
+            MODEL, T_SPAN, N, initial=INITIAL, ground=Road.from_file(track, speed=3.0), derivatives="central"
+        )
     with np.load(tmp_path / "r.npz") as npz:
         got = {k: npz[k] for k in npz.files}
     _assert_same(got, resp)
