@@ -7,7 +7,9 @@
     A model and scenario from a TOML file; writes the response (CSV or NPZ) and plots. With
     an ``[excitation]`` table (``examples/field_run.toml``) the run is a forced response: the
     input (``z1`` or ``f1..``) and the deflections (``suspension1..``, ``tyre1..``) are further
-    columns, and ``STEM_forced.png`` shows the input above the response.
+    columns, and ``STEM_forced.png`` shows the input above the response. With two contacts
+    (``wheelbase``, ``contacts``) the inputs are ``z1`` (front) and ``z2`` (rear), and ``tyre1``,
+    ``tyre2`` the tyre deflections of the front and the rear contact (``x_c - z_k``).
 ``tractor-fem sweep CONFIG.toml [--out DIR] [--force] [--scheduler ADDRESS] [--no-progress] [--stream] [--memory-budget MB]``
     A parameter sweep from a TOML file (:func:`tractor_fem.config.load_sweep`); writes the
     table as ``STEM.csv`` and ``STEM.parquet`` in DIR, locally or on the Dask scheduler at
@@ -169,6 +171,7 @@ def _run(args: argparse.Namespace) -> int:
                 decoupling=sc.decoupling,
                 damped=sc.damped,
                 derivatives=sc.derivatives,
+                order=sc.order,
             )
         else:
             from .galerkin import node_times
@@ -181,10 +184,11 @@ def _run(args: argparse.Namespace) -> int:
                 boundary=sc.boundary,
                 initial=sc.initial,
                 load=load,
-                ground=ex.ground,
+                ground=ex.ground_input,
                 decoupling=sc.decoupling,
                 damped=sc.damped,
                 derivatives=sc.derivatives,
+                order=sc.order,
             )
     except MemoryError as exc:
         # The response's arrays are sized by the scenario's element count.

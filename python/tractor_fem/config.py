@@ -22,7 +22,7 @@ from ._sweep_names import BUILTIN_METRICS, check_aliases, check_parameter, metri
 from ._validation import as_count, as_float, one_condition, one_of
 from .errors import ConfigError
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
-from .road import ISO8608_BAND, ISO8608_CLASSES, Road
+from .road import ISO8608_BAND, ISO8608_CLASSES, Road, contact_inputs
 
 _T = TypeVar("_T")
 
@@ -37,10 +37,16 @@ __all__ = ["Excitation", "Scenario", "SweepConfig", "load_scenario", "load_sweep
 _TOP = {"model", "scenario", "output"}
 _RUN_TOP = _TOP | {"excitation"}
 _MODEL_KEYS = {"preset", "mass", "damping", "stiffness", *TWO_DOF_PARAMETERS}
-_SCENARIO_KEYS = {"t_span", "n_elements", "boundary", "initial", "decoupling", "damped", "derivatives"}
+_SCENARIO_KEYS = {"t_span", "n_elements", "boundary", "initial", "decoupling", "damped", "derivatives", "order"}
 _OUTPUT_KEYS = {"format", "plots", "stem"}
 #: The forms of ``[excitation]`` (exactly one) and the keys each takes beside it.
-_EXCITATION_FORMS = {"road": {"speed", "seed", "length"}, "profile": {"speed"}, "bump": {"speed"}, "load": set()}
+_CONTACT_KEYS = {"wheelbase", "contacts"}
+_EXCITATION_FORMS = {
+    "road": {"speed", "seed", "length", *_CONTACT_KEYS},
+    "profile": {"speed", *_CONTACT_KEYS},
+    "bump": {"speed", *_CONTACT_KEYS},
+    "load": set(),
+}
 _EXCITATION_KEYS = set(_EXCITATION_FORMS).union(*_EXCITATION_FORMS.values())
 _BUMP_KEYS = {"height", "length", "at"}
 
@@ -49,15 +55,31 @@ _BUMP_KEYS = {"height", "length", "at"}
 class Excitation:
     """The ``[excitation]`` table of a run: ``kind`` is the form given (``"road"``,
     ``"profile"``, ``"bump"`` or ``"load"``); ``ground`` the :class:`~tractor_fem.road.Road`
-    under the model's contact for the first three (the single input of
-    :func:`~tractor_fem.forced_response`, ``R = 1``); for ``"load"`` the table's ``load_times``
-    (s, strictly increasing) and ``load_values`` (N, one column per coordinate)."""
+    under the model's (front) contact for the first three; for ``"load"`` the table's
+    ``load_times`` (s, strictly increasing) and ``load_values`` (N, one column per coordinate).
+
+    One contact: ``ground`` is the single input of :func:`~tractor_fem.forced_response`
+    (``R = 1``). Two contacts (``wheelbase`` and ``contacts``): ``influence`` is ``R`` of shape
+    ``(n_dof, 2)`` and ``inputs`` the front road and the rear one ``wheelbase`` m behind it;
+    ``contacts`` the two coordinates (0-based) on their ground springs."""
 
     kind: str
     source: str
     ground: Road | None = None
     load_times: np.ndarray | None = None
     load_values: np.ndarray | None = None
+    influence: np.ndarray | None = None
+    inputs: tuple[Road, ...] = ()
+    contacts: tuple[int, ...] = ()
+    wheelbase: float | None = None
+
+    @property
+    def ground_input(self) -> Any:
+        """The ``ground=`` argument of :func:`~tractor_fem.forced_response`: the road, or
+        ``(influence, inputs)`` with two contacts; None for a load table."""
+        if self.influence is not None:
+            return (self.influence, list(self.inputs))
+        return self.ground
 
     def nodal_load(self, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64] | None:
         """The load table at the node times ``t`` (linear between its rows), ``(len(t), n_dof)``;
@@ -86,6 +108,7 @@ class Scenario:
     plots: bool
     stem: str
     excitation: Excitation | None = None
+    order: int = 1
 
 
 class ConfigReader:
@@ -281,15 +304,32 @@ def _scenario(r: ConfigReader, data: dict[str, Any], top: set[str]) -> Scenario:
         output_format=r.choice(out.get("format", "csv"), "output.format", ("csv", "npz")),
         plots=r.boolean(out.get("plots", True), "output.plots"),
         stem=_stem(r, out.get("stem", "response")),
-        excitation=_excitation(r, data, nd, (float(span[0]), float(span[1]))) if "excitation" in data else None,
+        excitation=_excitation(r, data, model, (float(span[0]), float(span[1]))) if "excitation" in data else None,
+        order=_order(r, sc.get("order", 1)),
     )
 
 
-def _excitation(r: ConfigReader, data: dict[str, Any], n_dof: int, t_span: tuple[float, float]) -> Excitation:
+def _order(r: ConfigReader, value: Any) -> int:
+    """``scenario.order``: the polynomial degree of the time elements, 1, 2 or 3."""
+    order = r.count(value, "scenario.order")
+    if order not in (1, 2, 3):
+        raise r.fail("scenario.order", f"expected an element degree 1, 2 or 3, got {order}")
+    return order
+
+
+def _excitation(r: ConfigReader, data: dict[str, Any], model: SuspensionModel, t_span: tuple[float, float]) -> Excitation:
     """The ``[excitation]`` table: exactly one of ``road`` (ISO 8608 class, with ``speed``,
     ``seed``, ``length``), ``profile`` (a CSV/NPY file of distance m, height m, with
     ``speed``), ``bump`` (``{height, length, at}`` m, with ``speed``) and ``load`` (a CSV file:
-    time s, then one force column per coordinate, N)."""
+    time s, then one force column per coordinate, N).
+
+    The ground forms take two contacts with ``wheelbase`` (m, > 0) and ``contacts = [front,
+    rear]`` (0-based coordinates on the ground springs): the rear contact drives the same
+    profile ``wheelbase`` m behind the front one. A road or a profile then starts under the rear
+    contact (the front one ``wheelbase`` m further along) and must reach as far as the front
+    contact drives; a bump starts where it does with one contact, the rear contact meets it
+    ``wheelbase / speed`` s after the front one."""
+    n_dof = model.n_dof
     ex = r.table(data, "excitation", _EXCITATION_KEYS)
     forms = [k for k in _EXCITATION_FORMS if k in ex]
     if len(forms) != 1:
@@ -309,6 +349,18 @@ def _excitation(r: ConfigReader, data: dict[str, Any], n_dof: int, t_span: tuple
     if "speed" not in ex:
         raise r.fail("excitation.speed", "missing (forward speed, m/s)")
     speed = r.number(ex["speed"], "excitation.speed", positive=True)
+    paired = sorted(_CONTACT_KEYS & set(ex))
+    wheelbase: float | None = None
+    contacts: tuple[int, ...] = ()
+    influence = None
+    if len(paired) == 1:
+        other = (_CONTACT_KEYS - set(paired)).pop()
+        raise r.fail(f"excitation.{paired[0]}", f"needs {other} too (two contacts: wheelbase = m, contacts = [front, rear])")
+    if paired:
+        wheelbase = r.number(ex["wheelbase"], "excitation.wheelbase", positive=True)
+        contacts = _contacts(r, ex["contacts"], n_dof)
+        influence = _contact_influence(r, model, contacts)
+    shift = 0.0 if wheelbase is None else wheelbase
     key = f"excitation.{kind}"
     try:
         if kind == "road":
@@ -317,7 +369,7 @@ def _excitation(r: ConfigReader, data: dict[str, Any], n_dof: int, t_span: tuple
                 raise r.fail(key, f"expected an ISO 8608 class A-H, got {letter!r}")
             seed = r.checked(as_count, "excitation.seed", ex.get("seed", 0), minimum=0)
             shortest = 1.0 / ISO8608_BAND[0]
-            length = max(_DEFAULT_MIN_LENGTH, speed * t_span[1])
+            length = max(_DEFAULT_MIN_LENGTH, shift + speed * t_span[1])
             if "length" in ex:
                 key = "excitation.length"
                 length = r.number(ex["length"], key, positive=True)
@@ -326,11 +378,13 @@ def _excitation(r: ConfigReader, data: dict[str, Any], n_dof: int, t_span: tuple
                         key,
                         f"must be at least the longest ISO 8608 wavelength {shortest:.4g} m, got {length:g}",
                     )
-            road = Road.iso8608(letter, speed=speed, length=length, seed=seed)
+            road = Road.iso8608(letter, speed=speed, length=length, seed=seed, start=shift)
             source = f"ISO 8608 class {letter}, seed {seed}, {length:g} m at {speed:g} m/s"
         elif kind == "profile":
             path = r.data_file(ex["profile"], key)
             road = Road.from_file(path, speed=speed)
+            if wheelbase is not None:
+                road = Road(road.profile, road.speed, start=road.start + wheelbase)
             source = f"profile {path.name} at {speed:g} m/s"
         else:
             bump = ex["bump"]
@@ -339,7 +393,16 @@ def _excitation(r: ConfigReader, data: dict[str, Any], n_dof: int, t_span: tuple
             vals = {k: r.number(bump[k], f"{key}.{k}") for k in sorted(_BUMP_KEYS)}
             road = Road.bump(vals["at"], vals["length"], vals["height"], speed=speed)
             source = f"half-sine bump {vals['height']:g} m high, {vals['length']:g} m long at {vals['at']:g} m, {speed:g} m/s"
-        road.check_covers(t_span)
+        if wheelbase is None:
+            inputs = [road]
+            road.check_covers(t_span)
+        else:
+            inputs = contact_inputs(road, (0.0, wheelbase))
+            for which, c, ground in zip(("front", "rear"), contacts, inputs, strict=True):
+                try:
+                    ground.check_covers(t_span)
+                except ValueError as exc:
+                    raise ValueError(f"the {which} contact (coordinate {c}): {str(exc).removeprefix('t: ')}") from None
     except ConfigError:
         raise
     except (ValueError, TypeError) as exc:
@@ -347,7 +410,74 @@ def _excitation(r: ConfigReader, data: dict[str, Any], n_dof: int, t_span: tuple
         for prefix in ("path: ", "t: ", f"{key.rpartition('.')[2]}: "):
             msg = msg.removeprefix(prefix)
         raise r.fail(key, msg) from None
-    return Excitation(kind, source, ground=road)
+    if wheelbase is None:
+        return Excitation(kind, source, ground=road)
+    source += f"; contacts {contacts[0]} and {contacts[1]}, wheelbase {wheelbase:g} m"
+    return Excitation(
+        kind, source, ground=road, influence=influence, inputs=tuple(inputs), contacts=contacts, wheelbase=wheelbase
+    )
+
+
+def _contacts(r: ConfigReader, value: Any, n_dof: int) -> tuple[int, int]:
+    """``excitation.contacts``: two distinct 0-based coordinates, the front and the rear contact."""
+    key = "excitation.contacts"
+    if not isinstance(value, list) or len(value) != 2:
+        raise r.fail(key, f"expected two coordinates [front, rear] (0-based), got {value!r}")
+    out = []
+    for i, v in enumerate(value):
+        c = r.checked(as_count, f"{key}[{i}]", v, minimum=0)
+        if c >= n_dof:
+            raise r.fail(f"{key}[{i}]", f"coordinate {c} is out of range: the model has coordinates 0 to {n_dof - 1}")
+        out.append(c)
+    if out[0] == out[1]:
+        raise r.fail(key, f"the front and the rear contact are the same coordinate {out[0]}")
+    return out[0], out[1]
+
+
+def _contact_influence(r: ConfigReader, model: SuspensionModel, contacts: tuple[int, int]) -> npt.NDArray[np.float64]:
+    """The influence matrix ``R`` (``(n_dof, 2)``) of two contacts on a chain model: as with one
+    contact (``R = 1``), the ground springs and dampers are ``K 1`` and ``B 1``; column ``k``
+    solves ``K R[:, k] = (K 1)[c_k] e_(c_k)`` (the static displacement when only the ground under
+    contact ``k`` rises by 1 m), so that ``R 1 = 1``. One matrix drives stiffness and damping,
+    so ``B R[:, k]`` must vanish off ``c_k`` too (e.g. damping proportional to stiffness where
+    the contacts couple); otherwise the contacts cannot be split and the run is refused."""
+    key = "excitation.contacts"
+    k, b = model.stiffness, model.damping
+    n = model.n_dof
+    ones = np.ones(n)
+    kg, bg = k @ ones, b @ ones
+    # the tolerances forced_response uses to tell the contacts of an influence matrix
+    scale_k = float(np.max(np.abs(k).sum(axis=1)))
+    scale_b = float(np.max(np.abs(b).sum(axis=1)))
+    for i, c in enumerate(contacts):
+        if not abs(kg[c]) > 1e-12 * scale_k:
+            on = [j for j in range(n) if abs(kg[j]) > 1e-12 * scale_k]
+            raise r.fail(
+                f"{key}[{i}]", f"coordinate {c} has no ground spring (K 1 is 0 there; the ground springs are on {on or 'none'})"
+            )
+    for j in range(n):
+        if j not in contacts and (abs(kg[j]) > 1e-12 * scale_k or abs(bg[j]) > 1e-12 * scale_b):
+            raise r.fail(key, f"coordinate {j} is on the ground too (K 1 or B 1 is not 0 there) but not one of the contacts")
+    rhs = np.zeros((n, 2))
+    for i, c in enumerate(contacts):
+        rhs[c, i] = kg[c]
+    try:
+        influence = np.linalg.solve(k, rhs)
+    except np.linalg.LinAlgError:
+        raise r.fail(key, "the model's stiffness matrix is singular: no static influence of the contacts") from None
+    big = max(1.0, float(np.max(np.abs(influence))))
+    br = b @ influence
+    for i, c in enumerate(contacts):
+        off = np.abs(np.delete(br[:, i], c))
+        if off.size and float(np.max(off)) > 1e-12 * scale_b * big:
+            j = [m for m in range(n) if m != c][int(np.argmax(off))]
+            raise r.fail(
+                key,
+                f"the ground under coordinate {c} also damps coordinate {j} through the influence matrix (B R = "
+                f"{br[j, i]:.3g} N s/m there): this model's damping does not split between the contacts "
+                "(it must be proportional to the stiffness where they couple)",
+            )
+    return np.ascontiguousarray(influence)
 
 
 #: Shortest ISO 8608 road generated by default (m): the distance driven, but at least this.
@@ -455,6 +585,8 @@ def load_sweep(path: str | Path) -> SweepConfig:
     if not isinstance(sw, dict):
         raise r.fail("sweep", f"expected a table, got {type(sw).__name__}")
     out = r.table(data, "output", _SWEEP_OUTPUT_KEYS, required=False)
+    if isinstance(data.get("scenario"), dict) and "order" in data["scenario"]:
+        raise r.fail("scenario.order", "not used by sweeps (their cases are solved with linear elements)")
     sc = _scenario(r, {k: v for k, v in data.items() if k in ("model", "scenario")}, _TOP)
     problem = "boundary" if sc.boundary is not None else "initial"
 

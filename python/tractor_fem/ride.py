@@ -57,7 +57,7 @@ from .comfort import weighting as get_weighting
 from .frequency import response_psd
 from .modal import modal_analysis, state_matrix
 from .model import SuspensionModel
-from .road import ISO8608_BAND, ConstantSpeed, Road, as_ground_input, g0_of
+from .road import ISO8608_BAND, ConstantSpeed, Road, as_ground_input, contact_inputs, g0_of
 from .seat import SeatParameters, add_seat
 
 __all__ = [
@@ -704,7 +704,7 @@ def ride_day(
         rmat = np.ones((model.n_dof, 1))
     else:
         rmat = r
-        ground = (r, [road if o == 0.0 else road.at_offset(float(o)) for o in off])
+        ground = (r, contact_inputs(road, off))
     inputs = [road] if isinstance(r, str) else ground[1]
     n_warm = round(t_warm * fs)
     n_meas = round(t_meas * fs)

@@ -55,6 +55,7 @@ __all__ = [
     "Step",
     "SumProfile",
     "as_ground_input",
+    "contact_inputs",
     "delayed",
     "generate_iso8608",
     "iso8608_class",
@@ -1013,3 +1014,10 @@ def delayed(road: Road, distance: float) -> Road:
     if not isinstance(road, Road):
         raise TypeError(f"road: expected a Road, got {type(road).__name__}")
     return road.at_offset(distance)
+
+
+def contact_inputs(road: Any, offsets: Any) -> list[Any]:
+    """The ground inputs of contacts ``offsets`` m behind ``road``'s contact, one per offset:
+    ``road`` itself at offset 0, ``road.at_offset(offset)`` otherwise (a :class:`Road` or any
+    input with ``at_offset``). ``contact_inputs(front, (0, wheelbase))`` is a front and a rear axle."""
+    return [road if o == 0.0 else road.at_offset(float(o)) for o in np.atleast_1d(np.asarray(offsets, dtype=np.float64))]
