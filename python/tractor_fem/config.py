@@ -94,7 +94,7 @@ class Excitation:
 class Scenario:
     """A scenario file: the model, the problem (exactly one of ``boundary`` and ``initial``, each
     a pair of vectors: displacements in m / velocities in m/s), the options of
-    :func:`~tractor_fem.free_response` and the outputs."""
+    :func:`~tractor_fem.free_response` (``order``: the element degree, 1, 2 or 3) and the outputs."""
 
     model: SuspensionModel
     t_span: tuple[float, float]
