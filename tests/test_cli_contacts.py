@@ -45,10 +45,10 @@ def _influence(front: int) -> np.ndarray:
     return np.column_stack([under_0, under_1] if front == 0 else [under_1, under_0])
 
 
-def _write(tmp_path: Path, excitation: str | None, *, model: str = TWO_AXLES, scenario: str = "") -> Path:
+def _write(tmp_path: Path, excitation: str | None, *, model: str = TWO_AXLES, scenario: str = "", plots: bool = False) -> Path:
     cfg = tmp_path / "run.toml"
     ex = "" if excitation is None else "[excitation]\n" + excitation
-    cfg.write_text(model + SCENARIO + scenario + ex + "[output]\nstem = 'r'\nplots = false\n")
+    cfg.write_text(model + SCENARIO + scenario + ex + f"[output]\nstem = 'r'\nplots = {str(plots).lower()}\n")
     return cfg
 
 
@@ -83,7 +83,8 @@ def _expected(resp: tf.Response) -> dict[str, np.ndarray]:
 @pytest.mark.parametrize("front", [0, 1])
 def test_two_contact_bump_is_the_front_input_delayed_and_a_direct_forced_response(tmp_path, capsys, front):
     rear = 1 - front
-    cfg = _write(tmp_path, BUMP + f"speed = {SPEED}\nwheelbase = {WHEELBASE}\ncontacts = [{front}, {rear}]\n", scenario=COUPLED)
+    excitation = BUMP + f"speed = {SPEED}\nwheelbase = {WHEELBASE}\ncontacts = [{front}, {rear}]\n"
+    cfg = _write(tmp_path, excitation, scenario=COUPLED, plots=front == 1)
     code, err = _run(cfg, tmp_path, capsys)
     assert code == 0, err
     got = _columns(tmp_path / "r.csv")
@@ -114,6 +115,9 @@ def test_two_contact_bump_is_the_front_input_delayed_and_a_direct_forced_respons
     for name, col in want.items():
         np.testing.assert_allclose(got[name], col, rtol=0, atol=1e-12 * max(1e-300, float(np.max(np.abs(col)))), err_msg=name)
     assert resp.contacts == ((front, 0), (rear, 1))
+    if front == 1:  # the figure shows both inputs and both tyre deflections
+        png = tmp_path / "r_forced.png"
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
 
 
 def test_contact_influence_splits_the_single_contact_one(tmp_path):

@@ -412,7 +412,7 @@ def _excitation(r: ConfigReader, data: dict[str, Any], model: SuspensionModel, t
         raise r.fail(key, msg) from None
     if wheelbase is None:
         return Excitation(kind, source, ground=road)
-    source += f"; contacts {contacts[0]} and {contacts[1]}, wheelbase {wheelbase:g} m"
+    source += f"; wheelbase {wheelbase:g} m"
     return Excitation(
         kind, source, ground=road, influence=influence, inputs=tuple(inputs), contacts=contacts, wheelbase=wheelbase
     )
