@@ -254,3 +254,15 @@ def test_order_is_not_a_sweep_key(tmp_path):
     cfg.write_text(PAPER + SCENARIO + "order = 2\n[sweep]\nk1 = [7000.0, 7500.0]\n")
     with pytest.raises(tf.errors.ConfigError, match=r"scenario\.order: not used by sweeps"):
         tf.config.load_sweep(cfg)
+
+
+def test_two_contact_road_default_length_reaches_the_front_contact(tmp_path, capsys):
+    # 30 m/s for 4 s: the rear contact drives 0 to 120 m, the front one 2.4 to 122.4 m
+    cfg = _write(tmp_path, f'road = "D"\nspeed = 30.0\nwheelbase = {WHEELBASE}\ncontacts = [0, 1]\n', scenario=COUPLED)
+    code, err = _run(cfg, tmp_path, capsys)
+    assert code == 0, err
+    got = _columns(tmp_path / "r.csv")
+    road = Road.iso8608("D", speed=30.0, length=120.0 + WHEELBASE, seed=0, start=WHEELBASE)
+    np.testing.assert_array_equal(got["z1"], road.displacement(got["t"]))
+    np.testing.assert_array_equal(got["z2"], road.at_offset(WHEELBASE).displacement(got["t"]))
+    assert road.profile.extent[1] == pytest.approx(122.4, abs=0.03)  # one sample spacing

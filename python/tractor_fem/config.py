@@ -466,6 +466,11 @@ def _contact_influence(r: ConfigReader, model: SuspensionModel, contacts: tuple[
     except np.linalg.LinAlgError:
         raise r.fail(key, "the model's stiffness matrix is singular: no static influence of the contacts") from None
     big = max(1.0, float(np.max(np.abs(influence))))
+    kr = k @ influence
+    for i, c in enumerate(contacts):
+        off = np.abs(np.delete(kr[:, i], c))
+        if off.size and float(np.max(off)) > 1e-12 * scale_k * big:  # rounding of an ill-conditioned K
+            raise r.fail(key, f"the stiffness matrix is too ill-conditioned to solve for the influence of coordinate {c}")
     br = b @ influence
     for i, c in enumerate(contacts):
         off = np.abs(np.delete(br[:, i], c))
