@@ -5,13 +5,14 @@ wheelbase / speed, and bad values are one keyed line with exit status 2 and noth
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 import tractor_fem as tf
 from tractor_fem.cli import main
-from tractor_fem.road import Road
+from tractor_fem.road import CoarseProfileWarning, Road
 
 # A front axle (coordinate 0) and a rear axle (coordinate 1) on their tyres kf, kr, coupled by
 # k12; damping 1/100 of the stiffness, so that one influence matrix splits springs and dampers.
@@ -55,6 +56,14 @@ def _write(tmp_path: Path, excitation: str | None, *, model: str = TWO_AXLES, sc
 def _run(cfg: Path, out: Path, capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
     code = main(["run", str(cfg), "--out", str(out)])
     return code, capsys.readouterr().err
+
+
+def _run_showing_warnings(cfg: Path, out: Path, capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    """As ``_run``, with the coarse-profile warning shown on stderr as the command line shows it
+    (the test suite otherwise turns warnings into errors)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", CoarseProfileWarning)
+        return _run(cfg, out, capsys)
 
 
 def _columns(path: Path) -> dict[str, np.ndarray]:
@@ -136,8 +145,10 @@ def test_two_contact_profile_starts_under_the_rear_contact(tmp_path, capsys):
     cfg = _write(
         tmp_path, f'profile = "track.csv"\nspeed = {SPEED}\nwheelbase = {WHEELBASE}\ncontacts = [0, 1]\n', scenario=COUPLED
     )
-    code, err = _run(cfg, tmp_path, capsys)
+    # samples 0.05 m apart, 0.01 m of road per element: the run warns (shown, not raised) and goes on
+    code, err = _run_showing_warnings(cfg, tmp_path, capsys)
     assert code == 0, err
+    assert "warning: CoarseProfileWarning: road: profile sample spacing 0.05 m is coarser than the mesh" in err
     got = _columns(tmp_path / "r.csv")
     # rear contact from the profile's start, the front one wheelbase ahead: linear between samples
     np.testing.assert_allclose(got["z2"], np.interp(SPEED * got["t"], s, h), rtol=0, atol=1e-15)
@@ -245,8 +256,10 @@ def test_bad_contacts_and_order_exit_2_one_keyed_line_nothing_written(tmp_path, 
 def test_the_profile_without_wheelbase_fits(tmp_path, capsys):
     # the "profile short" case above fails only through the front contact's extra wheelbase
     np.savetxt(tmp_path / "track.csv", np.column_stack([np.linspace(0.0, 10.0, 11), np.zeros(11)]), delimiter=",")
-    code, err = _run(_write(tmp_path, 'profile = "track.csv"\nspeed = 2.0\n', scenario=COUPLED), tmp_path / "out", capsys)
+    cfg = _write(tmp_path, 'profile = "track.csv"\nspeed = 2.0\n', scenario=COUPLED)
+    code, err = _run_showing_warnings(cfg, tmp_path / "out", capsys)
     assert code == 0, err
+    assert "CoarseProfileWarning: road: profile sample spacing 1 m" in err  # 1 m samples, 1 cm per element
 
 
 def test_order_is_not_a_sweep_key(tmp_path):
