@@ -49,14 +49,23 @@ impl std::error::Error for CoreError {}
 
 pub type CoreResult<T> = Result<T, CoreError>;
 
-/// A zero-filled vector of `len` floats, or `CoreError::Memory` instead of an abort.
+/// A zero-filled vector of `len` floats, or `CoreError::Memory` instead of an abort. The
+/// memory comes zeroed from the allocator (fresh pages of a large vector are not written
+/// twice).
 pub fn try_zeroed(len: usize) -> CoreResult<Vec<f64>> {
     let bytes = len.saturating_mul(std::mem::size_of::<f64>());
-    let mut v: Vec<f64> = Vec::new();
-    v.try_reserve_exact(len)
-        .map_err(|_| CoreError::Memory { bytes })?;
-    v.resize(len, 0.0);
-    Ok(v)
+    if len == 0 {
+        return Ok(Vec::new());
+    }
+    let layout = std::alloc::Layout::array::<f64>(len).map_err(|_| CoreError::Memory { bytes })?;
+    // SAFETY: `layout` has a non-zero size.
+    let ptr = unsafe { std::alloc::alloc_zeroed(layout) }.cast::<f64>();
+    if ptr.is_null() {
+        return Err(CoreError::Memory { bytes });
+    }
+    // SAFETY: `ptr` was allocated by the global allocator with the layout of `len` floats
+    // (the one `Vec<f64>` of capacity `len` frees with), and all-zero bytes are `0.0`.
+    Ok(unsafe { Vec::from_raw_parts(ptr, len, len) })
 }
 
 pub(crate) fn value_error(argument: &'static str, message: impl Into<String>) -> CoreError {

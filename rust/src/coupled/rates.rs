@@ -1,6 +1,8 @@
 //! Nodal velocities and accelerations of a coupled solution: central differences or the
 //! element equations (flux), and `a = M^-1 (f - B v - K x)`.
 
+use rayon::prelude::*;
+
 use super::system::*;
 use super::{CoupledConditions, CoupledLoad, CoupledSystem};
 use crate::error::{value_error, CoreError, CoreResult};
@@ -26,9 +28,20 @@ fn inverse_row_major(sys: &CoupledSystem, a: &[f64], name: &'static str) -> Core
         .ok_or_else(|| value_error(name, "is singular"))
 }
 
+/// Nodes above which the recovery runs in parallel over blocks of nodes; below it one thread
+/// does it all (a small solve pays no thread start-up).
+const PARALLEL_NODES: usize = 1 << 16;
+
+/// Nodes per parallel block: large enough that scheduling is negligible, small enough that a
+/// block's rows of `x`, `v` and `a` stay in cache together.
+const BLOCK: usize = 1 << 14;
+
 /// Velocities `v` and (when given) accelerations `a = M^-1 (f - B v - K x)` of a solution `x`
-/// of `sys` under `cond`, all row-major `(n + 1) x dof`, in one pass. `force` is the load at the
-/// nodes (N) for the accelerations; `None` takes the nodal load of `sys` (or zero).
+/// of `sys` under `cond`, all row-major `(n + 1) x dof`, in one pass over the nodes. `force` is
+/// the load at the nodes (N) for the accelerations; `None` takes the nodal load of `sys` (or
+/// zero). With `parallel`, a mesh of more than `PARALLEL_NODES` nodes is done in blocks of
+/// nodes on rayon's current pool; every node's values are the same whatever the blocks.
+#[allow(clippy::too_many_arguments)]
 pub fn recover_rates(
     sys: &CoupledSystem,
     cond: CoupledConditions,
@@ -37,6 +50,7 @@ pub fn recover_rates(
     force: Option<&[f64]>,
     v: &mut [f64],
     a: Option<&mut [f64]>,
+    parallel: bool,
 ) -> CoreResult<()> {
     sys.validate()?;
     let d = sys.dof;
@@ -71,15 +85,7 @@ pub fn recover_rates(
             });
         }
     }
-    let minv = inverse_row_major(sys, sys.mass, "mass")?;
-    match rates {
-        CoupledRates::Central => central_rates(sys, x, v),
-        CoupledRates::Flux => flux_rates(sys, cond, x, &minv, v)?,
-    }
-    if let CoupledConditions::Initial { rate, .. } = cond {
-        v[..d].copy_from_slice(rate);
-    }
-    if let Some(a) = a {
+    if let Some(a) = a.as_deref() {
         if a.len() != total {
             return Err(CoreError::Shape {
                 argument: "a",
@@ -87,79 +93,167 @@ pub fn recover_rates(
                 got: a.len(),
             });
         }
-        let (b, k) = (sys.damping, sys.stiffness);
+    }
+    let minv = inverse_row_major(sys, sys.mass, "mass")?;
+    let job = Recovery {
+        sys,
+        cond,
+        rates,
+        x,
+        force,
+        minv: &minv,
+    };
+    let block = (parallel && n + 1 > PARALLEL_NODES).then_some(BLOCK);
+    job.run(v, a, block)
+}
+
+/// One recovery: everything a block of nodes needs.
+struct Recovery<'r, 's> {
+    sys: &'r CoupledSystem<'s>,
+    cond: CoupledConditions<'r>,
+    rates: CoupledRates,
+    x: &'r [f64],
+    force: Option<&'r [f64]>,
+    minv: &'r [f64],
+}
+
+impl Recovery<'_, '_> {
+    /// All nodes: in one piece (`block` `None`), else in parallel blocks of `block` nodes.
+    fn run(&self, v: &mut [f64], a: Option<&mut [f64]>, block: Option<usize>) -> CoreResult<()> {
+        let d = self.sys.dof;
+        let Some(b) = block else {
+            return self.nodes(0, v, a);
+        };
+        match a {
+            Some(a) => v
+                .par_chunks_mut(b * d)
+                .zip(a.par_chunks_mut(b * d))
+                .enumerate()
+                .try_for_each(|(k, (vb, ab))| self.nodes(k * b, vb, Some(ab))),
+            None => v
+                .par_chunks_mut(b * d)
+                .enumerate()
+                .try_for_each(|(k, vb)| self.nodes(k * b, vb, None)),
+        }
+    }
+
+    /// The rows of the nodes `first..` held in `v` (and `a`): velocities, the given `x'(t1)` of
+    /// an initial value problem, then the accelerations.
+    fn nodes(&self, first: usize, v: &mut [f64], a: Option<&mut [f64]>) -> CoreResult<()> {
+        let d = self.sys.dof;
+        match self.rates {
+            CoupledRates::Central => central_rates(self.sys, self.x, first, v),
+            CoupledRates::Flux => flux_rates(self.sys, self.cond, self.x, self.minv, first, v)?,
+        }
+        if first == 0 {
+            if let CoupledConditions::Initial { rate, .. } = self.cond {
+                v[..d].copy_from_slice(rate);
+            }
+        }
+        if let Some(a) = a {
+            self.accelerations(first, v, a);
+        }
+        Ok(())
+    }
+
+    /// `a = M^-1 (f - B v - K x)` at the nodes `first..` of the block.
+    fn accelerations(&self, first: usize, v: &[f64], a: &mut [f64]) {
+        let d = self.sys.dof;
+        let (b, k, x) = (self.sys.damping, self.sys.stiffness, self.x);
         let mut r = vec![0.0; d];
-        for node in 0..=n {
-            let (xi, vi) = (&x[node * d..(node + 1) * d], &v[node * d..(node + 1) * d]);
-            match force {
+        for (j, (vi, ai)) in v.chunks_exact(d).zip(a.chunks_exact_mut(d)).enumerate() {
+            let node = first + j;
+            let xi = &x[node * d..(node + 1) * d];
+            match self.force {
                 Some(f) => r.copy_from_slice(&f[node * d..(node + 1) * d]),
                 None => r.fill(0.0),
             }
             add_mat_vec(&mut r, b, vi, -1.0);
             add_mat_vec(&mut r, k, xi, -1.0);
-            let ai = &mut a[node * d..(node + 1) * d];
             ai.fill(0.0);
-            add_mat_vec(ai, &minv, &r, 1.0);
+            add_mat_vec(ai, self.minv, &r, 1.0);
         }
     }
-    Ok(())
 }
 
-fn central_rates(sys: &CoupledSystem, x: &[f64], v: &mut [f64]) {
+/// Central-difference velocities of the nodes `first..` whose rows `v` holds. Each node time
+/// is computed once (a rolling window of three).
+fn central_rates(sys: &CoupledSystem, x: &[f64], first: usize, v: &mut [f64]) {
     let d = sys.dof;
     let n = sys.n_elements;
+    let end = first + v.len() / d;
     let mesh = sys.mesh();
     let t = |i: usize| mesh.node(i);
+    let row = |node: usize| (node - first) * d;
     if n == 1 {
         let h = t(1) - t(0);
-        for i in 0..d {
-            let s = (x[d + i] - x[i]) / h;
-            v[i] = s;
-            v[d + i] = s;
+        for node in first..end {
+            for i in 0..d {
+                v[row(node) + i] = (x[d + i] - x[i]) / h;
+            }
         }
         return;
     }
-    for node in 1..n {
-        let (dx1, dx2) = (t(node) - t(node - 1), t(node + 1) - t(node));
-        let ca = -dx2 / (dx1 * (dx1 + dx2));
-        let cb = (dx2 - dx1) / (dx1 * dx2);
-        let cc = dx1 / (dx2 * (dx1 + dx2));
-        for i in 0..d {
-            v[node * d + i] =
-                ca * x[(node - 1) * d + i] + cb * x[node * d + i] + cc * x[(node + 1) * d + i];
+    let (lo, hi) = (first.max(1), end.min(n));
+    if lo < hi {
+        let (mut t0, mut t1) = (t(lo - 1), t(lo));
+        for node in lo..hi {
+            let t2 = t(node + 1);
+            let (dx1, dx2) = (t1 - t0, t2 - t1);
+            let ca = -dx2 / (dx1 * (dx1 + dx2));
+            let cb = (dx2 - dx1) / (dx1 * dx2);
+            let cc = dx1 / (dx2 * (dx1 + dx2));
+            let r = row(node);
+            for i in 0..d {
+                v[r + i] =
+                    ca * x[(node - 1) * d + i] + cb * x[node * d + i] + cc * x[(node + 1) * d + i];
+            }
+            (t0, t1) = (t1, t2);
         }
     }
-    let (dx1, dx2) = (t(1) - t(0), t(2) - t(1));
-    let ca = -(2.0 * dx1 + dx2) / (dx1 * (dx1 + dx2));
-    let cb = (dx1 + dx2) / (dx1 * dx2);
-    let cc = -dx1 / (dx2 * (dx1 + dx2));
-    for i in 0..d {
-        v[i] = ca * x[i] + cb * x[d + i] + cc * x[2 * d + i];
+    if first == 0 {
+        let (ta, tb, tc) = (t(0), t(1), t(2));
+        let (dx1, dx2) = (tb - ta, tc - tb);
+        let ca = -(2.0 * dx1 + dx2) / (dx1 * (dx1 + dx2));
+        let cb = (dx1 + dx2) / (dx1 * dx2);
+        let cc = -dx1 / (dx2 * (dx1 + dx2));
+        for i in 0..d {
+            v[i] = ca * x[i] + cb * x[d + i] + cc * x[2 * d + i];
+        }
     }
-    let (dx1, dx2) = (t(n - 1) - t(n - 2), t(n) - t(n - 1));
-    let ca = dx2 / (dx1 * (dx1 + dx2));
-    let cb = -(dx2 + dx1) / (dx1 * dx2);
-    let cc = (2.0 * dx2 + dx1) / (dx2 * (dx1 + dx2));
-    for i in 0..d {
-        v[n * d + i] = ca * x[(n - 2) * d + i] + cb * x[(n - 1) * d + i] + cc * x[n * d + i];
+    if end == n + 1 {
+        let (ta, tb, tc) = (t(n - 2), t(n - 1), t(n));
+        let (dx1, dx2) = (tb - ta, tc - tb);
+        let ca = dx2 / (dx1 * (dx1 + dx2));
+        let cb = -(dx2 + dx1) / (dx1 * dx2);
+        let cc = (2.0 * dx2 + dx1) / (dx2 * (dx1 + dx2));
+        let r = row(n);
+        for i in 0..d {
+            v[r + i] = ca * x[(n - 2) * d + i] + cb * x[(n - 1) * d + i] + cc * x[n * d + i];
+        }
     }
 }
 
+/// Flux velocities of the nodes `first..` whose rows `v` holds: node `e >= 1` from element
+/// `e`, node 0 of a two-point problem from element 1.
 fn flux_rates(
     sys: &CoupledSystem,
     cond: CoupledConditions,
     x: &[f64],
     minv: &[f64],
+    first: usize,
     v: &mut [f64],
 ) -> CoreResult<()> {
     let d = sys.dof;
+    let end = first + v.len() / d;
     let minv_m = from_row_major(d, minv);
     let (mut f0, mut f1) = (vec![0.0; d], vec![0.0; d]);
     let (mut delta, mut r) = (vec![0.0; d], vec![0.0; d]);
     // M^-1 A and M^-1 R of the element's second row, recomputed when the length changes.
     let mut cached: Option<(u64, Vec<f64>, Vec<f64>)> = None;
-    sys.for_each_element(|e, el| {
-        if e == 1 {
+    let elements = first.max(1)..=(end - 1).max(1);
+    sys.for_each_element_in(elements, |e, el| {
+        if e == 1 && first == 0 {
             if let CoupledConditions::Boundary { .. } = cond {
                 // M v_0 = f_0 - S_0 Delta_0 - R_0 x_0.
                 let (s0, r0) = sys.first_row(el);
@@ -175,6 +269,9 @@ fn flux_rates(
                 add_mat_vec(v0, minv, &r, 1.0);
             }
         }
+        if e >= end {
+            return Ok(());
+        }
         if cached.as_ref().is_none_or(|c| c.0 != el.h.to_bits()) {
             let (ae, re) = sys.end_row(el);
             cached = Some((
@@ -189,7 +286,7 @@ fn flux_rates(
         for i in 0..d {
             delta[i] = xb[i] - xa[i];
         }
-        let ve = &mut v[e * d..(e + 1) * d];
+        let ve = &mut v[(e - first) * d..(e - first + 1) * d];
         ve.fill(0.0);
         add_mat_vec(ve, ma, &delta, -1.0);
         add_mat_vec(ve, mr, xb, 1.0);
@@ -199,4 +296,109 @@ fn flux_rates(
         }
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The parallel blocks (the path above `PARALLEL_NODES`) give the very same bits as one
+    /// pass on one thread, for both recoveries, uniform and explicit nodes, both conditions.
+    #[test]
+    fn parallel_blocks_equal_one_pass_bitwise() {
+        let (mass, damping, stiffness) = (
+            [2.0, 0.3, 0.3, 1.5],
+            [0.4, -0.1, -0.1, 0.2],
+            [50.0, -20.0, -20.0, 80.0],
+        );
+        let n = PARALLEL_NODES + 4321;
+        let d = 2;
+        // Three element lengths (exact multiples of 2^-15, so the flux recovery builds the
+        // element data a few times per block, not once per element), joined unevenly.
+        let mut nodes = vec![0.0; n + 1];
+        let mut units = 0u64;
+        for (i, t) in nodes.iter_mut().enumerate().skip(1) {
+            units += if i < n / 3 {
+                1
+            } else if i < 4 * n / 5 {
+                3
+            } else {
+                2
+            };
+            *t = units as f64 / 32768.0;
+        }
+        let x: Vec<f64> = (0..(n + 1) * d)
+            .map(|k| (0.001 * k as f64).sin() + 0.01 * (k % 7) as f64)
+            .collect();
+        let f: Vec<f64> = (0..(n + 1) * d).map(|k| (0.003 * k as f64).cos()).collect();
+        let (start, end, rate) = ([0.01, -0.02], [0.0, 0.005], [0.3, -0.1]);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        for explicit in [false, true] {
+            for order in [1, 2] {
+                let sys = CoupledSystem {
+                    dof: d,
+                    mass: &mass,
+                    damping: &damping,
+                    stiffness: &stiffness,
+                    t1: 0.0,
+                    t2: nodes[n],
+                    n_elements: n,
+                    nodes: explicit.then_some(&nodes[..]),
+                    order,
+                    load: Some(CoupledLoad::Nodal(&f)),
+                };
+                let conds = [
+                    CoupledConditions::Boundary {
+                        start: &start,
+                        end: &end,
+                    },
+                    CoupledConditions::Initial {
+                        value: &start,
+                        rate: &rate,
+                    },
+                ];
+                for cond in conds {
+                    for rates in [CoupledRates::Central, CoupledRates::Flux] {
+                        let run = |parallel: bool| {
+                            let (mut v, mut a) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+                            pool.install(|| {
+                                recover_rates(
+                                    &sys,
+                                    cond,
+                                    rates,
+                                    &x,
+                                    None,
+                                    &mut v,
+                                    Some(&mut a),
+                                    parallel,
+                                )
+                            })
+                            .unwrap();
+                            (v, a)
+                        };
+                        let (v1, a1) = run(false);
+                        let (vp, ap) = run(true);
+                        let tag = format!("{explicit} {order} {cond:?} {rates:?}");
+                        assert!(
+                            v1.iter().all(|v| v.is_finite()) && v1[d * 1000] != 0.0,
+                            "{tag}"
+                        );
+                        let bits = |s: &[f64]| s.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(bits(&v1), bits(&vp), "{tag}: v");
+                        assert_eq!(bits(&a1), bits(&ap), "{tag}: a");
+                        // Without accelerations, the same velocities.
+                        let mut v2 = vec![0.0; x.len()];
+                        pool.install(|| {
+                            recover_rates(&sys, cond, rates, &x, None, &mut v2, None, true)
+                        })
+                        .unwrap();
+                        assert_eq!(bits(&v1), bits(&v2), "{tag}: v alone");
+                    }
+                }
+            }
+        }
+    }
 }

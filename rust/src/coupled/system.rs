@@ -309,10 +309,19 @@ impl<'a> CoupledSystem<'a> {
     /// and call `visit(e, element)` for `e = 1..=n`.
     pub(super) fn for_each_element(
         &self,
+        visit: impl FnMut(usize, &ElementBlocks) -> CoreResult<()>,
+    ) -> CoreResult<()> {
+        self.for_each_element_in(1..=self.n_elements, visit)
+    }
+
+    /// [`Self::for_each_element`] over the elements `range` only (a part of `1..=n`).
+    pub(super) fn for_each_element_in(
+        &self,
+        range: std::ops::RangeInclusive<usize>,
         mut visit: impl FnMut(usize, &ElementBlocks) -> CoreResult<()>,
     ) -> CoreResult<()> {
         let mut cur: Option<ElementBlocks> = None;
-        for e in 1..=self.n_elements {
+        for e in range {
             let h = self.element_length(e);
             if cur.as_ref().is_none_or(|c| c.h.to_bits() != h.to_bits()) {
                 cur = Some(self.element_blocks(h)?);

@@ -172,7 +172,17 @@ fn one_dof_loaded_orders_and_nodes_match_scalar_core() {
             }
             // Flux velocities against the scalar core's.
             let mut v = vec![0.0; n + 1];
-            recover_rates(&s, bnd, CoupledRates::Flux, &rb.eta, None, &mut v, None).unwrap();
+            recover_rates(
+                &s,
+                bnd,
+                CoupledRates::Flux,
+                &rb.eta,
+                None,
+                &mut v,
+                None,
+                true,
+            )
+            .unwrap();
             let opts = SolveOptions {
                 derivatives: crate::modal_solver::Derivatives::Flux,
                 ..SolveOptions::default()

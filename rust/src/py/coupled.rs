@@ -147,6 +147,8 @@ pub fn solve_coupled<'py>(
             slice("conditions.second", &second)?,
         );
         let (method, residual) = (options.core_method(), options.check_residual());
+        let threads = options.threads();
+        let pool = super::modal::pool(threads)?;
         let (x, va, report) = py.detach(|| -> Result<_, CoreError> {
             let (x, report) = crate::coupled::solve_coupled(&sys, cond, method, residual)?;
             let va = match rates {
@@ -154,7 +156,15 @@ pub fn solve_coupled<'py>(
                 Some(r) => {
                     let mut v = try_zeroed(x.len())?;
                     let mut a = try_zeroed(x.len())?;
-                    crate::coupled::recover_rates(&sys, cond, r, &x, force, &mut v, Some(&mut a))?;
+                    let mut run = || {
+                        let parallel = threads != Some(1);
+                        let a = Some(&mut a[..]);
+                        crate::coupled::recover_rates(&sys, cond, r, &x, force, &mut v, a, parallel)
+                    };
+                    match &pool {
+                        Some(p) => p.install(run),
+                        None => run(),
+                    }?;
                     Some((v, a))
                 }
             };

@@ -37,7 +37,7 @@ fn outputs<'py>(
     })
 }
 
-fn pool(threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
+pub(super) fn pool(threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
     match threads {
         Some(t) if t > 1 => rayon::ThreadPoolBuilder::new()
             .num_threads(t)
