@@ -96,11 +96,15 @@ def _derivatives(
     if kind == "none":
         return None, None
     if kind == "forward":
+        # Differences then quotients in place: no temporaries of the size of x.
+        dt = np.diff(t)[:, None]
         v = np.empty_like(x)
-        v[:-1] = np.diff(x, axis=0) / np.diff(t)[:, None]
+        np.subtract(x[1:], x[:-1], out=v[:-1])
+        np.divide(v[:-1], dt, out=v[:-1])
         v[-1] = v[-2]
         a = np.empty_like(x)
-        a[:-1] = np.diff(v, axis=0) / np.diff(t)[:, None]
+        np.subtract(v[1:], v[:-1], out=a[:-1])
+        np.divide(a[:-1], dt, out=a[:-1])
         a[-1] = a[-2]
         return v, a
     edge: Literal[1, 2] = 2 if t.size >= 3 else 1

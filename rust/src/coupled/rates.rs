@@ -142,7 +142,13 @@ impl Recovery<'_, '_> {
     fn nodes(&self, first: usize, v: &mut [f64], a: Option<&mut [f64]>) -> CoreResult<()> {
         let d = self.sys.dof;
         match self.rates {
-            CoupledRates::Central => central_rates(self.sys, self.x, first, v),
+            CoupledRates::Central => match d {
+                1 => central_rates::<1>(self.sys, self.x, first, v),
+                2 => central_rates::<2>(self.sys, self.x, first, v),
+                3 => central_rates::<3>(self.sys, self.x, first, v),
+                4 => central_rates::<4>(self.sys, self.x, first, v),
+                _ => central_rates::<0>(self.sys, self.x, first, v),
+            },
             CoupledRates::Flux => flux_rates(self.sys, self.cond, self.x, self.minv, first, v)?,
         }
         if first == 0 {
@@ -151,35 +157,55 @@ impl Recovery<'_, '_> {
             }
         }
         if let Some(a) = a {
-            self.accelerations(first, v, a);
+            match d {
+                1 => self.accelerations::<1>(first, v, a),
+                2 => self.accelerations::<2>(first, v, a),
+                3 => self.accelerations::<3>(first, v, a),
+                4 => self.accelerations::<4>(first, v, a),
+                _ => self.accelerations::<0>(first, v, a),
+            }
         }
         Ok(())
     }
 
-    /// `a = M^-1 (f - B v - K x)` at the nodes `first..` of the block.
-    fn accelerations(&self, first: usize, v: &[f64], a: &mut [f64]) {
-        let d = self.sys.dof;
-        let (b, k, x) = (self.sys.damping, self.sys.stiffness, self.x);
-        let mut r = vec![0.0; d];
+    /// `a = M^-1 (f - B v - K x)` at the nodes `first..` of the block. `D` is the number of
+    /// coordinates when known at compile time (the loops unrolled), else 0.
+    fn accelerations<const D: usize>(&self, first: usize, v: &[f64], a: &mut [f64]) {
+        let d = if D == 0 { self.sys.dof } else { D };
+        let (b, k, x) = (
+            &self.sys.damping[..d * d],
+            &self.sys.stiffness[..d * d],
+            self.x,
+        );
+        let minv = &self.minv[..d * d];
+        let mut heap = Vec::new();
+        let mut buf = [0.0f64; 4];
+        let r: &mut [f64] = if D == 0 {
+            heap.resize(d, 0.0);
+            &mut heap
+        } else {
+            &mut buf[..d]
+        };
         for (j, (vi, ai)) in v.chunks_exact(d).zip(a.chunks_exact_mut(d)).enumerate() {
             let node = first + j;
-            let xi = &x[node * d..(node + 1) * d];
+            let xi = &x[node * d..node * d + d];
             match self.force {
-                Some(f) => r.copy_from_slice(&f[node * d..(node + 1) * d]),
+                Some(f) => r.copy_from_slice(&f[node * d..node * d + d]),
                 None => r.fill(0.0),
             }
-            add_mat_vec(&mut r, b, vi, -1.0);
-            add_mat_vec(&mut r, k, xi, -1.0);
+            add_mat_vec(r, b, vi, -1.0);
+            add_mat_vec(r, k, xi, -1.0);
             ai.fill(0.0);
-            add_mat_vec(ai, self.minv, &r, 1.0);
+            add_mat_vec(ai, minv, r, 1.0);
         }
     }
 }
 
 /// Central-difference velocities of the nodes `first..` whose rows `v` holds. Each node time
-/// is computed once (a rolling window of three).
-fn central_rates(sys: &CoupledSystem, x: &[f64], first: usize, v: &mut [f64]) {
-    let d = sys.dof;
+/// is computed once (a rolling window of three). `D` is the number of coordinates when known
+/// at compile time, else 0.
+fn central_rates<const D: usize>(sys: &CoupledSystem, x: &[f64], first: usize, v: &mut [f64]) {
+    let d = if D == 0 { sys.dof } else { D };
     let n = sys.n_elements;
     let end = first + v.len() / d;
     let mesh = sys.mesh();
@@ -204,9 +230,10 @@ fn central_rates(sys: &CoupledSystem, x: &[f64], first: usize, v: &mut [f64]) {
             let cb = (dx2 - dx1) / (dx1 * dx2);
             let cc = dx1 / (dx2 * (dx1 + dx2));
             let r = row(node);
+            let (vr, xs) = (&mut v[r..r + d], &x[(node - 1) * d..(node + 2) * d]);
+            let (xa, xb, xc) = (&xs[..d], &xs[d..2 * d], &xs[2 * d..]);
             for i in 0..d {
-                v[r + i] =
-                    ca * x[(node - 1) * d + i] + cb * x[node * d + i] + cc * x[(node + 1) * d + i];
+                vr[i] = ca * xa[i] + cb * xb[i] + cc * xc[i];
             }
             (t0, t1) = (t1, t2);
         }

@@ -1,11 +1,14 @@
 //! `solve_coupled` and `solve_coupled_batch`: the same keyword-only arguments in the same order.
 
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
+    PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 
-use super::errors::{guarded, slice};
+use super::errors::{guarded, slice, zeros};
 use super::types::{
     node_slice, ArrayConditions, ConditionKind, CoupledOptions, CoupledReport, Mesh,
 };
@@ -149,32 +152,39 @@ pub fn solve_coupled<'py>(
         let (method, residual) = (options.core_method(), options.check_residual());
         let threads = options.threads();
         let pool = super::modal::pool(threads)?;
-        let (x, va, report) = py.detach(|| -> Result<_, CoreError> {
-            let (x, report) = crate::coupled::solve_coupled(&sys, cond, method, residual)?;
-            let va = match rates {
-                None => None,
-                Some(r) => {
-                    let mut v = try_zeroed(x.len())?;
-                    let mut a = try_zeroed(x.len())?;
-                    let mut run = || {
-                        let parallel = threads != Some(1);
-                        let a = Some(&mut a[..]);
-                        crate::coupled::recover_rates(&sys, cond, r, &x, force, &mut v, a, parallel)
-                    };
-                    match &pool {
-                        Some(p) => p.install(run),
-                        None => run(),
-                    }?;
-                    Some((v, a))
-                }
-            };
-            Ok((x, va, report))
-        })?;
-        let (v, a) = match va {
-            Some((v, a)) => (Some(v.into_pyarray(py)), Some(a.into_pyarray(py))),
+        // The outputs are NumPy's own arrays (its allocator asks for huge pages on large
+        // arrays: far fewer page faults on first write than fresh vectors).
+        let total = (sys.n_elements + 1).saturating_mul(sys.dof);
+        let x_arr = zeros(py, total)?;
+        let (v_arr, a_arr) = match rates {
             None => (None, None),
+            Some(_) => (Some(zeros(py, total)?), Some(zeros(py, total)?)),
         };
-        Ok((x.into_pyarray(py), CoupledReport::from(&report), v, a))
+        // SAFETY: the arrays were just created here and are not visible to Python yet, so no one
+        // else reads or writes them while the GIL is released.
+        let (x, v, mut a) = unsafe {
+            (
+                x_arr.as_slice_mut()?,
+                v_arr.as_ref().map(|x| x.as_slice_mut()).transpose()?,
+                a_arr.as_ref().map(|x| x.as_slice_mut()).transpose()?,
+            )
+        };
+        let report = py.detach(|| -> Result<_, CoreError> {
+            let report = crate::coupled::solve_coupled_into(&sys, cond, method, residual, x)?;
+            if let (Some(r), Some(v)) = (rates, v) {
+                let parallel = threads != Some(1);
+                let mut run = || {
+                    let (x, a) = (&*x, a.as_deref_mut());
+                    crate::coupled::recover_rates(&sys, cond, r, x, force, v, a, parallel)
+                };
+                match &pool {
+                    Some(p) => p.install(run),
+                    None => run(),
+                }?;
+            }
+            Ok(report)
+        })?;
+        Ok((x_arr, CoupledReport::from(&report), v_arr, a_arr))
     })
 }
 
