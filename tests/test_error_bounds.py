@@ -238,6 +238,14 @@ def test_every_answer_is_within_its_predicted_bound_or_warned(log_w, zeta, perio
             )
         except tf.SingularSystemError:
             return
+        except tf.SolutionOverflowError:
+            # right when the problem's own solution is at the edge of float64 (a two-point
+            # problem over hundreds of decay times: eta ~ e^(a T) / T in the middle), or on a
+            # mesh the solver warned about
+            warned = any(issubclass(x.category, tf.TractorFemWarning) for x in caught)
+            exact = closed_form(1.0, c, k, np.linspace(0.0, t2, n + 1), **{kind: cond})
+            assert warned or not np.all(np.isfinite(exact)) or np.max(np.abs(exact)) > 1e300, (log_w, zeta, periods, kind)
+            return
     warned = any(issubclass(x.category, tf.TractorFemWarning) for x in caught)
     exact = closed_form(1.0, c, k, s.t, **{kind: cond})
     err = float(np.max(np.abs(s.eta - exact)) / np.max(np.abs(exact)))
