@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import tractor_fem as tf
 from closed_form import closed_form
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 from tractor_fem import diagnostics as dg
 
@@ -211,7 +211,8 @@ def test_whole_domain_window_far_from_zero():
 FACTOR = 2.0
 
 
-@settings(max_examples=100, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
+@seed(20261216)  # the same 100 draws on every machine and checkout (derandomize hashes the file's path)
+@settings(max_examples=100, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     log_w=st.floats(-1.0, 1.5),
     zeta=st.one_of(st.just(0.0), st.just(1.0), st.floats(-0.05, 3.0)),
@@ -253,3 +254,17 @@ def test_every_answer_is_within_its_predicted_bound_or_warned(log_w, zeta, perio
     # rounding: eps per step, amplified like the data (the solver's own floor)
     floor = 10.0 * EPS * n * chk.amplification
     assert warned or err <= FACTOR * chk.predicted_error + floor, (err, chk)
+
+
+@pytest.mark.xfail(strict=True, reason="known defect: a two-point problem over ~740 decay times loses accuracy silently")
+def test_two_point_problem_over_hundreds_of_decay_times_is_accurate_or_warned():
+    # Critically damped, eta(0) = 1, eta(T) = 0 at T = 740 s: exact (1 - t/T) e^-t, bounded by 1.
+    # Order 3 on 1e5 elements should give ~1e-14 (it does at T = 720 s); at 740 s it returns
+    # 8.4e-7 without a warning. The fundamental solutions fall to e^-740, below float64's normal
+    # range, where they keep only a few digits: the far condition's weight is computed from them.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        s = tf.solve_modal(omega2=1.0, damping=2.0, t_span=(0.0, 740.0), n_elements=100_000, order=3, boundary=(1.0, 0.0))
+    warned = any(issubclass(x.category, tf.TractorFemWarning) for x in caught)
+    err = float(np.max(np.abs(s.eta - closed_form(1.0, 2.0, 1.0, s.t, boundary=(1.0, 0.0)))))
+    assert warned or err < 1e-12, err
