@@ -6,6 +6,7 @@ error bound or comes with a warning."""
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import sys
 import warnings
@@ -191,8 +192,13 @@ def test_stiff_stability_verdicts():
 
 def test_whole_domain_window_far_from_zero():
     kw = {"omega2": 4.0, "damping": 0.3, "n_terms": 25, "boundary": (1.0, 0.3), "basis": "monomial"}
-    with pytest.warns(tf.IllConditionedWarning, match=r"condition number 8.06e\+36"):
+    # A condition number near 1e36 is known in float64 only to its order of magnitude (it
+    # moves with the LAPACK build); what matters is that shifting the window to t1 = 100 s
+    # costs nothing like the 3e99 of expanding in t instead of t - t1.
+    with pytest.warns(tf.IllConditionedWarning, match=r"condition number") as caught:
         far = tf.solve_whole_domain(t_span=(100.0, 105.0), **kw)
+    conds = [float(m.group(1)) for w in caught if (m := re.search(r"condition number ([0-9.e+]+)", str(w.message)))]
+    assert conds and all(1e30 < c < 1e40 for c in conds), conds
     exact = closed_form(1.0, 0.3, 4.0, far.t, boundary=(1.0, 0.3))
     assert np.max(np.abs(far.eta - exact)) < 1e-4  # was 44 % at condition 3e99
     with pytest.warns(tf.IllConditionedWarning):
@@ -256,15 +262,31 @@ def test_every_answer_is_within_its_predicted_bound_or_warned(log_w, zeta, perio
     assert warned or err <= FACTOR * chk.predicted_error + floor, (err, chk)
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: a two-point problem over ~740 decay times loses accuracy silently")
-def test_two_point_problem_over_hundreds_of_decay_times_is_accurate_or_warned():
-    # Critically damped, eta(0) = 1, eta(T) = 0 at T = 740 s: exact (1 - t/T) e^-t, bounded by 1.
-    # Order 3 on 1e5 elements should give ~1e-14 (it does at T = 720 s); at 740 s it returns
-    # 8.4e-7 without a warning. The fundamental solutions fall to e^-740, below float64's normal
-    # range, where they keep only a few digits: the far condition's weight is computed from them.
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        s = tf.solve_modal(omega2=1.0, damping=2.0, t_span=(0.0, 740.0), n_elements=100_000, order=3, boundary=(1.0, 0.0))
-    warned = any(issubclass(x.category, tf.TractorFemWarning) for x in caught)
+@pytest.mark.parametrize("horizon", [740.0, 800.0, 1000.0, 2000.0])
+@pytest.mark.parametrize("order", [2, 3])
+def test_two_point_problem_over_hundreds_of_decay_times_is_accurate(horizon, order):
+    # Critically damped, eta(0) = 1, eta(T) = 0: exact (1 - t/T) e^-t, bounded by 1. The states
+    # of the shooting segments fall to e^-T, outside float64's normal range beyond T ~ 708 (they
+    # used to return 8e-7 at T = 740 and 1e-4 at 1000 s without a warning); the reduced system is
+    # solved in scaled unknowns. The bound is the property's above: the mesh's predicted error
+    # and the rounding floor.
+    n = 100_000
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s = tf.solve_modal(omega2=1.0, damping=2.0, t_span=(0.0, horizon), n_elements=n, order=order, boundary=(1.0, 0.0))
     err = float(np.max(np.abs(s.eta - closed_form(1.0, 2.0, 1.0, s.t, boundary=(1.0, 0.0)))))
-    assert warned or err < 1e-12, err
+    chk = dg.check_mode(1.0, 2.0, 1.0, 0.0, horizon, horizon / n, order, "boundary", n)
+    bound = FACTOR * chk.predicted_error + 10.0 * EPS * n * chk.amplification
+    assert err <= bound, (err, chk)
+
+
+@pytest.mark.parametrize("horizon", [100.0, 720.0, 800.0, 1500.0])
+def test_coupled_two_point_problem_over_hundreds_of_decay_times_is_accurate(horizon):
+    # The same problem on the coupled path (one coordinate): it used to be refused as singular
+    # from T ~ 720 s on.
+    m = tf.SuspensionModel(mass=[[1.0]], damping=[[2.0]], stiffness=[[1.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        r = tf.free_response(m, (0.0, horizon), 100_000, boundary=([1.0], [0.0]), decoupling="coupled", order=3)
+    err = float(np.max(np.abs(r.x[:, 0] - closed_form(1.0, 2.0, 1.0, r.t, boundary=(1.0, 0.0)))))
+    assert err < 1e3 * EPS, err

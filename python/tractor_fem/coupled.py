@@ -14,6 +14,7 @@ The decoupling error (:func:`tractor_fem.compare_decoupling`) is measured in
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, Unpack
@@ -23,6 +24,7 @@ import numpy.typing as npt
 
 from . import _core, diagnostics
 from ._validation import check_finite_result, check_memory
+from .errors import IllConditionedWarning
 from .galerkin import GaussPointLoad, evaluate_load, gauss_times, node_times
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, build_problem
@@ -43,7 +45,9 @@ class CoupledReport:
     """Diagnostics of one coupled solve: the ``solver`` that ran (``"marching"``,
     ``"shooting"``, ``"block_thomas"`` or ``"sparse_lu"``), ``fell_back`` (block Thomas was
     asked for but unsafe), shooting ``segments``, ``min_pivot_ratio``, the standard-form
-    ``scaled_residual`` (NaN for initial values or when not computed) and the ``warnings``."""
+    ``scaled_residual`` (NaN for initial values or when not computed), the ``warnings`` and
+    the shooting's ``condition_estimate`` (``||A|| ||A^-1||`` of its reduced system, NaN for
+    the other solvers)."""
 
     solver: str
     fell_back: bool
@@ -51,16 +55,19 @@ class CoupledReport:
     min_pivot_ratio: float
     scaled_residual: float
     warnings: tuple[str, ...] = ()
+    condition_estimate: float = float("nan")
 
     @classmethod
     def from_core(cls, r: _core.CoupledReport, notes: Sequence[str] = ()) -> CoupledReport:
+        ill = diagnostics.coupled_condition_message(r.condition_estimate)
         return cls(
             solver=r.solver,
             fell_back=r.fell_back,
             segments=r.segments,
             min_pivot_ratio=r.min_pivot_ratio,
             scaled_residual=r.scaled_residual,
-            warnings=tuple(notes),
+            warnings=(*notes, *(() if ill is None else (ill,))),
+            condition_estimate=r.condition_estimate,
         )
 
 
@@ -70,7 +77,9 @@ class CoupledSolution:
     m/s, m/s^2; ``v``/``a`` are ``None`` for ``derivatives="none"``). ``solver`` is
     ``"marching"``, ``"shooting"``, ``"block_thomas"`` or ``"sparse_lu"``; ``fell_back`` says
     block Thomas was asked for but unsafe; ``scaled_residual`` is the standard-form residual
-    ``||b - A x|| / (||A|| ||x|| eps)`` of a two-point problem (NaN for initial values)."""
+    ``||b - A x|| / (||A|| ||x|| eps)`` of a two-point problem (NaN for initial values);
+    ``condition_estimate`` that of the shooting's reduced system (see :class:`CoupledReport`;
+    above ``diagnostics.COUPLED_ILL_CONDITIONED`` it comes with an IllConditionedWarning)."""
 
     t: FloatArray
     x: FloatArray
@@ -84,6 +93,7 @@ class CoupledSolution:
     scaled_residual: float
     warnings: tuple[str, ...] = ()
     order: int = 1
+    condition_estimate: float = float("nan")
 
 
 def _derivatives(
@@ -271,6 +281,11 @@ def solve_coupled(
         with np.errstate(over="ignore", invalid="ignore"):
             v, a = _derivatives(model, t, x, p.derivatives, None)
     check_finite_result("the coupled solve", v=v, a=a)
+    ill = diagnostics.coupled_condition_message(rep.condition_estimate)
+    if ill is not None:
+        p.notes.append(ill)
+        if p.warn:
+            warnings.warn(ill, IllConditionedWarning, stacklevel=2)
     return CoupledSolution(
         t=t,
         x=x,
@@ -284,6 +299,7 @@ def solve_coupled(
         scaled_residual=rep.scaled_residual,
         warnings=tuple(p.notes),
         order=p.order,
+        condition_estimate=rep.condition_estimate,
     )
 
 
@@ -341,6 +357,12 @@ def solve_coupled_batch(
     )
     reports = tuple(None if isinstance(r, BaseException) else CoupledReport.from_core(r) for r in results)
     errors = tuple(r if isinstance(r, BaseException) else None for r in results)
+    worst = max((r.condition_estimate for r in reports if r is not None and r.condition_estimate > 0), default=float("nan"))
+    ill = diagnostics.coupled_condition_message(worst)
+    if ill is not None:
+        p.notes.append(f"worst of {count} sets: {ill}")
+        if p.warn:
+            warnings.warn(p.notes[-1], IllConditionedWarning, stacklevel=2)
     t = node_times(p.t1, p.t2, n)
     return CoupledBatchSolution(
         t=t,

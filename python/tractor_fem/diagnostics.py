@@ -369,6 +369,26 @@ def check_coupled(
     return tuple(texts)
 
 
+#: Condition estimate of the coupled shooting's reduced system above which its answer gets an
+#: :class:`IllConditionedWarning`. Well-posed problems measure 1e3-1e5 (the unknowns x and
+#: Delta differ in scale by ~1/(omega h)); measured errors ran 0.005 to 0.14 of eps times the
+#: estimate (benches/coupled_long_horizon.py), so 1e8 warns before the relative error passes ~3e-9.
+COUPLED_ILL_CONDITIONED = 1e8
+
+
+def coupled_condition_message(cond: float) -> str | None:
+    """The text of the :class:`IllConditionedWarning` for a coupled two-point solve whose
+    reduced system has condition estimate ``cond`` (NaN: not a shooting solve, no warning)."""
+    if not cond > COUPLED_ILL_CONDITIONED:
+        return None
+    return (
+        f"two-point problem of the coupled model ill conditioned on this horizon: condition estimate {cond:.3g} > "
+        f"{COUPLED_ILL_CONDITIONED:g} (relative error up to ~{_EPS * cond:.1g}); the value at t2 reaches the "
+        "fastest-decaying modes only through exponentially small factors: a shorter horizon, an initial value problem "
+        "or a modal decoupling avoids it"
+    )
+
+
 def condition_message(cond: float, threshold: float, what: str) -> str | None:
     """The text of an :class:`IllConditionedWarning` for a condition number above ``threshold``."""
     if cond > threshold or not math.isfinite(cond):

@@ -45,11 +45,17 @@ impl Banded {
     /// Solve `A x = b` in place of `b`; the matrix is overwritten by its factors. Returns the
     /// smallest |pivot| relative to the largest entry (a cheap singularity indicator).
     pub fn solve_in_place(&mut self, b: &mut [f64]) -> CoreResult<f64> {
+        self.solve_many_in_place(b, 1)
+    }
+
+    /// [`Banded::solve_in_place`] for `nrhs` right-hand sides at once, `b` row-major
+    /// `n x nrhs` (column `r` is system `r`).
+    pub fn solve_many_in_place(&mut self, b: &mut [f64], nrhs: usize) -> CoreResult<f64> {
         let (n, kl, ku) = (self.n, self.kl, self.ku);
-        if b.len() != n {
+        if b.len() != n * nrhs {
             return Err(CoreError::Shape {
                 argument: "rhs",
-                expected: n,
+                expected: n * nrhs,
                 got: b.len(),
             });
         }
@@ -79,7 +85,9 @@ impl Banded {
                     let (a, bb) = (self.idx(c, j), self.idx(p, j));
                     self.data.swap(a, bb);
                 }
-                b.swap(c, p);
+                for r in 0..nrhs {
+                    b.swap(c * nrhs + r, p * nrhs + r);
+                }
             }
             let piv = self.get(c, c);
             for i in c + 1..=last {
@@ -93,24 +101,61 @@ impl Banded {
                     let (dst, src) = (self.idx(i, j), self.idx(c, j));
                     self.data[dst] -= f * self.data[src];
                 }
-                b[i] -= f * b[c];
+                for r in 0..nrhs {
+                    b[i * nrhs + r] -= f * b[c * nrhs + r];
+                }
             }
         }
         for i in (0..n).rev() {
             let right = (i + kl + ku).min(n - 1);
-            let mut s = b[i];
-            for j in i + 1..=right {
-                s -= self.get(i, j) * b[j];
+            for r in 0..nrhs {
+                let mut s = b[i * nrhs + r];
+                for j in i + 1..=right {
+                    s -= self.get(i, j) * b[j * nrhs + r];
+                }
+                b[i * nrhs + r] = s / self.get(i, i);
             }
-            b[i] = s / self.get(i, i);
         }
         if let Some(i) = b.iter().position(|v| !v.is_finite()) {
             return Err(CoreError::Overflow {
-                message: format!("reduced-system solution component {i} is not finite"),
+                message: format!(
+                    "reduced-system solution component {} is not finite",
+                    i / nrhs
+                ),
             });
         }
         Ok(if scale > 0.0 { min_pivot / scale } else { 0.0 })
     }
+
+    /// `||A||_inf` (before factoring).
+    pub fn norm_inf(&self) -> f64 {
+        (0..self.n)
+            .map(|i| {
+                let lo = i.saturating_sub(self.kl);
+                let hi = (i + self.ku).min(self.n - 1);
+                (lo..=hi).map(|j| self.get(i, j).abs()).sum::<f64>()
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Probe right-hand sides for a condition estimate: `count` columns of pseudo-random signs
+/// (a fixed sequence, so that results never depend on the run), row-major `n x count`.
+pub fn sign_probes(n: usize, count: usize) -> Vec<f64> {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    (0..n * count)
+        .map(|_| {
+            // xorshift64*
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            if state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 63 == 0 {
+                1.0
+            } else {
+                -1.0
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -147,6 +192,59 @@ mod tests {
         a.solve_in_place(&mut b).unwrap();
         for i in 0..n {
             assert!((b[i] - xs[i]).abs() < 1e-13, "{b:?}");
+        }
+    }
+
+    #[test]
+    fn many_right_hand_sides_equal_single_solves_bitwise() {
+        let (n, kl, ku) = (12, 3, 2);
+        let fill = || {
+            let mut a = Banded::zeros(n, kl, ku).unwrap();
+            for i in 0..n {
+                for j in i.saturating_sub(kl)..=(i + ku).min(n - 1) {
+                    // The small diagonal forces interchanges.
+                    let v = if i == j {
+                        0.01
+                    } else {
+                        1.0 + ((3 * i + j) % 7) as f64
+                    };
+                    a.set(i, j, v);
+                }
+            }
+            a
+        };
+        let norm = fill().norm_inf();
+        let want = (0..n)
+            .map(|i| {
+                (i.saturating_sub(kl)..=(i + ku).min(n - 1))
+                    .map(|j| {
+                        if i == j {
+                            0.01
+                        } else {
+                            1.0 + ((3 * i + j) % 7) as f64
+                        }
+                    })
+                    .sum::<f64>()
+            })
+            .fold(0.0, f64::max);
+        assert_eq!(norm, want);
+        let probes = sign_probes(n, 2);
+        assert!(probes.iter().all(|v| v.abs() == 1.0));
+        assert!(probes.iter().any(|v| *v > 0.0) && probes.iter().any(|v| *v < 0.0));
+        let mut all = vec![0.0; n * 3];
+        for i in 0..n {
+            all[i * 3] = (i as f64).sin();
+            all[i * 3 + 1] = probes[i * 2];
+            all[i * 3 + 2] = probes[i * 2 + 1];
+        }
+        let mut many = all.clone();
+        fill().solve_many_in_place(&mut many, 3).unwrap();
+        for r in 0..3 {
+            let mut one: Vec<f64> = (0..n).map(|i| all[i * 3 + r]).collect();
+            fill().solve_in_place(&mut one).unwrap();
+            for i in 0..n {
+                assert_eq!(one[i].to_bits(), many[i * 3 + r].to_bits());
+            }
         }
     }
 

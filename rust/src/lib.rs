@@ -13,6 +13,7 @@ pub mod banded;
 pub mod batch;
 mod compensated;
 pub mod coupled;
+mod envelope;
 pub mod error;
 pub mod modal_solver;
 pub mod report;

@@ -21,6 +21,7 @@ use rayon::prelude::*;
 use crate::assembly::{Mesh, ModalSystem, Row};
 use crate::banded::Banded;
 use crate::compensated::two_sum;
+use crate::envelope;
 use crate::error::{CoreError, CoreResult};
 use crate::modal_solver::interior_residual;
 use crate::report::{SolveReport, SolverKind};
@@ -614,25 +615,33 @@ pub(crate) fn solve_boundary_segmented(
     ));
     check_maps(&maps)?;
 
-    // Reduced system: unknowns X_0..X_K (2 each); rows BC0, segments, BCN.
+    // Reduced system: unknowns X_s = 2^{e_s} Y_s, s = 0..K (2 each), solved for Y (see
+    // [`envelope`]); rows BC0, segments, BCN.
+    let e = reduced_exponents(sys, &bounds, &maps, reversed, load);
     let size = 2 * (k + 1);
     let mut a = Banded::zeros(size, 2, 2)?;
     let mut rhs = vec![0.0; size];
-    a.set(0, 0, 1.0); // eta_0 = eta_1 - Delta_0 = near
+    a.set(0, 0, 1.0); // eta_0 = eta_1 - Delta_0 = near (e_0 = 0)
     a.set(0, 1, -1.0);
     rhs[0] = near;
     for (s, m) in maps.iter().enumerate() {
+        // X_{s+1} - T X_s = p  ->  Y_{s+1} - 2^{e_s - e_{s+1}} T Y_s = 2^{-e_{s+1}} p
+        let down = e[s] - e[s + 1];
         for i in 0..2 {
             let r = 1 + 2 * s + i;
-            a.set(r, 2 * s, -m.t[i][0]);
-            a.set(r, 2 * s + 1, -m.t[i][1]);
+            a.set(r, 2 * s, -envelope::times_pow2(m.t[i][0], down));
+            a.set(r, 2 * s + 1, -envelope::times_pow2(m.t[i][1], down));
             a.set(r, 2 * s + 2 + i, 1.0);
-            rhs[r] = m.p[i];
+            rhs[r] = envelope::times_pow2(m.p[i], -e[s + 1]);
         }
     }
     a.set(size - 1, 2 * k, 1.0);
-    rhs[size - 1] = far;
+    rhs[size - 1] = envelope::times_pow2(far, -e[k]);
     a.solve_in_place(&mut rhs)?;
+    for (s, &es) in e.iter().enumerate() {
+        rhs[2 * s] = envelope::times_pow2(rhs[2 * s], es);
+        rhs[2 * s + 1] = envelope::times_pow2(rhs[2 * s + 1], es);
+    }
 
     let c = sys.coef;
     let oscillatory = c.damping * c.damping < 4.0 * c.mass * c.stiffness;
@@ -652,6 +661,35 @@ pub(crate) fn solve_boundary_segmented(
     eta[node(n)] = far;
     let stats = complete_stats(sys, &bounds, eta, node, stats, residual);
     Ok((report(condition), stats))
+}
+
+/// Exponents of the reduced system's scales: the slowest homogeneous solution of the mode in
+/// marching orientation, `e^{mu t}`, and each segment's load response.
+fn reduced_exponents(
+    sys: &ModalSystem,
+    bounds: &[usize],
+    maps: &[Map],
+    reversed: bool,
+    load: bool,
+) -> Vec<i64> {
+    let n = sys.n_elements();
+    let c = sys.coef;
+    let a = c.damping.abs() / (2.0 * c.mass);
+    let disc = a * a - c.stiffness / c.mass;
+    let mu = if disc > 0.0 { -(a - disc.sqrt()) } else { -a };
+    let time = |j: usize| sys.mesh.node(if reversed { n - j } else { j });
+    let spans: Vec<f64> = bounds
+        .windows(2)
+        .map(|w| (time(w[1]) - time(w[0])).abs())
+        .collect();
+    let sizes: Vec<f64> = if load {
+        maps.iter()
+            .map(|m| m.p[0].abs().max(m.p[1].abs()))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    envelope::exponents(mu, &spans, &sizes)
 }
 
 fn empty_stats(residual: bool) -> MarchStats {

@@ -1,5 +1,10 @@
 """Writes coupled_free_reference.npz: solve_coupled results of commit 0b759ce (before loads, orders
-2/3 and nodes= reached the coupled path), which the defaults must still give bit for bit."""
+2/3 and nodes= reached the coupled path), which the defaults must still give bit for bit.
+
+The ``chain_auto_*`` entries (two-point shooting) were rewritten when the shooting's reduced system
+came to be solved in unknowns scaled by powers of two (so that it keeps float64's range over long
+horizons): the scaling changes the pivot order, and those displacements moved by at most 3.3e-16
+(0.7 ulp of their 0.47 m maximum); every other entry is still commit 0b759ce's."""
 
 import numpy as np
 import tractor_fem as tf

@@ -31,6 +31,7 @@ pub(super) fn block_thomas(
             segments: 0,
             min_pivot_ratio: 1.0,
             scaled_residual: f64::NAN,
+            condition_estimate: f64::NAN,
         }));
     }
     let rows = StandardRows::new(sys)?;
@@ -103,5 +104,6 @@ pub(super) fn block_thomas(
         segments: 0,
         min_pivot_ratio: min_ratio,
         scaled_residual: f64::NAN,
+        condition_estimate: f64::NAN,
     }))
 }

@@ -323,5 +323,6 @@ pub(super) fn march_initial(
         segments: 0,
         min_pivot_ratio: f64::INFINITY,
         scaled_residual: f64::NAN,
+        condition_estimate: f64::NAN,
     })
 }

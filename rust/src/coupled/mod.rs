@@ -154,6 +154,9 @@ pub struct CoupledReport {
     /// `||b - A x||_inf / (||A||_inf ||x||_inf eps)` of the standard-form two-point system (NaN
     /// for initial value problems or when not computed).
     pub scaled_residual: f64,
+    /// `||A||_inf` times an estimate of `||A^-1||_inf` of the shooting's reduced system (in
+    /// scaled unknowns): how much rounding can be amplified (NaN for the other solvers).
+    pub condition_estimate: f64,
 }
 
 impl<'a> CoupledSystem<'a> {

@@ -5,20 +5,27 @@ use nalgebra::DMatrix;
 
 use super::marching::*;
 use super::{CoupledReport, CoupledSolver, CoupledSystem};
-use crate::banded::Banded;
+use crate::banded::{self, Banded};
+use crate::envelope;
 use crate::error::{value_error, CoreError, CoreResult};
 
 /// Longest shooting segment, in rows.
 const SEGMENT_ROWS: usize = 1 << 20;
 /// Largest decay `exp(-alpha L h)` across one segment, as its logarithm.
 const SEGMENT_DECAY: f64 = 40.0;
+/// `(fastest decay - slowest decay) (t2 - t1)` above which a refused two-point problem is
+/// explained by the spread of decay rates rather than by a singular horizon (`e^-30` ~ 1e-13).
+const SPREAD_LIMIT: f64 = 30.0;
+/// Sign vectors solved with the reduced system for its condition estimate.
+const PROBES: usize = 2;
 /// Largest growth across one segment (models with growing modes), as its logarithm.
 const SEGMENT_GROWTH: f64 = 4.0;
 
 impl<'a> CoupledSystem<'a> {
-    /// Exponential rates of the model: (fastest decay, fastest growth), from the eigenvalues of
-    /// the state matrix `[[0, I], [-M^-1 K, -M^-1 B]]`.
-    fn rates(&self) -> CoreResult<(f64, f64)> {
+    /// Exponential rates of the model: (fastest decay, fastest growth, dominant rate: the
+    /// largest real part), from the eigenvalues of the state matrix
+    /// `[[0, I], [-M^-1 K, -M^-1 B]]`.
+    fn rates(&self) -> CoreResult<(f64, f64, f64)> {
         let d = self.dof;
         let lu = self.mat(self.mass).lu();
         let mk = lu
@@ -38,13 +45,14 @@ impl<'a> CoupledSystem<'a> {
         let ev = a.complex_eigenvalues();
         let decay = ev.iter().map(|z| (-z.re).max(0.0)).fold(0.0, f64::max);
         let grow = ev.iter().map(|z| z.re.max(0.0)).fold(0.0, f64::max);
-        if !(decay.is_finite() && grow.is_finite()) {
+        let dominant = ev.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
+        if !(decay.is_finite() && grow.is_finite() && dominant.is_finite()) {
             return Err(value_error(
                 "damping",
                 "the state matrix has non-finite eigenvalues",
             ));
         }
-        Ok((decay, grow))
+        Ok((decay, grow, dominant))
     }
 }
 
@@ -69,11 +77,12 @@ pub(super) fn shooting(
             segments: 0,
             min_pivot_ratio: 1.0,
             scaled_residual: f64::NAN,
+            condition_estimate: f64::NAN,
         });
     }
     let stp = Stepper::new(sys)?;
     let h = sys.h();
-    let (decay, grow) = sys.rates()?;
+    let (decay, grow, dominant) = sys.rates()?;
     let mut seg = SEGMENT_ROWS;
     if decay > 0.0 {
         seg = seg.min(((SEGMENT_DECAY / (decay * h)) as usize).max(16));
@@ -140,37 +149,89 @@ pub(super) fn shooting(
         maps.push(t);
     }
 
+    // Unknowns X_k = 2^{e_k} Y_k, solved for Y: over hundreds of decay times X leaves
+    // float64's range (see [`envelope`]).
+    let mesh = sys.mesh();
+    let spans: Vec<f64> = bounds
+        .windows(2)
+        .map(|w| mesh.node(w[1]) - mesh.node(w[0]))
+        .collect();
+    let sizes: Vec<f64> = particular
+        .iter()
+        .map(|c| c.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+        .collect();
+    let e = envelope::exponents(dominant, &spans, &sizes);
     let size = m2 * (k_segments + 1);
     let mut a = Banded::zeros(size, 3 * d - 1, d)?;
     let mut rhs = vec![0.0; size];
     for i in 0..d {
-        // x_0 = x_1 - Delta_0 = xa
+        // x_0 = x_1 - Delta_0 = xa (e_0 = 0)
         a.set(i, i, 1.0);
         a.set(i, d + i, -1.0);
         rhs[i] = xa[i];
     }
     for (k, t) in maps.iter().enumerate() {
+        // X_{k+1} - T X_k = c  ->  Y_{k+1} - 2^{e_k - e_{k+1}} T Y_k = 2^{-e_{k+1}} c
+        let down = e[k] - e[k + 1];
         for i in 0..m2 {
             let r = d + m2 * k + i;
             for c in 0..m2 {
-                a.set(r, m2 * k + c, -t[i * m2 + c]);
+                a.set(r, m2 * k + c, -envelope::times_pow2(t[i * m2 + c], down));
             }
             a.set(r, m2 * (k + 1) + i, 1.0);
             if let Some(c) = particular.get(k) {
-                rhs[r] = c[i];
+                rhs[r] = envelope::times_pow2(c[i], -e[k + 1]);
             }
         }
     }
     for i in 0..d {
         a.set(size - d + i, m2 * k_segments + i, 1.0);
-        rhs[size - d + i] = xb[i];
+        rhs[size - d + i] = envelope::times_pow2(xb[i], -e[k_segments]);
     }
-    let ratio = a.solve_in_place(&mut rhs)?;
-    if !(ratio > 16.0 * f64::EPSILON) {
-        return Err(CoreError::Singular {
-            row: 0,
-            message: "the two-point problem of the coupled model is singular on this horizon (the boundary values do not determine the solution)".into(),
-        });
+    // The solution and PROBES sign vectors in one elimination: ||A^-1 w|| for random signs w
+    // estimates ||A^-1|| (within a small factor), so rounding's amplification is known.
+    let norm = a.norm_inf();
+    let cols = 1 + PROBES;
+    let probes = banded::sign_probes(size, PROBES);
+    let mut all = vec![0.0; size * cols];
+    for i in 0..size {
+        all[i * cols] = rhs[i];
+        all[i * cols + 1..(i + 1) * cols].copy_from_slice(&probes[i * PROBES..(i + 1) * PROBES]);
+    }
+    let ratio = a.solve_many_in_place(&mut all, cols)?;
+    let inverse = (0..size)
+        .flat_map(|i| all[i * cols + 1..(i + 1) * cols].iter())
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    let condition = norm * inverse;
+    for i in 0..size {
+        rhs[i] = all[i * cols];
+    }
+    for (k, &ek) in e.iter().enumerate() {
+        for v in &mut rhs[m2 * k..m2 * (k + 1)] {
+            *v = envelope::times_pow2(*v, ek);
+        }
+    }
+    // Refused where rounding is amplified to the size of the answer (errors measured 0.005 to
+    // 0.14 of eps times the estimate, benches/coupled_long_horizon.py) or a pivot vanished.
+    if !(ratio > 16.0 * f64::EPSILON) || !(condition * f64::EPSILON < 0.5) {
+        // The fastest modes feel the value at t2 only through e^{-spread T}, below the
+        // rounding of the slowest in physical coordinates: not singular, but not solvable
+        // in float64 without decoupling the modes.
+        let spread = decay + dominant.min(0.0);
+        let horizon = mesh.horizon();
+        let message = if spread * horizon > SPREAD_LIMIT {
+            format!(
+                "the two-point problem of the coupled model cannot be solved in float64 on this horizon \
+                 (condition estimate {condition:.3e}): its modes decay at {slowest:.4} to {decay:.4} 1/s, so the \
+                 value at t2 reaches the fastest only through a factor e^-{gap:.0}, below the rounding of the \
+                 slowest; use a shorter horizon, an initial value problem, or a modal decoupling",
+                slowest = -dominant.min(0.0),
+                gap = spread * horizon,
+            )
+        } else {
+            "the two-point problem of the coupled model is singular on this horizon (the boundary values do not determine the solution)".into()
+        };
+        return Err(CoreError::Singular { row: 0, message });
     }
 
     x[..d].copy_from_slice(xa);
@@ -196,5 +257,6 @@ pub(super) fn shooting(
         segments: k_segments,
         min_pivot_ratio: ratio,
         scaled_residual: f64::NAN,
+        condition_estimate: condition,
     })
 }

@@ -140,5 +140,6 @@ pub(super) fn sparse_lu(
         segments: 0,
         min_pivot_ratio: ratio,
         scaled_residual: f64::NAN,
+        condition_estimate: f64::NAN,
     })
 }

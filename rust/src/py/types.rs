@@ -466,6 +466,8 @@ pub struct CoupledReport {
     #[pyo3(get)]
     segments: usize,
     #[pyo3(get)]
+    condition_estimate: f64,
+    #[pyo3(get)]
     min_pivot_ratio: f64,
     #[pyo3(get)]
     scaled_residual: f64,
@@ -477,6 +479,7 @@ impl From<&CoreCoupledReport> for CoupledReport {
             solver: r.solver.name(),
             fell_back: r.fell_back,
             segments: r.segments,
+            condition_estimate: r.condition_estimate,
             min_pivot_ratio: r.min_pivot_ratio,
             scaled_residual: r.scaled_residual,
         }
