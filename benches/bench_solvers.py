@@ -216,6 +216,73 @@ def test_peer_free_response(benchmark, points, model_name, decoupling, exact_cac
     benchmark.extra_info["error"] = float(np.max(np.abs(res.x - exact)))
 
 
+# -- groups: fewer output points than the accuracy needs elements (output decimation) ----------
+
+#: Output points of the crossover groups (t = linspace(0, T, points)).
+CROSSOVER_POINTS = pytest.mark.parametrize("points", [101, 1_001, 10_001], ids=["1e2", "1e3", "1e4"])
+
+
+@pytest.fixture(scope="module")
+def crossover_cache():
+    return {}
+
+
+def _crossover_setup(benchmark, points, model_name, cache):
+    """The exact positions at the output points, python-control's error there, and the element
+    count the coupled order-3 solve needs to match it: the least multiple m (points - 1), m from
+    a ladder, whose error at the output points is no larger (decimated with output_every = m)."""
+    import control
+
+    model, x0 = PEER_MODELS[model_name]
+    benchmark.group = f"crossover: {model_name} model free response, {points - 1:.0e} output intervals"
+    key = (model_name, points)
+    if key not in cache:
+        t = np.linspace(0.0, T, points)
+        exact = _exact_positions(model, t, *x0)
+        res = control.initial_response(control.ss(*_state_space(model)), t, np.concatenate(x0))
+        target = float(np.max(np.abs(res.outputs[: model.n_dof].T - exact)))
+        for m in (1, 2, 3, 5, 10, 20, 50, 100, 200, 500):
+            r = tf.free_response(
+                model, (0.0, T), m * (points - 1), initial=x0, decoupling="coupled", order=3, output_every=m, warn=False
+            )
+            err = float(np.max(np.abs(r.x - exact)))
+            if err <= target:
+                break
+        cache[key] = (t, target, m, err)
+    t, target, m, err = cache[key]
+    benchmark.extra_info.update(points=points, model=model_name, control_error=target, every=m, error=err)
+    return model, x0, t, m
+
+
+@PEER_MODEL
+@CROSSOVER_POINTS
+def test_crossover_control(benchmark, points, model_name, crossover_cache):
+    """python-control's initial_response at the output points: its cost grows with them."""
+    import control
+
+    model, x0, t, _m = _crossover_setup(benchmark, points, model_name, crossover_cache)
+    sys = control.ss(*_state_space(model))
+    z0 = np.concatenate(x0)
+    benchmark.pedantic(lambda: control.initial_response(sys, t, z0), rounds=5, iterations=1, warmup_rounds=1)
+    benchmark.extra_info["error"] = benchmark.extra_info["control_error"]
+
+
+@PEER_MODEL
+@CROSSOVER_POINTS
+def test_crossover_free_response(benchmark, points, model_name, crossover_cache):
+    """free_response, coupled, order 3 (non-default), on as many elements as python-control's
+    accuracy needs, returning only the output points (``output_every``); ``warn=False``, as the
+    coarsest meshes of the ladder are warned about (their messages stay in the result)."""
+    model, x0, _t, m = _crossover_setup(benchmark, points, model_name, crossover_cache)
+    n = m * (points - 1)
+    benchmark.pedantic(
+        lambda: tf.free_response(model, (0.0, T), n, initial=x0, decoupling="coupled", order=3, output_every=m, warn=False),
+        rounds=5,
+        iterations=1,
+        warmup_rounds=1,
+    )
+
+
 # -- group: one modal system, eta only, end to end from Python ---------------------------------
 
 

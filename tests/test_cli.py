@@ -43,6 +43,23 @@ def test_run_example_config_writes_csv(tmp_path):
     assert (tmp_path / "paper_response_physical.png").exists()
 
 
+def test_run_writes_every_kth_node_of_output_every(tmp_path):
+    text = EXAMPLE.read_text()
+    full = tmp_path / "full"
+    part = tmp_path / "part"
+    assert run("run", str(EXAMPLE), "--out", str(full)).returncode == 0
+    cfg = tmp_path / "every.toml"
+    cfg.write_text(
+        text.replace("[output]", "[output]\nevery = 100") if "[output]" in text else text + "\n[output]\nevery = 100\n"
+    )
+    res = run("run", str(cfg), "--out", str(part))
+    assert res.returncode == 0, res.stderr
+    a = np.loadtxt(full / "paper_response.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(part / "paper_response.csv", delimiter=",", skiprows=1)
+    assert b.shape == (501, a.shape[1])
+    np.testing.assert_array_equal(b, a[::100])
+
+
 BAD = {
     "malformed.toml": ("[model\nm1 = 1", "toml"),
     "unknown.toml": (
@@ -64,6 +81,10 @@ BAD = {
     "inf.toml": (
         '[model]\npreset = "paper"\n[scenario]\nt_span = [0, inf]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n',
         "scenario.t_span",
+    ),
+    "every.toml": (
+        '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n[output]\nevery = 0\n',
+        "output.every",
     ),
     "shape.toml": (
         '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0, 0], velocity = [0, 0] }\n',

@@ -290,3 +290,47 @@ def test_coupled_two_point_problem_over_hundreds_of_decay_times_is_accurate(hori
         r = tf.free_response(m, (0.0, horizon), 100_000, boundary=([1.0], [0.0]), decoupling="coupled", order=3)
     err = float(np.max(np.abs(r.x[:, 0] - closed_form(1.0, 2.0, 1.0, r.t, boundary=(1.0, 0.0)))))
     assert err < 1e3 * EPS, err
+
+
+@pytest.mark.parametrize("horizon", [10.0, 20.0, 30.0, 40.0])
+@pytest.mark.parametrize("path", ["modal", "batch", "coupled"])
+def test_a_far_value_met_by_cancellation_is_warned_and_within_its_sensitivity(horizon, path):
+    # Critically damped under a constant load f with eta(T) = f, the steady state: exact
+    # f + (1 - f)(1 - t/T) e^-t. The far value is met by the load's response, so a relative
+    # rounding eps of that response reaches t1 amplified ~e^T / T (the solution with eta(0) = 0,
+    # eta(T) = 1): both paths returned 0.02-0.08 at T = 40 s (and 7e24 at 100 s) without a warning.
+    f, n = 0.3, 100_000
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if path == "modal":
+            s = tf.solve_modal(
+                omega2=1.0, damping=2.0, t_span=(0.0, horizon), n_elements=n, order=3, boundary=(1.0, f), load=np.full(n + 1, f)
+            )
+            t, x = s.t, s.eta
+        else:
+            # the modal batch (forced_response with a decoupling) or the coupled solve
+            m = tf.SuspensionModel(mass=[[1.0]], damping=[[2.0]], stiffness=[[1.0]])
+            how = "diagonal" if path == "batch" else "coupled"
+            r = tf.forced_response(
+                m, (0.0, horizon), n, boundary=([1.0], [f]), load=np.full((n + 1, 1), f), decoupling=how, order=3
+            )
+            t, x = r.t, r.x[:, 0]
+    ill = [w for w in caught if issubclass(w.category, tf.IllConditionedWarning)]
+    sensitivity = dg.modal_far_sensitivity(1.0, 2.0, 1.0, horizon, x)
+    # e^T f / max|x| with max|x| = 1: the figure is the continuous problem's, not the solver's
+    assert sensitivity == pytest.approx(math.exp(horizon) * f, rel=1e-9)
+    assert bool(ill) == (sensitivity > dg.FAR_SENSITIVITY), [str(w.message) for w in caught]
+    err = float(np.max(np.abs(x - (f + (1 - f) * (1 - t / horizon) * np.exp(-t)))))
+    # rounding amplified by the sensitivity, and the solver's own floor (~1e3 eps on 1e5 elements)
+    assert err <= EPS * (sensitivity + 1e3), (err, sensitivity)
+
+
+def test_a_far_value_the_free_motion_must_reach_is_not_warned():
+    # eta(0) = 0, eta(T) = 1 over 30 decay times: the answer itself is ~e^29 / 30, so rounding
+    # is relative to it and nothing is amplified.
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        s = tf.solve_modal(omega2=1.0, damping=2.0, t_span=(0.0, 30.0), n_elements=100_000, order=3, boundary=(0.0, 1.0))
+    exact = closed_form(1.0, 2.0, 1.0, s.t, boundary=(0.0, 1.0))
+    assert np.max(np.abs(s.eta - exact)) / np.max(np.abs(exact)) < 1e3 * EPS
+    assert dg.modal_far_sensitivity(1.0, 2.0, 1.0, 30.0, s.eta) < 1e3

@@ -172,6 +172,7 @@ def _run(args: argparse.Namespace) -> int:
                 damped=sc.damped,
                 derivatives=sc.derivatives,
                 order=sc.order,
+                output_every=sc.output_every,
             )
         else:
             from .galerkin import node_times
@@ -189,6 +190,7 @@ def _run(args: argparse.Namespace) -> int:
                 damped=sc.damped,
                 derivatives=sc.derivatives,
                 order=sc.order,
+                output_every=sc.output_every,
             )
     except MemoryError as exc:
         # The response's arrays are sized by the scenario's element count.

@@ -38,7 +38,7 @@ _TOP = {"model", "scenario", "output"}
 _RUN_TOP = _TOP | {"excitation"}
 _MODEL_KEYS = {"preset", "mass", "damping", "stiffness", *TWO_DOF_PARAMETERS}
 _SCENARIO_KEYS = {"t_span", "n_elements", "boundary", "initial", "decoupling", "damped", "derivatives", "order"}
-_OUTPUT_KEYS = {"format", "plots", "stem"}
+_OUTPUT_KEYS = {"format", "plots", "stem", "every"}
 #: The forms of ``[excitation]`` (exactly one) and the keys each takes beside it.
 _CONTACT_KEYS = {"wheelbase", "contacts"}
 _EXCITATION_FORMS = {
@@ -94,7 +94,8 @@ class Excitation:
 class Scenario:
     """A scenario file: the model, the problem (exactly one of ``boundary`` and ``initial``, each
     a pair of vectors: displacements in m / velocities in m/s), the options of
-    :func:`~tractor_fem.free_response` (``order``: the element degree, 1, 2 or 3) and the outputs."""
+    :func:`~tractor_fem.free_response` (``order``: the element degree, 1, 2 or 3) and the outputs
+    (``output_every``: every k-th node is written, ``[output] every``)."""
 
     model: SuspensionModel
     t_span: tuple[float, float]
@@ -109,6 +110,7 @@ class Scenario:
     stem: str
     excitation: Excitation | None = None
     order: int = 1
+    output_every: int = 1
 
 
 class ConfigReader:
@@ -306,6 +308,7 @@ def _scenario(r: ConfigReader, data: dict[str, Any], top: set[str]) -> Scenario:
         stem=_stem(r, out.get("stem", "response")),
         excitation=_excitation(r, data, model, (float(span[0]), float(span[1]))) if "excitation" in data else None,
         order=_order(r, sc.get("order", 1)),
+        output_every=r.count(out.get("every", 1), "output.every"),
     )
 
 

@@ -282,6 +282,10 @@ def solve_coupled(
             v, a = _derivatives(model, t, x, p.derivatives, None)
     check_finite_result("the coupled solve", v=v, a=a)
     ill = diagnostics.coupled_condition_message(rep.condition_estimate)
+    if ill is None and p.kind == "boundary":
+        ill = diagnostics.far_message(
+            diagnostics.coupled_far_sensitivity(model.mass, model.damping, model.stiffness, p.t2 - p.t1, x)
+        )
     if ill is not None:
         p.notes.append(ill)
         if p.warn:

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -369,10 +370,10 @@ def check_coupled(
     return tuple(texts)
 
 
-#: Condition estimate of the coupled shooting's reduced system above which its answer gets an
-#: :class:`IllConditionedWarning`. Well-posed problems measure 1e3-1e5 (the unknowns x and
-#: Delta differ in scale by ~1/(omega h)); measured errors ran 0.005 to 0.14 of eps times the
-#: estimate (benches/coupled_long_horizon.py), so 1e8 warns before the relative error passes ~3e-9.
+#: Condition estimate of the coupled shooting's reduced system (Delta in the units of x) above
+#: which its answer gets an :class:`IllConditionedWarning`. Well-posed problems measure 1e1-1e5;
+#: measured errors ran 0.001 to 0.1 of eps times the estimate (benches/coupled_long_horizon.py),
+#: so 1e8 warns before the relative error passes ~2e-9. The solve refuses at eps times it >= 10.
 COUPLED_ILL_CONDITIONED = 1e8
 
 
@@ -386,6 +387,83 @@ def coupled_condition_message(cond: float) -> str | None:
         f"{COUPLED_ILL_CONDITIONED:g} (relative error up to ~{_EPS * cond:.1g}); the value at t2 reaches the "
         "fastest-decaying modes only through exponentially small factors: a shorter horizon, an initial value problem "
         "or a modal decoupling avoids it"
+    )
+
+
+#: ``far_sensitivity`` above this gives an :class:`IllConditionedWarning`: rounding (relative
+#: eps) in what the far condition balances, amplified that much, relative to the answer.
+FAR_SENSITIVITY = 1e6
+
+
+def slowest_decay(m: float, c: float, k: float) -> float:
+    """Decay rate (1/s) of the slowest homogeneous solution of ``m x'' + c x' + k x = 0``,
+    forward in time (negative where a solution grows)."""
+    a = c / (2.0 * m)
+    disc = a * a - k / m
+    return a - math.sqrt(disc) if disc > 0.0 else a
+
+
+def far_sensitivity(decay: float, horizon: float, x_far: float, x_near: float, x_max: Callable[[], float]) -> float:
+    """How much a two-point problem amplifies a relative rounding eps of what its far condition
+    balances (the continuous problem): ``e^(decay T) |x(t2)| / max |x|``.
+
+    The value at t2 reaches t1 amplified by up to ``e^(decay T)`` (the solution with x(t1) = 0,
+    x(t2) = 1 and no load grows that large backwards from t2). Where the answer is that large
+    itself (a far value the free motion cannot reach) the ratio is O(1). Where it is not, the far
+    value was met by cancellation: a load whose response at t2 equals x(t2) (a steady state given
+    as the far value), and a relative error eps in that response (the load's own rounding, or
+    the solver's) moves the answer by eps times this figure. ``x_max`` is called (one pass over
+    the answer) only where the bound from the two ends exceeds :data:`FAR_SENSITIVITY`.
+    """
+    if not decay > 0.0 or x_far == 0.0 or not math.isfinite(x_far):
+        return 0.0
+    exponent = decay * horizon
+    far = abs(x_far)
+    bound = exponent + math.log(far) - math.log(max(far, abs(x_near)))
+    if bound <= math.log(FAR_SENSITIVITY):
+        return math.exp(bound)
+    peak = x_max()
+    if not (peak > 0.0 and math.isfinite(peak)):
+        return math.inf if not math.isfinite(peak) else 0.0
+    value = exponent + math.log(far) - math.log(peak)
+    return math.exp(value) if value < 709.0 else math.inf
+
+
+def modal_far_sensitivity(m: float, c: float, k: float, horizon: float, eta: NDArray[np.float64]) -> float:
+    """:func:`far_sensitivity` of one mode's two-point solution ``eta`` (its nodal values); with
+    negative damping the roles of the two ends swap (the solve marches backwards)."""
+    if c >= 0.0:
+        decay, far, near = slowest_decay(m, c, k), float(eta[-1]), float(eta[0])
+    else:
+        decay, far, near = slowest_decay(m, -c, k), float(eta[0]), float(eta[-1])
+    return far_sensitivity(decay, horizon, far, near, lambda: float(np.max(np.abs(eta))))
+
+
+def coupled_far_sensitivity(
+    mass: NDArray[np.float64],
+    damping: NDArray[np.float64],
+    stiffness: NDArray[np.float64],
+    horizon: float,
+    x: NDArray[np.float64],
+) -> float:
+    """:func:`far_sensitivity` of a coupled two-point solution ``x`` (``(n_t, n_dof)``), with the
+    largest amplification over the eigenvalue pairs of the state matrix (damped ones only)."""
+    decays = [slowest_decay(1.0, c, k) for c, k in _coupled_modes(mass, damping, stiffness) if c > 0.0]
+    if not decays:
+        return 0.0
+    far, near = float(np.max(np.abs(x[-1]))), float(np.max(np.abs(x[0])))
+    return far_sensitivity(max(decays), horizon, far, near, lambda: float(np.max(np.abs(x))))
+
+
+def far_message(sensitivity: float, label: str = "") -> str | None:
+    """The text of an :class:`IllConditionedWarning` for :func:`far_sensitivity`."""
+    if not sensitivity > FAR_SENSITIVITY:
+        return None
+    return (
+        f"{label}two-point problem ill conditioned (continuous problem): the value at t2 is met by cancelling a "
+        f"response amplified {sensitivity:.3g} times back to t1, so rounding of the load and of the solve may be "
+        f"amplified that much (relative error up to ~{min(1.0, _EPS * sensitivity):.1g}); an initial value problem, "
+        "or a horizon of fewer decay times, avoids it"
     )
 
 

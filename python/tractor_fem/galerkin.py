@@ -447,6 +447,8 @@ def solve_modal(
             raise SingularSystemError(_singular_message(err, m, c, k, p.t1, p.t2)) from None
         report = ModalReport.from_core(core_report)
     msg = _condition_warning(report.condition_estimate, m, c, k, p.t1, p.t2, "")
+    if kind == "boundary" and msg is None:
+        msg = diagnostics.far_message(diagnostics.modal_far_sensitivity(m, c, k, p.t2 - p.t1, eta))
     if msg:
         notes.append(msg)
         if p.warn:
@@ -658,6 +660,9 @@ def solve_modal_batch(
             errors.append(refused if refused is not None else r if isinstance(r, BaseException) else None)
         else:
             msg = _condition_warning(r.condition_estimate, m[i], c[i], k[i], p.t1, p.t2, "")
+            if p.kind == "boundary" and msg is None:
+                row = eta.reshape(shape)[i]
+                msg = diagnostics.far_message(diagnostics.modal_far_sensitivity(m[i], c[i], k[i], p.t2 - p.t1, row))
             if msg:
                 note(i, msg, IllConditionedWarning)
             reports.append(ModalReport.from_core(r, per_system[i]))

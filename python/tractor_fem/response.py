@@ -114,6 +114,7 @@ def free_response(
     damped: bool = True,
     nodes: Any = None,
     order: int = 1,
+    output_every: int = 1,
     options: SolverOptions | None = None,
     **overrides: Unpack[SolverKnobs],
 ) -> Response:
@@ -142,6 +143,10 @@ def free_response(
     order : {1, 2, 3}
         Degree of the time elements (see :func:`tractor_fem.solve_modal`): nodal error
         O(h^2), O(h^4), O(h^6).
+    output_every : int
+        Return every ``output_every``-th node (``t[0]``, ``t[k]``, ``t[2k]``, ... and always
+        the last): the elements set the accuracy, the outputs the size of the result. The
+        modal decouplings superpose only those nodes; ``"coupled"`` keeps them from its solve.
     options : SolverOptions, optional
         The solver knobs, also accepted as keywords (they win), e.g. ``derivatives=`` (as in
         :func:`tractor_fem.solve_modal`; ``"flux"``: coupled only, and ``"auto"`` there is
@@ -160,9 +165,23 @@ def free_response(
         damped=damped,
         nodes=nodes,
         order=order,
+        output_every=output_every,
         options=options,
         **overrides,
     )
+
+
+def output_nodes(output_every: Any, n_nodes: int) -> slice | NDArray[np.intp]:
+    """The node selection of ``output_every``: nodes ``0, k, 2k, ...`` and the last one (a slice
+    where that is all of them, else an index array)."""
+    if isinstance(output_every, (bool, np.bool_)) or not isinstance(output_every, (int, np.integer)):
+        raise TypeError(f"output_every: expected a positive int, got {type(output_every).__name__}")
+    k = int(output_every)
+    if k < 1:
+        raise ValueError(f"output_every: must be >= 1, got {k}")
+    if (n_nodes - 1) % k == 0:
+        return slice(None, None, k)
+    return np.append(np.arange(0, n_nodes, k), n_nodes - 1)
 
 
 def forced_response(
@@ -179,6 +198,7 @@ def forced_response(
     nodes: Any = None,
     damped: bool = True,
     suspension: Sequence[tuple[int, int]] | None = None,
+    output_every: int = 1,
     options: SolverOptions | None = None,
     **overrides: Unpack[SolverKnobs],
 ) -> Response:
@@ -187,7 +207,7 @@ def forced_response(
 
     Parameters
     ----------
-    model, t_span, n_elements, boundary, initial, decoupling, damped, nodes, order, options
+    model, t_span, n_elements, boundary, initial, decoupling, damped, nodes, order, output_every, options
         As in :func:`free_response` (``damped=False`` drops ``B``, so also the ground damping
         term ``B R z'``). The conditions are physical (m, m/s), in the absolute
         coordinates: with a ground offset ``z`` the static equilibrium is ``x = R z``, so a run
@@ -224,13 +244,15 @@ def forced_response(
     if not isinstance(damped, (bool, np.bool_)):
         raise TypeError(f"damped: expected a bool, got {type(damped).__name__}")
     name, pair = one_condition(boundary, initial)
+    output_nodes(output_every, 2)  # checked before any work
     forced = load is not None or ground is not None
     physical = model if damped else model.undamped()
     if decoupling == "coupled":
         forcing = _forcing(physical, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
         return _coupled_response(
-            model, physical, bool(damped), t_span, n_elements, boundary, initial, nodes, order, forcing, options, overrides
-        )
+            model, physical, bool(damped), t_span, n_elements, boundary, initial, nodes, order, forcing, output_every,
+            options, overrides,
+        )  # fmt: skip
     modal = modal_analysis(model, decoupling=decoupling)
     n = model.n_dof
     try:
@@ -259,10 +281,13 @@ def forced_response(
         **overrides,
     )
     batch.raise_first_error()
-    resp = response_from_batch(modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped)
+    keep = output_nodes(output_every, batch.t.size)
+    resp = response_from_batch(
+        modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped, output=keep
+    )
     if forcing is None:
         return resp
-    return forcing.attach(resp)
+    return forcing.attach(resp, keep)
 
 
 @dataclass(frozen=True)
@@ -299,17 +324,22 @@ class _Forcing:
         n, d = self.nodal.shape[0] - 1, self.nodal.shape[1]
         return GaussPointLoad(gauss=self.gauss.reshape(n, self.q, d), nodal=self.nodal)
 
-    def attach(self, resp: Response) -> Response:
+    def attach(self, resp: Response, keep: slice | NDArray[np.intp]) -> Response:
+        """``resp`` with the inputs and deflections at its output nodes ``keep``."""
         x = resp.x
+        every = isinstance(keep, slice) and keep.step == 1
+        load, ground, ground_velocity = (
+            a if a is None or every else np.ascontiguousarray(a[keep]) for a in (self.load, self.ground, self.ground_velocity)
+        )
         susp = np.stack([x[:, i] - x[:, j] for i, j in self.pairs], axis=1) if self.pairs else None
         tyre = None
-        if self.ground is not None and self.contacts:
-            tyre = np.stack([x[:, c] - self.ground[:, j] for c, j in self.contacts], axis=1)
+        if ground is not None and self.contacts:
+            tyre = np.stack([x[:, c] - ground[:, j] for c, j in self.contacts], axis=1)
         return dataclasses.replace(
             resp,
-            load=self.load,
-            ground=self.ground,
-            ground_velocity=self.ground_velocity,
+            load=load,
+            ground=ground,
+            ground_velocity=ground_velocity,
             influence=self.influence,
             suspension_deflection=susp,
             suspension_pairs=self.pairs,
@@ -483,16 +513,18 @@ def response_from_batch(
     modal_damping: Any,
     decoupling: str,
     damped: bool,
+    output: slice | NDArray[np.intp] = slice(None),
 ) -> Response:
     """Superpose the rows ``rows`` of a batch solve (the modes of one model, in order) into the
-    :class:`Response` of that model; as :func:`free_response` does after its own batch call.
+    :class:`Response` of that model at the nodes ``output`` (all by default; see
+    :func:`output_nodes`); as :func:`free_response` does after its own batch call.
 
     Used by :func:`tractor_fem.sweep.sweep`, which solves the modes of many models in one batch.
     The caller checks ``batch.errors[rows]`` first.
     """
-    eta = batch.eta[rows].T
-    eta_dot = None if batch.eta_dot is None else batch.eta_dot[rows].T
-    eta_ddot = None if batch.eta_ddot is None else batch.eta_ddot[rows].T
+    eta = batch.eta[rows][:, output].T
+    eta_dot = None if batch.eta_dot is None else batch.eta_dot[rows][:, output].T
+    eta_ddot = None if batch.eta_ddot is None else batch.eta_ddot[rows][:, output].T
     reports = batch.reports[rows]
     # One pass per array in the core, which also says whether the array is finite; only an array
     # that is not is scanned again, for the error message.
@@ -502,7 +534,7 @@ def response_from_batch(
     overflowed = {name: arr for name, arr, ok in (("x", x, x_ok), ("v", v, v_ok), ("a", a, a_ok)) if not ok}
     check_finite_result("the physical response Phi eta", **overflowed)
     return Response(
-        t=batch.t,
+        t=batch.t[output],
         x=x,
         v=v,
         a=a,
@@ -531,6 +563,7 @@ def _coupled_response(
     nodes: Any,
     order: int,
     forcing: _Forcing | None,
+    output_every: int,
     options: SolverOptions | None,
     overrides: SolverKnobs,
 ) -> Response:
@@ -548,14 +581,23 @@ def _coupled_response(
         **overrides,
     )
     modal = modal_analysis(model, decoupling="rayleigh")
+    keep = output_nodes(output_every, sol.t.size)
+
+    def kept(arr: _Array) -> _Array:
+        # the solve's own arrays when every node is kept, else compact copies of the kept rows
+        return arr if isinstance(keep, slice) and keep.step == 1 else np.ascontiguousarray(arr[keep])
+
+    t, x = kept(sol.t), kept(sol.x)
+    v = None if sol.v is None else kept(sol.v)
+    a = None if sol.a is None else kept(sol.a)
     resp = Response(
-        t=sol.t,
-        x=sol.x,
-        v=sol.v,
-        a=sol.a,
-        eta=modal.to_modal(sol.x),
-        eta_dot=None if sol.v is None else modal.to_modal(sol.v),
-        eta_ddot=None if sol.a is None else modal.to_modal(sol.a),
+        t=t,
+        x=x,
+        v=v,
+        a=a,
+        eta=modal.to_modal(x),
+        eta_dot=None if v is None else modal.to_modal(v),
+        eta_ddot=None if a is None else modal.to_modal(a),
         modal=modal,
         modal_damping=np.full(modal.n_modes, np.nan),
         decoupling="coupled",
@@ -565,4 +607,4 @@ def _coupled_response(
         scaled_residuals=(sol.scaled_residual,),
         condition_estimates=(float("nan"),),
     )
-    return resp if forcing is None else forcing.attach(resp)
+    return resp if forcing is None else forcing.attach(resp, keep)

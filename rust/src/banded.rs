@@ -129,11 +129,21 @@ impl Banded {
 
     /// `||A||_inf` (before factoring).
     pub fn norm_inf(&self) -> f64 {
+        self.norm_inf_scaled(&[], &[])
+    }
+
+    /// `||D_r A D_c||_inf` (before factoring) for the diagonal scalings `rows` and `cols`
+    /// (empty: the identity).
+    pub fn norm_inf_scaled(&self, rows: &[f64], cols: &[f64]) -> f64 {
+        let scale = |s: &[f64], i: usize| s.get(i).copied().unwrap_or(1.0);
         (0..self.n)
             .map(|i| {
                 let lo = i.saturating_sub(self.kl);
                 let hi = (i + self.ku).min(self.n - 1);
-                (lo..=hi).map(|j| self.get(i, j).abs()).sum::<f64>()
+                scale(rows, i)
+                    * (lo..=hi)
+                        .map(|j| (self.get(i, j) * scale(cols, j)).abs())
+                        .sum::<f64>()
             })
             .fold(0.0, f64::max)
     }

@@ -23,9 +23,9 @@ const SEGMENT_GROWTH: f64 = 4.0;
 
 impl<'a> CoupledSystem<'a> {
     /// Exponential rates of the model: (fastest decay, fastest growth, dominant rate: the
-    /// largest real part), from the eigenvalues of the state matrix
+    /// largest real part, largest modulus), from the eigenvalues of the state matrix
     /// `[[0, I], [-M^-1 K, -M^-1 B]]`.
-    fn rates(&self) -> CoreResult<(f64, f64, f64)> {
+    fn rates(&self) -> CoreResult<(f64, f64, f64, f64)> {
         let d = self.dof;
         let lu = self.mat(self.mass).lu();
         let mk = lu
@@ -46,14 +46,37 @@ impl<'a> CoupledSystem<'a> {
         let decay = ev.iter().map(|z| (-z.re).max(0.0)).fold(0.0, f64::max);
         let grow = ev.iter().map(|z| z.re.max(0.0)).fold(0.0, f64::max);
         let dominant = ev.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max);
-        if !(decay.is_finite() && grow.is_finite() && dominant.is_finite()) {
+        let fastest = ev.iter().map(|z| z.norm()).fold(0.0, f64::max);
+        if !(decay.is_finite() && grow.is_finite() && dominant.is_finite() && fastest.is_finite()) {
             return Err(value_error(
                 "damping",
                 "the state matrix has non-finite eigenvalues",
             ));
         }
-        Ok((decay, grow, dominant))
+        Ok((decay, grow, dominant, fastest))
     }
+}
+
+/// Row and column scalings `D_r`, `D_c` of the reduced system that put its Delta unknowns in
+/// the units of x: columns of Delta times `h`, the equations of the Delta components times
+/// `1/h`, for `h` the step times the fastest rate.
+fn displacement_units(d: usize, k_segments: usize, h: f64) -> (Vec<f64>, Vec<f64>) {
+    let m2 = 2 * d;
+    let size = m2 * (k_segments + 1);
+    let cols = (0..size)
+        .map(|j| if j % m2 >= d { h } else { 1.0 })
+        .collect();
+    // rows: d near-end rows, then m2 per segment (d for x, d for Delta), then d far-end rows
+    let rows = (0..size)
+        .map(|r| {
+            if r >= d && r < size - d && (r - d) % m2 >= d {
+                1.0 / h
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    (rows, cols)
 }
 
 /// Segmented marching: states `X = (x_j, Delta_{j-1})` at the segment starts, affine maps
@@ -82,7 +105,7 @@ pub(super) fn shooting(
     }
     let stp = Stepper::new(sys)?;
     let h = sys.h();
-    let (decay, grow, dominant) = sys.rates()?;
+    let (decay, grow, dominant, fastest) = sys.rates()?;
     let mut seg = SEGMENT_ROWS;
     if decay > 0.0 {
         seg = seg.min(((SEGMENT_DECAY / (decay * h)) as usize).max(16));
@@ -189,19 +212,31 @@ pub(super) fn shooting(
         rhs[size - d + i] = envelope::times_pow2(xb[i], -e[k_segments]);
     }
     // The solution and PROBES sign vectors in one elimination: ||A^-1 w|| for random signs w
-    // estimates ||A^-1|| (within a small factor), so rounding's amplification is known.
-    let norm = a.norm_inf();
+    // estimates ||A^-1|| (within a small factor), so rounding's amplification is known. The
+    // estimate is taken with Delta in displacement units (Delta / (h omega), omega the largest
+    // eigenvalue modulus, and its equations times 1/(h omega)), so that it measures the problem
+    // rather than the ratio between the two kinds of unknown.
+    let (row_scale, col_scale) =
+        displacement_units(d, k_segments, h * fastest.max(f64::MIN_POSITIVE));
+    let norm = a.norm_inf_scaled(&row_scale, &col_scale);
     let cols = 1 + PROBES;
     let probes = banded::sign_probes(size, PROBES);
     let mut all = vec![0.0; size * cols];
     for i in 0..size {
         all[i * cols] = rhs[i];
-        all[i * cols + 1..(i + 1) * cols].copy_from_slice(&probes[i * PROBES..(i + 1) * PROBES]);
+        for p in 0..PROBES {
+            // D_r^-1 w
+            all[i * cols + 1 + p] = probes[i * PROBES + p] / row_scale[i];
+        }
     }
     let ratio = a.solve_many_in_place(&mut all, cols)?;
-    let inverse = (0..size)
-        .flat_map(|i| all[i * cols + 1..(i + 1) * cols].iter())
-        .fold(0.0f64, |m, v| m.max(v.abs()));
+    // D_c^-1 A^-1 D_r^-1 w
+    let mut inverse = 0.0f64;
+    for i in 0..size {
+        for v in &all[i * cols + 1..(i + 1) * cols] {
+            inverse = inverse.max((v / col_scale[i]).abs());
+        }
+    }
     let condition = norm * inverse;
     for i in 0..size {
         rhs[i] = all[i * cols];
@@ -211,9 +246,10 @@ pub(super) fn shooting(
             *v = envelope::times_pow2(*v, ek);
         }
     }
-    // Refused where rounding is amplified to the size of the answer (errors measured 0.005 to
-    // 0.14 of eps times the estimate, benches/coupled_long_horizon.py) or a pivot vanished.
-    if !(ratio > 16.0 * f64::EPSILON) || !(condition * f64::EPSILON < 0.5) {
+    // Refused where rounding is amplified to the size of the answer (errors measured 0.001 to
+    // 0.1 of eps times the estimate, benches/coupled_long_horizon.py: eps times it at 10 leaves
+    // no correct digit) or a pivot vanished.
+    if !(ratio > 16.0 * f64::EPSILON) || !(condition * f64::EPSILON < 10.0) {
         // The fastest modes feel the value at t2 only through e^{-spread T}, below the
         // rounding of the slowest in physical coordinates: not singular, but not solvable
         // in float64 without decoupling the modes.
