@@ -334,3 +334,12 @@ def test_a_far_value_the_free_motion_must_reach_is_not_warned():
     exact = closed_form(1.0, 2.0, 1.0, s.t, boundary=(0.0, 1.0))
     assert np.max(np.abs(s.eta - exact)) / np.max(np.abs(exact)) < 1e3 * EPS
     assert dg.modal_far_sensitivity(1.0, 2.0, 1.0, 30.0, s.eta) < 1e3
+
+
+def test_a_loaded_coupled_two_point_problem_beyond_float64_is_refused_with_its_reason():
+    # The same problem over 100 decay times: the far value reaches t1 through e^-100 against the
+    # load's response, past what float64 can cancel (the modal path returned 7e24 here).
+    f, n = 0.3, 100_000
+    m = tf.SuspensionModel(mass=[[1.0]], damping=[[2.0]], stiffness=[[1.0]])
+    with pytest.raises(tf.SingularSystemError, match=r"loaded two-point problem .* e\^-100 against the load's response"):
+        tf.forced_response(m, (0.0, 100.0), n, boundary=([1.0], [f]), load=np.full((n + 1, 1), f), decoupling="coupled", order=3)

@@ -1,9 +1,11 @@
-"""Judging the continuous problem before it is solved: resonant two-point problems and the
-accumulated phase error of the time elements.
+"""Judging the continuous problem: resonant two-point problems, the accumulated phase error of
+the time elements, and far values met by cancellation.
 
 Pure functions of the problem's figures (mass, damping, stiffness, horizon, mesh); nothing here
 solves anything. The solvers call :func:`check_modal`, :func:`check_modal_batch` and
-:func:`check_coupled` once before they solve.
+:func:`check_coupled` once before they solve, and :func:`modal_far_sensitivity` /
+:func:`coupled_far_sensitivity` after a two-point solve, on the answer's two ends (and its
+largest value, where those ends leave the verdict open).
 
 Two-point problems
 ------------------
@@ -17,6 +19,15 @@ Relative to the damping envelope the two-point solution is
 
 so the boundary data are amplified by ``1 / |sin(omega_d T)|`` (:func:`amplification`).
 Non-oscillatory modes (``omega_d^2 <= 0``) are never singular.
+
+Far values met by cancellation
+------------------------------
+The value at ``t2`` comes back to ``t1`` amplified up to ``e^(decay T)`` (``decay`` the slowest
+homogeneous solution's rate): the solution with ``eta(t1) = 0``, ``eta(t2) = 1`` grows that
+large. An answer of that size is well conditioned (rounding is relative to it). An answer much
+smaller met its far value by cancellation, typically a load whose response at ``t2`` is the far
+value (a steady state given as ``eta(t2)``). A relative error eps in that response then moves
+the answer by eps times ``e^(decay T) |eta(t2)| / max |eta|`` (:func:`far_sensitivity`).
 
 Phase error of the time elements
 --------------------------------

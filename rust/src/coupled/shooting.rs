@@ -264,6 +264,17 @@ pub(super) fn shooting(
                 slowest = -dominant.min(0.0),
                 gap = spread * horizon,
             )
+        } else if !particular.is_empty() && -dominant * horizon > SPREAD_LIMIT {
+            // With a load the scales follow the load's response, under which the homogeneous
+            // solutions fall by e^-(decay T): the far value is reachable only through them.
+            format!(
+                "the loaded two-point problem of the coupled model cannot be solved in float64 on this horizon: \
+                 its slowest mode decays at {slowest:.4} 1/s, so the value at t2 reaches t1 only through a factor \
+                 e^-{gap:.0} against the load's response (ill conditioned as posed where that response is the \
+                 far value); use an initial value problem or a horizon of fewer decay times",
+                slowest = -dominant,
+                gap = -dominant * horizon,
+            )
         } else {
             "the two-point problem of the coupled model is singular on this horizon (the boundary values do not determine the solution)".into()
         };
