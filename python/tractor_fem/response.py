@@ -184,6 +184,12 @@ def output_nodes(output_every: Any, n_nodes: int) -> slice | NDArray[np.intp]:
     return np.append(np.arange(0, n_nodes, k), n_nodes - 1)
 
 
+def _kept(arr: _Array, keep: slice | NDArray[np.intp]) -> _Array:
+    """``arr`` itself where ``keep`` (:func:`output_nodes`) keeps every node, else a compact copy
+    of the kept rows (a strided view would keep the whole array alive)."""
+    return arr if isinstance(keep, slice) and keep.step == 1 else np.ascontiguousarray(arr[keep])
+
+
 def forced_response(
     model: SuspensionModel,
     t_span: Sequence[float] | None = None,
@@ -327,10 +333,8 @@ class _Forcing:
     def attach(self, resp: Response, keep: slice | NDArray[np.intp]) -> Response:
         """``resp`` with the inputs and deflections at its output nodes ``keep``."""
         x = resp.x
-        every = isinstance(keep, slice) and keep.step == 1
-        load, ground, ground_velocity = (
-            a if a is None or every else np.ascontiguousarray(a[keep]) for a in (self.load, self.ground, self.ground_velocity)
-        )
+        inputs = (self.load, self.ground, self.ground_velocity)
+        load, ground, ground_velocity = (None if a is None else _kept(a, keep) for a in inputs)
         susp = np.stack([x[:, i] - x[:, j] for i, j in self.pairs], axis=1) if self.pairs else None
         tyre = None
         if ground is not None and self.contacts:
@@ -582,14 +586,9 @@ def _coupled_response(
     )
     modal = modal_analysis(model, decoupling="rayleigh")
     keep = output_nodes(output_every, sol.t.size)
-
-    def kept(arr: _Array) -> _Array:
-        # the solve's own arrays when every node is kept, else compact copies of the kept rows
-        return arr if isinstance(keep, slice) and keep.step == 1 else np.ascontiguousarray(arr[keep])
-
-    t, x = kept(sol.t), kept(sol.x)
-    v = None if sol.v is None else kept(sol.v)
-    a = None if sol.a is None else kept(sol.a)
+    t, x = _kept(sol.t, keep), _kept(sol.x, keep)
+    v = None if sol.v is None else _kept(sol.v, keep)
+    a = None if sol.a is None else _kept(sol.a, keep)
     resp = Response(
         t=t,
         x=x,
