@@ -259,8 +259,15 @@ def gauss_times(t: np.ndarray, order: int) -> np.ndarray:
     ``t``, shape ``(len(t) - 1, order + 1)`` (element-major, increasing): the points at which
     the Gauss-point load form is given."""
     s, _ = np.polynomial.legendre.leggauss(order + 1)
+    t = np.asarray(t, dtype=np.float64)
     h = np.diff(t)
-    return np.asarray(t[:-1, None] + h[:, None] * (0.5 * (s[None, :] + 1.0)), dtype=np.float64)
+    out = np.empty((h.size, s.size))
+    # Column by column: no temporaries of the full (n, order + 1) size.
+    for k, c in enumerate(0.5 * (s + 1.0)):
+        column = out[:, k]
+        np.multiply(h, c, out=column)
+        column += t[:-1]
+    return out
 
 
 def evaluate_load(name: str, f: Callable[[np.ndarray], Any], t: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:

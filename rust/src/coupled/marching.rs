@@ -4,23 +4,125 @@
 use nalgebra::DMatrix;
 
 use super::system::*;
-use super::{CoupledReport, CoupledSolver, CoupledSystem};
+use super::{CoupledLoad, CoupledReport, CoupledSolver, CoupledSystem};
 use crate::compensated::Compensated;
 use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
 
 /// The difference-form rows prepared for marching: `P`, `Q` shared (uniform mesh) or per row,
 /// the load terms `g_i = S_i^-1 f_i`, and the first row of the initial value problem,
 /// `Delta_0 = -W_0 v_0 + Q_0 x_0 + g_0`.
-pub(super) struct Stepper {
+pub(super) struct Stepper<'a> {
     d: usize,
     shared: bool,
     /// Shared: `d * d`; per row: `(n + 1) d^2`, row `i` at `i d^2` (rows `1..n`).
     p: Vec<f64>,
     q: Vec<f64>,
-    /// `(n + 1) d` when loaded.
-    pub(super) g: Option<Vec<f64>>,
+    /// The load terms of rows `1..n`.
+    load: RowLoad<'a>,
+    /// The load term of the first row, `S_0^-1 f_0` (zero without load).
+    g0: Vec<f64>,
     w0: Vec<f64>,
     q0: Vec<f64>,
+}
+
+/// The load terms `g_i` of the rows `1..n`.
+enum RowLoad<'a> {
+    None,
+    /// Formed beforehand, `(n + 1) d` (row `i` at `i d`): the per-row factors of explicit nodes.
+    Rows(Vec<f64>),
+    /// Formed in the march from the given load values: on a uniform mesh `g_i` is one fixed
+    /// combination of the values of the two elements that meet at node `i`, so no assembled
+    /// load is stored and the values are read once, in the march.
+    Taps(Taps<'a>),
+}
+
+/// One tap before `S^-1` is applied: an offset in load points and its `d x d` block.
+type Tap = (isize, Vec<f64>);
+
+/// `g_i = sum_t W_t v[i stride + offset_t]`, each `W_t` a `d x d` block (row-major, `S^-1`
+/// applied) and `v` the load values, `d` per point.
+struct Taps<'a> {
+    values: &'a [f64],
+    stride: usize,
+    offsets: Vec<isize>,
+    w: Vec<f64>,
+}
+
+impl<'a> Taps<'a> {
+    /// The taps of `sys`'s load on its uniform mesh with element `el` and row factor `s_inv`.
+    ///
+    /// An element's condensed end loads are `f_0 = sum_p F0_p v_p`, `f_1 = sum_p F1_p v_p` over
+    /// its load points `p` (see [`CoupledSystem::element_loads`]); row `i` gathers `f_1` of
+    /// element `i` and `f_0` of element `i + 1`.
+    fn new(
+        sys: &CoupledSystem<'a>,
+        load: CoupledLoad<'a>,
+        el: &ElementBlocks,
+        s_inv: &[f64],
+    ) -> Self {
+        let d = sys.dof;
+        let dd = d * d;
+        let h = el.h;
+        // `c0 I + sum_q c[q] G_q` for the bubble coupling `G_q` (block `q` of `g[l]`).
+        let block = |l: usize, c0: f64, c: &[f64; 2]| -> Vec<f64> {
+            let mut m = vec![0.0; dd];
+            for i in 0..d {
+                m[i * d + i] = c0;
+                for q in 0..el.nq {
+                    for j in 0..d {
+                        m[i * d + j] += c[q] * el.g[l][i * (el.nq * d) + q * d + j];
+                    }
+                }
+            }
+            m
+        };
+        let (values, stride, raw): (&'a [f64], usize, Vec<Tap>) = match load {
+            CoupledLoad::Nodal(v) => {
+                let mq = &el.mq;
+                let ca = [h * mq[0][0], h * mq[1][0]];
+                let cb = [h * mq[0][1], h * mq[1][1]];
+                // f_0 = A0 v_a + B0 v_b, f_1 = A1 v_a + B1 v_b.
+                let (a0, b0) = (block(0, -h / 3.0, &ca), block(0, -h / 6.0, &cb));
+                let (a1, b1) = (block(1, -h / 6.0, &ca), block(1, -h / 3.0, &cb));
+                let mid: Vec<f64> = b1.iter().zip(&a0).map(|(x, y)| x + y).collect();
+                (v, 1, vec![(-1, a1), (0, mid), (1, b0)])
+            }
+            CoupledLoad::Gauss(v) => {
+                let np = el.load_points.len();
+                let mut raw = Vec::with_capacity(2 * np);
+                for (p, &(s, w, phi)) in el.load_points.iter().enumerate() {
+                    let c = [h * w * phi[0], h * w * phi[1]];
+                    raw.push((p as isize - np as isize, block(1, -h * w * s, &c)));
+                }
+                for (p, &(s, w, phi)) in el.load_points.iter().enumerate() {
+                    let c = [h * w * phi[0], h * w * phi[1]];
+                    raw.push((p as isize, block(0, -h * w * (1.0 - s), &c)));
+                }
+                (v, np, raw)
+            }
+        };
+        let mut w = Vec::with_capacity(raw.len() * dd);
+        let mut offsets = Vec::with_capacity(raw.len());
+        for (off, m) in raw {
+            // S^-1 m, row-major.
+            for i in 0..d {
+                for j in 0..d {
+                    let mut acc = 0.0;
+                    for k in 0..d {
+                        acc += s_inv[i * d + k] * m[k * d + j];
+                    }
+                    w.push(acc);
+                }
+            }
+            offsets.push(off);
+        }
+        Taps {
+            values,
+            stride,
+            offsets,
+            w,
+        }
+    }
 }
 
 fn singular_s() -> CoreError {
@@ -57,23 +159,23 @@ impl SFactor {
     }
 }
 
-impl Stepper {
-    pub(super) fn new(sys: &CoupledSystem) -> CoreResult<Self> {
+impl<'a> Stepper<'a> {
+    pub(super) fn new(sys: &CoupledSystem<'a>) -> CoreResult<Self> {
         let d = sys.dof;
         let n = sys.n_elements;
         let dd = d * d;
-        let mut load = sys.assembled_load()?;
         let e1 = sys.element_blocks(sys.element_length(1))?;
         let (s0, r0) = sys.first_row(&e1);
         let f0 = SFactor::new(s0)?;
         let w0 = f0.solve(&sys.mat(sys.mass))?;
-        if let Some(f) = load.as_mut() {
-            let mut g = vec![0.0; d];
-            add_mat_vec(&mut g, &f0.inv, &f[..d], 1.0);
-            f[..d].copy_from_slice(&g);
+        let mut g0 = vec![0.0; d];
+        if sys.load.is_some() {
+            let (mut l0, mut l1) = (vec![0.0; d], vec![0.0; d]);
+            sys.element_loads(1, &e1, &mut l0, &mut l1);
+            add_mat_vec(&mut g0, &f0.inv, &l0, 1.0);
         }
         let shared = sys.is_uniform();
-        let (p, q, q0);
+        let (p, q, q0, load);
         if shared {
             let row = sys.diff_row(&e1, &e1);
             let fs = SFactor::new(row.upper)?;
@@ -88,16 +190,13 @@ impl Stepper {
                 q = fs.solve(&(-row.sum))?;
                 q0 = f0.solve(&(-r0))?;
             }
-            if let Some(f) = load.as_mut() {
-                let mut g = vec![0.0; d];
-                for i in 1..n {
-                    g.fill(0.0);
-                    add_mat_vec(&mut g, &fs.inv, &f[i * d..(i + 1) * d], 1.0);
-                    f[i * d..(i + 1) * d].copy_from_slice(&g);
-                }
-            }
+            load = match sys.load {
+                Some(l) if n > 1 => RowLoad::Taps(Taps::new(sys, l, &e1, &fs.inv)),
+                _ => RowLoad::None,
+            };
         } else {
             q0 = f0.solve(&(-r0))?;
+            let mut f = sys.assembled_load()?;
             let mut pp = try_zeroed((n + 1).saturating_mul(dd))?;
             let mut qq = try_zeroed((n + 1).saturating_mul(dd))?;
             let mut prev: Option<ElementBlocks> = None;
@@ -118,7 +217,7 @@ impl Stepper {
                         qq[i * dd..(i + 1) * dd].copy_from_slice(&fs.solve(&(-row.sum))?);
                         last = Some((el.h.to_bits(), er.h.to_bits(), fs));
                     }
-                    if let (Some(f), Some((_, _, fs))) = (load.as_mut(), last.as_ref()) {
+                    if let (Some(f), Some((_, _, fs))) = (f.as_mut(), last.as_ref()) {
                         g.fill(0.0);
                         add_mat_vec(&mut g, &fs.inv, &f[i * d..(i + 1) * d], 1.0);
                         f[i * d..(i + 1) * d].copy_from_slice(&g);
@@ -131,16 +230,23 @@ impl Stepper {
             })?;
             p = pp;
             q = qq;
+            load = f.map_or(RowLoad::None, RowLoad::Rows);
         }
         Ok(Stepper {
             d,
             shared,
             p,
             q,
-            g: load,
+            load,
+            g0,
             w0,
             q0,
         })
+    }
+
+    /// Whether the rows carry load terms.
+    pub(super) fn loaded(&self) -> bool {
+        !matches!(self.load, RowLoad::None)
     }
 
     /// `Delta_0` of the initial value problem.
@@ -152,10 +258,7 @@ impl Stepper {
                 for j in 0..d {
                     s += -self.w0[i * d + j] * v0[j] + self.q0[i * d + j] * x0[j];
                 }
-                if let Some(g) = &self.g {
-                    s += g[i];
-                }
-                s
+                s + self.g0[i]
             })
             .collect()
     }
@@ -199,12 +302,17 @@ impl BlockState {
     }
 }
 
+/// The load kinds of the kernel: none, formed rows, taps.
+const NO_LOAD: u8 = 0;
+const ROWS: u8 = 1;
+const TAPS: u8 = 2;
+
 /// March `steps` rows from `st` (the state at node `row0`, so rows `row0..row0 + steps`); node
-/// values after each row go to `out` (row-major, `d` each) when given. `LOAD`: add the load
-/// terms `g`; `SHARED`: one `P`, `Q` for every row.
+/// values after each row go to `out` (row-major, `d` each) when given. `LOAD`: which load terms
+/// to add ([`NO_LOAD`], [`ROWS`], [`TAPS`]); `SHARED`: one `P`, `Q` for every row.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-fn march<W: Width, const SHARED: bool, const LOAD: bool>(
+fn march<W: Width, const SHARED: bool, const LOAD: u8>(
     w: W,
     stp: &Stepper,
     st: &mut BlockState,
@@ -215,10 +323,13 @@ fn march<W: Width, const SHARED: bool, const LOAD: bool>(
     let d = w.get();
     let dd = d * d;
     let (x, delta, inc) = (&mut st.x[..d], &mut st.delta[..d], &mut st.inc[..d]);
-    let g: &[f64] = if LOAD {
-        stp.g.as_deref().unwrap_or(&[])
-    } else {
-        &[]
+    let rows: &[f64] = match &stp.load {
+        RowLoad::Rows(g) if LOAD == ROWS => g,
+        _ => &[],
+    };
+    let taps: Option<&Taps> = match &stp.load {
+        RowLoad::Taps(t) if LOAD == TAPS => Some(t),
+        _ => None,
     };
     for s in 0..steps {
         let r = row0 + s;
@@ -232,10 +343,27 @@ fn march<W: Width, const SHARED: bool, const LOAD: bool>(
             for j in 0..d {
                 acc += p[i * d + j] * delta[j].value() + q[i * d + j] * x[j].value();
             }
-            if LOAD {
-                acc += g[r * d + i];
+            if LOAD == ROWS {
+                acc += rows[r * d + i];
             }
             inc[i] = acc;
+        }
+        if LOAD == TAPS {
+            if let Some(t) = taps {
+                let base = (r * t.stride) as isize;
+                for (k, &off) in t.offsets.iter().enumerate() {
+                    let at = (base + off) as usize * d;
+                    let v = &t.values[at..at + d];
+                    let wk = &t.w[k * dd..(k + 1) * dd];
+                    for i in 0..d {
+                        let mut acc = 0.0;
+                        for j in 0..d {
+                            acc += wk[i * d + j] * v[j];
+                        }
+                        inc[i] += acc;
+                    }
+                }
+            }
         }
         for i in 0..d {
             delta[i].add(inc[i]);
@@ -259,11 +387,18 @@ fn march_width<W: Width>(
     out: Option<&mut [f64]>,
     load: bool,
 ) {
-    match (stp.shared, load && stp.g.is_some()) {
-        (true, false) => march::<W, true, false>(w, stp, st, row0, steps, out),
-        (true, true) => march::<W, true, true>(w, stp, st, row0, steps, out),
-        (false, false) => march::<W, false, false>(w, stp, st, row0, steps, out),
-        (false, true) => march::<W, false, true>(w, stp, st, row0, steps, out),
+    let kind = match (&stp.load, load) {
+        (RowLoad::Rows(_), true) => ROWS,
+        (RowLoad::Taps(_), true) => TAPS,
+        _ => NO_LOAD,
+    };
+    match (stp.shared, kind) {
+        (true, ROWS) => march::<W, true, ROWS>(w, stp, st, row0, steps, out),
+        (true, TAPS) => march::<W, true, TAPS>(w, stp, st, row0, steps, out),
+        (true, _) => march::<W, true, NO_LOAD>(w, stp, st, row0, steps, out),
+        (false, ROWS) => march::<W, false, ROWS>(w, stp, st, row0, steps, out),
+        (false, TAPS) => march::<W, false, TAPS>(w, stp, st, row0, steps, out),
+        (false, _) => march::<W, false, NO_LOAD>(w, stp, st, row0, steps, out),
     }
 }
 

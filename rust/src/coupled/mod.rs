@@ -26,7 +26,10 @@
 //! the correction is `O(h^2)` against `Delta`. On a uniform mesh `S`, `P` and `Q` are shared
 //! (factored once, nalgebra LU); on explicit `nodes` they are formed per row. The load `f_i` is
 //! the consistent block load vector: `-int f N_i` of the piecewise-linear interpolant of nodal
-//! values, or a Gauss-Legendre rule with `order + 1` points per element on given values. Nodal
+//! values, or a Gauss-Legendre rule with `order + 1` points per element on given values. On a
+//! uniform mesh `g_i` is a fixed combination of the load values of the two elements meeting at
+//! node `i`, formed in the march itself (no assembled load is stored); on explicit nodes the
+//! rows are formed beforehand. Nodal
 //! values and increments are accumulated with compensated (two-sum) arithmetic. The marching
 //! kernel is monomorphised for fixed widths `d = 1..=6` (the loops unroll) with a dynamic
 //! fallback.

@@ -141,7 +141,7 @@ pub(super) fn shooting(
                 t[(d + i) * m2 + c] = st.delta[i].value();
             }
         }
-        if stp.g.is_some() {
+        if stp.loaded() {
             let z = vec![0.0; d];
             let mut st = BlockState::new(&z, &z);
             march_any(

@@ -419,3 +419,61 @@ fn batch_matches_single_solves() {
         assert_eq!(&x[i * block..(i + 1) * block], &xi[..]);
     }
 }
+
+/// The load terms formed in the march on a uniform mesh (taps on the load values) against the
+/// rows formed beforehand on the same mesh given as explicit nodes, and against the sparse LU
+/// of the assembled standard-form system: nodal and Gauss-point loads, orders 1 to 3.
+#[test]
+fn fused_load_terms_match_the_assembled_load() {
+    let n = 400;
+    let t_end = 4.0;
+    let nodes: Vec<f64> = (0..=n).map(|i| t_end * i as f64 / n as f64).collect();
+    let force = |t: f64| [300.0 * (3.1 * t).sin() + 40.0 * t, -150.0 * (5.3 * t).cos()];
+    let nodal: Vec<f64> = nodes.iter().flat_map(|&ti| force(ti)).collect();
+    for order in 1..=3 {
+        let pts = gauss_legendre(order + 1);
+        let mut gauss = Vec::new();
+        for e in 0..n {
+            for &(s, _) in &pts {
+                gauss.extend(force(nodes[e] + (nodes[e + 1] - nodes[e]) * s));
+            }
+        }
+        for load in [CoupledLoad::Nodal(&nodal), CoupledLoad::Gauss(&gauss)] {
+            let mut uni = sys(&M2, &B2, &K2, 2, t_end, n);
+            uni.order = order;
+            uni.load = Some(load);
+            let mut expl = uni;
+            expl.nodes = Some(&nodes);
+            let tag = format!("order {order} {load:?}")
+                .chars()
+                .take(40)
+                .collect::<String>();
+            let ivp = CoupledConditions::Initial {
+                value: &[0.01, -0.02],
+                rate: &[0.1, 0.0],
+            };
+            let (xu, _) = solve_coupled(&uni, ivp, CoupledMethod::Auto, false).unwrap();
+            let (xe, _) = solve_coupled(&expl, ivp, CoupledMethod::Auto, false).unwrap();
+            let scale = xu.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(scale > 1e-3, "{tag}");
+            assert!(
+                max_diff(&xu, &xe) < 1e-12 * scale,
+                "{tag} {}",
+                max_diff(&xu, &xe)
+            );
+            let bnd = CoupledConditions::Boundary {
+                start: &[0.01, -0.02],
+                end: &[0.0, 0.005],
+            };
+            let (xs, _) = solve_coupled(&uni, bnd, CoupledMethod::Shooting, false).unwrap();
+            let (xl, _) = solve_coupled(&uni, bnd, CoupledMethod::SparseLu, false).unwrap();
+            let scale = xs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            // The standard form rounds D = -(A + S + R): about eps M / (K h^2) relative.
+            assert!(
+                max_diff(&xs, &xl) < 1e-9 * scale,
+                "{tag} {}",
+                max_diff(&xs, &xl)
+            );
+        }
+    }
+}
