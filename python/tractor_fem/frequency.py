@@ -328,7 +328,7 @@ def frequency_response(
     fk, fb, in_labels, ground = _inputs(model, inputs)
     rows = _outputs(model, outputs, fk, fb, ground)
     omega = 2.0 * np.pi * f
-    force = fk[None, :, :] + 1j * omega[:, None, None] * fb[None, :, :]
+    force = np.asarray(fk[None, :, :] + 1j * omega[:, None, None] * fb[None, :, :], dtype=np.complex128)
     x = _solve(model, omega, force, decoupling, f)
     y = np.einsum("on,fnc->foc", rows.cx, x) + rows.cz[None, :, :]
     y *= ((1j * omega[:, None]) ** rows.power[None, :])[:, :, None]

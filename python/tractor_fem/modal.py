@@ -159,7 +159,8 @@ class ModalAnalysis:
     @property
     def frequency_hz(self) -> np.ndarray:
         """Natural frequencies ``w_i / (2 pi)`` in Hz."""
-        return self.omega / (2.0 * np.pi)
+        out: np.ndarray = self.omega / (2.0 * np.pi)
+        return out
 
     @property
     def rayleigh_damping(self) -> np.ndarray:

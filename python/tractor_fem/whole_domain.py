@@ -103,7 +103,8 @@ def _evaluate(basis: str, a: np.ndarray, span: tuple[float, float], t: np.ndarra
         return out
     s = (2.0 * t - (t1 + t2)) / (t2 - t1)
     scale = (2.0 / (t2 - t1)) ** d
-    return scale * npleg.legval(s, npleg.legder(a, d) if d else a)
+    values: np.ndarray = scale * npleg.legval(s, npleg.legder(a, d) if d else a)
+    return values
 
 
 def _monomial_parts(n: int, t1: float, t2: float) -> tuple[np.ndarray, ...]:
@@ -165,7 +166,7 @@ def whole_domain_matrix(
     basis = one_of("basis", basis, _BASES)
     parts = _monomial_parts if basis == "monomial" else _legendre_parts
     k1, k2, k3, bterm, u1, u2 = parts(n, 0.0, t2 - t1) if basis == "monomial" else parts(n, t1, t2)
-    s = -m * k1 + c * k2 + k * k3 + m * bterm
+    s: np.ndarray = -m * k1 + c * k2 + k * k3 + m * bterm
     s[-2] = u1
     s[-1] = u2
     return s
