@@ -15,7 +15,7 @@ from tractor_fem.cli import main
 from tractor_fem.road import CoarseProfileWarning, Road
 
 # A front axle (coordinate 0) and a rear axle (coordinate 1) on their tyres kf, kr, coupled by
-# k12; damping 1/100 of the stiffness, so that one influence matrix splits springs and dampers.
+# k12; damping 1/100 of the stiffness (one influence matrix splits springs and dampers).
 KF, KR, K12 = 8e4, 9e4, 3e4
 STIFFNESS = np.array([[KF + K12, -K12], [-K12, KR + K12]])
 DAMPING = STIFFNESS / 100.0
@@ -138,6 +138,34 @@ def test_contact_influence_splits_the_single_contact_one(tmp_path):
     np.testing.assert_allclose(ex.influence.sum(axis=1), 1.0, rtol=0, atol=4e-16)
 
 
+def test_two_contacts_with_damping_not_proportional_to_stiffness_run_with_their_own_dampers(tmp_path, capsys):
+    """The coupling damper doubled: no one influence matrix splits springs and dampers, so the
+    run drives each contact through its own tyre spring and damper (``G_k z + G_b z'``), equal
+    to a direct call with those matrices built by hand; the old form ``(R, inputs)`` is not."""
+    model_text = TWO_AXLES.replace("-300.0", "-600.0")
+    cfg = _write(
+        tmp_path, BUMP + f"speed = {SPEED}\nwheelbase = {WHEELBASE}\ncontacts = [0, 1]\n", model=model_text, scenario=COUPLED
+    )
+    code, err = _run(cfg, tmp_path, capsys)
+    assert code == 0, err
+    got = _columns(tmp_path / "r.csv")
+    damping = DAMPING.copy()
+    damping[0, 1] = damping[1, 0] = -600.0
+    model = tf.SuspensionModel(MODEL.mass, damping, STIFFNESS)
+    road = Road.bump(1.0, 0.6, 0.05, speed=SPEED)
+    inputs = [road, road.at_offset(WHEELBASE)]
+    tyre_b = np.diag(damping @ np.ones(2))  # (B 1)[c] under contact c
+    kwargs = {"initial": REST, "decoupling": "coupled", "derivatives": "central"}
+    resp = tf.forced_response(model, T_SPAN, N, ground=(np.diag([KF, KR]), tyre_b, inputs), **kwargs)
+    want = _expected(resp)
+    assert list(got) == list(want)
+    for name, col in want.items():
+        np.testing.assert_allclose(got[name], col, rtol=0, atol=1e-12 * max(1e-300, float(np.max(np.abs(col)))), err_msg=name)
+    np.testing.assert_allclose(resp.influence, _influence(0), rtol=1e-14)
+    by_r = tf.forced_response(model, T_SPAN, N, ground=(_influence(0), inputs), **kwargs)
+    assert np.max(np.abs(by_r.x - resp.x)) > 1e-3 * np.max(np.abs(resp.x))
+
+
 def test_two_contact_profile_starts_under_the_rear_contact(tmp_path, capsys):
     s = np.linspace(0.0, 20.0, 401)
     h = 0.02 * np.sin(2 * np.pi * s / 3.0)
@@ -208,13 +236,6 @@ BAD = {
         "excitation.contacts[1]",
         "coordinate 1 has no ground spring",
     ),
-    "damping": (
-        TWO_AXLES.replace("-300.0", "-600.0"),
-        "",
-        BUMP + TWO + "contacts = [0, 1]\n",
-        "excitation.contacts",
-        "does not split between the contacts",
-    ),
     # 0..10 m at 2 m/s for 4 s: 8 m for one contact, but the front one drives from 2.4 to 10.4 m
     "profile short": (
         TWO_AXLES,
@@ -279,3 +300,37 @@ def test_two_contact_road_default_length_reaches_the_front_contact(tmp_path, cap
     np.testing.assert_array_equal(got["z1"], road.displacement(got["t"]))
     np.testing.assert_array_equal(got["z2"], road.at_offset(WHEELBASE).displacement(got["t"]))
     assert road.profile.extent[1] == pytest.approx(122.4, abs=0.03)  # one sample spacing
+
+
+def test_a_bump_the_rear_contact_meets_after_t2_is_warned_naming_it(tmp_path, capsys):
+    # front contact: 0 to 8 m over 4 s at 2 m/s, meets the bump at 6 m (t = 3 s); the rear one
+    # (2.4 m behind) gets to 5.6 m and would meet it at t = 4.2 s
+    bump = "bump = { height = 0.05, length = 0.6, at = 6.0 }\n"
+    cfg = _write(tmp_path, bump + f"speed = {SPEED}\nwheelbase = {WHEELBASE}\ncontacts = [0, 1]\n", scenario=COUPLED)
+    with pytest.warns(
+        tf.ExcitationWarning,
+        match=r"excitation\.bump: .*the rear contact \(coordinate 1\) reaches it at t = 4\.2 s, after t2 = 4 s",
+    ) as rec:
+        ex = tf.config.load_scenario(cfg).excitation
+    assert len(rec) == 1 and ex is not None and ex.wheelbase == WHEELBASE
+    # the command line shows it as one line and runs
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", tf.ExcitationWarning)
+        code, err = _run(cfg, tmp_path / "out", capsys)
+    assert code == 0, err
+    lines = [line for line in err.splitlines() if line.startswith("warning:")]
+    assert len(lines) == 1 and "ExcitationWarning" in lines[0] and "sees level ground throughout" in lines[0], err
+
+
+@pytest.mark.parametrize("two", [False, True])
+def test_a_bump_no_contact_meets_within_t_span_is_refused(tmp_path, capsys, two):
+    # the front contact gets to 8 m at t2 = 4 s; the bump is at 9 m (t = 4.5 s)
+    bump = "bump = { height = 0.05, length = 0.6, at = 9.0 }\n" + f"speed = {SPEED}\n"
+    if two:
+        bump += f"wheelbase = {WHEELBASE}\ncontacts = [0, 1]\n"
+    cfg = _write(tmp_path, bump, scenario=COUPLED)
+    code, err = _run(cfg, tmp_path / "out", capsys)
+    assert code == 2
+    assert err.startswith(f"error: {cfg}: excitation.bump: no contact meets the bump at 9 to 9.6 m within t_span: "), err
+    assert "reaches it at t = 4.5 s, after t2 = 4 s" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()

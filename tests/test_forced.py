@@ -416,3 +416,70 @@ def test_a_profile_coarser_than_the_mesh_warns_naming_both(decoupling: str) -> N
         road.sample(np.linspace(0.0, 1.0, 1001))
     assert rec[0].filename == __file__
     tf.forced_response(tf.SuspensionModel.paper(), (0.0, 1.0), 10, **kw)
+
+
+# Two axles on their tyres (coordinates 0 and 1), coupled by a spring and a damper; the tyre
+# damping is not proportional to the stiffness, so no one influence matrix R gives both K R
+# and B R with each column on its own contact.
+AXLES = tf.SuspensionModel(
+    np.diag([300.0, 400.0]),
+    np.array([[150.0 + 900.0, -900.0], [-900.0, 2500.0 + 900.0]]),
+    np.array([[8e4 + 3e4, -3e4], [-3e4, 9e4 + 3e4]]),
+)
+TYRE_K = np.diag([8e4, 9e4])  # G_k: column j = the tyre spring under input j
+TYRE_B = np.diag([150.0, 2500.0])  # G_b
+
+
+def test_two_contacts_with_their_own_springs_and_dampers_match_the_coupled_steady_state() -> None:
+    """``ground=(G_k, G_b, inputs)``: the rear input lags the front one; the exact steady state
+    solves ``(K - w^2 M + i w B) X = (G_k + i w G_b) Z`` with the two complex amplitudes ``Z``.
+    Started on it (no transient), order-3 elements on the coupled path reach it to the bound
+    of the test above, and the static influence reported is ``K^-1 G_k``."""
+    w, zamp, lag, n, t_end = 2 * np.pi * 1.5, 0.02, 0.4, 400, 4.0
+    z = zamp * np.array([1.0, np.exp(-1j * w * lag)])
+    dyn = AXLES.stiffness - w * w * AXLES.mass + 1j * w * AXLES.damping
+    amp = np.linalg.solve(dyn, (TYRE_K + 1j * w * TYRE_B) @ z)
+    front, rear = Harmonic(zamp, w), Harmonic(zamp, w)
+    rear.displacement = lambda t: zamp * np.cos(w * (t - lag))  # type: ignore[method-assign]
+    rear.velocity = lambda t: -zamp * w * np.sin(w * (t - lag))  # type: ignore[method-assign]
+    resp = tf.forced_response(
+        AXLES,
+        (0.0, t_end),
+        n,
+        initial=(amp.real, (1j * w * amp).real),
+        ground=(TYRE_K, TYRE_B, [front, rear]),
+        decoupling="coupled",
+        order=3,
+    )
+    exact = (amp[None, :] * np.exp(1j * w * resp.t)[:, None]).real
+    omega = float(np.sqrt(np.max(np.linalg.eigvals(np.linalg.solve(AXLES.mass, AXLES.stiffness)).real)))
+    bound = (omega * t_end / n) ** 6 / 25200 * omega * t_end
+    assert np.max(np.abs(resp.x - exact)) < bound * np.max(np.abs(amp))
+    np.testing.assert_allclose(resp.influence, np.linalg.solve(AXLES.stiffness, TYRE_K), rtol=1e-14)
+    assert resp.contacts == ((0, 0), (1, 1))
+    np.testing.assert_allclose(resp.tyre_deflection, resp.x - resp.ground, rtol=0, atol=0)
+    # the same load as (R, inputs) where one R does split springs and dampers: proportional damping
+    prop = tf.SuspensionModel(AXLES.mass, AXLES.stiffness / 100.0, AXLES.stiffness)
+    r = np.linalg.solve(prop.stiffness, TYRE_K)
+    by_r = tf.forced_response(prop, (0.0, t_end), n, initial=REST2, ground=(r, [front, rear]), decoupling="coupled", order=3)
+    by_g = tf.forced_response(
+        prop, (0.0, t_end), n, initial=REST2, ground=(TYRE_K, prop.damping @ r, [front, rear]), decoupling="coupled", order=3
+    )
+    np.testing.assert_allclose(by_g.x, by_r.x, rtol=0, atol=1e-12 * np.max(np.abs(by_r.x)))
+
+
+REST2 = ([0.0, 0.0], [0.0, 0.0])
+
+
+@pytest.mark.parametrize(
+    ("ground", "match"),
+    [
+        ((np.ones((3, 2)), TYRE_B, [np.zeros(101)] * 2), r"ground: ground_stiffness must have shape \(2, n_inputs\)"),
+        ((TYRE_K, np.ones((2, 1)), [np.zeros(101)] * 2), r"ground: ground_damping must have the shape of ground_stiffness"),
+        ((TYRE_K, TYRE_B * np.nan, [np.zeros(101)] * 2), r"ground: ground_damping must be finite"),
+        ((TYRE_K, TYRE_B, [np.zeros(101)]), r"ground: 2 influence columns but 1 inputs"),
+    ],
+)
+def test_bad_ground_springs_and_dampers_are_one_line_errors(ground: Any, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        tf.forced_response(AXLES, (0.0, 1.0), 100, initial=REST2, ground=ground, decoupling="coupled")

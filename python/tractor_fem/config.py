@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from ._sweep_names import BUILTIN_METRICS, check_aliases, check_parameter, metric_columns
 from ._validation import as_count, as_float, one_condition, one_of
-from .errors import ConfigError
+from .errors import ConfigError, ExcitationWarning
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
 from .road import ISO8608_BAND, ISO8608_CLASSES, Road, contact_inputs
 
@@ -59,9 +59,11 @@ class Excitation:
     ``load_times`` (s, strictly increasing) and ``load_values`` (N, one column per coordinate).
 
     One contact: ``ground`` is the single input of :func:`~tractor_fem.forced_response`
-    (``R = 1``). Two contacts (``wheelbase`` and ``contacts``): ``influence`` is ``R`` of shape
-    ``(n_dof, 2)`` and ``inputs`` the front road and the rear one ``wheelbase`` m behind it;
-    ``contacts`` the two coordinates (0-based) on their ground springs."""
+    (``R = 1``). Two contacts (``wheelbase`` and ``contacts``): ``ground_springs`` and
+    ``ground_dampers`` are ``G_k``, ``G_b`` of shape ``(n_dof, 2)`` (the ground load is
+    ``G_k z + G_b z'``, for any damping), ``influence`` the static ``R = K^-1 G_k``, ``inputs``
+    the front road and the rear one ``wheelbase`` m behind it; ``contacts`` the two coordinates
+    (0-based) on their ground springs."""
 
     kind: str
     source: str
@@ -69,6 +71,8 @@ class Excitation:
     load_times: np.ndarray | None = None
     load_values: np.ndarray | None = None
     influence: np.ndarray | None = None
+    ground_springs: np.ndarray | None = None
+    ground_dampers: np.ndarray | None = None
     inputs: tuple[Road, ...] = ()
     contacts: tuple[int, ...] = ()
     wheelbase: float | None = None
@@ -76,9 +80,9 @@ class Excitation:
     @property
     def ground_input(self) -> Any:
         """The ``ground=`` argument of :func:`~tractor_fem.forced_response`: the road, or
-        ``(influence, inputs)`` with two contacts; None for a load table."""
-        if self.influence is not None:
-            return (self.influence, list(self.inputs))
+        ``(ground_springs, ground_dampers, inputs)`` with two contacts; None for a load table."""
+        if self.ground_springs is not None and self.ground_dampers is not None:
+            return (self.ground_springs, self.ground_dampers, list(self.inputs))
         return self.ground
 
     def nodal_load(self, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64] | None:
@@ -355,14 +359,14 @@ def _excitation(r: ConfigReader, data: dict[str, Any], model: SuspensionModel, t
     paired = sorted(_CONTACT_KEYS & set(ex))
     wheelbase: float | None = None
     contacts: tuple[int, ...] = ()
-    influence = None
+    influence = springs = dampers = None
     if len(paired) == 1:
         other = (_CONTACT_KEYS - set(paired)).pop()
         raise r.fail(f"excitation.{paired[0]}", f"needs {other} too (two contacts: wheelbase = m, contacts = [front, rear])")
     if paired:
         wheelbase = r.number(ex["wheelbase"], "excitation.wheelbase", positive=True)
         contacts = _contacts(r, ex["contacts"], n_dof)
-        influence = _contact_influence(r, model, contacts)
+        springs, dampers, influence = _contact_ground(r, model, contacts)
     shift = 0.0 if wheelbase is None else wheelbase
     key = f"excitation.{kind}"
     try:
@@ -406,6 +410,13 @@ def _excitation(r: ConfigReader, data: dict[str, Any], model: SuspensionModel, t
                     ground.check_covers(t_span)
                 except ValueError as exc:
                     raise ValueError(f"the {which} contact (coordinate {c}): {str(exc).removeprefix('t: ')}") from None
+        if kind == "bump":
+            names = (
+                ["the contact"]
+                if wheelbase is None
+                else [f"the {w} contact (coordinate {c})" for w, c in zip(("front", "rear"), contacts, strict=True)]
+            )
+            _check_bump_met(r, key, vals["at"], vals["length"], inputs, names, t_span)
     except ConfigError:
         raise
     except (ValueError, TypeError) as exc:
@@ -417,7 +428,15 @@ def _excitation(r: ConfigReader, data: dict[str, Any], model: SuspensionModel, t
         return Excitation(kind, source, ground=road)
     source += f"; wheelbase {wheelbase:g} m"
     return Excitation(
-        kind, source, ground=road, influence=influence, inputs=tuple(inputs), contacts=contacts, wheelbase=wheelbase
+        kind,
+        source,
+        ground=road,
+        influence=influence,
+        ground_springs=springs,
+        ground_dampers=dampers,
+        inputs=tuple(inputs),
+        contacts=contacts,
+        wheelbase=wheelbase,
     )
 
 
@@ -437,13 +456,14 @@ def _contacts(r: ConfigReader, value: Any, n_dof: int) -> tuple[int, int]:
     return out[0], out[1]
 
 
-def _contact_influence(r: ConfigReader, model: SuspensionModel, contacts: tuple[int, int]) -> npt.NDArray[np.float64]:
-    """The influence matrix ``R`` (``(n_dof, 2)``) of two contacts on a chain model: as with one
-    contact (``R = 1``), the ground springs and dampers are ``K 1`` and ``B 1``; column ``k``
-    solves ``K R[:, k] = (K 1)[c_k] e_(c_k)`` (the static displacement when only the ground under
-    contact ``k`` rises by 1 m), so that ``R 1 = 1``. One matrix drives stiffness and damping,
-    so ``B R[:, k]`` must vanish off ``c_k`` too (e.g. damping proportional to stiffness where
-    the contacts couple); otherwise the contacts cannot be split and the run is refused."""
+def _contact_ground(
+    r: ConfigReader, model: SuspensionModel, contacts: tuple[int, int]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """``(G_k, G_b, R)`` of two contacts on a chain model, whose ground springs and dampers are
+    ``K 1`` and ``B 1`` (as with one contact, ``R = 1``): column ``k`` of ``G_k`` (``G_b``) is the
+    ground spring (damper) of contact ``c_k``, ``(K 1)[c_k] e_(c_k)``, so that the ground load is
+    ``G_k z + G_b z'`` whatever the damping; ``R = K^-1 G_k`` is the static influence (column
+    ``k``: the displacement when only the ground under contact ``k`` rises by 1 m; ``R 1 = 1``)."""
     key = "excitation.contacts"
     k, b = model.stiffness, model.damping
     n = model.n_dof
@@ -461,31 +481,35 @@ def _contact_influence(r: ConfigReader, model: SuspensionModel, contacts: tuple[
     for j in range(n):
         if j not in contacts and (abs(kg[j]) > 1e-12 * scale_k or abs(bg[j]) > 1e-12 * scale_b):
             raise r.fail(key, f"coordinate {j} is on the ground too (K 1 or B 1 is not 0 there) but not one of the contacts")
-    rhs = np.zeros((n, 2))
+    springs, dampers = np.zeros((n, 2)), np.zeros((n, 2))
     for i, c in enumerate(contacts):
-        rhs[c, i] = kg[c]
+        springs[c, i], dampers[c, i] = kg[c], bg[c]
     try:
-        influence = np.linalg.solve(k, rhs)
+        influence = np.linalg.solve(k, springs)
     except np.linalg.LinAlgError:
         raise r.fail(key, "the model's stiffness matrix is singular: no static influence of the contacts") from None
-    big = max(1.0, float(np.max(np.abs(influence))))
-    kr = k @ influence
-    for i, c in enumerate(contacts):
-        off = np.abs(np.delete(kr[:, i], c))
-        if off.size and float(np.max(off)) > 1e-12 * scale_k * big:  # rounding of an ill-conditioned K
-            raise r.fail(key, f"the stiffness matrix is too ill-conditioned to solve for the influence of coordinate {c}")
-    br = b @ influence
-    for i, c in enumerate(contacts):
-        off = np.abs(np.delete(br[:, i], c))
-        if off.size and float(np.max(off)) > 1e-12 * scale_b * big:
-            j = [m for m in range(n) if m != c][int(np.argmax(off))]
-            raise r.fail(
-                key,
-                f"the ground under coordinate {c} also damps coordinate {j} through the influence matrix (B R = "
-                f"{br[j, i]:.3g} N s/m there): this model's damping does not split between the contacts "
-                "(it must be proportional to the stiffness where they couple)",
-            )
-    return np.ascontiguousarray(influence)
+    return springs, dampers, np.ascontiguousarray(influence)
+
+
+def _check_bump_met(
+    r: ConfigReader, key: str, at: float, length: float, inputs: list[Road], names: list[str], t_span: tuple[float, float]
+) -> None:
+    """A bump that no contact meets within ``t_span`` is refused (the run would be the free
+    response); one that only some contacts meet is an :class:`ExcitationWarning` naming the others."""
+    t1, t2 = t_span
+    missed = []
+    for name, ground in zip(names, inputs, strict=True):
+        p1, p2 = (float(p) for p in ground.position([t1, t2]))
+        if p2 <= at:
+            when = ground.speed.time_at(at - (ground.start - ground.offset))
+            missed.append(f"{name} reaches it at t = {when:.6g} s, after t2 = {t2:g} s")
+        elif p1 >= at + length:
+            missed.append(f"{name} has passed it before t1 = {t1:g} s")
+    where = f"the bump at {at:g} to {at + length:g} m"
+    if len(missed) == len(inputs):
+        raise r.fail(key, f"no contact meets {where} within t_span: {'; '.join(missed)}; move the bump or the horizon")
+    for m in missed:
+        warnings.warn(f"{r.path}: {key}: {where}: {m}: it sees level ground throughout", ExcitationWarning, stacklevel=2)
 
 
 #: Shortest ISO 8608 road generated by default (m): the distance driven, but at least this.

@@ -15,6 +15,7 @@ __all__ = [
     "CoarseMeshWarning",
     "ConfigError",
     "DecouplingWarning",
+    "ExcitationWarning",
     "IllConditionedWarning",
     "SingularSystemError",
     "SolutionOverflowError",
@@ -54,3 +55,8 @@ class CoarseMeshWarning(TractorFemWarning):
 
 class DecouplingWarning(TractorFemWarning):
     """The modal decoupling drops damping coupling that is not small."""
+
+
+class ExcitationWarning(TractorFemWarning):
+    """An input of the run does not reach the model within its horizon (a contact that never
+    meets the bump): that contact sees level ground throughout."""

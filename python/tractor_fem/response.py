@@ -10,7 +10,8 @@ the modal analysis, whose ``coupling_ratio`` says how much was dropped.
 
 Forced response (:func:`forced_response`): ``M x'' + B x' + K x = F(t) + K R z(t) + B R z'(t)``
 with physical forces ``F`` (``load=``) and ground displacements ``z`` under the contacts
-(``ground=``) acting through the model's ground springs and dampers. ``R`` (``n_dof x
+(``ground=``) acting through the model's ground springs and dampers (or ``G_k z + G_b z'``
+with the springs and dampers of each input given directly). ``R`` (``n_dof x
 n_inputs``) is the influence matrix: column ``j`` is the displacement of every coordinate when
 input ``j`` is moved by 1 m statically (``R = 1`` for one input under a chain model, for which
 ``K 1`` and ``B 1`` are exactly the ground-attachment stiffness and damping). Displacements are
@@ -235,7 +236,11 @@ def forced_response(
         callable ``z(t)``, sampled at the nodes and treated as nodal values (give a
         :class:`GroundInput` for an exact velocity). Several inputs: the tuple ``(R, inputs)``
         with ``R`` of shape ``(n_dof, n_inputs)`` and one input per column (e.g. front and
-        rear axle, the rear delayed by wheelbase / speed).
+        rear axle, the rear delayed by wheelbase / speed): the load ``K R z + B R z'``. Or
+        ``(G_k, G_b, inputs)``, the ground springs (N/m) and dampers (N s/m) of each input
+        directly, both ``(n_dof, n_inputs)``: the load ``G_k z + G_b z'``, for contacts whose
+        damping is not proportional to their stiffness (no one ``R`` gives both); the
+        ``influence`` reported is then the static ``K^-1 G_k``.
     suspension : sequence of (i, j), optional
         Coordinate pairs of ``suspension_deflection`` (``x_i - x_j``); consecutive coordinates
         ``(0, 1), (1, 2), ...`` by default (the links of a chain model).
@@ -435,36 +440,14 @@ def _forcing(
     zd_nodes: _Array | None = None
     contacts: tuple[tuple[int, int], ...] = ()
     if ground is not None:
-        if isinstance(ground, tuple) and len(ground) == 2 and not isinstance(ground, GroundInput):
-            r_in, inputs = ground
-            try:
-                influence = np.array(r_in, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise TypeError("ground: (influence_matrix, inputs): influence_matrix must be numbers") from None
-            if influence.ndim != 2 or influence.shape[0] != d:
-                raise ValueError(f"ground: influence_matrix must have shape ({d}, n_inputs), got {influence.shape}")
-            if not np.all(np.isfinite(influence)):
-                raise ValueError("ground: influence_matrix must be finite")
-            try:
-                inputs = list(inputs)
-            except TypeError:
-                raise TypeError("ground: (influence_matrix, inputs): inputs must be a sequence, one per column") from None
-            if len(inputs) != influence.shape[1]:
-                raise ValueError(f"ground: {influence.shape[1]} influence columns but {len(inputs)} inputs")
-            names = [f"ground[1][{j}]" for j in range(len(inputs))]
-        else:
-            influence = np.ones((d, 1))
-            inputs = [ground]
-            names = ["ground"]
-        m_in = influence.shape[1]
-        # [z, z'] side by side, so that K R z + B R z' is one superposition with [K R, B R]^T.
+        influence, kr, br, inputs, names = _ground_form(model, ground)
+        m_in = kr.shape[1]
+        # [z, z'] side by side, so that G_k z + G_b z' is one superposition with [G_k, G_b]^T.
         zz_nodes = np.empty((n + 1, 2 * m_in))
         zz_gauss = np.empty((n * q, 2 * m_in))
         for j, (nm, inp) in enumerate(zip(names, inputs, strict=False)):
             zz_nodes[:, j], zz_nodes[:, m_in + j], zz_gauss[:, j], zz_gauss[:, m_in + j] = _ground_input(nm, inp, t, tg, q)
         z_nodes, zd_nodes = np.ascontiguousarray(zz_nodes[:, :m_in]), np.ascontiguousarray(zz_nodes[:, m_in:])
-        kr = model.stiffness @ influence
-        br = model.damping @ influence
         weights = np.vstack([kr.T, br.T])
         g_nodes = superpose(zz_nodes, weights)[0]
         g_gauss = superpose(zz_gauss, weights)[0]
@@ -473,8 +456,9 @@ def _forcing(
             f_gauss = g_gauss if load_nodes is None else _at_gauss(load_nodes, s) + g_gauss
         else:
             f_gauss += g_gauss
-        tol_k = 1e-12 * float(np.max(np.abs(model.stiffness).sum(axis=1))) * max(1.0, float(np.max(np.abs(influence))))
-        tol_b = 1e-12 * float(np.max(np.abs(model.damping).sum(axis=1))) * max(1.0, float(np.max(np.abs(influence))))
+        big = 1.0 if influence is None else max(1.0, float(np.max(np.abs(influence))))
+        tol_k = 1e-12 * float(np.max(np.abs(model.stiffness).sum(axis=1))) * big
+        tol_b = 1e-12 * float(np.max(np.abs(model.damping).sum(axis=1))) * big
         contacts = tuple((c, j) for j in range(m_in) for c in range(d) if abs(kr[c, j]) > tol_k or abs(br[c, j]) > tol_b)
     assert f_nodes is not None
     return _Forcing(
@@ -488,6 +472,55 @@ def _forcing(
         pairs=_pairs(suspension, d),
         contacts=contacts,
     )
+
+
+def _matrix_of(name: str, value: Any, d: int) -> _Array:
+    """A finite ``(d, n_inputs)`` matrix, or a one-line error naming ``name``."""
+    try:
+        out = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a ({d}, n_inputs) matrix of numbers") from None
+    if out.ndim != 2 or out.shape[0] != d or out.shape[1] == 0:
+        raise ValueError(f"{name} must have shape ({d}, n_inputs), got {out.shape}")
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"{name} must be finite")
+    return out
+
+
+def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _Array, _Array, list[Any], list[str]]:
+    """``(R, G_k, G_b, inputs, names)`` of a ``ground=`` argument: the load is ``G_k z + G_b z'``.
+
+    One input: ``R = 1``; ``(R, inputs)``: ``G_k = K R``, ``G_b = B R``; ``(G_k, G_b, inputs)``:
+    the ground springs (N/m) and dampers (N s/m) of each input given directly (what several
+    contacts need when the damping is not proportional to the stiffness, so that no one ``R``
+    gives both), with ``R = K^-1 G_k`` the static influence (None for a singular ``K``)."""
+    d = model.n_dof
+    if isinstance(ground, GroundInput) or not isinstance(ground, tuple) or len(ground) not in (2, 3):
+        ones = np.ones((d, 1))
+        return ones, model.stiffness @ ones, model.damping @ ones, [ground], ["ground"]
+    form = "(influence_matrix, inputs)" if len(ground) == 2 else "(ground_stiffness, ground_damping, inputs)"
+    *matrices, raw = ground
+    try:
+        inputs = list(raw)
+    except TypeError:
+        raise TypeError(f"ground: {form}: inputs must be a sequence, one per column") from None
+    names = [f"ground[{len(ground) - 1}][{j}]" for j in range(len(inputs))]
+    influence: _Array | None
+    if len(ground) == 2:
+        influence = _matrix_of("ground: influence_matrix", matrices[0], d)
+        kr, br = model.stiffness @ influence, model.damping @ influence
+    else:
+        kr = _matrix_of("ground: ground_stiffness", matrices[0], d)
+        br = _matrix_of("ground: ground_damping", matrices[1], d)
+        if br.shape != kr.shape:
+            raise ValueError(f"ground: ground_damping must have the shape of ground_stiffness {kr.shape}, got {br.shape}")
+        try:
+            influence = np.linalg.solve(model.stiffness, kr)
+        except np.linalg.LinAlgError:
+            influence = None
+    if len(inputs) != kr.shape[1]:
+        raise ValueError(f"ground: {kr.shape[1]} influence columns but {len(inputs)} inputs")
+    return influence, kr, br, inputs, names
 
 
 def _pairs(suspension: Any, d: int) -> tuple[tuple[int, int], ...]:
