@@ -537,6 +537,41 @@ def resonance_cases():
     )
 
 
+def long_horizon_cases():
+    """Two-point problems over many decay times (docs/coupled.md, "Long horizons")."""
+    crit = dict(omega2=1.0, damping=2.0, n_elements=100_000, order=3)
+    yield "solve_modal(critical, (0, 1000), boundary=(1, 0))", lambda: tf.solve_modal(t_span=(0, 1000), boundary=(1, 0), **crit)
+    m1 = tf.SuspensionModel(mass=[[1.0]], damping=[[2.0]], stiffness=[[1.0]])
+    yield (
+        "free_response(1 dof critical, (0, 1000), boundary, coupled)",
+        lambda: tf.free_response(m1, (0, 1000), 100_000, boundary=([1.0], [0.0]), decoupling="coupled", order=3),
+    )
+    # three modes decaying at 0.31, 1.50, 3.49 1/s (benches/coupled_long_horizon.py)
+    mm = np.diag([2.0, 1.0, 1.5])
+    kk = np.array([[300.0, -100.0, 0.0], [-100.0, 250.0, -150.0], [0.0, -150.0, 150.0]])
+    three = tf.SuspensionModel(mass=mm, damping=0.2 * mm + 0.02 * kk, stiffness=kk)
+    xa = ([0.01, -0.02, 0.03], [0.0, 0.0, 0.0])
+    for horizon in (8.0, 20.0):
+        yield (
+            f"solve_coupled(3 dof, (0, {horizon:g}), x(T) = 0)",
+            lambda h=horizon: tf.solve_coupled(three, t_span=(0, h), n_elements=40_000, boundary=xa, order=3),
+        )
+    # a constant load whose steady state is given as the far value: met by cancellation
+    f = 0.3
+    for horizon in (30.0, 40.0, 100.0):
+        yield (
+            f"solve_modal(critical, load {f}, (0, {horizon:g}), boundary=(1, {f}))",
+            lambda h=horizon: tf.solve_modal(t_span=(0, h), boundary=(1.0, f), load=np.full(100_001, f), **crit),
+        )
+    for how in ("diagonal", "coupled"):
+        yield (
+            f"forced_response(1 dof critical, load {f}, (0, 40), boundary, {how})",
+            lambda how=how: tf.forced_response(
+                m1, (0, 40), 100_000, boundary=([1.0], [f]), load=np.full((100_001, 1), f), decoupling=how, order=3
+            ),
+        )
+
+
 SECTIONS = [
     ("Models", model_cases),
     ("Sizes and element counts", size_cases),
@@ -545,6 +580,10 @@ SECTIONS = [
     ("Scaling near under/overflow", scale_cases),
     ("The Rust bindings called directly with inconsistent arguments (no PanicException)", core_cases),
     ("Resonance, accumulated phase error, stiff stability, whole-domain window (the continuous problem judged)", resonance_cases),
+    (
+        "Two-point problems over many decay times: float64's range, spread decay rates, far values met by cancellation",
+        long_horizon_cases,
+    ),
 ]
 
 

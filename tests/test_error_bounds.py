@@ -292,7 +292,21 @@ def test_coupled_two_point_problem_over_hundreds_of_decay_times_is_accurate(hori
     assert err < 1e3 * EPS, err
 
 
-@pytest.mark.parametrize("horizon", [10.0, 20.0, 30.0, 40.0])
+def _far_cancellation(path: str, horizon: float, f: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Critically damped under a constant load f with eta(T) = f, on the modal solve, the modal
+    batch (forced_response with a decoupling) or the coupled solve: (t, x)."""
+    if path == "modal":
+        s = tf.solve_modal(
+            omega2=1.0, damping=2.0, t_span=(0.0, horizon), n_elements=n, order=3, boundary=(1.0, f), load=np.full(n + 1, f)
+        )
+        return s.t, s.eta
+    m = tf.SuspensionModel(mass=[[1.0]], damping=[[2.0]], stiffness=[[1.0]])
+    how = "diagonal" if path == "batch" else "coupled"
+    r = tf.forced_response(m, (0.0, horizon), n, boundary=([1.0], [f]), load=np.full((n + 1, 1), f), decoupling=how, order=3)
+    return r.t, r.x[:, 0]
+
+
+@pytest.mark.parametrize("horizon", [10.0, 20.0, 30.0, 38.0])
 @pytest.mark.parametrize("path", ["modal", "batch", "coupled"])
 def test_a_far_value_met_by_cancellation_is_warned_and_within_its_sensitivity(horizon, path):
     # Critically damped under a constant load f with eta(T) = f, the steady state: exact
@@ -302,19 +316,7 @@ def test_a_far_value_met_by_cancellation_is_warned_and_within_its_sensitivity(ho
     f, n = 0.3, 100_000
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        if path == "modal":
-            s = tf.solve_modal(
-                omega2=1.0, damping=2.0, t_span=(0.0, horizon), n_elements=n, order=3, boundary=(1.0, f), load=np.full(n + 1, f)
-            )
-            t, x = s.t, s.eta
-        else:
-            # the modal batch (forced_response with a decoupling) or the coupled solve
-            m = tf.SuspensionModel(mass=[[1.0]], damping=[[2.0]], stiffness=[[1.0]])
-            how = "diagonal" if path == "batch" else "coupled"
-            r = tf.forced_response(
-                m, (0.0, horizon), n, boundary=([1.0], [f]), load=np.full((n + 1, 1), f), decoupling=how, order=3
-            )
-            t, x = r.t, r.x[:, 0]
+        t, x = _far_cancellation(path, horizon, f, n)
     ill = [w for w in caught if issubclass(w.category, tf.IllConditionedWarning)]
     sensitivity = dg.modal_far_sensitivity(1.0, 2.0, 1.0, horizon, x)
     # e^T f / max|x| with max|x| = 1: the figure is the continuous problem's, not the solver's
@@ -323,6 +325,18 @@ def test_a_far_value_met_by_cancellation_is_warned_and_within_its_sensitivity(ho
     err = float(np.max(np.abs(x - (f + (1 - f) * (1 - t / horizon) * np.exp(-t)))))
     # rounding amplified by the sensitivity, and the solver's own floor (~1e3 eps on 1e5 elements)
     assert err <= EPS * (sensitivity + 1e3), (err, sensitivity)
+
+
+@pytest.mark.parametrize(
+    ("path", "horizon"),
+    [("modal", 40.0), ("modal", 60.0), ("modal", 100.0), ("batch", 40.0), ("batch", 100.0), ("coupled", 40.0)],
+)
+def test_a_far_value_met_by_cancellation_beyond_float64_is_refused_on_every_path(path, horizon):
+    # eps e^T f >= 10 (T = 40 s: 15.7; the answer had 2-8 % errors there, and 1.9 at 45 s, 1e3 at
+    # 50 s, 7e24 at 100 s): no digit is assured, so the solve refuses instead of warning.
+    assert EPS * math.exp(horizon) * 0.3 >= dg.FAR_REFUSAL
+    with pytest.raises(tf.SingularSystemError, match=r"two-point problem too ill conditioned as posed for float64: .* amplified"):
+        _far_cancellation(path, horizon, 0.3, 100_000)
 
 
 def test_a_far_value_the_free_motion_must_reach_is_not_warned():

@@ -283,9 +283,11 @@ def solve_coupled(
     check_finite_result("the coupled solve", v=v, a=a)
     ill = diagnostics.coupled_condition_message(rep.condition_estimate)
     if ill is None and p.kind == "boundary":
-        ill = diagnostics.far_message(
-            diagnostics.coupled_far_sensitivity(model.mass, model.damping, model.stiffness, p.t2 - p.t1, x)
-        )
+        far = diagnostics.coupled_far_sensitivity(model.mass, model.damping, model.stiffness, p.t2 - p.t1, x)
+        refused = diagnostics.far_refusal(far, "coupled ")
+        if refused is not None:
+            raise refused
+        ill = diagnostics.far_message(far)
     if ill is not None:
         p.notes.append(ill)
         if p.warn:

@@ -466,6 +466,26 @@ def coupled_far_sensitivity(
     return far_sensitivity(max(decays), horizon, far, near, lambda: float(np.max(np.abs(x))))
 
 
+#: ``eps`` times :func:`far_sensitivity` at or above which a two-point problem is refused: the
+#: rounding it amplifies may then be ten times the answer's size (errors measured 1e-3 to 5e-3
+#: of eps times the figure, ``tests/test_error_bounds.py``), as the coupled shooting refuses
+#: where eps times its condition estimate reaches 10.
+FAR_REFUSAL = 10.0
+
+
+def far_refusal(sensitivity: float, label: str = "") -> SingularSystemError | None:
+    """The error a two-point problem is refused with where ``eps`` times its :func:`far_sensitivity`
+    is at least :data:`FAR_REFUSAL` (None below)."""
+    if not _EPS * sensitivity >= FAR_REFUSAL:
+        return None
+    return SingularSystemError(
+        f"{label}two-point problem too ill conditioned as posed for float64: the value at t2 is met by cancelling a "
+        f"response amplified {sensitivity:.3g} times back to t1, so rounding of the load and of the solve may reach "
+        f"{_EPS * sensitivity:.2g} times the answer's size; an initial value problem, or a horizon of fewer decay "
+        "times, avoids it"
+    )
+
+
 def far_message(sensitivity: float, label: str = "") -> str | None:
     """The text of an :class:`IllConditionedWarning` for :func:`far_sensitivity`."""
     if not sensitivity > FAR_SENSITIVITY:

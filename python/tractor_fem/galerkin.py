@@ -455,7 +455,11 @@ def solve_modal(
         report = ModalReport.from_core(core_report)
     msg = _condition_warning(report.condition_estimate, m, c, k, p.t1, p.t2, "")
     if kind == "boundary" and msg is None:
-        msg = diagnostics.far_message(diagnostics.modal_far_sensitivity(m, c, k, p.t2 - p.t1, eta))
+        far = diagnostics.modal_far_sensitivity(m, c, k, p.t2 - p.t1, eta)
+        refused = diagnostics.far_refusal(far)
+        if refused is not None:
+            raise refused
+        msg = diagnostics.far_message(far)
     if msg:
         notes.append(msg)
         if p.warn:
@@ -669,7 +673,13 @@ def solve_modal_batch(
             msg = _condition_warning(r.condition_estimate, m[i], c[i], k[i], p.t1, p.t2, "")
             if p.kind == "boundary" and msg is None:
                 row = eta.reshape(shape)[i]
-                msg = diagnostics.far_message(diagnostics.modal_far_sensitivity(m[i], c[i], k[i], p.t2 - p.t1, row))
+                far = diagnostics.modal_far_sensitivity(m[i], c[i], k[i], p.t2 - p.t1, row)
+                refused_far = diagnostics.far_refusal(far)
+                if refused_far is not None:
+                    reports.append(None)
+                    errors.append(refused_far)
+                    continue
+                msg = diagnostics.far_message(far)
             if msg:
                 note(i, msg, IllConditionedWarning)
             reports.append(ModalReport.from_core(r, per_system[i]))
