@@ -52,7 +52,7 @@ def arrays():
 
 def _rounds(benchmark, n):
     benchmark.extra_info["n"] = n
-    return {"rounds": 3 if n >= 10**7 else 7, "iterations": 1, "warmup_rounds": 1}
+    return {"rounds": 3 if n > 10**7 else 7, "iterations": 1, "warmup_rounds": 1}
 
 
 # -- groups: the default calls, end to end from Python ------------------------------------------
@@ -98,11 +98,12 @@ X0 = (np.array([0.1, 0.0]), np.zeros(2))
 
 @pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
 def test_defaults_free_response(benchmark, n, decoupling):
-    """``free_response`` of the paper's model (t, x, v, a, eta, eta_dot, eta_ddot: 7 arrays)."""
+    """``free_response`` of the paper's model: t and x, v, a, eta, eta_dot, eta_ddot of two columns
+    each, 13 arrays of n + 1 float64 (the unit the copy yardstick is taken in)."""
     if n > 10**7:
         pytest.skip("seven arrays of 2 n floats at 1e8")
     kw = {} if decoupling == "rayleigh" else {"decoupling": "coupled"}
-    benchmark.pedantic(lambda: tf.free_response(PAPER, (0.0, T), n, initial=X0, **kw), **_defaults(benchmark, n, 7))
+    benchmark.pedantic(lambda: tf.free_response(PAPER, (0.0, T), n, initial=X0, **kw), **_defaults(benchmark, n, 1 + 6 * PAPER.n_dof))
 
 
 # -- groups: exact propagation (python-control, SciPy) beside free_response -------------------

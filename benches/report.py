@@ -124,12 +124,13 @@ def main():
                 (f"n = 1e{exp}, every default (boundary): NumPy reference / Rust", ref / rust, ">= 20", ref / rust >= 20)
             )
         for dec, target in (("rayleigh", 1.5), ("coupled", 2.0)):
-            t = med(g, f"test_defaults_free_response[1e{exp}-{dec}]")
+            name = f"test_defaults_free_response[1e{exp}-{dec}]"
+            t = med(g, name)
             if t:
-                r = t / (7 * copy)
+                r = t / (by[(g, name)]["extra"]["arrays"] * copy)
                 goals.append(
                     (
-                        f"n = 1e{exp}, `free_response` {dec}, every default (7 arrays): time / copy per array (issue 12 item 2)",
+                        f"n = 1e{exp}, `free_response` {dec}, every default (t and six 2-column arrays, 13 of n + 1 float64): time / copy per array (issue 12 item 2)",
                         r,
                         f"<= {target:g}",
                         r <= target,
