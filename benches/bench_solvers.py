@@ -103,7 +103,9 @@ def test_defaults_free_response(benchmark, n, decoupling):
     if n > 10**7:
         pytest.skip("seven arrays of 2 n floats at 1e8")
     kw = {} if decoupling == "rayleigh" else {"decoupling": "coupled"}
-    benchmark.pedantic(lambda: tf.free_response(PAPER, (0.0, T), n, initial=X0, **kw), **_defaults(benchmark, n, 1 + 6 * PAPER.n_dof))
+    benchmark.pedantic(
+        lambda: tf.free_response(PAPER, (0.0, T), n, initial=X0, **kw), **_defaults(benchmark, n, 1 + 6 * PAPER.n_dof)
+    )
 
 
 # -- groups: exact propagation (python-control, SciPy) beside free_response -------------------
