@@ -483,3 +483,26 @@ REST2 = ([0.0, 0.0], [0.0, 0.0])
 def test_bad_ground_springs_and_dampers_are_one_line_errors(ground: Any, match: str) -> None:
     with pytest.raises(ValueError, match=match):
         tf.forced_response(AXLES, (0.0, 1.0), 100, initial=REST2, ground=ground, decoupling="coupled")
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "diagonal", "coupled"])
+@pytest.mark.parametrize("order", [1, 3])
+def test_ground_input_kept_as_inputs_equals_the_formed_load(decoupling: str, order: int) -> None:
+    """A ground input alone reaches the solvers as its inputs (z, z') and the weights [K r, B r]
+    (the coupled core forms the load in its march, the modal loads are one superposition);
+    the same load formed beforehand, as a callable ``K r z + B r z'``, gives the same answer
+    to rounding, with the same accelerations (nodal force) and the same reported inputs."""
+    model = tf.SuspensionModel.paper()
+    g = Harmonic(0.02, 2 * np.pi * 1.3)
+    kr, br = model.stiffness @ np.ones(2), model.damping @ np.ones(2)
+
+    def formed(t: np.ndarray) -> np.ndarray:
+        return np.outer(g.displacement(t), kr) + np.outer(g.velocity(t), br)
+
+    kw = {"initial": REST2, "decoupling": decoupling, "order": order}
+    by_ground = tf.forced_response(model, (0.0, 4.0), 800, ground=g, **kw)
+    by_load = tf.forced_response(model, (0.0, 4.0), 800, load=formed, **kw)
+    for name in ("x", "v", "a"):
+        ref = getattr(by_load, name)
+        np.testing.assert_allclose(getattr(by_ground, name), ref, rtol=0, atol=1e-12 * np.max(np.abs(ref)), err_msg=name)
+    assert np.max(np.abs(by_ground.x)) > 1e-3

@@ -204,6 +204,7 @@ def solve_coupled(
     load_kind: str = "nodal",
     rates: str = "none",
     force: _F | None = None,
+    load_map: _F | None = None,
 ) -> tuple[_F, CoupledReport, _F | None, _F | None]: ...
 def solve_coupled_batch(
     *,

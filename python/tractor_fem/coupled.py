@@ -130,12 +130,61 @@ def _matrices(model: SuspensionModel) -> tuple[FloatArray, FloatArray, FloatArra
     return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (model.mass, model.damping, model.stiffness))  # type: ignore[return-value]
 
 
-def _coupled_load(load: Any, t: FloatArray, order: int, d: int) -> tuple[FloatArray | None, FloatArray | None, str]:
-    """The flat load handed to the core, the nodal force for the accelerations, and the load
-    kind ("nodal" or "gauss") of ``load`` (None, ``(n_nodes, d)`` nodal values, a callable or
-    a :class:`~tractor_fem.galerkin.GaussPointLoad` of shape ``(n_elements, order + 1, d)``)."""
+@dataclass(frozen=True)
+class InputLoad:
+    """A load given as ``w`` inputs per point through a fixed matrix, ``f(t) = weights @ u(t)``:
+    ``weights`` of shape ``(n_dof, w)``, ``gauss`` the inputs at the Gauss points of every
+    element (:func:`~tractor_fem.galerkin.gauss_times`), shape ``(n_elements, order + 1, w)``,
+    and ``nodal`` the load itself at the nodes, ``(n_nodes, n_dof)`` (for the accelerations;
+    required unless ``derivatives="none"``). A ground input ``u = (z, z')`` with weights
+    ``[K r, B r]`` is one: the core forms the load inside its march, so the ``n_dof`` values per
+    Gauss point are never stored."""
+
+    weights: np.ndarray
+    gauss: np.ndarray
+    nodal: np.ndarray | None = None
+
+
+def _nodal_force(value: Any, n: int, d: int) -> FloatArray | None:
+    if value is None:
+        return None
+    out = np.asarray(value, dtype=np.float64)
+    if out.shape != (n + 1, d):
+        raise ValueError(f"load: nodal values of shape {(n + 1, d)} expected, got {out.shape}")
+    if not np.all(np.isfinite(out)):
+        raise ValueError("load: the nodal values are not all finite")
+    return np.ascontiguousarray(out).reshape(-1)
+
+
+def _input_load(load: InputLoad, n: int, order: int, d: int) -> tuple[FloatArray, FloatArray | None, FloatArray]:
+    """The flat inputs, nodal force and flat ``(d, w)`` map of an :class:`InputLoad`."""
+    w = np.asarray(load.weights, dtype=np.float64)
+    if w.ndim != 2 or w.shape[0] != d or w.shape[1] == 0:
+        raise ValueError(f"load: InputLoad.weights must have shape ({d}, n_inputs), got {w.shape}")
+    if not np.all(np.isfinite(w)):
+        raise ValueError("load: InputLoad.weights must be finite")
+    g = np.asarray(load.gauss, dtype=np.float64)
+    if g.shape != (n, order + 1, w.shape[1]):
+        raise ValueError(f"load: InputLoad.gauss of shape {(n, order + 1, w.shape[1])} expected (order={order}), got {g.shape}")
+    if not np.all(np.isfinite(g)):
+        e, k, j = (int(i) for i in np.argwhere(~np.isfinite(g))[0])
+        raise ValueError(f"load: input {j} at Gauss point {k} of element {e} is not finite")
+    return np.ascontiguousarray(g).reshape(-1), _nodal_force(load.nodal, n, d), np.ascontiguousarray(w).reshape(-1)
+
+
+def _coupled_load(
+    load: Any, t: FloatArray, order: int, d: int
+) -> tuple[FloatArray | None, FloatArray | None, str, FloatArray | None]:
+    """The flat load handed to the core, the nodal force for the accelerations, the load kind
+    ("nodal" or "gauss") and the flat load map (None, or that of an :class:`InputLoad`) of
+    ``load`` (None, ``(n_nodes, d)`` nodal values, a callable, a
+    :class:`~tractor_fem.galerkin.GaussPointLoad` of shape ``(n_elements, order + 1, d)`` or an
+    :class:`InputLoad`)."""
     if load is None:
-        return None, None, "nodal"
+        return None, None, "nodal", None
+    if isinstance(load, InputLoad):
+        values, force, weights = _input_load(load, t.size - 1, order, d)
+        return values, force, "gauss", weights
     if isinstance(load, GaussPointLoad):
         n, q = t.size - 1, order + 1
         g = np.asarray(load.gauss, dtype=np.float64)
@@ -144,20 +193,12 @@ def _coupled_load(load: Any, t: FloatArray, order: int, d: int) -> tuple[FloatAr
         if not np.all(np.isfinite(g)):
             e, k, j = (int(i) for i in np.argwhere(~np.isfinite(g))[0])
             raise ValueError(f"load: Gauss-point value {k} of element {e}, coordinate {j} is not finite")
-        nodal_force = None
-        if load.nodal is not None:
-            nodal_force = np.asarray(load.nodal, dtype=np.float64)
-            if nodal_force.shape != (n + 1, d):
-                raise ValueError(f"load: nodal values of shape {(n + 1, d)} expected, got {nodal_force.shape}")
-            if not np.all(np.isfinite(nodal_force)):
-                raise ValueError("load: the nodal values are not all finite")
-            nodal_force = np.ascontiguousarray(nodal_force).reshape(-1)
-        return np.ascontiguousarray(g).reshape(-1), nodal_force, "gauss"
+        return np.ascontiguousarray(g).reshape(-1), _nodal_force(load.nodal, n, d), "gauss", None
     if callable(load):
         tg = gauss_times(t, order).reshape(-1)
         gauss = evaluate_load("load", load, tg, (tg.size, d))
         nodal = evaluate_load("load", load, t, (t.size, d))
-        return np.ascontiguousarray(gauss).reshape(-1), np.ascontiguousarray(nodal).reshape(-1), "gauss"
+        return np.ascontiguousarray(gauss).reshape(-1), np.ascontiguousarray(nodal).reshape(-1), "gauss", None
     if isinstance(load, (str, bytes)):
         raise TypeError(f"load: expected an array of shape ({t.size}, {d}) or a callable, got {type(load).__name__}")
     arr = np.asarray(load)
@@ -169,7 +210,7 @@ def _coupled_load(load: Any, t: FloatArray, order: int, d: int) -> tuple[FloatAr
     if not np.all(np.isfinite(out)):
         i, j = np.argwhere(~np.isfinite(out))[0]
         raise ValueError(f"load: value at t = {t[i]:.6g} s, coordinate {j} is not finite ({out[i, j]})")
-    return out.reshape(-1), None, "nodal"
+    return out.reshape(-1), None, "nodal", None
 
 
 def _check_model(model: object) -> SuspensionModel:
@@ -202,14 +243,16 @@ def solve_coupled(
         Displacements (m) at t1 and t2. Or
     initial : (x0, v0), optional
         Displacements (m) and velocities (m/s) at t1.
-    load : array of shape (n_nodes, n_dof), callable or GaussPointLoad, optional
+    load : array of shape (n_nodes, n_dof), callable, GaussPointLoad or InputLoad, optional
         Forces on the coordinates (N): nodal values (piecewise linear in time), or
         ``f(t) -> (len(t), n_dof)``, evaluated at the ``order + 1`` Gauss-Legendre points of
         every element (:func:`tractor_fem.galerkin.gauss_times`) and at the nodes (for the
         accelerations), or those values given directly as a
         :class:`~tractor_fem.galerkin.GaussPointLoad` (``gauss`` of shape
         ``(n_elements, order + 1, n_dof)``, ``nodal`` ``(n_nodes, n_dof)``, needed for the
-        accelerations). Zero by default (free vibration).
+        accelerations), or as an :class:`InputLoad` (inputs through a fixed matrix, e.g. a
+        ground input: the load at the Gauss points is formed in the core's march). Zero by
+        default (free vibration).
     order : {1, 2, 3}
         Degree of the time elements; the nodal error is O(h^2), O(h^4), O(h^6).
     nodes : array_like, optional
@@ -236,14 +279,16 @@ def solve_coupled(
     # Refused before anything of size n is allocated: x, v, a and the recovery's copy, and
     # the load at the nodes and the Gauss points.
     load_floats = 0 if load is None else (n + 1) * d + (n * (p.order + 1) * d if callable(load) else 0)
-    if isinstance(load, GaussPointLoad):
+    if isinstance(load, (GaussPointLoad, InputLoad)):
         load_floats = 0  # given: the core reads it in place
     check_memory("the coupled solve", (n + 1) * d * (4 if p.derivatives != "none" else 1) + load_floats)
     t = node_times(p.t1, p.t2, n, p.nodes)
-    load_values, force, load_kind = _coupled_load(load, t, p.order, d)
+    load_values, force, load_kind, load_map = _coupled_load(load, t, p.order, d)
     rates = p.derivatives if p.derivatives in ("central", "flux") else "none"
     if load_kind == "gauss" and force is None and p.derivatives != "none":
-        raise ValueError("load: the accelerations need the load at the nodes (GaussPointLoad.nodal), or derivatives='none'")
+        raise ValueError(
+            "load: the accelerations need the load at the nodes (GaussPointLoad.nodal, InputLoad.nodal), or derivatives='none'"
+        )
     p.report_notes(stacklevel=2)
     diagnostics.check_coupled(
         model.mass,
@@ -271,6 +316,7 @@ def solve_coupled(
         load_kind=load_kind,
         rates=rates,
         force=force,
+        load_map=load_map,
     )
     x = flat.reshape(n + 1, d)
     v: FloatArray | None = None

@@ -306,7 +306,10 @@ class _Forcing:
     """The physical right-hand side ``F + K R z + B R z'`` of a forced run at the nodes
     (``nodal``, ``(n + 1, n_dof)``) and at the ``q`` Gauss points of every element (``gauss``,
     ``(n q, n_dof)``, element-major; ``None`` for nodal values of the load alone), with the
-    inputs as reported."""
+    inputs as reported. A ground input without ``load=`` keeps its inputs instead: ``gauss``
+    is None and the Gauss-point load is ``inputs_gauss @ weights`` (``(n q, w)`` times
+    ``(w, n_dof)``), never formed: the modal loads are one superposition with ``weights
+    phi_hat``, and the coupled core forms it in its march."""
 
     nodal: _Array
     gauss: _Array | None
@@ -317,19 +320,29 @@ class _Forcing:
     influence: _Array | None
     pairs: tuple[tuple[int, int], ...]
     contacts: tuple[tuple[int, int], ...]
+    inputs_gauss: _Array | None = None
+    weights: _Array | None = None
 
     def modal_load(self, modal: ModalAnalysis) -> Any:
         """``phi_hat^T F`` per mode, in the form :func:`solve_modal_batch` takes."""
         phi_hat = modal.phi_hat
         modal_nodes = np.ascontiguousarray(superpose(self.nodal, phi_hat)[0].T)
-        if self.gauss is None:
-            return modal_nodes
         n = self.nodal.shape[0] - 1
-        modal_gauss = np.ascontiguousarray(superpose(self.gauss, phi_hat)[0].T).reshape(modal.n_modes, n, self.q)
+        if self.inputs_gauss is not None and self.weights is not None:
+            at_gauss = superpose(self.inputs_gauss, np.ascontiguousarray(self.weights @ phi_hat))[0]
+        elif self.gauss is not None:
+            at_gauss = superpose(self.gauss, phi_hat)[0]
+        else:
+            return modal_nodes
+        modal_gauss = np.ascontiguousarray(at_gauss.T).reshape(modal.n_modes, n, self.q)
         return GaussPointLoad(gauss=modal_gauss, nodal=modal_nodes)
 
     def coupled_load(self) -> Any:
         """The block load, in the form :func:`tractor_fem.solve_coupled` takes."""
+        n, d = self.nodal.shape[0] - 1, self.nodal.shape[1]
+        if self.inputs_gauss is not None and self.weights is not None:
+            w = self.weights.shape[0]
+            return coupled.InputLoad(weights=self.weights.T, gauss=self.inputs_gauss.reshape(n, self.q, w), nodal=self.nodal)
         if self.gauss is None:
             return self.nodal
         n, d = self.nodal.shape[0] - 1, self.nodal.shape[1]
@@ -439,6 +452,8 @@ def _forcing(
     z_nodes: _Array | None = None
     zd_nodes: _Array | None = None
     contacts: tuple[tuple[int, int], ...] = ()
+    inputs_gauss: _Array | None = None
+    input_weights: _Array | None = None
     if ground is not None:
         influence, kr, br, inputs, names = _ground_form(model, ground)
         m_in = kr.shape[1]
@@ -450,12 +465,17 @@ def _forcing(
         z_nodes, zd_nodes = np.ascontiguousarray(zz_nodes[:, :m_in]), np.ascontiguousarray(zz_nodes[:, m_in:])
         weights = np.vstack([kr.T, br.T])
         g_nodes = superpose(zz_nodes, weights)[0]
-        g_gauss = superpose(zz_gauss, weights)[0]
         f_nodes = g_nodes if f_nodes is None else f_nodes + g_nodes
-        if f_gauss is None:
-            f_gauss = g_gauss if load_nodes is None else _at_gauss(load_nodes, s) + g_gauss
+        if load is None:
+            # the ground alone: its inputs and weights stand for the Gauss-point load
+            inputs_gauss, input_weights = zz_gauss, weights
         else:
-            f_gauss += g_gauss
+            g_gauss = superpose(zz_gauss, weights)[0]
+            if f_gauss is None:  # the load as nodal values: linear within each element
+                assert load_nodes is not None
+                f_gauss = _at_gauss(load_nodes, s) + g_gauss
+            else:
+                f_gauss += g_gauss
         big = 1.0 if influence is None else max(1.0, float(np.max(np.abs(influence))))
         tol_k = 1e-12 * float(np.max(np.abs(model.stiffness).sum(axis=1))) * big
         tol_b = 1e-12 * float(np.max(np.abs(model.damping).sum(axis=1))) * big
@@ -471,6 +491,8 @@ def _forcing(
         influence=influence,
         pairs=_pairs(suspension, d),
         contacts=contacts,
+        inputs_gauss=inputs_gauss,
+        weights=input_weights,
     )
 
 

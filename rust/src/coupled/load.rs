@@ -27,9 +27,24 @@ impl<'a> CoupledSystem<'a> {
             heap.resize(el.nq * d, 0.0);
             &mut heap
         };
+        // The load at a point: the given values, or W u through the load map.
+        let w = self.load_width();
+        let mut mapped = vec![0.0; if self.load_map.is_some() { 3 * d } else { 0 }];
+        let at = |v: &'a [f64], k: usize, slot: usize, mapped: &mut [f64]| -> Option<usize> {
+            let m = self.load_map?;
+            let out = &mut mapped[slot * d..(slot + 1) * d];
+            out.fill(0.0);
+            add_mat_vec(out, m, &v[k * w..(k + 1) * w], 1.0);
+            Some(slot)
+        };
         match load {
             CoupledLoad::Nodal(v) => {
-                let (fa, fb) = (&v[(e - 1) * d..e * d], &v[e * d..(e + 1) * d]);
+                let ia = at(v, e - 1, 0, &mut mapped);
+                let ib = at(v, e, 1, &mut mapped);
+                let (fa, fb) = match (ia, ib) {
+                    (Some(_), Some(_)) => (&mapped[..d], &mapped[d..2 * d]),
+                    _ => (&v[(e - 1) * d..e * d], &v[e * d..(e + 1) * d]),
+                };
                 for i in 0..d {
                     f0[i] = -h * (fa[i] / 3.0 + fb[i] / 6.0);
                     f1[i] = -h * (fa[i] / 6.0 + fb[i] / 3.0);
@@ -45,14 +60,17 @@ impl<'a> CoupledSystem<'a> {
             }
             CoupledLoad::Gauss(v) => {
                 let pts = &el.load_points;
-                let base = (e - 1) * pts.len() * d;
-                for (gi, &(s, w, phi)) in pts.iter().enumerate() {
-                    let fg = &v[base + gi * d..base + (gi + 1) * d];
+                let base = (e - 1) * pts.len();
+                for (gi, &(s, wt, phi)) in pts.iter().enumerate() {
+                    let fg = match at(v, base + gi, 2, &mut mapped) {
+                        Some(_) => &mapped[2 * d..3 * d],
+                        None => &v[(base + gi) * d..(base + gi + 1) * d],
+                    };
                     for i in 0..d {
-                        f0[i] -= h * w * (1.0 - s) * fg[i];
-                        f1[i] -= h * w * s * fg[i];
+                        f0[i] -= h * wt * (1.0 - s) * fg[i];
+                        f1[i] -= h * wt * s * fg[i];
                         for q in 0..el.nq {
-                            fq[q * d + i] -= h * w * phi[q] * fg[i];
+                            fq[q * d + i] -= h * wt * phi[q] * fg[i];
                         }
                     }
                 }

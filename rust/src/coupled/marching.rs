@@ -39,10 +39,11 @@ enum RowLoad<'a> {
 /// One tap before `S^-1` is applied: an offset in load points and its `d x d` block.
 type Tap = (isize, Vec<f64>);
 
-/// `g_i = sum_t W_t v[i stride + offset_t]`, each `W_t` a `d x d` block (row-major, `S^-1`
-/// applied) and `v` the load values, `d` per point.
+/// `g_i = sum_t W_t v[i stride + offset_t]`, each `W_t` a `d x width` block (row-major,
+/// `S^-1` and the load map applied) and `v` the load values, `width` per point.
 struct Taps<'a> {
     values: &'a [f64],
+    width: usize,
     stride: usize,
     offsets: Vec<isize>,
     w: Vec<f64>,
@@ -101,23 +102,40 @@ impl<'a> Taps<'a> {
                 (v, np, raw)
             }
         };
-        let mut w = Vec::with_capacity(raw.len() * dd);
+        let width = sys.load_width();
+        let mut w = Vec::with_capacity(raw.len() * d * width);
         let mut offsets = Vec::with_capacity(raw.len());
+        let mut sm = vec![0.0; dd];
         for (off, m) in raw {
-            // S^-1 m, row-major.
+            // S^-1 m, row-major, then times the load map (d x width).
             for i in 0..d {
                 for j in 0..d {
                     let mut acc = 0.0;
                     for k in 0..d {
                         acc += s_inv[i * d + k] * m[k * d + j];
                     }
-                    w.push(acc);
+                    sm[i * d + j] = acc;
+                }
+            }
+            match sys.load_map {
+                None => w.extend_from_slice(&sm),
+                Some(map) => {
+                    for i in 0..d {
+                        for j in 0..width {
+                            let mut acc = 0.0;
+                            for k in 0..d {
+                                acc += sm[i * d + k] * map[k * width + j];
+                            }
+                            w.push(acc);
+                        }
+                    }
                 }
             }
             offsets.push(off);
         }
         Taps {
             values,
+            width,
             stride,
             offsets,
             w,
@@ -351,14 +369,16 @@ fn march<W: Width, const SHARED: bool, const LOAD: u8>(
         if LOAD == TAPS {
             if let Some(t) = taps {
                 let base = (r * t.stride) as isize;
+                let tw = t.width;
+                let block = d * tw;
                 for (k, &off) in t.offsets.iter().enumerate() {
-                    let at = (base + off) as usize * d;
-                    let v = &t.values[at..at + d];
-                    let wk = &t.w[k * dd..(k + 1) * dd];
+                    let at = (base + off) as usize * tw;
+                    let v = &t.values[at..at + tw];
+                    let wk = &t.w[k * block..(k + 1) * block];
                     for i in 0..d {
                         let mut acc = 0.0;
-                        for j in 0..d {
-                            acc += wk[i * d + j] * v[j];
+                        for j in 0..tw {
+                            acc += wk[i * tw + j] * v[j];
                         }
                         inc[i] += acc;
                     }

@@ -100,6 +100,10 @@ pub struct CoupledSystem<'a> {
     /// Polynomial degree of the time elements: 1, 2 or 3.
     pub order: usize,
     pub load: Option<CoupledLoad<'a>>,
+    /// The load given as `w` inputs per point with `f = W u`: `W` row-major `dof x w` (e.g.
+    /// `[K r, B r]` for a ground input `u = (z, z')`), so that the load of `dof` values per
+    /// point is never formed; `None`: the load values are `f` itself (`w = dof`).
+    pub load_map: Option<&'a [f64]>,
 }
 
 /// The conditions of the coupled problem; each slice has `dof` entries.
@@ -181,7 +185,13 @@ impl<'a> CoupledSystem<'a> {
             nodes: None,
             order: 1,
             load: None,
+            load_map: None,
         }
+    }
+
+    /// Values per load point: `dof`, or the inputs of the load map.
+    pub(crate) fn load_width(&self) -> usize {
+        self.load_map.map_or(self.dof, |m| m.len() / self.dof)
     }
 
     pub fn validate(&self) -> CoreResult<()> {
@@ -221,12 +231,24 @@ impl<'a> CoupledSystem<'a> {
                 ));
             }
         }
+        if let Some(m) = self.load_map {
+            if m.is_empty() || m.len() % d != 0 {
+                return Err(value_error(
+                    "load_map",
+                    format!("must hold dof x inputs values ({d} rows), got {}", m.len()),
+                ));
+            }
+            if let Some(i) = m.iter().position(|v| !v.is_finite()) {
+                return Err(value_error("load_map", format!("entry {i} is not finite")));
+            }
+        }
+        let w = self.load_width();
         if let Some(load) = self.load {
             let (values, points) = match load {
                 CoupledLoad::Nodal(v) => (v, self.n_elements + 1),
                 CoupledLoad::Gauss(v) => (v, self.n_elements * (self.order + 1)),
             };
-            let expected = points.saturating_mul(d);
+            let expected = points.saturating_mul(w);
             if values.len() != expected {
                 return Err(CoreError::Shape {
                     argument: "load",
@@ -237,7 +259,7 @@ impl<'a> CoupledSystem<'a> {
             if let Some(i) = values.iter().position(|v| !v.is_finite()) {
                 return Err(value_error(
                     "load",
-                    format!("value {} of point {} is not finite", i % d, i / d),
+                    format!("value {} of point {} is not finite", i % w, i / w),
                 ));
             }
         }

@@ -67,6 +67,15 @@ pub fn recover_rates(
     }
     let force = match (force, sys.load) {
         (Some(f), _) => Some(f),
+        (None, Some(_)) if sys.load_map.is_some() => {
+            if a.is_some() {
+                return Err(value_error(
+                    "force",
+                    "the accelerations of a load given through a load map need the load at the nodes",
+                ));
+            }
+            None
+        }
         (None, Some(CoupledLoad::Nodal(f))) => Some(f),
         (None, Some(CoupledLoad::Gauss(_))) if a.is_some() => {
             return Err(value_error(
@@ -376,6 +385,7 @@ mod tests {
                     nodes: explicit.then_some(&nodes[..]),
                     order,
                     load: Some(CoupledLoad::Nodal(&f)),
+                    load_map: None,
                 };
                 let conds = [
                     CoupledConditions::Boundary {

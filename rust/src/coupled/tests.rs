@@ -477,3 +477,124 @@ fn fused_load_terms_match_the_assembled_load() {
         }
     }
 }
+
+/// A load given through a load map (`f = W u`, two inputs per point) against the same load
+/// formed beforehand: the taps of a uniform mesh, the rows of explicit nodes, the sparse LU and
+/// the flux velocities, nodal and Gauss-point values, orders 1 to 3.
+#[test]
+fn load_map_equals_the_formed_load() {
+    let n = 300;
+    let t_end = 3.0;
+    let nodes: Vec<f64> = (0..=n).map(|i| t_end * i as f64 / n as f64).collect();
+    // u = (z, z') of a ground input; W = [K 1, B 1] (2 x 2, row-major).
+    let kr = [K2[0] + K2[1], K2[2] + K2[3]];
+    let br = [B2[0] + B2[1], B2[2] + B2[3]];
+    let map = [kr[0], br[0], kr[1], br[1]];
+    let input = |t: f64| [0.02 * (4.0 * t).sin(), 0.08 * (4.0 * t).cos()];
+    let formed = |u: [f64; 2]| [map[0] * u[0] + map[1] * u[1], map[2] * u[0] + map[3] * u[1]];
+    let u_nodal: Vec<f64> = nodes.iter().flat_map(|&t| input(t)).collect();
+    let f_nodal: Vec<f64> = nodes.iter().flat_map(|&t| formed(input(t))).collect();
+    for order in 1..=3 {
+        let pts = gauss_legendre(order + 1);
+        let (mut u_gauss, mut f_gauss) = (Vec::new(), Vec::new());
+        for e in 0..n {
+            for &(s, _) in &pts {
+                let t = nodes[e] + (nodes[e + 1] - nodes[e]) * s;
+                u_gauss.extend(input(t));
+                f_gauss.extend(formed(input(t)));
+            }
+        }
+        let pairs = [
+            (CoupledLoad::Nodal(&u_nodal), CoupledLoad::Nodal(&f_nodal)),
+            (CoupledLoad::Gauss(&u_gauss), CoupledLoad::Gauss(&f_gauss)),
+        ];
+        for (mapped_load, formed_load) in pairs {
+            for explicit in [false, true] {
+                let mut a = sys(&M2, &B2, &K2, 2, t_end, n);
+                a.order = order;
+                if explicit {
+                    a.nodes = Some(&nodes);
+                }
+                let mut b = a;
+                a.load = Some(formed_load);
+                b.load = Some(mapped_load);
+                b.load_map = Some(&map);
+                let tag = format!("order {order} explicit {explicit}");
+                let ivp = CoupledConditions::Initial {
+                    value: &[0.0, 0.0],
+                    rate: &[0.0, 0.0],
+                };
+                let bnd = CoupledConditions::Boundary {
+                    start: &[0.0, 0.0],
+                    end: &[0.001, 0.002],
+                };
+                for (cond, method) in [
+                    (ivp, CoupledMethod::Auto),
+                    (bnd, CoupledMethod::Shooting),
+                    (bnd, CoupledMethod::SparseLu),
+                ] {
+                    let (xa, _) = solve_coupled(&a, cond, method, false).unwrap();
+                    let (xb, _) = solve_coupled(&b, cond, method, false).unwrap();
+                    let scale = xa.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    assert!(scale > 1e-4, "{tag}");
+                    assert!(
+                        max_diff(&xa, &xb) < 1e-12 * scale,
+                        "{tag} {method:?} {}",
+                        max_diff(&xa, &xb)
+                    );
+                    let mut va = vec![0.0; (n + 1) * 2];
+                    let mut vb = va.clone();
+                    let mut aa = va.clone();
+                    let mut ab = va.clone();
+                    let rates = CoupledRates::Flux;
+                    recover_rates(
+                        &a,
+                        cond,
+                        rates,
+                        &xa,
+                        Some(&f_nodal),
+                        &mut va,
+                        Some(&mut aa),
+                        false,
+                    )
+                    .unwrap();
+                    recover_rates(
+                        &b,
+                        cond,
+                        rates,
+                        &xa,
+                        Some(&f_nodal),
+                        &mut vb,
+                        Some(&mut ab),
+                        false,
+                    )
+                    .unwrap();
+                    let vs = va.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    assert!(max_diff(&va, &vb) < 1e-12 * vs, "{tag} v");
+                    // without the nodal force, the accelerations are refused (not the formed load's)
+                    assert!(recover_rates(
+                        &b,
+                        cond,
+                        rates,
+                        &xa,
+                        None,
+                        &mut vb,
+                        Some(&mut ab),
+                        false
+                    )
+                    .is_err());
+                }
+            }
+        }
+    }
+    let mut bad = sys(&M2, &B2, &K2, 2, t_end, n);
+    bad.load = Some(CoupledLoad::Nodal(&u_nodal));
+    bad.load_map = Some(&map[..3]);
+    assert!(matches!(
+        bad.validate(),
+        Err(CoreError::Value {
+            argument: "load_map",
+            ..
+        })
+    ));
+}

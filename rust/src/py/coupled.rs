@@ -103,11 +103,13 @@ fn optional<'a>(
 /// `M x'' + B x' + K x = f(t)` (`dof x dof` matrices) on the mesh, elements of degree `order`
 /// (1, 2 or 3), with an optional flat load (`load_kind` "nodal": `(n_elements + 1) * dof`
 /// values; "gauss": `n_elements * (order + 1) * dof` values at the Gauss-Legendre points of
-/// every element). Returns the flat `(n_elements + 1) * dof` nodal values (row-major by node),
+/// every element; with `load_map`, a flat row-major `dof x w` matrix `W`, the values are `w`
+/// inputs per point and the load is `W u`). Returns the flat `(n_elements + 1) * dof` nodal
+/// values (row-major by node),
 /// the report, and with `rates` "central" or "flux" the flat velocities and accelerations (the
 /// latter `M^-1 (f - B v - K x)` with the nodal force `force`, else the nodal load or zero).
 #[pyfunction]
-#[pyo3(signature = (*, mass, damping, stiffness, mesh, conditions, options, order=1, load=None, load_kind="nodal", rates="none", force=None))]
+#[pyo3(signature = (*, mass, damping, stiffness, mesh, conditions, options, order=1, load=None, load_kind="nodal", rates="none", force=None, load_map=None))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn solve_coupled<'py>(
     py: Python<'py>,
@@ -122,6 +124,7 @@ pub fn solve_coupled<'py>(
     load_kind: &str,
     rates: &str,
     force: Option<PyReadonlyArray1<'py, f64>>,
+    load_map: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<(
     Bound<'py, PyArray1<f64>>,
     CoupledReport,
@@ -141,6 +144,7 @@ pub fn solve_coupled<'py>(
         )?;
         sys.order = order;
         sys.load = coupled_load(optional("load", &load)?, load_kind)?;
+        sys.load_map = optional("load_map", &load_map)?;
         sys.validate()?;
         let force = optional("force", &force)?;
         let (first, second) = conds.readonly(py)?;
