@@ -27,24 +27,21 @@ impl<'a> CoupledSystem<'a> {
             heap.resize(el.nq * d, 0.0);
             &mut heap
         };
-        // The load at a point: the given values, or W u through the load map.
-        let w = self.load_width();
-        let mut mapped = vec![0.0; if self.load_map.is_some() { 3 * d } else { 0 }];
-        let at = |v: &'a [f64], k: usize, slot: usize, mapped: &mut [f64]| -> Option<usize> {
-            let m = self.load_map?;
-            let out = &mut mapped[slot * d..(slot + 1) * d];
-            out.fill(0.0);
-            add_mat_vec(out, m, &v[k * w..(k + 1) * w], 1.0);
-            Some(slot)
+        // Points mapped through the load map (W u) land in `mapped`: three slots of `d`.
+        let mut mapped_buf = [0.0f64; 24];
+        let mut mapped_heap = Vec::new();
+        let mapped: &mut [f64] = if 3 * d <= mapped_buf.len() {
+            &mut mapped_buf[..3 * d]
+        } else {
+            mapped_heap.resize(3 * d, 0.0);
+            &mut mapped_heap
         };
+        let (slot_a, rest) = mapped.split_at_mut(d);
+        let (slot_b, slot_g) = rest.split_at_mut(d);
         match load {
             CoupledLoad::Nodal(v) => {
-                let ia = at(v, e - 1, 0, &mut mapped);
-                let ib = at(v, e, 1, &mut mapped);
-                let (fa, fb) = match (ia, ib) {
-                    (Some(_), Some(_)) => (&mapped[..d], &mapped[d..2 * d]),
-                    _ => (&v[(e - 1) * d..e * d], &v[e * d..(e + 1) * d]),
-                };
+                let fa = self.load_at(v, e - 1, slot_a);
+                let fb = self.load_at(v, e, slot_b);
                 for i in 0..d {
                     f0[i] = -h * (fa[i] / 3.0 + fb[i] / 6.0);
                     f1[i] = -h * (fa[i] / 6.0 + fb[i] / 3.0);
@@ -62,10 +59,7 @@ impl<'a> CoupledSystem<'a> {
                 let pts = &el.load_points;
                 let base = (e - 1) * pts.len();
                 for (gi, &(s, wt, phi)) in pts.iter().enumerate() {
-                    let fg = match at(v, base + gi, 2, &mut mapped) {
-                        Some(_) => &mapped[2 * d..3 * d],
-                        None => &v[(base + gi) * d..(base + gi + 1) * d],
-                    };
+                    let fg = self.load_at(v, base + gi, slot_g);
                     for i in 0..d {
                         f0[i] -= h * wt * (1.0 - s) * fg[i];
                         f1[i] -= h * wt * s * fg[i];
@@ -79,6 +73,20 @@ impl<'a> CoupledSystem<'a> {
         if el.nq > 0 {
             add_mat_vec(f0, &el.g[0], fq, -1.0);
             add_mat_vec(f1, &el.g[1], fq, -1.0);
+        }
+    }
+
+    /// The load at point `k` of the values `v`: the values themselves, or `W u` through the
+    /// load map, written to `out` (`dof` long).
+    fn load_at<'v>(&self, v: &'v [f64], k: usize, out: &'v mut [f64]) -> &'v [f64] {
+        match self.load_map {
+            None => &v[k * self.dof..(k + 1) * self.dof],
+            Some(m) => {
+                let w = self.load_width();
+                out.fill(0.0);
+                add_mat_vec(out, m, &v[k * w..(k + 1) * w], 1.0);
+                out
+            }
         }
     }
 
