@@ -1,5 +1,6 @@
 //! Compensated (two-sum) arithmetic: error-free sums and values carried as `hi + lo`. A leaf
 //! module used by the modal solvers, the segmented marching and the coupled marching.
+//! [`Compensated::mul`] multiplies two such values (the powers of a segment map).
 
 /// Error-free sum: `a + b = s + e` exactly.
 #[inline(always)]
@@ -38,5 +39,21 @@ impl Compensated {
     #[inline(always)]
     pub fn value(&self) -> f64 {
         self.hi + self.lo
+    }
+    /// `self * x` to about twice the float64 precision (the leading product is error-free
+    /// through a fused multiply-add).
+    #[inline(always)]
+    pub fn mul(self, x: Compensated) -> Compensated {
+        let p = self.hi * x.hi;
+        let e = self.hi.mul_add(x.hi, -p);
+        let (hi, lo) = two_sum(p, e + (self.hi * x.lo + self.lo * x.hi));
+        Compensated { hi, lo }
+    }
+    /// `self + x`, normalised (`|lo| <= ulp(hi) / 2`).
+    #[inline(always)]
+    pub fn plus(self, x: Compensated) -> Compensated {
+        let (s, e) = two_sum(self.hi, x.hi);
+        let (hi, lo) = two_sum(s, e + self.lo + x.lo);
+        Compensated { hi, lo }
     }
 }

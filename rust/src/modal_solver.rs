@@ -23,6 +23,7 @@ use crate::assembly::{ModalSystem, Row};
 use crate::compensated::Compensated;
 use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
 pub use crate::report::{SolveReport, SolverKind};
+use crate::shooting::MarchDerivatives;
 
 /// The conditions that close the modal problem.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -179,12 +180,18 @@ pub fn solve_modal_into(
     if let Some(a) = eta_ddot.as_deref() {
         check_len("eta_ddot", a.len(), n_nodes)?;
     }
-    let (mut report, stats) = match cond {
+    let fuse = opts.derivatives == Derivatives::Central;
+    let mut der = match (eta_dot, eta_ddot) {
+        (Some(v), Some(a)) => Some(MarchDerivatives { v, a }),
+        _ => None,
+    };
+    let (mut report, stats, filled) = match cond {
         Conditions::Initial { value, rate } => crate::shooting::solve_initial_segmented(
             sys,
             value,
             rate,
             eta,
+            der.as_mut().filter(|_| fuse),
             opts.parallel,
             opts.residual,
         )?,
@@ -195,12 +202,17 @@ pub fn solve_modal_into(
                     start,
                     end,
                     eta,
+                    der.as_mut().filter(|_| fuse),
                     opts.parallel,
                     opts.residual,
                 )?
             } else {
                 let report = eliminate_boundary(sys, start, end, opts, eta)?;
-                (report, nodal_stats(sys, eta, opts.residual, opts.parallel))
+                (
+                    report,
+                    nodal_stats(sys, eta, opts.residual, opts.parallel),
+                    None,
+                )
             }
         }
     };
@@ -219,9 +231,13 @@ pub fn solve_modal_into(
         Conditions::Initial { rate, .. } => Some(rate),
         Conditions::Boundary { .. } => None,
     };
-    if let (Some(v), Some(a)) = (eta_dot, eta_ddot) {
-        let finite =
-            recover_derivatives_parallel(sys, opts.derivatives, rate, eta, v, a, opts.parallel);
+    if let Some(MarchDerivatives { v, a }) = der {
+        let finite = match filled {
+            Some(finite) => finite,
+            None => {
+                recover_derivatives_parallel(sys, opts.derivatives, rate, eta, v, a, opts.parallel)
+            }
+        };
         if !finite {
             for (what, d) in [("velocity", &*v), ("acceleration", &*a)] {
                 if let Some(i) = d.iter().position(|x| !x.is_finite()) {
@@ -627,9 +643,18 @@ pub fn recover_derivatives(
                 v[0] = slope(1);
                 v[1] = slope(1);
             } else {
-                for i in 1..n {
-                    let (hl, hr) = (h(i), h(i + 1));
-                    v[i] = (hr * slope(i) + hl * slope(i + 1)) / (hl + hr);
+                match UniformCentral::of(sys) {
+                    Some(uc) => {
+                        for i in 1..n {
+                            v[i] = uc.velocity(eta[i - 1], eta[i + 1]);
+                        }
+                    }
+                    None => {
+                        for i in 1..n {
+                            let (hl, hr) = (h(i), h(i + 1));
+                            v[i] = (hr * slope(i) + hl * slope(i + 1)) / (hl + hr);
+                        }
+                    }
                 }
                 let (h1, h2) = (h(1), h(2));
                 v[0] = slope(1) - h1 * (slope(2) - slope(1)) / (h1 + h2);
@@ -657,6 +682,163 @@ pub fn recover_derivatives(
     }
 }
 
+/// Three-point velocity on a uniform mesh, `(eta_{i+1} - eta_{i-1}) / 2h`, and the
+/// acceleration from the unloaded equation: one formula for the recovery pass and for the
+/// march that recovers them as it writes (so both give the same values).
+#[derive(Clone, Copy, Default)]
+pub(crate) struct UniformCentral {
+    inv2h: f64,
+    m: f64,
+    c: f64,
+    k: f64,
+}
+
+impl UniformCentral {
+    /// On a uniform mesh (the acceleration formula is the unloaded one: [`Self::at`] serves
+    /// only systems without load).
+    pub(crate) fn of(sys: &ModalSystem) -> Option<Self> {
+        matches!(sys.mesh, crate::assembly::Mesh::Uniform { .. }).then(|| UniformCentral {
+            inv2h: 0.5 / sys.mesh.element_length(1),
+            m: sys.coef.mass,
+            c: sys.coef.damping,
+            k: sys.coef.stiffness,
+        })
+    }
+    #[inline(always)]
+    pub(crate) fn velocity(&self, prev: f64, next: f64) -> f64 {
+        (next - prev) * self.inv2h
+    }
+    /// Acceleration of the unloaded equation at value `x` and velocity `v` (`x / 1` is `x`,
+    /// so a unit mass gives what the division-free form gives).
+    #[inline(always)]
+    pub(crate) fn acceleration(&self, x: f64, v: f64) -> f64 {
+        (0.0 - self.c * v - self.k * x) / self.m
+    }
+    /// `(velocity, acceleration)` at a node from its value and its neighbours' (in physical
+    /// order), for a system without load.
+    #[inline(always)]
+    pub(crate) fn at(&self, prev: f64, x: f64, next: f64) -> (f64, f64) {
+        let v = self.velocity(prev, next);
+        (v, self.acceleration(x, v))
+    }
+}
+
+/// The derivative recovery of one system at any node range: the end velocities (found once)
+/// and the per-node formulas of [`recover_derivatives`] (the same values). For `n >= 2` and
+/// central or flux derivatives.
+pub(crate) struct Recovery<'s> {
+    sys: &'s ModalSystem<'s>,
+    kind: Derivatives,
+    v0: f64,
+    vn: f64,
+    central: Option<UniformCentral>,
+    /// Flux rows are the same for every element on a uniform mesh without load.
+    flux_row: Option<(f64, f64, f64)>,
+}
+
+impl<'s> Recovery<'s> {
+    pub(crate) fn new(
+        sys: &'s ModalSystem<'s>,
+        kind: Derivatives,
+        initial_rate: Option<f64>,
+        eta: &[f64],
+    ) -> Self {
+        let n = sys.n_elements();
+        let h = |e: usize| sys.mesh.element_length(e);
+        let (v0, vn) = match kind {
+            Derivatives::Central => {
+                let slope = |e: usize| (eta[e] - eta[e - 1]) / h(e);
+                let (h1, h2) = (h(1), h(2));
+                let (hm, hn) = (h(n - 1), h(n));
+                (
+                    slope(1) - h1 * (slope(2) - slope(1)) / (h1 + h2),
+                    slope(n) + hn * (slope(n) - slope(n - 1)) / (hm + hn),
+                )
+            }
+            _ => {
+                let m = sys.coef.mass;
+                let (s0, r0, f0) = sys.first_row();
+                let (lower, sum, load) = sys.element_end_row(n);
+                (
+                    -(s0 * (eta[1] - eta[0]) + r0 * eta[0] - f0) / m,
+                    (-lower * (eta[n] - eta[n - 1]) + sum * eta[n] - load) / m,
+                )
+            }
+        };
+        let uniform = matches!(sys.mesh, crate::assembly::Mesh::Uniform { .. });
+        Recovery {
+            sys,
+            kind,
+            v0: initial_rate.unwrap_or(v0),
+            vn,
+            central: UniformCentral::of(sys),
+            flux_row: (uniform && sys.load.is_none()).then(|| sys.element_end_row(1)),
+        }
+    }
+
+    /// Velocity and acceleration of nodes `lo .. lo + v.len()` into `v`, `a`; whether all are
+    /// finite.
+    pub(crate) fn chunk(&self, lo: usize, eta: &[f64], v: &mut [f64], a: &mut [f64]) -> bool {
+        let sys = self.sys;
+        let n = sys.n_elements();
+        let (m, c, k) = (sys.coef.mass, sys.coef.damping, sys.coef.stiffness);
+        let hi = lo + v.len();
+        let (ilo, ihi) = (lo.max(1), hi.min(n));
+        match (self.kind, self.central) {
+            (Derivatives::Central, Some(uc)) => {
+                for i in ilo..ihi {
+                    v[i - lo] = uc.velocity(eta[i - 1], eta[i + 1]);
+                }
+            }
+            (Derivatives::Central, None) => {
+                let h = |e: usize| sys.mesh.element_length(e);
+                for i in ilo..ihi {
+                    let (hl, hr) = (h(i), h(i + 1));
+                    let sl = (eta[i] - eta[i - 1]) / hl;
+                    let sr = (eta[i + 1] - eta[i]) / hr;
+                    v[i - lo] = (hr * sl + hl * sr) / (hl + hr);
+                }
+            }
+            _ => match self.flux_row {
+                Some((lower, sum, load)) => {
+                    for i in ilo..ihi {
+                        v[i - lo] = (-lower * (eta[i] - eta[i - 1]) + sum * eta[i] - load) / m;
+                    }
+                }
+                None => {
+                    for i in ilo..ihi {
+                        let (lower, sum, load) = sys.element_end_row(i);
+                        v[i - lo] = (-lower * (eta[i] - eta[i - 1]) + sum * eta[i] - load) / m;
+                    }
+                }
+            },
+        }
+        if lo == 0 {
+            v[0] = self.v0;
+        }
+        if hi == n + 1 {
+            v[n - lo] = self.vn;
+        }
+        let e = &eta[lo..hi];
+        let mut nf = 0.0f64;
+        match sys.load {
+            None => {
+                for ((ai, vi), ei) in a.iter_mut().zip(v.iter()).zip(e) {
+                    *ai = (0.0 - c * vi - k * ei) / m;
+                    nf += (*ai - *ai) + (vi - vi);
+                }
+            }
+            Some(f) => {
+                for (((ai, vi), ei), fi) in a.iter_mut().zip(v.iter()).zip(e).zip(&f[lo..hi]) {
+                    *ai = (fi - c * vi - k * ei) / m;
+                    nf += (*ai - *ai) + (vi - vi);
+                }
+            }
+        }
+        nf == 0.0
+    }
+}
+
 /// [`recover_derivatives`] by chunks of nodes in parallel (the same formulas, so the same
 /// values), with the finiteness of every value gathered in the same pass. Returns whether all
 /// are finite.
@@ -674,107 +856,16 @@ pub fn recover_derivatives_parallel(
         recover_derivatives(sys, kind, initial_rate, eta, v, a);
         return v.iter().chain(a.iter()).all(|x| x.is_finite());
     }
-    // The end values, as the sequential recovery computes them.
-    let (v0, vn) = {
-        let mut ends_v = [0.0; 2];
-        let h = |e: usize| sys.mesh.element_length(e);
-        match kind {
-            Derivatives::Central => {
-                let slope = |e: usize| (eta[e] - eta[e - 1]) / h(e);
-                let (h1, h2) = (h(1), h(2));
-                ends_v[0] = slope(1) - h1 * (slope(2) - slope(1)) / (h1 + h2);
-                let (hm, hn) = (h(n - 1), h(n));
-                ends_v[1] = slope(n) + hn * (slope(n) - slope(n - 1)) / (hm + hn);
-            }
-            _ => {
-                let m = sys.coef.mass;
-                let (s0, r0, f0) = sys.first_row();
-                ends_v[0] = -(s0 * (eta[1] - eta[0]) + r0 * eta[0] - f0) / m;
-                let (lower, sum, load) = sys.element_end_row(n);
-                ends_v[1] = (-lower * (eta[n] - eta[n - 1]) + sum * eta[n] - load) / m;
-            }
-        }
-        (initial_rate.unwrap_or(ends_v[0]), ends_v[1])
-    };
-    let uniform = matches!(sys.mesh, crate::assembly::Mesh::Uniform { .. });
-    let (m, c, k) = (sys.coef.mass, sys.coef.damping, sys.coef.stiffness);
-    // Flux rows are the same for every element on a uniform mesh without load.
-    let flux_row = (uniform && sys.load.is_none()).then(|| sys.element_end_row(1));
-    let chunk = |lo: usize, v: &mut [f64], a: &mut [f64]| -> bool {
-        let hi = lo + v.len();
-        let (ilo, ihi) = (lo.max(1), hi.min(n));
-        match (kind, uniform) {
-            (Derivatives::Central, true) => {
-                let h = sys.mesh.element_length(1);
-                for i in ilo..ihi {
-                    let sl = (eta[i] - eta[i - 1]) / h;
-                    let sr = (eta[i + 1] - eta[i]) / h;
-                    v[i - lo] = (h * sl + h * sr) / (h + h);
-                }
-            }
-            (Derivatives::Central, false) => {
-                let h = |e: usize| sys.mesh.element_length(e);
-                for i in ilo..ihi {
-                    let (hl, hr) = (h(i), h(i + 1));
-                    let sl = (eta[i] - eta[i - 1]) / hl;
-                    let sr = (eta[i + 1] - eta[i]) / hr;
-                    v[i - lo] = (hr * sl + hl * sr) / (hl + hr);
-                }
-            }
-            _ => match flux_row {
-                Some((lower, sum, load)) => {
-                    for i in ilo..ihi {
-                        v[i - lo] = (-lower * (eta[i] - eta[i - 1]) + sum * eta[i] - load) / m;
-                    }
-                }
-                None => {
-                    for i in ilo..ihi {
-                        let (lower, sum, load) = sys.element_end_row(i);
-                        v[i - lo] = (-lower * (eta[i] - eta[i - 1]) + sum * eta[i] - load) / m;
-                    }
-                }
-            },
-        }
-        if lo == 0 {
-            v[0] = v0;
-        }
-        if hi == n + 1 {
-            v[n - lo] = vn;
-        }
-        let e = &eta[lo..hi];
-        let mut nf = 0.0f64;
-        match sys.load {
-            None if m == 1.0 => {
-                // x / 1 is x: the division is skipped, the values are the same.
-                for ((ai, vi), ei) in a.iter_mut().zip(v.iter()).zip(e) {
-                    *ai = 0.0 - c * vi - k * ei;
-                    nf += (*ai - *ai) + (vi - vi);
-                }
-            }
-            None => {
-                for ((ai, vi), ei) in a.iter_mut().zip(v.iter()).zip(e) {
-                    *ai = (0.0 - c * vi - k * ei) / m;
-                    nf += (*ai - *ai) + (vi - vi);
-                }
-            }
-            Some(f) => {
-                for (((ai, vi), ei), fi) in a.iter_mut().zip(v.iter()).zip(e).zip(&f[lo..hi]) {
-                    *ai = (fi - c * vi - k * ei) / m;
-                    nf += (*ai - *ai) + (vi - vi);
-                }
-            }
-        }
-        nf == 0.0
-    };
+    let rec = Recovery::new(sys, kind, initial_rate, eta);
     if parallel && n + 1 > CHUNK {
         use rayon::prelude::*;
         v.par_chunks_mut(CHUNK)
             .zip(a.par_chunks_mut(CHUNK))
             .enumerate()
-            .map(|(ci, (vc, ac))| chunk(ci * CHUNK, vc, ac))
+            .map(|(ci, (vc, ac))| rec.chunk(ci * CHUNK, eta, vc, ac))
             .reduce(|| true, |x, y| x && y)
     } else {
-        chunk(0, v, a)
+        rec.chunk(0, eta, v, a)
     }
 }
 
@@ -1006,9 +1097,10 @@ mod tests {
     }
 
     /// The residual gathered while the solution is written equals the two-pass
-    /// `scaled_residual` over the returned values, and the parallel derivative recovery the
-    /// sequential one, bit for bit: uniform and non-uniform meshes, with and without load,
-    /// both time orientations, orders 1-3, few and many segments.
+    /// `scaled_residual` over the returned values, and the derivatives (recovered by the march
+    /// itself on a uniform mesh without load, else by the parallel pass) the sequential
+    /// recovery, bit for bit: uniform and non-uniform meshes, with and without load, unit and
+    /// other masses, both time orientations, orders 1-3, few and many segments.
     #[test]
     fn fused_residual_and_parallel_derivatives_equal_the_two_pass_oracles() {
         let nodes: Vec<f64> = (0..=70_001)
@@ -1018,8 +1110,9 @@ mod tests {
             })
             .collect();
         let load: Vec<f64> = nodes.iter().map(|t| (2.0 * t).sin()).collect();
-        let cases: [(f64, f64, usize, bool, bool); 7] = [
+        let cases: [(f64, f64, usize, bool, bool); 8] = [
             (1.0061, 7.4789, 300_000, false, false),
+            (0.5, 9.0, 70_001, false, false),
             (38.946, 56.0126, 70_001, false, false),
             (-0.3, 4.0, 70_001, false, false),
             (0.5, 9.0, 70_001, true, false),

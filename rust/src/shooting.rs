@@ -20,10 +20,10 @@ use rayon::prelude::*;
 
 use crate::assembly::{Mesh, ModalSystem, Row};
 use crate::banded::Banded;
-use crate::compensated::two_sum;
+use crate::compensated::{two_sum, Compensated};
 use crate::envelope;
 use crate::error::{CoreError, CoreResult};
-use crate::modal_solver::interior_residual;
+use crate::modal_solver::{interior_residual, Derivatives, Recovery, UniformCentral};
 use crate::report::{SolveReport, SolverKind};
 
 /// Shortest segment worth a task, in rows.
@@ -34,7 +34,7 @@ const MAX_SEGMENTS: usize = 64;
 /// Largest decay exp(-rate L h) of a homogeneous solution across one segment, as a logarithm.
 const SEGMENT_DECAY: f64 = 30.0;
 /// Independent chains marched in lockstep on one core.
-const LANES: usize = 8;
+const LANES: usize = 16;
 
 /// A row in marching orientation and `1 / upper` (`lower` and `upper` serve the residual).
 #[derive(Clone, Copy)]
@@ -199,6 +199,60 @@ fn segment_map<R: RowSource>(rows: &R, from: usize, to: usize, load: bool) -> Ma
     }
 }
 
+/// Linear part of a segment map with entries carried as `hi + lo`.
+type Linear = [[Compensated; 2]; 2];
+
+/// `a b` of two linear maps, to about twice the float64 precision.
+fn compose(a: &Linear, b: &Linear) -> Linear {
+    let entry = |i: usize, j: usize| a[i][0].mul(b[0][j]).plus(a[i][1].mul(b[1][j]));
+    [[entry(0, 0), entry(0, 1)], [entry(1, 0), entry(1, 1)]]
+}
+
+/// Linear part of the map of rows `from..to` without load, marched with compensated
+/// chains and kept as `hi + lo`.
+fn linear_map<R: RowSource>(rows: &R, from: usize, to: usize) -> Linear {
+    let (mut u, mut v) = (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0));
+    for j in from..to {
+        let row = rows.step_row(j);
+        u.step(&row, false);
+        v.step(&row, false);
+    }
+    let c = |hi: f64, lo: f64| {
+        let (hi, lo) = two_sum(hi, lo);
+        Compensated { hi, lo }
+    };
+    [
+        [c(u.eta, u.eta_lo), c(v.eta, v.eta_lo)],
+        [c(u.delta, u.delta_lo), c(v.delta, v.delta_lo)],
+    ]
+}
+
+/// Squarings in [`shared_map`]: the march covers 1 / 2^SHARED_SQUARINGS of a segment.
+const SHARED_SQUARINGS: u32 = 4;
+
+/// Map of `len` identical rows without load: the map of `len >> k` rows marched, squared
+/// `k` times in compensated arithmetic, then the leftover rows. The powers of one map
+/// commute, so the order of the factors is free; the sequential march is 2^k times shorter.
+fn shared_map<R: RowSource>(rows: &R, len: usize) -> Map {
+    let k = SHARED_SQUARINGS.min((len / 256).max(1).ilog2());
+    let q = len >> k;
+    let mut m = linear_map(rows, 0, q);
+    for _ in 0..k {
+        m = compose(&m, &m);
+    }
+    let rest = len - (q << k);
+    if rest > 0 {
+        m = compose(&linear_map(rows, 0, rest), &m);
+    }
+    Map {
+        t: [
+            [m[0][0].value(), m[0][1].value()],
+            [m[1][0].value(), m[1][1].value()],
+        ],
+        p: [0.0, 0.0],
+    }
+}
+
 /// One segment of the final march: start state and where its nodes go.
 struct Task<'a> {
     from: usize,
@@ -214,6 +268,44 @@ struct Task<'a> {
     x_max: f64,
     /// `sum (x - x)` over the nodes written: zero exactly when all are finite.
     nonfinite: f64,
+    /// Velocity and acceleration slots of the same nodes when the march recovers them
+    /// (empty otherwise); it fills nodes from+2 ..= to-1, whose neighbours it writes.
+    dv: &'a mut [f64],
+    da: &'a mut [f64],
+    /// As `nonfinite`, for the recovered derivatives.
+    der_nonfinite: f64,
+    /// Marching-order index of the next node whose derivatives are due (from 1).
+    derived: usize,
+}
+
+/// Steps of the lockstep march between two derivative passes: a block of every lane's values
+/// (16 x 1024 x 8 bytes) stays in the core's cache until its derivatives are taken.
+const DERIVATIVE_BLOCK: usize = 1024;
+
+/// Velocity and acceleration of the task's nodes in marching order `derived .. upto` (each
+/// has both neighbours written), from the stored values: one contiguous physical run.
+#[inline(always)]
+fn derive(t: &mut Task, upto: usize, uc: &UniformCentral) {
+    let (j0, j1) = (t.derived, upto);
+    if j1 <= j0 {
+        return;
+    }
+    let len = t.out.len();
+    let (p0, p1) = if t.reversed {
+        (len - j1, len - j0)
+    } else {
+        (j0, j1)
+    };
+    let mut nf = 0.0f64;
+    let values = t.out[p0 - 1..=p1].windows(3);
+    for ((w, v), a) in values.zip(&mut t.dv[p0..p1]).zip(&mut t.da[p0..p1]) {
+        let (vi, ai) = uc.at(w[0], w[1], w[2]);
+        *v = vi;
+        *a = ai;
+        nf += (vi - vi) + (ai - ai);
+    }
+    t.der_nonfinite += nf;
+    t.derived = j1;
 }
 
 #[inline(always)]
@@ -227,9 +319,15 @@ fn write(out: &mut [f64], reversed: bool, k: usize, value: f64) {
 }
 
 /// March up to LANES tasks in lockstep, then finish the longer ones alone. With `RES` the
-/// residual of each row is taken at the stored values as they are written.
+/// residual of each row is taken at the stored values as they are written; with `DER` (one
+/// shared row only) the velocity and acceleration of each node once its successor is known.
 #[inline(always)]
-fn march_group<R: RowSource, const RES: bool>(rows: &R, tasks: &mut [Task], load: bool) {
+fn march_group<R: RowSource, const RES: bool, const DER: bool>(
+    rows: &R,
+    tasks: &mut [Task],
+    load: bool,
+    uc: UniformCentral,
+) {
     let lanes = tasks.len();
     let common = tasks.iter().map(|t| t.to - t.from).min().unwrap_or(0);
     // Lockstep steps stop one short of the shortest task: the last node of a task and the row
@@ -280,7 +378,19 @@ fn march_group<R: RowSource, const RES: bool>(rows: &R, tasks: &mut [Task], load
             };
         }
         lockstep!(0..stop.min(2), false);
-        lockstep!(2.min(stop)..stop, true);
+        // In blocks, so that the derivatives of a block's nodes are taken while its values
+        // are in cache, one task's contiguous run at a time.
+        let mut k0 = 2.min(stop);
+        while k0 < stop {
+            let k1 = (k0 + DERIVATIVE_BLOCK).min(stop);
+            lockstep!(k0..k1, true);
+            if DER {
+                for t in tasks.iter_mut() {
+                    derive(t, k1 - 1, &uc);
+                }
+            }
+            k0 = k1;
+        }
         for l in 0..lanes {
             chains[l] = Chain {
                 eta: e[l],
@@ -327,6 +437,9 @@ fn march_group<R: RowSource, const RES: bool>(rows: &R, tasks: &mut [Task], load
             p1[l] = x;
             write(t.out, t.reversed, k, x);
         }
+        if DER && R::CONSTANT {
+            derive(t, len.saturating_sub(1), &uc);
+        }
         t.res_max = rmax[l];
         t.x_max = xmax[l];
         t.nonfinite = nf[l];
@@ -335,40 +448,47 @@ fn march_group<R: RowSource, const RES: bool>(rows: &R, tasks: &mut [Task], load
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn march_group_avx2<R: RowSource, const RES: bool>(
+unsafe fn march_group_avx2<R: RowSource, const RES: bool, const DER: bool>(
     rows: &R,
     tasks: &mut [Task],
     load: bool,
+    uc: UniformCentral,
 ) {
-    march_group::<R, RES>(rows, tasks, load)
+    march_group::<R, RES, DER>(rows, tasks, load, uc)
 }
 
-fn march_group_dispatch<R: RowSource, const RES: bool>(rows: &R, tasks: &mut [Task], load: bool) {
+fn march_group_dispatch<R: RowSource, const RES: bool, const DER: bool>(
+    rows: &R,
+    tasks: &mut [Task],
+    load: bool,
+    uc: UniformCentral,
+) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { march_group_avx2::<R, RES>(rows, tasks, load) };
+            unsafe { march_group_avx2::<R, RES, DER>(rows, tasks, load, uc) };
             return;
         }
     }
-    march_group::<R, RES>(rows, tasks, load)
+    march_group::<R, RES, DER>(rows, tasks, load, uc)
 }
 
-fn run_tasks<R: RowSource, const RES: bool>(
+fn run_tasks<R: RowSource, const RES: bool, const DER: bool>(
     rows: &R,
     tasks: &mut [Task],
     load: bool,
     parallel: bool,
+    uc: UniformCentral,
 ) {
     // Tasks of equal length sit together so that a group shares its rows' trip count.
     if parallel && tasks.len() > LANES {
         tasks
             .par_chunks_mut(LANES)
-            .for_each(|g| march_group_dispatch::<R, RES>(rows, g, load));
+            .for_each(|g| march_group_dispatch::<R, RES, DER>(rows, g, load, uc));
     } else {
         for g in tasks.chunks_mut(LANES) {
-            march_group_dispatch::<R, RES>(rows, g, load);
+            march_group_dispatch::<R, RES, DER>(rows, g, load, uc);
         }
     }
 }
@@ -415,12 +535,12 @@ fn maps_of<R: RowSource>(
     let k = bounds.len() - 1;
     if shared {
         // Uniform mesh without load: all full segments share one map; the last may be shorter.
-        let full = segment_map(rows, bounds[0], bounds[1], false);
+        let full = shared_map(rows, bounds[1] - bounds[0]);
         let last_len = bounds[k] - bounds[k - 1];
         let last = if last_len == bounds[1] - bounds[0] {
             full
         } else {
-            segment_map(rows, bounds[k - 1], bounds[k], false)
+            shared_map(rows, last_len)
         };
         let mut v = vec![full; k];
         v[k - 1] = last;
@@ -452,8 +572,42 @@ fn check_maps(maps: &[Map]) -> CoreResult<()> {
     Ok(())
 }
 
-/// Final march of every segment from its start state, writing nodes b_k+1 ..= b_{k+1}.
-/// Returns the per-task statistics combined (partial: see [`Task`]).
+/// The disjoint physical ranges of `x` that the segments write, in segment order: segment s
+/// owns oriented nodes b_s+1 ..= b_{s+1} (physical n - j for oriented j when reversed).
+fn segment_pieces<'a>(x: &'a mut [f64], bounds: &[usize], reversed: bool) -> Vec<&'a mut [f64]> {
+    let n = x.len() - 1;
+    let k = bounds.len() - 1;
+    let mut pieces: Vec<&mut [f64]> = Vec::with_capacity(k);
+    if reversed {
+        let (_, mut rest) = x.split_at_mut(n - bounds[k]);
+        for s in (0..k).rev() {
+            let (piece, tail) = rest.split_at_mut(bounds[s + 1] - bounds[s]);
+            pieces.push(piece);
+            rest = tail;
+        }
+        pieces.reverse();
+    } else {
+        let (_, mut rest) = x.split_at_mut(bounds[0] + 1);
+        for s in 0..k {
+            let (piece, tail) = rest.split_at_mut(bounds[s + 1] - bounds[s]);
+            pieces.push(piece);
+            rest = tail;
+        }
+    }
+    pieces
+}
+
+/// Velocity and acceleration buffers the march fills as it writes the nodal values (central
+/// differences on a uniform mesh without load; see [`UniformCentral`]).
+pub(crate) struct MarchDerivatives<'a> {
+    pub(crate) v: &'a mut [f64],
+    pub(crate) a: &'a mut [f64],
+}
+
+/// Final march of every segment from its start state, writing nodes b_k+1 ..= b_{k+1}, and
+/// with `der` their derivatives (all but the two end nodes of each segment). Returns the
+/// per-task statistics combined (partial: see [`Task`]) and, with `der`, whether every
+/// derivative written is finite.
 #[allow(clippy::too_many_arguments)]
 fn final_march<R: RowSource>(
     rows: &R,
@@ -464,58 +618,45 @@ fn final_march<R: RowSource>(
     load: bool,
     parallel: bool,
     residual: bool,
-) -> MarchStats {
-    let n = eta.len() - 1;
+    der: Option<(&mut MarchDerivatives, UniformCentral)>,
+) -> (MarchStats, bool) {
     let k = bounds.len() - 1;
-    // Split eta into the disjoint physical ranges of the segments.
+    let outs = segment_pieces(eta, bounds, reversed);
+    let fused = der.is_some();
+    let (dvs, das, uc) = match der {
+        Some((d, uc)) => (
+            segment_pieces(d.v, bounds, reversed),
+            segment_pieces(d.a, bounds, reversed),
+            uc,
+        ),
+        None => (Vec::new(), Vec::new(), UniformCentral::default()),
+    };
+    let mut dvs = dvs.into_iter();
+    let mut das = das.into_iter();
     let mut tasks: Vec<Task> = Vec::with_capacity(k);
-    if reversed {
-        // Oriented node j is physical n - j: segment s owns physical [n - b_{s+1}, n - b_s - 1].
-        let (_, mut rest) = eta.split_at_mut(n - bounds[k]);
-        let mut pieces: Vec<&mut [f64]> = Vec::with_capacity(k);
-        for s in (0..k).rev() {
-            let len = bounds[s + 1] - bounds[s];
-            let (piece, tail) = rest.split_at_mut(len);
-            pieces.push(piece);
-            rest = tail;
-        }
-        pieces.reverse();
-        for (s, out) in pieces.into_iter().enumerate() {
-            tasks.push(Task {
-                from: bounds[s],
-                to: bounds[s + 1],
-                x0: starts[s],
-                out,
-                reversed: true,
-                res_max: 0.0,
-                x_max: 0.0,
-                nonfinite: 0.0,
-            });
-        }
-    } else {
-        let (_, mut rest) = eta.split_at_mut(bounds[0] + 1);
-        for s in 0..k {
-            let len = bounds[s + 1] - bounds[s];
-            let (piece, tail) = rest.split_at_mut(len);
-            rest = tail;
-            tasks.push(Task {
-                from: bounds[s],
-                to: bounds[s + 1],
-                x0: starts[s],
-                out: piece,
-                reversed: false,
-                res_max: 0.0,
-                x_max: 0.0,
-                nonfinite: 0.0,
-            });
-        }
+    for (s, out) in outs.into_iter().enumerate() {
+        tasks.push(Task {
+            from: bounds[s],
+            to: bounds[s + 1],
+            x0: starts[s],
+            out,
+            reversed,
+            res_max: 0.0,
+            x_max: 0.0,
+            nonfinite: 0.0,
+            dv: dvs.next().unwrap_or_default(),
+            da: das.next().unwrap_or_default(),
+            der_nonfinite: 0.0,
+            derived: 1,
+        });
     }
-    if residual {
-        run_tasks::<R, true>(rows, &mut tasks, load, parallel);
-    } else {
-        run_tasks::<R, false>(rows, &mut tasks, load, parallel);
+    match (residual, fused) {
+        (true, true) => run_tasks::<R, true, true>(rows, &mut tasks, load, parallel, uc),
+        (true, false) => run_tasks::<R, true, false>(rows, &mut tasks, load, parallel, uc),
+        (false, true) => run_tasks::<R, false, true>(rows, &mut tasks, load, parallel, uc),
+        (false, false) => run_tasks::<R, false, false>(rows, &mut tasks, load, parallel, uc),
     }
-    tasks.iter().fold(
+    let stats = tasks.iter().fold(
         MarchStats {
             res_max: if residual { 0.0 } else { f64::NAN },
             x_max: 0.0,
@@ -526,7 +667,36 @@ fn final_march<R: RowSource>(
             x_max: fmax(acc.x_max, t.x_max),
             finite: acc.finite && t.nonfinite == 0.0,
         },
-    )
+    );
+    (stats, tasks.iter().all(|t| t.der_nonfinite == 0.0))
+}
+
+/// The derivatives the march could not recover, from the stored values with the recovery's own
+/// formulas: oriented nodes 0, 1, n - 1, n and the two end nodes of every segment. O(segments)
+/// work. Returns whether they are finite.
+fn complete_derivatives(
+    sys: &ModalSystem,
+    bounds: &[usize],
+    rate: Option<f64>,
+    eta: &[f64],
+    der: &mut MarchDerivatives,
+    node: impl Fn(usize) -> usize,
+) -> bool {
+    let n = sys.n_elements();
+    let rec = Recovery::new(sys, Derivatives::Central, rate, eta);
+    let mut finite = true;
+    let mut one = |j: usize| {
+        let i = node(j);
+        finite &= rec.chunk(i, eta, &mut der.v[i..=i], &mut der.a[i..=i]);
+    };
+    for j in [0, 1, n - 1, n] {
+        one(j);
+    }
+    for w in bounds.windows(2) {
+        one(w[0] + 1);
+        one(w[1]);
+    }
+    finite
 }
 
 /// Complete the march's statistics with what it left out: rows b_s, b_s + 1 and b_{s+1} - 1
@@ -565,11 +735,25 @@ fn complete_stats(
     stats
 }
 
+/// Every row of the march is the same: uniform mesh, no load, two elements or more.
+fn shared_rows(sys: &ModalSystem) -> bool {
+    matches!(sys.mesh, Mesh::Uniform { .. }) && !sys.has_load() && sys.n_elements() >= 2
+}
+
+/// What the march recovers with the nodal values when asked: the derivatives' formula when
+/// every row is the same (else the caller recovers them in a pass of its own).
+fn fused_central(sys: &ModalSystem, der: &Option<&mut MarchDerivatives>) -> Option<UniformCentral> {
+    if der.is_some() && shared_rows(sys) {
+        UniformCentral::of(sys)
+    } else {
+        None
+    }
+}
+
 /// Row sources for a system, by kind, handed to `body`.
 macro_rules! dispatch_rows {
     ($sys:expr, $reversed:expr, |$rows:ident, $shared:ident| $body:expr) => {{
-        let n = $sys.n_elements();
-        if matches!($sys.mesh, Mesh::Uniform { .. }) && !$sys.has_load() && n >= 2 {
+        if shared_rows($sys) {
             let r = orient($sys.interior_row(1), $reversed);
             let $rows = UniformRows(StepRow::of(r, 0.0));
             let $shared = true;
@@ -577,7 +761,7 @@ macro_rules! dispatch_rows {
         } else {
             let $rows = GeneralRows {
                 sys: $sys,
-                n,
+                n: $sys.n_elements(),
                 reversed: $reversed,
             };
             let $shared = false;
@@ -586,17 +770,22 @@ macro_rules! dispatch_rows {
     }};
 }
 
+/// What a segmented solve returns: its report, the statistics of the march, and whether the
+/// derivatives asked for were recovered by it (`Some(all finite)`) or are left to the caller.
+pub(crate) type Segmented = (SolveReport, MarchStats, Option<bool>);
+
 /// The two-point problem `eta(t1) = start`, `eta(t2) = end` by segmented marching. With
 /// `residual` the statistics carry the interior rows' largest residual, computed as the
-/// nodes are written.
+/// nodes are written; with `der` the march may recover the central derivatives too.
 pub(crate) fn solve_boundary_segmented(
     sys: &ModalSystem,
     start: f64,
     end: f64,
     eta: &mut [f64],
+    mut der: Option<&mut MarchDerivatives>,
     parallel: bool,
     residual: bool,
-) -> CoreResult<(SolveReport, MarchStats)> {
+) -> CoreResult<Segmented> {
     let n = sys.n_elements();
     let reversed = sys.coef.damping < 0.0;
     let node = |j: usize| if reversed { n - j } else { j };
@@ -606,7 +795,7 @@ pub(crate) fn solve_boundary_segmented(
         eta[node(0)] = near;
         eta[node(1)] = far;
         let stats = complete_stats(sys, &[1], eta, node, empty_stats(residual), residual);
-        return Ok((report(1.0), stats));
+        return Ok((report(1.0), stats, None));
     }
     let bounds = segment_bounds(sys, 1);
     let k = bounds.len() - 1;
@@ -655,12 +844,20 @@ pub(crate) fn solve_boundary_segmented(
     let starts: Vec<(f64, f64)> = (0..k).map(|s| (rhs[2 * s], rhs[2 * s + 1])).collect();
     eta[node(0)] = near;
     eta[node(1)] = starts[0].0;
-    let stats = dispatch_rows!(sys, reversed, |rows, _shared| final_march(
-        &rows, &bounds, &starts, eta, reversed, load, parallel, residual
+    let central = fused_central(sys, &der);
+    let fused = central.and_then(|uc| der.as_deref_mut().map(|d| (d, uc)));
+    let (stats, der_finite) = dispatch_rows!(sys, reversed, |rows, _shared| final_march(
+        &rows, &bounds, &starts, eta, reversed, load, parallel, residual, fused
     ));
     eta[node(n)] = far;
     let stats = complete_stats(sys, &bounds, eta, node, stats, residual);
-    Ok((report(condition), stats))
+    let filled = match (central, der) {
+        (Some(_), Some(d)) => {
+            Some(der_finite & complete_derivatives(sys, &bounds, None, eta, d, node))
+        }
+        _ => None,
+    };
+    Ok((report(condition), stats, filled))
 }
 
 /// Exponents of the reduced system's scales: the slowest homogeneous solution of the mode in
@@ -707,9 +904,10 @@ pub(crate) fn solve_initial_segmented(
     value: f64,
     rate: f64,
     eta: &mut [f64],
+    mut der: Option<&mut MarchDerivatives>,
     parallel: bool,
     residual: bool,
-) -> CoreResult<(SolveReport, MarchStats)> {
+) -> CoreResult<Segmented> {
     let n = sys.n_elements();
     let load = sys.has_load();
     let (s0, r0, f0) = sys.first_row();
@@ -719,7 +917,7 @@ pub(crate) fn solve_initial_segmented(
     eta[1] = e1 + e1_lo;
     if n == 1 {
         let stats = complete_stats(sys, &[1], eta, |j| j, empty_stats(residual), residual);
-        return Ok((marching_report(), stats));
+        return Ok((marching_report(), stats, None));
     }
     let bounds = segment_bounds(sys, 1);
     let k = bounds.len() - 1;
@@ -741,11 +939,19 @@ pub(crate) fn solve_initial_segmented(
             });
         }
     }
-    let stats = dispatch_rows!(sys, false, |rows, _shared| final_march(
-        &rows, &bounds, &starts, eta, false, load, parallel, residual
+    let central = fused_central(sys, &der);
+    let fused = central.and_then(|uc| der.as_deref_mut().map(|d| (d, uc)));
+    let (stats, der_finite) = dispatch_rows!(sys, false, |rows, _shared| final_march(
+        &rows, &bounds, &starts, eta, false, load, parallel, residual, fused
     ));
     let stats = complete_stats(sys, &bounds, eta, |j| j, stats, residual);
-    Ok((marching_report(), stats))
+    let filled = match (central, der) {
+        (Some(_), Some(d)) => {
+            Some(der_finite & complete_derivatives(sys, &bounds, Some(rate), eta, d, |j| j))
+        }
+        _ => None,
+    };
+    Ok((marching_report(), stats, filled))
 }
 
 /// Near-singularity of the two-point problem: the near-pinned homogeneous solution u
@@ -826,13 +1032,13 @@ mod tests {
         let s = sys(300_000);
         let mut a = vec![0.0; 300_001];
         let mut b = vec![0.0; 300_001];
-        let sa = solve_boundary_segmented(&s, 1.0, 0.2, &mut a, true, true).unwrap();
-        let sb = solve_boundary_segmented(&s, 1.0, 0.2, &mut b, false, true).unwrap();
+        let sa = solve_boundary_segmented(&s, 1.0, 0.2, &mut a, None, true, true).unwrap();
+        let sb = solve_boundary_segmented(&s, 1.0, 0.2, &mut b, None, false, true).unwrap();
         assert_eq!(a, b);
         // Debug output is exact for f64 and, unlike ==, equal for two NaN residuals.
         assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
-        let sa = solve_initial_segmented(&s, 1.0, 0.2, &mut a, true, true).unwrap();
-        let sb = solve_initial_segmented(&s, 1.0, 0.2, &mut b, false, true).unwrap();
+        let sa = solve_initial_segmented(&s, 1.0, 0.2, &mut a, None, true, true).unwrap();
+        let sb = solve_initial_segmented(&s, 1.0, 0.2, &mut b, None, false, true).unwrap();
         assert_eq!(a, b);
         // Debug output is exact for f64 and, unlike ==, equal for two NaN residuals.
         assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
@@ -844,10 +1050,38 @@ mod tests {
         let n = 10_000_000;
         let s = sys(n);
         let mut a = vec![0.0; n + 1];
-        for parallel in [false, true, false, true] {
-            let t = std::time::Instant::now();
-            solve_initial_segmented(&s, 1.0, 0.0, &mut a, parallel, true).unwrap();
-            eprintln!("parallel {parallel}: {:?}", t.elapsed());
+        let bounds = segment_bounds(&s, 1);
+        eprintln!("segments {}", bounds.len() - 1);
+        for parallel in [true, false] {
+            for residual in [true, false] {
+                let mut best = f64::MAX;
+                for _ in 0..15 {
+                    let t = std::time::Instant::now();
+                    solve_initial_segmented(&s, 1.0, 0.0, &mut a, None, parallel, residual)
+                        .unwrap();
+                    best = best.min(t.elapsed().as_secs_f64());
+                }
+                eprintln!(
+                    "parallel {parallel} residual {residual}: {:.2} ms",
+                    best * 1e3
+                );
+            }
         }
+        let mut best = f64::MAX;
+        for _ in 0..15 {
+            let t = std::time::Instant::now();
+            dispatch_rows!(&s, false, |rows, shared| maps_of(
+                &rows, &bounds, false, shared, true
+            ));
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        eprintln!("maps: {:.2} ms", best * 1e3);
+        let mut best = f64::MAX;
+        for _ in 0..15 {
+            let t = std::time::Instant::now();
+            a.iter_mut().enumerate().for_each(|(i, x)| *x = i as f64);
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        eprintln!("plain write: {:.2} ms", best * 1e3);
     }
 }
