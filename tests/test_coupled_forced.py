@@ -51,6 +51,19 @@ def reference_cases() -> list[tuple[str, tf.SuspensionModel, dict[str, object]]]
     return cases
 
 
+def _central_uniform(model: tf.SuspensionModel, x: np.ndarray, h: float, kw: dict[str, object]) -> dict[str, np.ndarray]:
+    """Three-point velocities on the uniform step ``h`` (one-sided second order at the ends, the
+    given rate at t1 of an initial value problem) and the accelerations of the free equation."""
+    v = np.empty_like(x)
+    v[1:-1] = (x[2:] - x[:-2]) * (0.5 / h)
+    v[0] = (4.0 * x[1] - 3.0 * x[0] - x[2]) * (0.5 / h)
+    v[-1] = (3.0 * x[-1] - 4.0 * x[-2] + x[-3]) * (0.5 / h)
+    if "initial" in kw:
+        v[0] = kw["initial"][1]  # type: ignore[index]
+    a = np.linalg.solve(model.mass, -(model.damping @ v.T + model.stiffness @ x.T)).T
+    return {"v": v, "a": a}
+
+
 @pytest.mark.parametrize("deriv", ["central", "forward", "none"])
 def test_defaults_reproduce_the_free_solve_before_loads(deriv: str) -> None:
     ref = np.load(DATA)
@@ -63,10 +76,16 @@ def test_defaults_reproduce_the_free_solve_before_loads(deriv: str) -> None:
             assert s.v is None and s.a is None
             continue
         assert s.v is not None and s.a is not None
-        # Velocities and accelerations are now recovered in Rust, with the same formulas: equal
-        # to a few rounding units of their size.
+        # Velocities and accelerations are recovered in Rust. Forward differences: the formulas
+        # of the stored reference, to a few rounding units of their size. Central differences on
+        # this uniform mesh: three-point formulas on the step h itself (the reference took
+        # differences of rounded node times), checked against that formula written here on the
+        # reference displacements, and a = M^-1 (-B v - K x).
+        wants = {"v": ref[f"{key}_{deriv}_v"], "a": ref[f"{key}_{deriv}_a"]}
+        if deriv == "central":
+            wants = _central_uniform(model, ref[f"{key}_{deriv}_x"], 3.0 / 250, kw)
         for name, got in (("v", s.v), ("a", s.a)):
-            want = ref[f"{key}_{deriv}_{name}"]
+            want = wants[name]
             tol = 64 * EPS * float(np.max(np.abs(want)))
             assert float(np.max(np.abs(got - want))) <= tol, (key, name)
     b = tf.solve_coupled_batch(

@@ -326,7 +326,7 @@ def solve_coupled(
     elif p.derivatives == "forward":
         with np.errstate(over="ignore", invalid="ignore"):
             v, a = _derivatives(model, t, x, p.derivatives, None)
-    check_finite_result("the coupled solve", v=v, a=a)
+        check_finite_result("the coupled solve", v=v, a=a)  # the core checks its own rates
     ill = diagnostics.coupled_condition_message(rep.condition_estimate)
     if ill is None and p.kind == "boundary":
         far = diagnostics.coupled_far_sensitivity(model.mass, model.damping, model.stiffness, p.t2 - p.t1, x)

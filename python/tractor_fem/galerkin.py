@@ -198,13 +198,8 @@ def node_times(t1: float, t2: float, n: int, nodes: FloatArray | None = None) ->
     (the same formula as the Rust core's uniform mesh)."""
     if nodes is not None:
         return nodes
-    # t1 + (t2 - t1) * (i / n), in place (no temporaries of n + 1 floats).
-    t = np.arange(n + 1, dtype=np.float64)
-    t /= n
-    t *= t2 - t1
-    t += t1
-    t[-1] = t2
-    return t
+    # t1 + (t2 - t1) * (i / n) in one parallel pass of the core (the last node exactly t2).
+    return _core.node_times(t1=float(t1), t2=float(t2), n_elements=int(n))
 
 
 def _mesh_warning(rate: float, h_max: float, label: str) -> str | None:

@@ -12,11 +12,11 @@ use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
 /// the load terms `g_i = S_i^-1 f_i`, and the first row of the initial value problem,
 /// `Delta_0 = -W_0 v_0 + Q_0 x_0 + g_0`.
 pub(super) struct Stepper<'a> {
-    d: usize,
-    shared: bool,
+    pub(super) d: usize,
+    pub(super) shared: bool,
     /// Shared: `d * d`; per row: `(n + 1) d^2`, row `i` at `i d^2` (rows `1..n`).
-    p: Vec<f64>,
-    q: Vec<f64>,
+    pub(super) p: Vec<f64>,
+    pub(super) q: Vec<f64>,
     /// The load terms of rows `1..n`.
     load: RowLoad<'a>,
     /// The load term of the first row, `S_0^-1 f_0` (zero without load).
@@ -267,6 +267,38 @@ impl<'a> Stepper<'a> {
         !matches!(self.load, RowLoad::None)
     }
 
+    /// Add row `r`'s load term to `inc` (`d` values) in the order [`march`] adds it, so that a
+    /// row gives the same increments in either kernel.
+    #[inline(always)]
+    pub(super) fn add_load(&self, r: usize, inc: &mut [f64]) {
+        let d = self.d;
+        match &self.load {
+            RowLoad::None => {}
+            RowLoad::Rows(g) => {
+                for i in 0..d {
+                    inc[i] += g[r * d + i];
+                }
+            }
+            RowLoad::Taps(t) => {
+                let base = (r * t.stride) as isize;
+                let tw = t.width;
+                let block = d * tw;
+                for (k, &off) in t.offsets.iter().enumerate() {
+                    let at = (base + off) as usize * tw;
+                    let v = &t.values[at..at + tw];
+                    let wk = &t.w[k * block..(k + 1) * block];
+                    for i in 0..d {
+                        let mut acc = 0.0;
+                        for j in 0..tw {
+                            acc += wk[i * tw + j] * v[j];
+                        }
+                        inc[i] += acc;
+                    }
+                }
+            }
+        }
+    }
+
     /// `Delta_0` of the initial value problem.
     fn first_increment(&self, x0: &[f64], v0: &[f64]) -> Vec<f64> {
         let d = self.d;
@@ -317,6 +349,11 @@ impl BlockState {
             delta: delta.iter().map(|&v| Compensated::new(v)).collect(),
             inc: vec![0.0; x.len()],
         }
+    }
+    /// A state carried as compensated values (`x`, `delta` of equal length).
+    pub(super) fn from_compensated(x: Vec<Compensated>, delta: Vec<Compensated>) -> Self {
+        let inc = vec![0.0; x.len()];
+        BlockState { x, delta, inc }
     }
 }
 
@@ -446,11 +483,26 @@ pub(super) fn march_any(
     }
 }
 
+/// The initial value problem: marched row by row, or on a uniform mesh with many rows in
+/// segments side by side ([`super::lanes`]; `parallel`: the segment groups on rayon's pool).
 pub(super) fn march_initial(
     sys: &CoupledSystem,
     x0: &[f64],
     v0: &[f64],
     x: &mut [f64],
+    parallel: bool,
+) -> CoreResult<CoupledReport> {
+    march_initial_with(sys, x0, v0, x, parallel, true)
+}
+
+/// [`march_initial`], with the lockstep segments allowed or not (`lanes`).
+pub(super) fn march_initial_with(
+    sys: &CoupledSystem,
+    x0: &[f64],
+    v0: &[f64],
+    x: &mut [f64],
+    parallel: bool,
+    lanes: bool,
 ) -> CoreResult<CoupledReport> {
     let d = sys.dof;
     let stp = Stepper::new(sys)?;
@@ -462,15 +514,11 @@ pub(super) fn march_initial(
         st.x[i].add_compensated(st.delta[i]);
         x[d + i] = st.x[i].hi;
     }
-    if sys.n_elements > 1 {
-        march_any(
-            &stp,
-            &mut st,
-            1,
-            sys.n_elements - 1,
-            Some(&mut x[2 * d..]),
-            true,
-        );
+    let rows = sys.n_elements.saturating_sub(1);
+    if lanes && super::lanes::worth_it(&stp, rows) {
+        super::lanes::march_initial(&stp, st, rows, &mut x[2 * d..], parallel)?;
+    } else if rows > 0 {
+        march_any(&stp, &mut st, 1, rows, Some(&mut x[2 * d..]), true);
     }
     Ok(CoupledReport {
         solver: CoupledSolver::Marching,

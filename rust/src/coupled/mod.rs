@@ -49,6 +49,7 @@
 
 mod batch;
 mod block_thomas;
+mod lanes;
 mod load;
 mod marching;
 mod rates;
@@ -306,7 +307,7 @@ pub fn solve_coupled_into(
         CoupledConditions::Initial { value, rate } => {
             check_vec("initial[0]", value, d)?;
             check_vec("initial[1]", rate, d)?;
-            march_initial(sys, value, rate, x)?
+            march_initial(sys, value, rate, x, rayon::current_num_threads() > 1)?
         }
         CoupledConditions::Boundary { start, end } => {
             check_vec("boundary[0]", start, d)?;
@@ -325,7 +326,7 @@ pub fn solve_coupled_into(
             }
         }
     };
-    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+    if let Some(i) = first_not_finite(x) {
         return Err(CoreError::Overflow {
             message: format!(
                 "the coupled solution is not representable in float64 (first at node {})",
@@ -339,6 +340,19 @@ pub fn solve_coupled_into(
         }
     }
     Ok(report)
+}
+
+/// Index of the first non-finite value, found by blocks in parallel.
+fn first_not_finite(x: &[f64]) -> Option<usize> {
+    use rayon::prelude::*;
+    let bad = x
+        .par_chunks(1 << 16)
+        .any(|c| !c.iter().all(|v| v.is_finite()));
+    if bad {
+        x.iter().position(|v| !v.is_finite())
+    } else {
+        None
+    }
 }
 
 /// Allocate and solve.

@@ -116,6 +116,21 @@ pub fn recover_rates(
     job.run(v, a, block)
 }
 
+/// An overflow error naming the first node of the block (rows from node `first`) whose
+/// `what` is not finite: a value float64 cannot hold is never returned.
+fn not_finite(what: &str, first: usize, d: usize, values: &[f64]) -> CoreResult<()> {
+    if values.iter().all(|v| v.is_finite()) {
+        return Ok(());
+    }
+    let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
+    Err(CoreError::Overflow {
+        message: format!(
+            "the {what} is not representable in float64 (first at node {}); the displacements are, but their rates exceed 1.8e308",
+            first + i / d
+        ),
+    })
+}
+
 /// One recovery: everything a block of nodes needs.
 struct Recovery<'r, 's> {
     sys: &'r CoupledSystem<'s>,
@@ -173,8 +188,9 @@ impl Recovery<'_, '_> {
                 4 => self.accelerations::<4>(first, v, a),
                 _ => self.accelerations::<0>(first, v, a),
             }
+            not_finite("acceleration", first, d, a)?;
         }
-        Ok(())
+        not_finite("velocity", first, d, v)
     }
 
     /// `a = M^-1 (f - B v - K x)` at the nodes `first..` of the block. `D` is the number of
@@ -230,6 +246,32 @@ fn central_rates<const D: usize>(sys: &CoupledSystem, x: &[f64], first: usize, v
         return;
     }
     let (lo, hi) = (first.max(1), end.min(n));
+    if sys.nodes.is_none() {
+        // Uniform: the element length itself, not differences of rounded node times (those
+        // carry a relative error of eps t / h, 2e-9 at t = 5 s on 1e7 elements).
+        let inv2h = 0.5 / sys.h();
+        for node in lo..hi {
+            let r = row(node);
+            let (vr, xs) = (&mut v[r..r + d], &x[(node - 1) * d..(node + 2) * d]);
+            let (xa, xc) = (&xs[..d], &xs[2 * d..]);
+            for i in 0..d {
+                vr[i] = (xc[i] - xa[i]) * inv2h;
+            }
+        }
+        if first == 0 {
+            for i in 0..d {
+                v[i] = (4.0 * x[d + i] - 3.0 * x[i] - x[2 * d + i]) * inv2h;
+            }
+        }
+        if end == n + 1 {
+            let r = row(n);
+            for i in 0..d {
+                v[r + i] =
+                    (3.0 * x[n * d + i] - 4.0 * x[(n - 1) * d + i] + x[(n - 2) * d + i]) * inv2h;
+            }
+        }
+        return;
+    }
     if lo < hi {
         let (mut t0, mut t1) = (t(lo - 1), t(lo));
         for node in lo..hi {

@@ -598,3 +598,105 @@ fn load_map_equals_the_formed_load() {
         })
     ));
 }
+
+/// The segments marched side by side (uniform mesh, many rows) give the row-by-row march's
+/// answer: free and loaded (nodal and Gauss-point loads, a load map), orders 1-3, widths with
+/// a fixed lockstep kernel (2, 3) and past them (9, the per-segment fallback); and the same
+/// values bit for bit whatever the threads. The two differ only through the segments' start
+/// states (transfer map and load responses, compensated): measured 1e-16 to 2e-16 of the
+/// solution, against the 1e-14 allowed; a wrong row index, load tap or state exceeds it by orders.
+#[test]
+fn lockstep_segments_equal_the_row_by_row_march() {
+    let n = 140_000;
+    let t_end = 4.0;
+    let chain = |d: usize| {
+        let mut m = vec![0.0; d * d];
+        let mut k = vec![0.0; d * d];
+        let mut b = vec![0.0; d * d];
+        for i in 0..d {
+            m[i * d + i] = 100.0 + 30.0 * i as f64;
+            k[i * d + i] = 9000.0;
+            b[i * d + i] = 40.0;
+            if i + 1 < d {
+                k[i * d + i + 1] = -4000.0;
+                k[(i + 1) * d + i] = -4000.0;
+                b[i * d + i + 1] = -15.0;
+                b[(i + 1) * d + i] = -15.0;
+            }
+        }
+        (m, b, k)
+    };
+    let models = [
+        (2, (M2.to_vec(), B2.to_vec(), K2.to_vec())),
+        (3, chain(3)),
+        (9, chain(9)),
+    ];
+    let force = |t: f64, i: usize| 300.0 * (2.0 * t + i as f64).sin() + 50.0 * i as f64;
+    for (d, (m, b, k)) in &models {
+        let d = *d;
+        let nodal: Vec<f64> = (0..=n)
+            .flat_map(|j| (0..d).map(move |i| force(t_end * j as f64 / n as f64, i)))
+            .collect();
+        let x0: Vec<f64> = (0..d).map(|i| 0.01 * (i as f64 + 1.0)).collect();
+        let v0: Vec<f64> = (0..d).map(|i| -0.02 * i as f64).collect();
+        for order in 1..=3 {
+            let pts = gauss_legendre(order + 1);
+            let gauss: Vec<f64> = (0..n)
+                .flat_map(|e| {
+                    let pts = &pts;
+                    pts.iter().flat_map(move |&(s, _)| {
+                        let t = t_end * (e as f64 + s) / n as f64;
+                        (0..d).map(move |i| force(t, i))
+                    })
+                })
+                .collect();
+            let loads: [Option<CoupledLoad>; 3] = [
+                None,
+                Some(CoupledLoad::Nodal(&nodal)),
+                Some(CoupledLoad::Gauss(&gauss)),
+            ];
+            for load in loads {
+                let mut s = sys(m, b, k, d, t_end, n);
+                s.order = order;
+                s.load = load;
+                let tag = format!("d {d} order {order} load {}", load.is_some());
+                let total = (n + 1) * d;
+                let (mut rows, mut seq, mut par) =
+                    (vec![0.0; total], vec![0.0; total], vec![0.0; total]);
+                marching::march_initial_with(&s, &x0, &v0, &mut rows, false, false).unwrap();
+                marching::march_initial_with(&s, &x0, &v0, &mut seq, false, true).unwrap();
+                marching::march_initial_with(&s, &x0, &v0, &mut par, true, true).unwrap();
+                assert_eq!(seq, par, "{tag}: threads change the answer");
+                let scale = rows.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                let diff = max_diff(&rows, &seq);
+                assert!(diff <= 1e-14 * scale, "{tag}: {diff:e} of {scale:e}");
+                assert!(
+                    diff > 0.0 || load.is_none() || d > 8,
+                    "{tag}: the lockstep path did not run"
+                );
+            }
+        }
+    }
+    // A load map (inputs through W) on the lockstep path.
+    let kr = [K2[0] + K2[1], K2[2] + K2[3]];
+    let br = [B2[0] + B2[1], B2[2] + B2[3]];
+    let map = [kr[0], br[0], kr[1], br[1]];
+    let u: Vec<f64> = (0..=n)
+        .flat_map(|j| {
+            let t = t_end * j as f64 / n as f64;
+            [0.02 * (4.0 * t).sin(), 0.08 * (4.0 * t).cos()]
+        })
+        .collect();
+    let mut s = sys(&M2, &B2, &K2, 2, t_end, n);
+    s.load = Some(CoupledLoad::Nodal(&u));
+    s.load_map = Some(&map);
+    let (mut rows, mut lanes) = (vec![0.0; (n + 1) * 2], vec![0.0; (n + 1) * 2]);
+    marching::march_initial_with(&s, &[0.0, 0.0], &[0.0, 0.0], &mut rows, false, false).unwrap();
+    marching::march_initial_with(&s, &[0.0, 0.0], &[0.0, 0.0], &mut lanes, true, true).unwrap();
+    let scale = rows.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    assert!(
+        max_diff(&rows, &lanes) <= 1e-14 * scale,
+        "load map: {:e}",
+        max_diff(&rows, &lanes)
+    );
+}

@@ -166,27 +166,32 @@ pub fn solve_coupled<'py>(
         };
         // SAFETY: the arrays were just created here and are not visible to Python yet, so no one
         // else reads or writes them while the GIL is released.
-        let (x, v, mut a) = unsafe {
+        let (x, v, a) = unsafe {
             (
                 x_arr.as_slice_mut()?,
                 v_arr.as_ref().map(|x| x.as_slice_mut()).transpose()?,
                 a_arr.as_ref().map(|x| x.as_slice_mut()).transpose()?,
             )
         };
+        // `threads = 1`: a pool of one, so that the segments of the march stay on one thread.
+        let pool = match threads {
+            Some(1) => super::modal::pool_of(1)?,
+            _ => pool,
+        };
         let report = py.detach(|| -> Result<_, CoreError> {
-            let report = crate::coupled::solve_coupled_into(&sys, cond, method, residual, x)?;
-            if let (Some(r), Some(v)) = (rates, v) {
-                let parallel = threads != Some(1);
-                let mut run = || {
-                    let (x, a) = (&*x, a.as_deref_mut());
-                    crate::coupled::recover_rates(&sys, cond, r, x, force, v, a, parallel)
-                };
-                match &pool {
-                    Some(p) => p.install(run),
-                    None => run(),
-                }?;
+            let parallel = threads != Some(1);
+            let run = || -> Result<_, CoreError> {
+                let report = crate::coupled::solve_coupled_into(&sys, cond, method, residual, x)?;
+                if let (Some(r), Some(v)) = (rates, v) {
+                    let x = &*x;
+                    crate::coupled::recover_rates(&sys, cond, r, x, force, v, a, parallel)?;
+                }
+                Ok(report)
+            };
+            match &pool {
+                Some(p) => p.install(run),
+                None => run(),
             }
-            Ok(report)
         })?;
         Ok((x_arr, CoupledReport::from(&report), v_arr, a_arr))
     })

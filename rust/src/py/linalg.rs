@@ -1,4 +1,4 @@
-//! `solve_tridiagonal`, `element_matrix` and `superpose`.
+//! `solve_tridiagonal`, `element_matrix`, `superpose` and `node_times`.
 
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
@@ -7,7 +7,7 @@ use numpy::{
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use super::errors::{guarded, slice};
+use super::errors::{guarded, slice, zeros};
 use super::types::TridiagonalMethod;
 use crate::assembly::{element_matrix as core_element_matrix, ModalCoefficients};
 use crate::error::CoreError;
@@ -141,5 +141,37 @@ pub fn superpose<'py>(
         let out_s = unsafe { out.as_slice_mut()? };
         let finite = py.detach(|| core_superpose(a_s, layout, n, w_s, q, p, out_s))?;
         Ok((out, finite))
+    })
+}
+
+/// The node times `t1 + (t2 - t1) (i / n)` of `n_elements` equal elements (the last exactly
+/// `t2`): the uniform mesh's own formula, filled in one parallel pass.
+#[pyfunction]
+#[pyo3(signature = (*, t1, t2, n_elements))]
+pub fn node_times<'py>(
+    py: Python<'py>,
+    t1: f64,
+    t2: f64,
+    n_elements: usize,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    guarded("node_times", || {
+        let mesh = crate::assembly::Mesh::Uniform { t1, t2, n_elements };
+        mesh.validate()?;
+        let n_nodes = n_elements
+            .checked_add(1)
+            .ok_or(CoreError::Memory { bytes: usize::MAX })?;
+        let arr = zeros(py, n_nodes)?;
+        // SAFETY: the array was just created here and is not visible to Python yet.
+        let t = unsafe { arr.as_slice_mut()? };
+        py.detach(|| {
+            use rayon::prelude::*;
+            const BLOCK: usize = 1 << 16;
+            t.par_chunks_mut(BLOCK).enumerate().for_each(|(k, c)| {
+                for (j, v) in c.iter_mut().enumerate() {
+                    *v = mesh.node(k * BLOCK + j);
+                }
+            });
+        });
+        Ok(arr)
     })
 }

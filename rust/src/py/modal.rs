@@ -39,15 +39,18 @@ fn outputs<'py>(
 
 pub(super) fn pool(threads: Option<usize>) -> PyResult<Option<rayon::ThreadPool>> {
     match threads {
-        Some(t) if t > 1 => rayon::ThreadPoolBuilder::new()
-            .num_threads(t)
-            .build()
-            .map(Some)
-            .map_err(|e| {
-                PyValueError::new_err(format!("threads: cannot start a thread pool: {e}"))
-            }),
+        Some(t) if t > 1 => pool_of(t),
         _ => Ok(None),
     }
+}
+
+/// A rayon pool of exactly `t` threads.
+pub(super) fn pool_of(t: usize) -> PyResult<Option<rayon::ThreadPool>> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(t)
+        .build()
+        .map(Some)
+        .map_err(|e| PyValueError::new_err(format!("threads: cannot start a thread pool: {e}")))
 }
 
 fn optional_slice<'a>(

@@ -1,0 +1,302 @@
+//! Marching a uniform-mesh coupled system in many segments side by side.
+//!
+//! One row of the march is a chain of dependent compensated additions: marched alone, a node
+//! costs the latency of that chain. On a uniform mesh every row has the same `P`, `Q`, so
+//! [`LANES`] segments can march in lockstep, their states stored lane by lane (the arithmetic
+//! of a step vectorises across lanes and the chains overlap), and the groups of lanes run on
+//! rayon's pool. A segment's start state is the previous one's carried through the segment's
+//! transfer map (the same for all segments, found from a march of 1/16 of a segment and four
+//! compensated squarings) plus its load response (a lockstep march from rest). Each row is
+//! stepped with exactly the operations of [`super::marching`]'s kernel.
+
+use rayon::prelude::*;
+
+use super::marching::{march_any, BlockState, Stepper};
+use crate::compensated::{two_sum, Compensated};
+use crate::error::{CoreError, CoreResult};
+
+/// Segments marched in lockstep on one core.
+const LANES: usize = 8;
+/// Segments of one march: two groups of lanes (one per core of a two-core machine; more
+/// cores take more groups only if this grows). Fixed, so that the answer does not depend on
+/// the threads.
+const SEGMENTS: usize = 2 * LANES;
+/// Fewest rows per segment worth the start-state chain.
+const MIN_SEGMENT_ROWS: usize = 4096;
+/// Squarings of the transfer map: the map's own march covers 1 / 2^SQUARINGS of a segment.
+const SQUARINGS: u32 = 4;
+
+/// Whether the lockstep march serves `rows` rows of `stp`: a uniform mesh and enough rows.
+pub(super) fn worth_it(stp: &Stepper, rows: usize) -> bool {
+    stp.shared && rows >= SEGMENTS * MIN_SEGMENT_ROWS
+}
+
+/// One segment: its first row, its state there, and where its nodes go (`steps * d` values,
+/// or none).
+struct Task<'o> {
+    row0: usize,
+    state: BlockState,
+    out: Option<&'o mut [f64]>,
+}
+
+/// March every task `steps` rows (with the load terms when `load`), groups of [`LANES`] in
+/// parallel when `parallel`.
+fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, load: bool, parallel: bool) {
+    let group = |g: &mut [Task]| match stp.d {
+        1 => lockstep::<1>(stp, g, steps, load),
+        2 => lockstep::<2>(stp, g, steps, load),
+        3 => lockstep::<3>(stp, g, steps, load),
+        4 => lockstep::<4>(stp, g, steps, load),
+        5 => lockstep::<5>(stp, g, steps, load),
+        6 => lockstep::<6>(stp, g, steps, load),
+        7 => lockstep::<7>(stp, g, steps, load),
+        8 => lockstep::<8>(stp, g, steps, load),
+        _ => {
+            for t in g.iter_mut() {
+                march_any(stp, &mut t.state, t.row0, steps, t.out.as_deref_mut(), load);
+                t.row0 += steps;
+            }
+        }
+    };
+    if parallel && tasks.len() > LANES {
+        tasks.par_chunks_mut(LANES).for_each(group);
+    } else {
+        tasks.chunks_mut(LANES).for_each(group);
+    }
+}
+
+/// Up to [`LANES`] tasks of width `D` marched `steps` rows in lockstep: per row and lane the
+/// operations of the row-by-row kernel, in its order. Missing lanes repeat lane 0 and write
+/// nothing.
+#[inline(never)]
+fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize, load: bool) {
+    let lanes = tasks.len();
+    let mut p = [[0.0f64; D]; D];
+    let mut q = [[0.0f64; D]; D];
+    for i in 0..D {
+        for j in 0..D {
+            p[i][j] = stp.p[i * D + j];
+            q[i][j] = stp.q[i * D + j];
+        }
+    }
+    let (mut xh, mut xl) = ([[0.0f64; LANES]; D], [[0.0f64; LANES]; D]);
+    let (mut dh, mut dl) = ([[0.0f64; LANES]; D], [[0.0f64; LANES]; D]);
+    for l in 0..LANES {
+        let st = &tasks[l.min(lanes - 1)].state;
+        for i in 0..D {
+            xh[i][l] = st.x[i].hi;
+            xl[i][l] = st.x[i].lo;
+            dh[i][l] = st.delta[i].hi;
+            dl[i][l] = st.delta[i].lo;
+        }
+    }
+    let rows: Vec<usize> = tasks.iter().map(|t| t.row0).collect();
+    let mut outs: Vec<Option<&mut [f64]>> =
+        tasks.iter_mut().map(|t| t.out.as_deref_mut()).collect();
+    let mut inc = [[0.0f64; LANES]; D];
+    let mut column = [0.0f64; D];
+    for s in 0..steps {
+        let mut xv = [[0.0f64; LANES]; D];
+        let mut dv = [[0.0f64; LANES]; D];
+        for j in 0..D {
+            for l in 0..LANES {
+                xv[j][l] = xh[j][l] + xl[j][l];
+                dv[j][l] = dh[j][l] + dl[j][l];
+            }
+        }
+        for i in 0..D {
+            let mut acc = [0.0f64; LANES];
+            for j in 0..D {
+                for l in 0..LANES {
+                    acc[l] += p[i][j] * dv[j][l] + q[i][j] * xv[j][l];
+                }
+            }
+            inc[i] = acc;
+        }
+        if load {
+            for (l, &r) in rows.iter().enumerate() {
+                for i in 0..D {
+                    column[i] = inc[i][l];
+                }
+                stp.add_load(r + s, &mut column);
+                for i in 0..D {
+                    inc[i][l] = column[i];
+                }
+            }
+        }
+        for i in 0..D {
+            for l in 0..LANES {
+                // delta.add(inc), then x.add_compensated(delta) (see `Compensated`).
+                let (s1, e1) = two_sum(dh[i][l], inc[i][l]);
+                let t1 = dl[i][l] + e1;
+                let h1 = s1 + t1;
+                dl[i][l] = t1 - (h1 - s1);
+                dh[i][l] = h1;
+                let (s2, e2) = two_sum(xh[i][l], h1);
+                let t2 = xl[i][l] + e2;
+                let h2 = s2 + t2;
+                xl[i][l] = t2 - (h2 - s2) + dl[i][l];
+                xh[i][l] = h2;
+            }
+        }
+        for (l, o) in outs.iter_mut().enumerate() {
+            if let Some(o) = o.as_deref_mut() {
+                let row = &mut o[s * D..(s + 1) * D];
+                for i in 0..D {
+                    row[i] = xh[i][l];
+                }
+            }
+        }
+    }
+    drop(outs);
+    for (l, t) in tasks.iter_mut().enumerate() {
+        for i in 0..D {
+            t.state.x[i] = Compensated {
+                hi: xh[i][l],
+                lo: xl[i][l],
+            };
+            t.state.delta[i] = Compensated {
+                hi: dh[i][l],
+                lo: dl[i][l],
+            };
+        }
+        t.row0 += steps;
+    }
+}
+
+/// A `2d x 2d` linear map of states `(x, Delta)`, row-major, entries as `hi + lo`.
+type Map = Vec<Compensated>;
+
+fn compose(a: &Map, b: &Map, m: usize) -> Map {
+    let mut c = vec![Compensated::new(0.0); m * m];
+    for i in 0..m {
+        for j in 0..m {
+            let mut acc = Compensated::new(0.0);
+            for k in 0..m {
+                acc = acc.plus(a[i * m + k].mul(b[k * m + j]));
+            }
+            c[i * m + j] = acc;
+        }
+    }
+    c
+}
+
+/// The map of `len` rows without load: the unit states marched `len >> k` rows in lockstep,
+/// squared `k` times, then the leftover rows.
+fn transfer_map(stp: &Stepper, len: usize, parallel: bool) -> Map {
+    let d = stp.d;
+    let m = 2 * d;
+    let marched = |steps: usize| -> Map {
+        let mut tasks: Vec<Task> = (0..m)
+            .map(|c| {
+                let mut e = vec![0.0; m];
+                e[c] = 1.0;
+                Task {
+                    row0: 1,
+                    state: BlockState::new(&e[..d], &e[d..]),
+                    out: None,
+                }
+            })
+            .collect();
+        run(stp, &mut tasks, steps, false, parallel);
+        let mut t = vec![Compensated::new(0.0); m * m];
+        for (c, task) in tasks.iter().enumerate() {
+            for i in 0..d {
+                t[i * m + c] = task.state.x[i];
+                t[(d + i) * m + c] = task.state.delta[i];
+            }
+        }
+        t
+    };
+    let k = SQUARINGS.min((len / 256).max(1).ilog2());
+    let q = len >> k;
+    let mut t = marched(q);
+    for _ in 0..k {
+        t = compose(&t, &t, m);
+    }
+    let rest = len - (q << k);
+    if rest > 0 {
+        t = compose(&marched(rest), &t, m);
+    }
+    t
+}
+
+/// `T s + c` for a state `s` and a load response `c`, in compensated arithmetic.
+fn advance(t: &Map, s: &BlockState, c: Option<&BlockState>, d: usize) -> BlockState {
+    let m = 2 * d;
+    let entry = |st: &BlockState, i: usize| if i < d { st.x[i] } else { st.delta[i - d] };
+    let mut out: Vec<Compensated> = (0..m)
+        .map(|i| {
+            let mut acc = c.map_or(Compensated::new(0.0), |c| entry(c, i));
+            for j in 0..m {
+                acc = acc.plus(t[i * m + j].mul(entry(s, j)));
+            }
+            acc
+        })
+        .collect();
+    let delta = out.split_off(d);
+    BlockState::from_compensated(out, delta)
+}
+
+/// Rows `1..=rows` of the initial value problem from `st` (the state at node 1), the nodes
+/// `2..=rows + 1` written to `out` (`rows * d` values).
+pub(super) fn march_initial(
+    stp: &Stepper,
+    st: BlockState,
+    rows: usize,
+    out: &mut [f64],
+    parallel: bool,
+) -> CoreResult<()> {
+    let d = stp.d;
+    let len = rows / SEGMENTS;
+    let tail = rows - len * SEGMENTS;
+    let t = transfer_map(stp, len, parallel);
+    let overflow = |what: &str| CoreError::Overflow {
+        message: format!("the initial value solution overflows float64 ({what})"),
+    };
+    if t.iter().any(|v| !v.hi.is_finite()) {
+        return Err(overflow("a segment transfer map"));
+    }
+    let loads: Vec<BlockState> = if stp.loaded() {
+        let zero = vec![0.0; d];
+        let mut tasks: Vec<Task> = (0..SEGMENTS)
+            .map(|k| Task {
+                row0: 1 + k * len,
+                state: BlockState::new(&zero, &zero),
+                out: None,
+            })
+            .collect();
+        run(stp, &mut tasks, len, true, parallel);
+        tasks.into_iter().map(|t| t.state).collect()
+    } else {
+        Vec::new()
+    };
+    let mut starts = Vec::with_capacity(SEGMENTS);
+    starts.push(st);
+    for k in 1..SEGMENTS {
+        let next = advance(&t, &starts[k - 1], loads.get(k - 1), d);
+        if next.x.iter().chain(&next.delta).any(|v| !v.hi.is_finite()) {
+            return Err(overflow("a segment start state"));
+        }
+        starts.push(next);
+    }
+    let (body, rest) = out.split_at_mut(SEGMENTS * len * d);
+    let mut tasks: Vec<Task> = starts
+        .into_iter()
+        .zip(body.chunks_mut(len * d))
+        .enumerate()
+        .map(|(k, (state, o))| Task {
+            row0: 1 + k * len,
+            state,
+            out: Some(o),
+        })
+        .collect();
+    run(stp, &mut tasks, len, true, parallel);
+    if tail > 0 {
+        // The last rows continue the last segment's march.
+        if let Some(last) = tasks.last_mut() {
+            march_any(stp, &mut last.state, last.row0, tail, Some(rest), true);
+        }
+    }
+    Ok(())
+}
