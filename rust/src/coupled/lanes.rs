@@ -1,13 +1,18 @@
 //! Marching a uniform-mesh coupled system in many segments side by side.
 //!
 //! One row of the march is a chain of dependent compensated additions: marched alone, a node
-//! costs the latency of that chain. On a uniform mesh every row has the same `P`, `Q`, so
-//! [`LANES`] segments can march in lockstep, their states stored lane by lane (the arithmetic
-//! of a step vectorises across lanes and the chains overlap), and the groups of lanes run on
-//! rayon's pool. A segment's start state is the previous one's carried through the segment's
-//! transfer map (the same for all segments, found from a march of 1/16 of a segment and four
-//! compensated squarings) plus its load response (a lockstep march from rest). Each row is
-//! stepped with exactly the operations of [`super::marching`]'s kernel.
+//! costs the latency of that chain. On a uniform mesh without load every row is the same `P`,
+//! `Q`, so [`LANES`] segments can march in lockstep, their states stored lane by lane (the
+//! arithmetic of a step vectorises across lanes and the chains overlap), and the groups of
+//! lanes run on rayon's pool. A segment's start state is the previous one's carried through
+//! the transfer map of a segment (the same for all, found from a march of 1/16 of a segment
+//! and four compensated squarings). Each row is stepped with exactly the operations of
+//! [`super::marching`]'s kernel.
+//!
+//! A load would need each segment's load response first, a second march that reads the load
+//! again: measured at 1e7 elements (paper model, ground input) that costs more than it saves
+//! (order 3, Gauss-point load: 954 ms against 467 ms row by row), so loaded systems march
+//! row by row.
 
 use rayon::prelude::*;
 
@@ -26,9 +31,10 @@ const MIN_SEGMENT_ROWS: usize = 4096;
 /// Squarings of the transfer map: the map's own march covers 1 / 2^SQUARINGS of a segment.
 const SQUARINGS: u32 = 4;
 
-/// Whether the lockstep march serves `rows` rows of `stp`: a uniform mesh and enough rows.
+/// Whether the lockstep march serves `rows` rows of `stp`: a uniform mesh, no load, and
+/// enough rows.
 pub(super) fn worth_it(stp: &Stepper, rows: usize) -> bool {
-    stp.shared && rows >= SEGMENTS * MIN_SEGMENT_ROWS
+    stp.shared && !stp.loaded() && rows >= SEGMENTS * MIN_SEGMENT_ROWS
 }
 
 /// One segment: its first row, its state there, and where its nodes go (`steps * d` values,
@@ -39,21 +45,28 @@ struct Task<'o> {
     out: Option<&'o mut [f64]>,
 }
 
-/// March every task `steps` rows (with the load terms when `load`), groups of [`LANES`] in
-/// parallel when `parallel`.
-fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, load: bool, parallel: bool) {
+/// March every task `steps` rows without load, groups of [`LANES`] in parallel when
+/// `parallel`.
+fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, parallel: bool) {
     let group = |g: &mut [Task]| match stp.d {
-        1 => lockstep::<1>(stp, g, steps, load),
-        2 => lockstep::<2>(stp, g, steps, load),
-        3 => lockstep::<3>(stp, g, steps, load),
-        4 => lockstep::<4>(stp, g, steps, load),
-        5 => lockstep::<5>(stp, g, steps, load),
-        6 => lockstep::<6>(stp, g, steps, load),
-        7 => lockstep::<7>(stp, g, steps, load),
-        8 => lockstep::<8>(stp, g, steps, load),
+        1 => lockstep::<1>(stp, g, steps),
+        2 => lockstep::<2>(stp, g, steps),
+        3 => lockstep::<3>(stp, g, steps),
+        4 => lockstep::<4>(stp, g, steps),
+        5 => lockstep::<5>(stp, g, steps),
+        6 => lockstep::<6>(stp, g, steps),
+        7 => lockstep::<7>(stp, g, steps),
+        8 => lockstep::<8>(stp, g, steps),
         _ => {
             for t in g.iter_mut() {
-                march_any(stp, &mut t.state, t.row0, steps, t.out.as_deref_mut(), load);
+                march_any(
+                    stp,
+                    &mut t.state,
+                    t.row0,
+                    steps,
+                    t.out.as_deref_mut(),
+                    false,
+                );
                 t.row0 += steps;
             }
         }
@@ -69,7 +82,7 @@ fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, load: bool, parallel: bo
 /// operations of the row-by-row kernel, in its order. Missing lanes repeat lane 0 and write
 /// nothing.
 #[inline(never)]
-fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize, load: bool) {
+fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
     let lanes = tasks.len();
     let mut p = [[0.0f64; D]; D];
     let mut q = [[0.0f64; D]; D];
@@ -90,11 +103,9 @@ fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize, loa
             dl[i][l] = st.delta[i].lo;
         }
     }
-    let rows: Vec<usize> = tasks.iter().map(|t| t.row0).collect();
     let mut outs: Vec<Option<&mut [f64]>> =
         tasks.iter_mut().map(|t| t.out.as_deref_mut()).collect();
     let mut inc = [[0.0f64; LANES]; D];
-    let mut column = [0.0f64; D];
     for s in 0..steps {
         let mut xv = [[0.0f64; LANES]; D];
         let mut dv = [[0.0f64; LANES]; D];
@@ -112,17 +123,6 @@ fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize, loa
                 }
             }
             inc[i] = acc;
-        }
-        if load {
-            for (l, &r) in rows.iter().enumerate() {
-                for i in 0..D {
-                    column[i] = inc[i][l];
-                }
-                stp.add_load(r + s, &mut column);
-                for i in 0..D {
-                    inc[i][l] = column[i];
-                }
-            }
         }
         for i in 0..D {
             for l in 0..LANES {
@@ -198,7 +198,7 @@ fn transfer_map(stp: &Stepper, len: usize, parallel: bool) -> Map {
                 }
             })
             .collect();
-        run(stp, &mut tasks, steps, false, parallel);
+        run(stp, &mut tasks, steps, parallel);
         let mut t = vec![Compensated::new(0.0); m * m];
         for (c, task) in tasks.iter().enumerate() {
             for i in 0..d {
@@ -221,13 +221,13 @@ fn transfer_map(stp: &Stepper, len: usize, parallel: bool) -> Map {
     t
 }
 
-/// `T s + c` for a state `s` and a load response `c`, in compensated arithmetic.
-fn advance(t: &Map, s: &BlockState, c: Option<&BlockState>, d: usize) -> BlockState {
+/// `T s` for a state `s`, in compensated arithmetic.
+fn advance(t: &Map, s: &BlockState, d: usize) -> BlockState {
     let m = 2 * d;
     let entry = |st: &BlockState, i: usize| if i < d { st.x[i] } else { st.delta[i - d] };
     let mut out: Vec<Compensated> = (0..m)
         .map(|i| {
-            let mut acc = c.map_or(Compensated::new(0.0), |c| entry(c, i));
+            let mut acc = Compensated::new(0.0);
             for j in 0..m {
                 acc = acc.plus(t[i * m + j].mul(entry(s, j)));
             }
@@ -257,24 +257,10 @@ pub(super) fn march_initial(
     if t.iter().any(|v| !v.hi.is_finite()) {
         return Err(overflow("a segment transfer map"));
     }
-    let loads: Vec<BlockState> = if stp.loaded() {
-        let zero = vec![0.0; d];
-        let mut tasks: Vec<Task> = (0..SEGMENTS)
-            .map(|k| Task {
-                row0: 1 + k * len,
-                state: BlockState::new(&zero, &zero),
-                out: None,
-            })
-            .collect();
-        run(stp, &mut tasks, len, true, parallel);
-        tasks.into_iter().map(|t| t.state).collect()
-    } else {
-        Vec::new()
-    };
     let mut starts = Vec::with_capacity(SEGMENTS);
     starts.push(st);
     for k in 1..SEGMENTS {
-        let next = advance(&t, &starts[k - 1], loads.get(k - 1), d);
+        let next = advance(&t, &starts[k - 1], d);
         if next.x.iter().chain(&next.delta).any(|v| !v.hi.is_finite()) {
             return Err(overflow("a segment start state"));
         }
@@ -291,11 +277,11 @@ pub(super) fn march_initial(
             out: Some(o),
         })
         .collect();
-    run(stp, &mut tasks, len, true, parallel);
+    run(stp, &mut tasks, len, parallel);
     if tail > 0 {
         // The last rows continue the last segment's march.
         if let Some(last) = tasks.last_mut() {
-            march_any(stp, &mut last.state, last.row0, tail, Some(rest), true);
+            march_any(stp, &mut last.state, last.row0, tail, Some(rest), false);
         }
     }
     Ok(())

@@ -267,38 +267,6 @@ impl<'a> Stepper<'a> {
         !matches!(self.load, RowLoad::None)
     }
 
-    /// Add row `r`'s load term to `inc` (`d` values) in the order [`march`] adds it, so that a
-    /// row gives the same increments in either kernel.
-    #[inline(always)]
-    pub(super) fn add_load(&self, r: usize, inc: &mut [f64]) {
-        let d = self.d;
-        match &self.load {
-            RowLoad::None => {}
-            RowLoad::Rows(g) => {
-                for i in 0..d {
-                    inc[i] += g[r * d + i];
-                }
-            }
-            RowLoad::Taps(t) => {
-                let base = (r * t.stride) as isize;
-                let tw = t.width;
-                let block = d * tw;
-                for (k, &off) in t.offsets.iter().enumerate() {
-                    let at = (base + off) as usize * tw;
-                    let v = &t.values[at..at + tw];
-                    let wk = &t.w[k * block..(k + 1) * block];
-                    for i in 0..d {
-                        let mut acc = 0.0;
-                        for j in 0..tw {
-                            acc += wk[i * tw + j] * v[j];
-                        }
-                        inc[i] += acc;
-                    }
-                }
-            }
-        }
-    }
-
     /// `Delta_0` of the initial value problem.
     fn first_increment(&self, x0: &[f64], v0: &[f64]) -> Vec<f64> {
         let d = self.d;

@@ -36,7 +36,8 @@
 //!
 //! Solvers:
 //! - initial value problems: forward marching (the direction in which the modes of a damped
-//!   model decay);
+//!   model decay); on a uniform mesh without load, in 16 segments side by side
+//!   (`lanes`: lockstep lanes, start states through a shared transfer map);
 //! - two-point problems, [`CoupledMethod::Shooting`] (the default): segmented marching
 //!   (multiple shooting) with affine `2d x 2d` transfer maps joined by a banded GEPP system, like
 //!   [`crate::shooting`] for one mode: accurate at large `n`;

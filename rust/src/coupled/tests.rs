@@ -599,12 +599,12 @@ fn load_map_equals_the_formed_load() {
     ));
 }
 
-/// The segments marched side by side (uniform mesh, many rows) give the row-by-row march's
-/// answer: free and loaded (nodal and Gauss-point loads, a load map), orders 1-3, widths with
-/// a fixed lockstep kernel (2, 3) and past them (9, the per-segment fallback); and the same
-/// values bit for bit whatever the threads. The two differ only through the segments' start
-/// states (transfer map and load responses, compensated): measured 1e-16 to 2e-16 of the
-/// solution, against the 1e-14 allowed; a wrong row index, load tap or state exceeds it by orders.
+/// The segments marched side by side (uniform mesh without load, many rows) give the
+/// row-by-row march's answer: orders 1-3, widths with a fixed lockstep kernel (2, 3) and past
+/// them (9, the per-segment fallback); and the same values bit for bit whatever the threads.
+/// The two differ only through the segments' start states (a transfer map, compensated):
+/// measured 1e-16 to 2e-16 of the solution, against the 1e-14 allowed; a wrong row count,
+/// map or state exceeds it by orders. Loaded systems march row by row (bit for bit the same).
 #[test]
 fn lockstep_segments_equal_the_row_by_row_march() {
     let n = 140_000;
@@ -640,22 +640,7 @@ fn lockstep_segments_equal_the_row_by_row_march() {
         let x0: Vec<f64> = (0..d).map(|i| 0.01 * (i as f64 + 1.0)).collect();
         let v0: Vec<f64> = (0..d).map(|i| -0.02 * i as f64).collect();
         for order in 1..=3 {
-            let pts = gauss_legendre(order + 1);
-            let gauss: Vec<f64> = (0..n)
-                .flat_map(|e| {
-                    let pts = &pts;
-                    pts.iter().flat_map(move |&(s, _)| {
-                        let t = t_end * (e as f64 + s) / n as f64;
-                        (0..d).map(move |i| force(t, i))
-                    })
-                })
-                .collect();
-            let loads: [Option<CoupledLoad>; 3] = [
-                None,
-                Some(CoupledLoad::Nodal(&nodal)),
-                Some(CoupledLoad::Gauss(&gauss)),
-            ];
-            for load in loads {
+            for load in [None, Some(CoupledLoad::Nodal(&nodal))] {
                 let mut s = sys(m, b, k, d, t_end, n);
                 s.order = order;
                 s.load = load;
@@ -667,36 +652,15 @@ fn lockstep_segments_equal_the_row_by_row_march() {
                 marching::march_initial_with(&s, &x0, &v0, &mut seq, false, true).unwrap();
                 marching::march_initial_with(&s, &x0, &v0, &mut par, true, true).unwrap();
                 assert_eq!(seq, par, "{tag}: threads change the answer");
+                if load.is_some() {
+                    assert_eq!(rows, seq, "{tag}: a loaded system marches row by row");
+                    continue;
+                }
                 let scale = rows.iter().fold(0.0f64, |a, v| a.max(v.abs()));
                 let diff = max_diff(&rows, &seq);
                 assert!(diff <= 1e-14 * scale, "{tag}: {diff:e} of {scale:e}");
-                assert!(
-                    diff > 0.0 || load.is_none() || d > 8,
-                    "{tag}: the lockstep path did not run"
-                );
+                assert!(diff > 0.0 || d > 8, "{tag}: the lockstep path did not run");
             }
         }
     }
-    // A load map (inputs through W) on the lockstep path.
-    let kr = [K2[0] + K2[1], K2[2] + K2[3]];
-    let br = [B2[0] + B2[1], B2[2] + B2[3]];
-    let map = [kr[0], br[0], kr[1], br[1]];
-    let u: Vec<f64> = (0..=n)
-        .flat_map(|j| {
-            let t = t_end * j as f64 / n as f64;
-            [0.02 * (4.0 * t).sin(), 0.08 * (4.0 * t).cos()]
-        })
-        .collect();
-    let mut s = sys(&M2, &B2, &K2, 2, t_end, n);
-    s.load = Some(CoupledLoad::Nodal(&u));
-    s.load_map = Some(&map);
-    let (mut rows, mut lanes) = (vec![0.0; (n + 1) * 2], vec![0.0; (n + 1) * 2]);
-    marching::march_initial_with(&s, &[0.0, 0.0], &[0.0, 0.0], &mut rows, false, false).unwrap();
-    marching::march_initial_with(&s, &[0.0, 0.0], &[0.0, 0.0], &mut lanes, true, true).unwrap();
-    let scale = rows.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    assert!(
-        max_diff(&rows, &lanes) <= 1e-14 * scale,
-        "load map: {:e}",
-        max_diff(&rows, &lanes)
-    );
 }
