@@ -57,6 +57,8 @@ fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, parallel: bool) {
         6 => lockstep::<6>(stp, g, steps),
         7 => lockstep::<7>(stp, g, steps),
         8 => lockstep::<8>(stp, g, steps),
+        9 => lockstep::<9>(stp, g, steps),
+        10 => lockstep::<10>(stp, g, steps),
         _ => {
             for t in g.iter_mut() {
                 march_any(

@@ -186,6 +186,12 @@ impl Recovery<'_, '_> {
                 2 => self.accelerations::<2>(first, v, a),
                 3 => self.accelerations::<3>(first, v, a),
                 4 => self.accelerations::<4>(first, v, a),
+                5 => self.accelerations::<5>(first, v, a),
+                6 => self.accelerations::<6>(first, v, a),
+                7 => self.accelerations::<7>(first, v, a),
+                8 => self.accelerations::<8>(first, v, a),
+                9 => self.accelerations::<9>(first, v, a),
+                10 => self.accelerations::<10>(first, v, a),
                 _ => self.accelerations::<0>(first, v, a),
             }
             not_finite("acceleration", first, d, a)?;
@@ -204,7 +210,7 @@ impl Recovery<'_, '_> {
         );
         let minv = &self.minv[..d * d];
         let mut heap = Vec::new();
-        let mut buf = [0.0f64; 4];
+        let mut buf = [0.0f64; 10];
         let r: &mut [f64] = if D == 0 {
             heap.resize(d, 0.0);
             &mut heap
@@ -312,6 +318,32 @@ fn central_rates<const D: usize>(sys: &CoupledSystem, x: &[f64], first: usize, v
     }
 }
 
+/// The flux velocities `v_e = -(M^-1 A) Delta_{e-1} + (M^-1 R) x_e` of the nodes `first..`
+/// (`first >= 1`) whose rows `v` holds, for one shared element row without load: the
+/// operations of [`flux_rates`]'s general loop in its order, with the width `D` fixed at
+/// compile time (0: taken from the matrices).
+fn flux_uniform<const D: usize>(ma: &[f64], mr: &[f64], x: &[f64], first: usize, v: &mut [f64]) {
+    let d = if D == 0 {
+        (ma.len() as f64).sqrt() as usize
+    } else {
+        D
+    };
+    for (j, ve) in v.chunks_exact_mut(d).enumerate() {
+        let e = first + j;
+        let (xa, xb) = (&x[(e - 1) * d..e * d], &x[e * d..(e + 1) * d]);
+        for i in 0..d {
+            let (mut s1, mut s2) = (0.0, 0.0);
+            for k in 0..d {
+                s1 += ma[i * d + k] * (xb[k] - xa[k]);
+            }
+            for k in 0..d {
+                s2 += mr[i * d + k] * xb[k];
+            }
+            ve[i] = (0.0 - s1) + s2;
+        }
+    }
+}
+
 /// Flux velocities of the nodes `first..` whose rows `v` holds: node `e >= 1` from element
 /// `e`, node 0 of a two-point problem from element 1.
 fn flux_rates(
@@ -325,6 +357,26 @@ fn flux_rates(
     let d = sys.dof;
     let end = first + v.len() / d;
     let minv_m = from_row_major(d, minv);
+    if sys.nodes.is_none() && sys.load.is_none() && first > 0 {
+        // One element length and no load: the element rows are the same for every node.
+        let el = sys.element_blocks(sys.h())?;
+        let (ae, re) = sys.end_row(&el);
+        let (ma, mr) = (row_major(&(&minv_m * ae)), row_major(&(&minv_m * re)));
+        match d {
+            1 => flux_uniform::<1>(&ma, &mr, x, first, v),
+            2 => flux_uniform::<2>(&ma, &mr, x, first, v),
+            3 => flux_uniform::<3>(&ma, &mr, x, first, v),
+            4 => flux_uniform::<4>(&ma, &mr, x, first, v),
+            5 => flux_uniform::<5>(&ma, &mr, x, first, v),
+            6 => flux_uniform::<6>(&ma, &mr, x, first, v),
+            7 => flux_uniform::<7>(&ma, &mr, x, first, v),
+            8 => flux_uniform::<8>(&ma, &mr, x, first, v),
+            9 => flux_uniform::<9>(&ma, &mr, x, first, v),
+            10 => flux_uniform::<10>(&ma, &mr, x, first, v),
+            _ => flux_uniform::<0>(&ma, &mr, x, first, v),
+        }
+        return Ok(());
+    }
     let (mut f0, mut f1) = (vec![0.0; d], vec![0.0; d]);
     let (mut delta, mut r) = (vec![0.0; d], vec![0.0; d]);
     // M^-1 A and M^-1 R of the element's second row, recomputed when the length changes.
@@ -381,7 +433,8 @@ mod tests {
     use super::*;
 
     /// The parallel blocks (the path above `PARALLEL_NODES`) give the very same bits as one
-    /// pass on one thread, for both recoveries, uniform and explicit nodes, both conditions.
+    /// pass on one thread, for both recoveries, uniform and explicit nodes, with and without
+    /// load (the unloaded uniform flux blocks take their own loop), both conditions.
     #[test]
     fn parallel_blocks_equal_one_pass_bitwise() {
         let (mass, damping, stiffness) = (
@@ -414,7 +467,7 @@ mod tests {
             .num_threads(3)
             .build()
             .unwrap();
-        for explicit in [false, true] {
+        for (explicit, loaded) in [(false, true), (true, true), (false, false), (true, false)] {
             for order in [1, 2] {
                 let sys = CoupledSystem {
                     dof: d,
@@ -426,7 +479,7 @@ mod tests {
                     n_elements: n,
                     nodes: explicit.then_some(&nodes[..]),
                     order,
-                    load: Some(CoupledLoad::Nodal(&f)),
+                    load: loaded.then_some(CoupledLoad::Nodal(&f)),
                     load_map: None,
                 };
                 let conds = [

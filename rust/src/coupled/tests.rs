@@ -600,8 +600,8 @@ fn load_map_equals_the_formed_load() {
 }
 
 /// The segments marched side by side (uniform mesh without load, many rows) give the
-/// row-by-row march's answer: orders 1-3, widths with a fixed lockstep kernel (2, 3) and past
-/// them (9, the per-segment fallback); and the same values bit for bit whatever the threads.
+/// row-by-row march's answer: orders 1-3, widths with a fixed lockstep kernel (2, 3, 10) and
+/// past them (11, the per-segment fallback); and the same values bit for bit whatever the threads.
 /// The two differ only through the segments' start states (a transfer map, compensated):
 /// measured 1e-16 to 2e-16 of the solution, against the 1e-14 allowed; a wrong row count,
 /// map or state exceeds it by orders. Loaded systems march row by row (bit for bit the same).
@@ -629,7 +629,8 @@ fn lockstep_segments_equal_the_row_by_row_march() {
     let models = [
         (2, (M2.to_vec(), B2.to_vec(), K2.to_vec())),
         (3, chain(3)),
-        (9, chain(9)),
+        (10, chain(10)),
+        (11, chain(11)),
     ];
     let force = |t: f64, i: usize| 300.0 * (2.0 * t + i as f64).sin() + 50.0 * i as f64;
     for (d, (m, b, k)) in &models {
@@ -659,7 +660,7 @@ fn lockstep_segments_equal_the_row_by_row_march() {
                 let scale = rows.iter().fold(0.0f64, |a, v| a.max(v.abs()));
                 let diff = max_diff(&rows, &seq);
                 assert!(diff <= 1e-14 * scale, "{tag}: {diff:e} of {scale:e}");
-                assert!(diff > 0.0 || d > 8, "{tag}: the lockstep path did not run");
+                assert!(diff > 0.0 || d > 10, "{tag}: the lockstep path did not run");
             }
         }
     }
