@@ -31,8 +31,8 @@ const MIN_SEGMENT_ROWS: usize = 4096;
 /// Squarings of the transfer map: the map's own march covers 1 / 2^SQUARINGS of a segment.
 const SQUARINGS: u32 = 4;
 
-/// Whether the lockstep march serves `rows` rows of `stp`: a uniform mesh, no load, and
-/// enough rows.
+/// Whether the lockstep march serves `rows` rows of `stp` as one initial value march: a
+/// uniform mesh, no load, and enough rows.
 pub(super) fn worth_it(stp: &Stepper, rows: usize) -> bool {
     stp.shared && !stp.loaded() && rows >= SEGMENTS * MIN_SEGMENT_ROWS
 }
@@ -287,4 +287,33 @@ pub(super) fn march_initial(
         }
     }
     Ok(())
+}
+
+/// The map of `len` unloaded rows, rounded: row-major `2d x 2d`, column `c` the image of unit
+/// state `e_c` (the form of the shooting's maps).
+pub(super) fn rounded_map(stp: &Stepper, len: usize, parallel: bool) -> Vec<f64> {
+    transfer_map(stp, len, parallel)
+        .iter()
+        .map(|v| v.value())
+        .collect()
+}
+
+/// Unloaded segments of equal length `steps`, each from its start state `(x, Delta)` at its
+/// first row, marched side by side: `segments` holds `(first row, start, output)`.
+pub(super) fn march_segments(
+    stp: &Stepper,
+    segments: Vec<(usize, &[f64], &mut [f64])>,
+    steps: usize,
+    parallel: bool,
+) {
+    let d = stp.d;
+    let mut tasks: Vec<Task> = segments
+        .into_iter()
+        .map(|(row0, s, out)| Task {
+            row0,
+            state: BlockState::new(&s[..d], &s[d..]),
+            out: Some(out),
+        })
+        .collect();
+    run(stp, &mut tasks, steps, parallel);
 }

@@ -88,6 +88,17 @@ pub(super) fn shooting(
     xb: &[f64],
     x: &mut [f64],
 ) -> CoreResult<CoupledReport> {
+    shooting_with(sys, xa, xb, x, true)
+}
+
+/// [`shooting`], with unloaded uniform segments marched side by side or not (`lanes`).
+pub(super) fn shooting_with(
+    sys: &CoupledSystem,
+    xa: &[f64],
+    xb: &[f64],
+    x: &mut [f64],
+    lanes: bool,
+) -> CoreResult<CoupledReport> {
     let d = sys.dof;
     let n = sys.n_elements;
     let m2 = 2 * d;
@@ -118,11 +129,34 @@ pub(super) fn shooting(
     let k_segments = rows.div_ceil(seg);
     let bounds: Vec<usize> = (0..=k_segments).map(|k| (1 + k * seg).min(n)).collect();
 
-    // Transfer maps (column c = image of unit state e_c), row-major 2d x 2d.
+    // Transfer maps (column c = image of unit state e_c), row-major 2d x 2d. Unloaded on a
+    // uniform mesh, one map serves every segment of the same length (and the segments march
+    // side by side below).
+    let side_by_side = lanes && stp.shared && !stp.loaded() && k_segments > 1;
+    let parallel = rayon::current_num_threads() > 1;
     let mut maps: Vec<Vec<f64>> = Vec::with_capacity(k_segments);
     let mut particular: Vec<Vec<f64>> = Vec::new();
     let mut e = vec![0.0; m2];
+    if side_by_side {
+        let full = super::lanes::rounded_map(&stp, seg, parallel);
+        if full.iter().any(|v| !v.is_finite()) {
+            return Err(CoreError::Overflow {
+                message: "a segment transfer map overflowed".into(),
+            });
+        }
+        let last_len = bounds[k_segments] - bounds[k_segments - 1];
+        let last = if last_len == seg {
+            full.clone()
+        } else {
+            super::lanes::rounded_map(&stp, last_len, parallel)
+        };
+        maps.resize(k_segments - 1, full);
+        maps.push(last);
+    }
     for k in 0..k_segments {
+        if side_by_side {
+            break;
+        }
         let mut t = vec![0.0; m2 * m2];
         for c in 0..m2 {
             e.fill(0.0);
@@ -282,7 +316,29 @@ pub(super) fn shooting(
     }
 
     x[..d].copy_from_slice(xa);
-    for k in 0..k_segments {
+    let mut marched = 0;
+    if side_by_side {
+        // The segments of length `seg` side by side; a shorter last one after them.
+        let full = (0..k_segments)
+            .filter(|&k| bounds[k + 1] - bounds[k] == seg)
+            .count();
+        // Segment k writes nodes b_k + 1 ..= b_{k+1}: contiguous runs of `seg` nodes.
+        let (_, rest) = x.split_at_mut((bounds[0] + 1) * d);
+        let segments = rest
+            .chunks_mut(seg * d)
+            .take(full)
+            .enumerate()
+            .map(|(k, out)| (bounds[k], &rhs[m2 * k..m2 * (k + 1)], out))
+            .collect();
+        super::lanes::march_segments(&stp, segments, seg, parallel);
+        // Each segment's first node holds its start, as in the march one after the other.
+        for k in 0..full {
+            let b = bounds[k];
+            x[b * d..(b + 1) * d].copy_from_slice(&rhs[m2 * k..m2 * k + d]);
+        }
+        marched = full;
+    }
+    for k in marched..k_segments {
         let s0 = &rhs[m2 * k..m2 * (k + 1)];
         let mut st = BlockState::new(&s0[..d], &s0[d..]);
         let b = bounds[k];

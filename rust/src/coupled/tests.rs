@@ -665,3 +665,53 @@ fn lockstep_segments_equal_the_row_by_row_march() {
         }
     }
 }
+
+/// The two-point shooting with its unloaded uniform segments side by side (one transfer map
+/// for all, from a short march squared in compensated arithmetic; a lockstep final march with
+/// the row kernel's operations) gives the one-after-the-other shooting's answer to 1e-14 of the
+/// solution (measured: bit for bit, the rounded map being the marched one), the same whatever
+/// the threads, over three segments.
+#[test]
+fn shooting_side_by_side_equals_one_after_the_other() {
+    // Segments are at most 2^20 rows: three here, the last shorter.
+    let n = (1 << 21) + 12_345;
+    for (order, t_end) in [(1, 5.0), (3, 5.0)] {
+        let mut s = sys(&M2, &B2, &K2, 2, t_end, n);
+        s.order = order;
+        let (start, end) = ([0.1, 0.0], [0.0, 0.02]);
+        let total = (n + 1) * 2;
+        let (mut one, mut side, mut single) =
+            (vec![0.0; total], vec![0.0; total], vec![0.0; total]);
+        let r = shooting::shooting_with(&s, &start, &end, &mut one, false).unwrap();
+        assert!(
+            r.segments > 2,
+            "order {order} T {t_end}: {} segments",
+            r.segments
+        );
+        let r2 = shooting::shooting_with(&s, &start, &end, &mut side, true).unwrap();
+        assert_eq!(r.segments, r2.segments);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        pool.install(|| shooting::shooting_with(&s, &start, &end, &mut single, true))
+            .unwrap();
+        assert_eq!(
+            side, single,
+            "order {order} T {t_end}: threads change the answer"
+        );
+        let scale = one.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let diff = max_diff(&one, &side);
+        assert!(
+            diff <= 1e-14 * scale,
+            "order {order} T {t_end}: {diff:e} of {scale:e}"
+        );
+        let rel = (r.condition_estimate - r2.condition_estimate).abs() / r.condition_estimate;
+        assert!(
+            rel < 1e-6,
+            "condition estimates {} {}",
+            r.condition_estimate,
+            r2.condition_estimate
+        );
+    }
+}
