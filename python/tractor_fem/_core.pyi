@@ -20,6 +20,7 @@ __all__ = [
     "Pivoting",
     "TridiagonalMethod",
     "element_matrix",
+    "node_times",
     "solve_coupled",
     "solve_coupled_batch",
     "solve_modal",

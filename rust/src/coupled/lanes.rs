@@ -49,16 +49,16 @@ struct Task<'o> {
 /// `parallel`.
 fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, parallel: bool) {
     let group = |g: &mut [Task]| match stp.d {
-        1 => lockstep::<1>(stp, g, steps),
-        2 => lockstep::<2>(stp, g, steps),
-        3 => lockstep::<3>(stp, g, steps),
-        4 => lockstep::<4>(stp, g, steps),
-        5 => lockstep::<5>(stp, g, steps),
-        6 => lockstep::<6>(stp, g, steps),
-        7 => lockstep::<7>(stp, g, steps),
-        8 => lockstep::<8>(stp, g, steps),
-        9 => lockstep::<9>(stp, g, steps),
-        10 => lockstep::<10>(stp, g, steps),
+        1 => dispatch::<1>(stp, g, steps),
+        2 => dispatch::<2>(stp, g, steps),
+        3 => dispatch::<3>(stp, g, steps),
+        4 => dispatch::<4>(stp, g, steps),
+        5 => dispatch::<5>(stp, g, steps),
+        6 => dispatch::<6>(stp, g, steps),
+        7 => dispatch::<7>(stp, g, steps),
+        8 => dispatch::<8>(stp, g, steps),
+        9 => dispatch::<9>(stp, g, steps),
+        10 => dispatch::<10>(stp, g, steps),
         _ => {
             for t in g.iter_mut() {
                 march_any(
@@ -80,10 +80,29 @@ fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, parallel: bool) {
     }
 }
 
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn lockstep_avx2<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
+    lockstep::<D>(stp, tasks, steps)
+}
+
+/// [`lockstep`] compiled for AVX2 where the CPU has it (the same operations, wider vectors).
+fn dispatch<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { lockstep_avx2::<D>(stp, tasks, steps) };
+            return;
+        }
+    }
+    lockstep::<D>(stp, tasks, steps)
+}
+
 /// Up to [`LANES`] tasks of width `D` marched `steps` rows in lockstep: per row and lane the
 /// operations of the row-by-row kernel, in its order. Missing lanes repeat lane 0 and write
 /// nothing.
-#[inline(never)]
+#[inline(always)]
 fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
     let lanes = tasks.len();
     let mut p = [[0.0f64; D]; D];

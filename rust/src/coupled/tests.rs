@@ -16,6 +16,31 @@ fn sys<'a>(
     CoupledSystem::uniform(d, (m, b, k), (0.0, t1), n)
 }
 
+/// A chain of `d` masses `mass(i)` (row-major `d x d` mass, damping, stiffness): tridiagonal
+/// stiffness and damping with the given (diagonal, off-diagonal) entries.
+fn chain(
+    d: usize,
+    mass: impl Fn(usize) -> f64,
+    (k_diag, k_off): (f64, f64),
+    (b_diag, b_off): (f64, f64),
+) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let mut m = vec![0.0; d * d];
+    let mut k = vec![0.0; d * d];
+    let mut b = vec![0.0; d * d];
+    for i in 0..d {
+        m[i * d + i] = mass(i);
+        k[i * d + i] = k_diag;
+        b[i * d + i] = b_diag;
+        if i + 1 < d {
+            k[i * d + i + 1] = k_off;
+            k[(i + 1) * d + i] = k_off;
+            b[i * d + i + 1] = b_off;
+            b[(i + 1) * d + i] = b_off;
+        }
+    }
+    (m, b, k)
+}
+
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     a.iter()
         .zip(b)
@@ -341,20 +366,7 @@ fn fixed_and_dynamic_kernels_agree() {
     // d = 7 runs the dynamic kernel: its IVP, fed back as a BVP, must come back from the
     // shooting (same kernel) and from the sparse LU (no kernel at all).
     let d = 7;
-    let mut m = vec![0.0; d * d];
-    let mut k = vec![0.0; d * d];
-    let mut b = vec![0.0; d * d];
-    for i in 0..d {
-        m[i * d + i] = 1.0 + i as f64;
-        k[i * d + i] = 200.0;
-        b[i * d + i] = 0.4;
-        if i + 1 < d {
-            k[i * d + i + 1] = -100.0;
-            k[(i + 1) * d + i] = -100.0;
-            b[i * d + i + 1] = -0.2;
-            b[(i + 1) * d + i] = -0.2;
-        }
-    }
+    let (m, b, k) = chain(d, |i| 1.0 + i as f64, (200.0, -100.0), (0.4, -0.2));
     let s = sys(&m, &b, &k, d, 2.0, 500);
     let z = vec![0.0; d];
     let e0: Vec<f64> = (0..d).map(|i| (i as f64 * 0.3).sin()).collect();
@@ -610,21 +622,12 @@ fn lockstep_segments_equal_the_row_by_row_march() {
     let n = 140_000;
     let t_end = 4.0;
     let chain = |d: usize| {
-        let mut m = vec![0.0; d * d];
-        let mut k = vec![0.0; d * d];
-        let mut b = vec![0.0; d * d];
-        for i in 0..d {
-            m[i * d + i] = 100.0 + 30.0 * i as f64;
-            k[i * d + i] = 9000.0;
-            b[i * d + i] = 40.0;
-            if i + 1 < d {
-                k[i * d + i + 1] = -4000.0;
-                k[(i + 1) * d + i] = -4000.0;
-                b[i * d + i + 1] = -15.0;
-                b[(i + 1) * d + i] = -15.0;
-            }
-        }
-        (m, b, k)
+        chain(
+            d,
+            |i| 100.0 + 30.0 * i as f64,
+            (9000.0, -4000.0),
+            (40.0, -15.0),
+        )
     };
     let models = [
         (2, (M2.to_vec(), B2.to_vec(), K2.to_vec())),
