@@ -20,7 +20,7 @@ use rayon::prelude::*;
 
 use crate::assembly::{Mesh, ModalSystem, Row};
 use crate::banded::Banded;
-use crate::compensated::{two_sum, Compensated};
+use crate::compensated::{step_power, two_sum, Compensated};
 use crate::envelope;
 use crate::error::{CoreError, CoreResult};
 use crate::modal_solver::{interior_residual, Derivatives, Recovery, UniformCentral};
@@ -199,18 +199,9 @@ fn segment_map<R: RowSource>(rows: &R, from: usize, to: usize, load: bool) -> Ma
     }
 }
 
-/// Linear part of a segment map with entries carried as `hi + lo`.
-type Linear = [[Compensated; 2]; 2];
-
-/// `a b` of two linear maps, to about twice the float64 precision.
-fn compose(a: &Linear, b: &Linear) -> Linear {
-    let entry = |i: usize, j: usize| a[i][0].mul(b[0][j]).plus(a[i][1].mul(b[1][j]));
-    [[entry(0, 0), entry(0, 1)], [entry(1, 0), entry(1, 1)]]
-}
-
 /// Linear part of the map of rows `from..to` without load, marched with compensated
-/// chains and kept as `hi + lo`.
-fn linear_map<R: RowSource>(rows: &R, from: usize, to: usize) -> Linear {
+/// chains and kept as `hi + lo` (row-major 2 x 2).
+fn linear_map<R: RowSource>(rows: &R, from: usize, to: usize) -> Vec<Compensated> {
     let (mut u, mut v) = (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0));
     for j in from..to {
         let row = rows.step_row(j);
@@ -221,34 +212,20 @@ fn linear_map<R: RowSource>(rows: &R, from: usize, to: usize) -> Linear {
         let (hi, lo) = two_sum(hi, lo);
         Compensated { hi, lo }
     };
-    [
-        [c(u.eta, u.eta_lo), c(v.eta, v.eta_lo)],
-        [c(u.delta, u.delta_lo), c(v.delta, v.delta_lo)],
+    vec![
+        c(u.eta, u.eta_lo),
+        c(v.eta, v.eta_lo),
+        c(u.delta, u.delta_lo),
+        c(v.delta, v.delta_lo),
     ]
 }
 
-/// Squarings in [`shared_map`]: the march covers 1 / 2^SHARED_SQUARINGS of a segment.
-const SHARED_SQUARINGS: u32 = 4;
-
-/// Map of `len` identical rows without load: the map of `len >> k` rows marched, squared
-/// `k` times in compensated arithmetic, then the leftover rows. The powers of one map
-/// commute, so the order of the factors is free; the sequential march is 2^k times shorter.
+/// Map of `len` identical rows without load, from a march 16 times shorter
+/// ([`step_power`]).
 fn shared_map<R: RowSource>(rows: &R, len: usize) -> Map {
-    let k = SHARED_SQUARINGS.min((len / 256).max(1).ilog2());
-    let q = len >> k;
-    let mut m = linear_map(rows, 0, q);
-    for _ in 0..k {
-        m = compose(&m, &m);
-    }
-    let rest = len - (q << k);
-    if rest > 0 {
-        m = compose(&linear_map(rows, 0, rest), &m);
-    }
+    let m = step_power(len, 2, |steps| linear_map(rows, 0, steps));
     Map {
-        t: [
-            [m[0][0].value(), m[0][1].value()],
-            [m[1][0].value(), m[1][1].value()],
-        ],
+        t: [[m[0].value(), m[1].value()], [m[2].value(), m[3].value()]],
         p: [0.0, 0.0],
     }
 }

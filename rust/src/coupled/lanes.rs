@@ -6,7 +6,7 @@
 //! arithmetic of a step vectorises across lanes and the chains overlap), and the groups of
 //! lanes run on rayon's pool. A segment's start state is the previous one's carried through
 //! the transfer map of a segment (the same for all, found from a march of 1/16 of a segment
-//! and four compensated squarings). Each row is stepped with exactly the operations of
+//! and four compensated squarings, [`step_power`]). Each row is stepped with exactly the operations of
 //! [`super::marching`]'s kernel.
 //!
 //! A load would need each segment's load response first, a second march that reads the load
@@ -17,7 +17,7 @@
 use rayon::prelude::*;
 
 use super::marching::{march_any, BlockState, Stepper};
-use crate::compensated::{two_sum, Compensated};
+use crate::compensated::{step_power, two_sum, Compensated};
 use crate::error::{CoreError, CoreResult};
 
 /// Segments marched in lockstep on one core.
@@ -28,8 +28,6 @@ const LANES: usize = 8;
 const SEGMENTS: usize = 2 * LANES;
 /// Fewest rows per segment worth the start-state chain.
 const MIN_SEGMENT_ROWS: usize = 4096;
-/// Squarings of the transfer map: the map's own march covers 1 / 2^SQUARINGS of a segment.
-const SQUARINGS: u32 = 4;
 
 /// Whether the lockstep march serves `rows` rows of `stp` as one initial value march: a
 /// uniform mesh, no load, and enough rows.
@@ -188,22 +186,8 @@ fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
 /// A `2d x 2d` linear map of states `(x, Delta)`, row-major, entries as `hi + lo`.
 type Map = Vec<Compensated>;
 
-fn compose(a: &Map, b: &Map, m: usize) -> Map {
-    let mut c = vec![Compensated::new(0.0); m * m];
-    for i in 0..m {
-        for j in 0..m {
-            let mut acc = Compensated::new(0.0);
-            for k in 0..m {
-                acc = acc.plus(a[i * m + k].mul(b[k * m + j]));
-            }
-            c[i * m + j] = acc;
-        }
-    }
-    c
-}
-
-/// The map of `len` rows without load: the unit states marched `len >> k` rows in lockstep,
-/// squared `k` times, then the leftover rows.
+/// The map of `len` rows without load, from the unit states marched side by side over a
+/// run 16 times shorter ([`step_power`]).
 fn transfer_map(stp: &Stepper, len: usize, parallel: bool) -> Map {
     let d = stp.d;
     let m = 2 * d;
@@ -229,17 +213,7 @@ fn transfer_map(stp: &Stepper, len: usize, parallel: bool) -> Map {
         }
         t
     };
-    let k = SQUARINGS.min((len / 256).max(1).ilog2());
-    let q = len >> k;
-    let mut t = marched(q);
-    for _ in 0..k {
-        t = compose(&t, &t, m);
-    }
-    let rest = len - (q << k);
-    if rest > 0 {
-        t = compose(&marched(rest), &t, m);
-    }
-    t
+    step_power(len, m, marched)
 }
 
 /// `T s` for a state `s`, in compensated arithmetic.

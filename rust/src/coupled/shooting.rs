@@ -136,7 +136,6 @@ pub(super) fn shooting_with(
     let parallel = rayon::current_num_threads() > 1;
     let mut maps: Vec<Vec<f64>> = Vec::with_capacity(k_segments);
     let mut particular: Vec<Vec<f64>> = Vec::new();
-    let mut e = vec![0.0; m2];
     if side_by_side {
         let full = super::lanes::rounded_map(&stp, seg, parallel);
         if full.iter().any(|v| !v.is_finite()) {
@@ -152,58 +151,57 @@ pub(super) fn shooting_with(
         };
         maps.resize(k_segments - 1, full);
         maps.push(last);
-    }
-    for k in 0..k_segments {
-        if side_by_side {
-            break;
-        }
-        let mut t = vec![0.0; m2 * m2];
-        for c in 0..m2 {
-            e.fill(0.0);
-            e[c] = 1.0;
-            let mut st = BlockState::new(&e[..d], &e[d..]);
-            march_any(
-                &stp,
-                &mut st,
-                bounds[k],
-                bounds[k + 1] - bounds[k],
-                None,
-                false,
-            );
-            for i in 0..d {
-                t[i * m2 + c] = st.x[i].value();
-                t[(d + i) * m2 + c] = st.delta[i].value();
+    } else {
+        let mut e = vec![0.0; m2];
+        for k in 0..k_segments {
+            let mut t = vec![0.0; m2 * m2];
+            for c in 0..m2 {
+                e.fill(0.0);
+                e[c] = 1.0;
+                let mut st = BlockState::new(&e[..d], &e[d..]);
+                march_any(
+                    &stp,
+                    &mut st,
+                    bounds[k],
+                    bounds[k + 1] - bounds[k],
+                    None,
+                    false,
+                );
+                for i in 0..d {
+                    t[i * m2 + c] = st.x[i].value();
+                    t[(d + i) * m2 + c] = st.delta[i].value();
+                }
             }
-        }
-        if stp.loaded() {
-            let z = vec![0.0; d];
-            let mut st = BlockState::new(&z, &z);
-            march_any(
-                &stp,
-                &mut st,
-                bounds[k],
-                bounds[k + 1] - bounds[k],
-                None,
-                true,
-            );
-            let mut c = vec![0.0; m2];
-            for i in 0..d {
-                c[i] = st.x[i].value();
-                c[d + i] = st.delta[i].value();
+            if stp.loaded() {
+                let z = vec![0.0; d];
+                let mut st = BlockState::new(&z, &z);
+                march_any(
+                    &stp,
+                    &mut st,
+                    bounds[k],
+                    bounds[k + 1] - bounds[k],
+                    None,
+                    true,
+                );
+                let mut c = vec![0.0; m2];
+                for i in 0..d {
+                    c[i] = st.x[i].value();
+                    c[d + i] = st.delta[i].value();
+                }
+                if c.iter().any(|v| !v.is_finite()) {
+                    return Err(CoreError::Overflow {
+                        message: "a segment load response overflowed".into(),
+                    });
+                }
+                particular.push(c);
             }
-            if c.iter().any(|v| !v.is_finite()) {
+            if t.iter().any(|v| !v.is_finite()) {
                 return Err(CoreError::Overflow {
-                    message: "a segment load response overflowed".into(),
+                    message: "a segment transfer map overflowed".into(),
                 });
             }
-            particular.push(c);
+            maps.push(t);
         }
-        if t.iter().any(|v| !v.is_finite()) {
-            return Err(CoreError::Overflow {
-                message: "a segment transfer map overflowed".into(),
-            });
-        }
-        maps.push(t);
     }
 
     // Unknowns X_k = 2^{e_k} Y_k, solved for Y: over hundreds of decay times X leaves
