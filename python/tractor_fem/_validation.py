@@ -122,6 +122,16 @@ def as_coordinates(name: str, value: Any, n: int) -> npt.NDArray[np.float64]:
     return arr
 
 
+def all_finite(arr: npt.NDArray[np.float64]) -> bool:
+    """Whether every value of the float array ``arr`` is finite: a NaN or an infinity makes the
+    sum non-finite, so a finite sum (one read of ``arr``, no temporary of its size) settles it;
+    only a non-finite sum (which finite values may also give, by overflow) is checked value by
+    value."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = np.add.reduce(arr, axis=None)
+    return bool(np.isfinite(total)) or bool(np.all(np.isfinite(arr)))
+
+
 def check_finite_result(what: str, **arrays: Any) -> None:
     """Raise :class:`~tractor_fem.SolutionOverflowError` when a computed array (``None`` is
     skipped) holds inf or NaN: a result that float64 cannot represent is never returned."""

@@ -23,7 +23,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core, diagnostics
-from ._validation import check_finite_result, check_memory
+from ._validation import all_finite, check_finite_result, check_memory
 from .errors import IllConditionedWarning
 from .galerkin import GaussPointLoad, evaluate_load, gauss_times, node_times
 from .model import SuspensionModel
@@ -151,7 +151,7 @@ def _nodal_force(value: Any, n: int, d: int) -> FloatArray | None:
     out = np.asarray(value, dtype=np.float64)
     if out.shape != (n + 1, d):
         raise ValueError(f"load: nodal values of shape {(n + 1, d)} expected, got {out.shape}")
-    if not np.all(np.isfinite(out)):
+    if not all_finite(out):
         raise ValueError("load: the nodal values are not all finite")
     return np.ascontiguousarray(out).reshape(-1)
 
@@ -161,12 +161,12 @@ def _input_load(load: InputLoad, n: int, order: int, d: int) -> tuple[FloatArray
     w = np.asarray(load.weights, dtype=np.float64)
     if w.ndim != 2 or w.shape[0] != d or w.shape[1] == 0:
         raise ValueError(f"load: InputLoad.weights must have shape ({d}, n_inputs), got {w.shape}")
-    if not np.all(np.isfinite(w)):
+    if not all_finite(w):
         raise ValueError("load: InputLoad.weights must be finite")
     g = np.asarray(load.gauss, dtype=np.float64)
     if g.shape != (n, order + 1, w.shape[1]):
         raise ValueError(f"load: InputLoad.gauss of shape {(n, order + 1, w.shape[1])} expected (order={order}), got {g.shape}")
-    if not np.all(np.isfinite(g)):
+    if not all_finite(g):
         e, k, j = (int(i) for i in np.argwhere(~np.isfinite(g))[0])
         raise ValueError(f"load: input {j} at Gauss point {k} of element {e} is not finite")
     return np.ascontiguousarray(g).reshape(-1), _nodal_force(load.nodal, n, d), np.ascontiguousarray(w).reshape(-1)
@@ -190,7 +190,7 @@ def _coupled_load(
         g = np.asarray(load.gauss, dtype=np.float64)
         if g.shape != (n, q, d):
             raise ValueError(f"load: Gauss-point values of shape {(n, q, d)} expected (order={order}), got {g.shape}")
-        if not np.all(np.isfinite(g)):
+        if not all_finite(g):
             e, k, j = (int(i) for i in np.argwhere(~np.isfinite(g))[0])
             raise ValueError(f"load: Gauss-point value {k} of element {e}, coordinate {j} is not finite")
         return np.ascontiguousarray(g).reshape(-1), _nodal_force(load.nodal, n, d), "gauss", None
@@ -207,7 +207,7 @@ def _coupled_load(
     if arr.shape != (t.size, d):
         raise ValueError(f"load: expected shape ({t.size}, {d}) (nodes x coordinates), got {arr.shape}")
     out = np.ascontiguousarray(arr, dtype=np.float64)
-    if not np.all(np.isfinite(out)):
+    if not all_finite(out):
         i, j = np.argwhere(~np.isfinite(out))[0]
         raise ValueError(f"load: value at t = {t[i]:.6g} s, coordinate {j} is not finite ({out[i, j]})")
     return out.reshape(-1), None, "nodal", None

@@ -36,7 +36,7 @@ import numpy.typing as npt
 
 from . import _core, diagnostics
 from ._reference import solve_reference
-from ._validation import as_float, as_vector, check_memory
+from ._validation import all_finite, as_float, as_vector, check_memory
 from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError, TractorFemWarning
 from .problem import SolverKnobs, SolverOptions, build_problem
 
@@ -254,15 +254,11 @@ def gauss_times(t: np.ndarray, order: int) -> np.ndarray:
     ``t``, shape ``(len(t) - 1, order + 1)`` (element-major, increasing): the points at which
     the Gauss-point load form is given."""
     s, _ = np.polynomial.legendre.leggauss(order + 1)
-    t = np.asarray(t, dtype=np.float64)
-    h = np.diff(t)
-    out = np.empty((h.size, s.size))
-    # Column by column: no temporaries of the full (n, order + 1) size.
-    for k, c in enumerate(0.5 * (s + 1.0)):
-        column = out[:, k]
-        np.multiply(h, c, out=column)
-        column += t[:-1]
-    return out
+    t = np.ascontiguousarray(t, dtype=np.float64).reshape(-1)
+    fractions = np.ascontiguousarray(0.5 * (s + 1.0))
+    # t[:-1] + h * c for every fraction c, in one parallel pass of the core.
+    out = _core.gauss_times(t=t, fractions=fractions)
+    return out.reshape(max(t.size - 1, 0), s.size)
 
 
 def evaluate_load(name: str, f: Callable[[np.ndarray], Any], t: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
@@ -278,14 +274,14 @@ def evaluate_load(name: str, f: Callable[[np.ndarray], Any], t: np.ndarray, shap
         raise TypeError(f"{name}: the callable must return real numbers, got {type(out).__name__}") from exc
     if arr.shape != shape:
         raise ValueError(f"{name}: the callable returned shape {arr.shape} for {t.size} times, expected {shape}")
-    if not np.all(np.isfinite(arr)):
+    if not all_finite(arr):
         i = int(np.flatnonzero(~np.isfinite(arr.reshape(-1)))[0])
         raise ValueError(f"{name}: the callable returned a non-finite value (flat entry {i})")
     return arr
 
 
 def _check_finite(name: str, arr: np.ndarray) -> np.ndarray:
-    if not np.all(np.isfinite(arr)):
+    if not all_finite(arr):
         i = int(np.flatnonzero(~np.isfinite(arr.reshape(-1)))[0])
         raise ValueError(f"{name}: entry {i} (flat) is not finite")
     return arr

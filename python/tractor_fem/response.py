@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import coupled
-from ._validation import as_coordinates, check_finite_result, one_condition, one_of
+from ._validation import all_finite, as_coordinates, check_finite_result, one_condition, one_of
 from .galerkin import (
     BatchSolution,
     GaussPointLoad,
@@ -353,10 +353,15 @@ class _Forcing:
         x = resp.x
         inputs = (self.load, self.ground, self.ground_velocity)
         load, ground, ground_velocity = (None if a is None else _kept(a, keep) for a in inputs)
-        susp = np.stack([x[:, i] - x[:, j] for i, j in self.pairs], axis=1) if self.pairs else None
-        tyre = None
+        susp = tyre = None
+        if self.pairs:
+            susp = np.empty((x.shape[0], len(self.pairs)))
+            for k, (i, j) in enumerate(self.pairs):
+                np.subtract(x[:, i], x[:, j], out=susp[:, k])
         if ground is not None and self.contacts:
-            tyre = np.stack([x[:, c] - ground[:, j] for c, j in self.contacts], axis=1)
+            tyre = np.empty((x.shape[0], len(self.contacts)))
+            for k, (c, j) in enumerate(self.contacts):
+                np.subtract(x[:, c], ground[:, j], out=tyre[:, k])
         return dataclasses.replace(
             resp,
             load=load,
@@ -399,7 +404,7 @@ def _ground_input(name: str, value: Any, t: _Array, tg: _Array, q: int) -> tuple
             raise TypeError(f"{name}: expected a GroundInput, an array of nodal values or a callable") from None
         if z.shape != t.shape:
             raise ValueError(f"{name}: expected {t.size} nodal values (one per node), got shape {z.shape}")
-        if not np.all(np.isfinite(z)):
+        if not all_finite(z):
             raise ValueError(f"{name}: entry {int(np.flatnonzero(~np.isfinite(z))[0])} is not finite")
     s = (tg.reshape(-1, q)[0] - t[0]) / (t[1] - t[0])
     slope, zd = three_point_derivative(z, t)
@@ -442,7 +447,7 @@ def _forcing(
                 raise TypeError(f"load: expected an array of shape ({n + 1}, {d}) or a callable") from None
             if arr.shape != (n + 1, d):
                 raise ValueError(f"load: expected shape ({n + 1}, {d}) (nodes, coordinates), got {arr.shape}")
-            if not np.all(np.isfinite(arr)):
+            if not all_finite(arr):
                 i, j = (int(k) for k in np.argwhere(~np.isfinite(arr))[0])
                 raise ValueError(f"load: entry ({i}, {j}) is not finite")
             load_nodes = np.ascontiguousarray(arr)
@@ -460,9 +465,14 @@ def _forcing(
         # [z, z'] side by side, so that G_k z + G_b z' is one superposition with [G_k, G_b]^T.
         zz_nodes = np.empty((n + 1, 2 * m_in))
         zz_gauss = np.empty((n * q, 2 * m_in))
+        zs, zds = [], []
         for j, (nm, inp) in enumerate(zip(names, inputs, strict=False)):
-            zz_nodes[:, j], zz_nodes[:, m_in + j], zz_gauss[:, j], zz_gauss[:, m_in + j] = _ground_input(nm, inp, t, tg, q)
-        z_nodes, zd_nodes = np.ascontiguousarray(zz_nodes[:, :m_in]), np.ascontiguousarray(zz_nodes[:, m_in:])
+            z, zd, zz_gauss[:, j], zz_gauss[:, m_in + j] = _ground_input(nm, inp, t, tg, q)
+            zz_nodes[:, j], zz_nodes[:, m_in + j] = z, zd
+            zs.append(z)
+            zds.append(zd)
+        # The reported inputs, copies (an input's values may be the caller's own array).
+        z_nodes, zd_nodes = np.stack(zs, axis=1), np.stack(zds, axis=1)
         weights = np.vstack([kr.T, br.T])
         g_nodes = superpose(zz_nodes, weights)[0]
         f_nodes = g_nodes if f_nodes is None else f_nodes + g_nodes
@@ -504,7 +514,7 @@ def _matrix_of(name: str, value: Any, d: int) -> _Array:
         raise TypeError(f"{name} must be a ({d}, n_inputs) matrix of numbers") from None
     if out.ndim != 2 or out.shape[0] != d or out.shape[1] == 0:
         raise ValueError(f"{name} must have shape ({d}, n_inputs), got {out.shape}")
-    if not np.all(np.isfinite(out)):
+    if not all_finite(out):
         raise ValueError(f"{name} must be finite")
     return out
 

@@ -5,6 +5,16 @@ use super::system::*;
 use super::{CoupledLoad, CoupledSystem};
 use crate::error::{try_zeroed, CoreResult};
 
+/// A per-element load as taps (see [`CoupledSystem::end_load_taps`]): element `e` reads the
+/// `count` points from `(e - 1) stride` of `values`, `width` values each.
+pub(super) struct LoadTaps<'a> {
+    pub(super) values: &'a [f64],
+    pub(super) stride: usize,
+    pub(super) count: usize,
+    pub(super) width: usize,
+    pub(super) u: Vec<f64>,
+}
+
 impl<'a> CoupledSystem<'a> {
     /// Condensed loads `(f_0, f_1)` of element `e` (1-based) at its two end nodes.
     pub(super) fn element_loads(
@@ -74,6 +84,66 @@ impl<'a> CoupledSystem<'a> {
             add_mat_vec(f0, &el.g[0], fq, -1.0);
             add_mat_vec(f1, &el.g[1], fq, -1.0);
         }
+    }
+
+    /// The condensed end load `f_1` of every element of length `el.h` as taps, premultiplied
+    /// by `pre` (row-major `d x d`): `pre f_1(e) = sum_k U_k v[(e - 1) stride + k]` over the
+    /// load points of element `e` (its two nodes, or its Gauss points), each `U_k` a row-major
+    /// `d x width` block with the load map applied. `None` without load. The operations of
+    /// [`Self::element_loads`] regrouped per point, so equal to it up to rounding.
+    pub(super) fn end_load_taps(&self, el: &ElementBlocks, pre: &[f64]) -> Option<LoadTaps<'a>> {
+        let load = self.load?;
+        let d = self.dof;
+        let h = el.h;
+        let (stride, blocks) = match load {
+            CoupledLoad::Nodal(_) => {
+                let ca = [h * el.mq[0][0], h * el.mq[1][0]];
+                let cb = [h * el.mq[0][1], h * el.mq[1][1]];
+                let a1 = el.load_block(d, 1, -h / 6.0, &ca);
+                let b1 = el.load_block(d, 1, -h / 3.0, &cb);
+                (1, vec![a1, b1])
+            }
+            CoupledLoad::Gauss(_) => {
+                let pts = &el.load_points;
+                let blocks = pts
+                    .iter()
+                    .map(|&(s, w, phi)| {
+                        el.load_block(d, 1, -h * w * s, &[h * w * phi[0], h * w * phi[1]])
+                    })
+                    .collect();
+                (pts.len(), blocks)
+            }
+        };
+        let width = self.load_width();
+        let mut u = Vec::with_capacity(blocks.len() * d * width);
+        let mut pm = vec![0.0; d * d];
+        for m in &blocks {
+            for i in 0..d {
+                for j in 0..d {
+                    pm[i * d + j] = (0..d).map(|k| pre[i * d + k] * m[k * d + j]).sum();
+                }
+            }
+            match self.load_map {
+                None => u.extend_from_slice(&pm),
+                Some(map) => {
+                    for i in 0..d {
+                        for j in 0..width {
+                            u.push((0..d).map(|k| pm[i * d + k] * map[k * width + j]).sum());
+                        }
+                    }
+                }
+            }
+        }
+        let values = match load {
+            CoupledLoad::Nodal(v) | CoupledLoad::Gauss(v) => v,
+        };
+        Some(LoadTaps {
+            values,
+            stride,
+            count: blocks.len(),
+            width,
+            u,
+        })
     }
 
     /// The load at point `k` of the values `v`: the values themselves, or `W u` through the

@@ -64,19 +64,7 @@ impl<'a> Taps<'a> {
         let d = sys.dof;
         let dd = d * d;
         let h = el.h;
-        // `c0 I + sum_q c[q] G_q` for the bubble coupling `G_q` (block `q` of `g[l]`).
-        let block = |l: usize, c0: f64, c: &[f64; 2]| -> Vec<f64> {
-            let mut m = vec![0.0; dd];
-            for i in 0..d {
-                m[i * d + i] = c0;
-                for q in 0..el.nq {
-                    for j in 0..d {
-                        m[i * d + j] += c[q] * el.g[l][i * (el.nq * d) + q * d + j];
-                    }
-                }
-            }
-            m
-        };
+        let block = |l: usize, c0: f64, c: &[f64; 2]| el.load_block(d, l, c0, c);
         let (values, stride, raw): (&'a [f64], usize, Vec<Tap>) = match load {
             CoupledLoad::Nodal(v) => {
                 let mq = &el.mq;

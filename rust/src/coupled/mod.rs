@@ -62,6 +62,8 @@ mod system;
 mod tests;
 
 pub use batch::{solve_coupled_batch, CoupledItem};
+#[cfg(feature = "python")]
+pub(crate) use rates::recover_rates_of_valid;
 pub use rates::{recover_rates, CoupledRates};
 pub use sparse_lu::SPARSE_LU_MAX_UNKNOWNS;
 pub use standard::scaled_residual;
@@ -258,7 +260,7 @@ impl<'a> CoupledSystem<'a> {
                     got: values.len(),
                 });
             }
-            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            if let Some(i) = first_not_finite(values) {
                 return Err(value_error(
                     "load",
                     format!("value {} of point {} is not finite", i % w, i / w),
@@ -344,16 +346,34 @@ pub fn solve_coupled_into(
 }
 
 /// Index of the first non-finite value, found by blocks in parallel.
-fn first_not_finite(x: &[f64]) -> Option<usize> {
+pub(crate) fn first_not_finite(x: &[f64]) -> Option<usize> {
     use rayon::prelude::*;
-    let bad = x
-        .par_chunks(1 << 16)
-        .any(|c| !c.iter().all(|v| v.is_finite()));
+    let bad = if x.len() > 1 << 16 {
+        x.par_chunks(1 << 16).any(|c| !all_finite(c))
+    } else {
+        !all_finite(x)
+    };
     if bad {
         x.iter().position(|v| !v.is_finite())
     } else {
         None
     }
+}
+
+/// Whether every value is finite, in vector-wide sums: `v * 0` is zero for a finite `v`,
+/// NaN for an infinite or NaN one, and a NaN stays in its sum.
+fn all_finite(c: &[f64]) -> bool {
+    let mut acc = [0.0f64; 8];
+    let mut it = c.chunks_exact(8);
+    for ch in &mut it {
+        for k in 0..8 {
+            acc[k] += ch[k] * 0.0;
+        }
+    }
+    for &v in it.remainder() {
+        acc[0] += v * 0.0;
+    }
+    acc.iter().all(|a| *a == 0.0)
 }
 
 /// Allocate and solve.

@@ -3,6 +3,7 @@
 
 use rayon::prelude::*;
 
+use super::load::LoadTaps;
 use super::system::*;
 use super::{CoupledConditions, CoupledLoad, CoupledSystem};
 use crate::error::{value_error, CoreError, CoreResult};
@@ -53,6 +54,22 @@ pub fn recover_rates(
     parallel: bool,
 ) -> CoreResult<()> {
     sys.validate()?;
+    recover_rates_of_valid(sys, cond, rates, x, force, v, a, parallel)
+}
+
+/// [`recover_rates`] of a system that has passed [`CoupledSystem::validate`] (after
+/// [`super::solve_coupled_into`] on it, say): its load is not scanned again.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn recover_rates_of_valid(
+    sys: &CoupledSystem,
+    cond: CoupledConditions,
+    rates: CoupledRates,
+    x: &[f64],
+    force: Option<&[f64]>,
+    v: &mut [f64],
+    a: Option<&mut [f64]>,
+    parallel: bool,
+) -> CoreResult<()> {
     let d = sys.dof;
     let n = sys.n_elements;
     let total = (n + 1) * d;
@@ -318,11 +335,19 @@ fn central_rates<const D: usize>(sys: &CoupledSystem, x: &[f64], first: usize, v
     }
 }
 
-/// The flux velocities `v_e = -(M^-1 A) Delta_{e-1} + (M^-1 R) x_e` of the nodes `first..`
-/// (`first >= 1`) whose rows `v` holds, for one shared element row without load: the
-/// operations of [`flux_rates`]'s general loop in its order, with the width `D` fixed at
-/// compile time (0: taken from the matrices).
-fn flux_uniform<const D: usize>(ma: &[f64], mr: &[f64], x: &[f64], first: usize, v: &mut [f64]) {
+/// The flux velocities `v_e = -(M^-1 A) Delta_{e-1} + (M^-1 R) x_e - M^-1 f_1(e)` of the
+/// nodes `first..` (`first >= 1`) whose rows `v` holds, for one shared element row: the
+/// load term from the taps of [`CoupledSystem::end_load_taps`] (premultiplied by `M^-1`), or
+/// none. Without load these are the operations of [`flux_rates`]'s general loop in its order.
+/// The width `D` is fixed at compile time (0: taken from the matrices).
+fn flux_uniform<const D: usize>(
+    ma: &[f64],
+    mr: &[f64],
+    taps: Option<&LoadTaps>,
+    x: &[f64],
+    first: usize,
+    v: &mut [f64],
+) {
     let d = if D == 0 {
         (ma.len() as f64).sqrt() as usize
     } else {
@@ -341,6 +366,20 @@ fn flux_uniform<const D: usize>(ma: &[f64], mr: &[f64], x: &[f64], first: usize,
             }
             ve[i] = (0.0 - s1) + s2;
         }
+        if let Some(t) = taps {
+            let w = t.width;
+            let at = (e - 1) * t.stride * w;
+            let pts = &t.values[at..at + t.count * w];
+            for i in 0..d {
+                let mut s3 = 0.0;
+                for (p, u) in pts.chunks_exact(w).zip(t.u.chunks_exact(d * w)) {
+                    for k in 0..w {
+                        s3 += u[i * w + k] * p[k];
+                    }
+                }
+                ve[i] -= s3;
+            }
+        }
     }
 }
 
@@ -355,28 +394,52 @@ fn flux_rates(
     v: &mut [f64],
 ) -> CoreResult<()> {
     let d = sys.dof;
+    if sys.nodes.is_some() || v.len() < 2 * d {
+        return flux_rates_general(sys, cond, x, minv, first, v);
+    }
+    // One element length: the element rows (and the load's taps) are the same for every node.
+    let (first, v) = if first == 0 {
+        let (v0, rest) = v.split_at_mut(d);
+        flux_rates_general(sys, cond, x, minv, 0, v0)?;
+        (1, rest)
+    } else {
+        (first, v)
+    };
+    let el = sys.element_blocks(sys.h())?;
+    let minv_m = from_row_major(d, minv);
+    let (ae, re) = sys.end_row(&el);
+    let (ma, mr) = (row_major(&(&minv_m * ae)), row_major(&(&minv_m * re)));
+    let taps = sys.end_load_taps(&el, minv);
+    let t = taps.as_ref();
+    match d {
+        1 => flux_uniform::<1>(&ma, &mr, t, x, first, v),
+        2 => flux_uniform::<2>(&ma, &mr, t, x, first, v),
+        3 => flux_uniform::<3>(&ma, &mr, t, x, first, v),
+        4 => flux_uniform::<4>(&ma, &mr, t, x, first, v),
+        5 => flux_uniform::<5>(&ma, &mr, t, x, first, v),
+        6 => flux_uniform::<6>(&ma, &mr, t, x, first, v),
+        7 => flux_uniform::<7>(&ma, &mr, t, x, first, v),
+        8 => flux_uniform::<8>(&ma, &mr, t, x, first, v),
+        9 => flux_uniform::<9>(&ma, &mr, t, x, first, v),
+        10 => flux_uniform::<10>(&ma, &mr, t, x, first, v),
+        _ => flux_uniform::<0>(&ma, &mr, t, x, first, v),
+    }
+    Ok(())
+}
+
+/// [`flux_rates`] element by element, the element data recomputed where the length changes
+/// (explicit nodes), and node 0.
+fn flux_rates_general(
+    sys: &CoupledSystem,
+    cond: CoupledConditions,
+    x: &[f64],
+    minv: &[f64],
+    first: usize,
+    v: &mut [f64],
+) -> CoreResult<()> {
+    let d = sys.dof;
     let end = first + v.len() / d;
     let minv_m = from_row_major(d, minv);
-    if sys.nodes.is_none() && sys.load.is_none() && first > 0 {
-        // One element length and no load: the element rows are the same for every node.
-        let el = sys.element_blocks(sys.h())?;
-        let (ae, re) = sys.end_row(&el);
-        let (ma, mr) = (row_major(&(&minv_m * ae)), row_major(&(&minv_m * re)));
-        match d {
-            1 => flux_uniform::<1>(&ma, &mr, x, first, v),
-            2 => flux_uniform::<2>(&ma, &mr, x, first, v),
-            3 => flux_uniform::<3>(&ma, &mr, x, first, v),
-            4 => flux_uniform::<4>(&ma, &mr, x, first, v),
-            5 => flux_uniform::<5>(&ma, &mr, x, first, v),
-            6 => flux_uniform::<6>(&ma, &mr, x, first, v),
-            7 => flux_uniform::<7>(&ma, &mr, x, first, v),
-            8 => flux_uniform::<8>(&ma, &mr, x, first, v),
-            9 => flux_uniform::<9>(&ma, &mr, x, first, v),
-            10 => flux_uniform::<10>(&ma, &mr, x, first, v),
-            _ => flux_uniform::<0>(&ma, &mr, x, first, v),
-        }
-        return Ok(());
-    }
     let (mut f0, mut f1) = (vec![0.0; d], vec![0.0; d]);
     let (mut delta, mut r) = (vec![0.0; d], vec![0.0; d]);
     // M^-1 A and M^-1 R of the element's second row, recomputed when the length changes.
@@ -528,6 +591,124 @@ mod tests {
                         })
                         .unwrap();
                         assert_eq!(bits(&v1), bits(&v2), "{tag}: v alone");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The loaded flux velocities of a uniform mesh (the load's taps, premultiplied by `M^-1`)
+    /// equal the element-by-element loop ([`CoupledSystem::element_loads`], then `M^-1`) to
+    /// the rounding of the regrouped load sum: per component at most 32 eps times that sum
+    /// taken in absolute values (`|M^-1| |B_p| |W| |u_p|`), plus the last addition's rounding
+    /// (one unit in the last place of the velocity), for nodal and Gauss-point loads,
+    /// with and without a load map, orders 1 to 3, both conditions.
+    #[test]
+    fn uniform_loaded_flux_equals_the_element_loop() {
+        let (m3, b3, k3) = (
+            [2.0, 0.3, 0.0, 0.3, 1.5, 0.1, 0.0, 0.1, 1.0],
+            [0.4, -0.1, 0.0, -0.1, 0.3, -0.05, 0.0, -0.05, 0.2],
+            [50.0, -20.0, 0.0, -20.0, 80.0, -10.0, 0.0, -10.0, 30.0],
+        );
+        let n = 257;
+        let (t2, eps) = (3.0, f64::EPSILON);
+        for d in [2usize, 3] {
+            let pick =
+                |a: &[f64; 9]| -> Vec<f64> { (0..d * d).map(|k| a[(k / d) * 3 + k % d]).collect() };
+            let (mass, damping, stiffness) = (pick(&m3), pick(&b3), pick(&k3));
+            let x: Vec<f64> = (0..(n + 1) * d)
+                .map(|k| (0.01 * k as f64).sin() + 0.1 * (k % 5) as f64)
+                .collect();
+            let map: Vec<f64> = (0..d * 2).map(|k| 1.0 + 0.5 * k as f64).collect();
+            let (start, rate) = (vec![0.01; d], vec![0.2; d]);
+            for order in [1, 2, 3] {
+                let gauss_w: Vec<f64> = (0..n * (order + 1) * d)
+                    .map(|k| 10.0 * (0.007 * k as f64).cos())
+                    .collect();
+                let gauss_2: Vec<f64> = (0..n * (order + 1) * 2)
+                    .map(|k| 10.0 * (0.005 * k as f64).sin())
+                    .collect();
+                let nodal_w: Vec<f64> = (0..(n + 1) * d).map(|k| (0.02 * k as f64).cos()).collect();
+                let nodal_2: Vec<f64> = (0..(n + 1) * 2).map(|k| (0.03 * k as f64).sin()).collect();
+                let cases: [(CoupledLoad, Option<&[f64]>); 4] = [
+                    (CoupledLoad::Nodal(&nodal_w), None),
+                    (CoupledLoad::Gauss(&gauss_w), None),
+                    (CoupledLoad::Nodal(&nodal_2), Some(&map)),
+                    (CoupledLoad::Gauss(&gauss_2), Some(&map)),
+                ];
+                for (load, load_map) in cases {
+                    let sys = CoupledSystem {
+                        dof: d,
+                        mass: &mass,
+                        damping: &damping,
+                        stiffness: &stiffness,
+                        t1: 0.0,
+                        t2,
+                        n_elements: n,
+                        nodes: None,
+                        order,
+                        load: Some(load),
+                        load_map,
+                    };
+                    let minv = inverse_row_major(&sys, &mass, "mass").unwrap();
+                    let el = sys.element_blocks(sys.h()).unwrap();
+                    let taps = sys.end_load_taps(&el, &minv).unwrap();
+                    let abs_minv: Vec<f64> = minv.iter().map(|v| v.abs()).collect();
+                    let abs_taps = {
+                        // |M^-1| |B_p| |W|, the same taps of absolute values.
+                        let mut abs_el = el.clone();
+                        for g in abs_el.g.iter_mut() {
+                            g.iter_mut().for_each(|v| *v = v.abs());
+                        }
+                        let abs_map: Option<Vec<f64>> =
+                            load_map.map(|m| m.iter().map(|v| v.abs()).collect());
+                        let abs_sys = CoupledSystem {
+                            load_map: abs_map.as_deref(),
+                            ..sys
+                        };
+                        let mut t = abs_sys.end_load_taps(&abs_el, &abs_minv).unwrap();
+                        t.u.iter_mut().for_each(|v| *v = v.abs());
+                        t.u
+                    };
+                    let conds = [
+                        CoupledConditions::Boundary {
+                            start: &start,
+                            end: &start,
+                        },
+                        CoupledConditions::Initial {
+                            value: &start,
+                            rate: &rate,
+                        },
+                    ];
+                    for cond in conds {
+                        let (mut fast, mut slow) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+                        flux_rates(&sys, cond, &x, &minv, 0, &mut fast).unwrap();
+                        flux_rates_general(&sys, cond, &x, &minv, 0, &mut slow).unwrap();
+                        let kind = matches!(load, CoupledLoad::Nodal(_));
+                        let tag = format!(
+                            "d={d} order={order} nodal={kind} map={}",
+                            load_map.is_some()
+                        );
+                        assert_eq!(fast[..d], slow[..d], "{tag}: node 0");
+                        let w = taps.width;
+                        for e in 1..=n {
+                            let at = (e - 1) * taps.stride * w;
+                            let pts = &taps.values[at..at + taps.count * w];
+                            for i in 0..d {
+                                let mut bound = 0.0;
+                                for (p, u) in pts.chunks_exact(w).zip(abs_taps.chunks_exact(d * w))
+                                {
+                                    for k in 0..w {
+                                        bound += u[i * w + k] * p[k].abs();
+                                    }
+                                }
+                                let (a, b) = (fast[e * d + i], slow[e * d + i]);
+                                assert!(
+                                    (a - b).abs() <= 32.0 * eps * bound + 2.0 * eps * b.abs(),
+                                    "{tag}: node {e}, {i}: {a} vs {b}, bound {bound}"
+                                );
+                            }
+                        }
                     }
                 }
             }

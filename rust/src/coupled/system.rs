@@ -57,6 +57,23 @@ pub(super) struct ElementBlocks {
     pub(super) load_points: Vec<(f64, f64, [f64; 2])>,
 }
 
+impl ElementBlocks {
+    /// `c0 I + sum_q c[q] G_q` (row-major `d x d`) for the bubble coupling `G_q` of end `l`
+    /// (block `q` of `g[l]`): how a load value enters the condensed end load `f_l`.
+    pub(super) fn load_block(&self, d: usize, l: usize, c0: f64, c: &[f64; 2]) -> Vec<f64> {
+        let mut m = vec![0.0; d * d];
+        for i in 0..d {
+            m[i * d + i] = c0;
+            for q in 0..self.nq {
+                for j in 0..d {
+                    m[i * d + j] += c[q] * self.g[l][i * (self.nq * d) + q * d + j];
+                }
+            }
+        }
+        m
+    }
+}
+
 /// Row-major `d x d` products used in the O(n) loops.
 pub(super) fn row_major(m: &DMatrix<f64>) -> Vec<f64> {
     let (r, c) = m.shape();

@@ -145,7 +145,7 @@ pub fn solve_coupled<'py>(
         sys.order = order;
         sys.load = coupled_load(optional("load", &load)?, load_kind)?;
         sys.load_map = optional("load_map", &load_map)?;
-        sys.validate()?;
+        // The load is validated by the solve itself, with the GIL released.
         let force = optional("force", &force)?;
         let (first, second) = conds.readonly(py)?;
         let cond = coupled_conditions(
@@ -184,7 +184,9 @@ pub fn solve_coupled<'py>(
                 let report = crate::coupled::solve_coupled_into(&sys, cond, method, residual, x)?;
                 if let (Some(r), Some(v)) = (rates, v) {
                     let x = &*x;
-                    crate::coupled::recover_rates(&sys, cond, r, x, force, v, a, parallel)?;
+                    crate::coupled::recover_rates_of_valid(
+                        &sys, cond, r, x, force, v, a, parallel,
+                    )?;
                 }
                 Ok(report)
             };

@@ -1,4 +1,4 @@
-//! `solve_tridiagonal`, `element_matrix`, `superpose` and `node_times`.
+//! `solve_tridiagonal`, `element_matrix`, `superpose`, `node_times` and `gauss_times`.
 
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
@@ -171,6 +171,44 @@ pub fn node_times<'py>(
                     *v = mesh.node(k * BLOCK + j);
                 }
             });
+        });
+        Ok(arr)
+    })
+}
+
+/// The points `t_e + (t_{e+1} - t_e) c_k` of every element of the node times `t`, for the
+/// fractions `c` of an element: flat, element-major (`(len(t) - 1) * len(c)`), in one parallel
+/// pass (each value rounded as NumPy's `t[:-1] + h * c` would be).
+#[pyfunction]
+#[pyo3(signature = (*, t, fractions))]
+pub fn gauss_times<'py>(
+    py: Python<'py>,
+    t: PyReadonlyArray1<'py, f64>,
+    fractions: PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    guarded("gauss_times", || {
+        let (t, c) = (slice("t", &t)?, slice("fractions", &fractions)?);
+        let (n, q) = (t.len().saturating_sub(1), c.len());
+        if q == 0 {
+            return Err(PyValueError::new_err("fractions: expected at least one"));
+        }
+        let arr = zeros(py, n.checked_mul(q).ok_or(CoreError::Memory { bytes: usize::MAX })?)?;
+        // SAFETY: the array was just created here and is not visible to Python yet.
+        let out = unsafe { arr.as_slice_mut()? };
+        py.detach(|| {
+            use rayon::prelude::*;
+            const BLOCK: usize = 1 << 14;
+            out.par_chunks_mut(BLOCK * q)
+                .enumerate()
+                .for_each(|(k, block)| {
+                    for (j, row) in block.chunks_exact_mut(q).enumerate() {
+                        let e = k * BLOCK + j;
+                        let h = t[e + 1] - t[e];
+                        for (v, &ck) in row.iter_mut().zip(c) {
+                            *v = t[e] + h * ck;
+                        }
+                    }
+                });
         });
         Ok(arr)
     })

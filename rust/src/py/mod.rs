@@ -23,6 +23,8 @@ mod _core {
     #[pymodule_export]
     use super::linalg::element_matrix;
     #[pymodule_export]
+    use super::linalg::gauss_times;
+    #[pymodule_export]
     use super::linalg::node_times;
     #[pymodule_export]
     use super::linalg::solve_tridiagonal;
