@@ -374,6 +374,34 @@ def test_bad_loads_are_one_line_errors_naming_load() -> None:
         )  # type: ignore[arg-type]
 
 
+def test_input_load_one_array_per_input_equals_the_inputs_side_by_side() -> None:
+    """An :class:`InputLoad` whose Gauss-point inputs come one array per input gives bit for
+    bit what the same inputs side by side (``(n, q, w)``) give: the core reads the same values."""
+    n, order = 400, 3
+    t = np.linspace(0.0, 4.0, n + 1)
+    tg = gauss_times(t, order)
+    u = np.stack([0.01 * np.sin(3.0 * tg), 0.03 * np.cos(3.0 * tg)], axis=2)  # (n, q, 2): z, z'
+    weights = np.stack([PAPER.stiffness @ np.ones(2), PAPER.damping @ np.ones(2)], axis=1)
+    nodal = np.outer(0.01 * np.sin(3.0 * t), weights[:, 0]) + np.outer(0.03 * np.cos(3.0 * t), weights[:, 1])
+    kw = {"t_span": (0.0, 4.0), "n_elements": n, "initial": ([0, 0], [0, 0]), "order": order}
+    side = tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=weights, gauss=u, nodal=nodal), **kw)  # type: ignore[arg-type]
+    planes = [np.ascontiguousarray(u[:, :, 0]), np.ascontiguousarray(u[:, :, 1]).reshape(-1)]
+    apart = tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=weights, gauss=planes, nodal=nodal), **kw)  # type: ignore[arg-type]
+    assert float(np.max(np.abs(side.x))) > 1e-4
+    for name in ("x", "v", "a"):
+        np.testing.assert_array_equal(getattr(side, name), getattr(apart, name), err_msg=name)
+    bad_nan = [planes[0].copy(), planes[1].copy()]
+    bad_nan[1][9] = np.nan
+    cases = [
+        ([planes[0]], "^load: InputLoad.gauss: 2 inputs \\(weights columns\\) but 1 arrays$"),
+        ([planes[0], planes[1][:-1]], "^load: InputLoad.gauss\\[1\\]: 1600 values expected \\(order=3\\), got 1599$"),
+        (bad_nan, "^load: input 1 at Gauss point 1 of element 2 is not finite$"),
+    ]
+    for gauss, message in cases:
+        with pytest.raises(ValueError, match=message):
+            tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=weights, gauss=gauss, nodal=nodal), **kw)  # type: ignore[arg-type]
+
+
 def test_bad_order_and_nodes() -> None:
     kw = {"initial": ([0, 0], [0, 0])}
     with pytest.raises(ValueError, match="^order: must be 1, 2 or 3"):

@@ -207,6 +207,7 @@ def solve_coupled(
     rates: str = "none",
     force: _F | None = None,
     load_map: _F | None = None,
+    load_inputs: list[_F] | None = None,
 ) -> tuple[_F, CoupledReport, _F | None, _F | None]: ...
 def solve_coupled_batch(
     *,

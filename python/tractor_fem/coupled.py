@@ -135,13 +135,15 @@ class InputLoad:
     """A load given as ``w`` inputs per point through a fixed matrix, ``f(t) = weights @ u(t)``:
     ``weights`` of shape ``(n_dof, w)``, ``gauss`` the inputs at the Gauss points of every
     element (:func:`~tractor_fem.galerkin.gauss_times`), shape ``(n_elements, order + 1, w)``,
-    and ``nodal`` the load itself at the nodes, ``(n_nodes, n_dof)`` (for the accelerations;
-    required unless ``derivatives="none"``). A ground input ``u = (z, z')`` with weights
-    ``[K r, B r]`` is one: the core forms the load inside its march, so the ``n_dof`` values per
-    Gauss point are never stored."""
+    or as a sequence of ``w`` arrays, one per input, each of ``n_elements * (order + 1)``
+    values (element-major; read in place, never put side by side), and ``nodal`` the load
+    itself at the nodes, ``(n_nodes, n_dof)`` (for the accelerations; required unless
+    ``derivatives="none"``). A ground input ``u = (z, z')`` with weights ``[K r, B r]`` is one:
+    the core forms the load inside its march, so the ``n_dof`` values per Gauss point are never
+    stored."""
 
     weights: np.ndarray
-    gauss: np.ndarray
+    gauss: np.ndarray | Sequence[np.ndarray]
     nodal: np.ndarray | None = None
 
 
@@ -156,13 +158,25 @@ def _nodal_force(value: Any, n: int, d: int) -> FloatArray | None:
     return np.ascontiguousarray(out).reshape(-1)
 
 
-def _input_load(load: InputLoad, n: int, order: int, d: int) -> tuple[FloatArray, FloatArray | None, FloatArray]:
-    """The flat inputs, nodal force and flat ``(d, w)`` map of an :class:`InputLoad`."""
+def _input_load(
+    load: InputLoad, n: int, order: int, d: int
+) -> tuple[FloatArray | list[FloatArray], FloatArray | None, FloatArray]:
+    """The flat inputs (or one flat array per input), nodal force and flat ``(d, w)`` map of
+    an :class:`InputLoad`."""
     w = np.asarray(load.weights, dtype=np.float64)
     if w.ndim != 2 or w.shape[0] != d or w.shape[1] == 0:
         raise ValueError(f"load: InputLoad.weights must have shape ({d}, n_inputs), got {w.shape}")
     if not all_finite(w):
         raise ValueError("load: InputLoad.weights must be finite")
+    if isinstance(load.gauss, (list, tuple)):
+        planes = [np.ascontiguousarray(p, dtype=np.float64).reshape(-1) for p in load.gauss]
+        if len(planes) != w.shape[1]:
+            raise ValueError(f"load: InputLoad.gauss: {w.shape[1]} inputs (weights columns) but {len(planes)} arrays")
+        for j, p in enumerate(planes):
+            if p.size != n * (order + 1):
+                raise ValueError(f"load: InputLoad.gauss[{j}]: {n * (order + 1)} values expected (order={order}), got {p.size}")
+        # Their finiteness is checked by the core, in parallel: "load: input j at Gauss point k of element e ...".
+        return planes, _nodal_force(load.nodal, n, d), np.ascontiguousarray(w).reshape(-1)
     g = np.asarray(load.gauss, dtype=np.float64)
     if g.shape != (n, order + 1, w.shape[1]):
         raise ValueError(f"load: InputLoad.gauss of shape {(n, order + 1, w.shape[1])} expected (order={order}), got {g.shape}")
@@ -174,8 +188,8 @@ def _input_load(load: InputLoad, n: int, order: int, d: int) -> tuple[FloatArray
 
 def _coupled_load(
     load: Any, t: FloatArray, order: int, d: int
-) -> tuple[FloatArray | None, FloatArray | None, str, FloatArray | None]:
-    """The flat load handed to the core, the nodal force for the accelerations, the load kind
+) -> tuple[FloatArray | list[FloatArray] | None, FloatArray | None, str, FloatArray | None]:
+    """The flat load handed to the core (or one flat array per input), the nodal force for the accelerations, the load kind
     ("nodal" or "gauss") and the flat load map (None, or that of an :class:`InputLoad`) of
     ``load`` (None, ``(n_nodes, d)`` nodal values, a callable, a
     :class:`~tractor_fem.galerkin.GaussPointLoad` of shape ``(n_elements, order + 1, d)`` or an
@@ -312,7 +326,8 @@ def solve_coupled(
         conditions=p.conditions,
         options=p.core_options,
         order=p.order,
-        load=load_values,
+        load=None if isinstance(load_values, list) else load_values,
+        load_inputs=load_values if isinstance(load_values, list) else None,
         load_kind=load_kind,
         rates=rates,
         force=force,

@@ -307,9 +307,9 @@ class _Forcing:
     (``nodal``, ``(n + 1, n_dof)``) and at the ``q`` Gauss points of every element (``gauss``,
     ``(n q, n_dof)``, element-major; ``None`` for nodal values of the load alone), with the
     inputs as reported. A ground input without ``load=`` keeps its inputs instead: ``gauss``
-    is None and the Gauss-point load is ``inputs_gauss @ weights`` (``(n q, w)`` times
-    ``(w, n_dof)``), never formed: the modal loads are one superposition with ``weights
-    phi_hat``, and the coupled core forms it in its march."""
+    is None and the Gauss-point load is ``sum_j inputs_gauss[j] weights[j]`` (``w`` arrays of
+    ``n q`` values, ``weights`` of shape ``(w, n_dof)``), never formed: the modal loads are one
+    superposition with ``weights phi_hat``, and the coupled core reads the inputs in its march."""
 
     nodal: _Array
     gauss: _Array | None
@@ -320,7 +320,7 @@ class _Forcing:
     influence: _Array | None
     pairs: tuple[tuple[int, int], ...]
     contacts: tuple[tuple[int, int], ...]
-    inputs_gauss: _Array | None = None
+    inputs_gauss: list[_Array] | None = None
     weights: _Array | None = None
 
     def modal_load(self, modal: ModalAnalysis) -> Any:
@@ -329,7 +329,7 @@ class _Forcing:
         modal_nodes = np.ascontiguousarray(superpose(self.nodal, phi_hat)[0].T)
         n = self.nodal.shape[0] - 1
         if self.inputs_gauss is not None and self.weights is not None:
-            at_gauss = superpose(self.inputs_gauss, np.ascontiguousarray(self.weights @ phi_hat))[0]
+            at_gauss = superpose(np.stack(self.inputs_gauss, axis=1), np.ascontiguousarray(self.weights @ phi_hat))[0]
         elif self.gauss is not None:
             at_gauss = superpose(self.gauss, phi_hat)[0]
         else:
@@ -341,8 +341,7 @@ class _Forcing:
         """The block load, in the form :func:`tractor_fem.solve_coupled` takes."""
         n, d = self.nodal.shape[0] - 1, self.nodal.shape[1]
         if self.inputs_gauss is not None and self.weights is not None:
-            w = self.weights.shape[0]
-            return coupled.InputLoad(weights=self.weights.T, gauss=self.inputs_gauss.reshape(n, self.q, w), nodal=self.nodal)
+            return coupled.InputLoad(weights=self.weights.T, gauss=self.inputs_gauss, nodal=self.nodal)
         if self.gauss is None:
             return self.nodal
         n, d = self.nodal.shape[0] - 1, self.nodal.shape[1]
@@ -457,20 +456,23 @@ def _forcing(
     z_nodes: _Array | None = None
     zd_nodes: _Array | None = None
     contacts: tuple[tuple[int, int], ...] = ()
-    inputs_gauss: _Array | None = None
+    inputs_gauss: list[_Array] | None = None
     input_weights: _Array | None = None
     if ground is not None:
         influence, kr, br, inputs, names = _ground_form(model, ground)
         m_in = kr.shape[1]
         # [z, z'] side by side, so that G_k z + G_b z' is one superposition with [G_k, G_b]^T.
         zz_nodes = np.empty((n + 1, 2 * m_in))
-        zz_gauss = np.empty((n * q, 2 * m_in))
-        zs, zds = [], []
+        zs, zds, zgs, zdgs = [], [], [], []
         for j, (nm, inp) in enumerate(zip(names, inputs, strict=False)):
-            z, zd, zz_gauss[:, j], zz_gauss[:, m_in + j] = _ground_input(nm, inp, t, tg, q)
+            z, zd, zg, zdg = _ground_input(nm, inp, t, tg, q)
             zz_nodes[:, j], zz_nodes[:, m_in + j] = z, zd
             zs.append(z)
             zds.append(zd)
+            zgs.append(zg)
+            zdgs.append(zdg)
+        # The Gauss-point inputs stay one array each, in the order of the weights' rows.
+        planes = [np.ascontiguousarray(a) for a in zgs + zdgs]
         # The reported inputs, copies (an input's values may be the caller's own array).
         z_nodes, zd_nodes = np.stack(zs, axis=1), np.stack(zds, axis=1)
         weights = np.vstack([kr.T, br.T])
@@ -478,9 +480,9 @@ def _forcing(
         f_nodes = g_nodes if f_nodes is None else f_nodes + g_nodes
         if load is None:
             # the ground alone: its inputs and weights stand for the Gauss-point load
-            inputs_gauss, input_weights = zz_gauss, weights
+            inputs_gauss, input_weights = planes, weights
         else:
-            g_gauss = superpose(zz_gauss, weights)[0]
+            g_gauss = superpose(np.stack(planes, axis=1), weights)[0]
             if f_gauss is None:  # the load as nodal values: linear within each element
                 assert load_nodes is not None
                 f_gauss = _at_gauss(load_nodes, s) + g_gauss

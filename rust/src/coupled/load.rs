@@ -5,12 +5,30 @@ use super::system::*;
 use super::{CoupledLoad, CoupledSystem};
 use crate::error::{try_zeroed, CoreResult};
 
-/// A per-element load as taps (see [`CoupledSystem::end_load_taps`]): element `e` reads the
-/// `count` points from `(e - 1) stride` of `values`, `width` values each.
+/// Load values at their points: `width` values per point side by side (`Rows`), or one
+/// slice per input (`Planes`, the inputs of a load map).
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Values<'a> {
+    Rows(&'a [f64]),
+    Planes(&'a [&'a [f64]]),
+}
+
+impl Values<'_> {
+    /// Value `j` of point `k` (`width` values per point).
+    #[inline(always)]
+    pub(super) fn get(self, k: usize, j: usize, width: usize) -> f64 {
+        match self {
+            Values::Rows(v) => v[k * width + j],
+            Values::Planes(p) => p[j][k],
+        }
+    }
+}
+
+/// A per-element load as taps (see [`CoupledSystem::end_load_taps`]): element `e` reads one
+/// point per block of `u` from point `(e - 1) stride` of `values`, `width` values each.
 pub(super) struct LoadTaps<'a> {
-    pub(super) values: &'a [f64],
+    pub(super) values: Values<'a>,
     pub(super) stride: usize,
-    pub(super) count: usize,
     pub(super) width: usize,
     pub(super) u: Vec<f64>,
 }
@@ -48,8 +66,9 @@ impl<'a> CoupledSystem<'a> {
         };
         let (slot_a, rest) = mapped.split_at_mut(d);
         let (slot_b, slot_g) = rest.split_at_mut(d);
+        let v = load.values();
         match load {
-            CoupledLoad::Nodal(v) => {
+            CoupledLoad::Nodal(_) => {
                 let fa = self.load_at(v, e - 1, slot_a);
                 let fb = self.load_at(v, e, slot_b);
                 for i in 0..d {
@@ -65,7 +84,7 @@ impl<'a> CoupledSystem<'a> {
                     }
                 }
             }
-            CoupledLoad::Gauss(v) => {
+            CoupledLoad::Gauss(_) | CoupledLoad::GaussInputs(_) => {
                 let pts = &el.load_points;
                 let base = (e - 1) * pts.len();
                 for (gi, &(s, wt, phi)) in pts.iter().enumerate() {
@@ -103,7 +122,7 @@ impl<'a> CoupledSystem<'a> {
                 let b1 = el.load_block(d, 1, -h / 3.0, &cb);
                 (1, vec![a1, b1])
             }
-            CoupledLoad::Gauss(_) => {
+            CoupledLoad::Gauss(_) | CoupledLoad::GaussInputs(_) => {
                 let pts = &el.load_points;
                 let blocks = pts
                     .iter()
@@ -134,13 +153,9 @@ impl<'a> CoupledSystem<'a> {
                 }
             }
         }
-        let values = match load {
-            CoupledLoad::Nodal(v) | CoupledLoad::Gauss(v) => v,
-        };
         Some(LoadTaps {
-            values,
+            values: load.values(),
             stride,
-            count: blocks.len(),
             width,
             u,
         })
@@ -148,13 +163,26 @@ impl<'a> CoupledSystem<'a> {
 
     /// The load at point `k` of the values `v`: the values themselves, or `W u` through the
     /// load map, written to `out` (`dof` long).
-    fn load_at<'v>(&self, v: &'v [f64], k: usize, out: &'v mut [f64]) -> &'v [f64] {
-        match self.load_map {
-            None => &v[k * self.dof..(k + 1) * self.dof],
-            Some(m) => {
+    fn load_at<'v>(&self, v: Values<'v>, k: usize, out: &'v mut [f64]) -> &'v [f64] {
+        match (self.load_map, v) {
+            (None, Values::Rows(v)) => &v[k * self.dof..(k + 1) * self.dof],
+            (None, Values::Planes(p)) => {
+                // One plane per coordinate (no map): gathered.
+                for (o, plane) in out.iter_mut().zip(p) {
+                    *o = plane[k];
+                }
+                out
+            }
+            (Some(m), v) => {
                 let w = self.load_width();
                 out.fill(0.0);
-                add_mat_vec(out, m, &v[k * w..(k + 1) * w], 1.0);
+                for (i, o) in out.iter_mut().enumerate() {
+                    let mut s = 0.0;
+                    for j in 0..w {
+                        s += m[i * w + j] * v.get(k, j, w);
+                    }
+                    *o += s;
+                }
                 out
             }
         }

@@ -3,6 +3,7 @@
 
 use nalgebra::DMatrix;
 
+use super::load::Values;
 use super::system::*;
 use super::{CoupledLoad, CoupledReport, CoupledSolver, CoupledSystem};
 use crate::compensated::Compensated;
@@ -42,7 +43,7 @@ type Tap = (isize, Vec<f64>);
 /// `g_i = sum_t W_t v[i stride + offset_t]`, each `W_t` a `d x width` block (row-major,
 /// `S^-1` and the load map applied) and `v` the load values, `width` per point.
 struct Taps<'a> {
-    values: &'a [f64],
+    values: Values<'a>,
     width: usize,
     stride: usize,
     offsets: Vec<isize>,
@@ -65,8 +66,9 @@ impl<'a> Taps<'a> {
         let dd = d * d;
         let h = el.h;
         let block = |l: usize, c0: f64, c: &[f64; 2]| el.load_block(d, l, c0, c);
-        let (values, stride, raw): (&'a [f64], usize, Vec<Tap>) = match load {
-            CoupledLoad::Nodal(v) => {
+        let values = load.values();
+        let (stride, raw): (usize, Vec<Tap>) = match load {
+            CoupledLoad::Nodal(_) => {
                 let mq = &el.mq;
                 let ca = [h * mq[0][0], h * mq[1][0]];
                 let cb = [h * mq[0][1], h * mq[1][1]];
@@ -74,9 +76,9 @@ impl<'a> Taps<'a> {
                 let (a0, b0) = (block(0, -h / 3.0, &ca), block(0, -h / 6.0, &cb));
                 let (a1, b1) = (block(1, -h / 6.0, &ca), block(1, -h / 3.0, &cb));
                 let mid: Vec<f64> = b1.iter().zip(&a0).map(|(x, y)| x + y).collect();
-                (v, 1, vec![(-1, a1), (0, mid), (1, b0)])
+                (1, vec![(-1, a1), (0, mid), (1, b0)])
             }
-            CoupledLoad::Gauss(v) => {
+            CoupledLoad::Gauss(_) | CoupledLoad::GaussInputs(_) => {
                 let np = el.load_points.len();
                 let mut raw = Vec::with_capacity(2 * np);
                 for (p, &(s, w, phi)) in el.load_points.iter().enumerate() {
@@ -87,7 +89,7 @@ impl<'a> Taps<'a> {
                     let c = [h * w * phi[0], h * w * phi[1]];
                     raw.push((p as isize, block(0, -h * w * (1.0 - s), &c)));
                 }
-                (v, np, raw)
+                (np, raw)
             }
         };
         let width = sys.load_width();
@@ -365,13 +367,12 @@ fn march<W: Width, const SHARED: bool, const LOAD: u8>(
                 let tw = t.width;
                 let block = d * tw;
                 for (k, &off) in t.offsets.iter().enumerate() {
-                    let at = (base + off) as usize * tw;
-                    let v = &t.values[at..at + tw];
+                    let at = (base + off) as usize;
                     let wk = &t.w[k * block..(k + 1) * block];
                     for i in 0..d {
                         let mut acc = 0.0;
                         for j in 0..tw {
-                            acc += wk[i * tw + j] * v[j];
+                            acc += wk[i * tw + j] * t.values.get(at, j, tw);
                         }
                         inc[i] += acc;
                     }

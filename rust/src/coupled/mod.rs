@@ -84,6 +84,19 @@ pub enum CoupledLoad<'a> {
     /// Values at the `order + 1` Gauss-Legendre points of each element (see
     /// [`gauss_legendre`]), element-major: `(n_elements (order + 1)) x dof`.
     Gauss(&'a [f64]),
+    /// The Gauss-point values of a load given through `load_map` as one slice per input (its
+    /// columns), `n_elements (order + 1)` values each: `W u` without the inputs side by side.
+    GaussInputs(&'a [&'a [f64]]),
+}
+
+impl<'a> CoupledLoad<'a> {
+    /// The load's values as the marches and recoveries read them.
+    pub(crate) fn values(&self) -> load::Values<'a> {
+        match *self {
+            CoupledLoad::Nodal(v) | CoupledLoad::Gauss(v) => load::Values::Rows(v),
+            CoupledLoad::GaussInputs(p) => load::Values::Planes(p),
+        }
+    }
 }
 
 /// The model matrices (row-major, `d x d` each) on a mesh, with an optional load.
@@ -248,10 +261,45 @@ impl<'a> CoupledSystem<'a> {
         }
         let w = self.load_width();
         if let Some(load) = self.load {
-            let (values, points) = match load {
-                CoupledLoad::Nodal(v) => (v, self.n_elements + 1),
-                CoupledLoad::Gauss(v) => (v, self.n_elements * (self.order + 1)),
-            };
+            let gauss_points = self.n_elements.saturating_mul(self.order + 1);
+            let (values, points) =
+                match load {
+                    CoupledLoad::Nodal(v) => (v, self.n_elements + 1),
+                    CoupledLoad::Gauss(v) => (v, gauss_points),
+                    CoupledLoad::GaussInputs(planes) => {
+                        if self.load_map.is_none() || planes.len() != w {
+                            return Err(value_error(
+                                "load",
+                                format!(
+                                "one slice per column of load_map expected ({w}), got {} slices{}",
+                                planes.len(),
+                                if self.load_map.is_none() { " and no load_map" } else { "" }
+                            ),
+                            ));
+                        }
+                        for (j, plane) in planes.iter().enumerate() {
+                            if plane.len() != gauss_points {
+                                return Err(CoreError::Shape {
+                                    argument: "load",
+                                    expected: gauss_points,
+                                    got: plane.len(),
+                                });
+                            }
+                            if let Some(i) = first_not_finite(plane) {
+                                let q = self.order + 1;
+                                return Err(value_error(
+                                    "load",
+                                    format!(
+                                        "input {j} at Gauss point {} of element {} is not finite",
+                                        i % q,
+                                        i / q
+                                    ),
+                                ));
+                            }
+                        }
+                        return Ok(());
+                    }
+                };
             let expected = points.saturating_mul(w);
             if values.len() != expected {
                 return Err(CoreError::Shape {

@@ -368,13 +368,12 @@ fn flux_uniform<const D: usize>(
         }
         if let Some(t) = taps {
             let w = t.width;
-            let at = (e - 1) * t.stride * w;
-            let pts = &t.values[at..at + t.count * w];
+            let at = (e - 1) * t.stride;
             for i in 0..d {
                 let mut s3 = 0.0;
-                for (p, u) in pts.chunks_exact(w).zip(t.u.chunks_exact(d * w)) {
+                for (p, u) in t.u.chunks_exact(d * w).enumerate() {
                     for k in 0..w {
-                        s3 += u[i * w + k] * p[k];
+                        s3 += u[i * w + k] * t.values.get(at + p, k, w);
                     }
                 }
                 ve[i] -= s3;
@@ -692,14 +691,12 @@ mod tests {
                         assert_eq!(fast[..d], slow[..d], "{tag}: node 0");
                         let w = taps.width;
                         for e in 1..=n {
-                            let at = (e - 1) * taps.stride * w;
-                            let pts = &taps.values[at..at + taps.count * w];
+                            let at = (e - 1) * taps.stride;
                             for i in 0..d {
                                 let mut bound = 0.0;
-                                for (p, u) in pts.chunks_exact(w).zip(abs_taps.chunks_exact(d * w))
-                                {
+                                for (p, u) in abs_taps.chunks_exact(d * w).enumerate() {
                                     for k in 0..w {
-                                        bound += u[i * w + k] * p[k].abs();
+                                        bound += u[i * w + k] * taps.values.get(at + p, k, w).abs();
                                     }
                                 }
                                 let (a, b) = (fast[e * d + i], slow[e * d + i]);

@@ -611,6 +611,105 @@ fn load_map_equals_the_formed_load() {
     ));
 }
 
+/// Gauss-point inputs given one slice per input (`GaussInputs`) are read as the same values
+/// side by side (`Gauss` through the same map): bit for bit the same displacements (initial
+/// values, both two-point solvers, uniform and explicit nodes, orders 1-3) and rates; a wrong
+/// count, length, a non-finite value or no map are errors naming `load`.
+#[test]
+fn input_planes_equal_the_inputs_side_by_side() {
+    let n = 300;
+    let t_end = 3.0;
+    let nodes: Vec<f64> = (0..=n).map(|i| t_end * i as f64 / n as f64).collect();
+    let map = [K2[0] + K2[1], B2[0] + B2[1], K2[2] + K2[3], B2[2] + B2[3]];
+    let input = |t: f64| [0.02 * (4.0 * t).sin(), 0.08 * (4.0 * t).cos()];
+    let bits = |s: &[f64]| s.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    for order in 1..=3 {
+        let pts = gauss_legendre(order + 1);
+        let mut side = Vec::new();
+        let (mut z, mut dz) = (Vec::new(), Vec::new());
+        for e in 0..n {
+            for &(s, _) in &pts {
+                let u = input(nodes[e] + (nodes[e + 1] - nodes[e]) * s);
+                side.extend(u);
+                z.push(u[0]);
+                dz.push(u[1]);
+            }
+        }
+        let planes = [&z[..], &dz[..]];
+        for explicit in [false, true] {
+            let mut a = sys(&M2, &B2, &K2, 2, t_end, n);
+            a.order = order;
+            a.load_map = Some(&map);
+            if explicit {
+                a.nodes = Some(&nodes);
+            }
+            let mut b = a;
+            a.load = Some(CoupledLoad::Gauss(&side));
+            b.load = Some(CoupledLoad::GaussInputs(&planes));
+            let ivp = CoupledConditions::Initial {
+                value: &[0.0, 0.0],
+                rate: &[0.0, 0.0],
+            };
+            let bnd = CoupledConditions::Boundary {
+                start: &[0.0, 0.0],
+                end: &[0.001, 0.002],
+            };
+            let force = vec![1.0; (n + 1) * 2];
+            for (cond, method) in [
+                (ivp, CoupledMethod::Auto),
+                (bnd, CoupledMethod::Shooting),
+                (bnd, CoupledMethod::SparseLu),
+            ] {
+                let tag = format!("order {order} explicit {explicit} {method:?}");
+                let (xa, _) = solve_coupled(&a, cond, method, false).unwrap();
+                let (xb, _) = solve_coupled(&b, cond, method, false).unwrap();
+                assert!(xa.iter().any(|v| v.abs() > 1e-4), "{tag}");
+                assert_eq!(bits(&xa), bits(&xb), "{tag}: x");
+                for rates in [CoupledRates::Flux, CoupledRates::Central] {
+                    let mut out = [vec![0.0; (n + 1) * 2], vec![0.0; (n + 1) * 2]];
+                    for (s, o) in [a, b].iter().zip(out.iter_mut()) {
+                        recover_rates(s, cond, rates, &xa, Some(&force), o, None, false).unwrap();
+                    }
+                    assert_eq!(bits(&out[0]), bits(&out[1]), "{tag} {rates:?}: v");
+                }
+            }
+        }
+        let mut bad = sys(&M2, &B2, &K2, 2, t_end, n);
+        bad.order = order;
+        let nan = {
+            let mut v = dz.clone();
+            v[7] = f64::NAN;
+            v
+        };
+        let one = [&z[..]];
+        let short = [&z[..], &dz[1..]];
+        let with_nan = [&z[..], &nan[..]];
+        for (planes, with_map) in [
+            (&planes[..], false),
+            (&one[..], true),
+            (&short[..], true),
+            (&with_nan[..], true),
+        ] {
+            bad.load = Some(CoupledLoad::GaussInputs(planes));
+            bad.load_map = with_map.then_some(&map[..]);
+            let err = bad.validate().unwrap_err();
+            assert!(
+                matches!(
+                    err,
+                    CoreError::Value {
+                        argument: "load",
+                        ..
+                    } | CoreError::Shape {
+                        argument: "load",
+                        ..
+                    }
+                ),
+                "{err:?}"
+            );
+        }
+    }
+}
+
 /// The segments marched side by side (uniform mesh without load, many rows) give the
 /// row-by-row march's answer: orders 1-3, widths with a fixed lockstep kernel (2, 3, 10) and
 /// past them (11, the per-segment fallback); and the same values bit for bit whatever the threads.

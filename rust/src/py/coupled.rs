@@ -104,12 +104,12 @@ fn optional<'a>(
 /// (1, 2 or 3), with an optional flat load (`load_kind` "nodal": `(n_elements + 1) * dof`
 /// values; "gauss": `n_elements * (order + 1) * dof` values at the Gauss-Legendre points of
 /// every element; with `load_map`, a flat row-major `dof x w` matrix `W`, the values are `w`
-/// inputs per point and the load is `W u`). Returns the flat `(n_elements + 1) * dof` nodal
-/// values (row-major by node),
-/// the report, and with `rates` "central" or "flux" the flat velocities and accelerations (the
+/// inputs per point and the load is `W u`; or, with `load_kind` "gauss", the inputs at the Gauss
+/// points as `load_inputs`, one array per column of `W`, instead of `load`). Returns the flat
+/// `(n_elements + 1) * dof` nodal values (row-major by node), the report, and with `rates` "central" or "flux" the flat velocities and accelerations (the
 /// latter `M^-1 (f - B v - K x)` with the nodal force `force`, else the nodal load or zero).
 #[pyfunction]
-#[pyo3(signature = (*, mass, damping, stiffness, mesh, conditions, options, order=1, load=None, load_kind="nodal", rates="none", force=None, load_map=None))]
+#[pyo3(signature = (*, mass, damping, stiffness, mesh, conditions, options, order=1, load=None, load_kind="nodal", rates="none", force=None, load_map=None, load_inputs=None))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn solve_coupled<'py>(
     py: Python<'py>,
@@ -125,6 +125,7 @@ pub fn solve_coupled<'py>(
     rates: &str,
     force: Option<PyReadonlyArray1<'py, f64>>,
     load_map: Option<PyReadonlyArray1<'py, f64>>,
+    load_inputs: Option<Vec<PyReadonlyArray1<'py, f64>>>,
 ) -> PyResult<(
     Bound<'py, PyArray1<f64>>,
     CoupledReport,
@@ -143,7 +144,25 @@ pub fn solve_coupled<'py>(
             node_slice(&nodes_ro)?,
         )?;
         sys.order = order;
-        sys.load = coupled_load(optional("load", &load)?, load_kind)?;
+        let planes: Vec<&[f64]> = load_inputs
+            .iter()
+            .flatten()
+            .map(|a| slice("load_inputs", a))
+            .collect::<PyResult<_>>()?;
+        sys.load = match (load_inputs.is_some(), load.is_some()) {
+            (true, true) => {
+                return Err(PyValueError::new_err(
+                    "load, load_inputs: give one of them, not both",
+                ))
+            }
+            (true, false) if load_kind != "gauss" => {
+                return Err(PyValueError::new_err(format!(
+                    "load_kind: load_inputs are Gauss-point inputs ('gauss'), got {load_kind:?}"
+                )))
+            }
+            (true, false) => Some(CoupledLoad::GaussInputs(&planes)),
+            _ => coupled_load(optional("load", &load)?, load_kind)?,
+        };
         sys.load_map = optional("load_map", &load_map)?;
         // The load is validated by the solve itself, with the GIL released.
         let force = optional("force", &force)?;

@@ -192,7 +192,11 @@ pub fn gauss_times<'py>(
         if q == 0 {
             return Err(PyValueError::new_err("fractions: expected at least one"));
         }
-        let arr = zeros(py, n.checked_mul(q).ok_or(CoreError::Memory { bytes: usize::MAX })?)?;
+        let arr = zeros(
+            py,
+            n.checked_mul(q)
+                .ok_or(CoreError::Memory { bytes: usize::MAX })?,
+        )?;
         // SAFETY: the array was just created here and is not visible to Python yet.
         let out = unsafe { arr.as_slice_mut()? };
         py.detach(|| {
