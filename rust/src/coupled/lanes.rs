@@ -12,7 +12,9 @@
 //! A load would need each segment's load response first, a second march that reads the load
 //! again: measured at 1e7 elements (paper model, ground input) that costs more than it saves
 //! (order 3, Gauss-point load: 954 ms against 467 ms row by row), so loaded systems march
-//! row by row.
+//! row by row, in two halves at once ([`super::marching`]): the second half's particular
+//! response beside the first, then its homogeneous response laid over it by these lanes
+//! ([`march_free`] with `add`).
 
 use rayon::prelude::*;
 
@@ -41,6 +43,9 @@ struct Task<'o> {
     row0: usize,
     state: BlockState,
     out: Option<&'o mut [f64]>,
+    /// Add the nodes to `out` instead of writing them (a homogeneous response laid over a
+    /// particular one, [`super::marching`]'s split loaded march).
+    add: bool,
 }
 
 /// March every task `steps` rows without load, groups of [`LANES`] in parallel when
@@ -59,13 +64,13 @@ fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, parallel: bool) {
         10 => dispatch::<10>(stp, g, steps),
         _ => {
             for t in g.iter_mut() {
-                march_any(
+                march_into(
                     stp,
                     &mut t.state,
                     t.row0,
                     steps,
                     t.out.as_deref_mut(),
-                    false,
+                    t.add,
                 );
                 t.row0 += steps;
             }
@@ -75,6 +80,27 @@ fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, parallel: bool) {
         tasks.par_chunks_mut(LANES).for_each(group);
     } else {
         tasks.chunks_mut(LANES).for_each(group);
+    }
+}
+
+/// [`march_any`] without load, the nodes written to `out` or (`add`) added to it.
+fn march_into(
+    stp: &Stepper,
+    st: &mut BlockState,
+    row0: usize,
+    steps: usize,
+    out: Option<&mut [f64]>,
+    add: bool,
+) {
+    match out {
+        Some(o) if add => {
+            let mut own = vec![0.0; o.len()];
+            march_any(stp, st, row0, steps, Some(&mut own), false);
+            for (a, b) in o.iter_mut().zip(&own) {
+                *a += b;
+            }
+        }
+        o => march_any(stp, st, row0, steps, o, false),
     }
 }
 
@@ -122,6 +148,7 @@ fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
             dl[i][l] = st.delta[i].lo;
         }
     }
+    let add = tasks[0].add;
     let mut outs: Vec<Option<&mut [f64]>> =
         tasks.iter_mut().map(|t| t.out.as_deref_mut()).collect();
     let mut inc = [[0.0f64; LANES]; D];
@@ -161,8 +188,14 @@ fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
         for (l, o) in outs.iter_mut().enumerate() {
             if let Some(o) = o.as_deref_mut() {
                 let row = &mut o[s * D..(s + 1) * D];
-                for i in 0..D {
-                    row[i] = xh[i][l];
+                if add {
+                    for i in 0..D {
+                        row[i] += xh[i][l];
+                    }
+                } else {
+                    for i in 0..D {
+                        row[i] = xh[i][l];
+                    }
                 }
             }
         }
@@ -200,6 +233,7 @@ fn transfer_map(stp: &Stepper, len: usize, parallel: bool) -> Map {
                     row0: 1,
                     state: BlockState::new(&e[..d], &e[d..]),
                     out: None,
+                    add: false,
                 }
             })
             .collect();
@@ -242,6 +276,20 @@ pub(super) fn march_initial(
     out: &mut [f64],
     parallel: bool,
 ) -> CoreResult<()> {
+    march_free(stp, st, 1, rows, out, parallel, false)
+}
+
+/// Rows `row0..row0 + rows` without load from `st` (the state at node `row0`), the nodes
+/// after each row written to `out` or (`add`) added to it (`rows * d` values).
+pub(super) fn march_free(
+    stp: &Stepper,
+    st: BlockState,
+    row0: usize,
+    rows: usize,
+    out: &mut [f64],
+    parallel: bool,
+    add: bool,
+) -> CoreResult<()> {
     let d = stp.d;
     let len = rows / SEGMENTS;
     let tail = rows - len * SEGMENTS;
@@ -267,16 +315,17 @@ pub(super) fn march_initial(
         .zip(body.chunks_mut(len * d))
         .enumerate()
         .map(|(k, (state, o))| Task {
-            row0: 1 + k * len,
+            row0: row0 + k * len,
             state,
             out: Some(o),
+            add,
         })
         .collect();
     run(stp, &mut tasks, len, parallel);
     if tail > 0 {
         // The last rows continue the last segment's march.
         if let Some(last) = tasks.last_mut() {
-            march_any(stp, &mut last.state, last.row0, tail, Some(rest), false);
+            march_into(stp, &mut last.state, last.row0, tail, Some(rest), add);
         }
     }
     Ok(())
@@ -306,6 +355,7 @@ pub(super) fn march_segments(
             row0,
             state: BlockState::new(&s[..d], &s[d..]),
             out: Some(out),
+            add: false,
         })
         .collect();
     run(stp, &mut tasks, steps, parallel);

@@ -22,6 +22,21 @@ impl Values<'_> {
             Values::Planes(p) => p[j][k],
         }
     }
+
+    /// The `width` values of the `out.len() / width` points from point `first`, side by side.
+    #[inline(always)]
+    pub(super) fn gather(self, first: usize, points: usize, width: usize, out: &mut [f64]) {
+        match self {
+            Values::Rows(v) => out.copy_from_slice(&v[first * width..(first + points) * width]),
+            Values::Planes(p) => {
+                for (j, plane) in p.iter().enumerate().take(width) {
+                    for (k, &value) in plane[first..first + points].iter().enumerate() {
+                        out[k * width + j] = value;
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// A per-element load as taps (see [`CoupledSystem::end_load_taps`]): element `e` reads one

@@ -369,11 +369,23 @@ fn flux_uniform<const D: usize>(
         if let Some(t) = taps {
             let w = t.width;
             let at = (e - 1) * t.stride;
+            let points = t.u.len() / (d * w);
+            // The element's load values gathered once (the layout's branch out of the sums).
+            let mut buf = [0.0f64; 64];
+            let gathered = points * w <= buf.len();
+            if gathered {
+                t.values.gather(at, points, w, &mut buf[..points * w]);
+            }
             for i in 0..d {
                 let mut s3 = 0.0;
                 for (p, u) in t.u.chunks_exact(d * w).enumerate() {
                     for k in 0..w {
-                        s3 += u[i * w + k] * t.values.get(at + p, k, w);
+                        let value = if gathered {
+                            buf[p * w + k]
+                        } else {
+                            t.values.get(at + p, k, w)
+                        };
+                        s3 += u[i * w + k] * value;
                     }
                 }
                 ve[i] -= s3;

@@ -715,7 +715,11 @@ fn input_planes_equal_the_inputs_side_by_side() {
 /// past them (11, the per-segment fallback); and the same values bit for bit whatever the threads.
 /// The two differ only through the segments' start states (a transfer map, compensated):
 /// measured 1e-16 to 2e-16 of the solution, against the 1e-14 allowed; a wrong row count,
-/// map or state exceeds it by orders. Loaded systems march row by row (bit for bit the same).
+/// map or state exceeds it by orders. Loaded systems of these widths march in two halves (the
+/// second its particular response plus the lanes' homogeneous one, added): within the same
+/// 1e-14 of the solution (that sum rounds once, at the size of its larger part; a wrong half
+/// start or a second half left without its homogeneous part is off by the solution itself);
+/// past the widths (11), row by row, bit for bit.
 #[test]
 fn lockstep_segments_equal_the_row_by_row_march() {
     let n = 140_000;
@@ -755,7 +759,7 @@ fn lockstep_segments_equal_the_row_by_row_march() {
                 marching::march_initial_with(&s, &x0, &v0, &mut seq, false, true).unwrap();
                 marching::march_initial_with(&s, &x0, &v0, &mut par, true, true).unwrap();
                 assert_eq!(seq, par, "{tag}: threads change the answer");
-                if load.is_some() {
+                if load.is_some() && d > 10 {
                     assert_eq!(rows, seq, "{tag}: a loaded system marches row by row");
                     continue;
                 }
