@@ -11,7 +11,7 @@ import tractor_fem as tf
 sys.path.insert(0, "benches")
 import bench_coupled_forced as B
 
-n = 10**6
+n = int(float(sys.argv[1])) if len(sys.argv) > 1 else 10**6
 t = np.linspace(0, 60, n + 1)
 kr = B.PAPER.stiffness @ np.ones(2)
 br = B.PAPER.damping @ np.ones(2)
