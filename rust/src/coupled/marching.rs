@@ -469,30 +469,24 @@ fn march_split(
     let zero = vec![0.0; d];
     let mut particular = BlockState::new(&zero, &zero);
     let rest = rows - half;
-    if parallel {
-        rayon::join(
-            || march_any(stp, &mut st, 1, half, Some(&mut *first), true),
-            || {
-                march_any(
-                    stp,
-                    &mut particular,
-                    1 + half,
-                    rest,
-                    Some(&mut *second),
-                    true,
-                )
-            },
-        );
-    } else {
-        march_any(stp, &mut st, 1, half, Some(&mut *first), true);
-        march_any(
-            stp,
-            &mut particular,
-            1 + half,
-            rest,
-            Some(&mut *second),
-            true,
-        );
+    {
+        let mut one = || march_any(stp, &mut st, 1, half, Some(&mut *first), true);
+        let mut two = || {
+            march_any(
+                stp,
+                &mut particular,
+                1 + half,
+                rest,
+                Some(&mut *second),
+                true,
+            )
+        };
+        if parallel {
+            rayon::join(one, two);
+        } else {
+            one();
+            two();
+        }
     }
     super::lanes::march_free(stp, st, 1 + half, rest, second, parallel, true)
 }
