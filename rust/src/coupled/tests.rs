@@ -717,8 +717,8 @@ fn input_planes_equal_the_inputs_side_by_side() {
 /// measured 1e-16 to 2e-16 of the solution, against the 1e-14 allowed; a wrong row count,
 /// map or state exceeds it by orders. Loaded systems of these widths march in two halves (the
 /// second its particular response plus the lanes' homogeneous one, added): within the same
-/// 1e-14 of the solution (that sum rounds once, at the size of its larger part; a wrong half
-/// start or a second half left without its homogeneous part is off by the solution itself);
+/// 1e-14 of the solution (that sum rounds once, at the size of its larger part; a second half
+/// written with its homogeneous part alone, the particular dropped, is off by 0.38 of it);
 /// past the widths (11), row by row, bit for bit.
 #[test]
 fn lockstep_segments_equal_the_row_by_row_march() {
