@@ -150,23 +150,8 @@ impl<'a> CoupledSystem<'a> {
         };
         let width = self.load_width();
         let mut u = Vec::with_capacity(blocks.len() * d * width);
-        let mut pm = vec![0.0; d * d];
         for m in &blocks {
-            for i in 0..d {
-                for j in 0..d {
-                    pm[i * d + j] = (0..d).map(|k| pre[i * d + k] * m[k * d + j]).sum();
-                }
-            }
-            match self.load_map {
-                None => u.extend_from_slice(&pm),
-                Some(map) => {
-                    for i in 0..d {
-                        for j in 0..width {
-                            u.push((0..d).map(|k| pm[i * d + k] * map[k * width + j]).sum());
-                        }
-                    }
-                }
-            }
+            self.push_mapped(pre, m, &mut u);
         }
         Some(LoadTaps {
             values: load.values(),
@@ -174,6 +159,37 @@ impl<'a> CoupledSystem<'a> {
             width,
             u,
         })
+    }
+
+    /// Append `pre m W` (row-major `d x width`; `pre m` without a load map) to `out`, for the
+    /// row-major `d x d` blocks `pre` and `m` and the load map `W`.
+    pub(super) fn push_mapped(&self, pre: &[f64], m: &[f64], out: &mut Vec<f64>) {
+        let d = self.dof;
+        let mut pm = vec![0.0; d * d];
+        for i in 0..d {
+            for j in 0..d {
+                let mut acc = 0.0;
+                for k in 0..d {
+                    acc += pre[i * d + k] * m[k * d + j];
+                }
+                pm[i * d + j] = acc;
+            }
+        }
+        match self.load_map {
+            None => out.extend_from_slice(&pm),
+            Some(map) => {
+                let width = self.load_width();
+                for i in 0..d {
+                    for j in 0..width {
+                        let mut acc = 0.0;
+                        for k in 0..d {
+                            acc += pm[i * d + k] * map[k * width + j];
+                        }
+                        out.push(acc);
+                    }
+                }
+            }
+        }
     }
 
     /// The load at point `k` of the values `v`: the values themselves, or `W u` through the

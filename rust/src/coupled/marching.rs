@@ -63,7 +63,6 @@ impl<'a> Taps<'a> {
         s_inv: &[f64],
     ) -> Self {
         let d = sys.dof;
-        let dd = d * d;
         let h = el.h;
         let block = |l: usize, c0: f64, c: &[f64; 2]| el.load_block(d, l, c0, c);
         let values = load.values();
@@ -95,32 +94,9 @@ impl<'a> Taps<'a> {
         let width = sys.load_width();
         let mut w = Vec::with_capacity(raw.len() * d * width);
         let mut offsets = Vec::with_capacity(raw.len());
-        let mut sm = vec![0.0; dd];
         for (off, m) in raw {
-            // S^-1 m, row-major, then times the load map (d x width).
-            for i in 0..d {
-                for j in 0..d {
-                    let mut acc = 0.0;
-                    for k in 0..d {
-                        acc += s_inv[i * d + k] * m[k * d + j];
-                    }
-                    sm[i * d + j] = acc;
-                }
-            }
-            match sys.load_map {
-                None => w.extend_from_slice(&sm),
-                Some(map) => {
-                    for i in 0..d {
-                        for j in 0..width {
-                            let mut acc = 0.0;
-                            for k in 0..d {
-                                acc += sm[i * d + k] * map[k * width + j];
-                            }
-                            w.push(acc);
-                        }
-                    }
-                }
-            }
+            // S^-1 m, then times the load map.
+            sys.push_mapped(s_inv, &m, &mut w);
             offsets.push(off);
         }
         Taps {

@@ -353,6 +353,8 @@ fn flux_uniform<const D: usize>(
     } else {
         D
     };
+    // One element's load values, gathered side by side (the layout's branch out of the sums).
+    let mut buf = taps.map_or(Vec::new(), |t| vec![0.0; t.u.len() / d]);
     for (j, ve) in v.chunks_exact_mut(d).enumerate() {
         let e = first + j;
         let (xa, xb) = (&x[(e - 1) * d..e * d], &x[e * d..(e + 1) * d]);
@@ -369,23 +371,12 @@ fn flux_uniform<const D: usize>(
         if let Some(t) = taps {
             let w = t.width;
             let at = (e - 1) * t.stride;
-            let points = t.u.len() / (d * w);
-            // The element's load values gathered once (the layout's branch out of the sums).
-            let mut buf = [0.0f64; 64];
-            let gathered = points * w <= buf.len();
-            if gathered {
-                t.values.gather(at, points, w, &mut buf[..points * w]);
-            }
+            t.values.gather(at, buf.len() / w, w, &mut buf);
             for i in 0..d {
                 let mut s3 = 0.0;
                 for (p, u) in t.u.chunks_exact(d * w).enumerate() {
                     for k in 0..w {
-                        let value = if gathered {
-                            buf[p * w + k]
-                        } else {
-                            t.values.get(at + p, k, w)
-                        };
-                        s3 += u[i * w + k] * value;
+                        s3 += u[i * w + k] * buf[p * w + k];
                     }
                 }
                 ve[i] -= s3;
