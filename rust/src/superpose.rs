@@ -85,7 +85,7 @@ fn fixed_or_dynamic(
     macro_rules! dispatch {
         ($(($qq:literal, $pp:literal)),*) => {
             match (q, p) {
-                $(($qq, $pp) => block_fixed::<$qq, $pp>(a, layout, n, w, first, block),)*
+                $(($qq, $pp) => fixed_dispatch::<$qq, $pp>(a, layout, n, w, first, block),)*
                 _ => block_dynamic(a, layout, n, w, q, p, first, block),
             }
         };
@@ -116,7 +116,42 @@ fn fixed_or_dynamic(
     )
 }
 
+/// [`block_fixed`], compiled for AVX2 where the CPU has it.
+fn fixed_dispatch<const Q: usize, const P: usize>(
+    a: &[f64],
+    layout: Layout,
+    n: usize,
+    w: &[f64],
+    first: usize,
+    block: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { block_fixed_avx2::<Q, P>(a, layout, n, w, first, block) };
+            return;
+        }
+    }
+    block_fixed::<Q, P>(a, layout, n, w, first, block)
+}
+
+/// [`block_fixed`] compiled for AVX2 (the same operations, wider vectors).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn block_fixed_avx2<const Q: usize, const P: usize>(
+    a: &[f64],
+    layout: Layout,
+    n: usize,
+    w: &[f64],
+    first: usize,
+    block: &mut [f64],
+) {
+    block_fixed::<Q, P>(a, layout, n, w, first, block)
+}
+
 /// Each output `0 + a_i0 w_0j + a_i1 w_1j + ...`, summed in `k` order (both kernels).
+#[inline(always)]
 fn block_fixed<const Q: usize, const P: usize>(
     a: &[f64],
     layout: Layout,
@@ -131,28 +166,33 @@ fn block_fixed<const Q: usize, const P: usize>(
         Layout::Rows => {
             let rows = &a[first * Q..(first + len) * Q];
             for (row, o) in rows.chunks_exact(Q).zip(block.chunks_exact_mut(P)) {
-                for j in 0..P {
-                    let mut acc = 0.0;
-                    for k in 0..Q {
-                        acc += row[k] * wf[k][j];
-                    }
-                    o[j] = acc;
-                }
+                o.copy_from_slice(&row_times::<Q, P>(&wf, |k| row[k]));
             }
         }
         Layout::Columns => {
             let cols: [&[f64]; Q] = std::array::from_fn(|k| &a[k * n + first..k * n + first + len]);
             for (r, o) in block.chunks_exact_mut(P).enumerate() {
-                for j in 0..P {
-                    let mut acc = 0.0;
-                    for k in 0..Q {
-                        acc += cols[k][r] * wf[k][j];
-                    }
-                    o[j] = acc;
-                }
+                o.copy_from_slice(&row_times::<Q, P>(&wf, |k| cols[k][r]));
             }
         }
     }
+}
+
+/// One row `x` times `wf`: the `P` sums advance together over `k` (vectorised across `j`), each
+/// in `k` order from 0.
+#[inline(always)]
+fn row_times<const Q: usize, const P: usize>(
+    wf: &[[f64; P]; Q],
+    x: impl Fn(usize) -> f64,
+) -> [f64; P] {
+    let mut acc = [0.0; P];
+    for (k, wk) in wf.iter().enumerate() {
+        let xk = x(k);
+        for (aj, &wkj) in acc.iter_mut().zip(wk) {
+            *aj += xk * wkj;
+        }
+    }
+    acc
 }
 
 /// Any `q x p`: per row, the `k` loop outside and the `j` loop inside, so the `p` sums advance

@@ -220,33 +220,119 @@ impl Recovery<'_, '_> {
     /// coordinates when known at compile time (the loops unrolled), else 0.
     fn accelerations<const D: usize>(&self, first: usize, v: &[f64], a: &mut [f64]) {
         let d = if D == 0 { self.sys.dof } else { D };
-        let (b, k, x) = (
-            &self.sys.damping[..d * d],
-            &self.sys.stiffness[..d * d],
-            self.x,
+        // Column-major copies: each node's sums advance together (see `add_mat_vec_cols`).
+        let cols = |m: &[f64]| from_row_major(d, &m[..d * d]);
+        let (b, k, minv) = (
+            cols(self.sys.damping),
+            cols(self.sys.stiffness),
+            cols(self.minv),
         );
-        let minv = &self.minv[..d * d];
-        let mut heap = Vec::new();
-        let mut buf = [0.0f64; 10];
-        let r: &mut [f64] = if D == 0 {
-            heap.resize(d, 0.0);
-            &mut heap
-        } else {
-            &mut buf[..d]
+        let job = Accelerations {
+            b: b.as_slice(),
+            k: k.as_slice(),
+            minv: minv.as_slice(),
+            force: self.force,
+            x: self.x,
+            first,
         };
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { job.run_avx2::<D>(v, a) };
+                return;
+            }
+        }
+        job.run::<D>(v, a)
+    }
+}
+
+/// The accelerations of a block of nodes from column-major `B`, `K` and `M^-1`.
+struct Accelerations<'a> {
+    b: &'a [f64],
+    k: &'a [f64],
+    minv: &'a [f64],
+    force: Option<&'a [f64]>,
+    x: &'a [f64],
+    first: usize,
+}
+
+impl Accelerations<'_> {
+    #[inline(always)]
+    fn run<const D: usize>(&self, v: &[f64], a: &mut [f64]) {
+        if D == 0 {
+            return self.run_dynamic(v, a);
+        }
+        let (b, k, minv) = (
+            columns::<D>(self.b),
+            columns::<D>(self.k),
+            columns::<D>(self.minv),
+        );
+        for (j, (vi, ai)) in v.chunks_exact(D).zip(a.chunks_exact_mut(D)).enumerate() {
+            let node = self.first + j;
+            let at = node * D..node * D + D;
+            let mut r: [f64; D] = match self.force {
+                Some(f) => std::array::from_fn(|i| f[at.start + i]),
+                None => [0.0; D],
+            };
+            let sb = mat_vec::<D>(&b, |c| vi[c]);
+            let sk = mat_vec::<D>(&k, |c| self.x[at.start + c]);
+            for i in 0..D {
+                r[i] -= sb[i];
+                r[i] -= sk[i];
+            }
+            let sm = mat_vec::<D>(&minv, |c| r[c]);
+            for i in 0..D {
+                // `0 + 1 s` as `add_mat_vec` forms it on a zeroed row (-0 becomes +0).
+                ai[i] = 0.0 + 1.0 * sm[i];
+            }
+        }
+    }
+
+    /// Any width (taken from the matrices).
+    fn run_dynamic(&self, v: &[f64], a: &mut [f64]) {
+        let d = self.b.len().isqrt();
+        let (mut r, mut s) = (vec![0.0; d], vec![0.0; d]);
         for (j, (vi, ai)) in v.chunks_exact(d).zip(a.chunks_exact_mut(d)).enumerate() {
-            let node = first + j;
-            let xi = &x[node * d..node * d + d];
+            let node = self.first + j;
+            let xi = &self.x[node * d..node * d + d];
             match self.force {
                 Some(f) => r.copy_from_slice(&f[node * d..node * d + d]),
                 None => r.fill(0.0),
             }
-            add_mat_vec(r, b, vi, -1.0);
-            add_mat_vec(r, k, xi, -1.0);
+            add_mat_vec_cols(&mut r, self.b, vi, -1.0, &mut s);
+            add_mat_vec_cols(&mut r, self.k, xi, -1.0, &mut s);
             ai.fill(0.0);
-            add_mat_vec(ai, minv, r, 1.0);
+            add_mat_vec_cols(ai, self.minv, &r, 1.0, &mut s);
         }
     }
+
+    /// [`Self::run`] compiled for AVX2 (the same operations, wider vectors).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2<const D: usize>(&self, v: &[f64], a: &mut [f64]) {
+        self.run::<D>(v, a)
+    }
+}
+
+/// The columns of a column-major `D x D` matrix.
+fn columns<const D: usize>(m: &[f64]) -> [[f64; D]; D] {
+    std::array::from_fn(|c| std::array::from_fn(|i| m[c * D + i]))
+}
+
+/// `A v` from the columns of `A`: the `D` sums advance together (vectorised across the rows),
+/// each over the columns in order from 0, one product at a time (the operations of
+/// [`add_mat_vec`]'s sums on the row-major `A`).
+#[inline(always)]
+fn mat_vec<const D: usize>(cols: &[[f64; D]], v: impl Fn(usize) -> f64) -> [f64; D] {
+    let mut s = [0.0; D];
+    for (c, col) in cols.iter().enumerate() {
+        let vc = v(c);
+        for i in 0..D {
+            s[i] += col[i] * vc;
+        }
+    }
+    s
 }
 
 /// Central-difference velocities of the nodes `first..` whose rows `v` holds. Each node time
@@ -338,8 +424,11 @@ fn central_rates<const D: usize>(sys: &CoupledSystem, x: &[f64], first: usize, v
 /// The flux velocities `v_e = -(M^-1 A) Delta_{e-1} + (M^-1 R) x_e - M^-1 f_1(e)` of the
 /// nodes `first..` (`first >= 1`) whose rows `v` holds, for one shared element row: the
 /// load term from the taps of [`CoupledSystem::end_load_taps`] (premultiplied by `M^-1`), or
-/// none. Without load these are the operations of [`flux_rates`]'s general loop in its order.
-/// The width `D` is fixed at compile time (0: taken from the matrices).
+/// none. `ma` and `mr` are column-major, so each node's `d` sums advance together (vectorised
+/// across the rows) while each still runs over the columns in order from 0: without load these
+/// are the operations of [`flux_rates`]'s general loop in its order. The width `D` is fixed at
+/// compile time (0: taken from the matrices).
+#[inline(always)]
 fn flux_uniform<const D: usize>(
     ma: &[f64],
     mr: &[f64],
@@ -348,40 +437,135 @@ fn flux_uniform<const D: usize>(
     first: usize,
     v: &mut [f64],
 ) {
-    let d = if D == 0 {
-        (ma.len() as f64).sqrt() as usize
-    } else {
-        D
+    if D == 0 {
+        return flux_uniform_dynamic(ma, mr, taps, x, first, v);
+    }
+    let (ca, cr) = (columns::<D>(ma), columns::<D>(mr));
+    // The taps as columns, point by point and input by input (the load's sums advance together
+    // as the others do, each in the order of the points and inputs).
+    let (ut, mut buf) = match taps {
+        Some(t) => {
+            let w = t.width;
+            let mut ut = Vec::with_capacity(t.u.len() / D);
+            for u in t.u.chunks_exact(D * w) {
+                ut.extend((0..w).map(|k| std::array::from_fn::<f64, D, _>(|i| u[i * w + k])));
+            }
+            let points = ut.len();
+            (ut, vec![0.0; points])
+        }
+        None => (Vec::new(), Vec::new()),
     };
-    // One element's load values, gathered side by side (the layout's branch out of the sums).
-    let mut buf = taps.map_or(Vec::new(), |t| vec![0.0; t.u.len() / d]);
-    for (j, ve) in v.chunks_exact_mut(d).enumerate() {
+    for (j, ve) in v.chunks_exact_mut(D).enumerate() {
         let e = first + j;
-        let (xa, xb) = (&x[(e - 1) * d..e * d], &x[e * d..(e + 1) * d]);
-        for i in 0..d {
-            let (mut s1, mut s2) = (0.0, 0.0);
-            for k in 0..d {
-                s1 += ma[i * d + k] * (xb[k] - xa[k]);
-            }
-            for k in 0..d {
-                s2 += mr[i * d + k] * xb[k];
-            }
-            ve[i] = (0.0 - s1) + s2;
+        let (xa, xb) = (&x[(e - 1) * D..e * D], &x[e * D..(e + 1) * D]);
+        let s1 = mat_vec::<D>(&ca, |k| xb[k] - xa[k]);
+        let s2 = mat_vec::<D>(&cr, |k| xb[k]);
+        for i in 0..D {
+            ve[i] = (0.0 - s1[i]) + s2[i];
         }
         if let Some(t) = taps {
             let w = t.width;
-            let at = (e - 1) * t.stride;
-            t.values.gather(at, buf.len() / w, w, &mut buf);
-            for i in 0..d {
-                let mut s3 = 0.0;
-                for (p, u) in t.u.chunks_exact(d * w).enumerate() {
-                    for k in 0..w {
-                        s3 += u[i * w + k] * buf[p * w + k];
-                    }
-                }
-                ve[i] -= s3;
+            t.values
+                .gather((e - 1) * t.stride, buf.len() / w, w, &mut buf);
+            let s3 = mat_vec::<D>(&ut, |m| buf[m]);
+            for i in 0..D {
+                ve[i] -= s3[i];
             }
         }
+    }
+}
+
+/// [`flux_uniform`] compiled for AVX2 (the same operations, wider vectors).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn flux_uniform_avx2<const D: usize>(
+    ma: &[f64],
+    mr: &[f64],
+    taps: Option<&LoadTaps>,
+    x: &[f64],
+    first: usize,
+    v: &mut [f64],
+) {
+    flux_uniform::<D>(ma, mr, taps, x, first, v)
+}
+
+/// [`flux_uniform`], compiled for AVX2 where the CPU has it.
+fn flux_dispatch<const D: usize>(
+    ma: &[f64],
+    mr: &[f64],
+    taps: Option<&LoadTaps>,
+    x: &[f64],
+    first: usize,
+    v: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            unsafe { flux_uniform_avx2::<D>(ma, mr, taps, x, first, v) };
+            return;
+        }
+    }
+    flux_uniform::<D>(ma, mr, taps, x, first, v)
+}
+
+/// [`flux_uniform`] of any width (taken from the matrices).
+fn flux_uniform_dynamic(
+    ma: &[f64],
+    mr: &[f64],
+    taps: Option<&LoadTaps>,
+    x: &[f64],
+    first: usize,
+    v: &mut [f64],
+) {
+    let d = ma.len().isqrt();
+    let (ut, mut buf) = match taps {
+        Some(t) => {
+            let w = t.width;
+            let mut ut = vec![0.0; t.u.len()];
+            for (p, u) in t.u.chunks_exact(d * w).enumerate() {
+                for i in 0..d {
+                    for k in 0..w {
+                        ut[(p * w + k) * d + i] = u[i * w + k];
+                    }
+                }
+            }
+            (ut, vec![0.0; t.u.len() / d])
+        }
+        None => (Vec::new(), Vec::new()),
+    };
+    let (mut delta, mut s) = (vec![0.0; d], vec![0.0; d]);
+    for (j, ve) in v.chunks_exact_mut(d).enumerate() {
+        let e = first + j;
+        let (xa, xb) = (&x[(e - 1) * d..e * d], &x[e * d..(e + 1) * d]);
+        for k in 0..d {
+            delta[k] = xb[k] - xa[k];
+        }
+        ve.fill(0.0);
+        add_mat_vec_cols(ve, ma, &delta, -1.0, &mut s);
+        add_mat_vec_cols(ve, mr, xb, 1.0, &mut s);
+        if let Some(t) = taps {
+            let w = t.width;
+            t.values
+                .gather((e - 1) * t.stride, buf.len() / w, w, &mut buf);
+            add_mat_vec_cols(ve, &ut, &buf, -1.0, &mut s);
+        }
+    }
+}
+
+/// `y += sign (A v)` for a column-major `d x d` `A`: the `d` sums advance together, each over
+/// the columns in order from 0 (the operations of [`add_mat_vec`] on the row-major `A`).
+#[inline(always)]
+fn add_mat_vec_cols(y: &mut [f64], a: &[f64], v: &[f64], sign: f64, s: &mut [f64]) {
+    let d = y.len();
+    s.fill(0.0);
+    for (col, &vk) in a.chunks_exact(d).zip(v) {
+        for i in 0..d {
+            s[i] += col[i] * vk;
+        }
+    }
+    for i in 0..d {
+        y[i] += sign * s[i];
     }
 }
 
@@ -410,21 +594,22 @@ fn flux_rates(
     let el = sys.element_blocks(sys.h())?;
     let minv_m = from_row_major(d, minv);
     let (ae, re) = sys.end_row(&el);
-    let (ma, mr) = (row_major(&(&minv_m * ae)), row_major(&(&minv_m * re)));
+    let (ma, mr) = (&minv_m * ae, &minv_m * re);
+    let (ma, mr) = (ma.as_slice(), mr.as_slice());
     let taps = sys.end_load_taps(&el, minv);
     let t = taps.as_ref();
     match d {
-        1 => flux_uniform::<1>(&ma, &mr, t, x, first, v),
-        2 => flux_uniform::<2>(&ma, &mr, t, x, first, v),
-        3 => flux_uniform::<3>(&ma, &mr, t, x, first, v),
-        4 => flux_uniform::<4>(&ma, &mr, t, x, first, v),
-        5 => flux_uniform::<5>(&ma, &mr, t, x, first, v),
-        6 => flux_uniform::<6>(&ma, &mr, t, x, first, v),
-        7 => flux_uniform::<7>(&ma, &mr, t, x, first, v),
-        8 => flux_uniform::<8>(&ma, &mr, t, x, first, v),
-        9 => flux_uniform::<9>(&ma, &mr, t, x, first, v),
-        10 => flux_uniform::<10>(&ma, &mr, t, x, first, v),
-        _ => flux_uniform::<0>(&ma, &mr, t, x, first, v),
+        1 => flux_dispatch::<1>(ma, mr, t, x, first, v),
+        2 => flux_dispatch::<2>(ma, mr, t, x, first, v),
+        3 => flux_dispatch::<3>(ma, mr, t, x, first, v),
+        4 => flux_dispatch::<4>(ma, mr, t, x, first, v),
+        5 => flux_dispatch::<5>(ma, mr, t, x, first, v),
+        6 => flux_dispatch::<6>(ma, mr, t, x, first, v),
+        7 => flux_dispatch::<7>(ma, mr, t, x, first, v),
+        8 => flux_dispatch::<8>(ma, mr, t, x, first, v),
+        9 => flux_dispatch::<9>(ma, mr, t, x, first, v),
+        10 => flux_dispatch::<10>(ma, mr, t, x, first, v),
+        _ => flux_dispatch::<0>(ma, mr, t, x, first, v),
     }
     Ok(())
 }

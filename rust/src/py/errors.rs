@@ -2,9 +2,10 @@
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use numpy::PyArray1;
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
+use pyo3::types::PySlice;
 
 use crate::error::CoreError;
 
@@ -54,14 +55,43 @@ pub(super) fn guarded<T>(entry: &str, body: impl FnOnce() -> PyResult<T>) -> PyR
     }
 }
 
-/// A zero-filled float64 array of `n` entries from NumPy's own allocator (which asks the kernel
-/// for huge pages on large arrays); a failed allocation is NumPy's `MemoryError`, not an abort.
+/// Huge-page size on x86-64 and aarch64 Linux: the boundary large outputs start on.
+const HUGE_PAGE: usize = 1 << 21;
+
+/// A zero-filled float64 array of `n` entries from NumPy's own allocator; a failed allocation is
+/// NumPy's `MemoryError`, not an abort. NumPy asks the kernel for huge pages on large arrays,
+/// but the kernel backs only the 2 MiB-aligned stretches of an allocation with them. So an array
+/// of at least two huge pages is a view that starts on a 2 MiB boundary of one that is a huge page
+/// longer: its pages are faulted in a huge page at a time instead of 4 KiB at a time (measured:
+/// six fresh 8 MB arrays written once take 5.3 ms instead of 13.5 ms). The unused head and tail
+/// are never written, so they take no memory.
 pub(super) fn zeros(py: Python<'_>, n: usize) -> PyResult<Bound<'_, PyArray1<f64>>> {
-    let arr = py
-        .import("numpy")?
-        .getattr("zeros")?
-        .call1((n, "float64"))?;
-    Ok(arr.cast_into::<PyArray1<f64>>()?)
+    let zeros = py.import("numpy")?.getattr("zeros")?;
+    let pad = HUGE_PAGE / std::mem::size_of::<f64>();
+    if n.saturating_mul(std::mem::size_of::<f64>()) < 2 * HUGE_PAGE {
+        return Ok(zeros.call1((n, "float64"))?.cast_into::<PyArray1<f64>>()?);
+    }
+    let raw = zeros
+        .call1((n + pad, "float64"))?
+        .cast_into::<PyArray1<f64>>()?;
+    let address = raw.data() as usize;
+    let head = (HUGE_PAGE - address % HUGE_PAGE) % HUGE_PAGE / std::mem::size_of::<f64>();
+    let view = raw.get_item(PySlice::new(py, head as isize, (head + n) as isize, 1))?;
+    Ok(view.cast_into::<PyArray1<f64>>()?)
+}
+
+/// [`zeros`] of shape `(rows, cols)`, C-contiguous.
+pub(super) fn zeros_2d(
+    py: Python<'_>,
+    rows: usize,
+    cols: usize,
+) -> PyResult<Bound<'_, PyArray2<f64>>> {
+    let n = rows
+        .checked_mul(cols)
+        .ok_or_else(|| PyMemoryError::new_err(format!("an array of {rows} x {cols} float64")))?;
+    Ok(zeros(py, n)?
+        .call_method1("reshape", ((rows, cols),))?
+        .cast_into::<PyArray2<f64>>()?)
 }
 
 /// A 1-D contiguous slice of a read-only array, or a `ValueError` naming it.

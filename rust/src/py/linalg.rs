@@ -7,7 +7,7 @@ use numpy::{
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use super::errors::{guarded, slice, zeros};
+use super::errors::{guarded, slice, zeros, zeros_2d};
 use super::types::TridiagonalMethod;
 use crate::assembly::{element_matrix as core_element_matrix, ModalCoefficients};
 use crate::error::CoreError;
@@ -131,11 +131,7 @@ pub fn superpose<'py>(
         let w_s = w
             .as_slice()
             .map_err(|_| PyValueError::new_err("w: must be a C-contiguous float64 array"))?;
-        let out = py
-            .import("numpy")?
-            .getattr("zeros")?
-            .call1(((n, p), "float64"))?
-            .cast_into::<PyArray2<f64>>()?;
+        let out = zeros_2d(py, n, p)?;
         // SAFETY: the array was just created here and is not visible to Python yet, so no one
         // else reads or writes it while the GIL is released.
         let out_s = unsafe { out.as_slice_mut()? };
