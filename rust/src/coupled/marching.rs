@@ -320,49 +320,119 @@ fn march<W: Width, const SHARED: bool, const LOAD: u8>(
         RowLoad::Taps(t) if LOAD == TAPS => Some(t),
         _ => None,
     };
-    for s in 0..steps {
-        let r = row0 + s;
-        let (p, q) = if SHARED {
-            (&stp.p[..dd], &stp.q[..dd])
-        } else {
-            (&stp.p[r * dd..(r + 1) * dd], &stp.q[r * dd..(r + 1) * dd])
-        };
-        for i in 0..d {
-            let mut acc = 0.0;
-            for j in 0..d {
-                acc += p[i * d + j] * delta[j].value() + q[i * d + j] * x[j].value();
-            }
-            if LOAD == ROWS {
-                acc += rows[r * d + i];
-            }
-            inc[i] = acc;
+    let mut chunk = taps.map(|t| TapChunk::new(t, d));
+    let mut c0 = 0;
+    while c0 < steps {
+        let len = steps.min(c0 + TAP_CHUNK) - c0;
+        if let (Some(t), Some(c)) = (taps, chunk.as_mut()) {
+            c.fill(t, w, row0 + c0, len);
         }
-        if LOAD == TAPS {
-            if let Some(t) = taps {
-                let base = (r * t.stride) as isize;
-                let tw = t.width;
-                let block = d * tw;
-                for (k, &off) in t.offsets.iter().enumerate() {
-                    let at = (base + off) as usize;
-                    let wk = &t.w[k * block..(k + 1) * block];
+        for s in c0..c0 + len {
+            let r = row0 + s;
+            let (p, q) = if SHARED {
+                (&stp.p[..dd], &stp.q[..dd])
+            } else {
+                (&stp.p[r * dd..(r + 1) * dd], &stp.q[r * dd..(r + 1) * dd])
+            };
+            for i in 0..d {
+                let mut acc = 0.0;
+                for j in 0..d {
+                    acc += p[i * d + j] * delta[j].value() + q[i * d + j] * x[j].value();
+                }
+                if LOAD == ROWS {
+                    acc += rows[r * d + i];
+                }
+                inc[i] = acc;
+            }
+            if let Some(c) = chunk.as_ref() {
+                c.add_row(s - c0, inc);
+            }
+            for i in 0..d {
+                delta[i].add(inc[i]);
+                x[i].add_compensated(delta[i]);
+            }
+            if let Some(o) = out.as_deref_mut() {
+                let row = &mut o[s * d..(s + 1) * d];
+                for i in 0..d {
+                    row[i] = x[i].hi;
+                }
+            }
+        }
+        c0 += len;
+    }
+}
+
+/// Rows of a tapped march whose load sums are formed ahead, out of the march's chain.
+const TAP_CHUNK: usize = 256;
+
+/// The load sums of up to [`TAP_CHUNK`] rows of a tapped march: per row, tap and coordinate,
+/// `sum_j w_kij v_j` (from 0, in `j` order), which the march adds to its increment tap by tap.
+struct TapChunk {
+    /// The chunk's load values side by side, from its first point.
+    values: Vec<f64>,
+    /// `sums[(row * taps + k) * d + i]`.
+    sums: Vec<f64>,
+    /// The taps' weights by columns: `columns[(k * width + j) * d + i] = w_kij`.
+    columns: Vec<f64>,
+}
+
+impl TapChunk {
+    fn new(t: &Taps, d: usize) -> Self {
+        let span = t.offsets.iter().max().unwrap_or(&0) - t.offsets.iter().min().unwrap_or(&0);
+        let points = (TAP_CHUNK - 1) * t.stride + span as usize + 1;
+        let (tw, block) = (t.width, d * t.width);
+        let mut columns = vec![0.0; t.w.len()];
+        for (k, wk) in t.w.chunks_exact(block).enumerate() {
+            for i in 0..d {
+                for j in 0..tw {
+                    columns[k * block + j * d + i] = wk[i * tw + j];
+                }
+            }
+        }
+        Self {
+            values: vec![0.0; points * t.width],
+            sums: vec![0.0; TAP_CHUNK * t.offsets.len() * d],
+            columns,
+        }
+    }
+
+    /// The sums of the `len` rows from row `r0`, `w` coordinates each.
+    #[inline(always)]
+    fn fill<W: Width>(&mut self, t: &Taps, w: W, r0: usize, len: usize) {
+        let (d, tw) = (w.get(), t.width);
+        let lo_off = *t.offsets.iter().min().unwrap_or(&0);
+        let hi_off = *t.offsets.iter().max().unwrap_or(&0);
+        let lo = (r0 * t.stride) as isize + lo_off;
+        let points = ((len - 1) * t.stride) as isize + hi_off - lo_off + 1;
+        let vals = &mut self.values[..points as usize * tw];
+        t.values.gather(lo as usize, points as usize, tw, vals);
+        let (nk, block) = (t.offsets.len(), d * tw);
+        for row in 0..len {
+            let base = (row * t.stride) as isize - lo_off;
+            for (k, &off) in t.offsets.iter().enumerate() {
+                let v = &vals[(base + off) as usize * tw..][..tw];
+                let wk = &self.columns[k * block..(k + 1) * block];
+                let out = &mut self.sums[(row * nk + k) * d..][..d];
+                // The `d` sums advance together over `j`, each from 0 in `j` order.
+                out.fill(0.0);
+                for (col, &vj) in wk.chunks_exact(d).zip(v) {
                     for i in 0..d {
-                        let mut acc = 0.0;
-                        for j in 0..tw {
-                            acc += wk[i * tw + j] * t.values.get(at, j, tw);
-                        }
-                        inc[i] += acc;
+                        out[i] += col[i] * vj;
                     }
                 }
             }
         }
-        for i in 0..d {
-            delta[i].add(inc[i]);
-            x[i].add_compensated(delta[i]);
-        }
-        if let Some(o) = out.as_deref_mut() {
-            let row = &mut o[s * d..(s + 1) * d];
+    }
+
+    /// `inc += ` the sums of row `row` of the chunk, tap by tap.
+    #[inline(always)]
+    fn add_row(&self, row: usize, inc: &mut [f64]) {
+        let d = inc.len();
+        let nk = self.sums.len() / (TAP_CHUNK * d);
+        for k in 0..nk {
+            let sk = &self.sums[(row * nk + k) * d..][..d];
             for i in 0..d {
-                row[i] = x[i].hi;
+                inc[i] += sk[i];
             }
         }
     }
