@@ -125,11 +125,14 @@ def rel_error(x: Array, case: dict[str, object]) -> float:
     return float(np.max(np.abs(x - ref)) / np.max(np.abs(ref)))
 
 
-def _rounds(benchmark, case) -> dict[str, int]:  # type: ignore[no-untyped-def]
+def _rounds(benchmark, case, peer: bool = False) -> dict[str, int]:  # type: ignore[no-untyped-def]
+    """Three rounds after a warm-up, except a peer at 1e7: one round there, as each takes about a
+    minute, against which the costs of a first call (fresh memory, thread pools) do not count.
+    A first call of ours at 1e7 is about a second, and those costs do count there."""
     benchmark.group = f"forced coupled, paper model, road 60 s, n={case['n']:.0e}"
     benchmark.extra_info["n"] = case["n"]
-    big = case["n"] >= 10**7  # one round: each peer takes minutes there
-    return {"rounds": 1 if big else 3, "iterations": 1, "warmup_rounds": 0 if big else 1}
+    once = peer and case["n"] >= 10**7
+    return {"rounds": 1 if once else 3, "iterations": 1, "warmup_rounds": 0 if once else 1}
 
 
 def test_copy_three_arrays(benchmark, case) -> None:  # type: ignore[no-untyped-def]
@@ -195,12 +198,16 @@ def test_control_forced_response(benchmark, case) -> None:  # type: ignore[no-un
     ss = state_space()
     sys = control.ss(ss.A, ss.B, ss.C, ss.D)
     x0 = initial_state(case)
-    out = benchmark.pedantic(lambda: control.forced_response(sys, T=case["t"], U=case["z"], X0=x0), **_rounds(benchmark, case))
+    out = benchmark.pedantic(
+        lambda: control.forced_response(sys, T=case["t"], U=case["z"], X0=x0), **_rounds(benchmark, case, peer=True)
+    )
     benchmark.extra_info["max_rel_error"] = rel_error(out.outputs.T, case)
 
 
 def test_scipy_lsim(benchmark, case) -> None:  # type: ignore[no-untyped-def]
     ss = state_space()
     x0 = initial_state(case)
-    _, y, _ = benchmark.pedantic(lambda: scipy.signal.lsim(ss, case["z"], case["t"], X0=x0), **_rounds(benchmark, case))
+    _, y, _ = benchmark.pedantic(
+        lambda: scipy.signal.lsim(ss, case["z"], case["t"], X0=x0), **_rounds(benchmark, case, peer=True)
+    )
     benchmark.extra_info["max_rel_error"] = rel_error(y, case)

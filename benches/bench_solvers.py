@@ -169,6 +169,14 @@ def _peer_setup(benchmark, points, model_name, exact_cache):
 
 
 PEER_POINTS = pytest.mark.parametrize("points", [10**5, 10**6], ids=["1e5", "1e6"])
+
+
+def _peer_rounds(points: int) -> dict[str, int]:
+    """Rounds of a peers group: 11 at 1e5 points, where a call takes milliseconds and the median of
+    three swings with the machine's noise, 3 at 1e6 (a peer takes seconds there)."""
+    return {"rounds": 11 if points <= 10**5 else 3, "iterations": 1, "warmup_rounds": 1}
+
+
 PEER_MODEL = pytest.mark.parametrize("model_name", list(PEER_MODELS))
 
 
@@ -186,7 +194,7 @@ def test_peer_control_initial_response(benchmark, points, model_name, exact_cach
     model, x0, t, exact = _peer_setup(benchmark, points, model_name, exact_cache)
     sys = control.ss(*_state_space(model))
     z0 = np.concatenate(x0)
-    res = benchmark.pedantic(lambda: control.initial_response(sys, t, z0), rounds=3, iterations=1, warmup_rounds=1)
+    res = benchmark.pedantic(lambda: control.initial_response(sys, t, z0), **_peer_rounds(points))
     benchmark.extra_info["error"] = float(np.max(np.abs(res.outputs[: model.n_dof].T - exact)))
 
 
@@ -197,7 +205,7 @@ def test_peer_scipy_lsim(benchmark, points, model_name, exact_cache):
     model, x0, t, exact = _peer_setup(benchmark, points, model_name, exact_cache)
     sys = scipy.signal.StateSpace(*_state_space(model))
     z0 = np.concatenate(x0)
-    res = benchmark.pedantic(lambda: scipy.signal.lsim(sys, np.zeros(points), t, X0=z0), rounds=3, iterations=1, warmup_rounds=1)
+    res = benchmark.pedantic(lambda: scipy.signal.lsim(sys, np.zeros(points), t, X0=z0), **_peer_rounds(points))
     benchmark.extra_info["error"] = float(np.max(np.abs(res[1][:, : model.n_dof] - exact)))
 
 
@@ -213,9 +221,7 @@ def test_peer_free_response(benchmark, points, model_name, decoupling, exact_cac
         "coupled": {"decoupling": "coupled"},
         "coupled_order3": {"decoupling": "coupled", "order": 3},
     }[decoupling]
-    res = benchmark.pedantic(
-        lambda: tf.free_response(model, (0.0, T), points - 1, initial=x0, **kw), rounds=3, iterations=1, warmup_rounds=1
-    )
+    res = benchmark.pedantic(lambda: tf.free_response(model, (0.0, T), points - 1, initial=x0, **kw), **_peer_rounds(points))
     benchmark.extra_info["error"] = float(np.max(np.abs(res.x - exact)))
 
 

@@ -109,6 +109,24 @@ def test_rust_and_numpy_backends_agree():
             assert p.solver == "lapack_gbsv" and p.scaled_residual < 30
 
 
+def test_large_outputs_start_on_a_huge_page_and_are_ordinary_arrays():
+    """Outputs of at least two huge pages (4 MiB) are views that start on a 2 MiB boundary of a
+    longer allocation: exactly n + 1 values, writeable, C-contiguous, picklable, and the view is
+    where the core wrote (a view shifted into the zero padding would lose the first or the last
+    values: the initial displacement at node 0 and the free decay at the end)."""
+    import pickle
+
+    n = 600_000  # 4.8 MB per array
+    m, c, k = MODES["underdamped"]
+    sol = tf.solve_modal(omega2=k, damping=c, mass=m, t_span=(0.0, 5.0), n_elements=n, initial=(0.5, 1.0))
+    for arr in (sol.eta, sol.eta_dot, sol.eta_ddot):
+        assert arr.shape == (n + 1,) and arr.flags.c_contiguous and arr.flags.writeable
+        assert arr.ctypes.data % (1 << 21) == 0
+        assert np.array_equal(pickle.loads(pickle.dumps(arr)), arr)
+    assert sol.eta[0] == 0.5 and sol.eta_dot[0] == 1.0
+    assert sol.eta[-1] != 0.0 and sol.eta_ddot[-1] != 0.0
+
+
 def test_scaled_residual_of_standard_form_below_30():
     m, c, k = MODES["underdamped"]
     n = 5000

@@ -62,17 +62,19 @@ const HUGE_PAGE: usize = 1 << 21;
 /// NumPy's `MemoryError`, not an abort. NumPy asks the kernel for huge pages on large arrays,
 /// but the kernel backs only the 2 MiB-aligned stretches of an allocation with them. So an array
 /// of at least two huge pages is a view that starts on a 2 MiB boundary of one that is a huge page
-/// longer: its pages are faulted in a huge page at a time instead of 4 KiB at a time (measured:
-/// six fresh 8 MB arrays written once take 5.3 ms instead of 13.5 ms). The unused head and tail
-/// are never written, so they take no memory.
+/// longer: its pages are faulted in a huge page at a time instead of 4 KiB at a time. The unused
+/// head and tail are never written, so they take no memory.
 pub(super) fn zeros(py: Python<'_>, n: usize) -> PyResult<Bound<'_, PyArray1<f64>>> {
     let zeros = py.import("numpy")?.getattr("zeros")?;
     let pad = HUGE_PAGE / std::mem::size_of::<f64>();
     if n.saturating_mul(std::mem::size_of::<f64>()) < 2 * HUGE_PAGE {
         return Ok(zeros.call1((n, "float64"))?.cast_into::<PyArray1<f64>>()?);
     }
+    let len = n
+        .checked_add(pad)
+        .ok_or_else(|| PyMemoryError::new_err(format!("an array of {n} float64")))?;
     let raw = zeros
-        .call1((n + pad, "float64"))?
+        .call1((len, "float64"))?
         .cast_into::<PyArray1<f64>>()?;
     let address = raw.data() as usize;
     let head = (HUGE_PAGE - address % HUGE_PAGE) % HUGE_PAGE / std::mem::size_of::<f64>();
