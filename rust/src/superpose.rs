@@ -22,6 +22,14 @@ pub enum Layout {
     Rows,
 }
 
+/// The history `a` of `n` rows, held as `layout` says.
+#[derive(Clone, Copy)]
+struct History<'a> {
+    a: &'a [f64],
+    layout: Layout,
+    n: usize,
+}
+
 /// Nodes per parallel block: large enough that scheduling is negligible, small enough that the
 /// blocks of the `q` input streams stay in cache together.
 const BLOCK: usize = 1 << 14;
@@ -62,7 +70,7 @@ pub fn superpose(
         .enumerate()
         .map(|(b, block)| {
             let first = b * BLOCK;
-            fixed_or_dynamic(a, layout, n, w, q, p, first, block);
+            fixed_or_dynamic(History { a, layout, n }, w, q, p, first, block);
             block.iter().all(|v| v.is_finite())
         })
         .reduce(|| true, |x, y| x && y);
@@ -71,22 +79,12 @@ pub fn superpose(
 
 /// The rows `first..` of the product into `block`, with the loops unrolled for `q, p <= 4`
 /// (every model width of the presets and the usual chains) and a general loop otherwise.
-#[allow(clippy::too_many_arguments)]
-fn fixed_or_dynamic(
-    a: &[f64],
-    layout: Layout,
-    n: usize,
-    w: &[f64],
-    q: usize,
-    p: usize,
-    first: usize,
-    block: &mut [f64],
-) {
+fn fixed_or_dynamic(h: History, w: &[f64], q: usize, p: usize, first: usize, block: &mut [f64]) {
     macro_rules! dispatch {
         ($(($qq:literal, $pp:literal)),*) => {
             match (q, p) {
-                $(($qq, $pp) => fixed_dispatch::<$qq, $pp>(a, layout, n, w, first, block),)*
-                _ => block_dynamic(a, layout, n, w, q, p, first, block),
+                $(($qq, $pp) => fixed_dispatch::<$qq, $pp>(h, w, first, block),)*
+                _ => block_dynamic(h, w, q, p, first, block),
             }
         };
     }
@@ -118,9 +116,7 @@ fn fixed_or_dynamic(
 
 /// [`block_fixed`], compiled for AVX2 where the CPU has it.
 fn fixed_dispatch<const Q: usize, const P: usize>(
-    a: &[f64],
-    layout: Layout,
-    n: usize,
+    h: History,
     w: &[f64],
     first: usize,
     block: &mut [f64],
@@ -129,37 +125,34 @@ fn fixed_dispatch<const Q: usize, const P: usize>(
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { block_fixed_avx2::<Q, P>(a, layout, n, w, first, block) };
+            unsafe { block_fixed_avx2::<Q, P>(h, w, first, block) };
             return;
         }
     }
-    block_fixed::<Q, P>(a, layout, n, w, first, block)
+    block_fixed::<Q, P>(h, w, first, block)
 }
 
 /// [`block_fixed`] compiled for AVX2 (the same operations, wider vectors).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn block_fixed_avx2<const Q: usize, const P: usize>(
-    a: &[f64],
-    layout: Layout,
-    n: usize,
+    h: History,
     w: &[f64],
     first: usize,
     block: &mut [f64],
 ) {
-    block_fixed::<Q, P>(a, layout, n, w, first, block)
+    block_fixed::<Q, P>(h, w, first, block)
 }
 
 /// Each output `0 + a_i0 w_0j + a_i1 w_1j + ...`, summed in `k` order (both kernels).
 #[inline(always)]
 fn block_fixed<const Q: usize, const P: usize>(
-    a: &[f64],
-    layout: Layout,
-    n: usize,
+    h: History,
     w: &[f64],
     first: usize,
     block: &mut [f64],
 ) {
+    let History { a, layout, n } = h;
     let wf: [[f64; P]; Q] = std::array::from_fn(|k| std::array::from_fn(|j| w[k * P + j]));
     let len = block.len() / P;
     match layout {
@@ -198,17 +191,8 @@ fn row_times<const Q: usize, const P: usize>(
 /// Any `q x p`: per row, the `k` loop outside and the `j` loop inside, so the `p` sums advance
 /// together (vectorised across `j`) instead of one long chain each; every sum still runs over
 /// `k` in order from 0, as in `block_fixed`.
-#[allow(clippy::too_many_arguments)]
-fn block_dynamic(
-    a: &[f64],
-    layout: Layout,
-    n: usize,
-    w: &[f64],
-    q: usize,
-    p: usize,
-    first: usize,
-    block: &mut [f64],
-) {
+fn block_dynamic(h: History, w: &[f64], q: usize, p: usize, first: usize, block: &mut [f64]) {
+    let History { a, layout, n } = h;
     #[inline(always)]
     fn add_row(o: &mut [f64], w: &[f64], p: usize, x: impl Fn(usize) -> f64) {
         o.fill(0.0);

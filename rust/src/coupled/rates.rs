@@ -421,134 +421,113 @@ fn central_rates<const D: usize>(sys: &CoupledSystem, x: &[f64], first: usize, v
     }
 }
 
-/// The flux velocities `v_e = -(M^-1 A) Delta_{e-1} + (M^-1 R) x_e - M^-1 f_1(e)` of the
-/// nodes `first..` (`first >= 1`) whose rows `v` holds, for one shared element row: the
-/// load term from the taps of [`CoupledSystem::end_load_taps`] (premultiplied by `M^-1`), or
-/// none. `ma` and `mr` are column-major, so each node's `d` sums advance together (vectorised
-/// across the rows) while each still runs over the columns in order from 0: without load these
-/// are the operations of [`flux_rates`]'s general loop in its order. The width `D` is fixed at
-/// compile time (0: taken from the matrices).
-#[inline(always)]
-fn flux_uniform<const D: usize>(
-    ma: &[f64],
-    mr: &[f64],
-    taps: Option<&LoadTaps>,
-    x: &[f64],
-    first: usize,
-    v: &mut [f64],
-) {
-    if D == 0 {
-        return flux_uniform_dynamic(ma, mr, taps, x, first, v);
-    }
-    let (ca, cr) = (columns::<D>(ma), columns::<D>(mr));
-    // The taps as columns, point by point and input by input (the load's sums advance together
-    // as the others do, each in the order of the points and inputs).
-    let (ut, mut buf) = match taps {
-        Some(t) => {
-            let w = t.width;
-            let mut ut = Vec::with_capacity(t.u.len() / D);
-            for u in t.u.chunks_exact(D * w) {
-                ut.extend((0..w).map(|k| std::array::from_fn::<f64, D, _>(|i| u[i * w + k])));
-            }
-            let points = ut.len();
-            (ut, vec![0.0; points])
-        }
-        None => (Vec::new(), Vec::new()),
-    };
-    for (j, ve) in v.chunks_exact_mut(D).enumerate() {
-        let e = first + j;
-        let (xa, xb) = (&x[(e - 1) * D..e * D], &x[e * D..(e + 1) * D]);
-        let s1 = mat_vec::<D>(&ca, |k| xb[k] - xa[k]);
-        let s2 = mat_vec::<D>(&cr, |k| xb[k]);
-        for i in 0..D {
-            ve[i] = (0.0 - s1[i]) + s2[i];
-        }
-        if let Some(t) = taps {
-            let w = t.width;
-            t.values
-                .gather((e - 1) * t.stride, buf.len() / w, w, &mut buf);
-            let s3 = mat_vec::<D>(&ut, |m| buf[m]);
-            for i in 0..D {
-                ve[i] -= s3[i];
-            }
-        }
-    }
+/// The flux velocities `v_e = -(M^-1 A) Delta_{e-1} + (M^-1 R) x_e - M^-1 f_1(e)` of nodes
+/// `e >= 1` for one shared element row: the load term from the taps of
+/// [`CoupledSystem::end_load_taps`] (premultiplied by `M^-1`), or none. `ma` and `mr` are
+/// column-major, so each node's `d` sums advance together (vectorised across the rows) while
+/// each still runs over the columns in order from 0: without load these are the operations of
+/// [`flux_rates`]'s general loop in its order.
+struct FluxRows<'a> {
+    ma: &'a [f64],
+    mr: &'a [f64],
+    taps: Option<&'a LoadTaps<'a>>,
+    x: &'a [f64],
 }
 
-/// [`flux_uniform`] compiled for AVX2 (the same operations, wider vectors).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn flux_uniform_avx2<const D: usize>(
-    ma: &[f64],
-    mr: &[f64],
-    taps: Option<&LoadTaps>,
-    x: &[f64],
-    first: usize,
-    v: &mut [f64],
-) {
-    flux_uniform::<D>(ma, mr, taps, x, first, v)
-}
+impl FluxRows<'_> {
+    /// The nodes `first..` (`first >= 1`) whose rows `v` holds, `D` coordinates each (0: taken
+    /// from the matrices); compiled for AVX2 where the CPU has it (the same operations).
+    fn run<const D: usize>(&self, first: usize, v: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                unsafe { self.run_avx2::<D>(first, v) };
+                return;
+            }
+        }
+        self.rows::<D>(first, v)
+    }
 
-/// [`flux_uniform`], compiled for AVX2 where the CPU has it.
-fn flux_dispatch<const D: usize>(
-    ma: &[f64],
-    mr: &[f64],
-    taps: Option<&LoadTaps>,
-    x: &[f64],
-    first: usize,
-    v: &mut [f64],
-) {
     #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { flux_uniform_avx2::<D>(ma, mr, taps, x, first, v) };
-            return;
-        }
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2<const D: usize>(&self, first: usize, v: &mut [f64]) {
+        self.rows::<D>(first, v)
     }
-    flux_uniform::<D>(ma, mr, taps, x, first, v)
-}
 
-/// [`flux_uniform`] of any width (taken from the matrices).
-fn flux_uniform_dynamic(
-    ma: &[f64],
-    mr: &[f64],
-    taps: Option<&LoadTaps>,
-    x: &[f64],
-    first: usize,
-    v: &mut [f64],
-) {
-    let d = ma.len().isqrt();
-    let (ut, mut buf) = match taps {
-        Some(t) => {
-            let w = t.width;
-            let mut ut = vec![0.0; t.u.len()];
-            for (p, u) in t.u.chunks_exact(d * w).enumerate() {
-                for i in 0..d {
-                    for k in 0..w {
-                        ut[(p * w + k) * d + i] = u[i * w + k];
-                    }
+    /// The taps as columns of `d`, point by point and input by input, so that the load's sums
+    /// advance together as the others do (each in the order of the points and inputs), and a
+    /// buffer for one element's load values.
+    fn tap_columns(&self, d: usize) -> (Vec<f64>, Vec<f64>) {
+        let Some(t) = self.taps else {
+            return (Vec::new(), Vec::new());
+        };
+        let w = t.width;
+        let mut ut = vec![0.0; t.u.len()];
+        for (p, u) in t.u.chunks_exact(d * w).enumerate() {
+            for i in 0..d {
+                for k in 0..w {
+                    ut[(p * w + k) * d + i] = u[i * w + k];
                 }
             }
-            (ut, vec![0.0; t.u.len() / d])
         }
-        None => (Vec::new(), Vec::new()),
-    };
-    let (mut delta, mut s) = (vec![0.0; d], vec![0.0; d]);
-    for (j, ve) in v.chunks_exact_mut(d).enumerate() {
-        let e = first + j;
-        let (xa, xb) = (&x[(e - 1) * d..e * d], &x[e * d..(e + 1) * d]);
-        for k in 0..d {
-            delta[k] = xb[k] - xa[k];
+        let points = t.u.len() / d;
+        (ut, vec![0.0; points])
+    }
+
+    #[inline(always)]
+    fn rows<const D: usize>(&self, first: usize, v: &mut [f64]) {
+        if D == 0 {
+            return self.rows_dynamic(first, v);
         }
-        ve.fill(0.0);
-        add_mat_vec_cols(ve, ma, &delta, -1.0, &mut s);
-        add_mat_vec_cols(ve, mr, xb, 1.0, &mut s);
-        if let Some(t) = taps {
-            let w = t.width;
-            t.values
-                .gather((e - 1) * t.stride, buf.len() / w, w, &mut buf);
-            add_mat_vec_cols(ve, &ut, &buf, -1.0, &mut s);
+        let (ca, cr) = (columns::<D>(self.ma), columns::<D>(self.mr));
+        let (flat, mut buf) = self.tap_columns(D);
+        let ut: Vec<[f64; D]> = flat
+            .chunks_exact(D)
+            .map(|c| std::array::from_fn(|i| c[i]))
+            .collect();
+        let x = self.x;
+        for (j, ve) in v.chunks_exact_mut(D).enumerate() {
+            let e = first + j;
+            let (xa, xb) = (&x[(e - 1) * D..e * D], &x[e * D..(e + 1) * D]);
+            let s1 = mat_vec::<D>(&ca, |k| xb[k] - xa[k]);
+            let s2 = mat_vec::<D>(&cr, |k| xb[k]);
+            for i in 0..D {
+                ve[i] = (0.0 - s1[i]) + s2[i];
+            }
+            if let Some(t) = self.taps {
+                let w = t.width;
+                t.values
+                    .gather((e - 1) * t.stride, buf.len() / w, w, &mut buf);
+                let s3 = mat_vec::<D>(&ut, |m| buf[m]);
+                for i in 0..D {
+                    ve[i] -= s3[i];
+                }
+            }
+        }
+    }
+
+    /// [`Self::rows`] of any width (taken from the matrices).
+    fn rows_dynamic(&self, first: usize, v: &mut [f64]) {
+        let d = self.ma.len().isqrt();
+        let (ut, mut buf) = self.tap_columns(d);
+        let (mut delta, mut s) = (vec![0.0; d], vec![0.0; d]);
+        let x = self.x;
+        for (j, ve) in v.chunks_exact_mut(d).enumerate() {
+            let e = first + j;
+            let (xa, xb) = (&x[(e - 1) * d..e * d], &x[e * d..(e + 1) * d]);
+            for k in 0..d {
+                delta[k] = xb[k] - xa[k];
+            }
+            ve.fill(0.0);
+            add_mat_vec_cols(ve, self.ma, &delta, -1.0, &mut s);
+            add_mat_vec_cols(ve, self.mr, xb, 1.0, &mut s);
+            if let Some(t) = self.taps {
+                let w = t.width;
+                t.values
+                    .gather((e - 1) * t.stride, buf.len() / w, w, &mut buf);
+                add_mat_vec_cols(ve, &ut, &buf, -1.0, &mut s);
+            }
         }
     }
 }
@@ -597,19 +576,24 @@ fn flux_rates(
     let (ma, mr) = (&minv_m * ae, &minv_m * re);
     let (ma, mr) = (ma.as_slice(), mr.as_slice());
     let taps = sys.end_load_taps(&el, minv);
-    let t = taps.as_ref();
+    let job = FluxRows {
+        ma,
+        mr,
+        taps: taps.as_ref(),
+        x,
+    };
     match d {
-        1 => flux_dispatch::<1>(ma, mr, t, x, first, v),
-        2 => flux_dispatch::<2>(ma, mr, t, x, first, v),
-        3 => flux_dispatch::<3>(ma, mr, t, x, first, v),
-        4 => flux_dispatch::<4>(ma, mr, t, x, first, v),
-        5 => flux_dispatch::<5>(ma, mr, t, x, first, v),
-        6 => flux_dispatch::<6>(ma, mr, t, x, first, v),
-        7 => flux_dispatch::<7>(ma, mr, t, x, first, v),
-        8 => flux_dispatch::<8>(ma, mr, t, x, first, v),
-        9 => flux_dispatch::<9>(ma, mr, t, x, first, v),
-        10 => flux_dispatch::<10>(ma, mr, t, x, first, v),
-        _ => flux_dispatch::<0>(ma, mr, t, x, first, v),
+        1 => job.run::<1>(first, v),
+        2 => job.run::<2>(first, v),
+        3 => job.run::<3>(first, v),
+        4 => job.run::<4>(first, v),
+        5 => job.run::<5>(first, v),
+        6 => job.run::<6>(first, v),
+        7 => job.run::<7>(first, v),
+        8 => job.run::<8>(first, v),
+        9 => job.run::<9>(first, v),
+        10 => job.run::<10>(first, v),
+        _ => job.run::<0>(first, v),
     }
     Ok(())
 }
