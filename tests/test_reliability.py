@@ -390,12 +390,24 @@ def test_tiny_masses_give_the_same_motion_as_unit_masses():
     np.testing.assert_allclose(tf.modal_analysis(tiny).omega, tf.modal_analysis(PAPER).omega, rtol=1e-13)
 
 
+def test_a_representable_acceleration_is_returned_when_k_x_alone_is_not():
+    """x0 = (1e306, 1e306): K x0 overflows float64 (its terms reach 1.3e310) but the
+    acceleration -(M^-1 K) x0 = (-1.26e307, 0) does not; the coupled path forms it from M^-1 K
+    and returns it, to rounding of its largest term (eps times 3.3e307)."""
+    x0 = np.array([1e306, 1e306])
+    r = tf.free_response(PAPER, (0, 5), 1000, initial=(x0, [0, 0]), decoupling="coupled")
+    expected = -np.linalg.solve(PAPER.mass, PAPER.stiffness) @ x0
+    assert np.all(np.isfinite(r.a))
+    np.testing.assert_allclose(r.a[0], expected, rtol=0, atol=1e-14 * 3.4e307)
+
+
 @pytest.mark.parametrize(
     "call",
     [
         lambda: tf.free_response(PAPER, (0, 5), 1000, initial=([1e308, 1e308], [0, 0])),  # Phi^T M x overflows
         lambda: tf.free_response(PAPER, (0, 5), 1000, initial=([1e306, 1e306], [0, 0])),  # acceleration overflows
-        lambda: tf.free_response(PAPER, (0, 5), 1000, initial=([1e306, 1e306], [0, 0]), decoupling="coupled"),
+        # the acceleration itself, -(M^-1 K) x0 = 2.0e308 in its second coordinate, overflows
+        lambda: tf.free_response(PAPER, (0, 5), 1000, initial=([3e306, -3e306], [0, 0]), decoupling="coupled"),
         lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, initial=([1e308, 1e308], [0, 0])),
         lambda: tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=1000, boundary=([1e308, 1e308], [0, 0])),
         lambda: tf.solve_modal(omega2=4.0, damping=0.1, t_span=(0, 5), n_elements=1000, initial=(1e308, 0.0)),

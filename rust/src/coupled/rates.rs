@@ -216,20 +216,21 @@ impl Recovery<'_, '_> {
         not_finite("velocity", first, d, v)
     }
 
-    /// `a = M^-1 (f - B v - K x)` at the nodes `first..` of the block. `D` is the number of
-    /// coordinates when known at compile time (the loops unrolled), else 0.
+    /// `a = M^-1 f - (M^-1 B) v - (M^-1 K) x` at the nodes `first..` of the block: two
+    /// products a node without load, three with. `D` is the number of coordinates when known at
+    /// compile time (the loops unrolled), else 0.
     fn accelerations<const D: usize>(&self, first: usize, v: &[f64], a: &mut [f64]) {
         let d = if D == 0 { self.sys.dof } else { D };
-        // Column-major copies: each node's sums advance together (see `add_mat_vec_cols`).
-        let cols = |m: &[f64]| from_row_major(d, &m[..d * d]);
-        let (b, k, minv) = (
-            cols(self.sys.damping),
-            cols(self.sys.stiffness),
-            cols(self.minv),
+        let minv = from_row_major(d, self.minv);
+        let (b, k) = (
+            from_row_major(d, &self.sys.damping[..d * d]),
+            from_row_major(d, &self.sys.stiffness[..d * d]),
         );
+        // Column-major, so each node's sums advance together (see `add_mat_vec_cols`).
+        let (mb, mk) = (&minv * b, &minv * k);
         let job = Accelerations {
-            b: b.as_slice(),
-            k: k.as_slice(),
+            mb: mb.as_slice(),
+            mk: mk.as_slice(),
             minv: minv.as_slice(),
             force: self.force,
             x: self.x,
@@ -247,10 +248,10 @@ impl Recovery<'_, '_> {
     }
 }
 
-/// The accelerations of a block of nodes from column-major `B`, `K` and `M^-1`.
+/// The accelerations of a block of nodes from column-major `M^-1 B`, `M^-1 K` and `M^-1`.
 struct Accelerations<'a> {
-    b: &'a [f64],
-    k: &'a [f64],
+    mb: &'a [f64],
+    mk: &'a [f64],
     minv: &'a [f64],
     force: Option<&'a [f64]>,
     x: &'a [f64],
@@ -263,47 +264,49 @@ impl Accelerations<'_> {
         if D == 0 {
             return self.run_dynamic(v, a);
         }
-        let (b, k, minv) = (
-            columns::<D>(self.b),
-            columns::<D>(self.k),
+        let (mb, mk, minv) = (
+            columns::<D>(self.mb),
+            columns::<D>(self.mk),
             columns::<D>(self.minv),
         );
-        for (j, (vi, ai)) in v.chunks_exact(D).zip(a.chunks_exact_mut(D)).enumerate() {
-            let node = self.first + j;
-            let at = node * D..node * D + D;
-            let mut r: [f64; D] = match self.force {
-                Some(f) => std::array::from_fn(|i| f[at.start + i]),
-                None => [0.0; D],
-            };
-            let sb = mat_vec::<D>(&b, |c| vi[c]);
-            let sk = mat_vec::<D>(&k, |c| self.x[at.start + c]);
-            for i in 0..D {
-                r[i] -= sb[i];
-                r[i] -= sk[i];
+        let rows = v.chunks_exact(D).zip(a.chunks_exact_mut(D)).enumerate();
+        match self.force {
+            None => {
+                for (j, (vi, ai)) in rows {
+                    let at = (self.first + j) * D;
+                    let sb = mat_vec::<D>(&mb, |c| vi[c]);
+                    let sk = mat_vec::<D>(&mk, |c| self.x[at + c]);
+                    for i in 0..D {
+                        ai[i] = (0.0 - sb[i]) - sk[i];
+                    }
+                }
             }
-            let sm = mat_vec::<D>(&minv, |c| r[c]);
-            for i in 0..D {
-                // `0 + 1 s` as `add_mat_vec` forms it on a zeroed row (-0 becomes +0).
-                ai[i] = 0.0 + 1.0 * sm[i];
+            Some(f) => {
+                for (j, (vi, ai)) in rows {
+                    let at = (self.first + j) * D;
+                    let sf = mat_vec::<D>(&minv, |c| f[at + c]);
+                    let sb = mat_vec::<D>(&mb, |c| vi[c]);
+                    let sk = mat_vec::<D>(&mk, |c| self.x[at + c]);
+                    for i in 0..D {
+                        ai[i] = (sf[i] - sb[i]) - sk[i];
+                    }
+                }
             }
         }
     }
 
     /// Any width (taken from the matrices).
     fn run_dynamic(&self, v: &[f64], a: &mut [f64]) {
-        let d = self.b.len().isqrt();
-        let (mut r, mut s) = (vec![0.0; d], vec![0.0; d]);
+        let d = self.mb.len().isqrt();
+        let mut s = vec![0.0; d];
         for (j, (vi, ai)) in v.chunks_exact(d).zip(a.chunks_exact_mut(d)).enumerate() {
-            let node = self.first + j;
-            let xi = &self.x[node * d..node * d + d];
-            match self.force {
-                Some(f) => r.copy_from_slice(&f[node * d..node * d + d]),
-                None => r.fill(0.0),
-            }
-            add_mat_vec_cols(&mut r, self.b, vi, -1.0, &mut s);
-            add_mat_vec_cols(&mut r, self.k, xi, -1.0, &mut s);
+            let at = (self.first + j) * d;
             ai.fill(0.0);
-            add_mat_vec_cols(ai, self.minv, &r, 1.0, &mut s);
+            if let Some(f) = self.force {
+                add_mat_vec_cols(ai, self.minv, &f[at..at + d], 1.0, &mut s);
+            }
+            add_mat_vec_cols(ai, self.mb, vi, -1.0, &mut s);
+            add_mat_vec_cols(ai, self.mk, &self.x[at..at + d], -1.0, &mut s);
         }
     }
 
