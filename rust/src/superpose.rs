@@ -159,30 +159,28 @@ fn block_fixed<const Q: usize, const P: usize>(
         Layout::Rows => {
             let rows = &a[first * Q..(first + len) * Q];
             for (row, o) in rows.chunks_exact(Q).zip(block.chunks_exact_mut(P)) {
-                o.copy_from_slice(&row_times::<Q, P>(&wf, |k| row[k]));
+                o.copy_from_slice(&combine::<P>(&wf, |k| row[k]));
             }
         }
         Layout::Columns => {
             let cols: [&[f64]; Q] = std::array::from_fn(|k| &a[k * n + first..k * n + first + len]);
             for (r, o) in block.chunks_exact_mut(P).enumerate() {
-                o.copy_from_slice(&row_times::<Q, P>(&wf, |k| cols[k][r]));
+                o.copy_from_slice(&combine::<P>(&wf, |k| cols[k][r]));
             }
         }
     }
 }
 
-/// One row `x` times `wf`: the `P` sums advance together over `k` (vectorised across `j`), each
-/// in `k` order from 0.
+/// `sum_k x(k) cols[k]`: the `P` sums advance together over `k` (vectorised across them), each
+/// from 0 in `k` order, one product at a time. A row of a history times a small matrix (the
+/// matrix by rows), or a small matrix times a vector (the matrix by columns).
 #[inline(always)]
-fn row_times<const Q: usize, const P: usize>(
-    wf: &[[f64; P]; Q],
-    x: impl Fn(usize) -> f64,
-) -> [f64; P] {
+pub(crate) fn combine<const P: usize>(cols: &[[f64; P]], x: impl Fn(usize) -> f64) -> [f64; P] {
     let mut acc = [0.0; P];
-    for (k, wk) in wf.iter().enumerate() {
+    for (k, col) in cols.iter().enumerate() {
         let xk = x(k);
-        for (aj, &wkj) in acc.iter_mut().zip(wk) {
-            *aj += xk * wkj;
+        for (aj, &c) in acc.iter_mut().zip(col) {
+            *aj += c * xk;
         }
     }
     acc

@@ -374,12 +374,16 @@ struct TapChunk {
     sums: Vec<f64>,
     /// The taps' weights by columns: `columns[(k * width + j) * d + i] = w_kij`.
     columns: Vec<f64>,
+    /// The least and the greatest tap offset (points from a row's own).
+    lo_off: isize,
+    hi_off: isize,
 }
 
 impl TapChunk {
     fn new(t: &Taps, d: usize) -> Self {
-        let span = t.offsets.iter().max().unwrap_or(&0) - t.offsets.iter().min().unwrap_or(&0);
-        let points = (TAP_CHUNK - 1) * t.stride + span as usize + 1;
+        let lo_off = t.offsets.iter().copied().min().unwrap_or(0);
+        let hi_off = t.offsets.iter().copied().max().unwrap_or(0);
+        let points = (TAP_CHUNK - 1) * t.stride + (hi_off - lo_off) as usize + 1;
         let (tw, block) = (t.width, d * t.width);
         let mut columns = vec![0.0; t.w.len()];
         for (k, wk) in t.w.chunks_exact(block).enumerate() {
@@ -393,6 +397,8 @@ impl TapChunk {
             values: vec![0.0; points * t.width],
             sums: vec![0.0; TAP_CHUNK * t.offsets.len() * d],
             columns,
+            lo_off,
+            hi_off,
         }
     }
 
@@ -400,8 +406,7 @@ impl TapChunk {
     #[inline(always)]
     fn fill<W: Width>(&mut self, t: &Taps, w: W, r0: usize, len: usize) {
         let (d, tw) = (w.get(), t.width);
-        let lo_off = *t.offsets.iter().min().unwrap_or(&0);
-        let hi_off = *t.offsets.iter().max().unwrap_or(&0);
+        let (lo_off, hi_off) = (self.lo_off, self.hi_off);
         let lo = (r0 * t.stride) as isize + lo_off;
         let points = ((len - 1) * t.stride) as isize + hi_off - lo_off + 1;
         let vals = &mut self.values[..points as usize * tw];

@@ -7,6 +7,7 @@ use super::load::LoadTaps;
 use super::system::*;
 use super::{CoupledConditions, CoupledLoad, CoupledSystem};
 use crate::error::{value_error, CoreError, CoreResult};
+use crate::superpose::combine;
 
 /// How nodal velocities are recovered from the nodal displacements.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -274,8 +275,8 @@ impl Accelerations<'_> {
             None => {
                 for (j, (vi, ai)) in rows {
                     let at = (self.first + j) * D;
-                    let sb = mat_vec::<D>(&mb, |c| vi[c]);
-                    let sk = mat_vec::<D>(&mk, |c| self.x[at + c]);
+                    let sb = combine::<D>(&mb, |c| vi[c]);
+                    let sk = combine::<D>(&mk, |c| self.x[at + c]);
                     for i in 0..D {
                         ai[i] = (0.0 - sb[i]) - sk[i];
                     }
@@ -284,9 +285,9 @@ impl Accelerations<'_> {
             Some(f) => {
                 for (j, (vi, ai)) in rows {
                     let at = (self.first + j) * D;
-                    let sf = mat_vec::<D>(&minv, |c| f[at + c]);
-                    let sb = mat_vec::<D>(&mb, |c| vi[c]);
-                    let sk = mat_vec::<D>(&mk, |c| self.x[at + c]);
+                    let sf = combine::<D>(&minv, |c| f[at + c]);
+                    let sb = combine::<D>(&mb, |c| vi[c]);
+                    let sk = combine::<D>(&mk, |c| self.x[at + c]);
                     for i in 0..D {
                         ai[i] = (sf[i] - sb[i]) - sk[i];
                     }
@@ -321,21 +322,6 @@ impl Accelerations<'_> {
 /// The columns of a column-major `D x D` matrix.
 fn columns<const D: usize>(m: &[f64]) -> [[f64; D]; D] {
     std::array::from_fn(|c| std::array::from_fn(|i| m[c * D + i]))
-}
-
-/// `A v` from the columns of `A`: the `D` sums advance together (vectorised across the rows),
-/// each over the columns in order from 0, one product at a time (the operations of
-/// [`add_mat_vec`]'s sums on the row-major `A`).
-#[inline(always)]
-fn mat_vec<const D: usize>(cols: &[[f64; D]], v: impl Fn(usize) -> f64) -> [f64; D] {
-    let mut s = [0.0; D];
-    for (c, col) in cols.iter().enumerate() {
-        let vc = v(c);
-        for i in 0..D {
-            s[i] += col[i] * vc;
-        }
-    }
-    s
 }
 
 /// Central-difference velocities of the nodes `first..` whose rows `v` holds. Each node time
@@ -493,8 +479,8 @@ impl FluxRows<'_> {
         for (j, ve) in v.chunks_exact_mut(D).enumerate() {
             let e = first + j;
             let (xa, xb) = (&x[(e - 1) * D..e * D], &x[e * D..(e + 1) * D]);
-            let s1 = mat_vec::<D>(&ca, |k| xb[k] - xa[k]);
-            let s2 = mat_vec::<D>(&cr, |k| xb[k]);
+            let s1 = combine::<D>(&ca, |k| xb[k] - xa[k]);
+            let s2 = combine::<D>(&cr, |k| xb[k]);
             for i in 0..D {
                 ve[i] = (0.0 - s1[i]) + s2[i];
             }
@@ -502,7 +488,7 @@ impl FluxRows<'_> {
                 let w = t.width;
                 t.values
                     .gather((e - 1) * t.stride, buf.len() / w, w, &mut buf);
-                let s3 = mat_vec::<D>(&ut, |m| buf[m]);
+                let s3 = combine::<D>(&ut, |m| buf[m]);
                 for i in 0..D {
                     ve[i] -= s3[i];
                 }
