@@ -183,6 +183,34 @@ def test_free_response_is_forced_response_without_input_bit_for_bit(order: int) 
                 np.testing.assert_array_equal(forced.x, sol.x)
 
 
+def test_coupled_modal_coordinates_are_the_projections_of_x_v_a_formed_when_read() -> None:
+    """On the coupled path eta, eta_dot, eta_ddot are Phi^T M (x, v, a): not formed by the call,
+    formed on first read (then kept), and carried by copies and pickles of the response."""
+    import dataclasses
+    import pickle
+
+    kw: dict[str, Any] = {"t_span": (0.0, 2.0), "n_elements": 400, "initial": ([0.01, 0.0], [0.0, 0.1])}
+    resp = tf.forced_response(PAPER, load=harmonic_force(PAPER), decoupling="coupled", order=2, **kw)
+    stored = ("_eta", "_eta_dot", "_eta_ddot")
+    assert all(getattr(resp, name) is None for name in stored)
+    phi_t_m = resp.modal.phi_hat.T @ PAPER.mass
+    twin = pickle.loads(pickle.dumps(resp))
+    for key, phys in (("eta", resp.x), ("eta_dot", resp.v), ("eta_ddot", resp.a)):
+        assert phys is not None
+        value = getattr(resp, key)
+        # superpose sums the d = 2 products in order: the same rounding as this matrix product
+        # up to one ulp of the largest term per entry
+        scale = np.abs(phys) @ np.abs(phi_t_m.T)
+        assert np.all(np.abs(value - phys @ phi_t_m.T) <= 4 * np.finfo(float).eps * scale), key
+        assert getattr(resp, key) is value  # formed once
+        np.testing.assert_array_equal(getattr(twin, key), value)
+    copy = dataclasses.replace(resp, load=None)
+    np.testing.assert_array_equal(copy.eta, resp.eta)
+    # the modal decouplings keep their own solve's modal coordinates
+    modal = tf.forced_response(PAPER, load=harmonic_force(PAPER), order=2, **kw)
+    assert all(getattr(modal, name) is not None for name in stored)
+
+
 @pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")  # two paths on one mesh: accuracy is not the point
 @pytest.mark.parametrize("order", [1, 2, 3])
 def test_forced_response_is_solve_coupled_with_the_same_load(order: int) -> None:

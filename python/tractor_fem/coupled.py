@@ -15,8 +15,8 @@ The decoupling error (:func:`tractor_fem.compare_decoupling`) is measured in
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from typing import Any, Literal, Unpack
 
 import numpy as np
@@ -79,9 +79,9 @@ class CoupledSolution:
     block Thomas was asked for but unsafe; ``scaled_residual`` is the standard-form residual
     ``||b - A x|| / (||A|| ||x|| eps)`` of a two-point problem (NaN for initial values);
     ``condition_estimate`` that of the shooting's reduced system (see :class:`CoupledReport`;
-    above ``diagnostics.COUPLED_ILL_CONDITIONED`` it comes with an IllConditionedWarning)."""
+    above ``diagnostics.COUPLED_ILL_CONDITIONED`` it comes with an IllConditionedWarning).
+    The node times ``t`` are formed on first access where the solve did not need them."""
 
-    t: FloatArray
     x: FloatArray
     v: FloatArray | None
     a: FloatArray | None
@@ -94,6 +94,17 @@ class CoupledSolution:
     warnings: tuple[str, ...] = ()
     order: int = 1
     condition_estimate: float = float("nan")
+    t_span: tuple[float, float] = (0.0, 1.0)
+    nodes: FloatArray | None = field(default=None, repr=False)
+    _t: FloatArray | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def t(self) -> FloatArray:
+        """Node times (s), shape ``(n_t,)``."""
+        if self._t is None:
+            object.__setattr__(self, "_t", node_times(*self.t_span, self.x.shape[0] - 1, self.nodes))
+        assert self._t is not None
+        return self._t
 
 
 def _derivatives(
@@ -187,20 +198,21 @@ def _input_load(
 
 
 def _coupled_load(
-    load: Any, t: FloatArray, order: int, d: int
+    load: Any, n: int, times: Callable[[], FloatArray], order: int, d: int
 ) -> tuple[FloatArray | list[FloatArray] | None, FloatArray | None, str, FloatArray | None]:
     """The flat load handed to the core (or one flat array per input), the nodal force for the accelerations, the load kind
     ("nodal" or "gauss") and the flat load map (None, or that of an :class:`InputLoad`) of
-    ``load`` (None, ``(n_nodes, d)`` nodal values, a callable, a
-    :class:`~tractor_fem.galerkin.GaussPointLoad` of shape ``(n_elements, order + 1, d)`` or an
-    :class:`InputLoad`)."""
+    ``load`` (None, ``(n + 1, d)`` nodal values, a callable, a
+    :class:`~tractor_fem.galerkin.GaussPointLoad` of shape ``(n, order + 1, d)`` or an
+    :class:`InputLoad`) on ``n`` elements whose node times ``times()`` gives (formed only for
+    a callable, or for an error message)."""
     if load is None:
         return None, None, "nodal", None
     if isinstance(load, InputLoad):
-        values, force, weights = _input_load(load, t.size - 1, order, d)
+        values, force, weights = _input_load(load, n, order, d)
         return values, force, "gauss", weights
     if isinstance(load, GaussPointLoad):
-        n, q = t.size - 1, order + 1
+        q = order + 1
         g = np.asarray(load.gauss, dtype=np.float64)
         if g.shape != (n, q, d):
             raise ValueError(f"load: Gauss-point values of shape {(n, q, d)} expected (order={order}), got {g.shape}")
@@ -209,21 +221,23 @@ def _coupled_load(
             raise ValueError(f"load: Gauss-point value {k} of element {e}, coordinate {j} is not finite")
         return np.ascontiguousarray(g).reshape(-1), _nodal_force(load.nodal, n, d), "gauss", None
     if callable(load):
+        t = times()
         tg = gauss_times(t, order).reshape(-1)
         gauss = evaluate_load("load", load, tg, (tg.size, d))
         nodal = evaluate_load("load", load, t, (t.size, d))
         return np.ascontiguousarray(gauss).reshape(-1), np.ascontiguousarray(nodal).reshape(-1), "gauss", None
     if isinstance(load, (str, bytes)):
-        raise TypeError(f"load: expected an array of shape ({t.size}, {d}) or a callable, got {type(load).__name__}")
+        raise TypeError(f"load: expected an array of shape ({n + 1}, {d}) or a callable, got {type(load).__name__}")
     arr = np.asarray(load)
     if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
         raise TypeError(f"load: expected real numbers or a callable f(t) -> (len(t), {d}), got dtype {arr.dtype}")
-    if arr.shape != (t.size, d):
-        raise ValueError(f"load: expected shape ({t.size}, {d}) (nodes x coordinates), got {arr.shape}")
+    if arr.shape != (n + 1, d):
+        raise ValueError(f"load: expected shape ({n + 1}, {d}) (nodes x coordinates), got {arr.shape}")
     out = np.ascontiguousarray(arr, dtype=np.float64)
     if not all_finite(out):
         i, j = np.argwhere(~np.isfinite(out))[0]
-        raise ValueError(f"load: value at t = {t[i]:.6g} s, coordinate {j} is not finite ({out[i, j]})")
+        ti = float(times()[i])
+        raise ValueError(f"load: value at t = {ti:.6g} s, coordinate {j} is not finite ({out[i, j]})")
     return out.reshape(-1), None, "nodal", None
 
 
@@ -296,8 +310,16 @@ def solve_coupled(
     if isinstance(load, (GaussPointLoad, InputLoad)):
         load_floats = 0  # given: the core reads it in place
     check_memory("the coupled solve", (n + 1) * d * (4 if p.derivatives != "none" else 1) + load_floats)
-    t = node_times(p.t1, p.t2, n, p.nodes)
-    load_values, force, load_kind, load_map = _coupled_load(load, t, p.order, d)
+    # The node times, formed where the solve itself needs them (a load callable, forward
+    # differences); else on first access of the solution's ``t``.
+    formed: list[FloatArray] = []
+
+    def times() -> FloatArray:
+        if not formed:
+            formed.append(node_times(p.t1, p.t2, n, p.nodes))
+        return formed[0]
+
+    load_values, force, load_kind, load_map = _coupled_load(load, n, times, p.order, d)
     rates = p.derivatives if p.derivatives in ("central", "flux") else "none"
     if load_kind == "gauss" and force is None and p.derivatives != "none":
         raise ValueError(
@@ -340,7 +362,7 @@ def solve_coupled(
         v, a = v_flat.reshape(n + 1, d), a_flat.reshape(n + 1, d)
     elif p.derivatives == "forward":
         with np.errstate(over="ignore", invalid="ignore"):
-            v, a = _derivatives(model, t, x, p.derivatives, None)
+            v, a = _derivatives(model, times(), x, p.derivatives, None)
         check_finite_result("the coupled solve", v=v, a=a)  # the core checks its own rates
     ill = diagnostics.coupled_condition_message(rep.condition_estimate)
     if ill is None and p.kind == "boundary":
@@ -354,7 +376,9 @@ def solve_coupled(
         if p.warn:
             warnings.warn(ill, IllConditionedWarning, stacklevel=2)
     return CoupledSolution(
-        t=t,
+        _t=formed[0] if formed else None,
+        t_span=(p.t1, p.t2),
+        nodes=p.nodes,
         x=x,
         v=v,
         a=a,

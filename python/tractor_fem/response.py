@@ -55,7 +55,10 @@ class Response:
     """Response of every coordinate at the nodes ``t`` (s).
 
     ``x`` (m), ``v`` (m/s), ``a`` (m/s^2) have shape ``(n_t, n_dof)``; ``eta``, ``eta_dot``,
-    ``eta_ddot`` the modal coordinates, shape ``(n_t, n_modes)``. ``solvers[i]`` names the
+    ``eta_ddot`` the modal coordinates, shape ``(n_t, n_modes)``: the modal solve's own on the
+    modal decouplings; on ``decoupling="coupled"`` the projections ``Phi^T M x`` (likewise of
+    ``v``, ``a``), formed when first read, so that a caller of the physical response alone does
+    not pay for three more arrays. ``solvers[i]`` names the
     algorithm the core used for mode ``i``; ``modal_damping`` the B_i actually used (zero when
     ``damped=False``).
 
@@ -73,9 +76,6 @@ class Response:
     x: np.ndarray
     v: np.ndarray | None
     a: np.ndarray | None
-    eta: np.ndarray
-    eta_dot: np.ndarray | None
-    eta_ddot: np.ndarray | None
     modal: ModalAnalysis
     modal_damping: np.ndarray
     decoupling: str
@@ -92,6 +92,34 @@ class Response:
     suspension_pairs: tuple[tuple[int, int], ...] = ()
     tyre_deflection: np.ndarray | None = None
     contacts: tuple[tuple[int, int], ...] = ()
+    # The modal coordinates as given, or None: then projected from x, v, a on first read.
+    _eta: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
+    _eta_dot: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
+    _eta_ddot: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
+
+    @property
+    def eta(self) -> np.ndarray:
+        """Modal displacements, shape ``(n_t, n_modes)``."""
+        out = self._modal_coordinates("_eta", self.x)
+        assert out is not None
+        return out
+
+    @property
+    def eta_dot(self) -> np.ndarray | None:
+        """Modal velocities, shape ``(n_t, n_modes)``; ``None`` where ``v`` is."""
+        return self._modal_coordinates("_eta_dot", self.v)
+
+    @property
+    def eta_ddot(self) -> np.ndarray | None:
+        """Modal accelerations, shape ``(n_t, n_modes)``; ``None`` where ``a`` is."""
+        return self._modal_coordinates("_eta_ddot", self.a)
+
+    def _modal_coordinates(self, name: str, physical: np.ndarray | None) -> np.ndarray | None:
+        value: np.ndarray | None = getattr(self, name)
+        if value is None and physical is not None:
+            value = self.modal.to_modal(physical)
+            object.__setattr__(self, name, value)
+        return value
 
     def deflection(self, i: int, j: int) -> np.ndarray:
         """``x[:, i] - x[:, j]`` (m): the relative displacement of two coordinates."""
@@ -303,7 +331,7 @@ def forced_response(
 
 @dataclass(frozen=True)
 class _Forcing:
-    """The physical right-hand side ``F + K R z + B R z'`` of a forced run at the nodes
+    """The physical right-hand side ``F + K R z + B R z'`` of a forced run at the nodes ``t``
     (``nodal``, ``(n + 1, n_dof)``) and at the ``q`` Gauss points of every element (``gauss``,
     ``(n q, n_dof)``, element-major; ``None`` for nodal values of the load alone), with the
     inputs as reported. A ground input without ``load=`` keeps its inputs instead: ``gauss``
@@ -311,6 +339,7 @@ class _Forcing:
     ``n q`` values, ``weights`` of shape ``(w, n_dof)``), never formed: the modal loads are one
     superposition with ``weights phi_hat``, and the coupled core reads the inputs in its march."""
 
+    t: _Array
     nodal: _Array
     gauss: _Array | None
     q: int
@@ -461,22 +490,22 @@ def _forcing(
     if ground is not None:
         influence, kr, br, inputs, names = _ground_form(model, ground)
         m_in = kr.shape[1]
-        # [z, z'] side by side, so that G_k z + G_b z' is one superposition with [G_k, G_b]^T.
-        zz_nodes = np.empty((n + 1, 2 * m_in))
         zs, zds, zgs, zdgs = [], [], [], []
-        for j, (nm, inp) in enumerate(zip(names, inputs, strict=False)):
+        for nm, inp in zip(names, inputs, strict=False):
             z, zd, zg, zdg = _ground_input(nm, inp, t, tg, q)
-            zz_nodes[:, j], zz_nodes[:, m_in + j] = z, zd
             zs.append(z)
             zds.append(zd)
             zgs.append(zg)
             zdgs.append(zdg)
         # The Gauss-point inputs stay one array each, in the order of the weights' rows.
         planes = [np.ascontiguousarray(a) for a in zgs + zdgs]
-        # The reported inputs, copies (an input's values may be the caller's own array).
-        z_nodes, zd_nodes = np.stack(zs, axis=1), np.stack(zds, axis=1)
+        # [z, z'] as rows of one copy (an input's values may be the caller's own array): the
+        # reported inputs are views of it, and G_k z + G_b z' one superposition with
+        # [G_k, G_b]^T that reads it in place.
+        zz_rows = np.stack(zs + zds, axis=0)
+        z_nodes, zd_nodes = zz_rows[:m_in].T, zz_rows[m_in:].T
         weights = np.vstack([kr.T, br.T])
-        g_nodes = superpose(zz_nodes, weights)[0]
+        g_nodes = superpose(zz_rows.T, weights)[0]
         f_nodes = g_nodes if f_nodes is None else f_nodes + g_nodes
         if load is None:
             # the ground alone: its inputs and weights stand for the Gauss-point load
@@ -494,6 +523,7 @@ def _forcing(
         contacts = tuple((c, j) for j in range(m_in) for c in range(d) if abs(kr[c, j]) > tol_k or abs(br[c, j]) > tol_b)
     assert f_nodes is not None
     return _Forcing(
+        t=t,
         nodal=f_nodes,
         gauss=f_gauss,
         q=q,
@@ -609,9 +639,9 @@ def response_from_batch(
         x=x,
         v=v,
         a=a,
-        eta=eta,
-        eta_dot=eta_dot,
-        eta_ddot=eta_ddot,
+        _eta=eta,
+        _eta_dot=eta_dot,
+        _eta_ddot=eta_ddot,
         modal=modal,
         modal_damping=np.asarray(modal_damping, dtype=float),
         decoupling=decoupling,
@@ -652,8 +682,9 @@ def _coupled_response(
         **overrides,
     )
     modal = modal_analysis(model, decoupling="rayleigh")
-    keep = output_nodes(output_every, sol.t.size)
-    t, x = _kept(sol.t, keep), _kept(sol.x, keep)
+    keep = output_nodes(output_every, sol.x.shape[0])
+    # the forcing's node times are the solve's own: not formed twice
+    t, x = _kept(sol.t if forcing is None else forcing.t, keep), _kept(sol.x, keep)
     v = None if sol.v is None else _kept(sol.v, keep)
     a = None if sol.a is None else _kept(sol.a, keep)
     resp = Response(
@@ -661,9 +692,6 @@ def _coupled_response(
         x=x,
         v=v,
         a=a,
-        eta=modal.to_modal(x),
-        eta_dot=None if v is None else modal.to_modal(v),
-        eta_ddot=None if a is None else modal.to_modal(a),
         modal=modal,
         modal_damping=np.full(modal.n_modes, np.nan),
         decoupling="coupled",

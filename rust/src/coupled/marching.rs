@@ -99,6 +99,8 @@ impl<'a> Taps<'a> {
             sys.push_mapped(s_inv, &m, &mut w);
             offsets.push(off);
         }
+        // TapChunk::fill reads a row's taps as one window.
+        debug_assert!(offsets.windows(2).all(|p| p[1] == p[0] + 1));
         Taps {
             values,
             width,
@@ -362,15 +364,17 @@ fn march<W: Width, const SHARED: bool, const LOAD: u8>(
     }
 }
 
-/// Rows of a tapped march whose load sums are formed ahead, out of the march's chain.
+/// Rows of a tapped march whose load terms are formed ahead, out of the march's chain.
 const TAP_CHUNK: usize = 256;
 
-/// The load sums of up to [`TAP_CHUNK`] rows of a tapped march: per row, tap and coordinate,
-/// `sum_j w_kij v_j` (from 0, in `j` order), which the march adds to its increment tap by tap.
+/// The load terms of up to [`TAP_CHUNK`] rows of a tapped march: per row and coordinate,
+/// `sum_k sum_j w_kij v_j` over its taps `k` (one running sum from 0, in `k` then `j` order).
+/// The load does not depend on the state, so the march adds one term per coordinate and row
+/// instead of carrying a sum over the taps in its chain of dependent steps.
 struct TapChunk {
     /// The chunk's load values side by side, from its first point.
     values: Vec<f64>,
-    /// `sums[(row * taps + k) * d + i]`.
+    /// `sums[row * d + i]`.
     sums: Vec<f64>,
     /// The taps' weights by columns: `columns[(k * width + j) * d + i] = w_kij`.
     columns: Vec<f64>,
@@ -395,14 +399,16 @@ impl TapChunk {
         }
         Self {
             values: vec![0.0; points * t.width],
-            sums: vec![0.0; TAP_CHUNK * t.offsets.len() * d],
+            sums: vec![0.0; TAP_CHUNK * d],
             columns,
             lo_off,
             hi_off,
         }
     }
 
-    /// The sums of the `len` rows from row `r0`, `w` coordinates each.
+    /// The load terms of the `len` rows from row `r0`, `w` coordinates each. The taps' offsets
+    /// are consecutive (checked in [`Taps::new`]), so a row reads one window of
+    /// `taps * width` values, in the order of the weights' columns.
     #[inline(always)]
     fn fill<W: Width>(&mut self, t: &Taps, w: W, r0: usize, len: usize) {
         let (d, tw) = (w.get(), t.width);
@@ -411,36 +417,47 @@ impl TapChunk {
         let points = ((len - 1) * t.stride) as isize + hi_off - lo_off + 1;
         let vals = &mut self.values[..points as usize * tw];
         t.values.gather(lo as usize, points as usize, tw, vals);
-        let (nk, block) = (t.offsets.len(), d * tw);
-        for row in 0..len {
-            let base = (row * t.stride) as isize - lo_off;
-            for (k, &off) in t.offsets.iter().enumerate() {
-                let v = &vals[(base + off) as usize * tw..][..tw];
-                let wk = &self.columns[k * block..(k + 1) * block];
-                let out = &mut self.sums[(row * nk + k) * d..][..d];
-                // The `d` sums advance together over `j`, each from 0 in `j` order.
-                out.fill(0.0);
-                for (col, &vj) in wk.chunks_exact(d).zip(v) {
-                    for i in 0..d {
-                        out[i] += col[i] * vj;
-                    }
-                }
-            }
+        let span = t.offsets.len() * tw;
+        let cols = &self.columns[..span * d];
+        for (row, out) in self.sums.chunks_exact_mut(d).take(len).enumerate() {
+            tap_row(w, out, &vals[row * t.stride * tw..][..span], cols);
         }
     }
 
-    /// `inc += ` the sums of row `row` of the chunk, tap by tap.
+    /// `inc += ` the load term of row `row` of the chunk.
     #[inline(always)]
     fn add_row(&self, row: usize, inc: &mut [f64]) {
         let d = inc.len();
-        let nk = self.sums.len() / (TAP_CHUNK * d);
-        for k in 0..nk {
-            let sk = &self.sums[(row * nk + k) * d..][..d];
-            for i in 0..d {
-                inc[i] += sk[i];
-            }
+        let sk = &self.sums[row * d..][..d];
+        for i in 0..d {
+            inc[i] += sk[i];
         }
     }
+}
+
+/// `out_i = sum_m cols[m d + i] v_m`, the `d` sums advancing together over `m` (from 0, in order).
+#[inline(always)]
+fn tap_row<W: Width>(w: W, out: &mut [f64], v: &[f64], cols: &[f64]) {
+    const HELD: usize = 10;
+    let d = w.get();
+    if d > HELD {
+        let out = &mut out[..d];
+        out.fill(0.0);
+        for (col, &vm) in cols.chunks_exact(d).zip(v) {
+            for i in 0..d {
+                out[i] += col[i] * vm;
+            }
+        }
+        return;
+    }
+    // In registers (a local array of a width known at compile time), stored once.
+    let mut acc = [0.0; HELD];
+    for (col, &vm) in cols.chunks_exact(d).zip(v) {
+        for i in 0..d {
+            acc[i] += col[i] * vm;
+        }
+    }
+    out[..d].copy_from_slice(&acc[..d]);
 }
 
 fn march_width<W: Width>(
