@@ -182,8 +182,8 @@ class _Lookup:
 
 def test_forced_response_coupled_ground(benchmark, case) -> None:  # type: ignore[no-untyped-def]
     """tf.forced_response(decoupling="coupled", ground=..., order=3): the public path, with the
-    modal projections, deflections and reported inputs (x, v, a, the three modal arrays and four
-    single columns)."""
+    deflections and reported inputs (x, v, a and four single columns; the modal coordinates are
+    formed when read, and not read here)."""
     g = _Lookup(case)
     n = case["n"]
     resp = benchmark.pedantic(

@@ -99,12 +99,16 @@ X0 = (np.array([0.1, 0.0]), np.zeros(2))
 @pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
 def test_defaults_free_response(benchmark, n, decoupling):
     """``free_response`` of the paper's model: t and x, v, a, eta, eta_dot, eta_ddot of two columns
-    each, 13 arrays of n + 1 float64 (the unit the copy yardstick is taken in)."""
+    each, 13 arrays of n + 1 float64 (the unit the copy yardstick is taken in), for the modal
+    decoupling; t and x, v, a (7 arrays) for ``"coupled"``, whose modal coordinates are
+    projections formed when read (not read here)."""
     if n > 10**7:
         pytest.skip("seven arrays of 2 n floats at 1e8")
     kw = {} if decoupling == "rayleigh" else {"decoupling": "coupled"}
+    per_column = 6 if decoupling == "rayleigh" else 3
     benchmark.pedantic(
-        lambda: tf.free_response(PAPER, (0.0, T), n, initial=X0, **kw), **_defaults(benchmark, n, 1 + 6 * PAPER.n_dof)
+        lambda: tf.free_response(PAPER, (0.0, T), n, initial=X0, **kw),
+        **_defaults(benchmark, n, 1 + per_column * PAPER.n_dof),
     )
 
 

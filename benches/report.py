@@ -127,10 +127,12 @@ def main():
             name = f"test_defaults_free_response[1e{exp}-{dec}]"
             t = med(g, name)
             if t:
-                r = t / (by[(g, name)]["extra"]["arrays"] * copy)
+                arrays = by[(g, name)]["extra"]["arrays"]
+                what = "six 2-column arrays" if dec == "rayleigh" else "x, v, a of 2 columns; eta formed when read"
+                r = t / (arrays * copy)
                 goals.append(
                     (
-                        f"n = 1e{exp}, `free_response` {dec}, every default (t and six 2-column arrays, 13 of n + 1 float64): time / copy per array (issue 12 item 2)",
+                        f"n = 1e{exp}, `free_response` {dec}, every default (t and {what}, {arrays} of n + 1 float64): time / copy per array (issue 12 item 2)",
                         r,
                         f"<= {target:g}",
                         r <= target,

@@ -17,7 +17,9 @@ ARRAYS = {
     "test_copy_three_arrays": 3,
     "test_galerkin_order3": 3,
     "test_galerkin_order3_x_only": 1,
-    "test_forced_response_coupled_ground": 8,  # x, v, a, eta, eta_dot, eta_ddot + 4 single columns
+    # x, v, a + 4 single columns (ground, ground velocity, suspension and tyre deflection); the
+    # modal coordinates of the coupled path are formed only when read
+    "test_forced_response_coupled_ground": 5,
     "test_control_forced_response": 1,
     "test_scipy_lsim": 1,
 }

@@ -309,11 +309,52 @@ fn march<W: Width, const SHARED: bool, const LOAD: u8>(
     st: &mut BlockState,
     row0: usize,
     steps: usize,
+    out: Option<&mut [f64]>,
+) {
+    let d = w.get();
+    if d > HELD {
+        let (x, delta, inc) = (&mut st.x[..d], &mut st.delta[..d], &mut st.inc[..d]);
+        march_rows::<W, SHARED, LOAD>(w, stp, x, delta, inc, row0, steps, out);
+        return;
+    }
+    // The state in local arrays of a width known at compile time: registers, not a load and a
+    // store through the heap at every row of the chain.
+    let zero = Compensated::new(0.0);
+    let (mut x, mut delta, mut inc) = ([zero; HELD], [zero; HELD], [0.0; HELD]);
+    x[..d].copy_from_slice(&st.x[..d]);
+    delta[..d].copy_from_slice(&st.delta[..d]);
+    march_rows::<W, SHARED, LOAD>(
+        w,
+        stp,
+        &mut x[..d],
+        &mut delta[..d],
+        &mut inc[..d],
+        row0,
+        steps,
+        out,
+    );
+    st.x[..d].copy_from_slice(&x[..d]);
+    st.delta[..d].copy_from_slice(&delta[..d]);
+}
+
+/// Widths whose march state is held in local arrays.
+const HELD: usize = 10;
+
+/// The rows of [`march`] from the state `x`, `delta` (`d` values each; `inc` scratch).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn march_rows<W: Width, const SHARED: bool, const LOAD: u8>(
+    w: W,
+    stp: &Stepper,
+    x: &mut [Compensated],
+    delta: &mut [Compensated],
+    inc: &mut [f64],
+    row0: usize,
+    steps: usize,
     mut out: Option<&mut [f64]>,
 ) {
     let d = w.get();
     let dd = d * d;
-    let (x, delta, inc) = (&mut st.x[..d], &mut st.delta[..d], &mut st.inc[..d]);
     let rows: &[f64] = match &stp.load {
         RowLoad::Rows(g) if LOAD == ROWS => g,
         _ => &[],
@@ -435,10 +476,11 @@ impl TapChunk {
     }
 }
 
-/// `out_i = sum_m cols[m d + i] v_m`, the `d` sums advancing together over `m` (from 0, in order).
+/// `out_i = sum_m cols[m d + i] v_m`, the `d` sums advancing together over `m`: in order from 0
+/// for widths above [`HELD`]; below, as two partial sums over the even and the odd `m` (two
+/// chains of additions instead of one), added at the end.
 #[inline(always)]
 fn tap_row<W: Width>(w: W, out: &mut [f64], v: &[f64], cols: &[f64]) {
-    const HELD: usize = 10;
     let d = w.get();
     if d > HELD {
         let out = &mut out[..d];
@@ -450,14 +492,25 @@ fn tap_row<W: Width>(w: W, out: &mut [f64], v: &[f64], cols: &[f64]) {
         }
         return;
     }
-    // In registers (a local array of a width known at compile time), stored once.
-    let mut acc = [0.0; HELD];
-    for (col, &vm) in cols.chunks_exact(d).zip(v) {
+    // In registers (local arrays of a width known at compile time), stored once.
+    let (mut even, mut odd) = ([0.0; HELD], [0.0; HELD]);
+    let pairs = cols.chunks_exact(2 * d).zip(v.chunks_exact(2));
+    for (col, vm) in pairs {
         for i in 0..d {
-            acc[i] += col[i] * vm;
+            even[i] += col[i] * vm[0];
+            odd[i] += col[d + i] * vm[1];
         }
     }
-    out[..d].copy_from_slice(&acc[..d]);
+    let m = v.len().min(cols.len() / d);
+    if m % 2 == 1 {
+        let (col, vm) = (&cols[(m - 1) * d..m * d], v[m - 1]);
+        for i in 0..d {
+            even[i] += col[i] * vm;
+        }
+    }
+    for i in 0..d {
+        out[i] = even[i] + odd[i];
+    }
 }
 
 fn march_width<W: Width>(
