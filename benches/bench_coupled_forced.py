@@ -1,4 +1,5 @@
-"""Forced coupled response of the paper's model to a road input, against python-control and SciPy.
+"""Forced coupled response of the paper's model (and of a 10-DOF chain) to a road input, against
+python-control and SciPy.
 
     python -m pytest benches/bench_coupled_forced.py --benchmark-enable --benchmark-json=forced.json
 
@@ -12,6 +13,10 @@ get its samples at the same output points (their first-order hold is their model
 Each benchmark stores ``max_rel_error`` (max |x - x_exact| / max |x_exact|) in ``extra_info``.
 Without ``--benchmark-enable`` every benchmark runs once as a smoke test (at 1e4 points); ``-k 1e6``
 or ``-k 1e7`` picks a size.
+
+The ``chain`` group drives the 10-DOF chain of ``bench_solvers.PEER_MODELS`` over the same road
+at 1e5 and 1e6 output points: ``forced_response`` (coupled, order 3) against the same two peers
+(``-k chain``).
 """
 
 from __future__ import annotations
@@ -49,20 +54,20 @@ def ground(t: Array) -> tuple[Array, Array]:
     return z, dz
 
 
-def exact(t: Array) -> Array:
+def exact(t: Array, model: tf.SuspensionModel = PAPER) -> Array:
     """x(t) from rest: sum of the harmonic steady states plus the transient that cancels them at 0."""
-    m, b, k = PAPER.mass, PAPER.damping, PAPER.stiffness
-    r = np.ones(PAPER.n_dof)
+    m, b, k = model.mass, model.damping, model.stiffness
+    r = np.ones(model.n_dof)
     amp, w, ph = harmonics()
-    xs = np.zeros((t.size, PAPER.n_dof))
-    x0 = np.zeros(PAPER.n_dof, dtype=complex)
-    v0 = np.zeros(PAPER.n_dof, dtype=complex)
+    xs = np.zeros((t.size, model.n_dof))
+    x0 = np.zeros(model.n_dof, dtype=complex)
+    v0 = np.zeros(model.n_dof, dtype=complex)
     for a, wk, p in zip(amp, w, ph):
         xk = np.linalg.solve(k - wk**2 * m + 1j * wk * b, (k @ r + 1j * wk * (b @ r)) * a * np.exp(1j * p))
         xs += np.real(np.exp(1j * wk * t)[:, None] * xk[None, :])
         x0 += xk
         v0 += 1j * wk * xk
-    d = PAPER.n_dof
+    d = model.n_dof
     mi = np.linalg.inv(m)
     a_state = np.block([[np.zeros((d, d)), np.eye(d)], [-mi @ k, -mi @ b]])
     lam, vec = np.linalg.eig(a_state)
@@ -72,23 +77,23 @@ def exact(t: Array) -> Array:
     return out
 
 
-def state_space() -> scipy.signal.StateSpace:
+def state_space(model: tf.SuspensionModel = PAPER) -> scipy.signal.StateSpace:
     """Input z; states (x, x' - M^-1 B r z), which absorbs z'."""
-    d = PAPER.n_dof
-    mi = np.linalg.inv(PAPER.mass)
+    d = model.n_dof
+    mi = np.linalg.inv(model.mass)
     r = np.ones(d)
-    a = np.block([[np.zeros((d, d)), np.eye(d)], [-mi @ PAPER.stiffness, -mi @ PAPER.damping]])
-    g = mi @ PAPER.damping @ r
-    bb = np.concatenate([g, mi @ (PAPER.stiffness @ r) - mi @ PAPER.damping @ g])[:, None]
+    a = np.block([[np.zeros((d, d)), np.eye(d)], [-mi @ model.stiffness, -mi @ model.damping]])
+    g = mi @ model.damping @ r
+    bb = np.concatenate([g, mi @ (model.stiffness @ r) - mi @ model.damping @ g])[:, None]
     c = np.hstack([np.eye(d), np.zeros((d, d))])
     return scipy.signal.StateSpace(a, bb, c, np.zeros((d, 1)))
 
 
-def initial_state(case: dict[str, object]) -> Array:
+def initial_state(case: dict[str, object], model: tf.SuspensionModel = PAPER) -> Array:
     """At rest: x(0) = 0, x'(0) = 0, so the second state starts at -M^-1 B r z(0)."""
-    ss = state_space()
+    ss = state_space(model)
     z0 = float(case["z"][0])  # type: ignore[index]
-    out: Array = np.concatenate([np.zeros(PAPER.n_dof), -ss.B[: PAPER.n_dof, 0] * z0])
+    out: Array = np.concatenate([np.zeros(model.n_dof), -ss.B[: model.n_dof, 0] * z0])
     return out
 
 
@@ -211,3 +216,70 @@ def test_scipy_lsim(benchmark, case) -> None:  # type: ignore[no-untyped-def]
         lambda: scipy.signal.lsim(ss, case["z"], case["t"], X0=x0), **_rounds(benchmark, case, peer=True)
     )
     benchmark.extra_info["max_rel_error"] = rel_error(y, case)
+
+
+# -- group: the 10-DOF chain of the free-response peers, driven over the same road ----------
+
+
+def _chain10() -> tf.SuspensionModel:
+    """The 10-mass chain of ``bench_solvers.PEER_MODELS`` (one ground spring and damper under
+    the last mass: ``K r``, ``B r`` with ``r = 1`` are exactly those)."""
+    from bench_solvers import PEER_MODELS
+
+    return PEER_MODELS["chain10"][0]
+
+
+@pytest.fixture(scope="module", params=[10**5, 10**6], ids=["1e5", "1e6"])
+def chain_case(request: pytest.FixtureRequest) -> dict[str, object]:
+    enabled = request.config.getoption("--benchmark-enable")
+    if not enabled and request.param != 10**5:
+        pytest.skip("the smoke run (benchmarks disabled) runs once, at 1e4")
+    n = request.param if enabled else 10**4
+    model = _chain10()
+    t = np.linspace(0.0, T_END, n + 1)
+    z, _ = ground(t)
+    return {"n": n, "t": t, "z": z, "model": model, "exact": exact(t, model)}
+
+
+def _chain_rounds(benchmark, case) -> dict[str, int]:  # type: ignore[no-untyped-def]
+    benchmark.group = f"forced coupled, chain10 model, road 60 s, n={case['n']:.0e}"
+    benchmark.extra_info["n"] = case["n"]
+    return {"rounds": 11 if case["n"] <= 10**5 else 3, "iterations": 1, "warmup_rounds": 1}
+
+
+def test_chain_forced_response(benchmark, chain_case) -> None:  # type: ignore[no-untyped-def]
+    """tf.forced_response(decoupling="coupled", ground=..., order=3) (order 3 not the default) with
+    the road as a GroundInput (exact z, z' at the Gauss points, precomputed), on as many nodes as
+    the peers' output points."""
+    g = _Lookup(chain_case)
+    model, n = chain_case["model"], chain_case["n"]
+    d = model.n_dof
+    resp = benchmark.pedantic(
+        lambda: tf.forced_response(
+            model, (0.0, T_END), n, initial=(np.zeros(d), np.zeros(d)), ground=g, decoupling="coupled", order=3
+        ),
+        **_chain_rounds(benchmark, chain_case),
+    )
+    benchmark.extra_info["max_rel_error"] = rel_error(resp.x, chain_case)
+
+
+def test_chain_control_forced_response(benchmark, chain_case) -> None:  # type: ignore[no-untyped-def]
+    control = pytest.importorskip("control")
+    model = chain_case["model"]
+    ss = state_space(model)
+    sys = control.ss(ss.A, ss.B, ss.C, ss.D)
+    x0 = initial_state(chain_case, model)
+    out = benchmark.pedantic(
+        lambda: control.forced_response(sys, T=chain_case["t"], U=chain_case["z"], X0=x0), **_chain_rounds(benchmark, chain_case)
+    )
+    benchmark.extra_info["max_rel_error"] = rel_error(out.outputs.T, chain_case)
+
+
+def test_chain_scipy_lsim(benchmark, chain_case) -> None:  # type: ignore[no-untyped-def]
+    model = chain_case["model"]
+    ss = state_space(model)
+    x0 = initial_state(chain_case, model)
+    _, y, _ = benchmark.pedantic(
+        lambda: scipy.signal.lsim(ss, chain_case["z"], chain_case["t"], X0=x0), **_chain_rounds(benchmark, chain_case)
+    )
+    benchmark.extra_info["max_rel_error"] = rel_error(y, chain_case)

@@ -23,6 +23,11 @@ ARRAYS = {
     "test_control_forced_response": 1,
     "test_scipy_lsim": 1,
 }
+# The peers of each group (the chain10 group has no copy baseline: ratios to the peers only).
+PEERS = (
+    ("test_control_forced_response", "test_scipy_lsim"),
+    ("test_chain_control_forced_response", "test_chain_scipy_lsim"),
+)
 
 
 def fmt_t(s: float) -> str:
@@ -38,11 +43,13 @@ def main() -> None:
     groups: dict[str, list[dict[str, object]]] = defaultdict(list)
     for b in data["benchmarks"]:
         groups[b["group"]].append(b)
-    for gname in sorted(groups, key=lambda g: int(float(re.sub(r".*n=", "", g)))):
+    for gname in sorted(groups, key=lambda g: ("chain10" in g, int(float(re.sub(r".*n=", "", g))))):
         rows = groups[gname]
         by = {re.sub(r"\[.*", "", str(r["name"])): r for r in rows}
-        copy = by["test_copy_three_arrays"]["stats"]["median"] / 3  # type: ignore[index]
-        peers = [by[k]["stats"]["median"] for k in ("test_control_forced_response", "test_scipy_lsim") if k in by]  # type: ignore[index]
+        base = by.get("test_copy_three_arrays")
+        copy = None if base is None else base["stats"]["median"] / 3  # type: ignore[index]
+        pair = next((p for p in PEERS if all(k in by for k in p)), ())
+        peers = [by[k]["stats"]["median"] for k in pair]  # type: ignore[index]
         print(f"### {gname}\n")
         print("| benchmark | median | rounds | max rel. error | control / this | lsim / this | per array / copy |")
         print("|---|---|---|---|---|---|---|")
@@ -51,9 +58,9 @@ def main() -> None:
             med = r["stats"]["median"]  # type: ignore[index]
             err = r["extra_info"].get("max_rel_error")  # type: ignore[attr-defined]
             ratios = [f"{p / med:.2f}" for p in peers] if len(peers) == 2 else ["", ""]
-            per = med / ARRAYS[name] / copy
+            per = "" if copy is None or name not in ARRAYS else f"{med / ARRAYS[name] / copy:.2f}"
             err_s = "" if err is None else f"{err:.2e}"
-            print(f"| `{name}` | {fmt_t(med)} | {r['stats']['rounds']} | {err_s} | {ratios[0]} | {ratios[1]} | {per:.2f} |")  # type: ignore[index]
+            print(f"| `{name}` | {fmt_t(med)} | {r['stats']['rounds']} | {err_s} | {ratios[0]} | {ratios[1]} | {per} |")  # type: ignore[index]
         print()
 
 
