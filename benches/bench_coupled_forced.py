@@ -97,12 +97,18 @@ def initial_state(case: dict[str, object], model: tf.SuspensionModel = PAPER) ->
     return out
 
 
+def _size(request: pytest.FixtureRequest, first: int) -> int:
+    """The fixture's size, or 1e4 in the smoke run (benchmarks disabled), which runs only the
+    group of size ``first``, once."""
+    enabled = request.config.getoption("--benchmark-enable")
+    if not enabled and request.param != first:
+        pytest.skip("the smoke run (benchmarks disabled) runs once, at 1e4")
+    return int(request.param) if enabled else 10**4
+
+
 @pytest.fixture(scope="module", params=[10**6, 10**7], ids=["1e6", "1e7"])
 def case(request: pytest.FixtureRequest) -> dict[str, object]:
-    enabled = request.config.getoption("--benchmark-enable")
-    if not enabled and request.param != 10**6:
-        pytest.skip("the smoke run (benchmarks disabled) runs once, at 1e4")
-    n = request.param if enabled else 10**4
+    n = _size(request, 10**6)
     t = np.linspace(0.0, T_END, n + 1)
     z, _ = ground(t)
     kr = PAPER.stiffness @ np.ones(PAPER.n_dof)
@@ -231,10 +237,7 @@ def _chain10() -> tf.SuspensionModel:
 
 @pytest.fixture(scope="module", params=[10**5, 10**6], ids=["1e5", "1e6"])
 def chain_case(request: pytest.FixtureRequest) -> dict[str, object]:
-    enabled = request.config.getoption("--benchmark-enable")
-    if not enabled and request.param != 10**5:
-        pytest.skip("the smoke run (benchmarks disabled) runs once, at 1e4")
-    n = request.param if enabled else 10**4
+    n = _size(request, 10**5)
     model = _chain10()
     t = np.linspace(0.0, T_END, n + 1)
     z, _ = ground(t)

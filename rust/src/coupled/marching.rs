@@ -409,7 +409,7 @@ fn march_rows<W: Width, const SHARED: bool, const LOAD: u8>(
 const TAP_CHUNK: usize = 256;
 
 /// The load terms of up to [`TAP_CHUNK`] rows of a tapped march: per row and coordinate,
-/// `sum_k sum_j w_kij v_j` over its taps `k` (one running sum from 0, in `k` then `j` order).
+/// `sum_k sum_j w_kij v_j` over its taps `k` (in the order [`tap_row`] adds them).
 /// The load does not depend on the state, so the march adds one term per coordinate and row
 /// instead of carrying a sum over the taps in its chain of dependent steps.
 struct TapChunk {
@@ -448,7 +448,7 @@ impl TapChunk {
     }
 
     /// The load terms of the `len` rows from row `r0`, `w` coordinates each. The taps' offsets
-    /// are consecutive (checked in [`Taps::new`]), so a row reads one window of
+    /// are consecutive (as [`Taps::new`] makes them; asserted in debug builds), so a row reads one window of
     /// `taps * width` values, in the order of the weights' columns.
     #[inline(always)]
     fn fill<W: Width>(&mut self, t: &Taps, w: W, r0: usize, len: usize) {
