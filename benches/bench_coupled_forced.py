@@ -195,32 +195,44 @@ def test_forced_response_coupled_ground(benchmark, case) -> None:  # type: ignor
     """tf.forced_response(decoupling="coupled", ground=..., order=3): the public path, with the
     deflections and reported inputs (x, v, a and four single columns; the modal coordinates are
     formed when read, and not read here)."""
+    _forced(benchmark, case, PAPER, _rounds(benchmark, case))
+
+
+def test_control_forced_response(benchmark, case) -> None:  # type: ignore[no-untyped-def]
+    _control(benchmark, case, PAPER, _rounds(benchmark, case, peer=True))
+
+
+def test_scipy_lsim(benchmark, case) -> None:  # type: ignore[no-untyped-def]
+    _lsim(benchmark, case, PAPER, _rounds(benchmark, case, peer=True))
+
+
+def _forced(benchmark, case, model, rounds) -> None:  # type: ignore[no-untyped-def]
+    """``forced_response(decoupling="coupled", order=3)`` of ``model`` from rest, the road as a
+    GroundInput, on the case's nodes."""
     g = _Lookup(case)
-    n = case["n"]
+    d = model.n_dof
     resp = benchmark.pedantic(
-        lambda: tf.forced_response(PAPER, (0.0, T_END), n, initial=([0, 0], [0, 0]), ground=g, decoupling="coupled", order=3),
-        **_rounds(benchmark, case),
+        lambda: tf.forced_response(
+            model, (0.0, T_END), case["n"], initial=(np.zeros(d), np.zeros(d)), ground=g, decoupling="coupled", order=3
+        ),
+        **rounds,
     )
     benchmark.extra_info["max_rel_error"] = rel_error(resp.x, case)
 
 
-def test_control_forced_response(benchmark, case) -> None:  # type: ignore[no-untyped-def]
+def _control(benchmark, case, model, rounds) -> None:  # type: ignore[no-untyped-def]
     control = pytest.importorskip("control")
-    ss = state_space()
+    ss = state_space(model)
     sys = control.ss(ss.A, ss.B, ss.C, ss.D)
-    x0 = initial_state(case)
-    out = benchmark.pedantic(
-        lambda: control.forced_response(sys, T=case["t"], U=case["z"], X0=x0), **_rounds(benchmark, case, peer=True)
-    )
+    x0 = initial_state(case, model)
+    out = benchmark.pedantic(lambda: control.forced_response(sys, T=case["t"], U=case["z"], X0=x0), **rounds)
     benchmark.extra_info["max_rel_error"] = rel_error(out.outputs.T, case)
 
 
-def test_scipy_lsim(benchmark, case) -> None:  # type: ignore[no-untyped-def]
-    ss = state_space()
-    x0 = initial_state(case)
-    _, y, _ = benchmark.pedantic(
-        lambda: scipy.signal.lsim(ss, case["z"], case["t"], X0=x0), **_rounds(benchmark, case, peer=True)
-    )
+def _lsim(benchmark, case, model, rounds) -> None:  # type: ignore[no-untyped-def]
+    ss = state_space(model)
+    x0 = initial_state(case, model)
+    _, y, _ = benchmark.pedantic(lambda: scipy.signal.lsim(ss, case["z"], case["t"], X0=x0), **rounds)
     benchmark.extra_info["max_rel_error"] = rel_error(y, case)
 
 
@@ -245,44 +257,24 @@ def chain_case(request: pytest.FixtureRequest) -> dict[str, object]:
 
 
 def _chain_rounds(benchmark, case) -> dict[str, int]:  # type: ignore[no-untyped-def]
+    """The rounds of the free-response peers' groups (``bench_solvers._peer_rounds``)."""
+    from bench_solvers import _peer_rounds
+
     benchmark.group = f"forced coupled, chain10 model, road 60 s, n={case['n']:.0e}"
     benchmark.extra_info["n"] = case["n"]
-    return {"rounds": 11 if case["n"] <= 10**5 else 3, "iterations": 1, "warmup_rounds": 1}
+    return _peer_rounds(case["n"])
 
 
 def test_chain_forced_response(benchmark, chain_case) -> None:  # type: ignore[no-untyped-def]
     """tf.forced_response(decoupling="coupled", ground=..., order=3) (order 3 not the default) with
     the road as a GroundInput (exact z, z' at the Gauss points, precomputed), on as many nodes as
     the peers' output points."""
-    g = _Lookup(chain_case)
-    model, n = chain_case["model"], chain_case["n"]
-    d = model.n_dof
-    resp = benchmark.pedantic(
-        lambda: tf.forced_response(
-            model, (0.0, T_END), n, initial=(np.zeros(d), np.zeros(d)), ground=g, decoupling="coupled", order=3
-        ),
-        **_chain_rounds(benchmark, chain_case),
-    )
-    benchmark.extra_info["max_rel_error"] = rel_error(resp.x, chain_case)
+    _forced(benchmark, chain_case, chain_case["model"], _chain_rounds(benchmark, chain_case))
 
 
 def test_chain_control_forced_response(benchmark, chain_case) -> None:  # type: ignore[no-untyped-def]
-    control = pytest.importorskip("control")
-    model = chain_case["model"]
-    ss = state_space(model)
-    sys = control.ss(ss.A, ss.B, ss.C, ss.D)
-    x0 = initial_state(chain_case, model)
-    out = benchmark.pedantic(
-        lambda: control.forced_response(sys, T=chain_case["t"], U=chain_case["z"], X0=x0), **_chain_rounds(benchmark, chain_case)
-    )
-    benchmark.extra_info["max_rel_error"] = rel_error(out.outputs.T, chain_case)
+    _control(benchmark, chain_case, chain_case["model"], _chain_rounds(benchmark, chain_case))
 
 
 def test_chain_scipy_lsim(benchmark, chain_case) -> None:  # type: ignore[no-untyped-def]
-    model = chain_case["model"]
-    ss = state_space(model)
-    x0 = initial_state(chain_case, model)
-    _, y, _ = benchmark.pedantic(
-        lambda: scipy.signal.lsim(ss, chain_case["z"], chain_case["t"], X0=x0), **_chain_rounds(benchmark, chain_case)
-    )
-    benchmark.extra_info["max_rel_error"] = rel_error(y, chain_case)
+    _lsim(benchmark, chain_case, chain_case["model"], _chain_rounds(benchmark, chain_case))
