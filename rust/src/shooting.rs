@@ -295,6 +295,145 @@ fn write(out: &mut [f64], reversed: bool, k: usize, value: f64) {
     }
 }
 
+/// Steps whose nodes a lockstep march holds before copying them out (16 KiB).
+const SUB_BLOCK: usize = 128;
+
+/// `dst.copy_from_slice(src)` with non-temporal stores where the destination is aligned to 16
+/// bytes: values that are not read back soon go to memory without first loading their cache
+/// lines. The caller issues the store fence before the values are read by another thread.
+#[inline(always)]
+fn stream_copy(dst: &mut [f64], src: &[f64]) {
+    assert_eq!(dst.len(), src.len());
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_loadu_pd, _mm_stream_pd};
+        let head = dst.as_ptr().align_offset(16).min(dst.len());
+        dst[..head].copy_from_slice(&src[..head]);
+        let pairs = (dst.len() - head) / 2;
+        for i in 0..pairs {
+            let at = head + 2 * i;
+            // SAFETY: at + 2 <= len for both slices; dst + at is 16-byte aligned (head).
+            unsafe { _mm_stream_pd(dst.as_mut_ptr().add(at), _mm_loadu_pd(src.as_ptr().add(at))) };
+        }
+        let tail = head + 2 * pairs;
+        dst[tail..].copy_from_slice(&src[tail..]);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    dst.copy_from_slice(src);
+}
+
+/// Compensated state of the lanes of a shared-row march, structure of arrays ([`Chain`] per
+/// lane), with the lanes' statistics of the nodes written so far (as the row-by-row march
+/// keeps them).
+#[derive(Clone, Copy, Default)]
+struct Lockstep {
+    eta: [f64; LANES],
+    eta_lo: [f64; LANES],
+    delta: [f64; LANES],
+    delta_lo: [f64; LANES],
+    /// The last two nodes written.
+    p1: [f64; LANES],
+    p2: [f64; LANES],
+    rmax: [f64; LANES],
+    xmax: [f64; LANES],
+    nf: [f64; LANES],
+}
+
+impl Lockstep {
+    /// Steps `k0..k1` of every lane with the one shared row ([`Chain::step`] without load).
+    /// The nodes of [`SUB_BLOCK`] steps are held in a small buffer; their statistics are
+    /// taken there, across the lanes, and then they are copied to each task's contiguous
+    /// run. Lanes beyond `tasks` march too and write nothing.
+    #[inline(always)]
+    fn march<const RES: bool>(
+        &mut self,
+        row: &StepRow,
+        tasks: &mut [Task],
+        (k0, k1): (usize, usize),
+        stream: bool,
+    ) {
+        let Lockstep {
+            eta: mut e,
+            eta_lo: mut el,
+            delta: mut d,
+            delta_lo: mut dl,
+            ..
+        } = *self;
+        let mut held = [[0.0f64; LANES]; SUB_BLOCK];
+        let mut k = k0;
+        while k < k1 {
+            let count = SUB_BLOCK.min(k1 - k);
+            for nodes in held.iter_mut().take(count) {
+                for l in 0..LANES {
+                    let inc = (row.gap * (d[l] + dl[l]) - row.sum * (e[l] + el[l])) * row.inv_upper;
+                    let (dn, err) = two_sum(d[l], inc);
+                    d[l] = dn;
+                    dl[l] += err;
+                    let (xn, err2) = two_sum(e[l], dn);
+                    e[l] = xn;
+                    el[l] += err2 + dl[l];
+                    nodes[l] = xn + el[l];
+                }
+            }
+            // Steps 0 and 1 have no row of the task centred behind them.
+            let first = 2usize.saturating_sub(k).min(count);
+            self.take_stats::<false>(row, &held[..first]);
+            self.take_stats::<RES>(row, &held[first..count]);
+            for (l, t) in tasks.iter_mut().enumerate() {
+                // The lane's nodes in physical order, then to the task's run.
+                let mut col = [0.0f64; SUB_BLOCK];
+                let col = &mut col[..count];
+                let held = held[..count].iter().map(|nodes| nodes[l]);
+                if t.reversed {
+                    col.iter_mut().rev().zip(held).for_each(|(o, x)| *o = x);
+                } else {
+                    col.iter_mut().zip(held).for_each(|(o, x)| *o = x);
+                }
+                let len = t.out.len();
+                let run = if t.reversed {
+                    &mut t.out[len - k - count..len - k]
+                } else {
+                    &mut t.out[k..k + count]
+                };
+                if stream {
+                    stream_copy(run, col);
+                } else {
+                    run.copy_from_slice(col);
+                }
+            }
+            k += count;
+        }
+        (self.eta, self.eta_lo, self.delta, self.delta_lo) = (e, el, d, dl);
+    }
+
+    /// The statistics of the held nodes, in marching order, as the row-by-row march takes
+    /// them: with `RES` the residual of the row centred one node back.
+    #[inline(always)]
+    fn take_stats<const RES: bool>(&mut self, row: &StepRow, held: &[[f64; LANES]]) {
+        let Lockstep {
+            mut p1,
+            mut p2,
+            mut rmax,
+            mut xmax,
+            mut nf,
+            ..
+        } = *self;
+        for nodes in held {
+            for l in 0..LANES {
+                let x = nodes[l];
+                if RES {
+                    rmax[l] = fmax(rmax[l], row.residual(p2[l], p1[l], x));
+                }
+                xmax[l] = fmax(xmax[l], x.abs());
+                nf[l] += x - x;
+                p2[l] = p1[l];
+                p1[l] = x;
+            }
+        }
+        (self.p1, self.p2, self.rmax, self.xmax, self.nf) = (p1, p2, rmax, xmax, nf);
+    }
+}
+
 /// March up to LANES tasks in lockstep, then finish the longer ones alone. With `RES` the
 /// residual of each row is taken at the stored values as they are written; with `DER` (one
 /// shared row only) the velocity and acceleration of each node once its successor is known.
@@ -316,51 +455,20 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
     let mut chains = [Chain::default(); LANES];
     if R::CONSTANT {
         // Structure of arrays over the lanes, one shared row: the step vectorises. Missing
-        // lanes of a short group repeat lane 0 and write nothing.
+        // lanes of a short group repeat its last and write nothing.
         let row = rows.step_row(0);
-        let (mut e, mut el, mut d, mut dl) =
-            ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        let mut ls = Lockstep::default();
         for l in 0..LANES {
             let t = &tasks[l.min(lanes - 1)];
-            e[l] = t.x0.0;
-            d[l] = t.x0.1;
+            (ls.eta[l], ls.delta[l]) = t.x0;
         }
-        let mut buf = [0.0f64; LANES];
-        macro_rules! lockstep {
-            ($range:expr, $stats:expr) => {
-                for k in $range {
-                    for l in 0..LANES {
-                        let inc =
-                            (row.gap * (d[l] + dl[l]) - row.sum * (e[l] + el[l])) * row.inv_upper;
-                        let (dn, err) = two_sum(d[l], inc);
-                        d[l] = dn;
-                        dl[l] += err;
-                        let (xn, err2) = two_sum(e[l], dn);
-                        e[l] = xn;
-                        el[l] += err2 + dl[l];
-                        let x = xn + el[l];
-                        buf[l] = x;
-                        if RES && $stats {
-                            rmax[l] = fmax(rmax[l], row.residual(p2[l], p1[l], x));
-                        }
-                        xmax[l] = fmax(xmax[l], x.abs());
-                        nf[l] += x - x;
-                        p2[l] = p1[l];
-                        p1[l] = x;
-                    }
-                    for l in 0..lanes {
-                        write(tasks[l].out, tasks[l].reversed, k, buf[l]);
-                    }
-                }
-            };
-        }
-        lockstep!(0..stop.min(2), false);
         // In blocks, so that the derivatives of a block's nodes are taken while its values
         // are in cache, one task's contiguous run at a time.
-        let mut k0 = 2.min(stop);
+        let mut k0 = 0;
         while k0 < stop {
             let k1 = (k0 + DERIVATIVE_BLOCK).min(stop);
-            lockstep!(k0..k1, true);
+            // Without derivatives nothing reads the nodes back soon: they are streamed.
+            ls.march::<RES>(&row, tasks, (k0, k1), !DER);
             if DER {
                 for t in tasks.iter_mut() {
                     derive(t, k1 - 1, &uc);
@@ -368,13 +476,21 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
             }
             k0 = k1;
         }
+        #[cfg(target_arch = "x86_64")]
+        if !DER {
+            // SAFETY: a store fence has no preconditions; it orders the streamed stores
+            // before every later store (the other threads read the nodes after this group).
+            unsafe { std::arch::x86_64::_mm_sfence() };
+        }
         for l in 0..lanes {
             chains[l] = Chain {
-                eta: e[l],
-                eta_lo: el[l],
-                delta: d[l],
-                delta_lo: dl[l],
+                eta: ls.eta[l],
+                eta_lo: ls.eta_lo[l],
+                delta: ls.delta[l],
+                delta_lo: ls.delta_lo[l],
             };
+            (p1[l], p2[l]) = (ls.p1[l], ls.p2[l]);
+            (rmax[l], xmax[l], nf[l]) = (ls.rmax[l], ls.xmax[l], ls.nf[l]);
         }
     } else {
         for (c, t) in chains.iter_mut().zip(tasks.iter()) {
@@ -1019,6 +1135,20 @@ mod tests {
         assert_eq!(a, b);
         // Debug output is exact for f64 and, unlike ==, equal for two NaN residuals.
         assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
+    }
+
+    #[test]
+    fn streamed_copies_equal_plain_copies_at_every_alignment() {
+        let src: Vec<f64> = (0..40).map(|i| i as f64 * 0.5 - 3.0).collect();
+        for start in 0..4 {
+            for len in 0..24 {
+                let mut dst = vec![f64::NAN; 32];
+                stream_copy(&mut dst[start..start + len], &src[..len]);
+                assert_eq!(&dst[start..start + len], &src[..len]);
+                let outside = dst[..start].iter().chain(&dst[start + len..]);
+                assert!(outside.into_iter().all(|x| x.is_nan()));
+            }
+        }
     }
 
     #[test]
