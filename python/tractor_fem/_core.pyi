@@ -19,6 +19,8 @@ __all__ = [
     "Options",
     "Pivoting",
     "TridiagonalMethod",
+    "all_finite",
+    "deflections",
     "element_matrix",
     "gauss_times",
     "node_times",
@@ -27,6 +29,7 @@ __all__ = [
     "solve_modal",
     "solve_modal_batch",
     "solve_tridiagonal",
+    "stack_rows",
     "superpose",
 ]
 
@@ -223,3 +226,6 @@ def element_matrix(*, mass: float, damping: float, omega2: float, h: float) -> l
 def superpose(*, a: _F, w: _F, a_transposed: bool) -> tuple[_F, bool]: ...
 def node_times(*, t1: float, t2: float, n_elements: int) -> _F: ...
 def gauss_times(*, t: _F, fractions: _F) -> _F: ...
+def all_finite(*, a: _F) -> bool: ...
+def stack_rows(*, inputs: list[_F]) -> _F: ...
+def deflections(*, x: _F, pairs: list[tuple[int, int]], inputs: _F, contacts: list[tuple[int, int]]) -> tuple[_F, _F]: ...

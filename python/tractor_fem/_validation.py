@@ -10,6 +10,8 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
+from . import _core
+
 __all__ = [
     "as_coordinates",
     "as_count",
@@ -123,10 +125,12 @@ def as_coordinates(name: str, value: Any, n: int) -> npt.NDArray[np.float64]:
 
 
 def all_finite(arr: npt.NDArray[np.float64]) -> bool:
-    """Whether every value of the float array ``arr`` is finite: a NaN or an infinity makes the
-    sum non-finite, so a finite sum (one read of ``arr``, no temporary of its size) settles it;
-    only a non-finite sum (which finite values may also give, by overflow) is checked value by
-    value."""
+    """Whether every value of the float array ``arr`` is finite. A contiguous float64 array is
+    read once in the core, in parallel; any other is summed (a NaN or an infinity makes the sum
+    non-finite, so a finite sum settles it, and only a non-finite sum, which finite values may
+    also give by overflow, is checked value by value)."""
+    if arr.dtype == np.float64 and (arr.flags.c_contiguous or arr.flags.f_contiguous):
+        return _core.all_finite(a=arr)
     with np.errstate(over="ignore", invalid="ignore"):
         total = np.add.reduce(arr, axis=None)
     return bool(np.isfinite(total)) or bool(np.all(np.isfinite(arr)))

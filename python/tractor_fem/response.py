@@ -29,7 +29,7 @@ from typing import Any, Unpack
 import numpy as np
 from numpy.typing import NDArray
 
-from . import coupled
+from . import _core, coupled
 from ._validation import all_finite, as_coordinates, check_finite_result, one_condition, one_of
 from .galerkin import (
     BatchSolution,
@@ -381,15 +381,7 @@ class _Forcing:
         x = resp.x
         inputs = (self.load, self.ground, self.ground_velocity)
         load, ground, ground_velocity = (None if a is None else _kept(a, keep) for a in inputs)
-        susp = tyre = None
-        if self.pairs:
-            susp = np.empty((x.shape[0], len(self.pairs)))
-            for k, (i, j) in enumerate(self.pairs):
-                np.subtract(x[:, i], x[:, j], out=susp[:, k])
-        if ground is not None and self.contacts:
-            tyre = np.empty((x.shape[0], len(self.contacts)))
-            for k, (c, j) in enumerate(self.contacts):
-                np.subtract(x[:, c], ground[:, j], out=tyre[:, k])
+        susp, tyre = _deflections(x, self.pairs, ground, self.contacts)
         return dataclasses.replace(
             resp,
             load=load,
@@ -401,6 +393,27 @@ class _Forcing:
             tyre_deflection=tyre,
             contacts=self.contacts,
         )
+
+
+def _deflections(
+    x: _Array, pairs: tuple[tuple[int, int], ...], ground: _Array | None, contacts: tuple[tuple[int, int], ...]
+) -> tuple[_Array | None, _Array | None]:
+    """``x[:, i] - x[:, j]`` for each pair and ``x[:, c] - ground[:, j]`` for each contact
+    (None where there are none): in one parallel pass in the core when ``x`` and the rows of
+    ``ground`` are contiguous (every output node kept), else column by column."""
+    contacts = contacts if ground is not None else ()
+    if not pairs and not contacts:
+        return None, None
+    rows = np.zeros((0, x.shape[0])) if ground is None else ground.T
+    if x.flags.c_contiguous and rows.flags.c_contiguous:
+        susp, tyre = _core.deflections(x=x, pairs=list(pairs), inputs=rows, contacts=list(contacts))
+    else:
+        susp, tyre = np.empty((x.shape[0], len(pairs))), np.empty((x.shape[0], len(contacts)))
+        for k, (i, j) in enumerate(pairs):
+            np.subtract(x[:, i], x[:, j], out=susp[:, k])
+        for k, (c, j) in enumerate(contacts):
+            np.subtract(x[:, c], rows[j], out=tyre[:, k])
+    return (susp if pairs else None), (tyre if contacts else None)
 
 
 def _at_gauss(values: _Array, s: _Array) -> _Array:
@@ -502,7 +515,7 @@ def _forcing(
         # [z, z'] as rows of one copy (an input's values may be the caller's own array): the
         # reported inputs are views of it, and G_k z + G_b z' one superposition with
         # [G_k, G_b]^T that reads it in place.
-        zz_rows = np.stack(zs + zds, axis=0)
+        zz_rows = _core.stack_rows(inputs=[np.ascontiguousarray(a, dtype=np.float64) for a in zs + zds])
         z_nodes, zd_nodes = zz_rows[:m_in].T, zz_rows[m_in:].T
         weights = np.vstack([kr.T, br.T])
         g_nodes = superpose(zz_rows.T, weights)[0]

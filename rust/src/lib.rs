@@ -16,6 +16,7 @@ pub mod coupled;
 mod envelope;
 pub mod error;
 pub mod modal_solver;
+pub mod passes;
 pub mod report;
 mod shooting;
 pub mod superpose;

@@ -1,8 +1,9 @@
-//! `solve_tridiagonal`, `element_matrix`, `superpose`, `node_times` and `gauss_times`.
+//! `solve_tridiagonal`, `element_matrix`, `superpose`, `node_times`, `gauss_times`, and the
+//! passes over a forced run's inputs and outputs: `all_finite`, `stack_rows`, `deflections`.
 
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
-    PyUntypedArrayMethods,
+    PyReadonlyArrayDyn, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -211,5 +212,75 @@ pub fn gauss_times<'py>(
                 });
         });
         Ok(arr)
+    })
+}
+
+/// Whether every value of the contiguous float64 array `a` (any shape) is finite: one
+/// parallel read.
+#[pyfunction]
+#[pyo3(signature = (*, a))]
+pub fn all_finite<'py>(py: Python<'py>, a: PyReadonlyArrayDyn<'py, f64>) -> PyResult<bool> {
+    guarded("all_finite", || {
+        let a = a
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("a: must be a contiguous float64 array"))?;
+        Ok(py.detach(|| crate::passes::all_finite(a)))
+    })
+}
+
+/// The equally long float64 vectors `inputs` as the rows of one new `(len(inputs), n)` array.
+#[pyfunction]
+#[pyo3(signature = (*, inputs))]
+pub fn stack_rows<'py>(
+    py: Python<'py>,
+    inputs: Vec<PyReadonlyArray1<'py, f64>>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    guarded("stack_rows", || {
+        let rows: Vec<&[f64]> = inputs
+            .iter()
+            .map(|a| slice("inputs", a))
+            .collect::<PyResult<_>>()?;
+        let n = rows.first().map_or(0, |a| a.len());
+        let out = zeros_2d(py, rows.len(), n)?;
+        // SAFETY: the array was just created here and is not visible to Python yet.
+        let out_s = unsafe { out.as_slice_mut()? };
+        py.detach(|| crate::passes::stack_rows(&rows, out_s))?;
+        Ok(out)
+    })
+}
+
+/// Deflections of a C-contiguous history `x` (`(r, d)`): `x[:, i] - x[:, j]` for each pair
+/// `(i, j)`, and `x[:, c] - inputs[j]` for each contact `(c, j)`, with `inputs` a C-contiguous
+/// `(m, r)` array (one row per ground input). Returns the two `(r, len)` arrays.
+#[pyfunction]
+#[pyo3(signature = (*, x, pairs, inputs, contacts))]
+#[allow(clippy::type_complexity)]
+pub fn deflections<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArray2<'py, f64>,
+    pairs: Vec<(usize, usize)>,
+    inputs: PyReadonlyArray2<'py, f64>,
+    contacts: Vec<(usize, usize)>,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    guarded("deflections", || {
+        let [r, d] = [x.shape()[0], x.shape()[1]];
+        if inputs.shape()[1] != r && !contacts.is_empty() {
+            return Err(PyValueError::new_err(format!(
+                "inputs: expected {r} values per input (one per row of x), got {}",
+                inputs.shape()[1]
+            )));
+        }
+        let x_s = x
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("x: must be a C-contiguous float64 array"))?;
+        let in_s = inputs
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("inputs: must be a C-contiguous float64 array"))?;
+        let between = zeros_2d(py, r, pairs.len())?;
+        let ground = zeros_2d(py, r, contacts.len())?;
+        // SAFETY: both arrays were just created here and are not visible to Python yet.
+        let (b_s, g_s) = unsafe { (between.as_slice_mut()?, ground.as_slice_mut()?) };
+        py.detach(|| crate::passes::deflections(x_s, d, &pairs, in_s, &contacts, b_s, g_s))?;
+        Ok((between, ground))
     })
 }

@@ -21,6 +21,10 @@ mod _core {
     #[pymodule_export]
     use super::coupled::solve_coupled_batch;
     #[pymodule_export]
+    use super::linalg::all_finite;
+    #[pymodule_export]
+    use super::linalg::deflections;
+    #[pymodule_export]
     use super::linalg::element_matrix;
     #[pymodule_export]
     use super::linalg::gauss_times;
@@ -28,6 +32,8 @@ mod _core {
     use super::linalg::node_times;
     #[pymodule_export]
     use super::linalg::solve_tridiagonal;
+    #[pymodule_export]
+    use super::linalg::stack_rows;
     #[pymodule_export]
     use super::linalg::superpose;
     #[pymodule_export]

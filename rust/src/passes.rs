@@ -1,0 +1,175 @@
+//! One-pass array kernels of the physical response's inputs and outputs, parallel over blocks
+//! of nodes: whether an input is finite, the ground inputs stacked as rows, and the deflections
+//! (differences of two coordinates, or of a coordinate and its ground input).
+//!
+//! Pipeline position: the inputs of a forced run (before the solve) and the deflections of its
+//! physical response (after it). Each is a pass over memory that NumPy runs on one thread.
+
+use rayon::prelude::*;
+
+use crate::error::{CoreError, CoreResult};
+
+/// Values per parallel block.
+const BLOCK: usize = 1 << 16;
+
+/// Exponent bits of an f64: all set for an infinity or a NaN, and only for them.
+const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+
+/// Whether every value of `a` is finite.
+pub fn all_finite(a: &[f64]) -> bool {
+    a.par_chunks(BLOCK).all(|c| {
+        // Without short-circuiting inside a block, so that the test vectorises.
+        !c.iter()
+            .fold(false, |any, v| any | (v.to_bits() & EXPONENT == EXPONENT))
+    })
+}
+
+/// Copies the equally long `inputs` into the rows of `out` (`inputs.len() x n`, row-major).
+pub fn stack_rows(inputs: &[&[f64]], out: &mut [f64]) -> CoreResult<()> {
+    let n = inputs.first().map_or(0, |a| a.len());
+    if let Some(bad) = inputs.iter().find(|a| a.len() != n) {
+        return Err(CoreError::Shape {
+            argument: "inputs",
+            expected: n,
+            got: bad.len(),
+        });
+    }
+    if out.len() != inputs.len() * n {
+        return Err(CoreError::Shape {
+            argument: "out",
+            expected: inputs.len() * n,
+            got: out.len(),
+        });
+    }
+    if n == 0 {
+        return Ok(());
+    }
+    out.par_chunks_mut(n).zip(inputs).for_each(|(row, input)| {
+        row.par_chunks_mut(BLOCK)
+            .zip(input.par_chunks(BLOCK))
+            .for_each(|(o, i)| o.copy_from_slice(i));
+    });
+    Ok(())
+}
+
+/// Deflections of a history `x` (`r x d`, row-major): `pairs[k] = (i, j)` gives
+/// `between[s, k] = x[s, i] - x[s, j]` (`r x pairs.len()`), and `contacts[k] = (c, j)` gives
+/// `ground[s, k] = x[s, c] - inputs[j * r + s]` (`r x contacts.len()`, `inputs` one row of `r`
+/// values per ground input).
+pub fn deflections(
+    x: &[f64],
+    d: usize,
+    pairs: &[(usize, usize)],
+    inputs: &[f64],
+    contacts: &[(usize, usize)],
+    between: &mut [f64],
+    ground: &mut [f64],
+) -> CoreResult<()> {
+    let r = x.len().checked_div(d).unwrap_or(0);
+    let value = |message: String| CoreError::Value {
+        argument: "deflections",
+        message,
+    };
+    if x.len() != r * d || between.len() != r * pairs.len() || ground.len() != r * contacts.len() {
+        return Err(value(format!(
+            "shapes do not chain: x {} values of {d} coordinates, {} pairs, {} contacts",
+            x.len(),
+            pairs.len(),
+            contacts.len()
+        )));
+    }
+    let m = inputs.len().checked_div(r).unwrap_or(0);
+    if pairs.iter().any(|&(i, j)| i >= d || j >= d)
+        || contacts.iter().any(|&(c, j)| c >= d || j >= m)
+    {
+        return Err(value(format!(
+            "a coordinate beyond {d} or an input beyond {m}"
+        )));
+    }
+    const ROWS: usize = 1 << 14;
+    let (p, q) = (pairs.len().max(1), contacts.len().max(1));
+    let between_blocks = between.par_chunks_mut(ROWS * p);
+    let ground_blocks = ground.par_chunks_mut(ROWS * q);
+    let rows_of = |b: usize| b * ROWS..((b + 1) * ROWS).min(r);
+    rayon::join(
+        || {
+            between_blocks.enumerate().for_each(|(b, out)| {
+                for (s, o) in rows_of(b).zip(out.chunks_exact_mut(p)) {
+                    let row = &x[s * d..(s + 1) * d];
+                    for (v, &(i, j)) in o.iter_mut().zip(pairs) {
+                        *v = row[i] - row[j];
+                    }
+                }
+            })
+        },
+        || {
+            ground_blocks.enumerate().for_each(|(b, out)| {
+                for (s, o) in rows_of(b).zip(out.chunks_exact_mut(q)) {
+                    let row = &x[s * d..(s + 1) * d];
+                    for (v, &(c, j)) in o.iter_mut().zip(contacts) {
+                        *v = row[c] - inputs[j * r + s];
+                    }
+                }
+            })
+        },
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn all_finite_finds_one_bad_value_anywhere() {
+        let mut a: Vec<f64> = (0..200_003).map(|i| (i as f64).sin() * 1e300).collect();
+        assert!(all_finite(&a));
+        assert!(all_finite(&[]));
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for at in [0, 65_535, 65_536, 200_002] {
+                let keep = a[at];
+                a[at] = bad;
+                assert!(!all_finite(&a), "{bad} at {at}");
+                a[at] = keep;
+            }
+        }
+        assert!(all_finite(&[
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            -0.0,
+            5e-324
+        ]));
+    }
+
+    #[test]
+    fn stacked_rows_are_the_inputs() {
+        let a: Vec<f64> = (0..70_000).map(|i| i as f64).collect();
+        let b: Vec<f64> = a.iter().map(|v| -v).collect();
+        let mut out = vec![0.0; 140_000];
+        stack_rows(&[&a, &b], &mut out).unwrap();
+        assert_eq!(&out[..70_000], &a[..]);
+        assert_eq!(&out[70_000..], &b[..]);
+        assert!(stack_rows(&[&a, &b[1..]], &mut out).is_err());
+    }
+
+    #[test]
+    fn deflections_are_the_differences() {
+        let (r, d) = (40_000, 3);
+        let x: Vec<f64> = (0..r * d).map(|k| (k as f64 * 0.37).cos()).collect();
+        let inputs: Vec<f64> = (0..2 * r).map(|k| (k as f64 * 0.11).sin()).collect();
+        let (pairs, contacts) = ([(0, 1), (2, 0)], [(2, 1), (1, 0)]);
+        let (mut between, mut ground) = (vec![0.0; 2 * r], vec![0.0; 2 * r]);
+        deflections(&x, d, &pairs, &inputs, &contacts, &mut between, &mut ground).unwrap();
+        for s in 0..r {
+            for (k, &(i, j)) in pairs.iter().enumerate() {
+                assert_eq!(between[s * 2 + k], x[s * d + i] - x[s * d + j]);
+            }
+            for (k, &(c, j)) in contacts.iter().enumerate() {
+                assert_eq!(ground[s * 2 + k], x[s * d + c] - inputs[j * r + s]);
+            }
+        }
+        let bad = deflections(&x, d, &[(0, 3)], &inputs, &[], &mut between, &mut []);
+        assert!(bad.is_err());
+    }
+}
