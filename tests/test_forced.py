@@ -358,6 +358,41 @@ def test_bad_forcing_input_is_a_one_line_error(kwargs: dict[str, Any], error: ty
     assert "\n" not in str(info.value)
 
 
+class GaussHole(Harmonic):
+    """Finite at the nodes of a mesh of 0.01 s, not at one time between them (a Gauss point's)."""
+
+    def __init__(self, bad: str, value: float) -> None:
+        super().__init__(0.01, 3.0)
+        self.bad, self.value = bad, value
+
+    def _holed(self, t: np.ndarray, values: np.ndarray, which: str) -> np.ndarray:
+        if which == self.bad and t.size > 101:
+            values = values.copy()
+            values[37] = self.value
+        return values
+
+    def displacement(self, t: np.ndarray) -> np.ndarray:
+        return self._holed(t, super().displacement(t), "displacement")
+
+    def velocity(self, t: np.ndarray) -> np.ndarray:
+        return self._holed(t, super().velocity(t), "velocity")
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+@pytest.mark.parametrize("bad", ["displacement", "velocity"])
+@pytest.mark.parametrize("value", [np.nan, np.inf])
+@pytest.mark.parametrize("with_load", [False, True])
+def test_a_ground_input_not_finite_at_a_gauss_point_is_named(decoupling: str, bad: str, value: float, with_load: bool) -> None:
+    # The Gauss-point values' own check runs only when the solve finds its load non-finite:
+    # the error still names the input and the entry, on every path that reads them.
+    model = tf.SuspensionModel.paper()
+    kw: dict[str, Any] = {"load": np.zeros((101, 2))} if with_load else {}
+    with pytest.raises(ValueError, match=rf"^ground\.{bad}: the callable returned a non-finite value \(flat entry 37\)$"):
+        tf.forced_response(
+            model, (0.0, 1.0), 100, initial=([0.0, 0.0], [0.0, 0.0]), ground=GaussHole(bad, value), decoupling=decoupling, order=2, **kw
+        )
+
+
 def test_raising_callable_is_chained() -> None:
     model = tf.SuspensionModel.paper()
     for kwargs in ({"load": raising}, {"ground": raising}):

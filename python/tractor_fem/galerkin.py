@@ -261,9 +261,12 @@ def gauss_times(t: np.ndarray, order: int) -> np.ndarray:
     return out.reshape(max(t.size - 1, 0), s.size)
 
 
-def evaluate_load(name: str, f: Callable[[np.ndarray], Any], t: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    """``f(t)`` as a finite float64 array of ``shape``, or a one-line error naming ``name``
-    (the callable's own exception chained)."""
+def evaluate_load(
+    name: str, f: Callable[[np.ndarray], Any], t: np.ndarray, shape: tuple[int, ...], *, check_finite: bool = True
+) -> np.ndarray:
+    """``f(t)`` as a float64 array of ``shape``, finite (or, with ``check_finite=False``, left to
+    the caller's :func:`require_finite_values`), or a one-line error naming ``name`` (the
+    callable's own exception chained)."""
     try:
         out = f(t)
     except Exception as exc:
@@ -274,10 +277,17 @@ def evaluate_load(name: str, f: Callable[[np.ndarray], Any], t: np.ndarray, shap
         raise TypeError(f"{name}: the callable must return real numbers, got {type(out).__name__}") from exc
     if arr.shape != shape:
         raise ValueError(f"{name}: the callable returned shape {arr.shape} for {t.size} times, expected {shape}")
+    if check_finite:
+        require_finite_values(name, arr)
+    return arr
+
+
+def require_finite_values(name: str, arr: np.ndarray) -> None:
+    """The one-line error of :func:`evaluate_load` when the values ``arr`` a callable returned
+    are not all finite."""
     if not all_finite(arr):
         i = int(np.flatnonzero(~np.isfinite(arr.reshape(-1)))[0])
         raise ValueError(f"{name}: the callable returned a non-finite value (flat entry {i})")
-    return arr
 
 
 def _check_finite(name: str, arr: np.ndarray) -> np.ndarray:

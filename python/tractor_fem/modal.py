@@ -30,6 +30,7 @@ __all__ = [
     "state_matrix",
     "state_matrix_of",
     "superpose",
+    "superpose_planes",
     "table3",
 ]
 
@@ -224,6 +225,16 @@ def superpose(history: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, boo
         out, finite = _core.superpose(a=a.T, w=w, a_transposed=True)
     else:
         out, finite = _core.superpose(a=np.ascontiguousarray(a), w=w, a_transposed=False)
+    return out, bool(finite)
+
+
+def superpose_planes(planes: list[np.ndarray], weights: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``sum_k planes[k] weights[k, :]`` of separate histories of equal length (each read in
+    place, never stacked) and a small ``(len(planes), p)`` matrix, transposed: a C-contiguous
+    ``(p, n)`` array, one row per column of ``weights``, and whether all of it is finite. The
+    same sums as :func:`superpose` of the planes side by side, in the same order."""
+    flat = [np.ascontiguousarray(a, dtype=np.float64).reshape(-1) for a in planes]
+    out, finite = _core.superpose_planes(planes=flat, w=np.ascontiguousarray(weights, dtype=np.float64))
     return out, bool(finite)
 
 

@@ -37,10 +37,11 @@ from .galerkin import (
     evaluate_load,
     gauss_times,
     node_times,
+    require_finite_values,
     solve_modal_batch,
     three_point_derivative,
 )
-from .modal import ModalAnalysis, modal_analysis, superpose
+from .modal import ModalAnalysis, modal_analysis, superpose, superpose_planes
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, resolve_mesh
 from .road import GroundInput, Road
@@ -351,6 +352,12 @@ class _Forcing:
     contacts: tuple[tuple[int, int], ...]
     inputs_gauss: list[_Array] | None = None
     weights: _Array | None = None
+    deferred: tuple[tuple[str, _Array], ...] = ()
+
+    def check_deferred(self) -> None:
+        """The one-line error of the first input whose finiteness was left to the solve (see
+        :func:`_check_deferred`)."""
+        _check_deferred(self.deferred)
 
     def modal_load(self, modal: ModalAnalysis) -> Any:
         """``phi_hat^T F`` per mode, in the form :func:`solve_modal_batch` takes."""
@@ -358,12 +365,15 @@ class _Forcing:
         modal_nodes = np.ascontiguousarray(superpose(self.nodal, phi_hat)[0].T)
         n = self.nodal.shape[0] - 1
         if self.inputs_gauss is not None and self.weights is not None:
-            at_gauss = superpose(np.stack(self.inputs_gauss, axis=1), np.ascontiguousarray(self.weights @ phi_hat))[0]
+            # the modes' loads from the inputs, read in place and written mode by mode
+            by_mode, finite = superpose_planes(self.inputs_gauss, self.weights @ phi_hat)
+            if not finite:
+                self.check_deferred()
         elif self.gauss is not None:
-            at_gauss = superpose(self.gauss, phi_hat)[0]
+            by_mode = np.ascontiguousarray(superpose(self.gauss, phi_hat)[0].T)
         else:
             return modal_nodes
-        modal_gauss = np.ascontiguousarray(at_gauss.T).reshape(modal.n_modes, n, self.q)
+        modal_gauss = by_mode.reshape(modal.n_modes, n, self.q)
         return GaussPointLoad(gauss=modal_gauss, nodal=modal_nodes)
 
     def coupled_load(self) -> Any:
@@ -423,16 +433,30 @@ def _at_gauss(values: _Array, s: _Array) -> _Array:
     return np.asarray((a + s[None, :, None] * (b - a)).reshape(-1, values.shape[1]))
 
 
-def _ground_input(name: str, value: Any, t: _Array, tg: _Array, q: int) -> tuple[_Array, _Array, _Array, _Array]:
-    """``(z, z')`` of one ground input at the nodes and at the Gauss points."""
+def _check_deferred(deferred: tuple[tuple[str, _Array], ...]) -> None:
+    """Raise the one-line error of the first of ``deferred`` (name, values a callable returned)
+    that is not finite. Values at the Gauss points are many (``order + 1`` per element); the
+    solve reads them anyway, and a non-finite one makes its load non-finite, which it reports:
+    so their own check runs only then, to name the input."""
+    for name, values in deferred:
+        require_finite_values(name, values)
+
+
+def _ground_input(
+    name: str, value: Any, t: _Array, tg: _Array, q: int, deferred: list[tuple[str, _Array]]
+) -> tuple[_Array, _Array, _Array, _Array]:
+    """``(z, z')`` of one ground input at the nodes and at the Gauss points. The finiteness of
+    a :class:`GroundInput`'s Gauss-point values is left to the solve: they are appended to
+    ``deferred`` (see :func:`_check_deferred`)."""
     if isinstance(value, Road):
         # user -> forced_response -> _forcing -> here -> check_spacing
         value.check_spacing(t, stacklevel=5)
     if isinstance(value, GroundInput):
         z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,))
         zd = evaluate_load(f"{name}.velocity", value.velocity, t, (t.size,))
-        zg = evaluate_load(f"{name}.displacement", value.displacement, tg, (tg.size,))
-        zdg = evaluate_load(f"{name}.velocity", value.velocity, tg, (tg.size,))
+        zg = evaluate_load(f"{name}.displacement", value.displacement, tg, (tg.size,), check_finite=False)
+        zdg = evaluate_load(f"{name}.velocity", value.velocity, tg, (tg.size,), check_finite=False)
+        deferred += [(f"{name}.displacement", zg), (f"{name}.velocity", zdg)]
         return z, zd, zg, zdg
     if callable(value):
         z = evaluate_load(name, value, t, (t.size,))
@@ -500,12 +524,13 @@ def _forcing(
     contacts: tuple[tuple[int, int], ...] = ()
     inputs_gauss: list[_Array] | None = None
     input_weights: _Array | None = None
+    deferred: list[tuple[str, _Array]] = []
     if ground is not None:
         influence, kr, br, inputs, names = _ground_form(model, ground)
         m_in = kr.shape[1]
         zs, zds, zgs, zdgs = [], [], [], []
         for nm, inp in zip(names, inputs, strict=False):
-            z, zd, zg, zdg = _ground_input(nm, inp, t, tg, q)
+            z, zd, zg, zdg = _ground_input(nm, inp, t, tg, q, deferred)
             zs.append(z)
             zds.append(zd)
             zgs.append(zg)
@@ -524,7 +549,9 @@ def _forcing(
             # the ground alone: its inputs and weights stand for the Gauss-point load
             inputs_gauss, input_weights = planes, weights
         else:
-            g_gauss = superpose(np.stack(planes, axis=1), weights)[0]
+            g_gauss, finite = superpose(np.stack(planes, axis=1), weights)
+            if not finite:
+                _check_deferred(tuple(deferred))
             if f_gauss is None:  # the load as nodal values: linear within each element
                 assert load_nodes is not None
                 f_gauss = _at_gauss(load_nodes, s) + g_gauss
@@ -548,6 +575,7 @@ def _forcing(
         contacts=contacts,
         inputs_gauss=inputs_gauss,
         weights=input_weights,
+        deferred=tuple(deferred),
     )
 
 
@@ -682,18 +710,24 @@ def _coupled_response(
     overrides: SolverKnobs,
 ) -> Response:
     """``model`` solved as ``physical`` (itself, or undamped: ``damped``) on the coupled path."""
-    sol = coupled.solve_coupled(
-        physical,
-        t_span=t_span,
-        n_elements=n_elements,
-        nodes=nodes,
-        boundary=boundary,
-        initial=initial,
-        load=None if forcing is None else forcing.coupled_load(),
-        order=order,
-        options=options,
-        **overrides,
-    )
+    try:
+        sol = coupled.solve_coupled(
+            physical,
+            t_span=t_span,
+            n_elements=n_elements,
+            nodes=nodes,
+            boundary=boundary,
+            initial=initial,
+            load=None if forcing is None else forcing.coupled_load(),
+            order=order,
+            options=options,
+            **overrides,
+        )
+    except ValueError:
+        # the core refuses non-finite inputs of the load; name the ground input instead
+        if forcing is not None:
+            forcing.check_deferred()
+        raise
     modal = modal_analysis(model, decoupling="rayleigh")
     keep = output_nodes(output_every, sol.x.shape[0])
     # the forcing's node times are the solve's own: not formed twice

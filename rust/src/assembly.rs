@@ -493,6 +493,21 @@ impl<'a> ModalSystem<'a> {
         -(self.coef.mass / h + self.coef.stiffness * h / 6.0)
     }
 
+    /// The load of interior row `i` from its two elements' (lengths and condensation data).
+    #[inline]
+    fn load_between(&self, i: usize, left: (f64, &Condensed), right: (f64, &Condensed)) -> f64 {
+        self.element_load(i, left.0, left.1).1 + self.element_load(i + 1, right.0, right.1).0
+    }
+
+    /// The load of interior row `i` (1 <= i <= n_elements - 1): [`Self::interior_row`]'s
+    /// `load`, formed the same way, without the rest of the row.
+    #[inline]
+    pub fn interior_load(&self, i: usize) -> f64 {
+        let (hl, hr) = (self.mesh.element_length(i), self.mesh.element_length(i + 1));
+        let (cl, cr) = (self.condensed(hl), self.condensed(hr));
+        self.load_between(i, (hl, &cl), (hr, &cr))
+    }
+
     /// Interior row `i` (1 <= i <= n_elements - 1).
     #[inline]
     pub fn interior_row(&self, i: usize) -> Row {
@@ -516,7 +531,7 @@ impl<'a> ModalSystem<'a> {
             sum += (xl[1][0] + xl[1][1]) + (xr[0][0] + xr[0][1]);
         }
         let load = if self.has_load() {
-            self.element_load(i, hl, &cl).1 + self.element_load(i + 1, hr, &cr).0
+            self.load_between(i, (hl, &cl), (hr, &cr))
         } else {
             0.0
         };

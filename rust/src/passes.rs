@@ -1,5 +1,5 @@
 //! One-pass array kernels of the physical response's inputs and outputs, parallel over blocks
-//! of nodes: whether an input is finite, the ground inputs stacked as rows, and the deflections
+//! of nodes: whether an input is finite (and where it is not), the ground inputs stacked as rows, and the deflections
 //! (differences of two coordinates, or of a coordinate and its ground input).
 //!
 //! Pipeline position: the inputs of a forced run (before the solve) and the deflections of its
@@ -15,13 +15,27 @@ const BLOCK: usize = 1 << 16;
 /// Exponent bits of an f64: all set for an infinity or a NaN, and only for them.
 const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
 
-/// Whether every value of `a` is finite.
+/// Whether every value of `a` is finite, by blocks in parallel.
 pub fn all_finite(a: &[f64]) -> bool {
-    a.par_chunks(BLOCK).all(|c| {
-        // Without short-circuiting inside a block, so that the test vectorises.
-        !c.iter()
-            .fold(false, |any, v| any | (v.to_bits() & EXPONENT == EXPONENT))
-    })
+    if a.len() <= BLOCK {
+        return block_finite(a);
+    }
+    a.par_chunks(BLOCK).all(block_finite)
+}
+
+/// Index of the first non-finite value of `a`, if any ([`all_finite`] first).
+pub fn first_not_finite(a: &[f64]) -> Option<usize> {
+    if all_finite(a) {
+        None
+    } else {
+        a.iter().position(|v| !v.is_finite())
+    }
+}
+
+/// [`all_finite`] of one block, without short-circuiting so that the test vectorises.
+fn block_finite(c: &[f64]) -> bool {
+    !c.iter()
+        .fold(false, |any, v| any | (v.to_bits() & EXPONENT == EXPONENT))
 }
 
 /// Copies the equally long `inputs` into the rows of `out` (`inputs.len() x n`, row-major).

@@ -22,7 +22,7 @@ use crate::assembly::{Mesh, ModalSystem, Row};
 use crate::banded::Banded;
 use crate::compensated::{step_power, two_sum, Compensated};
 use crate::envelope;
-use crate::error::{CoreError, CoreResult};
+use crate::error::{try_zeroed, CoreError, CoreResult};
 use crate::modal_solver::{interior_residual, Derivatives, Recovery, UniformCentral};
 use crate::report::{SolveReport, SolverKind};
 
@@ -128,6 +128,47 @@ impl RowSource for GeneralRows<'_> {
         let r = orient(self.sys.interior_row(i), self.reversed);
         StepRow::of(r, r.load)
     }
+}
+
+/// Uniform mesh with a load: the coefficients of one row for all (every row's are the same),
+/// and each row's load from a table formed once ([`row_loads`]).
+struct UniformLoadedRows<'a> {
+    row: StepRow,
+    loads: &'a [f64],
+    n: usize,
+    reversed: bool,
+}
+
+impl RowSource for UniformLoadedRows<'_> {
+    const CONSTANT: bool = false;
+    #[inline(always)]
+    fn step_row(&self, j: usize) -> StepRow {
+        let i = if self.reversed { self.n - j } else { j };
+        StepRow {
+            load: self.loads[i],
+            ..self.row
+        }
+    }
+}
+
+/// The load of every interior row of a uniform mesh with a load (index = row; entries 0 and n
+/// unused), formed once in parallel for the maps and the final march; None for other systems.
+fn row_loads(sys: &ModalSystem) -> CoreResult<Option<Vec<f64>>> {
+    let n = sys.n_elements();
+    if !(matches!(sys.mesh, Mesh::Uniform { .. }) && sys.has_load() && n >= 2) {
+        return Ok(None);
+    }
+    const BLOCK: usize = 1 << 14;
+    let mut loads = try_zeroed(n + 1)?;
+    loads[1..n]
+        .par_chunks_mut(BLOCK)
+        .enumerate()
+        .for_each(|(b, c)| {
+            for (j, v) in c.iter_mut().enumerate() {
+                *v = sys.interior_load(1 + b * BLOCK + j);
+            }
+        });
+    Ok(Some(loads))
 }
 
 /// March state as unevaluated sums `eta + eta_lo`, `delta + delta_lo`: every step uses the
@@ -845,11 +886,22 @@ fn fused_central(sys: &ModalSystem, der: &Option<&mut MarchDerivatives>) -> Opti
 
 /// Row sources for a system, by kind, handed to `body`.
 macro_rules! dispatch_rows {
-    ($sys:expr, $reversed:expr, |$rows:ident, $shared:ident| $body:expr) => {{
+    ($sys:expr, $reversed:expr, $loads:expr, |$rows:ident, $shared:ident| $body:expr) => {{
+        let loads: Option<&[f64]> = $loads;
         if shared_rows($sys) {
             let r = orient($sys.interior_row(1), $reversed);
             let $rows = UniformRows(StepRow::of(r, 0.0));
             let $shared = true;
+            $body
+        } else if let Some(loads) = loads {
+            let r = orient($sys.interior_row(1), $reversed);
+            let $rows = UniformLoadedRows {
+                row: StepRow::of(r, 0.0),
+                loads,
+                n: $sys.n_elements(),
+                reversed: $reversed,
+            };
+            let $shared = false;
             $body
         } else {
             let $rows = GeneralRows {
@@ -892,7 +944,8 @@ pub(crate) fn solve_boundary_segmented(
     }
     let bounds = segment_bounds(sys, 1);
     let k = bounds.len() - 1;
-    let maps = dispatch_rows!(sys, reversed, |rows, shared| maps_of(
+    let table = row_loads(sys)?;
+    let maps = dispatch_rows!(sys, reversed, table.as_deref(), |rows, shared| maps_of(
         &rows, &bounds, load, shared, parallel
     ));
     check_maps(&maps)?;
@@ -939,9 +992,15 @@ pub(crate) fn solve_boundary_segmented(
     eta[node(1)] = starts[0].0;
     let central = fused_central(sys, &der);
     let fused = central.and_then(|uc| der.as_deref_mut().map(|d| (d, uc)));
-    let (stats, der_finite) = dispatch_rows!(sys, reversed, |rows, _shared| final_march(
-        &rows, &bounds, &starts, eta, reversed, load, parallel, residual, fused
-    ));
+    let (stats, der_finite) =
+        dispatch_rows!(
+            sys,
+            reversed,
+            table.as_deref(),
+            |rows, _shared| final_march(
+                &rows, &bounds, &starts, eta, reversed, load, parallel, residual, fused
+            )
+        );
     eta[node(n)] = far;
     let stats = complete_stats(sys, &bounds, eta, node, stats, residual);
     let filled = match (central, der) {
@@ -1014,7 +1073,8 @@ pub(crate) fn solve_initial_segmented(
     }
     let bounds = segment_bounds(sys, 1);
     let k = bounds.len() - 1;
-    let maps = dispatch_rows!(sys, false, |rows, shared| maps_of(
+    let table = row_loads(sys)?;
+    let maps = dispatch_rows!(sys, false, table.as_deref(), |rows, shared| maps_of(
         &rows, &bounds, load, shared, parallel
     ));
     check_maps(&maps)?;
@@ -1034,9 +1094,10 @@ pub(crate) fn solve_initial_segmented(
     }
     let central = fused_central(sys, &der);
     let fused = central.and_then(|uc| der.as_deref_mut().map(|d| (d, uc)));
-    let (stats, der_finite) = dispatch_rows!(sys, false, |rows, _shared| final_march(
-        &rows, &bounds, &starts, eta, false, load, parallel, residual, fused
-    ));
+    let (stats, der_finite) =
+        dispatch_rows!(sys, false, table.as_deref(), |rows, _shared| final_march(
+            &rows, &bounds, &starts, eta, false, load, parallel, residual, fused
+        ));
     let stats = complete_stats(sys, &bounds, eta, |j| j, stats, residual);
     let filled = match (central, der) {
         (Some(_), Some(d)) => {
@@ -1177,7 +1238,7 @@ mod tests {
         let mut best = f64::MAX;
         for _ in 0..15 {
             let t = std::time::Instant::now();
-            dispatch_rows!(&s, false, |rows, shared| maps_of(
+            dispatch_rows!(&s, false, None, |rows, shared| maps_of(
                 &rows, &bounds, false, shared, true
             ));
             best = best.min(t.elapsed().as_secs_f64());

@@ -77,6 +77,78 @@ pub fn superpose(
     Ok(finite)
 }
 
+/// `out[j * len + i] = sum_k planes[k][i] w[k * p + j]`: the product of `q` separate histories
+/// of `len` values each (read in place, never put side by side) with a small `q x p` matrix,
+/// written transposed (one contiguous row of `out` per column of `w`). Each sum runs from 0 over
+/// `k` in order, one product at a time, as in [`superpose`]. Returns whether every value
+/// written is finite.
+pub fn superpose_planes(
+    planes: &[&[f64]],
+    w: &[f64],
+    p: usize,
+    out: &mut [f64],
+) -> CoreResult<bool> {
+    let q = planes.len();
+    let len = planes.first().map_or(0, |a| a.len());
+    if q == 0 || p == 0 || w.len() != q * p {
+        return Err(CoreError::Value {
+            argument: "w",
+            message: format!(
+                "must be {q} x {p} (one row per plane), got {} values",
+                w.len()
+            ),
+        });
+    }
+    if let Some(bad) = planes.iter().find(|a| a.len() != len) {
+        return Err(CoreError::Shape {
+            argument: "planes",
+            expected: len,
+            got: bad.len(),
+        });
+    }
+    if out.len() != p * len {
+        return Err(CoreError::Shape {
+            argument: "out",
+            expected: p * len,
+            got: out.len(),
+        });
+    }
+    if len == 0 {
+        return Ok(true);
+    }
+    // Block b of every output row, together: one task reads each plane's block once.
+    let mut blocks: Vec<Vec<&mut [f64]>> = Vec::new();
+    for row in out.chunks_mut(len) {
+        for (b, seg) in row.chunks_mut(BLOCK).enumerate() {
+            if b == blocks.len() {
+                blocks.push(Vec::with_capacity(p));
+            }
+            blocks[b].push(seg);
+        }
+    }
+    let finite = blocks
+        .into_par_iter()
+        .enumerate()
+        .map(|(b, mut segs)| {
+            let first = b * BLOCK;
+            let mut finite = true;
+            for (j, o) in segs.iter_mut().enumerate() {
+                o.fill(0.0);
+                let span = first..first + o.len();
+                for (k, plane) in planes.iter().enumerate() {
+                    let wkj = w[k * p + j];
+                    for (oi, &a) in o.iter_mut().zip(&plane[span.clone()]) {
+                        *oi += wkj * a;
+                    }
+                }
+                finite &= o.iter().all(|v| v.is_finite());
+            }
+            finite
+        })
+        .reduce(|| true, |x, y| x && y);
+    Ok(finite)
+}
+
 /// The rows `first..` of the product into `block`, with the loops unrolled for `q, p <= 4`
 /// (every model width of the presets and the usual chains) and a general loop otherwise.
 fn fixed_or_dynamic(h: History, w: &[f64], q: usize, p: usize, first: usize, block: &mut [f64]) {
@@ -250,6 +322,19 @@ mod tests {
                     assert!(superpose(a, layout, n, &w, q, p, &mut out).unwrap());
                     assert_eq!(out, expect, "n = {n}, q = {q}, p = {p}, {layout:?}");
                 }
+                // The same product from separate planes, written transposed.
+                let planes: Vec<&[f64]> = cols.chunks_exact(n).collect();
+                let mut out = vec![f64::NAN; n * p];
+                assert!(superpose_planes(&planes, &w, p, &mut out).unwrap());
+                for i in 0..n {
+                    for j in 0..p {
+                        assert_eq!(
+                            out[j * n + i],
+                            expect[i * p + j],
+                            "planes, n = {n}, q = {q}"
+                        );
+                    }
+                }
             }
         }
     }
@@ -262,5 +347,10 @@ mod tests {
         assert!(superpose(&a, Layout::Rows, 2, &[1.0; 3], 2, 2, &mut out).is_err());
         assert!(superpose(&a[..3], Layout::Rows, 2, &[1.0; 4], 2, 2, &mut out).is_err());
         assert!(superpose(&a, Layout::Rows, 2, &[], 2, 0, &mut out).is_err());
+        let planes: [&[f64]; 2] = [&a[..2], &a[2..]];
+        assert!(!superpose_planes(&planes, &[2.0, 1.0, 2.0, 1.0], 2, &mut out).unwrap());
+        assert!(superpose_planes(&planes, &[1.0; 3], 2, &mut out).is_err());
+        assert!(superpose_planes(&[&a[..2], &a[..1]], &[1.0; 4], 2, &mut out).is_err());
+        assert!(superpose_planes(&planes, &[1.0; 4], 2, &mut out[..3]).is_err());
     }
 }

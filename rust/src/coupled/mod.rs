@@ -75,6 +75,7 @@ use shooting::shooting;
 use sparse_lu::sparse_lu;
 
 use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
+use crate::passes::first_not_finite;
 
 /// A load `f(t)` on the coupled equations (N), row-major with `dof` values per point.
 #[derive(Debug, Clone, Copy)]
@@ -391,37 +392,6 @@ pub fn solve_coupled_into(
         }
     }
     Ok(report)
-}
-
-/// Index of the first non-finite value, found by blocks in parallel.
-pub(crate) fn first_not_finite(x: &[f64]) -> Option<usize> {
-    use rayon::prelude::*;
-    let bad = if x.len() > 1 << 16 {
-        x.par_chunks(1 << 16).any(|c| !all_finite(c))
-    } else {
-        !all_finite(x)
-    };
-    if bad {
-        x.iter().position(|v| !v.is_finite())
-    } else {
-        None
-    }
-}
-
-/// Whether every value is finite, in vector-wide sums: `v * 0` is zero for a finite `v`,
-/// NaN for an infinite or NaN one, and a NaN stays in its sum.
-fn all_finite(c: &[f64]) -> bool {
-    let mut acc = [0.0f64; 8];
-    let mut it = c.chunks_exact(8);
-    for ch in &mut it {
-        for k in 0..8 {
-            acc[k] += ch[k] * 0.0;
-        }
-    }
-    for &v in it.remainder() {
-        acc[0] += v * 0.0;
-    }
-    acc.iter().all(|a| *a == 0.0)
 }
 
 /// Allocate and solve.

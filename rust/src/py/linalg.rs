@@ -1,5 +1,6 @@
 //! `solve_tridiagonal`, `element_matrix`, `superpose`, `node_times`, `gauss_times`, and the
-//! passes over a forced run's inputs and outputs: `all_finite`, `stack_rows`, `deflections`.
+//! passes over a forced run's inputs and outputs: `all_finite`, `stack_rows`, `deflections`,
+//! `superpose_planes`.
 
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
@@ -137,6 +138,40 @@ pub fn superpose<'py>(
         // else reads or writes it while the GIL is released.
         let out_s = unsafe { out.as_slice_mut()? };
         let finite = py.detach(|| core_superpose(a_s, layout, n, w_s, q, p, out_s))?;
+        Ok((out, finite))
+    })
+}
+
+/// `sum_k planes[k] w[k, :]` of separate equally long float64 vectors `planes` and a
+/// C-contiguous `(len(planes), p)` matrix `w`, as a new `(p, n)` array (one row per column of
+/// `w`), and whether all of it is finite. One parallel pass; the planes are read in place.
+#[pyfunction]
+#[pyo3(signature = (*, planes, w))]
+pub fn superpose_planes<'py>(
+    py: Python<'py>,
+    planes: Vec<PyReadonlyArray1<'py, f64>>,
+    w: PyReadonlyArray2<'py, f64>,
+) -> PyResult<(Bound<'py, PyArray2<f64>>, bool)> {
+    guarded("superpose_planes", || {
+        let rows: Vec<&[f64]> = planes
+            .iter()
+            .map(|a| slice("planes", a))
+            .collect::<PyResult<_>>()?;
+        let [q, p] = [w.shape()[0], w.shape()[1]];
+        if q != rows.len() {
+            return Err(PyValueError::new_err(format!(
+                "w: one row per plane expected ({}), got {q}",
+                rows.len()
+            )));
+        }
+        let w_s = w
+            .as_slice()
+            .map_err(|_| PyValueError::new_err("w: must be a C-contiguous float64 array"))?;
+        let n = rows.first().map_or(0, |a| a.len());
+        let out = zeros_2d(py, p, n)?;
+        // SAFETY: the array was just created here and is not visible to Python yet.
+        let out_s = unsafe { out.as_slice_mut()? };
+        let finite = py.detach(|| crate::superpose::superpose_planes(&rows, w_s, p, out_s))?;
         Ok((out, finite))
     })
 }

@@ -37,6 +37,8 @@ mod _core {
     #[pymodule_export]
     use super::linalg::superpose;
     #[pymodule_export]
+    use super::linalg::superpose_planes;
+    #[pymodule_export]
     use super::modal::solve_modal;
     #[pymodule_export]
     use super::modal::solve_modal_batch;
