@@ -112,6 +112,48 @@ def test_defaults_free_response(benchmark, n, decoupling):
     )
 
 
+class _StoredGround:
+    """A ground input of stored values, evaluated ahead at the nodes and at the Gauss points of
+    the default elements (order 1), so that the call's time is the package's, not the input's:
+    three harmonics of 2 cm, 1 cm and 0.5 cm at 1.1, 2.7 and 6.3 Hz (any values serve)."""
+
+    def __init__(self, n: int) -> None:
+        t = tf.galerkin.node_times(0.0, T, n)
+        self.n_nodes = t.size
+        self.nodes, self.gauss = self._wave(t), self._wave(tf.galerkin.gauss_times(t, 1).reshape(-1))
+
+    @staticmethod
+    def _wave(t):
+        z, dz = np.zeros_like(t), np.zeros_like(t)
+        for a, f in ((0.02, 1.1), (0.01, 2.7), (0.005, 6.3)):
+            w = 2 * np.pi * f
+            z += a * np.sin(w * t)
+            dz += a * w * np.cos(w * t)
+        return z, dz
+
+    def displacement(self, t):
+        return self.nodes[0] if t.size == self.n_nodes else self.gauss[0]
+
+    def velocity(self, t):
+        return self.nodes[1] if t.size == self.n_nodes else self.gauss[1]
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_defaults_forced_response(benchmark, n, decoupling):
+    """``forced_response`` of the paper's model driven over the road (``ground=``), every other
+    argument at its default: what ``free_response`` returns (13 or 7 arrays of n + 1 float64),
+    and the two ground input columns and the suspension and tyre deflections (4 more)."""
+    if n > 10**7:
+        pytest.skip("eleven arrays of 2 n floats at 1e8")
+    g = _StoredGround(n)
+    kw = {} if decoupling == "rayleigh" else {"decoupling": "coupled"}
+    per_column = 6 if decoupling == "rayleigh" else 3
+    benchmark.pedantic(
+        lambda: tf.forced_response(PAPER, (0.0, T), n, initial=X0, ground=g, **kw),
+        **_defaults(benchmark, n, 1 + per_column * PAPER.n_dof + 4),
+    )
+
+
 # -- groups: exact propagation (python-control, SciPy) beside free_response -------------------
 
 

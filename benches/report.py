@@ -123,16 +123,18 @@ def main():
             goals.append(
                 (f"n = 1e{exp}, every default (boundary): NumPy reference / Rust", ref / rust, ">= 20", ref / rust >= 20)
             )
-        for dec, target in (("rayleigh", 1.5), ("coupled", 2.0)):
-            name = f"test_defaults_free_response[1e{exp}-{dec}]"
+        for call, dec, target in ((c, d, t) for c in ("free", "forced") for d, t in (("rayleigh", 1.5), ("coupled", 2.0))):
+            name = f"test_defaults_{call}_response[1e{exp}-{dec}]"
             t = med(g, name)
             if t:
                 arrays = by[(g, name)]["extra"]["arrays"]
                 what = "six 2-column arrays" if dec == "rayleigh" else "x, v, a of 2 columns; eta formed when read"
+                if call == "forced":
+                    what += ", the road's z and z' and the two deflections"
                 r = t / (arrays * copy)
                 goals.append(
                     (
-                        f"n = 1e{exp}, `free_response` {dec}, every default (t and {what}, {arrays} of n + 1 float64): time / copy per array (issue 12 item 2)",
+                        f"n = 1e{exp}, `{call}_response` {dec}, every default (t and {what}, {arrays} of n + 1 float64): time / copy per array (issue 12 item 2)",
                         r,
                         f"<= {target:g}",
                         r <= target,

@@ -389,7 +389,14 @@ def test_a_ground_input_not_finite_at_a_gauss_point_is_named(decoupling: str, ba
     kw: dict[str, Any] = {"load": np.zeros((101, 2))} if with_load else {}
     with pytest.raises(ValueError, match=rf"^ground\.{bad}: the callable returned a non-finite value \(flat entry 37\)$"):
         tf.forced_response(
-            model, (0.0, 1.0), 100, initial=([0.0, 0.0], [0.0, 0.0]), ground=GaussHole(bad, value), decoupling=decoupling, order=2, **kw
+            model,
+            (0.0, 1.0),
+            100,
+            initial=([0.0, 0.0], [0.0, 0.0]),
+            ground=GaussHole(bad, value),
+            decoupling=decoupling,
+            order=2,
+            **kw,
         )
 
 
