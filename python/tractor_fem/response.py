@@ -333,15 +333,17 @@ def forced_response(
 @dataclass(frozen=True)
 class _Forcing:
     """The physical right-hand side ``F + K R z + B R z'`` of a forced run at the nodes ``t``
-    (``nodal``, ``(n + 1, n_dof)``) and at the ``q`` Gauss points of every element (``gauss``,
-    ``(n q, n_dof)``, element-major; ``None`` for nodal values of the load alone), with the
-    inputs as reported. A ground input without ``load=`` keeps its inputs instead: ``gauss``
-    is None and the Gauss-point load is ``sum_j inputs_gauss[j] weights[j]`` (``w`` arrays of
-    ``n q`` values, ``weights`` of shape ``(w, n_dof)``), never formed: the modal loads are one
-    superposition with ``weights phi_hat``, and the coupled core reads the inputs in its march."""
+    (``nodal_given``, ``(n + 1, n_dof)``) and at the ``q`` Gauss points of every element
+    (``gauss``, ``(n q, n_dof)``, element-major; ``None`` for nodal values of the load alone),
+    with the inputs as reported. A ground input without ``load=`` keeps its inputs instead:
+    ``nodal_given`` and ``gauss`` are None, the Gauss-point load is
+    ``sum_j inputs_gauss[j] weights[j]`` (``w`` arrays of ``n q`` values, ``weights`` of shape
+    ``(w, n_dof)``) and the nodal one the same sum over the rows of ``inputs_nodal``. The modal
+    loads are one superposition of each with ``weights phi_hat``; the coupled core reads the
+    Gauss-point inputs in its march, and takes the nodal force from :meth:`nodal`."""
 
     t: _Array
-    nodal: _Array
+    nodal_given: _Array | None
     gauss: _Array | None
     q: int
     load: _Array | None
@@ -353,6 +355,19 @@ class _Forcing:
     inputs_gauss: list[_Array] | None = None
     weights: _Array | None = None
     deferred: tuple[tuple[str, _Array], ...] = ()
+    inputs_nodal: _Array | None = None
+
+    @property
+    def n_elements(self) -> int:
+        return self.t.size - 1
+
+    def nodal(self) -> _Array:
+        """The force at the nodes, ``(n + 1, n_dof)``: the one given, or (a ground input
+        alone) ``G_k z + G_b z'`` formed from the nodal inputs now, in one superposition."""
+        if self.nodal_given is not None:
+            return self.nodal_given
+        assert self.inputs_nodal is not None and self.weights is not None
+        return superpose(self.inputs_nodal.T, self.weights)[0]
 
     def check_deferred(self) -> None:
         """The one-line error of the first input whose finiteness was left to the solve (see
@@ -362,8 +377,12 @@ class _Forcing:
     def modal_load(self, modal: ModalAnalysis) -> Any:
         """``phi_hat^T F`` per mode, in the form :func:`solve_modal_batch` takes."""
         phi_hat = modal.phi_hat
-        modal_nodes = np.ascontiguousarray(superpose(self.nodal, phi_hat)[0].T)
-        n = self.nodal.shape[0] - 1
+        n = self.n_elements
+        if self.nodal_given is None and self.inputs_nodal is not None and self.weights is not None:
+            # a ground input alone: the modes' nodal loads from its rows, read in place
+            modal_nodes, _ = superpose_planes(list(self.inputs_nodal), self.weights @ phi_hat)
+        else:
+            modal_nodes = np.ascontiguousarray(superpose(self.nodal(), phi_hat)[0].T)
         if self.inputs_gauss is not None and self.weights is not None:
             # the modes' loads from the inputs, read in place and written mode by mode
             by_mode, finite = superpose_planes(self.inputs_gauss, self.weights @ phi_hat)
@@ -378,13 +397,13 @@ class _Forcing:
 
     def coupled_load(self) -> Any:
         """The block load, in the form :func:`tractor_fem.solve_coupled` takes."""
-        n, d = self.nodal.shape[0] - 1, self.nodal.shape[1]
+        nodal = self.nodal()
         if self.inputs_gauss is not None and self.weights is not None:
-            return coupled.InputLoad(weights=self.weights.T, gauss=self.inputs_gauss, nodal=self.nodal)
+            return coupled.InputLoad(weights=self.weights.T, gauss=self.inputs_gauss, nodal=nodal)
         if self.gauss is None:
-            return self.nodal
-        n, d = self.nodal.shape[0] - 1, self.nodal.shape[1]
-        return GaussPointLoad(gauss=self.gauss.reshape(n, self.q, d), nodal=self.nodal)
+            return nodal
+        n, d = nodal.shape[0] - 1, nodal.shape[1]
+        return GaussPointLoad(gauss=self.gauss.reshape(n, self.q, d), nodal=nodal)
 
     def attach(self, resp: Response, keep: slice | NDArray[np.intp]) -> Response:
         """``resp`` with the inputs and deflections at its output nodes ``keep``."""
@@ -524,6 +543,7 @@ def _forcing(
     contacts: tuple[tuple[int, int], ...] = ()
     inputs_gauss: list[_Array] | None = None
     input_weights: _Array | None = None
+    inputs_nodal: _Array | None = None
     deferred: list[tuple[str, _Array]] = []
     if ground is not None:
         influence, kr, br, inputs, names = _ground_form(model, ground)
@@ -543,12 +563,13 @@ def _forcing(
         zz_rows = _core.stack_rows(inputs=[np.ascontiguousarray(a, dtype=np.float64) for a in zs + zds])
         z_nodes, zd_nodes = zz_rows[:m_in].T, zz_rows[m_in:].T
         weights = np.vstack([kr.T, br.T])
-        g_nodes = superpose(zz_rows.T, weights)[0]
-        f_nodes = g_nodes if f_nodes is None else f_nodes + g_nodes
         if load is None:
-            # the ground alone: its inputs and weights stand for the Gauss-point load
-            inputs_gauss, input_weights = planes, weights
+            # the ground alone: its inputs and weights stand for the load, at the Gauss
+            # points and at the nodes (formed only where a solve needs it: _Forcing.nodal)
+            inputs_gauss, input_weights, inputs_nodal = planes, weights, zz_rows
         else:
+            assert f_nodes is not None
+            f_nodes = f_nodes + superpose(zz_rows.T, weights)[0]
             g_gauss, finite = superpose(np.stack(planes, axis=1), weights)
             if not finite:
                 _check_deferred(tuple(deferred))
@@ -561,10 +582,9 @@ def _forcing(
         tol_k = 1e-12 * float(np.max(np.abs(model.stiffness).sum(axis=1))) * big
         tol_b = 1e-12 * float(np.max(np.abs(model.damping).sum(axis=1))) * big
         contacts = tuple((c, j) for j in range(m_in) for c in range(d) if abs(kr[c, j]) > tol_k or abs(br[c, j]) > tol_b)
-    assert f_nodes is not None
     return _Forcing(
         t=t,
-        nodal=f_nodes,
+        nodal_given=f_nodes,
         gauss=f_gauss,
         q=q,
         load=load_nodes,
@@ -576,6 +596,7 @@ def _forcing(
         inputs_gauss=inputs_gauss,
         weights=input_weights,
         deferred=tuple(deferred),
+        inputs_nodal=inputs_nodal,
     )
 
 

@@ -350,6 +350,52 @@ impl Row {
     }
 }
 
+/// Where the loads of a uniform mesh come from.
+#[derive(Clone, Copy)]
+enum LoadSource<'a> {
+    /// Values at the Gauss points, `q` per element.
+    Gauss(&'a [f64], usize),
+    /// Nodal values.
+    Nodal(&'a [f64]),
+}
+
+/// The interior-row loads of a uniform mesh ([`ModalSystem::interior_load`]: the same
+/// arithmetic, so the same values), for marches that read them row by row.
+#[derive(Clone, Copy)]
+pub struct UniformLoads<'a> {
+    h: f64,
+    cd: Condensed,
+    source: LoadSource<'a>,
+}
+
+impl UniformLoads<'_> {
+    /// The load of interior row `i` (1 <= i <= n_elements - 1).
+    #[inline(always)]
+    pub fn row(&self, i: usize) -> f64 {
+        let (h, cd) = (self.h, &self.cd);
+        match self.source {
+            LoadSource::Gauss(g, q) => {
+                // Element i's second-node load, then element i + 1's first-node load.
+                let mut b = 0.0;
+                for (w, v) in cd.gauss_weights[1].iter().zip(&g[(i - 1) * q..i * q]) {
+                    b += w * v;
+                }
+                let mut a = 0.0;
+                for (w, v) in cd.gauss_weights[0].iter().zip(&g[i * q..(i + 1) * q]) {
+                    a += w * v;
+                }
+                -h * b + -h * a
+            }
+            LoadSource::Nodal(f) => {
+                let w = &cd.load_weights;
+                let left = -h * (w[1][0] * f[i - 1] + w[1][1] * f[i]);
+                let right = -h * (w[0][0] * f[i] + w[0][1] * f[i + 1]);
+                left + right
+            }
+        }
+    }
+}
+
 /// One modal equation on a mesh, with an optional load: nodal values `F(t_i)` (linear
 /// between nodes), or values at the Gauss points of every element ([`Self::with_gauss_load`]).
 #[derive(Debug, Clone, Copy)]
@@ -497,6 +543,22 @@ impl<'a> ModalSystem<'a> {
     #[inline]
     fn load_between(&self, i: usize, left: (f64, &Condensed), right: (f64, &Condensed)) -> f64 {
         self.element_load(i, left.0, left.1).1 + self.element_load(i + 1, right.0, right.1).0
+    }
+
+    /// The interior-row loads of a uniform mesh with a load, what they share taken once
+    /// (None for other systems).
+    pub fn uniform_loads(&self) -> Option<UniformLoads<'a>> {
+        if !matches!(self.mesh, Mesh::Uniform { .. }) {
+            return None;
+        }
+        let h = self.mesh.element_length(1);
+        let cd = self.condensed(h);
+        let source = match (self.load_gauss, self.load) {
+            (Some(g), _) => LoadSource::Gauss(g, gauss_points_per_element(self.order)),
+            (None, Some(f)) => LoadSource::Nodal(f),
+            (None, None) => return None,
+        };
+        Some(UniformLoads { h, cd, source })
     }
 
     /// The load of interior row `i` (1 <= i <= n_elements - 1): [`Self::interior_row`]'s

@@ -714,6 +714,13 @@ impl UniformCentral {
     pub(crate) fn acceleration(&self, x: f64, v: f64) -> f64 {
         (0.0 - self.c * v - self.k * x) / self.m
     }
+    /// [`Self::at`] for a system with the nodal load `f` at the node: the acceleration
+    /// `(f - c v - k x) / m`, as the loaded recovery forms it.
+    #[inline(always)]
+    pub(crate) fn at_loaded(&self, prev: f64, x: f64, next: f64, f: f64) -> (f64, f64) {
+        let v = self.velocity(prev, next);
+        (v, (f - self.c * v - self.k * x) / self.m)
+    }
     /// `(velocity, acceleration)` at a node from its value and its neighbours' (in physical
     /// order), for a system without load.
     #[inline(always)]

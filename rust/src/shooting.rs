@@ -18,11 +18,11 @@
 
 use rayon::prelude::*;
 
-use crate::assembly::{Mesh, ModalSystem, Row};
+use crate::assembly::{Mesh, ModalSystem, Row, UniformLoads};
 use crate::banded::Banded;
 use crate::compensated::{step_power, two_sum, Compensated};
 use crate::envelope;
-use crate::error::{try_zeroed, CoreError, CoreResult};
+use crate::error::{CoreError, CoreResult};
 use crate::modal_solver::{interior_residual, Derivatives, Recovery, UniformCentral};
 use crate::report::{SolveReport, SolverKind};
 
@@ -62,7 +62,12 @@ impl StepRow {
     /// values, written as [`interior_residual`] writes it (the same rounding).
     #[inline(always)]
     fn residual(&self, prev: f64, x: f64, next: f64) -> f64 {
-        (self.load - (self.upper * (next - x) - self.lower * (x - prev) + self.sum * x)).abs()
+        self.residual_with(self.load, prev, x, next)
+    }
+    /// [`Self::residual`] with the row's load `f` given (rows that share their coefficients).
+    #[inline(always)]
+    fn residual_with(&self, f: f64, prev: f64, x: f64, next: f64) -> f64 {
+        (f - (self.upper * (next - x) - self.lower * (x - prev) + self.sum * x)).abs()
     }
 }
 
@@ -91,7 +96,14 @@ fn fmax(a: f64, b: f64) -> f64 {
 trait RowSource: Sync {
     /// Every row is the same (uniform mesh, no load).
     const CONSTANT: bool;
+    /// Every row has the same coefficients (uniform mesh); only the load may differ.
+    const SHARED: bool;
     fn step_row(&self, j: usize) -> StepRow;
+    /// The load of row `j`: `step_row(j).load`, without the rest of the row.
+    #[inline(always)]
+    fn row_load(&self, j: usize) -> f64 {
+        self.step_row(j).load
+    }
 }
 
 fn orient(r: Row, reversed: bool) -> Row {
@@ -107,6 +119,7 @@ struct UniformRows(StepRow);
 
 impl RowSource for UniformRows {
     const CONSTANT: bool = true;
+    const SHARED: bool = true;
     #[inline(always)]
     fn step_row(&self, _j: usize) -> StepRow {
         self.0
@@ -122,6 +135,7 @@ struct GeneralRows<'a> {
 
 impl RowSource for GeneralRows<'_> {
     const CONSTANT: bool = false;
+    const SHARED: bool = false;
     #[inline(always)]
     fn step_row(&self, j: usize) -> StepRow {
         let i = if self.reversed { self.n - j } else { j };
@@ -131,44 +145,34 @@ impl RowSource for GeneralRows<'_> {
 }
 
 /// Uniform mesh with a load: the coefficients of one row for all (every row's are the same),
-/// and each row's load from a table formed once ([`row_loads`]).
+/// and each row's load ([`ModalSystem::interior_load`]) formed where it is read.
 struct UniformLoadedRows<'a> {
     row: StepRow,
-    loads: &'a [f64],
+    loads: UniformLoads<'a>,
     n: usize,
     reversed: bool,
 }
 
 impl RowSource for UniformLoadedRows<'_> {
     const CONSTANT: bool = false;
+    const SHARED: bool = true;
     #[inline(always)]
     fn step_row(&self, j: usize) -> StepRow {
-        let i = if self.reversed { self.n - j } else { j };
         StepRow {
-            load: self.loads[i],
+            load: self.row_load(j),
             ..self.row
         }
     }
+    #[inline(always)]
+    fn row_load(&self, j: usize) -> f64 {
+        let i = if self.reversed { self.n - j } else { j };
+        self.loads.row(i)
+    }
 }
 
-/// The load of every interior row of a uniform mesh with a load (index = row; entries 0 and n
-/// unused), formed once in parallel for the maps and the final march; None for other systems.
-fn row_loads(sys: &ModalSystem) -> CoreResult<Option<Vec<f64>>> {
-    let n = sys.n_elements();
-    if !(matches!(sys.mesh, Mesh::Uniform { .. }) && sys.has_load() && n >= 2) {
-        return Ok(None);
-    }
-    const BLOCK: usize = 1 << 14;
-    let mut loads = try_zeroed(n + 1)?;
-    loads[1..n]
-        .par_chunks_mut(BLOCK)
-        .enumerate()
-        .for_each(|(b, c)| {
-            for (j, v) in c.iter_mut().enumerate() {
-                *v = sys.interior_load(1 + b * BLOCK + j);
-            }
-        });
-    Ok(Some(loads))
+/// The row loads of a uniform mesh with a load, two elements or more.
+fn uniform_loaded<'a>(sys: &ModalSystem<'a>) -> Option<UniformLoads<'a>> {
+    sys.uniform_loads().filter(|_| sys.n_elements() >= 2)
 }
 
 /// March state as unevaluated sums `eta + eta_lo`, `delta + delta_lo`: every step uses the
@@ -240,6 +244,47 @@ fn segment_map<R: RowSource>(rows: &R, from: usize, to: usize, load: bool) -> Ma
     }
 }
 
+/// [`segment_map`] of the segments `b[l]..b[l + 1]` (at most LANES), with their load: the
+/// load responses marched in lockstep over the segments' common length, and the linear part
+/// once for all of them there (their rows share the coefficients, so every segment's linear
+/// part is the same march); the rest of each segment alone. The same steps, the same values.
+/// For rows that share their coefficients.
+fn lockstep_maps<R: RowSource>(rows: &R, b: &[usize]) -> Vec<Map> {
+    let lanes = b.len() - 1;
+    let common = b.windows(2).map(|w| w[1] - w[0]).min().unwrap_or(0);
+    let row = rows.step_row(b[0]);
+    let (mut u, mut v) = (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0));
+    let mut w = Lanes::new(0.0, 0.0);
+    let mut f = [[0.0f64; LANES]; SUB_BLOCK];
+    let mut k = 0;
+    while k < common {
+        let count = SUB_BLOCK.min(common - k);
+        gather_loads(rows, &b[..lanes], k, &mut f[..count]);
+        for fs in &f[..count] {
+            u.step(&row, false);
+            v.step(&row, false);
+            w.step::<true>(&row, fs);
+        }
+        k += count;
+    }
+    (0..lanes)
+        .map(|l| {
+            let (mut u, mut v, mut w) = (u, v, w.chain(l));
+            for j in b[l] + common..b[l + 1] {
+                let row = rows.step_row(j);
+                u.step(&row, false);
+                v.step(&row, false);
+                w.step(&row, true);
+            }
+            let ((ue, ud), (ve, vd), (we, wd)) = (u.value(), v.value(), w.value());
+            Map {
+                t: [[ue, ve], [ud, vd]],
+                p: [we, wd],
+            }
+        })
+        .collect()
+}
+
 /// Linear part of the map of rows `from..to` without load, marched with compensated
 /// chains and kept as `hi + lo` (row-major 2 x 2).
 fn linear_map<R: RowSource>(rows: &R, from: usize, to: usize) -> Vec<Compensated> {
@@ -280,6 +325,8 @@ struct Task<'a> {
     /// orientation is).
     out: &'a mut [f64],
     reversed: bool,
+    /// Physical index of the node in `out[0]` (and in `dv[0]`, `da[0]`).
+    base: usize,
     /// Filled by the march: residual of rows from+2 ..= to-2 and magnitude of nodes
     /// from+1 ..= to-1 (the rest need nodes other tasks write, or that are overwritten).
     res_max: f64,
@@ -296,6 +343,14 @@ struct Task<'a> {
     derived: usize,
 }
 
+/// What a derivative recovery fused with the march needs: the formulas of the uniform mesh
+/// and, for a loaded system, the nodal loads its accelerations take.
+#[derive(Clone, Copy, Default)]
+struct Central<'a> {
+    uc: UniformCentral,
+    load: Option<&'a [f64]>,
+}
+
 /// Steps of the lockstep march between two derivative passes: a block of every lane's values
 /// (16 x 1024 x 8 bytes) stays in the core's cache until its derivatives are taken.
 const DERIVATIVE_BLOCK: usize = 1024;
@@ -303,7 +358,7 @@ const DERIVATIVE_BLOCK: usize = 1024;
 /// Velocity and acceleration of the task's nodes in marching order `derived .. upto` (each
 /// has both neighbours written), from the stored values: one contiguous physical run.
 #[inline(always)]
-fn derive(t: &mut Task, upto: usize, uc: &UniformCentral) {
+fn derive(t: &mut Task, upto: usize, c: &Central) {
     let (j0, j1) = (t.derived, upto);
     if j1 <= j0 {
         return;
@@ -316,11 +371,25 @@ fn derive(t: &mut Task, upto: usize, uc: &UniformCentral) {
     };
     let mut nf = 0.0f64;
     let values = t.out[p0 - 1..=p1].windows(3);
-    for ((w, v), a) in values.zip(&mut t.dv[p0..p1]).zip(&mut t.da[p0..p1]) {
-        let (vi, ai) = uc.at(w[0], w[1], w[2]);
-        *v = vi;
-        *a = ai;
-        nf += (vi - vi) + (ai - ai);
+    let slots = t.dv[p0..p1].iter_mut().zip(&mut t.da[p0..p1]);
+    match c.load {
+        None => {
+            for (w, (v, a)) in values.zip(slots) {
+                let (vi, ai) = c.uc.at(w[0], w[1], w[2]);
+                *v = vi;
+                *a = ai;
+                nf += (vi - vi) + (ai - ai);
+            }
+        }
+        Some(f) => {
+            let f = &f[t.base + p0..t.base + p1];
+            for ((w, (v, a)), &fi) in values.zip(slots).zip(f) {
+                let (vi, ai) = c.uc.at_loaded(w[0], w[1], w[2], fi);
+                *v = vi;
+                *a = ai;
+                nf += (vi - vi) + (ai - ai);
+            }
+        }
     }
     t.der_nonfinite += nf;
     t.derived = j1;
@@ -363,15 +432,70 @@ fn stream_copy(dst: &mut [f64], src: &[f64]) {
     dst.copy_from_slice(src);
 }
 
-/// Compensated state of the lanes of a shared-row march, structure of arrays ([`Chain`] per
-/// lane), with the lanes' statistics of the nodes written so far (as the row-by-row march
-/// keeps them).
+/// [`Chain`]s of LANES independent marches, structure of arrays: one step of all of them
+/// vectorises.
 #[derive(Clone, Copy, Default)]
-struct Lockstep {
+struct Lanes {
     eta: [f64; LANES],
     eta_lo: [f64; LANES],
     delta: [f64; LANES],
     delta_lo: [f64; LANES],
+}
+
+impl Lanes {
+    fn new(eta: f64, delta: f64) -> Self {
+        Lanes {
+            eta: [eta; LANES],
+            delta: [delta; LANES],
+            ..Lanes::default()
+        }
+    }
+    /// [`Chain::step`] of every lane with the shared coefficients of `row`: with `LOAD` each
+    /// lane's load `f[l]` added as the chain adds it (a zero load gives `Chain::step(row,
+    /// false)`), without it no load term at all.
+    #[inline(always)]
+    fn step<const LOAD: bool>(&mut self, row: &StepRow, f: &[f64; LANES]) {
+        for l in 0..LANES {
+            let mut inc = row.gap * (self.delta[l] + self.delta_lo[l])
+                - row.sum * (self.eta[l] + self.eta_lo[l]);
+            if LOAD {
+                inc += f[l];
+            }
+            let inc = inc * row.inv_upper;
+            let (dn, err) = two_sum(self.delta[l], inc);
+            self.delta[l] = dn;
+            self.delta_lo[l] += err;
+            let (xn, err2) = two_sum(self.eta[l], dn);
+            self.eta[l] = xn;
+            self.eta_lo[l] += err2 + self.delta_lo[l];
+        }
+    }
+    fn chain(&self, l: usize) -> Chain {
+        Chain {
+            eta: self.eta[l],
+            eta_lo: self.eta_lo[l],
+            delta: self.delta[l],
+            delta_lo: self.delta_lo[l],
+        }
+    }
+}
+
+/// `f[s][l]`: the load of step `k + s` of lane `l`, whose steps start at row `from[l]`
+/// (lanes beyond `from.len()` keep theirs: they march and write nothing).
+#[inline(always)]
+fn gather_loads<R: RowSource>(rows: &R, from: &[usize], k: usize, f: &mut [[f64; LANES]]) {
+    for (l, &j0) in from.iter().enumerate() {
+        for (s, fs) in f.iter_mut().enumerate() {
+            fs[l] = rows.row_load(j0 + k + s);
+        }
+    }
+}
+
+/// Compensated state of the lanes of a shared-coefficient march ([`Lanes`]), with the lanes'
+/// statistics of the nodes written so far (as the row-by-row march keeps them).
+#[derive(Clone, Copy, Default)]
+struct Lockstep {
+    lanes: Lanes,
     /// The last two nodes written.
     p1: [f64; LANES],
     p2: [f64; LANES],
@@ -381,45 +505,44 @@ struct Lockstep {
 }
 
 impl Lockstep {
-    /// Steps `k0..k1` of every lane with the one shared row ([`Chain::step`] without load).
-    /// The nodes of [`SUB_BLOCK`] steps are held in a small buffer; their statistics are
-    /// taken there, across the lanes, and then they are copied to each task's contiguous
-    /// run. Lanes beyond `tasks` march too and write nothing.
+    /// Steps `k0..k1` of every lane with the coefficients of `row`, shared by every row, and
+    /// with `LOAD` each row's own load from `rows`. The nodes of [`SUB_BLOCK`] steps are held
+    /// in a small buffer; their statistics are taken there, across the lanes, and then they
+    /// are copied to each task's contiguous run. Lanes beyond `tasks` march too and write
+    /// nothing.
     #[inline(always)]
-    fn march<const RES: bool>(
+    fn march<R: RowSource, const RES: bool, const LOAD: bool>(
         &mut self,
         row: &StepRow,
+        rows: &R,
         tasks: &mut [Task],
         (k0, k1): (usize, usize),
         stream: bool,
     ) {
-        let Lockstep {
-            eta: mut e,
-            eta_lo: mut el,
-            delta: mut d,
-            delta_lo: mut dl,
-            ..
-        } = *self;
+        let mut ch = self.lanes;
         let mut held = [[0.0f64; LANES]; SUB_BLOCK];
+        let mut f = [[0.0f64; LANES]; SUB_BLOCK];
+        let mut from = [0usize; LANES];
+        for (fr, t) in from.iter_mut().zip(tasks.iter()) {
+            *fr = t.from;
+        }
+        let from = &from[..tasks.len()];
         let mut k = k0;
         while k < k1 {
             let count = SUB_BLOCK.min(k1 - k);
-            for nodes in held.iter_mut().take(count) {
+            if LOAD {
+                gather_loads(rows, from, k, &mut f[..count]);
+            }
+            for (nodes, fs) in held.iter_mut().zip(&f).take(count) {
+                ch.step::<LOAD>(row, fs);
                 for l in 0..LANES {
-                    let inc = (row.gap * (d[l] + dl[l]) - row.sum * (e[l] + el[l])) * row.inv_upper;
-                    let (dn, err) = two_sum(d[l], inc);
-                    d[l] = dn;
-                    dl[l] += err;
-                    let (xn, err2) = two_sum(e[l], dn);
-                    e[l] = xn;
-                    el[l] += err2 + dl[l];
-                    nodes[l] = xn + el[l];
+                    nodes[l] = ch.eta[l] + ch.eta_lo[l];
                 }
             }
             // Steps 0 and 1 have no row of the task centred behind them.
             let first = 2usize.saturating_sub(k).min(count);
-            self.take_stats::<false>(row, &held[..first]);
-            self.take_stats::<RES>(row, &held[first..count]);
+            self.take_stats::<false, LOAD>(row, &held[..first], &f[..first]);
+            self.take_stats::<RES, LOAD>(row, &held[first..count], &f[first..count]);
             for (l, t) in tasks.iter_mut().enumerate() {
                 // The lane's nodes in physical order, then to the task's run.
                 let mut col = [0.0f64; SUB_BLOCK];
@@ -444,13 +567,19 @@ impl Lockstep {
             }
             k += count;
         }
-        (self.eta, self.eta_lo, self.delta, self.delta_lo) = (e, el, d, dl);
+        self.lanes = ch;
     }
 
     /// The statistics of the held nodes, in marching order, as the row-by-row march takes
-    /// them: with `RES` the residual of the row centred one node back.
+    /// them: with `RES` the residual of the row centred one node back (with `LOAD` its load
+    /// from `f`, else the shared row's).
     #[inline(always)]
-    fn take_stats<const RES: bool>(&mut self, row: &StepRow, held: &[[f64; LANES]]) {
+    fn take_stats<const RES: bool, const LOAD: bool>(
+        &mut self,
+        row: &StepRow,
+        held: &[[f64; LANES]],
+        f: &[[f64; LANES]],
+    ) {
         let Lockstep {
             mut p1,
             mut p2,
@@ -459,11 +588,12 @@ impl Lockstep {
             mut nf,
             ..
         } = *self;
-        for nodes in held {
+        for (s, nodes) in held.iter().enumerate() {
             for l in 0..LANES {
                 let x = nodes[l];
                 if RES {
-                    rmax[l] = fmax(rmax[l], row.residual(p2[l], p1[l], x));
+                    let load = if LOAD { f[s][l] } else { row.load };
+                    rmax[l] = fmax(rmax[l], row.residual_with(load, p2[l], p1[l], x));
                 }
                 xmax[l] = fmax(xmax[l], x.abs());
                 nf[l] += x - x;
@@ -483,7 +613,7 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
     rows: &R,
     tasks: &mut [Task],
     load: bool,
-    uc: UniformCentral,
+    uc: Central<'_>,
 ) {
     let lanes = tasks.len();
     let common = tasks.iter().map(|t| t.to - t.from).min().unwrap_or(0);
@@ -494,14 +624,14 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
     // Stored values of the two previous nodes of each lane.
     let (mut p1, mut p2) = ([0.0f64; LANES], [0.0f64; LANES]);
     let mut chains = [Chain::default(); LANES];
-    if R::CONSTANT {
-        // Structure of arrays over the lanes, one shared row: the step vectorises. Missing
-        // lanes of a short group repeat its last and write nothing.
-        let row = rows.step_row(0);
+    if R::SHARED {
+        // Structure of arrays over the lanes, shared coefficients: the step vectorises.
+        // Missing lanes of a short group repeat its last and write nothing.
+        let row = rows.step_row(tasks[0].from);
         let mut ls = Lockstep::default();
         for l in 0..LANES {
             let t = &tasks[l.min(lanes - 1)];
-            (ls.eta[l], ls.delta[l]) = t.x0;
+            (ls.lanes.eta[l], ls.lanes.delta[l]) = t.x0;
         }
         // In blocks, so that the derivatives of a block's nodes are taken while its values
         // are in cache, one task's contiguous run at a time.
@@ -509,7 +639,11 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
         while k0 < stop {
             let k1 = (k0 + DERIVATIVE_BLOCK).min(stop);
             // Without derivatives nothing reads the nodes back soon: they are streamed.
-            ls.march::<RES>(&row, tasks, (k0, k1), !DER);
+            if R::CONSTANT {
+                ls.march::<R, RES, false>(&row, rows, tasks, (k0, k1), !DER);
+            } else {
+                ls.march::<R, RES, true>(&row, rows, tasks, (k0, k1), !DER);
+            }
             if DER {
                 for t in tasks.iter_mut() {
                     derive(t, k1 - 1, &uc);
@@ -524,12 +658,7 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
             unsafe { std::arch::x86_64::_mm_sfence() };
         }
         for l in 0..lanes {
-            chains[l] = Chain {
-                eta: ls.eta[l],
-                eta_lo: ls.eta_lo[l],
-                delta: ls.delta[l],
-                delta_lo: ls.delta_lo[l],
-            };
+            chains[l] = ls.lanes.chain(l);
             (p1[l], p2[l]) = (ls.p1[l], ls.p2[l]);
             (rmax[l], xmax[l], nf[l]) = (ls.rmax[l], ls.xmax[l], ls.nf[l]);
         }
@@ -571,7 +700,7 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
             p1[l] = x;
             write(t.out, t.reversed, k, x);
         }
-        if DER && R::CONSTANT {
+        if DER && R::SHARED {
             derive(t, len.saturating_sub(1), &uc);
         }
         t.res_max = rmax[l];
@@ -586,7 +715,7 @@ unsafe fn march_group_avx2<R: RowSource, const RES: bool, const DER: bool>(
     rows: &R,
     tasks: &mut [Task],
     load: bool,
-    uc: UniformCentral,
+    uc: Central<'_>,
 ) {
     march_group::<R, RES, DER>(rows, tasks, load, uc)
 }
@@ -595,7 +724,7 @@ fn march_group_dispatch<R: RowSource, const RES: bool, const DER: bool>(
     rows: &R,
     tasks: &mut [Task],
     load: bool,
-    uc: UniformCentral,
+    uc: Central<'_>,
 ) {
     #[cfg(target_arch = "x86_64")]
     {
@@ -613,7 +742,7 @@ fn run_tasks<R: RowSource, const RES: bool, const DER: bool>(
     tasks: &mut [Task],
     load: bool,
     parallel: bool,
-    uc: UniformCentral,
+    uc: Central<'_>,
 ) {
     // Tasks of equal length sit together so that a group shares its rows' trip count.
     if parallel && tasks.len() > LANES {
@@ -679,6 +808,19 @@ fn maps_of<R: RowSource>(
         let mut v = vec![full; k];
         v[k - 1] = last;
         return v;
+    }
+    if R::SHARED && load {
+        // Shared coefficients with a load: LANES segments' maps marched in lockstep.
+        let groups: Vec<&[usize]> = (0..k)
+            .step_by(LANES)
+            .map(|s| &bounds[s..=(s + LANES).min(k)])
+            .collect();
+        let maps: Vec<Vec<Map>> = if parallel {
+            groups.par_iter().map(|b| lockstep_maps(rows, b)).collect()
+        } else {
+            groups.iter().map(|b| lockstep_maps(rows, b)).collect()
+        };
+        return maps.concat();
     }
     if parallel {
         (0..k)
@@ -752,9 +894,10 @@ fn final_march<R: RowSource>(
     load: bool,
     parallel: bool,
     residual: bool,
-    der: Option<(&mut MarchDerivatives, UniformCentral)>,
+    der: Option<(&mut MarchDerivatives, Central<'_>)>,
 ) -> (MarchStats, bool) {
     let k = bounds.len() - 1;
+    let n = eta.len() - 1;
     let outs = segment_pieces(eta, bounds, reversed);
     let fused = der.is_some();
     let (dvs, das, uc) = match der {
@@ -763,7 +906,7 @@ fn final_march<R: RowSource>(
             segment_pieces(d.a, bounds, reversed),
             uc,
         ),
-        None => (Vec::new(), Vec::new(), UniformCentral::default()),
+        None => (Vec::new(), Vec::new(), Central::default()),
     };
     let mut dvs = dvs.into_iter();
     let mut das = das.into_iter();
@@ -775,6 +918,11 @@ fn final_march<R: RowSource>(
             x0: starts[s],
             out,
             reversed,
+            base: if reversed {
+                n - bounds[s + 1]
+            } else {
+                bounds[s] + 1
+            },
             res_max: 0.0,
             x_max: 0.0,
             nonfinite: 0.0,
@@ -874,11 +1022,22 @@ fn shared_rows(sys: &ModalSystem) -> bool {
     matches!(sys.mesh, Mesh::Uniform { .. }) && !sys.has_load() && sys.n_elements() >= 2
 }
 
-/// What the march recovers with the nodal values when asked: the derivatives' formula when
-/// every row is the same (else the caller recovers them in a pass of its own).
-fn fused_central(sys: &ModalSystem, der: &Option<&mut MarchDerivatives>) -> Option<UniformCentral> {
-    if der.is_some() && shared_rows(sys) {
-        UniformCentral::of(sys)
+/// What the march recovers with the nodal values when asked: the derivatives' formulas when
+/// the rows share their coefficients, and the nodal loads of a loaded system's accelerations
+/// (else the caller recovers them in a pass of its own).
+fn fused_central<'a>(
+    sys: &ModalSystem<'a>,
+    der: &Option<&mut MarchDerivatives>,
+) -> Option<Central<'a>> {
+    if der.is_none() {
+        return None;
+    }
+    let uc = UniformCentral::of(sys)?;
+    if shared_rows(sys) {
+        Some(Central { uc, load: None })
+    } else if uniform_loaded(sys).is_some() {
+        // the accelerations need the nodal loads (a solve that recovers them has them)
+        sys.load.map(|f| Central { uc, load: Some(f) })
     } else {
         None
     }
@@ -886,14 +1045,13 @@ fn fused_central(sys: &ModalSystem, der: &Option<&mut MarchDerivatives>) -> Opti
 
 /// Row sources for a system, by kind, handed to `body`.
 macro_rules! dispatch_rows {
-    ($sys:expr, $reversed:expr, $loads:expr, |$rows:ident, $shared:ident| $body:expr) => {{
-        let loads: Option<&[f64]> = $loads;
+    ($sys:expr, $reversed:expr, |$rows:ident, $shared:ident| $body:expr) => {{
         if shared_rows($sys) {
             let r = orient($sys.interior_row(1), $reversed);
             let $rows = UniformRows(StepRow::of(r, 0.0));
             let $shared = true;
             $body
-        } else if let Some(loads) = loads {
+        } else if let Some(loads) = uniform_loaded($sys) {
             let r = orient($sys.interior_row(1), $reversed);
             let $rows = UniformLoadedRows {
                 row: StepRow::of(r, 0.0),
@@ -944,8 +1102,7 @@ pub(crate) fn solve_boundary_segmented(
     }
     let bounds = segment_bounds(sys, 1);
     let k = bounds.len() - 1;
-    let table = row_loads(sys)?;
-    let maps = dispatch_rows!(sys, reversed, table.as_deref(), |rows, shared| maps_of(
+    let maps = dispatch_rows!(sys, reversed, |rows, shared| maps_of(
         &rows, &bounds, load, shared, parallel
     ));
     check_maps(&maps)?;
@@ -992,15 +1149,9 @@ pub(crate) fn solve_boundary_segmented(
     eta[node(1)] = starts[0].0;
     let central = fused_central(sys, &der);
     let fused = central.and_then(|uc| der.as_deref_mut().map(|d| (d, uc)));
-    let (stats, der_finite) =
-        dispatch_rows!(
-            sys,
-            reversed,
-            table.as_deref(),
-            |rows, _shared| final_march(
-                &rows, &bounds, &starts, eta, reversed, load, parallel, residual, fused
-            )
-        );
+    let (stats, der_finite) = dispatch_rows!(sys, reversed, |rows, _shared| final_march(
+        &rows, &bounds, &starts, eta, reversed, load, parallel, residual, fused
+    ));
     eta[node(n)] = far;
     let stats = complete_stats(sys, &bounds, eta, node, stats, residual);
     let filled = match (central, der) {
@@ -1073,8 +1224,7 @@ pub(crate) fn solve_initial_segmented(
     }
     let bounds = segment_bounds(sys, 1);
     let k = bounds.len() - 1;
-    let table = row_loads(sys)?;
-    let maps = dispatch_rows!(sys, false, table.as_deref(), |rows, shared| maps_of(
+    let maps = dispatch_rows!(sys, false, |rows, shared| maps_of(
         &rows, &bounds, load, shared, parallel
     ));
     check_maps(&maps)?;
@@ -1094,10 +1244,9 @@ pub(crate) fn solve_initial_segmented(
     }
     let central = fused_central(sys, &der);
     let fused = central.and_then(|uc| der.as_deref_mut().map(|d| (d, uc)));
-    let (stats, der_finite) =
-        dispatch_rows!(sys, false, table.as_deref(), |rows, _shared| final_march(
-            &rows, &bounds, &starts, eta, false, load, parallel, residual, fused
-        ));
+    let (stats, der_finite) = dispatch_rows!(sys, false, |rows, _shared| final_march(
+        &rows, &bounds, &starts, eta, false, load, parallel, residual, fused
+    ));
     let stats = complete_stats(sys, &bounds, eta, |j| j, stats, residual);
     let filled = match (central, der) {
         (Some(_), Some(d)) => {
@@ -1212,6 +1361,106 @@ mod tests {
         }
     }
 
+    /// A loaded system's rows with the row-by-row path forced (not shared): the march each
+    /// lockstep path must reproduce.
+    struct RowByRow<'a>(UniformLoadedRows<'a>);
+
+    impl RowSource for RowByRow<'_> {
+        const CONSTANT: bool = false;
+        const SHARED: bool = false;
+        fn step_row(&self, j: usize) -> StepRow {
+            self.0.step_row(j)
+        }
+    }
+
+    fn loaded_values(n: usize, q: usize) -> (Vec<f64>, Vec<f64>) {
+        let f = |t: f64| (3.1 * t).sin() + 0.3 * (11.0 * t).cos() + 0.1;
+        let h = 5.0 / n as f64;
+        let nodal = (0..=n).map(|i| f(i as f64 * h)).collect();
+        let gauss = (0..n * q)
+            .map(|g| f(((g / q) as f64 + (g % q) as f64 / q as f64 + 0.25) * h))
+            .collect();
+        (nodal, gauss)
+    }
+
+    #[test]
+    fn uniform_loads_are_the_interior_loads() {
+        for order in 1..=3 {
+            let n = 37;
+            let (nodal, gauss) = loaded_values(n, order + 1);
+            let base = sys(n);
+            for with_gauss in [false, true] {
+                let s = ModalSystem::new(base.coef, base.mesh, Some(&nodal))
+                    .and_then(|s| s.with_order(order))
+                    .and_then(|s| s.with_gauss_load(with_gauss.then_some(&gauss[..])))
+                    .unwrap();
+                let loads = s.uniform_loads().unwrap();
+                for i in 1..n {
+                    assert_eq!(loads.row(i).to_bits(), s.interior_load(i).to_bits());
+                }
+            }
+        }
+        assert!(sys(5).uniform_loads().is_none());
+    }
+
+    #[test]
+    fn loaded_lockstep_equals_the_row_by_row_march() {
+        // Segments of unequal length (tails), groups of fewer than LANES, both orientations.
+        let n = 20_000;
+        let (nodal, gauss) = loaded_values(n, 3);
+        let base = sys(n);
+        let s = ModalSystem::new(base.coef, base.mesh, Some(&nodal))
+            .and_then(|s| s.with_order(2))
+            .and_then(|s| s.with_gauss_load(Some(&gauss)))
+            .unwrap();
+        for reversed in [false, true] {
+            let rows = || UniformLoadedRows {
+                row: StepRow::of(orient(s.interior_row(1), reversed), 0.0),
+                loads: s.uniform_loads().unwrap(),
+                n,
+                reversed,
+            };
+            for count in [1usize, 5, 16, 23] {
+                let mut bounds: Vec<usize> = (0..=count).map(|i| 1 + i * (n - 1) / count).collect();
+                bounds[count] = n;
+                if count > 2 {
+                    bounds[1] += 7; // one segment longer, one shorter
+                }
+                let shared = maps_of(&rows(), &bounds, true, false, true);
+                let single = maps_of(&RowByRow(rows()), &bounds, true, false, false);
+                assert_eq!(format!("{shared:?}"), format!("{single:?}"));
+                let starts: Vec<(f64, f64)> = shared.iter().map(|m| (m.p[0], m.t[1][1])).collect();
+                for residual in [false, true] {
+                    let (mut a, mut b) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+                    let sa = final_march(
+                        &rows(),
+                        &bounds,
+                        &starts,
+                        &mut a,
+                        reversed,
+                        true,
+                        true,
+                        residual,
+                        None,
+                    );
+                    let sb = final_march(
+                        &RowByRow(rows()),
+                        &bounds,
+                        &starts,
+                        &mut b,
+                        reversed,
+                        true,
+                        false,
+                        residual,
+                        None,
+                    );
+                    assert_eq!(a, b);
+                    assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
+                }
+            }
+        }
+    }
+
     #[test]
     #[ignore = "timing probe: cargo test --release -- --ignored --nocapture"]
     fn timing_probe() {
@@ -1238,7 +1487,7 @@ mod tests {
         let mut best = f64::MAX;
         for _ in 0..15 {
             let t = std::time::Instant::now();
-            dispatch_rows!(&s, false, None, |rows, shared| maps_of(
+            dispatch_rows!(&s, false, |rows, shared| maps_of(
                 &rows, &bounds, false, shared, true
             ));
             best = best.min(t.elapsed().as_secs_f64());
