@@ -329,6 +329,40 @@ def test_solve_modal_callable_load_is_the_gauss_form() -> None:
     np.testing.assert_allclose(batch.eta[1], 2 * eta(sol.t), rtol=0, atol=2e-12)
 
 
+@pytest.mark.parametrize("where", ["gauss", "nodal"])
+@pytest.mark.parametrize("batch", [False, True])
+@pytest.mark.parametrize("trusted", [False, True])
+def test_a_gauss_point_load_not_finite_is_named(where: str, batch: bool, trusted: bool) -> None:
+    # Checked before any work, or (a load whose caller has checked it, as forced_response's
+    # modal loads) by the core as it takes the values: a one-line error naming the argument.
+    n, q = 20, 3
+    gauss, nodal = np.ones((2, n, q)), np.ones((2, n + 1))
+    if where == "gauss":
+        gauss[1, 4, 2] = np.nan
+    else:
+        nodal[1, 6] = -np.inf
+    kind = tf.galerkin.FiniteGaussPointLoad if trusted else tf.GaussPointLoad
+    kw: dict[str, Any] = {"t_span": (0.0, 2.0), "n_elements": n, "order": 2}
+    if batch:
+        load = kind(gauss=gauss, nodal=nodal)
+        run = lambda: tf.solve_modal_batch(
+            omega2=[4.0, 9.0], damping=[0.1, 0.2], initial=([1.0, 1.0], [0.0, 0.0]), load=load, **kw
+        ).raise_first_error()
+        flat = (n * q + 4 * q + 2) if where == "gauss" else (n + 1) + 6
+    else:
+        load = kind(gauss=gauss[1], nodal=nodal[1])
+        run = lambda: tf.solve_modal(omega2=4.0, damping=0.1, initial=(1.0, 0.0), load=load, **kw)
+        flat = (4 * q + 2) if where == "gauss" else 6
+    if not trusted:
+        message = rf"^load: entry {flat} \(flat\) is not finite$"
+    elif where == "gauss":
+        message = r"^(system 1: )?load: Gauss-point value 2 of element 4 is not finite$"
+    else:
+        message = r"^(system 1: )?load: entry 6 is not finite$"
+    with pytest.raises(ValueError, match=message):
+        run()
+
+
 def raising(t: np.ndarray) -> np.ndarray:
     raise RuntimeError("table lookup failed")
 

@@ -249,6 +249,13 @@ class GaussPointLoad:
     nodal: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class FiniteGaussPointLoad(GaussPointLoad):
+    """A :class:`GaussPointLoad` whose values the caller has already found finite (the modal
+    loads of ``forced_response``, from superpositions that report it): not scanned again before
+    the core, which checks them as it takes them."""
+
+
 def gauss_times(t: np.ndarray, order: int) -> np.ndarray:
     """Times (s) of the ``order + 1`` Gauss-Legendre points in every element of the node times
     ``t``, shape ``(len(t) - 1, order + 1)`` (element-major, increasing): the points at which
@@ -290,15 +297,10 @@ def require_finite_values(name: str, arr: np.ndarray) -> None:
         raise ValueError(f"{name}: the callable returned a non-finite value (flat entry {i})")
 
 
-def _check_finite(name: str, arr: np.ndarray) -> np.ndarray:
-    if not all_finite(arr):
-        i = int(np.flatnonzero(~np.isfinite(arr.reshape(-1)))[0])
-        raise ValueError(f"{name}: entry {i} (flat) is not finite")
-    return arr
-
-
 def _gauss_form(name: str, load: GaussPointLoad, count: int | None, n: int, order: int) -> tuple[np.ndarray | None, np.ndarray]:
-    """Flat nodal and Gauss arrays of a :class:`GaussPointLoad` for ``count`` systems (None: one)."""
+    """Flat nodal and Gauss arrays of a :class:`GaussPointLoad` for ``count`` systems (None: one).
+    Their finiteness is checked here, before any work, unless the caller has
+    (:class:`FiniteGaussPointLoad`); the core checks it again as it takes them."""
     q = order + 1
     lead = () if count is None else (count,)
     g = np.asarray(load.gauss, dtype=np.float64)
@@ -309,8 +311,13 @@ def _gauss_form(name: str, load: GaussPointLoad, count: int | None, n: int, orde
         nodal = np.asarray(load.nodal, dtype=np.float64)
         if nodal.shape != (*lead, n + 1):
             raise ValueError(f"{name}: nodal values of shape {(*lead, n + 1)} expected, got {nodal.shape}")
-        nodal = _check_finite(name, np.ascontiguousarray(nodal).reshape(-1))
-    return nodal, _check_finite(name, np.ascontiguousarray(g).reshape(-1))
+        nodal = np.ascontiguousarray(nodal).reshape(-1)
+    flat = np.ascontiguousarray(g).reshape(-1)
+    if not isinstance(load, FiniteGaussPointLoad):
+        for arr in (nodal, flat):
+            if arr is not None and not all_finite(arr):
+                raise ValueError(f"{name}: entry {int(np.flatnonzero(~np.isfinite(arr))[0])} (flat) is not finite")
+    return nodal, flat
 
 
 def _load_forms(

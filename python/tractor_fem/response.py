@@ -33,6 +33,7 @@ from . import _core, coupled
 from ._validation import all_finite, as_coordinates, check_finite_result, one_condition, one_of
 from .galerkin import (
     BatchSolution,
+    FiniteGaussPointLoad,
     GaussPointLoad,
     evaluate_load,
     gauss_times,
@@ -380,20 +381,24 @@ class _Forcing:
         n = self.n_elements
         if self.nodal_given is None and self.inputs_nodal is not None and self.weights is not None:
             # a ground input alone: the modes' nodal loads from its rows, read in place
-            modal_nodes, _ = superpose_planes(list(self.inputs_nodal), self.weights @ phi_hat)
+            modal_nodes, nodes_finite = superpose_planes(list(self.inputs_nodal), self.weights @ phi_hat)
         else:
-            modal_nodes = np.ascontiguousarray(superpose(self.nodal(), phi_hat)[0].T)
+            modal_nodes, nodes_finite = superpose(self.nodal(), phi_hat)
+            modal_nodes = np.ascontiguousarray(modal_nodes.T)
         if self.inputs_gauss is not None and self.weights is not None:
             # the modes' loads from the inputs, read in place and written mode by mode
             by_mode, finite = superpose_planes(self.inputs_gauss, self.weights @ phi_hat)
             if not finite:
                 self.check_deferred()
         elif self.gauss is not None:
-            by_mode = np.ascontiguousarray(superpose(self.gauss, phi_hat)[0].T)
+            by_mode, finite = superpose(self.gauss, phi_hat)
+            by_mode = np.ascontiguousarray(by_mode.T)
         else:
             return modal_nodes
         modal_gauss = by_mode.reshape(modal.n_modes, n, self.q)
-        return GaussPointLoad(gauss=modal_gauss, nodal=modal_nodes)
+        # the superpositions said whether they are finite: not scanned again before the core
+        kind = FiniteGaussPointLoad if finite and nodes_finite else GaussPointLoad
+        return kind(gauss=modal_gauss, nodal=modal_nodes)
 
     def coupled_load(self) -> Any:
         """The block load, in the form :func:`tractor_fem.solve_coupled` takes."""

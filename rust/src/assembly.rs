@@ -369,6 +369,43 @@ pub struct UniformLoads<'a> {
 }
 
 impl UniformLoads<'_> {
+    /// `out[s] = self.row(i0 + s)`, or `self.row(i0 - s)` when `reversed`: the loads of a run
+    /// of consecutive rows, the rule's size fixed for the loop.
+    #[inline(always)]
+    pub fn run(&self, i0: usize, reversed: bool, out: &mut [f64]) {
+        match self.source {
+            LoadSource::Gauss(g, 2) => self.gauss_run::<2>(g, i0, reversed, out),
+            LoadSource::Gauss(g, 3) => self.gauss_run::<3>(g, i0, reversed, out),
+            LoadSource::Gauss(g, 4) => self.gauss_run::<4>(g, i0, reversed, out),
+            _ => {
+                for (s, o) in out.iter_mut().enumerate() {
+                    *o = self.row(if reversed { i0 - s } else { i0 + s });
+                }
+            }
+        }
+    }
+
+    /// [`Self::run`] with `Q` Gauss points per element: [`Self::row`]'s sums, in its order.
+    #[inline(always)]
+    fn gauss_run<const Q: usize>(&self, g: &[f64], i0: usize, reversed: bool, out: &mut [f64]) {
+        let (h, cd) = (self.h, &self.cd);
+        let (w0, w1) = (&cd.gauss_weights[0], &cd.gauss_weights[1]);
+        for (s, o) in out.iter_mut().enumerate() {
+            let i = if reversed { i0 - s } else { i0 + s };
+            let both = &g[(i - 1) * Q..(i + 1) * Q];
+            let (left, right) = both.split_at(Q);
+            let mut b = 0.0;
+            for k in 0..Q {
+                b += w1[k] * left[k];
+            }
+            let mut a = 0.0;
+            for k in 0..Q {
+                a += w0[k] * right[k];
+            }
+            *o = -h * b + -h * a;
+        }
+    }
+
     /// The load of interior row `i` (1 <= i <= n_elements - 1).
     #[inline(always)]
     pub fn row(&self, i: usize) -> f64 {
@@ -430,7 +467,7 @@ impl<'a> ModalSystem<'a> {
                     got: f.len(),
                 });
             }
-            if let Some(i) = f.iter().position(|x| !x.is_finite()) {
+            if let Some(i) = crate::passes::first_not_finite(f) {
                 return Err(value_error("load", format!("entry {i} is not finite")));
             }
         }
@@ -477,10 +514,15 @@ impl<'a> ModalSystem<'a> {
                     got: g.len(),
                 });
             }
-            if let Some(i) = g.iter().position(|x| !x.is_finite()) {
+            if let Some(i) = crate::passes::first_not_finite(g) {
+                let q = gauss_points_per_element(self.order);
                 return Err(value_error(
-                    "load_gauss",
-                    format!("entry {i} is not finite"),
+                    "load",
+                    format!(
+                        "Gauss-point value {} of element {} is not finite",
+                        i % q,
+                        i / q
+                    ),
                 ));
             }
         }

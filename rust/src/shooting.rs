@@ -104,6 +104,13 @@ trait RowSource: Sync {
     fn row_load(&self, j: usize) -> f64 {
         self.step_row(j).load
     }
+    /// `out[s] = row_load(j0 + s)`.
+    #[inline(always)]
+    fn load_run(&self, j0: usize, out: &mut [f64]) {
+        for (s, o) in out.iter_mut().enumerate() {
+            *o = self.row_load(j0 + s);
+        }
+    }
 }
 
 fn orient(r: Row, reversed: bool) -> Row {
@@ -167,6 +174,11 @@ impl RowSource for UniformLoadedRows<'_> {
     fn row_load(&self, j: usize) -> f64 {
         let i = if self.reversed { self.n - j } else { j };
         self.loads.row(i)
+    }
+    #[inline(always)]
+    fn load_run(&self, j0: usize, out: &mut [f64]) {
+        let i0 = if self.reversed { self.n - j0 } else { j0 };
+        self.loads.run(i0, self.reversed, out);
     }
 }
 
@@ -249,6 +261,7 @@ fn segment_map<R: RowSource>(rows: &R, from: usize, to: usize, load: bool) -> Ma
 /// once for all of them there (their rows share the coefficients, so every segment's linear
 /// part is the same march); the rest of each segment alone. The same steps, the same values.
 /// For rows that share their coefficients.
+#[inline(always)]
 fn lockstep_maps<R: RowSource>(rows: &R, b: &[usize]) -> Vec<Map> {
     let lanes = b.len() - 1;
     let common = b.windows(2).map(|w| w[1] - w[0]).min().unwrap_or(0);
@@ -283,6 +296,23 @@ fn lockstep_maps<R: RowSource>(rows: &R, b: &[usize]) -> Vec<Map> {
             }
         })
         .collect()
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn lockstep_maps_avx2<R: RowSource>(rows: &R, b: &[usize]) -> Vec<Map> {
+    lockstep_maps(rows, b)
+}
+
+fn lockstep_maps_dispatch<R: RowSource>(rows: &R, b: &[usize]) -> Vec<Map> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above).
+            return unsafe { lockstep_maps_avx2(rows, b) };
+        }
+    }
+    lockstep_maps(rows, b)
 }
 
 /// Linear part of the map of rows `from..to` without load, marched with compensated
@@ -484,9 +514,12 @@ impl Lanes {
 /// (lanes beyond `from.len()` keep theirs: they march and write nothing).
 #[inline(always)]
 fn gather_loads<R: RowSource>(rows: &R, from: &[usize], k: usize, f: &mut [[f64; LANES]]) {
+    let mut run = [0.0f64; SUB_BLOCK];
+    let run = &mut run[..f.len()];
     for (l, &j0) in from.iter().enumerate() {
-        for (s, fs) in f.iter_mut().enumerate() {
-            fs[l] = rows.row_load(j0 + k + s);
+        rows.load_run(j0 + k, run);
+        for (fs, &x) in f.iter_mut().zip(run.iter()) {
+            fs[l] = x;
         }
     }
 }
@@ -816,9 +849,15 @@ fn maps_of<R: RowSource>(
             .map(|s| &bounds[s..=(s + LANES).min(k)])
             .collect();
         let maps: Vec<Vec<Map>> = if parallel {
-            groups.par_iter().map(|b| lockstep_maps(rows, b)).collect()
+            groups
+                .par_iter()
+                .map(|b| lockstep_maps_dispatch(rows, b))
+                .collect()
         } else {
-            groups.iter().map(|b| lockstep_maps(rows, b)).collect()
+            groups
+                .iter()
+                .map(|b| lockstep_maps_dispatch(rows, b))
+                .collect()
         };
         return maps.concat();
     }
