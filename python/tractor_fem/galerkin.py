@@ -154,9 +154,9 @@ class BatchSolution:
     ``warnings`` holds every message of the call, those about one system prefixed
     ``"system i: "``; ``records`` the same warnings typed (:class:`BatchWarning`, in the order
     issued, failed systems included), for callers that route them without reading the text.
+    The node times ``t`` are formed on first access (a caller that has them never pays twice).
     """
 
-    t: FloatArray
     eta: FloatArray
     eta_dot: FloatArray | None
     eta_ddot: FloatArray | None
@@ -165,6 +165,17 @@ class BatchSolution:
     errors: tuple[BaseException | None, ...]
     warnings: tuple[str, ...] = ()
     records: tuple[BatchWarning, ...] = ()
+    t_span: tuple[float, float] = (0.0, 1.0)
+    nodes: FloatArray | None = field(default=None, repr=False)
+    _t: FloatArray | None = field(default=None, init=False, repr=False, compare=False)
+
+    @property
+    def t(self) -> FloatArray:
+        """Node times (s), shape ``(n_nodes,)``."""
+        if self._t is None:
+            object.__setattr__(self, "_t", node_times(*self.t_span, self.eta.shape[-1] - 1, self.nodes))
+        assert self._t is not None
+        return self._t
 
     @property
     def ok(self) -> npt.NDArray[np.bool_]:
@@ -695,7 +706,8 @@ def solve_modal_batch(
     for arr in (x for x in (eta, v, acc) if x is not None):  # diagnostics: rows of refused systems are NaN
         arr.reshape(shape)[np.array([e is not None for e in errors], dtype=bool)] = np.nan
     return BatchSolution(
-        t=node_times(p.t1, p.t2, n, p.nodes),
+        t_span=(p.t1, p.t2),
+        nodes=p.nodes,
         eta=eta.reshape(shape),
         eta_dot=None if v is None else v.reshape(shape),
         eta_ddot=None if acc is None else acc.reshape(shape),

@@ -322,10 +322,11 @@ def forced_response(
         **overrides,
     )
     batch.raise_first_error()
-    keep = output_nodes(output_every, batch.t.size)
+    keep = output_nodes(output_every, batch.eta.shape[1])
     resp = response_from_batch(
-        modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped, output=keep
-    )
+        modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped, output=keep,
+        t=None if forcing is None else forcing.t,
+    )  # fmt: skip
     if forcing is None:
         return resp
     return forcing.attach(resp, keep)
@@ -682,10 +683,12 @@ def response_from_batch(
     decoupling: str,
     damped: bool,
     output: slice | NDArray[np.intp] = slice(None),
+    t: _Array | None = None,
 ) -> Response:
     """Superpose the rows ``rows`` of a batch solve (the modes of one model, in order) into the
     :class:`Response` of that model at the nodes ``output`` (all by default; see
-    :func:`output_nodes`); as :func:`free_response` does after its own batch call.
+    :func:`output_nodes`); as :func:`free_response` does after its own batch call. ``t``: the
+    batch's node times where the caller has them (else the batch forms them).
 
     Used by :func:`tractor_fem.sweep.sweep`, which solves the modes of many models in one batch.
     The caller checks ``batch.errors[rows]`` first.
@@ -702,7 +705,7 @@ def response_from_batch(
     overflowed = {name: arr for name, arr, ok in (("x", x, x_ok), ("v", v, v_ok), ("a", a, a_ok)) if not ok}
     check_finite_result("the physical response Phi eta", **overflowed)
     return Response(
-        t=batch.t[output],
+        t=(batch.t if t is None else t)[output],
         x=x,
         v=v,
         a=a,
