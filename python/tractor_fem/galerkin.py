@@ -91,8 +91,29 @@ class ModalReport:
         )
 
 
+@dataclass(frozen=True, kw_only=True)
+class _NodeTimes:
+    """The time mesh of a solution (``t_span``, explicit ``nodes`` or None for a uniform mesh),
+    whose node times ``t`` are formed on first access and kept."""
+
+    t_span: tuple[float, float] = (0.0, 1.0)
+    nodes: FloatArray | None = field(default=None, repr=False)
+    _t: FloatArray | None = field(default=None, init=False, repr=False, compare=False)
+
+    def _n_nodes(self) -> int:
+        raise NotImplementedError
+
+    @property
+    def t(self) -> FloatArray:
+        """Node times (s), one per node."""
+        if self._t is None:
+            object.__setattr__(self, "_t", node_times(*self.t_span, self._n_nodes() - 1, self.nodes))
+        assert self._t is not None
+        return self._t
+
+
 @dataclass(frozen=True)
-class ModalSolution:
+class ModalSolution(_NodeTimes):
     """Nodal solution of one modal equation.
 
     ``eta_dot`` and ``eta_ddot`` are ``None`` when ``derivatives="none"``. ``solver`` is
@@ -116,17 +137,9 @@ class ModalSolution:
     min_pivot_ratio: float = math.inf
     eliminated_from_end: bool = False
     warnings: tuple[str, ...] = field(default_factory=tuple)
-    t_span: tuple[float, float] = (0.0, 1.0)
-    nodes: FloatArray | None = field(default=None, repr=False)
-    _t: FloatArray | None = field(default=None, init=False, repr=False, compare=False)
 
-    @property
-    def t(self) -> FloatArray:
-        """Node times (s), shape ``(n_elements + 1,)``."""
-        if self._t is None:
-            object.__setattr__(self, "_t", node_times(*self.t_span, self.eta.size - 1, self.nodes))
-        assert self._t is not None
-        return self._t
+    def _n_nodes(self) -> int:
+        return int(self.eta.size)
 
     @property
     def n_elements(self) -> int:
@@ -145,7 +158,7 @@ class BatchWarning:
 
 
 @dataclass(frozen=True)
-class BatchSolution:
+class BatchSolution(_NodeTimes):
     """Many modal equations on one mesh: arrays of shape ``(n_systems, n_nodes)``.
 
     ``errors[i]`` is ``None`` where system ``i`` was solved and the exception otherwise (its
@@ -165,17 +178,9 @@ class BatchSolution:
     errors: tuple[BaseException | None, ...]
     warnings: tuple[str, ...] = ()
     records: tuple[BatchWarning, ...] = ()
-    t_span: tuple[float, float] = (0.0, 1.0)
-    nodes: FloatArray | None = field(default=None, repr=False)
-    _t: FloatArray | None = field(default=None, init=False, repr=False, compare=False)
 
-    @property
-    def t(self) -> FloatArray:
-        """Node times (s), shape ``(n_nodes,)``."""
-        if self._t is None:
-            object.__setattr__(self, "_t", node_times(*self.t_span, self.eta.shape[-1] - 1, self.nodes))
-        assert self._t is not None
-        return self._t
+    def _n_nodes(self) -> int:
+        return int(self.eta.shape[1])
 
     @property
     def ok(self) -> npt.NDArray[np.bool_]:
