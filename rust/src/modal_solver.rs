@@ -694,8 +694,8 @@ pub(crate) struct UniformCentral {
 }
 
 impl UniformCentral {
-    /// On a uniform mesh (the acceleration formula is the unloaded one: [`Self::at`] serves
-    /// only systems without load).
+    /// On a uniform mesh ([`Self::at`] serves systems without load, [`Self::at_loaded`]
+    /// those with one).
     pub(crate) fn of(sys: &ModalSystem) -> Option<Self> {
         matches!(sys.mesh, crate::assembly::Mesh::Uniform { .. }).then(|| UniformCentral {
             inv2h: 0.5 / sys.mesh.element_length(1),
@@ -1105,9 +1105,9 @@ mod tests {
 
     /// The residual gathered while the solution is written equals the two-pass
     /// `scaled_residual` over the returned values, and the derivatives (recovered by the march
-    /// itself on a uniform mesh without load, else by the parallel pass) the sequential
-    /// recovery, bit for bit: uniform and non-uniform meshes, with and without load, unit and
-    /// other masses, both time orientations, orders 1-3, few and many segments.
+    /// itself on a uniform mesh, else by the parallel pass) the sequential recovery, bit for
+    /// bit: uniform and non-uniform meshes, without load and with nodal or Gauss-point loads,
+    /// unit and other masses, both time orientations, orders 1-3, few and many segments.
     #[test]
     fn fused_residual_and_parallel_derivatives_equal_the_two_pass_oracles() {
         let nodes: Vec<f64> = (0..=70_001)
@@ -1117,18 +1117,30 @@ mod tests {
             })
             .collect();
         let load: Vec<f64> = nodes.iter().map(|t| (2.0 * t).sin()).collect();
-        let cases: [(f64, f64, usize, bool, bool); 8] = [
-            (1.0061, 7.4789, 300_000, false, false),
-            (0.5, 9.0, 70_001, false, false),
-            (38.946, 56.0126, 70_001, false, false),
-            (-0.3, 4.0, 70_001, false, false),
-            (0.5, 9.0, 70_001, true, false),
-            (0.5, 9.0, 70_001, true, true),
-            (0.2, 3.0, 9, false, false),
-            (0.0, 2.0, 70_001, false, true),
+        // (damping, stiffness, elements, explicit nodes, nodal load, Gauss-point load)
+        let cases: [(f64, f64, usize, bool, bool, bool); 12] = [
+            (1.0061, 7.4789, 300_000, false, false, false),
+            (0.5, 9.0, 70_001, false, false, false),
+            (38.946, 56.0126, 70_001, false, false, false),
+            (-0.3, 4.0, 70_001, false, false, false),
+            (0.5, 9.0, 70_001, true, false, false),
+            (0.5, 9.0, 70_001, true, true, false),
+            (0.2, 3.0, 9, false, false, false),
+            (0.0, 2.0, 70_001, false, true, false),
+            (-0.3, 4.0, 70_001, false, true, false),
+            (1.0061, 7.4789, 300_000, false, true, true),
+            (-0.3, 4.0, 70_001, false, true, true),
+            (0.5, 9.0, 17, false, true, true),
         ];
-        for (c, k, n, on_nodes, loaded) in cases {
+        for (c, k, n, on_nodes, loaded, at_gauss) in cases {
             for order in 1..=3 {
+                let q = order + 1;
+                let h = 3.0 / n as f64;
+                let gauss: Vec<f64> = (0..n * q)
+                    .map(|g| (2.0 * ((g / q) as f64 + (0.5 + (g % q) as f64) / q as f64) * h).sin())
+                    .collect();
+                let uniform_load: Vec<f64> =
+                    (0..=n).map(|i| (2.0 * (i as f64 * h)).sin()).collect();
                 let coef = ModalCoefficients {
                     mass: if c == 0.5 { 2.0 } else { 1.0 },
                     damping: c,
@@ -1143,10 +1155,17 @@ mod tests {
                         n_elements: n,
                     }
                 };
-                let f = loaded.then_some(&load[..]);
+                let f = match (loaded, on_nodes) {
+                    (false, _) => None,
+                    (true, true) => Some(&load[..]),
+                    (true, false) if n + 1 == load.len() => Some(&load[..]),
+                    (true, false) => Some(&uniform_load[..]),
+                };
                 let sys = ModalSystem::new(coef, mesh, f)
                     .unwrap()
                     .with_order(order)
+                    .unwrap()
+                    .with_gauss_load(at_gauss.then_some(&gauss[..]))
                     .unwrap();
                 for cond in [
                     Conditions::Initial {

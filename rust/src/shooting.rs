@@ -639,8 +639,9 @@ impl Lockstep {
 }
 
 /// March up to LANES tasks in lockstep, then finish the longer ones alone. With `RES` the
-/// residual of each row is taken at the stored values as they are written; with `DER` (one
-/// shared row only) the velocity and acceleration of each node once its successor is known.
+/// residual of each row is taken at the stored values as they are written; with `DER` (rows
+/// that share their coefficients only) the velocity and acceleration of each node once its
+/// successor is known.
 #[inline(always)]
 fn march_group<R: RowSource, const RES: bool, const DER: bool>(
     rows: &R,
@@ -913,7 +914,8 @@ fn segment_pieces<'a>(x: &'a mut [f64], bounds: &[usize], reversed: bool) -> Vec
 }
 
 /// Velocity and acceleration buffers the march fills as it writes the nodal values (central
-/// differences on a uniform mesh without load; see [`UniformCentral`]).
+/// differences on a uniform mesh, with the nodal load in the acceleration of a loaded system;
+/// see [`UniformCentral`]).
 pub(crate) struct MarchDerivatives<'a> {
     pub(crate) v: &'a mut [f64],
     pub(crate) a: &'a mut [f64],
@@ -1437,6 +1439,16 @@ mod tests {
                 for i in 1..n {
                     assert_eq!(loads.row(i).to_bits(), s.interior_load(i).to_bits());
                 }
+                // Runs of rows, forwards and backwards, as the lockstep gathers them.
+                let mut run = vec![0.0; 9];
+                loads.run(3, false, &mut run);
+                for (j, x) in run.iter().enumerate() {
+                    assert_eq!(x.to_bits(), s.interior_load(3 + j).to_bits());
+                }
+                loads.run(n - 2, true, &mut run);
+                for (j, x) in run.iter().enumerate() {
+                    assert_eq!(x.to_bits(), s.interior_load(n - 2 - j).to_bits());
+                }
             }
         }
         assert!(sys(5).uniform_loads().is_none());
@@ -1444,58 +1456,67 @@ mod tests {
 
     #[test]
     fn loaded_lockstep_equals_the_row_by_row_march() {
-        // Segments of unequal length (tails), groups of fewer than LANES, both orientations.
+        // Segments of unequal length (tails), groups of fewer than LANES, both orientations,
+        // orders 1-3, nodal and Gauss-point loads.
         let n = 20_000;
-        let (nodal, gauss) = loaded_values(n, 3);
         let base = sys(n);
-        let s = ModalSystem::new(base.coef, base.mesh, Some(&nodal))
-            .and_then(|s| s.with_order(2))
-            .and_then(|s| s.with_gauss_load(Some(&gauss)))
-            .unwrap();
-        for reversed in [false, true] {
-            let rows = || UniformLoadedRows {
-                row: StepRow::of(orient(s.interior_row(1), reversed), 0.0),
-                loads: s.uniform_loads().unwrap(),
-                n,
-                reversed,
-            };
-            for count in [1usize, 5, 16, 23] {
-                let mut bounds: Vec<usize> = (0..=count).map(|i| 1 + i * (n - 1) / count).collect();
-                bounds[count] = n;
-                if count > 2 {
-                    bounds[1] += 7; // one segment longer, one shorter
+        for order in 1..=3 {
+            let (nodal, gauss) = loaded_values(n, order + 1);
+            for with_gauss in [false, true] {
+                let s = ModalSystem::new(base.coef, base.mesh, Some(&nodal))
+                    .and_then(|s| s.with_order(order))
+                    .and_then(|s| s.with_gauss_load(with_gauss.then_some(&gauss[..])))
+                    .unwrap();
+                for reversed in [false, true] {
+                    check_loaded_lockstep(&s, n, reversed);
                 }
-                let shared = maps_of(&rows(), &bounds, true, false, true);
-                let single = maps_of(&RowByRow(rows()), &bounds, true, false, false);
-                assert_eq!(format!("{shared:?}"), format!("{single:?}"));
-                let starts: Vec<(f64, f64)> = shared.iter().map(|m| (m.p[0], m.t[1][1])).collect();
-                for residual in [false, true] {
-                    let (mut a, mut b) = (vec![0.0; n + 1], vec![0.0; n + 1]);
-                    let sa = final_march(
-                        &rows(),
-                        &bounds,
-                        &starts,
-                        &mut a,
-                        reversed,
-                        true,
-                        true,
-                        residual,
-                        None,
-                    );
-                    let sb = final_march(
-                        &RowByRow(rows()),
-                        &bounds,
-                        &starts,
-                        &mut b,
-                        reversed,
-                        true,
-                        false,
-                        residual,
-                        None,
-                    );
-                    assert_eq!(a, b);
-                    assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
-                }
+            }
+        }
+    }
+
+    fn check_loaded_lockstep(s: &ModalSystem, n: usize, reversed: bool) {
+        let rows = || UniformLoadedRows {
+            row: StepRow::of(orient(s.interior_row(1), reversed), 0.0),
+            loads: s.uniform_loads().unwrap(),
+            n,
+            reversed,
+        };
+        for count in [1usize, 5, 16, 23] {
+            let mut bounds: Vec<usize> = (0..=count).map(|i| 1 + i * (n - 1) / count).collect();
+            bounds[count] = n;
+            if count > 2 {
+                bounds[1] += 7; // one segment longer, one shorter
+            }
+            let shared = maps_of(&rows(), &bounds, true, false, true);
+            let single = maps_of(&RowByRow(rows()), &bounds, true, false, false);
+            assert_eq!(format!("{shared:?}"), format!("{single:?}"));
+            let starts: Vec<(f64, f64)> = shared.iter().map(|m| (m.p[0], m.t[1][1])).collect();
+            for residual in [false, true] {
+                let (mut a, mut b) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+                let sa = final_march(
+                    &rows(),
+                    &bounds,
+                    &starts,
+                    &mut a,
+                    reversed,
+                    true,
+                    true,
+                    residual,
+                    None,
+                );
+                let sb = final_march(
+                    &RowByRow(rows()),
+                    &bounds,
+                    &starts,
+                    &mut b,
+                    reversed,
+                    true,
+                    false,
+                    residual,
+                    None,
+                );
+                assert_eq!(a, b);
+                assert_eq!(format!("{sa:?}"), format!("{sb:?}"));
             }
         }
     }
