@@ -199,6 +199,24 @@ pub struct Condensed {
     pub gauss_weights: [[f64; 4]; 2],
 }
 
+impl Condensed {
+    /// `sum_g W[node][g] F(s_g)` over an element's Gauss-point values, in order from `g = 0`.
+    #[inline(always)]
+    fn gauss_moment(&self, node: usize, values: &[f64]) -> f64 {
+        let mut m = 0.0;
+        for (w, v) in self.gauss_weights[node].iter().zip(values) {
+            m += w * v;
+        }
+        m
+    }
+    /// `w[node][0] F_a + w[node][1] F_b` of an element's nodal values `F_a`, `F_b`.
+    #[inline(always)]
+    fn nodal_moment(&self, node: usize, fa: f64, fb: f64) -> f64 {
+        let w = &self.load_weights[node];
+        w[0] * fa + w[1] * fb
+    }
+}
+
 /// Two-point Gauss-Legendre nodes on [0, 1]: `1/2 -+ 1/(2 sqrt 3)`.
 const G2_LO: f64 = 0.211_324_865_405_187_1;
 const G2_HI: f64 = 0.788_675_134_594_812_9;
@@ -389,20 +407,10 @@ impl UniformLoads<'_> {
     #[inline(always)]
     fn gauss_run<const Q: usize>(&self, g: &[f64], i0: usize, reversed: bool, out: &mut [f64]) {
         let (h, cd) = (self.h, &self.cd);
-        let (w0, w1) = (&cd.gauss_weights[0], &cd.gauss_weights[1]);
         for (s, o) in out.iter_mut().enumerate() {
             let i = if reversed { i0 - s } else { i0 + s };
-            let both = &g[(i - 1) * Q..(i + 1) * Q];
-            let (left, right) = both.split_at(Q);
-            let mut b = 0.0;
-            for k in 0..Q {
-                b += w1[k] * left[k];
-            }
-            let mut a = 0.0;
-            for k in 0..Q {
-                a += w0[k] * right[k];
-            }
-            *o = -h * b + -h * a;
+            let (left, right) = g[(i - 1) * Q..(i + 1) * Q].split_at(Q);
+            *o = -h * cd.gauss_moment(1, left) + -h * cd.gauss_moment(0, right);
         }
     }
 
@@ -411,23 +419,13 @@ impl UniformLoads<'_> {
     pub fn row(&self, i: usize) -> f64 {
         let (h, cd) = (self.h, &self.cd);
         match self.source {
+            // Element i's second-node load, then element i + 1's first-node load.
             LoadSource::Gauss(g, q) => {
-                // Element i's second-node load, then element i + 1's first-node load.
-                let mut b = 0.0;
-                for (w, v) in cd.gauss_weights[1].iter().zip(&g[(i - 1) * q..i * q]) {
-                    b += w * v;
-                }
-                let mut a = 0.0;
-                for (w, v) in cd.gauss_weights[0].iter().zip(&g[i * q..(i + 1) * q]) {
-                    a += w * v;
-                }
-                -h * b + -h * a
+                -h * cd.gauss_moment(1, &g[(i - 1) * q..i * q])
+                    + -h * cd.gauss_moment(0, &g[i * q..(i + 1) * q])
             }
             LoadSource::Nodal(f) => {
-                let w = &cd.load_weights;
-                let left = -h * (w[1][0] * f[i - 1] + w[1][1] * f[i]);
-                let right = -h * (w[0][0] * f[i] + w[0][1] * f[i + 1]);
-                left + right
+                -h * cd.nodal_moment(1, f[i - 1], f[i]) + -h * cd.nodal_moment(0, f[i], f[i + 1])
             }
         }
     }
@@ -551,21 +549,15 @@ impl<'a> ModalSystem<'a> {
         if let Some(g) = self.load_gauss {
             let q = gauss_points_per_element(self.order);
             let vals = &g[(e - 1) * q..e * q];
-            let (mut a, mut b) = (0.0, 0.0);
-            for (i, v) in vals.iter().enumerate() {
-                a += cd.gauss_weights[0][i] * v;
-                b += cd.gauss_weights[1][i] * v;
-            }
-            return (-h * a, -h * b);
+            return (-h * cd.gauss_moment(0, vals), -h * cd.gauss_moment(1, vals));
         }
-        let w = &cd.load_weights;
         match self.load {
             None => (0.0, 0.0),
             Some(f) => {
                 let (fa, fb) = (f[e - 1], f[e]);
                 (
-                    -h * (w[0][0] * fa + w[0][1] * fb),
-                    -h * (w[1][0] * fa + w[1][1] * fb),
+                    -h * cd.nodal_moment(0, fa, fb),
+                    -h * cd.nodal_moment(1, fa, fb),
                 )
             }
         }
