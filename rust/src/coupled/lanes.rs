@@ -9,16 +9,19 @@
 //! and four compensated squarings, [`step_power`]). Each row is stepped with exactly the operations of
 //! [`super::marching`]'s kernel.
 //!
-//! A load would need each segment's load response first, a second march that reads the load
-//! again: measured at 1e7 elements (paper model, ground input) that costs more than it saves
-//! (order 3, Gauss-point load: 954 ms against 467 ms row by row), so loaded systems march
-//! row by row, in two halves at once ([`super::marching`]): the second half's particular
-//! response beside the first, then its homogeneous response laid over it by these lanes
-//! ([`march_free`] with `add`).
+//! A loaded march ([`march_loaded`]) is linear in its state: the lanes march every segment's
+//! particular response (from the zero state, with the segment's own load terms, formed ahead
+//! in vectors across the lanes with the row kernel's operations), then lay each segment's
+//! homogeneous response to its true start state over it, marched without load. The start
+//! states chain through the same transfer map. Each segment's load is read once. (An earlier
+//! design read it twice, a march for each segment's end state and then a second loaded
+//! march from the true start states: at 1e7 elements, order 3, that took 954 ms against 467
+//! ms for the row-by-row march.)
 
 use rayon::prelude::*;
 
-use super::marching::{march_any, BlockState, Stepper};
+use super::load::Values;
+use super::marching::{march_any, BlockState, Stepper, Taps};
 use crate::compensated::{step_power, two_sum, Compensated};
 use crate::error::{CoreError, CoreResult};
 
@@ -44,24 +47,24 @@ struct Task<'o> {
     state: BlockState,
     out: Option<&'o mut [f64]>,
     /// Add the nodes to `out` instead of writing them (a homogeneous response laid over a
-    /// particular one, [`super::marching`]'s split loaded march).
+    /// particular one, [`march_loaded`]).
     add: bool,
 }
 
-/// March every task `steps` rows without load, groups of [`LANES`] in parallel when
-/// `parallel`.
-fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, parallel: bool) {
+/// March every task `steps` rows, with the load terms when `load` (each task its own rows'),
+/// groups of [`LANES`] in parallel when `parallel`.
+fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, parallel: bool, load: bool) {
     let group = |g: &mut [Task]| match stp.d {
-        1 => dispatch::<1>(stp, g, steps),
-        2 => dispatch::<2>(stp, g, steps),
-        3 => dispatch::<3>(stp, g, steps),
-        4 => dispatch::<4>(stp, g, steps),
-        5 => dispatch::<5>(stp, g, steps),
-        6 => dispatch::<6>(stp, g, steps),
-        7 => dispatch::<7>(stp, g, steps),
-        8 => dispatch::<8>(stp, g, steps),
-        9 => dispatch::<9>(stp, g, steps),
-        10 => dispatch::<10>(stp, g, steps),
+        1 => dispatch::<1>(stp, g, steps, load),
+        2 => dispatch::<2>(stp, g, steps, load),
+        3 => dispatch::<3>(stp, g, steps, load),
+        4 => dispatch::<4>(stp, g, steps, load),
+        5 => dispatch::<5>(stp, g, steps, load),
+        6 => dispatch::<6>(stp, g, steps, load),
+        7 => dispatch::<7>(stp, g, steps, load),
+        8 => dispatch::<8>(stp, g, steps, load),
+        9 => dispatch::<9>(stp, g, steps, load),
+        10 => dispatch::<10>(stp, g, steps, load),
         _ => {
             for t in g.iter_mut() {
                 march_into(
@@ -71,6 +74,7 @@ fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, parallel: bool) {
                     steps,
                     t.out.as_deref_mut(),
                     t.add,
+                    load,
                 );
                 t.row0 += steps;
             }
@@ -83,7 +87,8 @@ fn run(stp: &Stepper, tasks: &mut [Task], steps: usize, parallel: bool) {
     }
 }
 
-/// [`march_any`] without load, the nodes written to `out` or (`add`) added to it.
+/// [`march_any`] (with the load terms when `load`), the nodes written to `out` or (`add`)
+/// added to it.
 fn march_into(
     stp: &Stepper,
     st: &mut BlockState,
@@ -91,43 +96,60 @@ fn march_into(
     steps: usize,
     out: Option<&mut [f64]>,
     add: bool,
+    load: bool,
 ) {
     match out {
         Some(o) if add => {
             let mut own = vec![0.0; o.len()];
-            march_any(stp, st, row0, steps, Some(&mut own), false);
+            march_any(stp, st, row0, steps, Some(&mut own), load);
             for (a, b) in o.iter_mut().zip(&own) {
                 *a += b;
             }
         }
-        o => march_any(stp, st, row0, steps, o, false),
+        o => march_any(stp, st, row0, steps, o, load),
     }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn lockstep_avx2<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
-    lockstep::<D>(stp, tasks, steps)
+unsafe fn lockstep_avx2<const D: usize, const LOAD: bool>(
+    stp: &Stepper,
+    tasks: &mut [Task],
+    steps: usize,
+) {
+    lockstep::<D, LOAD>(stp, tasks, steps)
 }
 
 /// [`lockstep`] compiled for AVX2 where the CPU has it (the same operations, wider vectors).
-fn dispatch<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
+fn dispatch<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize, load: bool) {
+    let load = load && stp.taps().is_some();
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { lockstep_avx2::<D>(stp, tasks, steps) };
+            unsafe {
+                if load {
+                    lockstep_avx2::<D, true>(stp, tasks, steps)
+                } else {
+                    lockstep_avx2::<D, false>(stp, tasks, steps)
+                }
+            };
             return;
         }
     }
-    lockstep::<D>(stp, tasks, steps)
+    if load {
+        lockstep::<D, true>(stp, tasks, steps)
+    } else {
+        lockstep::<D, false>(stp, tasks, steps)
+    }
 }
 
 /// Up to [`LANES`] tasks of width `D` marched `steps` rows in lockstep: per row and lane the
-/// operations of the row-by-row kernel, in its order. Missing lanes repeat lane 0 and write
-/// nothing.
+/// operations of the row-by-row kernel, in its order, with (`LOAD`) each lane's own rows'
+/// load terms, formed [`CHUNK`] rows ahead with the row kernel's operations ([`LaneLoads`]).
+/// Missing lanes repeat lane 0 (without load) and write nothing.
 #[inline(always)]
-fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
+fn lockstep<const D: usize, const LOAD: bool>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
     let lanes = tasks.len();
     let mut p = [[0.0f64; D]; D];
     let mut q = [[0.0f64; D]; D];
@@ -148,57 +170,74 @@ fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
             dl[i][l] = st.delta[i].lo;
         }
     }
+    let taps = if LOAD { stp.taps() } else { None };
+    let mut loads = taps.map(LaneLoads::<D>::new);
+    let row0: Vec<usize> = tasks.iter().map(|t| t.row0).collect();
     let add = tasks[0].add;
     let mut outs: Vec<Option<&mut [f64]>> =
         tasks.iter_mut().map(|t| t.out.as_deref_mut()).collect();
     let mut inc = [[0.0f64; LANES]; D];
-    for s in 0..steps {
-        let mut xv = [[0.0f64; LANES]; D];
-        let mut dv = [[0.0f64; LANES]; D];
-        for j in 0..D {
-            for l in 0..LANES {
-                xv[j][l] = xh[j][l] + xl[j][l];
-                dv[j][l] = dh[j][l] + dl[j][l];
-            }
+    let mut c0 = 0;
+    while c0 < steps {
+        let len = steps.min(c0 + CHUNK) - c0;
+        if let (Some(t), Some(ll)) = (taps, loads.as_mut()) {
+            ll.fill(t, &row0, c0, len);
         }
-        for i in 0..D {
-            let mut acc = [0.0f64; LANES];
+        for s in c0..c0 + len {
+            let mut xv = [[0.0f64; LANES]; D];
+            let mut dv = [[0.0f64; LANES]; D];
             for j in 0..D {
                 for l in 0..LANES {
-                    acc[l] += p[i][j] * dv[j][l] + q[i][j] * xv[j][l];
+                    xv[j][l] = xh[j][l] + xl[j][l];
+                    dv[j][l] = dh[j][l] + dl[j][l];
                 }
             }
-            inc[i] = acc;
-        }
-        for i in 0..D {
-            for l in 0..LANES {
-                // delta.add(inc), then x.add_compensated(delta) (see `Compensated`).
-                let (s1, e1) = two_sum(dh[i][l], inc[i][l]);
-                let t1 = dl[i][l] + e1;
-                let h1 = s1 + t1;
-                dl[i][l] = t1 - (h1 - s1);
-                dh[i][l] = h1;
-                let (s2, e2) = two_sum(xh[i][l], h1);
-                let t2 = xl[i][l] + e2;
-                let h2 = s2 + t2;
-                xl[i][l] = t2 - (h2 - s2) + dl[i][l];
-                xh[i][l] = h2;
-            }
-        }
-        for (l, o) in outs.iter_mut().enumerate() {
-            if let Some(o) = o.as_deref_mut() {
-                let row = &mut o[s * D..(s + 1) * D];
-                if add {
-                    for i in 0..D {
-                        row[i] += xh[i][l];
+            for i in 0..D {
+                let mut acc = [0.0f64; LANES];
+                for j in 0..D {
+                    for l in 0..LANES {
+                        acc[l] += p[i][j] * dv[j][l] + q[i][j] * xv[j][l];
                     }
-                } else {
-                    for i in 0..D {
-                        row[i] = xh[i][l];
+                }
+                if let Some(ll) = loads.as_ref() {
+                    let gi = &ll.g[s - c0][i];
+                    for l in 0..LANES {
+                        acc[l] += gi[l];
+                    }
+                }
+                inc[i] = acc;
+            }
+            for i in 0..D {
+                for l in 0..LANES {
+                    // delta.add(inc), then x.add_compensated(delta) (see `Compensated`).
+                    let (s1, e1) = two_sum(dh[i][l], inc[i][l]);
+                    let t1 = dl[i][l] + e1;
+                    let h1 = s1 + t1;
+                    dl[i][l] = t1 - (h1 - s1);
+                    dh[i][l] = h1;
+                    let (s2, e2) = two_sum(xh[i][l], h1);
+                    let t2 = xl[i][l] + e2;
+                    let h2 = s2 + t2;
+                    xl[i][l] = t2 - (h2 - s2) + dl[i][l];
+                    xh[i][l] = h2;
+                }
+            }
+            for (l, o) in outs.iter_mut().enumerate() {
+                if let Some(o) = o.as_deref_mut() {
+                    let row = &mut o[s * D..(s + 1) * D];
+                    if add {
+                        for i in 0..D {
+                            row[i] += xh[i][l];
+                        }
+                    } else {
+                        for i in 0..D {
+                            row[i] = xh[i][l];
+                        }
                     }
                 }
             }
         }
+        c0 += len;
     }
     drop(outs);
     for (l, t) in tasks.iter_mut().enumerate() {
@@ -213,6 +252,112 @@ fn lockstep<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
             };
         }
         t.row0 += steps;
+    }
+}
+
+/// Rows of a loaded lockstep march whose load terms are formed ahead, out of its chain.
+const CHUNK: usize = 64;
+
+/// The load terms of up to [`CHUNK`] rows of [`LANES`] segments, formed lane by lane (in
+/// vectors across the lanes) with the row kernel's operations (`marching::tap_row`: per
+/// coordinate two partial sums over the even and the odd values of a row's window, added at
+/// the end), so that each lane's terms are the row-by-row march's.
+struct LaneLoads<const D: usize> {
+    /// The chunk's load values lane by lane, `vals[point * width + j][lane]` from the chunk's
+    /// first point.
+    vals: Vec<[f64; LANES]>,
+    /// `g[row][i][lane]`.
+    g: Vec<[[f64; LANES]; D]>,
+    /// The taps' weights by columns: `cols[m * D + i]`, `m = tap * width + j`.
+    cols: Vec<f64>,
+    /// The least and the greatest tap offset (points from a row's own).
+    lo_off: isize,
+    hi_off: isize,
+    span: usize,
+}
+
+impl<const D: usize> LaneLoads<D> {
+    fn new(t: &Taps) -> Self {
+        let lo_off = t.offsets.iter().copied().min().unwrap_or(0);
+        let hi_off = t.offsets.iter().copied().max().unwrap_or(0);
+        let points = (CHUNK - 1) * t.stride + (hi_off - lo_off) as usize + 1;
+        let (tw, block) = (t.width, D * t.width);
+        let mut cols = vec![0.0; t.w.len()];
+        for (k, wk) in t.w.chunks_exact(block).enumerate() {
+            for i in 0..D {
+                for j in 0..tw {
+                    cols[k * block + j * D + i] = wk[i * tw + j];
+                }
+            }
+        }
+        LaneLoads {
+            vals: vec![[0.0; LANES]; points * tw],
+            g: vec![[[0.0; LANES]; D]; CHUNK],
+            cols,
+            lo_off,
+            hi_off,
+            span: t.offsets.len() * tw,
+        }
+    }
+
+    /// The load terms of rows `row0[l] + c0 ..` (`len` of them) of every lane `l`.
+    #[inline(always)]
+    fn fill(&mut self, t: &Taps, row0: &[usize], c0: usize, len: usize) {
+        let tw = t.width;
+        let points = (len - 1) * t.stride + (self.hi_off - self.lo_off) as usize + 1;
+        for (l, &r0) in row0.iter().enumerate() {
+            let first = (((r0 + c0) * t.stride) as isize + self.lo_off) as usize;
+            match t.values {
+                Values::Rows(v) => {
+                    let src = &v[first * tw..(first + points) * tw];
+                    for (dst, &x) in self.vals.iter_mut().zip(src) {
+                        dst[l] = x;
+                    }
+                }
+                Values::Planes(p) => {
+                    for (j, plane) in p.iter().enumerate().take(tw) {
+                        let src = &plane[first..first + points];
+                        for (k, &x) in src.iter().enumerate() {
+                            self.vals[k * tw + j][l] = x;
+                        }
+                    }
+                }
+            }
+        }
+        let span = self.span;
+        let pairs = span / 2;
+        let step = t.stride * tw;
+        for r in 0..len {
+            let v = &self.vals[r * step..][..span];
+            let (mut even, mut odd) = ([[0.0f64; LANES]; D], [[0.0f64; LANES]; D]);
+            for m in 0..pairs {
+                let (va, vb) = (&v[2 * m], &v[2 * m + 1]);
+                let (ca, cb) = (
+                    &self.cols[2 * m * D..][..D],
+                    &self.cols[(2 * m + 1) * D..][..D],
+                );
+                for i in 0..D {
+                    for l in 0..LANES {
+                        even[i][l] += ca[i] * va[l];
+                        odd[i][l] += cb[i] * vb[l];
+                    }
+                }
+            }
+            if span % 2 == 1 {
+                let (vm, cm) = (&v[span - 1], &self.cols[(span - 1) * D..][..D]);
+                for i in 0..D {
+                    for l in 0..LANES {
+                        even[i][l] += cm[i] * vm[l];
+                    }
+                }
+            }
+            let g = &mut self.g[r];
+            for i in 0..D {
+                for l in 0..LANES {
+                    g[i][l] = even[i][l] + odd[i][l];
+                }
+            }
+        }
     }
 }
 
@@ -237,7 +382,7 @@ fn transfer_map(stp: &Stepper, len: usize, parallel: bool) -> Map {
                 }
             })
             .collect();
-        run(stp, &mut tasks, steps, parallel);
+        run(stp, &mut tasks, steps, parallel, false);
         let mut t = vec![Compensated::new(0.0); m * m];
         for (c, task) in tasks.iter().enumerate() {
             for i in 0..d {
@@ -321,11 +466,127 @@ pub(super) fn march_free(
             add,
         })
         .collect();
-    run(stp, &mut tasks, len, parallel);
+    run(stp, &mut tasks, len, parallel, false);
     if tail > 0 {
         // The last rows continue the last segment's march.
         if let Some(last) = tasks.last_mut() {
-            march_into(stp, &mut last.state, last.row0, tail, Some(rest), add);
+            march_into(
+                stp,
+                &mut last.state,
+                last.row0,
+                tail,
+                Some(rest),
+                add,
+                false,
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Whether the lockstep lanes serve `rows` loaded rows of `stp` as one initial value march: a
+/// uniform mesh, its load as taps, enough rows, and a width the lanes have a kernel for.
+pub(super) fn loaded_worth_it(stp: &Stepper, rows: usize) -> bool {
+    stp.shared && stp.taps().is_some() && rows >= SEGMENTS * MIN_SEGMENT_ROWS && stp.d <= 10
+}
+
+/// Rows `1..=rows` of a loaded initial value problem from `st` (the state at node 1), the nodes
+/// `2..=rows + 1` written to `out` (`rows * d` values), in [`SEGMENTS`] segments side by side.
+///
+/// The march is linear in its state. Each segment after the first is its particular response
+/// (marched with the load from the zero state; the first from `st`), all in lockstep; then the
+/// homogeneous response to its true start state is laid over it, marched without load by the
+/// same lanes. The start states follow from the particular end states: `s_(k+1) = p_k + T s_k`,
+/// `T` the transfer map of a segment without load. The answer differs from the row-by-row
+/// march by the rounding of those sums (about a unit in the last place of the larger part).
+pub(super) fn march_loaded(
+    stp: &Stepper,
+    st: BlockState,
+    rows: usize,
+    out: &mut [f64],
+    parallel: bool,
+) -> CoreResult<()> {
+    let d = stp.d;
+    let len = rows / SEGMENTS;
+    let tail = rows - len * SEGMENTS;
+    let overflow = |what: &str| CoreError::Overflow {
+        message: format!("the initial value solution overflows float64 ({what})"),
+    };
+    let zero = vec![0.0; d];
+    let (body, rest) = out.split_at_mut(SEGMENTS * len * d);
+    let mut first = Some(st);
+    let mut tasks: Vec<Task> = body
+        .chunks_mut(len * d)
+        .enumerate()
+        .map(|(k, o)| Task {
+            row0: 1 + k * len,
+            state: first
+                .take()
+                .unwrap_or_else(|| BlockState::new(&zero, &zero)),
+            out: Some(o),
+            add: false,
+        })
+        .collect();
+    run(stp, &mut tasks, len, parallel, true);
+    if tail > 0 {
+        // The last rows continue the last segment's particular march.
+        if let Some(last) = tasks.last_mut() {
+            march_into(
+                stp,
+                &mut last.state,
+                last.row0,
+                tail,
+                Some(&mut *rest),
+                false,
+                true,
+            );
+        }
+    }
+    let t = transfer_map(stp, len, parallel);
+    if t.iter().any(|v| !v.hi.is_finite()) {
+        return Err(overflow("a segment transfer map"));
+    }
+    // The true start states of segments 1.. (the first segment's end is its true end).
+    let mut starts: Vec<BlockState> = Vec::with_capacity(SEGMENTS - 1);
+    for k in 1..SEGMENTS {
+        let end = &tasks[k - 1].state;
+        let next = if k == 1 {
+            BlockState::from_compensated(end.x.clone(), end.delta.clone())
+        } else {
+            let carried = advance(&t, &starts[k - 2], d);
+            let sum = |a: &[Compensated], b: &[Compensated]| -> Vec<Compensated> {
+                a.iter().zip(b).map(|(u, v)| u.plus(*v)).collect()
+            };
+            BlockState::from_compensated(sum(&end.x, &carried.x), sum(&end.delta, &carried.delta))
+        };
+        if next.x.iter().chain(&next.delta).any(|v| !v.hi.is_finite()) {
+            return Err(overflow("a segment start state"));
+        }
+        starts.push(next);
+    }
+    let mut homogeneous: Vec<Task> = tasks
+        .into_iter()
+        .skip(1)
+        .zip(starts)
+        .map(|(task, state)| Task {
+            row0: task.row0 - len,
+            state,
+            out: task.out,
+            add: true,
+        })
+        .collect();
+    run(stp, &mut homogeneous, len, parallel, false);
+    if tail > 0 {
+        if let Some(last) = homogeneous.last_mut() {
+            march_into(
+                stp,
+                &mut last.state,
+                last.row0,
+                tail,
+                Some(rest),
+                true,
+                false,
+            );
         }
     }
     Ok(())
@@ -358,5 +619,5 @@ pub(super) fn march_segments(
             add: false,
         })
         .collect();
-    run(stp, &mut tasks, steps, parallel);
+    run(stp, &mut tasks, steps, parallel, false);
 }

@@ -42,12 +42,12 @@ type Tap = (isize, Vec<f64>);
 
 /// `g_i = sum_t W_t v[i stride + offset_t]`, each `W_t` a `d x width` block (row-major,
 /// `S^-1` and the load map applied) and `v` the load values, `width` per point.
-struct Taps<'a> {
-    values: Values<'a>,
-    width: usize,
-    stride: usize,
-    offsets: Vec<isize>,
-    w: Vec<f64>,
+pub(super) struct Taps<'a> {
+    pub(super) values: Values<'a>,
+    pub(super) width: usize,
+    pub(super) stride: usize,
+    pub(super) offsets: Vec<isize>,
+    pub(super) w: Vec<f64>,
 }
 
 impl<'a> Taps<'a> {
@@ -233,6 +233,14 @@ impl<'a> Stepper<'a> {
     /// Whether the rows carry load terms.
     pub(super) fn loaded(&self) -> bool {
         !matches!(self.load, RowLoad::None)
+    }
+
+    /// The load terms as taps (a loaded uniform mesh), else None.
+    pub(super) fn taps(&self) -> Option<&Taps<'a>> {
+        match &self.load {
+            RowLoad::Taps(t) => Some(t),
+            _ => None,
+        }
     }
 
     /// `Delta_0` of the initial value problem.
@@ -561,57 +569,6 @@ pub(super) fn march_any(
     }
 }
 
-/// Fewest rows of a loaded uniform march that is split in two halves ([`march_split`]).
-const SPLIT_MIN_ROWS: usize = 1 << 17;
-
-/// Whether a loaded march of `rows` rows is split: a uniform mesh, a load, enough rows, and a
-/// width the lockstep lanes have a kernel for (their homogeneous march lays over the second
-/// half).
-fn split_worth_it(stp: &Stepper, rows: usize) -> bool {
-    stp.shared && stp.loaded() && rows >= SPLIT_MIN_ROWS && stp.d <= 10
-}
-
-/// A loaded march in two halves at once. The march is linear in its state, so the second
-/// half is its particular response (marched from the zero state with the load, beside the
-/// first half) plus the homogeneous response to its true start state (the first half's end
-/// state), marched without load by the lockstep lanes and added in place. The halves are
-/// fixed, so the answer does not depend on the threads; it differs from one march row by
-/// row by the rounding of that sum (a unit in the last place of the larger of the two parts).
-fn march_split(
-    stp: &Stepper,
-    mut st: BlockState,
-    rows: usize,
-    out: &mut [f64],
-    parallel: bool,
-) -> CoreResult<()> {
-    let d = stp.d;
-    let half = rows / 2;
-    let (first, second) = out.split_at_mut(half * d);
-    let zero = vec![0.0; d];
-    let mut particular = BlockState::new(&zero, &zero);
-    let rest = rows - half;
-    {
-        let mut one = || march_any(stp, &mut st, 1, half, Some(&mut *first), true);
-        let mut two = || {
-            march_any(
-                stp,
-                &mut particular,
-                1 + half,
-                rest,
-                Some(&mut *second),
-                true,
-            )
-        };
-        if parallel {
-            rayon::join(one, two);
-        } else {
-            one();
-            two();
-        }
-    }
-    super::lanes::march_free(stp, st, 1 + half, rest, second, parallel, true)
-}
-
 /// The initial value problem: marched row by row, or on a uniform mesh with many rows in
 /// segments side by side ([`super::lanes`]; `parallel`: the segment groups on rayon's pool).
 pub(super) fn march_initial(
@@ -646,8 +603,8 @@ pub(super) fn march_initial_with(
     let rows = sys.n_elements.saturating_sub(1);
     if lanes && super::lanes::worth_it(&stp, rows) {
         super::lanes::march_initial(&stp, st, rows, &mut x[2 * d..], parallel)?;
-    } else if lanes && split_worth_it(&stp, rows) {
-        march_split(&stp, st, rows, &mut x[2 * d..], parallel)?;
+    } else if lanes && super::lanes::loaded_worth_it(&stp, rows) {
+        super::lanes::march_loaded(&stp, st, rows, &mut x[2 * d..], parallel)?;
     } else if rows > 0 {
         march_any(&stp, &mut st, 1, rows, Some(&mut x[2 * d..]), true);
     }

@@ -715,11 +715,12 @@ fn input_planes_equal_the_inputs_side_by_side() {
 /// past them (11, the per-segment fallback); and the same values bit for bit whatever the threads.
 /// The two differ only through the segments' start states (a transfer map, compensated):
 /// measured 1e-16 to 2e-16 of the solution, against the 1e-14 allowed; a wrong row count,
-/// map or state exceeds it by orders. Loaded systems of these widths march in two halves (the
-/// second its particular response plus the lanes' homogeneous one, added): within the same
-/// 1e-14 of the solution (that sum rounds once, at the size of its larger part; a second half
-/// written with its homogeneous part alone, the particular dropped, is off by 0.38 of it);
-/// past the widths (11), row by row, bit for bit.
+/// map or state exceeds it by orders. Loaded systems of these widths (nodal loads, and for the
+/// two-coordinate model Gauss-point inputs through a load map) march each segment's particular
+/// response and lay its homogeneous response over it: within the same 1e-14 of the solution
+/// (each node's sum rounds once, at the size of its larger part), and the first segment, which
+/// starts from the true state with the row kernel's load terms, bit for bit. Past the widths
+/// (11), loaded systems march row by row, bit for bit.
 #[test]
 fn lockstep_segments_equal_the_row_by_row_march() {
     let n = 140_000;
@@ -739,6 +740,10 @@ fn lockstep_segments_equal_the_row_by_row_march() {
         (11, chain(11)),
     ];
     let force = |t: f64, i: usize| 300.0 * (2.0 * t + i as f64).sin() + 50.0 * i as f64;
+    let map = [K2[0] + K2[1], B2[0] + B2[1], K2[2] + K2[3], B2[2] + B2[3]];
+    let input = |t: f64| [0.02 * (4.0 * t).sin(), 0.08 * (4.0 * t).cos()];
+    // The first segment's rows: a sixteenth of them.
+    let first = (n - 1) / 16;
     for (d, (m, b, k)) in &models {
         let d = *d;
         let nodal: Vec<f64> = (0..=n)
@@ -747,11 +752,30 @@ fn lockstep_segments_equal_the_row_by_row_march() {
         let x0: Vec<f64> = (0..d).map(|i| 0.01 * (i as f64 + 1.0)).collect();
         let v0: Vec<f64> = (0..d).map(|i| -0.02 * i as f64).collect();
         for order in 1..=3 {
-            for load in [None, Some(CoupledLoad::Nodal(&nodal))] {
+            let pts = gauss_legendre(order + 1);
+            let (mut z, mut dz) = (Vec::new(), Vec::new());
+            for e in 0..n {
+                for &(s, _) in &pts {
+                    let u = input(t_end * (e as f64 + s) / n as f64);
+                    z.push(u[0]);
+                    dz.push(u[1]);
+                }
+            }
+            let planes = [&z[..], &dz[..]];
+            let mut loads = vec![(None, None), (Some(CoupledLoad::Nodal(&nodal)), None)];
+            if d == 2 {
+                loads.push((Some(CoupledLoad::GaussInputs(&planes)), Some(&map[..])));
+            }
+            for (load, load_map) in loads {
                 let mut s = sys(m, b, k, d, t_end, n);
                 s.order = order;
                 s.load = load;
-                let tag = format!("d {d} order {order} load {}", load.is_some());
+                s.load_map = load_map;
+                let tag = format!(
+                    "d {d} order {order} load {} map {}",
+                    load.is_some(),
+                    load_map.is_some()
+                );
                 let total = (n + 1) * d;
                 let (mut rows, mut seq, mut par) =
                     (vec![0.0; total], vec![0.0; total], vec![0.0; total]);
@@ -762,6 +786,10 @@ fn lockstep_segments_equal_the_row_by_row_march() {
                 if load.is_some() && d > 10 {
                     assert_eq!(rows, seq, "{tag}: a loaded system marches row by row");
                     continue;
+                }
+                if load.is_some() {
+                    let head = (first + 2) * d;
+                    assert_eq!(rows[..head], seq[..head], "{tag}: the first segment");
                 }
                 let scale = rows.iter().fold(0.0f64, |a, v| a.max(v.abs()));
                 let diff = max_diff(&rows, &seq);
