@@ -100,33 +100,38 @@ pub fn deflections(
             "a coordinate beyond {d} or an input beyond {m}"
         )));
     }
+    // One pass over the rows of `x`: each block of rows gives both outputs' rows.
     const ROWS: usize = 1 << 14;
-    let (p, q) = (pairs.len().max(1), contacts.len().max(1));
-    let between_blocks = between.par_chunks_mut(ROWS * p);
-    let ground_blocks = ground.par_chunks_mut(ROWS * q);
-    let rows_of = |b: usize| b * ROWS..((b + 1) * ROWS).min(r);
-    rayon::join(
-        || {
-            between_blocks.enumerate().for_each(|(b, out)| {
-                for (s, o) in rows_of(b).zip(out.chunks_exact_mut(p)) {
-                    let row = &x[s * d..(s + 1) * d];
-                    for (v, &(i, j)) in o.iter_mut().zip(pairs) {
-                        *v = row[i] - row[j];
-                    }
-                }
-            })
-        },
-        || {
-            ground_blocks.enumerate().for_each(|(b, out)| {
-                for (s, o) in rows_of(b).zip(out.chunks_exact_mut(q)) {
-                    let row = &x[s * d..(s + 1) * d];
-                    for (v, &(c, j)) in o.iter_mut().zip(contacts) {
-                        *v = row[c] - inputs[j * r + s];
-                    }
-                }
-            })
-        },
-    );
+    let (p, q) = (pairs.len(), contacts.len());
+    let between_blocks = between.par_chunks_mut((ROWS * p).max(1));
+    let ground_blocks = ground.par_chunks_mut((ROWS * q).max(1));
+    let block = |b: usize, out_b: &mut [f64], out_g: &mut [f64]| {
+        let rows = b * ROWS..((b + 1) * ROWS).min(r);
+        for (c, &(i, j)) in pairs.iter().enumerate() {
+            for (o, s) in out_b.iter_mut().skip(c).step_by(p).zip(rows.clone()) {
+                *o = x[s * d + i] - x[s * d + j];
+            }
+        }
+        for (c, &(k, j)) in contacts.iter().enumerate() {
+            let input = &inputs[j * r..(j + 1) * r];
+            for (o, s) in out_g.iter_mut().skip(c).step_by(q).zip(rows.clone()) {
+                *o = x[s * d + k] - input[s];
+            }
+        }
+    };
+    match (p, q) {
+        (0, 0) => {}
+        (_, 0) => between_blocks
+            .enumerate()
+            .for_each(|(b, o)| block(b, o, &mut [])),
+        (0, _) => ground_blocks
+            .enumerate()
+            .for_each(|(b, o)| block(b, &mut [], o)),
+        _ => between_blocks
+            .zip(ground_blocks)
+            .enumerate()
+            .for_each(|(b, (ob, og))| block(b, ob, og)),
+    }
     Ok(())
 }
 
@@ -183,6 +188,12 @@ mod tests {
                 assert_eq!(ground[s * 2 + k], x[s * d + c] - inputs[j * r + s]);
             }
         }
+        // Pairs alone and contacts alone.
+        let mut one = vec![0.0; r];
+        deflections(&x, d, &[(2, 1)], &inputs, &[], &mut one, &mut []).unwrap();
+        assert!((0..r).all(|s| one[s] == x[s * d + 2] - x[s * d + 1]));
+        deflections(&x, d, &[], &inputs, &[(0, 1)], &mut [], &mut one).unwrap();
+        assert!((0..r).all(|s| one[s] == x[s * d] - inputs[r + s]));
         let bad = deflections(&x, d, &[(0, 3)], &inputs, &[], &mut between, &mut []);
         assert!(bad.is_err());
     }
