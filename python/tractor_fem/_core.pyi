@@ -212,6 +212,7 @@ def solve_coupled(
     force: _F | None = None,
     load_map: _F | None = None,
     load_inputs: list[_F] | None = None,
+    force_inputs: list[_F] | None = None,
 ) -> tuple[_F, CoupledReport, _F | None, _F | None]: ...
 def solve_coupled_batch(
     *,

@@ -147,15 +147,17 @@ class InputLoad:
     ``weights`` of shape ``(n_dof, w)``, ``gauss`` the inputs at the Gauss points of every
     element (:func:`~tractor_fem.galerkin.gauss_times`), shape ``(n_elements, order + 1, w)``,
     or as a sequence of ``w`` arrays, one per input, each of ``n_elements * (order + 1)``
-    values (element-major; read in place, never put side by side), and ``nodal`` the load
-    itself at the nodes, ``(n_nodes, n_dof)`` (for the accelerations; required unless
-    ``derivatives="none"``). A ground input ``u = (z, z')`` with weights ``[K r, B r]`` is one:
-    the core forms the load inside its march, so the ``n_dof`` values per Gauss point are never
-    stored."""
+    values (element-major; read in place, never put side by side), and for the accelerations
+    (required unless ``derivatives="none"``) either ``nodal``, the load itself at the nodes,
+    ``(n_nodes, n_dof)``, or ``nodal_inputs``, the inputs at the nodes as a sequence of ``w``
+    arrays of ``n_nodes`` values each (the core forms ``weights @ u`` there). A ground input
+    ``u = (z, z')`` with weights ``[K r, B r]`` is one: the core forms the load inside its march
+    and its recovery, so the ``n_dof`` values per point are never stored."""
 
     weights: np.ndarray
     gauss: np.ndarray | Sequence[np.ndarray]
     nodal: np.ndarray | None = None
+    nodal_inputs: Sequence[np.ndarray] | None = None
 
 
 def _nodal_force(value: Any, n: int, d: int) -> FloatArray | None:
@@ -171,14 +173,15 @@ def _nodal_force(value: Any, n: int, d: int) -> FloatArray | None:
 
 def _input_load(
     load: InputLoad, n: int, order: int, d: int
-) -> tuple[FloatArray | list[FloatArray], FloatArray | None, FloatArray]:
-    """The flat inputs (or one flat array per input), nodal force and flat ``(d, w)`` map of
-    an :class:`InputLoad`."""
+) -> tuple[FloatArray | list[FloatArray], FloatArray | list[FloatArray] | None, FloatArray]:
+    """The flat inputs (or one flat array per input), nodal force (or one array of inputs at
+    the nodes per input) and flat ``(d, w)`` map of an :class:`InputLoad`."""
     w = np.asarray(load.weights, dtype=np.float64)
     if w.ndim != 2 or w.shape[0] != d or w.shape[1] == 0:
         raise ValueError(f"load: InputLoad.weights must have shape ({d}, n_inputs), got {w.shape}")
     if not all_finite(w):
         raise ValueError("load: InputLoad.weights must be finite")
+    force = _nodal_force(load.nodal, n, d) if load.nodal_inputs is None else _nodal_inputs(load, n, w.shape[1])
     if isinstance(load.gauss, (list, tuple)):
         planes = [np.ascontiguousarray(p, dtype=np.float64).reshape(-1) for p in load.gauss]
         if len(planes) != w.shape[1]:
@@ -187,20 +190,38 @@ def _input_load(
             if p.size != n * (order + 1):
                 raise ValueError(f"load: InputLoad.gauss[{j}]: {n * (order + 1)} values expected (order={order}), got {p.size}")
         # Their finiteness is checked by the core, in parallel: "load: input j at Gauss point k of element e ...".
-        return planes, _nodal_force(load.nodal, n, d), np.ascontiguousarray(w).reshape(-1)
+        return planes, force, np.ascontiguousarray(w).reshape(-1)
     g = np.asarray(load.gauss, dtype=np.float64)
     if g.shape != (n, order + 1, w.shape[1]):
         raise ValueError(f"load: InputLoad.gauss of shape {(n, order + 1, w.shape[1])} expected (order={order}), got {g.shape}")
     if not all_finite(g):
         e, k, j = (int(i) for i in np.argwhere(~np.isfinite(g))[0])
         raise ValueError(f"load: input {j} at Gauss point {k} of element {e} is not finite")
-    return np.ascontiguousarray(g).reshape(-1), _nodal_force(load.nodal, n, d), np.ascontiguousarray(w).reshape(-1)
+    return np.ascontiguousarray(g).reshape(-1), force, np.ascontiguousarray(w).reshape(-1)
+
+
+def _nodal_inputs(load: InputLoad, n: int, w: int) -> list[FloatArray]:
+    """An :class:`InputLoad`'s inputs at the nodes, one flat array per input (read in place).
+    Their finiteness is the core's: a non-finite input makes its node's accelerations so, and
+    the core then names it ("force_inputs: input j at node k is not finite")."""
+    if load.nodal is not None:
+        raise ValueError("load: InputLoad takes nodal or nodal_inputs, not both")
+    if isinstance(load.nodal_inputs, np.ndarray) or not isinstance(load.nodal_inputs, Sequence):
+        raise TypeError(f"load: InputLoad.nodal_inputs must be a sequence of {w} arrays (one per input)")
+    rows = [np.ascontiguousarray(u, dtype=np.float64).reshape(-1) for u in load.nodal_inputs]
+    if len(rows) != w:
+        raise ValueError(f"load: InputLoad.nodal_inputs: {w} inputs (weights columns) but {len(rows)} arrays")
+    for j, u in enumerate(rows):
+        if u.size != n + 1:
+            raise ValueError(f"load: InputLoad.nodal_inputs[{j}]: {n + 1} values expected (one per node), got {u.size}")
+    return rows
 
 
 def _coupled_load(
     load: Any, n: int, times: Callable[[], FloatArray], order: int, d: int
-) -> tuple[FloatArray | list[FloatArray] | None, FloatArray | None, str, FloatArray | None]:
-    """The flat load handed to the core (or one flat array per input), the nodal force for the accelerations, the load kind
+) -> tuple[FloatArray | list[FloatArray] | None, FloatArray | list[FloatArray] | None, str, FloatArray | None]:
+    """The flat load handed to the core (or one flat array per input), the nodal force for the
+    accelerations (or one array of inputs at the nodes per input), the load kind
     ("nodal" or "gauss") and the flat load map (None, or that of an :class:`InputLoad`) of
     ``load`` (None, ``(n + 1, d)`` nodal values, a callable, a
     :class:`~tractor_fem.galerkin.GaussPointLoad` of shape ``(n, order + 1, d)`` or an
@@ -323,7 +344,7 @@ def solve_coupled(
     rates = p.derivatives if p.derivatives in ("central", "flux") else "none"
     if load_kind == "gauss" and force is None and p.derivatives != "none":
         raise ValueError(
-            "load: the accelerations need the load at the nodes (GaussPointLoad.nodal, InputLoad.nodal), or derivatives='none'"
+            "load: the accelerations need the load at the nodes (GaussPointLoad.nodal, InputLoad.nodal or nodal_inputs), or derivatives='none'"
         )
     p.report_notes(stacklevel=2)
     diagnostics.check_coupled(
@@ -352,7 +373,8 @@ def solve_coupled(
         load_inputs=load_values if isinstance(load_values, list) else None,
         load_kind=load_kind,
         rates=rates,
-        force=force,
+        force=None if isinstance(force, list) else force,
+        force_inputs=force if isinstance(force, list) else None,
         load_map=load_map,
     )
     x = flat.reshape(n + 1, d)

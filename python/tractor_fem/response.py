@@ -342,7 +342,7 @@ class _Forcing:
     ``sum_j inputs_gauss[j] weights[j]`` (``w`` arrays of ``n q`` values, ``weights`` of shape
     ``(w, n_dof)``) and the nodal one the same sum over the rows of ``inputs_nodal``. The modal
     loads are one superposition of each with ``weights phi_hat``; the coupled core reads the
-    Gauss-point inputs in its march, and takes the nodal force from :meth:`nodal`."""
+    inputs themselves, at the Gauss points in its march and at the nodes for the accelerations."""
 
     t: _Array
     nodal_given: _Array | None
@@ -402,10 +402,12 @@ class _Forcing:
         return kind(gauss=modal_gauss, nodal=modal_nodes)
 
     def coupled_load(self) -> Any:
-        """The block load, in the form :func:`tractor_fem.solve_coupled` takes."""
+        """The block load, in the form :func:`tractor_fem.solve_coupled` takes: a ground input
+        alone as its inputs, at the Gauss points and at the nodes, with their weights (the core
+        forms the force where it reads it)."""
+        if self.inputs_gauss is not None and self.weights is not None and self.inputs_nodal is not None:
+            return coupled.InputLoad(weights=self.weights.T, gauss=self.inputs_gauss, nodal_inputs=list(self.inputs_nodal))
         nodal = self.nodal()
-        if self.inputs_gauss is not None and self.weights is not None:
-            return coupled.InputLoad(weights=self.weights.T, gauss=self.inputs_gauss, nodal=nodal)
         if self.gauss is None:
             return nodal
         n, d = nodal.shape[0] - 1, nodal.shape[1]

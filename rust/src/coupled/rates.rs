@@ -22,6 +22,17 @@ pub enum CoupledRates {
     Flux,
 }
 
+/// The load at the nodes, for the accelerations.
+#[derive(Debug, Clone, Copy)]
+pub enum NodalForce<'a> {
+    /// The force itself, `(n + 1) x dof` values row-major by node.
+    Values(&'a [f64]),
+    /// Inputs at the nodes through the system's load map `W` (`dof x w`): one slice of `n + 1`
+    /// values per column of `W`, the force `W u` (a ground input's `z`, `z'`: the force is not
+    /// stored).
+    Inputs(&'a [&'a [f64]]),
+}
+
 fn inverse_row_major(sys: &CoupledSystem, a: &[f64], name: &'static str) -> CoreResult<Vec<f64>> {
     sys.mat(a)
         .lu()
@@ -49,7 +60,7 @@ pub fn recover_rates(
     cond: CoupledConditions,
     rates: CoupledRates,
     x: &[f64],
-    force: Option<&[f64]>,
+    force: Option<NodalForce>,
     v: &mut [f64],
     a: Option<&mut [f64]>,
     parallel: bool,
@@ -66,7 +77,7 @@ pub(crate) fn recover_rates_of_valid(
     cond: CoupledConditions,
     rates: CoupledRates,
     x: &[f64],
-    force: Option<&[f64]>,
+    force: Option<NodalForce>,
     v: &mut [f64],
     a: Option<&mut [f64]>,
     parallel: bool,
@@ -94,7 +105,7 @@ pub(crate) fn recover_rates_of_valid(
             }
             None
         }
-        (None, Some(CoupledLoad::Nodal(f))) => Some(f),
+        (None, Some(CoupledLoad::Nodal(f))) => Some(NodalForce::Values(f)),
         (None, Some(CoupledLoad::Gauss(_))) if a.is_some() => {
             return Err(value_error(
                 "force",
@@ -103,14 +114,39 @@ pub(crate) fn recover_rates_of_valid(
         }
         _ => None,
     };
-    if let Some(f) = force {
-        if f.len() != total {
+    match force {
+        Some(NodalForce::Values(f)) if f.len() != total => {
             return Err(CoreError::Shape {
                 argument: "load",
                 expected: total,
                 got: f.len(),
             });
         }
+        Some(NodalForce::Inputs(u)) => {
+            let w = sys.load_width();
+            if sys.load_map.is_none() || u.len() != w {
+                return Err(value_error(
+                    "force_inputs",
+                    format!(
+                        "one slice per column of load_map expected ({w}), got {}{}",
+                        u.len(),
+                        if sys.load_map.is_none() {
+                            " and no load_map"
+                        } else {
+                            ""
+                        }
+                    ),
+                ));
+            }
+            if let Some(bad) = u.iter().find(|p| p.len() != n + 1) {
+                return Err(CoreError::Shape {
+                    argument: "force_inputs",
+                    expected: n + 1,
+                    got: bad.len(),
+                });
+            }
+        }
+        _ => {}
     }
     if let Some(a) = a.as_deref() {
         if a.len() != total {
@@ -155,7 +191,7 @@ struct Recovery<'r, 's> {
     cond: CoupledConditions<'r>,
     rates: CoupledRates,
     x: &'r [f64],
-    force: Option<&'r [f64]>,
+    force: Option<NodalForce<'r>>,
     minv: &'r [f64],
 }
 
@@ -212,6 +248,21 @@ impl Recovery<'_, '_> {
                 10 => self.accelerations::<10>(first, v, a),
                 _ => self.accelerations::<0>(first, v, a),
             }
+            if let (Some(NodalForce::Inputs(u)), false) =
+                (self.force, a.iter().all(|v| v.is_finite()))
+            {
+                // A non-finite input makes its node's accelerations so: named before the
+                // overflow (the inputs are scanned only here).
+                let nodes = first..first + a.len() / d;
+                for (j, plane) in u.iter().enumerate() {
+                    if let Some(k) = plane[nodes.clone()].iter().position(|v| !v.is_finite()) {
+                        return Err(value_error(
+                            "force_inputs",
+                            format!("input {j} at node {} is not finite", first + k),
+                        ));
+                    }
+                }
+            }
             not_finite("acceleration", first, d, a)?;
         }
         not_finite("velocity", first, d, v)
@@ -229,10 +280,19 @@ impl Recovery<'_, '_> {
         );
         // Column-major, so each node's sums advance together (see `add_mat_vec_cols`).
         let (mb, mk) = (&minv * b, &minv * k);
+        // Inputs through the load map: M^-1 W, column-major (`w` columns of `d`).
+        let mw = match (self.force, self.sys.load_map) {
+            (Some(NodalForce::Inputs(_)), Some(map)) => {
+                let w = self.sys.load_width();
+                &minv * nalgebra::DMatrix::from_row_slice(d, w, &map[..d * w])
+            }
+            _ => nalgebra::DMatrix::zeros(d, 0),
+        };
         let job = Accelerations {
             mb: mb.as_slice(),
             mk: mk.as_slice(),
             minv: minv.as_slice(),
+            mw: mw.as_slice(),
             force: self.force,
             x: self.x,
             first,
@@ -254,7 +314,9 @@ struct Accelerations<'a> {
     mb: &'a [f64],
     mk: &'a [f64],
     minv: &'a [f64],
-    force: Option<&'a [f64]>,
+    /// `M^-1 W` column-major for inputs through the load map (else empty).
+    mw: &'a [f64],
+    force: Option<NodalForce<'a>>,
     x: &'a [f64],
     first: usize,
 }
@@ -282,10 +344,27 @@ impl Accelerations<'_> {
                     }
                 }
             }
-            Some(f) => {
+            Some(NodalForce::Values(f)) => {
                 for (j, (vi, ai)) in rows {
                     let at = (self.first + j) * D;
                     let sf = combine::<D>(&minv, |c| f[at + c]);
+                    let sb = combine::<D>(&mb, |c| vi[c]);
+                    let sk = combine::<D>(&mk, |c| self.x[at + c]);
+                    for i in 0..D {
+                        ai[i] = (sf[i] - sb[i]) - sk[i];
+                    }
+                }
+            }
+            Some(NodalForce::Inputs(u)) => {
+                let mw: Vec<[f64; D]> = self
+                    .mw
+                    .chunks_exact(D)
+                    .map(|c| std::array::from_fn(|i| c[i]))
+                    .collect();
+                for (j, (vi, ai)) in rows {
+                    let node = self.first + j;
+                    let at = node * D;
+                    let sf = combine::<D>(&mw, |c| u[c][node]);
                     let sb = combine::<D>(&mb, |c| vi[c]);
                     let sk = combine::<D>(&mk, |c| self.x[at + c]);
                     for i in 0..D {
@@ -300,11 +379,21 @@ impl Accelerations<'_> {
     fn run_dynamic(&self, v: &[f64], a: &mut [f64]) {
         let d = self.mb.len().isqrt();
         let mut s = vec![0.0; d];
+        let mut ui = Vec::new();
         for (j, (vi, ai)) in v.chunks_exact(d).zip(a.chunks_exact_mut(d)).enumerate() {
-            let at = (self.first + j) * d;
+            let node = self.first + j;
+            let at = node * d;
             ai.fill(0.0);
-            if let Some(f) = self.force {
-                add_mat_vec_cols(ai, self.minv, &f[at..at + d], 1.0, &mut s);
+            match self.force {
+                Some(NodalForce::Values(f)) => {
+                    add_mat_vec_cols(ai, self.minv, &f[at..at + d], 1.0, &mut s)
+                }
+                Some(NodalForce::Inputs(u)) => {
+                    ui.clear();
+                    ui.extend(u.iter().map(|p| p[node]));
+                    add_mat_vec_cols(ai, self.mw, &ui, 1.0, &mut s);
+                }
+                None => {}
             }
             add_mat_vec_cols(ai, self.mb, vi, -1.0, &mut s);
             add_mat_vec_cols(ai, self.mk, &self.x[at..at + d], -1.0, &mut s);

@@ -506,6 +506,14 @@ fn load_map_equals_the_formed_load() {
     let formed = |u: [f64; 2]| [map[0] * u[0] + map[1] * u[1], map[2] * u[0] + map[3] * u[1]];
     let u_nodal: Vec<f64> = nodes.iter().flat_map(|&t| input(t)).collect();
     let f_nodal: Vec<f64> = nodes.iter().flat_map(|&t| formed(input(t))).collect();
+    // The same inputs at the nodes, one slice per input (the force formed in the recovery).
+    let u_planes: Vec<Vec<f64>> = (0..2)
+        .map(|j| nodes.iter().map(|&t| input(t)[j]).collect())
+        .collect();
+    let planes = [&u_planes[0][..], &u_planes[1][..]];
+    let mut bad_plane = u_planes[1].clone();
+    bad_plane[7] = f64::NAN;
+    let bad_planes = [&u_planes[0][..], &bad_plane[..]];
     for order in 1..=3 {
         let pts = gauss_legendre(order + 1);
         let (mut u_gauss, mut f_gauss) = (Vec::new(), Vec::new());
@@ -564,7 +572,7 @@ fn load_map_equals_the_formed_load() {
                         cond,
                         rates,
                         &xa,
-                        Some(&f_nodal),
+                        Some(NodalForce::Values(&f_nodal)),
                         &mut va,
                         Some(&mut aa),
                         false,
@@ -575,7 +583,7 @@ fn load_map_equals_the_formed_load() {
                         cond,
                         rates,
                         &xa,
-                        Some(&f_nodal),
+                        Some(NodalForce::Values(&f_nodal)),
                         &mut vb,
                         Some(&mut ab),
                         false,
@@ -583,6 +591,44 @@ fn load_map_equals_the_formed_load() {
                     .unwrap();
                     let vs = va.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                     assert!(max_diff(&va, &vb) < 1e-12 * vs, "{tag} v");
+                    // The nodal force as inputs through the map: the same accelerations (M^-1 W
+                    // applied to u instead of M^-1 to W u: a rounding apart).
+                    let mut ai = va.clone();
+                    recover_rates(
+                        &b,
+                        cond,
+                        rates,
+                        &xa,
+                        Some(NodalForce::Inputs(&planes)),
+                        &mut vb,
+                        Some(&mut ai),
+                        false,
+                    )
+                    .unwrap();
+                    let sa = aa.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    assert!(max_diff(&aa, &ai) < 1e-12 * sa, "{tag} a from inputs");
+                    for (inputs, what) in [
+                        (&bad_planes[..], "input 1 at node 7 is not finite"),
+                        (
+                            &planes[..1],
+                            "one slice per column of load_map expected (2), got 1",
+                        ),
+                    ] {
+                        let err = recover_rates(
+                            &b,
+                            cond,
+                            rates,
+                            &xa,
+                            Some(NodalForce::Inputs(inputs)),
+                            &mut vb,
+                            Some(&mut ai),
+                            false,
+                        );
+                        assert!(
+                            matches!(&err, Err(CoreError::Value { argument: "force_inputs", message }) if message == what),
+                            "{tag}: {err:?}"
+                        );
+                    }
                     // without the nodal force, the accelerations are refused (not the formed load's)
                     assert!(recover_rates(
                         &b,
@@ -668,7 +714,17 @@ fn input_planes_equal_the_inputs_side_by_side() {
                 for rates in [CoupledRates::Flux, CoupledRates::Central] {
                     let mut out = [vec![0.0; (n + 1) * 2], vec![0.0; (n + 1) * 2]];
                     for (s, o) in [a, b].iter().zip(out.iter_mut()) {
-                        recover_rates(s, cond, rates, &xa, Some(&force), o, None, false).unwrap();
+                        recover_rates(
+                            s,
+                            cond,
+                            rates,
+                            &xa,
+                            Some(NodalForce::Values(&force)),
+                            o,
+                            None,
+                            false,
+                        )
+                        .unwrap();
                     }
                     assert_eq!(bits(&out[0]), bits(&out[1]), "{tag} {rates:?}: v");
                 }

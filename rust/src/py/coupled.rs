@@ -107,9 +107,11 @@ fn optional<'a>(
 /// inputs per point and the load is `W u`; or, with `load_kind` "gauss", the inputs at the Gauss
 /// points as `load_inputs`, one array per column of `W`, instead of `load`). Returns the flat
 /// `(n_elements + 1) * dof` nodal values (row-major by node), the report, and with `rates` "central" or "flux" the flat velocities and accelerations (the
-/// latter `M^-1 (f - B v - K x)` with the nodal force `force`, else the nodal load or zero).
+/// latter `M^-1 (f - B v - K x)` with the nodal force `force`, or `W u` from the inputs at the
+/// nodes `force_inputs` (one array of `n_elements + 1` values per column of `W`), else the
+/// nodal load or zero).
 #[pyfunction]
-#[pyo3(signature = (*, mass, damping, stiffness, mesh, conditions, options, order=1, load=None, load_kind="nodal", rates="none", force=None, load_map=None, load_inputs=None))]
+#[pyo3(signature = (*, mass, damping, stiffness, mesh, conditions, options, order=1, load=None, load_kind="nodal", rates="none", force=None, load_map=None, load_inputs=None, force_inputs=None))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 pub fn solve_coupled<'py>(
     py: Python<'py>,
@@ -126,6 +128,7 @@ pub fn solve_coupled<'py>(
     force: Option<PyReadonlyArray1<'py, f64>>,
     load_map: Option<PyReadonlyArray1<'py, f64>>,
     load_inputs: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    force_inputs: Option<Vec<PyReadonlyArray1<'py, f64>>>,
 ) -> PyResult<(
     Bound<'py, PyArray1<f64>>,
     CoupledReport,
@@ -165,7 +168,21 @@ pub fn solve_coupled<'py>(
         };
         sys.load_map = optional("load_map", &load_map)?;
         // The load is validated by the solve itself, with the GIL released.
-        let force = optional("force", &force)?;
+        let force_planes: Vec<&[f64]> = force_inputs
+            .iter()
+            .flatten()
+            .map(|a| slice("force_inputs", a))
+            .collect::<PyResult<_>>()?;
+        let force = match (optional("force", &force)?, force_inputs.is_some()) {
+            (Some(_), true) => {
+                return Err(PyValueError::new_err(
+                    "force, force_inputs: give one of them, not both",
+                ))
+            }
+            (Some(f), false) => Some(crate::coupled::NodalForce::Values(f)),
+            (None, true) => Some(crate::coupled::NodalForce::Inputs(&force_planes)),
+            (None, false) => None,
+        };
         let (first, second) = conds.readonly(py)?;
         let cond = coupled_conditions(
             conds.kind(),
