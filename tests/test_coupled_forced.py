@@ -402,6 +402,55 @@ def test_input_load_one_array_per_input_equals_the_inputs_side_by_side() -> None
             tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=weights, gauss=gauss, nodal=nodal), **kw)  # type: ignore[arg-type]
 
 
+@pytest.mark.parametrize("n", [400, 70_000])
+def test_input_load_nodal_inputs_equal_the_formed_nodal_force(n: int) -> None:
+    """``InputLoad.nodal_inputs`` (the inputs at the nodes, the force ``W u`` formed by the
+    core) against ``nodal`` (that force formed beforehand): the same displacements and
+    velocities bit for bit (neither reads the nodal force), and accelerations within the
+    rounding of the two groupings, ``M^-1 (W u)`` and ``(M^-1 W) u``, carried through
+    ``(M^-1 f - M^-1 B v) - M^-1 K x``: a few units in the last place of the terms' size,
+    ``|M^-1| (|W| |u| + |B| |v| + |K| |x|)`` (measured: 1.7 of them). 70,000 nodes is past the
+    recovery's parallel threshold."""
+    order = 2
+    t = np.linspace(0.0, 4.0, n + 1)
+    tg = gauss_times(t, order)
+    planes = [0.01 * np.sin(3.0 * tg).reshape(-1), 0.03 * np.cos(3.0 * tg).reshape(-1)]
+    u = [0.01 * np.sin(3.0 * t), 0.03 * np.cos(3.0 * t)]
+    weights = np.stack([PAPER.stiffness @ np.ones(2), PAPER.damping @ np.ones(2)], axis=1)
+    nodal = np.outer(u[0], weights[:, 0]) + np.outer(u[1], weights[:, 1])
+    kw = {"t_span": (0.0, 4.0), "n_elements": n, "initial": ([0.01, 0], [0, 0]), "order": order}
+    formed = tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=weights, gauss=planes, nodal=nodal), **kw)  # type: ignore[arg-type]
+    inputs = tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=weights, gauss=planes, nodal_inputs=u), **kw)  # type: ignore[arg-type]
+    np.testing.assert_array_equal(formed.x, inputs.x)
+    np.testing.assert_array_equal(formed.v, inputs.v)
+    assert formed.a is not None and inputs.a is not None
+    terms = (
+        np.abs(weights) @ np.abs(np.stack(u))
+        + np.abs(PAPER.damping) @ np.abs(formed.v.T)
+        + np.abs(PAPER.stiffness) @ np.abs(formed.x.T)
+    )
+    size = np.abs(np.linalg.inv(PAPER.mass)) @ terms
+    err = np.abs(formed.a - inputs.a).T
+    assert np.all(err <= 4 * np.finfo(float).eps * size), float(np.max(err / size))
+    assert float(np.max(err)) > 0.0 or n < 1000  # the two groupings do round differently
+    bad = [u[0], u[1].copy()]
+    bad[1][9] = np.inf
+    cases = [
+        ({"nodal": nodal, "nodal_inputs": u}, ValueError, "^load: InputLoad takes nodal or nodal_inputs, not both$"),
+        ({"nodal_inputs": u[:1]}, ValueError, "^load: InputLoad.nodal_inputs: 2 inputs \\(weights columns\\) but 1 arrays$"),
+        (
+            {"nodal_inputs": [u[0], u[1][:-1]]},
+            ValueError,
+            f"^load: InputLoad.nodal_inputs\\[1\\]: {n + 1} values expected \\(one per node\\), got {n}$",
+        ),
+        ({"nodal_inputs": np.stack(u)}, TypeError, "^load: InputLoad.nodal_inputs must be a sequence of 2 arrays"),
+        ({"nodal_inputs": bad}, ValueError, "^load: input 1 at node 9 is not finite$"),
+    ]
+    for extra, kind, message in cases:
+        with pytest.raises(kind, match=message):
+            tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=weights, gauss=planes, **extra), **kw)  # type: ignore[arg-type]
+
+
 def test_bad_order_and_nodes() -> None:
     kw = {"initial": ([0, 0], [0, 0])}
     with pytest.raises(ValueError, match="^order: must be 1, 2 or 3"):

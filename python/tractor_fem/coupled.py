@@ -203,7 +203,7 @@ def _input_load(
 def _nodal_inputs(load: InputLoad, n: int, w: int) -> list[FloatArray]:
     """An :class:`InputLoad`'s inputs at the nodes, one flat array per input (read in place).
     Their finiteness is the core's: a non-finite input makes its node's accelerations so, and
-    the core then names it ("force_inputs: input j at node k is not finite")."""
+    the core then names it ("load: input j at node k is not finite")."""
     if load.nodal is not None:
         raise ValueError("load: InputLoad takes nodal or nodal_inputs, not both")
     if isinstance(load.nodal_inputs, np.ndarray) or not isinstance(load.nodal_inputs, Sequence):
@@ -344,7 +344,8 @@ def solve_coupled(
     rates = p.derivatives if p.derivatives in ("central", "flux") else "none"
     if load_kind == "gauss" and force is None and p.derivatives != "none":
         raise ValueError(
-            "load: the accelerations need the load at the nodes (GaussPointLoad.nodal, InputLoad.nodal or nodal_inputs), or derivatives='none'"
+            "load: the accelerations need the load at the nodes (GaussPointLoad.nodal, InputLoad.nodal or "
+            "InputLoad.nodal_inputs), or derivatives='none'"
         )
     p.report_notes(stacklevel=2)
     diagnostics.check_coupled(

@@ -257,7 +257,7 @@ impl Recovery<'_, '_> {
                 for (j, plane) in u.iter().enumerate() {
                     if let Some(k) = plane[nodes.clone()].iter().position(|v| !v.is_finite()) {
                         return Err(value_error(
-                            "force_inputs",
+                            "load",
                             format!("input {j} at node {} is not finite", first + k),
                         ));
                     }

@@ -607,10 +607,11 @@ fn load_map_equals_the_formed_load() {
                     .unwrap();
                     let sa = aa.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                     assert!(max_diff(&aa, &ai) < 1e-12 * sa, "{tag} a from inputs");
-                    for (inputs, what) in [
-                        (&bad_planes[..], "input 1 at node 7 is not finite"),
+                    for (inputs, arg, what) in [
+                        (&bad_planes[..], "load", "input 1 at node 7 is not finite"),
                         (
                             &planes[..1],
+                            "force_inputs",
                             "one slice per column of load_map expected (2), got 1",
                         ),
                     ] {
@@ -625,7 +626,7 @@ fn load_map_equals_the_formed_load() {
                             false,
                         );
                         assert!(
-                            matches!(&err, Err(CoreError::Value { argument: "force_inputs", message }) if message == what),
+                            matches!(&err, Err(CoreError::Value { argument, message }) if *argument == arg && message == what),
                             "{tag}: {err:?}"
                         );
                     }
