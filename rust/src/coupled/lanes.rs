@@ -270,33 +270,19 @@ struct LaneLoads<const D: usize> {
     g: Vec<[[f64; LANES]; D]>,
     /// The taps' weights by columns: `cols[m * D + i]`, `m = tap * width + j`.
     cols: Vec<f64>,
-    /// The least and the greatest tap offset (points from a row's own).
+    /// The least tap offset (points from a row's own).
     lo_off: isize,
-    hi_off: isize,
     span: usize,
 }
 
 impl<const D: usize> LaneLoads<D> {
     fn new(t: &Taps) -> Self {
-        let lo_off = t.offsets.iter().copied().min().unwrap_or(0);
-        let hi_off = t.offsets.iter().copied().max().unwrap_or(0);
-        let points = (CHUNK - 1) * t.stride + (hi_off - lo_off) as usize + 1;
-        let (tw, block) = (t.width, D * t.width);
-        let mut cols = vec![0.0; t.w.len()];
-        for (k, wk) in t.w.chunks_exact(block).enumerate() {
-            for i in 0..D {
-                for j in 0..tw {
-                    cols[k * block + j * D + i] = wk[i * tw + j];
-                }
-            }
-        }
         LaneLoads {
-            vals: vec![[0.0; LANES]; points * tw],
+            vals: vec![[0.0; LANES]; t.window_points(CHUNK) * t.width],
             g: vec![[[0.0; LANES]; D]; CHUNK],
-            cols,
-            lo_off,
-            hi_off,
-            span: t.offsets.len() * tw,
+            cols: t.columns(D),
+            lo_off: t.offset_range().0,
+            span: t.offsets.len() * t.width,
         }
     }
 
@@ -304,7 +290,7 @@ impl<const D: usize> LaneLoads<D> {
     #[inline(always)]
     fn fill(&mut self, t: &Taps, row0: &[usize], c0: usize, len: usize) {
         let tw = t.width;
-        let points = (len - 1) * t.stride + (self.hi_off - self.lo_off) as usize + 1;
+        let points = t.window_points(len);
         for (l, &r0) in row0.iter().enumerate() {
             let first = (((r0 + c0) * t.stride) as isize + self.lo_off) as usize;
             match t.values {
@@ -395,6 +381,24 @@ fn transfer_map(stp: &Stepper, len: usize, parallel: bool) -> Map {
     step_power(len, m, marched)
 }
 
+/// The `tail` rows past the equal segments: the last task's march continued into `rest`
+/// (written, or added with `add`), with the load terms when `load`.
+fn continue_last(
+    stp: &Stepper,
+    tasks: &mut [Task],
+    tail: usize,
+    rest: &mut [f64],
+    add: bool,
+    load: bool,
+) {
+    if tail == 0 {
+        return;
+    }
+    if let Some(last) = tasks.last_mut() {
+        march_into(stp, &mut last.state, last.row0, tail, Some(rest), add, load);
+    }
+}
+
 /// `T s` for a state `s`, in compensated arithmetic.
 fn advance(t: &Map, s: &BlockState, d: usize) -> BlockState {
     let m = 2 * d;
@@ -467,20 +471,8 @@ pub(super) fn march_free(
         })
         .collect();
     run(stp, &mut tasks, len, parallel, false);
-    if tail > 0 {
-        // The last rows continue the last segment's march.
-        if let Some(last) = tasks.last_mut() {
-            march_into(
-                stp,
-                &mut last.state,
-                last.row0,
-                tail,
-                Some(rest),
-                add,
-                false,
-            );
-        }
-    }
+    // The last rows continue the last segment's march.
+    continue_last(stp, &mut tasks, tail, rest, add, false);
     Ok(())
 }
 
@@ -528,20 +520,8 @@ pub(super) fn march_loaded(
         })
         .collect();
     run(stp, &mut tasks, len, parallel, true);
-    if tail > 0 {
-        // The last rows continue the last segment's particular march.
-        if let Some(last) = tasks.last_mut() {
-            march_into(
-                stp,
-                &mut last.state,
-                last.row0,
-                tail,
-                Some(&mut *rest),
-                false,
-                true,
-            );
-        }
-    }
+    // The last rows continue the last segment's particular march.
+    continue_last(stp, &mut tasks, tail, &mut *rest, false, true);
     let t = transfer_map(stp, len, parallel);
     if t.iter().any(|v| !v.hi.is_finite()) {
         return Err(overflow("a segment transfer map"));
@@ -576,19 +556,7 @@ pub(super) fn march_loaded(
         })
         .collect();
     run(stp, &mut homogeneous, len, parallel, false);
-    if tail > 0 {
-        if let Some(last) = homogeneous.last_mut() {
-            march_into(
-                stp,
-                &mut last.state,
-                last.row0,
-                tail,
-                Some(rest),
-                true,
-                false,
-            );
-        }
-    }
+    continue_last(stp, &mut homogeneous, tail, rest, true, false);
     Ok(())
 }
 

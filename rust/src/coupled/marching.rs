@@ -109,6 +109,33 @@ impl<'a> Taps<'a> {
             w,
         }
     }
+
+    /// The least and the greatest tap offset (points from a row's own).
+    pub(super) fn offset_range(&self) -> (isize, isize) {
+        let lo = self.offsets.iter().copied().min().unwrap_or(0);
+        let hi = self.offsets.iter().copied().max().unwrap_or(0);
+        (lo, hi)
+    }
+
+    /// The load points that `rows` consecutive rows read, from the first one's lowest.
+    pub(super) fn window_points(&self, rows: usize) -> usize {
+        let (lo, hi) = self.offset_range();
+        rows.saturating_sub(1) * self.stride + (hi - lo) as usize + 1
+    }
+
+    /// The weights by columns for `d` coordinates: `columns[(k * width + j) * d + i] = w_kij`.
+    pub(super) fn columns(&self, d: usize) -> Vec<f64> {
+        let (tw, block) = (self.width, d * self.width);
+        let mut columns = vec![0.0; self.w.len()];
+        for (k, wk) in self.w.chunks_exact(block).enumerate() {
+            for i in 0..d {
+                for j in 0..tw {
+                    columns[k * block + j * d + i] = wk[i * tw + j];
+                }
+            }
+        }
+        columns
+    }
 }
 
 fn singular_s() -> CoreError {
@@ -427,31 +454,17 @@ struct TapChunk {
     sums: Vec<f64>,
     /// The taps' weights by columns: `columns[(k * width + j) * d + i] = w_kij`.
     columns: Vec<f64>,
-    /// The least and the greatest tap offset (points from a row's own).
+    /// The least tap offset (points from a row's own).
     lo_off: isize,
-    hi_off: isize,
 }
 
 impl TapChunk {
     fn new(t: &Taps, d: usize) -> Self {
-        let lo_off = t.offsets.iter().copied().min().unwrap_or(0);
-        let hi_off = t.offsets.iter().copied().max().unwrap_or(0);
-        let points = (TAP_CHUNK - 1) * t.stride + (hi_off - lo_off) as usize + 1;
-        let (tw, block) = (t.width, d * t.width);
-        let mut columns = vec![0.0; t.w.len()];
-        for (k, wk) in t.w.chunks_exact(block).enumerate() {
-            for i in 0..d {
-                for j in 0..tw {
-                    columns[k * block + j * d + i] = wk[i * tw + j];
-                }
-            }
-        }
         Self {
-            values: vec![0.0; points * t.width],
+            values: vec![0.0; t.window_points(TAP_CHUNK) * t.width],
             sums: vec![0.0; TAP_CHUNK * d],
-            columns,
-            lo_off,
-            hi_off,
+            columns: t.columns(d),
+            lo_off: t.offset_range().0,
         }
     }
 
@@ -461,11 +474,10 @@ impl TapChunk {
     #[inline(always)]
     fn fill<W: Width>(&mut self, t: &Taps, w: W, r0: usize, len: usize) {
         let (d, tw) = (w.get(), t.width);
-        let (lo_off, hi_off) = (self.lo_off, self.hi_off);
-        let lo = (r0 * t.stride) as isize + lo_off;
-        let points = ((len - 1) * t.stride) as isize + hi_off - lo_off + 1;
-        let vals = &mut self.values[..points as usize * tw];
-        t.values.gather(lo as usize, points as usize, tw, vals);
+        let lo = (r0 * t.stride) as isize + self.lo_off;
+        let points = t.window_points(len);
+        let vals = &mut self.values[..points * tw];
+        t.values.gather(lo as usize, points, tw, vals);
         let span = t.offsets.len() * tw;
         let cols = &self.columns[..span * d];
         for (row, out) in self.sums.chunks_exact_mut(d).take(len).enumerate() {
