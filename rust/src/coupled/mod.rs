@@ -212,7 +212,13 @@ impl<'a> CoupledSystem<'a> {
         self.load_map.map_or(self.dof, |m| m.len() / self.dof)
     }
 
+    /// Every input checked: shapes, finiteness, the mesh, the load and its map.
     pub fn validate(&self) -> CoreResult<()> {
+        self.check(true)
+    }
+
+    /// [`Self::validate`], the load's values scanned for finiteness only with `scan_load`.
+    fn check(&self, scan_load: bool) -> CoreResult<()> {
         let d = self.dof;
         if d == 0 {
             return Err(value_error("mass", "must be at least 1 x 1"));
@@ -286,7 +292,7 @@ impl<'a> CoupledSystem<'a> {
                                     got: plane.len(),
                                 });
                             }
-                            if let Some(i) = first_not_finite(plane) {
+                            if let Some(i) = scan_load.then(|| first_not_finite(plane)).flatten() {
                                 let q = self.order + 1;
                                 return Err(value_error(
                                     "load",
@@ -309,7 +315,7 @@ impl<'a> CoupledSystem<'a> {
                     got: values.len(),
                 });
             }
-            if let Some(i) = first_not_finite(values) {
+            if let Some(i) = scan_load.then(|| first_not_finite(values)).flatten() {
                 return Err(value_error(
                     "load",
                     format!("value {} of point {} is not finite", i % w, i / w),
@@ -342,7 +348,17 @@ pub fn solve_coupled_into(
     residual: bool,
     x: &mut [f64],
 ) -> CoreResult<CoupledReport> {
-    sys.validate()?;
+    // An initial value march reads every load value into the rows it marches, and a value
+    // that is not finite makes every later node so: its load is scanned only when the
+    // solution is not finite (or the march overflows), to name the value before the overflow.
+    let deferred = matches!(cond, CoupledConditions::Initial { .. });
+    sys.check(!deferred)?;
+    let named_first = |e: CoreError| -> CoreError {
+        match (deferred, sys.validate()) {
+            (true, Err(load)) => load,
+            _ => e,
+        }
+    };
     let d = sys.dof;
     let n = sys.n_elements;
     let total = (n + 1)
@@ -359,7 +375,8 @@ pub fn solve_coupled_into(
         CoupledConditions::Initial { value, rate } => {
             check_vec("initial[0]", value, d)?;
             check_vec("initial[1]", rate, d)?;
-            march_initial(sys, value, rate, x, rayon::current_num_threads() > 1)?
+            march_initial(sys, value, rate, x, rayon::current_num_threads() > 1)
+                .map_err(named_first)?
         }
         CoupledConditions::Boundary { start, end } => {
             check_vec("boundary[0]", start, d)?;
@@ -379,12 +396,12 @@ pub fn solve_coupled_into(
         }
     };
     if let Some(i) = first_not_finite(x) {
-        return Err(CoreError::Overflow {
+        return Err(named_first(CoreError::Overflow {
             message: format!(
                 "the coupled solution is not representable in float64 (first at node {})",
                 i / d
             ),
-        });
+        }));
     }
     if residual {
         if let CoupledConditions::Boundary { start, end } = cond {

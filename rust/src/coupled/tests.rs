@@ -906,3 +906,64 @@ fn shooting_side_by_side_equals_one_after_the_other() {
         );
     }
 }
+
+/// An initial value problem's load is scanned for finiteness only when the solution is not
+/// finite (every load value enters a marched row, and a non-finite one makes every later node
+/// so): a NaN or an infinity anywhere, the first, a middle or the last load point, row by row
+/// (300 elements, uniform and explicit nodes) and in the lockstep lanes (140,000), nodal values
+/// and Gauss-point inputs, gives the error the full check gives, naming the load, not an
+/// overflow of the solution.
+#[test]
+fn a_non_finite_load_of_an_initial_value_problem_is_named() {
+    let map = [K2[0] + K2[1], B2[0] + B2[1], K2[2] + K2[3], B2[2] + B2[3]];
+    let ivp = CoupledConditions::Initial {
+        value: &[0.01, 0.0],
+        rate: &[0.0, 0.0],
+    };
+    for n in [300, 140_000] {
+        let t_end = 3.0;
+        let nodes: Vec<f64> = (0..=n).map(|i| t_end * i as f64 / n as f64).collect();
+        for order in [1, 3] {
+            let points = n * (order + 1);
+            let nodal: Vec<f64> = (0..(n + 1) * 2).map(|k| (0.01 * k as f64).sin()).collect();
+            let plane: Vec<f64> = (0..points).map(|k| (0.003 * k as f64).cos()).collect();
+            for (bad, at) in [(f64::NAN, 0.0), (f64::INFINITY, 0.5), (f64::NAN, 1.0)] {
+                for gauss in [false, true] {
+                    let len = if gauss { points } else { nodal.len() };
+                    let k = ((len - 1) as f64 * at) as usize;
+                    let mut values = if gauss { plane.clone() } else { nodal.clone() };
+                    values[k] = bad;
+                    let planes = [&plane[..], &values[..]];
+                    for explicit in [false, true] {
+                        let mut s = sys(&M2, &B2, &K2, 2, t_end, n);
+                        s.order = order;
+                        if explicit {
+                            s.nodes = Some(&nodes);
+                        }
+                        if gauss {
+                            s.load = Some(CoupledLoad::GaussInputs(&planes));
+                            s.load_map = Some(&map);
+                        } else {
+                            s.load = Some(CoupledLoad::Nodal(&values));
+                        }
+                        let tag =
+                            format!("n {n} order {order} gauss {gauss} at {k} explicit {explicit}");
+                        let want = s.validate().unwrap_err();
+                        assert!(
+                            matches!(
+                                &want,
+                                CoreError::Value {
+                                    argument: "load",
+                                    ..
+                                }
+                            ),
+                            "{tag}: {want:?}"
+                        );
+                        let got = solve_coupled(&s, ivp, CoupledMethod::Auto, false).unwrap_err();
+                        assert_eq!(got, want, "{tag}");
+                    }
+                }
+            }
+        }
+    }
+}
