@@ -122,7 +122,6 @@ unsafe fn lockstep_avx2<const D: usize, const LOAD: bool>(
 
 /// [`lockstep`] compiled for AVX2 where the CPU has it (the same operations, wider vectors).
 fn dispatch<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize, load: bool) {
-    let load = load && stp.taps().is_some();
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -150,6 +149,8 @@ fn dispatch<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize, loa
 /// Missing lanes repeat lane 0 (without load) and write nothing.
 #[inline(always)]
 fn lockstep<const D: usize, const LOAD: bool>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
+    // One P, Q for every row, and a load given as taps (`worth_it`, `loaded_worth_it`).
+    debug_assert!(stp.shared && (!LOAD || stp.taps().is_some()));
     let lanes = tasks.len();
     let mut p = [[0.0f64; D]; D];
     let mut q = [[0.0f64; D]; D];
