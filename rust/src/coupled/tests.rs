@@ -967,3 +967,92 @@ fn a_non_finite_load_of_an_initial_value_problem_is_named() {
         }
     }
 }
+
+/// The accelerations from inputs at the nodes through the load map equal those from the force
+/// formed beforehand, to rounding (`(M^-1 W) u` against `M^-1 (W u)`: within 8 eps of the
+/// terms' size, `|M^-1| (|W| |u| + |B| |v| + |K| |x|)`), for widths with a fixed kernel (3) and
+/// past them (11, the kernel of any width), on any displacements.
+#[test]
+fn nodal_inputs_equal_the_formed_force_at_every_width() {
+    let n = 500;
+    for d in [3, 11] {
+        let (m, b, k) = chain(
+            d,
+            |i| 50.0 + 10.0 * i as f64,
+            (4000.0, -1500.0),
+            (30.0, -10.0),
+        );
+        let map: Vec<f64> = (0..d * 2).map(|e| 100.0 * (1.0 + e as f64).sin()).collect();
+        let u: Vec<Vec<f64>> = (0..2)
+            .map(|j| {
+                (0..=n)
+                    .map(|s| (0.01 * s as f64 + j as f64).cos())
+                    .collect()
+            })
+            .collect();
+        let planes = [&u[0][..], &u[1][..]];
+        let force: Vec<f64> = (0..=n)
+            .flat_map(|s| {
+                let map = &map;
+                let u = &u;
+                (0..d).map(move |i| map[2 * i] * u[0][s] + map[2 * i + 1] * u[1][s])
+            })
+            .collect();
+        let x: Vec<f64> = (0..(n + 1) * d).map(|e| (0.003 * e as f64).sin()).collect();
+        let mut s = sys(&m, &b, &k, d, 2.0, n);
+        s.load_map = Some(&map);
+        let x0 = vec![0.0; d];
+        let cond = CoupledConditions::Initial {
+            value: &x0,
+            rate: &x0,
+        };
+        let (mut v1, mut v2) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        let (mut a1, mut a2) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        let formed = Some(NodalForce::Values(&force));
+        recover_rates(
+            &s,
+            cond,
+            CoupledRates::Central,
+            &x,
+            formed,
+            &mut v1,
+            Some(&mut a1),
+            false,
+        )
+        .unwrap();
+        let inputs = Some(NodalForce::Inputs(&planes));
+        recover_rates(
+            &s,
+            cond,
+            CoupledRates::Central,
+            &x,
+            inputs,
+            &mut v2,
+            Some(&mut a2),
+            false,
+        )
+        .unwrap();
+        assert_eq!(v1, v2, "d {d}");
+        // The terms' size at each node and coordinate (the mass is diagonal):
+        // (|W| |u| + |B| |v| + |K| |x|) / m; the two groupings differ by a few units in its
+        // last place.
+        let size = |node: usize, i: usize| {
+            let row = |a: &[f64], y: &[f64]| -> f64 {
+                (0..d).map(|j| (a[i * d + j] * y[node * d + j]).abs()).sum()
+            };
+            let f = (map[2 * i] * u[0][node]).abs() + (map[2 * i + 1] * u[1][node]).abs();
+            (f + row(&b, &v1) + row(&k, &x)) / m[i * d + i]
+        };
+        let mut worst = 0.0f64;
+        for node in 0..=n {
+            for i in 0..d {
+                let e = (a1[node * d + i] - a2[node * d + i]).abs();
+                worst = worst.max(e / (f64::EPSILON * size(node, i)));
+            }
+        }
+        assert!(
+            worst > 0.0 && worst <= 8.0,
+            "d {d}: {worst} units of the terms' size"
+        );
+    }
+}
