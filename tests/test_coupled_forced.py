@@ -441,14 +441,34 @@ def test_input_load_nodal_inputs_equal_the_formed_nodal_force(n: int) -> None:
         (
             {"nodal_inputs": [u[0], u[1][:-1]]},
             ValueError,
-            f"^load: InputLoad.nodal_inputs\\[1\\]: {n + 1} values expected \\(one per node\\), got {n}$",
+            f"^load: InputLoad.nodal_inputs\\[1\\]: {n + 1} values expected \\(one per node\\), got shape \\({n},\\)$",
         ),
         ({"nodal_inputs": np.stack(u)}, TypeError, "^load: InputLoad.nodal_inputs must be a sequence of 2 arrays"),
+        ({"nodal_inputs": "zz"}, TypeError, "^load: InputLoad.nodal_inputs must be a sequence of 2 arrays"),
+        (
+            {"nodal_inputs": [u[0], u[1] > 0]},
+            TypeError,
+            "^load: InputLoad.nodal_inputs\\[1\\]: expected real numbers, got dtype bool$",
+        ),
+        (
+            {"nodal_inputs": [u[0], u[1] + 0j]},
+            TypeError,
+            "^load: InputLoad.nodal_inputs\\[1\\]: expected real numbers, got dtype complex128$",
+        ),
+        (
+            {"nodal_inputs": [u[0], u[1][:, None]]},
+            ValueError,
+            "^load: InputLoad.nodal_inputs\\[1\\]: .* values expected \\(one per node\\), got shape",
+        ),
         ({"nodal_inputs": bad}, ValueError, "^load: input 1 at node 9 is not finite$"),
+        ({"nodal_inputs": bad, "derivatives": "none"}, ValueError, "^load: input 1 at node 9 is not finite$"),
+        ({"nodal_inputs": bad, "derivatives": "forward"}, ValueError, "^load: input 1 at node 9 is not finite$"),
     ]
     for extra, kind, message in cases:
+        options = {k: v for k, v in extra.items() if k == "derivatives"}
+        fields = {k: v for k, v in extra.items() if k != "derivatives"}
         with pytest.raises(kind, match=message):
-            tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=weights, gauss=planes, **extra), **kw)  # type: ignore[arg-type]
+            tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=weights, gauss=planes, **fields), **kw, **options)  # type: ignore[arg-type]
 
 
 def test_bad_order_and_nodes() -> None:

@@ -189,7 +189,8 @@ def _input_load(
         for j, p in enumerate(planes):
             if p.size != n * (order + 1):
                 raise ValueError(f"load: InputLoad.gauss[{j}]: {n * (order + 1)} values expected (order={order}), got {p.size}")
-        # Their finiteness is checked by the core, in parallel: "load: input j at Gauss point k of element e ...".
+        # Their finiteness is the core's: scanned in parallel (an initial value problem's only
+        # when its solution is not finite), "load: input j at Gauss point k of element e ...".
         return planes, force, np.ascontiguousarray(w).reshape(-1)
     g = np.asarray(load.gauss, dtype=np.float64)
     if g.shape != (n, order + 1, w.shape[1]):
@@ -201,19 +202,25 @@ def _input_load(
 
 
 def _nodal_inputs(load: InputLoad, n: int, w: int) -> list[FloatArray]:
-    """An :class:`InputLoad`'s inputs at the nodes, one flat array per input (read in place).
-    Their finiteness is the core's: a non-finite input makes its node's accelerations so, and
-    the core then names it ("load: input j at node k is not finite")."""
+    """An :class:`InputLoad`'s inputs at the nodes, one flat array per input (read in place when
+    contiguous float64). Their finiteness is the core's when it forms the accelerations: a
+    non-finite input makes its node's accelerations so, and the core then names it ("load:
+    input j at node k is not finite"); :func:`solve_coupled` checks them itself otherwise."""
     if load.nodal is not None:
         raise ValueError("load: InputLoad takes nodal or nodal_inputs, not both")
-    if isinstance(load.nodal_inputs, np.ndarray) or not isinstance(load.nodal_inputs, Sequence):
+    given = load.nodal_inputs
+    if isinstance(given, (np.ndarray, str, bytes)) or not isinstance(given, Sequence):
         raise TypeError(f"load: InputLoad.nodal_inputs must be a sequence of {w} arrays (one per input)")
-    rows = [np.ascontiguousarray(u, dtype=np.float64).reshape(-1) for u in load.nodal_inputs]
-    if len(rows) != w:
-        raise ValueError(f"load: InputLoad.nodal_inputs: {w} inputs (weights columns) but {len(rows)} arrays")
-    for j, u in enumerate(rows):
-        if u.size != n + 1:
-            raise ValueError(f"load: InputLoad.nodal_inputs[{j}]: {n + 1} values expected (one per node), got {u.size}")
+    if len(given) != w:
+        raise ValueError(f"load: InputLoad.nodal_inputs: {w} inputs (weights columns) but {len(given)} arrays")
+    rows = []
+    for j, u in enumerate(given):
+        arr = np.asarray(u)
+        if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+            raise TypeError(f"load: InputLoad.nodal_inputs[{j}]: expected real numbers, got dtype {arr.dtype}")
+        if arr.shape != (n + 1,):
+            raise ValueError(f"load: InputLoad.nodal_inputs[{j}]: {n + 1} values expected (one per node), got shape {arr.shape}")
+        rows.append(np.ascontiguousarray(arr, dtype=np.float64))
     return rows
 
 
@@ -342,6 +349,11 @@ def solve_coupled(
 
     load_values, force, load_kind, load_map = _coupled_load(load, n, times, p.order, d)
     rates = p.derivatives if p.derivatives in ("central", "flux") else "none"
+    if isinstance(force, list) and rates == "none":
+        # the core forms no accelerations here, so it never reads (or names) these
+        for j, u in enumerate(force):
+            if not all_finite(u):
+                raise ValueError(f"load: input {j} at node {int(np.flatnonzero(~np.isfinite(u))[0])} is not finite")
     if load_kind == "gauss" and force is None and p.derivatives != "none":
         raise ValueError(
             "load: the accelerations need the load at the nodes (GaussPointLoad.nodal, InputLoad.nodal or "

@@ -146,7 +146,7 @@ fn dispatch<const D: usize>(stp: &Stepper, tasks: &mut [Task], steps: usize, loa
 /// Up to [`LANES`] tasks of width `D` marched `steps` rows in lockstep: per row and lane the
 /// operations of the row-by-row kernel, in its order, with (`LOAD`) each lane's own rows'
 /// load terms, formed [`CHUNK`] rows ahead with the row kernel's operations ([`LaneLoads`]).
-/// Missing lanes repeat lane 0 (without load) and write nothing.
+/// Missing lanes repeat the last task (without load) and write nothing.
 #[inline(always)]
 fn lockstep<const D: usize, const LOAD: bool>(stp: &Stepper, tasks: &mut [Task], steps: usize) {
     // One P, Q for every row, and a load given as taps (`worth_it`, `loaded_worth_it`).

@@ -63,7 +63,7 @@ mod tests;
 
 pub use batch::{solve_coupled_batch, CoupledItem};
 #[cfg(feature = "python")]
-pub(crate) use rates::recover_rates_of_valid;
+pub(crate) use rates::{check_force, recover_rates_of_valid};
 pub use rates::{recover_rates, CoupledRates, NodalForce};
 pub use sparse_lu::SPARSE_LU_MAX_UNKNOWNS;
 pub use standard::scaled_residual;

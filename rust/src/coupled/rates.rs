@@ -51,9 +51,11 @@ const BLOCK: usize = 1 << 14;
 
 /// Velocities `v` and (when given) accelerations `a = M^-1 (f - B v - K x)` of a solution `x`
 /// of `sys` under `cond`, all row-major `(n + 1) x dof`, in one pass over the nodes. `force` is
-/// the load at the nodes (N) for the accelerations; `None` takes the nodal load of `sys` (or
-/// zero). With `parallel`, a mesh of more than `PARALLEL_NODES` nodes is done in blocks of
-/// nodes on rayon's current pool; every node's values are the same whatever the blocks.
+/// the load at the nodes (N) for the accelerations, given or as inputs through the load map
+/// ([`NodalForce`]; read only for the accelerations, and scanned for finiteness only where an
+/// acceleration is not finite, to name it); `None` takes the nodal load of `sys` (or zero).
+/// With `parallel`, a mesh of more than `PARALLEL_NODES` nodes is done in blocks of nodes on
+/// rayon's current pool; every node's values are the same whatever the blocks.
 #[allow(clippy::too_many_arguments)]
 pub fn recover_rates(
     sys: &CoupledSystem,
@@ -69,8 +71,9 @@ pub fn recover_rates(
     recover_rates_of_valid(sys, cond, rates, x, force, v, a, parallel)
 }
 
-/// [`recover_rates`] of a system that has passed [`CoupledSystem::validate`] (after
-/// [`super::solve_coupled_into`] on it, say): its load is not scanned again.
+/// [`recover_rates`] of a system that has passed [`CoupledSystem::validate`], or whose solution
+/// `x` came finite from [`super::solve_coupled_into`] (an initial value problem's load is then
+/// finite, see there): its load is not scanned again.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn recover_rates_of_valid(
     sys: &CoupledSystem,
@@ -114,6 +117,35 @@ pub(crate) fn recover_rates_of_valid(
         }
         _ => None,
     };
+    check_force(sys, force)?;
+    if let Some(a) = a.as_deref() {
+        if a.len() != total {
+            return Err(CoreError::Shape {
+                argument: "a",
+                expected: total,
+                got: a.len(),
+            });
+        }
+    }
+    let minv = inverse_row_major(sys, sys.mass, "mass")?;
+    let job = Recovery {
+        sys,
+        cond,
+        rates,
+        x,
+        force,
+        minv: &minv,
+    };
+    let block = (parallel && n + 1 > PARALLEL_NODES).then_some(BLOCK);
+    job.run(v, a, block)
+}
+
+/// The shapes of a nodal force for `sys`: `(n + 1) x dof` values, or one slice of `n + 1`
+/// inputs per column of its load map (checked before a solve whose rates read it, so that a
+/// bad force is refused before the solve's work).
+pub(crate) fn check_force(sys: &CoupledSystem, force: Option<NodalForce>) -> CoreResult<()> {
+    let n = sys.n_elements;
+    let total = (n + 1) * sys.dof;
     match force {
         Some(NodalForce::Values(f)) if f.len() != total => {
             return Err(CoreError::Shape {
@@ -148,26 +180,7 @@ pub(crate) fn recover_rates_of_valid(
         }
         _ => {}
     }
-    if let Some(a) = a.as_deref() {
-        if a.len() != total {
-            return Err(CoreError::Shape {
-                argument: "a",
-                expected: total,
-                got: a.len(),
-            });
-        }
-    }
-    let minv = inverse_row_major(sys, sys.mass, "mass")?;
-    let job = Recovery {
-        sys,
-        cond,
-        rates,
-        x,
-        force,
-        minv: &minv,
-    };
-    let block = (parallel && n + 1 > PARALLEL_NODES).then_some(BLOCK);
-    job.run(v, a, block)
+    Ok(())
 }
 
 /// An overflow error naming the first node of the block (rows from node `first`) whose
@@ -248,19 +261,33 @@ impl Recovery<'_, '_> {
                 10 => self.accelerations::<10>(first, v, a),
                 _ => self.accelerations::<0>(first, v, a),
             }
-            if let (Some(NodalForce::Inputs(u)), false) =
-                (self.force, a.iter().all(|v| v.is_finite()))
-            {
-                // A non-finite input makes its node's accelerations so: named before the
-                // overflow (the inputs are scanned only here).
+            if !a.iter().all(|v| v.is_finite()) {
+                // A non-finite force value makes its node's accelerations so: named before the
+                // overflow (the force is scanned only here).
                 let nodes = first..first + a.len() / d;
-                for (j, plane) in u.iter().enumerate() {
-                    if let Some(k) = plane[nodes.clone()].iter().position(|v| !v.is_finite()) {
-                        return Err(value_error(
-                            "load",
-                            format!("input {j} at node {} is not finite", first + k),
-                        ));
+                match self.force {
+                    Some(NodalForce::Inputs(u)) => {
+                        for (j, plane) in u.iter().enumerate() {
+                            if let Some(k) =
+                                plane[nodes.clone()].iter().position(|v| !v.is_finite())
+                            {
+                                return Err(value_error(
+                                    "load",
+                                    format!("input {j} at node {} is not finite", first + k),
+                                ));
+                            }
+                        }
                     }
+                    Some(NodalForce::Values(f)) => {
+                        let block = &f[nodes.start * d..nodes.end * d];
+                        if let Some(k) = block.iter().position(|v| !v.is_finite()) {
+                            return Err(value_error(
+                                "force",
+                                format!("value {} of node {} is not finite", k % d, first + k / d),
+                            ));
+                        }
+                    }
+                    None => {}
                 }
             }
             not_finite("acceleration", first, d, a)?;
@@ -309,7 +336,8 @@ impl Recovery<'_, '_> {
     }
 }
 
-/// The accelerations of a block of nodes from column-major `M^-1 B`, `M^-1 K` and `M^-1`.
+/// The accelerations of a block of nodes from column-major `M^-1 B`, `M^-1 K` and `M^-1` (or
+/// `M^-1 W` for inputs through the load map).
 struct Accelerations<'a> {
     mb: &'a [f64],
     mk: &'a [f64],

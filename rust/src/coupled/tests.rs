@@ -971,7 +971,8 @@ fn a_non_finite_load_of_an_initial_value_problem_is_named() {
 /// The accelerations from inputs at the nodes through the load map equal those from the force
 /// formed beforehand, to rounding (`(M^-1 W) u` against `M^-1 (W u)`: within 8 eps of the
 /// terms' size, `|M^-1| (|W| |u| + |B| |v| + |K| |x|)`), for widths with a fixed kernel (3) and
-/// past them (11, the kernel of any width), on any displacements.
+/// past them (11, the kernel of any width), on any displacements; a non-finite force value is
+/// named.
 #[test]
 fn nodal_inputs_equal_the_formed_force_at_every_width() {
     let n = 500;
@@ -1053,6 +1054,23 @@ fn nodal_inputs_equal_the_formed_force_at_every_width() {
         assert!(
             worst > 0.0 && worst <= 8.0,
             "d {d}: {worst} units of the terms' size"
+        );
+        // A non-finite force value is named (the argument and the node), not an overflow.
+        let mut bad = force.clone();
+        bad[7 * d + 1] = f64::NAN;
+        let err = recover_rates(
+            &s,
+            cond,
+            CoupledRates::Central,
+            &x,
+            Some(NodalForce::Values(&bad)),
+            &mut v1,
+            Some(&mut a1),
+            false,
+        );
+        assert!(
+            matches!(&err, Err(CoreError::Value { argument: "force", message }) if message == "value 1 of node 7 is not finite"),
+            "d {d}: {err:?}"
         );
     }
 }

@@ -183,6 +183,9 @@ pub fn solve_coupled<'py>(
             (None, true) => Some(crate::coupled::NodalForce::Inputs(&force_planes)),
             (None, false) => None,
         };
+        if rates.is_some() {
+            crate::coupled::check_force(&sys, force)?;
+        }
         let (first, second) = conds.readonly(py)?;
         let cond = coupled_conditions(
             conds.kind(),
