@@ -417,8 +417,15 @@ fn advance(t: &Map, s: &BlockState, d: usize) -> BlockState {
     BlockState::from_compensated(out, delta)
 }
 
-/// Rows `1..=rows` of the initial value problem from `st` (the state at node 1), the nodes
-/// `2..=rows + 1` written to `out` (`rows * d` values).
+/// An overflow of the initial value solution, in `what`.
+fn overflow(what: &str) -> CoreError {
+    CoreError::Overflow {
+        message: format!("the initial value solution overflows float64 ({what})"),
+    }
+}
+
+/// Rows `1..=rows` of the initial value problem without load from `st` (the state at node 1),
+/// the nodes `2..=rows + 1` written to `out` (`rows * d` values).
 pub(super) fn march_initial(
     stp: &Stepper,
     st: BlockState,
@@ -426,27 +433,10 @@ pub(super) fn march_initial(
     out: &mut [f64],
     parallel: bool,
 ) -> CoreResult<()> {
-    march_free(stp, st, 1, rows, out, parallel, false)
-}
-
-/// Rows `row0..row0 + rows` without load from `st` (the state at node `row0`), the nodes
-/// after each row written to `out` or (`add`) added to it (`rows * d` values).
-pub(super) fn march_free(
-    stp: &Stepper,
-    st: BlockState,
-    row0: usize,
-    rows: usize,
-    out: &mut [f64],
-    parallel: bool,
-    add: bool,
-) -> CoreResult<()> {
     let d = stp.d;
     let len = rows / SEGMENTS;
     let tail = rows - len * SEGMENTS;
     let t = transfer_map(stp, len, parallel);
-    let overflow = |what: &str| CoreError::Overflow {
-        message: format!("the initial value solution overflows float64 ({what})"),
-    };
     if t.iter().any(|v| !v.hi.is_finite()) {
         return Err(overflow("a segment transfer map"));
     }
@@ -465,15 +455,15 @@ pub(super) fn march_free(
         .zip(body.chunks_mut(len * d))
         .enumerate()
         .map(|(k, (state, o))| Task {
-            row0: row0 + k * len,
+            row0: 1 + k * len,
             state,
             out: Some(o),
-            add,
+            add: false,
         })
         .collect();
     run(stp, &mut tasks, len, parallel, false);
     // The last rows continue the last segment's march.
-    continue_last(stp, &mut tasks, tail, rest, add, false);
+    continue_last(stp, &mut tasks, tail, rest, false, false);
     Ok(())
 }
 
@@ -502,9 +492,6 @@ pub(super) fn march_loaded(
     let d = stp.d;
     let len = rows / SEGMENTS;
     let tail = rows - len * SEGMENTS;
-    let overflow = |what: &str| CoreError::Overflow {
-        message: format!("the initial value solution overflows float64 ({what})"),
-    };
     let zero = vec![0.0; d];
     let (body, rest) = out.split_at_mut(SEGMENTS * len * d);
     let mut first = Some(st);

@@ -373,8 +373,9 @@ pub fn solve_coupled_into(
     }
     let mut report = match cond {
         CoupledConditions::Initial { value, rate } => {
-            check_vec("initial[0]", value, d)?;
-            check_vec("initial[1]", rate, d)?;
+            // A non-finite load is named before a non-finite initial value, as by `validate`.
+            check_vec("initial[0]", value, d).map_err(named_first)?;
+            check_vec("initial[1]", rate, d).map_err(named_first)?;
             march_initial(sys, value, rate, x, rayon::current_num_threads() > 1)
                 .map_err(named_first)?
         }

@@ -912,7 +912,7 @@ fn shooting_side_by_side_equals_one_after_the_other() {
 /// so): a NaN or an infinity anywhere, the first, a middle or the last load point, row by row
 /// (300 elements, uniform and explicit nodes) and in the lockstep lanes (140,000), nodal values
 /// and Gauss-point inputs, gives the error the full check gives, naming the load, not an
-/// overflow of the solution.
+/// overflow of the solution, nor a non-finite initial value given with it.
 #[test]
 fn a_non_finite_load_of_an_initial_value_problem_is_named() {
     let map = [K2[0] + K2[1], B2[0] + B2[1], K2[2] + K2[3], B2[2] + B2[3]];
@@ -961,6 +961,13 @@ fn a_non_finite_load_of_an_initial_value_problem_is_named() {
                         );
                         let got = solve_coupled(&s, ivp, CoupledMethod::Auto, false).unwrap_err();
                         assert_eq!(got, want, "{tag}");
+                        // Named before a non-finite initial value too.
+                        let bad_start = CoupledConditions::Initial {
+                            value: &[f64::NAN, 0.0],
+                            rate: &[0.0, 0.0],
+                        };
+                        let got = solve_coupled(&s, bad_start, CoupledMethod::Auto, false);
+                        assert_eq!(got.unwrap_err(), want, "{tag}: a NaN start");
                     }
                 }
             }
