@@ -572,6 +572,122 @@ def long_horizon_cases():
         )
 
 
+FORCED = dict(t_span=(0.0, 1.0), n_elements=10, initial=([0.0, 0.0], [0.0, 0.0]))
+EXCITATION_RUN = CONFIG_BASE.replace(
+    "initial = {{ displacement = [0.05, 0.02], velocity = [0, 0] }}", "initial = {{ displacement = [0, 0], velocity = [0, 0] }}"
+)
+
+
+def forcing_cases(tmp: Path):
+    """Bad forces, ground inputs, roads and profiles (``forced_response``, ``frequency_response``,
+    ``Road``, ``[excitation]``): one line naming the argument or key, nothing written half."""
+    nodes = 11
+    for dec in ("rayleigh", "coupled"):
+        yield (
+            f"forced_response(load shape (11, 3), {dec})",
+            lambda d=dec: tf.forced_response(PAPER, **FORCED, load=np.zeros((nodes, 3)), decoupling=d),
+        )
+        bad = np.zeros((nodes, 2))
+        bad[4, 1] = np.nan
+        yield (
+            f"forced_response(load NaN at (4, 1), {dec})",
+            lambda d=dec, b=bad: tf.forced_response(PAPER, **FORCED, load=b, decoupling=d),
+        )
+        yield (
+            f"forced_response(load callable raises, {dec})",
+            lambda d=dec: tf.forced_response(PAPER, **FORCED, load=lambda t: 1 / 0, decoupling=d),
+        )
+        yield (
+            f"forced_response(load callable shape (len(t),), {dec})",
+            lambda d=dec: tf.forced_response(PAPER, **FORCED, load=lambda t: np.zeros(t.size), decoupling=d),
+        )
+        yield (
+            f"forced_response(load callable inf at the Gauss points, {dec})",
+            lambda d=dec: tf.forced_response(
+                PAPER, **FORCED, load=lambda t: np.full((t.size, 2), np.inf if t.size != nodes else 0.0), decoupling=d
+            ),
+        )
+        yield (
+            f"forced_response(ground 5 nodal values, {dec})",
+            lambda d=dec: tf.forced_response(PAPER, **FORCED, ground=np.zeros(5), decoupling=d),
+        )
+        zn = np.zeros(nodes)
+        zn[7] = np.inf
+        yield (
+            f"forced_response(ground inf at node 7, {dec})",
+            lambda d=dec, z=zn: tf.forced_response(PAPER, **FORCED, ground=z, decoupling=d),
+        )
+
+    class NanVelocity:
+        def displacement(self, t):
+            return np.zeros_like(t)
+
+        def velocity(self, t):
+            out = np.zeros_like(t)
+            out[-1] = np.nan if t.size != nodes else 0.0
+            return out
+
+    yield (
+        "forced_response(GroundInput velocity NaN at the last Gauss point)",
+        lambda: tf.forced_response(PAPER, **FORCED, ground=NanVelocity()),
+    )
+    yield "forced_response(ground 'road')", lambda: tf.forced_response(PAPER, **FORCED, ground="road")
+    yield (
+        "forced_response(ground=(R (2, 2), one input))",
+        lambda: tf.forced_response(PAPER, **FORCED, ground=(np.eye(2), [np.zeros(nodes)])),
+    )
+    yield (
+        "forced_response(ground=(R (3, 1), [z]))",
+        lambda: tf.forced_response(PAPER, **FORCED, ground=(np.ones((3, 1)), [np.zeros(nodes)])),
+    )
+    yield "Road.iso8608('Z')", lambda: tf.Road.iso8608("Z", speed=3.0, length=100.0, seed=1)
+    yield "Road.iso8608('D', speed=0)", lambda: tf.Road.iso8608("D", speed=0.0, length=100.0, seed=1)
+    yield "Road.iso8608('D', speed=-3)", lambda: tf.Road.iso8608("D", speed=-3.0, length=100.0, seed=1)
+    yield "Road.iso8608('D', length=0)", lambda: tf.Road.iso8608("D", speed=3.0, length=0.0, seed=1)
+    yield "Road.bump(speed=([0, 1], [2, 2, 2]))", lambda: tf.Road.bump(5.0, 0.5, 0.05, speed=([0.0, 1.0], [2.0, 2.0, 2.0]))
+    yield (
+        "Road.bump(speed=([0, 1, 1], [2, 2, 2]))",
+        lambda: tf.Road.bump(5.0, 0.5, 0.05, speed=([0.0, 1.0, 1.0], [2.0, 2.0, 2.0])),
+    )
+    empty = tmp / "empty.csv"
+    empty.write_text("")
+    yield "Road.from_file(empty CSV)", lambda: tf.Road.from_file(empty, speed=3.0)
+    backwards = tmp / "backwards.csv"
+    backwards.write_text("distance,height\n0,0\n2,0.01\n1,0.02\n")
+    yield "Road.from_file(distance 0, 2, 1)", lambda: tf.Road.from_file(backwards, speed=3.0)
+    yield "Road.from_file(missing.csv)", lambda: tf.Road.from_file(tmp / "missing.csv", speed=3.0)
+    short = tf.Road.from_arrays(np.linspace(0.0, 20.0, 2001), np.zeros(2001), speed=10.0)
+    yield (
+        "forced_response(20 m profile at 10 m/s for 5 s)",
+        lambda: tf.forced_response(PAPER, (0.0, 5.0), 100, initial=FORCED["initial"], ground=short),
+    )
+    coarse = tf.Road.from_arrays(np.linspace(0.0, 100.0, 11), np.zeros(11), speed=10.0)
+    yield (
+        "forced_response(profile every 10 m at 10 m/s, 1000 elements over 5 s)",
+        lambda: tf.forced_response(PAPER, (0.0, 5.0), 1000, initial=FORCED["initial"], ground=coarse),
+    )
+    yield "frequency_response(frequencies [1, nan])", lambda: tf.frequency_response(PAPER, [1.0, np.nan])
+    yield "frequency_response(frequencies [-1, 2])", lambda: tf.frequency_response(PAPER, [-1.0, 2.0])
+    yield "frequency_response(outputs='jerk')", lambda: tf.frequency_response(PAPER, [1.0, 2.0], outputs="jerk")
+    yield "frequency_response(inputs=[5])", lambda: tf.frequency_response(PAPER, [1.0, 2.0], inputs=[5])
+    for label, extra in (
+        ("road = 'Z'", '[excitation]\nroad = "Z"\nspeed = 3.0\n'),
+        ("speed = -3", '[excitation]\nroad = "D"\nspeed = -3.0\n'),
+        ("road and bump", '[excitation]\nroad = "D"\nbump = { height = 0.05, length = 0.5, at = 1.0 }\nspeed = 3.0\n'),
+        ("road without speed", '[excitation]\nroad = "D"\n'),
+        ("profile = 'missing.csv'", '[excitation]\nprofile = "missing.csv"\nspeed = 3.0\n'),
+        ("load with speed", '[excitation]\nload = "forces.csv"\nspeed = 3.0\n'),
+    ):
+        p = tmp / "excitation.toml"
+        yield (
+            f"run [excitation] {label}",
+            lambda extra=extra, p=p: (
+                p.write_text(EXCITATION_RUN.format(extra=extra)),
+                cli("run", str(p), "--out", str(tmp / "ex")),
+            )[1],
+        )
+
+
 SECTIONS = [
     ("Models", model_cases),
     ("Sizes and element counts", size_cases),
@@ -717,6 +833,9 @@ def main(argv=None) -> int:
         sections = list(SECTIONS)
         sections.append(("The typed boundary: wrong types and shapes refused by `problem.build_problem`", typed_boundary_cases))
         sections.append(("Sweeps that cannot fit: estimate, refusal, streaming", lambda: stream_cases(Path(tmpd))))
+        sections.append(
+            ("Forced vibration: loads, ground inputs, roads, profiles and `[excitation]`", lambda: forcing_cases(Path(tmpd)))
+        )
         if not args.no_cli:
             sections.append(("Command line (exit status and the last stderr line)", lambda: cli_cases(Path(tmpd))))
         for title, gen in sections:
