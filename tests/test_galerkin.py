@@ -485,3 +485,22 @@ def test_three_point_derivative_is_exact_for_quadratics_on_any_mesh():
     np.testing.assert_allclose(v, -3.0 + 1.4 * t, rtol=0, atol=1e-11)
     one_slope, one_v = three_point_derivative(np.array([1.0, 3.0]), np.array([0.0, 0.5]))
     assert one_slope.tolist() == [4.0] and one_v.tolist() == [4.0, 4.0]
+
+
+@pytest.mark.parametrize("n", [1, 7, 8, 9, 65535, 65536, 65537, 200_003])
+@pytest.mark.parametrize("span", [(0.0, 5.0), (-3.3, 0.1), (1e6, 1e6 + 0.1)])  # -3.3 + 3.4 != 0.1
+def test_node_and_gauss_times_are_numpys_formulas_bit_for_bit(n: int, span: tuple[float, float]) -> None:
+    """The core's parallel passes (groups of 8 nodes, the rule's size fixed for the loop) round
+    each value as ``t1 + (t2 - t1) * (i / n)`` (the last node exactly ``t2``) and
+    ``t[:-1] + h * c`` do in NumPy, across block boundaries (65,536 nodes, 16,384 elements) and
+    for rules of 1 to 5 points (2-4 are the fixed kernels)."""
+    t1, t2 = span
+    t = tf.galerkin.node_times(t1, t2, n)
+    want = t1 + (t2 - t1) * (np.arange(n + 1) / n)
+    want[-1] = t2
+    assert t.tobytes() == want.tobytes()
+    h = (t[1:] - t[:-1])[:, None]
+    for q in range(1, 6):
+        c = np.linspace(0.1, 0.9, q)
+        got = tf._core.gauss_times(t=t, fractions=c)
+        assert got.tobytes() == (t[:-1, None] + h * c[None, :]).reshape(-1).tobytes(), q

@@ -83,6 +83,39 @@ impl<'a> Mesh<'a> {
         }
     }
 
+    /// `out[j] = self.node(first + j)`: the same arithmetic (the index as f64, one correctly
+    /// rounded division per node), in groups of 8 that vectorise.
+    pub fn nodes_into(&self, first: usize, out: &mut [f64]) {
+        let (t1, t2, n) = match self {
+            Mesh::Nodes(t) => {
+                out.copy_from_slice(&t[first..first + out.len()]);
+                return;
+            }
+            Mesh::Uniform {
+                t1, t2, n_elements, ..
+            } => (*t1, *t2, *n_elements),
+        };
+        const STEPS: [f64; 8] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
+        let (span, nf) = (t2 - t1, n as f64);
+        let mut groups = out.chunks_exact_mut(8);
+        let mut i = first;
+        for g in &mut groups {
+            // i + j < 2^53: the sum of two exact integers is the index as f64
+            let base = i as f64;
+            for (v, s) in g.iter_mut().zip(STEPS) {
+                *v = t1 + span * ((base + s) / nf);
+            }
+            i += 8;
+        }
+        for v in groups.into_remainder() {
+            *v = t1 + span * (i as f64 / nf);
+            i += 1;
+        }
+        if (first..first + out.len()).contains(&n) {
+            out[n - first] = t2;
+        }
+    }
+
     /// Length of element `e` (1-based: element `e` joins nodes `e - 1` and `e`).
     #[inline]
     pub fn element_length(&self, e: usize) -> f64 {

@@ -198,11 +198,9 @@ pub fn node_times<'py>(
         py.detach(|| {
             use rayon::prelude::*;
             const BLOCK: usize = 1 << 16;
-            t.par_chunks_mut(BLOCK).enumerate().for_each(|(k, c)| {
-                for (j, v) in c.iter_mut().enumerate() {
-                    *v = mesh.node(k * BLOCK + j);
-                }
-            });
+            t.par_chunks_mut(BLOCK)
+                .enumerate()
+                .for_each(|(k, c)| mesh.nodes_into(k * BLOCK, c));
         });
         Ok(arr)
     })
@@ -237,17 +235,36 @@ pub fn gauss_times<'py>(
             out.par_chunks_mut(BLOCK * q)
                 .enumerate()
                 .for_each(|(k, block)| {
-                    for (j, row) in block.chunks_exact_mut(q).enumerate() {
-                        let e = k * BLOCK + j;
-                        let h = t[e + 1] - t[e];
-                        for (v, &ck) in row.iter_mut().zip(c) {
-                            *v = t[e] + h * ck;
+                    let t = &t[k * BLOCK..];
+                    match *c {
+                        [a, b] => element_points(t, [a, b], block),
+                        [a, b, d] => element_points(t, [a, b, d], block),
+                        [a, b, d, e] => element_points(t, [a, b, d, e], block),
+                        _ => {
+                            for (j, row) in block.chunks_exact_mut(q).enumerate() {
+                                let h = t[j + 1] - t[j];
+                                for (v, &ck) in row.iter_mut().zip(c) {
+                                    *v = t[j] + h * ck;
+                                }
+                            }
                         }
                     }
                 });
         });
         Ok(arr)
     })
+}
+
+/// `out[j * Q + k] = t[j] + (t[j + 1] - t[j]) c[k]` for the elements of `out`'s rows, the
+/// rule's size fixed for the loop.
+#[inline(always)]
+fn element_points<const Q: usize>(t: &[f64], c: [f64; Q], out: &mut [f64]) {
+    for (row, w) in out.chunks_exact_mut(Q).zip(t.windows(2)) {
+        let h = w[1] - w[0];
+        for (v, ck) in row.iter_mut().zip(c) {
+            *v = w[0] + h * ck;
+        }
+    }
 }
 
 /// Whether every value of the contiguous float64 array `a` (any shape) is finite: one
