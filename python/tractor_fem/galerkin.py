@@ -269,7 +269,9 @@ class GaussPointLoad:
 class FiniteGaussPointLoad(GaussPointLoad):
     """A :class:`GaussPointLoad` whose values the caller has already found finite (the modal
     loads of ``forced_response``, from superpositions that report it): not scanned again before
-    the core, which checks them as it takes them."""
+    the core. The core names a non-finite value all the same: it scans the values first where
+    its solve would not read them all, else when the solve fails (an initial value problem reads
+    every value, and one that is not finite makes the solution so)."""
 
 
 def gauss_times(t: np.ndarray, order: int) -> np.ndarray:
@@ -316,7 +318,8 @@ def require_finite_values(name: str, arr: np.ndarray) -> None:
 def _gauss_form(name: str, load: GaussPointLoad, count: int | None, n: int, order: int) -> tuple[np.ndarray | None, np.ndarray]:
     """Flat nodal and Gauss arrays of a :class:`GaussPointLoad` for ``count`` systems (None: one).
     Their finiteness is checked here, before any work, unless the caller has
-    (:class:`FiniteGaussPointLoad`); the core checks it again as it takes them."""
+    (:class:`FiniteGaussPointLoad`); the core names a non-finite value too (its own check runs
+    only where the solve would not show one)."""
     q = order + 1
     lead = () if count is None else (count,)
     g = np.asarray(load.gauss, dtype=np.float64)

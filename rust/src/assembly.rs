@@ -480,10 +480,32 @@ pub struct ModalSystem<'a> {
     pub order: usize,
     /// Condensation data of the (uniform) element; per element on non-uniform meshes.
     uniform: Condensed,
+    /// Whether the load's finiteness is left to the solve ([`Self::deferring_load_check`]).
+    load_check_deferred: bool,
 }
 
 impl<'a> ModalSystem<'a> {
+    /// The system, its load checked for shape and finiteness ([`Self::check_load`]).
     pub fn new(
+        coef: ModalCoefficients,
+        mesh: Mesh<'a>,
+        load: Option<&'a [f64]>,
+    ) -> CoreResult<Self> {
+        let sys = Self::deferring_load_check(coef, mesh, load)?;
+        sys.check_load()?;
+        Ok(ModalSystem {
+            load_check_deferred: false,
+            ..sys
+        })
+    }
+
+    /// [`Self::new`] without the scan of the load's values: the solve
+    /// ([`crate::modal_solver::solve_modal_into`]) runs [`Self::check_load`] itself, before it
+    /// starts where it would not read every value, else only when it fails. (An initial value
+    /// problem reads every load value into the march, and a non-finite one makes every later
+    /// node non-finite, which the solve refuses; [`Self::with_gauss_load`] then scans nothing
+    /// either.) Shapes are checked here as in [`Self::new`].
+    pub fn deferring_load_check(
         coef: ModalCoefficients,
         mesh: Mesh<'a>,
         load: Option<&'a [f64]>,
@@ -498,9 +520,6 @@ impl<'a> ModalSystem<'a> {
                     got: f.len(),
                 });
             }
-            if let Some(i) = crate::passes::first_not_finite(f) {
-                return Err(value_error("load", format!("entry {i} is not finite")));
-            }
         }
         let sys = ModalSystem {
             coef,
@@ -509,9 +528,42 @@ impl<'a> ModalSystem<'a> {
             load_gauss: None,
             order: 1,
             uniform: LINEAR,
+            load_check_deferred: true,
         };
         sys.check_off_diagonals()?;
         Ok(sys)
+    }
+
+    /// Whether the load's finiteness is still to be checked by the solve.
+    #[inline]
+    pub fn load_check_deferred(&self) -> bool {
+        self.load_check_deferred
+    }
+
+    /// The one-line error of the first non-finite load value: the nodal values first ("load:
+    /// entry i is not finite"), then the Gauss-point values ("load: Gauss-point value p of
+    /// element e is not finite").
+    pub fn check_load(&self) -> CoreResult<()> {
+        if let Some(i) = self.load.and_then(crate::passes::first_not_finite) {
+            return Err(value_error("load", format!("entry {i} is not finite")));
+        }
+        self.check_gauss_load()
+    }
+
+    /// [`Self::check_load`] of the Gauss-point values alone.
+    fn check_gauss_load(&self) -> CoreResult<()> {
+        if let Some(i) = self.load_gauss.and_then(crate::passes::first_not_finite) {
+            let q = gauss_points_per_element(self.order);
+            return Err(value_error(
+                "load",
+                format!(
+                    "Gauss-point value {} of element {} is not finite",
+                    i % q,
+                    i / q
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// The same system on elements of degree `order` (1, 2 or 3), interior nodes condensed.
@@ -545,19 +597,11 @@ impl<'a> ModalSystem<'a> {
                     got: g.len(),
                 });
             }
-            if let Some(i) = crate::passes::first_not_finite(g) {
-                let q = gauss_points_per_element(self.order);
-                return Err(value_error(
-                    "load",
-                    format!(
-                        "Gauss-point value {} of element {} is not finite",
-                        i % q,
-                        i / q
-                    ),
-                ));
-            }
         }
         self.load_gauss = values;
+        if !self.load_check_deferred {
+            self.check_gauss_load()?;
+        }
         Ok(self)
     }
 

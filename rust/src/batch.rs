@@ -112,7 +112,7 @@ pub fn solve_batch(
         let item = &items[idx];
         let load = loads.map(|l| &l[idx * n_nodes..(idx + 1) * n_nodes]);
         let gauss = loads_gauss.map(|g| &g[idx * per_gauss..(idx + 1) * per_gauss]);
-        let result = ModalSystem::new(item.coef, mesh, load)
+        let result = ModalSystem::deferring_load_check(item.coef, mesh, load)
             .and_then(|sys| sys.with_order(order))
             .and_then(|sys| sys.with_gauss_load(gauss))
             .and_then(|sys| solve_modal_into(&sys, item.cond, opts, eta, v, a));

@@ -165,6 +165,40 @@ pub fn solve_modal_into(
     eta_dot: Option<&mut [f64]>,
     eta_ddot: Option<&mut [f64]>,
 ) -> CoreResult<SolveReport> {
+    if !sys.load_check_deferred() {
+        return solve_checked_into(sys, cond, opts, eta, eta_dot, eta_ddot);
+    }
+    // An initial value problem marches every row, so it reads every Gauss-point value (each
+    // element's first-node moment weighs all of them, and 0 * NaN is NaN) or, without them,
+    // every nodal value; with derivatives it reads every nodal value into the accelerations. A
+    // non-finite value makes the node it enters and every later one non-finite, and the solve
+    // refuses a non-finite solution: so the scan runs only when the solve fails, to name the
+    // value (before any other error, as the scan up front would). Anything else is scanned first.
+    let reads_every_value = matches!(cond, Conditions::Initial { .. })
+        && (sys.load_gauss.is_none()
+            || sys.load.is_none()
+            || opts.derivatives != Derivatives::None);
+    if !reads_every_value {
+        sys.check_load()?;
+        return solve_checked_into(sys, cond, opts, eta, eta_dot, eta_ddot);
+    }
+    let result = solve_checked_into(sys, cond, opts, eta, eta_dot, eta_ddot);
+    if result.is_err() {
+        sys.check_load()?;
+    }
+    result
+}
+
+/// [`solve_modal_into`] once the load's finiteness is settled (checked, or left to this solve
+/// to show).
+fn solve_checked_into(
+    sys: &ModalSystem,
+    cond: Conditions,
+    opts: &SolveOptions,
+    eta: &mut [f64],
+    eta_dot: Option<&mut [f64]>,
+    eta_ddot: Option<&mut [f64]>,
+) -> CoreResult<SolveReport> {
     cond.validate()?;
     if sys.load_gauss.is_some() && sys.load.is_none() && opts.derivatives != Derivatives::None {
         return Err(value_error(
@@ -1074,6 +1108,170 @@ mod tests {
         )
         .unwrap();
         assert!(ok.eta_ddot.unwrap().iter().all(|v| v.is_finite()));
+    }
+
+    fn build_loaded<'a>(
+        coef: ModalCoefficients,
+        mesh: Mesh<'a>,
+        order: usize,
+        nodal: &'a [f64],
+        gauss: Option<&'a [f64]>,
+        deferred: bool,
+    ) -> CoreResult<ModalSystem<'a>> {
+        let make = if deferred {
+            ModalSystem::deferring_load_check
+        } else {
+            ModalSystem::new
+        };
+        make(coef, mesh, Some(nodal))
+            .and_then(|s| s.with_order(order))
+            .and_then(|s| s.with_gauss_load(gauss))
+    }
+
+    /// A system that leaves its load's finiteness to the solve gives, for every non-finite
+    /// load value, exactly the error of the scan up front: NaN and infinity at the first, a
+    /// middle and the last value; nodal loads alone, Gauss-point loads of orders 1-3 with nodal
+    /// values (derivatives on or "none"); row by row (300 elements) and in lockstep lanes
+    /// (200,000), uniform and explicit nodes; initial and boundary conditions, with a NaN
+    /// initial value given too (the load is named first, as the scan up front does). Returning
+    /// the solve's own error instead (an overflow) fails it, and so does the deferred system
+    /// leaving a finite load's solution different from the checked one's.
+    #[test]
+    fn a_deferred_load_check_names_the_value_as_the_scan_up_front() {
+        let nodes: Vec<f64> = (0..=300)
+            .map(|i| 2.0 * (i as f64 / 300.0).powf(1.1))
+            .collect();
+        let initial = Conditions::Initial {
+            value: 0.1,
+            rate: 0.0,
+        };
+        let bad_initial = Conditions::Initial {
+            value: f64::NAN,
+            rate: 0.0,
+        };
+        let boundary = Conditions::Boundary {
+            start: 0.1,
+            end: 0.0,
+        };
+        let coef = ModalCoefficients {
+            mass: 1.0,
+            damping: 0.3,
+            stiffness: 9.0,
+        };
+        for n in [300usize, 200_000] {
+            for explicit in [false, true] {
+                if explicit && n != 300 {
+                    continue;
+                }
+                let mesh = if explicit {
+                    Mesh::Nodes(&nodes)
+                } else {
+                    Mesh::Uniform {
+                        t1: 0.0,
+                        t2: 2.0,
+                        n_elements: n,
+                    }
+                };
+                for order in 1..=3 {
+                    let q = crate::assembly::gauss_points_per_element(order);
+                    let nodal: Vec<f64> = (0..=n).map(|i| (i as f64 * 1e-3).sin()).collect();
+                    let gauss: Vec<f64> = (0..n * q).map(|i| (i as f64 * 3e-4).cos()).collect();
+                    for (with_gauss, derivs) in [
+                        (false, Derivatives::Central),
+                        (false, Derivatives::None),
+                        (true, Derivatives::Central),
+                        (true, Derivatives::Flux),
+                        (true, Derivatives::None),
+                    ] {
+                        if !with_gauss && order > 1 {
+                            continue;
+                        }
+                        let opts = SolveOptions {
+                            derivatives: derivs,
+                            ..SolveOptions::default()
+                        };
+                        // a finite load: the same solution, bit for bit
+                        let checked = solve_modal(
+                            &build_loaded(
+                                coef,
+                                mesh,
+                                order,
+                                &nodal,
+                                with_gauss.then_some(&gauss[..]),
+                                false,
+                            )
+                            .unwrap(),
+                            initial,
+                            &opts,
+                        )
+                        .unwrap();
+                        let deferred = solve_modal(
+                            &build_loaded(
+                                coef,
+                                mesh,
+                                order,
+                                &nodal,
+                                with_gauss.then_some(&gauss[..]),
+                                true,
+                            )
+                            .unwrap(),
+                            initial,
+                            &opts,
+                        )
+                        .unwrap();
+                        assert!(checked
+                            .eta
+                            .iter()
+                            .zip(&deferred.eta)
+                            .all(|(a, b)| a.to_bits() == b.to_bits()));
+                        let targets: &[bool] = if with_gauss { &[false, true] } else { &[false] };
+                        for &in_gauss in targets {
+                            let len = if in_gauss { n * q } else { n + 1 };
+                            for at in [0, len / 2, len - 1] {
+                                for bad in [f64::NAN, f64::INFINITY] {
+                                    let (mut f, mut g) = (nodal.clone(), gauss.clone());
+                                    if in_gauss {
+                                        g[at] = bad;
+                                    } else {
+                                        f[at] = bad;
+                                    }
+                                    let want = build_loaded(
+                                        coef,
+                                        mesh,
+                                        order,
+                                        &f,
+                                        with_gauss.then_some(&g[..]),
+                                        false,
+                                    )
+                                    .map(|_| ())
+                                    .unwrap_err()
+                                    .to_string();
+                                    let sys = build_loaded(
+                                        coef,
+                                        mesh,
+                                        order,
+                                        &f,
+                                        with_gauss.then_some(&g[..]),
+                                        true,
+                                    )
+                                    .unwrap();
+                                    for cond in [initial, bad_initial, boundary] {
+                                        let got = solve_modal(&sys, cond, &opts)
+                                            .map(|_| ())
+                                            .unwrap_err()
+                                            .to_string();
+                                        assert_eq!(
+                                            got, want,
+                                            "n {n} explicit {explicit} order {order} gauss {with_gauss} {derivs:?} in_gauss {in_gauss} at {at} {bad} {cond:?}"
+                                        );
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -89,9 +89,10 @@ pub fn solve_modal<'py>(
             damping,
             stiffness: omega2,
         };
-        let sys = ModalSystem::new(coef, core_mesh, optional_slice("load", &load)?)?
-            .with_order(order)?
-            .with_gauss_load(optional_slice("load_gauss", &load_gauss)?)?;
+        let sys =
+            ModalSystem::deferring_load_check(coef, core_mesh, optional_slice("load", &load)?)?
+                .with_order(order)?
+                .with_gauss_load(optional_slice("load_gauss", &load_gauss)?)?;
         let n = core_mesh.n_nodes();
         let (eta, v, acc) = outputs(py, n, opts.derivatives != Derivatives::None)?;
         // SAFETY: the arrays were just created here and are not visible to Python yet, so no one
