@@ -310,7 +310,7 @@ def core_cases():
         fn = _core.solve_coupled_batch if batch else _core.solve_coupled
         return fn(mass=m, damping=0 * e, stiffness=e, mesh=mesh(n, t1, t2), conditions=conds, options=options)
 
-    def batch(c=o, load=None, nodes=None, order=1, threads=None):
+    def batch(c=o, load=None, nodes=None, order=1, threads=None, **inputs):
         msh = mesh() if nodes is None else _core.Mesh(t1=0.0, t2=1.0, n_elements=nodes.size - 1, nodes=nodes)
         options = (
             opts
@@ -332,6 +332,7 @@ def core_cases():
             load=load,
             order=order,
             options=options,
+            **inputs,
         )
 
     def modal(m=1.0, n=4, load=None):
@@ -369,6 +370,28 @@ def core_cases():
     yield "_core.solve_modal_batch(load too short)", lambda: batch(load=np.zeros(3))
     yield "_core.Mesh(nodes too short)", lambda: _core.Mesh(t1=0.0, t2=1.0, n_elements=10, nodes=np.array([0.0, 1.0]))
     yield "_core.solve_modal_batch(order=7)", lambda: batch(order=7)
+    u20, u11 = [np.ones(20), np.ones(20)], [np.ones(11), np.ones(11)]
+
+    def first_error(out):
+        """A batch's per-system results: the first system's exception raised, as the Python layer does."""
+        for r in out[3]:
+            if isinstance(r, BaseException):
+                raise r
+        return out
+
+    yield "_core.solve_modal_batch(load_inputs_gauss, no weights)", lambda: batch(load_inputs_gauss=u20)
+    yield (
+        "_core.solve_modal_batch(load_inputs_gauss, 3 weights for 2 systems x 2 inputs)",
+        lambda: batch(load_inputs_gauss=u20, load_inputs_nodal=u11, load_weights=np.ones(3)),
+    )
+    yield (
+        "_core.solve_modal_batch(load_inputs_gauss of 19 values)",
+        lambda: first_error(batch(load_inputs_gauss=[np.ones(20), np.ones(19)], load_inputs_nodal=u11, load_weights=np.ones(4))),
+    )
+    yield (
+        "_core.solve_modal_batch(load_inputs_nodal missing, derivatives)",
+        lambda: first_error(batch(load_inputs_gauss=u20, load_weights=np.ones(4))),
+    )
     yield "_core.Options(threads=0)", lambda: batch(threads=0)
     yield "_core.solve_modal(n=0)", lambda: modal(n=0)
     yield "_core.Mesh(nodes decreasing)", lambda: _core.Mesh(t1=0.0, t2=1.0, n_elements=2, nodes=np.array([0.0, 2.0, 1.0]))

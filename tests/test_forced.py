@@ -582,3 +582,96 @@ def test_ground_input_kept_as_inputs_equals_the_formed_load(decoupling: str, ord
         ref = getattr(by_load, name)
         np.testing.assert_allclose(getattr(by_ground, name), ref, rtol=0, atol=1e-12 * np.max(np.abs(ref)), err_msg=name)
     assert np.max(np.abs(by_ground.x)) > 1e-3
+
+
+def _shared_inputs(n: int, order: int) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
+    """Two inputs (a ground input's z and z') at the Gauss points and at the nodes of ``n``
+    elements on (0, 3), and the weights of three systems."""
+    t = tf.galerkin.node_times(0.0, 3.0, n)
+    tg = tf.galerkin.gauss_times(t, order).reshape(-1)
+    gauss = [0.02 * np.sin(2.1 * tg) + 0.01 * np.cos(7.3 * tg), 0.042 * np.cos(2.1 * tg) - 0.073 * np.sin(7.3 * tg)]
+    nodal = [0.02 * np.sin(2.1 * t) + 0.01 * np.cos(7.3 * t), 0.042 * np.cos(2.1 * t) - 0.073 * np.sin(7.3 * t)]
+    weights = np.array([[3.1e3, 40.0], [-1.7e4, 2.5e2], [0.3, -1.1e-2]])
+    return gauss, nodal, weights
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")
+@pytest.mark.parametrize("n", [40, 120_000])
+@pytest.mark.parametrize("order", [1, 2, 3])
+@pytest.mark.parametrize("derivatives", ["central", "flux", "none"])
+@pytest.mark.parametrize("kind", ["initial", "boundary"])
+def test_input_load_of_a_batch_equals_the_formed_loads_bit_for_bit(n: int, order: int, derivatives: str, kind: str) -> None:
+    """An :class:`InputLoad` handed to ``solve_modal_batch`` (each system's load formed by the
+    core from the shared inputs where it reads it, as ``forced_response`` hands a ground input's
+    z and z' to every mode) gives exactly what the loads formed by ``superpose_planes`` give:
+    eta, its derivatives and the reports, on 40 elements (row by row) and 120,000 (the lockstep
+    lanes), orders 1-3, every derivative setting, both kinds of conditions, and on explicit
+    nodes."""
+    gauss, nodal, weights = _shared_inputs(n, order)
+    formed_gauss, _ = tf.modal.superpose_planes(gauss, weights.T)
+    formed_nodal, _ = tf.modal.superpose_planes(nodal, weights.T)
+    conditions = {kind: ([0.01, -0.02, 0.0], [0.0, 0.01, 0.003])}
+    meshes: list[dict[str, Any]] = [{"t_span": (0.0, 3.0), "n_elements": n}]
+    if n < 1000:
+        meshes.append({"nodes": tf.galerkin.node_times(0.0, 3.0, n)})
+    for mesh in meshes:
+        kw: dict[str, Any] = {"omega2": [4.0, 90.0, 0.5], "damping": [0.1, 0.9, 0.0], "order": order, "derivatives": derivatives}
+        kw |= mesh | conditions
+        nodal_inputs = None if derivatives == "none" else nodal
+        formed = tf.solve_modal_batch(
+            load=tf.GaussPointLoad(
+                gauss=formed_gauss.reshape(3, n, order + 1), nodal=None if derivatives == "none" else formed_nodal
+            ),
+            **kw,
+        )
+        inputs = tf.solve_modal_batch(load=tf.galerkin.InputLoad(weights=weights, gauss=gauss, nodal_inputs=nodal_inputs), **kw)
+        formed.raise_first_error()
+        inputs.raise_first_error()
+        for name in ("eta", "eta_dot", "eta_ddot"):
+            a, b = getattr(formed, name), getattr(inputs, name)
+            assert (a is None) == (b is None), name
+            if a is not None:
+                assert a.tobytes() == b.tobytes(), (name, mesh.keys())
+        for ra, rb in zip(formed.reports, inputs.reports, strict=True):
+            assert ra is not None and rb is not None
+            figures = [(ra.scaled_residual, rb.scaled_residual), (ra.condition_estimate, rb.condition_estimate)]
+            assert ra.solver == rb.solver and all(np.array(x).tobytes() == np.array(y).tobytes() for x, y in figures)
+
+
+@pytest.mark.parametrize("kind", ["initial", "boundary"])
+@pytest.mark.parametrize("n", [40, 120_000])
+def test_input_load_of_a_batch_not_finite_or_malformed_is_named(kind: str, n: int) -> None:
+    """A non-finite input at a Gauss point or at a node is named by input, point and element
+    (by the core: an initial value problem's only when its solve fails, a two-point problem's up
+    front); a malformed :class:`InputLoad` is a one-line error naming ``load``."""
+    gauss, nodal, weights = _shared_inputs(n, 1)
+    kw: dict[str, Any] = {"omega2": [4.0, 90.0, 0.5], "damping": [0.1, 0.9, 0.0], "t_span": (0.0, 3.0), "n_elements": n}
+    kw[kind] = (0.01, 0.0)
+    last = 2 * n - 1
+    for where, at, message in (
+        ("gauss", (1, 0), r"load: input 1 at Gauss point 0 of element 0 is not finite"),
+        ("gauss", (0, last), rf"load: input 0 at Gauss point 1 of element {n - 1} is not finite"),
+        ("nodal", (1, n), rf"load: input 1 at node {n} is not finite"),
+    ):
+        g2, nd2 = [a.copy() for a in gauss], [a.copy() for a in nodal]
+        (g2 if where == "gauss" else nd2)[at[0]][at[1]] = np.nan
+        load = tf.galerkin.InputLoad(weights=weights, gauss=g2, nodal_inputs=nd2)
+        with pytest.raises(ValueError, match=rf"^system 0: {message}$"):
+            tf.solve_modal_batch(load=load, **kw).raise_first_error()
+    bad: list[tuple[dict[str, Any], type[Exception], str]] = [
+        ({"weights": weights[:2]}, ValueError, r"^load: InputLoad.weights must have shape \(3, n_inputs\)"),
+        ({"weights": weights * np.nan}, ValueError, "^load: InputLoad.weights must be finite$"),
+        ({"gauss": gauss[:1]}, ValueError, r"^load: InputLoad.gauss: 2 inputs \(weights columns\) but 1 arrays$"),
+        ({"gauss": [gauss[0], gauss[1][:-1]]}, ValueError, r"^load: InputLoad.gauss\[1\]: \d+ values expected \(order=1\)"),
+        ({"nodal_inputs": None}, ValueError, "^load: the accelerations need the inputs at the nodes"),
+        ({"nodal_inputs": [nodal[0]]}, ValueError, r"^load: InputLoad.nodal_inputs: 2 inputs \(weights columns\) but 1 arrays$"),
+        (
+            {"nodal": np.zeros((3, n + 1)), "nodal_inputs": None},
+            ValueError,
+            "^load: solve_modal_batch takes the inputs at the nodes",
+        ),
+    ]
+    for change, exc, message in bad:
+        fields: dict[str, Any] = {"weights": weights, "gauss": gauss, "nodal_inputs": nodal} | change
+        with pytest.raises(exc, match=message):
+            tf.solve_modal_batch(load=tf.galerkin.InputLoad(**fields), **kw)

@@ -196,6 +196,9 @@ def solve_modal_batch(
     order: int,
     options: Options,
     load_gauss: _F | None = None,
+    load_inputs_gauss: list[_F] | None = None,
+    load_inputs_nodal: list[_F] | None = None,
+    load_weights: _F | None = None,
 ) -> tuple[_F, _F | None, _F | None, list[ModalReport | BaseException]]: ...
 def solve_coupled(
     *,

@@ -25,7 +25,8 @@ import numpy.typing as npt
 from . import _core, diagnostics
 from ._validation import all_finite, check_finite_result, check_memory
 from .errors import IllConditionedWarning
-from .galerkin import GaussPointLoad, evaluate_load, gauss_times, node_times
+from .galerkin import GaussPointLoad, evaluate_load, gauss_input_planes, gauss_times, nodal_input_rows, node_times
+from .galerkin import InputLoad as InputLoad
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, build_problem
 
@@ -141,25 +142,6 @@ def _matrices(model: SuspensionModel) -> tuple[FloatArray, FloatArray, FloatArra
     return tuple(np.ascontiguousarray(a, dtype=np.float64) for a in (model.mass, model.damping, model.stiffness))  # type: ignore[return-value]
 
 
-@dataclass(frozen=True)
-class InputLoad:
-    """A load given as ``w`` inputs per point through a fixed matrix, ``f(t) = weights @ u(t)``:
-    ``weights`` of shape ``(n_dof, w)``, ``gauss`` the inputs at the Gauss points of every
-    element (:func:`~tractor_fem.galerkin.gauss_times`), shape ``(n_elements, order + 1, w)``,
-    or as a sequence of ``w`` arrays, one per input, each of ``n_elements * (order + 1)``
-    values (element-major; read in place, never put side by side), and for the accelerations
-    (required unless ``derivatives="none"``) either ``nodal``, the load itself at the nodes,
-    ``(n_nodes, n_dof)``, or ``nodal_inputs``, the inputs at the nodes as a sequence of ``w``
-    arrays of ``n_nodes`` values each (the core forms ``weights @ u`` there). A ground input
-    ``u = (z, z')`` with weights ``[K r, B r]`` is one: the core forms the load inside its march
-    and its recovery, so the ``n_dof`` values per point are never stored."""
-
-    weights: np.ndarray
-    gauss: np.ndarray | Sequence[np.ndarray]
-    nodal: np.ndarray | None = None
-    nodal_inputs: Sequence[np.ndarray] | None = None
-
-
 def _nodal_force(value: Any, n: int, d: int) -> FloatArray | None:
     if value is None:
         return None
@@ -181,17 +163,9 @@ def _input_load(
         raise ValueError(f"load: InputLoad.weights must have shape ({d}, n_inputs), got {w.shape}")
     if not all_finite(w):
         raise ValueError("load: InputLoad.weights must be finite")
-    force = _nodal_force(load.nodal, n, d) if load.nodal_inputs is None else _nodal_inputs(load, n, w.shape[1])
+    force = _nodal_force(load.nodal, n, d) if load.nodal_inputs is None else nodal_input_rows(load, n, w.shape[1])
     if isinstance(load.gauss, (list, tuple)):
-        planes = [np.ascontiguousarray(p, dtype=np.float64).reshape(-1) for p in load.gauss]
-        if len(planes) != w.shape[1]:
-            raise ValueError(f"load: InputLoad.gauss: {w.shape[1]} inputs (weights columns) but {len(planes)} arrays")
-        for j, p in enumerate(planes):
-            if p.size != n * (order + 1):
-                raise ValueError(f"load: InputLoad.gauss[{j}]: {n * (order + 1)} values expected (order={order}), got {p.size}")
-        # Their finiteness is the core's: scanned in parallel (an initial value problem's only
-        # when its solution is not finite), "load: input j at Gauss point k of element e ...".
-        return planes, force, np.ascontiguousarray(w).reshape(-1)
+        return gauss_input_planes(load, n, order, w.shape[1]), force, np.ascontiguousarray(w).reshape(-1)
     g = np.asarray(load.gauss, dtype=np.float64)
     if g.shape != (n, order + 1, w.shape[1]):
         raise ValueError(f"load: InputLoad.gauss of shape {(n, order + 1, w.shape[1])} expected (order={order}), got {g.shape}")
@@ -199,29 +173,6 @@ def _input_load(
         e, k, j = (int(i) for i in np.argwhere(~np.isfinite(g))[0])
         raise ValueError(f"load: input {j} at Gauss point {k} of element {e} is not finite")
     return np.ascontiguousarray(g).reshape(-1), force, np.ascontiguousarray(w).reshape(-1)
-
-
-def _nodal_inputs(load: InputLoad, n: int, w: int) -> list[FloatArray]:
-    """An :class:`InputLoad`'s inputs at the nodes, one flat array per input (read in place when
-    contiguous float64). Their finiteness is the core's when it forms the accelerations: a
-    non-finite input makes its node's accelerations so, and the core then names it ("load:
-    input j at node k is not finite"); :func:`solve_coupled` checks them itself otherwise."""
-    if load.nodal is not None:
-        raise ValueError("load: InputLoad takes nodal or nodal_inputs, not both")
-    given = load.nodal_inputs
-    if isinstance(given, (np.ndarray, str, bytes)) or not isinstance(given, Sequence):
-        raise TypeError(f"load: InputLoad.nodal_inputs must be a sequence of {w} arrays (one per input)")
-    if len(given) != w:
-        raise ValueError(f"load: InputLoad.nodal_inputs: {w} inputs (weights columns) but {len(given)} arrays")
-    rows = []
-    for j, u in enumerate(given):
-        arr = np.asarray(u)
-        if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
-            raise TypeError(f"load: InputLoad.nodal_inputs[{j}]: expected real numbers, got dtype {arr.dtype}")
-        if arr.shape != (n + 1,):
-            raise ValueError(f"load: InputLoad.nodal_inputs[{j}]: {n + 1} values expected (one per node), got shape {arr.shape}")
-        rows.append(np.ascontiguousarray(arr, dtype=np.float64))
-    return rows
 
 
 def _coupled_load(

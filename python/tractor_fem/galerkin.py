@@ -274,6 +274,65 @@ class FiniteGaussPointLoad(GaussPointLoad):
     every value, and one that is not finite makes the solution so)."""
 
 
+@dataclass(frozen=True)
+class InputLoad:
+    """A load given as ``w`` inputs per point through a fixed matrix, ``f(t) = weights @ u(t)``:
+    ``weights`` of shape ``(n_dof, w)`` (:func:`~tractor_fem.solve_coupled`; for
+    :func:`solve_modal_batch`, ``(n_systems, w)``: one row per system), ``gauss`` the inputs at the Gauss points of every
+    element (:func:`~tractor_fem.galerkin.gauss_times`), shape ``(n_elements, order + 1, w)``,
+    or as a sequence of ``w`` arrays, one per input, each of ``n_elements * (order + 1)``
+    values (element-major; read in place, never put side by side), and for the accelerations
+    (required unless ``derivatives="none"``) either ``nodal``, the load itself at the nodes,
+    ``(n_nodes, n_dof)``, or ``nodal_inputs``, the inputs at the nodes as a sequence of ``w``
+    arrays of ``n_nodes`` values each (the core forms ``weights @ u`` there). A ground input
+    ``u = (z, z')`` with weights ``[K r, B r]`` is one: the core forms the load inside its march
+    and its recovery, so the ``n_dof`` values per point are never stored."""
+
+    weights: np.ndarray
+    gauss: np.ndarray | Sequence[np.ndarray]
+    nodal: np.ndarray | None = None
+    nodal_inputs: Sequence[np.ndarray] | None = None
+
+
+def nodal_input_rows(load: InputLoad, n: int, w: int) -> list[FloatArray]:
+    """An :class:`InputLoad`'s inputs at the nodes, one flat array per input (read in place when
+    contiguous float64). Their finiteness is the core's when it forms the accelerations: a
+    non-finite input makes its node's accelerations so, and the core then names it ("load:
+    input j at node k is not finite"); :func:`~tractor_fem.solve_coupled` and :func:`solve_modal_batch` check them
+    themselves otherwise."""
+    if load.nodal is not None:
+        raise ValueError("load: InputLoad takes nodal or nodal_inputs, not both")
+    given = load.nodal_inputs
+    if isinstance(given, (np.ndarray, str, bytes)) or not isinstance(given, Sequence):
+        raise TypeError(f"load: InputLoad.nodal_inputs must be a sequence of {w} arrays (one per input)")
+    if len(given) != w:
+        raise ValueError(f"load: InputLoad.nodal_inputs: {w} inputs (weights columns) but {len(given)} arrays")
+    rows = []
+    for j, u in enumerate(given):
+        arr = np.asarray(u)
+        if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+            raise TypeError(f"load: InputLoad.nodal_inputs[{j}]: expected real numbers, got dtype {arr.dtype}")
+        if arr.shape != (n + 1,):
+            raise ValueError(f"load: InputLoad.nodal_inputs[{j}]: {n + 1} values expected (one per node), got shape {arr.shape}")
+        rows.append(np.ascontiguousarray(arr, dtype=np.float64))
+    return rows
+
+
+def gauss_input_planes(load: InputLoad, n: int, order: int, w: int) -> list[FloatArray]:
+    """An :class:`InputLoad`'s ``gauss`` given as a sequence of ``w`` arrays, one flat array per
+    input (read in place when contiguous float64), each of ``n * (order + 1)`` values. Their
+    finiteness is the core's: scanned in parallel (an initial value problem's only when its
+    solution is not finite), "load: input j at Gauss point k of element e is not finite"."""
+    assert isinstance(load.gauss, (list, tuple))
+    out = [np.ascontiguousarray(p, dtype=np.float64).reshape(-1) for p in load.gauss]
+    if len(out) != w:
+        raise ValueError(f"load: InputLoad.gauss: {w} inputs (weights columns) but {len(out)} arrays")
+    for j, p in enumerate(out):
+        if p.size != n * (order + 1):
+            raise ValueError(f"load: InputLoad.gauss[{j}]: {n * (order + 1)} values expected (order={order}), got {p.size}")
+    return out
+
+
 def gauss_times(t: np.ndarray, order: int) -> np.ndarray:
     """Times (s) of the ``order + 1`` Gauss-Legendre points in every element of the node times
     ``t``, shape ``(len(t) - 1, order + 1)`` (element-major, increasing): the points at which
@@ -608,6 +667,36 @@ def _per_system(name: str, value: Any, count: int) -> FloatArray:
     return arr.copy()
 
 
+def _modal_input_load(
+    load: InputLoad, n: int, order: int, count: int, accelerations: bool
+) -> tuple[list[FloatArray], list[FloatArray] | None, FloatArray]:
+    """The Gauss-point inputs (one flat array per input), the inputs at the nodes (for the
+    accelerations) and the flat ``(count, w)`` weights of an :class:`InputLoad` handed to
+    :func:`solve_modal_batch`: the core forms each system's load where it reads it."""
+    w = np.asarray(load.weights, dtype=np.float64)
+    if w.ndim != 2 or w.shape[0] != count or w.shape[1] == 0:
+        raise ValueError(f"load: InputLoad.weights must have shape ({count}, n_inputs) (one row per system), got {w.shape}")
+    if not all_finite(w):
+        raise ValueError("load: InputLoad.weights must be finite")
+    width = w.shape[1]
+    if isinstance(load.gauss, (list, tuple)):
+        planes = gauss_input_planes(load, n, order, width)
+    else:
+        gv = np.asarray(load.gauss, dtype=np.float64)
+        if gv.shape != (n, order + 1, width):
+            raise ValueError(f"load: InputLoad.gauss of shape {(n, order + 1, width)} expected (order={order}), got {gv.shape}")
+        planes = [np.ascontiguousarray(gv[:, :, j]).reshape(-1) for j in range(width)]
+    if load.nodal is not None:
+        raise ValueError("load: solve_modal_batch takes the inputs at the nodes (InputLoad.nodal_inputs), not nodal")
+    if load.nodal_inputs is None:
+        if accelerations:
+            raise ValueError(
+                "load: the accelerations need the inputs at the nodes (InputLoad.nodal_inputs), or derivatives='none'"
+            )
+        return planes, None, np.ascontiguousarray(w).reshape(-1)
+    return planes, nodal_input_rows(load, n, width), np.ascontiguousarray(w).reshape(-1)
+
+
 def solve_modal_batch(
     *,
     omega2: Any,
@@ -642,7 +731,11 @@ def solve_modal_batch(
     (singular, overflow) does not stop the others: its rows are NaN and its exception is in
     ``errors``. ``load`` may also be a callable ``f(t) -> (len(t), n_systems)``, evaluated at
     the Gauss points of every element and at the nodes (as in :func:`solve_modal`), or a
-    :class:`GaussPointLoad` with ``gauss`` of shape ``(n_systems, n_elements, order + 1)``.
+    :class:`GaussPointLoad` with ``gauss`` of shape ``(n_systems, n_elements, order + 1)``,
+    or an :class:`InputLoad` (``weights`` of shape ``(n_systems, w)``, ``gauss`` and
+    ``nodal_inputs``: ``w`` inputs shared by every system, e.g. a ground input's ``z`` and
+    ``z'`` for every mode of a model): the core forms each system's load from them where it
+    reads it, so no load of its own is ever stored.
     """
     k = as_vector("omega2", np.atleast_1d(omega2))
     count = k.size
@@ -656,7 +749,12 @@ def solve_modal_batch(
         order=order,
     )  # fmt: skip
     n = p.n_elements
-    load_flat, load_gauss = _load_forms("load", load, p.t1, p.t2, n, p.nodes, p.order, count)
+    inputs: tuple[list[FloatArray], list[FloatArray] | None, FloatArray] | None = None
+    if isinstance(load, InputLoad):
+        inputs = _modal_input_load(load, n, p.order, count, p.derivatives != "none")
+        load_flat, load_gauss = None, None
+    else:
+        load_flat, load_gauss = _load_forms("load", load, p.t1, p.t2, n, p.nodes, p.order, count)
     n_out = 1 + (2 if p.derivatives != "none" else 0)
     check_memory(f"{count} systems x {n + 1} nodes", (n_out + 2) * count * (n + 1))
     p.report_notes(stacklevel=2)
@@ -685,6 +783,9 @@ def solve_modal_batch(
     eta, v, acc, results = _core.solve_modal_batch(
         mass=m, damping=c, omega2=k, mesh=p.mesh, conditions=p.conditions, load=load_flat, order=p.order,
         options=p.core_options, load_gauss=load_gauss,
+        load_inputs_gauss=None if inputs is None else inputs[0],
+        load_inputs_nodal=None if inputs is None else inputs[1],
+        load_weights=None if inputs is None else inputs[2],
     )  # fmt: skip
     shape = (count, n + 1)
     reports: list[ModalReport | None] = []

@@ -35,6 +35,7 @@ from .galerkin import (
     BatchSolution,
     FiniteGaussPointLoad,
     GaussPointLoad,
+    InputLoad,
     evaluate_load,
     gauss_times,
     node_times,
@@ -42,7 +43,7 @@ from .galerkin import (
     solve_modal_batch,
     three_point_derivative,
 )
-from .modal import ModalAnalysis, modal_analysis, superpose, superpose_planes
+from .modal import ModalAnalysis, modal_analysis, superpose
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, resolve_mesh
 from .road import GroundInput, Road
@@ -321,6 +322,9 @@ def forced_response(
         options=options,
         **overrides,
     )
+    if forcing is not None and any(isinstance(e, ValueError) for e in batch.errors):
+        # the core refuses non-finite inputs of the load; name the ground input instead
+        forcing.check_deferred()
     batch.raise_first_error()
     keep = output_nodes(output_every, batch.eta.shape[1])
     resp = response_from_batch(
@@ -380,18 +384,15 @@ class _Forcing:
         """``phi_hat^T F`` per mode, in the form :func:`solve_modal_batch` takes."""
         phi_hat = modal.phi_hat
         n = self.n_elements
-        if self.nodal_given is None and self.inputs_nodal is not None and self.weights is not None:
-            # a ground input alone: the modes' nodal loads from its rows, read in place
-            modal_nodes, nodes_finite = superpose_planes(list(self.inputs_nodal), self.weights @ phi_hat)
-        else:
-            modal_nodes, nodes_finite = superpose(self.nodal(), phi_hat)
-            modal_nodes = np.ascontiguousarray(modal_nodes.T)
-        if self.inputs_gauss is not None and self.weights is not None:
-            # the modes' loads from the inputs, read in place and written mode by mode
-            by_mode, finite = superpose_planes(self.inputs_gauss, self.weights @ phi_hat)
-            if not finite:
-                self.check_deferred()
-        elif self.gauss is not None:
+        if self.nodal_given is None and self.inputs_nodal is not None and self.inputs_gauss is not None:
+            # a ground input alone: every mode's load is formed by the core from its inputs (at
+            # the Gauss points and at the nodes) where it reads it, with the weights G phi_hat
+            assert self.weights is not None
+            weights = np.ascontiguousarray((self.weights @ phi_hat).T)
+            return InputLoad(weights=weights, gauss=self.inputs_gauss, nodal_inputs=list(self.inputs_nodal))
+        modal_nodes, nodes_finite = superpose(self.nodal(), phi_hat)
+        modal_nodes = np.ascontiguousarray(modal_nodes.T)
+        if self.gauss is not None:
             by_mode, finite = superpose(self.gauss, phi_hat)
             by_mode = np.ascontiguousarray(by_mode.T)
         else:
@@ -406,7 +407,7 @@ class _Forcing:
         alone as its inputs, at the Gauss points and at the nodes, with their weights (the core
         forms the force where it reads it)."""
         if self.inputs_gauss is not None and self.weights is not None and self.inputs_nodal is not None:
-            return coupled.InputLoad(weights=self.weights.T, gauss=self.inputs_gauss, nodal_inputs=list(self.inputs_nodal))
+            return InputLoad(weights=self.weights.T, gauss=self.inputs_gauss, nodal_inputs=list(self.inputs_nodal))
         nodal = self.nodal()
         if self.gauss is None:
             return nodal

@@ -401,11 +401,61 @@ impl Row {
     }
 }
 
+/// A load formed where it is read from `w` inputs shared by many systems (the ground input's
+/// `z`, `z'` of a forced run, for every mode): `sum_k weights[k] u_k`, each sum from 0 over `k`
+/// in order, one product at a time (as `superpose_planes` forms it), at the Gauss points of
+/// every element (`gauss`: `w` arrays, element-major) and, for the accelerations, at the nodes
+/// (`nodal`: `w` arrays of one value per node).
+#[derive(Debug, Clone, Copy)]
+pub struct LoadInputs<'a> {
+    pub gauss: &'a [&'a [f64]],
+    pub nodal: Option<&'a [&'a [f64]]>,
+    pub weights: &'a [f64],
+}
+
+/// The weighted sum of `inputs` at `i`.
+#[inline(always)]
+fn weighted(inputs: &[&[f64]], weights: &[f64], i: usize) -> f64 {
+    let mut v = 0.0;
+    for (u, w) in inputs.iter().zip(weights) {
+        v += w * u[i];
+    }
+    v
+}
+
+/// The first non-finite value of `inputs` as (input, index), scanned in parallel.
+fn first_not_finite_input(inputs: &[&[f64]]) -> Option<(usize, usize)> {
+    inputs
+        .iter()
+        .enumerate()
+        .find_map(|(j, u)| crate::passes::first_not_finite(u).map(|i| (j, i)))
+}
+
+/// The load at the nodes, as the accelerations read it: given values, or formed from inputs.
+#[derive(Debug, Clone, Copy)]
+pub enum NodalLoad<'a> {
+    Values(&'a [f64]),
+    Inputs(&'a [&'a [f64]], &'a [f64]),
+}
+
+impl NodalLoad<'_> {
+    /// The load at node `i`.
+    #[inline(always)]
+    pub fn at(&self, i: usize) -> f64 {
+        match self {
+            NodalLoad::Values(f) => f[i],
+            NodalLoad::Inputs(u, w) => weighted(u, w, i),
+        }
+    }
+}
+
 /// Where the loads of a uniform mesh come from.
 #[derive(Clone, Copy)]
 enum LoadSource<'a> {
     /// Values at the Gauss points, `q` per element.
     Gauss(&'a [f64], usize),
+    /// Values at the Gauss points formed from inputs, `q` per element.
+    GaussInputs(&'a [&'a [f64]], &'a [f64], usize),
     /// Nodal values.
     Nodal(&'a [f64]),
 }
@@ -428,6 +478,9 @@ impl UniformLoads<'_> {
             LoadSource::Gauss(g, 2) => self.gauss_run::<2>(g, i0, reversed, out),
             LoadSource::Gauss(g, 3) => self.gauss_run::<3>(g, i0, reversed, out),
             LoadSource::Gauss(g, 4) => self.gauss_run::<4>(g, i0, reversed, out),
+            LoadSource::GaussInputs(u, w, 2) => self.inputs_run::<2, 4>(u, w, i0, reversed, out),
+            LoadSource::GaussInputs(u, w, 3) => self.inputs_run::<3, 6>(u, w, i0, reversed, out),
+            LoadSource::GaussInputs(u, w, 4) => self.inputs_run::<4, 8>(u, w, i0, reversed, out),
             _ => {
                 for (s, o) in out.iter_mut().enumerate() {
                     *o = self.row(if reversed { i0 - s } else { i0 + s });
@@ -447,6 +500,32 @@ impl UniformLoads<'_> {
         }
     }
 
+    /// [`Self::run`] from inputs, `Q` Gauss points per element (`P = 2 Q`: both elements of a
+    /// row): the Gauss-point values formed as [`LoadInputs`] says, then [`Self::row`]'s sums.
+    #[inline(always)]
+    fn inputs_run<const Q: usize, const P: usize>(
+        &self,
+        inputs: &[&[f64]],
+        weights: &[f64],
+        i0: usize,
+        reversed: bool,
+        out: &mut [f64],
+    ) {
+        let (h, cd) = (self.h, &self.cd);
+        for (s, o) in out.iter_mut().enumerate() {
+            let i = if reversed { i0 - s } else { i0 + s };
+            let first = (i - 1) * Q;
+            let mut g = [0.0; P];
+            for (u, w) in inputs.iter().zip(weights) {
+                for (gp, &x) in g.iter_mut().zip(&u[first..first + P]) {
+                    *gp += w * x;
+                }
+            }
+            let (left, right) = g.split_at(Q);
+            *o = -h * cd.gauss_moment(1, left) + -h * cd.gauss_moment(0, right);
+        }
+    }
+
     /// The load of interior row `i` (1 <= i <= n_elements - 1).
     #[inline(always)]
     pub fn row(&self, i: usize) -> f64 {
@@ -456,6 +535,13 @@ impl UniformLoads<'_> {
             LoadSource::Gauss(g, q) => {
                 -h * cd.gauss_moment(1, &g[(i - 1) * q..i * q])
                     + -h * cd.gauss_moment(0, &g[i * q..(i + 1) * q])
+            }
+            LoadSource::GaussInputs(u, w, q) => {
+                let mut g = [0.0; 8];
+                for (p, gp) in g[..2 * q].iter_mut().enumerate() {
+                    *gp = weighted(u, w, (i - 1) * q + p);
+                }
+                -h * cd.gauss_moment(1, &g[..q]) + -h * cd.gauss_moment(0, &g[q..2 * q])
             }
             LoadSource::Nodal(f) => {
                 -h * cd.nodal_moment(1, f[i - 1], f[i]) + -h * cd.nodal_moment(0, f[i], f[i + 1])
@@ -482,6 +568,9 @@ pub struct ModalSystem<'a> {
     uniform: Condensed,
     /// Whether the load's finiteness is left to the solve ([`Self::deferring_load_check`]).
     load_check_deferred: bool,
+    /// The load formed from shared inputs ([`Self::with_load_inputs`]), in place of `load`
+    /// and `load_gauss`.
+    pub inputs: Option<LoadInputs<'a>>,
 }
 
 impl<'a> ModalSystem<'a> {
@@ -529,6 +618,7 @@ impl<'a> ModalSystem<'a> {
             order: 1,
             uniform: LINEAR,
             load_check_deferred: true,
+            inputs: None,
         };
         sys.check_off_diagonals()?;
         Ok(sys)
@@ -543,9 +633,30 @@ impl<'a> ModalSystem<'a> {
     /// The one-line error of the first non-finite load value: the nodal values first ("load:
     /// entry i is not finite"), then the Gauss-point values ("load: Gauss-point value p of
     /// element e is not finite").
+    /// Loads from inputs: "load: input j at node k is not finite", then "load: input j at Gauss
+    /// point p of element e is not finite".
     pub fn check_load(&self) -> CoreResult<()> {
         if let Some(i) = self.load.and_then(crate::passes::first_not_finite) {
             return Err(value_error("load", format!("entry {i} is not finite")));
+        }
+        if let Some(inp) = self.inputs {
+            if let Some((j, k)) = inp.nodal.and_then(first_not_finite_input) {
+                return Err(value_error(
+                    "load",
+                    format!("input {j} at node {k} is not finite"),
+                ));
+            }
+            if let Some((j, i)) = first_not_finite_input(inp.gauss) {
+                let q = gauss_points_per_element(self.order);
+                return Err(value_error(
+                    "load",
+                    format!(
+                        "input {j} at Gauss point {} of element {} is not finite",
+                        i % q,
+                        i / q
+                    ),
+                ));
+            }
         }
         self.check_gauss_load()
     }
@@ -605,10 +716,100 @@ impl<'a> ModalSystem<'a> {
         Ok(self)
     }
 
+    /// The load formed from `inputs` where it is read ([`LoadInputs`]); call after
+    /// [`Self::with_order`], on a system given no other load. The finiteness of the inputs is
+    /// checked here unless the system defers it ([`Self::deferring_load_check`]).
+    pub fn with_load_inputs(mut self, inputs: Option<LoadInputs<'a>>) -> CoreResult<Self> {
+        let Some(inp) = inputs else {
+            return Ok(self);
+        };
+        if self.load.is_some() || self.load_gauss.is_some() {
+            return Err(value_error(
+                "load",
+                "give the load as values or as inputs, not both",
+            ));
+        }
+        if inp.gauss.is_empty() || inp.weights.len() != inp.gauss.len() {
+            return Err(value_error(
+                "load_weights",
+                format!(
+                    "expected one weight per input ({}), got {}",
+                    inp.gauss.len(),
+                    inp.weights.len()
+                ),
+            ));
+        }
+        if let Some(w) = inp.weights.iter().position(|w| !w.is_finite()) {
+            return Err(value_error(
+                "load_weights",
+                format!("entry {w} is not finite"),
+            ));
+        }
+        let want = self
+            .n_elements()
+            .checked_mul(gauss_points_per_element(self.order))
+            .ok_or(CoreError::Memory { bytes: usize::MAX })?;
+        if let Some(u) = inp.gauss.iter().find(|u| u.len() != want) {
+            return Err(CoreError::Shape {
+                argument: "load_inputs_gauss",
+                expected: want,
+                got: u.len(),
+            });
+        }
+        if let Some(nodal) = inp.nodal {
+            if nodal.len() != inp.gauss.len() {
+                return Err(value_error(
+                    "load_inputs_nodal",
+                    format!(
+                        "expected {} inputs (one per weight), got {}",
+                        inp.gauss.len(),
+                        nodal.len()
+                    ),
+                ));
+            }
+            let nodes = self.mesh.n_nodes();
+            if let Some(u) = nodal.iter().find(|u| u.len() != nodes) {
+                return Err(CoreError::Shape {
+                    argument: "load_inputs_nodal",
+                    expected: nodes,
+                    got: u.len(),
+                });
+            }
+        }
+        self.inputs = Some(inp);
+        if !self.load_check_deferred {
+            self.check_load()?;
+        }
+        Ok(self)
+    }
+
     /// Whether any load is present.
     #[inline]
     pub fn has_load(&self) -> bool {
-        self.load.is_some() || self.load_gauss.is_some()
+        self.load.is_some() || self.load_gauss.is_some() || self.inputs.is_some()
+    }
+
+    /// Whether the load is given at the Gauss points (as values or inputs).
+    #[inline]
+    pub fn has_gauss_load(&self) -> bool {
+        self.load_gauss.is_some() || self.inputs.is_some()
+    }
+
+    /// The load at the nodes, where the accelerations read it (None without one).
+    #[inline]
+    pub fn nodal_load(&self) -> Option<NodalLoad<'a>> {
+        match (self.load, self.inputs) {
+            (Some(f), _) => Some(NodalLoad::Values(f)),
+            (
+                None,
+                Some(LoadInputs {
+                    nodal: Some(u),
+                    weights,
+                    ..
+                }),
+            ) => Some(NodalLoad::Inputs(u, weights)),
+            _ => None,
+        }
     }
 
     #[inline]
@@ -623,6 +824,15 @@ impl<'a> ModalSystem<'a> {
     /// Condensed load of element `e` (1-based) at its (first, second) node.
     #[inline]
     fn element_load(&self, e: usize, h: f64, cd: &Condensed) -> (f64, f64) {
+        if let Some(inp) = self.inputs {
+            let q = gauss_points_per_element(self.order);
+            let mut vals = [0.0; 4];
+            for (p, v) in vals[..q].iter_mut().enumerate() {
+                *v = weighted(inp.gauss, inp.weights, (e - 1) * q + p);
+            }
+            let vals = &vals[..q];
+            return (-h * cd.gauss_moment(0, vals), -h * cd.gauss_moment(1, vals));
+        }
         if let Some(g) = self.load_gauss {
             let q = gauss_points_per_element(self.order);
             let vals = &g[(e - 1) * q..e * q];
@@ -664,8 +874,13 @@ impl<'a> ModalSystem<'a> {
         }
         let h = self.mesh.element_length(1);
         let cd = self.condensed(h);
+        let q = gauss_points_per_element(self.order);
+        if let Some(inp) = self.inputs {
+            let source = LoadSource::GaussInputs(inp.gauss, inp.weights, q);
+            return Some(UniformLoads { h, cd, source });
+        }
         let source = match (self.load_gauss, self.load) {
-            (Some(g), _) => LoadSource::Gauss(g, gauss_points_per_element(self.order)),
+            (Some(g), _) => LoadSource::Gauss(g, q),
             (None, Some(f)) => LoadSource::Nodal(f),
             (None, None) => return None,
         };

@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use crate::assembly::{gauss_points_per_element, Mesh, ModalCoefficients, ModalSystem};
+use crate::assembly::{gauss_points_per_element, LoadInputs, Mesh, ModalCoefficients, ModalSystem};
 use crate::error::{value_error, CoreError, CoreResult};
 use crate::modal_solver::{solve_modal_into, Conditions, Derivatives, SolveOptions, SolveReport};
 
@@ -32,6 +32,15 @@ type Work<'a> = (
 /// Below this many nodes in total the batch runs on the calling thread.
 const PARALLEL_THRESHOLD: usize = 20_000;
 
+/// Loads formed from `w` inputs shared by every system ([`LoadInputs`]): `weights` holds each
+/// system's `w` weights, row-major by system (`n_systems * w`).
+#[derive(Clone, Copy)]
+pub struct BatchInputs<'a> {
+    pub gauss: &'a [&'a [f64]],
+    pub nodal: Option<&'a [&'a [f64]]>,
+    pub weights: &'a [f64],
+}
+
 /// Solve every item. Each system succeeds or fails on its own: the result vector holds one
 /// entry per item, in order; a failed system leaves NaN in its rows. `loads` holds the nodal
 /// values of every system's load (`n_systems * n_nodes`, row-major by system), `loads_gauss`
@@ -44,6 +53,7 @@ pub fn solve_batch(
     order: usize,
     loads: Option<&[f64]>,
     loads_gauss: Option<&[f64]>,
+    inputs: Option<BatchInputs>,
     opts: &SolveOptions,
     out: BatchOutput,
     threads: Option<usize>,
@@ -83,6 +93,26 @@ pub fn solve_batch(
             });
         }
     }
+    let w = inputs.map_or(0, |inp| inp.gauss.len());
+    if let Some(inp) = inputs {
+        if loads.is_some() || loads_gauss.is_some() {
+            return Err(value_error(
+                "load",
+                "give the loads as values or as inputs, not both",
+            ));
+        }
+        let expected = items
+            .len()
+            .checked_mul(w)
+            .ok_or(CoreError::Memory { bytes: usize::MAX })?;
+        if w == 0 || inp.weights.len() != expected {
+            return Err(CoreError::Shape {
+                argument: "load_weights",
+                expected,
+                got: inp.weights.len(),
+            });
+        }
+    }
     let derivs = opts.derivatives != Derivatives::None;
     if derivs {
         match (&out.eta_dot, &out.eta_ddot) {
@@ -112,9 +142,15 @@ pub fn solve_batch(
         let item = &items[idx];
         let load = loads.map(|l| &l[idx * n_nodes..(idx + 1) * n_nodes]);
         let gauss = loads_gauss.map(|g| &g[idx * per_gauss..(idx + 1) * per_gauss]);
+        let from_inputs = inputs.map(|inp| LoadInputs {
+            gauss: inp.gauss,
+            nodal: inp.nodal,
+            weights: &inp.weights[idx * w..(idx + 1) * w],
+        });
         let result = ModalSystem::deferring_load_check(item.coef, mesh, load)
             .and_then(|sys| sys.with_order(order))
             .and_then(|sys| sys.with_gauss_load(gauss))
+            .and_then(|sys| sys.with_load_inputs(from_inputs))
             .and_then(|sys| solve_modal_into(&sys, item.cond, opts, eta, v, a));
         result
     };
@@ -230,6 +266,7 @@ mod tests {
             &items,
             mesh,
             1,
+            None,
             None,
             None,
             &opts,

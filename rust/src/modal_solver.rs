@@ -19,7 +19,7 @@
 // passes accumulate it on purpose.
 #![allow(clippy::eq_op)]
 
-use crate::assembly::{ModalSystem, Row};
+use crate::assembly::{ModalSystem, NodalLoad, Row};
 use crate::compensated::Compensated;
 use crate::error::{try_zeroed, value_error, CoreError, CoreResult};
 pub use crate::report::{SolveReport, SolverKind};
@@ -175,8 +175,8 @@ pub fn solve_modal_into(
     // refuses a non-finite solution: so the scan runs only when the solve fails, to name the
     // value (before any other error, as the scan up front would). Anything else is scanned first.
     let reads_every_value = matches!(cond, Conditions::Initial { .. })
-        && (sys.load_gauss.is_none()
-            || sys.load.is_none()
+        && (!sys.has_gauss_load()
+            || sys.nodal_load().is_none()
             || opts.derivatives != Derivatives::None);
     if !reads_every_value {
         sys.check_load()?;
@@ -200,10 +200,10 @@ fn solve_checked_into(
     eta_ddot: Option<&mut [f64]>,
 ) -> CoreResult<SolveReport> {
     cond.validate()?;
-    if sys.load_gauss.is_some() && sys.load.is_none() && opts.derivatives != Derivatives::None {
+    if sys.has_gauss_load() && sys.nodal_load().is_none() && opts.derivatives != Derivatives::None {
         return Err(value_error(
             "load",
-            "the acceleration from the equation needs the load at the nodes: give the nodal values with the Gauss-point values, or derivatives=\"none\"",
+            "the acceleration from the equation needs the load at the nodes: give the nodal values (or the inputs at the nodes) with the Gauss-point ones, or derivatives=\"none\"",
         ));
     }
     let n_nodes = sys.n_elements() + 1;
@@ -813,7 +813,7 @@ impl<'s> Recovery<'s> {
             v0: initial_rate.unwrap_or(v0),
             vn,
             central: UniformCentral::of(sys),
-            flux_row: (uniform && sys.load.is_none()).then(|| sys.element_end_row(1)),
+            flux_row: (uniform && !sys.has_load()).then(|| sys.element_end_row(1)),
         }
     }
 
@@ -862,16 +862,22 @@ impl<'s> Recovery<'s> {
         }
         let e = &eta[lo..hi];
         let mut nf = 0.0f64;
-        match sys.load {
+        match sys.nodal_load() {
             None => {
                 for ((ai, vi), ei) in a.iter_mut().zip(v.iter()).zip(e) {
                     *ai = (0.0 - c * vi - k * ei) / m;
                     nf += (*ai - *ai) + (vi - vi);
                 }
             }
-            Some(f) => {
+            Some(NodalLoad::Values(f)) => {
                 for (((ai, vi), ei), fi) in a.iter_mut().zip(v.iter()).zip(e).zip(&f[lo..hi]) {
                     *ai = (fi - c * vi - k * ei) / m;
+                    nf += (*ai - *ai) + (vi - vi);
+                }
+            }
+            Some(f) => {
+                for (j, ((ai, vi), ei)) in a.iter_mut().zip(v.iter()).zip(e).enumerate() {
+                    *ai = (f.at(lo + j) - c * vi - k * ei) / m;
                     nf += (*ai - *ai) + (vi - vi);
                 }
             }
@@ -912,8 +918,9 @@ pub fn recover_derivatives_parallel(
 
 fn acceleration_from_equation(sys: &ModalSystem, eta: &[f64], v: &[f64], a: &mut [f64]) {
     let (m, c, k) = (sys.coef.mass, sys.coef.damping, sys.coef.stiffness);
+    let load = sys.nodal_load();
     for i in 0..eta.len() {
-        let f = sys.load.map_or(0.0, |f| f[i]);
+        let f = load.map_or(0.0, |f| f.at(i));
         a[i] = (f - c * v[i] - k * eta[i]) / m;
     }
 }
@@ -1126,6 +1133,109 @@ mod tests {
         make(coef, mesh, Some(nodal))
             .and_then(|s| s.with_order(order))
             .and_then(|s| s.with_gauss_load(gauss))
+    }
+
+    /// A load formed from shared inputs ([`crate::assembly::LoadInputs`]) marches bit for bit
+    /// as the same load formed first (each value `0 + w_0 u_0 + w_1 u_1`, as
+    /// `superpose_planes` forms it): row by row (300 elements) and in lockstep lanes (200,000),
+    /// uniform and explicit nodes, orders 1-3, three derivative settings, initial and boundary
+    /// conditions.
+    #[test]
+    fn load_inputs_march_as_the_formed_load() {
+        let nodes: Vec<f64> = (0..=300)
+            .map(|i| 2.0 * (i as f64 / 300.0).powf(1.1))
+            .collect();
+        let coef = ModalCoefficients {
+            mass: 1.0,
+            damping: 0.3,
+            stiffness: 9.0,
+        };
+        let weights = [3.1e3, -40.0];
+        let form = |u: &[Vec<f64>]| -> Vec<f64> {
+            (0..u[0].len())
+                .map(|i| {
+                    let mut v = 0.0;
+                    for (x, w) in u.iter().zip(weights) {
+                        v += w * x[i];
+                    }
+                    v
+                })
+                .collect()
+        };
+        for (n, explicit) in [(300usize, false), (300, true), (200_000, false)] {
+            let mesh = if explicit {
+                Mesh::Nodes(&nodes)
+            } else {
+                Mesh::Uniform {
+                    t1: 0.0,
+                    t2: 2.0,
+                    n_elements: n,
+                }
+            };
+            for order in 1..=3 {
+                let q = crate::assembly::gauss_points_per_element(order);
+                let wave = |len: usize, a: f64| -> Vec<f64> {
+                    (0..len).map(|i| (i as f64 * a).sin() * 0.02).collect()
+                };
+                let gauss = [wave(n * q, 3e-4), wave(n * q, 7e-4)];
+                let nodal = [wave(n + 1, 9e-4), wave(n + 1, 2e-3)];
+                let (formed_gauss, formed_nodal) = (form(&gauss), form(&nodal));
+                let (gauss_planes, nodal_planes): (Vec<&[f64]>, Vec<&[f64]>) = (
+                    gauss.iter().map(|v| &v[..]).collect(),
+                    nodal.iter().map(|v| &v[..]).collect(),
+                );
+                for derivs in [Derivatives::Central, Derivatives::Flux, Derivatives::None] {
+                    let opts = SolveOptions {
+                        derivatives: derivs,
+                        ..SolveOptions::default()
+                    };
+                    let formed = ModalSystem::new(coef, mesh, Some(&formed_nodal))
+                        .and_then(|s| s.with_order(order))
+                        .and_then(|s| s.with_gauss_load(Some(&formed_gauss)))
+                        .unwrap();
+                    let inputs = ModalSystem::deferring_load_check(coef, mesh, None)
+                        .and_then(|s| s.with_order(order))
+                        .and_then(|s| {
+                            s.with_load_inputs(Some(crate::assembly::LoadInputs {
+                                gauss: &gauss_planes,
+                                nodal: Some(&nodal_planes),
+                                weights: &weights,
+                            }))
+                        })
+                        .unwrap();
+                    for cond in [
+                        Conditions::Initial {
+                            value: 0.01,
+                            rate: -0.02,
+                        },
+                        Conditions::Boundary {
+                            start: 0.01,
+                            end: 0.0,
+                        },
+                    ] {
+                        let a = solve_modal(&formed, cond, &opts).unwrap();
+                        let b = solve_modal(&inputs, cond, &opts).unwrap();
+                        let same = |x: &[f64], y: &[f64]| {
+                            x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits())
+                        };
+                        let case =
+                            format!("n {n} explicit {explicit} order {order} {derivs:?} {cond:?}");
+                        assert!(same(&a.eta, &b.eta), "{case}");
+                        for (x, y) in [(&a.eta_dot, &b.eta_dot), (&a.eta_ddot, &b.eta_ddot)] {
+                            assert_eq!(x.is_some(), y.is_some(), "{case}");
+                            if let (Some(x), Some(y)) = (x, y) {
+                                assert!(same(x, y), "{case}");
+                            }
+                        }
+                        assert_eq!(
+                            a.report.scaled_residual.to_bits(),
+                            b.report.scaled_residual.to_bits(),
+                            "{case}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     /// A system that leaves its load's finiteness to the solve gives, for every non-finite

@@ -18,7 +18,7 @@
 
 use rayon::prelude::*;
 
-use crate::assembly::{Mesh, ModalSystem, Row, UniformLoads};
+use crate::assembly::{Mesh, ModalSystem, NodalLoad, Row, UniformLoads};
 use crate::banded::Banded;
 use crate::compensated::{step_power, two_sum, Compensated};
 use crate::envelope;
@@ -378,7 +378,7 @@ struct Task<'a> {
 #[derive(Clone, Copy, Default)]
 struct Central<'a> {
     uc: UniformCentral,
-    load: Option<&'a [f64]>,
+    load: Option<NodalLoad<'a>>,
 }
 
 /// Steps of the lockstep march between two derivative passes: a block of every lane's values
@@ -411,10 +411,18 @@ fn derive(t: &mut Task, upto: usize, c: &Central) {
                 nf += (vi - vi) + (ai - ai);
             }
         }
-        Some(f) => {
+        Some(NodalLoad::Values(f)) => {
             let f = &f[t.base + p0..t.base + p1];
             for ((w, (v, a)), &fi) in values.zip(slots).zip(f) {
                 let (vi, ai) = c.uc.at_loaded(w[0], w[1], w[2], fi);
+                *v = vi;
+                *a = ai;
+                nf += (vi - vi) + (ai - ai);
+            }
+        }
+        Some(f) => {
+            for (j, (w, (v, a))) in values.zip(slots).enumerate() {
+                let (vi, ai) = c.uc.at_loaded(w[0], w[1], w[2], f.at(t.base + p0 + j));
                 *v = vi;
                 *a = ai;
                 nf += (vi - vi) + (ai - ai);
@@ -1078,7 +1086,7 @@ fn fused_central<'a>(
         Some(Central { uc, load: None })
     } else if uniform_loaded(sys).is_some() {
         // the accelerations need the nodal loads (a solve that recovers them has them)
-        sys.load.map(|f| Central { uc, load: Some(f) })
+        sys.nodal_load().map(|f| Central { uc, load: Some(f) })
     } else {
         None
     }

@@ -10,7 +10,7 @@ use super::types::{
     modal_conditions, node_slice, ArrayConditions, Conditions, Mesh, ModalReport, Options,
 };
 use crate::assembly::{ModalCoefficients, ModalSystem};
-use crate::batch::{solve_batch, BatchItem, BatchOutput};
+use crate::batch::{solve_batch, BatchInputs, BatchItem, BatchOutput};
 use crate::error::CoreError;
 use crate::modal_solver::{solve_modal_into, Derivatives};
 
@@ -126,9 +126,12 @@ pub fn solve_modal<'py>(
 
 /// Many modal equations on one mesh, in parallel; arrays of one value per system, the outputs
 /// flat (`n_systems * n_nodes`, row-major by system) and one `ModalReport` or exception per
-/// system. See `tractor_fem.solve_modal_batch`.
+/// system. See `tractor_fem.solve_modal_batch`. The loads may instead be formed from `w`
+/// inputs shared by every system: `load_inputs_gauss` (`w` arrays of `n_elements * (order +
+/// 1)` Gauss-point values), `load_inputs_nodal` (`w` arrays of `n_nodes` values, for the
+/// accelerations) and `load_weights` (`n_systems * w`, row-major by system).
 #[pyfunction]
-#[pyo3(signature = (*, mass, damping, omega2, mesh, conditions, load, order, options, load_gauss=None))]
+#[pyo3(signature = (*, mass, damping, omega2, mesh, conditions, load, order, options, load_gauss=None, load_inputs_gauss=None, load_inputs_nodal=None, load_weights=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn solve_modal_batch<'py>(
     py: Python<'py>,
@@ -141,6 +144,9 @@ pub fn solve_modal_batch<'py>(
     order: usize,
     options: &Bound<'py, Options>,
     load_gauss: Option<PyReadonlyArray1<'py, f64>>,
+    load_inputs_gauss: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    load_inputs_nodal: Option<Vec<PyReadonlyArray1<'py, f64>>>,
+    load_weights: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<BatchOut<'py>> {
     guarded("solve_modal_batch", || {
         let (mesh, options, conditions) = (mesh.get(), options.get(), conditions.get());
@@ -202,6 +208,28 @@ pub fn solve_modal_batch<'py>(
         };
         let load_slice = optional_slice("load", &load)?;
         let gauss_slice = optional_slice("load_gauss", &load_gauss)?;
+        let gauss_planes: Vec<&[f64]> = load_inputs_gauss
+            .iter()
+            .flatten()
+            .map(|a| slice("load_inputs_gauss", a))
+            .collect::<PyResult<_>>()?;
+        let nodal_planes: Vec<&[f64]> = load_inputs_nodal
+            .iter()
+            .flatten()
+            .map(|a| slice("load_inputs_nodal", a))
+            .collect::<PyResult<_>>()?;
+        let weights = optional_slice("load_weights", &load_weights)?;
+        let inputs = match (load_inputs_gauss.is_some(), weights) {
+            (true, Some(weights)) => Some(BatchInputs {
+                gauss: &gauss_planes,
+                nodal: load_inputs_nodal.is_some().then_some(&nodal_planes[..]),
+                weights,
+            }),
+            (false, None) if load_inputs_nodal.is_none() => None,
+            _ => return Err(PyValueError::new_err(
+                "load_inputs_gauss, load_weights: give both (load_inputs_nodal with them), or none",
+            )),
+        };
         let results = py.detach(|| {
             solve_batch(
                 &items,
@@ -209,6 +237,7 @@ pub fn solve_modal_batch<'py>(
                 order,
                 load_slice,
                 gauss_slice,
+                inputs,
                 &opts,
                 BatchOutput {
                     eta: eta_s,
