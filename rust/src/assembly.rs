@@ -423,6 +423,19 @@ fn weighted(inputs: &[&[f64]], weights: &[f64], i: usize) -> f64 {
     v
 }
 
+/// The error of a non-finite Gauss-point input: value `i` of input `j`, `q` points per element
+/// (the modal and the coupled solves name it alike).
+pub(crate) fn non_finite_gauss_input(j: usize, i: usize, q: usize) -> CoreError {
+    value_error(
+        "load",
+        format!(
+            "input {j} at Gauss point {} of element {} is not finite",
+            i % q,
+            i / q
+        ),
+    )
+}
+
 /// The first non-finite value of `inputs` as (input, index), scanned in parallel.
 fn first_not_finite_input(inputs: &[&[f64]]) -> Option<(usize, usize)> {
     inputs
@@ -647,14 +660,10 @@ impl<'a> ModalSystem<'a> {
                 ));
             }
             if let Some((j, i)) = first_not_finite_input(inp.gauss) {
-                let q = gauss_points_per_element(self.order);
-                return Err(value_error(
-                    "load",
-                    format!(
-                        "input {j} at Gauss point {} of element {} is not finite",
-                        i % q,
-                        i / q
-                    ),
+                return Err(non_finite_gauss_input(
+                    j,
+                    i,
+                    gauss_points_per_element(self.order),
                 ));
             }
         }

@@ -170,14 +170,14 @@ pub fn solve_modal_into(
     }
     // An initial value problem marches every row, so it reads every Gauss-point value (each
     // element's first-node moment weighs all of them, and 0 * NaN is NaN) or, without them,
-    // every nodal value; with derivatives it reads every nodal value into the accelerations. A
-    // non-finite value makes the node it enters and every later one non-finite, and the solve
-    // refuses a non-finite solution: so the scan runs only when the solve fails, to name the
-    // value (before any other error, as the scan up front would). Anything else is scanned first.
+    // every nodal value; central and flux derivatives read every nodal value into the
+    // accelerations (forward differences read none). A non-finite value makes the node it
+    // enters and every later one non-finite, and the solve refuses a non-finite solution: so
+    // the scan runs only when the solve fails, to name the value (before any other error, as
+    // the scan up front would). Anything else is scanned first.
+    let reads_nodal = matches!(opts.derivatives, Derivatives::Central | Derivatives::Flux);
     let reads_every_value = matches!(cond, Conditions::Initial { .. })
-        && (!sys.has_gauss_load()
-            || sys.nodal_load().is_none()
-            || opts.derivatives != Derivatives::None);
+        && (!sys.has_gauss_load() || sys.nodal_load().is_none() || reads_nodal);
     if !reads_every_value {
         sys.check_load()?;
         return solve_checked_into(sys, cond, opts, eta, eta_dot, eta_ddot);
@@ -1117,6 +1117,19 @@ mod tests {
         assert!(ok.eta_ddot.unwrap().iter().all(|v| v.is_finite()));
     }
 
+    /// `nodes` (300 elements on (0, 2)) when `explicit`, else `n` equal elements on (0, 2).
+    fn test_mesh(nodes: &[f64], n: usize, explicit: bool) -> Mesh<'_> {
+        if explicit {
+            Mesh::Nodes(nodes)
+        } else {
+            Mesh::Uniform {
+                t1: 0.0,
+                t2: 2.0,
+                n_elements: n,
+            }
+        }
+    }
+
     fn build_loaded<'a>(
         coef: ModalCoefficients,
         mesh: Mesh<'a>,
@@ -1163,15 +1176,7 @@ mod tests {
                 .collect()
         };
         for (n, explicit) in [(300usize, false), (300, true), (200_000, false)] {
-            let mesh = if explicit {
-                Mesh::Nodes(&nodes)
-            } else {
-                Mesh::Uniform {
-                    t1: 0.0,
-                    t2: 2.0,
-                    n_elements: n,
-                }
-            };
+            let mesh = test_mesh(&nodes, n, explicit);
             for order in 1..=3 {
                 let q = crate::assembly::gauss_points_per_element(order);
                 let wave = |len: usize, a: f64| -> Vec<f64> {
@@ -1241,7 +1246,8 @@ mod tests {
     /// A system that leaves its load's finiteness to the solve gives, for every non-finite
     /// load value, exactly the error of the scan up front: NaN and infinity at the first, a
     /// middle and the last value; nodal loads alone, Gauss-point loads of orders 1-3 with nodal
-    /// values (derivatives on or "none"); row by row (300 elements) and in lockstep lanes
+    /// values (central, flux, forward derivatives or "none"; the last two read no nodal value);
+    /// row by row (300 elements) and in lockstep lanes
     /// (200,000), uniform and explicit nodes; initial and boundary conditions, with a NaN
     /// initial value given too (the load is named first, as the scan up front does). Returning
     /// the solve's own error instead (an overflow) fails it, and so does the deferred system
@@ -1273,15 +1279,7 @@ mod tests {
                 if explicit && n != 300 {
                     continue;
                 }
-                let mesh = if explicit {
-                    Mesh::Nodes(&nodes)
-                } else {
-                    Mesh::Uniform {
-                        t1: 0.0,
-                        t2: 2.0,
-                        n_elements: n,
-                    }
-                };
+                let mesh = test_mesh(&nodes, n, explicit);
                 for order in 1..=3 {
                     let q = crate::assembly::gauss_points_per_element(order);
                     let nodal: Vec<f64> = (0..=n).map(|i| (i as f64 * 1e-3).sin()).collect();
@@ -1291,6 +1289,7 @@ mod tests {
                         (false, Derivatives::None),
                         (true, Derivatives::Central),
                         (true, Derivatives::Flux),
+                        (true, Derivatives::Forward),
                         (true, Derivatives::None),
                     ] {
                         if !with_gauss && order > 1 {

@@ -293,14 +293,10 @@ impl<'a> CoupledSystem<'a> {
                                 });
                             }
                             if let Some(i) = scan_load.then(|| first_not_finite(plane)).flatten() {
-                                let q = self.order + 1;
-                                return Err(value_error(
-                                    "load",
-                                    format!(
-                                        "input {j} at Gauss point {} of element {} is not finite",
-                                        i % q,
-                                        i / q
-                                    ),
+                                return Err(crate::assembly::non_finite_gauss_input(
+                                    j,
+                                    i,
+                                    self.order + 1,
                                 ));
                             }
                         }
