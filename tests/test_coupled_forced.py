@@ -12,6 +12,7 @@ log(h), within 0.4 of 2p.
 from __future__ import annotations
 
 import pathlib
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -400,6 +401,15 @@ def test_input_load_one_array_per_input_equals_the_inputs_side_by_side() -> None
     for gauss, message in cases:
         with pytest.raises(ValueError, match=message):
             tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=weights, gauss=gauss, nodal=nodal), **kw)  # type: ignore[arg-type]
+    not_real: list[tuple[Any, Any, str]] = [
+        (weights, [planes[0] + 1j, planes[1]], r"^load: InputLoad.gauss\[0\]: expected real numbers, got dtype complex128$"),
+        (weights, ["ab", planes[1]], r"^load: InputLoad.gauss\[0\]: expected real numbers, got dtype <U2$"),
+        (weights, u.astype(bool), r"^load: InputLoad.gauss: expected real numbers, got dtype bool$"),
+        (weights + 0j, planes, r"^load: InputLoad.weights: expected real numbers, got dtype complex128$"),
+    ]
+    for w, gauss, message in not_real:
+        with pytest.raises(TypeError, match=message):
+            tf.solve_coupled(PAPER, load=tf.coupled.InputLoad(weights=w, gauss=gauss, nodal=nodal), **kw)  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("n", [400, 70_000])

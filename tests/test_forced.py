@@ -670,6 +670,14 @@ def test_input_load_of_a_batch_not_finite_or_malformed_is_named(kind: str, n: in
             ValueError,
             "^load: solve_modal_batch takes the inputs at the nodes",
         ),
+        (
+            {"gauss": [gauss[0] + 1j, gauss[1]]},
+            TypeError,
+            r"^load: InputLoad.gauss\[0\]: expected real numbers, got dtype complex128$",
+        ),
+        ({"gauss": ["ab", gauss[1]]}, TypeError, r"^load: InputLoad.gauss\[0\]: expected real numbers, got dtype <U2$"),
+        ({"weights": weights.astype(bool)}, TypeError, r"^load: InputLoad.weights: expected real numbers, got dtype bool$"),
+        ({"nodal_inputs": [nodal[0], nodal[1] + 0j]}, TypeError, r"^load: InputLoad.nodal_inputs\[1\]: expected real numbers"),
     ]
     for change, exc, message in bad:
         fields: dict[str, Any] = {"weights": weights, "gauss": gauss, "nodal_inputs": nodal} | change

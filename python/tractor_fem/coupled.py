@@ -25,7 +25,15 @@ import numpy.typing as npt
 from . import _core, diagnostics
 from ._validation import all_finite, check_finite_result, check_memory
 from .errors import IllConditionedWarning
-from .galerkin import GaussPointLoad, evaluate_load, gauss_input_planes, gauss_times, nodal_input_rows, node_times
+from .galerkin import (
+    GaussPointLoad,
+    evaluate_load,
+    gauss_input_planes,
+    gauss_times,
+    input_values,
+    nodal_input_rows,
+    node_times,
+)
 from .galerkin import InputLoad as InputLoad
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, build_problem
@@ -158,7 +166,7 @@ def _input_load(
 ) -> tuple[FloatArray | list[FloatArray], FloatArray | list[FloatArray] | None, FloatArray]:
     """The flat inputs (or one flat array per input), nodal force (or one array of inputs at
     the nodes per input) and flat ``(d, w)`` map of an :class:`InputLoad`."""
-    w = np.asarray(load.weights, dtype=np.float64)
+    w = input_values("load: InputLoad.weights", load.weights)
     if w.ndim != 2 or w.shape[0] != d or w.shape[1] == 0:
         raise ValueError(f"load: InputLoad.weights must have shape ({d}, n_inputs), got {w.shape}")
     if not all_finite(w):
@@ -166,7 +174,7 @@ def _input_load(
     force = _nodal_force(load.nodal, n, d) if load.nodal_inputs is None else nodal_input_rows(load, n, w.shape[1])
     if isinstance(load.gauss, (list, tuple)):
         return gauss_input_planes(load, n, order, w.shape[1]), force, np.ascontiguousarray(w).reshape(-1)
-    g = np.asarray(load.gauss, dtype=np.float64)
+    g = input_values("load: InputLoad.gauss", load.gauss)
     if g.shape != (n, order + 1, w.shape[1]):
         raise ValueError(f"load: InputLoad.gauss of shape {(n, order + 1, w.shape[1])} expected (order={order}), got {g.shape}")
     if not all_finite(g):

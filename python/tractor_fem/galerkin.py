@@ -294,6 +294,19 @@ class InputLoad:
     nodal_inputs: Sequence[np.ndarray] | None = None
 
 
+def input_values(name: str, value: Any) -> FloatArray:
+    """A field of an :class:`InputLoad` as a float64 array (read in place when it is one), or a
+    one-line ``TypeError`` naming ``name`` for values that are not real numbers (bool, complex,
+    strings, objects)."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name}: expected real numbers") from None
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
+    return np.asarray(arr, dtype=np.float64)
+
+
 def nodal_input_rows(load: InputLoad, n: int, w: int) -> list[FloatArray]:
     """An :class:`InputLoad`'s inputs at the nodes, one flat array per input (read in place when
     contiguous float64). Their finiteness is the core's when it forms the accelerations: a
@@ -309,9 +322,7 @@ def nodal_input_rows(load: InputLoad, n: int, w: int) -> list[FloatArray]:
         raise ValueError(f"load: InputLoad.nodal_inputs: {w} inputs (weights columns) but {len(given)} arrays")
     rows = []
     for j, u in enumerate(given):
-        arr = np.asarray(u)
-        if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
-            raise TypeError(f"load: InputLoad.nodal_inputs[{j}]: expected real numbers, got dtype {arr.dtype}")
+        arr = input_values(f"load: InputLoad.nodal_inputs[{j}]", u)
         if arr.shape != (n + 1,):
             raise ValueError(f"load: InputLoad.nodal_inputs[{j}]: {n + 1} values expected (one per node), got shape {arr.shape}")
         rows.append(np.ascontiguousarray(arr, dtype=np.float64))
@@ -324,7 +335,7 @@ def gauss_input_planes(load: InputLoad, n: int, order: int, w: int) -> list[Floa
     finiteness is the core's: scanned in parallel (an initial value problem's only when its
     solution is not finite), "load: input j at Gauss point k of element e is not finite"."""
     assert isinstance(load.gauss, (list, tuple))
-    out = [np.ascontiguousarray(p, dtype=np.float64).reshape(-1) for p in load.gauss]
+    out = [np.ascontiguousarray(input_values(f"load: InputLoad.gauss[{j}]", p)).reshape(-1) for j, p in enumerate(load.gauss)]
     if len(out) != w:
         raise ValueError(f"load: InputLoad.gauss: {w} inputs (weights columns) but {len(out)} arrays")
     for j, p in enumerate(out):
@@ -673,7 +684,7 @@ def _modal_input_load(
     """The Gauss-point inputs (one flat array per input), the inputs at the nodes (for the
     accelerations) and the flat ``(count, w)`` weights of an :class:`InputLoad` handed to
     :func:`solve_modal_batch`: the core forms each system's load where it reads it."""
-    w = np.asarray(load.weights, dtype=np.float64)
+    w = input_values("load: InputLoad.weights", load.weights)
     if w.ndim != 2 or w.shape[0] != count or w.shape[1] == 0:
         raise ValueError(f"load: InputLoad.weights must have shape ({count}, n_inputs) (one row per system), got {w.shape}")
     if not all_finite(w):
@@ -682,7 +693,7 @@ def _modal_input_load(
     if isinstance(load.gauss, (list, tuple)):
         planes = gauss_input_planes(load, n, order, width)
     else:
-        gv = np.asarray(load.gauss, dtype=np.float64)
+        gv = input_values("load: InputLoad.gauss", load.gauss)
         if gv.shape != (n, order + 1, width):
             raise ValueError(f"load: InputLoad.gauss of shape {(n, order + 1, width)} expected (order={order}), got {gv.shape}")
         planes = [np.ascontiguousarray(gv[:, :, j]).reshape(-1) for j in range(width)]

@@ -105,7 +105,13 @@ pub fn solve_batch(
             .len()
             .checked_mul(w)
             .ok_or(CoreError::Memory { bytes: usize::MAX })?;
-        if w == 0 || inp.weights.len() != expected {
+        if w == 0 {
+            return Err(value_error(
+                "load_inputs_gauss",
+                "expected at least one input",
+            ));
+        }
+        if inp.weights.len() != expected {
             return Err(CoreError::Shape {
                 argument: "load_weights",
                 expected,

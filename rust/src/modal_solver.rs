@@ -170,12 +170,14 @@ pub fn solve_modal_into(
     }
     // An initial value problem marches every row, so it reads every Gauss-point value (each
     // element's first-node moment weighs all of them, and 0 * NaN is NaN) or, without them,
-    // every nodal value; central and flux derivatives read every nodal value into the
-    // accelerations (forward differences read none). A non-finite value makes the node it
+    // every nodal value; central and flux derivatives, when their buffers are given, read every
+    // nodal value into the accelerations (forward differences read none). A non-finite value makes the node it
     // enters and every later one non-finite, and the solve refuses a non-finite solution: so
     // the scan runs only when the solve fails, to name the value (before any other error, as
     // the scan up front would). Anything else is scanned first.
-    let reads_nodal = matches!(opts.derivatives, Derivatives::Central | Derivatives::Flux);
+    let reads_nodal = matches!(opts.derivatives, Derivatives::Central | Derivatives::Flux)
+        && eta_dot.is_some()
+        && eta_ddot.is_some();
     let reads_every_value = matches!(cond, Conditions::Initial { .. })
         && (!sys.has_gauss_load() || sys.nodal_load().is_none() || reads_nodal);
     if !reads_every_value {
