@@ -344,9 +344,10 @@ class _Forcing:
     with the inputs as reported. A ground input without ``load=`` keeps its inputs instead:
     ``nodal_given`` and ``gauss`` are None, the Gauss-point load is
     ``sum_j inputs_gauss[j] weights[j]`` (``w`` arrays of ``n q`` values, ``weights`` of shape
-    ``(w, n_dof)``) and the nodal one the same sum over the rows of ``inputs_nodal``. The modal
-    loads are one superposition of each with ``weights phi_hat``; the coupled core reads the
-    inputs themselves, at the Gauss points in its march and at the nodes for the accelerations."""
+    ``(w, n_dof)``) and the nodal one the same sum over the rows of ``inputs_nodal``. Both cores
+    read the inputs themselves, at the Gauss points in their marches and at the nodes for the
+    accelerations: the modal batch with the weights ``weights phi_hat`` of each mode, the coupled
+    solve with ``weights``."""
 
     t: _Array
     nodal_given: _Array | None
