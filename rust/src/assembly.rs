@@ -706,10 +706,7 @@ impl<'a> ModalSystem<'a> {
     /// acceleration recovered from the equation.
     pub fn with_gauss_load(mut self, values: Option<&'a [f64]>) -> CoreResult<Self> {
         if let Some(g) = values {
-            let want = self
-                .n_elements()
-                .checked_mul(gauss_points_per_element(self.order))
-                .ok_or(CoreError::Memory { bytes: usize::MAX })?;
+            let want = self.gauss_values_len()?;
             if g.len() != want {
                 return Err(CoreError::Shape {
                     argument: "load_gauss",
@@ -754,10 +751,7 @@ impl<'a> ModalSystem<'a> {
                 format!("entry {w} is not finite"),
             ));
         }
-        let want = self
-            .n_elements()
-            .checked_mul(gauss_points_per_element(self.order))
-            .ok_or(CoreError::Memory { bytes: usize::MAX })?;
+        let want = self.gauss_values_len()?;
         if let Some(u) = inp.gauss.iter().find(|u| u.len() != want) {
             return Err(CoreError::Shape {
                 argument: "load_inputs_gauss",
@@ -790,6 +784,13 @@ impl<'a> ModalSystem<'a> {
             self.check_load()?;
         }
         Ok(self)
+    }
+
+    /// Values at the Gauss points of every element, `n_elements * (order + 1)`.
+    fn gauss_values_len(&self) -> CoreResult<usize> {
+        self.n_elements()
+            .checked_mul(gauss_points_per_element(self.order))
+            .ok_or(CoreError::Memory { bytes: usize::MAX })
     }
 
     /// Whether any load is present.

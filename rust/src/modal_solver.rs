@@ -165,27 +165,24 @@ pub fn solve_modal_into(
     eta_dot: Option<&mut [f64]>,
     eta_ddot: Option<&mut [f64]>,
 ) -> CoreResult<SolveReport> {
-    if !sys.load_check_deferred() {
-        return solve_checked_into(sys, cond, opts, eta, eta_dot, eta_ddot);
-    }
     // An initial value problem marches every row, so it reads every Gauss-point value (each
     // element's first-node moment weighs all of them, and 0 * NaN is NaN) or, without them,
     // every nodal value; central and flux derivatives, when their buffers are given, read every
-    // nodal value into the accelerations (forward differences read none). A non-finite value makes the node it
-    // enters and every later one non-finite, and the solve refuses a non-finite solution: so
-    // the scan runs only when the solve fails, to name the value (before any other error, as
-    // the scan up front would). Anything else is scanned first.
+    // nodal value into the accelerations (forward differences read none). A non-finite value
+    // makes the node it enters and every later one non-finite, and the solve refuses a
+    // non-finite solution: so a deferred scan runs only when the solve fails, to name the value
+    // (before any other error, as the scan up front would). Anything else is scanned first.
+    let deferred = sys.load_check_deferred();
     let reads_nodal = matches!(opts.derivatives, Derivatives::Central | Derivatives::Flux)
         && eta_dot.is_some()
         && eta_ddot.is_some();
     let reads_every_value = matches!(cond, Conditions::Initial { .. })
         && (!sys.has_gauss_load() || sys.nodal_load().is_none() || reads_nodal);
-    if !reads_every_value {
+    if deferred && !reads_every_value {
         sys.check_load()?;
-        return solve_checked_into(sys, cond, opts, eta, eta_dot, eta_ddot);
     }
     let result = solve_checked_into(sys, cond, opts, eta, eta_dot, eta_ddot);
-    if result.is_err() {
+    if deferred && reads_every_value && result.is_err() {
         sys.check_load()?;
     }
     result
