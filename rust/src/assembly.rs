@@ -460,7 +460,27 @@ impl NodalLoad<'_> {
             NodalLoad::Inputs(u, w) => weighted(u, w, i),
         }
     }
+    /// `out[s] = self.at(i0 + s)`: the inputs' weighted sums in one pass over each input's
+    /// contiguous values, in [`weighted`]'s order (the same values).
+    #[inline(always)]
+    pub fn run(&self, i0: usize, out: &mut [f64]) {
+        match self {
+            NodalLoad::Values(f) => out.copy_from_slice(&f[i0..i0 + out.len()]),
+            NodalLoad::Inputs(u, w) => {
+                let len = out.len();
+                out.fill(0.0);
+                for (u, &w) in u.iter().zip(w.iter()) {
+                    for (o, &x) in out.iter_mut().zip(&u[i0..i0 + len]) {
+                        *o += w * x;
+                    }
+                }
+            }
+        }
+    }
 }
+
+/// Rows per block of the load runs formed from inputs ([`UniformLoads::run`]).
+const RUN_BLOCK: usize = 128;
 
 /// Where the loads of a uniform mesh come from.
 #[derive(Clone, Copy)]
@@ -491,9 +511,9 @@ impl UniformLoads<'_> {
             LoadSource::Gauss(g, 2) => self.gauss_run::<2>(g, i0, reversed, out),
             LoadSource::Gauss(g, 3) => self.gauss_run::<3>(g, i0, reversed, out),
             LoadSource::Gauss(g, 4) => self.gauss_run::<4>(g, i0, reversed, out),
-            LoadSource::GaussInputs(u, w, 2) => self.inputs_run::<2, 4>(u, w, i0, reversed, out),
-            LoadSource::GaussInputs(u, w, 3) => self.inputs_run::<3, 6>(u, w, i0, reversed, out),
-            LoadSource::GaussInputs(u, w, 4) => self.inputs_run::<4, 8>(u, w, i0, reversed, out),
+            LoadSource::GaussInputs(u, w, 2) => self.inputs_run::<2>(u, w, i0, reversed, out),
+            LoadSource::GaussInputs(u, w, 3) => self.inputs_run::<3>(u, w, i0, reversed, out),
+            LoadSource::GaussInputs(u, w, 4) => self.inputs_run::<4>(u, w, i0, reversed, out),
             _ => {
                 for (s, o) in out.iter_mut().enumerate() {
                     *o = self.row(if reversed { i0 - s } else { i0 + s });
@@ -513,10 +533,13 @@ impl UniformLoads<'_> {
         }
     }
 
-    /// [`Self::run`] from inputs, `Q` Gauss points per element (`P = 2 Q`: both elements of a
-    /// row): the Gauss-point values formed as [`LoadInputs`] says, then [`Self::row`]'s sums.
+    /// [`Self::run`] from inputs, `Q` Gauss points per element, in blocks of [`RUN_BLOCK`]
+    /// rows: the Gauss-point values of the block's elements formed as [`LoadInputs`] says, in
+    /// one pass over each input's contiguous values, then [`Self::row`]'s moments of each
+    /// row's two elements. The sums and products of [`Self::row`], in its order: the same
+    /// values.
     #[inline(always)]
-    fn inputs_run<const Q: usize, const P: usize>(
+    fn inputs_run<const Q: usize>(
         &self,
         inputs: &[&[f64]],
         weights: &[f64],
@@ -525,17 +548,31 @@ impl UniformLoads<'_> {
         out: &mut [f64],
     ) {
         let (h, cd) = (self.h, &self.cd);
-        for (s, o) in out.iter_mut().enumerate() {
-            let i = if reversed { i0 - s } else { i0 + s };
-            let first = (i - 1) * Q;
-            let mut g = [0.0; P];
-            for (u, w) in inputs.iter().zip(weights) {
-                for (gp, &x) in g.iter_mut().zip(&u[first..first + P]) {
-                    *gp += w * x;
+        let mut g = [[0.0f64; Q]; RUN_BLOCK + 1];
+        for (b, block) in out.chunks_mut(RUN_BLOCK).enumerate() {
+            let len = block.len();
+            let start = b * RUN_BLOCK;
+            // The block's rows are lo..lo + len; they read elements lo - 1 ..= lo + len - 1.
+            let lo = if reversed {
+                i0 - start - (len - 1)
+            } else {
+                i0 + start
+            };
+            let g = &mut g[..len + 1];
+            let span = (lo - 1) * Q..(lo + len) * Q;
+            for (k, (u, &w)) in inputs.iter().zip(weights).enumerate() {
+                let elements = g.iter_mut().zip(u[span.clone()].chunks_exact(Q));
+                for (ge, xe) in elements {
+                    for (gp, &x) in ge.iter_mut().zip(xe) {
+                        // from 0, as weighted() sums
+                        *gp = if k == 0 { 0.0 } else { *gp } + w * x;
+                    }
                 }
             }
-            let (left, right) = g.split_at(Q);
-            *o = -h * cd.gauss_moment(1, left) + -h * cd.gauss_moment(0, right);
+            for (s, o) in block.iter_mut().enumerate() {
+                let r = if reversed { len - 1 - s } else { s };
+                *o = -h * cd.gauss_moment(1, &g[r]) + -h * cd.gauss_moment(0, &g[r + 1]);
+            }
         }
     }
 

@@ -139,9 +139,12 @@ pub fn solve_batch(
     }
 
     let sequential = threads == Some(1) || total < PARALLEL_THRESHOLD || items.len() == 1;
-    // Systems run in parallel; inside one system, segments may too (same results either way).
+    // Systems run in parallel; inside one system, segments may too (same results either way)
+    // while there are fewer systems than threads. With a system for every thread, each runs on
+    // one: a loaded initial value problem then reads its load once ([`solve_modal_into`]).
+    let pool = threads.unwrap_or_else(rayon::current_num_threads);
     let opts = &SolveOptions {
-        parallel: opts.parallel && !sequential,
+        parallel: opts.parallel && !sequential && items.len() < pool,
         ..*opts
     };
     let solve_one = |idx: usize, eta: &mut [f64], v: Option<&mut [f64]>, a: Option<&mut [f64]>| {

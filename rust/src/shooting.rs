@@ -33,6 +33,11 @@ const MIN_SEGMENT_ROWS: usize = 4096;
 const MAX_SEGMENTS: usize = 64;
 /// Largest decay exp(-rate L h) of a homogeneous solution across one segment, as a logarithm.
 const SEGMENT_DECAY: f64 = 30.0;
+/// Longest segment of a loaded initial value problem on a uniform mesh, in rows: a group of
+/// LANES such segments reads 2-4 MB of load values (order 1-3, two inputs), which stay in the
+/// last-level cache between its maps and its final march when the two follow each other
+/// ([`Starts::Chained`]).
+const CHAINED_SEGMENT_ROWS: usize = 4096;
 /// Independent chains marched in lockstep on one core.
 const LANES: usize = 16;
 
@@ -260,20 +265,30 @@ fn segment_map<R: RowSource>(rows: &R, from: usize, to: usize, load: bool) -> Ma
 /// load responses marched in lockstep over the segments' common length, and the linear part
 /// once for all of them there (their rows share the coefficients, so every segment's linear
 /// part is the same march); the rest of each segment alone. The same steps, the same values.
-/// For rows that share their coefficients.
+/// For rows that share their coefficients. With `keep` (at least the common length long) the
+/// lanes' loads of the common steps are left there, for a final march that follows
+/// ([`Lockstep::march`]).
 #[inline(always)]
-fn lockstep_maps<R: RowSource>(rows: &R, b: &[usize]) -> Vec<Map> {
+fn lockstep_maps<R: RowSource>(
+    rows: &R,
+    b: &[usize],
+    mut keep: Option<&mut [[f64; LANES]]>,
+) -> Vec<Map> {
     let lanes = b.len() - 1;
     let common = b.windows(2).map(|w| w[1] - w[0]).min().unwrap_or(0);
     let row = rows.step_row(b[0]);
     let (mut u, mut v) = (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0));
     let mut w = Lanes::new(0.0, 0.0);
-    let mut f = [[0.0f64; LANES]; SUB_BLOCK];
+    let mut local = [[0.0f64; LANES]; SUB_BLOCK];
     let mut k = 0;
     while k < common {
         let count = SUB_BLOCK.min(common - k);
-        gather_loads(rows, &b[..lanes], k, &mut f[..count]);
-        for fs in &f[..count] {
+        let f = match keep.as_deref_mut() {
+            Some(kept) => &mut kept[k..k + count],
+            None => &mut local[..count],
+        };
+        gather_loads(rows, &b[..lanes], k, f);
+        for fs in f.iter() {
             u.step(&row, false);
             v.step(&row, false);
             w.step::<true>(&row, fs);
@@ -300,19 +315,27 @@ fn lockstep_maps<R: RowSource>(rows: &R, b: &[usize]) -> Vec<Map> {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn lockstep_maps_avx2<R: RowSource>(rows: &R, b: &[usize]) -> Vec<Map> {
-    lockstep_maps(rows, b)
+unsafe fn lockstep_maps_avx2<R: RowSource>(
+    rows: &R,
+    b: &[usize],
+    keep: Option<&mut [[f64; LANES]]>,
+) -> Vec<Map> {
+    lockstep_maps(rows, b, keep)
 }
 
-fn lockstep_maps_dispatch<R: RowSource>(rows: &R, b: &[usize]) -> Vec<Map> {
+fn lockstep_maps_dispatch<R: RowSource>(
+    rows: &R,
+    b: &[usize],
+    keep: Option<&mut [[f64; LANES]]>,
+) -> Vec<Map> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { lockstep_maps_avx2(rows, b) };
+            return unsafe { lockstep_maps_avx2(rows, b, keep) };
         }
     }
-    lockstep_maps(rows, b)
+    lockstep_maps(rows, b, keep)
 }
 
 /// Linear part of the map of rows `from..to` without load, marched with compensated
@@ -399,7 +422,6 @@ fn derive(t: &mut Task, upto: usize, c: &Central) {
     } else {
         (j0, j1)
     };
-    let mut nf = 0.0f64;
     let values = t.out[p0 - 1..=p1].windows(3);
     let slots = t.dv[p0..p1].iter_mut().zip(&mut t.da[p0..p1]);
     match c.load {
@@ -408,7 +430,6 @@ fn derive(t: &mut Task, upto: usize, c: &Central) {
                 let (vi, ai) = c.uc.at(w[0], w[1], w[2]);
                 *v = vi;
                 *a = ai;
-                nf += (vi - vi) + (ai - ai);
             }
         }
         Some(NodalLoad::Values(f)) => {
@@ -417,20 +438,44 @@ fn derive(t: &mut Task, upto: usize, c: &Central) {
                 let (vi, ai) = c.uc.at_loaded(w[0], w[1], w[2], fi);
                 *v = vi;
                 *a = ai;
-                nf += (vi - vi) + (ai - ai);
             }
         }
         Some(f) => {
-            for (j, (w, (v, a))) in values.zip(slots).enumerate() {
-                let (vi, ai) = c.uc.at_loaded(w[0], w[1], w[2], f.at(t.base + p0 + j));
-                *v = vi;
-                *a = ai;
-                nf += (vi - vi) + (ai - ai);
+            // The nodal loads formed from the inputs a block at a time, in one pass first.
+            let mut loads = [0.0f64; DERIVATIVE_BLOCK];
+            let mut pairs = values.zip(slots);
+            for b0 in (p0..p1).step_by(DERIVATIVE_BLOCK) {
+                let loads = &mut loads[..DERIVATIVE_BLOCK.min(p1 - b0)];
+                f.run(t.base + b0, loads);
+                for ((w, (v, a)), &fi) in pairs.by_ref().zip(loads.iter()) {
+                    let (vi, ai) = c.uc.at_loaded(w[0], w[1], w[2], fi);
+                    *v = vi;
+                    *a = ai;
+                }
             }
         }
     }
-    t.der_nonfinite += nf;
+    // Finiteness in a pass of its own over the run just written (in cache), with independent
+    // sums: the loops above carry no dependence from node to node.
+    t.der_nonfinite += nonfinite_sum(&t.dv[p0..p1]) + nonfinite_sum(&t.da[p0..p1]);
     t.derived = j1;
+}
+
+/// `sum (x - x)` over `xs`: 0 when every value is finite, else NaN (in any order of summation).
+#[inline(always)]
+fn nonfinite_sum(xs: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let chunks = xs.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a += x - x;
+        }
+    }
+    for (a, &x) in acc.iter_mut().zip(rest) {
+        *a += x - x;
+    }
+    acc.iter().sum()
 }
 
 #[inline(always)]
@@ -550,8 +595,10 @@ impl Lockstep {
     /// with `LOAD` each row's own load from `rows`. The nodes of [`SUB_BLOCK`] steps are held
     /// in a small buffer; their statistics are taken there, across the lanes, and then they
     /// are copied to each task's contiguous run. Lanes beyond `tasks` march too and write
-    /// nothing.
+    /// nothing. `kept` holds the loads of the steps when the maps just marched them
+    /// ([`lockstep_maps`]), else they are gathered from `rows`.
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn march<R: RowSource, const RES: bool, const LOAD: bool>(
         &mut self,
         row: &StepRow,
@@ -559,6 +606,7 @@ impl Lockstep {
         tasks: &mut [Task],
         (k0, k1): (usize, usize),
         stream: bool,
+        kept: Option<&[[f64; LANES]]>,
     ) {
         let mut ch = self.lanes;
         let mut held = [[0.0f64; LANES]; SUB_BLOCK];
@@ -571,10 +619,16 @@ impl Lockstep {
         let mut k = k0;
         while k < k1 {
             let count = SUB_BLOCK.min(k1 - k);
-            if LOAD {
-                gather_loads(rows, from, k, &mut f[..count]);
-            }
-            for (nodes, fs) in held.iter_mut().zip(&f).take(count) {
+            let f: &[[f64; LANES]] = match kept {
+                Some(kept) if LOAD => &kept[k..k + count],
+                _ => {
+                    if LOAD {
+                        gather_loads(rows, from, k, &mut f[..count]);
+                    }
+                    &f[..count]
+                }
+            };
+            for (nodes, fs) in held.iter_mut().zip(f) {
                 ch.step::<LOAD>(row, fs);
                 for l in 0..LANES {
                     nodes[l] = ch.eta[l] + ch.eta_lo[l];
@@ -649,13 +703,15 @@ impl Lockstep {
 /// March up to LANES tasks in lockstep, then finish the longer ones alone. With `RES` the
 /// residual of each row is taken at the stored values as they are written; with `DER` (rows
 /// that share their coefficients only) the velocity and acceleration of each node once its
-/// successor is known.
+/// successor is known. `kept`: the loads of the common steps, from the group's maps
+/// ([`lockstep_maps`]; shared coefficients only).
 #[inline(always)]
 fn march_group<R: RowSource, const RES: bool, const DER: bool>(
     rows: &R,
     tasks: &mut [Task],
     load: bool,
     uc: Central<'_>,
+    kept: Option<&[[f64; LANES]]>,
 ) {
     let lanes = tasks.len();
     let common = tasks.iter().map(|t| t.to - t.from).min().unwrap_or(0);
@@ -682,9 +738,9 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
             let k1 = (k0 + DERIVATIVE_BLOCK).min(stop);
             // Without derivatives nothing reads the nodes back soon: they are streamed.
             if R::CONSTANT {
-                ls.march::<R, RES, false>(&row, rows, tasks, (k0, k1), !DER);
+                ls.march::<R, RES, false>(&row, rows, tasks, (k0, k1), !DER, None);
             } else {
-                ls.march::<R, RES, true>(&row, rows, tasks, (k0, k1), !DER);
+                ls.march::<R, RES, true>(&row, rows, tasks, (k0, k1), !DER, kept);
             }
             if DER {
                 for t in tasks.iter_mut() {
@@ -758,8 +814,9 @@ unsafe fn march_group_avx2<R: RowSource, const RES: bool, const DER: bool>(
     tasks: &mut [Task],
     load: bool,
     uc: Central<'_>,
+    kept: Option<&[[f64; LANES]]>,
 ) {
-    march_group::<R, RES, DER>(rows, tasks, load, uc)
+    march_group::<R, RES, DER>(rows, tasks, load, uc, kept)
 }
 
 fn march_group_dispatch<R: RowSource, const RES: bool, const DER: bool>(
@@ -767,41 +824,82 @@ fn march_group_dispatch<R: RowSource, const RES: bool, const DER: bool>(
     tasks: &mut [Task],
     load: bool,
     uc: Central<'_>,
+    kept: Option<&[[f64; LANES]]>,
 ) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            unsafe { march_group_avx2::<R, RES, DER>(rows, tasks, load, uc) };
+            unsafe { march_group_avx2::<R, RES, DER>(rows, tasks, load, uc, kept) };
             return;
         }
     }
-    march_group::<R, RES, DER>(rows, tasks, load, uc)
+    march_group::<R, RES, DER>(rows, tasks, load, uc, kept)
 }
 
+/// March every group of LANES tasks; with `chained` (the first task's start state) one
+/// group after another, each group's start states composed from its maps, marched just
+/// before ([`Starts::Chained`]).
 fn run_tasks<R: RowSource, const RES: bool, const DER: bool>(
     rows: &R,
     tasks: &mut [Task],
     load: bool,
     parallel: bool,
     uc: Central<'_>,
-) {
+    chained: Option<(f64, f64)>,
+) -> CoreResult<()> {
+    if let Some(mut x) = chained {
+        let mut b: Vec<usize> = Vec::with_capacity(LANES + 1);
+        // The loads of a group's common steps, marched by its maps and read by its march.
+        let mut kept: Vec<[f64; LANES]> = Vec::new();
+        for g in tasks.chunks_mut(LANES) {
+            b.clear();
+            b.extend(g.iter().map(|t| t.from));
+            b.push(g[g.len() - 1].to);
+            let keep = R::SHARED && load;
+            let maps = if keep {
+                let common = g.iter().map(|t| t.to - t.from).min().unwrap_or(0);
+                kept.resize(common, [0.0; LANES]);
+                if g.len() < LANES {
+                    kept.fill([0.0; LANES]); // the lanes beyond the group's load nothing
+                }
+                lockstep_maps_dispatch(rows, &b, Some(&mut kept))
+            } else {
+                (0..g.len())
+                    .map(|s| segment_map(rows, b[s], b[s + 1], load))
+                    .collect()
+            };
+            check_maps(&maps)?;
+            for (t, m) in g.iter_mut().zip(&maps) {
+                t.x0 = x;
+                x = advance(m, x)?;
+            }
+            let kept = if keep { Some(&kept[..]) } else { None };
+            march_group_dispatch::<R, RES, DER>(rows, g, load, uc, kept);
+        }
+        return Ok(());
+    }
     // Tasks of equal length sit together so that a group shares its rows' trip count.
     if parallel && tasks.len() > LANES {
         tasks
             .par_chunks_mut(LANES)
-            .for_each(|g| march_group_dispatch::<R, RES, DER>(rows, g, load, uc));
+            .for_each(|g| march_group_dispatch::<R, RES, DER>(rows, g, load, uc, None));
     } else {
         for g in tasks.chunks_mut(LANES) {
-            march_group_dispatch::<R, RES, DER>(rows, g, load, uc);
+            march_group_dispatch::<R, RES, DER>(rows, g, load, uc, None);
         }
     }
+    Ok(())
 }
 
 /// Segment boundaries b_0 = first < ... < b_K = n for the rows first..n-1.
 /// The segmentation depends only on the problem, never on the threads, so that results are
 /// identical however many threads run them.
-fn segment_bounds(sys: &ModalSystem, first: usize) -> Vec<usize> {
+///
+/// With `chained` (a loaded initial value problem on a uniform mesh) the segments are at most
+/// [`CHAINED_SEGMENT_ROWS`] long, however many that makes: the start states are composed
+/// forwards, one segment after another, and no reduced system is solved.
+fn segment_bounds(sys: &ModalSystem, first: usize, chained: bool) -> Vec<usize> {
     let n = sys.n_elements();
     let rows = n.saturating_sub(first);
     let c = sys.coef;
@@ -819,6 +917,9 @@ fn segment_bounds(sys: &ModalSystem, first: usize) -> Vec<usize> {
     let mut len = rows.div_ceil(want).max(1).min(by_decay);
     if rows.div_ceil(len) > MAX_SEGMENTS * 16 {
         len = rows.div_ceil(MAX_SEGMENTS * 16);
+    }
+    if chained {
+        len = len.min(CHAINED_SEGMENT_ROWS);
     }
     // Whole groups of LANES segments keep every lane busy.
     let count = rows.div_ceil(len);
@@ -860,12 +961,12 @@ fn maps_of<R: RowSource>(
         let maps: Vec<Vec<Map>> = if parallel {
             groups
                 .par_iter()
-                .map(|b| lockstep_maps_dispatch(rows, b))
+                .map(|b| lockstep_maps_dispatch(rows, b, None))
                 .collect()
         } else {
             groups
                 .iter()
-                .map(|b| lockstep_maps_dispatch(rows, b))
+                .map(|b| lockstep_maps_dispatch(rows, b, None))
                 .collect()
         };
         return maps.concat();
@@ -929,22 +1030,50 @@ pub(crate) struct MarchDerivatives<'a> {
     pub(crate) a: &'a mut [f64],
 }
 
+/// The start states of the final march's segments.
+#[derive(Clone, Copy)]
+enum Starts<'a> {
+    /// Every segment's, known ahead (from the reduced system, or composed from all maps).
+    Known(&'a [(f64, f64)]),
+    /// The first segment's: an initial value problem with shared row coefficients, whose
+    /// groups of LANES segments are taken one after another, each group's maps marched just
+    /// before its final march and its start states composed from them on the way. Each group's
+    /// load values are read from memory once; the other pass finds them in cache. The same
+    /// steps, maps and compositions as [`Starts::Known`] with every map ahead.
+    Chained((f64, f64)),
+}
+
+/// The state after segment map `m` from state `x`, or an overflow error.
+fn advance(m: &Map, x: (f64, f64)) -> CoreResult<(f64, f64)> {
+    let y = (
+        m.t[0][0] * x.0 + m.t[0][1] * x.1 + m.p[0],
+        m.t[1][0] * x.0 + m.t[1][1] * x.1 + m.p[1],
+    );
+    if !(y.0.is_finite() && y.1.is_finite()) {
+        return Err(CoreError::Overflow {
+            message: "the initial value solution overflows float64".into(),
+        });
+    }
+    Ok(y)
+}
+
 /// Final march of every segment from its start state, writing nodes b_k+1 ..= b_{k+1}, and
 /// with `der` their derivatives (all but the two end nodes of each segment). Returns the
 /// per-task statistics combined (partial: see [`Task`]) and, with `der`, whether every
-/// derivative written is finite.
+/// derivative written is finite; with [`Starts::Chained`] the error of an overflowing map or
+/// start state instead (the segments before it written).
 #[allow(clippy::too_many_arguments)]
 fn final_march<R: RowSource>(
     rows: &R,
     bounds: &[usize],
-    starts: &[(f64, f64)],
+    starts: Starts<'_>,
     eta: &mut [f64],
     reversed: bool,
     load: bool,
     parallel: bool,
     residual: bool,
     der: Option<(&mut MarchDerivatives, Central<'_>)>,
-) -> (MarchStats, bool) {
+) -> CoreResult<(MarchStats, bool)> {
     let k = bounds.len() - 1;
     let n = eta.len() - 1;
     let outs = segment_pieces(eta, bounds, reversed);
@@ -964,7 +1093,10 @@ fn final_march<R: RowSource>(
         tasks.push(Task {
             from: bounds[s],
             to: bounds[s + 1],
-            x0: starts[s],
+            x0: match starts {
+                Starts::Known(x) => x[s],
+                Starts::Chained(_) => (0.0, 0.0),
+            },
             out,
             reversed,
             base: if reversed {
@@ -981,12 +1113,18 @@ fn final_march<R: RowSource>(
             derived: 1,
         });
     }
+    let chained = match starts {
+        Starts::Known(_) => None,
+        Starts::Chained(x) => Some(x),
+    };
     match (residual, fused) {
-        (true, true) => run_tasks::<R, true, true>(rows, &mut tasks, load, parallel, uc),
-        (true, false) => run_tasks::<R, true, false>(rows, &mut tasks, load, parallel, uc),
-        (false, true) => run_tasks::<R, false, true>(rows, &mut tasks, load, parallel, uc),
-        (false, false) => run_tasks::<R, false, false>(rows, &mut tasks, load, parallel, uc),
-    }
+        (true, true) => run_tasks::<R, true, true>(rows, &mut tasks, load, parallel, uc, chained),
+        (true, false) => run_tasks::<R, true, false>(rows, &mut tasks, load, parallel, uc, chained),
+        (false, true) => run_tasks::<R, false, true>(rows, &mut tasks, load, parallel, uc, chained),
+        (false, false) => {
+            run_tasks::<R, false, false>(rows, &mut tasks, load, parallel, uc, chained)
+        }
+    }?;
     let stats = tasks.iter().fold(
         MarchStats {
             res_max: if residual { 0.0 } else { f64::NAN },
@@ -999,7 +1137,7 @@ fn final_march<R: RowSource>(
             finite: acc.finite && t.nonfinite == 0.0,
         },
     );
-    (stats, tasks.iter().all(|t| t.der_nonfinite == 0.0))
+    Ok((stats, tasks.iter().all(|t| t.der_nonfinite == 0.0)))
 }
 
 /// The derivatives the march could not recover, from the stored values with the recovery's own
@@ -1149,7 +1287,7 @@ pub(crate) fn solve_boundary_segmented(
         let stats = complete_stats(sys, &[1], eta, node, empty_stats(residual), residual);
         return Ok((report(1.0), stats, None));
     }
-    let bounds = segment_bounds(sys, 1);
+    let bounds = segment_bounds(sys, 1, false);
     let k = bounds.len() - 1;
     let maps = dispatch_rows!(sys, reversed, |rows, shared| maps_of(
         &rows, &bounds, load, shared, parallel
@@ -1199,8 +1337,16 @@ pub(crate) fn solve_boundary_segmented(
     let central = fused_central(sys, &der);
     let fused = central.and_then(|uc| der.as_deref_mut().map(|d| (d, uc)));
     let (stats, der_finite) = dispatch_rows!(sys, reversed, |rows, _shared| final_march(
-        &rows, &bounds, &starts, eta, reversed, load, parallel, residual, fused
-    ));
+        &rows,
+        &bounds,
+        Starts::Known(&starts),
+        eta,
+        reversed,
+        load,
+        parallel,
+        residual,
+        fused
+    ))?;
     eta[node(n)] = far;
     let stats = complete_stats(sys, &bounds, eta, node, stats, residual);
     let filled = match (central, der) {
@@ -1271,31 +1417,35 @@ pub(crate) fn solve_initial_segmented(
         let stats = complete_stats(sys, &[1], eta, |j| j, empty_stats(residual), residual);
         return Ok((marching_report(), stats, None));
     }
-    let bounds = segment_bounds(sys, 1);
-    let k = bounds.len() - 1;
-    let maps = dispatch_rows!(sys, false, |rows, shared| maps_of(
-        &rows, &bounds, load, shared, parallel
-    ));
-    check_maps(&maps)?;
-    let mut starts = Vec::with_capacity(k);
-    let mut x = (e1 + e1_lo, d0);
-    for m in &maps {
-        starts.push(x);
-        x = (
-            m.t[0][0] * x.0 + m.t[0][1] * x.1 + m.p[0],
-            m.t[1][0] * x.0 + m.t[1][1] * x.1 + m.p[1],
-        );
-        if !(x.0.is_finite() && x.1.is_finite()) {
-            return Err(CoreError::Overflow {
-                message: "the initial value solution overflows float64".into(),
-            });
+    // A loaded march on a uniform mesh: short segments, whose maps are marched group by group
+    // just before the group's final march when the segments run on this thread alone.
+    let chained = uniform_loaded(sys).is_some();
+    let bounds = segment_bounds(sys, 1, chained);
+    let x = (e1 + e1_lo, d0);
+    let one_pass = chained && !parallel;
+    let mut starts = Vec::new();
+    if !one_pass {
+        let maps = dispatch_rows!(sys, false, |rows, shared| maps_of(
+            &rows, &bounds, load, shared, parallel
+        ));
+        check_maps(&maps)?;
+        starts.reserve(maps.len());
+        let mut x = x;
+        for m in &maps {
+            starts.push(x);
+            x = advance(m, x)?;
         }
     }
+    let starts = if one_pass {
+        Starts::Chained(x)
+    } else {
+        Starts::Known(&starts)
+    };
     let central = fused_central(sys, &der);
     let fused = central.and_then(|uc| der.as_deref_mut().map(|d| (d, uc)));
     let (stats, der_finite) = dispatch_rows!(sys, false, |rows, _shared| final_march(
-        &rows, &bounds, &starts, eta, false, load, parallel, residual, fused
-    ));
+        &rows, &bounds, starts, eta, false, load, parallel, residual, fused
+    ))?;
     let stats = complete_stats(sys, &bounds, eta, |j| j, stats, residual);
     let filled = match (central, der) {
         (Some(_), Some(d)) => {
@@ -1504,7 +1654,7 @@ mod tests {
                 let sa = final_march(
                     &rows(),
                     &bounds,
-                    &starts,
+                    Starts::Known(&starts),
                     &mut a,
                     reversed,
                     true,
@@ -1515,7 +1665,7 @@ mod tests {
                 let sb = final_march(
                     &RowByRow(rows()),
                     &bounds,
-                    &starts,
+                    Starts::Known(&starts),
                     &mut b,
                     reversed,
                     true,
@@ -1530,12 +1680,55 @@ mod tests {
     }
 
     #[test]
+    fn a_loaded_initial_value_march_in_one_pass_equals_the_two_pass_march() {
+        // Loaded initial value problems on uniform meshes: one pass over the groups (the
+        // segments on this thread) against every map first (in parallel), with and without
+        // the residual and the derivatives; groups of LANES and a short last group.
+        for (n, order) in [(200_003usize, 1usize), (70_001, 3), (5_000, 2)] {
+            let (nodal, gauss) = loaded_values(n, order + 1);
+            let base = sys(n);
+            for with_gauss in [false, true] {
+                let s = ModalSystem::new(base.coef, base.mesh, Some(&nodal))
+                    .and_then(|s| s.with_order(order))
+                    .and_then(|s| s.with_gauss_load(with_gauss.then_some(&gauss[..])))
+                    .unwrap();
+                let b = segment_bounds(&s, 1, true);
+                assert!(b.windows(2).all(|w| w[1] - w[0] <= CHAINED_SEGMENT_ROWS));
+                if n > 100_000 {
+                    assert!(b.len() - 1 > 2 * LANES, "{} segments", b.len() - 1);
+                }
+                for residual in [false, true] {
+                    for derivs in [false, true] {
+                        let run = |parallel: bool| {
+                            let mut eta = vec![0.0; n + 1];
+                            let (mut v, mut a) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+                            let mut d = MarchDerivatives {
+                                v: &mut v,
+                                a: &mut a,
+                            };
+                            let der = if derivs { Some(&mut d) } else { None };
+                            let r = solve_initial_segmented(
+                                &s, 0.3, -1.1, &mut eta, der, parallel, residual,
+                            )
+                            .unwrap();
+                            (eta, v, a, format!("{r:?}"))
+                        };
+                        let (one, two) = (run(false), run(true));
+                        assert!(one.0.iter().all(|x| x.is_finite()));
+                        assert_eq!(one, two, "n {n} order {order} residual {residual}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
     #[ignore = "timing probe: cargo test --release -- --ignored --nocapture"]
     fn timing_probe() {
         let n = 10_000_000;
         let s = sys(n);
         let mut a = vec![0.0; n + 1];
-        let bounds = segment_bounds(&s, 1);
+        let bounds = segment_bounds(&s, 1, false);
         eprintln!("segments {}", bounds.len() - 1);
         for parallel in [true, false] {
             for residual in [true, false] {
