@@ -3,7 +3,7 @@
 
 use rayon::prelude::*;
 
-use super::load::LoadTaps;
+use super::load::{LoadTaps, Values};
 use super::system::*;
 use super::{CoupledConditions, CoupledLoad, CoupledSystem};
 use crate::error::{value_error, CoreError, CoreResult};
@@ -587,27 +587,59 @@ impl FluxRows<'_> {
             return self.rows_dynamic(first, v);
         }
         let (ca, cr) = (columns::<D>(self.ma), columns::<D>(self.mr));
-        let (flat, mut buf) = self.tap_columns(D);
+        let (flat, buf) = self.tap_columns(D);
         let ut: Vec<[f64; D]> = flat
             .chunks_exact(D)
             .map(|c| std::array::from_fn(|i| c[i]))
             .collect();
         let x = self.x;
-        for (j, ve) in v.chunks_exact_mut(D).enumerate() {
-            let e = first + j;
-            let (xa, xb) = (&x[(e - 1) * D..e * D], &x[e * D..(e + 1) * D]);
-            let s1 = combine::<D>(&ca, |k| xb[k] - xa[k]);
-            let s2 = combine::<D>(&cr, |k| xb[k]);
-            for i in 0..D {
-                ve[i] = (0.0 - s1[i]) + s2[i];
+        let (width, points) = self.taps.map_or((1, 0), |t| (t.width, buf.len() / t.width));
+        // Blocks of nodes, each node's sums advancing side by side with the others' (their
+        // chains are independent), each in combine's order over its columns and taps.
+        const NODES: usize = 8;
+        for (jb, vb) in v.chunks_mut(NODES * D).enumerate() {
+            let nb = vb.len() / D;
+            let e0 = first + jb * NODES;
+            let (mut s1, mut s2) = ([[0.0f64; D]; NODES], [[0.0f64; D]; NODES]);
+            for k in 0..D {
+                for b in 0..nb {
+                    let e = e0 + b;
+                    let (xa, xb) = (x[(e - 1) * D + k], x[e * D + k]);
+                    let dk = xb - xa;
+                    for i in 0..D {
+                        s1[b][i] += ca[k][i] * dk;
+                        s2[b][i] += cr[k][i] * xb;
+                    }
+                }
             }
-            if let Some(t) = self.taps {
-                let w = t.width;
-                t.values
-                    .gather((e - 1) * t.stride, buf.len() / w, w, &mut buf);
-                let s3 = combine::<D>(&ut, |m| buf[m]);
+            for b in 0..nb {
                 for i in 0..D {
-                    ve[i] -= s3[i];
+                    vb[b * D + i] = (0.0 - s1[b][i]) + s2[b][i];
+                }
+            }
+            let Some(t) = self.taps else { continue };
+            // The taps' sums over the points and, within each, the inputs, in that order,
+            // read where the values lie.
+            let mut s3 = [[0.0f64; D]; NODES];
+            let mut cols = ut.iter();
+            for k in 0..points {
+                for j in 0..width {
+                    let col = cols.next().copied().unwrap_or([0.0; D]);
+                    for b in 0..nb {
+                        let p = (e0 + b - 1) * t.stride + k;
+                        let xk = match t.values {
+                            Values::Rows(r) => r[p * width + j],
+                            Values::Planes(planes) => planes[j][p],
+                        };
+                        for i in 0..D {
+                            s3[b][i] += col[i] * xk;
+                        }
+                    }
+                }
+            }
+            for b in 0..nb {
+                for i in 0..D {
+                    vb[b * D + i] -= s3[b][i];
                 }
             }
         }
