@@ -137,13 +137,17 @@ def rel_error(x: Array, case: dict[str, object]) -> float:
 
 
 def _rounds(benchmark, case, peer: bool = False) -> dict[str, int]:  # type: ignore[no-untyped-def]
-    """Three rounds after a warm-up, except a peer at 1e7: one round there, as each takes about a
-    minute, against which the costs of a first call (fresh memory, thread pools) do not count.
-    A first call of ours at 1e7 is about a second, and those costs do count there."""
+    """Seven rounds after a warm-up for our calls and the copy (a call of 1-2 s of this machine's
+    noise then moves the median little, as it did with three), three for a peer, and one for a
+    peer at 1e7, as each takes about a minute, against which the costs of a first call (fresh
+    memory, thread pools) do not count. A first call of ours at 1e7 is about a second, and
+    those costs do count there."""
     benchmark.group = f"forced coupled, paper model, road 60 s, n={case['n']:.0e}"
     benchmark.extra_info["n"] = case["n"]
-    once = peer and case["n"] >= 10**7
-    return {"rounds": 1 if once else 3, "iterations": 1, "warmup_rounds": 0 if once else 1}
+    if peer:
+        once = case["n"] >= 10**7
+        return {"rounds": 1 if once else 3, "iterations": 1, "warmup_rounds": 0 if once else 1}
+    return {"rounds": 7, "iterations": 1, "warmup_rounds": 1}
 
 
 def test_copy_three_arrays(benchmark, case) -> None:  # type: ignore[no-untyped-def]

@@ -33,10 +33,10 @@ const MIN_SEGMENT_ROWS: usize = 4096;
 const MAX_SEGMENTS: usize = 64;
 /// Largest decay exp(-rate L h) of a homogeneous solution across one segment, as a logarithm.
 const SEGMENT_DECAY: f64 = 30.0;
-/// Longest segment of a loaded initial value problem on a uniform mesh, in rows: a group of
-/// LANES such segments reads 2-4 MB of load values (order 1-3, two inputs), which stay in the
-/// last-level cache between its maps and its final march when the two follow each other
-/// ([`Starts::Chained`]).
+/// Longest segment of a loaded initial value problem on a uniform mesh, in rows: the loads of
+/// a group of LANES such segments, formed by its maps and kept for its final march when the
+/// two follow each other ([`Starts::Chained`]), take 512 KB, and stay in the core's cache
+/// between the two.
 const CHAINED_SEGMENT_ROWS: usize = 4096;
 /// Independent chains marched in lockstep on one core.
 const LANES: usize = 16;
@@ -1037,9 +1037,10 @@ enum Starts<'a> {
     Known(&'a [(f64, f64)]),
     /// The first segment's: an initial value problem with shared row coefficients, whose
     /// groups of LANES segments are taken one after another, each group's maps marched just
-    /// before its final march and its start states composed from them on the way. Each group's
-    /// load values are read from memory once; the other pass finds them in cache. The same
-    /// steps, maps and compositions as [`Starts::Known`] with every map ahead.
+    /// before its final march and its start states composed from them on the way. The load
+    /// values are read from memory once: the final march takes the loads the group's maps
+    /// formed. The same steps, loads, maps and compositions as [`Starts::Known`] with every map
+    /// ahead.
     Chained((f64, f64)),
 }
 
@@ -1720,6 +1721,54 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_loaded_march_of_many_short_segments_stays_on_the_one_chain_march() {
+        // A loaded initial value problem cut into the short segments of a one-pass march
+        // against the same rows marched as one compensated chain. The segments differ from it
+        // only at their K starts: each is the previous one carried through a map whose entries
+        // are rounded once, in a few plain float operations, so the starts drift from the one
+        // chain by at most about K * 8 eps of the solution's size (the damped mode does not
+        // amplify it).
+        let n = 400_000;
+        let (nodal, gauss) = loaded_values(n, 2);
+        let base = sys(n);
+        let s = ModalSystem::new(base.coef, base.mesh, Some(&nodal))
+            .and_then(|s| s.with_gauss_load(Some(&gauss[..])))
+            .unwrap();
+        let (value, rate) = (0.3, -1.1);
+        let mut eta = vec![0.0; n + 1];
+        solve_initial_segmented(&s, value, rate, &mut eta, None, false, false).unwrap();
+        let k = segment_bounds(&s, 1, true).len() - 1;
+        assert!(k >= 90, "{k} segments");
+        // The one chain: the segmented march's first two nodes, then every row in turn.
+        let rows = UniformLoadedRows {
+            row: StepRow::of(s.interior_row(1), 0.0),
+            loads: s.uniform_loads().unwrap(),
+            n,
+            reversed: false,
+        };
+        let (s0, r0, f0) = s.first_row();
+        let d0 = (f0 - s.coef.mass * rate - r0 * value) / s0;
+        let (e1, e1_lo) = two_sum(value, d0);
+        let mut one = vec![value, e1 + e1_lo];
+        let mut chain = Chain::new(e1 + e1_lo, d0);
+        for j in 1..n {
+            chain.step(&rows.step_row(j), true);
+            one.push(chain.eta + chain.eta_lo);
+        }
+        let size = one.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let drift = eta
+            .iter()
+            .zip(&one)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let bound = k as f64 * 8.0 * f64::EPSILON * size;
+        assert!(drift <= bound, "drift {drift:e} > {bound:e} ({k} segments)");
+        assert!(
+            drift > 0.0,
+            "the segments' starts are rounded: some drift is expected"
+        );
     }
 
     #[test]
