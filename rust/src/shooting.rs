@@ -1429,12 +1429,15 @@ pub(crate) fn solve_initial_segmented(
         let maps = dispatch_rows!(sys, false, |rows, shared| maps_of(
             &rows, &bounds, load, shared, parallel
         ));
-        check_maps(&maps)?;
         starts.reserve(maps.len());
         let mut x = x;
-        for m in &maps {
-            starts.push(x);
-            x = advance(m, x)?;
+        // Group by group, as the one pass meets them: the same error whichever runs.
+        for group in maps.chunks(LANES) {
+            check_maps(group)?;
+            for m in group {
+                starts.push(x);
+                x = advance(m, x)?;
+            }
         }
     }
     let starts = if one_pass {
@@ -1721,6 +1724,23 @@ mod tests {
                 }
             }
         }
+        // A growing mode whose solution overflows part way: the same error either way.
+        let n = 200_003;
+        let (nodal, gauss) = loaded_values(n, 2);
+        let mut coef = sys(n).coef;
+        coef.damping = -400.0;
+        let s = ModalSystem::new(coef, sys(n).mesh, Some(&nodal))
+            .and_then(|s| s.with_gauss_load(Some(&gauss[..])))
+            .unwrap();
+        let errors: Vec<String> = [false, true]
+            .map(|parallel| {
+                let mut eta = vec![0.0; n + 1];
+                let r = solve_initial_segmented(&s, 0.3, -1.1, &mut eta, None, parallel, true);
+                format!("{:?}", r.err())
+            })
+            .to_vec();
+        assert!(errors[0].contains("overflows"), "{}", errors[0]);
+        assert_eq!(errors[0], errors[1]);
     }
 
     #[test]
