@@ -1586,17 +1586,28 @@ mod tests {
         (nodal, gauss)
     }
 
+    /// `sys(n)`'s coefficients on its mesh with the nodal load `nodal`, elements of `order`,
+    /// and with `gauss` the load at their Gauss points.
+    fn loaded_sys<'a>(
+        n: usize,
+        order: usize,
+        nodal: &'a [f64],
+        gauss: Option<&'a [f64]>,
+    ) -> ModalSystem<'a> {
+        let base = sys(n);
+        ModalSystem::new(base.coef, base.mesh, Some(nodal))
+            .and_then(|s| s.with_order(order))
+            .and_then(|s| s.with_gauss_load(gauss))
+            .unwrap()
+    }
+
     #[test]
     fn uniform_loads_are_the_interior_loads() {
         for order in 1..=3 {
             let n = 37;
             let (nodal, gauss) = loaded_values(n, order + 1);
-            let base = sys(n);
             for with_gauss in [false, true] {
-                let s = ModalSystem::new(base.coef, base.mesh, Some(&nodal))
-                    .and_then(|s| s.with_order(order))
-                    .and_then(|s| s.with_gauss_load(with_gauss.then_some(&gauss[..])))
-                    .unwrap();
+                let s = loaded_sys(n, order, &nodal, with_gauss.then_some(&gauss[..]));
                 let loads = s.uniform_loads().unwrap();
                 for i in 1..n {
                     assert_eq!(loads.row(i).to_bits(), s.interior_load(i).to_bits());
@@ -1621,14 +1632,10 @@ mod tests {
         // Segments of unequal length (tails), groups of fewer than LANES, both orientations,
         // orders 1-3, nodal and Gauss-point loads.
         let n = 20_000;
-        let base = sys(n);
         for order in 1..=3 {
             let (nodal, gauss) = loaded_values(n, order + 1);
             for with_gauss in [false, true] {
-                let s = ModalSystem::new(base.coef, base.mesh, Some(&nodal))
-                    .and_then(|s| s.with_order(order))
-                    .and_then(|s| s.with_gauss_load(with_gauss.then_some(&gauss[..])))
-                    .unwrap();
+                let s = loaded_sys(n, order, &nodal, with_gauss.then_some(&gauss[..]));
                 for reversed in [false, true] {
                     check_loaded_lockstep(&s, n, reversed);
                 }
@@ -1690,12 +1697,8 @@ mod tests {
         // the residual and the derivatives; groups of LANES and a short last group.
         for (n, order) in [(200_003usize, 1usize), (70_001, 3), (5_000, 2)] {
             let (nodal, gauss) = loaded_values(n, order + 1);
-            let base = sys(n);
             for with_gauss in [false, true] {
-                let s = ModalSystem::new(base.coef, base.mesh, Some(&nodal))
-                    .and_then(|s| s.with_order(order))
-                    .and_then(|s| s.with_gauss_load(with_gauss.then_some(&gauss[..])))
-                    .unwrap();
+                let s = loaded_sys(n, order, &nodal, with_gauss.then_some(&gauss[..]));
                 let b = segment_bounds(&s, 1, true);
                 assert!(b.windows(2).all(|w| w[1] - w[0] <= CHAINED_SEGMENT_ROWS));
                 if n > 100_000 {
@@ -1753,10 +1756,7 @@ mod tests {
         // amplify it).
         let n = 400_000;
         let (nodal, gauss) = loaded_values(n, 2);
-        let base = sys(n);
-        let s = ModalSystem::new(base.coef, base.mesh, Some(&nodal))
-            .and_then(|s| s.with_gauss_load(Some(&gauss[..])))
-            .unwrap();
+        let s = loaded_sys(n, 1, &nodal, Some(&gauss));
         let (value, rate) = (0.3, -1.1);
         let mut eta = vec![0.0; n + 1];
         solve_initial_segmented(&s, value, rate, &mut eta, None, false, false).unwrap();
