@@ -596,7 +596,7 @@ def _shared_inputs(n: int, order: int) -> tuple[list[np.ndarray], list[np.ndarra
 
 
 @pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")
-@pytest.mark.parametrize("n", [40, 120_000])
+@pytest.mark.parametrize("n", [40, 5_000, 120_000])
 @pytest.mark.parametrize("order", [1, 2, 3])
 @pytest.mark.parametrize("derivatives", ["central", "flux", "none"])
 @pytest.mark.parametrize("kind", ["initial", "boundary"])
@@ -604,9 +604,10 @@ def test_input_load_of_a_batch_equals_the_formed_loads_bit_for_bit(n: int, order
     """An :class:`InputLoad` handed to ``solve_modal_batch`` (each system's load formed by the
     core from the shared inputs where it reads it, as ``forced_response`` hands a ground input's
     z and z' to every mode) gives exactly what the loads formed by ``superpose_planes`` give:
-    eta, its derivatives and the reports, on 40 elements (row by row) and 120,000 (the lockstep
-    lanes), orders 1-3, every derivative setting, both kinds of conditions, and on explicit
-    nodes."""
+    eta, its derivatives and the reports, on 40 elements (row by row), 5,000 (two segments of
+    unequal length: derivatives over more than one block of nodal loads) and 120,000 (the
+    lockstep lanes), orders 1-3, every derivative setting, both kinds of conditions, and on
+    explicit nodes."""
     gauss, nodal, weights = _shared_inputs(n, order)
     formed_gauss, _ = tf.modal.superpose_planes(gauss, weights.T)
     formed_nodal, _ = tf.modal.superpose_planes(nodal, weights.T)

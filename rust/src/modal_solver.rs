@@ -1174,7 +1174,16 @@ mod tests {
                 })
                 .collect()
         };
-        for (n, explicit) in [(300usize, false), (300, true), (200_000, false)] {
+        // 5,000 and 10,000: segments of unequal length, whose derivatives are recovered over
+        // runs of more than one block of nodal loads
+        let sizes = [
+            (300usize, false),
+            (300, true),
+            (5_000, false),
+            (10_000, false),
+            (200_000, false),
+        ];
+        for (n, explicit) in sizes {
             let mesh = test_mesh(&nodes, n, explicit);
             for order in 1..=3 {
                 let q = crate::assembly::gauss_points_per_element(order);

@@ -35,8 +35,8 @@ const MAX_SEGMENTS: usize = 64;
 const SEGMENT_DECAY: f64 = 30.0;
 /// Longest segment of a loaded initial value problem on a uniform mesh, in rows: the loads of
 /// a group of LANES such segments, formed by its maps and kept for its final march when the
-/// two follow each other ([`Starts::Chained`]), take 512 KB, and stay in the core's cache
-/// between the two.
+/// two follow each other ([`Starts::Chained`]), take 512 KB, and stay in cache (the core's L2
+/// or the shared L3) between the two.
 const CHAINED_SEGMENT_ROWS: usize = 4096;
 /// Independent chains marched in lockstep on one core.
 const LANES: usize = 16;
@@ -447,7 +447,8 @@ fn derive(t: &mut Task, upto: usize, c: &Central) {
             for b0 in (p0..p1).step_by(DERIVATIVE_BLOCK) {
                 let loads = &mut loads[..DERIVATIVE_BLOCK.min(p1 - b0)];
                 f.run(t.base + b0, loads);
-                for ((w, (v, a)), &fi) in pairs.by_ref().zip(loads.iter()) {
+                // the block's loads first: zip stops on them without taking a node beyond
+                for (&fi, (w, (v, a))) in loads.iter().zip(pairs.by_ref()) {
                     let (vi, ai) = c.uc.at_loaded(w[0], w[1], w[2], fi);
                     *v = vi;
                     *a = ai;
@@ -865,9 +866,7 @@ fn run_tasks<R: RowSource, const RES: bool, const DER: bool>(
                 }
                 lockstep_maps_dispatch(rows, &b, Some(&mut kept))
             } else {
-                (0..g.len())
-                    .map(|s| segment_map(rows, b[s], b[s + 1], load))
-                    .collect()
+                maps_of(rows, &b, load, R::CONSTANT, false) // as the two passes form them
             };
             check_maps(&maps)?;
             for (t, m) in g.iter_mut().zip(&maps) {
@@ -1785,10 +1784,6 @@ mod tests {
             .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
         let bound = k as f64 * 8.0 * f64::EPSILON * size;
         assert!(drift <= bound, "drift {drift:e} > {bound:e} ({k} segments)");
-        assert!(
-            drift > 0.0,
-            "the segments' starts are rounded: some drift is expected"
-        );
     }
 
     #[test]
