@@ -853,11 +853,11 @@ fn run_tasks<R: RowSource, const RES: bool, const DER: bool>(
         let mut b: Vec<usize> = Vec::with_capacity(LANES + 1);
         // The loads of a group's common steps, marched by its maps and read by its march.
         let mut kept: Vec<[f64; LANES]> = Vec::new();
+        let keep = R::SHARED && load;
         for g in tasks.chunks_mut(LANES) {
             b.clear();
             b.extend(g.iter().map(|t| t.from));
             b.push(g[g.len() - 1].to);
-            let keep = R::SHARED && load;
             let maps = if keep {
                 let common = g.iter().map(|t| t.to - t.from).min().unwrap_or(0);
                 kept.resize(common, [0.0; LANES]);

@@ -587,13 +587,13 @@ impl FluxRows<'_> {
             return self.rows_dynamic(first, v);
         }
         let (ca, cr) = (columns::<D>(self.ma), columns::<D>(self.mr));
-        let (flat, buf) = self.tap_columns(D);
+        let (flat, _) = self.tap_columns(D);
         let ut: Vec<[f64; D]> = flat
             .chunks_exact(D)
             .map(|c| std::array::from_fn(|i| c[i]))
             .collect();
         let x = self.x;
-        let (width, points) = self.taps.map_or((1, 0), |t| (t.width, buf.len() / t.width));
+        let width = self.taps.map_or(1, |t| t.width);
         // Blocks of nodes, each node's sums advancing side by side with the others' (their
         // chains are independent), each in combine's order over its columns and taps.
         const NODES: usize = 8;
@@ -621,10 +621,8 @@ impl FluxRows<'_> {
             // The taps' sums over the points and, within each, the inputs, in that order,
             // read where the values lie.
             let mut s3 = [[0.0f64; D]; NODES];
-            let mut cols = ut.iter();
-            for k in 0..points {
-                for j in 0..width {
-                    let col = cols.next().copied().unwrap_or([0.0; D]);
+            for (k, point) in ut.chunks_exact(width).enumerate() {
+                for (j, col) in point.iter().enumerate() {
                     for b in 0..nb {
                         let p = (e0 + b - 1) * t.stride + k;
                         let xk = match t.values {
