@@ -701,6 +701,156 @@ impl Lockstep {
     }
 }
 
+/// Rows of one block of the basis march ([`Basis`]): its two unit responses take 16 KiB.
+const BASIS_ROWS: usize = 1024;
+
+/// The nodes of [`BASIS_ROWS`] identical rows without load marched from the unit states
+/// `(1, 0)` and `(0, 1)`, and the block's map. Such a march is linear in its start state:
+/// each block of a task's nodes is the combination of the two responses with the block's
+/// start state as weights, and the next block's start state is the map applied to it, in
+/// compensated arithmetic. No lane marches row by row.
+///
+/// Rounding: a node is `E u_s + D w_s`, rounded (about 2 eps of `|E u_s| + |D w_s|`, the
+/// state's size there, as the compensated march's increments leave it); the start states
+/// carry twice the float64 precision from block to block.
+struct Basis {
+    u: [f64; BASIS_ROWS],
+    w: [f64; BASIS_ROWS],
+    /// Map of the block, row-major: `[[u_eta, w_eta], [u_delta, w_delta]]`.
+    t: [Compensated; 4],
+}
+
+impl Basis {
+    fn of(row: &StepRow) -> Self {
+        let (mut a, mut b) = (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0));
+        let (mut u, mut w) = ([0.0f64; BASIS_ROWS], [0.0f64; BASIS_ROWS]);
+        for (us, ws) in u.iter_mut().zip(w.iter_mut()) {
+            a.step(row, false);
+            b.step(row, false);
+            *us = a.eta + a.eta_lo;
+            *ws = b.eta + b.eta_lo;
+        }
+        let c = |hi: f64, lo: f64| {
+            let (hi, lo) = two_sum(hi, lo);
+            Compensated { hi, lo }
+        };
+        Basis {
+            u,
+            w,
+            t: [
+                c(a.eta, a.eta_lo),
+                c(b.eta, b.eta_lo),
+                c(a.delta, a.delta_lo),
+                c(b.delta, b.delta_lo),
+            ],
+        }
+    }
+
+    /// The start state of the next block from this block's.
+    #[inline(always)]
+    fn advance(&self, e: Compensated, d: Compensated) -> (Compensated, Compensated) {
+        let t = &self.t;
+        (t[0].mul(e).plus(t[1].mul(d)), t[2].mul(e).plus(t[3].mul(d)))
+    }
+}
+
+/// `max |x|` over `xs` (0 when empty), with independent maxima.
+#[inline(always)]
+fn abs_max(xs: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let chunks = xs.chunks_exact(8);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for (a, &x) in acc.iter_mut().zip(c) {
+            *a = fmax(*a, x.abs());
+        }
+    }
+    for (a, &x) in acc.iter_mut().zip(rest) {
+        *a = fmax(*a, x.abs());
+    }
+    acc.iter().fold(0.0, |m, &a| fmax(m, a))
+}
+
+/// Largest residual of `row` at the rows centred on `xs[1..len - 1]` (0 when there are none),
+/// with independent maxima.
+#[inline(always)]
+fn residual_max(row: &StepRow, xs: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let rows = xs.len().saturating_sub(2);
+    let mut s = 0;
+    while s + 8 <= rows {
+        let w = &xs[s..s + 10];
+        for (i, a) in acc.iter_mut().enumerate() {
+            *a = fmax(*a, row.residual(w[i], w[i + 1], w[i + 2]));
+        }
+        s += 8;
+    }
+    for (a, w) in acc.iter_mut().zip(xs[s..].windows(3)) {
+        *a = fmax(*a, row.residual(w[0], w[1], w[2]));
+    }
+    acc.iter().fold(0.0, |m, &a| fmax(m, a))
+}
+
+/// The final march of one task on a uniform mesh without load, block by block from `basis`,
+/// with the statistics of [`march_group`]: the residual of rows from+2 ..= to-2, the
+/// magnitude of nodes from+1 ..= to-1, the finiteness of all; with `DER` the derivatives of
+/// each block's nodes while they are in cache.
+#[inline(always)]
+fn march_basis<const RES: bool, const DER: bool>(
+    row: &StepRow,
+    basis: &Basis,
+    t: &mut Task,
+    uc: &Central,
+) {
+    let len = t.to - t.from;
+    let (mut e, mut d) = (Compensated::new(t.x0.0), Compensated::new(t.x0.1));
+    // The block's nodes behind the two before it (marching order).
+    let mut buf = [0.0f64; BASIS_ROWS + 2];
+    let mut col = [0.0f64; BASIS_ROWS];
+    let (mut rmax, mut xmax, mut nf) = (0.0f64, 0.0f64, 0.0f64);
+    let mut k0 = 0;
+    while k0 < len {
+        let m = BASIS_ROWS.min(len - k0);
+        let (eh, dh) = (e.hi, d.hi);
+        for ((x, &u), &w) in buf[2..m + 2].iter_mut().zip(&basis.u).zip(&basis.w) {
+            *x = eh * u + dh * w;
+        }
+        // Steps k0 + s with k0 + s <= len - 2 count in the magnitude, and from step 2 on in
+        // the residual (of the row centred one step back).
+        let counted = m.min((len - 1).saturating_sub(k0));
+        xmax = fmax(xmax, abs_max(&buf[2..counted + 2]));
+        if RES {
+            let first = 2usize.saturating_sub(k0).min(counted);
+            rmax = fmax(rmax, residual_max(row, &buf[first..counted + 2]));
+        }
+        nf += nonfinite_sum(&buf[2..m + 2]);
+        let out_len = t.out.len();
+        let (run, nodes) = if t.reversed {
+            for (o, &x) in col[..m].iter_mut().rev().zip(&buf[2..m + 2]) {
+                *o = x;
+            }
+            (&mut t.out[out_len - k0 - m..out_len - k0], &col[..m])
+        } else {
+            (&mut t.out[k0..k0 + m], &buf[2..m + 2])
+        };
+        // Without derivatives nothing reads the nodes back soon: they are streamed.
+        if DER {
+            run.copy_from_slice(nodes);
+            derive(t, k0 + m - 1, uc);
+        } else {
+            stream_copy(run, nodes);
+        }
+        (buf[0], buf[1]) = (buf[m], buf[m + 1]);
+        k0 += m;
+        if k0 < len {
+            (e, d) = basis.advance(e, d);
+        }
+    }
+    t.res_max = rmax;
+    t.x_max = xmax;
+    t.nonfinite = nf;
+}
+
 /// March up to LANES tasks in lockstep, then finish the longer ones alone. With `RES` the
 /// residual of each row is taken at the stored values as they are written; with `DER` (rows
 /// that share their coefficients only) the velocity and acceleration of each node once its
@@ -714,6 +864,20 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
     uc: Central<'_>,
     kept: Option<&[[f64; LANES]]>,
 ) {
+    if R::CONSTANT {
+        // Every task's nodes from the two responses of one block of the shared row.
+        let row = rows.step_row(tasks[0].from);
+        let basis = Basis::of(&row);
+        for t in tasks.iter_mut() {
+            march_basis::<RES, DER>(&row, &basis, t, &uc);
+        }
+        #[cfg(target_arch = "x86_64")]
+        if !DER {
+            // SAFETY: a store fence has no preconditions (as below).
+            unsafe { std::arch::x86_64::_mm_sfence() };
+        }
+        return;
+    }
     let lanes = tasks.len();
     let common = tasks.iter().map(|t| t.to - t.from).min().unwrap_or(0);
     // Lockstep steps stop one short of the shortest task: the last node of a task and the row
@@ -738,11 +902,7 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
         while k0 < stop {
             let k1 = (k0 + DERIVATIVE_BLOCK).min(stop);
             // Without derivatives nothing reads the nodes back soon: they are streamed.
-            if R::CONSTANT {
-                ls.march::<R, RES, false>(&row, rows, tasks, (k0, k1), !DER, None);
-            } else {
-                ls.march::<R, RES, true>(&row, rows, tasks, (k0, k1), !DER, kept);
-            }
+            ls.march::<R, RES, true>(&row, rows, tasks, (k0, k1), !DER, kept);
             if DER {
                 for t in tasks.iter_mut() {
                     derive(t, k1 - 1, &uc);
@@ -1598,6 +1758,137 @@ mod tests {
             .and_then(|s| s.with_order(order))
             .and_then(|s| s.with_gauss_load(gauss))
             .unwrap()
+    }
+
+    /// Identical rows without load through the row-by-row march (neither constant nor
+    /// shared): the march the basis march must reproduce.
+    struct RowByRowConstant(StepRow);
+
+    impl RowSource for RowByRowConstant {
+        const CONSTANT: bool = false;
+        const SHARED: bool = false;
+        fn step_row(&self, _j: usize) -> StepRow {
+            self.0
+        }
+    }
+
+    #[test]
+    fn the_basis_march_equals_the_row_by_row_march_to_rounding() {
+        // An oscillating mode (the paper's), an undamped one and an overdamped one whose fast
+        // solution decays e^-12.8 over a block; orders 1-3; both orientations; segments of
+        // 1 to 3 rows, of a block and one row either side, and longer than several blocks.
+        let n = 20_000;
+        let eps = f64::EPSILON;
+        for (damping, stiffness) in [(1.0061, 7.4789), (0.0, 7.4789), (50.0, 7.4789)] {
+            for order in 1..=3 {
+                let base = sys(n);
+                let mut coef = base.coef;
+                (coef.damping, coef.stiffness) = (damping, stiffness);
+                let s = ModalSystem::new(coef, base.mesh, None)
+                    .and_then(|s| s.with_order(order))
+                    .unwrap();
+                for reversed in [false, true] {
+                    let row = StepRow::of(orient(s.interior_row(1), reversed), 0.0);
+                    let bounds = [1, 2, 4, 7, 1030, 2053, 3078, 9000, 9001, n];
+                    let starts: Vec<(f64, f64)> = (0..bounds.len() - 1)
+                        .map(|i| (1.0 - 0.3 * i as f64, 1e-3 * (i as f64 - 4.0)))
+                        .collect();
+                    for residual in [false, true] {
+                        let march = |basis: bool, eta: &mut [f64]| {
+                            let starts = Starts::Known(&starts);
+                            if basis {
+                                let rows = UniformRows(row);
+                                final_march(
+                                    &rows, &bounds, starts, eta, reversed, false, true, residual,
+                                    None,
+                                )
+                            } else {
+                                let rows = RowByRowConstant(row);
+                                final_march(
+                                    &rows, &bounds, starts, eta, reversed, false, false, residual,
+                                    None,
+                                )
+                            }
+                            .unwrap()
+                            .0
+                        };
+                        let (mut a, mut b) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+                        let sa = march(true, &mut a);
+                        let sb = march(false, &mut b);
+                        // A node rounds E u + D w three times, each within eps / 2 of
+                        // |E u| + |D w| (about 2 max |x| here: 3 eps), and u and w once
+                        // each; the chain rounds once; the start states drift a few eps
+                        // over a segment's blocks (measured: at most 6.4 eps).
+                        let tol = 16.0 * eps * sb.x_max;
+                        let worst = a
+                            .iter()
+                            .zip(&b)
+                            .map(|(x, y)| (x - y).abs())
+                            .fold(0.0, f64::max);
+                        assert!(worst <= tol, "{worst:e} > {tol:e} ({damping}, {order})");
+                        assert!(sa.finite && sb.finite);
+                        assert!((sa.x_max - sb.x_max).abs() <= tol);
+                        if residual {
+                            // The residual at stored values moves by the row's weights times
+                            // the values' difference.
+                            let w = 2.0 * row.upper.abs() + 2.0 * row.lower.abs() + row.sum.abs();
+                            assert!((sa.res_max - sb.res_max).abs() <= w * tol);
+                        } else {
+                            assert_eq!(sa.res_max.to_bits(), sb.res_max.to_bits());
+                        }
+                        // With derivatives: the same values, and every node inside a segment
+                        // derived from them.
+                        let uc = UniformCentral::of(&s).unwrap();
+                        let mut c = vec![0.0; n + 1];
+                        let (mut v, mut acc) = (vec![f64::NAN; n + 1], vec![f64::NAN; n + 1]);
+                        let mut d = MarchDerivatives {
+                            v: &mut v,
+                            a: &mut acc,
+                        };
+                        let sc = final_march(
+                            &UniformRows(row),
+                            &bounds,
+                            Starts::Known(&starts),
+                            &mut c,
+                            reversed,
+                            false,
+                            true,
+                            residual,
+                            Some((&mut d, Central { uc, load: None })),
+                        )
+                        .unwrap();
+                        assert_eq!(a, c);
+                        assert_eq!(format!("{sa:?}"), format!("{:?}", sc.0));
+                        assert!(sc.1);
+                        for w in bounds.windows(2) {
+                            for j in w[0] + 2..w[1] {
+                                let i = if reversed { n - j } else { j };
+                                let (vi, ai) = uc.at(c[i - 1], c[i], c[i + 1]);
+                                assert_eq!((v[i], acc[i]), (vi, ai), "node {i}");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        // A start state that overflows part way: not finite, as the row-by-row march finds.
+        let row = StepRow::of(sys(n).interior_row(1), 0.0);
+        let bounds = [1, 3000, n];
+        let starts = [(1e307, 1e306), (0.0, 0.0)];
+        let mut eta = vec![0.0; n + 1];
+        let (st, _) = final_march(
+            &UniformRows(row),
+            &bounds,
+            Starts::Known(&starts),
+            &mut eta,
+            false,
+            false,
+            true,
+            true,
+            None,
+        )
+        .unwrap();
+        assert!(!st.finite);
     }
 
     #[test]
