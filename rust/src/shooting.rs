@@ -710,12 +710,14 @@ const BASIS_ROWS: usize = 1024;
 /// start state as weights, and the next block's start state is the map applied to it, in
 /// compensated arithmetic. No lane marches row by row.
 ///
-/// Rounding: a node is `E u_s + D w_s`, rounded (about 2 eps of `|E u_s| + |D w_s|`, the
-/// state's size there, as the compensated march's increments leave it); the start states
-/// carry twice the float64 precision from block to block.
+/// Rounding: the responses and the start states are `hi + lo` (the compensated march's
+/// precision), and a node is `E u_s + D w_s` formed from them with error-free products and
+/// sums, then rounded once, as the row-by-row march rounds its state to a node.
 struct Basis {
     u: [f64; BASIS_ROWS],
+    u_lo: [f64; BASIS_ROWS],
     w: [f64; BASIS_ROWS],
+    w_lo: [f64; BASIS_ROWS],
     /// Map of the block, row-major: `[[u_eta, w_eta], [u_delta, w_delta]]`.
     t: [Compensated; 4],
 }
@@ -724,11 +726,12 @@ impl Basis {
     fn of(row: &StepRow) -> Self {
         let (mut a, mut b) = (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0));
         let (mut u, mut w) = ([0.0f64; BASIS_ROWS], [0.0f64; BASIS_ROWS]);
-        for (us, ws) in u.iter_mut().zip(w.iter_mut()) {
+        let (mut u_lo, mut w_lo) = ([0.0f64; BASIS_ROWS], [0.0f64; BASIS_ROWS]);
+        for s in 0..BASIS_ROWS {
             a.step(row, false);
             b.step(row, false);
-            *us = a.eta + a.eta_lo;
-            *ws = b.eta + b.eta_lo;
+            (u[s], u_lo[s]) = two_sum(a.eta, a.eta_lo);
+            (w[s], w_lo[s]) = two_sum(b.eta, b.eta_lo);
         }
         let c = |hi: f64, lo: f64| {
             let (hi, lo) = two_sum(hi, lo);
@@ -736,7 +739,9 @@ impl Basis {
         };
         Basis {
             u,
+            u_lo,
             w,
+            w_lo,
             t: [
                 c(a.eta, a.eta_lo),
                 c(b.eta, b.eta_lo),
@@ -811,9 +816,19 @@ fn march_basis<const RES: bool, const DER: bool>(
     let mut k0 = 0;
     while k0 < len {
         let m = BASIS_ROWS.min(len - k0);
-        let (eh, dh) = (e.hi, d.hi);
-        for ((x, &u), &w) in buf[2..m + 2].iter_mut().zip(&basis.u).zip(&basis.w) {
-            *x = eh * u + dh * w;
+        let (eh, el, dh, dl) = (e.hi, e.lo, d.hi, d.lo);
+        let terms = basis
+            .u
+            .iter()
+            .zip(&basis.u_lo)
+            .zip(basis.w.iter().zip(&basis.w_lo));
+        for (x, ((&u, &ul), (&w, &wl))) in buf[2..m + 2].iter_mut().zip(terms) {
+            // The two leading products and their sum error-free, the small terms after.
+            let p = eh * u;
+            let q = dh * w;
+            let (s, se) = two_sum(p, q);
+            let tail = se + eh.mul_add(u, -p) + dh.mul_add(w, -q);
+            *x = s + (tail + (eh * ul + dh * wl + (el * u + dl * w)));
         }
         // Steps k0 + s with k0 + s <= len - 2 count in the magnitude, and from step 2 on in
         // the residual (of the row centred one step back).
@@ -969,7 +984,7 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn march_group_avx2<R: RowSource, const RES: bool, const DER: bool>(
     rows: &R,
     tasks: &mut [Task],
@@ -989,8 +1004,9 @@ fn march_group_dispatch<R: RowSource, const RES: bool, const DER: bool>(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked just above).
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports AVX2 and FMA (checked just above).
             unsafe { march_group_avx2::<R, RES, DER>(rows, tasks, load, uc, kept) };
             return;
         }
@@ -1815,10 +1831,10 @@ mod tests {
                         let (mut a, mut b) = (vec![0.0; n + 1], vec![0.0; n + 1]);
                         let sa = march(true, &mut a);
                         let sb = march(false, &mut b);
-                        // A node rounds E u + D w three times, each within eps / 2 of
-                        // |E u| + |D w| (about 2 max |x| here: 3 eps), and u and w once
-                        // each; the chain rounds once; the start states drift a few eps
-                        // over a segment's blocks (measured: at most 6.4 eps).
+                        // A node is E u + D w formed in twice the precision and rounded
+                        // once, as the chain rounds its state; the start states composed
+                        // block by block differ from the chain's by a few eps of the state
+                        // (measured: at most 5.5 eps, marching the growing way).
                         let tol = 16.0 * eps * sb.x_max;
                         let worst = a
                             .iter()
