@@ -267,17 +267,23 @@ fn segment_map<R: RowSource>(rows: &R, from: usize, to: usize, load: bool) -> Ma
 /// part is the same march); the rest of each segment alone. The same steps, the same values.
 /// For rows that share their coefficients. With `keep` (at least the common length long) the
 /// lanes' loads of the common steps are left there, for a final march that follows
-/// ([`Lockstep::march`]).
+/// ([`Lockstep::march`]). `linear`: the linear part's chains after some number of steps, when
+/// a caller has them ([`LinearPart`]); used when that is the common length.
 #[inline(always)]
 fn lockstep_maps<R: RowSource>(
     rows: &R,
     b: &[usize],
     mut keep: Option<&mut [[f64; LANES]]>,
+    linear: Option<&LinearPart>,
 ) -> Vec<Map> {
     let lanes = b.len() - 1;
     let common = b.windows(2).map(|w| w[1] - w[0]).min().unwrap_or(0);
     let row = rows.step_row(b[0]);
-    let (mut u, mut v) = (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0));
+    let known = linear.filter(|p| p.steps == common);
+    let (mut u, mut v) = match known {
+        Some(p) => (p.u, p.v),
+        None => (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0)),
+    };
     let mut w = Lanes::new(0.0, 0.0);
     let mut local = [[0.0f64; LANES]; SUB_BLOCK];
     let mut k = 0;
@@ -288,10 +294,16 @@ fn lockstep_maps<R: RowSource>(
             None => &mut local[..count],
         };
         gather_loads(rows, &b[..lanes], k, f);
-        for fs in f.iter() {
-            u.step(&row, false);
-            v.step(&row, false);
-            w.step::<true>(&row, fs);
+        if known.is_some() {
+            for fs in f.iter() {
+                w.step::<true>(&row, fs);
+            }
+        } else {
+            for fs in f.iter() {
+                u.step(&row, false);
+                v.step(&row, false);
+                w.step::<true>(&row, fs);
+            }
         }
         k += count;
     }
@@ -319,23 +331,45 @@ unsafe fn lockstep_maps_avx2<R: RowSource>(
     rows: &R,
     b: &[usize],
     keep: Option<&mut [[f64; LANES]]>,
+    linear: Option<&LinearPart>,
 ) -> Vec<Map> {
-    lockstep_maps(rows, b, keep)
+    lockstep_maps(rows, b, keep, linear)
 }
 
 fn lockstep_maps_dispatch<R: RowSource>(
     rows: &R,
     b: &[usize],
     keep: Option<&mut [[f64; LANES]]>,
+    linear: Option<&LinearPart>,
 ) -> Vec<Map> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { lockstep_maps_avx2(rows, b, keep) };
+            return unsafe { lockstep_maps_avx2(rows, b, keep, linear) };
         }
     }
-    lockstep_maps(rows, b, keep)
+    lockstep_maps(rows, b, keep, linear)
+}
+
+/// The chains of the linear part of a map ([`lockstep_maps`]) after `steps` shared rows,
+/// marched once for every group of segments that long: the march of every group would give the
+/// same values (the same steps of the same row).
+struct LinearPart {
+    steps: usize,
+    u: Chain,
+    v: Chain,
+}
+
+impl LinearPart {
+    fn of(row: &StepRow, steps: usize) -> Self {
+        let (mut u, mut v) = (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0));
+        for _ in 0..steps {
+            u.step(row, false);
+            v.step(row, false);
+        }
+        LinearPart { steps, u, v }
+    }
 }
 
 /// Linear part of the map of rows `from..to` without load, marched with compensated
@@ -1030,6 +1064,11 @@ fn run_tasks<R: RowSource, const RES: bool, const DER: bool>(
         // The loads of a group's common steps, marched by its maps and read by its march.
         let mut kept: Vec<[f64; LANES]> = Vec::new();
         let keep = R::SHARED && load;
+        // Every full group's maps share their linear part (the first segment is a full one).
+        let linear = match tasks.first() {
+            Some(t) if keep => Some(LinearPart::of(&rows.step_row(t.from), t.to - t.from)),
+            _ => None,
+        };
         for g in tasks.chunks_mut(LANES) {
             b.clear();
             b.extend(g.iter().map(|t| t.from));
@@ -1040,7 +1079,7 @@ fn run_tasks<R: RowSource, const RES: bool, const DER: bool>(
                 if g.len() < LANES {
                     kept.fill([0.0; LANES]); // the lanes beyond the group's load nothing
                 }
-                lockstep_maps_dispatch(rows, &b, Some(&mut kept))
+                lockstep_maps_dispatch(rows, &b, Some(&mut kept), linear.as_ref())
             } else {
                 maps_of(rows, &b, load, R::CONSTANT, false) // as the two passes form them
             };
@@ -1128,20 +1167,22 @@ fn maps_of<R: RowSource>(
         return v;
     }
     if R::SHARED && load {
-        // Shared coefficients with a load: LANES segments' maps marched in lockstep.
+        // Shared coefficients with a load: LANES segments' maps marched in lockstep, the
+        // linear part of full groups once.
         let groups: Vec<&[usize]> = (0..k)
             .step_by(LANES)
             .map(|s| &bounds[s..=(s + LANES).min(k)])
             .collect();
+        let linear = LinearPart::of(&rows.step_row(bounds[0]), bounds[1] - bounds[0]);
         let maps: Vec<Vec<Map>> = if parallel {
             groups
                 .par_iter()
-                .map(|b| lockstep_maps_dispatch(rows, b, None))
+                .map(|b| lockstep_maps_dispatch(rows, b, None, Some(&linear)))
                 .collect()
         } else {
             groups
                 .iter()
-                .map(|b| lockstep_maps_dispatch(rows, b, None))
+                .map(|b| lockstep_maps_dispatch(rows, b, None, Some(&linear)))
                 .collect()
         };
         return maps.concat();
