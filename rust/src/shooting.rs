@@ -738,8 +738,8 @@ impl Lockstep {
 /// Rows of one block of the basis march ([`Basis`]): its two unit responses take 16 KiB.
 const BASIS_ROWS: usize = 1024;
 
-/// The nodes of [`BASIS_ROWS`] identical rows without load marched from the unit states
-/// `(1, 0)` and `(0, 1)`, and the block's map. Such a march is linear in its start state:
+/// The nodes of a block of up to [`BASIS_ROWS`] identical rows without load marched from the
+/// unit states `(1, 0)` and `(0, 1)`, and the block's map. Such a march is linear in its start state:
 /// each block of a task's nodes is the combination of the two responses with the block's
 /// start state as weights, and the next block's start state is the map applied to it, in
 /// compensated arithmetic. No lane marches row by row.
@@ -748,6 +748,8 @@ const BASIS_ROWS: usize = 1024;
 /// precision), and a node is `E u_s + D w_s` formed from them with error-free products and
 /// sums, then rounded once, as the row-by-row march rounds its state to a node.
 struct Basis {
+    /// Rows of the block: [`BASIS_ROWS`], or fewer when every task is shorter.
+    rows: usize,
     u: [f64; BASIS_ROWS],
     u_lo: [f64; BASIS_ROWS],
     w: [f64; BASIS_ROWS],
@@ -757,11 +759,13 @@ struct Basis {
 }
 
 impl Basis {
-    fn of(row: &StepRow) -> Self {
+    /// The block of `row` for tasks of at most `longest` rows.
+    fn of(row: &StepRow, longest: usize) -> Self {
+        let rows = longest.clamp(1, BASIS_ROWS);
         let (mut a, mut b) = (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0));
         let (mut u, mut w) = ([0.0f64; BASIS_ROWS], [0.0f64; BASIS_ROWS]);
         let (mut u_lo, mut w_lo) = ([0.0f64; BASIS_ROWS], [0.0f64; BASIS_ROWS]);
-        for s in 0..BASIS_ROWS {
+        for s in 0..rows {
             a.step(row, false);
             b.step(row, false);
             (u[s], u_lo[s]) = two_sum(a.eta, a.eta_lo);
@@ -772,6 +776,7 @@ impl Basis {
             Compensated { hi, lo }
         };
         Basis {
+            rows,
             u,
             u_lo,
             w,
@@ -849,7 +854,7 @@ fn march_basis<const RES: bool, const DER: bool>(
     let (mut rmax, mut xmax, mut nf) = (0.0f64, 0.0f64, 0.0f64);
     let mut k0 = 0;
     while k0 < len {
-        let m = BASIS_ROWS.min(len - k0);
+        let m = basis.rows.min(len - k0);
         let (eh, el, dh, dl) = (e.hi, e.lo, d.hi, d.lo);
         let terms = basis
             .u
@@ -916,7 +921,8 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
     if R::CONSTANT {
         // Every task's nodes from the two responses of one block of the shared row.
         let row = rows.step_row(tasks[0].from);
-        let basis = Basis::of(&row);
+        let longest = tasks.iter().map(|t| t.to - t.from).max().unwrap_or(0);
+        let basis = Basis::of(&row, longest);
         for t in tasks.iter_mut() {
             march_basis::<RES, DER>(&row, &basis, t, &uc);
         }
