@@ -1839,95 +1839,101 @@ mod tests {
     fn the_basis_march_equals_the_row_by_row_march_to_rounding() {
         // An oscillating mode (the paper's), an undamped one and an overdamped one whose fast
         // solution decays e^-12.8 over a block; orders 1-3; both orientations; segments of
-        // 1 to 3 rows, of a block and one row either side, and longer than several blocks.
-        let n = 20_000;
+        // 1 to 3 rows, of a block and one row either side, and longer than several blocks;
+        // and a group of tasks all shorter than a block (a shorter basis).
         let eps = f64::EPSILON;
-        for (damping, stiffness) in [(1.0061, 7.4789), (0.0, 7.4789), (50.0, 7.4789)] {
-            for order in 1..=3 {
-                let base = sys(n);
-                let mut coef = base.coef;
-                (coef.damping, coef.stiffness) = (damping, stiffness);
-                let s = ModalSystem::new(coef, base.mesh, None)
-                    .and_then(|s| s.with_order(order))
-                    .unwrap();
-                for reversed in [false, true] {
-                    let row = StepRow::of(orient(s.interior_row(1), reversed), 0.0);
-                    let bounds = [1, 2, 4, 7, 1030, 2053, 3078, 9000, 9001, n];
-                    let starts: Vec<(f64, f64)> = (0..bounds.len() - 1)
-                        .map(|i| (1.0 - 0.3 * i as f64, 1e-3 * (i as f64 - 4.0)))
-                        .collect();
-                    for residual in [false, true] {
-                        let march = |basis: bool, eta: &mut [f64]| {
-                            let starts = Starts::Known(&starts);
-                            if basis {
-                                let rows = UniformRows(row);
-                                final_march(
-                                    &rows, &bounds, starts, eta, reversed, false, true, residual,
-                                    None,
-                                )
-                            } else {
-                                let rows = RowByRowConstant(row);
-                                final_march(
-                                    &rows, &bounds, starts, eta, reversed, false, false, residual,
-                                    None,
-                                )
-                            }
-                            .unwrap()
-                            .0
-                        };
-                        let (mut a, mut b) = (vec![0.0; n + 1], vec![0.0; n + 1]);
-                        let sa = march(true, &mut a);
-                        let sb = march(false, &mut b);
-                        // A node is E u + D w formed in twice the precision and rounded
-                        // once, as the chain rounds its state; the start states composed
-                        // block by block differ from the chain's by a few eps of the state
-                        // (measured: at most 5.5 eps, marching the growing way).
-                        let tol = 16.0 * eps * sb.x_max;
-                        let worst = a
-                            .iter()
-                            .zip(&b)
-                            .map(|(x, y)| (x - y).abs())
-                            .fold(0.0, f64::max);
-                        assert!(worst <= tol, "{worst:e} > {tol:e} ({damping}, {order})");
-                        assert!(sa.finite && sb.finite);
-                        assert!((sa.x_max - sb.x_max).abs() <= tol);
-                        if residual {
-                            // The residual at stored values moves by the row's weights times
-                            // the values' difference.
-                            let w = 2.0 * row.upper.abs() + 2.0 * row.lower.abs() + row.sum.abs();
-                            assert!((sa.res_max - sb.res_max).abs() <= w * tol);
-                        } else {
-                            assert_eq!(sa.res_max.to_bits(), sb.res_max.to_bits());
-                        }
-                        // With derivatives: the same values, and every node inside a segment
-                        // derived from them.
-                        let uc = UniformCentral::of(&s).unwrap();
-                        let mut c = vec![0.0; n + 1];
-                        let (mut v, mut acc) = (vec![f64::NAN; n + 1], vec![f64::NAN; n + 1]);
-                        let mut d = MarchDerivatives {
-                            v: &mut v,
-                            a: &mut acc,
-                        };
-                        let sc = final_march(
-                            &UniformRows(row),
-                            &bounds,
-                            Starts::Known(&starts),
-                            &mut c,
-                            reversed,
-                            false,
-                            true,
-                            residual,
-                            Some((&mut d, Central { uc, load: None })),
-                        )
+        let cases: [(usize, &[usize]); 2] = [
+            (20_000, &[1, 2, 4, 7, 1030, 2053, 3078, 9000, 9001, 20_000]),
+            (1_000, &[1, 2, 4, 7, 300, 1_000]),
+        ];
+        for (n, bounds) in cases {
+            for (damping, stiffness) in [(1.0061, 7.4789), (0.0, 7.4789), (50.0, 7.4789)] {
+                for order in 1..=3 {
+                    let base = sys(n);
+                    let mut coef = base.coef;
+                    (coef.damping, coef.stiffness) = (damping, stiffness);
+                    let s = ModalSystem::new(coef, base.mesh, None)
+                        .and_then(|s| s.with_order(order))
                         .unwrap();
-                        assert_eq!(a, c);
-                        assert_eq!(format!("{sa:?}"), format!("{:?}", sc.0));
-                        assert!(sc.1);
-                        for w in bounds.windows(2) {
-                            for j in w[0] + 2..w[1] {
-                                let i = if reversed { n - j } else { j };
-                                let (vi, ai) = uc.at(c[i - 1], c[i], c[i + 1]);
-                                assert_eq!((v[i], acc[i]), (vi, ai), "node {i}");
+                    for reversed in [false, true] {
+                        let row = StepRow::of(orient(s.interior_row(1), reversed), 0.0);
+                        let starts: Vec<(f64, f64)> = (0..bounds.len() - 1)
+                            .map(|i| (1.0 - 0.3 * i as f64, 1e-3 * (i as f64 - 4.0)))
+                            .collect();
+                        for residual in [false, true] {
+                            let march = |basis: bool, eta: &mut [f64]| {
+                                let starts = Starts::Known(&starts);
+                                if basis {
+                                    let rows = UniformRows(row);
+                                    final_march(
+                                        &rows, &bounds, starts, eta, reversed, false, true,
+                                        residual, None,
+                                    )
+                                } else {
+                                    let rows = RowByRowConstant(row);
+                                    final_march(
+                                        &rows, &bounds, starts, eta, reversed, false, false,
+                                        residual, None,
+                                    )
+                                }
+                                .unwrap()
+                                .0
+                            };
+                            let (mut a, mut b) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+                            let sa = march(true, &mut a);
+                            let sb = march(false, &mut b);
+                            // A node is E u + D w formed in twice the precision and rounded
+                            // once, as the chain rounds its state; the start states composed
+                            // block by block differ from the chain's by a few eps of the state
+                            // (measured: at most 5.5 eps, marching the growing way).
+                            let tol = 16.0 * eps * sb.x_max;
+                            let worst = a
+                                .iter()
+                                .zip(&b)
+                                .map(|(x, y)| (x - y).abs())
+                                .fold(0.0, f64::max);
+                            assert!(worst <= tol, "{worst:e} > {tol:e} ({damping}, {order})");
+                            assert!(sa.finite && sb.finite);
+                            assert!((sa.x_max - sb.x_max).abs() <= tol);
+                            if residual {
+                                // The residual at stored values moves by the row's weights times
+                                // the values' difference.
+                                let w =
+                                    2.0 * row.upper.abs() + 2.0 * row.lower.abs() + row.sum.abs();
+                                assert!((sa.res_max - sb.res_max).abs() <= w * tol);
+                            } else {
+                                assert_eq!(sa.res_max.to_bits(), sb.res_max.to_bits());
+                            }
+                            // With derivatives: the same values, and every node inside a segment
+                            // derived from them.
+                            let uc = UniformCentral::of(&s).unwrap();
+                            let mut c = vec![0.0; n + 1];
+                            let (mut v, mut acc) = (vec![f64::NAN; n + 1], vec![f64::NAN; n + 1]);
+                            let mut d = MarchDerivatives {
+                                v: &mut v,
+                                a: &mut acc,
+                            };
+                            let sc = final_march(
+                                &UniformRows(row),
+                                &bounds,
+                                Starts::Known(&starts),
+                                &mut c,
+                                reversed,
+                                false,
+                                true,
+                                residual,
+                                Some((&mut d, Central { uc, load: None })),
+                            )
+                            .unwrap();
+                            assert_eq!(a, c);
+                            assert_eq!(format!("{sa:?}"), format!("{:?}", sc.0));
+                            assert!(sc.1);
+                            for w in bounds.windows(2) {
+                                for j in w[0] + 2..w[1] {
+                                    let i = if reversed { n - j } else { j };
+                                    let (vi, ai) = uc.at(c[i - 1], c[i], c[i + 1]);
+                                    assert_eq!((v[i], acc[i]), (vi, ai), "node {i}");
+                                }
                             }
                         }
                     }
@@ -1935,6 +1941,7 @@ mod tests {
             }
         }
         // A start state that overflows part way: not finite, as the row-by-row march finds.
+        let n = 20_000;
         let row = StepRow::of(sys(n).interior_row(1), 0.0);
         let bounds = [1, 3000, n];
         let starts = [(1e307, 1e306), (0.0, 0.0)];
