@@ -1866,13 +1866,13 @@ mod tests {
                                 if basis {
                                     let rows = UniformRows(row);
                                     final_march(
-                                        &rows, &bounds, starts, eta, reversed, false, true,
+                                        &rows, bounds, starts, eta, reversed, false, true,
                                         residual, None,
                                     )
                                 } else {
                                     let rows = RowByRowConstant(row);
                                     final_march(
-                                        &rows, &bounds, starts, eta, reversed, false, false,
+                                        &rows, bounds, starts, eta, reversed, false, false,
                                         residual, None,
                                     )
                                 }
@@ -1915,7 +1915,7 @@ mod tests {
                             };
                             let sc = final_march(
                                 &UniformRows(row),
-                                &bounds,
+                                bounds,
                                 Starts::Known(&starts),
                                 &mut c,
                                 reversed,
