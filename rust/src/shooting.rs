@@ -7,7 +7,8 @@
 //! Why: the marches of different segments are independent, so they run interleaved on one core
 //! (several chains in flight hide the latency of each step) and in parallel across cores; a
 //! sequential Thomas sweep waits on one division per row. On uniform meshes without load every
-//! full segment has the same transfer map, computed once. And for two-point problems of
+//! full segment has the same transfer map, computed once, and no row is marched per node: a
+//! block of nodes is a combination of two responses marched once ([`Basis`]). And for two-point problems of
 //! oscillatory modes, Thomas back substitution amplifies the rounding made near each zero of
 //! the near-pinned solution by `1 / (omega h)`; marching in the direction in which the modes
 //! decay never amplifies rounding, and short segments keep the maps well conditioned.
@@ -735,14 +736,15 @@ impl Lockstep {
     }
 }
 
-/// Rows of one block of the basis march ([`Basis`]): its two unit responses take 16 KiB.
+/// Rows of one block of the basis march ([`Basis`]): its two unit responses, as `hi + lo`,
+/// take 32 KiB.
 const BASIS_ROWS: usize = 1024;
 
 /// The nodes of a block of up to [`BASIS_ROWS`] identical rows without load marched from the
-/// unit states `(1, 0)` and `(0, 1)`, and the block's map. Such a march is linear in its start state:
-/// each block of a task's nodes is the combination of the two responses with the block's
-/// start state as weights, and the next block's start state is the map applied to it, in
-/// compensated arithmetic. No lane marches row by row.
+/// unit states `(1, 0)` and `(0, 1)`, and the block's map. Such a march is linear in its
+/// start state: each block of a task's nodes is the combination of the two responses with the
+/// block's start state as weights, and the next block's start state is the map applied to
+/// it, in compensated arithmetic. No lane marches row by row.
 ///
 /// Rounding: the responses and the start states are `hi + lo` (the compensated march's
 /// precision), and a node is `E u_s + D w_s` formed from them with error-free products and
