@@ -7,9 +7,9 @@
 //! Why: the marches of different segments are independent, so they run interleaved on one core
 //! (several chains in flight hide the latency of each step) and in parallel across cores; a
 //! sequential Thomas sweep waits on one division per row. On uniform meshes without load every
-//! full segment has the same transfer map, computed once, and no row is marched per node: a
-//! block of nodes is a combination of two responses marched once ([`Basis`]). And for two-point problems of
-//! oscillatory modes, Thomas back substitution amplifies the rounding made near each zero of
+//! full segment has the same transfer map, computed once, and the final march steps no row per
+//! node: a block of nodes is a combination of two responses marched once ([`Basis`]). And for
+//! two-point problems of oscillatory modes, Thomas back substitution amplifies the rounding made near each zero of
 //! the near-pinned solution by `1 / (omega h)`; marching in the direction in which the modes
 //! decay never amplifies rounding, and short segments keep the maps well conditioned.
 
@@ -268,15 +268,16 @@ fn segment_map<R: RowSource>(rows: &R, from: usize, to: usize, load: bool) -> Ma
 /// part is the same march); the rest of each segment alone. The same steps, the same values.
 /// For rows that share their coefficients. With `keep` (at least the common length long) the
 /// lanes' loads of the common steps are left there, for a final march that follows
-/// ([`Lockstep::march`]). `linear`: the linear part's chains after some number of steps, when
-/// a caller has them ([`LinearPart`]); used when that is the common length.
+/// ([`Lockstep::march`]). `linear`: the linear part's chains after some number of steps, from
+/// an earlier group ([`LinearPart`]), used when that is the common length. Returns the maps and
+/// the linear part's chains after the common steps.
 #[inline(always)]
 fn lockstep_maps<R: RowSource>(
     rows: &R,
     b: &[usize],
     mut keep: Option<&mut [[f64; LANES]]>,
     linear: Option<&LinearPart>,
-) -> Vec<Map> {
+) -> (Vec<Map>, LinearPart) {
     let lanes = b.len() - 1;
     let common = b.windows(2).map(|w| w[1] - w[0]).min().unwrap_or(0);
     let row = rows.step_row(b[0]);
@@ -308,7 +309,7 @@ fn lockstep_maps<R: RowSource>(
         }
         k += count;
     }
-    (0..lanes)
+    let maps = (0..lanes)
         .map(|l| {
             let (mut u, mut v, mut w) = (u, v, w.chain(l));
             for j in b[l] + common..b[l + 1] {
@@ -323,7 +324,9 @@ fn lockstep_maps<R: RowSource>(
                 p: [we, wd],
             }
         })
-        .collect()
+        .collect();
+    let steps = common;
+    (maps, LinearPart { steps, u, v })
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -333,7 +336,7 @@ unsafe fn lockstep_maps_avx2<R: RowSource>(
     b: &[usize],
     keep: Option<&mut [[f64; LANES]]>,
     linear: Option<&LinearPart>,
-) -> Vec<Map> {
+) -> (Vec<Map>, LinearPart) {
     lockstep_maps(rows, b, keep, linear)
 }
 
@@ -342,7 +345,7 @@ fn lockstep_maps_dispatch<R: RowSource>(
     b: &[usize],
     keep: Option<&mut [[f64; LANES]]>,
     linear: Option<&LinearPart>,
-) -> Vec<Map> {
+) -> (Vec<Map>, LinearPart) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -353,24 +356,13 @@ fn lockstep_maps_dispatch<R: RowSource>(
     lockstep_maps(rows, b, keep, linear)
 }
 
-/// The chains of the linear part of a map ([`lockstep_maps`]) after `steps` shared rows,
-/// marched once for every group of segments that long: the march of every group would give the
+/// The chains of the linear part of a group's maps ([`lockstep_maps`]) after `steps` shared
+/// rows: the next group of segments as long starts from them, as its own march would give the
 /// same values (the same steps of the same row).
 struct LinearPart {
     steps: usize,
     u: Chain,
     v: Chain,
-}
-
-impl LinearPart {
-    fn of(row: &StepRow, steps: usize) -> Self {
-        let (mut u, mut v) = (Chain::new(1.0, 0.0), Chain::new(0.0, 1.0));
-        for _ in 0..steps {
-            u.step(row, false);
-            v.step(row, false);
-        }
-        LinearPart { steps, u, v }
-    }
 }
 
 /// Linear part of the map of rows `from..to` without load, marched with compensated
@@ -497,21 +489,28 @@ fn derive(t: &mut Task, upto: usize, c: &Central) {
     t.derived = j1;
 }
 
-/// `sum (x - x)` over `xs`: 0 when every value is finite, else NaN (in any order of summation).
+/// `acc[i % 8] = op(acc[i % 8], xs[i])` from `init`: eight independent accumulators, so that
+/// the loop carries no dependence from value to value and vectorises.
 #[inline(always)]
-fn nonfinite_sum(xs: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 8];
+fn fold8(xs: &[f64], init: f64, op: impl Fn(f64, f64) -> f64) -> [f64; 8] {
+    let mut acc = [init; 8];
     let chunks = xs.chunks_exact(8);
     let rest = chunks.remainder();
     for c in chunks {
         for (a, &x) in acc.iter_mut().zip(c) {
-            *a += x - x;
+            *a = op(*a, x);
         }
     }
     for (a, &x) in acc.iter_mut().zip(rest) {
-        *a += x - x;
+        *a = op(*a, x);
     }
-    acc.iter().sum()
+    acc
+}
+
+/// `sum (x - x)` over `xs`: 0 when every value is finite, else NaN (in any order of summation).
+#[inline(always)]
+fn nonfinite_sum(xs: &[f64]) -> f64 {
+    fold8(xs, 0.0, |a, x| a + (x - x)).iter().sum()
 }
 
 #[inline(always)]
@@ -747,8 +746,10 @@ const BASIS_ROWS: usize = 1024;
 /// it, in compensated arithmetic. No lane marches row by row.
 ///
 /// Rounding: the responses and the start states are `hi + lo` (the compensated march's
-/// precision), and a node is `E u_s + D w_s` formed from them with error-free products and
-/// sums, then rounded once, as the row-by-row march rounds its state to a node.
+/// precision). A node is `E u_s + D w_s` formed from them with the two leading products and
+/// their sum error-free and the cross terms rounded (the products of two `lo` parts dropped):
+/// within O(eps^2) of the node before it is rounded once, as the row-by-row march rounds its
+/// state to a node.
 struct Basis {
     /// Rows of the block: [`BASIS_ROWS`], or fewer when every task is shorter.
     rows: usize,
@@ -803,18 +804,9 @@ impl Basis {
 /// `max |x|` over `xs` (0 when empty), with independent maxima.
 #[inline(always)]
 fn abs_max(xs: &[f64]) -> f64 {
-    let mut acc = [0.0f64; 8];
-    let chunks = xs.chunks_exact(8);
-    let rest = chunks.remainder();
-    for c in chunks {
-        for (a, &x) in acc.iter_mut().zip(c) {
-            *a = fmax(*a, x.abs());
-        }
-    }
-    for (a, &x) in acc.iter_mut().zip(rest) {
-        *a = fmax(*a, x.abs());
-    }
-    acc.iter().fold(0.0, |m, &a| fmax(m, a))
+    fold8(xs, 0.0, |a, x| fmax(a, x.abs()))
+        .iter()
+        .fold(0.0, |m, &a| fmax(m, a))
 }
 
 /// Largest residual of `row` at the rows centred on `xs[1..len - 1]` (0 when there are none),
@@ -907,7 +899,8 @@ fn march_basis<const RES: bool, const DER: bool>(
     t.nonfinite = nf;
 }
 
-/// March up to LANES tasks in lockstep, then finish the longer ones alone. With `RES` the
+/// March up to LANES tasks: without load on a uniform mesh each from the group's [`Basis`]
+/// ([`march_basis`]); else in lockstep, then the longer ones alone. With `RES` the
 /// residual of each row is taken at the stored values as they are written; with `DER` (rows
 /// that share their coefficients only) the velocity and acceleration of each node once its
 /// successor is known. `kept`: the loads of the common steps, from the group's maps
@@ -1003,7 +996,7 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
         let len = t.to - t.from;
         for k in stop..len {
             let r = rows.step_row(t.from + k);
-            chains[l].step(&r, load && !R::CONSTANT);
+            chains[l].step(&r, load);
             let x = chains[l].eta + chains[l].eta_lo;
             if k + 2 <= len {
                 if RES && k >= 2 {
@@ -1072,11 +1065,8 @@ fn run_tasks<R: RowSource, const RES: bool, const DER: bool>(
         // The loads of a group's common steps, marched by its maps and read by its march.
         let mut kept: Vec<[f64; LANES]> = Vec::new();
         let keep = R::SHARED && load;
-        // Every full group's maps share their linear part (the first segment is a full one).
-        let linear = match tasks.first() {
-            Some(t) if keep => Some(LinearPart::of(&rows.step_row(t.from), t.to - t.from)),
-            _ => None,
-        };
+        // The first group's linear part serves every group as long (all but a short last one).
+        let mut linear: Option<LinearPart> = None;
         for g in tasks.chunks_mut(LANES) {
             b.clear();
             b.extend(g.iter().map(|t| t.from));
@@ -1087,7 +1077,10 @@ fn run_tasks<R: RowSource, const RES: bool, const DER: bool>(
                 if g.len() < LANES {
                     kept.fill([0.0; LANES]); // the lanes beyond the group's load nothing
                 }
-                lockstep_maps_dispatch(rows, &b, Some(&mut kept), linear.as_ref())
+                let (maps, part) =
+                    lockstep_maps_dispatch(rows, &b, Some(&mut kept), linear.as_ref());
+                linear.get_or_insert(part);
+                maps
             } else {
                 maps_of(rows, &b, load, R::CONSTANT, false) // as the two passes form them
             };
@@ -1175,25 +1168,27 @@ fn maps_of<R: RowSource>(
         return v;
     }
     if R::SHARED && load {
-        // Shared coefficients with a load: LANES segments' maps marched in lockstep, the
-        // linear part of full groups once.
+        // Shared coefficients with a load: LANES segments' maps marched in lockstep; one after
+        // another, the first group's linear part serves the groups as long.
         let groups: Vec<&[usize]> = (0..k)
             .step_by(LANES)
             .map(|s| &bounds[s..=(s + LANES).min(k)])
             .collect();
-        let linear = LinearPart::of(&rows.step_row(bounds[0]), bounds[1] - bounds[0]);
-        let maps: Vec<Vec<Map>> = if parallel {
-            groups
+        if parallel {
+            let maps: Vec<Vec<Map>> = groups
                 .par_iter()
-                .map(|b| lockstep_maps_dispatch(rows, b, None, Some(&linear)))
-                .collect()
-        } else {
-            groups
-                .iter()
-                .map(|b| lockstep_maps_dispatch(rows, b, None, Some(&linear)))
-                .collect()
-        };
-        return maps.concat();
+                .map(|b| lockstep_maps_dispatch(rows, b, None, None).0)
+                .collect();
+            return maps.concat();
+        }
+        let mut linear: Option<LinearPart> = None;
+        let mut maps = Vec::with_capacity(k);
+        for b in groups {
+            let (m, part) = lockstep_maps_dispatch(rows, b, None, linear.as_ref());
+            linear.get_or_insert(part);
+            maps.extend(m);
+        }
+        return maps;
     }
     if parallel {
         (0..k)
@@ -1841,11 +1836,15 @@ mod tests {
     fn the_basis_march_equals_the_row_by_row_march_to_rounding() {
         // An oscillating mode (the paper's), an undamped one and an overdamped one whose fast
         // solution decays e^-12.8 over a block; orders 1-3; both orientations; segments of
-        // 1 to 3 rows, of a block and one row either side, and longer than several blocks;
-        // and a group of tasks all shorter than a block (a shorter basis).
+        // 1 to 3 rows, of a block and one row either side, of one and two blocks exactly, and
+        // longer than several blocks; and a group of tasks all shorter than a block (a shorter
+        // basis).
         let eps = f64::EPSILON;
         let cases: [(usize, &[usize]); 2] = [
-            (20_000, &[1, 2, 4, 7, 1030, 2053, 3078, 9000, 9001, 20_000]),
+            (
+                20_000,
+                &[1, 2, 4, 7, 1030, 2053, 3078, 4102, 6150, 9000, 9001, 20_000],
+            ),
             (1_000, &[1, 2, 4, 7, 300, 1_000]),
         ];
         for (n, bounds) in cases {
@@ -1896,16 +1895,24 @@ mod tests {
                                 .fold(0.0, f64::max);
                             assert!(worst <= tol, "{worst:e} > {tol:e} ({damping}, {order})");
                             assert!(sa.finite && sb.finite);
-                            assert!((sa.x_max - sb.x_max).abs() <= tol);
-                            if residual {
-                                // The residual at stored values moves by the row's weights times
-                                // the values' difference.
-                                let w =
-                                    2.0 * row.upper.abs() + 2.0 * row.lower.abs() + row.sum.abs();
-                                assert!((sa.res_max - sb.res_max).abs() <= w * tol);
-                            } else {
-                                assert_eq!(sa.res_max.to_bits(), sb.res_max.to_bits());
+                            // The statistics are those of the values written, over each task's
+                            // own nodes from+1 ..= to-1 and rows from+2 ..= to-2 (the others
+                            // need nodes of other tasks): recomputed here, bit for bit.
+                            let at = |j: usize| if reversed { a[n - j] } else { a[j] };
+                            let (mut xm, mut rm) = (0.0f64, 0.0f64);
+                            for w in bounds.windows(2) {
+                                for j in w[0] + 1..w[1] {
+                                    xm = xm.max(at(j).abs());
+                                }
+                                for j in w[0] + 2..w[1].saturating_sub(1) {
+                                    rm = rm.max(row.residual(at(j - 1), at(j), at(j + 1)));
+                                }
                             }
+                            assert_eq!(sa.x_max.to_bits(), xm.to_bits());
+                            assert_eq!(
+                                sa.res_max.to_bits(),
+                                if residual { rm } else { 0.0 }.to_bits()
+                            );
                             // With derivatives: the same values, and every node inside a segment
                             // derived from them.
                             let uc = UniformCentral::of(&s).unwrap();
