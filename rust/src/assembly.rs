@@ -535,9 +535,9 @@ impl UniformLoads<'_> {
 
     /// [`Self::run`] from inputs, `Q` Gauss points per element, in blocks of [`RUN_BLOCK`]
     /// rows: the Gauss-point values of the block's elements formed as [`LoadInputs`] says, in
-    /// one pass over each input's contiguous values, then [`Self::row`]'s moments of each
-    /// row's two elements. The sums and products of [`Self::row`], in its order: the same
-    /// values.
+    /// one pass over each input's contiguous values, point by point (`g[p][e]`), then
+    /// [`Self::row`]'s moments of each row's two elements, row after row in vectors. The sums
+    /// and products of [`Self::row`], in its order: the same values.
     #[inline(always)]
     fn inputs_run<const Q: usize>(
         &self,
@@ -548,7 +548,9 @@ impl UniformLoads<'_> {
         out: &mut [f64],
     ) {
         let (h, cd) = (self.h, &self.cd);
-        let mut g = [[0.0f64; Q]; RUN_BLOCK + 1];
+        let (w0, w1) = (&cd.gauss_weights[0], &cd.gauss_weights[1]);
+        let mut g = [[0.0f64; RUN_BLOCK + 1]; Q];
+        let mut rows = [0.0f64; RUN_BLOCK];
         for (b, block) in out.chunks_mut(RUN_BLOCK).enumerate() {
             let len = block.len();
             let start = b * RUN_BLOCK;
@@ -558,20 +560,35 @@ impl UniformLoads<'_> {
             } else {
                 i0 + start
             };
-            let g = &mut g[..len + 1];
             let span = (lo - 1) * Q..(lo + len) * Q;
             for (k, (u, &w)) in inputs.iter().zip(weights).enumerate() {
-                let elements = g.iter_mut().zip(u[span.clone()].chunks_exact(Q));
-                for (ge, xe) in elements {
-                    for (gp, &x) in ge.iter_mut().zip(xe) {
+                for (e, xe) in u[span.clone()].chunks_exact(Q).enumerate() {
+                    for p in 0..Q {
                         // from 0, as weighted() sums
-                        *gp = if k == 0 { 0.0 } else { *gp } + w * x;
+                        g[p][e] = if k == 0 { 0.0 } else { g[p][e] } + w * xe[p];
                     }
                 }
             }
-            for (s, o) in block.iter_mut().enumerate() {
-                let r = if reversed { len - 1 - s } else { s };
-                *o = -h * cd.gauss_moment(1, &g[r]) + -h * cd.gauss_moment(0, &g[r + 1]);
+            // Row r (from lo) reads elements r and r + 1 of the block: gauss_moment(1, .) of
+            // the first and gauss_moment(0, .) of the second, each summed from 0 in point order.
+            let rows = &mut rows[..len];
+            for (r, o) in rows.iter_mut().enumerate() {
+                let (mut m1, mut m0) = (0.0f64, 0.0f64);
+                for p in 0..Q {
+                    m1 += w1[p] * g[p][r];
+                }
+                for p in 0..Q {
+                    m0 += w0[p] * g[p][r + 1];
+                }
+                *o = -h * m1 + -h * m0;
+            }
+            if reversed {
+                block
+                    .iter_mut()
+                    .zip(rows.iter().rev())
+                    .for_each(|(o, &x)| *o = x);
+            } else {
+                block.copy_from_slice(rows);
             }
         }
     }

@@ -288,14 +288,21 @@ fn lockstep_maps<R: RowSource>(
     };
     let mut w = Lanes::new(0.0, 0.0);
     let mut local = [[0.0f64; LANES]; SUB_BLOCK];
+    if let Some(kept) = keep.as_deref_mut() {
+        // Every lane's loads first, one lane's run after another: each input is read in
+        // order from one place at a time, not from every lane's at once.
+        fill_loads(rows, &b[..lanes], &mut kept[..common]);
+    }
     let mut k = 0;
     while k < common {
         let count = SUB_BLOCK.min(common - k);
         let f = match keep.as_deref_mut() {
             Some(kept) => &mut kept[k..k + count],
-            None => &mut local[..count],
+            None => {
+                gather_loads(rows, &b[..lanes], k, &mut local[..count]);
+                &mut local[..count]
+            }
         };
-        gather_loads(rows, &b[..lanes], k, f);
         if known.is_some() {
             for fs in f.iter() {
                 w.step::<true>(&row, fs);
@@ -608,6 +615,22 @@ fn gather_loads<R: RowSource>(rows: &R, from: &[usize], k: usize, f: &mut [[f64;
         rows.load_run(j0 + k, run);
         for (fs, &x) in f.iter_mut().zip(run.iter()) {
             fs[l] = x;
+        }
+    }
+}
+
+/// `f[s][l]`: the load of step `s` of lane `l` (from row `from[l]`) for every step of `f`,
+/// formed lane after lane ([`gather_loads`]'s values).
+#[inline(always)]
+fn fill_loads<R: RowSource>(rows: &R, from: &[usize], f: &mut [[f64; LANES]]) {
+    let mut run = [0.0f64; DERIVATIVE_BLOCK];
+    for (l, &j0) in from.iter().enumerate() {
+        for (c, fs) in f.chunks_mut(DERIVATIVE_BLOCK).enumerate() {
+            let run = &mut run[..fs.len()];
+            rows.load_run(j0 + c * DERIVATIVE_BLOCK, run);
+            for (s, &x) in fs.iter_mut().zip(run.iter()) {
+                s[l] = x;
+            }
         }
     }
 }
@@ -1994,6 +2017,71 @@ mod tests {
             }
         }
         assert!(sys(5).uniform_loads().is_none());
+    }
+
+    #[test]
+    fn uniform_loads_from_inputs_are_the_interior_loads() {
+        // Loads formed from two inputs (a ground input's z and z'), orders 1-3: runs across
+        // several blocks of the run (and a partial one), forwards and backwards, and the one
+        // lane-by-lane fill of a group's loads, against the rows one at a time.
+        let n = 3000;
+        for order in 1..=3 {
+            let q = crate::assembly::gauss_points_per_element(order);
+            let (_, ga) = loaded_values(n, q);
+            let gb: Vec<f64> = ga.iter().map(|x| 0.3 * x * x - 0.7).collect();
+            let planes: [&[f64]; 2] = [&ga, &gb];
+            let weights = [1.5e5, -800.0];
+            let base = sys(n);
+            let s = ModalSystem::new(base.coef, base.mesh, None)
+                .and_then(|s| s.with_order(order))
+                .and_then(|s| {
+                    s.with_load_inputs(Some(crate::assembly::LoadInputs {
+                        gauss: &planes,
+                        nodal: None,
+                        weights: &weights,
+                    }))
+                })
+                .unwrap();
+            let loads = s.uniform_loads().unwrap();
+            for i in 1..n {
+                assert_eq!(loads.row(i).to_bits(), s.interior_load(i).to_bits());
+            }
+            for len in [1, 127, 128, 129, 300, 2997] {
+                let mut run = vec![0.0; len];
+                loads.run(2, false, &mut run);
+                for (j, x) in run.iter().enumerate() {
+                    assert_eq!(
+                        x.to_bits(),
+                        s.interior_load(2 + j).to_bits(),
+                        "{order} {len}"
+                    );
+                }
+                loads.run(n - 2, true, &mut run);
+                for (j, x) in run.iter().enumerate() {
+                    assert_eq!(
+                        x.to_bits(),
+                        s.interior_load(n - 2 - j).to_bits(),
+                        "{order} {len}"
+                    );
+                }
+            }
+            for reversed in [false, true] {
+                let rows = UniformLoadedRows {
+                    row: StepRow::of(orient(s.interior_row(1), reversed), 0.0),
+                    loads,
+                    n,
+                    reversed,
+                };
+                let from = [1, 60, 61, 1800];
+                let mut f = vec![[0.0f64; LANES]; 1100];
+                fill_loads(&rows, &from, &mut f);
+                for (l, &j0) in from.iter().enumerate() {
+                    for (k, fs) in f.iter().enumerate() {
+                        assert_eq!(fs[l].to_bits(), rows.step_row(j0 + k).load.to_bits());
+                    }
+                }
+            }
+        }
     }
 
     #[test]
