@@ -434,6 +434,66 @@ def test_a_ground_input_not_finite_at_a_gauss_point_is_named(decoupling: str, ba
         )
 
 
+class NodeHole(Harmonic):
+    """Not finite at one node of a mesh of 0.01 s (the values at the nodes), finite elsewhere."""
+
+    def __init__(self, bad: str, value: float, at: int) -> None:
+        super().__init__(0.01, 3.0)
+        self.bad, self.value, self.at = bad, value, at
+
+    def _holed(self, t: np.ndarray, values: np.ndarray, which: str) -> np.ndarray:
+        if which == self.bad and t.size == 101:
+            values = values.copy()
+            values[self.at] = self.value
+        return values
+
+    def displacement(self, t: np.ndarray) -> np.ndarray:
+        return self._holed(t, super().displacement(t), "displacement")
+
+    def velocity(self, t: np.ndarray) -> np.ndarray:
+        return self._holed(t, super().velocity(t), "velocity")
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+@pytest.mark.parametrize("bad", ["displacement", "velocity"])
+@pytest.mark.parametrize("value", [np.nan, -np.inf])
+@pytest.mark.parametrize("at", [0, 63, 100])
+def test_a_ground_input_not_finite_at_a_node_is_named(decoupling: str, bad: str, value: float, at: int) -> None:
+    # The nodal values' finiteness is taken in the copy that stacks them: the error names the
+    # input, the function and the entry, as a check of its own would; so it does for the
+    # second of two inputs.
+    model = tf.SuspensionModel.paper()
+    kw: dict[str, Any] = {"initial": ([0.0, 0.0], [0.0, 0.0]), "decoupling": decoupling}
+    with pytest.raises(ValueError, match=rf"^ground\.{bad}: the callable returned a non-finite value \(flat entry {at}\)$"):
+        tf.forced_response(model, (0.0, 1.0), 100, ground=NodeHole(bad, value, at), **kw)
+    two = (np.eye(2), [Harmonic(0.01, 3.0), NodeHole(bad, value, at)])
+    with pytest.raises(
+        ValueError, match=rf"^ground\[1\]\[1\]\.{bad}: the callable returned a non-finite value \(flat entry {at}\)$"
+    ):
+        tf.forced_response(model, (0.0, 1.0), 100, ground=two, **kw)
+
+    def plain(t: np.ndarray) -> np.ndarray:
+        z = 0.01 * np.cos(3.0 * t)
+        z[at] = value
+        return z
+
+    with pytest.raises(ValueError, match=rf"^ground: the callable returned a non-finite value \(flat entry {at}\)$"):
+        tf.forced_response(model, (0.0, 1.0), 100, ground=plain, **kw)
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_nodal_ground_values_whose_velocity_overflows_are_refused(decoupling: str) -> None:
+    # Finite heights whose three-point differences exceed float64: the velocity the load needs
+    # is not finite; the error says so, naming the input, instead of solving with it.
+    z = np.zeros(101)
+    z[40], z[41] = 1.5e308, -1.5e308
+    model = tf.SuspensionModel.paper()
+    with pytest.raises(
+        ValueError, match=r"^ground: the velocity from its nodal values \(three-point differences\) is not finite$"
+    ):
+        tf.forced_response(model, (0.0, 1.0), 100, initial=([0.0, 0.0], [0.0, 0.0]), ground=z, decoupling=decoupling)
+
+
 def test_raising_callable_is_chained() -> None:
     model = tf.SuspensionModel.paper()
     for kwargs in ({"load": raising}, {"ground": raising}):

@@ -472,23 +472,33 @@ def _check_deferred(deferred: tuple[tuple[str, _Array], ...]) -> None:
 
 
 def _ground_input(
-    name: str, value: Any, t: _Array, tg: _Array, q: int, deferred: list[tuple[str, _Array]]
+    name: str,
+    value: Any,
+    t: _Array,
+    tg: _Array,
+    q: int,
+    deferred: list[tuple[str, _Array]],
+    at_nodes: list[tuple[str, _Array]],
 ) -> tuple[_Array, _Array, _Array, _Array]:
     """``(z, z')`` of one ground input at the nodes and at the Gauss points. The finiteness of
     a :class:`GroundInput`'s Gauss-point values is left to the solve: they are appended to
-    ``deferred`` (see :func:`_check_deferred`)."""
+    ``deferred`` (see :func:`_check_deferred`); that of the values a callable returned at the
+    nodes to the copy of the nodal inputs (:func:`_forcing`): they are appended to
+    ``at_nodes``, in the order they are checked."""
     if isinstance(value, Road):
         # user -> forced_response -> _forcing -> here -> check_spacing
         value.check_spacing(t, stacklevel=5)
     if isinstance(value, GroundInput):
-        z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,))
-        zd = evaluate_load(f"{name}.velocity", value.velocity, t, (t.size,))
+        z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,), check_finite=False)
+        zd = evaluate_load(f"{name}.velocity", value.velocity, t, (t.size,), check_finite=False)
+        at_nodes += [(f"{name}.displacement", z), (f"{name}.velocity", zd)]
         zg = evaluate_load(f"{name}.displacement", value.displacement, tg, (tg.size,), check_finite=False)
         zdg = evaluate_load(f"{name}.velocity", value.velocity, tg, (tg.size,), check_finite=False)
         deferred += [(f"{name}.displacement", zg), (f"{name}.velocity", zdg)]
         return z, zd, zg, zdg
     if callable(value):
-        z = evaluate_load(name, value, t, (t.size,))
+        z = evaluate_load(name, value, t, (t.size,), check_finite=False)
+        at_nodes.append((name, z))
     else:
         if isinstance(value, (str, bytes)):
             raise TypeError(f"{name}: expected a GroundInput, an array of nodal values or a callable, got {type(value).__name__}")
@@ -501,8 +511,9 @@ def _ground_input(
         if not all_finite(z):
             raise ValueError(f"{name}: entry {int(np.flatnonzero(~np.isfinite(z))[0])} is not finite")
     s = (tg.reshape(-1, q)[0] - t[0]) / (t[1] - t[0])
-    slope, zd = three_point_derivative(z, t)
-    zg = _at_gauss(z[:, None], s)[:, 0]
+    with np.errstate(over="ignore", invalid="ignore"):  # a velocity beyond float64 is refused after the copy
+        slope, zd = three_point_derivative(z, t)
+        zg = _at_gauss(z[:, None], s)[:, 0]
     return z, zd, zg, np.repeat(slope, q)
 
 
@@ -559,8 +570,9 @@ def _forcing(
         influence, kr, br, inputs, names = _ground_form(model, ground)
         m_in = kr.shape[1]
         zs, zds, zgs, zdgs = [], [], [], []
+        at_nodes: list[tuple[str, _Array]] = []
         for nm, inp in zip(names, inputs, strict=False):
-            z, zd, zg, zdg = _ground_input(nm, inp, t, tg, q, deferred)
+            z, zd, zg, zdg = _ground_input(nm, inp, t, tg, q, deferred, at_nodes)
             zs.append(z)
             zds.append(zd)
             zgs.append(zg)
@@ -569,8 +581,14 @@ def _forcing(
         planes = [np.ascontiguousarray(a) for a in zgs + zdgs]
         # [z, z'] as rows of one copy (an input's values may be the caller's own array): the
         # reported inputs are views of it, and G_k z + G_b z' one superposition with
-        # [G_k, G_b]^T that reads it in place.
-        zz_rows = _core.stack_rows(inputs=[np.ascontiguousarray(a, dtype=np.float64) for a in zs + zds])
+        # [G_k, G_b]^T that reads it in place. The copy says whether they are finite; a
+        # callable's values at the nodes are named only when they are not.
+        zz_rows, nodes_finite = _core.stack_rows(inputs=[np.ascontiguousarray(a, dtype=np.float64) for a in zs + zds])
+        if not nodes_finite:
+            _check_deferred(tuple(at_nodes))
+            # finite values whose three-point derivative is not (differences beyond float64)
+            j = next(j for j, zd in enumerate(zds) if not all_finite(zd))
+            raise ValueError(f"{names[j]}: the velocity from its nodal values (three-point differences) is not finite")
         z_nodes, zd_nodes = zz_rows[:m_in].T, zz_rows[m_in:].T
         weights = np.vstack([kr.T, br.T])
         if load is None:

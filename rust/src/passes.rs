@@ -38,8 +38,9 @@ fn block_finite(c: &[f64]) -> bool {
         .fold(false, |any, v| any | (v.to_bits() & EXPONENT == EXPONENT))
 }
 
-/// Copies the equally long `inputs` into the rows of `out` (`inputs.len() x n`, row-major).
-pub fn stack_rows(inputs: &[&[f64]], out: &mut [f64]) -> CoreResult<()> {
+/// Copies the equally long `inputs` into the rows of `out` (`inputs.len() x n`, row-major);
+/// returns whether every value is finite, each block checked as it is copied (in cache).
+pub fn stack_rows(inputs: &[&[f64]], out: &mut [f64]) -> CoreResult<bool> {
     let n = inputs.first().map_or(0, |a| a.len());
     if let Some(bad) = inputs.iter().find(|a| a.len() != n) {
         return Err(CoreError::Shape {
@@ -56,14 +57,23 @@ pub fn stack_rows(inputs: &[&[f64]], out: &mut [f64]) -> CoreResult<()> {
         });
     }
     if n == 0 {
-        return Ok(());
+        return Ok(true);
     }
-    out.par_chunks_mut(n).zip(inputs).for_each(|(row, input)| {
-        row.par_chunks_mut(BLOCK)
-            .zip(input.par_chunks(BLOCK))
-            .for_each(|(o, i)| o.copy_from_slice(i));
-    });
-    Ok(())
+    // Every block is copied (no short circuit), then its own check.
+    let finite = out
+        .par_chunks_mut(n)
+        .zip(inputs)
+        .map(|(row, input)| {
+            row.par_chunks_mut(BLOCK)
+                .zip(input.par_chunks(BLOCK))
+                .map(|(o, i)| {
+                    o.copy_from_slice(i);
+                    block_finite(o)
+                })
+                .reduce(|| true, |a, b| a & b)
+        })
+        .reduce(|| true, |a, b| a & b);
+    Ok(finite)
 }
 
 /// Deflections of a history `x` (`r x d`, row-major): `pairs[k] = (i, j)` gives
@@ -166,10 +176,27 @@ mod tests {
         let a: Vec<f64> = (0..70_000).map(|i| i as f64).collect();
         let b: Vec<f64> = a.iter().map(|v| -v).collect();
         let mut out = vec![0.0; 140_000];
-        stack_rows(&[&a, &b], &mut out).unwrap();
+        assert!(stack_rows(&[&a, &b], &mut out).unwrap());
         assert_eq!(&out[..70_000], &a[..]);
         assert_eq!(&out[70_000..], &b[..]);
         assert!(stack_rows(&[&a, &b[1..]], &mut out).is_err());
+        // One value not finite anywhere (in either row, in any block): reported, and every
+        // value still copied.
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for at in [0, 65_535, 65_536, 69_999, 70_000, 139_999] {
+                let (mut a, mut b) = (a.clone(), b.clone());
+                if at < 70_000 {
+                    a[at] = bad;
+                } else {
+                    b[at - 70_000] = bad;
+                }
+                out.fill(0.0);
+                assert!(!stack_rows(&[&a, &b], &mut out).unwrap(), "{bad} at {at}");
+                let same =
+                    |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(p, q)| p.to_bits() == q.to_bits());
+                assert!(same(&out[..70_000], &a) && same(&out[70_000..], &b));
+            }
+        }
     }
 
     #[test]

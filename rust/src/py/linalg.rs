@@ -280,13 +280,14 @@ pub fn all_finite<'py>(py: Python<'py>, a: PyReadonlyArrayDyn<'py, f64>) -> PyRe
     })
 }
 
-/// The equally long float64 vectors `inputs` as the rows of one new `(len(inputs), n)` array.
+/// The equally long float64 vectors `inputs` as the rows of one new `(len(inputs), n)` array,
+/// and whether every value is finite (checked in the same pass).
 #[pyfunction]
 #[pyo3(signature = (*, inputs))]
 pub fn stack_rows<'py>(
     py: Python<'py>,
     inputs: Vec<PyReadonlyArray1<'py, f64>>,
-) -> PyResult<Bound<'py, PyArray2<f64>>> {
+) -> PyResult<(Bound<'py, PyArray2<f64>>, bool)> {
     guarded("stack_rows", || {
         let rows: Vec<&[f64]> = inputs
             .iter()
@@ -296,8 +297,8 @@ pub fn stack_rows<'py>(
         let out = zeros_2d(py, rows.len(), n)?;
         // SAFETY: the array was just created here and is not visible to Python yet.
         let out_s = unsafe { out.as_slice_mut()? };
-        py.detach(|| crate::passes::stack_rows(&rows, out_s))?;
-        Ok(out)
+        let finite = py.detach(|| crate::passes::stack_rows(&rows, out_s))?;
+        Ok((out, finite))
     })
 }
 
