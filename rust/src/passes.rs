@@ -33,7 +33,7 @@ pub fn first_not_finite(a: &[f64]) -> Option<usize> {
 }
 
 /// [`all_finite`] of one block, without short-circuiting so that the test vectorises.
-fn block_finite(c: &[f64]) -> bool {
+pub(crate) fn block_finite(c: &[f64]) -> bool {
     !c.iter()
         .fold(false, |any, v| any | (v.to_bits() & EXPONENT == EXPONENT))
 }

@@ -12,6 +12,7 @@
 use rayon::prelude::*;
 
 use crate::error::{CoreError, CoreResult};
+use crate::passes::block_finite;
 
 /// How the history `a` is held in memory.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,7 +72,7 @@ pub fn superpose(
         .map(|(b, block)| {
             let first = b * BLOCK;
             fixed_or_dynamic(History { a, layout, n }, w, q, p, first, block);
-            block.iter().all(|v| v.is_finite())
+            block_finite(block)
         })
         .reduce(|| true, |x, y| x && y);
     Ok(finite)
@@ -141,7 +142,7 @@ pub fn superpose_planes(
                         *oi += wkj * a;
                     }
                 }
-                finite &= o.iter().all(|v| v.is_finite());
+                finite &= block_finite(o);
             }
             finite
         })

@@ -7,6 +7,7 @@ use super::load::{LoadTaps, Values};
 use super::system::*;
 use super::{CoupledConditions, CoupledLoad, CoupledSystem};
 use crate::error::{value_error, CoreError, CoreResult};
+use crate::passes::block_finite;
 use crate::superpose::combine;
 
 /// How nodal velocities are recovered from the nodal displacements.
@@ -186,7 +187,7 @@ pub(crate) fn check_force(sys: &CoupledSystem, force: Option<NodalForce>) -> Cor
 /// An overflow error naming the first node of the block (rows from node `first`) whose
 /// `what` is not finite: a value float64 cannot hold is never returned.
 fn not_finite(what: &str, first: usize, d: usize, values: &[f64]) -> CoreResult<()> {
-    if values.iter().all(|v| v.is_finite()) {
+    if block_finite(values) {
         return Ok(());
     }
     let i = values.iter().position(|v| !v.is_finite()).unwrap_or(0);
@@ -261,7 +262,7 @@ impl Recovery<'_, '_> {
                 10 => self.accelerations::<10>(first, v, a),
                 _ => self.accelerations::<0>(first, v, a),
             }
-            if !a.iter().all(|v| v.is_finite()) {
+            if !block_finite(a) {
                 // A non-finite force value makes its node's accelerations so: named before the
                 // overflow (the force is scanned only here).
                 let nodes = first..first + a.len() / d;
@@ -289,8 +290,8 @@ impl Recovery<'_, '_> {
                     }
                     None => {}
                 }
+                not_finite("acceleration", first, d, a)?;
             }
-            not_finite("acceleration", first, d, a)?;
         }
         not_finite("velocity", first, d, v)
     }
