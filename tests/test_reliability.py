@@ -173,6 +173,29 @@ def test_parameter_ratio_1e12_resolved_mesh_is_accurate_and_coarse_mesh_refuses_
         tf.free_response(RATIO_1E12, (0.0, 1.0), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
     with pytest.raises(tf.SolutionOverflowError, match="not representable in float64"):
         tf.solve_coupled(RATIO_1E12, t_span=(0.0, 1.0), n_elements=1000, initial=([1.0, 1.0], [0.0, 0.0]))
+    # The solution's own error, at its first node that is not finite, whether the rates are
+    # recovered (their finiteness then stands for the nodes') or not, free and driven.
+    messages = set()
+    for rates in ({}, {"derivatives": "none"}):
+        with pytest.raises(
+            tf.SolutionOverflowError, match=r"coupled solution is not representable in float64 \(first at node \d+\)"
+        ) as e:
+            tf.solve_coupled(RATIO_1E12, t_span=(0.0, 1.0), n_elements=1000, initial=([1.0, 1.0], [0.0, 0.0]), **rates)
+        messages.add(str(e.value))
+        with pytest.raises(
+            tf.SolutionOverflowError, match=r"coupled solution is not representable in float64 \(first at node \d+\)"
+        ) as e:
+            tf.forced_response(
+                RATIO_1E12,
+                (0.0, 1.0),
+                1000,
+                initial=([1.0, 1.0], [0.0, 0.0]),
+                ground=np.zeros(1001),
+                decoupling="coupled",
+                **rates,
+            )
+        messages.add(str(e.value))
+    assert len(messages) == 1, messages
 
 
 # ---- sizes and counts ----------------------------------------------------------------------

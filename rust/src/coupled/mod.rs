@@ -344,6 +344,44 @@ pub fn solve_coupled_into(
     residual: bool,
     x: &mut [f64],
 ) -> CoreResult<CoupledReport> {
+    solve_coupled_into_with(sys, cond, method, residual, x, true)
+}
+
+/// The error of a solution `x` that is not finite ([`solve_coupled_into`]'s own check): the
+/// load's first non-finite value when the solve left its scan to this point, else the first
+/// node that is not finite.
+pub(crate) fn check_solution(
+    sys: &CoupledSystem,
+    cond: CoupledConditions,
+    x: &[f64],
+) -> CoreResult<()> {
+    let Some(i) = first_not_finite(x) else {
+        return Ok(());
+    };
+    if matches!(cond, CoupledConditions::Initial { .. }) {
+        sys.validate()?;
+    }
+    Err(CoreError::Overflow {
+        message: format!(
+            "the coupled solution is not representable in float64 (first at node {})",
+            i / sys.dof
+        ),
+    })
+}
+
+/// [`solve_coupled_into`]; without `scan` an initial value solution's finiteness is left to
+/// the caller: a recovery of its rates reads every node but the first (given) one, and a rate
+/// is finite only if the nodes it reads are (`0 * inf` is NaN), so rates that are all finite
+/// show it; when they are not, [`check_solution`] gives the solution's error first.
+pub(crate) fn solve_coupled_into_with(
+    sys: &CoupledSystem,
+    cond: CoupledConditions,
+    method: CoupledMethod,
+    residual: bool,
+    x: &mut [f64],
+    scan: bool,
+) -> CoreResult<CoupledReport> {
+    let initial = matches!(cond, CoupledConditions::Initial { .. });
     // An initial value march reads every load value into the rows it marches, and a value
     // that is not finite makes every later node so: its load is scanned only when the
     // solution is not finite (or the march overflows), to name the value before the overflow.
@@ -392,13 +430,8 @@ pub fn solve_coupled_into(
             }
         }
     };
-    if let Some(i) = first_not_finite(x) {
-        return Err(named_first(CoreError::Overflow {
-            message: format!(
-                "the coupled solution is not representable in float64 (first at node {})",
-                i / d
-            ),
-        }));
+    if scan || !initial {
+        check_solution(sys, cond, x)?;
     }
     if residual {
         if let CoupledConditions::Boundary { start, end } = cond {

@@ -220,12 +220,20 @@ pub fn solve_coupled<'py>(
         let report = py.detach(|| -> Result<_, CoreError> {
             let parallel = threads != Some(1);
             let run = || -> Result<_, CoreError> {
-                let report = crate::coupled::solve_coupled_into(&sys, cond, method, residual, x)?;
+                // With the rates recovered, their finiteness shows the solution's (see
+                // `solve_coupled_into_with`): no scan of the nodes of its own.
+                let scan = rates.is_none() || v.is_none();
+                let report =
+                    crate::coupled::solve_coupled_into_with(&sys, cond, method, residual, x, scan)?;
                 if let (Some(r), Some(v)) = (rates, v) {
                     let x = &*x;
-                    crate::coupled::recover_rates_of_valid(
+                    let recovered = crate::coupled::recover_rates_of_valid(
                         &sys, cond, r, x, force, v, a, parallel,
-                    )?;
+                    );
+                    if recovered.is_err() && !scan {
+                        crate::coupled::check_solution(&sys, cond, x)?;
+                    }
+                    recovered?;
                 }
                 Ok(report)
             };
