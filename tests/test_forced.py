@@ -392,17 +392,18 @@ def test_bad_forcing_input_is_a_one_line_error(kwargs: dict[str, Any], error: ty
     assert "\n" not in str(info.value)
 
 
-class GaussHole(Harmonic):
-    """Finite at the nodes of a mesh of 0.01 s, not at one time between them (a Gauss point's)."""
+class Hole(Harmonic):
+    """Not finite at one entry of the values at the nodes of a mesh of 0.01 s (``nodes``) or at
+    its Gauss points (the other times asked for), finite elsewhere."""
 
-    def __init__(self, bad: str, value: float) -> None:
+    def __init__(self, bad: str, value: float, at: int = 37, nodes: bool = False) -> None:
         super().__init__(0.01, 3.0)
-        self.bad, self.value = bad, value
+        self.bad, self.value, self.at, self.nodes = bad, value, at, nodes
 
     def _holed(self, t: np.ndarray, values: np.ndarray, which: str) -> np.ndarray:
-        if which == self.bad and t.size > 101:
+        if which == self.bad and (t.size == 101) == self.nodes:
             values = values.copy()
-            values[37] = self.value
+            values[self.at] = self.value
         return values
 
     def displacement(self, t: np.ndarray) -> np.ndarray:
@@ -427,31 +428,11 @@ def test_a_ground_input_not_finite_at_a_gauss_point_is_named(decoupling: str, ba
             (0.0, 1.0),
             100,
             initial=([0.0, 0.0], [0.0, 0.0]),
-            ground=GaussHole(bad, value),
+            ground=Hole(bad, value),
             decoupling=decoupling,
             order=2,
             **kw,
         )
-
-
-class NodeHole(Harmonic):
-    """Not finite at one node of a mesh of 0.01 s (the values at the nodes), finite elsewhere."""
-
-    def __init__(self, bad: str, value: float, at: int) -> None:
-        super().__init__(0.01, 3.0)
-        self.bad, self.value, self.at = bad, value, at
-
-    def _holed(self, t: np.ndarray, values: np.ndarray, which: str) -> np.ndarray:
-        if which == self.bad and t.size == 101:
-            values = values.copy()
-            values[self.at] = self.value
-        return values
-
-    def displacement(self, t: np.ndarray) -> np.ndarray:
-        return self._holed(t, super().displacement(t), "displacement")
-
-    def velocity(self, t: np.ndarray) -> np.ndarray:
-        return self._holed(t, super().velocity(t), "velocity")
 
 
 @pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
@@ -465,8 +446,8 @@ def test_a_ground_input_not_finite_at_a_node_is_named(decoupling: str, bad: str,
     model = tf.SuspensionModel.paper()
     kw: dict[str, Any] = {"initial": ([0.0, 0.0], [0.0, 0.0]), "decoupling": decoupling}
     with pytest.raises(ValueError, match=rf"^ground\.{bad}: the callable returned a non-finite value \(flat entry {at}\)$"):
-        tf.forced_response(model, (0.0, 1.0), 100, ground=NodeHole(bad, value, at), **kw)
-    two = (np.eye(2), [Harmonic(0.01, 3.0), NodeHole(bad, value, at)])
+        tf.forced_response(model, (0.0, 1.0), 100, ground=Hole(bad, value, at, nodes=True), **kw)
+    two = (np.eye(2), [Harmonic(0.01, 3.0), Hole(bad, value, at, nodes=True)])
     with pytest.raises(
         ValueError, match=rf"^ground\[1\]\[1\]\.{bad}: the callable returned a non-finite value \(flat entry {at}\)$"
     ):
