@@ -289,9 +289,8 @@ fn lockstep_maps<R: RowSource>(
     let mut w = Lanes::new(0.0, 0.0);
     let mut local = [[0.0f64; LANES]; SUB_BLOCK];
     if let Some(kept) = keep.as_deref_mut() {
-        // Every lane's loads first, one lane's run after another: each input is read in
-        // order from one place at a time, not from every lane's at once.
-        fill_loads(rows, &b[..lanes], &mut kept[..common]);
+        // Every lane's loads of the common steps first, one lane's run after another.
+        gather_loads(rows, &b[..lanes], 0, &mut kept[..common]);
     }
     let mut k = 0;
     while k < common {
@@ -606,28 +605,15 @@ impl Lanes {
 }
 
 /// `f[s][l]`: the load of step `k + s` of lane `l`, whose steps start at row `from[l]`
-/// (lanes beyond `from.len()` keep theirs: they march and write nothing).
+/// (lanes beyond `from.len()` keep theirs: they march and write nothing). Lane after lane, so
+/// that each input is read in order from one place at a time, not from every lane's at once.
 #[inline(always)]
 fn gather_loads<R: RowSource>(rows: &R, from: &[usize], k: usize, f: &mut [[f64; LANES]]) {
     let mut run = [0.0f64; SUB_BLOCK];
-    let run = &mut run[..f.len()];
     for (l, &j0) in from.iter().enumerate() {
-        rows.load_run(j0 + k, run);
-        for (fs, &x) in f.iter_mut().zip(run.iter()) {
-            fs[l] = x;
-        }
-    }
-}
-
-/// `f[s][l]`: the load of step `s` of lane `l` (from row `from[l]`) for every step of `f`,
-/// formed lane after lane ([`gather_loads`]'s values).
-#[inline(always)]
-fn fill_loads<R: RowSource>(rows: &R, from: &[usize], f: &mut [[f64; LANES]]) {
-    let mut run = [0.0f64; DERIVATIVE_BLOCK];
-    for (l, &j0) in from.iter().enumerate() {
-        for (c, fs) in f.chunks_mut(DERIVATIVE_BLOCK).enumerate() {
+        for (c, fs) in f.chunks_mut(SUB_BLOCK).enumerate() {
             let run = &mut run[..fs.len()];
-            rows.load_run(j0 + c * DERIVATIVE_BLOCK, run);
+            rows.load_run(j0 + k + c * SUB_BLOCK, run);
             for (s, &x) in fs.iter_mut().zip(run.iter()) {
                 s[l] = x;
             }
@@ -2022,8 +2008,8 @@ mod tests {
     #[test]
     fn uniform_loads_from_inputs_are_the_interior_loads() {
         // Loads formed from two inputs (a ground input's z and z'), orders 1-3: runs across
-        // several blocks of the run (and a partial one), forwards and backwards, and the one
-        // lane-by-lane fill of a group's loads, against the rows one at a time.
+        // several blocks of the run (and a partial one), forwards and backwards, and the
+        // lane-by-lane gather of a group's loads, against the rows one at a time.
         let n = 3000;
         for order in 1..=3 {
             let q = crate::assembly::gauss_points_per_element(order);
@@ -2074,7 +2060,7 @@ mod tests {
                 };
                 let from = [1, 60, 61, 1800];
                 let mut f = vec![[0.0f64; LANES]; 1100];
-                fill_loads(&rows, &from, &mut f);
+                gather_loads(&rows, &from, 0, &mut f);
                 for (l, &j0) in from.iter().enumerate() {
                     for (k, fs) in f.iter().enumerate() {
                         assert_eq!(fs[l].to_bits(), rows.step_row(j0 + k).load.to_bits());

@@ -358,15 +358,28 @@ pub(crate) fn check_solution(
     let Some(i) = first_not_finite(x) else {
         return Ok(());
     };
-    if matches!(cond, CoupledConditions::Initial { .. }) {
-        sys.validate()?;
+    Err(load_first(
+        sys,
+        cond,
+        CoreError::Overflow {
+            message: format!(
+                "the coupled solution is not representable in float64 (first at node {})",
+                i / sys.dof
+            ),
+        },
+    ))
+}
+
+/// `e`, or the load's error when the solve of `cond` left the load's scan to its failure (an
+/// initial value problem) and a load value is not finite.
+fn load_first(sys: &CoupledSystem, cond: CoupledConditions, e: CoreError) -> CoreError {
+    match (
+        matches!(cond, CoupledConditions::Initial { .. }),
+        sys.validate(),
+    ) {
+        (true, Err(load)) => load,
+        _ => e,
     }
-    Err(CoreError::Overflow {
-        message: format!(
-            "the coupled solution is not representable in float64 (first at node {})",
-            i / sys.dof
-        ),
-    })
 }
 
 /// [`solve_coupled_into`]; without `scan` an initial value solution's finiteness is left to
@@ -381,18 +394,12 @@ pub(crate) fn solve_coupled_into_with(
     x: &mut [f64],
     scan: bool,
 ) -> CoreResult<CoupledReport> {
-    let initial = matches!(cond, CoupledConditions::Initial { .. });
     // An initial value march reads every load value into the rows it marches, and a value
     // that is not finite makes every later node so: its load is scanned only when the
     // solution is not finite (or the march overflows), to name the value before the overflow.
     let deferred = matches!(cond, CoupledConditions::Initial { .. });
     sys.check(!deferred)?;
-    let named_first = |e: CoreError| -> CoreError {
-        match (deferred, sys.validate()) {
-            (true, Err(load)) => load,
-            _ => e,
-        }
-    };
+    let named_first = |e: CoreError| load_first(sys, cond, e);
     let d = sys.dof;
     let n = sys.n_elements;
     let total = (n + 1)
@@ -430,7 +437,7 @@ pub(crate) fn solve_coupled_into_with(
             }
         }
     };
-    if scan || !initial {
+    if scan || !deferred {
         check_solution(sys, cond, x)?;
     }
     if residual {
