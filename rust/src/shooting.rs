@@ -304,13 +304,13 @@ fn lockstep_maps<R: RowSource>(
         };
         if known.is_some() {
             for fs in f.iter() {
-                w.step::<true>(&row, fs);
+                w.step(&row, fs);
             }
         } else {
             for fs in f.iter() {
                 u.step(&row, false);
                 v.step(&row, false);
-                w.step::<true>(&row, fs);
+                w.step(&row, fs);
             }
         }
         k += count;
@@ -574,17 +574,14 @@ impl Lanes {
             ..Lanes::default()
         }
     }
-    /// [`Chain::step`] of every lane with the shared coefficients of `row`: with `LOAD` each
-    /// lane's load `f[l]` added as the chain adds it (a zero load gives `Chain::step(row,
-    /// false)`), without it no load term at all.
+    /// [`Chain::step`] of every lane with the shared coefficients of `row`, each lane's load
+    /// `f[l]` added as the chain adds it (a zero load gives `Chain::step(row, false)`).
     #[inline(always)]
-    fn step<const LOAD: bool>(&mut self, row: &StepRow, f: &[f64; LANES]) {
+    fn step(&mut self, row: &StepRow, f: &[f64; LANES]) {
         for l in 0..LANES {
             let mut inc = row.gap * (self.delta[l] + self.delta_lo[l])
                 - row.sum * (self.eta[l] + self.eta_lo[l]);
-            if LOAD {
-                inc += f[l];
-            }
+            inc += f[l];
             let inc = inc * row.inv_upper;
             let (dn, err) = two_sum(self.delta[l], inc);
             self.delta[l] = dn;
@@ -636,14 +633,14 @@ struct Lockstep {
 
 impl Lockstep {
     /// Steps `k0..k1` of every lane with the coefficients of `row`, shared by every row, and
-    /// with `LOAD` each row's own load from `rows`. The nodes of [`SUB_BLOCK`] steps are held
+    /// each row's own load from `rows`. The nodes of [`SUB_BLOCK`] steps are held
     /// in a small buffer; their statistics are taken there, across the lanes, and then they
     /// are copied to each task's contiguous run. Lanes beyond `tasks` march too and write
     /// nothing. `kept` holds the loads of the steps when the maps just marched them
     /// ([`lockstep_maps`]), else they are gathered from `rows`.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn march<R: RowSource, const RES: bool, const LOAD: bool>(
+    fn march<R: RowSource, const RES: bool>(
         &mut self,
         row: &StepRow,
         rows: &R,
@@ -664,24 +661,22 @@ impl Lockstep {
         while k < k1 {
             let count = SUB_BLOCK.min(k1 - k);
             let f: &[[f64; LANES]] = match kept {
-                Some(kept) if LOAD => &kept[k..k + count],
-                _ => {
-                    if LOAD {
-                        gather_loads(rows, from, k, &mut f[..count]);
-                    }
+                Some(kept) => &kept[k..k + count],
+                None => {
+                    gather_loads(rows, from, k, &mut f[..count]);
                     &f[..count]
                 }
             };
             for (nodes, fs) in held.iter_mut().zip(f) {
-                ch.step::<LOAD>(row, fs);
+                ch.step(row, fs);
                 for l in 0..LANES {
                     nodes[l] = ch.eta[l] + ch.eta_lo[l];
                 }
             }
             // Steps 0 and 1 have no row of the task centred behind them.
             let first = 2usize.saturating_sub(k).min(count);
-            self.take_stats::<false, LOAD>(row, &held[..first], &f[..first]);
-            self.take_stats::<RES, LOAD>(row, &held[first..count], &f[first..count]);
+            self.take_stats::<false>(row, &held[..first], &f[..first]);
+            self.take_stats::<RES>(row, &held[first..count], &f[first..count]);
             for (l, t) in tasks.iter_mut().enumerate() {
                 // The lane's nodes in physical order, then to the task's run.
                 let mut col = [0.0f64; SUB_BLOCK];
@@ -710,10 +705,9 @@ impl Lockstep {
     }
 
     /// The statistics of the held nodes, in marching order, as the row-by-row march takes
-    /// them: with `RES` the residual of the row centred one node back (with `LOAD` its load
-    /// from `f`, else the shared row's).
+    /// them: with `RES` the residual of the row centred one node back, with its load from `f`.
     #[inline(always)]
-    fn take_stats<const RES: bool, const LOAD: bool>(
+    fn take_stats<const RES: bool>(
         &mut self,
         row: &StepRow,
         held: &[[f64; LANES]],
@@ -731,8 +725,7 @@ impl Lockstep {
             for l in 0..LANES {
                 let x = nodes[l];
                 if RES {
-                    let load = if LOAD { f[s][l] } else { row.load };
-                    rmax[l] = fmax(rmax[l], row.residual_with(load, p2[l], p1[l], x));
+                    rmax[l] = fmax(rmax[l], row.residual_with(f[s][l], p2[l], p1[l], x));
                 }
                 xmax[l] = fmax(xmax[l], x.abs());
                 nf[l] += x - x;
@@ -961,7 +954,7 @@ fn march_group<R: RowSource, const RES: bool, const DER: bool>(
         while k0 < stop {
             let k1 = (k0 + DERIVATIVE_BLOCK).min(stop);
             // Without derivatives nothing reads the nodes back soon: they are streamed.
-            ls.march::<R, RES, true>(&row, rows, tasks, (k0, k1), !DER, kept);
+            ls.march::<R, RES>(&row, rows, tasks, (k0, k1), !DER, kept);
             if DER {
                 for t in tasks.iter_mut() {
                     derive(t, k1 - 1, &uc);
