@@ -383,13 +383,44 @@ def raising(t: np.ndarray) -> np.ndarray:
         ({"ground": (np.ones((2, 2)), [np.zeros(101)])}, ValueError, r"ground: 2 influence columns but 1 inputs"),
         ({"ground": lambda t: t[:-1]}, ValueError, r"ground: the callable returned shape"),
         ({"suspension": [(0, 5)], "ground": np.zeros(101)}, ValueError, r"suspension\[0\]"),
+        # complex values would lose their imaginary part, bools are not forces: refused, not cast
+        ({"load": np.ones((101, 2)) * 1j}, TypeError, r"load: expected real numbers, got complex"),
+        ({"load": np.ones((101, 2), dtype=bool)}, TypeError, r"load: expected real numbers, got dtype bool"),
+        (
+            {"load": lambda t: 1j * np.ones((len(t), 2))},
+            TypeError,
+            r"load: the callable must return real numbers, got dtype complex128",
+        ),
+        (
+            {"load": lambda t: np.ones((len(t), 2), dtype=bool)},
+            TypeError,
+            r"load: the callable must return real numbers, got dtype bool",
+        ),
+        ({"ground": np.ones(101) * 1j}, TypeError, r"ground: expected real numbers, got complex"),
+        ({"ground": lambda t: 1j * t}, TypeError, r"ground: the callable must return real numbers, got dtype complex128"),
+        (
+            {"ground": (np.ones((2, 1)) * 1j, [np.zeros(101)])},
+            TypeError,
+            r"ground: influence_matrix: expected real numbers, got complex",
+        ),
+        # an index of 0.5 is no coordinate (it was read as 0)
+        ({"suspension": [(0.5, 1)], "ground": np.zeros(101)}, TypeError, r"suspension\[0\]: expected a pair of integer"),
+        # the forcing's times and values are sized before any is made
+        (
+            {"ground": np.zeros(101), "n_elements": 10**15},
+            MemoryError,
+            r"n_elements=1000000000000000: the load and ground input .* GiB but only",
+        ),
+        ({"load": lambda t: np.zeros((len(t), 2)), "n_elements": 10**15}, MemoryError, r"GiB but only"),
     ],
 )
 def test_bad_forcing_input_is_a_one_line_error(kwargs: dict[str, Any], error: type, match: str) -> None:
     model = tf.SuspensionModel.paper()
-    with pytest.raises(error, match=match) as info:
-        tf.forced_response(model, (0.0, 1.0), 100, initial=([0.0, 0.0], [0.0, 0.0]), **kwargs)
-    assert "\n" not in str(info.value)
+    n = kwargs.pop("n_elements", 100)
+    for decoupling in ("rayleigh", "coupled"):
+        with pytest.raises(error, match=match) as info:
+            tf.forced_response(model, (0.0, 1.0), n, initial=([0.0, 0.0], [0.0, 0.0]), decoupling=decoupling, **kwargs)
+        assert "\n" not in str(info.value)
 
 
 class Hole(Harmonic):
@@ -586,6 +617,21 @@ def test_two_contacts_with_their_own_springs_and_dampers_match_the_coupled_stead
 
 
 REST2 = ([0.0, 0.0], [0.0, 0.0])
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_undamped_drops_ground_dampers_given_directly(decoupling: str) -> None:
+    # (G_k, G_b, inputs) with G_b = B R is the (R, inputs) form; damped=False drops B, so G_b
+    # too: the run equals the one with G_b = 0, and the one given by R.
+    model = tf.SuspensionModel.paper()
+    ones = np.ones((2, 1))
+    ground = Harmonic(0.02, 2 * np.pi * 1.3)
+    kw: dict[str, Any] = {"initial": REST2, "decoupling": decoupling, "damped": False}
+    direct = tf.forced_response(model, (0.0, 4.0), 4000, ground=(model.stiffness @ ones, model.damping @ ones, [ground]), **kw)
+    no_dampers = tf.forced_response(model, (0.0, 4.0), 4000, ground=(model.stiffness @ ones, 0 * ones, [ground]), **kw)
+    by_r = tf.forced_response(model, (0.0, 4.0), 4000, ground=(ones, [ground]), **kw)
+    assert np.array_equal(direct.x, no_dampers.x) and np.array_equal(direct.a, no_dampers.a)
+    np.testing.assert_allclose(direct.x, by_r.x, rtol=0, atol=1e-14 * np.max(np.abs(by_r.x)))
 
 
 @pytest.mark.parametrize(

@@ -1022,3 +1022,63 @@ def test_check_memory_reads_the_process_limits(monkeypatch):
 def test_coupled_batch_conditions_not_whole_sets_name_first():
     with pytest.raises(ValueError, match=r"conditions\.first: length 3 is not a whole number of condition sets of 2"):
         CORE_CALLS["coupled batch not whole sets"]()
+
+
+# ---- explicit nodes nearly equal, horizons beyond float64 ------------------------------------
+
+
+def test_nodes_closer_than_float64_resolves_are_refused_as_the_uniform_mesh_refuses_them():
+    # merging two grids with np.unique leaves 0.1 * 3 and linspace's 0.3 one spacing apart
+    nodes = np.unique(np.concatenate([np.linspace(0.0, 3.0, 3001), [0.1 * k for k in range(31)]]))
+    for decoupling in ("rayleigh", "coupled"):
+        with pytest.raises(ValueError, match=r"^nodes: entries \d+ and \d+ .* float64 spacings apart: .* merge them$"):
+            tf.free_response(PAPER, None, None, nodes=nodes, initial=B0, decoupling=decoupling)
+    with pytest.raises(ValueError, match=r"^nodes: entries"):
+        tf.solve_modal(omega2=1.0, nodes=nodes, initial=(1.0, 0.0))
+
+
+@pytest.mark.parametrize("decoupling", ["diagonal", "coupled"])
+def test_an_element_a_few_spacings_long_is_reported_and_its_error_stays_within_the_note(decoupling):
+    # The rounding near an element of h = k float64 spacings of its times is bounded by about
+    # 1 / k relative (the note's figure); elements of 2**20 spacings or more are not reported.
+    base = tf.free_response(PAPER, (0.0, 3.0), 3000, initial=B0, order=3, decoupling=decoupling)
+    for h, noted in ((1e-15, True), (1e-6, False)):
+        nodes = np.sort(np.r_[base.t, 1.0 + h])
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            r = tf.free_response(PAPER, None, None, nodes=nodes, initial=B0, order=3, decoupling=decoupling)
+        notes = [str(w.message) for w in caught if str(w.message).startswith("nodes: element")]
+        assert len(notes) == (1 if noted else 0)
+        spacings = float(nodes[np.searchsorted(nodes, 1.0 + h)] - 1.0) / (np.finfo(float).eps * (1.0 + h))
+        keep = np.searchsorted(r.t, base.t)
+        assert np.array_equal(r.t[keep], base.t)
+        for a, b in ((r.x[keep], base.x), (r.v[keep], base.v)):
+            assert np.max(np.abs(a - b)) / np.max(np.abs(b)) <= 1.0 / spacings
+        if noted:
+            assert f"up to about {1.0 / spacings:.1g} relative" in notes[0]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", tf.TractorFemWarning)
+                sol = tf.solve_coupled(PAPER, nodes=nodes, initial=B0, order=3)
+            assert notes[0] in sol.warnings  # and on the solution, as every degraded result
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda span: tf.free_response(PAPER, span, 100, initial=B0),
+        lambda span: tf.free_response(PAPER, span, 100, initial=B0, decoupling="coupled"),
+        lambda span: tf.solve_modal(omega2=7.0, damping=1.0, t_span=span, n_elements=100, initial=(1.0, 0.0)),
+        lambda span: tf.solve_coupled(PAPER, t_span=span, n_elements=100, initial=B0),
+    ],
+)
+def test_horizons_beyond_float64_are_named_errors_or_warned_results(call):
+    with pytest.raises(ValueError, match=r"^t_span: the horizon t2 - t1 of .* is beyond float64$"):
+        call((-1e308, 1e308))
+    # 1e300 s in 100 elements: no accuracy at all, said so (never a bare OverflowError)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            call((0.0, 1e300))
+        except tf.TractorFemError:
+            return
+    assert any(issubclass(w.category, tf.CoarseMeshWarning) for w in caught)

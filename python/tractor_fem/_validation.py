@@ -17,6 +17,7 @@ __all__ = [
     "as_count",
     "as_float",
     "as_pair",
+    "as_real_array",
     "as_span",
     "as_symmetric_matrix",
     "as_vector",
@@ -67,6 +68,8 @@ def as_span(name: str, value: Any) -> tuple[float, float]:
     t2 = as_float(f"{name}[1]", t2)
     if not t2 > t1:
         raise ValueError(f"{name}: must satisfy t1 < t2, got ({t1}, {t2})")
+    if not np.isfinite(t2 - t1):
+        raise ValueError(f"{name}: the horizon t2 - t1 of ({t1}, {t2}) is beyond float64")
     return t1, t2
 
 
@@ -97,6 +100,13 @@ def _real_array(name: str, value: Any, expected: str, ragged: str | None) -> np.
     if np.iscomplexobj(arr):
         raise TypeError(f"{name}: expected real numbers, got complex")
     return arr
+
+
+def as_real_array(name: str, value: Any, expected: str) -> npt.NDArray[np.float64]:
+    """``value`` as a float64 array of any shape (the caller's own where it is one already).
+    Strings, bools, complex numbers and ragged sequences are refused with ``"{name}: expected
+    {expected}, ..."`` rather than cast."""
+    return np.asarray(_real_array(name, value, expected, expected), dtype=np.float64)
 
 
 def as_vector(name: str, value: Any, *, length: int | None = None, check_finite: bool = True) -> npt.NDArray[np.float64]:

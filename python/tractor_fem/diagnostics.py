@@ -174,6 +174,15 @@ def amplification(omega_d: float, span: float) -> float:
     return math.inf if s == 0.0 else 1.0 / s
 
 
+def _pow(x: float, p: int) -> float:
+    """``x ** p`` of a non-negative ``x``, ``inf`` where it is beyond float64 (Python's float
+    power raises there)."""
+    try:
+        return x**p
+    except OverflowError:
+        return math.inf
+
+
 def predicted_error(m: float, c: float, k: float, span: float, h: float, order: int, kind: str) -> float:
     """Predicted relative error (of max|eta|) of degree-``order`` elements of length ``h`` (s)
     over a horizon ``span`` (s).
@@ -193,12 +202,12 @@ def predicted_error(m: float, c: float, k: float, span: float, h: float, order: 
     p2 = 2 * order
     slow, fast = sorted(_roots(m, c, k), key=lambda z: -z.real)
     rate = max(abs(slow), abs(fast))
-    total = BASE * cp * (rate * h) ** p2
+    total = BASE * cp * _pow(rate * h, p2)
     w = math.sqrt(abs(k / m))
     near = NEAR_CRITICAL[order] if k > 0.0 and abs(c / (2.0 * m * w) - 1.0) < 0.3 else 1.0
-    d_slow = near * cp * abs(slow) ** (p2 + 1) * h**p2
-    d_fast = near * cp * abs(fast) ** (p2 + 1) * h**p2
-    delta = 2.0 * cp * w * w * (w * h) ** p2
+    d_slow = near * cp * _pow(abs(slow), p2 + 1) * _pow(h, p2)
+    d_fast = near * cp * _pow(abs(fast), p2 + 1) * _pow(h, p2)
+    delta = 2.0 * cp * w * w * _pow(w * h, p2)
     gap = 0.5 * abs(slow - fast)
     decay = -slow.real
     wd = _damped_frequency(m, c, k)
@@ -227,11 +236,11 @@ def check_mode(m: float, c: float, k: float, t1: float, t2: float, h: float, ord
     else:
         need = n if math.isfinite(err) else -1
     wd = _damped_frequency(m, c, k)
-    if wd > 0.0:
+    if wd > 0.0 and math.isfinite(wd * span):
         half = wd * span / math.pi
         nearest = round(half)
         dist = abs(math.remainder(wd * span, math.pi))
-        phase = ORDER_CONSTANTS[order] * wd * (math.sqrt(abs(k / m)) * h) ** (2 * order) * span
+        phase = ORDER_CONSTANTS[order] * wd * _pow(math.sqrt(abs(k / m)) * h, 2 * order) * span
     else:
         half, nearest, dist, phase = math.nan, 0, math.nan, 0.0
     amp = amplification(wd, span) if kind == "boundary" else 1.0

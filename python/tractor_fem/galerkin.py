@@ -367,9 +367,18 @@ def evaluate_load(
     except Exception as exc:
         raise ValueError(f"{name}: the callable raised {type(exc).__name__}: {exc}") from exc
     try:
-        arr = np.asarray(out, dtype=np.float64)
+        raw = np.asarray(out)
     except (TypeError, ValueError) as exc:
         raise TypeError(f"{name}: the callable must return real numbers, got {type(out).__name__}") from exc
+    # bools, strings and complex numbers are refused rather than cast (a complex value would
+    # lose its imaginary part); Python objects only if each is a real number
+    numeric = np.issubdtype(raw.dtype, np.number) or raw.dtype == object
+    if raw.dtype == bool or not numeric or np.iscomplexobj(raw):
+        raise TypeError(f"{name}: the callable must return real numbers, got dtype {raw.dtype}")
+    try:
+        arr = np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name}: the callable must return real numbers, got dtype {raw.dtype}") from exc
     if arr.shape != shape:
         raise ValueError(f"{name}: the callable returned shape {arr.shape} for {t.size} times, expected {shape}")
     if check_finite:
@@ -419,9 +428,12 @@ def _load_forms(
     if isinstance(load, GaussPointLoad):
         return _gauss_form(name, load, count, n, order)
     if callable(load):
+        width = () if count is None else (count,)
+        # before any is made: the node and Gauss-point times, and the values there
+        per_time = 1 + (1 if count is None else count)
+        check_memory(f"{name}: n_elements={n}, the callable's times and values", per_time * ((n + 1) + n * (order + 1)))
         t = node_times(t1, t2, n, nodes)
         tg = gauss_times(t, order).reshape(-1)
-        width = () if count is None else (count,)
         nodal = evaluate_load(name, load, t, (t.size, *width))
         gauss = evaluate_load(name, load, tg, (tg.size, *width))
         if count is not None:

@@ -200,6 +200,37 @@ class Problem:
                 warnings.warn(note, TractorFemWarning, stacklevel=stacklevel + 1)
 
 
+#: Elements of explicit ``nodes`` this many float64 spacings of their times long or shorter are
+#: refused, as the uniform mesh refuses them (:func:`resolve_mesh`).
+_UNRESOLVED_SPACINGS = 4.0
+#: Elements shorter than this many spacings of their times are reported (:func:`near_duplicates`).
+_NEAR_DUPLICATE_SPACINGS = 2.0**20
+
+
+def _spacings(t: FloatArray, dt: FloatArray) -> FloatArray:
+    """Length of each element in float64 spacings (``eps * max(|t_i|, |t_i+1|)``) of its times."""
+    scale = np.maximum(np.abs(t[:-1]), np.abs(t[1:]))
+    with np.errstate(divide="ignore"):
+        return np.asarray(dt / (np.finfo(float).eps * scale))
+
+
+def near_duplicates(t: FloatArray) -> str | None:
+    """The note on explicit ``nodes`` whose shortest element is only a few float64 spacings of
+    its times long (nearly the same time twice, as merging two grids with ``np.unique`` leaves
+    them): the solution next to it carries rounding errors up to about ``eps |t| / h``
+    relative, far above the discretisation error. None when every element is longer."""
+    spacings = _spacings(t, np.diff(t))
+    i = int(np.argmin(spacings))
+    if not spacings[i] < _NEAR_DUPLICATE_SPACINGS:
+        return None
+    h = float(t[i + 1] - t[i])
+    return (
+        f"nodes: element {i} ({t[i]!r} to {t[i + 1]!r} s) is {h:.3g} s long, {spacings[i]:.3g} float64 spacings of its "
+        f"times: the solution near it may carry rounding errors up to about {1.0 / spacings[i]:.1g} relative; "
+        "merge nearly equal nodes"
+    )
+
+
 def resolve_mesh(t_span: Any, n_elements: Any, nodes: Any, resolve: bool) -> tuple[float, float, int, FloatArray | None]:
     if nodes is not None:
         t = as_vector("nodes", nodes)
@@ -209,6 +240,13 @@ def resolve_mesh(t_span: Any, n_elements: Any, nodes: Any, resolve: bool) -> tup
         if not np.all(dt > 0):
             i = int(np.flatnonzero(~(dt > 0))[0])
             raise ValueError(f"nodes: must be strictly increasing (entries {i} and {i + 1})")
+        spacings = _spacings(t, dt)
+        if not np.all(spacings > _UNRESOLVED_SPACINGS):
+            i = int(np.flatnonzero(~(spacings > _UNRESOLVED_SPACINGS))[0])
+            raise ValueError(
+                f"nodes: entries {i} and {i + 1} ({t[i]!r}, {t[i + 1]!r}) are {spacings[i]:.3g} float64 spacings apart: "
+                "an element that short cannot be resolved; merge them"
+            )
         if t_span is not None:
             t1, t2 = as_span("t_span", t_span)
             if (t1, t2) != (t[0], t[-1]):
@@ -316,6 +354,9 @@ def build_problem(
         raise ValueError(f"order: the {backend} backend has linear elements only (order=1)")
 
     t1, t2, n, node_arr = resolve_mesh(t_span, n_elements, nodes, resolve=not shape.startswith("coupled"))
+    close = None if node_arr is None else near_duplicates(node_arr)
+    if close is not None:
+        notes.append(close)
     if shape == "coupled_batch" and node_arr is not None:
         raise ValueError("nodes: the coupled batch solver needs a uniform mesh (give t_span and n_elements)")
     if shape == "coupled_batch" and order_n != 1:

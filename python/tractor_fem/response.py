@@ -22,6 +22,7 @@ the static equilibrium ``x = R z``.
 from __future__ import annotations
 
 import dataclasses
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Unpack
@@ -30,7 +31,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core, coupled
-from ._validation import all_finite, as_coordinates, check_finite_result, one_condition, one_of
+from ._validation import (
+    all_finite,
+    as_coordinates,
+    as_real_array,
+    check_finite_result,
+    check_memory,
+    one_condition,
+    one_of,
+)
 from .galerkin import (
     BatchSolution,
     FiniteGaussPointLoad,
@@ -247,7 +256,7 @@ def forced_response(
     ----------
     model, t_span, n_elements, boundary, initial, decoupling, damped, nodes, order, output_every, options
         As in :func:`free_response` (``damped=False`` drops ``B``, so also the ground damping
-        term ``B R z'``). The conditions are physical (m, m/s), in the absolute
+        term ``B R z'``, or ``G_b z'`` where the ground dampers are given). The conditions are physical (m, m/s), in the absolute
         coordinates: with a ground offset ``z`` the static equilibrium is ``x = R z``, so a run
         that starts at rest on a raised ground needs ``initial=(R z(t1), R z'(t1))``.
     load : array_like or callable, optional
@@ -290,7 +299,7 @@ def forced_response(
     forced = load is not None or ground is not None
     physical = model if damped else model.undamped()
     if decoupling == "coupled":
-        forcing = _forcing(physical, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
+        forcing = _forcing(physical, bool(damped), t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
         return _coupled_response(
             model, physical, bool(damped), t_span, n_elements, boundary, initial, nodes, order, forcing, output_every,
             options, overrides,
@@ -308,7 +317,7 @@ def forced_response(
         eta_b = modal.to_modal(second)
     check_finite_result(f"the modal projection Phi^T M x of {name}", **{f"{name}[0]": eta_a, f"{name}[1]": eta_b})
     damping = modal.modal_damping if damped else np.zeros(modal.n_modes)
-    forcing = _forcing(physical, t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
+    forcing = _forcing(physical, bool(damped), t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
     batch = solve_modal_batch(
         omega2=modal.omega2,
         damping=damping,
@@ -500,12 +509,7 @@ def _ground_input(
         z = evaluate_load(name, value, t, (t.size,), check_finite=False)
         at_nodes.append((name, z))
     else:
-        if isinstance(value, (str, bytes)):
-            raise TypeError(f"{name}: expected a GroundInput, an array of nodal values or a callable, got {type(value).__name__}")
-        try:
-            z = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise TypeError(f"{name}: expected a GroundInput, an array of nodal values or a callable") from None
+        z = as_real_array(name, value, "a GroundInput, an array of nodal values or a callable")
         if z.shape != t.shape:
             raise ValueError(f"{name}: expected {t.size} nodal values (one per node), got shape {z.shape}")
         if not all_finite(z):
@@ -519,6 +523,7 @@ def _ground_input(
 
 def _forcing(
     model: SuspensionModel,
+    damped: bool,
     t_span: Any,
     n_elements: Any,
     nodes: Any,
@@ -532,6 +537,16 @@ def _forcing(
     if order not in (1, 2, 3) or isinstance(order, bool):
         raise ValueError(f"order: must be 1, 2 or 3, got {order!r}")
     q = int(order) + 1
+    form = None if ground is None else _ground_form(model, ground)
+    # Before any of them is made: the node and Gauss-point times, the values of a callable
+    # load there (and its copy), each ground input's displacement and velocity there and the
+    # copy of the nodal ones.
+    m_in = 0 if form is None else form[1].shape[1]
+    per_node = 1 + (0 if load is None else 2 * d) + 4 * m_in
+    per_gauss = 1 + (0 if load is None else 2 * d) + 2 * m_in
+    check_memory(
+        f"n_elements={n}: the load and ground input at the nodes and Gauss points", per_node * (n + 1) + per_gauss * n * q
+    )
     t = node_times(t1, t2, n, node_arr)
     tg = gauss_times(t, int(order)).reshape(-1)
     s = np.asarray(0.5 * (np.polynomial.legendre.leggauss(q)[0] + 1.0), dtype=np.float64)
@@ -544,12 +559,7 @@ def _forcing(
             load_nodes = evaluate_load("load", load, t, (t.size, d))
             f_gauss = evaluate_load("load", load, tg, (tg.size, d)).copy()
         else:
-            if isinstance(load, (str, bytes)):
-                raise TypeError(f"load: expected an array of shape ({n + 1}, {d}) or a callable, got {type(load).__name__}")
-            try:
-                arr = np.asarray(load, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise TypeError(f"load: expected an array of shape ({n + 1}, {d}) or a callable") from None
+            arr = as_real_array("load", load, f"an array of shape ({n + 1}, {d}) or a callable")
             if arr.shape != (n + 1, d):
                 raise ValueError(f"load: expected shape ({n + 1}, {d}) (nodes, coordinates), got {arr.shape}")
             if not all_finite(arr):
@@ -566,9 +576,10 @@ def _forcing(
     input_weights: _Array | None = None
     inputs_nodal: _Array | None = None
     deferred: list[tuple[str, _Array]] = []
-    if ground is not None:
-        influence, kr, br, inputs, names = _ground_form(model, ground)
-        m_in = kr.shape[1]
+    if form is not None:
+        influence, kr, br, inputs, names = form
+        if not damped:  # ground dampers given directly (G_b) go with the model's
+            br = np.zeros_like(br)
         zs, zds, zgs, zdgs = [], [], [], []
         at_nodes: list[tuple[str, _Array]] = []
         for nm, inp in zip(names, inputs, strict=False):
@@ -630,10 +641,7 @@ def _forcing(
 
 def _matrix_of(name: str, value: Any, d: int) -> _Array:
     """A finite ``(d, n_inputs)`` matrix, or a one-line error naming ``name``."""
-    try:
-        out = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a ({d}, n_inputs) matrix of numbers") from None
+    out = np.array(as_real_array(name, value, f"a ({d}, n_inputs) matrix of numbers"))
     if out.ndim != 2 or out.shape[0] != d or out.shape[1] == 0:
         raise ValueError(f"{name} must have shape ({d}, n_inputs), got {out.shape}")
     if not all_finite(out):
@@ -687,9 +695,9 @@ def _pairs(suspension: Any, d: int) -> tuple[tuple[int, int], ...]:
         raise TypeError("suspension: expected a sequence of coordinate pairs (i, j)") from None
     for k, p in enumerate(items):
         try:
-            i, j = (int(v) for v in p)
+            i, j = (operator.index(v) for v in p)
         except (TypeError, ValueError):
-            raise TypeError(f"suspension[{k}]: expected a pair of coordinate indices, got {p!r}") from None
+            raise TypeError(f"suspension[{k}]: expected a pair of integer coordinate indices, got {p!r}") from None
         if not (0 <= i < d and 0 <= j < d) or i == j:
             raise ValueError(f"suspension[{k}]: ({i}, {j}) must be two different coordinates in 0..{d - 1}")
         out.append((i, j))
