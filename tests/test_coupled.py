@@ -294,3 +294,21 @@ def test_coupled_batch_reports_are_typed():
         assert (r.solver, r.segments, r.fell_back) == (single.solver, single.segments, single.fell_back)
         assert r.scaled_residual == single.scaled_residual
         np.testing.assert_array_equal(batch.x[i], single.x)
+
+
+@pytest.mark.parametrize("order", [1, 3])
+def test_free_masses_two_point_problem_is_the_closed_form(order):
+    # B = K = 0: M x'' = f with x(0) = 0, x(3) = 1 is well posed (x = t/3 + f (t^2 - 3 t) / (2 m));
+    # with no rate faster than 1/T its condition is measured on the horizon, not refused.
+    masses = np.array([1.0, 2.0])
+    model = tf.SuspensionModel(mass=np.diag(masses), damping=np.zeros((2, 2)), stiffness=np.zeros((2, 2)))
+    cond = ([0.0, 0.0], [1.0, 1.0])
+    free = tf.solve_coupled(model, t_span=(0.0, 3.0), n_elements=100, boundary=cond, order=order)
+    np.testing.assert_allclose(free.x, np.repeat(free.t[:, None] / 3.0, 2, axis=1), rtol=0, atol=1e-14)
+    pushed = tf.solve_coupled(
+        model, t_span=(0.0, 3.0), n_elements=100, boundary=cond, order=order, load=lambda t: np.ones((len(t), 2))
+    )
+    t = pushed.t[:, None]
+    # quadratic in t: every order reproduces it at the nodes to rounding
+    np.testing.assert_allclose(pushed.x, t / 3.0 + (t * t - 3.0 * t) / (2.0 * masses), rtol=0, atol=1e-13)
+    assert free.warnings == () and pushed.warnings == ()

@@ -247,9 +247,10 @@ pub(super) fn shooting_with(
     // estimates ||A^-1|| (within a small factor), so rounding's amplification is known. The
     // estimate is taken with Delta in displacement units (Delta / (h omega), omega the largest
     // eigenvalue modulus, and its equations times 1/(h omega)), so that it measures the problem
-    // rather than the ratio between the two kinds of unknown.
+    // rather than the ratio between the two kinds of unknown. A model with no rate faster than
+    // 1 / (t2 - t1) (free masses: B = K = 0) has the horizon as its time scale.
     let (row_scale, col_scale) =
-        displacement_units(d, k_segments, h * fastest.max(f64::MIN_POSITIVE));
+        displacement_units(d, k_segments, h * fastest.max(1.0 / mesh.horizon()));
     let norm = a.norm_inf_scaled(&row_scale, &col_scale);
     let cols = 1 + PROBES;
     let probes = banded::sign_probes(size, PROBES);
