@@ -9,10 +9,13 @@ constants stated, never a fit of today's output.
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
+import scipy.optimize
 import tractor_fem as tf
 from tractor_fem.modal import state_matrix
 
@@ -312,3 +315,42 @@ def test_free_masses_two_point_problem_is_the_closed_form(order):
     # quadratic in t: every order reproduces it at the nodes to rounding
     np.testing.assert_allclose(pushed.x, t / 3.0 + (t * t - 3.0 * t) / (2.0 * masses), rtol=0, atol=1e-13)
     assert free.warnings == () and pushed.warnings == ()
+
+
+def _two_point_exact(model, span, a, b, times):
+    """x(t) of M x'' + B x' + K x = 0, x(0) = a, x(span) = b, from the transition matrix."""
+    d = model.n_dof
+    A = state_matrix(model)
+    e_end = scipy.linalg.expm(A * span)
+    v0 = np.linalg.solve(e_end[:d, d:], b - e_end[:d, :d] @ a)
+    return np.array([(scipy.linalg.expm(A * t) @ np.concatenate([a, v0]))[:d] for t in times])
+
+
+def test_coupled_two_point_problem_is_singular_where_its_transition_block_is_not_at_pi_over_omega_d():
+    # The paper's damping is not proportional: det P12(T) = 0 (P12 the block of expm(A T) from
+    # the start velocity to the end displacement) 5.9e-7 relative below pi / omega_d of its slow
+    # pair. There the problem is refused; at pi / omega_d it is well posed (cond P12 1.5e5) and
+    # solved, with the near-singularity warned and the figures measured from the true horizon.
+    model = tf.SuspensionModel.paper()
+    lam = np.linalg.eigvals(state_matrix(model))
+    wd = float(min(z.imag for z in lam if z.imag > 0))
+    t0 = np.pi / wd
+    d = model.n_dof
+    A = state_matrix(model)
+    p12 = lambda t: scipy.linalg.expm(A * t)[:d, d:]
+    t_star = scipy.optimize.brentq(lambda t: np.linalg.det(p12(t)), t0 * (1 - 1e-4), t0 * (1 + 1e-4), xtol=1e-15)
+    assert 1e-7 < (t0 - t_star) / t0 < 1e-5
+    a, b = np.array([0.01, 0.0]), np.array([0.0, 0.01])
+    with pytest.raises(tf.SingularSystemError, match=r"singular at t2 - t1 = 1\.1485741\d* s, not at 1 pi / omega_d"):
+        tf.solve_coupled(model, t_span=(0.0, t_star), n_elements=20000, boundary=(a, b), order=3)
+    with pytest.warns(tf.IllConditionedWarning, match=r"nearly singular") as caught:
+        sol = tf.solve_coupled(model, t_span=(0.0, t0), n_elements=20000, boundary=(a, b), order=3)
+    amplification = float(re.search(r"amplification 1/\|sin\(omega_d\*\(t2-t1\)\)\| = (\S+),", str(caught[0].message)).group(1))
+    # the figure measures the distance from t_star: 1 / sin(omega_d (t0 - t_star))
+    assert amplification == pytest.approx(1.0 / np.sin(wd * (t0 - t_star)), rel=1e-3)
+    pick = np.linspace(0, sol.t.size - 1, 9).astype(int)
+    ref = _two_point_exact(model, t0, a, b, sol.t[pick])
+    # rounding of the data amplified by the near-singularity (eps * amplification * omega_d T,
+    # times 100 for the solve's own), far above the order-3 discretisation error here
+    tol = 100.0 * np.finfo(float).eps * amplification * np.pi
+    assert np.max(np.abs(sol.x[pick] - ref)) <= tol * np.max(np.abs(ref))

@@ -350,6 +350,41 @@ def _coupled_modes(
     return modes
 
 
+#: Secant steps and the largest size of model for which :func:`coupled_singular_horizon` looks
+#: for the coupled two-point problem's singular horizon (a matrix exponential of 2 n_dof per step).
+_HORIZON_STEPS = 12
+_HORIZON_MAX_DOF = 64
+
+
+def coupled_singular_horizon(state: NDArray[np.float64], guess: float, window: float) -> float | None:
+    """The horizon ``T`` nearest ``guess`` (s) at which the coupled two-point problem is singular:
+    where ``det P12(T) = 0``, ``P12`` the block of ``expm(A T)`` that takes the start velocity to the
+    end displacement. With proportional damping that is ``k pi / omega_d`` of a mode; otherwise
+    it moves off it. Secant steps from ``guess``; None if they leave ``guess +/- window`` or do
+    not settle (the caller then keeps ``guess``)."""
+    import scipy.linalg
+
+    d = state.shape[0] // 2
+    if d > _HORIZON_MAX_DOF:
+        return None
+
+    def det(t: float) -> float:
+        return float(np.linalg.det(scipy.linalg.expm(state * t)[:d, d:]))
+
+    a, b = guess, guess * (1.0 + 1e-7)
+    fa, fb = det(a), det(b)
+    for _ in range(_HORIZON_STEPS):
+        if fb == fa:
+            return b if fb == 0.0 else None
+        a, b, fa = b, b - fb * (b - a) / (fb - fa), fb
+        if not (math.isfinite(b) and abs(b - guess) <= window):
+            return None
+        if abs(b - a) <= 4.0 * _EPS * abs(b):
+            return b
+        fb = det(b)
+    return None
+
+
 def check_coupled(
     mass: NDArray[np.float64],
     damping: NDArray[np.float64],
@@ -370,6 +405,7 @@ def check_coupled(
     state matrix (labelled by its frequency); also the ``rate * h`` check of the modal path."""
     h = (t2 - t1) / n if h_max is None else h_max
     texts: list[str] = []
+    span = t2 - t1
     for c, k in _coupled_modes(mass, damping, stiffness):
         rate = max(abs(z) for z in _roots(1.0, c, k))
         wd = _damped_frequency(1.0, c, k)
@@ -378,6 +414,19 @@ def check_coupled(
             if wd > 0.0
             else f"eigenvalues {_roots(1.0, c, k)[0].real:.4g}, {_roots(1.0, c, k)[1].real:.4g} 1/s: "
         )
+        # A two-point problem is singular where det P12(T) = 0; off k pi / omega_d when the
+        # damping couples the modes. The pair's figures are measured from that horizon.
+        end = t2
+        nearest = round(wd * span / math.pi) if wd > 0.0 and math.isfinite(wd * span) else 0
+        if kind == "boundary" and nearest >= 1:
+            guess = nearest * math.pi / wd
+            found = coupled_singular_horizon(state_matrix_of(mass, damping, stiffness), guess, 0.25 * math.pi / wd)
+            if found is not None and abs(found - guess) > 4.0 * _EPS * guess:
+                end = t2 - (found - guess)
+                label = (
+                    f"{label[:-2]} (the coupled two-point problem is singular at t2 - t1 = {found:.12g} s, "
+                    f"not at {nearest} pi / omega_d; figures from there): "
+                )
         if rate * h > coarse_mesh:
             msg = (
                 f"{label}mesh too coarse for the mode: fastest rate * h = {rate * h:.3g} > {coarse_mesh} "
@@ -386,7 +435,7 @@ def check_coupled(
             if warn:
                 warnings.warn(msg, CoarseMeshWarning, stacklevel=stacklevel)
             texts.append(msg)
-        texts.extend(check_modal(1.0, c, k, t1, t2, n, h, order, kind, label=label, warn=warn, stacklevel=stacklevel + 1))
+        texts.extend(check_modal(1.0, c, k, t1, end, n, h, order, kind, label=label, warn=warn, stacklevel=stacklevel + 1))
     return tuple(texts)
 
 
