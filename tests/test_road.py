@@ -334,3 +334,278 @@ def test_ground_input_protocol_and_its_check():
     for bad in (NotCallable(), object(), lambda t: t):
         with pytest.raises(TypeError, match=r"^road: expected a ground input with displacement\(t\) and velocity\(t\), got "):
             as_ground_input("road", bad)
+
+
+# ---- review fixes: files, seeds, sizes ------------------------------------------------------------
+
+
+def test_from_file_skips_comments_before_and_after_the_header(tmp_path):
+    d = np.linspace(0.0, 20.0, 41)
+    h = 0.01 * np.sin(d)
+    rows = [f"{a:.17g},{b:.17g}" for a, b in zip(d, h)]
+    ref = Road.from_arrays(d, h, speed=2.0)
+    t = np.linspace(0.0, 10.0, 33)
+    texts = {
+        "before.csv": "# measured 2026-03-01\n# second comment\ndistance_m,height_m\n" + "\n".join(rows) + "\n",
+        "around.csv": "# a comment\n\ndistance_m, height_m  # units\n# another\n"
+        + "\n".join(rows[:20])
+        + "\n# mid\n"
+        + "\n".join(rows[20:])
+        + "\n",
+        "noheader.csv": "# only comments above the numbers\n" + "\n".join(rows) + "\n",
+    }
+    for name, text in texts.items():
+        path = tmp_path / name
+        path.write_text(text)
+        road = Road.from_file(path, speed=2.0)
+        np.testing.assert_array_equal(road.profile.distance, d)
+        np.testing.assert_array_equal(road.displacement(t), ref.displacement(t))
+    # a header in a legacy encoding (latin-1 "Höhe") is a header all the same
+    legacy = tmp_path / "legacy.csv"
+    legacy.write_bytes(("# Messung\nStrecke_m,H\xf6he_m\n" + "\n".join(rows) + "\n").encode("latin-1"))
+    np.testing.assert_array_equal(Road.from_file(legacy, speed=2.0).displacement(t), ref.displacement(t))
+    # only the first non-comment line may be a header
+    two = tmp_path / "two.csv"
+    two.write_text("# c\ndistance,height\nd,h\n0,0\n1,0\n")
+    with pytest.raises(ValueError, match="^path: .*two.csv: not a table of numbers"):
+        Road.from_file(two, speed=1.0)
+    header_only = tmp_path / "header_only.csv"
+    header_only.write_text("# c\ndistance,height\n# nothing else\n")
+    with pytest.raises(ValueError, match="^path: .*header_only.csv: holds no profile samples"):
+        Road.from_file(header_only, speed=1.0)
+
+
+def test_from_file_path_must_be_a_path():
+    for bad, name in ((None, "NoneType"), (3, "int"), (b"track.csv", "bytes")):
+        with pytest.raises(TypeError, match=f"^path: expected a str or os.PathLike, got {name}$"):
+            Road.from_file(bad, speed=1.0)
+
+
+def test_seed_is_a_non_negative_integer_or_none():
+    with pytest.raises(ValueError, match="^seed: expected a non-negative integer or None, got -1$"):
+        Road.iso8608("D", speed=1.0, length=100.0, seed=-1)
+    with pytest.raises(ValueError, match="^seed: expected a non-negative integer or None, got -3$"):
+        Road.iso8608("D", speed=1.0, length=100.0, seed=np.int64(-3))
+    for bad, name in ((True, "bool"), (1.0, "float"), ([1, 2], "list")):
+        with pytest.raises(TypeError, match=f"^seed: expected a non-negative integer or None, got {name}$"):
+            Road.iso8608("D", speed=1.0, length=100.0, seed=bad)
+    # what was accepted still is, with the same profile
+    a = Road.iso8608("D", speed=1.0, length=100.0, seed=np.int64(7))
+    b = Road.iso8608("D", speed=1.0, length=100.0, seed=7)
+    np.testing.assert_array_equal(a.profile.heights, b.profile.heights)
+    assert a.profile.seed == 7
+    Road.iso8608("D", speed=1.0, length=100.0, seed=0)
+    Road.iso8608("D", speed=1.0, length=100.0)
+
+
+def _gib(message):
+    return float(message.split(" needs ")[1].split(" GiB")[0])
+
+
+def test_iso8608_refuses_a_profile_that_cannot_fit(monkeypatch):
+    from tractor_fem import _validation
+
+    monkeypatch.setattr(_validation, "_available_bytes", lambda: (2**30, "MemAvailable"))
+    default_dx = 1 / (16 * ISO8608_BAND[1])
+    cases = [
+        # (arguments, what the message names, samples: length / spacing)
+        (
+            dict(length=1e12),
+            r"^length=1e\+12 m at spacing=1/\(16 band\[1\]\) = 0.0221 m by default \(4.53e\+13 samples\) and band\[1\]=2.83 cycles/m \(2.83e\+12 harmonics\) needs ",
+            1e12 / default_dx,
+        ),
+        (
+            dict(length=100.0, band=(0.011, 1e9)),
+            r"^length=100 m at spacing=1/\(16 band\[1\]\) = 6.25e-11 m by default \(1.6e\+12 samples\) and band\[1\]=1e\+09 cycles/m \(1e\+11 harmonics\) needs ",
+            100.0 * 16e9,
+        ),
+        (
+            dict(length=100.0, spacing=1e-9),
+            r"^length=100 m at spacing=1e-09 m \(1e\+11 samples\) and band\[1\]=2.83 cycles/m \(284 harmonics\) needs ",
+            1e11,
+        ),
+    ]
+    for kwargs, named, samples in cases:
+        with pytest.raises(
+            MemoryError, match=named + r".* GiB but only 1.0 GiB of memory is available \(MemAvailable\)$"
+        ) as info:
+            Road.iso8608("D", speed=1.0, **kwargs)
+        # at least the three arrays of the result (distances, heights, slopes), float64
+        assert 3 * 8 * samples / 2**30 <= _gib(str(info.value)) <= 10 * 8 * samples / 2**30
+    # past any 64-bit address space: refused before an integer of that size is formed
+    with pytest.raises(
+        MemoryError, match=r"^length=1e\+18 m at .*\(4.53e\+19 samples\) .* needs .* GiB, more than a 64-bit process can address$"
+    ):
+        Road.iso8608("D", speed=1.0, length=1e18)
+    with pytest.raises(
+        MemoryError, match=r"^length=1e\+300 m at spacing=1e-10 m \(inf samples\) .* is more than a 64-bit process can address$"
+    ):
+        Road.iso8608("D", speed=1.0, length=1e300, spacing=1e-10)
+    # what fits is built
+    assert Road.iso8608("D", speed=1.0, length=400.0, seed=1).profile.distance[-1] == pytest.approx(400.0)
+
+
+def test_iso8608_size_is_refused_on_this_machine_too():
+    # no machine holds petabytes: the real limits refuse these before NumPy tries
+    for kwargs in (dict(length=1e12), dict(length=100.0, band=(0.011, 1e9)), dict(length=1e7, spacing=1e-9)):
+        with pytest.raises(MemoryError, match=r"^length=.* needs .* GiB"):
+            Road.iso8608("D", speed=1.0, **kwargs)
+
+
+# ---- check_mesh: events against the time mesh ---------------------------------------------------
+
+
+def _no_warning(road, t, label="ground"):
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        road.check_mesh(t, label)
+
+
+def test_check_mesh_a_short_bump_between_the_nodes():
+    from tractor_fem.errors import CoarseMeshWarning
+
+    # the review's case: a 2 ms bump (0.02 m at 10 m/s, t = 0.5003 to 0.5023 s)
+    bump = Road.bump(5.003, 0.02, 0.03, speed=10.0)
+    coarse = np.linspace(0.0, 1.0, 201)  # h = 5 ms: the bump lies between the nodes 0.5 and 0.505
+    assert np.all(bump.displacement(coarse) == 0.0)
+    with pytest.warns(CoarseMeshWarning) as rec:
+        bump.check_mesh(coarse, "ground")
+    assert len(rec) == 1
+    assert str(rec[0].message) == (
+        "ground: the bump at 5.003 to 5.023 m lasts 0.002 s at the contact, less than 4 elements of h = 0.005 s there: "
+        "the nodes sample it too coarsely; use more elements (h <= 0.0005 s where it is crossed)"
+    )
+    fine = np.linspace(0.0, 1.0, 20001)  # h = 0.05 ms: 40 elements across
+    assert np.max(bump.displacement(fine)) == pytest.approx(0.03, rel=1e-3)
+    _no_warning(bump, fine)
+    # "fewer than 4 elements": at h = 1 ms a 4 ms bump is enough, a 3.9 ms one is not
+    t = np.linspace(0.0, 1.0, 1001)
+    _no_warning(Road.bump(5.003, 0.04, 0.03, speed=10.0), t)
+    with pytest.warns(CoarseMeshWarning, match=r"^ground\[1\]: the bump at 5.003 to 5.042 m lasts 0.0039 s .* h = 0.001 s"):
+        Road.bump(5.003, 0.039, 0.03, speed=10.0).check_mesh(t, "ground[1]")
+    # h is the longest element the crossing overlaps: one 1.2 ms element in a 0.1 ms mesh
+    graded = np.linspace(0.0, 1.0, 10001)
+    graded = graded[(graded < 0.50045) | (graded > 0.50155)]  # no node from 0.5004 to 0.5016 s
+    with pytest.warns(CoarseMeshWarning, match=r"lasts 0.002 s at the contact, less than 4 elements of h = 0.0012 s there"):
+        bump.check_mesh(graded, "ground")
+    # a bump under a rear contact 2 m behind is crossed 0.2 s later, as briefly
+    with pytest.warns(CoarseMeshWarning, match="^rear: the bump at 5.003 to 5.023 m lasts 0.002 s"):
+        bump.at_offset(2.0).check_mesh(coarse, "rear")
+    # the duration is the length over the speed there: at 1 m/s the same bump lasts 20 ms
+    _no_warning(Road.bump(5.003, 0.02, 0.03, speed=1.0), np.linspace(0.0, 10.0, 2001))
+
+
+def test_check_mesh_an_event_the_contact_does_not_meet():
+    from tractor_fem.errors import CoarseMeshWarning, ExcitationWarning
+
+    bump = Road.bump(5.003, 0.02, 0.03, speed=10.0)
+    early = np.linspace(0.0, 0.4, 1001)
+    assert np.all(bump.displacement(early) == 0.0)
+    with pytest.warns(ExcitationWarning) as rec:
+        bump.check_mesh(early, "ground")
+    assert [str(w.message) for w in rec] == [
+        "ground: the contact has not reached the bump at 5.003 to 5.023 m by the last node t = 0.4 s "
+        "(it reaches it at t = 0.5003 s): its input is constant over the mesh"
+    ]
+    late = np.linspace(0.6, 1.0, 1001)
+    with pytest.warns(ExcitationWarning) as rec:
+        bump.check_mesh(late, "ground[0]")
+    assert [str(w.message) for w in rec] == [
+        "ground[0]: the contact has passed the bump at 5.003 to 5.023 m before the first node t = 0.6 s "
+        "(it left it at t = 0.5023 s): its input is constant over the mesh"
+    ]
+    # the rear contact, 2 m behind, reaches it at (5.003 + 2) / 10 s
+    with pytest.warns(
+        ExcitationWarning, match=r"^ground\[1\]: the contact has not reached the bump .* \(it reaches it at t = 0.7003 s\)"
+    ):
+        bump.at_offset(2.0).check_mesh(np.linspace(0.0, 0.7, 1001), "ground[1]")
+    # a ramp passed before the mesh: the ground is level at its height throughout
+    ramp = Road.ramp(1.0, 2.0, 0.1, speed=4.0)
+    assert np.all(ramp.displacement(np.linspace(1.0, 2.0, 11)) == 0.1)
+    with pytest.warns(
+        ExcitationWarning,
+        match=r"^ground: the contact has passed the ramp at 1 to 3 m before the first node t = 1 s \(it left it at t = 0.75 s\)",
+    ):
+        ramp.check_mesh(np.linspace(1.0, 2.0, 11), "ground")
+    # met by the mesh, only just: no warning (it is entered at the last node / left at the first)
+    _no_warning(bump, np.linspace(0.0, 0.5004, 50001))
+    _no_warning(bump, np.linspace(0.5022, 1.0, 50001))
+    # a speed history that ends before the bump
+    hist = (np.array([0.0, 10.0]), np.array([1.0, 2.0]))  # 15 m in 10 s
+    with pytest.warns(
+        ExcitationWarning,
+        match=r"^g: the contact has not reached the bump at 100 to 101 m by the last node t = 10 s \(its speed history ends first\)",
+    ):
+        Road.bump(100.0, 1.0, 0.1, speed=hist).check_mesh(np.linspace(0.0, 10.0, 1001), "g")
+    # with a history the crossing time comes from it: d(t) = t + t^2/20, the bump at 1 to 2 m
+    # is crossed from t = 10 (sqrt(1.2) - 1) to 10 (sqrt(1.4) - 1) s
+    dur = 10 * (math.sqrt(1.4) - math.sqrt(1.2))
+    with pytest.warns(
+        CoarseMeshWarning, match=rf"^g: the bump at 1 to 2 m lasts {dur:.3g} s at the contact, less than 4 elements of h = 1 s"
+    ):
+        Road.bump(1.0, 1.0, 0.1, speed=hist).check_mesh(np.linspace(0.0, 10.0, 11), "g")
+
+
+def test_check_mesh_steps_and_potholes():
+    from tractor_fem.errors import CoarseMeshWarning, ExcitationWarning
+
+    # a step is as short as its rise: 0.1 m at 10 m/s = 10 ms
+    step = Road.step(5.0, 0.04, rise=0.1, speed=10.0)
+    with pytest.warns(
+        CoarseMeshWarning,
+        match=r"^ground: the rise of the step at 5 to 5.1 m lasts 0.01 s at the contact, less than 4 elements of h = 0.01 s there: .* use more elements \(h <= 0.0025 s",
+    ):
+        step.check_mesh(np.linspace(0.0, 1.0, 101), "ground")
+    _no_warning(step, np.linspace(0.0, 1.0, 1001))
+    with pytest.warns(
+        ExcitationWarning, match=r"^ground: the contact has passed the step at 5 to 5.1 m before the first node t = 0.6 s"
+    ):
+        step.check_mesh(np.linspace(0.6, 1.0, 11), "ground")
+    # a rounded pothole of 1 m at 4 m/s lasts 0.25 s
+    hole = Road.pothole(3.0, 1.0, 0.06, speed=4.0)
+    with pytest.warns(
+        CoarseMeshWarning,
+        match=r"^ground: the pothole at 3 to 4 m lasts 0.25 s at the contact, less than 4 elements of h = 0.1 s",
+    ):
+        hole.check_mesh(np.linspace(0.0, 2.0, 21), "ground")
+    _no_warning(hole, np.linspace(0.0, 2.0, 101))
+    with pytest.warns(
+        ExcitationWarning,
+        match=r"^ground: the contact has not reached the pothole at 3 to 4 m .* \(it reaches it at t = 0.75 s\)",
+    ):
+        hole.check_mesh(np.linspace(0.0, 0.5, 101), "ground")
+    # a rectangular one: its edges (0.1 m, 25 ms) must be resolved
+    flat = Road.pothole(3.0, 1.0, 0.06, speed=4.0, shape="rectangular", edge=0.1)
+    with pytest.warns(CoarseMeshWarning) as rec:
+        flat.check_mesh(np.linspace(0.0, 2.0, 101), "ground")
+    assert [str(w.message).split(" lasts ")[0] for w in rec] == [
+        "ground: the first edge of the pothole at 3 to 4 m",
+        "ground: the last edge of the pothole at 3 to 4 m",
+    ]
+    assert all("lasts 0.025 s at the contact, less than 4 elements of h = 0.02 s" in str(w.message) for w in rec)
+    _no_warning(flat, np.linspace(0.0, 2.0, 1001))
+    # its exact velocity: -depth V / edge on the first edge, +depth V / edge on the last, 0 between
+    t = np.array([3.05, 3.5, 3.95, 4.05]) / 4.0
+    np.testing.assert_allclose(flat.velocity(t), [-0.06 * 4.0 / 0.1, 0.0, 0.06 * 4.0 / 0.1, 0.0], rtol=1e-14)
+    # events in a sum are checked one by one
+    both = Road.bump(1.0, 0.02, 0.01, speed=4.0) + Road.ramp(20.0, 1.0, 0.1, speed=4.0)
+    with pytest.warns(Warning) as rec:
+        both.check_mesh(np.linspace(0.0, 2.0, 201), "ground")
+    assert [(w.category, str(w.message).split(" lasts ")[0].split(" by ")[0]) for w in rec] == [
+        (CoarseMeshWarning, "ground: the bump at 1 to 1.02 m"),
+        (ExcitationWarning, "ground: the contact has not reached the ramp at 20 to 21 m"),
+    ]
+
+
+def test_check_mesh_leaves_random_and_measured_profiles_alone_and_checks_its_arguments():
+    rough = Road.iso8608("D", speed=10.0, length=200.0, seed=3)
+    _no_warning(rough, np.linspace(0.0, 10.0, 3))
+    _no_warning(Road.from_arrays([0.0, 0.01, 100.0], [0.0, 0.01, 0.0], speed=10.0), np.linspace(0.0, 5.0, 3))
+    _no_warning(Road.harmonic(0.01, 0.05, speed=10.0), np.linspace(0.0, 5.0, 3))
+    bump = Road.bump(1.0, 0.5, 0.05, speed=2.0)
+    with pytest.raises(TypeError, match="^label: expected a str, got int"):
+        bump.check_mesh(np.linspace(0.0, 1.0, 11), 0)
+    with pytest.raises(ValueError, match=r"^t: expected a 1-D array of at least 2 node times, got shape \(1,\)"):
+        bump.check_mesh(np.array([0.0]), "ground")

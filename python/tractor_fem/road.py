@@ -12,7 +12,8 @@ the piecewise-constant slope times the speed (at a sample the slope of the segme
 
 Every input object offers the protocol :class:`GroundInput` that the forced response uses:
 ``displacement(t)`` and ``velocity(t)``. A :class:`Road` also has ``distance`` (the profile's
-extent, m), ``time_covered`` and ``duration_covered`` (s).
+extent, m), ``time_covered`` and ``duration_covered`` (s), and checks a time mesh against its
+events (:meth:`Road.check_mesh`) and its samples (:meth:`Road.check_spacing`).
 
 Profiles: ISO 8608 random roads (:meth:`Road.iso8608`), measured profiles
 (:meth:`Road.from_file`, :meth:`Road.from_arrays`), deterministic events (:meth:`Road.bump`,
@@ -24,6 +25,8 @@ Profiles: ISO 8608 random roads (:meth:`Road.iso8608`), measured profiles
 from __future__ import annotations
 
 import math
+import os
+import sys
 import warnings
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -33,8 +36,8 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import as_float, as_vector
-from .errors import TractorFemWarning
+from ._validation import as_float, as_vector, check_memory
+from .errors import CoarseMeshWarning, ExcitationWarning, TractorFemWarning
 
 __all__ = [
     "ISO8608_BAND",
@@ -54,6 +57,7 @@ __all__ = [
     "SpeedHistory",
     "Step",
     "SumProfile",
+    "Trapezoid",
     "as_ground_input",
     "contact_inputs",
     "delayed",
@@ -341,6 +345,35 @@ class RandomProfile(SampledProfile):
         return iso8608_variance(self.g0, self.waviness, self.band)
 
 
+def as_seed(name: str, seed: Any) -> int | None:
+    """``seed`` if it is None or a non-negative integer (what :func:`numpy.random.default_rng`
+    takes as a plain seed); TypeError or ValueError naming ``name`` otherwise."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"{name}: expected a non-negative integer or None, got {type(seed).__name__}")
+    if seed < 0:
+        raise ValueError(f"{name}: expected a non-negative integer or None, got {seed}")
+    return int(seed)
+
+
+#: float64 values :func:`generate_iso8608` holds at its peak, per sample and per harmonic: the
+#: spectrum, the inverse FFT, heights, distances (and their temporary) or slopes; the line
+#: frequencies, band limits, powers, phases, amplitudes and a mask.
+_FLOATS_PER_SAMPLE = 5
+_FLOATS_PER_HARMONIC = 7
+
+
+def _check_size(what: str, n_floats: float) -> None:
+    """MemoryError before allocating ``n_floats`` float64 (a float: it may be past any integer
+    type) that no 64-bit process can address, or that :func:`check_memory` says do not fit."""
+    if not math.isfinite(n_floats):
+        raise MemoryError(f"{what} is more than a 64-bit process can address")
+    if 8.0 * n_floats > sys.maxsize:
+        raise MemoryError(f"{what} needs {8.0 * n_floats / 2**30:.3g} GiB, more than a 64-bit process can address")
+    check_memory(what, math.ceil(n_floats))
+
+
 def generate_iso8608(
     g0: float,
     waviness: float,
@@ -364,6 +397,8 @@ def generate_iso8608(
     sample 0 so that it covers ``[start, start + length]``.
     """
     lo, hi = band
+    seed = as_seed("seed", seed)
+    default_spacing = spacing is None
     if spacing is None:
         spacing = 1.0 / (_SAMPLES_PER_WAVELENGTH * hi)
     spacing = as_float("spacing", spacing, positive=True)
@@ -379,12 +414,23 @@ def generate_iso8608(
     import scipy.fft  # type: ignore[import-untyped, unused-ignore]
 
     dn = 1.0 / length
+    where = f"spacing=1/(16 band[1]) = {spacing:.3g} m by default" if default_spacing else f"spacing={spacing:.6g} m"
+
+    def size(n_samples: float, n_lines: float) -> str:
+        return f"length={length:g} m at {where} ({n_samples:.3g} samples) and band[1]={hi:g} cycles/m ({n_lines:.3g} harmonics)"
+
+    # The counts, first as floats (they may be past any integer type), checked before anything
+    # is converted or allocated; then exactly.
+    k_est = hi * length + 1.5
+    n_est = max(length / spacing, 2.0 * k_est + 2.0)
+    _check_size(size(n_est, k_est), _FLOATS_PER_SAMPLE * n_est + _FLOATS_PER_HARMONIC * k_est)
     # Only the lines k = 1 .. k_top can carry power; k_top < N/2 (the Nyquist line, a pure
     # (-1)^j, is never a cosine of random phase). One phase is drawn per line k = 1 .. k_top.
     k_top = math.floor(hi / dn + 0.5) + 1
     n = max(math.ceil(length / spacing - 1e-9), 2 * k_top + 2)
     n = int(scipy.fft.next_fast_len(n, real=True))
     n += n % 2
+    _check_size(size(n, k_top), _FLOATS_PER_SAMPLE * (n + 1) + _FLOATS_PER_HARMONIC * k_top)
     dx = length / n
     k = np.arange(1, k_top + 1, dtype=np.float64)
     a = np.clip((k - 0.5) * dn, lo, hi)
@@ -466,11 +512,28 @@ class _Event(Profile):
     """The part the events share: ``at`` (m), a span (m, > 0; the field named by ``_SPAN``)
     and ``height_m`` (m) checked on construction, no end (extent ``(-inf, inf)``), and the
     local coordinate ``u = (s - at) / span``. A subclass is a frozen dataclass with the fields
-    ``(at, <span>, height_m)`` and gives its shape as :meth:`height` and :meth:`slope` in ``u``."""
+    ``(at, <span>, height_m)`` and gives its shape as :meth:`height` and :meth:`slope` in ``u``.
+
+    For the checks of :meth:`Road.check_mesh`, an event is called by its kind (``_KIND``, or
+    :meth:`_kind`) and its place, and :meth:`_parts` says which stretches the time mesh must
+    resolve (the whole event unless the subclass says otherwise)."""
 
     _SPAN: ClassVar[str] = "length"
+    _KIND: ClassVar[str] = "event"
     at: float
     height_m: float
+
+    def _kind(self) -> str:
+        return self._KIND
+
+    @property
+    def _name(self) -> str:
+        """``"the bump at 5 to 5.03 m"``."""
+        return f"the {self._kind()} at {self.at:.6g} to {self.at + self._span:.6g} m"
+
+    def _parts(self) -> tuple[tuple[str, float, float], ...]:
+        """``(name, start m, length m)`` of each stretch whose crossing the mesh must resolve."""
+        return ((self._name, self.at, self._span),)
 
     @property
     def _span(self) -> float:
@@ -500,6 +563,9 @@ class HalfSine(_Event):
     length: float
     height_m: float
 
+    def _kind(self) -> str:
+        return "pothole" if self.height_m < 0.0 else "bump"
+
     def height(self, s: FloatArray) -> FloatArray:
         u = self._local(s)
         out: FloatArray = np.where(_inside(u), self.height_m * np.sin(np.pi * u), 0.0)
@@ -515,6 +581,7 @@ class HalfSine(_Event):
 class Ramp(_Event):
     """0 before ``at``, rising linearly by ``height`` over ``length``, ``height`` after."""
 
+    _KIND: ClassVar[str] = "ramp"
     at: float
     length: float
     height_m: float
@@ -539,9 +606,13 @@ class Step(_Event):
     """
 
     _SPAN: ClassVar[str] = "rise"
+    _KIND: ClassVar[str] = "step"
     at: float
     rise: float
     height_m: float
+
+    def _parts(self) -> tuple[tuple[str, float, float], ...]:
+        return ((f"the rise of {self._name}", self.at, self.rise),)
 
     def height(self, s: FloatArray) -> FloatArray:
         u = np.clip(self._local(s), 0.0, 1.0)
@@ -551,6 +622,52 @@ class Step(_Event):
     def slope(self, s: FloatArray) -> FloatArray:
         u = self._local(s)
         out: FloatArray = np.where(_inside(u), 0.5 * self.height_m * np.pi / self.rise * np.sin(np.pi * u), 0.0)
+        return out
+
+
+@dataclass(frozen=True)
+class Trapezoid(_Event):
+    """Linear edges of ``edge`` m at both ends of ``[at, at + length]`` and ``height`` between,
+    0 elsewhere: a flat-bottomed pothole (height < 0) or a flat-topped bump (height > 0).
+    ``0 < 2 edge <= length``."""
+
+    at: float
+    length: float
+    height_m: float
+    edge: float
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        e = as_float("edge", self.edge, positive=True)
+        if 2.0 * e > self.length:
+            raise ValueError(f"edge: two edges of {e} m do not fit in a {self._kind()} of length {self.length} m")
+        object.__setattr__(self, "edge", e)
+
+    def _kind(self) -> str:
+        return "pothole" if self.height_m < 0.0 else "bump"
+
+    def _parts(self) -> tuple[tuple[str, float, float], ...]:
+        name = self._name
+        return (
+            (f"the first edge of {name}", self.at, self.edge),
+            (f"the last edge of {name}", self.at + self.length - self.edge, self.edge),
+        )
+
+    def _edges(self, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The local coordinates of ``s`` on the first and on the last edge."""
+        first: FloatArray = (s - self.at) / self.edge
+        last: FloatArray = (s - (self.at + self.length - self.edge)) / self.edge
+        return first, last
+
+    def height(self, s: FloatArray) -> FloatArray:
+        first, last = self._edges(s)
+        out: FloatArray = self.height_m * (np.clip(first, 0.0, 1.0) - np.clip(last, 0.0, 1.0))
+        return out
+
+    def slope(self, s: FloatArray) -> FloatArray:
+        first, last = self._edges(s)
+        rate = self.height_m / self.edge
+        out: FloatArray = np.where(_inside(first), rate, 0.0) - np.where(_inside(last), rate, 0.0)
         return out
 
 
@@ -698,6 +815,32 @@ def _as_speed(speed: Any) -> ConstantSpeed | SpeedHistory:
 # Road: a profile driven at a speed
 
 
+def _without_header(lines: list[str]) -> list[str]:
+    """The lines of a CSV table with its header, the first line that is not a comment (``#``)
+    or blank, blanked if it does not read as comma-separated numbers (line numbers kept)."""
+    for i, line in enumerate(lines):
+        text = line.partition("#")[0].strip()
+        if not text:
+            continue
+        try:
+            [float(cell) for cell in text.split(",")]
+        except ValueError:
+            return [*lines[:i], "", *lines[i + 1 :]]
+        return lines
+    return lines
+
+
+#: Elements of the time mesh that the crossing of an event must span at least
+#: (:meth:`Road.check_mesh`).
+_ELEMENTS_PER_EVENT = 4
+
+#: A crossing that overlaps more elements than this is taken as resolved by
+#: :meth:`Road.check_mesh` without reading their lengths (keeping the check O(1) per event):
+#: an element of a quarter of the crossing among 4096 would need a mesh graded a thousandfold
+#: within one event.
+_SCAN_LIMIT = 4096
+
+
 @dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
 class RoadSample:
     """A ground input sampled at time nodes: ``t`` (s), contact position ``s`` (m), ``z`` (m),
@@ -767,8 +910,7 @@ class Road:
         w = as_float("waviness", waviness, positive=True)
         lo_hi = as_band("band", band)
         length = as_float("length", length, positive=True)
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
-            raise TypeError(f"seed: expected an integer or None, got {type(seed).__name__}")
+        seed = as_seed("seed", seed)
         speed_obj = _as_speed(speed)
         start = as_float("start", start)
         prof = generate_iso8608(g0_value, w, length, band=lo_hi, spacing=spacing, seed=seed, road_class=letter)
@@ -782,9 +924,12 @@ class Road:
         return cls(prof, _as_speed(speed), start=prof.extent[0] if start is None else start)
 
     @classmethod
-    def from_file(cls, path: str | Path, *, speed: Any, start: float | None = None) -> Road:
+    def from_file(cls, path: str | os.PathLike[str], *, speed: Any, start: float | None = None) -> Road:
         """A measured profile from ``.npy`` (an (n, 2) array) or CSV (two columns ``distance m,
-        height m``; ``#`` comments and one header line allowed)."""
+        height m``; ``#`` comments anywhere, and one header line: the first line that is not a
+        comment, if it is not numeric)."""
+        if not isinstance(path, (str, os.PathLike)):
+            raise TypeError(f"path: expected a str or os.PathLike, got {type(path).__name__}")
         p = Path(path)
         if not p.is_file():
             raise ValueError(f"path: no such file {str(p)!r}")
@@ -792,12 +937,15 @@ class Road:
             if p.suffix.lower() == ".npy":
                 data = np.load(p, allow_pickle=False)
             else:
+                raw = p.read_bytes()
+                try:
+                    text = raw.decode("utf-8-sig")
+                except UnicodeDecodeError:  # a header or comment in a legacy encoding: numbers are ASCII
+                    text = raw.decode("latin-1")
+                lines = _without_header(text.splitlines())
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")  # numpy warns about an empty file; we refuse it below
-                    try:
-                        data = np.loadtxt(p, delimiter=",", comments="#", ndmin=2)
-                    except ValueError:
-                        data = np.loadtxt(p, delimiter=",", comments="#", ndmin=2, skiprows=1)
+                    data = np.loadtxt(lines, delimiter=",", comments="#", ndmin=2)
         except (ValueError, OSError) as exc:
             raise ValueError(f"path: {p}: not a table of numbers ({str(exc).splitlines()[0]})") from None
         data = np.asarray(data)
@@ -832,17 +980,14 @@ class Road:
     ) -> Road:
         """A pothole of ``depth`` m (> 0, the road goes down) and ``length`` m from ``at``:
         ``shape="sine"`` a negative half sine; ``"rectangular"`` a flat bottom with linear edges
-        of ``edge`` m each (default ``length / 10``; ``2 edge <= length``)."""
+        of ``edge`` m each (default ``length / 10``; ``2 edge <= length``; a :class:`Trapezoid`)."""
         d = as_float("depth", depth, positive=True)
         ln = as_float("length", length, positive=True)
         a = as_float("at", at)
         if shape == "sine":
             prof: Profile = HalfSine(a, ln, -d)
         elif shape == "rectangular":
-            e = ln / 10.0 if edge is None else as_float("edge", edge, positive=True)
-            if 2.0 * e > ln:
-                raise ValueError(f"edge: two edges of {e} m do not fit in a pothole of length {ln} m")
-            prof = Ramp(a, e, -d) + Ramp(a + ln - e, e, d)
+            prof = Trapezoid(a, ln, -d, ln / 10.0 if edge is None else edge)
         else:
             raise ValueError(f"shape: expected 'sine' or 'rectangular', got {shape!r}")
         return cls(prof, _as_speed(speed), start=start)
@@ -978,6 +1123,77 @@ class Road:
                 CoarseProfileWarning,
                 stacklevel=stacklevel + 1,
             )
+
+    def check_mesh(self, t: FloatArray, label: str, *, stacklevel: int = 2) -> None:
+        """Warn about the deterministic events of the profile (bumps, potholes, ramps, steps)
+        that the time nodes ``t`` (s, 1-D, increasing: not checked) of a run do not resolve under
+        this contact; ``label`` names the input in the warnings (``"ground"``, ``"ground[1]"``):
+
+        - :class:`~tractor_fem.errors.ExcitationWarning` when the contact reaches an event only
+          after ``t[-1]``, or has passed it before ``t[0]``: its input does not change on the mesh;
+        - :class:`~tractor_fem.errors.CoarseMeshWarning` when the time the contact takes to cross
+          an event (a step: its rise; a :class:`Trapezoid`: each edge) is shorter than 4 elements
+          of the mesh there, ``h`` being the longest element the crossing overlaps: the nodes
+          then sample it too coarsely (a 2 ms bump between the nodes of 5 ms elements is not
+          seen at all). A crossing that overlaps more than ``_SCAN_LIMIT`` elements is taken as
+          resolved without reading their lengths.
+
+        Random and measured profiles are not checked here (see :meth:`check_spacing`). The cost
+        is O(number of events) plus two binary searches in ``t`` per event. ``stacklevel`` as
+        ``warnings.warn`` would take it here."""
+        if not isinstance(label, str):
+            raise TypeError(f"label: expected a str, got {type(label).__name__}")
+        tt = np.asarray(t, dtype=np.float64)
+        if tt.ndim != 1 or tt.size < 2:
+            raise ValueError(f"t: expected a 1-D array of at least 2 node times, got shape {tt.shape}")
+        events = [p for p in _flatten(self.profile) if isinstance(p, _Event)]
+        if not events:
+            return
+        t0, t1 = float(tt[0]), float(tt[-1])
+        p0, p1 = (float(x) for x in self.position(np.array([t0, t1])))
+        base = self.start - self.offset
+        for event in events:
+            name = event._name
+            if p1 <= event.at:
+                when = self.speed.time_at(event.at - base)
+                reach = f"it reaches it at t = {when:.6g} s" if math.isfinite(when) else "its speed history ends first"
+                warnings.warn(
+                    f"{label}: the contact has not reached {name} by the last node t = {t1:.6g} s ({reach}): "
+                    "its input is constant over the mesh",
+                    ExcitationWarning,
+                    stacklevel=stacklevel,
+                )
+                continue
+            if p0 >= event.at + event._span:
+                left = self.speed.time_at(event.at + event._span - base)
+                gone = f"it left it at t = {left:.6g} s" if math.isfinite(left) else "before its speed history begins"
+                warnings.warn(
+                    f"{label}: the contact has passed {name} before the first node t = {t0:.6g} s ({gone}): "
+                    "its input is constant over the mesh",
+                    ExcitationWarning,
+                    stacklevel=stacklevel,
+                )
+                continue
+            for part, start, length in event._parts():
+                t_in, t_out = self.speed.time_at(start - base), self.speed.time_at(start + length - base)
+                if not (math.isfinite(t_in) and math.isfinite(t_out)) or t_out <= t0 or t_in >= t1:
+                    continue  # crossed outside the mesh (or outside the speed history)
+                # the elements i0 .. i1 - 1 overlap the crossing [t_in, t_out] within the mesh
+                i0 = int(np.searchsorted(tt, max(t_in, t0), side="right")) - 1
+                i0 = min(max(i0, 0), tt.size - 2)
+                i1 = max(int(np.searchsorted(tt, min(t_out, t1), side="left")), i0 + 1)
+                if i1 - i0 > _SCAN_LIMIT:
+                    continue
+                h = float(np.max(np.diff(tt[i0 : i1 + 1])))
+                duration = t_out - t_in
+                if duration < _ELEMENTS_PER_EVENT * h * (1.0 - 1e-9):  # not for rounding at exactly 4
+                    warnings.warn(
+                        f"{label}: {part} lasts {duration:.3g} s at the contact, less than {_ELEMENTS_PER_EVENT} "
+                        f"elements of h = {h:.3g} s there: the nodes sample it too coarsely; use more elements "
+                        f"(h <= {duration / _ELEMENTS_PER_EVENT:.3g} s where it is crossed)",
+                        CoarseMeshWarning,
+                        stacklevel=stacklevel,
+                    )
 
     # ---- ISO 8608 information --------------------------------------------------------------
     def _random(self) -> RandomProfile:
