@@ -351,28 +351,47 @@ def _coupled_modes(
 
 
 #: Secant steps and the largest size of model for which :func:`coupled_singular_horizon` looks
-#: for the coupled two-point problem's singular horizon (a matrix exponential of 2 n_dof per step).
+#: for the coupled two-point problem's singular horizon.
 _HORIZON_STEPS = 12
 _HORIZON_MAX_DOF = 64
 
 
-def coupled_singular_horizon(state: NDArray[np.float64], guess: float, window: float) -> float | None:
-    """The horizon ``T`` nearest ``guess`` (s) at which the coupled two-point problem is singular:
-    where ``det P12(T) = 0``, ``P12`` the block of ``expm(A T)`` that takes the start velocity to the
-    end displacement. With proportional damping that is ``k pi / omega_d`` of a mode; otherwise
-    it moves off it. Secant steps from ``guess``; None if they leave ``guess +/- window`` or do
-    not settle (the caller then keeps ``guess``)."""
-    import scipy.linalg
-
+def _transition_block_det(state: NDArray[np.float64]) -> Callable[[float], tuple[float, float]] | None:
+    """``T -> (sign, log |det P12(T)|)``, ``P12`` the block of ``expm(A T)`` that takes the start velocity to
+    the end displacement, from one eigendecomposition of ``A`` (``V e^{Lambda T} V^-1``); None
+    for a model larger than :data:`_HORIZON_MAX_DOF` or a defective ``A``."""
     d = state.shape[0] // 2
     if d > _HORIZON_MAX_DOF:
         return None
+    lam, vec = np.linalg.eig(state)
+    if not np.linalg.cond(vec) < 1e8:  # nearly defective (repeated roots): no reliable basis
+        return None
+    left, right = vec[:d], np.linalg.inv(vec)[:, d:]
 
-    def det(t: float) -> float:
-        return float(np.linalg.det(scipy.linalg.expm(state * t)[:d, d:]))
+    def det(t: float) -> tuple[float, float]:
+        sign, log_abs = np.linalg.slogdet(((left * np.exp(lam * t)) @ right).real)
+        return float(sign), float(log_abs)
+
+    return det
+
+
+def coupled_singular_horizon(det: Callable[[float], tuple[float, float]], guess: float, window: float) -> float | None:
+    """The horizon ``T`` nearest ``guess`` (s) at which the coupled two-point problem is singular:
+    a zero of ``det`` (:func:`_transition_block_det`). With proportional damping that is
+    ``k pi / omega_d`` of a mode; otherwise it moves off it. Secant steps from ``guess`` on the
+    determinant relative to its size at ``guess`` (so that long horizons, whose determinant
+    leaves float64's range, are judged too); None if they leave ``guess +/- window`` or do not
+    settle (the caller then keeps ``guess``)."""
+    sign, ref = det(guess)
+    if not math.isfinite(ref):
+        return guess if sign == 0.0 else None
+
+    def f(t: float) -> float:
+        sg, log_abs = det(t)
+        return sg * math.exp(min(log_abs - ref, 700.0)) if math.isfinite(log_abs) else 0.0
 
     a, b = guess, guess * (1.0 + 1e-7)
-    fa, fb = det(a), det(b)
+    fa, fb = sign, f(b)
     for _ in range(_HORIZON_STEPS):
         if fb == fa:
             return b if fb == 0.0 else None
@@ -381,7 +400,7 @@ def coupled_singular_horizon(state: NDArray[np.float64], guess: float, window: f
             return None
         if abs(b - a) <= 4.0 * _EPS * abs(b):
             return b
-        fb = det(b)
+        fb = f(b)
     return None
 
 
@@ -406,6 +425,7 @@ def check_coupled(
     h = (t2 - t1) / n if h_max is None else h_max
     texts: list[str] = []
     span = t2 - t1
+    det = _transition_block_det(state_matrix_of(mass, damping, stiffness)) if kind == "boundary" else None
     for c, k in _coupled_modes(mass, damping, stiffness):
         rate = max(abs(z) for z in _roots(1.0, c, k))
         wd = _damped_frequency(1.0, c, k)
@@ -418,9 +438,9 @@ def check_coupled(
         # damping couples the modes. The pair's figures are measured from that horizon.
         end = t2
         nearest = round(wd * span / math.pi) if wd > 0.0 and math.isfinite(wd * span) else 0
-        if kind == "boundary" and nearest >= 1:
+        if det is not None and nearest >= 1:
             guess = nearest * math.pi / wd
-            found = coupled_singular_horizon(state_matrix_of(mass, damping, stiffness), guess, 0.25 * math.pi / wd)
+            found = coupled_singular_horizon(det, guess, 0.25 * math.pi / wd)
             if found is not None and abs(found - guess) > 4.0 * _EPS * guess:
                 end = t2 - (found - guess)
                 label = (
