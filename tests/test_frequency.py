@@ -2,13 +2,14 @@
 python-control), the modal solution for classical damping, and time simulation (scipy lsim)."""
 
 import math
+import re
 import warnings
 
 import numpy as np
 import pytest
 import scipy.integrate
 import scipy.signal
-from tractor_fem import SingularSystemError, SuspensionModel
+from tractor_fem import SingularSystemError, SuspensionModel, forced_response, modal_analysis
 from tractor_fem.frequency import (
     frequency_response,
     magnitude_db,
@@ -135,13 +136,70 @@ def test_outputs_deflections_and_labels():
     model = SuspensionModel.paper()
     f = np.linspace(0.1, 5.0, 30)
     fr = frequency_response(model, f, outputs=["x", "deflection", ("deflection", 0, 1), "tyre", ("a", 1), ("tyre", 0)])
-    assert fr.outputs == ("x0", "x1", "x1-x0", "x0-x1", "x0-z0", "a1", "x0-z0")
+    # the links as forced_response's suspension pairs: x_i - x_j for i < j
+    assert fr.outputs == ("x0", "x1", "x0-x1", "x0-x1", "x0-z0", "a1", "x0-z0")
     x = fr.H[:, :2, 0]
-    np.testing.assert_allclose(fr.H[:, 2, 0], x[:, 1] - x[:, 0], rtol=1e-14, atol=1e-15)
-    np.testing.assert_allclose(fr.H[:, 3, 0], x[:, 0] - x[:, 1], rtol=1e-14, atol=1e-15)
+    np.testing.assert_allclose(fr.H[:, 2, 0], x[:, 0] - x[:, 1], rtol=1e-14, atol=1e-15)
+    np.testing.assert_array_equal(fr.H[:, 3, 0], fr.H[:, 2, 0])
     np.testing.assert_allclose(fr.H[:, 4, 0], x[:, 0] - 1, rtol=1e-14, atol=1e-15)
     np.testing.assert_allclose(fr.H[:, 5, 0], -((2 * np.pi * f) ** 2) * x[:, 1], rtol=1e-14)
-    assert fr.output_index("x1-x0") == 2
+    assert fr.output_index("x0-x1") == 2
+    # the reverse pair is the negative, with its own label
+    rev = frequency_response(model, f, outputs=("deflection", 1, 0))
+    assert rev.outputs == ("x1-x0",)
+    np.testing.assert_array_equal(rev.H[:, 0, 0], -fr.H[:, 2, 0])
+
+
+class Cosine:
+    """Ground input z = Z cos(w t) (a GroundInput: displacement and exact velocity)."""
+
+    def __init__(self, amplitude, omega):
+        self.amplitude, self.omega = amplitude, omega
+
+    def displacement(self, t):
+        return self.amplitude * np.cos(self.omega * t)
+
+    def velocity(self, t):
+        return -self.amplitude * self.omega * np.sin(self.omega * t)
+
+
+@pytest.mark.parametrize("name", ["paper", "chain10"])
+def test_deflections_are_the_fourier_counterparts_of_forced_response(name):
+    # Harmonic ground input z = Z cos(w t): the steady state of forced_response's deflections
+    # (suspension x_i - x_j over its pairs, tyre x_c - z over its contacts) is Re(H Z e^{i w t})
+    # with H of the deflection outputs of the same name, in sign and in magnitude.
+    model = SuspensionModel.paper() if name == "paper" else chain10()
+    f, z = 0.8, 0.02
+    w, period = 2 * np.pi * f, 1 / f
+    # Started on the steady state (the paper's slowest mode decays at 1.7e-3 1/s: no horizon
+    # would let a transient die out), 30 periods of 40 cubic elements each.
+    x0, v0 = (steady_state(model, f, z, [0.0], outputs=q)[0] for q in ("x", "v"))
+    resp = forced_response(
+        model, (0.0, 30 * period), 30 * 40, initial=(x0, v0), ground=Cosine(z, w), decoupling="coupled", order=3
+    )
+    n_links = model.n_dof - 1
+    assert resp.suspension_pairs == tuple((i, i + 1) for i in range(n_links))
+    ground_dof = 0 if name == "paper" else model.n_dof - 1
+    assert resp.contacts == ((ground_dof, 0),)
+    last = resp.t >= resp.t[-1] - period * (1 + 1e-12)
+    time_domain = np.hstack([resp.suspension_deflection[last], resp.tyre_deflection[last]])
+    scale = np.max(np.abs(time_domain), axis=0)
+    named = [("deflection", i, j) for i, j in resp.suspension_pairs] + [("tyre", c, k) for c, k in resp.contacts]
+    for outputs in (["deflection", "tyre"], named):
+        fr = frequency_response(model, f, outputs=outputs)
+        assert fr.outputs == tuple(f"x{i}-x{j}" for i, j in resp.suspension_pairs) + tuple(f"x{c}-z{k}" for c, k in resp.contacts)
+        steady = np.real(fr.H[0, :, 0][None, :] * z * np.exp(1j * w * resp.t[last])[:, None])
+        # nodal superconvergence O(h^6) of the cubic elements at w h = 2 pi / 40: 1e-9 of the
+        # amplitude measured; a flipped sign would be off by twice the amplitude
+        np.testing.assert_array_less(np.max(np.abs(steady - time_domain), axis=0), 1e-7 * scale)
+
+
+def test_a_deflection_of_a_coordinate_against_itself_is_refused_like_forced_response():
+    model = SuspensionModel.paper()
+    with pytest.raises(ValueError, match=r"^outputs: \('deflection', 0, 0\) must be two different coordinates in 0..1$"):
+        frequency_response(model, [1.0], outputs=[("deflection", 0, 0)])
+    with pytest.raises(ValueError, match=r"^suspension\[0\]: \(0, 0\) must be two different coordinates"):
+        forced_response(model, (0.0, 1.0), 10, initial=([0.0, 0.0], [0.0, 0.0]), ground=Cosine(0.01, 1.0), suspension=[(0, 0)])
 
 
 def test_two_contacts_and_influence_matrix_forms():
@@ -184,6 +242,35 @@ def test_rayleigh_quotient_equals_exact_for_rayleigh_damping_and_unit_masses():
     _check_modal_equals_exact(model.with_damping(0.3 * model.mass + 4e-3 * model.stiffness), "rayleigh")
     with pytest.raises(AssertionError):  # and not with the masses of chain10
         _check_modal_equals_exact(chain10(lambda m: 0.8 * m.mass + 2e-3 * m.stiffness), "rayleigh")
+
+
+def test_classical_damping_diagonal_is_exact_and_rayleigh_only_for_unit_mass():
+    # the paper's K, M = diag(425, 225), B = 0.05 M + 0.002 K: Phi^T B Phi is diagonal
+    paper = SuspensionModel.paper()
+    k = paper.stiffness
+    f = np.geomspace(0.02, 50.0, 400)
+
+    def rel_errors(m):
+        model = SuspensionModel(m, 0.05 * m + 0.002 * k, k)
+        exact = frequency_response(model, f).H
+        big = np.max(np.abs(exact))
+        return tuple(
+            float(np.max(np.abs(frequency_response(model, f, decoupling=d).H - exact)) / big) for d in ("diagonal", "rayleigh")
+        )
+
+    diagonal, rayleigh = rel_errors(np.diag([425.0, 225.0]))
+    assert diagonal < 1e-13
+    assert rayleigh > 0.99  # the quotient against the identity: 99.7 % of max|H| off
+    # M = I: phi^T phi = phi^T M phi = 1, the quotient is the modal damping
+    diagonal, rayleigh = rel_errors(np.eye(2))
+    assert diagonal < 1e-13 and rayleigh < 1e-13
+    # M = 3 I is not enough: phi^T phi = 1/3, the quotient is 3 (a + b w_i^2)
+    diagonal, rayleigh = rel_errors(3.0 * np.eye(2))
+    assert diagonal < 1e-13 and rayleigh > 0.5
+    model = SuspensionModel(3.0 * np.eye(2), 0.15 * np.eye(2) + 0.002 * k, k)
+    ma_d, ma_r = (modal_analysis(model, decoupling=d) for d in ("diagonal", "rayleigh"))
+    np.testing.assert_allclose(ma_d.modal_damping, 0.05 + 0.002 * ma_d.omega2, rtol=1e-13)
+    np.testing.assert_allclose(ma_r.modal_damping, 3.0 * ma_d.modal_damping, rtol=1e-13)
 
 
 def test_modal_differs_from_exact_for_the_paper_damping():
@@ -334,6 +421,94 @@ def test_bad_input_messages():
         steady_state(model, 1.0, [1.0, 2.0], [0.0])
 
 
+def test_complex_and_misshapen_matrix_inputs_are_refused_by_name():
+    model = SuspensionModel.paper()
+    kg, bg = model.stiffness @ np.ones((2, 1)), model.damping @ np.ones((2, 1))
+    with pytest.raises(TypeError, match=r"^inputs: K_g must be real, got complex values \(dtype complex128\)$"):
+        frequency_response(model, [1.0], inputs=(kg + 1e3j, bg))
+    with pytest.raises(TypeError, match=r"^inputs: B_g must be real, got complex values"):
+        frequency_response(model, [1.0], inputs=(kg, [[1.0 + 2j], [0.0]]))
+    with pytest.raises(TypeError, match=r"^inputs: the influence matrix R must be real, got complex values"):
+        frequency_response(model, [1.0], inputs=[[1.0 + 0j], [1.0]])
+    with pytest.raises(TypeError, match=r"^inputs: the influence matrix R must be real"):
+        frequency_response(model, [1.0], inputs=np.ones((2, 1), dtype=complex))
+    with pytest.raises(TypeError, match=r"^inputs: K_g must hold real numbers, got dtype bool$"):
+        frequency_response(model, [1.0], inputs=(kg > 0, bg))
+    with pytest.raises(ValueError, match=r"^inputs: K_g must be finite$"):
+        frequency_response(model, [1.0], inputs=(kg * np.nan, bg))
+    # a list of rows is an influence matrix, as an array is
+    f = np.linspace(0.0, 4.0, 9)
+    np.testing.assert_array_equal(frequency_response(model, f, inputs=[[1.0], [1.0]]).H, frequency_response(model, f).H)
+    np.testing.assert_array_equal(
+        frequency_response(model, f, inputs=[[1.0, 0.0], [0.0, 1.0]]).H, frequency_response(model, f, inputs=np.eye(2)).H
+    )
+    with pytest.raises(ValueError, match=r"^inputs: the influence matrix R must have shape \(2, n_contacts\), got \(1, 2\)$"):
+        frequency_response(model, [1.0], inputs=[[1.0, 1.0]])
+    with pytest.raises(ValueError, match=r"^inputs: the influence matrix R must have shape \(2, n_contacts\), got a ragged"):
+        frequency_response(model, [1.0], inputs=[[1.0], [1.0, 2.0]])
+    with pytest.raises(ValueError, match=r"^inputs: the influence matrix R must have shape \(2, n_contacts\), got \(2, 2, 1\)$"):
+        frequency_response(model, [1.0], inputs=np.ones((2, 2, 1)))
+    with pytest.raises(ValueError, match=r"^inputs: K_g must have shape \(2, n_contacts\), got \(2,\)$"):
+        frequency_response(model, [1.0], inputs=(kg[:, 0], bg[:, 0]))
+    with pytest.raises(
+        ValueError, match=r"^inputs: \(K_g, B_g\) must both have shape \(2, n_contacts\), got \(2, 1\) and \(2, 2\)$"
+    ):
+        frequency_response(model, [1.0], inputs=(kg, np.hstack([bg, bg])))
+    with pytest.raises(
+        TypeError, match=r"^inputs: expected coordinate indices, an influence matrix R of shape \(2, n_contacts\)"
+    ):
+        frequency_response(model, [1.0], inputs=([1.0], [1.0], [1.0]))
+    # indices stay indices
+    assert frequency_response(model, [1.0], inputs=(0, 1)).inputs == ("F0", "F1")
+    assert frequency_response(model, [1.0], inputs=np.array(1)).inputs == ("F1",)
+
+
+def test_very_high_frequencies_are_exact_up_to_the_float64_limit_and_refused_beyond():
+    model = SuspensionModel(M1, C1, K1)
+    # the limit: (2 pi f)^2 M1 reaches the largest double at f = sqrt(max / M1) / (2 pi)
+    f_limit = math.sqrt(np.finfo(float).max / M1) / (2 * math.pi)
+    assert 1.9e152 < f_limit < 2.0e152
+    f = np.array([1e100, 1e130, 1e150, 1e152])  # 1e152: (2 pi f)^2 M1 = 4.7e306
+    w = 2 * np.pi * f
+    den = K1 - M1 * w**2 + 1j * C1 * w
+    for decoupling in (None, "rayleigh", "diagonal"):
+        force = frequency_response(model, f, inputs=0, outputs=["x", "a"], decoupling=decoupling).H
+        np.testing.assert_allclose(force[:, 0, 0], 1 / den, rtol=8 * EPS)
+        np.testing.assert_allclose(force[:, 1, 0], -(w**2) / den, rtol=8 * EPS)
+        ground = frequency_response(model, f, outputs=["x", "tyre"], decoupling=decoupling).H
+        np.testing.assert_allclose(ground[:, 0, 0], (K1 + 1j * C1 * w) / den, rtol=8 * EPS)
+        np.testing.assert_allclose(ground[:, 1, 0], (K1 + M1 * w**2) / den, rtol=8 * EPS)  # H - 1
+    # 2-DOF near the limit (1.035e152 Hz for the paper's model), against the closed-form inverse
+    # of the 2x2 dynamic stiffness divided by w^2 (entries of the size of M)
+    paper = SuspensionModel.paper()
+    f2 = np.array([1e100, 1e151])
+    w2 = 2 * np.pi * f2
+    for wk, hk in zip(w2, frequency_response(paper, f2, inputs=[0, 1]).H):
+        d = paper.stiffness / wk**2 - paper.mass + 1j * paper.damping / wk
+        inv = np.array([[d[1, 1], -d[0, 1]], [-d[1, 0], d[0, 0]]]) / (d[0, 0] * d[1, 1] - d[0, 1] * d[1, 0])
+        np.testing.assert_allclose(hk, inv / wk**2, rtol=16 * EPS)
+    for too_high in (2e152, 1e153, 1e160, 1e300, 1.7e308):
+        for decoupling in (None, "rayleigh", "diagonal"):
+            with pytest.raises(
+                ValueError,
+                match=rf"^frequencies: {re.escape(f'{too_high:.6g}')} Hz is too high: .* overflows float64 above 1.9\d*e\+152 Hz",
+            ):
+                frequency_response(model, [1.0, too_high], inputs=0, decoupling=decoupling)
+            with pytest.raises(ValueError, match=r"^frequencies: .* is too high"):
+                frequency_response(paper, too_high, decoupling=decoupling)
+    # a response beyond float64 (the acceleration of a light mass on an enormous ground damper)
+    # is refused; its displacement, 8e4 m/m, is exact
+    light, huge = SuspensionModel(1e-3, 1.0, 1.0), (np.array([[1.0]]), np.array([[1e155]]))
+    wl = 2 * np.pi * 2e152
+    x_light = frequency_response(light, 2e152, inputs=huge).H[0, 0, 0]
+    np.testing.assert_allclose(x_light, (1 + 1j * wl * 1e155) / (1 - 1e-3 * wl**2 + 1j * wl), rtol=8 * EPS)
+    with pytest.raises(ValueError, match=r"^frequencies: 2e\+152 Hz is too high: the response overflows float64$"):
+        frequency_response(light, 2e152, inputs=huge, outputs="a")
+    # a ground damping far larger than the model's lowers the limit: its forcing i w B_g
+    with pytest.raises(ValueError, match=r"^frequencies: 1e\+150 Hz is too high: .* above 2.86\d*e\+147 Hz"):
+        frequency_response(model, 1e150, inputs=(np.array([[K1]]), np.array([[1e160]])))
+
+
 def test_singular_dynamic_stiffness_is_refused():
     free = SuspensionModel.chain([1.0, 2.0], [100.0], [1.0])  # rigid-body mode: singular at 0 Hz
     with pytest.raises(SingularSystemError, match="^frequencies: .* singular at f = 0 Hz"):
@@ -349,7 +524,7 @@ def test_plot_transmissibility_writes_a_png(tmp_path):
     from tractor_fem.plots_frequency import plot_transmissibility
 
     fr = frequency_response(SuspensionModel.paper(), np.geomspace(0.05, 20.0, 300), outputs=["x", "deflection", "tyre"])
-    out = plot_transmissibility(fr, tmp_path / "fig" / "t.png", outputs=["x0", "x1-x0"])
+    out = plot_transmissibility(fr, tmp_path / "fig" / "t.png", outputs=["x0", "x0-x1"])
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == ["t.png"]
     with pytest.raises(ValueError, match="^label: no output 'x7'"):

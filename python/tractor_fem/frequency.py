@@ -11,15 +11,29 @@ Inputs ``U`` are
   ``B R``; or the pair ``(K_g, B_g)`` given directly, one column per contact);
 - forces (N) on coordinates (an index or indices): ``F = e_j``.
 
+Deflections follow :func:`~tractor_fem.forced_response`: a suspension deflection of the pair
+``(i, j)`` is ``x_i - x_j`` (its ``suspension_deflection``, ``x_i - x_{i+1}`` for the links of a
+chain), a tyre deflection ``x_c - z_k`` (its ``tyre_deflection``), so that the transfer function
+of a deflection is the Fourier counterpart of the time-domain deflection of the same name.
+
 The modal approximations (``decoupling="rayleigh"`` or ``"diagonal"``) replace the inverse by
 ``Phi diag(1 / (w_i^2 - w^2 + i w B_i)) Phi^T`` with the mass-normalized modes ``Phi`` and the
 decoupled modal damping ``B_i`` of :func:`~tractor_fem.modal_analysis`; the physical forcing
-``F(w)`` is projected unchanged. They equal the exact result when the damping is classical
-(e.g. ``B = a M + b K``).
+``F(w)`` is projected unchanged. For classical damping (``Phi^T B Phi`` diagonal, e.g.
+``B = a M + b K``) ``"diagonal"`` equals the exact result to rounding. ``"rayleigh"`` does not:
+the paper's quotient ``phi_i^T B phi_i / phi_i^T phi_i`` is taken against the identity, not
+the mass, so it is the diagonal's ``B_i`` divided by ``phi_i^T phi_i`` (``(a + b w_i^2) /
+phi_i^T phi_i`` for ``B = a M + b K``): exact only where every mass-normalized mode has
+``phi_i^T phi_i = 1``, as for ``M = I`` (``M = m I`` gives ``m`` times the modal damping).
+
+Frequencies so high that ``K - w^2 M + i w B`` or the forcing cannot be formed in float64 are
+refused (``ValueError``); below that limit the solve is scaled by a power of two, so that it
+keeps full accuracy up to the limit.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -78,7 +92,7 @@ class FrequencyResponse:
 
     ``frequency`` (n_f,) Hz; ``H`` (n_f, n_out, n_in): output per unit input: m/m, (m/s)/m,
     (m/s^2)/m for ground inputs, m/N etc. for forces; ``outputs`` and ``inputs`` are labels
-    (``"x0"``, ``"a1"``, ``"x1-x0"`` suspension deflection, ``"x0-z0"`` tyre deflection;
+    (``"x0"``, ``"a1"``, ``"x0-x1"`` suspension deflection, ``"x0-z0"`` tyre deflection;
     ``"z0"`` ground input, ``"F1"`` force on coordinate 1); ``decoupling`` None for the exact
     coupled result, else the modal approximation used.
     """
@@ -117,7 +131,11 @@ class FrequencyResponse:
 
 
 def _inputs(model: SuspensionModel, inputs: Any) -> tuple[FloatArray, FloatArray, tuple[str, ...], bool]:
-    """``(F_k, F_b, labels, ground)``: ``F(w) = F_k + i w F_b``, shape (n, n_in)."""
+    """``(F_k, F_b, labels, ground)``: ``F(w) = F_k + i w F_b``, shape (n, n_in).
+
+    A string is ``"ground"``; a tuple of two items that are not both indices is ``(K_g, B_g)``;
+    an array of 2 or more dimensions, or a list holding sequences, is an influence matrix;
+    anything else is coordinate indices."""
     n = model.n_dof
     k, b = model.stiffness, model.damping
     if isinstance(inputs, str):
@@ -125,29 +143,57 @@ def _inputs(model: SuspensionModel, inputs: Any) -> tuple[FloatArray, FloatArray
             raise ValueError(f"inputs: expected 'ground', coordinate indices, an influence matrix or (K_g, B_g), got {inputs!r}")
         r = np.ones((n, 1))
         return k @ r, b @ r, ("z0",), True
-    if isinstance(inputs, tuple) and len(inputs) == 2 and all(np.ndim(x) == 2 for x in inputs):
-        kg = np.asarray(inputs[0], dtype=np.float64)
-        bg = np.asarray(inputs[1], dtype=np.float64)
-        if kg.shape != bg.shape or kg.shape[0] != n or kg.shape[1] == 0:
+    if isinstance(inputs, tuple) and len(inputs) == 2 and not all(_is_scalar(x) for x in inputs):
+        kg = _real_matrix("K_g", inputs[0], n)
+        bg = _real_matrix("B_g", inputs[1], n)
+        if kg.shape != bg.shape:
             raise ValueError(f"inputs: (K_g, B_g) must both have shape ({n}, n_contacts), got {kg.shape} and {bg.shape}")
-        if not (np.all(np.isfinite(kg)) and np.all(np.isfinite(bg))):
-            raise ValueError("inputs: K_g and B_g must be finite")
         return kg, bg, tuple(f"z{j}" for j in range(kg.shape[1])), True
-    if isinstance(inputs, np.ndarray) and inputs.ndim == 2:
-        if inputs.dtype == bool or not np.issubdtype(inputs.dtype, np.number) or np.iscomplexobj(inputs):
-            raise TypeError(f"inputs: an influence matrix must hold real numbers, got dtype {inputs.dtype}")
-        r = np.asarray(inputs, dtype=np.float64)
-        if r.shape[0] != n or r.shape[1] == 0:
-            raise ValueError(f"inputs: an influence matrix must have shape ({n}, n_contacts), got {r.shape}")
-        if not np.all(np.isfinite(r)):
-            raise ValueError("inputs: the influence matrix must be finite")
+    if (isinstance(inputs, np.ndarray) and inputs.ndim >= 2) or (
+        isinstance(inputs, list) and not all(_is_scalar(x) for x in inputs)
+    ):
+        r = _real_matrix("the influence matrix R", inputs, n)
         return k @ r, b @ r, tuple(f"z{j}" for j in range(r.shape[1])), True
+    if isinstance(inputs, tuple) and not all(_is_scalar(x) for x in inputs):
+        raise TypeError(
+            f"inputs: expected coordinate indices, an influence matrix R of shape ({n}, n_contacts) (an array or a list "
+            f"of rows) or (K_g, B_g) of that shape, got a {type(inputs).__name__} of {len(inputs)} sequences"
+        )
     idx = _indices("inputs", inputs, n)
     eye = np.eye(n)[:, idx]
     return eye, np.zeros_like(eye), tuple(f"F{i}" for i in idx), False
 
 
+def _is_scalar(x: Any) -> bool:
+    """Not a list, a tuple or an array of one or more dimensions (a string counts as a scalar)."""
+    if isinstance(x, (list, tuple)):
+        return False
+    return isinstance(x, (str, bytes)) or np.ndim(x) == 0
+
+
+def _real_matrix(what: str, value: Any, n: int) -> FloatArray:
+    """``value`` as a finite real float64 matrix of shape (n, m), m >= 1, or a one-line error
+    naming ``inputs`` and ``what``: complex, boolean and non-numeric values are refused, not
+    cast."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"inputs: {what} must have shape ({n}, n_contacts), got a ragged nested sequence") from None
+    if np.iscomplexobj(arr):
+        raise TypeError(f"inputs: {what} must be real, got complex values (dtype {arr.dtype})")
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
+        raise TypeError(f"inputs: {what} must hold real numbers, got dtype {arr.dtype}")
+    if arr.ndim != 2 or arr.shape[0] != n or arr.shape[1] == 0:
+        raise ValueError(f"inputs: {what} must have shape ({n}, n_contacts), got {arr.shape}")
+    out = np.asarray(arr, dtype=np.float64)
+    if not np.all(np.isfinite(out)):
+        raise ValueError(f"inputs: {what} must be finite")
+    return out
+
+
 def _indices(name: str, value: Any, n: int) -> list[int]:
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
     seq = [value] if isinstance(value, (int, np.integer)) and not isinstance(value, bool) else value
     if isinstance(seq, (str, bytes)) or not isinstance(seq, (Sequence, np.ndarray)) or len(seq) == 0:
         raise TypeError(f"{name}: expected a coordinate index or a non-empty sequence of them, got {value!r}")
@@ -173,9 +219,10 @@ def _outputs(model: SuspensionModel, outputs: Any, fk: FloatArray, fb: FloatArra
     """Outputs ``y = (i w)^p (C_x X + C_z U)``.
 
     ``outputs`` is one item or a list of items: ``"x"``, ``"v"``, ``"a"`` (every coordinate),
-    ``("x"|"v"|"a", i)``, ``"deflection"`` (every link ``i < j`` of K or B: ``x_j - x_i``),
-    ``("deflection", i, j)`` (``x_i - x_j``), ``"tyre"`` (every ground attachment:
-    ``x_i - z_c``), ``("tyre", i[, c])`` (``x_i - z_c``, contact c = 0 by default).
+    ``("x"|"v"|"a", i)``, ``"deflection"`` (every link ``i < j`` of K or B: ``x_i - x_j``),
+    ``("deflection", i, j)`` (``x_i - x_j``, ``i != j``), ``"tyre"`` (every ground attachment:
+    ``x_i - z_c``), ``("tyre", i[, c])`` (``x_i - z_c``, contact c = 0 by default): the
+    conventions of ``suspension_deflection`` and ``tyre_deflection`` of ``forced_response``.
     """
     n = model.n_dof
     n_in = fk.shape[1]
@@ -217,7 +264,7 @@ def _outputs(model: SuspensionModel, outputs: Any, fk: FloatArray, fb: FloatArra
                 if not links:
                     raise ValueError("outputs: 'deflection': the model has no links between coordinates")
                 for i, j in links:
-                    add(0, eye[j] - eye[i], zero_z, f"x{j}-x{i}")
+                    add(0, eye[i] - eye[j], zero_z, f"x{i}-x{j}")
             elif item == "tyre":
                 if not ground:
                     raise ValueError("outputs: a tyre deflection x_i - z needs a ground input (inputs='ground' or contacts)")
@@ -233,6 +280,8 @@ def _outputs(model: SuspensionModel, outputs: Any, fk: FloatArray, fb: FloatArra
                 add(_QUANTITIES[kind], eye[i], zero_z, f"{kind}{i}")
             elif kind == "deflection" and len(args) == 2:
                 i, j = _indices("outputs", args, n)
+                if i == j:
+                    raise ValueError(f"outputs: ('deflection', {i}, {j}) must be two different coordinates in 0..{n - 1}")
                 add(0, eye[i] - eye[j], zero_z, f"x{i}-x{j}")
             elif kind == "tyre" and len(args) in (1, 2):
                 (i,) = _indices("outputs", args[:1], n)
@@ -256,12 +305,43 @@ def _frequencies(value: Any) -> FloatArray:
     return f
 
 
+def _highest_frequency(model: SuspensionModel, fb: FloatArray) -> float:
+    """The highest frequency (Hz) at which ``w^2``, ``K - w^2 M + i w B`` and the forcing
+    ``F_k + i w F_b`` can all be formed in float64: every entry is formed on its own, so it is
+    the smallest ``w`` of ``max|K| + w^2 max|M|``, ``w max|B|``, ``w max|F_b|`` and ``w^2``
+    reaching the largest double, less a few roundings (each product is rounded)."""
+    big = float(np.finfo(np.float64).max)
+    k_max, m_max = float(np.max(np.abs(model.stiffness))), float(np.max(np.abs(model.mass)))
+    w_max = min(math.sqrt(big), math.sqrt(big - k_max) / math.sqrt(m_max))  # M is positive definite: m_max > 0
+    for coefficient in (float(np.max(np.abs(model.damping))), float(np.max(np.abs(fb)))):
+        if coefficient > 0.0:
+            w_max = min(w_max, big / coefficient)
+    return w_max * (1.0 - 8.0 * float(np.finfo(np.float64).eps)) / (2.0 * math.pi)
+
+
+def _too_high(f: float, detail: str) -> ValueError:
+    return ValueError(f"frequencies: {f:.6g} Hz is too high: {detail}")
+
+
+def _exponents(a: ComplexArray) -> NDArray[np.int64]:
+    """Per frequency (first axis), the binary exponent ``e`` of the largest real or imaginary
+    part: ``2^-e a`` has parts of size at most 1 (``e`` kept within +-1000, so that ``2^-e`` is a
+    normal double and the scaling exact)."""
+    peak = np.maximum(np.max(np.abs(a.real), axis=(1, 2)), np.max(np.abs(a.imag), axis=(1, 2)))
+    out: NDArray[np.int64] = np.clip(np.frexp(peak)[1], -1000, 1000).astype(np.int64)
+    return out
+
+
 def _solve(model: SuspensionModel, omega: FloatArray, force: ComplexArray, decoupling: str | None, f: FloatArray) -> ComplexArray:
     """``X`` (n_f, n, n_in) for ``force`` (n_f, n, n_in)."""
     m, b, k = model.mass, model.damping, model.stiffness
     eps = np.finfo(float).eps
     if decoupling is None:
         dyn = k[None, :, :] - (omega**2)[:, None, None] * m[None, :, :] + 1j * omega[:, None, None] * b[None, :, :]
+        # D and F scaled by powers of two (exact) to entries of size 1, so that neither the SVD
+        # nor the LU overflows near the largest double: (2^-d D) Y = 2^-e F, X = 2^(e - d) Y.
+        d_exp, f_exp = _exponents(dyn), _exponents(force)
+        dyn *= np.ldexp(1.0, -d_exp)[:, None, None]
         # Reciprocal condition numbers (2-norm) decide singularity before LAPACK is trusted.
         cond = np.linalg.cond(dyn)
         bad = ~(cond * eps < 1e-2) | ~np.isfinite(cond)
@@ -271,20 +351,31 @@ def _solve(model: SuspensionModel, omega: FloatArray, force: ComplexArray, decou
                 f"frequencies: K - w^2 M + i w B is singular at f = {f[i]:.6g} Hz (condition number {cond[i]:.3g}): "
                 "an undamped resonance, or 0 Hz for a model with a rigid-body mode"
             )
-        x: ComplexArray = np.asarray(np.linalg.solve(dyn, force), dtype=np.complex128)
+        y = np.linalg.solve(dyn, force * np.ldexp(1.0, -f_exp)[:, None, None])
+        with np.errstate(over="ignore", invalid="ignore"):  # beyond float64: reported by the caller
+            x: ComplexArray = np.asarray(
+                y * np.ldexp(1.0, np.clip(f_exp - d_exp, -1074, 1023))[:, None, None], dtype=np.complex128
+            )
         return x
     ma = modal_analysis(model, decoupling=decoupling)
     phi = ma.phi_hat
-    den = ma.omega2[None, :] - (omega**2)[:, None] + 1j * omega[:, None] * ma.modal_damping[None, :]
-    scale = np.maximum(ma.omega2[None, :], (omega**2)[:, None]) + np.abs(omega[:, None] * ma.modal_damping[None, :])
+    with np.errstate(over="ignore", invalid="ignore"):
+        den = ma.omega2[None, :] - (omega**2)[:, None] + 1j * omega[:, None] * ma.modal_damping[None, :]
+        scale = np.maximum(ma.omega2[None, :], (omega**2)[:, None]) + np.abs(omega[:, None] * ma.modal_damping[None, :])
+    unformed = ~np.all(np.isfinite(den) & np.isfinite(scale), axis=1)
+    if np.any(unformed):  # w B_i beyond float64: B_i exceeds max|B| where M is small
+        raise _too_high(
+            float(f[int(np.flatnonzero(unformed)[0])]), f"w_i^2 - w^2 + i w B_i of the {decoupling} decoupling overflows float64"
+        )
     bad_modes = np.abs(den) <= 1e2 * eps * np.maximum(scale, np.finfo(float).tiny)
     if np.any(bad_modes):
         i, j = (int(v) for v in np.argwhere(bad_modes)[0])
         raise SingularSystemError(
             f"frequencies: mode {j + 1} of the {decoupling} decoupling is undamped and resonant at f = {f[i]:.6g} Hz"
         )
-    q = np.einsum("ni,fnc->fic", phi, force) / den[:, :, None]
-    out: ComplexArray = np.einsum("ni,fic->fnc", phi, q)
+    with np.errstate(over="ignore", invalid="ignore"):
+        q = np.einsum("ni,fnc->fic", phi, force) / den[:, :, None]
+        out: ComplexArray = np.einsum("ni,fic->fnc", phi, q)
     return out
 
 
@@ -305,13 +396,15 @@ def frequency_response(
         Frequencies f (Hz, >= 0).
     inputs : "ground", int or sequence of int, (n, m) influence matrix, or (K_g, B_g)
         Ground displacement under all ground attachments (``r = 1``), forces on these
-        coordinates, ground inputs through an influence matrix ``R`` (``K R``, ``B R``), or
-        the ground-attachment stiffness and damping (n, m) of m contacts.
+        coordinates, ground inputs through a real influence matrix ``R`` (``K R``, ``B R``; an
+        array or a list of rows), or the tuple of the real ground-attachment stiffness and
+        damping (n, m) of m contacts.
     outputs : str, tuple or list of them
         ``"x"``, ``"v"``, ``"a"`` (absolute displacement, velocity, acceleration of every
-        coordinate), ``("x"|"v"|"a", i)``, ``"deflection"`` (``x_j - x_i`` over every link
-        ``i < j`` of K or B), ``("deflection", i, j)`` (``x_i - x_j``), ``"tyre"`` (``x_i - z_c``
-        at every ground attachment), ``("tyre", i[, c])``.
+        coordinate), ``("x"|"v"|"a", i)``, ``"deflection"`` (``x_i - x_j`` over every link
+        ``i < j`` of K or B), ``("deflection", i, j)`` (``x_i - x_j``, ``i != j``), ``"tyre"``
+        (``x_i - z_c`` at every ground attachment), ``("tyre", i[, c])``: the signs of
+        ``suspension_deflection`` and ``tyre_deflection`` of :func:`~tractor_fem.forced_response`.
     decoupling : None, "rayleigh" or "diagonal"
         None: exact (coupled). Otherwise the modal approximation.
 
@@ -319,6 +412,11 @@ def frequency_response(
     ------
     SingularSystemError
         At a frequency where the dynamic stiffness is singular to working precision.
+    ValueError
+        At a frequency so high that ``(2 pi f)^2 M``, ``K - w^2 M + i w B`` or the forcing
+        overflows float64 (the message gives the model's limit), and for bad arguments.
+    TypeError
+        For complex or non-numeric matrices in ``inputs``, and for arguments of the wrong type.
     """
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
@@ -327,11 +425,21 @@ def frequency_response(
     f = _frequencies(frequencies)
     fk, fb, in_labels, ground = _inputs(model, inputs)
     rows = _outputs(model, outputs, fk, fb, ground)
+    f_max = _highest_frequency(model, fb)
+    if np.any(f > f_max):
+        raise _too_high(
+            float(f[int(np.flatnonzero(f > f_max)[0])]),
+            f"(2 pi f)^2 M, K - w^2 M + i w B or the forcing overflows float64 above {f_max:.4g} Hz for this model",
+        )
     omega = 2.0 * np.pi * f
     force = np.asarray(fk[None, :, :] + 1j * omega[:, None, None] * fb[None, :, :], dtype=np.complex128)
     x = _solve(model, omega, force, decoupling, f)
-    y = np.einsum("on,fnc->foc", rows.cx, x) + rows.cz[None, :, :]
-    y *= ((1j * omega[:, None]) ** rows.power[None, :])[:, :, None]
+    with np.errstate(over="ignore", invalid="ignore"):
+        y = np.einsum("on,fnc->foc", rows.cx, x) + rows.cz[None, :, :]
+        y *= ((1j * omega[:, None]) ** rows.power[None, :])[:, :, None]
+    unfinite = ~np.all(np.isfinite(y), axis=(1, 2))
+    if np.any(unfinite):
+        raise _too_high(float(f[int(np.flatnonzero(unfinite)[0])]), "the response overflows float64")
     return FrequencyResponse(
         frequency=_readonly(f),
         H=_readonly(y, np.complex128),
