@@ -50,19 +50,23 @@ def test_estimate(benchmark: Any, decoupling: str | None) -> None:
 def test_day_chunked(benchmark: Any, chunk_seconds: float) -> None:
     benchmark.group = "ride day 60 s at 1 kHz"
     road = _road()
-    benchmark.pedantic(ride_day, args=(MODEL, road, HORIZON), kwargs={"floor": 1, "chunk_seconds": chunk_seconds}, **ROUNDS)
+    kwargs = {"floor": 1, "chunk_seconds": chunk_seconds, "warmup": 0.0}  # the exact (coupled) default solve
+    benchmark.pedantic(ride_day, args=(MODEL, road, HORIZON), kwargs=kwargs, **ROUNDS)
     _record(benchmark, int(HORIZON * 1000))
 
 
-def test_day_one_solve(benchmark: Any) -> None:
+@pytest.mark.parametrize("decoupling", ["coupled", "rayleigh"])
+def test_day_one_solve(benchmark: Any, decoupling: str) -> None:
     benchmark.group = "ride day 60 s at 1 kHz"
     road = _road()
     n = int(HORIZON * 1000)
 
     def run() -> Any:
-        x0 = np.full(MODEL.n_dof, road.displacement(np.zeros(1))[0])
-        v0 = np.full(MODEL.n_dof, road.velocity(np.zeros(1))[0])
-        return tf.forced_response(MODEL, (0.0, HORIZON), n, initial=(x0, v0), ground=road, derivatives="flux").a
+        x0 = np.full(MODEL.n_dof, road.displacement(np.zeros(1))[0])  # at rest on the ground, as ride_day starts
+        v0 = np.zeros(MODEL.n_dof)
+        return tf.forced_response(
+            MODEL, (0.0, HORIZON), n, initial=(x0, v0), ground=road, derivatives="flux", decoupling=decoupling
+        ).a
 
     benchmark.pedantic(run, **ROUNDS)
     _record(benchmark, n)

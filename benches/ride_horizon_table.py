@@ -1,6 +1,7 @@
 """The time-domain a_w of one realization against the frequency-domain estimate, per horizon:
 the statistical error ``sigma`` of a record of T s of a period-T_p road and the r.m.s. difference
-over four seeds (the table of docs/ride.md).
+over four seeds (the table of docs/ride.md), the paper's Rayleigh decoupling on both sides (a check
+of the time-domain machinery on a model whose modal damping the road's lines resolve).
 
     PYTHONPATH=python python benches/ride_horizon_table.py      # from the repository root
 """
@@ -29,7 +30,7 @@ def main() -> None:
             diffs = []
             for seed in range(4):
                 g = _periodic(road_class, speed, period, 100 + seed)
-                d = ride_day(model, g, horizon, coordinate=1, warmup=20.0)
+                d = ride_day(model, g, horizon, coordinate=1, warmup=20.0, decoupling="rayleigh")
                 diffs.append(d.metrics.a_w / est.a_w - 1.0)
             rms = math.sqrt(float(np.mean(np.square(diffs))))
             print(

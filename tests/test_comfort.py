@@ -507,3 +507,17 @@ def test_exposure_bad_input() -> None:
         cf.daily_exposure(1.0, 3600.0, vdv=3.0)
     with pytest.raises(ValueError, match="^a8_limit: 0.4 is below a8_action 0.5"):
         cf.ExposureLimits(a8_limit=0.4)
+
+
+def test_exposure_of_at_most_one_day() -> None:
+    # a daily exposure is at most 24 h: A(8) = a_w sqrt(T / 8 h) is largest, sqrt(3) a_w, there
+    e = cf.daily_exposure(0.3, 86400.0)
+    assert e.a8 == pytest.approx(0.3 * math.sqrt(3.0), rel=1e-15)
+    msg = "^exposure_time: a daily exposure is at most 24 h = 86400 s, got 90000 s$"
+    with pytest.raises(ValueError, match=msg):
+        cf.daily_exposure(0.3, 90000.0)
+    with pytest.raises(ValueError, match="^exposure_time: a daily exposure is at most 24 h"):
+        cf.daily_exposure(0.3, 1e9)
+    m = cf.ride_metrics(np.ones(400), 0.01, weighting=None)
+    with pytest.raises(ValueError, match="^exposure_time: a daily exposure is at most 24 h"):
+        cf.daily_exposure(m, 86400.5)

@@ -117,13 +117,44 @@ def test_estimate_bad_input() -> None:
         ride_estimate(model, "D", 3.0, coordinate=5)
     with pytest.raises(ValueError, match="^offsets"):
         ride_estimate(model, "D", 3.0, offsets=(0.0, 2.0))
+    with pytest.raises(ValueError, match="^exposure_time: a daily exposure is at most 24 h = 86400 s, got 90000 s$"):
+        ride_estimate(model, "D", 3.0, exposure_time=90000.0)
+    with pytest.raises(ValueError, match="^decoupling: expected one of 'coupled', 'rayleigh', 'diagonal', got 'modal'$"):
+        ride_estimate(model, "D", 3.0, decoupling="modal")
+
+
+def test_estimate_coupled_is_the_exact_default() -> None:
+    # "coupled" names the exact transfer functions, as None does (the default); the paper's
+    # Rayleigh quotient stays available and is far off for the seated model (a_w ~ 12x low)
+    exact = ride_estimate(SEATED, "D", 3.0, floor=1)
+    named = ride_estimate(SEATED, "D", 3.0, floor=1, decoupling="coupled")
+    assert exact.decoupling is None and named.decoupling is None
+    assert named.a_w == exact.a_w and named.seat == exact.seat
+    rayleigh = ride_estimate(SEATED, "D", 3.0, floor=1, decoupling="rayleigh")
+    assert rayleigh.decoupling == "rayleigh" and rayleigh.a_w < 0.2 * exact.a_w
 
 
 def test_statistical_error_formula() -> None:
     est = ride_estimate(tf.SuspensionModel.paper(), "D", 3.0, coordinate=1, decoupling="rayleigh")
+    assert est.road_period is None  # a class letter: no profile, no period
     assert est.statistical_error(100.0) == pytest.approx(0.5 / math.sqrt(est.statistical_bandwidth * 100.0))
+    assert est.statistical_error(100.0, period=None) == est.statistical_error(100.0)
     assert est.statistical_error(400.0, period=400.0) == 0.0
     assert est.statistical_error(100.0, period=400.0) < est.statistical_error(100.0)
+    with pytest.raises(ValueError, match="^period: expected a period in s, None or 'road', got 'x'$"):
+        est.statistical_error(100.0, period="x")
+
+
+def test_statistical_error_of_a_generated_road_is_periodic() -> None:
+    # a generated road of L m at V m/s drives a response of period L / V: a record of it has the
+    # periodic error sqrt((1/T - 1/T_p) / B_s) / 2 by default, zero over the whole period
+    road = Road.iso8608("D", speed=3.0, length=600.0, seed=4)
+    est = ride_estimate(SEATED, road, floor=1)
+    assert est.road_period == pytest.approx(200.0, rel=1e-14)
+    b_s = est.statistical_bandwidth
+    assert est.statistical_error(50.0) == pytest.approx(0.5 * math.sqrt((1 / 50.0 - 1 / 200.0) / b_s), rel=1e-14)
+    assert est.statistical_error(200.0) == 0.0
+    assert est.statistical_error(50.0, period=None) == pytest.approx(0.5 / math.sqrt(b_s * 50.0), rel=1e-14)
 
 
 # ---- sweeps --------------------------------------------------------------------------------
@@ -163,6 +194,10 @@ def test_sweep_bad_input() -> None:
         ride_sweep({"k1": [1.0e4]}, road_class="Q")
     with pytest.raises(ValueError, match="^exposure_time"):
         ride_sweep({"k1": [1.0e4]}, exposure_time=0.0)
+    with pytest.raises(ValueError, match="^exposure_time: a daily exposure is at most 24 h"):
+        ride_sweep({"k1": [1.0e4]}, exposure_time=1e9)
+    with pytest.raises(ValueError, match="^decoupling: expected one of"):
+        ride_sweep({"k1": [1.0e4]}, decoupling="modal")
     with pytest.raises(TypeError, match="^executor"):
         ride_sweep({"k1": [1.0e4]}, executor=object())
 
@@ -185,14 +220,22 @@ def test_periodic_ground_repeats_the_profile() -> None:
     np.testing.assert_allclose(g.velocity(t + 100.0), road.velocity(t), rtol=0, atol=1e-9)
 
 
-def test_chunked_day_reproduces_one_solve() -> None:
+@pytest.mark.parametrize("decoupling", ["coupled", "rayleigh"])
+def test_chunked_day_reproduces_one_solve(decoupling: str) -> None:
     ground = _periodic("D", 3.0, 100.0, 5)
-    day = ride_day(SEATED, ground, 60.0, floor=1, chunk_seconds=7.0, keep_histories=True)
-    assert day.n_chunks == 9 and day.n_elements == 60_000
+    kw = {} if decoupling == "coupled" else {"decoupling": decoupling}  # the default is the exact solve
+    day = ride_day(SEATED, ground, 60.0, floor=1, chunk_seconds=7.0, keep_histories=True, warmup=0.0, **kw)
+    assert day.n_chunks == 9 and day.n_elements == 60_000 and day.decoupling == decoupling
+    # one solve from the same start: at rest on the ground under it
     z0 = ground.displacement(np.zeros(1))[0]
-    zd0 = ground.velocity(np.zeros(1))[0]
     one = tf.forced_response(
-        SEATED, (0.0, 60.0), 60_000, initial=(np.full(3, z0), np.full(3, zd0)), ground=ground, derivatives="flux"
+        SEATED,
+        (0.0, 60.0),
+        60_000,
+        initial=(np.full(3, z0), np.zeros(3)),
+        ground=ground,
+        derivatives="flux",
+        decoupling=decoupling,
     )
     assert day.t is not None and day.x is not None and day.v is not None and day.a is not None
     assert one.v is not None and one.a is not None
@@ -273,6 +316,87 @@ def test_time_domain_matches_frequency_domain(road_class: str, speed: float, see
         assert sigma > 20 * (line_vs_integral + budget)  # the statistical error dominates the short windows
 
 
+def _budget(speed: float, est: tf.ride.RideEstimate, transient: float) -> float:
+    """The bias of the day's a_w against the steady-state line sum: the digital weighting against
+    the analog one, the linear elements' O((w h)^2) at the top of the response (1 kHz), and the
+    start transient left (``transient`` of its amplitude)."""
+    w = cf.weighting("Wk")
+    f = est.frequency
+    ratio = np.abs(w.digital(1000.0).frequency_response(f)) ** 2 / w.magnitude(f) ** 2
+    digital_bias = abs(float(np.trapezoid(est.weighted_psd * (ratio - 1.0), f) / np.trapezoid(est.weighted_psd, f))) / 2
+    mesh = (2 * math.pi * min(speed * ISO8608_BAND[1], 10.0) * 1e-3) ** 2 / 12
+    return digital_bias + mesh + transient + 1e-6
+
+
+def test_default_day_is_exact() -> None:
+    # The paper's model with the typical seat on a class-D road at 3 m/s, the road 1500 m long:
+    # over a whole period T_p = 500 s there is no statistical error, and the default day (exact
+    # coupled solve, default warm-up) must give the steady-state line sum of the driven profile
+    # (computed here from the exact transfer function) within the bias budget, and so the exact
+    # frequency-domain estimate within the lines' own discretisation of the integral (1/L apart;
+    # the seated model's slowest mode, a damping ratio of 0.0025 at 0.40 Hz, is 0.002 Hz wide).
+    speed, period = 3.0, 500.0
+    ground = _periodic("D", speed, period, 1)
+    est = ride_estimate(SEATED, "D", speed, floor=1)  # decoupling None: exact
+    day = ride_day(SEATED, ground, period, floor=1)
+    assert day.decoupling == "coupled"
+    assert 0.01 * (1 - 1e-5) <= day.transient_fraction <= 0.01  # warm-up rounded up to a whole 1 ms element
+    lines = math.sqrt(_line_sum(SEATED, 2, ground, "Wk", None))
+    budget = _budget(speed, est, day.transient_fraction)
+    assert day.metrics.a_w == pytest.approx(lines, rel=3 * budget)
+    line_vs_integral = abs(lines / est.a_w - 1.0)
+    assert line_vs_integral < 0.05  # L = 1500 m resolves the resonance
+    assert day.metrics.a_w == pytest.approx(est.a_w, rel=line_vs_integral + 3 * budget)
+    # the paper's Rayleigh quotient stays available on request, and is far from it
+    rayleigh = ride_day(SEATED, ground, period, floor=1, decoupling="rayleigh")
+    assert rayleigh.decoupling == "rayleigh" and rayleigh.metrics.a_w < 0.2 * est.a_w
+
+
+@pytest.mark.parametrize(("road_class", "speed", "seed"), [("E", 3.0, 1), ("E", 15.0, 2)])
+def test_default_day_does_not_depend_on_the_start(road_class: str, speed: float, seed: int) -> None:
+    # A periodic road repeats every T_p: a day warmed up whole periods longer measures the same
+    # stretch of road, so with the start transient gone the metrics must agree up to what is left
+    # of it, WARMUP_FRACTION = 1 % of its amplitude after the default warm-up (a hundredth of that
+    # eight periods later). A start that gives the masses the profile's local slope times the
+    # speed as velocity and measures at once inflates VDV 1.4-3.6 times.
+    period = 100.0
+    ground = _periodic(road_class, speed, period, seed)
+    default = ride_day(SEATED, ground, 60.0, floor=1)
+    assert default.warmup == pytest.approx(tf.ride.default_warmup(SEATED), abs=1e-3)
+    later = ride_day(SEATED, ground, 60.0, floor=1, warmup=default.warmup + 8 * period)
+    assert later.transient_fraction < 1e-2 * default.transient_fraction
+    rel = 3 * default.transient_fraction
+    for name in ("a_w", "vdv", "mtvv"):
+        assert getattr(default.metrics, name) == pytest.approx(getattr(later.metrics, name), rel=rel), name
+    assert default.seat == pytest.approx(later.seat, rel=rel)
+    assert default.exposure.a8 == pytest.approx(later.exposure.a8, rel=rel)
+
+
+def test_default_warmup_from_the_slowest_mode() -> None:
+    # ln(100) / sigma with sigma the slowest decay rate of the exact modes (eigenvalues of the
+    # first-order form, computed here independently), capped at 3600 s
+    for model in (tf.SuspensionModel.paper(), SEATED, tf.SuspensionModel.quarter_car()):
+        m, b, k = model.mass, model.damping, model.stiffness
+        n = model.n_dof
+        a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, b)]])
+        sigma = float(np.min(-np.linalg.eigvals(a).real))
+        assert tf.ride.default_warmup(model) == pytest.approx(min(3600.0, math.log(100.0) / sigma), rel=1e-9)
+    undamped = tf.SuspensionModel.paper().undamped()
+    assert tf.ride.default_warmup(undamped) == 3600.0
+    ground = _periodic("D", 3.0, 100.0, 5)
+    with pytest.warns(tf.errors.TractorFemWarning, match="^warmup: the slowest free motion decays at 0 1/s"):
+        day = ride_day(undamped, ground, 1.0, coordinate=1)
+    assert day.warmup == 3600.0 and day.transient_fraction == 1.0
+
+
+def test_sweep_in_time_is_the_exact_default_day() -> None:
+    res = ride_sweep({}, road_class="D", speeds=[3.0], seat=True, method="time", duration=20.0, road_length=600.0)
+    road = PeriodicGround.of(Road.iso8608("D", speed=3.0, length=600.0, seed=0))
+    day = ride_day(SEATED, road, 20.0, floor=1, exposure_time=8 * 3600.0)
+    assert float(res.table.a_w.iloc[0]) == day.metrics.a_w
+    assert float(res.table.a8.iloc[0]) == day.exposure.a8
+
+
 def test_day_bad_input() -> None:
     ground = _periodic("D", 3.0, 100.0, 5)
     with pytest.raises(ValueError, match="^elements_per_second: 150 Hz is at or below twice"):
@@ -285,6 +409,13 @@ def test_day_bad_input() -> None:
         ride_day(SEATED, ground, 10.0, exposure_time=0.0)
     with pytest.raises(ValueError, match="^exposure_time: must be > 0"):
         ride_day(SEATED, ground, 10.0, exposure_time=-3600.0)
+    with pytest.raises(ValueError, match="^exposure_time: a daily exposure is at most 24 h = 86400 s, got 1e[+]09 s$"):
+        ride_day(SEATED, ground, 10.0, exposure_time=1e9)
+    with pytest.raises(ValueError, match="^decoupling: expected one of 'coupled', 'rayleigh', 'diagonal'"):
+        ride_day(SEATED, ground, 10.0, decoupling="modal")
+    short = Road.iso8608("D", speed=3.0, length=300.0, seed=5)  # 100 s of road, less than the default warm-up
+    with pytest.raises(ValueError, match="^warmup: the default warm-up of 738.541 s and the duration run past the road"):
+        ride_day(SEATED, short, 10.0)
     with pytest.raises(ValueError, match="Wk"):
         ride_day(SEATED, ground, 10.0, weighting="W?")
     with pytest.raises(TypeError, match="^road"):
@@ -335,7 +466,9 @@ def test_run_ride_writes_the_report(tmp_path: Path) -> None:
     # the numbers are those of the same day run directly
     model = add_seat(tf.SuspensionModel.paper(), 1, SeatParameters.typical(natural_frequency=1.2, damping_ratio=0.3))
     road = PeriodicGround.of(Road.iso8608("D", speed=3.0, length=300.0, seed=2))
-    day = ride_day(model, road, 20.0, floor=1, warmup=2.0, chunk_seconds=6.0, exposure_time=14400.0)
+    day = ride_day(
+        model, road, 20.0, floor=1, warmup=2.0, chunk_seconds=6.0, exposure_time=14400.0, decoupling=rep.day.decoupling
+    )
     with (out / "metrics.csv").open(newline="") as fh:
         rows = {r[0]: r[1] for r in csv.reader(fh) if r}
     assert float(rows["a_w"]) == pytest.approx(day.metrics.a_w, rel=1e-12)
@@ -360,7 +493,7 @@ def test_run_ride_writes_the_report(tmp_path: Path) -> None:
         (("duration", "0.5"), "ride.duration", "shorter than the running r.m.s. integration time"),
         (("elements_per_second", "400.0"), "ride.elements_per_second", "deviate by"),
         (("elements_per_second", "150.0"), "ride.elements_per_second", "at or below twice"),
-        (("decoupling", '"coupled"'), "ride.decoupling", "expected one of 'rayleigh', 'diagonal'"),
+        (("decoupling", '"modal"'), "ride.decoupling", "expected one of "),
         (("colour", "1"), "ride.colour", "unknown key"),
     ],
 )

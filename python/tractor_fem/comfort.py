@@ -35,6 +35,7 @@ from .errors import TractorFemWarning
 
 __all__ = [
     "DEFAULT_DIGITAL_RTOL",
+    "MAX_EXPOSURE_TIME",
     "CoarseSamplingWarning",
     "DailyExposure",
     "DigitalWeighting",
@@ -661,6 +662,20 @@ def running_rms(a_w: Any, dt: float, *, tau: float = 1.0, method: str = "linear"
 
 _8H = 8.0 * 3600.0
 
+#: The longest daily exposure (s): a day has 24 h. Directive 2002/44/EC's A(8) is the exposure
+#: of one working day normalised to 8 h, so ``exposure_time`` above 86 400 s is refused.
+MAX_EXPOSURE_TIME = 24.0 * 3600.0
+
+
+def check_exposure_time(name: str, value: Any) -> float:
+    """``value`` as a daily exposure (s) in ``(0, 86400]``; a one-line ValueError naming ``name``."""
+    t = as_float(name, value)
+    if not t > 0.0:
+        raise ValueError(f"{name}: must be > 0 s, got {t}")
+    if t > MAX_EXPOSURE_TIME:
+        raise ValueError(f"{name}: a daily exposure is at most 24 h = {MAX_EXPOSURE_TIME:g} s, got {t:g} s")
+    return t
+
 
 @dataclass(frozen=True)
 class ExposureLimits:
@@ -720,7 +735,7 @@ def daily_exposure(
     measurement_time: float | None = None,
     limits: ExposureLimits | None = None,
 ) -> DailyExposure:
-    """Daily exposure for ``exposure_time`` (s) per day at the weighted r.m.s. ``a_w`` (m/s^2; the
+    """Daily exposure for ``exposure_time`` (s, at most 24 h = 86 400 s) per day at the weighted r.m.s. ``a_w`` (m/s^2; the
     highest axis with its k factor), or from a :class:`RideMetrics` (which supplies a_w, VDV and
     the measurement time). ``vdv`` (m/s^1.75) measured over ``measurement_time`` (s); when not
     given, the VDV is the estimate for a stationary signal, ``eVDV = 1.4 a_w T^(1/4)`` (BS 6841;
@@ -728,9 +743,7 @@ def daily_exposure(
     lim = ExposureLimits() if limits is None else limits
     if not isinstance(lim, ExposureLimits):
         raise TypeError(f"limits: expected ExposureLimits, got {type(lim).__name__}")
-    t_exp = as_float("exposure_time", exposure_time)
-    if not t_exp > 0:
-        raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
+    t_exp = check_exposure_time("exposure_time", exposure_time)
     if isinstance(a_w, RideMetrics):
         m = a_w
         aw = m.a_w

@@ -13,10 +13,12 @@ displacement (:func:`~tractor_fem.frequency.response_psd`; a modal approximation
 The integral runs over the road band ``[n_min V, n_max V]`` (S_z = 0 outside) on a grid that
 is refined until two successive grids agree (see :func:`ride_estimate`).
 
-Time domain: :func:`ride_day` solves the forced response in chunks of time, each chunk starting
-from the state at the end of the previous one, weights the output acceleration with the digital
-weighting (its state carried across chunks too) and accumulates the metrics as it goes, so that
-only ``O(chunk)`` memory is used whatever the horizon.
+Time domain: :func:`ride_day` solves the forced response (exactly, ``decoupling="coupled"``, by
+default; the modal approximations on request) in chunks of time, each chunk starting from the
+state at the end of the previous one (the first at rest on the ground, after a default warm-up
+that lets the slowest mode's start transient decay to 1 %: :func:`default_warmup`), weights the
+output acceleration with the digital weighting (its state carried across chunks too) and
+accumulates the metrics as it goes, so that only ``O(chunk)`` memory is used whatever the horizon.
 
 Statistical error of a finite record (Bendat & Piersol, *Random Data*, 4th ed., 8.2.2): for a
 stationary Gaussian signal with one-sided PSD ``G`` the mean square over a record of T s has the
@@ -33,6 +35,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -41,19 +44,22 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import signal, stats  # type: ignore[import-untyped, unused-ignore]
 
-from ._validation import as_float
+from ._validation import as_float, one_of
 from .comfort import (
     DEFAULT_DIGITAL_RTOL,
+    MAX_EXPOSURE_TIME,
     DailyExposure,
     ExposureLimits,
     MetricAccumulator,
     RideMetrics,
     Weighting,
     WeightingFilter,
+    check_exposure_time,
     daily_exposure,
     digital_error,
 )
 from .comfort import weighting as get_weighting
+from .errors import TractorFemWarning
 from .frequency import response_psd
 from .modal import modal_analysis, state_matrix
 from .model import SuspensionModel
@@ -65,6 +71,7 @@ __all__ = [
     "RideDay",
     "RideEstimate",
     "RideSweep",
+    "default_warmup",
     "ride_day",
     "ride_estimate",
     "ride_sweep",
@@ -74,6 +81,16 @@ FloatArray = NDArray[np.float64]
 
 _8H = 8.0 * 3600.0
 _EULER_GAMMA = 0.5772156649015329
+
+#: The time-domain decouplings of :func:`ride_day`: "coupled" (exact, the default) and the two
+#: modal approximations.
+_TIME_DECOUPLINGS = ("coupled", "rayleigh", "diagonal")
+#: The default warm-up lets the slowest free motion of the solved system decay to this fraction
+#: of its start amplitude ...
+WARMUP_FRACTION = 0.01
+#: ... but lasts at most this long (s): a system that decays more slowly (an undamped or a rigid
+#: mode) is reported through ``RideDay.transient_fraction`` and a warning.
+WARMUP_CAP = 3600.0
 
 
 def _weighting_of(value: Weighting | str) -> Weighting:
@@ -232,7 +249,10 @@ class RideEstimate:
     ``frequency`` (Hz) the final grid, ``weighted_psd`` ((m/s^2)^2/Hz) ``|W|^2 S_a`` on it,
     ``quadrature_error`` the relative change of the mean squares between the last two grids
     (trapezoidal rule with one Richardson step, ``I + (I - I_coarse) / 3``; the largest over the
-    outputs), ``statistical_bandwidth`` B_s (Hz) of ``|W|^2 S_a``.
+    outputs), ``statistical_bandwidth`` B_s (Hz) of ``|W|^2 S_a``; ``decoupling`` None for the
+    exact transfer functions, else the modal approximation used; ``road_period`` (s) the period
+    ``L / V`` of the response to a generated road of length L given as a
+    :class:`~tractor_fem.road.Road` (None for a class letter or G_d(n0): no profile, no period).
     """
 
     a_w: float
@@ -256,17 +276,25 @@ class RideEstimate:
     quadrature_error: float
     statistical_bandwidth: float
     decoupling: str | None
+    road_period: float | None = None
 
     @property
     def a8(self) -> float:
         """A(8) (m/s^2) for the exposure time."""
         return self.exposure.a8
 
-    def statistical_error(self, horizon: float, *, period: float | None = None) -> float:
+    def statistical_error(self, horizon: float, *, period: float | str | None = "road") -> float:
         """Relative standard deviation of a_w measured over a record of ``horizon`` s: ``sqrt((1/T -
-        1/T_p) / B_s) / 2`` with the period ``T_p`` of a periodic road (None: a non-periodic
-        Gaussian signal, ``1 / (2 sqrt(B_s T))``); 0 for ``T >= T_p``."""
+        1/T_p) / B_s) / 2`` with the period ``T_p`` (s) of a periodic road; 0 for ``T >= T_p``.
+        ``period="road"`` (default) takes :attr:`road_period`, the period of the generated road
+        the estimate was made for (so a record of that road, e.g. through :class:`PeriodicGround`,
+        gets its own error), or none when the estimate had no profile; None: a non-periodic
+        Gaussian signal, ``1 / (2 sqrt(B_s T))``."""
         t = as_float("horizon", horizon, positive=True)
+        if isinstance(period, str):
+            if period != "road":
+                raise ValueError(f"period: expected a period in s, None or 'road', got {period!r}")
+            period = self.road_period
         inv = 1.0 / t - (0.0 if period is None else 1.0 / as_float("period", period, positive=True))
         return 0.5 * math.sqrt(max(inv, 0.0) / self.statistical_bandwidth)
 
@@ -307,16 +335,18 @@ def ride_estimate(
     weighting : name or Weighting
         ISO 2631-1 weighting ("Wk" vertical).
     exposure_time : float
-        Daily exposure T (s, > 0), default 8 h.
+        Daily exposure T (s, in (0, 24 h]), default 8 h.
     influence, offsets, wheelbase
         Several contacts on one track: the influence matrix R (n, m) and the distance (m) of each
         contact behind the first (``wheelbase=w`` is ``offsets=(0, w)``); default one input
         under all ground attachments (R = 1).
     suspension : sequence of (i, j), optional
         Links whose travel ``x_i - x_j`` is reported; default every spring or damper link.
-    decoupling : None, "rayleigh" or "diagonal"
-        None: exact coupled transfer functions; else the modal approximation (as the time
-        domain uses).
+    decoupling : None, "coupled", "rayleigh" or "diagonal"
+        None or "coupled" (the same): the exact coupled transfer functions, the default; else a
+        modal approximation, for comparison only: "rayleigh" is the paper's Rayleigh quotient
+        taken against the identity (for the paper's model with the typical seat it makes a_w
+        about 12 times too low), "diagonal" drops the coupling of the generalized damping.
     band : (n_min, n_max), optional
         The road's spatial-frequency band (cycles/m); a Road's own, else ISO 8608's.
     rtol : float
@@ -324,12 +354,18 @@ def ride_estimate(
         by at most ``rtol`` relative (and every travel r.m.s. likewise).
     """
     c, fl, w = _outputs(model, coordinate, floor, weighting)
-    t_exp = as_float("exposure_time", exposure_time)
-    if not t_exp > 0.0:
-        raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
+    t_exp = check_exposure_time("exposure_time", exposure_time)
     tau = as_float("tau", tau, positive=True)
     rtol = as_float("rtol", rtol, positive=True)
+    if decoupling is not None:
+        decoupling = one_of("decoupling", decoupling, ("coupled", "rayleigh", "diagonal"))
+        if decoupling == "coupled":
+            decoupling = None
     g0, waviness, v, lo_hi, letter = _road_parameters(road, speed, band)
+    road_period = None
+    if isinstance(road, Road):
+        lo, hi = road._random().extent
+        road_period = (hi - lo) / v
     inputs, off = _influence(model, influence, offsets, wheelbase)
     pairs = _pairs(suspension, model)
     outputs: list[Any] = [("a", c)] + ([("a", fl)] if fl is not None else []) + [("deflection", i, j) for i, j in pairs]
@@ -428,6 +464,7 @@ def ride_estimate(
         quadrature_error=quad,
         statistical_bandwidth=b_s,
         decoupling=decoupling,
+        road_period=road_period,
     )
 
 
@@ -515,7 +552,10 @@ class RideDay:
     ``running_rms_t`` (s) and ``running_rms`` (m/s^2) the 1 s running r.m.s. (linear form) sampled
     at every ``trace_step`` s; ``spectrum_f`` (Hz), ``spectrum`` ((m/s^2)^2/Hz) the Welch PSD of the
     weighted acceleration (Hann segments of ``2^14`` samples, half overlapping, averaged over
-    the measured horizon); ``n_elements`` time elements in ``n_chunks`` chunks, ``elapsed`` wall time (s);
+    the measured horizon); ``warmup`` (s) solved before the measurement and
+    ``transient_fraction`` ``exp(-sigma warmup)``, what is left then of the start transient's
+    amplitude (``sigma`` the slowest decay rate of the free motion); ``decoupling`` as solved;
+    ``n_elements`` time elements in ``n_chunks`` chunks, ``elapsed`` wall time (s);
     ``t``, ``x``, ``v``, ``a`` the histories when ``keep_histories=True`` (else None).
     """
 
@@ -533,6 +573,8 @@ class RideDay:
     floor: int | None
     duration: float
     warmup: float
+    transient_fraction: float
+    decoupling: str
     dt: float
     n_elements: int
     n_chunks: int
@@ -617,6 +659,35 @@ def _forced_response() -> Callable[..., Any]:
     return fn  # type: ignore[no-any-return]
 
 
+def _slowest_decay_rate(model: SuspensionModel, decoupling: str) -> float:
+    """The smallest decay rate (1/s) of the free motion of ``model`` as solved with
+    ``decoupling``: ``min(-Re s)`` over the eigenvalues of the first-order form (the exact modes),
+    or over the roots of every modal equation ``s^2 + b_i s + w_i^2`` of a modal decoupling."""
+    if decoupling == "coupled":
+        poles = _poles(model)
+    else:
+        ma = modal_analysis(model, decoupling=decoupling)
+        poles = np.concatenate(
+            [np.roots([1.0, float(b), float(w2)]) for w2, b in zip(ma.omega2, ma.modal_damping, strict=True)]
+        ).astype(np.complex128)
+    return max(0.0, float(np.min(-poles.real)))
+
+
+def default_warmup(model: SuspensionModel, *, decoupling: str = "coupled") -> float:
+    """The default warm-up (s) of :func:`ride_day`: ``ln(1 / WARMUP_FRACTION) / sigma`` with
+    ``sigma`` (1/s) the slowest decay rate of the free motion of ``model`` as solved with
+    ``decoupling`` (the exact modes for "coupled"), so that the start transient has decayed to
+    ``WARMUP_FRACTION`` = 1 % of its amplitude when the measurement begins; at most
+    ``WARMUP_CAP`` = 3600 s. Paper's model: 2751 s (its slowest exact mode decays at 0.0017 1/s);
+    with the typical seat: 739 s (0.0062 1/s)."""
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    sigma = _slowest_decay_rate(model, one_of("decoupling", decoupling, _TIME_DECOUPLINGS))
+    if sigma <= 0.0:
+        return WARMUP_CAP
+    return min(WARMUP_CAP, math.log(1.0 / WARMUP_FRACTION) / sigma)
+
+
 def ride_day(
     model: SuspensionModel,
     road: Any,
@@ -628,10 +699,10 @@ def ride_day(
     exposure_time: float | None = None,
     elements_per_second: float = 1000.0,
     chunk_seconds: float = 60.0,
-    warmup: float = 0.0,
+    warmup: float | None = None,
     keep_histories: bool = False,
     order: int = 1,
-    decoupling: str = "rayleigh",
+    decoupling: str = "coupled",
     influence: Any = None,
     offsets: Any = None,
     wheelbase: float | None = None,
@@ -660,16 +731,28 @@ def ride_day(
         Length of a chunk (s); each chunk starts from the displacement and (flux-recovered)
         velocity at the end of the previous one, so the chunks reproduce one solve on the same
         mesh to rounding.
-    warmup : float
-        Seconds solved first and not measured (the start-up transient from rest on the road).
+    warmup : float, optional
+        Seconds solved first and not measured (the start-up transient). Default
+        :func:`default_warmup`: until the slowest free motion of the solved system has decayed
+        to 1 % (at most 3600 s, rounded up to a whole element); ``transient_fraction`` of the
+        result reports what is left of it for any warm-up.
     exposure_time : float, optional
-        Daily exposure (s, > 0) for A(8) and the daily VDV; default the measured duration.
+        Daily exposure (s, in (0, 24 h]) for A(8) and the daily VDV; default the measured
+        duration (at most 24 h).
     keep_histories : bool
         Keep ``t``, ``x``, ``v``, ``a`` of the whole horizon (memory grows with it).
-    order, decoupling, threads
-        As in :func:`~tractor_fem.forced_response` (modal decoupling "rayleigh" or "diagonal").
+    decoupling : {"coupled", "rayleigh", "diagonal"}
+        "coupled" (default): the exact physical equations, no decoupling error. "rayleigh" (the
+        paper's Rayleigh quotient against the identity) and "diagonal" (the diagonal of the
+        generalized damping) are modal approximations, for comparison only: for the paper's
+        model with the typical seat "rayleigh" makes a_w, A(8) and VDV about 12 times too low.
+    order, threads
+        As in :func:`~tractor_fem.forced_response`.
 
-    The run starts moving with the ground, ``x(0) = R z(0)``, ``v(0) = R z'(0)``.
+    The run starts at rest on the ground under it, ``x(0) = R z(0)``, ``v(0) = 0`` (the static
+    equilibrium there): a start moving with the ground, ``v(0) = R z'(0)``, would give the masses
+    the profile's local slope times the speed, a start velocity far above that of the stationary
+    response.
     """
     c, fl, w = _outputs(model, coordinate, floor, weighting)
     t_meas = as_float("duration", duration, positive=True)
@@ -678,10 +761,9 @@ def ride_day(
     dt = 1.0 / fs
     if t_meas < tau:
         raise ValueError(f"duration: the horizon {t_meas:g} s is shorter than the running r.m.s. integration time {tau:g} s")
-    t_exp = t_meas if exposure_time is None else as_float("exposure_time", exposure_time)
-    if not t_exp > 0.0:
-        raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
+    t_exp = min(t_meas, MAX_EXPOSURE_TIME) if exposure_time is None else check_exposure_time("exposure_time", exposure_time)
     rtol = as_float("rtol", rtol, positive=True)
+    decoupling = one_of("decoupling", decoupling, _TIME_DECOUPLINGS)
     if fs <= 2.0 * w.f2:
         raise ValueError(f"elements_per_second: {fs:g} Hz is at or below twice the upper band limit f2 = {w.f2:g} Hz of {w.name}")
     err = digital_error(w, fs)
@@ -692,7 +774,12 @@ def ride_day(
             f"{w.name} deviate by {100 * err:.3g} % from the analog weighting (rtol {100 * rtol:g} %); use about {need:.4g} or more"  # noqa: E501
         )
     chunk = as_float("chunk_seconds", chunk_seconds, positive=True)
-    t_warm = as_float("warmup", warmup, nonnegative=True)
+    sigma = _slowest_decay_rate(model, decoupling)
+    if warmup is None:
+        t_warm = math.ceil(default_warmup(model, decoupling=decoupling) * fs - 1e-9) / fs
+    else:
+        t_warm = as_float("warmup", warmup, nonnegative=True)
+    transient = math.exp(-sigma * t_warm)
     if not isinstance(keep_histories, (bool, np.bool_)):
         raise TypeError(f"keep_histories: expected a bool, got {type(keep_histories).__name__}")
     step = as_float("trace_step", trace_step, positive=True)
@@ -712,15 +799,27 @@ def ride_day(
         raise ValueError("elements_per_second: warmup and duration must each be a whole number of elements")
     n_total = n_warm + n_meas
     n_chunk = max(1, round(chunk * fs))
+    if warmup is None:
+        for g in inputs:
+            if isinstance(g, Road):
+                try:
+                    g.check_covers((0.0, n_total * dt))
+                except ValueError as exc:
+                    raise ValueError(
+                        f"warmup: the default warm-up of {t_warm:.6g} s and the duration run past the road ({exc}); "
+                        "drive a PeriodicGround, a longer road, or give warmup="
+                    ) from None
+        if transient > WARMUP_FRACTION:
+            warnings.warn(
+                f"warmup: the slowest free motion decays at {sigma:.3g} 1/s; after the longest default warm-up of "
+                f"{t_warm:g} s {100 * transient:.3g} % of the start transient is left in the measurement",
+                TractorFemWarning,
+                stacklevel=2,
+            )
     forced = _forced_response()
-
-    def state_input(t0: float) -> tuple[FloatArray, FloatArray]:
-        tt = np.array([t0])
-        z = np.array([float(g.displacement(tt)[0]) for g in inputs])
-        zd = np.array([float(g.velocity(tt)[0]) for g in inputs])
-        return rmat @ z, rmat @ zd
-
-    x0, v0 = state_input(0.0)
+    tt0 = np.zeros(1)
+    x0 = rmat @ np.array([float(g.displacement(tt0)[0]) for g in inputs])
+    v0 = np.zeros(model.n_dof)
     filt = WeightingFilter(w.digital(fs, rtol=1.0))
     filt_floor = WeightingFilter(w.digital(fs, rtol=1.0)) if fl is not None else None
     acc = MetricAccumulator(dt, weighting=None, tau=tau)
@@ -799,6 +898,8 @@ def ride_day(
         floor=fl,
         duration=t_meas,
         warmup=t_warm,
+        transient_fraction=transient,
+        decoupling=decoupling,
         dt=dt,
         n_elements=n_total,
         n_chunks=n_chunks,
@@ -922,7 +1023,11 @@ def _ride_case(spec: dict[str, Any]) -> dict[str, Any]:
         return row
     duration = spec["duration"]
     v = float(spec["speed"])
-    length = max(200.0, min(v * (duration + spec["warmup"]), spec["road_length"]))
+    warmup = spec["warmup"]
+    if warmup is None:
+        fs = float(spec["elements_per_second"])
+        warmup = math.ceil(default_warmup(model, decoupling=spec["decoupling_time"]) * fs - 1e-9) / fs
+    length = max(200.0, min(v * (duration + warmup), spec["road_length"]))
     road = Road.iso8608(spec["road_class"], speed=v, length=length, seed=spec["seed"])
     day = ride_day(
         model,
@@ -933,7 +1038,7 @@ def _ride_case(spec: dict[str, Any]) -> dict[str, Any]:
         weighting=spec["weighting"],
         exposure_time=t_exp,
         elements_per_second=spec["elements_per_second"],
-        warmup=spec["warmup"],
+        warmup=warmup,
         suspension=pairs,
         decoupling=spec["decoupling_time"],
         limits=spec["limits"],
@@ -979,7 +1084,7 @@ def ride_sweep(
     decoupling: str | None = None,
     limits: ExposureLimits | None = None,
     duration: float = 600.0,
-    warmup: float = 10.0,
+    warmup: float | None = None,
     elements_per_second: float = 1000.0,
     road_length: float = 2000.0,
     seed: int = 0,
@@ -997,10 +1102,12 @@ def ride_sweep(
     seat on coordinate ``seat_on`` (default the last one of the model) and measures on it; else
     the output is ``coordinate`` (default the last one).
 
-    ``method="frequency"`` (default) is the screening estimate :func:`ride_estimate`
-    (``decoupling`` None: exact); ``"time"`` runs :func:`ride_day` for ``duration`` s after
-    ``warmup`` s on a generated road (``seed``, a periodic profile of at most ``road_length`` m)
-    with the modal decoupling "rayleigh" (or ``decoupling``). ``executor``: None (in this
+    ``method="frequency"`` (default) is the screening estimate :func:`ride_estimate`;
+    ``"time"`` runs :func:`ride_day` for ``duration`` s after ``warmup`` s (default
+    :func:`default_warmup` of each case) on a generated road (``seed``, a periodic profile of at
+    most ``road_length`` m). Both are exact by default (``decoupling`` None, which is
+    "coupled"); "rayleigh" or "diagonal" ask for a modal approximation, for comparison only
+    (the paper's "rayleigh" is far off: see :func:`ride_day`). ``executor``: None (in this
     process), a :class:`concurrent.futures.Executor` or a ``dask.distributed.Client``; tasks of
     ``cases_per_task`` cases each.
     """
@@ -1022,9 +1129,11 @@ def ride_sweep(
     for c in classes:
         g0_of("road_class", c)
     v_list = [as_float("speeds", v, positive=True) for v in _as_list("speeds", speeds)]
-    t_exp = as_float("exposure_time", exposure_time)
-    if not t_exp > 0.0:
-        raise ValueError(f"exposure_time: must be > 0 s, got {t_exp}")
+    t_exp = check_exposure_time("exposure_time", exposure_time)
+    if decoupling is not None:
+        one_of("decoupling", decoupling, _TIME_DECOUPLINGS)
+    if warmup is not None:
+        as_float("warmup", warmup, nonnegative=True)
     _weighting_of(weighting)
     seat_value: Any = SeatParameters.typical() if seat is True else (None if seat is False else seat)
     if seat_value is None and any(k in _SEAT_KEYS for k in names):
@@ -1047,7 +1156,7 @@ def ride_sweep(
                         "exposure_time": t_exp,
                         "method": method,
                         "decoupling": decoupling,
-                        "decoupling_time": "rayleigh" if decoupling is None else decoupling,
+                        "decoupling_time": "coupled" if decoupling is None else decoupling,
                         "limits": limits,
                         "duration": duration,
                         "warmup": warmup,
