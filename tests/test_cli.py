@@ -338,8 +338,117 @@ def test_sigterm_removes_the_temporary_files(tmp_path):
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 128 + signal.SIGTERM, err
-    assert list(out.iterdir()) == []
-    assert os.path.isdir(out)
+    assert not os.path.lexists(out)  # the run made the folder and left it empty: removed
+
+
+# ----------------------------------------------------------------------------- ride reports, interrupts
+
+SMALL_RIDE = (
+    '[model]\npreset = "paper"\n[road]\nclass = "D"\nseed = 1\nspeed = 3.0\nlength = 300.0\n'
+    "[ride]\nduration = 4.0\nwarmup = 1.0\nchunk_seconds = 5.0\n"
+)
+RIDE_FILES = sorted(
+    [
+        *("report.md", "metrics.csv", "running_rms.csv", "weighted_spectrum.csv"),
+        *("road_psd.png", "transmissibility.png", "weighted_spectrum.png", "running_rms.png"),
+    ]
+)
+
+
+def test_ride_replaces_only_its_own_files(tmp_path):
+    cfg = tmp_path / "day.toml"
+    cfg.write_text(SMALL_RIDE)
+    mine = tmp_path / "mydata"
+    (mine / "sub").mkdir(parents=True)
+    (mine / "thesis.txt").write_text("precious")
+    (mine / "metrics.csv").write_text("old")
+    res = run("ride", str(cfg), "--out", str(mine))
+    assert res.returncode == 2 and res.stderr == f"error: {mine / 'metrics.csv'}: exists; pass --force to replace it\n"
+    for _ in range(2):  # into a folder with other files, then over its own report
+        res = run("ride", str(cfg), "--out", str(mine), "--force")
+        assert res.returncode == 0, res.stderr
+        assert sorted(p.name for p in mine.iterdir()) == sorted([*RIDE_FILES, "sub", "thesis.txt"])
+        assert (mine / "thesis.txt").read_text() == "precious" and (mine / "sub").is_dir()
+        assert (mine / "metrics.csv").read_text().startswith("quantity,value,unit")
+    # the current folder: the same, and nothing hidden left beside or inside it
+    res = run("ride", str(cfg), "--out", ".", "--force", cwd=mine)
+    assert res.returncode == 0 and res.stderr == "" and res.stdout.startswith(".: A(8) = "), res.stderr
+    assert sorted(p.name for p in mine.iterdir()) == sorted([*RIDE_FILES, "sub", "thesis.txt"])
+    assert _hidden(tmp_path) == [] and (mine / "thesis.txt").read_text() == "precious"
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o027])
+def test_ride_report_folder_follows_the_umask(tmp_path, mask):
+    cfg = tmp_path / "day.toml"
+    cfg.write_text(SMALL_RIDE)
+    out = tmp_path / "new" / "report"
+    res = subprocess.run(
+        [sys.executable, "-m", "tractor_fem.cli", "ride", str(cfg), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        umask=mask,
+    )
+    assert res.returncode == 0, res.stderr
+    for folder in (out, out.parent):
+        assert folder.stat().st_mode & 0o777 == 0o777 & ~mask, folder
+    for name in RIDE_FILES:
+        assert (out / name).stat().st_mode & 0o777 == 0o666 & ~mask, name
+
+
+def test_output_location_is_checked_before_computing(tmp_path, monkeypatch, capsys):
+    from tractor_fem import cli, ride_report
+
+    def never(*args, **kwargs):
+        raise AssertionError("computed before the output folder was checked")
+
+    monkeypatch.setattr(ride_report, "ride_day", never)
+    cfg = tmp_path / "day.toml"
+    cfg.write_text(SMALL_RIDE)
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert cli.main(["ride", str(cfg), "--out", str(afile / "sub")]) == 2
+    assert capsys.readouterr().err == f"error: {afile / 'sub'}: cannot be the output folder: {afile} is not a folder\n"
+    assert cli.main(["ride", str(cfg), "--out", str(afile)]) == 2
+    assert capsys.readouterr().err == f"error: {afile}: cannot be the output folder: {afile} is not a folder\n"
+    # a folder that cannot be made is named as given, not by a temporary name
+    assert cli.main(["ride", str(cfg), "--out", "/proc/x"]) == 2
+    assert capsys.readouterr().err == "error: /proc/x: cannot create the folder (No such file or directory)\n"
+    run_cfg = tmp_path / "run.toml"
+    run_cfg.write_text(SMALL_RUN)
+    monkeypatch.setattr("tractor_fem.response.free_response", never)
+    assert cli.main(["run", str(run_cfg), "--out", str(afile / "sub")]) == 2
+    assert capsys.readouterr().err == f"error: {afile / 'sub'}: cannot be the output folder: {afile} is not a folder\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "day.toml", "run.toml"]
+
+
+INTERRUPT = """
+import sys
+import tractor_fem.{module} as m
+def interrupted(*args, **kwargs):
+    raise KeyboardInterrupt
+m.{function} = interrupted
+from tractor_fem.cli import main
+raise SystemExit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize(
+    ("command", "module", "function"),
+    [("run", "response", "free_response"), ("run", "plots", "plot_physical"), ("ride", "ride_report", "ride_day")],
+)
+def test_ctrl_c_is_one_line_exit_130_and_leaves_no_folder(tmp_path, command, module, function):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(SMALL_RUN if command == "run" else SMALL_RIDE)
+    out = tmp_path / "new" / "o"
+    res = subprocess.run(
+        [sys.executable, "-c", INTERRUPT.format(module=module, function=function), command, str(cfg), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert res.returncode == 130 and res.stderr == "error: interrupted\n", res.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.toml"]  # the folders it made are gone
 
 
 # ----------------------------------------------------------------------------- configs that crash a parser

@@ -195,7 +195,17 @@ BAD = {
     "bump length": ("bump = { height = 0.05, length = -1.0, at = 0.0 }\nspeed = 3.0\n", "excitation.bump", "length: must be > 0"),
     "load missing": ('load = "nowhere.csv"\n', "excitation.load", "no such file"),
     "load columns": ('load = "track.csv"\n', "excitation.load", "3 columns"),
-    "load not monotone": ('load = "backwards.csv"\n', "excitation.load", "strictly increasing (row 1: 0 s after 4 s)"),
+    "load not monotone": ('load = "backwards.csv"\n', "excitation.load", "strictly increasing (line 2: 0 s after 4 s)"),
+    "load not monotone npy": ('load = "backwards.npy"\n', "excitation.load", "strictly increasing (row 1: 0 s after 4 s)"),
+    # places in a CSV file are its lines, counting the comments, the header and blank lines
+    "load header then text": ('load = "header.csv"\n', "excitation.load", "(line 2, column 1: 'x' is not a number)"),
+    "load comment, header, text": ('load = "commented.csv"\n', "excitation.load", "(line 5, column 3: 'y' is not a number)"),
+    "load ragged": ('load = "ragged.csv"\n', "excitation.load", "(line 3: expected 3 columns like the lines above, got 2)"),
+    "load nan": ('load = "nan.csv"\n', "excitation.load", "line 3, column 2 is not finite"),
+    "profile header then text": ('profile = "text.csv"\nspeed = 3.0\n', "excitation.profile", "(line 4, column 2: 'abc'"),
+    # a road too long to generate: the generator's MemoryError, keyed, before anything is allocated
+    "length huge": ('road = "D"\nspeed = 3.0\nlength = 1e9\n', "excitation.length", "GiB"),
+    "length huge by default": ('road = "D"\nspeed = 3e8\n', "excitation.length", "length=1.2e+09 m"),
     "load short": ('load = "short.csv"\n', "excitation.load", "covers t = 0 to 2 s, the scenario needs 0 to 4 s"),
     "load speed": ('load = "short.csv"\nspeed = 3.0\n', "excitation.speed", "not used with load"),
 }
@@ -208,6 +218,12 @@ def test_bad_excitation_exit_2_one_keyed_line(tmp_path, capsys, name):
     np.savetxt(tmp_path / "bad.csv", [[0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [20.0, 0.0]], delimiter=",")
     np.savetxt(tmp_path / "short.csv", [[0.0, 1.0, 1.0], [2.0, 1.0, 1.0]], delimiter=",")
     np.savetxt(tmp_path / "backwards.csv", [[4.0, 1.0, 1.0], [0.0, 1.0, 1.0]], delimiter=",")
+    np.save(tmp_path / "backwards.npy", np.array([[4.0, 1.0, 1.0], [0.0, 1.0, 1.0]]))
+    (tmp_path / "header.csv").write_text("t,f1,f2\nx,1,1\n4,1,1\n")
+    (tmp_path / "commented.csv").write_text("# forces\nt,f1,f2\n0,1,1\n\n4,1,y\n")
+    (tmp_path / "ragged.csv").write_text("t,f1,f2\n0,1,1\n4,1\n")
+    (tmp_path / "nan.csv").write_text("t,f1,f2\n0,1,1\n4,nan,1\n")
+    (tmp_path / "text.csv").write_text("# track\ndistance,height\n0,0\n5,abc\n20,0\n")
     cfg = _write(tmp_path, text)
     code, err = _run(cfg, tmp_path / "out", capsys)
     assert code == 2

@@ -933,16 +933,15 @@ def test_cli_paper_and_sweep_unwritable_out_exit_2_one_line(tmp_path):
     blocker = tmp_path / "blocker"
     blocker.write_text("x")
     res = cli("paper", "--out", str(blocker / "sub"))
-    assert res.returncode == 2 and res.stderr.strip() == f"error: {blocker / 'sub'}: Not a directory", res.stderr
+    why = f"error: {blocker / 'sub'}: cannot be the output folder: {blocker} is not a folder"
+    assert res.returncode == 2 and res.stderr.strip() == why, res.stderr
     cfg = tmp_path / "s.toml"
     cfg.write_text(
         SCENARIO.format(n=200).replace('[output]\nstem = "r"\nplots = false\n', '[sweep]\nk1 = [7000.0]\n[output]\nstem = "s"\n')
     )
     res = cli("sweep", str(cfg), "--out", str(blocker / "sub"), "--no-progress")
     assert res.returncode == 2, res.stderr
-    assert [line for line in res.stderr.splitlines() if not line.startswith("warning: ")] == [
-        f"error: {blocker / 'sub'}: Not a directory"
-    ], res.stderr
+    assert [line for line in res.stderr.splitlines() if not line.startswith("warning: ")] == [why], res.stderr
     assert blocker.read_text() == "x"
 
 

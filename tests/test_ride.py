@@ -454,7 +454,8 @@ def _write(tmp_path: Path, text: str, name: str = "day.toml") -> Path:
 
 
 def test_run_ride_writes_the_report(tmp_path: Path) -> None:
-    from tractor_fem.ride_report import ride_main, run_ride
+    from tractor_fem.cli import ride_main
+    from tractor_fem.ride_report import run_ride
 
     cfg = _write(tmp_path, CONFIG)
     out = tmp_path / "report"
@@ -490,6 +491,7 @@ def test_run_ride_writes_the_report(tmp_path: Path) -> None:
         (("weighting", '"Wz"'), "ride.weighting", "expected one of Wk, Wd"),
         (("exposure_time", "0.0"), "ride.exposure_time", "must be > 0"),
         (("exposure_time", "-1.0"), "ride.exposure_time", "must be > 0"),
+        (("exposure_time", "90000.0"), "ride.exposure_time", "a daily exposure is at most 24 h = 86400 s, got 90000 s"),
         (("duration", "0.5"), "ride.duration", "shorter than the running r.m.s. integration time"),
         (("elements_per_second", "400.0"), "ride.elements_per_second", "deviate by"),
         (("elements_per_second", "150.0"), "ride.elements_per_second", "at or below twice"),
@@ -553,3 +555,18 @@ def test_sweep_on_a_dask_local_cluster() -> None:
     for col in ("a_w", "a8", "vdv", "mtvv", "travel_peak"):
         np.testing.assert_array_equal(remote.table[col].to_numpy(), local.table[col].to_numpy())
     assert list(remote.table.road_class) == list(local.table.road_class)
+
+
+def test_ride_config_defaults_are_the_exact_equations_and_their_warm_up(tmp_path: Path) -> None:
+    # Without [ride] decoupling and warmup the report solves the coupled equations (the exact
+    # exposure) after ride.default_warmup of the model as solved, in whole elements.
+    from tractor_fem import ride
+    from tractor_fem.ride_report import load_ride_config
+
+    lines = [ln for ln in CONFIG.splitlines() if not ln.startswith(("decoupling =", "warmup ="))]
+    cfg = load_ride_config(_write(tmp_path, "\n".join(lines)))
+    assert cfg.decoupling == "coupled"
+    fs = cfg.elements_per_second
+    expected = ride.default_warmup(cfg.model, decoupling="coupled")
+    assert expected <= cfg.warmup < expected + 1.0 / fs
+    assert cfg.warmup * fs == pytest.approx(round(cfg.warmup * fs), abs=1e-6)

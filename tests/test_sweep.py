@@ -323,6 +323,26 @@ BAD_SWEEPS = {
     "bad_metric.toml": ('[sweep]\nk1 = [5000.0]\nmetrics = ["peak_q"]\n', "sweep.metrics[0]: expected one of"),
     "both.toml": ("[sweep]\nk1 = [5000.0]\ncases = [{ b1 = 1.0 }]\n", "sweep.k1: give either cases"),
     "wrong_problem.toml": ("[sweep]\nxa = [[0.0, 0.0]]\n", "sweep.xa: applies to the boundary problem"),
+    # values refused before solving: the type, a choice, a count, a length, a horizon
+    "k1_text.toml": ('[sweep]\nk1 = ["a"]\n', "sweep.k1[0]: expected a real number, got str"),
+    "k1_bool.toml": ("[sweep]\nk1 = [5000.0, true]\n", "sweep.k1[1]: expected a real number, got bool"),
+    "entry_text.toml": ('[sweep]\n"stiffness[0,1]" = ["stiff"]\n', "sweep.stiffness[0,1][0]: expected a real number"),
+    "n_float.toml": ("[sweep]\nn_elements = [100.0]\n", "sweep.n_elements[0]: expected an integer, got float 100.0"),
+    "n_zero.toml": ("[sweep]\nn_elements = [0]\n", "sweep.n_elements[0]: must be >= 1"),
+    "damped_int.toml": ("[sweep]\ndamped = [1, 0]\n", "sweep.damped[0]: expected true or false, got 1"),
+    "decoupling_foo.toml": ('[sweep]\ndecoupling = ["foo"]\n', "sweep.decoupling[0]: expected one of 'rayleigh', 'diagonal'"),
+    "case_coupled.toml": (
+        '[sweep]\ncases = [{ k1 = 5000.0 }, { decoupling = "coupled" }]\n',
+        "sweep.cases[1].decoupling: expected one of 'rayleigh', 'diagonal', got 'coupled'",
+    ),
+    "x0_short.toml": ("[sweep]\nx0 = [[0.1]]\n", "sweep.x0[0]: expected 2 values, got 1"),
+    "t_end_early.toml": ("[sweep]\nt_end = [2.0, 0.0]\n", "sweep.t_end[1]: must be after t1 = 0 s"),
+    "t_span_backwards.toml": ("[sweep]\nt_span = [[1.0, 0.0]]\n", "sweep.t_span[0]: must satisfy t1 < t2"),
+    # the modal batches cannot solve the coupled system: refused with the key, not by SweepOptions
+    "scenario_coupled.toml": (
+        'decoupling = "coupled"\n[sweep]\nk1 = [5000.0]\n',
+        "scenario.decoupling: expected one of 'rayleigh', 'diagonal' in a sweep",
+    ),
 }
 BASE = '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n'
 
@@ -338,6 +358,28 @@ def test_cli_bad_sweep_config_exit_2_one_line(tmp_path, name):
     assert len(lines) == 1, res.stderr
     assert lines[0].startswith(f"error: {cfg}: ") and key in lines[0], lines[0]
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("stream", [False, True])
+def test_cli_sweep_with_failed_cases_writes_the_table_and_exits_1(tmp_path, capsys, stream):
+    from tractor_fem.cli import main
+
+    cfg = tmp_path / "neg.toml"
+    cfg.write_text(
+        BASE.replace("n_elements = 10", "n_elements = 400").replace("[0, 0], velocity", "[0.05, 0.02], velocity")
+        + '[sweep]\nm1 = [-1.0, 425.0, -2.0]\nmetrics = ["peak_x"]\n[output]\nstem = "s"\n'
+    )
+    out = tmp_path / "out"
+    code = main(["sweep", str(cfg), "--out", str(out), "--no-progress", *(["--stream"] if stream else [])])
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert err == (
+        "error: 2 of 3 cases failed (first: case 0: ValueError: m1: must be > 0, got -1.0); "
+        f"see the 'error' column of {out / 's.csv'}\n"
+    )
+    tab = pd.read_parquet(out / "s.parquet")
+    assert (tab["error"] != "").tolist() == [True, False, True] and np.isfinite(tab.loc[1, "peak_x_1"])
+    assert sorted(p.name for p in out.iterdir()) == ["s.csv", "s.parquet"]
 
 
 # ----------------------------------------------------------------------------- columns that would lie

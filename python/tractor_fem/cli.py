@@ -10,6 +10,9 @@
     columns, and ``STEM_forced.png`` shows the input above the response. With two contacts
     (``wheelbase``, ``contacts``) the inputs are ``z1`` (front) and ``z2`` (rear), and ``tyre1``,
     ``tyre2`` the tyre deflections of the front and the rear contact (``x_c - z_k``).
+``tractor-fem ride CONFIG.toml [--out DIR] [--force]``
+    A ride-comfort report of a working day (:mod:`tractor_fem.ride_report`): the files of
+    ``REPORT_FILES`` in DIR (default the config's stem + ``_ride``).
 ``tractor-fem sweep CONFIG.toml [--out DIR] [--force] [--scheduler ADDRESS] [--no-progress] [--stream] [--memory-budget MB]``
     A parameter sweep from a TOML file (:func:`tractor_fem.config.load_sweep`); writes the
     table as ``STEM.csv`` and ``STEM.parquet`` in DIR, locally or on the Dask scheduler at
@@ -27,8 +30,16 @@ written into a hidden folder in DIR and renamed into place together once all of 
 written, so a failure leaves the previous outputs as they were; files get the umask's mode.
 SIGTERM stops the run like Ctrl-C and removes the temporary files (exit status 143).
 
+Before anything is computed, DIR is checked to be a folder that can be made and written (the
+check leaves nothing behind). Only the files a command writes are replaced; other files in DIR
+are left alone. A folder made for the outputs is removed again if the command leaves it empty
+(a failure, Ctrl-C, SIGTERM).
+
 Exit status 0 on success, 2 for bad arguments or configuration (one line on stderr:
-``error: FILE: key: what is wrong``), 1 for a numerical failure.
+``error: FILE: key: what is wrong``), 1 for a numerical failure, and for a sweep in which some
+cases failed (the table is written, each failure in its ``error`` column; stderr says how many
+failed and gives the first), 130 on Ctrl-C (one line, ``error: interrupted``; a sweep writes
+its partial table), 143 on SIGTERM.
 """
 
 from __future__ import annotations
@@ -45,12 +56,12 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 import numpy.typing as npt
 
-from ._atomic import StagedOutputs
+from ._atomic import StagedOutputs, probe_folder
 from ._version import __version__
-from .errors import ConfigError, TractorFemError
+from .errors import ConfigError, ExcitationWarning, TractorFemError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .sweep import SweepResult
+    from .sweep import StreamedSweep, SweepResult
 
 #: Boundary values of the paper figures: body 5 cm and axle 2 cm above rest at t1, at rest at t2.
 PAPER_BOUNDARY = (np.array([0.05, 0.02]), np.array([0.0, 0.0]))
@@ -74,14 +85,16 @@ def _listed(values: npt.NDArray[np.float64] | None) -> list[float]:
     return [] if values is None else [float(v) for v in values]
 
 
-def _refuse_existing(folder: Path, names: Sequence[str], force: bool) -> None:
-    """ValueError naming the first output that exists, unless ``force``."""
-    if force:
-        return
-    for name in names:
-        path = folder / name
-        if path.exists():
-            raise ValueError(f"{path}: exists; pass --force to replace it")
+def _check_outputs(folder: Path, names: Sequence[str], force: bool) -> None:
+    """Before anything is computed: ValueError naming the first output that exists, unless
+    ``force``; the OSError of :func:`~tractor_fem._atomic.probe_folder` when ``folder`` cannot
+    be made or written (nothing is left behind by the check)."""
+    if not force:
+        for name in names:
+            path = folder / name
+            if path.exists():
+                raise ValueError(f"{path}: exists; pass --force to replace it")
+    probe_folder(folder)
 
 
 def _paper(args: argparse.Namespace) -> int:
@@ -97,7 +110,7 @@ def _paper(args: argparse.Namespace) -> int:
         for damped, figs in ((False, (2, 3)), (True, (4, 5)))
         for fig, part in zip(figs, ("modal", "physical"), strict=True)
     ]
-    _refuse_existing(out, [name for _, _, name in figures], args.force)
+    _check_outputs(out, [name for _, _, name in figures], args.force)
     model = SuspensionModel.paper()
     analysis = modal_analysis(model, decoupling="rayleigh")
     print("Table 3 (Shamshiri & Wan Ismail 2014), recomputed; m1=425 kg, m2=225 kg, k1=7500 N/m,")
@@ -159,7 +172,7 @@ def _run(args: argparse.Namespace) -> int:
     names = [f"{sc.stem}.{sc.output_format}"] + ([f"{sc.stem}_modal.png", f"{sc.stem}_physical.png"] if sc.plots else [])
     if ex is not None and sc.plots:
         names.append(f"{sc.stem}_forced.png")
-    _refuse_existing(out, names, args.force)
+    _check_outputs(out, names, args.force)
     try:
         if ex is None:
             resp = free_response(
@@ -178,20 +191,24 @@ def _run(args: argparse.Namespace) -> int:
             from .galerkin import node_times
 
             load = ex.nodal_load(node_times(sc.t_span[0], sc.t_span[1], sc.n_elements))
-            resp = forced_response(
-                sc.model,
-                sc.t_span,
-                sc.n_elements,
-                boundary=sc.boundary,
-                initial=sc.initial,
-                load=load,
-                ground=ex.ground_input,
-                decoupling=sc.decoupling,
-                damped=sc.damped,
-                derivatives=sc.derivatives,
-                order=sc.order,
-                output_every=sc.output_every,
-            )
+            with warnings.catch_warnings():
+                # which contacts meet the config's bump was judged when it was read, naming
+                # the file and key (config._check_bump_met): not again per input here
+                warnings.filterwarnings("ignore", category=ExcitationWarning)
+                resp = forced_response(
+                    sc.model,
+                    sc.t_span,
+                    sc.n_elements,
+                    boundary=sc.boundary,
+                    initial=sc.initial,
+                    load=load,
+                    ground=ex.ground_input,
+                    decoupling=sc.decoupling,
+                    damped=sc.damped,
+                    derivatives=sc.derivatives,
+                    order=sc.order,
+                    output_every=sc.output_every,
+                )
     except MemoryError as exc:
         # The response's arrays are sized by the scenario's element count.
         raise ConfigError(f"{args.config}: scenario.n_elements: {exc}") from None
@@ -273,7 +290,7 @@ def _sweep(args: argparse.Namespace) -> int:
     sc = cfg.scenario
     out = Path(args.out)
     names = [f"{cfg.stem}.csv", f"{cfg.stem}.parquet"] + [f"{cfg.stem}_{metric}.png" for metric in cfg.plots]
-    _refuse_existing(out, names, args.force)
+    _check_outputs(out, names, args.force)
     options = SweepOptions(
         decoupling=sc.decoupling,
         damped=sc.damped,
@@ -342,7 +359,35 @@ def _sweep(args: argparse.Namespace) -> int:
     )
     for p in written:
         print(f"wrote {p}")
+    if result.n_failed:
+        # The table holds them (docs/sweeps.md); the exit status says that not every case ran.
+        table_path = next((p for p in written if p.suffix == ".csv"), None)
+        where = f"; see the 'error' column of {table_path}" if table_path is not None else ""
+        print(
+            f"error: {result.n_failed} of {result.n_rows} cases failed{_first_failure(result, written)}{where}", file=sys.stderr
+        )
+        status = status or 1
     return status
+
+
+def _first_failure(result: SweepResult | StreamedSweep, written: Sequence[Path]) -> str:
+    """`` (first: case I: MESSAGE)`` of a sweep with failed cases (read back from the Parquet
+    file of a streamed one, its error column only); empty when it cannot be told."""
+    from .sweep import SweepResult
+
+    if isinstance(result, SweepResult):
+        errors = result.table["error"]
+    else:
+        parquet = next((p for p in written if p.suffix == ".parquet"), None)
+        if parquet is None:
+            return ""
+        import pandas as pd
+
+        errors = pd.read_parquet(parquet, columns=["error"])["error"]
+    failed = errors[errors != ""]
+    if failed.empty:
+        return ""
+    return f" (first: case {failed.index[0]}: {' '.join(str(failed.iloc[0]).split())})"
 
 
 def _streamed_columns(parquet: Path, params: tuple[str, ...], metric: str, n_cases: int) -> SweepResult:
@@ -356,9 +401,14 @@ def _streamed_columns(parquet: Path, params: tuple[str, ...], metric: str, n_cas
 
 
 def _ride(args: argparse.Namespace) -> int:
-    from .ride_report import ride_main
+    from .ride_report import REPORT_FILES, load_ride_config, write_ride
 
-    return ride_main([args.config, *(["--out", args.out] if args.out is not None else []), *(["--force"] if args.force else [])])
+    cfg = load_ride_config(args.config)
+    out = Path(args.out if args.out is not None else Path(args.config).stem + "_ride")
+    _check_outputs(out, REPORT_FILES, args.force)
+    rep = write_ride(cfg, out)
+    print(f"{rep.out_dir}: A(8) = {rep.day.exposure.a8:.4g} m/s^2, {rep.day.exposure.verdict}")
+    return 0
 
 
 class _Parser(argparse.ArgumentParser):
@@ -368,6 +418,15 @@ class _Parser(argparse.ArgumentParser):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The command line: the exit status of the command (the module docstring)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # Ctrl-C outside a sweep's own handling (it writes its partial table)
+        print("error: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = _Parser(prog="tractor-fem", description="Galerkin-in-time vibration analysis of suspension models.")
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -452,3 +511,10 @@ def _one_line_warning(
 
 if __name__ == "__main__":  # pragma: no cover
     raise SystemExit(main())
+
+
+def ride_main(args: Sequence[str] | None = None) -> int:
+    """``tractor-fem ride CONFIG.toml [--out DIR] [--force]`` alone (the ``ride`` command of
+    :func:`main`): exit status 0, 2 for a bad configuration or an existing output (one line on
+    stderr), 1 for a numerical failure, 130 when interrupted."""
+    return main(["ride", *(sys.argv[1:] if args is None else args)])

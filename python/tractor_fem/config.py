@@ -18,7 +18,7 @@ from typing import Any, TypeVar
 import numpy as np
 import numpy.typing as npt
 
-from ._sweep_names import BUILTIN_METRICS, check_aliases, check_parameter, metric_columns
+from ._sweep_names import BUILTIN_METRICS, Parameter, check_aliases, check_parameter, metric_columns
 from ._validation import as_count, as_float, one_condition, one_of
 from .errors import ConfigError, ExcitationWarning
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
@@ -419,8 +419,12 @@ def _excitation(r: ConfigReader, data: dict[str, Any], model: SuspensionModel, t
             _check_bump_met(r, key, vals["at"], vals["length"], inputs, names, t_span)
     except ConfigError:
         raise
+    except MemoryError as exc:  # the input is sized by the file (length, or speed x t2; a profile)
+        raise r.fail("excitation.length" if kind == "road" else key, str(exc)) from None
     except (ValueError, TypeError) as exc:
         msg = str(exc)
+        if kind == "profile" and "not a table of numbers" in msg:
+            msg = _profile_line(path, msg)
         for prefix in ("path: ", "t: ", f"{key.rpartition('.')[2]}: "):
             msg = msg.removeprefix(prefix)
         raise r.fail(key, msg) from None
@@ -516,24 +520,83 @@ def _check_bump_met(
 _DEFAULT_MIN_LENGTH = 100.0
 
 
+def _csv_numbers(path: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.int64]]:
+    """A CSV table of numbers and the file's line number (1-based) of each of its rows. ``#``
+    starts a comment anywhere; blank lines are skipped; the first line that is not a comment or
+    blank is a header if it does not read as numbers (the rule of :meth:`Road.from_file`).
+    ValueError ``line N, column J: ...`` (both 1-based) for a cell that is not a number or a
+    row of another width than the first."""
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:  # a header or comment in a legacy encoding: numbers are ASCII
+        text = raw.decode("latin-1")
+    rows: list[list[float]] = []
+    lines: list[int] = []
+    header_possible = True
+    for number, line in enumerate(text.splitlines(), start=1):
+        cells = line.partition("#")[0].strip()
+        if not cells:
+            continue
+        values = []
+        for j, cell in enumerate(cells.split(","), start=1):
+            try:
+                values.append(_number(cell.strip()))
+            except ValueError:
+                if header_possible:
+                    break
+                raise ValueError(f"line {number}, column {j}: {cell.strip()!r} is not a number") from None
+        else:
+            if rows and len(values) != len(rows[0]):
+                raise ValueError(f"line {number}: expected {len(rows[0])} columns like the lines above, got {len(values)}")
+            rows.append(values)
+            lines.append(number)
+        header_possible = False
+    return np.array(rows, dtype=np.float64).reshape(len(rows), -1 if rows else 0), np.array(lines, dtype=np.int64)
+
+
+def _number(cell: str) -> float:
+    """A CSV cell as numpy reads it: :class:`float` without the digit separator ``_``."""
+    if "_" in cell:
+        raise ValueError(cell)
+    return float(cell)
+
+
+def _profile_line(path: Path, message: str) -> str:
+    """``message`` of a CSV profile that :meth:`Road.from_file` could not read, with the place
+    given as the file's line (numpy counts the data rows from 0, after comments and header)."""
+    if path.suffix.lower() == ".npy":
+        return message
+    try:
+        _csv_numbers(path)
+    except ValueError as exc:
+        return f"{path}: not a table of numbers ({exc})"
+    except OSError:
+        pass
+    return message
+
+
 def _load_table(
     r: ConfigReader, path: Path, n_dof: int, t_span: tuple[float, float]
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """A load table: CSV (``#`` comments and one header line allowed) or NPY, columns time (s)
-    and one force (N) per coordinate, rows strictly increasing in time and covering ``t_span``."""
+    """A load table: CSV (``#`` comments and one header line allowed; places are the file's
+    lines) or NPY (places are the array's rows, from 0), columns time (s) and one force (N) per
+    coordinate, rows strictly increasing in time and covering ``t_span``."""
     key = "excitation.load"
     try:
         if path.suffix.lower() == ".npy":
             data = np.load(path, allow_pickle=False)
+            lines = None
         else:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # numpy warns about an empty file; refused below
-                try:
-                    data = np.loadtxt(path, delimiter=",", comments="#", ndmin=2)
-                except ValueError:
-                    data = np.loadtxt(path, delimiter=",", comments="#", ndmin=2, skiprows=1)
+            data, lines = _csv_numbers(path)
     except (ValueError, OSError) as exc:
         raise r.fail(key, f"{path}: not a table of numbers ({str(exc).splitlines()[0]})") from None
+    except MemoryError as exc:
+        raise r.fail(key, f"{path}: too large to read ({exc or 'out of memory'})") from None
+
+    def place(i: int) -> str:
+        return f"row {i}" if lines is None else f"line {int(lines[i])}"
+
     data = np.asarray(data)
     if data.dtype.kind not in "fiu":
         raise r.fail(key, f"{path}: expected real numbers, got an array of {data.dtype}")
@@ -544,12 +607,13 @@ def _load_table(
         )
     if not np.all(np.isfinite(data)):
         i, j = (int(k) for k in np.argwhere(~np.isfinite(data))[0])
-        raise r.fail(key, f"{path}: row {i}, column {j} is not finite")
+        where = f"row {i}, column {j}" if lines is None else f"line {int(lines[i])}, column {j + 1}"
+        raise r.fail(key, f"{path}: {where} is not finite")
     times = np.ascontiguousarray(data[:, 0])
     gaps = np.diff(times)
     if not np.all(gaps > 0.0):
         i = int(np.flatnonzero(~(gaps > 0.0))[0]) + 1
-        raise r.fail(key, f"{path}: times must be strictly increasing (row {i}: {times[i]:g} s after {times[i - 1]:g} s)")
+        raise r.fail(key, f"{path}: times must be strictly increasing ({place(i)}: {times[i]:g} s after {times[i - 1]:g} s)")
     if times[0] > t_span[0] or times[-1] < t_span[1]:
         raise r.fail(
             key,
@@ -585,14 +649,34 @@ class SweepConfig:
     plots: tuple[str, ...]
 
 
-def _sweep_value(r: ConfigReader, value: Any, key: str) -> Any:
-    if isinstance(value, list):
-        return tuple(r.number(v, f"{key}[{i}]") for i, v in enumerate(value))
-    if isinstance(value, (bool, str)):
-        return value
-    if isinstance(value, int) and abs(value) < 2**63:
-        return value
-    return r.number(value, key)
+#: The decouplings a sweep solves (its cases are modal equations, solved in batches).
+_SWEEP_DECOUPLINGS = ("rayleigh", "diagonal")
+
+
+def _sweep_value(r: ConfigReader, par: Parameter, value: Any, key: str, base: Scenario) -> Any:
+    """A value of the grid key ``par``, checked as far as it can be without solving: its type,
+    a choice, a count, the length of a vector, a horizon after ``t1``. (A value of the right
+    kind that the model refuses, such as a negative mass, fails its case in the table.)"""
+    if par.kind in ("two_dof", "matrix") or (par.kind == "vector" and par.index):
+        return r.number(value, key)
+    if par.kind == "vector":
+        return tuple(float(v) for v in r.vector(value, key, base.model.n_dof))
+    if par.target == "n_elements":
+        return r.count(value, key)
+    if par.target == "decoupling":
+        return r.choice(value, key, _SWEEP_DECOUPLINGS)
+    if par.target == "damped":
+        return r.boolean(value, key)
+    t1 = base.t_span[0]
+    if par.target == "t_end":
+        t2 = r.number(value, key)
+        if not t2 > t1:
+            raise r.fail(key, f"must be after t1 = {t1:g} s of scenario.t_span, got {t2:g}")
+        return t2
+    span = r.vector(value, key, 2)
+    if not (span[1] > span[0] and np.isfinite(span[1] - span[0])):
+        raise r.fail(key, f"must satisfy t1 < t2 with a finite horizon, got [{float(span[0])}, {float(span[1])}]")
+    return (float(span[0]), float(span[1]))
 
 
 def load_sweep(path: str | Path) -> SweepConfig:
@@ -620,11 +704,17 @@ def load_sweep(path: str | Path) -> SweepConfig:
     if isinstance(data.get("scenario"), dict) and "order" in data["scenario"]:
         raise r.fail("scenario.order", "not used by sweeps (their cases are solved with linear elements)")
     sc = _scenario(r, {k: v for k, v in data.items() if k in ("model", "scenario")}, _TOP)
+    if sc.decoupling not in _SWEEP_DECOUPLINGS:
+        raise r.fail(
+            "scenario.decoupling",
+            f"expected one of {', '.join(map(repr, _SWEEP_DECOUPLINGS))} in a sweep (its cases are solved as modal "
+            f"equations; tractor-fem run solves the coupled system), got {sc.decoupling!r}",
+        )
     problem = "boundary" if sc.boundary is not None else "initial"
 
-    def param(name: str, key: str) -> None:
+    def param(name: str, key: str) -> Parameter:
         try:
-            check_parameter(name, sc.model, problem)
+            return check_parameter(name, sc.model, problem)
         except (ValueError, TypeError) as exc:
             raise r.fail(key, str(exc).removeprefix(f"grid: {name}: ").removeprefix(f"grid: {name!r}: ")) from None
 
@@ -640,19 +730,19 @@ def load_sweep(path: str | Path) -> SweepConfig:
         for i, case in enumerate(cases):
             if not isinstance(case, dict) or not case:
                 raise r.fail(f"sweep.cases[{i}]", "expected a non-empty table of parameter = value")
-            for k, _v in case.items():
-                param(k, f"sweep.cases[{i}].{k}")
-            grid.append({k: _sweep_value(r, v, f"sweep.cases[{i}].{k}") for k, v in case.items()})
+            grid.append(
+                {k: _sweep_value(r, param(k, f"sweep.cases[{i}].{k}"), v, f"sweep.cases[{i}].{k}", sc) for k, v in case.items()}
+            )
     else:
         if not keys:
             raise r.fail("sweep", "no parameters: give one array of values per parameter, or cases = [...]")
         grid = {}
         for k in keys:
-            param(k, f"sweep.{k}")
+            par = param(k, f"sweep.{k}")
             values = sw[k]
             if not isinstance(values, list) or not values:
                 raise r.fail(f"sweep.{k}", f"expected a non-empty array of values, got {values!r}")
-            grid[k] = [_sweep_value(r, v, f"sweep.{k}[{i}]") for i, v in enumerate(values)]
+            grid[k] = [_sweep_value(r, par, v, f"sweep.{k}[{i}]", sc) for i, v in enumerate(values)]
     all_keys = list(grid) if isinstance(grid, dict) else list(dict.fromkeys(k for c in grid for k in c))
     try:
         check_aliases(all_keys)

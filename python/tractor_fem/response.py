@@ -495,8 +495,9 @@ def _ground_input(
     nodes to the copy of the nodal inputs (:func:`_forcing`): they are appended to
     ``at_nodes``, in the order they are checked."""
     if isinstance(value, Road):
-        # user -> forced_response -> _forcing -> here -> check_spacing
+        # user -> forced_response -> _forcing -> here -> check_spacing / check_mesh
         value.check_spacing(t, stacklevel=5)
+        value.check_mesh(t, name, stacklevel=5)
     if isinstance(value, GroundInput):
         z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,), check_finite=False)
         zd = evaluate_load(f"{name}.velocity", value.velocity, t, (t.size,), check_finite=False)

@@ -1,6 +1,6 @@
 """A ride report from a TOML file: a working day of a model on a road, as Markdown with figures
 and the numbers as CSV (:func:`run_ride`; on the command line ``tractor-fem ride CONFIG.toml
-[--out DIR] [--force]`` through :func:`ride_main`), and heat maps of ride sweeps
+[--out DIR] [--force]`` through :func:`tractor_fem.cli.ride_main`), and heat maps of ride sweeps
 (:func:`plot_ride_heatmap`).
 
 The configuration (every key in ``examples/ride_day.toml``)::
@@ -12,40 +12,38 @@ The configuration (every key in ``examples/ride_day.toml``)::
     [road]    class = "A".."H" or g0 (m^3), seed, length (m, a periodic profile), or
               profile = "file.csv" (distance m, height m); speed (m/s)
     [ride]    duration (s), exposure_time (s), weighting, elements_per_second, chunk_seconds,
-              warmup (s), decoupling = "rayleigh" | "diagonal"
+              warmup (s; default ride.default_warmup of the model), decoupling = "coupled" (default,
+              exact) | "rayleigh" | "diagonal" (approximations)
     [limits]  a8_action, a8_limit (m/s^2), vdv_action, vdv_limit (m/s^1.75)
 
 Every problem of the file is a :class:`~tractor_fem.errors.ConfigError` ``FILE: key: message``
-raised before anything is computed or written. The outputs are written into a temporary folder
-beside ``out_dir`` and renamed into place at the end: all of them or none.
+raised before anything is computed or written. The report's files (:data:`REPORT_FILES`) are
+written into a hidden folder inside ``out_dir`` and renamed into place together at the end: all
+of them or none. Only those files are replaced; anything else in ``out_dir`` is left alone.
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
-import os
-import shutil
-import sys
-import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .comfort import ExposureLimits, digital_error, weighting, weighting_names
+from ._atomic import StagedOutputs, probe_folder
+from .comfort import MAX_EXPOSURE_TIME, ExposureLimits, digital_error, weighting, weighting_names
 from .config import ConfigReader, read_toml
 from .errors import ConfigError
 from .frequency import frequency_response
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
-from .ride import PeriodicGround, RideDay, RideEstimate, RideSweep, ride_day, ride_estimate
+from .ride import PeriodicGround, RideDay, RideEstimate, RideSweep, default_warmup, ride_day, ride_estimate
 from .road import ISO8608_CLASSES, Road
 from .seat import SeatParameters, add_seat
 
-__all__ = ["RideConfig", "RideReport", "load_ride_config", "plot_ride_heatmap", "ride_main", "run_ride"]
+__all__ = ["REPORT_FILES", "RideConfig", "RideReport", "load_ride_config", "plot_ride_heatmap", "run_ride"]
 
 _PRESETS = {
     "paper": SuspensionModel.paper,
@@ -60,6 +58,17 @@ _ROAD_KEYS = {"class", "g0", "seed", "length", "profile", "speed"}
 _RIDE_KEYS = {"duration", "exposure_time", "weighting", "elements_per_second", "chunk_seconds", "warmup", "decoupling"}
 _LIMIT_KEYS = {"a8_action", "a8_limit", "vdv_action", "vdv_limit"}
 _8H = 8.0 * 3600.0
+#: The files of a ride report, in the order they are written.
+REPORT_FILES = (
+    "road_psd.png",
+    "transmissibility.png",
+    "weighted_spectrum.png",
+    "running_rms.png",
+    "metrics.csv",
+    "running_rms.csv",
+    "weighted_spectrum.csv",
+    "report.md",
+)
 
 
 @dataclass(frozen=True)
@@ -190,6 +199,8 @@ def load_ride_config(path: str | Path) -> RideConfig:
     if duration < 1.0:
         raise r.fail("ride.duration", f"{duration:g} s is shorter than the running r.m.s. integration time 1 s")
     exposure = r.number(dt.get("exposure_time", _8H), "ride.exposure_time", positive=True)
+    if exposure > MAX_EXPOSURE_TIME:
+        raise r.fail("ride.exposure_time", f"a daily exposure is at most 24 h = {MAX_EXPOSURE_TIME:g} s, got {exposure:g} s")
     wname = dt.get("weighting", "Wk")
     if not isinstance(wname, str) or wname not in weighting_names():
         raise r.fail("ride.weighting", f"expected one of {', '.join(weighting_names())}, got {wname!r}")
@@ -206,11 +217,14 @@ def load_ride_config(path: str | Path) -> RideConfig:
             f"{fs:g} elements/s makes the digital {wname} deviate by {100 * err:.3g} % from the analog weighting (limit 5 %)",
         )
     chunk = r.number(dt.get("chunk_seconds", 60.0), "ride.chunk_seconds", positive=True)
-    warmup = r.number(dt.get("warmup", 10.0), "ride.warmup", nonnegative=True)
+    decoupling = r.choice(dt.get("decoupling", "coupled"), "ride.decoupling", ("coupled", "rayleigh", "diagonal"))
+    if "warmup" in dt:
+        warmup = r.number(dt["warmup"], "ride.warmup", nonnegative=True)
+    else:  # until the start transient of the model as solved has decayed to 1 %, whole elements
+        warmup = math.ceil(default_warmup(model, decoupling=decoupling) * fs - 1e-9) / fs
     for name, value in (("duration", duration), ("warmup", warmup)):
         if abs(value * fs - round(value * fs)) > 1e-6 * max(1.0, value * fs):
             raise r.fail(f"ride.{name}", f"must be a whole number of elements at {fs:g} elements/s, got {value}")
-    decoupling = r.choice(dt.get("decoupling", "rayleigh"), "ride.decoupling", ("rayleigh", "diagonal"))
     lt = r.table(data, "limits", _LIMIT_KEYS, required=False)
     lim_kw = {k: r.number(v, f"limits.{k}", positive=True) for k, v in lt.items()}
     try:
@@ -380,12 +394,26 @@ def run_ride(config_path: str | Path, out_dir: str | Path, force: bool = False) 
     """Read ``config_path``, drive the day and write the report into ``out_dir``: ``report.md``,
     ``metrics.csv`` (quantity, value, unit), ``running_rms.csv``, ``weighted_spectrum.csv`` and
     the figures ``road_psd.png``, ``transmissibility.png``, ``weighted_spectrum.png``,
-    ``running_rms.png``. An existing ``out_dir`` is replaced only with ``force=True``."""
+    ``running_rms.png`` (:data:`REPORT_FILES`). When one of them exists, nothing is computed
+    unless ``force=True``; then they are replaced. Other files in ``out_dir`` are kept."""
     cfg = load_ride_config(config_path)
     out = Path(out_dir)
-    if out.exists() and not force:
-        raise FileExistsError(f"out_dir: {str(out)!r} exists; pass force=True (--force) to replace it")
-    road, ground = _road(cfg)
+    if not force:
+        for name in REPORT_FILES:
+            if (out / name).exists():
+                raise FileExistsError(f"out_dir: {str(out / name)!r} exists; pass force=True (--force) to replace it")
+    return write_ride(cfg, out)
+
+
+def write_ride(cfg: RideConfig, out: Path) -> RideReport:
+    """The day of ``cfg`` and its report, written into ``out`` over the files of an older one
+    (the caller decides whether they may be replaced). ``out`` is checked to be a folder that
+    can be written before anything is computed."""
+    probe_folder(out)
+    try:
+        road, ground = _road(cfg)
+    except MemoryError as exc:  # a generated road too long to hold (checked before it is made)
+        raise ConfigError(f"{cfg.path}: {'road' if cfg.length is None else 'road.length'}: {exc}") from None
     estimate = None
     if cfg.profile is None:
         estimate = ride_estimate(
@@ -412,38 +440,23 @@ def run_ride(config_path: str | Path, out_dir: str | Path, force: bool = False) 
         decoupling=cfg.decoupling,
         limits=cfg.limits,
     )
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp"))
-    try:
-        files = _write_report(tmp, cfg, road, day, estimate)
-        if out.exists():
-            old = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.", suffix=".old"))
-            os.replace(out, old / out.name)
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return RideReport(out_dir=out, files=files, day=day, estimate=estimate)
+    with StagedOutputs(out, "ride") as staged:
+        _write_report(staged.path, cfg, road, day, estimate)
+        written = staged.commit()
+    return RideReport(out_dir=out, files=tuple(p.name for p in written), day=day, estimate=estimate)
 
 
-def _write_report(d: Path, cfg: RideConfig, road: Road, day: RideDay, est: RideEstimate | None) -> tuple[str, ...]:
+def _write_report(path: Callable[[str], Path], cfg: RideConfig, road: Road, day: RideDay, est: RideEstimate | None) -> None:
+    """Write the files of :data:`REPORT_FILES` at ``path(name)``."""
     from .plots_frequency import plot_road_psd, plot_transmissibility
 
     m, e = day.metrics, day.exposure
-    files: list[str] = []
-    plot_road_psd(road, d / "road_psd.png", road_class=cfg.road_class)
-    files.append("road_psd.png")
+    plot_road_psd(road, path("road_psd.png"), road_class=cfg.road_class)
     f = np.geomspace(0.1, 50.0, 600)
     outputs: list[Any] = [("a", cfg.coordinate)] + ([("a", cfg.floor)] if cfg.floor is not None else [])
-    plot_transmissibility(frequency_response(cfg.model, f, outputs=outputs), d / "transmissibility.png")
-    files.append("transmissibility.png")
-    plot_weighted_spectrum(day, est, d / "weighted_spectrum.png")
-    files.append("weighted_spectrum.png")
-    plot_running_rms(day, d / "running_rms.png", exposure_time=cfg.exposure_time, limits=cfg.limits)
-    files.append("running_rms.png")
+    plot_transmissibility(frequency_response(cfg.model, f, outputs=outputs), path("transmissibility.png"))
+    plot_weighted_spectrum(day, est, path("weighted_spectrum.png"))
+    plot_running_rms(day, path("running_rms.png"), exposure_time=cfg.exposure_time, limits=cfg.limits)
     rows: list[tuple[str, Any, str]] = [
         ("a_w", m.a_w, "m/s^2"),
         ("vdv", m.vdv, "m/s^1.75"),
@@ -472,20 +485,17 @@ def _write_report(d: Path, cfg: RideConfig, road: Road, day: RideDay, est: RideE
             ("statistical_error_a_w", est.statistical_error(cfg.duration), "1"),
             ("quadrature_error", est.quadrature_error, "1"),
         ]
-    _write_csv(d / "metrics.csv", ("quantity", "value", "unit"), rows)
-    files.append("metrics.csv")
+    _write_csv(path("metrics.csv"), ("quantity", "value", "unit"), rows)
     _write_csv(
-        d / "running_rms.csv",
+        path("running_rms.csv"),
         ("t_s", "running_rms_m_s2"),
         list(zip(day.running_rms_t.tolist(), day.running_rms.tolist(), strict=True)),
     )
-    files.append("running_rms.csv")
     _write_csv(
-        d / "weighted_spectrum.csv",
+        path("weighted_spectrum.csv"),
         ("f_Hz", "psd_m2_s4_Hz"),
         list(zip(day.spectrum_f.tolist(), day.spectrum.tolist(), strict=True)),
     )
-    files.append("weighted_spectrum.csv")
     road_text = (
         f"measured profile `{cfg.profile.name}`"
         if cfg.profile is not None
@@ -503,7 +513,7 @@ def _write_report(d: Path, cfg: RideConfig, road: Road, day: RideDay, est: RideE
         )
         + f"; {road_text} at {cfg.speed:g} m/s; {cfg.duration:g} s measured after {cfg.warmup:g} s warm-up, "
         f"{cfg.elements_per_second:g} elements/s ({day.n_elements} elements in {day.n_chunks} chunks, {day.elapsed:.3g} s), "
-        f"weighting {cfg.weighting}, modal decoupling {cfg.decoupling}.",
+        f"weighting {cfg.weighting}, decoupling {cfg.decoupling}.",
         "",
         "| quantity | value |",
         "|---|---|",
@@ -539,29 +549,4 @@ def _write_report(d: Path, cfg: RideConfig, road: Road, day: RideDay, est: RideE
         "Numbers: `metrics.csv`, `running_rms.csv`, `weighted_spectrum.csv`.",
         "",
     ]
-    (d / "report.md").write_text("\n".join(lines), encoding="utf-8")
-    files.append("report.md")
-    return tuple(files)
-
-
-def ride_main(args: Sequence[str] | None = None) -> int:
-    """``tractor-fem ride CONFIG.toml [--out DIR] [--force]``: exit status 0, 2 for a bad
-    configuration or an existing output folder (one line on stderr), 1 for a numerical failure."""
-    from .errors import TractorFemError
-
-    parser = argparse.ArgumentParser(prog="tractor-fem ride", description="Ride comfort report of a working day")
-    parser.add_argument("config", help="ride configuration (TOML)")
-    parser.add_argument("--out", default=None, help="output folder (default: the config's stem + '_ride')")
-    parser.add_argument("--force", action="store_true", help="replace an existing output folder")
-    ns = parser.parse_args(args)
-    out = ns.out if ns.out is not None else Path(ns.config).stem + "_ride"
-    try:
-        rep = run_ride(ns.config, out, force=ns.force)
-    except (ConfigError, FileExistsError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except TractorFemError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    print(f"{rep.out_dir}: A(8) = {rep.day.exposure.a8:.4g} m/s^2, {rep.day.exposure.verdict}")
-    return 0
+    path("report.md").write_text("\n".join(lines), encoding="utf-8")
