@@ -771,3 +771,17 @@ def test_input_load_of_a_batch_not_finite_or_malformed_is_named(kind: str, n: in
         fields: dict[str, Any] = {"weights": weights, "gauss": gauss, "nodal_inputs": nodal} | change
         with pytest.raises(exc, match=message):
             tf.solve_modal_batch(load=tf.galerkin.InputLoad(**fields), **kw)
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_forced_response_checks_the_events_of_a_road_against_its_mesh(decoupling: str) -> None:
+    # Road.check_mesh (tests/test_road.py) runs on every Road input of forced_response: a 2 ms
+    # bump between the nodes of 5 ms elements, and a bump the contact reaches after t2.
+    model = tf.SuspensionModel.quarter_car()
+    kw: dict[str, Any] = {"initial": REST2, "decoupling": decoupling}
+    short = tf.Road.bump(5.003, 0.02, 0.03, speed=10.0)
+    with pytest.warns(tf.CoarseMeshWarning, match=r"^ground: the bump at 5\.003 to 5\.023 m lasts 0\.002 s"):
+        tf.forced_response(model, (0.0, 1.0), 200, ground=short, **kw)
+    late = tf.Road.bump(50.0, 0.5, 0.03, speed=10.0)
+    with pytest.warns(tf.ExcitationWarning, match=r"^ground: the contact has not reached the bump at 50 to 50\.5 m"):
+        tf.forced_response(model, (0.0, 1.0), 2000, ground=late, **kw)
