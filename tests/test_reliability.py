@@ -1081,3 +1081,21 @@ def test_horizons_beyond_float64_are_named_errors_or_warned_results(call):
         except tf.TractorFemError:
             return
     assert any(issubclass(w.category, tf.CoarseMeshWarning) for w in caught)
+
+
+@pytest.mark.filterwarnings("ignore:mesh too coarse:tractor_fem.CoarseMeshWarning")  # the refused meshes
+def test_an_element_system_coefficient_is_judged_against_its_own_element():
+    # upper = -(m/h + k h/6) - c/2 vanishes for c = -2 m/h (k = 0): refused, naming how the
+    # mesh was given ...
+    for kw in ({"t_span": (0.0, 1.0), "n_elements": 100}, {"nodes": np.linspace(0.0, 1.0, 101)}):
+        key = "n_elements" if "n_elements" in kw else "nodes"
+        with pytest.raises(ValueError, match=rf"^{key}: the upper coefficient of the element system vanishes"):
+            tf.solve_modal(omega2=0.0, damping=-200.0, initial=(1.0, 0.0), **kw)
+    # ... but a 1e-15 s first element (at t = 0, exactly representable) does not make the
+    # 1e-3 s elements after it look vanishing: the modal path solves it as the coupled one does,
+    # and both agree with the uniform mesh it shifts by 1e-15 s.
+    nodes = np.r_[0.0, 1e-15 + np.linspace(0.0, 2.0, 2001)]
+    for decoupling in ("diagonal", "coupled"):
+        shifted = tf.free_response(PAPER, None, None, nodes=nodes, initial=B0, decoupling=decoupling)
+        uniform = tf.free_response(PAPER, (0.0, 2.0), 2000, initial=B0, decoupling=decoupling)
+        assert np.max(np.abs(shifted.x[1:] - uniform.x)) <= 1e-12 * np.max(np.abs(uniform.x))

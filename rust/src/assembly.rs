@@ -1050,21 +1050,27 @@ impl<'a> ModalSystem<'a> {
     }
 
     /// Refuse meshes on which an off-diagonal vanishes (only possible with negative stiffness
-    /// or damping large against `m / h`): the difference form divides by them.
+    /// or damping large against `m / h`): the difference form divides by them. Each is judged
+    /// against `m / h` of its own element (1-based `e`), so that a mesh of very unequal
+    /// elements is not refused for the longer ones.
     fn check_off_diagonals(&self) -> CoreResult<()> {
         let n = self.n_elements();
-        let check = |value: f64, what: &str| -> CoreResult<()> {
-            let scale = self.coef.mass / self.mesh.element_length(1).max(f64::MIN_POSITIVE);
+        let check = |value: f64, e: usize, what: &str| -> CoreResult<()> {
+            let scale = self.coef.mass / self.mesh.element_length(e).max(f64::MIN_POSITIVE);
             if !value.is_finite() || value.abs() <= 1e-12 * scale {
+                let key = match self.mesh {
+                    Mesh::Uniform { .. } => "n_elements",
+                    Mesh::Nodes(_) => "nodes",
+                };
                 Err(value_error(
-                    "n_elements",
+                    key,
                     format!("the {what} coefficient of the element system vanishes: refine the mesh (damping or stiffness too large for the element length)"),
                 ))
             } else {
                 Ok(())
             }
         };
-        check(self.first_row().0, "upper")?;
+        check(self.first_row().0, 1, "upper")?;
         // Uniform meshes have constant rows: checking one interior row suffices.
         let rows: Box<dyn Iterator<Item = usize>> = match self.mesh {
             Mesh::Uniform { .. } => Box::new((1..n).take(1)),
@@ -1072,8 +1078,8 @@ impl<'a> ModalSystem<'a> {
         };
         for i in rows {
             let row = self.interior_row(i);
-            check(row.lower, "lower")?;
-            check(row.upper, "upper")?;
+            check(row.lower, i, "lower")?;
+            check(row.upper, i + 1, "upper")?;
         }
         Ok(())
     }
