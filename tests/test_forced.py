@@ -403,6 +403,15 @@ def raising(t: np.ndarray) -> np.ndarray:
             TypeError,
             r"ground: influence_matrix: expected real numbers, got complex",
         ),
+        # two inputs without the matrix that says where each acts (it read the first as one)
+        ({"ground": (np.zeros(101) + 0.0, np.zeros(101))}, ValueError, r"ground: influence_matrix must have shape"),
+        (
+            {"ground": (lambda t: 0 * t, lambda t: 0 * t)},
+            TypeError,
+            r"ground: a tuple is \(influence_matrix, inputs\), got a function first; .* \(R, \[front, rear\]\)",
+        ),
+        # order is checked as the solve checks it (a string was a ValueError here, a TypeError there)
+        ({"ground": np.zeros(101), "order": "2"}, TypeError, r"order: expected an integer, got str '2'"),
         # an index of 0.5 is no coordinate (it was read as 0)
         ({"suspension": [(0.5, 1)], "ground": np.zeros(101)}, TypeError, r"suspension\[0\]: expected a pair of integer"),
         # the forcing's times and values are sized before any is made

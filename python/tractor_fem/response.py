@@ -34,6 +34,7 @@ from . import _core, coupled
 from ._validation import (
     all_finite,
     as_coordinates,
+    as_count,
     as_real_array,
     check_finite_result,
     check_memory,
@@ -535,9 +536,10 @@ def _forcing(
 ) -> _Forcing:
     d = model.n_dof
     t1, t2, n, node_arr = resolve_mesh(t_span, n_elements, nodes, True)
-    if order not in (1, 2, 3) or isinstance(order, bool):
-        raise ValueError(f"order: must be 1, 2 or 3, got {order!r}")
-    q = int(order) + 1
+    order = as_count("order", order)  # as the solve checks it (build_problem)
+    if order not in (1, 2, 3):
+        raise ValueError(f"order: must be 1, 2 or 3, got {order}")
+    q = order + 1
     form = None if ground is None else _ground_form(model, ground)
     # Before any of them is made: the node and Gauss-point times, the values of a callable
     # load there (and its copy), each ground input's displacement and velocity there and the
@@ -663,6 +665,12 @@ def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _A
         return ones, model.stiffness @ ones, model.damping @ ones, [ground], ["ground"]
     form = "(influence_matrix, inputs)" if len(ground) == 2 else "(ground_stiffness, ground_damping, inputs)"
     *matrices, raw = ground
+    if isinstance(matrices[0], GroundInput) or callable(matrices[0]):
+        # (front, rear) is not a form of its own: the inputs go after their matrices
+        raise TypeError(
+            f"ground: a tuple is {form}, got a {type(matrices[0]).__name__} first; several inputs go after the "
+            "matrix that says where each acts, e.g. (R, [front, rear])"
+        )
     try:
         inputs = list(raw)
     except TypeError:
