@@ -14,6 +14,10 @@ import numpy as np
 import pytest
 import tractor_fem as tf
 
+# The default calls time the paper's Rayleigh decoupling on purpose; on these models it warns
+# (DecouplingWarning, checked in tests/test_response.py), which is not what is measured here.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")
+
 N = 10**6
 MODEL = tf.SuspensionModel.paper()
 

@@ -21,7 +21,11 @@ from tractor_fem.seat import add_seat
 
 # These tests measure their own error against exact references, also on the deliberately coarse
 # meshes of convergence fits; the predicted-error warning itself is tested in test_error_bounds.py.
-pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")
+# The "rayleigh" days time the paper's decoupling on request; that it warns is tested in test_ride.py.
+pytestmark = [
+    pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning"),
+    pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning"),
+]
 
 
 MODEL = add_seat(tf.SuspensionModel.paper(), 1)

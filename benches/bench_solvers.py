@@ -24,6 +24,10 @@ import scipy.signal
 import tractor_fem as tf
 from scipy.integrate import solve_bvp, solve_ivp
 
+# The default calls time the paper's Rayleigh decoupling on purpose; on these models it warns
+# (DecouplingWarning, checked in tests/test_response.py), which is not what is measured here.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")
+
 # The paper's first mode: omega2 = 7.4789 (rad/s)^2, B = 1.0061 1/s, on a 5 s horizon.
 K, C, T = 7.4789, 1.0061, 5.0
 

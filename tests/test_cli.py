@@ -439,7 +439,9 @@ raise SystemExit(main(sys.argv[1:]))
 )
 def test_ctrl_c_is_one_line_exit_130_and_leaves_no_folder(tmp_path, command, module, function):
     cfg = tmp_path / "c.toml"
-    cfg.write_text(SMALL_RUN if command == "run" else SMALL_RIDE)
+    # the exact equations: no DecouplingWarning before the interrupt, stderr is the one line
+    exact_run = SMALL_RUN.replace("n_elements = 200\n", 'n_elements = 200\ndecoupling = "coupled"\n')
+    cfg.write_text(exact_run if command == "run" else SMALL_RIDE)
     out = tmp_path / "new" / "o"
     res = subprocess.run(
         [sys.executable, "-c", INTERRUPT.format(module=module, function=function), command, str(cfg), "--out", str(out)],

@@ -14,6 +14,10 @@ import tractor_fem as tf
 from tractor_fem.cli import main
 from tractor_fem.road import CoarseProfileWarning, Road
 
+# These tests run the modal decouplings on models with non-proportional damping (the paper's
+# among them) to check other things; that such runs warn is checked in test_response.py.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")
+
 # A front axle (coordinate 0) and a rear axle (coordinate 1) on their tyres kf, kr, coupled by
 # k12; damping 1/100 of the stiffness (one influence matrix splits springs and dampers).
 KF, KR, K12 = 8e4, 9e4, 3e4

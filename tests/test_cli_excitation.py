@@ -15,6 +15,10 @@ import tractor_fem as tf
 from tractor_fem.cli import main
 from tractor_fem.road import CoarseProfileWarning, Road
 
+# These tests run the modal decouplings on models with non-proportional damping (the paper's
+# among them) to check other things; that such runs warn is checked in test_response.py.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")
+
 ROOT = Path(__file__).resolve().parent.parent
 MODEL = tf.SuspensionModel.paper()
 T_SPAN = (0.0, 4.0)

@@ -44,7 +44,8 @@ def test_quickstart_prints_what_the_library_computes(tmp_path):
     damp = _numbers(lines["modal damping (Rayleigh, paper)"])
     np.testing.assert_array_equal(damp[:2], np.round(modes.modal_damping, 4))
     np.testing.assert_allclose(damp[2:], np.round(modes.zeta, 4), atol=0)
-    resp = tf.free_response(model, (0.0, 5.0), 20_000, boundary=([0.05, 0.02], [0.0, 0.0]))
+    assert _numbers(lines["decoupling error of the Rayleigh quotient over 5 s"]) == [round(modes.decoupling_error(5.0), 4)]
+    resp = tf.free_response(model, (0.0, 5.0), 20_000, boundary=([0.05, 0.02], [0.0, 0.0]), decoupling="coupled")
     # numpy prints 8 digits after the point: equal to half a unit in the last digit
     half = 0.5e-8 * (1 + 1e-9)
     np.testing.assert_allclose(_numbers(lines["peak |x| per coordinate (m)"]), np.abs(resp.x).max(axis=0), rtol=0, atol=half)

@@ -13,7 +13,12 @@ from tractor_fem.galerkin import solve_modal_batch
 
 # These tests measure their own error against exact references, also on the deliberately coarse
 # meshes of convergence fits; the predicted-error warning itself is tested in test_error_bounds.py.
-pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")
+# These tests run the modal decouplings on models with non-proportional damping (the paper's
+# among them) to check other things; that such runs warn is checked in test_response.py.
+pytestmark = [
+    pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning"),
+    pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning"),
+]
 
 
 class Harmonic:

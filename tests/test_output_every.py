@@ -9,6 +9,10 @@ import numpy as np
 import pytest
 import tractor_fem as tf
 
+# These tests run the modal decouplings on models with non-proportional damping (the paper's
+# among them) to check other things; that such runs warn is checked in test_response.py.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")
+
 PAPER = tf.SuspensionModel.paper()
 FIELDS = (
     "x",

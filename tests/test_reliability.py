@@ -82,10 +82,16 @@ def test_free_free_model_rigid_mode_is_exactly_zero_and_free_response_translates
     modes = tf.modal_analysis(FREE_FREE)
     assert modes.omega[0] == 0.0 and np.isfinite(modes.omega).all()
     # A uniform velocity is pure rigid-body motion: x(t) = v t exactly for both coordinates.
+    # (the Rayleigh quotient of the elastic mode is 0.9 1/s where B_n has 0.75: it warns, but
+    # the rigid motion does not see that mode)
     for decoupling in ("rayleigh", "diagonal", "coupled"):
-        r = tf.free_response(FREE_FREE, (0.0, 1.0), 200, initial=([0.0, 0.0], [1.0, 1.0]), decoupling=decoupling)
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", category=tf.DecouplingWarning)
+            r = tf.free_response(FREE_FREE, (0.0, 1.0), 200, initial=([0.0, 0.0], [1.0, 1.0]), decoupling=decoupling)
         np.testing.assert_allclose(r.x, np.column_stack([r.t, r.t]), rtol=0, atol=1e-12)
-    r = tf.free_response(FREE_FREE, (0.0, 1.0), 200, boundary=([0.0, 0.0], [1.0, 1.0]))
+        assert (r.decoupling_error > 0.01) == (decoupling == "rayleigh")
+    with pytest.warns(tf.DecouplingWarning, match="decoupling='rayleigh'"):
+        r = tf.free_response(FREE_FREE, (0.0, 1.0), 200, boundary=([0.0, 0.0], [1.0, 1.0]))
     np.testing.assert_allclose(r.x, np.column_stack([r.t, r.t]), rtol=0, atol=1e-12)
     assert tf.stability(FREE_FREE).verdict != "exponentially stable"
 
@@ -328,6 +334,7 @@ def test_bad_coordinate_vectors_name_the_argument(entry, value, exc, match):
         COORDINATE_ENTRY_POINTS[entry](value)
 
 
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")  # the paper model, Rayleigh: checked elsewhere
 @pytest.mark.parametrize("entry", ["free_response", "solve_coupled", "free_response-coupled"])
 def test_dtypes_layouts_and_read_only_inputs_give_the_float64_answer_and_are_not_mutated(entry):
     fn = COORDINATE_ENTRY_POINTS[entry]
@@ -389,6 +396,7 @@ def test_batch_per_system_arrays_of_the_wrong_length_name_the_argument():
 
 
 @coarse_by_design
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")  # the paper model, Rayleigh: checked elsewhere
 @pytest.mark.parametrize("scale", [1e-300, 1e300])
 def test_extreme_but_representable_initial_values_scale_exactly(scale):
     base = tf.free_response(PAPER, (0, 5), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
@@ -888,7 +896,10 @@ def test_cli_run_failure_after_a_good_run_leaves_the_result_intact_and_warnings_
     res = cli("run", str(cfg), "--out", str(tmp_path))
     assert res.returncode == 0, res.stderr
     lines = res.stderr.strip().splitlines()
-    assert lines and all(line.startswith("warning: CoarseMeshWarning: ") for line in lines), res.stderr
+    # the coarse fast mode, and the paper's Rayleigh decoupling of the scenario's default
+    assert any(line.startswith("warning: CoarseMeshWarning: ") for line in lines), res.stderr
+    assert any(line.startswith("warning: DecouplingWarning: decoupling='rayleigh'") for line in lines), res.stderr
+    assert all(line.startswith(("warning: CoarseMeshWarning: ", "warning: DecouplingWarning: ")) for line in lines), res.stderr
     before = (tmp_path / "r.csv").read_bytes()
     cfg.write_text(SCENARIO.format(n=HUGE))
     res = cli("run", str(cfg), "--out", str(tmp_path), "--force")

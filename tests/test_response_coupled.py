@@ -183,6 +183,7 @@ def test_free_response_is_forced_response_without_input_bit_for_bit(order: int) 
                 np.testing.assert_array_equal(forced.x, sol.x)
 
 
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")  # the modal run beside it
 def test_coupled_modal_coordinates_are_the_projections_of_x_v_a_formed_when_read() -> None:
     """On the coupled path eta, eta_dot, eta_ddot are Phi^T M (x, v, a): not formed by the call,
     formed on first read (then kept), and carried by copies and pickles of the response."""

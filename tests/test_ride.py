@@ -220,6 +220,7 @@ def test_periodic_ground_repeats_the_profile() -> None:
     np.testing.assert_allclose(g.velocity(t + 100.0), road.velocity(t), rtol=0, atol=1e-9)
 
 
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")  # a modal decoupling on request
 @pytest.mark.parametrize("decoupling", ["coupled", "rayleigh"])
 def test_chunked_day_reproduces_one_solve(decoupling: str) -> None:
     ground = _periodic("D", 3.0, 100.0, 5)
@@ -285,6 +286,7 @@ def _line_sum(model: tf.SuspensionModel, coordinate: int, ground: PeriodicGround
     return total
 
 
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")  # both domains decoupled alike
 @pytest.mark.parametrize(("road_class", "speed", "seed"), [("C", 2.0, 11), ("C", 5.0, 12), ("E", 2.0, 13), ("E", 5.0, 14)])
 def test_time_domain_matches_frequency_domain(road_class: str, speed: float, seed: int) -> None:
     model, c, dec = tf.SuspensionModel.paper(), 1, "rayleigh"
@@ -348,7 +350,8 @@ def test_default_day_is_exact() -> None:
     assert line_vs_integral < 0.05  # L = 1500 m resolves the resonance
     assert day.metrics.a_w == pytest.approx(est.a_w, rel=line_vs_integral + 3 * budget)
     # the paper's Rayleigh quotient stays available on request, and is far from it
-    rayleigh = ride_day(SEATED, ground, period, floor=1, decoupling="rayleigh")
+    with pytest.warns(tf.DecouplingWarning, match="decoupling='rayleigh'"):
+        rayleigh = ride_day(SEATED, ground, period, floor=1, decoupling="rayleigh")
     assert rayleigh.decoupling == "rayleigh" and rayleigh.metrics.a_w < 0.2 * est.a_w
 
 

@@ -16,6 +16,10 @@ import pytest
 import tractor_fem as tf
 from tractor_fem import SolverOptions
 
+# These tests run the modal decouplings on models with non-proportional damping (the paper's
+# among them) to check other things; that such runs warn is checked in test_response.py.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")
+
 pd = pytest.importorskip("pandas")  # the sweep extra (in the test extra too)
 distributed = pytest.importorskip("distributed")
 

@@ -58,7 +58,7 @@ import numpy.typing as npt
 
 from ._atomic import StagedOutputs, probe_folder
 from ._version import __version__
-from .errors import ConfigError, ExcitationWarning, TractorFemError
+from .errors import ConfigError, DecouplingWarning, ExcitationWarning, TractorFemError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .sweep import StreamedSweep, SweepResult
@@ -142,7 +142,15 @@ def _paper(args: argparse.Namespace) -> int:
         f"decoupling error on the figures' scenario, max over t and coordinates (relative to max|x_coupled| = {cmp.scale:.4g} m):"
     )
     print(cmp.text())
-    with StagedOutputs(out, "paper") as staged:
+    horizon = PAPER_T_SPAN[1] - PAPER_T_SPAN[0]
+    bounds = {name: modal_analysis(model, decoupling=name).decoupling_error(horizon) for name in ("rayleigh", "diagonal")}
+    print(
+        f"decoupling error over {horizon:g} s from any start (energy norm, ModalAnalysis.decoupling_error): "
+        + ", ".join(f"{name} {value:.3g}" for name, value in bounds.items())
+    )
+    with StagedOutputs(out, "paper") as staged, warnings.catch_warnings():
+        # the figures are the paper's (its Rayleigh decoupling); the lines above say how far off
+        warnings.filterwarnings("ignore", category=DecouplingWarning)
         for damped in (False, True):
             resp = free_response(model, PAPER_T_SPAN, PAPER_ELEMENTS, boundary=PAPER_BOUNDARY, damped=damped)
             kind = "damped" if damped else "undamped"

@@ -5,6 +5,7 @@ one scenario under the paper's ``"rayleigh"`` decoupling, the ``"diagonal"`` one
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -12,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from . import response
+from .errors import DecouplingWarning
 from .model import SuspensionModel
 
 __all__ = ["DecouplingComparison", "compare_decoupling"]
@@ -50,19 +52,22 @@ def compare_decoupling(
 ) -> DecouplingComparison:
     """Solve the scenario with ``decoupling="rayleigh"``, ``"diagonal"`` and ``"coupled"``
     (:func:`tractor_fem.free_response`) and measure the first two against the third."""
-    responses = {
-        name: response.free_response(
-            model,
-            t_span,
-            n_elements,
-            boundary=boundary,
-            initial=initial,
-            decoupling=name,
-            damped=damped,
-            derivatives=derivatives,
-        )
-        for name in ("rayleigh", "diagonal", "coupled")
-    }
+    with warnings.catch_warnings():
+        # measuring the decoupling error is the point here: no DecouplingWarning about it
+        warnings.filterwarnings("ignore", category=DecouplingWarning)
+        responses = {
+            name: response.free_response(
+                model,
+                t_span,
+                n_elements,
+                boundary=boundary,
+                initial=initial,
+                decoupling=name,
+                damped=damped,
+                derivatives=derivatives,
+            )
+            for name in ("rayleigh", "diagonal", "coupled")
+        }
     ref = responses["coupled"].x
     scale = float(np.max(np.abs(ref)))
     if not scale > 0:

@@ -8,6 +8,11 @@ Degraded but usable results come with a warning *and* a field on the result obje
 
 from __future__ import annotations
 
+import os
+import sys
+import types
+import warnings
+
 import numpy as np
 from scipy.linalg import LinAlgWarning
 
@@ -21,7 +26,10 @@ __all__ = [
     "SolutionOverflowError",
     "TractorFemError",
     "TractorFemWarning",
+    "warn_at_caller",
 ]
+
+_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
 
 
 class TractorFemError(Exception):
@@ -60,3 +68,14 @@ class DecouplingWarning(TractorFemWarning):
 class ExcitationWarning(TractorFemWarning):
     """An input of the run does not reach the model within its horizon (a contact that never
     meets the bump): that contact sees level ground throughout."""
+
+
+def warn_at_caller(message: str, category: type[Warning]) -> None:
+    """``warnings.warn`` attributed to the first frame outside this package: the user's call,
+    however deep in the package the warning arises."""
+    level = 2
+    frame: types.FrameType | None = sys._getframe(1)
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(_PACKAGE_DIR):
+        frame = frame.f_back
+        level += 1
+    warnings.warn(message, category, stacklevel=level)

@@ -11,6 +11,8 @@ Caughey-O'Kelly condition for classical damping).
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -195,6 +197,39 @@ class ModalAnalysis:
         """See :func:`table3`."""
         return table3(self)
 
+    def decoupling_error(self, horizon: float) -> float:
+        """How far this decoupling can move the free motion within ``horizon`` seconds: the
+        largest relative change of the state, over every initial state and every time in
+        ``[0, horizon]``, from the exact equations (the full ``B_n``) to the decoupled ones (the
+        diagonal ``modal_damping``)::
+
+            max_t || exp(A t) - exp(A_dec t) ||_2
+
+        in the energy norm ``||q||^2 = sum_i w_i^2 eta_i^2 + eta_i'^2`` (the modes are
+        mass-normalized, so this is twice the physical energy; ``max(w_i, 1 / horizon)`` stands
+        in for ``w_i`` of a rigid mode). Both transitions are contractions in that norm, so the
+        value lies in ``[0, 2]``: 0 where nothing is dropped (proportional damping and
+        ``"diagonal"``, or ``B = 0``), about 1 where the decoupled motion has nothing to do with
+        the exact one. A response to inputs superposes such free motions, so its relative change
+        is of the same order. NaN for an unstable model (a negative ``omega2``).
+
+        The maximum is sought at equal steps (at least 512, and 8 per period of the fastest
+        oscillation, at most 2048) and 64 geometric ones from a tenth of the fastest time scale,
+        over the horizon or until both motions have decayed to 1e-4 of their start, then refined
+        around the largest; the value is cached per model and horizon.
+        """
+        t_max = float(horizon)
+        if not (math.isfinite(t_max) and t_max > 0.0):
+            raise ValueError(f"horizon: expected a finite time > 0 s, got {horizon!r}")
+        exact = np.asarray(self.generalized_damping)
+        decoupled = np.diag(self.modal_damping)
+        if np.array_equal(exact, decoupled):
+            return 0.0
+        if not (np.all(np.isfinite(self.omega)) and np.all(np.isfinite(exact)) and np.all(np.isfinite(decoupled))):
+            return float("nan")
+        n = self.n_modes
+        return _cached_gap(np.asarray(self.omega).tobytes(), exact.tobytes(), decoupled.tobytes(), n, t_max)
+
     def _coords(self, name: str, value: Any) -> np.ndarray:
         if isinstance(value, (str, bytes)):
             raise TypeError(f"{name}: expected an array of numbers, got {type(value).__name__}")
@@ -236,6 +271,95 @@ def superpose_planes(planes: list[np.ndarray], weights: np.ndarray) -> tuple[np.
     flat = [np.ascontiguousarray(a, dtype=np.float64).reshape(-1) for a in planes]
     out, finite = _core.superpose_planes(planes=flat, w=np.ascontiguousarray(weights, dtype=np.float64))
     return out, bool(finite)
+
+
+#: Sample times of :meth:`ModalAnalysis.decoupling_error`: equal steps (at least this many, and
+#: at least this many per period of the fastest eigenvalue, at most the cap) and geometric ones.
+_GAP_STEPS, _GAP_PER_PERIOD, _GAP_STEPS_CAP, _GAP_GEOMETRIC = 512, 8, 2048, 64
+#: Where both free motions have decayed to this fraction of their start, the gap is not sought further.
+_GAP_DECAYED = 1e-4
+#: Above this condition number of an eigenvector matrix the transitions are taken by expm instead.
+_GAP_EIG_COND = 1e4
+
+
+def _modal_state_matrix(omega: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """The state matrix of ``eta'' + b eta' + w^2 eta = 0`` in ``q = [s eta, eta']``."""
+    n = omega.size
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.diag(s)
+    a[n:, :n] = -np.diag(omega**2 / s)
+    a[n:, n:] = -b
+    return a
+
+
+@functools.lru_cache(maxsize=64)
+def _cached_gap(omega: bytes, exact: bytes, decoupled: bytes, n: int, horizon: float) -> float:
+    """:func:`_transition_gap` of the arrays given by their bytes: a run repeated on one model
+    (other starts, other inputs) measures its decoupling once."""
+    return _transition_gap(
+        np.frombuffer(omega, dtype=np.float64),
+        np.frombuffer(exact, dtype=np.float64).reshape(n, n),
+        np.frombuffer(decoupled, dtype=np.float64).reshape(n, n),
+        horizon,
+    )
+
+
+def _transition_gap(omega: np.ndarray, exact: np.ndarray, decoupled: np.ndarray, horizon: float) -> float:
+    """``max_t ||exp(A t) - exp(A_dec t)||_2`` of :meth:`ModalAnalysis.decoupling_error`.
+
+    Both transitions are ``V diag(exp(l t)) V^-1``, so the difference at every sample time is
+    one matrix product (the rank-one terms ``v_a w_a^T`` weighted by ``+-exp(l_a t)``). Its
+    2-norm is estimated at every sample by a few power iterations, then taken exactly (SVD) at
+    the eight largest estimates and on a finer grid around the largest. Eigenvector matrices with
+    a condition number over 1e4 (a mode near critical damping) would lose digits in that form;
+    then every sample is a matrix exponential.
+    """
+    s = np.maximum(omega, 1.0 / horizon)
+    mats = [_modal_state_matrix(omega, b, s) for b in (exact, decoupled)]
+    pairs = [np.linalg.eig(a) for a in mats]
+    lam = np.concatenate([p[0] for p in pairs])
+    slowest = float(np.min(-lam.real))
+    t_end = horizon if not slowest > 0.0 else min(horizon, math.log(1.0 / _GAP_DECAYED) / slowest)
+    # equal steps resolve the fastest oscillation, geometric ones the fastest decay
+    fastest = float(np.max(np.abs(lam)))
+    oscillation = float(np.max(np.abs(lam.imag)))
+    t_first = min(t_end, 0.1 / fastest) if fastest > 0.0 else t_end
+    steps = int(min(_GAP_STEPS_CAP, max(_GAP_STEPS, math.ceil(_GAP_PER_PERIOD * oscillation * t_end / (2.0 * math.pi)))))
+    t = np.unique(np.concatenate([np.linspace(0.0, t_end, steps + 1)[1:], np.geomspace(t_first, t_end, _GAP_GEOMETRIC)]))
+    dim = mats[0].shape[0]
+    if max(np.linalg.cond(p[1]) for p in pairs) > _GAP_EIG_COND:
+
+        def gap_at(times: np.ndarray) -> np.ndarray:
+            return np.stack([scipy.linalg.expm(mats[0] * tk) - scipy.linalg.expm(mats[1] * tk) for tk in times])
+
+    else:
+        # row a of `terms`: v_a w_a^T flattened, the exact terms first; the decoupled ones with -1
+        terms = np.concatenate(
+            [
+                (vec.T[:, :, None] * np.linalg.inv(vec)[:, None, :]).reshape(dim, dim * dim) * sign
+                for (_, vec), sign in zip(pairs, (1.0, -1.0), strict=True)
+            ]
+        )
+
+        def gap_at(times: np.ndarray) -> np.ndarray:
+            out: np.ndarray = (np.exp(np.outer(times, lam)) @ terms).real.reshape(times.size, dim, dim)
+            return out
+
+    gaps = gap_at(t)
+    # power iterations on D^T D from one fixed start: ||D x|| for a unit x bounds ||D||_2 below
+    x = np.broadcast_to(np.linspace(1.0, 2.0, dim), (t.size, dim))
+    estimate = np.zeros(t.size)
+    for _ in range(8):
+        x = x / np.maximum(np.linalg.norm(x, axis=1), 1e-300)[:, None]
+        y = np.einsum("kij,kj->ki", gaps, x)
+        estimate = np.linalg.norm(y, axis=1)
+        x = np.einsum("kij,ki->kj", gaps, y)
+    top = np.argsort(estimate)[-8:]
+    norms = np.linalg.norm(gaps[top], 2, axis=(1, 2))
+    best = int(top[np.argmax(norms)])
+    lo, hi = t[max(best - 1, 0)], t[min(best + 1, t.size - 1)]
+    fine = np.linalg.norm(gap_at(np.linspace(lo, hi, 17)), 2, axis=(1, 2))
+    return float(max(np.max(norms), np.max(fine)))
 
 
 def _rayleigh(phi_hat: np.ndarray, b: np.ndarray) -> np.ndarray:

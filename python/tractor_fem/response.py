@@ -6,7 +6,10 @@ time elements in one batch call to the Rust core, and the modes are superposed b
 (``x = Phi eta``, likewise velocity and acceleration).
 
 The decoupling drops the off-diagonal part of the generalized damping ``B_n``; the result keeps
-the modal analysis, whose ``coupling_ratio`` says how much was dropped.
+the modal analysis, whose ``coupling_ratio`` says how much was dropped, and ``decoupling_error``
+says how far that can move the motion over the run's horizon
+(:meth:`~tractor_fem.ModalAnalysis.decoupling_error`); above :data:`DECOUPLING_WARNING_LEVEL`
+the call issues a :class:`~tractor_fem.DecouplingWarning`.
 
 Forced response (:func:`forced_response`): ``M x'' + B x' + K x = F(t) + K R z(t) + B R z'(t)``
 with physical forces ``F`` (``load=``) and ground displacements ``z`` under the contacts
@@ -41,6 +44,7 @@ from ._validation import (
     one_condition,
     one_of,
 )
+from .errors import DecouplingWarning, warn_at_caller
 from .galerkin import (
     BatchSolution,
     FiniteGaussPointLoad,
@@ -58,7 +62,11 @@ from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, resolve_mesh
 from .road import GroundInput, Road
 
-__all__ = ["FreeResponse", "Response", "forced_response", "free_response", "response_from_batch"]
+__all__ = ["DECOUPLING_WARNING_LEVEL", "FreeResponse", "Response", "forced_response", "free_response", "response_from_batch"]
+
+#: A modal decoupling whose :meth:`~tractor_fem.ModalAnalysis.decoupling_error` over the run's
+#: horizon exceeds this (1 % of the motion) issues a :class:`~tractor_fem.DecouplingWarning`.
+DECOUPLING_WARNING_LEVEL = 0.01
 
 _Array = NDArray[np.float64]
 
@@ -83,6 +91,11 @@ class Response:
     contacts ``contacts[k] = (c, j)`` (coordinate ``c`` tied to the ground of input ``j``:
     a nonzero entry of ``K R`` or ``B R``); both are 0 at the static equilibrium, a negative
     tyre deflection is a compression. All ``None`` for free vibration.
+
+    ``decoupling_error``: how far the decoupling can move the motion over the horizon
+    ``t[-1] - t[0]`` (:meth:`~tractor_fem.ModalAnalysis.decoupling_error`, 0.0 for
+    ``"coupled"`` and for ``damped=False``); ``None`` where it was not measured (the cases of a
+    sweep).
     """
 
     t: np.ndarray
@@ -105,6 +118,7 @@ class Response:
     suspension_pairs: tuple[tuple[int, int], ...] = ()
     tyre_deflection: np.ndarray | None = None
     contacts: tuple[tuple[int, int], ...] = ()
+    decoupling_error: float | None = None
     # The modal coordinates as given, or None: then projected from x, v, a on first read.
     _eta: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
     _eta_dot: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
@@ -341,6 +355,7 @@ def forced_response(
         modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped, output=keep,
         t=None if forcing is None else forcing.t,
     )  # fmt: skip
+    object.__setattr__(resp, "decoupling_error", _decoupling_check(modal, bool(damped), float(resp.t[-1] - resp.t[0])))
     if forcing is None:
         return resp
     return forcing.attach(resp, keep)
@@ -713,6 +728,22 @@ def _pairs(suspension: Any, d: int) -> tuple[tuple[int, int], ...]:
     return tuple(out)
 
 
+def _decoupling_check(modal: ModalAnalysis, damped: bool, horizon: float) -> float:
+    """The decoupling error of a modal run over ``horizon`` (0 undamped: nothing is dropped),
+    with a :class:`DecouplingWarning` above :data:`DECOUPLING_WARNING_LEVEL`."""
+    if not damped:
+        return 0.0
+    gap = modal.decoupling_error(horizon)
+    if gap > DECOUPLING_WARNING_LEVEL:
+        warn_at_caller(
+            f"decoupling={modal.decoupling!r} drops damping coupling that is not small for this model: over the "
+            f"{horizon:.6g} s horizon the decoupled equations can move the motion by {100.0 * gap:.3g} % of its size "
+            f"(energy norm, worst start; Response.decoupling_error). decoupling='coupled' solves the exact equations",
+            DecouplingWarning,
+        )
+    return gap
+
+
 def response_from_batch(
     modal: ModalAnalysis,
     batch: BatchSolution,
@@ -815,5 +846,6 @@ def _coupled_response(
         solvers=(sol.solver,),
         scaled_residuals=(sol.scaled_residual,),
         condition_estimates=(float("nan"),),
+        decoupling_error=0.0,
     )
     return resp if forcing is None else forcing.attach(resp, keep)
