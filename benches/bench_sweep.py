@@ -15,6 +15,10 @@ import numpy as np
 import pytest
 import tractor_fem as tf
 
+# The paper's model under the paper's Rayleigh decoupling: runs and sweeps warn (DecouplingWarning,
+# checked in tests/test_response.py and tests/test_sweep.py), which is not what these check.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")
+
 pytest.importorskip("pandas")
 pytest.importorskip("distributed")
 

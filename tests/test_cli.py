@@ -10,6 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# The paper's model under the paper's Rayleigh decoupling: runs and sweeps warn (DecouplingWarning,
+# checked in tests/test_response.py and tests/test_sweep.py), which is not what these check.
+pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")
+
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "paper_scenario.toml"
 
 

@@ -281,6 +281,7 @@ def test_counts_that_cannot_fit_raise_memory_error_before_allocating(entry):
         ENTRY_POINTS[entry](n)
 
 
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")  # the paper model, Rayleigh: checked elsewhere
 def test_sweep_cases_whose_arrays_cannot_fit_are_isolated_failures():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", tf.SweepWarning)
@@ -865,6 +866,7 @@ def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["result.csv"]  # no temporary left behind
 
 
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")  # the paper model, Rayleigh: checked elsewhere
 @coarse_by_design
 def test_sweep_tables_survive_a_failing_rewrite(tmp_path, monkeypatch):
     res = tf.sweep(

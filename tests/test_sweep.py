@@ -8,6 +8,7 @@ import os
 import re
 import subprocess
 import sys
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -77,6 +78,26 @@ def test_local_sweep_matches_a_loop_over_free_response():
     assert res.status == "complete" and res.n_cases == 6 and res.n_failed == 0 and res.wall_time > 0
     # the physics moves the right way: a stiffer body spring raises both frequencies
     assert np.all(np.diff(tab[tab.b1 == 10.0]["frequency_hz_1"]) > 0)
+
+
+def test_a_sweep_warns_once_where_the_base_models_decoupling_error_is_large():
+    horizon = KW["t_span"][1] - KW["t_span"][0]
+    paper = tf.SuspensionModel.paper()
+    rayleigh = tf.modal_analysis(paper).decoupling_error(horizon)
+    diagonal = tf.modal_analysis(paper, decoupling="diagonal").decoupling_error(horizon)
+    assert rayleigh > 1.0 and diagonal < 0.01  # the paper's model: far off, and under the level
+    with pytest.warns(tf.DecouplingWarning) as rec:
+        tf.sweep(GRID, **KW)
+    texts = [str(w.message) for w in rec if issubclass(w.category, tf.DecouplingWarning)]
+    assert texts == [
+        f"decoupling='rayleigh' drops damping coupling that is not small for the base model: over the {horizon:.6g} s "
+        f"horizon the decoupled equations can move its motion by {100 * rayleigh:.3g} % of its size "
+        f"(ModalAnalysis.decoupling_error); decoupling='diagonal' moves it by {100 * diagonal:.3g} %"
+    ]
+    assert rec[0].filename == __file__
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", tf.DecouplingWarning)  # the diagonal of B_n: under the level, silent
+        tf.sweep(GRID, **KW, options=tf.SweepOptions(decoupling="diagonal"))
 
 
 def test_chunking_and_threads_do_not_change_the_numbers():

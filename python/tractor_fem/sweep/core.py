@@ -19,8 +19,11 @@ from typing import Any
 
 from .._sweep_names import metric_columns
 from .._validation import as_coordinates, as_count, as_span, check_memory, one_condition
+from ..errors import DecouplingWarning, warn_at_caller
+from ..modal import modal_analysis
 from ..model import SuspensionModel
 from ..problem import SolverOptions
+from ..response import DECOUPLING_WARNING_LEVEL
 from .capture import capture_warnings, routing
 from .cases import Base, Grid, check_keys, count_cases, grid_keys, iter_cases, max_elements
 from .chunk import ChunkResult, run_chunk
@@ -175,6 +178,8 @@ def _prepare(
         keep_histories=bool(run.keep_histories),
         solver=solver,
     )
+    if base.damped:
+        _warn_base_decoupling(model, opts.decoupling, t2 - t1)
     n_nodes = max_elements(grid, n) + 1
     if run.chunk_size is None:
         chunk_size = _default_chunk(n_cases, n_nodes, model.n_dof, runner)
@@ -191,6 +196,28 @@ def _prepare(
         chunk_size=chunk_size,
         runner=runner,
         run=run,
+    )
+
+
+def _warn_base_decoupling(model: SuspensionModel, decoupling: str, horizon: float) -> None:
+    """One :class:`DecouplingWarning` per sweep where the base model's decoupling error
+    (:meth:`ModalAnalysis.decoupling_error` over the base horizon) is above the level of a single
+    run: the cases vary the model, but start from it."""
+    gap = modal_analysis(model, decoupling=decoupling).decoupling_error(horizon)
+    if not gap > DECOUPLING_WARNING_LEVEL:
+        return
+    other = "diagonal" if decoupling == "rayleigh" else "rayleigh"
+    other_gap = modal_analysis(model, decoupling=other).decoupling_error(horizon)
+    hint = (
+        f"decoupling={other!r} moves it by {100.0 * other_gap:.3g} %"
+        if other_gap < gap
+        else "tractor_fem.forced_response(..., decoupling='coupled') solves a case exactly"
+    )
+    warn_at_caller(
+        f"decoupling={decoupling!r} drops damping coupling that is not small for the base model: over the {horizon:.6g} s "
+        f"horizon the decoupled equations can move its motion by {100.0 * gap:.3g} % of its size "
+        f"(ModalAnalysis.decoupling_error); {hint}",
+        DecouplingWarning,
     )
 
 
