@@ -80,6 +80,15 @@ def test_free_response_bad_input():
 CHAIN3 = tf.SuspensionModel.chain([100.0, 400.0, 800.0], [5e3, 4e4], [200.0, 1500.0], [0, 0, 3e5], [0, 0, 800.0])
 
 
+def _critical_model() -> tf.SuspensionModel:
+    """Unit masses whose first decoupled mode is critically damped, (B_n)_00 = 2 w_1: the
+    decoupled state matrix is defective, so the measure takes its matrix-exponential path."""
+    k = np.array([[200.0, -100.0], [-100.0, 100.0]])
+    w2, v = np.linalg.eigh(k)
+    b = v @ np.array([[2.0 * np.sqrt(w2[0]), 0.3], [0.3, 1.0]]) @ v.T
+    return tf.SuspensionModel(np.eye(2), 0.5 * (b + b.T), k)
+
+
 def _transition_gap_by_expm(modal: tf.ModalAnalysis, horizon: float, steps: int = 4000) -> float:
     """max over a dense grid of ||expm(A t) - expm(A_dec t)||_2 in the energy-scaled modal state
     [max(w, 1/T) eta, eta'], each transition propagated by its own one-step expm."""
@@ -104,11 +113,11 @@ def _transition_gap_by_expm(modal: tf.ModalAnalysis, horizon: float, steps: int 
     return best
 
 
-@pytest.mark.parametrize("model_name", ["paper", "chain3"])
+@pytest.mark.parametrize("model_name", ["paper", "chain3", "critical"])
 @pytest.mark.parametrize("decoupling", ["rayleigh", "diagonal"])
 @pytest.mark.parametrize("horizon", [0.2, 5.0])
 def test_decoupling_error_is_the_largest_transition_gap(model_name, decoupling, horizon):
-    model = tf.SuspensionModel.paper() if model_name == "paper" else CHAIN3
+    model = {"paper": tf.SuspensionModel.paper, "chain3": lambda: CHAIN3, "critical": _critical_model}[model_name]()
     modal = tf.modal_analysis(model, decoupling=decoupling)
     got = modal.decoupling_error(horizon)
     ref = _transition_gap_by_expm(modal, horizon)
@@ -180,5 +189,8 @@ def test_an_unstable_model_has_no_decoupling_error_and_no_warning():
     neg = tf.SuspensionModel(np.diag([1.0, 2.0]), [[0.3, 0.0], [0.0, 0.0]], [[-1.0, 0.5], [0.5, 2.0]], allow_indefinite=True)
     modal = tf.modal_analysis(neg)
     assert np.isnan(modal.omega).any() and np.isnan(modal.decoupling_error(1.0))
+    # a damping that feeds energy in (allowed, not positive semi-definite) grows: no bound either
+    feeding = tf.SuspensionModel(np.eye(2), [[-0.5, 0.2], [0.2, 0.1]], [[200.0, -100.0], [-100.0, 100.0]], allow_indefinite=True)
+    assert np.isnan(tf.modal_analysis(feeding).decoupling_error(2.0))
     r = tf.free_response(neg, (0.0, 1.0), 400, initial=([1e-3, 0.0], [0.0, 0.0]))
     assert np.isnan(r.decoupling_error)

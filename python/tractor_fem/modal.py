@@ -214,7 +214,7 @@ class ModalAnalysis:
         is of the same order. NaN for an unstable model (a negative ``omega2``).
 
         The maximum is sought at equal steps (at least 512, and 8 per period of the fastest
-        oscillation, at most 2048) and 64 geometric ones from a tenth of the fastest time scale,
+        oscillation, at most 2048) and geometric ones from a tenth of the fastest time scale,
         over the horizon or until both motions have decayed to 1e-4 of their start, then refined
         around the largest; the value is cached per model and horizon.
         """
@@ -304,6 +304,25 @@ def _cached_gap(omega: bytes, exact: bytes, decoupled: bytes, n: int, horizon: f
     )
 
 
+def _powers(a: np.ndarray, start: float, step: float, count: int) -> np.ndarray:
+    """``expm(a (start + k step))`` for ``k = 0 .. count-1``: two exponentials and products."""
+    out = np.empty((count, *a.shape))
+    out[0] = scipy.linalg.expm(a * start)
+    one = scipy.linalg.expm(a * step)
+    for k in range(1, count):
+        out[k] = out[k - 1] @ one
+    return out
+
+
+def _squarings(a: np.ndarray, smallest: float, count: int) -> np.ndarray:
+    """``expm(a smallest 2^k)`` for ``k = count .. 0`` (largest first): one exponential, squared."""
+    out = np.empty((count + 1, *a.shape))
+    out[count] = scipy.linalg.expm(a * smallest)
+    for k in range(count - 1, -1, -1):
+        out[k] = out[k + 1] @ out[k + 1]
+    return out
+
+
 def _transition_gap(omega: np.ndarray, exact: np.ndarray, decoupled: np.ndarray, horizon: float) -> float:
     """``max_t ||exp(A t) - exp(A_dec t)||_2`` of :meth:`ModalAnalysis.decoupling_error`.
 
@@ -312,12 +331,16 @@ def _transition_gap(omega: np.ndarray, exact: np.ndarray, decoupled: np.ndarray,
     2-norm is estimated at every sample by a few power iterations, then taken exactly (SVD) at
     the eight largest estimates and on a finer grid around the largest. Eigenvector matrices with
     a condition number over 1e4 (a mode near critical damping) would lose digits in that form;
-    then every sample is a matrix exponential.
+    then equally spaced samples are powers of one step's matrix exponential and the geometric
+    ones repeated squarings (ratio sqrt 2). NaN where a motion grows (an eigenvalue with a
+    positive real part).
     """
     s = np.maximum(omega, 1.0 / horizon)
     mats = [_modal_state_matrix(omega, b, s) for b in (exact, decoupled)]
     pairs = [np.linalg.eig(a) for a in mats]
     lam = np.concatenate([p[0] for p in pairs])
+    if float(np.max(lam.real)) > 64.0 * np.finfo(float).eps * max(float(np.max(np.abs(lam))), 1.0 / horizon):
+        return float("nan")  # a growing motion (damping not positive semi-definite): no relative bound
     slowest = float(np.min(-lam.real))
     t_end = horizon if not slowest > 0.0 else min(horizon, math.log(1.0 / _GAP_DECAYED) / slowest)
     # equal steps resolve the fastest oscillation, geometric ones the fastest decay
@@ -325,13 +348,29 @@ def _transition_gap(omega: np.ndarray, exact: np.ndarray, decoupled: np.ndarray,
     oscillation = float(np.max(np.abs(lam.imag)))
     t_first = min(t_end, 0.1 / fastest) if fastest > 0.0 else t_end
     steps = int(min(_GAP_STEPS_CAP, max(_GAP_STEPS, math.ceil(_GAP_PER_PERIOD * oscillation * t_end / (2.0 * math.pi)))))
-    t = np.unique(np.concatenate([np.linspace(0.0, t_end, steps + 1)[1:], np.geomspace(t_first, t_end, _GAP_GEOMETRIC)]))
+    t_equal = np.linspace(0.0, t_end, steps + 1)[1:]
+    t_geometric = np.geomspace(t_first, t_end, _GAP_GEOMETRIC)
     dim = mats[0].shape[0]
     if max(np.linalg.cond(p[1]) for p in pairs) > _GAP_EIG_COND:
 
         def gap_at(times: np.ndarray) -> np.ndarray:
-            return np.stack([scipy.linalg.expm(mats[0] * tk) - scipy.linalg.expm(mats[1] * tk) for tk in times])
+            """Equally spaced ``times``: one exponential for the first and one for the step."""
+            step = (times[-1] - times[0]) / max(times.size - 1, 1)
+            out: np.ndarray = _powers(mats[0], times[0], step, times.size) - _powers(mats[1], times[0], step, times.size)
+            return out
 
+        # the geometric samples as two chains of squarings, t_end / 2^k and t_end / (sqrt 2 2^k)
+        halvings = max(math.ceil(math.log2(t_end / t_first)), 0) if t_first < t_end else 0
+        ks = np.arange(halvings + 1)
+        t_geometric = np.concatenate([t_end * 0.5**ks, t_end * 0.5 ** (ks + 0.5)])
+        geometric = np.concatenate(
+            [
+                _squarings(mats[0], t_end * 0.5**e, halvings) - _squarings(mats[1], t_end * 0.5**e, halvings)
+                for e in (halvings, halvings + 0.5)
+            ]
+        )
+        t = np.concatenate([t_equal, t_geometric])
+        gaps = np.concatenate([gap_at(t_equal), geometric])
     else:
         # row a of `terms`: v_a w_a^T flattened, the exact terms first; the decoupled ones with -1
         terms = np.concatenate(
@@ -345,7 +384,10 @@ def _transition_gap(omega: np.ndarray, exact: np.ndarray, decoupled: np.ndarray,
             out: np.ndarray = (np.exp(np.outer(times, lam)) @ terms).real.reshape(times.size, dim, dim)
             return out
 
-    gaps = gap_at(t)
+        t = np.concatenate([t_equal, t_geometric])
+        gaps = gap_at(t)
+    order = np.argsort(t, kind="stable")
+    t, gaps = t[order], gaps[order]
     # power iterations on D^T D from one fixed start: ||D x|| for a unit x bounds ||D||_2 below
     x = np.broadcast_to(np.linspace(1.0, 2.0, dim), (t.size, dim))
     estimate = np.zeros(t.size)
