@@ -420,7 +420,7 @@ def test_output_location_is_checked_before_computing(tmp_path, monkeypatch, caps
     assert capsys.readouterr().err == "error: /proc/x: cannot create the folder (No such file or directory)\n"
     run_cfg = tmp_path / "run.toml"
     run_cfg.write_text(SMALL_RUN)
-    monkeypatch.setattr("tractor_fem.response.free_response", never)
+    monkeypatch.setattr("tractor_fem.response.forced_response", never)
     assert cli.main(["run", str(run_cfg), "--out", str(afile / "sub")]) == 2
     assert capsys.readouterr().err == f"error: {afile / 'sub'}: cannot be the output folder: {afile} is not a folder\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile", "day.toml", "run.toml"]
@@ -439,7 +439,7 @@ raise SystemExit(main(sys.argv[1:]))
 
 @pytest.mark.parametrize(
     ("command", "module", "function"),
-    [("run", "response", "free_response"), ("run", "plots", "plot_physical"), ("ride", "ride_report", "ride_day")],
+    [("run", "response", "forced_response"), ("run", "plots", "plot_physical"), ("ride", "ride_report", "ride_day")],
 )
 def test_ctrl_c_is_one_line_exit_130_and_leaves_no_folder(tmp_path, command, module, function):
     cfg = tmp_path / "c.toml"

@@ -172,7 +172,7 @@ def _paper(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from .config import load_scenario
     from .plots import plot_forced, plot_modal, plot_physical
-    from .response import forced_response, free_response
+    from .response import forced_response
 
     sc = load_scenario(args.config)
     out = Path(args.out)
@@ -182,41 +182,31 @@ def _run(args: argparse.Namespace) -> int:
         names.append(f"{sc.stem}_forced.png")
     _check_outputs(out, names, args.force)
     try:
-        if ex is None:
-            resp = free_response(
+        load, ground = None, None
+        if ex is not None:
+            from .galerkin import node_times
+
+            load = ex.nodal_load(node_times(sc.t_span[0], sc.t_span[1], sc.n_elements))
+            ground = ex.ground_input
+        # without load or ground input this is free_response, bit for bit
+        with warnings.catch_warnings():
+            # which contacts meet the config's bump was judged when it was read, naming
+            # the file and key (config._check_bump_met): not again per input here
+            warnings.filterwarnings("ignore", category=ExcitationWarning)
+            resp = forced_response(
                 sc.model,
                 sc.t_span,
                 sc.n_elements,
                 boundary=sc.boundary,
                 initial=sc.initial,
+                load=load,
+                ground=ground,
                 decoupling=sc.decoupling,
                 damped=sc.damped,
                 derivatives=sc.derivatives,
                 order=sc.order,
                 output_every=sc.output_every,
             )
-        else:
-            from .galerkin import node_times
-
-            load = ex.nodal_load(node_times(sc.t_span[0], sc.t_span[1], sc.n_elements))
-            with warnings.catch_warnings():
-                # which contacts meet the config's bump was judged when it was read, naming
-                # the file and key (config._check_bump_met): not again per input here
-                warnings.filterwarnings("ignore", category=ExcitationWarning)
-                resp = forced_response(
-                    sc.model,
-                    sc.t_span,
-                    sc.n_elements,
-                    boundary=sc.boundary,
-                    initial=sc.initial,
-                    load=load,
-                    ground=ex.ground_input,
-                    decoupling=sc.decoupling,
-                    damped=sc.damped,
-                    derivatives=sc.derivatives,
-                    order=sc.order,
-                    output_every=sc.output_every,
-                )
     except MemoryError as exc:
         # The response's arrays are sized by the scenario's element count.
         raise ConfigError(f"{args.config}: scenario.n_elements: {exc}") from None

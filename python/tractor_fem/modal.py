@@ -349,7 +349,6 @@ def _transition_gap(omega: np.ndarray, exact: np.ndarray, decoupled: np.ndarray,
     t_first = min(t_end, 0.1 / fastest) if fastest > 0.0 else t_end
     steps = int(min(_GAP_STEPS_CAP, max(_GAP_STEPS, math.ceil(_GAP_PER_PERIOD * oscillation * t_end / (2.0 * math.pi)))))
     t_equal = np.linspace(0.0, t_end, steps + 1)[1:]
-    t_geometric = np.geomspace(t_first, t_end, _GAP_GEOMETRIC)
     dim = mats[0].shape[0]
     if max(np.linalg.cond(p[1]) for p in pairs) > _GAP_EIG_COND:
 
@@ -384,13 +383,12 @@ def _transition_gap(omega: np.ndarray, exact: np.ndarray, decoupled: np.ndarray,
             out: np.ndarray = (np.exp(np.outer(times, lam)) @ terms).real.reshape(times.size, dim, dim)
             return out
 
-        t = np.concatenate([t_equal, t_geometric])
+        t = np.concatenate([t_equal, np.geomspace(t_first, t_end, _GAP_GEOMETRIC)])
         gaps = gap_at(t)
     order = np.argsort(t, kind="stable")
     t, gaps = t[order], gaps[order]
     # power iterations on D^T D from one fixed start: ||D x|| for a unit x bounds ||D||_2 below
     x = np.broadcast_to(np.linspace(1.0, 2.0, dim), (t.size, dim))
-    estimate = np.zeros(t.size)
     for _ in range(8):
         x = x / np.maximum(np.linalg.norm(x, axis=1), 1e-300)[:, None]
         y = np.einsum("kij,kj->ki", gaps, x)
