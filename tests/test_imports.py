@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import ast
 import importlib.util
+import subprocess
+import sys
 from pathlib import Path
 
 # The package being tested (the source tree's through an editable install, the wheel's in CI:
@@ -144,6 +146,18 @@ def test_config_and_sweep_do_not_reach_the_cli():
     seen = _reach(edges, "config") | _reach(edges, "sweep")
     assert "cli" not in seen and "plots" not in seen
     assert not any(m == "sweep" or m.startswith("sweep.") for m in _reach(edges, "config"))
+
+
+def test_import_leaves_the_heavy_optional_modules_unloaded():
+    """``import tractor_fem`` (and so every CLI command) does not pay for what only some calls
+    use: ``scipy.signal`` and ``scipy.stats`` (ride comfort filters, 2 s of a 2.5 s import when
+    they were imported at the top), matplotlib (figures), dask (sweeps), python-control."""
+    code = "import sys, tractor_fem; print(' '.join(sorted(m for m in sys.modules if m in NAMES)))"
+    names = ("scipy.signal", "scipy.stats", "matplotlib", "matplotlib.pyplot", "dask", "distributed", "control")
+    out = subprocess.run(
+        [sys.executable, "-c", f"NAMES = {names!r}; {code}"], capture_output=True, text=True, check=True, timeout=120
+    ).stdout.split()
+    assert out == []
 
 
 def _reach(edges: dict[str, set[str]], start: str) -> set[str]:

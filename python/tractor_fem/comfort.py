@@ -28,7 +28,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal  # type: ignore[import-untyped, unused-ignore]
 
 from ._validation import as_float, as_vector
 from .errors import TractorFemWarning
@@ -55,6 +54,15 @@ __all__ = [
     "weighting",
     "weighting_names",
 ]
+
+
+def _signal() -> Any:
+    """``scipy.signal``, imported where a filter is first built or run: the import takes most of
+    ``import tractor_fem`` (2.2 of 2.5 s, ``python -X importtime``), and only ride comfort needs it."""
+    from scipy import signal  # type: ignore[import-untyped, unused-ignore]
+
+    return signal
+
 
 FloatArray = npt.NDArray[np.float64]
 ComplexArray = npt.NDArray[np.complex128]
@@ -144,7 +152,7 @@ class Weighting:
     def analog_ba(self) -> tuple[FloatArray, FloatArray]:
         """Numerator and denominator polynomials of H(s) in s (rad/s), highest power first."""
         z, p, k = self.analog_zpk()
-        b, a = signal.zpk2tf(z, p, k)
+        b, a = _signal().zpk2tf(z, p, k)
         return np.real(b).astype(np.float64), np.real(a).astype(np.float64)
 
     def response(self, f: Any) -> ComplexArray:
@@ -309,13 +317,13 @@ class DigitalWeighting:
     def frequency_response(self, f: Any) -> ComplexArray:
         """The digital filter's complex response at ``f`` (Hz), for comparison with the analog."""
         fa = np.atleast_1d(np.asarray(f, dtype=np.float64))
-        _, h = signal.sosfreqz(np.array(self.sos), worN=fa, fs=self.fs)
+        _, h = _signal().sosfreqz(np.array(self.sos), worN=fa, fs=self.fs)
         return np.asarray(h, dtype=np.complex128)
 
     def apply(self, x: Any) -> FloatArray:
         """The weighted history of the samples ``x`` (starting from rest)."""
         arr = as_vector("x", x)
-        return np.asarray(signal.sosfilt(np.array(self.sos), arr), dtype=np.float64)  # sosfilt needs a writable sos
+        return np.asarray(_signal().sosfilt(np.array(self.sos), arr), dtype=np.float64)  # sosfilt needs a writable sos
 
     def stream(self) -> WeightingFilter:
         """A stateful filter for feeding a history in consecutive chunks."""
@@ -327,8 +335,8 @@ def _design_sos(w: Weighting, fs: float) -> FloatArray:
     for z, p, k, fc in w._stages():
         wp = 2.0 * math.pi * fc
         fs_warped = wp / (2.0 * math.tan(wp / (2.0 * fs)))  # bilinear with s = 2 fs' (z-1)/(z+1), exact at fc
-        zd, pd, kd = signal.bilinear_zpk(z, p, k, fs_warped)
-        sections.append(signal.zpk2sos(zd, pd, kd))
+        zd, pd, kd = _signal().bilinear_zpk(z, p, k, fs_warped)
+        sections.append(_signal().zpk2sos(zd, pd, kd))
     sos = np.ascontiguousarray(np.vstack(sections), dtype=np.float64)
     sos[0, :3] *= w.gain
     return sos
@@ -344,7 +352,7 @@ def digital_error(w: Weighting | str, fs: float, *, sos: FloatArray | None = Non
             raise ValueError(f"fs: {fs:g} Hz is at or below twice f2 = {ww.f2:g} Hz of {ww.name}")
         sos = _design_sos(ww, fs)
     f = np.geomspace(ww.band[0], ww.band[1], n)
-    _, hd = signal.sosfreqz(sos, worN=f, fs=fs)
+    _, hd = _signal().sosfreqz(sos, worN=f, fs=fs)
     ha = ww.response(f)
     return float(np.max(np.abs(np.abs(hd) / np.abs(ha) - 1.0)))
 
@@ -361,7 +369,7 @@ class WeightingFilter:
     def process(self, chunk: Any) -> FloatArray:
         """The weighted samples of the next ``chunk``."""
         x = as_vector("chunk", chunk)
-        y, self._zi = signal.sosfilt(self._sos, x, zi=self._zi)
+        y, self._zi = _signal().sosfilt(self._sos, x, zi=self._zi)
         return np.asarray(y, dtype=np.float64)
 
     def reset(self) -> None:
@@ -565,7 +573,7 @@ class MetricAccumulator:
             self._tail = ext[-(self.n_tau - 1) :].copy() if self.n_tau > 1 else np.zeros(0)
         else:
             g = self.dt / self.tau
-            y, _ = signal.lfilter([g], [1.0, -self._decay], a2, zi=[self._decay * self._ms_exp])
+            y, _ = _signal().lfilter([g], [1.0, -self._decay], a2, zi=[self._decay * self._ms_exp])
             self._ms_exp = float(y[-1]) if y.size else self._ms_exp
             k = np.arange(n0, self._n)
             valid = (k + 1) * self.dt >= self.tau * (1.0 - 1e-12)
@@ -650,7 +658,7 @@ def running_rms(a_w: Any, dt: float, *, tau: float = 1.0, method: str = "linear"
         ms = (cs[n_tau:] - cs[:-n_tau]) / n_tau
         return t[n_tau - 1 :], np.sqrt(np.maximum(ms, 0.0)).astype(np.float64)
     if method == "exponential":
-        y = np.asarray(signal.lfilter([dt / tau], [1.0, -math.exp(-dt / tau)], a2), dtype=np.float64)
+        y = np.asarray(_signal().lfilter([dt / tau], [1.0, -math.exp(-dt / tau)], a2), dtype=np.float64)
         keep = (t + dt) >= tau * (1.0 - 1e-12)
         return t[keep], np.sqrt(np.maximum(y[keep], 0.0)).astype(np.float64)
     raise ValueError(f"method: expected 'linear' or 'exponential', got {method!r}")

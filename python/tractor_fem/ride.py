@@ -42,7 +42,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import signal, stats  # type: ignore[import-untyped, unused-ignore]
 
 from ._validation import as_float, one_of
 from .comfort import (
@@ -475,6 +474,8 @@ def _mtvv_gaussian(a_w: float, b_s: float, tau: float, t: float) -> float:
     n_win = t / max(tau, 1.0 / b_s)
     if n_win <= 1.0:
         return a_w
+    from scipy import stats  # type: ignore[import-untyped, unused-ignore]
+
     q = float(stats.chi2.ppf(1.0 - 1.0 / n_win, nu)) / nu
     return a_w * math.sqrt(q)
 
@@ -637,6 +638,8 @@ class _Welch:
             self.carry = data
             return
         used = (n_seg - 1) * step + self.nperseg
+        from scipy import signal  # type: ignore[import-untyped, unused-ignore]  # imported when used, as in comfort
+
         f, p = signal.welch(data[:used], fs=self.fs, window="hann", nperseg=self.nperseg, noverlap=step, detrend=False)
         self.f = np.asarray(f, dtype=np.float64)
         contrib = np.asarray(p, dtype=np.float64) * n_seg
