@@ -163,24 +163,35 @@ class Cosine:
         return -self.amplitude * self.omega * np.sin(self.omega * t)
 
 
-@pytest.mark.parametrize("name", ["paper", "chain10"])
+def branched():
+    """A body (coordinate 0) on two wheels (1 and 2), each on its tyre: not a chain, so its links
+    (0, 1) and (0, 2) are not the consecutive pairs (0, 1), (1, 2)."""
+    k, b, kt, bt = 2.0e4, 1.5e3, 2.0e5, 100.0
+    link = lambda c, g: np.array([[2 * c, -c, -c], [-c, c + g, 0.0], [-c, 0.0, c + g]])
+    return SuspensionModel(np.diag([500.0, 40.0, 45.0]), link(b, bt), link(k, kt))
+
+
+@pytest.mark.parametrize("name", ["paper", "chain10", "branched"])
 def test_deflections_are_the_fourier_counterparts_of_forced_response(name):
     # Harmonic ground input z = Z cos(w t): the steady state of forced_response's deflections
     # (suspension x_i - x_j over its pairs, tyre x_c - z over its contacts) is Re(H Z e^{i w t})
-    # with H of the deflection outputs of the same name, in sign and in magnitude.
-    model = SuspensionModel.paper() if name == "paper" else chain10()
+    # with H of the deflection outputs of the same name, in sign and in magnitude; both take the
+    # model's links by default (the branched model's are not consecutive coordinates).
+    model = {"paper": SuspensionModel.paper, "chain10": chain10, "branched": branched}[name]()
     f, z = 0.8, 0.02
     w, period = 2 * np.pi * f, 1 / f
     # Started on the steady state (the paper's slowest mode decays at 1.7e-3 1/s: no horizon
-    # would let a transient die out), 30 periods of 40 cubic elements each.
+    # would let a transient die out), 30 periods of 40 cubic elements each (200 for the branched
+    # model's 11 Hz wheel modes, h = 6 ms against their 69 1/s).
+    per_period = 200 if name == "branched" else 40
     x0, v0 = (steady_state(model, f, z, [0.0], outputs=q)[0] for q in ("x", "v"))
     resp = forced_response(
-        model, (0.0, 30 * period), 30 * 40, initial=(x0, v0), ground=Cosine(z, w), decoupling="coupled", order=3
+        model, (0.0, 30 * period), 30 * per_period, initial=(x0, v0), ground=Cosine(z, w), decoupling="coupled", order=3
     )
-    n_links = model.n_dof - 1
-    assert resp.suspension_pairs == tuple((i, i + 1) for i in range(n_links))
-    ground_dof = 0 if name == "paper" else model.n_dof - 1
-    assert resp.contacts == ((ground_dof, 0),)
+    chain_links = tuple((i, i + 1) for i in range(model.n_dof - 1))
+    assert resp.suspension_pairs == (((0, 1), (0, 2)) if name == "branched" else chain_links)
+    contacts = {"paper": ((0, 0),), "chain10": ((model.n_dof - 1, 0),), "branched": ((1, 0), (2, 0))}[name]
+    assert resp.contacts == contacts
     last = resp.t >= resp.t[-1] - period * (1 + 1e-12)
     time_domain = np.hstack([resp.suspension_deflection[last], resp.tyre_deflection[last]])
     scale = np.max(np.abs(time_domain), axis=0)

@@ -132,3 +132,14 @@ def test_one_condition_and_the_shared_matrix_check():
     np.testing.assert_array_equal(a, SuspensionModel(M, B, K).stiffness)
     assert not a.flags.writeable and SYMMETRY_RTOL == 1e-12
     assert as_symmetric_matrix("mass", 3.0).shape == (1, 1)
+
+
+def test_links_are_the_pairs_joined_by_a_spring_or_a_damper():
+    assert SuspensionModel.paper().links == ((0, 1),)
+    assert SuspensionModel.chain([1.0] * 4, [1.0] * 3, [0.5] * 3, [1.0, 0, 0, 0]).links == ((0, 1), (1, 2), (2, 3))
+    # a body on two wheels: (1, 2) is not a link; a damper alone makes one
+    k = np.array([[2.0, -1.0, -1.0], [-1.0, 3.0, 0.0], [-1.0, 0.0, 3.0]])
+    b = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, -0.5], [0.0, -0.5, 1.0]])
+    assert SuspensionModel(np.eye(3), np.zeros((3, 3)), k).links == ((0, 1), (0, 2))
+    assert SuspensionModel(np.eye(3), b, k).links == ((0, 1), (0, 2), (1, 2))
+    assert SuspensionModel(np.eye(2), np.eye(2), np.eye(2)).links == ()

@@ -573,3 +573,17 @@ def test_ride_config_defaults_are_the_exact_equations_and_their_warm_up(tmp_path
     expected = ride.default_warmup(cfg.model, decoupling="coupled")
     assert expected <= cfg.warmup < expected + 1.0 / fs
     assert cfg.warmup * fs == pytest.approx(round(cfg.warmup * fs), abs=1e-6)
+
+
+def test_suspension_pairs_are_integers_and_default_to_the_links():
+    # A float index was truncated (1.5 read as 1); now refused as in forced_response. The
+    # default pairs are the model's links, as forced_response and frequency_response take them.
+    model = tf.SuspensionModel.paper()
+    with pytest.raises(TypeError, match=r"^suspension\[0\]: expected a pair of integer coordinate indices, got \(0, 1\.5\)$"):
+        ride_estimate(model, "C", 3.0, coordinate=1, suspension=[(0, 1.5)])
+    with pytest.raises(ValueError, match=r"^suspension\[1\]: \(1, 1\) must be two different coordinates in 0\.\.1$"):
+        ride_estimate(model, "C", 3.0, coordinate=1, suspension=[(0, 1), (1, 1)])
+    default = ride_estimate(model, "C", 3.0, coordinate=1)
+    given = ride_estimate(model, "C", 3.0, coordinate=1, suspension=model.links)
+    assert model.links == ((0, 1),) == default.travel_pairs
+    assert default.travel_rms == given.travel_rms and default.travel_rms[0] > 0.0

@@ -4,6 +4,7 @@ message that names the argument."""
 from __future__ import annotations
 
 import numbers
+import operator
 import os
 from typing import Any, Literal
 
@@ -16,6 +17,7 @@ __all__ = [
     "as_coordinates",
     "as_count",
     "as_float",
+    "as_index_pairs",
     "as_pair",
     "as_real_array",
     "as_span",
@@ -79,6 +81,25 @@ def as_pair(name: str, value: Any) -> tuple[float, float]:
     except (TypeError, ValueError):
         raise TypeError(f"{name}: expected a pair of numbers, got {value!r}") from None
     return as_float(f"{name}[0]", a), as_float(f"{name}[1]", b)
+
+
+def as_index_pairs(name: str, value: Any, n: int) -> tuple[tuple[int, int], ...]:
+    """``value`` as pairs ``(i, j)`` of two different coordinates in ``0..n-1`` (integers only:
+    a float index is refused, not truncated)."""
+    try:
+        items = list(value)
+    except TypeError:
+        raise TypeError(f"{name}: expected a sequence of coordinate pairs (i, j), got {value!r}") from None
+    out = []
+    for k, p in enumerate(items):
+        try:
+            i, j = (operator.index(v) for v in p)
+        except (TypeError, ValueError):
+            raise TypeError(f"{name}[{k}]: expected a pair of integer coordinate indices, got {p!r}") from None
+        if not (0 <= i < n and 0 <= j < n) or i == j:
+            raise ValueError(f"{name}[{k}]: ({i}, {j}) must be two different coordinates in 0..{n - 1}")
+        out.append((i, j))
+    return tuple(out)
 
 
 def _real_array(name: str, value: Any, expected: str, ragged: str | None) -> np.ndarray:

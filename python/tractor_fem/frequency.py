@@ -258,9 +258,7 @@ def _outputs(model: SuspensionModel, outputs: Any, fk: FloatArray, fb: FloatArra
                 for i in range(n):
                     add(_QUANTITIES[item], eye[i], zero_z, f"{item}{i}")
             elif item == "deflection":
-                links = [
-                    (i, j) for i in range(n) for j in range(i + 1, n) if model.stiffness[i, j] != 0 or model.damping[i, j] != 0
-                ]
+                links = model.links
                 if not links:
                     raise ValueError("outputs: 'deflection': the model has no links between coordinates")
                 for i, j in links:

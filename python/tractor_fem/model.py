@@ -107,6 +107,15 @@ class SuspensionModel:
         """Number of degrees of freedom n."""
         return int(self.mass.shape[0])
 
+    @property
+    def links(self) -> tuple[tuple[int, int], ...]:
+        """Every pair ``(i, j)``, ``i < j``, of coordinates joined by a spring or a damper
+        (``K[i, j]`` or ``B[i, j]`` not 0), in row order: the default suspension deflections
+        ``x_i - x_j`` of :func:`~tractor_fem.forced_response`, :func:`~tractor_fem.frequency_response`
+        and the ride functions (``(0, 1), (1, 2), ...`` for a chain)."""
+        k, b, n = self.stiffness, self.damping, self.n_dof
+        return tuple((i, j) for i in range(n) for j in range(i + 1, n) if k[i, j] != 0.0 or b[i, j] != 0.0)
+
     @classmethod
     def two_dof(cls, *, m1: float, m2: float, k1: float, k2: float, b1: float, b2: float) -> SuspensionModel:
         """The two-degree-of-freedom tractor model of paper section 1.

@@ -25,7 +25,6 @@ the static equilibrium ``x = R z``.
 from __future__ import annotations
 
 import dataclasses
-import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Unpack
@@ -38,6 +37,7 @@ from ._validation import (
     all_finite,
     as_coordinates,
     as_count,
+    as_index_pairs,
     as_real_array,
     check_finite_result,
     check_memory,
@@ -297,8 +297,9 @@ def forced_response(
         damping is not proportional to their stiffness (no one ``R`` gives both); the
         ``influence`` reported is then the static ``K^-1 G_k``.
     suspension : sequence of (i, j), optional
-        Coordinate pairs of ``suspension_deflection`` (``x_i - x_j``); consecutive coordinates
-        ``(0, 1), (1, 2), ...`` by default (the links of a chain model).
+        Coordinate pairs of ``suspension_deflection`` (``x_i - x_j``); by default the model's
+        :attr:`~tractor_fem.SuspensionModel.links`, every pair joined by a spring or a damper
+        (``(0, 1), (1, 2), ...`` for a chain), as :func:`~tractor_fem.frequency_response` reads them.
 
     With ``decoupling="coupled"`` the same right-hand side (at the nodes and at the Gauss
     points) is the block load vector of the coupled solve (:func:`tractor_fem.solve_coupled`):
@@ -648,7 +649,7 @@ def _forcing(
         ground=z_nodes,
         ground_velocity=zd_nodes,
         influence=influence,
-        pairs=_pairs(suspension, d),
+        pairs=model.links if suspension is None else as_index_pairs("suspension", suspension, d),
         contacts=contacts,
         inputs_gauss=inputs_gauss,
         weights=input_weights,
@@ -707,25 +708,6 @@ def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _A
     if len(inputs) != kr.shape[1]:
         raise ValueError(f"ground: {kr.shape[1]} influence columns but {len(inputs)} inputs")
     return influence, kr, br, inputs, names
-
-
-def _pairs(suspension: Any, d: int) -> tuple[tuple[int, int], ...]:
-    if suspension is None:
-        return tuple((i, i + 1) for i in range(d - 1))
-    out = []
-    try:
-        items = list(suspension)
-    except TypeError:
-        raise TypeError("suspension: expected a sequence of coordinate pairs (i, j)") from None
-    for k, p in enumerate(items):
-        try:
-            i, j = (operator.index(v) for v in p)
-        except (TypeError, ValueError):
-            raise TypeError(f"suspension[{k}]: expected a pair of integer coordinate indices, got {p!r}") from None
-        if not (0 <= i < d and 0 <= j < d) or i == j:
-            raise ValueError(f"suspension[{k}]: ({i}, {j}) must be two different coordinates in 0..{d - 1}")
-        out.append((i, j))
-    return tuple(out)
 
 
 def _decoupling_check(modal: ModalAnalysis, damped: bool, horizon: float) -> float:

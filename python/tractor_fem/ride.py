@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import as_float, one_of
+from ._validation import as_float, as_index_pairs, one_of
 from .comfort import (
     DEFAULT_DIGITAL_RTOL,
     MAX_EXPOSURE_TIME,
@@ -120,25 +120,8 @@ def _coordinate(name: str, value: Any, n: int) -> int:
     return c % n
 
 
-def _links(model: SuspensionModel) -> tuple[tuple[int, int], ...]:
-    """Every pair ``(i, j)``, ``i < j``, joined by a spring or a damper."""
-    k, b = model.stiffness, model.damping
-    n = model.n_dof
-    return tuple((i, j) for i in range(n) for j in range(i + 1, n) if k[i, j] != 0.0 or b[i, j] != 0.0)
-
-
 def _pairs(value: Any, model: SuspensionModel) -> tuple[tuple[int, int], ...]:
-    if value is None:
-        return _links(model)
-    try:
-        pairs = tuple((int(i), int(j)) for i, j in value)
-    except (TypeError, ValueError):
-        raise TypeError("suspension: expected a sequence of coordinate pairs (i, j)") from None
-    n = model.n_dof
-    for i, j in pairs:
-        if not (0 <= i < n and 0 <= j < n) or i == j:
-            raise ValueError(f"suspension: pair ({i}, {j}) is not two distinct coordinates in [0, {n - 1}]")
-    return pairs
+    return model.links if value is None else as_index_pairs("suspension", value, model.n_dof)
 
 
 def _influence(model: SuspensionModel, influence: Any, offsets: Any, wheelbase: Any) -> tuple[Any, FloatArray]:
@@ -979,7 +962,7 @@ def _ride_case(spec: dict[str, Any]) -> dict[str, Any]:
     params: dict[str, float] = spec["params"]
     model = _case_model(spec["model"], params)
     n0 = model.n_dof
-    pairs = _links(model)
+    pairs = model.links
     seat_kw = {_SEAT_KEYS[k]: v for k, v in params.items() if k in _SEAT_KEYS}
     seat = spec["seat"]
     if seat_kw:
