@@ -1112,3 +1112,21 @@ def test_an_element_system_coefficient_is_judged_against_its_own_element():
         shifted = tf.free_response(PAPER, None, None, nodes=nodes, initial=B0, decoupling=decoupling)
         uniform = tf.free_response(PAPER, (0.0, 2.0), 2000, initial=B0, decoupling=decoupling)
         assert np.max(np.abs(shifted.x[1:] - uniform.x)) <= 1e-12 * np.max(np.abs(uniform.x))
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e300])
+@pytest.mark.parametrize("decoupling", ["diagonal", "coupled"])
+def test_a_model_scaled_to_the_ends_of_float64_moves_as_the_unscaled_one(scale, decoupling):
+    # M, B, K all times s leave the equations of motion unchanged, so x, v, a must not change
+    # beyond rounding (a few eps of the motion; 1e-13 leaves room for the ~1e3 steps' growth).
+    # Before, the checks' Frobenius norms and rates overflowed their squares: RuntimeWarnings
+    # from numpy, and (c / 2m)^2 raised a bare OverflowError on tiny masses. The paper's
+    # Rayleigh quotient is left out: it is not invariant under this scaling (B_i grows with s).
+    scaled = tf.SuspensionModel(PAPER.mass * scale, PAPER.damping * scale, PAPER.stiffness * scale)
+    run = lambda model: tf.free_response(model, (0.0, 5.0), 5000, initial=([0.01, 0.0], [0.0, 0.0]), decoupling=decoupling)
+    ref = run(PAPER)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        got = run(scaled)
+    for q in ("x", "v", "a"):
+        np.testing.assert_allclose(getattr(got, q), getattr(ref, q), rtol=0.0, atol=1e-13 * np.abs(getattr(ref, q)).max())

@@ -25,6 +25,7 @@ __all__ = [
     "as_vector",
     "check_finite_result",
     "check_memory",
+    "frobenius",
     "one_condition",
     "one_of",
 ]
@@ -199,6 +200,13 @@ def one_condition(
     return "initial", initial
 
 
+def frobenius(a: npt.NDArray[np.float64]) -> float:
+    """``||a||_F`` of a finite array, scaled by its largest magnitude first, so that entries near
+    the float64 range (masses of 1e300 kg, or 1e-300) neither overflow nor underflow the squares."""
+    big = float(np.max(np.abs(a))) if a.size else 0.0
+    return 0.0 if big == 0.0 else big * float(np.linalg.norm(a / big))
+
+
 def as_symmetric_matrix(name: str, value: Any) -> npt.NDArray[np.float64]:
     """A read-only float64 C-contiguous copy of a square, finite, real, symmetric matrix
     (symmetric to ``SYMMETRY_RTOL`` of its Frobenius norm, then symmetrized exactly). A scalar
@@ -212,8 +220,8 @@ def as_symmetric_matrix(name: str, value: Any) -> npt.NDArray[np.float64]:
     if not np.all(np.isfinite(out)):
         i, j = (int(k) for k in np.argwhere(~np.isfinite(out))[0])
         raise ValueError(f"{name}: entry ({i}, {j}) is not finite ({out[i, j]})")
-    scale = np.linalg.norm(out, ord="fro")
-    asym = np.linalg.norm(out - out.T, ord="fro")
+    scale = frobenius(out)
+    asym = frobenius(out - out.T)
     if asym > SYMMETRY_RTOL * scale:
         raise ValueError(f"{name}: must be symmetric (||A - A^T||_F / ||A||_F = {asym / scale:.3g})")
     out = 0.5 * (out + out.T)  # exactly symmetric from here on

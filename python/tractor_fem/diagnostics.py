@@ -152,7 +152,8 @@ def _roots(m: float, c: float, k: float) -> tuple[complex, complex]:
 
 def _damped_frequency(m: float, c: float, k: float) -> float:
     """``omega_d`` (rad/s), 0 for non-oscillatory modes."""
-    wd2 = k / m - (c / (2.0 * m)) ** 2
+    a = c / (2.0 * m)
+    wd2 = k / m - a * a  # a * a: inf for extreme models, where ** raises OverflowError
     return math.sqrt(wd2) if wd2 > 0.0 else 0.0
 
 

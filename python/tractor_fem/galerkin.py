@@ -203,10 +203,12 @@ def element_matrix(mass: float, damping: float, omega2: float, h: float) -> Floa
 
 def _fastest_rate(m: float, c: float, k: float) -> float:
     """The fastest time scale (1/s) of the modal equation: oscillation or decay."""
-    disc = c * c - 4.0 * m * k
+    # In rates (1/s), not in c^2 - 4 m k: the products overflow for masses near 1e300 kg.
+    a, w2 = abs(float(c)) / (2.0 * float(m)), float(k) / float(m)
+    disc = a * a - w2
     if disc <= 0.0:
-        return math.sqrt(max(k, 0.0) / m) if disc < 0 else abs(c) / (2.0 * m)
-    return (abs(c) + math.sqrt(disc)) / (2.0 * m)
+        return math.sqrt(max(w2, 0.0)) if disc < 0 else a
+    return a + math.sqrt(disc)
 
 
 def node_times(t1: float, t2: float, n: int, nodes: FloatArray | None = None) -> FloatArray:

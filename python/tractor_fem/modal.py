@@ -21,7 +21,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 from . import _core
-from ._validation import one_of
+from ._validation import frobenius, one_of
 from .model import SuspensionModel
 
 __all__ = [
@@ -472,7 +472,7 @@ def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> Moda
     minv_k = np.linalg.solve(m, k)
     minv_b = np.linalg.solve(m, b)
     bmk = b @ minv_k
-    commutation = float(np.linalg.norm(bmk - k @ minv_b, "fro") / (np.linalg.norm(bmk, "fro") + np.finfo(float).tiny))
+    commutation = frobenius(bmk - k @ minv_b) / (frobenius(bmk) + np.finfo(float).tiny)
 
     eig, w_exact, w_damped, z_exact = complex_modes(model)
     return ModalAnalysis(

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import SYMMETRY_RTOL, as_float, as_symmetric_matrix
+from ._validation import SYMMETRY_RTOL, as_float, as_symmetric_matrix, frobenius
 
 __all__ = ["DEFINITENESS_RTOL", "SYMMETRY_RTOL", "TWO_DOF_PARAMETERS", "SuspensionModel"]
 
@@ -25,7 +25,7 @@ DEFINITENESS_RTOL = 1e-12
 
 
 def _check_psd(name: str, a: np.ndarray) -> None:
-    scale = np.linalg.norm(a, ord="fro")
+    scale = frobenius(a)
     if scale == 0.0:
         return
     lam_min = float(np.linalg.eigvalsh(a)[0])
