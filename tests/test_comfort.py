@@ -494,6 +494,34 @@ def test_daily_exposure_from_metrics() -> None:
     assert e.vdv_day == pytest.approx(m.vdv * (8 * 3600 / 60) ** 0.25)
 
 
+def test_daily_exposure_takes_the_directive_axis_factors() -> None:
+    # Directive 2002/44/EC, Annex B: A(8) and the daily VDV of the horizontal axes (Wd) take
+    # 1.4 a_w, the vertical (Wk) a_w. A 2 Hz sine of unit amplitude over 10 s, Wd: A(8) over 8 h
+    # is 1.4 a_w, and the time to the action value 8 h (0.5 / (1.4 a_w))^2.
+    fs = 1000.0
+    t = np.arange(int(10 * fs)) / fs
+    x = np.sin(2 * np.pi * 2.0 * t)
+    wd, wk = (cf.ride_metrics(x, 1 / fs, weighting=w) for w in ("Wd", "Wk"))
+    e_d, e_k = cf.daily_exposure(wd, 8 * 3600.0), cf.daily_exposure(wk, 8 * 3600.0)
+    assert (e_d.axis_factor, e_k.axis_factor) == (1.4, 1.0)
+    assert e_d.a8 == pytest.approx(1.4 * wd.a_w, rel=1e-15) and e_k.a8 == pytest.approx(wk.a_w, rel=1e-15)
+    assert e_d.vdv_day == pytest.approx(1.4 * wd.vdv * (8 * 3600 / 10) ** 0.25, rel=1e-15)
+    assert e_d.time_to_a8_action == pytest.approx(8 * 3600 * (0.5 / (1.4 * wd.a_w)) ** 2, rel=1e-14)
+    # a bare a_w takes the factor of the weighting named, else none (taken as already scaled)
+    assert cf.daily_exposure(0.5, 8 * 3600.0, weighting="Wd").a8 == pytest.approx(0.7, rel=1e-15)
+    assert cf.daily_exposure(0.5, 8 * 3600.0).a8 == 0.5
+    # no Directive exposure of a rotation, a seat back or motion sickness
+    for w in ("We", "Wc", "Wf", "Wj", "Wb"):
+        with pytest.raises(
+            ValueError, match=rf"^weighting: the daily exposure of Directive 2002/44/EC is defined for Wk .* got '{w}'"
+        ):
+            cf.daily_exposure(cf.ride_metrics(x, 1 / fs, weighting=w), 8 * 3600.0)
+    with pytest.raises(ValueError, match=r"^weighting: 'Wk' given for metrics weighted with 'Wd'$"):
+        cf.daily_exposure(wd, 8 * 3600.0, weighting="Wk")
+    with pytest.raises(ValueError, match=r"^measurement_time: must be > 0 s, got -5\.0$"):
+        cf.daily_exposure(1.0, 3600.0, measurement_time=-5.0)
+
+
 def test_exposure_bad_input() -> None:
     with pytest.raises(ValueError, match="^exposure_time: must be > 0 s, got 0.0"):
         cf.daily_exposure(1.0, 0.0)

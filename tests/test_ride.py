@@ -587,3 +587,50 @@ def test_suspension_pairs_are_integers_and_default_to_the_links():
     given = ride_estimate(model, "C", 3.0, coordinate=1, suspension=model.links)
     assert model.links == ((0, 1),) == default.travel_pairs
     assert default.travel_rms == given.travel_rms and default.travel_rms[0] > 0.0
+
+
+def test_a_g0_rougher_than_any_road_warns_once_naming_the_argument_or_the_key(tmp_path: Path) -> None:
+    # G_d(n0) = 5 m^3 (a class given by its number, say) is 19x class H: an ExcitationWarning
+    # naming the argument; class H itself and its own G_d(n0) pass quietly. A ride config
+    # names its file and key, once (the road, estimate and figures do not repeat it).
+    import warnings
+
+    from tractor_fem.errors import ExcitationWarning
+    from tractor_fem.ride_report import load_ride_config
+
+    h = ISO8608_CLASSES["H"][1]
+    with pytest.warns(ExcitationWarning, match=r"^road_class: G_d\(n0\) = 5 m\^3 is 19\.1 times class H's 0\.262144 m\^3"):
+        Road.iso8608(5, speed=3.0, length=100.0, seed=1)
+    with pytest.warns(ExcitationWarning, match=r"^g0: G_d\(n0\) = 1\.04858 m\^3 is 4 times class H"):
+        Road.iso8608(g0=4 * h, speed=3.0, length=100.0, seed=1)
+    with pytest.warns(ExcitationWarning, match=r"^road: "):
+        tf.road.iso8608_psd([0.1], 2.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Road.iso8608("H", speed=3.0, length=100.0, seed=1)
+        Road.iso8608(g0=3.99 * h, speed=3.0, length=100.0, seed=1)
+    cfg = _write(tmp_path, CONFIG.replace('class = "D"', "g0 = 5.0"))
+    with pytest.warns(ExcitationWarning) as record:
+        loaded = load_ride_config(cfg)
+    assert [str(w.message).split(" m^3")[0] for w in record] == [f"{cfg}: road.g0: G_d(n0) = 5"]
+    assert loaded.g0 == 5.0
+
+
+def test_a_ride_is_refused_for_a_weighting_without_a_directive_exposure(tmp_path: Path) -> None:
+    # ride_estimate, ride_day and ride configs report A(8): a weighting of no Directive axis is
+    # refused before anything is solved; Wd (horizontal) takes the factor 1.4.
+    from tractor_fem.errors import ConfigError
+    from tractor_fem.ride_report import load_ride_config
+
+    model = tf.SuspensionModel.paper()
+    with pytest.raises(ValueError, match=r"^weighting: the daily exposure of Directive 2002/44/EC .* got 'Wf'"):
+        ride_estimate(model, "C", 3.0, coordinate=1, weighting="Wf")
+    with pytest.raises(ValueError, match=r"^weighting: .* got 'We'"):
+        ride_day(model, Road.iso8608("C", speed=3.0, length=200.0, seed=1), 5.0, coordinate=1, weighting="We")
+    wk, wd = (ride_estimate(model, "C", 3.0, coordinate=1, weighting=w) for w in ("Wk", "Wd"))
+    assert wk.exposure.axis_factor == 1.0 and wd.exposure.axis_factor == 1.4
+    assert wd.exposure.a8 == pytest.approx(1.4 * wd.a_w * math.sqrt(wd.exposure_time / 28800.0), rel=1e-14)
+    lines = [ln for ln in CONFIG.splitlines() if not ln.startswith("weighting =")]
+    lines.insert(lines.index("[ride]") + 1, 'weighting = "Wc"')
+    with pytest.raises(ConfigError, match=r": ride\.weighting: expected one of Wk, Wd \(the weightings of the Directive"):
+        load_ride_config(_write(tmp_path, "\n".join(lines)))

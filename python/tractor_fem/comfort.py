@@ -34,6 +34,7 @@ from .errors import TractorFemWarning
 
 __all__ = [
     "DEFAULT_DIGITAL_RTOL",
+    "DIRECTIVE_FACTORS",
     "MAX_EXPOSURE_TIME",
     "CoarseSamplingWarning",
     "DailyExposure",
@@ -46,6 +47,7 @@ __all__ = [
     "comfort_reactions",
     "daily_exposure",
     "digital_error",
+    "directive_factor",
     "ride_metrics",
     "rms_from_psd",
     "running_rms",
@@ -404,6 +406,10 @@ def rms_from_psd(f: Any, psd: Any, w: Weighting | str | None = None) -> float:
     p = weight_psd(fa, psd, w) if w is not None else as_vector("psd", psd)
     if p.shape != fa.shape:
         raise ValueError(f"psd: expected shape {fa.shape} like f, got {p.shape}")
+    if fa[0] < 0:
+        raise ValueError("f: frequencies must be >= 0")
+    if np.any(p < 0):
+        raise ValueError("psd: values must be >= 0")
     return float(math.sqrt(float(np.trapezoid(p, fa))))
 
 
@@ -534,7 +540,12 @@ class MetricAccumulator:
         self.method = running_rms_method
         self.n_tau = max(1, round(self.tau / self.dt))
         self._weighting: Weighting | None = None if weighting is None else as_weighting("weighting", weighting)
-        self._filter = None if self._weighting is None else self._weighting.digital(1.0 / self.dt, rtol=rtol).stream()
+        try:
+            digital = None if self._weighting is None else self._weighting.digital(1.0 / self.dt, rtol=rtol)
+        except ValueError as exc:  # the design names fs; here the argument is dt
+            text = str(exc)
+            raise ValueError(f"dt: {self.dt:g} s, fs = 1/dt = {text[4:]}" if text.startswith("fs: ") else text) from None
+        self._filter = None if digital is None else digital.stream()
         self._n = 0
         self._sum2 = _Kahan()
         self._sum4 = _Kahan()
@@ -636,8 +647,21 @@ def ride_metrics(
     """The :class:`RideMetrics` of the acceleration samples ``a`` (m/s^2) at time step ``dt`` (s),
     weighted by ``weighting`` (None: ``a`` is already weighted). Same as feeding ``a`` to a
     :class:`MetricAccumulator` in one chunk."""
+    x = as_vector("a", a)
+    if x.size == 0:
+        raise ValueError("a: no samples")
+    if weighting is not None:
+        mean, spread = float(np.mean(x)), float(np.std(x))
+        if abs(mean) > spread:
+            warnings.warn(
+                f"a: the samples' mean {mean:.4g} m/s^2 is larger than their fluctuation (standard deviation {spread:.4g}): "
+                "the weighting filter starts from rest, so an offset (gravity in an accelerometer record?) rings its "
+                "high-pass and adds to every metric; subtract it first",
+                TractorFemWarning,
+                stacklevel=2,
+            )
     acc = MetricAccumulator(dt, weighting=weighting, tau=tau, running_rms_method=running_rms_method, rtol=rtol)
-    acc.update(a)
+    acc.update(x)
     return acc.result()
 
 
@@ -648,6 +672,8 @@ def running_rms(a_w: Any, dt: float, *, tau: float = 1.0, method: str = "linear"
     x = as_vector("a_w", a_w)
     dt = as_float("dt", dt, positive=True)
     tau = as_float("tau", tau, positive=True)
+    if method not in ("linear", "exponential"):
+        raise ValueError(f"method: expected 'linear' or 'exponential', got {method!r}")
     n_tau = max(1, round(tau / dt))
     if x.size * dt < tau * (1.0 - 1e-12) or x.size < n_tau:
         raise ValueError(f"tau: the horizon {x.size * dt:g} s is shorter than the integration time {tau:g} s")
@@ -657,11 +683,9 @@ def running_rms(a_w: Any, dt: float, *, tau: float = 1.0, method: str = "linear"
         cs = np.concatenate(([0.0], np.cumsum(a2)))
         ms = (cs[n_tau:] - cs[:-n_tau]) / n_tau
         return t[n_tau - 1 :], np.sqrt(np.maximum(ms, 0.0)).astype(np.float64)
-    if method == "exponential":
-        y = np.asarray(_signal().lfilter([dt / tau], [1.0, -math.exp(-dt / tau)], a2), dtype=np.float64)
-        keep = (t + dt) >= tau * (1.0 - 1e-12)
-        return t[keep], np.sqrt(np.maximum(y[keep], 0.0)).astype(np.float64)
-    raise ValueError(f"method: expected 'linear' or 'exponential', got {method!r}")
+    y = np.asarray(_signal().lfilter([dt / tau], [1.0, -math.exp(-dt / tau)], a2), dtype=np.float64)  # exponential
+    keep = (t + dt) >= tau * (1.0 - 1e-12)
+    return t[keep], np.sqrt(np.maximum(y[keep], 0.0)).astype(np.float64)
 
 
 # --------------------------------------------------------------------------------------------
@@ -704,13 +728,33 @@ class ExposureLimits:
             raise ValueError(f"vdv_limit: {self.vdv_limit} is below vdv_action {self.vdv_action}")
 
 
+#: The multiplying factors of Directive 2002/44/EC (Annex B) by weighting: A(8) and the daily
+#: VDV take ``1.4 a_w`` on the horizontal axes (Wd) and ``a_w`` on the vertical one (Wk). The
+#: Directive knows no other weighting (no A(8) of a rotation, a seat back or motion sickness).
+DIRECTIVE_FACTORS: dict[str, float] = {"Wk": 1.0, "Wd": 1.4}
+
+
+def directive_factor(weighting: str | None) -> float:
+    """The Directive's factor k of accelerations weighted with ``weighting`` (a name of
+    :data:`DIRECTIVE_FACTORS`; None: already weighted and scaled by the caller, k = 1)."""
+    if weighting is None:
+        return 1.0
+    if weighting not in DIRECTIVE_FACTORS:
+        raise ValueError(
+            f"weighting: the daily exposure of Directive 2002/44/EC is defined for Wk (vertical, k = 1) and Wd "
+            f"(horizontal, k = 1.4) accelerations, got {weighting!r}; its a_w and VDV are in comfort.ride_metrics"
+        )
+    return DIRECTIVE_FACTORS[weighting]
+
+
 @dataclass(frozen=True)
 class DailyExposure:
     """Daily exposure of an operator (Directive 2002/44/EC, Annex B).
 
-    ``a8 = a_w sqrt(T_exp / 8 h)`` (m/s^2); ``vdv_day = VDV (T_exp / T_meas)^(1/4)``
-    (m/s^1.75); times (s) of exposure at this a_w to reach the action and limit values,
-    ``8 h (value / a_w)^2`` and ``T_meas (value / VDV)^4``; each verdict is "below action value",
+    ``a8 = k a_w sqrt(T_exp / 8 h)`` (m/s^2); ``vdv_day = k VDV (T_exp / T_meas)^(1/4)``
+    (m/s^1.75), with the axis factor ``k`` (``axis_factor``: 1.4 for Wd, 1 for Wk, see
+    :data:`DIRECTIVE_FACTORS`); times (s) of exposure at this a_w to reach the action and limit
+    values, ``8 h (value / (k a_w))^2`` and ``T_meas (value / (k VDV))^4``; each verdict is "below action value",
     "above action value" or "above limit value" (a value equal to a threshold counts as above);
     ``verdict`` is the worse of the two.
     """
@@ -726,6 +770,7 @@ class DailyExposure:
     verdict_vdv: str
     verdict: str
     limits: ExposureLimits = field(default_factory=ExposureLimits)
+    axis_factor: float = 1.0
 
 
 _VERDICTS = ("below action value", "above action value", "above limit value")
@@ -742,25 +787,39 @@ def daily_exposure(
     vdv: float | None = None,
     measurement_time: float | None = None,
     limits: ExposureLimits | None = None,
+    weighting: str | None = None,
 ) -> DailyExposure:
-    """Daily exposure for ``exposure_time`` (s, at most 24 h = 86 400 s) per day at the weighted r.m.s. ``a_w`` (m/s^2; the
-    highest axis with its k factor), or from a :class:`RideMetrics` (which supplies a_w, VDV and
-    the measurement time). ``vdv`` (m/s^1.75) measured over ``measurement_time`` (s); when not
-    given, the VDV is the estimate for a stationary signal, ``eVDV = 1.4 a_w T^(1/4)`` (BS 6841;
-    valid only when the crest factor is small)."""
+    """Daily exposure for ``exposure_time`` (s, at most 24 h = 86 400 s) per day at the weighted
+    r.m.s. ``a_w`` (m/s^2), or from a :class:`RideMetrics` (which supplies a_w, VDV, the
+    measurement time and its weighting). ``vdv`` (m/s^1.75) measured over ``measurement_time``
+    (s); when not given, the VDV is the estimate for a stationary signal, ``eVDV = 1.4 a_w
+    T^(1/4)`` (BS 6841; valid only when the crest factor is small).
+
+    ``weighting`` (``"Wk"`` or ``"Wd"``; default the metrics' own, None for a bare ``a_w``)
+    sets the Directive's axis factor: 1.4 for the horizontal Wd, 1 for Wk. With None the
+    given values are taken as already scaled (the highest axis with its factor). Other
+    weightings (We, Wf, Wc, Wj, Wb) have no Directive exposure and are refused."""
     lim = ExposureLimits() if limits is None else limits
     if not isinstance(lim, ExposureLimits):
         raise TypeError(f"limits: expected ExposureLimits, got {type(lim).__name__}")
     t_exp = check_exposure_time("exposure_time", exposure_time)
+    if weighting is not None and not isinstance(weighting, str):
+        raise TypeError(f"weighting: expected a weighting name ('Wk' or 'Wd'), got {type(weighting).__name__}")
     if isinstance(a_w, RideMetrics):
         m = a_w
         aw = m.a_w
+        if weighting is None:
+            weighting = m.weighting
+        elif m.weighting is not None and m.weighting != weighting:
+            raise ValueError(f"weighting: {weighting!r} given for metrics weighted with {m.weighting!r}")
         vdv_m = m.vdv if vdv is None else as_float("vdv", vdv)
         t_meas = m.duration if measurement_time is None else as_float("measurement_time", measurement_time)
     else:
         aw = as_float("a_w", a_w)
         if vdv is None:
             t_meas = t_exp if measurement_time is None else as_float("measurement_time", measurement_time)
+            if not t_meas > 0:
+                raise ValueError(f"measurement_time: must be > 0 s, got {t_meas}")
             vdv_m = 1.4 * aw * t_meas**0.25
         else:
             vdv_m = as_float("vdv", vdv)
@@ -773,6 +832,8 @@ def daily_exposure(
         raise ValueError(f"vdv: must be >= 0, got {vdv_m}")
     if not t_meas > 0:
         raise ValueError(f"measurement_time: must be > 0 s, got {t_meas}")
+    k = directive_factor(weighting)
+    aw, vdv_m = k * aw, k * vdv_m
     a8 = aw * math.sqrt(t_exp / _8H)
     vdv_day = vdv_m * (t_exp / t_meas) ** 0.25
 
@@ -797,4 +858,5 @@ def daily_exposure(
         verdict_vdv=vv,
         verdict=worst,
         limits=lim,
+        axis_factor=k,
     )

@@ -56,13 +56,14 @@ from .comfort import (
     check_exposure_time,
     daily_exposure,
     digital_error,
+    directive_factor,
 )
 from .comfort import weighting as get_weighting
 from .errors import TractorFemWarning
 from .frequency import response_psd
 from .modal import modal_analysis, state_matrix
 from .model import SuspensionModel
-from .road import ISO8608_BAND, ConstantSpeed, Road, as_ground_input, contact_inputs, g0_of
+from .road import ISO8608_BAND, ConstantSpeed, Road, as_band, as_ground_input, contact_inputs, g0_of
 from .seat import SeatParameters, add_seat
 
 __all__ = [
@@ -108,7 +109,9 @@ def _outputs(model: Any, coordinate: Any, floor: Any, weighting: Weighting | str
     n = model.n_dof
     c = _coordinate("coordinate", coordinate, n)
     fl = None if floor is None else _coordinate("floor", floor, n)
-    return c, fl, _weighting_of(weighting)
+    w = _weighting_of(weighting)
+    directive_factor(w.name)  # the day's exposure needs it: refused before anything is solved
+    return c, fl, w
 
 
 def _coordinate(name: str, value: Any, n: int) -> int:
@@ -159,12 +162,12 @@ def _road_parameters(road: Any, speed: Any, band: Any) -> tuple[float, float, fl
             if not isinstance(road.speed, ConstantSpeed):
                 raise TypeError("speed: the road has a speed history; give a constant speed")
             speed = road.speed.value
-        lo_hi = rnd.band if band is None else band
+        lo_hi = rnd.band if band is None else as_band("band", band)
         return rnd.g0, rnd.waviness, as_float("speed", speed, positive=True), lo_hi, rnd.road_class
     g0, letter = g0_of("road", road)
     if speed is None:
         raise TypeError("speed: expected a forward speed in m/s")
-    lo_hi = ISO8608_BAND if band is None else band
+    lo_hi = ISO8608_BAND if band is None else as_band("band", band)
     return g0, 2.0, as_float("speed", speed, positive=True), lo_hi, letter
 
 
@@ -423,7 +426,7 @@ def ride_estimate(
         sigma = math.sqrt(m0)
         travel_rms.append(sigma)
         travel_peak.append(_davenport_peak(sigma, math.sqrt(m2 / m0) if m0 > 0 else 0.0, t_exp))
-    exposure = daily_exposure(a_w, t_exp, vdv=vdv, measurement_time=t_exp, limits=limits)
+    exposure = daily_exposure(a_w, t_exp, vdv=vdv, measurement_time=t_exp, limits=limits, weighting=w.name)
     return RideEstimate(
         a_w=a_w,
         a_w_floor=a_floor,
@@ -865,7 +868,7 @@ def ride_day(
     metrics = acc.result()
     floor_metrics = acc_floor.result() if acc_floor is not None else None
     seat = 100.0 * metrics.a_w / floor_metrics.a_w if floor_metrics is not None and floor_metrics.a_w > 0 else None
-    exposure = daily_exposure(metrics, t_exp, limits=limits)
+    exposure = daily_exposure(metrics, t_exp, limits=limits, weighting=w.name)
     rt, rv = trace.result()
     sf, sp = welch.result()
     hist: dict[str, FloatArray | None] = {k: (np.concatenate(v) if keep_histories else None) for k, v in kept.items()}
@@ -1120,7 +1123,7 @@ def ride_sweep(
         one_of("decoupling", decoupling, _TIME_DECOUPLINGS)
     if warmup is not None:
         as_float("warmup", warmup, nonnegative=True)
-    _weighting_of(weighting)
+    directive_factor(_weighting_of(weighting).name)
     seat_value: Any = SeatParameters.typical() if seat is True else (None if seat is False else seat)
     if seat_value is None and any(k in _SEAT_KEYS for k in names):
         seat_value = {}

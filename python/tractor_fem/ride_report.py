@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,13 +35,13 @@ from typing import Any
 import numpy as np
 
 from ._atomic import StagedOutputs, probe_folder
-from .comfort import MAX_EXPOSURE_TIME, ExposureLimits, digital_error, weighting, weighting_names
+from .comfort import DIRECTIVE_FACTORS, MAX_EXPOSURE_TIME, ExposureLimits, digital_error, weighting, weighting_names
 from .config import ConfigReader, read_toml
-from .errors import ConfigError
+from .errors import ConfigError, ExcitationWarning
 from .frequency import frequency_response
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
 from .ride import PeriodicGround, RideDay, RideEstimate, RideSweep, default_warmup, ride_day, ride_estimate
-from .road import ISO8608_CLASSES, Road
+from .road import G0_ROUGHEST, ISO8608_CLASSES, ROUGHER_THAN_ANY, Road, rough_g0_text
 from .seat import SeatParameters, add_seat
 
 __all__ = ["REPORT_FILES", "RideConfig", "RideReport", "load_ride_config", "plot_ride_heatmap", "run_ride"]
@@ -182,6 +183,8 @@ def load_ride_config(path: str | Path) -> RideConfig:
     if "class" in rt:
         road_class = r.choice(rt["class"], "road.class", tuple(ISO8608_CLASSES))
     g0 = r.number(rt["g0"], "road.g0", positive=True) if "g0" in rt else None
+    if g0 is not None and g0 >= G0_ROUGHEST:
+        warnings.warn(f"{r.path}: road.g0: {rough_g0_text(g0)}", ExcitationWarning, stacklevel=2)
     profile = None
     if "profile" in rt:
         profile = r.data_file(rt["profile"], "road.profile")
@@ -202,8 +205,13 @@ def load_ride_config(path: str | Path) -> RideConfig:
     if exposure > MAX_EXPOSURE_TIME:
         raise r.fail("ride.exposure_time", f"a daily exposure is at most 24 h = {MAX_EXPOSURE_TIME:g} s, got {exposure:g} s")
     wname = dt.get("weighting", "Wk")
-    if not isinstance(wname, str) or wname not in weighting_names():
-        raise r.fail("ride.weighting", f"expected one of {', '.join(weighting_names())}, got {wname!r}")
+    if not isinstance(wname, str) or wname not in DIRECTIVE_FACTORS:
+        others = [n for n in weighting_names() if n not in DIRECTIVE_FACTORS]
+        raise r.fail(
+            "ride.weighting",
+            f"expected one of {', '.join(DIRECTIVE_FACTORS)} (the weightings of the Directive's daily exposure; "
+            f"{', '.join(others)} have none), got {wname!r}",
+        )
     fs = r.number(dt.get("elements_per_second", 1000.0), "ride.elements_per_second", positive=True)
     w = weighting(wname)
     if fs <= 2 * w.f2:
@@ -291,12 +299,13 @@ def _pyplot() -> Any:
 
 def plot_running_rms(day: RideDay, path: str | Path, *, exposure_time: float, limits: ExposureLimits | None = None) -> Path:
     """The 1 s running r.m.s. (m/s^2) against time (s) with the a_w levels that reach the A(8)
-    action and limit values over ``exposure_time`` s (``value sqrt(8 h / T)``), and the day's a_w."""
+    action and limit values over ``exposure_time`` s (``value sqrt(8 h / T) / k``, with the axis
+    factor k of the day's exposure), and the day's a_w."""
     lim = ExposureLimits() if limits is None else limits
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(day.running_rms_t, day.running_rms, lw=0.8, label="running r.m.s. (1 s)")
-    scale = math.sqrt(_8H / exposure_time)
+    scale = math.sqrt(_8H / exposure_time) / day.exposure.axis_factor
     ax.axhline(day.metrics.a_w, color="k", lw=1.0, label=f"a_w = {day.metrics.a_w:.3g} m/s²")
     ax.axhline(
         lim.a8_action * scale,
@@ -410,6 +419,18 @@ def write_ride(cfg: RideConfig, out: Path) -> RideReport:
     (the caller decides whether they may be replaced). ``out`` is checked to be a folder that
     can be written before anything is computed."""
     probe_folder(out)
+    with warnings.catch_warnings():
+        # a G_d(n0) rougher than any road was warned about when read, naming the file and key
+        warnings.filterwarnings("ignore", message=f".*{ROUGHER_THAN_ANY}", category=ExcitationWarning)
+        road, estimate, day = _drive(cfg)
+        with StagedOutputs(out, "ride") as staged:
+            _write_report(staged.path, cfg, road, day, estimate)
+            written = staged.commit()
+    return RideReport(out_dir=out, files=tuple(p.name for p in written), day=day, estimate=estimate)
+
+
+def _drive(cfg: RideConfig) -> tuple[Road, RideEstimate | None, RideDay]:
+    """The road of ``cfg``, the spectral estimate (generated roads) and the day in the time domain."""
     try:
         road, ground = _road(cfg)
     except MemoryError as exc:  # a generated road too long to hold (checked before it is made)
@@ -440,10 +461,7 @@ def write_ride(cfg: RideConfig, out: Path) -> RideReport:
         decoupling=cfg.decoupling,
         limits=cfg.limits,
     )
-    with StagedOutputs(out, "ride") as staged:
-        _write_report(staged.path, cfg, road, day, estimate)
-        written = staged.commit()
-    return RideReport(out_dir=out, files=tuple(p.name for p in written), day=day, estimate=estimate)
+    return road, estimate, day
 
 
 def _write_report(path: Callable[[str], Path], cfg: RideConfig, road: Road, day: RideDay, est: RideEstimate | None) -> None:
@@ -468,6 +486,7 @@ def _write_report(path: Callable[[str], Path], cfg: RideConfig, road: Road, day:
         ("basic_method_sufficient", m.basic_method_sufficient, ""),
         ("measured_duration", m.duration, "s"),
         ("exposure_time", cfg.exposure_time, "s"),
+        ("axis_factor", e.axis_factor, "1"),
         ("a8", e.a8, "m/s^2"),
         ("vdv_day", e.vdv_day, "m/s^1.75"),
         ("time_to_a8_action", e.time_to_a8_action, "s"),
@@ -522,7 +541,7 @@ def _write_report(path: Callable[[str], Path], cfg: RideConfig, road: Road, day:
         f"| MTVV | {m.mtvv:.4g} m/s² |",
         f"| crest factor | {m.crest_factor:.3g} |",
         f"| basic method sufficient | {'yes' if m.basic_method_sufficient else 'no'} |",
-        f"| A(8) for {cfg.exposure_time / 3600:.3g} h | {e.a8:.4g} m/s² |",
+        f"| A(8) for {cfg.exposure_time / 3600:.3g} h (axis factor k = {e.axis_factor:g}) | {e.a8:.4g} m/s² |",
         f"| daily VDV | {e.vdv_day:.4g} m/s^1.75 |",
         f"| exposure to the A(8) action value {cfg.limits.a8_action:g} | {_hours(e.time_to_a8_action)} |",
         f"| exposure to the A(8) limit value {cfg.limits.a8_limit:g} | {_hours(e.time_to_a8_limit)} |",

@@ -37,9 +37,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._validation import as_float, as_vector, check_memory
-from .errors import CoarseMeshWarning, ExcitationWarning, TractorFemWarning
+from .errors import CoarseMeshWarning, ExcitationWarning, TractorFemWarning, warn_at_caller
 
 __all__ = [
+    "G0_ROUGHEST",
     "ISO8608_BAND",
     "ISO8608_CLASSES",
     "N0",
@@ -142,7 +143,32 @@ def g0_of(name: str, road: str | float) -> tuple[float, str | None]:
         if letter not in ISO8608_CLASSES:
             raise ValueError(f"{name}: expected one of the ISO 8608 classes A-H or G_d(n0) in m^3, got {road!r}")
         return ISO8608_CLASSES[letter][1], letter
-    return as_float(name, road, positive=True), None
+    return rough_g0(name, as_float(name, road, positive=True)), None
+
+
+#: ``G_d(n0)`` (m^3) four times class H's geometric mean, where a class I would sit: rougher
+#: than any ISO 8608 road (heights of metres), as when a class is given by its number.
+G0_ROUGHEST = 4.0 * ISO8608_CLASSES["H"][1]
+
+
+def rough_g0(name: str, g0: float) -> float:
+    """``g0``, with an :class:`~tractor_fem.errors.ExcitationWarning` above :data:`G0_ROUGHEST`."""
+    if g0 >= G0_ROUGHEST:
+        warn_at_caller(f"{name}: {rough_g0_text(g0)}", ExcitationWarning)
+    return g0
+
+
+def rough_g0_text(g0: float) -> str:
+    """What :func:`rough_g0` says of ``g0`` (a config reader prefixes its file and key)."""
+    h = ISO8608_CLASSES["H"][1]
+    return (
+        f"G_d(n0) = {g0:g} m^3 is {g0 / h:.3g} times class H's {h:g} m^3, {ROUGHER_THAN_ANY}; a class is given by its "
+        "letter ('A'-'H'), G_d(n0) in m^3 (class D: 1.024e-3)"
+    )
+
+
+#: The words of :func:`rough_g0_text` that a caller which has said it already filters on.
+ROUGHER_THAN_ANY = "rougher than any ISO 8608 road"
 
 
 def iso8608_psd(n: Any, road: str | float = "D", waviness: float = 2.0) -> FloatArray:
@@ -396,7 +422,11 @@ def generate_iso8608(
     of the target PSD. The profile is periodic with period ``length``; sample ``N`` repeats
     sample 0 so that it covers ``[start, start + length]``.
     """
-    lo, hi = band
+    g0 = as_float("g0", g0, positive=True)  # no roughness warning here: Road.iso8608 gives it, naming its argument
+    waviness = as_float("waviness", waviness, positive=True)
+    length = as_float("length", length, positive=True)
+    lo, hi = as_band("band", band)
+    start = as_float("start", start)
     seed = as_seed("seed", seed)
     default_spacing = spacing is None
     if spacing is None:
@@ -902,7 +932,7 @@ class Road:
         if g0 is not None:
             if road_class is not None:
                 raise ValueError("road_class: give either a class or g0, not both")
-            g0_value, letter = as_float("g0", g0, positive=True), None
+            g0_value, letter = rough_g0("g0", as_float("g0", g0, positive=True)), None
         elif road_class is None:
             raise ValueError("road_class: give a class A-H or g0 (m^3)")
         else:

@@ -139,7 +139,11 @@ def add_seat(model: SuspensionModel, coordinate: int, seat: SeatParameters | Non
 def seat_transmissibility(f: Any, seat: SeatParameters) -> ComplexArray:
     """Complex seat/floor acceleration transmissibility of the seat on a rigid floor,
     ``(k + i w c) / (k - w^2 m + i w c)`` at ``f`` (Hz), w = 2 pi f."""
-    fa = np.asarray(f, dtype=np.float64)
+    if not isinstance(seat, SeatParameters):
+        raise TypeError(f"seat: expected SeatParameters, got {type(seat).__name__}")
+    fa = as_vector("f", np.atleast_1d(np.asarray(f, dtype=np.float64))).reshape(np.shape(f))
+    if np.any(fa < 0):
+        raise ValueError("f: frequencies must be >= 0 Hz")
     w = 2.0 * math.pi * fa
     num = seat.stiffness + 1j * w * seat.damping
     return np.asarray(num / (seat.stiffness - w * w * seat.mass + 1j * w * seat.damping), dtype=np.complex128)
@@ -155,6 +159,8 @@ def seat_from_histories(
     fl = as_vector("a_floor", a_floor)
     if s.shape != fl.shape:
         raise ValueError(f"a_floor: expected shape {s.shape} like a_seat, got {fl.shape}")
+    if s.size == 0:
+        raise ValueError("a_seat: no samples")
     w = as_weighting("weighting", weighting)
     dt = as_float("dt", dt, positive=True)
     digital = w.digital(1.0 / dt, rtol=rtol)
@@ -194,8 +200,10 @@ def seat_from_spectra(
         if not np.all(np.isfinite(h)):
             raise ValueError("transmissibility: values must be finite")
         gss = np.abs(h) ** 2 * gff
-    if np.any(gff < 0) or np.any(gss < 0):
+    if np.any(gff < 0):
         raise ValueError("floor_psd: PSD values must be >= 0")
+    if np.any(gss < 0):
+        raise ValueError("seat_psd: PSD values must be >= 0")
     w2 = as_weighting("weighting", weighting).magnitude(fa) ** 2
     den = float(np.trapezoid(gff * w2, fa))
     if den <= 0.0:
