@@ -549,3 +549,46 @@ def test_exposure_of_at_most_one_day() -> None:
     m = cf.ride_metrics(np.ones(400), 0.01, weighting=None)
     with pytest.raises(ValueError, match="^exposure_time: a daily exposure is at most 24 h"):
         cf.daily_exposure(m, 86400.5)
+
+
+def test_ride_inputs_are_checked_and_named() -> None:
+    # Each refused with the argument the caller passed (before: ZeroDivisionError, math domain
+    # errors, a silent 0.0, or the names of internal arguments).
+    from tractor_fem import seat as st
+
+    with pytest.raises(ValueError, match=r"^psd: values must be >= 0$"):
+        cf.rms_from_psd([1.0, 2.0, 3.0], [1.0, -1.0, 1.0])
+    with pytest.raises(ValueError, match=r"^f: frequencies must be >= 0$"):
+        cf.rms_from_psd([-1.0, 2.0, 3.0], [1.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match=r"^a: no samples$"):
+        cf.ride_metrics([], 1e-3)
+    with pytest.raises(ValueError, match=r"^a: entry 1 is not finite"):
+        cf.ride_metrics([0.0, math.nan] * 1000, 1e-3)
+    with pytest.raises(ValueError, match=r"^dt: 0\.00666667 s, fs = 1/dt = 150 Hz is at or below twice"):
+        cf.ride_metrics(np.zeros(3000), 1 / 150)
+    with pytest.raises(ValueError, match=r"^method: expected 'linear' or 'exponential', got 'foo'$"):
+        cf.running_rms(np.zeros(10), 1e-3, method="foo")
+    with pytest.raises(ValueError, match=r"^a_seat: no samples$"):
+        st.seat_from_histories([], [], 1e-3)
+    with pytest.raises(ValueError, match=r"^seat_psd: PSD values must be >= 0$"):
+        st.seat_from_spectra([1.0, 2.0, 3.0], [1.0, 1.0, 1.0], seat_psd=[1.0, -1.0, 1.0])
+    with pytest.raises(ValueError, match=r"^f: frequencies must be >= 0 Hz$"):
+        st.seat_transmissibility([-1.0, 1.0], st.SeatParameters.typical())
+    with pytest.raises(TypeError, match=r"^seat: expected SeatParameters, got NoneType$"):
+        st.seat_transmissibility([1.0], None)  # type: ignore[arg-type]
+
+
+def test_an_offset_larger_than_the_motion_warns() -> None:
+    # Wk(0) = 0, yet the filter starts from rest: a 9.81 m/s^2 offset (gravity left in a record)
+    # rings the high-pass and raised a_w by 28 % here. Warned; a record about zero is not.
+    import warnings
+
+    dt = 1e-3
+    t = np.arange(60000) * dt
+    x = 0.5 * np.sin(2 * np.pi * 4 * t)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        clean = cf.ride_metrics(x, dt)
+    with pytest.warns(cf.TractorFemWarning, match=r"^a: the samples' mean 9\.81 m/s\^2 is larger than their fluctuation"):
+        offset = cf.ride_metrics(x + 9.81, dt)
+    assert offset.a_w > 1.2 * clean.a_w
