@@ -585,3 +585,13 @@ def test_time_domain_mean_square_on_a_generated_road_equals_the_frequency_domain
     f = np.linspace(speed * 0.02, speed * 2.0, 60001)
     est = response_psd(model, "D", speed, f, outputs=["x", "deflection"], band=(0.02, 2.0)).rms() ** 2
     np.testing.assert_allclose(est, ms_sum, rtol=1e-3)
+
+
+def test_tyre_outputs_are_the_contacts_of_forced_response():
+    # K @ 1 of this chain is [0, 3.6e-12, 2e5]: rounding noise on the middle mass, which has no
+    # ground spring. Both functions take the tyres from SuspensionModel.contacts.
+    model = SuspensionModel.chain([100.0, 300.0, 40.0], [12345.6, 23456.7], [400.0, 3000.0], [0, 0, 2e5], [0, 0, 100.0])
+    assert (model.stiffness @ np.ones(3))[1] != 0.0
+    resp = forced_response(model, (0, 1), 1000, initial=(np.zeros(3),) * 2, ground=np.zeros(1001), decoupling="coupled")
+    assert resp.contacts == ((2, 0),)
+    assert frequency_response(model, [1.0], outputs="tyre").outputs == ("x2-z0",)

@@ -1130,3 +1130,76 @@ def test_a_model_scaled_to_the_ends_of_float64_moves_as_the_unscaled_one(scale, 
         got = run(scaled)
     for q in ("x", "v", "a"):
         np.testing.assert_allclose(getattr(got, q), getattr(ref, q), rtol=0.0, atol=1e-13 * np.abs(getattr(ref, q)).max())
+
+
+def test_time_deltas_are_refused_not_read_without_their_unit():
+    # numpy.timedelta64 is an integer subtype: milliseconds were run as seconds (a 5 s mesh
+    # as 5000 s), and scalars failed inside float() naming nothing.
+    ms = np.arange(0, 5001, 50).astype("timedelta64[ms]")
+    with pytest.raises(TypeError, match=r"^nodes: expected real numbers, got dtype timedelta64\[ms\]$"):
+        tf.free_response(PAPER, nodes=ms, initial=B0, decoupling="coupled")
+    with pytest.raises(TypeError, match=r"^t_span\[0\]: expected a real number, got timedelta64$"):
+        tf.free_response(PAPER, (np.timedelta64(0, "s"), np.timedelta64(5, "s")), 100, initial=B0)
+    with pytest.raises(TypeError, match=r"^n_elements: expected an integer, got timedelta64"):
+        tf.free_response(PAPER, (0.0, 5.0), np.timedelta64(100), initial=B0)
+    with pytest.raises(TypeError, match=r"^frequencies: expected real numbers, got dtype timedelta64\[s\]$"):
+        tf.frequency_response(PAPER, np.array([1, 2], dtype="m8[s]"))
+
+
+class _HugeGround:
+    """Finite ground heights whose products with the ground springs overflow float64."""
+
+    def displacement(self, t):
+        return np.full(t.size, 1e306)
+
+    def velocity(self, t):
+        return np.zeros(t.size)
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+@pytest.mark.parametrize("with_load", [False, True])
+def test_a_ground_load_beyond_float64_names_the_ground(decoupling, with_load):
+    # Before: "load: entry 0 (flat) is not finite" with an all-zero load beside it, and a
+    # transfer-map overflow without one.
+    kw = {"load": np.zeros((1001, 2))} if with_load else {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tf.DecouplingWarning)
+        with pytest.raises(ValueError, match=r"^ground: the ground load G_k z \+ G_b z' is beyond float64"):
+            tf.forced_response(PAPER, (0, 1), 1000, initial=([0, 0], [0, 0]), ground=_HugeGround(), decoupling=decoupling, **kw)
+
+
+def test_callables_see_read_only_times_and_the_result_keeps_its_own_load():
+    # A callable that shifted its argument in place moved Response.t (the solve kept the mesh);
+    # a load array given was the result's own, so editing it changed a frozen result.
+    class Shifting:
+        def displacement(self, t):
+            t -= 0.5
+            return np.zeros(t.size)
+
+        def velocity(self, t):
+            return np.zeros(t.size)
+
+    with pytest.raises(ValueError, match=r"^ground\.displacement: the callable raised ValueError: .*read-only"):
+        tf.forced_response(PAPER, (0, 1), 10, initial=([0, 0], [0, 0]), ground=Shifting(), decoupling="coupled")
+    load = np.ones((2001, 2))
+    resp = tf.forced_response(PAPER, (0, 2), 2000, initial=([0, 0], [0, 0]), load=load, decoupling="coupled")
+    load[:] = 99.0
+    np.testing.assert_array_equal(resp.load, np.ones((2001, 2)))
+    kept = np.ones((2001, 2))
+    resp = tf.forced_response(
+        PAPER,
+        (0, 2),
+        2000,
+        initial=([0, 0], [0, 0]),
+        load=lambda t: kept if t.size == 2001 else np.ones((t.size, 2)),
+        decoupling="coupled",
+    )
+    kept[:] = 99.0
+    np.testing.assert_array_equal(resp.load, np.ones((2001, 2)))
+
+
+def test_steady_state_names_a_non_finite_amplitude():
+    with pytest.raises(ValueError, match=r"^amplitude: entry 0 is not finite \(nan"):
+        tf.steady_state(PAPER, 1.0, np.nan, [0.0])
+    with pytest.raises(ValueError, match=r"^amplitude: expected 1 or 1 values \(one per input\), got shape \(2,\)$"):
+        tf.steady_state(PAPER, 1.0, [1.0, 2.0], [0.0])

@@ -609,3 +609,43 @@ def test_check_mesh_leaves_random_and_measured_profiles_alone_and_checks_its_arg
         bump.check_mesh(np.linspace(0.0, 1.0, 11), 0)
     with pytest.raises(ValueError, match=r"^t: expected a 1-D array of at least 2 node times, got shape \(1,\)"):
         bump.check_mesh(np.array([0.0]), "ground")
+
+
+def test_a_uniform_profile_gives_the_slope_ahead_at_every_sample_as_a_non_uniform_one():
+    # floor((s - d0) / dx) rounds below at some samples (4.3 / 0.1 = 42.999...), which gave the
+    # slope of the segment behind there; the module promises the segment ahead, as the
+    # non-uniform search gives. Checked at every sample but the last and between samples.
+    d = np.linspace(0.0, 10.0, 101)
+    h = np.cumsum(np.random.default_rng(3).normal(size=101)) * 1e-3
+    slopes = np.diff(h) / np.diff(d)
+    uniform = Road.from_arrays(d, h, speed=1.0)
+    at = d[:-1].copy()
+    np.testing.assert_array_equal(uniform.velocity(at), slopes)
+    mid = 0.5 * (d[:-1] + d[1:])
+    np.testing.assert_allclose(uniform.velocity(mid), slopes, rtol=1e-12)
+    np.testing.assert_allclose(uniform.displacement(at), h[:-1], rtol=0.0, atol=1e-15)
+
+
+def test_a_bump_crossed_beyond_a_speed_history_is_judged_on_its_part_in_the_mesh():
+    # The same motion as a constant 1 m/s, given as a history over the mesh: a bump the contact
+    # is on at t = 0 (it began before the history) or still on at the end was not checked.
+    import warnings
+
+    from tractor_fem.errors import CoarseMeshWarning
+
+    t = np.linspace(0.0, 4.0, 5)
+    for at, length in ((0.0, 1.0), (3.5, 2.0)):
+        constant = Road.bump(at, length, 0.05, speed=1.0, start=0.5)
+        history = Road.bump(at, length, 0.05, speed=([0.0, 4.0], [1.0, 1.0]), start=0.5)
+        with pytest.warns(CoarseMeshWarning, match=r"^ground: the bump at .* less than 4 elements of h = 1 s"):
+            constant.check_mesh(t, "ground")
+        with pytest.warns(CoarseMeshWarning, match=r"^ground: the bump at .* less than 4 elements of h = 1 s"):
+            history.check_mesh(t, "ground")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # resolved: 400 elements of 10 ms over the 0.5 s in the mesh
+        Road.bump(0.0, 1.0, 0.05, speed=([0.0, 4.0], [1.0, 1.0]), start=0.5).check_mesh(np.linspace(0.0, 4.0, 401), "ground")
+
+
+def test_a_sine_pothole_refuses_an_edge():
+    with pytest.raises(ValueError, match=r"^edge: only a rectangular pothole has edges"):
+        Road.pothole(0.0, 1.0, 0.1, speed=1.0, shape="sine", edge=0.3)

@@ -35,8 +35,9 @@ SYMMETRY_RTOL = 1e-12
 
 
 def as_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
-    """A finite Python float; bools are refused."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
+    """A finite Python float; bools and time deltas (``numpy.timedelta64``, an integer subtype:
+    its unit would be dropped) are refused."""
+    if isinstance(value, (bool, np.bool_, np.timedelta64)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
         raise TypeError(f"{name}: expected a real number, got {type(value).__name__}")
     try:
         x = float(value)
@@ -53,7 +54,7 @@ def as_float(name: str, value: Any, *, positive: bool = False, nonnegative: bool
 
 def as_count(name: str, value: Any, *, minimum: int = 1) -> int:
     """A Python int >= minimum; bools, floats (even integral ones) and strings are refused."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Integral, np.integer)):
+    if isinstance(value, (bool, np.bool_, np.timedelta64)) or not isinstance(value, (numbers.Integral, np.integer)):
         raise TypeError(f"{name}: expected an integer, got {type(value).__name__} {value!r}")
     n = int(value)
     if n < minimum:
@@ -117,7 +118,7 @@ def _real_array(name: str, value: Any, expected: str, ragged: str | None) -> np.
             arr = np.asarray(value)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{name}: expected {ragged}, got {value!r} ({exc})") from None
-    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number):
+    if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.timedelta64):
         raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
     if np.iscomplexobj(arr):
         raise TypeError(f"{name}: expected real numbers, got complex")

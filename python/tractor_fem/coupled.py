@@ -14,7 +14,6 @@ The decoupling error (:func:`tractor_fem.compare_decoupling`) is measured in
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, Unpack
@@ -24,7 +23,7 @@ import numpy.typing as npt
 
 from . import _core, diagnostics
 from ._validation import all_finite, check_finite_result, check_memory
-from .errors import IllConditionedWarning
+from .errors import IllConditionedWarning, warn_at_caller
 from .galerkin import (
     GaussPointLoad,
     evaluate_load,
@@ -368,7 +367,7 @@ def solve_coupled(
     if ill is not None:
         p.notes.append(ill)
         if p.warn:
-            warnings.warn(ill, IllConditionedWarning, stacklevel=2)
+            warn_at_caller(ill, IllConditionedWarning)
     return CoupledSolution(
         _t=formed[0] if formed else None,
         t_span=(p.t1, p.t2),
@@ -447,7 +446,7 @@ def solve_coupled_batch(
     if ill is not None:
         p.notes.append(f"worst of {count} sets: {ill}")
         if p.warn:
-            warnings.warn(p.notes[-1], IllConditionedWarning, stacklevel=2)
+            warn_at_caller(p.notes[-1], IllConditionedWarning)
     t = node_times(p.t1, p.t2, n)
     return CoupledBatchSolution(
         t=t,

@@ -44,14 +44,13 @@ accumulates into the error predicted by :func:`predicted_error`.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError
+from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError, warn_at_caller
 from .modal import state_matrix_of
 
 __all__ = [
@@ -300,7 +299,6 @@ def check_modal(
     *,
     label: str = "",
     warn: bool = True,
-    stacklevel: int = 3,
 ) -> tuple[str, ...]:
     """Warn about (or raise :class:`SingularSystemError` for) one modal problem before it is
     solved; returns the warning texts for the result's ``warnings`` (``warn=False``: returned
@@ -310,7 +308,7 @@ def check_modal(
         raise err
     if warn:
         for cat, msg in out:
-            warnings.warn(msg, cat, stacklevel=stacklevel)
+            warn_at_caller(msg, cat)
     return tuple(msg for _, msg in out)
 
 
@@ -416,7 +414,6 @@ def check_coupled(
     *,
     coarse_mesh: float = 1.0,
     warn: bool = True,
-    stacklevel: int = 3,
     order: int = 1,
     h_max: float | None = None,
 ) -> tuple[str, ...]:
@@ -454,9 +451,9 @@ def check_coupled(
                 f"(rate {rate:.4g} 1/s, h {h:.3g} s); use more elements"
             )
             if warn:
-                warnings.warn(msg, CoarseMeshWarning, stacklevel=stacklevel)
+                warn_at_caller(msg, CoarseMeshWarning)
             texts.append(msg)
-        texts.extend(check_modal(1.0, c, k, t1, end, n, h, order, kind, label=label, warn=warn, stacklevel=stacklevel + 1))
+        texts.extend(check_modal(1.0, c, k, t1, end, n, h, order, kind, label=label, warn=warn))
     return tuple(texts)
 
 

@@ -130,8 +130,9 @@ class FrequencyResponse:
 # inputs and outputs
 
 
-def _inputs(model: SuspensionModel, inputs: Any) -> tuple[FloatArray, FloatArray, tuple[str, ...], bool]:
-    """``(F_k, F_b, labels, ground)``: ``F(w) = F_k + i w F_b``, shape (n, n_in).
+def _inputs(model: SuspensionModel, inputs: Any) -> tuple[FloatArray, FloatArray, tuple[str, ...], bool, float]:
+    """``(F_k, F_b, labels, ground, scale)``: ``F(w) = F_k + i w F_b``, shape (n, n_in); ``scale``
+    the largest influence entry (1 without a matrix R), for :meth:`SuspensionModel.contacts`.
 
     A string is ``"ground"``; a tuple of two items that are not both indices is ``(K_g, B_g)``;
     an array of 2 or more dimensions, or a list holding sequences, is an influence matrix;
@@ -142,18 +143,18 @@ def _inputs(model: SuspensionModel, inputs: Any) -> tuple[FloatArray, FloatArray
         if inputs != "ground":
             raise ValueError(f"inputs: expected 'ground', coordinate indices, an influence matrix or (K_g, B_g), got {inputs!r}")
         r = np.ones((n, 1))
-        return k @ r, b @ r, ("z0",), True
+        return k @ r, b @ r, ("z0",), True, 1.0
     if isinstance(inputs, tuple) and len(inputs) == 2 and not all(_is_scalar(x) for x in inputs):
         kg = _real_matrix("K_g", inputs[0], n)
         bg = _real_matrix("B_g", inputs[1], n)
         if kg.shape != bg.shape:
             raise ValueError(f"inputs: (K_g, B_g) must both have shape ({n}, n_contacts), got {kg.shape} and {bg.shape}")
-        return kg, bg, tuple(f"z{j}" for j in range(kg.shape[1])), True
+        return kg, bg, tuple(f"z{j}" for j in range(kg.shape[1])), True, 1.0
     if (isinstance(inputs, np.ndarray) and inputs.ndim >= 2) or (
         isinstance(inputs, list) and not all(_is_scalar(x) for x in inputs)
     ):
         r = _real_matrix("the influence matrix R", inputs, n)
-        return k @ r, b @ r, tuple(f"z{j}" for j in range(r.shape[1])), True
+        return k @ r, b @ r, tuple(f"z{j}" for j in range(r.shape[1])), True, float(np.max(np.abs(r), initial=0.0))
     if isinstance(inputs, tuple) and not all(_is_scalar(x) for x in inputs):
         raise TypeError(
             f"inputs: expected coordinate indices, an influence matrix R of shape ({n}, n_contacts) (an array or a list "
@@ -161,7 +162,7 @@ def _inputs(model: SuspensionModel, inputs: Any) -> tuple[FloatArray, FloatArray
         )
     idx = _indices("inputs", inputs, n)
     eye = np.eye(n)[:, idx]
-    return eye, np.zeros_like(eye), tuple(f"F{i}" for i in idx), False
+    return eye, np.zeros_like(eye), tuple(f"F{i}" for i in idx), False, 1.0
 
 
 def _is_scalar(x: Any) -> bool:
@@ -215,7 +216,9 @@ class _OutputRows:
     labels: tuple[str, ...]
 
 
-def _outputs(model: SuspensionModel, outputs: Any, fk: FloatArray, fb: FloatArray, ground: bool) -> _OutputRows:
+def _outputs(
+    model: SuspensionModel, outputs: Any, fk: FloatArray, fb: FloatArray, ground: bool, scale: float = 1.0
+) -> _OutputRows:
     """Outputs ``y = (i w)^p (C_x X + C_z U)``.
 
     ``outputs`` is one item or a list of items: ``"x"``, ``"v"``, ``"a"`` (every coordinate),
@@ -266,9 +269,8 @@ def _outputs(model: SuspensionModel, outputs: Any, fk: FloatArray, fb: FloatArra
             elif item == "tyre":
                 if not ground:
                     raise ValueError("outputs: a tyre deflection x_i - z needs a ground input (inputs='ground' or contacts)")
-                for c in range(n_in):
-                    for attached in np.flatnonzero((fk[:, c] != 0) | (fb[:, c] != 0)):
-                        tyre(int(attached), c)
+                for attached, c in sorted(model.contacts(fk, fb, scale), key=lambda p: (p[1], p[0])):
+                    tyre(attached, c)
             else:
                 raise ValueError(f"outputs: expected 'x', 'v', 'a', 'deflection', 'tyre' or a tuple, got {item!r}")
         elif isinstance(item, tuple) and item and isinstance(item[0], str):
@@ -421,8 +423,8 @@ def frequency_response(
     if decoupling is not None:
         decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal"))
     f = _frequencies(frequencies)
-    fk, fb, in_labels, ground = _inputs(model, inputs)
-    rows = _outputs(model, outputs, fk, fb, ground)
+    fk, fb, in_labels, ground, scale = _inputs(model, inputs)
+    rows = _outputs(model, outputs, fk, fb, ground, scale)
     f_max = _highest_frequency(model, fb)
     if np.any(f > f_max):
         raise _too_high(
@@ -466,13 +468,17 @@ def steady_state(
     )
     n_in = len(fr.inputs)
     u = np.atleast_1d(np.asarray(amplitude))
-    if u.dtype == bool or not np.issubdtype(u.dtype, np.number):
+    if u.dtype == bool or not np.issubdtype(u.dtype, np.number) or np.issubdtype(u.dtype, np.timedelta64):
         raise TypeError(f"amplitude: expected numbers, got dtype {u.dtype}")
     u = u.astype(np.complex128)
     if u.size == 1:
         u = np.full(n_in, u[0])
-    if u.shape != (n_in,) or not np.all(np.isfinite(u)):
-        raise ValueError(f"amplitude: expected 1 or {n_in} finite values (one per input), got shape {u.shape}")
+    if u.shape != (n_in,):
+        raise ValueError(f"amplitude: expected 1 or {n_in} values (one per input), got shape {u.shape}")
+    if not np.all(np.isfinite(u)):
+        bad = int(np.flatnonzero(~np.isfinite(u))[0])
+        v = u[bad]
+        raise ValueError(f"amplitude: entry {bad} is not finite ({v.real if v.imag == 0 else v})")
     tt = as_vector("t", np.atleast_1d(np.asarray(t)) if not isinstance(t, (str, bytes)) else t)
     y = fr.H[0] @ u
     out: FloatArray = np.real(y[None, :] * np.exp(1j * fr.omega[0] * tt)[:, None])

@@ -26,7 +26,6 @@ element end nodes and the same solvers apply.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Unpack
@@ -37,7 +36,7 @@ import numpy.typing as npt
 from . import _core, diagnostics
 from ._reference import solve_reference
 from ._validation import all_finite, as_float, as_vector, check_memory
-from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError, TractorFemWarning
+from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError, TractorFemWarning, warn_at_caller
 from .problem import SolverKnobs, SolverOptions, build_problem
 
 __all__ = [
@@ -364,8 +363,10 @@ def evaluate_load(
     """``f(t)`` as a float64 array of ``shape``, finite (or, with ``check_finite=False``, left to
     the caller's :func:`require_finite_values`), or a one-line error naming ``name`` (the
     callable's own exception chained)."""
+    times = t.view()
+    times.flags.writeable = False  # the package's own mesh: a callable that writes to it is refused
     try:
-        out = f(t)
+        out = f(times)
     except Exception as exc:
         raise ValueError(f"{name}: the callable raised {type(exc).__name__}: {exc}") from exc
     try:
@@ -374,7 +375,7 @@ def evaluate_load(
         raise TypeError(f"{name}: the callable must return real numbers, got {type(out).__name__}") from exc
     # bools, strings and complex numbers are refused rather than cast (a complex value would
     # lose its imaginary part); Python objects only if each is a real number
-    numeric = np.issubdtype(raw.dtype, np.number) or raw.dtype == object
+    numeric = (np.issubdtype(raw.dtype, np.number) and not np.issubdtype(raw.dtype, np.timedelta64)) or raw.dtype == object
     if raw.dtype == bool or not numeric or np.iscomplexobj(raw):
         raise TypeError(f"{name}: the callable must return real numbers, got dtype {raw.dtype}")
     try:
@@ -543,7 +544,7 @@ def solve_modal(
     if msg:
         notes.append(msg)
         if p.warn:
-            warnings.warn(msg, CoarseMeshWarning, stacklevel=2)
+            warn_at_caller(msg, CoarseMeshWarning)
     notes += diagnostics.check_modal(
         m, c, k, p.t1, p.t2, n, p.h_max, p.order, kind, warn=p.warn
     )  # continuous problem, phase drift
@@ -574,7 +575,7 @@ def solve_modal(
     if msg:
         notes.append(msg)
         if p.warn:
-            warnings.warn(msg, IllConditionedWarning, stacklevel=2)
+            warn_at_caller(msg, IllConditionedWarning)
     return ModalSolution(
         eta=eta,
         eta_dot=eta_dot,
@@ -793,7 +794,7 @@ def solve_modal_batch(
         all_notes.append(f"system {i}: {msg}")
         records.append(BatchWarning(i, category, msg))
         if p.warn:
-            warnings.warn(f"system {i}: {msg}", category, stacklevel=3)
+            warn_at_caller(f"system {i}: {msg}", category)
 
     for i in range(count):
         msg = _mesh_warning(_fastest_rate(m[i], c[i], k[i]), p.h_max / p.order, "")

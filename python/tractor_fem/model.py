@@ -116,6 +116,20 @@ class SuspensionModel:
         k, b, n = self.stiffness, self.damping, self.n_dof
         return tuple((i, j) for i in range(n) for j in range(i + 1, n) if k[i, j] != 0.0 or b[i, j] != 0.0)
 
+    def contacts(self, ground_k: np.ndarray, ground_b: np.ndarray, scale: float = 1.0) -> tuple[tuple[int, int], ...]:
+        """The pairs ``(c, j)`` where ground input ``j`` acts on coordinate ``c``: entries of its
+        stiffness map ``ground_k[:, j]`` (``K R``, N/m) or damping map ``ground_b[:, j]`` (``B R``)
+        above rounding, ``1e-12`` of the largest absolute row sum of K (or B) times ``scale``
+        (the largest influence entry, at least 1). So a coordinate whose row of K sums to
+        rounding noise (no ground spring: ``K @ 1`` of 3.6e-12) is no contact; ``tyre_deflection``
+        of :func:`~tractor_fem.forced_response` and the ``"tyre"`` outputs of
+        :func:`~tractor_fem.frequency_response` take these pairs."""
+        big = max(1.0, float(scale))
+        tol_k = 1e-12 * float(np.max(np.abs(self.stiffness).sum(axis=1))) * big
+        tol_b = 1e-12 * float(np.max(np.abs(self.damping).sum(axis=1))) * big
+        d, m = ground_k.shape
+        return tuple((c, j) for j in range(m) for c in range(d) if abs(ground_k[c, j]) > tol_k or abs(ground_b[c, j]) > tol_b)
+
     @classmethod
     def two_dof(cls, *, m1: float, m2: float, k1: float, k2: float, b1: float, b2: float) -> SuspensionModel:
         """The two-degree-of-freedom tractor model of paper section 1.

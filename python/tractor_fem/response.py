@@ -44,7 +44,7 @@ from ._validation import (
     one_condition,
     one_of,
 )
-from .errors import DecouplingWarning, warn_at_caller
+from .errors import DecouplingWarning, SolutionOverflowError, warn_at_caller
 from .galerkin import (
     BatchSolution,
     FiniteGaussPointLoad,
@@ -347,8 +347,9 @@ def forced_response(
         options=options,
         **overrides,
     )
-    if forcing is not None and any(isinstance(e, ValueError) for e in batch.errors):
-        # the core refuses non-finite inputs of the load; name the ground input instead
+    if forcing is not None and any(isinstance(e, (ValueError, SolutionOverflowError)) for e in batch.errors):
+        # the core refuses non-finite inputs of the load, or overflows on a load beyond float64:
+        # name the ground input instead
         forcing.check_deferred()
     batch.raise_first_error()
     keep = output_nodes(output_every, batch.eta.shape[1])
@@ -389,6 +390,7 @@ class _Forcing:
     weights: _Array | None = None
     deferred: tuple[tuple[str, _Array], ...] = ()
     inputs_nodal: _Array | None = None
+    names: tuple[str, ...] = ()
 
     @property
     def n_elements(self) -> int:
@@ -404,8 +406,16 @@ class _Forcing:
 
     def check_deferred(self) -> None:
         """The one-line error of the first input whose finiteness was left to the solve (see
-        :func:`_check_deferred`)."""
+        :func:`_check_deferred`), or of a ground load ``G_k z + G_b z'`` that overflows though its
+        inputs are finite (a ground input alone reaches the solve as its inputs: the load is
+        formed there)."""
         _check_deferred(self.deferred)
+        if self.inputs_nodal is not None and self.weights is not None:
+            finite = superpose(self.inputs_nodal.T, self.weights)[1]
+            if finite and self.inputs_gauss is not None:
+                finite = superpose(np.stack(self.inputs_gauss, axis=1), self.weights)[1]
+            if not finite:
+                raise ValueError(_ground_overflow(self.names))
 
     def modal_load(self, modal: ModalAnalysis) -> Any:
         """``phi_hat^T F`` per mode, in the form :func:`solve_modal_batch` takes."""
@@ -488,6 +498,13 @@ def _at_gauss(values: _Array, s: _Array) -> _Array:
     return np.asarray((a + s[None, :, None] * (b - a)).reshape(-1, values.shape[1]))
 
 
+def _ground_overflow(names: Sequence[str]) -> str:
+    return (
+        f"{', '.join(names)}: the ground load G_k z + G_b z' is beyond float64 (the inputs are finite, their products "
+        "with the ground springs and dampers are not)"
+    )
+
+
 def _check_deferred(deferred: tuple[tuple[str, _Array], ...]) -> None:
     """Raise the one-line error of the first of ``deferred`` (name, values a callable returned)
     that is not finite. Values at the Gauss points are many (``order + 1`` per element); the
@@ -513,8 +530,12 @@ def _ground_input(
     ``at_nodes``, in the order they are checked."""
     if isinstance(value, Road):
         # user -> forced_response -> _forcing -> here -> check_spacing / check_mesh
-        value.check_spacing(t, stacklevel=5)
-        value.check_mesh(t, name, stacklevel=5)
+        try:
+            value.check_spacing(t, stacklevel=5)
+            value.check_mesh(t, name, stacklevel=5)
+        except ValueError as exc:  # the road names its own argument t: here the input is the user's
+            text = str(exc)
+            raise ValueError(f"{name}: {text[3:] if text.startswith('t: ') else text}") from None
     if isinstance(value, GroundInput):
         z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,), check_finite=False)
         zd = evaluate_load(f"{name}.velocity", value.velocity, t, (t.size,), check_finite=False)
@@ -575,7 +596,8 @@ def _forcing(
     load_nodes: _Array | None = None
     if load is not None:
         if callable(load):
-            load_nodes = evaluate_load("load", load, t, (t.size, d))
+            # copies: the result keeps the load, which must not be an array the callable holds
+            load_nodes = evaluate_load("load", load, t, (t.size, d)).copy()
             f_gauss = evaluate_load("load", load, tg, (tg.size, d)).copy()
         else:
             arr = as_real_array("load", load, f"an array of shape ({n + 1}, {d}) or a callable")
@@ -584,7 +606,7 @@ def _forcing(
             if not all_finite(arr):
                 i, j = (int(k) for k in np.argwhere(~np.isfinite(arr))[0])
                 raise ValueError(f"load: entry ({i}, {j}) is not finite")
-            load_nodes = np.ascontiguousarray(arr)
+            load_nodes = np.array(arr, dtype=np.float64, order="C")  # a copy: the result must not change with the caller's
         f_nodes = load_nodes.copy()
 
     influence: _Array | None = None
@@ -627,19 +649,19 @@ def _forcing(
             inputs_gauss, input_weights, inputs_nodal = planes, weights, zz_rows
         else:
             assert f_nodes is not None
-            f_nodes = f_nodes + superpose(zz_rows.T, weights)[0]
+            g_nodes, nodes_sum_finite = superpose(zz_rows.T, weights)
+            f_nodes = f_nodes + g_nodes
             g_gauss, finite = superpose(np.stack(planes, axis=1), weights)
             if not finite:
                 _check_deferred(tuple(deferred))
+            if not (finite and nodes_sum_finite):
+                raise ValueError(_ground_overflow(names))
             if f_gauss is None:  # the load as nodal values: linear within each element
                 assert load_nodes is not None
                 f_gauss = _at_gauss(load_nodes, s) + g_gauss
             else:
                 f_gauss += g_gauss
-        big = 1.0 if influence is None else max(1.0, float(np.max(np.abs(influence))))
-        tol_k = 1e-12 * float(np.max(np.abs(model.stiffness).sum(axis=1))) * big
-        tol_b = 1e-12 * float(np.max(np.abs(model.damping).sum(axis=1))) * big
-        contacts = tuple((c, j) for j in range(m_in) for c in range(d) if abs(kr[c, j]) > tol_k or abs(br[c, j]) > tol_b)
+        contacts = model.contacts(kr, br, 1.0 if influence is None else float(np.max(np.abs(influence))))
     return _Forcing(
         t=t,
         nodal_given=f_nodes,
@@ -654,6 +676,7 @@ def _forcing(
         inputs_gauss=inputs_gauss,
         weights=input_weights,
         deferred=tuple(deferred),
+        names=tuple(names) if form is not None else (),
         inputs_nodal=inputs_nodal,
     )
 
@@ -804,8 +827,9 @@ def _coupled_response(
             options=options,
             **overrides,
         )
-    except ValueError:
-        # the core refuses non-finite inputs of the load; name the ground input instead
+    except (ValueError, SolutionOverflowError):
+        # the core refuses non-finite inputs of the load, or overflows on a load beyond float64:
+        # name the ground input instead
         if forcing is not None:
             forcing.check_deferred()
         raise

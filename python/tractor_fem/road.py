@@ -327,7 +327,12 @@ class SampledProfile(Profile):
         n = self.distance.size
         idx: NDArray[np.intp]
         if self._uniform:
-            idx = np.floor((s - self.distance[0]) / self._dx).astype(np.intp)
+            d0, dx = self.distance[0], self._dx
+            idx = np.floor((s - d0) / dx).astype(np.intp)
+            # the quotient rounds: at a sample (4.3 / 0.1 = 42.99...) floor gives the segment
+            # behind; the segment of s is the one whose start d0 + i dx is at or below s
+            idx += d0 + (idx + 1) * dx <= s
+            idx -= d0 + idx * dx > s
         else:
             idx = np.searchsorted(self.distance, s, side="right") - 1
         np.clip(idx, 0, n - 2, out=idx)
@@ -1015,6 +1020,8 @@ class Road:
         ln = as_float("length", length, positive=True)
         a = as_float("at", at)
         if shape == "sine":
+            if edge is not None:
+                raise ValueError("edge: only a rectangular pothole has edges (shape='rectangular')")
             prof: Profile = HalfSine(a, ln, -d)
         elif shape == "rectangular":
             prof = Trapezoid(a, ln, -d, ln / 10.0 if edge is None else edge)
@@ -1206,8 +1213,11 @@ class Road:
                 continue
             for part, start, length in event._parts():
                 t_in, t_out = self.speed.time_at(start - base), self.speed.time_at(start + length - base)
-                if not (math.isfinite(t_in) and math.isfinite(t_out)) or t_out <= t0 or t_in >= t1:
-                    continue  # crossed outside the mesh (or outside the speed history)
+                # a crossing that begins before a speed history does (or ends after it) is
+                # judged on its part within the mesh: the history says nothing beyond
+                t_in, t_out = (t0 if t_in == -math.inf else t_in), (t1 if t_out == math.inf else t_out)
+                if t_out <= t0 or t_in >= t1 or not t_out > t_in:
+                    continue  # crossed outside the mesh
                 # the elements i0 .. i1 - 1 overlap the crossing [t_in, t_out] within the mesh
                 i0 = int(np.searchsorted(tt, max(t_in, t0), side="right")) - 1
                 i0 = min(max(i0, 0), tt.size - 2)
