@@ -1203,3 +1203,17 @@ def test_steady_state_names_a_non_finite_amplitude():
         tf.steady_state(PAPER, 1.0, np.nan, [0.0])
     with pytest.raises(ValueError, match=r"^amplitude: expected 1 or 1 values \(one per input\), got shape \(2,\)$"):
         tf.steady_state(PAPER, 1.0, [1.0, 2.0], [0.0])
+
+
+def test_road_coverage_errors_name_the_input_and_solver_warnings_the_callers_line():
+    # Before: "t: the road profile ..." (an argument the caller never passed), and the
+    # CoarseMeshWarnings of a response attributed to response.py.
+    front = tf.Road.from_arrays([0, 1, 2, 3], [0, 0.01, 0, 0.01], speed=1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tf.road.CoarseProfileWarning)
+        with pytest.raises(ValueError, match=r"^ground\[1\]\[0\]: the road profile reaches s = 3 m"):
+            tf.forced_response(PAPER, (0, 6), 100, initial=([0, 0], [0, 0]), ground=(np.eye(2), [front, front.at_offset(1.0)]))
+    for decoupling in ("diagonal", "coupled"):
+        with pytest.warns(tf.CoarseMeshWarning) as record:
+            tf.free_response(PAPER, (0, 50), 200, initial=([0.05, 0.02], [0, 0]), decoupling=decoupling)
+        assert {Path(w.filename).resolve() for w in record} == {Path(__file__).resolve()}
