@@ -157,7 +157,7 @@ def test_cli_refuses_the_resonant_scenario(tmp_path):
         check=False,
     )
     assert res.returncode != 0
-    assert res.stderr.startswith("error: system 0: two-point problem singular: omega_d*(t2-t1)/pi = 1 (nearest integer 1")
+    assert res.stderr.startswith("error: mode 1: two-point problem singular: omega_d*(t2-t1)/pi = 1 (nearest integer 1")
     assert not (tmp_path / "r.csv").exists()
 
 

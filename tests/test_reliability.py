@@ -175,7 +175,7 @@ def test_parameter_ratio_1e12_resolved_mesh_is_accurate_and_coarse_mesh_refuses_
     c = tf.solve_coupled(RATIO_1E12, t_span=(0.0, 1e-3), n_elements=20_000, initial=([0.0, 1.0], [0.0, 0.0]))
     np.testing.assert_allclose(c.x, r.x, atol=1e-6)
     # omega h = 1000: a warning and then a clear overflow error, never NaN.
-    with pytest.warns(tf.CoarseMeshWarning), pytest.raises(tf.SolutionOverflowError, match="system 1: overflow"):
+    with pytest.warns(tf.CoarseMeshWarning), pytest.raises(tf.SolutionOverflowError, match="mode 2: overflow"):
         tf.free_response(RATIO_1E12, (0.0, 1.0), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
     with pytest.raises(tf.SolutionOverflowError, match="not representable in float64"):
         tf.solve_coupled(RATIO_1E12, t_span=(0.0, 1.0), n_elements=1000, initial=([1.0, 1.0], [0.0, 0.0]))

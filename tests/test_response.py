@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 import tractor_fem as tf
@@ -194,3 +196,15 @@ def test_an_unstable_model_has_no_decoupling_error_and_no_warning():
     assert np.isnan(tf.modal_analysis(feeding).decoupling_error(2.0))
     r = tf.free_response(neg, (0.0, 1.0), 400, initial=([1e-3, 0.0], [0.0, 0.0]))
     assert np.isnan(r.decoupling_error)
+
+
+def test_a_one_mass_model_warns_of_the_rayleigh_quotient_not_of_coupling():
+    # One mass of 2 kg: no coupling to drop, but the paper's quotient gives B_i = c, not c / m.
+    # The diagonal of B_n is exact here and silent.
+    one = tf.SuspensionModel(np.array([[2.0]]), np.array([[3.0]]), np.array([[800.0]]))
+    with pytest.warns(tf.DecouplingWarning, match=r"^decoupling='rayleigh' \(the paper's Rayleigh quotient: .* only for 1 kg"):
+        tf.free_response(one, (0.0, 5.0), 5000, initial=([0.01], [0.0]))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", tf.DecouplingWarning)
+        r = tf.free_response(one, (0.0, 5.0), 5000, initial=([0.01], [0.0]), decoupling="diagonal")
+    assert r.decoupling_error < 1e-12

@@ -90,7 +90,8 @@ def test_a_sweep_warns_once_where_the_base_models_decoupling_error_is_large():
         tf.sweep(GRID, **KW)
     texts = [str(w.message) for w in rec if issubclass(w.category, tf.DecouplingWarning)]
     assert texts == [
-        f"decoupling='rayleigh' drops damping coupling that is not small for the base model: over the {horizon:.6g} s "
+        "decoupling='rayleigh' (the paper's Rayleigh quotient: it drops the damping coupling, and gives each mode's own "
+        f"damping right only for 1 kg masses) departs from the exact equations for the base model: over the {horizon:.6g} s "
         f"horizon the decoupled equations can move its motion by {100 * rayleigh:.3g} % of its size "
         f"(ModalAnalysis.decoupling_error); decoupling='diagonal' moves it by {100 * diagonal:.3g} %"
     ]

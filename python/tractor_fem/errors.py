@@ -62,7 +62,9 @@ class CoarseMeshWarning(TractorFemWarning):
 
 
 class DecouplingWarning(TractorFemWarning):
-    """The modal decoupling drops damping coupling that is not small."""
+    """A modal decoupling departs from the exact equations by more than 1 % of the motion over
+    the run (it drops damping coupling that is not small, or, the paper's Rayleigh quotient,
+    misstates a mode's own damping)."""
 
 
 class ExcitationWarning(TractorFemWarning):

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, TypedDict
@@ -23,7 +22,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._validation import as_coordinates, as_count, as_float, as_span, as_vector
-from .errors import TractorFemWarning
+from .errors import TractorFemWarning, warn_at_caller
 
 __all__ = [
     "Problem",
@@ -197,7 +196,7 @@ class Problem:
         """Warn (``warn=True``) about the adjustments made while building the problem."""
         if self.warn:
             for note in self.notes:
-                warnings.warn(note, TractorFemWarning, stacklevel=stacklevel + 1)
+                warn_at_caller(note, TractorFemWarning)
 
 
 #: Elements of explicit ``nodes`` this many float64 spacings of their times long or shorter are

@@ -59,10 +59,18 @@ from .galerkin import (
 )
 from .modal import ModalAnalysis, modal_analysis, superpose
 from .model import SuspensionModel
-from .problem import SolverKnobs, SolverOptions, resolve_mesh
+from .problem import SolverKnobs, SolverOptions, resolve_mesh, resolve_options
 from .road import GroundInput, Road
 
-__all__ = ["DECOUPLING_WARNING_LEVEL", "FreeResponse", "Response", "forced_response", "free_response", "response_from_batch"]
+__all__ = [
+    "DECOUPLING_WARNING_LEVEL",
+    "FreeResponse",
+    "Response",
+    "decoupling_warning_head",
+    "forced_response",
+    "free_response",
+    "response_from_batch",
+]
 
 #: A modal decoupling whose :meth:`~tractor_fem.ModalAnalysis.decoupling_error` over the run's
 #: horizon exceeds this (1 % of the motion) issues a :class:`~tractor_fem.DecouplingWarning`.
@@ -334,6 +342,8 @@ def forced_response(
     check_finite_result(f"the modal projection Phi^T M x of {name}", **{f"{name}[0]": eta_a, f"{name}[1]": eta_b})
     damping = modal.modal_damping if damped else np.zeros(modal.n_modes)
     forcing = _forcing(physical, bool(damped), t_span, n_elements, nodes, order, load, ground, suspension) if forced else None
+    # the batch's warnings name its systems (0-based); here they are the model's modes 1..n
+    opts = resolve_options(options, overrides)
     batch = solve_modal_batch(
         omega2=modal.omega2,
         damping=damping,
@@ -344,14 +354,18 @@ def forced_response(
         load=None if forcing is None else forcing.modal_load(modal),
         boundary=(eta_a, eta_b) if name == "boundary" else None,
         initial=(eta_a, eta_b) if name == "initial" else None,
-        options=options,
-        **overrides,
+        options=dataclasses.replace(opts, warn=False),
     )
+    if opts.warn:
+        for rec in batch.records:
+            warn_at_caller(rec.message if rec.system is None else f"mode {rec.system + 1}: {rec.message}", rec.category)
     if forcing is not None and any(isinstance(e, (ValueError, SolutionOverflowError)) for e in batch.errors):
         # the core refuses non-finite inputs of the load, or overflows on a load beyond float64:
         # name the ground input instead
         forcing.check_deferred()
-    batch.raise_first_error()
+    for i, err in enumerate(batch.errors):
+        if err is not None:  # as batch.raise_first_error, naming the mode (1-based) instead of the system
+            raise type(err)(f"mode {i + 1}: {err}") from err
     keep = output_nodes(output_every, batch.eta.shape[1])
     resp = response_from_batch(
         modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped, output=keep,
@@ -733,6 +747,19 @@ def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _A
     return influence, kr, br, inputs, names
 
 
+def decoupling_warning_head(decoupling: str, subject: str) -> str:
+    """The opening of a :class:`DecouplingWarning` about ``subject`` (``"this model"``): what the
+    decoupling changes. The diagonal of ``B_n`` drops only the coupling; the paper's Rayleigh
+    quotient also misstates each mode's own damping unless the masses are 1 kg (a one-mass model
+    warns for that alone)."""
+    if decoupling == "rayleigh":
+        return (
+            f"decoupling='rayleigh' (the paper's Rayleigh quotient: it drops the damping coupling, and gives each mode's "
+            f"own damping right only for 1 kg masses) departs from the exact equations for {subject}"
+        )
+    return f"decoupling={decoupling!r} drops damping coupling that is not small for {subject}"
+
+
 def _decoupling_check(modal: ModalAnalysis, damped: bool, horizon: float) -> float:
     """The decoupling error of a modal run over ``horizon`` (0 undamped: nothing is dropped),
     with a :class:`DecouplingWarning` above :data:`DECOUPLING_WARNING_LEVEL`."""
@@ -741,7 +768,7 @@ def _decoupling_check(modal: ModalAnalysis, damped: bool, horizon: float) -> flo
     gap = modal.decoupling_error(horizon)
     if gap > DECOUPLING_WARNING_LEVEL:
         warn_at_caller(
-            f"decoupling={modal.decoupling!r} drops damping coupling that is not small for this model: over the "
+            f"{decoupling_warning_head(modal.decoupling, 'this model')}: over the "
             f"{horizon:.6g} s horizon the decoupled equations can move the motion by {100.0 * gap:.3g} % of its size "
             f"(energy norm, worst start; Response.decoupling_error). decoupling='coupled' solves the exact equations",
             DecouplingWarning,

@@ -229,8 +229,9 @@ class RideEstimate:
     tau)`` (2: the narrow-band limit, the squared envelope) at the quantile ``1 - 1 / N`` of ``N =
     T / max(tau, 1 / B_s)`` independent windows; ``exposure`` the :class:`~tractor_fem.comfort.DailyExposure`.
     ``travel_pairs`` the suspension links ``(i, j)``, ``travel_rms`` (m) the r.m.s. of ``x_i -
-    x_j`` and ``travel_peak`` (m) its expected largest value over T (Davenport:
-    ``sigma (sqrt(2 ln nu0 T) + gamma / sqrt(2 ln nu0 T))``, ``nu0`` the zero-upcrossing rate).
+    x_j`` and ``travel_peak`` (m) the expected largest ``|x_i - x_j|`` over T, as :func:`ride_day`
+    reports it (Davenport: ``sigma (sqrt(2 ln N) + gamma / sqrt(2 ln N))`` with ``N = 2 nu0 T``
+    crossings of either sign, ``nu0`` the zero-upcrossing rate).
     ``frequency`` (Hz) the final grid, ``weighted_psd`` ((m/s^2)^2/Hz) ``|W|^2 S_a`` on it,
     ``quadrature_error`` the relative change of the mean squares between the last two grids
     (trapezoidal rule with one Richardson step, ``I + (I - I_coarse) / 3``; the largest over the
@@ -425,7 +426,8 @@ def ride_estimate(
         m2 = float(np.trapezoid(f * f * sd, f))
         sigma = math.sqrt(m0)
         travel_rms.append(sigma)
-        travel_peak.append(_davenport_peak(sigma, math.sqrt(m2 / m0) if m0 > 0 else 0.0, t_exp))
+        # the largest |x_i - x_j|: up-crossings of +u and down-crossings of -u, 2 nu0 T in all
+        travel_peak.append(_davenport_peak(sigma, 2.0 * math.sqrt(m2 / m0) if m0 > 0 else 0.0, t_exp))
     exposure = daily_exposure(a_w, t_exp, vdv=vdv, measurement_time=t_exp, limits=limits, weighting=w.name)
     return RideEstimate(
         a_w=a_w,

@@ -23,7 +23,7 @@ from ..errors import DecouplingWarning, warn_at_caller
 from ..modal import modal_analysis
 from ..model import SuspensionModel
 from ..problem import SolverOptions
-from ..response import DECOUPLING_WARNING_LEVEL
+from ..response import DECOUPLING_WARNING_LEVEL, decoupling_warning_head
 from .capture import capture_warnings, routing
 from .cases import Base, Grid, check_keys, count_cases, grid_keys, iter_cases, max_elements
 from .chunk import ChunkResult, run_chunk
@@ -214,7 +214,7 @@ def _warn_base_decoupling(model: SuspensionModel, decoupling: str, horizon: floa
         else "tractor_fem.forced_response(..., decoupling='coupled') solves a case exactly"
     )
     warn_at_caller(
-        f"decoupling={decoupling!r} drops damping coupling that is not small for the base model: over the {horizon:.6g} s "
+        f"{decoupling_warning_head(decoupling, 'the base model')}: over the {horizon:.6g} s "
         f"horizon the decoupled equations can move its motion by {100.0 * gap:.3g} % of its size "
         f"(ModalAnalysis.decoupling_error); {hint}",
         DecouplingWarning,
