@@ -592,3 +592,31 @@ def test_an_offset_larger_than_the_motion_warns() -> None:
     with pytest.warns(cf.TractorFemWarning, match=r"^a: the samples' mean 9\.81 m/s\^2 is larger than their fluctuation"):
         offset = cf.ride_metrics(x + 9.81, dt)
     assert offset.a_w > 1.2 * clean.a_w
+
+
+def test_a_day_of_several_operations_combines_as_the_directive_says() -> None:
+    # Annex A.1 / B.1: A(8) = sqrt(sum a_wj^2 T_j / 8 h), VDV = (sum VDV_j^4)^(1/4). Ploughing
+    # 5 h at 0.6 m/s^2 and transport 2 h at 0.9 m/s^2 (Wk): A(8) = sqrt((0.36*5 + 0.81*2) / 8).
+    plough = cf.daily_exposure(0.6, 5 * 3600.0, vdv=7.0, measurement_time=600.0, weighting="Wk")
+    transport = cf.daily_exposure(0.9, 2 * 3600.0, vdv=9.0, measurement_time=600.0, weighting="Wk")
+    day = cf.combined_exposure([plough, transport])
+    a8 = math.sqrt((0.36 * 5 + 0.81 * 2) / 8)
+    vdv = ((7.0 * 30**0.25) ** 4 + (9.0 * 12**0.25) ** 4) ** 0.25
+    assert day.a8 == pytest.approx(a8, rel=1e-15) and day.vdv_day == pytest.approx(vdv, rel=1e-15)
+    assert day.exposure_time == 7 * 3600.0 and day.weighting == "Wk" and day.axis_factor == 1.0
+    assert day.time_to_a8_action == pytest.approx(7 * 3600.0 * (0.5 / a8) ** 2, rel=1e-15)
+    assert day.verdict_a8 == "above action value" and day.verdict_vdv == "above action value"
+    # one operation alone is its own exposure
+    alone = cf.combined_exposure([plough])
+    assert (alone.a8, alone.vdv_day, alone.time_to_a8_action) == pytest.approx(
+        (plough.a8, plough.vdv_day, plough.time_to_a8_action)
+    )
+    # axes are not summed (the Directive takes the highest); a day is at most 24 h
+    with pytest.raises(ValueError, match=r"^parts: operations of different weightings \(Wd, Wk\)"):
+        cf.combined_exposure([plough, cf.daily_exposure(0.3, 3600.0, weighting="Wd")])
+    with pytest.raises(ValueError, match=r"^exposure_time: a daily exposure is at most 24 h"):
+        cf.combined_exposure([plough] * 5)
+    with pytest.raises(ValueError, match=r"^parts: no operations$"):
+        cf.combined_exposure([])
+    with pytest.raises(TypeError, match=r"^parts\[1\]: expected a DailyExposure, got float$"):
+        cf.combined_exposure([plough, 0.5])

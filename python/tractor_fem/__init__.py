@@ -19,7 +19,16 @@ from __future__ import annotations
 
 from . import comfort, road, seat
 from ._version import __version__ as __version__
-from .comfort import DailyExposure, ExposureLimits, MetricAccumulator, RideMetrics, daily_exposure, ride_metrics, weighting
+from .comfort import (
+    DailyExposure,
+    ExposureLimits,
+    MetricAccumulator,
+    RideMetrics,
+    combined_exposure,
+    daily_exposure,
+    ride_metrics,
+    weighting,
+)
 from .coupled import CoupledBatchSolution, CoupledReport, CoupledSolution, solve_coupled, solve_coupled_batch
 from .decoupling import DecouplingComparison, compare_decoupling
 from .errors import (
@@ -104,6 +113,7 @@ __all__ = [
     "MetricAccumulator",
     "RideMetrics",
     "StabilityResult",
+    "combined_exposure",
     "comfort",
     "daily_exposure",
     "ride_metrics",

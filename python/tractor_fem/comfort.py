@@ -44,6 +44,7 @@ __all__ = [
     "RideMetrics",
     "Weighting",
     "WeightingFilter",
+    "combined_exposure",
     "comfort_reactions",
     "daily_exposure",
     "digital_error",
@@ -753,10 +754,11 @@ class DailyExposure:
 
     ``a8 = k a_w sqrt(T_exp / 8 h)`` (m/s^2); ``vdv_day = k VDV (T_exp / T_meas)^(1/4)``
     (m/s^1.75), with the axis factor ``k`` (``axis_factor``: 1.4 for Wd, 1 for Wk, see
-    :data:`DIRECTIVE_FACTORS`); times (s) of exposure at this a_w to reach the action and limit
-    values, ``8 h (value / (k a_w))^2`` and ``T_meas (value / (k VDV))^4``; each verdict is "below action value",
-    "above action value" or "above limit value" (a value equal to a threshold counts as above);
-    ``verdict`` is the worse of the two.
+    :data:`DIRECTIVE_FACTORS`; ``weighting`` the one it was taken for, None when not named);
+    times (s) of exposure at this a_w to reach the action and limit values, ``8 h (value / (k
+    a_w))^2`` and ``T_meas (value / (k VDV))^4``; each verdict is "below action value", "above
+    action value" or "above limit value" (a value equal to a threshold counts as above);
+    ``verdict`` is the worse of the two. Several operations of a day: :func:`combined_exposure`.
     """
 
     a8: float
@@ -771,6 +773,7 @@ class DailyExposure:
     verdict: str
     limits: ExposureLimits = field(default_factory=ExposureLimits)
     axis_factor: float = 1.0
+    weighting: str | None = None
 
 
 _VERDICTS = ("below action value", "above action value", "above limit value")
@@ -859,4 +862,62 @@ def daily_exposure(
         verdict=worst,
         limits=lim,
         axis_factor=k,
+        weighting=weighting,
+    )
+
+
+def combined_exposure(parts: Any, *, limits: ExposureLimits | None = None) -> DailyExposure:
+    """The daily exposure of a day of several operations, each a :class:`DailyExposure` over its
+    own ``exposure_time`` (Directive 2002/44/EC, Annex A.1 and B.1):
+    ``A(8) = sqrt(sum_j A_j(8)^2)`` (that is ``sqrt(sum_j (k a_wj)^2 T_j / 8 h)``) and
+    ``VDV = (sum_j VDV_j^4)^(1/4)``, over ``sum_j T_j`` (at most 24 h).
+
+    The parts must be of one axis (one weighting, or all given without one): the Directive
+    takes the highest axis, not a sum across axes. ``limits`` defaults to the parts' own (which
+    must then agree). The times to the action and limit values are those of the same mix of
+    operations, all scaled together: ``T (value / A(8))^2`` and ``T (value / VDV)^4``."""
+    if isinstance(parts, DailyExposure):
+        raise TypeError("parts: expected a sequence of DailyExposure (one per operation), got one DailyExposure")
+    try:
+        items = list(parts)
+    except TypeError:
+        raise TypeError(f"parts: expected a sequence of DailyExposure, got {type(parts).__name__}") from None
+    if not items:
+        raise ValueError("parts: no operations")
+    for j, e in enumerate(items):
+        if not isinstance(e, DailyExposure):
+            raise TypeError(f"parts[{j}]: expected a DailyExposure, got {type(e).__name__}")
+    axes = {e.weighting for e in items}
+    if len(axes) > 1:
+        raise ValueError(
+            f"parts: operations of different weightings ({', '.join(sorted(str(a) for a in axes))}); the Directive's "
+            "exposure is the highest axis, each axis combined on its own"
+        )
+    if limits is None:
+        lim = items[0].limits
+        if any(e.limits != lim for e in items):
+            raise ValueError("limits: the parts have different exposure limits; give limits=")
+    elif isinstance(limits, ExposureLimits):
+        lim = limits
+    else:
+        raise TypeError(f"limits: expected ExposureLimits, got {type(limits).__name__}")
+    t_exp = check_exposure_time("exposure_time", math.fsum(e.exposure_time for e in items))
+    a8 = math.sqrt(math.fsum(e.a8 * e.a8 for e in items))
+    vdv = math.fsum(e.vdv_day**4 for e in items) ** 0.25
+    va = _verdict(a8, lim.a8_action, lim.a8_limit)
+    vv = _verdict(vdv, lim.vdv_action, lim.vdv_limit)
+    return DailyExposure(
+        a8=a8,
+        vdv_day=vdv,
+        exposure_time=t_exp,
+        time_to_a8_action=t_exp * (lim.a8_action / a8) ** 2 if a8 > 0 else math.inf,
+        time_to_a8_limit=t_exp * (lim.a8_limit / a8) ** 2 if a8 > 0 else math.inf,
+        time_to_vdv_action=t_exp * (lim.vdv_action / vdv) ** 4 if vdv > 0 else math.inf,
+        time_to_vdv_limit=t_exp * (lim.vdv_limit / vdv) ** 4 if vdv > 0 else math.inf,
+        verdict_a8=va,
+        verdict_vdv=vv,
+        verdict=_VERDICTS[max(_VERDICTS.index(va), _VERDICTS.index(vv))],
+        limits=lim,
+        axis_factor=items[0].axis_factor,
+        weighting=items[0].weighting,
     )
