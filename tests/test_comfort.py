@@ -510,6 +510,13 @@ def test_daily_exposure_takes_the_directive_axis_factors() -> None:
     # a bare a_w takes the factor of the weighting named, else none (taken as already scaled)
     assert cf.daily_exposure(0.5, 8 * 3600.0, weighting="Wd").a8 == pytest.approx(0.7, rel=1e-15)
     assert cf.daily_exposure(0.5, 8 * 3600.0).a8 == 0.5
+    assert cf.daily_exposure(0.5, 8 * 3600.0, weighting=cf.weighting("Wd")).a8 == pytest.approx(0.7, rel=1e-15)
+    # a weighting of the caller's own (not an ISO name) is taken as already scaled, k = 1
+    import dataclasses
+
+    custom = dataclasses.replace(cf.weighting("Wk"), name="Wk-custom")
+    own = cf.daily_exposure(cf.ride_metrics(x, 1 / fs, weighting=custom), 8 * 3600.0)
+    assert own.axis_factor == 1.0 and own.weighting == "Wk-custom"
     # no Directive exposure of a rotation, a seat back or motion sickness
     for w in ("We", "Wc", "Wf", "Wj", "Wb"):
         with pytest.raises(
@@ -576,6 +583,11 @@ def test_ride_inputs_are_checked_and_named() -> None:
         st.seat_transmissibility([-1.0, 1.0], st.SeatParameters.typical())
     with pytest.raises(TypeError, match=r"^seat: expected SeatParameters, got NoneType$"):
         st.seat_transmissibility([1.0], None)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match=r"^f: expected frequencies in Hz, got str$"):
+        st.seat_transmissibility("3", st.SeatParameters.typical())
+    with pytest.raises(ValueError, match=r"^f: entry 3 \(flat\) is not finite$"):
+        st.seat_transmissibility([[1.0, 2.0], [3.0, math.nan]], st.SeatParameters.typical())
+    assert st.seat_transmissibility(np.ones((2, 3)), st.SeatParameters.typical()).shape == (2, 3)  # any shape, kept
 
 
 def test_an_offset_larger_than_the_motion_warns() -> None:
@@ -589,7 +601,8 @@ def test_an_offset_larger_than_the_motion_warns() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         clean = cf.ride_metrics(x, dt)
-    with pytest.warns(cf.TractorFemWarning, match=r"^a: the samples' mean 9\.81 m/s\^2 is larger than their fluctuation"):
+        cf.ride_metrics(np.sin(np.pi * t / t[-1]), dt)  # one half-sine shock filling the record: mean 2.1 std
+    with pytest.warns(cf.TractorFemWarning, match=r"^a: the samples' mean 9\.81 m/s\^2 is over 3 times their fluctuation"):
         offset = cf.ride_metrics(x + 9.81, dt)
     assert offset.a_w > 1.2 * clean.a_w
 
@@ -602,9 +615,10 @@ def test_a_day_of_several_operations_combines_as_the_directive_says() -> None:
     day = cf.combined_exposure([plough, transport])
     a8 = math.sqrt((0.36 * 5 + 0.81 * 2) / 8)
     vdv = ((7.0 * 30**0.25) ** 4 + (9.0 * 12**0.25) ** 4) ** 0.25
-    assert day.a8 == pytest.approx(a8, rel=1e-15) and day.vdv_day == pytest.approx(vdv, rel=1e-15)
+    # both sides a few roundings (sums, sqrt, **0.25) of the same numbers: 1e-14
+    assert day.a8 == pytest.approx(a8, rel=1e-14) and day.vdv_day == pytest.approx(vdv, rel=1e-14)
     assert day.exposure_time == 7 * 3600.0 and day.weighting == "Wk" and day.axis_factor == 1.0
-    assert day.time_to_a8_action == pytest.approx(7 * 3600.0 * (0.5 / a8) ** 2, rel=1e-15)
+    assert day.time_to_a8_action == pytest.approx(7 * 3600.0 * (0.5 / a8) ** 2, rel=1e-14)
     assert day.verdict_a8 == "above action value" and day.verdict_vdv == "above action value"
     # one operation alone is its own exposure
     alone = cf.combined_exposure([plough])
@@ -614,7 +628,7 @@ def test_a_day_of_several_operations_combines_as_the_directive_says() -> None:
     # axes are not summed (the Directive takes the highest); a day is at most 24 h
     with pytest.raises(ValueError, match=r"^parts: operations of different weightings \(Wd, Wk\)"):
         cf.combined_exposure([plough, cf.daily_exposure(0.3, 3600.0, weighting="Wd")])
-    with pytest.raises(ValueError, match=r"^exposure_time: a daily exposure is at most 24 h"):
+    with pytest.raises(ValueError, match=r"^parts: the operations add up to 90000 s, more than a day \(24 h = 86400 s\)$"):
         cf.combined_exposure([plough] * 5)
     with pytest.raises(ValueError, match=r"^parts: no operations$"):
         cf.combined_exposure([])

@@ -1118,7 +1118,8 @@ def test_an_element_system_coefficient_is_judged_against_its_own_element():
 @pytest.mark.parametrize("decoupling", ["diagonal", "coupled"])
 def test_a_model_scaled_to_the_ends_of_float64_moves_as_the_unscaled_one(scale, decoupling):
     # M, B, K all times s leave the equations of motion unchanged, so x, v, a must not change
-    # beyond rounding (a few eps of the motion; 1e-13 leaves room for the ~1e3 steps' growth).
+    # beyond rounding: the scaled and unscaled runs round differently in each of the 5000 steps,
+    # by about eps each, and the march keeps its sums compensated, so 1e-13 of the motion.
     # Before, the checks' Frobenius norms and rates overflowed their squares: RuntimeWarnings
     # from numpy, and (c / 2m)^2 raised a bare OverflowError on tiny masses. The paper's
     # Rayleigh quotient is left out: it is not invariant under this scaling (B_i grows with s).

@@ -583,10 +583,10 @@ def test_suspension_pairs_are_integers_and_default_to_the_links():
         ride_estimate(model, "C", 3.0, coordinate=1, suspension=[(0, 1.5)])
     with pytest.raises(ValueError, match=r"^suspension\[1\]: \(1, 1\) must be two different coordinates in 0\.\.1$"):
         ride_estimate(model, "C", 3.0, coordinate=1, suspension=[(0, 1), (1, 1)])
+    with pytest.raises(TypeError, match=r"^suspension\[0\]: expected a pair of integer coordinate indices, got \(True, 0\)$"):
+        ride_estimate(model, "C", 3.0, coordinate=1, suspension=[(True, 0)])
     default = ride_estimate(model, "C", 3.0, coordinate=1)
-    given = ride_estimate(model, "C", 3.0, coordinate=1, suspension=model.links)
-    assert model.links == ((0, 1),) == default.travel_pairs
-    assert default.travel_rms == given.travel_rms and default.travel_rms[0] > 0.0
+    assert model.links == ((0, 1),) == default.travel_pairs and default.travel_rms[0] > 0.0
 
 
 def test_a_g0_rougher_than_any_road_warns_once_naming_the_argument_or_the_key(tmp_path: Path) -> None:

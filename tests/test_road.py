@@ -615,15 +615,17 @@ def test_a_uniform_profile_gives_the_slope_ahead_at_every_sample_as_a_non_unifor
     # floor((s - d0) / dx) rounds below at some samples (4.3 / 0.1 = 42.999...), which gave the
     # slope of the segment behind there; the module promises the segment ahead, as the
     # non-uniform search gives. Checked at every sample but the last and between samples.
-    d = np.linspace(0.0, 10.0, 101)
+    # Distances on the ideal grid d0 + i dx (linspace) and off it (0.3 as read from a file is
+    # not 3 * 0.1): both uniform to the profile's test, both must give the stored samples.
     h = np.cumsum(np.random.default_rng(3).normal(size=101)) * 1e-3
-    slopes = np.diff(h) / np.diff(d)
-    uniform = Road.from_arrays(d, h, speed=1.0)
-    at = d[:-1].copy()
-    np.testing.assert_array_equal(uniform.velocity(at), slopes)
-    mid = 0.5 * (d[:-1] + d[1:])
-    np.testing.assert_allclose(uniform.velocity(mid), slopes, rtol=1e-12)
-    np.testing.assert_allclose(uniform.displacement(at), h[:-1], rtol=0.0, atol=1e-15)
+    for d in (np.linspace(0.0, 10.0, 101), np.round(np.arange(101) * 0.1, 12)):
+        slopes = np.diff(h) / np.diff(d)
+        uniform = Road.from_arrays(d, h, speed=1.0)
+        at = d[:-1].copy()
+        np.testing.assert_array_equal(uniform.velocity(at), slopes)
+        mid = 0.5 * (d[:-1] + d[1:])
+        np.testing.assert_allclose(uniform.velocity(mid), slopes, rtol=1e-12)
+        np.testing.assert_array_equal(uniform.displacement(at), h[:-1])
 
 
 def test_a_bump_crossed_beyond_a_speed_history_is_judged_on_its_part_in_the_mesh():
@@ -642,8 +644,11 @@ def test_a_bump_crossed_beyond_a_speed_history_is_judged_on_its_part_in_the_mesh
         with pytest.warns(CoarseMeshWarning, match=r"^ground: the bump at .* less than 4 elements of h = 1 s"):
             history.check_mesh(t, "ground")
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # resolved: 400 elements of 10 ms over the 0.5 s in the mesh
-        Road.bump(0.0, 1.0, 0.05, speed=([0.0, 4.0], [1.0, 1.0]), start=0.5).check_mesh(np.linspace(0.0, 4.0, 401), "ground")
+        warnings.simplefilter("error")  # resolved: a 1 s crossing on elements of 10 ms, either way
+        fine = np.linspace(0.0, 4.0, 401)
+        for start in (0.5, 0.99):  # 0.99: 10 ms of the crossing in the mesh, but it lasts 1 s
+            Road.bump(0.0, 1.0, 0.05, speed=1.0, start=start).check_mesh(fine, "ground")
+            Road.bump(0.0, 1.0, 0.05, speed=([0.0, 4.0], [1.0, 1.0]), start=start).check_mesh(fine, "ground")
 
 
 def test_a_sine_pothole_refuses_an_edge():

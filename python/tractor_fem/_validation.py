@@ -96,6 +96,8 @@ def as_index_pairs(name: str, value: Any, n: int) -> tuple[tuple[int, int], ...]
     for k, p in enumerate(items):
         try:
             i, j = (operator.index(v) for v in p)
+            if any(isinstance(v, (bool, np.bool_)) for v in p):
+                raise TypeError
         except (TypeError, ValueError):
             raise TypeError(f"{name}[{k}]: expected a pair of integer coordinate indices, got {p!r}") from None
         if not (0 <= i < n and 0 <= j < n) or i == j:

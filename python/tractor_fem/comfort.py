@@ -47,6 +47,7 @@ __all__ = [
     "combined_exposure",
     "comfort_reactions",
     "daily_exposure",
+    "digital_at_step",
     "digital_error",
     "directive_factor",
     "ride_metrics",
@@ -360,6 +361,16 @@ def digital_error(w: Weighting | str, fs: float, *, sos: FloatArray | None = Non
     return float(np.max(np.abs(np.abs(hd) / np.abs(ha) - 1.0)))
 
 
+def digital_at_step(w: Weighting, dt: float, rtol: float = DEFAULT_DIGITAL_RTOL) -> DigitalWeighting:
+    """``w.digital(1 / dt)``, its refusal of a too coarse rate naming ``dt`` (the argument the
+    caller gave), not the design's ``fs``."""
+    try:
+        return w.digital(1.0 / dt, rtol=rtol)
+    except ValueError as exc:
+        text = str(exc)
+        raise ValueError(f"dt: {dt:g} s, fs = 1/dt = {text[4:]}" if text.startswith("fs: ") else text) from None
+
+
 class WeightingFilter:
     """A digital weighting that keeps its state (``sosfilt`` zi) between calls, so that a history
     fed in consecutive chunks gives the same output as one call (to rounding)."""
@@ -541,12 +552,7 @@ class MetricAccumulator:
         self.method = running_rms_method
         self.n_tau = max(1, round(self.tau / self.dt))
         self._weighting: Weighting | None = None if weighting is None else as_weighting("weighting", weighting)
-        try:
-            digital = None if self._weighting is None else self._weighting.digital(1.0 / self.dt, rtol=rtol)
-        except ValueError as exc:  # the design names fs; here the argument is dt
-            text = str(exc)
-            raise ValueError(f"dt: {self.dt:g} s, fs = 1/dt = {text[4:]}" if text.startswith("fs: ") else text) from None
-        self._filter = None if digital is None else digital.stream()
+        self._filter = None if self._weighting is None else digital_at_step(self._weighting, self.dt, rtol).stream()
         self._n = 0
         self._sum2 = _Kahan()
         self._sum4 = _Kahan()
@@ -646,16 +652,17 @@ def ride_metrics(
     rtol: float = DEFAULT_DIGITAL_RTOL,
 ) -> RideMetrics:
     """The :class:`RideMetrics` of the acceleration samples ``a`` (m/s^2) at time step ``dt`` (s),
-    weighted by ``weighting`` (None: ``a`` is already weighted). Same as feeding ``a`` to a
-    :class:`MetricAccumulator` in one chunk."""
+    weighted by ``weighting`` (None: ``a`` is already weighted). The same metrics as feeding
+    ``a`` to a :class:`MetricAccumulator` in one chunk; ``a`` must hold samples, and a mean over 3
+    times the fluctuation warns (the weighting filter starts from rest: an offset rings it)."""
     x = as_vector("a", a)
     if x.size == 0:
         raise ValueError("a: no samples")
     if weighting is not None:
         mean, spread = float(np.mean(x)), float(np.std(x))
-        if abs(mean) > spread:
+        if abs(mean) > 3.0 * spread:  # a half-sine shock filling the record: 2.1; gravity on 0.35 m/s^2: 28
             warnings.warn(
-                f"a: the samples' mean {mean:.4g} m/s^2 is larger than their fluctuation (standard deviation {spread:.4g}): "
+                f"a: the samples' mean {mean:.4g} m/s^2 is over 3 times their fluctuation (standard deviation {spread:.4g}): "
                 "the weighting filter starts from rest, so an offset (gravity in an accelerometer record?) rings its "
                 "high-pass and adds to every metric; subtract it first",
                 TractorFemWarning,
@@ -735,17 +742,25 @@ class ExposureLimits:
 DIRECTIVE_FACTORS: dict[str, float] = {"Wk": 1.0, "Wd": 1.4}
 
 
-def directive_factor(weighting: str | None) -> float:
-    """The Directive's factor k of accelerations weighted with ``weighting`` (a name of
-    :data:`DIRECTIVE_FACTORS`; None: already weighted and scaled by the caller, k = 1)."""
-    if weighting is None:
+def directive_factor(weighting: Any) -> float:
+    """The Directive's factor k of accelerations weighted with ``weighting`` (a name or a
+    :class:`Weighting`): :data:`DIRECTIVE_FACTORS` for Wk and Wd; None (already weighted and
+    scaled by the caller) and a weighting of the caller's own making (a name that is not one of
+    :func:`weighting_names`) take k = 1, as a bare a_w does. The ISO weightings of no Directive
+    axis (Wf, Wc, We, Wj, Wb) are refused."""
+    name = weighting.name if isinstance(weighting, Weighting) else weighting
+    if name is None:
         return 1.0
-    if weighting not in DIRECTIVE_FACTORS:
+    if not isinstance(name, str):
+        raise TypeError(f"weighting: expected a weighting name ('Wk' or 'Wd') or a Weighting, got {type(weighting).__name__}")
+    if name in DIRECTIVE_FACTORS:
+        return DIRECTIVE_FACTORS[name]
+    if name in weighting_names():
         raise ValueError(
             f"weighting: the daily exposure of Directive 2002/44/EC is defined for Wk (vertical, k = 1) and Wd "
-            f"(horizontal, k = 1.4) accelerations, got {weighting!r}; its a_w and VDV are in comfort.ride_metrics"
+            f"(horizontal, k = 1.4) accelerations, got {name!r}; its a_w and VDV are in comfort.ride_metrics"
         )
-    return DIRECTIVE_FACTORS[weighting]
+    return 1.0
 
 
 @dataclass(frozen=True)
@@ -790,7 +805,7 @@ def daily_exposure(
     vdv: float | None = None,
     measurement_time: float | None = None,
     limits: ExposureLimits | None = None,
-    weighting: str | None = None,
+    weighting: Weighting | str | None = None,
 ) -> DailyExposure:
     """Daily exposure for ``exposure_time`` (s, at most 24 h = 86 400 s) per day at the weighted
     r.m.s. ``a_w`` (m/s^2), or from a :class:`RideMetrics` (which supplies a_w, VDV, the
@@ -798,16 +813,19 @@ def daily_exposure(
     (s); when not given, the VDV is the estimate for a stationary signal, ``eVDV = 1.4 a_w
     T^(1/4)`` (BS 6841; valid only when the crest factor is small).
 
-    ``weighting`` (``"Wk"`` or ``"Wd"``; default the metrics' own, None for a bare ``a_w``)
-    sets the Directive's axis factor: 1.4 for the horizontal Wd, 1 for Wk. With None the
-    given values are taken as already scaled (the highest axis with its factor). Other
-    weightings (We, Wf, Wc, Wj, Wb) have no Directive exposure and are refused."""
+    ``weighting`` (``"Wk"`` or ``"Wd"``, a name or a :class:`Weighting`; default the metrics'
+    own, None for a bare ``a_w``) sets the Directive's axis factor (:func:`directive_factor`):
+    1.4 for the horizontal Wd, 1 for Wk. With None, or a weighting of the caller's own, the
+    given values are taken as already scaled (the highest axis with its factor). The ISO
+    weightings of no Directive axis (We, Wf, Wc, Wj, Wb) are refused."""
     lim = ExposureLimits() if limits is None else limits
     if not isinstance(lim, ExposureLimits):
         raise TypeError(f"limits: expected ExposureLimits, got {type(lim).__name__}")
     t_exp = check_exposure_time("exposure_time", exposure_time)
+    if isinstance(weighting, Weighting):
+        weighting = weighting.name
     if weighting is not None and not isinstance(weighting, str):
-        raise TypeError(f"weighting: expected a weighting name ('Wk' or 'Wd'), got {type(weighting).__name__}")
+        raise TypeError(f"weighting: expected a weighting name ('Wk' or 'Wd') or a Weighting, got {type(weighting).__name__}")
     if isinstance(a_w, RideMetrics):
         m = a_w
         aw = m.a_w
@@ -901,7 +919,9 @@ def combined_exposure(parts: Any, *, limits: ExposureLimits | None = None) -> Da
         lim = limits
     else:
         raise TypeError(f"limits: expected ExposureLimits, got {type(limits).__name__}")
-    t_exp = check_exposure_time("exposure_time", math.fsum(e.exposure_time for e in items))
+    t_exp = math.fsum(e.exposure_time for e in items)
+    if t_exp > MAX_EXPOSURE_TIME:
+        raise ValueError(f"parts: the operations add up to {t_exp:g} s, more than a day (24 h = {MAX_EXPOSURE_TIME:g} s)")
     a8 = math.sqrt(math.fsum(e.a8 * e.a8 for e in items))
     vdv = math.fsum(e.vdv_day**4 for e in items) ** 0.25
     va = _verdict(a8, lim.a8_action, lim.a8_limit)

@@ -317,7 +317,7 @@ def solve_coupled(
             "load: the accelerations need the load at the nodes (GaussPointLoad.nodal, InputLoad.nodal or "
             "InputLoad.nodal_inputs), or derivatives='none'"
         )
-    p.report_notes(stacklevel=2)
+    p.report_notes()
     diagnostics.check_coupled(
         model.mass,
         model.damping,
@@ -425,7 +425,7 @@ def solve_coupled_batch(
     n = p.n_elements
     count = int(p.first.shape[0])
     check_memory("the coupled batch", count * (n + 1) * d)
-    p.report_notes(stacklevel=2)
+    p.report_notes()
     diagnostics.check_coupled(
         model.mass, model.damping, model.stiffness, p.t1, p.t2, n, p.kind
     )  # continuous problem, phase drift

@@ -537,7 +537,7 @@ def solve_modal(
     if p.backend == "numpy":
         n_arrays += 8
     check_memory(f"n_elements={n}", n_arrays * (n + 1))
-    p.report_notes(stacklevel=2)
+    p.report_notes()
 
     notes: list[str] = list(p.notes)
     msg = _mesh_warning(_fastest_rate(m, c, k), p.h_max / p.order, "")
@@ -783,7 +783,7 @@ def solve_modal_batch(
         load_flat, load_gauss = _load_forms("load", load, p.t1, p.t2, n, p.nodes, p.order, count)
     n_out = 1 + (2 if p.derivatives != "none" else 0)
     check_memory(f"{count} systems x {n + 1} nodes", (n_out + 2) * count * (n + 1))
-    p.report_notes(stacklevel=2)
+    p.report_notes()
 
     all_notes: list[str] = list(p.notes)
     records: list[BatchWarning] = [BatchWarning(None, TractorFemWarning, text) for text in p.notes]

@@ -110,11 +110,14 @@ class SuspensionModel:
     @property
     def links(self) -> tuple[tuple[int, int], ...]:
         """Every pair ``(i, j)``, ``i < j``, of coordinates joined by a spring or a damper
-        (``K[i, j]`` or ``B[i, j]`` not 0), in row order: the default suspension deflections
-        ``x_i - x_j`` of :func:`~tractor_fem.forced_response`, :func:`~tractor_fem.frequency_response`
-        and the ride functions (``(0, 1), (1, 2), ...`` for a chain)."""
+        (``K[i, j]`` or ``B[i, j]`` above rounding, as in :meth:`contacts`), in row order: the
+        default suspension deflections ``x_i - x_j`` of :func:`~tractor_fem.forced_response`,
+        :func:`~tractor_fem.frequency_response` and the ride functions (``(0, 1), (1, 2), ...``
+        for a chain)."""
         k, b, n = self.stiffness, self.damping, self.n_dof
-        return tuple((i, j) for i in range(n) for j in range(i + 1, n) if k[i, j] != 0.0 or b[i, j] != 0.0)
+        # entries above rounding, as for contacts: a K formed by products can hold 1e-12 noise
+        tol_k, tol_b = (1e-12 * float(np.max(np.abs(a).sum(axis=1))) for a in (k, b))
+        return tuple((i, j) for i in range(n) for j in range(i + 1, n) if abs(k[i, j]) > tol_k or abs(b[i, j]) > tol_b)
 
     def contacts(self, ground_k: np.ndarray, ground_b: np.ndarray, scale: float = 1.0) -> tuple[tuple[int, int], ...]:
         """The pairs ``(c, j)`` where ground input ``j`` acts on coordinate ``c``: entries of its

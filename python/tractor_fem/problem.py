@@ -192,8 +192,9 @@ class Problem:
         element counts it cannot index, which would otherwise pre-empt that check's MemoryError)."""
         return _core.Mesh(t1=self.t1, t2=self.t2, n_elements=self.n_elements, nodes=self.nodes)
 
-    def report_notes(self, stacklevel: int = 3) -> None:
-        """Warn (``warn=True``) about the adjustments made while building the problem."""
+    def report_notes(self) -> None:
+        """Warn (``warn=True``) about the adjustments made while building the problem, at the
+        caller's line."""
         if self.warn:
             for note in self.notes:
                 warn_at_caller(note, TractorFemWarning)

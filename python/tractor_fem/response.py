@@ -97,8 +97,8 @@ class Response:
     against travel limits: ``suspension_deflection[:, k] = x[:, i] - x[:, j]`` for the pairs
     ``suspension_pairs[k] = (i, j)``, and ``tyre_deflection[:, k] = x[:, c] - z_j`` for the
     contacts ``contacts[k] = (c, j)`` (coordinate ``c`` tied to the ground of input ``j``:
-    a nonzero entry of ``K R`` or ``B R``); both are 0 at the static equilibrium, a negative
-    tyre deflection is a compression. All ``None`` for free vibration.
+    an entry of ``K R`` or ``B R`` above rounding, :meth:`~tractor_fem.SuspensionModel.contacts`);
+    a negative tyre deflection is a compression. All ``None`` for free vibration.
 
     ``decoupling_error``: how far the decoupling can move the motion over the horizon
     ``t[-1] - t[0]`` (:meth:`~tractor_fem.ModalAnalysis.decoupling_error`, 0.0 for
@@ -675,7 +675,10 @@ def _forcing(
                 f_gauss = _at_gauss(load_nodes, s) + g_gauss
             else:
                 f_gauss += g_gauss
-        contacts = model.contacts(kr, br, 1.0 if influence is None else float(np.max(np.abs(influence))))
+        # K R rounds at the scale of R; G_k and G_b given directly carry no such product (their
+        # reported influence K^-1 G_k is not what they were formed from)
+        direct = isinstance(ground, (tuple, list)) and len(ground) == 3
+        contacts = model.contacts(kr, br, 1.0 if influence is None or direct else float(np.max(np.abs(influence))))
     return _Forcing(
         t=t,
         nodal_given=f_nodes,

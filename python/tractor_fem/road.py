@@ -327,21 +327,23 @@ class SampledProfile(Profile):
         n = self.distance.size
         idx: NDArray[np.intp]
         if self._uniform:
-            d0, dx = self.distance[0], self._dx
-            idx = np.floor((s - d0) / dx).astype(np.intp)
-            # the quotient rounds: at a sample (4.3 / 0.1 = 42.99...) floor gives the segment
-            # behind; the segment of s is the one whose start d0 + i dx is at or below s
-            idx += d0 + (idx + 1) * dx <= s
-            idx -= d0 + idx * dx > s
-        else:
-            idx = np.searchsorted(self.distance, s, side="right") - 1
+            idx = np.floor((s - self.distance[0]) / self._dx).astype(np.intp)
+            np.clip(idx, 0, n - 2, out=idx)
+            # the quotient rounds, and stored distances (0.3 read from a file) are not on the
+            # ideal grid: at a sample floor can give the segment behind. The segment of s is the
+            # one whose stored start is at or below s, as the search below finds it.
+            ahead: NDArray[np.bool_] = (idx < n - 2) & (self.distance[np.minimum(idx + 1, n - 1)] <= s)
+            idx = idx + ahead.astype(np.intp)
+            behind: NDArray[np.bool_] = (idx > 0) & (self.distance[idx] > s)
+            out: NDArray[np.intp] = np.subtract(idx, behind.astype(np.intp), dtype=np.intp)
+            return out
+        idx = np.searchsorted(self.distance, s, side="right") - 1
         np.clip(idx, 0, n - 2, out=idx)
         return idx
 
     def height(self, s: FloatArray) -> FloatArray:
         i = self._segment(s)
-        s0 = self.distance[0] + i * self._dx if self._uniform else self.distance[i]
-        out: FloatArray = self.heights[i] + (s - s0) * self._slopes[i]
+        out: FloatArray = self.heights[i] + (s - self.distance[i]) * self._slopes[i]  # exact at the stored samples
         return out
 
     def slope(self, s: FloatArray) -> FloatArray:
@@ -828,6 +830,18 @@ class SpeedHistory:
         return float(self.times[i]) + tau
 
 
+def _crossing_time(speed: ConstantSpeed | SpeedHistory, d: float) -> float:
+    """``speed.time_at(d)``, continued beyond a speed history at its first and last speeds: how
+    long an event that the contact is on when the history begins (or still on when it ends)
+    takes to cross, as :meth:`Road.check_mesh` judges it (the same as at a constant speed)."""
+    t = speed.time_at(d)
+    if math.isfinite(t) or not isinstance(speed, SpeedHistory):
+        return t
+    if d < 0.0:
+        return float(speed.times[0]) + d / float(speed.speeds[0])
+    return float(speed.times[-1]) + (d - float(speed._cum[-1])) / float(speed.speeds[-1])
+
+
 def _same_speed(a: ConstantSpeed | SpeedHistory, b: ConstantSpeed | SpeedHistory) -> bool:
     if isinstance(a, ConstantSpeed) and isinstance(b, ConstantSpeed):
         return a.value == b.value
@@ -1212,11 +1226,8 @@ class Road:
                 )
                 continue
             for part, start, length in event._parts():
-                t_in, t_out = self.speed.time_at(start - base), self.speed.time_at(start + length - base)
-                # a crossing that begins before a speed history does (or ends after it) is
-                # judged on its part within the mesh: the history says nothing beyond
-                t_in, t_out = (t0 if t_in == -math.inf else t_in), (t1 if t_out == math.inf else t_out)
-                if t_out <= t0 or t_in >= t1 or not t_out > t_in:
+                t_in, t_out = _crossing_time(self.speed, start - base), _crossing_time(self.speed, start + length - base)
+                if t_out <= t0 or t_in >= t1:
                     continue  # crossed outside the mesh
                 # the elements i0 .. i1 - 1 overlap the crossing [t_in, t_out] within the mesh
                 i0 = int(np.searchsorted(tt, max(t_in, t0), side="right")) - 1

@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._validation import as_float, as_vector
-from .comfort import DEFAULT_DIGITAL_RTOL, Weighting, as_weighting
+from ._validation import as_float, as_real_array, as_vector
+from .comfort import DEFAULT_DIGITAL_RTOL, Weighting, as_weighting, digital_at_step
 from .model import SuspensionModel
 
 __all__ = [
@@ -141,7 +141,9 @@ def seat_transmissibility(f: Any, seat: SeatParameters) -> ComplexArray:
     ``(k + i w c) / (k - w^2 m + i w c)`` at ``f`` (Hz), w = 2 pi f."""
     if not isinstance(seat, SeatParameters):
         raise TypeError(f"seat: expected SeatParameters, got {type(seat).__name__}")
-    fa = as_vector("f", np.atleast_1d(np.asarray(f, dtype=np.float64))).reshape(np.shape(f))
+    fa = as_real_array("f", f, "frequencies in Hz")  # any shape, kept
+    if not np.all(np.isfinite(fa)):
+        raise ValueError(f"f: entry {int(np.flatnonzero(~np.isfinite(fa))[0])} (flat) is not finite")
     if np.any(fa < 0):
         raise ValueError("f: frequencies must be >= 0 Hz")
     w = 2.0 * math.pi * fa
@@ -163,7 +165,7 @@ def seat_from_histories(
         raise ValueError("a_seat: no samples")
     w = as_weighting("weighting", weighting)
     dt = as_float("dt", dt, positive=True)
-    digital = w.digital(1.0 / dt, rtol=rtol)
+    digital = digital_at_step(w, dt, rtol)
     rms_floor = float(np.sqrt(np.mean(digital.apply(fl) ** 2)))
     if rms_floor == 0.0:
         raise ValueError("a_floor: the weighted floor acceleration is zero")
