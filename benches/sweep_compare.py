@@ -34,7 +34,7 @@ def main() -> int:
     rows.append(("local (executor=None: thread pool, one chunk per thread)", local.wall_time, local.chunk_size, ""))
     t0 = time.perf_counter()
     with (
-        LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster,
         Client(cluster) as client,
     ):
         startup = time.perf_counter() - t0

@@ -27,7 +27,7 @@ def main() -> None:
     if ns.dask or ns.scheduler:
         from distributed import Client, LocalCluster  # type: ignore[import-untyped, unused-ignore]
 
-        cluster = None if ns.scheduler else LocalCluster(n_workers=ns.dask, threads_per_worker=1, dashboard_address=None)  # type: ignore[no-untyped-call]
+        cluster = None if ns.scheduler else LocalCluster(n_workers=ns.dask, threads_per_worker=1, dashboard_address=":0")  # type: ignore[no-untyped-call]
         with Client(ns.scheduler or cluster) as client:  # type: ignore[no-untyped-call]
             res = ride_sweep(grid, road_class="D", speeds=speeds, executor=client)
         if cluster is not None:

@@ -550,7 +550,7 @@ def test_sweep_on_a_dask_local_cluster() -> None:
     grid = {"k1": [6000.0, 9000.0], "b1": [300.0, 1200.0]}
     local = ride_sweep(grid, road_class=["C", "E"], speeds=[3.0])
     with (
-        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,  # type: ignore[no-untyped-call]
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster,  # type: ignore[no-untyped-call]
         Client(cluster) as client,  # type: ignore[no-untyped-call]
     ):
         remote = ride_sweep(grid, road_class=["C", "E"], speeds=[3.0], executor=client, cases_per_task=3)

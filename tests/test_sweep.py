@@ -259,7 +259,7 @@ def test_dask_local_cluster_identical_to_local(tmp_path):
     grid2 = {**grid, "b2": [1.0, 2.0]}  # 32 one-case chunks: more than the 16 tasks a stream keeps in flight
     local2 = tf.sweep(grid2, **KW)
     with (
-        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster,
         Client(cluster) as client,
     ):
         remote = tf.sweep(grid, **{**KW, "execution": run(executor=client, chunk_size=3)})
@@ -287,7 +287,7 @@ def test_dask_lost_worker_loses_only_its_case():
     grid = {"k1": [5000.0, 7500.0, 10000.0, 12500.0, 15000.0, 17500.0]}
     with (
         dask.config.set({"distributed.scheduler.allowed-failures": 0}),
-        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster,
         Client(cluster) as client,
     ):
         res = tf.sweep(
@@ -327,7 +327,7 @@ def test_cli_sweep_on_a_dask_scheduler(tmp_path):
 
     local = run_cli("sweep", str(SMALL), "--out", str(tmp_path / "local"), "--no-progress")
     assert local.returncode == 0, local.stderr
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         res = run_cli(
             "sweep", str(SMALL), "--out", str(tmp_path / "dask"), "--no-progress", "--scheduler", cluster.scheduler_address
         )
