@@ -185,10 +185,12 @@ class BatchSolution(_NodeTimes):
     def ok(self) -> npt.NDArray[np.bool_]:
         return np.array([e is None for e in self.errors], dtype=bool)
 
-    def raise_first_error(self) -> None:
+    def raise_first_error(self, label: str = "system", first: int = 0) -> None:
+        """Raise the first system's error, prefixed ``"{label} {i + first}: "`` (``free_response``
+        names modes from 1)."""
         for i, e in enumerate(self.errors):
             if e is not None:
-                raise type(e)(f"system {i}: {e}") from e
+                raise type(e)(f"{label} {i + first}: {e}") from e
 
 
 def element_matrix(mass: float, damping: float, omega2: float, h: float) -> FloatArray:

@@ -115,9 +115,15 @@ class SuspensionModel:
         :func:`~tractor_fem.frequency_response` and the ride functions (``(0, 1), (1, 2), ...``
         for a chain)."""
         k, b, n = self.stiffness, self.damping, self.n_dof
-        # entries above rounding, as for contacts: a K formed by products can hold 1e-12 noise
-        tol_k, tol_b = (1e-12 * float(np.max(np.abs(a).sum(axis=1))) for a in (k, b))
+        tol_k, tol_b = self._rounding(1.0)  # a K formed by products can hold 1e-12 noise
         return tuple((i, j) for i in range(n) for j in range(i + 1, n) if abs(k[i, j]) > tol_k or abs(b[i, j]) > tol_b)
+
+    def _rounding(self, scale: float) -> tuple[float, float]:
+        """Entries of K (and of maps formed from it) at or below ``1e-12`` of its largest absolute
+        row sum times ``max(1, scale)`` are rounding, not springs; the same for B."""
+        big = max(1.0, float(scale))
+        k, b = (1e-12 * float(np.max(np.abs(a).sum(axis=1))) * big for a in (self.stiffness, self.damping))
+        return k, b
 
     def contacts(self, ground_k: np.ndarray, ground_b: np.ndarray, scale: float = 1.0) -> tuple[tuple[int, int], ...]:
         """The pairs ``(c, j)`` where ground input ``j`` acts on coordinate ``c``: entries of its
@@ -127,9 +133,7 @@ class SuspensionModel:
         rounding noise (no ground spring: ``K @ 1`` of 3.6e-12) is no contact; ``tyre_deflection``
         of :func:`~tractor_fem.forced_response` and the ``"tyre"`` outputs of
         :func:`~tractor_fem.frequency_response` take these pairs."""
-        big = max(1.0, float(scale))
-        tol_k = 1e-12 * float(np.max(np.abs(self.stiffness).sum(axis=1))) * big
-        tol_b = 1e-12 * float(np.max(np.abs(self.damping).sum(axis=1))) * big
+        tol_k, tol_b = self._rounding(scale)
         d, m = ground_k.shape
         return tuple((c, j) for j in range(m) for c in range(d) if abs(ground_k[c, j]) > tol_k or abs(ground_b[c, j]) > tol_b)
 

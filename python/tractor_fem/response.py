@@ -363,9 +363,7 @@ def forced_response(
         # the core refuses non-finite inputs of the load, or overflows on a load beyond float64:
         # name the ground input instead
         forcing.check_deferred()
-    for i, err in enumerate(batch.errors):
-        if err is not None:  # as batch.raise_first_error, naming the mode (1-based) instead of the system
-            raise type(err)(f"mode {i + 1}: {err}") from err
+    batch.raise_first_error(label="mode", first=1)
     keep = output_nodes(output_every, batch.eta.shape[1])
     resp = response_from_batch(
         modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped, output=keep,
@@ -632,7 +630,7 @@ def _forcing(
     inputs_nodal: _Array | None = None
     deferred: list[tuple[str, _Array]] = []
     if form is not None:
-        influence, kr, br, inputs, names = form
+        influence, kr, br, inputs, names, scale = form
         if not damped:  # ground dampers given directly (G_b) go with the model's
             br = np.zeros_like(br)
         zs, zds, zgs, zdgs = [], [], [], []
@@ -675,10 +673,7 @@ def _forcing(
                 f_gauss = _at_gauss(load_nodes, s) + g_gauss
             else:
                 f_gauss += g_gauss
-        # K R rounds at the scale of R; G_k and G_b given directly carry no such product (their
-        # reported influence K^-1 G_k is not what they were formed from)
-        direct = isinstance(ground, (tuple, list)) and len(ground) == 3
-        contacts = model.contacts(kr, br, 1.0 if influence is None or direct else float(np.max(np.abs(influence))))
+        contacts = model.contacts(kr, br, scale)
     return _Forcing(
         t=t,
         nodal_given=f_nodes,
@@ -708,8 +703,10 @@ def _matrix_of(name: str, value: Any, d: int) -> _Array:
     return out
 
 
-def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _Array, _Array, list[Any], list[str]]:
-    """``(R, G_k, G_b, inputs, names)`` of a ``ground=`` argument: the load is ``G_k z + G_b z'``.
+def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _Array, _Array, list[Any], list[str], float]:
+    """``(R, G_k, G_b, inputs, names, scale)`` of a ``ground=`` argument: the load is ``G_k z + G_b z'``;
+    ``scale`` the rounding scale of the ground maps for :meth:`SuspensionModel.contacts` (the largest
+    entry of a given ``R``: ``K R`` rounds at it; 1 where the maps are not such a product).
 
     One input: ``R = 1``; ``(R, inputs)``: ``G_k = K R``, ``G_b = B R``; ``(G_k, G_b, inputs)``:
     the ground springs (N/m) and dampers (N s/m) of each input given directly (what several
@@ -718,7 +715,7 @@ def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _A
     d = model.n_dof
     if isinstance(ground, GroundInput) or not isinstance(ground, tuple) or len(ground) not in (2, 3):
         ones = np.ones((d, 1))
-        return ones, model.stiffness @ ones, model.damping @ ones, [ground], ["ground"]
+        return ones, model.stiffness @ ones, model.damping @ ones, [ground], ["ground"], 1.0
     form = "(influence_matrix, inputs)" if len(ground) == 2 else "(ground_stiffness, ground_damping, inputs)"
     *matrices, raw = ground
     if isinstance(matrices[0], GroundInput) or callable(matrices[0]):
@@ -733,9 +730,11 @@ def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _A
         raise TypeError(f"ground: {form}: inputs must be a sequence, one per column") from None
     names = [f"ground[{len(ground) - 1}][{j}]" for j in range(len(inputs))]
     influence: _Array | None
+    scale = 1.0
     if len(ground) == 2:
         influence = _matrix_of("ground: influence_matrix", matrices[0], d)
         kr, br = model.stiffness @ influence, model.damping @ influence
+        scale = float(np.max(np.abs(influence), initial=0.0))
     else:
         kr = _matrix_of("ground: ground_stiffness", matrices[0], d)
         br = _matrix_of("ground: ground_damping", matrices[1], d)
@@ -747,7 +746,7 @@ def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _A
             influence = None
     if len(inputs) != kr.shape[1]:
         raise ValueError(f"ground: {kr.shape[1]} influence columns but {len(inputs)} inputs")
-    return influence, kr, br, inputs, names
+    return influence, kr, br, inputs, names, scale
 
 
 def decoupling_warning_head(decoupling: str, subject: str) -> str:
