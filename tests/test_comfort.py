@@ -8,6 +8,7 @@ half-sine shock, and the Directive's formulas evaluated by hand.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -573,6 +574,11 @@ def test_ride_inputs_are_checked_and_named() -> None:
         cf.ride_metrics([0.0, math.nan] * 1000, 1e-3)
     with pytest.raises(ValueError, match=r"^dt: 0\.00666667 s, fs = 1/dt = 150 Hz is at or below twice"):
         cf.ride_metrics(np.zeros(3000), 1 / 150)
+    # the warning of a coarse rate names dt too, at the caller's line (it said "fs: 500 Hz", at
+    # a line of comfort.py)
+    with pytest.warns(cf.CoarseSamplingWarning, match=r"^dt: 0\.002 s, fs = 1/dt = 500 Hz gives 5 samples") as rec:
+        cf.ride_metrics(np.zeros(3000), 1 / 500)
+    assert [Path(w.filename).resolve() for w in rec] == [Path(__file__).resolve()]
     with pytest.raises(ValueError, match=r"^method: expected 'linear' or 'exponential', got 'foo'$"):
         cf.running_rms(np.zeros(10), 1e-3, method="foo")
     with pytest.raises(ValueError, match=r"^a_seat: no samples$"):

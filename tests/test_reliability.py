@@ -1214,6 +1214,10 @@ def test_road_coverage_errors_name_the_input_and_solver_warnings_the_callers_lin
         warnings.simplefilter("ignore", tf.road.CoarseProfileWarning)
         with pytest.raises(ValueError, match=r"^ground\[1\]\[0\]: the road profile reaches s = 3 m"):
             tf.forced_response(PAPER, (0, 6), 100, initial=([0, 0], [0, 0]), ground=(np.eye(2), [front, front.at_offset(1.0)]))
+    # a speed history that ends before the run: named by the input too (it said "t: ...")
+    history = tf.Road.harmonic(0.01, 2.0, speed=([0.0, 4.0], [1.0, 2.0]))
+    with pytest.raises(ValueError, match=r"^ground: 6\.0 s is outside the speed history \(0\.0 s to 4\.0 s\)$"):
+        tf.forced_response(PAPER, (0, 6), 100, initial=([0, 0], [0, 0]), ground=history)
     for decoupling in ("diagonal", "coupled"):
         with pytest.warns(tf.CoarseMeshWarning) as record:
             tf.free_response(PAPER, (0, 50), 200, initial=([0.05, 0.02], [0, 0]), decoupling=decoupling)

@@ -30,7 +30,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ._validation import as_float, as_vector
-from .errors import TractorFemWarning
+from .errors import TractorFemWarning, warn_at_caller
 
 __all__ = [
     "DEFAULT_DIGITAL_RTOL",
@@ -300,20 +300,25 @@ class DigitalWeighting:
     @classmethod
     def design(cls, w: Weighting, fs: float, *, rtol: float = DEFAULT_DIGITAL_RTOL) -> DigitalWeighting:
         fs = as_float("fs", fs, positive=True)
+        return cls._design(w, fs, rtol, f"fs: {fs:g} Hz")
+
+    @classmethod
+    def _design(cls, w: Weighting, fs: float, rtol: float, rate: str) -> DigitalWeighting:
+        """:meth:`design` at the checked rate ``fs``; ``rate`` opens the error and the warning
+        about it (at the caller's line), naming the argument the caller gave (``"fs: 500 Hz"``)."""
         rtol = as_float("rtol", rtol, positive=True)
         if fs <= 2.0 * w.f2:
-            raise ValueError(f"fs: {fs:g} Hz is at or below twice the upper band limit f2 = {w.f2:g} Hz of {w.name}")
+            raise ValueError(f"{rate} is at or below twice the upper band limit f2 = {w.f2:g} Hz of {w.name}")
         sos = _design_sos(w, fs)
         err = digital_error(w, fs, sos=sos)
         if err > rtol:
             n_have = fs / w.f2
             n_need = n_have * math.sqrt(err / rtol)  # the error falls as 1 / N^2
-            warnings.warn(
-                f"fs: {fs:g} Hz gives {n_have:.3g} samples per cycle at f2 = {w.f2:g} Hz; the digital {w.name} deviates "
+            warn_at_caller(
+                f"{rate} gives {n_have:.3g} samples per cycle at f2 = {w.f2:g} Hz; the digital {w.name} deviates "
                 f"from the analog weighting by up to {100 * err:.3g} % over [{w.band[0]:g}, {w.band[1]:g}] Hz "
                 f"(rtol {100 * rtol:g} % needs about {n_need:.3g} samples per cycle, fs >= {n_need * w.f2:.4g} Hz)",
                 CoarseSamplingWarning,
-                stacklevel=3,
             )
         sos.setflags(write=False)
         return cls(w, fs, sos, err)
@@ -362,13 +367,10 @@ def digital_error(w: Weighting | str, fs: float, *, sos: FloatArray | None = Non
 
 
 def digital_at_step(w: Weighting, dt: float, rtol: float = DEFAULT_DIGITAL_RTOL) -> DigitalWeighting:
-    """``w.digital(1 / dt)``, its refusal of a too coarse rate naming ``dt`` (the argument the
-    caller gave), not the design's ``fs``."""
-    try:
-        return w.digital(1.0 / dt, rtol=rtol)
-    except ValueError as exc:
-        text = str(exc)
-        raise ValueError(f"dt: {dt:g} s, fs = 1/dt = {text[4:]}" if text.startswith("fs: ") else text) from None
+    """``w.digital(1 / dt)``, its refusal of a too coarse rate and its warning of a coarse one
+    naming ``dt`` (the argument the caller gave), not the design's ``fs``."""
+    fs = 1.0 / dt
+    return DigitalWeighting._design(w, fs, rtol, f"dt: {dt:g} s, fs = 1/dt = {fs:g} Hz")
 
 
 class WeightingFilter:

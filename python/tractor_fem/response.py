@@ -542,12 +542,8 @@ def _ground_input(
     ``at_nodes``, in the order they are checked."""
     if isinstance(value, Road):
         # user -> forced_response -> _forcing -> here -> check_spacing / check_mesh
-        try:
-            value.check_spacing(t, stacklevel=5)
-            value.check_mesh(t, name, stacklevel=5)
-        except ValueError as exc:  # the road names its own argument t: here the input is the user's
-            text = str(exc)
-            raise ValueError(f"{name}: {text[3:] if text.startswith('t: ') else text}") from None
+        value.check_spacing(t, name=name, stacklevel=5)
+        value.check_mesh(t, name, stacklevel=5)
     if isinstance(value, GroundInput):
         z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,), check_finite=False)
         zd = evaluate_load(f"{name}.velocity", value.velocity, t, (t.size,), check_finite=False)

@@ -753,7 +753,8 @@ class ConstantSpeed:
     def time_range(self) -> tuple[float, float]:
         return -math.inf, math.inf
 
-    def travelled(self, t: FloatArray) -> FloatArray:
+    def travelled(self, t: FloatArray, name: str = "t") -> FloatArray:
+        """Distance (m) travelled at the times ``t`` (s); ``name`` names ``t`` in errors."""
         out: FloatArray = self.value * t
         return out
 
@@ -792,17 +793,18 @@ class SpeedHistory:
     def time_range(self) -> tuple[float, float]:
         return float(self.times[0]), float(self.times[-1])
 
-    def _check(self, t: FloatArray) -> NDArray[np.intp]:
+    def _check(self, t: FloatArray, name: str = "t") -> NDArray[np.intp]:
         t0, t1 = self.time_range
         if t.size and (float(np.min(t)) < t0 or float(np.max(t)) > t1):
             bad = float(np.min(t)) if float(np.min(t)) < t0 else float(np.max(t))
-            raise ValueError(f"t: {bad} s is outside the speed history ({t0} s to {t1} s)")
+            raise ValueError(f"{name}: {bad} s is outside the speed history ({t0} s to {t1} s)")
         i = np.searchsorted(self.times, t, side="right") - 1
         np.clip(i, 0, self.times.size - 2, out=i)
         return i
 
-    def travelled(self, t: FloatArray) -> FloatArray:
-        i = self._check(t)
+    def travelled(self, t: FloatArray, name: str = "t") -> FloatArray:
+        """Distance (m) travelled at the times ``t`` (s); ``name`` names ``t`` in errors."""
+        i = self._check(t, name)
         tau = t - self.times[i]
         dt = self.times[i + 1] - self.times[i]
         acc = (self.speeds[i + 1] - self.speeds[i]) / dt
@@ -1076,12 +1078,18 @@ class Road:
     # ---- the protocol --------------------------------------------------------------------
     def position(self, t: Any) -> FloatArray:
         """Contact position ``p(t)`` (m) along the profile."""
-        tt = as_vector("t", np.atleast_1d(np.asarray(t, dtype=np.float64)))
-        out: FloatArray = (self.start - self.offset) + self.speed.travelled(tt)
+        return self._position(t, "t")
+
+    def _position(self, t: Any, name: str) -> FloatArray:
+        """:meth:`position`, its errors naming the times ``name``."""
+        tt = as_vector(name, np.atleast_1d(np.asarray(t, dtype=np.float64)))
+        out: FloatArray = (self.start - self.offset) + self.speed.travelled(tt, name)
         return out
 
-    def _covered_position(self, t: Any) -> FloatArray:
-        p = self.position(t)
+    def _covered_position(self, t: Any, name: str = "t") -> FloatArray:
+        """:meth:`position`, or the one-line error (naming the times ``name``) of a contact
+        driven beyond the profile."""
+        p = self._position(t, name)
         lo, hi = self.profile.extent
         if p.size:
             tol = 1e-9 * max(1.0, abs(lo), abs(hi))
@@ -1089,12 +1097,12 @@ class Road:
             t_enter, t_leave = self.time_covered
             if p_max > hi + tol:
                 raise ValueError(
-                    f"t: the road profile reaches s = {hi:.6g} m (t = {t_leave:.6g} s at this speed) but the contact "
+                    f"{name}: the road profile reaches s = {hi:.6g} m (t = {t_leave:.6g} s at this speed) but the contact "
                     f"is driven to s = {p_max:.6g} m; lengthen the profile or shorten the horizon"
                 )
             if p_min < lo - tol:
                 raise ValueError(
-                    f"t: the road profile starts at s = {lo:.6g} m (t = {t_enter:.6g} s at this speed) but the "
+                    f"{name}: the road profile starts at s = {lo:.6g} m (t = {t_enter:.6g} s at this speed) but the "
                     f"contact is at s = {p_min:.6g} m; start further along (start=) or extend the profile"
                 )
             np.clip(p, lo, hi, out=p)
@@ -1151,12 +1159,15 @@ class Road:
         zd = self.profile.slope(s) * self.speed.speed(tt)
         return RoadSample(tt, s, z, zd)
 
-    def check_spacing(self, t: Any, *, stacklevel: int = 2) -> None:
+    def check_spacing(self, t: Any, *, name: str = "t", stacklevel: int = 2) -> None:
         """Warn (:class:`CoarseProfileWarning`) when a measured profile's sample spacing is longer
         than the road any element of the time nodes ``t`` (s, increasing) covers, naming both;
-        as :meth:`sample` does. ``stacklevel`` as ``warnings.warn`` would take it here."""
-        tt = as_vector("t", t)
-        self._warn_coarse(tt, self._covered_position(tt), stacklevel=stacklevel)
+        as :meth:`sample` does. A contact driven beyond the profile (or the speed history) is the
+        one-line ``ValueError`` of :meth:`displacement`, opening with ``name`` (the input the
+        caller gave, e.g. ``"ground[1][0]"``). ``stacklevel`` as ``warnings.warn`` would take it
+        here."""
+        tt = as_vector(name, t)
+        self._warn_coarse(tt, self._covered_position(tt, name), stacklevel=stacklevel)
 
     def _warn_coarse(self, tt: FloatArray, s: FloatArray, *, stacklevel: int) -> None:
         """The warning of :meth:`check_spacing`; ``stacklevel`` as ``warnings.warn`` would take it
