@@ -357,3 +357,62 @@ def test_a_loaded_coupled_two_point_problem_beyond_float64_is_refused_with_its_r
     m = tf.SuspensionModel(mass=[[1.0]], damping=[[2.0]], stiffness=[[1.0]])
     with pytest.raises(tf.SingularSystemError, match=r"loaded two-point problem .* e\^-100 against the load's response"):
         tf.forced_response(m, (0.0, 100.0), n, boundary=([1.0], [f]), load=np.full((n + 1, 1), f), decoupling="coupled", order=3)
+
+
+# ---- stability of the time elements --------------------------------------------------------
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_element_growth_is_the_decay_of_the_solvers_own_march(order):
+    # A damped mode at omega h = 1 (complex roots z, conj(z)): the solver's nodal values obey
+    # Q_j = eta_{j+1}^2 - 2 Re(z) eta_{j+1} eta_j + |z|^2 eta_j^2 = const |z|^(2 j), so the
+    # ratio of Q over many elements measures |z| of the rows the solver marched.
+    c, k, n = 0.6, 1.0, 400
+    warnings.simplefilter("ignore", tf.CoarseMeshWarning)  # omega h = 1: coarse by design
+    rho = dg.element_growth(1.0, c, k, 1.0, order)
+    e = np.array(tf.element_matrix(1.0, c, k, 1.0, order=order))
+    z = np.roots([e[0, 1], e[1, 1] + e[0, 0], e[1, 0]])
+    assert np.iscomplexobj(z) and abs(z[0]) == pytest.approx(rho, rel=1e-12)
+    eta = tf.solve_modal(omega2=k, damping=c, t_span=(0.0, n), n_elements=n, initial=(1.0, 0.0), order=order).eta
+    q = eta[1:] ** 2 - 2.0 * z[0].real * eta[1:] * eta[:-1] + rho**2 * eta[:-1] ** 2
+    measured = (q[300] / q[10]) ** (1.0 / (2 * 290))
+    assert measured == pytest.approx(rho, rel=1e-9)
+    assert rho == pytest.approx(math.exp(-0.3), abs=0.05)  # the exact decay per element e^(-c h / 2)
+
+
+def test_linear_elements_are_stable_up_to_omega_h_sqrt_12():
+    # The rows of undamped linear elements: (1 + s/6) (eta_{i-1} + eta_{i+1}) = (2 - 2 s/3) eta_i,
+    # s = (omega h)^2; complex roots on the unit circle iff s < 12.
+    limit = math.sqrt(12.0)
+    assert dg.element_growth(1.0, 0.0, (limit * (1 - 1e-6)) ** 2, 1.0, 1) == pytest.approx(1.0, abs=1e-12)
+    assert dg.element_growth(1.0, 0.0, (limit * (1 + 1e-3)) ** 2, 1.0, 1) > 1.0 + 1e-3
+    # at any damping (an overdamped mode's fast root tends to -1 and passes it at the same limit)
+    for c in (0.6, 50.0, 500.0):
+        assert dg.element_growth(1.0, c, (limit * 0.999) ** 2, 1.0, 1) <= 1.0
+        assert dg.element_growth(1.0, c, (limit * 1.01) ** 2, 1.0, 1) > 1.0
+    # scale-free: the same rows for m, c, k and h scaled together
+    assert dg.element_growth(1e-200, 0.6e-200, 16e-200, 1.0, 2) == dg.element_growth(1.0, 0.6, 16.0, 1.0, 2)
+
+
+@pytest.mark.parametrize(("order", "omega_h"), [(1, 3.5), (2, 3.4), (2, 10.0), (3, 30.0)])
+def test_a_mesh_the_elements_cannot_march_stably_is_refused(order, omega_h):
+    # Before: CoarseMeshWarnings and max|eta| of 2.6e28 (order 1, 3.5), 8.2e16 (order 2, 3.4),
+    # 5.2e191 (order 2, 10) or an overflow error (order 3, 30), on 400 undamped elements.
+    n = 400
+    warnings.simplefilter("ignore", tf.CoarseMeshWarning)  # (the rate * h warning comes first)
+    with pytest.raises(tf.UnstableMeshError, match=r"^mesh too coarse to be stable for the mode: elements of degree"):
+        tf.solve_modal(omega2=omega_h**2, damping=0.0, t_span=(0.0, n), n_elements=n, initial=(1.0, 0.0), order=order)
+    with pytest.raises(tf.UnstableMeshError, match=r"^mode 1: mesh too coarse to be stable"):
+        tf.free_response(
+            tf.SuspensionModel.chain([1.0], [], [], [omega_h**2], [0.0]), (0.0, n), n, initial=([1.0], [0.0]), order=order
+        )
+
+
+@pytest.mark.parametrize(("order", "omega_h"), [(1, 3.4), (2, 3.0), (2, 6.0), (3, 10.0)])
+def test_a_coarse_but_stable_mesh_is_warned_and_bounded(order, omega_h):
+    # Stable rows (|z| = 1 undamped): the march stays within the start's energy bound, however
+    # coarse (its phase is wrong: a CoarseMeshWarning says so).
+    n = 400
+    with pytest.warns(tf.CoarseMeshWarning):
+        s = tf.solve_modal(omega2=omega_h**2, damping=0.0, t_span=(0.0, n), n_elements=n, initial=(1.0, 0.0), order=order)
+    assert np.max(np.abs(s.eta)) < 10.0

@@ -174,32 +174,30 @@ def test_parameter_ratio_1e12_resolved_mesh_is_accurate_and_coarse_mesh_refuses_
     np.testing.assert_allclose(r.x[:, 1], 1.0, atol=1e-9)  # the heavy mass barely moves
     c = tf.solve_coupled(RATIO_1E12, t_span=(0.0, 1e-3), n_elements=20_000, initial=([0.0, 1.0], [0.0, 0.0]))
     np.testing.assert_allclose(c.x, r.x, atol=1e-6)
-    # omega h = 1000: a warning and then a clear overflow error, never NaN.
-    with pytest.warns(tf.CoarseMeshWarning), pytest.raises(tf.SolutionOverflowError, match="mode 2: overflow"):
+    # omega h = 1000: the elements carry a solution growing 3.73-fold per element (linear
+    # elements are stable for omega h < sqrt(12)): refused before the solve, on every path
+    # (it was a warning, then an overflow error after the march had run away).
+    stable = "mesh too coarse to be stable for the mode: elements of degree 1 at omega h = 1e\\+03"
+    with pytest.raises(tf.UnstableMeshError, match=f"^mode 2: {stable}"):
         tf.free_response(RATIO_1E12, (0.0, 1.0), 1000, initial=([1.0, 1.0], [0.0, 0.0]))
-    with pytest.raises(tf.SolutionOverflowError, match="not representable in float64"):
+    with pytest.raises(tf.UnstableMeshError, match=f"^eigenvalues -?0 \\+/- 1e\\+06i 1/s: {stable}"):
         tf.solve_coupled(RATIO_1E12, t_span=(0.0, 1.0), n_elements=1000, initial=([1.0, 1.0], [0.0, 0.0]))
     # The solution's own error, at its first node that is not finite, whether the rates are
-    # recovered (their finiteness then stands for the nodes') or not, free and driven.
+    # recovered (their finiteness then stands for the nodes') or not, free and driven: a
+    # resolved mesh (omega h = 0.016) from a state whose motion exceeds float64.
+    unit = tf.SuspensionModel.two_dof(m1=1.0, m2=1.0, k1=1.0, k2=1.0, b1=0.0, b2=0.0)
+    start = ([1.7e308, 0.0], [1.7e308, 0.0])
     messages = set()
     for rates in ({}, {"derivatives": "none"}):
         with pytest.raises(
             tf.SolutionOverflowError, match=r"coupled solution is not representable in float64 \(first at node \d+\)"
         ) as e:
-            tf.solve_coupled(RATIO_1E12, t_span=(0.0, 1.0), n_elements=1000, initial=([1.0, 1.0], [0.0, 0.0]), **rates)
+            tf.solve_coupled(unit, t_span=(0.0, 10.0), n_elements=1000, initial=start, **rates)
         messages.add(str(e.value))
         with pytest.raises(
             tf.SolutionOverflowError, match=r"coupled solution is not representable in float64 \(first at node \d+\)"
         ) as e:
-            tf.forced_response(
-                RATIO_1E12,
-                (0.0, 1.0),
-                1000,
-                initial=([1.0, 1.0], [0.0, 0.0]),
-                ground=np.zeros(1001),
-                decoupling="coupled",
-                **rates,
-            )
+            tf.forced_response(unit, (0.0, 10.0), 1000, initial=start, ground=np.zeros(1001), decoupling="coupled", **rates)
         messages.add(str(e.value))
     assert len(messages) == 1, messages
 
@@ -706,7 +704,7 @@ def test_free_response_on_random_chains_is_finite_or_a_documented_error(masses, 
         warnings.simplefilter("ignore", tf.TractorFemWarning)
         try:
             r = tf.free_response(model, (0.0, 2.0), n, decoupling=decoupling, **{kind: cond})
-        except (tf.SingularSystemError, tf.SolutionOverflowError):
+        except (tf.SingularSystemError, tf.SolutionOverflowError, tf.UnstableMeshError):
             return
     assert np.isfinite(r.x).all() and np.isfinite(r.v).all() and np.isfinite(r.a).all()
     np.testing.assert_allclose(r.x[0], cond[0], rtol=1e-9, atol=1e-9)

@@ -406,6 +406,12 @@ def test_day_bad_input() -> None:
         ride_day(SEATED, ground, 10.0, elements_per_second=150.0)
     with pytest.raises(ValueError, match=r"^elements_per_second: 400 elements/s .* deviate by"):
         ride_day(SEATED, ground, 10.0, elements_per_second=400.0)
+    # A 574 Hz seat mode on 1 ms elements (omega h = 3.6 > sqrt(12)): before, the march ran away
+    # and the report said a_w = 5.4e82 m/s^2, "above the limit value".
+    stiff = add_seat(tf.SuspensionModel.paper(), 1, SeatParameters.typical(natural_frequency=500.0))
+    with pytest.raises(ValueError, match=r"^elements_per_second: 1000 elements/s are too few to march the model stably: "
+                       r"its mode at 573\.7 Hz \(undamped\) has omega h = 3\.6.* use about 3605 or more"):  # fmt: skip
+        ride_day(stiff, ground, 2.0, warmup=0.0)
     with pytest.raises(ValueError, match="^duration: the horizon 0.5 s is shorter than the running r.m.s. integration time 1 s"):
         ride_day(SEATED, ground, 0.5)
     with pytest.raises(ValueError, match="^exposure_time: must be > 0"):

@@ -41,6 +41,7 @@ from .errors import (
     SolutionOverflowError,
     TractorFemError,
     TractorFemWarning,
+    UnstableMeshError,
 )
 from .frequency import FrequencyResponse, frequency_response, response_psd, steady_state
 from .galerkin import BatchSolution, GaussPointLoad, ModalReport, ModalSolution, element_matrix, solve_modal, solve_modal_batch
@@ -140,4 +141,5 @@ __all__ = [
     "SolutionOverflowError",
     "TractorFemError",
     "TractorFemWarning",
+    "UnstableMeshError",
 ]

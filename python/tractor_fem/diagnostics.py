@@ -50,7 +50,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError, warn_at_caller
+from . import _core
+from .errors import (
+    CoarseMeshWarning,
+    IllConditionedWarning,
+    SingularSystemError,
+    TractorFemError,
+    UnstableMeshError,
+    warn_at_caller,
+)
 from .modal import state_matrix_of
 
 __all__ = [
@@ -96,6 +104,12 @@ ILL_AMPLIFICATION = 1e3
 #: with a relative error above this is singular: ``eps * max(1, omega_d T) * amplification``.
 SINGULAR_DATA_ERROR = 1e-3
 
+#: A mode whose discrete equations carry a solution that grows by more than this factor over the
+#: mesh, where the motion itself cannot grow (``c, k >= 0``), is refused
+#: (:class:`~tractor_fem.errors.UnstableMeshError`): the march would return it (by 1e28 for
+#: ``omega h = 3.5`` on 400 undamped linear elements).
+UNSTABLE_GROWTH = 2.0
+
 _EPS = float(np.finfo(float).eps)
 
 
@@ -121,6 +135,17 @@ class ModeCheck:
     phase_error: float
     data_error: float
     kind: str
+    growth_per_element: float = 1.0
+    growth: float = 1.0
+    omega_h: float = 0.0
+    elements: int = 0
+    order: int = 1
+
+    @property
+    def unstable(self) -> bool:
+        """The elements carry a solution that grows by more than :data:`UNSTABLE_GROWTH` over
+        the mesh where the motion cannot grow."""
+        return self.growth > UNSTABLE_GROWTH
 
     @property
     def singular(self) -> bool:
@@ -147,6 +172,43 @@ def _roots(m: float, c: float, k: float) -> tuple[complex, complex]:
     big = -a - math.copysign(r, a) if a != 0.0 else r
     small = (k / m) / big if big != 0.0 else 0.0
     return complex(big), complex(small)
+
+
+def fastest_rate(m: float, c: float, k: float) -> float:
+    """The fastest time scale (1/s) of the modal equation: oscillation or decay."""
+    # In rates (1/s), not in c^2 - 4 m k: the products overflow for masses near 1e300 kg.
+    a, w2 = abs(float(c)) / (2.0 * float(m)), float(k) / float(m)
+    disc = a * a - w2
+    if disc <= 0.0:
+        return math.sqrt(max(w2, 0.0)) if disc < 0 else a
+    return a + math.sqrt(disc)
+
+
+def element_growth(m: float, c: float, k: float, h: float, order: int) -> float:
+    """The factor per element by which the time elements of degree ``order`` and length ``h``
+    carry the fastest solution of one mode's homogeneous equations: the largest ``|z|`` of the
+    roots of ``S z^2 + D z + A = 0``, the rows ``A eta_{i-1} + D eta_i + S eta_{i+1}`` of a
+    uniform mesh (from :func:`~tractor_fem.element_matrix`, the interior nodes condensed). The
+    exact motion has ``exp(Re(lambda) h) <= 1`` for ``c, k >= 0``; linear elements agree for
+    ``omega h < sqrt(12)`` (``omega = sqrt(k / m)``, at any damping: an overdamped mode's fast
+    root tends to -1, beyond -1 past that limit) and give a root below -1 beyond it; degree 2
+    has a band near ``omega h = 3.4`` and degree 3 none below 10.
+    The element matrix is taken divided by ``m / h`` (entries ``1``, ``c h / m``, ``k h^2 / m``),
+    so any scale of the model is exact; ``inf`` where those overflow."""
+    c_h, k_h = c * h / m, k * h * h / m
+    if not (math.isfinite(c_h) and math.isfinite(k_h)):
+        return math.inf
+    e = _core.element_matrix(mass=1.0, damping=c_h, omega2=k_h, h=1.0, order=order)
+    lower, upper, diag = e[1][0], e[0][1], e[1][1] + e[0][0]
+    scale = max(abs(lower), abs(upper), abs(diag))
+    lower, upper, diag = lower / scale, upper / scale, diag / scale
+    disc = diag * diag - 4.0 * upper * lower
+    if disc < 0.0:  # a complex pair: |z|^2 = z z* = A / S
+        return math.sqrt(lower / upper)
+    q = -0.5 * (diag + math.copysign(math.sqrt(disc), diag))
+    if q == 0.0:
+        return 0.0
+    return max(abs(q / upper), abs(lower / q))
 
 
 def _damped_frequency(m: float, c: float, k: float) -> float:
@@ -245,7 +307,12 @@ def check_mode(m: float, c: float, k: float, t1: float, t2: float, h: float, ord
         half, nearest, dist, phase = math.nan, 0, math.nan, 0.0
     amp = amplification(wd, span) if kind == "boundary" else 1.0
     data_err = _EPS * max(1.0, wd * span) * amp
-    return ModeCheck(err, need, half, nearest, dist, amp, phase, data_err, kind)
+    rho, growth = 1.0, 1.0
+    if c >= 0.0 and k >= 0.0:  # a motion that cannot grow: no root of the elements may
+        rho = element_growth(m, c, k, h, order)
+        growth = math.exp(min(n * math.log(rho), 700.0)) if rho > 1.0 else 1.0
+    omega_h = math.sqrt(max(k / m, 0.0)) * h  # of the undamped motion
+    return ModeCheck(err, need, half, nearest, dist, amp, phase, data_err, kind, rho, growth, omega_h, n, order)
 
 
 def _resonance_figures(chk: ModeCheck) -> str:
@@ -258,8 +325,21 @@ def _resonance_figures(chk: ModeCheck) -> str:
 
 def _messages(
     chk: ModeCheck, label: str, error_label: str | None = None
-) -> tuple[SingularSystemError | None, list[tuple[type[Warning], str]]]:
+) -> tuple[TractorFemError | None, list[tuple[type[Warning], str]]]:
     out: list[tuple[type[Warning], str]] = []
+    if chk.unstable:
+        needed = math.ceil(chk.elements * max(chk.omega_h, 1.0)) if chk.elements * chk.omega_h < 1e18 else None
+        over = f"{chk.growth:.3g}" if chk.growth < 1e300 else "beyond 1e300"
+        return (
+            UnstableMeshError(
+                f"{label if error_label is None else error_label}mesh too coarse to be stable for the mode: elements of "
+                f"degree {chk.order} at omega h = {chk.omega_h:.3g} (sqrt(k / m) h) carry a solution that grows by "
+                f"{chk.growth_per_element:.3g} per element ({over} over the {chk.elements} elements) where the motion cannot "
+                "grow; use more elements "
+                f"(n_elements, or a finer nodes=)" + ("" if needed is None else f": about {needed} bring omega h to 1")
+            ),
+            out,
+        )
     if chk.singular:
         return (
             SingularSystemError(
@@ -322,11 +402,26 @@ def check_modal_batch(
     h: float,
     order: int,
     kind: str,
-) -> list[tuple[SingularSystemError | None, list[tuple[type[Warning], str]]]]:
+) -> list[tuple[TractorFemError | None, list[tuple[type[Warning], str]]]]:
     """:func:`check_modal` per system, nothing issued: for each system the error that refuses
     it (``None`` if it is well posed) and its ``(category, message)`` warnings, for the caller
     to route to that system."""
     return [_messages(check_mode(float(m[i]), float(c[i]), float(k[i]), t1, t2, h, order, kind, n), "") for i in range(k.size)]
+
+
+def unstable_mode(
+    mass: NDArray[np.float64], damping: NDArray[np.float64], stiffness: NDArray[np.float64], h: float, order: int, n: int
+) -> ModeCheck | None:
+    """The check (:func:`check_mode`) of the eigenvalue pair of the coupled equations with the
+    largest ``omega h`` among those that ``n`` elements of length ``h`` and degree ``order``
+    cannot march stably (:attr:`ModeCheck.unstable`), or None: for callers that choose the
+    mesh themselves and name their own argument (``elements_per_second``)."""
+    found = [
+        chk
+        for c, k in _coupled_modes(mass, damping, stiffness)
+        if (chk := check_mode(1.0, c, k, 0.0, n * h, h, order, "initial", n)).unstable
+    ]
+    return max(found, key=lambda chk: chk.omega_h, default=None)
 
 
 def _coupled_modes(

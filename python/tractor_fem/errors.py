@@ -26,6 +26,7 @@ __all__ = [
     "SolutionOverflowError",
     "TractorFemError",
     "TractorFemWarning",
+    "UnstableMeshError",
     "warn_at_caller",
 ]
 
@@ -43,6 +44,13 @@ class SingularSystemError(TractorFemError, np.linalg.LinAlgError):
 
 class SolutionOverflowError(TractorFemError, FloatingPointError):
     """The solution of the problem is too large to be represented in float64."""
+
+
+class UnstableMeshError(TractorFemError, ValueError):
+    """The time elements are too long for a mode: the discrete equations carry a solution that
+    grows where the motion cannot (the elements are stable only up to a ``rate * h`` limit,
+    ``omega h < sqrt(12)`` for linear elements). Refused before the solve, naming the elements
+    the mode needs."""
 
 
 class ConfigError(TractorFemError, ValueError):

@@ -36,7 +36,14 @@ import numpy.typing as npt
 from . import _core, diagnostics
 from ._reference import solve_reference
 from ._validation import all_finite, as_float, as_vector, check_memory
-from .errors import CoarseMeshWarning, IllConditionedWarning, SingularSystemError, TractorFemWarning, warn_at_caller
+from .errors import (
+    CoarseMeshWarning,
+    IllConditionedWarning,
+    SingularSystemError,
+    TractorFemError,
+    TractorFemWarning,
+    warn_at_caller,
+)
 from .problem import SolverKnobs, SolverOptions, build_problem
 
 __all__ = [
@@ -193,23 +200,14 @@ class BatchSolution(_NodeTimes):
                 raise type(e)(f"{label} {i + first}: {e}") from e
 
 
-def element_matrix(mass: float, damping: float, omega2: float, h: float) -> FloatArray:
-    """The 2x2 element matrix of paper Eq. 8 (with Eq. 8's damping sign, not Table 2's)."""
+def element_matrix(mass: float, damping: float, omega2: float, h: float, order: int = 1) -> FloatArray:
+    """The 2x2 element matrix of paper Eq. 8 (with Eq. 8's damping sign, not Table 2's); for
+    ``order`` 2 or 3 with the element's interior nodes condensed, as the solver's rows take it."""
     m = as_float("mass", mass, positive=True)
     c = as_float("damping", damping)
     k = as_float("omega2", omega2)
     h = as_float("h", h, positive=True)
-    return np.array(_core.element_matrix(mass=m, damping=c, omega2=k, h=h))
-
-
-def _fastest_rate(m: float, c: float, k: float) -> float:
-    """The fastest time scale (1/s) of the modal equation: oscillation or decay."""
-    # In rates (1/s), not in c^2 - 4 m k: the products overflow for masses near 1e300 kg.
-    a, w2 = abs(float(c)) / (2.0 * float(m)), float(k) / float(m)
-    disc = a * a - w2
-    if disc <= 0.0:
-        return math.sqrt(max(w2, 0.0)) if disc < 0 else a
-    return a + math.sqrt(disc)
+    return np.array(_core.element_matrix(mass=m, damping=c, omega2=k, h=h, order=order))
 
 
 def node_times(t1: float, t2: float, n: int, nodes: FloatArray | None = None) -> FloatArray:
@@ -542,7 +540,7 @@ def solve_modal(
     p.report_notes()
 
     notes: list[str] = list(p.notes)
-    msg = _mesh_warning(_fastest_rate(m, c, k), p.h_max / p.order, "")
+    msg = _mesh_warning(diagnostics.fastest_rate(m, c, k), p.h_max / p.order, "")
     if msg:
         notes.append(msg)
         if p.warn:
@@ -799,10 +797,10 @@ def solve_modal_batch(
             warn_at_caller(f"system {i}: {msg}", category)
 
     for i in range(count):
-        msg = _mesh_warning(_fastest_rate(m[i], c[i], k[i]), p.h_max / p.order, "")
+        msg = _mesh_warning(diagnostics.fastest_rate(m[i], c[i], k[i]), p.h_max / p.order, "")
         if msg:
             note(i, msg, CoarseMeshWarning)
-    singular: list[SingularSystemError | None] = []  # continuous problem, phase drift
+    singular: list[TractorFemError | None] = []  # continuous problem, phase drift, unstable elements
     for i, (err, found) in enumerate(diagnostics.check_modal_batch(m, c, k, p.t1, p.t2, n, p.h_max, p.order, p.kind)):
         for category, text in found:
             note(i, text, category)

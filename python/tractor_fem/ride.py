@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import as_float, as_index_pairs, one_of
+from ._validation import as_count, as_float, as_index_pairs, one_of
 from .comfort import (
     DEFAULT_DIGITAL_RTOL,
     MAX_EXPOSURE_TIME,
@@ -59,6 +59,7 @@ from .comfort import (
     directive_factor,
 )
 from .comfort import weighting as get_weighting
+from .diagnostics import unstable_mode
 from .errors import TractorFemWarning
 from .frequency import response_psd
 from .modal import modal_analysis, state_matrix
@@ -790,6 +791,15 @@ def ride_day(
         raise ValueError("elements_per_second: warmup and duration must each be a whole number of elements")
     n_total = n_warm + n_meas
     n_chunk = max(1, round(chunk * fs))
+    # the coupled equations' modes: a modal decoupling keeps their undamped frequencies, which set the limit
+    unstable = unstable_mode(model.mass, model.damping, model.stiffness, dt, as_count("order", order), n_total)
+    if unstable is not None:
+        raise ValueError(
+            f"elements_per_second: {fs:g} elements/s are too few to march the model stably: its mode at "
+            f"{unstable.omega_h * fs / (2.0 * math.pi):.4g} Hz (undamped) has omega h = {unstable.omega_h:.3g}, and elements "
+            f"of degree {unstable.order} carry a solution that grows by {unstable.growth_per_element:.3g} per element where "
+            f"the motion decays; use about {math.ceil(unstable.omega_h * fs)} or more (omega h <= 1)"
+        )
     if warmup is None:
         for g in inputs:
             if isinstance(g, Road):

@@ -11,7 +11,7 @@ use pyo3::prelude::*;
 
 use super::errors::{guarded, slice, zeros, zeros_2d};
 use super::types::TridiagonalMethod;
-use crate::assembly::{element_matrix as core_element_matrix, ModalCoefficients};
+use crate::assembly::{condensed_element, element_matrix as core_element_matrix, ModalCoefficients};
 use crate::error::CoreError;
 use crate::superpose::{superpose as core_superpose, Layout};
 use crate::tridiagonal;
@@ -62,11 +62,26 @@ pub fn solve_tridiagonal<'py>(
     })
 }
 
-/// The element matrix of paper Eq. 8 as nested lists.
+/// The element matrix of paper Eq. 8 as nested lists; for `order` 2 or 3 with the interior
+/// nodes condensed (the linear element plus the condensation's correction, as the solver's
+/// rows take it).
 #[pyfunction]
-#[pyo3(signature = (*, mass, damping, omega2, h))]
-pub fn element_matrix(mass: f64, damping: f64, omega2: f64, h: f64) -> PyResult<[[f64; 2]; 2]> {
+#[pyo3(signature = (*, mass, damping, omega2, h, order = 1))]
+pub fn element_matrix(
+    mass: f64,
+    damping: f64,
+    omega2: f64,
+    h: f64,
+    order: usize,
+) -> PyResult<[[f64; 2]; 2]> {
     guarded("element_matrix", || {
+        if !(1..=3).contains(&order) {
+            return Err(CoreError::Value {
+                argument: "order",
+                message: format!("must be 1, 2 or 3, got {order}"),
+            }
+            .into());
+        }
         for (name, v) in [
             ("mass", mass),
             ("damping", damping),
@@ -95,7 +110,13 @@ pub fn element_matrix(mass: f64, damping: f64, omega2: f64, h: f64) -> PyResult<
             damping,
             stiffness: omega2,
         };
-        let e = core_element_matrix(&coef, h);
+        let mut e = core_element_matrix(&coef, h);
+        let correction = condensed_element(&coef, h, order).correction;
+        for (row, add) in e.iter_mut().zip(correction) {
+            for (v, x) in row.iter_mut().zip(add) {
+                *v += x;
+            }
+        }
         if e.iter().flatten().any(|v| !v.is_finite()) {
             return Err(CoreError::Overflow {
                 message: format!(
