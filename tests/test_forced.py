@@ -799,3 +799,73 @@ def test_forced_response_checks_the_events_of_a_road_against_its_mesh(decoupling
     late = tf.Road.bump(50.0, 0.5, 0.03, speed=10.0)
     with pytest.warns(tf.ExcitationWarning, match=r"^ground: the contact has not reached the bump at 50 to 50\.5 m"):
         tf.forced_response(model, (0.0, 1.0), 2000, ground=late, **kw)
+
+
+class _Buffered:
+    """A ground input that fills and returns views of its own buffers (one for both methods
+    with ``shared``): each call overwrites what the previous call returned."""
+
+    def __init__(self, shared: bool) -> None:
+        self.z = np.empty(10**4)
+        self.zd = self.z if shared else np.empty(10**4)
+
+    def displacement(self, t: np.ndarray) -> np.ndarray:
+        out = self.z[: t.size]
+        out[:] = 0.02 * np.sin(2 * np.pi * t)
+        return out
+
+    def velocity(self, t: np.ndarray) -> np.ndarray:
+        out = self.zd[: t.size]
+        out[:] = 0.04 * np.pi * np.cos(2 * np.pi * t)
+        return out
+
+
+class _Fresh(_Buffered):
+    def displacement(self, t: np.ndarray) -> np.ndarray:
+        return 0.02 * np.sin(2 * np.pi * t)
+
+    def velocity(self, t: np.ndarray) -> np.ndarray:
+        return 0.04 * np.pi * np.cos(2 * np.pi * t)
+
+
+@pytest.mark.parametrize("decoupling", ["diagonal", "coupled"])
+@pytest.mark.parametrize("shared", [False, True])
+def test_an_input_that_reuses_its_buffers_gives_the_same_response(decoupling: str, shared: bool) -> None:
+    # Before: the nodal values were kept without a copy, so the Gauss-point call overwrote them:
+    # ground and tyre_deflection were off by 0.035 m (x was right); with one buffer for both
+    # methods the displacement at the Gauss points was the velocity's.
+    model = tf.SuspensionModel.paper()
+    kw: dict[str, Any] = {"initial": ([0.0, 0.0], [0.0, 0.0]), "decoupling": decoupling, "order": 2}
+    ref = tf.forced_response(model, (0.0, 2.0), 1000, ground=_Fresh(shared), **kw)
+    got = tf.forced_response(model, (0.0, 2.0), 1000, ground=_Buffered(shared), **kw)
+    np.testing.assert_array_equal(got.ground, ref.ground)
+    np.testing.assert_array_equal(got.ground_velocity, ref.ground_velocity)
+    np.testing.assert_array_equal(got.tyre_deflection, ref.tyre_deflection)
+    np.testing.assert_array_equal(got.x, ref.x)
+    # one buffered input under two contacts, and a plain callable that reuses its buffer
+    two = (np.eye(2), [_Buffered(shared)] * 2)
+    np.testing.assert_array_equal(
+        tf.forced_response(model, (0.0, 2.0), 1000, ground=two, **kw).x,
+        tf.forced_response(model, (0.0, 2.0), 1000, ground=(np.eye(2), [_Fresh(shared)] * 2), **kw).x,
+    )
+    buf = _Buffered(shared)
+    calls = (np.eye(2), [buf.displacement, lambda t: buf.displacement(t) * 0.5])
+    fresh = _Fresh(shared)
+    np.testing.assert_array_equal(
+        tf.forced_response(model, (0.0, 2.0), 1000, ground=calls, **kw).ground,
+        tf.forced_response(
+            model, (0.0, 2.0), 1000, ground=(np.eye(2), [fresh.displacement, lambda t: fresh.displacement(t) * 0.5]), **kw
+        ).ground,
+    )
+
+
+def test_an_input_with_a_displacement_but_no_velocity_is_named() -> None:
+    class OnlyDisplacement:
+        def displacement(self, t: np.ndarray) -> np.ndarray:
+            return 0.01 * np.sin(t)
+
+    # before: "ground: expected real numbers, got dtype object"
+    with pytest.raises(
+        TypeError, match=r"^ground: expected a ground input with displacement\(t\) and velocity\(t\), got OnlyDisplacement$"
+    ):
+        tf.forced_response(tf.SuspensionModel.paper(), (0.0, 1.0), 100, initial=([0, 0], [0, 0]), ground=OnlyDisplacement())

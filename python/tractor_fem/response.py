@@ -527,34 +527,30 @@ def _check_deferred(deferred: tuple[tuple[str, _Array], ...]) -> None:
 
 
 def _ground_input(
-    name: str,
-    value: Any,
-    t: _Array,
-    tg: _Array,
-    q: int,
-    deferred: list[tuple[str, _Array]],
-    at_nodes: list[tuple[str, _Array]],
-) -> tuple[_Array, _Array, _Array, _Array]:
-    """``(z, z')`` of one ground input at the nodes and at the Gauss points. The finiteness of
-    a :class:`GroundInput`'s Gauss-point values is left to the solve: they are appended to
-    ``deferred`` (see :func:`_check_deferred`); that of the values a callable returned at the
-    nodes to the copy of the nodal inputs (:func:`_forcing`): they are appended to
-    ``at_nodes``, in the order they are checked."""
+    name: str, value: Any, t: _Array, tg: _Array, q: int, copy: bool
+) -> tuple[_Array, _Array, tuple[_Array, ...], tuple[_Array, _Array] | None]:
+    """One ground input at the nodes: ``(z, z', returned, gauss)``. ``returned`` are the arrays a
+    callable returned (they may be a buffer its next call fills again: with ``copy`` each is
+    copied as soon as it is returned). ``gauss``: ``(z, z')`` at the Gauss points formed from the
+    nodal values (``z`` linear between the nodes, ``z'`` its slope), None for a
+    :class:`GroundInput`, which is evaluated there (:func:`_gauss_inputs`)."""
     if isinstance(value, Road):
-        # user -> forced_response -> _forcing -> here -> check_spacing / check_mesh
-        value.check_spacing(t, name=name, stacklevel=5)
-        value.check_mesh(t, name, stacklevel=5)
+        # user -> forced_response -> _forcing -> _ground_inputs -> here -> check_spacing / check_mesh
+        value.check_spacing(t, name=name, stacklevel=6)
+        value.check_mesh(t, name, stacklevel=6)
     if isinstance(value, GroundInput):
         z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,), check_finite=False)
+        z = z.copy() if copy else z
         zd = evaluate_load(f"{name}.velocity", value.velocity, t, (t.size,), check_finite=False)
-        at_nodes += [(f"{name}.displacement", z), (f"{name}.velocity", zd)]
-        zg = evaluate_load(f"{name}.displacement", value.displacement, tg, (tg.size,), check_finite=False)
-        zdg = evaluate_load(f"{name}.velocity", value.velocity, tg, (tg.size,), check_finite=False)
-        deferred += [(f"{name}.displacement", zg), (f"{name}.velocity", zdg)]
-        return z, zd, zg, zdg
+        zd = zd.copy() if copy else zd
+        return z, zd, (z, zd), None
+    if hasattr(value, "displacement") or hasattr(value, "velocity"):
+        raise TypeError(f"{name}: expected a ground input with displacement(t) and velocity(t), got {type(value).__name__}")
+    returned: tuple[_Array, ...] = ()
     if callable(value):
         z = evaluate_load(name, value, t, (t.size,), check_finite=False)
-        at_nodes.append((name, z))
+        z = z.copy() if copy else z
+        returned = (z,)
     else:
         z = as_real_array(name, value, "a GroundInput, an array of nodal values or a callable")
         if z.shape != t.shape:
@@ -565,7 +561,62 @@ def _ground_input(
     with np.errstate(over="ignore", invalid="ignore"):  # a velocity beyond float64 is refused after the copy
         slope, zd = three_point_derivative(z, t)
         zg = _at_gauss(z[:, None], s)[:, 0]
-    return z, zd, zg, np.repeat(slope, q)
+    return z, zd, returned, (zg, np.repeat(slope, q))
+
+
+def _overlap(arrays: Sequence[_Array]) -> bool:
+    """Whether any two of ``arrays`` may share memory (bounds only: cheap)."""
+    return any(np.may_share_memory(a, b) for i, a in enumerate(arrays) for b in arrays[i + 1 :])
+
+
+def _ground_inputs(
+    names: Sequence[str], inputs: Sequence[Any], t: _Array, tg: _Array, q: int
+) -> tuple[_Array, list[_Array], list[_Array], list[tuple[str, _Array]]]:
+    """Every ground input at the nodes, ``[z_1 .. z_m, z'_1 .. z'_m]`` as the rows of one copy
+    (checked finite in that pass), and at the Gauss points (``z`` and ``z'`` of each input), with
+    the Gauss-point values whose finiteness is left to the solve (named: :func:`_check_deferred`).
+    A callable that returned a buffer it fills again on a later call (two results sharing
+    memory) is evaluated once more, each result copied before the next call."""
+    evaluated = []
+    for nm, inp in zip(names, inputs, strict=True):  # a loop, not a comprehension: the Road's stacklevel
+        evaluated.append(_ground_input(nm, inp, t, tg, q, False))
+    if _overlap([a for e in evaluated for a in e[2]]):
+        evaluated = []
+        for nm, inp in zip(names, inputs, strict=True):
+            evaluated.append(_ground_input(nm, inp, t, tg, q, True))
+    zz_rows, finite = _core.stack_rows(inputs=[np.ascontiguousarray(e[k], dtype=np.float64) for k in (0, 1) for e in evaluated])
+    if not finite:
+        for nm, inp, (z, zd, _, _) in zip(names, inputs, evaluated, strict=True):
+            if isinstance(inp, GroundInput):
+                require_finite_values(f"{nm}.displacement", z)
+                require_finite_values(f"{nm}.velocity", zd)
+            else:
+                require_finite_values(nm, z)
+                if not all_finite(zd):  # finite values whose three-point differences are not
+                    raise ValueError(f"{nm}: the velocity from its nodal values (three-point differences) is not finite")
+
+    def at_gauss(copy: bool) -> list[tuple[_Array, _Array]]:
+        out = []
+        for nm, inp, e in zip(names, inputs, evaluated, strict=True):
+            if e[3] is not None:
+                out.append(e[3])
+                continue
+            zg = evaluate_load(f"{nm}.displacement", inp.displacement, tg, (tg.size,), check_finite=False)
+            zg = zg.copy() if copy else zg
+            zdg = evaluate_load(f"{nm}.velocity", inp.velocity, tg, (tg.size,), check_finite=False)
+            out.append((zg, zdg.copy() if copy else zdg))
+        return out
+
+    gauss = at_gauss(False)
+    if _overlap([a for e, g in zip(evaluated, gauss, strict=True) if e[3] is None for a in g]):
+        gauss = at_gauss(True)
+    deferred = [
+        item
+        for nm, e, (zg, zdg) in zip(names, evaluated, gauss, strict=True)
+        if e[3] is None
+        for item in ((f"{nm}.displacement", zg), (f"{nm}.velocity", zdg))
+    ]
+    return zz_rows, [g[0] for g in gauss], [g[1] for g in gauss], deferred
 
 
 def _forcing(
@@ -629,26 +680,13 @@ def _forcing(
         influence, kr, br, inputs, names, scale = form
         if not damped:  # ground dampers given directly (G_b) go with the model's
             br = np.zeros_like(br)
-        zs, zds, zgs, zdgs = [], [], [], []
-        at_nodes: list[tuple[str, _Array]] = []
-        for nm, inp in zip(names, inputs, strict=False):
-            z, zd, zg, zdg = _ground_input(nm, inp, t, tg, q, deferred, at_nodes)
-            zs.append(z)
-            zds.append(zd)
-            zgs.append(zg)
-            zdgs.append(zdg)
-        # The Gauss-point inputs stay one array each, in the order of the weights' rows.
-        planes = [np.ascontiguousarray(a) for a in zgs + zdgs]
         # [z, z'] as rows of one copy (an input's values may be the caller's own array): the
         # reported inputs are views of it, and G_k z + G_b z' one superposition with
-        # [G_k, G_b]^T that reads it in place. The copy says whether they are finite; a
-        # callable's values at the nodes are named only when they are not.
-        zz_rows, nodes_finite = _core.stack_rows(inputs=[np.ascontiguousarray(a, dtype=np.float64) for a in zs + zds])
-        if not nodes_finite:
-            _check_deferred(tuple(at_nodes))
-            # finite values whose three-point derivative is not (differences beyond float64)
-            j = next(j for j, zd in enumerate(zds) if not all_finite(zd))
-            raise ValueError(f"{names[j]}: the velocity from its nodal values (three-point differences) is not finite")
+        # [G_k, G_b]^T that reads it in place. The Gauss-point inputs stay one array each, in
+        # the order of the weights' rows.
+        zz_rows, zgs, zdgs, gauss_deferred = _ground_inputs(names, inputs, t, tg, q)
+        deferred += gauss_deferred
+        planes = [np.ascontiguousarray(a) for a in zgs + zdgs]
         z_nodes, zd_nodes = zz_rows[:m_in].T, zz_rows[m_in:].T
         weights = np.vstack([kr.T, br.T])
         if load is None:
