@@ -518,6 +518,11 @@ def test_daily_exposure_takes_the_directive_axis_factors() -> None:
     custom = dataclasses.replace(cf.weighting("Wk"), name="Wk-custom")
     own = cf.daily_exposure(cf.ride_metrics(x, 1 / fs, weighting=custom), 8 * 3600.0)
     assert own.axis_factor == 1.0 and own.weighting == "Wk-custom"
+    assert cf.daily_exposure(0.5, 8 * 3600.0, weighting=custom).axis_factor == 1.0
+    # a name that is none of the standard's is refused: a mistyped "wd" took k = 1 and turned
+    # A(8) = 0.56 m/s^2 ("above action value") into 0.40 ("below")
+    with pytest.raises(ValueError, match=r"^weighting: unknown weighting 'wd'; the Directive's daily exposure takes 'Wk'"):
+        cf.daily_exposure(0.4, 8 * 3600.0, weighting="wd")
     # no Directive exposure of a rotation, a seat back or motion sickness
     for w in ("We", "Wc", "Wf", "Wj", "Wb"):
         with pytest.raises(

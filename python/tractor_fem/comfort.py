@@ -747,9 +747,10 @@ DIRECTIVE_FACTORS: dict[str, float] = {"Wk": 1.0, "Wd": 1.4}
 def directive_factor(weighting: Any) -> float:
     """The Directive's factor k of accelerations weighted with ``weighting`` (a name or a
     :class:`Weighting`): :data:`DIRECTIVE_FACTORS` for Wk and Wd; None (already weighted and
-    scaled by the caller) and a weighting of the caller's own making (a name that is not one of
-    :func:`weighting_names`) take k = 1, as a bare a_w does. The ISO weightings of no Directive
-    axis (Wf, Wc, We, Wj, Wb) are refused."""
+    scaled by the caller) and a :class:`Weighting` of the caller's own making (a name that is
+    not one of :func:`weighting_names`, as :class:`RideMetrics` of such a weighting carry it) take
+    k = 1, as a bare a_w does. The ISO weightings of no Directive axis (Wf, Wc, We, Wj, Wb) are
+    refused."""
     name = weighting.name if isinstance(weighting, Weighting) else weighting
     if name is None:
         return 1.0
@@ -826,8 +827,15 @@ def daily_exposure(
     t_exp = check_exposure_time("exposure_time", exposure_time)
     if isinstance(weighting, Weighting):
         weighting = weighting.name
-    if weighting is not None and not isinstance(weighting, str):
+    elif weighting is not None and not isinstance(weighting, str):
         raise TypeError(f"weighting: expected a weighting name ('Wk' or 'Wd') or a Weighting, got {type(weighting).__name__}")
+    elif weighting is not None and weighting not in weighting_names():
+        # a name is one of the standard's (a mistyped "wd" took k = 1, not Wd's 1.4); a weighting
+        # of the caller's own comes as a Weighting
+        raise ValueError(
+            f"weighting: unknown weighting {weighting!r}; the Directive's daily exposure takes 'Wk' (vertical) or 'Wd' "
+            "(horizontal), or a Weighting of your own (k = 1)"
+        )
     if isinstance(a_w, RideMetrics):
         m = a_w
         aw = m.a_w
