@@ -640,3 +640,26 @@ def test_a_ride_is_refused_for_a_weighting_without_a_directive_exposure(tmp_path
     lines.insert(lines.index("[ride]") + 1, 'weighting = "Wc"')
     with pytest.raises(ConfigError, match=r": ride\.weighting: expected one of Wk, Wd \(the weightings of the Directive"):
         load_ride_config(_write(tmp_path, "\n".join(lines)))
+
+
+def test_sweep_keeps_the_seat_it_is_given() -> None:
+    # Before: a SeatParameters was replaced by SeatParameters.typical() as soon as the grid had
+    # a seat key (0.46585 against 0.49117 m/s^2 for the seat given); seat=False with a seat key
+    # still added a seat; coordinate= was ignored under a seat; a dict's bad key was a TypeError
+    # of typical().
+    heavy = SeatParameters.typical(body_mass=120.0, damping_ratio=0.15)  # 1.2 Hz
+    swept = ride_sweep({"seat_frequency": [1.2, 2.0]}, seat=heavy, speeds=[3.0]).table
+    fixed = ride_sweep({"k1": [7500.0]}, seat=heavy, speeds=[3.0]).table
+    assert float(swept.a_w.iloc[0]) == pytest.approx(float(fixed.a_w.iloc[0]), rel=1e-12)
+    k = heavy.mass * (2 * math.pi * 2.0) ** 2
+    stiffer = SeatParameters(heavy.mass, k, 2 * 0.15 * math.sqrt(k * heavy.mass))
+    alone = ride_sweep({"k1": [7500.0]}, seat=stiffer, speeds=[3.0]).table
+    assert float(swept.a_w.iloc[1]) == pytest.approx(float(alone.a_w.iloc[0]), rel=1e-12)
+    with pytest.raises(ValueError, match=r"^seat: False, but the grid varies the seat \(seat_frequency\)$"):
+        ride_sweep({"seat_frequency": [1.2]}, seat=False)
+    with pytest.raises(ValueError, match=r"^seat: a SeatParameters fixes the seat's mass, so the grid cannot vary seat_mass"):
+        ride_sweep({"seat_mass": [10.0]}, seat=heavy)
+    with pytest.raises(ValueError, match=r"^seat: unknown key 'mass' \(SeatParameters.typical takes body_mass"):
+        ride_sweep({}, seat={"mass": 70.0})
+    with pytest.raises(ValueError, match=r"^coordinate: the output of a seated case is the seat"):
+        ride_sweep({}, seat=True, coordinate=0)

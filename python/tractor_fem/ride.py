@@ -972,6 +972,38 @@ def _case_model(base: Any, params: Mapping[str, float]) -> SuspensionModel:
     return SuspensionModel.two_dof(**values)
 
 
+_TYPICAL_SEAT = ("body_mass", "seated_fraction", "seat_mass", "natural_frequency", "damping_ratio")
+
+
+def _sweep_seat(seat: Any, keys: Sequence[str], coordinate: Any) -> Any:
+    """The seat of every case of :func:`ride_sweep` (None, a :class:`SeatParameters` or a dict
+    of :meth:`SeatParameters.typical` arguments), checked against the grid's seat ``keys``."""
+    if seat is False and keys:
+        raise ValueError(f"seat: False, but the grid varies the seat ({', '.join(keys)})")
+    value: Any = SeatParameters.typical() if seat is True else (None if seat is False else seat)
+    if value is None and keys:
+        value = {}
+    if isinstance(value, Mapping):
+        for k in value:
+            if k not in _TYPICAL_SEAT:
+                raise ValueError(f"seat: unknown key {k!r} (SeatParameters.typical takes {', '.join(_TYPICAL_SEAT)})")
+        SeatParameters.typical(**value)  # its values checked once, before any case
+    elif isinstance(value, SeatParameters):
+        fixed = [k for k in keys if _SEAT_KEYS[k] not in ("natural_frequency", "damping_ratio")]
+        if fixed:
+            raise ValueError(
+                f"seat: a SeatParameters fixes the seat's mass, so the grid cannot vary {', '.join(fixed)}; give seat as a "
+                "dict of SeatParameters.typical arguments instead"
+            )
+    elif value is not None:
+        raise TypeError(f"seat: expected True, False, None, a SeatParameters or a dict, got {type(seat).__name__}")
+    if value is not None and coordinate is not None:
+        raise ValueError(
+            "coordinate: the output of a seated case is the seat (seat_on names the floor); give one of seat or coordinate"
+        )
+    return value
+
+
 def _ride_case(spec: dict[str, Any]) -> dict[str, Any]:
     """One case of :func:`ride_sweep` (module level, so that it pickles for process pools and Dask)."""
     params: dict[str, float] = spec["params"]
@@ -980,7 +1012,12 @@ def _ride_case(spec: dict[str, Any]) -> dict[str, Any]:
     pairs = model.links
     seat_kw = {_SEAT_KEYS[k]: v for k, v in params.items() if k in _SEAT_KEYS}
     seat = spec["seat"]
-    if seat_kw:
+    if seat_kw and isinstance(seat, SeatParameters):
+        # the seat given, at the grid's frequency and damping ratio (ride_sweep refuses mass keys)
+        m = seat.mass
+        k = m * (2.0 * math.pi * seat_kw.get("natural_frequency", seat.natural_frequency)) ** 2
+        seat = SeatParameters(m, k, 2.0 * seat_kw.get("damping_ratio", seat.damping_ratio) * math.sqrt(k * m))
+    elif seat_kw:
         base_seat = {} if not isinstance(seat, Mapping) else dict(seat)
         base_seat.update(seat_kw)
         seat = SeatParameters.typical(**base_seat)
@@ -1136,9 +1173,7 @@ def ride_sweep(
     if warmup is not None:
         as_float("warmup", warmup, nonnegative=True)
     directive_factor(_weighting_of(weighting).name)
-    seat_value: Any = SeatParameters.typical() if seat is True else (None if seat is False else seat)
-    if seat_value is None and any(k in _SEAT_KEYS for k in names):
-        seat_value = {}
+    seat_value = _sweep_seat(seat, [k for k in names if k in _SEAT_KEYS], coordinate)
     specs: list[dict[str, Any]] = []
     for combo in itertools.product(*values):
         params = dict(zip(names, combo, strict=True))
