@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.signal
-from tractor_fem import SingularSystemError, SuspensionModel, forced_response, modal_analysis
+from tractor_fem import DecouplingWarning, SingularSystemError, SuspensionModel, forced_response, modal_analysis
 from tractor_fem.frequency import (
     frequency_response,
     magnitude_db,
@@ -231,10 +231,19 @@ def test_two_contacts_and_influence_matrix_forms():
 # ---- modal approximations -----------------------------------------------------------------------
 
 
+def _decoupled(model, f, decoupling, **kw):
+    """``frequency_response(..., decoupling=)`` and whether it gave a DecouplingWarning."""
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always", DecouplingWarning)
+        fr = frequency_response(model, f, decoupling=decoupling, **kw)
+    return fr, any(issubclass(w.category, DecouplingWarning) for w in rec)
+
+
 def _check_modal_equals_exact(model, decoupling):
     f = np.geomspace(0.02, 50.0, 200)
     exact = frequency_response(model, f, outputs=["x", "a"])
-    modal = frequency_response(model, f, outputs=["x", "a"], decoupling=decoupling)
+    modal, warned = _decoupled(model, f, decoupling, outputs=["x", "a"])
+    assert not warned  # a decoupling that drops nothing is not warned about
     assert modal.decoupling == decoupling and exact.decoupling is None
     dyn = model.stiffness[None] - (2 * np.pi * f)[:, None, None] ** 2 * model.mass + 2j * np.pi * f[:, None, None] * model.damping
     cond = np.linalg.cond(dyn)
@@ -265,9 +274,13 @@ def test_classical_damping_diagonal_is_exact_and_rayleigh_only_for_unit_mass():
         model = SuspensionModel(m, 0.05 * m + 0.002 * k, k)
         exact = frequency_response(model, f).H
         big = np.max(np.abs(exact))
-        return tuple(
-            float(np.max(np.abs(frequency_response(model, f, decoupling=d).H - exact)) / big) for d in ("diagonal", "rayleigh")
-        )
+        out = []
+        for d in ("diagonal", "rayleigh"):
+            fr, warned = _decoupled(model, f, d)
+            err = float(np.max(np.abs(fr.H - exact)) / big)
+            assert warned == (err > 0.01)  # the DecouplingWarning's level, 1 % of max|H|
+            out.append(err)
+        return tuple(out)
 
     diagonal, rayleigh = rel_errors(np.diag([425.0, 225.0]))
     assert diagonal < 1e-13
@@ -289,7 +302,9 @@ def test_modal_differs_from_exact_for_the_paper_damping():
     model = SuspensionModel.paper()
     f = np.linspace(0.2, 1.5, 200)
     exact = frequency_response(model, f).H
-    modal = frequency_response(model, f, decoupling="rayleigh").H
+    # before: no warning, though the quotient's peak is 288 times too low
+    with pytest.warns(DecouplingWarning, match=r"^decoupling='rayleigh' .* differ from the exact ones by up to 99\.\d % "):
+        modal = frequency_response(model, f, decoupling="rayleigh").H
     assert np.max(np.abs(modal - exact)) > 0.1 * np.max(np.abs(exact))
 
 

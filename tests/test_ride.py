@@ -130,12 +130,14 @@ def test_estimate_coupled_is_the_exact_default() -> None:
     named = ride_estimate(SEATED, "D", 3.0, floor=1, decoupling="coupled")
     assert exact.decoupling is None and named.decoupling is None
     assert named.a_w == exact.a_w and named.seat == exact.seat
-    rayleigh = ride_estimate(SEATED, "D", 3.0, floor=1, decoupling="rayleigh")
+    with pytest.warns(tf.DecouplingWarning, match=r"^decoupling='rayleigh' .* differ from the exact ones"):
+        rayleigh = ride_estimate(SEATED, "D", 3.0, floor=1, decoupling="rayleigh")
     assert rayleigh.decoupling == "rayleigh" and rayleigh.a_w < 0.2 * exact.a_w
 
 
 def test_statistical_error_formula() -> None:
-    est = ride_estimate(tf.SuspensionModel.paper(), "D", 3.0, coordinate=1, decoupling="rayleigh")
+    with pytest.warns(tf.DecouplingWarning):
+        est = ride_estimate(tf.SuspensionModel.paper(), "D", 3.0, coordinate=1, decoupling="rayleigh")
     assert est.road_period is None  # a class letter: no profile, no period
     assert est.statistical_error(100.0) == pytest.approx(0.5 / math.sqrt(est.statistical_bandwidth * 100.0))
     assert est.statistical_error(100.0, period=None) == est.statistical_error(100.0)

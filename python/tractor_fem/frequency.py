@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._validation import as_float, as_vector, one_of
-from .errors import SingularSystemError
+from .errors import DecouplingWarning, SingularSystemError, warn_at_caller
 from .modal import modal_analysis
 from .model import SuspensionModel
 from .road import ISO8608_BAND, ConstantSpeed, Road, as_band, g0_of, iso8608_psd
@@ -440,6 +440,8 @@ def frequency_response(
     unfinite = ~np.all(np.isfinite(y), axis=(1, 2))
     if np.any(unfinite):
         raise _too_high(float(f[int(np.flatnonzero(unfinite)[0])]), "the response overflows float64")
+    if decoupling is not None:
+        _check_decoupled(model, omega, force, rows, y, decoupling, f)
     return FrequencyResponse(
         frequency=_readonly(f),
         H=_readonly(y, np.complex128),
@@ -448,6 +450,42 @@ def frequency_response(
         decoupling=decoupling,
         ground=ground,
     )
+
+
+def _check_decoupled(
+    model: SuspensionModel,
+    omega: FloatArray,
+    force: ComplexArray,
+    rows: _OutputRows,
+    y: ComplexArray,
+    decoupling: str,
+    f: FloatArray,
+) -> None:
+    """A :class:`~tractor_fem.DecouplingWarning` where the decoupled transfer functions ``y``
+    depart from the exact ones at these frequencies by more than the level of a time run
+    (``DECOUPLING_WARNING_LEVEL`` of their largest exact magnitude)."""
+    from .response import DECOUPLING_WARNING_LEVEL, decoupling_warning_head
+
+    try:
+        x = _solve(model, omega, force, None, f)
+    except SingularSystemError:  # an undamped resonance among the frequencies: no exact reference
+        return
+    with np.errstate(over="ignore", invalid="ignore"):
+        exact = np.einsum("on,fnc->foc", rows.cx, x) + rows.cz[None, :, :]
+        exact *= ((1j * omega[:, None]) ** rows.power[None, :])[:, :, None]
+        peak = float(np.max(np.abs(exact))) if exact.size else 0.0
+        gap = np.abs(y - exact)
+    if not (peak > 0.0 and np.all(np.isfinite(gap))):
+        return
+    worst = float(np.max(gap)) / peak
+    if worst > DECOUPLING_WARNING_LEVEL:
+        at = float(f[int(np.unravel_index(int(np.argmax(gap)), gap.shape)[0])])
+        warn_at_caller(
+            f"{decoupling_warning_head(decoupling, 'this model')}: over these frequencies its transfer functions differ "
+            f"from the exact ones by up to {100.0 * worst:.3g} % of their largest magnitude (at {at:.4g} Hz); "
+            "decoupling=None gives the exact ones",
+            DecouplingWarning,
+        )
 
 
 def steady_state(
