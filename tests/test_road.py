@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 import scipy.integrate
+import tractor_fem as tf
 from tractor_fem.road import (
     ISO8608_BAND,
     ISO8608_CLASSES,
@@ -183,6 +184,13 @@ def test_speed_history_distance_and_inverse():
     )
     with pytest.raises(ValueError, match="^t: 13.0 s is outside the speed history"):
         prof.displacement(np.array([13.0]))
+    # a horizon rounded past the history's end (0.1 + 0.2 > 0.3) is inside it, as a profile's
+    # extent allows rounding (before: refused as outside)
+    short = Road.bump(1.0, 0.5, 0.05, speed=([0.0, 0.3], [2.0, 3.0]))
+    assert short.displacement(np.array([0.1 + 0.2]))[0] == short.displacement(np.array([0.3]))[0]
+    tf.forced_response(tf.SuspensionModel.paper(), (0.0, 0.1 + 0.2), 100, initial=([0, 0], [0, 0]), ground=short)
+    with pytest.raises(ValueError, match=r"^t: 0\.3001 s is outside the speed history"):
+        short.displacement(np.array([0.3001]))
 
 
 def test_rear_contact_sees_the_front_delayed():

@@ -795,8 +795,11 @@ class SpeedHistory:
 
     def _check(self, t: FloatArray, name: str = "t") -> NDArray[np.intp]:
         t0, t1 = self.time_range
-        if t.size and (float(np.min(t)) < t0 or float(np.max(t)) > t1):
-            bad = float(np.min(t)) if float(np.min(t)) < t0 else float(np.max(t))
+        # rounding of the caller's times (0.1 + 0.2 for a history to 0.3 s) is inside, as a
+        # profile's extent allows it in distance; the end segments carry on over it
+        tol = 1e-9 * max(1.0, abs(t0), abs(t1))
+        if t.size and (float(np.min(t)) < t0 - tol or float(np.max(t)) > t1 + tol):
+            bad = float(np.min(t)) if float(np.min(t)) < t0 - tol else float(np.max(t))
             raise ValueError(f"{name}: {bad} s is outside the speed history ({t0} s to {t1} s)")
         i = np.searchsorted(self.times, t, side="right") - 1
         np.clip(i, 0, self.times.size - 2, out=i)
