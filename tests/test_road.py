@@ -186,7 +186,7 @@ def test_speed_history_distance_and_inverse():
         prof.displacement(np.array([13.0]))
     # a horizon rounded past the history's end (0.1 + 0.2 > 0.3) is inside it, as a profile's
     # extent allows rounding (before: refused as outside)
-    short = Road.bump(1.0, 0.5, 0.05, speed=([0.0, 0.3], [2.0, 3.0]))
+    short = Road.bump(0.2, 0.3, 0.05, speed=([0.0, 0.3], [2.0, 3.0]))
     assert short.displacement(np.array([0.1 + 0.2]))[0] == short.displacement(np.array([0.3]))[0]
     tf.forced_response(tf.SuspensionModel.paper(), (0.0, 0.1 + 0.2), 100, initial=([0, 0], [0, 0]), ground=short)
     with pytest.raises(ValueError, match=r"^t: 0\.3001 s is outside the speed history"):
