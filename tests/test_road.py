@@ -188,7 +188,9 @@ def test_speed_history_distance_and_inverse():
     # extent allows rounding (before: refused as outside)
     short = Road.bump(0.2, 0.3, 0.05, speed=([0.0, 0.3], [2.0, 3.0]))
     assert short.displacement(np.array([0.1 + 0.2]))[0] == short.displacement(np.array([0.3]))[0]
-    tf.forced_response(tf.SuspensionModel.paper(), (0.0, 0.1 + 0.2), 100, initial=([0, 0], [0, 0]), ground=short)
+    tf.forced_response(
+        tf.SuspensionModel.paper(), (0.0, 0.1 + 0.2), 100, initial=([0, 0], [0, 0]), ground=short, decoupling="coupled"
+    )
     with pytest.raises(ValueError, match=r"^t: 0\.3001 s is outside the speed history"):
         short.displacement(np.array([0.3001]))
 
