@@ -546,7 +546,7 @@ def test_exposure_bad_input() -> None:
         cf.daily_exposure(math.nan, 3600.0)
     with pytest.raises(ValueError, match="^measurement_time: required with vdv"):
         cf.daily_exposure(1.0, 3600.0, vdv=3.0)
-    with pytest.raises(ValueError, match="^a8_limit: 0.4 is below a8_action 0.5"):
+    with pytest.raises(ValueError, match="^a8_action, a8_limit: the action value 0.5 is above the limit value 0.4$"):
         cf.ExposureLimits(a8_limit=0.4)
 
 

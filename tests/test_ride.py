@@ -526,6 +526,36 @@ def test_run_ride_bad_config(tmp_path: Path, change: tuple[str, str], key: str, 
     assert not list(tmp_path.glob(".never*"))
 
 
+@pytest.mark.parametrize(
+    ("old", "new", "key", "message"),
+    [
+        # before: the generator's "seed: ..." without the file and key
+        ("seed = 2", "seed = -1", "road.seed", "must be >= 0, got -1"),
+        # before: ">= 0" for a negative mass, though 0 is refused too
+        ('preset = "paper"', "m1 = -425.0\nm2 = 225.0\nk1 = 7500.0\nk2 = 5350.0\nb1 = 20.0\nb2 = 1.0", "model.m1", "must be > 0"),
+        # before: the report of a run away march (a_w = 5.4e82 m/s^2)
+        ("natural_frequency = 1.2", "natural_frequency = 500.0", "ride.elements_per_second", "too few to march the model stably"),
+        # before: "limits.a8_limit: 1.15 is below a8_action 2.0", a key the file did not set
+        (
+            "chunk_seconds = 6.0",
+            "chunk_seconds = 6.0\n[limits]\na8_action = 2.0",
+            "limits.a8_action",
+            "is above the limit value 1.15",
+        ),
+    ],
+)
+def test_run_ride_config_errors_name_the_key(tmp_path: Path, old: str, new: str, key: str, message: str) -> None:
+    from tractor_fem.errors import ConfigError
+    from tractor_fem.ride_report import run_ride
+
+    assert CONFIG.count(old) == 1
+    cfg = _write(tmp_path, CONFIG.replace(old, new))
+    out = tmp_path / "never"
+    with pytest.raises(ConfigError, match=f"^{re.escape(str(cfg))}: {re.escape(key)}: .*{re.escape(message)}"):
+        run_ride(cfg, out)
+    assert not out.exists()
+
+
 def test_run_ride_bad_road_and_seat(tmp_path: Path) -> None:
     from tractor_fem.errors import ConfigError
     from tractor_fem.ride_report import load_ride_config

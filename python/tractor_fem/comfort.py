@@ -732,10 +732,13 @@ class ExposureLimits:
     def __post_init__(self) -> None:
         for name in ("a8_action", "a8_limit", "vdv_action", "vdv_limit"):
             as_float(name, getattr(self, name), positive=True)
+        # a pair, named both ways: either value may be the one the caller gave
         if self.a8_limit < self.a8_action:
-            raise ValueError(f"a8_limit: {self.a8_limit} is below a8_action {self.a8_action}")
+            raise ValueError(f"a8_action, a8_limit: the action value {self.a8_action} is above the limit value {self.a8_limit}")
         if self.vdv_limit < self.vdv_action:
-            raise ValueError(f"vdv_limit: {self.vdv_limit} is below vdv_action {self.vdv_action}")
+            raise ValueError(
+                f"vdv_action, vdv_limit: the action value {self.vdv_action} is above the limit value {self.vdv_limit}"
+            )
 
 
 #: The multiplying factors of Directive 2002/44/EC (Annex B) by weighting: A(8) and the daily

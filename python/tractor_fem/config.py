@@ -201,7 +201,11 @@ class ConfigReader:
                 missing = [k for k in TWO_DOF_PARAMETERS if k not in table]
                 if missing:
                     raise self.fail(f"model.{missing[0]}", "missing")
-                vals = {k: self.number(table[k], f"model.{k}", nonnegative=True) for k in TWO_DOF_PARAMETERS}
+                # masses > 0, springs and dampers >= 0 (as two_dof checks them), each named by its key
+                vals = {
+                    k: self.number(table[k], f"model.{k}", positive=k.startswith("m"), nonnegative=not k.startswith("m"))
+                    for k in TWO_DOF_PARAMETERS
+                }
                 return SuspensionModel.two_dof(**vals)
             if mats:
                 for k in ("mass", "damping", "stiffness"):

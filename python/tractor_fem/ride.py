@@ -791,15 +791,9 @@ def ride_day(
         raise ValueError("elements_per_second: warmup and duration must each be a whole number of elements")
     n_total = n_warm + n_meas
     n_chunk = max(1, round(chunk * fs))
-    # the coupled equations' modes: a modal decoupling keeps their undamped frequencies, which set the limit
-    unstable = unstable_mode(model.mass, model.damping, model.stiffness, dt, as_count("order", order), n_total)
+    unstable = unstable_rate(model, fs, as_count("order", order), n_total)
     if unstable is not None:
-        raise ValueError(
-            f"elements_per_second: {fs:g} elements/s are too few to march the model stably: its mode at "
-            f"{unstable.omega_h * fs / (2.0 * math.pi):.4g} Hz (undamped) has omega h = {unstable.omega_h:.3g}, and elements "
-            f"of degree {unstable.order} carry a solution that grows by {unstable.growth_per_element:.3g} per element where "
-            f"the motion decays; use about {math.ceil(unstable.omega_h * fs)} or more (omega h <= 1)"
-        )
+        raise ValueError(f"elements_per_second: {unstable}")
     if warmup is None:
         for g in inputs:
             if isinstance(g, Road):
@@ -970,6 +964,23 @@ def _case_model(base: Any, params: Mapping[str, float]) -> SuspensionModel:
     values = dict(_PAPER if base is None else base)
     values.update(model_params)
     return SuspensionModel.two_dof(**values)
+
+
+def unstable_rate(model: SuspensionModel, elements_per_second: float, order: int, n_elements: int) -> str | None:
+    """Why ``n_elements`` time elements of degree ``order`` at ``elements_per_second`` cannot
+    march ``model`` stably (:class:`~tractor_fem.UnstableMeshError`), or None: the check of
+    :func:`ride_day` and of ride configs, before anything is solved. The coupled equations'
+    modes are checked; a modal decoupling keeps their undamped frequencies, which set the limit."""
+    fs = elements_per_second
+    chk = unstable_mode(model.mass, model.damping, model.stiffness, 1.0 / fs, order, n_elements)
+    if chk is None:
+        return None
+    return (
+        f"{fs:g} elements/s are too few to march the model stably: its mode at {chk.omega_h * fs / (2.0 * math.pi):.4g} Hz "
+        f"(undamped) has omega h = {chk.omega_h:.3g}, and elements of degree {chk.order} carry a solution that grows by "
+        f"{chk.growth_per_element:.3g} per element where the motion decays; use about {math.ceil(chk.omega_h * fs)} or more "
+        "(omega h <= 1)"
+    )
 
 
 _TYPICAL_SEAT = ("body_mass", "seated_fraction", "seat_mass", "natural_frequency", "damping_ratio")

@@ -40,7 +40,7 @@ from .config import ConfigReader, read_toml
 from .errors import ConfigError, ExcitationWarning
 from .frequency import frequency_response
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
-from .ride import PeriodicGround, RideDay, RideEstimate, RideSweep, default_warmup, ride_day, ride_estimate
+from .ride import PeriodicGround, RideDay, RideEstimate, RideSweep, default_warmup, ride_day, ride_estimate, unstable_rate
 from .road import G0_ROUGHEST, ISO8608_CLASSES, ROUGHER_THAN_ANY, Road, rough_g0_text
 from .seat import SeatParameters, add_seat
 
@@ -192,6 +192,8 @@ def load_ride_config(path: str | Path) -> RideConfig:
             if k in rt:
                 raise r.fail(f"road.{k}", "only for a generated road (class or g0)")
     seed = _integer(r, rt.get("seed", 0), "road.seed")
+    if seed < 0:  # before: the generator's "seed: expected a non-negative integer", without the file and key
+        raise r.fail("road.seed", f"must be >= 0, got {seed}")
     length = r.number(rt["length"], "road.length", positive=True) if "length" in rt else None
     if length is not None and length < 1.0 / 0.011:
         raise r.fail("road.length", f"must be at least the longest ISO 8608 wavelength 1/0.011 = {1 / 0.011:.4g} m, got {length}")
@@ -233,13 +235,18 @@ def load_ride_config(path: str | Path) -> RideConfig:
     for name, value in (("duration", duration), ("warmup", warmup)):
         if abs(value * fs - round(value * fs)) > 1e-6 * max(1.0, value * fs):
             raise r.fail(f"ride.{name}", f"must be a whole number of elements at {fs:g} elements/s, got {value}")
+    unstable = unstable_rate(model, fs, 1, round((warmup + duration) * fs))
+    if unstable is not None:
+        raise r.fail("ride.elements_per_second", unstable)
     lt = r.table(data, "limits", _LIMIT_KEYS, required=False)
     lim_kw = {k: r.number(v, f"limits.{k}", positive=True) for k, v in lt.items()}
     try:
         limits = ExposureLimits(**lim_kw)
     except ValueError as exc:
-        key, _, rest = str(exc).partition(": ")
-        raise r.fail(f"limits.{key}", rest) from None
+        # an action value above its limit value names the key the file set (either may be the default)
+        keys, _, rest = str(exc).partition(": ")
+        named = [k for k in keys.split(", ") if k in lt] or keys.split(", ")
+        raise r.fail(f"limits.{named[0]}", rest) from None
     return RideConfig(
         path=p,
         model=model,
