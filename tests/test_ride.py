@@ -695,3 +695,21 @@ def test_sweep_keeps_the_seat_it_is_given() -> None:
         ride_sweep({}, seat={"mass": 70.0})
     with pytest.raises(ValueError, match=r"^coordinate: the output of a seated case is the seat"):
         ride_sweep({}, seat=True, coordinate=0)
+
+
+def test_ride_arguments_are_named_as_the_caller_gave_them() -> None:
+    # Before: "offsets: ..." for a wheelbase, a bare TypeError for max_level=1.5 and an rtol
+    # error for -1, "could not convert string to float" for best("verdict"), and "coordinate:"
+    # for a bad seat_on.
+    paper = tf.SuspensionModel.paper()
+    with pytest.raises(ValueError, match=r"^wheelbase: several contacts need an influence matrix"):
+        ride_estimate(paper, "D", 3.0, wheelbase=2.4)
+    with pytest.raises(TypeError, match=r"^max_level: expected an integer, got float 1\.5$"):
+        ride_estimate(paper, "D", 3.0, max_level=1.5)
+    with pytest.raises(ValueError, match=r"^max_level: must be >= 0, got -1$"):
+        ride_estimate(paper, "D", 3.0, max_level=-1)
+    res = ride_sweep({"k1": [7500.0]}, speeds=[3.0])
+    with pytest.raises(ValueError, match=r"^metric: column 'verdict' is not numeric"):
+        res.best("verdict")
+    with pytest.raises(ValueError, match=r"^seat_on: must be in \[0, 1\] \(a coordinate of the model\), got 5$"):
+        ride_sweep({}, seat=True, seat_on=5, speeds=[3.0])

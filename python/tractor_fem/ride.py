@@ -136,7 +136,8 @@ def _influence(model: SuspensionModel, influence: Any, offsets: Any, wheelbase: 
         offsets = (0.0, as_float("wheelbase", wheelbase, positive=True))
     if influence is None:
         if offsets is not None and np.asarray(offsets, dtype=np.float64).size != 1:
-            raise ValueError("offsets: several contacts need an influence matrix (influence=, one column per contact)")
+            given = "wheelbase" if wheelbase is not None else "offsets"  # the argument the caller gave
+            raise ValueError(f"{given}: several contacts need an influence matrix (influence=, one column per contact)")
         return "ground", np.zeros(1)
     r = np.asarray(influence, dtype=np.float64)
     if r.ndim == 1:
@@ -343,6 +344,7 @@ def ride_estimate(
     c, fl, w = _outputs(model, coordinate, floor, weighting)
     t_exp = check_exposure_time("exposure_time", exposure_time)
     tau = as_float("tau", tau, positive=True)
+    max_level = as_count("max_level", max_level, minimum=0)  # a bare TypeError for 1.5, an rtol error for -1 before
     rtol = as_float("rtol", rtol, positive=True)
     if decoupling is not None:
         decoupling = one_of("decoupling", decoupling, ("coupled", "rayleigh", "diagonal"))
@@ -944,6 +946,10 @@ class RideSweep:
         """The row (as a dict) with the lowest ``metric``."""
         if metric not in self.table.columns:
             raise ValueError(f"metric: no column {metric!r}; columns are {', '.join(map(str, self.table.columns))}")
+        import pandas as pd  # type: ignore[import-untyped, unused-ignore]
+
+        if not pd.api.types.is_numeric_dtype(self.table[metric]):
+            raise ValueError(f"metric: column {metric!r} is not numeric (it has no lowest value)")
         row = self.table.loc[self.table[metric].astype(float).idxmin()]
         return {str(k): v for k, v in row.items()}
 
@@ -1038,6 +1044,8 @@ def _ride_case(spec: dict[str, Any]) -> dict[str, Any]:
     coordinate = spec["coordinate"]
     if seat is not None:
         on = n0 - 1 if spec["seat_on"] is None else int(spec["seat_on"])
+        if not 0 <= on < n0:  # named here: add_seat would call it "coordinate"
+            raise ValueError(f"seat_on: must be in [0, {n0 - 1}] (a coordinate of the model), got {on}")
         model = add_seat(model, on, seat if isinstance(seat, SeatParameters) else None)
         coordinate, floor = model.n_dof - 1, on
     elif coordinate is None:
