@@ -443,7 +443,7 @@ def test_bad_input_messages():
         response_psd(model, "D", 0.0, [1.0])
     with pytest.raises(ValueError, match="^frequency: expected at least 2 strictly increasing"):
         rms_from_psd([1.0, 1.0], [1.0, 2.0])
-    with pytest.raises(ValueError, match=r"^amplitude: expected 1 or 1 values \(one per input\)"):
+    with pytest.raises(ValueError, match=r"^amplitude: expected 1 value, got shape"):
         steady_state(model, 1.0, [1.0, 2.0], [0.0])
 
 

@@ -1200,7 +1200,7 @@ def test_callables_see_read_only_times_and_the_result_keeps_its_own_load():
 def test_steady_state_names_a_non_finite_amplitude():
     with pytest.raises(ValueError, match=r"^amplitude: entry 0 is not finite \(nan"):
         tf.steady_state(PAPER, 1.0, np.nan, [0.0])
-    with pytest.raises(ValueError, match=r"^amplitude: expected 1 or 1 values \(one per input\), got shape \(2,\)$"):
+    with pytest.raises(ValueError, match=r"^amplitude: expected 1 value, got shape \(2,\)$"):
         tf.steady_state(PAPER, 1.0, [1.0, 2.0], [0.0])
 
 

@@ -512,7 +512,8 @@ def steady_state(
     if u.size == 1:
         u = np.full(n_in, u[0])
     if u.shape != (n_in,):
-        raise ValueError(f"amplitude: expected 1 or {n_in} values (one per input), got shape {u.shape}")
+        want = "1 value" if n_in == 1 else f"1 or {n_in} values (one per input)"
+        raise ValueError(f"amplitude: expected {want}, got shape {u.shape}")
     if not np.all(np.isfinite(u)):
         bad = int(np.flatnonzero(~np.isfinite(u))[0])
         v = u[bad]
