@@ -310,7 +310,8 @@ def check_mode(m: float, c: float, k: float, t1: float, t2: float, h: float, ord
     rho, growth = 1.0, 1.0
     if c >= 0.0 and k >= 0.0:  # a motion that cannot grow: no root of the elements may
         rho = element_growth(m, c, k, h, order)
-        growth = math.exp(min(n * math.log(rho), 700.0)) if rho > 1.0 else 1.0
+        # the interior rows: n - 1 steps of the recurrence (one element has none)
+        growth = math.exp(min((n - 1) * math.log(rho), 700.0)) if rho > 1.0 else 1.0
     omega_h = math.sqrt(max(k / m, 0.0)) * h  # of the undamped motion
     return ModeCheck(err, need, half, nearest, dist, amp, phase, data_err, kind, rho, growth, omega_h, n, order)
 

@@ -1064,7 +1064,7 @@ impl<'a> ModalSystem<'a> {
                 };
                 Err(value_error(
                     key,
-                    format!("the {what} coefficient of the element system vanishes: refine the mesh (damping or stiffness too large for the element length)"),
+                    format!("the {what} coefficient of the element system vanishes: damping or stiffness too large for the element length (refine the mesh), or an element so short that m/h is beyond float64 (merge its nodes)"),
                 ))
             } else {
                 Ok(())

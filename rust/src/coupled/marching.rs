@@ -138,10 +138,12 @@ impl<'a> Taps<'a> {
     }
 }
 
-fn singular_s() -> CoreError {
+/// The refusal of a singular `S`, naming the mesh's argument (`n_elements` or `nodes`).
+fn singular_s(key: &'static str) -> CoreError {
     value_error(
-        "n_elements",
-        "the block S = -(M/h + K h/6) - B/2 of the element system is singular: refine the mesh (damping or stiffness too large for the element length)",
+        key,
+        "the block S = -(M/h + K h/6) - B/2 of the element system is singular: damping or stiffness too large for the \
+         element length (refine the mesh), or an element so short that M/h is beyond float64 (merge its nodes)",
     )
 }
 
@@ -149,26 +151,28 @@ fn singular_s() -> CoreError {
 struct SFactor {
     lu: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
     inv: Vec<f64>,
+    key: &'static str,
 }
 
 impl SFactor {
-    fn new(s: DMatrix<f64>) -> CoreResult<Self> {
+    fn new(s: DMatrix<f64>, key: &'static str) -> CoreResult<Self> {
         let lu = s.lu();
         let ratio = pivot_ratio(&lu.u());
         if !(ratio > 1e3 * f64::EPSILON) {
-            return Err(singular_s());
+            return Err(singular_s(key));
         }
-        let inv = lu.try_inverse().ok_or_else(singular_s)?;
+        let inv = lu.try_inverse().ok_or_else(|| singular_s(key))?;
         Ok(SFactor {
             lu,
             inv: row_major(&inv),
+            key,
         })
     }
     fn solve(&self, m: &DMatrix<f64>) -> CoreResult<Vec<f64>> {
         self.lu
             .solve(m)
             .map(|x| row_major(&x))
-            .ok_or_else(singular_s)
+            .ok_or_else(|| singular_s(self.key))
     }
 }
 
@@ -179,7 +183,13 @@ impl<'a> Stepper<'a> {
         let dd = d * d;
         let e1 = sys.element_blocks(sys.element_length(1))?;
         let (s0, r0) = sys.first_row(&e1);
-        let f0 = SFactor::new(s0)?;
+        // the argument that set the mesh, for the refusal of a singular S
+        let key = if sys.is_uniform() {
+            "n_elements"
+        } else {
+            "nodes"
+        };
+        let f0 = SFactor::new(s0, key)?;
         let w0 = f0.solve(&sys.mat(sys.mass))?;
         let mut g0 = vec![0.0; d];
         if sys.load.is_some() {
@@ -191,7 +201,7 @@ impl<'a> Stepper<'a> {
         let (p, q, q0, load);
         if shared {
             let row = sys.diff_row(&e1, &e1);
-            let fs = SFactor::new(row.upper)?;
+            let fs = SFactor::new(row.upper, key)?;
             if sys.order == 1 {
                 // The linear uniform rows: P = S^-1 B, Q = S^-1 K h, Q_0 = Q / 2.
                 let h = sys.h();
@@ -225,7 +235,7 @@ impl<'a> Stepper<'a> {
                         qq.copy_within((i - 1) * dd..i * dd, i * dd);
                     } else {
                         let row = sys.diff_row(el, er);
-                        let fs = SFactor::new(row.upper)?;
+                        let fs = SFactor::new(row.upper, key)?;
                         pp[i * dd..(i + 1) * dd].copy_from_slice(&fs.solve(&row.gap)?);
                         qq[i * dd..(i + 1) * dd].copy_from_slice(&fs.solve(&(-row.sum))?);
                         last = Some((el.h.to_bits(), er.h.to_bits(), fs));

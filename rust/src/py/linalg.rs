@@ -11,7 +11,9 @@ use pyo3::prelude::*;
 
 use super::errors::{guarded, slice, zeros, zeros_2d};
 use super::types::TridiagonalMethod;
-use crate::assembly::{condensed_element, element_matrix as core_element_matrix, ModalCoefficients};
+use crate::assembly::{
+    condensed_element, element_matrix as core_element_matrix, ModalCoefficients,
+};
 use crate::error::CoreError;
 use crate::superpose::{superpose as core_superpose, Layout};
 use crate::tridiagonal;
