@@ -402,6 +402,9 @@ def test_a_mesh_the_elements_cannot_march_stably_is_refused(order, omega_h):
     warnings.simplefilter("ignore", tf.CoarseMeshWarning)  # (the rate * h warning comes first)
     with pytest.raises(tf.UnstableMeshError, match=r"^mesh too coarse to be stable for the mode: elements of degree"):
         tf.solve_modal(omega2=omega_h**2, damping=0.0, t_span=(0.0, n), n_elements=n, initial=(1.0, 0.0), order=order)
+    # a two-point problem too (end values 1 and 0.5 gave max|eta| of 3.5e14 at order 1, 3.5)
+    with pytest.raises(tf.UnstableMeshError, match=r"^mesh too coarse to be stable for the mode"):
+        tf.solve_modal(omega2=omega_h**2, damping=0.0, t_span=(0.0, n), n_elements=n, boundary=(1.0, 0.5), order=order)
     with pytest.raises(tf.UnstableMeshError, match=r"^mode 1: mesh too coarse to be stable"):
         tf.free_response(
             tf.SuspensionModel.chain([1.0], [], [], [omega_h**2], [0.0]), (0.0, n), n, initial=([1.0], [0.0]), order=order

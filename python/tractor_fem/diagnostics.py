@@ -308,6 +308,8 @@ def check_mode(m: float, c: float, k: float, t1: float, t2: float, h: float, ord
     amp = amplification(wd, span) if kind == "boundary" else 1.0
     data_err = _EPS * max(1.0, wd * span) * amp
     rho, growth = 1.0, 1.0
+    # The march carries the spurious root (initial values: 1e28 at omega h = 3.5 on 400 linear
+    # elements; end values 1 and 0.5: 3.5e14 there, 2.8e87 at omega h = 4)
     if c >= 0.0 and k >= 0.0:  # a motion that cannot grow: no root of the elements may
         rho = element_growth(m, c, k, h, order)
         # the interior rows: n - 1 steps of the recurrence (one element has none)

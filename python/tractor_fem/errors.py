@@ -48,9 +48,10 @@ class SolutionOverflowError(TractorFemError, FloatingPointError):
 
 class UnstableMeshError(TractorFemError, ValueError):
     """The time elements are too long for a mode: the discrete equations carry a solution that
-    grows where the motion cannot (the elements are stable only up to a ``rate * h`` limit,
-    ``omega h < sqrt(12)`` for linear elements). Refused before the solve, naming the elements
-    the mode needs."""
+    grows where the motion cannot (the elements are stable only up to a limit of ``omega h``,
+    ``sqrt(12)`` for linear elements). Refused before the solve, initial value and two-point
+    problems alike (end values 1 and 0.5 gave 3.5e14 at omega h = 3.5), naming the elements the
+    mode needs."""
 
 
 class ConfigError(TractorFemError, ValueError):
