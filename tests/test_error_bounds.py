@@ -17,6 +17,7 @@ import tractor_fem as tf
 from closed_form import closed_form
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
+from tractor_fem import _core
 from tractor_fem import diagnostics as dg
 
 PAPER = tf.SuspensionModel.paper()
@@ -419,3 +420,74 @@ def test_a_coarse_but_stable_mesh_is_warned_and_bounded(order, omega_h):
     with pytest.warns(tf.CoarseMeshWarning):
         s = tf.solve_modal(omega2=omega_h**2, damping=0.0, t_span=(0.0, n), n_elements=n, initial=(1.0, 0.0), order=order)
     assert np.max(np.abs(s.eta)) < 10.0
+
+
+def _march(nodes, omega2, order):
+    """The core's march of (1, 0) on ``nodes``, without the Python layer's checks: what a
+    refused mesh would have returned."""
+    eta, _, _, _ = _core.solve_modal(
+        mass=1.0, damping=0.0, omega2=omega2, mesh=_core.Mesh(t1=nodes[0], t2=nodes[-1], n_elements=nodes.size - 1, nodes=nodes),
+        conditions=_core.Conditions(kind=_core.ConditionKind.INITIAL, first=1.0, second=0.0), load=None, order=order,
+        options=_core.Options(
+            method=_core.Method.AUTO, pivoting=_core.Pivoting.AUTO, derivatives=_core.Derivatives.NONE,
+            check_residual=False, threads=None,
+        ),
+    )  # fmt: skip
+    return float(np.max(np.abs(eta)))
+
+
+@pytest.mark.parametrize(("order", "omega_h"), [(2, 3.3), (3, 3.152), (3, 7.08)])
+def test_the_bands_of_growth_below_the_last_limit_are_refused(order, omega_h):
+    # Degrees 2 and 3 grow in bands below their last limit (benches/stability_bands.py); degree 3
+    # at omega h = 7.08 marched (1, 0) on 400 undamped elements to 1e64.
+    n = 400
+    nodes = np.arange(n + 1) * 1.0
+    rho = dg.element_growth(1.0, 0.0, omega_h**2, 1.0, order)
+    assert rho > 1.005
+    # the march grows as the figure says: within two factors of rho of rho^(n - 1)
+    assert _march(nodes, omega_h**2, order) == pytest.approx(rho ** (n - 1), rel=rho**2)
+    warnings.simplefilter("ignore", tf.CoarseMeshWarning)
+    with pytest.raises(tf.UnstableMeshError, match=r"^mesh too coarse to be stable for the mode: elements of degree"):
+        tf.solve_modal(omega2=omega_h**2, t_span=(0.0, n), n_elements=n, initial=(1.0, 0.0), order=order)
+
+
+def test_explicit_nodes_count_only_the_elements_that_grow():
+    # omega = 1 on 1000 elements of 0.01 s, then m elements of omega h = 3.6 (degree 1): the
+    # spurious solution grows across the m long elements only. Before, every one of the 1000 + m
+    # elements was taken at the longest length (one 4 s element: "1.19e258 over the 1001
+    # elements"), and a mesh whose march stays within 1.6 of the start was refused.
+    warnings.simplefilter("ignore", tf.CoarseMeshWarning)
+    fine = np.arange(1001) * 0.01
+    lone = np.r_[fine, 14.0]  # one element at omega h = 4
+    s = tf.solve_modal(omega2=1.0, nodes=lone, initial=(1.0, 0.0))
+    assert np.max(np.abs(s.eta)) < 2.0
+    rho = dg.element_growth(1.0, 0.0, 3.6**2, 1.0, 1)
+    marched = {}
+    for m in (5, 20, 50):
+        nodes = np.r_[fine, 10.0 + 3.6 * np.arange(1, m + 1)]
+        chk = dg.check_mode(1.0, 0.0, 1.0, 0.0, nodes[-1], 3.6, 1, "initial", nodes.size - 1, dg.Lengths(nodes))
+        assert chk.growing_elements == m and chk.growth == pytest.approx(rho ** (m - 1), rel=1e-9)
+        marched[m] = _march(nodes, 1.0, 1)
+        # the march's maximum: the figure times the amplitude the fine-to-coarse step excites,
+        # which is O(1) and the same for every m
+        assert 1.0 < marched[m] / chk.growth < 3.0
+        with pytest.raises(
+            tf.UnstableMeshError, match=rf"^mesh too coarse to be stable for the mode: {m} of the {1000 + m} elements"
+        ):
+            tf.solve_modal(omega2=1.0, nodes=nodes, initial=(1.0, 0.0))
+    # that amplitude aside, the growth across the long elements is rho per element: the spurious
+    # root dominates (1e-3: the physical one, of amplitude 1, is 1/780 of the maximum at m = 20)
+    assert marched[50] / marched[20] == pytest.approx(rho**30, rel=1e-3)
+    # the longest element may be stable while shorter ones grow (degree 3: 3.152 in a band, 5 not)
+    nodes = np.r_[0.0, np.cumsum(np.r_[np.full(400, 3.152), 5.0])]
+    with pytest.raises(
+        tf.UnstableMeshError, match=r"400 of the 401 elements of degree 3 \(the fastest-growing at omega h = 3.15"
+    ):
+        tf.solve_modal(omega2=1.0, nodes=nodes, initial=(1.0, 0.0), order=3)
+    # the coupled path and the modal batch read the same lengths
+    model = tf.SuspensionModel.chain([1.0], [], [], [1.0], [0.0])
+    tf.free_response(model, nodes=lone, initial=([1.0], [0.0]), decoupling="coupled")
+    with pytest.raises(tf.UnstableMeshError, match=r"5 of the 1005 elements"):
+        tf.free_response(model, nodes=np.r_[fine, 10.0 + 3.6 * np.arange(1, 6)], initial=([1.0], [0.0]), decoupling="coupled")
+    batch = tf.solve_modal_batch(omega2=[1.0, 1.0], nodes=lone, initial=([1.0, 1.0], [0.0, 0.0]), derivatives="none")
+    assert np.max(np.abs(batch.eta)) < 2.0

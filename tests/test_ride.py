@@ -139,8 +139,16 @@ def test_statistical_error_formula() -> None:
     with pytest.warns(tf.DecouplingWarning):
         est = ride_estimate(tf.SuspensionModel.paper(), "D", 3.0, coordinate=1, decoupling="rayleigh")
     assert est.road_period is None  # a class letter: no profile, no period
-    assert est.statistical_error(100.0) == pytest.approx(0.5 / math.sqrt(est.statistical_bandwidth * 100.0))
+    nu = 2.0 * est.statistical_bandwidth * 100.0
+    assert est.degrees_of_freedom(100.0) == pytest.approx(nu, rel=1e-15)
+    assert est.statistical_error(100.0) == tf.ride.chi_root_error(est.degrees_of_freedom(100.0))
+    # the first-order figure 1 / (2 sqrt(B_s T)), to its next term: a factor sqrt(1 - 1 / (4 nu))
+    first = 0.5 / math.sqrt(est.statistical_bandwidth * 100.0)
+    assert est.statistical_error(100.0) == pytest.approx(first * math.sqrt(1.0 - 0.25 / nu), rel=1.0 / nu**2)
     assert est.statistical_error(100.0, period=None) == est.statistical_error(100.0)
+    # a record much shorter than 1 / B_s: below 100 % (the first-order figure passes it)
+    short = 0.1 / est.statistical_bandwidth
+    assert 0.5 / math.sqrt(est.statistical_bandwidth * short) > 1.5 > 1.0 > est.statistical_error(short) > 0.8
     assert est.statistical_error(400.0, period=400.0) == 0.0
     assert est.statistical_error(100.0, period=400.0) < est.statistical_error(100.0)
     with pytest.raises(ValueError, match="^period: expected a period in s, None or 'road', got 'x'$"):
@@ -154,9 +162,34 @@ def test_statistical_error_of_a_generated_road_is_periodic() -> None:
     est = ride_estimate(SEATED, road, floor=1)
     assert est.road_period == pytest.approx(200.0, rel=1e-14)
     b_s = est.statistical_bandwidth
-    assert est.statistical_error(50.0) == pytest.approx(0.5 * math.sqrt((1 / 50.0 - 1 / 200.0) / b_s), rel=1e-14)
-    assert est.statistical_error(200.0) == 0.0
-    assert est.statistical_error(50.0, period=None) == pytest.approx(0.5 / math.sqrt(b_s * 50.0), rel=1e-14)
+    assert est.degrees_of_freedom(50.0) == pytest.approx(2.0 * b_s / (1 / 50.0 - 1 / 200.0), rel=1e-14)
+    assert est.statistical_error(50.0) == tf.ride.chi_root_error(est.degrees_of_freedom(50.0))
+    assert est.statistical_error(200.0) == 0.0 and est.degrees_of_freedom(200.0) == math.inf
+    assert est.degrees_of_freedom(50.0, period=None) == pytest.approx(2.0 * b_s * 50.0, rel=1e-14)
+
+
+@pytest.mark.parametrize("nu", [0.3, 1.0, 2.0, 10.0, 99.0, 100.0, 101.0, 1e4, 1e12])
+def test_chi_root_error_is_the_spread_of_the_root_of_a_chi_square(nu: float) -> None:
+    # against 50-digit arithmetic: sqrt(1 - E^2), E = sqrt(2 / nu) Gamma((nu + 1) / 2) / Gamma(nu / 2).
+    # Below nu = 100 the log-gammas (about nu ln nu / 2) cancel to eps * 150 / (1 - E^2) = 6e-12.
+    import mpmath
+
+    with mpmath.workdps(50):
+        v = mpmath.mpf(nu)
+        e = mpmath.sqrt(2 / v) * mpmath.gamma((v + 1) / 2) / mpmath.gamma(v / 2)
+        exact = float(mpmath.sqrt(1 - e**2))
+    assert tf.ride.chi_root_error(nu) == pytest.approx(exact, rel=1e-11)
+
+
+def test_chi_root_error_is_what_samples_give() -> None:
+    # sqrt(chi^2_nu / nu) sampled 4e5 times: its standard deviation within 5 of its own sampling
+    # errors (that of a standard deviation: sigma sqrt((kurtosis - 1) / (4 N)), kurtosis <= 9 here)
+    rng = np.random.default_rng(7)
+    n = 400_000
+    for nu in (0.3, 3.0, 30.0):
+        x = np.sqrt(rng.chisquare(nu, n) / nu)
+        sigma = tf.ride.chi_root_error(nu)
+        assert float(np.std(x)) == pytest.approx(sigma, rel=5.0 * math.sqrt(8.0 / (4 * n)))
 
 
 # ---- sweeps --------------------------------------------------------------------------------
@@ -488,6 +521,12 @@ def test_run_ride_writes_the_report(tmp_path: Path) -> None:
     assert float(rows["seat"]) == pytest.approx(day.seat, rel=1e-12)
     assert rep.estimate is not None
     assert "A(8) for 4 h" in (out / "report.md").read_text()
+    # the record's statistical error, and whether 20 s can measure a_w at all
+    nu = rep.estimate.degrees_of_freedom(20.0)
+    assert float(rows["degrees_of_freedom"]) == pytest.approx(nu, rel=1e-12)
+    assert float(rows["statistical_error_a_w"]) == pytest.approx(tf.ride.chi_root_error(nu), rel=1e-12)
+    note = f"the record's mean square has {nu:.2g} degrees of freedom, too few to measure a_w"
+    assert (note in (out / "report.md").read_text()) == (nu < 10.0)
     # an existing folder is kept unless forced
     with pytest.raises(FileExistsError, match="^out_dir: "):
         run_ride(cfg, out)

@@ -328,7 +328,7 @@ def solve_coupled(
         p.kind,
         order=p.order,
         warn=p.warn,
-        h_max=None if p.nodes is None else float(np.max(np.diff(p.nodes))),
+        nodes=p.nodes,
     )  # continuous problem, phase drift
     mass, damping, stiffness = _matrices(model)
     assert isinstance(p.conditions, _core.ArrayConditions) and isinstance(p.core_options, _core.CoupledOptions)

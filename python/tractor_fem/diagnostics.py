@@ -67,8 +67,11 @@ __all__ = [
     "ORDER_CONSTANTS",
     "SAFETY",
     "SINGULAR_DATA_ERROR",
+    "STABLE_OMEGA_H",
     "TARGET_ERROR",
+    "UNSTABLE_GROWTH",
     "WARN_ERROR",
+    "Lengths",
     "ModeCheck",
     "amplification",
     "check_coupled",
@@ -76,6 +79,8 @@ __all__ = [
     "check_modal_batch",
     "check_mode",
     "condition_message",
+    "element_growth",
+    "mesh_growth",
     "predicted_error",
 ]
 
@@ -110,6 +115,17 @@ SINGULAR_DATA_ERROR = 1e-3
 #: ``omega h = 3.5`` on 400 undamped linear elements).
 UNSTABLE_GROWTH = 2.0
 
+#: Below this ``omega h`` (``omega = sqrt(k / m)``) no element of degree 1 to 3 carries a growing
+#: solution at any damping ``c >= 0``: the first band of growth starts at 3.142 (degree 3,
+#: undamped; degree 2 at 3.162, degree 1 at sqrt(12) = 3.464; ``benches/stability_bands.py``).
+#: Elements of explicit ``nodes`` below it are not examined.
+STABLE_OMEGA_H = 3.1
+
+#: Relative width of the bins in which the lengths of explicit ``nodes`` past
+#: :data:`STABLE_OMEGA_H` share one growth figure (at the bin's longest length); the narrowest
+#: band of growth (3.142 to 3.160, degree 3) spans about five.
+_LENGTH_BIN = 1e-3
+
 _EPS = float(np.finfo(float).eps)
 
 
@@ -123,7 +139,10 @@ class ModeCheck:
     integer; ``distance``: ``|omega_d T - nearest pi|`` (rad); ``amplification``:
     ``1/|sin(omega_d T)|`` for two-point problems (1 otherwise); ``phase_error``: the mesh's
     phase error accumulated over T (rad); ``data_error``: relative error left by rounding the
-    data to float64.
+    data to float64. ``growth_per_element``: the largest factor per element of the elements'
+    fastest solution (:func:`element_growth`); ``growth``: that solution's growth over the
+    mesh; ``growing_elements``: how many elements have a factor above 1 (``-1``: every one, a
+    uniform mesh).
     """
 
     predicted_error: float
@@ -140,6 +159,7 @@ class ModeCheck:
     omega_h: float = 0.0
     elements: int = 0
     order: int = 1
+    growing_elements: int = -1
 
     @property
     def unstable(self) -> bool:
@@ -191,8 +211,11 @@ def element_growth(m: float, c: float, k: float, h: float, order: int) -> float:
     uniform mesh (from :func:`~tractor_fem.element_matrix`, the interior nodes condensed). The
     exact motion has ``exp(Re(lambda) h) <= 1`` for ``c, k >= 0``; linear elements agree for
     ``omega h < sqrt(12)`` (``omega = sqrt(k / m)``, at any damping: an overdamped mode's fast
-    root tends to -1, beyond -1 past that limit) and give a root below -1 beyond it; degree 2
-    has a band near ``omega h = 3.4`` and degree 3 none below 10.
+    root tends to -1, beyond -1 past that limit) and give a root below -1 beyond it. Undamped,
+    degree 2 has growing solutions for ``omega h`` in 3.162-3.462 (up to 1.13 per element) and
+    from 7.747; degree 3 in 3.142-3.160 (1.01), 6.482-7.745 (1.457) and from 13.045; damping
+    narrows the bands (``zeta = 0.01`` closes degree 3's lowest, 0.05 degree 2's). The figures
+    are ``python benches/stability_bands.py``.
     The element matrix is taken divided by ``m / h`` (entries ``1``, ``c h / m``, ``k h^2 / m``),
     so any scale of the model is exact; ``inf`` where those overflow."""
     c_h, k_h = c * h / m, k * h * h / m
@@ -289,8 +312,55 @@ def predicted_error(m: float, c: float, k: float, span: float, h: float, order: 
     return total + max(d_slow * span, split(span)) + d_fast * _reach(-fast.real, span)
 
 
-def check_mode(m: float, c: float, k: float, t1: float, t2: float, h: float, order: int, kind: str, n: int) -> ModeCheck:
-    """Diagnose one modal equation on ``n`` elements of length at most ``h`` (s)."""
+class Lengths:
+    """The element lengths of explicit ``nodes``, sorted once on first use: the mesh that
+    :func:`mesh_growth` reads for every mode of a problem."""
+
+    def __init__(self, nodes: NDArray[np.float64]) -> None:
+        self._nodes = nodes
+        self._sorted: NDArray[np.float64] | None = None
+        self.longest = float(np.max(np.diff(nodes))) if nodes.size > 1 else 0.0
+
+    def above(self, h: float) -> NDArray[np.float64]:
+        """The lengths longer than ``h`` (s), ascending."""
+        if self._sorted is None:
+            self._sorted = np.sort(np.diff(self._nodes))
+        return self._sorted[np.searchsorted(self._sorted, h, side="right") :]
+
+
+def mesh_growth(m: float, c: float, k: float, lengths: Lengths, order: int) -> tuple[float, float, int, float]:
+    """``(largest factor per element, growth over the mesh, elements with a factor above 1,
+    the length with the largest factor)`` of one mode's fastest discrete solution on elements
+    of the given lengths. Each element past :data:`STABLE_OMEGA_H` carries it by its own
+    :func:`element_growth`; the growth is the product of the factors above 1 but the largest
+    (one element alone has no recurrence, as the uniform mesh's ``n - 1`` interior rows count).
+    Measured on ``omega = 1``, 1000 elements of 0.01 s followed by m elements of
+    ``omega h = 3.6`` (degree 1): max|eta| 6.6, 781 and 1.05e7 for m = 5, 20 and 50, against
+    3.6, 412 and 5.5e6 from this figure; one 4 s element gives 1.59 and is not refused."""
+    if k <= 0.0 or c < 0.0:
+        return 1.0, 1.0, 0, lengths.longest
+    w = math.sqrt(k / m)
+    if not w * lengths.longest > STABLE_OMEGA_H:
+        return 1.0, 1.0, 0, lengths.longest
+    tail = lengths.above(STABLE_OMEGA_H / w)
+    bins = np.floor(np.log(tail) / _LENGTH_BIN)
+    last = np.flatnonzero(np.r_[bins[1:] != bins[:-1], True])  # the longest length of each bin
+    counts = np.diff(np.r_[-1, last])
+    factors = np.array([element_growth(m, c, k, float(h), order) for h in tail[last]])
+    # an undamped element's roots lie on the unit circle: 1 + 1e-16, not growth
+    logs = np.log(np.where(factors > 1.0 + 1e-9, factors, 1.0))
+    top = int(np.argmax(logs))
+    if logs[top] <= 0.0:
+        return 1.0, 1.0, 0, lengths.longest
+    total = float(np.dot(counts, logs)) - float(logs[top])
+    return float(factors[top]), math.exp(min(total, 700.0)), int(counts[logs > 0.0].sum()), float(tail[last][top])
+
+
+def check_mode(
+    m: float, c: float, k: float, t1: float, t2: float, h: float, order: int, kind: str, n: int, lengths: Lengths | None = None
+) -> ModeCheck:
+    """Diagnose one modal equation on ``n`` elements of length at most ``h`` (s): equal ones,
+    or the ``lengths`` of explicit nodes."""
     span = t2 - t1
     err = predicted_error(m, c, k, span, h, order, kind)
     if err > TARGET_ERROR and math.isfinite(err):
@@ -307,15 +377,18 @@ def check_mode(m: float, c: float, k: float, t1: float, t2: float, h: float, ord
         half, nearest, dist, phase = math.nan, 0, math.nan, 0.0
     amp = amplification(wd, span) if kind == "boundary" else 1.0
     data_err = _EPS * max(1.0, wd * span) * amp
-    rho, growth = 1.0, 1.0
+    rho, growth, growing = 1.0, 1.0, -1
     # The march carries the spurious root (initial values: 1e28 at omega h = 3.5 on 400 linear
     # elements; end values 1 and 0.5: 3.5e14 there, 2.8e87 at omega h = 4)
     if c >= 0.0 and k >= 0.0:  # a motion that cannot grow: no root of the elements may
-        rho = element_growth(m, c, k, h, order)
-        # the interior rows: n - 1 steps of the recurrence (one element has none)
-        growth = math.exp(min((n - 1) * math.log(rho), 700.0)) if rho > 1.0 else 1.0
-    omega_h = math.sqrt(max(k / m, 0.0)) * h  # of the undamped motion
-    return ModeCheck(err, need, half, nearest, dist, amp, phase, data_err, kind, rho, growth, omega_h, n, order)
+        if lengths is not None:
+            rho, growth, growing, h = mesh_growth(m, c, k, lengths, order)
+        else:
+            rho = element_growth(m, c, k, h, order)
+            # the interior rows: n - 1 steps of the recurrence (one element has none)
+            growth = math.exp(min((n - 1) * math.log(rho), 700.0)) if rho > 1.0 else 1.0
+    omega_h = math.sqrt(max(k / m, 0.0)) * h  # of the undamped motion (explicit nodes: the fastest-growing element)
+    return ModeCheck(err, need, half, nearest, dist, amp, phase, data_err, kind, rho, growth, omega_h, n, order, growing)
 
 
 def _resonance_figures(chk: ModeCheck) -> str:
@@ -331,18 +404,24 @@ def _messages(
 ) -> tuple[TractorFemError | None, list[tuple[type[Warning], str]]]:
     out: list[tuple[type[Warning], str]] = []
     if chk.unstable:
-        needed = math.ceil(chk.elements * max(chk.omega_h, 1.0)) if chk.elements * chk.omega_h < 1e18 else None
         over = f"{chk.growth:.3g}" if chk.growth < 1e300 else "beyond 1e300"
-        return (
-            UnstableMeshError(
-                f"{label if error_label is None else error_label}mesh too coarse to be stable for the mode: elements of "
-                f"degree {chk.order} at omega h = {chk.omega_h:.3g} (sqrt(k / m) h) carry a solution that grows by "
-                f"{chk.growth_per_element:.3g} per element ({over} over the {chk.elements} elements) where the motion cannot "
-                "grow; use more elements "
-                f"(n_elements, or a finer nodes=)" + ("" if needed is None else f": about {needed} bring omega h to 1")
-            ),
-            out,
-        )
+        head = f"{label if error_label is None else error_label}mesh too coarse to be stable for the mode: "
+        if chk.growing_elements < 0:
+            needed = math.ceil(chk.elements * max(chk.omega_h, 1.0)) if chk.elements * chk.omega_h < 1e18 else None
+            text = (
+                f"elements of degree {chk.order} at omega h = {chk.omega_h:.3g} (sqrt(k / m) h) carry a solution that grows "
+                f"by {chk.growth_per_element:.3g} per element ({over} over the {chk.elements} elements) where the motion "
+                "cannot grow; use more elements (n_elements, or a finer nodes=)"
+                + ("" if needed is None else f": about {needed} bring omega h to 1")
+            )
+        else:
+            text = (
+                f"{chk.growing_elements} of the {chk.elements} elements of degree {chk.order} (the fastest-growing at "
+                f"omega h = {chk.omega_h:.3g}, sqrt(k / m) h) carry a solution that grows by up to "
+                f"{chk.growth_per_element:.3g} per element ({over} across them) where the motion cannot grow; split the "
+                f"elements of nodes= past omega h = {STABLE_OMEGA_H} (omega h <= 1 for accuracy)"
+            )
+        return UnstableMeshError(head + text), out
     if chk.singular:
         return (
             SingularSystemError(
@@ -382,11 +461,12 @@ def check_modal(
     *,
     label: str = "",
     warn: bool = True,
+    lengths: Lengths | None = None,
 ) -> tuple[str, ...]:
     """Warn about (or raise :class:`SingularSystemError` for) one modal problem before it is
     solved; returns the warning texts for the result's ``warnings`` (``warn=False``: returned
-    only)."""
-    err, out = _messages(check_mode(m, c, k, t1, t2, h, order, kind, n), label)
+    only). ``lengths``: those of explicit nodes (``h`` their longest)."""
+    err, out = _messages(check_mode(m, c, k, t1, t2, h, order, kind, n, lengths), label)
     if err is not None:
         raise err
     if warn:
@@ -405,11 +485,16 @@ def check_modal_batch(
     h: float,
     order: int,
     kind: str,
+    nodes: NDArray[np.float64] | None = None,
 ) -> list[tuple[TractorFemError | None, list[tuple[type[Warning], str]]]]:
     """:func:`check_modal` per system, nothing issued: for each system the error that refuses
     it (``None`` if it is well posed) and its ``(category, message)`` warnings, for the caller
     to route to that system."""
-    return [_messages(check_mode(float(m[i]), float(c[i]), float(k[i]), t1, t2, h, order, kind, n), "") for i in range(k.size)]
+    lengths = None if nodes is None else Lengths(nodes)
+    return [
+        _messages(check_mode(float(m[i]), float(c[i]), float(k[i]), t1, t2, h, order, kind, n, lengths), "")
+        for i in range(k.size)
+    ]
 
 
 def unstable_mode(
@@ -513,12 +598,13 @@ def check_coupled(
     coarse_mesh: float = 1.0,
     warn: bool = True,
     order: int = 1,
-    h_max: float | None = None,
+    nodes: NDArray[np.float64] | None = None,
 ) -> tuple[str, ...]:
     """:func:`check_modal` for the coupled equations on ``n`` elements of degree ``order``
-    (longest ``h_max`` s, equal elements by default), one check per eigenvalue pair of the
-    state matrix (labelled by its frequency); also the ``rate * h`` check of the modal path."""
-    h = (t2 - t1) / n if h_max is None else h_max
+    (equal ones, or between explicit ``nodes``), one check per eigenvalue pair of the state
+    matrix (labelled by its frequency); also the ``rate * h`` check of the modal path."""
+    lengths = None if nodes is None else Lengths(nodes)
+    h = (t2 - t1) / n if lengths is None else lengths.longest
     texts: list[str] = []
     span = t2 - t1
     det = _transition_block_det(state_matrix_of(mass, damping, stiffness)) if kind == "boundary" else None
@@ -551,7 +637,7 @@ def check_coupled(
             if warn:
                 warn_at_caller(msg, CoarseMeshWarning)
             texts.append(msg)
-        texts.extend(check_modal(1.0, c, k, t1, end, n, h, order, kind, label=label, warn=warn))
+        texts.extend(check_modal(1.0, c, k, t1, end, n, h, order, kind, label=label, warn=warn, lengths=lengths))
     return tuple(texts)
 
 

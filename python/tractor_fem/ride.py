@@ -23,7 +23,10 @@ accumulates the metrics as it goes, so that only ``O(chunk)`` memory is used wha
 Statistical error of a finite record (Bendat & Piersol, *Random Data*, 4th ed., 8.2.2): for a
 stationary Gaussian signal with one-sided PSD ``G`` the mean square over a record of T s has the
 relative standard deviation ``1 / sqrt(B_s T)``, ``B_s = (int G df)^2 / int G^2 df`` the
-statistical bandwidth; a_w (a square root) has half of it. The generated ISO 8608 roads of
+statistical bandwidth: the mean square is distributed as ``chi^2_nu / nu`` with ``nu = 2 B_s T``
+degrees of freedom, and a_w (its square root) has the relative standard deviation
+``sqrt(1 - E^2)``, ``E = sqrt(2 / nu) Gamma((nu + 1) / 2) / Gamma(nu / 2)``, which is
+``1 / (2 sqrt(B_s T))`` for long records and stays below 1 for short ones. The generated ISO 8608 roads of
 :func:`~tractor_fem.road.generate_iso8608` have fixed amplitudes on the lines ``k / L`` and
 random phases, so their response is periodic with ``T_p = L / V``: the cross terms of the mean
 square vanish over a full period and the variance becomes ``(1 / T - 1 / T_p) int G^2 df``
@@ -72,6 +75,7 @@ __all__ = [
     "RideDay",
     "RideEstimate",
     "RideSweep",
+    "chi_root_error",
     "default_warmup",
     "ride_day",
     "ride_estimate",
@@ -271,20 +275,56 @@ class RideEstimate:
         """A(8) (m/s^2) for the exposure time."""
         return self.exposure.a8
 
-    def statistical_error(self, horizon: float, *, period: float | str | None = "road") -> float:
-        """Relative standard deviation of a_w measured over a record of ``horizon`` s: ``sqrt((1/T -
-        1/T_p) / B_s) / 2`` with the period ``T_p`` (s) of a periodic road; 0 for ``T >= T_p``.
-        ``period="road"`` (default) takes :attr:`road_period`, the period of the generated road
-        the estimate was made for (so a record of that road, e.g. through :class:`PeriodicGround`,
-        gets its own error), or none when the estimate had no profile; None: a non-periodic
-        Gaussian signal, ``1 / (2 sqrt(B_s T))``."""
+    def degrees_of_freedom(self, horizon: float, *, period: float | str | None = "road") -> float:
+        """``nu`` of the mean square of a record of ``horizon`` s, distributed as
+        ``chi^2_nu / nu``: ``2 B_s / (1/T - 1/T_p)`` with the period ``T_p`` (s) of a periodic
+        road (``inf`` for ``T >= T_p``: a whole period has no statistical error), ``2 B_s T`` for
+        ``period=None``, a non-periodic Gaussian signal. ``period="road"`` (default) takes
+        :attr:`road_period`, the period of the generated road the estimate was made for (so a
+        record of that road, e.g. through :class:`PeriodicGround`, gets its own figure), or
+        none when the estimate had no profile."""
         t = as_float("horizon", horizon, positive=True)
         if isinstance(period, str):
             if period != "road":
                 raise ValueError(f"period: expected a period in s, None or 'road', got {period!r}")
             period = self.road_period
         inv = 1.0 / t - (0.0 if period is None else 1.0 / as_float("period", period, positive=True))
-        return 0.5 * math.sqrt(max(inv, 0.0) / self.statistical_bandwidth)
+        return math.inf if inv <= 0.0 else 2.0 * self.statistical_bandwidth / inv
+
+    def record_for(self, nu: float, *, period: float | str | None = "road") -> float:
+        """The record (s) whose mean square has ``nu`` :meth:`degrees_of_freedom` (``period`` as
+        there): ``1 / (1/T_p + 2 B_s / nu)``. ``nu = 200`` gives a statistical error of 5 %."""
+        if isinstance(period, str):
+            if period != "road":
+                raise ValueError(f"period: expected a period in s, None or 'road', got {period!r}")
+            period = self.road_period
+        dof = as_float("nu", nu, positive=True)
+        return 1.0 / (
+            (0.0 if period is None else 1.0 / as_float("period", period, positive=True)) + 2.0 * self.statistical_bandwidth / dof
+        )
+
+    def statistical_error(self, horizon: float, *, period: float | str | None = "road") -> float:
+        """Relative standard deviation of a_w measured over a record of ``horizon`` s, with
+        ``nu`` :meth:`degrees_of_freedom` (``period`` as there): ``sqrt(1 - E^2)``, ``E`` the mean
+        of ``sqrt(chi^2_nu / nu)``; ``1 / (2 sqrt(B_s T))`` (``sqrt((1/T - 1/T_p) / B_s) / 2`` for
+        a periodic road) to first order in ``1 / nu``, and below 1 for any record, where the
+        first-order figure passes 100 % for ``B_s T < 1/4``."""
+        return chi_root_error(self.degrees_of_freedom(horizon, period=period))
+
+
+def chi_root_error(nu: float) -> float:
+    """Relative standard deviation of ``sqrt(chi^2_nu / nu)``: ``sqrt(1 - E^2)`` with ``E =
+    sqrt(2 / nu) Gamma((nu + 1) / 2) / Gamma(nu / 2)``; 0 for ``nu = inf``. From ``nu = 100`` on,
+    ``ln E`` is the asymptotic series of ``ln(Gamma(x + 1/2) / (Gamma(x) sqrt(x)))``, ``x = nu / 2``,
+    whose first neglected term is below 1e-16 of it there (the log-gammas cancel to 1e-12)."""
+    if math.isinf(nu):
+        return 0.0
+    if nu >= 100.0:
+        x = 0.5 * nu
+        log_e = -1.0 / (8.0 * x) + 1.0 / (192.0 * x**3) - 1.0 / (640.0 * x**5) + 17.0 / (14336.0 * x**7)
+    else:
+        log_e = 0.5 * math.log(2.0 / nu) + math.lgamma(0.5 * (nu + 1.0)) - math.lgamma(0.5 * nu)
+    return math.sqrt(-math.expm1(2.0 * log_e))
 
 
 def ride_estimate(

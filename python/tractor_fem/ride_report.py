@@ -51,6 +51,10 @@ _PRESETS = {
     "quarter_car": SuspensionModel.quarter_car,
     "tractor_chain": SuspensionModel.tractor_chain,
 }
+#: Below this many degrees of freedom of the record's mean square (``2 B_s T``; statistical error
+#: of a_w above 22 %) the report says the record is too short to measure a_w.
+SHORT_RECORD_DOF = 10.0
+
 _TOP = {"model", "seat", "road", "ride", "limits"}
 _MODEL_KEYS = {"preset", "coordinate", "mass", "damping", "stiffness", *TWO_DOF_PARAMETERS}
 _SEAT_TYPICAL = ("natural_frequency", "damping_ratio", "body_mass", "seated_fraction", "seat_mass")
@@ -509,6 +513,7 @@ def _write_report(path: Callable[[str], Path], cfg: RideConfig, road: Road, day:
             ("a_w_frequency_domain", est.a_w, "m/s^2"),
             ("a8_frequency_domain", est.a8, "m/s^2"),
             ("statistical_error_a_w", est.statistical_error(cfg.duration), "1"),
+            ("degrees_of_freedom", est.degrees_of_freedom(cfg.duration), "1"),
             ("quadrature_error", est.quadrature_error, "1"),
         ]
     _write_csv(path("metrics.csv"), ("quantity", "value", "unit"), rows)
@@ -559,8 +564,15 @@ def _write_report(path: Callable[[str], Path], cfg: RideConfig, road: Road, day:
     for (i, j), p in zip(day.travel_pairs, day.travel_peak, strict=True):
         lines.append(f"| peak travel x{i} - x{j} | {1000 * p:.4g} mm |")
     if est is not None:
+        nu = est.degrees_of_freedom(cfg.duration)
+        short = ""
+        if nu < SHORT_RECORD_DOF:
+            short = (
+                f"; the record's mean square has {nu:.2g} degrees of freedom, too few to measure a_w: about "
+                f"{math.ceil(est.record_for(200.0))} s give 5 %"
+            )
         lines.append(
-            f"| a_w, frequency domain | {est.a_w:.4g} m/s² (statistical error of the record {100 * est.statistical_error(cfg.duration):.2g} %) |"  # noqa: E501
+            f"| a_w, frequency domain | {est.a_w:.4g} m/s² (statistical error of the record {100 * est.statistical_error(cfg.duration):.2g} %{short}) |"  # noqa: E501
         )
     lines += [
         "",
