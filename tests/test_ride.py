@@ -752,3 +752,26 @@ def test_ride_arguments_are_named_as_the_caller_gave_them() -> None:
         res.best("verdict")
     with pytest.raises(ValueError, match=r"^seat_on: must be in \[0, 1\] \(a coordinate of the model\), got 5$"):
         ride_sweep({}, seat=True, seat_on=5, speeds=[3.0])
+
+
+@pytest.mark.parametrize(("duration", "segment"), [(5.0, 4096), (20.0, 16384), (1.2, 1024)])
+def test_a_short_ride_has_the_spectrum_its_record_allows(duration: float, segment: int) -> None:
+    # Before, the Welch segment was 2^14 samples whatever the record: a ride shorter than 16.4 s
+    # had no spectrum (weighted_spectrum.csv held its header only). The segment is now the
+    # largest power of 2 the record holds, and the spectrum is scipy's Welch estimate of the
+    # weighted acceleration, computed here from the kept history.
+    from scipy import signal  # type: ignore[import-untyped, unused-ignore]
+
+    ground = PeriodicGround.of(Road.iso8608("D", speed=3.0, length=300.0, seed=1))
+    day = ride_day(SEATED, ground, duration, warmup=1.0, floor=1, keep_histories=True)
+    assert tf.ride.welch_segment(round(duration * 1000)) == segment
+    assert day.spectrum_f[1] == pytest.approx(1000.0 / segment, rel=1e-15)
+    assert day.a is not None
+    aw = cf.WeightingFilter(cf.weighting("Wk").digital(1000.0, rtol=1.0)).process(np.ascontiguousarray(day.a[:, -1]))
+    measured = aw[1001:]  # the nodes after the warm-up's last one
+    step = segment // 2
+    used = ((measured.size - segment) // step) * step + segment
+    f, p = signal.welch(measured[:used], fs=1000.0, window="hann", nperseg=segment, noverlap=step, detrend=False)
+    np.testing.assert_allclose(day.spectrum_f, f, rtol=1e-15)
+    np.testing.assert_allclose(day.spectrum, p, rtol=1e-9, atol=1e-12 * float(np.max(p)))
+    assert tf.ride.welch_segment(255) == 0 and tf.ride.welch_segment(256) == 256

@@ -80,6 +80,7 @@ __all__ = [
     "ride_day",
     "ride_estimate",
     "ride_sweep",
+    "welch_segment",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -583,8 +584,9 @@ class RideDay:
     given; ``travel_pairs`` and ``travel_peak`` (m) the largest ``|x_i - x_j|`` seen;
     ``running_rms_t`` (s) and ``running_rms`` (m/s^2) the 1 s running r.m.s. (linear form) sampled
     at every ``trace_step`` s; ``spectrum_f`` (Hz), ``spectrum`` ((m/s^2)^2/Hz) the Welch PSD of the
-    weighted acceleration (Hann segments of ``2^14`` samples, half overlapping, averaged over
-    the measured horizon); ``warmup`` (s) solved before the measurement and
+    weighted acceleration (Hann segments of ``2^14`` samples, or of the largest power of 2 a
+    shorter record holds: :func:`welch_segment`; half overlapping, averaged over the measured
+    horizon; empty below 256 samples); ``warmup`` (s) solved before the measurement and
     ``transient_fraction`` ``exp(-sigma warmup)``, what is left then of the start transient's
     amplitude (``sigma`` the slowest decay rate of the free motion); ``decoupling`` as solved;
     ``n_elements`` time elements in ``n_chunks`` chunks, ``elapsed`` wall time (s);
@@ -651,6 +653,21 @@ class _Trace:
         return np.concatenate(self.t), np.concatenate(self.v)
 
 
+#: The Welch segments of :func:`ride_day`'s spectrum: ``2^14`` samples (16.4 s at 1 kHz) ...
+WELCH_SEGMENT = 1 << 14
+#: ... or, for a shorter record, the largest power of 2 it holds, down to this many samples.
+WELCH_SHORTEST = 1 << 8
+
+
+def welch_segment(samples: int) -> int:
+    """The Welch segment (samples) of a record of ``samples``: :data:`WELCH_SEGMENT`, or the
+    largest power of 2 the record holds (one segment, the frequency resolution ``fs / segment``
+    the record allows), 0 below :data:`WELCH_SHORTEST` (no spectrum)."""
+    if samples < WELCH_SHORTEST:
+        return 0
+    return min(WELCH_SEGMENT, 1 << (int(samples).bit_length() - 1))
+
+
 class _Welch:
     """Welch PSD accumulated over chunks (the samples of an unfinished segment carry over)."""
 
@@ -662,6 +679,8 @@ class _Welch:
         self.carry = np.zeros(0)
 
     def update(self, x: FloatArray) -> None:
+        if self.nperseg == 0:
+            return
         data = np.concatenate((self.carry, x))
         step = self.nperseg // 2
         n_seg = (data.size - self.nperseg) // step + 1 if data.size >= self.nperseg else 0
@@ -863,7 +882,7 @@ def ride_day(
     acc_floor = MetricAccumulator(dt, weighting=None, tau=tau) if fl is not None else None
     n_tau = max(1, round(tau / dt))
     trace = _Trace(n_tau, max(1, round(step * fs)), dt, t_warm)
-    welch = _Welch(fs, 1 << 14)
+    welch = _Welch(fs, welch_segment(n_meas))
     travel = np.zeros(len(pairs))
     kept: dict[str, list[FloatArray]] = {"t": [], "x": [], "v": [], "a": []}
     started = time.perf_counter()
