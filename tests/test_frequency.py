@@ -393,6 +393,13 @@ def test_response_psd_from_a_generated_road_uses_its_band_and_speed():
     b = response_psd(model, 300e-6, 2.0, f, waviness=2.5, band=(0.05, 2.0))
     np.testing.assert_array_equal(a.S, b.S)
     np.testing.assert_allclose(a.S_z, road.temporal_psd(f), rtol=1e-15)
+    # the road's own waviness may be repeated; another is refused (it was ignored: w = 2 gave
+    # the w = 2.5 road's PSD)
+    np.testing.assert_array_equal(response_psd(model, road, None, f, waviness=2.5).S, a.S)
+    with pytest.raises(ValueError, match=r"^waviness: the road was generated with waviness 2.5, got 2; give"):
+        response_psd(model, road, None, f, waviness=2.0)
+    # a G_d(n0) takes ISO 8608's waviness 2 by default
+    np.testing.assert_array_equal(response_psd(model, 300e-6, 2.0, f).S, response_psd(model, 300e-6, 2.0, f, waviness=2.0).S)
 
 
 def test_rms_from_psd_against_the_white_noise_closed_form():

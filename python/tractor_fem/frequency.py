@@ -559,7 +559,7 @@ def response_psd(
     outputs: Any = "x",
     inputs: Any = "ground",
     offsets: Any = None,
-    waviness: float = 2.0,
+    waviness: float | None = None,
     band: tuple[float, float] | None = None,
     decoupling: str | None = None,
 ) -> ResponsePSD:
@@ -567,6 +567,8 @@ def response_psd(
 
     ``road`` is an ISO 8608 class letter, ``G_d(n0)`` (m^3), or an ISO 8608 :class:`Road`
     (its ``G_d(n0)``, waviness, band and, if ``speed`` is None, constant speed are used).
+    ``waviness`` w of a class letter or ``G_d(n0)`` (default ISO 8608's 2); a Road carries its
+    own, and a different one given here is refused (``band`` narrows a Road's band).
     ``speed`` V in m/s. ``band`` ``(n_min, n_max)`` cycles/m: ``S_z = 0`` outside (default ISO
     8608's 0.011-2.83, the band of generated roads). Several contacts on one track (``inputs``
     with m columns) need ``offsets``: the distance (m) of each contact behind the first
@@ -576,13 +578,18 @@ def response_psd(
     if isinstance(road, Road):
         rnd = road._random()
         g0, w, lo_hi = rnd.g0, rnd.waviness, rnd.band if band is None else as_band("band", band)
+        if waviness is not None and as_float("waviness", waviness, positive=True) != w:
+            raise ValueError(
+                f"waviness: the road was generated with waviness {w:g}, got {waviness:g}; give the waviness to "
+                "Road.iso8608, or pass the road's G_d(n0) instead of the road"
+            )
         if speed is None:
             if not isinstance(road.speed, ConstantSpeed):
                 raise TypeError("speed: the road has a speed history; give a constant speed")
             speed = road.speed.value
     else:
         g0, _ = g0_of("road", road)
-        w = as_float("waviness", waviness, positive=True)
+        w = 2.0 if waviness is None else as_float("waviness", waviness, positive=True)
         lo_hi = as_band("band", ISO8608_BAND if band is None else band)
     if speed is None:
         raise TypeError("speed: expected a speed in m/s")
