@@ -215,6 +215,14 @@ class _OutputRows:
     cz: FloatArray  # (n_out, n_in)
     labels: tuple[str, ...]
 
+    def form(self, omega: FloatArray, x: ComplexArray) -> ComplexArray:
+        """The outputs ``(n_f, n_out, n_in)`` at ``omega`` (rad/s) of the coordinates' transfer
+        functions ``x`` ``(n_f, n, n_in)``; an overflow is left as inf/NaN for the caller."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            y: ComplexArray = np.einsum("on,fnc->foc", self.cx, x) + self.cz[None, :, :]
+            y *= ((1j * omega[:, None]) ** self.power[None, :])[:, :, None]
+        return y
+
 
 def _outputs(
     model: SuspensionModel, outputs: Any, fk: FloatArray, fb: FloatArray, ground: bool, scale: float = 1.0
@@ -433,10 +441,7 @@ def frequency_response(
         )
     omega = 2.0 * np.pi * f
     force = np.asarray(fk[None, :, :] + 1j * omega[:, None, None] * fb[None, :, :], dtype=np.complex128)
-    x = _solve(model, omega, force, decoupling, f)
-    with np.errstate(over="ignore", invalid="ignore"):
-        y = np.einsum("on,fnc->foc", rows.cx, x) + rows.cz[None, :, :]
-        y *= ((1j * omega[:, None]) ** rows.power[None, :])[:, :, None]
+    y = rows.form(omega, _solve(model, omega, force, decoupling, f))
     unfinite = ~np.all(np.isfinite(y), axis=(1, 2))
     if np.any(unfinite):
         raise _too_high(float(f[int(np.flatnonzero(unfinite)[0])]), "the response overflows float64")
@@ -467,12 +472,10 @@ def _check_decoupled(
     from .response import DECOUPLING_WARNING_LEVEL, decoupling_warning_head
 
     try:
-        x = _solve(model, omega, force, None, f)
+        exact = rows.form(omega, _solve(model, omega, force, None, f))
     except SingularSystemError:  # an undamped resonance among the frequencies: no exact reference
         return
     with np.errstate(over="ignore", invalid="ignore"):
-        exact = np.einsum("on,fnc->foc", rows.cx, x) + rows.cz[None, :, :]
-        exact *= ((1j * omega[:, None]) ** rows.power[None, :])[:, :, None]
         peak = float(np.max(np.abs(exact))) if exact.size else 0.0
         gap = np.abs(y - exact)
     if not (peak > 0.0 and np.all(np.isfinite(gap))):
