@@ -467,6 +467,7 @@ def test_explicit_nodes_count_only_the_elements_that_grow():
         nodes = np.r_[fine, 10.0 + 3.6 * np.arange(1, m + 1)]
         chk = dg.check_mode(1.0, 0.0, 1.0, 0.0, nodes[-1], 3.6, 1, "initial", nodes.size - 1, dg.Lengths(nodes))
         assert chk.growing_elements == m and chk.growth == pytest.approx(rho ** (m - 1), rel=1e-9)
+        assert chk.split_nodes == 3 * m  # three more nodes in each 3.6 s element: four of omega h = 0.9
         marched[m] = _march(nodes, 1.0, 1)
         # the march's maximum: the figure times the amplitude the fine-to-coarse step excites,
         # which is O(1) and the same for every m

@@ -72,6 +72,7 @@ __all__ = [
     "UNSTABLE_GROWTH",
     "WARN_ERROR",
     "Lengths",
+    "MeshGrowth",
     "ModeCheck",
     "amplification",
     "check_coupled",
@@ -142,7 +143,8 @@ class ModeCheck:
     data to float64. ``growth_per_element``: the largest factor per element of the elements'
     fastest solution (:func:`element_growth`); ``growth``: that solution's growth over the
     mesh; ``growing_elements``: how many elements have a factor above 1 (``-1``: every one, a
-    uniform mesh).
+    uniform mesh); ``split_nodes``: explicit nodes only, the nodes to add inside the elements
+    past :data:`STABLE_OMEGA_H` to bring each to ``omega h <= 1``.
     """
 
     predicted_error: float
@@ -160,6 +162,7 @@ class ModeCheck:
     elements: int = 0
     order: int = 1
     growing_elements: int = -1
+    split_nodes: int = 0
 
     @property
     def unstable(self) -> bool:
@@ -328,20 +331,34 @@ class Lengths:
         return self._sorted[np.searchsorted(self._sorted, h, side="right") :]
 
 
-def mesh_growth(m: float, c: float, k: float, lengths: Lengths, order: int) -> tuple[float, float, int, float]:
-    """``(largest factor per element, growth over the mesh, elements with a factor above 1,
-    the length with the largest factor)`` of one mode's fastest discrete solution on elements
-    of the given lengths. Each element past :data:`STABLE_OMEGA_H` carries it by its own
-    :func:`element_growth`; the growth is the product of the factors above 1 but the largest
-    (one element alone has no recurrence, as the uniform mesh's ``n - 1`` interior rows count).
-    Measured on ``omega = 1``, 1000 elements of 0.01 s followed by m elements of
-    ``omega h = 3.6`` (degree 1): max|eta| 6.6, 781 and 1.05e7 for m = 5, 20 and 50, against
-    3.6, 412 and 5.5e6 from this figure; one 4 s element gives 1.59 and is not refused."""
+@dataclass(frozen=True)
+class MeshGrowth:
+    """What :func:`mesh_growth` found: ``factor`` the largest factor per element, ``growth`` over
+    the mesh, ``growing`` elements with a factor above 1, ``length`` (s) the element with the
+    largest factor, ``split`` the nodes to add inside the elements past
+    :data:`STABLE_OMEGA_H` to bring every one to ``omega h <= 1``."""
+
+    factor: float = 1.0
+    growth: float = 1.0
+    growing: int = 0
+    length: float = 0.0
+    split: int = 0
+
+
+def mesh_growth(m: float, c: float, k: float, lengths: Lengths, order: int) -> MeshGrowth:
+    """One mode's fastest discrete solution on elements of the given lengths. Each element
+    past :data:`STABLE_OMEGA_H` carries it by its own :func:`element_growth`; the growth is the
+    product of the factors above 1 but the largest (one element alone has no recurrence, as
+    the uniform mesh's ``n - 1`` interior rows count). Measured on ``omega = 1``, 1000 elements
+    of 0.01 s followed by m elements of ``omega h = 3.6`` (degree 1): max|eta| 6.6, 781 and
+    1.05e7 for m = 5, 20 and 50, against 3.6, 412 and 5.5e6 from this figure; one 4 s element
+    gives 1.59 and is not refused."""
+    none = MeshGrowth(length=lengths.longest)
     if k <= 0.0 or c < 0.0:
-        return 1.0, 1.0, 0, lengths.longest
+        return none
     w = math.sqrt(k / m)
     if not w * lengths.longest > STABLE_OMEGA_H:
-        return 1.0, 1.0, 0, lengths.longest
+        return none
     tail = lengths.above(STABLE_OMEGA_H / w)
     bins = np.floor(np.log(tail) / _LENGTH_BIN)
     last = np.flatnonzero(np.r_[bins[1:] != bins[:-1], True])  # the longest length of each bin
@@ -351,9 +368,13 @@ def mesh_growth(m: float, c: float, k: float, lengths: Lengths, order: int) -> t
     logs = np.log(np.where(factors > 1.0 + 1e-9, factors, 1.0))
     top = int(np.argmax(logs))
     if logs[top] <= 0.0:
-        return 1.0, 1.0, 0, lengths.longest
+        return none
     total = float(np.dot(counts, logs)) - float(logs[top])
-    return float(factors[top]), math.exp(min(total, 700.0)), int(counts[logs > 0.0].sum()), float(tail[last][top])
+    split = float(np.sum(np.ceil(w * tail) - 1.0))
+    return MeshGrowth(
+        float(factors[top]), math.exp(min(total, 700.0)), int(counts[logs > 0.0].sum()), float(tail[last][top]),
+        int(min(split, 2.0**62)),
+    )  # fmt: skip
 
 
 def check_mode(
@@ -377,18 +398,19 @@ def check_mode(
         half, nearest, dist, phase = math.nan, 0, math.nan, 0.0
     amp = amplification(wd, span) if kind == "boundary" else 1.0
     data_err = _EPS * max(1.0, wd * span) * amp
-    rho, growth, growing = 1.0, 1.0, -1
+    rho, growth, growing, split = 1.0, 1.0, -1, 0
     # The march carries the spurious root (initial values: 1e28 at omega h = 3.5 on 400 linear
     # elements; end values 1 and 0.5: 3.5e14 there, 2.8e87 at omega h = 4)
     if c >= 0.0 and k >= 0.0:  # a motion that cannot grow: no root of the elements may
         if lengths is not None:
-            rho, growth, growing, h = mesh_growth(m, c, k, lengths, order)
+            found = mesh_growth(m, c, k, lengths, order)
+            rho, growth, growing, h, split = found.factor, found.growth, found.growing, found.length, found.split
         else:
             rho = element_growth(m, c, k, h, order)
             # the interior rows: n - 1 steps of the recurrence (one element has none)
             growth = math.exp(min((n - 1) * math.log(rho), 700.0)) if rho > 1.0 else 1.0
     omega_h = math.sqrt(max(k / m, 0.0)) * h  # of the undamped motion (explicit nodes: the fastest-growing element)
-    return ModeCheck(err, need, half, nearest, dist, amp, phase, data_err, kind, rho, growth, omega_h, n, order, growing)
+    return ModeCheck(err, need, half, nearest, dist, amp, phase, data_err, kind, rho, growth, omega_h, n, order, growing, split)
 
 
 def _resonance_figures(chk: ModeCheck) -> str:
@@ -419,7 +441,8 @@ def _messages(
                 f"{chk.growing_elements} of the {chk.elements} elements of degree {chk.order} (the fastest-growing at "
                 f"omega h = {chk.omega_h:.3g}, sqrt(k / m) h) carry a solution that grows by up to "
                 f"{chk.growth_per_element:.3g} per element ({over} across them) where the motion cannot grow; split the "
-                f"elements of nodes= past omega h = {STABLE_OMEGA_H} (omega h <= 1 for accuracy)"
+                f"elements of nodes= past omega h = {STABLE_OMEGA_H}: about {chk.split_nodes} more nodes inside them bring "
+                "each to omega h <= 1"
             )
         return UnstableMeshError(head + text), out
     if chk.singular:
