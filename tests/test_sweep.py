@@ -96,9 +96,67 @@ def test_a_sweep_warns_once_where_the_base_models_decoupling_error_is_large():
         f"(ModalAnalysis.decoupling_error); decoupling='diagonal' moves it by {100 * diagonal:.3g} %"
     ]
     assert rec[0].filename == __file__
+    # the diagonal of B_n: under the level for the base model, so nothing for the sweep; each case
+    # is checked instead, and one (k1 = 5000, b1 = 40) is above it
     with warnings.catch_warnings():
-        warnings.simplefilter("error", tf.DecouplingWarning)  # the diagonal of B_n: under the level, silent
-        tf.sweep(GRID, **KW, options=tf.SweepOptions(decoupling="diagonal"))
+        warnings.simplefilter("error", tf.DecouplingWarning)
+        with pytest.warns(tf.SweepWarning, match=r"^1 of 6 cases raised warnings \(case 1: decoupling='diagonal' drops"):
+            res = tf.sweep(GRID, **KW, options=tf.SweepOptions(decoupling="diagonal"))
+    case = tf.SuspensionModel.two_dof(m1=425.0, m2=225.0, k1=5000.0, k2=5350.0, b1=40.0, b2=1.0)
+    gap = tf.modal_analysis(case, decoupling="diagonal").decoupling_error(horizon)
+    assert gap > 0.01 and f"move its motion by {100 * gap:.3g} % of its size" in res.table.warning.iloc[1]
+    assert (res.table.warning != "").sum() == 1
+    # on request, not checked (the numbers are the same)
+    quiet = tf.sweep(GRID, **KW, options=tf.SweepOptions(decoupling="diagonal", check_decoupling=False))
+    assert (quiet.table.warning == "").all()
+    pd.testing.assert_frame_equal(quiet.table.drop(columns="warning"), res.table.drop(columns="warning"), check_exact=True)
+    with pytest.raises(TypeError, match="^check_decoupling: "):
+        tf.SweepOptions(check_decoupling=1)
+
+
+def test_each_case_is_checked_where_the_base_model_decouples_well():
+    # A base with proportional damping (B = 0.002 K: the diagonal of B_n is exact) warns nothing;
+    # before, the cases that make the damping non-proportional were not checked either. Each is
+    # now, in its warning column, by the decoupling error of its own modes.
+    k = np.array([[12850.0, -7500.0], [-7500.0, 7500.0]])
+    base = tf.SuspensionModel([[425.0, 0.0], [0.0, 225.0]], 0.002 * k, k)
+    horizon = KW["t_span"][1] - KW["t_span"][0]
+    grid = {"damping[0,0]": [0.002 * 12850.0, 400.0]}
+    with pytest.warns(tf.SweepWarning, match=r"1 of 2 cases"):
+        res = tf.sweep(grid, model=base, **KW, options=tf.SweepOptions(decoupling="diagonal"))
+    tab = res.table
+    assert tab.warning.iloc[0] == ""
+    damping = base.damping.copy()
+    damping[0, 0] = 400.0
+    gap = tf.modal_analysis(tf.SuspensionModel(base.mass, damping, k), decoupling="diagonal").decoupling_error(horizon)
+    assert gap > 0.01
+    assert tab.warning.iloc[1] == (
+        "decoupling='diagonal' drops damping coupling that is not small for this case: over its "
+        f"{horizon:.6g} s horizon the decoupled equations can move its motion by {100 * gap:.3g} % of its size "
+        "(ModalAnalysis.decoupling_error)"
+    )
+
+
+def test_the_decoupling_bound_of_a_case_bounds_its_error():
+    # T ||B_n - B_dec||_2 >= the decoupling error where both transitions contract (every omega >= 1/T,
+    # B_n and the decoupled damping positive semidefinite): random 3-DOF models, both decouplings
+    from tractor_fem.sweep.cases import Case, decoupling_note
+
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        a = rng.normal(size=(3, 3))
+        c = a @ a.T * rng.uniform(1.0, 50.0)
+        b = rng.normal(size=(3, 3))
+        model = tf.SuspensionModel(np.diag(rng.uniform(50, 500, 3)), c, 1e3 * (b @ b.T + np.eye(3)))
+        for dec in ("diagonal", "rayleigh"):
+            modal = tf.modal_analysis(model, decoupling=dec)
+            case = Case(model, modal, (0.0, 3.0), 10, "initial", np.zeros(3), np.zeros(3), modal.modal_damping, dec, True)
+            if not np.all(modal.modal_damping >= 0.0):
+                continue
+            gap = modal.decoupling_error(3.0)
+            bound = 3.0 * np.linalg.norm(modal.generalized_damping - np.diag(modal.modal_damping), 2)
+            assert gap <= bound * (1 + 1e-9)
+            assert decoupling_note(case, 0.01) == (gap if gap > 0.01 else None)
 
 
 def test_chunking_and_threads_do_not_change_the_numbers():

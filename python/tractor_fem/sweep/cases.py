@@ -129,6 +129,9 @@ class Base:
     settling_band: float
     keep_histories: bool
     solver: SolverOptions
+    #: Check each damped case's decoupling error (:func:`decoupling_note`): when the base model's
+    #: did not warn (a base that warns has said it for the sweep).
+    check_decoupling: bool = False
 
 
 @dataclass(frozen=True)
@@ -196,3 +199,23 @@ def build_case(base: Base, params: Mapping[str, Any]) -> Case:
         decoupling=decoupling,
         damped=bool(damped),
     )
+
+
+def decoupling_note(case: Case, level: float) -> float | None:
+    """The decoupling error (:meth:`ModalAnalysis.decoupling_error`) of a damped case over its
+    horizon where it is above ``level``, else None. Where every mode has ``omega >= 1 / T`` and
+    both damping matrices are positive semidefinite, both transitions are contractions in the
+    energy norm, so the error is at most ``T ||B_n - B_dec||_2`` (the difference of the
+    transitions is the integral of ``exp(A (t - s)) (A - A_dec) exp(A_dec s)``); a case under
+    ``level`` by that bound needs no more (an SVD of ``n x n``, against the error's few hundred
+    matrix exponentials)."""
+    modal = case.modal
+    horizon = case.t_span[1] - case.t_span[0]
+    exact = np.asarray(modal.generalized_damping, dtype=np.float64)
+    dropped = exact - np.diag(np.asarray(modal.modal_damping, dtype=np.float64))
+    psd = bool(np.all(np.linalg.eigvalsh(exact) >= 0.0) and np.all(np.asarray(modal.modal_damping) >= 0.0))
+    stiff = bool(np.all(np.asarray(modal.omega) >= 1.0 / horizon))
+    if psd and stiff and horizon * float(np.linalg.norm(dropped, 2)) <= level:
+        return None
+    gap = modal.decoupling_error(horizon)
+    return gap if gap > level else None

@@ -3,16 +3,18 @@ kind, superpose and reduce each case to its row. This is the task an executor ru
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from ..errors import DecouplingWarning
 from ..galerkin import BatchWarning, solve_modal_batch
-from ..response import FreeResponse, response_from_batch
+from ..response import DECOUPLING_WARNING_LEVEL, FreeResponse, decoupling_warning_head, response_from_batch
 from .capture import capture_warnings
-from .cases import Base, Case, build_case
+from .cases import Base, Case, build_case, decoupling_note
 from .metrics import MetricError, evaluate
 
 __all__ = ["ChunkResult", "describe", "run_chunk", "warnings_by_case"]
@@ -60,9 +62,18 @@ def run_chunk(base: Base, chunk: Sequence[tuple[int, dict[str, Any]]]) -> ChunkR
         with capture_warnings() as caught:
             try:
                 case = build_case(base, params)
+                gap = decoupling_note(case, DECOUPLING_WARNING_LEVEL) if base.check_decoupling and case.damped else None
             except Exception as exc:
                 results[index] = ({"error": describe(exc)}, None)
                 continue
+            if gap is not None:
+                warnings.warn(
+                    f"{decoupling_warning_head(case.decoupling, 'this case')}: over its {case.t_span[1] - case.t_span[0]:.6g} s "
+                    f"horizon the decoupled equations can move its motion by {100.0 * gap:.3g} % of its size "
+                    "(ModalAnalysis.decoupling_error)",
+                    DecouplingWarning,
+                    stacklevel=1,
+                )
         notes[index] = caught
         groups.setdefault((case.t_span, case.n_elements, case.problem), []).append((index, case))
 

@@ -177,9 +177,10 @@ def _prepare(
         settling_band=float(opts.settling_band),
         keep_histories=bool(run.keep_histories),
         solver=solver,
+        check_decoupling=bool(opts.damped)
+        and not _warn_base_decoupling(model, opts.decoupling, t2 - t1)
+        and bool(opts.check_decoupling),
     )
-    if base.damped:
-        _warn_base_decoupling(model, opts.decoupling, t2 - t1)
     n_nodes = max_elements(grid, n) + 1
     if run.chunk_size is None:
         chunk_size = _default_chunk(n_cases, n_nodes, model.n_dof, runner)
@@ -199,13 +200,14 @@ def _prepare(
     )
 
 
-def _warn_base_decoupling(model: SuspensionModel, decoupling: str, horizon: float) -> None:
+def _warn_base_decoupling(model: SuspensionModel, decoupling: str, horizon: float) -> bool:
     """One :class:`DecouplingWarning` per sweep where the base model's decoupling error
     (:meth:`ModalAnalysis.decoupling_error` over the base horizon) is above the level of a single
-    run: the cases vary the model, but start from it."""
+    run: the cases vary the model, but start from it. True if it warned; if not, each case is
+    checked (its warning column)."""
     gap = modal_analysis(model, decoupling=decoupling).decoupling_error(horizon)
     if not gap > DECOUPLING_WARNING_LEVEL:
-        return
+        return False
     other = "diagonal" if decoupling == "rayleigh" else "rayleigh"
     other_gap = modal_analysis(model, decoupling=other).decoupling_error(horizon)
     hint = (
@@ -219,6 +221,7 @@ def _warn_base_decoupling(model: SuspensionModel, decoupling: str, horizon: floa
         f"(ModalAnalysis.decoupling_error); {hint}",
         DecouplingWarning,
     )
+    return True
 
 
 def _stream_bytes(plan: _Plan) -> int:

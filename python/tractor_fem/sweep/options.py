@@ -28,16 +28,22 @@ class SweepOptions:
     every batch solve. In a sweep, ``solver.derivatives`` is ``"auto"`` (= ``"central"``),
     ``"central"`` or ``"forward"``; ``solver.threads=None`` means 1 thread per batch call (the
     local pool or the executor provides the parallelism); ``solver.warn`` is not used (a case's
-    warnings go to its ``warning`` column and one summary warning is issued)."""
+    warnings go to its ``warning`` column and one summary warning is issued).
+    ``check_decoupling``: where the base model's decoupling error is under the level of a
+    :class:`~tractor_fem.DecouplingWarning`, each damped case's own is checked (its warning
+    column); a case that a cheap bound (``T ||B_n - B_dec||_2``) cannot clear costs one
+    :meth:`~tractor_fem.ModalAnalysis.decoupling_error`, a few ms: False skips it."""
 
     decoupling: str = "rayleigh"
     damped: bool = True
     settling_band: float = 0.02
     solver: SolverOptions = field(default_factory=SolverOptions)
+    check_decoupling: bool = True
 
     def __post_init__(self) -> None:
         one_of("decoupling", self.decoupling, ("rayleigh", "diagonal"))
         _check_bool("damped", self.damped)
+        _check_bool("check_decoupling", self.check_decoupling)
         band = as_float("settling_band", self.settling_band)
         if not 0.0 < band < 1.0:
             raise ValueError(f"settling_band: must be in (0, 1), got {band}")
