@@ -166,6 +166,10 @@ def test_statistical_error_of_a_generated_road_is_periodic() -> None:
     assert est.statistical_error(50.0) == tf.ride.chi_root_error(est.degrees_of_freedom(50.0))
     assert est.statistical_error(200.0) == 0.0 and est.degrees_of_freedom(200.0) == math.inf
     assert est.degrees_of_freedom(50.0, period=None) == pytest.approx(2.0 * b_s * 50.0, rel=1e-14)
+    # the record for 5 % (nu = 200): within the period, and 100 / B_s s without it
+    assert est.statistical_error(est.record_for(200.0)) == pytest.approx(0.05, rel=1e-3)
+    assert est.record_for(200.0) < 200.0
+    assert est.record_for(200.0, period=None) == pytest.approx(100.0 / b_s, rel=1e-14)
 
 
 @pytest.mark.parametrize("nu", [0.3, 1.0, 2.0, 10.0, 99.0, 100.0, 101.0, 1e4, 1e12])

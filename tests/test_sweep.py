@@ -140,7 +140,7 @@ def test_each_case_is_checked_where_the_base_model_decouples_well():
 def test_the_decoupling_bound_of_a_case_bounds_its_error():
     # T ||B_n - B_dec||_2 >= the decoupling error where both transitions contract (every omega >= 1/T,
     # B_n and the decoupled damping positive semidefinite): random 3-DOF models, both decouplings
-    from tractor_fem.sweep.cases import Case, decoupling_note
+    from tractor_fem.sweep.cases import Case, case_decoupling_error
 
     rng = np.random.default_rng(5)
     for _ in range(20):
@@ -156,7 +156,7 @@ def test_the_decoupling_bound_of_a_case_bounds_its_error():
             gap = modal.decoupling_error(3.0)
             bound = 3.0 * np.linalg.norm(modal.generalized_damping - np.diag(modal.modal_damping), 2)
             assert gap <= bound * (1 + 1e-9)
-            assert decoupling_note(case, 0.01) == (gap if gap > 0.01 else None)
+            assert case_decoupling_error(case, 0.01) == (gap if gap > 0.01 else None)
 
 
 def test_chunking_and_threads_do_not_change_the_numbers():

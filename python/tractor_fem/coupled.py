@@ -328,7 +328,7 @@ def solve_coupled(
         p.kind,
         order=p.order,
         warn=p.warn,
-        nodes=p.nodes,
+        lengths=p.lengths,
     )  # continuous problem, phase drift
     mass, damping, stiffness = _matrices(model)
     assert isinstance(p.conditions, _core.ArrayConditions) and isinstance(p.core_options, _core.CoupledOptions)

@@ -60,6 +60,7 @@ from .errors import (
     warn_at_caller,
 )
 from .modal import state_matrix_of
+from .problem import Lengths
 
 __all__ = [
     "ILL_AMPLIFICATION",
@@ -315,22 +316,6 @@ def predicted_error(m: float, c: float, k: float, span: float, h: float, order: 
     return total + max(d_slow * span, split(span)) + d_fast * _reach(-fast.real, span)
 
 
-class Lengths:
-    """The element lengths of explicit ``nodes``, sorted once on first use: the mesh that
-    :func:`mesh_growth` reads for every mode of a problem."""
-
-    def __init__(self, nodes: NDArray[np.float64]) -> None:
-        self._nodes = nodes
-        self._sorted: NDArray[np.float64] | None = None
-        self.longest = float(np.max(np.diff(nodes))) if nodes.size > 1 else 0.0
-
-    def above(self, h: float) -> NDArray[np.float64]:
-        """The lengths longer than ``h`` (s), ascending."""
-        if self._sorted is None:
-            self._sorted = np.sort(np.diff(self._nodes))
-        return self._sorted[np.searchsorted(self._sorted, h, side="right") :]
-
-
 @dataclass(frozen=True)
 class MeshGrowth:
     """What :func:`mesh_growth` found: ``factor`` the largest factor per element, ``growth`` over
@@ -508,12 +493,11 @@ def check_modal_batch(
     h: float,
     order: int,
     kind: str,
-    nodes: NDArray[np.float64] | None = None,
+    lengths: Lengths | None = None,
 ) -> list[tuple[TractorFemError | None, list[tuple[type[Warning], str]]]]:
     """:func:`check_modal` per system, nothing issued: for each system the error that refuses
     it (``None`` if it is well posed) and its ``(category, message)`` warnings, for the caller
     to route to that system."""
-    lengths = None if nodes is None else Lengths(nodes)
     return [
         _messages(check_mode(float(m[i]), float(c[i]), float(k[i]), t1, t2, h, order, kind, n, lengths), "")
         for i in range(k.size)
@@ -621,12 +605,11 @@ def check_coupled(
     coarse_mesh: float = 1.0,
     warn: bool = True,
     order: int = 1,
-    nodes: NDArray[np.float64] | None = None,
+    lengths: Lengths | None = None,
 ) -> tuple[str, ...]:
     """:func:`check_modal` for the coupled equations on ``n`` elements of degree ``order``
-    (equal ones, or between explicit ``nodes``), one check per eigenvalue pair of the state
-    matrix (labelled by its frequency); also the ``rate * h`` check of the modal path."""
-    lengths = None if nodes is None else Lengths(nodes)
+    (equal ones, or the ``lengths`` of explicit nodes), one check per eigenvalue pair of the
+    state matrix (labelled by its frequency); also the ``rate * h`` check of the modal path."""
     h = (t2 - t1) / n if lengths is None else lengths.longest
     texts: list[str] = []
     span = t2 - t1

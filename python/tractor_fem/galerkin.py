@@ -545,9 +545,8 @@ def solve_modal(
         notes.append(msg)
         if p.warn:
             warn_at_caller(msg, CoarseMeshWarning)
-    lengths = None if p.nodes is None else diagnostics.Lengths(p.nodes)
     notes += diagnostics.check_modal(
-        m, c, k, p.t1, p.t2, n, p.h_max, p.order, kind, warn=p.warn, lengths=lengths
+        m, c, k, p.t1, p.t2, n, p.h_max, p.order, kind, warn=p.warn, lengths=p.lengths
     )  # continuous problem, phase drift
 
     if p.backend == "numpy":
@@ -802,7 +801,7 @@ def solve_modal_batch(
         if msg:
             note(i, msg, CoarseMeshWarning)
     singular: list[TractorFemError | None] = []  # continuous problem, phase drift, unstable elements
-    for i, (err, found) in enumerate(diagnostics.check_modal_batch(m, c, k, p.t1, p.t2, n, p.h_max, p.order, p.kind, p.nodes)):
+    for i, (err, found) in enumerate(diagnostics.check_modal_batch(m, c, k, p.t1, p.t2, n, p.h_max, p.order, p.kind, p.lengths)):
         for category, text in found:
             note(i, text, category)
         singular.append(err)

@@ -25,6 +25,7 @@ from ._validation import as_coordinates, as_count, as_float, as_span, as_vector
 from .errors import TractorFemWarning, warn_at_caller
 
 __all__ = [
+    "Lengths",
     "Problem",
     "SolverKnobs",
     "SolverOptions",
@@ -157,6 +158,26 @@ def resolve_options(options: SolverOptions | None, overrides: Mapping[str, objec
 Shape = Literal["modal", "modal_batch", "coupled", "coupled_batch"]
 
 
+class Lengths:
+    """The element lengths of explicit ``nodes``, sorted once on first use: the mesh that
+    :func:`~tractor_fem.diagnostics.mesh_growth` reads for every mode of a problem
+    (:attr:`Problem.lengths`)."""
+
+    def __init__(self, nodes: FloatArray, longest: float | None = None) -> None:
+        """``longest``: the longest length (s) where the caller has it (a problem's ``h_max``)."""
+        self._nodes = nodes
+        self._sorted: FloatArray | None = None
+        if longest is None:
+            longest = float(np.max(np.diff(nodes))) if nodes.size > 1 else 0.0
+        self.longest = longest
+
+    def above(self, h: float) -> FloatArray:
+        """The lengths longer than ``h`` (s), ascending."""
+        if self._sorted is None:
+            self._sorted = np.sort(np.diff(self._nodes))
+        return self._sorted[np.searchsorted(self._sorted, h, side="right") :]
+
+
 @dataclass(frozen=True)
 class Problem:
     """A validated solve: the core objects plus what the Python layer needs around them.
@@ -185,6 +206,11 @@ class Problem:
     conditions: _core.Conditions | _core.ArrayConditions
     core_options: _core.Options | _core.CoupledOptions
     notes: list[str] = field(default_factory=list)
+
+    @property
+    def lengths(self) -> Lengths | None:
+        """The element lengths of explicit ``nodes`` (None for equal elements)."""
+        return None if self.nodes is None else Lengths(self.nodes, self.h_max)
 
     @property
     def mesh(self) -> _core.Mesh:

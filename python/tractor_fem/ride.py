@@ -284,25 +284,23 @@ class RideEstimate:
         :attr:`road_period`, the period of the generated road the estimate was made for (so a
         record of that road, e.g. through :class:`PeriodicGround`, gets its own figure), or
         none when the estimate had no profile."""
-        t = as_float("horizon", horizon, positive=True)
-        if isinstance(period, str):
-            if period != "road":
-                raise ValueError(f"period: expected a period in s, None or 'road', got {period!r}")
-            period = self.road_period
-        inv = 1.0 / t - (0.0 if period is None else 1.0 / as_float("period", period, positive=True))
+        inv = 1.0 / as_float("horizon", horizon, positive=True) - self._inverse_period(period)
         return math.inf if inv <= 0.0 else 2.0 * self.statistical_bandwidth / inv
 
     def record_for(self, nu: float, *, period: float | str | None = "road") -> float:
         """The record (s) whose mean square has ``nu`` :meth:`degrees_of_freedom` (``period`` as
         there): ``1 / (1/T_p + 2 B_s / nu)``. ``nu = 200`` gives a statistical error of 5 %."""
+        dof = as_float("nu", nu, positive=True)
+        return 1.0 / (self._inverse_period(period) + 2.0 * self.statistical_bandwidth / dof)
+
+    def _inverse_period(self, period: float | str | None) -> float:
+        """``1 / T_p`` (1/s) of a ``period`` argument: 0 for None, :attr:`road_period`'s for
+        ``"road"``."""
         if isinstance(period, str):
             if period != "road":
                 raise ValueError(f"period: expected a period in s, None or 'road', got {period!r}")
             period = self.road_period
-        dof = as_float("nu", nu, positive=True)
-        return 1.0 / (
-            (0.0 if period is None else 1.0 / as_float("period", period, positive=True)) + 2.0 * self.statistical_bandwidth / dof
-        )
+        return 0.0 if period is None else 1.0 / as_float("period", period, positive=True)
 
     def statistical_error(self, horizon: float, *, period: float | str | None = "road") -> float:
         """Relative standard deviation of a_w measured over a record of ``horizon`` s, with

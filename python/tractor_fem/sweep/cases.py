@@ -129,7 +129,7 @@ class Base:
     settling_band: float
     keep_histories: bool
     solver: SolverOptions
-    #: Check each damped case's decoupling error (:func:`decoupling_note`): when the base model's
+    #: Check each damped case's decoupling error (:func:`case_decoupling_error`): when the base model's
     #: did not warn (a base that warns has said it for the sweep).
     check_decoupling: bool = False
 
@@ -201,7 +201,7 @@ def build_case(base: Base, params: Mapping[str, Any]) -> Case:
     )
 
 
-def decoupling_note(case: Case, level: float) -> float | None:
+def case_decoupling_error(case: Case, level: float) -> float | None:
     """The decoupling error (:meth:`ModalAnalysis.decoupling_error`) of a damped case over its
     horizon where it is above ``level``, else None. Where every mode has ``omega >= 1 / T`` and
     both damping matrices are positive semidefinite, both transitions are contractions in the

@@ -14,7 +14,7 @@ from ..errors import DecouplingWarning
 from ..galerkin import BatchWarning, solve_modal_batch
 from ..response import DECOUPLING_WARNING_LEVEL, FreeResponse, decoupling_warning_head, response_from_batch
 from .capture import capture_warnings
-from .cases import Base, Case, build_case, decoupling_note
+from .cases import Base, Case, build_case, case_decoupling_error
 from .metrics import MetricError, evaluate
 
 __all__ = ["ChunkResult", "describe", "run_chunk", "warnings_by_case"]
@@ -62,7 +62,7 @@ def run_chunk(base: Base, chunk: Sequence[tuple[int, dict[str, Any]]]) -> ChunkR
         with capture_warnings() as caught:
             try:
                 case = build_case(base, params)
-                gap = decoupling_note(case, DECOUPLING_WARNING_LEVEL) if base.check_decoupling and case.damped else None
+                gap = case_decoupling_error(case, DECOUPLING_WARNING_LEVEL) if base.check_decoupling and case.damped else None
             except Exception as exc:
                 results[index] = ({"error": describe(exc)}, None)
                 continue
