@@ -550,6 +550,27 @@ def test_exposure_bad_input() -> None:
         cf.ExposureLimits(a8_limit=0.4)
 
 
+def test_exposure_figures_past_float64() -> None:
+    # the times to the action and limit values of a tiny exposure are beyond float64: inf, not an
+    # OverflowError of (value / level)^4
+    tiny = cf.daily_exposure(1e-80, 3600.0)
+    assert tiny.time_to_vdv_action == math.inf and tiny.time_to_vdv_limit == math.inf
+    assert tiny.time_to_a8_action == pytest.approx(8 * 3600.0 * (0.5 / 1e-80) ** 2, rel=1e-14)
+    assert tiny.verdict == "below action value"
+    assert cf.daily_exposure(0.5, 3600.0, vdv=1e-80, measurement_time=10.0).time_to_vdv_action == math.inf
+    # two operations of 1e200 m/s^2 combine to sqrt(2) and 2^(1/4) times one, scaled, not inf
+    one = cf.daily_exposure(1e200, 3600.0)
+    two = cf.combined_exposure([one, one])
+    assert two.a8 == pytest.approx(math.sqrt(2.0) * one.a8, rel=1e-15)
+    assert two.vdv_day == pytest.approx(2.0**0.25 * one.vdv_day, rel=1e-15)
+    assert two.time_to_a8_action == 0.0 and two.verdict == "above limit value"
+    # and ordinary ones as before
+    e = cf.daily_exposure(0.7, 3600.0)
+    both = cf.combined_exposure([e, e])
+    assert both.a8 == pytest.approx(math.sqrt(2.0) * e.a8, rel=1e-15)
+    assert both.time_to_vdv_action == pytest.approx(both.exposure_time * (9.1 / both.vdv_day) ** 4, rel=1e-15)
+
+
 def test_exposure_of_at_most_one_day() -> None:
     # a daily exposure is at most 24 h: A(8) = a_w sqrt(T / 8 h) is largest, sqrt(3) a_w, there
     e = cf.daily_exposure(0.3, 86400.0)

@@ -354,3 +354,28 @@ def test_coupled_two_point_problem_is_singular_where_its_transition_block_is_not
     # times 100 for the solve's own), far above the order-3 discretisation error here
     tol = 100.0 * np.finfo(float).eps * amplification * np.pi
     assert np.max(np.abs(sol.x[pick] - ref)) <= tol * np.max(np.abs(ref))
+
+
+@pytest.mark.parametrize("order", [1, 3])
+def test_forward_differences_end_on_a_true_acceleration(order: int) -> None:
+    # derivatives="forward" ended on a[-2] = (v[-1] - v[-2]) / h = 0, with v[-1] a copy of v[-2],
+    # and copied that 0 into a[-1]: the last two accelerations were 100 % off.
+    model = tf.SuspensionModel.two_dof(m1=50.0, m2=10.0, k1=2000.0, k2=30000.0, b1=60.0, b2=20.0)
+    x0, v0 = np.array([0.01, 0.0]), np.array([0.0, 0.2])
+    t_span, n = (0.5, 2.5), 20_000
+    s = tf.solve_coupled(model, t_span=t_span, n_elements=n, initial=(x0, v0), order=order, derivatives="forward")
+    assert s.a is not None
+    t = s.t - t_span[0]
+    a_mat = state_matrix(model)
+    exact = np.array([scipy.linalg.expm(a_mat * ti) @ np.concatenate([x0, v0]) for ti in t[::50]])
+    acc = (a_mat @ exact.T).T[:, model.n_dof :]
+    acc = np.vstack([acc, (a_mat @ scipy.linalg.expm(a_mat * t[-1]) @ np.concatenate([x0, v0]))[model.n_dof :]])
+    got = np.vstack([s.a[::50], s.a[-1]])
+    # a_i is the second difference about t_(i+1): off by about h |a'| <= omega_max h max|a|, twice
+    # for the last node (its difference sits at t_(n-1)), plus the solve's own nodal error
+    scale = float(np.max(np.abs(acc)))
+    h = (t_span[1] - t_span[0]) / n
+    tol = (2.0 * omega_max(model) * h + tolerance(model, t_span, n, 1.0)) * scale
+    assert float(np.max(np.abs(got - acc))) <= tol
+    np.testing.assert_array_equal(s.a[-1], s.a[-3])
+    np.testing.assert_array_equal(s.a[-2], s.a[-3])

@@ -85,6 +85,14 @@ def test_defaults_reproduce_the_free_solve_before_loads(deriv: str) -> None:
         wants = {"v": ref[f"{key}_{deriv}_v"], "a": ref[f"{key}_{deriv}_a"]}
         if deriv == "central":
             wants = _central_uniform(model, ref[f"{key}_{deriv}_x"], 3.0 / 250, kw)
+        if deriv == "forward":
+            # The stored reference ends its accelerations on a[-2] = (v[-1] - v[-2]) / h = 0 (v[-1]
+            # is a copy of v[-2]), twice; like the modal path they now repeat the last difference
+            # of two true velocities.
+            want_a = ref[f"{key}_{deriv}_a"].copy()
+            assert np.all(want_a[-2:] == 0.0), key
+            want_a[-2:] = want_a[-3]
+            wants["a"] = want_a
         for name, got in (("v", s.v), ("a", s.a)):
             want = wants[name]
             tol = 64 * EPS * float(np.max(np.abs(want)))

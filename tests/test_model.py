@@ -117,6 +117,15 @@ def test_integers_beyond_float64_are_refused_by_name():
         SuspensionModel.two_dof(m1=425.0, m2=225.0, k1=7500.0, k2=-(10**400), b1=20.0, b2=1.0)
 
 
+def test_entries_near_the_float64_range_stay_finite():
+    # symmetrizing (A + A^T) / 2 overflowed past the finite check: a 1e308 kg mass was stored as inf
+    model = SuspensionModel(1e308, 0.0, 1.0)
+    assert model.mass[0, 0] == 1e308
+    big = SuspensionModel([[1.0, 0.0], [0.0, 1.7e308]], np.zeros((2, 2)), [[2.0, -1.0], [-1.0, 1.5e308]])
+    assert np.all(np.isfinite(big.mass)) and np.all(np.isfinite(big.stiffness))
+    assert big.stiffness[1, 1] == 1.5e308 and big.stiffness[0, 1] == big.stiffness[1, 0] == -1.0
+
+
 def test_one_condition_and_the_shared_matrix_check():
     from tractor_fem._validation import SYMMETRY_RTOL, as_symmetric_matrix, one_condition
 

@@ -67,9 +67,12 @@ def test_the_last_node_is_kept_when_the_step_does_not_divide_the_mesh(decoupling
     np.testing.assert_array_equal(part.t, full.t[keep])
     np.testing.assert_array_equal(part.x, full.x[keep])
     np.testing.assert_array_equal(part.tyre_deflection, full.tyre_deflection[keep])
-    # a step longer than the mesh keeps both ends
-    ends = _run(decoupling, False, 400, 1000)
-    np.testing.assert_array_equal(ends.t, [0.0, 4.0])
+    # a step longer than the mesh keeps both ends, up to steps past any index type
+    full = _run(decoupling, False, 400, 1)
+    for every in (1000, 2**63, 10**400):
+        ends = _run(decoupling, False, 400, every)
+        np.testing.assert_array_equal(ends.t, [0.0, 4.0])
+        np.testing.assert_array_equal(ends.x, full.x[[0, -1]])
 
 
 def test_free_response_takes_it_too() -> None:

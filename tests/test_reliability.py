@@ -279,6 +279,15 @@ def test_counts_that_cannot_fit_raise_memory_error_before_allocating(entry):
         ENTRY_POINTS[entry](n)
 
 
+@pytest.mark.parametrize("entry", sorted(ENTRY_POINTS))
+@pytest.mark.parametrize("n", [2**63, 10**400])
+def test_counts_past_any_index_or_float64_are_refused_by_name(entry, n):
+    # 10**400 elements: h = (t2 - t1) / n and the memory figure overflowed float() (OverflowError)
+    name = "n_terms" if entry == "solve_whole_domain" else "n_elements"
+    with pytest.raises((ValueError, MemoryError), match=f"^{name}[:=]"):
+        ENTRY_POINTS[entry](n)
+
+
 @pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")  # the paper model, Rayleigh: checked elsewhere
 def test_sweep_cases_whose_arrays_cannot_fit_are_isolated_failures():
     with warnings.catch_warnings():
@@ -292,7 +301,7 @@ def test_sweep_cases_whose_arrays_cannot_fit_are_isolated_failures():
 
 
 def test_coupled_count_that_overflows_usize_is_an_error_not_a_panic():
-    with pytest.raises(MemoryError):
+    with pytest.raises(ValueError, match="^n_elements: 18446744073709551616 elements are more than any array can index"):
         tf.solve_coupled(PAPER, t_span=(0, 5), n_elements=2**64, boundary=B0)
     with pytest.raises(ValueError, match="too many to resolve"):
         coupled(k=np.ones((2, 2)), n=2**62)

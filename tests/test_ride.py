@@ -439,6 +439,18 @@ def test_sweep_in_time_is_the_exact_default_day() -> None:
     assert float(res.table.a8.iloc[0]) == day.exposure.a8
 
 
+def test_kept_histories_that_cannot_fit_are_refused_first(monkeypatch: pytest.MonkeyPatch) -> None:
+    import tractor_fem._validation as validation
+
+    monkeypatch.setattr(validation, "_available_bytes", lambda: (2**30, "MemAvailable"))
+    ground = _periodic("D", 3.0, 100.0, 5)
+    # 36 001 nodes of t and 3 x 3 coordinates: 2.5 MiB fit; a week, 45 GiB, does not
+    day = ride_day(SEATED, ground, 36.0, warmup=0.0, keep_histories=True)
+    assert day.x is not None and day.x.shape == (36_001, 3)
+    with pytest.raises(MemoryError, match=r"^keep_histories: t, x, v, a of 604800001 nodes needs 45\.1 GiB but only 1\.0 GiB"):
+        ride_day(SEATED, ground, 604800.0, warmup=0.0, keep_histories=True)
+
+
 def test_day_bad_input() -> None:
     ground = _periodic("D", 3.0, 100.0, 5)
     with pytest.raises(ValueError, match="^elements_per_second: 150 Hz is at or below twice"):
@@ -453,6 +465,11 @@ def test_day_bad_input() -> None:
         ride_day(stiff, ground, 2.0, warmup=0.0)
     with pytest.raises(ValueError, match="^duration: the horizon 0.5 s is shorter than the running r.m.s. integration time 1 s"):
         ride_day(SEATED, ground, 0.5)
+    # a mistyped horizon is refused at once (it marched chunk after chunk, for years)
+    with pytest.raises(ValueError, match=r"^duration: 1e\+12 s is more than a week \(604800 s\) of driving"):
+        ride_day(SEATED, ground, 1e12)
+    with pytest.raises(ValueError, match=r"^warmup: 1e\+300 s is more than a week"):
+        ride_day(SEATED, ground, 10.0, warmup=1e300)
     with pytest.raises(ValueError, match="^exposure_time: must be > 0"):
         ride_day(SEATED, ground, 10.0, exposure_time=0.0)
     with pytest.raises(ValueError, match="^exposure_time: must be > 0"):
@@ -547,6 +564,8 @@ def test_run_ride_writes_the_report(tmp_path: Path) -> None:
         (("exposure_time", "-1.0"), "ride.exposure_time", "must be > 0"),
         (("exposure_time", "90000.0"), "ride.exposure_time", "a daily exposure is at most 24 h = 86400 s, got 90000 s"),
         (("duration", "0.5"), "ride.duration", "shorter than the running r.m.s. integration time"),
+        (("duration", "1e12"), "ride.duration", "1e+12 s is more than a week (604800 s) of driving"),
+        (("warmup", "1e300"), "ride.warmup", "1e+300 s is more than a week (604800 s) of driving"),
         (("elements_per_second", "400.0"), "ride.elements_per_second", "deviate by"),
         (("elements_per_second", "150.0"), "ride.elements_per_second", "at or below twice"),
         (("decoupling", '"modal"'), "ride.decoupling", "expected one of "),

@@ -286,6 +286,9 @@ def test_bad_arguments():
         iso8608_class("Z")
     with pytest.raises(ValueError, match=r"^length: 50.0 m is shorter than the band's longest wavelength"):
         Road.iso8608("D", speed=1.0, length=50.0)
+    # a waviness whose PSD overflows towards n_min: all heights were NaN
+    with pytest.raises(ValueError, match=r"^waviness: 200 with g0 = 0.00102 m\^3 puts a height variance beyond float64"):
+        Road.iso8608("D", speed=3.0, length=100.0, waviness=200.0)
     with pytest.raises(ValueError, match=r"^spacing: 0.5 m is too coarse for n_max = 2.83"):
         Road.iso8608("D", speed=1.0, length=500.0, spacing=0.5)
     with pytest.raises(ValueError, match="^rise: must be > 0, got 0.0"):

@@ -61,6 +61,11 @@ def test_add_seat_bad_input() -> None:
         SeatParameters.typical(damping_ratio=-0.1)
     with pytest.raises(ValueError, match="^stiffness: must be > 0"):
         SeatParameters(70.0, 0.0, 10.0)
+    # a stiffness or damping past float64 is refused by name (it was an OverflowError of **)
+    with pytest.raises(ValueError, match=r"^natural_frequency: 1e\+200 Hz gives a seat stiffness .* beyond float64"):
+        SeatParameters.typical(natural_frequency=1e200)
+    with pytest.raises(ValueError, match=r"^damping_ratio: 1e\+306 gives a seat damping .* beyond float64"):
+        SeatParameters.typical(damping_ratio=1e306)
 
 
 def test_seat_from_spectra_two_forms_agree() -> None:

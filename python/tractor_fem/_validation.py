@@ -227,7 +227,7 @@ def as_symmetric_matrix(name: str, value: Any) -> npt.NDArray[np.float64]:
     asym = frobenius(out - out.T)
     if asym > SYMMETRY_RTOL * scale:
         raise ValueError(f"{name}: must be symmetric (||A - A^T||_F / ||A||_F = {asym / scale:.3g})")
-    out = 0.5 * (out + out.T)  # exactly symmetric from here on
+    out = 0.5 * out + 0.5 * out.T  # exactly symmetric from here on (no overflow near the float64 range)
     out.setflags(write=False)
     return out
 
@@ -319,6 +319,14 @@ def _available_bytes() -> tuple[int, str] | None:
     return min(found) if found else None
 
 
+def _gib(n_bytes: int) -> str:
+    """``n_bytes`` in GiB, to one decimal; a count past float64 (10^400 elements) by its digits."""
+    if n_bytes < 2**1000:
+        return f"{n_bytes / 2**30:.1f}"
+    digits = str(n_bytes // 2**30)
+    return f"about {digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
+
+
 def check_memory(what: str, n_floats: int) -> None:
     """Raise MemoryError *before* allocating ``n_floats`` float64 that cannot fit in the smallest
     of ``MemAvailable``, the process's ``RLIMIT_AS`` and its cgroup's ``memory.max``. (Linux
@@ -327,5 +335,5 @@ def check_memory(what: str, n_floats: int) -> None:
     avail = _available_bytes()
     if avail is not None and need > avail[0]:
         raise MemoryError(
-            f"{what} needs {need / 2**30:.1f} GiB but only {avail[0] / 2**30:.1f} GiB of memory is available ({avail[1]})"
+            f"{what} needs {_gib(need)} GiB but only {avail[0] / 2**30:.1f} GiB of memory is available ({avail[1]})"
         )

@@ -804,6 +804,33 @@ def _verdict(value: float, action: float, limit: float) -> str:
     return _VERDICTS[2] if value >= limit else _VERDICTS[1] if value >= action else _VERDICTS[0]
 
 
+def _time_to(span: float, value: float, level: float, power: int) -> float:
+    """``span (value / level)^power``: the time over which ``level`` accumulates to ``value``;
+    inf for a zero level, or where the figure is beyond float64 (a level of 1e-80 m/s^2)."""
+    if not level > 0:
+        return math.inf
+    try:
+        return span * (value / level) ** power
+    except OverflowError:
+        return math.inf
+
+
+def _root_sum_powers(values: list[float], power: int) -> float:
+    """``(sum_j v_j^power)^(1/power)`` of values >= 0, scaled by the largest where the powers
+    overflow float64 (two operations at 1e200 m/s^2 combine to 1.19e200, not inf)."""
+    try:
+        total = math.fsum(v**power for v in values)
+    except OverflowError:
+        total = math.inf
+    if math.isfinite(total):
+        return math.sqrt(total) if power == 2 else float(total ** (1.0 / power))
+    big = max(values)
+    if not math.isfinite(big):
+        return math.inf
+    scaled: float = math.fsum((v / big) ** power for v in values) ** (1.0 / power)
+    return big * scaled
+
+
 def daily_exposure(
     a_w: float | RideMetrics,
     exposure_time: float,
@@ -872,10 +899,10 @@ def daily_exposure(
     vdv_day = vdv_m * (t_exp / t_meas) ** 0.25
 
     def t_rms(v: float) -> float:
-        return _8H * (v / aw) ** 2 if aw > 0 else math.inf
+        return _time_to(_8H, v, aw, 2)
 
     def t_vdv(v: float) -> float:
-        return t_meas * (v / vdv_m) ** 4 if vdv_m > 0 else math.inf
+        return _time_to(t_meas, v, vdv_m, 4)
 
     va = _verdict(a8, lim.a8_action, lim.a8_limit)
     vv = _verdict(vdv_day, lim.vdv_action, lim.vdv_limit)
@@ -935,18 +962,18 @@ def combined_exposure(parts: Any, *, limits: ExposureLimits | None = None) -> Da
     t_exp = math.fsum(e.exposure_time for e in items)
     if t_exp > MAX_EXPOSURE_TIME:
         raise ValueError(f"parts: the operations add up to {t_exp:g} s, more than a day (24 h = {MAX_EXPOSURE_TIME:g} s)")
-    a8 = math.sqrt(math.fsum(e.a8 * e.a8 for e in items))
-    vdv = math.fsum(e.vdv_day**4 for e in items) ** 0.25
+    a8 = _root_sum_powers([e.a8 for e in items], 2)
+    vdv = _root_sum_powers([e.vdv_day for e in items], 4)
     va = _verdict(a8, lim.a8_action, lim.a8_limit)
     vv = _verdict(vdv, lim.vdv_action, lim.vdv_limit)
     return DailyExposure(
         a8=a8,
         vdv_day=vdv,
         exposure_time=t_exp,
-        time_to_a8_action=t_exp * (lim.a8_action / a8) ** 2 if a8 > 0 else math.inf,
-        time_to_a8_limit=t_exp * (lim.a8_limit / a8) ** 2 if a8 > 0 else math.inf,
-        time_to_vdv_action=t_exp * (lim.vdv_action / vdv) ** 4 if vdv > 0 else math.inf,
-        time_to_vdv_limit=t_exp * (lim.vdv_limit / vdv) ** 4 if vdv > 0 else math.inf,
+        time_to_a8_action=_time_to(t_exp, lim.a8_action, a8, 2),
+        time_to_a8_limit=_time_to(t_exp, lim.a8_limit, a8, 2),
+        time_to_vdv_action=_time_to(t_exp, lim.vdv_action, vdv, 4),
+        time_to_vdv_limit=_time_to(t_exp, lim.vdv_limit, vdv, 4),
         verdict_a8=va,
         verdict_vdv=vv,
         verdict=_VERDICTS[max(_VERDICTS.index(va), _VERDICTS.index(vv))],

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal, Unpack
+from typing import Any, Unpack
 
 import numpy as np
 import numpy.typing as npt
@@ -115,33 +115,22 @@ class CoupledSolution:
         return self._t
 
 
-def _derivatives(
-    model: SuspensionModel,
-    t: FloatArray,
-    x: FloatArray,
-    kind: str,
-    rate: FloatArray | None,
-) -> tuple[FloatArray | None, FloatArray | None]:
-    if kind == "none":
-        return None, None
-    if kind == "forward":
-        # Differences then quotients in place: no temporaries of the size of x.
-        dt = np.diff(t)[:, None]
-        v = np.empty_like(x)
-        np.subtract(x[1:], x[:-1], out=v[:-1])
-        np.divide(v[:-1], dt, out=v[:-1])
-        v[-1] = v[-2]
-        a = np.empty_like(x)
-        np.subtract(v[1:], v[:-1], out=a[:-1])
-        np.divide(a[:-1], dt, out=a[:-1])
-        a[-1] = a[-2]
-        return v, a
-    edge: Literal[1, 2] = 2 if t.size >= 3 else 1
-    v = np.asarray(np.gradient(x, t, axis=0, edge_order=edge), dtype=np.float64)
-    if rate is not None:
-        v[0] = rate
-    # Acceleration from the equation itself: a = -M^-1 (B v + K x).
-    a = -np.linalg.solve(model.mass, (v @ model.damping + x @ model.stiffness).T).T
+def _forward_differences(t: FloatArray, x: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``derivatives="forward"``: ``v_i = (x_(i+1) - x_i) / h_i``, ``a_i = (v_(i+1) - v_i) / h_i``,
+    the last velocity the one before it, and the last two accelerations the last difference that
+    reads two true velocities (``a_(n-1)`` would be 0: ``v_n`` is a copy), as the modal path
+    does. In place: no temporaries of the size of ``x``."""
+    dt = np.diff(t)[:, None]
+    v = np.empty_like(x)
+    np.subtract(x[1:], x[:-1], out=v[:-1])
+    np.divide(v[:-1], dt, out=v[:-1])
+    v[-1] = v[-2]
+    a = np.empty_like(x)
+    np.subtract(v[1:], v[:-1], out=a[:-1])
+    np.divide(a[:-1], dt, out=a[:-1])
+    if x.shape[0] > 2:
+        a[-2] = a[-3]
+    a[-1] = a[-2]
     return v, a
 
 
@@ -355,7 +344,7 @@ def solve_coupled(
         v, a = v_flat.reshape(n + 1, d), a_flat.reshape(n + 1, d)
     elif p.derivatives == "forward":
         with np.errstate(over="ignore", invalid="ignore"):
-            v, a = _derivatives(model, times(), x, p.derivatives, None)
+            v, a = _forward_differences(times(), x)
         check_finite_result("the coupled solve", v=v, a=a)  # the core checks its own rates
     ill = diagnostics.coupled_condition_message(rep.condition_estimate)
     if ill is None and p.kind == "boundary":

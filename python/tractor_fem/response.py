@@ -243,6 +243,7 @@ def output_nodes(output_every: Any, n_nodes: int) -> slice | NDArray[np.intp]:
     k = int(output_every)
     if k < 1:
         raise ValueError(f"output_every: must be >= 1, got {k}")
+    k = min(k, max(n_nodes - 1, 1))  # a step past the last node keeps the first and the last
     if (n_nodes - 1) % k == 0:
         return slice(None, None, k)
     return np.append(np.arange(0, n_nodes, k), n_nodes - 1)

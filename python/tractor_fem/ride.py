@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import as_count, as_float, as_index_pairs, one_of
+from ._validation import as_count, as_float, as_index_pairs, check_memory, one_of
 from .comfort import (
     DEFAULT_DIGITAL_RTOL,
     MAX_EXPOSURE_TIME,
@@ -97,6 +97,10 @@ WARMUP_FRACTION = 0.01
 #: ... but lasts at most this long (s): a system that decays more slowly (an undamped or a rigid
 #: mode) is reported through ``RideDay.transient_fraction`` and a warning.
 WARMUP_CAP = 3600.0
+#: The longest ``duration`` and explicit ``warmup`` (s) of :func:`ride_day`: a week of driving.
+#: A day's exposure needs at most 24 h of record; the limit refuses a mistyped horizon (1e12 s)
+#: that would otherwise march for years.
+MAX_RIDE_TIME = 7.0 * 24.0 * 3600.0
 
 
 def _weighting_of(value: Weighting | str) -> Weighting:
@@ -739,6 +743,17 @@ def default_warmup(model: SuspensionModel, *, decoupling: str = "coupled") -> fl
     return min(WARMUP_CAP, math.log(1.0 / WARMUP_FRACTION) / sigma)
 
 
+def ride_time(name: str, value: Any, **sign: bool) -> float:
+    """A ride's ``duration`` or ``warmup`` (s): :func:`as_float` with ``sign``, and at most
+    :data:`MAX_RIDE_TIME`; ``name`` opens the error (``"duration"``, ``"ride.duration"``)."""
+    t = as_float(name, value, **sign)
+    if t > MAX_RIDE_TIME:
+        raise ValueError(
+            f"{name}: {t:g} s is more than a week ({MAX_RIDE_TIME:g} s) of driving; a day's exposure needs at most 24 h of record"
+        )
+    return t
+
+
 def ride_day(
     model: SuspensionModel,
     road: Any,
@@ -806,7 +821,7 @@ def ride_day(
     response.
     """
     c, fl, w = _outputs(model, coordinate, floor, weighting)
-    t_meas = as_float("duration", duration, positive=True)
+    t_meas = ride_time("duration", duration, positive=True)
     tau = as_float("tau", tau, positive=True)
     fs = as_float("elements_per_second", elements_per_second, positive=True)
     dt = 1.0 / fs
@@ -829,7 +844,7 @@ def ride_day(
     if warmup is None:
         t_warm = math.ceil(default_warmup(model, decoupling=decoupling) * fs - 1e-9) / fs
     else:
-        t_warm = as_float("warmup", warmup, nonnegative=True)
+        t_warm = ride_time("warmup", warmup, nonnegative=True)
     transient = math.exp(-sigma * t_warm)
     if not isinstance(keep_histories, (bool, np.bool_)):
         raise TypeError(f"keep_histories: expected a bool, got {type(keep_histories).__name__}")
@@ -849,6 +864,8 @@ def ride_day(
     if abs(n_warm - t_warm * fs) > 1e-6 * max(1.0, t_warm * fs) or abs(n_meas - t_meas * fs) > 1e-6 * t_meas * fs:
         raise ValueError("elements_per_second: warmup and duration must each be a whole number of elements")
     n_total = n_warm + n_meas
+    if keep_histories:
+        check_memory(f"keep_histories: t, x, v, a of {n_total + 1} nodes", (n_total + 1) * (1 + 3 * model.n_dof))
     n_chunk = max(1, round(chunk * fs))
     unstable = unstable_rate(model, fs, as_count("order", order), n_total)
     if unstable is not None:

@@ -474,7 +474,14 @@ def generate_iso8608(
     b = np.clip((k + 0.5) * dn, lo, hi)
     power = np.zeros_like(k)
     inside = b > a
-    power[inside] = _psd_integral(g0, waviness, a[inside], b[inside])
+    with np.errstate(over="ignore", invalid="ignore"):
+        power[inside] = _psd_integral(g0, waviness, a[inside], b[inside])
+        variance = float(np.sum(power))
+    if not (np.all(np.isfinite(power)) and math.isfinite(variance)):
+        raise ValueError(
+            f"waviness: {waviness:g} with g0 = {g0:.3g} m^3 puts a height variance beyond float64 into the band "
+            f"{lo:g}-{hi:g} cycles/m (G_d(n) = g0 (n / {N0:g})^-w grows without bound towards n_min)"
+        )
     rng = np.random.default_rng(seed)
     phase = rng.uniform(0.0, 2.0 * np.pi, size=k.size)
     amp = np.sqrt(2.0 * power)

@@ -85,8 +85,14 @@ class SeatParameters:
         if zeta < 0:
             raise ValueError(f"damping_ratio: must be >= 0, got {zeta}")
         m = fr * mb + ms
-        k = m * (2.0 * math.pi * fn) ** 2
-        return cls(m, k, 2.0 * zeta * math.sqrt(k * m))
+        w = 2.0 * math.pi * fn
+        k = m * (w * w)  # products, not a power: an overflow is inf here, refused below
+        c = 2.0 * zeta * math.sqrt(k * m)
+        if not math.isfinite(k):
+            raise ValueError(f"natural_frequency: {fn} Hz gives a seat stiffness m (2 pi f)^2 beyond float64 (m = {m} kg)")
+        if not math.isfinite(c):
+            raise ValueError(f"damping_ratio: {zeta} gives a seat damping 2 zeta sqrt(k m) beyond float64")
+        return cls(m, k, c)
 
     @property
     def natural_frequency(self) -> float:
