@@ -103,6 +103,16 @@ def test_estimate_seat_and_two_contacts() -> None:
     assert delayed.a_w < one.a_w  # a delayed second half filters the input
 
 
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.ExcitationWarning")  # rougher than any class
+def test_an_estimate_scales_with_the_road_up_to_the_float64_range() -> None:
+    # a_w goes as sqrt(G_d(n0)) and the statistical bandwidth not at all; B_s = (int S)^2 / int S^2
+    # overflowed (an OverflowError) for a road of 1e297 m^3
+    one = ride_estimate(SEATED, 1e-3, 3.0)
+    huge = ride_estimate(SEATED, 1e297, 3.0)
+    assert huge.a_w == pytest.approx(1e150 * one.a_w, rel=1e-13)
+    assert huge.statistical_bandwidth == pytest.approx(one.statistical_bandwidth, rel=1e-12)
+
+
 def test_estimate_bad_input() -> None:
     model = tf.SuspensionModel.paper()
     with pytest.raises(ValueError, match="^exposure_time: must be > 0"):

@@ -457,8 +457,7 @@ def ride_estimate(
         )
     a_w = math.sqrt(float(ms[0]))
     sw = s[:, 0]
-    int2 = float(np.trapezoid(sw * sw, f))
-    b_s = float(ms[0]) ** 2 / int2 if int2 > 0.0 else math.inf
+    b_s = _bandwidth(float(ms[0]), sw, f)
     a_floor = math.sqrt(float(ms[1])) if fl is not None else None
     seat = 100.0 * a_w / a_floor if a_floor else None
     vdv = (3.0 * t_exp) ** 0.25 * a_w
@@ -741,6 +740,23 @@ def default_warmup(model: SuspensionModel, *, decoupling: str = "coupled") -> fl
     if sigma <= 0.0:
         return WARMUP_CAP
     return min(WARMUP_CAP, math.log(1.0 / WARMUP_FRACTION) / sigma)
+
+
+def _bandwidth(mean_square: float, psd: FloatArray, f: FloatArray) -> float:
+    """The statistical bandwidth ``B_s = (int S df)^2 / int S^2 df`` (Hz) of a one-sided PSD
+    ``psd`` at ``f`` with ``int S df = mean_square``; inf for a zero spectrum. Taken relative to
+    the spectrum's peak where the squares overflow (a 1e300 m^3 road): ``B_s`` does not depend
+    on the spectrum's scale."""
+    with np.errstate(over="ignore"):
+        int2 = float(np.trapezoid(psd * psd, f))
+    if math.isfinite(int2) and mean_square < 1e150:
+        return mean_square * mean_square / int2 if int2 > 0.0 else math.inf
+    peak = float(np.max(np.abs(psd)))
+    if not (math.isfinite(peak) and peak > 0.0):
+        return math.inf
+    unit = psd / peak
+    int2 = float(np.trapezoid(unit * unit, f))
+    return (mean_square / peak) ** 2 / int2 if int2 > 0.0 else math.inf
 
 
 def ride_time(name: str, value: Any, **sign: bool) -> float:
