@@ -690,6 +690,27 @@ def test_streamed_table_is_the_in_memory_table_bit_for_bit(tmp_path, chunk_size,
 
 
 @pytest.mark.filterwarnings("ignore::tractor_fem.SweepWarning")  # coarse cases on purpose
+@pytest.mark.parametrize(
+    ("grid", "message"),
+    [
+        ({"k1": [5000.0, "a", 7000.0]}, r"^grid\['k1'\]\[1\]: expected a real number or a sequence of them, got str 'a'$"),
+        ({"k1": [True]}, r"^grid\['k1'\]\[0\]: expected a real number .* got bool True$"),
+        ({"x0": [[0.05, 0.02], [0.1, "q"]]}, r"^grid\['x0'\]\[1\]: expected a real number .* got list \[0.1, 'q'\]$"),
+        ([{"k1": 5000.0}, {"k1": None}], r"^grid\[1\]\['k1'\]: expected a real number .* got NoneType None$"),
+        ({"damped": [1.0]}, r"^grid\['damped'\]\[0\]: expected a bool, got float 1.0$"),
+        ([{"decoupling": 3}], r"^grid\[0\]\['decoupling'\]: expected a str, got int 3$"),
+    ],
+)
+def test_grid_values_of_the_wrong_type_are_refused_before_any_case(tmp_path, grid, message):
+    # a string among the stiffnesses failed its case, and then the table's column could not be
+    # written: stream_sweep stopped with pyarrow's ArrowInvalid, SweepResult.to_parquet too
+    with pytest.raises(TypeError, match=message):
+        tf.sweep(grid, **STREAM_KW, execution=run())
+    with pytest.raises(TypeError, match=message):
+        tf.stream_sweep(grid, tmp_path / "m.parquet", **STREAM_KW, execution=run())
+    assert not list(tmp_path.iterdir())
+
+
 def test_streamed_explicit_cases_keep_the_whole_grid_column_types(tmp_path):
     # n_elements is missing from some cases: the whole table's column is float64 with NaN, while
     # a one-row block alone would be int64; every block is written with the grid's types.

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import numbers
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -84,15 +85,48 @@ def grid_keys(grid: Grid) -> tuple[str, ...]:
     return tuple(seen)
 
 
+def _is_real(x: Any) -> bool:
+    return isinstance(x, (numbers.Real, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+
+
+#: The grid keys whose values are not numbers, with the type their values take.
+_NOT_NUMBERS: dict[str, tuple[type, ...]] = {"decoupling": (str,), "damped": (bool, np.bool_)}
+
+
+def _grid_value(key: str, where: str, value: Any) -> Any:
+    """``value`` of grid key ``key`` for the table (:func:`plain_value`): a str for
+    ``decoupling``, a bool for ``damped``, else a real number or a sequence of them (``x0``,
+    ``t_span``). A value of another type is refused here, naming its place (``where``), before
+    any case runs: as a case it would fail alone, but the table's column could not hold it.
+    Values out of range (a negative mass, an unknown decoupling) are the case's own failure, in
+    its error column."""
+    out = plain_value(value)
+    if key in _NOT_NUMBERS:
+        if isinstance(out, _NOT_NUMBERS[key]):
+            return out
+        expected = "a str" if key == "decoupling" else "a bool"
+    elif _is_real(out) or (isinstance(out, tuple) and out and all(_is_real(x) for x in out)):
+        return out
+    else:
+        expected = "a real number or a sequence of them"
+    shown = f"{type(value).__name__} {value!r}"
+    raise TypeError(f"{where}: expected {expected}, got {shown[:80]}")
+
+
 def iter_cases(grid: Grid) -> Iterator[dict[str, Any]]:
     """The cases one at a time (nothing is held but the grid's own values): a dict's Cartesian
     product in ``itertools.product`` order of its keys (the last key varies fastest), or a list
-    of dicts taken as it is."""
+    of dicts taken as it is. Every value is checked by :func:`_grid_value` before the first case
+    is given."""
     if isinstance(grid, Mapping):
         keys = tuple(grid)
-        values = [[plain_value(x) for x in _values(grid, k)] for k in keys]
+        values = [[_grid_value(k, f"grid[{k!r}][{i}]", x) for i, x in enumerate(_values(grid, k))] for k in keys]
         return (dict(zip(keys, combo, strict=True)) for combo in itertools.product(*values))
-    return ({k: plain_value(v) for k, v in case.items()} for case in _check_list(grid))
+    cases = _check_list(grid)
+    for i, case in enumerate(cases):
+        for k, v in case.items():
+            _grid_value(k, f"grid[{i}][{k!r}]", v)
+    return ({k: plain_value(v) for k, v in case.items()} for case in cases)
 
 
 def expand_grid(grid: Grid) -> tuple[tuple[str, ...], list[dict[str, Any]]]:
