@@ -422,6 +422,19 @@ BAD_SWEEPS = {
     "x0_short.toml": ("[sweep]\nx0 = [[0.1]]\n", "sweep.x0[0]: expected 2 values, got 1"),
     "t_end_early.toml": ("[sweep]\nt_end = [2.0, 0.0]\n", "sweep.t_end[1]: must be after t1 = 0 s"),
     "t_span_backwards.toml": ("[sweep]\nt_span = [[1.0, 0.0]]\n", "sweep.t_span[0]: must satisfy t1 < t2"),
+    # a plot's axes take numbers: the sweep ran, then its plot failed and the table was discarded
+    "plot_x0.toml": (
+        '[sweep]\nx0 = [[0.05, 0.02], [0.1, 0.0]]\n[output]\nplots = ["peak_x_1"]\n',
+        "output.plots: a plot needs numbers on its axes, but the sweep gives x0 the value (0.05, 0.02)",
+    ),
+    "plot_decoupling.toml": (
+        '[sweep]\nk1 = [5000.0]\ndecoupling = ["rayleigh", "diagonal"]\n[output]\nplots = ["peak_x_1"]\n',
+        "output.plots: a plot needs numbers on its axes, but the sweep gives decoupling the value 'rayleigh'",
+    ),
+    "plot_damped_case.toml": (
+        '[sweep]\ncases = [{ k1 = 5000.0 }, { k1 = 6000.0, damped = false }]\n[output]\nplots = ["peak_x_1"]\n',
+        "output.plots: a plot needs numbers on its axes, but the sweep gives damped the value False",
+    ),
     # the modal batches cannot solve the coupled system: refused with the key, not by SweepOptions
     "scenario_coupled.toml": (
         'decoupling = "coupled"\n[sweep]\nk1 = [5000.0]\n',
@@ -464,6 +477,23 @@ def test_cli_sweep_with_failed_cases_writes_the_table_and_exits_1(tmp_path, caps
     tab = pd.read_parquet(out / "s.parquet")
     assert (tab["error"] != "").tolist() == [True, False, True] and np.isfinite(tab.loc[1, "peak_x_1"])
     assert sorted(p.name for p in out.iterdir()) == ["s.csv", "s.parquet"]
+
+
+@pytest.mark.parametrize("stream", [False, True])
+def test_cli_sweep_whose_every_case_fails_writes_the_table_without_its_plots(tmp_path, capsys, stream):
+    # before: the plot found no metric column, and the error (exit 2) discarded the table too
+    from tractor_fem.cli import main
+
+    cfg = tmp_path / "neg.toml"
+    cfg.write_text(BASE + '[sweep]\nm1 = [-1.0, -2.0]\nmetrics = ["peak_x"]\n[output]\nstem = "s"\nplots = ["peak_x_1"]\n')
+    out = tmp_path / "out"
+    code = main(["sweep", str(cfg), "--out", str(out), "--no-progress", *(["--stream"] if stream else [])])
+    err = capsys.readouterr().err
+    assert code == 1, err
+    assert err.splitlines()[0] == "note: no plots: every case failed"
+    assert err.splitlines()[1].startswith("error: 2 of 2 cases failed (first: case 0: ValueError: m1: must be > 0, got -1.0)")
+    assert sorted(p.name for p in out.iterdir()) == ["s.csv", "s.parquet"]
+    assert (pd.read_parquet(out / "s.parquet")["error"] != "").all()
 
 
 # ----------------------------------------------------------------------------- columns that would lie

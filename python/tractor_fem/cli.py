@@ -338,7 +338,12 @@ def _sweep(args: argparse.Namespace) -> int:
                     staged.path(p.name)  # the partial files the stream left in the staging folder
                 table = None
             params = result.parameters
-            for metric in cfg.plots if status == 0 else ():
+            # a sweep whose every case failed has no metric columns to plot: its table is still
+            # written (the error column says why), and the exit status below is 1
+            plotted = cfg.plots if status == 0 and result.n_failed < result.n_rows else ()
+            if cfg.plots and status == 0 and not plotted:
+                print("note: no plots: every case failed", file=sys.stderr)
+            for metric in plotted:
                 shown = table or _streamed_columns(targets[1], params, metric, result.n_cases)
                 target = staged.path(f"{cfg.stem}_{metric}.png")
                 if len(params) == 1:
