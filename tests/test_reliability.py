@@ -938,6 +938,14 @@ def test_cli_run_failure_after_a_good_run_leaves_the_result_intact_and_warnings_
             ),
             "model.mass[1][1]: must be finite",
         ),
+        # errors of the solve that come from a key (they had no file or key before)
+        (
+            SCENARIO.format(n=10).replace("t_span = [0, 1]", "t_span = [-1.7e308, 1.7e308]"),
+            "scenario.t_span: the horizon t2 - t1 of [-1.7e+308, 1.7e+308] is beyond float64",
+        ),
+        (SCENARIO.format(n=10**19), "scenario.n_elements: 10000000000000000000 elements are more than any array can index"),
+        (SCENARIO.format(n=10).replace('stem = "r"', 'stem = "a\\u0000b"'), "output.stem: expected a plain file name stem"),
+        (SCENARIO.format(n=10).replace('stem = "r"', 'stem = "a\\nb"'), "output.stem: expected a plain file name stem"),
     ],
 )
 def test_cli_run_bad_configs_name_file_and_key(tmp_path, text, key):
@@ -947,6 +955,19 @@ def test_cli_run_bad_configs_name_file_and_key(tmp_path, text, key):
     assert (res.returncode == 2 and res.stderr.strip() == f"error: {cfg}: {key}") or (
         res.returncode == 2 and res.stderr.strip().startswith(f"error: {cfg}: {key}")
     ), res.stderr
+
+
+def test_cli_run_unstable_mesh_names_the_element_count(tmp_path):
+    # two elements of 1 s: the fast mode's march would grow; the refusal had no file or key
+    head = "eigenvalues -0.06748 +/- 7.489i 1/s: mesh too coarse to be stable"
+    cfg = tmp_path / "few.toml"
+    cfg.write_text(SCENARIO.format(n=2).replace("[0, 1]", "[0, 2]").replace("[output]", 'decoupling = "coupled"\n[output]'))
+    res = cli("run", str(cfg), "--out", str(tmp_path / "out"))
+    assert res.returncode == 2, res.stderr
+    last = res.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"error: {cfg}: scenario.n_elements: {head}"), res.stderr
+    assert all(line.startswith("warning: ") for line in res.stderr.strip().splitlines()[:-1]), res.stderr
+    assert not (tmp_path / "out").exists()
 
 
 def test_cli_paper_and_sweep_unwritable_out_exit_2_one_line(tmp_path):

@@ -405,6 +405,10 @@ BAD_SWEEPS = {
     "unknown_param.toml": ("[sweep]\nk9 = [1.0, 2.0]\n", "sweep.k9: unknown parameter"),
     "not_array.toml": ("[sweep]\nk1 = 5000.0\n", "sweep.k1: expected a non-empty array"),
     "bad_metric.toml": ('[sweep]\nk1 = [5000.0]\nmetrics = ["peak_q"]\n', "sweep.metrics[0]: expected one of"),
+    "twice_metric.toml": (
+        '[sweep]\nk1 = [5000.0]\nmetrics = ["peak_x", "peak_x"]\n',
+        "sweep.metrics[1]: 'peak_x' is listed twice",
+    ),
     "both.toml": ("[sweep]\nk1 = [5000.0]\ncases = [{ b1 = 1.0 }]\n", "sweep.k1: give either cases"),
     "wrong_problem.toml": ("[sweep]\nxa = [[0.0, 0.0]]\n", "sweep.xa: applies to the boundary problem"),
     # values refused before solving: the type, a choice, a count, a length, a horizon

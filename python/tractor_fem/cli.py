@@ -58,7 +58,7 @@ import numpy.typing as npt
 
 from ._atomic import StagedOutputs, probe_folder
 from ._version import __version__
-from .errors import ConfigError, DecouplingWarning, ExcitationWarning, TractorFemError
+from .errors import ConfigError, DecouplingWarning, ExcitationWarning, TractorFemError, UnstableMeshError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .sweep import StreamedSweep, SweepResult
@@ -210,6 +210,15 @@ def _run(args: argparse.Namespace) -> int:
     except MemoryError as exc:
         # The response's arrays are sized by the scenario's element count.
         raise ConfigError(f"{args.config}: scenario.n_elements: {exc}") from None
+    except UnstableMeshError as exc:
+        # too few elements for a mode to march stably: the scenario's element count sets them
+        raise ConfigError(f"{args.config}: scenario.n_elements: {exc}") from None
+    except ValueError as exc:
+        # an argument the scenario gives as it is (its horizon, its element count) named by its key
+        name = str(exc).split(":", 1)[0]
+        if name in ("t_span", "n_elements"):
+            raise ConfigError(f"{args.config}: scenario.{exc}") from None
+        raise
     columns: dict[str, npt.NDArray[np.float64]] = {"t": resp.t}
     for name, arr in (
         ("x", resp.x),

@@ -8,6 +8,7 @@ profile, a bump or a load table; :func:`tractor_fem.forced_response`).
 
 from __future__ import annotations
 
+import math
 import tomllib
 import warnings
 from collections.abc import Callable, Mapping
@@ -280,6 +281,8 @@ def _scenario(r: ConfigReader, data: dict[str, Any], top: set[str]) -> Scenario:
     span = r.vector(sc["t_span"], "scenario.t_span", 2)
     if not span[1] > span[0]:
         raise r.fail("scenario.t_span", f"must satisfy t1 < t2, got [{float(span[0])}, {float(span[1])}]")
+    if not math.isfinite(float(span[1]) - float(span[0])):
+        raise r.fail("scenario.t_span", f"the horizon t2 - t1 of [{float(span[0])}, {float(span[1])}] is beyond float64")
     if "n_elements" not in sc:
         raise r.fail("scenario.n_elements", "missing")
     n = r.count(sc["n_elements"], "scenario.n_elements")
@@ -627,7 +630,14 @@ def _load_table(
 
 
 def _stem(r: ConfigReader, value: Any) -> str:
-    if not isinstance(value, str) or not value or "/" in value or "\\" in value or value.startswith("."):
+    if (
+        not isinstance(value, str)
+        or not value
+        or "/" in value
+        or "\\" in value
+        or value.startswith(".")
+        or not value.isprintable()  # a NUL or a newline in a file name
+    ):
         raise r.fail("output.stem", f"expected a plain file name stem, got {value!r}")
     return value
 
@@ -758,6 +768,9 @@ def load_sweep(path: str | Path) -> SweepConfig:
         if not isinstance(m, list) or not m:
             raise r.fail("sweep.metrics", "expected a non-empty array of metric names")
         metrics = tuple(r.choice(v, f"sweep.metrics[{i}]", BUILTIN_METRICS) for i, v in enumerate(m))
+        for i, v in enumerate(metrics):
+            if v in metrics[:i]:
+                raise r.fail(f"sweep.metrics[{i}]", f"{v!r} is listed twice")
     chunk = None if sw.get("chunk_size") is None else r.count(sw["chunk_size"], "sweep.chunk_size")
     band = r.number(sw.get("settling_band", 0.02), "sweep.settling_band", positive=True)
     if not band < 1.0:
