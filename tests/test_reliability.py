@@ -1250,3 +1250,27 @@ def test_road_coverage_errors_name_the_input_and_solver_warnings_the_callers_lin
         with pytest.warns(tf.CoarseMeshWarning) as record:
             tf.free_response(PAPER, (0, 50), 200, initial=([0.05, 0.02], [0, 0]), decoupling=decoupling)
         assert {Path(w.filename).resolve() for w in record} == {Path(__file__).resolve()}
+
+
+@pytest.mark.parametrize(
+    "entry",
+    [
+        tf.modal_analysis,
+        tf.stability,
+        lambda m: tf.free_response(m, (0.0, 1.0), 100, initial=([0.01], [0.0])),
+        lambda m: tf.solve_coupled(m, t_span=(0.0, 1.0), n_elements=100, initial=([0.01], [0.0])),
+    ],
+)
+def test_a_model_whose_rates_overflow_is_refused_by_name(entry):
+    # each entry is finite, so the model is accepted; k / m = 1e400 was a SciPy "array must not
+    # contain infs or NaNs" from deep inside the eigen-solvers
+    with pytest.raises(ValueError, match=r"^model: M\^-1 K or M\^-1 B is beyond float64"):
+        entry(tf.SuspensionModel(1e-200, 0.0, 1e200))
+
+
+def test_a_model_damped_past_float64_is_refused_by_its_stability_check():
+    # b^2 / k = 1e450: the Lyapunov bound's M + B K^-1 B / 4 overflows, the rates do not
+    model = tf.SuspensionModel(1e-150, 1e150, 1e-150)
+    assert tf.modal_analysis(model).n_modes == 1
+    with pytest.raises(ValueError, match=r"^model: M \+ B K\^-1 B / 4 is beyond float64"):
+        tf.stability(model)

@@ -34,6 +34,7 @@ from .galerkin import (
     node_times,
 )
 from .galerkin import InputLoad as InputLoad
+from .modal import check_rates
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, build_problem
 
@@ -219,6 +220,7 @@ def _coupled_load(
 def _check_model(model: object) -> SuspensionModel:
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    check_rates(model)
     return model
 
 

@@ -36,7 +36,7 @@ import scipy.linalg
 
 from ._validation import as_float
 from .errors import IllConditionedWarning
-from .modal import state_matrix
+from .modal import check_rates, state_matrix
 from .model import SuspensionModel
 
 __all__ = ["StabilityResult", "energy_matrices", "stability"]
@@ -175,7 +175,10 @@ def _eps_max(model: SuspensionModel) -> float | None:
         np.linalg.cholesky(k)
     except np.linalg.LinAlgError:
         return None
-    c = m + 0.25 * b @ np.linalg.solve(k, b)
+    with np.errstate(over="ignore", invalid="ignore"):
+        c = m + 0.25 * b @ np.linalg.solve(k, b)
+    if not np.all(np.isfinite(c)):
+        raise ValueError("model: M + B K^-1 B / 4 is beyond float64 (damping b far above sqrt(k m)): express it in other units")
     c = 0.5 * (c + c.T)
     lam_w = float(scipy.linalg.eigh(b, c, eigvals_only=True)[0])
     eps_max = min(w1, lam_w)
@@ -218,6 +221,7 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
     if eps is not None:
         eps = as_float("eps", eps, positive=True)
+    check_rates(model)
     a = state_matrix(model)
     lam, unc, floor = _uncertainties(a)
     order = np.argsort(-lam.real, kind="stable")

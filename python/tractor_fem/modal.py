@@ -427,6 +427,7 @@ def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> Moda
     decoupling = one_of("decoupling", decoupling, _DECOUPLINGS)
     m, b, k = model.mass, model.damping, model.stiffness
     n = model.n_dof
+    check_rates(model)
 
     lam, vec = scipy.linalg.eigh(k, m)  # ascending; vec^T M vec = I
     # Round-off-sized eigenvalues are rigid-body modes: exactly zero, never NaN.
@@ -501,6 +502,19 @@ def _readonly_complex(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a, dtype=np.complex128)
     a.setflags(write=False)
     return a
+
+
+def check_rates(model: SuspensionModel) -> None:
+    """ValueError naming the model where ``M^-1 K`` or ``M^-1 B`` (its squared frequencies and
+    its damping rates) is beyond float64: a mass of 1e-200 kg on a 1e200 N/m spring. Each entry
+    is finite on its own, so the model was accepted; every analysis of it would overflow."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        rates = state_matrix(model)
+    if not np.all(np.isfinite(rates)):
+        raise ValueError(
+            "model: M^-1 K or M^-1 B is beyond float64 (the squared frequencies k/m and the damping rates b/m of "
+            "this model): express it in other units"
+        )
 
 
 def state_matrix(model: SuspensionModel) -> np.ndarray:
