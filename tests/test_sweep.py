@@ -745,6 +745,7 @@ def test_grid_values_of_the_wrong_type_are_refused_before_any_case(tmp_path, gri
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.filterwarnings("ignore::tractor_fem.SweepWarning")  # case 2 is coarse on purpose (200 elements)
 def test_streamed_explicit_cases_keep_the_whole_grid_column_types(tmp_path):
     # n_elements is missing from some cases: the whole table's column is float64 with NaN, while
     # a one-row block alone would be int64; every block is written with the grid's types.
