@@ -1274,3 +1274,33 @@ def test_a_model_damped_past_float64_is_refused_by_its_stability_check():
     assert tf.modal_analysis(model).n_modes == 1
     with pytest.raises(ValueError, match=r"^model: M \+ B K\^-1 B / 4 is beyond float64"):
         tf.stability(model)
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "match"),
+    [
+        # each was a "could not convert string to float" naming nothing, or was accepted
+        (lambda: tf.SuspensionModel.chain(["a"], [], []), TypeError, r"^masses: expected real numbers"),
+        (
+            lambda: tf.SuspensionModel.chain([True, True], [1.0], [1.0]),
+            TypeError,
+            r"^masses: expected real numbers, got dtype bool",
+        ),
+        (lambda: tf.SuspensionModel.chain([1.0, 2.0], [1j], [1.0]), TypeError, r"^springs: expected real numbers, got complex"),
+        (lambda: tf.modal_analysis(PAPER).decoupling_error("5"), TypeError, r"^horizon: expected a time in s, got str '5'"),
+        (lambda: tf.Road.bump(1.0, 0.4, 0.03, speed=3.0).displacement("a"), TypeError, r"^t: expected real numbers"),
+        (lambda: tf.weighting("Wk").magnitude("a"), TypeError, r"^f: expected frequencies in Hz, got str"),
+    ],
+)
+def test_arguments_of_the_wrong_type_are_refused_by_name(call, error, match):
+    with pytest.raises(error, match=match):
+        call()
+
+
+def test_a_streamed_table_under_a_file_is_refused_by_name(tmp_path):
+    blocker = tmp_path / "afile"
+    blocker.write_text("x")
+    target = blocker / "sub" / "m.csv"
+    with pytest.raises(ValueError, match=r"^to\[0\]: .*afile' is a file, not a folder$"):  # was FileExistsError
+        tf.stream_sweep({"k1": [5000.0]}, target, t_span=(0, 1), n_elements=50, initial=B0)
+    assert blocker.read_text() == "x"

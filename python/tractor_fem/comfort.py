@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._validation import as_float, as_vector
+from ._validation import as_float, as_real_array, as_vector
 from .errors import TractorFemWarning, warn_at_caller
 
 __all__ = [
@@ -161,7 +161,7 @@ class Weighting:
 
     def response(self, f: Any) -> ComplexArray:
         """The complex analog response H(i 2 pi f) at the frequencies ``f`` (Hz, >= 0)."""
-        fa = np.asarray(f, dtype=np.float64)
+        fa = as_real_array("f", f, "frequencies in Hz")
         if not np.all(np.isfinite(fa)) or np.any(fa < 0):
             raise ValueError("f: frequencies must be finite and >= 0")
         s = 2j * math.pi * fa

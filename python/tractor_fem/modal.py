@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 from dataclasses import dataclass
 from typing import Any
 
@@ -218,6 +219,8 @@ class ModalAnalysis:
         over the horizon or until both motions have decayed to 1e-4 of their start, then refined
         around the largest; the value is cached per model and horizon.
         """
+        if isinstance(horizon, (bool, np.bool_)) or not isinstance(horizon, (numbers.Real, np.floating, np.integer)):
+            raise TypeError(f"horizon: expected a time in s, got {type(horizon).__name__} {horizon!r}")
         t_max = float(horizon)
         if not (math.isfinite(t_max) and t_max > 0.0):
             raise ValueError(f"horizon: expected a finite time > 0 s, got {horizon!r}")

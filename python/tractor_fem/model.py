@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validation import SYMMETRY_RTOL, as_float, as_symmetric_matrix, frobenius
+from ._validation import SYMMETRY_RTOL, as_float, as_real_array, as_symmetric_matrix, frobenius
 
 __all__ = ["DEFINITENESS_RTOL", "SYMMETRY_RTOL", "TWO_DOF_PARAMETERS", "SuspensionModel"]
 
@@ -37,9 +37,8 @@ def _check_psd(name: str, a: np.ndarray) -> None:
 
 
 def _nonnegative_vector(name: str, value: Any, n: int | None, *, positive: bool = False) -> np.ndarray:
-    if isinstance(value, (str, bytes)):
-        raise TypeError(f"{name}: expected a sequence of numbers, got {type(value).__name__}")
-    arr = np.atleast_1d(np.asarray(value, dtype=np.float64))
+    # strings, bools, complex numbers and ragged sequences are refused by name, not cast
+    arr = np.atleast_1d(as_real_array(name, value, "a sequence of numbers"))
     if arr.ndim != 1 or (arr.size != n if n is not None else arr.size == 0):
         want = "a non-empty vector" if n is None else f"{n} values"
         raise ValueError(f"{name}: expected {want}, got shape {arr.shape}")

@@ -1092,7 +1092,7 @@ class Road:
 
     def _position(self, t: Any, name: str) -> FloatArray:
         """:meth:`position`, its errors naming the times ``name``."""
-        tt = as_vector(name, np.atleast_1d(np.asarray(t, dtype=np.float64)))
+        tt = as_vector(name, np.atleast_1d(t))  # strings, bools and complex times refused by name
         out: FloatArray = (self.start - self.offset) + self.speed.travelled(tt, name)
         return out
 

@@ -54,6 +54,9 @@ def stream_paths(to: Any) -> tuple[Path, ...]:
             raise ValueError(f"to[{i}]: {str(path)!r}: a streamed table is written as {' or '.join(FORMATS)} (by the suffix)")
         if path.is_dir():
             raise IsADirectoryError(21, "is a folder, not an output file", str(path))
+        nearest = next((a for a in path.parents if a.exists()), None)  # the folder it would be made in
+        if nearest is not None and not nearest.is_dir():
+            raise ValueError(f"to[{i}]: {str(path)!r}: {str(nearest)!r} is a file, not a folder")
         paths.append(path)
     if len({p.resolve() for p in paths}) != len(paths):
         raise ValueError("to: the same file named twice")
