@@ -808,3 +808,45 @@ def test_a_short_ride_has_the_spectrum_its_record_allows(duration: float, segmen
     np.testing.assert_allclose(day.spectrum_f, f, rtol=1e-15)
     np.testing.assert_allclose(day.spectrum, p, rtol=1e-9, atol=1e-12 * float(np.max(p)))
     assert tf.ride.welch_segment(255) == 0 and tf.ride.welch_segment(256) == 256
+
+
+def _multisine_mean_squares(freq: np.ndarray, horizon: float, draws: int, seed: int) -> np.ndarray:
+    """Mean squares over ``[0, horizon]`` of unit cosines at ``freq`` (Hz) with random phases, one
+    per draw, in closed form: with ``z = exp(i phi)`` and ``D(w) = (1/T) int_0^T exp(i w t) dt``,
+    ``(1/T) int cos(w_j t + phi_j) cos(w_k t + phi_k) dt = Re(z_j conj(z_k) D(w_j - w_k) +
+    z_j z_k D(w_j + w_k)) / 2``."""
+    rng = np.random.default_rng(seed)
+    w = 2.0 * np.pi * freq
+
+    def mean_of_exp(x: np.ndarray) -> np.ndarray:
+        out = np.ones(x.shape, dtype=complex)
+        nz = x != 0.0
+        out[nz] = np.expm1(1j * x[nz] * horizon) / (1j * x[nz] * horizon)
+        return out
+
+    d_minus, d_plus = mean_of_exp(w[:, None] - w[None, :]), mean_of_exp(w[:, None] + w[None, :])
+    z = np.exp(1j * rng.uniform(0.0, 2.0 * np.pi, (draws, w.size)))
+    pairs = np.einsum("dj,jk,dk->d", z, d_minus, z.conj()) + np.einsum("dj,jk,dk->d", z, d_plus, z)
+    return np.asarray(0.5 * pairs.real)
+
+
+def test_a_record_longer_than_the_road_period_keeps_the_error_of_its_rest() -> None:
+    # A periodic road of lines 1/T_p apart: m whole periods measure the line sum exactly, the rest
+    # T_r fluctuates. The figure was 0 for every T >= T_p; 1.5 periods have the error of half a
+    # period weighted by 1/3. Checked against random-phase multisines (50 equal lines 0.01 Hz
+    # apart: B_s = 0.5 Hz, T_p = 100 s), 6000 draws each: the relative variance of the mean square
+    # against 2 / nu. The first-order figure reads 3-8 % high here (the band's ends), the same
+    # below and above the period; the variance of 6000 draws scatters by about 2 %.
+    import dataclasses
+
+    df, lines = 0.01, 50
+    est = ride_estimate(SEATED, Road.iso8608("D", speed=3.0, length=300.0, seed=1))
+    est = dataclasses.replace(est, statistical_bandwidth=lines * df, road_period=1.0 / df)
+    freq = 0.5 + df * np.arange(lines)
+    for horizon in (30.0, 70.0, 130.0, 150.0, 250.0):
+        ms = _multisine_mean_squares(freq, horizon, 6000, seed=int(horizon))
+        ratio = float(np.var(ms) / np.mean(ms) ** 2) * est.degrees_of_freedom(horizon) / 2.0
+        assert 0.86 <= ratio <= 1.04, (horizon, ratio)
+    assert est.degrees_of_freedom(200.0) == math.inf  # whole periods
+    assert est.degrees_of_freedom(150.0) == pytest.approx(2.0 * 0.5 * 150.0**2 / (50.0 * 0.5), rel=1e-12)
+    assert est.degrees_of_freedom(50.0) == pytest.approx(2.0 * 0.5 / (1 / 50.0 - 1 / 100.0), rel=1e-12)

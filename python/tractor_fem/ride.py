@@ -283,17 +283,26 @@ class RideEstimate:
     def degrees_of_freedom(self, horizon: float, *, period: float | str | None = "road") -> float:
         """``nu`` of the mean square of a record of ``horizon`` s, distributed as
         ``chi^2_nu / nu``: ``2 B_s / (1/T - 1/T_p)`` with the period ``T_p`` (s) of a periodic
-        road (``inf`` for ``T >= T_p``: a whole period has no statistical error), ``2 B_s T`` for
-        ``period=None``, a non-periodic Gaussian signal. ``period="road"`` (default) takes
-        :attr:`road_period`, the period of the generated road the estimate was made for (so a
-        record of that road, e.g. through :class:`PeriodicGround`, gets its own figure), or
-        none when the estimate had no profile."""
-        inv = 1.0 / as_float("horizon", horizon, positive=True) - self._inverse_period(period)
+        road for ``T <= T_p``, ``2 B_s T`` for ``period=None``, a non-periodic Gaussian signal.
+        A record of ``m`` whole periods and a rest ``T_r < T_p`` fluctuates only through the
+        rest, weighted ``T_r / T``: ``2 B_s T^2 / (T_r (1 - T_r / T_p))`` (``inf`` for whole
+        periods, which have no statistical error; the first form for ``m = 0``).
+        ``period="road"`` (default) takes :attr:`road_period`, the period of the generated road
+        the estimate was made for (so a record of that road, e.g. through
+        :class:`PeriodicGround`, gets its own figure), or none when the estimate had no
+        profile."""
+        t = as_float("horizon", horizon, positive=True)
+        inv_p = self._inverse_period(period)
+        if inv_p == 0.0:
+            return 2.0 * self.statistical_bandwidth * t
+        rest = math.fmod(t, 1.0 / inv_p)
+        inv = rest * (1.0 - rest * inv_p) / (t * t)
         return math.inf if inv <= 0.0 else 2.0 * self.statistical_bandwidth / inv
 
     def record_for(self, nu: float, *, period: float | str | None = "road") -> float:
-        """The record (s) whose mean square has ``nu`` :meth:`degrees_of_freedom` (``period`` as
-        there): ``1 / (1/T_p + 2 B_s / nu)``. ``nu = 200`` gives a statistical error of 5 %."""
+        """The shortest record (s) whose mean square has ``nu`` :meth:`degrees_of_freedom`
+        (``period`` as there): ``1 / (1/T_p + 2 B_s / nu)``, shorter than the period. ``nu = 200``
+        gives a statistical error of 5 %."""
         dof = as_float("nu", nu, positive=True)
         return 1.0 / (self._inverse_period(period) + 2.0 * self.statistical_bandwidth / dof)
 
