@@ -564,6 +564,11 @@ def test_exposure_figures_past_float64() -> None:
     assert two.a8 == pytest.approx(math.sqrt(2.0) * one.a8, rel=1e-15)
     assert two.vdv_day == pytest.approx(2.0**0.25 * one.vdv_day, rel=1e-15)
     assert two.time_to_a8_action == 0.0 and two.verdict == "above limit value"
+    # and towards underflow: at 1e-160 m/s^2 the VDV's fourth powers are 0 (it combined to 0)
+    low = cf.daily_exposure(1e-160, 3600.0)
+    both_low = cf.combined_exposure([low, low])
+    assert both_low.a8 == pytest.approx(math.sqrt(2.0) * low.a8, rel=1e-15)
+    assert both_low.vdv_day == pytest.approx(2.0**0.25 * low.vdv_day, rel=1e-15)
     # and ordinary ones as before
     e = cf.daily_exposure(0.7, 3600.0)
     both = cf.combined_exposure([e, e])

@@ -944,6 +944,10 @@ def test_cli_run_failure_after_a_good_run_leaves_the_result_intact_and_warnings_
             "scenario.t_span: the horizon t2 - t1 of [-1.7e+308, 1.7e+308] is beyond float64",
         ),
         (SCENARIO.format(n=10**19), "scenario.n_elements: 10000000000000000000 elements are more than any array can index"),
+        (
+            SCENARIO.format(n=2**64) + '[excitation]\nload = "loads.csv"\n',  # a load is formed on the nodes first
+            "scenario.n_elements: 18446744073709551616 elements are more than any array can index",
+        ),
         (SCENARIO.format(n=10).replace('stem = "r"', 'stem = "a\\u0000b"'), "output.stem: expected a plain file name stem"),
         (SCENARIO.format(n=10).replace('stem = "r"', 'stem = "a\\nb"'), "output.stem: expected a plain file name stem"),
     ],
@@ -1259,6 +1263,9 @@ def test_road_coverage_errors_name_the_input_and_solver_warnings_the_callers_lin
         tf.stability,
         lambda m: tf.free_response(m, (0.0, 1.0), 100, initial=([0.01], [0.0])),
         lambda m: tf.solve_coupled(m, t_span=(0.0, 1.0), n_elements=100, initial=([0.01], [0.0])),
+        lambda m: tf.ride.ride_estimate(m, "D", 3.0, coordinate=0),
+        lambda m: tf.ride.default_warmup(m),
+        lambda m: tf.ride.ride_day(m, tf.Road.iso8608("D", speed=3.0, length=300.0), 10.0, coordinate=0, warmup=0.0),
     ],
 )
 def test_a_model_whose_rates_overflow_is_refused_by_name(entry):
@@ -1266,6 +1273,27 @@ def test_a_model_whose_rates_overflow_is_refused_by_name(entry):
     # contain infs or NaNs" from deep inside the eigen-solvers
     with pytest.raises(ValueError, match=r"^model: M\^-1 K or M\^-1 B is beyond float64"):
         entry(tf.SuspensionModel(1e-200, 0.0, 1e200))
+
+
+def test_cli_configs_name_a_model_whose_rates_overflow(tmp_path):
+    model = "mass = [[1e-200]]\ndamping = [[0.0]]\nstiffness = [[1e200]]"
+    cfg = tmp_path / "m.toml"
+    cfg.write_text(
+        SCENARIO.format(n=10).replace('preset = "paper"', model).replace("[0.05, 0.02]", "[0.05]").replace("[0, 0]", "[0]")
+    )
+    res = cli("run", str(cfg), "--out", str(tmp_path / "out"))
+    assert res.returncode == 2 and res.stderr.strip() == (
+        f"error: {cfg}: model: M^-1 K or M^-1 B is beyond float64 (the squared frequencies k/m and the damping rates b/m "
+        "of this model): express it in other units"
+    ), res.stderr
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered in cast:RuntimeWarning")  # SciPy's matrix_balance at k/m = 1e-308
+def test_symmetric_parts_near_the_float64_range_stay_finite():
+    # (A + A^T) / 2 overflowed where the entries are near 1.8e308: the stability check's M + B K^-1 B
+    # / 4 was SciPy's "array must not contain infs or NaNs", the diagonal decoupling's damping inf
+    assert tf.stability(tf.SuspensionModel(1e308, 1.0, 1.0)).verdict in ("asymptotically stable", "marginally stable")
+    assert tf.modal_analysis(tf.SuspensionModel(1.0, 1.5e308, 1.0), "diagonal").modal_damping[0] == 1.5e308
 
 
 def test_a_model_damped_past_float64_is_refused_by_its_stability_check():
@@ -1288,13 +1316,26 @@ def test_a_model_damped_past_float64_is_refused_by_its_stability_check():
         ),
         (lambda: tf.SuspensionModel.chain([1.0, 2.0], [1j], [1.0]), TypeError, r"^springs: expected real numbers, got complex"),
         (lambda: tf.modal_analysis(PAPER).decoupling_error("5"), TypeError, r"^horizon: expected a time in s, got str '5'"),
-        (lambda: tf.Road.bump(1.0, 0.4, 0.03, speed=3.0).displacement("a"), TypeError, r"^t: expected real numbers"),
+        (lambda: tf.Road.bump(1.0, 0.4, 0.03, speed=3.0).displacement("a"), TypeError, r"^t: expected times in s, got str"),
         (lambda: tf.weighting("Wk").magnitude("a"), TypeError, r"^f: expected frequencies in Hz, got str"),
+        (
+            lambda: tf.Road.bump(1.0, 0.4, 0.03, speed=3.0).displacement([[0.1, 0.2], [0.3]]),
+            ValueError,
+            r"^t: expected times in s",
+        ),
+        (lambda: tf.modal_analysis(PAPER).decoupling_error(10**400), ValueError, r"^horizon: expected a finite time > 0 s"),
+        (lambda: tf.SuspensionModel.chain([10**400, 1.0], [1.0], [0.0]), ValueError, r"^masses\[0\]: must be finite"),
     ],
 )
 def test_arguments_of_the_wrong_type_are_refused_by_name(call, error, match):
     with pytest.raises(error, match=match):
         call()
+
+
+def test_a_chain_takes_python_integers_past_int64():
+    # read entry by entry (NumPy holds 10**20 as an object array, which the type check refuses)
+    model = tf.SuspensionModel.chain([10**20, 1], [1.0], [0.0])
+    assert model.mass[0, 0] == 1e20 and model.mass[1, 1] == 1.0
 
 
 def test_a_streamed_table_under_a_file_is_refused_by_name(tmp_path):

@@ -111,6 +111,10 @@ def test_an_estimate_scales_with_the_road_up_to_the_float64_range() -> None:
     huge = ride_estimate(SEATED, 1e297, 3.0)
     assert huge.a_w == pytest.approx(1e150 * one.a_w, rel=1e-13)
     assert huge.statistical_bandwidth == pytest.approx(one.statistical_bandwidth, rel=1e-12)
+    # and towards underflow: B_s of a 1e-200 m^3 road was inf (the squares of its spectrum are 0)
+    tiny = ride_estimate(SEATED, 1e-200, 3.0)
+    assert tiny.a_w == pytest.approx(10**-98.5 * one.a_w, rel=1e-13)
+    assert tiny.statistical_bandwidth == pytest.approx(one.statistical_bandwidth, rel=1e-12)
 
 
 def test_estimate_bad_input() -> None:
@@ -454,10 +458,11 @@ def test_kept_histories_that_cannot_fit_are_refused_first(monkeypatch: pytest.Mo
 
     monkeypatch.setattr(validation, "_available_bytes", lambda: (2**30, "MemAvailable"))
     ground = _periodic("D", 3.0, 100.0, 5)
-    # 36 001 nodes of t and 3 x 3 coordinates: 2.5 MiB fit; a week, 45 GiB, does not
+    # 36 001 nodes of t and 3 x 3 coordinates, twice (the chunks and the joined arrays): 5.5 MiB
+    # fit; a week, 90 GiB, does not
     day = ride_day(SEATED, ground, 36.0, warmup=0.0, keep_histories=True)
     assert day.x is not None and day.x.shape == (36_001, 3)
-    with pytest.raises(MemoryError, match=r"^keep_histories: t, x, v, a of 604800001 nodes needs 45\.1 GiB but only 1\.0 GiB"):
+    with pytest.raises(MemoryError, match=r"^keep_histories: t, x, v, a of 604800001 nodes needs 90\.1 GiB but only 1\.0 GiB"):
         ride_day(SEATED, ground, 604800.0, warmup=0.0, keep_histories=True)
 
 
@@ -478,7 +483,7 @@ def test_day_bad_input() -> None:
     # a mistyped horizon is refused at once (it marched chunk after chunk, for years)
     with pytest.raises(ValueError, match=r"^duration: 1e\+12 s is more than a week \(604800 s\) of driving"):
         ride_day(SEATED, ground, 1e12)
-    with pytest.raises(ValueError, match=r"^warmup: 1e\+300 s is more than a week"):
+    with pytest.raises(ValueError, match=r"^warmup: 1e\+300 s is more than a week \(604800 s\) of driving$"):
         ride_day(SEATED, ground, 10.0, warmup=1e300)
     with pytest.raises(ValueError, match="^exposure_time: must be > 0"):
         ride_day(SEATED, ground, 10.0, exposure_time=0.0)

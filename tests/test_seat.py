@@ -66,6 +66,11 @@ def test_add_seat_bad_input() -> None:
         SeatParameters.typical(natural_frequency=1e200)
     with pytest.raises(ValueError, match=r"^damping_ratio: 1e\+306 gives a seat damping .* beyond float64"):
         SeatParameters.typical(damping_ratio=1e306)
+    # k m overflows while k and c fit: c = 2 zeta m omega, not a refusal naming damping_ratio
+    fast = SeatParameters.typical(natural_frequency=5e151)
+    assert fast.damping == pytest.approx(2 * 0.3 * 71.25 * 2 * math.pi * 5e151, rel=1e-14)
+    # the stiffness is the formula m (2 pi f)^2 as it was computed before, bit for bit
+    assert SeatParameters.typical(natural_frequency=1.6322).stiffness == 71.25 * (2.0 * math.pi * 1.6322) ** 2
 
 
 def test_seat_from_spectra_two_forms_agree() -> None:

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import warnings
 from concurrent.futures import ThreadPoolExecutor
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -733,6 +734,7 @@ def test_streamed_table_is_the_in_memory_table_bit_for_bit(tmp_path, chunk_size,
         ([{"k1": 5000.0}, {"k1": None}], r"^grid\[1\]\['k1'\]: expected a real number .* got NoneType None$"),
         ({"damped": [1.0]}, r"^grid\['damped'\]\[0\]: expected a bool, got float 1.0$"),
         ([{"decoupling": 3}], r"^grid\[0\]\['decoupling'\]: expected a str, got int 3$"),
+        ({"k1": [Fraction(5000), 6000.0]}, r"^grid\['k1'\]\[0\]: expected a real number .* got Fraction"),
     ],
 )
 def test_grid_values_of_the_wrong_type_are_refused_before_any_case(tmp_path, grid, message):

@@ -815,16 +815,23 @@ def _time_to(span: float, value: float, level: float, power: int) -> float:
         return math.inf
 
 
+#: Sums of powers below this have lost digits to underflow (the smallest normal float64 is 2.2e-308).
+_TINY = 1e-290
+
+
 def _root_sum_powers(values: list[float], power: int) -> float:
     """``(sum_j v_j^power)^(1/power)`` of values >= 0, scaled by the largest where the powers
-    overflow float64 (two operations at 1e200 m/s^2 combine to 1.19e200, not inf)."""
-    try:
-        total = math.fsum(v**power for v in values)
+    overflow or underflow float64 (two operations at 1e200 m/s^2 combine to 1.19e200, not inf;
+    at 1e-160 to 1.19e-160, not 0)."""
+    try:  # v * v and v**4, as these sums were formed before the scaled path
+        total = math.fsum(v * v if power == 2 else v**power for v in values)
     except OverflowError:
         total = math.inf
-    if math.isfinite(total):
+    if math.isfinite(total) and total > _TINY:
         return math.sqrt(total) if power == 2 else float(total ** (1.0 / power))
     big = max(values)
+    if big == 0.0:
+        return 0.0
     if not math.isfinite(big):
         return math.inf
     scaled: float = math.fsum((v / big) ** power for v in values) ** (1.0 / power)

@@ -22,7 +22,9 @@ import numpy.typing as npt
 from ._sweep_names import BUILTIN_METRICS, Parameter, check_aliases, check_parameter, metric_columns
 from ._validation import as_count, as_float, one_condition, one_of
 from .errors import ConfigError, ExcitationWarning
+from .modal import check_rates
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
+from .problem import MOST_ELEMENTS, too_many_elements
 from .road import ISO8608_BAND, ISO8608_CLASSES, Road, contact_inputs
 
 _T = TypeVar("_T")
@@ -207,20 +209,24 @@ class ConfigReader:
                     k: self.number(table[k], f"model.{k}", positive=k.startswith("m"), nonnegative=not k.startswith("m"))
                     for k in TWO_DOF_PARAMETERS
                 }
-                return SuspensionModel.two_dof(**vals)
+                model = SuspensionModel.two_dof(**vals)
+                check_rates(model)
+                return model
             if mats:
                 for k in ("mass", "damping", "stiffness"):
                     if k not in table:
                         raise self.fail(f"model.{k}", "missing")
-                return SuspensionModel(
+                model = SuspensionModel(
                     mass=self.matrix(table["mass"], "model.mass"),
                     damping=self.matrix(table["damping"], "model.damping"),
                     stiffness=self.matrix(table["stiffness"], "model.stiffness"),
                 )
+                check_rates(model)  # each entry finite, k / m beyond float64: refused here, by the file
+                return model
         except ConfigError:
             raise
         except (ValueError, TypeError) as exc:
-            raise self.fail("model", str(exc)) from None
+            raise self.fail("model", str(exc).removeprefix("model: ")) from None
         names = " or ".join(f'"{name}"' for name in presets)
         raise self.fail("model", f"empty: give preset = {names}, m1..b2, or mass/damping/stiffness")
 
@@ -286,6 +292,8 @@ def _scenario(r: ConfigReader, data: dict[str, Any], top: set[str]) -> Scenario:
     if "n_elements" not in sc:
         raise r.fail("scenario.n_elements", "missing")
     n = r.count(sc["n_elements"], "scenario.n_elements")
+    if n > MOST_ELEMENTS:
+        raise r.fail("scenario.n_elements", too_many_elements(n))
     nd = model.n_dof
     boundary = initial = None
     try:
@@ -636,7 +644,7 @@ def _stem(r: ConfigReader, value: Any) -> str:
         or "/" in value
         or "\\" in value
         or value.startswith(".")
-        or not value.isprintable()  # a NUL or a newline in a file name
+        or not value.isprintable()  # control characters (a NUL, a newline) and other unprintable ones
     ):
         raise r.fail("output.stem", f"expected a plain file name stem, got {value!r}")
     return value

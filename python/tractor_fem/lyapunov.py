@@ -179,7 +179,7 @@ def _eps_max(model: SuspensionModel) -> float | None:
         c = m + 0.25 * b @ np.linalg.solve(k, b)
     if not np.all(np.isfinite(c)):
         raise ValueError("model: M + B K^-1 B / 4 is beyond float64 (damping b far above sqrt(k m)): express it in other units")
-    c = 0.5 * (c + c.T)
+    c = 0.5 * c + 0.5 * c.T  # no overflow near the float64 range
     lam_w = float(scipy.linalg.eigh(b, c, eigvals_only=True)[0])
     eps_max = min(w1, lam_w)
     if not eps_max > 0.0:
@@ -246,7 +246,7 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
             p_lyap = scipy.linalg.solve_continuous_lyapunov(a.T, -np.eye(a.shape[0]))
         for w in caught:
             warnings.warn(f"Lyapunov matrix P may be inaccurate: {w.message}", IllConditionedWarning, stacklevel=2)
-        p_lyap = 0.5 * (p_lyap + p_lyap.T)
+        p_lyap = 0.5 * p_lyap + 0.5 * p_lyap.T
         p_pd = bool(np.linalg.eigvalsh(p_lyap)[0] > 0.0)
         p_lyap.setflags(write=False)
 

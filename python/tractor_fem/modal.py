@@ -221,7 +221,10 @@ class ModalAnalysis:
         """
         if isinstance(horizon, (bool, np.bool_)) or not isinstance(horizon, (numbers.Real, np.floating, np.integer)):
             raise TypeError(f"horizon: expected a time in s, got {type(horizon).__name__} {horizon!r}")
-        t_max = float(horizon)
+        try:
+            t_max = float(horizon)
+        except OverflowError:  # an integer past float64
+            t_max = math.inf
         if not (math.isfinite(t_max) and t_max > 0.0):
             raise ValueError(f"horizon: expected a finite time > 0 s, got {horizon!r}")
         exact = np.asarray(self.generalized_damping)
@@ -457,7 +460,7 @@ def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> Moda
     modal_stiffness = np.einsum("ji,jk,ki->i", phi, k, phi)
     phi_hat = phi / np.sqrt(modal_mass)
     b_n = phi_hat.T @ b @ phi_hat
-    b_n = 0.5 * (b_n + b_n.T)
+    b_n = 0.5 * b_n + 0.5 * b_n.T  # no overflow near the float64 range
 
     modal_damping = _rayleigh(phi_hat, b) if decoupling == "rayleigh" else np.diag(b_n).copy()
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -6,6 +6,7 @@ Units: masses in kg, damping in N s/m, stiffness in N/m, displacements in m, tim
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,8 +38,14 @@ def _check_psd(name: str, a: np.ndarray) -> None:
 
 
 def _nonnegative_vector(name: str, value: Any, n: int | None, *, positive: bool = False) -> np.ndarray:
-    # strings, bools, complex numbers and ragged sequences are refused by name, not cast
-    arr = np.atleast_1d(as_real_array(name, value, "a sequence of numbers"))
+    # strings, bools, complex numbers and ragged sequences are refused by name, not cast; a list
+    # of Python numbers is read entry by entry (an int past int64, 10**20 kg, is a float here)
+    if isinstance(value, (list, tuple)) and all(
+        isinstance(x, (numbers.Real, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_)) for x in value
+    ):
+        arr = np.array([as_float(f"{name}[{i}]", x) for i, x in enumerate(value)], dtype=np.float64)
+    else:
+        arr = np.atleast_1d(as_real_array(name, value, "a sequence of numbers"))
     if arr.ndim != 1 or (arr.size != n if n is not None else arr.size == 0):
         want = "a non-empty vector" if n is None else f"{n} values"
         raise ValueError(f"{name}: expected {want}, got shape {arr.shape}")

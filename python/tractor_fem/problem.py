@@ -230,7 +230,16 @@ class Problem:
 #: refused, as the uniform mesh refuses them (:func:`resolve_mesh`).
 _UNRESOLVED_SPACINGS = 4.0
 #: More elements than a 64-bit index reaches are refused before any arithmetic with the count.
-_MOST_ELEMENTS = 2**63 - 2
+MOST_ELEMENTS = 2**63 - 2
+
+
+def too_many_elements(n: int) -> str:
+    """The refusal of ``n > MOST_ELEMENTS`` elements; a count past float64 by its digits."""
+    digits = str(n)
+    shown = digits if len(digits) <= 20 else f"about {digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
+    return f"{shown} elements are more than any array can index (at most {MOST_ELEMENTS})"
+
+
 #: Elements shorter than this many spacings of their times are reported (:func:`near_duplicates`).
 _NEAR_DUPLICATE_SPACINGS = 2.0**20
 
@@ -288,10 +297,8 @@ def resolve_mesh(t_span: Any, n_elements: Any, nodes: Any, resolve: bool) -> tup
         raise ValueError("n_elements: required (or give nodes=)")
     t1, t2 = as_span("t_span", t_span)
     n = as_count("n_elements", n_elements)
-    if n > _MOST_ELEMENTS:
-        digits = str(n)
-        shown = digits if len(digits) <= 20 else f"about {digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
-        raise ValueError(f"n_elements: {shown} elements are more than any array can index (at most {_MOST_ELEMENTS})")
+    if n > MOST_ELEMENTS:
+        raise ValueError(f"n_elements: {too_many_elements(n)}")
     h = (t2 - t1) / n
     # (the coupled solves leave this to the core's mesh check, after their memory check)
     if resolve and not h > 4.0 * np.finfo(float).eps * max(abs(t1), abs(t2)):

@@ -65,7 +65,7 @@ from .comfort import weighting as get_weighting
 from .diagnostics import unstable_mode
 from .errors import TractorFemWarning
 from .frequency import response_psd
-from .modal import modal_analysis, state_matrix
+from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
 from .road import ISO8608_BAND, ConstantSpeed, Road, as_band, as_ground_input, contact_inputs, g0_of
 from .seat import SeatParameters, add_seat
@@ -116,6 +116,7 @@ def _outputs(model: Any, coordinate: Any, floor: Any, weighting: Weighting | str
     ``[0, n_dof)``)."""
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    check_rates(model)
     n = model.n_dof
     c = _coordinate("coordinate", coordinate, n)
     fl = None if floor is None else _coordinate("floor", floor, n)
@@ -726,6 +727,7 @@ def _slowest_decay_rate(model: SuspensionModel, decoupling: str) -> float:
     """The smallest decay rate (1/s) of the free motion of ``model`` as solved with
     ``decoupling``: ``min(-Re s)`` over the eigenvalues of the first-order form (the exact modes),
     or over the roots of every modal equation ``s^2 + b_i s + w_i^2`` of a modal decoupling."""
+    check_rates(model)
     if decoupling == "coupled":
         poles = _poles(model)
     else:
@@ -754,12 +756,12 @@ def default_warmup(model: SuspensionModel, *, decoupling: str = "coupled") -> fl
 def _bandwidth(mean_square: float, psd: FloatArray, f: FloatArray) -> float:
     """The statistical bandwidth ``B_s = (int S df)^2 / int S^2 df`` (Hz) of a one-sided PSD
     ``psd`` at ``f`` with ``int S df = mean_square``; inf for a zero spectrum. Taken relative to
-    the spectrum's peak where the squares overflow (a 1e300 m^3 road): ``B_s`` does not depend
-    on the spectrum's scale."""
-    with np.errstate(over="ignore"):
+    the spectrum's peak where the squares overflow or underflow (a road of 1e300 or 1e-200
+    m^3): ``B_s`` does not depend on the spectrum's scale."""
+    with np.errstate(over="ignore", under="ignore"):
         int2 = float(np.trapezoid(psd * psd, f))
-    if math.isfinite(int2) and mean_square < 1e150:
-        return mean_square * mean_square / int2 if int2 > 0.0 else math.inf
+    if math.isfinite(int2) and 1e-140 < mean_square < 1e150 and int2 > 1e-280:
+        return mean_square**2 / int2
     peak = float(np.max(np.abs(psd)))
     if not (math.isfinite(peak) and peak > 0.0):
         return math.inf
@@ -773,9 +775,8 @@ def ride_time(name: str, value: Any, **sign: bool) -> float:
     :data:`MAX_RIDE_TIME`; ``name`` opens the error (``"duration"``, ``"ride.duration"``)."""
     t = as_float(name, value, **sign)
     if t > MAX_RIDE_TIME:
-        raise ValueError(
-            f"{name}: {t:g} s is more than a week ({MAX_RIDE_TIME:g} s) of driving; a day's exposure needs at most 24 h of record"
-        )
+        why = "; a day's exposure needs at most 24 h of record" if name.endswith("duration") else ""
+        raise ValueError(f"{name}: {t:g} s is more than a week ({MAX_RIDE_TIME:g} s) of driving{why}")
     return t
 
 
@@ -889,8 +890,8 @@ def ride_day(
     if abs(n_warm - t_warm * fs) > 1e-6 * max(1.0, t_warm * fs) or abs(n_meas - t_meas * fs) > 1e-6 * t_meas * fs:
         raise ValueError("elements_per_second: warmup and duration must each be a whole number of elements")
     n_total = n_warm + n_meas
-    if keep_histories:
-        check_memory(f"keep_histories: t, x, v, a of {n_total + 1} nodes", (n_total + 1) * (1 + 3 * model.n_dof))
+    if keep_histories:  # the chunks and their joined arrays at once, at the end
+        check_memory(f"keep_histories: t, x, v, a of {n_total + 1} nodes", 2 * (n_total + 1) * (1 + 3 * model.n_dof))
     n_chunk = max(1, round(chunk * fs))
     unstable = unstable_rate(model, fs, as_count("order", order), n_total)
     if unstable is not None:

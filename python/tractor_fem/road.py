@@ -36,7 +36,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import as_float, as_vector, check_memory
+from ._validation import as_float, as_real_array, as_vector, check_memory
 from .errors import CoarseMeshWarning, ExcitationWarning, TractorFemWarning, warn_at_caller
 
 __all__ = [
@@ -1092,7 +1092,8 @@ class Road:
 
     def _position(self, t: Any, name: str) -> FloatArray:
         """:meth:`position`, its errors naming the times ``name``."""
-        tt = as_vector(name, np.atleast_1d(t))  # strings, bools and complex times refused by name
+        # strings, bools, complex and ragged times refused by name
+        tt = as_vector(name, np.atleast_1d(as_real_array(name, t, "times in s")))
         out: FloatArray = (self.start - self.offset) + self.speed.travelled(tt, name)
         return out
 

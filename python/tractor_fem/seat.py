@@ -85,9 +85,11 @@ class SeatParameters:
         if zeta < 0:
             raise ValueError(f"damping_ratio: must be >= 0, got {zeta}")
         m = fr * mb + ms
-        w = 2.0 * math.pi * fn
-        k = m * (w * w)  # products, not a power: an overflow is inf here, refused below
-        c = 2.0 * zeta * math.sqrt(k * m)
+        try:
+            k = m * (2.0 * math.pi * fn) ** 2
+        except OverflowError:
+            k = math.inf
+        c = 2.0 * zeta * math.sqrt(k * m) if math.isfinite(k * m) else 2.0 * zeta * math.sqrt(k) * math.sqrt(m)
         if not math.isfinite(k):
             raise ValueError(f"natural_frequency: {fn} Hz gives a seat stiffness m (2 pi f)^2 beyond float64 (m = {m} kg)")
         if not math.isfinite(c):

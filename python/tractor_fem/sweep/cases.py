@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import numbers
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
@@ -86,7 +85,9 @@ def grid_keys(grid: Grid) -> tuple[str, ...]:
 
 
 def _is_real(x: Any) -> bool:
-    return isinstance(x, (numbers.Real, np.integer, np.floating)) and not isinstance(x, (bool, np.bool_))
+    """An int or a float (NumPy's are Python's by then, :func:`plain_value`): what a table's
+    column holds; a bool, a Fraction or a Decimal is not."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
 #: The grid keys whose values are not numbers, with the type their values take.
