@@ -319,12 +319,16 @@ def _available_bytes() -> tuple[int, str] | None:
     return min(found) if found else None
 
 
+def count_text(n: int) -> str:
+    """An integer as it is up to 20 digits, else by its leading digits and exponent
+    (``"about 1.00e+400"``): a count past float64 cannot be formatted as a float."""
+    digits = str(n)
+    return digits if len(digits) <= 20 else f"about {digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
+
+
 def _gib(n_bytes: int) -> str:
     """``n_bytes`` in GiB, to one decimal; a count past float64 (10^400 elements) by its digits."""
-    if n_bytes < 2**1000:
-        return f"{n_bytes / 2**30:.1f}"
-    digits = str(n_bytes // 2**30)
-    return f"about {digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
+    return f"{n_bytes / 2**30:.1f}" if n_bytes < 2**1000 else count_text(n_bytes // 2**30)
 
 
 def check_memory(what: str, n_floats: int) -> None:

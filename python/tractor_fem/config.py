@@ -790,10 +790,9 @@ def load_sweep(path: str | Path) -> SweepConfig:
     if plots and n_keys not in (1, 2):
         raise r.fail("output.plots", f"plots need a sweep over 1 or 2 parameters, this one has {n_keys}")
     if plots:  # each parameter is an axis of the plot: it must take numbers
-        cases = [grid] if isinstance(grid, dict) else grid
         for k in all_keys:
-            values = [v for c in cases for v in (c[k] if isinstance(grid, dict) else [c[k]] if k in c else [])]
-            bad = next((v for v in values if isinstance(v, (bool, str)) or not isinstance(v, (int, float))), None)
+            values = grid[k] if isinstance(grid, dict) else [c[k] for c in grid if k in c]
+            bad = next((v for v in values if isinstance(v, bool) or not isinstance(v, (int, float))), None)
             if bad is not None:
                 raise r.fail("output.plots", f"a plot needs numbers on its axes, but the sweep gives {k} the value {bad!r}")
     # Every plotted column must be one the metrics compute: refused now, not after the sweep.

@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
-from ._validation import as_coordinates, as_count, as_float, as_span, as_vector
+from ._validation import as_coordinates, as_count, as_float, as_span, as_vector, count_text
 from .errors import TractorFemWarning, warn_at_caller
 
 __all__ = [
@@ -235,9 +235,7 @@ MOST_ELEMENTS = 2**63 - 2
 
 def too_many_elements(n: int) -> str:
     """The refusal of ``n > MOST_ELEMENTS`` elements; a count past float64 by its digits."""
-    digits = str(n)
-    shown = digits if len(digits) <= 20 else f"about {digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
-    return f"{shown} elements are more than any array can index (at most {MOST_ELEMENTS})"
+    return f"{count_text(n)} elements are more than any array can index (at most {MOST_ELEMENTS})"
 
 
 #: Elements shorter than this many spacings of their times are reported (:func:`near_duplicates`).

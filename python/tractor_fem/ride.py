@@ -727,7 +727,6 @@ def _slowest_decay_rate(model: SuspensionModel, decoupling: str) -> float:
     """The smallest decay rate (1/s) of the free motion of ``model`` as solved with
     ``decoupling``: ``min(-Re s)`` over the eigenvalues of the first-order form (the exact modes),
     or over the roots of every modal equation ``s^2 + b_i s + w_i^2`` of a modal decoupling."""
-    check_rates(model)
     if decoupling == "coupled":
         poles = _poles(model)
     else:
@@ -747,6 +746,7 @@ def default_warmup(model: SuspensionModel, *, decoupling: str = "coupled") -> fl
     with the typical seat: 739 s (0.0062 1/s)."""
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    check_rates(model)
     sigma = _slowest_decay_rate(model, one_of("decoupling", decoupling, _TIME_DECOUPLINGS))
     if sigma <= 0.0:
         return WARMUP_CAP

@@ -41,7 +41,6 @@ from .errors import ConfigError, ExcitationWarning
 from .frequency import frequency_response
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
 from .ride import (
-    MAX_RIDE_TIME,
     PeriodicGround,
     RideDay,
     RideEstimate,
@@ -49,6 +48,7 @@ from .ride import (
     default_warmup,
     ride_day,
     ride_estimate,
+    ride_time,
     unstable_rate,
 )
 from .road import G0_ROUGHEST, ISO8608_CLASSES, ROUGHER_THAN_ANY, Road, rough_g0_text
@@ -217,8 +217,7 @@ def load_ride_config(path: str | Path) -> RideConfig:
     duration = r.number(dt["duration"], "ride.duration", positive=True)
     if duration < 1.0:
         raise r.fail("ride.duration", f"{duration:g} s is shorter than the running r.m.s. integration time 1 s")
-    if duration > MAX_RIDE_TIME:
-        raise r.fail("ride.duration", f"{duration:g} s is more than a week ({MAX_RIDE_TIME:g} s) of driving")
+    r.checked(ride_time, "ride.duration", duration)
     exposure = r.number(dt.get("exposure_time", _8H), "ride.exposure_time", positive=True)
     if exposure > MAX_EXPOSURE_TIME:
         raise r.fail("ride.exposure_time", f"a daily exposure is at most 24 h = {MAX_EXPOSURE_TIME:g} s, got {exposure:g} s")
@@ -245,9 +244,7 @@ def load_ride_config(path: str | Path) -> RideConfig:
     chunk = r.number(dt.get("chunk_seconds", 60.0), "ride.chunk_seconds", positive=True)
     decoupling = r.choice(dt.get("decoupling", "coupled"), "ride.decoupling", ("coupled", "rayleigh", "diagonal"))
     if "warmup" in dt:
-        warmup = r.number(dt["warmup"], "ride.warmup", nonnegative=True)
-        if warmup > MAX_RIDE_TIME:
-            raise r.fail("ride.warmup", f"{warmup:g} s is more than a week ({MAX_RIDE_TIME:g} s) of driving")
+        warmup = r.checked(ride_time, "ride.warmup", r.number(dt["warmup"], "ride.warmup", nonnegative=True))
     else:  # until the start transient of the model as solved has decayed to 1 %, whole elements
         warmup = math.ceil(default_warmup(model, decoupling=decoupling) * fs - 1e-9) / fs
     for name, value in (("duration", duration), ("warmup", warmup)):
