@@ -348,7 +348,7 @@ def test_sigterm_removes_the_temporary_files(tmp_path):
 # ----------------------------------------------------------------------------- ride reports, interrupts
 
 SMALL_RIDE = (
-    '[model]\npreset = "paper"\n[road]\nclass = "D"\nseed = 1\nspeed = 3.0\nlength = 300.0\n'
+    '[model]\npreset = "paper"\n[road]\nclass = "D"\nseed = 1\nspeed = 3.0\n'
     "[ride]\nduration = 4.0\nwarmup = 1.0\nchunk_seconds = 5.0\n"
 )
 RIDE_FILES = sorted(

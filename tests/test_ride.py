@@ -173,7 +173,8 @@ def test_statistical_error_of_a_generated_road_is_periodic() -> None:
     # a generated road of L m at V m/s drives a response of period L / V: a record of it has the
     # periodic error sqrt((1/T - 1/T_p) / B_s) / 2 by default, zero over the whole period
     road = Road.iso8608("D", speed=3.0, length=600.0, seed=4)
-    est = ride_estimate(SEATED, road, floor=1)
+    with pytest.warns(tf.ShortRoadWarning, match=r"^road: a road of 600 m repeats every 200 s at 3 m/s"):  # 0.005 Hz lines
+        est = ride_estimate(SEATED, road, floor=1)
     assert est.road_period == pytest.approx(200.0, rel=1e-14)
     b_s = est.statistical_bandwidth
     assert est.degrees_of_freedom(50.0) == pytest.approx(2.0 * b_s / (1 / 50.0 - 1 / 200.0), rel=1e-14)
@@ -408,6 +409,79 @@ def test_default_day_is_exact() -> None:
     assert rayleigh.decoupling == "rayleigh" and rayleigh.metrics.a_w < 0.2 * est.a_w
 
 
+def test_an_estimate_of_a_road_is_the_ride_on_that_road() -> None:
+    # A 600 m road at 3 m/s repeats every 200 s; its lines 0.005 Hz apart straddle the seated
+    # model's slowest mode (0.40 Hz, 0.002 Hz wide at half power), so the ride on it is 23 % below
+    # the ride on its class's continuous spectrum. The estimate of the road must be the ride on
+    # the road (its line sum), with the class's figure beside it and a warning; it was the class's.
+    speed, length = 3.0, 600.0
+    road = Road.iso8608("D", speed=speed, length=length, seed=4)
+    with pytest.warns(
+        tf.ShortRoadWarning,
+        match=r"^road: a road of 600 m repeats every 200 s at 3 m/s, and its spectral lines 0\.005 Hz apart do not "
+        r"resolve the resonance at 0\.402 Hz \(0\.00198 Hz wide at half power\): a_w on this road is 0\.3571 m/s\^2 "
+        r"against 0\.4659 on its class's continuous spectrum \(-23\.3 %; the travel x0 - x1: -25\.\d %\); "
+        r"a road of at least 2549 m rides as its class \(ride\.resolving_length\)$",
+    ):
+        est = ride_estimate(SEATED, road)
+    cls = ride_estimate(SEATED, "D", speed)
+    assert est.a_w_class == cls.a_w == cls.a_w_class
+    # the line sum from the samples' own FFT, the interpolation's images included (test helper):
+    # the estimate leaves the images out, which are below 1e-15 of a_w here
+    ground = PeriodicGround.of(road)
+    assert est.a_w == pytest.approx(math.sqrt(_line_sum(SEATED, 2, ground, "Wk", None)), rel=1e-12)
+    assert est.a_w < 0.8 * cls.a_w
+    # its spectrum is the lines k V / L, their powers over the spacing; the sum is exact
+    np.testing.assert_allclose(np.diff(est.frequency), speed / length, rtol=1e-9)
+    assert float(np.sum(est.weighted_psd)) * speed / length == pytest.approx(est.a_w**2, rel=1e-12)
+    assert est.quadrature_error == 0.0
+    # the day over one whole period (no statistical error) measures the road's figure
+    day = ride_day(SEATED, ground, length / speed)
+    assert day.metrics.a_w == pytest.approx(est.a_w, rel=3 * _budget(speed, cls, day.transient_fraction))
+    assert abs(day.metrics.a_w / cls.a_w - 1.0) > 0.2
+
+
+def test_a_road_of_the_resolving_length_rides_as_its_class() -> None:
+    # Poisson summation: a Lorentzian of half-width g summed over lines Delta apart departs from
+    # its integral by at most coth(a / 2) - 1 = 2 e^-a / (1 - e^-a), a = 2 pi g / Delta, so
+    # L = V ln(2 / rtol) / (2 pi g) keeps the mean square within 1.005 rtol and the r.m.s. within
+    # half of it, wherever the lines fall (six lengths from L to 1.05 L move them through a whole
+    # spacing and more); the slow variation of the rest of the spectrum across the peak adds a
+    # little: the bound asserted is 0.55 rtol.
+    import warnings
+
+    speed, rtol = 3.0, tf.ride.ROAD_RTOL
+    poles = np.linalg.eigvals(tf.modal.state_matrix(SEATED))
+    g = float(np.min(-poles.real[poles.imag > 0])) / (2 * math.pi)  # every mode lies in the band
+    need = tf.ride.resolving_length(SEATED, speed)
+    assert need == pytest.approx(speed * math.log(2 / rtol) / (2 * math.pi * g), rel=1e-12)
+    assert tf.ride.default_road_length(SEATED, speed) == need
+    cls = ride_estimate(SEATED, "D", speed)
+    for length in np.linspace(need, 1.05 * need, 6):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", tf.ShortRoadWarning)
+            est = ride_estimate(SEATED, Road.iso8608("D", speed=speed, length=float(length), seed=1))
+        assert abs(est.a_w / cls.a_w - 1.0) <= 0.55 * rtol
+        for mine, theirs in zip(est.travel_rms, cls.travel_rms, strict=True):
+            assert abs(mine / theirs - 1.0) <= 0.55 * rtol
+    with pytest.warns(tf.ShortRoadWarning):
+        ride_estimate(SEATED, Road.iso8608("D", speed=speed, length=need / 3, seed=1))
+    # an undamped resonance needs an unbounded road: the default is the longest; no resonance in
+    # the band (a stiff, heavily damped one-mass model) the shortest
+    undamped = tf.SuspensionModel.chain([500.0, 100.0], [1e4], [0.0], [2e5, 0.0], [0.0, 0.0])
+    assert tf.ride.resolving_length(undamped, speed) == math.inf
+    assert tf.ride.default_road_length(undamped, speed) == tf.ride.MAX_ROAD_LENGTH
+    stiff = tf.SuspensionModel.chain([10.0], [], [], [1e9], [1e6])
+    assert tf.ride.resolving_length(stiff, speed) == 1 / ISO8608_BAND[0]
+    assert tf.ride.default_road_length(stiff, speed) == tf.ride.MIN_ROAD_LENGTH
+    with pytest.raises(ValueError, match=r"^speed: must be > 0"):
+        tf.ride.resolving_length(SEATED, 0.0)
+    with pytest.raises(ValueError, match=r"^rtol: must be below 2"):
+        tf.ride.resolving_length(SEATED, 3.0, rtol=2.0)
+    with pytest.raises(ValueError, match=r"^road_length: must be at least the longest ISO 8608 wavelength"):
+        ride_sweep({"k1": [6000.0]}, road_class="D", speeds=[3.0], method="time", road_length=50.0)
+
+
 @pytest.mark.parametrize(("road_class", "speed", "seed"), [("E", 3.0, 1), ("E", 15.0, 2)])
 def test_default_day_does_not_depend_on_the_start(road_class: str, speed: float, seed: int) -> None:
     # A periodic road repeats every T_p: a day warmed up whole periods longer measures the same
@@ -517,7 +591,7 @@ damping_ratio = 0.3
 class = "D"
 seed = 2
 speed = 3.0
-length = 300.0
+length = 2600.0
 
 [ride]
 duration = 20.0
@@ -533,6 +607,25 @@ def _write(tmp_path: Path, text: str, name: str = "day.toml") -> Path:
     return p
 
 
+def test_ride_config_road_is_long_enough_by_default_and_a_short_one_is_named(tmp_path: Path) -> None:
+    # The report's road: by default ride.default_road_length (2549 m for this seated model at
+    # 3 m/s); a road.length too short to ride as its class is warned about naming the file and key.
+    import warnings
+
+    from tractor_fem.ride_report import _road, load_ride_config, run_ride
+
+    cfg = load_ride_config(_write(tmp_path, CONFIG.replace("length = 2600.0\n", "")))
+    road, _ = _road(cfg)
+    lo, hi = road.profile.extent
+    assert hi - lo == tf.ride.default_road_length(cfg.model, 3.0) == pytest.approx(2549.1, abs=0.1)
+    short = _write(tmp_path, CONFIG.replace("length = 2600.0", "length = 300.0"))
+    with pytest.warns(tf.ShortRoadWarning, match=rf"^{re.escape(str(short))}: road\.length: a road of 300 m repeats every 100 s"):
+        run_ride(short, tmp_path / "short")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", tf.ShortRoadWarning)
+        run_ride(_write(tmp_path, CONFIG), tmp_path / "long")
+
+
 def test_run_ride_writes_the_report(tmp_path: Path) -> None:
     from tractor_fem.cli import ride_main
     from tractor_fem.ride_report import run_ride
@@ -546,7 +639,7 @@ def test_run_ride_writes_the_report(tmp_path: Path) -> None:
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
     # the numbers are those of the same day run directly
     model = add_seat(tf.SuspensionModel.paper(), 1, SeatParameters.typical(natural_frequency=1.2, damping_ratio=0.3))
-    road = PeriodicGround.of(Road.iso8608("D", speed=3.0, length=300.0, seed=2))
+    road = PeriodicGround.of(Road.iso8608("D", speed=3.0, length=2600.0, seed=2))
     day = ride_day(
         model, road, 20.0, floor=1, warmup=2.0, chunk_seconds=6.0, exposure_time=14400.0, decoupling=rep.day.decoupling
     )
@@ -845,7 +938,7 @@ def test_a_record_longer_than_the_road_period_keeps_the_error_of_its_rest() -> N
     import dataclasses
 
     df, lines = 0.01, 50
-    est = ride_estimate(SEATED, Road.iso8608("D", speed=3.0, length=300.0, seed=1))
+    est = ride_estimate(SEATED, "D", 3.0)
     est = dataclasses.replace(est, statistical_bandwidth=lines * df, road_period=1.0 / df)
     freq = 0.5 + df * np.arange(lines)
     for horizon in (30.0, 70.0, 130.0, 150.0, 250.0):

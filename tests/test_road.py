@@ -667,3 +667,43 @@ def test_a_bump_crossed_beyond_a_speed_history_is_judged_on_its_part_in_the_mesh
 def test_a_sine_pothole_refuses_an_edge():
     with pytest.raises(ValueError, match=r"^edge: only a rectangular pothole has edges"):
         Road.pothole(0.0, 1.0, 0.1, speed=1.0, shape="sine", edge=0.3)
+
+
+def test_lines_of_a_generated_road_are_its_band_powers_as_driven():
+    # generate_iso8608 puts P_k = int G_d dn over [n_k - dn/2, n_k + dn/2] (cut to the band) on the
+    # line n_k = k / L; the linear interpolation between samples passes it with sinc^2(n dx) in
+    # amplitude. The FFT recovers P_k to rounding: 1e-9 relative, or 1e-15 of the largest line.
+    from tractor_fem.road import RandomProfile, _psd_integral
+
+    road = tf.Road.iso8608("E", speed=2.0, length=700.0, seed=8)
+    prof = road.profile
+    n, power = prof.lines()
+    length = 700.0
+    k = np.rint(n * length)
+    np.testing.assert_array_equal(k, np.arange(k[0], k[-1] + 1))
+    lo, hi = ISO8608_BAND
+    a, b = np.clip((k - 0.5) / length, lo, hi), np.clip((k + 0.5) / length, lo, hi)
+    assert np.all(b > a) and k[0] == math.floor(lo * length - 0.5) + 1  # exactly the lines with power
+    dx = length / (prof.heights.size - 1)
+    expected = _psd_integral(prof.g0, prof.waviness, a, b) * np.sinc(n * dx) ** 4
+    np.testing.assert_allclose(power, expected, rtol=1e-9, atol=1e-15 * float(np.max(expected)))
+    # a narrower band keeps the lines whose bins overlap it
+    n2, p2 = prof.lines((0.1, 0.5))
+    assert n2[0] <= 0.1 + 0.5 / length and n2[-1] >= 0.5 - 0.5 / length
+    np.testing.assert_array_equal(p2, power[(n >= n2[0]) & (n <= n2[-1])])
+    # a profile that is not one period of a uniform grid has no lines
+    odd = RandomProfile(np.array([0.0, 1.0, 3.0]), np.zeros(3), g0=1e-3)
+    with pytest.raises(ValueError, match=r"^road: the profile's lines need a uniform, periodic sample grid"):
+        odd.lines()
+
+
+def test_generated_roads_have_an_fft_friendly_even_sample_count():
+    # next_fast_len gave 5625 samples for 120 m; made even by adding one, 5626 = 2 x 29 x 97, and
+    # the FFT of the road (and of its lines) took up to ten times longer at some lengths.
+    for length in (120.0, 700.0, 50_000.0):
+        n = tf.Road.iso8608("D", speed=1.0, length=length, seed=0).profile.heights.size - 1
+        assert n % 2 == 0
+        for p in (2, 3, 5):
+            while n % p == 0:
+                n //= p
+        assert n == 1, length

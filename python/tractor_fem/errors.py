@@ -22,6 +22,7 @@ __all__ = [
     "DecouplingWarning",
     "ExcitationWarning",
     "IllConditionedWarning",
+    "ShortRoadWarning",
     "SingularSystemError",
     "SolutionOverflowError",
     "TractorFemError",
@@ -74,6 +75,13 @@ class DecouplingWarning(TractorFemWarning):
     """A modal decoupling departs from the exact equations by more than 1 % of the motion over
     the run (it drops damping coupling that is not small, or, the paper's Rayleigh quotient,
     misstates a mode's own damping)."""
+
+
+class ShortRoadWarning(TractorFemWarning):
+    """A generated road is too short for the model at its speed: its spectral lines, ``V / L``
+    apart, are sparser than the half-power bandwidth of a resonance, so the ride on this road
+    (which repeats every ``L / V``) differs by more than 1 % from the ride on its class's
+    continuous spectrum."""
 
 
 class ExcitationWarning(TractorFemWarning):

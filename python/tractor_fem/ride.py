@@ -63,7 +63,7 @@ from .comfort import (
 )
 from .comfort import weighting as get_weighting
 from .diagnostics import unstable_mode
-from .errors import TractorFemWarning
+from .errors import ShortRoadWarning, TractorFemWarning, warn_at_caller
 from .frequency import response_psd
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
@@ -76,7 +76,9 @@ __all__ = [
     "RideEstimate",
     "RideSweep",
     "chi_root_error",
+    "default_road_length",
     "default_warmup",
+    "resolving_length",
     "ride_day",
     "ride_estimate",
     "ride_sweep",
@@ -101,6 +103,15 @@ WARMUP_CAP = 3600.0
 #: A day's exposure needs at most 24 h of record; the limit refuses a mistyped horizon (1e12 s)
 #: that would otherwise march for years.
 MAX_RIDE_TIME = 7.0 * 24.0 * 3600.0
+#: A generated road's lines, ``V / L`` apart, must resolve a resonance so that the ride on the
+#: road departs from the ride on its class's continuous spectrum by at most this fraction of
+#: the resonance's share of the mean square (:func:`resolving_length`) ...
+ROAD_RTOL = 0.01
+#: ... and the default road (:func:`default_road_length`) is at least this long (m) ...
+MIN_ROAD_LENGTH = 200.0
+#: ... and at most this long (m; 2.3e6 samples at the default spacing): a longer one is needed
+#: only for a resonance narrower than about ``V / 9400`` Hz, and is warned about.
+MAX_ROAD_LENGTH = 50_000.0
 
 
 def _weighting_of(value: Weighting | str) -> Weighting:
@@ -189,6 +200,81 @@ def _poles(model: SuspensionModel) -> NDArray[np.complex128]:
     return out
 
 
+def _narrowest(poles: Sequence[complex], f_lo: float, f_hi: float) -> tuple[float, float] | None:
+    """``(f_d, g)`` (Hz) of the resonance with the smallest half-power half-width ``g = -Re(p) /
+    2 pi`` among the poles whose damped frequency ``f_d`` lies in ``[f_lo, f_hi]`` (where the road
+    drives the model); None when no pole does."""
+    best: tuple[float, float] | None = None
+    for p in poles:
+        if p.imag <= 0.0:
+            continue
+        f_d, g = p.imag / (2.0 * math.pi), -p.real / (2.0 * math.pi)
+        if g < 1e-12 * f_d:  # undamped, to the rounding of the eigenvalues
+            g = 0.0
+        if f_lo <= f_d <= f_hi and (best is None or g < best[1]):
+            best = (f_d, g)
+    return best
+
+
+def _length_for(speed: float, g: float, rtol: float) -> float:
+    """``V ln(2 / rtol) / (2 pi g)`` (m), inf for ``g = 0``: see :func:`resolving_length`."""
+    return math.inf if g <= 0.0 else speed * math.log(2.0 / rtol) / (2.0 * math.pi * g)
+
+
+def resolving_length(
+    model: SuspensionModel,
+    speed: float,
+    *,
+    rtol: float = ROAD_RTOL,
+    band: tuple[float, float] | None = None,
+    decoupling: str | None = None,
+) -> float:
+    """The shortest generated road (m) whose ride at ``speed`` (m/s) is that of its class.
+
+    A generated ISO 8608 road of length L is a sum of lines ``k / L`` cycles/m, at ``f_k = k V / L``
+    Hz when driven, and its steady-state mean square is the line sum of the response, not the
+    integral over the class's continuous spectrum. Near a resonance of half-power half-width
+    ``g = -Re(p) / 2 pi`` (Hz) the response spectrum is a Lorentzian, whose sum over lines
+    ``Delta = V / L`` apart departs from its integral by at most ``2 exp(-2 pi g / Delta)`` of it
+    (Poisson summation), wherever the lines fall. So ``L = V ln(2 / rtol) / (2 pi g)`` for the
+    narrowest resonance inside the band (``band``, cycles/m, default ISO 8608's, times V) keeps
+    every resonance's share within ``rtol``; at least ``1 / n_min``, the longest wavelength; inf
+    for an undamped resonance. ``decoupling`` "rayleigh" or "diagonal" takes the resonances of
+    that modal approximation instead of the exact ones. The paper's model with the typical seat
+    (a damping ratio of 0.0025 at 0.40 Hz) needs 2.6 km at 3 m/s."""
+    if not isinstance(model, SuspensionModel):
+        raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
+    check_rates(model)
+    v = as_float("speed", speed, positive=True)
+    rtol = as_float("rtol", rtol, positive=True)
+    if rtol >= 2.0:
+        raise ValueError(f"rtol: must be below 2 (a relative departure of the line sum), got {rtol:g}")
+    lo, hi = as_band("band", ISO8608_BAND if band is None else band)
+    narrow = _narrowest(_resonances(model, decoupling), lo * v, hi * v)
+    return max(1.0 / lo, 0.0 if narrow is None else _length_for(v, narrow[1], rtol))
+
+
+def default_road_length(model: SuspensionModel, speed: float, *, decoupling: str | None = None) -> float:
+    """The length (m) of the road a ride sweep and a ``tractor-fem ride`` config generate when
+    none is given: :func:`resolving_length` at :data:`ROAD_RTOL`, at least
+    :data:`MIN_ROAD_LENGTH` and at most :data:`MAX_ROAD_LENGTH` (a longer need is warned
+    about by :func:`ride_estimate` of the road)."""
+    need = resolving_length(model, speed, decoupling=decoupling)
+    return min(MAX_ROAD_LENGTH, max(MIN_ROAD_LENGTH, need))
+
+
+def _resonances(model: SuspensionModel, decoupling: str | None) -> list[complex]:
+    """The poles (rad/s) of the system a ride solves: the exact ones (None or "coupled"), else
+    those of the modal equations of ``decoupling``."""
+    if decoupling is None or one_of("decoupling", decoupling, _TIME_DECOUPLINGS) == "coupled":
+        return [complex(p) for p in _poles(model)]
+    ma = modal_analysis(model, decoupling=decoupling)
+    out: list[complex] = []
+    for w2, b in zip(ma.omega2, ma.modal_damping, strict=True):
+        out.extend(complex(r) for r in np.roots([1.0, float(b), float(w2)]))
+    return out
+
+
 class _Grid:
     """Nested frequency grid on ``[f_lo, f_hi]`` (Hz): logarithmic points, points ``f_d + g
     tan(theta)`` (theta uniform) about each lightly damped resonance (a peak of half-width g maps
@@ -251,6 +337,15 @@ class RideEstimate:
     exact transfer functions, else the modal approximation used; ``road_period`` (s) the period
     ``L / V`` of the response to a generated road of length L given as a
     :class:`~tractor_fem.road.Road` (None for a class letter or G_d(n0): no profile, no period).
+
+    For such a road every figure is that of the road itself, the steady-state sum over its lines
+    ``f_k = k V / L`` (:meth:`~tractor_fem.road.RandomProfile.lines`), which :func:`ride_day`
+    measures over whole periods of it: ``frequency`` holds the lines, ``weighted_psd`` their
+    powers over the spacing ``V / L``, ``statistical_bandwidth`` ``Delta (sum p)^2 / sum p^2``,
+    ``quadrature_error`` 0 (an exact sum). ``a_w_class`` (m/s^2) is a_w on the class's continuous
+    spectrum, the integral above (a_w itself for a class letter or G_d(n0)); a road whose lines
+    are too sparse for a resonance departs from it, warned about by
+    :class:`~tractor_fem.errors.ShortRoadWarning` past 1 % (:func:`resolving_length`).
     """
 
     a_w: float
@@ -275,6 +370,7 @@ class RideEstimate:
     statistical_bandwidth: float
     decoupling: str | None
     road_period: float | None = None
+    a_w_class: float | None = None
 
     @property
     def a8(self) -> float:
@@ -405,18 +501,26 @@ def ride_estimate(
             decoupling = None
     g0, waviness, v, lo_hi, letter = _road_parameters(road, speed, band)
     road_period = None
+    road_lines = None
+    road_length = math.inf
     if isinstance(road, Road):
-        lo, hi = road._random().extent
-        road_period = (hi - lo) / v
+        rnd = road._random()
+        lo, hi = rnd.extent
+        road_length = hi - lo
+        road_period = road_length / v
+        if rnd._uniform:
+            # the lines the road carries, inside the band asked for: its power lies inside its own
+            n_lines, p_lines = rnd.lines((max(lo_hi[0], rnd.band[0]), min(lo_hi[1], rnd.band[1])))
+            keep = p_lines > 0.0
+            if np.any(keep):
+                road_lines = n_lines[keep], p_lines[keep]
     inputs, off = _influence(model, influence, offsets, wheelbase)
     pairs = _pairs(suspension, model)
     outputs: list[Any] = [("a", c)] + ([("a", fl)] if fl is not None else []) + [("deflection", i, j) for i, j in pairs]
     f_lo, f_hi = lo_hi[0] * v, lo_hi[1] * v
-    poles = list(_poles(model))
+    poles = [complex(p) for p in _poles(model)]
     if decoupling is not None:
-        ma = modal_analysis(model, decoupling=decoupling)
-        for w2, b in zip(ma.omega2, ma.modal_damping, strict=True):
-            poles.extend(np.roots([1.0, float(b), float(w2)]).astype(np.complex128))
+        poles.extend(_resonances(model, decoupling))
     spread = float(np.max(off) - np.min(off))
     period = v / spread if spread > 0.0 else None
     grid = _Grid(f_lo, f_hi, poles, period)
@@ -465,20 +569,33 @@ def ride_estimate(
             f"rtol: the frequency grid did not converge to {rtol:g} within max_level = {max_level} refinements "
             f"(last relative change {quad:.3g})"
         )
-    a_w = math.sqrt(float(ms[0]))
-    sw = s[:, 0]
+    first_travel = 1 + (fl is not None)
+    a_w_class = math.sqrt(float(ms[0]))
+    sw = s[:, 0].copy()
     b_s = _bandwidth(float(ms[0]), sw, f)
+    moments = [float(np.trapezoid(f * f * s[:, first_travel + k], f)) for k in range(len(pairs))]
+    if road_lines is not None:
+        ms_class = ms
+        n_k, power = road_lines
+        f, p = n_k * v, _line_powers(model, g0, waviness, v, n_k, power, outputs, inputs, off, decoupling, w, fl is not None)
+        ms = np.sum(p, axis=0)
+        spacing = v / road_length
+        sw = p[:, 0] / spacing  # the line powers over their spacing: a PSD whose sum times the spacing is a_w^2
+        b_s = _line_bandwidth(p[:, 0], spacing)
+        moments = [float(np.sum(f * f * p[:, first_travel + k])) for k in range(len(pairs))]
+        quad = 0.0
+        names = ["a_w"] + (["a_w_floor"] if fl is not None else []) + [f"the travel x{i} - x{j}" for i, j in pairs]
+        _check_road_length(ms, ms_class, names, road_length, v, poles, (f_lo, f_hi))
+    a_w = math.sqrt(float(ms[0]))
     a_floor = math.sqrt(float(ms[1])) if fl is not None else None
     seat = 100.0 * a_w / a_floor if a_floor else None
     vdv = (3.0 * t_exp) ** 0.25 * a_w
     mtvv = _mtvv_gaussian(a_w, b_s, tau, t_exp)
-    first_travel = 1 + (fl is not None)
     travel_rms: list[float] = []
     travel_peak: list[float] = []
     for k in range(len(pairs)):
-        sd = s[:, first_travel + k]
         m0 = float(ms[first_travel + k])
-        m2 = float(np.trapezoid(f * f * sd, f))
+        m2 = moments[k]
         sigma = math.sqrt(m0)
         travel_rms.append(sigma)
         # the largest |x_i - x_j|: up-crossings of +u and down-crossings of -u, 2 nu0 T in all
@@ -502,11 +619,100 @@ def ride_estimate(
         travel_rms=tuple(travel_rms),
         travel_peak=tuple(travel_peak),
         frequency=f,
-        weighted_psd=sw.copy(),
+        weighted_psd=sw,
         quadrature_error=quad,
         statistical_bandwidth=b_s,
         decoupling=decoupling,
         road_period=road_period,
+        a_w_class=a_w_class,
+    )
+
+
+#: Lines per call of the transfer functions in :func:`_line_powers` (bounds its memory).
+_LINES_PER_CALL = 1 << 15
+
+
+def _line_powers(
+    model: SuspensionModel,
+    g0: float,
+    waviness: float,
+    v: float,
+    n: FloatArray,
+    power: FloatArray,
+    outputs: list[Any],
+    inputs: Any,
+    offsets: FloatArray,
+    decoupling: str | None,
+    w: Weighting,
+    floor: bool,
+) -> FloatArray:
+    """``(n_lines, n_outputs)`` mean squares of the steady-state response to road lines at
+    ``n`` cycles/m of height mean square ``power`` (m^2) driven at ``v`` m/s: ``|H(n V)|^2
+    power``, times ``|W|^2`` for the output acceleration (and the floor's)."""
+    out = np.empty((n.size, len(outputs)))
+    for i in range(0, n.size, _LINES_PER_CALL):
+        part = slice(i, i + _LINES_PER_CALL)
+        f = n[part] * v
+        psd = response_psd(
+            model,
+            g0,
+            v,
+            f,
+            outputs=outputs,
+            inputs=inputs,
+            offsets=None if isinstance(inputs, str) else offsets,
+            waviness=waviness,
+            band=(0.5 * float(n[part][0]), 2.0 * float(n[part][-1])),
+            decoupling=decoupling,
+        )
+        gain = np.abs(np.asarray(psd.H)) ** 2
+        gain *= power[part, None]
+        weight = w.magnitude(f) ** 2
+        gain[:, 0] *= weight
+        if floor:
+            gain[:, 1] *= weight
+        out[part] = gain
+    return out
+
+
+def _line_bandwidth(p: FloatArray, spacing: float) -> float:
+    """``B_s = Delta (sum p)^2 / sum p^2`` (Hz) of line powers ``p`` ``Delta`` Hz apart: the
+    statistical bandwidth of the PSD ``p / Delta`` (:func:`_bandwidth`), inf for no power."""
+    peak = float(np.max(p)) if p.size else 0.0
+    if not (math.isfinite(peak) and peak > 0.0):
+        return math.inf
+    unit = p / peak
+    return spacing * float(np.sum(unit)) ** 2 / float(np.sum(unit * unit))
+
+
+def _check_road_length(
+    ms: FloatArray,
+    ms_class: FloatArray,
+    names: Sequence[str],
+    length: float,
+    v: float,
+    poles: Sequence[complex],
+    band: tuple[float, float],
+) -> None:
+    """Warn (:class:`~tractor_fem.errors.ShortRoadWarning`) when an r.m.s. on the road's lines
+    (mean squares ``ms``) departs from that on its class's continuous spectrum (``ms_class``) by
+    more than :data:`ROAD_RTOL`; ``names`` the outputs' (a_w first)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dev = np.where(ms_class > 0.0, np.sqrt(ms / ms_class) - 1.0, 0.0)
+    worst = int(np.argmax(np.abs(dev)))
+    if not abs(float(dev[worst])) > ROAD_RTOL:
+        return
+    narrow = _narrowest(poles, band[0], band[1])
+    why, need = "resolve the response", ""
+    if narrow is not None:
+        why = f"resolve the resonance at {narrow[0]:.3g} Hz ({2.0 * narrow[1]:.3g} Hz wide at half power)"
+        need = f"; a road of at least {_length_for(v, narrow[1], ROAD_RTOL):.4g} m rides as its class (ride.resolving_length)"
+    worse = "" if worst == 0 else f"; {names[worst]}: {100.0 * float(dev[worst]):+.1f} %"
+    warn_at_caller(
+        f"road: a road of {length:g} m repeats every {length / v:.4g} s at {v:g} m/s, and its spectral lines "
+        f"{v / length:.3g} Hz apart do not {why}: a_w on this road is {math.sqrt(float(ms[0])):.4g} m/s^2 against "
+        f"{math.sqrt(float(ms_class[0])):.4g} on its class's continuous spectrum ({100.0 * float(dev[0]):+.1f} %{worse}){need}",
+        ShortRoadWarning,
     )
 
 
@@ -1184,7 +1390,9 @@ def _ride_case(spec: dict[str, Any]) -> dict[str, Any]:
     if warmup is None:
         fs = float(spec["elements_per_second"])
         warmup = math.ceil(default_warmup(model, decoupling=spec["decoupling_time"]) * fs - 1e-9) / fs
-    length = max(200.0, min(v * (duration + warmup), spec["road_length"]))
+    length = spec["road_length"]
+    if length is None:
+        length = default_road_length(model, v, decoupling=spec["decoupling_time"])
     road = Road.iso8608(spec["road_class"], speed=v, length=length, seed=spec["seed"])
     day = ride_day(
         model,
@@ -1243,7 +1451,7 @@ def ride_sweep(
     duration: float = 600.0,
     warmup: float | None = None,
     elements_per_second: float = 1000.0,
-    road_length: float = 2000.0,
+    road_length: float | None = None,
     seed: int = 0,
     executor: Any = None,
     cases_per_task: int | None = None,
@@ -1261,8 +1469,10 @@ def ride_sweep(
 
     ``method="frequency"`` (default) is the screening estimate :func:`ride_estimate`;
     ``"time"`` runs :func:`ride_day` for ``duration`` s after ``warmup`` s (default
-    :func:`default_warmup` of each case) on a generated road (``seed``, a periodic profile of at
-    most ``road_length`` m). Both are exact by default (``decoupling`` None, which is
+    :func:`default_warmup` of each case) on a generated road (``seed``, a periodic profile of
+    ``road_length`` m; by default :func:`default_road_length` of each case, long enough that the
+    road rides as its class: a shorter one biases each case by its own resonances, see
+    :class:`~tractor_fem.errors.ShortRoadWarning`). Both are exact by default (``decoupling`` None, which is
     "coupled"); "rayleigh" or "diagonal" ask for a modal approximation, for comparison only
     (the paper's "rayleigh" is far off: see :func:`ride_day`). ``executor``: None (in this
     process), a :class:`concurrent.futures.Executor` or a ``dask.distributed.Client``; tasks of
@@ -1291,6 +1501,13 @@ def ride_sweep(
         one_of("decoupling", decoupling, _TIME_DECOUPLINGS)
     if warmup is not None:
         as_float("warmup", warmup, nonnegative=True)
+    if road_length is not None:
+        road_length = as_float("road_length", road_length, positive=True)
+        if road_length < 1.0 / ISO8608_BAND[0]:
+            raise ValueError(
+                f"road_length: must be at least the longest ISO 8608 wavelength 1/{ISO8608_BAND[0]:g} = "
+                f"{1.0 / ISO8608_BAND[0]:.4g} m, got {road_length:g}"
+            )
     directive_factor(_weighting_of(weighting).name)
     seat_value = _sweep_seat(seat, [k for k in names if k in _SEAT_KEYS], coordinate)
     specs: list[dict[str, Any]] = []

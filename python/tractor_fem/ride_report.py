@@ -9,7 +9,8 @@ The configuration (every key in ``examples/ride_day.toml``)::
               mass/damping/stiffness; coordinate = output coordinate (default the last)
     [seat]    optional: on = coordinate under the seat; natural_frequency (Hz), damping_ratio,
               body_mass (kg), seated_fraction, seat_mass (kg) -- or mass, stiffness, damping
-    [road]    class = "A".."H" or g0 (m^3), seed, length (m, a periodic profile), or
+    [road]    class = "A".."H" or g0 (m^3), seed, length (m, a periodic profile; default
+              ride.default_road_length of the model and speed), or
               profile = "file.csv" (distance m, height m); speed (m/s)
     [ride]    duration (s), exposure_time (s), weighting, elements_per_second, chunk_seconds,
               warmup (s; default ride.default_warmup of the model), decoupling = "coupled" (default,
@@ -37,7 +38,7 @@ import numpy as np
 from ._atomic import StagedOutputs, probe_folder
 from .comfort import DIRECTIVE_FACTORS, MAX_EXPOSURE_TIME, ExposureLimits, digital_error, weighting, weighting_names
 from .config import ConfigReader, read_toml
-from .errors import ConfigError, ExcitationWarning
+from .errors import ConfigError, ExcitationWarning, ShortRoadWarning
 from .frequency import frequency_response
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
 from .ride import (
@@ -45,6 +46,7 @@ from .ride import (
     RideDay,
     RideEstimate,
     RideSweep,
+    default_road_length,
     default_warmup,
     ride_day,
     ride_estimate,
@@ -299,7 +301,7 @@ def _road(cfg: RideConfig) -> tuple[Road, Any]:
                 f"shorter than warmup + duration = {cfg.warmup + cfg.duration:g} s"
             )
         return road, road
-    length = cfg.length if cfg.length is not None else min(5000.0, max(200.0, cfg.speed * (cfg.warmup + cfg.duration)))
+    length = cfg.length if cfg.length is not None else default_road_length(cfg.model, cfg.speed, decoupling=cfg.decoupling)
     if cfg.g0 is not None:
         road = Road.iso8608(g0=cfg.g0, speed=cfg.speed, length=length, seed=cfg.seed)
     else:
@@ -459,16 +461,23 @@ def _drive(cfg: RideConfig) -> tuple[Road, RideEstimate | None, RideDay]:
         raise ConfigError(f"{cfg.path}: {'road' if cfg.length is None else 'road.length'}: {exc}") from None
     estimate = None
     if cfg.profile is None:
-        estimate = ride_estimate(
-            cfg.model,
-            road,
-            coordinate=cfg.coordinate,
-            floor=cfg.floor,
-            weighting=cfg.weighting,
-            exposure_time=cfg.exposure_time,
-            limits=cfg.limits,
-            decoupling=cfg.decoupling,
-        )
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            estimate = ride_estimate(
+                cfg.model,
+                road,
+                coordinate=cfg.coordinate,
+                floor=cfg.floor,
+                weighting=cfg.weighting,
+                exposure_time=cfg.exposure_time,
+                limits=cfg.limits,
+                decoupling=cfg.decoupling,
+            )
+        for w in caught:  # shown again under the caller's filters; a short road names its key
+            text = str(w.message)
+            if issubclass(w.category, ShortRoadWarning):
+                text = f"{cfg.path}: {'road' if cfg.length is None else 'road.length'}: {text.removeprefix('road: ')}"
+            warnings.warn(text, w.category, stacklevel=2)
     day = ride_day(
         cfg.model,
         ground,

@@ -377,6 +377,33 @@ class RandomProfile(SampledProfile):
         """``int_band G_d dn`` (m^2): the exact mean square of the samples over the full length."""
         return iso8608_variance(self.g0, self.waviness, self.band)
 
+    def lines(self, band: tuple[float, float] | None = None) -> tuple[FloatArray, FloatArray]:
+        """The spectral lines of the profile as it is driven, repeated with period L (its length).
+
+        Returns ``(n, power)``: the spatial frequencies ``n_k = k / L`` (cycles/m) whose bin
+        ``[n_k - 1/(2L), n_k + 1/(2L)]`` overlaps ``band`` (default the profile's own band, the lines
+        :func:`generate_iso8608` gives power), and the mean square (m^2) each line contributes,
+        ``2 |c_k|^2 sinc^4(n_k dx)``: ``c_k`` the discrete Fourier coefficient of the N samples over
+        one period, and ``sinc^2(n dx)`` the amplitude that the linear interpolation between samples
+        (spacing dx) passes. The interpolation's images, at ``m / dx +- n_k`` (45 cycles/m and above
+        for the default spacing), are left out. Needs a uniform periodic grid (the last sample
+        repeats the first), as generated."""
+        lo, hi = self.band if band is None else as_band("band", band)
+        h = self.heights
+        n_samples = h.size - 1
+        if not self._uniform or n_samples < 2 or h[-1] != h[0]:
+            raise ValueError("road: the profile's lines need a uniform, periodic sample grid, as generate_iso8608 makes it")
+        import scipy.fft  # type: ignore[import-untyped, unused-ignore]
+
+        length = float(self.distance[-1] - self.distance[0])
+        k_lo = max(1, math.floor(lo * length - 0.5) + 1)
+        k_hi = min(n_samples // 2 - (n_samples % 2 == 0), math.ceil(hi * length + 0.5) - 1)  # below Nyquist
+        k = np.arange(k_lo, k_hi + 1, dtype=np.float64)
+        c = scipy.fft.rfft(h[:-1], workers=1)[k_lo : k_hi + 1]
+        n = k / length
+        power: FloatArray = 2.0 * (np.abs(c) / n_samples) ** 2 * np.sinc(n * self._dx) ** 4
+        return n, power
+
 
 def as_seed(name: str, seed: Any) -> int | None:
     """``seed`` if it is None or a non-negative integer (what :func:`numpy.random.default_rng`
@@ -466,7 +493,8 @@ def generate_iso8608(
     k_top = math.floor(hi / dn + 0.5) + 1
     n = max(math.ceil(length / spacing - 1e-9), 2 * k_top + 2)
     n = int(scipy.fft.next_fast_len(n, real=True))
-    n += n % 2
+    while n % 2:  # even, and still a product of small primes (an odd one plus 1 may be 2 x a large prime)
+        n = int(scipy.fft.next_fast_len(n + 1, real=True))
     _check_size(size(n, k_top), _FLOATS_PER_SAMPLE * (n + 1) + _FLOATS_PER_HARMONIC * k_top)
     dx = length / n
     k = np.arange(1, k_top + 1, dtype=np.float64)
