@@ -1288,11 +1288,13 @@ def test_cli_configs_name_a_model_whose_rates_overflow(tmp_path):
     ), res.stderr
 
 
-@pytest.mark.filterwarnings("ignore:invalid value encountered in cast:RuntimeWarning")  # SciPy's matrix_balance at k/m = 1e-308
+@pytest.mark.filterwarnings("ignore::tractor_fem.IllConditionedWarning")
 def test_symmetric_parts_near_the_float64_range_stay_finite():
     # (A + A^T) / 2 overflowed where the entries are near 1.8e308: the stability check's M + B K^-1 B
-    # / 4 was SciPy's "array must not contain infs or NaNs", the diagonal decoupling's damping inf
-    assert tf.stability(tf.SuspensionModel(1e308, 1.0, 1.0)).verdict in ("asymptotically stable", "marginally stable")
+    # / 4 was SciPy's "array must not contain infs or NaNs", the diagonal decoupling's damping inf.
+    # Re(lambda) = -b / 2m = -5e-309 1/s, below the eigenvalues' rounding: the energy function
+    # proves the decay. SciPy's matrix_balance no longer leaks a RuntimeWarning (a NaN cast).
+    assert tf.stability(tf.SuspensionModel(1e308, 1.0, 1.0)).verdict == "exponentially stable"
     assert tf.modal_analysis(tf.SuspensionModel(1.0, 1.5e308, 1.0), "diagonal").modal_damping[0] == 1.5e308
 
 

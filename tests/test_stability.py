@@ -148,3 +148,24 @@ def test_state_matrix_is_the_modal_one(paper_model):
     from tractor_fem.modal import state_matrix
 
     np.testing.assert_array_equal(stability(paper_model).state_matrix, state_matrix(paper_model))
+
+
+@pytest.mark.parametrize("mass", [1e-20, 1e-100, 1e-300])
+def test_slow_modes_below_the_rounding_of_the_state_matrix_are_judged_by_the_energy(mass):
+    # m x'' + x' + x = 0 with m << 1: lambda = -1 and about -1/m, both negative. eig of the state
+    # matrix has an absolute error of eps ||A|| = eps / m, far above 1: it returns 0 for the slow
+    # one, which sat on the axis within its tolerance ("marginally stable"), and below m = 1e-160
+    # counted as defective ("unstable"). The energy function V = 1/2 X^T P_eps X, V' = -X^T W X
+    # with both positive definite (checked after scaling each to a unit diagonal) proves the decay.
+    res = stability(SuspensionModel(mass, 1.0, 1.0))
+    assert res.verdict == "exponentially stable"
+    assert res.energy_positive_definite and res.energy_decay_ok
+    assert res.lyapunov is None  # P of the state matrix would carry its rounding only
+    p, w = energy_matrices(SuspensionModel(mass, 1.0, 1.0), res.eps)
+    assert np.linalg.eigvalsh(w)[0] > 0.1 and np.linalg.cholesky(p) is not None
+    # the energy does not decide against the eigenvalues: an undamped model stays marginal,
+    # negative damping unstable (its W is indefinite), an undamped free-free pair (a rigid mode
+    # that drifts; K singular, so P_eps is not definite) unstable
+    assert stability(SuspensionModel(mass, 0.0, 1.0)).verdict == "marginally stable"
+    assert stability(SuspensionModel(mass, -1.0, 1.0, allow_indefinite=True)).verdict == "unstable"
+    assert stability(SuspensionModel.chain([1.0, 1.0], [1.0], [0.0])).verdict == "unstable"

@@ -70,11 +70,16 @@ class StabilityResult:
         ``"exponentially stable"`` (all ``Re < -tolerance``), ``"marginally stable"`` (none
         above, some on the axis, all of those semisimple) or ``"unstable"`` (a real part above
         the tolerance, or a defective eigenvalue on the axis such as the rigid-body mode of an
-        undamped free-free model, whose position drifts linearly).
+        undamped free-free model, whose position drifts linearly). Where rounding leaves the sign
+        open, with no real part above the tolerance, the paper's energy function decides when it
+        proves decay: ``P_eps`` and ``W(eps)`` positive definite by more than their own rounding
+        (``n eps`` after scaling each to a unit diagonal); then the verdict is "exponentially stable" (``V' <= -2 (lambda_min(W) /
+        lambda_max(P)) V``). A model whose slow eigenvalues sink below the state matrix's
+        rounding, ``eps ||A||`` (1 kg on 1 N/m and 1e20 N s/m), is so judged by its energy.
     defective_on_axis : bool
         An eigenvalue on the imaginary axis has fewer eigenvectors than its multiplicity.
     lyapunov : (2n, 2n) or None
-        ``P`` with ``A^T P + P A = -I`` (only when exponentially stable).
+        ``P`` with ``A^T P + P A = -I`` (only when the eigenvalues show exponential stability).
     lyapunov_positive_definite : bool or None
         Whether ``P`` is positive definite (``None`` without P).
     eps_range : (float, float) or None
@@ -130,7 +135,10 @@ def _uncertainties(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     eigenvalues of a stiff model have small ones however large ``||A||`` is. The first-order
     figure is capped at ``sqrt(CLUSTER eps) ||A||``, the reach of a Jordan pair. Third: the
     absolute floor ``CLUSTER * eps * ||D^-1 A D||``."""
-    a, _ = scipy.linalg.matrix_balance(a, permute=False)  # a diagonal similarity: the norm that rounding sees
+    with np.errstate(invalid="ignore"):  # SciPy casts its unused permutation output, NaN for extreme scalings
+        balanced, _ = scipy.linalg.matrix_balance(a, permute=False)  # a diagonal similarity: the norm that rounding sees
+    if np.all(np.isfinite(balanced)):
+        a = balanced
     lam, left, right = scipy.linalg.eig(a, left=True, right=True)
     dots = np.abs(np.einsum("ij,ij->j", left.conj(), right))
     norms = np.linalg.norm(left, axis=0) * np.linalg.norm(right, axis=0)
@@ -192,6 +200,20 @@ def _both_pd(model: SuspensionModel, eps: float) -> bool:
     return bool(np.linalg.eigvalsh(p)[0] > 0.0 and np.linalg.eigvalsh(w)[0] > 0.0)
 
 
+def _clearly_positive_definite(s: np.ndarray) -> bool:
+    """Whether the symmetric ``s`` is positive definite by more than rounding: its diagonal
+    positive, and the smallest eigenvalue of ``D s D``, ``D = diag(s_ii)^(-1/2)`` (unit diagonal,
+    the same inertia), above ``n eps ||D s D||``. The scaling keeps a positive definite matrix of
+    widely spread scales (a 1e-300 kg mass beside 1 N/m) from being judged by its largest entries."""
+    d = np.diag(s)
+    if not np.all(d > 0.0):
+        return False
+    r = 1.0 / np.sqrt(d)
+    unit = s * r[:, None] * r[None, :]
+    unit = 0.5 * unit + 0.5 * unit.T
+    return bool(np.linalg.eigvalsh(unit)[0] > s.shape[0] * np.finfo(float).eps * float(np.linalg.norm(unit, 2)))
+
+
 def _bisect_eps_max(model: SuspensionModel, guess: float) -> float | None:
     """Refine the closed-form ``eps_max`` against ``eigvalsh`` (a bracket around the guess)."""
     lo, hi = 0.5 * guess, 2.0 * guess
@@ -231,16 +253,33 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
     max_re = float(lam.real[0])
     on_axis = np.abs(lam.real) <= tols
     defective = _defective_on_axis(a, lam, unc, on_axis)
-    if bool(np.any(lam.real > tols)) or defective:
+
+    eps_max = _eps_max(model)
+    eps_range = None if eps_max is None else (0.0, eps_max)
+    if eps is None and eps_max is not None:
+        eps = 0.5 * eps_max
+    proven = False
+    if eps is not None:
+        p_e, w_e = energy_matrices(model, eps)
+        e_min = float(np.linalg.eigvalsh(p_e)[0])
+        d_min = float(np.linalg.eigvalsh(w_e)[0])
+        proven = _clearly_positive_definite(p_e) and _clearly_positive_definite(w_e)
+    else:
+        e_min = d_min = float("nan")
+
+    resolved = bool(np.all(lam.real < -tols))
+    if bool(np.any(lam.real > tols)):
         verdict = "unstable"
-    elif bool(np.all(lam.real < -tols)):
+    elif resolved or proven:  # the energy function decides where rounding leaves the sign open
         verdict = "exponentially stable"
+    elif defective:
+        verdict = "unstable"
     else:
         verdict = "marginally stable"
 
     p_lyap = None
     p_pd = None
-    if verdict == "exponentially stable":
+    if resolved:  # not where only the energy function shows it: P of A would carry rounding only
         with warnings.catch_warnings(record=True) as caught:  # LAPACK trsyl on a stiff model's ||A||
             warnings.simplefilter("always")
             p_lyap = scipy.linalg.solve_continuous_lyapunov(a.T, -np.eye(a.shape[0]))
@@ -250,16 +289,6 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
         p_pd = bool(np.linalg.eigvalsh(p_lyap)[0] > 0.0)
         p_lyap.setflags(write=False)
 
-    eps_max = _eps_max(model)
-    eps_range = None if eps_max is None else (0.0, eps_max)
-    if eps is None and eps_max is not None:
-        eps = 0.5 * eps_max
-    if eps is not None:
-        p_e, w_e = energy_matrices(model, eps)
-        e_min = float(np.linalg.eigvalsh(p_e)[0])
-        d_min = float(np.linalg.eigvalsh(w_e)[0])
-    else:
-        e_min = d_min = float("nan")
     a.setflags(write=False)
     lam.setflags(write=False)
     return StabilityResult(
