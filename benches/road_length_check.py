@@ -11,6 +11,8 @@
    times it, and the departure at a third of it.
 3. Time of ``ride_estimate`` of a road against the class letter, paper's model at 10 m/s, and
    the road's a_w against the class's (2000 m: the old default road of a time-domain sweep).
+4. The interpolation's loss: a chain of four masses at 0.46 m/s on its default road and on one
+   ten times as long.
 """
 
 from __future__ import annotations
@@ -69,6 +71,14 @@ def main() -> None:
         print(
             f"3. paper, 10 m/s, a road of {length:.0f} m: {min(times) * 1e3:.0f} ms (best of 3), the class letter "
             f"{t_cls * 1e3:.0f} ms; a_w on the road {est.a_w:.4g} against {cls.a_w:.4g} for the class ({est.a_w / cls.a_w - 1:+.1%})"
+        )
+    speed = 0.4598
+    need = ride.default_road_length(CHAIN4, speed)
+    for length in (need, 10 * need):
+        est = ride.ride_estimate(CHAIN4, Road.iso8608("D", speed=speed, length=length, seed=1))
+        print(
+            f"4. chain of 4, {speed:g} m/s, a road of {length:.1f} m: a_w {est.a_w:.4g} against the class's "
+            f"{est.a_w_class:.4g} ({est.a_w / est.a_w_class - 1:+.2%}; the interpolation's loss, no warning)"
         )
 
 

@@ -441,6 +441,48 @@ def test_an_estimate_of_a_road_is_the_ride_on_that_road() -> None:
     assert abs(day.metrics.a_w / cls.a_w - 1.0) > 0.2
 
 
+def test_an_estimate_of_a_road_keeps_to_what_the_road_holds() -> None:
+    import warnings
+
+    from tractor_fem.road import RandomProfile
+
+    chain = tf.SuspensionModel.chain([500.0] * 4, [2e5] * 3, [30.0] * 3, [4e5, 0, 0, 0], [50.0, 0, 0, 0])
+    # 1. The interpolation's loss, sinc^4(n dx) (-2.5 % in power at n_max for the default
+    # spacing), is the road's, and no length changes it: not a reason to warn. At 0.46 m/s this
+    # chain responds near the top of the band; its default road warned, and so did one ten times
+    # as long, both asking for the length they had.
+    speed = 0.4598
+    length = tf.ride.default_road_length(chain, speed)
+    for road_length in (length, 10 * length):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", tf.ShortRoadWarning)
+            est = ride_estimate(chain, Road.iso8608("D", speed=speed, length=road_length, seed=1))
+        assert -0.03 < est.a_w / est.a_w_class - 1.0 < -0.005  # the loss, at most 2.5 % in power
+    # 2. A band wider than the road's: the class's figure over the road's band only (it has
+    # nothing outside); one beside it refused by name. A narrower band keeps the lines inside it.
+    road = Road.iso8608("D", speed=1.0, length=20000.0, seed=1)
+    wide = ride_estimate(chain, road, band=(0.011, 10.0))
+    assert wide.a_w_class == ride_estimate(chain, road).a_w_class
+    with pytest.raises(ValueError, match=r"^band: 3-5 cycles/m does not overlap the road's band 0\.011-2\.83 cycles/m$"):
+        ride_estimate(chain, road, band=(3.0, 5.0))
+    narrow = ride_estimate(chain, road, band=(0.1, 0.5))
+    assert narrow.frequency[0] >= 0.1 and narrow.frequency[-1] <= 0.5
+    # 3. The response repeats every period: the largest 1 s r.m.s. and travel over a day are
+    # those over one period (they grew with the exposure time past it)
+    road = Road.iso8608("D", speed=3.0, length=3000.0, seed=1)
+    one, day = (ride_estimate(SEATED, road, exposure_time=t) for t in (1000.0, 28800.0))
+    assert day.mtvv == one.mtvv and day.travel_peak == one.travel_peak
+    assert ride_estimate(SEATED, road, exposure_time=500.0).mtvv < one.mtvv
+    # 4. A profile that is not one period of a uniform grid has no lines: the class's figure, as
+    # before. One that is, but not generated for its G_d(n0), warns so (a flat road: a_w 0).
+    x = np.linspace(0.0, 1000.0, 10001)
+    bumpy = Road(RandomProfile(x, 0.01 * np.sin(2 * np.pi * x / 50.0), g0=1e-3), 3.0)
+    assert ride_estimate(SEATED, bumpy).a_w == ride_estimate(SEATED, 1e-3, 3.0).a_w
+    flat = Road(RandomProfile(x, 0.0 * x, g0=1e-3), 3.0)
+    with pytest.warns(tf.ShortRoadWarning, match=r"^road: its height variance is -100 % off its class's G_d\(n0\)"):
+        assert ride_estimate(SEATED, flat).a_w == 0.0
+
+
 def test_a_road_of_the_resolving_length_rides_as_its_class() -> None:
     # Poisson summation: a Lorentzian of half-width g summed over lines Delta apart departs from
     # its integral by at most coth(a / 2) - 1 = 2 e^-a / (1 - e^-a), a = 2 pi g / Delta, so

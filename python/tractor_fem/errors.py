@@ -81,7 +81,8 @@ class ShortRoadWarning(TractorFemWarning):
     """A generated road is too short for the model at its speed: its spectral lines, ``V / L``
     apart, are sparser than the half-power bandwidth of a resonance, so the ride on this road
     (which repeats every ``L / V``) differs by more than 1 % from the ride on its class's
-    continuous spectrum."""
+    continuous spectrum. Also a road whose height variance is not its class's (a profile not
+    generated for its G_d(n0)) when its ride departs so."""
 
 
 class ExcitationWarning(TractorFemWarning):

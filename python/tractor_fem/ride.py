@@ -67,7 +67,16 @@ from .errors import ShortRoadWarning, TractorFemWarning, warn_at_caller
 from .frequency import response_psd
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
-from .road import ISO8608_BAND, ConstantSpeed, Road, as_band, as_ground_input, contact_inputs, g0_of
+from .road import (
+    ISO8608_BAND,
+    ConstantSpeed,
+    Road,
+    as_band,
+    as_ground_input,
+    contact_inputs,
+    g0_of,
+    iso8608_variance,
+)
 from .seat import SeatParameters, add_seat
 
 __all__ = [
@@ -185,7 +194,14 @@ def _road_parameters(road: Any, speed: Any, band: Any) -> tuple[float, float, fl
             if not isinstance(road.speed, ConstantSpeed):
                 raise TypeError("speed: the road has a speed history; give a constant speed")
             speed = road.speed.value
-        lo_hi = rnd.band if band is None else as_band("band", band)
+        lo_hi = rnd.band
+        if band is not None:  # narrows the road's own band: the road has nothing outside it
+            lo, hi = as_band("band", band)
+            lo_hi = (max(lo, rnd.band[0]), min(hi, rnd.band[1]))
+            if not lo_hi[0] < lo_hi[1]:
+                raise ValueError(
+                    f"band: {lo:g}-{hi:g} cycles/m does not overlap the road's band {rnd.band[0]:g}-{rnd.band[1]:g} cycles/m"
+                )
         return rnd.g0, rnd.waviness, as_float("speed", speed, positive=True), lo_hi, rnd.road_class
     g0, letter = g0_of("road", road)
     if speed is None:
@@ -342,7 +358,8 @@ class RideEstimate:
     ``f_k = k V / L`` (:meth:`~tractor_fem.road.RandomProfile.lines`), which :func:`ride_day`
     measures over whole periods of it: ``frequency`` holds the lines, ``weighted_psd`` their
     powers over the spacing ``V / L``, ``statistical_bandwidth`` ``Delta (sum p)^2 / sum p^2``,
-    ``quadrature_error`` 0 (an exact sum). ``a_w_class`` (m/s^2) is a_w on the class's continuous
+    ``quadrature_error`` 0 (an exact sum); ``mtvv`` and ``travel_peak`` over at most one period
+    (the response repeats). ``a_w_class`` (m/s^2) is a_w on the class's continuous
     spectrum, the integral above (a_w itself for a class letter or G_d(n0)); a road whose lines
     are too sparse for a resonance departs from it, warned about by
     :class:`~tractor_fem.errors.ShortRoadWarning` past 1 % (:func:`resolving_length`).
@@ -485,7 +502,8 @@ def ride_estimate(
         taken against the identity (for the paper's model with the typical seat it makes a_w
         about 12 times too low), "diagonal" drops the coupling of the generalized damping.
     band : (n_min, n_max), optional
-        The road's spatial-frequency band (cycles/m); a Road's own, else ISO 8608's.
+        The road's spatial-frequency band (cycles/m); a Road's own, else ISO 8608's. For a Road it
+        narrows the road's own band (the road has nothing outside it).
     rtol : float
         The grid is refined (each part doubled) until ``a_w`` of two successive grids differs
         by at most ``rtol`` relative (and every travel r.m.s. likewise).
@@ -502,18 +520,23 @@ def ride_estimate(
     g0, waviness, v, lo_hi, letter = _road_parameters(road, speed, band)
     road_period = None
     road_lines = None
+    own_band = True
     road_length = math.inf
     if isinstance(road, Road):
         rnd = road._random()
         lo, hi = rnd.extent
         road_length = hi - lo
         road_period = road_length / v
-        if rnd._uniform:
-            # the lines the road carries, inside the band asked for: its power lies inside its own
-            n_lines, p_lines = rnd.lines((max(lo_hi[0], rnd.band[0]), min(lo_hi[1], rnd.band[1])))
+        if rnd._uniform and rnd.heights[-1] == rnd.heights[0]:  # one period of a uniform grid, as generated
+            n_lines, p_lines = rnd.lines()
+            if lo_hi != rnd.band:  # a narrower band: the lines inside it
+                inside = (n_lines >= lo_hi[0]) & (n_lines <= lo_hi[1])
+                n_lines, p_lines = n_lines[inside], p_lines[inside]
             keep = p_lines > 0.0
-            if np.any(keep):
-                road_lines = n_lines[keep], p_lines[keep]
+            n_lines, p_lines = n_lines[keep], p_lines[keep]
+            # the interpolation's loss, divided out where the line spacing alone is judged
+            road_lines = n_lines, p_lines, np.sinc(n_lines * rnd._dx) ** 4
+            own_band = lo_hi == rnd.band
     inputs, off = _influence(model, influence, offsets, wheelbase)
     pairs = _pairs(suspension, model)
     outputs: list[Any] = [("a", c)] + ([("a", fl)] if fl is not None else []) + [("deflection", i, j) for i, j in pairs]
@@ -574,9 +597,10 @@ def ride_estimate(
     sw = s[:, 0].copy()
     b_s = _bandwidth(float(ms[0]), sw, f)
     moments = [float(np.trapezoid(f * f * s[:, first_travel + k], f)) for k in range(len(pairs))]
+    t_extreme = t_exp  # the largest values are sought over this long
     if road_lines is not None:
         ms_class = ms
-        n_k, power = road_lines
+        n_k, power, loss = road_lines
         f, p = n_k * v, _line_powers(model, g0, waviness, v, n_k, power, outputs, inputs, off, decoupling, w, fl is not None)
         ms = np.sum(p, axis=0)
         spacing = v / road_length
@@ -584,13 +608,17 @@ def ride_estimate(
         b_s = _line_bandwidth(p[:, 0], spacing)
         moments = [float(np.sum(f * f * p[:, first_travel + k])) for k in range(len(pairs))]
         quad = 0.0
+        t_extreme = min(t_exp, road_length / v)  # the response repeats every period
         names = ["a_w"] + (["a_w_floor"] if fl is not None else []) + [f"the travel x{i} - x{j}" for i, j in pairs]
-        _check_road_length(ms, ms_class, names, road_length, v, poles, (f_lo, f_hi))
+        sparse = np.sum(p / loss[:, None], axis=0)  # the lines as generated, before the interpolation's loss
+        variance = float(np.sum(power / loss)) / iso8608_variance(g0, waviness, lo_hi) - 1.0 if own_band else 0.0
+        resonances = _resonances(model, decoupling)
+        _check_road_length(sparse, ms_class, names, road_length, v, resonances, (f_lo, f_hi), variance, math.sqrt(float(ms[0])))
     a_w = math.sqrt(float(ms[0]))
     a_floor = math.sqrt(float(ms[1])) if fl is not None else None
     seat = 100.0 * a_w / a_floor if a_floor else None
     vdv = (3.0 * t_exp) ** 0.25 * a_w
-    mtvv = _mtvv_gaussian(a_w, b_s, tau, t_exp)
+    mtvv = _mtvv_gaussian(a_w, b_s, tau, t_extreme)
     travel_rms: list[float] = []
     travel_peak: list[float] = []
     for k in range(len(pairs)):
@@ -599,7 +627,7 @@ def ride_estimate(
         sigma = math.sqrt(m0)
         travel_rms.append(sigma)
         # the largest |x_i - x_j|: up-crossings of +u and down-crossings of -u, 2 nu0 T in all
-        travel_peak.append(_davenport_peak(sigma, 2.0 * math.sqrt(m2 / m0) if m0 > 0 else 0.0, t_exp))
+        travel_peak.append(_davenport_peak(sigma, 2.0 * math.sqrt(m2 / m0) if m0 > 0 else 0.0, t_extreme))
     exposure = daily_exposure(a_w, t_exp, vdv=vdv, measurement_time=t_exp, limits=limits, weighting=w.name)
     return RideEstimate(
         a_w=a_w,
@@ -693,10 +721,15 @@ def _check_road_length(
     v: float,
     poles: Sequence[complex],
     band: tuple[float, float],
+    variance: float,
+    a_w_road: float,
 ) -> None:
     """Warn (:class:`~tractor_fem.errors.ShortRoadWarning`) when an r.m.s. on the road's lines
-    (mean squares ``ms``) departs from that on its class's continuous spectrum (``ms_class``) by
-    more than :data:`ROAD_RTOL`; ``names`` the outputs' (a_w first)."""
+    (mean squares ``ms``, without the interpolation's loss, which no length changes) departs from
+    that on its class's continuous spectrum (``ms_class``) by more than :data:`ROAD_RTOL`;
+    ``names`` the outputs' (a_w first), ``a_w_road`` the road's a_w (the loss included).
+    ``variance`` is the relative departure of the road's height variance from its class's over the
+    band: beyond rounding, the profile was not generated for its G_d(n0), and no length mends that."""
     with np.errstate(divide="ignore", invalid="ignore"):
         dev = np.where(ms_class > 0.0, np.sqrt(ms / ms_class) - 1.0, 0.0)
     worst = int(np.argmax(np.abs(dev)))
@@ -704,13 +737,21 @@ def _check_road_length(
         return
     narrow = _narrowest(poles, band[0], band[1])
     why, need = "resolve the response", ""
+    if abs(variance) > 1e-9:
+        warn_at_caller(
+            f"road: its height variance is {100.0 * variance:+.3g} % off its class's G_d(n0) over the band (a profile not "
+            f"generated for it): a_w on this road is {a_w_road:.4g} m/s^2 against "
+            f"{math.sqrt(float(ms_class[0])):.4g} on its class's continuous spectrum ({100.0 * float(dev[0]):+.1f} %)",
+            ShortRoadWarning,
+        )
+        return
     if narrow is not None:
         why = f"resolve the resonance at {narrow[0]:.3g} Hz ({2.0 * narrow[1]:.3g} Hz wide at half power)"
         need = f"; a road of at least {_length_for(v, narrow[1], ROAD_RTOL):.4g} m rides as its class (ride.resolving_length)"
     worse = "" if worst == 0 else f"; {names[worst]}: {100.0 * float(dev[worst]):+.1f} %"
     warn_at_caller(
         f"road: a road of {length:g} m repeats every {length / v:.4g} s at {v:g} m/s, and its spectral lines "
-        f"{v / length:.3g} Hz apart do not {why}: a_w on this road is {math.sqrt(float(ms[0])):.4g} m/s^2 against "
+        f"{v / length:.3g} Hz apart do not {why}: a_w on this road is {a_w_road:.4g} m/s^2 against "
         f"{math.sqrt(float(ms_class[0])):.4g} on its class's continuous spectrum ({100.0 * float(dev[0]):+.1f} %{worse}){need}",
         ShortRoadWarning,
     )
