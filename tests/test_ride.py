@@ -478,6 +478,17 @@ def test_an_estimate_of_a_road_keeps_to_what_the_road_holds() -> None:
     x = np.linspace(0.0, 1000.0, 10001)
     bumpy = Road(RandomProfile(x, 0.01 * np.sin(2 * np.pi * x / 50.0), g0=1e-3), 3.0)
     assert ride_estimate(SEATED, bumpy).a_w == ride_estimate(SEATED, 1e-3, 3.0).a_w
+    # 5. A bump on the road: left out of the spectrum, and said so (it was silently ignored)
+    road = Road.iso8608("D", speed=3.0, length=3000.0, seed=1)
+    with pytest.warns(
+        tf.ExcitationWarning, match=r"^road: a spectrum takes the road's random profile only and leaves out its HalfSine"
+    ):
+        bumped = ride_estimate(SEATED, road + Road.bump(100.0, 0.5, 0.05, speed=3.0))
+    assert bumped.a_w == ride_estimate(SEATED, road).a_w
+    with pytest.warns(tf.ExcitationWarning, match=r"leaves out its HalfSine, Step"):
+        tf.response_psd(
+            SEATED, road + Road.bump(100.0, 0.5, 0.05, speed=3.0) + Road.step(50.0, 0.02, rise=0.2, speed=3.0), None, [1.0]
+        )
     flat = Road(RandomProfile(x, 0.0 * x, g0=1e-3), 3.0)
     with pytest.warns(tf.ShortRoadWarning, match=r"^road: its height variance is -100 % off its class's G_d\(n0\)"):
         assert ride_estimate(SEATED, flat).a_w == 0.0

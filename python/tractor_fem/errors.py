@@ -87,7 +87,8 @@ class ShortRoadWarning(TractorFemWarning):
 
 class ExcitationWarning(TractorFemWarning):
     """An input of the run does not reach the model within its horizon (a contact that never
-    meets the bump): that contact sees level ground throughout."""
+    meets the bump): that contact sees level ground throughout. Also a part of a road that a
+    frequency-domain ride estimate leaves out (a bump on a random road)."""
 
 
 def warn_at_caller(message: str, category: type[Warning]) -> None:

@@ -579,7 +579,7 @@ def response_psd(
     ``H = sum_c H_c e^{-i w offset_c / V}`` (fully coherent inputs).
     """
     if isinstance(road, Road):
-        rnd = road._random()
+        rnd = road.spectral_part()
         g0, w, lo_hi = rnd.g0, rnd.waviness, rnd.band if band is None else as_band("band", band)
         if waviness is not None and as_float("waviness", waviness, positive=True) != w:
             raise ValueError(

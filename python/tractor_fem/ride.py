@@ -523,7 +523,7 @@ def ride_estimate(
     own_band = True
     road_length = math.inf
     if isinstance(road, Road):
-        rnd = road._random()
+        rnd = road.spectral_part()
         lo, hi = rnd.extent
         road_length = hi - lo
         road_period = road_length / v

@@ -1307,6 +1307,20 @@ class Road:
             return prof
         raise ValueError("road: not an ISO 8608 random profile (it has no target PSD)")
 
+    def spectral_part(self) -> RandomProfile:
+        """The random profile a frequency-domain computation takes (:meth:`_random`), warning
+        (:class:`~tractor_fem.errors.ExcitationWarning`) when the road has other parts, which a
+        spectrum leaves out (a bump on the random road)."""
+        rnd = self._random()
+        others = [type(part).__name__ for part in getattr(self.profile, "parts", ()) if part is not rnd]
+        if others:
+            warn_at_caller(
+                f"road: a spectrum takes the road's random profile only and leaves out its {', '.join(others)} "
+                "(a time-domain solve drives the whole road)",
+                ExcitationWarning,
+            )
+        return rnd
+
     def psd(self, n: Any) -> FloatArray:
         """The target ``G_d(n)`` (m^3) of an ISO 8608 road at ``n`` cycles/m (0 outside its band)."""
         return self._random().psd(n)
