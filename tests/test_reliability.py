@@ -27,6 +27,7 @@ import mpmath
 import numpy as np
 import pytest
 import tractor_fem as tf
+import tractor_fem.ride  # tf.ride below: the package does not import it itself
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from tractor_fem import _core

@@ -169,3 +169,29 @@ def test_slow_modes_below_the_rounding_of_the_state_matrix_are_judged_by_the_ene
     assert stability(SuspensionModel(mass, 0.0, 1.0)).verdict == "marginally stable"
     assert stability(SuspensionModel(mass, -1.0, 1.0, allow_indefinite=True)).verdict == "unstable"
     assert stability(SuspensionModel.chain([1.0, 1.0], [1.0], [0.0])).verdict == "unstable"
+
+
+def test_the_energy_decides_only_where_rounding_leaves_the_sign_open():
+    # A damping ratio below RTOL = 1e-9 is resolved by the eigenvalues (Re = -5e-11 against a
+    # rounding of about 1e-16) and counts as none, as before: marginally stable, though the
+    # energy function would prove the decay.
+    light = stability(SuspensionModel(1.0, 1e-10, 1.0))
+    assert light.verdict == "marginally stable" and light.energy_decay_ok
+    # Several masses, one of them 1e-20 or 1e-300 kg: two decoupled copies of m x'' + x' + x = 0
+    # and a grounded chain. The default eps needs the same scaled definiteness test (eps_max was
+    # None, so no eps was tried: "marginally stable", or "unstable" at 1e-300).
+    for model in (
+        SuspensionModel(np.diag([1e-20, 1.0]), np.eye(2), np.eye(2)),
+        SuspensionModel(np.diag([1e-300, 1.0]), np.eye(2), np.eye(2)),
+        SuspensionModel.chain([1e-20, 1.0], [1.0], [1.0], [1.0, 1.0], [1.0, 1.0]),
+    ):
+        res = stability(model)
+        assert res.verdict == "exponentially stable" and res.eps_range is not None
+        # the fields agree with the proof: no defective eigenvalue on the axis, both forms definite
+        assert not res.defective_on_axis and res.energy_positive_definite and res.energy_decay_ok
+    # K singular to rounding (a scaled free pair with grounded dampers: its rigid mode keeps its
+    # position): no V of this form, and no LinAlgError from K^-1 B
+    tiny = 1e-30
+    free = SuspensionModel(np.eye(2) * tiny, np.eye(2) * tiny, np.array([[1.0, -1.0], [-1.0, 1.0]]) * tiny)
+    res = stability(free)
+    assert res.verdict == "marginally stable" and res.eps_range is None

@@ -71,11 +71,14 @@ class StabilityResult:
         above, some on the axis, all of those semisimple) or ``"unstable"`` (a real part above
         the tolerance, or a defective eigenvalue on the axis such as the rigid-body mode of an
         undamped free-free model, whose position drifts linearly). Where rounding leaves the sign
-        open, with no real part above the tolerance, the paper's energy function decides when it
-        proves decay: ``P_eps`` and ``W(eps)`` positive definite by more than their own rounding
+        open, with no real part above the tolerance and each on the axis within its rounding
+        uncertainty of it (not only within ``RTOL |lambda|``), the paper's energy function decides
+        when it proves decay: ``P_eps`` and ``W(eps)`` positive definite by more than their own rounding
         (``n eps`` after scaling each to a unit diagonal); then the verdict is "exponentially stable" (``V' <= -2 (lambda_min(W) /
         lambda_max(P)) V``). A model whose slow eigenvalues sink below the state matrix's
-        rounding, ``eps ||A||`` (1 kg on 1 N/m and 1e20 N s/m), is so judged by its energy.
+        rounding, ``eps ||A||`` (1e-20 kg on 1 N/m and 1 N s/m), is so judged by its energy;
+        its ``eigenvalues``, ``max_real_part`` and ``tolerance`` stay those computed, on the axis
+        within rounding.
     defective_on_axis : bool
         An eigenvalue on the imaginary axis has fewer eigenvectors than its multiplicity.
     lyapunov : (2n, 2n) or None
@@ -89,9 +92,12 @@ class StabilityResult:
         The weight evaluated (the one given, else ``eps_max / 2``; ``None`` when the range is
         empty and none was given).
     energy_positive_definite, energy_decay_ok : bool
-        ``P_eps > 0`` (V positive definite) and ``W(eps) > 0`` (V' negative definite) at ``eps``.
+        ``P_eps > 0`` (V positive definite) and ``W(eps) > 0`` (V' negative definite) at ``eps``,
+        by more than rounding after scaling each to a unit diagonal (False without eps).
     energy_min_eigenvalue, decay_min_eigenvalue : float
-        Smallest eigenvalues of ``P_eps`` and ``W(eps)`` at ``eps`` (nan without eps).
+        Smallest eigenvalues of ``P_eps`` and ``W(eps)`` at ``eps`` (nan without eps), unscaled:
+        within ``eps ||.||`` of the truth, so a tiny one may carry the wrong sign where the
+        booleans above still tell.
     """
 
     state_matrix: np.ndarray
@@ -183,8 +189,11 @@ def _eps_max(model: SuspensionModel) -> float | None:
         np.linalg.cholesky(k)
     except np.linalg.LinAlgError:
         return None
-    with np.errstate(over="ignore", invalid="ignore"):
-        c = m + 0.25 * b @ np.linalg.solve(k, b)
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            c = m + 0.25 * b @ np.linalg.solve(k, b)
+    except np.linalg.LinAlgError:  # K singular to rounding though its Cholesky passed: no V of this form
+        return None
     if not np.all(np.isfinite(c)):
         raise ValueError("model: M + B K^-1 B / 4 is beyond float64 (damping b far above sqrt(k m)): express it in other units")
     c = 0.5 * c + 0.5 * c.T  # no overflow near the float64 range
@@ -197,7 +206,7 @@ def _eps_max(model: SuspensionModel) -> float | None:
 
 def _both_pd(model: SuspensionModel, eps: float) -> bool:
     p, w = energy_matrices(model, eps)
-    return bool(np.linalg.eigvalsh(p)[0] > 0.0 and np.linalg.eigvalsh(w)[0] > 0.0)
+    return _clearly_positive_definite(p) and _clearly_positive_definite(w)
 
 
 def _clearly_positive_definite(s: np.ndarray) -> bool:
@@ -263,15 +272,24 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
         p_e, w_e = energy_matrices(model, eps)
         e_min = float(np.linalg.eigvalsh(p_e)[0])
         d_min = float(np.linalg.eigvalsh(w_e)[0])
-        proven = _clearly_positive_definite(p_e) and _clearly_positive_definite(w_e)
+        energy_pd, decay_pd = _clearly_positive_definite(p_e), _clearly_positive_definite(w_e)
+        proven = energy_pd and decay_pd
     else:
         e_min = d_min = float("nan")
+        energy_pd = decay_pd = False
 
     resolved = bool(np.all(lam.real < -tols))
+    # The energy function decides only where rounding leaves the sign open: every eigenvalue on
+    # the axis lies within its rounding uncertainty of it (not merely within RTOL |lambda|, which
+    # counts a damping ratio below 1e-9 as none, and stays so).
+    rounding = np.maximum(unc, max(floor, np.finfo(float).tiny))
+    undecided = bool(np.all(np.abs(lam.real[on_axis]) <= rounding[on_axis]))
+    by_energy = proven and not resolved and undecided
     if bool(np.any(lam.real > tols)):
         verdict = "unstable"
-    elif resolved or proven:  # the energy function decides where rounding leaves the sign open
+    elif resolved or by_energy:
         verdict = "exponentially stable"
+        defective = False  # a proof of decay leaves no eigenvalue on the axis
     elif defective:
         verdict = "unstable"
     else:
@@ -302,8 +320,8 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
         lyapunov_positive_definite=p_pd,
         eps_range=eps_range,
         eps=eps,
-        energy_positive_definite=bool(e_min > 0.0),
-        energy_decay_ok=bool(d_min > 0.0),
+        energy_positive_definite=energy_pd,
+        energy_decay_ok=decay_pd,
         energy_min_eigenvalue=e_min,
         decay_min_eigenvalue=d_min,
     )
