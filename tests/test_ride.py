@@ -144,9 +144,11 @@ def test_estimate_coupled_is_the_exact_default() -> None:
     named = ride_estimate(SEATED, "D", 3.0, floor=1, decoupling="coupled")
     assert exact.decoupling is None and named.decoupling is None
     assert named.a_w == exact.a_w and named.seat == exact.seat
-    with pytest.warns(tf.DecouplingWarning, match=r"^decoupling='rayleigh' .* differ from the exact ones"):
+    with pytest.warns(tf.DecouplingWarning, match=r"^decoupling='rayleigh' .* differ from the exact ones") as caught:
         rayleigh = ride_estimate(SEATED, "D", 3.0, floor=1, decoupling="rayleigh")
     assert rayleigh.decoupling == "rayleigh" and rayleigh.a_w < 0.2 * exact.a_w
+    # said once, for the finest grid (it was said for every refinement, seven times)
+    assert len([w for w in caught if issubclass(w.category, tf.DecouplingWarning)]) == 1
 
 
 def test_statistical_error_formula() -> None:

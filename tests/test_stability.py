@@ -122,6 +122,9 @@ def test_grounded_damper_on_rigid_mode_marginal():
 def test_eps_validation(paper_model):
     with pytest.raises(ValueError, match="eps"):
         stability(paper_model, eps=-1.0)
+    # eps K past float64: named (it was LAPACK's "Eigenvalues did not converge")
+    with pytest.raises(ValueError, match=r"^eps: 1\.7e\+308 1/s puts the energy matrices P_eps, W\(eps\) beyond float64"):
+        stability(paper_model, eps=1.7e308)
     with pytest.raises(TypeError, match="model"):
         stability("tractor")
 

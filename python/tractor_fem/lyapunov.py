@@ -127,8 +127,11 @@ def energy_matrices(model: SuspensionModel, eps: float) -> tuple[np.ndarray, np.
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
     e = as_float("eps", eps)
     m, b, k = model.mass, model.damping, model.stiffness
-    p = np.block([[k, e * m], [e * m, m]])
-    w = np.block([[e * k, 0.5 * e * b], [0.5 * e * b, b - e * m]])
+    with np.errstate(over="ignore", invalid="ignore"):
+        p = np.block([[k, e * m], [e * m, m]])
+        w = np.block([[e * k, 0.5 * e * b], [0.5 * e * b, b - e * m]])
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(w))):
+        raise ValueError(f"eps: {e:g} 1/s puts the energy matrices P_eps, W(eps) beyond float64 for this model")
     return p, w
 
 
@@ -205,7 +208,10 @@ def _eps_max(model: SuspensionModel) -> float | None:
 
 
 def _both_pd(model: SuspensionModel, eps: float) -> bool:
-    p, w = energy_matrices(model, eps)
+    try:
+        p, w = energy_matrices(model, eps)
+    except ValueError:  # beyond float64 at this weight: not a usable one
+        return False
     return _clearly_positive_definite(p) and _clearly_positive_definite(w)
 
 

@@ -63,7 +63,7 @@ from .comfort import (
 )
 from .comfort import weighting as get_weighting
 from .diagnostics import unstable_mode
-from .errors import ShortRoadWarning, TractorFemWarning, warn_at_caller
+from .errors import DecouplingWarning, ShortRoadWarning, TractorFemWarning, warn_at_caller
 from .frequency import response_psd
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
@@ -552,46 +552,53 @@ def ride_estimate(
     prev_ms: FloatArray | None = None
     prev_rich: FloatArray | None = None
     quad = math.inf
-    for _ in range(max_level + 1):
-        f_all = grid.points()
-        new = ~np.isin(f_all, f)
-        psd = response_psd(
-            model,
-            g0,
-            v,
-            f_all[new],
-            outputs=outputs,
-            inputs=inputs,
-            offsets=None if isinstance(inputs, str) else off,
-            waviness=waviness,
-            band=lo_hi,
-            decoupling=decoupling,
-        )
-        s_new = np.array(psd.S, dtype=np.float64)
-        w_new = w.magnitude(f_all[new]) ** 2
-        s_new[:, 0] *= w_new
-        if fl is not None:
-            s_new[:, 1] *= w_new
-        s_all = np.empty((f_all.size, len(outputs)))
-        s_all[new] = s_new
-        s_all[~new] = s
-        f, s = f_all, s_all
-        ms: FloatArray = np.asarray(np.trapezoid(s, f, axis=0), dtype=np.float64)
-        if prev_ms is not None:
-            rich: FloatArray = ms + (ms - prev_ms) / 3.0  # trapezoidal error ~ h^2
-            if prev_rich is not None:
-                quad = float(np.max(np.abs(rich - prev_rich) / np.maximum(np.abs(rich), 1e-300)))
-                if quad <= 2.0 * rtol:  # a mean square within 2 rtol: the r.m.s. within rtol
-                    ms = rich
-                    break
-            prev_rich = rich
-        prev_ms = ms
-        grid.refine()
-    else:
-        raise ValueError(
-            f"rtol: the frequency grid did not converge to {rtol:g} within max_level = {max_level} refinements "
-            f"(last relative change {quad:.3g})"
-        )
+    # Every refinement solves the new frequencies; a modal decoupling warns of its departure at
+    # each (the figure creeping up as the grid resolves the peak): the last grid's is the one said.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", DecouplingWarning)
+        for _ in range(max_level + 1):
+            f_all = grid.points()
+            new = ~np.isin(f_all, f)
+            psd = response_psd(
+                model,
+                g0,
+                v,
+                f_all[new],
+                outputs=outputs,
+                inputs=inputs,
+                offsets=None if isinstance(inputs, str) else off,
+                waviness=waviness,
+                band=lo_hi,
+                decoupling=decoupling,
+            )
+            s_new = np.array(psd.S, dtype=np.float64)
+            w_new = w.magnitude(f_all[new]) ** 2
+            s_new[:, 0] *= w_new
+            if fl is not None:
+                s_new[:, 1] *= w_new
+            s_all = np.empty((f_all.size, len(outputs)))
+            s_all[new] = s_new
+            s_all[~new] = s
+            f, s = f_all, s_all
+            ms: FloatArray = np.asarray(np.trapezoid(s, f, axis=0), dtype=np.float64)
+            if prev_ms is not None:
+                rich: FloatArray = ms + (ms - prev_ms) / 3.0  # trapezoidal error ~ h^2
+                if prev_rich is not None:
+                    quad = float(np.max(np.abs(rich - prev_rich) / np.maximum(np.abs(rich), 1e-300)))
+                    if quad <= 2.0 * rtol:  # a mean square within 2 rtol: the r.m.s. within rtol
+                        ms = rich
+                        break
+                prev_rich = rich
+            prev_ms = ms
+            grid.refine()
+        else:
+            raise ValueError(
+                f"rtol: the frequency grid did not converge to {rtol:g} within max_level = {max_level} refinements "
+                f"(last relative change {quad:.3g})"
+            )
+    departures = [rec for rec in caught if issubclass(rec.category, DecouplingWarning)]
+    for rec in [rec for rec in caught if not issubclass(rec.category, DecouplingWarning)] + departures[-1:]:
+        warn_at_caller(str(rec.message), rec.category)
     first_travel = 1 + (fl is not None)
     a_w_class = math.sqrt(float(ms[0]))
     sw = s[:, 0].copy()
