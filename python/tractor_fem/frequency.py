@@ -56,6 +56,7 @@ __all__ = [
     "response_psd",
     "rms_from_psd",
     "steady_state",
+    "track_transfer",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -553,6 +554,35 @@ class ResponsePSD:
         return out
 
 
+def track_transfer(
+    model: SuspensionModel,
+    frequencies: Any,
+    speed: float,
+    *,
+    outputs: Any = "x",
+    inputs: Any = "ground",
+    offsets: Any = None,
+    decoupling: str | None = None,
+) -> tuple[FrequencyResponse, ComplexArray]:
+    """The transfer functions ``(n_f, n_out)`` from the height of one track, driven at ``speed``
+    (m/s), to the outputs: ``H = sum_c H_c e^{-i w offset_c / V}`` over the ground contacts
+    (``inputs`` and ``offsets`` as in :func:`response_psd`), with the
+    :class:`FrequencyResponse` they come from."""
+    fr = frequency_response(model, frequencies, inputs=inputs, outputs=outputs, decoupling=decoupling)
+    n_in = len(fr.inputs)
+    if not fr.ground:
+        raise ValueError("inputs: a road PSD needs ground inputs, not forces")
+    if offsets is None:
+        if n_in != 1:
+            raise ValueError(f"offsets: {n_in} contacts need {n_in} offsets (m behind the first contact)")
+        off = np.zeros(1)
+    else:
+        off = as_vector("offsets", np.atleast_1d(np.asarray(offsets)), length=n_in)
+    delay = np.exp(-1j * fr.omega[:, None] * off[None, :] / speed)  # (n_f, n_in)
+    h_total: ComplexArray = np.einsum("foc,fc->fo", fr.H, delay)
+    return fr, h_total
+
+
 def response_psd(
     model: SuspensionModel,
     road: str | float | Road,
@@ -597,19 +627,7 @@ def response_psd(
     if speed is None:
         raise TypeError("speed: expected a speed in m/s")
     v = as_float("speed", speed, positive=True)
-    fr = frequency_response(model, frequencies, inputs=inputs, outputs=outputs, decoupling=decoupling)
-    n_in = len(fr.inputs)
-    if not fr.ground:
-        raise ValueError("inputs: a road PSD needs ground inputs, not forces")
-    if offsets is None:
-        if n_in != 1:
-            raise ValueError(f"offsets: {n_in} contacts need {n_in} offsets (m behind the first contact)")
-        off = np.zeros(1)
-    else:
-        off = as_vector("offsets", np.atleast_1d(np.asarray(offsets)), length=n_in)
-    omega = fr.omega
-    delay = np.exp(-1j * omega[:, None] * off[None, :] / v)  # (n_f, n_in)
-    h_total = np.einsum("foc,fc->fo", fr.H, delay)
+    fr, h_total = track_transfer(model, frequencies, v, outputs=outputs, inputs=inputs, offsets=offsets, decoupling=decoupling)
     n = fr.frequency / v
     inside = (n >= lo_hi[0]) & (n <= lo_hi[1])
     s_z = np.zeros_like(n)

@@ -64,7 +64,7 @@ from .comfort import (
 from .comfort import weighting as get_weighting
 from .diagnostics import unstable_mode
 from .errors import DecouplingWarning, ShortRoadWarning, TractorFemWarning, warn_at_caller
-from .frequency import response_psd
+from .frequency import response_psd, track_transfer
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
 from .road import (
@@ -527,23 +527,22 @@ def ride_estimate(
         lo, hi = rnd.extent
         road_length = hi - lo
         road_period = road_length / v
-        if rnd._uniform and rnd.heights[-1] == rnd.heights[0]:  # one period of a uniform grid, as generated
+        own_band = lo_hi == rnd.band
+        if rnd.has_lines:
             n_lines, p_lines = rnd.lines()
-            if lo_hi != rnd.band:  # a narrower band: the lines inside it
+            if not own_band:  # a narrower band: the lines inside it
                 inside = (n_lines >= lo_hi[0]) & (n_lines <= lo_hi[1])
                 n_lines, p_lines = n_lines[inside], p_lines[inside]
             keep = p_lines > 0.0
             n_lines, p_lines = n_lines[keep], p_lines[keep]
             # the interpolation's loss, divided out where the line spacing alone is judged
             road_lines = n_lines, p_lines, np.sinc(n_lines * rnd._dx) ** 4
-            own_band = lo_hi == rnd.band
     inputs, off = _influence(model, influence, offsets, wheelbase)
     pairs = _pairs(suspension, model)
     outputs: list[Any] = [("a", c)] + ([("a", fl)] if fl is not None else []) + [("deflection", i, j) for i, j in pairs]
     f_lo, f_hi = lo_hi[0] * v, lo_hi[1] * v
-    poles = [complex(p) for p in _poles(model)]
-    if decoupling is not None:
-        poles.extend(_resonances(model, decoupling))
+    resonances = _resonances(model, decoupling)  # of the system solved: the warning's
+    poles = resonances if decoupling is None else [complex(p) for p in _poles(model)] + resonances
     spread = float(np.max(off) - np.min(off))
     period = v / spread if spread > 0.0 else None
     grid = _Grid(f_lo, f_hi, poles, period)
@@ -608,7 +607,7 @@ def ride_estimate(
     if road_lines is not None:
         ms_class = ms
         n_k, power, loss = road_lines
-        f, p = n_k * v, _line_powers(model, g0, waviness, v, n_k, power, outputs, inputs, off, decoupling, w, fl is not None)
+        f, p = n_k * v, _line_powers(model, v, n_k, power, outputs, inputs, off, decoupling, w, fl is not None)
         ms = np.sum(p, axis=0)
         spacing = v / road_length
         sw = p[:, 0] / spacing  # the line powers over their spacing: a PSD whose sum times the spacing is a_w^2
@@ -619,7 +618,6 @@ def ride_estimate(
         names = ["a_w"] + (["a_w_floor"] if fl is not None else []) + [f"the travel x{i} - x{j}" for i, j in pairs]
         sparse = np.sum(p / loss[:, None], axis=0)  # the lines as generated, before the interpolation's loss
         variance = float(np.sum(power / loss)) / iso8608_variance(g0, waviness, lo_hi) - 1.0 if own_band else 0.0
-        resonances = _resonances(model, decoupling)
         _check_road_length(sparse, ms_class, names, road_length, v, resonances, (f_lo, f_hi), variance, math.sqrt(float(ms[0])))
     a_w = math.sqrt(float(ms[0]))
     a_floor = math.sqrt(float(ms[1])) if fl is not None else None
@@ -669,8 +667,6 @@ _LINES_PER_CALL = 1 << 15
 
 def _line_powers(
     model: SuspensionModel,
-    g0: float,
-    waviness: float,
     v: float,
     n: FloatArray,
     power: FloatArray,
@@ -688,19 +684,16 @@ def _line_powers(
     for i in range(0, n.size, _LINES_PER_CALL):
         part = slice(i, i + _LINES_PER_CALL)
         f = n[part] * v
-        psd = response_psd(
+        _, h = track_transfer(
             model,
-            g0,
-            v,
             f,
+            v,
             outputs=outputs,
             inputs=inputs,
             offsets=None if isinstance(inputs, str) else offsets,
-            waviness=waviness,
-            band=(0.5 * float(n[part][0]), 2.0 * float(n[part][-1])),
             decoupling=decoupling,
         )
-        gain = np.abs(np.asarray(psd.H)) ** 2
+        gain = np.abs(h) ** 2
         gain *= power[part, None]
         weight = w.magnitude(f) ** 2
         gain[:, 0] *= weight
@@ -742,8 +735,6 @@ def _check_road_length(
     worst = int(np.argmax(np.abs(dev)))
     if not abs(float(dev[worst])) > ROAD_RTOL:
         return
-    narrow = _narrowest(poles, band[0], band[1])
-    why, need = "resolve the response", ""
     if abs(variance) > 1e-9:
         warn_at_caller(
             f"road: its height variance is {100.0 * variance:+.3g} % off its class's G_d(n0) over the band (a profile not "
@@ -752,6 +743,8 @@ def _check_road_length(
             ShortRoadWarning,
         )
         return
+    narrow = _narrowest(poles, band[0], band[1])
+    why, need = "resolve the response", ""
     if narrow is not None:
         why = f"resolve the resonance at {narrow[0]:.3g} Hz ({2.0 * narrow[1]:.3g} Hz wide at half power)"
         need = f"; a road of at least {_length_for(v, narrow[1], ROAD_RTOL):.4g} m rides as its class (ride.resolving_length)"

@@ -377,6 +377,12 @@ class RandomProfile(SampledProfile):
         """``int_band G_d dn`` (m^2): the exact mean square of the samples over the full length."""
         return iso8608_variance(self.g0, self.waviness, self.band)
 
+    @property
+    def has_lines(self) -> bool:
+        """Whether the samples are one period of a uniform grid (the last repeats the first), as
+        generated: a profile with :meth:`lines`."""
+        return self._uniform and self.heights.size > 2 and bool(self.heights[-1] == self.heights[0])
+
     def lines(self, band: tuple[float, float] | None = None) -> tuple[FloatArray, FloatArray]:
         """The spectral lines of the profile as it is driven, repeated with period L (its length).
 
@@ -391,7 +397,7 @@ class RandomProfile(SampledProfile):
         lo, hi = self.band if band is None else as_band("band", band)
         h = self.heights
         n_samples = h.size - 1
-        if not self._uniform or n_samples < 2 or h[-1] != h[0]:
+        if not self.has_lines:
             raise ValueError("road: the profile's lines need a uniform, periodic sample grid, as generate_iso8608 makes it")
         import scipy.fft  # type: ignore[import-untyped, unused-ignore]
 
