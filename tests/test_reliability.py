@@ -1348,3 +1348,29 @@ def test_a_streamed_table_under_a_file_is_refused_by_name(tmp_path):
     with pytest.raises(ValueError, match=r"^to\[0\]: .*afile' is a file, not a folder$"):  # was FileExistsError
         tf.stream_sweep({"k1": [5000.0]}, target, t_span=(0, 1), n_elements=50, initial=B0)
     assert blocker.read_text() == "x"
+
+
+def _in_a_forked_child(n: int) -> list[float]:
+    x0 = (np.array([0.1, 0.0]), np.zeros(2))
+    out = []
+    for decoupling in ("rayleigh", "coupled"):
+        r = tf.free_response(tf.SuspensionModel.paper(), (0.0, 5.0), n, initial=x0, decoupling=decoupling)
+        out += [float(r.x[-1, 0]), float(r.a[n // 2, 1])]
+    return out
+
+
+@pytest.mark.skipif(sys.platform != "linux", reason="the fork start method")
+@pytest.mark.filterwarnings("ignore:.*multi-threaded.*:DeprecationWarning")  # Python 3.12+ on fork after threads
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")
+def test_a_child_forked_after_a_parallel_solve_solves_too():
+    # A child forked after the parent's solves ran on rayon's global pool inherits that pool
+    # without its threads: its first parallel solve waited forever (multiprocessing or
+    # ProcessPoolExecutor with "fork", Linux's default before Python 3.14). The child now runs on
+    # its own pool, with the same results (they do not depend on the threads).
+    import multiprocessing
+
+    n = 200_000  # above the core's threshold for parallel work
+    here = _in_a_forked_child(n)
+    with multiprocessing.get_context("fork").Pool(1) as pool:
+        there = pool.apply_async(_in_a_forked_child, (n,)).get(timeout=120)
+    assert there == here

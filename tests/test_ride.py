@@ -28,6 +28,11 @@ from tractor_fem.seat import SeatParameters, add_seat
 # meshes of convergence fits; the predicted-error warning itself is tested in test_error_bounds.py.
 pytestmark = pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")
 
+# A day on a periodic road too short to ride as its class says so (ShortRoadWarning, tested in
+# test_a_day_on_a_short_road_says_what_its_estimate_says); the tests of the day's own machinery
+# ride such roads on purpose, to be quick, and compare with that road's own figures.
+short_road_day = pytest.mark.filterwarnings("ignore::tractor_fem.errors.ShortRoadWarning")
+
 
 def quad_oracle(model: tf.SuspensionModel, coordinate: int, g0: float, v: float, weighting: str = "Wk") -> float:
     """a_w^2 by adaptive quadrature, the transfer function solved directly from M, B, K (r = 1)."""
@@ -277,6 +282,7 @@ def test_periodic_ground_repeats_the_profile() -> None:
 
 
 @pytest.mark.filterwarnings("ignore::tractor_fem.errors.DecouplingWarning")  # a modal decoupling on request
+@short_road_day
 @pytest.mark.parametrize("decoupling", ["coupled", "rayleigh"])
 def test_chunked_day_reproduces_one_solve(decoupling: str) -> None:
     ground = _periodic("D", 3.0, 100.0, 5)
@@ -386,6 +392,7 @@ def _budget(speed: float, est: tf.ride.RideEstimate, transient: float) -> float:
     return digital_bias + mesh + transient + 1e-6
 
 
+@short_road_day
 def test_default_day_is_exact() -> None:
     # The paper's model with the typical seat on a class-D road at 3 m/s, the road 1500 m long:
     # over a whole period T_p = 500 s there is no statistical error, and the default day (exact
@@ -424,7 +431,7 @@ def test_an_estimate_of_a_road_is_the_ride_on_that_road() -> None:
         r"resolve the resonance at 0\.402 Hz \(0\.00198 Hz wide at half power\): a_w on this road is 0\.3571 m/s\^2 "
         r"against 0\.4659 on its class's continuous spectrum \(-23\.3 %; the travel x0 - x1: -25\.\d %\); "
         r"a road of at least 2549 m rides as its class \(ride\.resolving_length\)$",
-    ):
+    ) as est_said:
         est = ride_estimate(SEATED, road)
     cls = ride_estimate(SEATED, "D", speed)
     assert est.a_w_class == cls.a_w == cls.a_w_class
@@ -437,10 +444,52 @@ def test_an_estimate_of_a_road_is_the_ride_on_that_road() -> None:
     np.testing.assert_allclose(np.diff(est.frequency), speed / length, rtol=1e-9)
     assert float(np.sum(est.weighted_psd)) * speed / length == pytest.approx(est.a_w**2, rel=1e-12)
     assert est.quadrature_error == 0.0
-    # the day over one whole period (no statistical error) measures the road's figure
-    day = ride_day(SEATED, ground, length / speed)
+    # the day over one whole period (no statistical error) measures the road's figure, and says
+    # what the estimate says of the road
+    with pytest.warns(tf.ShortRoadWarning) as day_said:
+        day = ride_day(SEATED, ground, length / speed)
+    assert [str(w.message) for w in day_said if w.category is tf.ShortRoadWarning] == [
+        str(w.message) for w in est_said if w.category is tf.ShortRoadWarning
+    ]
     assert day.metrics.a_w == pytest.approx(est.a_w, rel=3 * _budget(speed, cls, day.transient_fraction))
     assert abs(day.metrics.a_w / cls.a_w - 1.0) > 0.2
+
+
+def test_a_day_on_a_short_road_says_what_its_estimate_says() -> None:
+    # A PeriodicGround of a generated road drives the road's lines: ride_day gives the
+    # estimate's ShortRoadWarning where they are too sparse (the message is checked against the
+    # estimate's in test_an_estimate_of_a_road_is_the_ride_on_that_road). A road long enough, a
+    # ground repeated with another period than its road's and a road with a bump on it (neither
+    # is the sum over the road's lines) are not judged by it.
+    import warnings
+
+    short = Road.iso8608("D", speed=3.0, length=600.0, seed=4)
+    with pytest.warns(tf.ShortRoadWarning, match=r"^road: a road of 600 m repeats every 200 s at 3 m/s"):
+        ride_day(SEATED, PeriodicGround.of(short), 2.0, warmup=0.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", tf.ShortRoadWarning)
+        ride_day(SEATED, PeriodicGround.of(Road.iso8608("D", speed=3.0, length=3000.0, seed=4)), 2.0, warmup=0.0)
+        ride_day(SEATED, PeriodicGround(short, 150.0), 2.0, warmup=0.0)
+        bumped = short + Road.bump(at=30.0, length=0.5, height=0.02, speed=3.0)
+        ride_day(SEATED, PeriodicGround(bumped, 200.0), 2.0, warmup=0.0)
+    # two contacts on the short road: the estimate with the same offsets judges it
+    with pytest.warns(tf.ShortRoadWarning, match=r"^road: a road of 600 m"):
+        ride_day(tf.SuspensionModel.paper(), PeriodicGround.of(short), 2.0, warmup=0.0, influence=np.eye(2), offsets=(0.0, 2.5))
+
+
+def test_sweep_warnings_from_other_processes_reach_the_table() -> None:
+    # The cases of a sweep run in other processes: their warnings used to be lost there. Each
+    # case's go in its row, and one SweepWarning names the first.
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    said = r"^2 of 2 cases raised warnings \(case 0: decoupling='rayleigh'"
+    spawn = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=2, mp_context=spawn) as ex, pytest.warns(tf.SweepWarning, match=said):
+        res = ride_sweep({"k1": [6000.0, 9000.0]}, speeds=[3.0], decoupling="rayleigh", executor=ex, cases_per_task=1)
+    assert all(w.startswith("decoupling='rayleigh'") for w in res.table.warning)
+    quiet = ride_sweep({"k1": [6000.0]}, speeds=[3.0])
+    assert quiet.table.warning.iloc[0] == ""
 
 
 def test_an_estimate_of_a_road_keeps_to_what_the_road_holds() -> None:
@@ -537,6 +586,7 @@ def test_a_road_of_the_resolving_length_rides_as_its_class() -> None:
         ride_sweep({"k1": [6000.0]}, road_class="D", speeds=[3.0], method="time", road_length=50.0)
 
 
+@short_road_day
 @pytest.mark.parametrize(("road_class", "speed", "seed"), [("E", 3.0, 1), ("E", 15.0, 2)])
 def test_default_day_does_not_depend_on_the_start(road_class: str, speed: float, seed: int) -> None:
     # A periodic road repeats every T_p: a day warmed up whole periods longer measures the same
@@ -574,14 +624,19 @@ def test_default_warmup_from_the_slowest_mode() -> None:
     assert day.warmup == 3600.0 and day.transient_fraction == 1.0
 
 
+@short_road_day
 def test_sweep_in_time_is_the_exact_default_day() -> None:
-    res = ride_sweep({}, road_class="D", speeds=[3.0], seat=True, method="time", duration=20.0, road_length=600.0)
+    # the road of 600 m is too short for the seat's slowest mode: the case says so in its row
+    with pytest.warns(tf.SweepWarning, match=r"^1 of 1 cases raised warnings \(case 0: road: a road of 600 m repeats"):
+        res = ride_sweep({}, road_class="D", speeds=[3.0], seat=True, method="time", duration=20.0, road_length=600.0)
+    assert res.table.warning.iloc[0].startswith("road: a road of 600 m repeats every 200 s at 3 m/s")
     road = PeriodicGround.of(Road.iso8608("D", speed=3.0, length=600.0, seed=0))
     day = ride_day(SEATED, road, 20.0, floor=1, exposure_time=8 * 3600.0)
     assert float(res.table.a_w.iloc[0]) == day.metrics.a_w
     assert float(res.table.a8.iloc[0]) == day.exposure.a8
 
 
+@short_road_day
 def test_kept_histories_that_cannot_fit_are_refused_first(monkeypatch: pytest.MonkeyPatch) -> None:
     import tractor_fem._validation as validation
 
@@ -595,6 +650,7 @@ def test_kept_histories_that_cannot_fit_are_refused_first(monkeypatch: pytest.Mo
         ride_day(SEATED, ground, 604800.0, warmup=0.0, keep_histories=True)
 
 
+@short_road_day
 def test_day_bad_input() -> None:
     ground = _periodic("D", 3.0, 100.0, 5)
     with pytest.raises(ValueError, match="^elements_per_second: 150 Hz is at or below twice"):
@@ -940,6 +996,7 @@ def test_ride_arguments_are_named_as_the_caller_gave_them() -> None:
         ride_sweep({}, seat=True, seat_on=5, speeds=[3.0])
 
 
+@short_road_day
 @pytest.mark.parametrize(("duration", "segment"), [(5.0, 4096), (20.0, 16384), (1.2, 1024)])
 def test_a_short_ride_has_the_spectrum_its_record_allows(duration: float, segment: int) -> None:
     # Before, the Welch segment was 2^14 samples whatever the record: a ride shorter than 16.4 s

@@ -63,13 +63,14 @@ from .comfort import (
 )
 from .comfort import weighting as get_weighting
 from .diagnostics import unstable_mode
-from .errors import DecouplingWarning, ShortRoadWarning, TractorFemWarning, warn_at_caller
+from .errors import DecouplingWarning, ShortRoadWarning, SingularSystemError, TractorFemWarning, warn_at_caller
 from .frequency import response_psd, track_transfer
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
 from .road import (
     ISO8608_BAND,
     ConstantSpeed,
+    RandomProfile,
     Road,
     as_band,
     as_ground_input,
@@ -78,6 +79,8 @@ from .road import (
     iso8608_variance,
 )
 from .seat import SeatParameters, add_seat
+from .sweep.capture import capture_warnings
+from .sweep.results import SweepWarning, summary
 
 __all__ = [
     "PeriodicGround",
@@ -782,6 +785,67 @@ def _davenport_peak(sigma: float, nu0: float, t: float) -> float:
 # Time domain: a working day in chunks
 
 
+def _generated_road(ground: Any) -> Road | None:
+    """The generated road that ``ground`` repeats, when it is a :class:`PeriodicGround` of a
+    random road alone, at constant speed, with its own period ``L / V``: a ground whose
+    steady-state response is the sum over the road's lines (:meth:`RandomProfile.lines`).
+    None for any other ground."""
+    if not isinstance(ground, PeriodicGround):
+        return None
+    road = ground.base
+    if not (isinstance(road, Road) and isinstance(road.speed, ConstantSpeed) and isinstance(road.profile, RandomProfile)):
+        return None
+    lo, hi = road.profile.extent
+    own = (hi - lo) / road.speed.value
+    if not road.profile.has_lines or abs(ground.period - own) > 1e-12 * own:
+        return None
+    return road
+
+
+def _check_periodic_road(
+    model: SuspensionModel,
+    ground: Any,
+    coordinate: int,
+    floor: int | None,
+    weighting: Weighting,
+    influence: Any,
+    offsets: Any,
+    wheelbase: float | None,
+    suspension: Any,
+    decoupling: str,
+    tau: float,
+) -> None:
+    """:func:`ride_day`'s :class:`~tractor_fem.errors.ShortRoadWarning`: a
+    :class:`PeriodicGround` of a generated road drives its lines, ``V / L`` apart, and a day on
+    it rides as its class only where they resolve every resonance. The figures are those of
+    :func:`ride_estimate` of the road (its line sums against its class's continuous spectrum),
+    for the outputs the day measures; the estimate's other warnings are the day's to give."""
+    road = _generated_road(ground)
+    if road is None:
+        return
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            ride_estimate(
+                model,
+                road,
+                coordinate=coordinate,
+                floor=floor,
+                weighting=weighting,
+                influence=influence,
+                offsets=offsets,
+                wheelbase=wheelbase,
+                suspension=suspension,
+                decoupling=None if decoupling == "coupled" else decoupling,
+                tau=tau,
+            )
+        except SingularSystemError:
+            return  # an undamped resonance: the class's a_w is unbounded, and no length rides as it
+    for rec in caught:
+        if issubclass(rec.category, ShortRoadWarning):
+            warn_at_caller(str(rec.message), rec.category)
+
+
 @dataclass(frozen=True, eq=False)
 class PeriodicGround:
     """A ground input repeated with period ``period`` (s): ``z(t) = base(t0 + (t - t0) mod T)``.
@@ -1132,6 +1196,7 @@ def ride_day(
         rmat = r
         ground = (r, contact_inputs(road, off))
     inputs = [road] if isinstance(r, str) else ground[1]
+    _check_periodic_road(model, road, c, fl, w, influence, offsets, wheelbase, suspension, decoupling, tau)
     n_warm = round(t_warm * fs)
     n_meas = round(t_meas * fs)
     if abs(n_warm - t_warm * fs) > 1e-6 * max(1.0, t_warm * fs) or abs(n_meas - t_meas * fs) > 1e-6 * t_meas * fs:
@@ -1279,8 +1344,10 @@ class RideSweep:
     ``speed`` (m/s), then ``a_w`` (m/s^2), ``vdv`` (m/s^1.75, for the exposure time), ``a8``
     (m/s^2), ``mtvv`` (m/s^2), ``seat`` (SEAT %, NaN without a seat), ``travel_peak`` (m, the
     largest expected travel of the suspension links), ``time_to_action_h`` (h of exposure to
-    reach the A(8) action value) and ``verdict``. ``method`` "frequency" or "time"; ``runner``
-    names the executor used; ``elapsed`` (s).
+    reach the A(8) action value), ``verdict`` and ``warning`` (the warnings the case raised,
+    ``""`` for none; :func:`ride_sweep` gives one :class:`~tractor_fem.SweepWarning` for
+    them all). ``method`` "frequency" or "time"; ``runner`` names the executor used;
+    ``elapsed`` (s).
     """
 
     table: Any
@@ -1463,7 +1530,15 @@ def _ride_case(spec: dict[str, Any]) -> dict[str, Any]:
 
 
 def _ride_cases(specs: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [_ride_case(s) for s in specs]
+    """The rows of ``specs``, each with the warnings its case raised in its ``warning`` column
+    (captured here, in whatever process runs the cases, and given once by :func:`ride_sweep`)."""
+    rows = []
+    for spec in specs:
+        with capture_warnings() as notes:
+            row = _ride_case(spec)
+        row["warning"] = "; ".join(dict.fromkeys(notes))
+        rows.append(row)
+    return rows
 
 
 def _as_list(name: str, value: Any) -> list[Any]:
@@ -1517,7 +1592,9 @@ def ride_sweep(
     "coupled"); "rayleigh" or "diagonal" ask for a modal approximation, for comparison only
     (the paper's "rayleigh" is far off: see :func:`ride_day`). ``executor``: None (in this
     process), a :class:`concurrent.futures.Executor` or a ``dask.distributed.Client``; tasks of
-    ``cases_per_task`` cases each.
+    ``cases_per_task`` cases each. The warnings of a case, in whatever process it ran (a road too
+    short for its resonances, a modal decoupling's departure), go in its ``warning`` column, and
+    one :class:`~tractor_fem.SweepWarning` names the first.
     """
     import pandas as pd  # type: ignore[import-untyped, unused-ignore]
 
@@ -1592,5 +1669,8 @@ def ride_sweep(
         rows = [row for fut in futures for row in fut.result()]
         runner = f"{type(executor).__module__.split('.')[0]}:{type(executor).__name__}"
     elapsed = time.perf_counter() - started
-    table = pd.DataFrame(rows, columns=[*names, "road_class", "speed", *_METRICS])
+    table = pd.DataFrame(rows, columns=[*names, "road_class", "speed", *_METRICS, "warning"])
+    warned = [i for i, row in enumerate(rows) if row["warning"]]
+    if warned:
+        warnings.warn(summary(len(warned), len(rows), warned[0], rows[warned[0]]["warning"]), SweepWarning, stacklevel=2)
     return RideSweep(table=table, parameters=names, method=method, runner=runner, elapsed=elapsed)

@@ -478,20 +478,25 @@ def _drive(cfg: RideConfig) -> tuple[Road, RideEstimate | None, RideDay]:
             if issubclass(w.category, ShortRoadWarning):
                 text = f"{cfg.path}: {'road' if cfg.length is None else 'road.length'}: {text.removeprefix('road: ')}"
             warnings.warn(text, w.category, stacklevel=2)
-    day = ride_day(
-        cfg.model,
-        ground,
-        cfg.duration,
-        coordinate=cfg.coordinate,
-        floor=cfg.floor,
-        weighting=cfg.weighting,
-        exposure_time=cfg.exposure_time,
-        elements_per_second=cfg.elements_per_second,
-        chunk_seconds=cfg.chunk_seconds,
-        warmup=cfg.warmup,
-        decoupling=cfg.decoupling,
-        limits=cfg.limits,
-    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        day = ride_day(
+            cfg.model,
+            ground,
+            cfg.duration,
+            coordinate=cfg.coordinate,
+            floor=cfg.floor,
+            weighting=cfg.weighting,
+            exposure_time=cfg.exposure_time,
+            elements_per_second=cfg.elements_per_second,
+            chunk_seconds=cfg.chunk_seconds,
+            warmup=cfg.warmup,
+            decoupling=cfg.decoupling,
+            limits=cfg.limits,
+        )
+    for w in caught:  # the day's own short-road warning repeats the estimate's, said above with its key
+        if not issubclass(w.category, ShortRoadWarning):
+            warnings.warn(str(w.message), w.category, stacklevel=2)
     return road, estimate, day
 
 

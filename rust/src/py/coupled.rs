@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyList;
 
 use super::errors::{guarded, slice, zeros};
+use super::pool::detach;
 use super::types::{
     node_slice, ArrayConditions, ConditionKind, CoupledOptions, CoupledReport, Mesh,
 };
@@ -217,7 +218,7 @@ pub fn solve_coupled<'py>(
             Some(1) => super::modal::pool_of(1)?,
             _ => pool,
         };
-        let report = py.detach(|| -> Result<_, CoreError> {
+        let report = detach(py, || -> Result<_, CoreError> {
             let parallel = threads != Some(1);
             let run = || -> Result<_, CoreError> {
                 // With the rates recovered, their finiteness shows the solution's (see
@@ -314,7 +315,7 @@ pub fn solve_coupled_batch<'py>(
             .checked_mul((sys.n_elements + 1).saturating_mul(dof))
             .ok_or(CoreError::Memory { bytes: usize::MAX })?;
         let (method, residual) = (options.core_method(), options.check_residual());
-        let (x, results) = py.detach(|| -> Result<_, CoreError> {
+        let (x, results) = detach(py, || -> Result<_, CoreError> {
             let mut x = try_zeroed(total)?;
             let r = crate::coupled::solve_coupled_batch(
                 &sys,

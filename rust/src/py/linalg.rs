@@ -10,6 +10,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use super::errors::{guarded, slice, zeros, zeros_2d};
+use super::pool::detach;
 use super::types::TridiagonalMethod;
 use crate::assembly::{
     condensed_element, element_matrix as core_element_matrix, ModalCoefficients,
@@ -47,7 +48,7 @@ pub fn solve_tridiagonal<'py>(
             TridiagonalMethod::Thomas => true,
             TridiagonalMethod::Pivoted => false,
         };
-        let (x, res) = py.detach(|| -> Result<_, CoreError> {
+        let (x, res) = detach(py, || -> Result<_, CoreError> {
             let x = if thomas {
                 tridiagonal::solve_thomas(l, d, u, r)?
             } else {
@@ -160,7 +161,7 @@ pub fn superpose<'py>(
         // SAFETY: the array was just created here and is not visible to Python yet, so no one
         // else reads or writes it while the GIL is released.
         let out_s = unsafe { out.as_slice_mut()? };
-        let finite = py.detach(|| core_superpose(a_s, layout, n, w_s, q, p, out_s))?;
+        let finite = detach(py, || core_superpose(a_s, layout, n, w_s, q, p, out_s))?;
         Ok((out, finite))
     })
 }
@@ -194,7 +195,9 @@ pub fn superpose_planes<'py>(
         let out = zeros_2d(py, p, n)?;
         // SAFETY: the array was just created here and is not visible to Python yet.
         let out_s = unsafe { out.as_slice_mut()? };
-        let finite = py.detach(|| crate::superpose::superpose_planes(&rows, w_s, p, out_s))?;
+        let finite = detach(py, || {
+            crate::superpose::superpose_planes(&rows, w_s, p, out_s)
+        })?;
         Ok((out, finite))
     })
 }
@@ -218,7 +221,7 @@ pub fn node_times<'py>(
         let arr = zeros(py, n_nodes)?;
         // SAFETY: the array was just created here and is not visible to Python yet.
         let t = unsafe { arr.as_slice_mut()? };
-        py.detach(|| {
+        detach(py, || {
             use rayon::prelude::*;
             const BLOCK: usize = 1 << 16;
             t.par_chunks_mut(BLOCK)
@@ -252,7 +255,7 @@ pub fn gauss_times<'py>(
         )?;
         // SAFETY: the array was just created here and is not visible to Python yet.
         let out = unsafe { arr.as_slice_mut()? };
-        py.detach(|| {
+        detach(py, || {
             use rayon::prelude::*;
             const BLOCK: usize = 1 << 14;
             out.par_chunks_mut(BLOCK * q)
@@ -299,7 +302,7 @@ pub fn all_finite<'py>(py: Python<'py>, a: PyReadonlyArrayDyn<'py, f64>) -> PyRe
         let a = a
             .as_slice()
             .map_err(|_| PyValueError::new_err("a: must be a contiguous float64 array"))?;
-        Ok(py.detach(|| crate::passes::all_finite(a)))
+        Ok(detach(py, || crate::passes::all_finite(a)))
     })
 }
 
@@ -320,7 +323,7 @@ pub fn stack_rows<'py>(
         let out = zeros_2d(py, rows.len(), n)?;
         // SAFETY: the array was just created here and is not visible to Python yet.
         let out_s = unsafe { out.as_slice_mut()? };
-        let finite = py.detach(|| crate::passes::stack_rows(&rows, out_s))?;
+        let finite = detach(py, || crate::passes::stack_rows(&rows, out_s))?;
         Ok((out, finite))
     })
 }
@@ -356,7 +359,9 @@ pub fn deflections<'py>(
         let ground = zeros_2d(py, r, contacts.len())?;
         // SAFETY: both arrays were just created here and are not visible to Python yet.
         let (b_s, g_s) = unsafe { (between.as_slice_mut()?, ground.as_slice_mut()?) };
-        py.detach(|| crate::passes::deflections(x_s, d, &pairs, in_s, &contacts, b_s, g_s))?;
+        detach(py, || {
+            crate::passes::deflections(x_s, d, &pairs, in_s, &contacts, b_s, g_s)
+        })?;
         Ok((between, ground))
     })
 }

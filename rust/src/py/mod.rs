@@ -11,6 +11,7 @@ mod coupled;
 mod errors;
 mod linalg;
 mod modal;
+mod pool;
 mod types;
 
 /// The numerical core of tractor_fem (private; import from `tractor_fem`).

@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyList;
 
 use super::errors::{guarded, slice, zeros};
+use super::pool::detach;
 use super::types::{
     modal_conditions, node_slice, ArrayConditions, Conditions, Mesh, ModalReport, Options,
 };
@@ -104,7 +105,7 @@ pub fn solve_modal<'py>(
                 acc.as_ref().map(|x| x.as_slice_mut()).transpose()?,
             )
         };
-        let report = py.detach(|| -> Result<_, CoreError> {
+        let report = detach(py, || -> Result<_, CoreError> {
             let mut run = || {
                 solve_modal_into(
                     &sys,
@@ -230,7 +231,7 @@ pub fn solve_modal_batch<'py>(
                 "load_inputs_gauss, load_weights: give both (load_inputs_nodal with them), or none",
             )),
         };
-        let results = py.detach(|| {
+        let results = detach(py, || {
             solve_batch(
                 &items,
                 core_mesh,
