@@ -35,7 +35,10 @@ ROUNDS = {"rounds": 3, "iterations": 1, "warmup_rounds": 0}
 
 
 def _road() -> PeriodicGround:
-    return PeriodicGround.of(Road.iso8608("D", speed=SPEED, length=600.0, seed=1))
+    # the default length for the model and speed (2549 m), which rides as its class: ride_day
+    # checks that it does (a ShortRoadWarning otherwise), and that check is part of its time
+    length = tf.ride.default_road_length(MODEL, SPEED)
+    return PeriodicGround.of(Road.iso8608("D", speed=SPEED, length=length, seed=1))
 
 
 def _record(benchmark: Any, n: int) -> None:

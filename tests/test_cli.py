@@ -496,3 +496,21 @@ def test_endless_and_huge_files_are_refused_unread(tmp_path):
         assert res.returncode == 2 and res.stderr == f"error: {path}: file: larger than 8 MiB; not a configuration file\n", (
             res.stderr
         )
+
+
+def test_a_numerical_failure_exits_1_with_one_line_and_no_folder(tmp_path, capsys):
+    # An undamped model's ride has an unbounded class estimate: SingularSystemError, which is a
+    # LinAlgError and so a ValueError; it was caught as a bad file (exit 2). The documented status
+    # of a numerical failure is 1.
+    from tractor_fem import cli
+
+    cfg = tmp_path / "undamped.toml"
+    cfg.write_text(
+        '[model]\nmass = [[100.0]]\nstiffness = [[10000.0]]\ndamping = [[0.0]]\n[road]\nclass = "D"\nspeed = 3.0\n'
+        "length = 200.0\n[ride]\nduration = 10.0\nwarmup = 0.0\n"
+    )
+    out = tmp_path / "report"
+    assert cli.main(["ride", str(cfg), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: frequencies: K - w^2 M + i w B is singular at f = 1.59155 Hz") and err.count("\n") == 1
+    assert not out.exists()

@@ -17,6 +17,7 @@ from tractor_fem.frequency import (
     response_psd,
     rms_from_psd,
     steady_state,
+    track_transfer,
 )
 from tractor_fem.road import ISO8608_BAND, Road, iso8608_psd, iso8608_variance
 
@@ -400,6 +401,16 @@ def test_response_psd_from_a_generated_road_uses_its_band_and_speed():
         response_psd(model, road, None, f, waviness=2.0)
     # a G_d(n0) takes ISO 8608's waviness 2 by default
     np.testing.assert_array_equal(response_psd(model, 300e-6, 2.0, f).S, response_psd(model, 300e-6, 2.0, f, waviness=2.0).S)
+    # a band narrows the road's own: the road has nothing outside its band, which a wider band
+    # put back (S_z of the class where the road has none, a_w 58 % high on a quarter car)
+    np.testing.assert_array_equal(response_psd(model, road, None, f, band=ISO8608_BAND).S_z, a.S_z)
+    narrow = response_psd(model, road, None, f, band=(0.011, 1.0))
+    np.testing.assert_array_equal(narrow.S_z, np.where(f / 2.0 <= 1.0, a.S_z, 0.0))
+    with pytest.raises(ValueError, match=r"^band: 2\.5-2\.83 cycles/m does not overlap the road's band 0\.05-2 cycles/m"):
+        response_psd(model, road, None, f, band=(2.5, 2.83))
+    for bad in (0.0, -1.0, math.nan):
+        with pytest.raises(ValueError, match=r"^speed: must be"):
+            track_transfer(model, f, bad)
 
 
 def test_rms_from_psd_against_the_white_noise_closed_form():

@@ -681,6 +681,15 @@ def test_day_bad_input() -> None:
     short = Road.iso8608("D", speed=3.0, length=300.0, seed=5)  # 100 s of road, less than the default warm-up
     with pytest.raises(ValueError, match="^warmup: the default warm-up of 738.541 s and the duration run past the road"):
         ride_day(SEATED, short, 10.0)
+    # a given warm-up: the road is named, before any chunk is solved (it was forced_response's
+    # 'ground', for the first chunk that ran past it)
+    with pytest.raises(ValueError, match=r"^road: the warm-up of 0 s and the duration of 200 s run past it \(the road profile "
+                       r"reaches s = 300 m \(t = 100 s at this speed\) but the contact is driven to s = 600 m"):  # fmt: skip
+        ride_day(SEATED, short, 200.0, warmup=0.0)
+    # an unknown weighting names the argument (it said 'name:')
+    for call in (lambda: ride_day(SEATED, ground, 10.0, weighting="wk"), lambda: ride_estimate(SEATED, "D", 3.0, weighting="wk")):
+        with pytest.raises(ValueError, match=r"^weighting: unknown weighting 'wk'; known: Wk, Wd"):
+            call()
     with pytest.raises(ValueError, match="Wk"):
         ride_day(SEATED, ground, 10.0, weighting="W?")
     with pytest.raises(TypeError, match="^road"):

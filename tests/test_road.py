@@ -184,6 +184,22 @@ def test_speed_history_distance_and_inverse():
     )
     with pytest.raises(ValueError, match="^t: 13.0 s is outside the speed history"):
         prof.displacement(np.array([13.0]))
+    # braking to a near stop: v(t)^2 at the segment's end is 1e-18, below the rounding of the
+    # distance there; its square root was taken of a negative number (math domain error)
+    braking = SpeedHistory(np.array([0.0, 2.7]), np.array([1.0, 1e-9]))
+    end = float(braking.travelled(np.array([2.7]))[0])
+    for d in np.linspace(0.0, end, 2001):
+        t_d = braking.time_at(float(d))
+        # the time of a distance near the stop is as uncertain as the distance's rounding over
+        # the speed there: 1.35 m * 2.2e-16 / 1e-9 m/s = 3e-7 s
+        assert 0.0 <= t_d <= 2.7 + 1e-6
+        assert braking.travelled(np.array([min(t_d, 2.7)]))[0] == pytest.approx(d, abs=1e-12)
+    reach = 0.5 * (1.0 + 1e-9) * 2.7  # a profile that ends where the braking ends, as a user writes it
+    s = np.linspace(0.0, reach, 200)
+    measured = Road.from_arrays(s, 0.01 * np.sin(2 * np.pi * s / 0.5), speed=([0.0, 2.7], [1.0, 1e-9]))
+    assert measured.time_covered == pytest.approx((0.0, 2.7), abs=1e-6)
+    at_1s = braking.travelled(np.array([1.0]))
+    assert measured.displacement(np.array([1.0]))[0] == pytest.approx(measured.profile.height(at_1s)[0], rel=1e-12)
     # a horizon rounded past the history's end (0.1 + 0.2 > 0.3) is inside it, as a profile's
     # extent allows rounding (before: refused as outside)
     short = Road.bump(0.2, 0.3, 0.05, speed=([0.0, 0.3], [2.0, 3.0]))

@@ -58,7 +58,15 @@ import numpy.typing as npt
 
 from ._atomic import StagedOutputs, probe_folder
 from ._version import __version__
-from .errors import ConfigError, DecouplingWarning, ExcitationWarning, TractorFemError, UnstableMeshError
+from .errors import (
+    ConfigError,
+    DecouplingWarning,
+    ExcitationWarning,
+    SingularSystemError,
+    SolutionOverflowError,
+    TractorFemError,
+    UnstableMeshError,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from .sweep import StreamedSweep, SweepResult
@@ -477,6 +485,9 @@ def _main(argv: Sequence[str] | None) -> int:
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except (SingularSystemError, SolutionOverflowError, np.linalg.LinAlgError) as exc:  # numerical (LinAlgError is a ValueError)
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except (ValueError, TypeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -486,7 +497,7 @@ def _main(argv: Sequence[str] | None) -> int:
     except OSError as exc:
         print(f"error: {getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2
-    except (TractorFemError, MemoryError, np.linalg.LinAlgError) as exc:
+    except (TractorFemError, MemoryError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
     finally:

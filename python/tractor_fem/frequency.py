@@ -568,6 +568,7 @@ def track_transfer(
     (m/s), to the outputs: ``H = sum_c H_c e^{-i w offset_c / V}`` over the ground contacts
     (``inputs`` and ``offsets`` as in :func:`response_psd`), with the
     :class:`FrequencyResponse` they come from."""
+    speed = as_float("speed", speed, positive=True)
     fr = frequency_response(model, frequencies, inputs=inputs, outputs=outputs, decoupling=decoupling)
     n_in = len(fr.inputs)
     if not fr.ground:
@@ -610,7 +611,7 @@ def response_psd(
     """
     if isinstance(road, Road):
         rnd = road.spectral_part()
-        g0, w, lo_hi = rnd.g0, rnd.waviness, rnd.band if band is None else as_band("band", band)
+        g0, w, lo_hi = rnd.g0, rnd.waviness, rnd.narrowed_band(band)
         if waviness is not None and as_float("waviness", waviness, positive=True) != w:
             raise ValueError(
                 f"waviness: the road was generated with waviness {w:g}, got {waviness:g}; give the waviness to "

@@ -56,12 +56,12 @@ from .comfort import (
     RideMetrics,
     Weighting,
     WeightingFilter,
+    as_weighting,
     check_exposure_time,
     daily_exposure,
     digital_error,
     directive_factor,
 )
-from .comfort import weighting as get_weighting
 from .diagnostics import unstable_mode
 from .errors import DecouplingWarning, ShortRoadWarning, SingularSystemError, TractorFemWarning, warn_at_caller
 from .frequency import response_psd, track_transfer
@@ -127,11 +127,7 @@ MAX_ROAD_LENGTH = 50_000.0
 
 
 def _weighting_of(value: Weighting | str) -> Weighting:
-    if isinstance(value, Weighting):
-        return value
-    if not isinstance(value, str):
-        raise TypeError(f"weighting: expected a weighting name or a Weighting, got {type(value).__name__}")
-    return get_weighting(value)
+    return as_weighting("weighting", value)
 
 
 def _outputs(model: Any, coordinate: Any, floor: Any, weighting: Weighting | str) -> tuple[int, int | None, Weighting]:
@@ -197,15 +193,7 @@ def _road_parameters(road: Any, speed: Any, band: Any) -> tuple[float, float, fl
             if not isinstance(road.speed, ConstantSpeed):
                 raise TypeError("speed: the road has a speed history; give a constant speed")
             speed = road.speed.value
-        lo_hi = rnd.band
-        if band is not None:  # narrows the road's own band: the road has nothing outside it
-            lo, hi = as_band("band", band)
-            lo_hi = (max(lo, rnd.band[0]), min(hi, rnd.band[1]))
-            if not lo_hi[0] < lo_hi[1]:
-                raise ValueError(
-                    f"band: {lo:g}-{hi:g} cycles/m does not overlap the road's band {rnd.band[0]:g}-{rnd.band[1]:g} cycles/m"
-                )
-        return rnd.g0, rnd.waviness, as_float("speed", speed, positive=True), lo_hi, rnd.road_class
+        return rnd.g0, rnd.waviness, as_float("speed", speed, positive=True), rnd.narrowed_band(band), rnd.road_class
     g0, letter = g0_of("road", road)
     if speed is None:
         raise TypeError("speed: expected a forward speed in m/s")
@@ -1208,23 +1196,28 @@ def ride_day(
     unstable = unstable_rate(model, fs, as_count("order", order), n_total)
     if unstable is not None:
         raise ValueError(f"elements_per_second: {unstable}")
-    if warmup is None:
-        for g in inputs:
-            if isinstance(g, Road):
-                try:
-                    g.check_covers((0.0, n_total * dt))
-                except ValueError as exc:
+    for g in inputs:
+        if isinstance(g, Road):
+            try:
+                g.check_covers((0.0, n_total * dt))
+            except ValueError as exc:
+                reach = str(exc).removeprefix("t: ")
+                if warmup is None:
                     raise ValueError(
-                        f"warmup: the default warm-up of {t_warm:.6g} s and the duration run past the road ({exc}); "
+                        f"warmup: the default warm-up of {t_warm:.6g} s and the duration run past the road ({reach}); "
                         "drive a PeriodicGround, a longer road, or give warmup="
                     ) from None
-        if transient > WARMUP_FRACTION:
-            warnings.warn(
-                f"warmup: the slowest free motion decays at {sigma:.3g} 1/s; after the longest default warm-up of "
-                f"{t_warm:g} s {100 * transient:.3g} % of the start transient is left in the measurement",
-                TractorFemWarning,
-                stacklevel=2,
-            )
+                raise ValueError(
+                    f"road: the warm-up of {t_warm:g} s and the duration of {t_meas:g} s run past it ({reach}); "
+                    "drive a PeriodicGround or a longer road"
+                ) from None
+    if warmup is None and transient > WARMUP_FRACTION:
+        warnings.warn(
+            f"warmup: the slowest free motion decays at {sigma:.3g} 1/s; after the longest default warm-up of "
+            f"{t_warm:g} s {100 * transient:.3g} % of the start transient is left in the measurement",
+            TractorFemWarning,
+            stacklevel=2,
+        )
     forced = _forced_response()
     tt0 = np.zeros(1)
     x0 = rmat @ np.array([float(g.displacement(tt0)[0]) for g in inputs])

@@ -377,6 +377,20 @@ class RandomProfile(SampledProfile):
         """``int_band G_d dn`` (m^2): the exact mean square of the samples over the full length."""
         return iso8608_variance(self.g0, self.waviness, self.band)
 
+    def narrowed_band(self, band: Any = None) -> tuple[float, float]:
+        """The profile's band narrowed to ``band`` ``(n_min, n_max)`` (cycles/m; its own for
+        None): the profile has nothing outside its own band, so a wider one adds nothing. A band
+        that does not overlap it is refused by name."""
+        if band is None:
+            return self.band
+        lo, hi = as_band("band", band)
+        out = (max(lo, self.band[0]), min(hi, self.band[1]))
+        if not out[0] < out[1]:
+            raise ValueError(
+                f"band: {lo:g}-{hi:g} cycles/m does not overlap the road's band {self.band[0]:g}-{self.band[1]:g} cycles/m"
+            )
+        return out
+
     @property
     def has_lines(self) -> bool:
         """Whether the samples are one period of a uniform grid (the last repeats the first), as
@@ -870,9 +884,12 @@ class SpeedHistory:
             return -math.inf
         i = min(int(np.searchsorted(self._cum, d, side="right")) - 1, self.times.size - 2)
         rem = d - float(self._cum[i])
-        v0 = float(self.speeds[i])
-        half_acc = 0.5 * float(self.speeds[i + 1] - self.speeds[i]) / float(self.times[i + 1] - self.times[i])
-        tau = 2.0 * rem / (v0 + math.sqrt(v0 * v0 + 4.0 * half_acc * rem))  # the root of the quadratic, stably
+        v0, v1 = float(self.speeds[i]), float(self.speeds[i + 1])
+        half_acc = 0.5 * (v1 - v0) / float(self.times[i + 1] - self.times[i])
+        # v(tau)^2 = v0^2 + 4 half_acc rem lies between v0^2 and v1^2; braking to a near stop, the
+        # rounding of rem at the segment's end could take it below 0
+        v_tau = math.sqrt(max(v0 * v0 + 4.0 * half_acc * rem, min(v0, v1) ** 2))
+        tau = 2.0 * rem / (v0 + v_tau)  # the root of the quadratic, stably
         return float(self.times[i]) + tau
 
 
