@@ -472,6 +472,15 @@ def test_a_day_on_a_short_road_says_what_its_estimate_says() -> None:
         ride_day(SEATED, PeriodicGround(short, 150.0), 2.0, warmup=0.0)
         bumped = short + Road.bump(at=30.0, length=0.5, height=0.02, speed=3.0)
         ride_day(SEATED, PeriodicGround(bumped, 200.0), 2.0, warmup=0.0)
+    # a model whose estimate cannot be formed (a grid that does not converge for damping of
+    # 1e-6 N s/m) still rides: the check only warns (it made the day fail)
+    feeble = tf.SuspensionModel.two_dof(m1=425.0, m2=225.0, k1=7500.0, k2=5350.0, b1=1e-6, b2=1e-6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", tf.errors.TractorFemWarning)
+        assert ride_day(feeble, PeriodicGround.of(short), 2.0, warmup=0.0).metrics.a_w > 0.0
+    # a bad input is said before the check is paid for (and not hidden behind its warning)
+    with pytest.raises(ValueError, match=r"^elements_per_second: warmup and duration must each be a whole number of elements"):
+        ride_day(SEATED, PeriodicGround.of(short), 10.0005, warmup=0.0)
     # two contacts on the short road: the estimate with the same offsets judges it
     with pytest.warns(tf.ShortRoadWarning, match=r"^road: a road of 600 m"):
         ride_day(tf.SuspensionModel.paper(), PeriodicGround.of(short), 2.0, warmup=0.0, influence=np.eye(2), offsets=(0.0, 2.5))
@@ -490,6 +499,14 @@ def test_sweep_warnings_from_other_processes_reach_the_table() -> None:
     assert all(w.startswith("decoupling='rayleigh'") for w in res.table.warning)
     quiet = ride_sweep({"k1": [6000.0]}, speeds=[3.0])
     assert quiet.table.warning.iloc[0] == ""
+    # in threads: each case's warnings in its own row (the estimate's warnings.catch_warnings,
+    # process-wide, took the other threads' warnings into its list while it was open)
+    for _ in range(3):
+        with ThreadPoolExecutor(max_workers=2) as ex, pytest.warns(tf.SweepWarning, match=r"^4 of 4 cases raised warnings"):
+            res = ride_sweep(
+                {"k1": [5000.0, 6000.0, 8000.0, 9000.0]}, speeds=[3.0], decoupling="rayleigh", executor=ex, cases_per_task=1
+            )
+        assert all(w.startswith("decoupling='rayleigh'") and w.count("decoupling='rayleigh'") == 1 for w in res.table.warning)
 
 
 def test_an_estimate_of_a_road_keeps_to_what_the_road_holds() -> None:
@@ -683,9 +700,14 @@ def test_day_bad_input() -> None:
         ride_day(SEATED, short, 10.0)
     # a given warm-up: the road is named, before any chunk is solved (it was forced_response's
     # 'ground', for the first chunk that ran past it)
-    with pytest.raises(ValueError, match=r"^road: the warm-up of 0 s and the duration of 200 s run past it \(the road profile "
+    with pytest.raises(ValueError, match=r"^road: the warm-up of 0 s and the duration of 200 s are not all on it \(the road profile "
                        r"reaches s = 300 m \(t = 100 s at this speed\) but the contact is driven to s = 600 m"):  # fmt: skip
         ride_day(SEATED, short, 200.0, warmup=0.0)
+    # a rear contact behind the road's start: not 'past' the road (the inner text names the fix)
+    paper = tf.SuspensionModel.paper()
+    with pytest.raises(ValueError, match=r"^road: the warm-up of 0 s and the duration of 20 s are not all on it \(the road "
+                       r"profile starts at s = 0 m .* but the contact is at s = -2\.5 m; start further along \(start=\)"):  # fmt: skip
+        ride_day(paper, short, 20.0, warmup=0.0, influence=np.eye(2), offsets=(0.0, 2.5))
     # an unknown weighting names the argument (it said 'name:')
     for call in (lambda: ride_day(SEATED, ground, 10.0, weighting="wk"), lambda: ride_estimate(SEATED, "D", 3.0, weighting="wk")):
         with pytest.raises(ValueError, match=r"^weighting: unknown weighting 'wk'; known: Wk, Wd"):

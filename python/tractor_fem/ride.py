@@ -63,7 +63,7 @@ from .comfort import (
     directive_factor,
 )
 from .diagnostics import unstable_mode
-from .errors import DecouplingWarning, ShortRoadWarning, SingularSystemError, TractorFemWarning, warn_at_caller
+from .errors import DecouplingWarning, ShortRoadWarning, TractorFemWarning, warn_at_caller
 from .frequency import response_psd, track_transfer
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
@@ -79,7 +79,7 @@ from .road import (
     iso8608_variance,
 )
 from .seat import SeatParameters, add_seat
-from .sweep.capture import capture_warnings
+from .sweep.capture import capture_records, capture_warnings
 from .sweep.results import SweepWarning, summary
 
 __all__ = [
@@ -544,8 +544,7 @@ def ride_estimate(
     quad = math.inf
     # Every refinement solves the new frequencies; a modal decoupling warns of its departure at
     # each (the figure creeping up as the grid resolves the peak): the last grid's is the one said.
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", DecouplingWarning)
+    with capture_records() as caught:  # thread-safe: a sweep's cases may run in threads
         for _ in range(max_level + 1):
             f_all = grid.points()
             new = ~np.isin(f_all, f)
@@ -586,9 +585,9 @@ def ride_estimate(
                 f"rtol: the frequency grid did not converge to {rtol:g} within max_level = {max_level} refinements "
                 f"(last relative change {quad:.3g})"
             )
-    departures = [rec for rec in caught if issubclass(rec.category, DecouplingWarning)]
-    for rec in [rec for rec in caught if not issubclass(rec.category, DecouplingWarning)] + departures[-1:]:
-        warn_at_caller(str(rec.message), rec.category)
+    departures = [rec for rec in caught if issubclass(rec[1], DecouplingWarning)]
+    for text, category in [rec for rec in caught if not issubclass(rec[1], DecouplingWarning)] + departures[-1:]:
+        warn_at_caller(text, category)
     first_travel = 1 + (fl is not None)
     a_w_class = math.sqrt(float(ms[0]))
     sw = s[:, 0].copy()
@@ -811,8 +810,7 @@ def _check_periodic_road(
     road = _generated_road(ground)
     if road is None:
         return
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    with capture_records() as caught:  # thread-safe: a sweep's cases may run in threads
         try:
             ride_estimate(
                 model,
@@ -827,11 +825,13 @@ def _check_periodic_road(
                 decoupling=None if decoupling == "coupled" else decoupling,
                 tau=tau,
             )
-        except SingularSystemError:
-            return  # an undamped resonance: the class's a_w is unbounded, and no length rides as it
-    for rec in caught:
-        if issubclass(rec.category, ShortRoadWarning):
-            warn_at_caller(str(rec.message), rec.category)
+        except (ValueError, ArithmeticError):
+            # no estimate to judge by (an undamped resonance, whose class figure is unbounded; a
+            # grid that does not converge): the day does not need one, and says nothing of it
+            return
+    for text, category in caught:
+        if issubclass(category, ShortRoadWarning):
+            warn_at_caller(text, category)
 
 
 @dataclass(frozen=True, eq=False)
@@ -1184,7 +1184,6 @@ def ride_day(
         rmat = r
         ground = (r, contact_inputs(road, off))
     inputs = [road] if isinstance(r, str) else ground[1]
-    _check_periodic_road(model, road, c, fl, w, influence, offsets, wheelbase, suspension, decoupling, tau)
     n_warm = round(t_warm * fs)
     n_meas = round(t_meas * fs)
     if abs(n_warm - t_warm * fs) > 1e-6 * max(1.0, t_warm * fs) or abs(n_meas - t_meas * fs) > 1e-6 * t_meas * fs:
@@ -1208,8 +1207,7 @@ def ride_day(
                         "drive a PeriodicGround, a longer road, or give warmup="
                     ) from None
                 raise ValueError(
-                    f"road: the warm-up of {t_warm:g} s and the duration of {t_meas:g} s run past it ({reach}); "
-                    "drive a PeriodicGround or a longer road"
+                    f"road: the warm-up of {t_warm:g} s and the duration of {t_meas:g} s are not all on it ({reach})"
                 ) from None
     if warmup is None and transient > WARMUP_FRACTION:
         warnings.warn(
@@ -1218,6 +1216,7 @@ def ride_day(
             TractorFemWarning,
             stacklevel=2,
         )
+    _check_periodic_road(model, road, c, fl, w, influence, offsets, wheelbase, suspension, decoupling, tau)
     forced = _forced_response()
     tt0 = np.zeros(1)
     x0 = rmat @ np.array([float(g.displacement(tt0)[0]) for g in inputs])

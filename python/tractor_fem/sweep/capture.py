@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any, TextIO
 
-__all__ = ["capture_warnings"]
+__all__ = ["capture_records", "capture_warnings"]
 
 
 def _filters_mutated() -> None:
@@ -42,9 +42,9 @@ class _Router:
         file: TextIO | None = None,
         line: str | None = None,
     ) -> None:
-        notes: list[str] | None = getattr(self._local, "notes", None)
+        notes: list[Any] | None = getattr(self._local, "notes", None)
         if notes is not None:
-            notes.append(str(message))
+            notes.append((str(message), category) if getattr(self._local, "records", False) else str(message))
             return
         saved = self._saved
         impl = getattr(warnings, "_showwarnmsg_impl", None)
@@ -75,18 +75,18 @@ class _Router:
         self._saved = self._filter = None
 
     @contextmanager
-    def capture(self) -> Iterator[list[str]]:
+    def capture(self, records: bool = False) -> Iterator[list[Any]]:
         with self._lock:
             if self._open == 0:
                 self._install()
             self._open += 1
-        saved = getattr(self._local, "notes", None)
-        notes: list[str] = []
-        self._local.notes = notes
+        saved = getattr(self._local, "notes", None), getattr(self._local, "records", False)
+        notes: list[Any] = []
+        self._local.notes, self._local.records = notes, records
         try:
             yield notes
         finally:
-            self._local.notes = saved
+            self._local.notes, self._local.records = saved
             with self._lock:
                 self._open -= 1
                 if self._open == 0:
@@ -116,6 +116,13 @@ def capture_warnings() -> Any:
     """``with capture_warnings() as notes:``: the messages of the warnings this thread raises in
     the block, as strings (not shown). Thread-safe; other threads' warnings are not taken."""
     return _ROUTER.capture()
+
+
+def capture_records() -> Any:
+    """``with capture_records() as caught:``: as :func:`capture_warnings`, each warning as its
+    ``(message, category)``, for code that gives some of them again (a thread-safe
+    ``warnings.catch_warnings(record=True)``)."""
+    return _ROUTER.capture(records=True)
 
 
 def routing() -> Any:
