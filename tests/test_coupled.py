@@ -179,6 +179,49 @@ def test_paper_model_decouplings_differ_by_the_pinned_amount():
         assert cmp.max_difference["rayleigh"] == pytest.approx(PINNED_RAYLEIGH, abs=2.2e-5)
 
 
+def test_compare_decoupling_keeps_to_the_warnings_of_its_thread(monkeypatch):
+    # compare_decoupling drops the DecouplingWarning of the decouplings it measures and gives the
+    # other warnings again. Two threads held inside its first solve while a third raises its own
+    # warnings in its capture: each warning ends where it was raised, and the warnings state is
+    # left as found (warnings.catch_warnings, entered to ignore DecouplingWarning, dropped the
+    # third thread's too, and its exit put back the capture's router the third had removed).
+    import warnings
+
+    from thread_warnings import Hold, overlapping
+
+    model, t_span, n, initial = tf.SuspensionModel.paper(), (0.0, 1.0), 400, ([0.05, 0.02], [0.0, 0.0])
+    ref = tf.compare_decoupling(model, t_span, n, initial=initial)
+    solve = tf.response.free_response
+    hold = Hold(2)
+
+    def held(*args, **kwargs):  # the paper's Rayleigh decoupling also gives its DecouplingWarning
+        if kwargs["decoupling"] == "rayleigh":
+            warnings.warn(f"coarse in caller {hold.caller}", tf.CoarseMeshWarning, stacklevel=1)
+            hold.here()
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(tf.response, "free_response", held)
+    notes = [("the other thread's departure", tf.DecouplingWarning), ("the other thread's", UserWarning)]
+    seen = overlapping(hold, lambda i: tf.compare_decoupling(model, t_span, n, initial=initial), notes)
+    assert seen.others == ["the other thread's departure", "the other thread's"]
+    assert seen.shown == [(f"coarse in caller {i}", tf.CoarseMeshWarning) for i in range(2)]
+    assert seen.restored and seen.errors == []
+    for cmp in seen.results:
+        assert cmp.max_difference == ref.max_difference
+    # a warning of a solve before one that fails is still given, as it was when shown as it arose
+
+    def failing(*args, **kwargs):
+        if kwargs["decoupling"] == "diagonal":
+            raise tf.SingularSystemError("singular")
+        warnings.warn(f"coarse under {kwargs['decoupling']}", tf.CoarseMeshWarning, stacklevel=1)
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(tf.response, "free_response", failing)
+    with pytest.raises(tf.SingularSystemError, match="^singular$"), pytest.warns(tf.CoarseMeshWarning) as caught:
+        tf.compare_decoupling(model, t_span, n, initial=initial)
+    assert [(str(w.message), w.category) for w in caught] == [("coarse under rayleigh", tf.CoarseMeshWarning)]
+
+
 def test_complex_modes_match_decoupled_for_proportional_and_differ_for_paper():
     base = MODELS["chain3"]()
     model = base.with_damping(0.4 * base.mass + 2e-3 * base.stiffness)

@@ -67,6 +67,12 @@ def _graph() -> tuple[dict[str, set[str]], list[tuple[str, str, str]]]:
             else:
                 base = pkg[: len(pkg) - (node.level - 1)] + (node.module.split(".") if node.module else [])
             target = ".".join(base)
+            # Importing ``sweep.capture`` runs ``sweep/__init__.py`` first (and all it imports):
+            # an edge to each package on the way that the importer is not itself inside.
+            for i in range(1, len(base)):
+                parent = ".".join(base[:i])
+                if parent in modules and here[:i] != base[:i]:
+                    edges[name].add(parent)
             for alias in node.names:
                 sub = ".".join([*base, alias.name])
                 if sub in modules:
@@ -120,6 +126,9 @@ def test_the_graph_sees_the_package():
     assert "model" in edges["modal"] and "galerkin" in edges["response"]
     assert "sweep.core" in edges["sweep"] and "_atomic" in edges["cli"]
     assert "model" in edges[""]
+    # a submodule's package runs first: ride reaches the whole sweep package through
+    # sweep.results, while sweep.core, inside the package, does not import it again
+    assert {"sweep", "sweep.results"} <= edges["ride"] and "sweep" not in edges["sweep.core"]
 
 
 def test_no_import_cycles():

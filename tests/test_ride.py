@@ -768,6 +768,61 @@ def test_ride_config_road_is_long_enough_by_default_and_a_short_one_is_named(tmp
         run_ride(_write(tmp_path, CONFIG), tmp_path / "long")
 
 
+def test_a_report_forms_the_estimate_of_its_road_once(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The report forms the estimate of its road and gives its warnings, a short road's naming the
+    # file and key; the day's road check is that same estimate, and the day formed it again (about
+    # 90 ms of every report; its warning was dropped as the repeat it is). Formed once, the report
+    # is the one the day with its own check gives.
+    import warnings
+
+    from tractor_fem import ride, ride_report
+    from tractor_fem.ride_report import run_ride
+
+    formed: list[object] = []
+    estimate = ride.ride_estimate
+
+    def counted(*args: object, **kwargs: object) -> object:
+        formed.append(args[1])
+        return estimate(*args, **kwargs)
+
+    monkeypatch.setattr(ride, "ride_estimate", counted)
+    monkeypatch.setattr(ride_report, "ride_estimate", counted)
+    short = _write(tmp_path, CONFIG.replace("length = 2600.0", "length = 300.0"))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        once = run_ride(short, tmp_path / "once")
+    assert len(formed) == 1 and isinstance(formed[0], Road)
+    said = [(w.category, str(w.message)) for w in caught]
+    assert len(said) == 1 and said[0][0] is tf.ShortRoadWarning
+    assert said[0][1].startswith(f"{short}: road.length: a road of 300 m repeats every 100 s")
+    # the day forming its own check, as before: it is the same estimate, and the same report
+    day = ride_report.ride_day
+
+    def checking(*args: object, _road_estimate: object = None, **kwargs: object) -> object:
+        return day(*args, **kwargs)
+
+    monkeypatch.setattr(ride_report, "ride_day", checking)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        twice = run_ride(short, tmp_path / "twice")
+    assert len(formed) == 3 and formed[2] is formed[1]  # the day's check: the road of the report's estimate
+    # (and the day's own warning, the estimate's without the file and key, is given too)
+    unkeyed = "road: " + said[0][1].removeprefix(f"{short}: road.length: ")
+    assert [(w.category, str(w.message)) for w in caught] == [said[0], (tf.ShortRoadWarning, unkeyed)]
+    assert once.files == twice.files
+
+    def without_time(rep: ride_report.RideReport, name: str) -> bytes:  # the file, but the time the day took
+        data = (rep.out_dir / name).read_bytes()
+        if name == "report.md":
+            return data.replace(f"chunks, {rep.day.elapsed:.3g} s)".encode(), b"")
+        if name == "metrics.csv":
+            return b"\n".join(ln for ln in data.splitlines() if not ln.startswith(b"elapsed,"))
+        return data
+
+    for name in once.files:  # byte for byte
+        assert without_time(once, name) == without_time(twice, name), name
+
+
 def test_run_ride_writes_the_report(tmp_path: Path) -> None:
     from tractor_fem.cli import ride_main
     from tractor_fem.ride_report import run_ride

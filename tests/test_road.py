@@ -289,6 +289,47 @@ def test_from_file_bad_files(tmp_path):
         Road.from_file(tmp_path / "missing.csv", speed=1.0)
 
 
+def test_reading_a_file_keeps_to_the_warnings_of_its_thread(tmp_path, monkeypatch):
+    # Two threads held inside the CSV reader while a third raises its own warnings in its
+    # capture: the third keeps them, and the warnings state is left as found (reading under
+    # warnings.catch_warnings, to silence numpy's warning of an empty file, dropped the third
+    # thread's warning, and its exit put back the capture's router the third had removed).
+    # A file without data is still refused, and without a warning, in a thread that captures.
+    from thread_warnings import Hold, overlapping
+    from tractor_fem.sweep.capture import capture_warnings
+
+    d = np.linspace(0.0, 20.0, 41)
+    h = 0.01 * np.sin(d)
+    path = tmp_path / "track.csv"
+    path.write_text("distance_m,height_m\n" + "".join(f"{a:.17g},{b:.17g}\n" for a, b in zip(d, h)))
+    loadtxt = np.loadtxt
+    hold = Hold(2)
+
+    def held(*args, **kwargs):
+        hold.here()
+        return loadtxt(*args, **kwargs)
+
+    monkeypatch.setattr(np, "loadtxt", held)
+    seen = overlapping(hold, lambda i: Road.from_file(path, speed=2.0), [("the other thread's", UserWarning)])
+    assert seen.others == ["the other thread's"]
+    assert seen.shown == [] and seen.restored and seen.errors == []
+    for road in seen.results:
+        np.testing.assert_array_equal(road.profile.distance, d)
+        np.testing.assert_array_equal(road.profile.heights, h)
+    monkeypatch.setattr(np, "loadtxt", loadtxt)
+    # lines blank but for a comment are all np.loadtxt skips: a file of only those holds nothing;
+    # a line of blanks is data to it (a cell that is not a number), as before
+    for name, text, message in [
+        ("empty.csv", "", "holds no profile samples"),
+        ("comments.csv", "# c\n\ndistance,height\n# nothing else\n", "holds no profile samples"),
+        ("blanks.csv", "distance,height\n   \n", r"not a table of numbers \(could not convert string '   ' to float64"),
+    ]:
+        (tmp_path / name).write_text(text)
+        with capture_warnings() as notes, pytest.raises(ValueError, match=f"^path: .*{name}: {message}"):
+            Road.from_file(tmp_path / name, speed=1.0)
+        assert notes == []
+
+
 def test_bad_arguments():
     with pytest.raises(ValueError, match="^speed: must be > 0, got 0.0"):
         Road.bump(0.0, 1.0, 0.1, speed=0.0)

@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -198,3 +199,32 @@ def test_the_energy_decides_only_where_rounding_leaves_the_sign_open():
     free = SuspensionModel(np.eye(2) * tiny, np.eye(2) * tiny, np.array([[1.0, -1.0], [-1.0, 1.0]]) * tiny)
     res = stability(free)
     assert res.verdict == "marginally stable" and res.eps_range is None
+
+
+def test_the_lyapunov_solvers_warnings_stay_in_their_thread(paper_model, monkeypatch):
+    # stability gives each warning of the Lyapunov solve again as IllConditionedWarning. Two
+    # threads held inside that solve while a third raises its own warnings in its capture: each
+    # warning ends where it was raised, and the warnings state is left as found
+    # (warnings.catch_warnings(record=True) took the third thread's warning into the list of the
+    # last caller to open it, and its exit put back the capture's router the third had removed).
+    from thread_warnings import Hold, overlapping
+    from tractor_fem.errors import IllConditionedWarning
+
+    p_ref = stability(paper_model).lyapunov
+    solve = scipy.linalg.solve_continuous_lyapunov
+    hold = Hold(2)
+
+    def held(a, q):  # the solver, warning as LAPACK's trsyl does of a perturbed problem
+        warnings.warn(f"perturbed in caller {hold.caller}", RuntimeWarning, stacklevel=1)
+        hold.here()
+        return solve(a, q)
+
+    monkeypatch.setattr(scipy.linalg, "solve_continuous_lyapunov", held)
+    seen = overlapping(hold, lambda i: stability(paper_model), [("the other thread's", UserWarning)])
+    assert seen.others == ["the other thread's"]
+    assert seen.shown == [
+        (f"Lyapunov matrix P may be inaccurate: perturbed in caller {i}", IllConditionedWarning) for i in range(2)
+    ]
+    assert seen.restored and seen.errors == []
+    for res in seen.results:
+        np.testing.assert_array_equal(res.lyapunov, p_ref)

@@ -5,7 +5,6 @@ one scenario under the paper's ``"rayleigh"`` decoupling, the ``"diagonal"`` one
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -13,7 +12,8 @@ from typing import Any
 import numpy as np
 
 from . import response
-from .errors import DecouplingWarning
+from ._capture import capture_records
+from .errors import DecouplingWarning, warn_at_caller
 from .model import SuspensionModel
 
 __all__ = ["DecouplingComparison", "compare_decoupling"]
@@ -52,22 +52,29 @@ def compare_decoupling(
 ) -> DecouplingComparison:
     """Solve the scenario with ``decoupling="rayleigh"``, ``"diagonal"`` and ``"coupled"``
     (:func:`tractor_fem.free_response`) and measure the first two against the third."""
-    with warnings.catch_warnings():
-        # measuring the decoupling error is the point here: no DecouplingWarning about it
-        warnings.filterwarnings("ignore", category=DecouplingWarning)
-        responses = {
-            name: response.free_response(
-                model,
-                t_span,
-                n_elements,
-                boundary=boundary,
-                initial=initial,
-                decoupling=name,
-                damped=damped,
-                derivatives=derivatives,
-            )
-            for name in ("rayleigh", "diagonal", "coupled")
-        }
+    # Measuring the decoupling error is the point here: no DecouplingWarning about it. The other
+    # warnings are given again, also when a later solve fails (they were shown as they arose);
+    # captured in this thread alone, since a sweep's cases may run in threads.
+    caught: list[tuple[str, type[Warning]]] = []
+    try:
+        with capture_records() as caught:
+            responses = {
+                name: response.free_response(
+                    model,
+                    t_span,
+                    n_elements,
+                    boundary=boundary,
+                    initial=initial,
+                    decoupling=name,
+                    damped=damped,
+                    derivatives=derivatives,
+                )
+                for name in ("rayleigh", "diagonal", "coupled")
+            }
+    finally:
+        for text, category in caught:
+            if not issubclass(category, DecouplingWarning):
+                warn_at_caller(text, category)
     ref = responses["coupled"].x
     scale = float(np.max(np.abs(ref)))
     if not scale > 0:

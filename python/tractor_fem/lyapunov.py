@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from ._capture import capture_warnings
 from ._validation import as_float
 from .errors import IllConditionedWarning
 from .modal import check_rates, state_matrix
@@ -304,11 +305,12 @@ def stability(model: SuspensionModel, *, eps: float | None = None) -> StabilityR
     p_lyap = None
     p_pd = None
     if resolved:  # not where only the energy function shows it: P of A would carry rounding only
-        with warnings.catch_warnings(record=True) as caught:  # LAPACK trsyl on a stiff model's ||A||
-            warnings.simplefilter("always")
+        # LAPACK trsyl on a stiff model's ||A||; captured in this thread alone (a sweep's cases
+        # may run in threads)
+        with capture_warnings() as caught:
             p_lyap = scipy.linalg.solve_continuous_lyapunov(a.T, -np.eye(a.shape[0]))
-        for w in caught:
-            warnings.warn(f"Lyapunov matrix P may be inaccurate: {w.message}", IllConditionedWarning, stacklevel=2)
+        for text in caught:
+            warnings.warn(f"Lyapunov matrix P may be inaccurate: {text}", IllConditionedWarning, stacklevel=2)
         p_lyap = 0.5 * p_lyap + 0.5 * p_lyap.T
         p_pd = bool(np.linalg.eigvalsh(p_lyap)[0] > 0.0)
         p_lyap.setflags(write=False)

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._capture import capture_records, capture_warnings
 from ._validation import as_count, as_float, as_index_pairs, check_memory, one_of
 from .comfort import (
     DEFAULT_DIGITAL_RTOL,
@@ -79,7 +80,6 @@ from .road import (
     iso8608_variance,
 )
 from .seat import SeatParameters, add_seat
-from .sweep.capture import capture_records, capture_warnings
 from .sweep.results import SweepWarning, summary
 
 __all__ = [
@@ -822,7 +822,7 @@ def _check_periodic_road(
                 offsets=offsets,
                 wheelbase=wheelbase,
                 suspension=suspension,
-                decoupling=None if decoupling == "coupled" else decoupling,
+                decoupling=decoupling,
                 tau=tau,
             )
         except (ValueError, ArithmeticError):
@@ -1103,6 +1103,7 @@ def ride_day(
     trace_step: float = 1.0,
     rtol: float = DEFAULT_DIGITAL_RTOL,
     threads: int | None = None,
+    _road_estimate: RideEstimate | None = None,
 ) -> RideDay:
     """Solve the forced response of ``model`` to ``road`` over ``warmup + duration`` s in chunks
     of ``chunk_seconds`` and accumulate the ride metrics of the output ``coordinate``.
@@ -1216,7 +1217,10 @@ def ride_day(
             TractorFemWarning,
             stacklevel=2,
         )
-    _check_periodic_road(model, road, c, fl, w, influence, offsets, wheelbase, suspension, decoupling, tau)
+    if _road_estimate is None:
+        # (_road_estimate, private: the estimate of the road that the caller formed and whose
+        # warnings it gave, the report's; the check would form the same one again, 90 ms)
+        _check_periodic_road(model, road, c, fl, w, influence, offsets, wheelbase, suspension, decoupling, tau)
     forced = _forced_response()
     tt0 = np.zeros(1)
     x0 = rmat @ np.array([float(g.displacement(tt0)[0]) for g in inputs])

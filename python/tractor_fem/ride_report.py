@@ -493,10 +493,10 @@ def _drive(cfg: RideConfig) -> tuple[Road, RideEstimate | None, RideDay]:
             warmup=cfg.warmup,
             decoupling=cfg.decoupling,
             limits=cfg.limits,
+            _road_estimate=estimate,  # its warnings were given above: the day's road check is this estimate
         )
-    for w in caught:  # the day's own short-road warning repeats the estimate's, said above with its key
-        if not issubclass(w.category, ShortRoadWarning):
-            warnings.warn(str(w.message), w.category, stacklevel=2)
+    for w in caught:
+        warnings.warn(str(w.message), w.category, stacklevel=2)
     return road, estimate, day
 
 

@@ -1055,9 +1055,13 @@ class Road:
                 except UnicodeDecodeError:  # a header or comment in a legacy encoding: numbers are ASCII
                     text = raw.decode("latin-1")
                 lines = _without_header(text.splitlines())
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")  # numpy warns about an empty file; we refuse it below
+                # Lines that are empty but for a comment are all np.loadtxt skips; with nothing else
+                # it would warn of no data (we refuse that below), so it is not asked: silencing it
+                # takes the process-wide warnings state, which other threads share.
+                if any(line.partition("#")[0] for line in lines):
                     data = np.loadtxt(lines, delimiter=",", comments="#", ndmin=2)
+                else:
+                    data = np.zeros((0, 2))
         except (ValueError, OSError) as exc:
             raise ValueError(f"path: {p}: not a table of numbers ({str(exc).splitlines()[0]})") from None
         data = np.asarray(data)

@@ -1,0 +1,133 @@
+"""Per-thread capture of warnings, for any code that a sweep's threads can reach (its cases, the
+ride estimate and the day's road check, the decouplings compared, the stability check). A leaf
+module: it imports nothing of the package, so that the modules below the sweeps can use it;
+``sweep.capture`` gives the same names.
+
+``warnings.catch_warnings`` is not thread-safe (it saves and restores the process-wide filters
+and ``showwarning``: entered in two threads at once it loses warnings or leaves a patched
+``showwarning`` behind). Here one router, shared by the whole process and guarded by a lock, is
+installed while at least one capture is open: a warning raised in a thread that is capturing goes
+to that thread's list; any other warning is shown as it would have been. When the last capture
+closes, ``showwarning`` and the filters are put back (only the router's own filter entry is
+removed, so changes other code made in the meantime are kept).
+"""
+
+from __future__ import annotations
+
+import threading
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any, TextIO
+
+__all__ = ["capture_records", "capture_warnings", "routing"]
+
+
+def _filters_mutated() -> None:
+    """Tell the warnings machinery that the filter list changed (what ``filterwarnings`` does)."""
+    getattr(warnings, "_filters_mutated", lambda: None)()
+
+
+class _Router:
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._open = 0  # captures open in this process (guarded by the lock)
+        self._local = threading.local()
+        self._saved: Any = None
+        self._filter: Any = None
+
+    def _route(
+        self,
+        message: Warning | str,
+        category: type[Warning],
+        filename: str,
+        lineno: int,
+        file: TextIO | None = None,
+        line: str | None = None,
+    ) -> None:
+        notes: list[Any] | None = getattr(self._local, "notes", None)
+        if notes is not None:
+            notes.append((str(message), category) if getattr(self._local, "records", False) else str(message))
+            return
+        saved = self._saved
+        impl = getattr(warnings, "_showwarnmsg_impl", None)
+        if saved is getattr(warnings, "_showwarning_orig", None) and impl is not None:
+            # the stock showwarning: go through the stock path (which catch_warnings(record=True)
+            # redirects to its list)
+            impl(warnings.WarningMessage(message, category, filename, lineno, file, line))
+        else:
+            saved(message, category, filename, lineno, file, line)
+
+    def _install(self) -> None:
+        self._saved = warnings.showwarning
+        warnings.showwarning = self._route
+        # Every case sees its own warnings, repeats included. Inserted directly (filterwarnings
+        # would first remove an equal entry that belongs to someone else) and removed by identity.
+        self._filter = ("always", None, Warning, None, 0)
+        warnings.filters.insert(0, self._filter)  # type: ignore[attr-defined]
+        _filters_mutated()
+
+    def _uninstall(self) -> None:
+        if warnings.showwarning == self._route:
+            warnings.showwarning = self._saved
+        for i, entry in enumerate(warnings.filters):
+            if entry is self._filter:
+                del warnings.filters[i]  # type: ignore[attr-defined]
+                _filters_mutated()
+                break
+        self._saved = self._filter = None
+
+    @contextmanager
+    def capture(self, records: bool = False) -> Iterator[list[Any]]:
+        with self._lock:
+            if self._open == 0:
+                self._install()
+            self._open += 1
+        saved = getattr(self._local, "notes", None), getattr(self._local, "records", False)
+        notes: list[Any] = []
+        self._local.notes, self._local.records = notes, records
+        try:
+            yield notes
+        finally:
+            self._local.notes, self._local.records = saved
+            with self._lock:
+                self._open -= 1
+                if self._open == 0:
+                    self._uninstall()
+
+    @contextmanager
+    def held(self) -> Iterator[None]:
+        """Keep the router installed (without capturing in this thread) for a whole sweep, so
+        that it is not installed and removed once per case."""
+        with self._lock:
+            if self._open == 0:
+                self._install()
+            self._open += 1
+        try:
+            yield
+        finally:
+            with self._lock:
+                self._open -= 1
+                if self._open == 0:
+                    self._uninstall()
+
+
+_ROUTER = _Router()
+
+
+def capture_warnings() -> Any:
+    """``with capture_warnings() as notes:``: the messages of the warnings this thread raises in
+    the block, as strings (not shown). Thread-safe; other threads' warnings are not taken."""
+    return _ROUTER.capture()
+
+
+def capture_records() -> Any:
+    """``with capture_records() as caught:``: as :func:`capture_warnings`, each warning as its
+    ``(message, category)``, for code that gives some of them again (a thread-safe
+    ``warnings.catch_warnings(record=True)``)."""
+    return _ROUTER.capture(records=True)
+
+
+def routing() -> Any:
+    """``with routing():`` keeps the router installed for the block (see the module docs)."""
+    return _ROUTER.held()
