@@ -486,6 +486,63 @@ def test_a_day_on_a_short_road_says_what_its_estimate_says() -> None:
         ride_day(tf.SuspensionModel.paper(), PeriodicGround.of(short), 2.0, warmup=0.0, influence=np.eye(2), offsets=(0.0, 2.5))
 
 
+@short_road_day
+def test_a_days_warnings_are_judged_for_the_day_not_for_its_chunks() -> None:
+    # A 1.59 Hz mode with damping ratio 7e-5 (and 0.58 Hz, 1.1e-5) at 820 elements/s, a day of
+    # 100 + 600 s. Each chunk's solve judged the phase error accumulated over its own horizon:
+    # predicted 0.0111 over 60 s, past the 1 % of a CoarseMeshWarning, and 0.0009 over 5 s, so
+    # the same day gave eleven warnings (each naming the elements of one chunk) or none. The
+    # verdicts that depend on the horizon are now the day's own: the same whatever the chunks.
+    import warnings
+
+    from tractor_fem import diagnostics
+
+    model = tf.SuspensionModel.two_dof(m1=425.0, m2=225.0, k1=13350.0, k2=9520.0, b1=0.2, b2=0.05)
+    ground = PeriodicGround.of(Road.iso8608("C", speed=3.0, length=3000.0, seed=1))
+
+    def day(chunk: float, **kw: object) -> tuple[object, list[tuple[type[Warning], str]]]:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            d = ride_day(model, ground, 600.0, warmup=100.0, elements_per_second=820.0, chunk_seconds=chunk, **kw)  # type: ignore[arg-type]
+        return d, [(w.category, str(w.message)) for w in caught if not issubclass(w.category, tf.ShortRoadWarning)]
+
+    (long_day, long_said), (short_day, short_said) = day(60.0), day(5.0)
+    # The metrics do not depend on the phase of the motion: no warning about it. The same day on
+    # elements of degree 2 (phase error C_2 (omega h)^4, 1e-10 here, and the same digital
+    # weighting at the same rate) measures the mesh's own error of a_w and VDV: it is the
+    # stationary response's, below the relative frequency error C_1 (omega h)^2 = 0.016 of linear
+    # elements at the weighting's upper band limit f2 = 100 Hz, far below the 0.13 that the
+    # phase error over the day predicts (measured: 2.1e-4 and 6.1e-4).
+    assert long_said == short_said == []
+    assert long_day.metrics.a_w == pytest.approx(short_day.metrics.a_w, rel=1e-12)  # type: ignore[attr-defined]
+    fine, _ = day(60.0, order=2)
+    bound = diagnostics.ORDER_CONSTANTS[1] * (2 * math.pi * 100.0 / 820.0) ** 2
+    for metric in ("a_w", "vdv"):
+        got, ref = getattr(long_day.metrics, metric), getattr(fine.metrics, metric)  # type: ignore[attr-defined]
+        assert abs(got / ref - 1.0) < bound, metric
+    # The histories do carry the phase: judged once, for the day, as one solve of the whole day
+    # judges it (the same predicted error), and named by what sets the mesh.
+    whole = diagnostics.check_coupled(model.mass, model.damping, model.stiffness, 0.0, 700.0, 574000, "initial", warn=False)
+    phase = [t for t in whole if diagnostics.PHASE_DRIFT in t]
+    assert len(phase) == 1
+    predicted = re.search(r"predicted relative error (\S+) ", phase[0])
+    assert predicted is not None and float(predicted.group(1)) > 0.1
+    (_, kept_long), (_, kept_short) = day(60.0, keep_histories=True), day(5.0, keep_histories=True)
+    assert kept_long == kept_short
+    assert [c for c, _ in kept_long] == [tf.CoarseMeshWarning]
+    assert re.fullmatch(
+        r"elements_per_second: eigenvalues -0\.0006968 \+/- 9\.992i 1/s: 820 elements/s are too coarse for the histories of "
+        rf"the day of 700 s \(warm-up and duration\): predicted relative error {re.escape(predicted.group(1))} from the "
+        r"accumulated phase error; about \d+(\.\d+)? elements/s bring it under 0\.001 \(the metrics do not depend on the phase\)",
+        kept_long[0][1],
+    ), kept_long[0][1]
+    # A modal decoupling's departure is judged over the day too, once.
+    (_, modal_long), (_, modal_short) = day(60.0, decoupling="rayleigh"), day(5.0, decoupling="rayleigh")
+    assert modal_long == modal_short
+    assert [c for c, _ in modal_long] == [tf.DecouplingWarning]
+    assert "over the 700 s horizon" in modal_long[0][1]
+
+
 def test_sweep_warnings_from_other_processes_reach_the_table() -> None:
     # The cases of a sweep run in other processes: their warnings used to be lost there. Each
     # case's go in its row, and one SweepWarning names the first.

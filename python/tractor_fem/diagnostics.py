@@ -44,7 +44,7 @@ accumulates into the error predicted by :func:`predicted_error`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,6 +105,9 @@ NEAR_CRITICAL: dict[int, float] = {1: 4.0, 2: 6.0, 3: 16.0}
 WARN_ERROR = 1e-2
 #: The warning names the element count that brings the predicted error under this.
 TARGET_ERROR = 1e-3
+#: What the :class:`CoarseMeshWarning` of a mesh's phase error accumulated over the horizon
+#: says it comes from (the one warning of a solve whose verdict depends on its horizon).
+PHASE_DRIFT = "from the accumulated phase error"
 #: Amplification ``1/|sin(omega_d T)|`` above this gives an :class:`IllConditionedWarning`.
 ILL_AMPLIFICATION = 1e3
 #: A two-point problem whose float64 data (relative error eps in omega and T) leave the solution
@@ -451,7 +454,7 @@ def _messages(
             )
         need = f"about {chk.elements_needed} elements bring it under {TARGET_ERROR:g}" if chk.elements_needed > 0 else "refine"
         shown = min(chk.predicted_error, 2.0) if chk.kind == "initial" else chk.predicted_error
-        text = f"{label}mesh too coarse for the horizon: predicted relative error {shown:.3g} from the accumulated phase error{why}; {need}"  # noqa: E501
+        text = f"{label}mesh too coarse for the horizon: predicted relative error {shown:.3g} {PHASE_DRIFT}{why}; {need}"
         out.append((CoarseMeshWarning, text))
     return None, out
 
@@ -645,6 +648,40 @@ def check_coupled(
             texts.append(msg)
         texts.extend(check_modal(1.0, c, k, t1, end, n, h, order, kind, label=label, warn=warn, lengths=lengths))
     return tuple(texts)
+
+
+def phase_drift(modes: Sequence[tuple[str, float, float]], span: float, rate: float, order: int) -> list[tuple[str, ModeCheck]]:
+    """The modes ``(label, c, k)`` (unit-mass equations) whose phase error, accumulated over an
+    initial value problem of ``span`` s on uniform elements of degree ``order``, ``rate`` of
+    them per second, is past :data:`WARN_ERROR`: the :class:`CoarseMeshWarning` that
+    :func:`check_modal` gives for the accumulated phase error, judged for the whole horizon of
+    a problem solved in pieces (its verdict depends on the horizon: over a mode's lifetime
+    ``1 / (zeta omega)`` the error grows as ``(omega h)^(2p)`` times the time, and a piece
+    shorter than the lifetime sees only part of it)."""
+    n = max(1, round(span * rate))
+    found = []
+    for label, c, k in modes:
+        chk = check_mode(1.0, c, k, 0.0, span, 1.0 / rate, order, "initial", n)
+        if chk.coarse and not chk.unstable:
+            found.append((label, chk))
+    return found
+
+
+def coupled_mode_labels(
+    mass: NDArray[np.float64], damping: NDArray[np.float64], stiffness: NDArray[np.float64]
+) -> list[tuple[str, float, float]]:
+    """``(label, c, k)`` of every eigenvalue pair of the coupled equations, labelled as
+    :func:`check_coupled` labels them."""
+    out = []
+    for c, k in _coupled_modes(mass, damping, stiffness):
+        wd = _damped_frequency(1.0, c, k)
+        roots = _roots(1.0, c, k)
+        if wd > 0.0:
+            label = f"eigenvalues {-c / 2:.4g} +/- {wd:.4g}i 1/s"
+        else:
+            label = f"eigenvalues {roots[0].real:.4g}, {roots[1].real:.4g} 1/s"
+        out.append((label, c, k))
+    return out
 
 
 #: Condition estimate of the coupled shooting's reduced system (Delta in the units of x) above

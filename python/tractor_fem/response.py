@@ -66,6 +66,7 @@ __all__ = [
     "DECOUPLING_WARNING_LEVEL",
     "FreeResponse",
     "Response",
+    "decoupling_check",
     "decoupling_warning_head",
     "forced_response",
     "free_response",
@@ -370,7 +371,7 @@ def forced_response(
         modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped, output=keep,
         t=None if forcing is None else forcing.t,
     )  # fmt: skip
-    object.__setattr__(resp, "decoupling_error", _decoupling_check(modal, bool(damped), float(resp.t[-1] - resp.t[0])))
+    object.__setattr__(resp, "decoupling_error", decoupling_check(modal, bool(damped), float(resp.t[-1] - resp.t[0])))
     if forcing is None:
         return resp
     return forcing.attach(resp, keep)
@@ -797,7 +798,7 @@ def decoupling_warning_head(decoupling: str, subject: str) -> str:
     return f"decoupling={decoupling!r} drops damping coupling that is not small for {subject}"
 
 
-def _decoupling_check(modal: ModalAnalysis, damped: bool, horizon: float) -> float:
+def decoupling_check(modal: ModalAnalysis, damped: bool, horizon: float) -> float:
     """The decoupling error of a modal run over ``horizon`` (0 undamped: nothing is dropped),
     with a :class:`DecouplingWarning` above :data:`DECOUPLING_WARNING_LEVEL`."""
     if not damped:

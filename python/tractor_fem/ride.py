@@ -63,8 +63,8 @@ from .comfort import (
     digital_error,
     directive_factor,
 )
-from .diagnostics import unstable_mode
-from .errors import DecouplingWarning, ShortRoadWarning, TractorFemWarning, warn_at_caller
+from .diagnostics import PHASE_DRIFT, TARGET_ERROR, coupled_mode_labels, phase_drift, unstable_mode
+from .errors import CoarseMeshWarning, DecouplingWarning, ShortRoadWarning, TractorFemWarning, warn_at_caller
 from .frequency import response_psd, track_transfer
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
@@ -1013,6 +1013,47 @@ class _Welch:
         return self.f, self.sum / self.count
 
 
+def _judge_day(model: SuspensionModel, decoupling: str, span: float, rate: float, order: int, histories: bool) -> None:
+    """The warnings of a day's solve whose verdict depends on the horizon, judged for the whole
+    day of ``span`` s on ``rate`` elements per second, not for each chunk, whose horizon is an
+    artefact of ``chunk_seconds`` (:func:`_give_chunk_warnings` drops the chunks' own): a modal
+    decoupling's departure over the day, and with ``histories`` the phase error the mesh
+    accumulates over the day (:func:`~tractor_fem.diagnostics.phase_drift`). The metrics do not
+    depend on the phase of the motion: with 820 elements/s, predicted 0.13 over a day of 700 s, a
+    1.59 Hz mode with damping ratio 7e-5 moved a_w by 0.02 % and VDV by 0.06 % from 6560
+    elements/s (``tests/test_ride.py``)."""
+    if decoupling != "coupled":
+        from .response import decoupling_check
+
+        modal = modal_analysis(model, decoupling=decoupling)
+        decoupling_check(modal, True, span)
+    if not histories:
+        return
+    if decoupling == "coupled":
+        modes = coupled_mode_labels(model.mass, model.damping, model.stiffness)
+    else:
+        pairs = zip(modal.modal_damping, modal.omega2, strict=True)
+        modes = [(f"mode {i + 1}", float(c), float(k)) for i, (c, k) in enumerate(pairs)]
+    for label, chk in phase_drift(modes, span, rate, order):
+        need = chk.elements_needed / span
+        warn_at_caller(
+            f"elements_per_second: {label}: {rate:g} elements/s are too coarse for the histories of the day of {span:g} s "
+            f"(warm-up and duration): predicted relative error {chk.predicted_error:.3g} {PHASE_DRIFT}; about {need:.4g} "
+            f"elements/s bring it under {TARGET_ERROR:g} (the metrics do not depend on the phase)",
+            CoarseMeshWarning,
+        )
+
+
+def _give_chunk_warnings(caught: Iterable[tuple[str, type[Warning]]], given: set[tuple[str, type[Warning]]]) -> None:
+    """A chunk's warnings, each given once a day; not those :func:`_judge_day` judges for the day."""
+    for text, category in caught:
+        if issubclass(category, DecouplingWarning) or (issubclass(category, CoarseMeshWarning) and PHASE_DRIFT in text):
+            continue
+        if (text, category) not in given:
+            given.add((text, category))
+            warn_at_caller(text, category)
+
+
 def _forced_response() -> Callable[..., Any]:
     from . import response
 
@@ -1221,6 +1262,7 @@ def ride_day(
         # (_road_estimate, private: the estimate of the road that the caller formed and whose
         # warnings it gave, the report's; the check would form the same one again, 90 ms)
         _check_periodic_road(model, road, c, fl, w, influence, offsets, wheelbase, suspension, decoupling, tau)
+    _judge_day(model, decoupling, n_total * dt, fs, as_count("order", order), bool(keep_histories))
     forced = _forced_response()
     tt0 = np.zeros(1)
     x0 = rmat @ np.array([float(g.displacement(tt0)[0]) for g in inputs])
@@ -1237,20 +1279,23 @@ def ride_day(
     started = time.perf_counter()
     e0 = 0
     n_chunks = 0
+    given: set[tuple[str, type[Warning]]] = set()
     while e0 < n_total:
         e1 = min(n_total, e0 + n_chunk)
         t0, t1 = e0 * dt, e1 * dt
-        resp = forced(
-            model,
-            (t0, t1),
-            e1 - e0,
-            initial=(x0, v0),
-            ground=ground,
-            decoupling=decoupling,
-            order=order,
-            derivatives="flux",
-            threads=threads,
-        )
+        with capture_records() as caught:  # thread-safe: a sweep's cases may run in threads
+            resp = forced(
+                model,
+                (t0, t1),
+                e1 - e0,
+                initial=(x0, v0),
+                ground=ground,
+                decoupling=decoupling,
+                order=order,
+                derivatives="flux",
+                threads=threads,
+            )
+        _give_chunk_warnings(caught, given)
         n_chunks += 1
         # the first node of a chunk repeats the last of the previous one
         first = 0 if e0 == 0 else 1
