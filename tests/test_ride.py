@@ -508,11 +508,12 @@ def test_a_days_warnings_are_judged_for_the_day_not_for_its_chunks() -> None:
 
     (long_day, long_said), (short_day, short_said) = day(60.0), day(5.0)
     # The metrics do not depend on the phase of the motion: no warning about it. The same day on
-    # elements of degree 2 (phase error C_2 (omega h)^4, 1e-10 here, and the same digital
-    # weighting at the same rate) measures the mesh's own error of a_w and VDV: it is the
-    # stationary response's, below the relative frequency error C_1 (omega h)^2 = 0.016 of linear
-    # elements at the weighting's upper band limit f2 = 100 Hz, far below the 0.13 that the
-    # phase error over the day predicts (measured: 2.1e-4 and 6.1e-4).
+    # elements of degree 2 (relative frequency error C_2 (omega h)^4 = 1.5e-11 for the 1.59 Hz
+    # mode, and the same digital weighting at the same rate) measures the mesh's own error of a_w
+    # and VDV: it is the stationary response's, below the relative frequency error
+    # C_1 (2 pi f2 h)^2 = 0.0245 of linear elements at the weighting's upper band limit
+    # f2 = 100 Hz, far below the 0.13 that the phase error over the day predicts (measured:
+    # 2.1e-4 and 6.1e-4).
     assert long_said == short_said == []
     assert long_day.metrics.a_w == pytest.approx(short_day.metrics.a_w, rel=1e-12)  # type: ignore[attr-defined]
     fine, _ = day(60.0, order=2)
@@ -541,6 +542,27 @@ def test_a_days_warnings_are_judged_for_the_day_not_for_its_chunks() -> None:
     assert modal_long == modal_short
     assert [c for c, _ in modal_long] == [tf.DecouplingWarning]
     assert "over the 700 s horizon" in modal_long[0][1]
+    # Whether a contact meets a bump is the day's verdict too: a bump crossed at t = 50 s and one
+    # beyond the day (reached at t = 166.7 s). Chunks of 10 s said of the first eleven times that
+    # the contact had not reached it or had passed it.
+    bumps = Road.bump(at=150.0, length=0.5, height=0.05, speed=3.0) + Road.bump(at=500.0, length=0.5, height=0.05, speed=3.0)
+    said = []
+    for chunk in (60.0, 10.0):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            ride_day(model, bumps, 100.0, warmup=20.0, elements_per_second=820.0, chunk_seconds=chunk)
+        said.append([(w.category, str(w.message)) for w in caught])
+    assert (
+        said[0]
+        == said[1]
+        == [
+            (
+                tf.ExcitationWarning,
+                "road: the contact has not reached the bump at 500 to 500.5 m by the last node t = 120 s "
+                "(it reaches it at t = 166.667 s): its input is constant over the mesh",
+            )
+        ]
+    )
 
 
 def test_sweep_warnings_from_other_processes_reach_the_table() -> None:

@@ -690,6 +690,45 @@ def test_capture_restores_the_warning_state():
     assert warnings.showwarning is before_show and warnings.filters == before_filters
 
 
+def test_while_a_thread_captures_the_others_keep_their_filters():
+    # The router's own filter entry, first while any thread captures, lets every warning through
+    # to it; another thread's warnings must still be ignored, raised or shown once as the filters
+    # say. They were all shown, each repeat too, and an "error" filter did not raise.
+    import threading
+    import warnings
+
+    from tractor_fem.sweep.capture import capture_warnings
+
+    inside, done = threading.Event(), threading.Event()
+    held: list[str] = []
+
+    def capturing() -> None:
+        with capture_warnings() as notes:
+            inside.set()
+            warnings.warn("the capturing thread's", UserWarning, stacklevel=1)
+            done.wait(30)
+        held.extend(notes)
+
+    with warnings.catch_warnings(record=True) as shown:
+        warnings.simplefilter("default")
+        warnings.filterwarnings("ignore", message="to be ignored")
+        warnings.filterwarnings("error", category=DeprecationWarning)
+        worker = threading.Thread(target=capturing)
+        worker.start()
+        assert inside.wait(30)
+        try:
+            warnings.warn("to be ignored", UserWarning, stacklevel=1)
+            for _ in range(3):
+                warnings.warn("shown once from this line", RuntimeWarning, stacklevel=1)
+            with pytest.raises(DeprecationWarning, match="^raised$"):
+                warnings.warn("raised", DeprecationWarning, stacklevel=1)
+        finally:
+            done.set()
+            worker.join()
+    assert [(str(w.message), w.category) for w in shown] == [("shown once from this line", RuntimeWarning)]
+    assert held == ["the capturing thread's"]
+
+
 # ----------------------------------------------------------------------------- streamed sweeps
 
 STREAM_GRID = {"k1": [5000.0, 6500.0, 8000.0, 9500.0], "b1": [10.0, 40.0], "m1": [425.0, -1.0], "n_elements": [40, 400]}

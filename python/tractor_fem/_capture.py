@@ -7,13 +7,17 @@ module: it imports nothing of the package, so that the modules below the sweeps 
 and ``showwarning``: entered in two threads at once it loses warnings or leaves a patched
 ``showwarning`` behind). Here one router, shared by the whole process and guarded by a lock, is
 installed while at least one capture is open: a warning raised in a thread that is capturing goes
-to that thread's list; any other warning is shown as it would have been. When the last capture
+to that thread's list; any other warning is shown, ignored or raised as the filters would have
+decided (the router's own entry, first, lets every warning through to it). When the last capture
 closes, ``showwarning`` and the filters are put back (only the router's own filter entry is
 removed, so changes other code made in the meantime are kept).
 """
 
 from __future__ import annotations
 
+import functools
+import os
+import sys
 import threading
 import warnings
 from collections.abc import Iterator
@@ -28,6 +32,19 @@ def _filters_mutated() -> None:
     getattr(warnings, "_filters_mutated", lambda: None)()
 
 
+@functools.lru_cache(maxsize=256)
+def _module_of(filename: str) -> str:
+    """The name of the loaded module whose file is ``filename`` (what a filter's module pattern
+    is matched against), else the file name without ``.py``, as ``warnings.warn_explicit`` takes
+    it when it is given no module."""
+    path = os.path.abspath(filename) if filename else ""
+    for name, mod in list(sys.modules.items()):
+        f = getattr(mod, "__file__", None)
+        if f and os.path.abspath(f) == path:
+            return name
+    return filename[:-3] if filename.lower().endswith(".py") else (filename or "<unknown>")
+
+
 class _Router:
     def __init__(self) -> None:
         self._lock = threading.Lock()
@@ -35,6 +52,7 @@ class _Router:
         self._local = threading.local()
         self._saved: Any = None
         self._filter: Any = None
+        self._shown: set[tuple[Any, ...]] = set()  # what the "once"-like actions have shown
 
     def _route(
         self,
@@ -49,6 +67,8 @@ class _Router:
         if notes is not None:
             notes.append((str(message), category) if getattr(self._local, "records", False) else str(message))
             return
+        if not self._passes(message, category, filename, lineno):
+            return
         saved = self._saved
         impl = getattr(warnings, "_showwarnmsg_impl", None)
         if saved is getattr(warnings, "_showwarning_orig", None) and impl is not None:
@@ -57,6 +77,42 @@ class _Router:
             impl(warnings.WarningMessage(message, category, filename, lineno, file, line))
         else:
             saved(message, category, filename, lineno, file, line)
+
+    def _passes(self, message: Warning | str, category: type[Warning], filename: str, lineno: int) -> bool:
+        """Whether a warning of a thread that is not capturing is shown, as the filters that the
+        router's own entry stands before would decide: the first entry that matches, else the
+        default action. ``"error"`` raises it (out of the ``warnings.warn`` that gave it);
+        ``"default"``, ``"module"`` and ``"once"`` show it once per location, module or text
+        while the router is installed. The module a filter names is matched against the module
+        whose file gave the warning."""
+        text = str(message)
+        module = _module_of(filename)
+        action: str = getattr(warnings, "defaultaction", "default")
+        for entry in warnings.filters:
+            if entry is self._filter:
+                continue
+            act, msg, cat, mod, ln = entry
+            if (
+                (msg is None or msg.match(text))
+                and issubclass(category, cat)
+                and (mod is None or mod.match(module))
+                and (ln == 0 or lineno == ln)
+            ):
+                action = act
+                break
+        if action == "ignore":
+            return False
+        if action == "error":
+            raise message if isinstance(message, Warning) else category(message)
+        keys = {"default": (text, category, filename, lineno), "module": (text, category, module), "once": (text, category)}
+        key = keys.get(action)
+        if key is None:
+            return True
+        with self._lock:
+            if key in self._shown:
+                return False
+            self._shown.add(key)
+        return True
 
     def _install(self) -> None:
         self._saved = warnings.showwarning
@@ -76,6 +132,7 @@ class _Router:
                 _filters_mutated()
                 break
         self._saved = self._filter = None
+        self._shown = set()
 
     @contextmanager
     def capture(self, records: bool = False) -> Iterator[list[Any]]:

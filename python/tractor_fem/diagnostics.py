@@ -51,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core
+from ._pieces import in_pieces
 from .errors import (
     CoarseMeshWarning,
     IllConditionedWarning,
@@ -105,8 +106,9 @@ NEAR_CRITICAL: dict[int, float] = {1: 4.0, 2: 6.0, 3: 16.0}
 WARN_ERROR = 1e-2
 #: The warning names the element count that brings the predicted error under this.
 TARGET_ERROR = 1e-3
-#: What the :class:`CoarseMeshWarning` of a mesh's phase error accumulated over the horizon
-#: says it comes from (the one warning of a solve whose verdict depends on its horizon).
+#: What the :class:`CoarseMeshWarning` of a mesh's predicted error says it comes from: the
+#: phase error accumulated over the horizon (with the horizon-independent error of the roots'
+#: coefficients, :func:`predicted_error`).
 PHASE_DRIFT = "from the accumulated phase error"
 #: Amplification ``1/|sin(omega_d T)|`` above this gives an :class:`IllConditionedWarning`.
 ILL_AMPLIFICATION = 1e3
@@ -445,7 +447,7 @@ def _messages(
         out.append(
             (IllConditionedWarning, f"{label}two-point problem nearly singular (continuous problem): {_resonance_figures(chk)}")
         )
-    if chk.coarse:
+    if chk.coarse and not in_pieces():  # a piece of a longer problem: its caller judges the whole horizon
         why = ""
         if chk.kind == "boundary" and chk.phase_error > 0.1 * chk.distance:
             why = (

@@ -33,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import _core, coupled
+from ._pieces import in_pieces
 from ._validation import (
     all_finite,
     as_coordinates,
@@ -800,11 +801,12 @@ def decoupling_warning_head(decoupling: str, subject: str) -> str:
 
 def decoupling_check(modal: ModalAnalysis, damped: bool, horizon: float) -> float:
     """The decoupling error of a modal run over ``horizon`` (0 undamped: nothing is dropped),
-    with a :class:`DecouplingWarning` above :data:`DECOUPLING_WARNING_LEVEL`."""
+    with a :class:`DecouplingWarning` above :data:`DECOUPLING_WARNING_LEVEL` (not for a piece of
+    a longer run, :func:`~tractor_fem._pieces.pieces`, whose caller judges its whole horizon)."""
     if not damped:
         return 0.0
     gap = modal.decoupling_error(horizon)
-    if gap > DECOUPLING_WARNING_LEVEL:
+    if gap > DECOUPLING_WARNING_LEVEL and not in_pieces():  # a piece of a longer run: its caller judges
         warn_at_caller(
             f"{decoupling_warning_head(modal.decoupling, 'this model')}: over the "
             f"{horizon:.6g} s horizon the decoupled equations can move the motion by {100.0 * gap:.3g} % of its size "

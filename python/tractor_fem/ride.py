@@ -47,6 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._capture import capture_records, capture_warnings
+from ._pieces import pieces
 from ._validation import as_count, as_float, as_index_pairs, check_memory, one_of
 from .comfort import (
     DEFAULT_DIGITAL_RTOL,
@@ -68,6 +69,7 @@ from .errors import CoarseMeshWarning, DecouplingWarning, ShortRoadWarning, Trac
 from .frequency import response_psd, track_transfer
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
+from .response import decoupling_check
 from .road import (
     ISO8608_BAND,
     ConstantSpeed,
@@ -1013,20 +1015,25 @@ class _Welch:
         return self.f, self.sum / self.count
 
 
-def _judge_day(model: SuspensionModel, decoupling: str, span: float, rate: float, order: int, histories: bool) -> None:
+def _judge_day(
+    model: SuspensionModel, decoupling: str, span: float, rate: float, order: int, histories: bool, inputs: Sequence[Any]
+) -> None:
     """The warnings of a day's solve whose verdict depends on the horizon, judged for the whole
-    day of ``span`` s on ``rate`` elements per second, not for each chunk, whose horizon is an
-    artefact of ``chunk_seconds`` (:func:`_give_chunk_warnings` drops the chunks' own): a modal
-    decoupling's departure over the day, and with ``histories`` the phase error the mesh
-    accumulates over the day (:func:`~tractor_fem.diagnostics.phase_drift`). The metrics do not
-    depend on the phase of the motion: with 820 elements/s, predicted 0.13 over a day of 700 s, a
-    1.59 Hz mode with damping ratio 7e-5 moved a_w by 0.02 % and VDV by 0.06 % from 6560
-    elements/s (``tests/test_ride.py``)."""
+    day of ``span`` s on ``rate`` elements per second: the chunks are solved as pieces of the day
+    (:func:`~tractor_fem._pieces.pieces`), whose own checks would judge each chunk's horizon, an
+    artefact of ``chunk_seconds``. They are: a modal decoupling's departure over the day; whether
+    each contact meets the bumps of its road within the day; and with ``histories`` the mesh's
+    predicted error of the motion, from the phase error it accumulates over the day
+    (:func:`~tractor_fem.diagnostics.phase_drift`, shown as one solve of the day shows it). The
+    metrics do not depend on the phase of the motion: for a 1.59 Hz mode with damping ratio 7e-5
+    at 820 elements/s, predicted 0.13 over a day of 700 s, a_w and VDV moved by 2.1e-4 and 6.1e-4
+    from the same day on elements of degree 2 (``tests/test_ride.py``)."""
     if decoupling != "coupled":
-        from .response import decoupling_check
-
         modal = modal_analysis(model, decoupling=decoupling)
         decoupling_check(modal, True, span)
+    for j, g in enumerate(inputs):
+        if isinstance(g, Road):
+            g.check_reach((0.0, span), "road" if len(inputs) == 1 else f"road at contact {j}", stacklevel=3)
     if not histories:
         return
     if decoupling == "coupled":
@@ -1036,22 +1043,13 @@ def _judge_day(model: SuspensionModel, decoupling: str, span: float, rate: float
         modes = [(f"mode {i + 1}", float(c), float(k)) for i, (c, k) in enumerate(pairs)]
     for label, chk in phase_drift(modes, span, rate, order):
         need = chk.elements_needed / span
+        shown = min(chk.predicted_error, 2.0)  # as an initial value problem's warning shows it
         warn_at_caller(
             f"elements_per_second: {label}: {rate:g} elements/s are too coarse for the histories of the day of {span:g} s "
-            f"(warm-up and duration): predicted relative error {chk.predicted_error:.3g} {PHASE_DRIFT}; about {need:.4g} "
+            f"(warm-up and duration): predicted relative error {shown:.3g} {PHASE_DRIFT}; about {need:.4g} "
             f"elements/s bring it under {TARGET_ERROR:g} (the metrics do not depend on the phase)",
             CoarseMeshWarning,
         )
-
-
-def _give_chunk_warnings(caught: Iterable[tuple[str, type[Warning]]], given: set[tuple[str, type[Warning]]]) -> None:
-    """A chunk's warnings, each given once a day; not those :func:`_judge_day` judges for the day."""
-    for text, category in caught:
-        if issubclass(category, DecouplingWarning) or (issubclass(category, CoarseMeshWarning) and PHASE_DRIFT in text):
-            continue
-        if (text, category) not in given:
-            given.add((text, category))
-            warn_at_caller(text, category)
 
 
 def _forced_response() -> Callable[..., Any]:
@@ -1262,7 +1260,7 @@ def ride_day(
         # (_road_estimate, private: the estimate of the road that the caller formed and whose
         # warnings it gave, the report's; the check would form the same one again, 90 ms)
         _check_periodic_road(model, road, c, fl, w, influence, offsets, wheelbase, suspension, decoupling, tau)
-    _judge_day(model, decoupling, n_total * dt, fs, as_count("order", order), bool(keep_histories))
+    _judge_day(model, decoupling, n_total * dt, fs, as_count("order", order), bool(keep_histories), inputs)
     forced = _forced_response()
     tt0 = np.zeros(1)
     x0 = rmat @ np.array([float(g.displacement(tt0)[0]) for g in inputs])
@@ -1279,11 +1277,10 @@ def ride_day(
     started = time.perf_counter()
     e0 = 0
     n_chunks = 0
-    given: set[tuple[str, type[Warning]]] = set()
     while e0 < n_total:
         e1 = min(n_total, e0 + n_chunk)
         t0, t1 = e0 * dt, e1 * dt
-        with capture_records() as caught:  # thread-safe: a sweep's cases may run in threads
+        with pieces():  # the verdicts on the horizon are the day's (_judge_day), not the chunk's
             resp = forced(
                 model,
                 (t0, t1),
@@ -1295,7 +1292,6 @@ def ride_day(
                 derivatives="flux",
                 threads=threads,
             )
-        _give_chunk_warnings(caught, given)
         n_chunks += 1
         # the first node of a chunk repeats the last of the previous one
         first = 0 if e0 == 0 else 1

@@ -36,6 +36,7 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import NDArray
 
+from ._pieces import in_pieces
 from ._validation import as_float, as_real_array, as_vector, check_memory
 from .errors import CoarseMeshWarning, ExcitationWarning, TractorFemWarning, warn_at_caller
 
@@ -1252,6 +1253,39 @@ class Road:
                 stacklevel=stacklevel + 1,
             )
 
+    def _unmet(self, event: _Event, label: str, t0: float, t1: float, p0: float, p1: float) -> str | None:
+        """The :class:`~tractor_fem.errors.ExcitationWarning` of :meth:`check_mesh` when the
+        contact, at ``p0`` and ``p1`` (m) at the times ``t0`` and ``t1`` (s), has not reached
+        ``event`` by ``t1`` or has passed it before ``t0``; None when it meets it."""
+        base = self.start - self.offset
+        if p1 <= event.at:
+            when = self.speed.time_at(event.at - base)
+            reach = f"it reaches it at t = {when:.6g} s" if math.isfinite(when) else "its speed history ends first"
+            return (
+                f"{label}: the contact has not reached {event._name} by the last node t = {t1:.6g} s ({reach}): "
+                "its input is constant over the mesh"
+            )
+        if p0 >= event.at + event._span:
+            left = self.speed.time_at(event.at + event._span - base)
+            gone = f"it left it at t = {left:.6g} s" if math.isfinite(left) else "before its speed history begins"
+            return (
+                f"{label}: the contact has passed {event._name} before the first node t = {t0:.6g} s ({gone}): "
+                "its input is constant over the mesh"
+            )
+        return None
+
+    def check_reach(self, t_span: tuple[float, float], label: str, *, stacklevel: int = 2) -> None:
+        """The :class:`~tractor_fem.errors.ExcitationWarning` of :meth:`check_mesh` alone, for a
+        run over ``t_span`` (s) solved in pieces (:func:`~tractor_fem._pieces.pieces`), whose
+        own checks leave it to the caller: each piece's verdict would be its own, not the run's.
+        ``stacklevel`` as ``warnings.warn`` would take it here."""
+        t0, t1 = (float(x) for x in t_span)
+        p0, p1 = (float(x) for x in self.position(np.array([t0, t1])))
+        for event in (p for p in _flatten(self.profile) if isinstance(p, _Event)):
+            unmet = self._unmet(event, label, t0, t1, p0, p1)
+            if unmet is not None:
+                warnings.warn(unmet, ExcitationWarning, stacklevel=stacklevel + 1)
+
     def check_mesh(self, t: FloatArray, label: str, *, stacklevel: int = 2) -> None:
         """Warn about the deterministic events of the profile (bumps, potholes, ramps, steps)
         that the time nodes ``t`` (s, 1-D, increasing: not checked) of a run do not resolve under
@@ -1281,26 +1315,10 @@ class Road:
         p0, p1 = (float(x) for x in self.position(np.array([t0, t1])))
         base = self.start - self.offset
         for event in events:
-            name = event._name
-            if p1 <= event.at:
-                when = self.speed.time_at(event.at - base)
-                reach = f"it reaches it at t = {when:.6g} s" if math.isfinite(when) else "its speed history ends first"
-                warnings.warn(
-                    f"{label}: the contact has not reached {name} by the last node t = {t1:.6g} s ({reach}): "
-                    "its input is constant over the mesh",
-                    ExcitationWarning,
-                    stacklevel=stacklevel,
-                )
-                continue
-            if p0 >= event.at + event._span:
-                left = self.speed.time_at(event.at + event._span - base)
-                gone = f"it left it at t = {left:.6g} s" if math.isfinite(left) else "before its speed history begins"
-                warnings.warn(
-                    f"{label}: the contact has passed {name} before the first node t = {t0:.6g} s ({gone}): "
-                    "its input is constant over the mesh",
-                    ExcitationWarning,
-                    stacklevel=stacklevel,
-                )
+            unmet = self._unmet(event, label, t0, t1, p0, p1)
+            if unmet is not None:
+                if not in_pieces():  # a piece of a longer run: its caller judges the whole run (check_reach)
+                    warnings.warn(unmet, ExcitationWarning, stacklevel=stacklevel)
                 continue
             for part, start, length in event._parts():
                 t_in, t_out = _crossing_time(self.speed, start - base), _crossing_time(self.speed, start + length - base)
