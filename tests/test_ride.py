@@ -761,6 +761,11 @@ def test_day_bad_input() -> None:
         ride_day(stiff, ground, 2.0, warmup=0.0)
     with pytest.raises(ValueError, match="^duration: the horizon 0.5 s is shorter than the running r.m.s. integration time 1 s"):
         ride_day(SEATED, ground, 0.5)
+    # a degree the elements do not have (a bare KeyError: 4 from the stability check)
+    with pytest.raises(ValueError, match=r"^order: must be 1, 2 or 3, got 4$"):
+        ride_day(SEATED, ground, 2.0, warmup=0.0, order=4)
+    with pytest.raises(ValueError, match=r"^order: must be >= 1, got 0$"):
+        ride_day(SEATED, ground, 2.0, warmup=0.0, order=0)
     # a mistyped horizon is refused at once (it marched chunk after chunk, for years)
     with pytest.raises(ValueError, match=r"^duration: 1e\+12 s is more than a week \(604800 s\) of driving"):
         ride_day(SEATED, ground, 1e12)

@@ -1232,7 +1232,10 @@ def ride_day(
     if keep_histories:  # the chunks and their joined arrays at once, at the end
         check_memory(f"keep_histories: t, x, v, a of {n_total + 1} nodes", 2 * (n_total + 1) * (1 + 3 * model.n_dof))
     n_chunk = max(1, round(chunk * fs))
-    unstable = unstable_rate(model, fs, as_count("order", order), n_total)
+    degree = as_count("order", order)
+    if degree not in (1, 2, 3):  # as forced_response says it, before anything is judged on it
+        raise ValueError(f"order: must be 1, 2 or 3, got {degree}")
+    unstable = unstable_rate(model, fs, degree, n_total)
     if unstable is not None:
         raise ValueError(f"elements_per_second: {unstable}")
     for g in inputs:
@@ -1260,7 +1263,7 @@ def ride_day(
         # (_road_estimate, private: the estimate of the road that the caller formed and whose
         # warnings it gave, the report's; the check would form the same one again, 90 ms)
         _check_periodic_road(model, road, c, fl, w, influence, offsets, wheelbase, suspension, decoupling, tau)
-    _judge_day(model, decoupling, n_total * dt, fs, as_count("order", order), bool(keep_histories), inputs)
+    _judge_day(model, decoupling, n_total * dt, fs, degree, bool(keep_histories), inputs)
     forced = _forced_response()
     tt0 = np.zeros(1)
     x0 = rmat @ np.array([float(g.displacement(tt0)[0]) for g in inputs])
