@@ -552,6 +552,7 @@ def test_a_days_warnings_are_judged_for_the_day_not_for_its_chunks() -> None:
             warnings.simplefilter("always")
             ride_day(model, bumps, 100.0, warmup=20.0, elements_per_second=820.0, chunk_seconds=chunk)
         said.append([(w.category, str(w.message)) for w in caught])
+        assert all(w.filename == __file__ for w in caught)  # at the call, not inside the package
     assert (
         said[0]
         == said[1]
@@ -563,6 +564,12 @@ def test_a_days_warnings_are_judged_for_the_day_not_for_its_chunks() -> None:
             )
         ]
     )
+    # a bump crossed too fast for the mesh is the chunk's own verdict (on the mesh there), said
+    # at the call too: it pointed inside ride_day
+    sharp = Road.bump(at=150.0, length=0.01, height=0.01, speed=3.0)
+    with pytest.warns(tf.CoarseMeshWarning, match="^ground: the bump at 150 to 150.01 m lasts 0.00333 s") as sharp_said:
+        ride_day(model, sharp, 100.0, warmup=20.0, elements_per_second=820.0, chunk_seconds=10.0)
+    assert [w.filename for w in sharp_said if w.category is tf.CoarseMeshWarning] == [__file__]
 
 
 def test_sweep_warnings_from_other_processes_reach_the_table() -> None:

@@ -729,6 +729,47 @@ def test_while_a_thread_captures_the_others_keep_their_filters():
     assert held == ["the capturing thread's"]
 
 
+def test_the_router_reads_the_interpreters_own_filters_and_survives_a_block_that_outlives_it():
+    # The interpreter's own filter entries hold plain strings, not patterns: a DeprecationWarning
+    # in a thread that was not capturing raised AttributeError ('str' object has no attribute
+    # 'match') while another thread captured. And a catch_warnings block entered while a capture
+    # was open, and left after it closed, put the removed router back: every later warning
+    # raised TypeError ('NoneType' object is not callable).
+    import threading
+    import warnings
+
+    from tractor_fem.sweep.capture import capture_warnings
+
+    inside, go, done = threading.Event(), threading.Event(), threading.Event()
+
+    def capturing() -> None:
+        with capture_warnings():
+            inside.set()
+            go.wait(30)
+        done.set()
+
+    with warnings.catch_warnings(record=True) as shown:
+        warnings.resetwarnings()
+        warnings.filters[:] = [
+            ("default", None, DeprecationWarning, "__main__", 0),
+            ("ignore", None, DeprecationWarning, None, 0),
+        ]  # type: ignore[index]
+        warnings.simplefilter("always", UserWarning, append=True)
+        worker = threading.Thread(target=capturing)
+        worker.start()
+        assert inside.wait(30)
+        try:
+            warnings.warn("ignored here, not __main__", DeprecationWarning, stacklevel=1)
+            with warnings.catch_warnings(record=True) as inner:  # outlives the capture
+                go.set()
+                assert done.wait(30)
+        finally:
+            go.set()
+            worker.join()
+        warnings.warn("after the block", UserWarning, stacklevel=1)
+    assert [str(w.message) for w in shown] == ["after the block"] and inner == []
+
+
 # ----------------------------------------------------------------------------- streamed sweeps
 
 STREAM_GRID = {"k1": [5000.0, 6500.0, 8000.0, 9500.0], "b1": [10.0, 40.0], "m1": [425.0, -1.0], "n_elements": [40, 400]}

@@ -32,6 +32,22 @@ def _filters_mutated() -> None:
     getattr(warnings, "_filters_mutated", lambda: None)()
 
 
+def _matches(pattern: Any, value: str) -> bool:
+    """A filter's message or module field against ``value``, as the warnings machinery takes it:
+    None matches anything, a plain string (the interpreter's own entries) only itself, else a
+    compiled pattern's ``match``."""
+    if pattern is None:
+        return True
+    if isinstance(pattern, str):
+        return pattern == value
+    return bool(pattern.match(value))
+
+
+#: The router's own filter entry, one object: found by identity, also where a
+#: ``warnings.catch_warnings`` block restored it after the router was removed.
+_ENTRY = ("always", None, Warning, None, 0)
+
+
 @functools.lru_cache(maxsize=256)
 def _module_of(filename: str) -> str:
     """The name of the loaded module whose file is ``filename`` (what a filter's module pattern
@@ -69,7 +85,9 @@ class _Router:
             return
         if not self._passes(message, category, filename, lineno):
             return
-        saved = self._saved
+        # None: the router was removed, but a catch_warnings block that saved it while it was
+        # installed put it back; the stock path then
+        saved: Any = self._saved if self._saved is not None else getattr(warnings, "_showwarning_orig", None)
         impl = getattr(warnings, "_showwarnmsg_impl", None)
         if saved is getattr(warnings, "_showwarning_orig", None) and impl is not None:
             # the stock showwarning: go through the stock path (which catch_warnings(record=True)
@@ -88,16 +106,11 @@ class _Router:
         text = str(message)
         module = _module_of(filename)
         action: str = getattr(warnings, "defaultaction", "default")
-        for entry in warnings.filters:
-            if entry is self._filter:
+        for entry in list(warnings.filters):  # a copy: another thread may remove the router's entry
+            if entry is _ENTRY:
                 continue
             act, msg, cat, mod, ln = entry
-            if (
-                (msg is None or msg.match(text))
-                and issubclass(category, cat)
-                and (mod is None or mod.match(module))
-                and (ln == 0 or lineno == ln)
-            ):
+            if _matches(msg, text) and issubclass(category, cat) and _matches(mod, module) and (ln == 0 or lineno == ln):
                 action = act
                 break
         if action == "ignore":
@@ -119,8 +132,11 @@ class _Router:
         warnings.showwarning = self._route
         # Every case sees its own warnings, repeats included. Inserted directly (filterwarnings
         # would first remove an equal entry that belongs to someone else) and removed by identity.
-        self._filter = ("always", None, Warning, None, 0)
-        warnings.filters.insert(0, self._filter)  # type: ignore[attr-defined]
+        self._filter = _ENTRY
+        stale = [i for i, entry in enumerate(warnings.filters) if entry is _ENTRY]
+        for i in reversed(stale):  # left by a catch_warnings block that outlived a capture
+            del warnings.filters[i]  # type: ignore[attr-defined]
+        warnings.filters.insert(0, _ENTRY)  # type: ignore[attr-defined]
         _filters_mutated()
 
     def _uninstall(self) -> None:

@@ -28,6 +28,7 @@ __all__ = [
     "TractorFemError",
     "TractorFemWarning",
     "UnstableMeshError",
+    "caller_stacklevel",
     "warn_at_caller",
 ]
 
@@ -91,12 +92,24 @@ class ExcitationWarning(TractorFemWarning):
     frequency-domain ride estimate leaves out (a bump on a random road)."""
 
 
-def warn_at_caller(message: str, category: type[Warning]) -> None:
-    """``warnings.warn`` attributed to the first frame outside this package: the user's call,
-    however deep in the package the warning arises."""
+def _level_outside(frame: types.FrameType | None) -> int:
+    """The ``stacklevel`` that a ``warnings.warn`` in a function that ``frame`` called takes to
+    point at the first frame outside this package, from ``frame`` on."""
     level = 2
-    frame: types.FrameType | None = sys._getframe(1)
     while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(_PACKAGE_DIR):
         frame = frame.f_back
         level += 1
-    warnings.warn(message, category, stacklevel=level)
+    return level
+
+
+def caller_stacklevel() -> int:
+    """The ``stacklevel`` for a function that the caller of this one calls next and that takes
+    one "as ``warnings.warn`` would take it" (its warnings attributed to the user's call, as
+    :func:`warn_at_caller` attributes them)."""
+    return _level_outside(sys._getframe(1))
+
+
+def warn_at_caller(message: str, category: type[Warning]) -> None:
+    """``warnings.warn`` attributed to the first frame outside this package: the user's call,
+    however deep in the package the warning arises."""
+    warnings.warn(message, category, stacklevel=_level_outside(sys._getframe(1)))

@@ -45,7 +45,7 @@ from ._validation import (
     one_condition,
     one_of,
 )
-from .errors import DecouplingWarning, SolutionOverflowError, warn_at_caller
+from .errors import DecouplingWarning, SolutionOverflowError, caller_stacklevel, warn_at_caller
 from .galerkin import (
     BatchSolution,
     FiniteGaussPointLoad,
@@ -538,9 +538,9 @@ def _ground_input(
     nodal values (``z`` linear between the nodes, ``z'`` its slope), None for a
     :class:`GroundInput`, which is evaluated there (:func:`_gauss_inputs`)."""
     if isinstance(value, Road):
-        # user -> forced_response -> _forcing -> _ground_inputs -> here -> check_spacing / check_mesh
-        value.check_spacing(t, name=name, stacklevel=6)
-        value.check_mesh(t, name, stacklevel=6)
+        # at the user's call, however deep in the package it is (ride_day's chunks)
+        value.check_spacing(t, name=name, stacklevel=caller_stacklevel())
+        value.check_mesh(t, name, stacklevel=caller_stacklevel())
     if isinstance(value, GroundInput):
         z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,), check_finite=False)
         z = z.copy() if copy else z

@@ -65,7 +65,14 @@ from .comfort import (
     directive_factor,
 )
 from .diagnostics import PHASE_DRIFT, TARGET_ERROR, coupled_mode_labels, phase_drift, unstable_mode
-from .errors import CoarseMeshWarning, DecouplingWarning, ShortRoadWarning, TractorFemWarning, warn_at_caller
+from .errors import (
+    CoarseMeshWarning,
+    DecouplingWarning,
+    ShortRoadWarning,
+    TractorFemWarning,
+    caller_stacklevel,
+    warn_at_caller,
+)
 from .frequency import response_psd, track_transfer
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
@@ -1033,7 +1040,7 @@ def _judge_day(
         decoupling_check(modal, True, span)
     for j, g in enumerate(inputs):
         if isinstance(g, Road):
-            g.check_reach((0.0, span), "road" if len(inputs) == 1 else f"road at contact {j}", stacklevel=3)
+            g.check_reach((0.0, span), "road" if len(inputs) == 1 else f"road at contact {j}", stacklevel=caller_stacklevel())
     if not histories:
         return
     if decoupling == "coupled":

@@ -1284,7 +1284,7 @@ class Road:
         for event in (p for p in _flatten(self.profile) if isinstance(p, _Event)):
             unmet = self._unmet(event, label, t0, t1, p0, p1)
             if unmet is not None:
-                warnings.warn(unmet, ExcitationWarning, stacklevel=stacklevel + 1)
+                warnings.warn(unmet, ExcitationWarning, stacklevel=stacklevel)
 
     def check_mesh(self, t: FloatArray, label: str, *, stacklevel: int = 2) -> None:
         """Warn about the deterministic events of the profile (bumps, potholes, ramps, steps)
