@@ -619,14 +619,10 @@ def check_coupled(
     texts: list[str] = []
     span = t2 - t1
     det = _transition_block_det(state_matrix_of(mass, damping, stiffness)) if kind == "boundary" else None
-    for c, k in _coupled_modes(mass, damping, stiffness):
+    for name, c, k in coupled_mode_labels(mass, damping, stiffness):
         rate = max(abs(z) for z in _roots(1.0, c, k))
         wd = _damped_frequency(1.0, c, k)
-        label = (
-            f"eigenvalues {-c / 2:.4g} +/- {wd:.4g}i 1/s: "
-            if wd > 0.0
-            else f"eigenvalues {_roots(1.0, c, k)[0].real:.4g}, {_roots(1.0, c, k)[1].real:.4g} 1/s: "
-        )
+        label = f"{name}: "
         # A two-point problem is singular where det P12(T) = 0; off k pi / omega_d when the
         # damping couples the modes. The pair's figures are measured from that horizon.
         end = t2
