@@ -770,6 +770,26 @@ def test_the_router_reads_the_interpreters_own_filters_and_survives_a_block_that
     assert [str(w.message) for w in shown] == ["after the block"] and inner == []
 
 
+def test_a_filters_module_is_found_for_a_file_whose_module_is_loaded_after_its_first_warning(tmp_path, monkeypatch):
+    # A filter's module pattern is matched against the module of the file that warned. The first
+    # lookup of a file whose module was not loaded yet falls back to the file name; that fallback
+    # was kept (an lru_cache), so the module loaded later was never matched by its name.
+    import importlib
+    import sys
+
+    from tractor_fem import _capture
+
+    path = tmp_path / "late_module_for_router.py"
+    path.write_text("VALUE = 1\n")
+    assert _capture._module_of(str(path)) == str(path)[:-3]
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.import_module("late_module_for_router")
+    try:
+        assert _capture._module_of(str(path)) == "late_module_for_router"
+    finally:
+        sys.modules.pop("late_module_for_router", None)
+
+
 # ----------------------------------------------------------------------------- streamed sweeps
 
 STREAM_GRID = {"k1": [5000.0, 6500.0, 8000.0, 9500.0], "b1": [10.0, 40.0], "m1": [425.0, -1.0], "n_elements": [40, 400]}

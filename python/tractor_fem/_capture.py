@@ -15,7 +15,6 @@ removed, so changes other code made in the meantime are kept).
 
 from __future__ import annotations
 
-import functools
 import os
 import sys
 import threading
@@ -48,16 +47,23 @@ def _matches(pattern: Any, value: str) -> bool:
 _ENTRY = ("always", None, Warning, None, 0)
 
 
-@functools.lru_cache(maxsize=256)
+_MODULES: dict[str, str] = {}  # file -> the name of the loaded module of that file, once found
+
+
 def _module_of(filename: str) -> str:
     """The name of the loaded module whose file is ``filename`` (what a filter's module pattern
     is matched against), else the file name without ``.py``, as ``warnings.warn_explicit`` takes
-    it when it is given no module."""
+    it when it is given no module. Only a name found is kept: a file whose module is loaded
+    later is looked up again."""
+    name = _MODULES.get(filename)
+    if name is not None:
+        return name
     path = os.path.abspath(filename) if filename else ""
-    for name, mod in list(sys.modules.items()):
+    for key, mod in list(sys.modules.items()):
         f = getattr(mod, "__file__", None)
         if f and os.path.abspath(f) == path:
-            return name
+            _MODULES[filename] = key
+            return key
     return filename[:-3] if filename.lower().endswith(".py") else (filename or "<unknown>")
 
 
@@ -67,7 +73,6 @@ class _Router:
         self._open = 0  # captures open in this process (guarded by the lock)
         self._local = threading.local()
         self._saved: Any = None
-        self._filter: Any = None
         self._shown: set[tuple[Any, ...]] = set()  # what the "once"-like actions have shown
 
     def _route(
@@ -132,7 +137,6 @@ class _Router:
         warnings.showwarning = self._route
         # Every case sees its own warnings, repeats included. Inserted directly (filterwarnings
         # would first remove an equal entry that belongs to someone else) and removed by identity.
-        self._filter = _ENTRY
         stale = [i for i, entry in enumerate(warnings.filters) if entry is _ENTRY]
         for i in reversed(stale):  # left by a catch_warnings block that outlived a capture
             del warnings.filters[i]  # type: ignore[attr-defined]
@@ -143,11 +147,11 @@ class _Router:
         if warnings.showwarning == self._route:
             warnings.showwarning = self._saved
         for i, entry in enumerate(warnings.filters):
-            if entry is self._filter:
+            if entry is _ENTRY:
                 del warnings.filters[i]  # type: ignore[attr-defined]
                 _filters_mutated()
                 break
-        self._saved = self._filter = None
+        self._saved = None
         self._shown = set()
 
     @contextmanager
