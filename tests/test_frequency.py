@@ -628,3 +628,20 @@ def test_tyre_outputs_are_the_contacts_of_forced_response():
     resp = forced_response(model, (0, 1), 1000, initial=(np.zeros(3),) * 2, ground=np.zeros(1001), decoupling="coupled")
     assert resp.contacts == ((2, 0),)
     assert frequency_response(model, [1.0], outputs="tyre").outputs == ("x2-z0",)
+
+
+def test_tyre_outputs_of_a_model_on_no_ground_are_refused_by_name():
+    # A chain with no ground springs or dampers has no contact: "tyre" named every attachment,
+    # found none, and numpy's einsum failed on the empty rows ("too many subscripts"), in
+    # frequency_response, steady_state and response_psd alike; in a list it was dropped.
+    free = SuspensionModel.chain([100.0, 50.0], [1000.0], [10.0])
+    said = r"outputs: 'tyre': no coordinate is attached to the ground input"
+    for outputs in ("tyre", ["x", "tyre"]):
+        with pytest.raises(ValueError, match=said):
+            frequency_response(free, [1.0, 2.0], outputs=outputs)
+    with pytest.raises(ValueError, match=said):
+        steady_state(free, 1.0, 0.01, [0.0], outputs="tyre")
+    with pytest.raises(ValueError, match=said):
+        response_psd(free, "D", 3.0, [1.0, 2.0], outputs="tyre")
+    named = frequency_response(free, [1.0, 2.0], outputs=[("tyre", 1)])  # x_1 - z, still defined
+    assert named.outputs == ("x1-z0",) and np.all(np.isfinite(named.H))

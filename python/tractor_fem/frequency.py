@@ -278,7 +278,13 @@ def _outputs(
             elif item == "tyre":
                 if not ground:
                     raise ValueError("outputs: a tyre deflection x_i - z needs a ground input (inputs='ground' or contacts)")
-                for attached, c in sorted(model.contacts(fk, fb, scale), key=lambda p: (p[1], p[0])):
+                attachments = sorted(model.contacts(fk, fb, scale), key=lambda p: (p[1], p[0]))
+                if not attachments:
+                    raise ValueError(
+                        "outputs: 'tyre': no coordinate is attached to the ground input (its ground springs and dampers "
+                        "are zero); name one as ('tyre', i[, c])"
+                    )
+                for attached, c in attachments:
                     tyre(attached, c)
             else:
                 raise ValueError(f"outputs: expected 'x', 'v', 'a', 'deflection', 'tyre' or a tuple, got {item!r}")
