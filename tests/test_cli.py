@@ -514,3 +514,18 @@ def test_a_numerical_failure_exits_1_with_one_line_and_no_folder(tmp_path, capsy
     err = capsys.readouterr().err
     assert err.startswith("error: frequencies: K - w^2 M + i w B is singular at f = 1.59155 Hz") and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_ride_reports_a_road_measured_at_uneven_spacing(tmp_path):
+    # The road figure's Welch PSD refused a profile sampled at uneven spacing, after the day was
+    # solved, with an error that named neither the file nor the key.
+    rng = np.random.default_rng(2)
+    s = np.concatenate([[0.0], np.cumsum(rng.uniform(0.04, 0.06, 1200))])
+    np.savetxt(tmp_path / "uneven.csv", np.column_stack([s, 0.01 * np.sin(s)]), delimiter=",")
+    cfg = tmp_path / "day.toml"
+    cfg.write_text(
+        '[model]\npreset = "paper"\n[road]\nprofile = "uneven.csv"\nspeed = 3.0\n[ride]\nduration = 4.0\nwarmup = 1.0\n'
+    )
+    res = run("ride", str(cfg), "--out", str(tmp_path / "out"))
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == RIDE_FILES

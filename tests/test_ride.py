@@ -1237,3 +1237,30 @@ def test_a_record_longer_than_the_road_period_keeps_the_error_of_its_rest() -> N
     assert est.degrees_of_freedom(200.0) == math.inf  # whole periods
     assert est.degrees_of_freedom(150.0) == pytest.approx(2.0 * 0.5 * 150.0**2 / (50.0 * 0.5), rel=1e-12)
     assert est.degrees_of_freedom(50.0) == pytest.approx(2.0 * 0.5 / (1 / 50.0 - 1 / 100.0), rel=1e-12)
+
+
+def test_a_days_histories_are_judged_by_the_periodic_content_of_its_road_once() -> None:
+    # A 25 Hz harmonic road (wavelength 0.4 m at 10 m/s) at 1000 elements/s of degree 1:
+    # omega h = 0.157, predicted relative error SAFETY (omega h)^2 / 6 = 0.0123 of the response to
+    # it. The histories get one warning for the day, naming elements_per_second, whatever the
+    # chunks (each chunk's solve is a piece of the day and leaves it to the day); the metrics,
+    # whose accuracy is the digital weighting's (rtol), get none.
+    import warnings
+
+    road = Road.harmonic(0.01, 0.4, speed=10.0)
+
+    def said(**kw: object) -> list[str]:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            ride_day(tf.SuspensionModel.paper(), road, 6.0, warmup=1.0, **kw)  # type: ignore[arg-type]
+        return [str(w.message) for w in caught if issubclass(w.category, tf.CoarseMeshWarning)]
+
+    for chunk in (7.0, 1.0):
+        kept = said(chunk_seconds=chunk, keep_histories=True)
+        assert len(kept) == 1, kept
+        assert kept[0].startswith(
+            "elements_per_second: road: the road's harmonic of wavelength 0.4 m reaches 25 Hz at the contact: 1000 "
+            "elements/s of degree 1 (omega h = 0.157) carry it with predicted relative error 0.0123; about "
+        ), kept[0]
+        assert said(chunk_seconds=chunk) == []
+    assert said(chunk_seconds=1.0, keep_histories=True, order=2) == []

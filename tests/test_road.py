@@ -3,11 +3,13 @@
 measured profiles from files and the bad-input messages."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
 import scipy.integrate
 import tractor_fem as tf
+from tractor_fem import diagnostics
 from tractor_fem.road import (
     ISO8608_BAND,
     ISO8608_CLASSES,
@@ -764,3 +766,95 @@ def test_generated_roads_have_an_fft_friendly_even_sample_count():
             while n % p == 0:
                 n //= p
         assert n == 1, length
+
+
+# ----------------------------------------------------------------------- the road's periodic content
+
+
+def _content_warnings(caught: list[warnings.WarningMessage], what: str) -> list[str]:
+    return [str(w.message) for w in caught if issubclass(w.category, tf.CoarseMeshWarning) and what in str(w.message)]
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+@pytest.mark.parametrize("name", ["paper", "quarter_car", "tractor_chain"])
+def test_the_mesh_is_judged_by_the_periodic_content_of_its_road(name: str, order: int) -> None:
+    # Nothing compared the elements with the frequency of a road's harmonic: 200 elements of
+    # degree 3 over 10 s under a 20 Hz road (omega h = 6.3) gave the paper's model x off by 144 %
+    # without a warning. The prediction (diagnostics.input_error) is checked against the exact
+    # forced response: from its steady state, so that the error measured is the response's to
+    # the input, on the mesh where the prediction is half the warning's 1 % (no warning) and
+    # twice it (one warning).
+    model = getattr(tf.SuspensionModel, name)()
+    f, span, z0 = 20.0, 2.0, 0.01
+    w = 2.0 * math.pi * f
+    road = Road.harmonic(z0, 10.0 / f, speed=10.0)
+    r = np.ones(model.n_dof)
+    x_hat = np.linalg.solve(
+        model.stiffness - w * w * model.mass + 1j * w * model.damping, (model.stiffness @ r + 1j * w * (model.damping @ r)) * z0
+    )
+    for target, warned in ((diagnostics.WARN_ERROR / 2, 0), (2 * diagnostics.WARN_ERROR, 1)):
+        n = math.ceil(span * w / diagnostics.input_omega_h(target, order))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            resp = tf.forced_response(
+                model, (0.0, span), n, initial=(x_hat.real, (1j * w * x_hat).real), ground=road, decoupling="coupled", order=order
+            )
+        said = _content_warnings(caught, "the road's harmonic of wavelength 0.5 m reaches 20 Hz at the contact")
+        assert len(said) == warned, said
+        predicted = diagnostics.input_error(w * span / n, order)
+        phase = np.exp(1j * w * resp.t)[:, None]
+        for got, amp in ((resp.x, x_hat), (resp.v, 1j * w * x_hat)):
+            exact = (phase * amp[None, :]).real
+            assert np.max(np.abs(got - exact)) <= predicted * np.max(np.abs(exact))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tf.forced_response(
+            model, (0.0, 10.0), 200, initial=(np.zeros(model.n_dof),) * 2, ground=road, decoupling="coupled", order=3
+        )
+    said = _content_warnings(caught, "reaches 20 Hz")
+    assert len(said) == 1 and "degree 3 of up to h = 0.05 s (omega h = 6.28)" in said[0], said
+
+
+def test_a_harmonic_on_a_random_road_and_a_speed_historys_top_speed_judge_the_mesh() -> None:
+    # Of a random road plus a 20 Hz harmonic, the harmonic is named; the random profile is not
+    # judged by the top of its band (Profile.content: the response carries little of it).
+    random = Road.iso8608("D", speed=10.0, length=800.0, seed=1)
+    road = random + Road.harmonic(0.01, 0.5, speed=10.0)
+    w = 2.0 * math.pi * 20.0
+    for order in (1, 2, 3):
+        for target, warned in ((diagnostics.WARN_ERROR / 2, 0), (2 * diagnostics.WARN_ERROR, 1)):
+            n = math.ceil(60.0 * w / diagnostics.input_omega_h(target, order))
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                road.check_mesh(np.linspace(0.0, 60.0, n + 1), "ground", order=order)
+                random.check_mesh(np.linspace(0.0, 60.0, 61), "ground", order=order)
+            said = _content_warnings(caught, "")
+            assert len(said) == warned and all("harmonic of wavelength 0.5 m reaches 20 Hz" in t for t in said), said
+    with warnings.catch_warnings(record=True) as caught:  # without the degree: the events alone, as before
+        warnings.simplefilter("always")
+        road.check_mesh(np.linspace(0.0, 60.0, 11), "ground")
+    assert caught == []
+    # A speed history: its highest speed over the mesh, 12 m/s at t = 5 s inside [0, 10], and
+    # 2 + 10 * 2 / 5 = 6 m/s at the end of [0, 2].
+    history = SpeedHistory(np.array([0.0, 5.0, 10.0]), np.array([2.0, 12.0, 4.0]))
+    wavy = Road.harmonic(0.01, 0.5, speed=history)
+    ((what, f, _, _),) = wavy.content_errors((0.0, 10.0), 0.01, 1)
+    assert (what, f) == ("harmonic of wavelength 0.5 m", pytest.approx(24.0, rel=1e-12))
+    ((_, f, _, _),) = wavy.content_errors((0.0, 2.0), 0.01, 1)
+    assert f == pytest.approx(12.0, rel=1e-12)
+    assert wavy.content_errors((0.0, 10.0), 1e-5, 1) == []
+
+
+def test_the_psd_of_an_unevenly_sampled_profile_is_that_of_the_profile() -> None:
+    # Measured profiles are often sampled at uneven spacing; profile_psd refused them, and
+    # `tractor-fem ride` failed on its road figure after solving the whole day. A sine of
+    # wavelength 2 m and amplitude 0.01 m sampled at spacings 0.04-0.06 m: its PSD peaks at
+    # 0.5 cycles/m and holds its mean square a^2 / 2 (Welch with Hann windows keeps the
+    # integral of a tone to the leakage outside the summed band).
+    rng = np.random.default_rng(4)
+    s = np.concatenate([[0.0], np.cumsum(rng.uniform(0.04, 0.06, 8000))])
+    a = 0.01
+    road = Road.from_arrays(s, a * np.sin(2.0 * np.pi * s / 2.0), speed=3.0)
+    n, g = profile_psd(road)
+    assert n[np.argmax(g)] == pytest.approx(0.5, abs=n[1] - n[0])
+    assert np.sum(g) * (n[1] - n[0]) == pytest.approx(a * a / 2.0, rel=1e-2)

@@ -83,6 +83,8 @@ __all__ = [
     "check_mode",
     "condition_message",
     "element_growth",
+    "input_error",
+    "input_omega_h",
     "mesh_growth",
     "predicted_error",
 ]
@@ -275,6 +277,29 @@ def _pow(x: float, p: int) -> float:
         return x**p
     except OverflowError:
         return math.inf
+
+
+def input_error(omega_h: float, order: int) -> float:
+    """Predicted relative error of the response to an input component of angular frequency
+    ``omega`` (a harmonic of a road, the top of a random road's band) on elements of degree
+    ``order`` and length ``h``, ``omega_h = omega h``: ``SAFETY c (omega h)^(2p)`` with ``c`` the
+    error constant of the roots of a mode at that frequency, ``c_p``, except for degree 1, whose
+    velocities carry ``(omega h)^2 / 6 = 4 c_1 (omega h)^2`` of a harmonic (``1 - sin(omega h) /
+    (omega h)``: a difference of nodes). ``SAFETY`` covers the share of the model's own modes and
+    the higher-order terms, as in :func:`predicted_error`; ``tests/test_road.py`` measures x and v
+    within it for the paper's model, the quarter car and the tractor chain. It does not depend on
+    the horizon: the phase of a forced response is the input's, not carried from element to
+    element."""
+    return SAFETY * _input_constant(order) * _pow(omega_h, 2 * order)
+
+
+def input_omega_h(error: float, order: int) -> float:
+    """The ``omega h`` at which :func:`input_error` is ``error``."""
+    return float((error / (SAFETY * _input_constant(order))) ** (1.0 / (2 * order)))
+
+
+def _input_constant(order: int) -> float:
+    return 4.0 * ORDER_CONSTANTS[1] if order == 1 else ORDER_CONSTANTS[order]
 
 
 def predicted_error(m: float, c: float, k: float, span: float, h: float, order: int, kind: str) -> float:

@@ -540,7 +540,7 @@ def _ground_input(
     if isinstance(value, Road):
         # at the user's call, however deep in the package it is (ride_day's chunks)
         value.check_spacing(t, name=name, stacklevel=caller_stacklevel())
-        value.check_mesh(t, name, stacklevel=caller_stacklevel())
+        value.check_mesh(t, name, order=q - 1, stacklevel=caller_stacklevel())
     if isinstance(value, GroundInput):
         z = evaluate_load(f"{name}.displacement", value.displacement, t, (t.size,), check_finite=False)
         z = z.copy() if copy else z

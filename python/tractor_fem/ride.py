@@ -1029,7 +1029,9 @@ def _judge_day(
     day of ``span`` s on ``rate`` elements per second: the chunks are solved as pieces of the day
     (:func:`~tractor_fem._pieces.pieces`), whose own checks would judge each chunk's horizon, an
     artefact of ``chunk_seconds``. They are: a modal decoupling's departure over the day; whether
-    each contact meets the bumps of its road within the day; and with ``histories`` the mesh's
+    each contact meets the bumps of its road within the day; and with ``histories``, whether the
+    elements carry the road's periodic content at the day's highest speed (the metrics' own
+    accuracy is the digital weighting's, judged by ``rtol``), and the mesh's
     predicted error of the motion, from the phase error it accumulates over the day
     (:func:`~tractor_fem.diagnostics.phase_drift`, shown as one solve of the day shows it). The
     metrics do not depend on the phase of the motion: for a 1.59 Hz mode with damping ratio 7e-5
@@ -1039,8 +1041,18 @@ def _judge_day(
         modal = modal_analysis(model, decoupling=decoupling)
         decoupling_check(modal, True, span)
     for j, g in enumerate(inputs):
+        name = "road" if len(inputs) == 1 else f"road at contact {j}"
         if isinstance(g, Road):
-            g.check_reach((0.0, span), "road" if len(inputs) == 1 else f"road at contact {j}", stacklevel=caller_stacklevel())
+            g.check_reach((0.0, span), name, stacklevel=caller_stacklevel())
+        road = g.base if isinstance(g, PeriodicGround) else g  # a periodic road's content is its road's
+        if histories and isinstance(road, Road):  # the metrics: the weighting's digital error
+            for what, f, error, need in road.content_errors((0.0, span), 1.0 / rate, order):
+                warn_at_caller(
+                    f"elements_per_second: {name}: the road's {what} reaches {f:.4g} Hz at the contact: {rate:g} elements/s "
+                    f"of degree {order} (omega h = {2.0 * math.pi * f / rate:.3g}) carry it with predicted relative error "
+                    f"{error:.3g}; about {1.0 / need:.4g} elements/s bring it under {TARGET_ERROR:g}",
+                    CoarseMeshWarning,
+                )
     if not histories:
         return
     if decoupling == "coupled":

@@ -38,6 +38,7 @@ from numpy.typing import NDArray
 
 from ._pieces import in_pieces
 from ._validation import as_float, as_real_array, as_vector, check_memory
+from .diagnostics import TARGET_ERROR, WARN_ERROR, input_error, input_omega_h
 from .errors import CoarseMeshWarning, ExcitationWarning, TractorFemWarning, warn_at_caller
 
 __all__ = [
@@ -244,6 +245,20 @@ class Profile(ABC):
         """Largest distance (m) between the samples of a measured profile; None otherwise."""
         return None
 
+    @property
+    def content(self) -> tuple[tuple[str, float], ...]:
+        """The periodic content the time mesh must carry, ``(what, n)`` per harmonic part: ``n``
+        (cycles/m) its spatial frequency. Empty for the others: events are judged by the time
+        their crossing takes, measured profiles by their sample spacing (:meth:`Road.check_mesh`,
+        :meth:`Road.check_spacing`). An ISO 8608 random profile is not judged by the top of its
+        band: the response carries little of it. Class D, the paper's model at 30 m/s on 200
+        elements/s of degree 1 (84.9 Hz at the contact, omega h = 2.67): x, v and a within 7.6e-4
+        of degree-3 elements at 4000/s, where a harmonic at that frequency would be carried with
+        the error 3.6 of :func:`~tractor_fem.diagnostics.input_error` (a one-off comparison; the
+        quarter car and the tractor chain gave at most 3.1e-2, from their own fastest modes,
+        which their mesh checks judge)."""
+        return ()
+
     def __add__(self, other: Profile) -> SumProfile:
         if not isinstance(other, Profile):
             return NotImplemented
@@ -280,6 +295,10 @@ class SumProfile(Profile):
     def spacing(self) -> float | None:
         gaps = [g for g in (p.spacing for p in self.parts) if g is not None]
         return max(gaps) if gaps else None
+
+    @property
+    def content(self) -> tuple[tuple[str, float], ...]:
+        return tuple(c for p in self.parts for c in p.content)
 
 
 @dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
@@ -568,19 +587,25 @@ def generate_iso8608(
 
 
 def profile_psd(profile: SampledProfile | Road, *, segment_length: float | None = None) -> tuple[FloatArray, FloatArray]:
-    """Welch estimate of the one-sided displacement PSD of a uniformly sampled profile:
+    """Welch estimate of the one-sided displacement PSD of a sampled profile:
     ``(n in cycles/m, G_d in m^3)``; Hann segments of ``segment_length`` m (default: 1/8 of the
-    profile, rounded to a power of two of samples), 50 % overlap, mean removed per segment."""
+    profile, rounded to a power of two of samples), 50 % overlap, mean removed per segment. A
+    profile sampled at uneven spacing (as measured profiles often are) is read at as many evenly
+    spaced points over its extent, on the straight lines between its samples that it is."""
     import scipy.signal  # type: ignore[import-untyped, unused-ignore]
 
     prof = profile.profile if isinstance(profile, Road) else profile
     if isinstance(prof, SumProfile):
         sampled = [p for p in prof.parts if isinstance(p, SampledProfile)]
         prof = sampled[0] if len(sampled) == 1 else prof
-    if not isinstance(prof, SampledProfile) or not prof._uniform:
-        raise ValueError("profile: a Welch PSD needs a uniformly sampled profile")
-    dx = prof._dx
+    if not isinstance(prof, SampledProfile):
+        raise ValueError("profile: a Welch PSD needs a sampled profile (generated or measured)")
     n_samples = prof.distance.size - 1
+    if prof._uniform:
+        dx, heights = prof._dx, prof.heights
+    else:
+        s = np.linspace(float(prof.distance[0]), float(prof.distance[-1]), n_samples + 1)
+        dx, heights = float(s[1] - s[0]), prof.height(s)
     if segment_length is None:
         nperseg = 1 << max(4, int(math.log2(max(n_samples // 8, 16))))
     else:
@@ -588,7 +613,7 @@ def profile_psd(profile: SampledProfile | Road, *, segment_length: float | None 
         nperseg = round(seg / dx)
         if not 16 <= nperseg <= n_samples:
             raise ValueError(f"segment_length: {seg} m gives {nperseg} samples; needs 16 to {n_samples}")
-    n, g = scipy.signal.welch(prof.heights[:n_samples], fs=1.0 / dx, window="hann", nperseg=nperseg, detrend="constant")
+    n, g = scipy.signal.welch(heights[:n_samples], fs=1.0 / dx, window="hann", nperseg=nperseg, detrend="constant")
     return np.asarray(n, dtype=np.float64), np.asarray(g, dtype=np.float64)
 
 
@@ -791,6 +816,10 @@ class Harmonic(Profile):
         out: FloatArray = -self.amplitude * k * np.sin(k * s + self.phase)
         return out
 
+    @property
+    def content(self) -> tuple[tuple[str, float], ...]:
+        return ((f"harmonic of wavelength {self.wavelength:g} m", 1.0 / self.wavelength),)
+
 
 # --------------------------------------------------------------------------------------------
 # Speed: time -> distance
@@ -819,6 +848,10 @@ class ConstantSpeed:
 
     def time_at(self, d: float) -> float:
         return d / self.value
+
+    def top(self, t0: float, t1: float) -> float:
+        """The highest speed (m/s) between the times ``t0`` and ``t1`` (s)."""
+        return self.value
 
 
 @dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
@@ -876,6 +909,15 @@ class SpeedHistory:
         dt = self.times[i + 1] - self.times[i]
         out: FloatArray = self.speeds[i] + (self.speeds[i + 1] - self.speeds[i]) * (tau / dt)
         return out
+
+    def top(self, t0: float, t1: float) -> float:
+        """The highest speed (m/s) between the times ``t0`` and ``t1`` (s), within the history
+        (linear between its samples: the largest at the ends or a sample between them)."""
+        lo, hi = self.time_range
+        a, b = min(max(t0, lo), hi), min(max(t1, lo), hi)
+        inside = self.speeds[(self.times > a) & (self.times < b)]
+        ends = self.speed(np.array([a, b]))
+        return float(max(np.max(ends), np.max(inside) if inside.size else 0.0))
 
     def time_at(self, d: float) -> float:
         """The time at which ``d`` m are travelled (inf past the end, -inf before the start)."""
@@ -1286,7 +1328,24 @@ class Road:
             if unmet is not None:
                 warnings.warn(unmet, ExcitationWarning, stacklevel=stacklevel)
 
-    def check_mesh(self, t: FloatArray, label: str, *, stacklevel: int = 2) -> None:
+    def content_errors(self, t_span: tuple[float, float], h: float, order: int) -> list[tuple[str, float, float, float]]:
+        """The periodic content of the profile (:attr:`Profile.content`) that elements of degree
+        ``order`` and of up to ``h`` s carry with a predicted relative error above
+        :data:`~tractor_fem.diagnostics.WARN_ERROR` over ``t_span`` (s), at the highest speed
+        there: ``(what, f, error, h_needed)`` per part, ``f`` (Hz) its highest frequency at the
+        contact, ``error`` :func:`~tractor_fem.diagnostics.input_error` and ``h_needed`` (s) the
+        element length that brings it under :data:`~tractor_fem.diagnostics.TARGET_ERROR`."""
+        t0, t1 = (float(x) for x in t_span)
+        top = self.speed.top(t0, t1)
+        out = []
+        for what, n in self.profile.content:
+            f = n * top
+            error = input_error(2.0 * math.pi * f * h, order)
+            if error > WARN_ERROR:
+                out.append((what, f, error, input_omega_h(TARGET_ERROR, order) / (2.0 * math.pi * f)))
+        return out
+
+    def check_mesh(self, t: FloatArray, label: str, *, order: int | None = None, stacklevel: int = 2) -> None:
         """Warn about the deterministic events of the profile (bumps, potholes, ramps, steps)
         that the time nodes ``t`` (s, 1-D, increasing: not checked) of a run do not resolve under
         this contact; ``label`` names the input in the warnings (``"ground"``, ``"ground[1]"``):
@@ -1300,14 +1359,32 @@ class Road:
           seen at all). A crossing that overlaps more than ``_SCAN_LIMIT`` elements is taken as
           resolved without reading their lengths.
 
-        Random and measured profiles are not checked here (see :meth:`check_spacing`). The cost
-        is O(number of events) plus two binary searches in ``t`` per event. ``stacklevel`` as
-        ``warnings.warn`` would take it here."""
+        - with ``order`` (the degree of the elements), a :class:`~tractor_fem.errors.CoarseMeshWarning`
+          for each harmonic part whose frequency at the contact the elements carry with a
+          predicted error above 1 % (:meth:`content_errors`, from the longest element and the
+          highest speed over the mesh). Not in a piece of a longer run
+          (:func:`~tractor_fem._pieces.pieces`): its caller judges the run once.
+
+        Measured profiles are not checked here (see :meth:`check_spacing`). The cost is
+        O(number of events) plus two binary searches in ``t`` per event, and one pass over ``t``
+        for a profile with periodic content. ``stacklevel`` as ``warnings.warn`` would take it
+        here."""
         if not isinstance(label, str):
             raise TypeError(f"label: expected a str, got {type(label).__name__}")
         tt = np.asarray(t, dtype=np.float64)
         if tt.ndim != 1 or tt.size < 2:
             raise ValueError(f"t: expected a 1-D array of at least 2 node times, got shape {tt.shape}")
+        if order is not None and self.profile.content and not in_pieces():
+            h = float(np.max(np.diff(tt)))
+            for what, f, error, need in self.content_errors((float(tt[0]), float(tt[-1])), h, order):
+                warnings.warn(
+                    f"{label}: the road's {what} reaches {f:.4g} Hz at the contact: elements of degree {order} of up to "
+                    f"h = {h:.3g} s (omega h = {2.0 * math.pi * f * h:.3g}) carry it with predicted relative error "
+                    f"{error:.3g}; about h <= {need:.3g} s ({math.ceil((float(tt[-1]) - float(tt[0])) / need)} elements "
+                    f"over the mesh) bring it under {TARGET_ERROR:g}",
+                    CoarseMeshWarning,
+                    stacklevel=stacklevel,
+                )
         events = [p for p in _flatten(self.profile) if isinstance(p, _Event)]
         if not events:
             return
