@@ -1374,3 +1374,25 @@ def test_a_child_forked_after_a_parallel_solve_solves_too():
     with multiprocessing.get_context("fork").Pool(1) as pool:
         there = pool.apply_async(_in_a_forked_child, (n,)).get(timeout=120)
     assert there == here
+
+
+def test_a_coordinate_far_lighter_than_the_others_keeps_the_slow_roots_or_is_refused():
+    # The mesh checks took the roots from the state matrix M^-1 [K B], which for a 1e-20 kg
+    # coordinate beside 1 kg loses every digit of the slow roots (-19.97 came out as 0); the
+    # checks then passed a coupled solve whose x grew from 0.05 m to 98 m. As the light mass
+    # goes to 0 the slow roots tend to those of (0.1 s + 2)(s^2 + 0.1 s + 1) - 1 = 0, the
+    # equations with the light coordinate massless: at 1e-14 kg they differ from them by
+    # about 1e-14 relative, and the pencil of M, B, K gives them to rounding of its entries.
+    from tractor_fem import diagnostics
+
+    stiffness, damping = np.array([[2.0, -1.0], [-1.0, 1.0]]), np.diag([0.1, 0.1])
+    by_imag = lambda z: (z.imag, z.real)  # conjugates apart, whatever the rounding of their real parts
+    limit = sorted(np.roots([0.1, 2.01, 0.3, 1.0]), key=by_imag)
+    light = np.diag([1e-14, 1.0])
+    roots = diagnostics._state_roots(light, damping, stiffness)
+    roots = roots[np.argsort(np.abs(roots))]
+    np.testing.assert_allclose(sorted(roots[:3], key=by_imag), limit, rtol=1e-10)
+    assert roots[3].real == pytest.approx(-0.1 / 1e-14, rel=0.05)  # -B11 / m1, to the pencil's rounding of m1
+    too_light = tf.SuspensionModel(mass=np.diag([1e-20, 1.0]), damping=damping, stiffness=stiffness)
+    with pytest.raises(ValueError, match=r"^mass: a coordinate is too light beside the others for float64"):
+        tf.free_response(too_light, (0.0, 2.0), 200, initial=([0.05, 0.0], [0.0, 0.0]), decoupling="coupled")

@@ -549,13 +549,54 @@ def unstable_mode(
     return max(found, key=lambda chk: chk.omega_h, default=None)
 
 
+#: Condition number of M past which :func:`_state_roots` takes the roots from the pencil of M,
+#: B and K instead of the state matrix (``tests/test_reliability.py`` keeps a model of masses
+#: 1 and 1e12 accurate on the state matrix).
+_MASS_CONDITION = 1e12
+
+
+def _state_roots(
+    mass: NDArray[np.float64], damping: NDArray[np.float64], stiffness: NDArray[np.float64]
+) -> NDArray[np.complex128]:
+    """The roots of ``det(s^2 M + s B + K) = 0``: the eigenvalues of the state matrix, or for
+    masses of a condition number beyond :data:`_MASS_CONDITION`, those of the pencil
+    ``([[0, I], [-K, -B]], [[I, 0], [0, M]])`` (QZ), the three matrices divided by ``max|M|``
+    (the same roots). The pencil's entries are those of M, B and K, so the slow roots keep their
+    digits however light a coordinate is; the state matrix ``M^-1 [K B]`` of a 1e-20 kg
+    coordinate beside 1 kg (B = 0.1 I) lost them all (its root -19.97 came out as 0, and the
+    mesh checks passed a solve whose x grew from 0.05 to 98 m). A root beyond the pencil's
+    rounding (a coordinate lighter than about 1e-16 of the largest mass, with damping or
+    stiffness on it) is refused by name."""
+    import scipy.linalg  # type: ignore[import-untyped, unused-ignore]
+
+    unit = float(np.max(np.abs(mass)))
+    masses = np.linalg.eigvalsh(mass / unit)  # scaled: a model of 1e300 kg overflows inside eigvalsh
+    if not masses[-1] > _MASS_CONDITION * masses[0]:
+        return np.asarray(np.linalg.eigvals(state_matrix_of(mass, damping, stiffness)), dtype=np.complex128)
+    n = mass.shape[0]
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:, :n] = -stiffness / unit
+    a[n:, n:] = -damping / unit
+    e = np.eye(2 * n)
+    e[n:, n:] = mass / unit
+    lam = np.asarray(scipy.linalg.eigvals(a, e), dtype=np.complex128)
+    if not np.all(np.isfinite(lam)):
+        raise ValueError(
+            "mass: a coordinate is too light beside the others for float64: a root of the equations of motion "
+            f"(about its damping or stiffness over its mass) is beyond rounding (masses from {float(np.min(np.diag(mass))):.3g} "
+            f"to {float(np.max(np.diag(mass))):.3g} kg); model it as massless, or give it a mass within about 1e15 of the largest"
+        )
+    return lam
+
+
 def _coupled_modes(
     mass: NDArray[np.float64], damping: NDArray[np.float64], stiffness: NDArray[np.float64]
 ) -> list[tuple[float, float]]:
     """``(c, k)`` of a unit-mass scalar equation per eigenvalue pair of the state matrix: a
     complex pair ``lambda, conj(lambda)`` gives ``c = -2 Re lambda``, ``k = |lambda|^2``; real
     eigenvalues are paired in order of size (each pair has those two roots)."""
-    lam = np.linalg.eigvals(state_matrix_of(mass, damping, stiffness))
+    lam = _state_roots(mass, damping, stiffness)
     scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny) if lam.size else 1.0
     cplx = sorted((z for z in lam if z.imag > 1e-12 * max(abs(z), 1e-300 * scale)), key=lambda z: abs(z))
     real = sorted((float(z.real) for z in lam if abs(z.imag) <= 1e-12 * max(abs(z), 1e-300 * scale)), key=abs)
