@@ -529,3 +529,18 @@ def test_ride_reports_a_road_measured_at_uneven_spacing(tmp_path):
     res = run("ride", str(cfg), "--out", str(tmp_path / "out"))
     assert res.returncode == 0, res.stderr
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == RIDE_FILES
+
+
+def test_ride_names_a_bad_cell_of_its_profile_by_the_files_line(tmp_path, capsys):
+    # `tractor-fem ride` gave the reader's own wording ("path: ...", numpy's data row counted from
+    # 0 after the header); `run` gives the file's line, and so does `ride` now.
+    from tractor_fem import cli
+
+    (tmp_path / "bad.csv").write_text("distance,height\n0,0\n1,c\n2,0\n")
+    cfg = tmp_path / "day.toml"
+    cfg.write_text('[model]\npreset = "paper"\n[road]\nprofile = "bad.csv"\nspeed = 3.0\n[ride]\nduration = 4.0\nwarmup = 1.0\n')
+    assert cli.main(["ride", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err == (
+        f"error: {cfg}: road.profile: {tmp_path / 'bad.csv'}: not a table of numbers (line 3, column 2: 'c' is not a number)\n"
+    )
+    assert not (tmp_path / "out").exists()

@@ -437,9 +437,7 @@ def _excitation(r: ConfigReader, data: dict[str, Any], model: SuspensionModel, t
     except MemoryError as exc:  # the input is sized by the file (length, or speed x t2; a profile)
         raise r.fail("excitation.length" if kind == "road" else key, str(exc)) from None
     except (ValueError, TypeError) as exc:
-        msg = str(exc)
-        if kind == "profile" and "not a table of numbers" in msg:
-            msg = _profile_line(path, msg)
+        msg = profile_message(path, exc) if kind == "profile" else str(exc)
         for prefix in ("path: ", "t: ", f"{key.rpartition('.')[2]}: "):
             msg = msg.removeprefix(prefix)
         raise r.fail(key, msg) from None
@@ -575,6 +573,16 @@ def _number(cell: str) -> float:
     if "_" in cell:
         raise ValueError(cell)
     return float(cell)
+
+
+def profile_message(path: Path, exc: Exception) -> str:
+    """The message of a profile file that :meth:`Road.from_file` refused, as a config key's
+    error gives it (``tractor-fem run`` and ``ride`` alike): the place of a CSV's bad cell as the
+    file's line, without the ``path:`` argument name of the call."""
+    msg = str(exc)
+    if "not a table of numbers" in msg:
+        msg = _profile_line(path, msg)
+    return msg.removeprefix("path: ")
 
 
 def _profile_line(path: Path, message: str) -> str:

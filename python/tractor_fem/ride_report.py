@@ -37,7 +37,7 @@ import numpy as np
 
 from ._atomic import StagedOutputs, probe_folder
 from .comfort import DIRECTIVE_FACTORS, MAX_EXPOSURE_TIME, ExposureLimits, digital_error, weighting, weighting_names
-from .config import ConfigReader, read_toml
+from .config import ConfigReader, profile_message, read_toml
 from .errors import ConfigError, ExcitationWarning, ShortRoadWarning
 from .frequency import frequency_response
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
@@ -293,7 +293,7 @@ def _road(cfg: RideConfig) -> tuple[Road, Any]:
         try:
             road = Road.from_file(cfg.profile, speed=cfg.speed)
         except ValueError as exc:
-            raise ConfigError(f"{cfg.path}: road.profile: {exc}") from None
+            raise ConfigError(f"{cfg.path}: road.profile: {profile_message(cfg.profile, exc)}") from None
         t_end = road.duration_covered
         if t_end < cfg.warmup + cfg.duration:
             raise ConfigError(
