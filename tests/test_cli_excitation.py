@@ -210,6 +210,14 @@ BAD = {
     # a road too long to generate: the generator's MemoryError, keyed, before anything is allocated
     "length huge": ('road = "D"\nspeed = 3.0\nlength = 1e9\n', "excitation.length", "GiB"),
     "length huge by default": ('road = "D"\nspeed = 3e8\n', "excitation.length", "length=1.2e+09 m"),
+    # finite values whose straight line between two samples or rows is not in float64: each read
+    # as non-finite inside the solve, named as ground.displacement or load: entry, without the key
+    "profile step beyond float64": (
+        'profile = "steep.csv"\nspeed = 3.0\n',
+        "excitation.profile",
+        "height: the step from entry 1 to 2",
+    ),
+    "load step beyond float64": ('load = "steep_load.csv"\n', "excitation.load", "line 4: the step of the force in column 2"),
     "load short": ('load = "short.csv"\n', "excitation.load", "covers t = 0 to 2 s, the scenario needs 0 to 4 s"),
     "load speed": ('load = "short.csv"\nspeed = 3.0\n', "excitation.speed", "not used with load"),
 }
@@ -228,6 +236,8 @@ def test_bad_excitation_exit_2_one_keyed_line(tmp_path, capsys, name):
     (tmp_path / "ragged.csv").write_text("t,f1,f2\n0,1,1\n4,1\n")
     (tmp_path / "nan.csv").write_text("t,f1,f2\n0,1,1\n4,nan,1\n")
     (tmp_path / "text.csv").write_text("# track\ndistance,height\n0,0\n5,abc\n20,0\n")
+    (tmp_path / "steep.csv").write_text("0,0\n5,1e308\n10,-1e308\n20,0\n")
+    (tmp_path / "steep_load.csv").write_text("t,f1,f2\n0,0,0\n2,1e308,0\n4,-1e308,0\n")
     cfg = _write(tmp_path, text)
     code, err = _run(cfg, tmp_path / "out", capsys)
     assert code == 2

@@ -858,3 +858,15 @@ def test_the_psd_of_an_unevenly_sampled_profile_is_that_of_the_profile() -> None
     n, g = profile_psd(road)
     assert n[np.argmax(g)] == pytest.approx(0.5, abs=n[1] - n[0])
     assert np.sum(g) * (n[1] - n[0]) == pytest.approx(a * a / 2.0, rel=1e-2)
+
+
+def test_a_profile_whose_step_between_samples_is_beyond_float64_is_refused_by_name() -> None:
+    # Finite samples whose straight line is not in float64 (a rise of 2e308): every height and
+    # slope read between them was inf, reported inside the solve as a non-finite value of the
+    # ground's displacement, naming neither the profile nor the samples.
+    with pytest.raises(ValueError, match=r"^height: the step from entry 1 to 2 \(1e\+308 to -1e\+308\) is beyond float64$"):
+        Road.from_arrays([0.0, 1.0, 2.0], [0.0, 1e308, -1e308], speed=1.0)
+    with pytest.raises(ValueError, match=r"^distance: the step from entry 0 to 1 \(-1e\+308 to 1e\+308\) is beyond float64$"):
+        Road.from_arrays([-1e308, 1e308], [0.0, 0.0], speed=1.0)
+    edge = Road.from_arrays([0.0, 1.0], [0.0, 1e308], speed=1.0)  # a step at the largest double stays
+    assert np.isfinite(edge.displacement(np.array([0.5])))[0]

@@ -632,6 +632,12 @@ def _load_table(
         i, j = (int(k) for k in np.argwhere(~np.isfinite(data))[0])
         where = f"row {i}, column {j}" if lines is None else f"line {int(lines[i])}, column {j + 1}"
         raise r.fail(key, f"{path}: {where} is not finite")
+    with np.errstate(over="ignore"):  # a step beyond float64 is refused by name below
+        steps = np.diff(data, axis=0)
+    if not np.all(np.isfinite(steps)):  # the straight line between two rows is not in float64
+        i, j = (int(k) for k in np.argwhere(~np.isfinite(steps))[0])
+        what = "time" if j == 0 else f"force in column {j + 1}"
+        raise r.fail(key, f"{path}: {place(i + 1)}: the step of the {what} from the row before is beyond float64")
     times = np.ascontiguousarray(data[:, 0])
     gaps = np.diff(times)
     if not np.all(gaps > 0.0):

@@ -323,10 +323,19 @@ class SampledProfile(Profile):
             raise ValueError(f"distance: a profile needs at least 2 samples, got {d.size}")
         if h.size != d.size:
             raise ValueError(f"height: expected {d.size} values like distance, got {h.size}")
-        gaps = np.diff(d)
+        with np.errstate(over="ignore"):
+            gaps = np.diff(d)
         if not np.all(gaps > 0.0):
             i = int(np.flatnonzero(~(gaps > 0.0))[0]) + 1
             raise ValueError(f"distance: must be strictly increasing (entry {i} = {d[i]} after {d[i - 1]})")
+        with np.errstate(over="ignore"):  # a step beyond float64 is refused by name below
+            rises = np.diff(h)
+        for name, steps, values in (("distance", gaps, d), ("height", rises, h)):
+            if not np.all(np.isfinite(steps)):  # the straight line between two samples is not in float64
+                i = int(np.flatnonzero(~np.isfinite(steps))[0]) + 1
+                raise ValueError(
+                    f"{name}: the step from entry {i - 1} to {i} ({values[i - 1]:g} to {values[i]:g}) is beyond float64"
+                )
         dx = (d[-1] - d[0]) / (d.size - 1)
         uniform = bool(np.all(np.abs(gaps - dx) <= 1e-9 * max(dx, abs(d[-1]) * 1e-7)))
         object.__setattr__(self, "distance", _readonly(d))
