@@ -639,7 +639,7 @@ def _load_table(
         what = "time" if j == 0 else f"force in column {j + 1}"
         raise r.fail(key, f"{path}: {place(i + 1)}: the step of the {what} from the row before is beyond float64")
     times = np.ascontiguousarray(data[:, 0])
-    gaps = np.diff(times)
+    gaps = steps[:, 0]
     if not np.all(gaps > 0.0):
         i = int(np.flatnonzero(~(gaps > 0.0))[0]) + 1
         raise r.fail(key, f"{path}: times must be strictly increasing ({place(i)}: {times[i]:g} s after {times[i - 1]:g} s)")

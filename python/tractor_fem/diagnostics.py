@@ -281,7 +281,7 @@ def _pow(x: float, p: int) -> float:
 
 def input_error(omega_h: float, order: int) -> float:
     """Predicted relative error of the response to an input component of angular frequency
-    ``omega`` (a harmonic of a road, the top of a random road's band) on elements of degree
+    ``omega`` (a harmonic of a road: :attr:`~tractor_fem.road.Profile.content`) on elements of degree
     ``order`` and length ``h``, ``omega_h = omega h``: ``SAFETY c (omega h)^(2p)`` with ``c`` the
     error constant of the roots of a mode at that frequency, ``c_p``, except for degree 1, whose
     velocities carry ``(omega h)^2 / 6 = 4 c_1 (omega h)^2`` of a harmonic (``1 - sin(omega h) /

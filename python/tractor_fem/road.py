@@ -342,7 +342,7 @@ class SampledProfile(Profile):
         object.__setattr__(self, "heights", _readonly(h))
         object.__setattr__(self, "_uniform", uniform)
         object.__setattr__(self, "_dx", float(dx))
-        object.__setattr__(self, "_slopes", _readonly(np.diff(h) / gaps))
+        object.__setattr__(self, "_slopes", _readonly(rises / gaps))
 
     @property
     def extent(self) -> tuple[float, float]:
