@@ -869,3 +869,96 @@ def test_an_input_with_a_displacement_but_no_velocity_is_named() -> None:
         TypeError, match=r"^ground: expected a ground input with displacement\(t\) and velocity\(t\), got OnlyDisplacement$"
     ):
         tf.forced_response(tf.SuspensionModel.paper(), (0.0, 1.0), 100, initial=([0, 0], [0, 0]), ground=OnlyDisplacement())
+
+
+# -- a road's kinks: the elements that hold an event's edge integrate the input exactly -----------
+
+_KINK_ROAD = tf.Road.bump(1.0, 0.4, 0.03, speed=3.0)  # edges at t = 1/3 s and 1.4/3 s
+_KINK_T = 3.0
+
+
+def _edge_mesh(n: int) -> np.ndarray:
+    """``n`` equal elements on [0, 3] s with the two edges of the bump added as nodes."""
+    return np.unique(np.concatenate([np.linspace(0.0, _KINK_T, n + 1), _KINK_ROAD.kinks(0.0, _KINK_T)]))
+
+
+def _shared_nodes(fine: np.ndarray, coarse: np.ndarray) -> np.ndarray:
+    """The index in ``fine`` of every node of ``coarse`` (the same times, to rounding)."""
+    at = np.searchsorted(fine, coarse - 1e-9)
+    assert np.allclose(fine[at], coarse, rtol=0.0, atol=1e-13)
+    return at
+
+
+@pytest.mark.parametrize(("decoupling", "name"), [("coupled", "tractor_chain"), ("rayleigh", "paper")])
+def test_a_bumps_edges_inside_elements_keep_the_order_of_the_elements(decoupling: str, name: str) -> None:
+    # The ground velocity jumps at a bump's edges. A Gauss rule across the jump errs by O(h) in
+    # that element, which gave the nodes O(h) at every order (before: order 3 on the chain at 300
+    # elements was 1.1e-4 off, and halving h only halved it). With the exact moments of the
+    # elements that hold an edge (kink_free_gauss_values), the nodes converge as O(h^min(2p,
+    # p+2)): the global O(h^(2p)), and the element that holds the jump of x'' contributes
+    # O(h^(p+1.5)) in its interpolation error times O(h^(p+0.5)) in the dual's. Measured against
+    # nodes on the edges, each decoupling against its own equations (the Rayleigh modes of the
+    # chain are stiff and overdamped, pre-asymptotic here at any mesh: the paper's model instead).
+    model = getattr(tf.SuspensionModel, name)()
+    d = model.n_dof
+    kw: dict[str, Any] = {"initial": (np.zeros(d), np.zeros(d)), "ground": _KINK_ROAD, "decoupling": decoupling}
+    ref = tf.forced_response(model, nodes=_edge_mesh(6000), order=3, **kw)
+    for order in (1, 2, 3):
+        errors = []
+        for n in (300, 600):
+            r = tf.forced_response(model, (0.0, _KINK_T), n, order=order, **kw)
+            errors.append(float(np.max(np.abs(r.x - ref.x[_shared_nodes(ref.t, r.t)]))))
+        rate = np.log2(errors[0] / errors[1])
+        # within the pre-asymptotic spread of one halving (measured: 2.0, 4.0, 5.4 on the chain)
+        assert rate > min(2 * order, order + 2) - 0.5, (order, errors)
+
+
+class _RoadBuffer:
+    """The road of ``_KINK_ROAD`` returned in one buffer it fills again on every call, with or
+    without the road's kinks: what a user's own ground input may be."""
+
+    def __init__(self, kinks: bool) -> None:
+        self.buf = np.empty(10**5)
+        if kinks:
+            self.kinks = _KINK_ROAD.kinks
+
+    def displacement(self, t: np.ndarray) -> np.ndarray:
+        self.buf[: t.size] = _KINK_ROAD.displacement(t)
+        return self.buf[: t.size]
+
+    def velocity(self, t: np.ndarray) -> np.ndarray:
+        self.buf[: t.size] = _KINK_ROAD.velocity(t)
+        return self.buf[: t.size]
+
+
+def test_a_ground_input_that_gives_its_kinks_is_integrated_exactly_across_them() -> None:
+    # Any ground input may give kinks(t1, t2): a buffer that its next call fills again is copied
+    # before the elements that hold a kink are evaluated once more, so the result is the Road's
+    # bit for bit; without kinks() it is the Gauss rule's across the edges, 1e4 times further off.
+    model = tf.SuspensionModel.tractor_chain()
+    d = model.n_dof
+    kw: dict[str, Any] = {"initial": (np.zeros(d), np.zeros(d)), "decoupling": "coupled", "order": 3}
+    road = tf.forced_response(model, (0.0, _KINK_T), 300, ground=_KINK_ROAD, **kw)
+    own = tf.forced_response(model, (0.0, _KINK_T), 300, ground=_RoadBuffer(kinks=True), **kw)
+    np.testing.assert_array_equal(own.x, road.x)
+    np.testing.assert_array_equal(own.ground, road.ground)
+    ref = tf.forced_response(model, nodes=_edge_mesh(3000), ground=_KINK_ROAD, **kw)
+    at = _shared_nodes(ref.t, road.t)
+    plain = tf.forced_response(model, (0.0, _KINK_T), 300, ground=_RoadBuffer(kinks=False), **kw)
+    assert np.max(np.abs(plain.x - ref.x[at])) > 1e4 * np.max(np.abs(road.x - ref.x[at]))
+
+
+@pytest.mark.parametrize(
+    ("kinks", "exc", "message"),
+    [
+        (lambda t1, t2: 1 / 0, ValueError, r"^ground\.kinks: the callable raised ZeroDivisionError"),
+        (lambda t1, t2: [1.0, float("nan")], ValueError, r"^ground\.kinks: entry 1 is not finite"),
+        (lambda t1, t2: ["a"], TypeError, r"^ground\.kinks"),
+    ],
+)
+def test_a_ground_inputs_bad_kinks_are_refused_by_name(kinks: Any, exc: type[Exception], message: str) -> None:
+    g = _RoadBuffer(kinks=False)
+    g.kinks = kinks  # type: ignore[attr-defined]
+    model = tf.SuspensionModel.quarter_car()
+    with pytest.raises(exc, match=message):
+        tf.forced_response(model, (0.0, 1.0), 100, initial=REST2, ground=g)

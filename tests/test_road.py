@@ -15,6 +15,8 @@ from tractor_fem.road import (
     ISO8608_CLASSES,
     CoarseProfileWarning,
     GroundInput,
+    HalfSine,
+    Ramp,
     Road,
     SpeedHistory,
     as_ground_input,
@@ -870,3 +872,22 @@ def test_a_profile_whose_step_between_samples_is_beyond_float64_is_refused_by_na
         Road.from_arrays([-1e308, 1e308], [0.0, 0.0], speed=1.0)
     edge = Road.from_arrays([0.0, 1.0], [0.0, 1e308], speed=1.0)  # a step at the largest double stays
     assert np.isfinite(edge.displacement(np.array([0.5])))[0]
+
+
+def test_a_roads_kinks_are_the_times_its_contact_crosses_the_edges_of_its_events() -> None:
+    # A bump's two ends, a flat pothole's four corners, a step's rise; a rear contact's later;
+    # a speed history's own times; only those inside the open window, sorted, each once.
+    bump = tf.Road.bump(1.0, 0.4, 0.03, speed=2.0)
+    np.testing.assert_allclose(bump.kinks(0.0, 10.0), [0.5, 0.7], rtol=1e-15)
+    assert bump.kinks(0.5, 0.7).size == 0  # ends of the window are not inside it
+    np.testing.assert_allclose(bump.at_offset(1.0).kinks(0.0, 10.0), [1.0, 1.2], rtol=1e-15)
+    hole = tf.Road.pothole(2.0, 1.0, 0.05, speed=4.0, shape="rectangular", edge=0.2)
+    np.testing.assert_allclose(hole.kinks(0.0, 10.0), [0.5, 0.55, 0.7, 0.75], rtol=1e-15)
+    step = tf.Road.step(3.0, 0.1, rise=0.5, speed=5.0)
+    np.testing.assert_allclose(step.kinks(0.0, 10.0), [0.6, 0.7], rtol=1e-15)
+    both = tf.Road(HalfSine(1.0, 0.4, 0.03) + Ramp(5.0, 1.0, 0.1), 2.0)
+    np.testing.assert_allclose(both.kinks(0.0, 2.55), [0.5, 0.7, 2.5], rtol=1e-15)
+    history = tf.Road(HalfSine(3.0, 1.0, 0.03), SpeedHistory([0.0, 2.0, 4.0], [1.0, 2.0, 2.0]))
+    # 3 m at t = 2 s (the ramp from 1 to 2 m/s covers 3 m), 4 m at 2.5 s
+    np.testing.assert_allclose(history.kinks(0.0, 4.0), [2.0, 2.5], rtol=1e-12)
+    assert tf.Road.harmonic(0.01, 2.0, speed=3.0).kinks(0.0, 10.0).size == 0

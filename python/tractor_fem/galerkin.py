@@ -357,6 +357,64 @@ def gauss_times(t: np.ndarray, order: int) -> np.ndarray:
     return out.reshape(max(t.size - 1, 0), s.size)
 
 
+#: Gauss points per smooth piece of an element that holds a kink of its input
+#: (:func:`kink_free_gauss_values`): exact for the piece's polynomials up to degree 19 times the
+#: element's of degree 3, and for a half sine over a whole piece to about 1e-9.
+KINK_POINTS = 10
+
+
+def kink_free_gauss_values(
+    name: str, f: Callable[[np.ndarray], Any], t: FloatArray, kinks: FloatArray, order: int, values: FloatArray
+) -> None:
+    """Replace, in ``values`` (``f`` at the ``order + 1`` Gauss points of every element of the
+    node times ``t``, element-major, as :func:`gauss_times` puts them), those of each element
+    with a kink of ``f`` inside (a time of ``kinks`` where ``f`` or a derivative jumps: a bump's
+    edge, where the ground velocity does) by the values whose Gauss rule gives the element's
+    exact moments of ``f`` against every polynomial of degree ``order``: ``g_k = int l_k f / w_k``,
+    ``l_k`` the Lagrange polynomials on the Gauss points and ``w_k`` their weights, each integral
+    taken piece by piece between the kinks with :data:`KINK_POINTS` Gauss points. The element's
+    load vector is then that of ``f`` itself, so the nodal values keep their order of
+    convergence (the Gauss rule across a jump in ``f`` errs by O(h) in one element, and so did
+    the nodes, at any order). ``f`` is evaluated once more, at every piece's points; its errors
+    name ``name``. Kinks on a node or outside ``t`` change nothing."""
+    n = t.size - 1
+    q = order + 1
+    k = np.asarray(kinks, dtype=np.float64).reshape(-1)
+    e = np.searchsorted(t, k, side="right") - 1
+    inside = (e >= 0) & (e < n)
+    k, e = k[inside], e[inside]
+    inside = (k > t[e]) & (k < t[e + 1])
+    k, e = k[inside], e[inside]
+    if k.size == 0:
+        return
+    elems = np.unique(e)
+    h = t[elems + 1] - t[elems]
+    # The pieces of each element: its ends and its kinks, as fractions of the element, sorted.
+    slot = np.searchsorted(elems, e)
+    owner = np.concatenate([np.arange(elems.size), np.arange(elems.size), slot])
+    cut = np.concatenate([np.zeros(elems.size), np.ones(elems.size), np.clip((k - t[e]) / h[slot], 0.0, 1.0)])
+    by = np.lexsort((cut, owner))
+    owner, cut = owner[by], cut[by]
+    same = owner[1:] == owner[:-1]
+    piece_of, lo, hi = owner[:-1][same], cut[:-1][same], cut[1:][same]
+    s, w = np.polynomial.legendre.leggauss(q)
+    s, w = 0.5 * (s + 1.0), 0.5 * w
+    xs, xw = np.polynomial.legendre.leggauss(KINK_POINTS)
+    xs, xw = 0.5 * (xs + 1.0), 0.5 * xw
+    u = lo[:, None] + (hi - lo)[:, None] * xs[None, :]  # (pieces, KINK_POINTS), fractions of the element
+    times = (t[elems][piece_of][:, None] + h[piece_of][:, None] * u).reshape(-1)
+    fu = evaluate_load(name, f, times, (times.size,), check_finite=False).reshape(u.shape)
+    # l_k(u) on the Gauss points s
+    basis = np.ones((q, *u.shape))
+    for i in range(q):
+        for j in range(q):
+            if j != i:
+                basis[i] *= (u - s[j]) / (s[i] - s[j])
+    moments = np.zeros((elems.size, q))
+    np.add.at(moments, piece_of, ((hi - lo)[:, None] * np.einsum("kpm,m,pm->pk", basis, xw, fu)))
+    values.reshape(n, q)[elems] = moments / w[None, :]
+
+
 def evaluate_load(
     name: str, f: Callable[[np.ndarray], Any], t: np.ndarray, shape: tuple[int, ...], *, check_finite: bool = True
 ) -> np.ndarray:

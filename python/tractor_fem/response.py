@@ -53,6 +53,7 @@ from .galerkin import (
     InputLoad,
     evaluate_load,
     gauss_times,
+    kink_free_gauss_values,
     node_times,
     require_finite_values,
     solve_modal_batch,
@@ -567,6 +568,22 @@ def _ground_input(
     return z, zd, returned, (zg, np.repeat(slope, q))
 
 
+def _kinks_of(name: str, value: Any, t: _Array) -> _Array:
+    """The times inside the mesh ``t`` where the ground input ``value`` says it has a kink
+    (its optional ``kinks(t1, t2)``, see :class:`~tractor_fem.road.GroundInput`); none without it."""
+    kinks = getattr(value, "kinks", None)
+    if not callable(kinks):
+        return np.zeros(0)
+    try:
+        raw = kinks(float(t[0]), float(t[-1]))
+    except Exception as exc:
+        raise ValueError(f"{name}.kinks: the callable raised {type(exc).__name__}: {exc}") from exc
+    out = np.asarray(as_real_array(f"{name}.kinks", raw, "times in s"), dtype=np.float64).reshape(-1)
+    if not all_finite(out):
+        raise ValueError(f"{name}.kinks: entry {int(np.flatnonzero(~np.isfinite(out))[0])} is not finite")
+    return out
+
+
 def _overlap(arrays: Sequence[_Array]) -> bool:
     """Whether any two of ``arrays`` may share memory (bounds only: cheap)."""
     return any(np.may_share_memory(a, b) for i, a in enumerate(arrays) for b in arrays[i + 1 :])
@@ -605,9 +622,16 @@ def _ground_inputs(
                 out.append(e[3])
                 continue
             zg = evaluate_load(f"{nm}.displacement", inp.displacement, tg, (tg.size,), check_finite=False)
-            zg = zg.copy() if copy else zg
+            kinks = _kinks_of(nm, inp, t)
+            # the values are changed in place: a copy, unless a Road's (fresh arrays)
+            zg = zg.copy() if copy or (kinks.size and not isinstance(inp, Road)) else zg
+            if kinks.size:
+                kink_free_gauss_values(f"{nm}.displacement", inp.displacement, t, kinks, q - 1, zg)
             zdg = evaluate_load(f"{nm}.velocity", inp.velocity, tg, (tg.size,), check_finite=False)
-            out.append((zg, zdg.copy() if copy else zdg))
+            zdg = zdg.copy() if copy or (kinks.size and not isinstance(inp, Road)) else zdg
+            if kinks.size:
+                kink_free_gauss_values(f"{nm}.velocity", inp.velocity, t, kinks, q - 1, zdg)
+            out.append((zg, zdg))
         return out
 
     gauss = at_gauss(False)

@@ -107,7 +107,13 @@ class GroundInput(Protocol):
     """What the forced response and the ride day need of a ground input: the vertical
     displacement (m) and exact velocity (m/s) of the ground under one contact at the times
     ``t`` (s), each an array of ``len(t)`` float64 values. :class:`Road` also tells where its
-    profile is (``distance``, ``time_covered``, ``duration_covered``)."""
+    profile is (``distance``, ``time_covered``, ``duration_covered``).
+
+    A ground input may also give ``kinks(t1, t2)``: the times (s) inside ``(t1, t2)`` where its
+    displacement or velocity jumps or bends sharply (a bump's edges, as :meth:`Road.kinks`
+    gives them). The forced response then integrates the input exactly over each element that
+    holds one (:func:`~tractor_fem.galerkin.kink_free_gauss_values`), which keeps the order of
+    convergence of the elements; without it the Gauss rule across the jump costs O(h) there."""
 
     def displacement(self, t: FloatArray) -> FloatArray:
         """Ground displacement ``z(t)`` (m)."""
@@ -662,6 +668,10 @@ class _Event(Profile):
         """``(name, start m, length m)`` of each stretch whose crossing the mesh must resolve."""
         return ((self._name, self.at, self._span),)
 
+    def _kinks(self) -> tuple[float, ...]:
+        """Where (m) the profile's slope (or, for a step's rise, its curvature) jumps."""
+        return (self.at, self.at + self._span)
+
     @property
     def _span(self) -> float:
         span: float = getattr(self, self._SPAN)
@@ -779,6 +789,9 @@ class Trapezoid(_Event):
             (f"the first edge of {name}", self.at, self.edge),
             (f"the last edge of {name}", self.at + self.length - self.edge, self.edge),
         )
+
+    def _kinks(self) -> tuple[float, ...]:
+        return (self.at, self.at + self.edge, self.at + self.length - self.edge, self.at + self.length)
 
     def _edges(self, s: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The local coordinates of ``s`` on the first and on the last edge."""
@@ -1225,6 +1238,27 @@ class Road:
                 )
             np.clip(p, lo, hi, out=p)
         return p
+
+    def kinks(self, t1: float, t2: float) -> FloatArray:
+        """The times (s) in ``(t1, t2)``, sorted and each once, at which the contact crosses an edge of an
+        event of the profile (a bump's, ramp's or pothole's ends, a flat pothole's four corners,
+        the ends of a step's rise): there the ground velocity jumps (its slope, for a step), and
+        the forced response integrates the input exactly over the element that holds it (see
+        :class:`GroundInput`). Measured and random profiles, linear between their samples, give
+        none: their samples are the data, not edges of a shape. A :class:`SpeedHistory` adds its
+        times, where the speed's slope jumps."""
+        lo, hi = as_float("t1", t1), as_float("t2", t2)
+        base = self.start - self.offset
+        times = [
+            _crossing_time(self.speed, d - base)
+            for event in _flatten(self.profile)
+            if isinstance(event, _Event)
+            for d in event._kinks()
+        ]
+        if isinstance(self.speed, SpeedHistory):
+            times += [float(x) for x in self.speed.times]
+        out: FloatArray = np.unique(np.array([x for x in times if lo < x < hi], dtype=np.float64))
+        return out
 
     def displacement(self, t: FloatArray) -> FloatArray:
         """Ground displacement ``z(t)`` (m) under this contact."""
