@@ -43,6 +43,7 @@ class WithoutKinks:
 
 def main() -> None:
     warnings.simplefilter("ignore", tf.CoarseMeshWarning)
+    warnings.simplefilter("ignore", tf.DecouplingWarning)  # the paper's Rayleigh modes, asked for
     model = tf.SuspensionModel.tractor_chain()
     d = model.n_dof
     road = tf.Road.bump(1.0, 0.4, 0.03, speed=3.0)
@@ -88,6 +89,29 @@ def short_bump(model: tf.SuspensionModel, kw: dict) -> None:
             at = np.searchsorted(ref.t, r.t - 1e-9)
             errs.append(float(np.max(np.abs(r.x - ref.x[at]))) / float(np.max(np.abs(ref.x))))
         print(f"| {label} | " + " | ".join(f"{e:.2g}" for e in errs) + " |")
+    short_bump_velocities(road)
+
+
+def short_bump_velocities(road: tf.Road) -> None:
+    """The velocities of linear elements on the same 1,200 elements: the default (the element
+    equations' flux under a road with kinks) and the three-point differences, asked for by name;
+    max |v - v_ref| / max |v_ref| against order 3 on 12,000 elements with nodes on the edges,
+    each decoupling against its own equations."""
+    print()
+    print('| 1,200 linear elements, a 10 ms bump: v | default (flux) | `derivatives="central"` |')
+    print("|---|---:|---:|")
+    t = np.linspace(0.0, T, 12_001)
+    for name, decoupling in (("tractor_chain", "coupled"), ("paper", "rayleigh"), ("paper", "coupled")):
+        model = getattr(tf.SuspensionModel, name)()
+        d = model.n_dof
+        kw = {"initial": (np.zeros(d), np.zeros(d)), "ground": road, "decoupling": decoupling}
+        ref = tf.forced_response(model, nodes=np.unique(np.concatenate([t, road.kinks(0.0, T)])), order=3, **kw)
+        errs = []
+        for extra in ({}, {"derivatives": "central"}):
+            r = tf.forced_response(model, (0.0, T), 1_200, **kw, **extra)
+            at = np.searchsorted(ref.t, r.t - 1e-9)
+            errs.append(float(np.max(np.abs(r.v - ref.v[at]))) / float(np.max(np.abs(ref.v))))
+        print(f"| `{name}`, {decoupling} | " + " | ".join(f"{e:.2g}" for e in errs) + " |")
 
 
 if __name__ == "__main__":

@@ -962,3 +962,92 @@ def test_a_ground_inputs_bad_kinks_are_refused_by_name(kinks: Any, exc: type[Exc
     model = tf.SuspensionModel.quarter_car()
     with pytest.raises(exc, match=message):
         tf.forced_response(model, (0.0, 1.0), 100, initial=REST2, ground=g)
+
+
+_SHORT_BUMP = tf.Road.bump(1.0, 0.03, 0.01, speed=3.0)  # 10 ms at the contact, from t = 1/3 s
+
+
+@pytest.mark.parametrize(("decoupling", "name"), [("coupled", "tractor_chain"), ("rayleigh", "paper"), ("coupled", "paper")])
+def test_linear_elements_velocities_under_a_kinked_road_are_the_elements_flux(decoupling: str, name: str) -> None:
+    # Three-point velocities err by O(h) beside a kink, where the acceleration jumps, and by a
+    # large O(h^2) inside a short event: 7.1e-2 (chain, coupled) and 4.3e-2 (paper, rayleigh) of
+    # max |v| on four elements per crossing. Under a ground input with kinks, linear elements take
+    # the flux of their element equations instead (the coupled core's derivatives="flux"; the
+    # modes' in _Forcing.flux_at_kinks), O(h^2) with the load's exact moments: measured against
+    # order 3 with nodes on the edges, each decoupling against its own equations.
+    model = getattr(tf.SuspensionModel, name)()
+    d = model.n_dof
+    kw: dict[str, Any] = {"initial": (np.zeros(d), np.zeros(d)), "ground": _SHORT_BUMP, "decoupling": decoupling}
+    t = np.linspace(0.0, _KINK_T, 12_001)
+    ref = tf.forced_response(model, nodes=np.unique(np.concatenate([t, _SHORT_BUMP.kinks(0.0, _KINK_T)])), order=3, **kw)
+    scale = float(np.max(np.abs(ref.v)))
+
+    def error(n: int, **extra: Any) -> float:
+        r = tf.forced_response(model, (0.0, _KINK_T), n, **kw, **extra)
+        assert r.v is not None
+        return float(np.max(np.abs(r.v - ref.v[_shared_nodes(ref.t, r.t)]))) / scale
+
+    e1, e2 = error(1200), error(2400)
+    assert np.log2(e1 / e2) > 1.5, (e1, e2)  # O(h^2)
+    assert e1 < 0.1 * error(1200, derivatives="central"), e1  # the three-point values, asked for by name
+
+
+def test_the_flux_of_linear_elements_is_taken_only_under_kinks_and_keeps_a_given_velocity() -> None:
+    model = tf.SuspensionModel.paper()
+    v0 = np.array([0.3, -0.2])
+    kw: dict[str, Any] = {"initial": (np.zeros(2), v0)}
+    # coupled: the core's flux, bit for bit; without kinks the three-point values
+    default = tf.forced_response(model, (0.0, 1.0), 600, ground=_SHORT_BUMP, decoupling="coupled", **kw)
+    flux = tf.forced_response(model, (0.0, 1.0), 600, ground=_SHORT_BUMP, decoupling="coupled", derivatives="flux", **kw)
+    np.testing.assert_array_equal(default.v, flux.v)
+    np.testing.assert_array_equal(default.a, flux.a)
+    smooth = tf.Road.harmonic(0.01, 1.0, speed=3.0)
+    for decoupling in ("coupled", "rayleigh"):
+        plain = tf.forced_response(model, (0.0, 1.0), 600, ground=smooth, decoupling=decoupling, **kw)
+        central = tf.forced_response(model, (0.0, 1.0), 600, ground=smooth, decoupling=decoupling, derivatives="central", **kw)
+        np.testing.assert_array_equal(plain.v, central.v)
+    # the modes: the given velocity at t1 stays, and the flux changes the rest
+    modal = tf.forced_response(model, (0.0, 1.0), 600, ground=_SHORT_BUMP, **kw)
+    central = tf.forced_response(model, (0.0, 1.0), 600, ground=_SHORT_BUMP, derivatives="central", **kw)
+    assert modal.v is not None and central.v is not None
+    np.testing.assert_allclose(modal.v[0], v0, rtol=1e-15, atol=0.0)
+    assert np.max(np.abs(modal.v[1:] - central.v[1:])) > 0.0
+
+
+class _StepForce:
+    """A force of 100 N on coordinate 0 from t = 0.3172 s on (a jump), with its kink when
+    ``kinks`` (the callable form of ``load=`` that says where it jumps)."""
+
+    at = 0.3172
+
+    def __init__(self, kinks: bool) -> None:
+        if kinks:
+            self.kinks = lambda t1, t2: np.array([self.at]) if t1 < self.at < t2 else np.zeros(0)
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        out = np.zeros((t.size, 2))
+        out[:, 0] = np.where(t > self.at, 100.0, 0.0)
+        return out
+
+
+def test_a_load_that_gives_its_kinks_is_integrated_exactly_across_them() -> None:
+    # A jump of the force inside an element: the Gauss rule across it errs by O(h) there, which
+    # the nodes inherit at every order; with kinks() the element's moments are exact and order 3
+    # converges as O(h^5) (test_a_bumps_edges_inside_elements_keep_the_order_of_the_elements).
+    # Against the same force with a node on its jump, where the Gauss rule is exact.
+    model = tf.SuspensionModel.paper()
+    kw: dict[str, Any] = {"initial": REST2, "decoupling": "coupled", "order": 3}
+    t = np.linspace(0.0, 1.0, 6001)
+    ref = tf.forced_response(model, nodes=np.unique(np.append(t, _StepForce.at)), load=_StepForce(False), **kw)
+    errors = {}
+    for kinks in (True, False):
+        errors[kinks] = [
+            float(np.max(np.abs(r.x - ref.x[_shared_nodes(ref.t, r.t)])))
+            for r in (tf.forced_response(model, (0.0, 1.0), n, load=_StepForce(kinks), **kw) for n in (200, 400))
+        ]
+    assert np.log2(errors[True][0] / errors[True][1]) > 4.5, errors
+    assert np.log2(errors[False][0] / errors[False][1]) < 1.5, errors  # the Gauss rule's O(h)
+    with pytest.raises(ValueError, match=r"^load\.kinks: entry 0 is not finite"):
+        bad = _StepForce(False)
+        bad.kinks = lambda t1, t2: [float("inf")]  # type: ignore[attr-defined]
+        tf.forced_response(model, (0.0, 1.0), 100, load=bad, **kw)

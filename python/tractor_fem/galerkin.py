@@ -364,10 +364,18 @@ KINK_POINTS = 10
 
 
 def kink_free_gauss_values(
-    name: str, f: Callable[[np.ndarray], Any], t: FloatArray, kinks: FloatArray, order: int, values: FloatArray
+    name: str,
+    f: Callable[[np.ndarray], Any],
+    t: FloatArray,
+    kinks: FloatArray,
+    order: int,
+    values: FloatArray,
+    *,
+    check_finite: bool = False,
 ) -> None:
     """Replace, in ``values`` (``f`` at the ``order + 1`` Gauss points of every element of the
-    node times ``t``, element-major, as :func:`gauss_times` puts them), those of each element
+    node times ``t``, element-major, as :func:`gauss_times` puts them: one value per point, or a
+    row of ``values.shape[1]`` as a load's ``f(t) -> (len(t), n_dof)``), those of each element
     with a kink of ``f`` inside (a time of ``kinks`` where ``f`` or a derivative jumps: a bump's
     edge, where the ground velocity does) by the values whose Gauss rule gives the element's
     exact moments of ``f`` against every polynomial of degree ``order``: ``g_k = int l_k f / w_k``,
@@ -376,7 +384,8 @@ def kink_free_gauss_values(
     load vector is then that of ``f`` itself, so the nodal values keep their order of
     convergence (the Gauss rule across a jump in ``f`` errs by O(h) in one element, and so did
     the nodes, at any order). ``f`` is evaluated once more, at every piece's points; its errors
-    name ``name``. Kinks on a node or outside ``t`` change nothing."""
+    name ``name`` (and with ``check_finite`` so does a non-finite value). Kinks on a node or
+    outside ``t`` change nothing."""
     n = t.size - 1
     q = order + 1
     k = np.asarray(kinks, dtype=np.float64).reshape(-1)
@@ -403,16 +412,18 @@ def kink_free_gauss_values(
     xs, xw = 0.5 * (xs + 1.0), 0.5 * xw
     u = lo[:, None] + (hi - lo)[:, None] * xs[None, :]  # (pieces, KINK_POINTS), fractions of the element
     times = (t[elems][piece_of][:, None] + h[piece_of][:, None] * u).reshape(-1)
-    fu = evaluate_load(name, f, times, (times.size,), check_finite=False).reshape(u.shape)
+    cols = values.size // (n * q)
+    shape = (times.size,) if values.ndim == 1 else (times.size, cols)
+    fu = evaluate_load(name, f, times, shape, check_finite=check_finite).reshape(*u.shape, cols)
     # l_k(u) on the Gauss points s
     basis = np.ones((q, *u.shape))
     for i in range(q):
         for j in range(q):
             if j != i:
                 basis[i] *= (u - s[j]) / (s[i] - s[j])
-    moments = np.zeros((elems.size, q))
-    np.add.at(moments, piece_of, ((hi - lo)[:, None] * np.einsum("kpm,m,pm->pk", basis, xw, fu)))
-    values.reshape(n, q)[elems] = moments / w[None, :]
+    moments = np.zeros((elems.size, q, cols))
+    np.add.at(moments, piece_of, ((hi - lo)[:, None, None] * np.einsum("kpm,m,pmc->pkc", basis, xw, fu)))
+    values.reshape(n, q, cols)[elems] = moments / w[None, :, None]
 
 
 def evaluate_load(

@@ -291,7 +291,10 @@ def forced_response(
         time between the nodes: the consistent load vector of each element), or a callable
         ``f(t) -> (len(t), n_dof)``, evaluated at the ``order + 1`` Gauss points of every
         element (exact for loads of polynomial degree ``<= order + 1`` per element) and at the
-        nodes (for the acceleration).
+        nodes (for the acceleration). A callable that also has ``kinks(t1, t2)`` (the times in
+        ``(t1, t2)`` where the force jumps or bends, as :meth:`~tractor_fem.road.Road.kinks`
+        gives a road's) is integrated exactly over the elements that hold one, as a ground
+        input with kinks is (below).
     ground : GroundInput, array_like, callable or (influence_matrix, inputs), optional
         Ground displacement ``z(t)`` (m) under the contacts. One input acts on every coordinate
         with ``R = 1`` (the ground of a chain model). An input is a :class:`GroundInput`
@@ -316,6 +319,14 @@ def forced_response(
     With ``decoupling="coupled"`` the same right-hand side (at the nodes and at the Gauss
     points) is the block load vector of the coupled solve (:func:`tractor_fem.solve_coupled`):
     no decoupling error, any ``order`` and ``nodes``.
+
+    A ground input with kinks inside the mesh (a :class:`~tractor_fem.road.Road` over a bump,
+    ramp, pothole or step: :meth:`~tractor_fem.road.Road.kinks`) is integrated exactly over
+    each element that holds one, which keeps the elements' order of convergence at the nodes.
+    Linear elements then recover their velocities from the element equations where
+    ``derivatives="auto"``: the coupled solve's ``"flux"``, and on the modal path the flux of
+    every mode the mesh resolves (:meth:`_Forcing.flux_at_kinks`); three-point differences err
+    by O(h) beside a kink (7 % of max |v| on four elements across a 10 ms bump).
     """
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
@@ -368,6 +379,8 @@ def forced_response(
         # name the ground input instead
         forcing.check_deferred()
     batch.raise_first_error(label="mode", first=1)
+    if forcing is not None and order == 1 and opts.derivatives == "auto":
+        forcing.flux_at_kinks(batch, modal, damping, initial=name == "initial")
     keep = output_nodes(output_every, batch.eta.shape[1])
     resp = response_from_batch(
         modal, batch, slice(None), modal_damping=damping, decoupling=decoupling, damped=damped, output=keep,
@@ -377,6 +390,13 @@ def forced_response(
     if forcing is None:
         return resp
     return forcing.attach(resp, keep)
+
+
+#: Largest ``|s| h`` of a mode's root at which :meth:`_Forcing.flux_at_kinks` recovers its
+#: velocities by the flux (the element's amplification of that root is still positive).
+_FLUX_RESOLVED = 1.0
+#: Elements per block of :meth:`_Forcing.flux_at_kinks` (its temporaries: a few such rows per mode).
+_FLUX_BLOCK = 1 << 18
 
 
 @dataclass(frozen=True)
@@ -407,6 +427,7 @@ class _Forcing:
     deferred: tuple[tuple[str, _Array], ...] = ()
     inputs_nodal: _Array | None = None
     names: tuple[str, ...] = ()
+    kinked: bool = False
 
     @property
     def n_elements(self) -> int:
@@ -419,6 +440,90 @@ class _Forcing:
             return self.nodal_given
         assert self.inputs_nodal is not None and self.weights is not None
         return superpose(self.inputs_nodal.T, self.weights)[0]
+
+    def flux_at_kinks(self, batch: BatchSolution, modal: ModalAnalysis, damping: _Array, initial: bool) -> None:
+        """Under a ground input with kinks in the mesh, linear elements' velocities and
+        accelerations of every mode the mesh resolves, at every node, from the element equations
+        (their flux), in place of the three-point ones in ``batch``. Across a kink the
+        acceleration jumps, and a three-point difference errs by O(h) at the nodes beside it
+        (7 % of max |v| for a 10 ms bump on four elements); inside a short event the load changes
+        fast, and its O(h^2) is large (3 % there). The flux, from the element's exact load
+        moments, is O(h^2) with the load's own constant. With ``y`` linear on ``[a, b]``
+        (``h = b - a``), ``y'' + c y' + k y = f`` tested with each hat function:
+
+        ``y'(a) = (y_b - y_a) / h + c (y_b - y_a) / 2 + k h (y_a / 3 + y_b / 6) - int f N_a``,
+        ``y'(b) = (y_b - y_a) / h - c (y_b - y_a) / 2 - k h (y_a / 6 + y_b / 3) + int f N_b``;
+
+        the two elements at a node give the same value (the node's discrete equation), which is
+        what the coupled solve's ``derivatives="flux"`` computes. A mode with a root of
+        ``|s| h > _FLUX_RESOLVED`` keeps its three-point values: there the nodes carry the
+        unresolved root's alternating error, which one element's difference, weighted by ``c``
+        and ``k``, would amplify (the stiff overdamped Rayleigh modes of ``tractor_chain``:
+        ``c h`` up to 22). The acceleration is the equation's at the node with the new velocity.
+        ``initial``: the velocity at ``t[0]`` is the given one, and kept."""
+        if not self.kinked or batch.eta_dot is None or batch.eta_ddot is None:
+            return
+        c = np.asarray(damping, dtype=np.float64)
+        k = modal.omega2
+        t = self.t
+        n = self.n_elements
+        h = np.diff(t)
+        # largest |root| of s^2 + c s + k per mode, times the longest element
+        overdamped = 0.5 * (np.abs(c) + np.sqrt(np.maximum(c * c - 4.0 * k, 0.0)))
+        roots = np.where(c * c >= 4.0 * k, overdamped, np.sqrt(np.abs(k)))
+        modes = np.flatnonzero(roots * float(np.max(h)) <= _FLUX_RESOLVED)
+        if modes.size == 0:
+            return
+        s, w = np.polynomial.legendre.leggauss(self.q)
+        s, w = 0.5 * (s + 1.0), 0.5 * w
+        phi = modal.phi_hat[:, modes]
+        q = self.q
+        wa, wb = w * (1.0 - s), w * s
+        weights = None if self.gauss is not None or self.weights is None else self.weights @ phi  # (inputs, modes)
+
+        def moments(e0: int, e1: int, rule: _Array) -> _Array:
+            """``int f N`` of each mode over the elements e0 .. e1 - 1 for the hat function of
+            ``rule`` (the Gauss weights times its values), ``(modes, e1 - e0)``."""
+            he = h[e0:e1]
+            if weights is None:
+                assert self.gauss is not None
+                return np.asarray((np.tensordot(self.gauss.reshape(n, q, -1)[e0:e1], rule, axes=([1], [0])) @ phi).T * he)
+            assert self.inputs_gauss is not None
+            out = np.zeros((modes.size, e1 - e0))
+            for j, u in enumerate(self.inputs_gauss):
+                out += weights[j][:, None] * (u.reshape(n, q)[e0:e1] @ rule)[None, :]
+            return out * he
+
+        def nodal(lo: int, hi: int) -> _Array:
+            if weights is None:
+                assert self.nodal_given is not None
+                return np.asarray((self.nodal_given[lo:hi] @ phi).T)
+            assert self.inputs_nodal is not None
+            return np.asarray(weights.T @ self.inputs_nodal[:, lo:hi])
+
+        first = 1 if initial else 0
+        for e0 in range(0, n, _FLUX_BLOCK):
+            e1 = min(e0 + _FLUX_BLOCK, n)
+            # each node from the element after it (the first's velocity kept when given), the
+            # last node from the element before it
+            lo = max(e0, first)
+            if lo < e1:
+                f_a = moments(lo, e1, wa)
+                for i, m in enumerate(modes):
+                    y_a, y_b, he = batch.eta[m, lo:e1], batch.eta[m, lo + 1 : e1 + 1], h[lo:e1]
+                    dy = y_b - y_a
+                    batch.eta_dot[m, lo:e1] = dy / he + c[m] * dy / 2.0 + k[m] * he * (y_a / 3.0 + y_b / 6.0) - f_a[i]
+            if e1 == n:
+                f_b = moments(n - 1, n, wb)[:, 0]
+                for i, m in enumerate(modes):
+                    y_a, y_b, he = batch.eta[m, n - 1], batch.eta[m, n], h[n - 1]
+                    dy = y_b - y_a
+                    batch.eta_dot[m, n] = dy / he - c[m] * dy / 2.0 - k[m] * he * (y_a / 6.0 + y_b / 3.0) + f_b[i]
+            hi = e1 + 1 if e1 == n else e1
+            if lo < hi:
+                f_nodes = nodal(lo, hi)
+                for i, m in enumerate(modes):
+                    batch.eta_ddot[m, lo:hi] = f_nodes[i] - c[m] * batch.eta_dot[m, lo:hi] - k[m] * batch.eta[m, lo:hi]
 
     def check_deferred(self) -> None:
         """The one-line error of the first input whose finiteness was left to the solve (see
@@ -591,10 +696,11 @@ def _overlap(arrays: Sequence[_Array]) -> bool:
 
 def _ground_inputs(
     names: Sequence[str], inputs: Sequence[Any], t: _Array, tg: _Array, q: int
-) -> tuple[_Array, list[_Array], list[_Array], list[tuple[str, _Array]]]:
+) -> tuple[_Array, list[_Array], list[_Array], list[tuple[str, _Array]], bool]:
     """Every ground input at the nodes, ``[z_1 .. z_m, z'_1 .. z'_m]`` as the rows of one copy
     (checked finite in that pass), and at the Gauss points (``z`` and ``z'`` of each input), with
-    the Gauss-point values whose finiteness is left to the solve (named: :func:`_check_deferred`).
+    the Gauss-point values whose finiteness is left to the solve (named: :func:`_check_deferred`)
+    and whether an input has a kink inside the mesh (integrated exactly there).
     A callable that returned a buffer it fills again on a later call (two results sharing
     memory) is evaluated once more, each result copied before the next call."""
     evaluated = []
@@ -626,6 +732,7 @@ def _ground_inputs(
             # the values are changed in place: a copy, unless a Road's (fresh arrays)
             zg = zg.copy() if copy or (kinks.size and not isinstance(inp, Road)) else zg
             if kinks.size:
+                kinked.append(nm)
                 kink_free_gauss_values(f"{nm}.displacement", inp.displacement, t, kinks, q - 1, zg)
             zdg = evaluate_load(f"{nm}.velocity", inp.velocity, tg, (tg.size,), check_finite=False)
             zdg = zdg.copy() if copy or (kinks.size and not isinstance(inp, Road)) else zdg
@@ -634,8 +741,11 @@ def _ground_inputs(
             out.append((zg, zdg))
         return out
 
+    kinked: list[str] = []
+
     gauss = at_gauss(False)
     if _overlap([a for e, g in zip(evaluated, gauss, strict=True) if e[3] is None for a in g]):
+        kinked.clear()
         gauss = at_gauss(True)
     deferred = [
         item
@@ -643,7 +753,7 @@ def _ground_inputs(
         if e[3] is None
         for item in ((f"{nm}.displacement", zg), (f"{nm}.velocity", zdg))
     ]
-    return zz_rows, [g[0] for g in gauss], [g[1] for g in gauss], deferred
+    return zz_rows, [g[0] for g in gauss], [g[1] for g in gauss], deferred, bool(kinked)
 
 
 def _forcing(
@@ -680,11 +790,16 @@ def _forcing(
     f_nodes: _Array | None = None
     f_gauss: _Array | None = None
     load_nodes: _Array | None = None
+    kinked = False
     if load is not None:
         if callable(load):
             # copies: the result keeps the load, which must not be an array the callable holds
             load_nodes = evaluate_load("load", load, t, (t.size, d)).copy()
             f_gauss = evaluate_load("load", load, tg, (tg.size, d)).copy()
+            load_kinks = _kinks_of("load", load, t)
+            if load_kinks.size:
+                kink_free_gauss_values("load", load, t, load_kinks, order, f_gauss, check_finite=True)
+                kinked = True
         else:
             arr = as_real_array("load", load, f"an array of shape ({n + 1}, {d}) or a callable")
             if arr.shape != (n + 1, d):
@@ -711,7 +826,8 @@ def _forcing(
         # reported inputs are views of it, and G_k z + G_b z' one superposition with
         # [G_k, G_b]^T that reads it in place. The Gauss-point inputs stay one array each, in
         # the order of the weights' rows.
-        zz_rows, zgs, zdgs, gauss_deferred = _ground_inputs(names, inputs, t, tg, q)
+        zz_rows, zgs, zdgs, gauss_deferred, ground_kinked = _ground_inputs(names, inputs, t, tg, q)
+        kinked = kinked or ground_kinked
         deferred += gauss_deferred
         planes = [np.ascontiguousarray(a) for a in zgs + zdgs]
         z_nodes, zd_nodes = zz_rows[:m_in].T, zz_rows[m_in:].T
@@ -751,6 +867,7 @@ def _forcing(
         deferred=tuple(deferred),
         names=tuple(names) if form is not None else (),
         inputs_nodal=inputs_nodal,
+        kinked=kinked,
     )
 
 
@@ -904,7 +1021,13 @@ def _coupled_response(
     options: SolverOptions | None,
     overrides: SolverKnobs,
 ) -> Response:
-    """``model`` solved as ``physical`` (itself, or undamped: ``damped``) on the coupled path."""
+    """``model`` solved as ``physical`` (itself, or undamped: ``damped``) on the coupled path.
+    Linear elements under a ground input with kinks in the mesh recover their velocities by the
+    flux where ``derivatives="auto"`` (see :meth:`_Forcing.flux_at_kinks`)."""
+    if forcing is not None and forcing.kinked and order == 1:
+        opts = resolve_options(options, overrides)
+        if opts.derivatives == "auto":
+            options, overrides = dataclasses.replace(opts, derivatives="flux"), {}
     try:
         sol = coupled.solve_coupled(
             physical,
