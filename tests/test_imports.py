@@ -208,3 +208,14 @@ def test_group_reader_sees_an_unsorted_group():
     src = '__all__ = [\n    # 1. a\n    "b",\n    "a",\n    # 2. c\n    "c",\n]\n'
     groups = _all_groups(src)
     assert groups == [("1. a", ["b", "a"]), ("2. c", ["c"])] and groups[0][1] != sorted(groups[0][1])
+
+
+def test_every_public_name_and_every_module_the_docs_name_is_an_attribute_of_the_package():
+    """``tf.<name>`` works for each name of ``__all__`` and for the modules the README and docs
+    call by their dotted name (``tractor_fem.ride.default_road_length``: ``tf.ride`` was missing)."""
+    import tractor_fem
+
+    missing = [n for n in tractor_fem.__all__ if not hasattr(tractor_fem, n)]
+    assert missing == []
+    for module in ("comfort", "ride", "road", "seat", "sweep"):
+        assert hasattr(tractor_fem, module), module

@@ -17,7 +17,7 @@ The pipeline, one module per step (``ARCHITECTURE.md`` has the whole map):
 
 from __future__ import annotations
 
-from . import comfort, road, seat
+from . import comfort, ride, road, seat
 from ._version import __version__ as __version__
 from .comfort import (
     DailyExposure,
@@ -118,6 +118,7 @@ __all__ = [
     "combined_exposure",
     "comfort",
     "daily_exposure",
+    "ride",
     "ride_metrics",
     "stability",
     "weighting",
