@@ -90,6 +90,14 @@ BAD = {
         '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n[output]\nevery = 0\n',
         "output.every",
     ),
+    # the file names made from it (its staging folder first) would pass the 255 bytes of a name:
+    # it named the output folder ("o: cannot write into the folder (File name too long)")
+    "stem.toml": (
+        '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0], velocity = [0, 0] }\n[output]\nstem = "'
+        + "a" * 300
+        + '"\n',
+        "output.stem: 300 bytes long",
+    ),
     "shape.toml": (
         '[model]\npreset = "paper"\n[scenario]\nt_span = [0, 1]\nn_elements = 10\ninitial = { displacement = [0, 0, 0], velocity = [0, 0] }\n',
         "scenario.initial.displacement",

@@ -661,7 +661,19 @@ def _stem(r: ConfigReader, value: Any) -> str:
         or not value.isprintable()  # control characters (a NUL, a newline) and other unprintable ones
     ):
         raise r.fail("output.stem", f"expected a plain file name stem, got {value!r}")
+    size = len(value.encode("utf-8", "surrogateescape"))
+    if size > _STEM_BYTES:
+        raise r.fail(
+            "output.stem",
+            f"{size} bytes long: the file names made from it (with '_physical.png', '.partial.parquet', a sweep's "
+            f"metric) must stay within the 255 bytes a file name may have; keep it to {_STEM_BYTES} bytes",
+        )
     return value
+
+
+#: Longest ``output.stem`` (bytes): the longest name a run makes from it adds its suffix, within the
+#: 255 bytes of a file name on the usual file systems.
+_STEM_BYTES = 200
 
 
 # ----------------------------------------------------------------------------- sweeps
