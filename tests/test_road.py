@@ -18,6 +18,7 @@ from tractor_fem.road import (
     HalfSine,
     Ramp,
     Road,
+    SampledProfile,
     SpeedHistory,
     as_ground_input,
     delayed,
@@ -891,3 +892,18 @@ def test_a_roads_kinks_are_the_times_its_contact_crosses_the_edges_of_its_events
     # 3 m at t = 2 s (the ramp from 1 to 2 m/s covers 3 m), 4 m at 2.5 s
     np.testing.assert_allclose(history.kinks(0.0, 4.0), [2.0, 2.5], rtol=1e-12)
     assert tf.Road.harmonic(0.01, 2.0, speed=3.0).kinks(0.0, 10.0).size == 0
+
+
+def test_a_contact_off_the_profile_for_the_whole_speed_history_is_said_so_not_at_an_infinite_time() -> None:
+    # The time at which the contact is at the profile's end was -inf or inf there: "(t = -inf s
+    # at this speed)".
+    prof = SampledProfile(np.linspace(0.0, 100.0, 1001), 0.01 * np.sin(np.linspace(0.0, 100.0, 1001)))
+    history = SpeedHistory([0.0, 10.0], [2.0, 3.0])
+    past = Road(prof, history, start=150.0)
+    with pytest.raises(ValueError, match=r"^t: the road profile reaches s = 100 m \(passed before the speed history begins\)"):
+        past.displacement(np.array([0.0, 1.0]))
+    short = Road(prof, history, start=-50.0)
+    with pytest.raises(ValueError, match=r"^t: the road profile starts at s = 0 m \(not reached before the speed history ends\)"):
+        short.displacement(np.array([0.0, 1.0]))
+    with pytest.raises(ValueError, match=r"\(t = 4\.\d+ s at this speed\)"):
+        Road(prof, history, start=90.0).displacement(np.array([0.0, 9.0]))

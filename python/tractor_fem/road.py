@@ -970,6 +970,14 @@ def _crossing_time(speed: ConstantSpeed | SpeedHistory, d: float) -> float:
     return float(speed.times[-1]) + (d - float(speed._cum[-1])) / float(speed.speeds[-1])
 
 
+def _when(t: float) -> str:
+    """When the contact is at an end of the profile, for the errors of a contact driven off it:
+    a time, or (a speed history's) that it is there before the history begins or after it ends."""
+    if math.isfinite(t):
+        return f"t = {t:.6g} s at this speed"
+    return "passed before the speed history begins" if t < 0 else "not reached before the speed history ends"
+
+
 def _same_speed(a: ConstantSpeed | SpeedHistory, b: ConstantSpeed | SpeedHistory) -> bool:
     if isinstance(a, ConstantSpeed) and isinstance(b, ConstantSpeed):
         return a.value == b.value
@@ -1228,12 +1236,12 @@ class Road:
             t_enter, t_leave = self.time_covered
             if p_max > hi + tol:
                 raise ValueError(
-                    f"{name}: the road profile reaches s = {hi:.6g} m (t = {t_leave:.6g} s at this speed) but the contact "
+                    f"{name}: the road profile reaches s = {hi:.6g} m ({_when(t_leave)}) but the contact "
                     f"is driven to s = {p_max:.6g} m; lengthen the profile or shorten the horizon"
                 )
             if p_min < lo - tol:
                 raise ValueError(
-                    f"{name}: the road profile starts at s = {lo:.6g} m (t = {t_enter:.6g} s at this speed) but the "
+                    f"{name}: the road profile starts at s = {lo:.6g} m ({_when(t_enter)}) but the "
                     f"contact is at s = {p_min:.6g} m; start further along (start=) or extend the profile"
                 )
             np.clip(p, lo, hi, out=p)
