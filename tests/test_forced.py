@@ -1051,3 +1051,25 @@ def test_a_load_that_gives_its_kinks_is_integrated_exactly_across_them() -> None
         bad = _StepForce(False)
         bad.kinks = lambda t1, t2: [float("inf")]  # type: ignore[attr-defined]
         tf.forced_response(model, (0.0, 1.0), 100, load=bad, **kw)
+
+
+def test_a_bump_between_two_nodes_is_taken_in_whole_by_x_and_v_and_sampled_by_a() -> None:
+    # Road.check_mesh's warning says it: a 2 ms bump between the nodes of 5 ms elements (before
+    # its kinks were integrated, the elements did not see it at all). Coupled, degree 3, against
+    # 20,000 elements with nodes on the edges: x, v and a at the nodes within the package's target
+    # error of a resolved run, 1e-3 of their largest values (measured 1.2e-6, 6.2e-7, 8.5e-8;
+    # before, the bump was not seen at all), but no node is on the bump, where the peak of a is
+    # (8 % of it seen).
+    model = tf.SuspensionModel.quarter_car()
+    road = tf.Road.bump(5.003, 0.02, 0.03, speed=10.0)
+    kw: dict[str, Any] = {"initial": REST2, "ground": road, "decoupling": "coupled", "order": 3}
+    t = np.linspace(0.0, 1.0, 20_001)
+    edges = road.kinks(0.0, 1.0)
+    edges = edges[np.min(np.abs(edges[:, None] - t[None, :]), axis=1) > 1e-9]
+    ref = tf.forced_response(model, nodes=np.unique(np.concatenate([t, edges])), **kw)
+    r = tf.forced_response(model, (0.0, 1.0), 200, **kw)
+    at = _shared_nodes(ref.t, r.t)
+    assert r.v is not None and r.a is not None and ref.v is not None and ref.a is not None
+    for got, want in ((r.x, ref.x), (r.v, ref.v), (r.a, ref.a)):
+        assert np.max(np.abs(got - want[at])) < tf.diagnostics.TARGET_ERROR * np.max(np.abs(want))
+    assert np.max(np.abs(r.a)) < 0.1 * np.max(np.abs(ref.a))

@@ -550,7 +550,9 @@ def test_check_mesh_a_short_bump_between_the_nodes():
     assert len(rec) == 1
     assert str(rec[0].message) == (
         "ground: the bump at 5.003 to 5.023 m lasts 0.002 s at the contact, less than 4 elements of h = 0.005 s there: "
-        "the nodes sample it too coarsely; use more elements (h <= 0.0005 s where it is crossed)"
+        "the nodes sample it too coarsely (the elements integrate it exactly, so x and v at the nodes take it in "
+        "whole, but the accelerations and the input there may miss its peak); use more elements "
+        "(h <= 0.0005 s where it is crossed)"
     )
     fine = np.linspace(0.0, 1.0, 20001)  # h = 0.05 ms: 40 elements across
     assert np.max(bump.displacement(fine)) == pytest.approx(0.03, rel=1e-3)

@@ -1406,9 +1406,11 @@ class Road:
         - :class:`~tractor_fem.errors.CoarseMeshWarning` when the time the contact takes to cross
           an event (a step: its rise; a :class:`Trapezoid`: each edge) is shorter than 4 elements
           of the mesh there, ``h`` being the longest element the crossing overlaps: the nodes
-          then sample it too coarsely (a 2 ms bump between the nodes of 5 ms elements is not
-          seen at all). A crossing that overlaps more than ``_SCAN_LIMIT`` elements is taken as
-          resolved without reading their lengths.
+          then sample it too coarsely. The elements integrate the event exactly (its
+          :meth:`kinks`), so x and v at the nodes take it in whole, but the accelerations and
+          the input at the nodes are samples: a 2 ms bump between the nodes of 5 ms elements
+          shows 8 % of its peak acceleration there. A crossing that overlaps more than
+          ``_SCAN_LIMIT`` elements is taken as resolved without reading their lengths.
 
         - with ``order`` (the degree of the elements), a :class:`~tractor_fem.errors.CoarseMeshWarning`
           for each harmonic part whose frequency at the contact the elements carry with a
@@ -1463,7 +1465,9 @@ class Road:
                 if duration < _ELEMENTS_PER_EVENT * h * (1.0 - 1e-9):  # not for rounding at exactly 4
                     warnings.warn(
                         f"{label}: {part} lasts {duration:.3g} s at the contact, less than {_ELEMENTS_PER_EVENT} "
-                        f"elements of h = {h:.3g} s there: the nodes sample it too coarsely; use more elements "
+                        f"elements of h = {h:.3g} s there: the nodes sample it too coarsely (the elements integrate it "
+                        "exactly, so x and v at the nodes take it in whole, but the accelerations and the input there "
+                        "may miss its peak); use more elements "
                         f"(h <= {duration / _ELEMENTS_PER_EVENT:.3g} s where it is crossed)",
                         CoarseMeshWarning,
                         stacklevel=stacklevel,
