@@ -121,7 +121,6 @@ def test_two_contact_bump_is_the_front_input_delayed_and_a_direct_forced_respons
         initial=REST,
         ground=(_influence(front), [road, road.at_offset(WHEELBASE)]),
         decoupling="coupled",
-        derivatives="central",
     )
     want = _expected(resp)
     assert list(got) == list(want)
@@ -159,7 +158,7 @@ def test_two_contacts_with_damping_not_proportional_to_stiffness_run_with_their_
     road = Road.bump(1.0, 0.6, 0.05, speed=SPEED)
     inputs = [road, road.at_offset(WHEELBASE)]
     tyre_b = np.diag(damping @ np.ones(2))  # (B 1)[c] under contact c
-    kwargs = {"initial": REST, "decoupling": "coupled", "derivatives": "central"}
+    kwargs = {"initial": REST, "decoupling": "coupled"}
     resp = tf.forced_response(model, T_SPAN, N, ground=(np.diag([KF, KR]), tyre_b, inputs), **kwargs)
     want = _expected(resp)
     assert list(got) == list(want)
@@ -194,11 +193,9 @@ def test_order_2_is_a_direct_forced_response_of_order_2_and_not_order_1(tmp_path
     got = _columns(tmp_path / "r.csv")
     road = Road.bump(1.0, 0.6, 0.05, speed=2.0)
     paper = tf.SuspensionModel.paper()
-    for name, col in _expected(
-        tf.forced_response(paper, T_SPAN, N, initial=REST, ground=road, order=2, derivatives="central")
-    ).items():
+    for name, col in _expected(tf.forced_response(paper, T_SPAN, N, initial=REST, ground=road, order=2)).items():
         np.testing.assert_array_equal(got[name], col, err_msg=name)
-    linear = tf.forced_response(paper, T_SPAN, N, initial=REST, ground=road, order=1, derivatives="central")
+    linear = tf.forced_response(paper, T_SPAN, N, initial=REST, ground=road, order=1)
     # the degree changes the answer by more than rounding (the order-1 error at this mesh)
     assert np.max(np.abs(got["x1"] - linear.x[:, 0])) > 1e-9 * np.max(np.abs(linear.x[:, 0]))
 
@@ -209,9 +206,7 @@ def test_order_3_free_run_is_free_response_of_order_3(tmp_path, capsys):
     code, err = _run(cfg, tmp_path, capsys)
     assert code == 0, err
     got = _columns(tmp_path / "r.csv")
-    resp = tf.free_response(
-        tf.SuspensionModel.paper(), T_SPAN, N, initial=([0.01, 0.0], [0.0, 0.0]), order=3, derivatives="central"
-    )
+    resp = tf.free_response(tf.SuspensionModel.paper(), T_SPAN, N, initial=([0.01, 0.0], [0.0, 0.0]), order=3)
     for name, col in _expected(resp).items():
         np.testing.assert_array_equal(got[name], col, err_msg=name)
 

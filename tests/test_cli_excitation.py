@@ -80,9 +80,7 @@ def test_road_class_run_equals_forced_response_on_the_same_road(tmp_path, capsys
     code, err = _run(cfg, tmp_path, capsys)
     assert code == 0, err
     road = Road.iso8608("D", speed=2.5, length=120.0, seed=7)
-    resp = tf.forced_response(
-        MODEL, T_SPAN, N, initial=INITIAL, ground=road, decoupling=decoupling, damped=True, derivatives="central"
-    )
+    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=road, decoupling=decoupling, damped=True)
     got = _columns(tmp_path / "r.csv")
     _assert_same(got, resp)
     # The input written is the road under the contact, and the deflections are what they say.
@@ -97,7 +95,7 @@ def test_road_default_length_is_the_distance_driven(tmp_path, capsys):
     code, err = _run(cfg, tmp_path, capsys)
     assert code == 0, err
     road = Road.iso8608("C", speed=30.0, length=120.0, seed=0)
-    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=road, derivatives="central")
+    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=road)
     _assert_same(_columns(tmp_path / "r.csv"), resp)
 
 
@@ -114,9 +112,7 @@ def test_profile_file_run_equals_forced_response_npz(tmp_path, capsys):
     assert code == 0, err
     assert err.count("warning: CoarseProfileWarning: road: profile sample spacing 0.05 m is coarser than the mesh") == 1, err
     with pytest.warns(CoarseProfileWarning, match="sample spacing 0.05 m"):
-        resp = tf.forced_response(
-            MODEL, T_SPAN, N, initial=INITIAL, ground=Road.from_file(track, speed=3.0), derivatives="central"
-        )
+        resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=Road.from_file(track, speed=3.0))
     with np.load(tmp_path / "r.npz") as npz:
         got = {k: npz[k] for k in npz.files}
     _assert_same(got, resp)
@@ -135,7 +131,7 @@ def test_load_table_run_equals_forced_response_with_nodal_values(tmp_path, capsy
     cfg = _write(tmp_path, f'load = "forces.{suffix}"\n')
     code, err = _run(cfg, tmp_path, capsys)
     assert code == 0, err
-    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, load=forces, derivatives="central")
+    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, load=forces)
     got = _columns(tmp_path / "r.csv")
     _assert_same(got, resp)
     np.testing.assert_array_equal(np.column_stack([got["f1"], got["f2"]]), forces)
@@ -160,7 +156,7 @@ def test_bump_run_equals_forced_response(tmp_path, capsys):
     code, err = _run(cfg, tmp_path, capsys)
     assert code == 0, err
     road = Road.bump(2.0, 0.6, 0.05, speed=2.0)
-    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=road, derivatives="central")
+    resp = tf.forced_response(MODEL, T_SPAN, N, initial=INITIAL, ground=road)
     _assert_same(_columns(tmp_path / "r.csv"), resp)
 
 
@@ -168,7 +164,7 @@ def test_without_excitation_the_run_is_the_free_response(tmp_path, capsys):
     cfg = _write(tmp_path, "")
     code, err = _run(cfg, tmp_path, capsys)
     assert code == 0, err
-    resp = tf.free_response(MODEL, T_SPAN, N, initial=INITIAL, derivatives="central")
+    resp = tf.free_response(MODEL, T_SPAN, N, initial=INITIAL)
     got = _columns(tmp_path / "r.csv")
     assert list(got) == ["t", "x1", "x2", "v1", "v2", "a1", "a2", "eta1", "eta2"]
     _assert_same(got, resp)

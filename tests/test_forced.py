@@ -920,7 +920,14 @@ class _RoadBuffer:
     def __init__(self, kinks: bool) -> None:
         self.buf = np.empty(10**5)
         if kinks:
-            self.kinks = _KINK_ROAD.kinks
+            self.kinks = self._kinks
+
+    def _kinks(self, t1: float, t2: float) -> np.ndarray:
+        # in the same buffer too: it overwrote the Gauss-point values just returned, and the
+        # velocity's correction read the kink times the displacement's calls had overwritten
+        k = _KINK_ROAD.kinks(t1, t2)
+        self.buf[: k.size] = k
+        return self.buf[: k.size]
 
     def displacement(self, t: np.ndarray) -> np.ndarray:
         self.buf[: t.size] = _KINK_ROAD.displacement(t)
@@ -946,6 +953,33 @@ def test_a_ground_input_that_gives_its_kinks_is_integrated_exactly_across_them()
     at = _shared_nodes(ref.t, road.t)
     plain = tf.forced_response(model, (0.0, _KINK_T), 300, ground=_RoadBuffer(kinks=False), **kw)
     assert np.max(np.abs(plain.x - ref.x[at])) > 1e4 * np.max(np.abs(road.x - ref.x[at]))
+
+
+def test_kinks_outside_the_mesh_change_nothing_and_a_kinks_that_is_not_a_method_is_refused() -> None:
+    # Times outside (t1, t2) are dropped before anything is judged on them: the velocities stay
+    # the three-point ones, bit for bit (they switched to the flux on any kink given).
+    model = tf.SuspensionModel.paper()
+    smooth = tf.Road.harmonic(0.01, 1.0, speed=3.0)
+
+    class Outside:
+        displacement, velocity = smooth.displacement, smooth.velocity
+
+        @staticmethod
+        def kinks(t1: float, t2: float) -> list[float]:
+            return [t1 - 1.0, t1, t2, t2 + 5.0]
+
+    for decoupling in ("coupled", "rayleigh"):
+        kw: dict[str, Any] = {"initial": REST2, "decoupling": decoupling}
+        plain = tf.forced_response(model, (0.0, 1.0), 300, ground=smooth, **kw)
+        outside = tf.forced_response(model, (0.0, 1.0), 300, ground=Outside(), **kw)
+        np.testing.assert_array_equal(outside.x, plain.x)
+        np.testing.assert_array_equal(outside.v, plain.v)
+
+    class NotAMethod(Outside):
+        kinks = np.array([0.5])  # type: ignore[assignment]
+
+    with pytest.raises(TypeError, match=r"^ground\.kinks: expected a method kinks\(t1, t2\)"):
+        tf.forced_response(model, (0.0, 1.0), 300, initial=REST2, ground=NotAMethod())
 
 
 @pytest.mark.parametrize(

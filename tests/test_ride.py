@@ -1264,3 +1264,23 @@ def test_a_days_histories_are_judged_by_the_periodic_content_of_its_road_once() 
         ), kept[0]
         assert said(chunk_seconds=chunk) == []
     assert said(chunk_seconds=1.0, keep_histories=True, order=2) == []
+
+
+def test_a_periodic_ground_repeats_the_kinks_of_its_base_in_every_period() -> None:
+    # It gave none: a bump in the base was integrated by the Gauss rule across its edges in
+    # every period (order 3 on 1,200 elements over 5 s: x off by 3.6e-3 of max |x|, now 4.9e-9).
+    bump = Road.bump(1.0, 0.03, 0.01, speed=3.0)  # edges at 1/3 s and 1.03/3 s
+    g = PeriodicGround(bump, period=2.0)
+    np.testing.assert_allclose(g.kinks(0.0, 5.0), [1 / 3, 1.03 / 3, 2 + 1 / 3, 2 + 1.03 / 3, 4 + 1 / 3, 4 + 1.03 / 3], rtol=1e-14)
+    np.testing.assert_allclose(g.kinks(2.35, 4.34), [4 + 1 / 3], rtol=1e-14)
+    assert PeriodicGround(tf.Road.harmonic(0.01, 1.0, speed=3.0), period=2.0).kinks(0.0, 5.0).size == 0
+    model = tf.SuspensionModel.paper()
+    kw = {"initial": (np.zeros(2), np.zeros(2)), "decoupling": "coupled", "order": 3}
+    t = np.linspace(0.0, 5.0, 12_001)
+    edges = g.kinks(0.0, 5.0)
+    edges = edges[np.min(np.abs(edges[:, None] - t[None, :]), axis=1) > 1e-9]
+    ref = tf.forced_response(model, nodes=np.unique(np.concatenate([t, edges])), ground=g, **kw)
+    r = tf.forced_response(model, (0.0, 5.0), 1200, ground=g, **kw)
+    at = np.searchsorted(ref.t, r.t - 1e-9)
+    # order 3 with the kinks integrated (O(h^5)): 1e-3 of max |x| is the package's target, met by far
+    assert np.max(np.abs(r.x - ref.x[at])) < 1e-3 * np.max(np.abs(ref.x))

@@ -321,7 +321,7 @@ def _scenario(r: ConfigReader, data: dict[str, Any], top: set[str]) -> Scenario:
         initial=initial,
         decoupling=r.choice(sc.get("decoupling", "rayleigh"), "scenario.decoupling", ("rayleigh", "diagonal", "coupled")),
         damped=r.boolean(sc.get("damped", True), "scenario.damped"),
-        derivatives=r.choice(sc.get("derivatives", "central"), "scenario.derivatives", ("central", "forward", "none")),
+        derivatives=r.choice(sc.get("derivatives", "auto"), "scenario.derivatives", ("auto", "central", "forward", "none")),
         output_format=r.choice(out.get("format", "csv"), "output.format", ("csv", "npz")),
         plots=r.boolean(out.get("plots", True), "output.plots"),
         stem=_stem(r, out.get("stem", "response")),

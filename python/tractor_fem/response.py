@@ -59,7 +59,7 @@ from .galerkin import (
     solve_modal_batch,
     three_point_derivative,
 )
-from .modal import ModalAnalysis, modal_analysis, superpose
+from .modal import ModalAnalysis, modal_analysis, state_matrix, superpose
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, resolve_mesh, resolve_options
 from .road import GroundInput, Road
@@ -324,9 +324,10 @@ def forced_response(
     ramp, pothole or step: :meth:`~tractor_fem.road.Road.kinks`) is integrated exactly over
     each element that holds one, which keeps the elements' order of convergence at the nodes.
     Linear elements then recover their velocities from the element equations where
-    ``derivatives="auto"``: the coupled solve's ``"flux"``, and on the modal path the flux of
-    every mode the mesh resolves (:meth:`_Forcing.flux_at_kinks`); three-point differences err
-    by O(h) beside a kink (7 % of max |v| on four elements across a 10 ms bump).
+    ``derivatives="auto"``: the coupled solve's ``"flux"`` (where the elements resolve every
+    root of the model), and on the modal path the flux of each mode the elements resolve at the
+    nodes near the kinks (:meth:`_Forcing.flux_at_kinks`); three-point differences err by O(h)
+    beside a kink (7 % of max |v| on four elements across a 10 ms bump).
     """
     if not isinstance(model, SuspensionModel):
         raise TypeError(f"model: expected a SuspensionModel, got {type(model).__name__}")
@@ -395,8 +396,27 @@ def forced_response(
 #: Largest ``|s| h`` of a mode's root at which :meth:`_Forcing.flux_at_kinks` recovers its
 #: velocities by the flux (the element's amplification of that root is still positive).
 _FLUX_RESOLVED = 1.0
-#: Elements per block of :meth:`_Forcing.flux_at_kinks` (its temporaries: a few such rows per mode).
-_FLUX_BLOCK = 1 << 18
+#: Elements on each side of a kink whose nodes :meth:`_Forcing.flux_at_kinks` recovers by the
+#: flux: the fast part of the response to a sharp event lasts beyond its edges (on the paper's
+#: Rayleigh modes, a 10 ms bump on 6,000 elements over 3 s: v within 6.4e-5 of max |v| with 4,
+#: 4.8e-5 with 16, 1.6e-5 with 64 and with every node; 2.4e-3 with the three-point values).
+_FLUX_WINDOW = 64
+
+
+def _near_kinks(t: _Array, kinks: _Array) -> NDArray[np.intp]:
+    """The nodes (indices into the node times ``t``, sorted) within :data:`_FLUX_WINDOW`
+    elements of a kink (of the element that holds it, or starts at it)."""
+    n = t.size - 1
+    held = np.unique(np.clip(np.searchsorted(t, kinks, side="right") - 1, 0, n - 1))
+    if held.size == 0:
+        return np.zeros(0, dtype=np.intp)
+    # windows that overlap are one run of nodes
+    starts = np.concatenate([[True], np.diff(held) > 2 * _FLUX_WINDOW + 1])
+    first, last = held[starts], held[np.concatenate([starts[1:], [True]])]
+    lo = np.maximum(first - _FLUX_WINDOW, 0)
+    hi = np.minimum(last + _FLUX_WINDOW + 1, n)
+    out: NDArray[np.intp] = np.concatenate([np.arange(a, b + 1) for a, b in zip(lo, hi, strict=True)])
+    return out
 
 
 @dataclass(frozen=True)
@@ -427,7 +447,7 @@ class _Forcing:
     deferred: tuple[tuple[str, _Array], ...] = ()
     inputs_nodal: _Array | None = None
     names: tuple[str, ...] = ()
-    kinked: bool = False
+    kinks: _Array = dataclasses.field(default_factory=lambda: np.zeros(0))
 
     @property
     def n_elements(self) -> int:
@@ -442,88 +462,74 @@ class _Forcing:
         return superpose(self.inputs_nodal.T, self.weights)[0]
 
     def flux_at_kinks(self, batch: BatchSolution, modal: ModalAnalysis, damping: _Array, initial: bool) -> None:
-        """Under a ground input with kinks in the mesh, linear elements' velocities and
-        accelerations of every mode the mesh resolves, at every node, from the element equations
+        """Under a ground input or load with kinks inside the mesh (:attr:`kinks`), linear
+        elements' velocities and accelerations of every mode at the nodes within
+        :data:`_FLUX_WINDOW` elements of a kink (:func:`_near_kinks`), from the element equations
         (their flux), in place of the three-point ones in ``batch``. Across a kink the
-        acceleration jumps, and a three-point difference errs by O(h) at the nodes beside it
-        (7 % of max |v| for a 10 ms bump on four elements); inside a short event the load changes
-        fast, and its O(h^2) is large (3 % there). The flux, from the element's exact load
-        moments, is O(h^2) with the load's own constant. With ``y`` linear on ``[a, b]``
-        (``h = b - a``), ``y'' + c y' + k y = f`` tested with each hat function:
+        acceleration jumps, and a three-point difference errs by O(h) at the nodes beside it (7 %
+        of max |v| for a 10 ms bump on four elements); inside a short event and in the fast
+        response that follows it, its O(h^2), about ``(pi h / tau)^2 / 6`` of the velocity for
+        content of duration ``tau``, is large (0.1 at ``tau = 4 h``). The flux, from the
+        element's exact load moments, is O(h^2) with the load's own constant. With ``y`` linear
+        on ``[a, b]`` (``h = b - a``), ``y'' + c y' + k y = f`` tested with each hat function:
 
         ``y'(a) = (y_b - y_a) / h + c (y_b - y_a) / 2 + k h (y_a / 3 + y_b / 6) - int f N_a``,
         ``y'(b) = (y_b - y_a) / h - c (y_b - y_a) / 2 - k h (y_a / 6 + y_b / 3) + int f N_b``;
 
         the two elements at a node give the same value (the node's discrete equation), which is
-        what the coupled solve's ``derivatives="flux"`` computes. A mode with a root of
-        ``|s| h > _FLUX_RESOLVED`` keeps its three-point values: there the nodes carry the
-        unresolved root's alternating error, which one element's difference, weighted by ``c``
-        and ``k``, would amplify (the stiff overdamped Rayleigh modes of ``tractor_chain``:
-        ``c h`` up to 22). The acceleration is the equation's at the node with the new velocity.
-        ``initial``: the velocity at ``t[0]`` is the given one, and kept."""
-        if not self.kinked or batch.eta_dot is None or batch.eta_ddot is None:
+        what the coupled solve's ``derivatives="flux"`` computes; each node takes it from the
+        element after it, the last node from the one before. A mode keeps its three-point values
+        at a node whose element has ``|s| h > _FLUX_RESOLVED`` for a root ``s`` of the mode: there
+        the nodes carry the unresolved root's alternating error, which one element's difference,
+        weighted by ``c`` and ``k``, would amplify (the stiff overdamped Rayleigh modes of
+        ``tractor_chain``: ``c h`` up to 22). The acceleration is the equation's at the node with
+        the new velocity. ``initial``: the velocity at ``t[0]`` is the given one, and kept."""
+        if self.kinks.size == 0 or batch.eta_dot is None or batch.eta_ddot is None:
             return
         c = np.asarray(damping, dtype=np.float64)
         k = modal.omega2
         t = self.t
         n = self.n_elements
-        h = np.diff(t)
-        # largest |root| of s^2 + c s + k per mode, times the longest element
+        q = self.q
+        nodes = _near_kinks(t, self.kinks)
+        if initial:
+            nodes = nodes[nodes > 0]
+        if nodes.size == 0:
+            return
+        # each node's element: the one after it, the last node's the one before
+        elem = np.minimum(nodes, n - 1)
+        ends = nodes == n  # the nodes at the end of their element (the last)
+        h = t[elem + 1] - t[elem]
+        s, w = np.polynomial.legendre.leggauss(q)
+        s, w = 0.5 * (s + 1.0), 0.5 * w
+        rule = np.where(ends[:, None], (w * s)[None, :], (w * (1.0 - s))[None, :])  # (nodes, q)
+        phi = modal.phi_hat
+        if self.gauss is not None:
+            f_gauss = self.gauss.reshape(n, q, -1)[elem] @ phi  # (nodes, q, modes)
+            f_nodes = self.nodal_given[nodes] @ phi if self.nodal_given is not None else None
+        else:
+            assert self.inputs_gauss is not None and self.weights is not None and self.inputs_nodal is not None
+            weights = self.weights @ phi  # (inputs, modes)
+            planes = np.stack([u.reshape(n, q)[elem] for u in self.inputs_gauss], axis=-1)  # (nodes, q, inputs)
+            f_gauss = planes @ weights
+            f_nodes = self.inputs_nodal[:, nodes].T @ weights
+        assert f_nodes is not None
+        moment = h[:, None] * np.einsum("jk,jkm->jm", rule, f_gauss)  # (nodes, modes)
+        # largest |root| of s^2 + c s + k per mode
         overdamped = 0.5 * (np.abs(c) + np.sqrt(np.maximum(c * c - 4.0 * k, 0.0)))
         roots = np.where(c * c >= 4.0 * k, overdamped, np.sqrt(np.abs(k)))
-        modes = np.flatnonzero(roots * float(np.max(h)) <= _FLUX_RESOLVED)
-        if modes.size == 0:
-            return
-        s, w = np.polynomial.legendre.leggauss(self.q)
-        s, w = 0.5 * (s + 1.0), 0.5 * w
-        phi = modal.phi_hat[:, modes]
-        q = self.q
-        wa, wb = w * (1.0 - s), w * s
-        weights = None if self.gauss is not None or self.weights is None else self.weights @ phi  # (inputs, modes)
-
-        def moments(e0: int, e1: int, rule: _Array) -> _Array:
-            """``int f N`` of each mode over the elements e0 .. e1 - 1 for the hat function of
-            ``rule`` (the Gauss weights times its values), ``(modes, e1 - e0)``."""
-            he = h[e0:e1]
-            if weights is None:
-                assert self.gauss is not None
-                return np.asarray((np.tensordot(self.gauss.reshape(n, q, -1)[e0:e1], rule, axes=([1], [0])) @ phi).T * he)
-            assert self.inputs_gauss is not None
-            out = np.zeros((modes.size, e1 - e0))
-            for j, u in enumerate(self.inputs_gauss):
-                out += weights[j][:, None] * (u.reshape(n, q)[e0:e1] @ rule)[None, :]
-            return out * he
-
-        def nodal(lo: int, hi: int) -> _Array:
-            if weights is None:
-                assert self.nodal_given is not None
-                return np.asarray((self.nodal_given[lo:hi] @ phi).T)
-            assert self.inputs_nodal is not None
-            return np.asarray(weights.T @ self.inputs_nodal[:, lo:hi])
-
-        first = 1 if initial else 0
-        for e0 in range(0, n, _FLUX_BLOCK):
-            e1 = min(e0 + _FLUX_BLOCK, n)
-            # each node from the element after it (the first's velocity kept when given), the
-            # last node from the element before it
-            lo = max(e0, first)
-            if lo < e1:
-                f_a = moments(lo, e1, wa)
-                for i, m in enumerate(modes):
-                    y_a, y_b, he = batch.eta[m, lo:e1], batch.eta[m, lo + 1 : e1 + 1], h[lo:e1]
-                    dy = y_b - y_a
-                    batch.eta_dot[m, lo:e1] = dy / he + c[m] * dy / 2.0 + k[m] * he * (y_a / 3.0 + y_b / 6.0) - f_a[i]
-            if e1 == n:
-                f_b = moments(n - 1, n, wb)[:, 0]
-                for i, m in enumerate(modes):
-                    y_a, y_b, he = batch.eta[m, n - 1], batch.eta[m, n], h[n - 1]
-                    dy = y_b - y_a
-                    batch.eta_dot[m, n] = dy / he - c[m] * dy / 2.0 - k[m] * he * (y_a / 6.0 + y_b / 3.0) + f_b[i]
-            hi = e1 + 1 if e1 == n else e1
-            if lo < hi:
-                f_nodes = nodal(lo, hi)
-                for i, m in enumerate(modes):
-                    batch.eta_ddot[m, lo:hi] = f_nodes[i] - c[m] * batch.eta_dot[m, lo:hi] - k[m] * batch.eta[m, lo:hi]
+        sign = np.where(ends, -1.0, 1.0)
+        third, sixth = np.where(ends, 1.0 / 6.0, 1.0 / 3.0), np.where(ends, 1.0 / 3.0, 1.0 / 6.0)
+        for m in range(modal.n_modes):
+            ok = roots[m] * h <= _FLUX_RESOLVED
+            if not np.any(ok):
+                continue
+            y_a, y_b = batch.eta[m, elem], batch.eta[m, elem + 1]
+            dy = y_b - y_a
+            v = dy / h + sign * (c[m] * dy / 2.0 + k[m] * h * (third * y_a + sixth * y_b) - moment[:, m])
+            a = f_nodes[:, m] - c[m] * v - k[m] * batch.eta[m, nodes]
+            batch.eta_dot[m, nodes[ok]] = v[ok]
+            batch.eta_ddot[m, nodes[ok]] = a[ok]
 
     def check_deferred(self) -> None:
         """The one-line error of the first input whose finiteness was left to the solve (see
@@ -677,16 +683,20 @@ def _kinks_of(name: str, value: Any, t: _Array) -> _Array:
     """The times inside the mesh ``t`` where the ground input ``value`` says it has a kink
     (its optional ``kinks(t1, t2)``, see :class:`~tractor_fem.road.GroundInput`); none without it."""
     kinks = getattr(value, "kinks", None)
-    if not callable(kinks):
+    if kinks is None:
         return np.zeros(0)
+    if not callable(kinks):
+        raise TypeError(f"{name}.kinks: expected a method kinks(t1, t2) -> times (s), got {type(kinks).__name__}")
     try:
         raw = kinks(float(t[0]), float(t[-1]))
     except Exception as exc:
         raise ValueError(f"{name}.kinks: the callable raised {type(exc).__name__}: {exc}") from exc
-    out = np.asarray(as_real_array(f"{name}.kinks", raw, "times in s"), dtype=np.float64).reshape(-1)
+    # a copy: the times are read after the input's next calls, which may refill what they view
+    out = np.array(as_real_array(f"{name}.kinks", raw, "times in s"), dtype=np.float64).reshape(-1)
     if not all_finite(out):
         raise ValueError(f"{name}.kinks: entry {int(np.flatnonzero(~np.isfinite(out))[0])} is not finite")
-    return out
+    inside: _Array = out[(out > t[0]) & (out < t[-1])]
+    return inside
 
 
 def _overlap(arrays: Sequence[_Array]) -> bool:
@@ -696,11 +706,11 @@ def _overlap(arrays: Sequence[_Array]) -> bool:
 
 def _ground_inputs(
     names: Sequence[str], inputs: Sequence[Any], t: _Array, tg: _Array, q: int
-) -> tuple[_Array, list[_Array], list[_Array], list[tuple[str, _Array]], bool]:
+) -> tuple[_Array, list[_Array], list[_Array], list[tuple[str, _Array]], _Array]:
     """Every ground input at the nodes, ``[z_1 .. z_m, z'_1 .. z'_m]`` as the rows of one copy
     (checked finite in that pass), and at the Gauss points (``z`` and ``z'`` of each input), with
     the Gauss-point values whose finiteness is left to the solve (named: :func:`_check_deferred`)
-    and whether an input has a kink inside the mesh (integrated exactly there).
+    and the kinks of the inputs inside the mesh (integrated exactly there).
     A callable that returned a buffer it fills again on a later call (two results sharing
     memory) is evaluated once more, each result copied before the next call."""
     evaluated = []
@@ -727,12 +737,12 @@ def _ground_inputs(
             if e[3] is not None:
                 out.append(e[3])
                 continue
+            kinks = _kinks_of(nm, inp, t)  # first: its call may refill what the others return
             zg = evaluate_load(f"{nm}.displacement", inp.displacement, tg, (tg.size,), check_finite=False)
-            kinks = _kinks_of(nm, inp, t)
             # the values are changed in place: a copy, unless a Road's (fresh arrays)
             zg = zg.copy() if copy or (kinks.size and not isinstance(inp, Road)) else zg
             if kinks.size:
-                kinked.append(nm)
+                kinked.append(kinks)
                 kink_free_gauss_values(f"{nm}.displacement", inp.displacement, t, kinks, q - 1, zg)
             zdg = evaluate_load(f"{nm}.velocity", inp.velocity, tg, (tg.size,), check_finite=False)
             zdg = zdg.copy() if copy or (kinks.size and not isinstance(inp, Road)) else zdg
@@ -741,7 +751,7 @@ def _ground_inputs(
             out.append((zg, zdg))
         return out
 
-    kinked: list[str] = []
+    kinked: list[_Array] = []
 
     gauss = at_gauss(False)
     if _overlap([a for e, g in zip(evaluated, gauss, strict=True) if e[3] is None for a in g]):
@@ -753,7 +763,7 @@ def _ground_inputs(
         if e[3] is None
         for item in ((f"{nm}.displacement", zg), (f"{nm}.velocity", zdg))
     ]
-    return zz_rows, [g[0] for g in gauss], [g[1] for g in gauss], deferred, bool(kinked)
+    return zz_rows, [g[0] for g in gauss], [g[1] for g in gauss], deferred, np.concatenate(kinked) if kinked else np.zeros(0)
 
 
 def _forcing(
@@ -790,7 +800,7 @@ def _forcing(
     f_nodes: _Array | None = None
     f_gauss: _Array | None = None
     load_nodes: _Array | None = None
-    kinked = False
+    kinks: list[_Array] = []
     if load is not None:
         if callable(load):
             # copies: the result keeps the load, which must not be an array the callable holds
@@ -799,7 +809,7 @@ def _forcing(
             load_kinks = _kinks_of("load", load, t)
             if load_kinks.size:
                 kink_free_gauss_values("load", load, t, load_kinks, order, f_gauss, check_finite=True)
-                kinked = True
+                kinks.append(load_kinks)
         else:
             arr = as_real_array("load", load, f"an array of shape ({n + 1}, {d}) or a callable")
             if arr.shape != (n + 1, d):
@@ -826,8 +836,8 @@ def _forcing(
         # reported inputs are views of it, and G_k z + G_b z' one superposition with
         # [G_k, G_b]^T that reads it in place. The Gauss-point inputs stay one array each, in
         # the order of the weights' rows.
-        zz_rows, zgs, zdgs, gauss_deferred, ground_kinked = _ground_inputs(names, inputs, t, tg, q)
-        kinked = kinked or ground_kinked
+        zz_rows, zgs, zdgs, gauss_deferred, ground_kinks = _ground_inputs(names, inputs, t, tg, q)
+        kinks.append(ground_kinks)
         deferred += gauss_deferred
         planes = [np.ascontiguousarray(a) for a in zgs + zdgs]
         z_nodes, zd_nodes = zz_rows[:m_in].T, zz_rows[m_in:].T
@@ -867,7 +877,7 @@ def _forcing(
         deferred=tuple(deferred),
         names=tuple(names) if form is not None else (),
         inputs_nodal=inputs_nodal,
-        kinked=kinked,
+        kinks=np.unique(np.concatenate(kinks)) if kinks else np.zeros(0),
     )
 
 
@@ -1006,6 +1016,16 @@ def response_from_batch(
     )
 
 
+def _roots_resolved(model: SuspensionModel, t: _Array) -> bool:
+    """Whether every element of the node times ``t`` has ``|s| h <= _FLUX_RESOLVED`` for every
+    root ``s`` of ``model``: where the coupled solve's flux velocities of linear elements are
+    taken under kinks (see :meth:`_Forcing.flux_at_kinks`, the same bound per mode)."""
+    with np.errstate(all="ignore"):
+        roots = np.linalg.eigvals(state_matrix(model))
+    top = float(np.max(np.abs(roots))) if roots.size else 0.0
+    return bool(np.isfinite(top) and top * float(np.max(np.diff(t))) <= _FLUX_RESOLVED)
+
+
 def _coupled_response(
     model: SuspensionModel,
     physical: SuspensionModel,
@@ -1024,9 +1044,9 @@ def _coupled_response(
     """``model`` solved as ``physical`` (itself, or undamped: ``damped``) on the coupled path.
     Linear elements under a ground input with kinks in the mesh recover their velocities by the
     flux where ``derivatives="auto"`` (see :meth:`_Forcing.flux_at_kinks`)."""
-    if forcing is not None and forcing.kinked and order == 1:
+    if forcing is not None and forcing.kinks.size and order == 1:
         opts = resolve_options(options, overrides)
-        if opts.derivatives == "auto":
+        if opts.derivatives == "auto" and _roots_resolved(physical, forcing.t):
             options, overrides = dataclasses.replace(opts, derivatives="flux"), {}
     try:
         sol = coupled.solve_coupled(

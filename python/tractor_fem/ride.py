@@ -886,6 +886,21 @@ class PeriodicGround:
         out: FloatArray = np.asarray(self.base.velocity(self._wrap(t)), dtype=np.float64)
         return out
 
+    def kinks(self, t1: float, t2: float) -> FloatArray:
+        """The base's kinks (its ``kinks(t1, t2)``, if it has one: see
+        :class:`~tractor_fem.road.GroundInput`) over one period from ``t0``, repeated in every
+        period that ``(t1, t2)`` meets; none when the base gives none."""
+        base_kinks = getattr(self.base, "kinks", None)
+        lo, hi = as_float("t1", t1), as_float("t2", t2)
+        if base_kinks is None or not hi > lo:
+            return np.zeros(0)
+        one = np.asarray(base_kinks(self.t0, self.t0 + self.period), dtype=np.float64).reshape(-1)
+        first, last = math.floor((lo - self.t0) / self.period), math.floor((hi - self.t0) / self.period)
+        shifts = self.t0 + self.period * np.arange(first, last + 1, dtype=np.float64)
+        every = (shifts[:, None] + (one - self.t0)[None, :]).reshape(-1)
+        out: FloatArray = np.unique(every[(every > lo) & (every < hi)])
+        return out
+
     def at_offset(self, distance: float) -> PeriodicGround:
         """The same input under a contact ``distance`` m behind (a Road base at constant speed)."""
         if not isinstance(self.base, Road):

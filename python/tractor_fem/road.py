@@ -1263,9 +1263,11 @@ class Road:
             if isinstance(event, _Event)
             for d in event._kinks()
         ]
+        inside = [x for x in times if lo < x < hi]
         if isinstance(self.speed, SpeedHistory):
-            times += [float(x) for x in self.speed.times]
-        out: FloatArray = np.unique(np.array([x for x in times if lo < x < hi], dtype=np.float64))
+            h = self.speed.times
+            inside += list(h[int(np.searchsorted(h, lo, side="right")) : int(np.searchsorted(h, hi, side="left"))])
+        out: FloatArray = np.unique(np.array(inside, dtype=np.float64))
         return out
 
     def displacement(self, t: FloatArray) -> FloatArray:
