@@ -497,3 +497,70 @@ def test_bad_order_and_nodes() -> None:
         tf.solve_coupled(PAPER, nodes=[0.0, 0.5, 0.5, 1.0], **kw)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="^n_elements: 5 does not match"):
         tf.solve_coupled(PAPER, n_elements=5, nodes=[0.0, 0.5, 1.0], **kw)  # type: ignore[arg-type]
+
+
+class _RefilledLoad:
+    """``f(t)`` returned in one buffer that every call fills again (with ``kinks``: a jump of
+    the force at ``at`` that it names), ``d`` columns, or one value per time when ``d`` is 0."""
+
+    at = 2.3172
+
+    def __init__(self, d: int, kinks: bool = False) -> None:
+        self.buf = np.empty((10**5, d)) if d else np.empty(10**5)
+        self.d = d
+        if kinks:
+            self.kinks = lambda t1, t2: np.array([self.at])
+
+    @classmethod
+    def values(cls, t: np.ndarray) -> np.ndarray:
+        return np.sin(3.0 * t) + np.where(t > cls.at, 1.0, 0.0)
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        v = self.values(t)
+        if self.d:
+            self.buf[: t.size] = np.stack([v] + [0.0 * v] * (self.d - 1), axis=1)
+        else:
+            self.buf[: t.size] = v
+        return self.buf[: t.size]
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")  # equal runs compared, not an error
+def test_a_load_callable_that_refills_one_buffer_is_read_as_a_fresh_one_by_both_solvers() -> None:
+    # The nodal values were views of the buffer that the Gauss-point call filled again: solve_modal's
+    # eta'' was off by 1.77 (max |eta| 0.44), solve_coupled's a by 1.0e-2 beside max |a| 9.7e-3.
+    model = tf.SuspensionModel.paper()
+    fresh2 = lambda t: np.stack([_RefilledLoad.values(t), 0.0 * t], axis=1)
+    kw: dict[str, Any] = {"t_span": (0.0, 5.0), "n_elements": 500}
+    a = tf.solve_coupled(model, initial=(np.zeros(2), np.zeros(2)), load=fresh2, **kw)
+    b = tf.solve_coupled(model, initial=(np.zeros(2), np.zeros(2)), load=_RefilledLoad(2), **kw)
+    np.testing.assert_array_equal(a.x, b.x)
+    np.testing.assert_array_equal(a.a, b.a)
+    m1 = tf.solve_modal(omega2=4.0, damping=0.1, initial=(0.0, 0.0), load=_RefilledLoad.values, **kw)
+    m2 = tf.solve_modal(omega2=4.0, damping=0.1, initial=(0.0, 0.0), load=_RefilledLoad(0), **kw)
+    np.testing.assert_array_equal(m1.eta, m2.eta)
+    np.testing.assert_array_equal(m1.eta_ddot, m2.eta_ddot)
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.errors.CoarseMeshWarning")  # coarse meshes of a convergence fit
+@pytest.mark.parametrize("solver", ["modal", "coupled"])
+def test_the_solvers_integrate_a_load_callable_exactly_across_the_kinks_it_gives(solver: str) -> None:
+    # As forced_response does (tests/test_forced.py): order 3 across the jump of the force converges
+    # as O(h^5) with kinks(), as the Gauss rule's O(h) without; against a node on the jump.
+    model = tf.SuspensionModel.paper()
+
+    def run(load: Any, **mesh: Any) -> np.ndarray:
+        if solver == "coupled":
+            return np.asarray(tf.solve_coupled(model, initial=(np.zeros(2), np.zeros(2)), load=load, order=3, **mesh).x)
+        return np.asarray(tf.solve_modal(omega2=4.0, damping=0.1, initial=(0.0, 0.0), load=load, order=3, **mesh).eta)
+
+    t = np.linspace(0.0, 5.0, 6001)
+    ref = run(_RefilledLoad(2 if solver == "coupled" else 0), nodes=np.unique(np.append(t, _RefilledLoad.at)))
+    at = np.searchsorted(np.unique(np.append(t, _RefilledLoad.at)), t - 1e-9)
+    errors: dict[bool, list[float]] = {}
+    for kinks in (True, False):
+        errors[kinks] = []
+        for n in (200, 400):
+            got = run(_RefilledLoad(2 if solver == "coupled" else 0, kinks=kinks), t_span=(0.0, 5.0), n_elements=n)
+            errors[kinks].append(float(np.max(np.abs(got - ref[at[:: 6000 // n]]))))
+    assert np.log2(errors[True][0] / errors[True][1]) > 4.5, errors
+    assert np.log2(errors[False][0] / errors[False][1]) < 1.5, errors

@@ -29,7 +29,9 @@ from .galerkin import (
     evaluate_load,
     gauss_input_planes,
     gauss_times,
+    input_kinks,
     input_values,
+    kink_free_gauss_values,
     nodal_input_rows,
     node_times,
 )
@@ -199,8 +201,12 @@ def _coupled_load(
     if callable(load):
         t = times()
         tg = gauss_times(t, order).reshape(-1)
-        gauss = evaluate_load("load", load, tg, (tg.size, d))
-        nodal = evaluate_load("load", load, t, (t.size, d))
+        kinks = input_kinks("load", load, t)  # first: its call may refill what the others return
+        # copies as they are returned: a callable may refill one buffer on every call
+        gauss = np.array(evaluate_load("load", load, tg, (tg.size, d)))
+        nodal = np.array(evaluate_load("load", load, t, (t.size, d)))
+        if kinks.size:
+            kink_free_gauss_values("load", load, t, kinks, order, gauss, check_finite=True)
         return np.ascontiguousarray(gauss).reshape(-1), np.ascontiguousarray(nodal).reshape(-1), "gauss", None
     if isinstance(load, (str, bytes)):
         raise TypeError(f"load: expected an array of shape ({n + 1}, {d}) or a callable, got {type(load).__name__}")
@@ -252,7 +258,8 @@ def solve_coupled(
         Forces on the coordinates (N): nodal values (piecewise linear in time), or
         ``f(t) -> (len(t), n_dof)``, evaluated at the ``order + 1`` Gauss-Legendre points of
         every element (:func:`tractor_fem.galerkin.gauss_times`) and at the nodes (for the
-        accelerations), or those values given directly as a
+        accelerations; a callable with ``kinks(t1, t2)`` is integrated exactly over the elements
+        that hold one, :func:`tractor_fem.galerkin.kink_free_gauss_values`), or those values given directly as a
         :class:`~tractor_fem.galerkin.GaussPointLoad` (``gauss`` of shape
         ``(n_elements, order + 1, n_dof)``, ``nodal`` ``(n_nodes, n_dof)``, needed for the
         accelerations), or as an :class:`InputLoad` (inputs through a fixed matrix, e.g. a

@@ -426,6 +426,33 @@ def kink_free_gauss_values(
     values.reshape(n, q, cols)[elems] = moments / w[None, :, None]
 
 
+def input_kinks(name: str, value: Any, t: FloatArray) -> FloatArray:
+    """The times inside the mesh ``t`` (strictly between its ends) where the input ``value`` (a
+    ground input or a load callable) says it has a kink: its optional ``kinks(t1, t2)`` (see
+    :class:`~tractor_fem.road.GroundInput`), as a float64 copy; none without one. Its errors
+    name ``name.kinks``."""
+    kinks = getattr(value, "kinks", None)
+    if kinks is None:
+        return np.zeros(0)
+    if not callable(kinks):
+        raise TypeError(f"{name}.kinks: expected a method kinks(t1, t2) -> times (s), got {type(kinks).__name__}")
+    try:
+        raw = kinks(float(t[0]), float(t[-1]))
+    except Exception as exc:
+        raise ValueError(f"{name}.kinks: the callable raised {type(exc).__name__}: {exc}") from exc
+    # a copy: the times are read after the input's next calls, which may refill what they view
+    try:
+        out = np.array(raw, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name}.kinks: expected times in s, got {type(raw).__name__}") from exc
+    if np.asarray(raw).dtype == bool or np.iscomplexobj(raw):
+        raise TypeError(f"{name}.kinks: expected times in s, got dtype {np.asarray(raw).dtype}")
+    if not all_finite(out):
+        raise ValueError(f"{name}.kinks: entry {int(np.flatnonzero(~np.isfinite(out))[0])} is not finite")
+    inside: FloatArray = out[(out > t[0]) & (out < t[-1])]
+    return inside
+
+
 def evaluate_load(
     name: str, f: Callable[[np.ndarray], Any], t: np.ndarray, shape: tuple[int, ...], *, check_finite: bool = True
 ) -> np.ndarray:
@@ -506,8 +533,12 @@ def _load_forms(
         check_memory(f"{name}: n_elements={n}, the callable's times and values", per_time * ((n + 1) + n * (order + 1)))
         t = node_times(t1, t2, n, nodes)
         tg = gauss_times(t, order).reshape(-1)
-        nodal = evaluate_load(name, load, t, (t.size, *width))
-        gauss = evaluate_load(name, load, tg, (tg.size, *width))
+        kinks = input_kinks(name, load, t)  # first: its call may refill what the others return
+        # copies as they are returned: a callable may refill one buffer on every call
+        nodal = np.array(evaluate_load(name, load, t, (t.size, *width)))
+        gauss = np.array(evaluate_load(name, load, tg, (tg.size, *width)))
+        if kinks.size:
+            kink_free_gauss_values(name, load, t, kinks, order, gauss, check_finite=True)
         if count is not None:
             nodal, gauss = nodal.T, gauss.T
         return np.ascontiguousarray(nodal).reshape(-1), np.ascontiguousarray(gauss).reshape(-1)
@@ -560,7 +591,8 @@ def solve_modal(
         at the ``order + 1`` Gauss points of every element (:func:`gauss_times`; exact for
         polynomial loads of degree ``<= order + 1``) and at the nodes (for the acceleration), or
         a :class:`GaussPointLoad`. Zero by default (free vibration). Rust backend for the last
-        two.
+        two. A callable that also has ``kinks(t1, t2)`` (the times where it jumps or bends) is
+        integrated exactly over the elements that hold one (:func:`kink_free_gauss_values`).
     order : {1, 2, 3}
         Polynomial degree of the time elements: 1 is the paper's; 2 and 3 converge at the nodes
         as O(h^4) and O(h^6) (Rust backend only).

@@ -53,6 +53,7 @@ from .galerkin import (
     InputLoad,
     evaluate_load,
     gauss_times,
+    input_kinks,
     kink_free_gauss_values,
     node_times,
     require_finite_values,
@@ -679,26 +680,6 @@ def _ground_input(
     return z, zd, returned, (zg, np.repeat(slope, q))
 
 
-def _kinks_of(name: str, value: Any, t: _Array) -> _Array:
-    """The times inside the mesh ``t`` where the ground input ``value`` says it has a kink
-    (its optional ``kinks(t1, t2)``, see :class:`~tractor_fem.road.GroundInput`); none without it."""
-    kinks = getattr(value, "kinks", None)
-    if kinks is None:
-        return np.zeros(0)
-    if not callable(kinks):
-        raise TypeError(f"{name}.kinks: expected a method kinks(t1, t2) -> times (s), got {type(kinks).__name__}")
-    try:
-        raw = kinks(float(t[0]), float(t[-1]))
-    except Exception as exc:
-        raise ValueError(f"{name}.kinks: the callable raised {type(exc).__name__}: {exc}") from exc
-    # a copy: the times are read after the input's next calls, which may refill what they view
-    out = np.array(as_real_array(f"{name}.kinks", raw, "times in s"), dtype=np.float64).reshape(-1)
-    if not all_finite(out):
-        raise ValueError(f"{name}.kinks: entry {int(np.flatnonzero(~np.isfinite(out))[0])} is not finite")
-    inside: _Array = out[(out > t[0]) & (out < t[-1])]
-    return inside
-
-
 def _overlap(arrays: Sequence[_Array]) -> bool:
     """Whether any two of ``arrays`` may share memory (bounds only: cheap)."""
     return any(np.may_share_memory(a, b) for i, a in enumerate(arrays) for b in arrays[i + 1 :])
@@ -737,7 +718,7 @@ def _ground_inputs(
             if e[3] is not None:
                 out.append(e[3])
                 continue
-            kinks = _kinks_of(nm, inp, t)  # first: its call may refill what the others return
+            kinks = input_kinks(nm, inp, t)  # first: its call may refill what the others return
             zg = evaluate_load(f"{nm}.displacement", inp.displacement, tg, (tg.size,), check_finite=False)
             # the values are changed in place: a copy, unless a Road's (fresh arrays)
             zg = zg.copy() if copy or (kinks.size and not isinstance(inp, Road)) else zg
@@ -806,7 +787,7 @@ def _forcing(
             # copies: the result keeps the load, which must not be an array the callable holds
             load_nodes = evaluate_load("load", load, t, (t.size, d)).copy()
             f_gauss = evaluate_load("load", load, tg, (tg.size, d)).copy()
-            load_kinks = _kinks_of("load", load, t)
+            load_kinks = input_kinks("load", load, t)
             if load_kinks.size:
                 kink_free_gauss_values("load", load, t, load_kinks, order, f_gauss, check_finite=True)
                 kinks.append(load_kinks)
