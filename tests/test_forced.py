@@ -987,7 +987,13 @@ def test_kinks_outside_the_mesh_change_nothing_and_a_kinks_that_is_not_a_method_
     [
         (lambda t1, t2: 1 / 0, ValueError, r"^ground\.kinks: the callable raised ZeroDivisionError"),
         (lambda t1, t2: [1.0, float("nan")], ValueError, r"^ground\.kinks: entry 1 is not finite"),
-        (lambda t1, t2: ["a"], TypeError, r"^ground\.kinks"),
+        (lambda t1, t2: ["a"], TypeError, r"^ground\.kinks: expected a 1-D sequence of times in s, got dtype <U1"),
+        (lambda t1, t2: None, TypeError, r"^ground\.kinks: expected a 1-D sequence of times in s, got NoneType"),
+        (
+            lambda t1, t2: [[0.1, 0.2]],
+            TypeError,
+            r"^ground\.kinks: expected a 1-D sequence of times in s, got dtype float64, shape \(1, 2\)",
+        ),
     ],
 )
 def test_a_ground_inputs_bad_kinks_are_refused_by_name(kinks: Any, exc: type[Exception], message: str) -> None:

@@ -1269,11 +1269,24 @@ def test_a_days_histories_are_judged_by_the_periodic_content_of_its_road_once() 
 def test_a_periodic_ground_repeats_the_kinks_of_its_base_in_every_period() -> None:
     # It gave none: a bump in the base was integrated by the Gauss rule across its edges in
     # every period (order 3 on 1,200 elements over 5 s: x off by 3.6e-3 of max |x|, now 4.9e-9).
+    # The wrap t0 + k period is one too (the base's end joins its start there).
     bump = Road.bump(1.0, 0.03, 0.01, speed=3.0)  # edges at 1/3 s and 1.03/3 s
     g = PeriodicGround(bump, period=2.0)
-    np.testing.assert_allclose(g.kinks(0.0, 5.0), [1 / 3, 1.03 / 3, 2 + 1 / 3, 2 + 1.03 / 3, 4 + 1 / 3, 4 + 1.03 / 3], rtol=1e-14)
-    np.testing.assert_allclose(g.kinks(2.35, 4.34), [4 + 1 / 3], rtol=1e-14)
-    assert PeriodicGround(tf.Road.harmonic(0.01, 1.0, speed=3.0), period=2.0).kinks(0.0, 5.0).size == 0
+    want = [1 / 3, 1.03 / 3, 2.0, 2 + 1 / 3, 2 + 1.03 / 3, 4.0, 4 + 1 / 3, 4 + 1.03 / 3]
+    np.testing.assert_allclose(g.kinks(0.0, 5.0), want, rtol=1e-14)
+    np.testing.assert_allclose(g.kinks(2.35, 4.34), [4.0, 4 + 1 / 3], rtol=1e-14)
+    np.testing.assert_allclose(PeriodicGround(tf.Road.harmonic(0.01, 1.0, speed=3.0), period=2.0).kinks(0.0, 5.0), [2.0, 4.0])
+    # a base kink on the period's ends (a bump from the profile's start to the period's end) is
+    # repeated too: the base's kinks strictly inside one period missed it
+    edge = PeriodicGround(Road.bump(0.0, 0.6, 0.01, speed=3.0), period=0.2, t0=0.0)
+    np.testing.assert_allclose(edge.kinks(-0.1, 0.5), [0.0, 0.2, 0.4], rtol=0.0, atol=1e-15)
+    with pytest.raises(TypeError, match=r"^base\.kinks: expected a method"):
+
+        class Odd:
+            displacement, velocity = bump.displacement, bump.velocity
+            kinks = np.array([0.1])
+
+        PeriodicGround(Odd(), period=2.0).kinks(0.0, 1.0)
     model = tf.SuspensionModel.paper()
     kw = {"initial": (np.zeros(2), np.zeros(2)), "decoupling": "coupled", "order": 3}
     t = np.linspace(0.0, 5.0, 12_001)

@@ -440,13 +440,15 @@ def input_kinks(name: str, value: Any, t: FloatArray) -> FloatArray:
         raw = kinks(float(t[0]), float(t[-1]))
     except Exception as exc:
         raise ValueError(f"{name}.kinks: the callable raised {type(exc).__name__}: {exc}") from exc
-    # a copy: the times are read after the input's next calls, which may refill what they view
     try:
-        out = np.array(raw, dtype=np.float64).reshape(-1)
+        arr = np.asarray(raw)
     except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name}.kinks: expected times in s, got {type(raw).__name__}") from exc
-    if np.asarray(raw).dtype == bool or np.iscomplexobj(raw):
-        raise TypeError(f"{name}.kinks: expected times in s, got dtype {np.asarray(raw).dtype}")
+        raise TypeError(f"{name}.kinks: expected a 1-D sequence of times in s, got {type(raw).__name__}") from exc
+    if arr.dtype.kind not in "iuf" or arr.ndim > 1:  # None, strings, bools, complex numbers, a table
+        what = type(raw).__name__ if arr.dtype.kind == "O" else f"dtype {arr.dtype}, shape {arr.shape}"
+        raise TypeError(f"{name}.kinks: expected a 1-D sequence of times in s, got {what}")
+    # a copy: the times are read after the input's next calls, which may refill what they view
+    out = np.array(arr, dtype=np.float64).reshape(-1)
     if not all_finite(out):
         raise ValueError(f"{name}.kinks: entry {int(np.flatnonzero(~np.isfinite(out))[0])} is not finite")
     inside: FloatArray = out[(out > t[0]) & (out < t[-1])]

@@ -74,6 +74,7 @@ from .errors import (
     warn_at_caller,
 )
 from .frequency import response_psd, track_transfer
+from .galerkin import input_kinks
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
 from .response import decoupling_check
@@ -887,17 +888,23 @@ class PeriodicGround:
         return out
 
     def kinks(self, t1: float, t2: float) -> FloatArray:
-        """The base's kinks (its ``kinks(t1, t2)``, if it has one: see
-        :class:`~tractor_fem.road.GroundInput`) over one period from ``t0``, repeated in every
-        period that ``(t1, t2)`` meets; none when the base gives none."""
-        base_kinks = getattr(self.base, "kinks", None)
+        """The times in ``(t1, t2)`` where the input has a kink: the base's (its ``kinks(t1,
+        t2)``, if it has one: see :class:`~tractor_fem.road.GroundInput`) over one period from
+        ``t0``, ends included, and the wrap ``t0 + k period`` itself (where the continuation joins
+        the base's end to its start), repeated in every period the window meets; none when the
+        base gives no ``kinks``."""
         lo, hi = as_float("t1", t1), as_float("t2", t2)
-        if base_kinks is None or not hi > lo:
+        if getattr(self.base, "kinks", None) is None or not hi > lo:
             return np.zeros(0)
-        one = np.asarray(base_kinks(self.t0, self.t0 + self.period), dtype=np.float64).reshape(-1)
+        # one period, its ends included: the base's kinks strictly inside a window a little wider
+        pad = 1e-9 * self.period
+        one = input_kinks("base", self.base, np.array([self.t0 - pad, self.t0 + self.period + pad]))
+        phase = np.mod(one - self.t0, self.period)
+        phase = np.sort(np.append(np.where(phase > self.period - pad, 0.0, phase), 0.0))
+        phase = phase[np.concatenate([[True], np.diff(phase) > pad])]  # each once, to rounding
         first, last = math.floor((lo - self.t0) / self.period), math.floor((hi - self.t0) / self.period)
         shifts = self.t0 + self.period * np.arange(first, last + 1, dtype=np.float64)
-        every = (shifts[:, None] + (one - self.t0)[None, :]).reshape(-1)
+        every = (shifts[:, None] + phase[None, :]).reshape(-1)
         out: FloatArray = np.unique(every[(every > lo) & (every < hi)])
         return out
 
