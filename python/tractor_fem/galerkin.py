@@ -426,6 +426,20 @@ def kink_free_gauss_values(
     values.reshape(n, q, cols)[elems] = moments / w[None, :, None]
 
 
+def _called(name: str, f: Callable[..., Any], args: tuple[Any, ...], expected: str) -> tuple[Any, np.ndarray]:
+    """``f(*args)`` and it as an array, or the one-line error naming ``name``: ``ValueError``
+    with the callable's own exception (chained), ``TypeError`` ``expected`` when its result is
+    no array."""
+    try:
+        out = f(*args)
+    except Exception as exc:
+        raise ValueError(f"{name}: the callable raised {type(exc).__name__}: {exc}") from exc
+    try:
+        return out, np.asarray(out)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name}: {expected}, got {type(out).__name__}") from exc
+
+
 def input_kinks(name: str, value: Any, t: FloatArray) -> FloatArray:
     """The times inside the mesh ``t`` (strictly between its ends) where the input ``value`` (a
     ground input or a load callable) says it has a kink: its optional ``kinks(t1, t2)`` (see
@@ -436,17 +450,11 @@ def input_kinks(name: str, value: Any, t: FloatArray) -> FloatArray:
         return np.zeros(0)
     if not callable(kinks):
         raise TypeError(f"{name}.kinks: expected a method kinks(t1, t2) -> times (s), got {type(kinks).__name__}")
-    try:
-        raw = kinks(float(t[0]), float(t[-1]))
-    except Exception as exc:
-        raise ValueError(f"{name}.kinks: the callable raised {type(exc).__name__}: {exc}") from exc
-    try:
-        arr = np.asarray(raw)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name}.kinks: expected a 1-D sequence of times in s, got {type(raw).__name__}") from exc
+    expected = "expected a 1-D sequence of times in s"
+    raw, arr = _called(f"{name}.kinks", kinks, (float(t[0]), float(t[-1])), expected)
     if arr.dtype.kind not in "iuf" or arr.ndim > 1:  # None, strings, bools, complex numbers, a table
         what = type(raw).__name__ if arr.dtype.kind == "O" else f"dtype {arr.dtype}, shape {arr.shape}"
-        raise TypeError(f"{name}.kinks: expected a 1-D sequence of times in s, got {what}")
+        raise TypeError(f"{name}.kinks: {expected}, got {what}")
     # a copy: the times are read after the input's next calls, which may refill what they view
     out = np.array(arr, dtype=np.float64).reshape(-1)
     if not all_finite(out):
@@ -463,14 +471,7 @@ def evaluate_load(
     callable's own exception chained)."""
     times = t.view()
     times.flags.writeable = False  # the package's own mesh: a callable that writes to it is refused
-    try:
-        out = f(times)
-    except Exception as exc:
-        raise ValueError(f"{name}: the callable raised {type(exc).__name__}: {exc}") from exc
-    try:
-        raw = np.asarray(out)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{name}: the callable must return real numbers, got {type(out).__name__}") from exc
+    _, raw = _called(name, f, (times,), "the callable must return real numbers")
     # bools, strings and complex numbers are refused rather than cast (a complex value would
     # lose its imaginary part); Python objects only if each is a real number
     numeric = (np.issubdtype(raw.dtype, np.number) and not np.issubdtype(raw.dtype, np.timedelta64)) or raw.dtype == object
