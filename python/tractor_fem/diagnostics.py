@@ -590,6 +590,13 @@ def _state_roots(
     return lam
 
 
+def fastest_coupled_rate(mass: NDArray[np.float64], damping: NDArray[np.float64], stiffness: NDArray[np.float64]) -> float:
+    """The largest ``|s|`` (1/s) of the roots of ``det(s^2 M + s B + K) = 0``
+    (:func:`_state_roots`): the coupled equations' :func:`fastest_rate`."""
+    lam = _state_roots(mass, damping, stiffness)
+    return float(np.max(np.abs(lam))) if lam.size else 0.0
+
+
 def _coupled_modes(
     mass: NDArray[np.float64], damping: NDArray[np.float64], stiffness: NDArray[np.float64]
 ) -> list[tuple[float, float]]:

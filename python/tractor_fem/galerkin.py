@@ -345,16 +345,22 @@ def gauss_input_planes(load: InputLoad, n: int, order: int, w: int) -> list[Floa
     return out
 
 
+def unit_gauss_rule(points: int) -> tuple[FloatArray, FloatArray]:
+    """The ``points``-point Gauss-Legendre rule on [0, 1]: fractions of an element, weights
+    summing to 1."""
+    s, w = np.polynomial.legendre.leggauss(points)
+    return np.ascontiguousarray(0.5 * (s + 1.0)), 0.5 * w
+
+
 def gauss_times(t: np.ndarray, order: int) -> np.ndarray:
     """Times (s) of the ``order + 1`` Gauss-Legendre points in every element of the node times
     ``t``, shape ``(len(t) - 1, order + 1)`` (element-major, increasing): the points at which
     the Gauss-point load form is given."""
-    s, _ = np.polynomial.legendre.leggauss(order + 1)
+    fractions, _ = unit_gauss_rule(order + 1)
     t = np.ascontiguousarray(t, dtype=np.float64).reshape(-1)
-    fractions = np.ascontiguousarray(0.5 * (s + 1.0))
     # t[:-1] + h * c for every fraction c, in one parallel pass of the core.
     out = _core.gauss_times(t=t, fractions=fractions)
-    return out.reshape(max(t.size - 1, 0), s.size)
+    return out.reshape(max(t.size - 1, 0), fractions.size)
 
 
 #: Gauss points per smooth piece of an element that holds a kink of its input
@@ -406,10 +412,8 @@ def kink_free_gauss_values(
     owner, cut = owner[by], cut[by]
     same = owner[1:] == owner[:-1]
     piece_of, lo, hi = owner[:-1][same], cut[:-1][same], cut[1:][same]
-    s, w = np.polynomial.legendre.leggauss(q)
-    s, w = 0.5 * (s + 1.0), 0.5 * w
-    xs, xw = np.polynomial.legendre.leggauss(KINK_POINTS)
-    xs, xw = 0.5 * (xs + 1.0), 0.5 * xw
+    s, w = unit_gauss_rule(q)
+    xs, xw = unit_gauss_rule(KINK_POINTS)
     u = lo[:, None] + (hi - lo)[:, None] * xs[None, :]  # (pieces, KINK_POINTS), fractions of the element
     times = (t[elems][piece_of][:, None] + h[piece_of][:, None] * u).reshape(-1)
     cols = values.size // (n * q)

@@ -45,6 +45,7 @@ from ._validation import (
     one_condition,
     one_of,
 )
+from .diagnostics import fastest_coupled_rate, fastest_rate
 from .errors import DecouplingWarning, SolutionOverflowError, caller_stacklevel, warn_at_caller
 from .galerkin import (
     BatchSolution,
@@ -59,8 +60,9 @@ from .galerkin import (
     require_finite_values,
     solve_modal_batch,
     three_point_derivative,
+    unit_gauss_rule,
 )
-from .modal import ModalAnalysis, modal_analysis, state_matrix, superpose
+from .modal import ModalAnalysis, modal_analysis, superpose
 from .model import SuspensionModel
 from .problem import SolverKnobs, SolverOptions, resolve_mesh, resolve_options
 from .road import GroundInput, Road
@@ -501,28 +503,24 @@ class _Forcing:
         elem = np.minimum(nodes, n - 1)
         ends = nodes == n  # the nodes at the end of their element (the last)
         h = t[elem + 1] - t[elem]
-        s, w = np.polynomial.legendre.leggauss(q)
-        s, w = 0.5 * (s + 1.0), 0.5 * w
+        s, w = unit_gauss_rule(q)
         rule = np.where(ends[:, None], (w * s)[None, :], (w * (1.0 - s))[None, :])  # (nodes, q)
         phi = modal.phi_hat
         if self.gauss is not None:
+            assert self.nodal_given is not None  # a given load: both forms
             f_gauss = self.gauss.reshape(n, q, -1)[elem] @ phi  # (nodes, q, modes)
-            f_nodes = self.nodal_given[nodes] @ phi if self.nodal_given is not None else None
+            f_nodes = self.nodal_given[nodes] @ phi
         else:
             assert self.inputs_gauss is not None and self.weights is not None and self.inputs_nodal is not None
             weights = self.weights @ phi  # (inputs, modes)
             planes = np.stack([u.reshape(n, q)[elem] for u in self.inputs_gauss], axis=-1)  # (nodes, q, inputs)
             f_gauss = planes @ weights
             f_nodes = self.inputs_nodal[:, nodes].T @ weights
-        assert f_nodes is not None
         moment = h[:, None] * np.einsum("jk,jkm->jm", rule, f_gauss)  # (nodes, modes)
-        # largest |root| of s^2 + c s + k per mode
-        overdamped = 0.5 * (np.abs(c) + np.sqrt(np.maximum(c * c - 4.0 * k, 0.0)))
-        roots = np.where(c * c >= 4.0 * k, overdamped, np.sqrt(np.abs(k)))
         sign = np.where(ends, -1.0, 1.0)
         third, sixth = np.where(ends, 1.0 / 6.0, 1.0 / 3.0), np.where(ends, 1.0 / 3.0, 1.0 / 6.0)
         for m in range(modal.n_modes):
-            ok = roots[m] * h <= _FLUX_RESOLVED
+            ok = fastest_rate(1.0, float(c[m]), float(k[m])) * h <= _FLUX_RESOLVED
             if not np.any(ok):
                 continue
             y_a, y_b = batch.eta[m, elem], batch.eta[m, elem + 1]
@@ -712,8 +710,8 @@ def _ground_inputs(
                 if not all_finite(zd):  # finite values whose three-point differences are not
                     raise ValueError(f"{nm}: the velocity from its nodal values (three-point differences) is not finite")
 
-    def at_gauss(copy: bool) -> list[tuple[_Array, _Array]]:
-        out = []
+    def at_gauss(copy: bool) -> tuple[list[tuple[_Array, _Array]], list[_Array]]:
+        out, kinked = [], []
         for nm, inp, e in zip(names, inputs, evaluated, strict=True):
             if e[3] is not None:
                 out.append(e[3])
@@ -730,14 +728,11 @@ def _ground_inputs(
             if kinks.size:
                 kink_free_gauss_values(f"{nm}.velocity", inp.velocity, t, kinks, q - 1, zdg)
             out.append((zg, zdg))
-        return out
+        return out, kinked
 
-    kinked: list[_Array] = []
-
-    gauss = at_gauss(False)
+    gauss, kinked = at_gauss(False)
     if _overlap([a for e, g in zip(evaluated, gauss, strict=True) if e[3] is None for a in g]):
-        kinked.clear()
-        gauss = at_gauss(True)
+        gauss, kinked = at_gauss(True)
     deferred = [
         item
         for nm, e, (zg, zdg) in zip(names, evaluated, gauss, strict=True)
@@ -776,7 +771,7 @@ def _forcing(
     )
     t = node_times(t1, t2, n, node_arr)
     tg = gauss_times(t, int(order)).reshape(-1)
-    s = np.asarray(0.5 * (np.polynomial.legendre.leggauss(q)[0] + 1.0), dtype=np.float64)
+    s = unit_gauss_rule(q)[0]
 
     f_nodes: _Array | None = None
     f_gauss: _Array | None = None
@@ -1001,9 +996,7 @@ def _roots_resolved(model: SuspensionModel, t: _Array) -> bool:
     """Whether every element of the node times ``t`` has ``|s| h <= _FLUX_RESOLVED`` for every
     root ``s`` of ``model``: where the coupled solve's flux velocities of linear elements are
     taken under kinks (see :meth:`_Forcing.flux_at_kinks`, the same bound per mode)."""
-    with np.errstate(all="ignore"):
-        roots = np.linalg.eigvals(state_matrix(model))
-    top = float(np.max(np.abs(roots))) if roots.size else 0.0
+    top = fastest_coupled_rate(model.mass, model.damping, model.stiffness)
     return bool(np.isfinite(top) and top * float(np.max(np.diff(t))) <= _FLUX_RESOLVED)
 
 

@@ -668,10 +668,6 @@ class _Event(Profile):
         """``(name, start m, length m)`` of each stretch whose crossing the mesh must resolve."""
         return ((self._name, self.at, self._span),)
 
-    def _kinks(self) -> tuple[float, ...]:
-        """Where (m) the profile's slope (or, for a step's rise, its curvature) jumps."""
-        return (self.at, self.at + self._span)
-
     @property
     def _span(self) -> float:
         span: float = getattr(self, self._SPAN)
@@ -789,9 +785,6 @@ class Trapezoid(_Event):
             (f"the first edge of {name}", self.at, self.edge),
             (f"the last edge of {name}", self.at + self.length - self.edge, self.edge),
         )
-
-    def _kinks(self) -> tuple[float, ...]:
-        return (self.at, self.at + self.edge, self.at + self.length - self.edge, self.at + self.length)
 
     def _edges(self, s: FloatArray) -> tuple[FloatArray, FloatArray]:
         """The local coordinates of ``s`` on the first and on the last edge."""
@@ -1257,11 +1250,14 @@ class Road:
         times, where the speed's slope jumps."""
         lo, hi = as_float("t1", t1), as_float("t2", t2)
         base = self.start - self.offset
+        # the ends of the stretches the mesh checks judge: there the slope (a step: its
+        # curvature) jumps
         times = [
             _crossing_time(self.speed, d - base)
             for event in _flatten(self.profile)
             if isinstance(event, _Event)
-            for d in event._kinks()
+            for _, start, length in event._parts()
+            for d in (start, start + length)
         ]
         inside = [x for x in times if lo < x < hi]
         if isinstance(self.speed, SpeedHistory):
