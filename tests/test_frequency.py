@@ -229,6 +229,61 @@ def test_two_contacts_and_influence_matrix_forms():
     np.testing.assert_allclose(two.H.sum(axis=2), one.H[:, :, 0], rtol=1e-13, atol=1e-16)
 
 
+def _exact_outputs(model, f, fr, r):
+    """The outputs of ``fr`` (labels ``xi``, ``xi-xj``, ``xi-zc``) solved in absolute terms in
+    40-digit arithmetic, where the cancellation of ``X ~ R`` below the resonances is harmless,
+    and per frequency and contact the smaller of ``max |X|`` and ``max |X - R|``."""
+    import mpmath as mp
+
+    n = model.n_dof
+    rows = []
+    for label in fr.outputs:
+        cx, cz = np.zeros(n), np.zeros(r.shape[1])
+        head, _, tail = label.partition("-")
+        cx[int(head[1:])] = 1.0
+        if tail.startswith("x"):
+            cx[int(tail[1:])] = -1.0
+        elif tail.startswith("z"):
+            cz[int(tail[1:])] = -1.0
+        rows.append((cx, cz))
+    out = np.empty((f.size, len(rows), r.shape[1]), dtype=complex)
+    smaller = np.empty((f.size, r.shape[1]))
+    with mp.workdps(40):
+        m, b, k, rr = (mp.matrix(a.tolist()) for a in (model.mass, model.damping, model.stiffness, r))
+        for p, fp in enumerate(f):
+            w = 2 * mp.pi * mp.mpf(float(fp))
+            force = (k + 1j * w * b) * rr
+            for c in range(r.shape[1]):
+                x = mp.lu_solve(k - w**2 * m + 1j * w * b, force.column(c))
+                smaller[p, c] = min(max(abs(v) for v in x), max(abs(x[i] - rr[i, c]) for i in range(n)))
+                for o, (cx, cz) in enumerate(rows):
+                    out[p, o, c] = complex(mp.fsum(cx[i] * x[i] for i in range(n)) + cz[c])
+    return out, smaller
+
+
+@pytest.mark.parametrize("name", ["paper", "quarter_car", "tractor_chain"])
+def test_deflections_far_below_the_resonances_keep_their_relative_accuracy(name):
+    """Below the resonances X = R + O(w^2 / w_n^2): a deflection taken from the absolute X
+    cancels: before, deflections were 100 % off at 1e-8 Hz and 2e-6 at 1e-4 Hz (tractor_chain).
+    Solved relative to the ground where that solution is the smaller, every output is within a
+    backward-stable solve's normwise error, 2 n eps cond(D) min(max|X|, max|X - R|), plus the
+    rounding of its own sum (4 eps of itself), at every frequency, through "ground" and a matrix
+    R: a deflection errs relative to the motion against the ground, not to the ground's."""
+    model = getattr(SuspensionModel, name)()
+    n = model.n_dof
+    f = np.r_[0.0, np.logspace(-8, 2, 21)]
+    omega = 2 * np.pi * f
+    dyn = model.stiffness[None] - omega[:, None, None] ** 2 * model.mass + 1j * omega[:, None, None] * model.damping
+    cond = np.linalg.cond(dyn)
+    r_split = np.column_stack([0.3 * np.ones(n), 0.7 * np.ones(n)])
+    for inputs, r in [("ground", np.ones((n, 1))), (r_split, r_split)]:
+        fr = frequency_response(model, f, inputs=inputs, outputs=["deflection", "tyre", "x"])
+        exact, smaller = _exact_outputs(model, f, fr, r)
+        bound = 2 * n * EPS * cond[:, None, None] * smaller[:, None, :] + 4 * EPS * np.abs(exact)
+        assert np.all(np.abs(fr.H - exact) <= bound)
+        assert np.all(fr.H[0][np.abs(exact[0]) == 0.0] == 0.0)  # f = 0: every deflection exactly 0
+
+
 # ---- modal approximations -----------------------------------------------------------------------
 
 

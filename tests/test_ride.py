@@ -122,6 +122,21 @@ def test_an_estimate_scales_with_the_road_up_to_the_float64_range() -> None:
     assert tiny.statistical_bandwidth == pytest.approx(one.statistical_bandwidth, rel=1e-12)
 
 
+def test_an_estimate_at_a_crawl_keeps_the_quasi_static_scaling() -> None:
+    # Far below the resonances a travel's transfer function is c w^2 and Wk's |W|^2 goes as f^4,
+    # so over the band [n_min V, n_max V] of S_z = G_d n0^2 V / f^2 the travel r.m.s. goes as V^2
+    # and a_w as V^4. The travel came from x_i - x_j of absolute transfer functions that cancel:
+    # tractor_chain's was 3x too large at 1e-7 m/s, and at 1e-8 m/s the grid never converged.
+    model = tf.SuspensionModel.tractor_chain()
+    ref = ride_estimate(model, "C", 1e-5)
+    for v in (1e-7, 1e-8, 1e-10):
+        est = ride_estimate(model, "C", v)
+        scale = v / 1e-5
+        # each estimate within rtol = 1e-4 of its converged value: their ratio within 2 rtol
+        assert est.a_w == pytest.approx(ref.a_w * scale**4, rel=2e-4)
+        np.testing.assert_allclose(est.travel_rms, np.asarray(ref.travel_rms) * scale**2, rtol=2e-4)
+
+
 def test_estimate_bad_input() -> None:
     model = tf.SuspensionModel.paper()
     with pytest.raises(ValueError, match="^exposure_time: must be > 0"):

@@ -29,6 +29,14 @@ phi_i^T phi_i`` for ``B = a M + b K``): exact only where every mass-normalized m
 Frequencies so high that ``K - w^2 M + i w B`` or the forcing cannot be formed in float64 are
 refused (``ValueError``); below that limit the solve is scaled by a power of two, so that it
 keeps full accuracy up to the limit.
+
+Ground inputs through ``r = 1`` or an influence matrix ``R`` are also solved relative to the
+ground: ``X = R + (K - w^2 M + i w B)^{-1} w^2 M R``. Per frequency and contact the form with
+the smaller solution is kept (its rounding is the smaller), the ground's part added to each
+output as a whole: below the resonances ``X`` is ``R`` to within ``w^2 / w_n^2``, and a
+deflection ``x_i - x_j`` taken from the absolute ``X`` would cancel to rounding noise (at
+1e-4 Hz on ``tractor_chain``: off by 1e-6 of itself, and 30 % at 1e-7 Hz). The pair
+``(K_g, B_g)`` has no ``R`` and is solved in absolute terms only.
 """
 
 from __future__ import annotations
@@ -131,9 +139,13 @@ class FrequencyResponse:
 # inputs and outputs
 
 
-def _inputs(model: SuspensionModel, inputs: Any) -> tuple[FloatArray, FloatArray, tuple[str, ...], bool, float]:
-    """``(F_k, F_b, labels, ground, scale)``: ``F(w) = F_k + i w F_b``, shape (n, n_in); ``scale``
-    the largest influence entry (1 without a matrix R), for :meth:`SuspensionModel.contacts`.
+def _inputs(
+    model: SuspensionModel, inputs: Any
+) -> tuple[FloatArray, FloatArray, tuple[str, ...], bool, float, FloatArray | None]:
+    """``(F_k, F_b, labels, ground, scale, R)``: ``F(w) = F_k + i w F_b``, shape (n, n_in);
+    ``scale`` the largest influence entry (1 without a matrix R), for
+    :meth:`SuspensionModel.contacts`; ``R`` the influence matrix where ``F_k = K R`` and
+    ``F_b = B R`` (``"ground"`` and a matrix R), else None.
 
     A string is ``"ground"``; a tuple of two items that are not both indices is ``(K_g, B_g)``;
     an array of 2 or more dimensions, or a list holding sequences, is an influence matrix;
@@ -144,18 +156,19 @@ def _inputs(model: SuspensionModel, inputs: Any) -> tuple[FloatArray, FloatArray
         if inputs != "ground":
             raise ValueError(f"inputs: expected 'ground', coordinate indices, an influence matrix or (K_g, B_g), got {inputs!r}")
         r = np.ones((n, 1))
-        return k @ r, b @ r, ("z0",), True, 1.0
+        return k @ r, b @ r, ("z0",), True, 1.0, r
     if isinstance(inputs, tuple) and len(inputs) == 2 and not all(_is_scalar(x) for x in inputs):
         kg = _real_matrix("K_g", inputs[0], n)
         bg = _real_matrix("B_g", inputs[1], n)
         if kg.shape != bg.shape:
             raise ValueError(f"inputs: (K_g, B_g) must both have shape ({n}, n_contacts), got {kg.shape} and {bg.shape}")
-        return kg, bg, tuple(f"z{j}" for j in range(kg.shape[1])), True, 1.0
+        return kg, bg, tuple(f"z{j}" for j in range(kg.shape[1])), True, 1.0, None
     if (isinstance(inputs, np.ndarray) and inputs.ndim >= 2) or (
         isinstance(inputs, list) and not all(_is_scalar(x) for x in inputs)
     ):
         r = _real_matrix("the influence matrix R", inputs, n)
-        return k @ r, b @ r, tuple(f"z{j}" for j in range(r.shape[1])), True, float(np.max(np.abs(r), initial=0.0))
+        scale = float(np.max(np.abs(r), initial=0.0))
+        return k @ r, b @ r, tuple(f"z{j}" for j in range(r.shape[1])), True, scale, r
     if isinstance(inputs, tuple) and not all(_is_scalar(x) for x in inputs):
         raise TypeError(
             f"inputs: expected coordinate indices, an influence matrix R of shape ({n}, n_contacts) (an array or a list "
@@ -163,7 +176,7 @@ def _inputs(model: SuspensionModel, inputs: Any) -> tuple[FloatArray, FloatArray
         )
     idx = _indices("inputs", inputs, n)
     eye = np.eye(n)[:, idx]
-    return eye, np.zeros_like(eye), tuple(f"F{i}" for i in idx), False, 1.0
+    return eye, np.zeros_like(eye), tuple(f"F{i}" for i in idx), False, 1.0, None
 
 
 def _is_scalar(x: Any) -> bool:
@@ -209,6 +222,9 @@ def _indices(name: str, value: Any, n: int) -> list[int]:
     return out
 
 
+_Solved = tuple[ComplexArray, "FloatArray | None"]  # X = x + base: base the ground's part R (or None)
+
+
 @dataclass(frozen=True)
 class _OutputRows:
     power: NDArray[np.int64]  # (n_out,) 0 x, 1 v, 2 a
@@ -216,11 +232,14 @@ class _OutputRows:
     cz: FloatArray  # (n_out, n_in)
     labels: tuple[str, ...]
 
-    def form(self, omega: FloatArray, x: ComplexArray) -> ComplexArray:
+    def form(self, omega: FloatArray, solved: _Solved) -> ComplexArray:
         """The outputs ``(n_f, n_out, n_in)`` at ``omega`` (rad/s) of the coordinates' transfer
-        functions ``x`` ``(n_f, n, n_in)``; an overflow is left as inf/NaN for the caller."""
+        functions ``solved`` (``x`` (n_f, n, n_in) plus its ground part); an overflow is left
+        as inf/NaN for the caller."""
+        x, base = solved
         with np.errstate(over="ignore", invalid="ignore"):
-            y: ComplexArray = np.einsum("on,fnc->foc", self.cx, x) + self.cz[None, :, :]
+            fixed = self.cz[None, :, :] if base is None else np.einsum("on,fnc->foc", self.cx, base) + self.cz[None, :, :]
+            y: ComplexArray = np.einsum("on,fnc->foc", self.cx, x) + fixed
             y *= ((1j * omega[:, None]) ** self.power[None, :])[:, :, None]
         return y
 
@@ -338,24 +357,39 @@ def _too_high(f: float, detail: str) -> ValueError:
     return ValueError(f"frequencies: {f:.6g} Hz is too high: {detail}")
 
 
-def _exponents(a: ComplexArray) -> NDArray[np.int64]:
-    """Per frequency (first axis), the binary exponent ``e`` of the largest real or imaginary
-    part: ``2^-e a`` has parts of size at most 1 (``e`` kept within +-1000, so that ``2^-e`` is a
-    normal double and the scaling exact)."""
-    peak = np.maximum(np.max(np.abs(a.real), axis=(1, 2)), np.max(np.abs(a.imag), axis=(1, 2)))
+def _exponents(a: ComplexArray, axis: int | tuple[int, int] = (1, 2)) -> NDArray[np.int64]:
+    """Per frequency (first axis; per column too with ``axis=1``), the binary exponent ``e`` of
+    the largest real or imaginary part: ``2^-e a`` has parts of size at most 1 (``e`` kept within
+    +-1000, so that ``2^-e`` is a normal double and the scaling exact)."""
+    peak = np.maximum(np.max(np.abs(a.real), axis=axis), np.max(np.abs(a.imag), axis=axis))
     out: NDArray[np.int64] = np.clip(np.frexp(peak)[1], -1000, 1000).astype(np.int64)
     return out
 
 
-def _solve(model: SuspensionModel, omega: FloatArray, force: ComplexArray, decoupling: str | None, f: FloatArray) -> ComplexArray:
-    """``X`` (n_f, n, n_in) for ``force`` (n_f, n, n_in)."""
+def _solve(
+    model: SuspensionModel,
+    omega: FloatArray,
+    force: ComplexArray,
+    decoupling: str | None,
+    f: FloatArray,
+    r: FloatArray | None = None,
+) -> _Solved:
+    """``X`` (n_f, n, n_in) for ``force`` (n_f, n, n_in), as ``(x, base)`` with ``X = x + base``.
+
+    With the influence matrix ``r`` of a ground input (``force = (K + i w B) r``) and no
+    decoupling, each frequency and contact whose relative solution ``D^-1 w^2 M r`` is smaller
+    than the absolute one takes ``x`` = that and ``base`` = ``r`` (else ``base`` 0): the
+    rounding of a solve is relative to the size of its solution."""
     m, b, k = model.mass, model.damping, model.stiffness
     eps = np.finfo(float).eps
     if decoupling is None:
         dyn = k[None, :, :] - (omega**2)[:, None, None] * m[None, :, :] + 1j * omega[:, None, None] * b[None, :, :]
+        n_in = force.shape[2]
+        if r is not None:  # the relative right-hand side beside the absolute one, one LU for both
+            force = np.concatenate([force, ((omega**2)[:, None, None] * (m @ r)[None, :, :]).astype(np.complex128)], axis=2)
         # D and F scaled by powers of two (exact) to entries of size 1, so that neither the SVD
         # nor the LU overflows near the largest double: (2^-d D) Y = 2^-e F, X = 2^(e - d) Y.
-        d_exp, f_exp = _exponents(dyn), _exponents(force)
+        d_exp, f_exp = _exponents(dyn), _exponents(force, axis=1)
         dyn *= np.ldexp(1.0, -d_exp)[:, None, None]
         # Reciprocal condition numbers (2-norm) decide singularity before LAPACK is trusted.
         cond = np.linalg.cond(dyn)
@@ -366,12 +400,18 @@ def _solve(model: SuspensionModel, omega: FloatArray, force: ComplexArray, decou
                 f"frequencies: K - w^2 M + i w B is singular at f = {f[i]:.6g} Hz (condition number {cond[i]:.3g}): "
                 "an undamped resonance, or 0 Hz for a model with a rigid-body mode"
             )
-        y = np.linalg.solve(dyn, force * np.ldexp(1.0, -f_exp)[:, None, None])
+        y = np.linalg.solve(dyn, force * np.ldexp(1.0, -f_exp)[:, None, :])
         with np.errstate(over="ignore", invalid="ignore"):  # beyond float64: reported by the caller
             x: ComplexArray = np.asarray(
-                y * np.ldexp(1.0, np.clip(f_exp - d_exp, -1074, 1023))[:, None, None], dtype=np.complex128
+                y * np.ldexp(1.0, np.clip(f_exp - d_exp[:, None], -1074, 1023))[:, None, :], dtype=np.complex128
             )
-        return x
+            if r is None:
+                return x, None
+            absolute, relative = x[:, :, :n_in], x[:, :, n_in:]
+            use = np.max(np.abs(relative), axis=1) < np.max(np.abs(absolute), axis=1)  # (n_f, n_in); False for NaN
+        chosen: ComplexArray = np.where(use[:, None, :], relative, absolute)
+        base = np.where(use[:, None, :], r[None, :, :], 0.0)
+        return chosen, base
     ma = modal_analysis(model, decoupling=decoupling)
     phi = ma.phi_hat
     with np.errstate(over="ignore", invalid="ignore"):
@@ -391,7 +431,7 @@ def _solve(model: SuspensionModel, omega: FloatArray, force: ComplexArray, decou
     with np.errstate(over="ignore", invalid="ignore"):
         q = np.einsum("ni,fnc->fic", phi, force) / den[:, :, None]
         out: ComplexArray = np.einsum("ni,fic->fnc", phi, q)
-    return out
+    return out, None
 
 
 def frequency_response(
@@ -438,7 +478,7 @@ def frequency_response(
     if decoupling is not None:
         decoupling = one_of("decoupling", decoupling, ("rayleigh", "diagonal"))
     f = _frequencies(frequencies)
-    fk, fb, in_labels, ground, scale = _inputs(model, inputs)
+    fk, fb, in_labels, ground, scale, r = _inputs(model, inputs)
     rows = _outputs(model, outputs, fk, fb, ground, scale)
     f_max = _highest_frequency(model, fb)
     if np.any(f > f_max):
@@ -448,12 +488,12 @@ def frequency_response(
         )
     omega = 2.0 * np.pi * f
     force = np.asarray(fk[None, :, :] + 1j * omega[:, None, None] * fb[None, :, :], dtype=np.complex128)
-    y = rows.form(omega, _solve(model, omega, force, decoupling, f))
+    y = rows.form(omega, _solve(model, omega, force, decoupling, f, r))
     unfinite = ~np.all(np.isfinite(y), axis=(1, 2))
     if np.any(unfinite):
         raise _too_high(float(f[int(np.flatnonzero(unfinite)[0])]), "the response overflows float64")
     if decoupling is not None:
-        _check_decoupled(model, omega, force, rows, y, decoupling, f)
+        _check_decoupled(model, omega, force, rows, y, decoupling, f, r)
     return FrequencyResponse(
         frequency=_readonly(f),
         H=_readonly(y, np.complex128),
@@ -472,6 +512,7 @@ def _check_decoupled(
     y: ComplexArray,
     decoupling: str,
     f: FloatArray,
+    r: FloatArray | None,
 ) -> None:
     """A :class:`~tractor_fem.DecouplingWarning` where the decoupled transfer functions ``y``
     depart from the exact ones at these frequencies by more than the level of a time run
@@ -479,7 +520,7 @@ def _check_decoupled(
     from .response import DECOUPLING_WARNING_LEVEL, decoupling_warning_head
 
     try:
-        exact = rows.form(omega, _solve(model, omega, force, None, f))
+        exact = rows.form(omega, _solve(model, omega, force, None, f, r))
     except SingularSystemError:  # an undamped resonance among the frequencies: no exact reference
         return
     with np.errstate(over="ignore", invalid="ignore"):
