@@ -152,6 +152,16 @@ SMALL_SWEEP = (
 )
 
 
+def test_a_sweep_warns_once_of_its_base_models_decoupling(tmp_path):
+    # the paper's model under the default Rayleigh decoupling: the estimate's timed first chunk
+    # and the sweep both warned, so the line came twice
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(SMALL_SWEEP)
+    res = run("sweep", str(cfg), "--out", str(tmp_path / "o"), "--no-progress")
+    assert res.returncode == 0, res.stderr
+    assert res.stderr.count("warning: DecouplingWarning:") == 1 and "the base model" in res.stderr, res.stderr
+
+
 def _hidden(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir() if p.name.startswith("."))
 
@@ -256,8 +266,10 @@ def test_ctrl_c_writes_a_partial_table_under_its_own_name(tmp_path, monkeypatch,
     complete = (out / "sw.csv").read_bytes()
     monkeypatch.setattr(package, "sweep", interrupted)
     assert cli.main(["sweep", str(cfg), "--out", str(out), "--no-progress", "--force"]) == 130
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
     assert "interrupted: 1 of 2 cases" in printed and "sw.partial.csv" in printed
+    assert captured.err == "error: interrupted\n"  # one line, as the command's Ctrl-C anywhere else
     assert (out / "sw.csv").read_bytes() == complete  # the complete table is not replaced
     part = pd.read_parquet(out / "sw.partial.parquet")
     assert len(part) == 1 and list(part.index) == [0]
@@ -320,8 +332,10 @@ def test_ctrl_c_while_streaming_writes_the_partial_files(tmp_path, monkeypatch, 
     out = tmp_path / "o"
     monkeypatch.setattr(package, "stream_sweep", interrupted)
     assert cli.main(["sweep", str(cfg), "--out", str(out), "--no-progress", "--stream"]) == 130
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
     assert "interrupted: " in printed and "sw.partial.parquet" in printed, printed
+    assert captured.err == "error: interrupted\n", captured.err
     assert sorted(p.name for p in out.iterdir()) == ["sw.partial.csv", "sw.partial.parquet"]  # no plot, no temporary files
     part = pd.read_parquet(out / "sw.partial.parquet")
     assert {0, 1, 2, 3} <= set(part.index) and 4 not in part.index  # cases 4, 5 have k1 = 9000

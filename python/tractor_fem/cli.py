@@ -336,7 +336,9 @@ def _sweep(args: argparse.Namespace) -> int:
             options=options,
             execution=SweepExecution(executor=client, progress=not args.no_progress, chunk_size=cfg.chunk_size),
         )
-        estimate = estimate_sweep(cfg.grid, **kwargs)
+        with warnings.catch_warnings():  # the sweep below gives the base model's warning itself: once
+            warnings.filterwarnings("ignore", category=DecouplingWarning)
+            estimate = estimate_sweep(cfg.grid, **kwargs)
         streaming = _streams(args, estimate.table_bytes)
         print(f"estimate: {estimate.text()}; {'streaming the rows to the files' if streaming else 'table held in memory'}")
         with StagedOutputs(out, cfg.stem) as staged:
@@ -379,14 +381,17 @@ def _sweep(args: argparse.Namespace) -> int:
     )
     for p in written:
         print(f"wrote {p}")
+    failed = ""
     if result.n_failed:
         # The table holds them (docs/sweeps.md); the exit status says that not every case ran.
         table_path = next((p for p in written if p.suffix == ".csv"), None)
         where = f"; see the 'error' column of {table_path}" if table_path is not None else ""
-        print(
-            f"error: {result.n_failed} of {result.n_rows} cases failed{_first_failure(result, written)}{where}", file=sys.stderr
-        )
-        status = status or 1
+        failed = f"{result.n_failed} of {result.n_rows} cases failed{_first_failure(result, written)}{where}"
+    if status == 130:  # one line, as for a Ctrl-C anywhere else
+        print(f"error: interrupted{f' ({failed})' if failed else ''}", file=sys.stderr)
+    elif failed:
+        print(f"error: {failed}", file=sys.stderr)
+        status = 1
     return status
 
 
