@@ -98,6 +98,7 @@ def main() -> None:
         "(2.0 is second order). `solver` is what the core chose.",
         "",
     ]
+    refusals: list[str] = []
     for horizon in (5.0, 500.0):
         for problem in ("boundary", "initial"):
             lines += [
@@ -109,17 +110,23 @@ def main() -> None:
             for label, (k, c) in MODES.items():
                 cells, prev, solver = [], None, ""
                 for n in ns:
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore")
-                        sol = tf.solve_modal(
-                            omega2=k,
-                            damping=c,
-                            t_span=(0.0, horizon),
-                            n_elements=n,
-                            derivatives="none",
-                            check_residual=False,
-                            **{problem: (1.0, 0.0)},
-                        )
+                    try:
+                        with warnings.catch_warnings():
+                            warnings.simplefilter("ignore")
+                            sol = tf.solve_modal(
+                                omega2=k,
+                                damping=c,
+                                t_span=(0.0, horizon),
+                                n_elements=n,
+                                derivatives="none",
+                                check_residual=False,
+                                **{problem: (1.0, 0.0)},
+                            )
+                    except tf.UnstableMeshError as exc:  # refused: the elements amplify a decaying root
+                        cells.append("refused")
+                        refusals.append(f"{problem}, {horizon:g} s, {label.split(' (')[0]}, n = {n:g}: {exc}")
+                        prev = None
+                        continue
                     ex = exact(k, c, sol.t, problem)
                     err = float(np.max(np.abs(sol.eta - ex)) / np.max(np.abs(ex)))
                     del ex
@@ -131,6 +138,9 @@ def main() -> None:
                 lines.append(f"| {label} | " + " | ".join(cells) + f" | {solver} |")
                 print(lines[-1], flush=True)
             lines.append("")
+    if refusals:
+        lines += ["`refused`: the solver raised `UnstableMeshError` instead of returning a solution:", ""]
+        lines += [f"- {r}" for r in refusals] + [""]
     with open(args.out, "w", encoding="utf-8") as fh:
         fh.write("\n".join(lines) + "\n")
 

@@ -463,13 +463,14 @@ def cli_cases(tmp: Path):
     for label, text in CLI_RUN.items():
         p = tmp / "run.toml"
         yield f"run: {label}", lambda text=text, p=p: (p.write_text(text), cli("run", str(p), "--out", str(tmp / "o")))[1]
-    for label, text in CLI_SWEEP.items():
+    for i, (label, text) in enumerate(CLI_SWEEP.items()):
         p = tmp / "sweep.toml"
+        out = tmp / f"sweep{i}"  # a folder of its own: a case that writes leaves nothing for the next
         yield (
             f"sweep: {label}",
-            lambda text=text, p=p: (
+            lambda text=text, p=p, out=out: (
                 p.write_text(SWEEP_BASE.format(sweep=text)),
-                cli("sweep", str(p), "--out", str(tmp / "o"), "--no-progress"),
+                cli("sweep", str(p), "--out", str(out), "--no-progress"),
             )[1],
         )
     blocker = tmp / "blocker"
