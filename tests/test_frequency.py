@@ -284,6 +284,24 @@ def test_deflections_far_below_the_resonances_keep_their_relative_accuracy(name)
         assert np.all(fr.H[0][np.abs(exact[0]) == 0.0] == 0.0)  # f = 0: every deflection exactly 0
 
 
+def test_the_diagonal_decoupling_of_classical_damping_is_exact_far_below_the_resonances_too():
+    # Phi diag(1 / den) Phi^T F cancelled as the absolute X did: deflections 1e-8 off at 1e-3 Hz,
+    # 22 % at 1e-7 Hz, where the departure was warned of as damping coupling that is not small
+    base = SuspensionModel.tractor_chain()
+    model = base.with_damping(0.3 * base.mass + 1e-3 * base.stiffness)
+    n = model.n_dof
+    f = np.r_[0.0, np.logspace(-8, 2, 21)]
+    omega = 2 * np.pi * f
+    dyn = model.stiffness[None] - omega[:, None, None] ** 2 * model.mass + 1j * omega[:, None, None] * model.damping
+    cond = np.linalg.cond(dyn)
+    fr, warned = _decoupled(model, f, "diagonal", outputs=["deflection", "tyre", "x"])
+    assert not warned
+    exact, smaller = _exact_outputs(model, f, fr, np.ones((n, 1)))
+    # eigh and the modal sums, backward stable: as _check_modal_equals_exact allows
+    bound = 64 * n * EPS * cond[:, None, None] * smaller[:, None, :] + 4 * EPS * np.abs(exact)
+    assert np.all(np.abs(fr.H - exact) <= bound)
+
+
 # ---- modal approximations -----------------------------------------------------------------------
 
 
@@ -492,6 +510,21 @@ def test_rms_from_psd_against_the_white_noise_closed_form():
 
 def test_bad_input_messages():
     model = SuspensionModel.paper()
+    # found by a review: NumPy's own errors for ragged lists, inf/NaN returned with RuntimeWarnings
+    with pytest.raises(
+        ValueError, match=r"^frequencies: expected a 1-D array of numbers, got a ragged nested sequence \[\[1\], \[1, 2\]\]$"
+    ):
+        frequency_response(model, [[1], [1, 2]])
+    with pytest.raises(ValueError, match="^amplitude: expected 1 value or one per input \\(1\\), got a ragged nested sequence$"):
+        steady_state(model, 1.0, [[1], [1, 2]], [0.0])
+    with pytest.raises(ValueError, match="^t: expected a 1-D array of numbers, got a ragged nested sequence"):
+        steady_state(model, 1.0, 1.0, [[0], [1, 2]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning on the way
+        with pytest.raises(ValueError, match="^amplitude: the steady state H\\(f\\) U overflows float64$"):
+            steady_state(model, 100.0, 1e308, [0.0], outputs="a")
+        with pytest.raises(ValueError, match=r"^road: the response PSD at 0.05 Hz \(0.01667 cycles/m\) is beyond float64"):
+            response_psd(model, "D", 3.0, [0.05, 1.0], waviness=1e3)
     with pytest.raises(ValueError, match="^frequencies: must be >= 0"):
         frequency_response(model, [-1.0, 1.0])
     with pytest.raises(ValueError, match="^frequencies: entry 1 is not finite"):

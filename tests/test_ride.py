@@ -137,6 +137,34 @@ def test_an_estimate_at_a_crawl_keeps_the_quasi_static_scaling() -> None:
         np.testing.assert_allclose(est.travel_rms, np.asarray(ref.travel_rms) * scale**2, rtol=2e-4)
 
 
+def test_the_expected_travel_peak_is_the_poisson_mean_davenport_expands() -> None:
+    # E = int_0^inf (1 - exp(-N e^{-y^2/2})) dy expands as r + gamma/r - (pi^2/12 + gamma^2/2)/r^3
+    # + O(r^-5), r = sqrt(2 ln N): Davenport's sigma (r + gamma/r) are its first two terms
+    from tractor_fem.ride import _expected_peak
+
+    gamma = 0.5772156649015329
+    c3 = math.pi**2 / 12 + gamma**2 / 2
+    for n in (1e6, 1e12, 1e30, 1e300):
+        r = math.sqrt(2 * math.log(n))
+        assert abs(_expected_peak(1.0, n, 1.0) - (r + gamma / r - c3 / r**3)) <= 5 * r**-5
+        assert _expected_peak(2.5, n / 10.0, 10.0) == pytest.approx(2.5 * _expected_peak(1.0, n, 1.0), rel=1e-12)
+
+
+def test_the_largest_values_over_a_short_exposure_grow_with_it_from_the_rms() -> None:
+    # MTVV took the 1 - 1/N quantile of N windows: 0.03 a_w for N just above 1; the travel peak
+    # took Davenport's asymptote where 2 nu0 T is just above 1: 2.7e7 times the r.m.s.
+    est = ride_estimate(tf.SuspensionModel.paper(), "D", 3.0)
+    b_s = est.statistical_bandwidth
+    times = np.geomspace(0.5 / b_s, 20.0 / b_s, 60)
+    mtvv = np.array([ride_estimate(tf.SuspensionModel.paper(), "D", 3.0, exposure_time=t).mtvv for t in times])
+    assert np.all(mtvv >= est.a_w) and np.all(np.diff(mtvv) >= 0.0)
+    assert mtvv[-1] > 1.2 * est.a_w  # 20 windows: above a_w
+    short = np.geomspace(0.5, 20.0, 60)
+    peaks = np.array([ride_estimate(tf.SuspensionModel.paper(), "D", 3.0, exposure_time=t).travel_peak[0] for t in short])
+    rms = est.travel_rms[0]
+    assert np.all(peaks >= rms) and np.all(np.diff(peaks) >= 0.0) and peaks[-1] < 4.0 * rms
+
+
 def test_estimate_bad_input() -> None:
     model = tf.SuspensionModel.paper()
     with pytest.raises(ValueError, match="^exposure_time: must be > 0"):
@@ -155,6 +183,38 @@ def test_estimate_bad_input() -> None:
         ride_estimate(model, "D", 3.0, exposure_time=90000.0)
     with pytest.raises(ValueError, match="^decoupling: expected one of 'coupled', 'rayleigh', 'diagonal', got 'modal'$"):
         ride_estimate(model, "D", 3.0, decoupling="modal")
+    # Found by a review: bare NumPy errors, silent casts, an OOM kill, a ZeroDivisionError.
+    half = [[0.5, 0.5], [0.5, 0.5]]
+    for influence, error, text in [
+        ("ab", TypeError, "^influence: expected a real \\(2, n_contacts\\) matrix, got str$"),
+        ([[1, 2], [1]], ValueError, "^influence: expected a real \\(2, n_contacts\\) matrix, got a ragged"),
+        (np.ones((2, 1)) * (1 + 1j), TypeError, "^influence: expected real numbers, got complex$"),
+        ([True, True], TypeError, "^influence: expected real numbers, got dtype bool$"),
+        (np.ones((2, 0)), ValueError, "^influence: expected a \\(2, n_contacts\\) matrix with at least one contact"),
+        ([np.nan, 1.0], ValueError, "^influence: entries must be finite$"),
+    ]:
+        with pytest.raises(error, match=text):
+            ride_estimate(model, "D", 3.0, influence=influence)
+    with pytest.raises(TypeError, match="^offsets: expected real numbers, got dtype <U1$"):
+        ride_estimate(model, "D", 3.0, influence=half, offsets=["a", "b"])
+    with pytest.raises(ValueError, match="^speed: 4.94066e-324 m/s puts the road's band .* below the normal float64 range$"):
+        ride_estimate(model, "D", 5e-324)
+    with pytest.raises(ValueError, match="^speed: 4.94066e-324 m/s is below the normal float64 range$"):
+        tf.response_psd(model, "D", 5e-324, [1.0])
+    # contacts 1e7 m apart (a wheelbase in mm for m) ripple every 3e-7 Hz: refused before any work
+    with pytest.raises(
+        MemoryError,
+        match=r"^the frequency grid of 451040002 frequencies \(16 per 3e-07 Hz ripple of contacts 1e\+07 m apart: wheelbase, offsets\) needs",
+    ):
+        ride_estimate(model, "D", 3.0, influence=half, wheelbase=1e7)
+    # a band so wide that f_hi / f_lo overflows gave an OverflowError of the grid, and one whose
+    # road PSD overflows at its low end ran every refinement on NaN, then blamed rtol
+    with pytest.raises(
+        ValueError, match=r"^road: the response PSD at 3e-300 Hz \(1e-300 cycles/m\) is beyond float64 .*; narrow the band$"
+    ):
+        ride_estimate(model, "D", 3.0, band=(1e-300, 2.83))
+    wide = ride_estimate(model, "D", 3.0, band=(1e-100, 1e100))  # Wk leaves out what lies beyond ISO's band
+    assert wide.a_w == pytest.approx(ride_estimate(model, "D", 3.0).a_w, rel=2e-4)
 
 
 def test_estimate_coupled_is_the_exact_default() -> None:

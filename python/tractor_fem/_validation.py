@@ -118,8 +118,10 @@ def _real_array(name: str, value: Any, expected: str, ragged: str | None) -> np.
     else:
         try:
             arr = np.asarray(value)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{name}: expected {ragged}, got {value!r} ({exc})") from None
+        except (TypeError, ValueError):
+            shown = " ".join(repr(value).split())  # one line, however NumPy prints its arrays
+            shown = shown if len(shown) <= 60 else f"{shown[:57]}..."
+            raise ValueError(f"{name}: expected {ragged}, got a ragged nested sequence {shown}") from None
     if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.issubdtype(arr.dtype, np.timedelta64):
         raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
     if np.iscomplexobj(arr):
@@ -136,7 +138,7 @@ def as_real_array(name: str, value: Any, expected: str) -> npt.NDArray[np.float6
 
 def as_vector(name: str, value: Any, *, length: int | None = None, check_finite: bool = True) -> npt.NDArray[np.float64]:
     """A C-contiguous float64 1-D array (a copy only where the input is not one already)."""
-    arr = np.ascontiguousarray(_real_array(name, value, "an array of numbers", None), dtype=np.float64)
+    arr = np.ascontiguousarray(_real_array(name, value, "an array of numbers", "a 1-D array of numbers"), dtype=np.float64)
     if arr.ndim != 1:
         raise ValueError(f"{name}: expected a 1-D array, got shape {arr.shape}")
     if length is not None and arr.shape[0] != length:

@@ -36,7 +36,11 @@ the smaller solution is kept (its rounding is the smaller), the ground's part ad
 output as a whole: below the resonances ``X`` is ``R`` to within ``w^2 / w_n^2``, and a
 deflection ``x_i - x_j`` taken from the absolute ``X`` would cancel to rounding noise (at
 1e-4 Hz on ``tractor_chain``: off by 1e-6 of itself, and 30 % at 1e-7 Hz). The pair
-``(K_g, B_g)`` has no ``R`` and is solved in absolute terms only.
+``(K_g, B_g)`` has no ``R`` and is solved in absolute terms only. The modal decouplings do
+the same with their decoupled dynamic stiffness, so that ``"diagonal"`` stays exact for
+classical damping at every frequency. A deflection that is itself of higher order in ``w``
+than the relative motion (an ``R`` that is not a rigid motion of the links, e.g. one
+coordinate alone) still cancels in part: its error is relative to the relative motion.
 """
 
 from __future__ import annotations
@@ -186,6 +190,11 @@ def _is_scalar(x: Any) -> bool:
     return isinstance(x, (str, bytes)) or np.ndim(x) == 0
 
 
+def _listed(value: Any) -> Any:
+    """A number as a list of one, anything else as it is (a ragged list is judged by the caller)."""
+    return [value] if _is_scalar(value) and not isinstance(value, (str, bytes)) else value
+
+
 def _real_matrix(what: str, value: Any, n: int) -> FloatArray:
     """``value`` as a finite real float64 matrix of shape (n, m), m >= 1, or a one-line error
     naming ``inputs`` and ``what``: complex, boolean and non-numeric values are refused, not
@@ -331,7 +340,7 @@ def _outputs(
 
 
 def _frequencies(value: Any) -> FloatArray:
-    f = as_vector("frequencies", np.atleast_1d(np.asarray(value)) if not isinstance(value, (str, bytes)) else value)
+    f = as_vector("frequencies", _listed(value))
     if f.size == 0:
         raise ValueError("frequencies: expected at least one frequency")
     if np.any(f < 0.0):
@@ -379,7 +388,8 @@ def _solve(
     With the influence matrix ``r`` of a ground input (``force = (K + i w B) r``) and no
     decoupling, each frequency and contact whose relative solution ``D^-1 w^2 M r`` is smaller
     than the absolute one takes ``x`` = that and ``base`` = ``r`` (else ``base`` 0): the
-    rounding of a solve is relative to the size of its solution."""
+    rounding of a solve is relative to the size of its solution. A modal decoupling does the
+    same with its own decoupled dynamic stiffness."""
     m, b, k = model.mass, model.damping, model.stiffness
     eps = np.finfo(float).eps
     if decoupling is None:
@@ -405,13 +415,7 @@ def _solve(
             x: ComplexArray = np.asarray(
                 y * np.ldexp(1.0, np.clip(f_exp - d_exp[:, None], -1074, 1023))[:, None, :], dtype=np.complex128
             )
-            if r is None:
-                return x, None
-            absolute, relative = x[:, :, :n_in], x[:, :, n_in:]
-            use = np.max(np.abs(relative), axis=1) < np.max(np.abs(absolute), axis=1)  # (n_f, n_in); False for NaN
-        chosen: ComplexArray = np.where(use[:, None, :], relative, absolute)
-        base = np.where(use[:, None, :], r[None, :, :], 0.0)
-        return chosen, base
+        return (x, None) if r is None else _smaller(x[:, :, :n_in], x[:, :, n_in:], r)
     ma = modal_analysis(model, decoupling=decoupling)
     phi = ma.phi_hat
     with np.errstate(over="ignore", invalid="ignore"):
@@ -431,7 +435,30 @@ def _solve(
     with np.errstate(over="ignore", invalid="ignore"):
         q = np.einsum("ni,fnc->fic", phi, force) / den[:, :, None]
         out: ComplexArray = np.einsum("ni,fic->fnc", phi, q)
-    return out, None
+        if r is None:
+            return out, None
+        # Relative to the ground: the decoupled dynamic stiffness K - w^2 M + i w B_d (B_d = M
+        # Phi diag(B_i) Phi^T M) leaves F - D_d R = w^2 M R + i w (B - B_d) R, whose modal
+        # components are w^2 Phi^T M R + i w (Phi^T B R - B_i Phi^T M R)
+        pm, pb = phi.T @ (m @ r), phi.T @ (b @ r)  # (n_modes, n_in)
+        dropped = pb - ma.modal_damping[:, None] * pm
+        # a difference within the rounding of its terms is 0 (classical damping: B_d = B), not
+        # noise that w^2 M R does not outweigh as w falls
+        size_b, size_m = np.abs(phi.T) @ np.abs(b @ r), np.abs(phi.T) @ np.abs(m @ r)
+        noise = 4 * phi.shape[0] * eps * (size_b + np.abs(ma.modal_damping)[:, None] * size_m)
+        dropped[np.abs(dropped) <= noise] = 0.0
+        rest = (omega**2)[:, None, None] * pm[None] + 1j * omega[:, None, None] * dropped[None]
+        relative: ComplexArray = np.einsum("ni,fic->fnc", phi, rest / den[:, :, None])
+    return _smaller(out, relative, r)
+
+
+def _smaller(absolute: ComplexArray, relative: ComplexArray, r: FloatArray) -> _Solved:
+    """Per frequency and contact the smaller of the absolute solution and the one relative to
+    the ground (``X = r + relative``): a solve's rounding is relative to its solution's size."""
+    with np.errstate(invalid="ignore"):
+        use = np.max(np.abs(relative), axis=1) < np.max(np.abs(absolute), axis=1)  # (n_f, n_in); False for NaN
+    chosen: ComplexArray = np.where(use[:, None, :], relative, absolute)
+    return chosen, np.where(use[:, None, :], r[None, :, :], 0.0)
 
 
 def frequency_response(
@@ -453,7 +480,11 @@ def frequency_response(
         Ground displacement under all ground attachments (``r = 1``), forces on these
         coordinates, ground inputs through a real influence matrix ``R`` (``K R``, ``B R``; an
         array or a list of rows), or the tuple of the real ground-attachment stiffness and
-        damping (n, m) of m contacts.
+        damping (n, m) of m contacts. "ground" and R are solved relative to the ground where
+        that is the smaller solution (see the module docstring); the tuple has no R and is
+        solved in absolute terms only, so its deflections far below the resonances keep an
+        error of eps cond(D) |R| (at 1e-5 Hz on ``tractor_chain``, 8e-4 of themselves): give R
+        where one exists.
     outputs : str, tuple or list of them
         ``"x"``, ``"v"``, ``"a"`` (absolute displacement, velocity, acceleration of every
         coordinate), ``("x"|"v"|"a", i)``, ``"deflection"`` (``x_i - x_j`` over every link
@@ -556,7 +587,10 @@ def steady_state(
         model, [as_float("frequency", frequency, nonnegative=True)], inputs=inputs, outputs=outputs, decoupling=decoupling
     )
     n_in = len(fr.inputs)
-    u = np.atleast_1d(np.asarray(amplitude))
+    try:
+        u = np.atleast_1d(np.asarray(amplitude))
+    except (TypeError, ValueError):
+        raise ValueError(f"amplitude: expected 1 value or one per input ({n_in}), got a ragged nested sequence") from None
     if u.dtype == bool or not np.issubdtype(u.dtype, np.number) or np.issubdtype(u.dtype, np.timedelta64):
         raise TypeError(f"amplitude: expected numbers, got dtype {u.dtype}")
     u = u.astype(np.complex128)
@@ -569,9 +603,12 @@ def steady_state(
         bad = int(np.flatnonzero(~np.isfinite(u))[0])
         v = u[bad]
         raise ValueError(f"amplitude: entry {bad} is not finite ({v.real if v.imag == 0 else v})")
-    tt = as_vector("t", np.atleast_1d(np.asarray(t)) if not isinstance(t, (str, bytes)) else t)
-    y = fr.H[0] @ u
-    out: FloatArray = np.real(y[None, :] * np.exp(1j * fr.omega[0] * tt)[:, None])
+    tt = as_vector("t", _listed(t))
+    with np.errstate(over="ignore", invalid="ignore"):
+        y = fr.H[0] @ u
+        out: FloatArray = np.real(y[None, :] * np.exp(1j * fr.omega[0] * tt)[:, None])
+    if not np.all(np.isfinite(out)):
+        raise ValueError("amplitude: the steady state H(f) U overflows float64")
     return out
 
 
@@ -675,13 +712,23 @@ def response_psd(
     if speed is None:
         raise TypeError("speed: expected a speed in m/s")
     v = as_float("speed", speed, positive=True)
+    if not v >= np.finfo(np.float64).tiny:  # n = f / V of a subnormal speed overflows
+        raise ValueError(f"speed: {v:g} m/s is below the normal float64 range")
     fr, h_total = track_transfer(model, frequencies, v, outputs=outputs, inputs=inputs, offsets=offsets, decoupling=decoupling)
     n = fr.frequency / v
     inside = (n >= lo_hi[0]) & (n <= lo_hi[1])
     s_z = np.zeros_like(n)
-    if np.any(inside):
-        s_z[inside] = iso8608_psd(n[inside], g0, w) / v
-    s = np.abs(h_total) ** 2 * s_z[:, None]
+    with np.errstate(over="ignore", invalid="ignore"):
+        if np.any(inside):
+            s_z[inside] = iso8608_psd(n[inside], g0, w) / v
+        s = np.abs(h_total) ** 2 * s_z[:, None]
+    unfinite = ~np.all(np.isfinite(s), axis=1)
+    if np.any(unfinite):
+        i = int(np.flatnonzero(unfinite)[0])
+        raise ValueError(
+            f"road: the response PSD at {fr.frequency[i]:.4g} Hz ({n[i]:.4g} cycles/m) is beyond float64 (the road's "
+            f"{s_z[i]:.3g} m^2/Hz from G_d(n0) = {g0:g} m^3, waviness {w:g}); narrow the band"
+        )
     return ResponsePSD(
         frequency=fr.frequency,
         S=_readonly(s),

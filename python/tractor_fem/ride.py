@@ -48,7 +48,7 @@ from numpy.typing import NDArray
 
 from ._capture import capture_records, capture_warnings
 from ._pieces import pieces
-from ._validation import as_count, as_float, as_index_pairs, check_memory, one_of
+from ._validation import as_count, as_float, as_index_pairs, as_real_array, check_memory, one_of
 from .comfort import (
     DEFAULT_DIGITAL_RTOL,
     MAX_EXPOSURE_TIME,
@@ -110,7 +110,6 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 _8H = 8.0 * 3600.0
-_EULER_GAMMA = 0.5772156649015329
 
 #: The time-domain decouplings of :func:`ride_day`: "coupled" (exact, the default) and the two
 #: modal approximations.
@@ -178,18 +177,21 @@ def _influence(model: SuspensionModel, influence: Any, offsets: Any, wheelbase: 
             given = "wheelbase" if wheelbase is not None else "offsets"  # the argument the caller gave
             raise ValueError(f"{given}: several contacts need an influence matrix (influence=, one column per contact)")
         return "ground", np.zeros(1)
-    r = np.asarray(influence, dtype=np.float64)
+    n = model.n_dof
+    r = as_real_array("influence", influence, f"a real ({n}, n_contacts) matrix")
     if r.ndim == 1:
         r = r[:, None]
-    if r.ndim != 2 or r.shape[0] != model.n_dof or not np.all(np.isfinite(r)):
-        raise ValueError(f"influence: expected a finite ({model.n_dof}, n_contacts) matrix, got shape {np.shape(influence)}")
+    if r.ndim != 2 or r.shape[0] != n or r.shape[1] == 0:
+        raise ValueError(f"influence: expected a ({n}, n_contacts) matrix with at least one contact, got shape {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise ValueError("influence: entries must be finite")
     m = r.shape[1]
     if offsets is None:
         if m != 1:
             raise ValueError(f"offsets: {m} contacts need {m} offsets (m behind the first contact)")
         off = np.zeros(1)
     else:
-        off = np.atleast_1d(np.asarray(offsets, dtype=np.float64))
+        off = np.atleast_1d(as_real_array("offsets", offsets, f"{m} distances (m)"))
         if off.shape != (m,) or not np.all(np.isfinite(off)):
             raise ValueError(f"offsets: expected {m} finite distances (m), got {off.tolist()}")
     return r, off
@@ -301,7 +303,7 @@ class _Grid:
 
     def __init__(self, f_lo: float, f_hi: float, poles: Sequence[complex], period: float | None) -> None:
         self.f_lo, self.f_hi = f_lo, f_hi
-        decades = math.log10(f_hi / f_lo)
+        decades = math.log10(f_hi) - math.log10(f_lo)  # the quotient of a wide band overflows
         self.maps: list[tuple[Callable[[FloatArray], FloatArray], FloatArray]] = []
         n_log = max(2, math.ceil(16 * decades)) + 1
         self.maps.append((np.exp, np.linspace(math.log(f_lo), math.log(f_hi), n_log)))
@@ -322,7 +324,12 @@ class _Grid:
 
             self.maps.append((tan_map, np.linspace(th0, th1, 17)))
         if period is not None:
-            self.maps.append((lambda x: x, np.linspace(f_lo, f_hi, math.ceil(16 * (f_hi - f_lo) / period) + 1)))
+            self.maps.append((lambda x: x, np.linspace(f_lo, f_hi, self.uniform_points(f_lo, f_hi, period))))
+
+    @staticmethod
+    def uniform_points(f_lo: float, f_hi: float, period: float) -> int:
+        """Points of the uniform part: 16 per ripple period."""
+        return math.ceil(16 * (f_hi - f_lo) / period) + 1
 
     def points(self) -> FloatArray:
         f = np.concatenate([fn(p) for fn, p in self.maps])
@@ -342,11 +349,16 @@ class RideEstimate:
     over ``exposure_time`` T; ``mtvv`` (m/s^2) an estimate of the largest 1 s running r.m.s. over T
     for a Gaussian signal: the 1 s mean square as ``a_w^2 chi^2_nu / nu`` with ``nu = max(2, 2 B_s
     tau)`` (2: the narrow-band limit, the squared envelope) at the quantile ``1 - 1 / N`` of ``N =
-    T / max(tau, 1 / B_s)`` independent windows; ``exposure`` the :class:`~tractor_fem.comfort.DailyExposure`.
+    T / max(tau, 1 / B_s)`` independent windows, and never below ``a_w`` (the largest mean square
+    of windows that tile a record is at least the record's); ``exposure`` the
+    :class:`~tractor_fem.comfort.DailyExposure`.
     ``travel_pairs`` the suspension links ``(i, j)``, ``travel_rms`` (m) the r.m.s. of ``x_i -
     x_j`` and ``travel_peak`` (m) the expected largest ``|x_i - x_j|`` over T, as :func:`ride_day`
-    reports it (Davenport: ``sigma (sqrt(2 ln N) + gamma / sqrt(2 ln N))`` with ``N = 2 nu0 T``
-    crossings of either sign, ``nu0`` the zero-upcrossing rate).
+    reports it: for ``N = 2 nu0 T`` crossings of either sign (``nu0`` the zero-upcrossing rate) as
+    a Poisson stream, ``P(max < u) = exp(-N e^{-u^2 / 2 sigma^2})``, whose mean
+    ``sigma int_0^inf (1 - exp(-N e^{-y^2/2})) dy`` Davenport's ``sigma (r + gamma / r)``,
+    ``r = sqrt(2 ln N)``, expands for large N (0.2 % above it at N = 6e4; it grows without bound
+    as N falls to 1); never below ``sigma``.
     ``frequency`` (Hz) the final grid, ``weighted_psd`` ((m/s^2)^2/Hz) ``|W|^2 S_a`` on it,
     ``quadrature_error`` the relative change of the mean squares between the last two grids
     (trapezoidal rule with one Richardson step, ``I + (I - I_coarse) / 3``; the largest over the
@@ -542,10 +554,30 @@ def ride_estimate(
     pairs = _pairs(suspension, model)
     outputs: list[Any] = [("a", c)] + ([("a", fl)] if fl is not None else []) + [("deflection", i, j) for i, j in pairs]
     f_lo, f_hi = lo_hi[0] * v, lo_hi[1] * v
+    if not f_lo >= np.finfo(np.float64).tiny:  # subnormal frequencies: log grids and n = f / V fail
+        raise ValueError(
+            f"speed: {v:g} m/s puts the road's band ({lo_hi[0]:g}-{lo_hi[1]:g} cycles/m) at {f_lo:g}-{f_hi:g} Hz, "
+            "below the normal float64 range"
+        )
     resonances = _resonances(model, decoupling)  # of the system solved: the warning's
     poles = resonances if decoupling is None else [complex(p) for p in _poles(model)] + resonances
     spread = float(np.max(off) - np.min(off))
     period = v / spread if spread > 0.0 else None
+
+    def check_grid(n_all: int, n_new: int) -> None:
+        """A grid of ``n_all`` frequencies, ``n_new`` of them to be solved: each the dynamic
+        stiffness, its scaled copy and LU, the right-hand sides and the outputs (complex), and
+        the grid's own arrays (the points, sorted, and the spectra). Contacts far apart make
+        the grid as long as their ripple is fine."""
+        per_new = 2 * (4 * model.n_dof**2 + 4 * model.n_dof * off.size + 4 * len(outputs))
+        what = f"the frequency grid of {n_all} frequencies"
+        if period is not None:
+            what += f" (16 per {period:.3g} Hz ripple of contacts {spread:g} m apart: wheelbase, offsets)"
+        check_memory(what, per_new * n_new + (6 + 2 * len(outputs)) * n_all)
+
+    if period is not None:
+        n_uniform = _Grid.uniform_points(f_lo, f_hi, period)
+        check_grid(n_uniform, n_uniform)
     grid = _Grid(f_lo, f_hi, poles, period)
     f = np.zeros(0)
     s = np.zeros((0, len(outputs)))
@@ -558,6 +590,7 @@ def ride_estimate(
         for _ in range(max_level + 1):
             f_all = grid.points()
             new = ~np.isin(f_all, f)
+            check_grid(f_all.size, int(np.count_nonzero(new)))
             psd = response_psd(
                 model,
                 g0,
@@ -596,7 +629,8 @@ def ride_estimate(
                 f"(last relative change {quad:.3g})"
             )
     departures = [rec for rec in caught if issubclass(rec[1], DecouplingWarning)]
-    for text, category in [rec for rec in caught if not issubclass(rec[1], DecouplingWarning)] + departures[-1:]:
+    others = [rec for rec in caught if not issubclass(rec[1], DecouplingWarning)]
+    for text, category in dict.fromkeys(others + departures[-1:]):  # each once: every grid gives its own
         warn_at_caller(text, category)
     first_travel = 1 + (fl is not None)
     a_w_class = math.sqrt(float(ms[0]))
@@ -632,7 +666,7 @@ def ride_estimate(
         sigma = math.sqrt(m0)
         travel_rms.append(sigma)
         # the largest |x_i - x_j|: up-crossings of +u and down-crossings of -u, 2 nu0 T in all
-        travel_peak.append(_davenport_peak(sigma, 2.0 * math.sqrt(m2 / m0) if m0 > 0 else 0.0, t_extreme))
+        travel_peak.append(_expected_peak(sigma, 2.0 * math.sqrt(m2 / m0) if m0 > 0 else 0.0, t_extreme))
     exposure = daily_exposure(a_w, t_exp, vdv=vdv, measurement_time=t_exp, limits=limits, weighting=w.name)
     return RideEstimate(
         a_w=a_w,
@@ -767,15 +801,28 @@ def _mtvv_gaussian(a_w: float, b_s: float, tau: float, t: float) -> float:
     from scipy import stats  # type: ignore[import-untyped, unused-ignore]
 
     q = float(stats.chi2.ppf(1.0 - 1.0 / n_win, nu)) / nu
-    return a_w * math.sqrt(q)
+    # the largest of windows tiling the record is at least their mean: a quantile of a few
+    # windows (q -> 0 as N -> 1) is not the largest
+    return a_w * math.sqrt(max(q, 1.0))
 
 
-def _davenport_peak(sigma: float, nu0: float, t: float) -> float:
-    x = nu0 * t
-    if sigma == 0.0 or x <= 1.0:
+def _expected_peak(sigma: float, crossings_rate: float, t: float) -> float:
+    """The mean of the largest ``|x|`` over ``t`` s of a Gaussian ``x`` of r.m.s. ``sigma`` whose
+    crossings of either sign (``crossings_rate`` per s) are a Poisson stream, at least ``sigma``:
+    ``sigma int_0^inf (1 - exp(-N e^{-y^2/2})) dy`` with ``N = crossings_rate t``."""
+    n = crossings_rate * t
+    if sigma == 0.0 or not n > 1.0:
         return sigma
-    r = math.sqrt(2.0 * math.log(x))
-    return sigma * (r + _EULER_GAMMA / r)
+    from scipy import integrate  # type: ignore[import-untyped, unused-ignore]
+
+    r = math.sqrt(2.0 * math.log(n))  # the integrand falls from ~1 to ~0 around y = r
+    log_n = math.log(n)
+
+    def exceeded(y: float) -> float:  # 1 - exp(-N e^{-y^2/2}), without forming N e^{...} beyond float64
+        return -math.expm1(-math.exp(log_n - 0.5 * y * y))
+
+    mean = sum(integrate.quad(exceeded, a, b, epsabs=0.0, epsrel=1e-10, limit=200)[0] for a, b in ((0.0, r), (r, r + 40.0)))
+    return sigma * max(mean, 1.0)
 
 
 # --------------------------------------------------------------------------------------------
