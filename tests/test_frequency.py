@@ -251,6 +251,10 @@ def _exact_outputs(model, f, fr, r):
     with mp.workdps(40):
         m, b, k, rr = (mp.matrix(a.tolist()) for a in (model.mass, model.damping, model.stiffness, r))
         for p, fp in enumerate(f):
+            if fp == 0.0:  # X = R exactly: no solve (its 40-digit rounding is not what 0 Hz gives)
+                smaller[p] = 0.0
+                out[p] = [[cx @ r[:, c] + cz[c] for c in range(r.shape[1])] for cx, cz in rows]
+                continue
             w = 2 * mp.pi * mp.mpf(float(fp))
             force = (k + 1j * w * b) * rr
             for c in range(r.shape[1]):
@@ -280,17 +284,34 @@ def test_deflections_far_below_the_resonances_keep_their_relative_accuracy(name)
         fr = frequency_response(model, f, inputs=inputs, outputs=["deflection", "tyre", "x"])
         exact, smaller = _exact_outputs(model, f, fr, r)
         bound = 2 * n * EPS * cond[:, None, None] * smaller[:, None, :] + 4 * EPS * np.abs(exact)
-        assert np.all(np.abs(fr.H - exact) <= bound)
-        assert np.all(fr.H[0][np.abs(exact[0]) == 0.0] == 0.0)  # f = 0: every deflection exactly 0
+        assert np.all(np.abs(fr.H - exact) <= bound)  # at f = 0 equal: every deflection exactly 0
 
 
-def test_the_diagonal_decoupling_of_classical_damping_is_exact_far_below_the_resonances_too():
+def _stiff_chain_on_a_soft_spring():
+    """Five masses, stiff links (3e4-3e6 N/m), a soft ground spring (1e2-1e3), B = 0.0131 K: the
+    soft mode's B_i = b w_i^2 lies far below the rounding of phi_i^T B phi_i."""
+    rng = np.random.default_rng(11)
+    masses, links, ground = rng.uniform(50, 3000, 5), rng.uniform(1e4, 1e6, 4) * np.pi, rng.uniform(1e2, 1e3)
+    k = np.zeros((5, 5))
+    for i, kk in enumerate(links):
+        k[i : i + 2, i : i + 2] += kk * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    k[-1, -1] += ground
+    return SuspensionModel(np.diag(masses), 0.0131 * k, k)
+
+
+@pytest.mark.parametrize("name", ["tractor_chain", "stiff_chain"])
+def test_the_diagonal_decoupling_of_classical_damping_is_exact_far_below_the_resonances_too(name):
     # Phi diag(1 / den) Phi^T F cancelled as the absolute X did: deflections 1e-8 off at 1e-3 Hz,
-    # 22 % at 1e-7 Hz, where the departure was warned of as damping coupling that is not small
-    base = SuspensionModel.tractor_chain()
-    model = base.with_damping(0.3 * base.mass + 1e-3 * base.stiffness)
+    # 22 % at 1e-7 Hz (tractor_chain), where the departure was warned of as damping coupling that
+    # is not small; the stiff chain's B - B_d, zero but for the rounding of its soft B_i, grew as
+    # 1 / f in the relative form before that rounding was allowed for (1e-4 at 1e-10 Hz)
+    if name == "tractor_chain":
+        base = SuspensionModel.tractor_chain()
+        model = base.with_damping(0.3 * base.mass + 1e-3 * base.stiffness)
+    else:
+        model = _stiff_chain_on_a_soft_spring()
     n = model.n_dof
-    f = np.r_[0.0, np.logspace(-8, 2, 21)]
+    f = np.r_[0.0, np.logspace(-10, 2, 25)]
     omega = 2 * np.pi * f
     dyn = model.stiffness[None] - omega[:, None, None] ** 2 * model.mass + 1j * omega[:, None, None] * model.damping
     cond = np.linalg.cond(dyn)
@@ -610,6 +631,11 @@ def test_very_high_frequencies_are_exact_up_to_the_float64_limit_and_refused_bey
         ground = frequency_response(model, f, outputs=["x", "tyre"], decoupling=decoupling).H
         np.testing.assert_allclose(ground[:, 0, 0], (K1 + 1j * C1 * w) / den, rtol=8 * EPS)
         np.testing.assert_allclose(ground[:, 1, 0], (K1 + M1 * w**2) / den, rtol=8 * EPS)  # H - 1
+        # the relative right-hand side w^2 M R overflows there for |R| > 1: not kept, and quiet
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            scaled = frequency_response(model, f, inputs=[[1e3]], outputs=["x"], decoupling=decoupling).H
+        np.testing.assert_allclose(scaled[:, 0, 0], 1e3 * (K1 + 1j * C1 * w) / den, rtol=8 * EPS)
     # 2-DOF near the limit (1.035e152 Hz for the paper's model), against the closed-form inverse
     # of the 2x2 dynamic stiffness divided by w^2 (entries of the size of M)
     paper = SuspensionModel.paper()

@@ -396,7 +396,9 @@ def _solve(
         dyn = k[None, :, :] - (omega**2)[:, None, None] * m[None, :, :] + 1j * omega[:, None, None] * b[None, :, :]
         n_in = force.shape[2]
         if r is not None:  # the relative right-hand side beside the absolute one, one LU for both
-            force = np.concatenate([force, ((omega**2)[:, None, None] * (m @ r)[None, :, :]).astype(np.complex128)], axis=2)
+            with np.errstate(over="ignore", invalid="ignore"):  # near the limit: judged by the caller
+                relative_force = ((omega**2)[:, None, None] * (m @ r)[None, :, :]).astype(np.complex128)
+            force = np.concatenate([force, relative_force], axis=2)
         # D and F scaled by powers of two (exact) to entries of size 1, so that neither the SVD
         # nor the LU overflows near the largest double: (2^-d D) Y = 2^-e F, X = 2^(e - d) Y.
         d_exp, f_exp = _exponents(dyn), _exponents(force, axis=1)
@@ -410,7 +412,8 @@ def _solve(
                 f"frequencies: K - w^2 M + i w B is singular at f = {f[i]:.6g} Hz (condition number {cond[i]:.3g}): "
                 "an undamped resonance, or 0 Hz for a model with a rigid-body mode"
             )
-        y = np.linalg.solve(dyn, force * np.ldexp(1.0, -f_exp)[:, None, :])
+        with np.errstate(invalid="ignore"):  # a relative column beyond float64 (near the limit, |R| > 1) is NaN: not kept
+            y = np.linalg.solve(dyn, force * np.ldexp(1.0, -f_exp)[:, None, :])
         with np.errstate(over="ignore", invalid="ignore"):  # beyond float64: reported by the caller
             x: ComplexArray = np.asarray(
                 y * np.ldexp(1.0, np.clip(f_exp - d_exp[:, None], -1074, 1023))[:, None, :], dtype=np.complex128
@@ -443,9 +446,11 @@ def _solve(
         pm, pb = phi.T @ (m @ r), phi.T @ (b @ r)  # (n_modes, n_in)
         dropped = pb - ma.modal_damping[:, None] * pm
         # a difference within the rounding of its terms is 0 (classical damping: B_d = B), not
-        # noise that w^2 M R does not outweigh as w falls
+        # noise that w^2 M R does not outweigh as w falls; B_i = phi_i^T B phi_i itself is
+        # rounded relative to |phi_i|^T |B| |phi_i|, far above a soft mode's B_i
         size_b, size_m = np.abs(phi.T) @ np.abs(b @ r), np.abs(phi.T) @ np.abs(m @ r)
-        noise = 4 * phi.shape[0] * eps * (size_b + np.abs(ma.modal_damping)[:, None] * size_m)
+        size_bi = np.einsum("ni,nk,ki->i", np.abs(phi), np.abs(b), np.abs(phi))
+        noise = 4 * phi.shape[0] * eps * (size_b + (np.abs(ma.modal_damping) + size_bi)[:, None] * size_m)
         dropped[np.abs(dropped) <= noise] = 0.0
         rest = (omega**2)[:, None, None] * pm[None] + 1j * omega[:, None, None] * dropped[None]
         relative: ComplexArray = np.einsum("ni,fic->fnc", phi, rest / den[:, :, None])

@@ -555,8 +555,9 @@ def ride_estimate(
     outputs: list[Any] = [("a", c)] + ([("a", fl)] if fl is not None else []) + [("deflection", i, j) for i, j in pairs]
     f_lo, f_hi = lo_hi[0] * v, lo_hi[1] * v
     if not f_lo >= np.finfo(np.float64).tiny:  # subnormal frequencies: log grids and n = f / V fail
+        blamed = "band" if band is not None and lo_hi[0] < ISO8608_BAND[0] else "speed"
         raise ValueError(
-            f"speed: {v:g} m/s puts the road's band ({lo_hi[0]:g}-{lo_hi[1]:g} cycles/m) at {f_lo:g}-{f_hi:g} Hz, "
+            f"{blamed}: {v:g} m/s puts the road's band ({lo_hi[0]:g}-{lo_hi[1]:g} cycles/m) at {f_lo:g}-{f_hi:g} Hz, "
             "below the normal float64 range"
         )
     resonances = _resonances(model, decoupling)  # of the system solved: the warning's
