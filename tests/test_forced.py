@@ -415,6 +415,12 @@ def raising(t: np.ndarray) -> np.ndarray:
             TypeError,
             r"ground: a tuple is \(influence_matrix, inputs\), got a function first; .* \(R, \[front, rear\]\)",
         ),
+        # four items after two matrices: a ragged array of nodal values, with NumPy reprs in the message
+        (
+            {"ground": (np.ones((2, 1)), np.ones((2, 1)), [np.zeros(101)], 1)},
+            TypeError,
+            r"^ground: a tuple is \(influence_matrix, inputs\) or \(ground_stiffness, ground_damping, inputs\), got 4 items$",
+        ),
         # order is checked as the solve checks it (a string was a ValueError here, a TypeError there)
         ({"ground": np.zeros(101), "order": "2"}, TypeError, r"order: expected an integer, got str '2'"),
         # an index of 0.5 is no coordinate (it was read as 0)

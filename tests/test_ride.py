@@ -201,6 +201,10 @@ def test_estimate_bad_input() -> None:
         ride_estimate(model, "D", 5e-324)
     with pytest.raises(ValueError, match="^band: 0.01 m/s puts the road's band \\(1e-307-1 cycles/m\\) at 1e-309-0.01 Hz"):
         ride_estimate(model, "D", 0.01, band=(1e-307, 1.0))
+    with pytest.raises(ValueError, match="^speed: 1e\\+300 m/s puts the road's band .* above the 1.035e\\+152 Hz at which"):
+        ride_estimate(model, "D", 1e300)  # it named the frequencies, which the user did not give
+    with pytest.raises(ValueError, match="^band: 3 m/s puts the road's band \\(0.011-1e\\+300 cycles/m\\)"):
+        ride_estimate(model, "D", 3.0, band=(0.011, 1e300))
     with pytest.raises(ValueError, match="^speed: 4.94066e-324 m/s is below the normal float64 range$"):
         tf.response_psd(model, "D", 5e-324, [1.0])
     # contacts 1e7 m apart (a wheelbase in mm for m) ripple every 3e-7 Hz: refused before any work

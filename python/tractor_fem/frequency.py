@@ -362,6 +362,12 @@ def _highest_frequency(model: SuspensionModel, fb: FloatArray) -> float:
     return w_max * (1.0 - 8.0 * float(np.finfo(np.float64).eps)) / (2.0 * math.pi)
 
 
+def highest_frequency(model: SuspensionModel, inputs: Any = "ground") -> float:
+    """The highest frequency (Hz) at which :func:`frequency_response` can form the response of
+    ``model`` to ``inputs`` in float64 (beyond it, it refuses the frequency)."""
+    return _highest_frequency(model, _inputs(model, inputs)[1])
+
+
 def _too_high(f: float, detail: str) -> ValueError:
     return ValueError(f"frequencies: {f:.6g} Hz is too high: {detail}")
 

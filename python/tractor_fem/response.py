@@ -867,6 +867,14 @@ def _matrix_of(name: str, value: Any, d: int) -> _Array:
     return out
 
 
+def _is_matrix(value: Any) -> bool:
+    """Whether ``value`` reads as a 2-D array (a ragged or odd object does not)."""
+    try:
+        return bool(np.ndim(value) == 2)
+    except (TypeError, ValueError):
+        return False
+
+
 def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _Array, _Array, list[Any], list[str], float]:
     """``(R, G_k, G_b, inputs, names, scale)`` of a ``ground=`` argument: the load is ``G_k z + G_b z'``;
     ``scale`` the rounding scale of the ground maps for :meth:`SuspensionModel.contacts` (the largest
@@ -877,6 +885,11 @@ def _ground_form(model: SuspensionModel, ground: Any) -> tuple[_Array | None, _A
     contacts need when the damping is not proportional to the stiffness, so that no one ``R``
     gives both), with ``R = K^-1 G_k`` the static influence (None for a singular ``K``)."""
     d = model.n_dof
+    if isinstance(ground, tuple) and len(ground) > 3 and _is_matrix(ground[0]):
+        raise TypeError(
+            "ground: a tuple is (influence_matrix, inputs) or (ground_stiffness, ground_damping, inputs), "
+            f"got {len(ground)} items"
+        )
     if isinstance(ground, GroundInput) or not isinstance(ground, tuple) or len(ground) not in (2, 3):
         ones = np.ones((d, 1))
         return ones, model.stiffness @ ones, model.damping @ ones, [ground], ["ground"], 1.0

@@ -73,7 +73,7 @@ from .errors import (
     caller_stacklevel,
     warn_at_caller,
 )
-from .frequency import response_psd, track_transfer
+from .frequency import highest_frequency, response_psd, track_transfer
 from .galerkin import input_kinks
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
@@ -559,6 +559,13 @@ def ride_estimate(
         raise ValueError(
             f"{blamed}: {v:g} m/s puts the road's band ({lo_hi[0]:g}-{lo_hi[1]:g} cycles/m) at {f_lo:g}-{f_hi:g} Hz, "
             "below the normal float64 range"
+        )
+    f_max = highest_frequency(model, inputs)
+    if f_hi > f_max:
+        blamed = "band" if band is not None and lo_hi[1] > ISO8608_BAND[1] else "speed"
+        raise ValueError(
+            f"{blamed}: {v:g} m/s puts the road's band ({lo_hi[0]:g}-{lo_hi[1]:g} cycles/m) at {f_lo:g}-{f_hi:g} Hz, "
+            f"above the {f_max:.4g} Hz at which this model's response can be formed in float64"
         )
     resonances = _resonances(model, decoupling)  # of the system solved: the warning's
     poles = resonances if decoupling is None else [complex(p) for p in _poles(model)] + resonances
