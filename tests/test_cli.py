@@ -553,6 +553,24 @@ def test_ride_reports_a_road_measured_at_uneven_spacing(tmp_path):
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == RIDE_FILES
 
 
+@pytest.mark.parametrize(
+    "rows", [np.column_stack([np.linspace(0.0, 100.0, 1001), np.zeros(1001)]), np.array([[0.0, 0.0], [100.0, 0.5]])]
+)
+def test_ride_reports_a_level_profile_and_one_of_two_samples(tmp_path, rows):
+    # A level test track stopped with "zero-size array to reduction operation minimum" (its PSD
+    # is 0 on log axes), and two samples with an IndexError traceback (no PSD at all).
+    np.savetxt(tmp_path / "track.csv", rows, delimiter=",")
+    cfg = tmp_path / "day.toml"
+    cfg.write_text(
+        '[model]\npreset = "paper"\n[road]\nprofile = "track.csv"\nspeed = 3.0\n[ride]\nduration = 4.0\nwarmup = 1.0\n'
+    )
+    res = run("ride", str(cfg), "--out", str(tmp_path / "out"))
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == RIDE_FILES
+    shown = [line for line in res.stderr.splitlines() if "CoarseProfileWarning" not in line]
+    assert shown == [], res.stderr  # no plotting or SciPy warnings either
+
+
 def test_ride_names_a_bad_cell_of_its_profile_by_the_files_line(tmp_path, capsys):
     # `tractor-fem ride` gave the reader's own wording ("path: ...", numpy's data row counted from
     # 0 after the header); `run` gives the file's line, and so does `ride` now.

@@ -165,6 +165,25 @@ def test_the_largest_values_over_a_short_exposure_grow_with_it_from_the_rms() ->
     assert np.all(peaks >= rms) and np.all(np.diff(peaks) >= 0.0) and peaks[-1] < 4.0 * rms
 
 
+def test_a_bump_crossed_during_the_warm_up_is_said_to_be_in_no_metric() -> None:
+    # the default warm-up of 738.5 s passed a bump crossed at 3.3 s without a word: VDV 7.3e-4
+    # against the 0.159 m/s^1.75 of the bump measured from the start
+    import warnings
+
+    model = tf.add_seat(tf.SuspensionModel.paper(), 1)
+    road = Road.bump(10.0, 0.5, 0.05, speed=3.0)
+    with pytest.warns(
+        tf.ExcitationWarning,
+        match=r"^road: the contact crosses the bump at 10 to 10.5 m during the warm-up \(it leaves it at t = 3.5 s, the measurement starts at t = 738.541 s\)",
+    ):
+        ride_day(model, road, 5.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", tf.ExcitationWarning)
+        measured = ride_day(model, road, 5.0, warmup=0.0)  # from the start: measured, and quiet
+        ride_day(model, Road.bump(10.0, 0.5, 0.05, speed=3.0), 5.0, warmup=3.4)  # crossed in part: measured in part
+    assert measured.metrics.vdv > 0.1
+
+
 def test_estimate_bad_input() -> None:
     model = tf.SuspensionModel.paper()
     with pytest.raises(ValueError, match="^exposure_time: must be > 0"):
@@ -351,6 +370,14 @@ SEATED = add_seat(tf.SuspensionModel.paper(), 1)
 
 def _periodic(road_class: str, speed: float, period: float, seed: int) -> PeriodicGround:
     return PeriodicGround.of(Road.iso8608(road_class, speed=speed, length=speed * period, seed=seed))
+
+
+def test_a_period_longer_than_its_base_road_is_refused_by_name() -> None:
+    # accepted, then a mid-day failure naming t or ground, after chunks were solved
+    road = Road.iso8608("D", speed=3.0, length=100.0, seed=1)
+    with pytest.raises(ValueError, match=r"^period: the base road covers t = 0 to 33.3333 s; one period of 50 s from t0 = 0 s"):
+        PeriodicGround(road, 50.0)
+    PeriodicGround(road, 100.0 / 3.0)  # one period exactly: accepted
 
 
 def test_periodic_ground_repeats_the_profile() -> None:
@@ -839,8 +866,23 @@ def test_day_bad_input() -> None:
     ground = _periodic("D", 3.0, 100.0, 5)
     with pytest.raises(ValueError, match="^elements_per_second: 150 Hz is at or below twice"):
         ride_day(SEATED, ground, 10.0, elements_per_second=150.0)
-    with pytest.raises(ValueError, match=r"^elements_per_second: 400 elements/s .* deviate by"):
+    with pytest.raises(ValueError, match=r"^elements_per_second: 400 elements/s .* deviate by .*; use about 825.9 or more$"):
         ride_day(SEATED, ground, 10.0, elements_per_second=400.0)
+    # a rate so fine that the filter's poles sit within rounding of z = 1: it advised a finer one
+    # still (9.073e9 for 1e9), where the error is 330
+    with pytest.raises(
+        ValueError, match=r"^elements_per_second: 1e\+09 elements/s .* deviate by 412 % .*; use about 1e\+07 or fewer$"
+    ):
+        ride_day(SEATED, ground, 10.0, elements_per_second=1e9)
+    assert tf.comfort.digital_error("Wk", 1e7) <= 0.025 < tf.comfort.digital_error("Wk", 1e9)
+    # threads= was checked inside the first chunk, after the day's warnings about its road
+    import warnings
+
+    short = PeriodicGround.of(Road.iso8608("D", speed=3.0, length=600.0, seed=1))  # a ShortRoadWarning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ValueError, match=r"^threads: must be >= 1, got 0$"):
+            ride_day(SEATED, short, 10.0, warmup=1.0, threads=0)
     # A 574 Hz seat mode on 1 ms elements (omega h = 3.6 > sqrt(12)): before, the march ran away
     # and the report said a_w = 5.4e82 m/s^2, "above the limit value".
     stiff = add_seat(tf.SuspensionModel.paper(), 1, SeatParameters.typical(natural_frequency=500.0))

@@ -733,6 +733,22 @@ def test_a_sine_pothole_refuses_an_edge():
         Road.pothole(0.0, 1.0, 0.1, speed=1.0, shape="sine", edge=0.3)
 
 
+def test_an_event_that_float64_cannot_place_or_whose_slope_it_cannot_hold_is_refused_by_name():
+    # accepted before, then a non-finite ground.velocity inside the solve with RuntimeWarnings, or
+    # (a bump of 1e-200 m at 1 m: no length in float64) a "solution" with max |a| = 3.7e196 m/s^2
+    for make, text in [
+        (lambda: Road.bump(1.0, 1e-200, 0.05, speed=1.0), r"^length: 1e-200 m is below the resolution of float64 at at = 1 m$"),
+        (lambda: Road.step(1.0, 0.05, rise=1e-310, speed=1.0), r"^rise: 1e-310 m is below the resolution"),
+        (lambda: Road.ramp(1.0, 1e-310, 0.05, speed=1.0), r"^length: 1e-310 m is below the resolution"),
+        (lambda: Road.pothole(1.0, 0.5, 0.05, shape="rectangular", edge=1e-310, speed=1.0), r"^edge: 1e-310 m is below"),
+        (lambda: Road.bump(1.0, 0.5, 1e308, speed=1.0), r"^height: 1e\+308 m over 0.5 m rises with a slope beyond float64$"),
+        (lambda: Road.bump(0.0, 1e-310, 0.05, speed=1.0), r"^height: 0.05 m over 1e-310 m rises with a slope beyond float64$"),
+    ]:
+        with pytest.raises(ValueError, match=text):
+            make()
+    Road.bump(1e6, 1e-6, 0.05, speed=1.0)  # short, and still placed: accepted
+
+
 def test_lines_of_a_generated_road_are_its_band_powers_as_driven():
     # generate_iso8608 puts P_k = int G_d dn over [n_k - dn/2, n_k + dn/2] (cut to the band) on the
     # line n_k = k / L; the linear interpolation between samples passes it with sinc^2(n dx) in

@@ -366,6 +366,26 @@ def digital_error(w: Weighting | str, fs: float, *, sos: FloatArray | None = Non
     return float(np.max(np.abs(np.abs(hd) / np.abs(ha) - 1.0)))
 
 
+def digital_rate_advice(w: Weighting | str, fs: float, rtol: float) -> str:
+    """What to do about a rate ``fs`` (Hz) whose digital weighting deviates by more than
+    ``rtol`` (:func:`digital_error`): a coarse rate errs by the bilinear warping, ``~ (f2 /
+    fs)^2``, so a finer one helps; a very fine one puts the filter's poles within rounding of
+    ``z = 1`` (the error grows with ``fs``: 0.39 for Wk at 1e8 Hz), so a coarser one does."""
+    ww = as_weighting("w", w)
+    err = digital_error(ww, fs)
+    if digital_error(ww, 2.0 * fs) < err:  # coarse: the error falls as fs^-2
+        return f"use about {fs * math.sqrt(err / rtol):.4g} or more"
+    coarser = fs
+    while coarser > 4.0 * ww.f2:
+        coarser /= 10.0
+        if coarser > 2.0 * ww.f2 and digital_error(ww, coarser) <= 0.5 * rtol:
+            return (
+                f"the rate is so fine that the filter's poles lie within rounding of z = 1 (its error grows with the "
+                f"rate); use about {coarser:.4g} or fewer"
+            )
+    return "no rate of this weighting's digital filter meets it; loosen the tolerance"
+
+
 def digital_at_step(w: Weighting, dt: float, rtol: float = DEFAULT_DIGITAL_RTOL) -> DigitalWeighting:
     """``w.digital(1 / dt)``, its refusal of a too coarse rate and its warning of a coarse one
     naming ``dt`` (the argument the caller gave), not the design's ``fs``."""

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .frequency import FrequencyResponse
-from .road import ISO8608_CLASSES, N0, Road, iso8608_psd, profile_psd
+from .road import ISO8608_BAND, ISO8608_CLASSES, N0, Road, iso8608_psd, profile_psd
 
 __all__ = ["plot_road_psd", "plot_transmissibility"]
 
@@ -92,7 +92,12 @@ def plot_road_psd(
     road, its target ``G_d(n)``. ``road_class`` names the class to draw for a measured profile."""
     if not isinstance(road, Road):
         raise TypeError(f"road: expected a Road, got {type(road).__name__}")
-    n, g = profile_psd(road, segment_length=segment_length)
+    try:
+        n, g = profile_psd(road, segment_length=segment_length)
+    except ValueError as exc:  # a profile of too few samples: the classes alone, and why
+        if "at least 16" not in str(exc):
+            raise
+        n, g = np.zeros(0), np.zeros(0)
     keep = n > 0
     n, g = n[keep], g[keep]
     target = None
@@ -107,7 +112,8 @@ def plot_road_psd(
         letter, waviness = road_class, 2.0
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 5.0), constrained_layout=True)
-    grid = np.geomspace(float(n[0]), float(n[-1]), 200)
+    # a profile too short for two positive frequencies is drawn against ISO 8608's band
+    grid = np.geomspace(float(n[0]), float(n[-1]), 200) if n.size >= 2 else np.geomspace(*ISO8608_BAND, 200)
     shape = (grid / N0) ** (-waviness)
     for name, (lo, _, _hi) in ISO8608_CLASSES.items():
         if lo > 0:
@@ -120,15 +126,24 @@ def plot_road_psd(
         ax.plot(
             grid, iso8608_psd(grid, letter, waviness), color="tab:orange", lw=1.0, ls="--", label=f"class {letter.upper()} mean"
         )
-    ax.loglog(n, g, lw=1.0, color="tab:blue", label="profile (Welch)")
+    positive = g[g > 0]
+    if positive.size:
+        ax.loglog(n[g > 0], positive, lw=1.0, color="tab:blue", label="profile (Welch)")
+        low, high = max(float(np.min(positive)), ISO8608_CLASSES["A"][1] * float(shape[-1])), float(np.max(positive))
+    else:  # a level profile, or one too short for a PSD: the classes alone, and why
+        why = "a level profile: its PSD is 0" if n.size else "the profile has too few samples for a PSD"
+        ax.text(0.5, 0.5, why, transform=ax.transAxes, ha="center", color="tab:blue")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        low, high = ISO8608_CLASSES["A"][1] * float(shape[-1]), ISO8608_CLASSES["H"][1] * float(shape[0])
     if target is not None:
         inside = target > 0
         ax.loglog(n[inside], target[inside], lw=1.2, color="k", ls=":", label="target G_d(n)")
-    positive = g[g > 0]
-    ax.set_ylim(max(float(np.min(positive)), ISO8608_CLASSES["A"][1] * float(shape[-1])) / 10.0, float(np.max(positive)) * 10.0)
+    ax.set_ylim(low / 10.0, high * 10.0)
     ax.set_xlabel("spatial frequency n (cycles/m)")
     ax.set_ylabel("displacement PSD G_d (m^3)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="lower left", fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="lower left", fontsize=8)
     fig.suptitle(title or "Road profile PSD (ISO 8608)")
     return _save(fig, plt, path)

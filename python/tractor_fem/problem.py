@@ -142,6 +142,12 @@ def _threads(value: object, notes: list[str]) -> int | None:
     return n
 
 
+def check_threads(value: object) -> None:
+    """Refuse a ``threads=`` that a solve would refuse, for callers that check their arguments
+    before any work (its cap to the available cores is the solve's note)."""
+    _threads(value, [])
+
+
 def resolve_options(options: SolverOptions | None, overrides: Mapping[str, object]) -> SolverOptions:
     """``options`` (default :class:`SolverOptions`) with the keyword ``overrides`` applied; an
     unknown keyword is a TypeError naming it."""

@@ -62,6 +62,7 @@ from .comfort import (
     check_exposure_time,
     daily_exposure,
     digital_error,
+    digital_rate_advice,
     directive_factor,
 )
 from .diagnostics import PHASE_DRIFT, TARGET_ERROR, coupled_mode_labels, phase_drift, unstable_mode
@@ -77,6 +78,7 @@ from .frequency import highest_frequency, response_psd, track_transfer
 from .galerkin import input_kinks
 from .modal import check_rates, modal_analysis, state_matrix
 from .model import SuspensionModel
+from .problem import check_threads
 from .response import decoupling_check
 from .road import (
     ISO8608_BAND,
@@ -916,6 +918,14 @@ class PeriodicGround:
         as_ground_input("base", self.base)
         object.__setattr__(self, "period", as_float("period", self.period, positive=True))
         object.__setattr__(self, "t0", as_float("t0", self.t0))
+        if isinstance(self.base, Road):  # one period from t0 must be on the base road
+            enter, leave = self.base.time_covered
+            end = self.t0 + self.period
+            if self.t0 < enter or end > leave * (1.0 + 1e-12) + 1e-12:
+                raise ValueError(
+                    f"period: the base road covers t = {enter:.6g} to {leave:.6g} s; one period of {self.period:g} s "
+                    f"from t0 = {self.t0:g} s runs from {self.t0:.6g} to {end:.6g} s"
+                )
 
     @classmethod
     def of(cls, road: Road) -> PeriodicGround:
@@ -1100,13 +1110,21 @@ class _Welch:
 
 
 def _judge_day(
-    model: SuspensionModel, decoupling: str, span: float, rate: float, order: int, histories: bool, inputs: Sequence[Any]
+    model: SuspensionModel,
+    decoupling: str,
+    span: float,
+    measured_from: float,
+    rate: float,
+    order: int,
+    histories: bool,
+    inputs: Sequence[Any],
 ) -> None:
     """The warnings of a day's solve whose verdict depends on the horizon, judged for the whole
     day of ``span`` s on ``rate`` elements per second: the chunks are solved as pieces of the day
     (:func:`~tractor_fem._pieces.pieces`), whose own checks would judge each chunk's horizon, an
     artefact of ``chunk_seconds``. They are: a modal decoupling's departure over the day; whether
-    each contact meets the bumps of its road within the day; and with ``histories``, whether the
+    each contact meets the bumps of its road within the day, and after the warm-up (from
+    ``measured_from`` s: an event crossed before is in no metric); and with ``histories``, whether the
     elements carry the road's periodic content at the day's highest speed (the metrics' own
     accuracy is the digital weighting's, judged by ``rtol``), and the mesh's
     predicted error of the motion, from the phase error it accumulates over the day
@@ -1120,7 +1138,7 @@ def _judge_day(
     for j, g in enumerate(inputs):
         name = "road" if len(inputs) == 1 else f"road at contact {j}"
         if isinstance(g, Road):
-            g.check_reach((0.0, span), name, stacklevel=caller_stacklevel())
+            g.check_reach((0.0, span), name, measured_from=measured_from, stacklevel=caller_stacklevel())
         road = g.base if isinstance(g, PeriodicGround) else g  # a periodic road's content is its road's
         if histories and isinstance(road, Road):  # the metrics: the weighting's digital error
             for what, f, error, need in road.content_errors((0.0, span), 1.0 / rate, order):
@@ -1285,6 +1303,7 @@ def ride_day(
     t_meas = ride_time("duration", duration, positive=True)
     tau = as_float("tau", tau, positive=True)
     fs = as_float("elements_per_second", elements_per_second, positive=True)
+    check_threads(threads)  # before any warning about a day that would not be run
     dt = 1.0 / fs
     if t_meas < tau:
         raise ValueError(f"duration: the horizon {t_meas:g} s is shorter than the running r.m.s. integration time {tau:g} s")
@@ -1295,10 +1314,10 @@ def ride_day(
         raise ValueError(f"elements_per_second: {fs:g} Hz is at or below twice the upper band limit f2 = {w.f2:g} Hz of {w.name}")
     err = digital_error(w, fs)
     if err > rtol:
-        need = fs * math.sqrt(err / rtol)
         raise ValueError(
             f"elements_per_second: {fs:g} elements/s ({fs / w.f2:.3g} samples per cycle at f2 = {w.f2:g} Hz) makes the digital "
-            f"{w.name} deviate by {100 * err:.3g} % from the analog weighting (rtol {100 * rtol:g} %); use about {need:.4g} or more"  # noqa: E501
+            f"{w.name} deviate by {100 * err:.3g} % from the analog weighting (rtol {100 * rtol:g} %); "
+            + digital_rate_advice(w, fs, rtol)
         )
     chunk = as_float("chunk_seconds", chunk_seconds, positive=True)
     sigma = _slowest_decay_rate(model, decoupling)
@@ -1359,7 +1378,7 @@ def ride_day(
         # (_road_estimate, private: the estimate of the road that the caller formed and whose
         # warnings it gave, the report's; the check would form the same one again, 90 ms)
         _check_periodic_road(model, road, c, fl, w, influence, offsets, wheelbase, suspension, decoupling, tau)
-    _judge_day(model, decoupling, n_total * dt, fs, degree, bool(keep_histories), inputs)
+    _judge_day(model, decoupling, n_total * dt, n_warm * dt, fs, degree, bool(keep_histories), inputs)
     forced = _forced_response()
     tt0 = np.zeros(1)
     x0 = rmat @ np.array([float(g.displacement(tt0)[0]) for g in inputs])

@@ -36,7 +36,15 @@ from typing import Any
 import numpy as np
 
 from ._atomic import StagedOutputs, probe_folder
-from .comfort import DIRECTIVE_FACTORS, MAX_EXPOSURE_TIME, ExposureLimits, digital_error, weighting, weighting_names
+from .comfort import (
+    DIRECTIVE_FACTORS,
+    MAX_EXPOSURE_TIME,
+    ExposureLimits,
+    digital_error,
+    digital_rate_advice,
+    weighting,
+    weighting_names,
+)
 from .config import ConfigReader, profile_message, read_toml
 from .errors import ConfigError, ExcitationWarning, ShortRoadWarning
 from .frequency import frequency_response
@@ -241,7 +249,8 @@ def load_ride_config(path: str | Path) -> RideConfig:
     if err > 0.05:
         raise r.fail(
             "ride.elements_per_second",
-            f"{fs:g} elements/s makes the digital {wname} deviate by {100 * err:.3g} % from the analog weighting (limit 5 %)",
+            f"{fs:g} elements/s makes the digital {wname} deviate by {100 * err:.3g} % from the analog weighting (limit 5 %); "
+            + digital_rate_advice(w, fs, 0.05),
         )
     chunk = r.number(dt.get("chunk_seconds", 60.0), "ride.chunk_seconds", positive=True)
     decoupling = r.choice(dt.get("decoupling", "coupled"), "ride.decoupling", ("coupled", "rayleigh", "diagonal"))
@@ -352,11 +361,14 @@ def plot_weighted_spectrum(day: RideDay, estimate: RideEstimate | None, path: st
     estimate of the day and, for a random road, the frequency-domain ``|W|^2 |H_a|^2 S_z``."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 4))
-    keep = day.spectrum_f > 0
+    keep = (day.spectrum_f > 0) & (day.spectrum > 0)  # a level road's spectrum is 0: nothing on log axes
+    ax.set_xscale("log")
+    ax.set_yscale("log")
     if np.any(keep):
         ax.loglog(day.spectrum_f[keep], day.spectrum[keep], lw=0.8, label="time domain (Welch)")
-    if estimate is not None:
-        ax.loglog(estimate.frequency, estimate.weighted_psd, lw=1.2, label="frequency domain")
+    if estimate is not None and np.any(estimate.weighted_psd > 0):
+        shown = estimate.weighted_psd > 0
+        ax.loglog(estimate.frequency[shown], estimate.weighted_psd[shown], lw=1.2, label="frequency domain")
     tops = [float(np.max(day.spectrum))] if day.spectrum.size else []
     if estimate is not None and estimate.weighted_psd.size:
         tops.append(float(np.max(estimate.weighted_psd)))
@@ -365,7 +377,10 @@ def plot_weighted_spectrum(day: RideDay, estimate: RideEstimate | None, path: st
     ax.set_xlabel("f (Hz)")
     ax.set_ylabel("weighted PSD ((m/s²)²/Hz)")
     ax.set_xlim(0.05, 100.0)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "the weighted acceleration is 0", transform=ax.transAxes, ha="center")
     ax.grid(alpha=0.3, which="both")
     return _save(fig, plt, path)
 

@@ -616,6 +616,8 @@ def profile_psd(profile: SampledProfile | Road, *, segment_length: float | None 
     if not isinstance(prof, SampledProfile):
         raise ValueError("profile: a Welch PSD needs a sampled profile (generated or measured)")
     n_samples = prof.distance.size - 1
+    if n_samples < 16:
+        raise ValueError(f"profile: a Welch PSD needs at least 16 sample spacings, got {n_samples}")
     if prof._uniform:
         dx, heights = prof._dx, prof.heights
     else:
@@ -677,6 +679,18 @@ class _Event(Profile):
         values = (as_float("at", self.at), as_float(self._SPAN, self._span, positive=True), as_float("height", self.height_m))
         for name, value in zip(("at", self._SPAN, "height_m"), values, strict=True):
             object.__setattr__(self, name, value)
+        self._check_stretch(self._SPAN, self._span)
+
+    def _check_stretch(self, name: str, length: float) -> None:
+        """Refuse a stretch of ``length`` m (the argument ``name``) that float64 cannot place
+        after ``at`` (``at + length == at``: an event of no length), or over which the height
+        rises with a slope beyond float64."""
+        if self.at + length == self.at:
+            raise ValueError(f"{name}: {length:g} m is below the resolution of float64 at at = {self.at:g} m")
+        with np.errstate(over="ignore"):
+            steep = not math.isfinite(4.0 * abs(self.height_m) / length)
+        if steep:
+            raise ValueError(f"height: {self.height_m:g} m over {length:g} m rises with a slope beyond float64")
 
     @property
     def extent(self) -> tuple[float, float]:
@@ -775,6 +789,7 @@ class Trapezoid(_Event):
         if 2.0 * e > self.length:
             raise ValueError(f"edge: two edges of {e} m do not fit in a {self._kind()} of length {self.length} m")
         object.__setattr__(self, "edge", e)
+        self._check_stretch("edge", e)
 
     def _kind(self) -> str:
         return "pothole" if self.height_m < 0.0 else "bump"
@@ -1365,15 +1380,28 @@ class Road:
             )
         return None
 
-    def check_reach(self, t_span: tuple[float, float], label: str, *, stacklevel: int = 2) -> None:
+    def check_reach(
+        self, t_span: tuple[float, float], label: str, *, measured_from: float | None = None, stacklevel: int = 2
+    ) -> None:
         """The :class:`~tractor_fem.errors.ExcitationWarning` of :meth:`check_mesh` alone, for a
         run over ``t_span`` (s) solved in pieces (:func:`~tractor_fem._pieces.pieces`), whose
         own checks leave it to the caller: each piece's verdict would be its own, not the run's.
+        With ``measured_from`` (s), the start of what the run measures (after a warm-up), also an
+        event that the contact leaves before it: it is solved but in no measured value.
         ``stacklevel`` as ``warnings.warn`` would take it here."""
         t0, t1 = (float(x) for x in t_span)
         p0, p1 = (float(x) for x in self.position(np.array([t0, t1])))
+        base = self.start - self.offset
+        p_measured = None if measured_from is None else float(self.position(np.array([float(measured_from)]))[0])
         for event in (p for p in _flatten(self.profile) if isinstance(p, _Event)):
             unmet = self._unmet(event, label, t0, t1, p0, p1)
+            if unmet is None and p_measured is not None and p_measured >= event.at + event._span:
+                left = self.speed.time_at(event.at + event._span - base)
+                unmet = (
+                    f"{label}: the contact crosses {event._name} during the warm-up (it leaves it at t = {left:.6g} s, "
+                    f"the measurement starts at t = {measured_from:.6g} s): it is in no measured value; give a shorter "
+                    "warmup, or place the event later on the road"
+                )
             if unmet is not None:
                 warnings.warn(unmet, ExcitationWarning, stacklevel=stacklevel)
 
