@@ -337,6 +337,91 @@ def test_coarse_sampling_warns_and_refuses() -> None:
         w.digital(1000.0, rtol=0.01)
 
 
+def test_a_rate_too_fine_for_float64_is_told_to_be_coarser_or_refused() -> None:
+    """Above about 1e7 Hz the poles of the digital Wk lie within rounding of z = 1: its error
+    grows with the rate (0.39 at 1e8 Hz, 1.0 at 3e8 Hz, against 4.6e-3 at 1e7 Hz), so the
+    warning advises a coarser rate (it advised 2.8e8 Hz for 1e8); at 1e20 Hz the response is not
+    even finite, which NaN > rtol hid: the filter was returned without a warning."""
+    w = cf.weighting("Wk")
+    assert cf.digital_error(w, 1e7) < 0.5 * cf.DEFAULT_DIGITAL_RTOL < cf.digital_error(w, 1e8)
+    assert cf.digital_error(w, 3e8) > cf.digital_error(w, 1e8)
+    with pytest.warns(cf.CoarseSamplingWarning, match=r"^fs: 1e\+08 Hz gives .*; use about 1e\+07 or fewer\)$"):
+        w.digital(1e8)
+    for fs in (1e20, 1e300):
+        with pytest.raises(ValueError, match=r"^fs: 1e\+\d+ Hz: the digital Wk's response is not finite .* 1e\+07 or fewer$"):
+            w.digital(fs)
+    with pytest.raises(ValueError, match=r"^dt: 1e-20 s, fs = 1/dt = 1e\+20 Hz: the digital Wk's response is not finite"):
+        cf.ride_metrics(np.sin(np.arange(2000.0)), 1e-20, tau=1e-18)
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda: cf.digital_at_step(cf.weighting("Wk"), 0.0), r"^dt: must be > 0, got 0\.0$"),
+        (lambda: cf.digital_at_step(cf.weighting("Wk"), -1e-3), r"^dt: must be > 0, got -0\.001$"),
+        (lambda: cf.digital_at_step(cf.weighting("Wk"), 1e-320), r"^dt: .* too small for a sampling rate"),
+        (lambda: cf.MetricAccumulator(1e-320, weighting=None), r"^dt: .* too small to count the steps in .* tau = 1 s"),
+        (lambda: cf.running_rms([1.0], 1e-320), r"^dt: .* too small to count the steps"),
+        (lambda: cf.digital_error("Wk", 1000.0, n=0), r"^n: must be >= 2, got 0$"),
+        (lambda: cf.digital_error("Wk", 1000.0, n=2.5), r"^n: expected an integer"),
+        (lambda: cf.vector_sum(-0.5, 0.0, 0.0), r"^a_x: must be >= 0, got -0\.5$"),
+        (lambda: cf.vector_sum(0.5, 0.0, 0.0, k=(1.4, -1.0, 1.0)), r"^k\[1\]: must be >= 0"),
+        (lambda: cf.Weighting("X", 0.4, 100.0, None, None, None, 2.0, None, 3.0, 0.9), r"^q5: the stage of f5 = 2 needs it$"),
+        (lambda: cf.Weighting("X", 0.0, 100.0, None, None, None, None, None, None, None), r"^f1: must be > 0, got 0\.0$"),
+        (lambda: cf.Weighting("X", 100.0, 0.4, None, None, None, None, None, None, None), r"^f1: the band's lower limit 100 Hz"),
+        (lambda: cf.Weighting("X", 0.4, math.nan, None, None, None, None, None, None, None), r"^f2: must be finite, got nan$"),
+        (lambda: cf.Weighting("X", 0.4, 100.0, 12.5, None, None, None, None, None, None), r"^f3: given without f4"),
+        (lambda: cf.Weighting("X", 0.4, 100.0, None, 12.5, -0.6, None, None, None, None), r"^q4: must be > 0"),
+    ],
+)
+def test_bad_rates_counts_values_and_weightings_are_refused_by_name(call, message) -> None:
+    """Each was a bare ZeroDivisionError, OverflowError, AssertionError, NumPy error, or a value
+    taken (a negative a_x in the vector sum, a band with f1 > f2 giving |H(4 Hz)| = 1.6e-5)."""
+    with pytest.raises((ValueError, TypeError), match=message):
+        call()
+
+
+def test_empty_input_filters_to_an_empty_history() -> None:
+    """As MetricAccumulator.update([]) takes an empty chunk (SciPy's sosfilt raised a reshape error)."""
+    dig = cf.weighting("Wk").digital(1000.0)
+    assert dig.apply([]).shape == (0,)
+    stream = dig.stream()
+    assert stream.process(np.zeros(0)).shape == (0,)
+    x = np.sin(np.arange(100.0))
+    np.testing.assert_array_equal(stream.process(x), dig.apply(x))  # the state is still at rest
+
+
+@pytest.mark.parametrize("amplitude", [1e-170, 1e-90, 1e80, 1e150])
+def test_the_metrics_scale_with_the_amplitude_over_all_of_float64(amplitude) -> None:
+    """The metrics are homogeneous of degree 1 in the samples. The sums of a^2 and a^4 are of a
+    over a power of two (exact), so a sine of 1e-90 m/s^2 keeps its VDV (it was 0, and the VDV
+    ratio 0) and one of 1e80 its VDV (it was inf, and the ratio flagged as exceeded); a chunked
+    feed whose scale grows gives the same metrics."""
+    t = np.arange(2000) * 1e-3
+    s = np.sin(2 * np.pi * 3 * t)
+    one = cf.ride_metrics(s, 1e-3, weighting=None)
+    assert one.vdv == pytest.approx((3 / 8 * 2.0) ** 0.25, rel=1e-3)  # the closed form A (3 T / 8)^(1/4)
+    for method in ("linear", "exponential"):
+        ref = cf.ride_metrics(s, 1e-3, weighting=None, running_rms_method=method)
+        got = cf.ride_metrics(amplitude * s, 1e-3, weighting=None, running_rms_method=method)
+        for key in ("a_w", "vdv", "mtvv", "peak"):
+            assert getattr(got, key) == pytest.approx(amplitude * getattr(ref, key), rel=1e-14), key
+        for key in ("crest_factor", "mtvv_ratio", "vdv_ratio"):
+            assert getattr(got, key) == pytest.approx(getattr(ref, key), rel=1e-14), key
+        growing = s * np.geomspace(amplitude * 1e-30, amplitude, s.size)
+        acc = cf.MetricAccumulator(1e-3, weighting=None, running_rms_method=method)
+        for part in np.array_split(growing, 7):
+            acc.update(part)
+        whole = cf.ride_metrics(growing, 1e-3, weighting=None, running_rms_method=method)
+        for key in ("a_w", "vdv", "mtvv"):
+            assert getattr(acc.result(), key) == pytest.approx(getattr(whole, key), rel=1e-14), key
+    tt, rr = cf.running_rms(amplitude * s, 1e-3, tau=0.5)
+    tt1, rr1 = cf.running_rms(s, 1e-3, tau=0.5)
+    np.testing.assert_array_equal(tt, tt1)
+    np.testing.assert_allclose(rr, amplitude * rr1, rtol=1e-14)
+    assert cf.vector_sum(amplitude, amplitude, 0.0) == pytest.approx(math.sqrt(2 * 1.96) * amplitude, rel=1e-15)
+
+
 # ---------------------------------------------------------------------------------------------
 # metrics
 # ---------------------------------------------------------------------------------------------

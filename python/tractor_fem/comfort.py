@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from ._validation import as_float, as_real_array, as_vector
+from ._validation import as_count, as_float, as_real_array, as_vector
 from .errors import TractorFemWarning, warn_at_caller
 
 __all__ = [
@@ -117,6 +117,27 @@ class Weighting:
     q6: float | None
     gain: float = 1.0
     description: str = ""
+
+    def __post_init__(self) -> None:
+        """Checks a weighting made by hand (each field named): frequencies and Q factors finite
+        and > 0, the band ``f1 < f2``, and each optional stage given whole."""
+        if not isinstance(self.name, str):
+            raise TypeError(f"name: expected a str, got {type(self.name).__name__}")
+        for key in ("f1", "f2", "gain"):
+            object.__setattr__(self, key, as_float(key, getattr(self, key), positive=True))
+        if not self.f1 < self.f2:
+            raise ValueError(f"f1: the band's lower limit {self.f1:g} Hz must lie below f2 = {self.f2:g} Hz")
+        stages = (("f4", ("q4",), ("f3",)), ("f5", ("q5", "f6", "q6"), ()))
+        for key, needed, optional in stages:
+            given = getattr(self, key) is not None
+            for part in (key, *needed, *optional):
+                value = getattr(self, part)
+                if value is not None:
+                    if not given:
+                        raise ValueError(f"{part}: given without {key}, the stage it belongs to")
+                    object.__setattr__(self, part, as_float(part, value, positive=True))
+                elif given and part != key and part not in optional:
+                    raise ValueError(f"{part}: the stage of {key} = {getattr(self, key):g} needs it")
 
     def _stages(self) -> list[tuple[ComplexArray, ComplexArray, float, float]]:
         """The analog stages as (zeros, poles, gain, characteristic frequency in Hz), s in rad/s."""
@@ -309,15 +330,24 @@ class DigitalWeighting:
         rtol = as_float("rtol", rtol, positive=True)
         if fs <= 2.0 * w.f2:
             raise ValueError(f"{rate} is at or below twice the upper band limit f2 = {w.f2:g} Hz of {w.name}")
-        sos = _design_sos(w, fs)
-        err = digital_error(w, fs, sos=sos)
+        with np.errstate(all="ignore"):
+            sos = _design_sos(w, fs)
+            err = digital_error(w, fs, sos=sos) if bool(np.all(np.isfinite(sos))) else math.inf
+        if not math.isfinite(err):
+            # the poles within rounding of z = 1: the filter's response is not even finite
+            advice = digital_rate_advice(w, fs, rtol)
+            raise ValueError(f"{rate}: the digital {w.name}'s response is not finite in float64 at this rate; {advice}")
         if err > rtol:
             n_have = fs / w.f2
-            n_need = n_have * math.sqrt(err / rtol)  # the error falls as 1 / N^2
+            if _finer_helps(w, fs, err):
+                n_need = n_have * math.sqrt(err / rtol)  # the error falls as 1 / N^2
+                advice = f"rtol {100 * rtol:g} % needs about {n_need:.3g} samples per cycle, fs >= {n_need * w.f2:.4g} Hz"
+            else:
+                advice = f"rtol {100 * rtol:g} %: {digital_rate_advice(w, fs, rtol)}"
             warn_at_caller(
                 f"{rate} gives {n_have:.3g} samples per cycle at f2 = {w.f2:g} Hz; the digital {w.name} deviates "
                 f"from the analog weighting by up to {100 * err:.3g} % over [{w.band[0]:g}, {w.band[1]:g}] Hz "
-                f"(rtol {100 * rtol:g} % needs about {n_need:.3g} samples per cycle, fs >= {n_need * w.f2:.4g} Hz)",
+                f"({advice})",
                 CoarseSamplingWarning,
             )
         sos.setflags(write=False)
@@ -332,6 +362,8 @@ class DigitalWeighting:
     def apply(self, x: Any) -> FloatArray:
         """The weighted history of the samples ``x`` (starting from rest)."""
         arr = as_vector("x", x)
+        if arr.size == 0:
+            return np.zeros(0)
         return np.asarray(_signal().sosfilt(np.array(self.sos), arr), dtype=np.float64)  # sosfilt needs a writable sos
 
     def stream(self) -> WeightingFilter:
@@ -356,6 +388,7 @@ def digital_error(w: Weighting | str, fs: float, *, sos: FloatArray | None = Non
     weighting at ``fs`` (Hz) from the analog one over [f1/2, f2], on ``n`` log-spaced frequencies."""
     ww = as_weighting("w", w)
     fs = as_float("fs", fs, positive=True)
+    n = as_count("n", n, minimum=2)
     if sos is None:
         if fs <= 2.0 * ww.f2:
             raise ValueError(f"fs: {fs:g} Hz is at or below twice f2 = {ww.f2:g} Hz of {ww.name}")
@@ -372,24 +405,44 @@ def digital_rate_advice(w: Weighting | str, fs: float, rtol: float) -> str:
     fs)^2``, so a finer one helps; a very fine one puts the filter's poles within rounding of
     ``z = 1`` (the error grows with ``fs``: 0.39 for Wk at 1e8 Hz), so a coarser one does."""
     ww = as_weighting("w", w)
-    err = digital_error(ww, fs)
-    if digital_error(ww, 2.0 * fs) < err:  # coarse: the error falls as fs^-2
-        return f"use about {fs * math.sqrt(err / rtol):.4g} or more"
-    coarser = fs
-    while coarser > 4.0 * ww.f2:
-        coarser /= 10.0
-        if coarser > 2.0 * ww.f2 and digital_error(ww, coarser) <= 0.5 * rtol:
-            return (
-                f"the rate is so fine that the filter's poles lie within rounding of z = 1 (its error grows with the "
-                f"rate); use about {coarser:.4g} or fewer"
-            )
+    with np.errstate(all="ignore"):
+        err = _error_or_inf(ww, fs)
+        if math.isfinite(err) and _finer_helps(ww, fs, err):
+            return f"use about {fs * math.sqrt(err / rtol):.4g} or more"
+        coarser = fs
+        while coarser > 4.0 * ww.f2:
+            coarser /= 10.0
+            if coarser > 2.0 * ww.f2 and _error_or_inf(ww, coarser) <= 0.5 * rtol:
+                return (
+                    f"the rate is so fine that the filter's poles lie within rounding of z = 1 (its error grows with "
+                    f"the rate); use about {coarser:.4g} or fewer"
+                )
     return "no rate of this weighting's digital filter meets it; loosen the tolerance"
+
+
+def _error_or_inf(w: Weighting, fs: float) -> float:
+    """:func:`digital_error` at ``fs``, infinite where the filter or its error is not finite."""
+    sos = _design_sos(w, fs)
+    if not bool(np.all(np.isfinite(sos))):
+        return math.inf
+    err = digital_error(w, fs, sos=sos)
+    return err if math.isfinite(err) else math.inf
+
+
+def _finer_helps(w: Weighting, fs: float, err: float) -> bool:
+    """Whether ``fs`` is coarse (the error ``err`` falls with a finer rate, as the bilinear
+    warping's ``(f2 / fs)^2``), not so fine that rounding near ``z = 1`` makes the error."""
+    with np.errstate(all="ignore"):
+        return _error_or_inf(w, 2.0 * fs) < err
 
 
 def digital_at_step(w: Weighting, dt: float, rtol: float = DEFAULT_DIGITAL_RTOL) -> DigitalWeighting:
     """``w.digital(1 / dt)``, its refusal of a too coarse rate and its warning of a coarse one
     naming ``dt`` (the argument the caller gave), not the design's ``fs``."""
+    dt = as_float("dt", dt, positive=True)
     fs = 1.0 / dt
+    if not math.isfinite(fs):
+        raise ValueError(f"dt: {dt:g} s is too small for a sampling rate 1/dt in float64")
     return DigitalWeighting._design(w, fs, rtol, f"dt: {dt:g} s, fs = 1/dt = {fs:g} Hz")
 
 
@@ -405,6 +458,8 @@ class WeightingFilter:
     def process(self, chunk: Any) -> FloatArray:
         """The weighted samples of the next ``chunk``."""
         x = as_vector("chunk", chunk)
+        if x.size == 0:
+            return np.zeros(0)
         y, self._zi = _signal().sosfilt(self._sos, x, zi=self._zi)
         return np.asarray(y, dtype=np.float64)
 
@@ -475,13 +530,13 @@ def comfort_reactions(a_w: float) -> tuple[str, ...]:
 def vector_sum(a_x: float, a_y: float, a_z: float, *, k: tuple[float, float, float] = (1.4, 1.4, 1.0)) -> float:
     """The vibration total value ``sqrt((k_x a_x)^2 + (k_y a_y)^2 + (k_z a_z)^2)`` of ISO 2631-1
     Eq. (10) (m/s^2); the default k are those for health on a seat (7.2.2)."""
-    vals = [as_float(n, v) for n, v in (("a_x", a_x), ("a_y", a_y), ("a_z", a_z))]
+    vals = [as_float(n, v, nonnegative=True) for n, v in (("a_x", a_x), ("a_y", a_y), ("a_z", a_z))]
     try:
         kx, ky, kz = k
     except (TypeError, ValueError):
         raise TypeError(f"k: expected three factors, got {k!r}") from None
-    ks = [as_float(f"k[{i}]", v) for i, v in enumerate((kx, ky, kz))]
-    return float(math.sqrt(sum((kk * v) ** 2 for kk, v in zip(ks, vals, strict=False))))
+    ks = [as_float(f"k[{i}]", v, nonnegative=True) for i, v in enumerate((kx, ky, kz))]
+    return _root_sum_powers([kk * v for kk, v in zip(ks, vals, strict=True)], 2)
 
 
 @dataclass(frozen=True)
@@ -541,6 +596,21 @@ class _Kahan:
         self.s = t
 
 
+def _window_steps(tau: float, dt: float) -> int:
+    """``n_tau = round(tau / dt)``, at least 1: the samples of the linear running r.m.s.'s
+    window; a ``dt`` so small that float64 cannot count them is refused by name."""
+    ratio = tau / dt
+    if not ratio < 2.0**53:
+        raise ValueError(f"dt: {dt:g} s is too small to count the steps in the integration time tau = {tau:g} s ({ratio:.3g})")
+    return max(1, round(ratio))
+
+
+def _power_of_two_above(x: FloatArray) -> float:
+    """The power of two at or above the largest ``|x|`` (1 for zeros, or for values beyond float64)."""
+    peak = float(np.max(np.abs(x))) if x.size else 0.0
+    return math.ldexp(1.0, math.frexp(peak)[1]) if peak > 0.0 and math.isfinite(peak) else 1.0
+
+
 class MetricAccumulator:
     """Streaming accumulation of :class:`RideMetrics` over a long history fed in consecutive chunks.
 
@@ -572,10 +642,14 @@ class MetricAccumulator:
         if running_rms_method not in ("linear", "exponential"):
             raise ValueError(f"running_rms_method: expected 'linear' or 'exponential', got {running_rms_method!r}")
         self.method = running_rms_method
-        self.n_tau = max(1, round(self.tau / self.dt))
+        self.n_tau = _window_steps(self.tau, self.dt)
         self._weighting: Weighting | None = None if weighting is None else as_weighting("weighting", weighting)
         self._filter = None if self._weighting is None else digital_at_step(self._weighting, self.dt, rtol).stream()
         self._n = 0
+        # The sums, the window's squares and the running mean square are of a / _scale, a power
+        # of two at or above the largest |a| so far: a^4 at 1e80 m/s^2 (or a^2 at 1e-170) stays
+        # within float64, and a rescale by a power of two is exact.
+        self._scale = 1.0
         self._sum2 = _Kahan()
         self._sum4 = _Kahan()
         self._peak = 0.0
@@ -595,13 +669,36 @@ class MetricAccumulator:
         for start in range(0, x.size, _BLOCK):
             self._block(x[start : start + _BLOCK])
 
+    def _rescale(self, scale: float, first: bool) -> None:
+        """Make :attr:`_scale` the power of two ``scale`` if that is larger, or if the samples
+        so far (whose state is zeros) were all zero (``first``); the scaled state multiplied by
+        the powers of the (power of two) ratio."""
+        if first:
+            self._scale = scale
+            return
+        if scale <= self._scale:
+            return
+        r = self._scale / scale
+        for acc, factor in ((self._sum2, r * r), (self._sum4, r**4)):
+            acc.s *= factor
+            acc.c *= factor
+        if math.isfinite(self._max_ms):  # -inf before the first full window
+            self._max_ms *= r * r
+        self._tail *= r * r
+        self._ms_exp *= r * r
+        self._scale = scale
+
     def _block(self, x: FloatArray) -> None:
         a = self._filter.process(x) if self._filter is not None else x
+        if a.size:
+            first = self._peak == 0.0
+            self._peak = max(self._peak, float(np.max(np.abs(a))))
+            if self._peak > 0.0:
+                self._rescale(_power_of_two_above(a), first)
+        a = a / self._scale
         a2 = a * a
         self._sum2.add(float(np.sum(a2)))
         self._sum4.add(float(np.sum(a2 * a2)))
-        if a.size:
-            self._peak = max(self._peak, float(np.max(np.abs(a))))
         n0 = self._n
         self._n += a.size
         if self.method == "linear":
@@ -634,9 +731,10 @@ class MetricAccumulator:
             raise ValueError(
                 f"tau: the horizon {duration:g} s is shorter than the running r.m.s. integration time {self.tau:g} s"
             )
-        a_w = math.sqrt(max(self._sum2.s, 0.0) / n)
-        vdv = (max(self._sum4.s, 0.0) * self.dt) ** 0.25
-        mtvv = math.sqrt(max(self._max_ms, 0.0))
+        scale = self._scale
+        a_w = scale * math.sqrt(max(self._sum2.s, 0.0) / n)
+        vdv = scale * max(self._sum4.s, 0.0) ** 0.25 * self.dt**0.25
+        mtvv = scale * math.sqrt(max(self._max_ms, 0.0))
         if a_w > 0:
             crest = self._peak / a_w
             mtvv_ratio = mtvv / a_w
@@ -704,18 +802,19 @@ def running_rms(a_w: Any, dt: float, *, tau: float = 1.0, method: str = "linear"
     tau = as_float("tau", tau, positive=True)
     if method not in ("linear", "exponential"):
         raise ValueError(f"method: expected 'linear' or 'exponential', got {method!r}")
-    n_tau = max(1, round(tau / dt))
+    n_tau = _window_steps(tau, dt)
     if x.size * dt < tau * (1.0 - 1e-12) or x.size < n_tau:
         raise ValueError(f"tau: the horizon {x.size * dt:g} s is shorter than the integration time {tau:g} s")
-    a2 = x * x
+    scale = _power_of_two_above(x)  # the squares of x / scale stay within float64
+    a2 = (x / scale) ** 2
     t: FloatArray = np.arange(x.size, dtype=np.float64) * dt
     if method == "linear":
         cs = np.concatenate(([0.0], np.cumsum(a2)))
         ms = (cs[n_tau:] - cs[:-n_tau]) / n_tau
-        return t[n_tau - 1 :], np.sqrt(np.maximum(ms, 0.0)).astype(np.float64)
+        return t[n_tau - 1 :], (scale * np.sqrt(np.maximum(ms, 0.0))).astype(np.float64)
     y = np.asarray(_signal().lfilter([dt / tau], [1.0, -math.exp(-dt / tau)], a2), dtype=np.float64)  # exponential
     keep = (t + dt) >= tau * (1.0 - 1e-12)
-    return t[keep], np.sqrt(np.maximum(y[keep], 0.0)).astype(np.float64)
+    return t[keep], (scale * np.sqrt(np.maximum(y[keep], 0.0))).astype(np.float64)
 
 
 # --------------------------------------------------------------------------------------------
