@@ -547,8 +547,8 @@ class RideMetrics:
     ``tau`` (s) by ``running_rms_method`` ("linear", Eq. 2, or "exponential", Eq. 3); ``vdv``
     (m/s^1.75); ``peak`` max |a_w(t)| (m/s^2); ``crest_factor`` peak / a_w; ``mtvv_ratio`` MTVV /
     a_w; ``vdv_ratio`` VDV / (a_w T^(1/4)); the three flags say the basic method is not
-    sufficient (crest factor > 9, ratios > 1.5 and 1.75); ``comfort`` the Annex C reactions.
-    ``duration`` T = n_samples dt (s). ``weighting`` is the name of the weighting applied, or
+    sufficient (crest factor > 9, ratios > 1.5 and 1.75); a history of zeros (a_w = 0) has the
+    three ratios NaN and the flags False. ``comfort`` the Annex C reactions. ``duration`` T = n_samples dt (s). ``weighting`` is the name of the weighting applied, or
     None when the input was already weighted.
     """
 
@@ -625,7 +625,8 @@ class MetricAccumulator:
     Discrete forms (rectangle rule, samples a_k, k = 0 .. N-1):
     ``a_w^2 = (1/N) sum a_k^2``, ``VDV^4 = dt sum a_k^4``, linear running mean square at
     ``k >= n_tau - 1``: ``(1/n_tau) sum_{j=k-n_tau+1..k} a_j^2``; exponential:
-    ``m_k = exp(-dt/tau) m_{k-1} + (dt/tau) a_k^2`` evaluated for ``t_k >= tau``.
+    ``m_k = exp(-dt/tau) m_{k-1} + (dt/tau) a_k^2`` evaluated for ``(k + 1) dt >= tau`` (once
+    the samples so far span tau).
     """
 
     def __init__(
