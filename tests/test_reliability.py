@@ -1276,6 +1276,19 @@ def test_a_model_whose_rates_overflow_is_refused_by_name(entry):
         entry(tf.SuspensionModel(1e-200, 0.0, 1e200))
 
 
+@pytest.mark.parametrize(
+    "entry",
+    [tf.modal_analysis, tf.stability, lambda m: tf.free_response(m, (0.0, 1.0), 100, initial=([0.01, 0.0], [0.0, 0.0]))],
+)
+def test_a_stiffness_matrix_whose_norm_overflows_is_refused_by_name(entry):
+    """k1 = 1e308 N/m on the paper's masses: each k / m is finite, but the norm of K (2e308) is
+    not, so the rounding tolerance of the modes was inf and every mode was 0 Hz, silently (a
+    sweep's row: frequency_hz_1 = frequency_hz_2 = 0, damping ratio inf)."""
+    model = tf.SuspensionModel.two_dof(m1=425.0, m2=225.0, k1=1e308, k2=5350.0, b1=20.0, b2=1.0)
+    with pytest.raises(ValueError, match=r"^model: the norm of the stiffness matrix \(largest entry 1e\+308 N/m\) is beyond"):
+        entry(model)
+
+
 def test_cli_configs_name_a_model_whose_rates_overflow(tmp_path):
     model = "mass = [[1e-200]]\ndamping = [[0.0]]\nstiffness = [[1e200]]"
     cfg = tmp_path / "m.toml"

@@ -437,7 +437,7 @@ def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> Moda
 
     lam, vec = scipy.linalg.eigh(k, m)  # ascending; vec^T M vec = I
     # Round-off-sized eigenvalues are rigid-body modes: exactly zero, never NaN.
-    scale_k = np.linalg.norm(k, 2)
+    scale_k = _norm2(k)  # finite: check_rates
     m_min = float(np.linalg.eigvalsh(m)[0])
     tol = 64.0 * n * np.finfo(float).eps * scale_k / m_min
     lam = np.where(np.abs(lam) <= tol, 0.0, lam)
@@ -521,6 +521,18 @@ def check_rates(model: SuspensionModel) -> None:
             "model: M^-1 K or M^-1 B is beyond float64 (the squared frequencies k/m and the damping rates b/m of "
             "this model): express it in other units"
         )
+    if not math.isfinite(_norm2(model.stiffness)):  # each k / m within float64, but not the norm of K
+        raise ValueError(
+            f"model: the norm of the stiffness matrix (largest entry {float(np.max(np.abs(model.stiffness))):.3g} N/m) "
+            "is beyond float64, and so is the rounding its modes are judged by: express it in other units"
+        )
+
+
+def _norm2(a: NDArray[np.float64]) -> float:
+    """The spectral norm of ``a``, scaled by its largest entry (inf only where the norm is)."""
+    big = float(np.max(np.abs(a)))
+    with np.errstate(over="ignore"):
+        return big * float(np.linalg.norm(a / big, 2)) if big > 0.0 else 0.0
 
 
 def state_matrix(model: SuspensionModel) -> np.ndarray:
