@@ -361,6 +361,39 @@ def test_sweep_bad_input() -> None:
         ride_sweep({"k1": [1.0e4]}, decoupling="modal")
     with pytest.raises(TypeError, match="^executor"):
         ride_sweep({"k1": [1.0e4]}, executor=object())
+    # each of these ran: an empty table for cases_per_task=-1, a seat_on without a seat ignored,
+    # or a bare TypeError / KeyError / MemoryError (1e12 cases spent 9 s building the case list)
+    with ThreadPoolExecutor(max_workers=1) as ex:
+        with pytest.raises(ValueError, match=r"^cases_per_task: must be >= 1, got -1$"):
+            ride_sweep({"k1": [5000.0, 6000.0]}, executor=ex, cases_per_task=-1)
+        with pytest.raises(TypeError, match="^cases_per_task: expected an integer"):
+            ride_sweep({"k1": [5000.0]}, executor=ex, cases_per_task=1.5)
+    with pytest.raises(TypeError, match="^model: expected None, a SuspensionModel, a callable or a dict"):
+        ride_sweep({"k1": [5000.0]}, model="paper")
+    with pytest.raises(ValueError, match="^model: unknown parameter 'k3'"):
+        ride_sweep({"k1": [5000.0]}, model={"k3": 1.0})
+    with pytest.raises(ValueError, match="^seat_on: given without a seat"):
+        ride_sweep({"k1": [5000.0]}, seat_on=5)
+    with pytest.raises(TypeError, match="^grid: expected parameter names"):
+        ride_sweep({1: [1.0]})
+    with pytest.raises(MemoryError, match="^ride sweep of 1000000000000 cases"):
+        ride_sweep({"k1": np.linspace(1e3, 1e4, 10**4), "b1": np.linspace(1, 2, 10**4), "k2": np.linspace(1e3, 1e4, 10**4)})
+    with pytest.raises(ValueError, match=r"^metric: column 'seat' has no value in any case"):
+        ride_sweep({"k1": [5000.0]}).best("seat")
+
+
+def test_a_sweeps_dict_model_keeps_the_papers_other_parameters_and_seat_true_takes_seat_keys() -> None:
+    """model={"k2": 6000} was two_dof's TypeError for four missing arguments; seat=True with a
+    seat_mass grid was refused as if a SeatParameters fixed the mass."""
+    res = ride_sweep({"k1": [5000.0]}, model={"k2": 6000.0}, speeds=[3.0])
+    e = ride_estimate(
+        tf.SuspensionModel.two_dof(m1=425.0, m2=225.0, k1=5000.0, k2=6000.0, b1=20.0, b2=1.0), "D", 3.0, coordinate=1
+    )
+    assert float(res.table.a8.iloc[0]) == pytest.approx(e.a8, rel=1e-14)
+    seated = ride_sweep({"seat_mass": [10.0, 20.0]}, seat=True, speeds=[3.0])
+    for i, mass in enumerate((10.0, 20.0)):
+        model = add_seat(tf.SuspensionModel.paper(), 1, SeatParameters.typical(seat_mass=mass))
+        assert float(seated.table.a8.iloc[i]) == pytest.approx(ride_estimate(model, "D", 3.0, floor=1).a8, rel=1e-14)
 
 
 # ---- a working day in chunks ---------------------------------------------------------------

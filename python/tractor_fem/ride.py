@@ -1519,7 +1519,10 @@ class RideSweep:
 
         if not pd.api.types.is_numeric_dtype(self.table[metric]):
             raise ValueError(f"metric: column {metric!r} is not numeric (it has no lowest value)")
-        row = self.table.loc[self.table[metric].astype(float).idxmin()]
+        column = self.table[metric].astype(float)
+        if not column.notna().any():
+            raise ValueError(f"metric: column {metric!r} has no value in any case (NaN in every row)")
+        row = self.table.loc[column.idxmin()]
         return {str(k): v for k, v in row.items()}
 
 
@@ -1536,9 +1539,26 @@ def _case_model(base: Any, params: Mapping[str, float]) -> SuspensionModel:
                 f"grid: {', '.join(model_params)}: a fixed model takes no model parameters (pass model=None or a callable)"
             )
         return base
-    values = dict(_PAPER if base is None else base)
+    values = dict(_PAPER)  # a dict model's parameters over the paper's (checked by ride_sweep)
+    values.update(base or {})
     values.update(model_params)
     return SuspensionModel.two_dof(**values)
+
+
+def _check_model_argument(model: Any) -> None:
+    """:func:`ride_sweep`'s ``model``: None, a :class:`SuspensionModel`, a callable, or a dict of
+    :meth:`SuspensionModel.two_dof` parameters (the others the paper's), refused by name before
+    any case."""
+    if model is None or isinstance(model, SuspensionModel) or callable(model):
+        return
+    if not isinstance(model, Mapping):
+        raise TypeError(
+            f"model: expected None, a SuspensionModel, a callable or a dict of {', '.join(_TWO_DOF)}, got {type(model).__name__}"
+        )
+    for key, value in model.items():
+        if key not in _TWO_DOF:
+            raise ValueError(f"model: unknown parameter {key!r} (a dict model takes {', '.join(_TWO_DOF)})")
+        as_float(f"model: {key}", value)
 
 
 def unstable_rate(model: SuspensionModel, elements_per_second: float, order: int, n_elements: int) -> str | None:
@@ -1561,12 +1581,13 @@ def unstable_rate(model: SuspensionModel, elements_per_second: float, order: int
 _TYPICAL_SEAT = ("body_mass", "seated_fraction", "seat_mass", "natural_frequency", "damping_ratio")
 
 
-def _sweep_seat(seat: Any, keys: Sequence[str], coordinate: Any) -> Any:
+def _sweep_seat(seat: Any, keys: Sequence[str], coordinate: Any, seat_on: Any) -> Any:
     """The seat of every case of :func:`ride_sweep` (None, a :class:`SeatParameters` or a dict
     of :meth:`SeatParameters.typical` arguments), checked against the grid's seat ``keys``."""
     if seat is False and keys:
         raise ValueError(f"seat: False, but the grid varies the seat ({', '.join(keys)})")
-    value: Any = SeatParameters.typical() if seat is True else (None if seat is False else seat)
+    # True: the typical seat, as the dict of its arguments (so the grid may vary its mass too)
+    value: Any = {} if seat is True else (None if seat is False else seat)
     if value is None and keys:
         value = {}
     if isinstance(value, Mapping):
@@ -1587,6 +1608,8 @@ def _sweep_seat(seat: Any, keys: Sequence[str], coordinate: Any) -> Any:
         raise ValueError(
             "coordinate: the output of a seated case is the seat (seat_on names the floor); give one of seat or coordinate"
         )
+    if value is None and seat_on is not None:
+        raise ValueError("seat_on: given without a seat (pass seat=True, a SeatParameters or a dict of its arguments)")
     return value
 
 
@@ -1731,7 +1754,7 @@ def ride_sweep(
     classes and the speeds (m/s).
 
     ``grid`` names parameters of the paper's two-mass model (``m1, m2, k1, k2, b1, b2``; the
-    others keep the paper's values, or those of a dict ``model``), of the seat (``seat_frequency``
+    others keep those of a dict ``model``, and the paper's values where it gives none), of the seat (``seat_frequency``
     Hz, ``seat_damping``, ``seat_mass`` kg, ``seat_body_mass`` kg: :meth:`SeatParameters.typical`)
     or, when ``model`` is a callable ``model(**params) -> SuspensionModel``, its keyword
     arguments. ``seat`` (True, :class:`SeatParameters` or a dict of ``typical`` arguments) puts a
@@ -1757,7 +1780,10 @@ def ride_sweep(
         raise TypeError(f"grid: expected a mapping of parameter name -> values, got {type(grid).__name__}")
     if method not in ("frequency", "time"):
         raise ValueError(f"method: expected 'frequency' or 'time', got {method!r}")
-    names = tuple(str(k) for k in grid)
+    for k in grid:
+        if not isinstance(k, str):
+            raise TypeError(f"grid: expected parameter names (str) as keys, got {type(k).__name__} {k!r}")
+    names = tuple(grid)
     values: list[list[float]] = []
     for k in names:
         vals = _as_list(f"grid: {k}", grid[k])
@@ -1782,7 +1808,13 @@ def ride_sweep(
                 f"{1.0 / ISO8608_BAND[0]:.4g} m, got {road_length:g}"
             )
     directive_factor(_weighting_of(weighting).name)
-    seat_value = _sweep_seat(seat, [k for k in names if k in _SEAT_KEYS], coordinate)
+    seat_value = _sweep_seat(seat, [k for k in names if k in _SEAT_KEYS], coordinate, seat_on)
+    _check_model_argument(model)
+    if cases_per_task is not None:
+        cases_per_task = as_count("cases_per_task", cases_per_task)
+    n_cases = math.prod(len(v) for v in values) * len(classes) * len(v_list)
+    # each case is a spec and a row of a few kB (dicts of about 20 entries) before the table
+    check_memory(f"ride sweep of {n_cases} cases (about 4 kB a case)", n_cases * 512)
     specs: list[dict[str, Any]] = []
     for combo in itertools.product(*values):
         params = dict(zip(names, combo, strict=True))
