@@ -584,3 +584,18 @@ def test_ride_names_a_bad_cell_of_its_profile_by_the_files_line(tmp_path, capsys
         f"error: {cfg}: road.profile: {tmp_path / 'bad.csv'}: not a table of numbers (line 3, column 2: 'c' is not a number)\n"
     )
     assert not (tmp_path / "out").exists()
+
+
+def test_ride_names_the_profile_whose_ground_load_is_beyond_float64(tmp_path, capsys):
+    # finite heights of 1e308 m whose load G_k z is not: the solve's "error: ground: ..." named
+    # neither the file nor its key
+    from tractor_fem import cli
+
+    s = np.linspace(0.0, 40.0, 4001)
+    np.savetxt(tmp_path / "huge.csv", np.column_stack([s, np.full_like(s, 1e308)]), delimiter=",")
+    cfg = tmp_path / "day.toml"
+    cfg.write_text('[model]\npreset = "paper"\n[road]\nprofile = "huge.csv"\nspeed = 3.0\n[ride]\nduration = 4.0\nwarmup = 1.0\n')
+    assert cli.main(["ride", str(cfg), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {cfg}: road.profile: ground: the ground load") and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()

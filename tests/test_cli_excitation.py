@@ -138,6 +138,29 @@ def test_load_table_run_equals_forced_response_with_nodal_values(tmp_path, capsy
     assert "z1" not in got and "tyre1" not in got
 
 
+def test_a_load_table_finer_than_the_mesh_is_integrated_exactly_between_its_rows(tmp_path, capsys):
+    """A 1000 N peak, 2 ms triangle in a table of 1 ms rows, inside the 5 ms elements: read at the
+    nodes only, it was lost (x off by 100 % of its response, f1 zero). The rows are the load's
+    kinks, so each element integrates it exactly; x at the nodes is then within the elements'
+    O((omega h)^2) of a run on 50 times finer nodes that hold every row."""
+    times = np.round(np.arange(0.0, 4.0005, 1e-3), 12)
+    forces = np.zeros((times.size, 2))
+    forces[int(np.argmin(np.abs(times - 1.003))), 0] = 1000.0
+    np.savetxt(tmp_path / "pulse.csv", np.column_stack([times, forces]), delimiter=",", fmt="%.17g")
+    cfg = _write(tmp_path, 'load = "pulse.csv"\n')
+    code, err = _run(cfg, tmp_path, capsys)
+    assert code == 0, err
+    got = _columns(tmp_path / "r.csv")
+    fine_t = tf.galerkin.node_times(*T_SPAN, 50 * N)
+    fine_load = np.column_stack([np.interp(fine_t, times, forces[:, j]) for j in range(2)])
+    ref = tf.forced_response(MODEL, T_SPAN, 50 * N, initial=INITIAL, load=fine_load).x[::50]
+    free = tf.free_response(MODEL, T_SPAN, N, initial=INITIAL).x
+    pulse = np.max(np.abs(ref - free))  # 4.3e-4 m
+    omega_h = float(np.max(tf.modal_analysis(MODEL).omega)) * (T_SPAN[1] - T_SPAN[0]) / N
+    x = np.column_stack([got["x1"], got["x2"]])
+    assert np.max(np.abs(x - ref)) <= omega_h**2 * pulse  # 6.8e-4 of the pulse's response, against 1.9e-3
+
+
 def test_coarse_load_table_is_linear_between_its_rows(tmp_path, capsys):
     # Rows every 0.5 s, a force linear in time between them: at the nodes it is that line.
     times = np.arange(0.0, 4.01, 0.5)
@@ -205,7 +228,12 @@ BAD = {
     "profile header then text": ('profile = "text.csv"\nspeed = 3.0\n', "excitation.profile", "(line 4, column 2: 'abc'"),
     # a road too long to generate: the generator's MemoryError, keyed, before anything is allocated
     "length huge": ('road = "D"\nspeed = 3.0\nlength = 1e9\n', "excitation.length", "GiB"),
-    "length huge by default": ('road = "D"\nspeed = 3e8\n', "excitation.length", "length=1.2e+09 m"),
+    # the default length is the road driven: the speed is named (the file sets no length)
+    "length huge by default": (
+        'road = "D"\nspeed = 3e8\n',
+        "excitation.speed",
+        "the road driven over the 4 s of scenario.t_span at this speed: length=1.2e+09 m",
+    ),
     # finite values whose straight line between two samples or rows is not in float64: each read
     # as non-finite inside the solve, named as ground.displacement or load: entry, without the key
     "profile step beyond float64": (
@@ -214,6 +242,9 @@ BAD = {
         "height: the step from entry 1 to 2",
     ),
     "load step beyond float64": ('load = "steep_load.csv"\n', "excitation.load", "line 4: the step of the force in column 2"),
+    # finite heights whose ground load G_k z is not: refused by the solve, keyed by the part of
+    # the file that gave it (the bare "error: ground: ..." named neither)
+    "profile load beyond float64": ('profile = "huge.csv"\nspeed = 3.0\n', "excitation.profile", "ground: the ground load"),
     "load short": ('load = "short.csv"\n', "excitation.load", "covers t = 0 to 2 s, the scenario needs 0 to 4 s"),
     "load speed": ('load = "short.csv"\nspeed = 3.0\n', "excitation.speed", "not used with load"),
 }
@@ -233,6 +264,8 @@ def test_bad_excitation_exit_2_one_keyed_line(tmp_path, capsys, name):
     (tmp_path / "nan.csv").write_text("t,f1,f2\n0,1,1\n4,nan,1\n")
     (tmp_path / "text.csv").write_text("# track\ndistance,height\n0,0\n5,abc\n20,0\n")
     (tmp_path / "steep.csv").write_text("0,0\n5,1e308\n10,-1e308\n20,0\n")
+    s = np.linspace(0.0, 20.0, 2001)
+    np.savetxt(tmp_path / "huge.csv", np.column_stack([s, np.full_like(s, 1e308)]), delimiter=",")
     (tmp_path / "steep_load.csv").write_text("t,f1,f2\n0,0,0\n2,1e308,0\n4,-1e308,0\n")
     cfg = _write(tmp_path, text)
     code, err = _run(cfg, tmp_path / "out", capsys)
@@ -242,6 +275,30 @@ def test_bad_excitation_exit_2_one_keyed_line(tmp_path, capsys, name):
     assert lines[0].startswith(f"error: {cfg}: {key}: "), lines[0]
     assert words in lines[0], lines[0]
     assert not (tmp_path / "out").exists()  # refused before anything is written
+
+
+@pytest.mark.parametrize(
+    ("head", "excitation", "key"),
+    [
+        # four CoarseMeshWarning lines came before the error of 2 elements over a bump
+        (HEAD.replace("n_elements = 800", "n_elements = 2"), "bump = { height = 0.05, length = 0.5, at = 1.0 }\nspeed = 3.0\n",
+         "scenario.n_elements"),
+        # the solve's refusal of a mass was "error: mass: ..." with no file or key
+        (HEAD.replace('preset = "paper"', "m1 = 1e-300\nm2 = 225.0\nk1 = 7500.0\nk2 = 5350.0\nb1 = 20.0\nb2 = 1.0")
+         .replace("n_elements = 800\n", 'n_elements = 800\ndecoupling = "coupled"\n'),
+         'road = "D"\nspeed = 3.0\n', "model"),
+    ],
+)  # fmt: skip
+def test_a_value_the_solve_refuses_is_one_keyed_line(tmp_path, capsys, head, excitation, key):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text(head + "[excitation]\n" + excitation + "[output]\nstem = 'r'\nplots = false\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("default")  # shown, as the command line shows them, not raised
+        code, err = _run(cfg, tmp_path / "out", capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {cfg}: {key}: "), err
+    assert not (tmp_path / "out").exists()
 
 
 def test_excitation_is_not_a_sweep_table(tmp_path):
@@ -268,3 +325,16 @@ def test_field_example_writes_the_input_the_response_and_the_figure(tmp_path):
         png = tmp_path / f"field_response_{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     assert "field_response_forced.png" in res.stdout
+
+
+def test_a_default_road_is_the_road_driven_from_t1(tmp_path, capsys):
+    """t_span = [1e7, 1e7 + 4] s at 3 m/s drives 12 m: the default road was generated from s = 0
+    to the contact's 3e7 m at t2, and refused as 55 GiB (blaming excitation.length, which the
+    file does not set). It is now 100 m (the shortest default) from under the contact at t1."""
+    cfg = _write(tmp_path, 'road = "D"\nspeed = 3.0\n', scenario="").read_text().replace("t_span = [0.0, 4.0]", "t_span = [1e7, 10000004.0]")
+    (tmp_path / "run.toml").write_text(cfg)
+    code, err = _run(tmp_path / "run.toml", tmp_path, capsys)
+    assert code == 0, err
+    got = _columns(tmp_path / "r.csv")
+    road = Road.iso8608("D", speed=3.0, length=100.0, seed=0, start=-3e7)
+    np.testing.assert_array_equal(got["z1"], road.displacement(got["t"]))

@@ -45,6 +45,7 @@ its partial table), 143 on SIGTERM.
 from __future__ import annotations
 
 import argparse
+import functools
 import signal
 import sys
 import warnings
@@ -178,7 +179,7 @@ def _paper(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .config import load_scenario
+    from .config import load_scenario, solve_error_key
     from .plots import plot_forced, plot_modal, plot_physical
     from .response import forced_response
 
@@ -194,7 +195,7 @@ def _run(args: argparse.Namespace) -> int:
         if ex is not None:
             from .galerkin import node_times
 
-            load = ex.nodal_load(node_times(sc.t_span[0], sc.t_span[1], sc.n_elements))
+            load = ex.load_input(node_times(sc.t_span[0], sc.t_span[1], sc.n_elements))
             ground = ex.ground_input
         # without load or ground input this is free_response, bit for bit
         with warnings.catch_warnings():
@@ -226,6 +227,10 @@ def _run(args: argparse.Namespace) -> int:
         name = str(exc).split(":", 1)[0]
         if name in ("t_span", "n_elements"):
             raise ConfigError(f"{args.config}: scenario.{exc}") from None
+        # the model's matrices or the excitation's input, refused by the solve: named by their part
+        key = solve_error_key(exc, None if ex is None else f"excitation.{ex.kind}")
+        if key is not None:
+            raise ConfigError(f"{args.config}: {key}: {exc}") from None
         raise
     columns: dict[str, npt.NDArray[np.float64]] = {"t": resp.t}
     for name, arr in (
@@ -483,14 +488,21 @@ def _main(argv: Sequence[str] | None) -> int:
     args = parser.parse_args(argv)
     commands: dict[str, Callable[[argparse.Namespace], int]] = {"paper": _paper, "run": _run, "sweep": _sweep, "ride": _ride}
     shown = warnings.showwarning
-    warnings.showwarning = _one_line_warning
+    # a run or a ride is one computation: its warnings are shown once it has a result, and a bad
+    # value it meets on the way is the one line of its error (n_elements = 2 over a bump gave four
+    # mesh warnings first); a sweep shows them as its cases go
+    held: list[str] | None = [] if args.command in ("run", "ride") else None
+    warnings.showwarning = _one_line_warning if held is None else functools.partial(_held_warning, held)
     terminate = _on_sigterm()
     try:
-        return commands[args.command](args)
+        status = commands[args.command](args)
+        _show_held(held)
+        return status
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except (SingularSystemError, SolutionOverflowError, np.linalg.LinAlgError) as exc:  # numerical (LinAlgError is a ValueError)
+        _show_held(held)  # a numerical failure: what was warned on the way may say why
         print(f"error: {exc}", file=sys.stderr)
         return 1
     except (ValueError, TypeError) as exc:
@@ -503,6 +515,7 @@ def _main(argv: Sequence[str] | None) -> int:
         print(f"error: {getattr(exc, 'filename', '') or ''}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     except (TractorFemError, MemoryError) as exc:
+        _show_held(held)
         print(f"error: {exc}", file=sys.stderr)
         return 1
     finally:
@@ -533,8 +546,33 @@ def _one_line_warning(
     line: str | None = None,
 ) -> None:
     """Warnings on the command line: one line each, no source excerpt."""
+    print(_warning_line(message, category), file=sys.stderr if file is None else file)
+
+
+def _warning_line(message: Warning | str, category: type[Warning]) -> str:
     text = " ".join(str(message).split())
-    print(f"warning: {category.__name__}: {text}", file=sys.stderr if file is None else file)
+    return f"warning: {category.__name__}: {text}"
+
+
+def _held_warning(
+    held: list[str],
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: TextIO | None = None,
+    line: str | None = None,
+) -> None:
+    """:func:`_one_line_warning`, kept in ``held`` until the command has its result."""
+    held.append(_warning_line(message, category))
+
+
+def _show_held(held: list[str] | None) -> None:
+    """The held warnings, on stderr, each once (in the order they came)."""
+    for text in dict.fromkeys(held or ()):
+        print(text, file=sys.stderr)
+    if held:
+        held.clear()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -548,8 +548,9 @@ class RideMetrics:
     (m/s^1.75); ``peak`` max |a_w(t)| (m/s^2); ``crest_factor`` peak / a_w; ``mtvv_ratio`` MTVV /
     a_w; ``vdv_ratio`` VDV / (a_w T^(1/4)); the three flags say the basic method is not
     sufficient (crest factor > 9, ratios > 1.5 and 1.75); a history of zeros (a_w = 0) has the
-    three ratios NaN and the flags False. ``comfort`` the Annex C reactions. ``duration`` T = n_samples dt (s). ``weighting`` is the name of the weighting applied, or
-    None when the input was already weighted.
+    three ratios NaN and the flags False. ``comfort`` the Annex C reactions. ``duration``
+    T = n_samples dt (s). ``weighting`` is the name of the weighting applied, or None when the
+    input was already weighted.
     """
 
     a_w: float

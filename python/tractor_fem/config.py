@@ -88,13 +88,32 @@ class Excitation:
             return (self.ground_springs, self.ground_dampers, list(self.inputs))
         return self.ground
 
-    def nodal_load(self, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64] | None:
-        """The load table at the node times ``t`` (linear between its rows), ``(len(t), n_dof)``;
-        None for a ground input."""
+    def load_input(self, t: npt.NDArray[np.float64]) -> Any:
+        """The ``load=`` argument of :func:`~tractor_fem.forced_response` on the node times
+        ``t``: the table's rows, when they are those times (nodal values, linear between them);
+        else the table as a load that is linear between its rows, whose rows are its kinks (so
+        each element integrates it exactly, however many rows it holds: a 1 ms pulse within 5 ms
+        elements was read at the nodes only, and lost). None for a ground input."""
         if self.load_times is None or self.load_values is None:
             return None
-        times, values = self.load_times, self.load_values
-        return np.column_stack([np.interp(t, times, values[:, j]) for j in range(values.shape[1])])
+        if np.array_equal(self.load_times, t):
+            return self.load_values
+        return TableLoad(self.load_times, self.load_values)
+
+
+class TableLoad:
+    """A load table as a callable ``f(t) -> (len(t), n_dof)``, linear between its rows at
+    ``times`` (s, increasing), with ``kinks(t1, t2)``, the row times inside ``(t1, t2)``."""
+
+    def __init__(self, times: npt.NDArray[np.float64], values: npt.NDArray[np.float64]) -> None:
+        self.times, self.values = times, values
+
+    def __call__(self, t: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        return np.column_stack([np.interp(t, self.times, self.values[:, j]) for j in range(self.values.shape[1])])
+
+    def kinks(self, t1: float, t2: float) -> npt.NDArray[np.float64]:
+        lo, hi = np.searchsorted(self.times, t1, side="right"), np.searchsorted(self.times, t2, side="left")
+        return self.times[lo:hi]
 
 
 @dataclass(frozen=True)
@@ -391,8 +410,11 @@ def _excitation(r: ConfigReader, data: dict[str, Any], model: SuspensionModel, t
                 raise r.fail(key, f"expected an ISO 8608 class A-H, got {letter!r}")
             seed = r.checked(as_count, "excitation.seed", ex.get("seed", 0), minimum=0)
             shortest = 1.0 / ISO8608_BAND[0]
-            length = max(_DEFAULT_MIN_LENGTH, shift + speed * t_span[1])
+            # by default the road the contacts drive over, from under the rear one at t1
+            length = max(_DEFAULT_MIN_LENGTH, shift + speed * (t_span[1] - t_span[0]))
+            start = shift - speed * t_span[0]
             if "length" in ex:
+                start = shift  # a profile of that length from s = 0 at t = 0, as a file's
                 key = "excitation.length"
                 length = r.number(ex["length"], key, positive=True)
                 if length < shortest:
@@ -400,7 +422,7 @@ def _excitation(r: ConfigReader, data: dict[str, Any], model: SuspensionModel, t
                         key,
                         f"must be at least the longest ISO 8608 wavelength {shortest:.4g} m, got {length:g}",
                     )
-            road = Road.iso8608(letter, speed=speed, length=length, seed=seed, start=shift)
+            road = Road.iso8608(letter, speed=speed, length=length, seed=seed, start=start)
             source = f"ISO 8608 class {letter}, seed {seed}, {length:g} m at {speed:g} m/s"
         elif kind == "profile":
             path = r.data_file(ex["profile"], key)
@@ -434,7 +456,10 @@ def _excitation(r: ConfigReader, data: dict[str, Any], model: SuspensionModel, t
             _check_bump_met(r, key, vals["at"], vals["length"], inputs, names, t_span)
     except ConfigError:
         raise
-    except MemoryError as exc:  # the input is sized by the file (length, or speed x t2; a profile)
+    except MemoryError as exc:  # the input is sized by the file (length, or speed x horizon; a profile)
+        if kind == "road" and "length" not in ex:
+            driven = f"the road driven over the {t_span[1] - t_span[0]:g} s of scenario.t_span at this speed"
+            raise r.fail("excitation.speed", f"{driven}: {exc}") from None
         raise r.fail("excitation.length" if kind == "road" else key, str(exc)) from None
     except (ValueError, TypeError) as exc:
         msg = profile_message(path, exc) if kind == "profile" else str(exc)
@@ -575,6 +600,24 @@ def _number(cell: str) -> float:
     return float(cell)
 
 
+#: The first word of a solve's ``ValueError`` (the argument it names) -> the part of a config
+#: that gave that argument: the model's matrices, or the excitation (its ground input or load).
+_SOLVE_ARGUMENTS = {"mass": "model", "damping": "model", "stiffness": "model", "model": "model"}
+_INPUT_ARGUMENTS = ("ground", "load")
+
+
+def solve_error_key(exc: Exception, excitation: str | None) -> str | None:
+    """The config key to open a solve's refusal ``exc`` with, from the argument its message
+    names (``"mass: a coordinate is too light ..."``: ``model``; ``"ground: ..."``: the
+    ``excitation`` key, e.g. ``excitation.profile``), or None where it names neither."""
+    name = str(exc).split(":", 1)[0].split("[", 1)[0].split(".", 1)[0].strip()
+    if name in _SOLVE_ARGUMENTS:
+        return _SOLVE_ARGUMENTS[name]
+    if name in _INPUT_ARGUMENTS and excitation is not None:
+        return excitation
+    return None
+
+
 def profile_message(path: Path, exc: Exception) -> str:
     """The message of a profile file that :meth:`Road.from_file` refused, as a config key's
     error gives it (``tractor-fem run`` and ``ride`` alike): the place of a CSV's bad cell as the
@@ -710,7 +753,10 @@ def _sweep_value(r: ConfigReader, par: Parameter, value: Any, key: str, base: Sc
     if par.kind == "vector":
         return tuple(float(v) for v in r.vector(value, key, base.model.n_dof))
     if par.target == "n_elements":
-        return r.count(value, key)
+        n = r.count(value, key)
+        if n > MOST_ELEMENTS:
+            raise r.fail(key, too_many_elements(n))
+        return n
     if par.target == "decoupling":
         return r.choice(value, key, _SWEEP_DECOUPLINGS)
     if par.target == "damped":
@@ -752,6 +798,12 @@ def load_sweep(path: str | Path) -> SweepConfig:
     if isinstance(data.get("scenario"), dict) and "order" in data["scenario"]:
         raise r.fail("scenario.order", "not used by sweeps (their cases are solved with linear elements)")
     sc = _scenario(r, {k: v for k, v in data.items() if k in ("model", "scenario")}, _TOP)
+    if sc.derivatives == "none":
+        raise r.fail(
+            "scenario.derivatives",
+            "'none' is not used by sweeps (their metrics read velocities and accelerations): give 'auto', 'central' or "
+            "'forward'",
+        )
     if sc.decoupling not in _SWEEP_DECOUPLINGS:
         raise r.fail(
             "scenario.decoupling",

@@ -45,7 +45,7 @@ from .comfort import (
     weighting,
     weighting_names,
 )
-from .config import ConfigReader, profile_message, read_toml
+from .config import ConfigReader, profile_message, read_toml, solve_error_key
 from .errors import ConfigError, ExcitationWarning, ShortRoadWarning
 from .frequency import frequency_response
 from .model import TWO_DOF_PARAMETERS, SuspensionModel
@@ -469,11 +469,24 @@ def write_ride(cfg: RideConfig, out: Path) -> RideReport:
 
 
 def _drive(cfg: RideConfig) -> tuple[Road, RideEstimate | None, RideDay]:
-    """The road of ``cfg``, the spectral estimate (generated roads) and the day in the time domain."""
+    """The road of ``cfg``, the spectral estimate (generated roads) and the day in the time
+    domain; a refusal of the model's matrices or of the road's input by the solves opens with
+    the config's key (``model``, ``road`` or ``road.profile``)."""
     try:
         road, ground = _road(cfg)
     except MemoryError as exc:  # a generated road too long to hold (checked before it is made)
         raise ConfigError(f"{cfg.path}: {'road' if cfg.length is None else 'road.length'}: {exc}") from None
+    try:
+        return _solve(cfg, road, ground)
+    except ValueError as exc:
+        key = solve_error_key(exc, "road.profile" if cfg.profile is not None else "road")
+        if key is None:
+            raise
+        raise ConfigError(f"{cfg.path}: {key}: {exc}") from None
+
+
+def _solve(cfg: RideConfig, road: Road, ground: Any) -> tuple[Road, RideEstimate | None, RideDay]:
+    """The spectral estimate (generated roads) and the day of :func:`_drive`."""
     estimate = None
     if cfg.profile is None:
         with warnings.catch_warnings(record=True) as caught:
