@@ -570,7 +570,8 @@ def test_solver_options_object_and_keywords_agree(decoupling: str) -> None:
 @pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
 def test_a_profile_coarser_than_the_mesh_warns_naming_both(decoupling: str) -> None:
     # Samples 0.1 m apart at 2 m/s: an element of 1 ms covers 2 mm of road, so the mesh resolves
-    # the kinks of the interpolated profile, not a road; 10 elements (0.2 m each) do not warn.
+    # the kinks of the interpolated profile, not a road; 10 elements (0.2 m each) do not warn of
+    # that (their warning is of the detail between their nodes: test_profile_detail_...).
     from tractor_fem.road import CoarseProfileWarning
 
     road = tf.Road.from_arrays(np.arange(0.0, 100.0, 0.1), 0.01 * np.sin(np.arange(1000) * 0.3), speed=2.0)
@@ -583,7 +584,31 @@ def test_a_profile_coarser_than_the_mesh_warns_naming_both(decoupling: str) -> N
     with pytest.warns(CoarseProfileWarning) as rec:
         road.sample(np.linspace(0.0, 1.0, 1001))
     assert rec[0].filename == __file__
-    tf.forced_response(tf.SuspensionModel.paper(), (0.0, 1.0), 10, **kw)
+    with pytest.warns(tf.CoarseMeshWarning, match="finer than the mesh"):
+        tf.forced_response(tf.SuspensionModel.paper(), (0.0, 1.0), 10, **kw)
+
+
+@pytest.mark.parametrize("decoupling", ["rayleigh", "coupled"])
+def test_profile_detail_shorter_than_the_elements_is_warned_of_naming_both(decoupling: str) -> None:
+    """A 3 mm, 5 cm spike in a profile of 1 mm samples under elements of 15 mm: the elements see
+    the profile at their nodes and Gauss points, and the run showed none of it (max |x| = 0, no
+    warning). The departure of the samples from the line through the nodes is the spike's whole
+    height; a smooth profile (a 3 m wave, the same samples and mesh) departs by (pi 15 mm /
+    3 m)^2 / 2 = 1.2e-4 of its amplitude and does not warn."""
+    s = np.arange(0.0, 8.0, 0.001)
+    spike = np.where(np.abs(s - 3.0075) < 0.0015, 0.05, 0.0)  # between the nodes at 3 m and 3.015 m
+    kw: dict[str, Any] = {"initial": ([0.0, 0.0], [0.0, 0.0]), "decoupling": decoupling}
+    road = tf.Road.from_arrays(s, spike, speed=3.0)
+    message = (
+        r"^road: profile samples up to 0\.001 m apart are finer than the mesh \(an element of up to 0\.005 s covers up "
+        r"to 0\.015 m at this speed\), and the profile departs from its line through the nodes by up to 0\.05 m, 100 % "
+        r"of its 0\.05 m range over the drive: .* about 6000 elements cover a sample spacing each$"
+    )
+    with pytest.warns(tf.CoarseMeshWarning, match=message) as rec:
+        tf.forced_response(tf.SuspensionModel.paper(), (0.0, 2.0), 400, ground=road, **kw)
+    assert rec[0].filename == __file__
+    smooth = tf.Road.from_arrays(s, 0.05 * np.sin(2.0 * np.pi * s / 3.0), speed=3.0)
+    tf.forced_response(tf.SuspensionModel.paper(), (0.0, 2.0), 400, ground=smooth, **kw)  # no warning
 
 
 # Two axles on their tyres (coordinates 0 and 1), coupled by a spring and a damper; the tyre

@@ -1335,7 +1335,11 @@ class Road:
     def check_spacing(self, t: Any, *, name: str = "t", stacklevel: int = 2) -> None:
         """Warn (:class:`CoarseProfileWarning`) when a measured profile's sample spacing is longer
         than the road any element of the time nodes ``t`` (s, increasing) covers, naming both;
-        as :meth:`sample` does. A contact driven beyond the profile (or the speed history) is the
+        as :meth:`sample` does. Where the elements are longer than the spacing, warn
+        (:class:`~tractor_fem.errors.CoarseMeshWarning`, naming both) when the profile's samples
+        depart from the line through its heights at the nodes by more than 1 % of its range over
+        the drive: detail between the nodes that the elements do not see (:meth:`_unseen_detail`).
+        A contact driven beyond the profile (or the speed history) is the
         one-line ``ValueError`` of :meth:`displacement`, opening with ``name`` (the input the
         caller gave, e.g. ``"ground[1][0]"``). ``stacklevel`` as ``warnings.warn`` would take it
         here."""
@@ -1349,8 +1353,8 @@ class Road:
         if spacing is None or tt.size < 2:
             return
         covered = float(np.max(np.diff(s)))
+        h = float(np.max(np.diff(tt)))
         if spacing > covered:
-            h = float(np.max(np.diff(tt)))
             warnings.warn(
                 f"road: profile sample spacing {spacing:.4g} m is coarser than the mesh (an element of up to "
                 f"{h:.4g} s covers at most {covered:.4g} m at this speed): the input is piecewise linear "
@@ -1358,6 +1362,59 @@ class Road:
                 CoarseProfileWarning,
                 stacklevel=stacklevel + 1,
             )
+        elif spacing < covered:
+            unseen = self._unseen_detail(s)
+            if unseen is not None:
+                dev, span = unseen
+                # a piece of a longer run (a working day's chunk) says it in the same words each
+                # time, so that it is shown once; a run of its own gives its figures
+                found = (
+                    f"more than {100.0 * WARN_ERROR:g} % of its range"
+                    if in_pieces()
+                    else f"up to {dev:.4g} m, {100.0 * dev / span:.3g} % of its {span:.4g} m range over the drive"
+                )
+                need = (
+                    f"elements of up to {spacing / covered * h:.3g} s"
+                    if in_pieces()
+                    else f"about {math.ceil((tt.size - 1) * covered / spacing)} elements"
+                )
+                warnings.warn(
+                    f"road: profile samples up to {spacing:.4g} m apart are finer than the mesh (an element of up to "
+                    f"{h:.4g} s covers up to {covered:.4g} m at this speed), and the profile departs from its line "
+                    f"through the nodes by {found}: the elements see it at their nodes and Gauss points only; {need} "
+                    "cover a sample spacing each",
+                    CoarseMeshWarning,
+                    stacklevel=stacklevel + 1,
+                )
+
+    def _unseen_detail(self, s: FloatArray) -> tuple[float, float] | None:
+        """Where elements longer than the sample spacing drive the contact over the positions
+        ``s`` (m, the nodes'): the largest departure of the measured profile's samples in
+        ``(s[0], s[-1])`` from the straight lines through its heights at the nodes, and the
+        profile's range there, when that departure exceeds
+        :data:`~tractor_fem.diagnostics.WARN_ERROR` of the range (detail shorter than the
+        elements: a 3 mm spike of 5 cm under 15 mm elements is 100 %, and the run shows none
+        of it); else None. The events of the profile are judged by :meth:`check_mesh`."""
+        sampled = [p for p in _flatten(self.profile) if isinstance(p, SampledProfile) and p.checks_spacing]
+        lo, hi = float(np.min(s)), float(np.max(s))
+        at = [
+            p.distance[int(np.searchsorted(p.distance, lo, "right")) : int(np.searchsorted(p.distance, hi, "left"))]
+            for p in sampled
+        ]
+        samples = np.concatenate(at) if at else np.zeros(0)
+        if samples.size == 0:
+            return None
+
+        def height(x: FloatArray) -> FloatArray:
+            total: FloatArray = np.sum([p.height(x) for p in sampled], axis=0)
+            return total
+
+        order = np.argsort(s, kind="stable")
+        line = np.interp(samples, s[order], height(s)[order])
+        at_samples = height(samples)
+        dev = float(np.max(np.abs(at_samples - line)))
+        span = float(max(np.max(at_samples), np.max(line)) - min(np.min(at_samples), np.min(line)))
+        return (dev, span) if span > 0.0 and dev > WARN_ERROR * span else None
 
     def _unmet(self, event: _Event, label: str, t0: float, t1: float, p0: float, p1: float) -> str | None:
         """The :class:`~tractor_fem.errors.ExcitationWarning` of :meth:`check_mesh` when the
