@@ -331,7 +331,11 @@ def test_a_default_road_is_the_road_driven_from_t1(tmp_path, capsys):
     """t_span = [1e7, 1e7 + 4] s at 3 m/s drives 12 m: the default road was generated from s = 0
     to the contact's 3e7 m at t2, and refused as 55 GiB (blaming excitation.length, which the
     file does not set). It is now 100 m (the shortest default) from under the contact at t1."""
-    cfg = _write(tmp_path, 'road = "D"\nspeed = 3.0\n', scenario="").read_text().replace("t_span = [0.0, 4.0]", "t_span = [1e7, 10000004.0]")
+    cfg = (
+        _write(tmp_path, 'road = "D"\nspeed = 3.0\n', scenario="")
+        .read_text()
+        .replace("t_span = [0.0, 4.0]", "t_span = [1e7, 10000004.0]")
+    )
     (tmp_path / "run.toml").write_text(cfg)
     code, err = _run(tmp_path / "run.toml", tmp_path, capsys)
     assert code == 0, err

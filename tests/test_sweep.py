@@ -193,7 +193,7 @@ def test_matrix_entries_boundary_values_and_explicit_cases():
         tf.SuspensionModel(mass=base.mass, damping=base.damping, stiffness=k), (0, 4), 4000, boundary=([0.05, 0.02], [0, 0])
     )
     assert res.table.loc[1, "peak_x_2"] == np.abs(r1.x[:, 1]).max()
-    assert math.isnan(res.table.loc[1, "xa[1]"])
+    assert res.table.loc[1, "xa[1]"] == 0.02  # not set by the case: the base value it ran with
     with pytest.raises(ValueError, match="two_dof layout"):
         tf.sweep(
             {"k1": [1.0]},
@@ -440,6 +440,16 @@ BAD_SWEEPS = {
         '[sweep]\ncases = [{ k1 = 5000.0 }, { k1 = 6000.0, damped = false }]\n[output]\nplots = ["peak_x_1"]\n',
         "output.plots: a plot needs numbers on its axes, but the sweep gives damped the value False",
     ),
+    # 'none' gave every acceleration metric, as "central"; a count no array can index failed its
+    # case after the table was made (exit 1)
+    "derivatives_none.toml": (
+        'derivatives = "none"\n[sweep]\nk1 = [5000.0]\n',
+        "scenario.derivatives: 'none' is not used by sweeps",
+    ),
+    "n_too_many.toml": (
+        "[sweep]\nn_elements = [9223372036854775807]\n",
+        "sweep.n_elements[0]: 9223372036854775807 elements are more than any array can index",
+    ),
     # the modal batches cannot solve the coupled system: refused with the key, not by SweepOptions
     "scenario_coupled.toml": (
         'decoupling = "coupled"\n[sweep]\nk1 = [5000.0]\n',
@@ -459,6 +469,23 @@ def test_cli_bad_sweep_config_exit_2_one_line(tmp_path, name):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1, res.stderr
     assert lines[0].startswith(f"error: {cfg}: ") and key in lines[0], lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_names_a_chunk_size_whose_chunks_cannot_fit(tmp_path):
+    """20000 cases of 1e6 elements in one chunk (122 MiB a case, 2.3 TiB): the cases failed one
+    by one with a MemoryError once the work had started (2000 in one chunk: after 18 s), exit 1;
+    now refused by its key before any case."""
+    cfg = tmp_path / "chunks.toml"
+    k1 = ", ".join(str(5000.0 + 0.1 * i) for i in range(20000))
+    scenario = BASE.replace("n_elements = 10", 'n_elements = 1000000\ndecoupling = "diagonal"')  # diagonal: no warning
+    cfg.write_text(scenario + f"[sweep]\nk1 = [{k1}]\nchunk_size = 20000\n")
+    res = run_cli("sweep", str(cfg), "--out", str(tmp_path / "out"), "--no-progress")
+    assert res.returncode == 2, (res.stdout, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {cfg}: sweep.chunk_size: 1 chunk of 20000 cases solved at once"), (
+        res.stderr
+    )
     assert not (tmp_path / "out").exists()
 
 
@@ -849,13 +876,14 @@ def test_grid_values_of_the_wrong_type_are_refused_before_any_case(tmp_path, gri
 
 @pytest.mark.filterwarnings("ignore::tractor_fem.SweepWarning")  # case 2 is coarse on purpose (200 elements)
 def test_streamed_explicit_cases_keep_the_whole_grid_column_types(tmp_path):
-    # n_elements is missing from some cases: the whole table's column is float64 with NaN, while
-    # a one-row block alone would be int64; every block is written with the grid's types.
-    cases = [{"k1": 5000.0, "n_elements": 300}, {"k1": 6000.0}, {"n_elements": 200, "damped": False}, {"decoupling": "diagonal"}]
+    # k1 is an int in one case and a float in the others: the whole table's column is float64,
+    # while a one-row block of case 0 alone would be int64; every block is written with the
+    # grid's types. (A key a case does not set shows the base value: n_elements stays int64.)
+    cases = [{"k1": 5000, "n_elements": 300}, {"k1": 6000.0}, {"n_elements": 200, "damped": False}, {"decoupling": "diagonal"}]
     mem = tf.sweep(cases, **STREAM_KW, execution=run(chunk_size=1))
     res = tf.stream_sweep(cases, tmp_path / "c.parquet", **STREAM_KW, execution=run(chunk_size=1, rows_per_group=1))
     pd.testing.assert_frame_equal(pd.read_parquet(res.paths[0]), mem.table, check_exact=True)
-    assert mem.table["n_elements"].dtype == np.float64 and res.row_groups == 4
+    assert mem.table["k1"].dtype == np.float64 and mem.table["n_elements"].dtype == np.int64 and res.row_groups == 4
 
 
 @pytest.mark.filterwarnings("ignore::tractor_fem.SweepWarning")  # coarse cases on purpose
@@ -1019,3 +1047,187 @@ def test_estimate_before_running():
     assert text.startswith("10000000 cases, 6 columns: table ") and "GiB in memory" in text
     with pytest.raises(MemoryError, match=r"; stream the rows to a file instead \(tractor_fem.stream_sweep"):
         tf.sweep({**grid, "b2": list(np.linspace(0.5, 5.0, 1000))}, **KW)
+
+
+# ----------------------------------------------------------------------------- settling time
+
+
+def _free_decay(x0, omega, zeta, t):
+    """x(t), v(t) of x'' + 2 zeta omega x' + omega^2 x = 0 released from rest at x0 (zeta < 1)."""
+    sigma, wd = zeta * omega, omega * math.sqrt(1.0 - zeta * zeta)
+    decay = np.exp(-sigma * t)
+    x = x0 * decay * (np.cos(wd * t) + sigma / wd * np.sin(wd * t))
+    v = -x0 * omega * omega / wd * decay * np.sin(wd * t)
+    return x, v
+
+
+def test_settling_time_is_never_a_time_after_which_the_motion_leaves_the_band():
+    # One mode in closed form, released from rest (peak |x| = x0 at t = 0). Its true settling
+    # time on the nodes t_i = i h: the node after the last one with |x| > band x0, searched up
+    # to where the energy bound sqrt(x^2 + (v / omega)^2) (which cannot grow) is inside the band.
+    # The horizon T is swept with h fixed: the last nodes of some horizons sit by a zero crossing
+    # inside the band, and those were reported as settled (T - 2 h and the like). Now every
+    # horizon gives the true time or NaN, and the true time wherever the bound at T is well
+    # inside the band. Tolerance one element: the linear elements' nodal error (~1e-4 of the
+    # amplitude here) can move a node across the band's edge, not a crossing by an element.
+    omega, zeta, x0, band, h = 2.0 * math.pi, 0.1, 0.05, 0.02, 1e-3
+    model = tf.SuspensionModel(mass=[[1.0]], damping=[[2.0 * zeta * omega]], stiffness=[[omega * omega]])
+    t = np.arange(0, 40_001) * h
+    x, v = _free_decay(x0, omega, zeta, t)
+    energy = np.hypot(x, v / omega)
+    assert energy[-1] < band * x0
+    true = t[np.flatnonzero(np.abs(x) > band * x0)[-1] + 1]
+    horizons = [round(0.1 * i, 1) for i in range(20, 101)]
+    cases = [{"t_end": horizon, "n_elements": round(horizon / h)} for horizon in horizons]
+    res = tf.sweep(
+        cases,
+        model=model,
+        t_span=(0.0, 1.0),
+        n_elements=1000,
+        initial=([x0], [0.0]),
+        metrics=["settling_time"],
+        options=tf.SweepOptions(decoupling="diagonal", settling_band=band),
+        execution=run(),
+    )
+    got = res.table["settling_time_1"].to_numpy()
+    reported = ~np.isnan(got)
+    np.testing.assert_allclose(got[reported], true, rtol=0, atol=1.000001 * h)
+    certified = np.array([energy[round(horizon / h)] <= 0.5 * band * x0 for horizon in horizons])
+    assert certified.sum() > 20 and reported[certified].all()
+    # the reviewer's two-mode case: |x_1| is at 76 % of its peak over 3.5..4 s; t_end = 4 s was
+    # reported settled at 3.998 s (its last three nodes by a zero crossing)
+    init = ([0.05, 0.02], [0.0, 0.0])
+    two = tf.SuspensionModel.two_dof(m1=425.0, m2=225.0, k1=7500.0, k2=5350.0, b1=10.0, b2=1.0)
+    long = tf.free_response(two, (0.0, 8.0), 4000, initial=init, decoupling="diagonal")
+    peak = np.abs(long.x[:, 0]).max()
+    assert np.abs(long.x[long.t > 4.0, 0]).max() > band * peak  # not settled by 4 s: NaN is right
+    res = tf.sweep(
+        {"t_end": [3.9, 4.0, 4.1, 4.2]},
+        model=two,
+        t_span=(0.0, 4.0),
+        n_elements=2000,
+        initial=init,
+        metrics=["settling_time"],
+        options=tf.SweepOptions(decoupling="diagonal", settling_band=band),
+        execution=run(),
+    )
+    assert res.table["settling_time_1"].isna().all()
+
+
+# ----------------------------------------------------------------------------- review fixes
+
+
+def test_cases_the_grid_makes_damped_are_checked_on_an_undamped_base():
+    # An undamped base run has no decoupling error; the cases that the grid makes damped were not
+    # checked at all (no warning, though the paper's model with Rayleigh moves by 153 % over 6 s).
+    # Now each is, in its warning column, as on a damped base that does not warn itself.
+    horizon = KW["t_span"][1] - KW["t_span"][0]
+    paper = tf.SuspensionModel.paper()
+    gap = tf.modal_analysis(paper).decoupling_error(horizon)
+    assert gap > 0.01
+    from tractor_fem.response import decoupling_warning_head
+
+    expected = (
+        f"{decoupling_warning_head('rayleigh', 'this case')}: over its {horizon:.6g} s horizon the decoupled "
+        f"equations can move its motion by {100.0 * gap:.3g} % of its size (ModalAnalysis.decoupling_error)"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", tf.DecouplingWarning)  # the base is undamped: nothing for the sweep
+        with pytest.warns(tf.SweepWarning, match=r"^1 of 2 cases raised warnings \(case 1: decoupling='rayleigh'"):
+            res = tf.sweep({"damped": [False, True]}, **KW, options=tf.SweepOptions(damped=False))
+    assert list(res.table.warning) == ["", expected]
+    damped = tf.free_response(paper, KW["t_span"], KW["n_elements"], initial=X0)
+    assert res.table.loc[1, "peak_a_1"] == np.abs(damped.a[:, 0]).max()  # the same numbers as before
+    quiet = tf.sweep({"damped": [True]}, **KW, options=tf.SweepOptions(damped=False, check_decoupling=False), metrics=["peak_a"])
+    assert (quiet.table.warning == "").all()
+
+
+def test_a_chunk_size_that_cannot_fit_is_refused_before_any_case(monkeypatch):
+    # chunk_size=16 held 16 cases of 1e5 elements at once (12.2 MiB a case) against 64 MiB: every
+    # case ran and then failed with MemoryError. Now refused up front, naming the option; the
+    # memory is a fixed limit here, and one worker thread (threads = every core) solves the chunks.
+    from tractor_fem import _validation
+    from tractor_fem.sweep.estimate import case_bytes
+
+    limit = 64 * 2**20
+    monkeypatch.setattr(_validation, "_available_bytes", lambda: (limit, "test limit"))
+    calls = []
+
+    def count(r):
+        calls.append(1)
+        return 0.0
+
+    n = 100_000
+    per_case = case_bytes(n + 1, 2, 2)
+    assert 16 * per_case > limit >= 4 * per_case
+    kw = {
+        **{k: v for k, v in KW.items() if k != "execution"},
+        "n_elements": n,
+        "metrics": ["peak_x", count],
+        "options": tf.SweepOptions(solver=SolverOptions(threads=os.cpu_count())),
+    }
+    grid = {"k1": list(np.linspace(5000.0, 9000.0, 16))}
+    message = (
+        rf"^execution\.chunk_size: 1 chunk of 16 cases solved at once \({per_case / 2**20:.1f} MiB a case\) needs "
+        rf"{16 * per_case / 2**30:.1f} GiB but only 0\.1 GiB of memory is available \(test limit\); use a smaller chunk_size"
+    )
+    with pytest.raises(MemoryError, match=message):
+        tf.sweep(grid, **kw, execution=run(chunk_size=16))
+    with pytest.raises(MemoryError, match=message):  # a larger chunk_size than the grid: its one chunk
+        tf.sweep(grid, **kw, execution=run(chunk_size=10**9))
+    assert not calls
+    res = tf.sweep(grid, **kw, execution=run(chunk_size=4))  # fits: runs
+    assert len(calls) == 16 and res.n_failed == 0
+    # where not even one case of a grid's mesh fits, the mesh is what is too large: the cases of
+    # that mesh fail by themselves (their error column), whatever the chunk size
+    assert case_bytes(10 * n + 1, 2, 2) > limit
+    res = tf.sweep({"n_elements": [n, 10 * n]}, **kw, execution=run(chunk_size=16))
+    assert res.table.loc[0, "error"] == "" and res.table.loc[1, "error"].startswith("MemoryError: ")
+
+
+def test_grid_values_from_a_generator_are_read_once():
+    # A generator as a key's values was spent by the first pass over the grid (counting the
+    # cases): the next saw none ("grid['k1']: no values"). Read once, it gives the grid of lists.
+    ref = tf.sweep(GRID, **KW)
+    for f in (tf.sweep, tf.estimate_sweep):
+        grid = {"k1": (k for k in GRID["k1"]), "b1": iter(GRID["b1"])}
+        out = f(grid, **KW)
+        if f is tf.sweep:
+            pd.testing.assert_frame_equal(out.table, ref.table, check_exact=True)
+        else:
+            assert out.n_cases == 6
+    from tractor_fem.sweep import expand_grid
+
+    keys, cases = expand_grid({"k1": (k for k in GRID["k1"])})
+    assert keys == ("k1",) and cases == [{"k1": k} for k in GRID["k1"]]
+    with pytest.raises(TypeError, match=r"^grid: parameter names must be strings, got 1$"):
+        tf.sweep({1: [5000.0]}, **KW)
+    with pytest.raises(TypeError, match=r"^grid: parameter names must be strings, got 1$"):
+        tf.sweep([{1: 5000.0}], **KW)
+
+
+def test_a_case_that_does_not_set_a_key_shows_the_base_value_it_ran_with(tmp_path):
+    # A list of cases with different keys: a case that does not set a key ran with the base
+    # value, but its column showed NaN (and a heatmap over it labelled an axis "nan"). Each case
+    # here is also the dict grid of every key set explicitly: the same rows, bit for bit.
+    cases = [{"k1": 5000.0}, {"b1": 30.0, "x0[1]": 0.0}, {"n_elements": 3000, "decoupling": "diagonal"}]
+    base = {"k1": 7500.0, "b1": 20.0, "x0[1]": 0.02, "n_elements": KW["n_elements"], "decoupling": "rayleigh"}
+    res = tf.sweep(cases, **KW)
+    full = [{**base, **case} for case in cases]
+    assert res.table[list(base)].to_dict("records") == full
+    for i, case in enumerate(full):
+        one = tf.sweep({k: [v] for k, v in case.items()}, **KW)
+        pd.testing.assert_series_equal(
+            res.table.drop(columns="warning").iloc[i],
+            one.table.drop(columns="warning").iloc[0],
+            check_exact=True,
+            check_names=False,
+        )
+    streamed = tf.stream_sweep(cases, tmp_path / "c.parquet", **{**KW, "execution": run(chunk_size=1, rows_per_group=1)})
+    pd.testing.assert_frame_equal(streamed.read_table(), res.table, check_exact=True)
+    # the whole vector of a two-point problem, a matrix entry, the horizon
+    bcases = [{"xa": [0.04, 0.01]}, {"stiffness[0,1]": -7000.0}, {"t_end": 4.0}]
+    model = tf.SuspensionModel.paper()
+    res = tf.sweep(bcases, model=model, t_span=(0.0, 5.0), n_elements=4000, boundary=([0.05, 0.02], [0.0, 0.0]), execution=run())
+    assert res.table.loc[1, "xa"] == (0.05, 0.02) and res.table.loc[0, "t_end"] == 5.0
+    assert res.table.loc[2, "stiffness[0,1]"] == model.stiffness[0, 1]

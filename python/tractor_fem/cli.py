@@ -352,6 +352,10 @@ def _sweep(args: argparse.Namespace) -> int:
                 result = stream_sweep(cfg.grid, targets, **kwargs) if streaming else sweep(cfg.grid, **kwargs)
             except SweepInterrupted as exc:
                 result, status = exc.result, 130
+            except MemoryError as exc:  # the file's chunk size, refused before any case
+                if not str(exc).startswith("execution.chunk_size: "):
+                    raise
+                raise ConfigError(f"{args.config}: sweep.{str(exc).removeprefix('execution.')}") from None
             if isinstance(result, SweepResult):
                 stem = cfg.stem if status == 0 else f"{cfg.stem}.partial"
                 result.to_csv(staged.path(f"{stem}.csv") if status else targets[0])

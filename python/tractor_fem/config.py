@@ -801,8 +801,7 @@ def load_sweep(path: str | Path) -> SweepConfig:
     if sc.derivatives == "none":
         raise r.fail(
             "scenario.derivatives",
-            "'none' is not used by sweeps (their metrics read velocities and accelerations): give 'auto', 'central' or "
-            "'forward'",
+            "'none' is not used by sweeps (their metrics read velocities and accelerations): give 'auto', 'central' or 'forward'",
         )
     if sc.decoupling not in _SWEEP_DECOUPLINGS:
         raise r.fail(

@@ -50,9 +50,15 @@ Built-in metrics (``metrics=`` names; columns are numbered from 1, modes ascendi
 ``rms_a``           ``rms_a_j``: ``sqrt(1/(t2-t1) int a_j^2 dt)`` by the trapezoidal rule (m/s^2)
 ``settling_time``   ``settling_time_j``: time from t1 after which ``|x_j|`` stays inside the band
                     ``settling_band * max_t |x_j|`` (default 2 % of the peak, which for a free
-                    decay is the initial peak) until t2 (s); NaN when the last node is still
-                    outside the band (not settled within the horizon), 0 when ``x_j`` is 0
-                    throughout. (A two-point problem pins ``x(t2)``, so it always settles.)
+                    decay is the initial peak) (s): the node after the last one outside the band,
+                    reported only where the motion is shown to stay inside it past t2 too. The
+                    nodes alone cannot tell settled motion from motion crossing zero at the end
+                    of the horizon (or pinned to ``x(t2)`` by a two-point problem), so the modes'
+                    energy at t2 is the evidence: with ``B_i >= 0`` it cannot grow, so
+                    ``|x_j(t)| <= sum_i |phi_hat[j, i]| sqrt(eta_i^2 + (eta_i' / w_i)^2)`` at
+                    every later t, and this must be inside the band. NaN where it is not (not
+                    shown to settle within the horizon; conservative: a few cases that settle just
+                    before t2 get NaN), 0 when ``x_j`` is 0 throughout.
 ==================  ==========================================================================
 
 A user metric is a callable ``f(response) -> float | dict`` (``response`` a
@@ -77,10 +83,11 @@ finished rows (``status="interrupted"``).
 Grids too large for memory
 --------------------------
 :func:`sweep` holds every row; a grid whose rows cannot fit in memory is refused before the
-first case (``MemoryError`` with the figures). :func:`stream_sweep` writes the rows to Parquet
-(row groups) and/or CSV as they finish, in grid order, and returns a :class:`StreamedSweep`
-(paths and counts, no rows): its memory is the chunks in flight and one block of rows, not the
-grid. :func:`estimate_sweep` gives both memory figures and a time extrapolated from a timed
+first case (``MemoryError`` with the figures), and so is an ``execution.chunk_size`` whose
+chunks, one per local thread, cannot fit while they are solved. :func:`stream_sweep` writes the
+rows to Parquet (row groups) and/or CSV as they finish, in grid order, and returns a
+:class:`StreamedSweep` (paths and counts, no rows): its memory is the chunks in flight and one
+block of rows, not the grid. :func:`estimate_sweep` gives both memory figures and a time extrapolated from a timed
 first chunk, before anything runs (``tractor-fem sweep`` prints it, and streams by itself when
 the table would take more than its memory budget).
 """

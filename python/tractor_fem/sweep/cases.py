@@ -22,6 +22,7 @@ from .metrics import MetricSpec, plain_value
 __all__ = [
     "Base",
     "Case",
+    "base_values",
     "build_case",
     "check_keys",
     "check_parameter",
@@ -30,6 +31,7 @@ __all__ = [
     "grid_keys",
     "iter_cases",
     "max_elements",
+    "take_grid",
     "two_dof_parameters",
 ]
 
@@ -52,6 +54,16 @@ def _values(grid: Mapping[str, Any], key: str) -> Sequence[Any]:
     if not len(out):
         raise ValueError(f"grid[{key!r}]: no values")
     return out
+
+
+def take_grid(grid: Grid) -> Grid:
+    """``grid`` with each value of a dict read once into a sequence (checked by
+    :func:`_values`), the form every later pass reads: a generator or iterator of values is spent
+    by its first reading, and each pass over the grid (counting, keys, cases, column types) would
+    otherwise see it empty. A list of dicts is returned as it is."""
+    if isinstance(grid, Mapping):
+        return {k: _values(grid, k) for k in grid}
+    return grid
 
 
 def count_cases(grid: Grid) -> int:
@@ -132,6 +144,7 @@ def iter_cases(grid: Grid) -> Iterator[dict[str, Any]]:
 
 def expand_grid(grid: Grid) -> tuple[tuple[str, ...], list[dict[str, Any]]]:
     """The grid keys and the list of cases (see :func:`grid_keys` and :func:`iter_cases`)."""
+    grid = take_grid(grid)
     keys = grid_keys(grid)
     return keys, list(iter_cases(grid))
 
@@ -164,8 +177,9 @@ class Base:
     settling_band: float
     keep_histories: bool
     solver: SolverOptions
-    #: Check each damped case's decoupling error (:func:`case_decoupling_error`): when the base model's
-    #: did not warn (a base that warns has said it for the sweep).
+    #: Check each damped case's decoupling error (:func:`case_decoupling_error`): unless the base
+    #: run is damped and its model warned (it has said it for the sweep). An undamped base never
+    #: warns, so the cases that the grid makes damped are checked.
     check_decoupling: bool = False
 
 
@@ -183,6 +197,32 @@ class Case:
     modal_damping: FloatArray
     decoupling: str
     damped: bool
+
+
+def base_values(base: Base, keys: Sequence[str]) -> dict[str, Any]:
+    """The base scenario's value of each grid key (checked by :func:`check_keys`), as the table
+    holds a value (:func:`_grid_value`): what a case of a list of dicts that does not set the key
+    runs with (:func:`build_case` leaves that quantity as the base has it), so its column shows
+    that rather than a blank."""
+    out: dict[str, Any] = {}
+    for k in keys:
+        par = parse_parameter(k)
+        value: Any
+        if par.kind == "two_dof":
+            value = two_dof_parameters(base.model, k)[k]
+        elif par.kind == "matrix":
+            value = float(getattr(base.model, par.target)[par.index])
+        elif par.kind == "vector":
+            vec = (base.first, base.second)[vector_slot(par.target)]
+            value = float(vec[par.index[0]]) if par.index else tuple(float(x) for x in vec)
+        elif k == "t_span":
+            value = tuple(base.t_span)
+        elif k == "t_end":
+            value = base.t_span[1]
+        else:  # n_elements, decoupling, damped
+            value = getattr(base, k)
+        out[k] = value
+    return out
 
 
 def build_case(base: Base, params: Mapping[str, Any]) -> Case:

@@ -12,7 +12,7 @@ import sys
 import threading
 import time
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
@@ -25,7 +25,7 @@ from ..model import SuspensionModel
 from ..problem import SolverOptions
 from ..response import DECOUPLING_WARNING_LEVEL, decoupling_warning_head
 from .capture import capture_warnings, routing
-from .cases import Base, Grid, check_keys, count_cases, grid_keys, iter_cases, max_elements
+from .cases import Base, Grid, base_values, check_keys, count_cases, grid_keys, iter_cases, max_elements, take_grid
 from .chunk import ChunkResult, run_chunk
 from .estimate import ROW_BYTES, ROW_BYTES_PER_COLUMN, SweepEstimate, case_bytes, estimate_bytes
 from .metrics import MetricSpec, metric_specs
@@ -95,6 +95,9 @@ class _Plan:
     chunk_size: int
     runner: Runner
     run: SweepExecution
+    #: The base value of each grid key, shown in the table where a case of a list of dicts does
+    #: not set the key (:func:`base_values`); empty for a dict grid, whose cases set every key.
+    defaults: dict[str, Any]
 
     @property
     def window(self) -> int:
@@ -109,6 +112,12 @@ class _Plan:
         cases = enumerate(iter_cases(self.grid))
         while block := list(itertools.islice(cases, self.chunk_size)):
             yield block
+
+    def shown(self, chunk: Chunk) -> Chunk:
+        """``chunk`` with the parameters its table rows show (:attr:`defaults` filled in)."""
+        if not self.defaults:
+            return chunk
+        return [(index, {**self.defaults, **params}) for index, params in chunk]
 
 
 def _cluster_threads(runner: Runner) -> int:
@@ -154,6 +163,7 @@ def _prepare(
     # One case of the base scenario must fit (batch rows and the physical response): otherwise
     # every case would fail the same way; refuse before starting.
     check_memory(f"n_elements={n} (one case)", 8 * model.n_dof * (n + 1))
+    grid = take_grid(grid)
     n_cases = count_cases(grid)
     keys = grid_keys(grid)
     check_keys(keys, model, problem)
@@ -177,9 +187,10 @@ def _prepare(
         settling_band=float(opts.settling_band),
         keep_histories=bool(run.keep_histories),
         solver=solver,
-        check_decoupling=bool(opts.damped)
-        and not _warn_base_decoupling(model, opts.decoupling, t2 - t1)
-        and bool(opts.check_decoupling),
+        # an undamped base run has no decoupling error to warn of, but the grid may turn damping
+        # on: its damped cases are checked one by one then (chunk.run_chunk checks case.damped)
+        check_decoupling=bool(opts.check_decoupling)
+        and not (bool(opts.damped) and _warn_base_decoupling(model, opts.decoupling, t2 - t1)),
     )
     n_nodes = max_elements(grid, n) + 1
     if run.chunk_size is None:
@@ -197,6 +208,7 @@ def _prepare(
         chunk_size=chunk_size,
         runner=runner,
         run=run,
+        defaults={} if isinstance(grid, Mapping) else base_values(base, keys),
     )
 
 
@@ -222,6 +234,30 @@ def _warn_base_decoupling(model: SuspensionModel, decoupling: str, horizon: floa
         DecouplingWarning,
     )
     return True
+
+
+def _check_chunks(plan: _Plan) -> None:
+    """:func:`sweep`: MemoryError naming ``execution.chunk_size`` when the chunks solved at once
+    cannot fit (each holds :func:`case_bytes` a case of the largest mesh while it is solved and
+    reduced): a local pool solves one chunk per thread, an executor at least one. Refused only
+    where one case a chunk would fit: otherwise the mesh, not the chunk size, is what is too
+    large, and the cases of that mesh fail by themselves (their error column). Not on Dask,
+    whose workers have memory of their own. The default chunk is sized to fit already."""
+    if plan.run.chunk_size is None or isinstance(plan.runner, DaskRunner):
+        return
+    per_chunk = min(plan.chunk_size, plan.n_cases)
+    at_once = min(plan.runner.workers, math.ceil(plan.n_cases / plan.chunk_size))
+    chunks = f"{at_once} chunk{'s' if at_once > 1 else ''} of {per_chunk} cases"
+    what = f"{chunks} solved at once ({plan.case_bytes / 2**20:.1f} MiB a case)"
+    try:
+        check_memory(what, at_once * per_chunk * plan.case_bytes // 8)
+    except MemoryError as exc:
+        try:
+            check_memory("one case a chunk", min(plan.runner.workers, plan.n_cases) * plan.case_bytes // 8)
+        except MemoryError:
+            return
+        hint = "use a smaller chunk_size, or None to size the chunks from the mesh"
+        raise MemoryError(f"execution.chunk_size: {exc}; {hint}") from None
 
 
 def _stream_bytes(plan: _Plan) -> int:
@@ -290,7 +326,9 @@ def sweep(
     ----------
     grid : dict of name -> values, or list of dicts
         A dict is expanded into its Cartesian product (``itertools.product`` order: the last
-        key varies fastest); a list of dicts gives the cases explicitly. Names are listed in the
+        key varies fastest; each key's values any iterable, read once); a list of dicts gives
+        the cases explicitly, and a case that does not set a key runs with the base scenario's
+        value, which its column shows. Names are listed in the
         package docs (``m1``, ``k1``, ``stiffness[0,1]``, ``t_end``, ``n_elements``, ``x0[0]``,
         ...); two names for one quantity (``stiffness[0,1]`` and ``stiffness[1,0]``, ``x0`` and
         ``x0[0]``, ``t_span`` and ``t_end``, ``k1`` and ``stiffness[0,0]``) are refused.
@@ -324,7 +362,9 @@ def sweep(
     MemoryError
         Before any case runs, when the rows of the whole grid (and the histories, if kept)
         cannot fit in the available memory; the message gives the figures (and points to
-        :func:`stream_sweep`, which writes the rows to a file as they finish).
+        :func:`stream_sweep`, which writes the rows to a file as they finish). Likewise, naming
+        ``execution.chunk_size``, when a given chunk size makes the chunks solved at once (one
+        per local thread) too large, where chunks of one case would fit.
     SweepInterrupted
         On Ctrl-C; its ``result`` holds the finished cases.
     """
@@ -338,10 +378,11 @@ def sweep(
         )
     except MemoryError as exc:
         raise MemoryError(f"{exc}; {STREAM_HINT}") from exc
+    _check_chunks(plan)
     done: dict[int, Finished] = {}
 
     def collect(chunk: Chunk, results: ChunkResult) -> None:
-        params = dict(chunk)
+        params = dict(plan.shown(chunk))
         for index, row, hist in results:
             done[index] = (params[index], row, hist)
 
@@ -418,13 +459,13 @@ def stream_sweep(
     need = _stream_bytes(plan)
     check_memory(f"streamed sweep ({plan.window} chunks of {plan.chunk_size} cases in flight)", need // 8)
     rows = plan.run.rows_per_group
-    stream = TableStream(paths, plan.keys, parameter_dtypes(plan.keys, grid), rows, HOLD_GROUPS * rows)
+    stream = TableStream(paths, plan.keys, parameter_dtypes(plan.keys, plan.grid, plan.defaults), rows, HOLD_GROUPS * rows)
     try:
         stream.open()
 
         def write(chunk: Chunk, results: ChunkResult) -> None:
             with _deferred_interrupt():
-                stream.add(chunk, results)
+                stream.add(plan.shown(chunk), results)
 
         status = _drive(plan, write, window=plan.window)
         written = stream.finish(interrupted=status == "interrupted")

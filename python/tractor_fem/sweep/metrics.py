@@ -55,7 +55,54 @@ def _decay_rates(omega2: FloatArray, damping: FloatArray) -> FloatArray:
     return out
 
 
-def _settling(t: FloatArray, rows: FloatArray, band: float) -> dict[str, float]:
+def _mode_bounds(omega2: FloatArray, damping: FloatArray, eta: FloatArray, rate: FloatArray) -> FloatArray:
+    """Per mode, a bound of ``|eta_i(s)|`` for every ``s >= t`` of ``eta'' + B_i eta' + w_i^2 eta
+    = 0`` from its state ``eta_i(t)``, ``eta_i'(t)``. With ``w_i^2 > 0`` and ``B_i >= 0`` the
+    mode's energy ``(eta'^2 + w_i^2 eta^2) / 2`` cannot grow (its rate is ``-B_i eta'^2``), so
+    ``|eta_i| <= sqrt(eta_i^2 + (eta_i' / w_i)^2)`` from then on, whatever the damping regime. A
+    rigid-body mode (``w_i^2 = 0``) moves on by at most ``|eta_i'| / B_i``; any other mode that is
+    not at rest may grow without bound (inf)."""
+    out: FloatArray = np.full(eta.shape, np.inf)
+    for i, (w2, b, e, d) in enumerate(zip(omega2, damping, eta, rate, strict=True)):
+        if e == 0.0 and d == 0.0:
+            out[i] = 0.0
+        elif w2 > 0.0 and b >= 0.0:
+            out[i] = math.hypot(e, d / math.sqrt(w2))
+        elif w2 == 0.0 and d == 0.0:
+            out[i] = abs(e)
+        elif w2 == 0.0 and b > 0.0:
+            out[i] = abs(e) + abs(d) / b
+    return out
+
+
+def _future_bounds(r: FreeResponse) -> FloatArray:
+    """Per coordinate, a bound of ``|x_j(s)|`` for every ``s >= t2`` had the free motion gone on
+    past the horizon: ``sum_i |phi_hat[j, i]| * bound_i`` (:func:`_mode_bounds` at the last node,
+    for the decoupled modal equations the response solves). inf without the modal rates."""
+    rates = r.eta_dot
+    if rates is None:
+        return np.full(r.x.shape[1], np.inf)
+    modes = _mode_bounds(
+        np.asarray(r.modal.omega2, dtype=np.float64),
+        np.asarray(r.modal_damping, dtype=np.float64),
+        np.asarray(r.eta[-1], dtype=np.float64),
+        np.asarray(rates[-1], dtype=np.float64),
+    )
+    with np.errstate(invalid="ignore"):  # 0 * inf: a mode that does not move the coordinate
+        terms = np.abs(np.asarray(r.modal.phi_hat, dtype=np.float64)) * modes
+    out: FloatArray = np.where(np.abs(r.modal.phi_hat) == 0.0, 0.0, terms).sum(axis=1)
+    return out
+
+
+def _settling(t: FloatArray, rows: FloatArray, band: float, future: FloatArray) -> dict[str, float]:
+    """``settling_time_j``: the time from ``t[0]`` to the node after the last one where ``|x_j|``
+    is outside ``band * peak_j``, reported only where ``future[j]`` (:func:`_future_bounds`: a
+    bound of ``|x_j|`` after ``t2``) is inside the band too. The nodes alone cannot tell a motion
+    that has settled from one that is crossing zero at the end of the horizon (or is pinned there,
+    in a two-point problem); the bound can: it is made of each mode's energy (displacement and
+    rate), which a zero crossing does not hide. The motion then stays in the band from the
+    reported time on, past the horizon as well. NaN where it is not shown to (conservative: the
+    bound adds the modes' amplitudes); 0 where ``x_j`` is 0 throughout."""
     out = {}
     for j, xj in enumerate(rows):
         peak = max(float(xj.max()), -float(xj.min()))
@@ -63,7 +110,7 @@ def _settling(t: FloatArray, rows: FloatArray, band: float) -> dict[str, float]:
         last = xj.size - 1 - int(np.argmax(outside[::-1]))  # the last node outside the band
         if peak == 0.0 or not outside[last]:
             value = 0.0
-        elif last == xj.size - 1:
+        elif last == xj.size - 1 or not future[j] <= band * peak:
             value = math.nan
         else:
             value = float(t[last + 1] - t[0])
@@ -114,7 +161,7 @@ def _builtin(name: str, r: FreeResponse, rows: _Rows, band: float) -> dict[str, 
     if name == "rms_a":
         return _per("rms_a", _rms(r.t, rows["a"]))
     if name == "settling_time":
-        return _settling(r.t, rows["x"], band)
+        return _settling(r.t, rows["x"], band, _future_bounds(r))
     raise AssertionError(name)  # pragma: no cover (names are checked up front)
 
 

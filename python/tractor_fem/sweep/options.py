@@ -30,8 +30,9 @@ class SweepOptions:
     local pool or the executor provides the parallelism); ``solver.warn`` is not used (a case's
     warnings go to its ``warning`` column and one summary warning is issued).
     ``check_decoupling``: where the base model's decoupling error is under the level of a
-    :class:`~tractor_fem.DecouplingWarning`, each damped case's own is checked (its warning
-    column); a case that a cheap bound (``T ||B_n - B_dec||_2``) cannot clear costs one
+    :class:`~tractor_fem.DecouplingWarning`, or the base run is undamped (``damped=False``: no
+    error to warn of, but the grid may make cases damped), each damped case's own is checked (its
+    warning column); a case that a cheap bound (``T ||B_n - B_dec||_2``) cannot clear costs one
     :meth:`~tractor_fem.ModalAnalysis.decoupling_error`, a few ms: False skips it."""
 
     decoupling: str = "rayleigh"

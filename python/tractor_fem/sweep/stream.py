@@ -68,9 +68,10 @@ def partial_path(path: Path) -> Path:
     return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
-def parameter_dtypes(keys: Sequence[str], grid: Grid) -> dict[str, tuple[Any, Any]]:
+def parameter_dtypes(keys: Sequence[str], grid: Grid, defaults: Mapping[str, Any] | None = None) -> dict[str, tuple[Any, Any]]:
     """The dtype and the Arrow field of each grid key's column as the whole table would have
-    them (a missing value, in a list of cases, is ``None`` as in the table)."""
+    them (a value a case of a list of cases does not set is its ``defaults`` value, as in the
+    table; ``None`` without one)."""
     import pandas as pd
     import pyarrow as pa
 
@@ -79,7 +80,7 @@ def parameter_dtypes(keys: Sequence[str], grid: Grid) -> dict[str, tuple[Any, An
         if isinstance(grid, Mapping):
             values: list[Any] = [case[k] for case in _distinct(grid, k)]
         else:
-            values = [case.get(k) for case in iter_cases(grid)]
+            values = [case.get(k, (defaults or {}).get(k)) for case in iter_cases(grid)]
         column = pd.DataFrame.from_records([{k: v} for v in values], columns=[k])
         out[k] = (column[k].dtype, pa.Schema.from_pandas(column, preserve_index=False).field(k))
     return out
