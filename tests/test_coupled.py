@@ -10,6 +10,7 @@ constants stated, never a fit of today's output.
 from __future__ import annotations
 
 import re
+import warnings
 
 import numpy as np
 import pytest
@@ -397,6 +398,31 @@ def test_coupled_two_point_problem_is_singular_where_its_transition_block_is_not
     # times 100 for the solve's own), far above the order-3 discretisation error here
     tol = 100.0 * np.finfo(float).eps * amplification * np.pi
     assert np.max(np.abs(sol.x[pick] - ref)) <= tol * np.max(np.abs(ref))
+
+
+@pytest.mark.parametrize(("name", "lo", "hi"), [("quarter_car", 0.29, 0.31), ("tractor_chain", 0.43, 0.44)])
+def test_a_coupled_two_point_problem_just_past_a_singular_horizon_far_from_k_pi_over_omega_d_warns(name, lo, hi):
+    """det P12 (the block of expm(A T) from the start velocity to the end displacement) is zero
+    at 0.30100 s for the quarter car, 0.0107 s from 7 pi / omega_d of its wheel hop and beyond
+    the steps taken from there; and at 0.43502 s for tractor_chain, where the steps from k pi /
+    omega_d of two pairs settled on another zero (0.428 s). 1e-6 relative past it, linear
+    elements were 1.7e-2 (6.4e-4) off with no warning; the rounding of the data alone is then
+    amplified past 1e3, which the modal path warns of."""
+    model = getattr(tf.SuspensionModel, name)()
+    d = model.n_dof
+    A = state_matrix(model)
+    t_star = scipy.optimize.brentq(lambda t: np.linalg.det(scipy.linalg.expm(A * t)[:d, d:]), lo, hi, xtol=1e-16)
+    span = t_star * (1 + 1e-6)
+    a, b = np.linspace(0.05, 0.02, d), np.zeros(d)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sol = tf.solve_coupled(model, t_span=(0.0, span), n_elements=20000, boundary=(a, b))
+    # the near-singularity, and (quarter car) the mesh's phase error it amplifies: 0.168 predicted
+    said = [re.search(r"singular at t2 - t1 = (\S+) s", str(w.message)) for w in caught if w.category is tf.IllConditionedWarning]
+    assert any(m is not None and float(m.group(1)) == pytest.approx(t_star, rel=1e-10) for m in said)
+    pick = np.linspace(0, sol.t.size - 1, 9).astype(int)
+    ref = _two_point_exact(model, span, a, b, sol.t[pick])
+    assert np.max(np.abs(ref)) > 1e3 * np.max(np.abs(a))  # the solution is that much larger than its data
 
 
 @pytest.mark.parametrize("order", [1, 3])

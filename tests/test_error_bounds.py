@@ -492,3 +492,37 @@ def test_explicit_nodes_count_only_the_elements_that_grow():
         tf.free_response(model, nodes=np.r_[fine, 10.0 + 3.6 * np.arange(1, 6)], initial=([1.0], [0.0]), decoupling="coupled")
     batch = tf.solve_modal_batch(omega2=[1.0, 1.0], nodes=lone, initial=([1.0, 1.0], [0.0, 0.0]), derivatives="none")
     assert np.max(np.abs(batch.eta)) < 2.0
+
+
+FREE_FREE = tf.SuspensionModel.chain([100.0, 200.0, 50.0], [1e4, 2e4], [50.0, 80.0])
+
+
+@pytest.mark.parametrize(
+    ("decoupling", "horizon"),
+    [("rayleigh", 3.0), ("rayleigh", 6.0), ("rayleigh", 10.0), ("diagonal", 20.0), ("diagonal", 30.0), ("diagonal", 40.0)],
+)
+def test_a_rigid_motion_as_a_modal_two_point_problem_is_warned_or_refused_where_rounding_grows(decoupling, horizon):
+    """x = 0.1 + 0.5 t on every mass of a free-free chain: the boundary values reach its decaying
+    modes only as the rounding of Phi^T M x (1e-16), which each mode's two-point problem
+    amplifies by e^(decay T). The answer was 290 times off at 10 s (Rayleigh) and 315 times at
+    40 s (diagonal) with no warning. Now the part those modes add is measured against the rest:
+    a warning where it passes 1e6 eps, with that ratio, which bounds the error; a refusal where
+    it reaches the answer's size."""
+    a, b = np.full(3, 0.1), np.full(3, 0.1 + 0.5 * horizon)
+    kw = {"boundary": (a, b), "decoupling": decoupling, "order": 2}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            r = tf.free_response(FREE_FREE, (0.0, horizon), int(1000 * horizon), **kw)
+        except tf.SingularSystemError as exc:
+            assert "no digit of the answer is assured" in str(exc)
+            assert (decoupling, horizon) in (("rayleigh", 10.0), ("diagonal", 40.0))
+            return
+    err = float(np.max(np.abs(r.x - (0.1 + 0.5 * r.t[:, None])))) / float(np.max(np.abs(b)))
+    said = [re.search(r"it makes (\S+) of the rest", str(w.message)) for w in caught if w.category is tf.IllConditionedWarning]
+    ratios = [float(m.group(1)) for m in said if m is not None]
+    if err > 1e6 * EPS:
+        assert ratios, (err, [str(w.message) for w in caught])
+    # the ratio is the rounding those modes add, measured: the error is that within the
+    # discretisation's own (order 2 on 1 ms elements: far below)
+    assert err <= 2.0 * max(ratios, default=1e6 * EPS) + 1e-9, (err, ratios)

@@ -671,6 +671,30 @@ def coupled_singular_horizon(det: Callable[[float], tuple[float, float]], guess:
     return None
 
 
+def _singular_horizon_near_span(
+    det: Callable[[float], tuple[float, float]] | None, span: float, labelled: Sequence[tuple[str, float, float]]
+) -> tuple[float, str] | None:
+    """The singular horizon nearest the problem's own ``span`` (secant steps from it), and the
+    label of the eigenvalue pair it is taken as: the one whose nearest ``k pi / omega_d`` lies
+    within a quarter of its period of it, closest in those units. Strong damping can move the
+    zero of ``det P12`` further from every ``k pi / omega_d`` than the steps from there reach
+    (the quarter car's at 0.30100 s, 0.0107 s from ``7 pi / omega_d`` of its wheel hop), and
+    the horizon just past it gave no warning, 1.7 % off at 1e-6 s from it."""
+    if det is None:
+        return None
+    pairs = [(name, _damped_frequency(1.0, c, k)) for name, c, k in labelled]
+    pairs = [(name, wd) for name, wd in pairs if wd > 0.0 and math.isfinite(wd * span) and round(wd * span / math.pi) >= 1]
+    if not pairs:
+        return None
+    found = coupled_singular_horizon(det, span, max(0.25 * math.pi / wd for _, wd in pairs))
+    if found is None:
+        return None
+    owner = min(pairs, key=lambda p: abs(found - round(p[1] * found / math.pi) * math.pi / p[1]) * p[1] / math.pi)
+    name, wd = owner
+    k = round(wd * found / math.pi)
+    return (found, name) if k >= 1 and abs(found - k * math.pi / wd) <= 0.25 * math.pi / wd else None
+
+
 def check_coupled(
     mass: NDArray[np.float64],
     damping: NDArray[np.float64],
@@ -692,7 +716,9 @@ def check_coupled(
     texts: list[str] = []
     span = t2 - t1
     det = _transition_block_det(state_matrix_of(mass, damping, stiffness)) if kind == "boundary" else None
-    for name, c, k in coupled_mode_labels(mass, damping, stiffness):
+    labelled = coupled_mode_labels(mass, damping, stiffness)
+    near_span = _singular_horizon_near_span(det, span, labelled)
+    for name, c, k in labelled:
         rate = max(abs(z) for z in _roots(1.0, c, k))
         wd = _damped_frequency(1.0, c, k)
         label = f"{name}: "
@@ -703,6 +729,11 @@ def check_coupled(
         if det is not None and nearest >= 1:
             guess = nearest * math.pi / wd
             found = coupled_singular_horizon(det, guess, 0.25 * math.pi / wd)
+            # the zero nearest the problem's own horizon, where it is this pair's: the steps from
+            # k pi / omega_d may settle on another zero (two pairs on one at 0.428 s of
+            # tractor_chain, the one at 0.43502 s missed: 6e-4 off at 4e-7 s from it, silent)
+            if near_span is not None and near_span[1] == name and (found is None or abs(near_span[0] - span) < abs(found - span)):
+                found = near_span[0]
             if found is not None and abs(found - guess) > 4.0 * _EPS * guess:
                 end = t2 - (found - guess)
                 label = (

@@ -25,6 +25,7 @@ the static equilibrium ``x = R z``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Unpack
@@ -45,8 +46,15 @@ from ._validation import (
     one_condition,
     one_of,
 )
-from .diagnostics import fastest_coupled_rate, fastest_rate
-from .errors import DecouplingWarning, SolutionOverflowError, caller_stacklevel, warn_at_caller
+from .diagnostics import FAR_SENSITIVITY, fastest_coupled_rate, fastest_rate, slowest_decay
+from .errors import (
+    DecouplingWarning,
+    IllConditionedWarning,
+    SingularSystemError,
+    SolutionOverflowError,
+    caller_stacklevel,
+    warn_at_caller,
+)
 from .galerkin import (
     BatchSolution,
     FiniteGaussPointLoad,
@@ -391,10 +399,58 @@ def forced_response(
         t=None if forcing is None else forcing.t,
     )  # fmt: skip
     object.__setattr__(resp, "decoupling_error", decoupling_check(modal, bool(damped), float(resp.t[-1] - resp.t[0])))
+    if name == "boundary" and forcing is None and not any(issubclass(r.category, IllConditionedWarning) for r in batch.records):
+        _check_rounding_modes(modal, damping, float(resp.t[-1] - resp.t[0]), (eta_a, eta_b), resp, opts.warn)
     if forcing is None:
         return resp
     return forcing.attach(resp, keep)
 
+
+def _check_rounding_modes(
+    modal: ModalAnalysis, damping: _Array, horizon: float, data: tuple[_Array, _Array], resp: Response, warn: bool
+) -> None:
+    """A free modal two-point answer whose modes of rounding-level data carry an amplified
+    rounding: the projection ``Phi^T M x`` of the boundary values leaves about ``n eps`` of
+    their size in every mode, and a mode whose two values are no more than that (a decaying
+    mode of a free-free chain's rigid motion: 1e-16) has its two-point problem amplify them by
+    up to ``e^(decay T)``. Each mode's own check judges that mode against its own data and
+    passes; the rigid motion came back 290 times off at 10 s with no warning. What those modes
+    add to x is that rounding alone: measured against the rest of the answer it is refused at
+    its size or above (:class:`SingularSystemError`) and warned of above ``1e6 eps``
+    (:class:`IllConditionedWarning`), as the far-value checks are."""
+    eta_a, eta_b = (np.abs(np.asarray(d, dtype=np.float64)) for d in data)
+    n = eta_a.size
+    scale = float(max(np.max(eta_a), np.max(eta_b)))
+    with np.errstate(over="ignore"):
+        grows = np.array(
+            [
+                math.exp(min(slowest_decay(1.0, float(b), float(w2)) * horizon, 709.0))
+                for b, w2 in zip(damping, modal.omega2, strict=True)
+            ]
+        )
+    rounding = (np.maximum(eta_a, eta_b) <= 64.0 * n * _EPS * scale) & (np.maximum(eta_a, eta_b) > 0.0)
+    suspect = np.flatnonzero(rounding & (grows > FAR_SENSITIVITY))
+    if not suspect.size or scale == 0.0:
+        return
+    added = resp.eta[:, suspect] @ modal.phi_hat[:, suspect].T
+    rest = float(np.max(np.abs(resp.x - added)))
+    size = float(np.max(np.abs(added)))
+    ratio = size / rest if rest > 0.0 else math.inf
+    modes = ", ".join(str(int(i) + 1) for i in suspect)
+    what = (
+        f"two-point problem ill conditioned for the modal decoupling (continuous problem): the boundary values reach "
+        f"mode(s) {modes} only as the rounding of their projection Phi^T M x, which the two-point problem amplifies by up to "
+        f"{float(np.max(grows[suspect])):.3g} (e^(decay T)); it makes {ratio:.2g} of the rest of the answer's size"
+    )
+    if ratio >= 1.0:
+        raise SingularSystemError(
+            f"{what}: no digit of the answer is assured; decoupling='coupled' or a shorter horizon avoids it"
+        )
+    if ratio > FAR_SENSITIVITY * _EPS and warn:
+        warn_at_caller(f"{what}; decoupling='coupled' or a shorter horizon avoids it", IllConditionedWarning)
+
+
+_EPS = float(np.finfo(float).eps)
 
 #: Largest ``|s| h`` of a mode's root at which :meth:`_Forcing.flux_at_kinks` recovers its
 #: velocities by the flux (the element's amplification of that root is still positive).
