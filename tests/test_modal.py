@@ -1,5 +1,7 @@
 """Modal analysis against the paper's Table 3, SciPy/LAPACK and LAPACK-style residuals."""
 
+import math
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -199,3 +201,33 @@ def test_superpose_flags_overflow_and_refuses_shapes():
     assert not finite and np.isinf(out).all()
     with pytest.raises(ValueError, match="do not chain"):
         superpose(np.ones((3, 2)), np.ones((3, 2)))
+
+
+@pytest.mark.parametrize(
+    "model",
+    [
+        SuspensionModel(np.eye(2), np.diag([4.0, 4.8]), np.diag([1.0, 4.0])),  # (1 rad/s, zeta 2), (2, 1.2)
+        SuspensionModel(np.eye(2), np.diag([5.0, 4.0]), np.diag([0.0, 1.0])),  # a damped rigid mode, (1, 2)
+        SuspensionModel.chain([100.0, 200.0], [1e4], [1e4]),  # free-free, B = K: a rigid mode, (12.2, 6.1)
+        SuspensionModel.chain([100.0, 200.0, 50.0], [1e4, 2e4], [3e3, 6e3], [5e3, 0.0, 0.0], [1.5e3, 0.0, 0.0]),  # B = 0.3 K
+    ],
+)
+def test_exact_modes_of_proportional_damping_are_the_decoupled_ones_overdamped_too(model):
+    """The docstring's promise for proportional damping, with overdamped modes: the real roots
+    were paired i-th smallest with i-th of the larger half, which gave (0.99928, 2.00145) for
+    modes of 1 and 2 rad/s, 1.157 rad/s and zeta 2.276 for (1, 2) beside a rigid mode, and
+    2.3e-8 / 8.0e-7 rad/s with zeta 2.2e7 for a free-free chain. The decoupled values are the
+    roots' own: omega_i^2 = l1 l2, B_i = -(l1 + l2)."""
+    ma = modal_analysis(model, "diagonal")
+    np.testing.assert_allclose(ma.exact_frequency, ma.omega, rtol=1e-10, atol=1e-7 * float(np.max(ma.omega)))
+    elastic = ma.omega > 0
+    np.testing.assert_allclose(ma.exact_zeta[elastic], ma.zeta[elastic], rtol=1e-10)
+
+
+def test_a_rigid_mode_without_damping_has_no_damping_ratio_whatever_the_rounding():
+    """B 1 = 0 on a free-free chain: its rigid mode's modal damping came out -8.3e-15 (Rayleigh)
+    and 6.4e-33 (diagonal), so its zeta was -inf or inf by rounding; no damping is nan."""
+    model = SuspensionModel.chain([100.0, 200.0], [1e4], [100.0])
+    for decoupling in ("rayleigh", "diagonal"):
+        ma = modal_analysis(model, decoupling)
+        assert ma.modal_damping[0] == 0.0 and math.isnan(ma.zeta[0]), (decoupling, ma.modal_damping)

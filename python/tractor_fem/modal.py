@@ -125,9 +125,10 @@ class ModalAnalysis:
         ``exact_frequency``.
     exact_zeta : (n,)
         ``-Re lambda / |lambda|`` for a conjugate pair. Overdamped modes give two real
-        eigenvalues; they are paired (the i-th smallest-modulus real eigenvalue with the i-th
-        largest, the Duffin split of an overdamped system) and the pair ``l1, l2`` gives
-        ``omega_n = sqrt(l1 l2)``, ``zeta = -(l1 + l2) / (2 omega_n) >= 1``. For proportional
+        eigenvalues; they are paired by the undamped mode their eigenvectors lie along (the rest
+        as the Duffin split of an overdamped system pairs them: :func:`_real_pairs`) and the
+        pair ``l1, l2`` gives ``omega_n = sqrt(l1 l2)``, ``zeta = -(l1 + l2) / (2 omega_n) >= 1``
+        (a rigid mode, ``omega_n = 0``: ``inf`` where damped, ``nan`` where not). For proportional
         damping these equal ``omega`` and ``B_i / (2 omega_i)`` of the decoupled analysis; for
         non-proportional damping they are the exact values that ``zeta`` approximates.
     """
@@ -463,6 +464,11 @@ def modal_analysis(model: SuspensionModel, decoupling: str = "rayleigh") -> Moda
     b_n = 0.5 * b_n + 0.5 * b_n.T  # no overflow near the float64 range
 
     modal_damping = _rayleigh(phi_hat, b) if decoupling == "rayleigh" else np.diag(b_n).copy()
+    # Round-off-sized modal damping is none: exactly zero, as round-off-sized eigenvalues are (a
+    # free-free chain's B 1 = 0 came out -8.3e-15 by Rayleigh and 6.4e-33 by diagonal: its rigid
+    # mode's zeta -inf or inf, by rounding, where no damping gives nan).
+    tol_b = 64.0 * n * np.finfo(float).eps * _norm2(b) / m_min
+    modal_damping = np.where(np.abs(modal_damping) <= tol_b, 0.0, modal_damping)
     with np.errstate(divide="ignore", invalid="ignore"):
         zeta = modal_damping / (2.0 * omega)
 
@@ -521,11 +527,12 @@ def check_rates(model: SuspensionModel) -> None:
             "model: M^-1 K or M^-1 B is beyond float64 (the squared frequencies k/m and the damping rates b/m of "
             "this model): express it in other units"
         )
-    if not math.isfinite(_norm2(model.stiffness)):  # each k / m within float64, but not the norm of K
-        raise ValueError(
-            f"model: the norm of the stiffness matrix (largest entry {float(np.max(np.abs(model.stiffness))):.3g} N/m) "
-            "is beyond float64, and so is the rounding its modes are judged by: express it in other units"
-        )
+    for what, matrix, unit in (("stiffness", model.stiffness, "N/m"), ("damping", model.damping, "N s/m")):
+        if not math.isfinite(_norm2(matrix)):  # each k / m (b / m) within float64, but not the norm
+            raise ValueError(
+                f"model: the norm of the {what} matrix (largest entry {float(np.max(np.abs(matrix))):.3g} {unit}) "
+                "is beyond float64, and so is the rounding its modes are judged by: express it in other units"
+            )
 
 
 def _norm2(a: NDArray[np.float64]) -> float:
@@ -557,33 +564,66 @@ def complex_modes(model: SuspensionModel) -> tuple[np.ndarray, np.ndarray, np.nd
     """Exact (state-space) modes: ``(eigenvalues, omega_n, omega_d, zeta)``; see
     :class:`ModalAnalysis` (``complex_eigenvalues``, ``exact_frequency``, ``damped_frequency``,
     ``exact_zeta``)."""
-    lam = scipy.linalg.eigvals(state_matrix(model))
+    lam, vec = scipy.linalg.eig(state_matrix(model))
     scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
     tol = 1e3 * np.finfo(float).eps * scale
     lam = np.where(np.abs(lam.imag) <= tol, lam.real + 0j, lam)
     order = np.lexsort((lam.imag, np.abs(lam)))
-    lam = lam[order]
+    lam, vec = lam[order], vec[:, order]
     pairs = lam[lam.imag > 0]
-    reals = np.sort_complex(lam[lam.imag == 0]).real
-    reals = reals[np.argsort(np.abs(reals), kind="stable")]
     w_n = list(np.abs(pairs))
     w_d = list(np.abs(pairs.imag))
     zeta = list(-pairs.real / np.abs(pairs))
-    half = reals.size // 2
-    for i in range(half):
-        l1, l2 = reals[i], reals[reals.size - half + i]
+    paired, single = _real_pairs(model, lam, vec)
+    for l1, l2 in paired:
         wn = float(np.sqrt(abs(l1 * l2)))
         w_n.append(wn)
         w_d.append(0.0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            zeta.append(float(-(l1 + l2) / (2.0 * wn)) if wn > 0 else float("inf"))
-    if reals.size % 2:  # cannot happen for real M, B, K with the eigenvalues paired; keep it total
-        w_n.append(float(abs(reals[half])))
+        if wn > 0:
+            zeta.append(float(-(l1 + l2) / (2.0 * wn)))
+        else:  # a rigid mode: damped (a root -B_i) or not
+            zeta.append(float("inf") if l1 + l2 != 0.0 else float("nan"))
+    for r in single:  # cannot happen for real M, B, K; kept total
+        w_n.append(abs(r))
         w_d.append(0.0)
         zeta.append(float("nan"))
     w_n_arr, w_d_arr, z_arr = (np.asarray(v, dtype=float) for v in (w_n, w_d, zeta))
     idx = np.argsort(w_n_arr, kind="stable")
     return lam, w_n_arr[idx], w_d_arr[idx], z_arr[idx]
+
+
+def _real_pairs(model: SuspensionModel, lam: np.ndarray, vec: np.ndarray) -> tuple[list[tuple[float, float]], list[float]]:
+    """The real eigenvalues of the state matrix, paired into modes: two whose eigenvectors'
+    displacements lie mostly along the same undamped mode (``Phi^T M x``, the largest
+    component) make that mode's pair, exactly the roots of ``l^2 + B_i l + w_i^2`` under
+    proportional damping. The rest (non-proportional damping can put one, or three, on a mode)
+    are paired as Duffin's split of an overdamped system pairs them: the i-th smallest modulus
+    with the i-th of the larger half (that split alone mispaired two overdamped modes of
+    (1 rad/s, zeta 2) and (2 rad/s, zeta 1.2), and a rigid mode with an overdamped one). Roots
+    within rounding of 0 (``sqrt(eps)`` of the largest: a rigid mode's double root splits by
+    that much) are 0. A single root left over (not for real M, B, K) is returned on its own."""
+    n = model.n_dof
+    real = np.flatnonzero(lam.imag == 0)
+    if real.size == 0:
+        return [], []
+    values = lam.real[real].copy()
+    big = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
+    values[np.abs(values) <= np.sqrt(np.finfo(float).eps) * big] = 0.0
+    _, modes = scipy.linalg.eigh(model.stiffness, model.mass)
+    parts = modes.T @ model.mass @ vec[:n, real].real
+    owner = np.argmax(np.abs(parts), axis=0)
+    out: list[tuple[float, float]] = []
+    left: list[float] = []
+    for mode in range(n):
+        mine = np.flatnonzero(owner == mode)
+        if mine.size == 2:
+            out.append((float(values[mine[0]]), float(values[mine[1]])))
+        else:
+            left.extend(float(values[i]) for i in mine)
+    rest = np.array(sorted(left, key=abs))
+    half = rest.size // 2
+    out.extend((float(rest[i]), float(rest[rest.size - half + i])) for i in range(half))
+    return out, [float(rest[half])] if rest.size % 2 else []
 
 
 def table3(analysis: ModalAnalysis) -> list[tuple[str, float, float, str]]:
