@@ -759,3 +759,50 @@ def test_tyre_outputs_of_a_model_on_no_ground_are_refused_by_name():
         response_psd(free, "D", 3.0, [1.0, 2.0], outputs="tyre")
     named = frequency_response(free, [1.0, 2.0], outputs=[("tyre", 1)])  # x_1 - z, still defined
     assert named.outputs == ("x1-z0",) and np.all(np.isfinite(named.H))
+
+
+def test_the_diagonal_decoupling_of_classical_damping_is_exact_far_above_the_resonances_too():
+    """B = 1e-3 K on tractor_chain: the decoupled model is the exact one, but the sum of the
+    modes' responses cancelled where x0 falls faster than 1 / w^2 (5e-6 off at 300 Hz, 6.5e-4 at
+    1 kHz, 0.47 at 10 kHz against a 60-digit solve). The decoupled model is now solved as the
+    exact one is, and classical damping's B_d is B itself."""
+    import mpmath as mp
+
+    base = SuspensionModel.tractor_chain()
+    model = base.with_damping(1e-3 * base.stiffness)
+    f = np.array([300.0, 1e3, 1e4])
+    got = frequency_response(model, f, outputs=[("x", 0)], decoupling="diagonal").H[:, 0, 0]
+    exact = frequency_response(model, f, outputs=[("x", 0)]).H[:, 0, 0]
+    np.testing.assert_array_equal(got, exact)
+    with mp.workdps(60):
+        m, b, k = (mp.matrix(a.tolist()) for a in (model.mass, model.damping, model.stiffness))
+        ones = mp.matrix([[1]] * model.n_dof)
+        for fp, value in zip(f, got, strict=True):
+            w = 2 * mp.pi * mp.mpf(float(fp))
+            x0 = complex(mp.lu_solve(k - w**2 * m + 1j * w * b, (k + 1j * w * b) * ones)[0])
+            assert abs(value - x0) <= 1e-12 * abs(x0), (fp, value, x0)
+
+
+@pytest.mark.filterwarnings("ignore::tractor_fem.DecouplingWarning")  # the decoupling's departure: not this test's
+@pytest.mark.parametrize("decoupling", ["rayleigh", "diagonal"])
+def test_a_decoupled_frequency_response_is_its_decoupled_models_exact_one(decoupling):
+    """The paper's damping is not classical: the decoupled model is K - w^2 M + i w B_d with
+    B_d = M Phi diag(B_i) Phi^T M, under the true ground load (K + i w B) 1. Against that
+    model's 40-digit solve, from below the resonances to far above them."""
+    import mpmath as mp
+
+    model = SuspensionModel.paper()
+    ma = modal_analysis(model, decoupling)
+    f = np.array([1e-3, 0.7, 1.1, 5.0, 300.0, 1e4])
+    got = frequency_response(model, f, outputs=[("x", 0), ("x", 1)], decoupling=decoupling).H[:, :, 0]
+    with mp.workdps(40):
+        m, b, k = (mp.matrix(a.tolist()) for a in (model.mass, model.damping, model.stiffness))
+        phi = mp.matrix(ma.phi_hat.tolist())
+        mphi = m * phi
+        b_d = mphi * mp.diag([mp.mpf(float(v)) for v in ma.modal_damping]) * mphi.T
+        ones = mp.matrix([[1]] * model.n_dof)
+        for p, fp in enumerate(f):
+            w = 2 * mp.pi * mp.mpf(float(fp))
+            x = mp.lu_solve(k - w**2 * m + 1j * w * b_d, (k + 1j * w * b) * ones)
+            for o in range(2):
+                assert abs(got[p, o] - complex(x[o])) <= 1e-12 * abs(complex(x[o])), (fp, o, got[p, o], complex(x[o]))

@@ -399,32 +399,9 @@ def _solve(
     m, b, k = model.mass, model.damping, model.stiffness
     eps = np.finfo(float).eps
     if decoupling is None:
-        dyn = k[None, :, :] - (omega**2)[:, None, None] * m[None, :, :] + 1j * omega[:, None, None] * b[None, :, :]
-        n_in = force.shape[2]
-        if r is not None:  # the relative right-hand side beside the absolute one, one LU for both
-            with np.errstate(over="ignore", invalid="ignore"):  # near the limit: judged by the caller
-                relative_force = ((omega**2)[:, None, None] * (m @ r)[None, :, :]).astype(np.complex128)
-            force = np.concatenate([force, relative_force], axis=2)
-        # D and F scaled by powers of two (exact) to entries of size 1, so that neither the SVD
-        # nor the LU overflows near the largest double: (2^-d D) Y = 2^-e F, X = 2^(e - d) Y.
-        d_exp, f_exp = _exponents(dyn), _exponents(force, axis=1)
-        dyn *= np.ldexp(1.0, -d_exp)[:, None, None]
-        # Reciprocal condition numbers (2-norm) decide singularity before LAPACK is trusted.
-        cond = np.linalg.cond(dyn)
-        bad = ~(cond * eps < 1e-2) | ~np.isfinite(cond)
-        if np.any(bad):
-            i = int(np.flatnonzero(bad)[0])
-            raise SingularSystemError(
-                f"frequencies: K - w^2 M + i w B is singular at f = {f[i]:.6g} Hz (condition number {cond[i]:.3g}): "
-                "an undamped resonance, or 0 Hz for a model with a rigid-body mode"
-            )
-        with np.errstate(invalid="ignore"):  # a relative column beyond float64 (near the limit, |R| > 1) is NaN: not kept
-            y = np.linalg.solve(dyn, force * np.ldexp(1.0, -f_exp)[:, None, :])
-        with np.errstate(over="ignore", invalid="ignore"):  # beyond float64: reported by the caller
-            x: ComplexArray = np.asarray(
-                y * np.ldexp(1.0, np.clip(f_exp - d_exp[:, None], -1074, 1023))[:, None, :], dtype=np.complex128
-            )
-        return (x, None) if r is None else _smaller(x[:, :, :n_in], x[:, :, n_in:], r)
+        with np.errstate(over="ignore", invalid="ignore"):  # near the limit: judged by the caller
+            relative = None if r is None else (omega**2)[:, None, None] * (m @ r)[None, :, :]
+        return _direct(m, b, k, omega, force, f, relative, r, "K - w^2 M + i w B")
     ma = modal_analysis(model, decoupling=decoupling)
     phi = ma.phi_hat
     with np.errstate(over="ignore", invalid="ignore"):
@@ -441,26 +418,72 @@ def _solve(
         raise SingularSystemError(
             f"frequencies: mode {j + 1} of the {decoupling} decoupling is undamped and resonant at f = {f[i]:.6g} Hz"
         )
-    with np.errstate(over="ignore", invalid="ignore"):
-        q = np.einsum("ni,fnc->fic", phi, force) / den[:, :, None]
-        out: ComplexArray = np.einsum("ni,fic->fnc", phi, q)
-        if r is None:
-            return out, None
-        # Relative to the ground: the decoupled dynamic stiffness K - w^2 M + i w B_d (B_d = M
-        # Phi diag(B_i) Phi^T M) leaves F - D_d R = w^2 M R + i w (B - B_d) R, whose modal
-        # components are w^2 Phi^T M R + i w (Phi^T B R - B_i Phi^T M R)
-        pm, pb = phi.T @ (m @ r), phi.T @ (b @ r)  # (n_modes, n_in)
-        dropped = pb - ma.modal_damping[:, None] * pm
-        # a difference within the rounding of its terms is 0 (classical damping: B_d = B), not
-        # noise that w^2 M R does not outweigh as w falls; B_i = phi_i^T B phi_i itself is
-        # rounded relative to |phi_i|^T |B| |phi_i|, far above a soft mode's B_i
-        size_b, size_m = np.abs(phi.T) @ np.abs(b @ r), np.abs(phi.T) @ np.abs(m @ r)
-        size_bi = np.einsum("ni,nk,ki->i", np.abs(phi), np.abs(b), np.abs(phi))
-        noise = 4 * phi.shape[0] * eps * (size_b + (np.abs(ma.modal_damping) + size_bi)[:, None] * size_m)
-        dropped[np.abs(dropped) <= noise] = 0.0
-        rest = (omega**2)[:, None, None] * pm[None] + 1j * omega[:, None, None] * dropped[None]
-        relative: ComplexArray = np.einsum("ni,fic->fnc", phi, rest / den[:, :, None])
-    return _smaller(out, relative, r)
+    # The decoupled model is K - w^2 M + i w B_d with B_d = M Phi diag(B_i) Phi^T M: solved as the
+    # exact one is (its LU's rounding relative to the solution), not as the sum of the modes'
+    # responses, which cancels where the response falls faster than 1 / w^2 (tractor_chain's x0
+    # under classical damping: 5e-6 off at 300 Hz, 6.5e-4 at 1 kHz, 0.47 at 10 kHz). B_d is B less
+    # what the decoupling drops, M Phi (B_n - diag(B_i)) Phi^T M, whose entries within the
+    # rounding of phi_i^T B phi_j are 0: classical damping then solves B itself, as exact.
+    mphi = m @ phi
+    size = np.abs(phi.T) @ np.abs(b) @ np.abs(phi)
+    dropped = ma.generalized_damping - np.diag(ma.modal_damping)
+    dropped[np.abs(dropped) <= 4 * phi.shape[0] * eps * (size + np.diag(np.abs(ma.modal_damping)))] = 0.0
+    if np.any(dropped):
+        b_d = b - mphi @ dropped @ mphi.T
+        b_d = 0.5 * (b_d + b_d.T)
+    else:
+        b_d = b
+    relative = None
+    if r is not None:
+        # relative to the ground: F - D_d R = w^2 M R + i w (B - B_d) R
+        with np.errstate(over="ignore", invalid="ignore"):
+            relative = (omega**2)[:, None, None] * (m @ r)[None, :, :] + 1j * omega[:, None, None] * (
+                mphi @ (dropped @ (mphi.T @ r))
+            )[None, :, :]
+    return _direct(m, b_d, k, omega, force, f, relative, r, f"K - w^2 M + i w B_d of the {decoupling} decoupling")
+
+
+def _direct(
+    m: FloatArray,
+    b: FloatArray,
+    k: FloatArray,
+    omega: FloatArray,
+    force: ComplexArray,
+    f: FloatArray,
+    relative: ComplexArray | None,
+    r: FloatArray | None,
+    what: str,
+) -> _Solved:
+    """``(K - w^2 M + i w B)^-1 force`` per frequency (and the relative right-hand side beside
+    it, one LU for both), as :func:`_solve` returns it; ``what`` names the matrix where it is
+    singular."""
+    eps = np.finfo(float).eps
+    dyn: ComplexArray = np.asarray(
+        k[None, :, :] - (omega**2)[:, None, None] * m[None, :, :] + 1j * omega[:, None, None] * b[None, :, :], dtype=np.complex128
+    )
+    n_in = force.shape[2]
+    if relative is not None:  # the relative right-hand side beside the absolute one, one LU for both
+        force = np.concatenate([force, np.asarray(relative, dtype=np.complex128)], axis=2)
+    # D and F scaled by powers of two (exact) to entries of size 1, so that neither the SVD
+    # nor the LU overflows near the largest double: (2^-d D) Y = 2^-e F, X = 2^(e - d) Y.
+    d_exp, f_exp = _exponents(dyn), _exponents(force, axis=1)
+    dyn *= np.ldexp(1.0, -d_exp)[:, None, None]
+    # Reciprocal condition numbers (2-norm) decide singularity before LAPACK is trusted.
+    cond = np.linalg.cond(dyn)
+    bad = ~(cond * eps < 1e-2) | ~np.isfinite(cond)
+    if np.any(bad):
+        i = int(np.flatnonzero(bad)[0])
+        raise SingularSystemError(
+            f"frequencies: {what} is singular at f = {f[i]:.6g} Hz (condition number {cond[i]:.3g}): "
+            "an undamped resonance, or 0 Hz for a model with a rigid-body mode"
+        )
+    with np.errstate(invalid="ignore"):  # a relative column beyond float64 (near the limit, |R| > 1) is NaN: not kept
+        y = np.linalg.solve(dyn, force * np.ldexp(1.0, -f_exp)[:, None, :])
+    with np.errstate(over="ignore", invalid="ignore"):  # beyond float64: reported by the caller
+        x: ComplexArray = np.asarray(
+            y * np.ldexp(1.0, np.clip(f_exp - d_exp[:, None], -1074, 1023))[:, None, :], dtype=np.complex128
+        )
+    return (x, None) if r is None else _smaller(x[:, :, :n_in], x[:, :, n_in:], r)
 
 
 def _smaller(absolute: ComplexArray, relative: ComplexArray, r: FloatArray) -> _Solved:
