@@ -1453,3 +1453,39 @@ def test_a_periodic_ground_repeats_the_kinks_of_its_base_in_every_period() -> No
     at = np.searchsorted(ref.t, r.t - 1e-9)
     # order 3 with the kinks integrated (O(h^5)): 1e-3 of max |x| is the package's target, met by far
     assert np.max(np.abs(r.x - ref.x[at])) < 1e-3 * np.max(np.abs(ref.x))
+
+
+@pytest.mark.parametrize(("period", "t0"), [(100.0, 0.0), (100.0, 50.0), (200.0, 0.0)])
+def test_a_periodic_ground_under_a_further_contact_is_the_front_delayed(period: float, t0: float) -> None:
+    """at_offset rebuilt the rear input as a fresh continuation of the base road: a period of
+    100 s on a 200 s road came back as 200 s, 0.159 m off the front delayed by d / V (against a
+    front r.m.s. of 0.03 m)."""
+    road = Road.iso8608("D", speed=3.0, length=600.0, seed=4)
+    front = PeriodicGround(road, period, t0)
+    rear = front.at_offset(2.4)
+    t = np.linspace(0.0, 450.0, 20001)
+    delayed = front.displacement(t - 2.4 / 3.0)
+    assert np.max(np.abs(rear.displacement(t) - delayed)) <= 1e-12 * float(np.max(np.abs(delayed)))
+
+
+def test_a_days_metrics_name_their_weighting_so_that_an_exposure_from_them_keeps_its_factor() -> None:
+    """RideDay.metrics said weighting None ("already weighted"), so daily_exposure(day.metrics)
+    of a Wd day gave A(8) = a_w, not 1.4 a_w (0.4878 against 0.6829 m/s^2)."""
+    road = Road.iso8608("D", speed=3.0, length=600.0, seed=2)
+    day = ride_day(tf.SuspensionModel.paper(), road, 20.0, coordinate=1, weighting="Wd", warmup=5.0)
+    assert day.metrics.weighting == "Wd"
+    again = cf.daily_exposure(day.metrics, day.exposure.exposure_time)
+    assert again.a8 == pytest.approx(day.exposure.a8, rel=1e-15)
+    assert again.a8 == pytest.approx(1.4 * day.metrics.a_w * math.sqrt(day.exposure.exposure_time / 28800.0), rel=1e-14)
+
+
+def test_a_floor_that_is_the_output_coordinate_is_refused() -> None:
+    """SEAT came out 100 % by construction, silently."""
+    road = Road.iso8608("D", speed=3.0, length=600.0, seed=2)
+    for call in (
+        lambda: ride_estimate(SEATED, "D", 3.0, coordinate=2, floor=2),
+        lambda: ride_estimate(SEATED, "D", 3.0, coordinate=2, floor=-1),
+        lambda: ride_day(SEATED, road, 20.0, coordinate=2, floor=2, warmup=5.0),
+    ):
+        with pytest.raises(ValueError, match=r"^floor: the floor is the output coordinate itself \(2\)"):
+            call()

@@ -35,6 +35,7 @@ square vanish over a full period and the variance becomes ``(1 / T - 1 / T_p) in
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import time
@@ -150,6 +151,8 @@ def _outputs(model: Any, coordinate: Any, floor: Any, weighting: Weighting | str
     n = model.n_dof
     c = _coordinate("coordinate", coordinate, n)
     fl = None if floor is None else _coordinate("floor", floor, n)
+    if fl is not None and fl == c:  # SEAT = 100 % by construction: a floor is where the seat stands
+        raise ValueError(f"floor: the floor is the output coordinate itself ({c}); give the coordinate the seat stands on")
     w = _weighting_of(weighting)
     directive_factor(w.name)  # the day's exposure needs it: refused before anything is solved
     return c, fl, w
@@ -975,9 +978,13 @@ class PeriodicGround:
 
     def at_offset(self, distance: float) -> PeriodicGround:
         """The same input under a contact ``distance`` m behind (a Road base at constant speed)."""
-        if not isinstance(self.base, Road):
-            raise TypeError("distance: only a periodic Road can be put under a further contact")
-        return PeriodicGround.of(self.base.at_offset(as_float("distance", distance)))
+        if not isinstance(self.base, Road) or not isinstance(self.base.speed, ConstantSpeed):
+            raise TypeError("distance: only a periodic Road at constant speed can be put under a further contact")
+        d = as_float("distance", distance)
+        # the rear input is the front one delayed by d / V: its own period and phase, not those
+        # of a fresh continuation of the base road (a period of 100 s on a 200 s road came back
+        # as 200 s: 0.159 m off the delayed front, a_w 3.5 % off)
+        return PeriodicGround(self.base.at_offset(d), self.period, self.t0 + d / self.base.speed.value)
 
 
 @dataclass(frozen=True, eq=False)  # arrays inside: equal when identical
@@ -1440,8 +1447,10 @@ def ride_day(
         del resp
         e0 = e1
     elapsed = time.perf_counter() - started
-    metrics = acc.result()
-    floor_metrics = acc_floor.result() if acc_floor is not None else None
+    # weighted here (the filters above): the metrics say by which weighting, as daily_exposure
+    # reads it (None, "already weighted", gave a Wd day's A(8) without its factor 1.4)
+    metrics = dataclasses.replace(acc.result(), weighting=w.name)
+    floor_metrics = dataclasses.replace(acc_floor.result(), weighting=w.name) if acc_floor is not None else None
     seat = 100.0 * metrics.a_w / floor_metrics.a_w if floor_metrics is not None and floor_metrics.a_w > 0 else None
     exposure = daily_exposure(metrics, t_exp, limits=limits, weighting=w.name)
     rt, rv = trace.result()
