@@ -12,6 +12,7 @@ import csv
 import itertools
 import math
 import re
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -21,7 +22,7 @@ import tractor_fem as tf
 import tractor_fem.comfort as cf
 from scipy import integrate  # type: ignore[import-untyped, unused-ignore]
 from tractor_fem.ride import PeriodicGround, ride_day, ride_estimate, ride_sweep
-from tractor_fem.road import ISO8608_BAND, ISO8608_CLASSES, N0, Road
+from tractor_fem.road import ISO8608_BAND, ISO8608_CLASSES, N0, CoarseProfileWarning, Road
 from tractor_fem.seat import SeatParameters, add_seat
 
 # These tests measure their own error against exact references, also on the deliberately coarse
@@ -576,13 +577,16 @@ def test_an_estimate_of_a_road_is_the_ride_on_that_road() -> None:
         est = ride_estimate(SEATED, road)
     cls = ride_estimate(SEATED, "D", speed)
     assert est.a_w_class == cls.a_w == cls.a_w_class
-    # the line sum from the samples' own FFT, the interpolation's images included (test helper):
-    # the estimate leaves the images out, which are below 1e-15 of a_w here
+    # the line sum from the samples' own FFT, the interpolation's images included (test helper),
+    # as the estimate has them (below 1e-15 of a_w here)
     ground = PeriodicGround.of(road)
     assert est.a_w == pytest.approx(math.sqrt(_line_sum(SEATED, 2, ground, "Wk", None)), rel=1e-12)
     assert est.a_w < 0.8 * cls.a_w
-    # its spectrum is the lines k V / L, their powers over the spacing; the sum is exact
-    np.testing.assert_allclose(np.diff(est.frequency), speed / length, rtol=1e-9)
+    # its spectrum is the lines k V / L (and their images, far above), their powers over the
+    # spacing; the sum is exact
+    lines = est.frequency[est.frequency <= ISO8608_BAND[1] * speed]
+    assert lines.size > 1000 and np.all(np.diff(est.frequency) > 0)
+    np.testing.assert_allclose(np.diff(lines), speed / length, rtol=1e-9)
     assert float(np.sum(est.weighted_psd)) * speed / length == pytest.approx(est.a_w**2, rel=1e-12)
     assert est.quadrature_error == 0.0
     # the day over one whole period (no statistical error) measures the road's figure, and says
@@ -1489,3 +1493,33 @@ def test_a_floor_that_is_the_output_coordinate_is_refused() -> None:
     ):
         with pytest.raises(ValueError, match=r"^floor: the floor is the output coordinate itself \(2\)"):
             call()
+
+
+def test_a_slow_drive_on_a_generated_road_has_its_samples_images_and_says_so() -> None:
+    """At 0.1 m/s the default spacing (0.0217 m) samples the road at 4.6 Hz: the linear
+    interpolation's images of its lines land at 4.3 Hz and above, in the Wk band, and add 168 %
+    to the quarter car's a_w. The day measured them and the estimate of the road left them out
+    (docs: "below 1e-15 of a_w"), with no warning. The estimate has them now, and says so; the
+    spacing it advises keeps them under 1 %."""
+    qc = tf.SuspensionModel.quarter_car()
+    road = Road.iso8608("E", speed=0.1, length=100.0, seed=2)
+    with pytest.warns(CoarseProfileWarning, match=r"^road: its samples 0\.0217 m apart, driven at 0\.1 m/s, .* add 168 %"):
+        est = ride_estimate(qc, road, coordinate=0)
+    with pytest.warns(CoarseProfileWarning, match="add 168 %"):
+        day = ride_day(qc, PeriodicGround.of(road), 1000.0, coordinate=0)  # one whole period
+    assert day.metrics.a_w == pytest.approx(est.a_w, rel=3 * _budget(0.1, est, day.transient_fraction))
+    advised = float(
+        re.search(r"spacing <= about (\S+) m", str(_warning_of(lambda: ride_estimate(qc, road, coordinate=0)))).group(1)
+    )
+    fine = Road.iso8608("E", speed=0.1, length=100.0, seed=2, spacing=advised)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CoarseProfileWarning)
+        fine_est = ride_estimate(qc, fine, coordinate=0)
+    assert fine_est.a_w < 0.4 * est.a_w  # the images were most of it
+
+
+def _warning_of(call):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        call()
+    return next(w.message for w in caught if w.category is CoarseProfileWarning)

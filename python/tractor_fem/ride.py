@@ -83,6 +83,7 @@ from .problem import check_threads
 from .response import decoupling_check
 from .road import (
     ISO8608_BAND,
+    CoarseProfileWarning,
     ConstantSpeed,
     RandomProfile,
     Road,
@@ -553,8 +554,9 @@ def ride_estimate(
                 n_lines, p_lines = n_lines[inside], p_lines[inside]
             keep = p_lines > 0.0
             n_lines, p_lines = n_lines[keep], p_lines[keep]
-            # the interpolation's loss, divided out where the line spacing alone is judged
-            road_lines = n_lines, p_lines, np.sinc(n_lines * rnd._dx) ** 4
+            # the interpolation's loss, divided out where the line spacing alone is judged; and
+            # its images, which the road driven has too
+            road_lines = n_lines, p_lines, np.sinc(n_lines * rnd._dx) ** 4, rnd.images(n_lines, p_lines), rnd._dx
     inputs, off = _influence(model, influence, offsets, wheelbase)
     pairs = _pairs(suspension, model)
     outputs: list[Any] = [("a", c)] + ([("a", fl)] if fl is not None else []) + [("deflection", i, j) for i, j in pairs]
@@ -653,8 +655,16 @@ def ride_estimate(
     t_extreme = t_exp  # the largest values are sought over this long
     if road_lines is not None:
         ms_class = ms
-        n_k, power, loss = road_lines
+        n_k, power, loss, (n_img, power_img), dx = road_lines
         f, p = n_k * v, _line_powers(model, v, n_k, power, outputs, inputs, off, decoupling, w, fl is not None)
+        if not own_band:  # a narrower band keeps the lines inside it: their images lie outside it
+            n_img, power_img = n_img[:0], power_img[:0]
+        p_img = _line_powers(model, v, n_img, power_img, outputs, inputs, off, decoupling, w, fl is not None)
+        if n_k.size:
+            _check_images(float(np.sum(p[:, 0])), float(np.sum(p_img[:, 0])), dx, v, float(np.max(n_k)), w.name)
+        sparse = np.sum(p / loss[:, None], axis=0)  # the lines as generated, before the interpolation's loss and images
+        order = np.argsort(np.concatenate([f, n_img * v]), kind="stable")
+        f, p = np.concatenate([f, n_img * v])[order], np.concatenate([p, p_img])[order]
         ms = np.sum(p, axis=0)
         spacing = v / road_length
         sw = p[:, 0] / spacing  # the line powers over their spacing: a PSD whose sum times the spacing is a_w^2
@@ -663,7 +673,6 @@ def ride_estimate(
         quad = 0.0
         t_extreme = min(t_exp, road_length / v)  # the response repeats every period
         names = ["a_w"] + (["a_w_floor"] if fl is not None else []) + [f"the travel x{i} - x{j}" for i, j in pairs]
-        sparse = np.sum(p / loss[:, None], axis=0)  # the lines as generated, before the interpolation's loss
         variance = float(np.sum(power / loss)) / iso8608_variance(g0, waviness, lo_hi) - 1.0 if own_band else 0.0
         _check_road_length(sparse, ms_class, names, road_length, v, resonances, (f_lo, f_hi), variance, math.sqrt(float(ms[0])))
     a_w = math.sqrt(float(ms[0]))
@@ -705,6 +714,34 @@ def ride_estimate(
         decoupling=decoupling,
         road_period=road_period,
         a_w_class=a_w_class,
+    )
+
+
+#: The share of a_w that a road's interpolation images may add before :func:`ride_estimate` warns.
+IMAGE_SHARE = 0.01
+
+
+def _check_images(lines: float, images: float, dx: float, v: float, n_top: float, weighting: str) -> None:
+    """:class:`~tractor_fem.road.CoarseProfileWarning` where the images of the linear
+    interpolation between a generated road's samples (:meth:`~tractor_fem.road.RandomProfile.images`,
+    mean square ``images`` beside the lines' ``lines`` in the weighted output) add more than
+    :data:`IMAGE_SHARE` to a_w: driven slowly, the samples' rate ``V / dx`` brings them into the
+    weighting's band (class E at 0.1 m/s on the quarter car: +168 %). The spacing advised cuts
+    their power by about ``(dx' / dx)^4`` (their ``sinc^4``) and moves them up."""
+    if not (lines > 0.0 and images > 0.0):
+        return
+    share = math.sqrt(1.0 + images / lines) - 1.0
+    if share <= IMAGE_SHARE:
+        return
+    # their sinc^4 alone would need (IMAGE_SHARE / share)^(1/4); the model's response where they
+    # move to differs (a factor 2 covers the quarter car from 0.1 to 0.2 m/s, class E)
+    finer = dx * (IMAGE_SHARE / (2.0 * share)) ** 0.25
+    warn_at_caller(
+        f"road: its samples {dx:.4g} m apart, driven at {v:g} m/s, put the images of the linear interpolation between "
+        f"them at {v * (1.0 / dx - n_top):.4g} Hz and above, which add {100.0 * share:.3g} % to the {weighting}-weighted "
+        f"a_w: the road driven is not its spectrum there; generate it with spacing <= about {finer:.3g} m "
+        "(Road.iso8608(..., spacing=))",
+        CoarseProfileWarning,
     )
 
 
@@ -899,8 +936,8 @@ def _check_periodic_road(
             # no estimate to judge by (an undamped resonance, whose class figure is unbounded; a
             # grid that does not converge): the day does not need one, and says nothing of it
             return
-    for text, category in caught:
-        if issubclass(category, ShortRoadWarning):
+    for text, category in caught:  # of the road: its length, and its samples' images at this speed
+        if issubclass(category, (ShortRoadWarning, CoarseProfileWarning)):
             warn_at_caller(text, category)
 
 

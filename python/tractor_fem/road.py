@@ -459,6 +459,23 @@ class RandomProfile(SampledProfile):
         power: FloatArray = 2.0 * (np.abs(c) / n_samples) ** 2 * np.sinc(n * self._dx) ** 4
         return n, power
 
+    def images(self, n: FloatArray, power: FloatArray, orders: int = 4) -> tuple[FloatArray, FloatArray]:
+        """The images that the linear interpolation between samples (spacing dx) adds to the
+        lines ``(n, power)`` of :meth:`lines`: at ``|n + m / dx|`` for ``m = +-1 .. +-orders``,
+        each with the mean square ``power sinc^4(n dx + m) / sinc^4(n dx)`` (the triangle
+        kernel's transfer at the image over the one at the line). They fall off as ``1 / m^4``:
+        the orders left out carry under 1 % of what the first four carry. Driven slowly they
+        land in the band a ride is weighted over: 0.1 m/s puts the default spacing's first
+        images at 4.3 Hz and up."""
+        x = np.asarray(n, dtype=np.float64) * self._dx
+        base = np.sinc(x) ** 4
+        m = np.concatenate([np.arange(1, orders + 1), -np.arange(1, orders + 1)]).astype(np.float64)
+        at: FloatArray = np.abs(np.asarray(n, dtype=np.float64)[None, :] + m[:, None] / self._dx).reshape(-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(base > 0.0, np.sinc(x[None, :] + m[:, None]) ** 4 / base[None, :], 0.0)
+        out: FloatArray = (np.asarray(power, dtype=np.float64)[None, :] * ratio).reshape(-1)
+        return at, out
+
 
 def as_seed(name: str, seed: Any) -> int | None:
     """``seed`` if it is None or a non-negative integer (what :func:`numpy.random.default_rng`
