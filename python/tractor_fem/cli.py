@@ -45,7 +45,6 @@ its partial table), 143 on SIGTERM.
 from __future__ import annotations
 
 import argparse
-import functools
 import signal
 import sys
 import warnings
@@ -496,7 +495,7 @@ def _main(argv: Sequence[str] | None) -> int:
     # value it meets on the way is the one line of its error (n_elements = 2 over a bump gave four
     # mesh warnings first); a sweep shows them as its cases go
     held: list[str] | None = [] if args.command in ("run", "ride") else None
-    warnings.showwarning = _one_line_warning if held is None else functools.partial(_held_warning, held)
+    warnings.showwarning = _one_line_warnings(held)
     terminate = _on_sigterm()
     try:
         status = commands[args.command](args)
@@ -541,34 +540,25 @@ def _on_sigterm() -> Any:
         return None
 
 
-def _one_line_warning(
-    message: Warning | str,
-    category: type[Warning],
-    filename: str,
-    lineno: int,
-    file: TextIO | None = None,
-    line: str | None = None,
-) -> None:
-    """Warnings on the command line: one line each, no source excerpt."""
-    print(_warning_line(message, category), file=sys.stderr if file is None else file)
+def _one_line_warnings(held: list[str] | None) -> Callable[..., None]:
+    """``warnings.showwarning`` for the command line: one line each, no source excerpt; on
+    stderr as they come, or kept in ``held`` until the command has its result."""
 
+    def show(
+        message: Warning | str,
+        category: type[Warning],
+        filename: str,
+        lineno: int,
+        file: TextIO | None = None,
+        line: str | None = None,
+    ) -> None:
+        text = f"warning: {category.__name__}: {' '.join(str(message).split())}"
+        if held is None:
+            print(text, file=sys.stderr if file is None else file)
+        else:
+            held.append(text)
 
-def _warning_line(message: Warning | str, category: type[Warning]) -> str:
-    text = " ".join(str(message).split())
-    return f"warning: {category.__name__}: {text}"
-
-
-def _held_warning(
-    held: list[str],
-    message: Warning | str,
-    category: type[Warning],
-    filename: str,
-    lineno: int,
-    file: TextIO | None = None,
-    line: str | None = None,
-) -> None:
-    """:func:`_one_line_warning`, kept in ``held`` until the command has its result."""
-    held.append(_warning_line(message, category))
+    return show
 
 
 def _show_held(held: list[str] | None) -> None:
