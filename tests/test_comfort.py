@@ -350,6 +350,10 @@ def test_a_rate_too_fine_for_float64_is_told_to_be_coarser_or_refused() -> None:
     for fs in (1e20, 1e300):
         with pytest.raises(ValueError, match=r"^fs: 1e\+\d+ Hz: the digital Wk's response is not finite .* 1e\+07 or fewer$"):
             w.digital(fs)
+    # where the error is saturated at 1 (Wd at 1e12 Hz: 0.99999998, and 0.99999898 at 2e12) the
+    # rounding of the two decided "finer", and the warning advised 4.5e12 Hz
+    with pytest.warns(cf.CoarseSamplingWarning, match=r"^fs: 1e\+12 Hz gives .*; use about 1e\+07 or fewer\)$"):
+        cf.weighting("Wd").digital(1e12)
     with pytest.raises(ValueError, match=r"^dt: 1e-20 s, fs = 1/dt = 1e\+20 Hz: the digital Wk's response is not finite"):
         cf.ride_metrics(np.sin(np.arange(2000.0)), 1e-20, tau=1e-18)
 

@@ -231,3 +231,13 @@ def test_a_rigid_mode_without_damping_has_no_damping_ratio_whatever_the_rounding
     for decoupling in ("rayleigh", "diagonal"):
         ma = modal_analysis(model, decoupling)
         assert ma.modal_damping[0] == 0.0 and math.isnan(ma.zeta[0]), (decoupling, ma.modal_damping)
+
+
+@pytest.mark.parametrize("c", [5e3, 1e4, 1e5])
+def test_a_heavily_overdamped_mode_keeps_its_slow_root(c):
+    """1 DOF, m = k = 1: the slow root k / c (2e-4 1/s at zeta 5000) lies within sqrt(eps) of
+    the fast one, and was snapped to 0 as a rigid mode's is (exact_frequency 0, zeta inf)."""
+    ma = modal_analysis(SuspensionModel([[1.0]], [[c]], [[1.0]]))
+    # the slow root carries the eigen-solver's rounding relative to the fast one: eps c^2
+    assert ma.exact_frequency[0] == pytest.approx(1.0, rel=10 * EPS * c**2)
+    assert ma.exact_zeta[0] == pytest.approx(c / 2.0, rel=10 * EPS * c**2)

@@ -1231,3 +1231,14 @@ def test_a_case_that_does_not_set_a_key_shows_the_base_value_it_ran_with(tmp_pat
     res = tf.sweep(bcases, model=model, t_span=(0.0, 5.0), n_elements=4000, boundary=([0.05, 0.02], [0.0, 0.0]), execution=run())
     assert res.table.loc[1, "xa"] == (0.05, 0.02) and res.table.loc[0, "t_end"] == 5.0
     assert res.table.loc[2, "stiffness[0,1]"] == model.stiffness[0, 1]
+
+
+def test_a_chunk_of_several_meshes_is_not_judged_as_if_all_were_the_largest():
+    """A convergence study, 19 meshes of 1000-19000 elements and one of 2e7, in one chunk of 20:
+    the chunk check took every case at the largest mesh (47.7 GiB) and refused it, where the
+    cases hold 2.4 GiB in all and a chunk solves each mesh as its own batch."""
+    from tractor_fem.sweep import core
+
+    grid = {"n_elements": [1000 * (i + 1) for i in range(19)] + [20_000_000]}
+    plan = core._prepare(grid, None, (0.0, 10.0), 1000, None, X0, None, None, tf.SweepExecution(chunk_size=20))
+    core._check_chunks(plan)  # no MemoryError

@@ -432,8 +432,8 @@ def _error_or_inf(w: Weighting, fs: float) -> float:
 def _finer_helps(w: Weighting, fs: float, err: float) -> bool:
     """Whether ``fs`` is coarse (the error ``err`` falls with a finer rate, as the bilinear
     warping's ``(f2 / fs)^2``), not so fine that rounding near ``z = 1`` makes the error."""
-    with np.errstate(all="ignore"):
-        return _error_or_inf(w, 2.0 * fs) < err
+    with np.errstate(all="ignore"):  # coarse: a quarter at twice the rate; saturated near 1, rounding decides
+        return _error_or_inf(w, 2.0 * fs) < 0.5 * err
 
 
 def digital_at_step(w: Weighting, dt: float, rtol: float = DEFAULT_DIGITAL_RTOL) -> DigitalWeighting:

@@ -600,18 +600,22 @@ def _real_pairs(model: SuspensionModel, lam: np.ndarray, vec: np.ndarray) -> tup
     are paired as Duffin's split of an overdamped system pairs them: the i-th smallest modulus
     with the i-th of the larger half (that split alone mispaired two overdamped modes of
     (1 rad/s, zeta 2) and (2 rad/s, zeta 1.2), and a rigid mode with an overdamped one). Roots
-    within rounding of 0 (``sqrt(eps)`` of the largest: a rigid mode's double root splits by
-    that much) are 0. A single root left over (not for real M, B, K) is returned on its own."""
+    of a rigid mode within ``sqrt(eps)`` of the largest root are 0 (its double root splits by
+    that much). A single root left over (not for real M, B, K) is returned on its own."""
     n = model.n_dof
     real = np.flatnonzero(lam.imag == 0)
     if real.size == 0:
         return [], []
     values = lam.real[real].copy()
     big = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
-    values[np.abs(values) <= np.sqrt(np.finfo(float).eps) * big] = 0.0
-    _, modes = scipy.linalg.eigh(model.stiffness, model.mass)
+    w2, modes = scipy.linalg.eigh(model.stiffness, model.mass)
     parts = modes.T @ model.mass @ vec[:n, real].real
     owner = np.argmax(np.abs(parts), axis=0)
+    # a rigid mode's roots within sqrt(eps) of 0 are 0 (its double root splits by that much);
+    # an overdamped mode's slow root w^2 / B may be that small and is kept (zeta 5000: 2e-4 1/s)
+    m_min = float(np.linalg.eigvalsh(model.mass)[0])
+    rigid = np.abs(w2) <= 64.0 * n * np.finfo(float).eps * _norm2(model.stiffness) / m_min
+    values[rigid[owner] & (np.abs(values) <= np.sqrt(np.finfo(float).eps) * big)] = 0.0
     out: list[tuple[float, float]] = []
     left: list[float] = []
     for mode in range(n):

@@ -657,7 +657,9 @@ def ride_estimate(
         ms_class = ms
         n_k, power, loss, (n_img, power_img), dx = road_lines
         f, p = n_k * v, _line_powers(model, v, n_k, power, outputs, inputs, off, decoupling, w, fl is not None)
-        if not own_band:  # a narrower band keeps the lines inside it: their images lie outside it
+        if not own_band or _images_negligible(
+            n_img, power_img, n_k.size, np.sum(p, axis=0), poles, model, v, outputs, inputs, off, decoupling, w, fl is not None
+        ):  # a narrower band keeps the lines inside it, whose images lie outside it
             n_img, power_img = n_img[:0], power_img[:0]
         p_img = _line_powers(model, v, n_img, power_img, outputs, inputs, off, decoupling, w, fl is not None)
         if n_k.size:
@@ -715,6 +717,46 @@ def ride_estimate(
         road_period=road_period,
         a_w_class=a_w_class,
     )
+
+
+#: Images whose mean square is bounded below this share of the lines' in every output are left
+#: out of :func:`ride_estimate` (their a_w share under 5e-10).
+IMAGE_NEGLIGIBLE = 1e-9
+
+
+def _images_negligible(
+    n_img: FloatArray,
+    power_img: FloatArray,
+    n_lines: int,
+    lines: FloatArray,
+    poles: Sequence[complex],
+    model: SuspensionModel,
+    v: float,
+    outputs: list[Any],
+    inputs: Any,
+    off: FloatArray,
+    decoupling: str | None,
+    w: Weighting,
+    floor: bool,
+) -> bool:
+    """Whether the images ``(n_img, power_img)`` (:meth:`~tractor_fem.road.RandomProfile.images`,
+    ``n_lines`` of them per order) add under :data:`IMAGE_NEGLIGIBLE` of the lines' mean
+    squares ``lines`` to every output: each order's input power times twice the largest gain
+    on 65 points across its band and at the poles inside it. Driven at 3 m/s they lie above
+    130 Hz and the bound decides it at the cost of about 500 transfer functions (the images
+    themselves are 8 per line: 57,000 for a default road under the seated paper model, which
+    took the estimate from 50 to 370 ms)."""
+    if n_lines == 0 or not np.all(lines > 0.0):
+        return n_lines == 0
+    bound = np.zeros(len(outputs))
+    for block in range(n_img.size // n_lines):
+        part = slice(block * n_lines, (block + 1) * n_lines)
+        lo, hi = float(np.min(n_img[part])), float(np.max(n_img[part]))
+        at_poles = [abs(z) / (2.0 * math.pi * v) for z in poles] + [abs(z.imag) / (2.0 * math.pi * v) for z in poles]
+        probe = np.concatenate([np.linspace(lo, hi, 65), [n for n in at_poles if lo < n < hi]])
+        gain = _line_powers(model, v, probe, np.ones(probe.size), outputs, inputs, off, decoupling, w, floor)
+        bound += float(np.sum(power_img[part])) * 2.0 * np.max(gain, axis=0)
+    return bool(np.all(bound <= IMAGE_NEGLIGIBLE * lines))
 
 
 #: The share of a_w that a road's interpolation images may add before :func:`ride_estimate` warns.

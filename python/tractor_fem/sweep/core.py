@@ -242,8 +242,11 @@ def _check_chunks(plan: _Plan) -> None:
     reduced): a local pool solves one chunk per thread, an executor at least one. Refused only
     where one case a chunk would fit: otherwise the mesh, not the chunk size, is what is too
     large, and the cases of that mesh fail by themselves (their error column). Not on Dask,
-    whose workers have memory of their own. The default chunk is sized to fit already."""
-    if plan.run.chunk_size is None or isinstance(plan.runner, DaskRunner):
+    whose workers have memory of their own, nor for a grid of element counts (the chunk's
+    meshes are solved one batch at a time). The default chunk is sized to fit already."""
+    if plan.run.chunk_size is None or isinstance(plan.runner, DaskRunner) or "n_elements" in plan.keys:
+        # a grid of meshes: a chunk solves each mesh as its own batch, so its cases are not all
+        # of the largest mesh (a convergence study with one case at 2e7 elements was refused)
         return
     per_chunk = min(plan.chunk_size, plan.n_cases)
     at_once = min(plan.runner.workers, math.ceil(plan.n_cases / plan.chunk_size))
