@@ -1525,14 +1525,14 @@ def _warning_of(call):
     return next(w.message for w in caught if w.category is CoarseProfileWarning)
 
 
-def test_images_bounded_below_a_billionth_are_left_out_and_change_nothing_measurable(monkeypatch) -> None:
+def test_images_bounded_below_a_millionth_are_left_out_and_change_nothing_measurable(monkeypatch) -> None:
     """At 3 m/s the images lie above 130 Hz: their bound decides it without solving them (8 per
     line took the seated paper model's estimate from 50 to 370 ms); what they would add is within
-    the bound's 5e-10 of a_w."""
+    the bound's 5e-7 of a_w."""
     qc = tf.SuspensionModel.quarter_car()
     road = Road.iso8608("E", speed=3.0, length=300.0, seed=2)
     skipped = ride_estimate(qc, road, coordinate=0)
     monkeypatch.setattr(tf.ride, "IMAGE_NEGLIGIBLE", -1.0)  # every image solved
     solved = ride_estimate(qc, road, coordinate=0)
     assert skipped.frequency.size < solved.frequency.size
-    assert abs(skipped.a_w / solved.a_w - 1.0) <= 5e-10
+    assert abs(skipped.a_w / solved.a_w - 1.0) <= 5e-7

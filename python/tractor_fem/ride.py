@@ -720,8 +720,8 @@ def ride_estimate(
 
 
 #: Images whose mean square is bounded below this share of the lines' in every output are left
-#: out of :func:`ride_estimate` (their a_w share under 5e-10).
-IMAGE_NEGLIGIBLE = 1e-9
+#: out of :func:`ride_estimate` (their a_w share under 5e-7, far inside its quadrature tolerance).
+IMAGE_NEGLIGIBLE = 1e-6
 
 
 def _images_negligible(
@@ -748,15 +748,19 @@ def _images_negligible(
     took the estimate from 50 to 370 ms)."""
     if n_lines == 0 or not np.all(lines > 0.0):
         return n_lines == 0
-    bound = np.zeros(len(outputs))
+    at_poles = [abs(z) / (2.0 * math.pi * v) for z in poles] + [abs(z.imag) / (2.0 * math.pi * v) for z in poles]
+    probes, owners, totals = [], [], []
     for block in range(n_img.size // n_lines):
         part = slice(block * n_lines, (block + 1) * n_lines)
         lo, hi = float(np.min(n_img[part])), float(np.max(n_img[part]))
-        at_poles = [abs(z) / (2.0 * math.pi * v) for z in poles] + [abs(z.imag) / (2.0 * math.pi * v) for z in poles]
         probe = np.concatenate([np.linspace(lo, hi, 65), [n for n in at_poles if lo < n < hi]])
-        gain = _line_powers(model, v, probe, np.ones(probe.size), outputs, inputs, off, decoupling, w, floor)
-        bound += float(np.sum(power_img[part])) * 2.0 * np.max(gain, axis=0)
-    return bool(np.all(bound <= IMAGE_NEGLIGIBLE * lines))
+        probes.append(probe)
+        owners.append(np.full(probe.size, block))
+        totals.append(float(np.sum(power_img[part])))
+    probe_all, owner = np.concatenate(probes), np.concatenate(owners)
+    gain = _line_powers(model, v, probe_all, np.ones(probe_all.size), outputs, inputs, off, decoupling, w, floor)
+    bound = sum(total * 2.0 * np.max(gain[owner == block], axis=0) for block, total in enumerate(totals))
+    return bool(np.all(np.asarray(bound) <= IMAGE_NEGLIGIBLE * lines))
 
 
 #: The share of a_w that a road's interpolation images may add before :func:`ride_estimate` warns.
