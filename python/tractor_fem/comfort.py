@@ -331,8 +331,7 @@ class DigitalWeighting:
         if fs <= 2.0 * w.f2:
             raise ValueError(f"{rate} is at or below twice the upper band limit f2 = {w.f2:g} Hz of {w.name}")
         with np.errstate(all="ignore"):
-            sos = _design_sos(w, fs)
-            err = digital_error(w, fs, sos=sos) if bool(np.all(np.isfinite(sos))) else math.inf
+            sos, err = _sos_and_error(w, fs)
         if not math.isfinite(err):
             # the poles within rounding of z = 1: the filter's response is not even finite
             advice = digital_rate_advice(w, fs, rtol)
@@ -420,13 +419,19 @@ def digital_rate_advice(w: Weighting | str, fs: float, rtol: float) -> str:
     return "no rate of this weighting's digital filter meets it; loosen the tolerance"
 
 
-def _error_or_inf(w: Weighting, fs: float) -> float:
-    """:func:`digital_error` at ``fs``, infinite where the filter or its error is not finite."""
+def _sos_and_error(w: Weighting, fs: float) -> tuple[FloatArray, float]:
+    """The digital filter at ``fs`` and its :func:`digital_error`, infinite where the filter or
+    its error is not finite."""
     sos = _design_sos(w, fs)
     if not bool(np.all(np.isfinite(sos))):
-        return math.inf
+        return sos, math.inf
     err = digital_error(w, fs, sos=sos)
-    return err if math.isfinite(err) else math.inf
+    return sos, err if math.isfinite(err) else math.inf
+
+
+def _error_or_inf(w: Weighting, fs: float) -> float:
+    """:func:`digital_error` at ``fs``, infinite where the filter or its error is not finite."""
+    return _sos_and_error(w, fs)[1]
 
 
 def _finer_helps(w: Weighting, fs: float, err: float) -> bool:

@@ -91,6 +91,7 @@ __all__ = [
 DECOUPLING_WARNING_LEVEL = 0.01
 
 _Array = NDArray[np.float64]
+_EPS = float(np.finfo(float).eps)
 
 
 @dataclass(frozen=True)
@@ -449,8 +450,6 @@ def _check_rounding_modes(
     if ratio > FAR_SENSITIVITY * _EPS and warn:
         warn_at_caller(f"{what}; decoupling='coupled' or a shorter horizon avoids it", IllConditionedWarning)
 
-
-_EPS = float(np.finfo(float).eps)
 
 #: Largest ``|s| h`` of a mode's root at which :meth:`_Forcing.flux_at_kinks` recovers its
 #: velocities by the flux (the element's amplification of that root is still positive).

@@ -554,9 +554,7 @@ def ride_estimate(
                 n_lines, p_lines = n_lines[inside], p_lines[inside]
             keep = p_lines > 0.0
             n_lines, p_lines = n_lines[keep], p_lines[keep]
-            # the interpolation's loss, divided out where the line spacing alone is judged; and
-            # its images, which the road driven has too
-            road_lines = n_lines, p_lines, np.sinc(n_lines * rnd._dx) ** 4, rnd.images(n_lines, p_lines), rnd._dx
+            road_lines = n_lines, p_lines, rnd
     inputs, off = _influence(model, influence, offsets, wheelbase)
     pairs = _pairs(suspension, model)
     outputs: list[Any] = [("a", c)] + ([("a", fl)] if fl is not None else []) + [("deflection", i, j) for i, j in pairs]
@@ -655,11 +653,16 @@ def ride_estimate(
     t_extreme = t_exp  # the largest values are sought over this long
     if road_lines is not None:
         ms_class = ms
-        n_k, power, loss, (n_img, power_img), dx = road_lines
+        n_k, power, profile = road_lines
+        dx = profile._dx
+        loss = np.sinc(n_k * dx) ** 4  # the interpolation's loss, divided out where the line spacing alone is judged
         f, p = n_k * v, _line_powers(model, v, n_k, power, outputs, inputs, off, decoupling, w, fl is not None)
-        if not own_band or _images_negligible(
+        # the interpolation's images, which the road driven has too; a narrower band keeps the
+        # lines inside it, whose images lie outside it
+        n_img, power_img = profile.images(n_k, power) if own_band else (n_k[:0], power[:0])
+        if _images_negligible(
             n_img, power_img, n_k.size, np.sum(p, axis=0), poles, model, v, outputs, inputs, off, decoupling, w, fl is not None
-        ):  # a narrower band keeps the lines inside it, whose images lie outside it
+        ):
             n_img, power_img = n_img[:0], power_img[:0]
         p_img = _line_powers(model, v, n_img, power_img, outputs, inputs, off, decoupling, w, fl is not None)
         if n_k.size:
@@ -746,6 +749,8 @@ def _images_negligible(
     130 Hz and the bound decides it at the cost of about 500 transfer functions (the images
     themselves are 8 per line: 57,000 for a default road under the seated paper model, which
     took the estimate from 50 to 370 ms)."""
+    if n_img.size == 0:
+        return True
     if n_lines == 0 or not np.all(lines > 0.0):
         return n_lines == 0
     at_poles = [abs(z) / (2.0 * math.pi * v) for z in poles] + [abs(z.imag) / (2.0 * math.pi * v) for z in poles]
