@@ -217,5 +217,5 @@ def test_every_public_name_and_every_module_the_docs_name_is_an_attribute_of_the
 
     missing = [n for n in tractor_fem.__all__ if not hasattr(tractor_fem, n)]
     assert missing == []
-    for module in ("comfort", "ride", "road", "seat", "sweep"):
+    for module in ("comfort", "extremes", "ride", "road", "seat", "sweep"):
         assert hasattr(tractor_fem, module), module

@@ -138,19 +138,6 @@ def test_an_estimate_at_a_crawl_keeps_the_quasi_static_scaling() -> None:
         np.testing.assert_allclose(est.travel_rms, np.asarray(ref.travel_rms) * scale**2, rtol=2e-4)
 
 
-def test_the_expected_travel_peak_is_the_poisson_mean_davenport_expands() -> None:
-    # E = int_0^inf (1 - exp(-N e^{-y^2/2})) dy expands as r + gamma/r - (pi^2/12 + gamma^2/2)/r^3
-    # + O(r^-5), r = sqrt(2 ln N): Davenport's sigma (r + gamma/r) are its first two terms
-    from tractor_fem.ride import _expected_peak
-
-    gamma = 0.5772156649015329
-    c3 = math.pi**2 / 12 + gamma**2 / 2
-    for n in (1e6, 1e12, 1e30, 1e300):
-        r = math.sqrt(2 * math.log(n))
-        assert abs(_expected_peak(1.0, n, 1.0) - (r + gamma / r - c3 / r**3)) <= 5 * r**-5
-        assert _expected_peak(2.5, n / 10.0, 10.0) == pytest.approx(2.5 * _expected_peak(1.0, n, 1.0), rel=1e-12)
-
-
 def test_the_largest_values_over_a_short_exposure_grow_with_it_from_the_rms() -> None:
     # MTVV took the 1 - 1/N quantile of N windows: 0.03 a_w for N just above 1; the travel peak
     # took Davenport's asymptote where 2 nu0 T is just above 1: 2.7e7 times the r.m.s.

@@ -11,13 +11,14 @@ The pipeline, one module per step (``ARCHITECTURE.md`` has the whole map):
    ``whole_domain`` -- the paper's polynomial Galerkin (Table 1)
 4. ``response``   -- :func:`free_response` (back to physical coordinates); inputs from ``road``;
    ``frequency`` -- :func:`frequency_response` (exact transfer functions)
-5. outputs: ``lyapunov`` (:func:`stability`), ``comfort`` (ISO 2631-1), ``plots``, ``config``,
+5. outputs: ``lyapunov`` (:func:`stability`), ``comfort`` (ISO 2631-1), ``extremes`` (the expected
+   MTVV and travel peak), ``plots``, ``config``,
    ``cli``; ``sweep`` -- :func:`sweep` (parameter studies, locally or on a Dask cluster)
 """
 
 from __future__ import annotations
 
-from . import comfort, ride, road, seat
+from . import comfort, extremes, ride, road, seat
 from ._version import __version__ as __version__
 from .comfort import (
     DailyExposure,
@@ -118,6 +119,7 @@ __all__ = [
     "combined_exposure",
     "comfort",
     "daily_exposure",
+    "extremes",
     "ride",
     "ride_metrics",
     "stability",

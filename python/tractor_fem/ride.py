@@ -75,6 +75,7 @@ from .errors import (
     caller_stacklevel,
     warn_at_caller,
 )
+from .extremes import largest_magnitude, largest_running_rms, trapezoid_weights
 from .frequency import highest_frequency, response_psd, track_transfer
 from .galerkin import input_kinks
 from .modal import check_rates, modal_analysis, state_matrix
@@ -352,19 +353,19 @@ class RideEstimate:
 
     ``a_w`` (m/s^2) weighted r.m.s. of the output coordinate; ``a_w_floor`` and ``seat`` (SEAT, %)
     when a floor coordinate was given; ``vdv`` (m/s^1.75) the Gaussian value ``(3 T)^(1/4) a_w``
-    over ``exposure_time`` T; ``mtvv`` (m/s^2) an estimate of the largest 1 s running r.m.s. over T
-    for a Gaussian signal: the 1 s mean square as ``a_w^2 chi^2_nu / nu`` with ``nu = max(2, 2 B_s
-    tau)`` (2: the narrow-band limit, the squared envelope) at the quantile ``1 - 1 / N`` of ``N =
-    T / max(tau, 1 / B_s)`` independent windows, and never below ``a_w`` (the largest mean square
-    of windows that tile a record is at least the record's); ``exposure`` the
+    over ``exposure_time`` T; ``mtvv`` (m/s^2) the expected largest 1 s running r.m.s. over T
+    for a Gaussian signal (:func:`~tractor_fem.extremes.largest_running_rms`: the window's mean
+    square of the signal's envelope, with Rice's rate of upcrossings and the envelope's first
+    passage as a diffusion, the two in series; never below ``a_w``); ``exposure`` the
     :class:`~tractor_fem.comfort.DailyExposure`.
     ``travel_pairs`` the suspension links ``(i, j)``, ``travel_rms`` (m) the r.m.s. of ``x_i -
     x_j`` and ``travel_peak`` (m) the expected largest ``|x_i - x_j|`` over T, as :func:`ride_day`
-    reports it: for ``N = 2 nu0 T`` crossings of either sign (``nu0`` the zero-upcrossing rate) as
-    a Poisson stream, ``P(max < u) = exp(-N e^{-u^2 / 2 sigma^2})``, whose mean
-    ``sigma int_0^inf (1 - exp(-N e^{-y^2/2})) dy`` Davenport's ``sigma (r + gamma / r)``,
-    ``r = sqrt(2 ln N)``, expands for large N (0.2 % above it at N = 6e4; it grows without bound
-    as N falls to 1); never below ``sigma``.
+    reports it (:func:`~tractor_fem.extremes.largest_magnitude`: Rice's crossings of either sign
+    and the envelope's first passage, the two in series; never below ``sigma``). Both hold a
+    lightly damped mode's slow envelope, which makes the largest values of a record far from
+    those of independent windows or crossings; against Monte Carlo of Gaussian records with the
+    same spectra they are within 7 % where the record holds two envelope correlation times
+    (``B_s T >= 2``), the travel peak down to 14 % low below (``docs/ride.md``).
     ``frequency`` (Hz) the final grid, ``weighted_psd`` ((m/s^2)^2/Hz) ``|W|^2 S_a`` on it,
     ``quadrature_error`` the relative change of the mean squares between the last two grids
     (trapezoidal rule with one Richardson step, ``I + (I - I_coarse) / 3``; the largest over the
@@ -649,7 +650,12 @@ def ride_estimate(
     a_w_class = math.sqrt(float(ms[0]))
     sw = s[:, 0].copy()
     b_s = _bandwidth(float(ms[0]), sw, f)
-    moments = [float(np.trapezoid(f * f * s[:, first_travel + k], f)) for k in range(len(pairs))]
+    # the largest values from the spectra as lines: the grid's quadrature weights times the PSD,
+    # scaled to the converged mean squares
+    lines_f, lines_p = f, s * trapezoid_weights(f)[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lines_p = lines_p * np.where(np.sum(lines_p, axis=0) > 0.0, ms / np.sum(lines_p, axis=0), 0.0)
+    bands = [_bandwidth(float(ms[first_travel + k]), s[:, first_travel + k], f) for k in range(len(pairs))]
     t_extreme = t_exp  # the largest values are sought over this long
     if road_lines is not None:
         ms_class = ms
@@ -674,7 +680,8 @@ def ride_estimate(
         spacing = v / road_length
         sw = p[:, 0] / spacing  # the line powers over their spacing: a PSD whose sum times the spacing is a_w^2
         b_s = _line_bandwidth(p[:, 0], spacing)
-        moments = [float(np.sum(f * f * p[:, first_travel + k])) for k in range(len(pairs))]
+        lines_f, lines_p = f, p
+        bands = [_line_bandwidth(p[:, first_travel + k], spacing) for k in range(len(pairs))]
         quad = 0.0
         t_extreme = min(t_exp, road_length / v)  # the response repeats every period
         names = ["a_w"] + (["a_w_floor"] if fl is not None else []) + [f"the travel x{i} - x{j}" for i, j in pairs]
@@ -684,16 +691,13 @@ def ride_estimate(
     a_floor = math.sqrt(float(ms[1])) if fl is not None else None
     seat = 100.0 * a_w / a_floor if a_floor else None
     vdv = (3.0 * t_exp) ** 0.25 * a_w
-    mtvv = _mtvv_gaussian(a_w, b_s, tau, t_extreme)
-    travel_rms: list[float] = []
-    travel_peak: list[float] = []
-    for k in range(len(pairs)):
-        m0 = float(ms[first_travel + k])
-        m2 = moments[k]
-        sigma = math.sqrt(m0)
-        travel_rms.append(sigma)
-        # the largest |x_i - x_j|: up-crossings of +u and down-crossings of -u, 2 nu0 T in all
-        travel_peak.append(_expected_peak(sigma, 2.0 * math.sqrt(m2 / m0) if m0 > 0 else 0.0, t_extreme))
+    # never below the r.m.s. (the lines' sums round apart from the mean squares by an ulp)
+    mtvv = max(a_w, largest_running_rms(lines_f, lines_p[:, 0], tau, t_extreme, b_s))
+    travel_rms = [math.sqrt(float(ms[first_travel + k])) for k in range(len(pairs))]
+    travel_peak = [
+        max(sigma, largest_magnitude(lines_f, lines_p[:, first_travel + k], t_extreme, bands[k]))
+        for k, sigma in enumerate(travel_rms)
+    ]
     exposure = daily_exposure(a_w, t_exp, vdv=vdv, measurement_time=t_exp, limits=limits, weighting=w.name)
     return RideEstimate(
         a_w=a_w,
@@ -890,40 +894,6 @@ def _check_road_length(
         f"{math.sqrt(float(ms_class[0])):.4g} on its class's continuous spectrum ({100.0 * float(dev[0]):+.1f} %{worse}){need}",
         ShortRoadWarning,
     )
-
-
-def _mtvv_gaussian(a_w: float, b_s: float, tau: float, t: float) -> float:
-    if a_w == 0.0 or t <= tau:
-        return a_w
-    nu = max(2.0, 2.0 * b_s * tau)
-    n_win = t / max(tau, 1.0 / b_s)
-    if n_win <= 1.0:
-        return a_w
-    from scipy import stats  # type: ignore[import-untyped, unused-ignore]
-
-    q = float(stats.chi2.ppf(1.0 - 1.0 / n_win, nu)) / nu
-    # the largest of windows tiling the record is at least their mean: a quantile of a few
-    # windows (q -> 0 as N -> 1) is not the largest
-    return a_w * math.sqrt(max(q, 1.0))
-
-
-def _expected_peak(sigma: float, crossings_rate: float, t: float) -> float:
-    """The mean of the largest ``|x|`` over ``t`` s of a Gaussian ``x`` of r.m.s. ``sigma`` whose
-    crossings of either sign (``crossings_rate`` per s) are a Poisson stream, at least ``sigma``:
-    ``sigma int_0^inf (1 - exp(-N e^{-y^2/2})) dy`` with ``N = crossings_rate t``."""
-    n = crossings_rate * t
-    if sigma == 0.0 or not n > 1.0:
-        return sigma
-    from scipy import integrate  # type: ignore[import-untyped, unused-ignore]
-
-    r = math.sqrt(2.0 * math.log(n))  # the integrand falls from ~1 to ~0 around y = r
-    log_n = math.log(n)
-
-    def exceeded(y: float) -> float:  # 1 - exp(-N e^{-y^2/2}), without forming N e^{...} beyond float64
-        return -math.expm1(-math.exp(log_n - 0.5 * y * y))
-
-    mean = sum(integrate.quad(exceeded, a, b, epsabs=0.0, epsrel=1e-10, limit=200)[0] for a, b in ((0.0, r), (r, r + 40.0)))
-    return sigma * max(mean, 1.0)
 
 
 # --------------------------------------------------------------------------------------------
