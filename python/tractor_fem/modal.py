@@ -287,6 +287,8 @@ _GAP_STEPS, _GAP_PER_PERIOD, _GAP_STEPS_CAP, _GAP_GEOMETRIC = 512, 8, 2048, 64
 _GAP_DECAYED = 1e-4
 #: Above this condition number of an eigenvector matrix the transitions are taken by expm instead.
 _GAP_EIG_COND = 1e4
+#: Samples whose 2-norm is taken (SVD) at a time, in falling order of their Frobenius norm.
+_GAP_BATCH = 32
 
 
 def _modal_state_matrix(omega: np.ndarray, b: np.ndarray, s: np.ndarray) -> np.ndarray:
@@ -335,8 +337,8 @@ def _transition_gap(omega: np.ndarray, exact: np.ndarray, decoupled: np.ndarray,
 
     Both transitions are ``V diag(exp(l t)) V^-1``, so the difference at every sample time is
     one matrix product (the rank-one terms ``v_a w_a^T`` weighted by ``+-exp(l_a t)``). Its
-    2-norm is estimated at every sample by a few power iterations, then taken exactly (SVD) at
-    the eight largest estimates and on a finer grid around the largest. Eigenvector matrices with
+    2-norm is taken exactly (SVD) at every sample that could hold the largest (its Frobenius
+    norm, an upper bound, above the largest found), then on a finer grid around the largest. Eigenvector matrices with
     a condition number over 1e4 (a mode near critical damping) would lose digits in that form;
     then equally spaced samples are powers of one step's matrix exponential and the geometric
     ones repeated squarings (ratio sqrt 2). NaN where a motion grows (an eigenvalue with a
@@ -394,19 +396,22 @@ def _transition_gap(omega: np.ndarray, exact: np.ndarray, decoupled: np.ndarray,
         gaps = gap_at(t)
     order = np.argsort(t, kind="stable")
     t, gaps = t[order], gaps[order]
-    # power iterations on D^T D from one fixed start: ||D x|| for a unit x bounds ||D||_2 below
-    x = np.broadcast_to(np.linspace(1.0, 2.0, dim), (t.size, dim))
-    for _ in range(8):
-        x = x / np.maximum(np.linalg.norm(x, axis=1), 1e-300)[:, None]
-        y = np.einsum("kij,kj->ki", gaps, x)
-        estimate = np.linalg.norm(y, axis=1)
-        x = np.einsum("kij,ki->kj", gaps, y)
-    top = np.argsort(estimate)[-8:]
-    norms = np.linalg.norm(gaps[top], 2, axis=(1, 2))
-    best = int(top[np.argmax(norms)])
-    lo, hi = t[max(best - 1, 0)], t[min(best + 1, t.size - 1)]
-    fine = np.linalg.norm(gap_at(np.linspace(lo, hi, 17)), 2, axis=(1, 2))
-    return float(max(np.max(norms), np.max(fine)))
+    # the largest 2-norm over the samples, exactly: the Frobenius norm bounds each from above, so
+    # the samples are taken (SVD) in falling order of it until it falls below the largest found
+    upper = np.linalg.norm(gaps, axis=(1, 2))
+    best, largest = 0, -1.0
+    ranked = np.argsort(upper)[::-1]
+    for lo in range(0, ranked.size, _GAP_BATCH):
+        batch = ranked[lo : lo + _GAP_BATCH]
+        if not upper[batch[0]] > largest:
+            break
+        norms = np.linalg.norm(gaps[batch], 2, axis=(1, 2))
+        k = int(np.argmax(norms))
+        if norms[k] > largest:
+            best, largest = int(batch[k]), float(norms[k])
+    lo_t, hi_t = t[max(best - 1, 0)], t[min(best + 1, t.size - 1)]
+    fine = np.linalg.norm(gap_at(np.linspace(lo_t, hi_t, 17)), 2, axis=(1, 2))
+    return float(max(largest, np.max(fine)))
 
 
 def _rayleigh(phi_hat: np.ndarray, b: np.ndarray) -> np.ndarray:
