@@ -21,16 +21,17 @@ u]``. The mean time ``t`` to the excursion puts two bounds in series:
   window or a cycle, and the passage adds little to Rice's time.
 
 The running mean square ``y(t) = (1/tau) int_{t-tau}^t a^2`` is followed through the mean square
-``e(t)`` of the complex envelope over the same window, which has no carrier: the window's complex
-covariance (Hermitian Toeplitz, sampled at 4 points per period of the highest line, at most
-:data:`WINDOW_POINTS`) gives ``e = sum lambda_k E_k`` with ``E_k`` exponential, whose density and
-distribution come from the saddlepoint approximation (normalised); ``Var(de/dt) = 2 (sigma^4 -
-|R_c(tau)|^2) / tau^2``, ``R_c`` the complex autocorrelation, given the level in proportion to
-it; the diffusion has ``E[e] = sigma^2``, ``Var(e) = sum lambda^2`` and the integral correlation
-time ``sigma^4 / (2 B_s Var(e))``. A window shorter than the period of a narrow-band signal sees
-``y`` swing about ``e`` with its carrier: the largest ``y`` is ``e`` times ``2 lambda_1^real /
-lambda_1^complex`` (1 for a broad-band signal), the largest eigenvalues of the window's real and
-complex covariances.
+``e(t)`` of the complex envelope over the same window, which has no carrier. The window's
+complex covariance (Hermitian Toeplitz, sampled at 4 points per period of the highest line that
+carries more than 1e-9 of the power, at most :data:`WINDOW_POINTS`) gives ``e = sum lambda_k
+E_k``, ``E_k`` exponential; its density and distribution come from the saddlepoint
+approximation (normalised). Given the level, ``Var(de/dt)`` is taken in proportion to it, with
+the mean ``2 (sigma^4 - |R_c(tau)|^2) / tau^2`` (``R_c`` the complex autocorrelation). The
+diffusion has ``E[e] = sigma^2``, ``Var(e) = sum lambda^2`` and the integral correlation time
+``sigma^4 / (2 B_s Var(e))``. A window shorter than the period of a narrow-band signal sees ``y``
+swing about ``e`` with its carrier: the largest ``y`` is ``e`` times ``2 lambda_1^real /
+lambda_1^complex`` (1 for a broad-band signal), the largest eigenvalues of the window's real
+and complex covariances.
 
 Accuracy against Monte Carlo of Gaussian records with the exact spectra of the paper's model
 (with and without a seat, its damping scaled 1 to 100 times), the quarter car and the tractor
@@ -60,8 +61,9 @@ _LEVELS = 200
 #: Spacing (in r.m.s.) of the levels of the largest |x|.
 _TRAVEL_STEP = 0.06
 
-#: Lines below this share of the largest are left out of the window's sampling rate.
-_NEGLIGIBLE_LINE = 1e-12
+#: The window is sampled for the lines below the highest ones that carry this share of the
+#: mean square (an interpolated road's images far above its band, say).
+_NEGLIGIBLE_POWER = 1e-9
 
 
 def largest_running_rms(f: FloatArray, p: FloatArray, tau: float, horizon: float, bandwidth: float) -> float:
@@ -75,7 +77,9 @@ def largest_running_rms(f: FloatArray, p: FloatArray, tau: float, horizon: float
     if not mean_square > 0.0 or horizon <= tau:
         return rms
     unit = p / mean_square  # the mean square 1: the result scales with sqrt(sum p)
-    f_top = float(np.max(f[unit > _NEGLIGIBLE_LINE * float(np.max(unit))]))
+    order = np.argsort(f)
+    above = np.cumsum(unit[order][::-1])[::-1]  # the power at and above each line
+    f_top = float(f[order][np.flatnonzero(above > _NEGLIGIBLE_POWER)[-1]])
     n = int(min(WINDOW_POINTS, max(16, math.ceil(4.0 * f_top * tau))))
     r_c = _complex_correlation(f, unit, n, tau / n)  # R_c(0) = 1, ..., R_c(tau)
     lam_c = np.linalg.eigvalsh(_toeplitz(r_c[:n])) / n
