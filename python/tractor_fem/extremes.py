@@ -104,10 +104,10 @@ def largest_magnitude(f: FloatArray, p: FloatArray, horizon: float, bandwidth: f
     """The expected largest ``|x|`` over ``horizon`` s of a Gaussian ``x`` with lines ``f`` (Hz),
     powers ``p`` and statistical bandwidth ``bandwidth`` (Hz): with ``sigma^2 = sum p``,
     ``nu0 = sqrt(sum f^2 p / sum p)`` and ``v = u^2 / (2 sigma^2)``, Rice's rate of crossings of
-    either sign ``2 nu0 e^-v``, the envelope's first passage ``2 B_s / Ein(v)`` and the envelope
-    below u at the start, ``1 - e^-v``; never below ``sigma``. A broad-band signal (``B_s`` to
-    inf) has the Poisson mean of Davenport's expansion, ``sigma (r + gamma_E / r)``, ``r = sqrt(2
-    ln(2 nu0 T))``, for ``2 nu0 T`` large."""
+    either sign ``2 nu0 e^-v``, the Rayleigh envelope at the start (``v_0`` exponential) and its
+    mean first passage from ``v_0`` to ``v``, ``(Ein(v) - Ein(v_0)) / (2 B_s)``; never below
+    ``sigma``. A broad-band signal (``B_s`` to inf) has the Poisson mean that Davenport's ``sigma
+    (r + gamma_E / r)``, ``r = sqrt(2 ln(2 nu0 T))``, expands for ``2 nu0 T`` large."""
     mean_square = float(np.sum(p))
     sigma = math.sqrt(mean_square)
     if not mean_square > 0.0:
