@@ -82,8 +82,10 @@ def largest_running_rms(f: FloatArray, p: FloatArray, tau: float, horizon: float
     f_top = float(f[order][np.flatnonzero(above > _NEGLIGIBLE_POWER)[-1]])
     n = int(min(WINDOW_POINTS, max(16, math.ceil(4.0 * f_top * tau))))
     r_c = _complex_correlation(f, unit, n, tau / n)  # R_c(0) = 1, ..., R_c(tau)
-    lam_c = np.linalg.eigvalsh(_toeplitz(r_c[:n])) / n
-    lam_r = np.linalg.eigvalsh(_toeplitz(r_c[:n].real)) / n
+    from scipy import integrate, linalg  # type: ignore[import-untyped, unused-ignore]
+
+    lam_c = np.linalg.eigvalsh(linalg.toeplitz(r_c[:n])) / n  # Hermitian: the first row conj(R_c)
+    lam_r = np.linalg.eigvalsh(linalg.toeplitz(r_c[:n].real)) / n
     lam_c = lam_c[lam_c > 1e-14 * float(lam_c[-1])]
     var_e = float(np.sum(lam_c * lam_c))
     var_rate = 2.0 * max(1.0 - abs(complex(r_c[n])) ** 2, 0.0) / (tau * tau)  # Var(de/dt)
@@ -92,7 +94,7 @@ def largest_running_rms(f: FloatArray, p: FloatArray, tau: float, horizon: float
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
         rice = np.sqrt(var_rate * u / (2.0 * math.pi)) * pdf
         diffusion = 4.0 * decorrelation * var_e * u  # the squared-envelope diffusion's variance rate
-        passage = _cumulative(np.where(pdf > 0.0, 2.0 * cdf / (diffusion * pdf), np.inf), u)
+        passage = integrate.cumulative_trapezoid(np.where(pdf > 0.0, 2.0 * cdf / (diffusion * pdf), np.inf), u, initial=0.0)
         inv_rice = 1.0 / rice
     below = _below(np.diff(cdf, prepend=0.0), inv_rice, passage, horizon)
     boost = max(1.0, 2.0 * float(lam_r[-1]) / float(lam_c[-1]))
@@ -144,18 +146,13 @@ def _complex_correlation(f: FloatArray, p: FloatArray, n: int, step: float) -> N
     return out[: n + 1]
 
 
-def _toeplitz(first: NDArray[np.complex128] | FloatArray) -> NDArray[np.complex128] | FloatArray:
-    """The Hermitian (or symmetric) Toeplitz matrix ``C[i, j] = first[i - j]``,
-    ``first[-d] = conj(first[d])``."""
-    d = np.subtract.outer(np.arange(first.size), np.arange(first.size))
-    return np.where(d >= 0, first[np.abs(d)], np.conj(first[np.abs(d)]))
-
-
 def _level_distribution(lam: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Levels ``u``, density and distribution of ``e = sum lam_k E_k`` (``E_k`` independent
     exponentials of mean 1): the saddlepoint density ``exp(K - z u) / sqrt(2 pi K'')`` of the
     cumulant function ``K(z) = -sum log(1 - z lam)`` along ``z = (1 - e^-s) / lam_max``, its
     distribution by the trapezoidal rule, both normalised to a total of 1."""
+    from scipy import integrate  # type: ignore[import-untyped, unused-ignore]
+
     top = float(lam[-1])
     s = np.linspace(-14.0, 7.0, _LEVELS)
     z = -np.expm1(-s) / top
@@ -165,14 +162,9 @@ def _level_distribution(lam: FloatArray) -> tuple[FloatArray, FloatArray, FloatA
     k2 = np.sum((lam / one) ** 2, axis=1)
     with np.errstate(under="ignore"):
         pdf = np.exp(log_k - z * u) / np.sqrt(2.0 * math.pi * k2)
-    cdf = _cumulative(pdf, u) + pdf[0] * u[0]  # the part below the first level: e near 0 is rare
+    cdf = integrate.cumulative_trapezoid(pdf, u, initial=0.0) + pdf[0] * u[0]  # the part below the first level: e near 0 is rare
     total = float(cdf[-1])
     return u, pdf / total, np.minimum(cdf / total, 1.0)
-
-
-def _cumulative(y: FloatArray, x: FloatArray) -> FloatArray:
-    """``int_{x_0}^{x_i} y dx`` by the trapezoidal rule, 0 at ``x_0``."""
-    return np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(x))))
 
 
 def _below(start: FloatArray, inv_rice: FloatArray, passage: FloatArray, horizon: float) -> FloatArray:
